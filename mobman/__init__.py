@@ -1,0 +1,1 @@
+"""mobman: modelling and control of differential-drive mobile manipulators on Pinocchio."""

@@ -1,0 +1,45 @@
+"""Small checks shared by the parameter dataclasses and the public functions."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mobman.errors import InputError
+
+
+def finite_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """Return ``value`` as a float, or raise :class:`InputError` naming ``name``."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise InputError(f"{name} must be finite, got {x}")
+    if positive and not x > 0.0:
+        raise InputError(f"{name} must be > 0, got {x}")
+    if nonnegative and not x >= 0.0:
+        raise InputError(f"{name} must be >= 0, got {x}")
+    return x
+
+
+def finite_array(name: str, value: Any, shape: Sequence[int | None] | None = None) -> NDArray[np.float64]:
+    """Return ``value`` as a float array of the given shape (``None`` = any length).
+
+    Raises :class:`InputError` for non-numeric, non-finite or wrongly shaped input.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be an array of numbers, got {value!r}") from None
+    if shape is not None:
+        if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
+            want = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
+            raise InputError(f"{name} must have shape {want}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be finite, got {arr}")
+    return arr

@@ -1,0 +1,109 @@
+"""Reduced dynamics of the constrained mobile manipulator and the linearizing feedback.
+
+Pinocchio gives the unconstrained equations M(q) vdot + h(q, v) = B tau + A^T lambda
+(h: Coriolis, centrifugal and gravity terms; B selects the actuated joints:
+wheels and arm). With v = S nu (seed eq. 14, S constant in Pinocchio's
+coordinates, see :mod:`mobman.constraints`) and S^T A^T = 0, the multipliers
+drop out (seed eq. 15):
+
+    H(q) nudot + S^T h(q, S nu) = tau,   H = S^T M S        (S^T B = I)
+
+so the state-space form (seed eq. 16) is
+
+    d/dt (q, nu) = (S nu, f2 + H^-1 tau),   f2 = -H^-1 S^T (M Sdot nu + h)
+
+and the feedback tau = H (u - f2) (eq. 18) gives nudot = u (eq. 17).
+
+Two modes:
+
+* ``"full"`` (default): one coupled model of platform and arm; inputs are the
+  wheel torques and the arm joint torques.
+* ``"paper"``: the seed's model: the arm's inertia is dropped (its links are
+  massless), inputs are the two wheel torques; the arm is moved kinematically.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import pinocchio as pin
+
+from mobman.constraints import RollingConstraints
+from mobman.errors import InputError, SingularityError
+from mobman.model import FloatArray, MobileManipulator
+
+Mode = Literal["full", "paper"]
+MODES: tuple[str, ...] = ("full", "paper")
+
+
+@dataclass(frozen=True)
+class ReducedTerms:
+    """The reduced dynamics at one state (seed eq. 15-16).
+
+    Attributes:
+        H: S^T M S, (n_nu, n_nu), symmetric positive definite.
+        bias: S^T (M Sdot nu + h), (n_nu,) [N m]: what the torques must cancel.
+        f2: -H^-1 bias, (n_nu,): the drift of nu with zero torque.
+    """
+
+    H: FloatArray
+    bias: FloatArray
+    f2: FloatArray
+
+
+class ReducedDynamics:
+    """Reduced dynamics of a :class:`MobileManipulator` in ``"full"`` or ``"paper"`` mode.
+
+    In ``"paper"`` mode the dynamics are those of ``robot.platform_only()``;
+    ``q``, ``v``, ``nu`` then refer to that model (nu = the two wheel rates).
+    """
+
+    def __init__(self, robot: MobileManipulator, mode: Mode = "full"):
+        if mode not in MODES:
+            raise InputError(f"mode must be one of {MODES}, got {mode!r}")
+        self.mode: Mode = mode
+        self.robot = robot if mode == "full" else robot.platform_only()
+        self.constraints = RollingConstraints(self.robot)
+        self.S = self.constraints.S
+        self._data: Any = self.robot.create_data()
+
+    @property
+    def model(self) -> pin.Model:
+        return self.robot.model
+
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        """M(q), (nv, nv), symmetric (Pinocchio's crba fills the upper triangle only)."""
+        m = pin.crba(self.robot.model, self._data, q)
+        return np.triu(m) + np.triu(m, 1).T
+
+    def nonlinear_effects(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        """h(q, v) = C(q, v) v + g(q), (nv,) [N, N m]."""
+        return pin.nonLinearEffects(self.robot.model, self._data, q, v).copy()
+
+    def terms(self, q: FloatArray, nu: FloatArray) -> ReducedTerms:
+        """H, S^T(M Sdot nu + h) and f2 at (q, nu) (seed eq. 15-16)."""
+        s = self.S
+        h = self.nonlinear_effects(q, s @ nu)  # Sdot nu = 0 in these coordinates
+        big_h = s.T @ self.mass_matrix(q) @ s
+        bias = s.T @ h
+        try:
+            f2 = -np.linalg.solve(big_h, bias)
+        except np.linalg.LinAlgError:
+            raise SingularityError("the reduced mass matrix H = S^T M S is singular", value=0.0) from None
+        return ReducedTerms(H=big_h, bias=bias, f2=f2)
+
+    def acceleration(self, q: FloatArray, nu: FloatArray, tau: FloatArray) -> FloatArray:
+        """nudot = f2 + H^-1 tau (seed eq. 16) for torques ``tau`` (wheels right, left, then arm) [N m]."""
+        t = self.terms(q, nu)
+        return np.linalg.solve(t.H, tau - t.bias)
+
+    def linearizing_torque(self, q: FloatArray, nu: FloatArray, u: FloatArray) -> FloatArray:
+        """tau = H (u - f2) (seed eq. 18), which makes nudot = u (eq. 17)."""
+        t = self.terms(q, nu)
+        return t.H @ u + t.bias
+
+    def kinetic_energy(self, q: FloatArray, nu: FloatArray) -> float:
+        """1/2 nu^T H nu [J], computed by Pinocchio from v = S nu."""
+        return float(pin.computeKineticEnergy(self.robot.model, self._data, q, self.S @ nu))
