@@ -197,3 +197,31 @@ def holonomic_combination(p_or_c: PlatformParameters | float, q_paper: FloatArra
     """phi - c (theta_r - theta_l) [rad]: constant along every motion (the holonomic row of eq. 7)."""
     c = p_or_c.c if isinstance(p_or_c, PlatformParameters) else float(p_or_c)
     return float(q_paper[2] - c * (q_paper[3] - q_paper[4]))
+
+
+def platform_parameters(robot: MobileManipulator) -> dict[str, float]:
+    """The seed's platform parameters read off a robot's Pinocchio model (arm excluded).
+
+    Returns m_c, m_w, r, b, d, I_c (yaw, about Pc), I_w (about the axle),
+    I_m (about a diameter, i.e. the vertical) [kg, m, kg m^2]. For the paper
+    robot these are the values of its :class:`PlatformParameters`.
+    """
+    import pinocchio as pin
+
+    m = robot.model
+    body = m.inertias[1]
+    wheel = m.inertias[m.getJointId(robot.drive.right_joint)]
+    data = m.createData()
+    pin.forwardKinematics(m, data, pin.neutral(m))
+    rot = data.oMi[m.getJointId(robot.drive.right_joint)].rotation
+    inertia_platform = rot @ wheel.inertia @ rot.T  # wheel inertia about its centre, platform axes
+    return {
+        "m_c": float(body.mass),
+        "m_w": float(wheel.mass),
+        "r": robot.drive.wheel_radius_m,
+        "b": robot.drive.half_track_m,
+        "d": float(robot.platform_com_m[0] - robot.drive.axle_midpoint_m[0]),
+        "I_c": float(body.inertia[2, 2]),
+        "I_w": float(inertia_platform[1, 1]),
+        "I_m": float(inertia_platform[2, 2]),
+    }

@@ -1,0 +1,168 @@
+"""Controlled outputs y = h(q) and the decoupling matrix Phi = J_h S (seed eq. 19-22).
+
+An output is a point fixed on a frame of the robot: the reference point Pr on
+the platform, the end effector, or several stacked. Its planar (x, y) or
+spatial (x, y, z) world position is controlled. With v = S nu and S constant
+in Pinocchio's coordinates (see :mod:`mobman.constraints`):
+
+    y'  = J_h v = (J_h S) nu = Phi nu                          (eq. 20)
+    y'' = Phi nudot + Jdot_h S nu = Phi nudot + Phidot nu       (eq. 22)
+
+``Phidot nu`` is the point's classical acceleration at nudot = 0, taken from
+Pinocchio's frame accelerations (no finite differences).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from mobman._validation import finite_array
+from mobman.errors import InputError, ModelError, SingularityError
+from mobman.model import ROOT_JOINT_NAME, FloatArray, MobileManipulator
+
+
+@dataclass(frozen=True)
+class PointOutput:
+    """A point whose world position is an output.
+
+    Attributes:
+        name: label used in logs.
+        frame: Pinocchio frame the point is fixed to.
+        offset_m: the point's position in that frame [m].
+        dims: 2 to control (x, y), 3 to control (x, y, z).
+    """
+
+    name: str
+    frame: str
+    offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    dims: int = 2
+
+    def __post_init__(self) -> None:
+        if self.dims not in (2, 3):
+            raise InputError(f"output '{self.name}': dims must be 2 or 3, got {self.dims}")
+        off = finite_array(f"output '{self.name}' offset_m", self.offset_m, (3,))
+        object.__setattr__(self, "offset_m", tuple(float(x) for x in off))
+
+
+def reference_point(x_m: float, y_m: float, *, name: str = "reference_point") -> PointOutput:
+    """The seed's reference point Pr at (x_m, y_m) in the platform frame (origin P0 for the paper robot) [m]."""
+    xy = finite_array("reference point", [x_m, y_m], (2,))
+    return PointOutput(name=name, frame=ROOT_JOINT_NAME, offset_m=(float(xy[0]), float(xy[1]), 0.0), dims=2)
+
+
+def end_effector(robot: MobileManipulator, *, dims: int = 2) -> PointOutput:
+    """The end-effector frame's origin as an output."""
+    return PointOutput(name="end_effector", frame=robot.end_effector_frame, dims=dims)
+
+
+@dataclass(frozen=True)
+class OutputState:
+    """The stacked outputs at one state.
+
+    Attributes:
+        y: positions [m], (m,).
+        y_dot: velocities [m/s], (m,).
+        jacobian: J_h, (m, nv).
+        phi: decoupling matrix J_h S, (m, n_nu).
+        phi_dot_nu: Phidot nu [m/s^2], (m,).
+    """
+
+    y: FloatArray
+    y_dot: FloatArray
+    jacobian: FloatArray
+    phi: FloatArray
+    phi_dot_nu: FloatArray
+
+
+class OutputMap:
+    """Evaluates stacked point outputs on a robot whose velocities are v = S nu.
+
+    The points are added as operational frames to a private copy of the
+    robot's model, so the robot itself is not changed.
+    """
+
+    def __init__(self, robot: MobileManipulator, outputs: Sequence[PointOutput], S: FloatArray):
+        if not outputs:
+            raise InputError("at least one output is needed")
+        names = [o.name for o in outputs]
+        if len(set(names)) != len(names):
+            raise InputError(f"output names must be unique, got {names}")
+        self.robot = robot
+        self.outputs = tuple(outputs)
+        self.S = np.asarray(S, dtype=float)
+        model = pin.Model(robot.model)
+        self._frame_ids = []
+        for o in outputs:
+            if not model.existFrame(o.frame):
+                raise ModelError(f"output '{o.name}': frame '{o.frame}' is not in the model")
+            parent = model.frames[model.getFrameId(o.frame)]
+            placement = parent.placement * pin.SE3(np.eye(3), np.array(o.offset_m))
+            fid = model.addFrame(
+                pin.Frame(f"mobman_output_{o.name}", parent.parentJoint, placement, pin.FrameType.OP_FRAME)
+            )
+            self._frame_ids.append(fid)
+        self.model = model
+        self._data: Any = model.createData()
+        self._rows = [slice(None, o.dims) for o in outputs]
+        self.dim = int(sum(o.dims for o in outputs))
+        self._zeros = np.zeros(model.nv)
+
+    def slices(self) -> dict[str, slice]:
+        """Where each output sits in the stacked vector."""
+        out, k = {}, 0
+        for o in self.outputs:
+            out[o.name] = slice(k, k + o.dims)
+            k += o.dims
+        return out
+
+    def positions(self, q: FloatArray) -> FloatArray:
+        """Stacked output positions y = h(q) [m]."""
+        pin.framesForwardKinematics(self.model, self._data, q)
+        return np.concatenate(
+            [self._data.oMf[f].translation[rows] for f, rows in zip(self._frame_ids, self._rows)]
+        )
+
+    def evaluate(self, q: FloatArray, v: FloatArray) -> OutputState:
+        """y, y', J_h, Phi and Phidot nu at (q, v = S nu)."""
+        m, data = self.model, self._data
+        pin.forwardKinematics(m, data, q, v, self._zeros)
+        pin.computeJointJacobians(m, data, q)
+        pin.updateFramePlacements(m, data)
+        ys, yds, js, accs = [], [], [], []
+        for fid, rows in zip(self._frame_ids, self._rows):
+            jac = pin.getFrameJacobian(m, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3][rows]
+            ys.append(data.oMf[fid].translation[rows])
+            js.append(jac)
+            yds.append(jac @ v)
+            accs.append(pin.getFrameClassicalAcceleration(m, data, fid, pin.LOCAL_WORLD_ALIGNED).linear[rows])
+        jacobian = np.vstack(js)
+        return OutputState(
+            y=np.concatenate(ys), y_dot=np.concatenate(yds), jacobian=jacobian, phi=jacobian @ self.S,
+            phi_dot_nu=np.concatenate(accs),
+        )
+
+
+def check_reference_point_regular(robot: MobileManipulator, point: PointOutput, *, tol_m: float = 1e-6) -> None:
+    """Refuse a platform reference point on the wheel axle line, where Phi is singular.
+
+    For a point (x_r, y_r) in the Pc frame, det Phi = -r^2 (d + x_r) / (2 b)
+    (seed eq. 21): it vanishes when the point's forward distance from the axle,
+    d + x_r, is zero. ``tol_m`` is the smallest accepted distance [m].
+    """
+    if point.frame != ROOT_JOINT_NAME:
+        return
+    ahead = point.offset_m[0] - robot.drive.axle_midpoint_m[0]
+    if abs(ahead) < tol_m:
+        d = robot.platform_com_m[0] - robot.drive.axle_midpoint_m[0]
+        r, b = robot.drive.wheel_radius_m, robot.drive.half_track_m
+        raise SingularityError(
+            f"reference point '{point.name}' at {point.offset_m[:2]} m (platform frame) lies on the wheel axle line "
+            f"(d + x_r = {ahead:.3g} m with d = {d:.4g} m): the decoupling matrix is singular, "
+            f"det Phi = -r^2 (d + x_r) / (2 b) = {-(r**2) * ahead / (2 * b):.3g}. Move it ahead of or behind the axle.",
+            value=-(r**2) * ahead / (2 * b),
+        )
