@@ -68,6 +68,7 @@ class ReducedDynamics:
         self.constraints = RollingConstraints(self.robot)
         self.S = self.constraints.S
         self._data: Any = self.robot.create_data()
+        self._lower = np.tril_indices(self.robot.nv, -1)
 
     @property
     def model(self) -> pin.Model:
@@ -75,19 +76,23 @@ class ReducedDynamics:
 
     def mass_matrix(self, q: FloatArray) -> FloatArray:
         """M(q), (nv, nv), symmetric (Pinocchio's crba fills the upper triangle only)."""
-        m = pin.crba(self.robot.model, self._data, q)
-        return np.triu(m) + np.triu(m, 1).T
+        m = pin.crba(self.robot.model, self._data, q).copy()
+        m[self._lower] = m.T[self._lower]
+        return m
 
     def nonlinear_effects(self, q: FloatArray, v: FloatArray) -> FloatArray:
         """h(q, v) = C(q, v) v + g(q), (nv,) [N, N m]."""
         return pin.nonLinearEffects(self.robot.model, self._data, q, v).copy()
 
+    def inertia_and_bias(self, q: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(H, S^T (M Sdot nu + h)) at (q, nu); Sdot nu = 0 in Pinocchio's coordinates."""
+        s = self.S
+        h = pin.nonLinearEffects(self.robot.model, self._data, q, s @ nu)
+        return s.T @ self.mass_matrix(q) @ s, s.T @ h
+
     def terms(self, q: FloatArray, nu: FloatArray) -> ReducedTerms:
         """H, S^T(M Sdot nu + h) and f2 at (q, nu) (seed eq. 15-16)."""
-        s = self.S
-        h = self.nonlinear_effects(q, s @ nu)  # Sdot nu = 0 in these coordinates
-        big_h = s.T @ self.mass_matrix(q) @ s
-        bias = s.T @ h
+        big_h, bias = self.inertia_and_bias(q, nu)
         try:
             f2 = -np.linalg.solve(big_h, bias)
         except np.linalg.LinAlgError:
@@ -96,13 +101,16 @@ class ReducedDynamics:
 
     def acceleration(self, q: FloatArray, nu: FloatArray, tau: FloatArray) -> FloatArray:
         """nudot = f2 + H^-1 tau (seed eq. 16) for torques ``tau`` (wheels right, left, then arm) [N m]."""
-        t = self.terms(q, nu)
-        return np.linalg.solve(t.H, tau - t.bias)
+        big_h, bias = self.inertia_and_bias(q, nu)
+        try:
+            return np.linalg.solve(big_h, tau - bias)
+        except np.linalg.LinAlgError:
+            raise SingularityError("the reduced mass matrix H = S^T M S is singular", value=0.0) from None
 
     def linearizing_torque(self, q: FloatArray, nu: FloatArray, u: FloatArray) -> FloatArray:
         """tau = H (u - f2) (seed eq. 18), which makes nudot = u (eq. 17)."""
-        t = self.terms(q, nu)
-        return t.H @ u + t.bias
+        big_h, bias = self.inertia_and_bias(q, nu)
+        return big_h @ u + bias
 
     def kinetic_energy(self, q: FloatArray, nu: FloatArray) -> float:
         """1/2 nu^T H nu [J], computed by Pinocchio from v = S nu."""

@@ -24,7 +24,7 @@ def state_rate(
 ) -> tuple[FloatArray, FloatArray]:
     """(coords', nu') at a state for held torques ``tau``."""
     robot = dynamics.robot
-    q = robot.configuration(coords)
+    q = robot.configuration_unchecked(coords)
     v = dynamics.S @ nu
     return robot.coordinate_rates(coords, v), dynamics.acceleration(q, nu, tau)
 

@@ -39,6 +39,8 @@ _TOL_GEOMETRY = 1e-6  # [m] or [1]: URDF numbers are typed by hand to ~1e-9; 1e-
 
 def read_urdf_text(source: str | Path) -> tuple[str, str]:
     """Return (xml_text, description) for a URDF path or an XML string."""
+    if isinstance(source, str) and not source.strip():
+        raise ModelError("URDF is empty")
     if isinstance(source, Path) or (isinstance(source, str) and "<" not in source):
         path = Path(source)
         if not path.is_file():

@@ -176,6 +176,10 @@ class MobileManipulator:
         z = np.asarray(coords, dtype=float)
         if z.shape != (self.nv,):
             raise InputError(f"coords must have shape ({self.nv},), got {z.shape}")
+        return self.configuration_unchecked(z)
+
+    def configuration_unchecked(self, z: FloatArray) -> FloatArray:
+        """:meth:`configuration` without the shape check, for inner loops."""
         q = np.empty(self.nq)
         q[0] = z[0]
         q[1] = z[1]

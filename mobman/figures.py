@@ -1,0 +1,156 @@
+"""Figures of the seed's cases (its Figs. 3-8), drawn with matplotlib from result logs.
+
+Every function takes results (and an output directory) and returns the paths
+it wrote; nothing here simulates. The Agg backend is used, so no display is
+needed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from mobman.errors import MobmanError  # noqa: E402
+from mobman.model import FloatArray  # noqa: E402
+from mobman.results import SimulationResult  # noqa: E402
+
+_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+
+
+def _label(res: SimulationResult) -> str:
+    return str(res.metadata.get("title", res.metadata.get("case", "run")))
+
+
+def _outline_world(res: SimulationResult, k: int) -> FloatArray | None:
+    poly = res.metadata.get("platform_outline_m")
+    if poly is None:
+        return None
+    pts = np.asarray(poly)
+    x, y, phi = res["coords"][k, :3]
+    c, s = np.cos(phi), np.sin(phi)
+    return np.column_stack([x + c * pts[:, 0] - s * pts[:, 1], y + s * pts[:, 0] + c * pts[:, 1]])
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    try:
+        fig.savefig(path, dpi=120, bbox_inches="tight")
+    except OSError as exc:
+        raise MobmanError(f"cannot write figure {path}: {exc.strerror or exc}") from None
+    finally:
+        plt.close(fig)
+    return path
+
+
+def plot_reference_point_paths(results: Sequence[SimulationResult], path: Path, outline_every_s: float = 1.0) -> Path:
+    """Seed Fig. 3: desired and actual paths of Pr, with the platform drawn along the way."""
+    fig, axes = plt.subplots(1, len(results), figsize=(6.2 * len(results), 5.6), squeeze=False)
+    for ax, res, col in zip(axes[0], results, _COLOURS):
+        t = res.t
+        ax.plot(res["y_des"][:, 0], res["y_des"][:, 1], "k--", lw=1.2, label="desired Pr (end effector)")
+        ax.plot(res["pr"][:, 0], res["pr"][:, 1], color=col, lw=2.0, alpha=0.8, label="actual Pr")
+        ax.plot(res["pc"][:, 0], res["pc"][:, 1], color="0.45", lw=1.0, label="Pc")
+        for tk in np.arange(0.0, t[-1] + 1e-9, outline_every_s):
+            k = int(np.searchsorted(t, tk))
+            poly = _outline_world(res, min(k, len(t) - 1))
+            if poly is not None:
+                ax.plot(poly[:, 0], poly[:, 1], color="0.6", lw=0.8)
+        ax.plot(*res["pr"][0], "o", color=col)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("X [m]")
+        ax.set_ylabel("Y [m]")
+        ax.set_title(_label(res), fontsize=10)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    fig.suptitle("Desired and actual path of the reference point Pr (platform outlines every 1 s)")
+    return _save(fig, path)
+
+
+def plot_p0_velocity(results: Sequence[SimulationResult], path: Path) -> Path:
+    """Seed Fig. 4: forward velocity of P0, all cases on one plot."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    for res, col in zip(results, _COLOURS):
+        ax.plot(res.t, res["v_p0"], color=col, label=_label(res))
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("forward velocity of P0 [m/s]")
+    ax.set_title("Linear velocity of P0 (negative: the platform moves backward)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_pc_trajectories(results: Sequence[SimulationResult], path: Path) -> Path:
+    """Seed Fig. 5: trajectory of Pc, all cases on one plot."""
+    fig, ax = plt.subplots(figsize=(6.5, 6.0))
+    for res, col in zip(results, _COLOURS):
+        ax.plot(res["pc"][:, 0], res["pc"][:, 1], color=col, label=f"Pc, {_label(res)}")
+        ax.plot(res["p0"][:, 0], res["p0"][:, 1], color=col, ls=":", lw=1.0, label="P0")
+        ax.plot(*res["pc"][0], "ko", ms=4)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("X [m]")
+    ax.set_ylabel("Y [m]")
+    ax.set_title("Trajectory of Pc (dotted: P0)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_manipulability(results: Sequence[SimulationResult], path: Path) -> Path:
+    """Seed Fig. 6: manipulability over time, all cases on one plot."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    for res, col in zip(results, _COLOURS):
+        ax.plot(res.t, res["manipulability"], color=col, label=_label(res))
+    w_max = results[0].metadata.get("max_manipulability")
+    if w_max is not None:
+        ax.axhline(w_max, color="k", ls="--", lw=0.8, label="maximum l1 l2")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("manipulability w [m^2]")
+    ax.set_title("Manipulability of the arm")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_state_variables(result: SimulationResult, path: Path) -> Path:
+    """Seed Figs. 7 and 8: the state variables of one case over time."""
+    t = result.t
+    qp, nu, arm = result["q_paper"], result["nu"], result["arm_q"]
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8.5), sharex=True)
+    panels = [
+        (axes[0, 0], [(qp[:, 0], "xc"), (qp[:, 1], "yc")], "position of Pc [m]"),
+        (axes[0, 1], [(qp[:, 2], "phi")], "heading phi [rad]"),
+        (axes[1, 0], [(qp[:, 3], "theta_r"), (qp[:, 4], "theta_l")], "wheel angles [rad]"),
+        (axes[1, 1], [(nu[:, 0], "theta_r_dot"), (nu[:, 1], "theta_l_dot")], "wheel rates [rad/s]"),
+        (axes[2, 0], [(arm[:, 0], "theta_1"), (arm[:, 1], "theta_2")], "arm joints [rad]"),
+        (axes[2, 1], [(result["tau"][:, 0], "tau_r"), (result["tau"][:, 1], "tau_l")], "wheel torques [N m]"),
+    ]
+    for ax, curves, ylabel in panels:
+        for (y, name), col in zip(curves, _COLOURS):
+            ax.plot(t, y, color=col, label=name)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(f"State variables, {_label(result)}")
+    return _save(fig, path)
+
+
+def paper_figures(results: Sequence[SimulationResult], directory: str | Path) -> list[Path]:
+    """All of the seed's figures for its cases, as PNG files in ``directory``."""
+    out = Path(directory)
+    paths = [
+        plot_reference_point_paths(results, out / "fig3_reference_point_paths.png"),
+        plot_p0_velocity(results, out / "fig4_p0_velocity.png"),
+        plot_pc_trajectories(results, out / "fig5_pc_trajectories.png"),
+        plot_manipulability(results, out / "fig6_manipulability.png"),
+    ]
+    for number, res in zip((7, 8), results):
+        paths.append(plot_state_variables(res, out / f"fig{number}_state_variables_{res.metadata.get('case', number)}.png"))
+    return paths

@@ -1,0 +1,105 @@
+import math
+
+import numpy as np
+import pytest
+
+from mobman.control import Gains, LinearizingController
+from mobman.dynamics import ReducedDynamics
+from mobman.errors import InputError, SingularityError
+from mobman.outputs import OutputMap, end_effector, reference_point
+from mobman.paths import LinePath
+from mobman.simulation import SimulationOptions, simulate_paper_mode
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf"), (1.0, -2.0)])
+def test_non_positive_or_non_finite_gains_are_refused(bad):
+    with pytest.raises(InputError, match="gain"):
+        Gains(kp=bad)
+    with pytest.raises(InputError, match="gain"):
+        Gains(kd=bad)
+
+
+def test_matrix_gains_must_be_symmetric_positive_definite():
+    with pytest.raises(InputError, match="positive definite"):
+        Gains(kp=((1.0, 2.0), (2.0, 1.0))).matrices(2)
+    with pytest.raises(InputError, match="symmetric"):
+        Gains(kp=((1.0, 0.5), (0.0, 1.0))).matrices(2)
+    kp, kd = Gains(kp=(1.0, 2.0), kd=3.0).matrices(2)
+    np.testing.assert_array_equal(kp, np.diag([1.0, 2.0]))
+    np.testing.assert_array_equal(kd, 3.0 * np.eye(2))
+
+
+def _closed_loop_error(t, kp, kd, e0, e0_dot):
+    """Solution of e'' + kd e' + kp e = 0 for distinct or repeated real roots."""
+    disc = kd * kd - 4 * kp
+    if abs(disc) < 1e-12:
+        s = -kd / 2
+        return np.outer(np.exp(s * t), e0) + np.outer(t * np.exp(s * t), e0_dot - s * e0)
+    s1, s2 = (-kd + math.sqrt(disc)) / 2, (-kd - math.sqrt(disc)) / 2
+    a = (e0_dot - s2 * e0) / (s1 - s2)
+    return np.outer(np.exp(s1 * t), a) + np.outer(np.exp(s2 * t), e0 - a)
+
+
+@pytest.mark.parametrize("kp, kd", [(4.0, 4.0), (9.0, 10.0)])
+def test_tracking_error_obeys_the_linear_error_dynamics(paper_robot, kp, kd):
+    """With the exact model, e = y_des - y solves e'' + Kd e' + Kp e = 0 (seed eq. 23).
+
+    The torque is held between samples, so the sampled loop deviates from the
+    continuous solution by O(dt): the deviation must shrink about 4x when the
+    rate goes from 1 kHz to 4 kHz, and be below 0.1 mm at 4 kHz.
+    """
+    path = LinePath((1.0, -0.3), math.radians(90), 0.5)  # starts 0.22 m away from Pr
+    deviations = []
+    for rate in (1000.0, 4000.0):
+        res = simulate_paper_mode(paper_robot, path, (1.1, -0.5), gains=Gains(kp, kd),
+                                  options=SimulationOptions(duration_s=3.0, control_rate_hz=rate))
+        e = res["y_des"] - res["y"]
+        e0 = e[0]
+        expected = _closed_loop_error(res.t, kp, kd, e0, np.array([0.0, 0.5]))
+        assert np.linalg.norm(e0) > 0.05
+        deviations.append(np.abs(e - expected).max())
+    assert deviations[1] < 1e-4
+    assert 3.0 < deviations[0] / deviations[1] < 5.0
+
+
+def test_square_decoupling_is_solved_exactly_and_redundant_by_least_norm(paper_robot, rng):
+    dyn = ReducedDynamics(paper_robot, "full")
+    om = OutputMap(dyn.robot, [end_effector(dyn.robot)], dyn.S)
+    ctrl = LinearizingController(dyn, om, Gains())
+    phi = rng.normal(size=(2, 4))
+    w = rng.normal(size=2)
+    u, sigma, damped = ctrl.solve_decoupling(phi, w)
+    np.testing.assert_allclose(phi @ u, w, atol=1e-12)
+    np.testing.assert_allclose(u, np.linalg.pinv(phi) @ w, atol=1e-12)  # W = I: minimum norm
+    assert not damped and sigma > 0
+
+
+def test_weighted_least_norm_minimizes_the_weighted_norm(paper_robot, rng):
+    dyn = ReducedDynamics(paper_robot, "full")
+    om = OutputMap(dyn.robot, [end_effector(dyn.robot)], dyn.S)
+    weight = np.diag([1.0, 1.0, 10.0, 10.0])
+    ctrl = LinearizingController(dyn, om, Gains(), weight=weight)
+    phi, w = rng.normal(size=(2, 4)), rng.normal(size=2)
+    u, _, _ = ctrl.solve_decoupling(phi, w)
+    np.testing.assert_allclose(phi @ u, w, atol=1e-12)
+    null = np.linalg.svd(phi)[2][2:].T  # any other solution is u + N z
+    for _ in range(20):
+        other = u + null @ rng.normal(size=2)
+        assert other @ weight @ other >= u @ weight @ u - 1e-12
+
+
+def test_exactly_singular_decoupling_is_an_error_and_near_singular_is_damped(paper_robot):
+    dyn = ReducedDynamics(paper_robot, "paper")
+    om = OutputMap(dyn.robot, [reference_point(1.0, 0.0)], dyn.S)
+    ctrl = LinearizingController(dyn, om, Gains(), damping_threshold=1e-3)
+    with pytest.raises(SingularityError):
+        ctrl.solve_decoupling(np.zeros((2, 2)), np.ones(2))
+    u, sigma, damped = ctrl.solve_decoupling(np.diag([1.0, 1e-5]), np.ones(2))
+    assert damped and sigma == pytest.approx(1e-5) and np.all(np.isfinite(u)) and abs(u[1]) < 100
+
+
+def test_more_outputs_than_inputs_is_refused(paper_robot):
+    dyn = ReducedDynamics(paper_robot, "paper")
+    om = OutputMap(dyn.robot, [reference_point(1.0, 0.0), end_effector(dyn.robot)], dyn.S)
+    with pytest.raises(InputError, match="cannot be decoupled"):
+        LinearizingController(dyn, om, Gains())
