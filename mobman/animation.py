@@ -77,9 +77,10 @@ __all__ = [
 #: Animation frames per second of simulated time.
 DEFAULT_FPS = 30.0
 #: Colour (0xRRGGBB) of the desired end-effector path.
-DESIRED_PATH_COLOUR = 0x2CA02C
-#: Colours (0xRRGGBB) given to the traces, in the order of the ``traces`` dict.
-TRACE_COLOURS = (0x1F77B4, 0xFF7F0E, 0xD62728, 0x9467BD, 0x8C564B, 0xE377C2, 0x17BECF, 0xBCBD22, 0x7F7F7F)
+DESIRED_PATH_COLOUR = 0x32CD32
+#: Colours (0xRRGGBB) given to the traces, in the order of the ``traces`` dict (no blues: the
+#: viewer's background is a blue gradient).
+TRACE_COLOURS = (0xFF7F0E, 0xFF3030, 0xFFFFFF, 0xE377C2, 0x17BECF, 0xBCBD22, 0x9467BD, 0x8C564B, 0x7F7F7F)
 #: Colour (0xRRGGBB) of the platform footprint outline.
 OUTLINE_COLOUR = 0xFFD700
 #: Lines (desired path, traces) keep at most about this many points (evenly strided, last point kept).
@@ -97,8 +98,14 @@ _UNIT_PAIR_TOLERANCE = 1e-3  # [1] accepted |norm - 1| of a (cos, sin) pair in q
 # MeshCat (three.js) cylinders and cones have their axis along y; URDF/coal ones along z.
 _Y_AXIS_TO_Z = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 _MESH_FORMATS = {".stl": "stl", ".dae": "dae", ".obj": "obj"}
-_IMAGE_MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg", ".bmp": "image/bmp",
-               ".gif": "image/gif", ".tga": "image/x-tga"}
+_IMAGE_MIME = {
+    ".png": "image/png",
+    ".jpg": "image/jpeg",
+    ".jpeg": "image/jpeg",
+    ".bmp": "image/bmp",
+    ".gif": "image/gif",
+    ".tga": "image/x-tga",
+}
 
 
 # --------------------------------------------------------------------------- public API
@@ -141,8 +148,16 @@ def export_html(
     """
     out = Path(path).expanduser()
     _check_output_path(out)
-    text = animation_html(robot, times_s, q_trajectory, fps=fps, desired_path=desired_path, traces=traces,
-                          platform_outline=platform_outline, speed=speed)
+    text = animation_html(
+        robot,
+        times_s,
+        q_trajectory,
+        fps=fps,
+        desired_path=desired_path,
+        traces=traces,
+        platform_outline=platform_outline,
+        speed=speed,
+    )
     try:
         out.write_text(text, encoding="utf-8")
     except OSError as exc:
@@ -174,8 +189,9 @@ def animation_html(
     return _decorate(page, robot.name, scene)
 
 
-def notebook_display(robot: MobileManipulator, times_s: Any, q_trajectory: Any, *, height_px: int = 480,
-                     **kwargs: Any) -> Any:
+def notebook_display(
+    robot: MobileManipulator, times_s: Any, q_trajectory: Any, *, height_px: int = 480, **kwargs: Any
+) -> Any:
     """An ``IPython.display.HTML`` showing the animation in an ``<iframe srcdoc=...>`` (no server needed).
 
     ``height_px`` is the frame's height [px]; the other keyword arguments are
@@ -264,8 +280,9 @@ def _check_times(times_s: Any) -> FloatArray:
     steps = np.diff(times)
     if np.any(steps <= 0.0):
         i = int(np.argmax(steps <= 0.0))
-        raise InputError(f"times_s must be strictly increasing; times_s[{i + 1}] = {times[i + 1]} "
-                         f"follows times_s[{i}] = {times[i]}")
+        raise InputError(
+            f"times_s must be strictly increasing; times_s[{i + 1}] = {times[i + 1]} follows times_s[{i}] = {times[i]}"
+        )
     return times
 
 
@@ -285,16 +302,19 @@ def _check_trajectory(robot: MobileManipulator, times_s: Any, q_trajectory: Any)
     times = _check_times(times_s)
     q = _float_array("q_trajectory", q_trajectory)
     if q.shape != (len(times), robot.nq):
-        raise InputError(f"q_trajectory must have shape ({len(times)}, {robot.nq}) (one configuration of "
-                         f"{robot.name} per sample of times_s), got {q.shape}")
+        raise InputError(
+            f"q_trajectory must have shape ({len(times)}, {robot.nq}) (one configuration of "
+            f"{robot.name} per sample of times_s), got {q.shape}"
+        )
     _first_non_finite("q_trajectory", q)
     for col in _unit_pair_columns(robot.model):
         norms = np.hypot(q[:, col], q[:, col + 1])
         off = np.abs(norms - 1.0) > _UNIT_PAIR_TOLERANCE
         if np.any(off):
             i = int(np.argmax(off))
-            raise InputError(f"q_trajectory[{i}, {col}:{col + 2}] must be a (cos, sin) pair of norm 1, "
-                             f"its norm is {norms[i]:.6g}")
+            raise InputError(
+                f"q_trajectory[{i}, {col}:{col + 2}] must be a (cos, sin) pair of norm 1, its norm is {norms[i]:.6g}"
+            )
         q[:, col] /= norms
         q[:, col + 1] /= norms
     return times, q
@@ -383,8 +403,14 @@ class _ColladaObject(mg.Object):
             "metadata": {"version": 4.5, "type": "Object"},
             "geometries": [],
             "materials": [],
-            "object": {"uuid": self.uuid, "type": "_meshfile_object", "format": "dae", "data": self.text,
-                       "resources": self.resources, "matrix": np.eye(4).flatten().tolist()},
+            "object": {
+                "uuid": self.uuid,
+                "type": "_meshfile_object",
+                "format": "dae",
+                "data": self.text,
+                "resources": self.resources,
+                "matrix": np.eye(4).flatten().tolist(),
+            },
         }
 
 
@@ -407,8 +433,9 @@ def _read_mesh(path: str, binary: bool, what: str) -> Any:
             return Path(path).read_bytes()
         return Path(path).read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
-        raise ModelError(f"mesh file {path} of visual geometry '{what}' cannot be read: "
-                         f"{exc.strerror or exc}") from None
+        raise ModelError(
+            f"mesh file {path} of visual geometry '{what}' cannot be read: {exc.strerror or exc}"
+        ) from None
 
 
 def _collada_resources(path: str, text: str, what: str) -> dict[str, str]:
@@ -431,8 +458,11 @@ def _collada_resources(path: str, text: str, what: str) -> dict[str, str]:
             try:
                 data = image.read_bytes()
             except OSError:
-                warnings.warn(f"texture {ref} of Collada mesh {path} (visual geometry '{what}') cannot be read; "
-                              "the mesh is drawn without it", stacklevel=4)
+                warnings.warn(
+                    f"texture {ref} of Collada mesh {path} (visual geometry '{what}') cannot be read; "
+                    "the mesh is drawn without it",
+                    stacklevel=4,
+                )
                 continue
             mime = _IMAGE_MIME.get(image.suffix.lower(), "application/octet-stream")
             resources[ref] = f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
@@ -516,8 +546,11 @@ def _meshcat_object(geometry_object: Any) -> tuple[Any, FloatArray] | None:
         # other formats (e.g. PLY) as loaded by Pinocchio: mesh scale already applied to the vertices
         vertices, faces = _bvh_mesh(shape)
         return mg.Mesh(mg.TriangularMeshGeometry(vertices, faces), material), eye
-    warnings.warn(f"visual geometry '{name}' ({type(shape).__name__}) cannot be drawn by MeshCat and is left out "
-                  "of the animation", stacklevel=3)
+    warnings.warn(
+        f"visual geometry '{name}' ({type(shape).__name__}) cannot be drawn by MeshCat and is left out "
+        "of the animation",
+        stacklevel=3,
+    )
     return None
 
 
@@ -613,8 +646,14 @@ def _build_scene(
 
     if platform_outline:
         x0, x1, y0, y1 = _footprint_xy(robot, geom_model)
-        rect = np.array([[x0, y0, _OUTLINE_HEIGHT_M], [x1, y0, _OUTLINE_HEIGHT_M], [x1, y1, _OUTLINE_HEIGHT_M],
-                         [x0, y1, _OUTLINE_HEIGHT_M]])
+        rect = np.array(
+            [
+                [x0, y0, _OUTLINE_HEIGHT_M],
+                [x1, y0, _OUTLINE_HEIGHT_M],
+                [x1, y1, _OUTLINE_HEIGHT_M],
+                [x0, y1, _OUTLINE_HEIGHT_M],
+            ]
+        )
         scene.objects.append((f"{ROBOT_NODE}/{joint_names[1]}/{OUTLINE_NODE}", _line(rect, OUTLINE_COLOUR, loop=True)))
 
     drawn: list[FloatArray] = []
@@ -650,13 +689,15 @@ def _build_scene(
         first[:3, 3] = positions[n, 0]
         scene.transforms.append((path, first))
 
-    scene.camera_target, scene.camera_position = _camera(positions.reshape(-1, 3), drawn,
-                                                         _footprint_xy(robot, geom_model))
+    scene.camera_target, scene.camera_position = _camera(
+        positions.reshape(-1, 3), drawn, _footprint_xy(robot, geom_model)
+    )
     return scene
 
 
-def _camera(joint_points: FloatArray, lines: list[FloatArray],
-            footprint: tuple[float, float, float, float]) -> tuple[FloatArray, FloatArray]:
+def _camera(
+    joint_points: FloatArray, lines: list[FloatArray], footprint: tuple[float, float, float, float]
+) -> tuple[FloatArray, FloatArray]:
     """Camera target and position [m, world] that frame the whole motion, seen from behind-right, above."""
     pts = np.vstack([joint_points, *lines]) if lines else joint_points
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -664,7 +705,7 @@ def _camera(joint_points: FloatArray, lines: list[FloatArray],
     extent = max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), float(hi[2] - lo[2])) + 2.0 * reach
     target = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (max(lo[2], 0.0) + max(hi[2], 0.0))])
     direction = np.array([-0.45, -1.0, 0.75])
-    distance = max(0.95 * extent, 2.0)
+    distance = max(0.8 * extent, 2.0)
     return target, target + distance * direction / np.linalg.norm(direction)
 
 
@@ -739,8 +780,10 @@ def _decorate(page: str, robot_name: str, scene: _Scene) -> str:
     title = html.escape(f"{robot_name}: mobman animation")
     page = page.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
     distance = float(np.linalg.norm(scene.camera_position - scene.camera_target))
-    caption = html.escape(f"{robot_name}: {scene.duration_s:.3g} s, {scene.frame_count} frames, "
-                          f"played at {scene.speed:g}x real time. Open Controls > Animations > default > play.")
+    caption = html.escape(
+        f"{robot_name}: {scene.duration_s:.3g} s, {scene.frame_count} frames, "
+        f"played at {scene.speed:g}x real time. Open Controls > Animations > default > play."
+    )
     extra = f"""
 <script>
 viewer.controls.target.set({_three(scene.camera_target)});

@@ -46,9 +46,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         summaries.append(summarize(res, case.name))
     for path in paper_figures(results, out):
         print(f"  figure: {path}")
-    (out / "summary.json").write_text(
-        json.dumps([s.as_dict() for s in summaries], indent=2) + "\n", encoding="utf-8"
-    )
+    (out / "summary.json").write_text(json.dumps([s.as_dict() for s in summaries], indent=2) + "\n", encoding="utf-8")
     print("\nsummary")
     for s in summaries:
         print("  " + s.line())

@@ -54,7 +54,7 @@ class RollingConstraints:
         m = robot.model
         self._wheel_ids = [m.getJointId(robot.drive.right_joint), m.getJointId(robot.drive.left_joint)]
         a4 = self.stacked_no_slip_matrix(pin.neutral(m))
-        sv = np.linalg.svd(a4, compute_uv=False)
+        sv: FloatArray = np.linalg.svd(a4, compute_uv=False)
         rank = int(np.sum(sv > _RANK_TOL * sv[0]))
         if rank != 3:
             raise ConstraintError(
@@ -62,14 +62,14 @@ class RollingConstraints:
                 f"(singular values {np.round(sv, 9).tolist()})"
             )
         a_base, a_wheels = a4[:, :3], a4[:, robot.wheel_v_indices]
-        if np.linalg.matrix_rank(a_base, tol=_RANK_TOL * sv[0]) != 3:
+        if np.linalg.matrix_rank(a_base, tol=_RANK_TOL * float(sv[0])) != 3:
             raise ConstraintError("the wheel constraints do not determine the platform velocity from the wheel rates")
-        g = -np.linalg.lstsq(a_base, a_wheels, rcond=None)[0]
+        g: FloatArray = -np.linalg.lstsq(a_base, a_wheels, rcond=None)[0]
         residual = np.linalg.norm(a_base @ g + a_wheels)
-        if residual > 1e-10 * max(1.0, np.linalg.norm(a4)):
+        if residual > 1e-10 * max(1.0, float(np.linalg.norm(a4))):
             raise ConstraintError(f"no platform velocity satisfies the wheel constraints (residual {residual:.3g})")
         g[np.abs(g) < 1e-15] = 0.0
-        self.base_from_wheels: FloatArray = g
+        self.base_from_wheels = g
         s = np.zeros((robot.nv, robot.n_nu))
         s[:3, :2] = g
         s[robot.nu_v_indices, np.arange(robot.n_nu)] = 1.0

@@ -23,7 +23,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from mobman import _linalg
 from mobman._validation import finite_array, finite_float
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError, SingularityError
@@ -31,7 +33,7 @@ from mobman.model import FloatArray
 from mobman.outputs import OutputMap, OutputState
 
 
-def _gain_matrix(name: str, value: float | FloatArray, dim: int) -> FloatArray:
+def _gain_matrix(name: str, value: ArrayLike, dim: int) -> FloatArray:
     arr = np.asarray(value, dtype=float) if not np.isscalar(value) else None
     if arr is None or arr.ndim == 0:
         k = finite_float(name, value, positive=True)
@@ -133,8 +135,7 @@ class LinearizingController:
 
     def solve_decoupling(self, phi: FloatArray, w: FloatArray) -> tuple[FloatArray, float, bool]:
         """u = Phi^+ w (see the module docstring); returns (u, sigma_min, damped)."""
-        sv = np.linalg.svd(phi, compute_uv=False)
-        sigma_min = float(sv[-1])
+        sigma_min = _linalg.smallest_singular_value(phi)
         if sigma_min == 0.0 or not np.isfinite(sigma_min):
             raise SingularityError("the decoupling matrix Phi is singular", value=sigma_min)
         wi = self.weight_inv
@@ -144,7 +145,7 @@ class LinearizingController:
             u = pw.T @ np.linalg.solve(pw @ phi.T + lam2 * np.eye(phi.shape[0]), w)
             return u, sigma_min, True
         if phi.shape[0] == phi.shape[1] and wi is None:
-            return np.linalg.solve(phi, w), sigma_min, False
+            return _linalg.solve(phi, w), sigma_min, False
         return pw.T @ np.linalg.solve(pw @ phi.T, w), sigma_min, False
 
     def compute(

@@ -30,6 +30,7 @@ from typing import Any, Literal
 import numpy as np
 import pinocchio as pin
 
+from mobman import _linalg
 from mobman.constraints import RollingConstraints
 from mobman.errors import InputError, SingularityError
 from mobman.model import FloatArray, MobileManipulator
@@ -94,7 +95,7 @@ class ReducedDynamics:
         """H, S^T(M Sdot nu + h) and f2 at (q, nu) (seed eq. 15-16)."""
         big_h, bias = self.inertia_and_bias(q, nu)
         try:
-            f2 = -np.linalg.solve(big_h, bias)
+            f2 = -_linalg.solve(big_h, bias)
         except np.linalg.LinAlgError:
             raise SingularityError("the reduced mass matrix H = S^T M S is singular", value=0.0) from None
         return ReducedTerms(H=big_h, bias=bias, f2=f2)
@@ -103,7 +104,7 @@ class ReducedDynamics:
         """nudot = f2 + H^-1 tau (seed eq. 16) for torques ``tau`` (wheels right, left, then arm) [N m]."""
         big_h, bias = self.inertia_and_bias(q, nu)
         try:
-            return np.linalg.solve(big_h, tau - bias)
+            return _linalg.solve(big_h, tau - bias)
         except np.linalg.LinAlgError:
             raise SingularityError("the reduced mass matrix H = S^T M S is singular", value=0.0) from None
 

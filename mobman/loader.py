@@ -108,17 +108,22 @@ def _find_wheels(joints: Mapping[str, ET.Element], given: Sequence[str] | None) 
             if n not in joints:
                 raise ModelError(f"wheel joint '{n}' is not in the URDF; its movable joints are {sorted(movable)}")
             if joints[n].get("type") not in ("revolute", "continuous"):
-                raise ModelError(f"wheel joint '{n}' has type {joints[n].get('type')!r}; a wheel must be continuous or revolute")
+                raise ModelError(
+                    f"wheel joint '{n}' has type {joints[n].get('type')!r}; a wheel must be continuous or revolute"
+                )
         return names
     found = sorted(
-        n for n, j in movable.items()
+        n
+        for n, j in movable.items()
         if "wheel" in n.lower() and "caster" not in n.lower() and j.get("type") in ("revolute", "continuous")
     )
     if len(found) != 2:
         why = {
             0: "no joint whose name contains 'wheel'",
             1: f"one wheel joint only ({found[0]})" if found else "",
-        }.get(len(found), f"{len(found)} wheel joints ({', '.join(found)}), as on an omnidirectional or four-wheel base")
+        }.get(
+            len(found), f"{len(found)} wheel joints ({', '.join(found)}), as on an omnidirectional or four-wheel base"
+        )
         raise ModelError(
             f"not a differential drive: found {why}; mobman needs exactly two driving wheels on one axle. "
             f"Pass wheel_joints=(right, left) if they are named otherwise. Movable joints: {sorted(movable)}"
@@ -127,8 +132,12 @@ def _find_wheels(joints: Mapping[str, ET.Element], given: Sequence[str] | None) 
 
 
 def _drive_geometry(
-    model: pin.Model, urdf_root: ET.Element, joints: Mapping[str, ET.Element], wheels: Sequence[str],
-    wheel_radius: float | None, explicit_order: bool,
+    model: pin.Model,
+    urdf_root: ET.Element,
+    joints: Mapping[str, ET.Element],
+    wheels: Sequence[str],
+    wheel_radius: float | None,
+    explicit_order: bool,
 ) -> DriveGeometry:
     data = model.createData()
     q0 = pin.neutral(model)
@@ -149,7 +158,9 @@ def _drive_geometry(
     (n0, p0, a0), (n1, p1, a1) = info
     for n, a in ((n0, a0), (n1, a1)):
         if abs(a[2]) > _TOL_GEOMETRY:
-            raise ModelError(f"wheel '{n}' axle is not horizontal (axis {np.round(a, 6).tolist()} in the platform frame)")
+            raise ModelError(
+                f"wheel '{n}' axle is not horizontal (axis {np.round(a, 6).tolist()} in the platform frame)"
+            )
     baseline = p1 - p0
     if np.linalg.norm(baseline[:2]) < _TOL_GEOMETRY:
         raise ModelError(f"wheels '{n0}' and '{n1}' have the same centre; they cannot form an axle")
@@ -159,7 +170,8 @@ def _drive_geometry(
             raise ModelError(
                 f"wheels '{n0}' and '{n1}' are not coaxial: the line through their centres "
                 f"{np.round(u, 6).tolist()} is not along the axle of '{n}' {np.round(a, 6).tolist()}; "
-                "the no-slip constraints of non-coaxial wheels leave no two-dimensional motion (not a differential drive)"
+                "the no-slip constraints of non-coaxial wheels leave no two-dimensional motion "
+                "(not a differential drive)"
             )
     if abs(abs(u[1]) - 1.0) > _TOL_GEOMETRY:
         raise ModelError(
@@ -173,7 +185,7 @@ def _drive_geometry(
             raise ModelError(f"wheel_joints=({rn!r}, {ln!r}) must be (right, left), but '{rn}' is at y > 0")
     else:
         (rn, rp, ra), (ln, lp, la) = sorted(info, key=lambda item: item[1][1])
-    radii = {}
+    radii: dict[str, float | None] = {}
     for n in (rn, ln):
         child = joints[n].find("child")
         link = child.get("link") if child is not None else None
@@ -182,17 +194,19 @@ def _drive_geometry(
         r = float(wheel_radius)
         if not (math.isfinite(r) and r > 0):
             raise ModelError(f"wheel_radius must be a positive finite number [m], got {wheel_radius!r}")
-    elif radii[rn] is not None and radii[ln] is not None:
-        if abs(radii[rn] - radii[ln]) > _TOL_GEOMETRY:
+    elif (r_right := radii[rn]) is not None and (r_left := radii[ln]) is not None:
+        if abs(r_right - r_left) > _TOL_GEOMETRY:
             raise ModelError(
-                f"driving wheels of different radii: '{rn}' r = {radii[rn]} m, '{ln}' r = {radii[ln]} m; "
+                f"driving wheels of different radii: '{rn}' r = {r_right} m, '{ln}' r = {r_left} m; "
                 "mobman models one radius for both"
             )
-        r = float(radii[rn])
+        r = float(r_right)
     elif rp[2] > 0 and abs(rp[2] - lp[2]) < _TOL_GEOMETRY:
         r = float(rp[2])
     else:
-        raise ModelError("cannot find the wheel radius in the URDF (no wheel cylinder, axle not above the root); pass wheel_radius")
+        raise ModelError(
+            "cannot find the wheel radius in the URDF (no wheel cylinder, axle not above the root); pass wheel_radius"
+        )
     if not (math.isfinite(r) and r > 0):
         raise ModelError(f"wheel radius read from the URDF is {r}; it must be positive")
     if abs(rp[2] - r) > 1e-3 or abs(lp[2] - r) > 1e-3:
@@ -306,7 +320,7 @@ def load_urdf(
         raise ModelError("the platform body has zero mass; give the root links an <inertial>")
     com = model.inertias[1].lever
     return MobileManipulator(
-        name=name or root.get("name", "robot"),
+        name=name or root.get("name") or "robot",
         model=model,
         drive=drive,
         arm_joint_names=tuple(arm),
@@ -336,14 +350,14 @@ def mount_arm_urdf(
     """
     plat = parse_urdf_xml(platform_xml, "platform URDF")
     arm = parse_urdf_xml(arm_xml, "arm URDF")
-    plat_links = {lk.get("name") for lk in plat.findall("link")}
+    plat_links = {lk.get("name", "") for lk in plat.findall("link")}
     if parent_link not in plat_links:
         raise ModelError(f"parent_link '{parent_link}' is not a link of the platform; links are {sorted(plat_links)}")
-    arm_links = [lk.get("name") for lk in arm.findall("link")]
+    arm_links = [lk.get("name", "") for lk in arm.findall("link")]
     clash = sorted(plat_links & set(arm_links))
     if clash:
         raise ModelError(f"platform and arm both define link(s) {clash}")
-    children = {j.find("child").get("link") for j in arm.findall("joint") if j.find("child") is not None}  # type: ignore[union-attr]
+    children = {c.get("link") for j in arm.findall("joint") if (c := j.find("child")) is not None}
     roots = [n for n in arm_links if n not in children]
     if len(roots) != 1:
         raise ModelError(f"arm URDF must have one root link, found {roots}")
@@ -359,6 +373,8 @@ def mount_arm_urdf(
     mount = ET.SubElement(merged, "joint", {"name": f"{roots[0]}_mount_joint", "type": "fixed"})
     ET.SubElement(mount, "parent", {"link": parent_link})
     ET.SubElement(mount, "child", {"link": roots[0]})
-    ET.SubElement(mount, "origin", {"xyz": " ".join(repr(float(v)) for v in xyz), "rpy": " ".join(repr(float(v)) for v in rpy)})
+    ET.SubElement(
+        mount, "origin", {"xyz": " ".join(repr(float(v)) for v in xyz), "rpy": " ".join(repr(float(v)) for v in rpy)}
+    )
     ET.indent(merged)
     return '<?xml version="1.0"?>\n' + ET.tostring(merged, encoding="unicode") + "\n"

@@ -14,7 +14,9 @@ from mobman.results import SimulationResult
 BACKWARD_SPEED_TOL = 1e-3
 
 
-def backward_motion(t: FloatArray, v_forward: FloatArray, tol: float = BACKWARD_SPEED_TOL) -> tuple[float, float | None]:
+def backward_motion(
+    t: FloatArray, v_forward: FloatArray, tol: float = BACKWARD_SPEED_TOL
+) -> tuple[float, float | None]:
     """(total time [s] with v < -tol, time of the first backward sample or None)."""
     back = v_forward < -tol
     if not np.any(back):

@@ -28,12 +28,12 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from mobman._validation import finite_array
 from mobman.errors import InputError, ModelError
 
-FloatArray = NDArray[np.float64]
+FloatArray = NDArray[np.floating[Any]]
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
@@ -214,7 +214,7 @@ class MobileManipulator:
         x: float = 0.0,
         y: float = 0.0,
         heading: float = 0.0,
-        arm: Sequence[float] | None = None,
+        arm: ArrayLike | None = None,
     ) -> FloatArray:
         """Minimal coordinates with the platform at (x, y, heading) and the arm at ``arm`` (default 0)."""
         z = np.zeros(self.nv)
@@ -282,8 +282,9 @@ class MobileManipulator:
         """
         full = pin.buildModelFromXML(self.urdf_xml, pin.JointModelPlanar())
         try:
-            geom = pin.buildGeomFromUrdfString(full, self.urdf_xml, pin.GeometryType.VISUAL,
-                                               package_dirs=list(self.package_dirs))
+            geom = pin.buildGeomFromUrdfString(
+                full, self.urdf_xml, pin.GeometryType.VISUAL, package_dirs=list(self.package_dirs)
+            )
         except (RuntimeError, ValueError) as exc:
             raise ModelError(f"cannot load the visual geometry of {self.name}: {exc}") from None
         q_ref = pin.neutral(full)

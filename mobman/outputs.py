@@ -123,9 +123,7 @@ class OutputMap:
     def positions(self, q: FloatArray) -> FloatArray:
         """Stacked output positions y = h(q) [m]."""
         pin.framesForwardKinematics(self.model, self._data, q)
-        return np.concatenate(
-            [self._data.oMf[f].translation[rows] for f, rows in zip(self._frame_ids, self._rows)]
-        )
+        return np.concatenate([self._data.oMf[f].translation[rows] for f, rows in zip(self._frame_ids, self._rows)])
 
     def evaluate(self, q: FloatArray, v: FloatArray) -> OutputState:
         """y, y', J_h, Phi and Phidot nu at (q, v = S nu)."""
@@ -142,7 +140,10 @@ class OutputMap:
             accs.append(pin.getFrameClassicalAcceleration(m, data, fid, pin.LOCAL_WORLD_ALIGNED).linear[rows])
         jacobian = np.vstack(js)
         return OutputState(
-            y=np.concatenate(ys), y_dot=np.concatenate(yds), jacobian=jacobian, phi=jacobian @ self.S,
+            y=np.concatenate(ys),
+            y_dot=np.concatenate(yds),
+            jacobian=jacobian,
+            phi=jacobian @ self.S,
             phi_dot_nu=np.concatenate(accs),
         )
 

@@ -28,6 +28,7 @@ agrees with the consistent forms.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError
@@ -50,7 +51,7 @@ def to_paper(robot: MobileManipulator, coords: FloatArray) -> FloatArray:
     return np.array([x + c * px - s * py, y + s * px + c * py, phi, wr, wl])
 
 
-def from_paper(robot: MobileManipulator, q_paper: FloatArray, arm: FloatArray | None = None) -> FloatArray:
+def from_paper(robot: MobileManipulator, q_paper: ArrayLike, arm: ArrayLike | None = None) -> FloatArray:
     """Minimal coordinates for (xc, yc, phi, theta_r, theta_l) and the arm joint values ``arm``."""
     qp = np.asarray(q_paper, dtype=float)
     if qp.shape != (5,):
@@ -103,8 +104,9 @@ def velocity_terms(dynamics: ReducedDynamics, q_paper: FloatArray, qdot_paper: F
     q = robot.configuration(from_paper(robot, q_paper))
     t = velocity_map(robot, q_paper)
     v = t @ qdot_paper
-    return t.T @ (dynamics.mass_matrix(q) @ _velocity_map_rate(robot, q_paper, qdot_paper)
-                  + dynamics.nonlinear_effects(q, v))
+    return t.T @ (
+        dynamics.mass_matrix(q) @ _velocity_map_rate(robot, q_paper, qdot_paper) + dynamics.nonlinear_effects(q, v)
+    )
 
 
 # ------------------------------------------------------ closed forms (seed)
@@ -113,24 +115,28 @@ def velocity_terms(dynamics: ReducedDynamics, q_paper: FloatArray, qdot_paper: F
 def constraint_matrix(p: PlatformParameters, q_paper: FloatArray) -> FloatArray:
     """A(q) of seed eq. (7), (3, 5), rows (lateral, right rolling, left rolling)."""
     c, s = np.cos(q_paper[2]), np.sin(q_paper[2])
-    return np.array([
-        [-s, c, -p.d, 0.0, 0.0],
-        [-c, -s, -p.b, p.r, 0.0],
-        [-c, -s, p.b, 0.0, p.r],
-    ])
+    return np.array(
+        [
+            [-s, c, -p.d, 0.0, 0.0],
+            [-c, -s, -p.b, p.r, 0.0],
+            [-c, -s, p.b, 0.0, p.r],
+        ]
+    )
 
 
 def null_space_basis(p: PlatformParameters, q_paper: FloatArray) -> FloatArray:
     """S(q) of the seed (after eq. 13), (5, 2), columns (theta_r_dot, theta_l_dot)."""
     c, s, k = np.cos(q_paper[2]), np.sin(q_paper[2]), p.c
     b, d = p.b, p.d
-    return np.array([
-        [k * (b * c - d * s), k * (b * c + d * s)],
-        [k * (b * s + d * c), k * (b * s - d * c)],
-        [k, -k],
-        [1.0, 0.0],
-        [0.0, 1.0],
-    ])
+    return np.array(
+        [
+            [k * (b * c - d * s), k * (b * c + d * s)],
+            [k * (b * s + d * c), k * (b * s - d * c)],
+            [k, -k],
+            [1.0, 0.0],
+            [0.0, 1.0],
+        ]
+    )
 
 
 def null_space_drift(p: PlatformParameters, q_paper: FloatArray, nu: FloatArray) -> FloatArray:
@@ -138,10 +144,12 @@ def null_space_drift(p: PlatformParameters, q_paper: FloatArray, nu: FloatArray)
     c, s, k = np.cos(q_paper[2]), np.sin(q_paper[2]), p.c
     b, d = p.b, p.d
     phid = k * (nu[0] - nu[1])
-    ds = np.array([
-        [k * (-b * s - d * c), k * (-b * s + d * c)],
-        [k * (b * c - d * s), k * (b * c + d * s)],
-    ])
+    ds = np.array(
+        [
+            [k * (-b * s - d * c), k * (-b * s + d * c)],
+            [k * (b * c - d * s), k * (b * c + d * s)],
+        ]
+    )
     out = np.zeros(5)
     out[:2] = phid * (ds @ nu[:2])
     return out
@@ -151,13 +159,15 @@ def consistent_mass_matrix(p: PlatformParameters, q_paper: FloatArray) -> FloatA
     """The physically consistent M(q) with (xc, yc) = Pc (DESIGN.md section 2), (5, 5)."""
     c, s = np.cos(q_paper[2]), np.sin(q_paper[2])
     m, k = p.total_mass, 2.0 * p.m_w * p.d
-    return np.array([
-        [m, 0.0, k * s, 0.0, 0.0],
-        [0.0, m, -k * c, 0.0, 0.0],
-        [k * s, -k * c, p.yaw_inertia_about_pc, 0.0, 0.0],
-        [0.0, 0.0, 0.0, p.I_w, 0.0],
-        [0.0, 0.0, 0.0, 0.0, p.I_w],
-    ])
+    return np.array(
+        [
+            [m, 0.0, k * s, 0.0, 0.0],
+            [0.0, m, -k * c, 0.0, 0.0],
+            [k * s, -k * c, p.yaw_inertia_about_pc, 0.0, 0.0],
+            [0.0, 0.0, 0.0, p.I_w, 0.0],
+            [0.0, 0.0, 0.0, 0.0, p.I_w],
+        ]
+    )
 
 
 def consistent_velocity_terms(p: PlatformParameters, q_paper: FloatArray, qdot_paper: FloatArray) -> FloatArray:
@@ -171,13 +181,15 @@ def printed_mass_matrix(p: PlatformParameters, q_paper: FloatArray) -> FloatArra
     """M(q) exactly as printed in seed eq. (13) (not self-consistent for d != 0), (5, 5)."""
     c, s = np.cos(q_paper[2]), np.sin(q_paper[2])
     m, k = p.total_mass, p.m_c * p.d
-    return np.array([
-        [m, 0.0, -k * s, 0.0, 0.0],
-        [0.0, m, k * c, 0.0, 0.0],
-        [-k * s, k * c, p.yaw_inertia_about_pc, 0.0, 0.0],
-        [0.0, 0.0, 0.0, p.I_w, 0.0],
-        [0.0, 0.0, 0.0, 0.0, p.I_w],
-    ])
+    return np.array(
+        [
+            [m, 0.0, -k * s, 0.0, 0.0],
+            [0.0, m, k * c, 0.0, 0.0],
+            [-k * s, k * c, p.yaw_inertia_about_pc, 0.0, 0.0],
+            [0.0, 0.0, 0.0, p.I_w, 0.0],
+            [0.0, 0.0, 0.0, 0.0, p.I_w],
+        ]
+    )
 
 
 def printed_velocity_terms(p: PlatformParameters, q_paper: FloatArray, qdot_paper: FloatArray) -> FloatArray:

@@ -61,8 +61,19 @@ class PlatformParameters:
     def __post_init__(self) -> None:
         _check_fields(
             self,
-            positive=("m_c", "m_w", "r", "b", "I_c", "I_w", "I_m", "chassis_length", "chassis_width",
-                      "chassis_height", "wheel_width"),
+            positive=(
+                "m_c",
+                "m_w",
+                "r",
+                "b",
+                "I_c",
+                "I_w",
+                "I_m",
+                "chassis_length",
+                "chassis_width",
+                "chassis_height",
+                "wheel_width",
+            ),
         )
         finite_float("PlatformParameters.d", self.d)
 

@@ -79,9 +79,15 @@ class CallbackPath:
         try:
             p, v, a = self.function(t)
         except (TypeError, ValueError) as exc:
-            raise InputError(f"path callback must return (position, velocity, acceleration) at t = {t:.6g} s: {exc}") from None
-        return PathSample(*(checked_vector(name, x, self.dims, t) for name, x in
-                            (("position", p), ("velocity", v), ("acceleration", a))))
+            raise InputError(
+                f"path callback must return (position, velocity, acceleration) at t = {t:.6g} s: {exc}"
+            ) from None
+        return PathSample(
+            *(
+                checked_vector(name, x, self.dims, t)
+                for name, x in (("position", p), ("velocity", v), ("acceleration", a))
+            )
+        )
 
 
 def checked_vector(name: str, value: object, dims: int, t: float) -> FloatArray:
@@ -98,7 +104,9 @@ def checked_sample(source: PathSource, t: float, dims: int) -> PathSample:
     """``source.sample(t)`` with every vector checked for shape and finiteness."""
     s = source.sample(t)
     if not isinstance(s, PathSample):
-        raise InputError(f"path source {type(source).__name__}.sample({t:.6g}) must return a PathSample, got {type(s).__name__}")
+        raise InputError(
+            f"path source {type(source).__name__}.sample({t:.6g}) must return a PathSample, got {type(s).__name__}"
+        )
     return PathSample(
         checked_vector("position", s.position, dims, t),
         checked_vector("velocity", s.velocity, dims, t),

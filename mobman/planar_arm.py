@@ -54,8 +54,11 @@ class PlanarTwoLinkArm:
                 raise ModelError(f"arm joint '{m.names[jid]}' must be revolute about the vertical axis")
         p1, p2 = data.oMi[j1].translation, data.oMi[j2].translation
         pe = data.oMf[robot.end_effector_frame_id].translation
-        return cls(l1=float(np.linalg.norm((p2 - p1)[:2])), l2=float(np.linalg.norm((pe - p2)[:2])),
-                   base_m=(float(p1[0]), float(p1[1])))
+        return cls(
+            l1=float(np.linalg.norm((p2 - p1)[:2])),
+            l2=float(np.linalg.norm((pe - p2)[:2])),
+            base_m=(float(p1[0]), float(p1[1])),
+        )
 
     @property
     def reach_m(self) -> tuple[float, float]:
@@ -65,15 +68,19 @@ class PlanarTwoLinkArm:
     def forward(self, theta: FloatArray) -> FloatArray:
         """End-effector (x, y) in the arm base frame [m]."""
         t1, t12 = theta[0], theta[0] + theta[1]
-        return np.array([self.l1 * math.cos(t1) + self.l2 * math.cos(t12), self.l1 * math.sin(t1) + self.l2 * math.sin(t12)])
+        return np.array(
+            [self.l1 * math.cos(t1) + self.l2 * math.cos(t12), self.l1 * math.sin(t1) + self.l2 * math.sin(t12)]
+        )
 
     def jacobian(self, theta: FloatArray) -> FloatArray:
         """d p / d theta, (2, 2)."""
         t1, t12 = theta[0], theta[0] + theta[1]
-        return np.array([
-            [-self.l1 * math.sin(t1) - self.l2 * math.sin(t12), -self.l2 * math.sin(t12)],
-            [self.l1 * math.cos(t1) + self.l2 * math.cos(t12), self.l2 * math.cos(t12)],
-        ])
+        return np.array(
+            [
+                [-self.l1 * math.sin(t1) - self.l2 * math.sin(t12), -self.l2 * math.sin(t12)],
+                [self.l1 * math.cos(t1) + self.l2 * math.cos(t12), self.l2 * math.cos(t12)],
+            ]
+        )
 
     def manipulability(self, theta: FloatArray) -> float:
         """w = l1 l2 |sin theta_2| [m^2]."""

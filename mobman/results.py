@@ -99,8 +99,12 @@ class SimulationResult:
             out.mkdir(parents=True, exist_ok=True)
             npz = out / f"{name}.npz"
             js = out / f"{name}.json"
-            np.savez_compressed(npz, **self.log)
-            meta = {**self.metadata, "completed": self.completed, "log_fields": {k: LOG_FIELDS.get(k, "") for k in self.log}}
+            np.savez_compressed(npz, allow_pickle=False, **self.log)
+            meta = {
+                **self.metadata,
+                "completed": self.completed,
+                "log_fields": {k: LOG_FIELDS.get(k, "") for k in self.log},
+            }
             js.write_text(json.dumps(_jsonable(meta), indent=2, sort_keys=True) + "\n", encoding="utf-8")
         except OSError as exc:
             raise MobmanError(f"cannot write results to {out}: {exc.strerror or exc}") from None
@@ -125,15 +129,20 @@ class SimulationResult:
         from mobman.animation import export_html
 
         if self.robot is None:
-            raise MobmanError("this result carries no robot (loaded from disk?); pass it to mobman.animation.export_html")
-        traces = {k: self.log[k] for k in ("pr", "ee", "pc") if k in self.log}
-        traces = {k: np.column_stack([v[:, :2], np.full(len(v), _trace_height(self.robot, k))]) if v.shape[1] == 2
-                  else v for k, v in traces.items()}
+            raise MobmanError(
+                "this result carries no robot (loaded from disk?); pass it to mobman.animation.export_html"
+            )
+        traces: dict[str, FloatArray] = {k: self.log[k] for k in ("pr", "ee", "pc") if k in self.log}
+        traces = {
+            k: np.column_stack([v[:, :2], np.full(len(v), _trace_height(self.robot, k))]) if v.shape[1] == 2 else v
+            for k, v in traces.items()
+        }
         desired = self.log.get("ee_des")
         if desired is not None and desired.shape[1] == 2:
             desired = np.column_stack([desired, np.full(len(desired), _trace_height(self.robot, "ee"))])
-        return export_html(self.robot, self.t, self.log["q"], path, fps=fps, speed=speed,
-                           desired_path=desired, traces=traces)
+        return export_html(
+            self.robot, self.t, self.log["q"], path, fps=fps, speed=speed, desired_path=desired, traces=traces
+        )
 
 
 def _trace_height(robot: MobileManipulator, key: str) -> float:

@@ -20,8 +20,14 @@ PAPER_ROBOT_URDF = "paper_robot.urdf"
 #: The TIAGo joints mobman controls: torso lift and the 7-DoF arm.
 TIAGO_ARM_JOINTS = ("torso_lift_joint",) + tuple(f"arm_{i}_joint" for i in range(1, 8))
 PANDA_ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
-UR5_ARM_JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
-                  "wrist_3_joint")
+UR5_ARM_JOINTS = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
 ROBOT_NAMES = ("paper", "tiago", "panda-on-platform", "ur5-on-platform")
 
 
@@ -87,14 +93,13 @@ def tiago() -> MobileManipulator:
     )
 
 
-def _arm_on_platform(arm_file: str, arm_joints: tuple[str, ...], ee_frame: str, label: str,
-                     params: PaperRobotParameters | None) -> MobileManipulator:
+def _arm_on_platform(
+    arm_file: str, arm_joints: tuple[str, ...], ee_frame: str, label: str, params: PaperRobotParameters | None
+) -> MobileManipulator:
     p = params if params is not None else PaperRobotParameters()
     platform_xml = paper_robot_urdf(p, with_arm=False)
     arm_xml = _erd_file(arm_file).read_text(encoding="utf-8")
-    xml = mount_arm_urdf(
-        platform_xml, arm_xml, parent_link="arm_base_link", name=f"paper_platform_with_{label}"
-    )
+    xml = mount_arm_urdf(platform_xml, arm_xml, parent_link="arm_base_link", name=f"paper_platform_with_{label}")
     return load_urdf(
         xml,
         wheel_joints=("wheel_right_joint", "wheel_left_joint"),
@@ -117,8 +122,12 @@ def ur5_on_platform(params: PaperRobotParameters | None = None) -> MobileManipul
 
 def robot_by_name(name: str) -> MobileManipulator:
     """One of :data:`ROBOT_NAMES`."""
-    factories = {"paper": paper_robot, "tiago": tiago, "panda-on-platform": panda_on_platform,
-                 "ur5-on-platform": ur5_on_platform}
+    factories = {
+        "paper": paper_robot,
+        "tiago": tiago,
+        "panda-on-platform": panda_on_platform,
+        "ur5-on-platform": ur5_on_platform,
+    }
     if name not in factories:
         raise ModelError(f"unknown robot {name!r}; choose one of {list(factories)}")
     return factories[name]()

@@ -88,11 +88,17 @@ def run_paper_case(
     start = pr  # the platform starts at the origin heading +X: platform frame = world frame
     path = LinePath((float(start[0]), float(start[1])), math.radians(case.path_angle_deg), case.speed_m_s)
     return simulate_paper_mode(
-        robot, path, pr, gains=gains or Gains(4.0, 4.0),
+        robot,
+        path,
+        pr,
+        gains=gains or Gains(4.0, 4.0),
         initial_coords=robot.neutral_coordinates(arm=arm.preferred_configuration(-1.0)),
         options=SimulationOptions(duration_s=case.duration_s, control_rate_hz=control_rate_hz, progress=progress),
         metadata={
-            "case": case.name, "title": case.title, "path_angle_deg": case.path_angle_deg,
-            "path_speed_m_s": case.speed_m_s, "platform_outline_m": platform_outline(params).tolist(),
+            "case": case.name,
+            "title": case.title,
+            "path_angle_deg": case.path_angle_deg,
+            "path_speed_m_s": case.speed_m_s,
+            "platform_outline_m": platform_outline(params).tolist(),
         },
     )

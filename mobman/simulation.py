@@ -19,11 +19,12 @@ Failures never lose the log: a :class:`SimulationError` (or
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from tqdm.auto import tqdm
 
 from mobman._validation import finite_array, finite_float
@@ -105,16 +106,21 @@ def _platform_index_map(robot: MobileManipulator, platform: MobileManipulator) -
     return idx
 
 
-def _world_point(coords: FloatArray, point_platform: FloatArray) -> FloatArray:
+def _world_point(coords: FloatArray, point_platform: ArrayLike) -> FloatArray:
+    point_platform = np.asarray(point_platform)
     c, s = math.cos(coords[2]), math.sin(coords[2])
-    return np.array([coords[0] + c * point_platform[0] - s * point_platform[1],
-                     coords[1] + s * point_platform[0] + c * point_platform[1]])
+    return np.array(
+        [
+            coords[0] + c * point_platform[0] - s * point_platform[1],
+            coords[1] + s * point_platform[0] + c * point_platform[1],
+        ]
+    )
 
 
 def simulate_paper_mode(
     robot: MobileManipulator,
     path: PathSource,
-    reference_point_m: Sequence[float],
+    reference_point_m: ArrayLike,
     *,
     gains: Gains | None = None,
     initial_coords: FloatArray | None = None,
@@ -149,11 +155,14 @@ def simulate_paper_mode(
     outputs = OutputMap(platform, [pr_output], dynamics.S)
     controller = LinearizingController(dynamics, outputs, gains)
 
-    coords = (robot.neutral_coordinates(arm=arm.preferred_configuration()) if initial_coords is None
-              else finite_array("initial_coords", initial_coords, (robot.nv,)).copy())
+    coords = (
+        robot.neutral_coordinates(arm=arm.preferred_configuration())
+        if initial_coords is None
+        else finite_array("initial_coords", initial_coords, (robot.nv,)).copy()
+    )
     to_full = _platform_index_map(robot, platform)
     pc = coords[to_full].copy()
-    nu = np.zeros(platform.n_nu)
+    nu: FloatArray = np.zeros(platform.n_nu)
     arm_idx = robot.arm_v_indices
     elbow = 1.0 if coords[arm_idx][1] >= 0 else -1.0
     p0_platform = np.asarray(robot.drive.axle_midpoint_m)
@@ -162,11 +171,28 @@ def simulate_paper_mode(
     dt = opts.dt_s
     n_steps = opts.n_steps
     n_log = n_steps // opts.log_every + 2
-    rec = _Recorder(n_log, {
-        "t": (), "q": (robot.nq,), "coords": (robot.nv,), "q_paper": (5,), "nu": (2,), "tau": (2,),
-        "y": (2,), "y_des": (2,), "ee": (2,), "ee_des": (2,), "pr": (2,), "p0": (2,), "pc": (2,),
-        "v_p0": (), "manipulability": (), "arm_q": (2,), "sigma_min": (),
-    })
+    rec = _Recorder(
+        n_log,
+        {
+            "t": (),
+            "q": (robot.nq,),
+            "coords": (robot.nv,),
+            "q_paper": (5,),
+            "nu": (2,),
+            "tau": (2,),
+            "y": (2,),
+            "y_des": (2,),
+            "ee": (2,),
+            "ee_des": (2,),
+            "pr": (2,),
+            "p0": (2,),
+            "pc": (2,),
+            "v_p0": (),
+            "manipulability": (),
+            "arm_q": (2,),
+            "sigma_min": (),
+        },
+    )
     meta: dict[str, Any] = {
         "mode": "paper",
         "robot": robot.name,
@@ -208,10 +234,13 @@ def simulate_paper_mode(
                 raise ReachError(
                     f"end-effector target out of the arm's reach at t = {t:.4f} s: it is {dist:.4f} m from the "
                     f"arm's first joint, the arm reaches [{lo:.4f}, {hi:.4f}] m "
-                    f"({dist - hi:.4f} m too far)" if dist > hi else
-                    f"end-effector target out of the arm's reach at t = {t:.4f} s: it is {dist:.4f} m from the "
+                    f"({dist - hi:.4f} m too far)"
+                    if dist > hi
+                    else f"end-effector target out of the arm's reach at t = {t:.4f} s: it is {dist:.4f} m from the "
                     f"arm's first joint, closer than the arm's minimum reach {lo:.4f} m",
-                    time_s=t, distance_m=dist, reach_m=(lo, hi),
+                    time_s=t,
+                    distance_m=dist,
+                    reach_m=(lo, hi),
                 )
             coords[to_full] = pc
             coords[arm_idx] = theta
@@ -225,26 +254,40 @@ def simulate_paper_mode(
                 near_singular.append(t)
             v_base = base_from_wheels @ nu
             if k % opts.log_every == 0 or k == n_steps:
-                rec.add({
-                    "t": t, "q": robot.configuration(coords), "coords": coords, "q_paper": to_paper(robot, coords),
-                    "nu": nu, "tau": ctrl.tau, "y": ctrl.outputs.y, "y_des": ee, "ee": ee, "ee_des": target.position,
-                    "pr": ctrl.outputs.y, "p0": _world_point(pc, p0_platform), "pc": _world_point(pc, pc_platform),
-                    "v_p0": v_base[0] - v_base[2] * p0_platform[1], "manipulability": arm.manipulability(theta),
-                    "arm_q": theta, "sigma_min": ctrl.sigma_min,
-                })
+                rec.add(
+                    {
+                        "t": t,
+                        "q": robot.configuration(coords),
+                        "coords": coords,
+                        "q_paper": to_paper(robot, coords),
+                        "nu": nu,
+                        "tau": ctrl.tau,
+                        "y": ctrl.outputs.y,
+                        "y_des": ee,
+                        "ee": ee,
+                        "ee_des": target.position,
+                        "pr": ctrl.outputs.y,
+                        "p0": _world_point(pc, p0_platform),
+                        "pc": _world_point(pc, pc_platform),
+                        "v_p0": v_base[0] - v_base[2] * p0_platform[1],
+                        "manipulability": arm.manipulability(theta),
+                        "arm_q": theta,
+                        "sigma_min": ctrl.sigma_min,
+                    }
+                )
             if k == n_steps:
                 break
             pc, nu = integrate(dynamics, pc, nu, ctrl.tau, dt, opts.substeps)
             if not (np.all(np.isfinite(pc)) and np.all(np.isfinite(nu))):
-                raise SimulationError(
-                    f"the simulation diverged: non-finite state at t = {t + dt:.4f} s", time_s=t + dt)
+                raise SimulationError(f"the simulation diverged: non-finite state at t = {t + dt:.4f} s", time_s=t + dt)
             bar.update(1)
     except SimulationError as exc:
         exc.partial_result = result(False, str(exc))
         raise
     except MobmanError as exc:
-        raise SimulationError(f"at t = {k * dt:.4f} s: {exc}", time_s=k * dt,
-                              partial_result=result(False, str(exc))) from exc
+        raise SimulationError(
+            f"at t = {k * dt:.4f} s: {exc}", time_s=k * dt, partial_result=result(False, str(exc))
+        ) from exc
     finally:
         bar.close()
     return result(True)

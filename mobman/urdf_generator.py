@@ -50,8 +50,12 @@ def _inertial(mass: float, com: tuple[float, float, float], ixx: float, iyy: flo
     )
 
 
-def _visual(geometry: str, material: str, xyz: tuple[float, float, float] = (0, 0, 0),
-            rpy: tuple[float, float, float] = (0, 0, 0)) -> str:
+def _visual(
+    geometry: str,
+    material: str,
+    xyz: tuple[float, float, float] = (0, 0, 0),
+    rpy: tuple[float, float, float] = (0, 0, 0),
+) -> str:
     return (
         "    <visual>\n"
         f'      <origin xyz="{_xyz(*xyz)}" rpy="{_xyz(*rpy)}"/>\n'
@@ -61,8 +65,9 @@ def _visual(geometry: str, material: str, xyz: tuple[float, float, float] = (0, 
     )
 
 
-def _collision(geometry: str, xyz: tuple[float, float, float] = (0, 0, 0),
-               rpy: tuple[float, float, float] = (0, 0, 0)) -> str:
+def _collision(
+    geometry: str, xyz: tuple[float, float, float] = (0, 0, 0), rpy: tuple[float, float, float] = (0, 0, 0)
+) -> str:
     return (
         "    <collision>\n"
         f'      <origin xyz="{_xyz(*xyz)}" rpy="{_xyz(*rpy)}"/>\n'
@@ -71,8 +76,15 @@ def _collision(geometry: str, xyz: tuple[float, float, float] = (0, 0, 0),
     )
 
 
-def _joint(name: str, kind: str, parent: str, child: str, xyz: tuple[float, float, float],
-           axis: tuple[float, float, float] | None = None, limit: str = "") -> str:
+def _joint(
+    name: str,
+    kind: str,
+    parent: str,
+    child: str,
+    xyz: tuple[float, float, float],
+    axis: tuple[float, float, float] | None = None,
+    limit: str = "",
+) -> str:
     out = (
         f'  <joint name="{name}" type="{kind}">\n'
         f'    <parent link="{parent}"/>\n'
@@ -127,8 +139,15 @@ def paper_robot_urdf(params: PaperRobotParameters | None = None, *, with_arm: bo
             _visual(cyl, "wheel_black", rpy=wheel_rpy),
             _collision(cyl, rpy=wheel_rpy),
             "  </link>\n",
-            _joint(f"wheel_{side}_joint", "continuous", "base_footprint", f"wheel_{side}_link", (0.0, y, r),
-                   axis=(0, 1, 0), limit='<limit effort="200" velocity="50"/>'),
+            _joint(
+                f"wheel_{side}_joint",
+                "continuous",
+                "base_footprint",
+                f"wheel_{side}_link",
+                (0.0, y, r),
+                axis=(0, 1, 0),
+                limit='<limit effort="200" velocity="50"/>',
+            ),
         ]
     for fr, x in (("front", cx), ("rear", -cx)):
         for side, y in (("right", -cy), ("left", cy)):
@@ -137,8 +156,11 @@ def paper_robot_urdf(params: PaperRobotParameters | None = None, *, with_arm: bo
             parts += [
                 f'  <link name="{name}">\n',
                 _visual(f'<sphere radius="{_f(caster_r)}"/>', "caster_grey"),
-                _visual(f'<cylinder radius="{_f(caster_r / 3)}" length="{_f(strut)}"/>', "caster_grey",
-                        xyz=(0, 0, strut / 2.0)),
+                _visual(
+                    f'<cylinder radius="{_f(caster_r / 3)}" length="{_f(strut)}"/>',
+                    "caster_grey",
+                    xyz=(0, 0, strut / 2.0),
+                ),
                 "  </link>\n",
                 _joint(f"caster_{fr}_{side}_joint", "fixed", "chassis_link", name, (x, y, caster_r - chassis_z)),
             ]
@@ -146,8 +168,13 @@ def paper_robot_urdf(params: PaperRobotParameters | None = None, *, with_arm: bo
     lr = arm.link_radius
     parts += [
         '  <link name="arm_base_link">\n',
-        _visual(f'<cylinder radius="{_f(2 * lr)}" length="{_f(arm.mount_height)}"/>', "arm_blue",
-                xyz=(0, 0, -arm.mount_height / 2.0)) if arm.mount_height > 0 else "",
+        _visual(
+            f'<cylinder radius="{_f(2 * lr)}" length="{_f(arm.mount_height)}"/>',
+            "arm_blue",
+            xyz=(0, 0, -arm.mount_height / 2.0),
+        )
+        if arm.mount_height > 0
+        else "",
         "  </link>\n",
         _joint("arm_mount_joint", "fixed", "chassis_link", "arm_base_link", (arm.mount_x, 0.0, mount_z)),
     ]
@@ -162,8 +189,15 @@ def paper_robot_urdf(params: PaperRobotParameters | None = None, *, with_arm: bo
             _visual(f'<cylinder radius="{_f(1.6 * lr)}" length="{_f(3 * lr)}"/>', "arm_blue"),
             _collision(rod, xyz=(length / 2.0, 0, 0), rpy=arm_rpy),
             "  </link>\n",
-            _joint(f"arm_joint{i}", "revolute", parent, f"arm_link{i}", (origin_x, 0.0, 0.0), axis=(0, 0, 1),
-                   limit=f'<limit lower="{_f(-math.pi)}" upper="{_f(math.pi)}" effort="100" velocity="10"/>'),
+            _joint(
+                f"arm_joint{i}",
+                "revolute",
+                parent,
+                f"arm_link{i}",
+                (origin_x, 0.0, 0.0),
+                axis=(0, 0, 1),
+                limit=f'<limit lower="{_f(-math.pi)}" upper="{_f(math.pi)}" effort="100" velocity="10"/>',
+            ),
         ]
     if not with_arm:
         return "".join(parts) + "</robot>\n"

@@ -29,3 +29,11 @@ def random_coords(robot, rng):
     z = rng.uniform(-np.pi, np.pi, robot.nv)
     z[:2] = rng.uniform(-5.0, 5.0, 2)
     return z
+
+
+@pytest.fixture(scope="session")
+def paper_cases():
+    """The seed's two cases, simulated once for the whole test session (they take a few seconds)."""
+    from mobman.scenarios import PAPER_CASES, run_paper_case
+
+    return {case.name: run_paper_case(case) for case in PAPER_CASES}

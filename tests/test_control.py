@@ -51,8 +51,13 @@ def test_tracking_error_obeys_the_linear_error_dynamics(paper_robot, kp, kd):
     path = LinePath((1.0, -0.3), math.radians(90), 0.5)  # starts 0.22 m away from Pr
     deviations = []
     for rate in (1000.0, 4000.0):
-        res = simulate_paper_mode(paper_robot, path, (1.1, -0.5), gains=Gains(kp, kd),
-                                  options=SimulationOptions(duration_s=3.0, control_rate_hz=rate))
+        res = simulate_paper_mode(
+            paper_robot,
+            path,
+            (1.1, -0.5),
+            gains=Gains(kp, kd),
+            options=SimulationOptions(duration_s=3.0, control_rate_hz=rate),
+        )
         e = res["y_des"] - res["y"]
         e0 = e[0]
         expected = _closed_loop_error(res.t, kp, kd, e0, np.array([0.0, 0.5]))

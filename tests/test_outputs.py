@@ -39,7 +39,7 @@ def test_phidot_nu_matches_a_finite_difference_of_phi_along_the_motion(robot_nam
         q = robot.configuration(random_coords(robot, rng))
         nu = rng.normal(size=robot.n_nu)
         v = cons.S @ nu
-        fd = _fd_along(robot.model, lambda qq: om.evaluate(qq, v).phi @ nu, q, v)
+        fd = _fd_along(robot.model, lambda qq, v=v, nu=nu: om.evaluate(qq, v).phi @ nu, q, v)
         np.testing.assert_allclose(om.evaluate(q, v).phi_dot_nu, fd, atol=1e-7)
 
 
@@ -52,13 +52,15 @@ def test_reference_point_decoupling_matrix_is_seed_eq_21(paper_robot, rng):
         z = random_coords(dyn.robot, rng)
         phi = z[2]
         c, s, k = np.cos(phi), np.sin(phi), p.c
-        expected = k * np.array([
-            [(p.b - yr) * c - (p.d + xr) * s, (p.b + yr) * c + (p.d + xr) * s],
-            [(p.b - yr) * s + (p.d + xr) * c, (p.b + yr) * s - (p.d + xr) * c],
-        ])
+        expected = k * np.array(
+            [
+                [(p.b - yr) * c - (p.d + xr) * s, (p.b + yr) * c + (p.d + xr) * s],
+                [(p.b - yr) * s + (p.d + xr) * c, (p.b + yr) * s - (p.d + xr) * c],
+            ]
+        )
         got = om.evaluate(dyn.robot.configuration(z), np.zeros(5)).phi
         np.testing.assert_allclose(got, expected, atol=1e-14)
-        assert np.linalg.det(got) == pytest.approx(-p.r**2 * (p.d + xr) / (2 * p.b), abs=1e-14)
+        assert np.linalg.det(got) == pytest.approx(-(p.r**2) * (p.d + xr) / (2 * p.b), abs=1e-14)
 
 
 def test_reference_point_on_the_axle_line_is_refused(paper_robot):

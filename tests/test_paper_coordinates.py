@@ -69,8 +69,9 @@ def test_both_consistent_conventions_give_the_same_reduced_inertia(rng):
         s = pc.null_space_basis(p, qp)
         # origin at P0: x0 = xc - d cos phi; M13 = -m_c d sin phi, yaw inertia I_c + m_c d^2 + 2 m_w b^2 + 2 I_m
         c, sn = np.cos(qp[2]), np.sin(qp[2])
-        m0 = np.diag([p.total_mass, p.total_mass, p.I_c + p.m_c * p.d**2 + 2 * p.m_w * p.b**2 + 2 * p.I_m,
-                      p.I_w, p.I_w])
+        m0 = np.diag(
+            [p.total_mass, p.total_mass, p.I_c + p.m_c * p.d**2 + 2 * p.m_w * p.b**2 + 2 * p.I_m, p.I_w, p.I_w]
+        )
         m0[0, 2] = m0[2, 0] = -p.m_c * p.d * sn
         m0[1, 2] = m0[2, 1] = p.m_c * p.d * c
         s0 = s.copy()
@@ -84,8 +85,10 @@ def test_decoupling_matrix_determinant_closed_form():
     for xr, yr in [(0.8, -0.5), (-0.6, 0.2), (0.0, 0.0)]:
         phi = 0.37
         c, s, k = np.cos(phi), np.sin(phi), p.c
-        mat = k * np.array([
-            [(p.b - yr) * c - (p.d + xr) * s, (p.b + yr) * c + (p.d + xr) * s],
-            [(p.b - yr) * s + (p.d + xr) * c, (p.b + yr) * s - (p.d + xr) * c],
-        ])
-        assert np.linalg.det(mat) == pytest.approx(-p.r**2 * (p.d + xr) / (2 * p.b), abs=1e-15)
+        mat = k * np.array(
+            [
+                [(p.b - yr) * c - (p.d + xr) * s, (p.b + yr) * c + (p.d + xr) * s],
+                [(p.b - yr) * s + (p.d + xr) * c, (p.b + yr) * s - (p.d + xr) * c],
+            ]
+        )
+        assert np.linalg.det(mat) == pytest.approx(-(p.r**2) * (p.d + xr) / (2 * p.b), abs=1e-15)

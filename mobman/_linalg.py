@@ -1,0 +1,40 @@
+"""Small dense solves in closed form where that is exact, numpy otherwise.
+
+For the 1x1 and 2x2 systems of the paper-mode platform (H and Phi), a call
+to ``numpy.linalg.solve`` costs ~10 us of overhead for a handful of flops.
+Cramer's rule is exact in exact arithmetic and, for the well-conditioned H
+and Phi met here (condition numbers < 1e4), accurate to a few ulps times the
+condition number, as LU with partial pivoting is.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mobman.model import FloatArray
+
+
+def solve(a: FloatArray, b: FloatArray) -> FloatArray:
+    """x with a x = b for a square ``a``; raises ``numpy.linalg.LinAlgError`` if ``a`` is singular."""
+    n = a.shape[0]
+    if n == 2 and b.ndim == 1:
+        det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+        if det == 0.0 or not math.isfinite(det):
+            raise np.linalg.LinAlgError("singular matrix")
+        return np.array([(a[1, 1] * b[0] - a[0, 1] * b[1]) / det, (a[0, 0] * b[1] - a[1, 0] * b[0]) / det])
+    x: FloatArray = np.linalg.solve(a, b)
+    return x
+
+
+def smallest_singular_value(a: FloatArray) -> float:
+    """Smallest singular value of ``a`` (closed form for 2x2)."""
+    if a.shape == (2, 2):
+        fro2 = float(a[0, 0] ** 2 + a[0, 1] ** 2 + a[1, 0] ** 2 + a[1, 1] ** 2)
+        det = float(a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0])
+        disc = max(fro2 * fro2 - 4.0 * det * det, 0.0)
+        # sigma_min^2 = (fro2 - sqrt(disc)) / 2 = 2 det^2 / (fro2 + sqrt(disc)), the latter without cancellation
+        denom = fro2 + math.sqrt(disc)
+        return math.sqrt(2.0 * det * det / denom) if denom > 0 else 0.0
+    return float(np.linalg.svd(a, compute_uv=False)[-1])

@@ -1,0 +1,27 @@
+import numpy as np
+import pytest
+
+from mobman import _linalg
+
+
+def test_closed_form_solve_matches_lu(rng):
+    for _ in range(100):
+        a, b = rng.normal(size=(2, 2)), rng.normal(size=2)
+        np.testing.assert_allclose(_linalg.solve(a, b), np.linalg.solve(a, b), rtol=1e-9, atol=1e-12)
+    a, b = rng.normal(size=(5, 5)), rng.normal(size=5)
+    np.testing.assert_allclose(_linalg.solve(a, b), np.linalg.solve(a, b), rtol=1e-12)
+
+
+def test_closed_form_solve_refuses_a_singular_matrix():
+    with pytest.raises(np.linalg.LinAlgError):
+        _linalg.solve(np.array([[1.0, 2.0], [2.0, 4.0]]), np.ones(2))
+
+
+def test_smallest_singular_value_matches_svd(rng):
+    for _ in range(100):
+        a = rng.normal(size=(2, 2))
+        assert _linalg.smallest_singular_value(a) == pytest.approx(np.linalg.svd(a)[1][-1], rel=1e-9, abs=1e-15)
+    assert _linalg.smallest_singular_value(np.diag([1.0, 1e-9])) == pytest.approx(1e-9, rel=1e-9)
+    assert _linalg.smallest_singular_value(np.zeros((2, 2))) == 0.0
+    a = rng.normal(size=(2, 4))
+    assert _linalg.smallest_singular_value(a) == pytest.approx(np.linalg.svd(a)[1][-1])

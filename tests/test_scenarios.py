@@ -1,0 +1,90 @@
+import numpy as np
+import pytest
+
+from mobman.metrics import summarize
+from mobman.scenarios import preferred_reference_point
+
+
+def test_preferred_reference_point_is_0_8_m_ahead_and_0_5_m_right_of_pc(paper_robot):
+    pr = preferred_reference_point(paper_robot)
+    pc = np.asarray(paper_robot.platform_com_m)
+    np.testing.assert_allclose(pr - pc, (0.8, -0.5), atol=1e-12)
+
+
+def test_case_i_moves_p0_backward_at_the_start(paper_cases):
+    res = paper_cases["case_i"]
+    s = summarize(res)
+    assert s.backward_motion_start_s is not None and s.backward_motion_start_s < 0.05
+    assert 0.5 < s.backward_motion_s < 2.0  # "for a short period of time at the very beginning"
+    t, v = res.t, res["v_p0"]
+    assert v[(t > 0.1) & (t < 0.5)].max() < 0  # backward throughout the first half second
+    assert v[t > 2.0].min() > 0  # then forward for good
+
+
+def test_case_ii_never_moves_p0_backward(paper_cases):
+    res = paper_cases["case_ii"]
+    assert res["v_p0"].min() > -1e-9
+    assert summarize(res).backward_motion_s == 0.0
+
+
+@pytest.mark.parametrize("case", ["case_i", "case_ii"])
+def test_reference_point_converges_onto_the_end_effector_path(paper_cases, case):
+    res = paper_cases[case]
+    err = np.linalg.norm(res["y_des"] - res["y"], axis=1)
+    assert err[res.t >= 5.0].max() < 1e-3
+    # the desired Pr is the end effector, which the kinematic arm keeps on the path
+    np.testing.assert_allclose(res["ee"], res["ee_des"], atol=1e-12)
+
+
+@pytest.mark.parametrize("case", ["case_i", "case_ii"])
+def test_manipulability_dips_then_recovers_to_within_one_percent(paper_cases, case):
+    res = paper_cases[case]
+    w = res["manipulability"] / res.metadata["max_manipulability"]
+    assert w.min() < 0.999  # the early manoeuvre costs some manipulability
+    assert w.min() > 0.9
+    assert w[-1] > 0.99
+
+
+@pytest.mark.parametrize("case", ["case_i", "case_ii"])
+def test_log_has_the_documented_fields_and_metadata(paper_cases, case):
+    res = paper_cases[case]
+    n = len(res)
+    assert n == 10001
+    shapes = {
+        "q_paper": (n, 5),
+        "nu": (n, 2),
+        "tau": (n, 2),
+        "y": (n, 2),
+        "y_des": (n, 2),
+        "p0": (n, 2),
+        "v_p0": (n,),
+        "manipulability": (n,),
+        "arm_q": (n, 2),
+        "t": (n,),
+    }
+    for key, shape in shapes.items():
+        assert res[key].shape == shape, key
+        assert np.all(np.isfinite(res[key])), key
+    meta = res.metadata
+    assert set(meta["platform_parameters"]) == {"m_c", "m_w", "r", "b", "d", "I_c", "I_w", "I_m"}
+    assert meta["reference_point_pc_frame_m"] == pytest.approx([0.8, -0.5])
+    assert meta["control_rate_hz"] == 1000.0 and meta["mode"] == "paper"
+    assert meta["gains"] == {"kp": 4.0, "kd": 4.0}
+
+
+def test_p0_velocity_is_the_derivative_of_p0(paper_cases):
+    res = paper_cases["case_i"]
+    t, p0, phi = res.t, res["p0"], res["q_paper"][:, 2]
+    vel = np.gradient(p0, t, axis=0)
+    forward = vel[:, 0] * np.cos(phi) + vel[:, 1] * np.sin(phi)
+    np.testing.assert_allclose(forward[5:-5], res["v_p0"][5:-5], atol=2e-3)  # central differences at 1 ms
+
+
+def test_holonomic_combination_stays_constant_in_closed_loop(paper_cases):
+    from mobman.paper_coordinates import holonomic_combination
+    from mobman.parameters import PlatformParameters
+
+    c = PlatformParameters().c
+    qp = paper_cases["case_i"]["q_paper"]
+    combo = np.array([holonomic_combination(c, row) for row in qp[::100]])
+    assert np.abs(combo - combo[0]).max() < 1e-12

@@ -1,0 +1,118 @@
+import math
+
+import numpy as np
+import pytest
+
+from mobman.errors import InputError, MobmanError, ReachError, SimulationError, SingularityError
+from mobman.paths import CallbackPath, LinePath
+from mobman.scenarios import CASE_I, run_paper_case
+from mobman.simulation import SimulationOptions, simulate_paper_mode
+
+PR = (1.1, -0.5)
+
+
+def _line(angle_deg=90.0, speed=0.5):
+    return LinePath(PR, math.radians(angle_deg), speed)
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("control_rate_hz", 0.0),
+        ("control_rate_hz", -10.0),
+        ("duration_s", 0.0),
+        ("duration_s", float("nan")),
+        ("substeps", 0),
+        ("log_every", 1.5),
+    ],
+)
+def test_bad_options_are_refused(field, value):
+    with pytest.raises(InputError, match=field):
+        SimulationOptions(**{field: value})
+
+
+def test_singular_reference_point_is_refused_before_running(paper_robot):
+    with pytest.raises(SingularityError, match="axle line"):
+        simulate_paper_mode(paper_robot, _line(), (0.0, -0.5))
+
+
+@pytest.mark.parametrize(
+    "function, message",
+    [
+        (lambda t: (np.array([np.nan, 0.0]), np.zeros(2), np.zeros(2)), "not finite"),
+        (lambda t: (np.zeros(3), np.zeros(2), np.zeros(2)), "shape"),
+        (lambda t: (np.zeros(2), np.zeros(2)), "must return"),
+    ],
+)
+def test_bad_path_callbacks_are_refused_with_the_time(paper_robot, function, message):
+    with pytest.raises(MobmanError, match=message):
+        simulate_paper_mode(paper_robot, CallbackPath(function), PR, options=SimulationOptions(duration_s=0.1))
+
+
+def test_a_path_that_turns_bad_mid_run_keeps_the_partial_log(paper_robot):
+    def target(t):
+        p = np.array([1.1, -0.5 + 0.5 * t])
+        return (p if t < 0.05 else p * np.nan), np.array([0.0, 0.5]), np.zeros(2)
+
+    with pytest.raises(SimulationError, match=r"t = 0.05") as info:
+        simulate_paper_mode(paper_robot, CallbackPath(target), PR, options=SimulationOptions(duration_s=0.2))
+    part = info.value.partial_result
+    assert part is not None and not part.completed
+    assert len(part) == 50 and part.t[-1] == pytest.approx(0.049)
+    assert info.value.time_s == pytest.approx(0.05)
+
+
+def test_target_out_of_reach_reports_time_and_distance_and_keeps_the_log(paper_robot, tmp_path):
+    # 3 m/s is more than the platform's loop can follow with Kp = Kd = 4 before the error exceeds the arm
+    with pytest.raises(ReachError, match=r"out of the arm's reach at t = .* m too far") as info:
+        simulate_paper_mode(paper_robot, _line(speed=3.0), PR, options=SimulationOptions(duration_s=3.0))
+    err = info.value
+    assert err.distance_m > err.reach_m[1] == pytest.approx(1.0)
+    assert 0.0 < err.time_s < 3.0
+    part = err.partial_result
+    assert len(part) > 10 and part.t[-1] < err.time_s
+    saved = part.save(tmp_path, "partial")
+    assert saved.npz.is_file() and saved.json.is_file()
+
+
+def test_rk4_error_is_far_below_the_tracking_tolerance(paper_robot):
+    """Halving the RK4 step four times over changes the final state by < 1e-9 m: the integration error
+    of 1 step per millisecond is negligible next to the 1e-3 m tracking requirement."""
+    ends = []
+    for substeps in (1, 16):
+        res = simulate_paper_mode(
+            paper_robot, _line(), PR, options=SimulationOptions(duration_s=2.0, substeps=substeps)
+        )
+        ends.append(res["q_paper"][-1])
+    assert np.abs(ends[0] - ends[1]).max() < 1e-9
+
+
+def test_decimated_logs_keep_every_nth_sample_and_the_last(paper_robot):
+    res = simulate_paper_mode(paper_robot, _line(), PR, options=SimulationOptions(duration_s=1.0, log_every=30))
+    assert len(res) == 1000 // 30 + 2
+    assert res.t[-1] == pytest.approx(1.0) and res.t[1] == pytest.approx(0.03)
+
+
+def test_same_inputs_give_bitwise_identical_logs(paper_robot):
+    opts = SimulationOptions(duration_s=0.5)
+    a = simulate_paper_mode(paper_robot, _line(), PR, options=opts)
+    b = simulate_paper_mode(paper_robot, _line(), PR, options=opts)
+    for key in a.log:
+        assert np.array_equal(a[key], b[key]), key
+
+
+def test_save_and_load_round_trip(tmp_path):
+    res = run_paper_case(CASE_I.__class__("short", "short", 90.0, duration_s=0.2))
+    saved = res.save(tmp_path, "short")
+    back = type(res).load(saved.npz)
+    assert back.completed and back.metadata["case"] == "short"
+    for key in res.log:
+        np.testing.assert_array_equal(back[key], res[key])
+
+
+def test_unwritable_output_is_a_clear_error(tmp_path):
+    res = run_paper_case(CASE_I.__class__("short", "short", 90.0, duration_s=0.05))
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(MobmanError, match="cannot write results"):
+        res.save(blocker / "sub", "x")
