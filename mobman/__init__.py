@@ -1,1 +1,82 @@
-"""mobman: modelling and control of differential-drive mobile manipulators on Pinocchio."""
+"""mobman: modelling and control of differential-drive mobile manipulators on Pinocchio.
+
+Data flows one way: description (URDF, parameters) -> model -> constraints ->
+dynamics -> outputs -> control -> paths -> simulation -> scenarios, figures,
+animation, CLI.
+"""
+
+from mobman.constraints import RollingConstraints
+from mobman.control import ControlOutput, Gains, LinearizingController
+from mobman.dynamics import ReducedDynamics, ReducedTerms
+from mobman.errors import (
+    ConstraintError,
+    InputError,
+    MobmanError,
+    ModelError,
+    ReachError,
+    SimulationError,
+    SingularityError,
+)
+from mobman.loader import load_urdf, mount_arm_urdf
+from mobman.metrics import RunSummary, summarize
+from mobman.model import DriveGeometry, MobileManipulator
+from mobman.outputs import OutputMap, OutputState, PointOutput, end_effector, reference_point
+from mobman.parameters import PaperRobotParameters, PlanarArmParameters, PlatformParameters
+from mobman.paths import CallbackPath, LinePath, PathSample, PathSource
+from mobman.planar_arm import PlanarTwoLinkArm
+from mobman.results import SimulationResult
+from mobman.robots import panda_on_platform, paper_robot, robot_by_name, tiago, ur5_on_platform
+from mobman.scenarios import CASE_I, CASE_II, PAPER_CASES, PaperCase, run_paper_case
+from mobman.simulation import SimulationOptions, simulate_paper_mode
+from mobman.urdf_generator import paper_robot_urdf
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CASE_I",
+    "CASE_II",
+    "CallbackPath",
+    "ConstraintError",
+    "ControlOutput",
+    "DriveGeometry",
+    "Gains",
+    "InputError",
+    "LinePath",
+    "LinearizingController",
+    "MobileManipulator",
+    "MobmanError",
+    "ModelError",
+    "OutputMap",
+    "OutputState",
+    "PAPER_CASES",
+    "PaperCase",
+    "PaperRobotParameters",
+    "PathSample",
+    "PathSource",
+    "PlanarArmParameters",
+    "PlanarTwoLinkArm",
+    "PlatformParameters",
+    "PointOutput",
+    "ReachError",
+    "ReducedDynamics",
+    "ReducedTerms",
+    "RollingConstraints",
+    "RunSummary",
+    "SimulationError",
+    "SimulationOptions",
+    "SimulationResult",
+    "SingularityError",
+    "end_effector",
+    "load_urdf",
+    "mount_arm_urdf",
+    "panda_on_platform",
+    "paper_robot",
+    "paper_robot_urdf",
+    "reference_point",
+    "robot_by_name",
+    "run_paper_case",
+    "simulate_paper_mode",
+    "summarize",
+    "tiago",
+    "ur5_on_platform",
+]
