@@ -302,6 +302,32 @@ class MobileManipulator:
         _, reduced_geom = pin.buildReducedModel(full, geom, lock, q_ref)
         return reduced_geom
 
+    def arm_is_planar(self) -> bool:
+        """True when every arm joint is revolute about the vertical (the arm moves in a horizontal plane)."""
+        m = self.model
+        data = m.createData()
+        pin.forwardKinematics(m, data, pin.neutral(m))
+        for name in self.arm_joint_names:
+            jid = m.getJointId(name)
+            kind = m.joints[jid].shortname()
+            axis = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}.get(kind)
+            if axis is None or abs(data.oMi[jid].rotation[2, axis]) < 1.0 - 1e-9:
+                return False
+        return bool(self.arm_joint_names)
+
+    def velocity_index_map(self, other: MobileManipulator) -> NDArray[np.intp]:
+        """For each velocity index of ``other`` (a reduction of this robot, e.g. :meth:`platform_only`),
+        the index of the same coordinate here."""
+        idx = np.zeros(other.nv, dtype=np.intp)
+        for jid in range(1, other.model.njoints):
+            jo = other.model.joints[jid]
+            name = other.model.names[jid]
+            if not self.model.existJointName(name):
+                raise ModelError(f"joint '{name}' of {other.name} is not in {self.name}")
+            js = self.model.joints[self.model.getJointId(name)]
+            idx[jo.idx_v : jo.idx_v + jo.nv] = np.arange(js.idx_v, js.idx_v + js.nv)
+        return idx
+
     def platform_pose(self, coords: FloatArray) -> tuple[float, float, float]:
         """(x [m], y [m], phi [rad]) of the platform frame in the world."""
         return float(coords[0]), float(coords[1]), float(coords[2])

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mobman._validation import finite_array, finite_float
 from mobman.errors import InputError
@@ -112,3 +113,186 @@ def checked_sample(source: PathSource, t: float, dims: int) -> PathSample:
         checked_vector("velocity", s.velocity, dims, t),
         checked_vector("acceleration", s.acceleration, dims, t),
     )
+
+
+def _planar_or_spatial(name: str, value: object) -> FloatArray:
+    arr = finite_array(name, value, (None,))
+    if arr.shape not in ((2,), (3,)):
+        raise InputError(f"{name} must have 2 or 3 entries (x, y[, z]) [m], got {arr.shape}")
+    return arr
+
+
+@dataclass(frozen=True)
+class CirclePath:
+    """Circle at constant speed, starting at ``start_m`` and turning counter-clockwise (or clockwise).
+
+    p(t) = c + R (cos(a0 + s w t), sin(a0 + s w t)), w = speed / R, s = +1 (ccw) or -1 (cw),
+    where the centre c lies ``radius_m`` from the start, to the left of ``start_heading_rad``
+    for ccw. A third coordinate (height) of ``start_m`` is kept constant.
+
+    Attributes:
+        start_m: start point (x, y[, z]) [m].
+        radius_m: radius [m] (> 0).
+        speed_m_s: speed along the circle [m/s] (> 0).
+        start_heading_rad: direction of motion at the start [rad].
+        clockwise: turn clockwise instead.
+    """
+
+    start_m: tuple[float, ...]
+    radius_m: float
+    speed_m_s: float
+    start_heading_rad: float = math.pi / 2.0
+    clockwise: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start_m", tuple(float(x) for x in _planar_or_spatial("circle start_m", self.start_m)))
+        finite_float("circle radius_m", self.radius_m, positive=True)
+        finite_float("circle speed_m_s", self.speed_m_s, positive=True)
+        finite_float("circle start_heading_rad", self.start_heading_rad)
+
+    def sample(self, t: float) -> PathSample:
+        s = -1.0 if self.clockwise else 1.0
+        r, w = self.radius_m, self.speed_m_s / self.radius_m
+        h = self.start_heading_rad
+        centre = np.array(self.start_m[:2]) + r * s * np.array([-math.sin(h), math.cos(h)])
+        a = h - s * math.pi / 2.0 + s * w * t  # polar angle of the point seen from the centre
+        ca, sa = math.cos(a), math.sin(a)
+        p = centre + r * np.array([ca, sa])
+        v = s * r * w * np.array([-sa, ca])
+        acc = -r * w * w * np.array([ca, sa])
+        return _with_height(self.start_m, p, v, acc)
+
+
+@dataclass(frozen=True)
+class FigureEightPath:
+    """A figure eight (lemniscate of Gerono) through ``start_m``, traced in ``period_s``.
+
+    p(t) = start + (A sin(w t), (A/2) sin(2 w t)) rotated by ``angle_rad``, w = 2 pi / period.
+
+    Attributes:
+        start_m: the crossing point (x, y[, z]) [m], where the path starts.
+        half_width_m: A, half the length of the eight [m] (> 0).
+        period_s: time for one eight [s] (> 0).
+        angle_rad: orientation of the eight's long axis [rad].
+    """
+
+    start_m: tuple[float, ...]
+    half_width_m: float
+    period_s: float
+    angle_rad: float = math.pi / 2.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "start_m", tuple(float(x) for x in _planar_or_spatial("figure-eight start_m", self.start_m))
+        )
+        finite_float("figure-eight half_width_m", self.half_width_m, positive=True)
+        finite_float("figure-eight period_s", self.period_s, positive=True)
+        finite_float("figure-eight angle_rad", self.angle_rad)
+
+    def sample(self, t: float) -> PathSample:
+        a, w = self.half_width_m, 2.0 * math.pi / self.period_s
+        local_p = np.array([a * math.sin(w * t), 0.5 * a * math.sin(2 * w * t)])
+        local_v = np.array([a * w * math.cos(w * t), a * w * math.cos(2 * w * t)])
+        local_a = np.array([-a * w * w * math.sin(w * t), -2.0 * a * w * w * math.sin(2 * w * t)])
+        c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
+        rot = np.array([[c, -s], [s, c]])
+        return _with_height(self.start_m, np.asarray(self.start_m[:2]) + rot @ local_p, rot @ local_v, rot @ local_a)
+
+
+def _with_height(start: tuple[float, ...], p: FloatArray, v: FloatArray, a: FloatArray) -> PathSample:
+    if len(start) == 2:
+        return PathSample(p, v, a)
+    return PathSample(np.append(p, start[2]), np.append(v, 0.0), np.append(a, 0.0))
+
+
+class SplinePath:
+    """A smooth path through waypoints: a C2 cubic spline in time, at rest at the first and last waypoint.
+
+    The waypoints are reached at the given times; before the first time the
+    path holds the first point, after the last time the last point.
+
+    Args:
+        times_s: strictly increasing times (K,) [s], K >= 2.
+        waypoints_m: (K, 2) or (K, 3) points [m].
+    """
+
+    def __init__(self, times_s: ArrayLike, waypoints_m: ArrayLike):
+        t = finite_array("spline times_s", times_s, (None,))
+        pts = finite_array("spline waypoints_m", waypoints_m, (None, None))
+        if t.size < 2 or pts.shape[0] != t.size or pts.shape[1] not in (2, 3):
+            raise InputError(f"spline needs K >= 2 times and (K, 2) or (K, 3) waypoints, got {t.shape} and {pts.shape}")
+        if np.any(np.diff(t) <= 0):
+            raise InputError(f"spline times_s must be strictly increasing, got {t}")
+        from scipy.interpolate import CubicSpline
+
+        self.times_s = t
+        self.waypoints_m = pts
+        self._spline = CubicSpline(t, pts, axis=0, bc_type="clamped")
+        self._d1 = self._spline.derivative(1)
+        self._d2 = self._spline.derivative(2)
+
+    def sample(self, t: float) -> PathSample:
+        tc = min(max(t, float(self.times_s[0])), float(self.times_s[-1]))
+        if tc != t:
+            z = np.zeros(self.waypoints_m.shape[1])
+            return PathSample(np.asarray(self._spline(tc)), z, z.copy())
+        return PathSample(np.asarray(self._spline(t)), np.asarray(self._d1(t)), np.asarray(self._d2(t)))
+
+
+class OnlinePath:
+    """A simulated teleoperator: a smooth random path from a seed, known only up to now.
+
+    The target's acceleration is a sum of ``n_modes`` random sinusoids per axis
+    (frequencies up to ``max_frequency_hz``), scaled so that the target's speed
+    stays near ``speed_m_s``; its velocity and position are their exact
+    integrals. The simulator only calls ``sample(t)`` at the current time, so
+    nothing of the future is used. The same seed gives the same path.
+
+    Args:
+        start_m: start point (x, y[, z]) [m]; a height is kept constant.
+        speed_m_s: typical speed [m/s] (> 0).
+        heading_rad: mean direction of travel [rad].
+        seed: random seed.
+        max_frequency_hz: highest frequency of the wandering [Hz] (> 0).
+        wander_m_s: amplitude of the velocity wandering around the mean [m/s] (>= 0).
+    """
+
+    def __init__(
+        self,
+        start_m: ArrayLike,
+        speed_m_s: float = 0.3,
+        heading_rad: float = math.pi / 2.0,
+        seed: int = 0,
+        *,
+        max_frequency_hz: float = 0.15,
+        wander_m_s: float | None = None,
+        n_modes: int = 4,
+    ):
+        self.start_m = _planar_or_spatial("online start_m", start_m)
+        self.speed_m_s = finite_float("online speed_m_s", speed_m_s, positive=True)
+        heading = finite_float("online heading_rad", heading_rad)
+        fmax = finite_float("online max_frequency_hz", max_frequency_hz, positive=True)
+        wander = (
+            0.5 * self.speed_m_s
+            if wander_m_s is None
+            else finite_float("online wander_m_s", wander_m_s, nonnegative=True)
+        )
+        rng = np.random.default_rng(seed)
+        self._mean_velocity = self.speed_m_s * np.array([math.cos(heading), math.sin(heading)])
+        self._omega = 2.0 * math.pi * rng.uniform(0.2 * fmax, fmax, size=(2, n_modes))
+        self._phase = rng.uniform(0.0, 2.0 * math.pi, size=(2, n_modes))
+        amp = rng.uniform(0.5, 1.0, size=(2, n_modes))
+        self._amp = wander * amp / amp.sum(axis=1, keepdims=True)  # velocity amplitude per mode [m/s]
+        # velocity v(t) = mean + sum amp (sin(w t + ph) - sin(ph)): starts at the mean velocity
+        self.seed = seed
+
+    def sample(self, t: float) -> PathSample:
+        w, ph, amp = self._omega, self._phase, self._amp
+        vel = self._mean_velocity + np.sum(amp * (np.sin(w * t + ph) - np.sin(ph)), axis=1)
+        acc = np.sum(amp * w * np.cos(w * t + ph), axis=1)
+        pos = (
+            np.asarray(self.start_m[:2])
+            + self._mean_velocity * t
+            + np.sum(amp * ((np.cos(ph) - np.cos(w * t + ph)) / w - np.sin(ph) * t), axis=1)
+        )
+        return _with_height(tuple(self.start_m), pos, vel, acc)

@@ -1,15 +1,16 @@
-"""The simulation loop: a controller at a fixed rate driving the full reduced dynamics.
+"""The simulation loops: a controller at a fixed rate driving the full reduced dynamics.
 
-The loop is thin on purpose; the maths lives in :mod:`mobman.control`,
-:mod:`mobman.dynamics` and :mod:`mobman.integrators`. Each control period:
+The loops are thin on purpose; the maths lives in :mod:`mobman.control`,
+:mod:`mobman.coordination`, :mod:`mobman.dynamics` and :mod:`mobman.integrators`.
+Each control period:
 
 1. read the target of the end-effector path at the current time only;
-2. move the arm (paper mode: kinematically, two-link inverse kinematics on the
-   elbow branch it started on);
-3. compute the platform torques from the measured end-effector position,
-   velocity and acceleration (Pr must follow the end effector);
-4. log the sample;
-5. integrate the plant over one period with the torques held (RK4).
+2. compute the torques: in paper mode, move the arm kinematically (two-link
+   inverse kinematics on the elbow branch it started on) and drive Pr onto the
+   measured end effector with the platform-only model; in full mode, the
+   whole-body law of :mod:`mobman.coordination` on the coupled model;
+3. log the sample;
+4. integrate the plant over one period with the torques held (RK4).
 
 Failures never lose the log: a :class:`SimulationError` (or
 :class:`ReachError`) carries the result up to the failing sample in
@@ -19,7 +20,7 @@ Failures never lose the log: a :class:`SimulationError` (or
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -29,6 +30,7 @@ from tqdm.auto import tqdm
 
 from mobman._validation import finite_array, finite_float
 from mobman.control import Gains, LinearizingController
+from mobman.coordination import Compensation, CoordinationGains, WholeBodyController
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError, MobmanError, ReachError, SimulationError, SingularityError
 from mobman.integrators import integrate
@@ -37,6 +39,7 @@ from mobman.outputs import OutputMap, check_reference_point_regular, reference_p
 from mobman.paper_coordinates import platform_parameters, to_paper
 from mobman.paths import PathSource, checked_sample
 from mobman.planar_arm import PlanarTwoLinkArm
+from mobman.preferred import manipulability
 from mobman.results import SimulationResult
 
 
@@ -96,25 +99,95 @@ class _Recorder:
         return {k: v[: self.n].copy() for k, v in self.arrays.items()}
 
 
-def _platform_index_map(robot: MobileManipulator, platform: MobileManipulator) -> FloatArray:
-    """For each velocity index of ``platform``, the index of the same coordinate in ``robot``."""
-    idx = np.zeros(platform.nv, dtype=int)
-    for jid in range(1, platform.model.njoints):
-        jp = platform.model.joints[jid]
-        jr = robot.model.joints[robot.model.getJointId(platform.model.names[jid])]
-        idx[jp.idx_v : jp.idx_v + jp.nv] = np.arange(jr.idx_v, jr.idx_v + jr.nv)
-    return idx
-
-
 def _world_point(coords: FloatArray, point_platform: ArrayLike) -> FloatArray:
-    point_platform = np.asarray(point_platform)
+    p = np.asarray(point_platform)
     c, s = math.cos(coords[2]), math.sin(coords[2])
-    return np.array(
-        [
-            coords[0] + c * point_platform[0] - s * point_platform[1],
-            coords[1] + s * point_platform[0] + c * point_platform[1],
-        ]
-    )
+    return np.array([coords[0] + c * p[0] - s * p[1], coords[1] + s * p[0] + c * p[1]])
+
+
+class _Run:
+    """What every run shares: the recorder, the metadata, near-singular reports and failure handling."""
+
+    def __init__(
+        self,
+        robot: MobileManipulator,
+        opts: SimulationOptions,
+        shapes: Mapping[str, tuple[int, ...]],
+        meta: dict[str, Any],
+    ):
+        self.robot = robot
+        self.opts = opts
+        self.rec = _Recorder(opts.n_steps // opts.log_every + 2, shapes)
+        self.meta = meta
+        self.near_singular: list[float] = []
+
+    def note_sigma(self, t: float, sigma_min: float) -> None:
+        if sigma_min < self.opts.sigma_warning:
+            self.near_singular.append(t)
+
+    def wants_log(self, k: int) -> bool:
+        return k % self.opts.log_every == 0 or k == self.opts.n_steps
+
+    def result(self, completed: bool, stop: str | None = None) -> SimulationResult:
+        m = dict(self.meta)
+        m["near_singular_samples"] = len(self.near_singular)
+        m["first_near_singular_time_s"] = self.near_singular[0] if self.near_singular else None
+        if stop:
+            m["stopped"] = stop
+        return SimulationResult(log=self.rec.log(), metadata=m, robot=self.robot, completed=completed)
+
+    def drive(self, step: Callable[[int, float], None]) -> SimulationResult:
+        """Call ``step(k, t)`` for k = 0..n_steps; errors come back with the partial log attached."""
+        opts = self.opts
+        bar = tqdm(total=opts.n_steps, desc="simulating", unit="step", disable=not opts.progress, leave=False)
+        t = 0.0
+        try:
+            for k in range(opts.n_steps + 1):
+                t = k * opts.dt_s
+                step(k, t)
+                bar.update(1)
+        except SimulationError as exc:
+            exc.partial_result = self.result(False, str(exc))
+            raise
+        except SingularityError as exc:
+            raise SimulationError(
+                f"decoupling matrix singular at t = {t:.4f} s: {exc}",
+                time_s=t,
+                partial_result=self.result(False, str(exc)),
+            ) from None
+        except MobmanError as exc:
+            raise SimulationError(
+                f"at t = {t:.4f} s: {exc}", time_s=t, partial_result=self.result(False, str(exc))
+            ) from exc
+        finally:
+            bar.close()
+        return self.result(True)
+
+
+def _check_finite(t: float, *arrays: FloatArray) -> None:
+    for a in arrays:
+        if not np.all(np.isfinite(a)):
+            raise SimulationError(f"the simulation diverged: non-finite state at t = {t:.4f} s", time_s=t)
+
+
+def _common_metadata(
+    robot: MobileManipulator,
+    mode: str,
+    pr_platform: FloatArray,
+    opts: SimulationOptions,
+    extra: Mapping[str, Any] | None,
+) -> dict[str, Any]:
+    return {
+        "mode": mode,
+        "robot": robot.name,
+        "platform_parameters": platform_parameters(robot),
+        "reference_point_platform_m": pr_platform.tolist(),
+        "reference_point_pc_frame_m": (pr_platform - np.asarray(robot.platform_com_m)).tolist(),
+        "control_rate_hz": opts.control_rate_hz,
+        "options": asdict(opts),
+        "integrator": f"RK4, {opts.substeps} step(s) per control period, torques held",
+        **(dict(extra) if extra else {}),
+    }
 
 
 def simulate_paper_mode(
@@ -152,27 +225,31 @@ def simulate_paper_mode(
     check_reference_point_regular(robot, pr_output)
     dynamics = ReducedDynamics(robot, "paper")
     platform = dynamics.robot
-    outputs = OutputMap(platform, [pr_output], dynamics.S)
-    controller = LinearizingController(dynamics, outputs, gains)
+    controller = LinearizingController(dynamics, OutputMap(platform, [pr_output], dynamics.S), gains)
 
     coords = (
         robot.neutral_coordinates(arm=arm.preferred_configuration())
         if initial_coords is None
         else finite_array("initial_coords", initial_coords, (robot.nv,)).copy()
     )
-    to_full = _platform_index_map(robot, platform)
-    pc = coords[to_full].copy()
-    nu: FloatArray = np.zeros(platform.n_nu)
+    to_full = robot.velocity_index_map(platform)
+    state = {"pc": coords[to_full].copy(), "nu": np.zeros(platform.n_nu)}
     arm_idx = robot.arm_v_indices
     elbow = 1.0 if coords[arm_idx][1] >= 0 else -1.0
     p0_platform = np.asarray(robot.drive.axle_midpoint_m)
     pc_platform = np.asarray(robot.platform_com_m)
     base_from_wheels = dynamics.constraints.base_from_wheels
-    dt = opts.dt_s
-    n_steps = opts.n_steps
-    n_log = n_steps // opts.log_every + 2
-    rec = _Recorder(
-        n_log,
+    meta = _common_metadata(robot, "paper", pr_platform, opts, metadata)
+    meta.update(
+        {
+            "gains": {"kp": np.asarray(gains.kp).tolist(), "kd": np.asarray(gains.kd).tolist()},
+            "arm": {"l1": arm.l1, "l2": arm.l2, "base_platform_m": list(arm.base_m), "elbow_sign": elbow},
+            "max_manipulability": arm.max_manipulability,
+        }
+    )
+    run = _Run(
+        robot,
+        opts,
         {
             "t": (),
             "q": (robot.nq,),
@@ -192,102 +269,208 @@ def simulate_paper_mode(
             "arm_q": (2,),
             "sigma_min": (),
         },
+        meta,
     )
-    meta: dict[str, Any] = {
-        "mode": "paper",
-        "robot": robot.name,
-        "platform_parameters": platform_parameters(robot),
-        "reference_point_platform_m": pr_platform.tolist(),
-        "reference_point_pc_frame_m": (pr_platform - pc_platform).tolist(),
-        "gains": {"kp": np.asarray(gains.kp).tolist(), "kd": np.asarray(gains.kd).tolist()},
-        "control_rate_hz": opts.control_rate_hz,
-        "options": asdict(opts),
-        "integrator": f"RK4, {opts.substeps} step(s) per control period, torques held",
-        "arm": {"l1": arm.l1, "l2": arm.l2, "base_platform_m": list(arm.base_m), "elbow_sign": elbow},
-        "max_manipulability": arm.max_manipulability,
-        **(dict(metadata) if metadata else {}),
-    }
-    near_singular: list[float] = []
 
-    def result(completed: bool, stop: str | None = None) -> SimulationResult:
-        m = dict(meta)
-        m["near_singular_samples"] = len(near_singular)
-        m["first_near_singular_time_s"] = near_singular[0] if near_singular else None
-        if stop:
-            m["stopped"] = stop
-        return SimulationResult(log=rec.log(), metadata=m, robot=robot, completed=completed)
-
-    bar = tqdm(total=n_steps, desc="simulating", unit="step", disable=not opts.progress, leave=False)
-    k = 0
-    try:
-        for k in range(n_steps + 1):
-            t = k * dt
-            target = checked_sample(path, t, 2)
-            mount = _world_point(pc, arm.base_m)
-            c, s = math.cos(pc[2]), math.sin(pc[2])
-            rel_world = target.position - mount
-            rel = np.array([c * rel_world[0] + s * rel_world[1], -s * rel_world[0] + c * rel_world[1]])
-            theta = arm.inverse(rel, elbow)
-            if theta is None:
-                dist = float(np.linalg.norm(rel))
-                lo, hi = arm.reach_m
-                raise ReachError(
-                    f"end-effector target out of the arm's reach at t = {t:.4f} s: it is {dist:.4f} m from the "
-                    f"arm's first joint, the arm reaches [{lo:.4f}, {hi:.4f}] m "
-                    f"({dist - hi:.4f} m too far)"
-                    if dist > hi
-                    else f"end-effector target out of the arm's reach at t = {t:.4f} s: it is {dist:.4f} m from the "
-                    f"arm's first joint, closer than the arm's minimum reach {lo:.4f} m",
-                    time_s=t,
-                    distance_m=dist,
-                    reach_m=(lo, hi),
-                )
-            coords[to_full] = pc
-            coords[arm_idx] = theta
-            ee = _world_point(pc, np.asarray(arm.base_m) + arm.forward(theta))
-            q_platform = platform.configuration(pc)
-            try:
-                ctrl = controller.compute(q_platform, nu, ee, target.velocity, target.acceleration)
-            except SingularityError as exc:
-                raise SimulationError(f"decoupling matrix singular at t = {t:.4f} s: {exc}", time_s=t) from None
-            if ctrl.sigma_min < opts.sigma_warning:
-                near_singular.append(t)
+    def step(k: int, t: float) -> None:
+        pc, nu = state["pc"], state["nu"]
+        target = checked_sample(path, t, 2)
+        c, s = math.cos(pc[2]), math.sin(pc[2])
+        rel_world = target.position - _world_point(pc, arm.base_m)
+        rel = np.array([c * rel_world[0] + s * rel_world[1], -s * rel_world[0] + c * rel_world[1]])
+        theta = arm.inverse(rel, elbow)
+        if theta is None:
+            dist = float(np.linalg.norm(rel))
+            lo, hi = arm.reach_m
+            where = f"{dist - hi:.4f} m too far" if dist > hi else f"closer than the minimum reach {lo:.4f} m"
+            raise ReachError(
+                f"end-effector target out of the arm's reach at t = {t:.4f} s: it is {dist:.4f} m from the "
+                f"arm's first joint, the arm reaches [{lo:.4f}, {hi:.4f}] m ({where})",
+                time_s=t,
+                distance_m=dist,
+                reach_m=(lo, hi),
+            )
+        coords[to_full] = pc
+        coords[arm_idx] = theta
+        ee = _world_point(pc, np.asarray(arm.base_m) + arm.forward(theta))
+        ctrl = controller.compute(platform.configuration_unchecked(pc), nu, ee, target.velocity, target.acceleration)
+        run.note_sigma(t, ctrl.sigma_min)
+        if run.wants_log(k):
             v_base = base_from_wheels @ nu
-            if k % opts.log_every == 0 or k == n_steps:
-                rec.add(
-                    {
-                        "t": t,
-                        "q": robot.configuration(coords),
-                        "coords": coords,
-                        "q_paper": to_paper(robot, coords),
-                        "nu": nu,
-                        "tau": ctrl.tau,
-                        "y": ctrl.outputs.y,
-                        "y_des": ee,
-                        "ee": ee,
-                        "ee_des": target.position,
-                        "pr": ctrl.outputs.y,
-                        "p0": _world_point(pc, p0_platform),
-                        "pc": _world_point(pc, pc_platform),
-                        "v_p0": v_base[0] - v_base[2] * p0_platform[1],
-                        "manipulability": arm.manipulability(theta),
-                        "arm_q": theta,
-                        "sigma_min": ctrl.sigma_min,
-                    }
-                )
-            if k == n_steps:
-                break
-            pc, nu = integrate(dynamics, pc, nu, ctrl.tau, dt, opts.substeps)
-            if not (np.all(np.isfinite(pc)) and np.all(np.isfinite(nu))):
-                raise SimulationError(f"the simulation diverged: non-finite state at t = {t + dt:.4f} s", time_s=t + dt)
-            bar.update(1)
-    except SimulationError as exc:
-        exc.partial_result = result(False, str(exc))
-        raise
-    except MobmanError as exc:
-        raise SimulationError(
-            f"at t = {k * dt:.4f} s: {exc}", time_s=k * dt, partial_result=result(False, str(exc))
-        ) from exc
-    finally:
-        bar.close()
-    return result(True)
+            run.rec.add(
+                {
+                    "t": t,
+                    "q": robot.configuration(coords),
+                    "coords": coords,
+                    "q_paper": to_paper(robot, coords),
+                    "nu": nu,
+                    "tau": ctrl.tau,
+                    "y": ctrl.outputs.y,
+                    "y_des": ee,
+                    "ee": ee,
+                    "ee_des": target.position,
+                    "pr": ctrl.outputs.y,
+                    "p0": _world_point(pc, p0_platform),
+                    "pc": _world_point(pc, pc_platform),
+                    "v_p0": v_base[0] - v_base[2] * p0_platform[1],
+                    "manipulability": arm.manipulability(theta),
+                    "arm_q": theta,
+                    "sigma_min": ctrl.sigma_min,
+                }
+            )
+        if k < opts.n_steps:
+            state["pc"], state["nu"] = integrate(dynamics, pc, nu, ctrl.tau, opts.dt_s, opts.substeps)
+            _check_finite(t + opts.dt_s, state["pc"], state["nu"])
+
+    return run.drive(step)
+
+
+def simulate_full_mode(
+    robot: MobileManipulator,
+    path: PathSource,
+    reference_point_m: ArrayLike,
+    *,
+    preferred_arm_q: ArrayLike,
+    ee_dims: int | None = None,
+    gains: CoordinationGains | None = None,
+    compensation: Compensation = "full",
+    weight: ArrayLike | None = None,
+    initial_coords: FloatArray | None = None,
+    options: SimulationOptions | None = None,
+    metadata: Mapping[str, Any] | None = None,
+) -> SimulationResult:
+    """Whole-body coordination on the coupled model (:mod:`mobman.coordination`).
+
+    The plant is the full reduced dynamics of ``robot`` (arm and platform
+    coupled); inputs are the wheel and arm torques. The end effector tracks
+    ``path``; Pr tracks the end effector.
+
+    Args:
+        robot: any mobile manipulator with arm joints.
+        path: end-effector path, sampled at the current time only; its dimension is ``ee_dims``.
+        reference_point_m: Pr (x, y) in the platform frame [m].
+        preferred_arm_q: the arm posture of maximum manipulability (see :mod:`mobman.preferred`);
+            held in the null space when the arm is redundant, and the start posture by default.
+        ee_dims: 2 or 3 (default: 2 for a planar arm whose joints all turn about z, else 3).
+        gains: :class:`CoordinationGains`.
+        compensation: coupling used by the torque law ("full", "platform", "arm", "none").
+        weight: W of the weighted least-norm inverse (default I).
+        initial_coords: minimal coordinates at t = 0 (default: platform at the origin heading +X,
+            arm at ``preferred_arm_q``); the robot starts at rest.
+        options: duration, rate, logging.
+        metadata: extra entries for the result's metadata.
+    """
+    opts = options or SimulationOptions()
+    pref = finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
+    dims = ee_dims if ee_dims is not None else _default_ee_dims(robot)
+    if dims not in (2, 3):
+        raise InputError(f"ee_dims must be 2 or 3, got {dims}")
+    pr_platform = finite_array("reference_point_m", reference_point_m, (2,))
+    dynamics = ReducedDynamics(robot, "full")
+    controller = WholeBodyController(
+        dynamics, pr_platform, ee_dims=dims, gains=gains, preferred_arm_q=pref, weight=weight, compensation=compensation
+    )
+    coords0 = (
+        robot.neutral_coordinates(arm=pref)
+        if initial_coords is None
+        else finite_array("initial_coords", initial_coords, (robot.nv,))
+    )
+    state = {"coords": coords0.copy(), "nu": np.zeros(robot.n_nu)}
+    p0_platform = np.asarray(robot.drive.axle_midpoint_m)
+    pc_platform = np.asarray(robot.platform_com_m)
+    base_from_wheels = dynamics.constraints.base_from_wheels
+    arm_v = robot.arm_v_indices
+    g = controller.gains
+    meta = _common_metadata(robot, "full", pr_platform, opts, metadata)
+    data = robot.create_data()
+    w_pref = manipulability(robot, data, robot.configuration(robot.neutral_coordinates(arm=pref)), dims)
+    meta.update(
+        {
+            "compensation": compensation,
+            "ee_dims": dims,
+            "gains": {
+                "end_effector": {
+                    "kp": np.asarray(g.end_effector.kp).tolist(),
+                    "kd": np.asarray(g.end_effector.kd).tolist(),
+                },
+                "reference_point": {
+                    "kp": np.asarray(g.reference_point.kp).tolist(),
+                    "kd": np.asarray(g.reference_point.kd).tolist(),
+                },
+                "posture_kp": g.posture_kp,
+                "posture_kd": g.posture_kd,
+            },
+            "preferred_arm_q": pref.tolist(),
+            "max_manipulability": w_pref,
+            "redundant": controller.redundant,
+            "weight": "identity" if weight is None else np.asarray(weight).tolist(),
+        }
+    )
+    n = robot.n_nu
+    run = _Run(
+        robot,
+        opts,
+        {
+            "t": (),
+            "q": (robot.nq,),
+            "coords": (robot.nv,),
+            "v": (robot.nv,),
+            "q_paper": (5,),
+            "nu": (n,),
+            "tau": (n,),
+            "y": (dims + 2,),
+            "y_des": (dims + 2,),
+            "ee": (dims,),
+            "ee_des": (dims,),
+            "pr": (2,),
+            "p0": (2,),
+            "pc": (2,),
+            "v_p0": (),
+            "manipulability": (),
+            "arm_q": (robot.n_arm,),
+            "sigma_min": (),
+        },
+        meta,
+    )
+
+    def step(k: int, t: float) -> None:
+        coords, nu = state["coords"], state["nu"]
+        target = checked_sample(path, t, dims)
+        q = robot.configuration_unchecked(coords)
+        ctrl = controller.compute(q, nu, target, coords)
+        run.note_sigma(t, ctrl.sigma_min)
+        if run.wants_log(k):
+            out = ctrl.outputs
+            jac = out.jacobian[:dims][:, arm_v]
+            v_base = base_from_wheels @ nu[:2]
+            run.rec.add(
+                {
+                    "t": t,
+                    "q": q,
+                    "coords": coords,
+                    "v": dynamics.S @ nu,
+                    "q_paper": to_paper(robot, coords),
+                    "nu": nu,
+                    "tau": ctrl.tau,
+                    "y": out.y,
+                    "y_des": np.concatenate([target.position, out.y[:2]]),
+                    "ee": out.y[:dims],
+                    "ee_des": target.position,
+                    "pr": out.y[dims:],
+                    "p0": _world_point(coords, p0_platform),
+                    "pc": _world_point(coords, pc_platform),
+                    "v_p0": v_base[0] - v_base[2] * p0_platform[1],
+                    "manipulability": math.sqrt(max(float(np.linalg.det(jac @ jac.T)), 0.0)),
+                    "arm_q": coords[arm_v],
+                    "sigma_min": ctrl.sigma_min,
+                }
+            )
+        if k < opts.n_steps:
+            state["coords"], state["nu"] = integrate(dynamics, coords, nu, ctrl.tau, opts.dt_s, opts.substeps)
+            _check_finite(t + opts.dt_s, state["coords"], state["nu"])
+
+    return run.drive(step)
+
+
+def _default_ee_dims(robot: MobileManipulator) -> int:
+    return 2 if robot.arm_is_planar() else 3

@@ -1,0 +1,160 @@
+"""Whole-body coordination in the full coupled model: one decoupling matrix for platform and arm.
+
+Stacked outputs (m = dims + 2): the end effector's position y_e (planar or
+spatial) and the platform's reference point Pr, y_r (planar). The end
+effector tracks the path; Pr tracks the end effector, as in the seed, but now
+both go through one feedback of the coupled dynamics:
+
+    a_e = ydd_path + Kd_e (yd_path - yd_e) + Kp_e (y_path - y_e)
+    a_r = a_e[:2]  + Kd_r (yd_e[:2] - yd_r) + Kp_r (y_e[:2] - y_r)
+    u   = Phi^#W ([a_e; a_r] - Phidot nu) + (I - Phi^#W Phi) u_0            (eq. 22, redundant)
+    tau = H u + S^T h                                                       (eq. 18)
+
+Phi^#W = W^-1 Phi^T (Phi W^-1 Phi^T)^-1 is the W-weighted least-norm inverse
+(default W = I). When there are more inputs than outputs (spatial arms), the
+null-space term u_0 = Kp_n (q_pref - q_arm) - Kd_n qd_arm (zero on the wheels)
+holds the arm near its configuration of maximum manipulability without
+disturbing the outputs. For the planar two-link arm Phi is square and the
+null space is empty.
+
+Dynamic interaction study: ``compensation`` chooses which coupling terms the
+torque law uses (the coupled plant is always simulated in full):
+
+* ``"full"``: the whole H and S^T h;
+* ``"platform"``: the platform's torques compensate the arm (full rows), the
+  arm's torques use the fixed-base arm model (no platform terms);
+* ``"arm"``: the arm's torques compensate the platform (full rows), the
+  platform's torques use the platform-only model (the seed's, arm massless);
+* ``"none"``: both use their own models only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mobman._validation import finite_array, finite_float
+from mobman.control import ControlOutput, Gains, LinearizingController
+from mobman.dynamics import ReducedDynamics
+from mobman.errors import InputError
+from mobman.model import FloatArray
+from mobman.outputs import OutputMap, check_reference_point_regular, end_effector, reference_point
+from mobman.paths import PathSample
+
+Compensation = Literal["full", "platform", "arm", "none"]
+COMPENSATIONS: tuple[str, ...] = ("full", "platform", "arm", "none")
+
+
+@dataclass(frozen=True)
+class CoordinationGains:
+    """Gains of the whole-body law.
+
+    Attributes:
+        end_effector: Kp, Kd of the end effector on its path [1/s^2], [1/s].
+        reference_point: Kp, Kd of Pr on the end effector (the seed's 4, 4).
+        posture_kp: null-space stiffness towards the preferred posture [1/s^2] (>= 0).
+        posture_kd: null-space damping [1/s] (>= 0).
+    """
+
+    end_effector: Gains = Gains(100.0, 20.0)
+    reference_point: Gains = Gains(4.0, 4.0)
+    posture_kp: float = 4.0
+    posture_kd: float = 4.0
+
+    def __post_init__(self) -> None:
+        finite_float("posture_kp", self.posture_kp, nonnegative=True)
+        finite_float("posture_kd", self.posture_kd, nonnegative=True)
+
+
+class WholeBodyController:
+    """The whole-body law of the module docstring on a full-mode model.
+
+    Args:
+        dynamics: the controller's model, ``ReducedDynamics(robot, "full")``.
+        reference_point_m: Pr (x, y) in the platform frame [m].
+        ee_dims: 2 (planar end-effector position) or 3.
+        gains: :class:`CoordinationGains`.
+        preferred_arm_q: the posture held in the null space (rad or m per arm joint).
+        weight: W of the weighted least-norm inverse, (n_nu, n_nu) SPD (default I).
+        compensation: which coupling the torque law uses (see the module docstring).
+    """
+
+    def __init__(
+        self,
+        dynamics: ReducedDynamics,
+        reference_point_m: ArrayLike,
+        *,
+        ee_dims: int,
+        gains: CoordinationGains | None = None,
+        preferred_arm_q: ArrayLike | None = None,
+        weight: ArrayLike | None = None,
+        compensation: Compensation = "full",
+    ):
+        if dynamics.mode != "full":
+            raise InputError("whole-body coordination needs the full model: ReducedDynamics(robot, 'full')")
+        if compensation not in COMPENSATIONS:
+            raise InputError(f"compensation must be one of {COMPENSATIONS}, got {compensation!r}")
+        robot = dynamics.robot
+        if robot.n_arm == 0:
+            raise InputError(f"{robot.name} has no arm joints to coordinate")
+        self.gains = gains or CoordinationGains()
+        self.dims = ee_dims
+        pr = finite_array("reference_point_m", reference_point_m, (2,))
+        pr_output = reference_point(*pr)
+        check_reference_point_regular(robot, pr_output)
+        self.outputs = OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S)
+        self.dynamics = dynamics
+        self.robot = robot
+        stacked = Gains(1.0, 1.0)
+        self._law = LinearizingController(dynamics, self.outputs, stacked, weight=weight)
+        self.kp_e, self.kd_e = self.gains.end_effector.matrices(ee_dims)
+        self.kp_r, self.kd_r = self.gains.reference_point.matrices(2)
+        self.preferred_arm_q = (
+            np.zeros(robot.n_arm)
+            if preferred_arm_q is None
+            else finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
+        )
+        self.compensation: Compensation = compensation
+        self.redundant = robot.n_nu > self.outputs.dim
+        self._platform_model = ReducedDynamics(robot, "paper") if compensation in ("arm", "none") else None
+        if self._platform_model is not None:
+            self._platform_v = robot.velocity_index_map(self._platform_model.robot)
+
+    def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
+        """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
+        d = self.dims
+        out = self.outputs.evaluate(q, self.dynamics.S @ nu)
+        y_e, yd_e, y_r, yd_r = out.y[:d], out.y_dot[:d], out.y[d:], out.y_dot[d:]
+        a_e = target.acceleration + self.kd_e @ (target.velocity - yd_e) + self.kp_e @ (target.position - y_e)
+        a_r = a_e[:2] + self.kd_r @ (yd_e[:2] - yd_r) + self.kp_r @ (y_e[:2] - y_r)
+        v_cmd = np.concatenate([a_e, a_r])
+        u, sigma_min, damped = self._law.solve_decoupling(out.phi, v_cmd - out.phi_dot_nu)
+        if self.redundant:
+            u0 = np.zeros(self.robot.n_nu)
+            arm_q = coords[self.robot.arm_v_indices]
+            u0[2:] = self.gains.posture_kp * (self.preferred_arm_q - arm_q) - self.gains.posture_kd * nu[2:]
+            correction, _, _ = self._law.solve_decoupling(out.phi, out.phi @ u0)
+            u = u + u0 - correction  # (I - Phi^# Phi) u0
+        tau = self._torque(q, nu, u, coords)
+        return ControlOutput(tau=tau, u=u, v_cmd=v_cmd, outputs=out, sigma_min=sigma_min, damped=damped)
+
+    def _torque(self, q: FloatArray, nu: FloatArray, u: FloatArray, coords: FloatArray) -> FloatArray:
+        big_h, bias = self.dynamics.inertia_and_bias(q, nu)
+        tau = big_h @ u + bias
+        if self.compensation == "full":
+            return tau
+        if self.compensation in ("platform", "none"):  # the arm ignores the platform
+            nu_arm_only = nu.copy()
+            nu_arm_only[:2] = 0.0
+            _, bias_fixed_base = self.dynamics.inertia_and_bias(q, nu_arm_only)
+            tau[2:] = big_h[2:, 2:] @ u[2:] + bias_fixed_base[2:]
+        if self.compensation in ("arm", "none"):  # the platform ignores the arm (the seed's platform model)
+            assert self._platform_model is not None
+            pm = self._platform_model
+            coords_p = coords[self._platform_v]
+            h0, b0 = pm.inertia_and_bias(pm.robot.configuration_unchecked(coords_p), nu[:2])
+            tau[:2] = h0 @ u[:2] + b0
+        return tau
