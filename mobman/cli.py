@@ -1,4 +1,4 @@
-"""Command-line interface: ``mobman reproduce``, ``mobman inspect``.
+"""Command-line interface: ``mobman reproduce``, ``run``, ``interaction``, ``inspect``.
 
 Errors are printed as one line and the exit code is 2 (bad input or a failed
 run); ``--debug`` shows the traceback instead.
@@ -21,11 +21,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from mobman.metrics import summarize
     from mobman.scenarios import PAPER_CASES, run_paper_case
 
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise MobmanError(f"cannot create output directory {out}: {exc.strerror or exc}") from None
+    out = _ensure_dir(args.out)
     started = time.perf_counter()
     results, summaries = [], []
     for case in PAPER_CASES:
@@ -51,6 +47,69 @@ def _reproduce(args: argparse.Namespace) -> int:
     for s in summaries:
         print("  " + s.line())
     print(f"done in {time.perf_counter() - started:.1f} s; results in {out}/")
+    return 0
+
+
+def _ensure_dir(path: str) -> Path:
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise MobmanError(f"cannot create output directory {out}: {exc.strerror or exc}") from None
+    return out
+
+
+def _run(args: argparse.Namespace) -> int:
+    from mobman.figures import plot_run_paths, plot_run_tracking
+    from mobman.interaction import errors_after
+    from mobman.scenarios import run_named
+
+    out = _ensure_dir(args.out)
+    name = f"{args.robot}_{args.path}_{args.mode}"
+    print(f"running {args.robot} on the {args.path} path in {args.mode} mode for {args.duration:g} s ...", flush=True)
+    try:
+        res = run_named(
+            args.robot,
+            args.path,
+            args.mode,
+            duration_s=args.duration,
+            control_rate_hz=args.rate,
+            compensation=args.compensation,
+            speed_m_s=args.speed,
+            seed=args.seed,
+            progress=not args.quiet,
+        )
+    except SimulationError as exc:
+        if exc.partial_result is not None:
+            saved = exc.partial_result.save(out, f"{name}_partial")
+            print(f"partial log saved to {saved.npz}", file=sys.stderr)
+        raise
+    saved = res.save(out, name)
+    print(f"  log: {saved.npz}, {saved.json}")
+    for path in (plot_run_paths(res, out / f"{name}_paths.png"), plot_run_tracking(res, out / f"{name}_tracking.png")):
+        print(f"  figure: {path}")
+    if args.html:
+        print(f"  animation: {res.to_html(out / f'{name}.html', fps=args.fps)}")
+    ee_rms, ee_max, pr_rms = errors_after(res, 2.0)
+    w = res["manipulability"] / res.metadata["max_manipulability"]
+    print(
+        f"end effector RMS error after 2 s: {ee_rms:.3e} m (max {ee_max:.3e} m); Pr RMS error {pr_rms:.3e} m; "
+        f"manipulability after 2 s >= {100 * w[res.t >= 2.0].min():.2f} % of the preferred configuration's"
+    )
+    return 0
+
+
+def _interaction(args: argparse.Namespace) -> int:
+    from mobman.interaction import interaction_study, interaction_table
+
+    out = _ensure_dir(args.out)
+    rows = interaction_study(args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate)
+    table = interaction_table(rows)
+    (out / f"interaction_{args.robot}_{args.path}.md").write_text(table + "\n", encoding="utf-8")
+    (out / f"interaction_{args.robot}_{args.path}.json").write_text(
+        json.dumps([r.as_dict() for r in rows], indent=2) + "\n", encoding="utf-8"
+    )
+    print(table)
     return 0
 
 
@@ -86,6 +145,43 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--fps", type=float, default=30.0, help="animation frame rate [1/s] (default 30)")
     rep.add_argument("--quiet", action="store_true", help="no progress bars")
     rep.set_defaults(func=_reproduce)
+
+    from mobman.coordination import COMPENSATIONS
+    from mobman.robots import ROBOT_NAMES
+    from mobman.scenarios import PATH_NAMES
+
+    run = sub.add_parser("run", help="one coordinated run of a robot on a path: log, figures, animation")
+    run.add_argument("--robot", choices=ROBOT_NAMES, default="paper")
+    run.add_argument("--path", choices=PATH_NAMES, default="circle")
+    run.add_argument(
+        "--mode",
+        choices=("paper", "full"),
+        default="full",
+        help="full: coupled model, one controller (default); paper: the seed's split",
+    )
+    run.add_argument(
+        "--compensation",
+        choices=COMPENSATIONS,
+        default="full",
+        help="coupling terms the full-mode torque law uses (default full)",
+    )
+    run.add_argument("--out", required=True, help="output directory")
+    run.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
+    run.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+    run.add_argument("--speed", type=float, default=0.3, help="end-effector path speed [m/s] (default 0.3)")
+    run.add_argument("--seed", type=int, default=0, help="seed of the online path (default 0)")
+    run.add_argument("--no-html", dest="html", action="store_false", help="skip the MeshCat HTML animation")
+    run.add_argument("--fps", type=float, default=30.0, help="animation frame rate [1/s] (default 30)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_run)
+
+    inter = sub.add_parser("interaction", help="the dynamic interaction study: four torque laws on one run")
+    inter.add_argument("--robot", choices=ROBOT_NAMES, default="paper")
+    inter.add_argument("--path", choices=PATH_NAMES, default="circle")
+    inter.add_argument("--out", required=True, help="output directory")
+    inter.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
+    inter.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+    inter.set_defaults(func=_interaction)
 
     ins = sub.add_parser("inspect", help="print what mobman sees in a URDF")
     ins.add_argument("urdf", help="path to the URDF file")

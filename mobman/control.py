@@ -116,7 +116,7 @@ class LinearizingController:
         outputs: OutputMap,
         gains: Gains,
         *,
-        weight: FloatArray | None = None,
+        weight: ArrayLike | None = None,
         damping_threshold: float = 1e-6,
     ):
         if outputs.robot is not dynamics.robot:

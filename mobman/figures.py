@@ -156,3 +156,47 @@ def paper_figures(results: Sequence[SimulationResult], directory: str | Path) ->
             plot_state_variables(res, out / f"fig{number}_state_variables_{res.metadata.get('case', number)}.png")
         )
     return paths
+
+
+def plot_run_paths(result: SimulationResult, path: Path, outline_every_s: float = 1.0) -> Path:
+    """Top view of one run: the end effector's desired and actual path, Pr, Pc, platform outlines."""
+    fig, ax = plt.subplots(figsize=(7.0, 6.2))
+    ax.plot(result["ee_des"][:, 0], result["ee_des"][:, 1], "k--", lw=1.2, label="desired end-effector path")
+    ax.plot(result["ee"][:, 0], result["ee"][:, 1], color="tab:red", lw=1.6, alpha=0.8, label="end effector")
+    ax.plot(result["pr"][:, 0], result["pr"][:, 1], color="tab:blue", lw=1.4, label="Pr")
+    ax.plot(result["pc"][:, 0], result["pc"][:, 1], color="0.45", lw=1.0, label="Pc")
+    t = result.t
+    for tk in np.arange(0.0, t[-1] + 1e-9, outline_every_s):
+        poly = _outline_world(result, min(int(np.searchsorted(t, tk)), len(t) - 1))
+        if poly is not None:
+            ax.plot(poly[:, 0], poly[:, 1], color="0.65", lw=0.7)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("X [m]")
+    ax.set_ylabel("Y [m]")
+    ax.set_title(_label(result), fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_run_tracking(result: SimulationResult, path: Path) -> Path:
+    """Tracking errors (log scale), manipulability and P0's forward velocity of one run."""
+    t = result.t
+    ee_err = np.linalg.norm(result["ee"] - result["ee_des"], axis=1)
+    pr_err = np.linalg.norm(result["pr"] - result["ee"][:, :2], axis=1)
+    fig, axes = plt.subplots(3, 1, figsize=(8.0, 8.0), sharex=True)
+    axes[0].semilogy(t, np.maximum(ee_err, 1e-12), color="tab:red", label="|end effector - path|")
+    axes[0].semilogy(t, np.maximum(pr_err, 1e-12), color="tab:blue", label="|Pr - end effector (x, y)|")
+    axes[0].set_ylabel("error [m]")
+    w_max = result.metadata.get("max_manipulability")
+    axes[1].plot(t, result["manipulability"] / (w_max or 1.0), color="tab:green")
+    axes[1].set_ylabel("w / w_max" if w_max else "w")
+    axes[2].plot(t, result["v_p0"], color="tab:purple")
+    axes[2].axhline(0.0, color="k", lw=0.8)
+    axes[2].set_ylabel("v_P0 [m/s]")
+    axes[2].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(_label(result), fontsize=10)
+    return _save(fig, path)

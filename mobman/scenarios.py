@@ -14,19 +14,32 @@ Gains Kp = Kd = 4, control at 1 kHz, 10 s.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mobman._validation import finite_float
 from mobman.control import Gains
+from mobman.coordination import Compensation
+from mobman.errors import InputError
 from mobman.model import FloatArray, MobileManipulator
 from mobman.parameters import PaperRobotParameters
-from mobman.paths import LinePath
+from mobman.paths import (
+    CallbackPath,
+    CirclePath,
+    FigureEightPath,
+    LinePath,
+    OnlinePath,
+    PathSource,
+    SplinePath,
+)
 from mobman.planar_arm import PlanarTwoLinkArm
+from mobman.preferred import PreferredConfiguration, preferred_configuration
 from mobman.results import SimulationResult
-from mobman.robots import paper_robot
-from mobman.simulation import SimulationOptions, simulate_paper_mode
+from mobman.robots import paper_robot, robot_by_name
+from mobman.simulation import SimulationOptions, simulate_full_mode, simulate_paper_mode
 
 
 @dataclass(frozen=True)
@@ -101,4 +114,117 @@ def run_paper_case(
             "path_speed_m_s": case.speed_m_s,
             "platform_outline_m": platform_outline(params).tolist(),
         },
+    )
+
+
+PATH_NAMES: tuple[str, ...] = ("line", "circle", "figure8", "spline", "online")
+
+
+def named_path(name: str, start_m: ArrayLike, *, speed_m_s: float = 0.3, seed: int = 0) -> PathSource:
+    """One of :data:`PATH_NAMES`, starting at ``start_m`` (x, y[, z]) and leaving it along +Y.
+
+    line: straight along +Y; circle: radius 1 m, counter-clockwise; figure8: 1 m half-width, one
+    eight per 2 pi / speed s; spline: rest-to-rest through four waypoints over 12 s; online: a
+    smooth random teleoperator path from ``seed``.
+    """
+    start = np.asarray(start_m, dtype=float)
+    if name == "line":
+        direction = math.pi / 2.0
+        if start.size == 2:
+            return LinePath((float(start[0]), float(start[1])), direction, speed_m_s)
+        return CallbackPath(_line_3d(start, direction, speed_m_s), dims=3)
+    if name == "circle":
+        return CirclePath(tuple(start), 1.0, speed_m_s)
+    if name == "figure8":
+        return FigureEightPath(tuple(start), 1.0, 4.0 * math.pi / speed_m_s)
+    if name == "spline":
+        offsets = np.array([[0.0, 0.0], [0.4, 1.0], [-0.3, 2.0], [0.2, 3.0]])
+        pts = start[:2] + offsets
+        if start.size == 3:
+            pts = np.column_stack([pts, np.full(len(pts), start[2])])
+        return SplinePath([0.0, 4.0, 8.0, 12.0], pts)
+    if name == "online":
+        return OnlinePath(start, speed_m_s, math.pi / 2.0, seed=seed)
+    raise InputError(f"unknown path {name!r}; choose one of {PATH_NAMES}")
+
+
+def _line_3d(
+    start: FloatArray, angle: float, speed: float
+) -> Callable[[float], tuple[FloatArray, FloatArray, FloatArray]]:
+    u = np.array([math.cos(angle), math.sin(angle), 0.0])
+
+    def f(t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return start + speed * t * u, speed * u, np.zeros(3)
+
+    return f
+
+
+@dataclass(frozen=True)
+class WholeBodySetup:
+    """Everything a whole-body run needs, for a robot by name."""
+
+    robot: MobileManipulator
+    preferred: PreferredConfiguration
+    ee_dims: int
+
+    def start_point(self) -> FloatArray:
+        """The end effector's world position at the start (platform at the origin, arm preferred) [m]."""
+        return self.preferred.end_effector_m[: self.ee_dims].copy()
+
+
+def whole_body_setup(robot_name: str) -> WholeBodySetup:
+    """Robot, preferred configuration (Pr) and output dimension for ``robot_name`` (see mobman.robots)."""
+    robot = robot_by_name(robot_name)
+    pref = preferred_configuration(robot)
+    return WholeBodySetup(robot=robot, preferred=pref, ee_dims=2 if robot.arm_is_planar() else 3)
+
+
+def run_named(
+    robot_name: str,
+    path_name: str,
+    mode: str = "full",
+    *,
+    duration_s: float = 10.0,
+    control_rate_hz: float = 1000.0,
+    compensation: Compensation = "full",
+    speed_m_s: float = 0.3,
+    seed: int = 0,
+    progress: bool = False,
+    log_every: int = 1,
+) -> SimulationResult:
+    """One coordinated run of a named robot on a named path, in paper or full mode."""
+    setup = whole_body_setup(robot_name)
+    path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed)
+    opts = SimulationOptions(
+        duration_s=duration_s, control_rate_hz=control_rate_hz, progress=progress, log_every=log_every
+    )
+    meta = {
+        "case": f"{robot_name}_{path_name}_{mode}",
+        "title": f"{setup.robot.name}, {path_name} path, {mode} mode",
+        "path": path_name,
+    }
+    if robot_name == "paper":
+        meta["platform_outline_m"] = platform_outline(PaperRobotParameters()).tolist()
+    if mode == "paper":
+        if not robot_name == "paper":
+            raise InputError("paper mode needs the planar two-link arm of the paper robot; use --mode full")
+        return simulate_paper_mode(
+            setup.robot,
+            path,
+            setup.preferred.reference_point_m,
+            initial_coords=setup.robot.neutral_coordinates(arm=setup.preferred.arm_q),
+            options=opts,
+            metadata=meta,
+        )
+    if mode != "full":
+        raise InputError(f"mode must be 'paper' or 'full', got {mode!r}")
+    return simulate_full_mode(
+        setup.robot,
+        path,
+        setup.preferred.reference_point_m,
+        preferred_arm_q=setup.preferred.arm_q,
+        ee_dims=setup.ee_dims,
+        compensation=compensation,
+        options=opts,
+        metadata=meta,
     )
