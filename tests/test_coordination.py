@@ -1,0 +1,121 @@
+import math
+
+import numpy as np
+import pytest
+
+from mobman.coordination import CoordinationGains, WholeBodyController
+from mobman.dynamics import ReducedDynamics
+from mobman.errors import InputError
+from mobman.interaction import errors_after, interaction_study
+from mobman.paper_coordinates import holonomic_combination, to_paper
+from mobman.parameters import PaperRobotParameters
+from mobman.paths import PathSample, SplinePath
+from mobman.preferred import preferred_configuration
+from mobman.robots import paper_robot
+from mobman.scenarios import run_named
+from mobman.simulation import SimulationOptions, simulate_full_mode, simulate_paper_mode
+
+
+@pytest.fixture(scope="module")
+def circle_runs():
+    return {name: run_named(name, "circle", "full") for name in ("paper", "tiago")}
+
+
+@pytest.mark.parametrize("robot", ["paper", "tiago"])
+def test_full_model_tracks_the_circle_to_well_below_a_millimetre(circle_runs, robot):
+    res = circle_runs[robot]
+    ee_rms, ee_max, pr_rms = errors_after(res, 2.0)
+    assert ee_rms < 1e-3
+    assert ee_max < 1e-3
+    assert res.completed and len(res) == 10001
+
+
+@pytest.mark.parametrize("robot", ["paper", "tiago"])
+def test_manipulability_stays_above_90_percent_of_its_maximum_after_the_transient(circle_runs, robot):
+    res = circle_runs[robot]
+    w = res["manipulability"] / res.metadata["max_manipulability"]
+    assert w[res.t >= 2.0].min() >= 0.9
+
+
+def test_log_has_the_whole_body_fields(circle_runs):
+    res = circle_runs["tiago"]
+    n = len(res)
+    for key, shape in {"ee": (n, 3), "ee_des": (n, 3), "q": (n, 16), "v": (n, 13), "nu": (n, 10),
+                       "tau": (n, 10), "pr": (n, 2), "y": (n, 5)}.items():
+        assert res[key].shape == shape, key
+    assert res.metadata["redundant"] is True and res.metadata["mode"] == "full"
+
+
+def test_redundancy_resolution_leaves_the_outputs_untouched(tiago, rng):
+    pref = preferred_configuration(tiago)
+    dyn = ReducedDynamics(tiago, "full")
+    ctrl = WholeBodyController(dyn, pref.reference_point_m, ee_dims=3, preferred_arm_q=pref.arm_q)
+    coords = tiago.neutral_coordinates(arm=pref.arm_q + rng.normal(scale=0.2, size=tiago.n_arm))
+    q = tiago.configuration(coords)
+    nu = rng.normal(scale=0.3, size=tiago.n_nu)
+    target = PathSample(pref.end_effector_m + 0.01, np.array([0.0, 0.3, 0.0]), np.zeros(3))
+    out = ctrl.compute(q, nu, target, coords)
+    # the null-space posture term must not change the output accelerations: Phi u + Phidot nu = v_cmd
+    np.testing.assert_allclose(out.outputs.phi @ out.u + out.outputs.phi_dot_nu, out.v_cmd, atol=1e-9)
+    # and it must act: the commanded nudot differs from the least-norm one
+    ln, _, _ = ctrl._law.solve_decoupling(out.outputs.phi, out.v_cmd - out.outputs.phi_dot_nu)
+    assert np.linalg.norm(out.u - ln) > 1e-3
+
+
+def test_full_compensation_beats_no_compensation_on_the_end_effector_error():
+    rows = {r.compensation: r for r in interaction_study("tiago", "circle", duration_s=4.0)}
+    assert rows["full"].failed_at_s is None
+    assert rows["none"].failed_at_s is None
+    factor = rows["none"].ee_rms_m / rows["full"].ee_rms_m
+    assert factor > 100.0  # measured about 1e4-1e5 on this run
+    assert rows["full"].ee_rms_m < min(rows["platform"].ee_rms_m, rows["arm"].ee_rms_m)
+
+
+def test_paper_and_full_mode_move_the_platform_alike_when_the_arm_links_are_massless():
+    """With (nearly) massless arm links the coupled plant is the seed's platform, and both modes must
+    drive it the same way. The path starts at rest so that the end effector tracks it exactly in
+    full mode too. The modes differ only in how the held torques discretize their (identical)
+    continuous closed loops, so the difference is O(dt): below 1e-4 m at 1 kHz and about 4x
+    smaller at 4 kHz (measured: 6.5e-5 m and 1.6e-5 m)."""
+    robot = paper_robot(PaperRobotParameters().replace(m1=1e-9, m2=1e-9))
+    pref = preferred_configuration(robot)
+    start = pref.reference_point_m
+    path = SplinePath([0.0, 2.0], [start, start + np.array([-0.2, 0.4])])
+    gaps = []
+    for rate in (1000.0, 4000.0):
+        opts = SimulationOptions(duration_s=2.0, control_rate_hz=rate)
+        paper = simulate_paper_mode(robot, path, pref.reference_point_m, options=opts)
+        full = simulate_full_mode(robot, path, pref.reference_point_m, preferred_arm_q=pref.arm_q, options=opts)
+        assert np.abs(paper["q_paper"][-1, :3] - paper["q_paper"][0, :3]).max() > 0.1  # the platform moved
+        gaps.append(np.abs(full["q_paper"][:, :3] - paper["q_paper"][:, :3]).max())
+    assert gaps[0] < 1e-4
+    assert 3.0 < gaps[0] / gaps[1] < 5.0
+
+
+def test_sixty_second_online_path_runs_without_constraint_drift_or_blow_up():
+    res = run_named("paper", "online", "full", duration_s=60.0, log_every=50)
+    assert res.completed and res.t[-1] == pytest.approx(60.0)
+    c = res.metadata["platform_parameters"]["r"] / (2 * res.metadata["platform_parameters"]["b"])
+    robot = paper_robot()
+    combo = np.array([holonomic_combination(c, to_paper(robot, z)) for z in res["coords"]])
+    assert np.abs(combo - combo[0]).max() < 1e-10  # round-off over 60000 RK4 steps
+    ee_rms, _, _ = errors_after(res, 2.0)
+    assert ee_rms < 1e-3
+    assert np.abs(res["tau"]).max() < 100.0
+
+
+def test_bad_coordination_setups_are_refused(paper_robot):
+    dyn_paper = ReducedDynamics(paper_robot, "paper")
+    with pytest.raises(InputError, match="full model"):
+        WholeBodyController(dyn_paper, (1.1, -0.5), ee_dims=2)
+    dyn = ReducedDynamics(paper_robot, "full")
+    with pytest.raises(InputError, match="compensation"):
+        WholeBodyController(dyn, (1.1, -0.5), ee_dims=2, compensation="some")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="posture_kp"):
+        CoordinationGains(posture_kp=-1.0)
+    with pytest.raises(InputError, match="paper mode"):
+        run_named("tiago", "circle", "paper", duration_s=0.1)
+    with pytest.raises(InputError, match="unknown path"):
+        run_named("paper", "zigzag", "full", duration_s=0.1)
+    assert math.isfinite(dyn.kinetic_energy(paper_robot.configuration(paper_robot.neutral_coordinates()),
+                                            np.zeros(4)))

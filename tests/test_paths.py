@@ -1,0 +1,76 @@
+import numpy as np
+import pytest
+
+from mobman.errors import InputError
+from mobman.paths import CirclePath, FigureEightPath, LinePath, OnlinePath, SplinePath, checked_sample
+
+H = 1e-5  # central differences: truncation ~1e-10 for these smooth paths, round-off ~1e-11
+
+PATHS = [
+    LinePath((1.0, -0.5), 0.7, 0.4),
+    CirclePath((1.1, -0.5), 0.8, 0.4),
+    CirclePath((1.0, 0.0, 0.7), 0.5, 0.3, 0.3, clockwise=True),
+    FigureEightPath((1.0, -0.5), 1.0, 12.0),
+    SplinePath([0.0, 2.0, 5.0], [[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]]),
+    OnlinePath((1.1, -0.5), 0.3, 1.0, seed=3),
+    OnlinePath((1.1, -0.5, 0.8), 0.3, 1.0, seed=4),
+]
+
+
+@pytest.mark.parametrize("path", PATHS, ids=lambda p: type(p).__name__)
+def test_velocity_and_acceleration_are_the_derivatives_of_position(path):
+    for t in (0.7, 1.3, 3.7, 4.4):
+        s, sp, sm = path.sample(t), path.sample(t + H), path.sample(t - H)
+        np.testing.assert_allclose((sp.position - sm.position) / (2 * H), s.velocity, atol=1e-8)
+        np.testing.assert_allclose((sp.velocity - sm.velocity) / (2 * H), s.acceleration, atol=1e-8)
+
+
+@pytest.mark.parametrize("path", PATHS, ids=lambda p: type(p).__name__)
+def test_paths_start_where_they_are_told(path):
+    start = path.waypoints_m[0] if isinstance(path, SplinePath) else np.asarray(path.start_m)
+    np.testing.assert_allclose(path.sample(0.0).position, start, atol=1e-12)
+
+
+def test_circle_keeps_its_radius_and_speed():
+    c = CirclePath((1.0, 0.0), 0.8, 0.4, start_heading_rad=0.3)
+    centre = np.array([1.0, 0.0]) + 0.8 * np.array([-np.sin(0.3), np.cos(0.3)])
+    for t in np.linspace(0, 20, 7):
+        s = c.sample(t)
+        assert np.linalg.norm(s.position - centre) == pytest.approx(0.8, abs=1e-12)
+        assert np.linalg.norm(s.velocity) == pytest.approx(0.4, abs=1e-12)
+
+
+def test_online_path_is_reproducible_from_its_seed_and_differs_between_seeds():
+    a, b, c = OnlinePath((0, 0), seed=7), OnlinePath((0, 0), seed=7), OnlinePath((0, 0), seed=8)
+    assert np.array_equal(a.sample(3.3).position, b.sample(3.3).position)
+    assert not np.allclose(a.sample(3.3).position, c.sample(3.3).position)
+
+
+def test_spline_rests_at_its_ends_and_holds_outside():
+    s = SplinePath([1.0, 3.0], [[0.0, 0.0], [1.0, 2.0]])
+    assert np.allclose(s.sample(1.0).velocity, 0) and np.allclose(s.sample(3.0).velocity, 0)
+    np.testing.assert_allclose(s.sample(10.0).position, [1.0, 2.0])
+    np.testing.assert_allclose(s.sample(0.0).position, [0.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: LinePath((0.0, 0.0), 0.0, 0.0),
+        lambda: LinePath((0.0, float("nan")), 0.0, 1.0),
+        lambda: CirclePath((0.0, 0.0), -1.0, 1.0),
+        lambda: CirclePath((0.0,), 1.0, 1.0),
+        lambda: FigureEightPath((0.0, 0.0), 1.0, 0.0),
+        lambda: SplinePath([0.0, 0.0], [[0, 0], [1, 1]]),
+        lambda: SplinePath([0.0, 1.0], [[0, 0]]),
+        lambda: OnlinePath((0.0, 0.0), speed_m_s=float("inf")),
+    ],
+)
+def test_bad_path_parameters_are_refused(make):
+    with pytest.raises(InputError):
+        make()
+
+
+def test_checked_sample_refuses_a_path_of_the_wrong_dimension():
+    with pytest.raises(InputError, match=r"shape \(3,\)"):
+        checked_sample(LinePath((0.0, 0.0), 0.0, 1.0), 0.0, 3)
