@@ -19,6 +19,7 @@ Failures never lose the log: a :class:`SimulationError` (or
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
@@ -33,6 +34,7 @@ from mobman.control import Gains, LinearizingController
 from mobman.coordination import Compensation, CoordinationGains, WholeBodyController
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError, MobmanError, ReachError, SimulationError, SingularityError
+from mobman.faults import Faults, Sensor, controller_robot, plant_robot, torque_limits
 from mobman.integrators import integrate
 from mobman.model import FloatArray, MobileManipulator
 from mobman.outputs import OutputMap, check_reference_point_regular, reference_point
@@ -337,6 +339,7 @@ def simulate_full_mode(
     weight: ArrayLike | None = None,
     initial_coords: FloatArray | None = None,
     options: SimulationOptions | None = None,
+    faults: Faults | None = None,
     metadata: Mapping[str, Any] | None = None,
 ) -> SimulationResult:
     """Whole-body coordination on the coupled model (:mod:`mobman.coordination`).
@@ -358,18 +361,31 @@ def simulate_full_mode(
         initial_coords: minimal coordinates at t = 0 (default: platform at the origin heading +X,
             arm at ``preferred_arm_q``); the robot starts at rest.
         options: duration, rate, logging.
+        faults: sensor noise, torque saturation, payload, wrong wheel radius (:mod:`mobman.faults`);
+            the log holds the true state and the torques actually applied.
         metadata: extra entries for the result's metadata.
     """
     opts = options or SimulationOptions()
+    faults = faults or Faults()
     pref = finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
     dims = ee_dims if ee_dims is not None else _default_ee_dims(robot)
     if dims not in (2, 3):
         raise InputError(f"ee_dims must be 2 or 3, got {dims}")
     pr_platform = finite_array("reference_point_m", reference_point_m, (2,))
-    dynamics = ReducedDynamics(robot, "full")
+    plant = ReducedDynamics(plant_robot(robot, faults), "full")
+    model_dyn = ReducedDynamics(controller_robot(robot, faults), "full")
     controller = WholeBodyController(
-        dynamics, pr_platform, ee_dims=dims, gains=gains, preferred_arm_q=pref, weight=weight, compensation=compensation
+        model_dyn,
+        pr_platform,
+        ee_dims=dims,
+        gains=gains,
+        preferred_arm_q=pref,
+        weight=weight,
+        compensation=compensation,
     )
+    truth = controller.outputs if faults == Faults() else OutputMap(plant.robot, controller.outputs.outputs, plant.S)
+    sensor = Sensor(faults)
+    limits = torque_limits(robot) if faults.torque_saturation else None
     coords0 = (
         robot.neutral_coordinates(arm=pref)
         if initial_coords is None
@@ -378,7 +394,7 @@ def simulate_full_mode(
     state = {"coords": coords0.copy(), "nu": np.zeros(robot.n_nu)}
     p0_platform = np.asarray(robot.drive.axle_midpoint_m)
     pc_platform = np.asarray(robot.platform_com_m)
-    base_from_wheels = dynamics.constraints.base_from_wheels
+    base_from_wheels = plant.constraints.base_from_wheels
     arm_v = robot.arm_v_indices
     g = controller.gains
     meta = _common_metadata(robot, "full", pr_platform, opts, metadata)
@@ -404,6 +420,7 @@ def simulate_full_mode(
             "max_manipulability": w_pref,
             "redundant": controller.redundant,
             "weight": "identity" if weight is None else np.asarray(weight).tolist(),
+            "faults": {**dataclasses.asdict(faults), "description": faults.describe()},
         }
     )
     n = robot.n_nu
@@ -437,10 +454,14 @@ def simulate_full_mode(
         coords, nu = state["coords"], state["nu"]
         target = checked_sample(path, t, dims)
         q = robot.configuration_unchecked(coords)
-        ctrl = controller.compute(q, nu, target, coords)
+        seen_coords, seen_nu = sensor.measure(coords, nu)
+        ctrl = controller.compute(
+            q if seen_coords is coords else robot.configuration_unchecked(seen_coords), seen_nu, target, seen_coords
+        )
+        tau = ctrl.tau if limits is None else np.clip(ctrl.tau, -limits, limits)
         run.note_sigma(t, ctrl.sigma_min)
         if run.wants_log(k):
-            out = ctrl.outputs
+            out = ctrl.outputs if truth is controller.outputs else truth.evaluate(q, plant.S @ nu)
             jac = out.jacobian[:dims][:, arm_v]
             v_base = base_from_wheels @ nu[:2]
             run.rec.add(
@@ -448,10 +469,10 @@ def simulate_full_mode(
                     "t": t,
                     "q": q,
                     "coords": coords,
-                    "v": dynamics.S @ nu,
+                    "v": plant.S @ nu,
                     "q_paper": to_paper(robot, coords),
                     "nu": nu,
-                    "tau": ctrl.tau,
+                    "tau": tau,
                     "y": out.y,
                     "y_des": np.concatenate([target.position, out.y[:2]]),
                     "ee": out.y[:dims],
@@ -466,7 +487,7 @@ def simulate_full_mode(
                 }
             )
         if k < opts.n_steps:
-            state["coords"], state["nu"] = integrate(dynamics, coords, nu, ctrl.tau, opts.dt_s, opts.substeps)
+            state["coords"], state["nu"] = integrate(plant, coords, nu, tau, opts.dt_s, opts.substeps)
             _check_finite(t + opts.dt_s, state["coords"], state["nu"])
 
     return run.drive(step)
