@@ -1,4 +1,4 @@
-"""Command-line interface: ``mobman reproduce``, ``run``, ``interaction``, ``inspect``.
+"""Command-line interface: ``mobman reproduce``, ``run``, ``interaction``, ``faults``, ``inspect``.
 
 Errors are printed as one line and the exit code is 2 (bad input or a failed
 run); ``--debug`` shows the traceback instead.
@@ -113,6 +113,20 @@ def _interaction(args: argparse.Namespace) -> int:
     return 0
 
 
+def _faults(args: argparse.Namespace) -> int:
+    from mobman.robustness import fault_study, fault_table
+
+    out = _ensure_dir(args.out)
+    rows = fault_study(args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate)
+    table = fault_table(rows)
+    (out / f"faults_{args.robot}_{args.path}.md").write_text(table + "\n", encoding="utf-8")
+    (out / f"faults_{args.robot}_{args.path}.json").write_text(
+        json.dumps([r.as_dict() for r in rows], indent=2) + "\n", encoding="utf-8"
+    )
+    print(table)
+    return 0
+
+
 def _inspect(args: argparse.Namespace) -> int:
     import warnings
 
@@ -182,6 +196,14 @@ def build_parser() -> argparse.ArgumentParser:
     inter.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
     inter.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
     inter.set_defaults(func=_interaction)
+
+    flt = sub.add_parser("faults", help="the controller under sensor noise, saturation, payload, wrong radius")
+    flt.add_argument("--robot", choices=ROBOT_NAMES, default="paper")
+    flt.add_argument("--path", choices=PATH_NAMES, default="circle")
+    flt.add_argument("--out", required=True, help="output directory")
+    flt.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
+    flt.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+    flt.set_defaults(func=_faults)
 
     ins = sub.add_parser("inspect", help="print what mobman sees in a URDF")
     ins.add_argument("urdf", help="path to the URDF file")

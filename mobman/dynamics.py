@@ -32,7 +32,7 @@ import pinocchio as pin
 
 from mobman import _linalg
 from mobman.constraints import RollingConstraints
-from mobman.errors import InputError, SingularityError
+from mobman.errors import InputError, ModelError, SingularityError
 from mobman.model import FloatArray, MobileManipulator
 
 Mode = Literal["full", "paper"]
@@ -70,6 +70,22 @@ class ReducedDynamics:
         self.S = self.constraints.S
         self._data: Any = self.robot.create_data()
         self._lower = np.tril_indices(self.robot.nv, -1)
+        self._check_inertia()
+
+    def _check_inertia(self) -> None:
+        """Refuse a model whose reduced inertia H is singular (a driven joint that moves no mass)."""
+        robot = self.robot
+        q = pin.neutral(robot.model)
+        big_h = self.S.T @ self.mass_matrix(q) @ self.S
+        eig = np.linalg.eigvalsh(big_h)
+        if eig.min() > 1e-12 * max(eig.max(), 1.0):
+            return
+        names = (robot.drive.right_joint, robot.drive.left_joint) + robot.arm_joint_names
+        weak = [names[i] for i in range(len(names)) if big_h[i, i] <= 1e-12 * max(eig.max(), 1.0)]
+        raise ModelError(
+            f"the reduced mass matrix H = S^T M S of {robot.name} is singular (smallest eigenvalue {eig.min():.3g}): "
+            f"joint(s) {weak or names} move no mass or inertia; give their links an <inertial>"
+        )
 
     @property
     def model(self) -> pin.Model:

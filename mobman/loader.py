@@ -67,7 +67,43 @@ def parse_urdf_xml(xml: str, what: str = "URDF") -> ET.Element:
         raise ModelError(f"{what} is not well-formed XML: {exc}") from None
     if root.tag != "robot":
         raise ModelError(f"{what} must have <robot> as its root element, found <{root.tag}>")
+    includes = [e.get("filename", "?") for e in root.iter() if str(e.tag).rsplit("}", 1)[-1] == "include"]
+    if includes:
+        raise ModelError(
+            f"{what} includes other files ({', '.join(includes)}); mobman does not expand includes "
+            "(run xacro first)"
+        )
     return root
+
+
+def check_mesh_paths(root: ET.Element, package_dirs: Sequence[str | Path], base_dir: Path | None) -> None:
+    """Refuse mesh file names that resolve outside the package roots (or the URDF's directory).
+
+    ``package://name/rest`` must stay inside ``<package_dir>/name`` after normalisation; a relative
+    file name inside ``base_dir``; an absolute one (or ``file://``) inside a package root or ``base_dir``.
+    Only the names are checked here; missing files are reported when the geometry is loaded.
+    """
+    roots = [Path(p).resolve() for p in package_dirs] + ([base_dir.resolve()] if base_dir else [])
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename", "")
+        if name.startswith("package://"):
+            pkg, _, rest = name[len("package://") :].partition("/")
+            for top in [Path(p).resolve() for p in package_dirs] or [Path("/nonexistent")]:
+                inside = (top / pkg / rest).resolve()
+                if not inside.is_relative_to((top / pkg).resolve()):
+                    raise ModelError(f"mesh path {name!r} escapes its package root {top / pkg}")
+            continue
+        path = Path(name[len("file://") :] if name.startswith("file://") else name)
+        if not path.is_absolute():
+            if base_dir is None:
+                raise ModelError(f"relative mesh path {name!r} in URDF text: give package:// paths or absolute ones")
+            path = base_dir / path
+        resolved = path.resolve()
+        if not any(resolved.is_relative_to(r) for r in roots):
+            raise ModelError(
+                f"mesh path {name!r} lies outside the package roots {[str(r) for r in roots]}; "
+                "pass its directory in package_dirs"
+            )
 
 
 def _urdf_joints(root: ET.Element) -> dict[str, ET.Element]:
@@ -264,6 +300,7 @@ def load_urdf(
     xml, where = read_urdf_text(source)
     root = parse_urdf_xml(xml, where)
     joints = _urdf_joints(root)
+    check_mesh_paths(root, package_dirs, Path(where).parent if where != "URDF text" else None)
     wheels = _find_wheels(joints, wheel_joints)
     try:
         full = pin.buildModelFromXML(xml, pin.JointModelPlanar())
