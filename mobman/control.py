@@ -12,9 +12,13 @@ e = y_des - y obeys e'' + Kd e' + Kp e = 0.
 Phi^+: Phi^-1 when Phi is square. When there are more inputs than outputs,
 the weighted least-norm solution u = W^-1 Phi^T (Phi W^-1 Phi^T)^-1 w, which
 minimizes u^T W u among all u with Phi u = w; the default weight W = I.
-Near a singularity (smallest singular value of Phi below ``damping_threshold``)
-a damped least-squares solution is used and the event is reported in
-:attr:`ControlOutput.sigma_min`; an exactly singular Phi raises
+Near a singularity, when the smallest singular value sigma of Phi drops below
+``damping_threshold`` eps (default 0.01), the damped least-squares solution
+u = W^-1 Phi^T (Phi W^-1 Phi^T + lambda^2 I)^-1 w is used, with the damping
+lambda^2 = eps^2 (1 - (sigma / eps)^2) growing smoothly from 0 at sigma = eps
+(so u is continuous) to eps^2 at sigma = 0. Along the weakest direction the
+inverse then has gain sigma / eps^2 <= 1 / eps = 100 instead of 1 / sigma. The event is reported in
+:attr:`ControlOutput.damped`; an exactly singular or non-finite Phi raises
 :class:`SingularityError`.
 """
 
@@ -106,8 +110,8 @@ class LinearizingController:
         outputs: the output map, built on ``dynamics.robot`` and ``dynamics.S``.
         gains: Kp, Kd.
         weight: W of the weighted least-norm inverse, (n_nu, n_nu) SPD; default identity.
-        damping_threshold: below this smallest singular value of Phi, damped
-            least squares with damping ``damping_threshold`` is used.
+        damping_threshold: eps: below this smallest singular value of Phi, damped least squares
+            (see the module docstring); 0 turns damping off.
     """
 
     def __init__(
@@ -117,7 +121,7 @@ class LinearizingController:
         gains: Gains,
         *,
         weight: ArrayLike | None = None,
-        damping_threshold: float = 1e-6,
+        damping_threshold: float = 1e-2,
     ):
         if outputs.robot is not dynamics.robot:
             raise InputError("the output map must be built on the same robot model as the dynamics")
@@ -136,12 +140,15 @@ class LinearizingController:
     def solve_decoupling(self, phi: FloatArray, w: FloatArray) -> tuple[FloatArray, float, bool]:
         """u = Phi^+ w (see the module docstring); returns (u, sigma_min, damped)."""
         sigma_min = _linalg.smallest_singular_value(phi)
-        if sigma_min == 0.0 or not np.isfinite(sigma_min):
+        if not np.isfinite(sigma_min):
+            raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=sigma_min)
+        eps = self.damping_threshold
+        if sigma_min == 0.0 and eps == 0.0:
             raise SingularityError("the decoupling matrix Phi is singular", value=sigma_min)
         wi = self.weight_inv
         pw = phi if wi is None else phi @ wi
-        if sigma_min < self.damping_threshold:
-            lam2 = self.damping_threshold**2
+        if sigma_min < eps:
+            lam2 = eps * eps * (1.0 - (sigma_min / eps) ** 2)
             u = pw.T @ np.linalg.solve(pw @ phi.T + lam2 * np.eye(phi.shape[0]), w)
             return u, sigma_min, True
         if phi.shape[0] == phi.shape[1] and wi is None:

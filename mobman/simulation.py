@@ -55,7 +55,8 @@ class SimulationOptions:
         substeps: RK4 steps per control period (>= 1).
         log_every: keep one control sample in ``log_every`` (>= 1); the last sample is always kept.
         progress: show a progress bar.
-        sigma_warning: a smallest singular value of Phi below this is reported as near-singular.
+        sigma_warning: a smallest singular value of Phi below this is reported as near-singular
+            (the controller's damped least squares starts at 0.01 too).
     """
 
     duration_s: float = 10.0
@@ -63,7 +64,7 @@ class SimulationOptions:
     substeps: int = 1
     log_every: int = 1
     progress: bool = False
-    sigma_warning: float = 1e-3
+    sigma_warning: float = 1e-2
 
     def __post_init__(self) -> None:
         finite_float("duration_s", self.duration_s, positive=True)
@@ -166,10 +167,21 @@ class _Run:
         return self.result(True)
 
 
+#: A state entry beyond this magnitude [m, rad, m/s, rad/s] counts as divergence: nothing physical
+#: in a mobile manipulator gets there, and stopping early keeps overflow out of the log.
+DIVERGENCE_BOUND = 1e9
+
+
 def _check_finite(t: float, *arrays: FloatArray) -> None:
     for a in arrays:
         if not np.all(np.isfinite(a)):
             raise SimulationError(f"the simulation diverged: non-finite state at t = {t:.4f} s", time_s=t)
+        if np.abs(a).max() > DIVERGENCE_BOUND:
+            raise SimulationError(
+                f"the simulation diverged: state entry {np.abs(a).max():.3g} beyond {DIVERGENCE_BOUND:g} "
+                f"at t = {t:.4f} s",
+                time_s=t,
+            )
 
 
 def _common_metadata(

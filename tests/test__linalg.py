@@ -25,3 +25,8 @@ def test_smallest_singular_value_matches_svd(rng):
     assert _linalg.smallest_singular_value(np.zeros((2, 2))) == 0.0
     a = rng.normal(size=(2, 4))
     assert _linalg.smallest_singular_value(a) == pytest.approx(np.linalg.svd(a)[1][-1])
+
+
+def test_smallest_singular_value_of_a_non_finite_matrix_is_nan():
+    assert np.isnan(_linalg.smallest_singular_value(np.array([[np.nan, 0.0], [0.0, 1.0]])))
+    assert np.isnan(_linalg.smallest_singular_value(np.full((2, 3), np.inf)))

@@ -93,14 +93,32 @@ def test_weighted_least_norm_minimizes_the_weighted_norm(paper_robot, rng):
         assert other @ weight @ other >= u @ weight @ u - 1e-12
 
 
-def test_exactly_singular_decoupling_is_an_error_and_near_singular_is_damped(paper_robot):
+def test_near_singular_decoupling_is_damped_continuously_with_a_bounded_gain(paper_robot):
     dyn = ReducedDynamics(paper_robot, "paper")
     om = OutputMap(dyn.robot, [reference_point(1.0, 0.0)], dyn.S)
-    ctrl = LinearizingController(dyn, om, Gains(), damping_threshold=1e-3)
-    with pytest.raises(SingularityError):
-        ctrl.solve_decoupling(np.zeros((2, 2)), np.ones(2))
-    u, sigma, damped = ctrl.solve_decoupling(np.diag([1.0, 1e-5]), np.ones(2))
-    assert damped and sigma == pytest.approx(1e-5) and np.all(np.isfinite(u)) and abs(u[1]) < 100
+    eps = 1e-2
+    ctrl = LinearizingController(dyn, om, Gains(), damping_threshold=eps)
+    w = np.array([0.0, 1.0])
+    gains = []
+    for sigma in (1e-12, 1e-5, 0.5 * eps, eps * (1 - 1e-9), eps * (1 + 1e-9), 0.1):
+        u, s, damped = ctrl.solve_decoupling(np.diag([1.0, sigma]), w)
+        assert s == pytest.approx(sigma) and damped == (sigma < eps)
+        gains.append(abs(u[1]))
+    assert max(gains) <= 1 / eps + 1e-6  # the damped inverse never amplifies more than 1 / eps
+    assert gains[0] < 1e-6 and gains[2] == pytest.approx(0.5 / eps)  # gain sigma / eps^2 below eps
+    assert gains[3] == pytest.approx(gains[4], rel=1e-6)  # continuous where damping starts
+    u, _, damped = ctrl.solve_decoupling(np.zeros((2, 2)), np.ones(2))
+    assert damped and np.all(u == 0)
+
+
+def test_singular_or_non_finite_decoupling_is_an_error(paper_robot):
+    dyn = ReducedDynamics(paper_robot, "paper")
+    om = OutputMap(dyn.robot, [reference_point(1.0, 0.0)], dyn.S)
+    undamped = LinearizingController(dyn, om, Gains(), damping_threshold=0.0)
+    with pytest.raises(SingularityError, match="singular"):
+        undamped.solve_decoupling(np.zeros((2, 2)), np.ones(2))
+    with pytest.raises(SingularityError, match="not finite"):
+        undamped.solve_decoupling(np.array([[np.nan, 0.0], [0.0, 1.0]]), np.ones(2))
 
 
 def test_more_outputs_than_inputs_is_refused(paper_robot):

@@ -149,3 +149,41 @@ def test_changed_parameters_give_a_matching_model():
     assert robot.drive.wheel_radius_m == pytest.approx(0.1)
     assert robot.platform_com_m[0] == pytest.approx(-0.2)
     assert np.isfinite(robot.model.inertias[1].mass)
+
+
+def test_urdf_includes_are_refused_not_expanded():
+    xml = paper_robot_urdf().replace(
+        '<robot name="mobman_paper_robot">',
+        '<robot name="mobman_paper_robot" xmlns:xacro="http://ros.org/wiki/xacro">'
+        '<xacro:include filename="/etc/passwd"/>',
+    )
+    with pytest.raises(ModelError, match="does not expand includes"):
+        load_urdf(xml)
+
+
+@pytest.mark.parametrize(
+    "filename",
+    ["package://example-robot-data/../../../etc/shadow.stl", "/etc/ssl/mesh.stl", "file:///tmp/elsewhere/mesh.stl"],
+)
+def test_mesh_paths_that_escape_the_package_roots_are_refused(filename):
+    xml = paper_robot_urdf().replace(
+        '<box size="2.0 1.3 0.2"/></geometry>\n      <material name="chassis_grey"/>',
+        f'<mesh filename="{filename}"/></geometry>\n      <material name="chassis_grey"/>',
+        1,
+    )
+    assert filename in xml
+    with pytest.raises(ModelError, match="mesh path"):
+        load_urdf(xml, package_dirs=[str(robots.example_robot_data_dir().parent.parent)])
+
+
+def test_a_massless_arm_link_is_refused_by_the_full_model():
+    from mobman.dynamics import ReducedDynamics
+
+    xml = paper_robot_urdf()
+    start = xml.index('<link name="arm_link2">')
+    i0 = xml.index("<inertial>", start)
+    i1 = xml.index("</inertial>", start) + len("</inertial>")
+    robot = load_urdf(xml[:i0] + xml[i1:], arm_joints=("arm_joint1", "arm_joint2"))
+    with pytest.raises(ModelError, match="arm_joint2.*move no mass"):
+        ReducedDynamics(robot, "full")
+    ReducedDynamics(robot, "paper")  # the seed's platform model does not need the arm's inertia

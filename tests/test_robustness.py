@@ -39,9 +39,14 @@ def test_faults_degrade_tracking_compared_with_the_nominal_run(study):
 
 def test_saturation_keeps_torques_at_the_effort_limits():
     setup = whole_body_setup("tiago")
-    res = simulate_full_mode(setup.robot, named_path("circle", setup.start_point()), setup.preferred.reference_point_m,
-                             preferred_arm_q=setup.preferred.arm_q, faults=Faults(torque_saturation=True),
-                             options=SimulationOptions(duration_s=1.0))
+    res = simulate_full_mode(
+        setup.robot,
+        named_path("circle", setup.start_point()),
+        setup.preferred.reference_point_m,
+        preferred_arm_q=setup.preferred.arm_q,
+        faults=Faults(torque_saturation=True),
+        options=SimulationOptions(duration_s=1.0),
+    )
     assert np.abs(res["tau"][:, :2]).max() <= 6.0 + 1e-12
     assert np.isclose(np.abs(res["tau"][:, :2]).max(), 6.0)  # the wheel limit of 6 N m is reached
 
@@ -49,10 +54,14 @@ def test_saturation_keeps_torques_at_the_effort_limits():
 def test_noisy_runs_are_bitwise_reproducible():
     setup = whole_body_setup("paper")
     runs = [
-        simulate_full_mode(setup.robot, named_path("online", setup.start_point(), seed=5),
-                           setup.preferred.reference_point_m, preferred_arm_q=setup.preferred.arm_q,
-                           faults=Faults(coordinate_noise=1e-4, rate_noise=1e-3, seed=9),
-                           options=SimulationOptions(duration_s=0.5))
+        simulate_full_mode(
+            setup.robot,
+            named_path("online", setup.start_point(), seed=5),
+            setup.preferred.reference_point_m,
+            preferred_arm_q=setup.preferred.arm_q,
+            faults=Faults(coordinate_noise=1e-4, rate_noise=1e-3, seed=9),
+            options=SimulationOptions(duration_s=0.5),
+        )
         for _ in range(2)
     ]
     for key in runs[0].log:

@@ -116,3 +116,49 @@ def test_unwritable_output_is_a_clear_error(tmp_path):
     blocker.write_text("x")
     with pytest.raises(MobmanError, match="cannot write results"):
         res.save(blocker / "sub", "x")
+
+
+def test_a_diverging_simulation_stops_at_the_first_non_finite_state_and_keeps_the_log(paper_robot):
+    from mobman.control import Gains
+    from mobman.coordination import CoordinationGains
+    from mobman.preferred import preferred_configuration
+    from mobman.simulation import simulate_full_mode
+
+    pref = preferred_configuration(paper_robot)
+    # gains far beyond what a 1 ms sample can stabilise: the sampled loop blows up
+    gains = CoordinationGains(end_effector=Gains(kp=1e9, kd=1e6))
+    with pytest.raises(SimulationError, match=r"diverged: .* at t = ") as info:
+        with np.errstate(all="ignore"):
+            simulate_full_mode(
+                paper_robot,
+                _line(),
+                pref.reference_point_m,
+                preferred_arm_q=pref.arm_q,
+                gains=gains,
+                options=SimulationOptions(duration_s=2.0),
+            )
+    part = info.value.partial_result
+    assert 0 < info.value.time_s < 2.0
+    assert len(part) > 0 and part.t[-1] < info.value.time_s
+    for key in ("q", "nu", "tau"):
+        assert np.all(np.isfinite(part[key])), key
+
+
+def test_an_arm_singularity_during_a_run_is_damped_and_reported(paper_robot):
+    from mobman.preferred import preferred_configuration
+    from mobman.simulation import simulate_full_mode
+
+    pref = preferred_configuration(paper_robot)
+    stretched = paper_robot.neutral_coordinates(arm=(0.0, 1e-9))  # elbow straight: J_arm singular
+    res = simulate_full_mode(
+        paper_robot,
+        LinePath((1.6, 0.0), 0.0, 0.1),
+        pref.reference_point_m,
+        preferred_arm_q=pref.arm_q,
+        initial_coords=stretched,
+        options=SimulationOptions(duration_s=0.5),
+    )
+    assert res.metadata["near_singular_samples"] > 0
+    assert res.metadata["first_near_singular_time_s"] == 0.0
+    for key in ("q", "nu", "tau", "ee"):
+        assert np.all(np.isfinite(res[key])), key
