@@ -70,8 +70,7 @@ def parse_urdf_xml(xml: str, what: str = "URDF") -> ET.Element:
     includes = [e.get("filename", "?") for e in root.iter() if str(e.tag).rsplit("}", 1)[-1] == "include"]
     if includes:
         raise ModelError(
-            f"{what} includes other files ({', '.join(includes)}); mobman does not expand includes "
-            "(run xacro first)"
+            f"{what} includes other files ({', '.join(includes)}); mobman does not expand includes (run xacro first)"
         )
     return root
 
