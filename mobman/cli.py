@@ -90,11 +90,12 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  figure: {path}")
     if args.html:
         print(f"  animation: {res.to_html(out / f'{name}.html', fps=args.fps)}")
-    ee_rms, ee_max, pr_rms = errors_after(res, 2.0)
+    settle = min(2.0, 0.5 * args.duration)  # the transient; shorter runs are judged on their second half
+    ee_rms, ee_max, pr_rms = errors_after(res, settle)
     w = res["manipulability"] / res.metadata["max_manipulability"]
     print(
-        f"end effector RMS error after 2 s: {ee_rms:.3e} m (max {ee_max:.3e} m); Pr RMS error {pr_rms:.3e} m; "
-        f"manipulability after 2 s >= {100 * w[res.t >= 2.0].min():.2f} % of the preferred configuration's"
+        f"end effector RMS error after {settle:g} s: {ee_rms:.3e} m (max {ee_max:.3e} m); Pr RMS error {pr_rms:.3e} m; "
+        f"manipulability after {settle:g} s >= {100 * w[res.t >= settle].min():.2f} % of the preferred configuration's"
     )
     return 0
 

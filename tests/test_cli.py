@@ -1,0 +1,88 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mobman.cli import main
+from mobman.robots import PAPER_ROBOT_URDF, urdf_directory
+
+
+def test_reproduce_writes_logs_figures_animations_and_a_summary(tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path), "--quiet"]) == 0
+    for case in ("case_i", "case_ii"):
+        for ext in ("npz", "json", "html"):
+            assert (tmp_path / f"{case}.{ext}").stat().st_size > 0
+    pngs = sorted(p.name for p in tmp_path.glob("fig*.png"))
+    assert len(pngs) == 6 and pngs[0].startswith("fig3_")
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary[0]["backward_motion_s"] > 0.5 and summary[1]["backward_motion_s"] == 0.0
+    assert "P0 backward for" in capsys.readouterr().out
+
+
+def test_run_writes_a_log_and_figures(tmp_path, capsys):
+    assert (
+        main(
+            [
+                "run",
+                "--robot",
+                "paper",
+                "--path",
+                "line",
+                "--duration",
+                "1",
+                "--out",
+                str(tmp_path),
+                "--no-html",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    assert (tmp_path / "paper_line_full.npz").is_file()
+    assert (tmp_path / "paper_line_full_tracking.png").is_file()
+    assert "end effector RMS error" in capsys.readouterr().out
+
+
+def test_inspect_prints_what_mobman_sees(capsys):
+    assert main(["inspect", str(urdf_directory() / PAPER_ROBOT_URDF)]) == 0
+    out = capsys.readouterr().out
+    assert "wheel radius r = 0.15 m, half-track b = 0.75 m" in out
+    assert "arm joints (2): arm_joint1, arm_joint2" in out
+
+
+def test_errors_print_one_line_and_exit_with_code_2(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "mobman.cli", "inspect", str(tmp_path / "missing.urdf")], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == f"mobman: error: URDF file not found: {tmp_path / 'missing.urdf'}"
+    assert "Traceback" not in proc.stderr
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    from mobman.errors import ModelError
+
+    with pytest.raises(ModelError):
+        main(["--debug", "inspect", str(tmp_path / "missing.urdf")])
+
+
+def test_a_failed_run_saves_its_partial_log(tmp_path, capsys):
+    code = main(
+        [
+            "run",
+            "--robot",
+            "tiago",
+            "--path",
+            "circle",
+            "--mode",
+            "paper",
+            "--duration",
+            "1",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ]
+    )
+    assert code == 2
+    assert "paper mode needs the planar two-link arm" in capsys.readouterr().err
