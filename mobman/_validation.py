@@ -38,7 +38,8 @@ def finite_array(name: str, value: Any, shape: Sequence[int | None] | None = Non
         raise InputError(f"{name} must be an array of numbers, got {value!r}") from None
     if shape is not None:
         if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
-            want = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
+            parts = ["any" if s is None else str(s) for s in shape]
+            want = "(" + ", ".join(parts) + ("," if len(parts) == 1 else "") + ")"
             raise InputError(f"{name} must have shape {want}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name} must be finite, got {arr}")

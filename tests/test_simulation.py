@@ -162,3 +162,19 @@ def test_an_arm_singularity_during_a_run_is_damped_and_reported(paper_robot):
     assert res.metadata["first_near_singular_time_s"] == 0.0
     for key in ("q", "nu", "tau", "ee"):
         assert np.all(np.isfinite(res[key])), key
+
+
+@pytest.mark.parametrize(
+    "coords, message",
+    [(np.full(7, np.nan), "finite"), (np.zeros(5), r"shape \(7,\)"), ([0.0] * 6 + [np.inf], "finite")],
+)
+def test_bad_initial_states_are_refused(paper_robot, coords, message):
+    with pytest.raises(InputError, match=message):
+        simulate_paper_mode(paper_robot, _line(), PR, initial_coords=coords, options=SimulationOptions(duration_s=0.1))
+
+
+def test_bad_reference_points_are_refused(paper_robot):
+    with pytest.raises(InputError, match="finite"):
+        simulate_paper_mode(paper_robot, _line(), (np.nan, 0.0))
+    with pytest.raises(InputError, match="shape"):
+        simulate_paper_mode(paper_robot, _line(), (1.0, 0.0, 0.0))
