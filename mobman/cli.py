@@ -1,4 +1,4 @@
-"""Command-line interface: ``mobman reproduce``, ``run``, ``interaction``, ``faults``, ``inspect``.
+"""Command-line interface: ``mobman reproduce``, ``run``, ``interaction``, ``faults``, ``sweep``, ``inspect``.
 
 Errors are printed as one line and the exit code is 2 (bad input or a failed
 run); ``--debug`` shows the traceback instead.
@@ -205,6 +205,10 @@ def build_parser() -> argparse.ArgumentParser:
     flt.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
     flt.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
     flt.set_defaults(func=_faults)
+
+    from mobman.sweep import add_cli as add_sweep_cli
+
+    add_sweep_cli(sub)
 
     ins = sub.add_parser("inspect", help="print what mobman sees in a URDF")
     ins.add_argument("urdf", help="path to the URDF file")
