@@ -1,24 +1,23 @@
 """Figures of the seed's cases (its Figs. 3-8), drawn with matplotlib from result logs.
 
 Every function takes results (and an output directory) and returns the paths
-it wrote; nothing here simulates. The Agg backend is used, so no display is
-needed.
+it wrote; nothing here simulates. Figures are drawn on matplotlib's
+object-oriented ``Figure`` (no pyplot state, no backend switch), so they work
+headless and leave a notebook's inline plotting alone.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from mobman.errors import MobmanError  # noqa: E402
-from mobman.model import FloatArray  # noqa: E402
-from mobman.results import SimulationResult  # noqa: E402
+from mobman.errors import MobmanError
+from mobman.model import FloatArray
+from mobman.results import SimulationResult
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 
@@ -37,19 +36,22 @@ def _outline_world(res: SimulationResult, k: int) -> FloatArray | None:
     return np.column_stack([x + c * pts[:, 0] - s * pts[:, 1], y + s * pts[:, 0] + c * pts[:, 1]])
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def _subplots(*args: Any, **kwargs: Any) -> tuple[Figure, Any]:
+    fig = Figure(figsize=kwargs.pop("figsize", None))
+    return fig, fig.subplots(*args, **kwargs)
+
+
+def _save(fig: Figure, path: Path) -> Path:
     try:
         fig.savefig(path, dpi=120, bbox_inches="tight")
     except OSError as exc:
         raise MobmanError(f"cannot write figure {path}: {exc.strerror or exc}") from None
-    finally:
-        plt.close(fig)
     return path
 
 
 def plot_reference_point_paths(results: Sequence[SimulationResult], path: Path, outline_every_s: float = 1.0) -> Path:
     """Seed Fig. 3: desired and actual paths of Pr, with the platform drawn along the way."""
-    fig, axes = plt.subplots(1, len(results), figsize=(6.2 * len(results), 5.6), squeeze=False)
+    fig, axes = _subplots(1, len(results), figsize=(6.2 * len(results), 5.6), squeeze=False)
     for ax, res, col in zip(axes[0], results, _COLOURS):
         t = res.t
         ax.plot(res["y_des"][:, 0], res["y_des"][:, 1], "k--", lw=1.2, label="desired Pr (end effector)")
@@ -73,7 +75,7 @@ def plot_reference_point_paths(results: Sequence[SimulationResult], path: Path, 
 
 def plot_p0_velocity(results: Sequence[SimulationResult], path: Path) -> Path:
     """Seed Fig. 4: forward velocity of P0, all cases on one plot."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    fig, ax = _subplots(figsize=(7.5, 4.2))
     for res, col in zip(results, _COLOURS):
         ax.plot(res.t, res["v_p0"], color=col, label=_label(res))
     ax.axhline(0.0, color="k", lw=0.8)
@@ -87,7 +89,7 @@ def plot_p0_velocity(results: Sequence[SimulationResult], path: Path) -> Path:
 
 def plot_pc_trajectories(results: Sequence[SimulationResult], path: Path) -> Path:
     """Seed Fig. 5: trajectory of Pc, all cases on one plot."""
-    fig, ax = plt.subplots(figsize=(6.5, 6.0))
+    fig, ax = _subplots(figsize=(6.5, 6.0))
     for res, col in zip(results, _COLOURS):
         ax.plot(res["pc"][:, 0], res["pc"][:, 1], color=col, label=f"Pc, {_label(res)}")
         ax.plot(res["p0"][:, 0], res["p0"][:, 1], color=col, ls=":", lw=1.0, label="P0")
@@ -103,7 +105,7 @@ def plot_pc_trajectories(results: Sequence[SimulationResult], path: Path) -> Pat
 
 def plot_manipulability(results: Sequence[SimulationResult], path: Path) -> Path:
     """Seed Fig. 6: manipulability over time, all cases on one plot."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    fig, ax = _subplots(figsize=(7.5, 4.2))
     for res, col in zip(results, _COLOURS):
         ax.plot(res.t, res["manipulability"], color=col, label=_label(res))
     w_max = results[0].metadata.get("max_manipulability")
@@ -121,7 +123,7 @@ def plot_state_variables(result: SimulationResult, path: Path) -> Path:
     """Seed Figs. 7 and 8: the state variables of one case over time."""
     t = result.t
     qp, nu, arm = result["q_paper"], result["nu"], result["arm_q"]
-    fig, axes = plt.subplots(3, 2, figsize=(11, 8.5), sharex=True)
+    fig, axes = _subplots(3, 2, figsize=(11, 8.5), sharex=True)
     panels = [
         (axes[0, 0], [(qp[:, 0], "xc"), (qp[:, 1], "yc")], "position of Pc [m]"),
         (axes[0, 1], [(qp[:, 2], "phi")], "heading phi [rad]"),
@@ -160,7 +162,7 @@ def paper_figures(results: Sequence[SimulationResult], directory: str | Path) ->
 
 def plot_run_paths(result: SimulationResult, path: Path, outline_every_s: float = 1.0) -> Path:
     """Top view of one run: the end effector's desired and actual path, Pr, Pc, platform outlines."""
-    fig, ax = plt.subplots(figsize=(7.0, 6.2))
+    fig, ax = _subplots(figsize=(7.0, 6.2))
     ax.plot(result["ee_des"][:, 0], result["ee_des"][:, 1], "k--", lw=1.2, label="desired end-effector path")
     ax.plot(result["ee"][:, 0], result["ee"][:, 1], color="tab:red", lw=1.6, alpha=0.8, label="end effector")
     ax.plot(result["pr"][:, 0], result["pr"][:, 1], color="tab:blue", lw=1.4, label="Pr")
@@ -184,7 +186,7 @@ def plot_run_tracking(result: SimulationResult, path: Path) -> Path:
     t = result.t
     ee_err = np.linalg.norm(result["ee"] - result["ee_des"], axis=1)
     pr_err = np.linalg.norm(result["pr"] - result["ee"][:, :2], axis=1)
-    fig, axes = plt.subplots(3, 1, figsize=(8.0, 8.0), sharex=True)
+    fig, axes = _subplots(3, 1, figsize=(8.0, 8.0), sharex=True)
     axes[0].semilogy(t, np.maximum(ee_err, 1e-12), color="tab:red", label="|end effector - path|")
     axes[0].semilogy(t, np.maximum(pr_err, 1e-12), color="tab:blue", label="|Pr - end effector (x, y)|")
     axes[0].set_ylabel("error [m]")

@@ -16,6 +16,7 @@ import numpy as np
 
 from mobman.coordination import Compensation
 from mobman.errors import SimulationError
+from mobman.metrics import format_value
 from mobman.results import SimulationResult
 from mobman.scenarios import run_named
 
@@ -99,9 +100,10 @@ def interaction_table(rows: list[InteractionRow], settle_s: float = 2.0) -> str:
         "| EE max, whole run [m] | outcome |",
         "|---|---|---|---|---|---|",
     ]
+    f = format_value
     for r in rows:
         outcome = "completed" if r.failed_at_s is None else f"lost at t = {r.failed_at_s:.3f} s"
         lines.append(
-            f"| {r.label} | {r.ee_rms_m:.3g} | {r.ee_max_m:.3g} | {r.pr_rms_m:.3g} | {r.ee_max_run_m:.3g} | {outcome} |"
+            f"| {r.label} | {f(r.ee_rms_m)} | {f(r.ee_max_m)} | {f(r.pr_rms_m)} | {f(r.ee_max_run_m)} | {outcome} |"
         )
     return "\n".join(lines)

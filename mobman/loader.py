@@ -133,6 +133,12 @@ def _cylinder_radius(root: ET.Element, link_name: str) -> float | None:
     return None
 
 
+def _looks_like_wheel(name: str, joint: ET.Element) -> bool:
+    """A revolute/continuous joint named '*wheel*' that is not a passive caster."""
+    low = name.lower()
+    return "wheel" in low and "caster" not in low and joint.get("type") in ("revolute", "continuous")
+
+
 def _find_wheels(joints: Mapping[str, ET.Element], given: Sequence[str] | None) -> list[str]:
     movable = {n: j for n, j in joints.items() if j.get("type") in _MOVABLE}
     if given is not None:
@@ -146,19 +152,22 @@ def _find_wheels(joints: Mapping[str, ET.Element], given: Sequence[str] | None) 
                 raise ModelError(
                     f"wheel joint '{n}' has type {joints[n].get('type')!r}; a wheel must be continuous or revolute"
                 )
+        others = sorted(n for n, j in movable.items() if _looks_like_wheel(n, j) and n not in names)
+        if others:
+            raise ModelError(
+                f"not a differential drive: besides the driving wheels {names} the URDF has wheel joint(s) "
+                f"{others}, whose rolling constraints mobman would ignore; a differential drive has two wheels "
+                "(name passive casters 'caster')"
+            )
         return names
-    found = sorted(
-        n
-        for n, j in movable.items()
-        if "wheel" in n.lower() and "caster" not in n.lower() and j.get("type") in ("revolute", "continuous")
-    )
+    found = sorted(n for n, j in movable.items() if _looks_like_wheel(n, j))
     if len(found) != 2:
-        why = {
-            0: "no joint whose name contains 'wheel'",
-            1: f"one wheel joint only ({found[0]})" if found else "",
-        }.get(
-            len(found), f"{len(found)} wheel joints ({', '.join(found)}), as on an omnidirectional or four-wheel base"
-        )
+        if not found:
+            why = "no joint whose name contains 'wheel'"
+        elif len(found) == 1:
+            why = f"one wheel joint only ({found[0]})"
+        else:
+            why = f"{len(found)} wheel joints ({', '.join(found)}), as on an omnidirectional or four-wheel base"
         raise ModelError(
             f"not a differential drive: found {why}; mobman needs exactly two driving wheels on one axle. "
             f"Pass wheel_joints=(right, left) if they are named otherwise. Movable joints: {sorted(movable)}"

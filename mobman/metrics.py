@@ -14,6 +14,11 @@ from mobman.results import SimulationResult
 BACKWARD_SPEED_TOL = 1e-3
 
 
+def format_value(x: float) -> str:
+    """A metric with 3 significant digits, or "n/a" where nothing was measured (e.g. a run lost early)."""
+    return "n/a" if not np.isfinite(x) else f"{x:.3g}"
+
+
 def backward_motion(
     t: FloatArray, v_forward: FloatArray, tol: float = BACKWARD_SPEED_TOL
 ) -> tuple[float, float | None]:

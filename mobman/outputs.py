@@ -161,9 +161,10 @@ def check_reference_point_regular(robot: MobileManipulator, point: PointOutput, 
     if abs(ahead) < tol_m:
         d = robot.platform_com_m[0] - robot.drive.axle_midpoint_m[0]
         r, b = robot.drive.wheel_radius_m, robot.drive.half_track_m
+        det = -(r**2) * ahead / (2 * b) + 0.0  # + 0.0 turns -0.0 into 0.0
         raise SingularityError(
             f"reference point '{point.name}' at {point.offset_m[:2]} m (platform frame) lies on the wheel axle line "
             f"(d + x_r = {ahead:.3g} m with d = {d:.4g} m): the decoupling matrix is singular, "
-            f"det Phi = -r^2 (d + x_r) / (2 b) = {-(r**2) * ahead / (2 * b):.3g}. Move it ahead of or behind the axle.",
-            value=-(r**2) * ahead / (2 * b),
+            f"det Phi = -r^2 (d + x_r) / (2 b) = {det:.3g}. Move it ahead of or behind the axle.",
+            value=det,
         )

@@ -124,31 +124,45 @@ class SimulationResult:
         meta.pop("log_fields", None)
         return cls(log=log, metadata=meta, completed=completed)
 
+    def animation_inputs(self) -> dict[str, Any]:
+        """Keyword arguments of :mod:`mobman.animation` for this run: the robot, times, configurations,
+        the desired end-effector path and the traces of Pr, the end effector and Pc (planar traces
+        are drawn at the end effector's height, Pc on the ground)."""
+        if self.robot is None:
+            raise MobmanError("this result carries no robot (loaded from disk?); pass it to mobman.animation")
+        ee_height = _end_effector_height(self.robot)
+        traces: dict[str, FloatArray] = {}
+        for key in ("pr", "ee", "pc"):
+            if key in self.log:
+                v = self.log[key]
+                height = 0.002 if key == "pc" else ee_height
+                traces[key] = np.column_stack([v[:, :2], np.full(len(v), height)]) if v.shape[1] == 2 else v
+        desired = self.log.get("ee_des")
+        if desired is not None and desired.shape[1] == 2:
+            desired = np.column_stack([desired, np.full(len(desired), ee_height)])
+        return {
+            "robot": self.robot,
+            "times_s": self.t,
+            "q_trajectory": self.log["q"],
+            "desired_path": desired,
+            "traces": traces,
+        }
+
     def to_html(self, path: str | Path, *, fps: float = 30.0, speed: float = 1.0) -> Path:
         """Write a self-contained MeshCat animation of the run to ``path`` (see :mod:`mobman.animation`)."""
         from mobman.animation import export_html
 
-        if self.robot is None:
-            raise MobmanError(
-                "this result carries no robot (loaded from disk?); pass it to mobman.animation.export_html"
-            )
-        traces: dict[str, FloatArray] = {k: self.log[k] for k in ("pr", "ee", "pc") if k in self.log}
-        traces = {
-            k: np.column_stack([v[:, :2], np.full(len(v), _trace_height(self.robot, k))]) if v.shape[1] == 2 else v
-            for k, v in traces.items()
-        }
-        desired = self.log.get("ee_des")
-        if desired is not None and desired.shape[1] == 2:
-            desired = np.column_stack([desired, np.full(len(desired), _trace_height(self.robot, "ee"))])
-        return export_html(
-            self.robot, self.t, self.log["q"], path, fps=fps, speed=speed, desired_path=desired, traces=traces
-        )
+        return export_html(path=path, fps=fps, speed=speed, **self.animation_inputs())
+
+    def notebook_display(self, *, fps: float = 30.0, speed: float = 1.0, height_px: int = 480) -> Any:
+        """The same animation as :meth:`to_html`, inline in a Jupyter notebook (no server needed)."""
+        from mobman.animation import notebook_display
+
+        return notebook_display(fps=fps, speed=speed, height_px=height_px, **self.animation_inputs())
 
 
-def _trace_height(robot: MobileManipulator, key: str) -> float:
-    """Height [m] at which a planar trace is drawn: the end effector's height for ee/pr, ground for pc."""
-    if key == "pc":
-        return 0.002
+def _end_effector_height(robot: MobileManipulator) -> float:
+    """Height [m] of the end effector at the robot's neutral configuration, where planar traces are drawn."""
     import pinocchio as pin
 
     data = robot.model.createData()

@@ -66,7 +66,7 @@ def example_robot_data_dir() -> Path:
         import example_robot_data
     except ImportError as exc:  # pragma: no cover - dependency of mobman
         raise ModelError("example-robot-data (and example-robot-data-loaders) are needed for this robot") from exc
-    return Path(example_robot_data.getModelPath("tiago_description/robots/tiago.urdf")) / ""
+    return Path(example_robot_data.getModelPath("tiago_description/robots/tiago.urdf")).resolve()
 
 
 def _erd_file(relative: str) -> Path:

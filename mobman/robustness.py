@@ -15,6 +15,7 @@ import numpy as np
 from mobman.errors import SimulationError
 from mobman.faults import Faults
 from mobman.interaction import errors_after
+from mobman.metrics import format_value
 from mobman.scenarios import named_path, whole_body_setup
 from mobman.simulation import SimulationOptions, simulate_full_mode
 
@@ -104,7 +105,7 @@ def fault_table(rows: list[FaultRow], settle_s: float = 2.0) -> str:
     for r in rows:
         outcome = "completed" if r.failed_at_s is None else f"lost at t = {r.failed_at_s:.3f} s"
         lines.append(
-            f"| {r.case} | {r.ee_rms_m:.3g} | {r.ee_max_m:.3g} | {r.pr_rms_m:.3g} | "
-            f"{r.min_manipulability_ratio:.3f} | {r.peak_torque:.3g} | {outcome} |"
+            f"| {r.case} | {format_value(r.ee_rms_m)} | {format_value(r.ee_max_m)} | {format_value(r.pr_rms_m)} | "
+            f"{format_value(r.min_manipulability_ratio)} | {format_value(r.peak_torque)} | {outcome} |"
         )
     return "\n".join(lines)

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from mobman._validation import finite_array, finite_float
 from mobman.control import Gains, LinearizingController

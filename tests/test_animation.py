@@ -129,6 +129,7 @@ def paper_with_chassis_mesh(mesh: Path, *, material: bool = True):
         wheel_joints=("wheel_right_joint", "wheel_left_joint"),
         arm_joints=("arm_joint1", "arm_joint2"),
         end_effector_frame="end_effector_link",
+        package_dirs=[str(mesh.parent)],  # absolute mesh paths must lie inside a package root
         name="mesh robot",
     )
 

@@ -339,6 +339,7 @@ def test_collada_meshes_arrive_with_their_own_materials(browser, tmp_path):
         wheel_joints=("wheel_right_joint", "wheel_left_joint"),
         arm_joints=("arm_joint1", "arm_joint2"),
         end_effector_frame="end_effector_link",
+        package_dirs=[str(dae.parent)],
         name="collada robot",
     )
     t = np.linspace(0.0, 0.5, 51)

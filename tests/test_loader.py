@@ -187,3 +187,14 @@ def test_a_massless_arm_link_is_refused_by_the_full_model():
     with pytest.raises(ModelError, match="arm_joint2.*move no mass"):
         ReducedDynamics(robot, "full")
     ReducedDynamics(robot, "paper")  # the seed's platform model does not need the arm's inertia
+
+
+def test_naming_two_driving_wheels_of_a_four_wheel_base_is_refused():
+    path = robots.example_robot_data_dir() / "tiago_pro_description/robots/tiago_pro.urdf"
+    with pytest.raises(ModelError, match=r"besides the driving wheels .*wheel_rear_left_joint"):
+        load_urdf(path, wheel_joints=("wheel_front_right_joint", "wheel_front_left_joint"))
+
+
+def test_example_robot_data_directory_is_a_resolved_path():
+    path = robots.example_robot_data_dir()
+    assert path == path.resolve() and ".." not in path.parts
