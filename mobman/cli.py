@@ -12,6 +12,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from mobman.errors import MobmanError, SimulationError
 
@@ -100,17 +101,19 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _write_study(out: Path, stem: str, table: str, rows: Sequence[Any]) -> None:
+    """Write a study's Markdown table and its rows as JSON, and print the table."""
+    (out / f"{stem}.md").write_text(table + "\n", encoding="utf-8")
+    (out / f"{stem}.json").write_text(json.dumps([r.as_dict() for r in rows], indent=2) + "\n", encoding="utf-8")
+    print(table)
+
+
 def _interaction(args: argparse.Namespace) -> int:
     from mobman.interaction import interaction_study, interaction_table
 
     out = _ensure_dir(args.out)
     rows = interaction_study(args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate)
-    table = interaction_table(rows)
-    (out / f"interaction_{args.robot}_{args.path}.md").write_text(table + "\n", encoding="utf-8")
-    (out / f"interaction_{args.robot}_{args.path}.json").write_text(
-        json.dumps([r.as_dict() for r in rows], indent=2) + "\n", encoding="utf-8"
-    )
-    print(table)
+    _write_study(out, f"interaction_{args.robot}_{args.path}", interaction_table(rows), rows)
     return 0
 
 
@@ -119,12 +122,7 @@ def _faults(args: argparse.Namespace) -> int:
 
     out = _ensure_dir(args.out)
     rows = fault_study(args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate)
-    table = fault_table(rows)
-    (out / f"faults_{args.robot}_{args.path}.md").write_text(table + "\n", encoding="utf-8")
-    (out / f"faults_{args.robot}_{args.path}.json").write_text(
-        json.dumps([r.as_dict() for r in rows], indent=2) + "\n", encoding="utf-8"
-    )
-    print(table)
+    _write_study(out, f"faults_{args.robot}_{args.path}", fault_table(rows), rows)
     return 0
 
 

@@ -76,6 +76,10 @@ class Gains:
             if arr.ndim <= 1 and np.any(arr <= 0):
                 raise InputError(f"gain {name} must be positive, got {value!r}")
 
+    def as_dict(self) -> dict[str, object]:
+        """{"kp": ..., "kd": ...} as plain numbers or lists (for JSON metadata)."""
+        return {"kp": np.asarray(self.kp).tolist(), "kd": np.asarray(self.kd).tolist()}
+
     def matrices(self, dim: int) -> tuple[FloatArray, FloatArray]:
         """(Kp, Kd) as (dim, dim) matrices."""
         return _gain_matrix("gain kp", self.kp, dim), _gain_matrix("gain kd", self.kd, dim)

@@ -256,7 +256,7 @@ def simulate_paper_mode(
     meta = _common_metadata(robot, "paper", pr_platform, opts, metadata)
     meta.update(
         {
-            "gains": {"kp": np.asarray(gains.kp).tolist(), "kd": np.asarray(gains.kd).tolist()},
+            "gains": gains.as_dict(),
             "arm": {"l1": arm.l1, "l2": arm.l2, "base_platform_m": list(arm.base_m), "elbow_sign": elbow},
             "max_manipulability": arm.max_manipulability,
         }
@@ -417,14 +417,8 @@ def simulate_full_mode(
             "compensation": compensation,
             "ee_dims": dims,
             "gains": {
-                "end_effector": {
-                    "kp": np.asarray(g.end_effector.kp).tolist(),
-                    "kd": np.asarray(g.end_effector.kd).tolist(),
-                },
-                "reference_point": {
-                    "kp": np.asarray(g.reference_point.kp).tolist(),
-                    "kd": np.asarray(g.reference_point.kd).tolist(),
-                },
+                "end_effector": g.end_effector.as_dict(),
+                "reference_point": g.reference_point.as_dict(),
                 "posture_kp": g.posture_kp,
                 "posture_kd": g.posture_kd,
             },
