@@ -108,6 +108,16 @@ def checked_sample(source: PathSource, t: float, dims: int) -> PathSample:
         raise InputError(
             f"path source {type(source).__name__}.sample({t:.6g}) must return a PathSample, got {type(s).__name__}"
         )
+    p, v, a = s.position, s.velocity, s.acceleration
+    if (
+        isinstance(p, np.ndarray)
+        and isinstance(v, np.ndarray)
+        and isinstance(a, np.ndarray)
+        and p.shape == v.shape == a.shape == (dims,)
+        and p.dtype == v.dtype == a.dtype == np.float64
+        and math.isfinite(float(p.sum() + v.sum() + a.sum()))
+    ):
+        return s  # the common case, checked in one go; anything else gets a precise message below
     return PathSample(
         checked_vector("position", s.position, dims, t),
         checked_vector("velocity", s.velocity, dims, t),

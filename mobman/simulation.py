@@ -174,6 +174,8 @@ DIVERGENCE_BOUND = 1e9
 
 def _check_finite(t: float, *arrays: FloatArray) -> None:
     for a in arrays:
+        if np.abs(a).max() <= DIVERGENCE_BOUND:  # one reduction; False for NaN as well
+            continue
         if not np.all(np.isfinite(a)):
             raise SimulationError(f"the simulation diverged: non-finite state at t = {t:.4f} s", time_s=t)
         if np.abs(a).max() > DIVERGENCE_BOUND:
