@@ -142,7 +142,10 @@ class LinearizingController:
         self.damping_threshold = finite_float("damping_threshold", damping_threshold, nonnegative=True)
 
     def solve_decoupling(self, phi: FloatArray, w: FloatArray) -> tuple[FloatArray, float, bool]:
-        """u = Phi^+ w (see the module docstring); returns (u, sigma_min, damped)."""
+        """u = Phi^+ w (see the module docstring); returns (u, sigma_min, damped).
+
+        ``w`` may be (m,) or (m, k): k right-hand sides share one factorization.
+        """
         sigma_min = _linalg.smallest_singular_value(phi)
         if not np.isfinite(sigma_min):
             raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=sigma_min)

@@ -131,21 +131,25 @@ class WholeBodyController:
         a_e = target.acceleration + self.kd_e @ (target.velocity - yd_e) + self.kp_e @ (target.position - y_e)
         a_r = a_e[:2] + self.kd_r @ (yd_e[:2] - yd_r) + self.kp_r @ (y_e[:2] - y_r)
         v_cmd = np.concatenate([a_e, a_r])
-        u, sigma_min, damped = self._law.solve_decoupling(out.phi, v_cmd - out.phi_dot_nu)
+        w = v_cmd - out.phi_dot_nu
+        u: FloatArray
         if self.redundant:
             u0 = np.zeros(self.robot.n_nu)
             arm_q = coords[self.robot.arm_v_indices]
             u0[2:] = self.gains.posture_kp * (self.preferred_arm_q - arm_q) - self.gains.posture_kd * nu[2:]
-            correction, _, _ = self._law.solve_decoupling(out.phi, out.phi @ u0)
-            u = u + u0 - correction  # (I - Phi^# Phi) u0
+            # both right-hand sides through one factorization: u = Phi^# w + (I - Phi^# Phi) u0
+            both, sigma_min, damped = self._law.solve_decoupling(out.phi, np.column_stack([w, out.phi @ u0]))
+            u = both[:, 0] + u0 - both[:, 1]
+        else:
+            u, sigma_min, damped = self._law.solve_decoupling(out.phi, w)
         tau = self._torque(q, nu, u, coords)
         return ControlOutput(tau=tau, u=u, v_cmd=v_cmd, outputs=out, sigma_min=sigma_min, damped=damped)
 
     def _torque(self, q: FloatArray, nu: FloatArray, u: FloatArray, coords: FloatArray) -> FloatArray:
+        if self.compensation == "full":
+            return self.dynamics.linearizing_torque(q, nu, u)
         big_h, bias = self.dynamics.inertia_and_bias(q, nu)
         tau = big_h @ u + bias
-        if self.compensation == "full":
-            return tau
         if self.compensation in ("platform", "none"):  # the arm ignores the platform
             nu_arm_only = nu.copy()
             nu_arm_only[:2] = 0.0

@@ -125,9 +125,14 @@ class ReducedDynamics:
             raise SingularityError("the reduced mass matrix H = S^T M S is singular", value=0.0) from None
 
     def linearizing_torque(self, q: FloatArray, nu: FloatArray, u: FloatArray) -> FloatArray:
-        """tau = H (u - f2) (seed eq. 18), which makes nudot = u (eq. 17)."""
-        big_h, bias = self.inertia_and_bias(q, nu)
-        return big_h @ u + bias
+        """tau = H (u - f2) (seed eq. 18), which makes nudot = u (eq. 17).
+
+        Computed as tau = H u + S^T h = S^T (M S u + h(q, S nu)) = S^T rnea(q, S nu, S u): one
+        recursive Newton-Euler pass instead of M, h and the products (exact because Sdot = 0).
+        """
+        s = self.S
+        tau: FloatArray = s.T @ pin.rnea(self.robot.model, self._data, q, s @ nu, s @ u)
+        return tau
 
     def kinetic_energy(self, q: FloatArray, nu: FloatArray) -> float:
         """1/2 nu^T H nu [J], computed by Pinocchio from v = S nu."""
