@@ -1,0 +1,201 @@
+"""The control laws the benchmarks time, built exactly as mobman's simulation loops build them.
+
+Each :class:`LawCase` holds a control law, the arguments of its calls at
+states taken from a simulation of the same scenario (so the states are the
+ones the law meets in a run), and the *floor*: only the Pinocchio calls the
+law needs at that state (crba, nonLinearEffects, forwardKinematics with zero
+joint acceleration, computeJointJacobians, updateFramePlacements, and per
+output frame getFrameJacobian and getFrameClassicalAcceleration).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from mobman.control import Gains, LinearizingController
+from mobman.coordination import WholeBodyController
+from mobman.dynamics import ReducedDynamics
+from mobman.model import FloatArray, MobileManipulator
+from mobman.outputs import OutputMap, PointOutput, reference_point
+from mobman.paths import LinePath
+from mobman.planar_arm import PlanarTwoLinkArm
+from mobman.preferred import preferred_configuration
+from mobman.results import SimulationResult
+from mobman.robots import paper_robot, tiago
+from mobman.scenarios import CASE_I, PaperCase, named_path, run_named, run_paper_case
+
+#: Path and speed of the full-mode runs (mobman's ``run_named`` defaults).
+FULL_MODE_PATH = "circle"
+FULL_MODE_SPEED_M_S = 0.3
+
+
+@dataclass
+class LawCase:
+    """A control law, the argument tuples of its calls, and the matching floor.
+
+    Attributes:
+        name: key in the benchmark's JSON.
+        label: one line for the table.
+        law: the control law (``compute`` of a controller).
+        law_args: one argument tuple per sampled state.
+        floor: the raw Pinocchio calls the law needs, ``floor(q, v)``.
+        floor_args: ``(q, v)`` per sampled state, the same states as ``law_args``.
+        controller: the controller object (for profiling).
+    """
+
+    name: str
+    label: str
+    law: Callable[..., Any]
+    law_args: list[tuple[Any, ...]]
+    floor: Callable[[FloatArray, FloatArray], None]
+    floor_args: list[tuple[FloatArray, FloatArray]]
+    controller: Any
+
+
+def output_model(model: pin.Model, outputs: Sequence[PointOutput]) -> tuple[pin.Model, list[int]]:
+    """A copy of ``model`` with each output point added as an operational frame, as
+    :class:`mobman.outputs.OutputMap` does; returns (model, frame ids)."""
+    model = pin.Model(model)
+    frame_ids = []
+    for o in outputs:
+        parent = model.frames[model.getFrameId(o.frame)]
+        placement = parent.placement * pin.SE3(np.eye(3), np.array(o.offset_m))
+        frame_ids.append(
+            model.addFrame(pin.Frame(f"bench_{o.name}", parent.parentJoint, placement, pin.FrameType.OP_FRAME))
+        )
+    return model, frame_ids
+
+
+def make_floor(dynamics: ReducedDynamics, outputs: Sequence[PointOutput]) -> Callable[[FloatArray, FloatArray], None]:
+    """The Pinocchio calls of one control-law evaluation, on a private copy of the controller's model."""
+    model, frame_ids = output_model(dynamics.robot.model, outputs)
+    data = model.createData()
+    zeros = np.zeros(model.nv)
+    lwa = pin.LOCAL_WORLD_ALIGNED
+
+    def floor(q: FloatArray, v: FloatArray) -> None:
+        pin.crba(model, data, q)
+        pin.nonLinearEffects(model, data, q, v)
+        pin.forwardKinematics(model, data, q, v, zeros)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for fid in frame_ids:
+            pin.getFrameJacobian(model, data, fid, lwa)
+            pin.getFrameClassicalAcceleration(model, data, fid, lwa)
+
+    return floor
+
+
+def sample_indices(n_available: int, n_wanted: int) -> FloatArray:
+    """``n_wanted`` indices spread evenly over ``n_available`` logged samples (repeating if too few)."""
+    return np.linspace(0, n_available - 1, n_wanted).round().astype(int)
+
+
+def short_case(duration_s: float) -> PaperCase:
+    """The seed's case i with another duration."""
+    return dataclasses.replace(CASE_I, duration_s=duration_s)
+
+
+def paper_mode_case(log: SimulationResult, n_calls: int) -> LawCase:
+    """``LinearizingController.compute`` as :func:`mobman.simulate_paper_mode` calls it in case i.
+
+    Args:
+        log: a run of :func:`mobman.scenarios.run_paper_case` (case i), the source of the states.
+        n_calls: number of states to sample.
+    """
+    robot = paper_robot()
+    arm = PlanarTwoLinkArm.from_robot(robot)
+    pr = arm.preferred_point_m(-1.0)
+    dynamics = ReducedDynamics(robot, "paper")
+    platform = dynamics.robot
+    point = reference_point(*pr)
+    controller = LinearizingController(dynamics, OutputMap(platform, [point], dynamics.S), Gains(4.0, 4.0))
+    path = LinePath((float(pr[0]), float(pr[1])), math.radians(CASE_I.path_angle_deg), CASE_I.speed_m_s)
+    to_platform = robot.velocity_index_map(platform)
+    law_args, floor_args = [], []
+    for i in sample_indices(len(log), n_calls):
+        q = platform.configuration_unchecked(log["coords"][i][to_platform])
+        nu = log["nu"][i].copy()
+        target = path.sample(float(log.t[i]))
+        law_args.append((q, nu, log["ee"][i].copy(), target.velocity, target.acceleration))
+        floor_args.append((q, dynamics.S @ nu))
+    return LawCase(
+        name="paper_mode",
+        label="paper robot, paper mode (LinearizingController, platform-only model, Pr output)",
+        law=controller.compute,
+        law_args=law_args,
+        floor=make_floor(dynamics, [point]),
+        floor_args=floor_args,
+        controller=controller,
+    )
+
+
+def full_mode_case(name: str, label: str, robot: MobileManipulator, log: SimulationResult, n_calls: int) -> LawCase:
+    """``WholeBodyController.compute`` as :func:`mobman.simulate_full_mode` calls it for ``run_named``.
+
+    Args:
+        name, label: JSON key and table label.
+        robot: the robot of the run.
+        log: a full-mode run of ``robot`` on the ``circle`` path (:func:`run_full_mode`).
+        n_calls: number of states to sample.
+    """
+    pref = preferred_configuration(robot)
+    dims = 2 if robot.arm_is_planar() else 3
+    dynamics = ReducedDynamics(robot, "full")
+    controller = WholeBodyController(
+        dynamics, pref.reference_point_m, ee_dims=dims, preferred_arm_q=pref.arm_q, compensation="full"
+    )
+    path = named_path(FULL_MODE_PATH, pref.end_effector_m[:dims].copy(), speed_m_s=FULL_MODE_SPEED_M_S)
+    law_args, floor_args = [], []
+    for i in sample_indices(len(log), n_calls):
+        q = log["q"][i].copy()
+        nu = log["nu"][i].copy()
+        law_args.append((q, nu, path.sample(float(log.t[i])), log["coords"][i].copy()))
+        floor_args.append((q, dynamics.S @ nu))
+    return LawCase(
+        name=name,
+        label=label,
+        law=controller.compute,
+        law_args=law_args,
+        floor=make_floor(dynamics, controller.outputs.outputs),
+        floor_args=floor_args,
+        controller=controller,
+    )
+
+
+def run_paper_mode(duration_s: float) -> SimulationResult:
+    """The seed's case i in paper mode at 1 kHz for ``duration_s``."""
+    return run_paper_case(short_case(duration_s))
+
+
+def run_full_mode(robot_name: str, duration_s: float) -> SimulationResult:
+    """``run_named(robot_name, "circle", "full")`` at 1 kHz for ``duration_s``."""
+    return run_named(robot_name, FULL_MODE_PATH, "full", duration_s=duration_s, speed_m_s=FULL_MODE_SPEED_M_S)
+
+
+def all_law_cases(logs: dict[str, SimulationResult], n_calls: int) -> list[LawCase]:
+    """The three benchmarked laws, with states from ``logs`` (keys paper_mode, paper_full, tiago_full)."""
+    return [
+        paper_mode_case(logs["paper_mode"], n_calls),
+        full_mode_case(
+            "paper_full",
+            "paper robot, full mode (WholeBodyController, coupled model, EE + Pr)",
+            paper_robot(),
+            logs["paper_full"],
+            n_calls,
+        ),
+        full_mode_case(
+            "tiago_full",
+            "TIAGo, full mode (WholeBodyController, torso + 7-DoF arm, EE 3D + Pr)",
+            tiago(),
+            logs["tiago_full"],
+            n_calls,
+        ),
+    ]

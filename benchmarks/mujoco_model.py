@@ -1,0 +1,135 @@
+"""An MJCF model of mobman's paper robot, generated from :class:`mobman.parameters.PaperRobotParameters`.
+
+The model mirrors ``mobman.urdf_generator.paper_robot_urdf``:
+
+* ``base_footprint``: a free body whose frame is P0 (the axle midpoint, on the
+  ground); it carries the chassis inertia (mass ``m_c`` at Pc, ``d`` ahead of
+  P0 and ``r + h/2`` up, inertia ``(I_c/2, I_c/2, I_c)``).
+* two driving wheels at ``(0, -+b, r)``, hinges about +y (a positive rate rolls
+  the platform forward), mass ``m_w``, inertia ``I_w`` about the axle and
+  ``I_m`` about a diameter. Their ground contact is a sphere of radius ``r``:
+  one contact point under the wheel centre with sliding friction only
+  (``condim=3``), as in mobman's point-contact rolling constraint, which has
+  no torsional resistance.
+* four casters at the chassis corners: frictionless spheres (``condim=1``)
+  that only keep the platform level, as the planar root joint does in mobman.
+* the planar two-link arm: hinges about z, ``mount_x`` ahead of Pc, uniform
+  rods of masses ``m1``, ``m2`` with mobman's inertias; its geoms do not collide.
+
+Every geom that collides is a wheel or caster sphere against the floor plane.
+Unlike mobman, whose rolling constraints hold exactly in its coordinates,
+MuJoCo's wheel contacts are soft and may slide.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mobman.parameters import PaperRobotParameters
+
+#: Names the benchmark reads back from the compiled model.
+WHEEL_JOINTS = ("wheel_right_joint", "wheel_left_joint")
+WHEEL_BODIES = ("wheel_right_link", "wheel_left_link")
+ARM_JOINTS = ("arm_joint1", "arm_joint2")
+BASE_BODY = "base_footprint"
+INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
+
+
+def _f(x: float) -> str:
+    return repr(float(x)) if x != 0 else "0"
+
+
+def _v(*xs: float) -> str:
+    return " ".join(_f(x) for x in xs)
+
+
+def paper_robot_mjcf(
+    params: PaperRobotParameters | None = None,
+    *,
+    timestep_s: float = 1e-3,
+    integrator: str = "Euler",
+    wheel_friction: float = 1.0,
+) -> str:
+    """MJCF text of the paper robot for ``params`` (defaults: mobman's).
+
+    Args:
+        params: robot parameters (default :class:`PaperRobotParameters`).
+        timestep_s: MuJoCo's time step [s].
+        integrator: one of :data:`INTEGRATORS`.
+        wheel_friction: sliding friction coefficient of the wheel-ground contact [1].
+    """
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+    if not (timestep_s > 0 and math.isfinite(timestep_s)):
+        raise ValueError(f"timestep_s must be positive, got {timestep_s!r}")
+    p = params if params is not None else PaperRobotParameters()
+    pl, arm = p.platform, p.arm
+    r, b, d = pl.r, pl.b, pl.d
+    half_h = pl.chassis_height / 2.0
+    chassis_z = r + half_h
+    caster_r = 0.4 * r
+    cx, cy = pl.chassis_length / 2.0 - caster_r, pl.chassis_width / 2.0 - caster_r
+    mount = (d + arm.mount_x, 0.0, chassis_z + half_h + arm.mount_height)
+    lr = arm.link_radius
+
+    casters = "".join(
+        f'      <geom name="caster_{fr}_{side}" class="caster" pos="{_v(d + sx * cx, sy * cy, caster_r)}" '
+        f'size="{_f(caster_r)}"/>\n'
+        for fr, sx in (("front", 1.0), ("rear", -1.0))
+        for side, sy in (("right", -1.0), ("left", 1.0))
+    )
+    wheels = "".join(
+        f'      <body name="wheel_{side}_link" pos="{_v(0.0, y, r)}">\n'
+        f'        <joint name="wheel_{side}_joint" type="hinge" axis="0 1 0"/>\n'
+        f'        <inertial pos="0 0 0" mass="{_f(pl.m_w)}" diaginertia="{_v(pl.I_m, pl.I_w, pl.I_m)}"/>\n'
+        f'        <geom name="wheel_{side}_contact" class="wheel" size="{_f(r)}"/>\n'
+        f'        <geom class="visual" type="cylinder" size="{_v(r, pl.wheel_width / 2.0)}" euler="90 0 0" '
+        'rgba="0.1 0.1 0.1 1"/>\n'
+        "      </body>\n"
+        for side, y in (("right", -b), ("left", b))
+    )
+
+    def link(i: int, length: float, mass: float, pos: tuple[float, float, float], inner: str, indent: str) -> str:
+        i_perp = mass * length**2 / 12.0
+        return (
+            f'{indent}<body name="arm_link{i}" pos="{_v(*pos)}">\n'
+            f'{indent}  <joint name="arm_joint{i}" type="hinge" axis="0 0 1"/>\n'
+            f'{indent}  <inertial pos="{_v(length / 2.0, 0.0, 0.0)}" mass="{_f(mass)}" '
+            f'diaginertia="{_v(mass * lr**2 / 2.0, i_perp, i_perp)}"/>\n'
+            f'{indent}  <geom class="visual" type="capsule" fromto="{_v(0, 0, 0, length, 0, 0)}" size="{_f(lr)}" '
+            'rgba="0.95 0.5 0.1 1"/>\n'
+            f"{inner}"
+            f"{indent}</body>\n"
+        )
+
+    ee_site = f'          <site name="end_effector" pos="{_v(arm.l2, 0.0, 0.0)}" size="{_f(1.4 * lr)}"/>\n'
+    arm_xml = link(1, arm.l1, arm.m1, mount, link(2, arm.l2, arm.m2, (arm.l1, 0.0, 0.0), ee_site, "        "), "      ")
+    return (
+        '<mujoco model="mobman_paper_robot">\n'
+        "  <!-- Generated by benchmarks/mujoco_model.py from mobman.parameters; equivalent to mobman's URDF. -->\n"
+        f'  <option timestep="{_f(timestep_s)}" gravity="0 0 -9.81" integrator="{integrator}"/>\n'
+        "  <default>\n"
+        '    <geom contype="0" conaffinity="0"/>\n'
+        '    <default class="visual"><geom contype="0" conaffinity="0" group="1"/></default>\n'
+        f'    <default class="wheel"><geom type="sphere" contype="1" conaffinity="0" condim="3" '
+        f'friction="{_v(wheel_friction, 0.005, 0.0001)}" rgba="0.1 0.1 0.1 0.3"/></default>\n'
+        '    <default class="caster"><geom type="sphere" contype="1" conaffinity="0" condim="1" '
+        'rgba="0.35 0.35 0.38 1"/></default>\n'
+        "  </default>\n"
+        "  <worldbody>\n"
+        f'    <geom name="floor" type="plane" size="0 0 1" contype="1" conaffinity="1" condim="1" '
+        f'friction="{_v(wheel_friction, 0.005, 0.0001)}"/>\n'
+        f'    <body name="{BASE_BODY}" pos="0 0 0">\n'
+        '      <freejoint name="root"/>\n'
+        f'      <inertial pos="{_v(d, 0.0, chassis_z)}" mass="{_f(pl.m_c)}" '
+        f'diaginertia="{_v(pl.I_c / 2.0, pl.I_c / 2.0, pl.I_c)}"/>\n'
+        f'      <geom class="visual" type="box" pos="{_v(d, 0.0, chassis_z)}" '
+        f'size="{_v(pl.chassis_length / 2.0, pl.chassis_width / 2.0, half_h)}" rgba="0.62 0.65 0.7 1"/>\n'
+        f"{casters}{wheels}{arm_xml}"
+        "    </body>\n"
+        "  </worldbody>\n"
+        "  <actuator>\n"
+        + "".join(f'    <motor name="{j}" joint="{j}" gear="1"/>\n' for j in WHEEL_JOINTS + ARM_JOINTS)
+        + "  </actuator>\n"
+        "</mujoco>\n"
+    )
