@@ -99,7 +99,8 @@ class _Recorder:
         self.n += 1
 
     def log(self) -> dict[str, FloatArray]:
-        return {k: v[: self.n].copy() for k, v in self.arrays.items()}
+        """The filled rows, as views (no copy: a finished run's log costs its size once)."""
+        return {k: v[: self.n] for k, v in self.arrays.items()}
 
 
 def _world_point(coords: FloatArray, point_platform: ArrayLike) -> FloatArray:
