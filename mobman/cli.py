@@ -188,21 +188,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)
 
-    inter = sub.add_parser("interaction", help="the dynamic interaction study: four torque laws on one run")
-    inter.add_argument("--robot", choices=ROBOT_NAMES, default="paper")
-    inter.add_argument("--path", choices=PATH_NAMES, default="circle")
-    inter.add_argument("--out", required=True, help="output directory")
-    inter.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
-    inter.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
-    inter.set_defaults(func=_interaction)
+    def study(name: str, help_text: str, func: object) -> None:
+        p = sub.add_parser(name, help=help_text)
+        p.add_argument("--robot", choices=ROBOT_NAMES, default="paper")
+        p.add_argument("--path", choices=PATH_NAMES, default="circle")
+        p.add_argument("--out", required=True, help="output directory")
+        p.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
+        p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+        p.set_defaults(func=func)
 
-    flt = sub.add_parser("faults", help="the controller under sensor noise, saturation, payload, wrong radius")
-    flt.add_argument("--robot", choices=ROBOT_NAMES, default="paper")
-    flt.add_argument("--path", choices=PATH_NAMES, default="circle")
-    flt.add_argument("--out", required=True, help="output directory")
-    flt.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
-    flt.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
-    flt.set_defaults(func=_faults)
+    study("interaction", "the dynamic interaction study: four torque laws on one run", _interaction)
+    study("faults", "the controller under sensor noise, saturation, payload, wrong radius", _faults)
 
     from mobman.sweep import add_cli as add_sweep_cli
 

@@ -1,4 +1,5 @@
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import mobman.robots as robots
@@ -37,3 +38,20 @@ def paper_cases():
     from mobman.scenarios import PAPER_CASES, run_paper_case
 
     return {case.name: run_paper_case(case) for case in PAPER_CASES}
+
+
+def drive_curve(robot, duration_s: float = 10.0, rate_hz: float = 1000.0):
+    """Times (N,), q (N, nq) and the end-effector positions (N, 3) of the robot driving a curve."""
+    t = np.linspace(0.0, duration_s, int(round(duration_s * rate_hz)) + 1)
+    q = np.empty((t.size, robot.nq))
+    for i, ti in enumerate(t):
+        z = robot.neutral_coordinates(x=0.5 * ti, y=0.02 * ti**2, heading=0.2 * ti)
+        z[robot.wheel_v_indices] = (3.1 * ti, 3.5 * ti)
+        z[robot.arm_v_indices] = 0.4 * np.sin(0.5 * ti + np.arange(robot.n_arm))
+        q[i] = robot.configuration(z)
+    model, data = robot.model, robot.model.createData()
+    ee = np.empty((t.size, 3))
+    for i, qi in enumerate(q):
+        pin.framesForwardKinematics(model, data, qi)
+        ee[i] = data.oMf[robot.end_effector_frame_id].translation
+    return t, q, ee

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import meshcat
 import numpy as np
-import pinocchio as pin
 import pytest
 import umsgpack
 
@@ -28,27 +27,13 @@ from mobman.animation import (
 )
 from mobman.errors import InputError, MobmanError, ModelError
 from mobman.loader import load_urdf
+from tests.conftest import drive_curve
 
 _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 _CHASSIS_VISUAL = '<geometry><box size="2.0 1.3 0.2"/></geometry>\n      <material name="chassis_grey"/>'
 
 
 # --------------------------------------------------------------------------- helpers
-def drive_curve(robot, duration_s: float = 10.0, rate_hz: float = 1000.0):
-    """Times (N,), q (N, nq) and the end-effector positions (N, 3) of the robot driving a curve."""
-    t = np.linspace(0.0, duration_s, int(round(duration_s * rate_hz)) + 1)
-    q = np.empty((t.size, robot.nq))
-    for i, ti in enumerate(t):
-        z = robot.neutral_coordinates(x=0.5 * ti, y=0.02 * ti**2, heading=0.2 * ti)
-        z[robot.wheel_v_indices] = (3.1 * ti, 3.5 * ti)
-        z[robot.arm_v_indices] = 0.4 * np.sin(0.5 * ti + np.arange(robot.n_arm))
-        q[i] = robot.configuration(z)
-    model, data = robot.model, robot.model.createData()
-    ee = np.empty((t.size, 3))
-    for i, qi in enumerate(q):
-        pin.framesForwardKinematics(model, data, qi)
-        ee[i] = data.oMf[robot.end_effector_frame_id].translation
-    return t, q, ee
 
 
 def commands(page: str) -> list[dict]:

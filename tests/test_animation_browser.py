@@ -23,6 +23,7 @@ import umsgpack
 from mobman import robots
 from mobman.animation import export_html, frame_indices
 from mobman.loader import load_urdf
+from tests.conftest import drive_curve
 
 CHROMIUM = Path("/usr/bin/chromium")
 if not CHROMIUM.exists():
@@ -113,23 +114,6 @@ _JS_COLOURS = """(path) => {
   return (Array.isArray(m) ? m : [m]).map((x) => x.color.getHexString());
 }"""
 _JS_NEXT_FRAMES = "() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))"
-
-
-def drive_curve(robot, duration_s: float = 10.0, rate_hz: float = 1000.0):
-    """Times (N,), q (N, nq) and end-effector positions (N, 3) of the robot driving a curve."""
-    t = np.linspace(0.0, duration_s, int(round(duration_s * rate_hz)) + 1)
-    q = np.empty((t.size, robot.nq))
-    for i, ti in enumerate(t):
-        z = robot.neutral_coordinates(x=0.5 * ti, y=0.02 * ti**2, heading=0.2 * ti)
-        z[robot.wheel_v_indices] = (3.1 * ti, 3.5 * ti)
-        z[robot.arm_v_indices] = 0.4 * np.sin(0.5 * ti + np.arange(robot.n_arm))
-        q[i] = robot.configuration(z)
-    model, data = robot.model, robot.model.createData()
-    ee = np.empty((t.size, 3))
-    for i, qi in enumerate(q):
-        pin.framesForwardKinematics(model, data, qi)
-        ee[i] = data.oMf[robot.end_effector_frame_id].translation
-    return t, q, ee
 
 
 def set_object_count(page: str) -> int:
