@@ -271,6 +271,7 @@ def simulate_paper_mode(
             "t": (),
             "q": (robot.nq,),
             "coords": (robot.nv,),
+            "v": (robot.nv,),
             "q_paper": (5,),
             "nu": (2,),
             "tau": (2,),
@@ -314,11 +315,23 @@ def simulate_paper_mode(
         run.note_sigma(t, ctrl.sigma_min)
         if run.wants_log(k):
             v_base = base_from_wheels @ nu
+            # arm rates of the kinematic arm: the target's velocity relative to the platform, in its frame,
+            # rel' = R^T p' - v_xy - omega J (mount + rel) with J (x, y) = (-y, x), then J_arm^-1 rel'
+            lever = np.asarray(arm.base_m) + rel
+            rel_dot = np.array(
+                [c * target.velocity[0] + s * target.velocity[1], -s * target.velocity[0] + c * target.velocity[1]]
+            )
+            rel_dot -= v_base[:2] + v_base[2] * np.array([-lever[1], lever[0]])
+            v_full = np.zeros(robot.nv)
+            v_full[:3] = v_base
+            v_full[robot.wheel_v_indices] = nu
+            v_full[arm_idx] = np.linalg.lstsq(arm.jacobian(theta), rel_dot, rcond=None)[0]
             run.rec.add(
                 {
                     "t": t,
                     "q": robot.configuration(coords),
                     "coords": coords,
+                    "v": v_full,
                     "q_paper": to_paper(robot, coords),
                     "nu": nu,
                     "tau": ctrl.tau,

@@ -88,3 +88,13 @@ def test_holonomic_combination_stays_constant_in_closed_loop(paper_cases):
     qp = paper_cases["case_i"]["q_paper"]
     combo = np.array([holonomic_combination(c, row) for row in qp[::100]])
     assert np.abs(combo - combo[0]).max() < 1e-12
+
+
+def test_logged_velocity_is_the_derivative_of_the_logged_coordinates(paper_cases):
+    res = paper_cases["case_i"]
+    t, z, v = res.t, res["coords"], res["v"]
+    zdot = np.gradient(z, t, axis=0)
+    c, s = np.cos(z[:, 2]), np.sin(z[:, 2])
+    # the root's velocity is logged in the platform frame: rotate the world-frame rates into it
+    local = np.column_stack([c * zdot[:, 0] + s * zdot[:, 1], -s * zdot[:, 0] + c * zdot[:, 1], zdot[:, 2:]])
+    np.testing.assert_allclose(local[5:-5], v[5:-5], atol=5e-3)  # central differences at 1 ms
