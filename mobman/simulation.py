@@ -187,6 +187,31 @@ def _check_finite(t: float, *arrays: FloatArray) -> None:
             )
 
 
+def _log_shapes(robot: MobileManipulator, *, n_nu: int, ee_dims: int, n_y: int) -> dict[str, tuple[int, ...]]:
+    """Shapes of one logged sample (see :data:`mobman.results.LOG_FIELDS`): ``n_nu`` inputs, an end
+    effector of ``ee_dims`` coordinates and ``n_y`` stacked outputs."""
+    return {
+        "t": (),
+        "q": (robot.nq,),
+        "coords": (robot.nv,),
+        "v": (robot.nv,),
+        "q_paper": (5,),
+        "nu": (n_nu,),
+        "tau": (n_nu,),
+        "y": (n_y,),
+        "y_des": (n_y,),
+        "ee": (ee_dims,),
+        "ee_des": (ee_dims,),
+        "pr": (2,),
+        "p0": (2,),
+        "pc": (2,),
+        "v_p0": (),
+        "manipulability": (),
+        "arm_q": (robot.n_arm,),
+        "sigma_min": (),
+    }
+
+
 def _common_metadata(
     robot: MobileManipulator,
     mode: str,
@@ -264,31 +289,7 @@ def simulate_paper_mode(
             "max_manipulability": arm.max_manipulability,
         }
     )
-    run = _Run(
-        robot,
-        opts,
-        {
-            "t": (),
-            "q": (robot.nq,),
-            "coords": (robot.nv,),
-            "v": (robot.nv,),
-            "q_paper": (5,),
-            "nu": (2,),
-            "tau": (2,),
-            "y": (2,),
-            "y_des": (2,),
-            "ee": (2,),
-            "ee_des": (2,),
-            "pr": (2,),
-            "p0": (2,),
-            "pc": (2,),
-            "v_p0": (),
-            "manipulability": (),
-            "arm_q": (2,),
-            "sigma_min": (),
-        },
-        meta,
-    )
+    run = _Run(robot, opts, _log_shapes(robot, n_nu=2, ee_dims=2, n_y=2), meta)
 
     def step(k: int, t: float) -> None:
         pc, nu = state["pc"], state["nu"]
@@ -445,32 +446,7 @@ def simulate_full_mode(
             "faults": {**dataclasses.asdict(faults), "description": faults.describe()},
         }
     )
-    n = robot.n_nu
-    run = _Run(
-        robot,
-        opts,
-        {
-            "t": (),
-            "q": (robot.nq,),
-            "coords": (robot.nv,),
-            "v": (robot.nv,),
-            "q_paper": (5,),
-            "nu": (n,),
-            "tau": (n,),
-            "y": (dims + 2,),
-            "y_des": (dims + 2,),
-            "ee": (dims,),
-            "ee_des": (dims,),
-            "pr": (2,),
-            "p0": (2,),
-            "pc": (2,),
-            "v_p0": (),
-            "manipulability": (),
-            "arm_q": (robot.n_arm,),
-            "sigma_min": (),
-        },
-        meta,
-    )
+    run = _Run(robot, opts, _log_shapes(robot, n_nu=robot.n_nu, ee_dims=dims, n_y=dims + 2), meta)
 
     def step(k: int, t: float) -> None:
         coords, nu = state["coords"], state["nu"]
