@@ -129,23 +129,19 @@ class OutputMap:
         """y, y', J_h, Phi and Phidot nu at (q, v = S nu)."""
         m, data = self.model, self._data
         pin.forwardKinematics(m, data, q, v, self._zeros)
-        pin.computeJointJacobians(m, data, q)
-        pin.updateFramePlacements(m, data)
-        ys, yds, js, accs = [], [], [], []
-        for fid, rows in zip(self._frame_ids, self._rows):
-            jac = pin.getFrameJacobian(m, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3][rows]
-            ys.append(data.oMf[fid].translation[rows])
-            js.append(jac)
-            yds.append(jac @ v)
-            accs.append(pin.getFrameClassicalAcceleration(m, data, fid, pin.LOCAL_WORLD_ALIGNED).linear[rows])
-        jacobian = np.vstack(js)
-        return OutputState(
-            y=np.concatenate(ys),
-            y_dot=np.concatenate(yds),
-            jacobian=jacobian,
-            phi=jacobian @ self.S,
-            phi_dot_nu=np.concatenate(accs),
-        )
+        pin.computeJointJacobians(m, data)  # reuses the placements just computed: one kinematic pass
+        y = np.empty(self.dim)
+        acc = np.empty(self.dim)
+        jacobian = np.empty((self.dim, m.nv))
+        k = 0
+        for fid, o in zip(self._frame_ids, self.outputs):
+            n = o.dims
+            y[k : k + n] = pin.updateFramePlacement(m, data, fid).translation[:n]
+            jacobian[k : k + n] = pin.getFrameJacobian(m, data, fid, pin.LOCAL_WORLD_ALIGNED)[:n]
+            acc[k : k + n] = pin.getFrameClassicalAcceleration(m, data, fid, pin.LOCAL_WORLD_ALIGNED).linear[:n]
+            k += n
+        phi = jacobian @ self.S
+        return OutputState(y=y, y_dot=jacobian @ v, jacobian=jacobian, phi=phi, phi_dot_nu=acc)
 
 
 def check_reference_point_regular(robot: MobileManipulator, point: PointOutput, *, tol_m: float = 1e-6) -> None:
