@@ -7,10 +7,11 @@ run); ``--debug`` shows the traceback instead.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,13 +28,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     results, summaries = [], []
     for case in PAPER_CASES:
         print(f"running {case.title} ...", flush=True)
-        try:
+        with _keep_partial_log(out, case.name):
             res = run_paper_case(case, control_rate_hz=args.rate, progress=not args.quiet)
-        except SimulationError as exc:
-            if exc.partial_result is not None:
-                saved = exc.partial_result.save(out, f"{case.name}_partial")
-                print(f"partial log saved to {saved.npz}", file=sys.stderr)
-            raise
         saved = res.save(out, case.name)
         print(f"  log: {saved.npz}, {saved.json}")
         if args.html:
@@ -49,6 +45,18 @@ def _reproduce(args: argparse.Namespace) -> int:
         print("  " + s.line())
     print(f"done in {time.perf_counter() - started:.1f} s; results in {out}/")
     return 0
+
+
+@contextlib.contextmanager
+def _keep_partial_log(out: Path, name: str) -> Iterator[None]:
+    """On a failed run, save its partial log as ``<name>_partial`` before the error goes on."""
+    try:
+        yield
+    except SimulationError as exc:
+        if exc.partial_result is not None:
+            saved = exc.partial_result.save(out, f"{name}_partial")
+            print(f"partial log saved to {saved.npz}", file=sys.stderr)
+        raise
 
 
 def _ensure_dir(path: str) -> Path:
@@ -68,7 +76,7 @@ def _run(args: argparse.Namespace) -> int:
     out = _ensure_dir(args.out)
     name = f"{args.robot}_{args.path}_{args.mode}"
     print(f"running {args.robot} on the {args.path} path in {args.mode} mode for {args.duration:g} s ...", flush=True)
-    try:
+    with _keep_partial_log(out, name):
         res = run_named(
             args.robot,
             args.path,
@@ -80,11 +88,6 @@ def _run(args: argparse.Namespace) -> int:
             seed=args.seed,
             progress=not args.quiet,
         )
-    except SimulationError as exc:
-        if exc.partial_result is not None:
-            saved = exc.partial_result.save(out, f"{name}_partial")
-            print(f"partial log saved to {saved.npz}", file=sys.stderr)
-        raise
     saved = res.save(out, name)
     print(f"  log: {saved.npz}, {saved.json}")
     for path in (plot_run_paths(res, out / f"{name}_paths.png"), plot_run_tracking(res, out / f"{name}_tracking.png")):

@@ -67,7 +67,7 @@ def test_debug_shows_the_traceback(tmp_path):
         main(["--debug", "inspect", str(tmp_path / "missing.urdf")])
 
 
-def test_a_failed_run_saves_its_partial_log(tmp_path, capsys):
+def test_paper_mode_for_a_spatial_arm_is_refused_with_a_clear_message(tmp_path, capsys):
     code = main(
         [
             "run",
@@ -86,3 +86,31 @@ def test_a_failed_run_saves_its_partial_log(tmp_path, capsys):
     )
     assert code == 2
     assert "paper mode needs the planar two-link arm" in capsys.readouterr().err
+
+
+def test_a_failed_run_saves_its_partial_log(tmp_path, capsys):
+    # 3 m/s is faster than Pr can follow with Kp = Kd = 4: the target leaves the arm's reach
+    code = main(
+        [
+            "run",
+            "--robot",
+            "paper",
+            "--path",
+            "line",
+            "--mode",
+            "paper",
+            "--speed",
+            "3",
+            "--duration",
+            "3",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+            "--no-html",
+        ]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "out of the arm's reach" in err and "partial log saved" in err
+    assert (tmp_path / "paper_line_paper_partial.npz").stat().st_size > 0
+    assert not (tmp_path / "paper_line_paper.npz").exists()
