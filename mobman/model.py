@@ -223,13 +223,6 @@ class MobileManipulator:
             z[self.arm_v_indices] = finite_array("arm", arm, (self.n_arm,))
         return z
 
-    def velocity(self, nu: FloatArray, base_from_wheels: FloatArray) -> FloatArray:
-        """Pinocchio velocity ``v = S nu`` given the base block of ``S``."""
-        v = np.zeros(self.nv)
-        v[:3] = base_from_wheels @ nu[:2]
-        v[self.nu_v_indices] = nu
-        return v
-
     def create_data(self) -> Any:
         """A fresh ``pinocchio.Data`` for this model."""
         return self.model.createData()
@@ -327,10 +320,6 @@ class MobileManipulator:
             js = self.model.joints[self.model.getJointId(name)]
             idx[jo.idx_v : jo.idx_v + jo.nv] = np.arange(js.idx_v, js.idx_v + js.nv)
         return idx
-
-    def platform_pose(self, coords: FloatArray) -> tuple[float, float, float]:
-        """(x [m], y [m], phi [rad]) of the platform frame in the world."""
-        return float(coords[0]), float(coords[1]), float(coords[2])
 
     def summary(self) -> str:
         """A few lines describing the model (used by ``mobman inspect``)."""

@@ -22,6 +22,7 @@ LOG_FIELDS: dict[str, str] = {
     "t": "time [s]",
     "q": "Pinocchio configuration of the whole robot, (N, nq)",
     "coords": "minimal coordinates (x, y, phi, joints) of the whole robot, (N, nv) [m, rad]",
+    "v": "Pinocchio velocity of the whole robot, root in the platform frame, (N, nv) [m/s, rad/s]",
     "q_paper": "seed coordinates (xc, yc, phi, theta_r, theta_l) [m, m, rad, rad, rad]",
     "nu": "independent velocities (theta_r_dot, theta_l_dot[, arm rates]) [rad/s]",
     "tau": "torques (tau_r, tau_l[, arm]) applied from this sample until the next [N m]",
