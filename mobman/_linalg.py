@@ -31,14 +31,19 @@ def solve(a: FloatArray, b: FloatArray) -> FloatArray:
 def smallest_singular_value(a: FloatArray) -> float:
     """Smallest singular value of ``a`` (closed form for 2x2); NaN when ``a`` is not finite."""
     if a.shape == (2, 2):
-        fro2 = float(a[0, 0] ** 2 + a[0, 1] ** 2 + a[1, 0] ** 2 + a[1, 1] ** 2)
-        det = float(a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0])
-        if not math.isfinite(fro2 + det):
-            return float("nan")
-        disc = max(fro2 * fro2 - 4.0 * det * det, 0.0)
-        # sigma_min^2 = (fro2 - sqrt(disc)) / 2 = 2 det^2 / (fro2 + sqrt(disc)), the latter without cancellation
-        denom = fro2 + math.sqrt(disc)
-        return math.sqrt(2.0 * det * det / denom) if denom > 0 else 0.0
+        return smallest_singular_value_2x2(float(a[0, 0]), float(a[0, 1]), float(a[1, 0]), float(a[1, 1]))
     if not np.all(np.isfinite(a)):
         return float("nan")
     return float(np.linalg.svd(a, compute_uv=False)[-1])
+
+
+def smallest_singular_value_2x2(a00: float, a01: float, a10: float, a11: float) -> float:
+    """Smallest singular value of [[a00, a01], [a10, a11]] in closed form; NaN when an entry is not finite."""
+    fro2 = a00 * a00 + a01 * a01 + a10 * a10 + a11 * a11
+    det = a00 * a11 - a01 * a10
+    if not math.isfinite(fro2 + det):
+        return float("nan")
+    disc = max(fro2 * fro2 - 4.0 * det * det, 0.0)
+    # sigma_min^2 = (fro2 - sqrt(disc)) / 2 = 2 det^2 / (fro2 + sqrt(disc)), the latter without cancellation
+    denom = fro2 + math.sqrt(disc)
+    return math.sqrt(2.0 * det * det / denom) if denom > 0 else 0.0

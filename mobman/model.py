@@ -179,15 +179,16 @@ class MobileManipulator:
         return self.configuration_unchecked(z)
 
     def configuration_unchecked(self, z: FloatArray) -> FloatArray:
-        """:meth:`configuration` without the shape check, for inner loops."""
-        q = np.empty(self.nq)
-        q[0] = z[0]
-        q[1] = z[1]
-        q[2] = np.cos(z[2])
-        q[3] = np.sin(z[2])
-        q[self._plain_q] = z[self._plain_v]
-        q[self._unbounded_q] = np.cos(z[self._unbounded_v])
-        q[self._unbounded_q + 1] = np.sin(z[self._unbounded_v])
+        """:meth:`configuration` without the shape check, for inner loops; rows of a 2-D ``z`` are
+        converted one by one (shape (N, nv) -> (N, nq))."""
+        q = np.empty(z.shape[:-1] + (self.nq,))
+        q[..., 0] = z[..., 0]
+        q[..., 1] = z[..., 1]
+        q[..., 2] = np.cos(z[..., 2])
+        q[..., 3] = np.sin(z[..., 2])
+        q[..., self._plain_q] = z[..., self._plain_v]
+        q[..., self._unbounded_q] = np.cos(z[..., self._unbounded_v])
+        q[..., self._unbounded_q + 1] = np.sin(z[..., self._unbounded_v])
         return q
 
     def coordinates(self, q: Sequence[float] | FloatArray) -> FloatArray:

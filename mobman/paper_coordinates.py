@@ -43,12 +43,13 @@ def _pc_offset(robot: MobileManipulator) -> FloatArray:
 
 
 def to_paper(robot: MobileManipulator, coords: FloatArray) -> FloatArray:
-    """(xc, yc, phi, theta_r, theta_l) from mobman's minimal coordinates."""
-    x, y, phi = coords[0], coords[1], coords[2]
+    """(xc, yc, phi, theta_r, theta_l) from mobman's minimal coordinates (rows of a 2-D ``coords``
+    one by one)."""
+    x, y, phi = coords[..., 0], coords[..., 1], coords[..., 2]
     px, py = _pc_offset(robot)
     c, s = np.cos(phi), np.sin(phi)
-    wr, wl = coords[robot.wheel_v_indices]
-    return np.array([x + c * px - s * py, y + s * px + c * py, phi, wr, wl])
+    wr, wl = coords[..., robot.wheel_v_indices[0]], coords[..., robot.wheel_v_indices[1]]
+    return np.stack([x + c * px - s * py, y + s * px + c * py, phi, wr, wl], axis=-1)
 
 
 def from_paper(robot: MobileManipulator, q_paper: ArrayLike, arm: ArrayLike | None = None) -> FloatArray:

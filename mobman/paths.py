@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -21,9 +21,11 @@ from mobman.errors import InputError
 from mobman.model import FloatArray
 
 
-@dataclass(frozen=True)
-class PathSample:
-    """Target position [m], velocity [m/s] and acceleration [m/s^2] at one instant, each (dims,)."""
+class PathSample(NamedTuple):
+    """Target position [m], velocity [m/s] and acceleration [m/s^2] at one instant, each (dims,).
+
+    A named tuple (immutable, and cheap to build once per control period).
+    """
 
     position: FloatArray
     velocity: FloatArray
@@ -57,10 +59,11 @@ class LinePath:
         finite_float("line speed_m_s", self.speed_m_s, positive=True)
 
     def sample(self, t: float) -> PathSample:
-        u = np.array([math.cos(self.angle_rad), math.sin(self.angle_rad)])
+        cx, sy = math.cos(self.angle_rad), math.sin(self.angle_rad)
+        d, v = self.speed_m_s * t, self.speed_m_s
         return PathSample(
-            position=np.asarray(self.start_m) + self.speed_m_s * t * u,
-            velocity=self.speed_m_s * u,
+            position=np.array([self.start_m[0] + d * cx, self.start_m[1] + d * sy]),
+            velocity=np.array([v * cx, v * sy]),
             acceleration=np.zeros(2),
         )
 
@@ -103,11 +106,12 @@ def checked_vector(name: str, value: object, dims: int, t: float) -> FloatArray:
 
 def checked_sample(source: PathSource, t: float, dims: int) -> PathSample:
     """``source.sample(t)`` with every vector checked for shape and finiteness."""
-    s = source.sample(t)
+    return _checked(type(source).__name__, source.sample(t), t, dims)
+
+
+def _checked(source_name: str, s: object, t: float, dims: int) -> PathSample:
     if not isinstance(s, PathSample):
-        raise InputError(
-            f"path source {type(source).__name__}.sample({t:.6g}) must return a PathSample, got {type(s).__name__}"
-        )
+        raise InputError(f"path source {source_name}.sample({t:.6g}) must return a PathSample, got {type(s).__name__}")
     p, v, a = s.position, s.velocity, s.acceleration
     if (
         isinstance(p, np.ndarray)
@@ -123,6 +127,31 @@ def checked_sample(source: PathSource, t: float, dims: int) -> PathSample:
         checked_vector("velocity", s.velocity, dims, t),
         checked_vector("acceleration", s.acceleration, dims, t),
     )
+
+
+_F64 = np.dtype(np.float64)
+
+
+def sample_floats(source: PathSource, t: float, dims: int) -> tuple[list[float], list[float], list[float]]:
+    """:func:`checked_sample` as (position, velocity, acceleration) lists of floats, for inner loops in
+    plain floats; the same checks, the same messages."""
+    s = source.sample(t)
+    if type(s) is PathSample:
+        p, v, a = s.position, s.velocity, s.acceleration
+        if (
+            type(p) is np.ndarray
+            and type(v) is np.ndarray
+            and type(a) is np.ndarray
+            and p.shape == v.shape == a.shape == (dims,)
+            and p.dtype is _F64
+            and v.dtype is _F64
+            and a.dtype is _F64
+        ):  # identity of the native float64 dtype: anything else takes the general check below
+            pl, vl, al = p.tolist(), v.tolist(), a.tolist()
+            if math.isfinite(sum(pl) + sum(vl) + sum(al)):
+                return pl, vl, al
+    c = _checked(type(source).__name__, s, t, dims)
+    return c.position.tolist(), c.velocity.tolist(), c.acceleration.tolist()
 
 
 def _planar_or_spatial(name: str, value: object) -> FloatArray:

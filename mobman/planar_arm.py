@@ -94,14 +94,17 @@ class PlanarTwoLinkArm:
     def inverse(self, target_m: FloatArray, elbow_sign: float) -> FloatArray | None:
         """Joint angles placing the end effector at ``target_m`` (arm base frame) on the elbow branch
         ``sign(theta_2) = elbow_sign``; ``None`` when the target is out of reach."""
-        x, y = float(target_m[0]), float(target_m[1])
-        r2 = x * x + y * y
-        cos_t2 = (r2 - self.l1**2 - self.l2**2) / (2.0 * self.l1 * self.l2)
+        theta = self.inverse_xy(float(target_m[0]), float(target_m[1]), elbow_sign)
+        return None if theta is None else np.array(theta)
+
+    def inverse_xy(self, x: float, y: float, elbow_sign: float) -> tuple[float, float] | None:
+        """:meth:`inverse` for a target (x, y) [m] in plain floats (for inner loops)."""
+        l1, l2 = self.l1, self.l2
+        cos_t2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
         if not -1.0 <= cos_t2 <= 1.0:
             return None
         t2 = math.copysign(math.acos(cos_t2), elbow_sign)
-        t1 = math.atan2(y, x) - math.atan2(self.l2 * math.sin(t2), self.l1 + self.l2 * math.cos(t2))
-        return np.array([t1, t2])
+        return math.atan2(y, x) - math.atan2(l2 * math.sin(t2), l1 + l2 * math.cos(t2)), t2
 
     def preferred_configuration(self, elbow_sign: float = -1.0) -> FloatArray:
         """The configuration of maximum manipulability with the first link straight ahead: (0, +-pi/2)."""

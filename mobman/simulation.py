@@ -20,8 +20,9 @@ Failures never lose the log: a :class:`SimulationError` (or
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -30,7 +31,7 @@ from numpy.typing import ArrayLike
 from tqdm import tqdm
 
 from mobman._validation import finite_array, finite_float
-from mobman.control import Gains, LinearizingController
+from mobman.control import Gains
 from mobman.coordination import Compensation, CoordinationGains, WholeBodyController
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError, MobmanError, ReachError, SimulationError, SingularityError
@@ -39,7 +40,8 @@ from mobman.integrators import integrate
 from mobman.model import FloatArray, MobileManipulator
 from mobman.outputs import OutputMap, check_reference_point_regular, reference_point
 from mobman.paper_coordinates import platform_parameters, to_paper
-from mobman.paths import PathSource, checked_sample
+from mobman.paper_mode import PaperModeModel
+from mobman.paths import PathSource, checked_sample, sample_floats
 from mobman.planar_arm import PlanarTwoLinkArm
 from mobman.preferred import manipulability
 from mobman.results import SimulationResult
@@ -103,6 +105,27 @@ class _Recorder:
         return {k: v[: self.n] for k, v in self.arrays.items()}
 
 
+class _RowRecorder:
+    """One pre-allocated float matrix, a row of named scalar columns per logged sample; the named log is
+    derived from the filled rows when it is read (inner loops then write one tuple per sample)."""
+
+    def __init__(
+        self, n: int, columns: Sequence[str], derive: Callable[[dict[str, FloatArray]], dict[str, FloatArray]]
+    ):
+        self.rows = np.zeros((n, len(columns)))
+        self.columns = tuple(columns)
+        self.derive = derive
+        self.n = 0
+
+    def add_row(self, row: Sequence[float]) -> None:
+        self.rows[self.n] = row
+        self.n += 1
+
+    def log(self) -> dict[str, FloatArray]:
+        filled = self.rows[: self.n]
+        return self.derive({name: filled[:, i] for i, name in enumerate(self.columns)})
+
+
 def _world_point(coords: FloatArray, point_platform: ArrayLike) -> FloatArray:
     p = np.asarray(point_platform)
     c, s = math.cos(coords[2]), math.sin(coords[2])
@@ -116,14 +139,20 @@ class _Run:
         self,
         robot: MobileManipulator,
         opts: SimulationOptions,
-        shapes: Mapping[str, tuple[int, ...]],
+        shapes: Mapping[str, tuple[int, ...]] | None,
         meta: dict[str, Any],
+        recorder: _RowRecorder | None = None,
     ):
         self.robot = robot
         self.opts = opts
-        self.rec = _Recorder(opts.n_steps // opts.log_every + 2, shapes)
+        self.rec: _Recorder | _RowRecorder = recorder or _Recorder(self.n_logged(opts), shapes or {})
         self.meta = meta
         self.near_singular: list[float] = []
+
+    @staticmethod
+    def n_logged(opts: SimulationOptions) -> int:
+        """Rows a recorder needs (the first sample, one in ``log_every``, and the last)."""
+        return opts.n_steps // opts.log_every + 2
 
     def note_sigma(self, t: float, sigma_min: float) -> None:
         if sigma_min < self.opts.sigma_warning:
@@ -145,11 +174,14 @@ class _Run:
         opts = self.opts
         bar = tqdm(total=opts.n_steps, desc="simulating", unit="step", disable=not opts.progress, leave=False)
         t = 0.0
+        chunk = max(1, opts.n_steps // 200)  # a bar update every step would cost more than a paper-mode step
         try:
             for k in range(opts.n_steps + 1):
                 t = k * opts.dt_s
                 step(k, t)
-                bar.update(1)
+                if k % chunk == 0:
+                    bar.update(k - bar.n)
+            bar.update(opts.n_steps - bar.n)
         except SimulationError as exc:
             exc.partial_result = self.result(False, str(exc))
             raise
@@ -266,21 +298,17 @@ def simulate_paper_mode(
     pr_output = reference_point(*pr_platform)
     check_reference_point_regular(robot, pr_output)
     dynamics = ReducedDynamics(robot, "paper")
-    platform = dynamics.robot
-    controller = LinearizingController(dynamics, OutputMap(platform, [pr_output], dynamics.S), gains)
+    model = PaperModeModel(dynamics, (float(pr_platform[0]), float(pr_platform[1])), gains)
 
     coords = (
         robot.neutral_coordinates(arm=arm.preferred_configuration())
         if initial_coords is None
         else finite_array("initial_coords", initial_coords, (robot.nv,)).copy()
     )
-    to_full = robot.velocity_index_map(platform)
-    state = {"pc": coords[to_full].copy(), "nu": np.zeros(platform.n_nu)}
+    to_full = robot.velocity_index_map(dynamics.robot)
+    wheel_r, wheel_l = (int(i) for i in robot.wheel_v_indices)
     arm_idx = robot.arm_v_indices
     elbow = 1.0 if coords[arm_idx][1] >= 0 else -1.0
-    p0_platform = np.asarray(robot.drive.axle_midpoint_m)
-    pc_platform = np.asarray(robot.platform_com_m)
-    base_from_wheels = dynamics.constraints.base_from_wheels
     meta = _common_metadata(robot, "paper", pr_platform, opts, metadata)
     meta.update(
         {
@@ -289,71 +317,142 @@ def simulate_paper_mode(
             "max_manipulability": arm.max_manipulability,
         }
     )
-    run = _Run(robot, opts, _log_shapes(robot, n_nu=2, ee_dims=2, n_y=2), meta)
+    derive = functools.partial(_paper_log, robot, to_full, arm, np.asarray(dynamics.constraints.base_from_wheels))
+    run = _Run(robot, opts, None, meta, _RowRecorder(_Run.n_logged(opts), _PAPER_COLUMNS, derive))
+
+    # the inner loop in plain floats: the state is a PlatformState-ordered tuple (see mobman.paper_mode)
+    state = [(*(float(coords[i]) for i in (0, 1, 2, wheel_r, wheel_l)), 0.0, 0.0)]
+    law, rk4, inverse = model.law_tuple, model.rk4_tuple, arm.inverse_xy
+    bx, by = (float(v) for v in arm.base_m)
+    l1, l2 = arm.l1, arm.l2
+    cos, sin = math.cos, math.sin
+    dt, n_steps, log_every, add_row = opts.dt_s, opts.n_steps, opts.log_every, run.rec.add_row  # type: ignore[union-attr]
+    sigma_warning, substeps = opts.sigma_warning, opts.substeps
+    h = dt / substeps
 
     def step(k: int, t: float) -> None:
-        pc, nu = state["pc"], state["nu"]
-        target = checked_sample(path, t, 2)
-        c, s = math.cos(pc[2]), math.sin(pc[2])
-        rel_world = target.position - _world_point(pc, arm.base_m)
-        rel = np.array([c * rel_world[0] + s * rel_world[1], -s * rel_world[0] + c * rel_world[1]])
-        theta = arm.inverse(rel, elbow)
+        s = state[0]
+        (px, py), vel, acc = sample_floats(path, t, 2)
+        x, y, ph = s[0], s[1], s[2]
+        c, sn = cos(ph), sin(ph)
+        # target relative to the arm's first joint, platform frame
+        wx, wy = px - (x + c * bx - sn * by), py - (y + sn * bx + c * by)
+        relx, rely = c * wx + sn * wy, c * wy - sn * wx
+        theta = inverse(relx, rely, elbow)
         if theta is None:
-            dist = float(np.linalg.norm(rel))
-            lo, hi = arm.reach_m
-            where = f"{dist - hi:.4f} m too far" if dist > hi else f"closer than the minimum reach {lo:.4f} m"
-            raise ReachError(
-                f"end-effector target out of the arm's reach at t = {t:.4f} s: it is {dist:.4f} m from the "
-                f"arm's first joint, the arm reaches [{lo:.4f}, {hi:.4f}] m ({where})",
-                time_s=t,
-                distance_m=dist,
-                reach_m=(lo, hi),
-            )
-        coords[to_full] = pc
-        coords[arm_idx] = theta
-        ee = _world_point(pc, np.asarray(arm.base_m) + arm.forward(theta))
-        ctrl = controller.compute(platform.configuration_unchecked(pc), nu, ee, target.velocity, target.acceleration)
-        run.note_sigma(t, ctrl.sigma_min)
-        if run.wants_log(k):
-            v_base = base_from_wheels @ nu
-            # arm rates of the kinematic arm: the target's velocity relative to the platform, in its frame,
-            # rel' = R^T p' - v_xy - omega J (mount + rel) with J (x, y) = (-y, x), then J_arm^-1 rel'
-            lever = np.asarray(arm.base_m) + rel
-            rel_dot = np.array(
-                [c * target.velocity[0] + s * target.velocity[1], -s * target.velocity[0] + c * target.velocity[1]]
-            )
-            rel_dot -= v_base[:2] + v_base[2] * np.array([-lever[1], lever[0]])
-            v_full = np.zeros(robot.nv)
-            v_full[:3] = v_base
-            v_full[robot.wheel_v_indices] = nu
-            v_full[arm_idx] = np.linalg.lstsq(arm.jacobian(theta), rel_dot, rcond=None)[0]
-            run.rec.add(
-                {
-                    "t": t,
-                    "q": robot.configuration(coords),
-                    "coords": coords,
-                    "v": v_full,
-                    "q_paper": to_paper(robot, coords),
-                    "nu": nu,
-                    "tau": ctrl.tau,
-                    "y": ctrl.outputs.y,
-                    "y_des": ee,
-                    "ee": ee,
-                    "ee_des": target.position,
-                    "pr": ctrl.outputs.y,
-                    "p0": _world_point(pc, p0_platform),
-                    "pc": _world_point(pc, pc_platform),
-                    "v_p0": v_base[0] - v_base[2] * p0_platform[1],
-                    "manipulability": arm.manipulability(theta),
-                    "arm_q": theta,
-                    "sigma_min": ctrl.sigma_min,
-                }
-            )
-        if k < opts.n_steps:
-            state["pc"], state["nu"] = integrate(dynamics, pc, nu, ctrl.tau, opts.dt_s, opts.substeps)
-            _check_finite(t + opts.dt_s, state["pc"], state["nu"])
+            _raise_out_of_reach(arm, relx, rely, t)
+        t1, t2 = theta  # type: ignore[misc]
+        ex = bx + l1 * cos(t1) + l2 * cos(t1 + t2)
+        ey = by + l1 * sin(t1) + l2 * sin(t1 + t2)
+        ee = (x + c * ex - sn * ey, y + sn * ex + c * ey)
+        out = law(x, y, ph, s[5], s[6], ee, vel, acc)
+        if out[8] < sigma_warning:
+            run.note_sigma(t, out[8])
+        if k % log_every == 0 or k == n_steps:
+            add_row((t, x, y, ph, s[3], s[4], t1, t2, s[5], s[6], out[0], out[1], out[4], out[5], ee[0], ee[1],
+                     px, py, vel[0], vel[1], out[8]))  # fmt: skip
+        if k < n_steps:
+            new = rk4(s, out[0], out[1], h)
+            for _ in range(substeps - 1):
+                new = rk4(new, out[0], out[1], h)
+            if not sum(map(abs, new)) <= DIVERGENCE_BOUND:  # False for NaN too; the exact test follows
+                _check_finite(t + dt, np.array(new))
+            state[0] = new
 
     return run.drive(step)
+
+
+#: Columns of a paper-mode log row: time, platform coordinates, arm angles, wheel rates, torques,
+#: Pr, end effector, target position and velocity, sigma_min.
+_PAPER_COLUMNS = (
+    "t", "x", "y", "heading", "wheel_r", "wheel_l", "arm_1", "arm_2", "nu_r", "nu_l", "tau_r", "tau_l",
+    "pr_x", "pr_y", "ee_x", "ee_y", "target_x", "target_y", "target_vx", "target_vy", "sigma_min",
+)  # fmt: skip
+
+
+def _raise_out_of_reach(arm: PlanarTwoLinkArm, relx: float, rely: float, t: float) -> None:
+    dist = math.hypot(relx, rely)
+    lo, hi = arm.reach_m
+    where = f"{dist - hi:.4f} m too far" if dist > hi else f"closer than the minimum reach {lo:.4f} m"
+    raise ReachError(
+        f"end-effector target out of the arm's reach at t = {t:.4f} s: it is {dist:.4f} m from the "
+        f"arm's first joint, the arm reaches [{lo:.4f}, {hi:.4f}] m ({where})",
+        time_s=t,
+        distance_m=dist,
+        reach_m=(lo, hi),
+    )
+
+
+def _paper_log(
+    robot: MobileManipulator,
+    to_full: FloatArray,
+    arm: PlanarTwoLinkArm,
+    base_from_wheels: FloatArray,
+    raw: dict[str, FloatArray],
+) -> dict[str, FloatArray]:
+    """The named paper-mode log (:data:`mobman.results.LOG_FIELDS`) from the raw columns, vectorized."""
+    n = len(raw["t"])
+    platform = robot.platform_only()
+    pc = np.zeros((n, platform.nv))
+    pc[:, 0], pc[:, 1], pc[:, 2] = raw["x"], raw["y"], raw["heading"]
+    pc[:, platform.wheel_v_indices[0]], pc[:, platform.wheel_v_indices[1]] = raw["wheel_r"], raw["wheel_l"]
+    coords = np.zeros((n, robot.nv))
+    coords[:, to_full] = pc
+    theta = np.column_stack([raw["arm_1"], raw["arm_2"]])
+    coords[:, robot.arm_v_indices] = theta
+    nu = np.column_stack([raw["nu_r"], raw["nu_l"]])
+    v_base = nu @ base_from_wheels.T
+    c, s = np.cos(raw["heading"]), np.sin(raw["heading"])
+    # arm rates of the kinematic arm: the target's velocity relative to the platform, in its frame,
+    # rel' = R^T p' - v_xy - omega J (mount + rel) with J (x, y) = (-y, x), then J_arm^-1 rel'
+    base = np.asarray(arm.base_m)
+    wx = raw["target_x"] - (raw["x"] + c * base[0] - s * base[1])
+    wy = raw["target_y"] - (raw["y"] + s * base[0] + c * base[1])
+    lever_x, lever_y = base[0] + c * wx + s * wy, base[1] - s * wx + c * wy
+    rel_dot = np.column_stack(
+        [
+            c * raw["target_vx"] + s * raw["target_vy"] - v_base[:, 0] + v_base[:, 2] * lever_y,
+            -s * raw["target_vx"] + c * raw["target_vy"] - v_base[:, 1] - v_base[:, 2] * lever_x,
+        ]
+    )
+    t1, t12 = theta[:, 0], theta[:, 0] + theta[:, 1]
+    jac = np.empty((n, 2, 2))
+    jac[:, 0, 0] = -arm.l1 * np.sin(t1) - arm.l2 * np.sin(t12)
+    jac[:, 0, 1] = -arm.l2 * np.sin(t12)
+    jac[:, 1, 0] = arm.l1 * np.cos(t1) + arm.l2 * np.cos(t12)
+    jac[:, 1, 1] = arm.l2 * np.cos(t12)
+    v_full = np.zeros((n, robot.nv))
+    v_full[:, :3] = v_base
+    v_full[:, robot.wheel_v_indices] = nu
+    v_full[:, robot.arm_v_indices] = (np.linalg.pinv(jac) @ rel_dot[:, :, None])[:, :, 0]
+
+    def world(point: ArrayLike) -> FloatArray:
+        p = np.asarray(point, dtype=float)
+        return np.column_stack([raw["x"] + c * p[0] - s * p[1], raw["y"] + s * p[0] + c * p[1]])
+
+    pr = np.column_stack([raw["pr_x"], raw["pr_y"]])
+    ee = np.column_stack([raw["ee_x"], raw["ee_y"]])
+    p0_platform = robot.drive.axle_midpoint_m
+    return {
+        "t": raw["t"].copy(),
+        "q": robot.configuration_unchecked(coords),
+        "coords": coords,
+        "v": v_full,
+        "q_paper": to_paper(robot, coords),
+        "nu": nu,
+        "tau": np.column_stack([raw["tau_r"], raw["tau_l"]]),
+        "y": pr,
+        "y_des": ee,
+        "ee": ee.copy(),
+        "ee_des": np.column_stack([raw["target_x"], raw["target_y"]]),
+        "pr": pr.copy(),
+        "p0": world(p0_platform),
+        "pc": world(robot.platform_com_m),
+        "v_p0": v_base[:, 0] - v_base[:, 2] * p0_platform[1],
+        "manipulability": arm.l1 * arm.l2 * np.abs(np.sin(theta[:, 1])),
+        "arm_q": theta,
+        "sigma_min": raw["sigma_min"].copy(),
+    }
 
 
 def simulate_full_mode(

@@ -84,7 +84,7 @@ def test_rk4_error_is_far_below_the_tracking_tolerance(paper_robot):
             paper_robot, _line(), PR, options=SimulationOptions(duration_s=2.0, substeps=substeps)
         )
         ends.append(res["q_paper"][-1])
-    assert np.abs(ends[0] - ends[1]).max() < 1e-9
+    assert 0.0 < np.abs(ends[0] - ends[1]).max() < 1e-9  # > 0: the substeps were taken
 
 
 def test_decimated_logs_keep_every_nth_sample_and_the_last(paper_robot):
