@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 from tqdm import tqdm
 
 from mobman._validation import finite_array, finite_float
@@ -145,7 +145,7 @@ class _Run:
     ):
         self.robot = robot
         self.opts = opts
-        self.rec: _Recorder | _RowRecorder = recorder or _Recorder(self.n_logged(opts), shapes or {})
+        self.rec: Any = recorder or _Recorder(self.n_logged(opts), shapes or {})
         self.meta = meta
         self.near_singular: list[float] = []
 
@@ -326,7 +326,7 @@ def simulate_paper_mode(
     bx, by = (float(v) for v in arm.base_m)
     l1, l2 = arm.l1, arm.l2
     cos, sin = math.cos, math.sin
-    dt, n_steps, log_every, add_row = opts.dt_s, opts.n_steps, opts.log_every, run.rec.add_row  # type: ignore[union-attr]
+    dt, n_steps, log_every, add_row = opts.dt_s, opts.n_steps, opts.log_every, run.rec.add_row
     sigma_warning, substeps = opts.sigma_warning, opts.substeps
     h = dt / substeps
 
@@ -385,7 +385,7 @@ def _raise_out_of_reach(arm: PlanarTwoLinkArm, relx: float, rely: float, t: floa
 
 def _paper_log(
     robot: MobileManipulator,
-    to_full: FloatArray,
+    to_full: NDArray[np.intp],
     arm: PlanarTwoLinkArm,
     base_from_wheels: FloatArray,
     raw: dict[str, FloatArray],

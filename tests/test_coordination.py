@@ -40,8 +40,16 @@ def test_manipulability_stays_above_90_percent_of_its_maximum_after_the_transien
 def test_log_has_the_whole_body_fields(circle_runs):
     res = circle_runs["tiago"]
     n = len(res)
-    for key, shape in {"ee": (n, 3), "ee_des": (n, 3), "q": (n, 16), "v": (n, 13), "nu": (n, 10),
-                       "tau": (n, 10), "pr": (n, 2), "y": (n, 5)}.items():
+    for key, shape in {
+        "ee": (n, 3),
+        "ee_des": (n, 3),
+        "q": (n, 16),
+        "v": (n, 13),
+        "nu": (n, 10),
+        "tau": (n, 10),
+        "pr": (n, 2),
+        "y": (n, 5),
+    }.items():
         assert res[key].shape == shape, key
     assert res.metadata["redundant"] is True and res.metadata["mode"] == "full"
 
@@ -117,5 +125,4 @@ def test_bad_coordination_setups_are_refused(paper_robot):
         run_named("tiago", "circle", "paper", duration_s=0.1)
     with pytest.raises(InputError, match="unknown path"):
         run_named("paper", "zigzag", "full", duration_s=0.1)
-    assert math.isfinite(dyn.kinetic_energy(paper_robot.configuration(paper_robot.neutral_coordinates()),
-                                            np.zeros(4)))
+    assert math.isfinite(dyn.kinetic_energy(paper_robot.configuration(paper_robot.neutral_coordinates()), np.zeros(4)))
