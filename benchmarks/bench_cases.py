@@ -24,6 +24,7 @@ from mobman.coordination import WholeBodyController
 from mobman.dynamics import ReducedDynamics
 from mobman.model import FloatArray, MobileManipulator
 from mobman.outputs import OutputMap, PointOutput, reference_point
+from mobman.paper_mode import PaperModeModel
 from mobman.paths import LinePath
 from mobman.planar_arm import PlanarTwoLinkArm
 from mobman.preferred import preferred_configuration
@@ -103,12 +104,15 @@ def short_case(duration_s: float) -> PaperCase:
     return dataclasses.replace(CASE_I, duration_s=duration_s)
 
 
-def paper_mode_case(log: SimulationResult, n_calls: int) -> LawCase:
-    """``LinearizingController.compute`` as :func:`mobman.simulate_paper_mode` calls it in case i.
+def paper_mode_case(log: SimulationResult, n_calls: int, *, general: bool = False) -> LawCase:
+    """The paper-mode law as :func:`mobman.simulate_paper_mode` calls it in case i: the closed form
+    :attr:`mobman.paper_mode.PaperModeModel.law_tuple` on plain floats (state in, torques out).
 
     Args:
         log: a run of :func:`mobman.scenarios.run_paper_case` (case i), the source of the states.
         n_calls: number of states to sample.
+        general: time instead ``LinearizingController.compute``, the same law through Pinocchio (what
+            any other output would use).
     """
     robot = paper_robot()
     arm = PlanarTwoLinkArm.from_robot(robot)
@@ -116,20 +120,41 @@ def paper_mode_case(log: SimulationResult, n_calls: int) -> LawCase:
     dynamics = ReducedDynamics(robot, "paper")
     platform = dynamics.robot
     point = reference_point(*pr)
-    controller = LinearizingController(dynamics, OutputMap(platform, [point], dynamics.S), Gains(4.0, 4.0))
+    controller: Any
+    if general:
+        controller = LinearizingController(dynamics, OutputMap(platform, [point], dynamics.S), Gains(4.0, 4.0))
+    else:
+        controller = PaperModeModel(dynamics, (float(pr[0]), float(pr[1])), Gains(4.0, 4.0))
     path = LinePath((float(pr[0]), float(pr[1])), math.radians(CASE_I.path_angle_deg), CASE_I.speed_m_s)
     to_platform = robot.velocity_index_map(platform)
-    law_args, floor_args = [], []
+    law_args: list[tuple[Any, ...]] = []
+    floor_args = []
     for i in sample_indices(len(log), n_calls):
-        q = platform.configuration_unchecked(log["coords"][i][to_platform])
+        coords = log["coords"][i][to_platform]
+        q = platform.configuration_unchecked(coords)
         nu = log["nu"][i].copy()
         target = path.sample(float(log.t[i]))
-        law_args.append((q, nu, log["ee"][i].copy(), target.velocity, target.acceleration))
+        if general:
+            law_args.append((q, nu, log["ee"][i].copy(), target.velocity, target.acceleration))
+        else:
+            law_args.append(
+                (
+                    *(float(c) for c in coords[:3]),
+                    *(float(n) for n in nu),
+                    tuple(log["ee"][i].tolist()),
+                    tuple(target.velocity.tolist()),
+                    tuple(target.acceleration.tolist()),
+                )
+            )
         floor_args.append((q, dynamics.S @ nu))
     return LawCase(
-        name="paper_mode",
-        label="paper robot, paper mode (LinearizingController, platform-only model, Pr output)",
-        law=controller.compute,
+        name="paper_mode_pinocchio" if general else "paper_mode",
+        label=(
+            "paper robot, paper mode through Pinocchio (LinearizingController, platform-only model, Pr output)"
+            if general
+            else "paper robot, paper mode as simulated (closed form, PaperModeModel.law_tuple on floats)"
+        ),
+        law=controller.compute if general else controller.law_tuple,
         law_args=law_args,
         floor=make_floor(dynamics, [point]),
         floor_args=floor_args,
@@ -181,9 +206,10 @@ def run_full_mode(robot_name: str, duration_s: float) -> SimulationResult:
 
 
 def all_law_cases(logs: dict[str, SimulationResult], n_calls: int) -> list[LawCase]:
-    """The three benchmarked laws, with states from ``logs`` (keys paper_mode, paper_full, tiago_full)."""
+    """The benchmarked laws, with states from ``logs`` (keys paper_mode, paper_full, tiago_full)."""
     return [
         paper_mode_case(logs["paper_mode"], n_calls),
+        paper_mode_case(logs["paper_mode"], n_calls, general=True),
         full_mode_case(
             "paper_full",
             "paper robot, full mode (WholeBodyController, coupled model, EE + Pr)",

@@ -24,10 +24,13 @@ inverse then has gain sigma / eps^2 <= 1 / eps = 100 instead of 1 / sigma. The e
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.linalg import lapack
 
 from mobman import _linalg
 from mobman._validation import finite_array, finite_float
@@ -35,6 +38,9 @@ from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError, SingularityError
 from mobman.model import FloatArray
 from mobman.outputs import OutputMap, OutputState
+
+_dsyev = lapack.dsyev  # eigenvalues (ascending) [and eigenvectors] of a symmetric matrix: (w, v, info)
+_dgesv = lapack.dgesv  # LU solve: (lu, piv, x, info)
 
 
 def _gain_matrix(name: str, value: ArrayLike, dim: int) -> FloatArray:
@@ -85,9 +91,8 @@ class Gains:
         return _gain_matrix("gain kp", self.kp, dim), _gain_matrix("gain kd", self.kd, dim)
 
 
-@dataclass(frozen=True)
-class ControlOutput:
-    """What the controller computed at one sample.
+class ControlOutput(NamedTuple):
+    """What the controller computed at one sample (a named tuple: built once per control period).
 
     Attributes:
         tau: joint torques (right wheel, left wheel, arm joints) [N m] (or [N] for prismatic joints).
@@ -104,6 +109,78 @@ class ControlOutput:
     outputs: OutputState
     sigma_min: float
     damped: bool
+
+
+class DecouplingSolver:
+    """u = Phi^+ w: the weighted least-norm inverse of the decoupling matrix with smooth damping
+    (see the module docstring), and the smallest singular value sigma of Phi.
+
+    Square Phi (W = I): LU (LAPACK ``dgesv``). Otherwise the symmetric positive semi-definite
+    G = Phi W^-1 Phi^T is diagonalized once (LAPACK ``dsyev``): G = Q diag(g) Q^T, and
+    u = W^-1 Phi^T Q diag(1 / (g + lambda^2)) Q^T w covers the plain and the damped solution alike.
+    sigma^2 is the smallest eigenvalue of Phi Phi^T; taking its square root loses no accuracy where
+    sigma matters (at sigma = eps = 0.01 its relative error is ~1e-16 |Phi|^2 / eps^2 < 1e-11).
+    LAPACK is called directly: NumPy's ``linalg`` wrappers cost more than the flops of these
+    2 x 2 to 6 x 10 problems.
+
+    Args:
+        n_inputs: number of inputs (columns of Phi).
+        weight: W, (n_inputs, n_inputs) SPD; default identity.
+        damping_threshold: eps (0 turns damping off).
+    """
+
+    def __init__(self, n_inputs: int, *, weight: ArrayLike | None = None, damping_threshold: float = 1e-2):
+        self.weight_inv = None if weight is None else np.linalg.inv(_gain_matrix("weight", weight, n_inputs))
+        self.damping_threshold = finite_float("damping_threshold", damping_threshold, nonnegative=True)
+
+    def __call__(self, phi: FloatArray, w: FloatArray) -> tuple[FloatArray, float, bool]:
+        """(u, sigma_min, damped) for Phi, (m, n), and ``w``, (m,) or (m, k) (k right-hand sides)."""
+        m, n = phi.shape
+        wi = self.weight_inv
+        if m == n == 2 and wi is None:
+            return self._solve_2x2(phi, w)
+        pw = phi if wi is None else phi.dot(wi)
+        g = pw.dot(phi.T)
+        if not math.isfinite(float(g.trace())):
+            raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=math.nan)
+        square = m == n and wi is None
+        evals, evecs, info = _dsyev(g, compute_v=0 if square else 1)
+        if info != 0:
+            raise SingularityError("the decoupling matrix Phi could not be factorized", value=math.nan)
+        if wi is not None:
+            evals_phi, _, info = _dsyev(phi.dot(phi.T), compute_v=0)
+            sigma_min = math.sqrt(max(float(evals_phi[0]), 0.0))
+        else:
+            sigma_min = math.sqrt(max(float(evals[0]), 0.0))
+        eps = self.damping_threshold
+        if sigma_min == 0.0 and eps == 0.0:
+            raise SingularityError("the decoupling matrix Phi is singular", value=sigma_min)
+        damped = sigma_min < eps
+        if square and not damped:
+            _, _, x, info = _dgesv(phi, w)
+            if info != 0:
+                raise SingularityError("the decoupling matrix Phi is singular", value=sigma_min)
+            return x, sigma_min, False
+        if square:
+            evals, evecs, _ = _dsyev(g)
+        if damped:
+            evals = evals + eps * eps * (1.0 - (sigma_min / eps) ** 2)
+        z = evecs.T.dot(w)
+        z /= evals if z.ndim == 1 else evals[:, None]
+        u: FloatArray = pw.T.dot(evecs.dot(z))
+        return u, sigma_min, damped
+
+    def _solve_2x2(self, phi: FloatArray, w: FloatArray) -> tuple[FloatArray, float, bool]:
+        sigma_min = _linalg.smallest_singular_value(phi)
+        if not math.isfinite(sigma_min):
+            raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=sigma_min)
+        eps = self.damping_threshold
+        if sigma_min == 0.0 and eps == 0.0:
+            raise SingularityError("the decoupling matrix Phi is singular", value=sigma_min)
+        if sigma_min < eps:
+            lam2 = eps * eps * (1.0 - (sigma_min / eps) ** 2)
+            return phi.T @ np.linalg.solve(phi @ phi.T + lam2 * np.eye(2), w), sigma_min, True
+        return _linalg.solve(phi, w), sigma_min, False
 
 
 class LinearizingController:
@@ -138,29 +215,11 @@ class LinearizingController:
         self.outputs = outputs
         self.gains = gains
         self.kp, self.kd = gains.matrices(outputs.dim)
-        self.weight_inv = None if weight is None else np.linalg.inv(_gain_matrix("weight", weight, n_nu))
-        self.damping_threshold = finite_float("damping_threshold", damping_threshold, nonnegative=True)
+        self.solver = DecouplingSolver(n_nu, weight=weight, damping_threshold=damping_threshold)
 
     def solve_decoupling(self, phi: FloatArray, w: FloatArray) -> tuple[FloatArray, float, bool]:
-        """u = Phi^+ w (see the module docstring); returns (u, sigma_min, damped).
-
-        ``w`` may be (m,) or (m, k): k right-hand sides share one factorization.
-        """
-        sigma_min = _linalg.smallest_singular_value(phi)
-        if not np.isfinite(sigma_min):
-            raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=sigma_min)
-        eps = self.damping_threshold
-        if sigma_min == 0.0 and eps == 0.0:
-            raise SingularityError("the decoupling matrix Phi is singular", value=sigma_min)
-        wi = self.weight_inv
-        pw = phi if wi is None else phi @ wi
-        if sigma_min < eps:
-            lam2 = eps * eps * (1.0 - (sigma_min / eps) ** 2)
-            u = pw.T @ np.linalg.solve(pw @ phi.T + lam2 * np.eye(phi.shape[0]), w)
-            return u, sigma_min, True
-        if phi.shape[0] == phi.shape[1] and wi is None:
-            return _linalg.solve(phi, w), sigma_min, False
-        return pw.T @ np.linalg.solve(pw @ phi.T, w), sigma_min, False
+        """u = Phi^+ w (see :class:`DecouplingSolver`); returns (u, sigma_min, damped)."""
+        return self.solver(phi, w)
 
     def compute(
         self, q: FloatArray, nu: FloatArray, y_des: FloatArray, yd_des: FloatArray, ydd_des: FloatArray

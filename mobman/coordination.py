@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mobman._validation import finite_array, finite_float
-from mobman.control import ControlOutput, Gains, LinearizingController
+from mobman.control import ControlOutput, DecouplingSolver, Gains
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError
 from mobman.model import FloatArray
@@ -67,6 +67,15 @@ class CoordinationGains:
     def __post_init__(self) -> None:
         finite_float("posture_kp", self.posture_kp, nonnegative=True)
         finite_float("posture_kd", self.posture_kd, nonnegative=True)
+
+
+def _scalar_or_matrix(k: FloatArray) -> float | FloatArray:
+    """k for a gain matrix k I, else the matrix."""
+    return float(k[0, 0]) if np.array_equal(k, k[0, 0] * np.eye(len(k))) else k
+
+
+def _times(k: float | FloatArray, e: FloatArray) -> FloatArray:
+    return k * e if isinstance(k, float) else k.dot(e)
 
 
 class WholeBodyController:
@@ -108,10 +117,13 @@ class WholeBodyController:
         self.outputs = OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S)
         self.dynamics = dynamics
         self.robot = robot
-        stacked = Gains(1.0, 1.0)
-        self._law = LinearizingController(dynamics, self.outputs, stacked, weight=weight)
+        self.solver = DecouplingSolver(robot.n_nu, weight=weight)
         self.kp_e, self.kd_e = self.gains.end_effector.matrices(ee_dims)
         self.kp_r, self.kd_r = self.gains.reference_point.matrices(2)
+        # scalar gains (k I) are applied as floats: one NumPy operation instead of a matrix product
+        self._kp_e, self._kd_e = _scalar_or_matrix(self.kp_e), _scalar_or_matrix(self.kd_e)
+        self._kp_r, self._kd_r = _scalar_or_matrix(self.kp_r), _scalar_or_matrix(self.kd_r)
+        self._s = np.ascontiguousarray(dynamics.S)
         self.preferred_arm_q = (
             np.zeros(robot.n_arm)
             if preferred_arm_q is None
@@ -126,24 +138,30 @@ class WholeBodyController:
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
         d = self.dims
-        out = self.outputs.evaluate(q, self.dynamics.S @ nu)
-        y_e, yd_e, y_r, yd_r = out.y[:d], out.y_dot[:d], out.y[d:], out.y_dot[d:]
-        a_e = target.acceleration + self.kd_e @ (target.velocity - yd_e) + self.kp_e @ (target.position - y_e)
-        a_r = a_e[:2] + self.kd_r @ (yd_e[:2] - yd_r) + self.kp_r @ (y_e[:2] - y_r)
-        v_cmd = np.concatenate([a_e, a_r])
+        out = self.outputs.evaluate(q, self._s.dot(nu))
+        y, yd = out.y, out.y_dot
+        y_e, yd_e = y[:d], yd[:d]
+        v_cmd = np.empty(d + 2)
+        a_e = v_cmd[:d]
+        a_e[:] = target.acceleration
+        a_e += _times(self._kd_e, target.velocity - yd_e)
+        a_e += _times(self._kp_e, target.position - y_e)
+        a_r = v_cmd[d:]
+        a_r[:] = a_e[:2]
+        a_r += _times(self._kd_r, yd_e[:2] - yd[d:])
+        a_r += _times(self._kp_r, y_e[:2] - y[d:])
         w = v_cmd - out.phi_dot_nu
-        u: FloatArray
         if self.redundant:
+            # u = Phi^# w + (I - Phi^# Phi) u0 = Phi^# (w - Phi u0) + u0, with u0 zero on the wheels
             u0 = np.zeros(self.robot.n_nu)
-            arm_q = coords[self.robot.arm_v_indices]
-            u0[2:] = self.gains.posture_kp * (self.preferred_arm_q - arm_q) - self.gains.posture_kd * nu[2:]
-            # both right-hand sides through one factorization: u = Phi^# w + (I - Phi^# Phi) u0
-            both, sigma_min, damped = self._law.solve_decoupling(out.phi, np.column_stack([w, out.phi @ u0]))
-            u = both[:, 0] + u0 - both[:, 1]
+            g = self.gains
+            u0[2:] = g.posture_kp * (self.preferred_arm_q - coords[self.robot.arm_v_indices]) - g.posture_kd * nu[2:]
+            u, sigma_min, damped = self.solver(out.phi, w - out.phi.dot(u0))
+            u += u0
         else:
-            u, sigma_min, damped = self._law.solve_decoupling(out.phi, w)
+            u, sigma_min, damped = self.solver(out.phi, w)
         tau = self._torque(q, nu, u, coords)
-        return ControlOutput(tau=tau, u=u, v_cmd=v_cmd, outputs=out, sigma_min=sigma_min, damped=damped)
+        return ControlOutput(tau, u, v_cmd, out, sigma_min, damped)
 
     def _torque(self, q: FloatArray, nu: FloatArray, u: FloatArray, coords: FloatArray) -> FloatArray:
         if self.compensation == "full":

@@ -29,11 +29,14 @@ from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from mobman import _linalg
 from mobman.constraints import RollingConstraints
 from mobman.errors import InputError, ModelError, SingularityError
 from mobman.model import FloatArray, MobileManipulator
+
+_dposv = lapack.dposv  # x with A x = b for symmetric positive definite A; returns (factor, x, info)
 
 Mode = Literal["full", "paper"]
 MODES: tuple[str, ...] = ("full", "paper")
@@ -68,8 +71,16 @@ class ReducedDynamics:
         self.robot = robot if mode == "full" else robot.platform_only()
         self.constraints = RollingConstraints(self.robot)
         self.S = self.constraints.S
+        self._st = np.ascontiguousarray(self.S.T)
         self._data: Any = self.robot.create_data()
         self._lower = np.tril_indices(self.robot.nv, -1)
+        # Pinocchio 3 fills the upper triangle of M only, Pinocchio 4 all of it: symmetrize only if needed
+        m_rand = pin.crba(
+            self.robot.model,
+            self._data,
+            pin.randomConfiguration(self.robot.model, -np.ones(self.robot.nq), np.ones(self.robot.nq)),
+        )
+        self._crba_is_symmetric = bool(np.array_equal(m_rand, m_rand.T))
         self._check_inertia()
 
     def _check_inertia(self) -> None:
@@ -92,9 +103,10 @@ class ReducedDynamics:
         return self.robot.model
 
     def mass_matrix(self, q: FloatArray) -> FloatArray:
-        """M(q), (nv, nv), symmetric (Pinocchio's crba fills the upper triangle only)."""
-        m = pin.crba(self.robot.model, self._data, q).copy()
-        m[self._lower] = m.T[self._lower]
+        """M(q), (nv, nv), symmetric (a copy: Pinocchio's crba returns its own buffer)."""
+        m: FloatArray = pin.crba(self.robot.model, self._data, q).copy()
+        if not self._crba_is_symmetric:
+            m[self._lower] = m.T[self._lower]
         return m
 
     def nonlinear_effects(self, q: FloatArray, v: FloatArray) -> FloatArray:
@@ -103,9 +115,14 @@ class ReducedDynamics:
 
     def inertia_and_bias(self, q: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(H, S^T (M Sdot nu + h)) at (q, nu); Sdot nu = 0 in Pinocchio's coordinates."""
-        s = self.S
-        h = pin.nonLinearEffects(self.robot.model, self._data, q, s @ nu)
-        return s.T @ self.mass_matrix(q) @ s, s.T @ h
+        m, data, st = self.robot.model, self._data, self._st
+        bias: FloatArray = st.dot(pin.nonLinearEffects(m, data, q, self.S.dot(nu)))
+        big_m = pin.crba(m, data, q)  # Pinocchio's buffer: used at once, before any other call on data
+        if not self._crba_is_symmetric:
+            big_m = big_m.copy()
+            big_m[self._lower] = big_m.T[self._lower]
+        big_h: FloatArray = st.dot(big_m).dot(self.S)
+        return big_h, bias
 
     def terms(self, q: FloatArray, nu: FloatArray) -> ReducedTerms:
         """H, S^T(M Sdot nu + h) and f2 at (q, nu) (seed eq. 15-16)."""
@@ -117,12 +134,25 @@ class ReducedDynamics:
         return ReducedTerms(H=big_h, bias=bias, f2=f2)
 
     def acceleration(self, q: FloatArray, nu: FloatArray, tau: FloatArray) -> FloatArray:
-        """nudot = f2 + H^-1 tau (seed eq. 16) for torques ``tau`` (wheels right, left, then arm) [N m]."""
-        big_h, bias = self.inertia_and_bias(q, nu)
-        try:
-            return _linalg.solve(big_h, tau - bias)
-        except np.linalg.LinAlgError:
-            raise SingularityError("the reduced mass matrix H = S^T M S is singular", value=0.0) from None
+        """nudot = f2 + H^-1 tau (seed eq. 16) for torques ``tau`` (wheels right, left, then arm) [N m].
+
+        H is symmetric positive definite: solved by Cholesky (LAPACK ``dposv``, no NumPy wrapper).
+        """
+        return self.acceleration_at(q, self.S.dot(nu), tau)
+
+    def acceleration_at(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+        """:meth:`acceleration` given v = S nu (for integrators that need v anyway)."""
+        m, data, st = self.robot.model, self._data, self._st
+        rhs = tau - st.dot(pin.nonLinearEffects(m, data, q, v))
+        big_m = pin.crba(m, data, q)  # Pinocchio's buffer: used at once
+        if not self._crba_is_symmetric:
+            big_m = big_m.copy()
+            big_m[self._lower] = big_m.T[self._lower]
+        _, x, info = _dposv(st.dot(big_m).dot(self.S), rhs, overwrite_a=1, overwrite_b=1)
+        if info != 0:
+            raise SingularityError("the reduced mass matrix H = S^T M S is not positive definite", value=0.0)
+        nudot: FloatArray = x
+        return nudot
 
     def linearizing_torque(self, q: FloatArray, nu: FloatArray, u: FloatArray) -> FloatArray:
         """tau = H (u - f2) (seed eq. 18), which makes nudot = u (eq. 17).
@@ -131,7 +161,7 @@ class ReducedDynamics:
         recursive Newton-Euler pass instead of M, h and the products (exact because Sdot = 0).
         """
         s = self.S
-        tau: FloatArray = s.T @ pin.rnea(self.robot.model, self._data, q, s @ nu, s @ u)
+        tau: FloatArray = self._st.dot(pin.rnea(self.robot.model, self._data, q, s.dot(nu), s.dot(u)))
         return tau
 
     def kinetic_energy(self, q: FloatArray, nu: FloatArray) -> float:

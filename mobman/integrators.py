@@ -13,6 +13,8 @@ is held constant over a step (zero-order hold of the control law).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from mobman.dynamics import ReducedDynamics
@@ -33,14 +35,37 @@ def rk4_step(
     dynamics: ReducedDynamics, coords: FloatArray, nu: FloatArray, tau: FloatArray, dt: float
 ) -> tuple[FloatArray, FloatArray]:
     """One classical RK4 step of length ``dt`` [s] with ``tau`` held."""
-    k1c, k1n = state_rate(dynamics, coords, nu, tau)
-    k2c, k2n = state_rate(dynamics, coords + 0.5 * dt * k1c, nu + 0.5 * dt * k1n, tau)
-    k3c, k3n = state_rate(dynamics, coords + 0.5 * dt * k2c, nu + 0.5 * dt * k2n, tau)
-    k4c, k4n = state_rate(dynamics, coords + dt * k3c, nu + dt * k3n, tau)
-    return (
-        coords + (dt / 6.0) * (k1c + 2.0 * k2c + 2.0 * k3c + k4c),
-        nu + (dt / 6.0) * (k1n + 2.0 * k2n + 2.0 * k3n + k4n),
-    )
+    n = len(coords)
+    x = _stacked_rk4(dynamics, np.concatenate([coords, nu]), tau, dt, n)
+    return x[:n], x[n:]
+
+
+def _stacked_rate(dynamics: ReducedDynamics, x: FloatArray, tau: FloatArray, n: int) -> FloatArray:
+    """(coords', nu') of the stacked state x = (coords, nu), as :func:`state_rate`."""
+    v = dynamics.S.dot(x[n:])
+    rate = np.empty_like(x)
+    rate[:n] = v
+    phi, vx, vy = float(x[2]), float(v[0]), float(v[1])
+    c, s = math.cos(phi), math.sin(phi)
+    rate[0] = c * vx - s * vy
+    rate[1] = s * vx + c * vy
+    rate[n:] = dynamics.acceleration_at(dynamics.robot.configuration_unchecked(x[:n]), v, tau)
+    return rate
+
+
+def _stacked_rk4(dynamics: ReducedDynamics, x: FloatArray, tau: FloatArray, dt: float, n: int) -> FloatArray:
+    """RK4 on the stacked state (one array operation per stage instead of one per part)."""
+    h2 = 0.5 * dt
+    k1 = _stacked_rate(dynamics, x, tau, n)
+    k2 = _stacked_rate(dynamics, x + h2 * k1, tau, n)
+    k3 = _stacked_rate(dynamics, x + h2 * k2, tau, n)
+    k4 = _stacked_rate(dynamics, x + dt * k3, tau, n)
+    k2 += k3
+    k2 *= 2.0
+    k2 += k1
+    k2 += k4
+    k2 *= dt / 6.0
+    return x + k2
 
 
 def integrate(
@@ -52,8 +77,19 @@ def integrate(
     substeps: int = 1,
 ) -> tuple[FloatArray, FloatArray]:
     """Advance the state by ``dt`` [s] in ``substeps`` RK4 steps, ``tau`` held."""
+    n = len(coords)
+    x = integrate_state(
+        dynamics, np.concatenate([np.asarray(coords, dtype=float), np.asarray(nu, dtype=float)]), tau, dt, substeps
+    )
+    return x[:n], x[n:]
+
+
+def integrate_state(
+    dynamics: ReducedDynamics, x: FloatArray, tau: FloatArray, dt: float, substeps: int = 1
+) -> FloatArray:
+    """:func:`integrate` for the state as one vector x = (coords, nu) (no splitting and joining per step)."""
     h = dt / substeps
-    c, n = np.asarray(coords, dtype=float), np.asarray(nu, dtype=float)
+    n = dynamics.robot.nv
     for _ in range(substeps):
-        c, n = rk4_step(dynamics, c, n, tau, h)
-    return c, n
+        x = _stacked_rk4(dynamics, x, tau, h, n)
+    return x

@@ -131,6 +131,17 @@ class MobileManipulator:
         self._plain_v = np.array(plain_v, dtype=int)
         self._unbounded_q = np.array(ub_q, dtype=int)
         self._unbounded_v = np.array(ub_v, dtype=int)
+        # q = [coords, cos(angles), sin(angles)][q_from] with angles = (heading, unbounded joint angles):
+        # one gather instead of one assignment per joint kind
+        self._angle_v = np.concatenate([[2], self._unbounded_v]).astype(int)
+        n_ang = len(self._angle_v)
+        q_from = np.empty(m.nq, dtype=int)
+        q_from[0], q_from[1] = 0, 1
+        q_from[2], q_from[3] = m.nv, m.nv + n_ang
+        q_from[self._plain_q] = self._plain_v
+        q_from[self._unbounded_q] = m.nv + 1 + np.arange(n_ang - 1)
+        q_from[self._unbounded_q + 1] = m.nv + n_ang + 1 + np.arange(n_ang - 1)
+        self._q_from = q_from
         names = list(m.names)
         self.wheel_v_indices = np.array(
             [m.joints[names.index(self.drive.right_joint)].idx_v, m.joints[names.index(self.drive.left_joint)].idx_v],
@@ -181,14 +192,12 @@ class MobileManipulator:
     def configuration_unchecked(self, z: FloatArray) -> FloatArray:
         """:meth:`configuration` without the shape check, for inner loops; rows of a 2-D ``z`` are
         converted one by one (shape (N, nv) -> (N, nq))."""
-        q = np.empty(z.shape[:-1] + (self.nq,))
-        q[..., 0] = z[..., 0]
-        q[..., 1] = z[..., 1]
-        q[..., 2] = np.cos(z[..., 2])
-        q[..., 3] = np.sin(z[..., 2])
-        q[..., self._plain_q] = z[..., self._plain_v]
-        q[..., self._unbounded_q] = np.cos(z[..., self._unbounded_v])
-        q[..., self._unbounded_q + 1] = np.sin(z[..., self._unbounded_v])
+        if z.ndim == 1:  # the inner-loop case, without the slower ellipsis indexing
+            ang = z.take(self._angle_v)
+            q: FloatArray = np.concatenate((z, np.cos(ang), np.sin(ang)))[self._q_from]
+            return q
+        ang = z[..., self._angle_v]
+        q = np.concatenate([z, np.cos(ang), np.sin(ang)], axis=-1)[..., self._q_from]
         return q
 
     def coordinates(self, q: Sequence[float] | FloatArray) -> FloatArray:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -60,9 +60,8 @@ def end_effector(robot: MobileManipulator, *, dims: int = 2) -> PointOutput:
     return PointOutput(name="end_effector", frame=robot.end_effector_frame, dims=dims)
 
 
-@dataclass(frozen=True)
-class OutputState:
-    """The stacked outputs at one state.
+class OutputState(NamedTuple):
+    """The stacked outputs at one state (a named tuple: built once per control period).
 
     Attributes:
         y: positions [m], (m,).
@@ -110,6 +109,8 @@ class OutputMap:
         self._data: Any = model.createData()
         self._rows = [slice(None, o.dims) for o in outputs]
         self.dim = int(sum(o.dims for o in outputs))
+        #: (frame id, rows of the stacked vector, dims) per output
+        self._plan = tuple((fid, sl, o.dims) for fid, o, sl in zip(self._frame_ids, outputs, self.slices().values()))
         self._zeros = np.zeros(model.nv)
 
     def slices(self) -> dict[str, slice]:
@@ -133,15 +134,11 @@ class OutputMap:
         y = np.empty(self.dim)
         acc = np.empty(self.dim)
         jacobian = np.empty((self.dim, m.nv))
-        k = 0
-        for fid, o in zip(self._frame_ids, self.outputs):
-            n = o.dims
-            y[k : k + n] = pin.updateFramePlacement(m, data, fid).translation[:n]
-            jacobian[k : k + n] = pin.getFrameJacobian(m, data, fid, pin.LOCAL_WORLD_ALIGNED)[:n]
-            acc[k : k + n] = pin.getFrameClassicalAcceleration(m, data, fid, pin.LOCAL_WORLD_ALIGNED).linear[:n]
-            k += n
-        phi = jacobian @ self.S
-        return OutputState(y=y, y_dot=jacobian @ v, jacobian=jacobian, phi=phi, phi_dot_nu=acc)
+        for fid, rows, n in self._plan:
+            y[rows] = pin.updateFramePlacement(m, data, fid).translation[:n]
+            jacobian[rows] = pin.getFrameJacobian(m, data, fid, pin.LOCAL_WORLD_ALIGNED)[:n]
+            acc[rows] = pin.getFrameClassicalAcceleration(m, data, fid, pin.LOCAL_WORLD_ALIGNED).linear[:n]
+        return OutputState(y, jacobian.dot(v), jacobian, jacobian.dot(self.S), acc)
 
 
 def check_reference_point_regular(robot: MobileManipulator, point: PointOutput, *, tol_m: float = 1e-6) -> None:

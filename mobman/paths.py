@@ -193,13 +193,15 @@ class CirclePath:
         s = -1.0 if self.clockwise else 1.0
         r, w = self.radius_m, self.speed_m_s / self.radius_m
         h = self.start_heading_rad
-        centre = np.array(self.start_m[:2]) + r * s * np.array([-math.sin(h), math.cos(h)])
+        cx, cy = self.start_m[0] - r * s * math.sin(h), self.start_m[1] + r * s * math.cos(h)
         a = h - s * math.pi / 2.0 + s * w * t  # polar angle of the point seen from the centre
         ca, sa = math.cos(a), math.sin(a)
-        p = centre + r * np.array([ca, sa])
-        v = s * r * w * np.array([-sa, ca])
-        acc = -r * w * w * np.array([ca, sa])
-        return _with_height(self.start_m, p, v, acc)
+        return _with_height(
+            self.start_m,
+            (cx + r * ca, cy + r * sa),
+            (-s * r * w * sa, s * r * w * ca),
+            (-r * w * w * ca, -r * w * w * sa),
+        )
 
 
 @dataclass(frozen=True)
@@ -230,18 +232,27 @@ class FigureEightPath:
 
     def sample(self, t: float) -> PathSample:
         a, w = self.half_width_m, 2.0 * math.pi / self.period_s
-        local_p = np.array([a * math.sin(w * t), 0.5 * a * math.sin(2 * w * t)])
-        local_v = np.array([a * w * math.cos(w * t), a * w * math.cos(2 * w * t)])
-        local_a = np.array([-a * w * w * math.sin(w * t), -2.0 * a * w * w * math.sin(2 * w * t)])
+        s1, c1, s2, c2 = math.sin(w * t), math.cos(w * t), math.sin(2.0 * w * t), math.cos(2.0 * w * t)
+        lp = (a * s1, 0.5 * a * s2)
+        lv = (a * w * c1, a * w * c2)
+        la = (-a * w * w * s1, -2.0 * a * w * w * s2)
         c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
-        rot = np.array([[c, -s], [s, c]])
-        return _with_height(self.start_m, np.asarray(self.start_m[:2]) + rot @ local_p, rot @ local_v, rot @ local_a)
+        x0, y0 = self.start_m[0], self.start_m[1]
+        return _with_height(
+            self.start_m,
+            (x0 + c * lp[0] - s * lp[1], y0 + s * lp[0] + c * lp[1]),
+            (c * lv[0] - s * lv[1], s * lv[0] + c * lv[1]),
+            (c * la[0] - s * la[1], s * la[0] + c * la[1]),
+        )
 
 
-def _with_height(start: tuple[float, ...], p: FloatArray, v: FloatArray, a: FloatArray) -> PathSample:
+def _with_height(
+    start: tuple[float, ...], p: tuple[float, float], v: tuple[float, float], a: tuple[float, float]
+) -> PathSample:
+    """The planar sample (p, v, a), with the start's constant height appended for a spatial path."""
     if len(start) == 2:
-        return PathSample(p, v, a)
-    return PathSample(np.append(p, start[2]), np.append(v, 0.0), np.append(a, 0.0))
+        return PathSample(np.array(p), np.array(v), np.array(a))
+    return PathSample(np.array((*p, start[2])), np.array((*v, 0.0)), np.array((*a, 0.0)))
 
 
 class SplinePath:

@@ -36,7 +36,7 @@ from mobman.coordination import Compensation, CoordinationGains, WholeBodyContro
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError, MobmanError, ReachError, SimulationError, SingularityError
 from mobman.faults import Faults, Sensor, controller_robot, plant_robot, torque_limits
-from mobman.integrators import integrate
+from mobman.integrators import integrate_state
 from mobman.model import FloatArray, MobileManipulator
 from mobman.outputs import OutputMap, check_reference_point_regular, reference_point
 from mobman.paper_coordinates import platform_parameters, to_paper
@@ -88,48 +88,50 @@ class SimulationOptions:
         return int(round(self.duration_s * self.control_rate_hz))
 
 
-class _Recorder:
-    """Pre-allocated log arrays, filled sample by sample."""
-
-    def __init__(self, n: int, shapes: Mapping[str, tuple[int, ...]]):
-        self.arrays = {k: np.zeros((n, *s)) for k, s in shapes.items()}
-        self.n = 0
-
-    def add(self, values: Mapping[str, Any]) -> None:
-        for k, arr in self.arrays.items():
-            arr[self.n] = values[k]
-        self.n += 1
-
-    def log(self) -> dict[str, FloatArray]:
-        """The filled rows, as views (no copy: a finished run's log costs its size once)."""
-        return {k: v[: self.n] for k, v in self.arrays.items()}
-
-
 class _RowRecorder:
-    """One pre-allocated float matrix, a row of named scalar columns per logged sample; the named log is
-    derived from the filled rows when it is read (inner loops then write one tuple per sample)."""
+    """One pre-allocated float matrix, a row per logged sample of named column groups; the named log
+    is derived from the filled rows when it is read, so the inner loop only copies its raw numbers.
+
+    Args:
+        n: rows to allocate.
+        columns: name -> width; a width-1 column reads as a 1-D array, a wider one as (N, width).
+        derive: the named log (:data:`mobman.results.LOG_FIELDS`) from the raw columns.
+    """
 
     def __init__(
-        self, n: int, columns: Sequence[str], derive: Callable[[dict[str, FloatArray]], dict[str, FloatArray]]
+        self,
+        n: int,
+        columns: Mapping[str, int],
+        derive: Callable[[dict[str, FloatArray]], dict[str, FloatArray]],
     ):
-        self.rows = np.zeros((n, len(columns)))
-        self.columns = tuple(columns)
+        self.rows = np.zeros((n, sum(columns.values())))
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for name, width in columns.items():
+            self.slices[name] = slice(start, start + width)
+            start += width
+        self._parts = tuple(self.slices.values())
         self.derive = derive
         self.n = 0
 
     def add_row(self, row: Sequence[float]) -> None:
+        """One row of floats, all columns in order."""
         self.rows[self.n] = row
+        self.n += 1
+
+    def add_parts(self, parts: Sequence[Any]) -> None:
+        """One row given per column group (scalars or arrays), in order."""
+        row = self.rows[self.n]
+        for sl, value in zip(self._parts, parts):
+            row[sl] = value
         self.n += 1
 
     def log(self) -> dict[str, FloatArray]:
         filled = self.rows[: self.n]
-        return self.derive({name: filled[:, i] for i, name in enumerate(self.columns)})
-
-
-def _world_point(coords: FloatArray, point_platform: ArrayLike) -> FloatArray:
-    p = np.asarray(point_platform)
-    c, s = math.cos(coords[2]), math.sin(coords[2])
-    return np.array([coords[0] + c * p[0] - s * p[1], coords[1] + s * p[0] + c * p[1]])
+        raw: dict[str, FloatArray] = {
+            name: filled[:, sl.start] if sl.stop - sl.start == 1 else filled[:, sl] for name, sl in self.slices.items()
+        }
+        return self.derive(raw)
 
 
 class _Run:
@@ -139,13 +141,12 @@ class _Run:
         self,
         robot: MobileManipulator,
         opts: SimulationOptions,
-        shapes: Mapping[str, tuple[int, ...]] | None,
         meta: dict[str, Any],
-        recorder: _RowRecorder | None = None,
+        recorder: _RowRecorder,
     ):
         self.robot = robot
         self.opts = opts
-        self.rec: Any = recorder or _Recorder(self.n_logged(opts), shapes or {})
+        self.rec = recorder
         self.meta = meta
         self.near_singular: list[float] = []
 
@@ -217,31 +218,6 @@ def _check_finite(t: float, *arrays: FloatArray) -> None:
                 f"at t = {t:.4f} s",
                 time_s=t,
             )
-
-
-def _log_shapes(robot: MobileManipulator, *, n_nu: int, ee_dims: int, n_y: int) -> dict[str, tuple[int, ...]]:
-    """Shapes of one logged sample (see :data:`mobman.results.LOG_FIELDS`): ``n_nu`` inputs, an end
-    effector of ``ee_dims`` coordinates and ``n_y`` stacked outputs."""
-    return {
-        "t": (),
-        "q": (robot.nq,),
-        "coords": (robot.nv,),
-        "v": (robot.nv,),
-        "q_paper": (5,),
-        "nu": (n_nu,),
-        "tau": (n_nu,),
-        "y": (n_y,),
-        "y_des": (n_y,),
-        "ee": (ee_dims,),
-        "ee_des": (ee_dims,),
-        "pr": (2,),
-        "p0": (2,),
-        "pc": (2,),
-        "v_p0": (),
-        "manipulability": (),
-        "arm_q": (robot.n_arm,),
-        "sigma_min": (),
-    }
 
 
 def _common_metadata(
@@ -318,7 +294,7 @@ def simulate_paper_mode(
         }
     )
     derive = functools.partial(_paper_log, robot, to_full, arm, np.asarray(dynamics.constraints.base_from_wheels))
-    run = _Run(robot, opts, None, meta, _RowRecorder(_Run.n_logged(opts), _PAPER_COLUMNS, derive))
+    run = _Run(robot, opts, meta, _RowRecorder(_Run.n_logged(opts), dict.fromkeys(_PAPER_COLUMNS, 1), derive))
 
     # the inner loop in plain floats: the state is a PlatformState-ordered tuple (see mobman.paper_mode)
     state = [(*(float(coords[i]) for i in (0, 1, 2, wheel_r, wheel_l)), 0.0, 0.0)]
@@ -519,10 +495,6 @@ def simulate_full_mode(
         if initial_coords is None
         else finite_array("initial_coords", initial_coords, (robot.nv,))
     )
-    state = {"coords": coords0.copy(), "nu": np.zeros(robot.n_nu)}
-    p0_platform = np.asarray(robot.drive.axle_midpoint_m)
-    pc_platform = np.asarray(robot.platform_com_m)
-    base_from_wheels = plant.constraints.base_from_wheels
     arm_v = robot.arm_v_indices
     g = controller.gains
     meta = _common_metadata(robot, "full", pr_platform, opts, metadata)
@@ -545,49 +517,80 @@ def simulate_full_mode(
             "faults": {**dataclasses.asdict(faults), "description": faults.describe()},
         }
     )
-    run = _Run(robot, opts, _log_shapes(robot, n_nu=robot.n_nu, ee_dims=dims, n_y=dims + 2), meta)
+    n, n_nu, n_arm = robot.nv, robot.n_nu, robot.n_arm
+    columns = {"t": 1, "coords": n, "nu": n_nu, "tau": n_nu, "y": dims + 2, "ee_des": dims, "ee_jacobian": dims * n_arm}
+    columns["sigma_min"] = 1
+    derive = functools.partial(_full_log, robot, plant, dims)
+    run = _Run(robot, opts, meta, _RowRecorder(_Run.n_logged(opts), columns, derive))
+    x = np.concatenate([coords0, np.zeros(n_nu)])  # the plant state (coords, nu) as one vector
+    state = [x]
+    s_matrix = plant.S
+    exact_sensor = not faults.noisy
+    dt, n_steps, log_every, substeps = opts.dt_s, opts.n_steps, opts.log_every, opts.substeps
+    sigma_warning, add_parts = opts.sigma_warning, run.rec.add_parts
 
     def step(k: int, t: float) -> None:
-        coords, nu = state["coords"], state["nu"]
+        x = state[0]
+        coords, nu = x[:n], x[n:]
         target = checked_sample(path, t, dims)
         q = robot.configuration_unchecked(coords)
-        seen_coords, seen_nu = sensor.measure(coords, nu)
-        ctrl = controller.compute(
-            q if seen_coords is coords else robot.configuration_unchecked(seen_coords), seen_nu, target, seen_coords
-        )
+        if exact_sensor:
+            ctrl = controller.compute(q, nu, target, coords)
+        else:
+            seen_coords, seen_nu = sensor.measure(coords, nu)
+            ctrl = controller.compute(robot.configuration_unchecked(seen_coords), seen_nu, target, seen_coords)
         tau = ctrl.tau if limits is None else np.clip(ctrl.tau, -limits, limits)
-        run.note_sigma(t, ctrl.sigma_min)
-        if run.wants_log(k):
-            out = ctrl.outputs if truth is controller.outputs else truth.evaluate(q, plant.S @ nu)
-            jac = out.jacobian[:dims][:, arm_v]
-            v_base = base_from_wheels @ nu[:2]
-            run.rec.add(
-                {
-                    "t": t,
-                    "q": q,
-                    "coords": coords,
-                    "v": plant.S @ nu,
-                    "q_paper": to_paper(robot, coords),
-                    "nu": nu,
-                    "tau": tau,
-                    "y": out.y,
-                    "y_des": np.concatenate([target.position, out.y[:2]]),
-                    "ee": out.y[:dims],
-                    "ee_des": target.position,
-                    "pr": out.y[dims:],
-                    "p0": _world_point(coords, p0_platform),
-                    "pc": _world_point(coords, pc_platform),
-                    "v_p0": v_base[0] - v_base[2] * p0_platform[1],
-                    "manipulability": math.sqrt(max(float(np.linalg.det(jac @ jac.T)), 0.0)),
-                    "arm_q": coords[arm_v],
-                    "sigma_min": ctrl.sigma_min,
-                }
-            )
-        if k < opts.n_steps:
-            state["coords"], state["nu"] = integrate(plant, coords, nu, tau, opts.dt_s, opts.substeps)
-            _check_finite(t + opts.dt_s, state["coords"], state["nu"])
+        if ctrl.sigma_min < sigma_warning:
+            run.note_sigma(t, ctrl.sigma_min)
+        if k % log_every == 0 or k == n_steps:
+            out = ctrl.outputs if truth is controller.outputs else truth.evaluate(q, s_matrix.dot(nu))
+            ee_jac = out.jacobian[:dims, arm_v].ravel()
+            add_parts((t, coords, nu, tau, out.y, target.position, ee_jac, ctrl.sigma_min))
+        if k < n_steps:
+            new = integrate_state(plant, x, tau, dt, substeps)
+            if not abs(new).max() <= DIVERGENCE_BOUND:  # False for NaN too; the exact test follows
+                _check_finite(t + dt, new)
+            state[0] = new
 
     return run.drive(step)
+
+
+def _full_log(
+    robot: MobileManipulator, plant: ReducedDynamics, dims: int, raw: dict[str, FloatArray]
+) -> dict[str, FloatArray]:
+    """The named full-mode log (:data:`mobman.results.LOG_FIELDS`) from the raw columns, vectorized."""
+    coords, nu, y = raw["coords"], raw["nu"], raw["y"]
+    n = len(raw["t"])
+    c, s = np.cos(coords[:, 2]), np.sin(coords[:, 2])
+
+    def world(point: ArrayLike) -> FloatArray:
+        p = np.asarray(point, dtype=float)
+        return np.column_stack([coords[:, 0] + c * p[0] - s * p[1], coords[:, 1] + s * p[0] + c * p[1]])
+
+    v_base = nu[:, :2] @ plant.constraints.base_from_wheels.T
+    jac = raw["ee_jacobian"].reshape(n, dims, robot.n_arm)
+    gram_det = np.linalg.det(jac @ jac.transpose(0, 2, 1)) if n else np.zeros(0)
+    p0_platform = robot.drive.axle_midpoint_m
+    return {
+        "t": raw["t"].copy(),
+        "q": robot.configuration_unchecked(coords),
+        "coords": coords.copy(),
+        "v": nu @ plant.S.T,
+        "q_paper": to_paper(robot, coords),
+        "nu": nu.copy(),
+        "tau": raw["tau"].copy(),
+        "y": y.copy(),
+        "y_des": np.column_stack([raw["ee_des"], y[:, :2]]),
+        "ee": y[:, :dims].copy(),
+        "ee_des": raw["ee_des"].copy(),
+        "pr": y[:, dims:].copy(),
+        "p0": world(p0_platform),
+        "pc": world(robot.platform_com_m),
+        "v_p0": v_base[:, 0] - v_base[:, 2] * p0_platform[1],
+        "manipulability": np.sqrt(np.maximum(gram_det, 0.0)),
+        "arm_q": coords[:, robot.arm_v_indices],
+        "sigma_min": raw["sigma_min"].copy(),
+    }
 
 
 def _default_ee_dims(robot: MobileManipulator) -> int:

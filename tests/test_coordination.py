@@ -66,7 +66,7 @@ def test_redundancy_resolution_leaves_the_outputs_untouched(tiago, rng):
     # the null-space posture term must not change the output accelerations: Phi u + Phidot nu = v_cmd
     np.testing.assert_allclose(out.outputs.phi @ out.u + out.outputs.phi_dot_nu, out.v_cmd, atol=1e-9)
     # and it must act: the commanded nudot differs from the least-norm one
-    ln, _, _ = ctrl._law.solve_decoupling(out.outputs.phi, out.v_cmd - out.outputs.phi_dot_nu)
+    ln, _, _ = ctrl.solver(out.outputs.phi, out.v_cmd - out.outputs.phi_dot_nu)
     assert np.linalg.norm(out.u - ln) > 1e-3
 
 
