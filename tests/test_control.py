@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from mobman.control import Gains, LinearizingController
+from mobman.control import DecouplingSolver, Gains, LinearizingController
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError, SingularityError
 from mobman.outputs import OutputMap, end_effector, reference_point
@@ -119,6 +119,57 @@ def test_singular_or_non_finite_decoupling_is_an_error(paper_robot):
         undamped.solve_decoupling(np.zeros((2, 2)), np.ones(2))
     with pytest.raises(SingularityError, match="not finite"):
         undamped.solve_decoupling(np.array([[np.nan, 0.0], [0.0, 1.0]]), np.ones(2))
+
+
+def _reference_solution(phi, w, weight_inv, eps):
+    """u = W^-1 Phi^T (Phi W^-1 Phi^T + lambda^2 I)^-1 w by NumPy's SVD and solve (the formula of the
+    control module's docstring), and sigma_min of Phi."""
+    sigma = np.linalg.svd(phi, compute_uv=False)[-1]
+    lam2 = eps * eps * (1.0 - (sigma / eps) ** 2) if sigma < eps else 0.0
+    pw = phi @ weight_inv
+    return pw.T @ np.linalg.solve(pw @ phi.T + lam2 * np.eye(len(phi)), w), sigma
+
+
+@pytest.mark.parametrize("shape", [(4, 4), (5, 10), (3, 8)])
+@pytest.mark.parametrize("weighted", [False, True])
+@pytest.mark.parametrize("sigma_target", [None, 1e-3])
+def test_decoupling_solver_matches_the_formula(rng, shape, weighted, sigma_target):
+    """The LAPACK solver (LU for square Phi, one eigendecomposition otherwise) against NumPy's SVD and solve,
+    regular and damped (sigma_min set to 1e-3 < eps), with one or two right-hand sides."""
+    m, n = shape
+    eps = 1e-2
+    weight = np.diag(rng.uniform(0.5, 5.0, n)) if weighted else None
+    solver = DecouplingSolver(n, weight=weight, damping_threshold=eps)
+    weight_inv = np.eye(n) if weight is None else np.linalg.inv(weight)
+    for _ in range(20):
+        u_svd, s, vt = np.linalg.svd(rng.normal(size=(m, n)), full_matrices=False)
+        if sigma_target is not None:
+            s[-1] = sigma_target
+        phi = (u_svd * s) @ vt
+        w = rng.normal(size=m)
+        ref, sigma = _reference_solution(phi, w, weight_inv, eps)
+        u, got_sigma, damped = solver(phi, w)
+        assert damped == (sigma < eps)
+        # sigma^2 is an eigenvalue of Phi Phi^T: absolute error ~ 1e-16 sigma_max^2 (100x margin)
+        assert got_sigma == pytest.approx(sigma, rel=1e-14 * (s[0] / sigma) ** 2 + 1e-12)
+        # rounding of a solve with condition number up to (sigma_max / max(sigma, eps))^2 ~ 1e4 .. 1e6
+        np.testing.assert_allclose(u, ref, rtol=1e-8, atol=1e-9 * np.abs(ref).max())
+        both, _, _ = solver(phi, np.column_stack([w, 2.0 * w]))
+        # the same factorization, another BLAS kernel for the products: rounding times the condition number
+        np.testing.assert_allclose(both[:, 0], u, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(both[:, 1], 2.0 * u, rtol=1e-10, atol=1e-12)
+
+
+def test_decoupling_solver_refuses_non_finite_and_exactly_singular_matrices():
+    solver = DecouplingSolver(5, damping_threshold=0.0)
+    phi = np.zeros((3, 5))
+    with pytest.raises(SingularityError, match="singular"):
+        solver(phi, np.ones(3))
+    phi[0, 0] = np.nan
+    with pytest.raises(SingularityError, match="not finite"):
+        solver(phi, np.ones(3))
+    with pytest.raises(SingularityError, match="not finite"):
+        DecouplingSolver(4)(np.full((4, 4), np.inf), np.ones(4))
 
 
 def test_more_outputs_than_inputs_is_refused(paper_robot):
