@@ -39,8 +39,25 @@ class PathSource(Protocol):
     def sample(self, t: float) -> PathSample: ...
 
 
+Vec = tuple[float, ...]
+
+
+class FloatPath:
+    """Base of the paths whose maths is written in plain floats: :meth:`sample_tuple` defines the path
+    and :meth:`sample` wraps it in arrays, so inner loops in floats skip the arrays (see
+    :func:`float_sampler`)."""
+
+    def sample_tuple(self, t: float) -> tuple[Vec, Vec, Vec]:
+        """(position, velocity, acceleration) at time t [s] as tuples of floats."""
+        raise NotImplementedError
+
+    def sample(self, t: float) -> PathSample:
+        p, v, a = self.sample_tuple(t)
+        return PathSample(np.array(p), np.array(v), np.array(a))
+
+
 @dataclass(frozen=True)
-class LinePath:
+class LinePath(FloatPath):
     """Straight line at constant speed: p(t) = start + speed t (cos a, sin a).
 
     Attributes:
@@ -58,14 +75,10 @@ class LinePath:
         finite_float("line angle_rad", self.angle_rad)
         finite_float("line speed_m_s", self.speed_m_s, positive=True)
 
-    def sample(self, t: float) -> PathSample:
+    def sample_tuple(self, t: float) -> tuple[Vec, Vec, Vec]:
         cx, sy = math.cos(self.angle_rad), math.sin(self.angle_rad)
         d, v = self.speed_m_s * t, self.speed_m_s
-        return PathSample(
-            position=np.array([self.start_m[0] + d * cx, self.start_m[1] + d * sy]),
-            velocity=np.array([v * cx, v * sy]),
-            acceleration=np.zeros(2),
-        )
+        return (self.start_m[0] + d * cx, self.start_m[1] + d * sy), (v * cx, v * sy), (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -106,6 +119,10 @@ def checked_vector(name: str, value: object, dims: int, t: float) -> FloatArray:
 
 def checked_sample(source: PathSource, t: float, dims: int) -> PathSample:
     """``source.sample(t)`` with every vector checked for shape and finiteness."""
+    if isinstance(source, FloatPath):
+        p, v, a = source.sample_tuple(t)
+        if len(p) == len(v) == len(a) == dims and math.isfinite(sum(p) + sum(v) + sum(a)):
+            return PathSample(np.array(p), np.array(v), np.array(a))
     return _checked(type(source).__name__, source.sample(t), t, dims)
 
 
@@ -129,29 +146,29 @@ def _checked(source_name: str, s: object, t: float, dims: int) -> PathSample:
     )
 
 
-_F64 = np.dtype(np.float64)
+def float_sampler(source: PathSource, dims: int) -> Callable[[float], tuple[Vec, Vec, Vec]]:
+    """``t -> (position, velocity, acceleration)`` as float sequences, with :func:`checked_sample`'s checks
+    and messages, for inner loops in plain floats (a :class:`FloatPath` skips the arrays)."""
+    name = type(source).__name__
+    if isinstance(source, FloatPath):
+        fast = source.sample_tuple
+
+        def sample_float_path(t: float) -> tuple[Vec, Vec, Vec]:
+            p, v, a = fast(t)
+            if len(p) == len(v) == len(a) == dims and math.isfinite(sum(p) + sum(v) + sum(a)):
+                return p, v, a
+            return _as_lists(_checked(name, source.sample(t), t, dims))
+
+        return sample_float_path
+
+    def sample_any(t: float) -> tuple[Vec, Vec, Vec]:
+        return _as_lists(_checked(name, source.sample(t), t, dims))
+
+    return sample_any
 
 
-def sample_floats(source: PathSource, t: float, dims: int) -> tuple[list[float], list[float], list[float]]:
-    """:func:`checked_sample` as (position, velocity, acceleration) lists of floats, for inner loops in
-    plain floats; the same checks, the same messages."""
-    s = source.sample(t)
-    if type(s) is PathSample:
-        p, v, a = s.position, s.velocity, s.acceleration
-        if (
-            type(p) is np.ndarray
-            and type(v) is np.ndarray
-            and type(a) is np.ndarray
-            and p.shape == v.shape == a.shape == (dims,)
-            and p.dtype is _F64
-            and v.dtype is _F64
-            and a.dtype is _F64
-        ):  # identity of the native float64 dtype: anything else takes the general check below
-            pl, vl, al = p.tolist(), v.tolist(), a.tolist()
-            if math.isfinite(sum(pl) + sum(vl) + sum(al)):
-                return pl, vl, al
-    c = _checked(type(source).__name__, s, t, dims)
-    return c.position.tolist(), c.velocity.tolist(), c.acceleration.tolist()
+def _as_lists(s: PathSample) -> tuple[Vec, Vec, Vec]:
+    return tuple(s.position.tolist()), tuple(s.velocity.tolist()), tuple(s.acceleration.tolist())
 
 
 def _planar_or_spatial(name: str, value: object) -> FloatArray:
@@ -162,7 +179,7 @@ def _planar_or_spatial(name: str, value: object) -> FloatArray:
 
 
 @dataclass(frozen=True)
-class CirclePath:
+class CirclePath(FloatPath):
     """Circle at constant speed, starting at ``start_m`` and turning counter-clockwise (or clockwise).
 
     p(t) = c + R (cos(a0 + s w t), sin(a0 + s w t)), w = speed / R, s = +1 (ccw) or -1 (cw),
@@ -189,14 +206,14 @@ class CirclePath:
         finite_float("circle speed_m_s", self.speed_m_s, positive=True)
         finite_float("circle start_heading_rad", self.start_heading_rad)
 
-    def sample(self, t: float) -> PathSample:
+    def sample_tuple(self, t: float) -> tuple[Vec, Vec, Vec]:
         s = -1.0 if self.clockwise else 1.0
         r, w = self.radius_m, self.speed_m_s / self.radius_m
         h = self.start_heading_rad
         cx, cy = self.start_m[0] - r * s * math.sin(h), self.start_m[1] + r * s * math.cos(h)
         a = h - s * math.pi / 2.0 + s * w * t  # polar angle of the point seen from the centre
         ca, sa = math.cos(a), math.sin(a)
-        return _with_height(
+        return _tuple_with_height(
             self.start_m,
             (cx + r * ca, cy + r * sa),
             (-s * r * w * sa, s * r * w * ca),
@@ -205,7 +222,7 @@ class CirclePath:
 
 
 @dataclass(frozen=True)
-class FigureEightPath:
+class FigureEightPath(FloatPath):
     """A figure eight (lemniscate of Gerono) through ``start_m``, traced in ``period_s``.
 
     p(t) = start + (A sin(w t), (A/2) sin(2 w t)) rotated by ``angle_rad``, w = 2 pi / period.
@@ -230,7 +247,7 @@ class FigureEightPath:
         finite_float("figure-eight period_s", self.period_s, positive=True)
         finite_float("figure-eight angle_rad", self.angle_rad)
 
-    def sample(self, t: float) -> PathSample:
+    def sample_tuple(self, t: float) -> tuple[Vec, Vec, Vec]:
         a, w = self.half_width_m, 2.0 * math.pi / self.period_s
         s1, c1, s2, c2 = math.sin(w * t), math.cos(w * t), math.sin(2.0 * w * t), math.cos(2.0 * w * t)
         lp = (a * s1, 0.5 * a * s2)
@@ -238,7 +255,7 @@ class FigureEightPath:
         la = (-a * w * w * s1, -2.0 * a * w * w * s2)
         c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
         x0, y0 = self.start_m[0], self.start_m[1]
-        return _with_height(
+        return _tuple_with_height(
             self.start_m,
             (x0 + c * lp[0] - s * lp[1], y0 + s * lp[0] + c * lp[1]),
             (c * lv[0] - s * lv[1], s * lv[0] + c * lv[1]),
@@ -246,13 +263,18 @@ class FigureEightPath:
         )
 
 
-def _with_height(
-    start: tuple[float, ...], p: tuple[float, float], v: tuple[float, float], a: tuple[float, float]
-) -> PathSample:
+def _tuple_with_height(start: Vec, p: Vec, v: Vec, a: Vec) -> tuple[Vec, Vec, Vec]:
     """The planar sample (p, v, a), with the start's constant height appended for a spatial path."""
     if len(start) == 2:
-        return PathSample(np.array(p), np.array(v), np.array(a))
-    return PathSample(np.array((*p, start[2])), np.array((*v, 0.0)), np.array((*a, 0.0)))
+        return p, v, a
+    return (*p, start[2]), (*v, 0.0), (*a, 0.0)
+
+
+def _with_height(start: Vec, p: FloatArray, v: FloatArray, a: FloatArray) -> PathSample:
+    """As :func:`_tuple_with_height`, for array samples."""
+    if len(start) == 2:
+        return PathSample(p, v, a)
+    return PathSample(np.append(p, start[2]), np.append(v, 0.0), np.append(a, 0.0))
 
 
 class SplinePath:

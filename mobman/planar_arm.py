@@ -106,6 +106,40 @@ class PlanarTwoLinkArm:
         t2 = math.copysign(math.acos(cos_t2), elbow_sign)
         return math.atan2(y, x) - math.atan2(l2 * math.sin(t2), l1 + l2 * math.cos(t2)), t2
 
+    def inverse_batch(self, targets_m: FloatArray, elbow_sign: float) -> FloatArray:
+        """:meth:`inverse` for (N, 2) targets at once, (N, 2) angles; targets out of reach by rounding
+        only are put on the workspace boundary (callers check the reach first)."""
+        x, y = targets_m[:, 0], targets_m[:, 1]
+        l1, l2 = self.l1, self.l2
+        cos_t2 = np.clip((x * x + y * y - l1 * l1 - l2 * l2) / (2.0 * l1 * l2), -1.0, 1.0)
+        t2 = np.copysign(np.arccos(cos_t2), elbow_sign)
+        return np.column_stack([np.arctan2(y, x) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2)), t2])
+
+    def forward_batch(self, theta: FloatArray) -> FloatArray:
+        """:meth:`forward` for (N, 2) angles, (N, 2) positions [m]."""
+        t1, t12 = theta[:, 0], theta[:, 0] + theta[:, 1]
+        return np.column_stack(
+            [self.l1 * np.cos(t1) + self.l2 * np.cos(t12), self.l1 * np.sin(t1) + self.l2 * np.sin(t12)]
+        )
+
+    def joint_rates_batch(self, theta: FloatArray, ee_rates: FloatArray) -> FloatArray:
+        """Joint rates theta' with J(theta) theta' = p' for (N, 2) angles and end-effector rates [m/s];
+        the least-norm solution where the arm is singular (sin theta_2 = 0)."""
+        t1, t12 = theta[:, 0], theta[:, 0] + theta[:, 1]
+        j00 = -self.l1 * np.sin(t1) - self.l2 * np.sin(t12)
+        j01 = -self.l2 * np.sin(t12)
+        j10 = self.l1 * np.cos(t1) + self.l2 * np.cos(t12)
+        j11 = self.l2 * np.cos(t12)
+        det = j00 * j11 - j01 * j10  # = l1 l2 sin theta_2
+        px, py = ee_rates[:, 0], ee_rates[:, 1]
+        regular = det != 0.0
+        safe = np.where(regular, det, 1.0)
+        rates = np.column_stack([(j11 * px - j01 * py) / safe, (j00 * py - j10 * px) / safe])
+        for i in np.flatnonzero(~regular):
+            jac = np.array([[j00[i], j01[i]], [j10[i], j11[i]]])
+            rates[i] = np.linalg.lstsq(jac, ee_rates[i], rcond=None)[0]
+        return rates
+
     def preferred_configuration(self, elbow_sign: float = -1.0) -> FloatArray:
         """The configuration of maximum manipulability with the first link straight ahead: (0, +-pi/2)."""
         if elbow_sign == 0:

@@ -41,7 +41,7 @@ from mobman.model import FloatArray, MobileManipulator
 from mobman.outputs import OutputMap, check_reference_point_regular, reference_point
 from mobman.paper_coordinates import platform_parameters, to_paper
 from mobman.paper_mode import PaperModeModel
-from mobman.paths import PathSource, checked_sample, sample_floats
+from mobman.paths import PathSource, checked_sample, float_sampler
 from mobman.planar_arm import PlanarTwoLinkArm
 from mobman.preferred import manipulability
 from mobman.results import SimulationResult
@@ -293,14 +293,17 @@ def simulate_paper_mode(
             "max_manipulability": arm.max_manipulability,
         }
     )
-    derive = functools.partial(_paper_log, robot, to_full, arm, np.asarray(dynamics.constraints.base_from_wheels))
+    derive = functools.partial(
+        _paper_log, robot, to_full, arm, elbow, np.asarray(dynamics.constraints.base_from_wheels)
+    )
     run = _Run(robot, opts, meta, _RowRecorder(_Run.n_logged(opts), dict.fromkeys(_PAPER_COLUMNS, 1), derive))
 
     # the inner loop in plain floats: the state is a PlatformState-ordered tuple (see mobman.paper_mode)
     state = [(*(float(coords[i]) for i in (0, 1, 2, wheel_r, wheel_l)), 0.0, 0.0)]
-    law, rk4, inverse = model.law_tuple, model.rk4_tuple, arm.inverse_xy
+    law, rk4 = model.law_tuple, model.rk4_tuple
+    sample = float_sampler(path, 2)
     bx, by = (float(v) for v in arm.base_m)
-    l1, l2 = arm.l1, arm.l2
+    reach_lo2, reach_hi2 = (r * r for r in arm.reach_m)
     cos, sin = math.cos, math.sin
     dt, n_steps, log_every, add_row = opts.dt_s, opts.n_steps, opts.log_every, run.rec.add_row
     sigma_warning, substeps = opts.sigma_warning, opts.substeps
@@ -308,25 +311,21 @@ def simulate_paper_mode(
 
     def step(k: int, t: float) -> None:
         s = state[0]
-        (px, py), vel, acc = sample_floats(path, t, 2)
+        (px, py), vel, acc = sample(t)
         x, y, ph = s[0], s[1], s[2]
         c, sn = cos(ph), sin(ph)
-        # target relative to the arm's first joint, platform frame
+        # target relative to the arm's first joint, platform frame; the kinematic arm's exact inverse
+        # kinematics puts the end effector on any target in reach (its angles are derived with the log)
         wx, wy = px - (x + c * bx - sn * by), py - (y + sn * bx + c * by)
         relx, rely = c * wx + sn * wy, c * wy - sn * wx
-        theta = inverse(relx, rely, elbow)
-        if theta is None:
+        if not reach_lo2 <= relx * relx + rely * rely <= reach_hi2:
             _raise_out_of_reach(arm, relx, rely, t)
-        t1, t2 = theta  # type: ignore[misc]
-        ex = bx + l1 * cos(t1) + l2 * cos(t1 + t2)
-        ey = by + l1 * sin(t1) + l2 * sin(t1 + t2)
-        ee = (x + c * ex - sn * ey, y + sn * ex + c * ey)
-        out = law(x, y, ph, s[5], s[6], ee, vel, acc)
+        out = law(x, y, ph, s[5], s[6], (px, py), vel, acc)
         if out[8] < sigma_warning:
             run.note_sigma(t, out[8])
         if k % log_every == 0 or k == n_steps:
-            add_row((t, x, y, ph, s[3], s[4], t1, t2, s[5], s[6], out[0], out[1], out[4], out[5], ee[0], ee[1],
-                     px, py, vel[0], vel[1], out[8]))  # fmt: skip
+            add_row((t, x, y, ph, s[3], s[4], s[5], s[6], out[0], out[1], out[4], out[5], px, py, vel[0], vel[1],
+                     out[8]))  # fmt: skip
         if k < n_steps:
             new = rk4(s, out[0], out[1], h)
             for _ in range(substeps - 1):
@@ -338,11 +337,11 @@ def simulate_paper_mode(
     return run.drive(step)
 
 
-#: Columns of a paper-mode log row: time, platform coordinates, arm angles, wheel rates, torques,
-#: Pr, end effector, target position and velocity, sigma_min.
+#: Columns of a paper-mode log row: time, platform coordinates, wheel rates, torques, Pr, target
+#: (= end effector) position and velocity, sigma_min.
 _PAPER_COLUMNS = (
-    "t", "x", "y", "heading", "wheel_r", "wheel_l", "arm_1", "arm_2", "nu_r", "nu_l", "tau_r", "tau_l",
-    "pr_x", "pr_y", "ee_x", "ee_y", "target_x", "target_y", "target_vx", "target_vy", "sigma_min",
+    "t", "x", "y", "heading", "wheel_r", "wheel_l", "nu_r", "nu_l", "tau_r", "tau_l",
+    "pr_x", "pr_y", "target_x", "target_y", "target_vx", "target_vy", "sigma_min",
 )  # fmt: skip
 
 
@@ -363,6 +362,7 @@ def _paper_log(
     robot: MobileManipulator,
     to_full: NDArray[np.intp],
     arm: PlanarTwoLinkArm,
+    elbow: float,
     base_from_wheels: FloatArray,
     raw: dict[str, FloatArray],
 ) -> dict[str, FloatArray]:
@@ -372,42 +372,43 @@ def _paper_log(
     pc = np.zeros((n, platform.nv))
     pc[:, 0], pc[:, 1], pc[:, 2] = raw["x"], raw["y"], raw["heading"]
     pc[:, platform.wheel_v_indices[0]], pc[:, platform.wheel_v_indices[1]] = raw["wheel_r"], raw["wheel_l"]
-    coords = np.zeros((n, robot.nv))
-    coords[:, to_full] = pc
-    theta = np.column_stack([raw["arm_1"], raw["arm_2"]])
-    coords[:, robot.arm_v_indices] = theta
-    nu = np.column_stack([raw["nu_r"], raw["nu_l"]])
-    v_base = nu @ base_from_wheels.T
     c, s = np.cos(raw["heading"]), np.sin(raw["heading"])
-    # arm rates of the kinematic arm: the target's velocity relative to the platform, in its frame,
-    # rel' = R^T p' - v_xy - omega J (mount + rel) with J (x, y) = (-y, x), then J_arm^-1 rel'
+    # the target relative to the arm's first joint, platform frame (as in the loop), and the arm angles
+    # of the kinematic arm that put the end effector there
     base = np.asarray(arm.base_m)
     wx = raw["target_x"] - (raw["x"] + c * base[0] - s * base[1])
     wy = raw["target_y"] - (raw["y"] + s * base[0] + c * base[1])
-    lever_x, lever_y = base[0] + c * wx + s * wy, base[1] - s * wx + c * wy
+    rel = np.column_stack([c * wx + s * wy, -s * wx + c * wy])
+    theta = arm.inverse_batch(rel, elbow)
+    coords = np.zeros((n, robot.nv))
+    coords[:, to_full] = pc
+    coords[:, robot.arm_v_indices] = theta
+    nu = np.column_stack([raw["nu_r"], raw["nu_l"]])
+    v_base = nu @ base_from_wheels.T
+    # arm rates of the kinematic arm: the target's velocity relative to the platform, in its frame,
+    # rel' = R^T p' - v_xy - omega J (mount + rel) with J (x, y) = (-y, x), then J_arm^-1 rel'
+    lever_x, lever_y = base[0] + rel[:, 0], base[1] + rel[:, 1]
     rel_dot = np.column_stack(
         [
             c * raw["target_vx"] + s * raw["target_vy"] - v_base[:, 0] + v_base[:, 2] * lever_y,
             -s * raw["target_vx"] + c * raw["target_vy"] - v_base[:, 1] - v_base[:, 2] * lever_x,
         ]
     )
-    t1, t12 = theta[:, 0], theta[:, 0] + theta[:, 1]
-    jac = np.empty((n, 2, 2))
-    jac[:, 0, 0] = -arm.l1 * np.sin(t1) - arm.l2 * np.sin(t12)
-    jac[:, 0, 1] = -arm.l2 * np.sin(t12)
-    jac[:, 1, 0] = arm.l1 * np.cos(t1) + arm.l2 * np.cos(t12)
-    jac[:, 1, 1] = arm.l2 * np.cos(t12)
     v_full = np.zeros((n, robot.nv))
     v_full[:, :3] = v_base
     v_full[:, robot.wheel_v_indices] = nu
-    v_full[:, robot.arm_v_indices] = (np.linalg.pinv(jac) @ rel_dot[:, :, None])[:, :, 0]
+    v_full[:, robot.arm_v_indices] = arm.joint_rates_batch(theta, rel_dot)
 
     def world(point: ArrayLike) -> FloatArray:
         p = np.asarray(point, dtype=float)
         return np.column_stack([raw["x"] + c * p[0] - s * p[1], raw["y"] + s * p[0] + c * p[1]])
 
     pr = np.column_stack([raw["pr_x"], raw["pr_y"]])
-    ee = np.column_stack([raw["ee_x"], raw["ee_y"]])
+    target = np.column_stack([raw["target_x"], raw["target_y"]])
+    ee_arm = base + arm.forward_batch(theta)  # the end effector, platform frame
+    ee = np.column_stack(
+        [raw["x"] + c * ee_arm[:, 0] - s * ee_arm[:, 1], raw["y"] + s * ee_arm[:, 0] + c * ee_arm[:, 1]]
+    )
     p0_platform = robot.drive.axle_midpoint_m
     return {
         "t": raw["t"].copy(),
@@ -418,9 +419,9 @@ def _paper_log(
         "nu": nu,
         "tau": np.column_stack([raw["tau_r"], raw["tau_l"]]),
         "y": pr,
-        "y_des": ee,
-        "ee": ee.copy(),
-        "ee_des": np.column_stack([raw["target_x"], raw["target_y"]]),
+        "y_des": target,  # Pr's target: the end effector, placed on the path target by the arm
+        "ee": ee,
+        "ee_des": target.copy(),
         "pr": pr.copy(),
         "p0": world(p0_platform),
         "pc": world(robot.platform_com_m),
