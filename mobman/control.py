@@ -141,10 +141,10 @@ class DecouplingSolver:
             return self._solve_2x2(phi, w)
         pw = phi if wi is None else phi.dot(wi)
         g = pw.dot(phi.T)
-        if not math.isfinite(float(g.trace())):
-            raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=math.nan)
         square = m == n and wi is None
         evals, evecs, info = _dsyev(g, compute_v=0 if square else 1)
+        if not math.isfinite(float(evals.sum())):  # LAPACK passes NaN and inf through as NaN
+            raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=math.nan)
         if info != 0:
             raise SingularityError("the decoupling matrix Phi could not be factorized", value=math.nan)
         if wi is not None:

@@ -69,13 +69,18 @@ class CoordinationGains:
         finite_float("posture_kd", self.posture_kd, nonnegative=True)
 
 
-def _scalar_or_matrix(k: FloatArray) -> float | FloatArray:
-    """k for a gain matrix k I, else the matrix."""
-    return float(k[0, 0]) if np.array_equal(k, k[0, 0] * np.eye(len(k))) else k
+def _stacked_gain(k_e: FloatArray, k_r: FloatArray) -> FloatArray:
+    """blockdiag(k_e, k_r) as a matrix, or as its diagonal when both blocks are diagonal."""
+    full = np.zeros((len(k_e) + len(k_r),) * 2)
+    full[: len(k_e), : len(k_e)] = k_e
+    full[len(k_e) :, len(k_e) :] = k_r
+    diag = np.diag(full).copy()
+    return diag if np.array_equal(full, np.diag(diag)) else full
 
 
-def _times(k: float | FloatArray, e: FloatArray) -> FloatArray:
-    return k * e if isinstance(k, float) else k.dot(e)
+def _times(k: FloatArray, e: FloatArray) -> FloatArray:
+    """K e for a stacked gain (diagonal as a vector, or a matrix)."""
+    return k * e if k.ndim == 1 else k.dot(e)
 
 
 class WholeBodyController:
@@ -120,9 +125,9 @@ class WholeBodyController:
         self.solver = DecouplingSolver(robot.n_nu, weight=weight)
         self.kp_e, self.kd_e = self.gains.end_effector.matrices(ee_dims)
         self.kp_r, self.kd_r = self.gains.reference_point.matrices(2)
-        # scalar gains (k I) are applied as floats: one NumPy operation instead of a matrix product
-        self._kp_e, self._kd_e = _scalar_or_matrix(self.kp_e), _scalar_or_matrix(self.kd_e)
-        self._kp_r, self._kd_r = _scalar_or_matrix(self.kp_r), _scalar_or_matrix(self.kd_r)
+        # the stacked gains blockdiag(K_e, K_r): a vector when both are scalar (k I), else a matrix
+        self._kp = _stacked_gain(self.kp_e, self.kp_r)
+        self._kd = _stacked_gain(self.kd_e, self.kd_r)
         self._s = np.ascontiguousarray(dynamics.S)
         self.preferred_arm_q = (
             np.zeros(robot.n_arm)
@@ -130,6 +135,9 @@ class WholeBodyController:
             else finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
         )
         self.compensation: Compensation = compensation
+        arm_v = robot.arm_v_indices
+        contiguous = bool(np.all(np.diff(arm_v) == 1))
+        self._arm_v: slice | np.ndarray = slice(int(arm_v[0]), int(arm_v[-1]) + 1) if contiguous else arm_v
         self.redundant = robot.n_nu > self.outputs.dim
         self._platform_model = ReducedDynamics(robot, "paper") if compensation in ("arm", "none") else None
         if self._platform_model is not None:
@@ -138,34 +146,35 @@ class WholeBodyController:
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
         d = self.dims
-        out = self.outputs.evaluate(q, self._s.dot(nu))
+        v = self._s.dot(nu)
+        out = self.outputs.evaluate(q, v)
         y, yd = out.y, out.y_dot
-        y_e, yd_e = y[:d], yd[:d]
-        v_cmd = np.empty(d + 2)
-        a_e = v_cmd[:d]
-        a_e[:] = target.acceleration
-        a_e += _times(self._kd_e, target.velocity - yd_e)
-        a_e += _times(self._kp_e, target.position - y_e)
-        a_r = v_cmd[d:]
-        a_r[:] = a_e[:2]
-        a_r += _times(self._kd_r, yd_e[:2] - yd[d:])
-        a_r += _times(self._kp_r, y_e[:2] - y[d:])
+        # stacked targets: the path for the end effector, the end effector's (x, y) for Pr
+        e = np.concatenate((target.position, y[:2]))
+        e -= y
+        ed = np.concatenate((target.velocity, yd[:2]))
+        ed -= yd
+        v_cmd = _times(self._kd, ed)
+        v_cmd += _times(self._kp, e)
+        v_cmd[:d] += target.acceleration
+        v_cmd[d:] += v_cmd[:2]  # a_r = a_e[:2] + feedback of Pr on the end effector
         w = v_cmd - out.phi_dot_nu
         if self.redundant:
             # u = Phi^# w + (I - Phi^# Phi) u0 = Phi^# (w - Phi u0) + u0, with u0 zero on the wheels
-            u0 = np.zeros(self.robot.n_nu)
             g = self.gains
-            u0[2:] = g.posture_kp * (self.preferred_arm_q - coords[self.robot.arm_v_indices]) - g.posture_kd * nu[2:]
-            u, sigma_min, damped = self.solver(out.phi, w - out.phi.dot(u0))
-            u += u0
+            u0 = g.posture_kp * (self.preferred_arm_q - coords[self._arm_v]) - g.posture_kd * nu[2:]
+            w -= out.phi[:, 2:].dot(u0)
+            u, sigma_min, damped = self.solver(out.phi, w)
+            u[2:] += u0
         else:
             u, sigma_min, damped = self.solver(out.phi, w)
-        tau = self._torque(q, nu, u, coords)
+        if self.compensation == "full":
+            tau = self.dynamics.linearizing_torque_at(q, v, u)
+        else:
+            tau = self._torque(q, nu, u, coords)
         return ControlOutput(tau, u, v_cmd, out, sigma_min, damped)
 
     def _torque(self, q: FloatArray, nu: FloatArray, u: FloatArray, coords: FloatArray) -> FloatArray:
-        if self.compensation == "full":
-            return self.dynamics.linearizing_torque(q, nu, u)
         big_h, bias = self.dynamics.inertia_and_bias(q, nu)
         tau = big_h @ u + bias
         if self.compensation in ("platform", "none"):  # the arm ignores the platform

@@ -160,8 +160,11 @@ class ReducedDynamics:
         Computed as tau = H u + S^T h = S^T (M S u + h(q, S nu)) = S^T rnea(q, S nu, S u): one
         recursive Newton-Euler pass instead of M, h and the products (exact because Sdot = 0).
         """
-        s = self.S
-        tau: FloatArray = self._st.dot(pin.rnea(self.robot.model, self._data, q, s.dot(nu), s.dot(u)))
+        return self.linearizing_torque_at(q, self.S.dot(nu), u)
+
+    def linearizing_torque_at(self, q: FloatArray, v: FloatArray, u: FloatArray) -> FloatArray:
+        """:meth:`linearizing_torque` given v = S nu."""
+        tau: FloatArray = self._st.dot(pin.rnea(self.robot.model, self._data, q, v, self.S.dot(u)))
         return tau
 
     def kinetic_energy(self, q: FloatArray, nu: FloatArray) -> float:

@@ -85,7 +85,14 @@ class OutputMap:
     robot's model, so the robot itself is not changed.
     """
 
-    def __init__(self, robot: MobileManipulator, outputs: Sequence[PointOutput], S: FloatArray):
+    def __init__(
+        self,
+        robot: MobileManipulator,
+        outputs: Sequence[PointOutput],
+        S: FloatArray,
+        *,
+        analytic_platform_points: bool = True,
+    ):
         if not outputs:
             raise InputError("at least one output is needed")
         names = [o.name for o in outputs]
@@ -109,8 +116,19 @@ class OutputMap:
         self._data: Any = model.createData()
         self._rows = [slice(None, o.dims) for o in outputs]
         self.dim = int(sum(o.dims for o in outputs))
-        #: (frame id, rows of the stacked vector, dims) per output
-        self._plan = tuple((fid, sl, o.dims) for fid, o, sl in zip(self._frame_ids, outputs, self.slices().values()))
+        self._platform_z = np.zeros(self.dim)
+        # points fixed on the planar root (Pr) in closed form, see evaluate(); others through Pinocchio
+        root = model.getJointId(ROOT_JOINT_NAME)
+        self._platform_points: list[tuple[slice, float, float]] = []
+        self._pinocchio_points: list[tuple[int, slice, int]] = []
+        for fid, o, rows in zip(self._frame_ids, outputs, self.slices().values()):
+            frame = model.frames[fid]
+            if analytic_platform_points and frame.parentJoint == root:
+                px, py = (float(c) for c in frame.placement.translation[:2])
+                self._platform_points.append((rows, px, py))
+                self._platform_z[rows] = frame.placement.translation[2] if o.dims == 3 else 0.0
+            else:
+                self._pinocchio_points.append((fid, rows, o.dims))
         self._zeros = np.zeros(model.nv)
 
     def slices(self) -> dict[str, slice]:
@@ -127,17 +145,41 @@ class OutputMap:
         return np.concatenate([self._data.oMf[f].translation[rows] for f, rows in zip(self._frame_ids, self._rows)])
 
     def evaluate(self, q: FloatArray, v: FloatArray) -> OutputState:
-        """y, y', J_h, Phi and Phidot nu at (q, v = S nu)."""
+        """y, y', J_h, Phi and Phidot nu at (q, v = S nu).
+
+        A point fixed on the platform (the planar root) at r = (r_x, r_y) in its frame is done in closed
+        form: with the heading's R and the root's local velocity (v_x, v_y, omega),
+
+            y = p + R r,   J_h = R [[1, 0, -r_y], [0, 1, r_x]] (root columns),   Phidot nu = omega J y'
+
+        (J = [[0, -1], [1, 0]]; a height row is constant: zero rate and acceleration). Other points
+        take Pinocchio's frame Jacobians and classical accelerations.
+        """
         m, data = self.model, self._data
-        pin.forwardKinematics(m, data, q, v, self._zeros)
-        pin.computeJointJacobians(m, data)  # reuses the placements just computed: one kinematic pass
         y = np.empty(self.dim)
         acc = np.empty(self.dim)
-        jacobian = np.empty((self.dim, m.nv))
-        for fid, rows, n in self._plan:
-            y[rows] = pin.updateFramePlacement(m, data, fid).translation[:n]
-            jacobian[rows] = pin.getFrameJacobian(m, data, fid, pin.LOCAL_WORLD_ALIGNED)[:n]
-            acc[rows] = pin.getFrameClassicalAcceleration(m, data, fid, pin.LOCAL_WORLD_ALIGNED).linear[:n]
+        jacobian = np.zeros((self.dim, m.nv))
+        if self._pinocchio_points:
+            pin.forwardKinematics(m, data, q, v, self._zeros)
+            pin.computeJointJacobians(m, data)  # reuses the placements just computed: one kinematic pass
+            lwa = pin.LOCAL_WORLD_ALIGNED
+            for fid, rows, n in self._pinocchio_points:
+                y[rows] = pin.updateFramePlacement(m, data, fid).translation[:n]
+                jacobian[rows] = pin.getFrameJacobian(m, data, fid, lwa)[:n]
+                acc[rows] = pin.getFrameClassicalAcceleration(m, data, fid, lwa).linear[:n]
+        if self._platform_points:
+            x0, y0, c, s = q[:4].tolist()
+            vx, vy, omega = v[:3].tolist()
+            for rows, rx, ry in self._platform_points:
+                k = rows.start
+                jx, jy = -(c * ry + s * rx), c * rx - s * ry  # R J r
+                y[k], y[k + 1] = x0 + c * rx - s * ry, y0 + s * rx + c * ry
+                jacobian[k, 0], jacobian[k, 1], jacobian[k, 2] = c, -s, jx
+                jacobian[k + 1, 0], jacobian[k + 1, 1], jacobian[k + 1, 2] = s, c, jy
+                ydx, ydy = c * vx - s * vy + omega * jx, s * vx + c * vy + omega * jy
+                acc[k], acc[k + 1] = -omega * ydy, omega * ydx
+                if rows.stop - k == 3:
+                    y[k + 2], acc[k + 2] = self._platform_z[k + 2], 0.0
         return OutputState(y, jacobian.dot(v), jacobian, jacobian.dot(self.S), acc)
 
 

@@ -5,6 +5,7 @@ import pytest
 from mobman.constraints import RollingConstraints
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError, MobmanError, SingularityError
+from mobman.model import ROOT_JOINT_NAME
 from mobman.outputs import OutputMap, PointOutput, check_reference_point_regular, end_effector, reference_point
 from mobman.parameters import PlatformParameters
 from tests.conftest import random_coords
@@ -80,3 +81,24 @@ def test_bad_outputs_are_refused(paper_robot):
         OutputMap(paper_robot, [reference_point(1, 0), reference_point(2, 0)], cons.S)
     with pytest.raises(MobmanError, match="frame 'nowhere'"):
         OutputMap(paper_robot, [PointOutput("p", "nowhere")], cons.S)
+
+
+@pytest.mark.parametrize("robot_name", ["paper_robot", "tiago"])
+def test_platform_points_in_closed_form_equal_pinocchio(robot_name, request, rng):
+    """Points on the platform (Pr, planar and with a height) are evaluated in closed form; they match
+    Pinocchio's frame Jacobians and classical accelerations, also stacked with the end effector."""
+    robot = request.getfixturevalue(robot_name)
+    s = RollingConstraints(robot).S
+    outputs = [
+        end_effector(robot, dims=3),
+        reference_point(0.7, -0.2),
+        PointOutput("high", ROOT_JOINT_NAME, (0.1, 0.3, 0.4), dims=3),
+    ]
+    closed = OutputMap(robot, outputs, s)
+    general = OutputMap(robot, outputs, s, analytic_platform_points=False)
+    for _ in range(20):
+        q = robot.configuration_unchecked(random_coords(robot, rng))
+        v = s @ rng.normal(size=robot.n_nu)
+        a, b = closed.evaluate(q, v), general.evaluate(q, v)
+        for name in ("y", "y_dot", "jacobian", "phi", "phi_dot_nu"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-12, err_msg=name)
