@@ -6,7 +6,7 @@ animation, CLI.
 """
 
 from mobman.constraints import RollingConstraints
-from mobman.control import ControlOutput, Gains, LinearizingController
+from mobman.control import ControlOutput, DecouplingSolver, Gains, LinearizingController
 from mobman.coordination import CoordinationGains, WholeBodyController
 from mobman.dynamics import ReducedDynamics, ReducedTerms
 from mobman.errors import (
@@ -23,11 +23,13 @@ from mobman.loader import load_urdf, mount_arm_urdf
 from mobman.metrics import RunSummary, summarize
 from mobman.model import DriveGeometry, MobileManipulator
 from mobman.outputs import OutputMap, OutputState, PointOutput, end_effector, reference_point
+from mobman.paper_mode import PaperModeModel, PlatformState
 from mobman.parameters import PaperRobotParameters, PlanarArmParameters, PlatformParameters
 from mobman.paths import (
     CallbackPath,
     CirclePath,
     FigureEightPath,
+    FloatPath,
     LinePath,
     OnlinePath,
     PathSample,
@@ -59,6 +61,9 @@ __all__ = [
     "InputError",
     "LinePath",
     "LinearizingController",
+    "DecouplingSolver",
+    "PaperModeModel",
+    "PlatformState",
     "MobileManipulator",
     "MobmanError",
     "ModelError",
@@ -69,6 +74,7 @@ __all__ = [
     "PaperCase",
     "PaperRobotParameters",
     "PathSample",
+    "FloatPath",
     "PathSource",
     "PlanarArmParameters",
     "PlanarTwoLinkArm",
