@@ -128,6 +128,8 @@ class WholeBodyController:
         # the stacked gains blockdiag(K_e, K_r): a vector when both are scalar (k I), else a matrix
         self._kp = _stacked_gain(self.kp_e, self.kp_r)
         self._kd = _stacked_gain(self.kd_e, self.kd_r)
+        self._kp_list = self._kp.tolist() if self._kp.ndim == 1 else None
+        self._kd_list = self._kd.tolist() if self._kd.ndim == 1 else None
         self._s = np.ascontiguousarray(dynamics.S)
         self.preferred_arm_q = (
             np.zeros(robot.n_arm)
@@ -145,19 +147,10 @@ class WholeBodyController:
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
-        d = self.dims
         v = self._s.dot(nu)
         out = self.outputs.evaluate(q, v)
         y, yd = out.y, out.y_dot
-        # stacked targets: the path for the end effector, the end effector's (x, y) for Pr
-        e = np.concatenate((target.position, y[:2]))
-        e -= y
-        ed = np.concatenate((target.velocity, yd[:2]))
-        ed -= yd
-        v_cmd = _times(self._kd, ed)
-        v_cmd += _times(self._kp, e)
-        v_cmd[:d] += target.acceleration
-        v_cmd[d:] += v_cmd[:2]  # a_r = a_e[:2] + feedback of Pr on the end effector
+        v_cmd = self._commanded_acceleration(target, y, yd)
         w = v_cmd - out.phi_dot_nu
         if self.redundant:
             # u = Phi^# w + (I - Phi^# Phi) u0 = Phi^# (w - Phi u0) + u0, with u0 zero on the wheels
@@ -173,6 +166,28 @@ class WholeBodyController:
         else:
             tau = self._torque(q, nu, u, coords)
         return ControlOutput(tau, u, v_cmd, out, sigma_min, damped)
+
+    def _commanded_acceleration(self, target: PathSample, y: FloatArray, yd: FloatArray) -> FloatArray:
+        """[a_e; a_r] of the module docstring: the path is the end effector's target, the end effector's
+        (x, y) is Pr's."""
+        d = self.dims
+        if self._kp_list is not None and self._kd_list is not None:
+            # diagonal gains: plain floats (a dozen tiny NumPy operations would cost several times more)
+            kp, kd = self._kp_list, self._kd_list
+            yl, ydl = y.tolist(), yd.tolist()
+            pos, vel, acc = target.position.tolist(), target.velocity.tolist(), target.acceleration.tolist()
+            cmd = [acc[i] + kd[i] * (vel[i] - ydl[i]) + kp[i] * (pos[i] - yl[i]) for i in range(d)]
+            cmd += [cmd[j] + kd[d + j] * (ydl[j] - ydl[d + j]) + kp[d + j] * (yl[j] - yl[d + j]) for j in range(2)]
+            return np.array(cmd)
+        e = np.concatenate((target.position, y[:2]))
+        e -= y
+        ed = np.concatenate((target.velocity, yd[:2]))
+        ed -= yd
+        v_cmd = _times(self._kd, ed)
+        v_cmd += _times(self._kp, e)
+        v_cmd[:d] += target.acceleration
+        v_cmd[d:] += v_cmd[:2]  # a_r = a_e[:2] + feedback of Pr on the end effector
+        return v_cmd
 
     def _torque(self, q: FloatArray, nu: FloatArray, u: FloatArray, coords: FloatArray) -> FloatArray:
         big_h, bias = self.dynamics.inertia_and_bias(q, nu)

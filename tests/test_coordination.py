@@ -3,6 +3,7 @@ import math
 import numpy as np
 import pytest
 
+from mobman.control import Gains
 from mobman.coordination import CoordinationGains, WholeBodyController
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError
@@ -126,3 +127,23 @@ def test_bad_coordination_setups_are_refused(paper_robot):
     with pytest.raises(InputError, match="unknown path"):
         run_named("paper", "zigzag", "full", duration_s=0.1)
     assert math.isfinite(dyn.kinetic_energy(paper_robot.configuration(paper_robot.neutral_coordinates()), np.zeros(4)))
+
+
+@pytest.mark.parametrize(
+    "ee_gains",
+    [Gains(100.0, 20.0), Gains((100.0, 50.0), (20.0, 14.0)), Gains(((100.0, 10.0), (10.0, 50.0)), 20.0)],
+)
+def test_commanded_acceleration_is_the_stacked_law_for_scalar_vector_and_matrix_gains(paper_robot, rng, ee_gains):
+    """Diagonal gains take a float path, full matrices a NumPy path; both give a_e and a_r of the docstring."""
+    dyn = ReducedDynamics(paper_robot, "full")
+    gains = CoordinationGains(end_effector=ee_gains, reference_point=Gains(4.0, (4.0, 5.0)))
+    ctrl = WholeBodyController(dyn, (0.8, -0.5), ee_dims=2, gains=gains)
+    kp_e, kd_e = ee_gains.matrices(2)
+    kp_r, kd_r = gains.reference_point.matrices(2)
+    for _ in range(10):
+        target = PathSample(*rng.normal(size=(3, 2)))
+        y, yd = rng.normal(size=4), rng.normal(size=4)
+        a_e = target.acceleration + kd_e @ (target.velocity - yd[:2]) + kp_e @ (target.position - y[:2])
+        a_r = a_e + kd_r @ (yd[:2] - yd[2:]) + kp_r @ (y[:2] - y[2:])
+        got = ctrl._commanded_acceleration(target, y, yd)
+        np.testing.assert_allclose(got, np.concatenate([a_e, a_r]), rtol=1e-13, atol=1e-12)
