@@ -159,9 +159,6 @@ class _Run:
         if sigma_min < self.opts.sigma_warning:
             self.near_singular.append(t)
 
-    def wants_log(self, k: int) -> bool:
-        return k % self.opts.log_every == 0 or k == self.opts.n_steps
-
     def result(self, completed: bool, stop: str | None = None) -> SimulationResult:
         m = dict(self.meta)
         m["near_singular_samples"] = len(self.near_singular)
