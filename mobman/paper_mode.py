@@ -109,6 +109,14 @@ class PaperModeModel:
         n_checks: random states at which the closed form is checked against Pinocchio.
         seed: seed of those states.
 
+    Attributes:
+        inertia, inertia_inv: H and H^-1 [kg m^2] and [1/(kg m^2)], 2 x 2 nested tuples.
+        bias0, bias_quadratic: the bias S^T h = b0 + (a n0^2 + m n0 n1 + c n1^2) per row [N m], with
+            ``bias_quadratic[k] = (a, m, c)`` for row k (right, left wheel).
+        base_from_wheels: G, platform-frame (forward, lateral, yaw) rates per wheel rate.
+        local_phi: L, Pr's platform-frame velocity per wheel rate [m/rad].
+        sigma_min: smallest singular value of Phi = R L (constant).
+
     Raises:
         ModelError: the platform's reduced inertia varies with the configuration, or its bias is not
             a configuration-independent quadratic form of nu.
@@ -136,7 +144,7 @@ class PaperModeModel:
         big_h, b0 = dynamics.inertia_and_bias(q0, np.zeros(2))
         b_i = [dynamics.inertia_and_bias(q0, eye[i])[1] - b0 for i in range(2)]
         mixed = dynamics.inertia_and_bias(q0, eye[0] + eye[1])[1] - b0 - b_i[0] - b_i[1]
-        # bias_k(nu) - b0_k = T_k00 n0^2 + 2 T_k01 n0 n1 + T_k11 n1^2 (polarization of a quadratic form)
+        # polarization of the quadratic form: b(e0) - b0 = a, b(e1) - b0 = c, b(e0 + e1) - b0 - a - c = m
         self.inertia: Mat2 = _mat2(big_h)
         self.inertia_inv: Mat2 = _mat2(np.linalg.inv(big_h))
         self.bias0 = (float(b0[0]), float(b0[1]))
