@@ -9,16 +9,17 @@ reported with the time it failed and the errors up to then.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from mobman.coordination import Compensation
-from mobman.errors import SimulationError
 from mobman.metrics import format_value
 from mobman.results import SimulationResult
 from mobman.scenarios import run_named
+from mobman.simulation import completed_or_partial
 
 #: The order of the table's rows: from no coupling compensated to all of it.
 STUDY_ORDER: tuple[Compensation, ...] = ("none", "platform", "arm", "full")
@@ -77,13 +78,17 @@ def interaction_study(
     """The four torque laws on the same run; rows in the order none, platform, arm, full."""
     rows = []
     for comp in STUDY_ORDER:
-        try:
-            res = run_named(
-                robot_name, path_name, "full", duration_s=duration_s, control_rate_hz=control_rate_hz, compensation=comp
+        res, failed = completed_or_partial(
+            functools.partial(
+                run_named,
+                robot_name,
+                path_name,
+                "full",
+                duration_s=duration_s,
+                control_rate_hz=control_rate_hz,
+                compensation=comp,
             )
-            failed = None
-        except SimulationError as exc:
-            res, failed = exc.partial_result, exc.time_s
+        )
         if res is None or len(res) == 0:
             rows.append(InteractionRow(comp, _LABELS[comp], np.nan, np.nan, np.nan, np.nan, failed))
             continue

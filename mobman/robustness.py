@@ -7,17 +7,17 @@ and the manipulability after the transient.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
-from mobman.errors import SimulationError
 from mobman.faults import Faults
 from mobman.interaction import errors_after
 from mobman.metrics import format_value
 from mobman.scenarios import named_path, whole_body_setup
-from mobman.simulation import SimulationOptions, simulate_full_mode
+from mobman.simulation import SimulationOptions, completed_or_partial, simulate_full_mode
 
 #: The faults studied, by name: 0.1 mm / 0.1 mrad and 1 mrad/s sensor noise, saturation at the URDF
 #: effort limits, an unknown 5 kg payload at the end effector, the wheel radius 5 % off in the controller.
@@ -63,8 +63,9 @@ def fault_study(
     for name, faults in (cases or FAULT_CASES).items():
         path = named_path(path_name, setup.start_point())
         opts = SimulationOptions(duration_s=duration_s, control_rate_hz=control_rate_hz, log_every=10)
-        try:
-            res = simulate_full_mode(
+        res, failed = completed_or_partial(
+            functools.partial(
+                simulate_full_mode,
                 setup.robot,
                 path,
                 setup.preferred.reference_point_m,
@@ -72,9 +73,7 @@ def fault_study(
                 faults=faults,
                 options=opts,
             )
-            failed = None
-        except SimulationError as exc:
-            res, failed = exc.partial_result, exc.time_s
+        )
         if res is None or len(res) == 0:
             rows.append(FaultRow(name, faults.describe(), *(np.nan,) * 5, failed))
             continue

@@ -591,5 +591,16 @@ def _full_log(
     }
 
 
+def completed_or_partial(
+    run: Callable[[], SimulationResult],
+) -> tuple[SimulationResult | None, float | None]:
+    """``(result, None)`` when ``run()`` completes, ``(partial log, failure time [s])`` when it fails with a
+    :class:`SimulationError` (studies that compare several runs keep going and report the failure)."""
+    try:
+        return run(), None
+    except SimulationError as exc:
+        return exc.partial_result, exc.time_s
+
+
 def _default_ee_dims(robot: MobileManipulator) -> int:
     return 2 if robot.arm_is_planar() else 3
