@@ -10,8 +10,10 @@ Sections (JSON keys):
   mode, 1 kHz), the paper robot in full mode and TIAGo in full mode; these
   runs also provide the states for ``latency``.
 * ``latency``: median and p99 of one control-law call (state in, torques out)
-  for the three laws, and of the floor (the raw Pinocchio calls the law
-  needs) at the same states, timed interleaved in the same process.
+  for the four laws (paper mode in closed form and through Pinocchio, the
+  paper robot and TIAGo in full mode), and of the floor (the raw Pinocchio
+  calls a general law needs) at the same states, timed interleaved in the
+  same process.
 * ``mujoco``: the paper robot in MuJoCo (``benchmarks/mujoco_model.py``)
   against mobman's plant; skipped, with the reason, when mujoco is absent.
 * ``reproduce``: wall time and peak memory of ``mobman reproduce``.
@@ -184,7 +186,7 @@ def time_law_and_floor(case: bench_cases.LawCase, warmup: int) -> tuple[np.ndarr
 
 
 def latency_section(settings: Settings, logs: dict[str, Any]) -> dict[str, Any]:
-    """Median and p99 latency of the three laws and of their floors; latency / floor ratios."""
+    """Median and p99 latency of the laws and of their floors; latency / floor ratios."""
     section: dict[str, Any] = {"calls": settings.latency_calls, "warmup_calls": settings.warmup_calls}
     for case in bench_cases.all_law_cases(logs, settings.latency_calls):
         t_law, t_floor = time_law_and_floor(case, settings.warmup_calls)
