@@ -556,37 +556,6 @@ def _meshcat_object(geometry_object: Any) -> tuple[Any, FloatArray] | None:
     return None
 
 
-def _footprint_xy(robot: MobileManipulator, geom_model: Any) -> tuple[float, float, float, float]:
-    """(x_min, x_max, y_min, y_max) [m] in the platform frame of the geometry carried by the root joint.
-
-    Falls back to the rectangle spanned by the driving wheels (axle midpoint
-    +- wheel radius along x, +- half-track along y) when the platform has no
-    visual geometry.
-    """
-    corners = []
-    for go in geom_model.geometryObjects:
-        if go.parentJoint != 1:
-            continue
-        shape = go.geometry
-        try:
-            shape.computeLocalAABB()
-            lo = np.asarray(shape.aabb_local.min_, dtype=float)
-            hi = np.asarray(shape.aabb_local.max_, dtype=float)
-        except (AttributeError, RuntimeError):
-            continue
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-            continue
-        box = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-        placed = box @ go.placement.rotation.T + go.placement.translation
-        corners.append(placed[:, :2])
-    if not corners:
-        d = robot.drive
-        x0, y0 = d.axle_midpoint_m
-        return (x0 - d.wheel_radius_m, x0 + d.wheel_radius_m, y0 - d.half_track_m, y0 + d.half_track_m)
-    xy = np.vstack(corners)
-    return float(xy[:, 0].min()), float(xy[:, 0].max()), float(xy[:, 1].min()), float(xy[:, 1].max())
-
-
 def _line_points(points: FloatArray) -> FloatArray:
     """At most about :data:`MAX_LINE_POINTS` of ``points`` (evenly strided, first and last kept)."""
     stride = max(1, math.ceil(len(points) / MAX_LINE_POINTS))
@@ -647,7 +616,7 @@ def _build_scene(
             animated.add(jid)
 
     if platform_outline:
-        x0, x1, y0, y1 = _footprint_xy(robot, geom_model)
+        x0, x1, y0, y1 = robot.platform_footprint_m(geom_model)
         rect = np.array(
             [
                 [x0, y0, _OUTLINE_HEIGHT_M],
@@ -692,7 +661,7 @@ def _build_scene(
         scene.transforms.append((path, first))
 
     scene.camera_target, scene.camera_position = _camera(
-        positions.reshape(-1, 3), drawn, _footprint_xy(robot, geom_model)
+        positions.reshape(-1, 3), drawn, robot.platform_footprint_m(geom_model)
     )
     return scene
 

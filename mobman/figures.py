@@ -26,14 +26,28 @@ def _label(res: SimulationResult) -> str:
     return str(res.metadata.get("title", res.metadata.get("case", "run")))
 
 
-def _outline_world(res: SimulationResult, k: int) -> FloatArray | None:
+def _platform_outline(res: SimulationResult) -> FloatArray | None:
+    """The platform outline in its frame, (K, 2) closed polygon [m]: the run's metadata (the paper robot's
+    chassis), else the footprint of the robot's visual geometry when the result carries its robot."""
     poly = res.metadata.get("platform_outline_m")
+    if poly is not None:
+        return np.asarray(poly, dtype=float)
+    if res.robot is None:
+        return None
+    try:
+        x0, x1, y0, y1 = res.robot.platform_footprint_m()
+    except MobmanError:  # no loadable visual geometry: no outline
+        return None
+    return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])
+
+
+def _outline_world(res: SimulationResult, k: int, poly: FloatArray | None) -> FloatArray | None:
+    """``poly`` (platform frame) placed at the platform pose of sample ``k``."""
     if poly is None:
         return None
-    pts = np.asarray(poly)
     x, y, phi = res["coords"][k, :3]
     c, s = np.cos(phi), np.sin(phi)
-    return np.column_stack([x + c * pts[:, 0] - s * pts[:, 1], y + s * pts[:, 0] + c * pts[:, 1]])
+    return np.column_stack([x + c * poly[:, 0] - s * poly[:, 1], y + s * poly[:, 0] + c * poly[:, 1]])
 
 
 def _subplots(*args: Any, **kwargs: Any) -> tuple[Figure, Any]:
@@ -54,12 +68,13 @@ def plot_reference_point_paths(results: Sequence[SimulationResult], path: Path, 
     fig, axes = _subplots(1, len(results), figsize=(6.2 * len(results), 5.6), squeeze=False)
     for ax, res, col in zip(axes[0], results, _COLOURS):
         t = res.t
+        outline = _platform_outline(res)
         ax.plot(res["y_des"][:, 0], res["y_des"][:, 1], "k--", lw=1.2, label="desired Pr (end effector)")
         ax.plot(res["pr"][:, 0], res["pr"][:, 1], color=col, lw=2.0, alpha=0.8, label="actual Pr")
         ax.plot(res["pc"][:, 0], res["pc"][:, 1], color="0.45", lw=1.0, label="Pc")
         for tk in np.arange(0.0, t[-1] + 1e-9, outline_every_s):
             k = int(np.searchsorted(t, tk))
-            poly = _outline_world(res, min(k, len(t) - 1))
+            poly = _outline_world(res, min(k, len(t) - 1), outline)
             if poly is not None:
                 ax.plot(poly[:, 0], poly[:, 1], color="0.6", lw=0.8)
         ax.plot(*res["pr"][0], "o", color=col)
@@ -168,8 +183,9 @@ def plot_run_paths(result: SimulationResult, path: Path, outline_every_s: float 
     ax.plot(result["pr"][:, 0], result["pr"][:, 1], color="tab:blue", lw=1.4, label="Pr")
     ax.plot(result["pc"][:, 0], result["pc"][:, 1], color="0.45", lw=1.0, label="Pc")
     t = result.t
+    outline = _platform_outline(result)
     for tk in np.arange(0.0, t[-1] + 1e-9, outline_every_s):
-        poly = _outline_world(result, min(int(np.searchsorted(t, tk)), len(t) - 1))
+        poly = _outline_world(result, min(int(np.searchsorted(t, tk)), len(t) - 1), outline)
         if poly is not None:
             ax.plot(poly[:, 0], poly[:, 1], color="0.65", lw=0.7)
     ax.set_aspect("equal", adjustable="datalim")

@@ -277,6 +277,37 @@ class MobileManipulator:
             arm_inertia_dropped=True,
         )
 
+    def platform_footprint_m(self, geom_model: Any = None) -> tuple[float, float, float, float]:
+        """(x_min, x_max, y_min, y_max) [m] in the platform frame of the visual geometry carried by the root
+        joint (``geom_model``: :meth:`visual_model`, loaded when not given).
+
+        Falls back to the rectangle spanned by the driving wheels (axle midpoint +- wheel radius
+        along x, +- half-track along y) when the platform has no visual geometry.
+        """
+        geom_model = self.visual_model() if geom_model is None else geom_model
+        corners = []
+        for go in geom_model.geometryObjects:
+            if go.parentJoint != 1:
+                continue
+            shape = go.geometry
+            try:
+                shape.computeLocalAABB()
+                lo = np.asarray(shape.aabb_local.min_, dtype=float)
+                hi = np.asarray(shape.aabb_local.max_, dtype=float)
+            except (AttributeError, RuntimeError):
+                continue
+            if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+                continue
+            box = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            placed = box @ go.placement.rotation.T + go.placement.translation
+            corners.append(placed[:, :2])
+        if not corners:
+            d = self.drive
+            x0, y0 = d.axle_midpoint_m
+            return (x0 - d.wheel_radius_m, x0 + d.wheel_radius_m, y0 - d.half_track_m, y0 + d.half_track_m)
+        xy = np.vstack(corners)
+        return float(xy[:, 0].min()), float(xy[:, 0].max()), float(xy[:, 1].min()), float(xy[:, 1].max())
+
     def visual_model(self) -> Any:
         """The URDF's visual geometry as a ``pinocchio.GeometryModel`` matching :attr:`model`.
 
