@@ -111,6 +111,11 @@ class ControlOutput(NamedTuple):
     damped: bool
 
 
+def damping(sigma_min: float, eps: float) -> float:
+    """lambda^2 = eps^2 (1 - (sigma / eps)^2) of the damped least squares (module docstring), for sigma < eps."""
+    return eps * eps * (1.0 - (sigma_min / eps) ** 2)
+
+
 class DecouplingSolver:
     """u = Phi^+ w: the weighted least-norm inverse of the decoupling matrix with smooth damping
     (see the module docstring), and the smallest singular value sigma of Phi.
@@ -149,12 +154,13 @@ class DecouplingSolver:
             raise SingularityError("the decoupling matrix Phi could not be factorized", value=math.nan)
         if wi is not None:
             evals_phi, _, info = _dsyev(phi.dot(phi.T), compute_v=0)
+            if info != 0:
+                raise SingularityError("the decoupling matrix Phi could not be factorized", value=math.nan)
             sigma_min = math.sqrt(max(float(evals_phi[0]), 0.0))
         else:
             sigma_min = math.sqrt(max(float(evals[0]), 0.0))
+        self._refuse_singular(sigma_min)
         eps = self.damping_threshold
-        if sigma_min == 0.0 and eps == 0.0:
-            raise SingularityError("the decoupling matrix Phi is singular", value=sigma_min)
         damped = sigma_min < eps
         if square and not damped:
             _, _, x, info = _dgesv(phi, w)
@@ -164,7 +170,7 @@ class DecouplingSolver:
         if square:
             evals, evecs, _ = _dsyev(g)
         if damped:
-            evals = evals + eps * eps * (1.0 - (sigma_min / eps) ** 2)
+            evals = evals + damping(sigma_min, eps)
         z = evecs.T.dot(w)
         z /= evals if z.ndim == 1 else evals[:, None]
         u: FloatArray = pw.T.dot(evecs.dot(z))
@@ -174,13 +180,17 @@ class DecouplingSolver:
         sigma_min = _linalg.smallest_singular_value(phi)
         if not math.isfinite(sigma_min):
             raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=sigma_min)
+        self._refuse_singular(sigma_min)
         eps = self.damping_threshold
-        if sigma_min == 0.0 and eps == 0.0:
-            raise SingularityError("the decoupling matrix Phi is singular", value=sigma_min)
         if sigma_min < eps:
-            lam2 = eps * eps * (1.0 - (sigma_min / eps) ** 2)
+            lam2 = damping(sigma_min, eps)
             return phi.T @ np.linalg.solve(phi @ phi.T + lam2 * np.eye(2), w), sigma_min, True
         return _linalg.solve(phi, w), sigma_min, False
+
+    def _refuse_singular(self, sigma_min: float) -> None:
+        """An exactly singular Phi is an error only without damping."""
+        if sigma_min == 0.0 and self.damping_threshold == 0.0:
+            raise SingularityError("the decoupling matrix Phi is singular", value=sigma_min)
 
 
 class LinearizingController:

@@ -130,7 +130,6 @@ class WholeBodyController:
         self._kd = _stacked_gain(self.kd_e, self.kd_r)
         self._kp_list = self._kp.tolist() if self._kp.ndim == 1 else None
         self._kd_list = self._kd.tolist() if self._kd.ndim == 1 else None
-        self._s = np.ascontiguousarray(dynamics.S)
         self.preferred_arm_q = (
             np.zeros(robot.n_arm)
             if preferred_arm_q is None
@@ -147,7 +146,7 @@ class WholeBodyController:
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
-        v = self._s.dot(nu)
+        v = self.dynamics.S.dot(nu)
         out = self.outputs.evaluate(q, v)
         y, yd = out.y, out.y_dot
         v_cmd = self._commanded_acceleration(target, y, yd)

@@ -103,8 +103,8 @@ class ReducedDynamics:
         return self.robot.model
 
     def mass_matrix(self, q: FloatArray) -> FloatArray:
-        """M(q), (nv, nv), symmetric (a copy: Pinocchio's crba returns its own buffer)."""
-        m: FloatArray = pin.crba(self.robot.model, self._data, q).copy()
+        """M(q), (nv, nv), symmetric (a new array: Pinocchio's bindings return a copy of data.M)."""
+        m: FloatArray = pin.crba(self.robot.model, self._data, q)
         if not self._crba_is_symmetric:
             m[self._lower] = m.T[self._lower]
         return m
@@ -117,11 +117,7 @@ class ReducedDynamics:
         """(H, S^T (M Sdot nu + h)) at (q, nu); Sdot nu = 0 in Pinocchio's coordinates."""
         m, data, st = self.robot.model, self._data, self._st
         bias: FloatArray = st.dot(pin.nonLinearEffects(m, data, q, self.S.dot(nu)))
-        big_m = pin.crba(m, data, q)  # Pinocchio's buffer: used at once, before any other call on data
-        if not self._crba_is_symmetric:
-            big_m = big_m.copy()
-            big_m[self._lower] = big_m.T[self._lower]
-        big_h: FloatArray = st.dot(big_m).dot(self.S)
+        big_h: FloatArray = st.dot(self.mass_matrix(q)).dot(self.S)
         return big_h, bias
 
     def terms(self, q: FloatArray, nu: FloatArray) -> ReducedTerms:
@@ -144,11 +140,7 @@ class ReducedDynamics:
         """:meth:`acceleration` given v = S nu (for integrators that need v anyway)."""
         m, data, st = self.robot.model, self._data, self._st
         rhs = tau - st.dot(pin.nonLinearEffects(m, data, q, v))
-        big_m = pin.crba(m, data, q)  # Pinocchio's buffer: used at once
-        if not self._crba_is_symmetric:
-            big_m = big_m.copy()
-            big_m[self._lower] = big_m.T[self._lower]
-        _, x, info = _dposv(st.dot(big_m).dot(self.S), rhs, overwrite_a=1, overwrite_b=1)
+        _, x, info = _dposv(st.dot(self.mass_matrix(q)).dot(self.S), rhs, overwrite_a=1, overwrite_b=1)
         if info != 0:
             raise SingularityError("the reduced mass matrix H = S^T M S is not positive definite", value=0.0)
         nudot: FloatArray = x

@@ -116,17 +116,15 @@ class OutputMap:
         self._data: Any = model.createData()
         self._rows = [slice(None, o.dims) for o in outputs]
         self.dim = int(sum(o.dims for o in outputs))
-        self._platform_z = np.zeros(self.dim)
         # points fixed on the planar root (Pr) in closed form, see evaluate(); others through Pinocchio
         root = model.getJointId(ROOT_JOINT_NAME)
-        self._platform_points: list[tuple[slice, float, float]] = []
+        self._platform_points: list[tuple[slice, float, float, float | None]] = []
         self._pinocchio_points: list[tuple[int, slice, int]] = []
         for fid, o, rows in zip(self._frame_ids, outputs, self.slices().values()):
             frame = model.frames[fid]
             if analytic_platform_points and frame.parentJoint == root:
-                px, py = (float(c) for c in frame.placement.translation[:2])
-                self._platform_points.append((rows, px, py))
-                self._platform_z[rows] = frame.placement.translation[2] if o.dims == 3 else 0.0
+                px, py, pz = (float(c) for c in frame.placement.translation)
+                self._platform_points.append((rows, px, py, pz if o.dims == 3 else None))
             else:
                 self._pinocchio_points.append((fid, rows, o.dims))
         self._zeros = np.zeros(model.nv)
@@ -170,7 +168,7 @@ class OutputMap:
         if self._platform_points:
             x0, y0, c, s = q[:4].tolist()
             vx, vy, omega = v[:3].tolist()
-            for rows, rx, ry in self._platform_points:
+            for rows, rx, ry, height in self._platform_points:
                 k = rows.start
                 jx, jy = -(c * ry + s * rx), c * rx - s * ry  # R J r
                 y[k], y[k + 1] = x0 + c * rx - s * ry, y0 + s * rx + c * ry
@@ -178,8 +176,8 @@ class OutputMap:
                 jacobian[k + 1, 0], jacobian[k + 1, 1], jacobian[k + 1, 2] = s, c, jy
                 ydx, ydy = c * vx - s * vy + omega * jx, s * vx + c * vy + omega * jy
                 acc[k], acc[k + 1] = -omega * ydy, omega * ydx
-                if rows.stop - k == 3:
-                    y[k + 2], acc[k + 2] = self._platform_z[k + 2], 0.0
+                if height is not None:
+                    y[k + 2], acc[k + 2] = height, 0.0
         return OutputState(y, jacobian.dot(v), jacobian, jacobian.dot(self.S), acc)
 
 

@@ -43,7 +43,7 @@ import pinocchio as pin
 
 from mobman import _linalg
 from mobman._validation import finite_float
-from mobman.control import ControlOutput, Gains
+from mobman.control import ControlOutput, Gains, damping
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError, ModelError, SingularityError
 from mobman.model import FloatArray
@@ -307,7 +307,7 @@ class PaperModeModel:
         sigma, eps = self.sigma_min, self.damping_threshold
         damped = sigma < eps
         # u = Phi^T (Phi Phi^T + lambda^2 I)^-1 w below eps, with lambda^2 = eps^2 (1 - (sigma / eps)^2)
-        lam2 = eps * eps * (1.0 - (sigma / eps) ** 2) if damped else 0.0
+        lam2 = damping(sigma, eps) if damped else 0.0
         cos, sin = math.cos, math.sin
 
         def law(

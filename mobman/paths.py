@@ -121,7 +121,7 @@ def checked_sample(source: PathSource, t: float, dims: int) -> PathSample:
     """``source.sample(t)`` with every vector checked for shape and finiteness."""
     if isinstance(source, FloatPath):
         p, v, a = source.sample_tuple(t)
-        if len(p) == len(v) == len(a) == dims and math.isfinite(sum(p) + sum(v) + sum(a)):
+        if _valid_float_sample(p, v, a, dims):
             return PathSample(np.array(p), np.array(v), np.array(a))
     return _checked(type(source).__name__, source.sample(t), t, dims)
 
@@ -155,7 +155,7 @@ def float_sampler(source: PathSource, dims: int) -> Callable[[float], tuple[Vec,
 
         def sample_float_path(t: float) -> tuple[Vec, Vec, Vec]:
             p, v, a = fast(t)
-            if len(p) == len(v) == len(a) == dims and math.isfinite(sum(p) + sum(v) + sum(a)):
+            if _valid_float_sample(p, v, a, dims):
                 return p, v, a
             return _as_lists(_checked(name, source.sample(t), t, dims))
 
@@ -165,6 +165,12 @@ def float_sampler(source: PathSource, dims: int) -> Callable[[float], tuple[Vec,
         return _as_lists(_checked(name, source.sample(t), t, dims))
 
     return sample_any
+
+
+def _valid_float_sample(p: Vec, v: Vec, a: Vec, dims: int) -> bool:
+    """A float sample of the right length with every entry finite (one sum: NaN and inf propagate; a
+    finite sample whose sum overflows takes the general check instead)."""
+    return len(p) == len(v) == len(a) == dims and math.isfinite(sum(p) + sum(v) + sum(a))
 
 
 def _as_lists(s: PathSample) -> tuple[Vec, Vec, Vec]:

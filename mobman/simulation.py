@@ -355,6 +355,14 @@ def _raise_out_of_reach(arm: PlanarTwoLinkArm, relx: float, rely: float, t: floa
     )
 
 
+def _platform_to_world(x: FloatArray, y: FloatArray, c: FloatArray, s: FloatArray, point: ArrayLike) -> FloatArray:
+    """World (x, y) [m], (N, 2), of a point fixed in the platform frame, (2,), or one per sample, (N, 2),
+    for platform poses (x, y) with heading cosines and sines (c, s)."""
+    p = np.asarray(point, dtype=float)
+    px, py = p[..., 0], p[..., 1]
+    return np.column_stack([x + c * px - s * py, y + s * px + c * py])
+
+
 def _paper_log(
     robot: MobileManipulator,
     to_full: NDArray[np.intp],
@@ -397,15 +405,11 @@ def _paper_log(
     v_full[:, robot.arm_v_indices] = arm.joint_rates_batch(theta, rel_dot)
 
     def world(point: ArrayLike) -> FloatArray:
-        p = np.asarray(point, dtype=float)
-        return np.column_stack([raw["x"] + c * p[0] - s * p[1], raw["y"] + s * p[0] + c * p[1]])
+        return _platform_to_world(raw["x"], raw["y"], c, s, point)
 
     pr = np.column_stack([raw["pr_x"], raw["pr_y"]])
     target = np.column_stack([raw["target_x"], raw["target_y"]])
-    ee_arm = base + arm.forward_batch(theta)  # the end effector, platform frame
-    ee = np.column_stack(
-        [raw["x"] + c * ee_arm[:, 0] - s * ee_arm[:, 1], raw["y"] + s * ee_arm[:, 0] + c * ee_arm[:, 1]]
-    )
+    ee = world(base + arm.forward_batch(theta))  # the end effector of the kinematic arm
     p0_platform = robot.drive.axle_midpoint_m
     return {
         "t": raw["t"].copy(),
@@ -562,8 +566,7 @@ def _full_log(
     c, s = np.cos(coords[:, 2]), np.sin(coords[:, 2])
 
     def world(point: ArrayLike) -> FloatArray:
-        p = np.asarray(point, dtype=float)
-        return np.column_stack([coords[:, 0] + c * p[0] - s * p[1], coords[:, 1] + s * p[0] + c * p[1]])
+        return _platform_to_world(coords[:, 0], coords[:, 1], c, s, point)
 
     v_base = nu[:, :2] @ plant.constraints.base_from_wheels.T
     jac = raw["ee_jacobian"].reshape(n, dims, robot.n_arm)
