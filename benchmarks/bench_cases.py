@@ -23,6 +23,7 @@ from mobman.control import Gains, LinearizingController
 from mobman.coordination import WholeBodyController
 from mobman.dynamics import ReducedDynamics
 from mobman.model import FloatArray, MobileManipulator
+from mobman.native import Backend, native_model
 from mobman.outputs import OutputMap, PointOutput, reference_point
 from mobman.paper_mode import PaperModeModel
 from mobman.paths import LinePath
@@ -162,7 +163,9 @@ def paper_mode_case(log: SimulationResult, n_calls: int, *, general: bool = Fals
     )
 
 
-def full_mode_case(name: str, label: str, robot: MobileManipulator, log: SimulationResult, n_calls: int) -> LawCase:
+def full_mode_case(
+    name: str, label: str, robot: MobileManipulator, log: SimulationResult, n_calls: int, backend: Backend
+) -> LawCase:
     """``WholeBodyController.compute`` as :func:`mobman.simulate_full_mode` calls it for ``run_named``.
 
     Args:
@@ -170,12 +173,19 @@ def full_mode_case(name: str, label: str, robot: MobileManipulator, log: Simulat
         robot: the robot of the run.
         log: a full-mode run of ``robot`` on the ``circle`` path (:func:`run_full_mode`).
         n_calls: number of states to sample.
+        backend: "native" (the compiled output kinematics and torque, as simulations use them when
+            built) or "python".
     """
     pref = preferred_configuration(robot)
     dims = 2 if robot.arm_is_planar() else 3
     dynamics = ReducedDynamics(robot, "full")
     controller = WholeBodyController(
-        dynamics, pref.reference_point_m, ee_dims=dims, preferred_arm_q=pref.arm_q, compensation="full"
+        dynamics,
+        pref.reference_point_m,
+        ee_dims=dims,
+        preferred_arm_q=pref.arm_q,
+        compensation="full",
+        native=native_model(robot, dynamics.S, backend),
     )
     path = named_path(FULL_MODE_PATH, pref.end_effector_m[:dims].copy(), speed_m_s=FULL_MODE_SPEED_M_S)
     law_args, floor_args = [], []
@@ -200,28 +210,42 @@ def run_paper_mode(duration_s: float) -> SimulationResult:
     return run_paper_case(short_case(duration_s))
 
 
-def run_full_mode(robot_name: str, duration_s: float) -> SimulationResult:
+def run_full_mode(robot_name: str, duration_s: float, backend: Backend = "auto") -> SimulationResult:
     """``run_named(robot_name, "circle", "full")`` at 1 kHz for ``duration_s``."""
-    return run_named(robot_name, FULL_MODE_PATH, "full", duration_s=duration_s, speed_m_s=FULL_MODE_SPEED_M_S)
+    return run_named(
+        robot_name, FULL_MODE_PATH, "full", duration_s=duration_s, speed_m_s=FULL_MODE_SPEED_M_S, backend=backend
+    )
+
+
+def native_available() -> bool:
+    """Whether the compiled kernels are built (then simulations use them)."""
+    robot = paper_robot()
+    return native_model(robot, ReducedDynamics(robot, "full").S, "auto") is not None
 
 
 def all_law_cases(logs: dict[str, SimulationResult], n_calls: int) -> list[LawCase]:
-    """The benchmarked laws, with states from ``logs`` (keys paper_mode, paper_full, tiago_full)."""
-    return [
-        paper_mode_case(logs["paper_mode"], n_calls),
-        paper_mode_case(logs["paper_mode"], n_calls, general=True),
-        full_mode_case(
-            "paper_full",
-            "paper robot, full mode (WholeBodyController, coupled model, EE + Pr)",
-            paper_robot(),
-            logs["paper_full"],
-            n_calls,
-        ),
-        full_mode_case(
-            "tiago_full",
-            "TIAGo, full mode (WholeBodyController, torso + 7-DoF arm, EE 3D + Pr)",
-            tiago(),
-            logs["tiago_full"],
-            n_calls,
-        ),
-    ]
+    """The benchmarked laws, with states from ``logs`` (keys paper_mode, paper_full, tiago_full).
+
+    The full-mode laws are timed with the compiled kernels when they are built (as simulations run
+    them) and, as ``*_python``, without.
+    """
+    backends = ("native", "python") if native_available() else ("python",)
+    cases = [paper_mode_case(logs["paper_mode"], n_calls), paper_mode_case(logs["paper_mode"], n_calls, general=True)]
+    for robot_name, robot, what in (
+        ("paper", paper_robot(), "coupled model, EE + Pr"),
+        ("tiago", tiago(), "torso + 7-DoF arm, EE 3D + Pr"),
+    ):
+        for backend in backends:
+            suffix = "" if backend == backends[0] else "_python"
+            cases.append(
+                full_mode_case(
+                    f"{robot_name}_full{suffix}",
+                    f"{robot.name}, full mode ({'compiled kernels' if backend == 'native' else 'Python'}; "
+                    f"WholeBodyController, {what})",
+                    robot,
+                    logs[f"{robot_name}_full"],
+                    n_calls,
+                    backend,
+                )
+            )
+    return cases

@@ -18,6 +18,7 @@ points slide sideways (lateral slip) and along the wheel plane (rolling slip).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -28,8 +29,9 @@ import numpy as np
 from mujoco_model import ARM_JOINTS, BASE_BODY, WHEEL_BODIES, WHEEL_JOINTS, paper_robot_mjcf
 
 from mobman.dynamics import ReducedDynamics
-from mobman.integrators import integrate
+from mobman.integrators import integrate_state
 from mobman.model import FloatArray
+from mobman.native import NativeModel, native_model
 from mobman.parameters import PaperRobotParameters
 from mobman.robots import paper_robot
 
@@ -182,21 +184,31 @@ def mujoco_slip(robot: MujocoRobot, duration_s: float, law: SimpleLaw | None) ->
     }
 
 
-def mobman_plant(duration_s: float, law: SimpleLaw | None) -> dict[str, Any]:
-    """mobman's full coupled plant under the same torques: wall time per simulated second and the final pose."""
+def mobman_plant(duration_s: float, law: SimpleLaw | None, backend: str = "python") -> dict[str, Any]:
+    """mobman's full coupled plant under the same torques: wall time per simulated second and the final pose.
+
+    ``backend``: "python" (:func:`mobman.integrators.integrate_state`) or "native" (the compiled
+    :meth:`mobman.native.NativeModel.integrate_state`, the same RK4).
+    """
     robot = paper_robot()
     dynamics = ReducedDynamics(robot, "full")
-    coords: FloatArray = robot.neutral_coordinates(arm=PREFERRED_ARM_Q)
-    nu: FloatArray = np.zeros(robot.n_nu)
+    step: Callable[[FloatArray, FloatArray, float], FloatArray]
+    if backend == "native":
+        step = NativeModel(robot, dynamics.S).integrate_state
+    else:
+        step = functools.partial(integrate_state, dynamics)
+    n_c = robot.nv
+    x: FloatArray = np.concatenate([robot.neutral_coordinates(arm=PREFERRED_ARM_Q), np.zeros(robot.n_nu)])
     arm_v = robot.arm_v_indices
     n = int(round(duration_s / DT_S))
     tau_const: FloatArray = np.zeros(robot.n_nu)
     tau_const[:2] = CONSTANT_WHEEL_TORQUE_NM
     t0 = time.perf_counter()
     for k in range(n):
-        tau = tau_const if law is None else law.torques(k * DT_S, nu[:2], coords[arm_v], nu[2:])
-        coords, nu = integrate(dynamics, coords, nu, tau, DT_S)
+        tau = tau_const if law is None else law.torques(k * DT_S, x[n_c : n_c + 2], x[arm_v], x[n_c + 2 :])
+        x = step(x, tau, DT_S)
     wall = time.perf_counter() - t0
+    coords = x[:n_c]
     p0 = np.asarray(robot.drive.axle_midpoint_m)
     c, s = math.cos(coords[2]), math.sin(coords[2])
     pose = (coords[0] + c * p0[0] - s * p0[1], coords[1] + s * p0[0] + c * p0[1], float(coords[2]))
@@ -246,18 +258,27 @@ def mujoco_section(duration_s: float, closed_loop_wall_s_per_sim_s: dict[str, fl
             ),
         },
     }
+    probe = paper_robot()
+    native = native_model(probe, ReducedDynamics(probe, "full").S, "auto") is not None
+    out["mobman_backends"] = ["native", "python"] if native else ["python"]
     for name, lw in (("constant", None), ("torque_law", law)):
         mj_euler = time_mujoco(euler, duration_s, lw)
         mj_rk4 = time_mujoco(rk4, duration_s, lw)
-        plant = mobman_plant(duration_s, lw)
+        plants = {b: mobman_plant(duration_s, lw, b) for b in out["mobman_backends"]}
+        plant = plants[out["mobman_backends"][0]]  # the one simulations use
         slip = mujoco_slip(euler, duration_s, lw)
         mj_wall = mj_euler["python_loop_wall_s_per_sim_s"]
+        mj_rk4_wall = mj_rk4["python_loop_wall_s_per_sim_s"]
         out[name] = {
             "mujoco_euler": mj_euler,
             "mujoco_rk4": mj_rk4,
+            "mobman_backend": out["mobman_backends"][0],
             "mobman_plant_wall_s_per_sim_s": plant["wall_s_per_sim_s"],
             "ratio_mobman_plant_to_mujoco_euler": plant["wall_s_per_sim_s"] / mj_wall,
-            "ratio_mobman_plant_to_mujoco_rk4": plant["wall_s_per_sim_s"] / mj_rk4["python_loop_wall_s_per_sim_s"],
+            "ratio_mobman_plant_to_mujoco_rk4": plant["wall_s_per_sim_s"] / mj_rk4_wall,
+            "mobman_python_plant_wall_s_per_sim_s": plants["python"]["wall_s_per_sim_s"],
+            "ratio_mobman_python_plant_to_mujoco_euler": plants["python"]["wall_s_per_sim_s"] / mj_wall,
+            "ratio_mobman_python_plant_to_mujoco_rk4": plants["python"]["wall_s_per_sim_s"] / mj_rk4_wall,
             "mujoco_slip": slip,
             "mobman_final_pose": plant["final_pose"],
             "final_pose_gap": _pose_gap(slip["final_pose"], plant["final_pose"]),

@@ -130,6 +130,17 @@ def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, An
             lambda d: bench_cases.run_full_mode("tiago", d),
         ),
     }
+    if bench_cases.native_available():  # the runs above use the compiled kernels; add the Python ones
+        runs["paper_full_python"] = (
+            "paper robot, full mode, Python backend",
+            settings.paper_full_duration_s,
+            lambda d: bench_cases.run_full_mode("paper", d, "python"),
+        )
+        runs["tiago_full_python"] = (
+            "TIAGo, full mode, Python backend",
+            settings.tiago_duration_s,
+            lambda d: bench_cases.run_full_mode("tiago", d, "python"),
+        )
     section: dict[str, Any] = {}
     logs: dict[str, Any] = {}
     for name, (label, duration, run) in runs.items():
@@ -139,6 +150,7 @@ def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, An
         steady = max(wall - setup, 1e-9) / duration
         section[name] = {
             "label": label,
+            "backend": log.metadata.get("backend", "closed form"),
             "sim_s": duration,
             "wall_s": wall,
             "setup_wall_s": setup,
@@ -364,25 +376,28 @@ def format_report(report: dict[str, Any]) -> str:
     )
     if "simulation" in report:
         lines += ["", "Simulation speed (1 kHz control, RK4 plant, full log)"]
-        lines.append(f"  {'run':<42} {'sim s':>6} {'wall s':>7} {'setup s':>8} {'sim s/wall s':>13} {'steady':>8}")
+        lines.append(
+            f"  {'run':<42} {'backend':>11} {'sim s':>6} {'wall s':>7} {'setup s':>8} {'sim s/wall s':>13} "
+            f"{'steady':>8}"
+        )
         for v in report["simulation"].values():
             lines.append(
-                f"  {v['label']:<42} {v['sim_s']:>6g} {v['wall_s']:>7.2f} {v['setup_wall_s']:>8.2f} "
-                f"{v['sim_s_per_wall_s']:>13.2f} {v['steady_sim_s_per_wall_s']:>8.2f}"
+                f"  {v['label']:<42} {v.get('backend', ''):>11} {v['sim_s']:>6g} {v['wall_s']:>7.2f} "
+                f"{v['setup_wall_s']:>8.2f} {v['sim_s_per_wall_s']:>13.2f} {v['steady_sim_s_per_wall_s']:>8.2f}"
             )
         lines.append("  (setup s: wall time of a one-period run; steady: sim s per wall s with the set-up left out)")
     if "latency" in report:
         lat = report["latency"]
         lines += ["", f"Control-law latency, {lat['calls']} calls after {lat['warmup_calls']} warm-up [us]"]
         lines.append(
-            f"  {'law':<12} {'median':>8} {'p99':>8} {'floor med':>10} {'floor p99':>10} {'ratio med':>10} "
+            f"  {'law':<20} {'median':>8} {'p99':>8} {'floor med':>10} {'floor p99':>10} {'ratio med':>10} "
             f"{'ratio p99':>10}"
         )
         for k, v in lat.items():
             if not isinstance(v, dict):
                 continue
             lines.append(
-                f"  {k:<12} {v['law']['median_us']:>8.1f} {v['law']['p99_us']:>8.1f} {v['floor']['median_us']:>10.1f} "
+                f"  {k:<20} {v['law']['median_us']:>8.1f} {v['law']['p99_us']:>8.1f} {v['floor']['median_us']:>10.1f} "
                 f"{v['floor']['p99_us']:>10.1f} {v['ratio_median']:>10.2f} {v['ratio_p99']:>10.2f}"
             )
         for k, v in lat.items():
@@ -400,17 +415,22 @@ def format_report(report: dict[str, Any]) -> str:
         else:
             lines.append(f"  MuJoCo {mj['mujoco_version']}, {mj['duration_s']:g} simulated s per run")
             lines.append(
-                f"  {'scenario':<11} {'MuJoCo Euler':>13} {'MuJoCo RK4':>11} {'mobman RK4':>11} "
+                f"  {'scenario':<11} {'plant':>7} {'MuJoCo Euler':>13} {'MuJoCo RK4':>11} {'mobman RK4':>11} "
                 f"{'mobman/MJ Euler':>16} {'mobman/MJ RK4':>14}   [ms wall per simulated s]"
             )
             for name in ("constant", "torque_law"):
                 s = mj[name]
-                lines.append(
-                    f"  {name:<11} {1e3 * s['mujoco_euler']['python_loop_wall_s_per_sim_s']:>13.1f} "
-                    f"{1e3 * s['mujoco_rk4']['python_loop_wall_s_per_sim_s']:>11.1f} "
-                    f"{1e3 * s['mobman_plant_wall_s_per_sim_s']:>11.1f} "
-                    f"{s['ratio_mobman_plant_to_mujoco_euler']:>16.2f} {s['ratio_mobman_plant_to_mujoco_rk4']:>14.2f}"
-                )
+                rows = [(s["mobman_backend"], "")]
+                if s["mobman_backend"] != "python":
+                    rows.append(("python", "python_"))
+                for backend, key in rows:
+                    lines.append(
+                        f"  {name:<11} {backend:>7} {1e3 * s['mujoco_euler']['python_loop_wall_s_per_sim_s']:>13.1f} "
+                        f"{1e3 * s['mujoco_rk4']['python_loop_wall_s_per_sim_s']:>11.1f} "
+                        f"{1e3 * s[f'mobman_{key}plant_wall_s_per_sim_s']:>11.1f} "
+                        f"{s[f'ratio_mobman_{key}plant_to_mujoco_euler']:>16.2f} "
+                        f"{s[f'ratio_mobman_{key}plant_to_mujoco_rk4']:>14.2f}"
+                    )
             c = mj["constant"]["mujoco_euler"]
             lines.append(
                 f"  (constant torques, one mj_step(m, d, nstep) call: {1e3 * c['nstep_wall_s_per_sim_s']:.1f} ms "
@@ -478,7 +498,7 @@ def run(settings: Settings, sections: Sequence[str]) -> dict[str, Any]:
         report["latency"] = latency_section(settings, logs)
     if "mujoco" in sections:
         sim = report.get("simulation", {})
-        closed = {name: v["steady_wall_s_per_sim_s"] for name, v in sim.items() if name != "tiago_full"}
+        closed = {name: v["steady_wall_s_per_sim_s"] for name, v in sim.items() if not name.startswith("tiago")}
         report["mujoco"] = mujoco_bench.mujoco_section(settings.mujoco_duration_s, closed)
     if "reproduce" in sections:
         report["reproduce"] = reproduce_section()

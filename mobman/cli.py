@@ -149,6 +149,20 @@ def _inspect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _native(args: argparse.Namespace) -> int:
+    from mobman.native import library
+
+    if args.action == "build":
+        print(library.build(force=args.force))
+        return 0
+    tc = library.find_toolchain()
+    path = library.library_path(tc)
+    print(f"compiler: {tc.compiler} ({tc.version})")
+    print(f"headers:  {', '.join(tc.include_dirs)}")
+    print(f"library:  {path} ({'built' if path.is_file() else 'not built: run `mobman native build`'})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mobman", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -206,6 +220,11 @@ def build_parser() -> argparse.ArgumentParser:
     from mobman.sweep import add_cli as add_sweep_cli
 
     add_sweep_cli(sub)
+
+    nat = sub.add_parser("native", help="build or inspect the compiled plant (C++ on Pinocchio's headers)")
+    nat.add_argument("action", choices=("build", "status"), help="build: compile it if not cached; status: report")
+    nat.add_argument("--force", action="store_true", help="rebuild even if a cached library exists")
+    nat.set_defaults(func=_native)
 
     ins = sub.add_parser("inspect", help="print what mobman sees in a URDF")
     ins.add_argument("urdf", help="path to the URDF file")

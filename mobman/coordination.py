@@ -41,6 +41,7 @@ from mobman.control import ControlOutput, DecouplingSolver, Gains
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError
 from mobman.model import FloatArray
+from mobman.native.model import NativeModel
 from mobman.outputs import OutputMap, check_reference_point_regular, end_effector, reference_point
 from mobman.paths import PathSample
 
@@ -94,6 +95,8 @@ class WholeBodyController:
         preferred_arm_q: the posture held in the null space (rad or m per arm joint).
         weight: W of the weighted least-norm inverse, (n_nu, n_nu) SPD (default I).
         compensation: which coupling the torque law uses (see the module docstring).
+        native: the compiled kernels on ``dynamics``' robot and S (:class:`mobman.native.NativeModel`)
+            for the output kinematics and the "full" torque; the same maths as the Python path.
     """
 
     def __init__(
@@ -106,6 +109,7 @@ class WholeBodyController:
         preferred_arm_q: ArrayLike | None = None,
         weight: ArrayLike | None = None,
         compensation: Compensation = "full",
+        native: NativeModel | None = None,
     ):
         if dynamics.mode != "full":
             raise InputError("whole-body coordination needs the full model: ReducedDynamics(robot, 'full')")
@@ -119,7 +123,8 @@ class WholeBodyController:
         pr = finite_array("reference_point_m", reference_point_m, (2,))
         pr_output = reference_point(*pr)
         check_reference_point_regular(robot, pr_output)
-        self.outputs = OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S)
+        self.outputs = OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S, native=native)
+        self._torque_full = native.reduced_rnea if native is not None else dynamics.linearizing_torque_at
         self.dynamics = dynamics
         self.robot = robot
         self.solver = DecouplingSolver(robot.n_nu, weight=weight)
@@ -161,7 +166,7 @@ class WholeBodyController:
         else:
             u, sigma_min, damped = self.solver(out.phi, w)
         if self.compensation == "full":
-            tau = self.dynamics.linearizing_torque_at(q, v, u)
+            tau = self._torque_full(q, v, u)
         else:
             tau = self._torque(q, nu, u, coords)
         return ControlOutput(tau, u, v_cmd, out, sigma_min, damped)

@@ -40,6 +40,10 @@ class SingularityError(MobmanError):
         self.time_s = time_s
 
 
+class BuildError(MobmanError):
+    """The compiled plant (:mod:`mobman.native`) cannot be built or loaded; the Python plant still works."""
+
+
 class InputError(MobmanError, ValueError):
     """A parameter, state, gain or path value is invalid (wrong shape, non-finite, out of range)."""
 

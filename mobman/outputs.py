@@ -24,6 +24,7 @@ import pinocchio as pin
 from mobman._validation import finite_array
 from mobman.errors import InputError, ModelError, SingularityError
 from mobman.model import ROOT_JOINT_NAME, FloatArray, MobileManipulator
+from mobman.native.model import NativeModel
 
 
 @dataclass(frozen=True)
@@ -82,7 +83,10 @@ class OutputMap:
     """Evaluates stacked point outputs on a robot whose velocities are v = S nu.
 
     The points are added as operational frames to a private copy of the
-    robot's model, so the robot itself is not changed.
+    robot's model, so the robot itself is not changed. With ``native`` (the compiled kernels on
+    the same robot and S, :class:`mobman.native.NativeModel`), :meth:`evaluate` is one compiled
+    call through Pinocchio's frame algorithms for every point (the platform's closed form is then
+    not needed).
     """
 
     def __init__(
@@ -92,6 +96,7 @@ class OutputMap:
         S: FloatArray,
         *,
         analytic_platform_points: bool = True,
+        native: NativeModel | None = None,
     ):
         if not outputs:
             raise InputError("at least one output is needed")
@@ -128,6 +133,14 @@ class OutputMap:
             else:
                 self._pinocchio_points.append((fid, rows, o.dims))
         self._zeros = np.zeros(model.nv)
+        self.native = native
+        if native is not None:
+            if native.robot is not robot or not np.array_equal(native.S, self.S):
+                raise InputError("the native model must be built on the same robot and S as the output map")
+            native.set_points(
+                [(model.frames[f].parentJoint, model.frames[f].placement.homogeneous, o.dims)
+                 for f, o in zip(self._frame_ids, outputs)]
+            )  # fmt: skip
 
     def slices(self) -> dict[str, slice]:
         """Where each output sits in the stacked vector."""
@@ -151,8 +164,11 @@ class OutputMap:
             y = p + R r,   J_h = R [[1, 0, -r_y], [0, 1, r_x]] (root columns),   Phidot nu = omega J y'
 
         (J = [[0, -1], [1, 0]]; a height row is constant: zero rate and acceleration). Other points
-        take Pinocchio's frame Jacobians and classical accelerations.
+        take Pinocchio's frame Jacobians and classical accelerations. With the compiled kernels every
+        point takes the latter, in one call.
         """
+        if self.native is not None:
+            return OutputState(*self.native.outputs(q, v))
         m, data = self.model, self._data
         y = np.empty(self.dim)
         acc = np.empty(self.dim)

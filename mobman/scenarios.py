@@ -25,6 +25,7 @@ from mobman.control import Gains
 from mobman.coordination import Compensation
 from mobman.errors import InputError
 from mobman.model import FloatArray, MobileManipulator
+from mobman.native.model import Backend
 from mobman.parameters import PaperRobotParameters
 from mobman.paths import (
     CallbackPath,
@@ -191,12 +192,20 @@ def run_named(
     seed: int = 0,
     progress: bool = False,
     log_every: int = 1,
+    backend: Backend = "auto",
 ) -> SimulationResult:
-    """One coordinated run of a named robot on a named path, in paper or full mode."""
+    """One coordinated run of a named robot on a named path, in paper or full mode.
+
+    ``backend`` is :attr:`SimulationOptions.backend` (full mode: compiled kernels or Python).
+    """
     setup = whole_body_setup(robot_name)
     path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed)
     opts = SimulationOptions(
-        duration_s=duration_s, control_rate_hz=control_rate_hz, progress=progress, log_every=log_every
+        duration_s=duration_s,
+        control_rate_hz=control_rate_hz,
+        progress=progress,
+        log_every=log_every,
+        backend=backend,
     )
     meta = {
         "case": f"{robot_name}_{path_name}_{mode}",

@@ -38,6 +38,7 @@ from mobman.errors import InputError, MobmanError, ReachError, SimulationError, 
 from mobman.faults import Faults, Sensor, controller_robot, plant_robot, torque_limits
 from mobman.integrators import integrate_state
 from mobman.model import FloatArray, MobileManipulator
+from mobman.native.model import BACKENDS, Backend, native_model
 from mobman.outputs import OutputMap, check_reference_point_regular, reference_point
 from mobman.paper_coordinates import platform_parameters, to_paper
 from mobman.paper_mode import PaperModeModel
@@ -59,6 +60,11 @@ class SimulationOptions:
         progress: show a progress bar.
         sigma_warning: a smallest singular value of Phi below this is reported as near-singular
             (the controller's damped least squares starts at 0.01 too).
+        backend: who computes the full-mode plant (RK4), the law's output kinematics and its
+            torque: ``"auto"`` (the compiled kernels of :mod:`mobman.native` when they are built,
+            else Python), ``"native"`` (build them if needed, fail if impossible) or ``"python"``.
+            Both do the same maths (logs agree to ~1e-12); the run's metadata says which one ran.
+            Paper mode always uses its closed form.
     """
 
     duration_s: float = 10.0
@@ -67,6 +73,7 @@ class SimulationOptions:
     log_every: int = 1
     progress: bool = False
     sigma_warning: float = 1e-2
+    backend: Backend = "auto"
 
     def __post_init__(self) -> None:
         finite_float("duration_s", self.duration_s, positive=True)
@@ -76,6 +83,8 @@ class SimulationOptions:
             if not isinstance(value, (int, np.integer)) or value < 1:
                 raise InputError(f"{name} must be an integer >= 1, got {value!r}")
         finite_float("sigma_warning", self.sigma_warning, nonnegative=True)
+        if self.backend not in BACKENDS:
+            raise InputError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
 
     @property
     def dt_s(self) -> float:
@@ -480,6 +489,8 @@ def simulate_full_mode(
     pr_platform = finite_array("reference_point_m", reference_point_m, (2,))
     plant = ReducedDynamics(plant_robot(robot, faults), "full")
     model_dyn = ReducedDynamics(controller_robot(robot, faults), "full")
+    native_plant = native_model(plant.robot, plant.S, opts.backend)
+    native_law = native_model(model_dyn.robot, model_dyn.S, opts.backend) if native_plant is not None else None
     controller = WholeBodyController(
         model_dyn,
         pr_platform,
@@ -488,6 +499,7 @@ def simulate_full_mode(
         preferred_arm_q=pref,
         weight=weight,
         compensation=compensation,
+        native=native_law,
     )
     truth = controller.outputs if faults == Faults() else OutputMap(plant.robot, controller.outputs.outputs, plant.S)
     sensor = Sensor(faults)
@@ -500,6 +512,12 @@ def simulate_full_mode(
     arm_v = robot.arm_v_indices
     g = controller.gains
     meta = _common_metadata(robot, "full", pr_platform, opts, metadata)
+    meta["backend"] = "python" if native_plant is None else "native"
+    plant_step = (
+        native_plant.integrate_state
+        if native_plant is not None
+        else functools.partial(integrate_state, plant)  # (x, tau, dt, substeps)
+    )
     data = robot.create_data()
     w_pref = manipulability(robot, data, robot.configuration(robot.neutral_coordinates(arm=pref)), dims)
     meta.update(
@@ -549,7 +567,7 @@ def simulate_full_mode(
             ee_jac = out.jacobian[:dims, arm_v].ravel()
             add_parts((t, coords, nu, tau, out.y, target.position, ee_jac, ctrl.sigma_min))
         if k < n_steps:
-            new = integrate_state(plant, x, tau, dt, substeps)
+            new = plant_step(x, tau, dt, substeps)
             if not abs(new).max() <= DIVERGENCE_BOUND:  # False for NaN too; the exact test follows
                 _check_finite(t + dt, new)
             state[0] = new

@@ -1,0 +1,310 @@
+// mobman's compiled kernels: the reduced dynamics of a differential-drive mobile manipulator
+// integrated by classical RK4 (one call per control period), the output kinematics of the
+// control law and its linearizing torque.
+//
+// The Python side (mobman/native/model.py) rebuilds the robot's Pinocchio model here joint by
+// joint from the arrays of its Python model, then checks M(q) and h(q, v) of this copy against
+// Pinocchio's Python bindings before it is used.  The maths is that of mobman/integrators.py,
+// mobman/dynamics.py and mobman/outputs.py:
+//
+//   x = (coords, nu),  q = q(coords),  v = S nu                           (seed eq. 14)
+//   coords' = T(phi) v        (root's platform-frame velocity turned into world rates)
+//   nu'     = H^-1 (tau - S^T h(q, v)),   H = S^T M(q) S                  (seed eq. 15-16)
+//   outputs: y, y' = J v, J, Phi = J S, Phidot nu = classical acceleration at a = 0
+//   torque:  tau = S^T rnea(q, S nu, S u) = H u + S^T h                   (seed eq. 18)
+//
+// with S constant in Pinocchio's coordinates (Sdot nu = 0, see mobman/constraints.py) and the
+// torque held over an RK4 step.  Only header-only Pinocchio templates are used: nothing links
+// against Pinocchio's shared libraries, so the result does not depend on their ABI.
+//
+// C interface (ctypes), all arrays contiguous doubles/ints, row-major where 2-D:
+//   mm_robot_new      build the model; returns a handle or NULL (message in mm_last_error)
+//   mm_terms          M(q) (nv x nv) and h(q, v) (nv), for the cross-check
+//   mm_integrate      substeps RK4 steps of dt/substeps; 0 ok, 1 H not positive definite
+//   mm_set_points     the output points (parent joint, placement, 2 or 3 rows each)
+//   mm_outputs        y, y', J, Phi and Phidot nu of the points at (q, v)
+//   mm_reduced_rnea   tau = S^T rnea(q, v, S u)
+//   mm_robot_free
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <cmath>
+#include <cstring>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/multibody.hpp>
+
+namespace {
+
+using pinocchio::Data;
+using pinocchio::Inertia;
+using pinocchio::Model;
+using pinocchio::SE3;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+thread_local std::string last_error;
+
+// Joint type codes, shared with mobman/native/model.py (_JOINT_CODES).
+enum JointCode {
+  PLANAR = 0,
+  RX = 1, RY = 2, RZ = 3,
+  RUBX = 4, RUBY = 5, RUBZ = 6,
+  PX = 7, PY = 8, PZ = 9,
+  R_UNALIGNED = 10, RUB_UNALIGNED = 11, P_UNALIGNED = 12,
+};
+
+pinocchio::JointModel make_joint(int code, const double* axis) {
+  const Eigen::Vector3d a(axis[0], axis[1], axis[2]);
+  switch (code) {
+    case PLANAR: return pinocchio::JointModelPlanar();
+    case RX: return pinocchio::JointModelRX();
+    case RY: return pinocchio::JointModelRY();
+    case RZ: return pinocchio::JointModelRZ();
+    case RUBX: return pinocchio::JointModelRUBX();
+    case RUBY: return pinocchio::JointModelRUBY();
+    case RUBZ: return pinocchio::JointModelRUBZ();
+    case PX: return pinocchio::JointModelPX();
+    case PY: return pinocchio::JointModelPY();
+    case PZ: return pinocchio::JointModelPZ();
+    case R_UNALIGNED: return pinocchio::JointModelRevoluteUnaligned(a);
+    case RUB_UNALIGNED: return pinocchio::JointModelRevoluteUnboundedUnaligned(a);
+    case P_UNALIGNED: return pinocchio::JointModelPrismaticUnaligned(a);
+    default: throw std::invalid_argument("unknown joint code " + std::to_string(code));
+  }
+}
+
+struct Point {
+  pinocchio::JointIndex joint;
+  SE3 placement;  // in the parent joint's frame
+  int dims;       // rows kept: x, y (and z)
+};
+
+struct Robot {
+  Model model;
+  Data data;
+  int nv = 0, nq = 0, n_nu = 0;
+  MatrixXd S, St;                 // (nv, n_nu) and its transpose
+  std::vector<int> angle_v;       // coords entries that enter q as (cos, sin)
+  std::vector<int> q_from;        // q[i] = [coords, cos(angles), sin(angles)][q_from[i]]
+  // work arrays, allocated once
+  VectorXd buf, q, v, h, rhs, nudot, x1, k1, k2, k3, k4;
+  MatrixXd M, MS, H;
+  Eigen::LLT<MatrixXd> llt;
+  // output points and their work arrays
+  std::vector<Point> points;
+  int n_out = 0;
+  pinocchio::Data::Matrix6x joint_jac, frame_jac;
+  MatrixXd out_jac;
+  VectorXd zero_v, a;
+
+  Robot(Model m, const double* s_rowmajor, int n_nu_, const int* angle_v_, int n_angles, const int* q_from_)
+      : model(std::move(m)), data(model), nv(model.nv), nq(model.nq), n_nu(n_nu_),
+        angle_v(angle_v_, angle_v_ + n_angles), q_from(q_from_, q_from_ + model.nq) {
+    S = Eigen::Map<const RowMatrixXd>(s_rowmajor, nv, n_nu);
+    St = S.transpose();
+    buf.resize(nv + 2 * n_angles);
+    q.resize(nq);
+    v.resize(nv);
+    h.resize(nv);
+    rhs.resize(n_nu);
+    nudot.resize(n_nu);
+    for (VectorXd* w : {&x1, &k1, &k2, &k3, &k4}) w->resize(nv + n_nu);
+    M.resize(nv, nv);
+    MS.resize(nv, n_nu);
+    H.resize(n_nu, n_nu);
+    llt = Eigen::LLT<MatrixXd>(n_nu);
+    frame_jac = pinocchio::Data::Matrix6x::Zero(6, nv);
+    zero_v = VectorXd::Zero(nv);
+    a.resize(nv);
+  }
+
+  // y (n_out), y' = J v, J (n_out x nv), Phi = J S (n_out x n_nu), Phidot nu = classical acceleration
+  void outputs(const double* q_in, const double* v_in, double* y, double* yd, double* jac, double* phi, double* acc) {
+    q = Eigen::Map<const VectorXd>(q_in, nq);
+    v = Eigen::Map<const VectorXd>(v_in, nv);
+    pinocchio::forwardKinematics(model, data, q, v, zero_v);
+    pinocchio::computeJointJacobians(model, data);  // reuses the placements just computed
+    int row = 0;
+    for (const Point& p : points) {
+      const SE3 world = data.oMi[p.joint] * p.placement;
+      frame_jac.setZero();
+      pinocchio::getFrameJacobian(model, data, p.joint, p.placement, pinocchio::LOCAL_WORLD_ALIGNED, frame_jac);
+      const auto classical = pinocchio::getFrameClassicalAcceleration(model, data, p.joint, p.placement,
+                                                                        pinocchio::LOCAL_WORLD_ALIGNED);
+      for (int k = 0; k < p.dims; ++k) {
+        y[row + k] = world.translation()[k];
+        acc[row + k] = classical.linear()[k];
+        out_jac.row(row + k) = frame_jac.row(k);
+      }
+      row += p.dims;
+    }
+    Eigen::Map<RowMatrixXd>(jac, n_out, nv) = out_jac;
+    Eigen::Map<VectorXd>(yd, n_out).noalias() = out_jac * v;
+    Eigen::Map<RowMatrixXd>(phi, n_out, n_nu).noalias() = out_jac * S;
+  }
+
+  void reduced_rnea(const double* q_in, const double* v_in, const double* u_in, double* tau_out) {
+    q = Eigen::Map<const VectorXd>(q_in, nq);
+    v = Eigen::Map<const VectorXd>(v_in, nv);
+    a.noalias() = S * Eigen::Map<const VectorXd>(u_in, n_nu);
+    pinocchio::rnea(model, data, q, v, a);
+    Eigen::Map<VectorXd>(tau_out, n_nu).noalias() = St * data.tau;
+  }
+
+  void configuration(const double* coords) {
+    const int na = static_cast<int>(angle_v.size());
+    for (int i = 0; i < nv; ++i) buf[i] = coords[i];
+    for (int k = 0; k < na; ++k) {
+      const double a = coords[angle_v[k]];
+      buf[nv + k] = std::cos(a);
+      buf[nv + na + k] = std::sin(a);
+    }
+    for (int i = 0; i < nq; ++i) q[i] = buf[q_from[i]];
+  }
+
+  void mass_matrix_and_bias() {
+    pinocchio::crba(model, data, q);
+    data.M.triangularView<Eigen::StrictlyLower>() = data.M.transpose().triangularView<Eigen::StrictlyLower>();
+    M = data.M;
+    h = pinocchio::nonLinearEffects(model, data, q, v);
+  }
+
+  // rate of the stacked state x = (coords, nu) for held torques tau; false if H is not SPD
+  bool rate(const VectorXd& x, const Eigen::Map<const VectorXd>& tau, VectorXd& out) {
+    configuration(x.data());
+    v.noalias() = S * x.tail(n_nu);
+    mass_matrix_and_bias();
+    MS.noalias() = M * S;
+    H.noalias() = St * MS;
+    rhs = tau;
+    rhs.noalias() -= St * h;
+    llt.compute(H);
+    if (llt.info() != Eigen::Success) return false;
+    nudot = llt.solve(rhs);
+    const double c = std::cos(x[2]), s = std::sin(x[2]);
+    out.head(nv) = v;
+    out[0] = c * v[0] - s * v[1];
+    out[1] = s * v[0] + c * v[1];
+    out.tail(n_nu) = nudot;
+    return true;
+  }
+
+  int integrate(double* x_io, const double* tau_in, double dt, int substeps) {
+    Eigen::Map<VectorXd> x(x_io, nv + n_nu);
+    Eigen::Map<const VectorXd> tau(tau_in, n_nu);
+    const double h_step = dt / substeps, half = 0.5 * h_step;
+    VectorXd x0 = x;
+    for (int step = 0; step < substeps; ++step) {
+      if (!rate(x0, tau, k1)) return 1;
+      x1 = x0 + half * k1;
+      if (!rate(x1, tau, k2)) return 1;
+      x1 = x0 + half * k2;
+      if (!rate(x1, tau, k3)) return 1;
+      x1 = x0 + h_step * k3;
+      if (!rate(x1, tau, k4)) return 1;
+      x0 += (h_step / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
+    }
+    x = x0;
+    return 0;
+  }
+};
+
+}  // namespace
+
+#define MM_EXPORT __attribute__((visibility("default")))
+
+extern "C" {
+
+MM_EXPORT const char* mm_last_error() { return last_error.c_str(); }
+
+MM_EXPORT int mm_abi_version() { return 2; }
+
+// njoints counts the universe (joint 0 is skipped).  Per joint j >= 1: codes[j], parents[j],
+// placements[16 j ...] (4x4 homogeneous, row-major), inertias[10 j ...] = (mass, com xyz,
+// Ixx, Ixy, Iyy, Ixz, Iyz, Izz about the com), axes[3 j ...] (unaligned joints only).
+MM_EXPORT void* mm_robot_new(int njoints, const int* codes, const int* parents, const double* placements,
+                   const double* inertias, const double* axes, const double* gravity, const double* armature,
+                   int nv_expected, const double* s_rowmajor, int n_nu, const int* angle_v, int n_angles,
+                   const int* q_from, int nq_expected) {
+  try {
+    Model model;
+    for (int j = 1; j < njoints; ++j) {
+      Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> hom(placements + 16 * j);
+      const SE3 placement(Eigen::Matrix3d(hom.topLeftCorner<3, 3>()), Eigen::Vector3d(hom.topRightCorner<3, 1>()));
+      const auto id = model.addJoint(static_cast<pinocchio::JointIndex>(parents[j]), make_joint(codes[j], axes + 3 * j),
+                                     placement, "joint_" + std::to_string(j));
+      const double* in = inertias + 10 * j;
+      const pinocchio::Symmetric3 rot(in[4], in[5], in[6], in[7], in[8], in[9]);
+      model.inertias[id] = Inertia(in[0], Eigen::Vector3d(in[1], in[2], in[3]), rot);
+    }
+    if (model.nv != nv_expected || model.nq != nq_expected) {
+      last_error = "rebuilt model has nq=" + std::to_string(model.nq) + ", nv=" + std::to_string(model.nv) +
+                   ", expected nq=" + std::to_string(nq_expected) + ", nv=" + std::to_string(nv_expected);
+      return nullptr;
+    }
+    model.gravity.linear(Eigen::Vector3d(gravity[0], gravity[1], gravity[2]));
+    model.armature = Eigen::Map<const VectorXd>(armature, model.nv);
+    return new Robot(std::move(model), s_rowmajor, n_nu, angle_v, n_angles, q_from);
+  } catch (const std::exception& e) {
+    last_error = e.what();
+    return nullptr;
+  }
+}
+
+MM_EXPORT void mm_terms(void* handle, const double* q_in, const double* v_in, double* m_out, double* h_out) {
+  auto* p = static_cast<Robot*>(handle);
+  p->q = Eigen::Map<const VectorXd>(q_in, p->nq);
+  p->v = Eigen::Map<const VectorXd>(v_in, p->nv);
+  p->mass_matrix_and_bias();
+  Eigen::Map<RowMatrixXd>(m_out, p->nv, p->nv) = p->M;
+  Eigen::Map<VectorXd>(h_out, p->nv) = p->h;
+}
+
+MM_EXPORT int mm_integrate(void* handle, double* x_io, const double* tau, double dt, int substeps) {
+  return static_cast<Robot*>(handle)->integrate(x_io, tau, dt, substeps);
+}
+
+// n points: parent joints, placements (16 each, homogeneous row-major), dims (2 or 3); 0 ok, 1 bad input
+MM_EXPORT int mm_set_points(void* handle, int n, const int* joints, const double* placements, const int* dims) {
+  auto* r = static_cast<Robot*>(handle);
+  std::vector<Point> pts;
+  int rows = 0;
+  for (int i = 0; i < n; ++i) {
+    if (joints[i] < 0 || joints[i] >= r->model.njoints || (dims[i] != 2 && dims[i] != 3)) {
+      last_error = "point " + std::to_string(i) + ": joint " + std::to_string(joints[i]) + " or dims " +
+                   std::to_string(dims[i]) + " out of range";
+      return 1;
+    }
+    Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> hom(placements + 16 * i);
+    pts.push_back({static_cast<pinocchio::JointIndex>(joints[i]),
+                   SE3(Eigen::Matrix3d(hom.topLeftCorner<3, 3>()), Eigen::Vector3d(hom.topRightCorner<3, 1>())),
+                   dims[i]});
+    rows += dims[i];
+  }
+  r->points = std::move(pts);
+  r->n_out = rows;
+  r->out_jac = MatrixXd::Zero(rows, r->nv);
+  return 0;
+}
+
+MM_EXPORT void mm_outputs(void* handle, const double* q, const double* v, double* y, double* yd, double* jac,
+                          double* phi, double* acc) {
+  static_cast<Robot*>(handle)->outputs(q, v, y, yd, jac, phi, acc);
+}
+
+MM_EXPORT void mm_reduced_rnea(void* handle, const double* q, const double* v, const double* u, double* tau) {
+  static_cast<Robot*>(handle)->reduced_rnea(q, v, u, tau);
+}
+
+MM_EXPORT void mm_robot_free(void* handle) { delete static_cast<Robot*>(handle); }
+
+}  // extern "C"

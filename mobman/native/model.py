@@ -1,0 +1,212 @@
+"""The compiled kernels on one robot model: the RK4 plant, the output kinematics and the torque.
+
+:class:`NativeModel` copies a robot's Pinocchio model (joint types, placements, inertias,
+armature, gravity), its null-space basis S and its map from minimal coordinates to q into the
+library built by :mod:`mobman.native.library`, then checks the copy: M(q) and h(q, v) of the
+compiled model must match Pinocchio's Python bindings at random states to 1e-10 relative (the
+same algorithms on the same inputs; only rounding differs). Its methods then do in one call each
+what the Python code does in many:
+
+* :meth:`NativeModel.integrate_state`: :func:`mobman.integrators.integrate_state` (the same
+  classical RK4 on the stacked state (coords, nu), torques held; the reduced solve is Eigen's
+  Cholesky factorization instead of LAPACK's);
+* :meth:`NativeModel.outputs`: the Pinocchio part of :meth:`mobman.outputs.OutputMap.evaluate`
+  (y, y' = J v, J, Phi = J S and Phidot nu for points fixed on bodies);
+* :meth:`NativeModel.reduced_rnea`: :meth:`mobman.dynamics.ReducedDynamics.linearizing_torque_at`.
+
+:func:`native_model` picks the backend a simulation uses (``"auto"``: compiled when it is built
+and supports the model, else Python).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import weakref
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+
+from mobman.errors import BuildError, InputError, ModelError, SingularityError
+from mobman.model import FloatArray, MobileManipulator
+from mobman.native import library
+
+Backend = Literal["auto", "native", "python"]
+BACKENDS: tuple[str, ...] = ("auto", "native", "python")
+
+# Pinocchio joint short names -> codes of kernels.cpp's JointCode (unaligned joints also pass their axis)
+_JOINT_CODES = {
+    "JointModelPlanar": 0,
+    "JointModelRX": 1,
+    "JointModelRY": 2,
+    "JointModelRZ": 3,
+    "JointModelRUBX": 4,
+    "JointModelRUBY": 5,
+    "JointModelRUBZ": 6,
+    "JointModelPX": 7,
+    "JointModelPY": 8,
+    "JointModelPZ": 9,
+    "JointModelRevoluteUnaligned": 10,
+    "JointModelRevoluteUnboundedUnaligned": 11,
+    "JointModelPrismaticUnaligned": 12,
+}
+_UNALIGNED = {10, 11, 12}
+CHECK_RTOL = 1e-10  # same algorithms, same inputs: only rounding differs (measured <= 1e-15)
+_N_CHECKS = 4
+
+
+def _ptr(a: np.ndarray) -> int:
+    return int(a.ctypes.data)
+
+
+class NativeModel:
+    """``robot``'s model with null-space basis ``S`` (nv, n_nu) in the compiled kernels.
+
+    Raises:
+        BuildError: the library is not built (``mobman native build``) and ``build_if_missing`` is
+            False, or it cannot be built.
+        ModelError: the model has a joint type the kernels do not know, or the compiled copy
+            disagrees with Pinocchio.
+    """
+
+    def __init__(self, robot: MobileManipulator, S: FloatArray, *, build_if_missing: bool = False):
+        self._lib = library.load(build_if_missing=build_if_missing)
+        self.robot = robot
+        m = robot.model
+        self.nv, self.nq = int(m.nv), int(m.nq)
+        self.S = np.ascontiguousarray(S, dtype=float)
+        if self.S.ndim != 2 or self.S.shape[0] != self.nv:
+            raise InputError(f"S must have shape ({self.nv}, n_nu), got {self.S.shape}")
+        self.n_nu = self.S.shape[1]
+        njoints = int(m.njoints)
+        codes = np.zeros(njoints, dtype=np.int32)
+        axes = np.zeros((njoints, 3))
+        for j in range(1, njoints):
+            name = m.joints[j].shortname()
+            if name not in _JOINT_CODES:
+                raise ModelError(
+                    f"the native kernels do not support joint '{m.names[j]}' of type {name}; "
+                    f"supported: {sorted(_JOINT_CODES)} (use backend='python')"
+                )
+            codes[j] = _JOINT_CODES[name]
+            if codes[j] in _UNALIGNED:
+                axes[j] = np.asarray(m.joints[j].extract().axis, dtype=float)
+        parents = np.asarray(list(m.parents), dtype=np.int32)
+        placements = np.ascontiguousarray([m.jointPlacements[j].homogeneous for j in range(njoints)], dtype=float)
+        inertias = np.zeros((njoints, 10))
+        for j in range(njoints):
+            body = m.inertias[j]
+            rot = np.asarray(body.inertia)
+            inertias[j] = [body.mass, *body.lever, rot[0, 0], rot[0, 1], rot[1, 1], rot[0, 2], rot[1, 2], rot[2, 2]]
+        gravity = np.ascontiguousarray(m.gravity.linear, dtype=float)
+        armature = np.ascontiguousarray(m.armature, dtype=float)
+        angle_v = np.ascontiguousarray(robot._angle_v, dtype=np.int32)
+        q_from = np.ascontiguousarray(robot._q_from, dtype=np.int32)
+        handle = self._lib.mm_robot_new(
+            njoints, _ptr(codes), _ptr(parents), _ptr(placements), _ptr(inertias), _ptr(axes), _ptr(gravity),
+            _ptr(armature), self.nv, _ptr(self.S), self.n_nu, _ptr(angle_v), len(angle_v), _ptr(q_from), self.nq,
+        )  # fmt: skip
+        if not handle:
+            raise ModelError(f"the native kernels refused {robot.name}: {self._lib.mm_last_error().decode()}")
+        self._handle = ctypes.c_void_p(handle)
+        self._finalizer = weakref.finalize(self, self._lib.mm_robot_free, self._handle)
+        # persistent buffers of the per-period calls: their addresses are taken once
+        self._x, self._tau = np.empty(self.nv + self.n_nu), np.empty(self.n_nu)
+        self._q, self._v = np.empty(self.nq), np.empty(self.nv)
+        self._u, self._tau_out = np.empty(self.n_nu), np.empty(self.n_nu)
+        self._x_ptr, self._tau_ptr = _ptr(self._x), _ptr(self._tau)
+        self._q_ptr, self._v_ptr = _ptr(self._q), _ptr(self._v)
+        self._u_ptr, self._tau_out_ptr = _ptr(self._u), _ptr(self._tau_out)
+        lib = self._lib
+        self._integrate, self._outputs, self._rnea = lib.mm_integrate, lib.mm_outputs, lib.mm_reduced_rnea
+        self.n_out = 0
+        self._check_against_pinocchio()
+
+    # ------------------------------------------------------------------ checks
+    def terms(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(M(q), h(q, v)) of the compiled model, for checks."""
+        qa, va = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(v, dtype=float)
+        if qa.shape != (self.nq,) or va.shape != (self.nv,):
+            raise InputError(f"q and v must have shapes ({self.nq},) and ({self.nv},), got {qa.shape}, {va.shape}")
+        mass, bias = np.empty((self.nv, self.nv)), np.empty(self.nv)
+        self._lib.mm_terms(self._handle, _ptr(qa), _ptr(va), _ptr(mass), _ptr(bias))
+        return mass, bias
+
+    def _check_against_pinocchio(self) -> None:
+        model = self.robot.model
+        data = model.createData()
+        rng = np.random.default_rng(0)
+        lo, hi = -np.ones(model.nq), np.ones(model.nq)
+        for _ in range(_N_CHECKS):
+            q = pin.randomConfiguration(model, lo, hi)
+            v = rng.normal(size=model.nv)
+            mass, bias = self.terms(q, v)
+            ref_m = pin.crba(model, data, q)
+            ref_m = np.triu(ref_m) + np.triu(ref_m, 1).T  # Pinocchio 3 fills the upper triangle only
+            ref_h = pin.nonLinearEffects(model, data, q, v)
+            err = max(
+                np.abs(mass - ref_m).max() / max(1.0, np.abs(ref_m).max()),
+                np.abs(bias - ref_h).max() / max(1.0, np.abs(ref_h).max()),
+            )
+            if not err <= CHECK_RTOL:
+                raise ModelError(
+                    f"the native copy of {self.robot.name} disagrees with Pinocchio "
+                    f"(relative error {err:.3g} in M or h > {CHECK_RTOL:g}); use backend='python'"
+                )
+
+    # ------------------------------------------------------------------ plant
+    def integrate_state(self, x: FloatArray, tau: FloatArray, dt: float, substeps: int = 1) -> FloatArray:
+        """The state x = (coords, nu) after ``dt`` [s] in ``substeps`` RK4 steps with ``tau`` [N m] held."""
+        self._x[:] = x
+        self._tau[:] = tau
+        if self._integrate(self._handle, self._x_ptr, self._tau_ptr, dt, substeps):
+            raise SingularityError("the reduced mass matrix H = S^T M S is not positive definite", value=0.0)
+        return self._x.copy()
+
+    # ------------------------------------------------------------- control law
+    def set_points(self, points: Sequence[tuple[int, FloatArray, int]]) -> None:
+        """The output points for :meth:`outputs`: (parent joint id, 4x4 placement in that joint's frame, dims)."""
+        joints = np.array([p[0] for p in points], dtype=np.int32)
+        placements = np.ascontiguousarray([p[1] for p in points], dtype=float).reshape(len(points), 16)
+        dims = np.array([p[2] for p in points], dtype=np.int32)
+        if self._lib.mm_set_points(self._handle, len(points), _ptr(joints), _ptr(placements), _ptr(dims)):
+            raise InputError(f"bad output points: {self._lib.mm_last_error().decode()}")
+        self.n_out = int(dims.sum())
+        self._y, self._yd, self._acc = np.empty(self.n_out), np.empty(self.n_out), np.empty(self.n_out)
+        self._jac, self._phi = np.empty((self.n_out, self.nv)), np.empty((self.n_out, self.n_nu))
+        self._out_ptrs = tuple(_ptr(a) for a in (self._y, self._yd, self._jac, self._phi, self._acc))
+
+    def outputs(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, ...]:
+        """(y, y', J, Phi, Phidot nu) of the points at (q, v = S nu), new arrays."""
+        self._q[:] = q
+        self._v[:] = v
+        self._outputs(self._handle, self._q_ptr, self._v_ptr, *self._out_ptrs)
+        return self._y.copy(), self._yd.copy(), self._jac.copy(), self._phi.copy(), self._acc.copy()
+
+    def reduced_rnea(self, q: FloatArray, v: FloatArray, u: FloatArray) -> FloatArray:
+        """tau = S^T rnea(q, v, S u) [N m] (:meth:`ReducedDynamics.linearizing_torque_at`)."""
+        self._q[:] = q
+        self._v[:] = v
+        self._u[:] = u
+        self._rnea(self._handle, self._q_ptr, self._v_ptr, self._u_ptr, self._tau_out_ptr)
+        return self._tau_out.copy()
+
+
+def native_model(robot: MobileManipulator, S: FloatArray, backend: Backend = "auto") -> NativeModel | None:
+    """The compiled model for ``backend``, or None for Python.
+
+    ``"auto"`` takes the compiled kernels when they are already built and support the model (no
+    compilation is started); ``"native"`` builds them if needed and raises when that is
+    impossible; ``"python"`` returns None.
+    """
+    if backend not in BACKENDS:
+        raise InputError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "python":
+        return None
+    try:
+        return NativeModel(robot, S, build_if_missing=backend == "native")
+    except (BuildError, ModelError):
+        if backend == "native":
+            raise
+    return None

@@ -1,0 +1,155 @@
+"""The compiled kernels against the Python code they replace: same plant, same outputs, same torque.
+
+The kernels run the same Pinocchio algorithms in the same order on a copy of the model, so they
+agree with the Python path to rounding. Tolerances: one RK4 step to 1e-12 (absolute on states of
+order 1-10; measured <= 1.3e-14), outputs and torques to 1e-11 relative (measured ~1e-15),
+whole 2 s runs to 1e-9 (chaotic growth of rounding over 2000 steps; measured ~1e-14 to 1e-12).
+
+In CI (``MOBMAN_REQUIRE_NATIVE=1``) a missing build fails these tests instead of skipping them.
+"""
+
+import os
+
+import numpy as np
+import pytest
+
+from mobman import robots
+from mobman.coordination import WholeBodyController
+from mobman.dynamics import ReducedDynamics
+from mobman.errors import BuildError, InputError, ModelError
+from mobman.integrators import integrate_state
+from mobman.native import NativeModel, library, native_model
+from mobman.native import model as native_module
+from mobman.outputs import OutputMap, end_effector, reference_point
+from mobman.parameters import PaperRobotParameters, PlatformParameters
+from mobman.scenarios import run_named
+from mobman.simulation import SimulationOptions
+from tests.conftest import random_coords
+
+ROBOTS = ["paper_robot", "tiago", "panda_on_platform", "ur5_on_platform"]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _library():
+    try:
+        library.load(build_if_missing=os.environ.get("MOBMAN_REQUIRE_NATIVE") == "1")
+    except BuildError as exc:
+        if os.environ.get("MOBMAN_REQUIRE_NATIVE") == "1":
+            raise
+        pytest.skip(f"native kernels not available: {exc}")
+
+
+@pytest.fixture(scope="module")
+def ur5_on_platform():
+    return robots.ur5_on_platform()
+
+
+@pytest.mark.parametrize("robot_name", ROBOTS)
+def test_terms_match_pinocchio(robot_name, request, rng):
+    robot = request.getfixturevalue(robot_name)
+    dyn = ReducedDynamics(robot, "full")
+    native = NativeModel(robot, dyn.S)
+    for _ in range(5):
+        q = robot.configuration(random_coords(robot, rng))
+        v = rng.normal(size=robot.nv)
+        mass, bias = native.terms(q, v)
+        np.testing.assert_allclose(mass, dyn.mass_matrix(q), rtol=0, atol=1e-12 * np.abs(mass).max())
+        np.testing.assert_allclose(bias, dyn.nonlinear_effects(q, v), rtol=0, atol=1e-12 * np.abs(bias).max())
+
+
+@pytest.mark.parametrize("robot_name", ROBOTS)
+@pytest.mark.parametrize("substeps", [1, 4])
+def test_rk4_step_matches_python(robot_name, substeps, request, rng):
+    robot = request.getfixturevalue(robot_name)
+    dyn = ReducedDynamics(robot, "full")
+    native = NativeModel(robot, dyn.S)
+    for _ in range(5):
+        x = np.concatenate([random_coords(robot, rng), rng.normal(size=robot.n_nu)])
+        tau = rng.normal(scale=5.0, size=robot.n_nu)
+        expected = integrate_state(dyn, x, tau, 2e-3, substeps)
+        got = native.integrate_state(x, tau, 2e-3, substeps)
+        assert np.abs(got - x).max() > 1e-4  # the step moves the state
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("robot_name", ROBOTS)
+def test_outputs_and_torque_match_python(robot_name, request, rng):
+    robot = request.getfixturevalue(robot_name)
+    dyn = ReducedDynamics(robot, "full")
+    points = [end_effector(robot, dims=3), reference_point(0.3, -0.1), end_effector(robot, dims=2)]
+    points[2] = type(points[2])(name="ee_xy", frame=points[2].frame, dims=2, offset_m=(0.05, 0.0, 0.02))
+    python_map = OutputMap(robot, points, dyn.S)
+    native_map = OutputMap(robot, points, dyn.S, native=NativeModel(robot, dyn.S))
+    for _ in range(5):
+        q = robot.configuration(random_coords(robot, rng))
+        nu = rng.normal(size=robot.n_nu)
+        v = dyn.S @ nu
+        expected, got = python_map.evaluate(q, v), native_map.evaluate(q, v)
+        for name, e, g in zip(expected._fields, expected, got):
+            np.testing.assert_allclose(g, e, rtol=1e-11, atol=1e-11 * max(1.0, np.abs(e).max()), err_msg=name)
+        u = rng.normal(size=robot.n_nu)
+        np.testing.assert_allclose(
+            native_map.native.reduced_rnea(q, v, u), dyn.linearizing_torque_at(q, v, u), rtol=1e-11, atol=1e-10
+        )
+
+
+@pytest.mark.parametrize("robot_name", ["paper", "tiago"])
+def test_full_mode_run_matches_python(robot_name):
+    runs = {b: run_named(robot_name, "circle", "full", duration_s=2.0, backend=b) for b in ("python", "native")}
+    assert runs["python"].metadata["backend"] == "python"
+    assert runs["native"].metadata["backend"] == "native"
+    for field in ("coords", "nu", "tau", "y"):
+        a, b = runs["python"].log[field], runs["native"].log[field]
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * max(1.0, np.abs(a).max()), err_msg=field)
+
+
+def test_controller_with_native_matches_python(tiago, rng):
+    dyn = ReducedDynamics(tiago, "full")
+    pref = np.zeros(tiago.n_arm)
+    kwargs = {"ee_dims": 3, "preferred_arm_q": pref}
+    python_law = WholeBodyController(dyn, (0.4, 0.0), **kwargs)
+    native_law = WholeBodyController(dyn, (0.4, 0.0), native=NativeModel(tiago, dyn.S), **kwargs)
+    from mobman.paths import PathSample
+
+    target = PathSample(np.array([1.0, 0.2, 0.9]), np.array([0.1, 0.0, 0.0]), np.zeros(3))
+    for _ in range(5):
+        coords = random_coords(tiago, rng)
+        q, nu = tiago.configuration(coords), rng.normal(size=tiago.n_nu)
+        a, b = python_law.compute(q, nu, target, coords), native_law.compute(q, nu, target, coords)
+        np.testing.assert_allclose(b.tau, a.tau, rtol=1e-9, atol=1e-9)
+
+
+def test_model_with_an_unknown_joint_type_is_refused(paper_robot, monkeypatch):
+    dyn = ReducedDynamics(paper_robot, "full")
+    monkeypatch.delitem(native_module._JOINT_CODES, "JointModelRZ")
+    with pytest.raises(ModelError, match="do not support joint .* JointModelRZ"):
+        NativeModel(paper_robot, dyn.S)
+    assert native_model(paper_robot, dyn.S, "auto") is None  # auto falls back to Python
+    with pytest.raises(ModelError):
+        native_model(paper_robot, dyn.S, "native")
+
+
+def test_wrong_copy_is_refused(paper_robot):
+    """The cross-check compares the copy with the model it was made from: a heavier chassis fails it."""
+    dyn = ReducedDynamics(paper_robot, "full")
+    native = NativeModel(paper_robot, dyn.S)
+    heavier = robots.paper_robot(PaperRobotParameters(platform=PlatformParameters(m_c=40.0)))
+    native.robot = heavier
+    with pytest.raises(ModelError, match="disagrees with Pinocchio"):
+        native._check_against_pinocchio()
+
+
+def test_missing_compiler_and_bad_choices(paper_robot, monkeypatch, tmp_path):
+    dyn = ReducedDynamics(paper_robot, "full")
+    monkeypatch.setenv("CXX", str(tmp_path / "no-such-compiler"))
+    with pytest.raises(BuildError, match="does not run"):
+        library.find_toolchain()
+    monkeypatch.delenv("CXX")
+    monkeypatch.setenv("MOBMAN_CACHE_DIR", str(tmp_path / "empty"))
+    with pytest.raises(BuildError, match="not built yet"):
+        library.load()
+    assert native_model(paper_robot, dyn.S, "auto") is None
+    with pytest.raises(InputError, match="backend"):
+        native_model(paper_robot, dyn.S, "fast")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="backend"):
+        SimulationOptions(backend="fast")  # type: ignore[arg-type]
