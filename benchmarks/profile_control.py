@@ -12,7 +12,8 @@ For each benchmarked law (``bench_cases.all_law_cases``):
 2. stage timings, for the full-mode laws: output evaluation, decoupling solve,
    torque and the whole call, each re-run on its own at the same states with
    mobman's public objects (best of 7 means, microseconds per call);
-3. the plant of the same robot: one reduced-dynamics evaluation and one RK4 step.
+3. the plant of the same robot: one reduced-dynamics evaluation and one RK4 step (and, for the
+   laws on the compiled kernels, the compiled RK4 step).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ import bench_cases  # noqa: E402
 
 from mobman.coordination import WholeBodyController  # noqa: E402
 from mobman.integrators import integrate_state  # noqa: E402
+from mobman.native import NativeModel  # noqa: E402
 
 Stage = tuple[str, Callable[[int], Any]]
 
@@ -77,14 +79,20 @@ def full_mode_stages(case: bench_cases.LawCase) -> list[Stage]:
     outs = [wb.outputs.evaluate(a[0], s @ a[1]) for a in args]
     ctrl = [wb.compute(*a) for a in args]
     w = [c.v_cmd - o.phi_dot_nu for c, o in zip(ctrl, outs)]
+    native = wb.outputs.native
+    where = "compiled" if native is not None else "Python"
+    torque = native.reduced_rnea if native is not None else wb.dynamics.linearizing_torque_at
     return [
         ("whole compute()", lambda i: wb.compute(*args[i])),
         (
-            "OutputMap.evaluate (FK, jacobians, frames, Phi = J S)",
+            f"OutputMap.evaluate (FK, jacobians, frames, Phi = J S; {where})",
             lambda i: wb.outputs.evaluate(args[i][0], s @ args[i][1]),
         ),
-        ("DecouplingSolver (LAPACK)", lambda i: wb.solver(outs[i].phi, w[i])),
-        ("linearizing_torque (one rnea)", lambda i: wb.dynamics.linearizing_torque(args[i][0], args[i][1], ctrl[i].u)),
+        (
+            f"DecouplingSolver ({'Eigen, compiled' if native is not None else 'LAPACK'})",
+            lambda i: wb.solver(outs[i].phi, w[i]),
+        ),
+        (f"linearizing torque (one rnea; {where})", lambda i: torque(args[i][0], s @ args[i][1], ctrl[i].u)),
     ]
 
 
@@ -95,13 +103,17 @@ def plant_stages(case: bench_cases.LawCase) -> list[Stage]:
     args = case.law_args
     taus = [wb.compute(*a).tau for a in args]
     states = [np.concatenate([a[3], a[1]]) for a in args]
-    return [
+    stages: list[Stage] = [
         (
             "plant: ReducedDynamics.acceleration (crba, nle, S^T M S, dposv)",
             lambda i: dyn.acceleration(args[i][0], args[i][1], taus[i]),
         ),
-        ("plant: one RK4 step (four evaluations)", lambda i: integrate_state(dyn, states[i], taus[i], 1e-3)),
+        ("plant: one RK4 step (four evaluations; Python)", lambda i: integrate_state(dyn, states[i], taus[i], 1e-3)),
     ]
+    if wb.outputs.native is not None:
+        plant = NativeModel(dyn.robot, dyn.S)
+        stages.append(("plant: one RK4 step (compiled)", lambda i: plant.integrate_state(states[i], taus[i], 1e-3)))
+    return stages
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -37,6 +37,7 @@ from mobman._validation import finite_array, finite_float
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError, SingularityError
 from mobman.model import FloatArray
+from mobman.native.model import NativeModel
 from mobman.outputs import OutputMap, OutputState
 
 _dsyev = lapack.dsyev  # eigenvalues (ascending) [and eigenvectors] of a symmetric matrix: (w, v, info)
@@ -132,14 +133,28 @@ class DecouplingSolver:
         n_inputs: number of inputs (columns of Phi).
         weight: W, (n_inputs, n_inputs) SPD; default identity.
         damping_threshold: eps (0 turns damping off).
+        native: the compiled kernels (:class:`mobman.native.NativeModel` with ``n_inputs`` inputs):
+            one right-hand side is then solved there, by the same formulas.
     """
 
-    def __init__(self, n_inputs: int, *, weight: ArrayLike | None = None, damping_threshold: float = 1e-2):
+    def __init__(
+        self,
+        n_inputs: int,
+        *,
+        weight: ArrayLike | None = None,
+        damping_threshold: float = 1e-2,
+        native: NativeModel | None = None,
+    ):
         self.weight_inv = None if weight is None else np.linalg.inv(_gain_matrix("weight", weight, n_inputs))
         self.damping_threshold = finite_float("damping_threshold", damping_threshold, nonnegative=True)
+        if native is not None and native.n_nu != n_inputs:
+            raise InputError(f"the native model has {native.n_nu} inputs, the solver {n_inputs}")
+        self.native = native
 
     def __call__(self, phi: FloatArray, w: FloatArray) -> tuple[FloatArray, float, bool]:
         """(u, sigma_min, damped) for Phi, (m, n), and ``w``, (m,) or (m, k) (k right-hand sides)."""
+        if self.native is not None and w.ndim == 1:
+            return self.native.decoupling(phi, w, self.weight_inv, self.damping_threshold)
         m, n = phi.shape
         wi = self.weight_inv
         if m == n == 2 and wi is None:

@@ -96,7 +96,8 @@ class WholeBodyController:
         weight: W of the weighted least-norm inverse, (n_nu, n_nu) SPD (default I).
         compensation: which coupling the torque law uses (see the module docstring).
         native: the compiled kernels on ``dynamics``' robot and S (:class:`mobman.native.NativeModel`)
-            for the output kinematics and the "full" torque; the same maths as the Python path.
+            for the output kinematics, the decoupling solve and the "full" torque; the same maths as
+            the Python path.
     """
 
     def __init__(
@@ -127,7 +128,7 @@ class WholeBodyController:
         self._torque_full = native.reduced_rnea if native is not None else dynamics.linearizing_torque_at
         self.dynamics = dynamics
         self.robot = robot
-        self.solver = DecouplingSolver(robot.n_nu, weight=weight)
+        self.solver = DecouplingSolver(robot.n_nu, weight=weight, native=native)
         self.kp_e, self.kd_e = self.gains.end_effector.matrices(ee_dims)
         self.kp_r, self.kd_r = self.gains.reference_point.matrices(2)
         # the stacked gains blockdiag(K_e, K_r): a vector when both are scalar (k I), else a matrix

@@ -2,8 +2,9 @@
 
 The kernels run the same Pinocchio algorithms in the same order on a copy of the model, so they
 agree with the Python path to rounding. Tolerances: one RK4 step to 1e-12 (absolute on states of
-order 1-10; measured <= 1.3e-14), outputs and torques to 1e-11 relative (measured ~1e-15),
-whole 2 s runs to 1e-9 (chaotic growth of rounding over 2000 steps; measured ~1e-14 to 1e-12).
+order 1-10; measured <= 1.3e-14), outputs and torques to 1e-11 relative (measured ~1e-15), the
+decoupling solve to 1e-10 (see its test), whole 2 s runs to 1e-9 (rounding grows over 2000 steps;
+measured ~1e-14 to 1e-12).
 
 In CI (``MOBMAN_REQUIRE_NATIVE=1``) a missing build fails these tests instead of skipping them.
 """
@@ -14,9 +15,10 @@ import numpy as np
 import pytest
 
 from mobman import robots
+from mobman.control import DecouplingSolver
 from mobman.coordination import WholeBodyController
 from mobman.dynamics import ReducedDynamics
-from mobman.errors import BuildError, InputError, ModelError
+from mobman.errors import BuildError, InputError, ModelError, SingularityError
 from mobman.integrators import integrate_state
 from mobman.native import NativeModel, library, native_model
 from mobman.native import model as native_module
@@ -153,3 +155,42 @@ def test_missing_compiler_and_bad_choices(paper_robot, monkeypatch, tmp_path):
         native_model(paper_robot, dyn.S, "fast")  # type: ignore[arg-type]
     with pytest.raises(InputError, match="backend"):
         SimulationOptions(backend="fast")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(("robot_name", "m"), [("paper_robot", 4), ("tiago", 5), ("ur5_on_platform", 3)])
+@pytest.mark.parametrize("weighted", [False, True])
+@pytest.mark.parametrize("sigma_target", [None, 1e-3])
+def test_decoupling_matches_the_python_solver(robot_name, m, weighted, sigma_target, request, rng):
+    """Square (LU), redundant and weighted, regular and damped (sigma_min = 1e-3 < eps): the compiled
+    solve against DecouplingSolver's LAPACK one. Both are backward stable; the condition number of the
+    damped solve is up to (sigma_max / eps)^2 ~ 1e4, hence 1e-10 relative (measured ~1e-14)."""
+    robot = request.getfixturevalue(robot_name)
+    n = robot.n_nu
+    native = NativeModel(robot, ReducedDynamics(robot, "full").S)
+    weight = np.diag(rng.uniform(0.5, 5.0, n)) if weighted else None
+    python_solver = DecouplingSolver(n, weight=weight)
+    native_solver = DecouplingSolver(n, weight=weight, native=native)
+    for _ in range(10):
+        u_svd, s, vt = np.linalg.svd(rng.normal(size=(m, n)), full_matrices=False)
+        if sigma_target is not None:
+            s[-1] = sigma_target
+        phi = (u_svd * s) @ vt
+        w = rng.normal(size=m)
+        u_ref, sigma_ref, damped_ref = python_solver(phi, w)
+        u, sigma, damped = native_solver(phi, w)
+        assert damped == damped_ref == (sigma_target is not None)
+        assert sigma == pytest.approx(sigma_ref, rel=1e-14 * (s[0] / sigma_ref) ** 2 + 1e-12)
+        np.testing.assert_allclose(u, u_ref, rtol=1e-10, atol=1e-10 * np.abs(u_ref).max())
+
+
+def test_decoupling_refuses_non_finite_and_exactly_singular(tiago):
+    native = NativeModel(tiago, ReducedDynamics(tiago, "full").S)
+    solver = DecouplingSolver(tiago.n_nu, damping_threshold=0.0, native=native)
+    phi = np.zeros((5, tiago.n_nu))
+    with pytest.raises(SingularityError, match="singular"):
+        solver(phi, np.ones(5))
+    phi[0, 0] = np.nan
+    with pytest.raises(SingularityError, match="not finite"):
+        solver(phi, np.ones(5))
+    with pytest.raises(InputError, match="inputs"):
+        DecouplingSolver(4, native=native)

@@ -24,10 +24,14 @@
 //   mm_set_points     the output points (parent joint, placement, 2 or 3 rows each)
 //   mm_outputs        y, y', J, Phi and Phidot nu of the points at (q, v)
 //   mm_reduced_rnea   tau = S^T rnea(q, v, S u)
+//   mm_decoupling     u = Phi^+ w, the damped weighted least-norm solve of mobman/control.py
 //   mm_robot_free
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <exception>
@@ -226,7 +230,7 @@ extern "C" {
 
 MM_EXPORT const char* mm_last_error() { return last_error.c_str(); }
 
-MM_EXPORT int mm_abi_version() { return 2; }
+MM_EXPORT int mm_abi_version() { return 3; }
 
 // njoints counts the universe (joint 0 is skipped).  Per joint j >= 1: codes[j], parents[j],
 // placements[16 j ...] (4x4 homogeneous, row-major), inertias[10 j ...] = (mass, com xyz,
@@ -303,6 +307,47 @@ MM_EXPORT void mm_outputs(void* handle, const double* q, const double* v, double
 
 MM_EXPORT void mm_reduced_rnea(void* handle, const double* q, const double* v, const double* u, double* tau) {
   static_cast<Robot*>(handle)->reduced_rnea(q, v, u, tau);
+}
+
+// DecouplingSolver.__call__ of mobman/control.py for one right-hand side: with G = Phi W^-1 Phi^T =
+// Q diag(g) Q^T and sigma^2 the smallest eigenvalue of Phi Phi^T,
+//   u = W^-1 Phi^T Q diag(1 / (g + lambda^2)) Q^T w,  lambda^2 = eps^2 (1 - (sigma / eps)^2) if sigma < eps
+// and LU for a square Phi (W = I) that needs no damping.  weight_inv may be NULL (W = I).
+// Returns 0 ok, 1 Phi not finite, 2 Phi singular and eps = 0, 3 eigensolver failed, 4 LU singular.
+MM_EXPORT int mm_decoupling(int m, int n, const double* phi_in, const double* w_in, const double* weight_inv,
+                            double eps, double* u_out, double* sigma_out, int* damped_out) {
+  Eigen::Map<const RowMatrixXd> phi(phi_in, m, n);
+  Eigen::Map<const VectorXd> w(w_in, m);
+  Eigen::Map<VectorXd> u(u_out, n);
+  if (!phi.allFinite()) return 1;  // as LAPACK in Python: a non-finite w passes through to u
+  const MatrixXd pw = weight_inv ? MatrixXd(phi * Eigen::Map<const RowMatrixXd>(weight_inv, n, n)) : MatrixXd(phi);
+  const MatrixXd g = pw * phi.transpose();
+  const bool square = m == n && weight_inv == nullptr;
+  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(g, square ? Eigen::EigenvaluesOnly : Eigen::ComputeEigenvectors);
+  if (eig.info() != Eigen::Success) return 3;
+  double sigma2 = eig.eigenvalues()[0];
+  if (weight_inv) {
+    Eigen::SelfAdjointEigenSolver<MatrixXd> plain(MatrixXd(phi * phi.transpose()), Eigen::EigenvaluesOnly);
+    if (plain.info() != Eigen::Success) return 3;
+    sigma2 = plain.eigenvalues()[0];
+  }
+  const double sigma = std::sqrt(std::max(sigma2, 0.0));
+  *sigma_out = sigma;
+  if (sigma == 0.0 && eps == 0.0) return 2;
+  const bool damped = sigma < eps;
+  *damped_out = damped ? 1 : 0;
+  if (square && !damped) {
+    Eigen::PartialPivLU<MatrixXd> lu(phi);
+    if (!(std::abs(lu.determinant()) > 0.0)) return 4;
+    u = lu.solve(w);
+    return 0;
+  }
+  Eigen::SelfAdjointEigenSolver<MatrixXd> vec(square ? Eigen::SelfAdjointEigenSolver<MatrixXd>(g) : eig);
+  VectorXd evals = vec.eigenvalues();
+  if (damped) evals.array() += eps * eps * (1.0 - (sigma / eps) * (sigma / eps));
+  const VectorXd z = (vec.eigenvectors().transpose() * w).cwiseQuotient(evals);
+  u.noalias() = pw.transpose() * (vec.eigenvectors() * z);
+  return 0;
 }
 
 MM_EXPORT void mm_robot_free(void* handle) { delete static_cast<Robot*>(handle); }

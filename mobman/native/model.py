@@ -12,7 +12,9 @@ what the Python code does in many:
   Cholesky factorization instead of LAPACK's);
 * :meth:`NativeModel.outputs`: the Pinocchio part of :meth:`mobman.outputs.OutputMap.evaluate`
   (y, y' = J v, J, Phi = J S and Phidot nu for points fixed on bodies);
-* :meth:`NativeModel.reduced_rnea`: :meth:`mobman.dynamics.ReducedDynamics.linearizing_torque_at`.
+* :meth:`NativeModel.reduced_rnea`: :meth:`mobman.dynamics.ReducedDynamics.linearizing_torque_at`;
+* :meth:`NativeModel.decoupling`: :class:`mobman.control.DecouplingSolver` for one right-hand
+  side (the same damped least-norm formula; Eigen's symmetric eigensolver instead of LAPACK's).
 
 :func:`native_model` picks the backend a simulation uses (``"auto"``: compiled when it is built
 and supports the model, else Python).
@@ -21,6 +23,7 @@ and supports the model, else Python).
 from __future__ import annotations
 
 import ctypes
+import math
 import weakref
 from collections.abc import Sequence
 from typing import Literal
@@ -118,8 +121,14 @@ class NativeModel:
         self._x_ptr, self._tau_ptr = _ptr(self._x), _ptr(self._tau)
         self._q_ptr, self._v_ptr = _ptr(self._q), _ptr(self._v)
         self._u_ptr, self._tau_out_ptr = _ptr(self._u), _ptr(self._tau_out)
+        self._phi_in, self._w_in = np.empty((0, self.n_nu)), np.empty(0)  # sized by decoupling()
+        self._phi_ptr = self._w_ptr = self._weight_ptr = 0
+        self._weight_inv: FloatArray | None = None
+        self._sigma, self._damped = np.zeros(1), np.zeros(1, dtype=np.int32)
+        self._sigma_ptr, self._damped_ptr = _ptr(self._sigma), _ptr(self._damped)
         lib = self._lib
         self._integrate, self._outputs, self._rnea = lib.mm_integrate, lib.mm_outputs, lib.mm_reduced_rnea
+        self._decoupling = lib.mm_decoupling
         self.n_out = 0
         self._check_against_pinocchio()
 
@@ -191,6 +200,32 @@ class NativeModel:
         self._u[:] = u
         self._rnea(self._handle, self._q_ptr, self._v_ptr, self._u_ptr, self._tau_out_ptr)
         return self._tau_out.copy()
+
+    def decoupling(
+        self, phi: FloatArray, w: FloatArray, weight_inv: FloatArray | None, eps: float
+    ) -> tuple[FloatArray, float, bool]:
+        """(u, sigma_min, damped) of :class:`mobman.control.DecouplingSolver` for Phi (m, n_nu), w (m,)."""
+        m = phi.shape[0]
+        if m != self._phi_in.shape[0]:
+            self._phi_in, self._w_in = np.empty((m, self.n_nu)), np.empty(m)
+            self._phi_ptr, self._w_ptr = _ptr(self._phi_in), _ptr(self._w_in)
+        self._phi_in[:] = phi
+        self._w_in[:] = w
+        if weight_inv is not None and weight_inv is not self._weight_inv:
+            self._weight_inv = np.ascontiguousarray(weight_inv, dtype=float)
+            self._weight_ptr = _ptr(self._weight_inv)
+        status = self._decoupling(
+            m, self.n_nu, self._phi_ptr, self._w_ptr, None if weight_inv is None else self._weight_ptr, eps,
+            self._u_ptr, self._sigma_ptr, self._damped_ptr,
+        )  # fmt: skip
+        sigma = float(self._sigma[0])
+        if status == 1:
+            raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=math.nan)
+        if status in (2, 4):
+            raise SingularityError("the decoupling matrix Phi is singular", value=sigma)
+        if status != 0:
+            raise SingularityError("the decoupling matrix Phi could not be factorized", value=math.nan)
+        return self._u.copy(), sigma, bool(self._damped[0])
 
 
 def native_model(robot: MobileManipulator, S: FloatArray, backend: Backend = "auto") -> NativeModel | None:
