@@ -42,7 +42,7 @@ from mobman.dynamics import ReducedDynamics
 from mobman.errors import InputError
 from mobman.model import FloatArray
 from mobman.native.model import NativeModel
-from mobman.outputs import OutputMap, check_reference_point_regular, end_effector, reference_point
+from mobman.outputs import OutputMap, OutputState, check_reference_point_regular, end_effector, reference_point
 from mobman.paths import PathSample
 
 Compensation = Literal["full", "platform", "arm", "none"]
@@ -95,9 +95,10 @@ class WholeBodyController:
         preferred_arm_q: the posture held in the null space (rad or m per arm joint).
         weight: W of the weighted least-norm inverse, (n_nu, n_nu) SPD (default I).
         compensation: which coupling the torque law uses (see the module docstring).
-        native: the compiled kernels on ``dynamics``' robot and S (:class:`mobman.native.NativeModel`)
-            for the output kinematics, the decoupling solve and the "full" torque; the same maths as
-            the Python path.
+        damping_threshold: eps of the damped least squares (:class:`mobman.control.DecouplingSolver`).
+        native: the compiled kernels on ``dynamics``' robot and S (:class:`mobman.native.NativeModel`):
+            with "full" compensation the whole law runs there in one call, otherwise its output
+            kinematics and decoupling solve; the same maths as the Python path.
     """
 
     def __init__(
@@ -110,6 +111,7 @@ class WholeBodyController:
         preferred_arm_q: ArrayLike | None = None,
         weight: ArrayLike | None = None,
         compensation: Compensation = "full",
+        damping_threshold: float = 1e-2,
         native: NativeModel | None = None,
     ):
         if dynamics.mode != "full":
@@ -128,7 +130,7 @@ class WholeBodyController:
         self._torque_full = native.reduced_rnea if native is not None else dynamics.linearizing_torque_at
         self.dynamics = dynamics
         self.robot = robot
-        self.solver = DecouplingSolver(robot.n_nu, weight=weight, native=native)
+        self.solver = DecouplingSolver(robot.n_nu, weight=weight, damping_threshold=damping_threshold, native=native)
         self.kp_e, self.kd_e = self.gains.end_effector.matrices(ee_dims)
         self.kp_r, self.kd_r = self.gains.reference_point.matrices(2)
         # the stacked gains blockdiag(K_e, K_r): a vector when both are scalar (k I), else a matrix
@@ -147,11 +149,31 @@ class WholeBodyController:
         self._arm_v: slice | np.ndarray = slice(int(arm_v[0]), int(arm_v[-1]) + 1) if contiguous else arm_v
         self.redundant = robot.n_nu > self.outputs.dim
         self._platform_model = ReducedDynamics(robot, "paper") if compensation in ("arm", "none") else None
+        self._native_law = native is not None and compensation == "full"
+        if native is not None and self._native_law:
+            native.set_whole_body_law(
+                ee_dims,
+                np.diag(self._kp) if self._kp.ndim == 1 else self._kp,
+                np.diag(self._kd) if self._kd.ndim == 1 else self._kd,
+                self.gains.posture_kp,
+                self.gains.posture_kd,
+                self.preferred_arm_q,
+                arm_v,
+                self.solver.weight_inv,
+                self.solver.damping_threshold,
+                self.redundant,
+            )
+            self._native = native
         if self._platform_model is not None:
             self._platform_v = robot.velocity_index_map(self._platform_model.robot)
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
+        if self._native_law:  # the same law in one compiled call
+            tau, u, v_cmd, out, sigma_min, damped = self._native.whole_body(
+                q, nu, coords, target.position, target.velocity, target.acceleration
+            )
+            return ControlOutput(tau, u, v_cmd, OutputState(*out), sigma_min, damped)
         v = self.dynamics.S.dot(nu)
         out = self.outputs.evaluate(q, v)
         y, yd = out.y, out.y_dot

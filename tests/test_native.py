@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from mobman import robots
-from mobman.control import DecouplingSolver
-from mobman.coordination import WholeBodyController
+from mobman.control import DecouplingSolver, Gains
+from mobman.coordination import CoordinationGains, WholeBodyController
 from mobman.dynamics import ReducedDynamics
 from mobman.errors import BuildError, InputError, ModelError, SingularityError
 from mobman.integrators import integrate_state
@@ -24,6 +24,7 @@ from mobman.native import NativeModel, library, native_model
 from mobman.native import model as native_module
 from mobman.outputs import OutputMap, end_effector, reference_point
 from mobman.parameters import PaperRobotParameters, PlatformParameters
+from mobman.paths import PathSample
 from mobman.scenarios import run_named
 from mobman.simulation import SimulationOptions
 from tests.conftest import random_coords
@@ -105,20 +106,64 @@ def test_full_mode_run_matches_python(robot_name):
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * max(1.0, np.abs(a).max()), err_msg=field)
 
 
-def test_controller_with_native_matches_python(tiago, rng):
-    dyn = ReducedDynamics(tiago, "full")
-    pref = np.zeros(tiago.n_arm)
-    kwargs = {"ee_dims": 3, "preferred_arm_q": pref}
-    python_law = WholeBodyController(dyn, (0.4, 0.0), **kwargs)
-    native_law = WholeBodyController(dyn, (0.4, 0.0), native=NativeModel(tiago, dyn.S), **kwargs)
-    from mobman.paths import PathSample
+LAW_VARIANTS = ("default", "vector gains, weighted", "matrix gain")
 
-    target = PathSample(np.array([1.0, 0.2, 0.9]), np.array([0.1, 0.0, 0.0]), np.zeros(3))
-    for _ in range(5):
-        coords = random_coords(tiago, rng)
-        q, nu = tiago.configuration(coords), rng.normal(size=tiago.n_nu)
+
+def _law_kwargs(variant: str, dims: int, n_nu: int) -> dict:
+    if variant == "vector gains, weighted":
+        ee = Gains(tuple(np.linspace(90.0, 110.0, dims)), tuple(np.linspace(19.0, 21.0, dims)))
+        return {"gains": CoordinationGains(end_effector=ee), "weight": np.diag(np.linspace(0.5, 3.0, n_nu))}
+    if variant == "matrix gain":
+        kp = np.diag(np.linspace(80.0, 100.0, dims))
+        kp[0, 1] = kp[1, 0] = 5.0
+        return {"gains": CoordinationGains(end_effector=Gains(tuple(map(tuple, kp)), 20.0))}
+    return {}
+
+
+@pytest.mark.parametrize("robot_name", ["paper_robot", "tiago"])
+@pytest.mark.parametrize("variant", LAW_VARIANTS)
+def test_whole_body_law_matches_python(robot_name, variant, request, rng):
+    """The compiled law against WholeBodyController.compute in Python at random states: torques, u,
+    commanded accelerations and outputs to 1e-9 relative (a solve with condition number up to ~1e4)."""
+    robot = request.getfixturevalue(robot_name)
+    dims = 2 if robot_name == "paper_robot" else 3
+    kwargs = _law_kwargs(variant, dims, robot.n_nu)
+    dyn = ReducedDynamics(robot, "full")
+    pref = rng.uniform(-0.5, 0.5, robot.n_arm)
+    common = {"ee_dims": dims, "preferred_arm_q": pref, **kwargs}
+    python_law = WholeBodyController(dyn, (0.4, 0.05), **common)
+    native_law = WholeBodyController(dyn, (0.4, 0.05), native=NativeModel(robot, dyn.S), **common)
+    assert native_law.redundant == (robot_name == "tiago")
+    for _ in range(10):
+        coords = random_coords(robot, rng)
+        q, nu = robot.configuration(coords), rng.normal(size=robot.n_nu)
+        target = PathSample(rng.normal(size=dims), rng.normal(size=dims), rng.normal(size=dims))
         a, b = python_law.compute(q, nu, target, coords), native_law.compute(q, nu, target, coords)
-        np.testing.assert_allclose(b.tau, a.tau, rtol=1e-9, atol=1e-9)
+        assert b.damped == a.damped
+        assert b.sigma_min == pytest.approx(a.sigma_min, rel=1e-10)
+        for name in ("tau", "u", "v_cmd"):
+            ref = getattr(a, name)
+            np.testing.assert_allclose(getattr(b, name), ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max(), err_msg=name)
+        for name, e, g in zip(a.outputs._fields, a.outputs, b.outputs):
+            np.testing.assert_allclose(g, e, rtol=1e-11, atol=1e-11 * max(1.0, np.abs(e).max()), err_msg=name)
+
+
+@pytest.mark.parametrize("robot_name", ["paper_robot", "tiago"])
+def test_whole_body_law_damps_as_in_python(robot_name, request, rng):
+    """With a damping threshold above every sigma_min met here (eps = 10), both laws take the damped solve."""
+    robot = request.getfixturevalue(robot_name)
+    dims = 2 if robot_name == "paper_robot" else 3
+    dyn = ReducedDynamics(robot, "full")
+    common = {"ee_dims": dims, "damping_threshold": 10.0}
+    python_law = WholeBodyController(dyn, (0.4, 0.0), **common)
+    native_law = WholeBodyController(dyn, (0.4, 0.0), native=NativeModel(robot, dyn.S), **common)
+    for _ in range(5):
+        coords = random_coords(robot, rng)
+        q, nu = robot.configuration(coords), rng.normal(size=robot.n_nu)
+        target = PathSample(rng.normal(size=dims), rng.normal(size=dims), rng.normal(size=dims))
+        a, b = python_law.compute(q, nu, target, coords), native_law.compute(q, nu, target, coords)
+        assert a.damped and b.damped
+        np.testing.assert_allclose(b.tau, a.tau, rtol=1e-9, atol=1e-9 * np.abs(a.tau).max())
 
 
 def test_model_with_an_unknown_joint_type_is_refused(paper_robot, monkeypatch):

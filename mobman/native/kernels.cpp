@@ -25,6 +25,7 @@
 //   mm_outputs        y, y', J, Phi and Phidot nu of the points at (q, v)
 //   mm_reduced_rnea   tau = S^T rnea(q, v, S u)
 //   mm_decoupling     u = Phi^+ w, the damped weighted least-norm solve of mobman/control.py
+//   mm_set_whole_body_law, mm_whole_body   the whole-body law of mobman/coordination.py in one call
 //   mm_robot_free
 
 #include <Eigen/Cholesky>
@@ -86,10 +87,60 @@ pinocchio::JointModel make_joint(int code, const double* axis) {
   }
 }
 
+// DecouplingSolver.__call__ of mobman/control.py for one right-hand side: with G = Phi W^-1 Phi^T =
+// Q diag(g) Q^T and sigma^2 the smallest eigenvalue of Phi Phi^T,
+//   u = W^-1 Phi^T Q diag(1 / (g + lambda^2)) Q^T w,  lambda^2 = eps^2 (1 - (sigma / eps)^2) if sigma < eps
+// and LU for a square Phi (W = I) that needs no damping.  weight_inv may be NULL (W = I).
+// Returns 0 ok, 1 Phi not finite, 2 Phi singular and eps = 0, 3 eigensolver failed, 4 LU singular.
+int decouple(const Eigen::Ref<const RowMatrixXd>& phi, const Eigen::Ref<const VectorXd>& w, const double* weight_inv,
+             double eps, Eigen::Ref<VectorXd> u, double& sigma, bool& damped) {
+  const Eigen::Index m = phi.rows(), n = phi.cols();
+  if (!phi.allFinite()) return 1;  // as LAPACK in Python: a non-finite w passes through to u
+  const MatrixXd pw = weight_inv ? MatrixXd(phi * Eigen::Map<const RowMatrixXd>(weight_inv, n, n)) : MatrixXd(phi);
+  const MatrixXd g = pw * phi.transpose();
+  const bool square = m == n && weight_inv == nullptr;
+  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(g, square ? Eigen::EigenvaluesOnly : Eigen::ComputeEigenvectors);
+  if (eig.info() != Eigen::Success) return 3;
+  double sigma2 = eig.eigenvalues()[0];
+  if (weight_inv) {
+    Eigen::SelfAdjointEigenSolver<MatrixXd> plain(MatrixXd(phi * phi.transpose()), Eigen::EigenvaluesOnly);
+    if (plain.info() != Eigen::Success) return 3;
+    sigma2 = plain.eigenvalues()[0];
+  }
+  sigma = std::sqrt(std::max(sigma2, 0.0));
+  if (sigma == 0.0 && eps == 0.0) return 2;
+  damped = sigma < eps;
+  if (square && !damped) {
+    Eigen::PartialPivLU<MatrixXd> lu(phi);
+    if (!(std::abs(lu.determinant()) > 0.0)) return 4;
+    u = lu.solve(w);
+    return 0;
+  }
+  Eigen::SelfAdjointEigenSolver<MatrixXd> vec(square ? Eigen::SelfAdjointEigenSolver<MatrixXd>(g) : eig);
+  VectorXd evals = vec.eigenvalues();
+  if (damped) evals.array() += eps * eps * (1.0 - (sigma / eps) * (sigma / eps));
+  const VectorXd z = (vec.eigenvectors().transpose() * w).cwiseQuotient(evals);
+  u.noalias() = pw.transpose() * (vec.eigenvectors() * z);
+  return 0;
+}
+
 struct Point {
   pinocchio::JointIndex joint;
   SE3 placement;  // in the parent joint's frame
   int dims;       // rows kept: x, y (and z)
+};
+
+// The whole-body law of mobman/coordination.py (compensation "full"); points = [end effector, Pr].
+struct WholeBodyLaw {
+  bool set = false;
+  int dims = 0;                    // end-effector rows (2 or 3); Pr adds 2
+  MatrixXd kp, kd;                 // blockdiag(K_e, K_r), (dims + 2) square
+  double posture_kp = 0.0, posture_kd = 0.0;
+  VectorXd preferred;              // the arm posture held in the null space
+  std::vector<int> arm_coords;     // coords entries of the arm joints
+  std::vector<double> weight_inv;  // W^-1 row-major, empty for W = I
+  double eps = 0.0;                // damping threshold
+  bool redundant = false;
 };
 
 struct Robot {
@@ -109,6 +160,9 @@ struct Robot {
   pinocchio::Data::Matrix6x joint_jac, frame_jac;
   MatrixXd out_jac;
   VectorXd zero_v, a;
+  // the whole-body law and its work arrays
+  WholeBodyLaw law;
+  VectorXd law_v, err, err_rate, w, u0;
 
   Robot(Model m, const double* s_rowmajor, int n_nu_, const int* angle_v_, int n_angles, const int* q_from_)
       : model(std::move(m)), data(model), nv(model.nv), nq(model.nq), n_nu(n_nu_),
@@ -154,6 +208,46 @@ struct Robot {
     Eigen::Map<RowMatrixXd>(jac, n_out, nv) = out_jac;
     Eigen::Map<VectorXd>(yd, n_out).noalias() = out_jac * v;
     Eigen::Map<RowMatrixXd>(phi, n_out, n_nu).noalias() = out_jac * S;
+  }
+
+  // WholeBodyController.compute: outputs, commanded output acceleration (eq. 23 with Pr tracking the end
+  // effector), null-space posture term, decoupling solve, tau = S^T rnea(q, v, S u).  Returns decouple()'s status.
+  int whole_body(const double* q_in, const double* nu_in, const double* coords, const double* pos, const double* vel,
+                 const double* accel, double* tau, double* u_out, double* vcmd_out, double* y, double* yd, double* jac,
+                 double* phi, double* acc, double* sigma, int* damped_out) {
+    const int d = law.dims, m = n_out, n_arm = n_nu - 2;
+    Eigen::Map<const VectorXd> nu(nu_in, n_nu);
+    law_v.noalias() = S * nu;
+    outputs(q_in, law_v.data(), y, yd, jac, phi, acc);
+    Eigen::Map<const VectorXd> Y(y, m), Yd(yd, m), Acc(acc, m);
+    Eigen::Map<const RowMatrixXd> Phi(phi, m, n_nu);
+    Eigen::Map<VectorXd> v_cmd(vcmd_out, m), u(u_out, n_nu);
+    for (int i = 0; i < d; ++i) {
+      err[i] = pos[i] - Y[i];
+      err_rate[i] = vel[i] - Yd[i];
+    }
+    for (int j = 0; j < 2; ++j) {  // Pr's target is the end effector's (x, y)
+      err[d + j] = Y[j] - Y[d + j];
+      err_rate[d + j] = Yd[j] - Yd[d + j];
+    }
+    v_cmd.noalias() = law.kd * err_rate;
+    v_cmd.noalias() += law.kp * err;
+    for (int i = 0; i < d; ++i) v_cmd[i] += accel[i];
+    for (int j = 0; j < 2; ++j) v_cmd[d + j] += v_cmd[j];
+    w = v_cmd - Acc;
+    if (law.redundant) {  // u = Phi^# (w - Phi u0) + u0, u0 zero on the wheels
+      for (int k = 0; k < n_arm; ++k)
+        u0[k] = law.posture_kp * (law.preferred[k] - coords[law.arm_coords[k]]) - law.posture_kd * nu[2 + k];
+      w.noalias() -= Phi.rightCols(n_arm) * u0;
+    }
+    bool damped = false;
+    const int status =
+        decouple(Phi, w, law.weight_inv.empty() ? nullptr : law.weight_inv.data(), law.eps, u, *sigma, damped);
+    *damped_out = damped ? 1 : 0;
+    if (status != 0) return status;
+    if (law.redundant) u.tail(n_arm) += u0;
+    reduced_rnea(q_in, law_v.data(), u_out, tau);
+    return 0;
   }
 
   void reduced_rnea(const double* q_in, const double* v_in, const double* u_in, double* tau_out) {
@@ -230,7 +324,7 @@ extern "C" {
 
 MM_EXPORT const char* mm_last_error() { return last_error.c_str(); }
 
-MM_EXPORT int mm_abi_version() { return 3; }
+MM_EXPORT int mm_abi_version() { return 4; }
 
 // njoints counts the universe (joint 0 is skipped).  Per joint j >= 1: codes[j], parents[j],
 // placements[16 j ...] (4x4 homogeneous, row-major), inertias[10 j ...] = (mass, com xyz,
@@ -309,45 +403,58 @@ MM_EXPORT void mm_reduced_rnea(void* handle, const double* q, const double* v, c
   static_cast<Robot*>(handle)->reduced_rnea(q, v, u, tau);
 }
 
-// DecouplingSolver.__call__ of mobman/control.py for one right-hand side: with G = Phi W^-1 Phi^T =
-// Q diag(g) Q^T and sigma^2 the smallest eigenvalue of Phi Phi^T,
-//   u = W^-1 Phi^T Q diag(1 / (g + lambda^2)) Q^T w,  lambda^2 = eps^2 (1 - (sigma / eps)^2) if sigma < eps
-// and LU for a square Phi (W = I) that needs no damping.  weight_inv may be NULL (W = I).
-// Returns 0 ok, 1 Phi not finite, 2 Phi singular and eps = 0, 3 eigensolver failed, 4 LU singular.
+// DecouplingSolver.__call__ of mobman/control.py for one right-hand side (see decouple()).
 MM_EXPORT int mm_decoupling(int m, int n, const double* phi_in, const double* w_in, const double* weight_inv,
                             double eps, double* u_out, double* sigma_out, int* damped_out) {
-  Eigen::Map<const RowMatrixXd> phi(phi_in, m, n);
-  Eigen::Map<const VectorXd> w(w_in, m);
   Eigen::Map<VectorXd> u(u_out, n);
-  if (!phi.allFinite()) return 1;  // as LAPACK in Python: a non-finite w passes through to u
-  const MatrixXd pw = weight_inv ? MatrixXd(phi * Eigen::Map<const RowMatrixXd>(weight_inv, n, n)) : MatrixXd(phi);
-  const MatrixXd g = pw * phi.transpose();
-  const bool square = m == n && weight_inv == nullptr;
-  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(g, square ? Eigen::EigenvaluesOnly : Eigen::ComputeEigenvectors);
-  if (eig.info() != Eigen::Success) return 3;
-  double sigma2 = eig.eigenvalues()[0];
-  if (weight_inv) {
-    Eigen::SelfAdjointEigenSolver<MatrixXd> plain(MatrixXd(phi * phi.transpose()), Eigen::EigenvaluesOnly);
-    if (plain.info() != Eigen::Success) return 3;
-    sigma2 = plain.eigenvalues()[0];
-  }
-  const double sigma = std::sqrt(std::max(sigma2, 0.0));
-  *sigma_out = sigma;
-  if (sigma == 0.0 && eps == 0.0) return 2;
-  const bool damped = sigma < eps;
+  bool damped = false;
+  const int status = decouple(Eigen::Map<const RowMatrixXd>(phi_in, m, n), Eigen::Map<const VectorXd>(w_in, m),
+                              weight_inv, eps, u, *sigma_out, damped);
   *damped_out = damped ? 1 : 0;
-  if (square && !damped) {
-    Eigen::PartialPivLU<MatrixXd> lu(phi);
-    if (!(std::abs(lu.determinant()) > 0.0)) return 4;
-    u = lu.solve(w);
-    return 0;
+  return status;
+}
+
+// The whole-body law's constants; the output points must be set first as [end effector (dims), Pr (2)].
+// kp, kd: (dims + 2)^2 row-major; preferred, arm_coords: n_nu - 2 entries; weight_inv: n_nu^2 or NULL.
+MM_EXPORT int mm_set_whole_body_law(void* handle, int dims, const double* kp, const double* kd, double posture_kp,
+                                    double posture_kd, const double* preferred, const int* arm_coords,
+                                    const double* weight_inv, double eps, int redundant) {
+  auto* r = static_cast<Robot*>(handle);
+  const int m = dims + 2, n_arm = r->n_nu - 2;
+  if ((dims != 2 && dims != 3) || r->n_out != m || r->points.size() != 2 || r->points[0].dims != dims ||
+      r->points[1].dims != 2) {
+    last_error = "the output points must be [end effector (" + std::to_string(dims) + " rows), Pr (2 rows)]";
+    return 1;
   }
-  Eigen::SelfAdjointEigenSolver<MatrixXd> vec(square ? Eigen::SelfAdjointEigenSolver<MatrixXd>(g) : eig);
-  VectorXd evals = vec.eigenvalues();
-  if (damped) evals.array() += eps * eps * (1.0 - (sigma / eps) * (sigma / eps));
-  const VectorXd z = (vec.eigenvectors().transpose() * w).cwiseQuotient(evals);
-  u.noalias() = pw.transpose() * (vec.eigenvectors() * z);
+  WholeBodyLaw& law = r->law;
+  law.dims = dims;
+  law.kp = Eigen::Map<const RowMatrixXd>(kp, m, m);
+  law.kd = Eigen::Map<const RowMatrixXd>(kd, m, m);
+  law.posture_kp = posture_kp;
+  law.posture_kd = posture_kd;
+  law.preferred = Eigen::Map<const VectorXd>(preferred, n_arm);
+  law.arm_coords.assign(arm_coords, arm_coords + n_arm);
+  law.weight_inv.assign(weight_inv ? weight_inv : nullptr, weight_inv ? weight_inv + r->n_nu * r->n_nu : nullptr);
+  law.eps = eps;
+  law.redundant = redundant != 0;
+  law.set = true;
+  r->law_v.resize(r->nv);
+  r->err.resize(m);
+  r->err_rate.resize(m);
+  r->w.resize(m);
+  r->u0.resize(n_arm);
   return 0;
+}
+
+// One call of the whole-body law (mm_set_whole_body_law first): outputs tau, u (n_nu), v_cmd, y, y', Phidot nu
+// (dims + 2), J ((dims + 2) x nv), Phi ((dims + 2) x n_nu), sigma_min, damped.  Returns decouple()'s status, or
+// 5 if the law is not set.
+MM_EXPORT int mm_whole_body(void* handle, const double* q, const double* nu, const double* coords, const double* pos,
+                            const double* vel, const double* accel, double* tau, double* u, double* v_cmd, double* y,
+                            double* yd, double* jac, double* phi, double* acc, double* sigma, int* damped) {
+  auto* r = static_cast<Robot*>(handle);
+  if (!r->law.set) return 5;
+  return r->whole_body(q, nu, coords, pos, vel, accel, tau, u, v_cmd, y, yd, jac, phi, acc, sigma, damped);
 }
 
 MM_EXPORT void mm_robot_free(void* handle) { delete static_cast<Robot*>(handle); }

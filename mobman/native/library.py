@@ -36,7 +36,7 @@ import pinocchio
 from mobman.errors import BuildError
 
 SOURCE = Path(__file__).with_name("kernels.cpp")
-ABI_VERSION = 3  # mm_abi_version() of a library this Python code can drive
+ABI_VERSION = 4  # mm_abi_version() of a library this Python code can drive
 
 # what Pinocchio's own CMake export sets for its users (variant of 25 joint types needs the larger MPL limits)
 _DEFINES = (
@@ -224,3 +224,7 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.mm_reduced_rnea.argtypes = [ptr] * 5
     lib.mm_decoupling.restype = i32
     lib.mm_decoupling.argtypes = [i32, i32, ptr, ptr, ptr, f64, ptr, ptr, ptr]
+    lib.mm_set_whole_body_law.restype = i32
+    lib.mm_set_whole_body_law.argtypes = [ptr, i32, ptr, ptr, f64, f64, ptr, ptr, ptr, f64, i32]
+    lib.mm_whole_body.restype = i32
+    lib.mm_whole_body.argtypes = [ptr] * 17

@@ -14,7 +14,9 @@ what the Python code does in many:
   (y, y' = J v, J, Phi = J S and Phidot nu for points fixed on bodies);
 * :meth:`NativeModel.reduced_rnea`: :meth:`mobman.dynamics.ReducedDynamics.linearizing_torque_at`;
 * :meth:`NativeModel.decoupling`: :class:`mobman.control.DecouplingSolver` for one right-hand
-  side (the same damped least-norm formula; Eigen's symmetric eigensolver instead of LAPACK's).
+  side (the same damped least-norm formula; Eigen's symmetric eigensolver instead of LAPACK's);
+* :meth:`NativeModel.whole_body`: :meth:`mobman.coordination.WholeBodyController.compute` with
+  "full" compensation, all of the above in one call (set up by :meth:`set_whole_body_law`).
 
 :func:`native_model` picks the backend a simulation uses (``"auto"``: compiled when it is built
 and supports the model, else Python).
@@ -219,13 +221,96 @@ class NativeModel:
             self._u_ptr, self._sigma_ptr, self._damped_ptr,
         )  # fmt: skip
         sigma = float(self._sigma[0])
+        if status:
+            self._raise_decoupling_status(status, sigma)
+        return self._u.copy(), sigma, bool(self._damped[0])
+
+    def set_whole_body_law(
+        self,
+        dims: int,
+        kp: FloatArray,
+        kd: FloatArray,
+        posture_kp: float,
+        posture_kd: float,
+        preferred_arm_q: FloatArray,
+        arm_coords: FloatArray,
+        weight_inv: FloatArray | None,
+        eps: float,
+        redundant: bool,
+    ) -> None:
+        """The constants of :meth:`whole_body` (after :meth:`set_points` with [end effector, Pr]).
+
+        Args:
+            dims: end-effector rows (2 or 3).
+            kp, kd: the stacked gains blockdiag(K_e, K_r), (dims + 2, dims + 2).
+            posture_kp, posture_kd: the null-space posture gains.
+            preferred_arm_q: the posture held in the null space, (n_nu - 2,).
+            arm_coords: indices of the arm joints in the minimal coordinates.
+            weight_inv: W^-1 of the weighted least-norm inverse, or None for W = I.
+            eps: the damping threshold.
+            redundant: whether the null-space term is added (n_nu > dims + 2).
+        """
+        m, n_arm = dims + 2, self.n_nu - 2
+        self._law_consts = [  # kept alive: the library copies them, the arrays need only live for the call
+            np.ascontiguousarray(kp, dtype=float).reshape(m, m),
+            np.ascontiguousarray(kd, dtype=float).reshape(m, m),
+            np.ascontiguousarray(preferred_arm_q, dtype=float).reshape(n_arm),
+            np.ascontiguousarray(arm_coords, dtype=np.int32).reshape(n_arm),
+        ]
+        wi = None if weight_inv is None else np.ascontiguousarray(weight_inv, dtype=float).reshape(self.n_nu, -1)
+        kp_a, kd_a, pref, arm = self._law_consts
+        if self._lib.mm_set_whole_body_law(
+            self._handle, dims, _ptr(kp_a), _ptr(kd_a), float(posture_kp), float(posture_kd), _ptr(pref),
+            _ptr(arm), None if wi is None else _ptr(wi), float(eps), int(redundant),
+        ):  # fmt: skip
+            raise InputError(f"the whole-body law cannot be set: {self._lib.mm_last_error().decode()}")
+        self._law_out = [np.empty(n) for n in (self.n_nu, self.n_nu, m, m, m)]  # tau, u, v_cmd, y, y'
+        self._law_mats = [np.empty((m, self.nv)), np.empty((m, self.n_nu)), np.empty(m)]  # J, Phi, Phidot nu
+        self._nu, self._coords, self._target = np.empty(self.n_nu), np.empty(self.nv), np.empty(3 * dims)
+        self._law_ptrs = (
+            self._q_ptr, _ptr(self._nu), _ptr(self._coords), *(_ptr(self._target[k * dims :]) for k in range(3)),
+            *(_ptr(a) for a in self._law_out), *(_ptr(a) for a in self._law_mats), self._sigma_ptr, self._damped_ptr,
+        )  # fmt: skip
+        self._whole_body = self._lib.mm_whole_body
+        self._dims = dims
+
+    def whole_body(
+        self,
+        q: FloatArray,
+        nu: FloatArray,
+        coords: FloatArray,
+        position: FloatArray,
+        velocity: FloatArray,
+        acceleration: FloatArray,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool]:
+        """(tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped) of the whole-body law at
+        (q, nu) (``coords``: the same state in minimal coordinates) for the end-effector target."""
+        self._q[:] = q
+        self._nu[:] = nu
+        self._coords[:] = coords
+        d = self._dims
+        target = self._target
+        target[:d] = position
+        target[d : 2 * d] = velocity
+        target[2 * d :] = acceleration
+        status = self._whole_body(self._handle, *self._law_ptrs)
+        sigma = float(self._sigma[0])
+        if status:
+            self._raise_decoupling_status(status, sigma)
+        tau, u, v_cmd, y, yd = (a.copy() for a in self._law_out)
+        jac, phi, acc = (a.copy() for a in self._law_mats)
+        return tau, u, v_cmd, (y, yd, jac, phi, acc), sigma, bool(self._damped[0])
+
+    @staticmethod
+    def _raise_decoupling_status(status: int, sigma: float) -> None:
+        """The SingularityError of :class:`mobman.control.DecouplingSolver` for a kernel's status."""
         if status == 1:
             raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=math.nan)
         if status in (2, 4):
             raise SingularityError("the decoupling matrix Phi is singular", value=sigma)
-        if status != 0:
-            raise SingularityError("the decoupling matrix Phi could not be factorized", value=math.nan)
-        return self._u.copy(), sigma, bool(self._damped[0])
+        if status == 5:
+            raise InputError("the whole-body law is not set (set_whole_body_law)")
+        raise SingularityError("the decoupling matrix Phi could not be factorized", value=math.nan)
 
 
 def native_model(robot: MobileManipulator, S: FloatArray, backend: Backend = "auto") -> NativeModel | None:
