@@ -64,6 +64,23 @@ def test_simulation_and_latency_numbers(quick_report: Report) -> None:
         _positive(lat["ratio_p99"], f"latency.{case}.ratio_p99")
 
 
+def test_both_backends_are_reported_when_the_kernels_are_built(quick_report: Report) -> None:
+    from mobman.errors import BuildError
+    from mobman.native import library
+
+    sim, lat = quick_report["simulation"], quick_report["latency"]
+    assert sim["paper_mode"]["backend"] == "closed form"
+    try:
+        library.load()
+    except BuildError:  # not built: only the Python backend is timed
+        assert sim["tiago_full"]["backend"] == "python" and "tiago_full_python" not in sim
+        return
+    assert sim["tiago_full"]["backend"] == "native" and sim["tiago_full_python"]["backend"] == "python"
+    for case in ("paper_full_python", "tiago_full_python"):
+        _positive(sim[case]["sim_s_per_wall_s"], f"simulation.{case}")
+        _positive(lat[case]["law"]["median_us"], f"latency.{case}")
+
+
 def test_mujoco_section_ran_or_says_why_not(quick_report: Report) -> None:
     mj = quick_report["mujoco"]
     if mj["status"] == "skipped":

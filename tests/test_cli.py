@@ -114,3 +114,18 @@ def test_a_failed_run_saves_its_partial_log(tmp_path, capsys):
     assert "out of the arm's reach" in err and "partial log saved" in err
     assert (tmp_path / "paper_line_paper_partial.npz").stat().st_size > 0
     assert not (tmp_path / "paper_line_paper.npz").exists()
+
+
+def test_native_status_names_compiler_headers_and_library(capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("MOBMAN_CACHE_DIR", str(tmp_path))  # an empty cache: nothing built there
+    assert main(["native", "status"]) == 0
+    out = capsys.readouterr().out
+    assert "compiler:" in out
+    assert "headers:" in out and "not built: run `mobman native build`" in out
+    assert str(tmp_path) in out
+
+
+def test_native_without_a_compiler_is_a_clear_error(capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("CXX", str(tmp_path / "no-such-c++"))
+    assert main(["native", "build"]) == 2
+    assert "does not run" in capsys.readouterr().err
