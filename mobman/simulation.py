@@ -513,11 +513,13 @@ def simulate_full_mode(
     g = controller.gains
     meta = _common_metadata(robot, "full", pr_platform, opts, metadata)
     meta["backend"] = "python" if native_plant is None else "native"
-    plant_step = (
-        native_plant.integrate_state
-        if native_plant is not None
-        else functools.partial(integrate_state, plant)  # (x, tau, dt, substeps)
-    )
+    configuration: Callable[[FloatArray], FloatArray]
+    if native_plant is not None:
+        plant_step = functools.partial(native_plant.integrate_bounded, max_abs=DIVERGENCE_BOUND)
+        configuration = native_plant.configuration  # the same map, one compiled call
+    else:
+        plant_step = functools.partial(_python_plant_step, plant)
+        configuration = robot.configuration_unchecked
     data = robot.create_data()
     w_pref = manipulability(robot, data, robot.configuration(robot.neutral_coordinates(arm=pref)), dims)
     meta.update(
@@ -553,12 +555,12 @@ def simulate_full_mode(
         x = state[0]
         coords, nu = x[:n], x[n:]
         target = checked_sample(path, t, dims)
-        q = robot.configuration_unchecked(coords)
+        q = configuration(coords)
         if exact_sensor:
             ctrl = controller.compute(q, nu, target, coords)
         else:
             seen_coords, seen_nu = sensor.measure(coords, nu)
-            ctrl = controller.compute(robot.configuration_unchecked(seen_coords), seen_nu, target, seen_coords)
+            ctrl = controller.compute(configuration(seen_coords), seen_nu, target, seen_coords)
         tau = ctrl.tau if limits is None else np.clip(ctrl.tau, -limits, limits)
         if ctrl.sigma_min < sigma_warning:
             run.note_sigma(t, ctrl.sigma_min)
@@ -567,12 +569,20 @@ def simulate_full_mode(
             ee_jac = out.jacobian[:dims, arm_v].ravel()
             add_parts((t, coords, nu, tau, out.y, target.position, ee_jac, ctrl.sigma_min))
         if k < n_steps:
-            new = plant_step(x, tau, dt, substeps)
-            if not abs(new).max() <= DIVERGENCE_BOUND:  # False for NaN too; the exact test follows
+            new, bounded = plant_step(x, tau, dt, substeps)
+            if not bounded:  # an entry beyond DIVERGENCE_BOUND or NaN; the exact test follows
                 _check_finite(t + dt, new)
             state[0] = new
 
     return run.drive(step)
+
+
+def _python_plant_step(
+    plant: ReducedDynamics, x: FloatArray, tau: FloatArray, dt: float, substeps: int
+) -> tuple[FloatArray, bool]:
+    """The plant's RK4 in Python and whether the new state is finite and within DIVERGENCE_BOUND."""
+    new = integrate_state(plant, x, tau, dt, substeps)
+    return new, bool(abs(new).max() <= DIVERGENCE_BOUND)  # False for NaN too
 
 
 def _full_log(

@@ -76,6 +76,23 @@ def test_rk4_step_matches_python(robot_name, substeps, request, rng):
 
 
 @pytest.mark.parametrize("robot_name", ROBOTS)
+def test_configuration_and_the_divergence_flag(robot_name, request, rng):
+    robot = request.getfixturevalue(robot_name)
+    native = NativeModel(robot, ReducedDynamics(robot, "full").S)
+    for _ in range(5):
+        coords = random_coords(robot, rng)
+        expected = robot.configuration_unchecked(coords)
+        np.testing.assert_allclose(native.configuration(coords), expected, rtol=0, atol=1e-15)  # cos, sin: 1 ulp
+    x = np.concatenate([random_coords(robot, rng), rng.normal(size=robot.n_nu)])
+    tau = np.zeros(robot.n_nu)
+    new, bounded = native.integrate_bounded(x, tau, 1e-3, 1, 1e9)
+    assert bounded and np.all(np.isfinite(new))
+    assert not native.integrate_bounded(x, tau, 1e-3, 1, 0.5 * np.abs(x).max())[1]  # beyond a small bound
+    x[-1] = np.nan
+    assert not native.integrate_bounded(x, tau, 1e-3, 1, 1e9)[1]  # NaN is never within a bound
+
+
+@pytest.mark.parametrize("robot_name", ROBOTS)
 def test_outputs_and_torque_match_python(robot_name, request, rng):
     robot = request.getfixturevalue(robot_name)
     dyn = ReducedDynamics(robot, "full")

@@ -20,7 +20,8 @@
 // C interface (ctypes), all arrays contiguous doubles/ints, row-major where 2-D:
 //   mm_robot_new      build the model; returns a handle or NULL (message in mm_last_error)
 //   mm_terms          M(q) (nv x nv) and h(q, v) (nv), for the cross-check
-//   mm_integrate      substeps RK4 steps of dt/substeps; 0 ok, 1 H not positive definite
+//   mm_integrate      substeps RK4 steps of dt/substeps; 0 ok, 1 H not positive definite, 2 beyond a bound
+//   mm_configuration  q of the minimal coordinates
 //   mm_set_points     the output points (parent joint, placement, 2 or 3 rows each)
 //   mm_outputs        y, y', J, Phi and Phidot nu of the points at (q, v)
 //   mm_reduced_rnea   tau = S^T rnea(q, v, S u)
@@ -316,6 +317,13 @@ struct Robot {
   }
 };
 
+// largest |x_i| <= bound, false for NaN too
+bool within(const double* x, int n, double bound) {
+  for (int i = 0; i < n; ++i)
+    if (!(std::abs(x[i]) <= bound)) return false;
+  return true;
+}
+
 }  // namespace
 
 #define MM_EXPORT __attribute__((visibility("default")))
@@ -324,7 +332,7 @@ extern "C" {
 
 MM_EXPORT const char* mm_last_error() { return last_error.c_str(); }
 
-MM_EXPORT int mm_abi_version() { return 4; }
+MM_EXPORT int mm_abi_version() { return 5; }
 
 // njoints counts the universe (joint 0 is skipped).  Per joint j >= 1: codes[j], parents[j],
 // placements[16 j ...] (4x4 homogeneous, row-major), inertias[10 j ...] = (mass, com xyz,
@@ -367,8 +375,19 @@ MM_EXPORT void mm_terms(void* handle, const double* q_in, const double* v_in, do
   Eigen::Map<VectorXd>(h_out, p->nv) = p->h;
 }
 
-MM_EXPORT int mm_integrate(void* handle, double* x_io, const double* tau, double dt, int substeps) {
-  return static_cast<Robot*>(handle)->integrate(x_io, tau, dt, substeps);
+// Returns 0 ok, 1 H not positive definite, 2 the new state has an entry beyond max_abs or not finite.
+MM_EXPORT int mm_integrate(void* handle, double* x_io, const double* tau, double dt, int substeps, double max_abs) {
+  auto* r = static_cast<Robot*>(handle);
+  const int status = r->integrate(x_io, tau, dt, substeps);
+  if (status != 0) return status;
+  return within(x_io, r->nv + r->n_nu, max_abs) ? 0 : 2;
+}
+
+// q (nq) of the minimal coordinates coords (nv), as MobileManipulator.configuration_unchecked
+MM_EXPORT void mm_configuration(void* handle, const double* coords, double* q_out) {
+  auto* r = static_cast<Robot*>(handle);
+  r->configuration(coords);
+  Eigen::Map<VectorXd>(q_out, r->nq) = r->q;
 }
 
 // n points: parent joints, placements (16 each, homogeneous row-major), dims (2 or 3); 0 ok, 1 bad input
@@ -446,15 +465,33 @@ MM_EXPORT int mm_set_whole_body_law(void* handle, int dims, const double* kp, co
   return 0;
 }
 
-// One call of the whole-body law (mm_set_whole_body_law first): outputs tau, u (n_nu), v_cmd, y, y', Phidot nu
-// (dims + 2), J ((dims + 2) x nv), Phi ((dims + 2) x n_nu), sigma_min, damped.  Returns decouple()'s status, or
-// 5 if the law is not set.
-MM_EXPORT int mm_whole_body(void* handle, const double* q, const double* nu, const double* coords, const double* pos,
-                            const double* vel, const double* accel, double* tau, double* u, double* v_cmd, double* y,
-                            double* yd, double* jac, double* phi, double* acc, double* sigma, int* damped) {
+// One call of the whole-body law (mm_set_whole_body_law first), m = dims + 2 outputs:
+//   in  = [q (nq), nu (n_nu), coords (nv), target position, velocity, acceleration (dims each)]
+//   out = [tau (n_nu), u (n_nu), v_cmd (m), y (m), y' (m), Phidot nu (m), J (m x nv), Phi (m x n_nu), sigma_min,
+//          damped (0 or 1)]
+// Returns decouple()'s status, or 5 if the law is not set.
+MM_EXPORT int mm_whole_body(void* handle, const double* in, double* out) {
   auto* r = static_cast<Robot*>(handle);
   if (!r->law.set) return 5;
-  return r->whole_body(q, nu, coords, pos, vel, accel, tau, u, v_cmd, y, yd, jac, phi, acc, sigma, damped);
+  const int d = r->law.dims, m = d + 2, nu = r->n_nu;
+  const double* q = in;
+  const double* nu_in = q + r->nq;
+  const double* coords = nu_in + nu;
+  const double* pos = coords + r->nv;
+  double* tau = out;
+  double* u = tau + nu;
+  double* v_cmd = u + nu;
+  double* y = v_cmd + m;
+  double* yd = y + m;
+  double* acc = yd + m;
+  double* jac = acc + m;
+  double* phi = jac + m * r->nv;
+  double* sigma = phi + m * nu;
+  int damped = 0;
+  const int status =
+      r->whole_body(q, nu_in, coords, pos, pos + d, pos + 2 * d, tau, u, v_cmd, y, yd, jac, phi, acc, sigma, &damped);
+  sigma[1] = damped;
+  return status;
 }
 
 MM_EXPORT void mm_robot_free(void* handle) { delete static_cast<Robot*>(handle); }

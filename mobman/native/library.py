@@ -36,7 +36,7 @@ import pinocchio
 from mobman.errors import BuildError
 
 SOURCE = Path(__file__).with_name("kernels.cpp")
-ABI_VERSION = 4  # mm_abi_version() of a library this Python code can drive
+ABI_VERSION = 5  # mm_abi_version() of a library this Python code can drive
 
 # what Pinocchio's own CMake export sets for its users (variant of 25 joint types needs the larger MPL limits)
 _DEFINES = (
@@ -215,7 +215,9 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.mm_terms.restype = None
     lib.mm_terms.argtypes = [ptr, ptr, ptr, ptr, ptr]
     lib.mm_integrate.restype = i32
-    lib.mm_integrate.argtypes = [ptr, ptr, ptr, f64, i32]
+    lib.mm_integrate.argtypes = [ptr, ptr, ptr, f64, i32, f64]
+    lib.mm_configuration.restype = None
+    lib.mm_configuration.argtypes = [ptr, ptr, ptr]
     lib.mm_set_points.restype = i32
     lib.mm_set_points.argtypes = [ptr, i32, ptr, ptr, ptr]
     lib.mm_outputs.restype = None
@@ -227,4 +229,4 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.mm_set_whole_body_law.restype = i32
     lib.mm_set_whole_body_law.argtypes = [ptr, i32, ptr, ptr, f64, f64, ptr, ptr, ptr, f64, i32]
     lib.mm_whole_body.restype = i32
-    lib.mm_whole_body.argtypes = [ptr] * 17
+    lib.mm_whole_body.argtypes = [ptr, ptr, ptr]

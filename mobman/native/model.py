@@ -169,11 +169,25 @@ class NativeModel:
     # ------------------------------------------------------------------ plant
     def integrate_state(self, x: FloatArray, tau: FloatArray, dt: float, substeps: int = 1) -> FloatArray:
         """The state x = (coords, nu) after ``dt`` [s] in ``substeps`` RK4 steps with ``tau`` [N m] held."""
+        return self.integrate_bounded(x, tau, dt, substeps, math.inf)[0]
+
+    def integrate_bounded(
+        self, x: FloatArray, tau: FloatArray, dt: float, substeps: int, max_abs: float
+    ) -> tuple[FloatArray, bool]:
+        """:meth:`integrate_state` and whether every entry of the new state is finite and <= ``max_abs``."""
         self._x[:] = x
         self._tau[:] = tau
-        if self._integrate(self._handle, self._x_ptr, self._tau_ptr, dt, substeps):
+        status = self._integrate(self._handle, self._x_ptr, self._tau_ptr, dt, substeps, max_abs)
+        if status == 1:
             raise SingularityError("the reduced mass matrix H = S^T M S is not positive definite", value=0.0)
-        return self._x.copy()
+        return self._x.copy(), status == 0
+
+    def configuration(self, coords: FloatArray) -> FloatArray:
+        """q for minimal coordinates ``coords`` (:meth:`MobileManipulator.configuration_unchecked`)."""
+        self._v[:] = coords  # coords has nv entries: it goes in through the v buffer
+        q = np.empty(self.nq)
+        self._lib.mm_configuration(self._handle, self._v_ptr, _ptr(q))
+        return q
 
     # ------------------------------------------------------------- control law
     def set_points(self, points: Sequence[tuple[int, FloatArray, int]]) -> None:
@@ -264,15 +278,16 @@ class NativeModel:
             _ptr(arm), None if wi is None else _ptr(wi), float(eps), int(redundant),
         ):  # fmt: skip
             raise InputError(f"the whole-body law cannot be set: {self._lib.mm_last_error().decode()}")
-        self._law_out = [np.empty(n) for n in (self.n_nu, self.n_nu, m, m, m)]  # tau, u, v_cmd, y, y'
-        self._law_mats = [np.empty((m, self.nv)), np.empty((m, self.n_nu)), np.empty(m)]  # J, Phi, Phidot nu
-        self._nu, self._coords, self._target = np.empty(self.n_nu), np.empty(self.nv), np.empty(3 * dims)
-        self._law_ptrs = (
-            self._q_ptr, _ptr(self._nu), _ptr(self._coords), *(_ptr(self._target[k * dims :]) for k in range(3)),
-            *(_ptr(a) for a in self._law_out), *(_ptr(a) for a in self._law_mats), self._sigma_ptr, self._damped_ptr,
-        )  # fmt: skip
+        # one input buffer [q, nu, coords, target p, v, a] and one output buffer per call (see kernels.cpp)
+        nq, nv, n_nu = self.nq, self.nv, self.n_nu
+        self._law_in = np.empty(nq + n_nu + nv + 3 * dims)
+        self._law_in_ptr = _ptr(self._law_in)
+        self._law_in_at = np.cumsum([0, nq, n_nu, nv, dims, dims, dims]).tolist()
+        at = np.cumsum([0, n_nu, n_nu, m, m, m, m, m * nv, m * n_nu, 2]).tolist()
+        self._law_out_size = at[-1]
+        self._law_out_at = at
+        self._law_shapes = (m, nv, n_nu)
         self._whole_body = self._lib.mm_whole_body
-        self._dims = dims
 
     def whole_body(
         self,
@@ -284,22 +299,29 @@ class NativeModel:
         acceleration: FloatArray,
     ) -> tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool]:
         """(tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped) of the whole-body law at
-        (q, nu) (``coords``: the same state in minimal coordinates) for the end-effector target."""
-        self._q[:] = q
-        self._nu[:] = nu
-        self._coords[:] = coords
-        d = self._dims
-        target = self._target
-        target[:d] = position
-        target[d : 2 * d] = velocity
-        target[2 * d :] = acceleration
-        status = self._whole_body(self._handle, *self._law_ptrs)
-        sigma = float(self._sigma[0])
+        (q, nu) (``coords``: the same state in minimal coordinates) for the end-effector target.
+        The arrays are views into one new buffer per call."""
+        buf, a = self._law_in, self._law_in_at
+        buf[a[0] : a[1]] = q
+        buf[a[1] : a[2]] = nu
+        buf[a[2] : a[3]] = coords
+        buf[a[3] : a[4]] = position
+        buf[a[4] : a[5]] = velocity
+        buf[a[5] : a[6]] = acceleration
+        out = np.empty(self._law_out_size)
+        status = self._whole_body(self._handle, self._law_in_ptr, out.ctypes.data)
+        b = self._law_out_at
         if status:
-            self._raise_decoupling_status(status, sigma)
-        tau, u, v_cmd, y, yd = (a.copy() for a in self._law_out)
-        jac, phi, acc = (a.copy() for a in self._law_mats)
-        return tau, u, v_cmd, (y, yd, jac, phi, acc), sigma, bool(self._damped[0])
+            self._raise_decoupling_status(status, float(out[b[8]]))
+        m, nv, n_nu = self._law_shapes
+        outputs = (
+            out[b[3] : b[4]],  # y
+            out[b[4] : b[5]],  # y'
+            out[b[6] : b[7]].reshape(m, nv),  # J
+            out[b[7] : b[8]].reshape(m, n_nu),  # Phi
+            out[b[5] : b[6]],  # Phidot nu
+        )
+        return out[: b[1]], out[b[1] : b[2]], out[b[2] : b[3]], outputs, float(out[b[8]]), bool(out[b[8] + 1])
 
     @staticmethod
     def _raise_decoupling_status(status: int, sigma: float) -> None:
