@@ -185,9 +185,8 @@ class NativeModel:
     def configuration(self, coords: FloatArray) -> FloatArray:
         """q for minimal coordinates ``coords`` (:meth:`MobileManipulator.configuration_unchecked`)."""
         self._v[:] = coords  # coords has nv entries: it goes in through the v buffer
-        q = np.empty(self.nq)
-        self._lib.mm_configuration(self._handle, self._v_ptr, _ptr(q))
-        return q
+        self._lib.mm_configuration(self._handle, self._v_ptr, self._q_ptr)
+        return self._q.copy()
 
     # ------------------------------------------------------------- control law
     def set_points(self, points: Sequence[tuple[int, FloatArray, int]]) -> None:
@@ -284,7 +283,8 @@ class NativeModel:
         self._law_in_ptr = _ptr(self._law_in)
         self._law_in_at = np.cumsum([0, nq, n_nu, nv, dims, dims, dims]).tolist()
         at = np.cumsum([0, n_nu, n_nu, m, m, m, m, m * nv, m * n_nu, 2]).tolist()
-        self._law_out_size = at[-1]
+        self._law_out = np.empty(at[-1])
+        self._law_out_ptr = _ptr(self._law_out)
         self._law_out_at = at
         self._law_shapes = (m, nv, n_nu)
         self._whole_body = self._lib.mm_whole_body
@@ -300,7 +300,7 @@ class NativeModel:
     ) -> tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool]:
         """(tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped) of the whole-body law at
         (q, nu) (``coords``: the same state in minimal coordinates) for the end-effector target.
-        The arrays are views into one new buffer per call."""
+        The arrays are views into one new array per call."""
         buf, a = self._law_in, self._law_in_at
         buf[a[0] : a[1]] = q
         buf[a[1] : a[2]] = nu
@@ -308,8 +308,8 @@ class NativeModel:
         buf[a[3] : a[4]] = position
         buf[a[4] : a[5]] = velocity
         buf[a[5] : a[6]] = acceleration
-        out = np.empty(self._law_out_size)
-        status = self._whole_body(self._handle, self._law_in_ptr, out.ctypes.data)
+        status = self._whole_body(self._handle, self._law_in_ptr, self._law_out_ptr)
+        out = self._law_out.copy()  # one copy; the results are views into it
         b = self._law_out_at
         if status:
             self._raise_decoupling_status(status, float(out[b[8]]))
