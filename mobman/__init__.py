@@ -10,6 +10,7 @@ from mobman.control import ControlOutput, DecouplingSolver, Gains, LinearizingCo
 from mobman.coordination import CoordinationGains, WholeBodyController
 from mobman.dynamics import ReducedDynamics, ReducedTerms
 from mobman.errors import (
+    BuildError,
     ConstraintError,
     InputError,
     MobmanError,
@@ -22,6 +23,7 @@ from mobman.faults import Faults
 from mobman.loader import load_urdf, mount_arm_urdf
 from mobman.metrics import RunSummary, summarize
 from mobman.model import DriveGeometry, MobileManipulator
+from mobman.native import NativeModel
 from mobman.outputs import OutputMap, OutputState, PointOutput, end_effector, reference_point
 from mobman.paper_mode import PaperModeModel, PlatformState
 from mobman.parameters import PaperRobotParameters, PlanarArmParameters, PlatformParameters
@@ -49,6 +51,7 @@ __version__ = "0.1.0"
 __all__ = [
     "CASE_I",
     "CASE_II",
+    "BuildError",
     "CallbackPath",
     "CirclePath",
     "ConstraintError",
@@ -67,6 +70,7 @@ __all__ = [
     "MobileManipulator",
     "MobmanError",
     "ModelError",
+    "NativeModel",
     "OnlinePath",
     "OutputMap",
     "OutputState",
