@@ -113,9 +113,14 @@ def test_outputs_and_torque_match_python(robot_name, request, rng):
         )
 
 
-@pytest.mark.parametrize("robot_name", ["paper", "tiago"])
-def test_full_mode_run_matches_python(robot_name):
-    runs = {b: run_named(robot_name, "circle", "full", duration_s=2.0, backend=b) for b in ("python", "native")}
+@pytest.mark.parametrize(("robot_name", "compensation"), [("paper", "full"), ("tiago", "full"), ("tiago", "arm")])
+def test_full_mode_run_matches_python(robot_name, compensation):
+    """Closed loop: with "full" compensation the whole law is one compiled call; with "arm" only the
+    outputs and the solve are, the torque law stays in Python."""
+    runs = {
+        b: run_named(robot_name, "circle", "full", duration_s=2.0, compensation=compensation, backend=b)
+        for b in ("python", "native")
+    }
     assert runs["python"].metadata["backend"] == "python"
     assert runs["native"].metadata["backend"] == "native"
     for field in ("coords", "nu", "tau", "y"):

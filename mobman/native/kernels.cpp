@@ -1,11 +1,11 @@
 // mobman's compiled kernels: the reduced dynamics of a differential-drive mobile manipulator
-// integrated by classical RK4 (one call per control period), the output kinematics of the
-// control law and its linearizing torque.
+// integrated by classical RK4 (one call per control period), and the whole-body control law
+// (output kinematics, damped least-norm decoupling solve, linearizing torque; one call per period).
 //
 // The Python side (mobman/native/model.py) rebuilds the robot's Pinocchio model here joint by
 // joint from the arrays of its Python model, then checks M(q) and h(q, v) of this copy against
 // Pinocchio's Python bindings before it is used.  The maths is that of mobman/integrators.py,
-// mobman/dynamics.py and mobman/outputs.py:
+// mobman/dynamics.py, mobman/outputs.py, mobman/control.py and mobman/coordination.py:
 //
 //   x = (coords, nu),  q = q(coords),  v = S nu                           (seed eq. 14)
 //   coords' = T(phi) v        (root's platform-frame velocity turned into world rates)
@@ -35,8 +35,8 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <exception>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -158,7 +158,7 @@ struct Robot {
   // output points and their work arrays
   std::vector<Point> points;
   int n_out = 0;
-  pinocchio::Data::Matrix6x joint_jac, frame_jac;
+  pinocchio::Data::Matrix6x frame_jac;
   MatrixXd out_jac;
   VectorXd zero_v, a;
   // the whole-body law and its work arrays

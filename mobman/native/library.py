@@ -1,6 +1,6 @@
 """Compile mobman's C++ kernels (``kernels.cpp``) against Pinocchio's headers and cache the library.
 
-The library is built once per source, compiler and header version and kept in the user's cache
+The library is built once per source, compiler, flags, header version and CPU and kept in the user's cache
 (``$MOBMAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/mobman``, else ``~/.cache/mobman``). It uses
 Pinocchio's header-only templates and Eigen only; nothing links against Pinocchio's shared
 libraries, so it does not depend on their ABI.
@@ -11,9 +11,9 @@ Headers are looked up in this order: ``$MOBMAN_PINOCCHIO_INCLUDE`` and ``$MOBMAN
 ``/usr/include`` and ``/opt/openrobots/include``. The compiler is ``$CXX``, else ``c++``/``g++``/
 ``clang++`` on the PATH.
 
-Building takes one to two minutes on a 2-core machine; ``mobman native build`` does it ahead of
-time (the set-up script runs it). Concurrent builds (parallel sweep workers) wait on a file lock
-and the finished library is moved into place atomically.
+Building takes about two minutes and up to 4 GB of memory on a 2-core machine; ``mobman native
+build`` does it ahead of time (the set-up script runs it). Concurrent builds (parallel sweep
+workers) wait on a file lock and the finished library is moved into place atomically.
 """
 
 from __future__ import annotations
@@ -163,7 +163,7 @@ def build(*, force: bool = False, verbose: bool = True) -> Path:
         if target.is_file() and not force:
             return target
         if verbose:
-            print(f"mobman: compiling the native kernels with {tc.compiler} (once; 2-3 minutes) ...", file=sys.stderr)
+            print(f"mobman: compiling the native kernels with {tc.compiler} (once; about 2 min) ...", file=sys.stderr)
         start = time.perf_counter()
         with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
             out = Path(tmp) / target.name
