@@ -127,7 +127,6 @@ class WholeBodyController:
         pr_output = reference_point(*pr)
         check_reference_point_regular(robot, pr_output)
         self.outputs = OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S, native=native)
-        self._torque_full = native.reduced_rnea if native is not None else dynamics.linearizing_torque_at
         self.dynamics = dynamics
         self.robot = robot
         self.solver = DecouplingSolver(robot.n_nu, weight=weight, damping_threshold=damping_threshold, native=native)
@@ -149,9 +148,9 @@ class WholeBodyController:
         self._arm_v: slice | np.ndarray = slice(int(arm_v[0]), int(arm_v[-1]) + 1) if contiguous else arm_v
         self.redundant = robot.n_nu > self.outputs.dim
         self._platform_model = ReducedDynamics(robot, "paper") if compensation in ("arm", "none") else None
-        self._native_law = native is not None and compensation == "full"
-        if native is not None and self._native_law:
-            native.set_whole_body_law(
+        self._native = native if compensation == "full" else None  # then the whole law is one compiled call
+        if self._native is not None:
+            self._native.set_whole_body_law(
                 ee_dims,
                 np.diag(self._kp) if self._kp.ndim == 1 else self._kp,
                 np.diag(self._kd) if self._kd.ndim == 1 else self._kd,
@@ -163,13 +162,12 @@ class WholeBodyController:
                 self.solver.damping_threshold,
                 self.redundant,
             )
-            self._native = native
         if self._platform_model is not None:
             self._platform_v = robot.velocity_index_map(self._platform_model.robot)
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
-        if self._native_law:  # the same law in one compiled call
+        if self._native is not None:  # the same law in one compiled call
             tau, u, v_cmd, out, sigma_min, damped = self._native.whole_body(
                 q, nu, coords, target.position, target.velocity, target.acceleration
             )
@@ -189,7 +187,7 @@ class WholeBodyController:
         else:
             u, sigma_min, damped = self.solver(out.phi, w)
         if self.compensation == "full":
-            tau = self._torque_full(q, v, u)
+            tau = self.dynamics.linearizing_torque_at(q, v, u)
         else:
             tau = self._torque(q, nu, u, coords)
         return ControlOutput(tau, u, v_cmd, out, sigma_min, damped)

@@ -60,11 +60,11 @@ class SimulationOptions:
         progress: show a progress bar.
         sigma_warning: a smallest singular value of Phi below this is reported as near-singular
             (the controller's damped least squares starts at 0.01 too).
-        backend: who computes the full-mode plant (RK4), the law's output kinematics and its
-            torque: ``"auto"`` (the compiled kernels of :mod:`mobman.native` when they are built,
-            else Python), ``"native"`` (build them if needed, fail if impossible) or ``"python"``.
-            Both do the same maths (logs agree to ~1e-12); the run's metadata says which one ran.
-            Paper mode always uses its closed form.
+        backend: who computes the full-mode plant (RK4) and the whole-body law: ``"auto"`` (the
+            compiled kernels of :mod:`mobman.native` when they are built, else Python),
+            ``"native"`` (build them if needed, fail if impossible) or ``"python"``. Both do the
+            same maths (logs agree to ~1e-12); the run's metadata says which one ran. Paper mode
+            always uses its closed form.
     """
 
     duration_s: float = 10.0
