@@ -728,7 +728,7 @@ def _send_scene(vis: Any, scene: _Scene) -> None:
         clip.tracks["position"] = AnimationTrack("position", "vector3", list(frames), positions.tolist())
         clip.tracks["quaternion"] = AnimationTrack("quaternion", "quaternion", list(frames), quats.tolist())
         animation.clips[vis[path].path] = clip
-    vis.set_animation(animation, play=False, repetitions=1)
+    vis.set_animation(animation, play=True, repetitions=1)  # plays once when the page opens
 
 
 def _render_static_html(scene: _Scene) -> str:
@@ -753,7 +753,7 @@ def _decorate(page: str, robot_name: str, scene: _Scene) -> str:
     distance = float(np.linalg.norm(scene.camera_position - scene.camera_target))
     caption = html.escape(
         f"{robot_name}: {scene.duration_s:.3g} s, {scene.frame_count} frames, "
-        f"played at {scene.speed:g}x real time. Open Controls > Animations > default > play."
+        f"played once at {scene.speed:g}x real time on opening; replay or scrub: Open Controls > Animations > default."
     )
     extra = f"""
 <script>

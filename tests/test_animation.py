@@ -59,7 +59,7 @@ def transforms(page: str) -> dict[str, np.ndarray]:
 def the_animation(page: str) -> dict[str, dict]:
     anims = [cmd for cmd in commands(page) if cmd["type"] == "set_animation"]
     assert len(anims) == 1
-    assert anims[0]["options"]["play"] is False
+    assert anims[0]["options"]["play"] is True and anims[0]["options"]["repetitions"] == 1
     return {a["path"]: a["clip"] for a in anims[0]["animations"]}
 
 

@@ -88,7 +88,8 @@ _JS_WORLD = """(path) => {
 }"""
 _JS_SEEK = """(t) => {
   const a = viewer.animator;
-  if (!a.actions[0].isRunning()) { a.play(); a.pause(); }
+  if (!a.actions[0].isRunning()) a.play();  // enable the actions (once finished they are not)
+  a.pause();  // the page plays the animation on opening: stop it where we seek
   a.seek(t);
   return a.duration;
 }"""
@@ -272,6 +273,21 @@ def test_the_picture_shows_the_robot(paper_view):
     )
     assert 20 <= u < VIEWPORT["width"] - 20 and 20 <= v < VIEWPORT["height"] - 20, (u, v)
     assert changed[v - 15 : v + 16, u - 15 : u + 16].mean() > 0.8
+
+
+def test_the_animation_plays_when_the_page_opens(browser, paper_run):
+    """Nobody has to find the play button: the platform moves on its own after the page loads (the
+    curve drives it 0.5 m/s forward, so 1 s of playback moves it by far more than the tolerance)."""
+    robot, t, q, path = paper_run
+    view = Viewer(browser, path, actions=5)
+    try:
+        assert view.page.evaluate("() => viewer.animator.playing")
+        start = view.world("root_joint")[:2, 3]
+        view.page.wait_for_timeout(1000)
+        moved = np.linalg.norm(view.world("root_joint")[:2, 3] - start)
+        assert moved > 0.1, f"the platform moved {moved:.3f} m in 1 s of playback"
+    finally:
+        view.page.close()
 
 
 def test_nothing_is_fetched_from_the_network_and_nothing_fails(paper_run, paper_view):
