@@ -38,6 +38,7 @@ import html
 import io
 import math
 import os
+import uuid
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Mapping
@@ -716,8 +717,21 @@ def _meshcat_server() -> Iterator[Any]:
         _stop_server(vis)
 
 
+def _name_elements(path: str, obj: Any) -> None:
+    """Give an object, its geometry and its material ids derived from the scene path (MeshCat draws
+    them from the clock), so the same run exports byte-identical pages."""
+    for part, element in (
+        ("object", obj),
+        ("geometry", getattr(obj, "geometry", None)),
+        ("material", getattr(obj, "material", None)),
+    ):
+        if element is not None:
+            element.uuid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"mobman:{path}:{part}"))
+
+
 def _send_scene(vis: Any, scene: _Scene) -> None:
     for path, obj in scene.objects:
+        _name_elements(path, obj)
         vis[path].set_object(obj)
     for path, matrix in scene.transforms:
         vis[path].set_transform(matrix)

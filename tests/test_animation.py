@@ -163,6 +163,17 @@ def test_export_replaces_an_existing_file_and_accepts_str_and_path(paper, tmp_pa
     assert export_html(paper, t, q, target).read_text(encoding="utf-8").count("new MeshCat.Viewer") == 1
 
 
+def test_the_same_run_exports_byte_identical_pages(paper, tmp_path):
+    """Object, geometry and material ids come from the scene paths, not from MeshCat's clock-based
+    ids, so regenerated files (and notebooks) change only when the run does."""
+    t, q, ee = drive_curve(paper, duration_s=1.0, rate_hz=100.0)
+    pages = [export_html(paper, t, q, tmp_path / f"run{k}.html", traces={"ee": ee}).read_bytes() for k in (0, 1)]
+    assert pages[0] == pages[1]
+    objects = [c for c in commands(pages[0].decode()) if c["type"] == "set_object"]
+    uuids = [c["object"]["object"]["uuid"] for c in objects]
+    assert len(set(uuids)) == len(uuids) > 3  # distinct per scene node
+
+
 def test_notebook_display_is_an_iframe_with_the_page_as_srcdoc(paper):
     t, q, _ = drive_curve(paper, duration_s=1.0, rate_hz=100.0)
     shown = notebook_display(paper, t, q, height_px=300, fps=10.0)
