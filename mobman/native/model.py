@@ -264,20 +264,18 @@ class NativeModel:
             redundant: whether the null-space term is added (n_nu > dims + 2).
         """
         m, n_arm = dims + 2, self.n_nu - 2
-        self._law_consts = [  # kept alive: the library copies them, the arrays need only live for the call
-            np.ascontiguousarray(kp, dtype=float).reshape(m, m),
-            np.ascontiguousarray(kd, dtype=float).reshape(m, m),
-            np.ascontiguousarray(preferred_arm_q, dtype=float).reshape(n_arm),
-            np.ascontiguousarray(arm_coords, dtype=np.int32).reshape(n_arm),
-        ]
+        # the library copies these constants: the arrays need to live only for the call
+        kp_a = np.ascontiguousarray(kp, dtype=float).reshape(m, m)
+        kd_a = np.ascontiguousarray(kd, dtype=float).reshape(m, m)
+        pref = np.ascontiguousarray(preferred_arm_q, dtype=float).reshape(n_arm)
+        arm = np.ascontiguousarray(arm_coords, dtype=np.int32).reshape(n_arm)
         wi = None if weight_inv is None else np.ascontiguousarray(weight_inv, dtype=float).reshape(self.n_nu, -1)
-        kp_a, kd_a, pref, arm = self._law_consts
         if self._lib.mm_set_whole_body_law(
             self._handle, dims, _ptr(kp_a), _ptr(kd_a), float(posture_kp), float(posture_kd), _ptr(pref),
             _ptr(arm), None if wi is None else _ptr(wi), float(eps), int(redundant),
         ):  # fmt: skip
             raise InputError(f"the whole-body law cannot be set: {self._lib.mm_last_error().decode()}")
-        # one input buffer [q, nu, coords, target p, v, a] and one output buffer per call (see kernels.cpp)
+        # one input buffer [q, nu, coords, target p, v, a] and one output buffer (layouts: kernels.cpp)
         nq, nv, n_nu = self.nq, self.nv, self.n_nu
         self._law_in = np.empty(nq + n_nu + nv + 3 * dims)
         self._law_in_ptr = _ptr(self._law_in)
