@@ -25,13 +25,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import bench_cases
 import numpy as np
 from mujoco_model import ARM_JOINTS, BASE_BODY, WHEEL_BODIES, WHEEL_JOINTS, paper_robot_mjcf
 
 from mobman.dynamics import ReducedDynamics
 from mobman.integrators import integrate_state
 from mobman.model import FloatArray
-from mobman.native import NativeModel, native_model
+from mobman.native import NativeModel
 from mobman.parameters import PaperRobotParameters
 from mobman.robots import paper_robot
 
@@ -258,9 +259,7 @@ def mujoco_section(duration_s: float, closed_loop_wall_s_per_sim_s: dict[str, fl
             ),
         },
     }
-    probe = paper_robot()
-    native = native_model(probe, ReducedDynamics(probe, "full").S, "auto") is not None
-    out["mobman_backends"] = ["native", "python"] if native else ["python"]
+    out["mobman_backends"] = ["native", "python"] if bench_cases.native_available() else ["python"]
     for name, lw in (("constant", None), ("torque_law", law)):
         mj_euler = time_mujoco(euler, duration_s, lw)
         mj_rk4 = time_mujoco(rk4, duration_s, lw)

@@ -32,6 +32,14 @@ def random_coords(robot, rng):
     return z
 
 
+def matrix_with_singular_values(rng, m, n, smallest=None):
+    """A random (m, n) matrix and its singular values (descending), the smallest set to ``smallest``."""
+    u, s, vt = np.linalg.svd(rng.normal(size=(m, n)), full_matrices=False)
+    if smallest is not None:
+        s[-1] = smallest
+    return (u * s) @ vt, s
+
+
 @pytest.fixture(scope="session")
 def paper_cases():
     """The seed's two cases, simulated once for the whole test session (they take a few seconds)."""

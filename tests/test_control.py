@@ -9,6 +9,7 @@ from mobman.errors import InputError, SingularityError
 from mobman.outputs import OutputMap, end_effector, reference_point
 from mobman.paths import LinePath
 from mobman.simulation import SimulationOptions, simulate_paper_mode
+from tests.conftest import matrix_with_singular_values
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf"), (1.0, -2.0)])
@@ -142,10 +143,7 @@ def test_decoupling_solver_matches_the_formula(rng, shape, weighted, sigma_targe
     solver = DecouplingSolver(n, weight=weight, damping_threshold=eps)
     weight_inv = np.eye(n) if weight is None else np.linalg.inv(weight)
     for _ in range(20):
-        u_svd, s, vt = np.linalg.svd(rng.normal(size=(m, n)), full_matrices=False)
-        if sigma_target is not None:
-            s[-1] = sigma_target
-        phi = (u_svd * s) @ vt
+        phi, s = matrix_with_singular_values(rng, m, n, sigma_target)
         w = rng.normal(size=m)
         ref, sigma = _reference_solution(phi, w, weight_inv, eps)
         u, got_sigma, damped = solver(phi, w)

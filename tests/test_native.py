@@ -27,7 +27,7 @@ from mobman.parameters import PaperRobotParameters, PlatformParameters
 from mobman.paths import PathSample
 from mobman.scenarios import run_named
 from mobman.simulation import SimulationOptions
-from tests.conftest import random_coords
+from tests.conftest import matrix_with_singular_values, random_coords
 
 ROBOTS = ["paper_robot", "tiago", "panda_on_platform", "ur5_on_platform"]
 
@@ -238,10 +238,7 @@ def test_decoupling_matches_the_python_solver(robot_name, m, weighted, sigma_tar
     python_solver = DecouplingSolver(n, weight=weight)
     native_solver = DecouplingSolver(n, weight=weight, native=native)
     for _ in range(10):
-        u_svd, s, vt = np.linalg.svd(rng.normal(size=(m, n)), full_matrices=False)
-        if sigma_target is not None:
-            s[-1] = sigma_target
-        phi = (u_svd * s) @ vt
+        phi, s = matrix_with_singular_values(rng, m, n, sigma_target)
         w = rng.normal(size=m)
         u_ref, sigma_ref, damped_ref = python_solver(phi, w)
         u, sigma, damped = native_solver(phi, w)
