@@ -19,19 +19,20 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from mobman.control import Gains, LinearizingController
-from mobman.coordination import WholeBodyController
-from mobman.dynamics import ReducedDynamics
-from mobman.model import FloatArray, MobileManipulator
-from mobman.native import Backend, native_model
-from mobman.outputs import OutputMap, PointOutput, reference_point
-from mobman.paper_mode import PaperModeModel
+from mobman._types import FloatArray
+from mobman.backends.native import Backend, native_model
+from mobman.backends.paper_mode import PaperModeModel
+from mobman.control.linearizing import Gains, LinearizingController
+from mobman.control.whole_body import WholeBodyController
+from mobman.core.dynamics import ReducedDynamics
+from mobman.core.model import MobileManipulator
+from mobman.core.outputs import OutputMap, PointOutput, reference_point
+from mobman.core.planar_arm import PlanarTwoLinkArm
+from mobman.core.preferred import preferred_configuration
+from mobman.description.robots import paper_robot, tiago
 from mobman.paths import LinePath
-from mobman.planar_arm import PlanarTwoLinkArm
-from mobman.preferred import preferred_configuration
-from mobman.results import SimulationResult
-from mobman.robots import paper_robot, tiago
-from mobman.scenarios import CASE_I, PaperCase, named_path, run_named, run_paper_case
+from mobman.sim.results import SimulationResult
+from mobman.studies.scenarios import CASE_I, PaperCase, named_path, run_named, run_paper_case
 
 #: Path and speed of the full-mode runs (mobman's ``run_named`` defaults).
 FULL_MODE_PATH = "circle"
@@ -63,7 +64,7 @@ class LawCase:
 
 def output_model(model: pin.Model, outputs: Sequence[PointOutput]) -> tuple[pin.Model, list[int]]:
     """A copy of ``model`` with each output point added as an operational frame, as
-    :class:`mobman.outputs.OutputMap` does; returns (model, frame ids)."""
+    :class:`mobman.core.outputs.OutputMap` does; returns (model, frame ids)."""
     model = pin.Model(model)
     frame_ids = []
     for o in outputs:
@@ -107,10 +108,10 @@ def short_case(duration_s: float) -> PaperCase:
 
 def paper_mode_case(log: SimulationResult, n_calls: int, *, general: bool = False) -> LawCase:
     """The paper-mode law as :func:`mobman.simulate_paper_mode` calls it in case i: the closed form
-    :attr:`mobman.paper_mode.PaperModeModel.law_tuple` on plain floats (state in, torques out).
+    :attr:`mobman.backends.paper_mode.PaperModeModel.law_tuple` on plain floats (state in, torques out).
 
     Args:
-        log: a run of :func:`mobman.scenarios.run_paper_case` (case i), the source of the states.
+        log: a run of :func:`mobman.studies.scenarios.run_paper_case` (case i), the source of the states.
         n_calls: number of states to sample.
         general: time instead ``LinearizingController.compute``, the same law through Pinocchio (what
             any other output would use).

@@ -10,7 +10,7 @@ Both simulators start from rest with the arm in its preferred configuration
 
 MuJoCo steps with its default semi-implicit Euler (and RK4 for reference);
 mobman's plant is its full coupled reduced dynamics integrated by one RK4 step
-per period (:func:`mobman.integrators.integrate`). mobman's wheels satisfy
+per period (:func:`mobman.sim.integrators.integrate`). mobman's wheels satisfy
 the rolling constraints exactly (v = S nu); MuJoCo's are soft frictional
 contacts, so the benchmark also measures how far MuJoCo's wheel contact
 points slide sideways (lateral slip) and along the wheel plane (rolling slip).
@@ -29,12 +29,12 @@ import bench_cases
 import numpy as np
 from mujoco_model import ARM_JOINTS, BASE_BODY, WHEEL_BODIES, WHEEL_JOINTS, paper_robot_mjcf
 
-from mobman.dynamics import ReducedDynamics
-from mobman.integrators import integrate_state
-from mobman.model import FloatArray
-from mobman.native import NativeModel
-from mobman.parameters import PaperRobotParameters
-from mobman.robots import paper_robot
+from mobman._types import FloatArray
+from mobman.backends.native import NativeModel
+from mobman.core.dynamics import ReducedDynamics
+from mobman.description.parameters import PaperRobotParameters
+from mobman.description.robots import paper_robot
+from mobman.sim.integrators import integrate_state
 
 DT_S = 1e-3
 SETTLE_S = 0.5  # MuJoCo: let the contacts take the weight before the timed run (not timed, not measured)
@@ -188,8 +188,8 @@ def mujoco_slip(robot: MujocoRobot, duration_s: float, law: SimpleLaw | None) ->
 def mobman_plant(duration_s: float, law: SimpleLaw | None, backend: str = "python") -> dict[str, Any]:
     """mobman's full coupled plant under the same torques: wall time per simulated second and the final pose.
 
-    ``backend``: "python" (:func:`mobman.integrators.integrate_state`) or "native" (the compiled
-    :meth:`mobman.native.NativeModel.integrate_state`, the same RK4).
+    ``backend``: "python" (:func:`mobman.sim.integrators.integrate_state`) or "native" (the compiled
+    :meth:`mobman.backends.native.NativeModel.integrate_state`, the same RK4).
     """
     robot = paper_robot()
     dynamics = ReducedDynamics(robot, "full")

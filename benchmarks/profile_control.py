@@ -35,9 +35,9 @@ if str(HERE) not in sys.path:
 
 import bench_cases  # noqa: E402
 
-from mobman.coordination import WholeBodyController  # noqa: E402
-from mobman.integrators import integrate_state  # noqa: E402
-from mobman.native import NativeModel  # noqa: E402
+from mobman.backends.native import NativeModel  # noqa: E402
+from mobman.control.whole_body import WholeBodyController  # noqa: E402
+from mobman.sim.integrators import integrate_state  # noqa: E402
 
 Stage = tuple[str, Callable[[int], Any]]
 

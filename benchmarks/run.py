@@ -289,7 +289,7 @@ def reproduce_section() -> dict[str, Any]:
 # ------------------------------------------------------------------ memory of long runs
 _MEMORY_CHILD = (
     "import json, sys\n"
-    "from mobman.scenarios import run_named\n"
+    "from mobman.studies.scenarios import run_named\n"
     "r = run_named('paper', 'line', 'paper', duration_s=float(sys.argv[1]), log_every=int(sys.argv[2]))\n"
     "print(json.dumps({'samples': len(r), 'completed': bool(r.completed),\n"
     "                  'log_bytes': int(sum(a.nbytes for a in r.log.values()))}))\n"

@@ -5,10 +5,20 @@ dynamics -> outputs -> control -> paths -> simulation -> scenarios, figures,
 animation, CLI.
 """
 
-from mobman.constraints import RollingConstraints
-from mobman.control import ControlOutput, DecouplingSolver, Gains, LinearizingController
-from mobman.coordination import CoordinationGains, WholeBodyController
-from mobman.dynamics import ReducedDynamics, ReducedTerms
+from mobman.backends.native import NativeModel
+from mobman.backends.paper_mode import PaperModeModel, PlatformState
+from mobman.control.linearizing import ControlOutput, DecouplingSolver, Gains, LinearizingController
+from mobman.control.whole_body import CoordinationGains, WholeBodyController
+from mobman.core.constraints import RollingConstraints
+from mobman.core.dynamics import ReducedDynamics, ReducedTerms
+from mobman.core.model import DriveGeometry, MobileManipulator
+from mobman.core.outputs import OutputMap, OutputState, PointOutput, end_effector, reference_point
+from mobman.core.planar_arm import PlanarTwoLinkArm
+from mobman.core.preferred import PreferredConfiguration, preferred_configuration
+from mobman.description.loader import load_urdf, mount_arm_urdf
+from mobman.description.parameters import PaperRobotParameters, PlanarArmParameters, PlatformParameters
+from mobman.description.robots import panda_on_platform, paper_robot, robot_by_name, tiago, ur5_on_platform
+from mobman.description.urdf_generator import paper_robot_urdf
 from mobman.errors import (
     BuildError,
     ConstraintError,
@@ -19,14 +29,6 @@ from mobman.errors import (
     SimulationError,
     SingularityError,
 )
-from mobman.faults import Faults
-from mobman.loader import load_urdf, mount_arm_urdf
-from mobman.metrics import RunSummary, summarize
-from mobman.model import DriveGeometry, MobileManipulator
-from mobman.native import NativeModel
-from mobman.outputs import OutputMap, OutputState, PointOutput, end_effector, reference_point
-from mobman.paper_mode import PaperModeModel, PlatformState
-from mobman.parameters import PaperRobotParameters, PlanarArmParameters, PlatformParameters
 from mobman.paths import (
     CallbackPath,
     CirclePath,
@@ -38,13 +40,11 @@ from mobman.paths import (
     PathSource,
     SplinePath,
 )
-from mobman.planar_arm import PlanarTwoLinkArm
-from mobman.preferred import PreferredConfiguration, preferred_configuration
-from mobman.results import SimulationResult
-from mobman.robots import panda_on_platform, paper_robot, robot_by_name, tiago, ur5_on_platform
-from mobman.scenarios import CASE_I, CASE_II, PAPER_CASES, PaperCase, run_named, run_paper_case
-from mobman.simulation import SimulationOptions, simulate_full_mode, simulate_paper_mode
-from mobman.urdf_generator import paper_robot_urdf
+from mobman.sim.faults import Faults
+from mobman.sim.metrics import RunSummary, summarize
+from mobman.sim.results import SimulationResult
+from mobman.sim.simulation import SimulationOptions, simulate_full_mode, simulate_paper_mode
+from mobman.studies.scenarios import CASE_I, CASE_II, PAPER_CASES, PaperCase, run_named, run_paper_case
 
 __version__ = "0.1.0"
 

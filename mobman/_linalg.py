@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from mobman.model import FloatArray
+from mobman._types import FloatArray
 
 
 def solve(a: FloatArray, b: FloatArray) -> FloatArray:

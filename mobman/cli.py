@@ -19,9 +19,9 @@ from mobman.errors import MobmanError, SimulationError
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from mobman.figures import paper_figures
-    from mobman.metrics import summarize
-    from mobman.scenarios import PAPER_CASES, run_paper_case
+    from mobman.sim.metrics import summarize
+    from mobman.studies.scenarios import PAPER_CASES, run_paper_case
+    from mobman.viz.figures import paper_figures
 
     out = _ensure_dir(args.out)
     started = time.perf_counter()
@@ -69,9 +69,9 @@ def _ensure_dir(path: str) -> Path:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from mobman.figures import plot_run_paths, plot_run_tracking
-    from mobman.interaction import errors_after
-    from mobman.scenarios import run_named
+    from mobman.studies.interaction import errors_after
+    from mobman.studies.scenarios import run_named
+    from mobman.viz.figures import plot_run_paths, plot_run_tracking
 
     out = _ensure_dir(args.out)
     name = f"{args.robot}_{args.path}_{args.mode}"
@@ -112,7 +112,7 @@ def _write_study(out: Path, stem: str, table: str, rows: Sequence[Any]) -> None:
 
 
 def _interaction(args: argparse.Namespace) -> int:
-    from mobman.interaction import interaction_study, interaction_table
+    from mobman.studies.interaction import interaction_study, interaction_table
 
     out = _ensure_dir(args.out)
     rows = interaction_study(args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate)
@@ -121,7 +121,7 @@ def _interaction(args: argparse.Namespace) -> int:
 
 
 def _faults(args: argparse.Namespace) -> int:
-    from mobman.robustness import fault_study, fault_table
+    from mobman.studies.robustness import fault_study, fault_table
 
     out = _ensure_dir(args.out)
     rows = fault_study(args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate)
@@ -132,7 +132,7 @@ def _faults(args: argparse.Namespace) -> int:
 def _inspect(args: argparse.Namespace) -> int:
     import warnings
 
-    from mobman.loader import load_urdf
+    from mobman.description.loader import load_urdf
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -150,7 +150,7 @@ def _inspect(args: argparse.Namespace) -> int:
 
 
 def _native(args: argparse.Namespace) -> int:
-    from mobman.native import library
+    from mobman.backends.native import library
 
     if args.action == "build":
         print(library.build(force=args.force))
@@ -176,9 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--quiet", action="store_true", help="no progress bars")
     rep.set_defaults(func=_reproduce)
 
-    from mobman.coordination import COMPENSATIONS
-    from mobman.robots import ROBOT_NAMES
-    from mobman.scenarios import PATH_NAMES
+    from mobman.control.whole_body import COMPENSATIONS
+    from mobman.description.robots import ROBOT_NAMES
+    from mobman.studies.scenarios import PATH_NAMES
 
     run = sub.add_parser("run", help="one coordinated run of a robot on a path: log, figures, animation")
     run.add_argument("--robot", choices=ROBOT_NAMES, default="paper")
@@ -217,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     study("interaction", "the dynamic interaction study: four torque laws on one run", _interaction)
     study("faults", "the controller under sensor noise, saturation, payload, wrong radius", _faults)
 
-    from mobman.sweep import add_cli as add_sweep_cli
+    from mobman.studies.sweep import add_cli as add_sweep_cli
 
     add_sweep_cli(sub)
 

@@ -41,7 +41,7 @@ class SingularityError(MobmanError):
 
 
 class BuildError(MobmanError):
-    """The compiled plant (:mod:`mobman.native`) cannot be built or loaded; the Python plant still works."""
+    """The compiled plant (:mod:`mobman.backends.native`) cannot be built or loaded; the Python plant still works."""
 
 
 class InputError(MobmanError, ValueError):

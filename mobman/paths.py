@@ -16,9 +16,9 @@ from typing import NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
 from mobman.errors import InputError
-from mobman.model import FloatArray
 
 
 class PathSample(NamedTuple):

@@ -2,7 +2,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import mobman.robots as robots
+import mobman.description.robots as robots
 
 
 @pytest.fixture(scope="session")
@@ -43,7 +43,7 @@ def matrix_with_singular_values(rng, m, n, smallest=None):
 @pytest.fixture(scope="session")
 def paper_cases():
     """The seed's two cases, simulated once for the whole test session (they take a few seconds)."""
-    from mobman.scenarios import PAPER_CASES, run_paper_case
+    from mobman.studies.scenarios import PAPER_CASES, run_paper_case
 
     return {case.name: run_paper_case(case) for case in PAPER_CASES}
 

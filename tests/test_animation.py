@@ -14,8 +14,11 @@ import numpy as np
 import pytest
 import umsgpack
 
-from mobman import animation, robots
-from mobman.animation import (
+from mobman.description import robots
+from mobman.description.loader import load_urdf
+from mobman.errors import InputError, MobmanError, ModelError
+from mobman.viz import animation
+from mobman.viz.animation import (
     DESIRED_PATH_COLOUR,
     MAX_LINE_POINTS,
     OUTLINE_COLOUR,
@@ -25,8 +28,6 @@ from mobman.animation import (
     notebook_display,
     trace_colours,
 )
-from mobman.errors import InputError, MobmanError, ModelError
-from mobman.loader import load_urdf
 from tests.conftest import drive_curve
 
 _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')

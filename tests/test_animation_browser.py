@@ -20,9 +20,9 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
-from mobman import robots
-from mobman.animation import export_html, frame_indices
-from mobman.loader import load_urdf
+from mobman.description import robots
+from mobman.description.loader import load_urdf
+from mobman.viz.animation import export_html, frame_indices
 from tests.conftest import drive_curve
 
 CHROMIUM = Path("/usr/bin/chromium")

@@ -65,8 +65,8 @@ def test_simulation_and_latency_numbers(quick_report: Report) -> None:
 
 
 def test_both_backends_are_reported_when_the_kernels_are_built(quick_report: Report) -> None:
+    from mobman.backends.native import library
     from mobman.errors import BuildError
-    from mobman.native import library
 
     sim, lat = quick_report["simulation"], quick_report["latency"]
     assert sim["paper_mode"]["backend"] == "closed form"
@@ -131,7 +131,7 @@ def test_mujoco_model_matches_mobman() -> None:
         from mujoco_model import ARM_JOINTS, BASE_BODY, WHEEL_JOINTS, paper_robot_mjcf
     finally:
         sys.path.remove(str(BENCH))
-    from mobman.robots import paper_robot
+    from mobman.description.robots import paper_robot
 
     arm_q = np.array([0.4, -1.2])
     m = mujoco.MjModel.from_xml_string(paper_robot_mjcf())

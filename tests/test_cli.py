@@ -5,7 +5,7 @@ import sys
 import pytest
 
 from mobman.cli import main
-from mobman.robots import PAPER_ROBOT_URDF, urdf_directory
+from mobman.description.robots import PAPER_ROBOT_URDF, urdf_directory
 
 
 def test_reproduce_writes_logs_figures_animations_and_a_summary(tmp_path, capsys):

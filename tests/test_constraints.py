@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-import mobman.paper_coordinates as pc
-from mobman.constraints import RollingConstraints
-from mobman.parameters import PlatformParameters
+import mobman.core.paper_coordinates as pc
+from mobman.core.constraints import RollingConstraints
+from mobman.description.parameters import PlatformParameters
 from tests.conftest import random_coords
 
 TOL = 1e-12  # A and S entries are O(1); products of a few O(1) terms in double precision

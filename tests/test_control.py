@@ -3,12 +3,12 @@ import math
 import numpy as np
 import pytest
 
-from mobman.control import DecouplingSolver, Gains, LinearizingController
-from mobman.dynamics import ReducedDynamics
+from mobman.control.linearizing import DecouplingSolver, Gains, LinearizingController
+from mobman.core.dynamics import ReducedDynamics
+from mobman.core.outputs import OutputMap, end_effector, reference_point
 from mobman.errors import InputError, SingularityError
-from mobman.outputs import OutputMap, end_effector, reference_point
 from mobman.paths import LinePath
-from mobman.simulation import SimulationOptions, simulate_paper_mode
+from mobman.sim.simulation import SimulationOptions, simulate_paper_mode
 from tests.conftest import matrix_with_singular_values
 
 

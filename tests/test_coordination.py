@@ -3,18 +3,18 @@ import math
 import numpy as np
 import pytest
 
-from mobman.control import Gains
-from mobman.coordination import CoordinationGains, WholeBodyController
-from mobman.dynamics import ReducedDynamics
+from mobman.control.linearizing import Gains
+from mobman.control.whole_body import CoordinationGains, WholeBodyController
+from mobman.core.dynamics import ReducedDynamics
+from mobman.core.paper_coordinates import holonomic_combination, to_paper
+from mobman.core.preferred import preferred_configuration
+from mobman.description.parameters import PaperRobotParameters
+from mobman.description.robots import paper_robot
 from mobman.errors import InputError
-from mobman.interaction import errors_after, interaction_study
-from mobman.paper_coordinates import holonomic_combination, to_paper
-from mobman.parameters import PaperRobotParameters
 from mobman.paths import PathSample, SplinePath
-from mobman.preferred import preferred_configuration
-from mobman.robots import paper_robot
-from mobman.scenarios import run_named
-from mobman.simulation import SimulationOptions, simulate_full_mode, simulate_paper_mode
+from mobman.sim.simulation import SimulationOptions, simulate_full_mode, simulate_paper_mode
+from mobman.studies.interaction import errors_after, interaction_study
+from mobman.studies.scenarios import run_named
 
 
 @pytest.fixture(scope="module")

@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from mobman.dynamics import ReducedDynamics
+from mobman.core.dynamics import ReducedDynamics
+from mobman.core.paper_coordinates import holonomic_combination, to_paper
+from mobman.description.parameters import PlatformParameters
 from mobman.errors import InputError
-from mobman.integrators import integrate
-from mobman.paper_coordinates import holonomic_combination, to_paper
-from mobman.parameters import PlatformParameters
+from mobman.sim.integrators import integrate
 from tests.conftest import random_coords
 
 

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from mobman.dynamics import ReducedDynamics
+from mobman.core.dynamics import ReducedDynamics
 from mobman.errors import InputError
-from mobman.faults import Faults, Sensor, controller_robot, plant_robot, torque_limits, with_payload
+from mobman.sim.faults import Faults, Sensor, controller_robot, plant_robot, torque_limits, with_payload
 
 
 def test_nominal_faults_change_nothing(paper_robot):
@@ -30,7 +30,7 @@ def test_payload_adds_its_mass_at_the_end_effector(paper_robot):
 def test_wrong_radius_only_changes_the_controllers_kinematics(paper_robot):
     ctrl = controller_robot(paper_robot, Faults(wheel_radius_error=0.05))
     assert ctrl.drive.wheel_radius_m == pytest.approx(0.1575)
-    from mobman.constraints import RollingConstraints
+    from mobman.core.constraints import RollingConstraints
 
     g_true = RollingConstraints(paper_robot).base_from_wheels
     g_ctrl = RollingConstraints(ctrl).base_from_wheels

@@ -1,9 +1,9 @@
 import matplotlib
 import numpy as np
 
-from mobman.figures import _platform_outline, paper_figures, plot_run_paths, plot_run_tracking
-from mobman.results import SimulationResult
-from mobman.scenarios import run_named
+from mobman.sim.results import SimulationResult
+from mobman.studies.scenarios import run_named
+from mobman.viz.figures import _platform_outline, paper_figures, plot_run_paths, plot_run_tracking
 
 
 def test_paper_figures_are_written_without_touching_the_matplotlib_backend(paper_cases, tmp_path):

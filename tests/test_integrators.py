@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from mobman.dynamics import ReducedDynamics
-from mobman.integrators import _stacked_rate, integrate, integrate_state, state_rate
+from mobman.core.dynamics import ReducedDynamics
+from mobman.sim.integrators import _stacked_rate, integrate, integrate_state, state_rate
 from tests.conftest import random_coords
 
 

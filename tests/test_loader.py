@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 
-import mobman.robots as robots
+import mobman.description.robots as robots
+from mobman.core.paper_coordinates import platform_parameters
+from mobman.description.loader import load_urdf, mount_arm_urdf
+from mobman.description.parameters import PaperRobotParameters, PlatformParameters
+from mobman.description.urdf_generator import paper_robot_urdf
 from mobman.errors import MobmanError, ModelError
-from mobman.loader import load_urdf, mount_arm_urdf
-from mobman.paper_coordinates import platform_parameters
-from mobman.parameters import PaperRobotParameters, PlatformParameters
-from mobman.urdf_generator import paper_robot_urdf
 
 
 def test_paper_robot_geometry_is_read_from_its_urdf(paper_robot):
@@ -177,7 +177,7 @@ def test_mesh_paths_that_escape_the_package_roots_are_refused(filename):
 
 
 def test_a_massless_arm_link_is_refused_by_the_full_model():
-    from mobman.dynamics import ReducedDynamics
+    from mobman.core.dynamics import ReducedDynamics
 
     xml = paper_robot_urdf()
     start = xml.index('<link name="arm_link2">')

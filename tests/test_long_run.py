@@ -5,10 +5,10 @@ import resource
 import numpy as np
 import pytest
 
-from mobman.interaction import errors_after
-from mobman.paper_coordinates import holonomic_combination, to_paper
-from mobman.robots import paper_robot
-from mobman.scenarios import run_named
+from mobman.core.paper_coordinates import holonomic_combination, to_paper
+from mobman.description.robots import paper_robot
+from mobman.studies.interaction import errors_after
+from mobman.studies.scenarios import run_named
 
 
 @pytest.mark.slow

@@ -14,19 +14,19 @@ import os
 import numpy as np
 import pytest
 
-from mobman import robots
-from mobman.control import DecouplingSolver, Gains
-from mobman.coordination import CoordinationGains, WholeBodyController
-from mobman.dynamics import ReducedDynamics
+from mobman.backends.native import NativeModel, library, native_model
+from mobman.backends.native import model as native_module
+from mobman.control.linearizing import DecouplingSolver, Gains
+from mobman.control.whole_body import CoordinationGains, WholeBodyController
+from mobman.core.dynamics import ReducedDynamics
+from mobman.core.outputs import OutputMap, end_effector, reference_point
+from mobman.description import robots
+from mobman.description.parameters import PaperRobotParameters, PlatformParameters
 from mobman.errors import BuildError, InputError, ModelError, SingularityError
-from mobman.integrators import integrate_state
-from mobman.native import NativeModel, library, native_model
-from mobman.native import model as native_module
-from mobman.outputs import OutputMap, end_effector, reference_point
-from mobman.parameters import PaperRobotParameters, PlatformParameters
 from mobman.paths import PathSample
-from mobman.scenarios import run_named
-from mobman.simulation import SimulationOptions
+from mobman.sim.integrators import integrate_state
+from mobman.sim.simulation import SimulationOptions
+from mobman.studies.scenarios import run_named
 from tests.conftest import matrix_with_singular_values, random_coords
 
 ROBOTS = ["paper_robot", "tiago", "panda_on_platform", "ur5_on_platform"]

@@ -2,12 +2,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mobman.constraints import RollingConstraints
-from mobman.dynamics import ReducedDynamics
+from mobman.core.constraints import RollingConstraints
+from mobman.core.dynamics import ReducedDynamics
+from mobman.core.model import ROOT_JOINT_NAME
+from mobman.core.outputs import OutputMap, PointOutput, check_reference_point_regular, end_effector, reference_point
+from mobman.description.parameters import PlatformParameters
 from mobman.errors import InputError, MobmanError, SingularityError
-from mobman.model import ROOT_JOINT_NAME
-from mobman.outputs import OutputMap, PointOutput, check_reference_point_regular, end_effector, reference_point
-from mobman.parameters import PlatformParameters
 from tests.conftest import random_coords
 
 H = 1e-6  # central differences on the manifold: truncation ~1e-12, round-off ~1e-10

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-import mobman.paper_coordinates as pc
-from mobman.dynamics import ReducedDynamics
-from mobman.parameters import PaperRobotParameters, PlatformParameters
-from mobman.robots import paper_robot
+import mobman.core.paper_coordinates as pc
+from mobman.core.dynamics import ReducedDynamics
+from mobman.description.parameters import PaperRobotParameters, PlatformParameters
+from mobman.description.robots import paper_robot
 
 TOL = 1e-10  # entries of M are O(10); Pinocchio's crba is exact up to round-off
 

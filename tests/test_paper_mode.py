@@ -1,21 +1,21 @@
-"""The closed-form paper mode against Pinocchio's general path (mobman.dynamics, control, integrators)."""
+"""The closed-form paper mode against Pinocchio's general path (mobman.core.dynamics, control, integrators)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from mobman.control import Gains, LinearizingController
-from mobman.dynamics import ReducedDynamics
+from mobman.backends.paper_mode import PaperModeModel, PlatformState
+from mobman.control.linearizing import Gains, LinearizingController
+from mobman.core.dynamics import ReducedDynamics
+from mobman.core.outputs import OutputMap, reference_point
+from mobman.description.loader import load_urdf
+from mobman.description.parameters import PaperRobotParameters
+from mobman.description.urdf_generator import paper_robot_urdf
 from mobman.errors import ModelError
-from mobman.integrators import integrate
-from mobman.loader import load_urdf
-from mobman.outputs import OutputMap, reference_point
-from mobman.paper_mode import PaperModeModel, PlatformState
-from mobman.parameters import PaperRobotParameters
 from mobman.paths import LinePath
-from mobman.simulation import SimulationOptions, simulate_paper_mode
-from mobman.urdf_generator import paper_robot_urdf
+from mobman.sim.integrators import integrate
+from mobman.sim.simulation import SimulationOptions, simulate_paper_mode
 
 # Rounding bounds: the closed form and Pinocchio's recursions add the same terms in another order,
 # so they agree to a few ulps of the largest term (torques of order 10-100 N m, states of order 1).

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from mobman.planar_arm import PlanarTwoLinkArm
+from mobman.core.planar_arm import PlanarTwoLinkArm
 
 ARM = PlanarTwoLinkArm(0.5, 0.4, (0.3, 0.0))
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from mobman.preferred import manipulability, preferred_configuration
+from mobman.core.preferred import manipulability, preferred_configuration
 
 
 def test_two_link_arm_is_solved_analytically(paper_robot):

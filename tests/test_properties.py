@@ -6,14 +6,14 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import mobman.paper_coordinates as pc
-from mobman.constraints import RollingConstraints
-from mobman.dynamics import ReducedDynamics
+import mobman.core.paper_coordinates as pc
+from mobman.core.constraints import RollingConstraints
+from mobman.core.dynamics import ReducedDynamics
+from mobman.core.outputs import OutputMap, check_reference_point_regular, reference_point
+from mobman.description.parameters import PaperRobotParameters
+from mobman.description.robots import paper_robot
 from mobman.errors import SingularityError
-from mobman.integrators import integrate
-from mobman.outputs import OutputMap, check_reference_point_regular, reference_point
-from mobman.parameters import PaperRobotParameters
-from mobman.robots import paper_robot
+from mobman.sim.integrators import integrate
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

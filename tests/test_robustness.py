@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from mobman.faults import Faults
-from mobman.robustness import FAULT_CASES, fault_study
-from mobman.scenarios import named_path, whole_body_setup
-from mobman.simulation import SimulationOptions, simulate_full_mode
+from mobman.sim.faults import Faults
+from mobman.sim.simulation import SimulationOptions, simulate_full_mode
+from mobman.studies.robustness import FAULT_CASES, fault_study
+from mobman.studies.scenarios import named_path, whole_body_setup
 
 # Documented bounds after the 2 s transient, circle of radius 1 m at 0.3 m/s, 10 s at 1 kHz.
 BOUNDS_EE_RMS_M = {

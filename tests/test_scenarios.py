@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from mobman.metrics import summarize
-from mobman.scenarios import preferred_reference_point
+from mobman.sim.metrics import summarize
+from mobman.studies.scenarios import preferred_reference_point
 
 
 def test_preferred_reference_point_is_0_8_m_ahead_and_0_5_m_right_of_pc(paper_robot):
@@ -81,8 +81,8 @@ def test_p0_velocity_is_the_derivative_of_p0(paper_cases):
 
 
 def test_holonomic_combination_stays_constant_in_closed_loop(paper_cases):
-    from mobman.paper_coordinates import holonomic_combination
-    from mobman.parameters import PlatformParameters
+    from mobman.core.paper_coordinates import holonomic_combination
+    from mobman.description.parameters import PlatformParameters
 
     c = PlatformParameters().c
     qp = paper_cases["case_i"]["q_paper"]

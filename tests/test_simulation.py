@@ -5,8 +5,8 @@ import pytest
 
 from mobman.errors import InputError, MobmanError, ReachError, SimulationError, SingularityError
 from mobman.paths import CallbackPath, LinePath
-from mobman.scenarios import CASE_I, run_paper_case
-from mobman.simulation import SimulationOptions, simulate_paper_mode
+from mobman.sim.simulation import SimulationOptions, simulate_paper_mode
+from mobman.studies.scenarios import CASE_I, run_paper_case
 
 PR = (1.1, -0.5)
 
@@ -119,10 +119,10 @@ def test_unwritable_output_is_a_clear_error(tmp_path):
 
 
 def test_a_diverging_simulation_stops_at_the_first_non_finite_state_and_keeps_the_log(paper_robot):
-    from mobman.control import Gains
-    from mobman.coordination import CoordinationGains
-    from mobman.preferred import preferred_configuration
-    from mobman.simulation import simulate_full_mode
+    from mobman.control.linearizing import Gains
+    from mobman.control.whole_body import CoordinationGains
+    from mobman.core.preferred import preferred_configuration
+    from mobman.sim.simulation import simulate_full_mode
 
     pref = preferred_configuration(paper_robot)
     # gains far beyond what a 1 ms sample can stabilise: the sampled loop blows up
@@ -145,8 +145,8 @@ def test_a_diverging_simulation_stops_at_the_first_non_finite_state_and_keeps_th
 
 
 def test_an_arm_singularity_during_a_run_is_damped_and_reported(paper_robot):
-    from mobman.preferred import preferred_configuration
-    from mobman.simulation import simulate_full_mode
+    from mobman.core.preferred import preferred_configuration
+    from mobman.sim.simulation import simulate_full_mode
 
     pref = preferred_configuration(paper_robot)
     stretched = paper_robot.neutral_coordinates(arm=(0.0, 1e-9))  # elbow straight: J_arm singular

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from mobman.errors import InputError
-from mobman.sweep import (
+from mobman.studies.sweep import (
     COLUMNS,
     DEFAULTS,
     PARAMETERS,
@@ -319,7 +319,7 @@ def test_foreign_table_and_bad_arguments_are_refused(tmp_path: Path) -> None:
 def test_unreachable_scheduler_is_a_clear_error() -> None:
     pytest.importorskip("distributed")
     from mobman.errors import MobmanError
-    from mobman.sweep import dask_executor
+    from mobman.studies.sweep import dask_executor
 
     with pytest.raises(MobmanError, match="cannot connect to the Dask scheduler at tcp://127.0.0.1:1"):
         dask_executor("tcp://127.0.0.1:1", timeout_s=0.5)
@@ -393,7 +393,7 @@ def test_interrupted_sweep_keeps_finished_rows_and_resumes(tmp_path: Path) -> No
 
 
 def test_overview_of_random_points_is_a_scatter(tmp_path: Path) -> None:
-    from mobman.sweep import plot_overview
+    from mobman.studies.sweep import plot_overview
 
     rows = [
         {

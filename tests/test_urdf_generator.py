@@ -2,10 +2,10 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+from mobman.description.parameters import PaperRobotParameters, PlanarArmParameters, PlatformParameters
+from mobman.description.robots import PAPER_ROBOT_URDF, urdf_directory
+from mobman.description.urdf_generator import paper_robot_urdf
 from mobman.errors import InputError
-from mobman.parameters import PaperRobotParameters, PlanarArmParameters, PlatformParameters
-from mobman.robots import PAPER_ROBOT_URDF, urdf_directory
-from mobman.urdf_generator import paper_robot_urdf
 
 
 def test_checked_in_urdf_equals_the_generator_output():

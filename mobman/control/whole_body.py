@@ -1,0 +1,231 @@
+"""Whole-body coordination in the full coupled model: one decoupling matrix for platform and arm.
+
+Stacked outputs (m = dims + 2): the end effector's position y_e (planar or
+spatial) and the platform's reference point Pr, y_r (planar). The end
+effector tracks the path; Pr tracks the end effector, as in the seed, but now
+both go through one feedback of the coupled dynamics:
+
+    a_e = ydd_path + Kd_e (yd_path - yd_e) + Kp_e (y_path - y_e)
+    a_r = a_e[:2]  + Kd_r (yd_e[:2] - yd_r) + Kp_r (y_e[:2] - y_r)
+    u   = Phi^#W ([a_e; a_r] - Phidot nu) + (I - Phi^#W Phi) u_0            (eq. 22, redundant)
+    tau = H u + S^T h                                                       (eq. 18)
+
+Phi^#W = W^-1 Phi^T (Phi W^-1 Phi^T)^-1 is the W-weighted least-norm inverse
+(default W = I). When there are more inputs than outputs (spatial arms), the
+null-space term u_0 = Kp_n (q_pref - q_arm) - Kd_n qd_arm (zero on the wheels)
+holds the arm near its configuration of maximum manipulability without
+disturbing the outputs. For the planar two-link arm Phi is square and the
+null space is empty.
+
+Dynamic interaction study: ``compensation`` chooses which coupling terms the
+torque law uses (the coupled plant is always simulated in full):
+
+* ``"full"``: the whole H and S^T h;
+* ``"platform"``: the platform's torques compensate the arm (full rows), the
+  arm's torques use the fixed-base arm model (no platform terms);
+* ``"arm"``: the arm's torques compensate the platform (full rows), the
+  platform's torques use the platform-only model (the seed's, arm massless);
+* ``"none"``: both use their own models only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mobman._types import FloatArray
+from mobman._validation import finite_array, finite_float
+from mobman.backends.native.model import NativeModel
+from mobman.control.linearizing import ControlOutput, DecouplingSolver, Gains
+from mobman.core.dynamics import ReducedDynamics
+from mobman.core.outputs import OutputMap, OutputState, check_reference_point_regular, end_effector, reference_point
+from mobman.errors import InputError
+from mobman.paths import PathSample
+
+Compensation = Literal["full", "platform", "arm", "none"]
+COMPENSATIONS: tuple[str, ...] = ("full", "platform", "arm", "none")
+
+
+@dataclass(frozen=True)
+class CoordinationGains:
+    """Gains of the whole-body law.
+
+    Attributes:
+        end_effector: Kp, Kd of the end effector on its path [1/s^2], [1/s].
+        reference_point: Kp, Kd of Pr on the end effector (the seed's 4, 4).
+        posture_kp: null-space stiffness towards the preferred posture [1/s^2] (>= 0).
+        posture_kd: null-space damping [1/s] (>= 0).
+    """
+
+    end_effector: Gains = Gains(100.0, 20.0)
+    reference_point: Gains = Gains(4.0, 4.0)
+    posture_kp: float = 4.0
+    posture_kd: float = 4.0
+
+    def __post_init__(self) -> None:
+        finite_float("posture_kp", self.posture_kp, nonnegative=True)
+        finite_float("posture_kd", self.posture_kd, nonnegative=True)
+
+
+def _stacked_gain(k_e: FloatArray, k_r: FloatArray) -> FloatArray:
+    """blockdiag(k_e, k_r) as a matrix, or as its diagonal when both blocks are diagonal."""
+    full = np.zeros((len(k_e) + len(k_r),) * 2)
+    full[: len(k_e), : len(k_e)] = k_e
+    full[len(k_e) :, len(k_e) :] = k_r
+    diag = np.diag(full).copy()
+    return diag if np.array_equal(full, np.diag(diag)) else full
+
+
+def _times(k: FloatArray, e: FloatArray) -> FloatArray:
+    """K e for a stacked gain (diagonal as a vector, or a matrix)."""
+    return k * e if k.ndim == 1 else k.dot(e)
+
+
+class WholeBodyController:
+    """The whole-body law of the module docstring on a full-mode model.
+
+    Args:
+        dynamics: the controller's model, ``ReducedDynamics(robot, "full")``.
+        reference_point_m: Pr (x, y) in the platform frame [m].
+        ee_dims: 2 (planar end-effector position) or 3.
+        gains: :class:`CoordinationGains`.
+        preferred_arm_q: the posture held in the null space (rad or m per arm joint).
+        weight: W of the weighted least-norm inverse, (n_nu, n_nu) SPD (default I).
+        compensation: which coupling the torque law uses (see the module docstring).
+        damping_threshold: eps of the damped least squares (:class:`mobman.control.linearizing.DecouplingSolver`).
+        native: the compiled kernels on ``dynamics``' robot and S (:class:`mobman.backends.native.NativeModel`):
+            with "full" compensation the whole law runs there in one call, otherwise its output
+            kinematics and decoupling solve; the same maths as the Python path.
+    """
+
+    def __init__(
+        self,
+        dynamics: ReducedDynamics,
+        reference_point_m: ArrayLike,
+        *,
+        ee_dims: int,
+        gains: CoordinationGains | None = None,
+        preferred_arm_q: ArrayLike | None = None,
+        weight: ArrayLike | None = None,
+        compensation: Compensation = "full",
+        damping_threshold: float = 1e-2,
+        native: NativeModel | None = None,
+    ):
+        if dynamics.mode != "full":
+            raise InputError("whole-body coordination needs the full model: ReducedDynamics(robot, 'full')")
+        if compensation not in COMPENSATIONS:
+            raise InputError(f"compensation must be one of {COMPENSATIONS}, got {compensation!r}")
+        robot = dynamics.robot
+        if robot.n_arm == 0:
+            raise InputError(f"{robot.name} has no arm joints to coordinate")
+        self.gains = gains or CoordinationGains()
+        self.dims = ee_dims
+        pr = finite_array("reference_point_m", reference_point_m, (2,))
+        pr_output = reference_point(*pr)
+        check_reference_point_regular(robot, pr_output)
+        self.outputs = OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S, native=native)
+        self.dynamics = dynamics
+        self.robot = robot
+        self.solver = DecouplingSolver(robot.n_nu, weight=weight, damping_threshold=damping_threshold, native=native)
+        self.kp_e, self.kd_e = self.gains.end_effector.matrices(ee_dims)
+        self.kp_r, self.kd_r = self.gains.reference_point.matrices(2)
+        # the stacked gains blockdiag(K_e, K_r): a vector when both are scalar (k I), else a matrix
+        self._kp = _stacked_gain(self.kp_e, self.kp_r)
+        self._kd = _stacked_gain(self.kd_e, self.kd_r)
+        self._kp_list = self._kp.tolist() if self._kp.ndim == 1 else None
+        self._kd_list = self._kd.tolist() if self._kd.ndim == 1 else None
+        self.preferred_arm_q = (
+            np.zeros(robot.n_arm)
+            if preferred_arm_q is None
+            else finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
+        )
+        self.compensation: Compensation = compensation
+        arm_v = robot.arm_v_indices
+        contiguous = bool(np.all(np.diff(arm_v) == 1))
+        self._arm_v: slice | np.ndarray = slice(int(arm_v[0]), int(arm_v[-1]) + 1) if contiguous else arm_v
+        self.redundant = robot.n_nu > self.outputs.dim
+        self._platform_model = ReducedDynamics(robot, "paper") if compensation in ("arm", "none") else None
+        self._native = native if compensation == "full" else None  # then the whole law is one compiled call
+        if self._native is not None:
+            self._native.set_whole_body_law(
+                ee_dims,
+                np.diag(self._kp) if self._kp.ndim == 1 else self._kp,
+                np.diag(self._kd) if self._kd.ndim == 1 else self._kd,
+                self.gains.posture_kp,
+                self.gains.posture_kd,
+                self.preferred_arm_q,
+                arm_v,
+                self.solver.weight_inv,
+                self.solver.damping_threshold,
+                self.redundant,
+            )
+        if self._platform_model is not None:
+            self._platform_v = robot.velocity_index_map(self._platform_model.robot)
+
+    def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
+        """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
+        if self._native is not None:  # the same law in one compiled call
+            tau, u, v_cmd, out, sigma_min, damped = self._native.whole_body(
+                q, nu, coords, target.position, target.velocity, target.acceleration
+            )
+            return ControlOutput(tau, u, v_cmd, OutputState(*out), sigma_min, damped)
+        v = self.dynamics.S.dot(nu)
+        out = self.outputs.evaluate(q, v)
+        y, yd = out.y, out.y_dot
+        v_cmd = self._commanded_acceleration(target, y, yd)
+        w = v_cmd - out.phi_dot_nu
+        if self.redundant:
+            # u = Phi^# w + (I - Phi^# Phi) u0 = Phi^# (w - Phi u0) + u0, with u0 zero on the wheels
+            g = self.gains
+            u0 = g.posture_kp * (self.preferred_arm_q - coords[self._arm_v]) - g.posture_kd * nu[2:]
+            w -= out.phi[:, 2:].dot(u0)
+            u, sigma_min, damped = self.solver(out.phi, w)
+            u[2:] += u0
+        else:
+            u, sigma_min, damped = self.solver(out.phi, w)
+        if self.compensation == "full":
+            tau = self.dynamics.linearizing_torque_at(q, v, u)
+        else:
+            tau = self._torque(q, nu, u, coords)
+        return ControlOutput(tau, u, v_cmd, out, sigma_min, damped)
+
+    def _commanded_acceleration(self, target: PathSample, y: FloatArray, yd: FloatArray) -> FloatArray:
+        """[a_e; a_r] of the module docstring: the path is the end effector's target, the end effector's
+        (x, y) is Pr's."""
+        d = self.dims
+        if self._kp_list is not None and self._kd_list is not None:
+            # diagonal gains: plain floats (a dozen tiny NumPy operations would cost several times more)
+            kp, kd = self._kp_list, self._kd_list
+            yl, ydl = y.tolist(), yd.tolist()
+            pos, vel, acc = target.position.tolist(), target.velocity.tolist(), target.acceleration.tolist()
+            cmd = [acc[i] + kd[i] * (vel[i] - ydl[i]) + kp[i] * (pos[i] - yl[i]) for i in range(d)]
+            cmd += [cmd[j] + kd[d + j] * (ydl[j] - ydl[d + j]) + kp[d + j] * (yl[j] - yl[d + j]) for j in range(2)]
+            return np.array(cmd)
+        e = np.concatenate((target.position, y[:2]))
+        e -= y
+        ed = np.concatenate((target.velocity, yd[:2]))
+        ed -= yd
+        v_cmd = _times(self._kd, ed)
+        v_cmd += _times(self._kp, e)
+        v_cmd[:d] += target.acceleration
+        v_cmd[d:] += v_cmd[:2]  # a_r = a_e[:2] + feedback of Pr on the end effector
+        return v_cmd
+
+    def _torque(self, q: FloatArray, nu: FloatArray, u: FloatArray, coords: FloatArray) -> FloatArray:
+        big_h, bias = self.dynamics.inertia_and_bias(q, nu)
+        tau = big_h @ u + bias
+        if self.compensation in ("platform", "none"):  # the arm ignores the platform
+            nu_arm_only = nu.copy()
+            nu_arm_only[:2] = 0.0
+            _, bias_fixed_base = self.dynamics.inertia_and_bias(q, nu_arm_only)
+            tau[2:] = big_h[2:, 2:] @ u[2:] + bias_fixed_base[2:]
+        if self.compensation in ("arm", "none"):  # the platform ignores the arm (the seed's platform model)
+            assert self._platform_model is not None
+            pm = self._platform_model
+            coords_p = coords[self._platform_v]
+            h0, b0 = pm.inertia_and_bias(pm.robot.configuration_unchecked(coords_p), nu[:2])
+            tau[:2] = h0 @ u[:2] + b0
+        return tau

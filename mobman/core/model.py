@@ -1,0 +1,380 @@
+"""The mobile manipulator as mobman sees it: a Pinocchio model with a planar root.
+
+Configuration spaces used throughout mobman:
+
+* ``q`` (size ``model.nq``): Pinocchio's configuration. The planar root joint
+  stores the platform frame's position and heading as (x, y, cos phi, sin phi);
+  a continuous joint stores (cos theta, sin theta).
+* ``v`` (size ``model.nv``): Pinocchio's velocity. The root's three entries are
+  the platform's forward, lateral and yaw rates *in the platform frame*
+  ([m/s], [m/s], [rad/s]); then one rate per joint.
+* ``coords`` (size ``model.nv``): minimal coordinates aligned index by index
+  with ``v``: (x [m], y [m], phi [rad]) of the platform frame in the world,
+  then one angle [rad] or position [m] per joint. Angles are not wrapped, so a
+  wheel's accumulated rotation and the heading are continuous in time; the
+  simulator integrates these.
+* ``nu`` (size ``2 + n_arm``): the independent velocities of the constrained
+  system, (theta_right_dot, theta_left_dot, arm joint rates) [rad/s] or [m/s].
+
+The platform frame is the URDF root link's frame: x forward, y left, z up,
+origin on the ground (for the paper robot: P0, the axle midpoint).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from mobman._types import FloatArray
+from mobman._validation import finite_array
+from mobman.errors import InputError, ModelError
+
+_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+_PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+_UNBOUNDED = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned"}
+ROOT_JOINT_NAME = "root_joint"
+
+
+@dataclass(frozen=True)
+class DriveGeometry:
+    """Geometry of the differential drive, read from the URDF (platform frame).
+
+    Attributes:
+        right_joint, left_joint: names of the driving wheel joints (right: y < 0).
+        wheel_radius_m: driving wheel radius r [m].
+        half_track_m: half the distance between the wheel centres, b [m].
+        axle_midpoint_m: (x, y) of P0, the axle midpoint, in the platform frame [m].
+        forward_sign: (+1 or -1) per wheel (right, left): the sign of the joint
+            rate that rolls the platform forward.
+    """
+
+    right_joint: str
+    left_joint: str
+    wheel_radius_m: float
+    half_track_m: float
+    axle_midpoint_m: tuple[float, float]
+    forward_sign: tuple[float, float] = (1.0, 1.0)
+
+    @property
+    def c(self) -> float:
+        """c = r / (2 b) [1], the seed's constant."""
+        return self.wheel_radius_m / (2.0 * self.half_track_m)
+
+
+@dataclass
+class MobileManipulator:
+    """A differential-drive mobile manipulator on Pinocchio.
+
+    Build it with :func:`mobman.load_urdf` or one of the robots in
+    :mod:`mobman.description.robots`, not by hand.
+
+    Attributes:
+        name: a label for logs and figures.
+        model: Pinocchio model, planar root joint ``root_joint`` then the
+            driving wheels and the arm joints; every other joint of the URDF is
+            locked (see ``locked_joints``).
+        drive: the wheel geometry.
+        arm_joint_names: the controlled arm joints, in the order used by ``nu``.
+        end_effector_frame: name of the end-effector frame in ``model``.
+        urdf_xml: the URDF text the model was built from.
+        package_dirs: directories searched for ``package://`` mesh paths.
+        locked_joints: name -> value of the URDF joints held fixed.
+        platform_com_m: (x, y) of the platform body's mass centre Pc in the
+            platform frame, wheels and arm excluded [m].
+        source: a short description of where the URDF came from.
+    """
+
+    name: str
+    model: pin.Model
+    drive: DriveGeometry
+    arm_joint_names: tuple[str, ...]
+    end_effector_frame: str
+    urdf_xml: str
+    package_dirs: tuple[str, ...] = ()
+    locked_joints: dict[str, float] = field(default_factory=dict)
+    platform_com_m: tuple[float, float] = (0.0, 0.0)
+    source: str = ""
+    arm_inertia_dropped: bool = False
+
+    def __post_init__(self) -> None:
+        m = self.model
+        if m.existJointName(ROOT_JOINT_NAME) is False or m.joints[1].shortname() != "JointModelPlanar":
+            raise ModelError("the model's first joint must be the planar root joint 'root_joint'")
+        kinds: list[str] = []
+        for jid in range(2, m.njoints):
+            kind = m.joints[jid].shortname()
+            if kind in _REVOLUTE or kind in _PRISMATIC:
+                kinds.append("plain")
+            elif kind in _UNBOUNDED:
+                kinds.append("unbounded")
+            else:
+                raise ModelError(
+                    f"joint '{m.names[jid]}' has type {kind}; mobman supports revolute, continuous and "
+                    "prismatic joints above the planar root"
+                )
+        plain_q, plain_v, ub_q, ub_v = [], [], [], []
+        for jid, kind in zip(range(2, m.njoints), kinds):
+            j = m.joints[jid]
+            if kind == "plain":
+                plain_q.append(j.idx_q)
+                plain_v.append(j.idx_v)
+            else:
+                ub_q.append(j.idx_q)
+                ub_v.append(j.idx_v)
+        self._plain_q = np.array(plain_q, dtype=int)
+        self._plain_v = np.array(plain_v, dtype=int)
+        self._unbounded_q = np.array(ub_q, dtype=int)
+        self._unbounded_v = np.array(ub_v, dtype=int)
+        # q = [coords, cos(angles), sin(angles)][q_from] with angles = (heading, unbounded joint angles):
+        # one gather instead of one assignment per joint kind
+        self._angle_v = np.concatenate([[2], self._unbounded_v]).astype(int)
+        n_ang = len(self._angle_v)
+        q_from = np.empty(m.nq, dtype=int)
+        q_from[0], q_from[1] = 0, 1
+        q_from[2], q_from[3] = m.nv, m.nv + n_ang
+        q_from[self._plain_q] = self._plain_v
+        q_from[self._unbounded_q] = m.nv + 1 + np.arange(n_ang - 1)
+        q_from[self._unbounded_q + 1] = m.nv + n_ang + 1 + np.arange(n_ang - 1)
+        self._q_from = q_from
+        names = list(m.names)
+        self.wheel_v_indices = np.array(
+            [m.joints[names.index(self.drive.right_joint)].idx_v, m.joints[names.index(self.drive.left_joint)].idx_v],
+            dtype=int,
+        )
+        missing = [n for n in self.arm_joint_names if n not in names]
+        if missing:
+            raise ModelError(f"arm joints {missing} are not in the model; its joints are {names[2:]}")
+        self.arm_v_indices = np.array([m.joints[names.index(n)].idx_v for n in self.arm_joint_names], dtype=int)
+        self.nu_v_indices = np.concatenate([self.wheel_v_indices, self.arm_v_indices])
+        if not m.existFrame(self.end_effector_frame):
+            raise ModelError(
+                f"end-effector frame '{self.end_effector_frame}' is not in the model; "
+                f"frames are {[f.name for f in m.frames][:60]}"
+            )
+        self.end_effector_frame_id = m.getFrameId(self.end_effector_frame)
+        self.platform_frame_id = m.getFrameId(ROOT_JOINT_NAME)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def nv(self) -> int:
+        """Number of Pinocchio velocity entries (= size of ``coords``)."""
+        return int(self.model.nv)
+
+    @property
+    def nq(self) -> int:
+        """Number of Pinocchio configuration entries."""
+        return int(self.model.nq)
+
+    @property
+    def n_arm(self) -> int:
+        """Number of controlled arm joints."""
+        return len(self.arm_joint_names)
+
+    @property
+    def n_nu(self) -> int:
+        """Number of independent velocities: two wheels plus the arm joints."""
+        return 2 + self.n_arm
+
+    # ------------------------------------------------------- configurations
+    def configuration(self, coords: Sequence[float] | FloatArray) -> FloatArray:
+        """Pinocchio configuration ``q`` for minimal coordinates ``coords``."""
+        z = np.asarray(coords, dtype=float)
+        if z.shape != (self.nv,):
+            raise InputError(f"coords must have shape ({self.nv},), got {z.shape}")
+        return self.configuration_unchecked(z)
+
+    def configuration_unchecked(self, z: FloatArray) -> FloatArray:
+        """:meth:`configuration` without the shape check, for inner loops; rows of a 2-D ``z`` are
+        converted one by one (shape (N, nv) -> (N, nq))."""
+        if z.ndim == 1:  # the inner-loop case, without the slower ellipsis indexing
+            ang = z.take(self._angle_v)
+            q: FloatArray = np.concatenate((z, np.cos(ang), np.sin(ang)))[self._q_from]
+            return q
+        ang = z[..., self._angle_v]
+        q = np.concatenate([z, np.cos(ang), np.sin(ang)], axis=-1)[..., self._q_from]
+        return q
+
+    def coordinates(self, q: Sequence[float] | FloatArray) -> FloatArray:
+        """Minimal coordinates for a Pinocchio configuration (angles in (-pi, pi])."""
+        qa = finite_array("q", q, (self.nq,))
+        z = np.empty(self.nv)
+        z[0], z[1] = qa[0], qa[1]
+        z[2] = np.arctan2(qa[3], qa[2])
+        z[self._plain_v] = qa[self._plain_q]
+        z[self._unbounded_v] = np.arctan2(qa[self._unbounded_q + 1], qa[self._unbounded_q])
+        return z
+
+    def coordinate_rates(self, coords: FloatArray, v: FloatArray) -> FloatArray:
+        """d(coords)/dt for velocity ``v``: the root's local velocity turned into the world frame."""
+        zd = np.array(v, dtype=float, copy=True)
+        c, s = np.cos(coords[2]), np.sin(coords[2])
+        zd[0] = c * v[0] - s * v[1]
+        zd[1] = s * v[0] + c * v[1]
+        return zd
+
+    def neutral_coordinates(
+        self,
+        *,
+        x: float = 0.0,
+        y: float = 0.0,
+        heading: float = 0.0,
+        arm: ArrayLike | None = None,
+    ) -> FloatArray:
+        """Minimal coordinates with the platform at (x, y, heading) and the arm at ``arm`` (default 0)."""
+        z = np.zeros(self.nv)
+        z[:3] = finite_array("platform pose", [x, y, heading], (3,))
+        if arm is not None:
+            z[self.arm_v_indices] = finite_array("arm", arm, (self.n_arm,))
+        return z
+
+    def create_data(self) -> Any:
+        """A fresh ``pinocchio.Data`` for this model."""
+        return self.model.createData()
+
+    def arm_subtree_joint_ids(self) -> list[int]:
+        """Ids of the arm joints and every joint they carry."""
+        m = self.model
+        roots = {m.getJointId(n) for n in self.arm_joint_names}
+        out = []
+        for jid in range(1, m.njoints):
+            k = jid
+            while k > 0 and k not in roots:
+                k = m.parents[k]
+            if k in roots:
+                out.append(jid)
+        return out
+
+    def platform_only(self) -> MobileManipulator:
+        """The platform alone: the arm's inertia dropped and its joints locked.
+
+        This is the seed's model of the platform (its eq. 13 ignores the arm):
+        the arm links carry no mass, so only chassis and wheels remain. The
+        arm's frames stay in the model, so kinematics still work.
+        """
+        m = pin.Model(self.model)
+        for jid in self.arm_subtree_joint_ids():
+            m.inertias[jid] = pin.Inertia.Zero()
+        lock = [m.getJointId(n) for n in self.arm_joint_names]
+        q_ref = pin.neutral(m)
+        reduced = pin.buildReducedModel(m, lock, q_ref) if lock else m
+        return MobileManipulator(
+            name=f"{self.name} (platform only)",
+            model=reduced,
+            drive=self.drive,
+            arm_joint_names=(),
+            end_effector_frame=self.end_effector_frame,
+            urdf_xml=self.urdf_xml,
+            package_dirs=self.package_dirs,
+            locked_joints={**self.locked_joints, **{n: 0.0 for n in self.arm_joint_names}},
+            platform_com_m=self.platform_com_m,
+            source=self.source,
+            arm_inertia_dropped=True,
+        )
+
+    def platform_footprint_m(self, geom_model: Any = None) -> tuple[float, float, float, float]:
+        """(x_min, x_max, y_min, y_max) [m] in the platform frame of the visual geometry carried by the root
+        joint (``geom_model``: :meth:`visual_model`, loaded when not given).
+
+        Falls back to the rectangle spanned by the driving wheels (axle midpoint +- wheel radius
+        along x, +- half-track along y) when the platform has no visual geometry.
+        """
+        geom_model = self.visual_model() if geom_model is None else geom_model
+        corners = []
+        for go in geom_model.geometryObjects:
+            if go.parentJoint != 1:
+                continue
+            shape = go.geometry
+            try:
+                shape.computeLocalAABB()
+                lo = np.asarray(shape.aabb_local.min_, dtype=float)
+                hi = np.asarray(shape.aabb_local.max_, dtype=float)
+            except (AttributeError, RuntimeError):
+                continue
+            if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+                continue
+            box = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            placed = box @ go.placement.rotation.T + go.placement.translation
+            corners.append(placed[:, :2])
+        if not corners:
+            d = self.drive
+            x0, y0 = d.axle_midpoint_m
+            return (x0 - d.wheel_radius_m, x0 + d.wheel_radius_m, y0 - d.half_track_m, y0 + d.half_track_m)
+        xy = np.vstack(corners)
+        return float(xy[:, 0].min()), float(xy[:, 0].max()), float(xy[:, 1].min()), float(xy[:, 1].max())
+
+    def visual_model(self) -> Any:
+        """The URDF's visual geometry as a ``pinocchio.GeometryModel`` matching :attr:`model`.
+
+        Mesh files are resolved against :attr:`package_dirs`; a missing mesh
+        raises :class:`ModelError` naming the file.
+        """
+        full = pin.buildModelFromXML(self.urdf_xml, pin.JointModelPlanar())
+        try:
+            geom = pin.buildGeomFromUrdfString(
+                full, self.urdf_xml, pin.GeometryType.VISUAL, package_dirs=list(self.package_dirs)
+            )
+        except (RuntimeError, ValueError) as exc:
+            raise ModelError(f"cannot load the visual geometry of {self.name}: {exc}") from None
+        q_ref = pin.neutral(full)
+        lock = []
+        for name, value in self.locked_joints.items():
+            jid = full.getJointId(name)
+            j = full.joints[jid]
+            if j.nq == 2:
+                q_ref[j.idx_q : j.idx_q + 2] = (np.cos(value), np.sin(value))
+            else:
+                q_ref[j.idx_q] = value
+            lock.append(jid)
+        if not lock:
+            return geom
+        _, reduced_geom = pin.buildReducedModel(full, geom, lock, q_ref)
+        return reduced_geom
+
+    def arm_is_planar(self) -> bool:
+        """True when every arm joint is revolute about the vertical (the arm moves in a horizontal plane)."""
+        m = self.model
+        data = m.createData()
+        pin.forwardKinematics(m, data, pin.neutral(m))
+        for name in self.arm_joint_names:
+            jid = m.getJointId(name)
+            kind = m.joints[jid].shortname()
+            axis = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}.get(kind)
+            if axis is None or abs(data.oMi[jid].rotation[2, axis]) < 1.0 - 1e-9:
+                return False
+        return bool(self.arm_joint_names)
+
+    def velocity_index_map(self, other: MobileManipulator) -> NDArray[np.intp]:
+        """For each velocity index of ``other`` (a reduction of this robot, e.g. :meth:`platform_only`),
+        the index of the same coordinate here."""
+        idx = np.zeros(other.nv, dtype=np.intp)
+        for jid in range(1, other.model.njoints):
+            jo = other.model.joints[jid]
+            name = other.model.names[jid]
+            if not self.model.existJointName(name):
+                raise ModelError(f"joint '{name}' of {other.name} is not in {self.name}")
+            js = self.model.joints[self.model.getJointId(name)]
+            idx[jo.idx_v : jo.idx_v + jo.nv] = np.arange(js.idx_v, js.idx_v + js.nv)
+        return idx
+
+    def summary(self) -> str:
+        """A few lines describing the model (used by ``mobman inspect``)."""
+        d = self.drive
+        lines = [
+            f"robot: {self.name}" + (f"  ({self.source})" if self.source else ""),
+            f"driving wheels: right={d.right_joint}  left={d.left_joint}",
+            f"wheel radius r = {d.wheel_radius_m:.6g} m, half-track b = {d.half_track_m:.6g} m, "
+            f"axle midpoint P0 = ({d.axle_midpoint_m[0]:.6g}, {d.axle_midpoint_m[1]:.6g}) m in the platform frame",
+            f"platform mass centre Pc = ({self.platform_com_m[0]:.6g}, {self.platform_com_m[1]:.6g}) m "
+            "in the platform frame",
+            f"arm joints ({self.n_arm}): {', '.join(self.arm_joint_names) or '-'}",
+            f"end effector frame: {self.end_effector_frame}",
+            f"Pinocchio model: nq = {self.nq}, nv = {self.nv}; independent velocities nu: {self.n_nu}",
+        ]
+        if self.locked_joints:
+            lines.append(f"locked joints ({len(self.locked_joints)}): {', '.join(sorted(self.locked_joints))}")
+        return "\n".join(lines)

@@ -1,0 +1,3 @@
+"""What a robot is made of: parameter sets, the generated paper-robot URDF, the URDF loader for any
+differential-drive mobile manipulator, and the named robots (the paper robot, TIAGo, arms mounted
+on the paper platform). Robot-specific knowledge lives here alone."""

@@ -1,0 +1,425 @@
+"""Bring your own robot: turn a differential-drive URDF into a :class:`MobileManipulator`.
+
+What :func:`load_urdf` does, in order:
+
+1. reads the URDF (a path or the XML text); DOCTYPE and entity declarations are
+   refused, never expanded;
+2. builds a Pinocchio model with a planar root joint (x, y, heading) on the
+   URDF's root link, which becomes the platform frame (x forward, z up, origin
+   on the ground);
+3. finds the two driving wheel joints (given, or every revolute/continuous
+   joint whose name contains "wheel" and not "caster") and checks that they
+   make a differential drive: both carried directly by the platform body,
+   coaxial, the axle along the platform's y axis, equal radii;
+4. takes the wheel radius from the wheel link's cylinder (collision, else
+   visual) or, failing that, the axle height above the root frame;
+5. keeps the driving wheels and the arm joints and locks every other joint at a
+   reference value (passive casters included: their inertia joins the platform
+   body, their rolling is not modelled because they carry no modelled load).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from mobman.core.model import ROOT_JOINT_NAME, DriveGeometry, MobileManipulator
+from mobman.errors import ModelError
+
+_MOVABLE = {"revolute", "continuous", "prismatic"}
+_TOL_GEOMETRY = 1e-6  # [m] or [1]: URDF numbers are typed by hand to ~1e-9; 1e-6 accepts round-off only
+
+
+def read_urdf_text(source: str | Path) -> tuple[str, str]:
+    """Return (xml_text, description) for a URDF path or an XML string."""
+    if isinstance(source, str) and not source.strip():
+        raise ModelError("URDF is empty")
+    if isinstance(source, Path) or (isinstance(source, str) and "<" not in source):
+        path = Path(source)
+        if not path.is_file():
+            raise ModelError(f"URDF file not found: {path}")
+        try:
+            return path.read_text(encoding="utf-8"), str(path)
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ModelError(f"cannot read URDF file {path}: {exc}") from None
+    return str(source), "URDF text"
+
+
+def parse_urdf_xml(xml: str, what: str = "URDF") -> ET.Element:
+    """Parse URDF text into its ``<robot>`` element, refusing entities and malformed XML."""
+    if not xml.strip():
+        raise ModelError(f"{what} is empty")
+    if re.search(r"<!(DOCTYPE|ENTITY)", xml):
+        raise ModelError(
+            f"{what} declares a DOCTYPE or XML entities; mobman does not expand entities or external "
+            "includes (expand xacro/entities beforehand)"
+        )
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError as exc:
+        raise ModelError(f"{what} is not well-formed XML: {exc}") from None
+    if root.tag != "robot":
+        raise ModelError(f"{what} must have <robot> as its root element, found <{root.tag}>")
+    includes = [e.get("filename", "?") for e in root.iter() if str(e.tag).rsplit("}", 1)[-1] == "include"]
+    if includes:
+        raise ModelError(
+            f"{what} includes other files ({', '.join(includes)}); mobman does not expand includes (run xacro first)"
+        )
+    return root
+
+
+def check_mesh_paths(root: ET.Element, package_dirs: Sequence[str | Path], base_dir: Path | None) -> None:
+    """Refuse mesh file names that resolve outside the package roots (or the URDF's directory).
+
+    ``package://name/rest`` must stay inside ``<package_dir>/name`` after normalisation; a relative
+    file name inside ``base_dir``; an absolute one (or ``file://``) inside a package root or ``base_dir``.
+    Only the names are checked here; missing files are reported when the geometry is loaded.
+    """
+    roots = [Path(p).resolve() for p in package_dirs] + ([base_dir.resolve()] if base_dir else [])
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename", "")
+        if name.startswith("package://"):
+            pkg, _, rest = name[len("package://") :].partition("/")
+            for top in [Path(p).resolve() for p in package_dirs] or [Path("/nonexistent")]:
+                inside = (top / pkg / rest).resolve()
+                if not inside.is_relative_to((top / pkg).resolve()):
+                    raise ModelError(f"mesh path {name!r} escapes its package root {top / pkg}")
+            continue
+        path = Path(name[len("file://") :] if name.startswith("file://") else name)
+        if not path.is_absolute():
+            if base_dir is None:
+                raise ModelError(f"relative mesh path {name!r} in URDF text: give package:// paths or absolute ones")
+            path = base_dir / path
+        resolved = path.resolve()
+        if not any(resolved.is_relative_to(r) for r in roots):
+            raise ModelError(
+                f"mesh path {name!r} lies outside the package roots {[str(r) for r in roots]}; "
+                "pass its directory in package_dirs"
+            )
+
+
+def _urdf_joints(root: ET.Element) -> dict[str, ET.Element]:
+    joints: dict[str, ET.Element] = {}
+    for j in root.findall("joint"):
+        name = j.get("name")
+        if not name:
+            raise ModelError("URDF has a <joint> without a name")
+        if name in joints:
+            raise ModelError(f"URDF declares joint '{name}' twice")
+        joints[name] = j
+    links = [link.get("name") for link in root.findall("link")]
+    dup = sorted({n for n in links if links.count(n) > 1 and n})
+    if dup:
+        raise ModelError(f"URDF declares link(s) {dup} more than once")
+    return joints
+
+
+def _cylinder_radius(root: ET.Element, link_name: str) -> float | None:
+    link = next((lk for lk in root.findall("link") if lk.get("name") == link_name), None)
+    if link is None:
+        return None
+    for tag in ("collision", "visual"):
+        for elem in link.findall(tag):
+            cyl = elem.find("geometry/cylinder")
+            if cyl is not None and cyl.get("radius") is not None:
+                return float(cyl.get("radius", "nan"))
+    return None
+
+
+def _looks_like_wheel(name: str, joint: ET.Element) -> bool:
+    """A revolute/continuous joint named '*wheel*' that is not a passive caster."""
+    low = name.lower()
+    return "wheel" in low and "caster" not in low and joint.get("type") in ("revolute", "continuous")
+
+
+def _find_wheels(joints: Mapping[str, ET.Element], given: Sequence[str] | None) -> list[str]:
+    movable = {n: j for n, j in joints.items() if j.get("type") in _MOVABLE}
+    if given is not None:
+        names = list(given)
+        if len(names) != 2:
+            raise ModelError(f"wheel_joints must name exactly two joints (right, left), got {names}")
+        for n in names:
+            if n not in joints:
+                raise ModelError(f"wheel joint '{n}' is not in the URDF; its movable joints are {sorted(movable)}")
+            if joints[n].get("type") not in ("revolute", "continuous"):
+                raise ModelError(
+                    f"wheel joint '{n}' has type {joints[n].get('type')!r}; a wheel must be continuous or revolute"
+                )
+        others = sorted(n for n, j in movable.items() if _looks_like_wheel(n, j) and n not in names)
+        if others:
+            raise ModelError(
+                f"not a differential drive: besides the driving wheels {names} the URDF has wheel joint(s) "
+                f"{others}, whose rolling constraints mobman would ignore; a differential drive has two wheels "
+                "(name passive casters 'caster')"
+            )
+        return names
+    found = sorted(n for n, j in movable.items() if _looks_like_wheel(n, j))
+    if len(found) != 2:
+        if not found:
+            why = "no joint whose name contains 'wheel'"
+        elif len(found) == 1:
+            why = f"one wheel joint only ({found[0]})"
+        else:
+            why = f"{len(found)} wheel joints ({', '.join(found)}), as on an omnidirectional or four-wheel base"
+        raise ModelError(
+            f"not a differential drive: found {why}; mobman needs exactly two driving wheels on one axle. "
+            f"Pass wheel_joints=(right, left) if they are named otherwise. Movable joints: {sorted(movable)}"
+        )
+    return found
+
+
+def _drive_geometry(
+    model: pin.Model,
+    urdf_root: ET.Element,
+    joints: Mapping[str, ET.Element],
+    wheels: Sequence[str],
+    wheel_radius: float | None,
+    explicit_order: bool,
+) -> DriveGeometry:
+    data = model.createData()
+    q0 = pin.neutral(model)
+    pin.forwardKinematics(model, data, q0)
+    pin.computeJointJacobians(model, data, q0)
+    info = []
+    for name in wheels:
+        jid = model.getJointId(name)
+        if model.parents[jid] != model.getJointId(ROOT_JOINT_NAME):
+            raise ModelError(
+                f"wheel joint '{name}' is carried by joint '{model.names[model.parents[jid]]}'; the driving wheels "
+                "must be mounted on the platform body itself"
+            )
+        centre = data.oMi[jid].translation.copy()
+        jac = pin.getJointJacobian(model, data, jid, pin.LOCAL_WORLD_ALIGNED)
+        axis = jac[3:, model.joints[jid].idx_v].copy()
+        info.append((name, centre, axis / np.linalg.norm(axis)))
+    (n0, p0, a0), (n1, p1, a1) = info
+    for n, a in ((n0, a0), (n1, a1)):
+        if abs(a[2]) > _TOL_GEOMETRY:
+            raise ModelError(
+                f"wheel '{n}' axle is not horizontal (axis {np.round(a, 6).tolist()} in the platform frame)"
+            )
+    baseline = p1 - p0
+    if np.linalg.norm(baseline[:2]) < _TOL_GEOMETRY:
+        raise ModelError(f"wheels '{n0}' and '{n1}' have the same centre; they cannot form an axle")
+    u = baseline / np.linalg.norm(baseline)
+    for n, a in ((n0, a0), (n1, a1)):
+        if np.linalg.norm(np.cross(a, u)) > _TOL_GEOMETRY or abs(u[2]) > _TOL_GEOMETRY:
+            raise ModelError(
+                f"wheels '{n0}' and '{n1}' are not coaxial: the line through their centres "
+                f"{np.round(u, 6).tolist()} is not along the axle of '{n}' {np.round(a, 6).tolist()}; "
+                "the no-slip constraints of non-coaxial wheels leave no two-dimensional motion "
+                "(not a differential drive)"
+            )
+    if abs(abs(u[1]) - 1.0) > _TOL_GEOMETRY:
+        raise ModelError(
+            f"the wheel axle points along {np.round(u, 6).tolist()} in the root frame; mobman needs the root "
+            "link's x axis forward and the axle along its y axis"
+        )
+    # order (right, left): right wheel at negative y
+    if explicit_order:
+        (rn, rp, ra), (ln, lp, la) = info
+        if rp[1] > lp[1]:
+            raise ModelError(f"wheel_joints=({rn!r}, {ln!r}) must be (right, left), but '{rn}' is at y > 0")
+    else:
+        (rn, rp, ra), (ln, lp, la) = sorted(info, key=lambda item: item[1][1])
+    radii: dict[str, float | None] = {}
+    for n in (rn, ln):
+        child = joints[n].find("child")
+        link = child.get("link") if child is not None else None
+        radii[n] = _cylinder_radius(urdf_root, link) if link else None
+    if wheel_radius is not None:
+        r = float(wheel_radius)
+        if not (math.isfinite(r) and r > 0):
+            raise ModelError(f"wheel_radius must be a positive finite number [m], got {wheel_radius!r}")
+    elif (r_right := radii[rn]) is not None and (r_left := radii[ln]) is not None:
+        if abs(r_right - r_left) > _TOL_GEOMETRY:
+            raise ModelError(
+                f"driving wheels of different radii: '{rn}' r = {r_right} m, '{ln}' r = {r_left} m; "
+                "mobman models one radius for both"
+            )
+        r = float(r_right)
+    elif rp[2] > 0 and abs(rp[2] - lp[2]) < _TOL_GEOMETRY:
+        r = float(rp[2])
+    else:
+        raise ModelError(
+            "cannot find the wheel radius in the URDF (no wheel cylinder, axle not above the root); pass wheel_radius"
+        )
+    if not (math.isfinite(r) and r > 0):
+        raise ModelError(f"wheel radius read from the URDF is {r}; it must be positive")
+    if abs(rp[2] - r) > 1e-3 or abs(lp[2] - r) > 1e-3:
+        warnings.warn(
+            f"wheel centres are {rp[2]:.4g} m and {lp[2]:.4g} m above the root frame but the radius is {r:.4g} m; "
+            "the root frame is assumed to lie on the ground",
+            stacklevel=3,
+        )
+    # Forward sign: with the contact point at -r z, a rate w about axis a moves the platform by -w r (a x (-z))
+    fwd = []
+    for a in (ra, la):
+        rolling_dir = -np.cross(a, np.array([0.0, 0.0, -1.0]))  # platform velocity per unit joint rate / r
+        fwd.append(float(np.sign(rolling_dir[0])))
+    mid = 0.5 * (rp + lp)
+    return DriveGeometry(
+        right_joint=rn,
+        left_joint=ln,
+        wheel_radius_m=r,
+        half_track_m=float(0.5 * np.linalg.norm((lp - rp)[:2])),
+        axle_midpoint_m=(float(mid[0]), float(mid[1])),
+        forward_sign=(fwd[0], fwd[1]),
+    )
+
+
+def load_urdf(
+    source: str | Path,
+    *,
+    wheel_joints: Sequence[str] | None = None,
+    arm_joints: Sequence[str] | None = None,
+    end_effector_frame: str | None = None,
+    wheel_radius: float | None = None,
+    locked_configuration: Mapping[str, float] | None = None,
+    package_dirs: Sequence[str | Path] = (),
+    name: str | None = None,
+) -> MobileManipulator:
+    """Load a differential-drive mobile manipulator from a URDF file or text.
+
+    Args:
+        source: path to a ``.urdf`` file or the URDF XML text.
+        wheel_joints: (right, left) driving wheel joint names; found by name if omitted.
+        arm_joints: the arm joints to control, in order; by default every
+            movable joint that is not a wheel or a caster.
+        end_effector_frame: frame of the end effector; by default the last
+            link of the chain carried by the last arm joint.
+        wheel_radius: override the wheel radius read from the URDF [m].
+        locked_configuration: values for the joints held fixed (default 0, or
+            the middle of the joint's limits when 0 is outside them).
+        package_dirs: directories that hold ``package://`` mesh paths.
+        name: label for the robot (default: the URDF's robot name).
+
+    Raises:
+        ModelError: malformed URDF, missing joints, or a base that is not a
+            differential drive (the message says which check failed).
+    """
+    xml, where = read_urdf_text(source)
+    root = parse_urdf_xml(xml, where)
+    joints = _urdf_joints(root)
+    check_mesh_paths(root, package_dirs, Path(where).parent if where != "URDF text" else None)
+    wheels = _find_wheels(joints, wheel_joints)
+    try:
+        full = pin.buildModelFromXML(xml, pin.JointModelPlanar())
+    except (RuntimeError, ValueError) as exc:
+        raise ModelError(f"Pinocchio cannot build a model from {where}: {exc}") from None
+    if full.njoints < 2 or full.names[1] != ROOT_JOINT_NAME:
+        raise ModelError(f"{where}: Pinocchio did not attach the planar root joint")
+    movable = [full.names[j] for j in range(2, full.njoints)]
+    if arm_joints is None:
+        arm = [n for n in movable if n not in wheels and "caster" not in n.lower()]
+    else:
+        arm = list(arm_joints)
+        missing = [n for n in arm if n not in movable]
+        if missing:
+            raise ModelError(f"arm joint(s) {missing} are not movable joints of the URDF; movable joints are {movable}")
+        if set(arm) & set(wheels):
+            raise ModelError(f"joint(s) {sorted(set(arm) & set(wheels))} cannot be both wheel and arm joints")
+        if len(set(arm)) != len(arm):
+            raise ModelError(f"arm_joints lists a joint twice: {arm}")
+    locked_cfg = dict(locked_configuration or {})
+    unknown = [n for n in locked_cfg if n not in movable]
+    if unknown:
+        raise ModelError(f"locked_configuration names unknown joint(s) {unknown}; movable joints are {movable}")
+    q_ref = pin.neutral(full)
+    locked: dict[str, float] = {}
+    lock_ids = []
+    for n in movable:
+        if n in wheels or n in arm:
+            continue
+        jid = full.getJointId(n)
+        j = full.joints[jid]
+        if j.nq != 1:
+            value = float(locked_cfg.get(n, 0.0))
+            q_ref[j.idx_q : j.idx_q + 2] = (math.cos(value), math.sin(value))
+        else:
+            lo, hi = full.lowerPositionLimit[j.idx_q], full.upperPositionLimit[j.idx_q]
+            default = 0.0 if lo <= 0.0 <= hi else 0.5 * (lo + hi)
+            value = float(locked_cfg.get(n, default))
+            q_ref[j.idx_q] = value
+        locked[n] = value
+        lock_ids.append(jid)
+    model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+    drive = _drive_geometry(model, root, joints, wheels, wheel_radius, explicit_order=wheel_joints is not None)
+    if end_effector_frame is None:
+        if not arm:
+            raise ModelError("the robot has no arm joints; pass end_effector_frame")
+        last = model.getJointId(arm[-1])
+        frames = [f.name for f in model.frames if f.parentJoint == last and f.type == pin.FrameType.BODY]
+        end_effector_frame = frames[-1] if frames else arm[-1]
+    for n in wheels:
+        if model.inertias[model.getJointId(n)].mass <= 0.0:
+            raise ModelError(f"driving wheel '{n}' has zero mass; give the wheel link an <inertial>")
+    if model.inertias[1].mass <= 0.0:
+        raise ModelError("the platform body has zero mass; give the root links an <inertial>")
+    com = model.inertias[1].lever
+    return MobileManipulator(
+        name=name or root.get("name") or "robot",
+        model=model,
+        drive=drive,
+        arm_joint_names=tuple(arm),
+        end_effector_frame=end_effector_frame,
+        urdf_xml=xml,
+        package_dirs=tuple(str(p) for p in package_dirs),
+        locked_joints=locked,
+        platform_com_m=(float(com[0]), float(com[1])),
+        source=where,
+    )
+
+
+def mount_arm_urdf(
+    platform_xml: str,
+    arm_xml: str,
+    *,
+    parent_link: str,
+    xyz: Sequence[float] = (0.0, 0.0, 0.0),
+    rpy: Sequence[float] = (0.0, 0.0, 0.0),
+    name: str | None = None,
+) -> str:
+    """Return one URDF with the arm of ``arm_xml`` fixed on ``parent_link`` of the platform.
+
+    Links, joints and materials of both are kept (names must not collide);
+    the arm's root link is attached with a fixed joint at ``xyz`` [m] /
+    ``rpy`` [rad] in ``parent_link``'s frame.
+    """
+    plat = parse_urdf_xml(platform_xml, "platform URDF")
+    arm = parse_urdf_xml(arm_xml, "arm URDF")
+    plat_links = {lk.get("name", "") for lk in plat.findall("link")}
+    if parent_link not in plat_links:
+        raise ModelError(f"parent_link '{parent_link}' is not a link of the platform; links are {sorted(plat_links)}")
+    arm_links = [lk.get("name", "") for lk in arm.findall("link")]
+    clash = sorted(plat_links & set(arm_links))
+    if clash:
+        raise ModelError(f"platform and arm both define link(s) {clash}")
+    children = {c.get("link") for j in arm.findall("joint") if (c := j.find("child")) is not None}
+    roots = [n for n in arm_links if n not in children]
+    if len(roots) != 1:
+        raise ModelError(f"arm URDF must have one root link, found {roots}")
+    merged = ET.Element("robot", {"name": name or f"{plat.get('name')}_with_{arm.get('name')}"})
+    have_materials = set()
+    for elem in list(plat) + list(arm):
+        if elem.tag == "material":
+            if elem.get("name") in have_materials:
+                continue
+            have_materials.add(elem.get("name"))
+        if elem.tag in ("link", "joint", "material"):
+            merged.append(elem)
+    mount = ET.SubElement(merged, "joint", {"name": f"{roots[0]}_mount_joint", "type": "fixed"})
+    ET.SubElement(mount, "parent", {"link": parent_link})
+    ET.SubElement(mount, "child", {"link": roots[0]})
+    ET.SubElement(
+        mount, "origin", {"xyz": " ".join(repr(float(v)) for v in xyz), "rpy": " ".join(repr(float(v)) for v in rpy)}
+    )
+    ET.indent(merged)
+    return '<?xml version="1.0"?>\n' + ET.tostring(merged, encoding="unicode") + "\n"

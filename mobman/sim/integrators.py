@@ -1,0 +1,95 @@
+"""Integration of the reduced dynamics: classical fourth-order Runge-Kutta in minimal coordinates.
+
+The state is (coords, nu): minimal coordinates (see :mod:`mobman.core.model`) and
+the independent velocities. Its rate is
+
+    coords' = T(coords) S nu,    nu' = f2 + H^-1 tau       (seed eq. 16)
+
+with T turning the root's platform-frame velocity into world-frame rates.
+Both live in a vector space (angles are not wrapped), so the classical RK4
+scheme keeps its fourth order; the local error per step is O(dt^5). The torque
+is held constant over a step (zero-order hold of the control law).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mobman._types import FloatArray
+from mobman.core.dynamics import ReducedDynamics
+
+
+def state_rate(
+    dynamics: ReducedDynamics, coords: FloatArray, nu: FloatArray, tau: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """(coords', nu') at a state for held torques ``tau``."""
+    robot = dynamics.robot
+    q = robot.configuration_unchecked(coords)
+    v = dynamics.S @ nu
+    return robot.coordinate_rates(coords, v), dynamics.acceleration(q, nu, tau)
+
+
+def rk4_step(
+    dynamics: ReducedDynamics, coords: FloatArray, nu: FloatArray, tau: FloatArray, dt: float
+) -> tuple[FloatArray, FloatArray]:
+    """One classical RK4 step of length ``dt`` [s] with ``tau`` held."""
+    n = len(coords)
+    x = _stacked_rk4(dynamics, np.concatenate([coords, nu]), tau, dt, n)
+    return x[:n], x[n:]
+
+
+def _stacked_rate(dynamics: ReducedDynamics, x: FloatArray, tau: FloatArray, n: int) -> FloatArray:
+    """(coords', nu') of the stacked state x = (coords, nu), as :func:`state_rate`."""
+    v = dynamics.S.dot(x[n:])
+    rate = np.empty_like(x)
+    rate[:n] = v
+    phi, vx, vy = float(x[2]), float(v[0]), float(v[1])
+    c, s = math.cos(phi), math.sin(phi)
+    rate[0] = c * vx - s * vy
+    rate[1] = s * vx + c * vy
+    rate[n:] = dynamics.acceleration_at(dynamics.robot.configuration_unchecked(x[:n]), v, tau)
+    return rate
+
+
+def _stacked_rk4(dynamics: ReducedDynamics, x: FloatArray, tau: FloatArray, dt: float, n: int) -> FloatArray:
+    """RK4 on the stacked state (one array operation per stage instead of one per part)."""
+    h2 = 0.5 * dt
+    k1 = _stacked_rate(dynamics, x, tau, n)
+    k2 = _stacked_rate(dynamics, x + h2 * k1, tau, n)
+    k3 = _stacked_rate(dynamics, x + h2 * k2, tau, n)
+    k4 = _stacked_rate(dynamics, x + dt * k3, tau, n)
+    k2 += k3
+    k2 *= 2.0
+    k2 += k1
+    k2 += k4
+    k2 *= dt / 6.0
+    return x + k2
+
+
+def integrate(
+    dynamics: ReducedDynamics,
+    coords: FloatArray,
+    nu: FloatArray,
+    tau: FloatArray,
+    dt: float,
+    substeps: int = 1,
+) -> tuple[FloatArray, FloatArray]:
+    """Advance the state by ``dt`` [s] in ``substeps`` RK4 steps, ``tau`` held."""
+    n = len(coords)
+    x = integrate_state(
+        dynamics, np.concatenate([np.asarray(coords, dtype=float), np.asarray(nu, dtype=float)]), tau, dt, substeps
+    )
+    return x[:n], x[n:]
+
+
+def integrate_state(
+    dynamics: ReducedDynamics, x: FloatArray, tau: FloatArray, dt: float, substeps: int = 1
+) -> FloatArray:
+    """:func:`integrate` for the state as one vector x = (coords, nu) (no splitting and joining per step)."""
+    h = dt / substeps
+    n = dynamics.robot.nv
+    for _ in range(substeps):
+        x = _stacked_rk4(dynamics, x, tau, h, n)
+    return x

@@ -1,0 +1,172 @@
+"""Simulation results: a named object holding the log arrays and the run's metadata.
+
+Saved as ``<name>.npz`` (the arrays) plus ``<name>.json`` (the metadata), so a
+run can be reloaded without mobman (``numpy.load``, ``json.load``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mobman._types import FloatArray
+from mobman.core.model import MobileManipulator
+from mobman.errors import InputError, MobmanError
+
+#: What each log entry holds, with its unit (documentation and JSON metadata).
+LOG_FIELDS: dict[str, str] = {
+    "t": "time [s]",
+    "q": "Pinocchio configuration of the whole robot, (N, nq)",
+    "coords": "minimal coordinates (x, y, phi, joints) of the whole robot, (N, nv) [m, rad]",
+    "v": "Pinocchio velocity of the whole robot, root in the platform frame, (N, nv) [m/s, rad/s]",
+    "q_paper": "seed coordinates (xc, yc, phi, theta_r, theta_l) [m, m, rad, rad, rad]",
+    "nu": "independent velocities (theta_r_dot, theta_l_dot[, arm rates]) [rad/s]",
+    "tau": "torques (tau_r, tau_l[, arm]) applied from this sample until the next [N m]",
+    "y": "controlled outputs, world frame [m]",
+    "y_des": "desired outputs, world frame [m]",
+    "ee": "end-effector position, world frame [m]",
+    "ee_des": "desired end-effector position (the path), world frame [m]",
+    "pr": "reference point Pr, world frame (x, y) [m]",
+    "p0": "axle midpoint P0, world frame (x, y) [m]",
+    "pc": "platform mass centre Pc, world frame (x, y) [m]",
+    "v_p0": "forward velocity of P0 [m/s]",
+    "manipulability": "arm manipulability sqrt(det J J^T) [m^2]",
+    "arm_q": "arm joint positions [rad]",
+    "sigma_min": "smallest singular value of the decoupling matrix Phi",
+}
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        x = float(value)
+        return x if math.isfinite(x) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    return value
+
+
+@dataclass(frozen=True)
+class SavedResult:
+    """Paths of a saved result."""
+
+    npz: Path
+    json: Path
+
+
+@dataclass
+class SimulationResult:
+    """The log of one run.
+
+    Attributes:
+        log: name -> array, first axis = logged samples (see :data:`LOG_FIELDS`).
+        metadata: parameters of the run (robot, gains, rate, mode, ...), JSON-serializable.
+        robot: the simulated robot (not saved), used for animations.
+        completed: False when the run stopped early (see ``metadata["stopped"]``).
+    """
+
+    log: dict[str, FloatArray]
+    metadata: dict[str, Any] = field(default_factory=dict)
+    robot: MobileManipulator | None = None
+    completed: bool = True
+
+    def __getitem__(self, key: str) -> FloatArray:
+        try:
+            return self.log[key]
+        except KeyError:
+            raise InputError(f"log has no entry {key!r}; it has {sorted(self.log)}") from None
+
+    def __len__(self) -> int:
+        return int(self.log["t"].shape[0]) if "t" in self.log else 0
+
+    @property
+    def t(self) -> FloatArray:
+        """Sample times [s]."""
+        return self.log["t"]
+
+    def save(self, directory: str | Path, name: str) -> SavedResult:
+        """Write ``name.npz`` and ``name.json`` into ``directory`` (created if needed)."""
+        out = Path(directory)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            npz = out / f"{name}.npz"
+            js = out / f"{name}.json"
+            np.savez_compressed(npz, allow_pickle=False, **self.log)
+            meta = {
+                **self.metadata,
+                "completed": self.completed,
+                "log_fields": {k: LOG_FIELDS.get(k, "") for k in self.log},
+            }
+            js.write_text(json.dumps(_jsonable(meta), indent=2, sort_keys=True) + "\n", encoding="utf-8")
+        except OSError as exc:
+            raise MobmanError(f"cannot write results to {out}: {exc.strerror or exc}") from None
+        return SavedResult(npz=npz, json=js)
+
+    @classmethod
+    def load(cls, npz_path: str | Path) -> SimulationResult:
+        """Read a result written by :meth:`save` (the robot is not restored)."""
+        path = Path(npz_path)
+        try:
+            with np.load(path) as data:
+                log = {k: data[k] for k in data.files}
+            meta = json.loads(path.with_suffix(".json").read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise MobmanError(f"cannot read result {path}: {exc}") from None
+        completed = bool(meta.pop("completed", True))
+        meta.pop("log_fields", None)
+        return cls(log=log, metadata=meta, completed=completed)
+
+    def animation_inputs(self) -> dict[str, Any]:
+        """Keyword arguments of :mod:`mobman.viz.animation` for this run: the robot, times, configurations,
+        the desired end-effector path and the traces of Pr, the end effector and Pc (planar traces
+        are drawn at the end effector's height, Pc on the ground)."""
+        if self.robot is None:
+            raise MobmanError("this result carries no robot (loaded from disk?); pass it to mobman.viz.animation")
+        ee_height = _end_effector_height(self.robot)
+        traces: dict[str, FloatArray] = {}
+        for key in ("pr", "ee", "pc"):
+            if key in self.log:
+                v = self.log[key]
+                height = 0.002 if key == "pc" else ee_height
+                traces[key] = np.column_stack([v[:, :2], np.full(len(v), height)]) if v.shape[1] == 2 else v
+        desired = self.log.get("ee_des")
+        if desired is not None and desired.shape[1] == 2:
+            desired = np.column_stack([desired, np.full(len(desired), ee_height)])
+        return {
+            "robot": self.robot,
+            "times_s": self.t,
+            "q_trajectory": self.log["q"],
+            "desired_path": desired,
+            "traces": traces,
+        }
+
+    def to_html(self, path: str | Path, *, fps: float = 30.0, speed: float = 1.0) -> Path:
+        """Write a self-contained MeshCat animation of the run to ``path`` (see :mod:`mobman.viz.animation`)."""
+        from mobman.viz.animation import export_html
+
+        return export_html(path=path, fps=fps, speed=speed, **self.animation_inputs())
+
+    def notebook_display(self, *, fps: float = 30.0, speed: float = 1.0, height_px: int = 480) -> Any:
+        """The same animation as :meth:`to_html`, inline in a Jupyter notebook (no server needed)."""
+        from mobman.viz.animation import notebook_display
+
+        return notebook_display(fps=fps, speed=speed, height_px=height_px, **self.animation_inputs())
+
+
+def _end_effector_height(robot: MobileManipulator) -> float:
+    """Height [m] of the end effector at the robot's neutral configuration, where planar traces are drawn."""
+    import pinocchio as pin
+
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, pin.neutral(robot.model))
+    return float(data.oMf[robot.end_effector_frame_id].translation[2])

@@ -1,0 +1,2 @@
+"""Studies built on simulations: the paper's scenarios, the dynamic-interaction and robustness
+studies, and parameter sweeps."""

@@ -1,0 +1,110 @@
+"""How the whole-body controller degrades under faults and model mismatch (:mod:`mobman.sim.faults`).
+
+:func:`fault_study` runs the same coordinated motion nominally and under each
+fault of :data:`FAULT_CASES`, and reports end-effector and Pr tracking errors
+and the manipulability after the transient.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from mobman.sim.faults import Faults
+from mobman.sim.metrics import format_value
+from mobman.sim.simulation import SimulationOptions, completed_or_partial, simulate_full_mode
+from mobman.studies.interaction import errors_after
+from mobman.studies.scenarios import named_path, whole_body_setup
+
+#: The faults studied, by name: 0.1 mm / 0.1 mrad and 1 mrad/s sensor noise, saturation at the URDF
+#: effort limits, an unknown 5 kg payload at the end effector, the wheel radius 5 % off in the controller.
+FAULT_CASES: dict[str, Faults] = {
+    "nominal": Faults(),
+    "sensor noise": Faults(coordinate_noise=1e-4, rate_noise=1e-3, seed=1),
+    "torque saturation": Faults(torque_saturation=True),
+    "5 kg payload": Faults(payload_kg=5.0),
+    "wheel radius -5 %": Faults(wheel_radius_error=-0.05),
+    "wheel radius +5 %": Faults(wheel_radius_error=0.05),
+}
+
+
+@dataclass(frozen=True)
+class FaultRow:
+    """Result of one fault case (errors after ``settle_s``; see :func:`mobman.studies.interaction.errors_after`)."""
+
+    case: str
+    description: str
+    ee_rms_m: float
+    ee_max_m: float
+    pr_rms_m: float
+    min_manipulability_ratio: float
+    peak_torque: float
+    failed_at_s: float | None
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def fault_study(
+    robot_name: str = "paper",
+    path_name: str = "circle",
+    *,
+    cases: dict[str, Faults] | None = None,
+    duration_s: float = 10.0,
+    settle_s: float = 2.0,
+    control_rate_hz: float = 1000.0,
+) -> list[FaultRow]:
+    """Run ``cases`` (default :data:`FAULT_CASES`) on one robot and path; one row per case."""
+    setup = whole_body_setup(robot_name)
+    rows = []
+    for name, faults in (cases or FAULT_CASES).items():
+        path = named_path(path_name, setup.start_point())
+        opts = SimulationOptions(duration_s=duration_s, control_rate_hz=control_rate_hz, log_every=10)
+        res, failed = completed_or_partial(
+            functools.partial(
+                simulate_full_mode,
+                setup.robot,
+                path,
+                setup.preferred.reference_point_m,
+                preferred_arm_q=setup.preferred.arm_q,
+                faults=faults,
+                options=opts,
+            )
+        )
+        if res is None or len(res) == 0:
+            rows.append(FaultRow(name, faults.describe(), *(np.nan,) * 5, failed))
+            continue
+        ee_rms, ee_max, pr_rms = errors_after(res, settle_s)
+        late = res.t >= settle_s
+        w = res["manipulability"][late] / res.metadata["max_manipulability"]
+        rows.append(
+            FaultRow(
+                name,
+                faults.describe(),
+                ee_rms,
+                ee_max,
+                pr_rms,
+                float(w.min()) if w.size else np.nan,
+                float(np.abs(res["tau"]).max()),
+                failed,
+            )
+        )
+    return rows
+
+
+def fault_table(rows: list[FaultRow], settle_s: float = 2.0) -> str:
+    """A Markdown table of the rows."""
+    lines = [
+        f"| case | EE RMS after {settle_s:g} s [m] | EE max [m] | Pr RMS [m] | min w / w_max | peak torque | outcome |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        outcome = "completed" if r.failed_at_s is None else f"lost at t = {r.failed_at_s:.3f} s"
+        lines.append(
+            f"| {r.case} | {format_value(r.ee_rms_m)} | {format_value(r.ee_max_m)} | {format_value(r.pr_rms_m)} | "
+            f"{format_value(r.min_manipulability_ratio)} | {format_value(r.peak_torque)} | {outcome} |"
+        )
+    return "\n".join(lines)

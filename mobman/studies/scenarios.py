@@ -1,0 +1,240 @@
+"""The seed's two simulation cases, fixed as one documented scenario (DESIGN.md section 3).
+
+The paper robot starts at the origin facing +X, at rest, its arm in the
+configuration of maximum manipulability (theta_1 = 0, theta_2 = -90 deg), which
+puts the end effector, and so Pr, at (0.8, -0.5) m in the Pc frame. The end
+effector then moves at 0.5 m/s along a straight line through its start point:
+
+* case i: along +Y, perpendicular to the initial heading;
+* case ii: at -45 deg to X.
+
+Gains Kp = Kd = 4, control at 1 kHz, 10 s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mobman._types import FloatArray
+from mobman._validation import finite_float
+from mobman.backends.native.model import Backend
+from mobman.control.linearizing import Gains
+from mobman.control.whole_body import Compensation
+from mobman.core.model import MobileManipulator
+from mobman.core.planar_arm import PlanarTwoLinkArm
+from mobman.core.preferred import PreferredConfiguration, preferred_configuration
+from mobman.description.parameters import PaperRobotParameters
+from mobman.description.robots import paper_robot, robot_by_name
+from mobman.errors import InputError
+from mobman.paths import (
+    CallbackPath,
+    CirclePath,
+    FigureEightPath,
+    LinePath,
+    OnlinePath,
+    PathSource,
+    SplinePath,
+)
+from mobman.sim.results import SimulationResult
+from mobman.sim.simulation import SimulationOptions, simulate_full_mode, simulate_paper_mode
+
+
+@dataclass(frozen=True)
+class PaperCase:
+    """One of the seed's cases: a straight end-effector path through the start point.
+
+    Attributes:
+        name: file-name friendly label.
+        title: one line for figures.
+        path_angle_deg: direction of the path from the world X axis [deg].
+        speed_m_s: end-effector speed [m/s].
+        duration_s: simulated time [s].
+    """
+
+    name: str
+    title: str
+    path_angle_deg: float
+    speed_m_s: float = 0.5
+    duration_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        finite_float("path_angle_deg", self.path_angle_deg)
+        finite_float("speed_m_s", self.speed_m_s, positive=True)
+        finite_float("duration_s", self.duration_s, positive=True)
+
+
+CASE_I = PaperCase("case_i", "case i: path along +Y (perpendicular to the initial heading)", 90.0)
+CASE_II = PaperCase("case_ii", "case ii: path at -45 deg to X", -45.0)
+PAPER_CASES: tuple[PaperCase, ...] = (CASE_I, CASE_II)
+
+
+def preferred_reference_point(robot: MobileManipulator, elbow_sign: float = -1.0) -> FloatArray:
+    """Pr: where the end effector sits, in the platform frame, when the arm maximizes manipulability [m]."""
+    return PlanarTwoLinkArm.from_robot(robot).preferred_point_m(elbow_sign)
+
+
+def platform_outline(params: PaperRobotParameters) -> FloatArray:
+    """The chassis rectangle in the platform frame, (5, 2) closed polygon [m]."""
+    p = params.platform
+    hl, hw = p.chassis_length / 2.0, p.chassis_width / 2.0
+    x = np.array([-hl, hl, hl, -hl, -hl]) + p.d
+    y = np.array([-hw, -hw, hw, hw, -hw])
+    return np.column_stack([x, y])
+
+
+def run_paper_case(
+    case: PaperCase,
+    *,
+    params: PaperRobotParameters | None = None,
+    gains: Gains | None = None,
+    control_rate_hz: float = 1000.0,
+    progress: bool = False,
+) -> SimulationResult:
+    """Simulate one of the seed's cases in paper mode and return its log."""
+    params = params or PaperRobotParameters()
+    robot = paper_robot(None if params == PaperRobotParameters() else params)
+    arm = PlanarTwoLinkArm.from_robot(robot)
+    pr = arm.preferred_point_m(-1.0)
+    start = pr  # the platform starts at the origin heading +X: platform frame = world frame
+    path = LinePath((float(start[0]), float(start[1])), math.radians(case.path_angle_deg), case.speed_m_s)
+    return simulate_paper_mode(
+        robot,
+        path,
+        pr,
+        gains=gains or Gains(4.0, 4.0),
+        initial_coords=robot.neutral_coordinates(arm=arm.preferred_configuration(-1.0)),
+        options=SimulationOptions(duration_s=case.duration_s, control_rate_hz=control_rate_hz, progress=progress),
+        metadata={
+            "case": case.name,
+            "title": case.title,
+            "path_angle_deg": case.path_angle_deg,
+            "path_speed_m_s": case.speed_m_s,
+            "platform_outline_m": platform_outline(params).tolist(),
+        },
+    )
+
+
+PATH_NAMES: tuple[str, ...] = ("line", "circle", "figure8", "spline", "online")
+
+
+def named_path(name: str, start_m: ArrayLike, *, speed_m_s: float = 0.3, seed: int = 0) -> PathSource:
+    """One of :data:`PATH_NAMES`, starting at ``start_m`` (x, y[, z]) and leaving it along +Y.
+
+    line: straight along +Y; circle: radius 1 m, counter-clockwise; figure8: 1 m half-width, one
+    eight per 2 pi / speed s; spline: rest-to-rest through four waypoints over 12 s; online: a
+    smooth random teleoperator path from ``seed``.
+    """
+    start = np.asarray(start_m, dtype=float)
+    if name == "line":
+        direction = math.pi / 2.0
+        if start.size == 2:
+            return LinePath((float(start[0]), float(start[1])), direction, speed_m_s)
+        return CallbackPath(_line_3d(start, direction, speed_m_s), dims=3)
+    if name == "circle":
+        return CirclePath(tuple(start), 1.0, speed_m_s)
+    if name == "figure8":
+        return FigureEightPath(tuple(start), 1.0, 4.0 * math.pi / speed_m_s)
+    if name == "spline":
+        offsets = np.array([[0.0, 0.0], [0.4, 1.0], [-0.3, 2.0], [0.2, 3.0]])
+        pts = start[:2] + offsets
+        if start.size == 3:
+            pts = np.column_stack([pts, np.full(len(pts), start[2])])
+        return SplinePath([0.0, 4.0, 8.0, 12.0], pts)
+    if name == "online":
+        return OnlinePath(start, speed_m_s, math.pi / 2.0, seed=seed)
+    raise InputError(f"unknown path {name!r}; choose one of {PATH_NAMES}")
+
+
+def _line_3d(
+    start: FloatArray, angle: float, speed: float
+) -> Callable[[float], tuple[FloatArray, FloatArray, FloatArray]]:
+    u = np.array([math.cos(angle), math.sin(angle), 0.0])
+
+    def f(t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return start + speed * t * u, speed * u, np.zeros(3)
+
+    return f
+
+
+@dataclass(frozen=True)
+class WholeBodySetup:
+    """Everything a whole-body run needs, for a robot by name."""
+
+    robot: MobileManipulator
+    preferred: PreferredConfiguration
+    ee_dims: int
+
+    def start_point(self) -> FloatArray:
+        """The end effector's world position at the start (platform at the origin, arm preferred) [m]."""
+        return self.preferred.end_effector_m[: self.ee_dims].copy()
+
+
+def whole_body_setup(robot_name: str) -> WholeBodySetup:
+    """Robot, preferred configuration (Pr) and output dimension for ``robot_name`` (see mobman.description.robots)."""
+    robot = robot_by_name(robot_name)
+    pref = preferred_configuration(robot)
+    return WholeBodySetup(robot=robot, preferred=pref, ee_dims=2 if robot.arm_is_planar() else 3)
+
+
+def run_named(
+    robot_name: str,
+    path_name: str,
+    mode: str = "full",
+    *,
+    duration_s: float = 10.0,
+    control_rate_hz: float = 1000.0,
+    compensation: Compensation = "full",
+    speed_m_s: float = 0.3,
+    seed: int = 0,
+    progress: bool = False,
+    log_every: int = 1,
+    backend: Backend = "auto",
+) -> SimulationResult:
+    """One coordinated run of a named robot on a named path, in paper or full mode.
+
+    ``backend`` is :attr:`SimulationOptions.backend` (full mode: compiled kernels or Python).
+    """
+    setup = whole_body_setup(robot_name)
+    path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed)
+    opts = SimulationOptions(
+        duration_s=duration_s,
+        control_rate_hz=control_rate_hz,
+        progress=progress,
+        log_every=log_every,
+        backend=backend,
+    )
+    meta = {
+        "case": f"{robot_name}_{path_name}_{mode}",
+        "title": f"{setup.robot.name}, {path_name} path, {mode} mode",
+        "path": path_name,
+    }
+    if robot_name == "paper":
+        meta["platform_outline_m"] = platform_outline(PaperRobotParameters()).tolist()
+    if mode == "paper":
+        if not robot_name == "paper":
+            raise InputError("paper mode needs the planar two-link arm of the paper robot; use --mode full")
+        return simulate_paper_mode(
+            setup.robot,
+            path,
+            setup.preferred.reference_point_m,
+            initial_coords=setup.robot.neutral_coordinates(arm=setup.preferred.arm_q),
+            options=opts,
+            metadata=meta,
+        )
+    if mode != "full":
+        raise InputError(f"mode must be 'paper' or 'full', got {mode!r}")
+    return simulate_full_mode(
+        setup.robot,
+        path,
+        setup.preferred.reference_point_m,
+        preferred_arm_q=setup.preferred.arm_q,
+        ee_dims=setup.ee_dims,
+        compensation=compensation,
+        options=opts,
+        metadata=meta,
+    )
