@@ -54,7 +54,9 @@ def unrotate(heading_rad: ArrayLike, vector: ArrayLike) -> FloatArray:
     return np.stack([c * w[..., 0] + s * w[..., 1], c * w[..., 1] - s * w[..., 0]], axis=-1)
 
 
-def platform_to_world(x_m: ArrayLike, y_m: ArrayLike, heading_rad: ArrayLike, point_platform_m: ArrayLike) -> FloatArray:
+def platform_to_world(
+    x_m: ArrayLike, y_m: ArrayLike, heading_rad: ArrayLike, point_platform_m: ArrayLike
+) -> FloatArray:
     """World position [m], (..., 2), of a point fixed in the platform frame (broadcast)."""
     rotated = rotate(heading_rad, point_platform_m)
     return rotated + np.stack(np.broadcast_arrays(np.asarray(x_m, float), np.asarray(y_m, float)), axis=-1)
