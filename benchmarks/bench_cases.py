@@ -22,7 +22,7 @@ import pinocchio as pin
 from mobman._types import FloatArray
 from mobman.backends.native import Backend, native_model
 from mobman.backends.paper_mode import PaperModeModel
-from mobman.control.linearizing import Gains, LinearizingController
+from mobman.control import Gains, LinearizingController
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator

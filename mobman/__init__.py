@@ -7,7 +7,7 @@ animation, CLI.
 
 from mobman.backends.native import NativeModel
 from mobman.backends.paper_mode import PaperModeModel, PlatformState
-from mobman.control.linearizing import ControlOutput, DecouplingSolver, Gains, LinearizingController
+from mobman.control import ControlOutput, DecouplingSolver, Gains, LinearizingController
 from mobman.control.whole_body import CoordinationGains, WholeBodyController
 from mobman.core.constraints import RollingConstraints
 from mobman.core.dynamics import ReducedDynamics, ReducedTerms

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from mobman.control.linearizing import DecouplingSolver, Gains, LinearizingController
+from mobman.control import DecouplingSolver, Gains, LinearizingController
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.outputs import OutputMap, end_effector, reference_point
 from mobman.errors import InputError, SingularityError

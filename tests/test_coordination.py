@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from mobman.control.linearizing import Gains
+from mobman.control.gains import Gains
 from mobman.control.whole_body import CoordinationGains, WholeBodyController
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.paper_coordinates import holonomic_combination, to_paper

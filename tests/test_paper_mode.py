@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mobman.backends.paper_mode import PaperModeModel, PlatformState
-from mobman.control.linearizing import Gains, LinearizingController
+from mobman.control import Gains, LinearizingController
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.outputs import OutputMap, reference_point
 from mobman.description.loader import load_urdf

@@ -119,7 +119,7 @@ def test_unwritable_output_is_a_clear_error(tmp_path):
 
 
 def test_a_diverging_simulation_stops_at_the_first_non_finite_state_and_keeps_the_log(paper_robot):
-    from mobman.control.linearizing import Gains
+    from mobman.control.gains import Gains
     from mobman.control.whole_body import CoordinationGains
     from mobman.core.preferred import preferred_configuration
     from mobman.sim.simulation import simulate_full_mode

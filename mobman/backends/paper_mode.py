@@ -44,10 +44,13 @@ import pinocchio as pin
 from mobman import _linalg
 from mobman._types import FloatArray
 from mobman._validation import finite_float
-from mobman.control.linearizing import ControlOutput, Gains, damping
+from mobman.control.decoupling import damping
+from mobman.control.gains import Gains, commanded_acceleration
+from mobman.control.linearizing import ControlOutput
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.outputs import OutputState
 from mobman.errors import InputError, ModelError, SingularityError
+from mobman.se2 import rotation_matrix
 
 #: Relative tolerance of the construction-time checks of the closed form against Pinocchio.
 #: The terms agree to rounding (~1e-15 relative); 1e-10 leaves room for ill-scaled models while
@@ -165,6 +168,7 @@ class PaperModeModel:
         self.sigma_min = _linalg.smallest_singular_value_2x2(a, b, c, d)
         if self.sigma_min == 0.0 and self.damping_threshold == 0.0:
             raise SingularityError("the decoupling matrix Phi is singular", value=0.0)
+        self._bias = self._make_bias()
         self._check(n_checks, seed)
         #: :meth:`rk4_step` on a plain 7-tuple, for inner loops
         self.rk4_tuple = self._make_rk4()
@@ -198,23 +202,18 @@ class PaperModeModel:
     # -- dynamics ----------------------------------------------------------------------------
     def bias(self, n0: float, n1: float) -> tuple[float, float]:
         """S^T h at wheel rates (n0, n1) [N m] (any configuration)."""
-        (a0, m0, c0), (a1, m1, c1) = self.bias_quadratic
-        q00, q01, q11 = n0 * n0, n0 * n1, n1 * n1
-        return (
-            self.bias0[0] + a0 * q00 + m0 * q01 + c0 * q11,
-            self.bias0[1] + a1 * q00 + m1 * q01 + c1 * q11,
-        )
+        return self._bias(n0, n1)
 
     def nu_rate(self, n0: float, n1: float, tau0: float, tau1: float) -> tuple[float, float]:
         """nudot = H^-1 (tau - S^T h) (eq. 16) [rad/s^2]."""
-        b0, b1 = self.bias(n0, n1)
+        b0, b1 = self._bias(n0, n1)
         (i00, i01), (i10, i11) = self.inertia_inv
         r0, r1 = tau0 - b0, tau1 - b1
         return i00 * r0 + i01 * r1, i10 * r0 + i11 * r1
 
     def torque(self, n0: float, n1: float, u0: float, u1: float) -> tuple[float, float]:
         """tau = H u + S^T h (eq. 18): the torques that make nudot = u [N m]."""
-        b0, b1 = self.bias(n0, n1)
+        b0, b1 = self._bias(n0, n1)
         (h00, h01), (h10, h11) = self.inertia
         return h00 * u0 + h01 * u1 + b0, h10 * u0 + h11 * u1 + b1
 
@@ -226,6 +225,17 @@ class PaperModeModel:
         """
         return PlatformState(*self.rk4_tuple(s, tau0, tau1, dt))
 
+    def _make_bias(self) -> Callable[[float, float], tuple[float, float]]:
+        """S^T h = b0 + (a n0^2 + m n0 n1 + c n1^2) per row, as a closure over the constants."""
+        c0, c1 = self.bias0
+        (a0, m0, q0), (a1, m1, q1) = self.bias_quadratic
+
+        def bias(n0: float, n1: float) -> tuple[float, float]:
+            s00, s01, s11 = n0 * n0, n0 * n1, n1 * n1
+            return c0 + a0 * s00 + m0 * s01 + q0 * s11, c1 + a1 * s00 + m1 * s01 + q1 * s11
+
+        return bias
+
     def _make_rk4(self) -> Callable[[tuple[float, ...], float, float, float], tuple[float, ...]]:
         """:meth:`rk4_step` as a closure over the constants (local lookups only: about 3x faster than
         method calls and attribute access in the inner loop)."""
@@ -235,38 +245,26 @@ class PaperModeModel:
         (a0, m0, q0), (a1, m1, q1) = self.bias_quadratic
         cos, sin = math.cos, math.sin
 
+        def rates(ph: float, n0: float, n1: float, t0: float, t1: float) -> tuple[float, float, float, float, float]:
+            """World-frame platform velocity, yaw rate and nudot = H^-1 (tau - S^T h) at one RK4 stage
+            (S^T h and R(phi) written out: calls to :meth:`bias` and :func:`mobman.se2.rotate_xy` would
+            double the step's cost; ``test_paper_mode`` pins both against them)."""
+            s00, s01, s11 = n0 * n0, n0 * n1, n1 * n1
+            r0 = t0 - c0 - a0 * s00 - m0 * s01 - q0 * s11
+            r1 = t1 - c1 - a1 * s00 - m1 * s01 - q1 * s11
+            vx, vy, c, sn = g00 * n0 + g01 * n1, g10 * n0 + g11 * n1, cos(ph), sin(ph)
+            return c * vx - sn * vy, sn * vx + c * vy, g20 * n0 + g21 * n1, i00 * r0 + i01 * r1, i10 * r0 + i11 * r1
+
         def step(s: tuple[float, ...], t0: float, t1: float, dt: float) -> tuple[float, ...]:
-            # the four stages written out (no inner calls): stage k evaluates the pose rate (world-frame
-            # platform velocity and yaw rate) and nudot = H^-1 (tau - b0 - T(nu, nu)) at its state
             h2 = 0.5 * dt
             ph, n0, n1 = s[2], s[5], s[6]
-            r0 = t0 - c0 - a0 * n0 * n0 - m0 * n0 * n1 - q0 * n1 * n1
-            r1 = t1 - c1 - a1 * n0 * n0 - m1 * n0 * n1 - q1 * n1 * n1
-            a1_, b1_ = i00 * r0 + i01 * r1, i10 * r0 + i11 * r1
-            vx, vy, p1 = g00 * n0 + g01 * n1, g10 * n0 + g11 * n1, g20 * n0 + g21 * n1
-            c, sn = cos(ph), sin(ph)
-            x1, y1 = c * vx - sn * vy, sn * vx + c * vy
-            mr, ml = n0 + h2 * a1_, n1 + h2 * b1_
-            r0 = t0 - c0 - a0 * mr * mr - m0 * mr * ml - q0 * ml * ml
-            r1 = t1 - c1 - a1 * mr * mr - m1 * mr * ml - q1 * ml * ml
-            a2_, b2_ = i00 * r0 + i01 * r1, i10 * r0 + i11 * r1
-            vx, vy, p2 = g00 * mr + g01 * ml, g10 * mr + g11 * ml, g20 * mr + g21 * ml
-            c, sn = cos(ph + h2 * p1), sin(ph + h2 * p1)
-            x2, y2 = c * vx - sn * vy, sn * vx + c * vy
-            kr, kl = n0 + h2 * a2_, n1 + h2 * b2_
-            r0 = t0 - c0 - a0 * kr * kr - m0 * kr * kl - q0 * kl * kl
-            r1 = t1 - c1 - a1 * kr * kr - m1 * kr * kl - q1 * kl * kl
-            a3_, b3_ = i00 * r0 + i01 * r1, i10 * r0 + i11 * r1
-            vx, vy, p3 = g00 * kr + g01 * kl, g10 * kr + g11 * kl, g20 * kr + g21 * kl
-            c, sn = cos(ph + h2 * p2), sin(ph + h2 * p2)
-            x3, y3 = c * vx - sn * vy, sn * vx + c * vy
-            er, el = n0 + dt * a3_, n1 + dt * b3_
-            r0 = t0 - c0 - a0 * er * er - m0 * er * el - q0 * el * el
-            r1 = t1 - c1 - a1 * er * er - m1 * er * el - q1 * el * el
-            a4_, b4_ = i00 * r0 + i01 * r1, i10 * r0 + i11 * r1
-            vx, vy, p4 = g00 * er + g01 * el, g10 * er + g11 * el, g20 * er + g21 * el
-            c, sn = cos(ph + dt * p3), sin(ph + dt * p3)
-            x4, y4 = c * vx - sn * vy, sn * vx + c * vy
+            x1, y1, p1, a1, b1 = rates(ph, n0, n1, t0, t1)
+            mr, ml = n0 + h2 * a1, n1 + h2 * b1
+            x2, y2, p2, a2, b2 = rates(ph + h2 * p1, mr, ml, t0, t1)
+            kr, kl = n0 + h2 * a2, n1 + h2 * b2
+            x3, y3, p3, a3, b3 = rates(ph + h2 * p2, kr, kl, t0, t1)
+            er, el = n0 + dt * a3, n1 + dt * b3
+            x4, y4, p4, a4, b4 = rates(ph + dt * p3, er, el, t0, t1)
             w = dt / 6.0
             return (
                 s[0] + w * (x1 + 2.0 * x2 + 2.0 * x3 + x4),
@@ -274,8 +272,8 @@ class PaperModeModel:
                 ph + w * (p1 + 2.0 * p2 + 2.0 * p3 + p4),
                 s[3] + w * (n0 + 2.0 * mr + 2.0 * kr + er),
                 s[4] + w * (n1 + 2.0 * ml + 2.0 * kl + el),
-                n0 + w * (a1_ + 2.0 * a2_ + 2.0 * a3_ + a4_),
-                n1 + w * (b1_ + 2.0 * b2_ + 2.0 * b3_ + b4_),
+                n0 + w * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+                n1 + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
             )
 
         return step
@@ -303,8 +301,7 @@ class PaperModeModel:
         (kp00, kp01), (kp10, kp11) = self.kp
         (kd00, kd01), (kd10, kd11) = self.kd
         (h00, h01), (h10, h11) = self.inertia
-        c0, c1 = self.bias0
-        (a0, m0, q0), (a1, m1, q1) = self.bias_quadratic
+        bias = self._bias
         sigma, eps = self.sigma_min, self.damping_threshold
         damped = sigma < eps
         # u = Phi^T (Phi Phi^T + lambda^2 I)^-1 w below eps, with lambda^2 = eps^2 (1 - (sigma / eps)^2)
@@ -323,7 +320,7 @@ class PaperModeModel:
         ) -> tuple[float, float, float, float, float, float, float, float, float, bool]:
             c, s = cos(heading), sin(heading)
             p00, p01, p10, p11 = c * l00 - s * l10, c * l01 - s * l11, s * l00 + c * l10, s * l01 + c * l11
-            y0, y1 = x + c * rx - s * ry, y + s * rx + c * ry
+            y0, y1 = x + c * rx - s * ry, y + s * rx + c * ry  # p + R r, written out as in rates()
             yd0, yd1 = p00 * n0 + p01 * n1, p10 * n0 + p11 * n1
             omega = g20 * n0 + g21 * n1
             e0, e1 = y_des[0] - y0, y_des[1] - y1
@@ -339,9 +336,9 @@ class PaperModeModel:
             else:
                 det = p00 * p11 - p01 * p10
                 u0, u1 = (p11 * w0 - p01 * w1) / det, (p00 * w1 - p10 * w0) / det
-            s00, s01, s11 = n0 * n0, n0 * n1, n1 * n1
-            t0 = h00 * u0 + h01 * u1 + c0 + a0 * s00 + m0 * s01 + q0 * s11
-            t1 = h10 * u0 + h11 * u1 + c1 + a1 * s00 + m1 * s01 + q1 * s11
+            b0, b1 = bias(n0, n1)
+            t0 = h00 * u0 + h01 * u1 + b0
+            t1 = h10 * u0 + h11 * u1 + b1
             return t0, t1, u0, u1, y0, y1, yd0, yd1, sigma, damped
 
         return law
@@ -363,11 +360,11 @@ class PaperModeModel:
             (float(yd_des[0]), float(yd_des[1])),
             (float(ydd_des[0]), float(ydd_des[1])),
         )
-        c, s = math.cos(heading), math.sin(heading)
+        rot = rotation_matrix(heading)
         rx, ry = self.reference_point_m
         jac = np.zeros((2, 5))
-        jac[:, :3] = np.array([[c, -s], [s, c]]) @ np.array([[1.0, 0.0, -ry], [0.0, 1.0, rx]])
-        phi = np.array([[c, -s], [s, c]]) @ np.array(self.local_phi)
+        jac[:, :3] = rot @ np.array([[1.0, 0.0, -ry], [0.0, 1.0, rx]])
+        phi = rot @ np.array(self.local_phi)
         omega = self.base_from_wheels[2][0] * n0 + self.base_from_wheels[2][1] * n1
         y_dot = np.array([out.yd_x, out.yd_y])
         state = OutputState(
@@ -377,11 +374,10 @@ class PaperModeModel:
             phi=phi,
             phi_dot_nu=omega * np.array([-y_dot[1], y_dot[0]]),
         )
-        v_cmd = (
-            np.asarray(ydd_des, dtype=float)
-            + np.array(self.kd) @ (np.asarray(yd_des, dtype=float) - y_dot)
-            + np.array(self.kp) @ (np.asarray(y_des, dtype=float) - state.y)
-        )
+        v_cmd = commanded_acceleration(
+            np.array(self.kp), np.array(self.kd), np.asarray(y_des, float), np.asarray(yd_des, float),
+            np.asarray(ydd_des, float), state.y, y_dot,
+        )  # fmt: skip
         return ControlOutput(
             tau=np.array([out.tau_r, out.tau_l]),
             u=np.array([out.u_r, out.u_l]),

@@ -31,17 +31,25 @@ torque law uses (the coupled plant is always simulated in full):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
-from mobman.backends.native.model import NativeModel
-from mobman.control.linearizing import ControlOutput, DecouplingSolver, Gains
+from mobman.control.decoupling import DecouplingKernel, DecouplingSolver
+from mobman.control.gains import Gains, commanded_acceleration, compact_gain
+from mobman.control.linearizing import ControlOutput
 from mobman.core.dynamics import ReducedDynamics
-from mobman.core.outputs import OutputMap, OutputState, check_reference_point_regular, end_effector, reference_point
+from mobman.core.outputs import (
+    OutputKernel,
+    OutputMap,
+    OutputState,
+    check_reference_point_regular,
+    end_effector,
+    reference_point,
+)
 from mobman.errors import InputError
 from mobman.paths import PathSample
 
@@ -70,18 +78,32 @@ class CoordinationGains:
         finite_float("posture_kd", self.posture_kd, nonnegative=True)
 
 
-def _stacked_gain(k_e: FloatArray, k_r: FloatArray) -> FloatArray:
-    """blockdiag(k_e, k_r) as a matrix, or as its diagonal when both blocks are diagonal."""
-    full = np.zeros((len(k_e) + len(k_r),) * 2)
-    full[: len(k_e), : len(k_e)] = k_e
-    full[len(k_e) :, len(k_e) :] = k_r
-    diag = np.diag(full).copy()
-    return diag if np.array_equal(full, np.diag(diag)) else full
+class WholeBodyKernel(OutputKernel, DecouplingKernel, Protocol):
+    """A faster evaluation of the whole law in one call (the compiled kernels satisfy it)."""
 
+    def set_whole_body_law(
+        self,
+        ee_dims: int,
+        kp: FloatArray,
+        kd: FloatArray,
+        posture_kp: float,
+        posture_kd: float,
+        preferred_arm_q: FloatArray,
+        arm_v: FloatArray,
+        weight_inv: FloatArray | None,
+        damping_threshold: float,
+        redundant: bool,
+    ) -> None: ...
 
-def _times(k: FloatArray, e: FloatArray) -> FloatArray:
-    """K e for a stacked gain (diagonal as a vector, or a matrix)."""
-    return k * e if k.ndim == 1 else k.dot(e)
+    def whole_body(
+        self,
+        q: FloatArray,
+        nu: FloatArray,
+        coords: FloatArray,
+        position: FloatArray,
+        velocity: FloatArray,
+        acceleration: FloatArray,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool]: ...
 
 
 class WholeBodyController:
@@ -96,9 +118,9 @@ class WholeBodyController:
         weight: W of the weighted least-norm inverse, (n_nu, n_nu) SPD (default I).
         compensation: which coupling the torque law uses (see the module docstring).
         damping_threshold: eps of the damped least squares (:class:`mobman.control.linearizing.DecouplingSolver`).
-        native: the compiled kernels on ``dynamics``' robot and S (:class:`mobman.backends.native.NativeModel`):
-            with "full" compensation the whole law runs there in one call, otherwise its output
-            kinematics and decoupling solve; the same maths as the Python path.
+        native: a faster evaluation on ``dynamics``' robot and S (:class:`WholeBodyKernel`, e.g. the
+            compiled kernels): with "full" compensation the whole law runs there in one call, otherwise
+            its output kinematics and decoupling solve; the same maths as the Python path.
     """
 
     def __init__(
@@ -112,7 +134,7 @@ class WholeBodyController:
         weight: ArrayLike | None = None,
         compensation: Compensation = "full",
         damping_threshold: float = 1e-2,
-        native: NativeModel | None = None,
+        native: WholeBodyKernel | None = None,
     ):
         if dynamics.mode != "full":
             raise InputError("whole-body coordination needs the full model: ReducedDynamics(robot, 'full')")
@@ -132,11 +154,8 @@ class WholeBodyController:
         self.solver = DecouplingSolver(robot.n_nu, weight=weight, damping_threshold=damping_threshold, native=native)
         self.kp_e, self.kd_e = self.gains.end_effector.matrices(ee_dims)
         self.kp_r, self.kd_r = self.gains.reference_point.matrices(2)
-        # the stacked gains blockdiag(K_e, K_r): a vector when both are scalar (k I), else a matrix
-        self._kp = _stacked_gain(self.kp_e, self.kp_r)
-        self._kd = _stacked_gain(self.kd_e, self.kd_r)
-        self._kp_list = self._kp.tolist() if self._kp.ndim == 1 else None
-        self._kd_list = self._kd.tolist() if self._kd.ndim == 1 else None
+        self._kp_e, self._kd_e = compact_gain(self.kp_e), compact_gain(self.kd_e)
+        self._kp_r, self._kd_r = compact_gain(self.kp_r), compact_gain(self.kd_r)
         self.preferred_arm_q = (
             np.zeros(robot.n_arm)
             if preferred_arm_q is None
@@ -152,8 +171,8 @@ class WholeBodyController:
         if self._native is not None:
             self._native.set_whole_body_law(
                 ee_dims,
-                np.diag(self._kp) if self._kp.ndim == 1 else self._kp,
-                np.diag(self._kd) if self._kd.ndim == 1 else self._kd,
+                _block_diagonal(self.kp_e, self.kp_r),
+                _block_diagonal(self.kd_e, self.kd_r),
                 self.gains.posture_kp,
                 self.gains.posture_kd,
                 self.preferred_arm_q,
@@ -193,26 +212,14 @@ class WholeBodyController:
         return ControlOutput(tau, u, v_cmd, out, sigma_min, damped)
 
     def _commanded_acceleration(self, target: PathSample, y: FloatArray, yd: FloatArray) -> FloatArray:
-        """[a_e; a_r] of the module docstring: the path is the end effector's target, the end effector's
-        (x, y) is Pr's."""
+        """[a_e; a_r] of the module docstring: eq. (23) for the end effector on the path, then for Pr on the
+        end effector's (x, y), with a_e's (x, y) as Pr's feedforward."""
         d = self.dims
-        if self._kp_list is not None and self._kd_list is not None:
-            # diagonal gains: plain floats (a dozen tiny NumPy operations would cost several times more)
-            kp, kd = self._kp_list, self._kd_list
-            yl, ydl = y.tolist(), yd.tolist()
-            pos, vel, acc = target.position.tolist(), target.velocity.tolist(), target.acceleration.tolist()
-            cmd = [acc[i] + kd[i] * (vel[i] - ydl[i]) + kp[i] * (pos[i] - yl[i]) for i in range(d)]
-            cmd += [cmd[j] + kd[d + j] * (ydl[j] - ydl[d + j]) + kp[d + j] * (yl[j] - yl[d + j]) for j in range(2)]
-            return np.array(cmd)
-        e = np.concatenate((target.position, y[:2]))
-        e -= y
-        ed = np.concatenate((target.velocity, yd[:2]))
-        ed -= yd
-        v_cmd = _times(self._kd, ed)
-        v_cmd += _times(self._kp, e)
-        v_cmd[:d] += target.acceleration
-        v_cmd[d:] += v_cmd[:2]  # a_r = a_e[:2] + feedback of Pr on the end effector
-        return v_cmd
+        a_e = commanded_acceleration(
+            self._kp_e, self._kd_e, target.position, target.velocity, target.acceleration, y[:d], yd[:d]
+        )
+        a_r = commanded_acceleration(self._kp_r, self._kd_r, y[:2], yd[:2], a_e[:2], y[d:], yd[d:])
+        return np.concatenate((a_e, a_r))
 
     def _torque(self, q: FloatArray, nu: FloatArray, u: FloatArray, coords: FloatArray) -> FloatArray:
         big_h, bias = self.dynamics.inertia_and_bias(q, nu)
@@ -229,3 +236,11 @@ class WholeBodyController:
             h0, b0 = pm.inertia_and_bias(pm.robot.configuration_unchecked(coords_p), nu[:2])
             tau[:2] = h0 @ u[:2] + b0
         return tau
+
+
+def _block_diagonal(k_e: FloatArray, k_r: FloatArray) -> FloatArray:
+    """blockdiag(K_e, K_r), the stacked gain of [a_e; a_r]."""
+    full = np.zeros((len(k_e) + len(k_r),) * 2)
+    full[: len(k_e), : len(k_e)] = k_e
+    full[len(k_e) :, len(k_e) :] = k_r
+    return full

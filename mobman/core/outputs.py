@@ -16,14 +16,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import pinocchio as pin
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array
-from mobman.backends.native.model import NativeModel
 from mobman.core.model import ROOT_JOINT_NAME, MobileManipulator
 from mobman.errors import InputError, ModelError, SingularityError
 
@@ -80,14 +79,27 @@ class OutputState(NamedTuple):
     phi_dot_nu: FloatArray
 
 
+class OutputKernel(Protocol):
+    """A faster evaluation of :meth:`OutputMap.evaluate` (the compiled kernels satisfy it)."""
+
+    robot: MobileManipulator
+    S: FloatArray
+
+    def set_points(self, points: Sequence[tuple[int, FloatArray, int]]) -> None:
+        """The output points: (parent joint id, placement in that joint's frame (4, 4), dims) each."""
+
+    def outputs(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, ...]:
+        """(y, y', J_h, Phi, Phidot nu) at (q, v), the fields of :class:`OutputState`."""
+        ...
+
+
 class OutputMap:
     """Evaluates stacked point outputs on a robot whose velocities are v = S nu.
 
     The points are added as operational frames to a private copy of the
-    robot's model, so the robot itself is not changed. With ``native`` (the compiled kernels on
-    the same robot and S, :class:`mobman.backends.native.NativeModel`), :meth:`evaluate` is one compiled
-    call through Pinocchio's frame algorithms for every point (the platform's closed form is then
-    not needed).
+    robot's model, so the robot itself is not changed. With ``native`` (an :class:`OutputKernel` on
+    the same robot and S, e.g. the compiled kernels), :meth:`evaluate` is one call through
+    Pinocchio's frame algorithms for every point (the platform's closed form is then not needed).
     """
 
     def __init__(
@@ -97,7 +109,7 @@ class OutputMap:
         S: FloatArray,
         *,
         analytic_platform_points: bool = True,
-        native: NativeModel | None = None,
+        native: OutputKernel | None = None,
     ):
         if not outputs:
             raise InputError("at least one output is needed")

@@ -34,7 +34,7 @@ from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
 from mobman.backends.native.model import BACKENDS, Backend, native_model
 from mobman.backends.paper_mode import PaperModeModel
-from mobman.control.linearizing import Gains
+from mobman.control.gains import Gains
 from mobman.control.whole_body import Compensation, CoordinationGains, WholeBodyController
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 from mobman._types import FloatArray
 from mobman._validation import finite_float
 from mobman.backends.native.model import Backend
-from mobman.control.linearizing import Gains
+from mobman.control.gains import Gains
 from mobman.control.whole_body import Compensation
 from mobman.core.model import MobileManipulator
 from mobman.core.planar_arm import PlanarTwoLinkArm

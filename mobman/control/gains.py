@@ -1,0 +1,98 @@
+"""Gains and the commanded output acceleration of the linearized closed loop (seed eq. 23).
+
+    v_cmd = ydd_des + Kd (yd_des - yd) + Kp (y_des - y)          (eq. 23)
+
+With the exact model and u = Phi^+ (v_cmd - Phidot nu) the closed loop is ydd = v_cmd, so the
+tracking error e = y_des - y obeys e'' + Kd e' + Kp e = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mobman._types import FloatArray
+from mobman._validation import finite_array, finite_float
+from mobman.errors import InputError
+
+
+def gain_matrix(name: str, value: ArrayLike, dim: int) -> FloatArray:
+    """``value`` as a (dim, dim) SPD matrix: a positive scalar k (k I), a positive vector (its diagonal) or an
+    SPD matrix; an :class:`InputError` naming ``name`` otherwise."""
+    arr = np.asarray(value, dtype=float) if not np.isscalar(value) else None
+    if arr is None or arr.ndim == 0:
+        k = finite_float(name, value, positive=True)
+        return k * np.eye(dim)
+    if arr.ndim == 1:
+        vec = finite_array(name, arr, (dim,))
+        if np.any(vec <= 0):
+            raise InputError(f"{name} must be positive, got {vec}")
+        return np.diag(vec)
+    mat = finite_array(name, arr, (dim, dim))
+    if not np.allclose(mat, mat.T, atol=1e-12 * max(1.0, np.abs(mat).max())):
+        raise InputError(f"{name} must be symmetric, got {mat}")
+    if np.linalg.eigvalsh(mat).min() <= 0:
+        raise InputError(f"{name} must be positive definite, eigenvalues {np.linalg.eigvalsh(mat)}")
+    return mat
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Proportional and derivative gains of eq. (23): scalars, per-output vectors or SPD matrices.
+
+    Attributes:
+        kp: proportional gain [1/s^2].
+        kd: derivative gain [1/s].
+    """
+
+    kp: float | tuple[float, ...] = 4.0
+    kd: float | tuple[float, ...] = 4.0
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kd"):
+            value = getattr(self, name)
+            arr = np.asarray(value, dtype=float) if not isinstance(value, (int, float)) else np.asarray(float(value))
+            if arr.size == 0 or not np.all(np.isfinite(arr)):
+                raise InputError(f"gain {name} must be finite, got {value!r}")
+            if arr.ndim <= 1 and np.any(arr <= 0):
+                raise InputError(f"gain {name} must be positive, got {value!r}")
+
+    def as_dict(self) -> dict[str, object]:
+        """{"kp": ..., "kd": ...} as plain numbers or lists (for JSON metadata)."""
+        return {"kp": np.asarray(self.kp).tolist(), "kd": np.asarray(self.kd).tolist()}
+
+    def matrices(self, dim: int) -> tuple[FloatArray, FloatArray]:
+        """(Kp, Kd) as (dim, dim) matrices."""
+        return gain_matrix("gain kp", self.kp, dim), gain_matrix("gain kd", self.kd, dim)
+
+
+def compact_gain(k: FloatArray) -> FloatArray:
+    """A gain matrix as its diagonal (a vector) when it is diagonal, else unchanged: the form
+    :func:`commanded_acceleration` multiplies fastest."""
+    diag = np.diag(k).copy()
+    return diag if np.array_equal(k, np.diag(diag)) else k
+
+
+def commanded_acceleration(
+    kp: FloatArray,
+    kd: FloatArray,
+    y_des: FloatArray,
+    yd_des: FloatArray,
+    ydd_des: FloatArray,
+    y: FloatArray,
+    yd: FloatArray,
+) -> FloatArray:
+    """v_cmd = ydd_des + Kd (yd_des - yd) + Kp (y_des - y) (eq. 23).
+
+    Args:
+        kp, kd: gains as (m, m) matrices or, for diagonal gains, their diagonals (m,) (see
+            :func:`compact_gain`).
+        y_des, yd_des, ydd_des: desired output position [m], velocity [m/s], acceleration [m/s^2], (m,).
+        y, yd: output position and velocity, (m,).
+    """
+    e, ed = y_des - y, yd_des - yd
+    v = ydd_des + (kd * ed if kd.ndim == 1 else kd.dot(ed))
+    v += kp * e if kp.ndim == 1 else kp.dot(e)
+    return v
