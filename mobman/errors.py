@@ -7,6 +7,7 @@ Catch :class:`MobmanError` to handle all of them.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 
@@ -34,10 +35,23 @@ class SingularityError(MobmanError):
         time_s: simulation time at which it happened, if during a run [s].
     """
 
+    #: What can be wrong with the decoupling matrix Phi, and how it is said (:meth:`decoupling`).
+    DECOUPLING_MESSAGES = {
+        "not_finite": "the decoupling matrix Phi is not finite (has the state diverged?)",
+        "singular": "the decoupling matrix Phi is singular",
+        "factorization": "the decoupling matrix Phi could not be factorized",
+    }
+
     def __init__(self, message: str, *, value: float | None = None, time_s: float | None = None):
         super().__init__(message)
         self.value = value
         self.time_s = time_s
+
+    @classmethod
+    def decoupling(cls, what: str, value: float = math.nan) -> SingularityError:
+        """The error for a decoupling matrix that is ``what`` (a key of :attr:`DECOUPLING_MESSAGES`), with its
+        smallest singular value (NaN when unknown)."""
+        return cls(cls.DECOUPLING_MESSAGES[what], value=value)
 
 
 class BuildError(MobmanError):
@@ -83,3 +97,16 @@ class ReachError(SimulationError):
         super().__init__(message, time_s=time_s, partial_result=partial_result)
         self.distance_m = distance_m
         self.reach_m = reach_m
+
+    @classmethod
+    def out_of_reach(cls, distance_m: float, reach_m: tuple[float, float], time_s: float) -> ReachError:
+        """The error for a target ``distance_m`` [m] from the arm's first joint, outside ``reach_m``, at ``time_s``."""
+        lo, hi = reach_m
+        where = f"{distance_m - hi:.4f} m too far" if distance_m > hi else f"closer than the minimum reach {lo:.4f} m"
+        return cls(
+            f"end-effector target out of the arm's reach at t = {time_s:.4f} s: it is {distance_m:.4f} m from the "
+            f"arm's first joint, the arm reaches [{lo:.4f}, {hi:.4f}] m ({where})",
+            time_s=time_s,
+            distance_m=distance_m,
+            reach_m=(lo, hi),
+        )

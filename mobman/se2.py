@@ -62,9 +62,7 @@ def platform_to_world(
     return rotated + np.stack(np.broadcast_arrays(np.asarray(x_m, float), np.asarray(y_m, float)), axis=-1)
 
 
-def world_to_platform(
-    x_m: ArrayLike, y_m: ArrayLike, heading_rad: ArrayLike, point_world_m: ArrayLike
-) -> FloatArray:
+def world_to_platform(x_m: ArrayLike, y_m: ArrayLike, heading_rad: ArrayLike, point_world_m: ArrayLike) -> FloatArray:
     """Platform-frame position [m], (..., 2), of a world point (broadcast)."""
     p = np.asarray(point_world_m, dtype=float)
     offset = np.stack([p[..., 0] - np.asarray(x_m, float), p[..., 1] - np.asarray(y_m, float)], axis=-1)

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 import mobman.core.paper_coordinates as pc
+import mobman.description.paper_model as paper_model
 from mobman.core.constraints import RollingConstraints
 from mobman.description.parameters import PlatformParameters
 from tests.conftest import random_coords
@@ -49,7 +50,7 @@ def test_pinocchio_basis_read_in_paper_coordinates_is_the_seeds_basis(paper_robo
         qp = rng.uniform(-3, 3, 5)
         t = pc.velocity_map(platform, qp)
         # v = T qdot_paper and v = S nu, so T S_paper = S
-        np.testing.assert_allclose(t @ pc.null_space_basis(p, qp), s_platform, atol=TOL)
+        np.testing.assert_allclose(t @ paper_model.null_space_basis(p, qp), s_platform, atol=TOL)
     assert cons.S.shape == (paper_robot.nv, paper_robot.n_nu)
 
 
@@ -57,7 +58,7 @@ def test_seed_constraint_matrix_annihilates_the_seed_basis(rng):
     p = PlatformParameters(d=0.17, b=0.4, r=0.09)
     for _ in range(20):
         qp = rng.uniform(-3, 3, 5)
-        assert np.abs(pc.constraint_matrix(p, qp) @ pc.null_space_basis(p, qp)).max() < TOL
+        assert np.abs(paper_model.constraint_matrix(p, qp) @ paper_model.null_space_basis(p, qp)).max() < TOL
 
 
 def test_drift_term_matches_a_finite_difference_of_s_along_the_motion(rng):
@@ -66,9 +67,9 @@ def test_drift_term_matches_a_finite_difference_of_s_along_the_motion(rng):
     for _ in range(20):
         qp = rng.uniform(-3, 3, 5)
         nu = rng.normal(size=2)
-        qdot = pc.null_space_basis(p, qp) @ nu
-        fd = (pc.null_space_basis(p, qp + h * qdot) - pc.null_space_basis(p, qp - h * qdot)) @ nu / (2 * h)
-        np.testing.assert_allclose(pc.null_space_drift(p, qp, nu), fd, atol=1e-8)
+        qdot = paper_model.null_space_basis(p, qp) @ nu
+        fd = (paper_model.null_space_basis(p, qp + h * qdot) - paper_model.null_space_basis(p, qp - h * qdot)) @ nu / (2 * h)
+        np.testing.assert_allclose(paper_model.null_space_drift(p, qp, nu), fd, atol=1e-8)
 
 
 def test_drift_is_zero_in_pinocchio_coordinates_because_s_is_constant(paper_robot, rng):

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from mobman.core.dynamics import ReducedDynamics
-from mobman.core.paper_coordinates import holonomic_combination, to_paper
+from mobman.core.paper_coordinates import to_paper
+from mobman.description.paper_model import holonomic_combination
 from mobman.description.parameters import PlatformParameters
 from mobman.errors import InputError
 from mobman.sim.integrators import integrate

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 import mobman.description.robots as robots
-from mobman.core.paper_coordinates import platform_parameters
+from mobman.description.paper_model import platform_parameters
 from mobman.description.loader import load_urdf, mount_arm_urdf
 from mobman.description.parameters import PaperRobotParameters, PlatformParameters
 from mobman.description.urdf_generator import paper_robot_urdf

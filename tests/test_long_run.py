@@ -5,7 +5,8 @@ import resource
 import numpy as np
 import pytest
 
-from mobman.core.paper_coordinates import holonomic_combination, to_paper
+from mobman.core.paper_coordinates import to_paper
+from mobman.description.paper_model import holonomic_combination
 from mobman.description.robots import paper_robot
 from mobman.studies.interaction import errors_after
 from mobman.studies.scenarios import run_named

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 import mobman.core.paper_coordinates as pc
+import mobman.description.paper_model as paper_model
 from mobman.core.dynamics import ReducedDynamics
 from mobman.description.parameters import PaperRobotParameters, PlatformParameters
 from mobman.description.robots import paper_robot
@@ -26,7 +27,7 @@ def test_pinocchio_mass_matrix_equals_the_consistent_closed_form(platform_dynami
     p = PlatformParameters()
     for _ in range(30):
         qp = rng.uniform(-3, 3, 5)
-        np.testing.assert_allclose(pc.mass_matrix(platform_dynamics, qp), pc.consistent_mass_matrix(p, qp), atol=TOL)
+        np.testing.assert_allclose(pc.mass_matrix(platform_dynamics, qp), paper_model.consistent_mass_matrix(p, qp), atol=TOL)
 
 
 def test_pinocchio_velocity_terms_equal_the_consistent_closed_form(platform_dynamics, rng):
@@ -34,7 +35,7 @@ def test_pinocchio_velocity_terms_equal_the_consistent_closed_form(platform_dyna
     for _ in range(30):
         qp, qd = rng.uniform(-3, 3, 5), rng.normal(size=5)
         np.testing.assert_allclose(
-            pc.velocity_terms(platform_dynamics, qp, qd), pc.consistent_velocity_terms(p, qp, qd), atol=TOL
+            pc.velocity_terms(platform_dynamics, qp, qd), paper_model.consistent_velocity_terms(p, qp, qd), atol=TOL
         )
 
 
@@ -44,29 +45,29 @@ def test_closed_form_holds_for_other_platforms(d, rng):
     dyn = ReducedDynamics(paper_robot(params), "paper")
     for _ in range(10):
         qp = rng.uniform(-3, 3, 5)
-        np.testing.assert_allclose(pc.mass_matrix(dyn, qp), pc.consistent_mass_matrix(params.platform, qp), atol=TOL)
+        np.testing.assert_allclose(pc.mass_matrix(dyn, qp), paper_model.consistent_mass_matrix(params.platform, qp), atol=TOL)
 
 
 def test_printed_eq_13_differs_from_pinocchio_by_the_documented_reduced_inertia(platform_dynamics, rng):
     p = PlatformParameters()
     for _ in range(10):
         qp = rng.uniform(-3, 3, 5)
-        s = pc.null_space_basis(p, qp)
+        s = paper_model.null_space_basis(p, qp)
         h_pinocchio = s.T @ pc.mass_matrix(platform_dynamics, qp) @ s
-        h_printed = s.T @ pc.printed_mass_matrix(p, qp) @ s
+        h_printed = s.T @ paper_model.printed_mass_matrix(p, qp) @ s
         diff = h_printed - h_pinocchio
         # (m d^2 r^2 / (2 b^2)) [[1, -1], [-1, 1]] = 0.0576 [[1, -1], [-1, 1]] for the default platform
-        np.testing.assert_allclose(diff, pc.printed_reduced_inertia_error(p), atol=TOL)
-        assert pc.printed_reduced_inertia_error(p)[0, 0] == pytest.approx(32 * 0.09 * 0.0225 / (2 * 0.5625))
+        np.testing.assert_allclose(diff, paper_model.printed_reduced_inertia_error(p), atol=TOL)
+        assert paper_model.printed_reduced_inertia_error(p)[0, 0] == pytest.approx(32 * 0.09 * 0.0225 / (2 * 0.5625))
     # and the printed matrix itself is not Pinocchio's
-    assert np.abs(pc.printed_mass_matrix(p, qp) - pc.mass_matrix(platform_dynamics, qp)).max() > 1.0
+    assert np.abs(paper_model.printed_mass_matrix(p, qp) - pc.mass_matrix(platform_dynamics, qp)).max() > 1.0
 
 
 def test_both_consistent_conventions_give_the_same_reduced_inertia(rng):
     p = PlatformParameters()
     for _ in range(10):
         qp = rng.uniform(-3, 3, 5)
-        s = pc.null_space_basis(p, qp)
+        s = paper_model.null_space_basis(p, qp)
         # origin at P0: x0 = xc - d cos phi; M13 = -m_c d sin phi, yaw inertia I_c + m_c d^2 + 2 m_w b^2 + 2 I_m
         c, sn = np.cos(qp[2]), np.sin(qp[2])
         m0 = np.diag(
@@ -77,7 +78,7 @@ def test_both_consistent_conventions_give_the_same_reduced_inertia(rng):
         s0 = s.copy()
         s0[0] = s[0] + p.d * sn * s[2]
         s0[1] = s[1] - p.d * c * s[2]
-        np.testing.assert_allclose(s0.T @ m0 @ s0, s.T @ pc.consistent_mass_matrix(p, qp) @ s, atol=TOL)
+        np.testing.assert_allclose(s0.T @ m0 @ s0, s.T @ paper_model.consistent_mass_matrix(p, qp) @ s, atol=TOL)
 
 
 def test_decoupling_matrix_determinant_closed_form():

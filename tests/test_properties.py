@@ -7,6 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import mobman.core.paper_coordinates as pc
+import mobman.description.paper_model as paper_model
 from mobman.core.constraints import RollingConstraints
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.outputs import OutputMap, check_reference_point_regular, reference_point
@@ -45,7 +46,7 @@ def test_constraints_annihilate_the_basis_for_any_platform(params, state):
     q = robot.configuration(_coords(robot, state))
     assert np.abs(cons.matrix(q) @ cons.S).max() < 1e-12
     qp = np.array([state[0], state[1], state[2], state[3], state[4]])
-    assert np.abs(pc.constraint_matrix(params.platform, qp) @ pc.null_space_basis(params.platform, qp)).max() < 1e-12
+    assert np.abs(paper_model.constraint_matrix(params.platform, qp) @ paper_model.null_space_basis(params.platform, qp)).max() < 1e-12
 
 
 @SETTINGS

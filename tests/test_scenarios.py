@@ -81,7 +81,7 @@ def test_p0_velocity_is_the_derivative_of_p0(paper_cases):
 
 
 def test_holonomic_combination_stays_constant_in_closed_loop(paper_cases):
-    from mobman.core.paper_coordinates import holonomic_combination
+    from mobman.description.paper_model import holonomic_combination
     from mobman.description.parameters import PlatformParameters
 
     c = PlatformParameters().c

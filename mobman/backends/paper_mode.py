@@ -167,7 +167,7 @@ class PaperModeModel:
         # Phi = R(phi) L: its singular values are L's, constant over the run
         self.sigma_min = _linalg.smallest_singular_value_2x2(a, b, c, d)
         if self.sigma_min == 0.0 and self.damping_threshold == 0.0:
-            raise SingularityError("the decoupling matrix Phi is singular", value=0.0)
+            raise SingularityError.decoupling("singular", 0.0)
         self._bias = self._make_bias()
         self._check(n_checks, seed)
         #: :meth:`rk4_step` on a plain 7-tuple, for inner loops

@@ -93,13 +93,13 @@ class DecouplingSolver:
         square = m == n and wi is None
         evals, evecs, info = _dsyev(g, compute_v=0 if square else 1)
         if not math.isfinite(float(evals.sum())):  # LAPACK passes NaN and inf through as NaN
-            raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=math.nan)
+            raise SingularityError.decoupling("not_finite")
         if info != 0:
-            raise SingularityError("the decoupling matrix Phi could not be factorized", value=math.nan)
+            raise SingularityError.decoupling("factorization")
         if wi is not None:
             evals_phi, _, info = _dsyev(phi.dot(phi.T), compute_v=0)
             if info != 0:
-                raise SingularityError("the decoupling matrix Phi could not be factorized", value=math.nan)
+                raise SingularityError.decoupling("factorization")
             sigma_min = math.sqrt(max(float(evals_phi[0]), 0.0))
         else:
             sigma_min = math.sqrt(max(float(evals[0]), 0.0))
@@ -109,7 +109,7 @@ class DecouplingSolver:
         if square and not damped:
             _, _, x, info = _dgesv(phi, w)
             if info != 0:
-                raise SingularityError("the decoupling matrix Phi is singular", value=sigma_min)
+                raise SingularityError.decoupling("singular", sigma_min)
             return x, sigma_min, False
         if square:
             evals, evecs, _ = _dsyev(g)
@@ -123,7 +123,7 @@ class DecouplingSolver:
     def _solve_2x2(self, phi: FloatArray, w: FloatArray) -> tuple[FloatArray, float, bool]:
         sigma_min = _linalg.smallest_singular_value(phi)
         if not math.isfinite(sigma_min):
-            raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=sigma_min)
+            raise SingularityError.decoupling("not_finite", sigma_min)
         self._refuse_singular(sigma_min)
         eps = self.damping_threshold
         if sigma_min < eps:
@@ -134,6 +134,4 @@ class DecouplingSolver:
     def _refuse_singular(self, sigma_min: float) -> None:
         """An exactly singular Phi is an error only without damping."""
         if sigma_min == 0.0 and self.damping_threshold == 0.0:
-            raise SingularityError("the decoupling matrix Phi is singular", value=sigma_min)
-
-
+            raise SingularityError.decoupling("singular", sigma_min)

@@ -14,11 +14,13 @@ is held constant over a step (zero-order hold of the control law).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 from mobman._types import FloatArray
 from mobman.core.dynamics import ReducedDynamics
+from mobman.se2 import rotate_xy
 
 
 def state_rate(
@@ -40,32 +42,36 @@ def rk4_step(
     return x[:n], x[n:]
 
 
-def _stacked_rate(dynamics: ReducedDynamics, x: FloatArray, tau: FloatArray, n: int) -> FloatArray:
-    """(coords', nu') of the stacked state x = (coords, nu), as :func:`state_rate`."""
-    v = dynamics.S.dot(x[n:])
-    rate = np.empty_like(x)
-    rate[:n] = v
-    phi, vx, vy = float(x[2]), float(v[0]), float(v[1])
-    c, s = math.cos(phi), math.sin(phi)
-    rate[0] = c * vx - s * vy
-    rate[1] = s * vx + c * vy
-    rate[n:] = dynamics.acceleration_at(dynamics.robot.configuration_unchecked(x[:n]), v, tau)
-    return rate
-
-
-def _stacked_rk4(dynamics: ReducedDynamics, x: FloatArray, tau: FloatArray, dt: float, n: int) -> FloatArray:
-    """RK4 on the stacked state (one array operation per stage instead of one per part)."""
+def rk4(rate: Callable[[FloatArray], FloatArray], x: FloatArray, dt: float) -> FloatArray:
+    """One classical RK4 step of length ``dt`` for x' = rate(x) (the one Python home of the scheme;
+    the paper-mode closed form and the compiled kernels restate it, pinned by parity tests)."""
     h2 = 0.5 * dt
-    k1 = _stacked_rate(dynamics, x, tau, n)
-    k2 = _stacked_rate(dynamics, x + h2 * k1, tau, n)
-    k3 = _stacked_rate(dynamics, x + h2 * k2, tau, n)
-    k4 = _stacked_rate(dynamics, x + dt * k3, tau, n)
+    k1 = rate(x)
+    k2 = rate(x + h2 * k1)
+    k3 = rate(x + h2 * k2)
+    k4 = rate(x + dt * k3)
     k2 += k3
     k2 *= 2.0
     k2 += k1
     k2 += k4
     k2 *= dt / 6.0
     return x + k2
+
+
+def _stacked_rate(dynamics: ReducedDynamics, x: FloatArray, tau: FloatArray, n: int) -> FloatArray:
+    """(coords', nu') of the stacked state x = (coords, nu), as :func:`state_rate`."""
+    v = dynamics.S.dot(x[n:])
+    rate = np.empty_like(x)
+    rate[:n] = v
+    phi = float(x[2])
+    rate[0], rate[1] = rotate_xy(math.cos(phi), math.sin(phi), float(v[0]), float(v[1]))
+    rate[n:] = dynamics.acceleration_at(dynamics.robot.configuration_unchecked(x[:n]), v, tau)
+    return rate
+
+
+def _stacked_rk4(dynamics: ReducedDynamics, x: FloatArray, tau: FloatArray, dt: float, n: int) -> FloatArray:
+    """RK4 on the stacked state (one array operation per stage instead of one per part)."""
+    return rk4(lambda xs: _stacked_rate(dynamics, xs, tau, n), x, dt)
 
 
 def integrate(

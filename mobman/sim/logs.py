@@ -1,0 +1,123 @@
+"""Run logs: a pre-allocated row recorder for the inner loop, and the one assembly of the named log
+(:data:`mobman.sim.results.LOG_FIELDS`) that every simulation mode returns."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from mobman import se2
+from mobman._types import FloatArray
+from mobman.core.model import MobileManipulator
+from mobman.core.paper_coordinates import to_paper
+
+
+class RowRecorder:
+    """One pre-allocated float matrix, a row per logged sample of named column groups; the named log
+    is derived from the filled rows when it is read, so the inner loop only copies its raw numbers.
+
+    Args:
+        n: rows to allocate.
+        columns: name -> width; a width-1 column reads as a 1-D array, a wider one as (N, width).
+        derive: the named log from the raw columns.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        columns: Mapping[str, int],
+        derive: Callable[[dict[str, FloatArray]], dict[str, FloatArray]],
+    ):
+        self.columns = dict(columns)
+        self.rows = np.zeros((n, sum(self.columns.values())))
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for name, width in self.columns.items():
+            self.slices[name] = slice(start, start + width)
+            start += width
+        self._parts = tuple(self.slices.values())
+        self.derive = derive
+        self.n = 0
+
+    def reset(self) -> None:
+        """Forget the rows recorded so far."""
+        self.n = 0
+
+    def add_row(self, row: Sequence[float]) -> None:
+        """One row of floats, all columns in order."""
+        self.rows[self.n] = row
+        self.n += 1
+
+    def add_parts(self, parts: Sequence[Any]) -> None:
+        """One row given per column group (scalars or arrays), in order."""
+        row = self.rows[self.n]
+        for sl, value in zip(self._parts, parts):
+            row[sl] = value
+        self.n += 1
+
+    def raw(self) -> dict[str, FloatArray]:
+        """The filled rows per column group."""
+        filled = self.rows[: self.n]
+        return {
+            name: filled[:, sl.start] if sl.stop - sl.start == 1 else filled[:, sl] for name, sl in self.slices.items()
+        }
+
+    def log(self) -> dict[str, FloatArray]:
+        """The named log of the filled rows."""
+        return self.derive(self.raw())
+
+
+def named_log(
+    robot: MobileManipulator,
+    *,
+    t: FloatArray,
+    coords: FloatArray,
+    v: FloatArray,
+    nu: FloatArray,
+    tau: FloatArray,
+    base_velocity: FloatArray,
+    pr: FloatArray,
+    ee: FloatArray,
+    ee_des: FloatArray,
+    y: FloatArray,
+    y_des: FloatArray,
+    manipulability: FloatArray,
+    sigma_min: FloatArray,
+) -> dict[str, FloatArray]:
+    """The named log of a run (:data:`mobman.sim.results.LOG_FIELDS`), per sample (N rows).
+
+    Args:
+        robot: the simulated robot.
+        t: sample times [s]; coords: minimal coordinates; v: generalized velocities S nu; nu: independent
+            velocities; tau: applied torques [N m or N].
+        base_velocity: the platform's (forward, lateral, yaw) rates in its own frame, (N, 3).
+        pr, ee, ee_des: Pr, the end effector and its target [m]; y, y_des: the controlled outputs and
+            their targets [m].
+        manipulability: w of the arm; sigma_min: smallest singular value of Phi.
+
+    The platform points P0 and Pc and the seed's coordinates follow from ``coords``.
+    """
+    x, y_m, heading = coords[:, 0], coords[:, 1], coords[:, 2]
+    p0_platform = robot.drive.axle_midpoint_m
+    return {
+        "t": t.copy(),
+        "q": robot.configuration_unchecked(coords),
+        "coords": coords.copy(),
+        "v": v,
+        "q_paper": to_paper(robot, coords),
+        "nu": nu.copy(),
+        "tau": tau.copy(),
+        "y": y.copy(),
+        "y_des": y_des,
+        "ee": ee.copy(),
+        "ee_des": ee_des.copy(),
+        "pr": pr.copy(),
+        "p0": se2.platform_to_world(x, y_m, heading, p0_platform),
+        "pc": se2.platform_to_world(x, y_m, heading, robot.platform_com_m),
+        "v_p0": base_velocity[:, 0] - base_velocity[:, 2] * p0_platform[1],
+        "manipulability": manipulability,
+        "arm_q": coords[:, robot.arm_v_indices],
+        "sigma_min": sigma_min.copy(),
+    }
