@@ -1,14 +1,21 @@
 """mobman: modelling and control of differential-drive mobile manipulators on Pinocchio.
 
-Data flows one way: description (URDF, parameters) -> model -> constraints ->
-dynamics -> outputs -> control -> paths -> simulation -> scenarios, figures,
-animation, CLI.
+Data flows one way, and the subpackages follow it: :mod:`mobman.description` (parameters, URDF,
+named robots) -> :mod:`mobman.core` (model, constraints, dynamics, outputs) -> :mod:`mobman.control`
+(the laws) -> :mod:`mobman.sim` (plants, loops, logs, results) -> :mod:`mobman.studies` (the paper's
+scenarios, interaction, robustness, sweeps) -> :mod:`mobman.viz` (figures, animations) and the CLI.
+:mod:`mobman.backends` holds faster evaluations of the same maths. ``docs/architecture.md`` maps
+each equation of the paper to its function.
 """
 
-from mobman.backends.native import NativeModel
-from mobman.backends.paper_mode import PaperModeModel, PlatformState
-from mobman.control import ControlOutput, DecouplingSolver, Gains, LinearizingController
-from mobman.control.whole_body import CoordinationGains, WholeBodyController
+from mobman.control import (
+    ControlOutput,
+    CoordinationGains,
+    DecouplingSolver,
+    Gains,
+    LinearizingController,
+    WholeBodyController,
+)
 from mobman.core.constraints import RollingConstraints
 from mobman.core.dynamics import ReducedDynamics, ReducedTerms
 from mobman.core.model import DriveGeometry, MobileManipulator
@@ -33,7 +40,6 @@ from mobman.paths import (
     CallbackPath,
     CirclePath,
     FigureEightPath,
-    FloatPath,
     LinePath,
     OnlinePath,
     PathSample,
@@ -43,20 +49,28 @@ from mobman.paths import (
 from mobman.sim.faults import Faults
 from mobman.sim.metrics import RunSummary, summarize
 from mobman.sim.results import SimulationResult
-from mobman.sim.simulation import SimulationOptions, simulate_full_mode, simulate_paper_mode
+from mobman.sim.simulation import (
+    Simulation,
+    SimulationOptions,
+    build_full_mode,
+    build_paper_mode,
+    simulate_full_mode,
+    simulate_paper_mode,
+)
 from mobman.studies.scenarios import CASE_I, CASE_II, PAPER_CASES, PaperCase, run_named, run_paper_case
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "BuildError",
     "CASE_I",
     "CASE_II",
-    "BuildError",
     "CallbackPath",
     "CirclePath",
     "ConstraintError",
     "ControlOutput",
     "CoordinationGains",
+    "DecouplingSolver",
     "DriveGeometry",
     "Faults",
     "FigureEightPath",
@@ -64,13 +78,9 @@ __all__ = [
     "InputError",
     "LinePath",
     "LinearizingController",
-    "DecouplingSolver",
-    "PaperModeModel",
-    "PlatformState",
     "MobileManipulator",
     "MobmanError",
     "ModelError",
-    "NativeModel",
     "OnlinePath",
     "OutputMap",
     "OutputState",
@@ -78,7 +88,6 @@ __all__ = [
     "PaperCase",
     "PaperRobotParameters",
     "PathSample",
-    "FloatPath",
     "PathSource",
     "PlanarArmParameters",
     "PlanarTwoLinkArm",
@@ -90,12 +99,15 @@ __all__ = [
     "ReducedTerms",
     "RollingConstraints",
     "RunSummary",
+    "Simulation",
     "SimulationError",
     "SimulationOptions",
     "SimulationResult",
     "SingularityError",
     "SplinePath",
     "WholeBodyController",
+    "build_full_mode",
+    "build_paper_mode",
     "end_effector",
     "load_urdf",
     "mount_arm_urdf",

@@ -21,6 +21,7 @@ from mobman.errors import MobmanError, SimulationError
 def _reproduce(args: argparse.Namespace) -> int:
     from mobman.sim.metrics import summarize
     from mobman.studies.scenarios import PAPER_CASES, run_paper_case
+    from mobman.viz.animation import export_run_html
     from mobman.viz.figures import paper_figures
 
     out = _ensure_dir(args.out)
@@ -33,7 +34,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         saved = res.save(out, case.name)
         print(f"  log: {saved.npz}, {saved.json}")
         if args.html:
-            html = res.to_html(out / f"{case.name}.html", fps=args.fps)
+            html = export_run_html(res, out / f"{case.name}.html", fps=args.fps)
             print(f"  animation: {html}")
         results.append(res)
         summaries.append(summarize(res, case.name))
@@ -71,6 +72,7 @@ def _ensure_dir(path: str) -> Path:
 def _run(args: argparse.Namespace) -> int:
     from mobman.studies.interaction import errors_after
     from mobman.studies.scenarios import run_named
+    from mobman.viz.animation import export_run_html
     from mobman.viz.figures import plot_run_paths, plot_run_tracking
 
     out = _ensure_dir(args.out)
@@ -93,7 +95,7 @@ def _run(args: argparse.Namespace) -> int:
     for path in (plot_run_paths(res, out / f"{name}_paths.png"), plot_run_tracking(res, out / f"{name}_tracking.png")):
         print(f"  figure: {path}")
     if args.html:
-        print(f"  animation: {res.to_html(out / f'{name}.html', fps=args.fps)}")
+        print(f"  animation: {export_run_html(res, out / f'{name}.html', fps=args.fps)}")
     settle = min(2.0, 0.5 * args.duration)  # the transient; shorter runs are judged on their second half
     ee_rms, ee_max, pr_rms = errors_after(res, settle)
     w = res["manipulability"] / res.metadata["max_manipulability"]

@@ -17,7 +17,7 @@ import umsgpack
 from mobman.description import robots
 from mobman.description.loader import load_urdf
 from mobman.errors import InputError, MobmanError, ModelError
-from mobman.viz import animation
+from mobman.viz import animation, html_export
 from mobman.viz.animation import (
     DESIRED_PATH_COLOUR,
     MAX_LINE_POINTS,
@@ -28,6 +28,7 @@ from mobman.viz.animation import (
     notebook_display,
     trace_colours,
 )
+from mobman.viz.geometry import visual_model
 from tests.conftest import drive_curve
 
 _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
@@ -245,7 +246,7 @@ def test_speed_sets_the_clip_rate(paper):
 # --------------------------------------------------------------------------- scene contents
 def test_each_geometry_is_sent_once_and_only_transforms_are_animated(paper, paper_page):
     objects = set_objects(paper_page)
-    geom = paper.visual_model()
+    geom = visual_model(paper)
     model = paper.model
     expected = {
         f"/meshcat/robot/{model.names[go.parentJoint]}/{model.frames[go.parentFrame].name}/{go.name}"
@@ -294,11 +295,11 @@ def test_platform_outline_is_the_chassis_rectangle_on_the_root_joint(paper, run)
 
 def test_platform_outline_falls_back_to_the_wheel_track(paper, run, monkeypatch):
     t, q, _ = run
-    geom = paper.visual_model()
+    geom = visual_model(paper)
     for name in [go.name for go in geom.geometryObjects if go.parentJoint == 1]:
         geom.removeGeometryObject(name)
     assert geom.ngeoms > 0 and all(go.parentJoint != 1 for go in geom.geometryObjects)
-    monkeypatch.setattr(paper, "visual_model", lambda: geom)
+    monkeypatch.setattr(animation, "visual_model", lambda robot: geom)
     pts = line_points(set_objects(animation_html(paper, t[:50], q[:50]))["/meshcat/robot/root_joint/platform_outline"])
     d = paper.drive
     x0 = d.axle_midpoint_m[0]
@@ -370,13 +371,13 @@ def test_a_missing_mesh_is_an_error_naming_the_file(tmp_path, monkeypatch):
     stl.parent.mkdir()
     binary_stl(stl)
     robot = paper_with_chassis_mesh(stl)
-    geom = robot.visual_model()
+    geom = visual_model(robot)
     stl.unlink()
     t = np.linspace(0.0, 0.5, 51)
     q = np.array([robot.configuration(robot.neutral_coordinates(x=ti)) for ti in t])
     with pytest.raises(ModelError, match=re.escape(str(stl))):  # found missing when the geometry is loaded
         export_html(robot, t, q, tmp_path / "a.html")
-    monkeypatch.setattr(robot, "visual_model", lambda: geom)  # loaded before the file went away
+    monkeypatch.setattr(animation, "visual_model", lambda robot: geom)  # loaded before the file went away
     with pytest.raises(ModelError, match=re.escape(str(stl))):
         export_html(robot, t, q, tmp_path / "b.html")
     assert not (tmp_path / "a.html").exists() and not (tmp_path / "b.html").exists()
@@ -390,7 +391,7 @@ def test_tiago_10_s_run_stays_under_15_mb(tmp_path):
     assert 4e6 < size < 15e6, size
     objects = set_objects(out.read_text(encoding="utf-8"))
     stl = [o for o in objects.values() if o.get("geometries") and o["geometries"][0].get("format") == "stl"]
-    n_stl = sum(1 for go in tiago.visual_model().geometryObjects if go.meshPath.lower().endswith(".stl"))
+    n_stl = sum(1 for go in visual_model(tiago).geometryObjects if go.meshPath.lower().endswith(".stl"))
     assert len(stl) == n_stl > 40
 
 
@@ -500,7 +501,7 @@ def test_the_meshcat_server_is_stopped_after_success_and_failure(paper, tmp_path
     def broken(vis, scene):
         raise RuntimeError("scene transfer failed")
 
-    monkeypatch.setattr(animation, "_send_scene", broken)
+    monkeypatch.setattr(html_export, "send_scene", broken)
     with pytest.raises(RuntimeError, match="scene transfer failed"):
         export_html(paper, t, q, tmp_path / "broken.html")
     assert len(started) == 2

@@ -23,6 +23,7 @@ import umsgpack
 from mobman.description import robots
 from mobman.description.loader import load_urdf
 from mobman.viz.animation import export_html, frame_indices
+from mobman.viz.geometry import visual_model
 from tests.conftest import drive_curve
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -195,7 +196,7 @@ def _platform_pose(q_row: np.ndarray) -> np.ndarray:
 def test_scene_tree_holds_the_robot_links_and_the_paths(paper_run, paper_view):
     robot, _, _, _ = paper_run
     tree = paper_view.page.evaluate(_JS_TREE)
-    model, geom = robot.model, robot.visual_model()
+    model, geom = robot.model, visual_model(robot)
     for go in geom.geometryObjects:
         node = f"/meshcat/robot/{model.names[go.parentJoint]}/{model.frames[go.parentFrame].name}/{go.name}/<object>"
         assert tree.get(node) == "Mesh", node
@@ -225,7 +226,7 @@ def test_last_frame_puts_the_platform_where_the_trajectory_ends(paper_run, paper
     np.testing.assert_allclose(platform[:3, :3], expected[:3, :3], atol=1e-4)
 
     model, data = robot.model, robot.model.createData()
-    geom = robot.visual_model()
+    geom = visual_model(robot)
     geom_data = geom.createData()
     pin.framesForwardKinematics(model, data, q[-1])
     pin.updateGeometryPlacements(model, data, geom, geom_data)
@@ -312,7 +313,7 @@ def test_tiago_stl_meshes_arrive_intact(browser, tmp_path):
     path = export_html(tiago, t, q, tmp_path / "tiago.html")
     view = Viewer(browser, path, actions=tiago.model.njoints - 1)
     try:
-        model, geom = tiago.model, tiago.visual_model()
+        model, geom = tiago.model, visual_model(tiago)
         meshes = [go for go in geom.geometryObjects if go.meshPath.lower().endswith(".stl")]
         paths = [
             ["meshcat", "robot", model.names[go.parentJoint], model.frames[go.parentFrame].name, go.name, "<object>"]
@@ -348,7 +349,7 @@ def test_collada_meshes_arrive_with_their_own_materials(browser, tmp_path):
     try:
         node = ["meshcat", "robot", "root_joint", "chassis_link", "chassis_link_0", "<object>"]
         ((vertices, lo, hi),) = view.page.evaluate(_JS_BOXES, [node])
-        geom = robot.visual_model()
+        geom = visual_model(robot)
         shape = geom.geometryObjects[geom.getGeometryId("chassis_link_0")].geometry
         shape.computeLocalAABB()
         assert vertices > 100

@@ -68,7 +68,11 @@ def test_drift_term_matches_a_finite_difference_of_s_along_the_motion(rng):
         qp = rng.uniform(-3, 3, 5)
         nu = rng.normal(size=2)
         qdot = paper_model.null_space_basis(p, qp) @ nu
-        fd = (paper_model.null_space_basis(p, qp + h * qdot) - paper_model.null_space_basis(p, qp - h * qdot)) @ nu / (2 * h)
+        fd = (
+            (paper_model.null_space_basis(p, qp + h * qdot) - paper_model.null_space_basis(p, qp - h * qdot))
+            @ nu
+            / (2 * h)
+        )
         np.testing.assert_allclose(paper_model.null_space_drift(p, qp, nu), fd, atol=1e-8)
 
 

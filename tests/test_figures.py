@@ -4,6 +4,7 @@ import numpy as np
 from mobman.sim.results import SimulationResult
 from mobman.studies.scenarios import run_named
 from mobman.viz.figures import _platform_outline, paper_figures, plot_run_paths, plot_run_tracking
+from mobman.viz.geometry import platform_footprint_m
 
 
 def test_paper_figures_are_written_without_touching_the_matplotlib_backend(paper_cases, tmp_path):
@@ -26,7 +27,7 @@ def test_runs_without_an_outline_in_their_metadata_get_the_robot_footprint(tiago
     res = run_named("tiago", "circle", "full", duration_s=0.05)
     assert "platform_outline_m" not in res.metadata
     poly = _platform_outline(res)
-    x0, x1, y0, y1 = tiago.platform_footprint_m()
+    x0, x1, y0, y1 = platform_footprint_m(tiago)
     assert poly is not None and poly.shape == (5, 2)
     np.testing.assert_allclose(poly.min(axis=0), [x0, y0])
     np.testing.assert_allclose(poly.max(axis=0), [x1, y1])

@@ -27,7 +27,9 @@ def test_pinocchio_mass_matrix_equals_the_consistent_closed_form(platform_dynami
     p = PlatformParameters()
     for _ in range(30):
         qp = rng.uniform(-3, 3, 5)
-        np.testing.assert_allclose(pc.mass_matrix(platform_dynamics, qp), paper_model.consistent_mass_matrix(p, qp), atol=TOL)
+        np.testing.assert_allclose(
+            pc.mass_matrix(platform_dynamics, qp), paper_model.consistent_mass_matrix(p, qp), atol=TOL
+        )
 
 
 def test_pinocchio_velocity_terms_equal_the_consistent_closed_form(platform_dynamics, rng):
@@ -45,7 +47,9 @@ def test_closed_form_holds_for_other_platforms(d, rng):
     dyn = ReducedDynamics(paper_robot(params), "paper")
     for _ in range(10):
         qp = rng.uniform(-3, 3, 5)
-        np.testing.assert_allclose(pc.mass_matrix(dyn, qp), paper_model.consistent_mass_matrix(params.platform, qp), atol=TOL)
+        np.testing.assert_allclose(
+            pc.mass_matrix(dyn, qp), paper_model.consistent_mass_matrix(params.platform, qp), atol=TOL
+        )
 
 
 def test_printed_eq_13_differs_from_pinocchio_by_the_documented_reduced_inertia(platform_dynamics, rng):

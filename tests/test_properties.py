@@ -46,7 +46,12 @@ def test_constraints_annihilate_the_basis_for_any_platform(params, state):
     q = robot.configuration(_coords(robot, state))
     assert np.abs(cons.matrix(q) @ cons.S).max() < 1e-12
     qp = np.array([state[0], state[1], state[2], state[3], state[4]])
-    assert np.abs(paper_model.constraint_matrix(params.platform, qp) @ paper_model.null_space_basis(params.platform, qp)).max() < 1e-12
+    assert (
+        np.abs(
+            paper_model.constraint_matrix(params.platform, qp) @ paper_model.null_space_basis(params.platform, qp)
+        ).max()
+        < 1e-12
+    )
 
 
 @SETTINGS

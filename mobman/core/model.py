@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from mobman import se2
 from mobman._types import FloatArray
 from mobman._validation import finite_array
 from mobman.errors import InputError, ModelError
@@ -212,9 +213,7 @@ class MobileManipulator:
     def coordinate_rates(self, coords: FloatArray, v: FloatArray) -> FloatArray:
         """d(coords)/dt for velocity ``v``: the root's local velocity turned into the world frame."""
         zd = np.array(v, dtype=float, copy=True)
-        c, s = np.cos(coords[2]), np.sin(coords[2])
-        zd[0] = c * v[0] - s * v[1]
-        zd[1] = s * v[0] + c * v[1]
+        zd[:2] = se2.rotate(coords[2], v[:2])
         return zd
 
     def neutral_coordinates(
@@ -275,65 +274,6 @@ class MobileManipulator:
             source=self.source,
             arm_inertia_dropped=True,
         )
-
-    def platform_footprint_m(self, geom_model: Any = None) -> tuple[float, float, float, float]:
-        """(x_min, x_max, y_min, y_max) [m] in the platform frame of the visual geometry carried by the root
-        joint (``geom_model``: :meth:`visual_model`, loaded when not given).
-
-        Falls back to the rectangle spanned by the driving wheels (axle midpoint +- wheel radius
-        along x, +- half-track along y) when the platform has no visual geometry.
-        """
-        geom_model = self.visual_model() if geom_model is None else geom_model
-        corners = []
-        for go in geom_model.geometryObjects:
-            if go.parentJoint != 1:
-                continue
-            shape = go.geometry
-            try:
-                shape.computeLocalAABB()
-                lo = np.asarray(shape.aabb_local.min_, dtype=float)
-                hi = np.asarray(shape.aabb_local.max_, dtype=float)
-            except (AttributeError, RuntimeError):
-                continue
-            if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-                continue
-            box = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-            placed = box @ go.placement.rotation.T + go.placement.translation
-            corners.append(placed[:, :2])
-        if not corners:
-            d = self.drive
-            x0, y0 = d.axle_midpoint_m
-            return (x0 - d.wheel_radius_m, x0 + d.wheel_radius_m, y0 - d.half_track_m, y0 + d.half_track_m)
-        xy = np.vstack(corners)
-        return float(xy[:, 0].min()), float(xy[:, 0].max()), float(xy[:, 1].min()), float(xy[:, 1].max())
-
-    def visual_model(self) -> Any:
-        """The URDF's visual geometry as a ``pinocchio.GeometryModel`` matching :attr:`model`.
-
-        Mesh files are resolved against :attr:`package_dirs`; a missing mesh
-        raises :class:`ModelError` naming the file.
-        """
-        full = pin.buildModelFromXML(self.urdf_xml, pin.JointModelPlanar())
-        try:
-            geom = pin.buildGeomFromUrdfString(
-                full, self.urdf_xml, pin.GeometryType.VISUAL, package_dirs=list(self.package_dirs)
-            )
-        except (RuntimeError, ValueError) as exc:
-            raise ModelError(f"cannot load the visual geometry of {self.name}: {exc}") from None
-        q_ref = pin.neutral(full)
-        lock = []
-        for name, value in self.locked_joints.items():
-            jid = full.getJointId(name)
-            j = full.joints[jid]
-            if j.nq == 2:
-                q_ref[j.idx_q : j.idx_q + 2] = (np.cos(value), np.sin(value))
-            else:
-                q_ref[j.idx_q] = value
-            lock.append(jid)
-        if not lock:
-            return geom
-        _, reduced_geom = pin.buildReducedModel(full, geom, lock, q_ref)
-        return reduced_geom
 
     def arm_is_planar(self) -> bool:
         """True when every arm joint is revolute about the vertical (the arm moves in a horizontal plane)."""

@@ -15,9 +15,11 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from mobman import se2
 from mobman._types import FloatArray
 from mobman.errors import MobmanError
 from mobman.sim.results import SimulationResult
+from mobman.viz.geometry import platform_footprint_m
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 
@@ -35,7 +37,7 @@ def _platform_outline(res: SimulationResult) -> FloatArray | None:
     if res.robot is None:
         return None
     try:
-        x0, x1, y0, y1 = res.robot.platform_footprint_m()
+        x0, x1, y0, y1 = platform_footprint_m(res.robot)
     except MobmanError:  # no loadable visual geometry: no outline
         return None
     return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])
@@ -46,8 +48,7 @@ def _outline_world(res: SimulationResult, k: int, poly: FloatArray | None) -> Fl
     if poly is None:
         return None
     x, y, phi = res["coords"][k, :3]
-    c, s = np.cos(phi), np.sin(phi)
-    return np.column_stack([x + c * poly[:, 0] - s * poly[:, 1], y + s * poly[:, 0] + c * poly[:, 1]])
+    return se2.platform_to_world(x, y, phi, poly)
 
 
 def _subplots(*args: Any, **kwargs: Any) -> tuple[Figure, Any]:
