@@ -165,11 +165,7 @@ def _native(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mobman", description=__doc__.splitlines()[0])
-    parser.add_argument("--debug", action="store_true", help="show tracebacks")
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def _add_reproduce(sub: Any) -> None:
     rep = sub.add_parser("reproduce", help="run the seed's two cases and write logs, figures and animations")
     rep.add_argument("--out", required=True, help="output directory")
     rep.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
@@ -178,13 +174,24 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--quiet", action="store_true", help="no progress bars")
     rep.set_defaults(func=_reproduce)
 
-    from mobman.control.whole_body import COMPENSATIONS
+
+def _add_robot_and_path(p: argparse.ArgumentParser) -> None:
+    """--robot, --path, --out, --duration and --rate, shared by run and the studies."""
     from mobman.description.robots import ROBOT_NAMES
     from mobman.studies.scenarios import PATH_NAMES
 
+    p.add_argument("--robot", choices=ROBOT_NAMES, default="paper")
+    p.add_argument("--path", choices=PATH_NAMES, default="circle")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
+    p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+
+
+def _add_run(sub: Any) -> None:
+    from mobman.control.whole_body import COMPENSATIONS
+
     run = sub.add_parser("run", help="one coordinated run of a robot on a path: log, figures, animation")
-    run.add_argument("--robot", choices=ROBOT_NAMES, default="paper")
-    run.add_argument("--path", choices=PATH_NAMES, default="circle")
+    _add_robot_and_path(run)
     run.add_argument(
         "--mode",
         choices=("paper", "full"),
@@ -197,9 +204,6 @@ def build_parser() -> argparse.ArgumentParser:
         default="full",
         help="coupling terms the full-mode torque law uses (default full)",
     )
-    run.add_argument("--out", required=True, help="output directory")
-    run.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
-    run.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
     run.add_argument("--speed", type=float, default=0.3, help="end-effector path speed [m/s] (default 0.3)")
     run.add_argument("--seed", type=int, default=0, help="seed of the online path (default 0)")
     run.add_argument("--no-html", dest="html", action="store_false", help="skip the MeshCat HTML animation")
@@ -207,22 +211,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)
 
-    def study(name: str, help_text: str, func: object) -> None:
+
+def _add_studies(sub: Any) -> None:
+    for name, help_text, func in (
+        ("interaction", "the dynamic interaction study: four torque laws on one run", _interaction),
+        ("faults", "the controller under sensor noise, saturation, payload, wrong radius", _faults),
+    ):
         p = sub.add_parser(name, help=help_text)
-        p.add_argument("--robot", choices=ROBOT_NAMES, default="paper")
-        p.add_argument("--path", choices=PATH_NAMES, default="circle")
-        p.add_argument("--out", required=True, help="output directory")
-        p.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
-        p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+        _add_robot_and_path(p)
         p.set_defaults(func=func)
 
-    study("interaction", "the dynamic interaction study: four torque laws on one run", _interaction)
-    study("faults", "the controller under sensor noise, saturation, payload, wrong radius", _faults)
 
-    from mobman.studies.sweep import add_cli as add_sweep_cli
-
-    add_sweep_cli(sub)
-
+def _add_native_and_inspect(sub: Any) -> None:
     nat = sub.add_parser("native", help="build or inspect the compiled plant (C++ on Pinocchio's headers)")
     nat.add_argument("action", choices=("build", "status"), help="build: compile it if not cached; status: report")
     nat.add_argument("--force", action="store_true", help="rebuild even if a cached library exists")
@@ -235,6 +235,20 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("--end-effector", help="end-effector frame")
     ins.add_argument("--package-dir", action="append", help="directory holding package:// paths")
     ins.set_defaults(func=_inspect)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``mobman`` command line: one subcommand per job."""
+    from mobman.studies.sweep import add_cli as add_sweep_cli
+
+    parser = argparse.ArgumentParser(prog="mobman", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_reproduce(sub)
+    _add_run(sub)
+    _add_studies(sub)
+    add_sweep_cli(sub)
+    _add_native_and_inspect(sub)
     return parser
 
 

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from mobman._types import FloatArray
 from mobman.core.model import ROOT_JOINT_NAME, DriveGeometry, MobileManipulator
 from mobman.errors import ModelError
 
@@ -175,14 +176,11 @@ def _find_wheels(joints: Mapping[str, ET.Element], given: Sequence[str] | None) 
     return found
 
 
-def _drive_geometry(
-    model: pin.Model,
-    urdf_root: ET.Element,
-    joints: Mapping[str, ET.Element],
-    wheels: Sequence[str],
-    wheel_radius: float | None,
-    explicit_order: bool,
-) -> DriveGeometry:
+_Wheel = tuple[str, FloatArray, FloatArray]  # joint name, centre and unit axle in the root frame
+
+
+def _wheel_axles(model: pin.Model, wheels: Sequence[str]) -> list[_Wheel]:
+    """Each wheel's centre and unit axle in the root frame, at the neutral configuration."""
     data = model.createData()
     q0 = pin.neutral(model)
     pin.forwardKinematics(model, data, q0)
@@ -199,6 +197,11 @@ def _drive_geometry(
         jac = pin.getJointJacobian(model, data, jid, pin.LOCAL_WORLD_ALIGNED)
         axis = jac[3:, model.joints[jid].idx_v].copy()
         info.append((name, centre, axis / np.linalg.norm(axis)))
+    return info
+
+
+def _check_coaxial(info: Sequence[_Wheel]) -> None:
+    """Two horizontal, coaxial axles along the root's y axis: a differential drive."""
     (n0, p0, a0), (n1, p1, a1) = info
     for n, a in ((n0, a0), (n1, a1)):
         if abs(a[2]) > _TOL_GEOMETRY:
@@ -222,13 +225,30 @@ def _drive_geometry(
             f"the wheel axle points along {np.round(u, 6).tolist()} in the root frame; mobman needs the root "
             "link's x axis forward and the axle along its y axis"
         )
-    # order (right, left): right wheel at negative y
+
+
+def _right_then_left(info: Sequence[_Wheel], explicit_order: bool) -> tuple[_Wheel, _Wheel]:
+    """(right, left): the right wheel at negative y; a user's explicit order is checked, not changed."""
     if explicit_order:
-        (rn, rp, ra), (ln, lp, la) = info
-        if rp[1] > lp[1]:
-            raise ModelError(f"wheel_joints=({rn!r}, {ln!r}) must be (right, left), but '{rn}' is at y > 0")
-    else:
-        (rn, rp, ra), (ln, lp, la) = sorted(info, key=lambda item: item[1][1])
+        right, left = info
+        if right[1][1] > left[1][1]:
+            raise ModelError(
+                f"wheel_joints=({right[0]!r}, {left[0]!r}) must be (right, left), but '{right[0]}' is at y > 0"
+            )
+        return right, left
+    right, left = sorted(info, key=lambda item: item[1][1])
+    return right, left
+
+
+def _wheel_radius(
+    urdf_root: ET.Element,
+    joints: Mapping[str, ET.Element],
+    right: _Wheel,
+    left: _Wheel,
+    wheel_radius: float | None,
+) -> float:
+    """The radius [m]: the user's, else the wheels' collision cylinders, else the axle's height."""
+    (rn, rp, _), (ln, lp, _) = right, left
     radii: dict[str, float | None] = {}
     for n in (rn, ln):
         child = joints[n].find("child")
@@ -257,17 +277,30 @@ def _drive_geometry(
         warnings.warn(
             f"wheel centres are {rp[2]:.4g} m and {lp[2]:.4g} m above the root frame but the radius is {r:.4g} m; "
             "the root frame is assumed to lie on the ground",
-            stacklevel=3,
+            stacklevel=4,
         )
+    return r
+
+
+def _drive_geometry(
+    model: pin.Model,
+    urdf_root: ET.Element,
+    joints: Mapping[str, ET.Element],
+    wheels: Sequence[str],
+    wheel_radius: float | None,
+    explicit_order: bool,
+) -> DriveGeometry:
+    info = _wheel_axles(model, wheels)
+    _check_coaxial(info)
+    right, left = _right_then_left(info, explicit_order)
+    r = _wheel_radius(urdf_root, joints, right, left, wheel_radius)
     # Forward sign: with the contact point at -r z, a rate w about axis a moves the platform by -w r (a x (-z))
-    fwd = []
-    for a in (ra, la):
-        rolling_dir = -np.cross(a, np.array([0.0, 0.0, -1.0]))  # platform velocity per unit joint rate / r
-        fwd.append(float(np.sign(rolling_dir[0])))
+    fwd = [float(np.sign(-np.cross(a, np.array([0.0, 0.0, -1.0]))[0])) for a in (right[2], left[2])]
+    rp, lp = right[1], left[1]
     mid = 0.5 * (rp + lp)
     return DriveGeometry(
-        right_joint=rn,
-        left_joint=ln,
+        right_joint=right[0],
+        left_joint=left[0],
         wheel_radius_m=r,
         half_track_m=float(0.5 * np.linalg.norm((lp - rp)[:2])),
         axle_midpoint_m=(float(mid[0]), float(mid[1])),
@@ -317,52 +350,12 @@ def load_urdf(
     if full.njoints < 2 or full.names[1] != ROOT_JOINT_NAME:
         raise ModelError(f"{where}: Pinocchio did not attach the planar root joint")
     movable = [full.names[j] for j in range(2, full.njoints)]
-    if arm_joints is None:
-        arm = [n for n in movable if n not in wheels and "caster" not in n.lower()]
-    else:
-        arm = list(arm_joints)
-        missing = [n for n in arm if n not in movable]
-        if missing:
-            raise ModelError(f"arm joint(s) {missing} are not movable joints of the URDF; movable joints are {movable}")
-        if set(arm) & set(wheels):
-            raise ModelError(f"joint(s) {sorted(set(arm) & set(wheels))} cannot be both wheel and arm joints")
-        if len(set(arm)) != len(arm):
-            raise ModelError(f"arm_joints lists a joint twice: {arm}")
-    locked_cfg = dict(locked_configuration or {})
-    unknown = [n for n in locked_cfg if n not in movable]
-    if unknown:
-        raise ModelError(f"locked_configuration names unknown joint(s) {unknown}; movable joints are {movable}")
-    q_ref = pin.neutral(full)
-    locked: dict[str, float] = {}
-    lock_ids = []
-    for n in movable:
-        if n in wheels or n in arm:
-            continue
-        jid = full.getJointId(n)
-        j = full.joints[jid]
-        if j.nq != 1:
-            value = float(locked_cfg.get(n, 0.0))
-            q_ref[j.idx_q : j.idx_q + 2] = (math.cos(value), math.sin(value))
-        else:
-            lo, hi = full.lowerPositionLimit[j.idx_q], full.upperPositionLimit[j.idx_q]
-            default = 0.0 if lo <= 0.0 <= hi else 0.5 * (lo + hi)
-            value = float(locked_cfg.get(n, default))
-            q_ref[j.idx_q] = value
-        locked[n] = value
-        lock_ids.append(jid)
-    model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+    arm = _arm_joints(movable, wheels, arm_joints)
+    model, locked = _lock_joints(full, movable, [*wheels, *arm], locked_configuration or {})
     drive = _drive_geometry(model, root, joints, wheels, wheel_radius, explicit_order=wheel_joints is not None)
     if end_effector_frame is None:
-        if not arm:
-            raise ModelError("the robot has no arm joints; pass end_effector_frame")
-        last = model.getJointId(arm[-1])
-        frames = [f.name for f in model.frames if f.parentJoint == last and f.type == pin.FrameType.BODY]
-        end_effector_frame = frames[-1] if frames else arm[-1]
-    for n in wheels:
-        if model.inertias[model.getJointId(n)].mass <= 0.0:
-            raise ModelError(f"driving wheel '{n}' has zero mass; give the wheel link an <inertial>")
-    if model.inertias[1].mass <= 0.0:
-        raise ModelError("the platform body has zero mass; give the root links an <inertial>")
+        end_effector_frame = _default_end_effector(model, arm)
+    _check_masses(model, wheels)
     com = model.inertias[1].lever
     return MobileManipulator(
         name=name or root.get("name") or "robot",
@@ -376,6 +369,67 @@ def load_urdf(
         platform_com_m=(float(com[0]), float(com[1])),
         source=where,
     )
+
+
+def _arm_joints(movable: Sequence[str], wheels: Sequence[str], arm_joints: Sequence[str] | None) -> list[str]:
+    """The arm joints: the user's (checked), else every movable joint that is not a wheel or a caster."""
+    if arm_joints is None:
+        return [n for n in movable if n not in wheels and "caster" not in n.lower()]
+    arm = list(arm_joints)
+    missing = [n for n in arm if n not in movable]
+    if missing:
+        raise ModelError(f"arm joint(s) {missing} are not movable joints of the URDF; movable joints are {movable}")
+    if set(arm) & set(wheels):
+        raise ModelError(f"joint(s) {sorted(set(arm) & set(wheels))} cannot be both wheel and arm joints")
+    if len(set(arm)) != len(arm):
+        raise ModelError(f"arm_joints lists a joint twice: {arm}")
+    return arm
+
+
+def _lock_joints(
+    full: pin.Model, movable: Sequence[str], kept: Sequence[str], values: Mapping[str, float]
+) -> tuple[pin.Model, dict[str, float]]:
+    """The model with every movable joint not in ``kept`` locked (at ``values``, default 0 or the middle of
+    its limits when 0 is outside them), and the locked values."""
+    unknown = [n for n in values if n not in movable]
+    if unknown:
+        raise ModelError(f"locked_configuration names unknown joint(s) {unknown}; movable joints are {movable}")
+    q_ref = pin.neutral(full)
+    locked: dict[str, float] = {}
+    lock_ids = []
+    for n in movable:
+        if n in kept:
+            continue
+        jid = full.getJointId(n)
+        j = full.joints[jid]
+        if j.nq != 1:
+            value = float(values.get(n, 0.0))
+            q_ref[j.idx_q : j.idx_q + 2] = (math.cos(value), math.sin(value))
+        else:
+            lo, hi = full.lowerPositionLimit[j.idx_q], full.upperPositionLimit[j.idx_q]
+            default = 0.0 if lo <= 0.0 <= hi else 0.5 * (lo + hi)
+            value = float(values.get(n, default))
+            q_ref[j.idx_q] = value
+        locked[n] = value
+        lock_ids.append(jid)
+    return (pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full), locked
+
+
+def _default_end_effector(model: pin.Model, arm: Sequence[str]) -> str:
+    """The last body frame carried by the last arm joint."""
+    if not arm:
+        raise ModelError("the robot has no arm joints; pass end_effector_frame")
+    last = model.getJointId(arm[-1])
+    frames = [f.name for f in model.frames if f.parentJoint == last and f.type == pin.FrameType.BODY]
+    return frames[-1] if frames else arm[-1]
+
+
+def _check_masses(model: pin.Model, wheels: Sequence[str]) -> None:
+    for n in wheels:
+        if model.inertias[model.getJointId(n)].mass <= 0.0:
+            raise ModelError(f"driving wheel '{n}' has zero mass; give the wheel link an <inertial>")
+    if model.inertias[1].mass <= 0.0:
+        raise ModelError("the platform body has zero mass; give the root links an <inertial>")
 
 
 def mount_arm_urdf(
