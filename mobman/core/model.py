@@ -103,30 +103,28 @@ class MobileManipulator:
     arm_inertia_dropped: bool = False
 
     def __post_init__(self) -> None:
+        self._index_coordinates()
+        self._index_joints()
+
+    def _index_coordinates(self) -> None:
+        """The map between minimal coordinates (x, y, heading, joint values) and Pinocchio's q."""
         m = self.model
         if m.existJointName(ROOT_JOINT_NAME) is False or m.joints[1].shortname() != "JointModelPlanar":
             raise ModelError("the model's first joint must be the planar root joint 'root_joint'")
-        kinds: list[str] = []
+        plain_q, plain_v, ub_q, ub_v = [], [], [], []
         for jid in range(2, m.njoints):
-            kind = m.joints[jid].shortname()
+            j, kind = m.joints[jid], m.joints[jid].shortname()
             if kind in _REVOLUTE or kind in _PRISMATIC:
-                kinds.append("plain")
+                plain_q.append(j.idx_q)
+                plain_v.append(j.idx_v)
             elif kind in _UNBOUNDED:
-                kinds.append("unbounded")
+                ub_q.append(j.idx_q)
+                ub_v.append(j.idx_v)
             else:
                 raise ModelError(
                     f"joint '{m.names[jid]}' has type {kind}; mobman supports revolute, continuous and "
                     "prismatic joints above the planar root"
                 )
-        plain_q, plain_v, ub_q, ub_v = [], [], [], []
-        for jid, kind in zip(range(2, m.njoints), kinds):
-            j = m.joints[jid]
-            if kind == "plain":
-                plain_q.append(j.idx_q)
-                plain_v.append(j.idx_v)
-            else:
-                ub_q.append(j.idx_q)
-                ub_v.append(j.idx_v)
         self._plain_q = np.array(plain_q, dtype=int)
         self._plain_v = np.array(plain_v, dtype=int)
         self._unbounded_q = np.array(ub_q, dtype=int)
@@ -142,6 +140,10 @@ class MobileManipulator:
         q_from[self._unbounded_q] = m.nv + 1 + np.arange(n_ang - 1)
         q_from[self._unbounded_q + 1] = m.nv + n_ang + 1 + np.arange(n_ang - 1)
         self._q_from = q_from
+
+    def _index_joints(self) -> None:
+        """Where the wheels, the arm joints and the end effector sit in the model."""
+        m = self.model
         names = list(m.names)
         self.wheel_v_indices = np.array(
             [m.joints[names.index(self.drive.right_joint)].idx_v, m.joints[names.index(self.drive.left_joint)].idx_v],
