@@ -58,8 +58,29 @@ def build_full_mode(
     faults: Faults | None = None,
     metadata: Mapping[str, Any] | None = None,
 ) -> Simulation:
-    """The full-mode simulation, built (see :func:`mobman.sim.simulation.simulate_full_mode` for the
-    arguments); :meth:`Simulation.run` runs it."""
+    """Whole-body coordination on the coupled model, built: inspect its parts, then call :meth:`Simulation.run`.
+
+    The plant is the full reduced dynamics of ``robot`` (arm and platform
+    coupled); inputs are the wheel and arm torques. The end effector tracks
+    ``path``; Pr tracks the end effector.
+
+    Args:
+        robot: any mobile manipulator with arm joints.
+        path: end-effector path, sampled at the current time only; its dimension is ``ee_dims``.
+        reference_point_m: Pr (x, y) in the platform frame [m].
+        preferred_arm_q: the arm posture of maximum manipulability (see :mod:`mobman.core.preferred`);
+            held in the null space when the arm is redundant, and the start posture by default.
+        ee_dims: 2 or 3 (default: 2 for a planar arm whose joints all turn about z, else 3).
+        gains: :class:`CoordinationGains`.
+        compensation: coupling used by the torque law ("full", "platform", "arm", "none").
+        weight: W of the weighted least-norm inverse (default I).
+        initial_coords: minimal coordinates at t = 0 (default: platform at the origin heading +X,
+            arm at ``preferred_arm_q``); the robot starts at rest.
+        options: duration, rate, logging.
+        faults: sensor noise, torque saturation, payload, wrong wheel radius (:mod:`mobman.sim.faults`);
+            the log holds the true state and the torques actually applied.
+        metadata: extra entries for the result's metadata.
+    """
     opts = options or SimulationOptions()
     faults = faults or Faults()
     pref = finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))

@@ -49,8 +49,23 @@ def build_paper_mode(
     options: SimulationOptions | None = None,
     metadata: Mapping[str, Any] | None = None,
 ) -> Simulation:
-    """The paper-mode simulation, built (see :func:`mobman.sim.simulation.simulate_paper_mode` for the
-    arguments); :meth:`Simulation.run` runs it."""
+    """Paper mode as in the seed, built: inspect its parts, then call :meth:`Simulation.run`.
+
+    Args:
+        robot: a robot with a planar two-link arm (e.g. :func:`mobman.description.robots.paper_robot`).
+        path: the end-effector path, sampled only at the current time.
+        reference_point_m: Pr (x, y) in the platform frame [m].
+        gains: Kp, Kd of eq. (23) (default 4, 4).
+        initial_coords: minimal coordinates at t = 0 (default: platform at the origin heading +X,
+            arm in its preferred configuration); the platform starts at rest.
+        options: duration, rate, logging.
+        metadata: extra entries for the result's metadata.
+
+    Raises:
+        SingularityError: ``reference_point_m`` on the wheel axle line.
+        ReachError: the target left the arm's workspace (with the partial log).
+        SimulationError: the state became non-finite (with the partial log).
+    """
     opts = options or SimulationOptions()
     gains = gains or Gains()
     arm = PlanarTwoLinkArm.from_robot(robot)
