@@ -7,8 +7,8 @@ from mobman.control.gains import Gains
 from mobman.control.whole_body import CoordinationGains, WholeBodyController
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.paper_coordinates import to_paper
-from mobman.description.paper_model import holonomic_combination
 from mobman.core.preferred import preferred_configuration
+from mobman.description.paper_model import holonomic_combination
 from mobman.description.parameters import PaperRobotParameters
 from mobman.description.robots import paper_robot
 from mobman.errors import InputError

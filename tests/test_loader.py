@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 import mobman.description.robots as robots
-from mobman.description.paper_model import platform_parameters
 from mobman.description.loader import load_urdf, mount_arm_urdf
+from mobman.description.paper_model import platform_parameters
 from mobman.description.parameters import PaperRobotParameters, PlatformParameters
 from mobman.description.urdf_generator import paper_robot_urdf
 from mobman.errors import MobmanError, ModelError

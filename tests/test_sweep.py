@@ -361,6 +361,18 @@ def test_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert "parameters.x_r must be a number, got 'near'" in capsys.readouterr().err
 
 
+def test_python_m_runs_the_sweep_command() -> None:
+    """``python -m mobman.studies.sweep`` (the package's ``__main__``) is the ``sweep`` command."""
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-m", "mobman.studies.sweep", "--help"], capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("usage: python -m mobman.studies.sweep sweep [-h] --out OUT")
+
+
 class InterruptedExecutor(cf.Executor):
     """Runs jobs at once in this process; the job number ``stop_at`` is 'interrupted' (Ctrl-C)."""
 

@@ -89,17 +89,24 @@ def plot_reference_point_paths(results: Sequence[SimulationResult], path: Path, 
     return _save(fig, path)
 
 
+def _finish(ax: Any, xlabel: str, ylabel: str, title: str) -> None:
+    """Axis labels, title, grid and legend of a one-axes figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+
+
 def plot_p0_velocity(results: Sequence[SimulationResult], path: Path) -> Path:
     """Seed Fig. 4: forward velocity of P0, all cases on one plot."""
     fig, ax = _subplots(figsize=(7.5, 4.2))
     for res, col in zip(results, _COLOURS):
         ax.plot(res.t, res["v_p0"], color=col, label=_label(res))
     ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("forward velocity of P0 [m/s]")
-    ax.set_title("Linear velocity of P0 (negative: the platform moves backward)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    _finish(
+        ax, "t [s]", "forward velocity of P0 [m/s]", "Linear velocity of P0 (negative: the platform moves backward)"
+    )
     return _save(fig, path)
 
 
@@ -111,11 +118,7 @@ def plot_pc_trajectories(results: Sequence[SimulationResult], path: Path) -> Pat
         ax.plot(res["p0"][:, 0], res["p0"][:, 1], color=col, ls=":", lw=1.0, label="P0")
         ax.plot(*res["pc"][0], "ko", ms=4)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("X [m]")
-    ax.set_ylabel("Y [m]")
-    ax.set_title("Trajectory of Pc (dotted: P0)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    _finish(ax, "X [m]", "Y [m]", "Trajectory of Pc (dotted: P0)")
     return _save(fig, path)
 
 
@@ -127,11 +130,7 @@ def plot_manipulability(results: Sequence[SimulationResult], path: Path) -> Path
     w_max = results[0].metadata.get("max_manipulability")
     if w_max is not None:
         ax.axhline(w_max, color="k", ls="--", lw=0.8, label="maximum l1 l2")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("manipulability w [m^2]")
-    ax.set_title("Manipulability of the arm")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    _finish(ax, "t [s]", "manipulability w [m^2]", "Manipulability of the arm")
     return _save(fig, path)
 
 

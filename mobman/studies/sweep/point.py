@@ -1,0 +1,135 @@
+"""One sweep point: a paper-mode run of its scenario, summarized as a row of the table."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from mobman.control.gains import Gains
+from mobman.core.planar_arm import PlanarTwoLinkArm
+from mobman.description.robots import paper_robot
+from mobman.errors import InputError, MobmanError, ReachError
+from mobman.paths import LinePath
+from mobman.sim.metrics import summarize
+from mobman.sim.simulation import SimulationOptions, simulate_paper_mode
+from mobman.studies.sweep.schema import COLUMNS, NEEDS_KEYS, POINT_KEYS, point_id
+
+if TYPE_CHECKING:
+    from mobman._types import FloatArray
+    from mobman.core.model import MobileManipulator
+    from mobman.sim.results import SimulationResult
+
+#: Log one control sample in this many (the backward-motion duration is resolved to 10 control periods).
+LOG_EVERY = 10
+
+
+def run_point(point: Mapping[str, Any]) -> dict[str, Any]:
+    """Simulate one sweep point in paper mode and return its table row.
+
+    ``point`` has the keys of :data:`PARAMETERS` and :data:`RUN_COLUMNS` (``index`` and
+    ``point_id`` are copied into the row when present). The paper robot starts at rest at the
+    origin heading +X, with the end effector at Pr = Pc + (x_r, y_r) (arm from two-link inverse
+    kinematics, theta_2 < 0); the end effector then follows the line through Pr at
+    ``path_angle_deg`` with ``speed_m_s``.
+
+    The row has every column of :data:`COLUMNS`. A run that fails with a :class:`MobmanError`
+    gives ``status="failed"``, the error's class and message, and ``failed_at_s`` (simulation
+    time [s], when known); its metrics are ``None``. This function is pure, picklable and
+    top-level, so any process-based executor can run it.
+    """
+    started = time.perf_counter()
+    missing = [k for k in POINT_KEYS if k not in point]
+    if missing:
+        raise InputError(f"{NEEDS_KEYS}; it lacks {missing}")
+    values = {k: float(point[k]) for k in POINT_KEYS}
+    row: dict[str, Any] = dict.fromkeys(COLUMNS)
+    row.update(values)
+    row["index"] = int(point["index"]) if point.get("index") is not None else None
+    row["point_id"] = point.get("point_id") or point_id(values)
+    try:
+        row.update(_simulate(values, row["point_id"]))
+    except MobmanError as exc:
+        row.update(_failure(exc))
+    row["wall_time_s"] = time.perf_counter() - started
+    return row
+
+
+def _simulate(values: Mapping[str, float], name: str) -> dict[str, Any]:
+    """Run the scenario of ``values`` (the point's parameters and run settings) and return the
+    status and metric cells of its row; ``name`` labels the run summary."""
+    robot = paper_robot()
+    arm = PlanarTwoLinkArm.from_robot(robot)
+    pr, theta = _start(robot, arm, values)
+    path = LinePath((float(pr[0]), float(pr[1])), math.radians(values["path_angle_deg"]), values["speed_m_s"])
+    result = simulate_paper_mode(
+        robot,
+        path,
+        pr,
+        gains=Gains(values["kp"], values["kd"]),
+        initial_coords=robot.neutral_coordinates(arm=theta),
+        options=SimulationOptions(
+            duration_s=values["duration_s"], control_rate_hz=values["control_rate_hz"], log_every=LOG_EVERY
+        ),
+    )
+    return _metrics(result, name, values["settle_time_s"])
+
+
+def _start(
+    robot: MobileManipulator, arm: PlanarTwoLinkArm, values: Mapping[str, float]
+) -> tuple[FloatArray, FloatArray]:
+    """Pr in the world frame [m] (the platform starts at the origin heading +X) and the arm joint
+    angles [rad] that put the end effector there (elbow-down branch, theta_2 < 0).
+
+    Raises:
+        ReachError: Pr is out of the arm's reach.
+    """
+    pc = np.asarray(robot.platform_com_m, dtype=float)
+    pr = pc + np.array([values["x_r"], values["y_r"]])
+    theta = arm.inverse(pr - np.asarray(arm.base_m), -1.0)
+    if theta is None:
+        dist = float(np.linalg.norm(pr - np.asarray(arm.base_m)))
+        lo, hi = arm.reach_m
+        raise ReachError(
+            f"Pr = ({values['x_r']:g}, {values['y_r']:g}) m in the Pc frame is {dist:.4f} m from the arm's first "
+            f"joint; the arm reaches [{lo:.4f}, {hi:.4f}] m, so the end effector cannot start there",
+            time_s=0.0,
+            distance_m=dist,
+            reach_m=(lo, hi),
+        )
+    return pr, theta
+
+
+def _metrics(result: SimulationResult, name: str, settle_time_s: float) -> dict[str, Any]:
+    """The cells of an ``ok`` row: status and the summary numbers of :data:`METRIC_COLUMNS`."""
+    summary = summarize(result, name=name, settle_time_s=settle_time_s)
+    err = np.linalg.norm(result["y_des"] - result["y"], axis=1)
+    return {
+        "status": "ok",
+        "error_type": "",
+        "error": "",
+        "final_error_m": summary.final_error_m,
+        "rms_error_m": float(np.sqrt(np.mean(err**2))),
+        "rms_error_after_settle_m": summary.rms_error_after_settle_m,
+        "max_error_after_settle_m": summary.max_error_after_settle_m,
+        "backward_motion_s": summary.backward_motion_s,
+        "backward_motion_start_s": summary.backward_motion_start_s,
+        "min_manipulability_ratio": summary.min_manipulability_ratio,
+        "final_manipulability_ratio": summary.final_manipulability_ratio,
+        "peak_torque_nm": summary.peak_torque_nm,
+    }
+
+
+def _failure(exc: MobmanError) -> dict[str, Any]:
+    """The cells of a ``failed`` row: the error's class, its message on one line, and the
+    simulation time of the failure [s] (``None`` when unknown)."""
+    t_fail = getattr(exc, "time_s", None)
+    return {
+        "status": "failed",
+        "error_type": type(exc).__name__,
+        "error": " ".join(str(exc).split()),
+        "failed_at_s": float(t_fail) if t_fail is not None else None,
+    }
