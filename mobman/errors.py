@@ -99,12 +99,14 @@ class ReachError(SimulationError):
         self.reach_m = reach_m
 
     @classmethod
-    def out_of_reach(cls, distance_m: float, reach_m: tuple[float, float], time_s: float) -> ReachError:
-        """The error for a target ``distance_m`` [m] from the arm's first joint, outside ``reach_m``, at ``time_s``."""
+    def out_of_reach(
+        cls, distance_m: float, reach_m: tuple[float, float], time_s: float, *, what: str = "end-effector target"
+    ) -> ReachError:
+        """The error for ``what``, ``distance_m`` [m] from the arm's first joint, outside ``reach_m``, at ``time_s``."""
         lo, hi = reach_m
         where = f"{distance_m - hi:.4f} m too far" if distance_m > hi else f"closer than the minimum reach {lo:.4f} m"
         return cls(
-            f"end-effector target out of the arm's reach at t = {time_s:.4f} s: it is {distance_m:.4f} m from the "
+            f"{what} out of the arm's reach at t = {time_s:.4f} s: it is {distance_m:.4f} m from the "
             f"arm's first joint, the arm reaches [{lo:.4f}, {hi:.4f}] m ({where})",
             time_s=time_s,
             distance_m=distance_m,

@@ -92,14 +92,8 @@ def _start(
     theta = arm.inverse(pr - np.asarray(arm.base_m), -1.0)
     if theta is None:
         dist = float(np.linalg.norm(pr - np.asarray(arm.base_m)))
-        lo, hi = arm.reach_m
-        raise ReachError(
-            f"Pr = ({values['x_r']:g}, {values['y_r']:g}) m in the Pc frame is {dist:.4f} m from the arm's first "
-            f"joint; the arm reaches [{lo:.4f}, {hi:.4f}] m, so the end effector cannot start there",
-            time_s=0.0,
-            distance_m=dist,
-            reach_m=(lo, hi),
-        )
+        what = f"the end effector's start at Pr = ({values['x_r']:g}, {values['y_r']:g}) m (Pc frame)"
+        raise ReachError.out_of_reach(dist, arm.reach_m, 0.0, what=what)
     return pr, theta
 
 
