@@ -1,6 +1,7 @@
 """The compiled kernels against the Python code they replace: same plant, same outputs, same torque.
 
-The kernels run the same Pinocchio algorithms in the same order on a copy of the model, so they
+The kernels (a pybind11 extension module built into the user cache) run the same Pinocchio
+algorithms in the same order on a copy of the model, so they
 agree with the Python path to rounding. Tolerances: one RK4 step to 1e-12 (absolute on states of
 order 1-10; measured <= 1.3e-14), outputs and torques to 1e-11 relative (measured ~1e-15), the
 decoupling solve to 1e-10 (see its test), whole 2 s runs to 1e-9 (rounding grows over 2000 steps;
@@ -10,12 +11,15 @@ In CI (``MOBMAN_REQUIRE_NATIVE=1``) a missing build fails these tests instead of
 """
 
 import os
+import subprocess
+import sys
+import sysconfig
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from mobman.backends.native import NativeModel, library, native_model
-from mobman.backends.native import model as native_module
 from mobman.control.linearizing import DecouplingSolver, Gains
 from mobman.control.whole_body import CoordinationGains, WholeBodyController
 from mobman.core.dynamics import ReducedDynamics
@@ -190,7 +194,7 @@ def test_whole_body_law_damps_as_in_python(robot_name, request, rng):
 
 def test_model_with_an_unknown_joint_type_is_refused(paper_robot, monkeypatch):
     dyn = ReducedDynamics(paper_robot, "full")
-    monkeypatch.delitem(native_module._JOINT_CODES, "JointModelRZ")
+    monkeypatch.delitem(library.load().JOINT_CODES, "JointModelRZ")  # the module's table, read per model
     with pytest.raises(ModelError, match="do not support joint .* JointModelRZ"):
         NativeModel(paper_robot, dyn.S)
     assert native_model(paper_robot, dyn.S, "auto") is None  # auto falls back to Python
@@ -258,3 +262,146 @@ def test_decoupling_refuses_non_finite_and_exactly_singular(tiago):
         solver(phi, np.ones(5))
     with pytest.raises(InputError, match="inputs"):
         DecouplingSolver(4, native=native)
+
+
+def test_joint_codes_are_pinocchio_class_names():
+    """The kernels' table of joint types is keyed by the C++ classes' names: the same as Pinocchio's Python
+    shortname() of those joint types."""
+    kernels = library.load()
+    assert len(kernels.JOINT_CODES) == 13 and len(set(kernels.JOINT_CODES.values())) == 13
+    for name in kernels.JOINT_CODES:
+        assert getattr(pin, name)().shortname() == name
+    assert set(kernels.AXIS_JOINT_CODES) == {kernels.JOINT_CODES[n] for n in kernels.JOINT_CODES if "Unaligned" in n}
+
+
+def test_inputs_of_the_wrong_size_are_refused(paper_robot, rng):
+    """The kernels check every array's size (a ValueError, an InputError where NativeModel names the call)."""
+    dyn = ReducedDynamics(paper_robot, "full")
+    native = NativeModel(paper_robot, dyn.S)
+    x = np.concatenate([random_coords(paper_robot, rng), np.zeros(paper_robot.n_nu)])
+    tau = np.zeros(paper_robot.n_nu)
+    with pytest.raises(ValueError, match="x must have"):
+        native.integrate_state(x[:-1], tau, 1e-3)
+    with pytest.raises(ValueError, match="tau must have"):
+        native.integrate_state(x, np.zeros(paper_robot.n_nu + 1), 1e-3)
+    with pytest.raises(ValueError, match="coords must have"):
+        native.configuration(x)
+    q = paper_robot.configuration(x[: paper_robot.nv])
+    with pytest.raises(ValueError, match="output points are not set"):
+        native.outputs(q, dyn.S @ x[paper_robot.nv :])
+    with pytest.raises(InputError, match="bad output points: point 0: joint 99"):
+        native.set_points([(99, np.eye(4), 2)])
+    with pytest.raises(InputError, match="whole-body law is not set"):
+        native.whole_body(q, tau, x[: paper_robot.nv], np.zeros(2), np.zeros(2), np.zeros(2))
+    with pytest.raises(InputError, match="cannot be set: the output points must be"):
+        native.set_whole_body_law(2, np.eye(4), np.eye(4), 1.0, 1.0, np.zeros(2), [3, 4], None, 0.01, False)
+    native.set_points([(1, np.eye(4), 2), (1, np.eye(4), 2)])
+    with pytest.raises(InputError, match="cannot be set: kp must have 16 entries"):
+        native.set_whole_body_law(2, np.eye(3), np.eye(4), 1.0, 1.0, np.zeros(2), [3, 4], None, 0.01, False)
+    with pytest.raises(ValueError, match="phi must have shape"):
+        native.decoupling(np.zeros((4, paper_robot.n_nu + 1)), np.zeros(4), None, 0.01)
+
+
+def test_lists_and_strided_arrays_are_converted(tiago, rng):
+    """Inputs that are not contiguous float64 arrays are converted, with the same results."""
+    dyn = ReducedDynamics(tiago, "full")
+    native = NativeModel(tiago, dyn.S)
+    x = np.concatenate([random_coords(tiago, rng), rng.normal(size=tiago.n_nu)])
+    tau = rng.normal(size=tiago.n_nu)
+    strided = np.repeat(x, 2)[::2]
+    np.testing.assert_array_equal(
+        native.integrate_state(list(x), tau.astype(np.float32), 1e-3),
+        native.integrate_state(x, tau.astype(np.float32).astype(float), 1e-3),
+    )
+    np.testing.assert_array_equal(native.integrate_state(strided, tau, 1e-3), native.integrate_state(x, tau, 1e-3))
+
+
+def test_a_singular_reduced_mass_matrix_is_a_singularity_error(paper_robot, rng):
+    S = ReducedDynamics(paper_robot, "full").S.copy()
+    S[:, 0] = 0.0  # H = S^T M S has a zero row and column
+    native = NativeModel(paper_robot, S)
+    x = np.concatenate([random_coords(paper_robot, rng), np.zeros(paper_robot.n_nu)])
+    with pytest.raises(SingularityError, match="not positive definite"):
+        native.integrate_state(x, np.zeros(paper_robot.n_nu), 1e-3)
+
+
+def test_a_model_the_kernels_refuse_is_a_model_error(paper_robot, monkeypatch):
+    monkeypatch.setattr(paper_robot, "_q_from", paper_robot._q_from[:-1])
+    with pytest.raises(ModelError, match="refused paper.*q_from must have"):
+        NativeModel(paper_robot, ReducedDynamics(paper_robot, "full").S)
+
+
+@pytest.fixture
+def fresh_toolchain():
+    """find_toolchain() again from scratch (it is cached per process), and afterwards."""
+    library._find_toolchain.cache_clear()
+    yield
+    library._find_toolchain.cache_clear()
+
+
+def test_the_toolchain_is_found_once_per_process(paper_robot, fresh_toolchain, monkeypatch):
+    """Building a model neither runs the compiler nor hashes the headers again."""
+    calls = []
+    real_run = subprocess.run
+
+    def counting_run(*args, **kwargs):
+        calls.append(args)
+        return real_run(*args, **kwargs)
+
+    monkeypatch.setattr(subprocess, "run", counting_run)
+    S = ReducedDynamics(paper_robot, "full").S
+    for _ in range(3):
+        NativeModel(paper_robot, S)
+    assert len(calls) == 1  # c++ --version, for the first model only
+    assert library.library_path() == library.library_path(library.find_toolchain())
+
+
+def test_missing_pybind11_and_python_headers_say_what_to_install(fresh_toolchain, monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "pybind11", None)  # import pybind11 fails
+    with pytest.raises(BuildError, match="pip install pybind11"):
+        library.find_toolchain()
+    monkeypatch.delitem(sys.modules, "pybind11")
+    paths = {**sysconfig.get_paths(), "include": str(tmp_path)}
+    monkeypatch.setattr(sysconfig, "get_paths", lambda: paths)
+    with pytest.raises(BuildError, match="no Python.h .* install the python3-dev package"):
+        library.find_toolchain()
+
+
+FAKE_COMPILER = """#!/bin/sh
+# stands in for c++: prints a version, or writes its -o file (or fails if FAKE_CXX_FAIL is set)
+if [ "$1" = "--version" ]; then echo "fake c++ 1.0"; exit 0; fi
+if [ -n "$FAKE_CXX_FAIL" ]; then echo "kernels.cpp:1: error: broken" >&2; exit 1; fi
+while [ $# -gt 0 ]; do if [ "$1" = "-o" ]; then echo "not an ELF file" > "$2"; fi; shift; done
+"""
+
+
+def test_build_moves_the_module_into_the_cache_and_prunes_older_builds(fresh_toolchain, monkeypatch, tmp_path):
+    """With a stand-in compiler: the build lands under the cache key, older builds for this Python and
+    the untagged libraries of earlier versions are removed, other Pythons' builds and other files stay;
+    a failing compiler is a BuildError with its output, a file that is no extension one that says so."""
+    fake = tmp_path / "fake-c++"
+    fake.write_text(FAKE_COMPILER)
+    fake.chmod(0o755)
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    monkeypatch.setenv("CXX", str(fake))
+    monkeypatch.setenv("MOBMAN_CACHE_DIR", str(cache))
+    suffix = library.EXT_SUFFIX
+    stale = [cache / f"mobman_native-{'0' * 16}.so", cache / f"mobman_native-{'1' * 16}{suffix}"]
+    kept = [cache / "mobman_native-2222222222222222.cpython-399-other.so", cache / "notes.txt"]
+    for f in stale + kept:
+        f.write_text("old")
+    monkeypatch.setenv("FAKE_CXX_FAIL", "1")
+    with pytest.raises(BuildError, match="(?s)compiling kernels.cpp failed .*error: broken"):
+        library.build(verbose=False)
+    assert all(f.exists() for f in stale)  # nothing is pruned after a failed build
+    monkeypatch.delenv("FAKE_CXX_FAIL")
+    target = library.build(verbose=False)
+    assert target == library.library_path() and target.parent == cache
+    assert target.name.startswith("mobman_native-") and target.name.endswith(suffix)
+    assert target.read_text() == "not an ELF file\n"
+    assert not any(f.exists() for f in stale) and all(f.exists() for f in kept)
+    assert sorted(p.name for p in cache.iterdir()) == sorted([target.name, "build.lock", *(f.name for f in kept)])
+    assert library.build(verbose=False) == target  # cached: not built again
+    with pytest.raises(BuildError, match="cannot load"):
+        library.load()

@@ -1,7 +1,8 @@
 """mobman's compiled kernels: RK4 plant, output kinematics and torque in C++ on Pinocchio's templates.
 
-:mod:`mobman.backends.native.library` compiles ``kernels.cpp`` once into the user's cache
-(``mobman native build``); :mod:`mobman.backends.native.model` drives it. Simulations use it when it is
+:mod:`mobman.backends.native.library` compiles ``kernels.cpp`` once into a Python extension module
+(pybind11) in the user's cache (``mobman native build``) and loads it; :mod:`mobman.backends.native.model`
+drives it. Simulations use it when it is
 built (``SimulationOptions(backend="auto")``) and fall back to Python otherwise.
 """
 

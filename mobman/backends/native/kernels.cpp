@@ -17,17 +17,23 @@
 // torque held over an RK4 step.  Only header-only Pinocchio templates are used: nothing links
 // against Pinocchio's shared libraries, so the result does not depend on their ABI.
 //
-// C interface (ctypes), all arrays contiguous doubles/ints, row-major where 2-D:
-//   mm_robot_new      build the model; returns a handle or NULL (message in mm_last_error)
-//   mm_terms          M(q) (nv x nv) and h(q, v) (nv), for the cross-check
-//   mm_integrate      substeps RK4 steps of dt/substeps; 0 ok, 1 H not positive definite, 2 beyond a bound
-//   mm_configuration  q of the minimal coordinates
-//   mm_set_points     the output points (parent joint, placement, 2 or 3 rows each)
-//   mm_outputs        y, y', J, Phi and Phidot nu of the points at (q, v)
-//   mm_reduced_rnea   tau = S^T rnea(q, v, S u)
-//   mm_decoupling     u = Phi^+ w, the damped weighted least-norm solve of mobman/control/linearizing.py
-//   mm_set_whole_body_law, mm_whole_body   the whole-body law of mobman/control/whole_body.py in one call
-//   mm_robot_free
+// Python interface (pybind11, module _kernels; the compiler checks every argument type):
+//   Robot(...)              build the model from the arrays of the Python model (ValueError if refused)
+//   Robot.terms             M(q) (nv x nv) and h(q, v) (nv), for the cross-check
+//   Robot.integrate         substeps RK4 steps of dt/substeps and a StepStatus
+//   Robot.configuration     q of the minimal coordinates
+//   Robot.set_points        the output points (parent joint, placement, 2 or 3 rows each)
+//   Robot.outputs           y, y', J, Phi and Phidot nu of the points at (q, v)
+//   Robot.reduced_rnea      tau = S^T rnea(q, v, S u)
+//   Robot.decoupling        u = Phi^+ w, the damped weighted least-norm solve of mobman/control/linearizing.py
+//   Robot.set_whole_body_law, Robot.whole_body   the whole-body law of mobman/control/whole_body.py in one call
+//   JOINT_CODES, AXIS_JOINT_CODES, StepStatus, SolveStatus   the constants the Python side needs
+// Arrays go in as numpy arrays (converted to contiguous float64/int32 if they are not, sizes checked here) and
+// come out as new numpy arrays written in place by the kernels.
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -35,7 +41,8 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <exception>
+#include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -57,9 +64,9 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-thread_local std::string last_error;
+namespace py = pybind11;
 
-// Joint type codes, shared with mobman/backends/native/model.py (_JOINT_CODES).
+// Joint type codes; the Python side gets them by Pinocchio class name (JOINT_CODES, built below).
 enum JointCode {
   PLANAR = 0,
   RX = 1, RY = 2, RZ = 3,
@@ -92,37 +99,39 @@ pinocchio::JointModel make_joint(int code, const double* axis) {
 // Q diag(g) Q^T and sigma^2 the smallest eigenvalue of Phi Phi^T,
 //   u = W^-1 Phi^T Q diag(1 / (g + lambda^2)) Q^T w,  lambda^2 = eps^2 (1 - (sigma / eps)^2) if sigma < eps
 // and LU for a square Phi (W = I) that needs no damping.  weight_inv may be NULL (W = I).
-// Returns 0 ok, 1 Phi not finite, 2 Phi singular and eps = 0, 3 eigensolver failed, 4 LU singular.
+// Returns a SolveStatus (LAW_NOT_SET is whole_body's).
+enum SolveStatus { SOLVE_OK = 0, NOT_FINITE = 1, SINGULAR = 2, EIGEN_FAILED = 3, LU_SINGULAR = 4, LAW_NOT_SET = 5 };
+
 int decouple(const Eigen::Ref<const RowMatrixXd>& phi, const Eigen::Ref<const VectorXd>& w, const double* weight_inv,
              double eps, Eigen::Ref<VectorXd> u, double& sigma, bool& damped) {
   const Eigen::Index m = phi.rows(), n = phi.cols();
-  if (!phi.allFinite()) return 1;  // as LAPACK in Python: a non-finite w passes through to u
+  if (!phi.allFinite()) return NOT_FINITE;  // as LAPACK in Python: a non-finite w passes through to u
   const MatrixXd pw = weight_inv ? MatrixXd(phi * Eigen::Map<const RowMatrixXd>(weight_inv, n, n)) : MatrixXd(phi);
   const MatrixXd g = pw * phi.transpose();
   const bool square = m == n && weight_inv == nullptr;
   Eigen::SelfAdjointEigenSolver<MatrixXd> eig(g, square ? Eigen::EigenvaluesOnly : Eigen::ComputeEigenvectors);
-  if (eig.info() != Eigen::Success) return 3;
+  if (eig.info() != Eigen::Success) return EIGEN_FAILED;
   double sigma2 = eig.eigenvalues()[0];
   if (weight_inv) {
     Eigen::SelfAdjointEigenSolver<MatrixXd> plain(MatrixXd(phi * phi.transpose()), Eigen::EigenvaluesOnly);
-    if (plain.info() != Eigen::Success) return 3;
+    if (plain.info() != Eigen::Success) return EIGEN_FAILED;
     sigma2 = plain.eigenvalues()[0];
   }
   sigma = std::sqrt(std::max(sigma2, 0.0));
-  if (sigma == 0.0 && eps == 0.0) return 2;
+  if (sigma == 0.0 && eps == 0.0) return SINGULAR;
   damped = sigma < eps;
   if (square && !damped) {
     Eigen::PartialPivLU<MatrixXd> lu(phi);
-    if (!(std::abs(lu.determinant()) > 0.0)) return 4;
+    if (!(std::abs(lu.determinant()) > 0.0)) return LU_SINGULAR;
     u = lu.solve(w);
-    return 0;
+    return SOLVE_OK;
   }
   Eigen::SelfAdjointEigenSolver<MatrixXd> vec(square ? Eigen::SelfAdjointEigenSolver<MatrixXd>(g) : eig);
   VectorXd evals = vec.eigenvalues();
   if (damped) evals.array() += eps * eps * (1.0 - (sigma / eps) * (sigma / eps));
   const VectorXd z = (vec.eigenvectors().transpose() * w).cwiseQuotient(evals);
   u.noalias() = pw.transpose() * (vec.eigenvectors() * z);
-  return 0;
+  return SOLVE_OK;
 }
 
 struct Point {
@@ -143,6 +152,9 @@ struct WholeBodyLaw {
   double eps = 0.0;                // damping threshold
   bool redundant = false;
 };
+
+// Results of Robot::integrate and of the Python method Robot.integrate (UNBOUNDED is the latter's).
+enum StepStatus { STEP_OK = 0, NOT_SPD = 1, UNBOUNDED = 2 };
 
 struct Robot {
   Model model;
@@ -245,10 +257,10 @@ struct Robot {
     const int status =
         decouple(Phi, w, law.weight_inv.empty() ? nullptr : law.weight_inv.data(), law.eps, u, *sigma, damped);
     *damped_out = damped ? 1 : 0;
-    if (status != 0) return status;
+    if (status != SOLVE_OK) return status;
     if (law.redundant) u.tail(n_arm) += u0;
     reduced_rnea(q_in, law_v.data(), u_out, tau);
-    return 0;
+    return SOLVE_OK;
   }
 
   void reduced_rnea(const double* q_in, const double* v_in, const double* u_in, double* tau_out) {
@@ -303,17 +315,17 @@ struct Robot {
     const double h_step = dt / substeps, half = 0.5 * h_step;
     VectorXd x0 = x;
     for (int step = 0; step < substeps; ++step) {
-      if (!rate(x0, tau, k1)) return 1;
+      if (!rate(x0, tau, k1)) return NOT_SPD;
       x1 = x0 + half * k1;
-      if (!rate(x1, tau, k2)) return 1;
+      if (!rate(x1, tau, k2)) return NOT_SPD;
       x1 = x0 + half * k2;
-      if (!rate(x1, tau, k3)) return 1;
+      if (!rate(x1, tau, k3)) return NOT_SPD;
       x1 = x0 + h_step * k3;
-      if (!rate(x1, tau, k4)) return 1;
+      if (!rate(x1, tau, k4)) return NOT_SPD;
       x0 += (h_step / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
     }
     x = x0;
-    return 0;
+    return STEP_OK;
   }
 };
 
@@ -324,176 +336,311 @@ bool within(const double* x, int n, double bound) {
   return true;
 }
 
-}  // namespace
+// ---------------------------------------------------------------------------------------- Python interface
+// Inputs: numpy arrays, converted by pybind11 to C-contiguous float64 (int32) when they are not already (no copy
+// when they are); their sizes are checked here (std::invalid_argument, a ValueError in Python).  Outputs: new
+// numpy arrays the kernels write into.
 
-#define MM_EXPORT __attribute__((visibility("default")))
+using InArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using IntArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
+using OutArray = py::array_t<double>;
 
-extern "C" {
+std::string shape_of(const py::array& a) {
+  std::string s = "(";
+  for (py::ssize_t k = 0; k < a.ndim(); ++k) s += (k ? ", " : "") + std::to_string(a.shape(k));
+  return s + (a.ndim() == 1 ? ",)" : ")");
+}
 
-MM_EXPORT const char* mm_last_error() { return last_error.c_str(); }
+// a vector input of n entries (any shape with n entries, as numpy's assignment to a flat buffer accepted)
+template <class T>
+const T* entries(const py::array_t<T, py::array::c_style | py::array::forcecast>& a, py::ssize_t n, const char* name) {
+  if (a.size() != n)
+    throw std::invalid_argument(std::string(name) + " must have " + std::to_string(n) + " entries, got shape " +
+                                shape_of(a));
+  return a.data();
+}
 
-MM_EXPORT int mm_abi_version() { return 5; }
+const double* matrix(const InArray& a, py::ssize_t rows, py::ssize_t cols, const char* name) {
+  if (a.ndim() != 2 || a.shape(0) != rows || a.shape(1) != cols)
+    throw std::invalid_argument(std::string(name) + " must have shape (" + std::to_string(rows) + ", " +
+                                std::to_string(cols) + "), got " + shape_of(a));
+  return a.data();
+}
 
-// njoints counts the universe (joint 0 is skipped).  Per joint j >= 1: codes[j], parents[j],
-// placements[16 j ...] (4x4 homogeneous, row-major), inertias[10 j ...] = (mass, com xyz,
-// Ixx, Ixy, Iyy, Ixz, Iyz, Izz about the com), axes[3 j ...] (unaligned joints only).
-MM_EXPORT void* mm_robot_new(int njoints, const int* codes, const int* parents, const double* placements,
-                   const double* inertias, const double* axes, const double* gravity, const double* armature,
-                   int nv_expected, const double* s_rowmajor, int n_nu, const int* angle_v, int n_angles,
-                   const int* q_from, int nq_expected) {
+OutArray vector_out(py::ssize_t n) { return OutArray(n); }
+OutArray matrix_out(py::ssize_t rows, py::ssize_t cols) { return OutArray({rows, cols}); }
+
+SE3 placement_at(const double* hom16) {
+  Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> hom(hom16);
+  return SE3(Eigen::Matrix3d(hom.topLeftCorner<3, 3>()), Eigen::Vector3d(hom.topRightCorner<3, 1>()));
+}
+
+// The robot's model from the arrays of its Python model.  njoints = codes.size() counts the universe (joint 0 is
+// skipped).  Per joint j >= 1: codes[j] (JointCode), parents[j], placements[j] (4x4 homogeneous), inertias[j] =
+// (mass, com xyz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about the com), axes[j] (unaligned joints only).  S is (nv, n_nu);
+// q[i] = [coords, cos(coords[angle_v]), sin(coords[angle_v])][q_from[i]].
+std::unique_ptr<Robot> make_robot(const IntArray& codes, const IntArray& parents, const InArray& placements,
+                                  const InArray& inertias, const InArray& axes, const InArray& gravity,
+                                  const InArray& armature, const InArray& s_matrix, const IntArray& angle_v,
+                                  const IntArray& q_from, int nq_expected, int nv_expected) {
   try {
+    const py::ssize_t njoints = codes.size();
+    const int* code = codes.data();
+    const int* parent = entries(parents, njoints, "parents");
+    const double* hom = entries(placements, 16 * njoints, "placements");
+    const double* inertia = entries(inertias, 10 * njoints, "inertias");
+    const double* axis = entries(axes, 3 * njoints, "axes");
     Model model;
-    for (int j = 1; j < njoints; ++j) {
-      Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> hom(placements + 16 * j);
-      const SE3 placement(Eigen::Matrix3d(hom.topLeftCorner<3, 3>()), Eigen::Vector3d(hom.topRightCorner<3, 1>()));
-      const auto id = model.addJoint(static_cast<pinocchio::JointIndex>(parents[j]), make_joint(codes[j], axes + 3 * j),
-                                     placement, "joint_" + std::to_string(j));
-      const double* in = inertias + 10 * j;
+    for (py::ssize_t j = 1; j < njoints; ++j) {
+      if (parent[j] < 0 || parent[j] >= j)
+        throw std::invalid_argument("joint " + std::to_string(j) + " has parent " + std::to_string(parent[j]));
+      const auto id = model.addJoint(static_cast<pinocchio::JointIndex>(parent[j]), make_joint(code[j], axis + 3 * j),
+                                     placement_at(hom + 16 * j), "joint_" + std::to_string(j));
+      const double* in = inertia + 10 * j;
       const pinocchio::Symmetric3 rot(in[4], in[5], in[6], in[7], in[8], in[9]);
       model.inertias[id] = Inertia(in[0], Eigen::Vector3d(in[1], in[2], in[3]), rot);
     }
-    if (model.nv != nv_expected || model.nq != nq_expected) {
-      last_error = "rebuilt model has nq=" + std::to_string(model.nq) + ", nv=" + std::to_string(model.nv) +
-                   ", expected nq=" + std::to_string(nq_expected) + ", nv=" + std::to_string(nv_expected);
-      return nullptr;
-    }
-    model.gravity.linear(Eigen::Vector3d(gravity[0], gravity[1], gravity[2]));
-    model.armature = Eigen::Map<const VectorXd>(armature, model.nv);
-    return new Robot(std::move(model), s_rowmajor, n_nu, angle_v, n_angles, q_from);
-  } catch (const std::exception& e) {
-    last_error = e.what();
-    return nullptr;
+    if (model.nv != nv_expected || model.nq != nq_expected)
+      throw std::invalid_argument("rebuilt model has nq=" + std::to_string(model.nq) + ", nv=" +
+                                  std::to_string(model.nv) + ", expected nq=" + std::to_string(nq_expected) +
+                                  ", nv=" + std::to_string(nv_expected));
+    const double* g = entries(gravity, 3, "gravity");
+    model.gravity.linear(Eigen::Vector3d(g[0], g[1], g[2]));
+    model.armature = Eigen::Map<const VectorXd>(entries(armature, model.nv, "armature"), model.nv);
+    if (s_matrix.ndim() != 2) throw std::invalid_argument("S must be 2-D, got shape " + shape_of(s_matrix));
+    const int n_nu = static_cast<int>(s_matrix.shape(1));
+    const double* s = matrix(s_matrix, model.nv, n_nu, "S");
+    const int n_angles = static_cast<int>(angle_v.size());
+    const int* angles = angle_v.data();
+    const int* from = entries(q_from, model.nq, "q_from");
+    for (int k = 0; k < n_angles; ++k)
+      if (angles[k] < 0 || angles[k] >= model.nv) throw std::invalid_argument("angle_v entry out of range");
+    for (int i = 0; i < model.nq; ++i)
+      if (from[i] < 0 || from[i] >= model.nv + 2 * n_angles) throw std::invalid_argument("q_from entry out of range");
+    return std::make_unique<Robot>(std::move(model), s, n_nu, angles, n_angles, from);
+  } catch (const std::invalid_argument&) {
+    throw;
+  } catch (const std::exception& e) {  // Pinocchio's own checks: the same ValueError
+    throw std::invalid_argument(e.what());
   }
 }
 
-MM_EXPORT void mm_terms(void* handle, const double* q_in, const double* v_in, double* m_out, double* h_out) {
-  auto* p = static_cast<Robot*>(handle);
-  p->q = Eigen::Map<const VectorXd>(q_in, p->nq);
-  p->v = Eigen::Map<const VectorXd>(v_in, p->nv);
-  p->mass_matrix_and_bias();
-  Eigen::Map<RowMatrixXd>(m_out, p->nv, p->nv) = p->M;
-  Eigen::Map<VectorXd>(h_out, p->nv) = p->h;
+// (x after substeps RK4 steps of dt / substeps with tau held, StepStatus): UNBOUNDED if an entry of the new state
+// is beyond max_abs or not finite
+py::tuple integrate(Robot& r, const InArray& x, const InArray& tau, double dt, int substeps, double max_abs) {
+  const int n = r.nv + r.n_nu;
+  const double* x_in = entries(x, n, "x");
+  const double* tau_in = entries(tau, r.n_nu, "tau");
+  OutArray out = vector_out(n);
+  double* x_io = out.mutable_data();
+  std::copy(x_in, x_in + n, x_io);
+  int status = r.integrate(x_io, tau_in, dt, substeps);
+  if (status == STEP_OK && !within(x_io, n, max_abs)) status = UNBOUNDED;
+  return py::make_tuple(std::move(out), status);
 }
 
-// Returns 0 ok, 1 H not positive definite, 2 the new state has an entry beyond max_abs or not finite.
-MM_EXPORT int mm_integrate(void* handle, double* x_io, const double* tau, double dt, int substeps, double max_abs) {
-  auto* r = static_cast<Robot*>(handle);
-  const int status = r->integrate(x_io, tau, dt, substeps);
-  if (status != 0) return status;
-  return within(x_io, r->nv + r->n_nu, max_abs) ? 0 : 2;
+py::tuple terms(Robot& r, const InArray& q, const InArray& v) {
+  r.q = Eigen::Map<const VectorXd>(entries(q, r.nq, "q"), r.nq);
+  r.v = Eigen::Map<const VectorXd>(entries(v, r.nv, "v"), r.nv);
+  r.mass_matrix_and_bias();
+  OutArray mass = matrix_out(r.nv, r.nv), bias = vector_out(r.nv);
+  Eigen::Map<RowMatrixXd>(mass.mutable_data(), r.nv, r.nv) = r.M;
+  Eigen::Map<VectorXd>(bias.mutable_data(), r.nv) = r.h;
+  return py::make_tuple(std::move(mass), std::move(bias));
 }
 
-// q (nq) of the minimal coordinates coords (nv), as MobileManipulator.configuration_unchecked
-MM_EXPORT void mm_configuration(void* handle, const double* coords, double* q_out) {
-  auto* r = static_cast<Robot*>(handle);
-  r->configuration(coords);
-  Eigen::Map<VectorXd>(q_out, r->nq) = r->q;
+OutArray configuration(Robot& r, const InArray& coords) {
+  r.configuration(entries(coords, r.nv, "coords"));
+  OutArray q = vector_out(r.nq);
+  Eigen::Map<VectorXd>(q.mutable_data(), r.nq) = r.q;
+  return q;
 }
 
-// n points: parent joints, placements (16 each, homogeneous row-major), dims (2 or 3); 0 ok, 1 bad input
-MM_EXPORT int mm_set_points(void* handle, int n, const int* joints, const double* placements, const int* dims) {
-  auto* r = static_cast<Robot*>(handle);
+// n points: parent joints, placements (4x4 homogeneous each), dims (2 or 3)
+void set_points(Robot& r, const IntArray& joints, const InArray& placements, const IntArray& dims) {
+  const py::ssize_t n = joints.size();
+  const int* joint = joints.data();
+  const double* hom = entries(placements, 16 * n, "placements");
+  const int* dim = entries(dims, n, "dims");
   std::vector<Point> pts;
   int rows = 0;
-  for (int i = 0; i < n; ++i) {
-    if (joints[i] < 0 || joints[i] >= r->model.njoints || (dims[i] != 2 && dims[i] != 3)) {
-      last_error = "point " + std::to_string(i) + ": joint " + std::to_string(joints[i]) + " or dims " +
-                   std::to_string(dims[i]) + " out of range";
-      return 1;
-    }
-    Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> hom(placements + 16 * i);
-    pts.push_back({static_cast<pinocchio::JointIndex>(joints[i]),
-                   SE3(Eigen::Matrix3d(hom.topLeftCorner<3, 3>()), Eigen::Vector3d(hom.topRightCorner<3, 1>())),
-                   dims[i]});
-    rows += dims[i];
+  for (py::ssize_t i = 0; i < n; ++i) {
+    if (joint[i] < 0 || joint[i] >= r.model.njoints || (dim[i] != 2 && dim[i] != 3))
+      throw std::invalid_argument("point " + std::to_string(i) + ": joint " + std::to_string(joint[i]) +
+                                  " or dims " + std::to_string(dim[i]) + " out of range");
+    pts.push_back({static_cast<pinocchio::JointIndex>(joint[i]), placement_at(hom + 16 * i), dim[i]});
+    rows += dim[i];
   }
-  r->points = std::move(pts);
-  r->n_out = rows;
-  r->out_jac = MatrixXd::Zero(rows, r->nv);
-  return 0;
+  r.points = std::move(pts);
+  r.n_out = rows;
+  r.out_jac = MatrixXd::Zero(rows, r.nv);
+  r.law.set = false;  // the law's points are gone
 }
 
-MM_EXPORT void mm_outputs(void* handle, const double* q, const double* v, double* y, double* yd, double* jac,
-                          double* phi, double* acc) {
-  static_cast<Robot*>(handle)->outputs(q, v, y, yd, jac, phi, acc);
+py::tuple outputs(Robot& r, const InArray& q, const InArray& v) {
+  const double* q_in = entries(q, r.nq, "q");
+  const double* v_in = entries(v, r.nv, "v");
+  if (r.points.empty()) throw std::invalid_argument("the output points are not set (set_points)");
+  const int m = r.n_out;
+  OutArray y = vector_out(m), yd = vector_out(m), jac = matrix_out(m, r.nv), phi = matrix_out(m, r.n_nu),
+           acc = vector_out(m);
+  r.outputs(q_in, v_in, y.mutable_data(), yd.mutable_data(), jac.mutable_data(), phi.mutable_data(),
+            acc.mutable_data());
+  return py::make_tuple(std::move(y), std::move(yd), std::move(jac), std::move(phi), std::move(acc));
 }
 
-MM_EXPORT void mm_reduced_rnea(void* handle, const double* q, const double* v, const double* u, double* tau) {
-  static_cast<Robot*>(handle)->reduced_rnea(q, v, u, tau);
+OutArray reduced_rnea(Robot& r, const InArray& q, const InArray& v, const InArray& u) {
+  const double* q_in = entries(q, r.nq, "q");
+  const double* v_in = entries(v, r.nv, "v");
+  const double* u_in = entries(u, r.n_nu, "u");
+  OutArray tau = vector_out(r.n_nu);
+  r.reduced_rnea(q_in, v_in, u_in, tau.mutable_data());
+  return tau;
 }
 
-// DecouplingSolver.__call__ of mobman/control/linearizing.py for one right-hand side (see decouple()).
-MM_EXPORT int mm_decoupling(int m, int n, const double* phi_in, const double* w_in, const double* weight_inv,
-                            double eps, double* u_out, double* sigma_out, int* damped_out) {
-  Eigen::Map<VectorXd> u(u_out, n);
+// (SolveStatus, sigma_min, (u, sigma_min, damped)) of decouple() for Phi (m, n_nu), w (m), W^-1 (n_nu, n_nu) or None
+py::tuple decoupling(Robot& r, const InArray& phi, const InArray& w, const std::optional<InArray>& weight_inv,
+                     double eps) {
+  if (phi.ndim() != 2) throw std::invalid_argument("phi must be 2-D, got shape " + shape_of(phi));
+  const py::ssize_t m = phi.shape(0), n = r.n_nu;
+  const double* phi_in = matrix(phi, m, n, "phi");
+  const double* w_in = entries(w, m, "w");
+  const double* wi = weight_inv ? matrix(*weight_inv, n, n, "weight_inv") : nullptr;
+  OutArray u = vector_out(n);
+  Eigen::Map<VectorXd> u_map(u.mutable_data(), n);
+  double sigma = 0.0;
   bool damped = false;
-  const int status = decouple(Eigen::Map<const RowMatrixXd>(phi_in, m, n), Eigen::Map<const VectorXd>(w_in, m),
-                              weight_inv, eps, u, *sigma_out, damped);
-  *damped_out = damped ? 1 : 0;
-  return status;
+  const int status =
+      decouple(Eigen::Map<const RowMatrixXd>(phi_in, m, n), Eigen::Map<const VectorXd>(w_in, m), wi, eps, u_map,
+               sigma, damped);
+  py::float_ sigma_py(sigma);
+  return py::make_tuple(status, sigma_py, py::make_tuple(std::move(u), sigma_py, damped));
 }
 
 // The whole-body law's constants; the output points must be set first as [end effector (dims), Pr (2)].
-// kp, kd: (dims + 2)^2 row-major; preferred, arm_coords: n_nu - 2 entries; weight_inv: n_nu^2 or NULL.
-MM_EXPORT int mm_set_whole_body_law(void* handle, int dims, const double* kp, const double* kd, double posture_kp,
-                                    double posture_kd, const double* preferred, const int* arm_coords,
-                                    const double* weight_inv, double eps, int redundant) {
-  auto* r = static_cast<Robot*>(handle);
-  const int m = dims + 2, n_arm = r->n_nu - 2;
-  if ((dims != 2 && dims != 3) || r->n_out != m || r->points.size() != 2 || r->points[0].dims != dims ||
-      r->points[1].dims != 2) {
-    last_error = "the output points must be [end effector (" + std::to_string(dims) + " rows), Pr (2 rows)]";
-    return 1;
-  }
-  WholeBodyLaw& law = r->law;
+// kp, kd: (dims + 2) square; preferred, arm_coords: n_nu - 2 entries; weight_inv: (n_nu, n_nu) or None.
+void set_whole_body_law(Robot& r, int dims, const InArray& kp, const InArray& kd, double posture_kp,
+                        double posture_kd, const InArray& preferred, const IntArray& arm_coords,
+                        const std::optional<InArray>& weight_inv, double eps, bool redundant) {
+  const int m = dims + 2, n_arm = r.n_nu - 2;
+  if ((dims != 2 && dims != 3) || r.n_out != m || r.points.size() != 2 || r.points[0].dims != dims ||
+      r.points[1].dims != 2)
+    throw std::invalid_argument("the output points must be [end effector (" + std::to_string(dims) +
+                                " rows), Pr (2 rows)]");
+  const double* kp_in = entries(kp, m * m, "kp");
+  const double* kd_in = entries(kd, m * m, "kd");
+  const double* pref = entries(preferred, n_arm, "preferred_arm_q");
+  const int* arm = entries(arm_coords, n_arm, "arm_coords");
+  for (int k = 0; k < n_arm; ++k)
+    if (arm[k] < 0 || arm[k] >= r.nv) throw std::invalid_argument("arm_coords entry out of range");
+  const double* wi = weight_inv ? entries(*weight_inv, r.n_nu * r.n_nu, "weight_inv") : nullptr;
+  WholeBodyLaw& law = r.law;
   law.dims = dims;
-  law.kp = Eigen::Map<const RowMatrixXd>(kp, m, m);
-  law.kd = Eigen::Map<const RowMatrixXd>(kd, m, m);
+  law.kp = Eigen::Map<const RowMatrixXd>(kp_in, m, m);
+  law.kd = Eigen::Map<const RowMatrixXd>(kd_in, m, m);
   law.posture_kp = posture_kp;
   law.posture_kd = posture_kd;
-  law.preferred = Eigen::Map<const VectorXd>(preferred, n_arm);
-  law.arm_coords.assign(arm_coords, arm_coords + n_arm);
-  law.weight_inv.assign(weight_inv ? weight_inv : nullptr, weight_inv ? weight_inv + r->n_nu * r->n_nu : nullptr);
+  law.preferred = Eigen::Map<const VectorXd>(pref, n_arm);
+  law.arm_coords.assign(arm, arm + n_arm);
+  law.weight_inv.assign(wi, wi ? wi + r.n_nu * r.n_nu : nullptr);
   law.eps = eps;
-  law.redundant = redundant != 0;
+  law.redundant = redundant;
   law.set = true;
-  r->law_v.resize(r->nv);
-  r->err.resize(m);
-  r->err_rate.resize(m);
-  r->w.resize(m);
-  r->u0.resize(n_arm);
-  return 0;
+  r.law_v.resize(r.nv);
+  r.err.resize(m);
+  r.err_rate.resize(m);
+  r.w.resize(m);
+  r.u0.resize(n_arm);
 }
 
-// One call of the whole-body law (mm_set_whole_body_law first), m = dims + 2 outputs:
-//   in  = [q (nq), nu (n_nu), coords (nv), target position, velocity, acceleration (dims each)]
-//   out = [tau (n_nu), u (n_nu), v_cmd (m), y (m), y' (m), Phidot nu (m), J (m x nv), Phi (m x n_nu), sigma_min,
-//          damped (0 or 1)]
-// Returns decouple()'s status, or 5 if the law is not set.
-MM_EXPORT int mm_whole_body(void* handle, const double* in, double* out) {
-  auto* r = static_cast<Robot*>(handle);
-  if (!r->law.set) return 5;
-  const int d = r->law.dims, m = d + 2, nu = r->n_nu;
-  const double* q = in;
-  const double* nu_in = q + r->nq;
-  const double* coords = nu_in + nu;
-  const double* pos = coords + r->nv;
-  double* tau = out;
-  double* u = tau + nu;
-  double* v_cmd = u + nu;
-  double* y = v_cmd + m;
-  double* yd = y + m;
-  double* acc = yd + m;
-  double* jac = acc + m;
-  double* phi = jac + m * r->nv;
-  double* sigma = phi + m * nu;
+// One call of the whole-body law (set_whole_body_law first), m = dims + 2 outputs: (SolveStatus, sigma_min,
+// (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped)); the result is None for LAW_NOT_SET.
+py::tuple whole_body(Robot& r, const InArray& q, const InArray& nu, const InArray& coords, const InArray& position,
+                     const InArray& velocity, const InArray& acceleration) {
+  if (!r.law.set) return py::make_tuple(static_cast<int>(LAW_NOT_SET), std::nan(""), py::none());
+  const int d = r.law.dims, m = d + 2;
+  const double* q_in = entries(q, r.nq, "q");
+  const double* nu_in = entries(nu, r.n_nu, "nu");
+  const double* coords_in = entries(coords, r.nv, "coords");
+  const double* pos = entries(position, d, "position");
+  const double* vel = entries(velocity, d, "velocity");
+  const double* accel = entries(acceleration, d, "acceleration");
+  OutArray tau = vector_out(r.n_nu), u = vector_out(r.n_nu), v_cmd = vector_out(m), y = vector_out(m),
+           yd = vector_out(m), acc = vector_out(m), jac = matrix_out(m, r.nv), phi = matrix_out(m, r.n_nu);
+  double sigma = 0.0;
   int damped = 0;
-  const int status =
-      r->whole_body(q, nu_in, coords, pos, pos + d, pos + 2 * d, tau, u, v_cmd, y, yd, jac, phi, acc, sigma, &damped);
-  sigma[1] = damped;
-  return status;
+  const int status = r.whole_body(q_in, nu_in, coords_in, pos, vel, accel, tau.mutable_data(), u.mutable_data(),
+                                  v_cmd.mutable_data(), y.mutable_data(), yd.mutable_data(), jac.mutable_data(),
+                                  phi.mutable_data(), acc.mutable_data(), &sigma, &damped);
+  py::float_ sigma_py(sigma);
+  py::tuple outs = py::make_tuple(std::move(y), std::move(yd), std::move(jac), std::move(phi), std::move(acc));
+  return py::make_tuple(status, sigma_py,
+                        py::make_tuple(std::move(tau), std::move(u), std::move(v_cmd), std::move(outs), sigma_py,
+                                       damped != 0));
 }
 
-MM_EXPORT void mm_robot_free(void* handle) { delete static_cast<Robot*>(handle); }
+template <class J>
+void add_joint_code(py::dict& codes, JointCode code) {
+  codes[py::str(J::classname())] = static_cast<int>(code);
+}
 
-}  // extern "C"
+}  // namespace
+
+PYBIND11_MODULE(_kernels, m) {
+  m.doc() = "mobman's compiled kernels (kernels.cpp): the RK4 plant, output kinematics and whole-body law";
+
+  py::enum_<StepStatus>(m, "StepStatus", py::arithmetic(), py::module_local(), "Result of Robot.integrate")
+      .value("OK", STEP_OK)
+      .value("NOT_SPD", NOT_SPD, "the reduced mass matrix H = S^T M S is not positive definite")
+      .value("UNBOUNDED", UNBOUNDED, "an entry of the new state is beyond max_abs or not finite");
+  py::enum_<SolveStatus>(m, "SolveStatus", py::arithmetic(), py::module_local(),
+                         "Result of Robot.decoupling and Robot.whole_body")
+      .value("OK", SOLVE_OK)
+      .value("NOT_FINITE", NOT_FINITE, "Phi is not finite")
+      .value("SINGULAR", SINGULAR, "Phi is singular and the damping threshold is 0")
+      .value("EIGEN_FAILED", EIGEN_FAILED, "the symmetric eigensolver failed")
+      .value("LU_SINGULAR", LU_SINGULAR, "the LU factorization of a square Phi is singular")
+      .value("LAW_NOT_SET", LAW_NOT_SET, "whole_body before set_whole_body_law");
+
+  // Pinocchio's class names (JointModel.shortname() in Python) -> JointCode, from the joint types themselves
+  py::dict codes;
+  add_joint_code<pinocchio::JointModelPlanar>(codes, PLANAR);
+  add_joint_code<pinocchio::JointModelRX>(codes, RX);
+  add_joint_code<pinocchio::JointModelRY>(codes, RY);
+  add_joint_code<pinocchio::JointModelRZ>(codes, RZ);
+  add_joint_code<pinocchio::JointModelRUBX>(codes, RUBX);
+  add_joint_code<pinocchio::JointModelRUBY>(codes, RUBY);
+  add_joint_code<pinocchio::JointModelRUBZ>(codes, RUBZ);
+  add_joint_code<pinocchio::JointModelPX>(codes, PX);
+  add_joint_code<pinocchio::JointModelPY>(codes, PY);
+  add_joint_code<pinocchio::JointModelPZ>(codes, PZ);
+  add_joint_code<pinocchio::JointModelRevoluteUnaligned>(codes, R_UNALIGNED);
+  add_joint_code<pinocchio::JointModelRevoluteUnboundedUnaligned>(codes, RUB_UNALIGNED);
+  add_joint_code<pinocchio::JointModelPrismaticUnaligned>(codes, P_UNALIGNED);
+  m.attr("JOINT_CODES") = codes;
+  m.attr("AXIS_JOINT_CODES") = py::make_tuple(static_cast<int>(R_UNALIGNED), static_cast<int>(RUB_UNALIGNED),
+                                              static_cast<int>(P_UNALIGNED));
+
+  using py::arg;
+  py::class_<Robot>(m, "Robot", py::module_local(), "A robot's model, null-space basis S and work arrays")
+      .def(py::init(&make_robot), arg("codes"), arg("parents"), arg("placements"), arg("inertias"), arg("axes"),
+           arg("gravity"), arg("armature"), arg("S"), arg("angle_v"), arg("q_from"), arg("nq"), arg("nv"))
+      .def_readonly("nq", &Robot::nq)
+      .def_readonly("nv", &Robot::nv)
+      .def_readonly("n_nu", &Robot::n_nu)
+      .def_readonly("n_out", &Robot::n_out)
+      .def("terms", &terms, arg("q"), arg("v"), "(M(q), h(q, v))")
+      .def("integrate", &integrate, arg("x"), arg("tau"), arg("dt"), arg("substeps"), arg("max_abs"),
+           "(new state, StepStatus)")
+      .def("configuration", &configuration, arg("coords"), "q of the minimal coordinates")
+      .def("set_points", &set_points, arg("joints"), arg("placements"), arg("dims"))
+      .def("outputs", &outputs, arg("q"), arg("v"), "(y, y', J, Phi, Phidot nu)")
+      .def("reduced_rnea", &reduced_rnea, arg("q"), arg("v"), arg("u"), "S^T rnea(q, v, S u)")
+      .def("decoupling", &decoupling, arg("phi"), arg("w"), arg("weight_inv").none(true), arg("eps"),
+           "(SolveStatus, sigma_min, (u, sigma_min, damped))")
+      .def("set_whole_body_law", &set_whole_body_law, arg("dims"), arg("kp"), arg("kd"), arg("posture_kp"),
+           arg("posture_kd"), arg("preferred_arm_q"), arg("arm_coords"), arg("weight_inv").none(true), arg("eps"),
+           arg("redundant"))
+      .def("whole_body", &whole_body, arg("q"), arg("nu"), arg("coords"), arg("position"), arg("velocity"),
+           arg("acceleration"), "(SolveStatus, sigma_min, (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma, damped))");
+}

@@ -1,42 +1,57 @@
-"""Compile mobman's C++ kernels (``kernels.cpp``) against Pinocchio's headers and cache the library.
+"""Compile mobman's C++ kernels (``kernels.cpp``) into a Python extension module and cache it.
 
-The library is built once per source, compiler, flags, header version and CPU and kept in the user's cache
-(``$MOBMAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/mobman``, else ``~/.cache/mobman``). It uses
-Pinocchio's header-only templates and Eigen only; nothing links against Pinocchio's shared
+``kernels.cpp`` binds its kernels with pybind11 (module ``_kernels``): the compiler checks every
+argument and result type, and the constants Python needs (status codes, joint codes) come from the
+module itself. The module is built once per source, compiler, flags, header versions (Pinocchio,
+Eigen, Boost, pybind11, Python), Python ABI and CPU, kept in the user's cache (``$MOBMAN_CACHE_DIR``,
+else ``$XDG_CACHE_HOME/mobman``, else ``~/.cache/mobman``) and loaded from there with importlib.
+It uses Pinocchio's header-only templates and Eigen only; nothing links against Pinocchio's shared
 libraries, so it does not depend on their ABI.
 
 Headers are looked up in this order: ``$MOBMAN_PINOCCHIO_INCLUDE`` and ``$MOBMAN_EIGEN_INCLUDE``
 (one directory each), then the ``include`` directory of the installed ``pin`` wheel (its
 ``cmeel.prefix``, which also holds Boost and, with the ``cmeel-eigen`` package, Eigen), then
-``/usr/include`` and ``/opt/openrobots/include``. The compiler is ``$CXX``, else ``c++``/``g++``/
-``clang++`` on the PATH.
+``/usr/include`` and ``/opt/openrobots/include``; pybind11's from the installed ``pybind11``
+package (``pip install pybind11``, or the ``native`` extra), Python's from
+``sysconfig.get_paths()["include"]`` (Debian's ``python3-dev`` package for the system Python).
+The compiler is ``$CXX``, else ``c++``/``g++``/``clang++`` on the PATH. The toolchain and the
+cache path are computed once per process (per value of these environment variables).
 
 Building takes about two minutes and up to 4 GB of memory on a 2-core machine; ``mobman native
 build`` does it ahead of time (the set-up script runs it). Concurrent builds (parallel sweep
-workers) wait on a file lock and the finished library is moved into place atomically.
+workers) wait on a file lock, the finished module is moved into place atomically, and older builds
+for the same Python ABI are then removed from the cache.
 """
 
 from __future__ import annotations
 
-import ctypes
 import fcntl
+import functools
 import hashlib
+import importlib.machinery
+import importlib.util
 import os
 import platform
+import re
 import shutil
 import subprocess
 import sys
+import sysconfig
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 
 import pinocchio
 
 from mobman.errors import BuildError
 
 SOURCE = Path(__file__).with_name("kernels.cpp")
-ABI_VERSION = 5  # mm_abi_version() of a library this Python code can drive
+MODULE = "_kernels"  # PYBIND11_MODULE(_kernels, m) in kernels.cpp: the name importlib initializes
+PREFIX = "mobman_native-"  # cached builds are PREFIX + key + EXT_SUFFIX
+EXT_SUFFIX: str = sysconfig.get_config_var("EXT_SUFFIX") or ".so"  # this Python's ABI tag, e.g. .cpython-311-...so
+PYBIND11_MIN = (2, 13)
 
 # what Pinocchio's own CMake export sets for its users (variant of 25 joint types needs the larger MPL limits)
 _DEFINES = (
@@ -48,7 +63,7 @@ _DEFINES = (
 )
 # -march=native: tuned to this CPU (25 % faster than plain -O2 here); the CPU is part of the cache key
 _FLAGS = ("-O3", "-march=native", "-std=c++17", "-fPIC", "-shared", "-fvisibility=hidden", "-w")
-_loaded: dict[Path, ctypes.CDLL] = {}
+_loaded: dict[Path, ModuleType] = {}
 
 
 @dataclass(frozen=True)
@@ -57,7 +72,7 @@ class Toolchain:
 
     Attributes:
         compiler: path of the C++ compiler.
-        include_dirs: header directories (Pinocchio, Boost, Eigen).
+        include_dirs: header directories (Pinocchio, Boost, Eigen, pybind11, Python).
         version: the compiler's ``--version`` first line.
     """
 
@@ -74,11 +89,8 @@ def cache_dir() -> Path:
     return Path(base) / "mobman"
 
 
-def _candidate_include_dirs() -> list[Path]:
-    out = []
-    for var in ("MOBMAN_PINOCCHIO_INCLUDE", "MOBMAN_EIGEN_INCLUDE"):
-        if os.environ.get(var):
-            out.append(Path(os.environ[var]))
+def _candidate_include_dirs(pinocchio_include: str | None = None, eigen_include: str | None = None) -> list[Path]:
+    out = [Path(d) for d in (pinocchio_include, eigen_include) if d]
     pkg = Path(pinocchio.__file__).resolve()
     for parent in pkg.parents:  # .../cmeel.prefix/lib/python3.X/site-packages/pinocchio/__init__.py
         if parent.name == "cmeel.prefix":
@@ -88,15 +100,62 @@ def _candidate_include_dirs() -> list[Path]:
     return out
 
 
+def _pybind11_include() -> str:
+    """pybind11's header directory, or a :class:`BuildError` saying how to install it."""
+    try:
+        import pybind11
+    except ImportError:
+        raise BuildError(
+            "pybind11 is not installed (the native kernels are bound with it): pip install pybind11 "
+            "(or pip install 'mobman[native]')"
+        ) from None
+    version = tuple(int(p) for p in re.findall(r"\d+", pybind11.__version__)[:2])
+    if version < PYBIND11_MIN:
+        raise BuildError(
+            f"pybind11 {pybind11.__version__} is too old (>= {'.'.join(map(str, PYBIND11_MIN))} needed): "
+            "pip install -U pybind11"
+        )
+    return str(pybind11.get_include())
+
+
+def _python_include_dirs() -> list[str]:
+    """This Python's C headers (``Python.h``, ``pyconfig.h``), or a :class:`BuildError` naming the package."""
+    paths = sysconfig.get_paths()
+    include = Path(paths["include"])
+    if not (include / "Python.h").is_file():
+        ver = f"{sys.version_info.major}.{sys.version_info.minor}"
+        raise BuildError(
+            f"Python's C headers are missing (no Python.h in {include}), the native kernels need them: "
+            f"install the python3-dev package (Debian/Ubuntu: apt-get install python3-dev, or python{ver}-dev "
+            f"for this Python {ver}; Fedora: python3-devel)"
+        )
+    return list(dict.fromkeys(str(Path(paths[k])) for k in ("include", "platinclude")))
+
+
 def find_toolchain() -> Toolchain:
-    """The compiler and header directories, or a :class:`BuildError` naming what is missing."""
-    compiler = os.environ.get("CXX") or next(
-        (p for p in (shutil.which(c) for c in ("c++", "g++", "clang++")) if p), None
+    """The compiler and header directories, or a :class:`BuildError` naming what is missing.
+
+    Computed once per process for each value of ``$CXX``, ``$PATH``, ``$MOBMAN_PINOCCHIO_INCLUDE``
+    and ``$MOBMAN_EIGEN_INCLUDE`` (it runs the compiler); a failure is not cached.
+    """
+    env = os.environ
+    return _find_toolchain(
+        env.get("CXX"), env.get("PATH"), env.get("MOBMAN_PINOCCHIO_INCLUDE"), env.get("MOBMAN_EIGEN_INCLUDE")
+    )
+
+
+@functools.cache
+def _find_toolchain(
+    cxx: str | None, search_path: str | None, pinocchio_include: str | None, eigen_include: str | None
+) -> Toolchain:
+    compiler = cxx or next(
+        (p for p in (shutil.which(c, path=search_path) for c in ("c++", "g++", "clang++")) if p), None
     )
     if not compiler:
         raise BuildError("no C++ compiler found (set CXX or install g++); mobman falls back to Python")
     found: dict[str, Path] = {}
-    for d in _candidate_include_dirs():
+    candidates = _candidate_include_dirs(pinocchio_include, eigen_include)
+    for d in candidates:
         for key, marker in (
             ("pinocchio", "pinocchio/multibody.hpp"),
             ("boost", "boost/variant.hpp"),
@@ -107,22 +166,32 @@ def find_toolchain() -> Toolchain:
     missing = [k for k in ("pinocchio", "boost", "eigen") if k not in found]
     if missing:
         hint = " (pip install cmeel-eigen)" if "eigen" in missing else ""
-        raise BuildError(
-            f"headers not found: {', '.join(missing)}{hint}; searched {[str(d) for d in _candidate_include_dirs()]}"
-        )
+        raise BuildError(f"headers not found: {', '.join(missing)}{hint}; searched {[str(d) for d in candidates]}")
+    binding_dirs = [_pybind11_include(), *_python_include_dirs()]
     try:
         version = subprocess.run([compiler, "--version"], capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError) as exc:
         raise BuildError(f"the C++ compiler {compiler} does not run: {exc}") from None
-    dirs = tuple(dict.fromkeys(str(found[k]) for k in ("pinocchio", "boost", "eigen")))
+    dirs = tuple(dict.fromkeys([*(str(found[k]) for k in ("pinocchio", "boost", "eigen")), *binding_dirs]))
     return Toolchain(compiler=compiler, include_dirs=dirs, version=version.splitlines()[0] if version else "")
+
+
+# headers whose contents go into the cache key (a change rebuilds)
+_STAMPED_HEADERS = (
+    "pinocchio/config.hpp",
+    "Eigen/src/Core/util/Macros.h",
+    "boost/version.hpp",
+    "pybind11/detail/common.h",
+    "patchlevel.h",
+    "pyconfig.h",
+)
 
 
 def _header_stamp(include_dirs: tuple[str, ...]) -> str:
     """Versions of the headers that go into the build (a change rebuilds)."""
     parts = []
     for d in include_dirs:
-        for rel in ("pinocchio/config.hpp", "Eigen/src/Core/util/Macros.h", "boost/version.hpp"):
+        for rel in _STAMPED_HEADERS:
             f = Path(d) / rel
             if f.is_file():
                 parts.append(f"{rel}:{hashlib.sha256(f.read_bytes()).hexdigest()[:16]}")
@@ -139,19 +208,38 @@ def _cpu_model() -> str:
     return "\n".join(first_cpu) or platform.machine() + " " + platform.processor()
 
 
-def library_path(toolchain: Toolchain | None = None) -> Path:
-    """Where the library for this source, compiler, headers and CPU is (or would be) cached."""
-    tc = toolchain or find_toolchain()
+@functools.cache
+def _build_key(tc: Toolchain) -> str:
+    """The hash of everything the build depends on (read once per process and toolchain)."""
     parts = [SOURCE.read_text(), tc.compiler, tc.version, " ".join(_FLAGS + _DEFINES), _header_stamp(tc.include_dirs)]
-    key = hashlib.sha256("\n".join([*parts, _cpu_model()]).encode()).hexdigest()[:16]
-    return cache_dir() / f"mobman_native-{key}.so"
+    return hashlib.sha256("\n".join([*parts, EXT_SUFFIX, _cpu_model()]).encode()).hexdigest()[:16]
+
+
+def library_path(toolchain: Toolchain | None = None) -> Path:
+    """Where the extension module for this source, compiler, headers, Python and CPU is (or would be) cached."""
+    tc = toolchain or find_toolchain()
+    return cache_dir() / f"{PREFIX}{_build_key(tc)}{EXT_SUFFIX}"
+
+
+def _stale_builds(target: Path) -> list[Path]:
+    """The other builds in ``target``'s directory that this Python would use: those of its ABI tag and the
+    untagged libraries of earlier mobman versions (``mobman_native-<key>.so``); other Pythons' are kept."""
+    legacy = re.compile(re.escape(PREFIX) + r"[0-9a-f]{16}\.so")
+    return [
+        f
+        for f in target.parent.glob(PREFIX + "*")
+        if f != target and f.is_file() and (f.name.endswith(EXT_SUFFIX) or legacy.fullmatch(f.name))
+    ]
 
 
 def build(*, force: bool = False, verbose: bool = True) -> Path:
-    """Compile the kernels if they are not cached yet; return the library's path.
+    """Compile the kernels if they are not cached yet; return the extension module's path.
+
+    After a successful build the older builds for this Python (:func:`_stale_builds`) are removed.
 
     Raises:
-        BuildError: no compiler or headers, or the compiler failed (its output is in the message).
+        BuildError: no compiler or headers (Pinocchio, Boost, Eigen, pybind11, Python), or the compiler
+            failed (its output is in the message).
     """
     tc = find_toolchain()
     target = library_path(tc)
@@ -159,7 +247,7 @@ def build(*, force: bool = False, verbose: bool = True) -> Path:
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
     with open(target.parent / "build.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)  # a parallel worker may be building the same library
+        fcntl.flock(lock, fcntl.LOCK_EX)  # a parallel worker may be building the same module
         if target.is_file() and not force:
             return target
         if verbose:
@@ -176,57 +264,34 @@ def build(*, force: bool = False, verbose: bool = True) -> Path:
                     + " ".join(cmd)
                 )
             os.replace(out, target)
+        for stale in _stale_builds(target):  # still under the lock: no other worker is writing one
+            stale.unlink(missing_ok=True)
         if verbose:
             print(f"mobman: native kernels built in {time.perf_counter() - start:.0f} s: {target}", file=sys.stderr)
     return target
 
 
-def load(*, build_if_missing: bool = False) -> ctypes.CDLL:
-    """The loaded library (built first if ``build_if_missing``).
+def load(*, build_if_missing: bool = False) -> ModuleType:
+    """The loaded extension module ``_kernels`` (built first if ``build_if_missing``).
 
     Raises:
-        BuildError: not built (and not asked to build), cannot be built, or of another ABI version.
+        BuildError: not built (and not asked to build), cannot be built, or cannot be loaded.
     """
     path = build(verbose=True) if build_if_missing else library_path()
-    if path in _loaded:
-        return _loaded[path]
+    module = _loaded.get(path)
+    if module is not None:
+        return module
     if not path.is_file():
         raise BuildError(f"the native kernels are not built yet ({path}); run `mobman native build`")
+    name = f"mobman.backends.native.{MODULE}"
+    loader = importlib.machinery.ExtensionFileLoader(name, str(path))
+    spec = importlib.util.spec_from_file_location(name, path, loader=loader)
+    if spec is None:  # pragma: no cover - only for a path importlib cannot represent
+        raise BuildError(f"cannot load {path}: no module spec")
     try:
-        lib = ctypes.CDLL(str(path))
-    except OSError as exc:
+        module = importlib.util.module_from_spec(spec)
+        loader.exec_module(module)
+    except ImportError as exc:
         raise BuildError(f"cannot load {path}: {exc}") from None
-    lib.mm_abi_version.restype = ctypes.c_int
-    if lib.mm_abi_version() != ABI_VERSION:
-        raise BuildError(f"{path} has ABI version {lib.mm_abi_version()}, expected {ABI_VERSION}; rebuild it")
-    _declare(lib)
-    _loaded[path] = lib
-    return lib
-
-
-def _declare(lib: ctypes.CDLL) -> None:
-    """Argument and result types of the C interface (see the top of kernels.cpp)."""
-    ptr, i32, f64 = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
-    lib.mm_last_error.restype = ctypes.c_char_p
-    lib.mm_robot_new.restype = ptr
-    lib.mm_robot_new.argtypes = [i32, ptr, ptr, ptr, ptr, ptr, ptr, ptr, i32, ptr, i32, ptr, i32, ptr, i32]
-    lib.mm_robot_free.restype = None
-    lib.mm_robot_free.argtypes = [ptr]
-    lib.mm_terms.restype = None
-    lib.mm_terms.argtypes = [ptr, ptr, ptr, ptr, ptr]
-    lib.mm_integrate.restype = i32
-    lib.mm_integrate.argtypes = [ptr, ptr, ptr, f64, i32, f64]
-    lib.mm_configuration.restype = None
-    lib.mm_configuration.argtypes = [ptr, ptr, ptr]
-    lib.mm_set_points.restype = i32
-    lib.mm_set_points.argtypes = [ptr, i32, ptr, ptr, ptr]
-    lib.mm_outputs.restype = None
-    lib.mm_outputs.argtypes = [ptr] * 8
-    lib.mm_reduced_rnea.restype = None
-    lib.mm_reduced_rnea.argtypes = [ptr] * 5
-    lib.mm_decoupling.restype = i32
-    lib.mm_decoupling.argtypes = [i32, i32, ptr, ptr, ptr, f64, ptr, ptr, ptr]
-    lib.mm_set_whole_body_law.restype = i32
-    lib.mm_set_whole_body_law.argtypes = [ptr, i32, ptr, ptr, f64, f64, ptr, ptr, ptr, f64, i32]
-    lib.mm_whole_body.restype = i32
-    lib.mm_whole_body.argtypes = [ptr, ptr, ptr]
+    _loaded[path] = module
+    return module

@@ -2,7 +2,7 @@
 
 :class:`NativeModel` copies a robot's Pinocchio model (joint types, placements, inertias,
 armature, gravity), its null-space basis S and its map from minimal coordinates to q into the
-library built by :mod:`mobman.backends.native.library`, then checks the copy: M(q) and h(q, v) of the
+extension module built by :mod:`mobman.backends.native.library`, then checks the copy: M(q) and h(q, v) of the
 compiled model must match Pinocchio's Python bindings at random states to 1e-10 relative (the
 same algorithms on the same inputs; only rounding differs). Its methods then do in one call each
 what the Python code does in many:
@@ -13,10 +13,14 @@ what the Python code does in many:
 * :meth:`NativeModel.outputs`: the Pinocchio part of :meth:`mobman.core.outputs.OutputMap.evaluate`
   (y, y' = J v, J, Phi = J S and Phidot nu for points fixed on bodies);
 * :meth:`NativeModel.reduced_rnea`: :meth:`mobman.core.dynamics.ReducedDynamics.linearizing_torque_at`;
-* :meth:`NativeModel.decoupling`: :class:`mobman.control.linearizing.DecouplingSolver` for one right-hand
+* :meth:`NativeModel.decoupling`: :class:`mobman.control.decoupling.DecouplingSolver` for one right-hand
   side (the same damped least-norm formula; Eigen's symmetric eigensolver instead of LAPACK's);
 * :meth:`NativeModel.whole_body`: :meth:`mobman.control.whole_body.WholeBodyController.compute` with
   "full" compensation, all of the above in one call (set up by :meth:`set_whole_body_law`).
+
+Each method is one call of the pybind11 extension module (``kernels.cpp``, class ``Robot``): numpy
+arrays go in as they are (converted only if they are not contiguous float64), the results come out as
+new arrays the kernels write into, and the constants (joint codes, status codes) are the module's.
 
 :func:`native_model` picks the backend a simulation uses (``"auto"``: compiled when it is built
 and supports the model, else Python).
@@ -24,10 +28,9 @@ and supports the model, else Python).
 
 from __future__ import annotations
 
-import ctypes
 import math
-import weakref
 from collections.abc import Sequence
+from types import ModuleType
 from typing import Literal
 
 import numpy as np
@@ -36,48 +39,41 @@ import pinocchio as pin
 from mobman._types import FloatArray
 from mobman.backends.native import library
 from mobman.core.model import MobileManipulator
-from mobman.errors import BuildError, InputError, ModelError, SingularityError
+from mobman.errors import BuildError, InputError, MobmanError, ModelError, SingularityError
 
 Backend = Literal["auto", "native", "python"]
 BACKENDS: tuple[str, ...] = ("auto", "native", "python")
 
-# Pinocchio joint short names -> codes of kernels.cpp's JointCode (unaligned joints also pass their axis)
-_JOINT_CODES = {
-    "JointModelPlanar": 0,
-    "JointModelRX": 1,
-    "JointModelRY": 2,
-    "JointModelRZ": 3,
-    "JointModelRUBX": 4,
-    "JointModelRUBY": 5,
-    "JointModelRUBZ": 6,
-    "JointModelPX": 7,
-    "JointModelPY": 8,
-    "JointModelPZ": 9,
-    "JointModelRevoluteUnaligned": 10,
-    "JointModelRevoluteUnboundedUnaligned": 11,
-    "JointModelPrismaticUnaligned": 12,
-}
-_UNALIGNED = {10, 11, 12}
 CHECK_RTOL = 1e-10  # same algorithms, same inputs: only rounding differs (measured <= 1e-15)
 _N_CHECKS = 4
 
 
-def _ptr(a: np.ndarray) -> int:
-    return int(a.ctypes.data)
+def decoupling_error(kernels: ModuleType, status: int, sigma: float) -> MobmanError:
+    """The error of :class:`mobman.control.decoupling.DecouplingSolver` for a nonzero ``SolveStatus`` of the
+    kernels' decoupling solve or whole-body law (``sigma``: the smallest singular value found)."""
+    codes = kernels.SolveStatus
+    if status == int(codes.NOT_FINITE):
+        return SingularityError.decoupling("not_finite")
+    if status in (int(codes.SINGULAR), int(codes.LU_SINGULAR)):
+        return SingularityError.decoupling("singular", sigma)
+    if status == int(codes.LAW_NOT_SET):
+        return InputError("the whole-body law is not set (set_whole_body_law)")
+    return SingularityError.decoupling("factorization")
 
 
 class NativeModel:
     """``robot``'s model with null-space basis ``S`` (nv, n_nu) in the compiled kernels.
 
     Raises:
-        BuildError: the library is not built (``mobman native build``) and ``build_if_missing`` is
-            False, or it cannot be built.
+        BuildError: the kernels are not built (``mobman native build``) and ``build_if_missing`` is
+            False, or they cannot be built.
         ModelError: the model has a joint type the kernels do not know, or the compiled copy
             disagrees with Pinocchio.
     """
 
     def __init__(self, robot: MobileManipulator, S: FloatArray, *, build_if_missing: bool = False):
-        self._lib = library.load(build_if_missing=build_if_missing)
+        kernels = library.load(build_if_missing=build_if_missing)
+        self._kernels = kernels
         self.robot = robot
         m = robot.model
         self.nv, self.nq = int(m.nv), int(m.nq)
@@ -85,64 +81,56 @@ class NativeModel:
         if self.S.ndim != 2 or self.S.shape[0] != self.nv:
             raise InputError(f"S must have shape ({self.nv}, n_nu), got {self.S.shape}")
         self.n_nu = self.S.shape[1]
+        joint_codes: dict[str, int] = kernels.JOINT_CODES  # Pinocchio class name -> the kernels' JointCode
+        with_axis = set(kernels.AXIS_JOINT_CODES)
         njoints = int(m.njoints)
         codes = np.zeros(njoints, dtype=np.int32)
         axes = np.zeros((njoints, 3))
         for j in range(1, njoints):
             name = m.joints[j].shortname()
-            if name not in _JOINT_CODES:
+            if name not in joint_codes:
                 raise ModelError(
                     f"the native kernels do not support joint '{m.names[j]}' of type {name}; "
-                    f"supported: {sorted(_JOINT_CODES)} (use backend='python')"
+                    f"supported: {sorted(joint_codes)} (use backend='python')"
                 )
-            codes[j] = _JOINT_CODES[name]
-            if codes[j] in _UNALIGNED:
+            codes[j] = joint_codes[name]
+            if codes[j] in with_axis:
                 axes[j] = np.asarray(m.joints[j].extract().axis, dtype=float)
-        parents = np.asarray(list(m.parents), dtype=np.int32)
-        placements = np.ascontiguousarray([m.jointPlacements[j].homogeneous for j in range(njoints)], dtype=float)
+        placements = np.array([m.jointPlacements[j].homogeneous for j in range(njoints)], dtype=float)
         inertias = np.zeros((njoints, 10))
         for j in range(njoints):
             body = m.inertias[j]
             rot = np.asarray(body.inertia)
             inertias[j] = [body.mass, *body.lever, rot[0, 0], rot[0, 1], rot[1, 1], rot[0, 2], rot[1, 2], rot[2, 2]]
-        gravity = np.ascontiguousarray(m.gravity.linear, dtype=float)
-        armature = np.ascontiguousarray(m.armature, dtype=float)
-        angle_v = np.ascontiguousarray(robot._angle_v, dtype=np.int32)
-        q_from = np.ascontiguousarray(robot._q_from, dtype=np.int32)
-        handle = self._lib.mm_robot_new(
-            njoints, _ptr(codes), _ptr(parents), _ptr(placements), _ptr(inertias), _ptr(axes), _ptr(gravity),
-            _ptr(armature), self.nv, _ptr(self.S), self.n_nu, _ptr(angle_v), len(angle_v), _ptr(q_from), self.nq,
-        )  # fmt: skip
-        if not handle:
-            raise ModelError(f"the native kernels refused {robot.name}: {self._lib.mm_last_error().decode()}")
-        self._handle = ctypes.c_void_p(handle)
-        self._finalizer = weakref.finalize(self, self._lib.mm_robot_free, self._handle)
-        # persistent buffers of the per-period calls: their addresses are taken once
-        self._x, self._tau = np.empty(self.nv + self.n_nu), np.empty(self.n_nu)
-        self._q, self._v = np.empty(self.nq), np.empty(self.nv)
-        self._u, self._tau_out = np.empty(self.n_nu), np.empty(self.n_nu)
-        self._x_ptr, self._tau_ptr = _ptr(self._x), _ptr(self._tau)
-        self._q_ptr, self._v_ptr = _ptr(self._q), _ptr(self._v)
-        self._u_ptr, self._tau_out_ptr = _ptr(self._u), _ptr(self._tau_out)
-        self._phi_in, self._w_in = np.empty((0, self.n_nu)), np.empty(0)  # sized by decoupling()
-        self._phi_ptr = self._w_ptr = self._weight_ptr = 0
-        self._weight_inv: FloatArray | None = None
-        self._sigma, self._damped = np.zeros(1), np.zeros(1, dtype=np.int32)
-        self._sigma_ptr, self._damped_ptr = _ptr(self._sigma), _ptr(self._damped)
-        lib = self._lib
-        self._integrate, self._outputs, self._rnea = lib.mm_integrate, lib.mm_outputs, lib.mm_reduced_rnea
-        self._decoupling = lib.mm_decoupling
-        self.n_out = 0
+        try:
+            self._robot = kernels.Robot(
+                codes, np.asarray(list(m.parents), dtype=np.int32), placements, inertias, axes,
+                np.asarray(m.gravity.linear, dtype=float), np.asarray(m.armature, dtype=float), self.S,
+                np.asarray(robot._angle_v, dtype=np.int32), np.asarray(robot._q_from, dtype=np.int32),
+                self.nq, self.nv,
+            )  # fmt: skip
+        except ValueError as exc:
+            raise ModelError(f"the native kernels refused {robot.name}: {exc}") from None
+        r = self._robot
+        # bound methods of the per-period calls, looked up once
+        self._integrate, self._configuration, self._outputs = r.integrate, r.configuration, r.outputs
+        self._rnea, self._decoupling, self._whole_body = r.reduced_rnea, r.decoupling, r.whole_body
+        self._not_spd = int(kernels.StepStatus.NOT_SPD)
+        self._step_ok = int(kernels.StepStatus.OK)
         self._check_against_pinocchio()
+
+    @property
+    def n_out(self) -> int:
+        """Rows of :meth:`outputs` (0 before :meth:`set_points`)."""
+        return int(self._robot.n_out)
 
     # ------------------------------------------------------------------ checks
     def terms(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(M(q), h(q, v)) of the compiled model, for checks."""
-        qa, va = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(v, dtype=float)
+        qa, va = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         if qa.shape != (self.nq,) or va.shape != (self.nv,):
             raise InputError(f"q and v must have shapes ({self.nq},) and ({self.nv},), got {qa.shape}, {va.shape}")
-        mass, bias = np.empty((self.nv, self.nv)), np.empty(self.nv)
-        self._lib.mm_terms(self._handle, _ptr(qa), _ptr(va), _ptr(mass), _ptr(bias))
+        mass, bias = self._robot.terms(qa, va)
         return mass, bias
 
     def _check_against_pinocchio(self) -> None:
@@ -176,68 +164,45 @@ class NativeModel:
         self, x: FloatArray, tau: FloatArray, dt: float, substeps: int, max_abs: float
     ) -> tuple[FloatArray, bool]:
         """:meth:`integrate_state` and whether every entry of the new state is finite and <= ``max_abs``."""
-        self._x[:] = x
-        self._tau[:] = tau
-        status = self._integrate(self._handle, self._x_ptr, self._tau_ptr, dt, substeps, max_abs)
-        if status == 1:
+        new, status = self._integrate(x, tau, dt, substeps, max_abs)
+        if status == self._not_spd:
             raise SingularityError("the reduced mass matrix H = S^T M S is not positive definite", value=0.0)
-        return self._x.copy(), status == 0
+        return new, status == self._step_ok
 
     def configuration(self, coords: FloatArray) -> FloatArray:
         """q for minimal coordinates ``coords`` (:meth:`MobileManipulator.configuration_unchecked`)."""
-        self._v[:] = coords  # coords has nv entries: it goes in through the v buffer
-        self._lib.mm_configuration(self._handle, self._v_ptr, self._q_ptr)
-        return self._q.copy()
+        return self._configuration(coords)
 
     # ------------------------------------------------------------- control law
     def set_points(self, points: Sequence[tuple[int, FloatArray, int]]) -> None:
-        """The output points for :meth:`outputs`: (parent joint id, 4x4 placement in that joint's frame, dims)."""
+        """The output points for :meth:`outputs`: (parent joint id, 4x4 placement in that joint's frame, dims).
+
+        Setting them unsets the whole-body law (:meth:`set_whole_body_law`), which is made for its points.
+        """
         joints = np.array([p[0] for p in points], dtype=np.int32)
-        placements = np.ascontiguousarray([p[1] for p in points], dtype=float).reshape(len(points), 16)
+        placements = np.array([p[1] for p in points], dtype=float).reshape(len(points), 16)
         dims = np.array([p[2] for p in points], dtype=np.int32)
-        if self._lib.mm_set_points(self._handle, len(points), _ptr(joints), _ptr(placements), _ptr(dims)):
-            raise InputError(f"bad output points: {self._lib.mm_last_error().decode()}")
-        self.n_out = int(dims.sum())
-        self._y, self._yd, self._acc = np.empty(self.n_out), np.empty(self.n_out), np.empty(self.n_out)
-        self._jac, self._phi = np.empty((self.n_out, self.nv)), np.empty((self.n_out, self.n_nu))
-        self._out_ptrs = tuple(_ptr(a) for a in (self._y, self._yd, self._jac, self._phi, self._acc))
+        try:
+            self._robot.set_points(joints, placements, dims)
+        except ValueError as exc:
+            raise InputError(f"bad output points: {exc}") from None
 
     def outputs(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, ...]:
         """(y, y', J, Phi, Phidot nu) of the points at (q, v = S nu), new arrays."""
-        self._q[:] = q
-        self._v[:] = v
-        self._outputs(self._handle, self._q_ptr, self._v_ptr, *self._out_ptrs)
-        return self._y.copy(), self._yd.copy(), self._jac.copy(), self._phi.copy(), self._acc.copy()
+        return self._outputs(q, v)
 
     def reduced_rnea(self, q: FloatArray, v: FloatArray, u: FloatArray) -> FloatArray:
         """tau = S^T rnea(q, v, S u) [N m] (:meth:`ReducedDynamics.linearizing_torque_at`)."""
-        self._q[:] = q
-        self._v[:] = v
-        self._u[:] = u
-        self._rnea(self._handle, self._q_ptr, self._v_ptr, self._u_ptr, self._tau_out_ptr)
-        return self._tau_out.copy()
+        return self._rnea(q, v, u)
 
     def decoupling(
         self, phi: FloatArray, w: FloatArray, weight_inv: FloatArray | None, eps: float
     ) -> tuple[FloatArray, float, bool]:
-        """(u, sigma_min, damped) of :class:`mobman.control.linearizing.DecouplingSolver` for Phi (m, n_nu), w (m,)."""
-        m = phi.shape[0]
-        if m != self._phi_in.shape[0]:
-            self._phi_in, self._w_in = np.empty((m, self.n_nu)), np.empty(m)
-            self._phi_ptr, self._w_ptr = _ptr(self._phi_in), _ptr(self._w_in)
-        self._phi_in[:] = phi
-        self._w_in[:] = w
-        if weight_inv is not None and weight_inv is not self._weight_inv:
-            self._weight_inv = np.ascontiguousarray(weight_inv, dtype=float)
-            self._weight_ptr = _ptr(self._weight_inv)
-        status = self._decoupling(
-            m, self.n_nu, self._phi_ptr, self._w_ptr, None if weight_inv is None else self._weight_ptr, eps,
-            self._u_ptr, self._sigma_ptr, self._damped_ptr,
-        )  # fmt: skip
-        sigma = float(self._sigma[0])
+        """(u, sigma_min, damped) of :class:`mobman.control.decoupling.DecouplingSolver` for Phi (m, n_nu), w (m,)."""
+        status, sigma, result = self._decoupling(phi, w, weight_inv, eps)
         if status:
-            self._raise_decoupling_status(status, sigma)
-        return self._u.copy(), sigma, bool(self._damped[0])
+            raise decoupling_error(self._kernels, status, sigma)
+        return result
 
     def set_whole_body_law(
         self,
@@ -264,29 +229,13 @@ class NativeModel:
             eps: the damping threshold.
             redundant: whether the null-space term is added (n_nu > dims + 2).
         """
-        m, n_arm = dims + 2, self.n_nu - 2
-        # the library copies these constants: the arrays need to live only for the call
-        kp_a = np.ascontiguousarray(kp, dtype=float).reshape(m, m)
-        kd_a = np.ascontiguousarray(kd, dtype=float).reshape(m, m)
-        pref = np.ascontiguousarray(preferred_arm_q, dtype=float).reshape(n_arm)
-        arm = np.ascontiguousarray(arm_coords, dtype=np.int32).reshape(n_arm)
-        wi = None if weight_inv is None else np.ascontiguousarray(weight_inv, dtype=float).reshape(self.n_nu, -1)
-        if self._lib.mm_set_whole_body_law(
-            self._handle, dims, _ptr(kp_a), _ptr(kd_a), float(posture_kp), float(posture_kd), _ptr(pref),
-            _ptr(arm), None if wi is None else _ptr(wi), float(eps), int(redundant),
-        ):  # fmt: skip
-            raise InputError(f"the whole-body law cannot be set: {self._lib.mm_last_error().decode()}")
-        # one input buffer [q, nu, coords, target p, v, a] and one output buffer (layouts: kernels.cpp)
-        nq, nv, n_nu = self.nq, self.nv, self.n_nu
-        self._law_in = np.empty(nq + n_nu + nv + 3 * dims)
-        self._law_in_ptr = _ptr(self._law_in)
-        self._law_in_at = np.cumsum([0, nq, n_nu, nv, dims, dims, dims]).tolist()
-        at = np.cumsum([0, n_nu, n_nu, m, m, m, m, m * nv, m * n_nu, 2]).tolist()
-        self._law_out = np.empty(at[-1])
-        self._law_out_ptr = _ptr(self._law_out)
-        self._law_out_at = at
-        self._law_shapes = (m, nv, n_nu)
-        self._whole_body = self._lib.mm_whole_body
+        try:  # the kernels copy these constants
+            self._robot.set_whole_body_law(
+                int(dims), kp, kd, float(posture_kp), float(posture_kd), preferred_arm_q,
+                np.asarray(arm_coords, dtype=np.int32), weight_inv, float(eps), bool(redundant),
+            )  # fmt: skip
+        except ValueError as exc:
+            raise InputError(f"the whole-body law cannot be set: {exc}") from None
 
     def whole_body(
         self,
@@ -299,39 +248,11 @@ class NativeModel:
     ) -> tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool]:
         """(tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped) of the whole-body law at
         (q, nu) (``coords``: the same state in minimal coordinates) for the end-effector target.
-        The arrays are views into one new array per call."""
-        buf, a = self._law_in, self._law_in_at
-        buf[a[0] : a[1]] = q
-        buf[a[1] : a[2]] = nu
-        buf[a[2] : a[3]] = coords
-        buf[a[3] : a[4]] = position
-        buf[a[4] : a[5]] = velocity
-        buf[a[5] : a[6]] = acceleration
-        status = self._whole_body(self._handle, self._law_in_ptr, self._law_out_ptr)
-        out = self._law_out.copy()  # one copy; the results are views into it
-        b = self._law_out_at
+        The arrays are new on each call."""
+        status, sigma, result = self._whole_body(q, nu, coords, position, velocity, acceleration)
         if status:
-            self._raise_decoupling_status(status, float(out[b[8]]))
-        m, nv, n_nu = self._law_shapes
-        outputs = (
-            out[b[3] : b[4]],  # y
-            out[b[4] : b[5]],  # y'
-            out[b[6] : b[7]].reshape(m, nv),  # J
-            out[b[7] : b[8]].reshape(m, n_nu),  # Phi
-            out[b[5] : b[6]],  # Phidot nu
-        )
-        return out[: b[1]], out[b[1] : b[2]], out[b[2] : b[3]], outputs, float(out[b[8]]), bool(out[b[8] + 1])
-
-    @staticmethod
-    def _raise_decoupling_status(status: int, sigma: float) -> None:
-        """The SingularityError of :class:`mobman.control.linearizing.DecouplingSolver` for a kernel's status."""
-        if status == 1:
-            raise SingularityError("the decoupling matrix Phi is not finite (has the state diverged?)", value=math.nan)
-        if status in (2, 4):
-            raise SingularityError("the decoupling matrix Phi is singular", value=sigma)
-        if status == 5:
-            raise InputError("the whole-body law is not set (set_whole_body_law)")
-        raise SingularityError("the decoupling matrix Phi could not be factorized", value=math.nan)
+            raise decoupling_error(self._kernels, status, sigma)
+        return result
 
 
 def native_model(robot: MobileManipulator, S: FloatArray, backend: Backend = "auto") -> NativeModel | None:
