@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from mobman.control import DecouplingSolver, Gains, LinearizingController
+from mobman.control.gains import commanded_acceleration, commanded_acceleration_floats
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.outputs import OutputMap, end_effector, reference_point
 from mobman.errors import InputError, SingularityError
@@ -175,3 +176,16 @@ def test_more_outputs_than_inputs_is_refused(paper_robot):
     om = OutputMap(dyn.robot, [reference_point(1.0, 0.0), end_effector(dyn.robot)], dyn.S)
     with pytest.raises(InputError, match="cannot be decoupled"):
         LinearizingController(dyn, om, Gains())
+
+
+@pytest.mark.parametrize("m", [2, 3, 5])
+def test_commanded_acceleration_is_eq_23_and_its_float_form_agrees(rng, m):
+    kp, kd = rng.uniform(0.5, 100.0, m), rng.uniform(0.5, 20.0, m)
+    y_des, yd_des, ydd_des, y, yd = (rng.normal(size=m) for _ in range(5))
+    expected = ydd_des + kd * (yd_des - yd) + kp * (y_des - y)
+    np.testing.assert_allclose(commanded_acceleration(kp, kd, y_des, yd_des, ydd_des, y, yd), expected, rtol=1e-15)
+    np.testing.assert_allclose(
+        commanded_acceleration(np.diag(kp), np.diag(kd), y_des, yd_des, ydd_des, y, yd), expected, rtol=1e-14
+    )
+    floats = commanded_acceleration_floats(*(a.tolist() for a in (kp, kd, y_des, yd_des, ydd_des, y, yd)))
+    np.testing.assert_array_equal(floats, commanded_acceleration(kp, kd, y_des, yd_des, ydd_des, y, yd))
