@@ -13,6 +13,8 @@ from mobman.control import (
     CoordinationGains,
     DecouplingSolver,
     Gains,
+    LimitedWholeBodyController,
+    LimitOptions,
     LinearizingController,
     WholeBodyController,
 )
@@ -22,6 +24,7 @@ from mobman.core.model import DriveGeometry, MobileManipulator
 from mobman.core.outputs import OutputMap, OutputState, PointOutput, end_effector, reference_point
 from mobman.core.planar_arm import PlanarTwoLinkArm
 from mobman.core.preferred import PreferredConfiguration, preferred_configuration
+from mobman.description.limits import JointLimits, PlatformLimits, RobotLimits, urdf_limits
 from mobman.description.loader import load_urdf, mount_arm_urdf
 from mobman.description.parameters import PaperRobotParameters, PlanarArmParameters, PlatformParameters
 from mobman.description.robots import panda_on_platform, paper_robot, robot_by_name, tiago, ur5_on_platform
@@ -76,6 +79,9 @@ __all__ = [
     "FigureEightPath",
     "Gains",
     "InputError",
+    "JointLimits",
+    "LimitOptions",
+    "LimitedWholeBodyController",
     "LinePath",
     "LinearizingController",
     "MobileManipulator",
@@ -91,12 +97,14 @@ __all__ = [
     "PathSource",
     "PlanarArmParameters",
     "PlanarTwoLinkArm",
+    "PlatformLimits",
     "PlatformParameters",
     "PointOutput",
     "PreferredConfiguration",
     "ReachError",
     "ReducedDynamics",
     "ReducedTerms",
+    "RobotLimits",
     "RollingConstraints",
     "RunSummary",
     "Simulation",
@@ -124,4 +132,5 @@ __all__ = [
     "summarize",
     "tiago",
     "ur5_on_platform",
+    "urdf_limits",
 ]

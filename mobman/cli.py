@@ -1,4 +1,5 @@
-"""Command-line interface: ``mobman reproduce``, ``run``, ``interaction``, ``faults``, ``sweep``, ``inspect``.
+"""Command-line interface: ``mobman reproduce``, ``run``, ``interaction``, ``faults``, ``stress``, ``sweep``,
+``inspect``, ``native``.
 
 Errors are printed as one line and the exit code is 2 (bad input or a failed
 run); ``--debug`` shows the traceback instead.
@@ -86,9 +87,12 @@ def _run(args: argparse.Namespace) -> int:
             duration_s=args.duration,
             control_rate_hz=args.rate,
             compensation=args.compensation,
+            coordination=args.coordination,
             speed_m_s=args.speed,
             seed=args.seed,
             progress=not args.quiet,
+            limits="urdf" if args.limits == "urdf" else None,
+            limit_handling=args.limit_handling,
         )
     saved = res.save(out, name)
     print(f"  log: {saved.npz}, {saved.json}")
@@ -103,7 +107,23 @@ def _run(args: argparse.Namespace) -> int:
         f"end effector RMS error after {settle:g} s: {ee_rms:.3e} m (max {ee_max:.3e} m); Pr RMS error {pr_rms:.3e} m; "
         f"manipulability after {settle:g} s >= {100 * w[res.t >= settle].min():.2f} % of the preferred configuration's"
     )
+    if args.limits == "urdf":
+        _print_limit_check(res)
     return 0
+
+
+def _print_limit_check(res: Any) -> None:
+    from mobman.description.limits import urdf_limits
+    from mobman.sim.metrics import check_limits
+
+    c = check_limits(res, urdf_limits(res.robot))
+    limited = res.log.get("limited")
+    share = f"; the law was limited in {100 * limited.mean():.1f} % of the samples" if limited is not None else ""
+    print(
+        f"URDF limits: {c.total} violating samples (torque {c.torque_violations}, rate {c.rate_violations}, "
+        f"position {c.position_violations}); worst |tau| / effort {c.worst_torque_ratio:.3f}, "
+        f"|nu| / velocity limit {c.worst_rate_ratio:.3f}{share}"
+    )
 
 
 def _write_study(out: Path, stem: str, table: str, rows: Sequence[Any]) -> None:
@@ -117,7 +137,9 @@ def _interaction(args: argparse.Namespace) -> int:
     from mobman.studies.interaction import interaction_study, interaction_table
 
     out = _ensure_dir(args.out)
-    rows = interaction_study(args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate)
+    rows = interaction_study(
+        args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate, coordination=args.coordination
+    )
     _write_study(out, f"interaction_{args.robot}_{args.path}", interaction_table(rows), rows)
     return 0
 
@@ -126,8 +148,23 @@ def _faults(args: argparse.Namespace) -> int:
     from mobman.studies.robustness import fault_study, fault_table
 
     out = _ensure_dir(args.out)
-    rows = fault_study(args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate)
+    rows = fault_study(
+        args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate, coordination=args.coordination
+    )
     _write_study(out, f"faults_{args.robot}_{args.path}", fault_table(rows), rows)
+    return 0
+
+
+def _stress(args: argparse.Namespace) -> int:
+    from mobman.studies.stress import stress_study, stress_table
+    from mobman.viz.figures import plot_coordination
+
+    out = _ensure_dir(args.out)
+    rows, runs = stress_study(args.robot, duration_s=args.duration, control_rate_hz=args.rate)
+    _write_study(out, f"stress_{args.robot}", stress_table(rows), rows)
+    scenario = next(iter(dict.fromkeys(s for s, _ in runs)))
+    shown = {law: res for (s, law), res in runs.items() if s == scenario and law.endswith("limited")}
+    print(f"  figure: {plot_coordination(shown, out / f'coordination_{args.robot}.png')}")
     return 0
 
 
@@ -188,7 +225,8 @@ def _add_robot_and_path(p: argparse.ArgumentParser) -> None:
 
 
 def _add_run(sub: Any) -> None:
-    from mobman.control.whole_body import COMPENSATIONS
+    from mobman.control.whole_body import COMPENSATIONS, COORDINATIONS
+    from mobman.sim.full_loop import LIMIT_HANDLINGS
 
     run = sub.add_parser("run", help="one coordinated run of a robot on a path: log, figures, animation")
     _add_robot_and_path(run)
@@ -204,6 +242,26 @@ def _add_run(sub: Any) -> None:
         default="full",
         help="coupling terms the full-mode torque law uses (default full)",
     )
+    run.add_argument(
+        "--coordination",
+        choices=COORDINATIONS,
+        default="arm_leads",
+        help="full mode: arm_leads (the arm tracks the path, Pr follows the end effector; default) or seed "
+        "(Pr moves with the end effector)",
+    )
+    run.add_argument(
+        "--limits",
+        choices=("none", "urdf"),
+        default="none",
+        help="full mode: urdf = the URDF's effort, velocity and position limits hold (actuators saturate, the "
+        "law respects them); none = no limits (default)",
+    )
+    run.add_argument(
+        "--limit-handling",
+        choices=LIMIT_HANDLINGS,
+        default="qp",
+        help="with --limits urdf: qp = the limited law (default), clip = the unconstrained law, torques clipped",
+    )
     run.add_argument("--speed", type=float, default=0.3, help="end-effector path speed [m/s] (default 0.3)")
     run.add_argument("--seed", type=int, default=0, help="seed of the online path (default 0)")
     run.add_argument("--no-html", dest="html", action="store_false", help="skip the MeshCat HTML animation")
@@ -213,13 +271,29 @@ def _add_run(sub: Any) -> None:
 
 
 def _add_studies(sub: Any) -> None:
+    from mobman.control.whole_body import COORDINATIONS
+
     for name, help_text, func in (
         ("interaction", "the dynamic interaction study: four torque laws on one run", _interaction),
         ("faults", "the controller under sensor noise, saturation, payload, wrong radius", _faults),
     ):
         p = sub.add_parser(name, help=help_text)
         _add_robot_and_path(p)
+        p.add_argument(
+            "--coordination",
+            choices=COORDINATIONS,
+            default="seed",
+            help="the law studied: seed (Pr moves with the end effector; default) or arm_leads",
+        )
         p.set_defaults(func=func)
+    stress = sub.add_parser(
+        "stress", help="scenarios where the URDF limits bind: laws with and without limits, and the limited law"
+    )
+    stress.add_argument("--robot", choices=("tiago", "paper", "panda-on-platform", "ur5-on-platform"), default="tiago")
+    stress.add_argument("--out", required=True, help="output directory")
+    stress.add_argument("--duration", type=float, default=10.0, help="simulated time per run [s] (default 10)")
+    stress.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+    stress.set_defaults(func=_stress)
 
 
 def _add_native_and_inspect(sub: Any) -> None:

@@ -374,3 +374,63 @@ class OnlinePath:
             + np.sum(amp * ((np.cos(ph) - np.cos(w * t + ph)) / w - np.sin(ph) * t), axis=1)
         )
         return _with_height(tuple(self.start_m), pos, vel, acc)
+
+
+class WigglePath:
+    """A path with a fast sinusoidal component added, as a hand's tremor or a sensor's oscillation:
+
+        p(t) = p_base(t) + A sin(2 pi f t) d,   d a unit direction (planar, in the world frame)
+
+    Args:
+        base: the slow path.
+        amplitude_m: A [m] (>= 0).
+        frequency_hz: f [Hz] (> 0).
+        direction: d, (x, y) (normalized here; default +X).
+    """
+
+    def __init__(
+        self, base: PathSource, amplitude_m: float, frequency_hz: float, direction: ArrayLike = (1.0, 0.0)
+    ):
+        self.base = base
+        self.amplitude_m = finite_float("wiggle amplitude_m", amplitude_m, nonnegative=True)
+        self.frequency_hz = finite_float("wiggle frequency_hz", frequency_hz, positive=True)
+        d = finite_array("wiggle direction", direction, (2,))
+        norm = float(np.linalg.norm(d))
+        if norm == 0.0:
+            raise InputError("wiggle direction must not be zero")
+        self.direction = d / norm
+
+    def sample(self, t: float) -> PathSample:
+        s = self.base.sample(t)
+        w = 2.0 * math.pi * self.frequency_hz
+        a, d = self.amplitude_m, np.zeros(len(s.position))
+        d[:2] = self.direction
+        return PathSample(
+            s.position + a * math.sin(w * t) * d,
+            s.velocity + a * w * math.cos(w * t) * d,
+            s.acceleration - a * w * w * math.sin(w * t) * d,
+        )
+
+
+class StepPath:
+    """A path whose target jumps by ``offset_m`` at ``time_s`` (the velocity and acceleration are the base's:
+    a step is what a sensor reports when the tracked object is re-detected elsewhere).
+
+    Args:
+        base: the path before and (shifted) after the step.
+        offset_m: the jump (x, y[, z]) [m].
+        time_s: when it happens [s] (>= 0).
+    """
+
+    def __init__(self, base: PathSource, offset_m: ArrayLike, time_s: float):
+        self.base = base
+        self.offset_m = _planar_or_spatial("step offset_m", offset_m)
+        self.time_s = finite_float("step time_s", time_s, nonnegative=True)
+
+    def sample(self, t: float) -> PathSample:
+        s = self.base.sample(t)
+        if t < self.time_s:
+            return s
+        if len(self.offset_m) != len(s.position):
+            raise InputError(f"step offset_m has {len(self.offset_m)} entries, the path {len(s.position)}")
+        return PathSample(s.position + self.offset_m, s.velocity, s.acceleration)

@@ -82,7 +82,8 @@ def test_full_compensation_beats_no_compensation_on_the_end_effector_error():
 
 
 def test_paper_and_full_mode_move_the_platform_alike_when_the_arm_links_are_massless():
-    """With (nearly) massless arm links the coupled plant is the seed's platform, and both modes must
+    """With (nearly) massless arm links the coupled plant is the seed's platform, and both modes (full mode
+    with the seed's coordination, Pr's feedforward the end effector's acceleration) must
     drive it the same way. The path starts at rest so that the end effector tracks it exactly in
     full mode too. The modes differ only in how the held torques discretize their (identical)
     continuous closed loops, so the difference is O(dt): below 1e-4 m at 1 kHz and about 4x
@@ -95,7 +96,9 @@ def test_paper_and_full_mode_move_the_platform_alike_when_the_arm_links_are_mass
     for rate in (1000.0, 4000.0):
         opts = SimulationOptions(duration_s=2.0, control_rate_hz=rate)
         paper = simulate_paper_mode(robot, path, pref.reference_point_m, options=opts)
-        full = simulate_full_mode(robot, path, pref.reference_point_m, preferred_arm_q=pref.arm_q, options=opts)
+        full = simulate_full_mode(
+            robot, path, pref.reference_point_m, preferred_arm_q=pref.arm_q, coordination="seed", options=opts
+        )
         assert np.abs(paper["q_paper"][-1, :3] - paper["q_paper"][0, :3]).max() > 0.1  # the platform moved
         gaps.append(np.abs(full["q_paper"][:, :3] - paper["q_paper"][:, :3]).max())
     assert gaps[0] < 1e-4
@@ -134,17 +137,21 @@ def test_bad_coordination_setups_are_refused(paper_robot):
     "ee_gains",
     [Gains(100.0, 20.0), Gains((100.0, 50.0), (20.0, 14.0)), Gains(((100.0, 10.0), (10.0, 50.0)), 20.0)],
 )
-def test_commanded_acceleration_is_the_stacked_law_for_scalar_vector_and_matrix_gains(paper_robot, rng, ee_gains):
-    """Diagonal gains take a float path, full matrices a NumPy path; both give a_e and a_r of the docstring."""
+@pytest.mark.parametrize(("coordination", "feedforward"), [("arm_leads", 0.0), ("seed", 1.0)])
+def test_commanded_acceleration_is_the_stacked_law_for_scalar_vector_and_matrix_gains(
+    paper_robot, rng, ee_gains, coordination, feedforward
+):
+    """Diagonal gains take a float path, full matrices a NumPy path; both give a_e and a_r of the docstring,
+    with Pr's feedforward f a_e of the coordination (f = 0: the arm leads; 1: as in the seed)."""
     dyn = ReducedDynamics(paper_robot, "full")
     gains = CoordinationGains(end_effector=ee_gains, reference_point=Gains(4.0, (4.0, 5.0)))
-    ctrl = WholeBodyController(dyn, (0.8, -0.5), ee_dims=2, gains=gains)
+    ctrl = WholeBodyController(dyn, (0.8, -0.5), ee_dims=2, gains=gains, coordination=coordination)
     kp_e, kd_e = ee_gains.matrices(2)
     kp_r, kd_r = gains.reference_point.matrices(2)
     for _ in range(10):
         target = PathSample(*rng.normal(size=(3, 2)))
         y, yd = rng.normal(size=4), rng.normal(size=4)
         a_e = target.acceleration + kd_e @ (target.velocity - yd[:2]) + kp_e @ (target.position - y[:2])
-        a_r = a_e + kd_r @ (yd[:2] - yd[2:]) + kp_r @ (y[:2] - y[2:])
+        a_r = feedforward * a_e + kd_r @ (yd[:2] - yd[2:]) + kp_r @ (y[:2] - y[2:])
         got = ctrl._commanded_acceleration(target, y, yd)
         np.testing.assert_allclose(got, np.concatenate([a_e, a_r]), rtol=1e-13, atol=1e-12)

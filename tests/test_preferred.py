@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from mobman.core.preferred import manipulability, preferred_configuration
+from mobman.errors import InputError
 
 
 def test_two_link_arm_is_solved_analytically(paper_robot):
@@ -49,3 +50,52 @@ def test_numeric_preferred_configuration_is_a_constrained_local_maximum(panda_on
         x = pref.arm_q + step
         w = manipulability(robot, data, robot.configuration(robot.neutral_coordinates(arm=x)))
         assert w <= pref.manipulability + 1e-6
+
+
+def _range_fractions(robot, arm_q):
+    """For each bounded arm joint, its distance to the nearer position limit as a fraction of its range."""
+    m = robot.model
+    out = {}
+    for name, x in zip(robot.arm_joint_names, arm_q):
+        j = m.joints[m.getJointId(name)]
+        if j.nq != 1:
+            continue
+        lo, hi = m.lowerPositionLimit[j.idx_q], m.upperPositionLimit[j.idx_q]
+        out[name] = min(x - lo, hi - x) / (hi - lo)
+    return out
+
+
+def test_tiago_preferred_posture_keeps_five_percent_of_each_range_free(tiago):
+    pref = preferred_configuration(tiago)
+    assert pref.method == "numeric"
+    fractions = _range_fractions(tiago, pref.arm_q)
+    assert set(fractions) == set(tiago.arm_joint_names)  # the torso and all seven arm joints are bounded
+    for name, f in fractions.items():
+        assert f >= 0.05 - 1e-12, (name, f)
+    # the torso would sit on its upper limit (0.35 m) without the margin; with it, 5 % below
+    raw = preferred_configuration(tiago, limit_margin=0.0)
+    assert raw.arm_q[0] == pytest.approx(0.35, abs=1e-9)
+    assert pref.arm_q[0] == pytest.approx(0.35 - 0.05 * 0.35, abs=1e-9)
+    # the same end-effector height, a little less manipulability
+    assert pref.end_effector_m[2] == pytest.approx(raw.end_effector_m[2], abs=1e-6)
+    assert 0.99 * raw.manipulability < pref.manipulability < raw.manipulability
+
+
+def test_a_larger_margin_keeps_more_of_the_range_free(tiago):
+    pref = preferred_configuration(tiago, limit_margin=0.2)
+    for name, f in _range_fractions(tiago, pref.arm_q).items():
+        assert f >= 0.2 - 1e-12, (name, f)
+
+
+def test_a_start_outside_the_shrunk_bounds_is_moved_inside(tiago):
+    start = np.array([0.35, 0.0, -1.57079632679, 0.0, 0.0, 0.0, 0.0, 0.0])  # torso and arm_1 on their limits
+    pref = preferred_configuration(tiago, start_arm_q=start, end_effector_height_m=0.8)
+    for name, f in _range_fractions(tiago, pref.arm_q).items():
+        assert f >= 0.05 - 1e-12, (name, f)
+
+
+@pytest.mark.parametrize("margin", [-0.01, 0.5, 0.7, float("nan"), float("inf")])
+def test_limit_margin_is_validated(paper_robot, tiago, margin):
+    for robot in (paper_robot, tiago):
+        with pytest.raises(InputError, match="limit_margin"):
+            preferred_configuration(robot, limit_margin=margin)

@@ -38,12 +38,14 @@ def test_faults_degrade_tracking_compared_with_the_nominal_run(study):
 
 
 def test_saturation_keeps_torques_at_the_effort_limits():
+    """With the seed's coordination the wheels carry the end effector and ask more than their 6 N m."""
     setup = whole_body_setup("tiago")
     res = simulate_full_mode(
         setup.robot,
         named_path("circle", setup.start_point()),
         setup.preferred.reference_point_m,
         preferred_arm_q=setup.preferred.arm_q,
+        coordination="seed",
         faults=Faults(torque_saturation=True),
         options=SimulationOptions(duration_s=1.0),
     )

@@ -1,9 +1,11 @@
 """Controllers on the reduced dynamics: gains and the commanded output acceleration (seed eq. 23,
 :mod:`.gains`), the decoupling solve u = Phi^+ w (eq. 22, :mod:`.decoupling`), the linearizing law
-(eq. 18, :mod:`.linearizing`) and the whole-body coordination law (:mod:`.whole_body`). Pure
+(eq. 18, :mod:`.linearizing`), the whole-body coordination law (:mod:`.whole_body`) and that law
+under the robot's limits (:mod:`.constrained`). Pure
 computations: nothing here steps a plant, and nothing imports a backend.
 """
 
+from mobman.control.constrained import LimitedInput, LimitedWholeBodyController, LimitOptions, Relaxation
 from mobman.control.decoupling import DecouplingSolver
 from mobman.control.gains import Gains, commanded_acceleration
 from mobman.control.linearizing import ControlOutput, LinearizingController
@@ -14,7 +16,11 @@ __all__ = [
     "CoordinationGains",
     "DecouplingSolver",
     "Gains",
+    "LimitOptions",
+    "LimitedInput",
+    "LimitedWholeBodyController",
     "LinearizingController",
+    "Relaxation",
     "WholeBodyController",
     "commanded_acceleration",
 ]

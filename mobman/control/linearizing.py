@@ -12,7 +12,7 @@ e = y_des - y obeys e'' + Kd e' + Kp e = 0.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from numpy.typing import ArrayLike
 
@@ -34,6 +34,8 @@ class ControlOutput(NamedTuple):
         outputs: the output state the law used.
         sigma_min: smallest singular value of Phi.
         damped: whether damped least squares was used.
+        relaxation: what the robot's limits changed (:class:`mobman.control.constrained.Relaxation`), or
+            None for a law without limits.
     """
 
     tau: FloatArray
@@ -42,6 +44,7 @@ class ControlOutput(NamedTuple):
     outputs: OutputState
     sigma_min: float
     damped: bool
+    relaxation: Any = None
 
 
 class LinearizingController:

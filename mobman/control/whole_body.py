@@ -5,10 +5,23 @@ spatial) and the platform's reference point Pr, y_r (planar). The end
 effector tracks the path; Pr tracks the end effector, as in the seed, but now
 both go through one feedback of the coupled dynamics:
 
-    a_e = ydd_path + Kd_e (yd_path - yd_e) + Kp_e (y_path - y_e)
-    a_r = a_e[:2]  + Kd_r (yd_e[:2] - yd_r) + Kp_r (y_e[:2] - y_r)
+    a_e = ydd_path + Kd_e (yd_path - yd_e) + Kp_e (y_path - y_e)               (eq. 23)
+    a_r = f a_e[:2] + Kd_r (yd_e[:2] - yd_r) + Kp_r (y_e[:2] - y_r)            (eq. 23)
     u   = Phi^#W ([a_e; a_r] - Phidot nu) + (I - Phi^#W Phi) u_0            (eq. 22, redundant)
     tau = H u + S^T h                                                       (eq. 18)
+
+``coordination`` sets the feedforward f of Pr, that is the division of labour:
+
+* ``"arm_leads"`` (f = 0, the default): Pr follows the measured end effector on the seed's
+  gains alone, as the platform of the seed responds to the arm. The arm tracks the path at the
+  end effector's bandwidth and absorbs what the platform does not yet follow (transients, fast
+  path components); it returns to its preferred posture as Pr catches up. Pr's error obeys
+  e_r'' + Kd_r e_r' + Kp_r e_r = ydd_e, so on a path of constant velocity it decays to zero and
+  on a curve it settles at the end effector's acceleration over Kp_r.
+* ``"seed"`` (f = 1): Pr's commanded acceleration includes the end effector's, as the seed's
+  platform law takes the path's acceleration as Pr's feedforward (paper mode). With the arm's
+  dynamics in the same decoupling, once Pr sits on the end effector it moves with it and the arm
+  hardly moves: the wheels carry the end effector (a massless arm gives paper mode's motion).
 
 Phi^#W = W^-1 Phi^T (Phi W^-1 Phi^T)^-1 is the W-weighted least-norm inverse
 (default W = I). When there are more inputs than outputs (spatial arms), the
@@ -55,6 +68,10 @@ from mobman.paths import PathSample
 
 Compensation = Literal["full", "platform", "arm", "none"]
 COMPENSATIONS: tuple[str, ...] = ("full", "platform", "arm", "none")
+Coordination = Literal["arm_leads", "seed"]
+#: The share f of the end effector's commanded (x, y) acceleration in Pr's, per coordination.
+PR_FEEDFORWARD: dict[str, float] = {"arm_leads": 0.0, "seed": 1.0}
+COORDINATIONS: tuple[str, ...] = tuple(PR_FEEDFORWARD)
 
 
 @dataclass(frozen=True)
@@ -93,6 +110,7 @@ class WholeBodyKernel(OutputKernel, DecouplingKernel, Protocol):
         weight_inv: FloatArray | None,
         damping_threshold: float,
         redundant: bool,
+        pr_feedforward: float = 1.0,
     ) -> None: ...
 
     def whole_body(
@@ -117,6 +135,7 @@ class WholeBodyController:
         preferred_arm_q: the posture held in the null space (rad or m per arm joint).
         weight: W of the weighted least-norm inverse, (n_nu, n_nu) SPD (default I).
         compensation: which coupling the torque law uses (see the module docstring).
+        coordination: the division of labour between arm and platform (see the module docstring).
         damping_threshold: eps of the damped least squares (:class:`mobman.control.linearizing.DecouplingSolver`).
         native: a faster evaluation on ``dynamics``' robot and S (:class:`WholeBodyKernel`, e.g. the
             compiled kernels): with "full" compensation the whole law runs there in one call, otherwise
@@ -133,6 +152,7 @@ class WholeBodyController:
         preferred_arm_q: ArrayLike | None = None,
         weight: ArrayLike | None = None,
         compensation: Compensation = "full",
+        coordination: Coordination = "arm_leads",
         damping_threshold: float = 1e-2,
         native: WholeBodyKernel | None = None,
     ):
@@ -140,6 +160,10 @@ class WholeBodyController:
             raise InputError("whole-body coordination needs the full model: ReducedDynamics(robot, 'full')")
         if compensation not in COMPENSATIONS:
             raise InputError(f"compensation must be one of {COMPENSATIONS}, got {compensation!r}")
+        if coordination not in PR_FEEDFORWARD:
+            raise InputError(f"coordination must be one of {COORDINATIONS}, got {coordination!r}")
+        self.coordination: Coordination = coordination
+        self._pr_feedforward = PR_FEEDFORWARD[coordination]
         robot = dynamics.robot
         if robot.n_arm == 0:
             raise InputError(f"{robot.name} has no arm joints to coordinate")
@@ -182,6 +206,7 @@ class WholeBodyController:
                 self.solver.weight_inv,
                 self.solver.damping_threshold,
                 self.redundant,
+                self._pr_feedforward,
             )
         if self._platform_model is not None:
             self._platform_v = robot.velocity_index_map(self._platform_model.robot)
@@ -215,7 +240,7 @@ class WholeBodyController:
 
     def _commanded_acceleration(self, target: PathSample, y: FloatArray, yd: FloatArray) -> FloatArray:
         """[a_e; a_r] of the module docstring: eq. (23) for the end effector on the path, then for Pr on the
-        end effector's (x, y), with a_e's (x, y) as Pr's feedforward."""
+        end effector's (x, y), with f a_e's (x, y) as Pr's feedforward (f of the coordination)."""
         d = self.dims
         if self._diagonal is not None:  # plain floats: the law's Python backend spends 15 % less
             (kp_e, kd_e, kp_r, kd_r), yl, ydl = self._diagonal, y.tolist(), yd.tolist()
@@ -223,11 +248,13 @@ class WholeBodyController:
             f_e = commanded_acceleration_floats(
                 kp_e, kd_e, t.position.tolist(), t.velocity.tolist(), t.acceleration.tolist(), yl[:d], ydl[:d]
             )
-            return np.array(f_e + commanded_acceleration_floats(kp_r, kd_r, yl[:2], ydl[:2], f_e, yl[d:], ydl[d:]))
+            ff = [self._pr_feedforward * a for a in f_e[:2]]
+            return np.array(f_e + commanded_acceleration_floats(kp_r, kd_r, yl[:2], ydl[:2], ff, yl[d:], ydl[d:]))
         a_e = commanded_acceleration(
             self._kp_e, self._kd_e, target.position, target.velocity, target.acceleration, y[:d], yd[:d]
         )
-        a_r = commanded_acceleration(self._kp_r, self._kd_r, y[:2], yd[:2], a_e[:2], y[d:], yd[d:])
+        ff_r = self._pr_feedforward * a_e[:2]
+        a_r = commanded_acceleration(self._kp_r, self._kd_r, y[:2], yd[:2], ff_r, y[d:], yd[d:])
         return np.concatenate((a_e, a_r))
 
     def _torque(self, q: FloatArray, nu: FloatArray, u: FloatArray, coords: FloatArray) -> FloatArray:

@@ -7,7 +7,8 @@ change under the platform's rotation about z).
 * Planar two-link arm: analytic, w = l1 l2 |sin theta_2|, maximal at theta_2 = +-pi/2
   (:class:`mobman.core.planar_arm.PlanarTwoLinkArm`).
 * Spatial arms: a numeric maximization over the arm's joint space within its
-  position limits, with the end-effector height fixed (SLSQP, from a start posture).
+  position limits shrunk by a margin (5 % of each joint's range at both ends by
+  default), with the end-effector height fixed (SLSQP, from a start posture).
 
 Pr is the end effector's (x, y) there, in the platform frame.
 """
@@ -68,6 +69,7 @@ def preferred_configuration(
     start_arm_q: ArrayLike | None = None,
     end_effector_height_m: float | None = None,
     elbow_sign: float = -1.0,
+    limit_margin: float = 0.05,
 ) -> PreferredConfiguration:
     """The arm configuration of maximum manipulability and the reference point Pr it defines.
 
@@ -78,7 +80,21 @@ def preferred_configuration(
         end_effector_height_m: height the end effector is held at [m] (default: its height at
             ``start_arm_q``). Ignored for the planar arm.
         elbow_sign: branch of the planar two-link arm (-1: theta_2 = -90 deg).
+        limit_margin: fraction [1] of each bounded joint's range (upper - lower position limit of
+            the URDF, [rad] or [m]) kept free at both ends: the numeric search stays within
+            [lower + limit_margin (upper - lower), upper - limit_margin (upper - lower)], so the
+            preferred posture leaves the arm room to move before it meets a joint limit.
+            0 <= limit_margin < 0.5; 0 searches the raw limits. Joints without position limits
+            (continuous ones) are searched over [-pi, pi] without a margin. The analytic optimum of
+            the planar two-link arm (theta_2 = +-90 deg) does not use it.
+
+    Raises:
+        InputError: ``limit_margin`` outside [0, 0.5), a start of the wrong shape, or no
+            configuration holds the end effector at the requested height.
     """
+    margin = finite_float("limit_margin", limit_margin, nonnegative=True)
+    if not margin < 0.5:
+        raise InputError(f"limit_margin must be in [0, 0.5) (a fraction of each joint's range), got {margin}")
     data = robot.create_data()
     if _is_planar_two_link(robot):
         arm = PlanarTwoLinkArm.from_robot(robot)
@@ -87,11 +103,11 @@ def preferred_configuration(
         pin.framesForwardKinematics(robot.model, data, q)
         ee = data.oMf[robot.end_effector_frame_id].translation.copy()
         return PreferredConfiguration(theta, arm.manipulability(theta), ee, ee[:2].copy(), "analytic")
-    return _numeric(robot, data, start_arm_q, end_effector_height_m)
+    return _numeric(robot, data, start_arm_q, end_effector_height_m, margin)
 
 
 def _numeric(
-    robot: MobileManipulator, data: Any, start: ArrayLike | None, height: float | None
+    robot: MobileManipulator, data: Any, start: ArrayLike | None, height: float | None, margin: float
 ) -> PreferredConfiguration:
     from scipy.optimize import minimize
 
@@ -109,6 +125,9 @@ def _numeric(
     bounded = np.isfinite(lower) & np.isfinite(upper) & (upper - lower < 1e6)
     lower = np.where(bounded, lower, -np.pi)
     upper = np.where(bounded, upper, np.pi)
+    # keep margin * range free at both ends of each bounded joint (none for the unbounded ones)
+    keep = np.where(bounded, margin * (upper - lower), 0.0)
+    lower, upper = lower + keep, upper - keep
     x0 = (0.5 * (lower + upper) if start is None else finite_array("start_arm_q", start, (robot.n_arm,))).copy()
 
     def q_of(x: FloatArray) -> FloatArray:
@@ -119,6 +138,7 @@ def _numeric(
         return float(data.oMf[robot.end_effector_frame_id].translation[2])
 
     z_goal = ee_height(x0) if height is None else finite_float("end_effector_height_m", height)
+    x0 = np.clip(x0, lower, upper)
     scale = max(manipulability(robot, data, q_of(x0)), 1e-6)
     res = minimize(
         lambda x: -manipulability(robot, data, q_of(x)) / scale,

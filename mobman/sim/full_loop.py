@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -19,11 +19,13 @@ from numpy.typing import ArrayLike
 from mobman._types import FloatArray
 from mobman._validation import finite_array
 from mobman.backends.native.model import native_model
-from mobman.control.whole_body import Compensation, CoordinationGains, WholeBodyController
+from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
+from mobman.control.whole_body import Compensation, Coordination, CoordinationGains, WholeBodyController
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap
 from mobman.core.preferred import manipulability
+from mobman.description.limits import RobotLimits
 from mobman.errors import InputError
 from mobman.paths import PathSource, checked_sample
 from mobman.sim.faults import Faults, Sensor, controller_robot, plant_robot, torque_limits
@@ -31,6 +33,9 @@ from mobman.sim.logs import RowRecorder, named_log
 from mobman.sim.options import SimulationOptions, check_finite
 from mobman.sim.plants import NativePlant, Plant, make_plant
 from mobman.sim.runner import Simulation, Step, common_metadata
+
+LimitHandling = Literal["qp", "clip"]
+LIMIT_HANDLINGS: tuple[str, ...] = ("qp", "clip")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,10 +57,14 @@ def build_full_mode(
     ee_dims: int | None = None,
     gains: CoordinationGains | None = None,
     compensation: Compensation = "full",
+    coordination: Coordination = "arm_leads",
     weight: ArrayLike | None = None,
     initial_coords: FloatArray | None = None,
     options: SimulationOptions | None = None,
     faults: Faults | None = None,
+    limits: RobotLimits | None = None,
+    limit_handling: LimitHandling = "qp",
+    limit_options: LimitOptions | None = None,
     metadata: Mapping[str, Any] | None = None,
 ) -> Simulation:
     """Whole-body coordination on the coupled model, built: inspect its parts, then call :meth:`Simulation.run`.
@@ -73,12 +82,20 @@ def build_full_mode(
         ee_dims: 2 or 3 (default: 2 for a planar arm whose joints all turn about z, else 3).
         gains: :class:`CoordinationGains`.
         compensation: coupling used by the torque law ("full", "platform", "arm", "none").
+        coordination: the division of labour, "arm_leads" (default: the arm tracks the path, Pr follows
+            the end effector on its own gains) or "seed" (see :mod:`mobman.control.whole_body`).
         weight: W of the weighted least-norm inverse (default I).
         initial_coords: minimal coordinates at t = 0 (default: platform at the origin heading +X,
             arm at ``preferred_arm_q``); the robot starts at rest.
         options: duration, rate, logging.
         faults: sensor noise, torque saturation, payload, wrong wheel radius (:mod:`mobman.sim.faults`);
             the log holds the true state and the torques actually applied.
+        limits: the robot's limits (:func:`mobman.description.limits.urdf_limits`). The plant's actuators
+            then saturate at their efforts, and the law respects every limit (``limit_handling="qp"``,
+            :class:`mobman.control.constrained.LimitedWholeBodyController`) or is left unconstrained
+            (``"clip"``: the actuators clip its torques). None: no limits anywhere (the default).
+        limit_handling: "qp" or "clip" (with ``limits``).
+        limit_options: weights and barrier rate of the QP (:class:`mobman.control.constrained.LimitOptions`).
         metadata: extra entries for the result's metadata.
     """
     opts = options or SimulationOptions()
@@ -88,6 +105,8 @@ def build_full_mode(
     if dims not in (2, 3):
         raise InputError(f"ee_dims must be 2 or 3, got {dims}")
     pr_platform = finite_array("reference_point_m", reference_point_m, (2,))
+    if limit_handling not in LIMIT_HANDLINGS:
+        raise InputError(f"limit_handling must be one of {LIMIT_HANDLINGS}, got {limit_handling!r}")
     plant = make_plant(ReducedDynamics(plant_robot(robot, faults), "full"), opts.backend)
     model_dyn = ReducedDynamics(controller_robot(robot, faults), "full")
     controller = WholeBodyController(
@@ -98,8 +117,12 @@ def build_full_mode(
         preferred_arm_q=pref,
         weight=weight,
         compensation=compensation,
+        coordination=coordination,
         native=native_model(model_dyn.robot, model_dyn.S, opts.backend) if isinstance(plant, NativePlant) else None,
     )
+    law: WholeBodyController | LimitedWholeBodyController = controller
+    if limits is not None and limit_handling == "qp":
+        law = LimitedWholeBodyController(controller, limits, dt_s=opts.dt_s, options=limit_options)
     same_model = faults == Faults()
     truth = (
         controller.outputs
@@ -112,15 +135,20 @@ def build_full_mode(
         else finite_array("initial_coords", initial_coords, (robot.nv,))
     )
     meta = _full_metadata(robot, pr_platform, opts, metadata, controller, plant, faults, weight, dims)
+    meta.update(
+        limits=None if limits is None else limits.as_metadata(), limit_handling=limit_handling if limits else None
+    )
     columns = {"t": 1, "coords": robot.nv, "nu": robot.n_nu, "tau": robot.n_nu, "y": dims + 2, "ee_des": dims}
     columns.update({"ee_jacobian": dims * robot.n_arm, "sigma_min": 1})
+    if law is not controller:
+        columns.update(dict.fromkeys(RELAXATION_COLUMNS, 1))
     recorder = RowRecorder(opts.n_logged, columns, functools.partial(_full_log, robot, plant.dynamics, dims))
-    parts = _FullParts(path, dims, truth, torque_limits(robot) if faults.torque_saturation else None)
+    parts = _FullParts(path, dims, truth, _effort_limits(robot, faults, limits))
     return Simulation(
         mode="full",
         robot=robot,
         plant=plant,
-        controller=controller,
+        controller=law,
         sensor=Sensor(faults),
         recorder=recorder,
         options=opts,
@@ -149,6 +177,7 @@ def _full_metadata(
         {
             "backend": plant.backend,
             "compensation": controller.compensation,
+            "coordination": controller.coordination,
             "ee_dims": dims,
             "gains": {
                 "end_effector": g.end_effector.as_dict(),
@@ -170,7 +199,8 @@ def _full_metadata(
 
 def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[float]) -> Step:
     """The full-mode control period."""
-    controller: WholeBodyController = sim.controller
+    controller: WholeBodyController | LimitedWholeBodyController = sim.controller
+    relaxed = isinstance(controller, LimitedWholeBodyController)
     plant: Plant = sim.plant
     sensor: Sensor = sim.sensor
     robot, opts = sim.robot, sim.options
@@ -198,7 +228,8 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
         if k % log_every == 0 or k == n_steps:
             out = ctrl.outputs if truth is controller.outputs else truth.evaluate(q, s_matrix.dot(nu))
             ee_jac = out.jacobian[:dims, arm_v].ravel()
-            add_parts((t, coords, nu, tau, out.y, target.position, ee_jac, ctrl.sigma_min))
+            row = (t, coords, nu, tau, out.y, target.position, ee_jac, ctrl.sigma_min)
+            add_parts(row + ctrl.relaxation if relaxed else row)
         if k < n_steps:
             new, bounded = plant_step(x, tau, dt, substeps)
             if not bounded:  # an entry beyond DIVERGENCE_BOUND or NaN; the exact test follows
@@ -206,6 +237,17 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
             state[0] = new
 
     return step
+
+
+#: Log columns of the limited law, one per field of :class:`mobman.control.constrained.Relaxation`.
+RELAXATION_COLUMNS = ("limited", "ee_relaxation_m_s2", "pr_relaxation_m_s2", "soft_violation")
+
+
+def _effort_limits(robot: MobileManipulator, faults: Faults, limits: RobotLimits | None) -> FloatArray | None:
+    """Where the plant's actuators saturate [N m or N], per joint of nu; None when they do not."""
+    if limits is not None:
+        return limits.joints.arrays()[0]
+    return torque_limits(robot) if faults.torque_saturation else None
 
 
 def _full_log(
@@ -216,7 +258,7 @@ def _full_log(
     n = len(raw["t"])
     jac = raw["ee_jacobian"].reshape(n, dims, robot.n_arm)
     gram_det = np.linalg.det(jac @ jac.transpose(0, 2, 1)) if n else np.zeros(0)
-    return named_log(
+    log = named_log(
         robot,
         t=raw["t"],
         coords=coords,
@@ -232,3 +274,5 @@ def _full_log(
         manipulability=np.sqrt(np.maximum(gram_det, 0.0)),
         sigma_min=raw["sigma_min"],
     )
+    log.update({name: raw[name].copy() for name in RELAXATION_COLUMNS if name in raw})
+    return log

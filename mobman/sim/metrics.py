@@ -1,13 +1,15 @@
-"""Summary numbers of a run: tracking error, backward motion of P0, manipulability."""
+"""Summary numbers of a run: tracking error, backward motion of P0, manipulability, limits."""
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from mobman._types import FloatArray
+from mobman.description.limits import RobotLimits
+from mobman.errors import MobmanError
 from mobman.sim.results import SimulationResult
 
 #: Forward speeds of P0 below -BACKWARD_SPEED_TOL count as backward motion [m/s]; 1 mm/s ignores round-off.
@@ -88,4 +90,56 @@ def summarize(result: SimulationResult, name: str | None = None, settle_time_s: 
         min_manipulability_ratio=float(w.min()),
         final_manipulability_ratio=float(w[-1]),
         peak_torque_nm=float(np.abs(result["tau"]).max()),
+    )
+
+
+#: A logged value counts as beyond its limit when it exceeds it by more than this, relative [1].
+LIMIT_TOLERANCE = 1e-6
+
+
+class LimitCheck(NamedTuple):
+    """The logged run against a robot's limits (the check a user can redo from the log).
+
+    Attributes:
+        torque_violations, rate_violations, position_violations: logged samples with a joint of nu
+            beyond its effort, velocity or position limit by more than :data:`LIMIT_TOLERANCE`.
+        worst_torque_ratio, worst_rate_ratio: the largest |tau| / effort and |nu| / velocity limit over
+            the run and the joints (1 = at the limit).
+        worst_position_excess: the largest excursion beyond a position limit, as a fraction of the
+            joint's range (0 when none, negative: the closest approach, inside).
+    """
+
+    torque_violations: int
+    worst_torque_ratio: float
+    rate_violations: int
+    worst_rate_ratio: float
+    position_violations: int
+    worst_position_excess: float
+
+    @property
+    def total(self) -> int:
+        """All violating samples (a sample counts once per kind)."""
+        return self.torque_violations + self.rate_violations + self.position_violations
+
+
+def check_limits(result: SimulationResult, limits: RobotLimits) -> LimitCheck:
+    """Compare a full-mode log's ``tau``, ``nu`` and ``coords`` with ``limits``."""
+    effort, velocity, lower, upper = limits.joints.arrays()
+    robot = result.robot
+    if robot is None:
+        raise MobmanError("check_limits needs the result's robot (a result loaded from disk has none)")
+    tau, nu = np.abs(result["tau"]), np.abs(result["nu"])
+    q = result["coords"][:, robot.nu_v_indices]
+    torque_ratio = tau / effort
+    rate_ratio = nu / velocity
+    span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
+    excess = np.maximum(q - upper, lower - q) / span
+    tol = LIMIT_TOLERANCE
+    return LimitCheck(
+        int(np.sum(np.any(torque_ratio > 1.0 + tol, axis=1))),
+        float(torque_ratio.max(initial=0.0)),
+        int(np.sum(np.any(rate_ratio > 1.0 + tol, axis=1))),
+        float(rate_ratio.max(initial=0.0)),
+        int(np.sum(np.any(q > upper + tol * np.abs(upper), axis=1) | np.any(q < lower - tol * np.abs(lower), axis=1))),
+        float(np.max(np.where(np.isfinite(excess), excess, -np.inf), initial=-np.inf)),
     )

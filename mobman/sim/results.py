@@ -38,6 +38,10 @@ LOG_FIELDS: dict[str, str] = {
     "manipulability": "arm manipulability sqrt(det J J^T) [m^2]",
     "arm_q": "arm joint positions [rad]",
     "sigma_min": "smallest singular value of the decoupling matrix Phi",
+    "limited": "1 where the law's input broke a limit and the limited law's QP chose it, else 0",
+    "ee_relaxation_m_s2": "end effector's commanded acceleration the limits did not allow [m/s^2]",
+    "pr_relaxation_m_s2": "Pr's commanded acceleration the limits did not allow [m/s^2]",
+    "soft_violation": "largest violation of a rate, position or platform row the QP could not meet (0: none)",
 }
 
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from mobman.control.whole_body import Compensation
+from mobman.control.whole_body import Compensation, Coordination
 from mobman.sim.metrics import format_value
 from mobman.sim.results import SimulationResult
 from mobman.sim.simulation import completed_or_partial
@@ -74,8 +74,14 @@ def interaction_study(
     duration_s: float = 10.0,
     settle_s: float = 2.0,
     control_rate_hz: float = 1000.0,
+    coordination: Coordination = "seed",
 ) -> list[InteractionRow]:
-    """The four torque laws on the same run; rows in the order none, platform, arm, full."""
+    """The four torque laws on the same run; rows in the order none, platform, arm, full.
+
+    The default coordination is the seed's (Pr moves with the end effector), where the platform
+    carries the end effector and the coupling terms weigh most; ``"arm_leads"`` studies the default
+    coordination of full-mode runs.
+    """
     rows = []
     for comp in STUDY_ORDER:
         res, failed = completed_or_partial(
@@ -87,6 +93,7 @@ def interaction_study(
                 duration_s=duration_s,
                 control_rate_hz=control_rate_hz,
                 compensation=comp,
+                coordination=coordination,
             )
         )
         if res is None or len(res) == 0:

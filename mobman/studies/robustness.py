@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from mobman.control.whole_body import Coordination
 from mobman.sim.faults import Faults
 from mobman.sim.metrics import format_value
 from mobman.sim.simulation import SimulationOptions, completed_or_partial, simulate_full_mode
@@ -56,8 +57,13 @@ def fault_study(
     duration_s: float = 10.0,
     settle_s: float = 2.0,
     control_rate_hz: float = 1000.0,
+    coordination: Coordination = "seed",
 ) -> list[FaultRow]:
-    """Run ``cases`` (default :data:`FAULT_CASES`) on one robot and path; one row per case."""
+    """Run ``cases`` (default :data:`FAULT_CASES`) on one robot and path; one row per case.
+
+    The default coordination is the seed's, whose wheels carry the end effector and reach their
+    effort limits (the saturation case then saturates); ``"arm_leads"`` is that of full-mode runs.
+    """
     setup = whole_body_setup(robot_name)
     rows = []
     for name, faults in (cases or FAULT_CASES).items():
@@ -71,6 +77,7 @@ def fault_study(
                 setup.preferred.reference_point_m,
                 preferred_arm_q=setup.preferred.arm_q,
                 faults=faults,
+                coordination=coordination,
                 options=opts,
             )
         )

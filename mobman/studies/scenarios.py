@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -24,10 +25,11 @@ from mobman._types import FloatArray
 from mobman._validation import finite_float
 from mobman.backends.native.model import Backend
 from mobman.control.gains import Gains
-from mobman.control.whole_body import Compensation
+from mobman.control.whole_body import Compensation, Coordination
 from mobman.core.model import MobileManipulator
 from mobman.core.planar_arm import PlanarTwoLinkArm
 from mobman.core.preferred import PreferredConfiguration, preferred_configuration
+from mobman.description.limits import RobotLimits, urdf_limits
 from mobman.description.parameters import PaperRobotParameters
 from mobman.description.robots import paper_robot, robot_by_name
 from mobman.errors import InputError
@@ -39,7 +41,10 @@ from mobman.paths import (
     OnlinePath,
     PathSource,
     SplinePath,
+    StepPath,
+    WigglePath,
 )
+from mobman.sim.full_loop import LimitHandling
 from mobman.sim.results import SimulationResult
 from mobman.sim.simulation import SimulationOptions, simulate_full_mode, simulate_paper_mode
 
@@ -119,15 +124,21 @@ def run_paper_case(
     )
 
 
-PATH_NAMES: tuple[str, ...] = ("line", "circle", "figure8", "spline", "online")
+PATH_NAMES: tuple[str, ...] = ("line", "circle", "figure8", "spline", "online", "wiggle", "step")
+#: The fast component of the "wiggle" path: amplitude [m], frequency [Hz] (across the mean heading).
+WIGGLE = (0.1, 1.0)
+#: The "step" path: the target, at rest, jumps by this distance [m] ahead (+X) at this time [s].
+STEP = (0.2, 1.0)
 
 
 def named_path(name: str, start_m: ArrayLike, *, speed_m_s: float = 0.3, seed: int = 0) -> PathSource:
     """One of :data:`PATH_NAMES`, starting at ``start_m`` (x, y[, z]) and leaving it along +Y.
 
     line: straight along +Y; circle: radius 1 m, counter-clockwise; figure8: 1 m half-width, one
-    eight per 2 pi / speed s; spline: rest-to-rest through four waypoints over 12 s; online: a
-    smooth random teleoperator path from ``seed``.
+    eight per 4 pi / speed s; spline: rest-to-rest through four waypoints over 12 s; online: a
+    smooth random teleoperator path from ``seed``; wiggle: the online path with a fast component
+    across it (:data:`WIGGLE`: 0.1 m at 1 Hz along X); step: the target at rest, then 0.2 m ahead
+    (+X) from t = 1 s (:data:`STEP`).
     """
     start = np.asarray(start_m, dtype=float)
     if name == "line":
@@ -147,6 +158,12 @@ def named_path(name: str, start_m: ArrayLike, *, speed_m_s: float = 0.3, seed: i
         return SplinePath([0.0, 4.0, 8.0, 12.0], pts)
     if name == "online":
         return OnlinePath(start, speed_m_s, math.pi / 2.0, seed=seed)
+    if name == "wiggle":
+        return WigglePath(OnlinePath(start, speed_m_s, math.pi / 2.0, seed=seed), *WIGGLE)
+    if name == "step":
+        offset = np.zeros(start.size)
+        offset[0] = STEP[0]
+        return StepPath(CallbackPath(lambda t: (start, 0.0 * start, 0.0 * start), dims=start.size), offset, STEP[1])
     raise InputError(f"unknown path {name!r}; choose one of {PATH_NAMES}")
 
 
@@ -189,15 +206,22 @@ def run_named(
     duration_s: float = 10.0,
     control_rate_hz: float = 1000.0,
     compensation: Compensation = "full",
+    coordination: Coordination = "arm_leads",
     speed_m_s: float = 0.3,
     seed: int = 0,
     progress: bool = False,
     log_every: int = 1,
     backend: Backend = "auto",
+    limits: RobotLimits | Literal["urdf"] | None = None,
+    limit_handling: LimitHandling = "qp",
 ) -> SimulationResult:
     """One coordinated run of a named robot on a named path, in paper or full mode.
 
     ``backend`` is :attr:`SimulationOptions.backend` (full mode: compiled kernels or Python).
+    ``limits`` (full mode): the robot's limits, ``"urdf"`` for those of its URDF
+    (:func:`mobman.description.limits.urdf_limits`), or None; ``limit_handling``: "qp" (the limited
+    law) or "clip" (the unconstrained law, its torques clipped by the actuators). See
+    :func:`mobman.sim.simulation.simulate_full_mode`.
     """
     setup = whole_body_setup(robot_name)
     path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed)
@@ -235,6 +259,9 @@ def run_named(
         preferred_arm_q=setup.preferred.arm_q,
         ee_dims=setup.ee_dims,
         compensation=compensation,
+        coordination=coordination,
         options=opts,
+        limits=urdf_limits(setup.robot) if limits == "urdf" else limits,
+        limit_handling=limit_handling,
         metadata=meta,
     )

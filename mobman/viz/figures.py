@@ -8,7 +8,7 @@ headless and leave a notebook's inline plotting alone.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -217,4 +217,26 @@ def plot_run_tracking(result: SimulationResult, path: Path) -> Path:
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.suptitle(_label(result), fontsize=10)
+    return _save(fig, path)
+
+
+def plot_coordination(runs: Mapping[str, SimulationResult], path: Path) -> Path:
+    """How the work divides between arm and platform, one line per run: the arm's joint motion (largest
+    change of an arm joint from its start), the platform's lag (distance of Pr from the end effector's
+    (x, y)) and the manipulability over its preferred value, against time."""
+    fig, axes = _subplots(3, 1, figsize=(7.5, 7.5), sharex=True)
+    for (label, res), col in zip(runs.items(), _COLOURS * 3):
+        arm = res["arm_q"]
+        axes[0].plot(res.t, np.abs(arm - arm[0]).max(axis=1), color=col, label=label)
+        axes[1].plot(res.t, 1e3 * np.linalg.norm(res["pr"] - res["ee"][:, :2], axis=1), color=col, label=label)
+        axes[2].plot(res.t, res["manipulability"] / res.metadata["max_manipulability"], color=col, label=label)
+    axes[0].set_ylabel("arm joint motion [rad or m]")
+    axes[1].set_ylabel("Pr to end effector [mm]")
+    axes[2].set_ylabel("w / w at the preferred posture")
+    axes[2].yaxis.get_major_formatter().set_useOffset(False)
+    axes[2].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Division of labour: the arm's motion, the platform's lag, the arm's dexterity")
     return _save(fig, path)

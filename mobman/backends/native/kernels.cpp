@@ -151,6 +151,7 @@ struct WholeBodyLaw {
   std::vector<double> weight_inv;  // W^-1 row-major, empty for W = I
   double eps = 0.0;                // damping threshold
   bool redundant = false;
+  double pr_feedforward = 1.0;     // share of a_e's (x, y) in Pr's commanded acceleration (1 seed, 0 arm leads)
 };
 
 // Results of Robot::integrate and of the Python method Robot.integrate (UNBOUNDED is the latter's).
@@ -246,7 +247,7 @@ struct Robot {
     v_cmd.noalias() = law.kd * err_rate;
     v_cmd.noalias() += law.kp * err;
     for (int i = 0; i < d; ++i) v_cmd[i] += accel[i];
-    for (int j = 0; j < 2; ++j) v_cmd[d + j] += v_cmd[j];
+    for (int j = 0; j < 2; ++j) v_cmd[d + j] += law.pr_feedforward * v_cmd[j];
     w = v_cmd - Acc;
     if (law.redundant) {  // u = Phi^# (w - Phi u0) + u0, u0 zero on the wheels
       for (int k = 0; k < n_arm; ++k)
@@ -521,7 +522,8 @@ py::tuple decoupling(Robot& r, const InArray& phi, const InArray& w, const std::
 // kp, kd: (dims + 2) square; preferred, arm_coords: n_nu - 2 entries; weight_inv: (n_nu, n_nu) or None.
 void set_whole_body_law(Robot& r, int dims, const InArray& kp, const InArray& kd, double posture_kp,
                         double posture_kd, const InArray& preferred, const IntArray& arm_coords,
-                        const std::optional<InArray>& weight_inv, double eps, bool redundant) {
+                        const std::optional<InArray>& weight_inv, double eps, bool redundant,
+                        double pr_feedforward) {
   const int m = dims + 2, n_arm = r.n_nu - 2;
   if ((dims != 2 && dims != 3) || r.n_out != m || r.points.size() != 2 || r.points[0].dims != dims ||
       r.points[1].dims != 2)
@@ -545,6 +547,7 @@ void set_whole_body_law(Robot& r, int dims, const InArray& kp, const InArray& kd
   law.weight_inv.assign(wi, wi ? wi + r.n_nu * r.n_nu : nullptr);
   law.eps = eps;
   law.redundant = redundant;
+  law.pr_feedforward = pr_feedforward;
   law.set = true;
   r.law_v.resize(r.nv);
   r.err.resize(m);
@@ -640,7 +643,7 @@ PYBIND11_MODULE(_kernels, m) {
            "(SolveStatus, sigma_min, (u, sigma_min, damped))")
       .def("set_whole_body_law", &set_whole_body_law, arg("dims"), arg("kp"), arg("kd"), arg("posture_kp"),
            arg("posture_kd"), arg("preferred_arm_q"), arg("arm_coords"), arg("weight_inv").none(true), arg("eps"),
-           arg("redundant"))
+           arg("redundant"), arg("pr_feedforward") = 1.0)
       .def("whole_body", &whole_body, arg("q"), arg("nu"), arg("coords"), arg("position"), arg("velocity"),
            arg("acceleration"), "(SolveStatus, sigma_min, (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma, damped))");
 }

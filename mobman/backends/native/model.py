@@ -216,6 +216,7 @@ class NativeModel:
         weight_inv: FloatArray | None,
         eps: float,
         redundant: bool,
+        pr_feedforward: float = 1.0,
     ) -> None:
         """The constants of :meth:`whole_body` (after :meth:`set_points` with [end effector, Pr]).
 
@@ -228,11 +229,14 @@ class NativeModel:
             weight_inv: W^-1 of the weighted least-norm inverse, or None for W = I.
             eps: the damping threshold.
             redundant: whether the null-space term is added (n_nu > dims + 2).
+            pr_feedforward: the share of the end effector's commanded (x, y) acceleration in Pr's
+                (1: as in the seed, Pr moves with the end effector; 0: the arm leads).
         """
         try:  # the kernels copy these constants
             self._robot.set_whole_body_law(
                 int(dims), kp, kd, float(posture_kp), float(posture_kd), preferred_arm_q,
                 np.asarray(arm_coords, dtype=np.int32), weight_inv, float(eps), bool(redundant),
+                float(pr_feedforward),
             )  # fmt: skip
         except ValueError as exc:
             raise InputError(f"the whole-body law cannot be set: {exc}") from None

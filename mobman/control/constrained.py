@@ -1,0 +1,339 @@
+"""The whole-body law under hard limits: the input closest to what the decoupling-matrix law asks.
+
+The unconstrained law (:class:`mobman.control.whole_body.WholeBodyController`) gives u* with
+Phi u* = w, the commanded output accelerations less Phidot nu (eq. 22). Under limits the law
+takes instead, each control period, the solution of the quadratic program
+
+    min_u   W_e |Phi_e (u - u*)|^2 + W_r |Phi_r (u - u*)|^2 + W_u |u - u*|^2
+    s.t.    -tau_max <= H u + S^T h <= tau_max                          effort (eq. 18)
+            -(1 - m) nud_max <= nu + u T <= (1 - m) nud_max             rates (T, m: options)
+            u_j <= k^2 (q_max - q_j) - 2 k qd_j,  and the same at q_min   positions (barrier)
+            |v_P0 + a_P0(u) dt| <= v_max,  |a_P0(u)| <= a_max, and for the yaw   platform (optional)
+
+Phi_e, Phi_r are the end effector's and Pr's rows of Phi, so Phi_e (u - u*) is the part of the
+end effector's commanded acceleration that is not delivered [m/s^2]. The weights W_e >> W_r >> W_u
+(default 1e6, 1e3, 1) order the tasks: the end effector first, Pr second, the posture and
+least-norm choice of u* last. A task is relaxed only where the limits leave no other choice, and
+the lower-priority one first.
+
+When u* satisfies every row it is the unique minimizer (objective 0), and it is returned as it
+is: the closed loop keeps the linear error dynamics e'' + Kd e' + Kp e = 0 of eq. (23).
+
+Position limits enter as a second-order barrier on h = q_max - q >= 0 (and q - q_min): the row
+h'' + 2 k h' + k^2 h >= 0 keeps h >= 0 for a joint that does not approach its limit faster than
+k h. Effort rows are hard: with H positive definite they can always be met. Rate, position and
+platform rows are hard when they can be met together with the efforts; otherwise they become
+soft (DAQP's soft constraints) and the violation is reported.
+
+The QP is solved by DAQP (a dual active-set solver: exact at the solution, about 10 us for the
+10 inputs of TIAGo).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from mobman._types import FloatArray
+from mobman._validation import finite_float
+from mobman.control.linearizing import ControlOutput
+from mobman.control.whole_body import WholeBodyController
+from mobman.core.model import MobileManipulator
+from mobman.description.limits import RobotLimits
+from mobman.errors import InputError, SimulationError
+from mobman.paths import PathSample
+
+#: DAQP's constraint senses and exit flags (1: optimal; 2: optimal with soft rows violated).
+_SOFT = 8
+_OPTIMAL, _SOFT_OPTIMAL = 1, 2
+
+
+@dataclass(frozen=True)
+class LimitOptions:
+    """How the limits enter the QP of the module docstring.
+
+    Attributes:
+        end_effector_weight: W_e [s^4/m^2].
+        reference_point_weight: W_r [s^4/m^2].
+        input_weight: W_u on u - u* [s^4/rad^2].
+        position_rate: k of the position barrier [1/s] (> 0).
+        rate_horizon_s: T of the rate rows [s]: a rate may approach its limit no faster than with the time
+            constant T (a first-order barrier; a rate at the limit then needs no braking beyond what holds it
+            there). At least the control period.
+        rate_margin: m, the share of each rate limit kept free [1]: the torques are held over a control
+            period while the acceleration drifts with the state (up to 1.4e-3 rad/s per period for TIAGo's
+            wrist on the wiggle path), so the rows aim below the limit.
+        tolerance: a row counts as met when it is violated by at most this (relative to its bound, or
+            absolute below 1) [1].
+    """
+
+    end_effector_weight: float = 1e6
+    reference_point_weight: float = 1e3
+    input_weight: float = 1.0
+    position_rate: float = 20.0
+    rate_horizon_s: float = 0.005
+    rate_margin: float = 0.02
+    tolerance: float = 1e-9
+
+    def __post_init__(self) -> None:
+        margin = finite_float("rate_margin", self.rate_margin, nonnegative=True)
+        if margin >= 1.0:
+            raise InputError(f"rate_margin must be < 1, got {margin}")
+        names = ("end_effector_weight", "reference_point_weight", "input_weight", "position_rate", "rate_horizon_s")
+        for name in (*names, "tolerance"):
+            finite_float(name, getattr(self, name), positive=True)
+
+
+class Relaxation(NamedTuple):
+    """What the limits changed at one sample.
+
+    Attributes:
+        limited: whether u* broke a limit (the QP then chose u).
+        end_effector_m_s2: |Phi_e (u - u*)|, the end effector's commanded acceleration not delivered [m/s^2].
+        reference_point_m_s2: |Phi_r (u - u*)|, the same for Pr [m/s^2].
+        soft_violation: the largest violation of a rate, position or platform row that could not be met
+            together with the efforts, in the row's unit per second (0 when every row holds).
+    """
+
+    limited: bool
+    end_effector_m_s2: float
+    reference_point_m_s2: float
+    soft_violation: float
+
+
+_FREE = Relaxation(False, 0.0, 0.0, 0.0)
+
+
+class LimitedInput:
+    """The QP of the module docstring for one robot and its limits.
+
+    Args:
+        robot: the robot (nu = wheels, then arm joints).
+        limits: its limits (:func:`mobman.description.limits.urdf_limits`).
+        base_from_wheels: G, the platform-frame (forward, lateral, yaw) rates per wheel rate, (3, 2).
+        dt_s: control period [s]: rates are held within their limits over the next period.
+        ee_dims: end-effector rows of Phi (2 or 3); Pr's 2 rows follow.
+        options: weights and the barrier rate.
+    """
+
+    def __init__(
+        self,
+        robot: MobileManipulator,
+        limits: RobotLimits,
+        base_from_wheels: FloatArray,
+        *,
+        dt_s: float,
+        ee_dims: int,
+        options: LimitOptions | None = None,
+    ):
+        import daqp  # the QP solver; a dependency of mobman
+
+        self._solve = daqp.solve
+        nu_names = (robot.drive.right_joint, robot.drive.left_joint, *robot.arm_joint_names)
+        if tuple(limits.joints.joint_names) != nu_names:
+            raise InputError(
+                f"the limits are for joints {list(limits.joints.joint_names)}, the robot's nu is {list(nu_names)}"
+            )
+        self.limits = limits
+        self.options = options or LimitOptions()
+        self.dt_s = finite_float("dt_s", dt_s, positive=True)
+        self.dims = ee_dims
+        n = robot.n_nu
+        effort, velocity, lower, upper = limits.joints.arrays()
+        self._effort_rows = np.flatnonzero(np.isfinite(effort))
+        self._effort = effort[self._effort_rows]
+        self._rate_rows = np.flatnonzero(np.isfinite(velocity))
+        self._rate = (1.0 - self.options.rate_margin) * velocity[self._rate_rows]
+        self._upper_rows = np.flatnonzero(np.isfinite(upper))
+        self._lower_rows = np.flatnonzero(np.isfinite(lower))
+        self._upper, self._lower = upper[self._upper_rows], lower[self._lower_rows]
+        # where the joints of nu sit in the minimal coordinates (wheels have no position limit)
+        self._coord_index = np.asarray(robot.nu_v_indices, dtype=int)
+        self._platform_rows, self._platform_kind, self._platform_bound = _platform_rows(
+            limits, np.asarray(base_from_wheels, dtype=float), np.asarray(robot.drive.axle_midpoint_m), n
+        )
+        eye = np.eye(n)
+        self._soft_matrix = np.vstack(
+            [eye[self._rate_rows], eye[self._upper_rows], eye[self._lower_rows], self._platform_rows]
+        )
+        self._n_rate, self._n_upper, self._n_lower = len(self._rate_rows), len(self._upper_rows), len(self._lower_rows)
+
+    # ------------------------------------------------------------------ the bounds of the rows
+    def soft_bounds(self, nu: FloatArray, coords: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(lower, upper) bounds on ``soft_matrix @ u`` at state (``coords``, ``nu``): rates, positions, platform."""
+        dt, k = self.dt_s, self.options.position_rate
+        horizon = max(dt, self.options.rate_horizon_s)
+        rate_nu = nu[self._rate_rows]
+        lo = [(-self._rate - rate_nu) / horizon]
+        hi = [(self._rate - rate_nu) / horizon]
+        q_up, qd_up = coords[self._coord_index[self._upper_rows]], nu[self._upper_rows]
+        lo.append(np.full(self._n_upper, -np.inf))
+        hi.append(k * k * (self._upper - q_up) - 2.0 * k * qd_up)
+        q_lo, qd_lo = coords[self._coord_index[self._lower_rows]], nu[self._lower_rows]
+        lo.append(k * k * (self._lower - q_lo) - 2.0 * k * qd_lo)
+        hi.append(np.full(self._n_lower, np.inf))
+        if len(self._platform_rows):
+            now = self._platform_rows.dot(nu)  # P0's forward speed [m/s] or the yaw rate [rad/s] now
+            speed = self._platform_kind == 0
+            bound = self._platform_bound
+            lo.append(np.where(speed, (-bound - now) / dt, -bound))
+            hi.append(np.where(speed, (bound - now) / dt, bound))
+        return np.concatenate(lo), np.concatenate(hi)
+
+    # ------------------------------------------------------------------ the law
+    def apply(
+        self,
+        u_star: FloatArray,
+        tau_star: FloatArray,
+        phi: FloatArray,
+        nu: FloatArray,
+        coords: FloatArray,
+        inertia: Callable[[], FloatArray],
+    ) -> tuple[FloatArray, FloatArray, Relaxation]:
+        """(u, tau, relaxation) for the unconstrained law's (u*, tau*) at state (``coords``, ``nu``).
+
+        Args:
+            u_star, tau_star: the unconstrained input and its torques tau* = H u* + S^T h [N m or N].
+            phi: the decoupling matrix, (dims + 2, n_nu).
+            nu, coords: the state the law saw.
+            inertia: returns H = S^T M S at that state; called only when a limit binds.
+        """
+        lo, hi = self.soft_bounds(nu, coords)
+        soft_now = self._soft_matrix.dot(u_star)
+        tau_rows = tau_star[self._effort_rows]
+        tol = self.options.tolerance
+        if _within(tau_rows, -self._effort, self._effort, tol) and _within(soft_now, lo, hi, tol):
+            return u_star, tau_star, _FREE
+        big_h = inertia()
+        bias = tau_star - big_h.dot(u_star)
+        delta, violation = self._solve_qp(big_h, bias, u_star, phi, lo - soft_now, hi - soft_now)
+        u = u_star + delta
+        tau = big_h.dot(u) + bias
+        tau[self._effort_rows] = np.clip(tau[self._effort_rows], -self._effort, self._effort)  # solver rounding
+        d = self.dims
+        return (
+            u,
+            tau,
+            Relaxation(
+                True,
+                float(np.linalg.norm(phi[:d].dot(delta))),
+                float(np.linalg.norm(phi[d:].dot(delta))),
+                violation,
+            ),
+        )
+
+    def _solve_qp(
+        self,
+        big_h: FloatArray,
+        bias: FloatArray,
+        u_star: FloatArray,
+        phi: FloatArray,
+        soft_lo: FloatArray,
+        soft_hi: FloatArray,
+    ) -> tuple[FloatArray, float]:
+        """delta = u - u* of the QP (rows in delta), and the largest soft-row violation."""
+        o, d = self.options, self.dims
+        phi_e, phi_r = phi[:d], phi[d:]
+        hessian = 2.0 * (
+            o.end_effector_weight * phi_e.T.dot(phi_e)
+            + o.reference_point_weight * phi_r.T.dot(phi_r)
+            + o.input_weight * np.eye(len(u_star))
+        )
+        tau_star_rows = (big_h.dot(u_star) + bias)[self._effort_rows]
+        a = np.vstack([big_h[self._effort_rows], self._soft_matrix])
+        lower = np.concatenate([-self._effort - tau_star_rows, _finite(soft_lo)])
+        upper = np.concatenate([self._effort - tau_star_rows, _finite(soft_hi)])
+        n_hard = len(self._effort_rows)
+        sense = np.zeros(len(lower), dtype=np.int32)
+        zero = np.zeros(len(u_star))
+        x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
+        if flag != _OPTIMAL:  # the rate, position and platform rows cannot all be met: make them soft
+            sense[n_hard:] = _SOFT
+            x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
+            if flag not in (_OPTIMAL, _SOFT_OPTIMAL):
+                raise SimulationError(f"the limited whole-body QP failed (DAQP exit flag {flag})", time_s=math.nan)
+        x = np.asarray(x, dtype=float)
+        rows = self._soft_matrix.dot(x)
+        violation = float(
+            max(np.max(rows - _finite(soft_hi), initial=0.0), np.max(_finite(soft_lo) - rows, initial=0.0))
+        )
+        return x, violation
+
+
+def _finite(bound: FloatArray) -> FloatArray:
+    """DAQP's representation of an absent bound (it takes +-1e30 as infinite)."""
+    return np.clip(bound, -1e30, 1e30)
+
+
+def _within(values: FloatArray, lo: FloatArray, hi: FloatArray, tol: float) -> bool:
+    """lo - tol s <= values <= hi + tol s with s = max(1, |bound|) (infinite bounds always hold)."""
+    slack_hi = tol * np.maximum(1.0, np.abs(np.where(np.isfinite(hi), hi, 0.0)))
+    slack_lo = tol * np.maximum(1.0, np.abs(np.where(np.isfinite(lo), lo, 0.0)))
+    return bool(np.all(values <= hi + slack_hi) and np.all(values >= lo - slack_lo))
+
+
+def _platform_rows(
+    limits: RobotLimits, base_from_wheels: FloatArray, p0: FloatArray, n: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Rows on u of P0's forward acceleration and the yaw acceleration, one per platform limit given,
+    with their kind (0: a speed over the next period, 1: an acceleration) and bound."""
+    g = base_from_wheels
+    forward = np.zeros(n)
+    forward[:2] = g[0] - p0[1] * g[2]  # P0's forward velocity per wheel rate: v_x - omega p0_y
+    yaw = np.zeros(n)
+    yaw[:2] = g[2]
+    p = limits.platform
+    rows, kinds, bounds = [], [], []
+    for value, row, kind in (
+        (p.linear_speed_m_s, forward, 0),
+        (p.angular_speed_rad_s, yaw, 0),
+        (p.linear_acceleration_m_s2, forward, 1),
+        (p.angular_acceleration_rad_s2, yaw, 1),
+    ):
+        if value is not None:
+            rows.append(row)
+            kinds.append(kind)
+            bounds.append(float(value))
+    if not rows:
+        return np.zeros((0, n)), np.zeros(0, dtype=int), np.zeros(0)
+    return np.array(rows), np.array(kinds, dtype=int), np.array(bounds)
+
+
+class LimitedWholeBodyController:
+    """:class:`mobman.control.whole_body.WholeBodyController` under the robot's limits: its input u* goes
+    through :class:`LimitedInput` (compensation "full" only).
+
+    Args:
+        base: the unconstrained whole-body law.
+        limits: the robot's limits.
+        dt_s: the control period [s].
+        options: weights and the barrier rate of the QP.
+    """
+
+    def __init__(
+        self, base: WholeBodyController, limits: RobotLimits, *, dt_s: float, options: LimitOptions | None = None
+    ):
+        if base.compensation != "full":
+            raise InputError(f"the limited law needs compensation 'full', got {base.compensation!r}")
+        self.base = base
+        dyn = base.dynamics
+        self.limited = LimitedInput(
+            base.robot, limits, dyn.constraints.base_from_wheels, dt_s=dt_s, ee_dims=base.dims, options=options
+        )
+        self.outputs = base.outputs
+        self._dynamics = dyn
+
+    def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
+        """:meth:`WholeBodyController.compute`, then the QP when u* breaks a limit."""
+        out = self.base.compute(q, nu, target, coords)
+        dyn = self._dynamics
+
+        def inertia() -> FloatArray:
+            return dyn.inertia_and_bias(q, nu)[0]
+
+        u, tau, relaxation = self.limited.apply(out.u, out.tau, out.outputs.phi, nu, coords, inertia)
+        return out._replace(u=u, tau=tau, relaxation=relaxation)
