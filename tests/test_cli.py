@@ -129,3 +129,25 @@ def test_native_without_a_compiler_is_a_clear_error(capsys, monkeypatch, tmp_pat
     monkeypatch.setenv("CXX", str(tmp_path / "no-such-c++"))
     assert main(["native", "build"]) == 2
     assert "does not run" in capsys.readouterr().err
+
+
+def test_run_with_urdf_limits_records_them_and_the_relaxation(tmp_path, capsys):
+    args = ["run", "--robot", "tiago", "--path", "step", "--duration", "1.5", "--limits", "urdf"]
+    assert main([*args, "--out", str(tmp_path), "--no-html", "--quiet"]) == 0
+    meta = json.loads((tmp_path / "tiago_step_full.json").read_text())
+    limits = meta["limits"]
+    assert limits["joint_names"][:2] == ["wheel_right_joint", "wheel_left_joint"]
+    assert limits["effort"][:2] == [6.0, 6.0] and limits["lower"][0] is None  # continuous wheels
+    assert len(limits["upper"]) == len(limits["joint_names"]) == 10
+    assert meta["limit_handling"] == "qp" and meta["coordination"] == "arm_leads"
+    assert "limited" in meta["log_fields"] and "ee_relaxation_m_s2" in meta["log_fields"]
+    out = capsys.readouterr().out
+    assert "URDF limits: 0 violating samples" in out
+
+
+def test_stress_writes_its_tables_and_the_coordination_figure(tmp_path, capsys):
+    assert main(["stress", "--robot", "paper", "--duration", "0.5", "--out", str(tmp_path)]) == 0
+    rows = json.loads((tmp_path / "stress_paper.json").read_text())
+    assert len(rows) == 4 * 6 and {r["law"] for r in rows} >= {"seed, limited", "arm_leads, no limits"}
+    assert (tmp_path / "coordination_paper.png").stat().st_size > 0
+    assert "**circle at 0.3 m/s**" in capsys.readouterr().out

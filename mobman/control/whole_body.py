@@ -156,17 +156,11 @@ class WholeBodyController:
         damping_threshold: float = 1e-2,
         native: WholeBodyKernel | None = None,
     ):
-        if dynamics.mode != "full":
-            raise InputError("whole-body coordination needs the full model: ReducedDynamics(robot, 'full')")
-        if compensation not in COMPENSATIONS:
-            raise InputError(f"compensation must be one of {COMPENSATIONS}, got {compensation!r}")
-        if coordination not in PR_FEEDFORWARD:
-            raise InputError(f"coordination must be one of {COORDINATIONS}, got {coordination!r}")
+        _check_choices(dynamics, compensation, coordination)
+        robot = dynamics.robot
         self.coordination: Coordination = coordination
         self._pr_feedforward = PR_FEEDFORWARD[coordination]
-        robot = dynamics.robot
-        if robot.n_arm == 0:
-            raise InputError(f"{robot.name} has no arm joints to coordinate")
+        self.compensation: Compensation = compensation
         self.gains = gains or CoordinationGains()
         self.dims = ee_dims
         pr = finite_array("reference_point_m", reference_point_m, (2,))
@@ -176,40 +170,47 @@ class WholeBodyController:
         self.dynamics = dynamics
         self.robot = robot
         self.solver = DecouplingSolver(robot.n_nu, weight=weight, damping_threshold=damping_threshold, native=native)
-        self.kp_e, self.kd_e = self.gains.end_effector.matrices(ee_dims)
-        self.kp_r, self.kd_r = self.gains.reference_point.matrices(2)
-        self._kp_e, self._kd_e = compact_gain(self.kp_e), compact_gain(self.kd_e)
-        self._kp_r, self._kd_r = compact_gain(self.kp_r), compact_gain(self.kd_r)
-        compact = (self._kp_e, self._kd_e, self._kp_r, self._kd_r)
-        self._diagonal = tuple(k.tolist() for k in compact) if all(k.ndim == 1 for k in compact) else None
+        self._set_gains()
         self.preferred_arm_q = (
             np.zeros(robot.n_arm)
             if preferred_arm_q is None
             else finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
         )
-        self.compensation: Compensation = compensation
         arm_v = robot.arm_v_indices
         contiguous = bool(np.all(np.diff(arm_v) == 1))
         self._arm_v: slice | np.ndarray = slice(int(arm_v[0]), int(arm_v[-1]) + 1) if contiguous else arm_v
         self.redundant = robot.n_nu > self.outputs.dim
         self._platform_model = ReducedDynamics(robot, "paper") if compensation in ("arm", "none") else None
-        self._native = native if compensation == "full" else None  # then the whole law is one compiled call
-        if self._native is not None:
-            self._native.set_whole_body_law(
-                ee_dims,
-                _block_diagonal(self.kp_e, self.kp_r),
-                _block_diagonal(self.kd_e, self.kd_r),
-                self.gains.posture_kp,
-                self.gains.posture_kd,
-                self.preferred_arm_q,
-                arm_v,
-                self.solver.weight_inv,
-                self.solver.damping_threshold,
-                self.redundant,
-                self._pr_feedforward,
-            )
         if self._platform_model is not None:
             self._platform_v = robot.velocity_index_map(self._platform_model.robot)
+        self._native = native if compensation == "full" else None  # then the whole law is one compiled call
+        if self._native is not None:
+            self._set_native_law(self._native)
+
+    def _set_gains(self) -> None:
+        """The gain matrices of both tasks, and their diagonals for the float path when all are diagonal."""
+        self.kp_e, self.kd_e = self.gains.end_effector.matrices(self.dims)
+        self.kp_r, self.kd_r = self.gains.reference_point.matrices(2)
+        self._kp_e, self._kd_e = compact_gain(self.kp_e), compact_gain(self.kd_e)
+        self._kp_r, self._kd_r = compact_gain(self.kp_r), compact_gain(self.kd_r)
+        compact = (self._kp_e, self._kd_e, self._kp_r, self._kd_r)
+        self._diagonal = tuple(k.tolist() for k in compact) if all(k.ndim == 1 for k in compact) else None
+
+    def _set_native_law(self, native: WholeBodyKernel) -> None:
+        """Hand the law's constants to the faster evaluation (it copies them)."""
+        native.set_whole_body_law(
+            self.dims,
+            _block_diagonal(self.kp_e, self.kp_r),
+            _block_diagonal(self.kd_e, self.kd_r),
+            self.gains.posture_kp,
+            self.gains.posture_kd,
+            self.preferred_arm_q,
+            self.robot.arm_v_indices,
+            self.solver.weight_inv,
+            self.solver.damping_threshold,
+            self.redundant,
+            self._pr_feedforward,
+        )
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
@@ -272,6 +273,17 @@ class WholeBodyController:
             h0, b0 = pm.inertia_and_bias(pm.robot.configuration_unchecked(coords_p), nu[:2])
             tau[:2] = h0 @ u[:2] + b0
         return tau
+
+
+def _check_choices(dynamics: ReducedDynamics, compensation: str, coordination: str) -> None:
+    if dynamics.mode != "full":
+        raise InputError("whole-body coordination needs the full model: ReducedDynamics(robot, 'full')")
+    if compensation not in COMPENSATIONS:
+        raise InputError(f"compensation must be one of {COMPENSATIONS}, got {compensation!r}")
+    if coordination not in PR_FEEDFORWARD:
+        raise InputError(f"coordination must be one of {COORDINATIONS}, got {coordination!r}")
+    if dynamics.robot.n_arm == 0:
+        raise InputError(f"{dynamics.robot.name} has no arm joints to coordinate")
 
 
 def _block_diagonal(k_e: FloatArray, k_r: FloatArray) -> FloatArray:

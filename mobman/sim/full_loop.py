@@ -123,12 +123,7 @@ def build_full_mode(
     law: WholeBodyController | LimitedWholeBodyController = controller
     if limits is not None and limit_handling == "qp":
         law = LimitedWholeBodyController(controller, limits, dt_s=opts.dt_s, options=limit_options)
-    same_model = faults == Faults()
-    truth = (
-        controller.outputs
-        if same_model
-        else OutputMap(plant.dynamics.robot, controller.outputs.outputs, plant.dynamics.S)
-    )
+    truth = _truth_outputs(controller, plant, faults)
     coords0 = (
         robot.neutral_coordinates(arm=pref)
         if initial_coords is None
@@ -138,11 +133,7 @@ def build_full_mode(
     meta.update(
         limits=None if limits is None else limits.as_metadata(), limit_handling=limit_handling if limits else None
     )
-    columns = {"t": 1, "coords": robot.nv, "nu": robot.n_nu, "tau": robot.n_nu, "y": dims + 2, "ee_des": dims}
-    columns.update({"ee_jacobian": dims * robot.n_arm, "sigma_min": 1})
-    if law is not controller:
-        columns.update(dict.fromkeys(RELAXATION_COLUMNS, 1))
-    recorder = RowRecorder(opts.n_logged, columns, functools.partial(_full_log, robot, plant.dynamics, dims))
+    recorder = _recorder(robot, plant, dims, opts, relaxed=law is not controller)
     parts = _FullParts(path, dims, truth, _effort_limits(robot, faults, limits))
     return Simulation(
         mode="full",
@@ -156,6 +147,24 @@ def build_full_mode(
         initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
         make_step=functools.partial(_make_full_step, parts),
     )
+
+
+def _truth_outputs(controller: WholeBodyController, plant: Plant, faults: Faults) -> OutputMap:
+    """The outputs as they really are: the controller's map, or the plant's when its model differs."""
+    if faults == Faults():
+        return controller.outputs
+    return OutputMap(plant.dynamics.robot, controller.outputs.outputs, plant.dynamics.S)
+
+
+def _recorder(
+    robot: MobileManipulator, plant: Plant, dims: int, opts: SimulationOptions, *, relaxed: bool
+) -> RowRecorder:
+    """The log's raw columns (with the limited law's relaxation when ``relaxed``) and their named log."""
+    columns = {"t": 1, "coords": robot.nv, "nu": robot.n_nu, "tau": robot.n_nu, "y": dims + 2, "ee_des": dims}
+    columns.update({"ee_jacobian": dims * robot.n_arm, "sigma_min": 1})
+    if relaxed:
+        columns.update(dict.fromkeys(RELAXATION_COLUMNS, 1))
+    return RowRecorder(opts.n_logged, columns, functools.partial(_full_log, robot, plant.dynamics, dims))
 
 
 def _full_metadata(

@@ -127,11 +127,17 @@ def stress_study(
     duration_s: float = 10.0,
     control_rate_hz: float = 1000.0,
     scenarios: Sequence[tuple[str, str, float]] = SCENARIOS,
+    laws: Sequence[str] | None = None,
 ) -> tuple[list[StressRow], dict[tuple[str, str], SimulationResult]]:
-    """Every law of :data:`LAWS` on every scenario; the rows and the runs (keyed by (scenario, law))."""
+    """The laws of :data:`LAWS` (``laws``: some of its keys; default all) on every scenario; the rows and
+    the runs (keyed by (scenario, law))."""
+    unknown = sorted(set(laws or ()) - set(LAWS))
+    if unknown:
+        raise InputError(f"unknown law(s) {unknown}; choose from {list(LAWS)}")
     rows, runs = [], {}
     for scenario, path, speed in scenarios:
-        for law, kwargs in LAWS.items():
+        for law in laws or LAWS:
+            kwargs = LAWS[law]
             run = functools.partial(
                 run_named,
                 robot_name,
