@@ -23,12 +23,14 @@ from mobman._types import FloatArray
 from mobman.backends.native import Backend, native_model
 from mobman.backends.paper_mode import PaperModeModel
 from mobman.control import Gains, LinearizingController
+from mobman.control.constrained import LimitedWholeBodyController
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap, PointOutput, reference_point
 from mobman.core.planar_arm import PlanarTwoLinkArm
 from mobman.core.preferred import preferred_configuration
+from mobman.description.limits import urdf_limits
 from mobman.description.robots import paper_robot, tiago
 from mobman.paths import LinePath
 from mobman.sim.results import SimulationResult
@@ -37,6 +39,12 @@ from mobman.studies.scenarios import CASE_I, PaperCase, named_path, run_named, r
 #: Path and speed of the full-mode runs (mobman's ``run_named`` defaults).
 FULL_MODE_PATH = "circle"
 FULL_MODE_SPEED_M_S = 0.3
+#: Path and speed of the limited-law runs: fast enough for TIAGo's URDF limits to bind in parts of the run
+#: (wheel and arm rates, efforts), so that the law meets both the shortcut (nothing binds) and the QP.
+LIMITED_PATH = "figure8"
+LIMITED_SPEED_M_S = 1.0
+#: Control period of all runs [s] (1 kHz).
+CONTROL_PERIOD_S = 1e-3
 
 
 @dataclass
@@ -51,6 +59,9 @@ class LawCase:
         floor: the raw Pinocchio calls the law needs, ``floor(q, v)``.
         floor_args: ``(q, v)`` per sampled state, the same states as ``law_args``.
         controller: the controller object (for profiling).
+        qp_mask: for the limited law, whether the QP was solved at each state (``relaxation.limited``
+            of a call at that state); None for the other laws.
+        extra: further facts for the JSON entry (e.g. how many of ``qp_mask`` differ from the run's log).
     """
 
     name: str
@@ -60,6 +71,8 @@ class LawCase:
     floor: Callable[[FloatArray, FloatArray], None]
     floor_args: list[tuple[FloatArray, FloatArray]]
     controller: Any
+    qp_mask: list[bool] | None = None
+    extra: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
 def output_model(model: pin.Model, outputs: Sequence[PointOutput]) -> tuple[pin.Model, list[int]]:
@@ -206,6 +219,75 @@ def full_mode_case(
     )
 
 
+def limited_case(
+    name: str, label: str, robot: MobileManipulator, log: SimulationResult, n_calls: int, backend: Backend
+) -> LawCase:
+    """``LimitedWholeBodyController.compute`` with ``urdf_limits(robot)``, as :func:`mobman.simulate_full_mode`
+    calls it for ``run_named(..., limits="urdf")``, at the states of such a run.
+
+    Args:
+        name, label: JSON key and table label.
+        robot: the robot of the run.
+        log: a limited run of ``robot`` on the figure8 path (:func:`run_limited`).
+        n_calls: number of states to sample.
+        backend: "native" (the unconstrained law in one compiled call, then :class:`LimitedInput` in
+            Python) or "python".
+
+    The returned case's ``qp_mask`` says at which states the QP is solved (from one call of the law at
+    each state); ``extra["qp_mask_log_mismatches"]`` counts the states where this differs from the
+    ``limited`` column of ``log`` (0 when the law replays the run; the Python backend may round a
+    row at its bound the other way than the compiled one).
+    """
+    pref = preferred_configuration(robot)
+    dims = 2 if robot.arm_is_planar() else 3
+    dynamics = ReducedDynamics(robot, "full")
+    base = WholeBodyController(
+        dynamics,
+        pref.reference_point_m,
+        ee_dims=dims,
+        preferred_arm_q=pref.arm_q,
+        compensation="full",
+        native=native_model(robot, dynamics.S, backend),
+    )
+    controller = LimitedWholeBodyController(base, urdf_limits(robot), dt_s=CONTROL_PERIOD_S)
+    path = named_path(LIMITED_PATH, pref.end_effector_m[:dims].copy(), speed_m_s=LIMITED_SPEED_M_S)
+    law_args, floor_args, qp_mask = [], [], []
+    mismatches = 0
+    for i in sample_indices(len(log), n_calls):
+        q = log["q"][i].copy()
+        nu = log["nu"][i].copy()
+        args = (q, nu, path.sample(float(log.t[i])), log["coords"][i].copy())
+        limited = bool(controller.compute(*args).relaxation.limited)
+        mismatches += limited != bool(log["limited"][i])
+        law_args.append(args)
+        floor_args.append((q, dynamics.S @ nu))
+        qp_mask.append(limited)
+    return LawCase(
+        name=name,
+        label=label,
+        law=controller.compute,
+        law_args=law_args,
+        floor=make_floor(dynamics, base.outputs.outputs),
+        floor_args=floor_args,
+        controller=controller,
+        qp_mask=qp_mask,
+        extra={"qp_mask_log_mismatches": mismatches},
+    )
+
+
+def run_limited(robot_name: str, duration_s: float, backend: Backend = "auto") -> SimulationResult:
+    """``run_named(robot_name, "figure8", "full", speed_m_s=1.0, limits="urdf")`` at 1 kHz for ``duration_s``."""
+    return run_named(
+        robot_name,
+        LIMITED_PATH,
+        "full",
+        duration_s=duration_s,
+        speed_m_s=LIMITED_SPEED_M_S,
+        backend=backend,
+        limits="urdf",
+    )
+
+
 def run_paper_mode(duration_s: float) -> SimulationResult:
     """The seed's case i in paper mode at 1 kHz for ``duration_s``."""
     return run_paper_case(short_case(duration_s))
@@ -225,7 +307,8 @@ def native_available() -> bool:
 
 
 def all_law_cases(logs: dict[str, SimulationResult], n_calls: int) -> list[LawCase]:
-    """The benchmarked laws, with states from ``logs`` (keys paper_mode, paper_full, tiago_full).
+    """The benchmarked laws, with states from ``logs`` (keys paper_mode, paper_full, tiago_full and,
+    for TIAGo's limited law, tiago_limited).
 
     The full-mode laws are timed with the compiled kernels when they are built (as simulations run
     them) and, as ``*_python``, without.
@@ -245,6 +328,21 @@ def all_law_cases(logs: dict[str, SimulationResult], n_calls: int) -> list[LawCa
                     f"WholeBodyController, {what})",
                     robot,
                     logs[f"{robot_name}_full"],
+                    n_calls,
+                    backend,
+                )
+            )
+    if "tiago_limited" in logs:
+        robot = tiago()
+        for backend in backends:
+            suffix = "" if backend == backends[0] else "_python"
+            cases.append(
+                limited_case(
+                    f"tiago_limited{suffix}",
+                    f"{robot.name}, limited law ({'compiled kernels' if backend == 'native' else 'Python'}; "
+                    "LimitedWholeBodyController, urdf_limits, figure8 at 1 m/s)",
+                    robot,
+                    logs["tiago_limited"],
                     n_calls,
                     backend,
                 )

@@ -7,13 +7,16 @@ Usage::
 Sections (JSON keys):
 
 * ``simulation``: simulated seconds per wall second of the paper case (paper
-  mode, 1 kHz), the paper robot in full mode and TIAGo in full mode; these
-  runs also provide the states for ``latency``.
+  mode, 1 kHz), the paper robot in full mode, TIAGo in full mode, and TIAGo
+  under its URDF limits (the limited law, figure8 path at 1 m/s); these runs
+  also provide the states for ``latency``.
 * ``latency``: median and p99 of one control-law call (state in, torques out)
-  for the four laws (paper mode in closed form and through Pinocchio, the
-  paper robot and TIAGo in full mode), and of the floor (the raw Pinocchio
-  calls a general law needs) at the same states, timed interleaved in the
-  same process.
+  for the laws (paper mode in closed form and through Pinocchio, the paper
+  robot and TIAGo in full mode, TIAGo's limited law), and of the floor (the
+  raw Pinocchio calls a general law needs) at the same states, timed
+  interleaved in the same process. For the limited law also the median and
+  p99 of the calls that solved the QP and of those that did not, and the
+  share of QP calls.
 * ``mujoco``: the paper robot in MuJoCo (``benchmarks/mujoco_model.py``)
   against mobman's plant; skipped, with the reason, when mujoco is absent.
 * ``reproduce``: wall time and peak memory of ``mobman reproduce``.
@@ -64,6 +67,9 @@ class Settings:
         paper_duration_s: simulated time of the paper case (paper mode).
         paper_full_duration_s: simulated time of the paper robot in full mode.
         tiago_duration_s: simulated time of TIAGo in full mode.
+        limited_duration_s: simulated time of TIAGo's limited run (figure8 at 1 m/s); at least 1 s in a
+            quick run, so that its states include both calls that solve the QP (the first 0.5 s) and
+            calls that do not.
         mujoco_duration_s: simulated time of each MuJoCo / mobman-plant run.
         memory_runs: (duration [s], log_every) of the memory runs.
     """
@@ -74,6 +80,7 @@ class Settings:
     paper_duration_s: float
     paper_full_duration_s: float
     tiago_duration_s: float
+    limited_duration_s: float
     mujoco_duration_s: float
     memory_runs: tuple[tuple[float, int], ...]
 
@@ -85,6 +92,7 @@ FULL = Settings(
     paper_duration_s=10.0,
     paper_full_duration_s=10.0,
     tiago_duration_s=10.0,
+    limited_duration_s=10.0,
     mujoco_duration_s=10.0,
     memory_runs=((10.0, 100), (60.0, 100), (60.0, 1)),
 )
@@ -95,6 +103,7 @@ QUICK = Settings(
     paper_duration_s=1.0,
     paper_full_duration_s=1.0,
     tiago_duration_s=0.5,
+    limited_duration_s=1.0,
     mujoco_duration_s=1.0,
     memory_runs=((1.0, 100), (6.0, 100), (6.0, 1)),
 )
@@ -110,7 +119,7 @@ def _timed(fn: Callable[[], Any]) -> tuple[Any, float]:
 
 
 def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Simulated seconds per wall second of the three runs; returns (section, logs by case).
+    """Simulated seconds per wall second of the runs; returns (section, logs by case).
 
     Each scenario runs three times: one control period (warm-up: imports, caches), one control
     period again (its wall time is the set-up: model loading, preferred configuration) and the
@@ -130,7 +139,8 @@ def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, An
             lambda d: bench_cases.run_full_mode("tiago", d),
         ),
     }
-    if bench_cases.native_available():  # the runs above use the compiled kernels; add the Python ones
+    native = bench_cases.native_available()
+    if native:  # the runs above use the compiled kernels; add the Python ones
         runs["paper_full_python"] = (
             "paper robot, full mode, Python backend",
             settings.paper_full_duration_s,
@@ -140,6 +150,17 @@ def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, An
             "TIAGo, full mode, Python backend",
             settings.tiago_duration_s,
             lambda d: bench_cases.run_full_mode("tiago", d, "python"),
+        )
+    runs["tiago_limited"] = (
+        f"TIAGo, figure8 1 m/s, limited law ({'native' if native else 'python'})",
+        settings.limited_duration_s,
+        lambda d: bench_cases.run_limited("tiago", d),
+    )
+    if native:
+        runs["tiago_limited_python"] = (
+            "TIAGo, figure8 1 m/s, limited law (python)",
+            settings.limited_duration_s,
+            lambda d: bench_cases.run_limited("tiago", d, "python"),
         )
     section: dict[str, Any] = {}
     logs: dict[str, Any] = {}
@@ -159,6 +180,8 @@ def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, An
             "steady_wall_s_per_sim_s": steady,
             "control_steps": len(log) - 1,
         }
+        if "limited" in log.log:  # the limited law: the share of periods in which it solved the QP
+            section[name]["qp_share"] = float(np.mean(np.asarray(log["limited"], dtype=float)))
         logs[name] = log
     return section, logs
 
@@ -198,18 +221,31 @@ def time_law_and_floor(case: bench_cases.LawCase, warmup: int) -> tuple[np.ndarr
 
 
 def latency_section(settings: Settings, logs: dict[str, Any]) -> dict[str, Any]:
-    """Median and p99 latency of the laws and of their floors; latency / floor ratios."""
+    """Median and p99 latency of the laws and of their floors; latency / floor ratios.
+
+    For a law with a ``qp_mask`` (the limited law) also ``qp`` and ``free``: the statistics of the calls
+    that solved the QP and of those that returned u* unchanged (None when there are none), the
+    number of QP calls and their share of the timed calls.
+    """
     section: dict[str, Any] = {"calls": settings.latency_calls, "warmup_calls": settings.warmup_calls}
     for case in bench_cases.all_law_cases(logs, settings.latency_calls):
         t_law, t_floor = time_law_and_floor(case, settings.warmup_calls)
         law, floor = _stats_us(t_law), _stats_us(t_floor)
-        section[case.name] = {
+        entry: dict[str, Any] = {
             "label": case.label,
             "law": law,
             "floor": floor,
             "ratio_median": law["median_us"] / floor["median_us"],
             "ratio_p99": law["p99_us"] / floor["p99_us"],
         }
+        if case.qp_mask is not None:
+            mask = np.asarray(case.qp_mask, dtype=bool)
+            entry["qp_calls"] = int(mask.sum())
+            entry["qp_share"] = float(mask.mean())
+            entry["qp"] = _stats_us(t_law[mask]) if mask.any() else None
+            entry["free"] = _stats_us(t_law[~mask]) if not mask.all() else None
+        entry.update(case.extra)
+        section[case.name] = entry
     return section
 
 
@@ -384,6 +420,7 @@ def format_report(report: dict[str, Any]) -> str:
             lines.append(
                 f"  {v['label']:<42} {v.get('backend', ''):>11} {v['sim_s']:>6g} {v['wall_s']:>7.2f} "
                 f"{v['setup_wall_s']:>8.2f} {v['sim_s_per_wall_s']:>13.2f} {v['steady_sim_s_per_wall_s']:>8.2f}"
+                + (f"   QP in {100 * v['qp_share']:.1f}% of periods" if "qp_share" in v else "")
             )
         lines.append("  (setup s: wall time of a one-period run; steady: sim s per wall s with the set-up left out)")
     if "latency" in report:
@@ -403,6 +440,22 @@ def format_report(report: dict[str, Any]) -> str:
         for k, v in lat.items():
             if isinstance(v, dict):
                 lines.append(f"    {k}: {v['label']}")
+        limited = {k: v for k, v in lat.items() if isinstance(v, dict) and "qp_share" in v}
+        if limited:
+            lines.append("  limited law, split by whether the QP was solved (relaxation.limited):")
+            lines.append(
+                f"  {'law':<20} {'QP share':>9} {'QP calls':>9} {'QP med':>8} {'QP p99':>8} {'free med':>9} "
+                f"{'free p99':>9}"
+            )
+
+            def cell(stats: dict[str, float] | None, key: str, width: int) -> str:
+                return f"{stats[key]:>{width}.1f}" if stats else f"{'-':>{width}}"
+
+            for k, v in limited.items():
+                lines.append(
+                    f"  {k:<20} {100 * v['qp_share']:>8.1f}% {v['qp_calls']:>9d} {cell(v['qp'], 'median_us', 8)} "
+                    f"{cell(v['qp'], 'p99_us', 8)} {cell(v['free'], 'median_us', 9)} {cell(v['free'], 'p99_us', 9)}"
+                )
         lines.append(
             "  floor: crba, nonLinearEffects, forwardKinematics(q, v, 0), computeJointJacobians, "
             "updateFramePlacements, getFrameJacobian + getFrameClassicalAcceleration per output"

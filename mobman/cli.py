@@ -107,20 +107,23 @@ def _run(args: argparse.Namespace) -> int:
         f"end effector RMS error after {settle:g} s: {ee_rms:.3e} m (max {ee_max:.3e} m); Pr RMS error {pr_rms:.3e} m; "
         f"manipulability after {settle:g} s >= {100 * w[res.t >= settle].min():.2f} % of the preferred configuration's"
     )
-    if args.limits == "urdf":
-        _print_limit_check(res)
+    if args.mode == "full":
+        _print_limit_check(res, enforced=args.limits == "urdf")
     return 0
 
 
-def _print_limit_check(res: Any) -> None:
+def _print_limit_check(res: Any, *, enforced: bool) -> None:
+    """The run against the robot's URDF limits, whether or not they were enforced (a user learns when a run
+    asks more than the robot's motors have)."""
     from mobman.description.limits import urdf_limits
     from mobman.sim.metrics import check_limits
 
     c = check_limits(res, urdf_limits(res.robot))
     limited = res.log.get("limited")
     share = f"; the law was limited in {100 * limited.mean():.1f} % of the samples" if limited is not None else ""
+    what = "URDF limits" if enforced else "URDF limits (not enforced; --limits urdf enforces them)"
     print(
-        f"URDF limits: {c.total} violating samples (torque {c.torque_violations}, rate {c.rate_violations}, "
+        f"{what}: {c.total} violating samples (torque {c.torque_violations}, rate {c.rate_violations}, "
         f"position {c.position_violations}); worst |tau| / effort {c.worst_torque_ratio:.3f}, "
         f"|nu| / velocity limit {c.worst_rate_ratio:.3f}{share}"
     )

@@ -27,6 +27,10 @@ soft (DAQP's soft constraints) and the violation is reported.
 
 The QP is solved by DAQP (a dual active-set solver: exact at the solution, about 10 us for the
 10 inputs of TIAGo).
+
+For speed, :class:`LimitedInput` keeps its constant matrices and its work arrays from one call to
+the next (the arithmetic is the same as written out above, operation by operation); one object
+therefore serves one control loop at a time.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mobman._types import FloatArray
+from mobman._types import FloatArray, IntArray
 from mobman._validation import finite_float
 from mobman.control.linearizing import ControlOutput
 from mobman.control.whole_body import WholeBodyController
@@ -108,6 +112,13 @@ class Relaxation(NamedTuple):
 _FREE = Relaxation(False, 0.0, 0.0, 0.0)
 
 
+def _selector(rows: IntArray) -> slice | IntArray:
+    """``rows`` as a slice where they are consecutive (a view instead of a copy), else the index array."""
+    if len(rows) and np.array_equal(rows, np.arange(rows[0], rows[0] + len(rows))):
+        return slice(int(rows[0]), int(rows[0]) + len(rows))
+    return rows
+
+
 class LimitedInput:
     """The QP of the module docstring for one robot and its limits.
 
@@ -161,28 +172,74 @@ class LimitedInput:
             [eye[self._rate_rows], eye[self._upper_rows], eye[self._lower_rows], self._platform_rows]
         )
         self._n_rate, self._n_upper, self._n_lower = len(self._rate_rows), len(self._upper_rows), len(self._lower_rows)
+        self._prepare(n)
+
+    def _prepare(self, n: int) -> None:
+        """Constants and work arrays of :meth:`apply` (fixed by the limits and the options)."""
+        o = self.options
+        ne, nr, nup, nlo = len(self._effort_rows), self._n_rate, self._n_upper, self._n_lower
+        ns = len(self._soft_matrix)
+        self._ne = ne
+        self._effort_sel = _selector(self._effort_rows)
+        self._rate_sel = _selector(self._rate_rows)
+        self._upper_sel, self._lower_sel = _selector(self._upper_rows), _selector(self._lower_rows)
+        self._upper_coords = _selector(self._coord_index[self._upper_rows])
+        self._lower_coords = _selector(self._coord_index[self._lower_rows])
+        self._neg_effort = -self._effort
+        self._neg_rate = -self._rate
+        self._horizon = max(self.dt_s, o.rate_horizon_s)
+        k = o.position_rate
+        self._k_squared, self._two_k = k * k, 2.0 * k
+        # the soft rows' slices: rates, upper positions, lower positions, platform
+        self._slices = (slice(0, nr), slice(nr, nr + nup), slice(nr + nup, nr + nup + nlo), slice(nr + nup + nlo, ns))
+        self._speed_rows = self._platform_kind == 0
+        # [effort rows; soft rows] of every row at once: their bounds (row 0 lower, row 1 upper), the values
+        # at u*, and the tolerance of each side (-tol below, +tol above)
+        self._bounds = np.empty((2, ne + ns))
+        self._bounds[0, :ne], self._bounds[1, :ne] = self._neg_effort, self._effort
+        self._bounds[0, ne + nr : ne + nr + nup] = -np.inf  # upper position rows: no lower bound
+        self._bounds[1, ne + nr + nup : ne + nr + nup + nlo] = np.inf  # lower position rows: no upper bound
+        self._soft_lo, self._soft_hi = self._bounds[0, ne:], self._bounds[1, ne:]
+        self._values = np.empty(ne + ns)
+        self._slack = np.empty((2, ne + ns))
+        self._signed_tolerance = np.array([[-o.tolerance], [o.tolerance]])
+        # the QP: constant input term of the Hessian, constraint matrix [H_effort; soft], bounds, zero gradient
+        self._input_term = o.input_weight * np.eye(n)
+        self._a = np.vstack([np.zeros((ne, n)), self._soft_matrix])
+        self._qp_lower, self._qp_upper = np.empty(ne + ns), np.empty(ne + ns)
+        self._zero = np.zeros(n)
 
     # ------------------------------------------------------------------ the bounds of the rows
     def soft_bounds(self, nu: FloatArray, coords: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(lower, upper) bounds on ``soft_matrix @ u`` at state (``coords``, ``nu``): rates, positions, platform."""
-        dt, k = self.dt_s, self.options.position_rate
-        horizon = max(dt, self.options.rate_horizon_s)
-        rate_nu = nu[self._rate_rows]
-        lo = [(-self._rate - rate_nu) / horizon]
-        hi = [(self._rate - rate_nu) / horizon]
-        q_up, qd_up = coords[self._coord_index[self._upper_rows]], nu[self._upper_rows]
-        lo.append(np.full(self._n_upper, -np.inf))
-        hi.append(k * k * (self._upper - q_up) - 2.0 * k * qd_up)
-        q_lo, qd_lo = coords[self._coord_index[self._lower_rows]], nu[self._lower_rows]
-        lo.append(k * k * (self._lower - q_lo) - 2.0 * k * qd_lo)
-        hi.append(np.full(self._n_lower, np.inf))
+        self._fill_bounds(nu, coords)
+        return self._soft_lo.copy(), self._soft_hi.copy()
+
+    def _fill_bounds(self, nu: FloatArray, coords: FloatArray) -> None:
+        """:meth:`soft_bounds` into ``self._soft_lo`` and ``self._soft_hi`` (views of the work array
+        ``self._bounds``). Rates: ((-+nu_max (1 - m)) - nu) / max(dt, T); positions: k^2 (q_lim - q) - 2 k qd;
+        platform: (-+bound - now) / dt for a speed, -+bound for an acceleration (infinite sides stay infinite)."""
+        lo, hi = self._soft_lo, self._soft_hi
+        rates, upper, lower, platform = self._slices
+        rate_nu = nu[self._rate_sel]
+        np.subtract(self._neg_rate, rate_nu, out=lo[rates])
+        lo[rates] /= self._horizon
+        np.subtract(self._rate, rate_nu, out=hi[rates])
+        hi[rates] /= self._horizon
+        kk, two_k = self._k_squared, self._two_k
+        for bound, coord_sel, nu_sel, out in (
+            (self._upper, self._upper_coords, self._upper_sel, hi[upper]),
+            (self._lower, self._lower_coords, self._lower_sel, lo[lower]),
+        ):  # k^2 (q_lim - q) - 2 k qd
+            gap = bound - coords[coord_sel]
+            gap *= kk
+            np.subtract(gap, two_k * nu[nu_sel], out=out)
         if len(self._platform_rows):
-            now = self._platform_rows.dot(nu)  # P0's forward speed [m/s] or the yaw rate [rad/s] now
-            speed = self._platform_kind == 0
-            bound = self._platform_bound
-            lo.append(np.where(speed, (-bound - now) / dt, -bound))
-            hi.append(np.where(speed, (bound - now) / dt, bound))
-        return np.concatenate(lo), np.concatenate(hi)
+            dt = self.dt_s
+            now = self._platform_rows.dot(nu)
+            speed, bound = self._speed_rows, self._platform_bound
+            lo[platform] = np.where(speed, (-bound - now) / dt, -bound)
+            hi[platform] = np.where(speed, (bound - now) / dt, bound)
 
     # ------------------------------------------------------------------ the law
     def apply(
@@ -202,29 +259,34 @@ class LimitedInput:
             nu, coords: the state the law saw.
             inertia: returns H = S^T M S at that state; called only when a limit binds.
         """
-        lo, hi = self.soft_bounds(nu, coords)
-        soft_now = self._soft_matrix.dot(u_star)
-        tau_rows = tau_star[self._effort_rows]
-        tol = self.options.tolerance
-        if _within(tau_rows, -self._effort, self._effort, tol) and _within(soft_now, lo, hi, tol):
+        self._fill_bounds(nu, coords)
+        ne, values = self._ne, self._values
+        values[:ne] = tau_star[self._effort_sel]
+        soft_now = values[ne:]
+        np.dot(self._soft_matrix, u_star, out=soft_now)
+        if self._within_all():
             return u_star, tau_star, _FREE
         big_h = inertia()
         bias = tau_star - big_h.dot(u_star)
-        delta, violation = self._solve_qp(big_h, bias, u_star, phi, lo - soft_now, hi - soft_now)
+        delta, violation = self._solve_qp(big_h, bias, u_star, phi, self._soft_lo - soft_now, self._soft_hi - soft_now)
         u = u_star + delta
         tau = big_h.dot(u) + bias
-        tau[self._effort_rows] = np.clip(tau[self._effort_rows], -self._effort, self._effort)  # solver rounding
+        rows = self._effort_sel
+        tau[rows] = np.minimum(np.maximum(tau[rows], self._neg_effort), self._effort)  # solver rounding: clip
         d = self.dims
-        return (
-            u,
-            tau,
-            Relaxation(
-                True,
-                float(np.linalg.norm(phi[:d].dot(delta))),
-                float(np.linalg.norm(phi[d:].dot(delta))),
-                violation,
-            ),
-        )
+        e, r = phi[:d].dot(delta), phi[d:].dot(delta)
+        return u, tau, Relaxation(True, math.sqrt(e.dot(e)), math.sqrt(r.dot(r)), violation)  # the 2-norms
+
+    def _within_all(self) -> bool:
+        """Whether the values at u* (``self._values``: effort rows, then soft rows) meet their bounds
+        (``self._bounds``), all rows at once: lo - tol s <= values <= hi + tol s with s = max(1, |bound|),
+        the tolerance of :class:`LimitOptions` (an infinite bound always holds)."""
+        bounds, slack, values = self._bounds, self._slack, self._values
+        np.abs(bounds, out=slack)
+        np.maximum(slack, 1.0, out=slack)
+        slack *= self._signed_tolerance
+        slack += bounds
+        return bool((values <= slack[1]).all() and (values >= slack[0]).all())
 
     def _solve_qp(
         self,
@@ -238,42 +300,41 @@ class LimitedInput:
         """delta = u - u* of the QP (rows in delta), and the largest soft-row violation."""
         o, d = self.options, self.dims
         phi_e, phi_r = phi[:d], phi[d:]
-        hessian = 2.0 * (
-            o.end_effector_weight * phi_e.T.dot(phi_e)
-            + o.reference_point_weight * phi_r.T.dot(phi_r)
-            + o.input_weight * np.eye(len(u_star))
-        )
-        tau_star_rows = (big_h.dot(u_star) + bias)[self._effort_rows]
-        a = np.vstack([big_h[self._effort_rows], self._soft_matrix])
-        lower = np.concatenate([-self._effort - tau_star_rows, _finite(soft_lo)])
-        upper = np.concatenate([self._effort - tau_star_rows, _finite(soft_hi)])
-        n_hard = len(self._effort_rows)
+        # 2 (W_e Phi_e^T Phi_e + W_r Phi_r^T Phi_r + W_u I), in that order, in place
+        hessian = phi_e.T.dot(phi_e)
+        hessian *= o.end_effector_weight
+        pr_term = phi_r.T.dot(phi_r)
+        pr_term *= o.reference_point_weight
+        hessian += pr_term
+        hessian += self._input_term
+        hessian *= 2.0
+        ne, rows = self._ne, self._effort_sel
+        tau_star_rows = (big_h.dot(u_star) + bias)[rows]
+        a, lower, upper = self._a, self._qp_lower, self._qp_upper
+        a[:ne] = big_h[rows]
+        np.subtract(self._neg_effort, tau_star_rows, out=lower[:ne])
+        np.subtract(self._effort, tau_star_rows, out=upper[:ne])
+        soft_lower, soft_upper = lower[ne:], upper[ne:]
+        _finite(soft_lo, out=soft_lower)
+        _finite(soft_hi, out=soft_upper)
         sense = np.zeros(len(lower), dtype=np.int32)
-        zero = np.zeros(len(u_star))
+        zero = self._zero
         x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
         if flag != _OPTIMAL:  # the rate, position and platform rows cannot all be met: make them soft
-            sense[n_hard:] = _SOFT
+            sense[ne:] = _SOFT
             x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
             if flag not in (_OPTIMAL, _SOFT_OPTIMAL):
                 raise SimulationError(f"the limited whole-body QP failed (DAQP exit flag {flag})", time_s=math.nan)
         x = np.asarray(x, dtype=float)
-        rows = self._soft_matrix.dot(x)
-        violation = float(
-            max(np.max(rows - _finite(soft_hi), initial=0.0), np.max(_finite(soft_lo) - rows, initial=0.0))
-        )
+        soft_rows = self._soft_matrix.dot(x)
+        violation = float(max((soft_rows - soft_upper).max(initial=0.0), (soft_lower - soft_rows).max(initial=0.0)))
         return x, violation
 
 
-def _finite(bound: FloatArray) -> FloatArray:
-    """DAQP's representation of an absent bound (it takes +-1e30 as infinite)."""
-    return np.clip(bound, -1e30, 1e30)
-
-
-def _within(values: FloatArray, lo: FloatArray, hi: FloatArray, tol: float) -> bool:
-    """lo - tol s <= values <= hi + tol s with s = max(1, |bound|) (infinite bounds always hold)."""
-    slack_hi = tol * np.maximum(1.0, np.abs(np.where(np.isfinite(hi), hi, 0.0)))
-    slack_lo = tol * np.maximum(1.0, np.abs(np.where(np.isfinite(lo), lo, 0.0)))
-    return bool(np.all(values <= hi + slack_hi) and np.all(values >= lo - slack_lo))
+def _finite(bound: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    """DAQP's representation of an absent bound (it takes +-1e30 as infinite): ``bound`` clipped to
+    [-1e30, 1e30] (as ``np.clip``, without its Python wrapper), into ``out`` if given."""
+    return np.minimum(np.maximum(bound, -1e30, out=out), 1e30, out=out)
 
 
 def _platform_rows(
@@ -326,14 +387,16 @@ class LimitedWholeBodyController:
         )
         self.outputs = base.outputs
         self._dynamics = dyn
+        self._st = np.ascontiguousarray(dyn.S.T)  # as ReducedDynamics keeps it
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """:meth:`WholeBodyController.compute`, then the QP when u* breaks a limit."""
         out = self.base.compute(q, nu, target, coords)
-        dyn = self._dynamics
+        dyn, st = self._dynamics, self._st
 
-        def inertia() -> FloatArray:
-            return dyn.inertia_and_bias(q, nu)[0]
+        def inertia() -> FloatArray:  # H = S^T M S, as ReducedDynamics.inertia_and_bias (without its bias)
+            h: FloatArray = st.dot(dyn.mass_matrix(q)).dot(dyn.S)
+            return h
 
         u, tau, relaxation = self.limited.apply(out.u, out.tau, out.outputs.phi, nu, coords, inertia)
-        return out._replace(u=u, tau=tau, relaxation=relaxation)
+        return ControlOutput(tau, u, out.v_cmd, out.outputs, out.sigma_min, out.damped, relaxation)
