@@ -13,7 +13,10 @@ For each benchmarked law (``bench_cases.all_law_cases``):
    torque and the whole call, each re-run on its own at the same states with
    mobman's public objects (best of 7 means, microseconds per call);
 3. the plant of the same robot: one reduced-dynamics evaluation and one RK4 step (and, for the
-   laws on the compiled kernels, the compiled RK4 step).
+   laws on the compiled kernels, the compiled RK4 step);
+4. for TIAGo's limited law (states of a limited run on the figure8 path at 1 m/s, of which about
+   a quarter in the first 2 s solve the QP): the unconstrained law, ``LimitedInput.apply`` where
+   nothing binds and where the QP is solved, and the parts of the latter.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ if str(HERE) not in sys.path:
 import bench_cases  # noqa: E402
 
 from mobman.backends.native import NativeModel  # noqa: E402
+from mobman.control.constrained import LimitedWholeBodyController  # noqa: E402
 from mobman.control.whole_body import WholeBodyController  # noqa: E402
 from mobman.sim.integrators import integrate_state  # noqa: E402
 
@@ -116,6 +120,54 @@ def plant_stages(case: bench_cases.LawCase) -> list[Stage]:
     return stages
 
 
+def limited_stages(case: bench_cases.LawCase) -> list[tuple[str, Callable[[int], Any], int]]:
+    """The steps of :meth:`LimitedWholeBodyController.compute`, each on its own: (label, fn(i), number of
+    states); ``apply`` split into the states where nothing binds and those where the QP is solved."""
+    law: LimitedWholeBodyController = case.controller
+    limited, dyn = law.limited, law.base.dynamics
+    st = np.ascontiguousarray(dyn.S.T)
+    args = case.law_args
+    mask = case.qp_mask or [False] * len(args)
+    outs = [law.base.compute(*a) for a in args]
+    free = [i for i, m in enumerate(mask) if not m]
+    qp = [i for i, m in enumerate(mask) if m]
+    inertias = {i: st.dot(dyn.mass_matrix(args[i][0])).dot(dyn.S) for i in qp}
+
+    def apply(i: int) -> Any:
+        out, (_, nu, _, coords) = outs[i], args[i]
+        return limited.apply(out.u, out.tau, out.outputs.phi, nu, coords, lambda: inertias[i])
+
+    def solve_qp(i: int) -> Any:  # the bounds and the QP (Hessian, constraint rows, DAQP), as apply solves it
+        out, (_, nu, _, coords) = outs[i], args[i]
+        big_h = inertias[i]
+        lo, hi = limited.soft_bounds(nu, coords)
+        now = limited._soft_matrix.dot(out.u)
+        return limited._solve_qp(big_h, out.tau - big_h.dot(out.u), out.u, out.outputs.phi, lo - now, hi - now)
+
+    stages: list[tuple[str, Callable[[int], Any], int]] = [
+        ("whole LimitedWholeBodyController.compute (all states)", lambda i: law.compute(*args[i]), len(args)),
+        ("of which WholeBodyController.compute (u*, tau*)", lambda i: law.base.compute(*args[i]), len(args)),
+        (
+            "LimitedInput.soft_bounds (rate, position rows)",
+            lambda i: limited.soft_bounds(args[i][1], args[i][3]),
+            len(args),
+        ),
+    ]
+    if free:
+        stages.append(("LimitedInput.apply, nothing binds (bounds, check)", lambda k: apply(free[k]), len(free)))
+    if qp:
+        stages += [
+            ("LimitedInput.apply, QP solved (H given)", lambda k: apply(qp[k]), len(qp)),
+            ("of which soft_bounds and the QP (Hessian, rows, DAQP)", lambda k: solve_qp(qp[k]), len(qp)),
+            (
+                "H = S^T M S for the QP (crba, Python)",
+                lambda k: st.dot(dyn.mass_matrix(args[qp[k]][0])).dot(dyn.S),
+                len(qp),
+            ),
+        ]
+    return stages
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=2000, help="law calls per profile and stage timing")
@@ -126,6 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "paper_mode": bench_cases.run_paper_mode(args.duration),
         "paper_full": bench_cases.run_full_mode("paper", args.duration),
         "tiago_full": bench_cases.run_full_mode("tiago", args.duration),
+        "tiago_limited": bench_cases.run_limited("tiago", args.duration),
     }
     n_states = min(args.calls, 500)
     for case in bench_cases.all_law_cases(logs, n_states):
@@ -137,6 +190,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             print("stages [us per call, best of 7 means]:")
             for label, fn in full_mode_stages(case) + plant_stages(case):
                 print(f"  {best_us(fn, len(case.law_args)):8.2f}  {label}")
+        if isinstance(case.controller, LimitedWholeBodyController):
+            share = sum(case.qp_mask or []) / len(case.law_args)
+            print(f"stages [us per call, best of 7 means; the QP is solved at {100 * share:.0f} % of the states]:")
+            for label, fn, n in limited_stages(case):
+                print(f"  {best_us(fn, n):8.2f}  {label}")
     return 0
 
 

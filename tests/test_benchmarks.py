@@ -52,7 +52,7 @@ def test_quick_run_reports_every_section(quick_report: Report) -> None:
 
 
 def test_simulation_and_latency_numbers(quick_report: Report) -> None:
-    for case in ("paper_mode", "paper_full", "tiago_full"):
+    for case in ("paper_mode", "paper_full", "tiago_full", "tiago_limited"):
         sim = quick_report["simulation"][case]
         for key in ("sim_s", "wall_s", "sim_s_per_wall_s", "steady_sim_s_per_wall_s", "steady_wall_s_per_sim_s"):
             _positive(sim[key], f"simulation.{case}.{key}")
@@ -62,6 +62,28 @@ def test_simulation_and_latency_numbers(quick_report: Report) -> None:
                 _positive(lat[part][key], f"latency.{case}.{part}.{key}")
         _positive(lat["ratio_median"], f"latency.{case}.ratio_median")
         _positive(lat["ratio_p99"], f"latency.{case}.ratio_p99")
+
+
+def test_limited_law_rows(quick_report: Report) -> None:
+    """TIAGo's limited law (figure8 at 1 m/s, URDF limits): the quick run's states include calls that solve
+    the QP and calls that return u* unchanged, both timed; the states replay the run's ``limited`` column."""
+    sim, lat = quick_report["simulation"], quick_report["latency"]
+    cases = [c for c in ("tiago_limited", "tiago_limited_python") if c in lat]
+    assert "tiago_limited" in cases and set(cases) <= set(sim)
+    for case in cases:
+        assert sim[case]["label"].startswith("TIAGo, figure8 1 m/s, limited law (")
+        assert 0.0 < sim[case]["qp_share"] < 1.0, f"simulation.{case}.qp_share"
+        entry = lat[case]
+        assert 0.0 < entry["qp_share"] < 1.0 and 0 < entry["qp_calls"] < quick_report["latency"]["calls"]
+        assert entry["qp_share"] == pytest.approx(entry["qp_calls"] / quick_report["latency"]["calls"])
+        for part in ("law", "floor", "qp", "free"):
+            for key in ("median_us", "p99_us", "mean_us", "min_us"):
+                _positive(entry[part][key], f"latency.{case}.{part}.{key}")
+        # the run's own law at its own states: the same QP decisions (the other backend may round a row at its
+        # bound the other way, 0 of 10001 states here)
+        if case == "tiago_limited":
+            assert entry["qp_mask_log_mismatches"] == 0
+    assert lat["tiago_limited"]["label"] != lat["tiago_full"]["label"]  # the unconstrained rows stay
 
 
 def test_both_backends_are_reported_when_the_kernels_are_built(quick_report: Report) -> None:
@@ -74,9 +96,11 @@ def test_both_backends_are_reported_when_the_kernels_are_built(quick_report: Rep
         library.load()
     except BuildError:  # not built: only the Python backend is timed
         assert sim["tiago_full"]["backend"] == "python" and "tiago_full_python" not in sim
+        assert sim["tiago_limited"]["backend"] == "python" and "tiago_limited_python" not in sim
         return
     assert sim["tiago_full"]["backend"] == "native" and sim["tiago_full_python"]["backend"] == "python"
-    for case in ("paper_full_python", "tiago_full_python"):
+    assert sim["tiago_limited"]["backend"] == "native" and sim["tiago_limited_python"]["backend"] == "python"
+    for case in ("paper_full_python", "tiago_full_python", "tiago_limited_python"):
         _positive(sim[case]["sim_s_per_wall_s"], f"simulation.{case}")
         _positive(lat[case]["law"]["median_us"], f"latency.{case}")
 

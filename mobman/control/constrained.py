@@ -190,18 +190,22 @@ class LimitedInput:
         self._horizon = max(self.dt_s, o.rate_horizon_s)
         k = o.position_rate
         self._k_squared, self._two_k = k * k, 2.0 * k
-        # the soft rows' slices: rates, upper positions, lower positions, platform
-        self._slices = (slice(0, nr), slice(nr, nr + nup), slice(nr + nup, nr + nup + nlo), slice(nr + nup + nlo, ns))
         self._speed_rows = self._platform_kind == 0
         # [effort rows; soft rows] of every row at once: their bounds (row 0 lower, row 1 upper), the values
         # at u*, and the tolerance of each side (-tol below, +tol above)
-        self._bounds = np.empty((2, ne + ns))
-        self._bounds[0, :ne], self._bounds[1, :ne] = self._neg_effort, self._effort
-        self._bounds[0, ne + nr : ne + nr + nup] = -np.inf  # upper position rows: no lower bound
-        self._bounds[1, ne + nr + nup : ne + nr + nup + nlo] = np.inf  # lower position rows: no upper bound
-        self._soft_lo, self._soft_hi = self._bounds[0, ne:], self._bounds[1, ne:]
+        self._bounds = b = np.empty((2, ne + ns))
+        b[0, :ne], b[1, :ne] = self._neg_effort, self._effort
+        up, low, plat = ne + nr, ne + nr + nup, ne + nr + nup + nlo  # where the soft rows' kinds start
+        b[0, up:low] = -np.inf  # upper position rows: no lower bound
+        b[1, low:plat] = np.inf  # lower position rows: no upper bound
+        self._soft_lo, self._soft_hi = b[0, ne:], b[1, ne:]
+        # views of the bounds that change with the state
+        self._rate_lo, self._rate_hi = b[0, ne:up], b[1, ne:up]
+        self._upper_bounds, self._lower_bounds = b[1, up:low], b[0, low:plat]
+        self._platform_lo, self._platform_hi = b[0, plat:], b[1, plat:]
         self._values = np.empty(ne + ns)
         self._slack = np.empty((2, ne + ns))
+        self._excess = np.empty((2, ne + ns))  # (lo - values; values - hi)
         self._signed_tolerance = np.array([[-o.tolerance], [o.tolerance]])
         # the QP: constant input term of the Hessian, constraint matrix [H_effort; soft], bounds, zero gradient
         self._input_term = o.input_weight * np.eye(n)
@@ -219,17 +223,14 @@ class LimitedInput:
         """:meth:`soft_bounds` into ``self._soft_lo`` and ``self._soft_hi`` (views of the work array
         ``self._bounds``). Rates: ((-+nu_max (1 - m)) - nu) / max(dt, T); positions: k^2 (q_lim - q) - 2 k qd;
         platform: (-+bound - now) / dt for a speed, -+bound for an acceleration (infinite sides stay infinite)."""
-        lo, hi = self._soft_lo, self._soft_hi
-        rates, upper, lower, platform = self._slices
-        rate_nu = nu[self._rate_sel]
-        np.subtract(self._neg_rate, rate_nu, out=lo[rates])
-        lo[rates] /= self._horizon
-        np.subtract(self._rate, rate_nu, out=hi[rates])
-        hi[rates] /= self._horizon
+        rate_nu, horizon = nu[self._rate_sel], self._horizon
+        for rate, out in ((self._neg_rate, self._rate_lo), (self._rate, self._rate_hi)):  # (-+nu_max - nu) / T
+            np.subtract(rate, rate_nu, out=out)
+            out /= horizon
         kk, two_k = self._k_squared, self._two_k
         for bound, coord_sel, nu_sel, out in (
-            (self._upper, self._upper_coords, self._upper_sel, hi[upper]),
-            (self._lower, self._lower_coords, self._lower_sel, lo[lower]),
+            (self._upper, self._upper_coords, self._upper_sel, self._upper_bounds),
+            (self._lower, self._lower_coords, self._lower_sel, self._lower_bounds),
         ):  # k^2 (q_lim - q) - 2 k qd
             gap = bound - coords[coord_sel]
             gap *= kk
@@ -238,8 +239,8 @@ class LimitedInput:
             dt = self.dt_s
             now = self._platform_rows.dot(nu)
             speed, bound = self._speed_rows, self._platform_bound
-            lo[platform] = np.where(speed, (-bound - now) / dt, -bound)
-            hi[platform] = np.where(speed, (bound - now) / dt, bound)
+            self._platform_lo[:] = np.where(speed, (-bound - now) / dt, -bound)
+            self._platform_hi[:] = np.where(speed, (bound - now) / dt, bound)
 
     # ------------------------------------------------------------------ the law
     def apply(
@@ -281,7 +282,13 @@ class LimitedInput:
         """Whether the values at u* (``self._values``: effort rows, then soft rows) meet their bounds
         (``self._bounds``), all rows at once: lo - tol s <= values <= hi + tol s with s = max(1, |bound|),
         the tolerance of :class:`LimitOptions` (an infinite bound always holds)."""
-        bounds, slack, values = self._bounds, self._slack, self._values
+        bounds, slack, values, excess = self._bounds, self._slack, self._values, self._excess
+        # first without the slack: lo - values <= 0 and values - hi <= 0 (in floating point) imply
+        # lo <= values <= hi, hence the test below; anything else (a bound exceeded, NaN) goes to that test
+        np.subtract(bounds[0], values, out=excess[0])
+        np.subtract(values, bounds[1], out=excess[1])
+        if np.maximum.reduce(excess, axis=None) <= 0.0:
+            return True
         np.abs(bounds, out=slack)
         np.maximum(slack, 1.0, out=slack)
         slack *= self._signed_tolerance
@@ -327,7 +334,10 @@ class LimitedInput:
                 raise SimulationError(f"the limited whole-body QP failed (DAQP exit flag {flag})", time_s=math.nan)
         x = np.asarray(x, dtype=float)
         soft_rows = self._soft_matrix.dot(x)
-        violation = float(max((soft_rows - soft_upper).max(initial=0.0), (soft_lower - soft_rows).max(initial=0.0)))
+        largest = np.maximum.reduce  # np.max without its Python wrapper
+        violation = float(
+            max(largest(soft_rows - soft_upper, initial=0.0), largest(soft_lower - soft_rows, initial=0.0))
+        )
         return x, violation
 
 

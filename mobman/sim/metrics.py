@@ -107,6 +107,7 @@ class LimitCheck(NamedTuple):
             the run and the joints (1 = at the limit).
         worst_position_excess: the largest excursion beyond a position limit, as a fraction of the
             joint's range (0 when none, negative: the closest approach, inside).
+        total: logged samples with any violation (a sample counts once, whatever it breaks).
     """
 
     torque_violations: int
@@ -115,11 +116,7 @@ class LimitCheck(NamedTuple):
     worst_rate_ratio: float
     position_violations: int
     worst_position_excess: float
-
-    @property
-    def total(self) -> int:
-        """All violating samples (a sample counts once per kind)."""
-        return self.torque_violations + self.rate_violations + self.position_violations
+    total: int
 
 
 def check_limits(result: SimulationResult, limits: RobotLimits) -> LimitCheck:
@@ -135,11 +132,15 @@ def check_limits(result: SimulationResult, limits: RobotLimits) -> LimitCheck:
     span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
     excess = np.maximum(q - upper, lower - q) / span
     tol = LIMIT_TOLERANCE
+    torque = np.any(torque_ratio > 1.0 + tol, axis=1)
+    rate = np.any(rate_ratio > 1.0 + tol, axis=1)
+    position = np.any(q > upper + tol * np.abs(upper), axis=1) | np.any(q < lower - tol * np.abs(lower), axis=1)
     return LimitCheck(
-        int(np.sum(np.any(torque_ratio > 1.0 + tol, axis=1))),
+        int(torque.sum()),
         float(torque_ratio.max(initial=0.0)),
-        int(np.sum(np.any(rate_ratio > 1.0 + tol, axis=1))),
+        int(rate.sum()),
         float(rate_ratio.max(initial=0.0)),
-        int(np.sum(np.any(q > upper + tol * np.abs(upper), axis=1) | np.any(q < lower - tol * np.abs(lower), axis=1))),
+        int(position.sum()),
         float(np.max(np.where(np.isfinite(excess), excess, -np.inf), initial=-np.inf)),
+        int((torque | rate | position).sum()),
     )
