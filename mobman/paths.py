@@ -388,9 +388,7 @@ class WigglePath:
         direction: d, (x, y) (normalized here; default +X).
     """
 
-    def __init__(
-        self, base: PathSource, amplitude_m: float, frequency_hz: float, direction: ArrayLike = (1.0, 0.0)
-    ):
+    def __init__(self, base: PathSource, amplitude_m: float, frequency_hz: float, direction: ArrayLike = (1.0, 0.0)):
         self.base = base
         self.amplitude_m = finite_float("wiggle amplitude_m", amplitude_m, nonnegative=True)
         self.frequency_hz = finite_float("wiggle frequency_hz", frequency_hz, positive=True)
