@@ -48,7 +48,7 @@ from mobman.control.linearizing import ControlOutput
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.model import MobileManipulator
 from mobman.description.limits import RobotLimits
-from mobman.errors import InputError, SimulationError
+from mobman.errors import InputError, MobmanError
 from mobman.paths import PathSample
 
 #: DAQP's constraint senses and exit flags (1: optimal; 2: optimal with soft rows violated).
@@ -331,7 +331,8 @@ class LimitedInput:
             sense[ne:] = _SOFT
             x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
             if flag not in (_OPTIMAL, _SOFT_OPTIMAL):
-                raise SimulationError(f"the limited whole-body QP failed (DAQP exit flag {flag})", time_s=math.nan)
+                # a run reports it with the time and the partial log (mobman.sim.runner.Simulation.run)
+                raise MobmanError(f"the limited whole-body QP failed (DAQP exit flag {flag})")
         x = np.asarray(x, dtype=float)
         soft_rows = self._soft_matrix.dot(x)
         largest = np.maximum.reduce  # np.max without its Python wrapper
