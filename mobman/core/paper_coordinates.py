@@ -11,7 +11,7 @@ The seed's formulas hold as printed in URDF's z-up frames, with the right
 wheel at y = -b: phi increases when theta_r runs faster than theta_l.
 
 Erratum (seed eq. 13). With (xc, yc) = Pc and real wheel bodies the mass
-matrix is (DESIGN.md section 2)
+matrix is (docs/model.md)
 
     M13 = +2 m_w d sin phi,  M23 = -2 m_w d cos phi,
     I = I_c + 2 m_w (d^2 + b^2) + 2 I_m          (I_c about Pc),

@@ -60,7 +60,7 @@ def null_space_drift(p: PlatformParameters, q_paper: FloatArray, nu: FloatArray)
 
 
 def consistent_mass_matrix(p: PlatformParameters, q_paper: FloatArray) -> FloatArray:
-    """The physically consistent M(q) with (xc, yc) = Pc (DESIGN.md section 2), (5, 5)."""
+    """The physically consistent M(q) with (xc, yc) = Pc (the erratum of docs/model.md), (5, 5)."""
     c, s = np.cos(q_paper[2]), np.sin(q_paper[2])
     m, k = p.total_mass, 2.0 * p.m_w * p.d
     return np.array(

@@ -1,4 +1,4 @@
-"""Parameters of the paper's mobile manipulator (seed section 2, DESIGN.md section 2).
+"""Parameters of the paper's mobile manipulator (seed section 2; the defaults of docs/model.md).
 
 All lengths in metres [m], masses in kilograms [kg], inertias in [kg m^2],
 angles in radians [rad]. The dataclasses are frozen and validated at
@@ -28,7 +28,7 @@ def _check_fields(obj: object, *, positive: tuple[str, ...] = (), nonnegative: t
 
 @dataclass(frozen=True)
 class PlatformParameters:
-    """Differential-drive platform of the seed (its notation, DESIGN.md section 2 defaults).
+    """Differential-drive platform of the seed (its notation; the defaults of docs/model.md).
 
     Attributes:
         m_c: mass of the chassis without wheels and motor rotors [kg].

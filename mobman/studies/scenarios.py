@@ -1,4 +1,4 @@
-"""The seed's two simulation cases, fixed as one documented scenario (DESIGN.md section 3).
+"""The seed's two simulation cases, fixed as one documented scenario (docs/model.md).
 
 The paper robot starts at the origin facing +X, at rest, its arm in the
 configuration of maximum manipulability (theta_1 = 0, theta_2 = -90 deg), which
