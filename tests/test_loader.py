@@ -1,4 +1,7 @@
+import warnings
+
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import mobman.description.robots as robots
@@ -198,3 +201,411 @@ def test_naming_two_driving_wheels_of_a_four_wheel_base_is_refused():
 def test_example_robot_data_directory_is_a_resolved_path():
     path = robots.example_robot_data_dir()
     assert path == path.resolve() and ".." not in path.parts
+
+
+# ----------------------------------------------------------------------------------------------------------------------
+# Issue 18: a loaded robot is the robot in the file, or a clear refusal. The six reproductions on urdf/paper_robot.urdf.
+_PAPER_H = [[0.37955, -0.01455], [-0.01455, 0.37955]]  # paper-mode H of the shipped robot [kg m^2]
+_CHASSIS = '<link name="chassis_link">'
+_CHASSIS_INERTIA = '<inertia ixx="7.8125" ixy="0" ixz="0" iyy="7.8125" iyz="0" izz="15.625"/>'
+_EXPLICIT = dict(wheel_joints=("wheel_right_joint", "wheel_left_joint"), arm_joints=("arm_joint1", "arm_joint2"))
+
+
+def _shipped() -> str:
+    return (robots.urdf_directory() / robots.PAPER_ROBOT_URDF).read_text(encoding="utf-8")
+
+
+def _edit(xml: str, anchor: str, old: str, new: str) -> str:
+    """Replace the first ``old`` inside the element that starts at ``anchor`` (a <link ...> or <joint ...>)."""
+    start = xml.index(anchor)
+    end = xml.index("</link>" if anchor.startswith("<link") else "</joint>", start)
+    assert old in xml[start:end], (anchor, old)
+    return xml[:start] + xml[start:end].replace(old, new, 1) + xml[end:]
+
+
+def _paper_mode_h(robot):
+    from mobman.core.dynamics import ReducedDynamics
+
+    dyn = ReducedDynamics(robot, "paper")
+    q = dyn.robot.configuration(dyn.robot.neutral_coordinates())  # the platform-only robot
+    return dyn.inertia_and_bias(q, np.zeros(2))[0]
+
+
+def _refused_quietly(capfd, xml: str, match: str, **kwargs) -> ModelError:
+    """load_urdf(xml) raises a one-line ModelError matching ``match`` and prints nothing on fds 1 and 2."""
+    capfd.readouterr()
+    with pytest.raises(ModelError, match=match) as info:
+        load_urdf(xml, **kwargs)
+    assert "\n" not in str(info.value)
+    assert capfd.readouterr() == ("", ""), "Pinocchio's parser output reached the console"
+    return info.value
+
+
+def test_the_shipped_paper_robot_has_the_documented_paper_mode_h(paper_robot):
+    np.testing.assert_allclose(_paper_mode_h(paper_robot), _PAPER_H, rtol=1e-12)
+    assert paper_robot.platform_com_m == pytest.approx((0.3, 0.0), abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ('izz="15.625"', 'izz=""', r'link \'chassis_link\': <inertial>/<inertia> attribute izz="" is empty'),
+        (
+            'izz="15.625"',
+            'izz="abc"',
+            r'link \'chassis_link\': <inertial>/<inertia> attribute izz="abc" is not a number',
+        ),
+        ('izz="15.625"', 'izz="nan"', r'link \'chassis_link\': <inertial>/<inertia> attribute izz="nan" is not finite'),
+        ('<mass value="30.0"/>', '<mass value="inf"/>', r'<inertial>/<mass> attribute value="inf" is not finite'),
+        ('<mass value="30.0"/>', "", r"link 'chassis_link': <inertial> has no <mass> element"),
+        (_CHASSIS_INERTIA, "", r"link 'chassis_link': <inertial> has no <inertia> element"),
+    ],
+)
+def test_1_an_inertia_urdfdom_would_drop_is_refused_naming_link_element_and_attribute(capfd, old, new, message):
+    """Reproduction 1: the C++ parser printed "Could not parse inertial element", kept 30 kg and zero inertia."""
+    _refused_quietly(capfd, _edit(_shipped(), _CHASSIS, old, new), message)
+
+
+def test_1_inspect_refuses_a_dropped_inertia_with_exit_code_2_and_one_line(capfd, tmp_path):
+    from mobman.cli import main
+
+    path = tmp_path / "izz_abc.urdf"
+    path.write_text(_edit(_shipped(), _CHASSIS, 'izz="15.625"', 'izz="abc"'))
+    capfd.readouterr()
+    assert main(["inspect", str(path)]) == 2
+    out, err = capfd.readouterr()
+    assert out == ""
+    assert err.splitlines() == [
+        "mobman: error: link 'chassis_link': <inertial>/<inertia> attribute izz=\"abc\" is not a number"
+    ]
+
+
+@pytest.mark.parametrize(
+    "old, new, attribute",
+    [
+        (
+            '<origin xyz="0 0 0" rpy="0 0 0"/>',
+            '<origin xyz="1e308 0 0" rpy="0 0 0"/>',
+            '<origin> attribute xyz="1e308 0 0"',
+        ),
+        ('izz="15.625"', 'izz="1e308"', '<inertia> attribute izz="1e308"'),
+        ('iyz="0"', 'iyz="1e308"', '<inertia> attribute iyz="1e308"'),
+    ],
+)
+def test_2_absurd_numbers_are_refused_before_they_reach_the_dynamics(capfd, old, new, attribute):
+    """Reproduction 2: these loaded, and ReducedDynamics then failed with LinAlgError."""
+    error = _refused_quietly(capfd, _edit(_shipped(), _CHASSIS, old, new), "is beyond")
+    assert f"link 'chassis_link': <inertial>/{attribute}" in str(error)
+    assert "+-1e6" in str(error)
+
+
+def _collision_radius(xml: str, link: str, value: str) -> str:
+    start = xml.index(f'<link name="{link}">')
+    c = xml.index("<collision>", start)
+    return xml[:c] + xml[c:].replace('radius="0.15"', f'radius="{value}"', 1)
+
+
+def test_3_a_non_numeric_wheel_radius_is_a_model_error_not_a_traceback(capfd):
+    """Reproduction 3: float() in _cylinder_radius raised ValueError."""
+    _refused_quietly(
+        capfd,
+        _collision_radius(_shipped(), "wheel_right_link", "abc"),
+        r'link \'wheel_right_link\': <collision>/<geometry>/<cylinder> attribute radius="abc" is not a number',
+    )
+
+
+def test_3_cylinder_radius_guards_direct_callers():
+    import xml.etree.ElementTree as ET
+
+    from mobman.description.loader import _cylinder_radius
+
+    root = ET.fromstring(_collision_radius(_shipped(), "wheel_right_link", "abc"))
+    with pytest.raises(ModelError, match="radius 'abc' is not a number"):
+        _cylinder_radius(root, "wheel_right_link")
+
+
+@pytest.mark.parametrize("link", ["wheel_left_link", "wheel_right_link"])
+def test_4_a_nan_wheel_radius_is_refused_on_either_wheel(capfd, link):
+    """Reproduction 4: NaN on the left wheel loaded with r = 0.15 (a NaN comparison never trips); now both refuse."""
+    _refused_quietly(
+        capfd,
+        _collision_radius(_shipped(), link, "nan"),
+        rf'link \'{link}\': <collision>/<geometry>/<cylinder> attribute radius="nan" is not finite',
+    )
+
+
+@pytest.mark.parametrize(
+    "joint, kind",
+    [
+        ("chassis_joint", "floating"),
+        ("chassis_joint", "planar"),
+        ("caster_front_right_joint", "floating"),
+        ("caster_rear_left_joint", "planar"),
+    ],
+)
+def test_5_locked_planar_and_floating_joints_sit_at_their_neutral_configuration(capfd, paper_robot, joint, kind):
+    """Reproduction 5: the (cos v, sin v) branch put x = 1 m into them, and inspect printed Pc = (1.3, 0)."""
+    xml = _shipped().replace(f'<joint name="{joint}" type="fixed">', f'<joint name="{joint}" type="{kind}">')
+    capfd.readouterr()
+    robot = load_urdf(xml, **_EXPLICIT)
+    assert capfd.readouterr() == ("", "")
+    assert robot.locked_joints == {joint: 0.0}
+    assert robot.platform_com_m == pytest.approx((0.3, 0.0), abs=1e-12)
+    assert "platform mass centre Pc = (0.3, 0) m" in robot.summary()
+    np.testing.assert_allclose(_paper_mode_h(robot), _PAPER_H, rtol=1e-12)
+    same = {f.name: f for f in paper_robot.model.frames if f.type == pin.FrameType.BODY}
+    for frame in robot.model.frames:
+        if frame.type == pin.FrameType.BODY:
+            np.testing.assert_allclose(frame.placement.homogeneous, same[frame.name].placement.homogeneous, atol=1e-12)
+    with pytest.raises(ModelError, match=rf"one value for joint '{joint}'.*neutral configuration only"):
+        load_urdf(xml, locked_configuration={joint: 0.5}, **_EXPLICIT)
+
+
+def test_5_a_locked_continuous_joint_is_locked_at_cos_sin_of_its_angle():
+    xml = _shipped().replace(
+        '<joint name="caster_front_right_joint" type="fixed">',
+        '<joint name="caster_front_right_joint" type="continuous"><axis xyz="0 0 1"/>',
+    )
+    robot = load_urdf(xml, locked_configuration={"caster_front_right_joint": 0.5}, **_EXPLICIT)
+    assert robot.locked_joints == {"caster_front_right_joint": 0.5}
+    frame = robot.model.frames[robot.model.getFrameId("caster_front_right_link")]
+    np.testing.assert_allclose(frame.placement.rotation, pin.utils.rotate("z", 0.5), atol=1e-15)
+    with pytest.raises(ModelError, match="must be finite"):
+        load_urdf(xml, locked_configuration={"caster_front_right_joint": float("nan")}, **_EXPLICIT)
+
+
+def test_5_locked_joints_of_every_type_get_a_valid_configuration():
+    """Spherical joints cannot be written in URDF; the locking itself is checked on a Pinocchio model."""
+    from mobman.description.loader import _lock_joints
+
+    full = pin.Model()
+    root = full.addJoint(0, pin.JointModelPlanar(), pin.SE3.Identity(), "root_joint")
+    full.addJointFrame(root, 0)
+    full.appendBodyToJoint(root, pin.Inertia.FromBox(10.0, 1.0, 1.0, 1.0), pin.SE3.Identity())
+    offset = pin.SE3(np.eye(3), np.array([0.3, 0.0, 0.25]))
+    models = {
+        "spherical": pin.JointModelSpherical(),
+        "floating": pin.JointModelFreeFlyer(),
+        "planar": pin.JointModelPlanar(),
+        "continuous": pin.JointModelRUBZ(),
+        "revolute": pin.JointModelRZ(),
+    }
+    for name, joint in models.items():
+        jid = full.addJoint(root, joint, offset, name)
+        frame = full.addJointFrame(jid, -1)
+        full.appendBodyToJoint(jid, pin.Inertia.FromSphere(1.0, 0.1), pin.SE3.Identity())
+        full.addBodyFrame(f"{name}_link", jid, pin.SE3.Identity(), frame)
+    reduced, locked = _lock_joints(full, list(models), [], {"continuous": 0.7})
+    assert locked == {"spherical": 0.0, "floating": 0.0, "planar": 0.0, "continuous": 0.7, "revolute": 0.0}
+    assert reduced.njoints == 2
+    for name in models:
+        placement = reduced.frames[reduced.getFrameId(f"{name}_link")].placement
+        np.testing.assert_allclose(placement.translation, [0.3, 0.0, 0.25], atol=1e-15)
+        expected = pin.utils.rotate("z", 0.7) if name == "continuous" else np.eye(3)
+        np.testing.assert_allclose(placement.rotation, expected, atol=1e-15)
+
+
+def test_6_an_absurd_wheel_axis_is_refused_without_a_runtime_warning(capfd):
+    """Reproduction 6: axis 1e308 loaded with numpy's RuntimeWarning."""
+    xml = _edit(_shipped(), '<joint name="wheel_right_joint"', '<axis xyz="0 1.0 0"/>', '<axis xyz="1e308 1.0 0"/>')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _refused_quietly(
+            capfd, xml, r'joint \'wheel_right_joint\': <axis> attribute xyz="1e308 1.0 0": 1e308 is beyond'
+        )
+
+
+def test_6_a_nan_axis_is_refused_as_a_nan_not_as_a_singular_h(capfd):
+    """Reproduction 6: a NaN axis passed the drive checks and was refused later, as "H singular", after the parser's
+    multi-line Error: output."""
+    xml = _edit(_shipped(), '<joint name="wheel_right_joint"', '<axis xyz="0 1.0 0"/>', '<axis xyz="nan 1.0 0"/>')
+    _refused_quietly(capfd, xml, r'joint \'wheel_right_joint\': <axis> attribute xyz="nan 1.0 0": nan is not finite')
+
+
+def test_6_a_negative_mass_has_its_own_message(capfd):
+    """Reproduction 6: mass -1 was refused as "zero mass"."""
+    xml = _edit(_shipped(), '<link name="wheel_left_link">', '<mass value="1.0"/>', '<mass value="-1"/>')
+    _refused_quietly(capfd, xml, r'link \'wheel_left_link\': <inertial>/<mass> attribute value="-1" is a negative mass')
+
+
+def test_an_axis_element_without_xyz_is_refused():
+    """urdfdom reads <axis/> as a zero axis (Pinocchio then builds a joint that moves nothing), yourdfpy as 1 0 0."""
+    xml = _edit(_shipped(), '<joint name="arm_joint2"', '<axis xyz="0 0 1.0"/>', "<axis/>")
+    with pytest.raises(ModelError, match=r"joint 'arm_joint2': <axis> has no attribute xyz"):
+        load_urdf(xml)
+
+
+def test_6_a_zero_length_axis_is_refused():
+    xml = _edit(_shipped(), '<joint name="arm_joint1"', '<axis xyz="0 0 1.0"/>', '<axis xyz="0 0 0"/>')
+    with pytest.raises(ModelError, match=r"joint 'arm_joint1': <axis> .* has zero length"):
+        load_urdf(xml)
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ('izz="15.625"', 'izz="-15"', r"link 'chassis_link': the matrix of <inertial>/<inertia> is not positive semi"),
+        ('ixx="7.8125"', 'ixx="1"', r"link 'chassis_link': the principal moments \(1, 7.8125, 15.625\).*triangle"),
+        ('<mass value="30.0"/>', '<mass value="30.0 "/>', r"attribute value=\"30.0 \" ends with a space"),
+        ('<mass value="30.0"/>', '<mass value="3_0"/>', r'attribute value="3_0" is not a number'),
+        ('<mass value="30.0"/>', '<mass value="1,5"/>', r'attribute value="1,5" is not a number'),
+        ('<mass value="30.0"/>', '<mass value="30"/><mass value="5"/>', r"<inertial> has 2 <mass> elements"),
+        ('iyy="7.8125"', 'iyy="7.8125" ixx="1"', "not well-formed XML: duplicate attribute"),
+    ],
+)
+def test_impossible_inertias_and_ambiguous_numbers_are_refused(old, new, message):
+    xml = _edit(_shipped(), _CHASSIS, old, new)
+    with pytest.raises(ModelError, match=message):
+        load_urdf(xml)
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda x: _edit(x, '<joint name="arm_joint1"', "<limit", "<nolimit"), "has type revolute but no <limit>"),
+        (lambda x: _edit(x, '<joint name="arm_joint1"', 'effort="100" ', ""), r"<limit> has no attribute effort"),
+        (lambda x: _edit(x, '<joint name="arm_joint1"', 'lower="-3.141592653589793"', 'lower="4"'), "above upper"),
+        (
+            lambda x: _edit(x, '<joint name="arm_joint1"', '<parent link="arm_base_link"/>', '<parent link="x"/>'),
+            r"joint 'arm_joint1': <parent> names link 'x', which the URDF does not define",
+        ),
+        (
+            lambda x: _edit(x, '<joint name="arm_joint1"', 'type="revolute"', 'type="spherical"'),
+            r"joint 'arm_joint1' has type 'spherical'; a URDF joint is one of",
+        ),
+        (
+            lambda x: _edit(x, '<joint name="arm_joint2"', '<child link="arm_link2"/>', '<child link="arm_link1"/>'),
+            r"link 'arm_link1' is the child of two joints",
+        ),
+        (
+            lambda x: _edit(
+                x, '<joint name="arm_joint2"', '<parent link="arm_link1"/>', '<parent link="end_effector_link"/>'
+            ),
+            r"not connected to the root link 'base_footprint'",
+        ),
+        (
+            lambda x: x.replace("</robot>", '<link name="stray"/></robot>'),
+            r"2 root links \['base_footprint', 'stray'\]",
+        ),
+        (
+            lambda x: x.replace('<geometry><box size="2.0 1.3 0.2"/></geometry>', "<geometry></geometry>", 1),
+            r"link 'chassis_link': <visual>/<geometry> has no shape",
+        ),
+    ],
+)
+def test_joints_limits_and_the_tree_are_checked_before_pinocchio(edit, message):
+    with pytest.raises(ModelError, match=message):
+        load_urdf(edit(_shipped()))
+
+
+def test_the_cross_check_refuses_what_the_cpp_parser_drops(capfd, monkeypatch):
+    """Without the strict reading, izz="nan" reaches Pinocchio, whose parser drops the inertia and says so: the
+    cross-check with yourdfpy refuses the model, and the parser's words are in the message, not on the console."""
+    import mobman.description.loader as loader
+
+    monkeypatch.setattr(loader, "read_numbers", lambda root: {})
+    error = _refused_quietly(
+        capfd, _edit(_shipped(), _CHASSIS, 'izz="15.625"', 'izz="nan"'), "is not the robot in the file"
+    )
+    assert "Pinocchio's URDF parser reported: Error:" in str(error)
+    assert "Could not parse inertial element for Link [chassis_link]" in str(error)
+    error = _refused_quietly(
+        capfd, _edit(_shipped(), _CHASSIS, '<mass value="30.0"/>', ""), "body of joint 'root_joint'"
+    )
+    assert "Inertial element must have a mass element" in str(error)
+
+
+def test_the_cross_check_compares_inertias_placements_axes_and_limits(paper_robot):
+    from mobman.description.urdf_crosscheck import cross_check
+
+    xml, kept = _shipped(), ["wheel_right_joint", "wheel_left_joint", "arm_joint1", "arm_joint2"]
+    assert cross_check(paper_robot.model, xml, kept, {})["caster_rear_left_link"] == "root_joint"
+
+    def tampered(change):
+        model = pin.Model(paper_robot.model)
+        change(model)
+        with pytest.raises(ModelError, match="is not the robot in the file") as info:
+            cross_check(model, xml, kept, {})
+        return str(info.value)
+
+    def drop_rotational_inertia(m):
+        m.inertias[1] = pin.Inertia(m.inertias[1].mass, m.inertias[1].lever, np.zeros((3, 3)))
+
+    def move_joint(m):
+        m.jointPlacements[m.getJointId("arm_joint1")] = pin.SE3(np.eye(3), np.array([0.7, 0.0, 0.4]))
+
+    def move_frame(m):
+        m.frames[m.getFrameId("caster_front_left_link")].placement = pin.SE3(np.eye(3), np.array([1.0, 0.0, 0.0]))
+
+    def halve_effort(m):
+        m.effortLimit[m.joints[m.getJointId("arm_joint1")].idx_v] = 50.0
+
+    assert "body of joint 'root_joint'" in tampered(drop_rotational_inertia)
+    assert "joint 'arm_joint1' is placed at [0.7, 0.0, 0.4] m" in tampered(move_joint)
+    assert "link 'caster_front_left_link' is at [1.0, 0.0, 0.0] m" in tampered(move_frame)
+    assert "joint 'arm_joint1' has effort limit 50 in Pinocchio, 100 in the file" in tampered(halve_effort)
+    with pytest.raises(ModelError, match=r"its joints are .*the file's movable ones are"):
+        cross_check(paper_robot.model, xml, kept[:3], {})
+
+
+def test_the_cross_check_catches_the_old_locking_of_a_floating_joint():
+    """The old (cos v, sin v) branch, replayed: x = 1 m in a locked floating joint is not the file's robot."""
+    from mobman.description.urdf_crosscheck import cross_check
+
+    xml = _shipped().replace(
+        '<joint name="chassis_joint" type="fixed">', '<joint name="chassis_joint" type="floating">'
+    )
+    full = pin.buildModelFromXML(xml, pin.JointModelPlanar())
+    jid = full.getJointId("chassis_joint")
+    q_ref = pin.neutral(full)
+    q_ref[full.joints[jid].idx_q : full.joints[jid].idx_q + 2] = (1.0, 0.0)
+    model = pin.buildReducedModel(full, [jid], q_ref)
+    # the platform body's first moment m c: 30 kg at x = 1.3 m (Pc = (1.3, 0)) where the file puts it at 0.3 m
+    with pytest.raises(
+        ModelError,
+        match=r"body of joint 'root_joint' .* first moment \[39.0, 0.0, 7.5\] kg m .* but 30 kg, \[9.0, 0.0, 7.5\]",
+    ):
+        cross_check(model, xml, [*_EXPLICIT["wheel_joints"], *_EXPLICIT["arm_joints"]], {"chassis_joint": 0.0})
+
+
+def test_parser_output_of_a_model_that_is_still_right_becomes_a_warning(capfd):
+    """urdfdom does not know capsules: it drops the visual and prints two Error: lines; the model is unchanged."""
+    xml = _shipped().replace(
+        '<geometry><box size="2.0 1.3 0.2"/></geometry>', '<geometry><capsule radius="0.1" length="0.2"/></geometry>', 1
+    )
+    capfd.readouterr()
+    with pytest.warns(UserWarning, match=r"Pinocchio's URDF parser reported on URDF text: Error: .*chassis_link"):
+        load_urdf(xml, **_EXPLICIT)
+    assert capfd.readouterr() == ("", "")
+
+
+def test_parser_output_is_captured_at_the_file_descriptors_and_restored_on_errors(capfd):
+    import os
+
+    from mobman.description.urdf_output import ParserOutput
+
+    before = (os.fstat(1).st_ino, os.fstat(2).st_ino)
+    output = ParserOutput()
+    with pytest.raises(RuntimeError, match="inside"), output.capture():
+        os.write(1, b"Error:   from C++ on stdout\n         at line 380 in link.cpp\n")
+        os.write(2, b"Error:   and on stderr\n")
+        raise RuntimeError("inside")
+    assert (os.fstat(1).st_ino, os.fstat(2).st_ino) == before
+    assert output.text() == "Error:   from C++ on stdout | Error:   and on stderr"
+    print("after")  # the descriptors work again
+    assert capfd.readouterr().out == "after\n"
+
+
+def test_mesh_paths_that_escape_through_a_symbolic_link_are_refused(tmp_path):
+    import os
+
+    outside = tmp_path / "outside"
+    (outside / "dir").mkdir(parents=True)
+    package = tmp_path / "share" / "pkg"
+    package.mkdir(parents=True)
+    os.symlink(outside / "m.stl", package / "file_link.stl")
+    os.symlink(outside / "dir", package / "dir_link")
+    for name in ("package://pkg/file_link.stl", "package://pkg/dir_link/m.stl"):
+        xml = _shipped().replace('<box size="2.0 1.3 0.2"/>', f'<mesh filename="{name}"/>', 1)
+        with pytest.raises(ModelError, match="escapes its package root"):
+            load_urdf(xml, package_dirs=[str(tmp_path / "share")])

@@ -3,10 +3,13 @@
 What :func:`load_urdf` does, in order:
 
 1. reads the URDF (a path or the XML text); DOCTYPE and entity declarations are
-   refused, never expanded;
+   refused, never expanded; every number the model depends on is read strictly
+   (:func:`mobman.description.urdf_checks.read_numbers`): a non-numeric, non-finite,
+   absurd or missing value is refused, naming the link or joint, element and attribute;
 2. builds a Pinocchio model with a planar root joint (x, y, heading) on the
    URDF's root link, which becomes the platform frame (x forward, z up, origin
-   on the ground);
+   on the ground); what Pinocchio's C++ URDF parser prints is captured and becomes
+   part of the error, or a warning, never console output;
 3. finds the two driving wheel joints (given, or every revolute/continuous
    joint whose name contains "wheel" and not "caster") and checks that they
    make a differential drive: both carried directly by the platform body,
@@ -15,12 +18,20 @@ What :func:`load_urdf` does, in order:
    visual) or, failing that, the axle height above the root frame;
 5. keeps the driving wheels and the arm joints and locks every other joint at a
    reference value (passive casters included: their inertia joins the platform
-   body, their rolling is not modelled because they carry no modelled load).
+   body, their rolling is not modelled because they carry no modelled load);
+   joints with several coordinates (planar, floating, spherical) at their neutral
+   configuration;
+6. compares the model with an independent reading of the file by yourdfpy
+   (:func:`mobman.description.urdf_crosscheck.cross_check`) and refuses link inertias
+   no rigid body has (:func:`mobman.description.urdf_checks.check_inertias`).
+
+Step 6 runs right after step 5, so the drive geometry of steps 3 and 4 is read from a checked model.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import re
 import warnings
 import xml.etree.ElementTree as ET
@@ -32,6 +43,9 @@ import pinocchio as pin
 
 from mobman._types import FloatArray
 from mobman.core.model import ROOT_JOINT_NAME, DriveGeometry, MobileManipulator
+from mobman.description.urdf_checks import check_inertias, read_numbers
+from mobman.description.urdf_crosscheck import cross_check
+from mobman.description.urdf_output import ParserOutput, one_line
 from mobman.errors import ModelError
 
 _MOVABLE = {"revolute", "continuous", "prismatic"}
@@ -83,14 +97,19 @@ def check_mesh_paths(root: ET.Element, package_dirs: Sequence[str | Path], base_
     file name inside ``base_dir``; an absolute one (or ``file://``) inside a package root or ``base_dir``.
     Only the names are checked here; missing files are reported when the geometry is loaded.
     """
-    roots = [Path(p).resolve() for p in package_dirs] + ([base_dir.resolve()] if base_dir else [])
+    tops = [Path(p).resolve() for p in package_dirs]
+    roots = tops + ([base_dir.resolve()] if base_dir else [])
+    directories: dict[str, str] = {}  # directory -> its resolution, shared by the meshes in it
+    package_roots: dict[tuple[Path, str], Path] = {}
     for mesh in root.iter("mesh"):
         name = mesh.get("filename", "")
         if name.startswith("package://"):
             pkg, _, rest = name[len("package://") :].partition("/")
-            for top in [Path(p).resolve() for p in package_dirs] or [Path("/nonexistent")]:
-                inside = (top / pkg / rest).resolve()
-                if not inside.is_relative_to((top / pkg).resolve()):
+            for top in tops or [Path("/nonexistent")]:
+                inside = Path(_realpath(os.path.join(top, pkg, rest), directories))
+                if (top, pkg) not in package_roots:
+                    package_roots[top, pkg] = (top / pkg).resolve()
+                if not inside.is_relative_to(package_roots[top, pkg]):
                     raise ModelError(f"mesh path {name!r} escapes its package root {top / pkg}")
             continue
         path = Path(name[len("file://") :] if name.startswith("file://") else name)
@@ -98,12 +117,31 @@ def check_mesh_paths(root: ET.Element, package_dirs: Sequence[str | Path], base_
             if base_dir is None:
                 raise ModelError(f"relative mesh path {name!r} in URDF text: give package:// paths or absolute ones")
             path = base_dir / path
-        resolved = path.resolve()
+        resolved = Path(_realpath(str(path), directories))
         if not any(resolved.is_relative_to(r) for r in roots):
             raise ModelError(
                 f"mesh path {name!r} lies outside the package roots {[str(r) for r in roots]}; "
                 "pass its directory in package_dirs"
             )
+
+
+def _realpath(path: str, directories: dict[str, str]) -> str:
+    """``str(Path(path).resolve())``, with the resolution of the directory cached in ``directories``.
+
+    ``realpath(d/name) == realpath(realpath(d)/name)``, and the second needs one ``lstat`` of the last
+    component (a symbolic link there is resolved in full) instead of one per component.
+    """
+    head, name = os.path.split(path)
+    if not head or name in ("", ".", ".."):
+        return str(Path(path).resolve())
+    parent = directories.get(head)
+    if parent is None:
+        parent = directories[head] = str(Path(head).resolve())
+    candidate = os.path.join(parent, name)
+    try:
+        return str(Path(candidate).resolve()) if os.path.islink(candidate) else candidate
+    except OSError:
+        return str(Path(path).resolve())
 
 
 def _urdf_joints(root: ET.Element) -> dict[str, ET.Element]:
@@ -130,7 +168,14 @@ def _cylinder_radius(root: ET.Element, link_name: str) -> float | None:
         for elem in link.findall(tag):
             cyl = elem.find("geometry/cylinder")
             if cyl is not None and cyl.get("radius") is not None:
-                return float(cyl.get("radius", "nan"))
+                raw = cyl.get("radius", "")
+                try:  # read_numbers has checked it already; this guards direct callers
+                    r = float(raw)
+                except ValueError:
+                    raise ModelError(f"link '{link_name}': <{tag}> cylinder radius {raw!r} is not a number") from None
+                if not math.isfinite(r):
+                    raise ModelError(f"link '{link_name}': <{tag}> cylinder radius {raw!r} is not finite")
+                return r
     return None
 
 
@@ -196,7 +241,10 @@ def _wheel_axles(model: pin.Model, wheels: Sequence[str]) -> list[_Wheel]:
         centre = data.oMi[jid].translation.copy()
         jac = pin.getJointJacobian(model, data, jid, pin.LOCAL_WORLD_ALIGNED)
         axis = jac[3:, model.joints[jid].idx_v].copy()
-        info.append((name, centre, axis / np.linalg.norm(axis)))
+        norm = float(np.linalg.norm(axis))
+        if not (np.all(np.isfinite(centre)) and math.isfinite(norm) and norm > 0.0):
+            raise ModelError(f"wheel joint '{name}' has no finite rotation axis or centre (axis {axis.tolist()})")
+        info.append((name, centre, axis / norm))
     return info
 
 
@@ -204,23 +252,23 @@ def _check_coaxial(info: Sequence[_Wheel]) -> None:
     """Two horizontal, coaxial axles along the root's y axis: a differential drive."""
     (n0, p0, a0), (n1, p1, a1) = info
     for n, a in ((n0, a0), (n1, a1)):
-        if abs(a[2]) > _TOL_GEOMETRY:
+        if not abs(a[2]) <= _TOL_GEOMETRY:  # written so that NaN fails the check
             raise ModelError(
                 f"wheel '{n}' axle is not horizontal (axis {np.round(a, 6).tolist()} in the platform frame)"
             )
     baseline = p1 - p0
-    if np.linalg.norm(baseline[:2]) < _TOL_GEOMETRY:
+    if not np.linalg.norm(baseline[:2]) >= _TOL_GEOMETRY:
         raise ModelError(f"wheels '{n0}' and '{n1}' have the same centre; they cannot form an axle")
     u = baseline / np.linalg.norm(baseline)
     for n, a in ((n0, a0), (n1, a1)):
-        if np.linalg.norm(np.cross(a, u)) > _TOL_GEOMETRY or abs(u[2]) > _TOL_GEOMETRY:
+        if not (np.linalg.norm(np.cross(a, u)) <= _TOL_GEOMETRY and abs(u[2]) <= _TOL_GEOMETRY):
             raise ModelError(
                 f"wheels '{n0}' and '{n1}' are not coaxial: the line through their centres "
                 f"{np.round(u, 6).tolist()} is not along the axle of '{n}' {np.round(a, 6).tolist()}; "
                 "the no-slip constraints of non-coaxial wheels leave no two-dimensional motion "
                 "(not a differential drive)"
             )
-    if abs(abs(u[1]) - 1.0) > _TOL_GEOMETRY:
+    if not abs(abs(u[1]) - 1.0) <= _TOL_GEOMETRY:
         raise ModelError(
             f"the wheel axle points along {np.round(u, 6).tolist()} in the root frame; mobman needs the root "
             "link's x axis forward and the axle along its y axis"
@@ -259,7 +307,7 @@ def _wheel_radius(
         if not (math.isfinite(r) and r > 0):
             raise ModelError(f"wheel_radius must be a positive finite number [m], got {wheel_radius!r}")
     elif (r_right := radii[rn]) is not None and (r_left := radii[ln]) is not None:
-        if abs(r_right - r_left) > _TOL_GEOMETRY:
+        if not abs(r_right - r_left) <= _TOL_GEOMETRY:  # NaN fails too
             raise ModelError(
                 f"driving wheels of different radii: '{rn}' r = {r_right} m, '{ln}' r = {r_left} m; "
                 "mobman models one radius for both"
@@ -335,23 +383,44 @@ def load_urdf(
         name: label for the robot (default: the URDF's robot name).
 
     Raises:
-        ModelError: malformed URDF, missing joints, or a base that is not a
-            differential drive (the message says which check failed).
+        ModelError: malformed URDF, a number that is not a plain finite decimal within +-1e6 or is
+            missing, a negative mass, an impossible inertia, a model that differs from an independent
+            reading of the file, missing joints, or a base that is not a differential drive (the
+            message says which check failed, on one line).
+
+    Warns:
+        UserWarning: when Pinocchio's URDF parser printed something but the model still equals the
+            file (for example a visual shape urdfdom does not know), with what it printed.
     """
     xml, where = read_urdf_text(source)
     root = parse_urdf_xml(xml, where)
     joints = _urdf_joints(root)
+    inertias = read_numbers(root)
     check_mesh_paths(root, package_dirs, Path(where).parent if where != "URDF text" else None)
     wheels = _find_wheels(joints, wheel_joints)
-    try:
-        full = pin.buildModelFromXML(xml, pin.JointModelPlanar())
-    except (RuntimeError, ValueError) as exc:
-        raise ModelError(f"Pinocchio cannot build a model from {where}: {exc}") from None
+    output = ParserOutput()
+    failure: Exception | None = None
+    with output.capture():
+        try:
+            full = pin.buildModelFromXML(xml, pin.JointModelPlanar())
+        except (RuntimeError, ValueError) as exc:
+            failure = exc
+    if failure is not None:
+        said = f"; its URDF parser reported: {output.text()}" if output.text() else ""
+        raise ModelError(f"Pinocchio cannot build a model from {where}: {one_line(failure)}{said}")
     if full.njoints < 2 or full.names[1] != ROOT_JOINT_NAME:
         raise ModelError(f"{where}: Pinocchio did not attach the planar root joint")
     movable = [full.names[j] for j in range(2, full.njoints)]
+    if ROOT_JOINT_NAME in movable:
+        raise ModelError(f"the URDF has a movable joint named '{ROOT_JOINT_NAME}', mobman's name for the planar root")
     arm = _arm_joints(movable, wheels, arm_joints)
-    model, locked = _lock_joints(full, movable, [*wheels, *arm], locked_configuration or {})
+    kept = [*wheels, *arm]
+    with output.capture():
+        model, locked = _lock_joints(full, movable, kept, locked_configuration or {})
+    link_body = cross_check(model, xml, kept, locked, where=where, parser_output=output.text(), root=root)
+    check_inertias(model, inertias, link_body)
+    if output.text():
+        warnings.warn(f"Pinocchio's URDF parser reported on {where}: {output.text()}", stacklevel=2)
     drive = _drive_geometry(model, root, joints, wheels, wheel_radius, explicit_order=wheel_joints is not None)
     if end_effector_frame is None:
         end_effector_frame = _default_end_effector(model, arm)
@@ -389,8 +458,14 @@ def _arm_joints(movable: Sequence[str], wheels: Sequence[str], arm_joints: Seque
 def _lock_joints(
     full: pin.Model, movable: Sequence[str], kept: Sequence[str], values: Mapping[str, float]
 ) -> tuple[pin.Model, dict[str, float]]:
-    """The model with every movable joint not in ``kept`` locked (at ``values``, default 0 or the middle of
-    its limits when 0 is outside them), and the locked values."""
+    """The model with every movable joint not in ``kept`` locked, and the locked values.
+
+    A joint with one coordinate (revolute, prismatic) is locked at ``values[name]``, by default 0, or
+    the middle of its limits when 0 is outside them; a continuous joint (coordinates cos, sin) at the
+    angle ``values[name]``, default 0. A joint with more coordinates (planar, floating, spherical, ...)
+    is locked at Pinocchio's neutral configuration (zero position, identity quaternion or rotation);
+    one value cannot say more, so giving one is an error. Its locked value is reported as 0.0.
+    """
     unknown = [n for n in values if n not in movable]
     if unknown:
         raise ModelError(f"locked_configuration names unknown joint(s) {unknown}; movable joints are {movable}")
@@ -402,14 +477,28 @@ def _lock_joints(
             continue
         jid = full.getJointId(n)
         j = full.joints[jid]
-        if j.nq != 1:
-            value = float(values.get(n, 0.0))
-            q_ref[j.idx_q : j.idx_q + 2] = (math.cos(value), math.sin(value))
-        else:
+        if n in values:
+            try:
+                given = float(values[n])
+            except (TypeError, ValueError):
+                raise ModelError(f"locked_configuration['{n}'] must be a number, got {values[n]!r}") from None
+            if not math.isfinite(given):
+                raise ModelError(f"locked_configuration['{n}'] must be finite, got {given}")
+        if j.nq == 1:
             lo, hi = full.lowerPositionLimit[j.idx_q], full.upperPositionLimit[j.idx_q]
             default = 0.0 if lo <= 0.0 <= hi else 0.5 * (lo + hi)
             value = float(values.get(n, default))
             q_ref[j.idx_q] = value
+        elif j.nq == 2 and j.nv == 1:  # continuous: the angle as (cos, sin)
+            value = float(values.get(n, 0.0))
+            q_ref[j.idx_q : j.idx_q + 2] = (math.cos(value), math.sin(value))
+        else:  # planar, floating, spherical, ...: q_ref holds Pinocchio's neutral configuration already
+            if n in values:
+                raise ModelError(
+                    f"locked_configuration gives one value for joint '{n}' ({j.shortname()}, {j.nq} coordinates); "
+                    "mobman locks such joints at their neutral configuration only"
+                )
+            value = 0.0
         locked[n] = value
         lock_ids.append(jid)
     return (pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full), locked
