@@ -29,7 +29,7 @@ from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap, PointOutput, reference_point
 from mobman.core.planar_arm import PlanarTwoLinkArm
-from mobman.core.preferred import preferred_configuration
+from mobman.core.preferred import PreferredConfiguration, preferred_configuration
 from mobman.description.limits import urdf_limits
 from mobman.description.robots import paper_robot, tiago
 from mobman.paths import LinePath
@@ -190,17 +190,7 @@ def full_mode_case(
         backend: "native" (the compiled output kinematics and torque, as simulations use them when
             built) or "python".
     """
-    pref = preferred_configuration(robot)
-    dims = 2 if robot.arm_is_planar() else 3
-    dynamics = ReducedDynamics(robot, "full")
-    controller = WholeBodyController(
-        dynamics,
-        pref.reference_point_m,
-        ee_dims=dims,
-        preferred_arm_q=pref.arm_q,
-        compensation="full",
-        native=native_model(robot, dynamics.S, backend),
-    )
+    pref, dims, dynamics, controller = _whole_body_law(robot, backend)
     path = named_path(FULL_MODE_PATH, pref.end_effector_m[:dims].copy(), speed_m_s=FULL_MODE_SPEED_M_S)
     law_args, floor_args = [], []
     for i in sample_indices(len(log), n_calls):
@@ -217,6 +207,24 @@ def full_mode_case(
         floor_args=floor_args,
         controller=controller,
     )
+
+
+def _whole_body_law(
+    robot: MobileManipulator, backend: Backend
+) -> tuple[PreferredConfiguration, int, ReducedDynamics, WholeBodyController]:
+    """The whole-body law as ``run_named`` sets it up: preferred posture, output dims, model, law."""
+    pref = preferred_configuration(robot)
+    dims = 2 if robot.arm_is_planar() else 3
+    dynamics = ReducedDynamics(robot, "full")
+    law = WholeBodyController(
+        dynamics,
+        pref.reference_point_m,
+        ee_dims=dims,
+        preferred_arm_q=pref.arm_q,
+        compensation="full",
+        native=native_model(robot, dynamics.S, backend),
+    )
+    return pref, dims, dynamics, law
 
 
 def limited_case(
@@ -238,17 +246,7 @@ def limited_case(
     ``limited`` column of ``log`` (0 when the law replays the run; the Python backend may round a
     row at its bound the other way than the compiled one).
     """
-    pref = preferred_configuration(robot)
-    dims = 2 if robot.arm_is_planar() else 3
-    dynamics = ReducedDynamics(robot, "full")
-    base = WholeBodyController(
-        dynamics,
-        pref.reference_point_m,
-        ee_dims=dims,
-        preferred_arm_q=pref.arm_q,
-        compensation="full",
-        native=native_model(robot, dynamics.S, backend),
-    )
+    pref, dims, dynamics, base = _whole_body_law(robot, backend)
     controller = LimitedWholeBodyController(base, urdf_limits(robot), dt_s=CONTROL_PERIOD_S)
     path = named_path(LIMITED_PATH, pref.end_effector_m[:dims].copy(), speed_m_s=LIMITED_SPEED_M_S)
     law_args, floor_args, qp_mask = [], [], []

@@ -147,7 +147,7 @@ def test_invalid_overrides_are_refused_naming_joint_and_field(tiago, field, valu
         ({"effort": (math.inf, None)}, r"effort limit of joint 'a' must be finite"),
         ({"lower": (-math.inf, None)}, r"lower limit of joint 'a' must be finite"),
         ({"upper": (1.0, math.nan)}, r"upper limit of joint 'b' must be finite"),
-        ({"lower": ("x", None)}, r"lower limit of joint 'a' must be a number or None"),
+        ({"lower": ("x", None)}, r"lower limit of joint 'a' must be a number"),
         ({"lower": (2.0, None)}, r"joint 'a': lower position limit 2.0 is above its upper limit 1.0"),
         ({"effort": (1.0,)}, r"effort has 1 entries but there are 2 joints \['a', 'b'\]"),
         ({"velocity": (1.0, 2.0, 3.0)}, r"velocity has 3 entries but there are 2 joints"),

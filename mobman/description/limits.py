@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from mobman._types import FloatArray
+from mobman._validation import finite_float
 from mobman.core.model import MobileManipulator
 from mobman.errors import InputError
 
@@ -33,17 +34,13 @@ def _optional_value(joint: str, what: str, value: Any, *, positive: bool) -> flo
     """``value`` as a float (or None), or raise :class:`InputError` naming the joint and the field."""
     if value is None:
         return None
-    if isinstance(value, bool):
-        raise InputError(f"{what} limit of joint '{joint}' must be a number or None, got {value!r}")
+    name = f"{what} limit of joint '{joint}'"
     try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} limit of joint '{joint}' must be a number or None, got {value!r}") from None
-    if not math.isfinite(x):
-        raise InputError(f"{what} limit of joint '{joint}' must be finite, got {x} (use None for no limit)")
-    if positive and not x > 0.0:
-        raise InputError(f"{what} limit of joint '{joint}' must be > 0, got {x} (use None for no limit)")
-    return x
+        if isinstance(value, bool):
+            raise InputError(f"{name} must be a number, got {value!r}")
+        return finite_float(name, value, positive=positive)
+    except InputError as exc:
+        raise InputError(f"{exc} (use None for no limit)") from None
 
 
 def _as_tuple(what: str, value: Any, n: int, names: tuple[str, ...]) -> tuple[Any, ...]:
