@@ -148,12 +148,14 @@ def _law_kwargs(variant: str, dims: int, n_nu: int) -> dict:
 
 @pytest.mark.parametrize("robot_name", ["paper_robot", "tiago"])
 @pytest.mark.parametrize("variant", LAW_VARIANTS)
-def test_whole_body_law_matches_python(robot_name, variant, request, rng):
-    """The compiled law against WholeBodyController.compute in Python at random states: torques, u,
-    commanded accelerations and outputs to 1e-9 relative (a solve with condition number up to ~1e4)."""
+@pytest.mark.parametrize("coordination", ["arm_leads", "seed"])
+def test_whole_body_law_matches_python(robot_name, variant, coordination, request, rng):
+    """The compiled law against WholeBodyController.compute in Python at random states, for both
+    coordinations (Pr's feedforward 0 and 1): torques, u, commanded accelerations and outputs to 1e-9
+    relative (a solve with condition number up to ~1e4)."""
     robot = request.getfixturevalue(robot_name)
     dims = 2 if robot_name == "paper_robot" else 3
-    kwargs = _law_kwargs(variant, dims, robot.n_nu)
+    kwargs = {**_law_kwargs(variant, dims, robot.n_nu), "coordination": coordination}
     dyn = ReducedDynamics(robot, "full")
     pref = rng.uniform(-0.5, 0.5, robot.n_arm)
     common = {"ee_dims": dims, "preferred_arm_q": pref, **kwargs}
