@@ -25,6 +25,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from mobman.viz.animation import export_run_html
     from mobman.viz.figures import paper_figures
 
+    _check_positive(args, "rate", "fps")
     out = _ensure_dir(args.out)
     started = time.perf_counter()
     results, summaries = [], []
@@ -70,12 +71,28 @@ def _ensure_dir(path: str) -> Path:
     return out
 
 
+def _check_positive(args: argparse.Namespace, *names: str) -> None:
+    """Refuse a non-positive or non-finite option before any work is done (the message names the flag)."""
+    from mobman._validation import finite_float
+
+    for name in names:
+        finite_float(f"--{name.replace('_', '-')}", getattr(args, name), positive=True)
+
+
+def _backend_line(backend: str | None) -> str:
+    """Which code ran the full-mode plant and law, and why."""
+    if backend == "native":
+        return "compiled kernels (built; `mobman native status` shows where)"
+    return "Python (the compiled kernels are not built: `mobman native build` builds them, about 2 min)"
+
+
 def _run(args: argparse.Namespace) -> int:
     from mobman.studies.interaction import errors_after
     from mobman.studies.scenarios import run_named
     from mobman.viz.animation import export_run_html
     from mobman.viz.figures import plot_run_paths, plot_run_tracking
 
+    _check_positive(args, "duration", "rate", "speed", "fps")
     out = _ensure_dir(args.out)
     name = f"{args.robot}_{args.path}_{args.mode}"
     print(f"running {args.robot} on the {args.path} path in {args.mode} mode for {args.duration:g} s ...", flush=True)
@@ -95,6 +112,8 @@ def _run(args: argparse.Namespace) -> int:
             limit_handling=args.limit_handling,
         )
     saved = res.save(out, name)
+    if args.mode == "full":
+        print(f"  backend: {_backend_line(res.metadata.get('backend'))}")
     print(f"  log: {saved.npz}, {saved.json}")
     for path in (plot_run_paths(res, out / f"{name}_paths.png"), plot_run_tracking(res, out / f"{name}_tracking.png")):
         print(f"  figure: {path}")
@@ -316,9 +335,13 @@ def _add_native_and_inspect(sub: Any) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``mobman`` command line: one subcommand per job."""
+    from mobman import __version__
     from mobman.studies.sweep import add_cli as add_sweep_cli
 
-    parser = argparse.ArgumentParser(prog="mobman", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="mobman", description="Modelling and control of differential-drive mobile manipulators on Pinocchio."
+    )
+    parser.add_argument("--version", action="version", version=f"mobman {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True)
     _add_reproduce(sub)

@@ -151,3 +151,28 @@ def test_stress_writes_its_tables_and_the_coordination_figure(tmp_path, capsys):
     assert len(rows) == 4 * 6 and {r["law"] for r in rows} >= {"seed, limited", "arm_leads, no limits"}
     assert (tmp_path / "coordination_paper.png").stat().st_size > 0
     assert "**circle at 0.3 m/s**" in capsys.readouterr().out
+
+
+def test_version_and_a_plain_description(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out.startswith("mobman ")
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert "``" not in capsys.readouterr().out  # no reStructuredText in the help
+
+
+@pytest.mark.parametrize(("flag", "value"), [("--fps", "0"), ("--duration", "-1"), ("--rate", "nan"), ("--speed", "0")])
+def test_bad_run_options_are_refused_before_any_work(tmp_path, capsys, flag, value):
+    out = tmp_path / "out"
+    assert main(["run", "--robot", "paper", "--path", "line", "--out", str(out), flag, value]) == 2
+    captured = capsys.readouterr()
+    assert f"{flag} must be" in captured.err and "running" not in captured.out
+    assert not out.exists()
+
+
+def test_a_full_mode_run_says_which_backend_ran(tmp_path, capsys):
+    args = ["run", "--robot", "paper", "--path", "line", "--duration", "0.2", "--out", str(tmp_path)]
+    assert main([*args, "--no-html", "--quiet"]) == 0
+    assert "backend: " in capsys.readouterr().out
