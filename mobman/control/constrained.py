@@ -141,8 +141,10 @@ class LimitedInput:
         ee_dims: int,
         options: LimitOptions | None = None,
     ):
-        import daqp  # the QP solver; a dependency of mobman
-
+        try:
+            import daqp  # the QP solver; a dependency of mobman
+        except ImportError:
+            raise MobmanError("the limited law needs the QP solver DAQP: pip install daqp") from None
         self._solve = daqp.solve
         nu_names = (robot.drive.right_joint, robot.drive.left_joint, *robot.arm_joint_names)
         if tuple(limits.joints.joint_names) != nu_names:
