@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike
 from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
 from mobman.errors import InputError
+from mobman.se2 import rotate_xy
 
 
 class PathSample(NamedTuple):
@@ -260,12 +261,12 @@ class FigureEightPath(FloatPath):
         lv = (a * w * c1, a * w * c2)
         la = (-a * w * w * s1, -2.0 * a * w * w * s2)
         c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
-        x0, y0 = self.start_m[0], self.start_m[1]
+        px, py = rotate_xy(c, s, *lp)
         return _tuple_with_height(
             self.start_m,
-            (x0 + c * lp[0] - s * lp[1], y0 + s * lp[0] + c * lp[1]),
-            (c * lv[0] - s * lv[1], s * lv[0] + c * lv[1]),
-            (c * la[0] - s * la[1], s * la[0] + c * la[1]),
+            (self.start_m[0] + px, self.start_m[1] + py),
+            rotate_xy(c, s, *lv),
+            rotate_xy(c, s, *la),
         )
 
 

@@ -25,6 +25,7 @@ from mobman._types import FloatArray
 from mobman._validation import finite_array
 from mobman.core.model import ROOT_JOINT_NAME, MobileManipulator
 from mobman.errors import InputError, ModelError, SingularityError
+from mobman.se2 import rotate_xy
 
 
 @dataclass(frozen=True)
@@ -199,11 +200,13 @@ class OutputMap:
             vx, vy, omega = v[:3].tolist()
             for rows, rx, ry, height in self._platform_points:
                 k = rows.start
-                jx, jy = -(c * ry + s * rx), c * rx - s * ry  # R J r
-                y[k], y[k + 1] = x0 + c * rx - s * ry, y0 + s * rx + c * ry
+                jx, jy = rotate_xy(c, s, -ry, rx)  # R J r
+                ox, oy = rotate_xy(c, s, rx, ry)
+                y[k], y[k + 1] = x0 + ox, y0 + oy
                 jacobian[k, 0], jacobian[k, 1], jacobian[k, 2] = c, -s, jx
                 jacobian[k + 1, 0], jacobian[k + 1, 1], jacobian[k + 1, 2] = s, c, jy
-                ydx, ydy = c * vx - s * vy + omega * jx, s * vx + c * vy + omega * jy
+                vwx, vwy = rotate_xy(c, s, vx, vy)
+                ydx, ydy = vwx + omega * jx, vwy + omega * jy
                 acc[k], acc[k + 1] = -omega * ydy, omega * ydx
                 if height is not None:
                     y[k + 2], acc[k + 2] = height, 0.0

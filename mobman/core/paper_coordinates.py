@@ -58,9 +58,8 @@ def from_paper(robot: MobileManipulator, q_paper: ArrayLike, arm: ArrayLike | No
     qp = np.asarray(q_paper, dtype=float)
     if qp.shape != (5,):
         raise InputError(f"q_paper must have shape (5,), got {qp.shape}")
-    px, py = _pc_offset(robot)
-    c, s = np.cos(qp[2]), np.sin(qp[2])
-    z = robot.neutral_coordinates(x=qp[0] - c * px + s * py, y=qp[1] - s * px - c * py, heading=qp[2], arm=arm)
+    p0 = qp[:2] - se2.rotate(qp[2], _pc_offset(robot))  # the platform frame's origin: Pc less R(phi) Pc's offset
+    z = robot.neutral_coordinates(x=float(p0[0]), y=float(p0[1]), heading=qp[2], arm=arm)
     z[robot.wheel_v_indices] = qp[3:5]
     return z
 
@@ -68,11 +67,10 @@ def from_paper(robot: MobileManipulator, q_paper: ArrayLike, arm: ArrayLike | No
 def velocity_map(robot: MobileManipulator, q_paper: FloatArray) -> FloatArray:
     """T(q), (nv, 5): Pinocchio's velocity v = T qdot_paper (arm joints at rest)."""
     px, py = _pc_offset(robot)
-    c, s = np.cos(q_paper[2]), np.sin(q_paper[2])
     t = np.zeros((robot.nv, 5))
     # platform-frame origin velocity, in the platform frame: R^T Pc_dot - phidot J p_c
-    t[0, 0], t[0, 1], t[0, 2] = c, s, py
-    t[1, 0], t[1, 1], t[1, 2] = -s, c, -px
+    t[:2, :2] = se2.rotation_matrix(float(q_paper[2])).T
+    t[0, 2], t[1, 2] = py, -px
     t[2, 2] = 1.0
     t[robot.wheel_v_indices[0], 3] = 1.0
     t[robot.wheel_v_indices[1], 4] = 1.0
@@ -80,12 +78,9 @@ def velocity_map(robot: MobileManipulator, q_paper: FloatArray) -> FloatArray:
 
 
 def _velocity_map_rate(robot: MobileManipulator, q_paper: FloatArray, qdot_paper: FloatArray) -> FloatArray:
-    """dT/dt qdot_paper."""
-    c, s = np.cos(q_paper[2]), np.sin(q_paper[2])
-    phid = qdot_paper[2]
+    """dT/dt qdot_paper: d(R^T)/dt Pc_dot = phidot R^T (-J) Pc_dot, with -J (x, y) = (y, -x)."""
     out = np.zeros(robot.nv)
-    out[0] = phid * (-s * qdot_paper[0] + c * qdot_paper[1])
-    out[1] = phid * (-c * qdot_paper[0] - s * qdot_paper[1])
+    out[:2] = qdot_paper[2] * se2.unrotate(q_paper[2], (qdot_paper[1], -qdot_paper[0]))
     return out
 
 
