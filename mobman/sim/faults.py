@@ -25,6 +25,7 @@ import pinocchio as pin
 from mobman._types import FloatArray
 from mobman._validation import finite_float
 from mobman.core.model import MobileManipulator
+from mobman.description.limits import urdf_limits
 from mobman.errors import InputError
 
 
@@ -113,7 +114,6 @@ class Sensor:
 
 
 def torque_limits(robot: MobileManipulator) -> FloatArray:
-    """URDF effort limits of the actuated joints in the order of nu [N m or N]; inf where none is given."""
-    limits = np.asarray(robot.model.effortLimit[robot.nu_v_indices], dtype=float).copy()
-    limits[~(limits > 0)] = np.inf
-    return limits
+    """URDF effort limits of the actuated joints in the order of nu [N m or N]; inf where none is given
+    (the efforts of :func:`mobman.description.limits.urdf_limits`)."""
+    return urdf_limits(robot).joints.arrays()[0]
