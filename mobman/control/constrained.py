@@ -400,16 +400,12 @@ class LimitedWholeBodyController:
         )
         self.outputs = base.outputs
         self._dynamics = dyn
-        self._st = np.ascontiguousarray(dyn.S.T)  # as ReducedDynamics keeps it
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """:meth:`WholeBodyController.compute`, then the QP when u* breaks a limit."""
         out = self.base.compute(q, nu, target, coords)
-        dyn, st = self._dynamics, self._st
-
-        def inertia() -> FloatArray:  # H = S^T M S, as ReducedDynamics.inertia_and_bias (without its bias)
-            h: FloatArray = st.dot(dyn.mass_matrix(q)).dot(dyn.S)
-            return h
-
-        u, tau, relaxation = self.limited.apply(out.u, out.tau, out.outputs.phi, nu, coords, inertia)
+        dyn = self._dynamics
+        u, tau, relaxation = self.limited.apply(
+            out.u, out.tau, out.outputs.phi, nu, coords, lambda: dyn.reduced_inertia(q)
+        )
         return ControlOutput(tau, u, out.v_cmd, out.outputs, out.sigma_min, out.damped, relaxation)

@@ -88,7 +88,7 @@ class ReducedDynamics:
         """Refuse a model whose reduced inertia H is singular (a driven joint that moves no mass)."""
         robot = self.robot
         q = pin.neutral(robot.model)
-        big_h = self.S.T @ self.mass_matrix(q) @ self.S
+        big_h = self.reduced_inertia(q)
         eig = np.linalg.eigvalsh(big_h)
         if eig.min() > 1e-12 * max(eig.max(), 1.0):
             return
@@ -114,12 +114,16 @@ class ReducedDynamics:
         """h(q, v) = C(q, v) v + g(q), (nv,) [N, N m]."""
         return pin.nonLinearEffects(self.robot.model, self._data, q, v).copy()
 
+    def reduced_inertia(self, q: FloatArray) -> FloatArray:
+        """H = S^T M(q) S (seed eq. 15), (n_nu, n_nu), symmetric positive definite [kg m^2, kg m, kg]."""
+        big_h: FloatArray = self._st.dot(self.mass_matrix(q)).dot(self.S)
+        return big_h
+
     def inertia_and_bias(self, q: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(H, S^T (M Sdot nu + h)) at (q, nu); Sdot nu = 0 in Pinocchio's coordinates."""
         m, data, st = self.robot.model, self._data, self._st
         bias: FloatArray = st.dot(pin.nonLinearEffects(m, data, q, self.S.dot(nu)))
-        big_h: FloatArray = st.dot(self.mass_matrix(q)).dot(self.S)
-        return big_h, bias
+        return self.reduced_inertia(q), bias
 
     def terms(self, q: FloatArray, nu: FloatArray) -> ReducedTerms:
         """H, S^T(M Sdot nu + h) and f2 at (q, nu) (seed eq. 15-16)."""
@@ -141,7 +145,7 @@ class ReducedDynamics:
         """:meth:`acceleration` given v = S nu (for integrators that need v anyway)."""
         m, data, st = self.robot.model, self._data, self._st
         rhs = tau - st.dot(pin.nonLinearEffects(m, data, q, v))
-        _, x, info = _dposv(st.dot(self.mass_matrix(q)).dot(self.S), rhs, overwrite_a=1, overwrite_b=1)
+        _, x, info = _dposv(self.reduced_inertia(q), rhs, overwrite_a=1, overwrite_b=1)
         if info != 0:
             raise SingularityError("the reduced mass matrix H = S^T M S is not positive definite", value=0.0)
         nudot: FloatArray = x
