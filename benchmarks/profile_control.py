@@ -125,13 +125,12 @@ def limited_stages(case: bench_cases.LawCase) -> list[tuple[str, Callable[[int],
     states); ``apply`` split into the states where nothing binds and those where the QP is solved."""
     law: LimitedWholeBodyController = case.controller
     limited, dyn = law.limited, law.base.dynamics
-    st = np.ascontiguousarray(dyn.S.T)
     args = case.law_args
     mask = case.qp_mask or [False] * len(args)
     outs = [law.base.compute(*a) for a in args]
     free = [i for i, m in enumerate(mask) if not m]
     qp = [i for i, m in enumerate(mask) if m]
-    inertias = {i: st.dot(dyn.mass_matrix(args[i][0])).dot(dyn.S) for i in qp}
+    inertias = {i: dyn.reduced_inertia(args[i][0]) for i in qp}
 
     def apply(i: int) -> Any:
         out, (_, nu, _, coords) = outs[i], args[i]
@@ -161,7 +160,7 @@ def limited_stages(case: bench_cases.LawCase) -> list[tuple[str, Callable[[int],
             ("of which soft_bounds and the QP (Hessian, rows, DAQP)", lambda k: solve_qp(qp[k]), len(qp)),
             (
                 "H = S^T M S for the QP (crba, Python)",
-                lambda k: st.dot(dyn.mass_matrix(args[qp[k]][0])).dot(dyn.S),
+                lambda k: dyn.reduced_inertia(args[qp[k]][0]),
                 len(qp),
             ),
         ]
