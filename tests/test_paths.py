@@ -2,7 +2,16 @@ import numpy as np
 import pytest
 
 from mobman.errors import InputError
-from mobman.paths import CirclePath, FigureEightPath, LinePath, OnlinePath, SplinePath, checked_sample
+from mobman.paths import (
+    CirclePath,
+    FigureEightPath,
+    LinePath,
+    OnlinePath,
+    SplinePath,
+    StepPath,
+    WigglePath,
+    checked_sample,
+)
 
 H = 1e-5  # central differences: truncation ~1e-10 for these smooth paths, round-off ~1e-11
 
@@ -74,3 +83,33 @@ def test_bad_path_parameters_are_refused(make):
 def test_checked_sample_refuses_a_path_of_the_wrong_dimension():
     with pytest.raises(InputError, match=r"shape \(3,\)"):
         checked_sample(LinePath((0.0, 0.0), 0.0, 1.0), 0.0, 3)
+
+
+def test_wiggle_adds_a_sinusoid_whose_derivatives_are_exact():
+    base = LinePath((0.0, 0.0), 0.0, 0.3)
+    path = WigglePath(base, 0.1, 1.0, direction=(0.0, 2.0))
+    h = 1e-5
+    for t in (0.1, 0.37, 1.2):
+        s, b = path.sample(t), base.sample(t)
+        np.testing.assert_allclose(s.position - b.position, [0.0, 0.1 * np.sin(2 * np.pi * t)], atol=1e-15)
+        fd_v = (path.sample(t + h).position - path.sample(t - h).position) / (2 * h)
+        fd_a = (path.sample(t + h).velocity - path.sample(t - h).velocity) / (2 * h)
+        np.testing.assert_allclose(s.velocity, fd_v, atol=1e-8)
+        np.testing.assert_allclose(s.acceleration, fd_a, atol=1e-7)
+    with pytest.raises(InputError, match="direction"):
+        WigglePath(base, 0.1, 1.0, direction=(0.0, 0.0))
+    with pytest.raises(InputError, match="frequency"):
+        WigglePath(base, 0.1, 0.0)
+
+
+def test_step_jumps_the_position_only_and_refuses_a_wrong_offset():
+    base = LinePath((1.0, 2.0), 0.0, 0.3)
+    path = StepPath(base, (0.2, 0.0), 1.0)
+    before, after = path.sample(0.999), path.sample(1.0)
+    np.testing.assert_allclose(before.position, base.sample(0.999).position)
+    np.testing.assert_allclose(after.position, base.sample(1.0).position + [0.2, 0.0])
+    np.testing.assert_allclose(after.velocity, base.sample(1.0).velocity)
+    with pytest.raises(InputError, match="offset_m has 3 entries"):
+        StepPath(base, (0.2, 0.0, 0.0), 0.0).sample(0.5)
+    with pytest.raises(InputError, match="time_s"):
+        StepPath(base, (0.2, 0.0), -1.0)

@@ -178,3 +178,24 @@ def test_bad_reference_points_are_refused(paper_robot):
         simulate_paper_mode(paper_robot, _line(), (np.nan, 0.0))
     with pytest.raises(InputError, match="shape"):
         simulate_paper_mode(paper_robot, _line(), (1.0, 0.0, 0.0))
+
+
+def test_a_built_simulation_can_be_inspected_and_run_twice_alike(paper_robot):
+    from mobman.paths import LinePath
+    from mobman.sim.simulation import build_full_mode, build_paper_mode
+    from mobman.studies.scenarios import preferred_reference_point
+
+    pr = preferred_reference_point(paper_robot)
+    path = LinePath(tuple(pr), np.pi / 2, 0.5)
+    opts = SimulationOptions(duration_s=0.2)
+    sim = build_paper_mode(paper_robot, path, pr, options=opts)
+    assert sim.mode == "paper" and sim.options is opts and sim.recorder.n == 0
+    assert sim.metadata["mode"] == "paper" and len(sim.initial_state) == 7
+    first, second = sim.run(), sim.run()
+    for key in first.log:
+        assert np.array_equal(first[key], second[key]), key
+    full = build_full_mode(paper_robot, path, pr, preferred_arm_q=(0.0, -np.pi / 2), options=opts)
+    assert full.mode == "full" and full.controller.coordination == "arm_leads"
+    assert full.plant.backend in ("native", "python")
+    assert full.initial_state.shape == (paper_robot.nv + paper_robot.n_nu,)  # (coords, nu)
+    assert len(full.run()) == len(first)
