@@ -155,3 +155,13 @@ def test_commanded_acceleration_is_the_stacked_law_for_scalar_vector_and_matrix_
         a_r = feedforward * a_e + kd_r @ (yd[:2] - yd[2:]) + kp_r @ (y[:2] - y[2:])
         got = ctrl._commanded_acceleration(target, y, yd)
         np.testing.assert_allclose(got, np.concatenate([a_e, a_r]), rtol=1e-13, atol=1e-12)
+
+
+def test_an_unknown_coordination_or_limit_handling_is_refused(paper_robot):
+    dyn = ReducedDynamics(paper_robot, "full")
+    with pytest.raises(InputError, match="coordination must be one of"):
+        WholeBodyController(dyn, (0.8, -0.5), ee_dims=2, coordination="rigid")
+    pref = preferred_configuration(paper_robot)
+    path = SplinePath([0.0, 1.0], [pref.reference_point_m, pref.reference_point_m + 0.1])
+    with pytest.raises(InputError, match="limit_handling must be one of"):
+        simulate_full_mode(paper_robot, path, pref.reference_point_m, preferred_arm_q=pref.arm_q, limit_handling="drop")
