@@ -228,11 +228,18 @@ class CirclePath(FloatPath):
         )
 
 
+#: Time a default shape takes to trace once [s]: the default duration of a run
+#: (:attr:`mobman.sim.options.SimulationOptions.duration_s`), so that a default run shows the whole shape.
+SHAPE_PERIOD_S = 10.0
+
+
 @dataclass(frozen=True)
 class FigureEightPath(FloatPath):
     """A figure eight (lemniscate of Gerono) through ``start_m``, traced in ``period_s``.
 
     p(t) = start + (A sin(w t), (A/2) sin(2 w t)) rotated by ``angle_rad``, w = 2 pi / period.
+    Its speed is A w sqrt(cos^2(w t) + cos^2(2 w t)): sqrt(2) A w at the crossing (the fastest), down to
+    0.66 A w, on average 0.97 A w (one eight is 6.097 A long).
 
     Attributes:
         start_m: the crossing point (x, y[, z]) [m], where the path starts.
@@ -253,6 +260,24 @@ class FigureEightPath(FloatPath):
         finite_float("figure-eight half_width_m", self.half_width_m, positive=True)
         finite_float("figure-eight period_s", self.period_s, positive=True)
         finite_float("figure-eight angle_rad", self.angle_rad)
+
+    @classmethod
+    def at_speed(
+        cls,
+        start_m: tuple[float, ...],
+        speed_m_s: float,
+        period_s: float = SHAPE_PERIOD_S,
+        angle_rad: float = math.pi / 2.0,
+    ) -> FigureEightPath:
+        """The eight traced once in ``period_s`` [s] whose velocity amplitude A w is ``speed_m_s`` / 2 [m/s].
+
+        Its speed then runs from 0.33 ``speed_m_s`` to 0.71 ``speed_m_s`` (at the crossing), 0.49 ``speed_m_s``
+        on average, whatever the period: A = ``speed_m_s`` ``period_s`` / (4 pi) [m] (0.80 m at 1 m/s in
+        10 s). A shorter period traces a smaller eight at the same speeds.
+        """
+        speed = finite_float("figure-eight speed_m_s", speed_m_s, positive=True)
+        period = finite_float("figure-eight period_s", period_s, positive=True)
+        return cls(start_m, speed * period / (4.0 * math.pi), period, angle_rad)
 
     def sample_tuple(self, t: float) -> tuple[Vec, Vec, Vec]:
         a, w = self.half_width_m, 2.0 * math.pi / self.period_s

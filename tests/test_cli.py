@@ -1,4 +1,5 @@
 import json
+import re
 import subprocess
 import sys
 
@@ -176,3 +177,107 @@ def test_a_full_mode_run_says_which_backend_ran(tmp_path, capsys):
     args = ["run", "--robot", "paper", "--path", "line", "--duration", "0.2", "--out", str(tmp_path)]
     assert main([*args, "--no-html", "--quiet"]) == 0
     assert "backend: " in capsys.readouterr().out
+
+
+def test_a_diverging_run_suggests_a_rate_and_that_rate_works(tmp_path, capsys):
+    args = ["run", "--robot", "paper", "--path", "circle", "--duration", "3", "--no-html", "--quiet"]
+    assert main([*args, "--rate", "7", "--out", str(tmp_path / "slow")]) == 2
+    err = capsys.readouterr().err
+    assert "the simulation diverged" in err and "control_rate_hz" not in err
+    found = re.search(r"try --rate (\d+) or higher", err)
+    assert found, err
+    assert main([*args, "--rate", found.group(1), "--out", str(tmp_path / "fast")]) == 0
+    assert (tmp_path / "fast" / "paper_circle_full.npz").is_file()
+
+
+def _renamed_wheels(tmp_path):
+    xml = (urdf_directory() / PAPER_ROBOT_URDF).read_text(encoding="utf-8")
+    path = tmp_path / "renamed.urdf"
+    path.write_text(xml.replace("wheel_right_joint", "drive_r").replace("wheel_left_joint", "drive_l"))
+    return path
+
+
+def test_run_urdf_names_the_flags_and_runs_with_them(tmp_path, capsys):
+    path, out = _renamed_wheels(tmp_path), tmp_path / "out"
+    args = ["run", "--urdf", str(path), "--path", "line", "--duration", "0.5", "--out", str(out), "--no-html"]
+    assert main([*args, "--quiet"]) == 2
+    captured = capsys.readouterr()
+    assert "Pass --wheel-joints right left if they are named otherwise" in captured.err
+    assert "wheel_joints=" not in captured.err and "running" not in captured.out and not out.exists()
+    assert (
+        main([*args, "--quiet", "--wheel-joints", "drive_r", "drive_l", "--arm-joints", "arm_joint1", "arm_joint2"])
+        == 0
+    )
+    assert "running renamed on the line path" in capsys.readouterr().out
+    meta = json.loads((out / "renamed_line_full.json").read_text())
+    assert meta["completed"] and meta["robot"] == "mobman_paper_robot" and meta["mode"] == "full"
+
+
+def test_run_urdf_refuses_mixed_robot_options(tmp_path, capsys):
+    path = _renamed_wheels(tmp_path)
+    assert main(["run", "--urdf", str(path), "--robot", "paper", "--out", str(tmp_path)]) == 2
+    assert "give --robot or --urdf, not both" in capsys.readouterr().err
+    assert main(["run", "--robot", "tiago", "--end-effector-frame", "arm_7_link", "--out", str(tmp_path)]) == 2
+    assert "--end-effector-frame applies to --urdf only" in capsys.readouterr().err
+
+
+def test_run_urdf_finds_missing_meshes_before_it_runs(tmp_path, capsys):
+    from mobman.description.robots import example_robot_data_dir
+
+    out = tmp_path / "out"
+    tiago = example_robot_data_dir() / "tiago_description/robots/tiago.urdf"
+    assert main(["run", "--urdf", str(tiago), "--duration", "0.5", "--out", str(out), "--quiet"]) == 2
+    captured = capsys.readouterr()
+    assert "could not be found" in captured.err and "with --package-dir dir, or skip the animation" in captured.err
+    assert "running" not in captured.out and not out.exists()
+
+
+def test_inspect_of_the_stock_tiago_shows_torso_and_arm(capsys):
+    from mobman.description.robots import TIAGO_ARM_JOINTS, example_robot_data_dir
+
+    assert main(["inspect", "--urdf", str(example_robot_data_dir() / "tiago_description/robots/tiago.urdf")]) == 0
+    out = capsys.readouterr().out
+    assert f"arm joints ({len(TIAGO_ARM_JOINTS)}): {', '.join(TIAGO_ARM_JOINTS)}" in out
+    assert "end effector frame: hand_grasping_frame" in out and "optical" not in out.split("locked")[0]
+
+
+def test_inspect_refuses_two_arms_with_the_candidates_and_the_flags(tmp_path, capsys):
+    xml = (urdf_directory() / PAPER_ROBOT_URDF).read_text(encoding="utf-8")
+    arm = xml[xml.index('<link name="arm_link1">') : xml.index("</robot>")]
+    second = arm.replace("arm_link", "second_link").replace("arm_joint", "second_joint")
+    path = tmp_path / "two_arms.urdf"
+    path.write_text(xml.replace("</robot>", second.replace("end_effector", "second_tip") + "</robot>"))
+    assert main(["inspect", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "2 candidate arm chains" in err and "(1) tip 'end_effector_link' via arm_joint1, arm_joint2" in err
+    assert "(2) tip 'second_tip_link' via second_joint1, second_joint2" in err
+    assert "choose one with --arm-joints joint ... or --end-effector-frame link" in err
+    assert main(["inspect", str(path), "--end-effector-frame", "second_tip_link"]) == 0
+    assert "arm joints (2): second_joint1, second_joint2" in capsys.readouterr().out
+    assert main(["inspect", str(path), "--urdf", str(path)]) == 2
+    assert "give the URDF file once" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["interaction", "--duration", "-1"],
+        ["faults", "--rate", "0"],
+        ["stress", "--robot", "paper", "--duration", "nan"],
+        ["reproduce", "--fps", "0"],
+        ["run", "--urdf", "robot.urdf", "--wheel-radius", "-0.1"],
+    ],
+)
+def test_bad_options_of_every_command_are_refused_before_any_work(tmp_path, capsys, args):
+    out = tmp_path / "out"
+    assert main([*args, "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert f"{args[-2]} must be" in captured.err and captured.out == ""
+    assert not out.exists()
+
+
+def test_native_status_without_a_compiler_says_not_built(capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("CXX", str(tmp_path / "no-such-c++"))
+    assert main(["native", "status"]) == 0
+    out = capsys.readouterr().out
+    assert "compiler: none" in out and "not built" in out

@@ -1,6 +1,9 @@
 import matplotlib
 import numpy as np
+import pytest
+from matplotlib.figure import Figure
 
+import mobman.viz.figures as viz
 from mobman.sim.results import SimulationResult
 from mobman.studies.scenarios import run_named
 from mobman.viz.figures import _platform_outline, paper_figures, plot_run_paths, plot_run_tracking
@@ -35,3 +38,109 @@ def test_runs_without_an_outline_in_their_metadata_get_the_robot_footprint(tiago
     saved = res.save(tmp_path, "run")
     assert _platform_outline(SimulationResult.load(saved.npz)) is None
     assert plot_run_paths(res, tmp_path / "a.png").stat().st_size > 10_000
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures the plot functions draw, kept instead of only written (name of the file -> Figure)."""
+    figures = {}
+    save = viz._save
+
+    def keep(fig, path):
+        figures[path.name] = fig
+        return save(fig, path)
+
+    monkeypatch.setattr(viz, "_save", keep)
+    return figures
+
+
+def _lines(ax):
+    return {line.get_label(): line for line in ax.get_lines()}
+
+
+def test_fig3_draws_the_desired_pr_on_top_and_explains_every_mark(paper_cases, tmp_path, drawn):
+    viz.plot_reference_point_paths(list(paper_cases.values()), tmp_path / "fig3.png")
+    for ax, res in zip(drawn["fig3.png"].axes, paper_cases.values()):
+        lines = _lines(ax)
+        desired, actual = lines["desired Pr (end-effector path)"], lines["actual Pr"]
+        assert desired.get_zorder() > actual.get_zorder()  # the thin dashed line over the wide band
+        assert actual.get_linewidth() > 2 * desired.get_linewidth() and desired.get_linestyle() == "--"
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert "Pr at t = 0" in labels and "platform outline, every 1 s" in labels
+        np.testing.assert_allclose(lines["Pr at t = 0"].get_xydata()[0], res["pr"][0])
+        assert all(not label.startswith("_") for label in labels)
+    fig = drawn["fig3.png"]
+    fig.canvas.draw()
+    for ax in fig.axes:  # the legends sit below the axes, over no path
+        assert ax.get_legend().get_window_extent().y1 <= ax.get_window_extent().y0
+
+
+def test_fig5_legend_sits_outside_the_axes(paper_cases, tmp_path, drawn):
+    viz.plot_pc_trajectories(list(paper_cases.values()), tmp_path / "fig5.png")
+    fig = drawn["fig5.png"]
+    ax = fig.axes[0]
+    fig.canvas.draw()
+    assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1  # right of the axes: covers nothing
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "start of Pc (t = 0)" in labels and "P0, case i" in labels
+
+
+def test_fig6_shows_the_ratio_from_zero_and_writes_each_dip(paper_cases, tmp_path, drawn):
+    viz.plot_manipulability(list(paper_cases.values()), tmp_path / "fig6.png")
+    ax = drawn["fig6.png"].axes[0]
+    assert ax.get_ylim()[0] == 0.0 and ax.get_ylim()[1] > 100.0
+    notes = [t.get_text() for t in ax.texts]
+    for res in paper_cases.values():
+        lowest = 100 * res["manipulability"].min() / res.metadata["max_manipulability"]
+        assert any(f"min {lowest:.2f} %" in note for note in notes), (lowest, notes)
+
+
+def test_run_tracking_shows_manipulability_in_percent_with_plain_ticks_and_a_percent_span(tmp_path, drawn):
+    res = run_named("tiago", "circle", "full", duration_s=1.0)
+    viz.plot_run_tracking(res, tmp_path / "tracking.png")
+    fig = drawn["tracking.png"]
+    fig.canvas.draw()
+    ax = fig.axes[1]
+    lo, hi = ax.get_ylim()
+    pct = 100 * res["manipulability"] / res.metadata["max_manipulability"]
+    assert lo <= min(pct.min(), 100.0) and hi >= max(pct.max(), 100.0)
+    assert hi - lo >= viz.MIN_PERCENT_SPAN  # w moves by < 0.1 % here: it must read as flat
+    assert ax.yaxis.get_offset_text().get_text() == ""
+    assert all("e" not in t.get_text() for t in ax.get_yticklabels())
+
+
+def test_percent_axis_follows_a_curve_that_moves_more_than_its_minimum_span():
+    ax = Figure().subplots()
+    curve = np.array([60.0, 80.0, 100.0])
+    viz._percent_axis(ax, [curve])
+    lo, hi = ax.get_ylim()
+    assert lo < 60.0 and 100.0 < hi < 110.0
+
+
+def test_run_paths_draw_every_line_visibly(tmp_path, drawn):
+    res = run_named("paper", "circle", "full", duration_s=1.0)
+    viz.plot_run_paths(res, tmp_path / "paths.png")
+    ax = drawn["paths.png"].axes[0]
+    lines = _lines(ax)
+    desired, ee, pr = lines["desired end-effector path"], lines["end effector"], lines["Pr"]
+    assert desired.get_zorder() > ee.get_zorder() > pr.get_zorder()
+    assert pr.get_linewidth() > ee.get_linewidth() > desired.get_linewidth() and pr.get_alpha() < 1.0
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "platform outline, every 1 s" in labels and "end effector at t = 0" in labels
+    drawn["paths.png"].canvas.draw()
+    assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1  # outside: over no line
+
+
+def test_coordination_figure_gives_a_prismatic_joint_its_own_panel_in_mm(tmp_path, drawn):
+    runs = {
+        law: run_named("tiago", "circle", "full", duration_s=1.0, coordination=law) for law in ("seed", "arm_leads")
+    }
+    viz.plot_coordination(runs, tmp_path / "coordination.png")
+    axes = drawn["coordination.png"].axes
+    assert len(axes) == 4
+    assert "[rad]" in axes[0].get_ylabel() and "prismatic" in axes[1].get_ylabel()
+    torso = runs["arm_leads"]["arm_q"][:, 0]  # TIAGo's torso lift, the first arm joint
+    np.testing.assert_allclose(axes[1].get_lines()[1].get_ydata(), 1e3 * np.abs(torso - torso[0]))
+    arm = runs["arm_leads"]["arm_q"][:, 1:]
+    np.testing.assert_allclose(axes[0].get_lines()[1].get_ydata(), np.abs(arm - arm[0]).max(axis=1))
+    assert axes[3].get_ylim()[1] - axes[3].get_ylim()[0] >= viz.MIN_PERCENT_SPAN

@@ -609,3 +609,145 @@ def test_mesh_paths_that_escape_through_a_symbolic_link_are_refused(tmp_path):
         xml = _shipped().replace('<box size="2.0 1.3 0.2"/>', f'<mesh filename="{name}"/>', 1)
         with pytest.raises(ModelError, match="escapes its package root"):
             load_urdf(xml, package_dirs=[str(tmp_path / "share")])
+
+
+# ----------------------------------------------------------------------------------------------------------------------
+# The default arm: one serial chain from the platform to a tip, or a refusal that lists the candidates.
+def _link(name: str, mass: float = 1.0) -> str:
+    if not mass:
+        return f'<link name="{name}"/>'
+    return (
+        f'<link name="{name}"><inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{mass}"/>'
+        '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+    )
+
+
+def _joint(name: str, parent: str, child: str, kind: str = "revolute", xyz: str = "0 0 0.2") -> str:
+    moving = '<axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="50" velocity="2"/>' if kind != "fixed" else ""
+    return (
+        f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{xyz}" rpy="0 0 0"/>{moving}</joint>'
+    )
+
+
+def _chain(prefix: str, parent: str, n: int) -> tuple[str, list[str], str]:
+    """n revolute joints in series below ``parent``: (xml, joint names, last link)."""
+    xml, names = "", []
+    for i in range(1, n + 1):
+        link = f"{prefix}_link{i}"
+        xml += _link(link) + _joint(f"{prefix}_joint{i}", parent, link)
+        names.append(f"{prefix}_joint{i}")
+        parent = link
+    return xml, names, parent
+
+
+def _on_platform(*parts: str) -> str:
+    """The paper platform (wheels, casters, arm_base_link) with ``parts`` added."""
+    return paper_robot_urdf(with_arm=False).replace("</robot>", "".join(parts) + "</robot>")
+
+
+def test_two_arms_are_refused_with_both_chains_their_tips_and_the_options():
+    left, left_joints, left_end = _chain("left", "arm_base_link", 2)
+    right, right_joints, right_end = _chain("right", "arm_base_link", 3)
+    tips = _link("left_tool", 0) + _joint("left_tool_joint", left_end, "left_tool", "fixed")
+    xml = _on_platform(left, right, tips)
+    with pytest.raises(ModelError, match="2 candidate arm chains") as info:
+        load_urdf(xml)
+    message = str(info.value)
+    assert f"(1) tip 'left_tool' via {', '.join(left_joints)}" in message
+    assert f"(2) tip '{right_end}' via {', '.join(right_joints)}" in message
+    assert "arm_joints=(joint, ...)" in message and "end_effector_frame=link" in message
+    assert "--arm-joints" in info.value.spelled({"arm_joints": "--arm-joints"})
+    chosen = load_urdf(xml, end_effector_frame=right_end)  # the end effector selects the chain leading to it
+    assert chosen.arm_joint_names == tuple(right_joints)
+    assert set(chosen.locked_joints) == set(left_joints)
+    given = load_urdf(xml, arm_joints=left_joints)
+    assert given.end_effector_frame == "left_tool"
+
+
+def test_a_gripper_ends_the_chain_before_its_fingers_and_the_tip_is_the_farthest_leaf():
+    arm, arm_joints, wrist = _chain("arm", "arm_base_link", 3)
+    hand = (
+        _link("palm") + _joint("palm_joint", wrist, "palm", "fixed", "0 0 0.05")
+        + _link("tcp", 0) + _joint("tcp_joint", "palm", "tcp", "fixed", "0 0 0.15")
+        + _link("flange", 0) + _joint("flange_joint", wrist, "flange", "fixed", "0 0 0.01")
+        + _link("finger_left", 0.1) + _joint("finger_left_joint", "palm", "finger_left", "prismatic", "0 0.02 0.1")
+        + _link("finger_right", 0.1) + _joint("finger_right_joint", "palm", "finger_right", "prismatic", "0 -0.02 0.1")
+    )  # fmt: skip
+    robot = load_urdf(_on_platform(arm, hand))
+    assert robot.arm_joint_names == tuple(arm_joints)
+    assert robot.end_effector_frame == "tcp"  # 0.2 m from the last joint, the flange 0.01 m
+    assert {"finger_left_joint", "finger_right_joint"} <= set(robot.locked_joints)
+    # a "finger" as long as the arm is a branch: two candidates
+    long_finger, _, _ = _chain("finger_long", "palm", 3)
+    with pytest.raises(ModelError, match="3 candidate arm chains"):
+        load_urdf(_on_platform(arm, hand, long_finger))
+
+
+def test_a_camera_head_is_no_arm_and_a_sensor_frame_is_never_the_tip():
+    arm, arm_joints, wrist = _chain("arm", "arm_base_link", 2)
+    tools = (
+        _link("tool", 0) + _joint("tool_joint", wrist, "tool", "fixed", "0 0 0.1")
+        + _link("wrist_camera_optical_frame", 0) + _joint("wrist_cam_joint", wrist, "wrist_camera_optical_frame",
+                                                          "fixed", "0 0 0.3")
+    )  # fmt: skip
+    head, head_joints, head_end = _chain("head", "chassis_link", 2)
+    camera = (
+        _link("xtion_link", 0.2) + _joint("xtion_joint", head_end, "xtion_link", "fixed", "0.05 0 0")
+        + _link("turned_frame", 0) + _joint("turned_joint", "xtion_link", "turned_frame", "fixed", "0 0 0")
+    )  # fmt: skip
+    robot = load_urdf(_on_platform(arm, tools, head, camera))
+    assert robot.arm_joint_names == tuple(arm_joints)
+    assert robot.end_effector_frame == "tool"  # the optical frame is farther, but a sensor
+    assert set(head_joints) <= set(robot.locked_joints)
+    pan_tilt = load_urdf(_on_platform(arm, tools, head, camera), arm_joints=head_joints)
+    assert pan_tilt.end_effector_frame == head_end  # its leaves are sensor frames: the last joint's link
+    with pytest.raises(ModelError, match=r"no arm: besides the wheels and casters its movable joints .*head_joint1"):
+        load_urdf(_on_platform(head, camera))
+
+
+def test_the_stock_tiago_without_options_gets_its_torso_and_arm_and_a_hand_frame():
+    path = robots.example_robot_data_dir() / "tiago_description/robots/tiago.urdf"
+    robot = load_urdf(path)
+    assert robot.arm_joint_names == robots.TIAGO_ARM_JOINTS
+    assert robot.end_effector_frame == "hand_grasping_frame"
+    assert {"head_1_joint", "head_2_joint", "hand_thumb_joint"} <= set(robot.locked_joints)
+    assert load_urdf(path, end_effector_frame="xtion_rgb_optical_frame").arm_joint_names == (
+        "torso_lift_joint",
+        "head_1_joint",
+        "head_2_joint",
+    )
+
+
+@pytest.mark.parametrize(
+    ("arm_file", "joints", "tip"),
+    [
+        ("panda_description/urdf/panda.urdf", robots.PANDA_ARM_JOINTS, "panda_hand_tcp"),
+        ("ur_description/urdf/ur5_robot.urdf", robots.UR5_ARM_JOINTS, "ee_link"),
+    ],
+)
+def test_the_arms_on_the_paper_platform_are_found_without_options(arm_file, joints, tip):
+    arm = (robots.example_robot_data_dir() / arm_file).read_text(encoding="utf-8")
+    xml = mount_arm_urdf(paper_robot_urdf(with_arm=False), arm, parent_link="arm_base_link")
+    robot = load_urdf(xml, package_dirs=robots._erd_package_dirs())
+    assert robot.arm_joint_names == joints and robot.end_effector_frame == tip
+
+
+def test_an_end_effector_frame_must_be_a_link_or_joint_off_the_wheels():
+    with pytest.raises(ModelError, match=r"end_effector_frame 'hand' is neither a link nor a joint"):
+        load_urdf(paper_robot_urdf(), end_effector_frame="hand")
+    with pytest.raises(ModelError, match=r"carried by the wheel or caster joint 'wheel_left_joint'"):
+        load_urdf(paper_robot_urdf(), end_effector_frame="wheel_left_link")
+    robot = load_urdf(paper_robot_urdf(), end_effector_frame="arm_joint2")  # a joint: its child link's chain
+    assert robot.arm_joint_names == ("arm_joint1", "arm_joint2") and robot.end_effector_frame == "arm_joint2"
+
+
+def test_errors_name_the_api_keyword_and_can_be_spelled_as_flags():
+    xml = paper_robot_urdf().replace("wheel_right_joint", "drive_r").replace("wheel_left_joint", "drive_l")
+    with pytest.raises(ModelError, match=r"Pass wheel_joints=\(right, left\) if they are named otherwise") as info:
+        load_urdf(xml)
+    assert "Pass --wheel-joints right left if" in info.value.spelled({"wheel_joints": "--wheel-joints"})
+    with pytest.raises(ModelError, match=r"^wheel_joints=\(drive_l, drive_r\) must be \(right, left\)"):
+        load_urdf(xml, wheel_joints=("drive_l", "drive_r"))
+    with pytest.raises(ModelError, match=r"^wheel_radius must be a positive finite number"):
+        load_urdf(xml, wheel_joints=("drive_r", "drive_l"), wheel_radius=0.0)

@@ -200,7 +200,17 @@ def check_equals_the_file(robot, text: str, explicit: bool) -> None:
             and "caster" not in n.lower()
             and joints[n].get("type") in ("revolute", "continuous")
         }
-        arm = {n for n in movable if n not in wheels and "caster" not in n.lower()}
+        # the default arm chain (load_urdf): 1-DoF joints, not the wheels, casters or the joints that carry them
+        parent_joint = {j.find("child").get("link"): n for n, j in joints.items()}
+        carriers, one_dof = set(), ("revolute", "continuous", "prismatic")
+        for j in wheels | {n for n in joints if "caster" in n.lower()}:
+            while (j := parent_joint.get(joints[j].find("parent").get("link"))) is not None:
+                carriers.add(j)
+        arm = {
+            n
+            for n in movable
+            if joints[n].get("type") in one_dof and n not in wheels | carriers and "caster" not in n.lower()
+        }
     assert {robot.drive.right_joint, robot.drive.left_joint} == wheels
     assert set(robot.arm_joint_names) == arm
     kept = wheels | arm

@@ -2,7 +2,8 @@
 
 Each notebook is executed in a temporary copy of notebooks/ (the stored files are not touched) by the
 same code as ``python tools/run_notebooks.py``: a fresh ipykernel of this Python, working directory
-= the copy. The stored notebooks are checked too: they must hold the outputs of a complete run.
+= the copy. The stored notebooks are checked too: they must hold the outputs of a complete run, and no
+output may show a path of the machine that ran it.
 """
 
 from __future__ import annotations
@@ -84,6 +85,29 @@ def test_stored_notebook_holds_the_outputs_of_a_complete_run(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", NOTEBOOKS)
+def test_stored_outputs_show_no_path_of_the_machine_that_ran_them(name: str) -> None:
+    """No interpreter, temporary directory or home of the machine that ran the notebook in its outputs."""
+    leaks = _runner().machine_paths(nbformat.read(NOTEBOOK_DIR / name, as_version=4))
+    assert not leaks, f"{name} shows machine paths: {leaks[:3]}"
+
+
+@pytest.mark.parametrize(
+    ("output", "leaks"),
+    [
+        (nbformat.v4.new_output("stream", name="stdout", text="robot: TIAGo  (/root/.pyenv/x/tiago.urdf)\n"), True),
+        (nbformat.v4.new_output("execute_result", data={"text/plain": "PosixPath('/tmp/mobman_x/a.png')"}), True),
+        (nbformat.v4.new_output("stream", name="stdout", text="lib/python3.11/site-packages/pinocchio\n"), True),
+        (nbformat.v4.new_output("error", ename="E", evalue="", traceback=["File /home/me/nb.py, line 1"]), True),
+        (nbformat.v4.new_output("stream", name="stdout", text="robot: TIAGo  (tiago.urdf), 0.3 m/s / 2 s\n"), False),
+        (nbformat.v4.new_output("display_data", data={"image/png": "iVBORw0K/tmp/root/AAA"}), False),
+    ],
+)
+def test_machine_paths_are_found_in_every_kind_of_text_output(output: Any, leaks: bool) -> None:
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x", outputs=[output])])
+    assert bool(_runner().machine_paths(nb)) is leaks
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
 def test_notebook_runs_top_to_bottom_without_error(name: str, tmp_path: Path) -> None:
     copy = tmp_path / "notebooks"
     shutil.copytree(NOTEBOOK_DIR, copy)
@@ -92,3 +116,4 @@ def test_notebook_runs_top_to_bottom_without_error(name: str, tmp_path: Path) ->
     # stderr is allowed here: a fresh machine may print one-off notices (e.g. matplotlib's font cache)
     _check_complete_run(nb, name, allow_stderr=True)
     assert sorted(p.name for p in NOTEBOOK_DIR.iterdir()) == before, "the run wrote into notebooks/"
+    assert not _runner().machine_paths(nb), f"{name}: a cell prints a path of this machine"

@@ -3,6 +3,7 @@ import pytest
 
 from mobman.errors import InputError
 from mobman.paths import (
+    SHAPE_PERIOD_S,
     CirclePath,
     FigureEightPath,
     LinePath,
@@ -12,6 +13,7 @@ from mobman.paths import (
     WigglePath,
     checked_sample,
 )
+from mobman.sim.options import SimulationOptions
 
 H = 1e-5  # central differences: truncation ~1e-10 for these smooth paths, round-off ~1e-11
 
@@ -113,3 +115,32 @@ def test_step_jumps_the_position_only_and_refuses_a_wrong_offset():
         StepPath(base, (0.2, 0.0, 0.0), 0.0).sample(0.5)
     with pytest.raises(InputError, match="time_s"):
         StepPath(base, (0.2, 0.0), -1.0)
+
+
+@pytest.mark.parametrize(("speed", "period"), [(0.3, SHAPE_PERIOD_S), (1.0, SHAPE_PERIOD_S), (1.0, 7.0)])
+def test_figure_eight_at_speed_traces_the_whole_eight_in_its_period_at_the_old_defaults_speeds(speed, period):
+    """The eight closes at ``period``, spans +-A along its long axis, and moves at the speeds of the former default
+    ``FigureEightPath(start, 1.0, 4 pi / speed)`` at the same phase (its speed in m/s is unchanged)."""
+    start = (1.0, -0.5)
+    path = FigureEightPath.at_speed(start, speed, period)
+    t = np.linspace(0.0, period, 4001)
+    pts = np.array([path.sample(x).position for x in t])
+    speeds = np.array([np.linalg.norm(path.sample(x).velocity) for x in t])
+    np.testing.assert_allclose(pts[-1], start, atol=1e-12)
+    half_width = speed * period / (4 * np.pi)
+    assert pts[:, 1].max() - start[1] == pytest.approx(half_width, rel=1e-6)  # long axis along +Y
+    assert start[1] - pts[:, 1].min() == pytest.approx(half_width, rel=1e-6)
+    old = FigureEightPath(start, 1.0, 4 * np.pi / speed)
+    old_speeds = [np.linalg.norm(old.sample(x * old.period_s / period).velocity) for x in t]
+    np.testing.assert_allclose(speeds, old_speeds, rtol=1e-9)
+    # the docstring's numbers: fastest speed / sqrt(2) at the crossing, mean over the eight from its length
+    assert speeds.max() == pytest.approx(speed / np.sqrt(2), rel=1e-9) and speeds.argmax() == 0
+    length = np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))
+    assert length / period / speed == pytest.approx(0.49, abs=0.005)
+    assert speeds.min() / speed == pytest.approx(0.33, abs=0.005)
+
+
+def test_default_shapes_take_the_default_duration_of_a_run():
+    assert SimulationOptions().duration_s == SHAPE_PERIOD_S
+    with pytest.raises(InputError, match="speed_m_s"):
+        FigureEightPath.at_speed((0.0, 0.0), 0.0)

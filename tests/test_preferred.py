@@ -1,7 +1,15 @@
 import numpy as np
 import pytest
 
-from mobman.core.preferred import manipulability, preferred_configuration
+from mobman.core.constraints import RollingConstraints
+from mobman.core.outputs import OutputMap, reference_point
+from mobman.core.preferred import (
+    MIN_PR_REGULARITY,
+    manipulability,
+    preferred_configuration,
+    reference_point_regularity,
+    reference_point_sigma_min,
+)
 from mobman.errors import InputError
 
 
@@ -99,3 +107,96 @@ def test_limit_margin_is_validated(paper_robot, tiago, margin):
     for robot in (paper_robot, tiago):
         with pytest.raises(InputError, match="limit_margin"):
             preferred_configuration(robot, limit_margin=margin)
+
+
+@pytest.fixture(scope="module")
+def tiago_dual_right():
+    """The dual-arm TIAGo of example-robot-data with its torso and right arm, loaded as :func:`robots.tiago` loads
+    the single-arm one: its unconstrained preferred posture puts Pr 6 cm ahead of the wheel axle."""
+    from mobman.description.loader import load_urdf
+    from mobman.description.robots import example_robot_data_dir
+
+    root = example_robot_data_dir()
+    return load_urdf(
+        root / "tiago_description/robots/tiago_dual.urdf",
+        wheel_joints=("wheel_right_joint", "wheel_left_joint"),
+        arm_joints=("torso_lift_joint",) + tuple(f"arm_right_{i}_joint" for i in range(1, 8)),
+        end_effector_frame="arm_right_tool_link",
+        package_dirs=(str(root.parent.parent),),
+        name="TIAGo dual, right arm",
+    )
+
+
+def _pr_block_sigma_min(robot, pr, heading):
+    """sigma_min of Pr's rows of Phi over the wheel rates, from Pinocchio's frame Jacobian (not the closed form)."""
+    S = RollingConstraints(robot).S
+    om = OutputMap(robot, [reference_point(*pr)], S, analytic_platform_points=False)
+    q = robot.configuration(robot.neutral_coordinates(x=0.3, y=-0.2, heading=heading))
+    phi = om.evaluate(q, np.zeros(robot.nv)).phi
+    np.testing.assert_array_equal(phi[:, 2:], 0.0)  # Pr's rows are zero on the arm columns
+    return np.linalg.svd(phi[:, :2], compute_uv=False).min()
+
+
+def test_regularity_is_the_smallest_singular_value_of_pr_block_over_r_over_root_two(paper_robot, tiago, rng):
+    for robot in (paper_robot, tiago):
+        b = robot.drive.half_track_m
+        for _ in range(10):
+            pr = rng.uniform(-2.0, 2.0, 2)
+            sigma = _pr_block_sigma_min(robot, pr, rng.uniform(-3, 3))
+            assert reference_point_sigma_min(robot, pr) == pytest.approx(sigma, rel=1e-10)
+            kappa = reference_point_regularity(robot, pr)
+            assert kappa == pytest.approx(sigma * np.sqrt(2.0) / robot.drive.wheel_radius_m, rel=1e-10)
+            assert 0.0 <= kappa <= 1.0
+        assert reference_point_regularity(robot, (0.0, 0.7)) == 0.0  # on the axle line
+        assert reference_point_regularity(robot, (b, 0.0)) == pytest.approx(1.0, abs=1e-15)
+        d, e = 1e-4, -0.5  # near the axle: kappa ~ |d| / sqrt(b^2 + d^2 + e^2)
+        assert reference_point_regularity(robot, (d, e)) == pytest.approx(d / np.hypot(b, e), rel=1e-6)
+
+
+def test_the_search_keeps_pr_regular_where_the_unconstrained_optimum_is_not(tiago_dual_right):
+    robot = tiago_dual_right
+    free = preferred_configuration(robot, min_pr_regularity=0.0)
+    assert free.reference_point_m[0] == pytest.approx(0.0587, abs=1e-3)  # 6 cm ahead of the axle
+    assert free.regularity < 0.1
+    assert reference_point_sigma_min(robot, free.reference_point_m) < 0.01  # every sample of a run near-singular
+    for bound in (0.15, MIN_PR_REGULARITY):
+        pref = preferred_configuration(robot, min_pr_regularity=bound)
+        assert pref.regularity == reference_point_regularity(robot, pref.reference_point_m)
+        assert pref.regularity >= bound - 1e-6
+        assert reference_point_sigma_min(robot, pref.reference_point_m) > 0.01
+        assert pref.end_effector_m[2] == pytest.approx(free.end_effector_m[2], abs=1e-6)  # the same height
+        assert pref.manipulability >= 0.99 * free.manipulability
+        for name, f in _range_fractions(robot, pref.arm_q).items():
+            assert f >= 0.05 - 1e-12, (name, f)
+    assert preferred_configuration(robot).regularity >= MIN_PR_REGULARITY - 1e-6  # the default bound applies
+
+
+@pytest.mark.parametrize("name", ["paper", "tiago", "panda-on-platform", "ur5-on-platform"])
+def test_the_default_bound_leaves_the_shipped_robots_preferred_postures_alone(name, request):
+    fixtures = {"paper": "paper_robot", "tiago": "tiago", "panda-on-platform": "panda_on_platform"}
+    if name in fixtures:
+        robot = request.getfixturevalue(fixtures[name])
+    else:
+        from mobman.description.robots import robot_by_name
+
+        robot = robot_by_name(name)
+    pref = preferred_configuration(robot)
+    free = preferred_configuration(robot, min_pr_regularity=0.0)
+    for field in ("arm_q", "end_effector_m", "reference_point_m"):
+        np.testing.assert_array_equal(getattr(pref, field), getattr(free, field), err_msg=field)
+    assert pref.manipulability == free.manipulability
+    assert pref.regularity >= 0.8 > MIN_PR_REGULARITY
+
+
+def test_a_planar_arm_whose_analytic_optimum_misses_the_bound_is_refused(paper_robot):
+    kappa = preferred_configuration(paper_robot).regularity
+    assert kappa == pytest.approx(0.8707, abs=1e-4)
+    with pytest.raises(InputError, match=r"kappa = 0.8707 < min_pr_regularity = 0.9"):
+        preferred_configuration(paper_robot, min_pr_regularity=0.9)
+
+
+@pytest.mark.parametrize("bound", [-0.01, 1.0, 1.5, float("nan")])
+def test_min_pr_regularity_is_validated(paper_robot, tiago, bound):
+    for robot in (paper_robot, tiago):
+        with pytest.raises(InputError, match="min_pr_regularity"):
+            preferred_configuration(robot, min_pr_regularity=bound)

@@ -1,10 +1,20 @@
 import math
+import warnings
 
 import numpy as np
 import pytest
 
-from mobman.errors import InputError, MobmanError, ReachError, SimulationError, SingularityError
+from mobman.errors import (
+    InputError,
+    MobmanError,
+    NearSingularWarning,
+    ReachError,
+    SimulationError,
+    SingularityError,
+)
 from mobman.paths import CallbackPath, LinePath
+from mobman.sim.results import SimulationResult
+from mobman.sim.runner import NEAR_SINGULAR_SHARE, near_singular_message
 from mobman.sim.simulation import SimulationOptions, simulate_paper_mode
 from mobman.studies.scenarios import CASE_I, run_paper_case
 
@@ -150,14 +160,15 @@ def test_an_arm_singularity_during_a_run_is_damped_and_reported(paper_robot):
 
     pref = preferred_configuration(paper_robot)
     stretched = paper_robot.neutral_coordinates(arm=(0.0, 1e-9))  # elbow straight: J_arm singular
-    res = simulate_full_mode(
-        paper_robot,
-        LinePath((1.6, 0.0), 0.0, 0.1),
-        pref.reference_point_m,
-        preferred_arm_q=pref.arm_q,
-        initial_coords=stretched,
-        options=SimulationOptions(duration_s=0.5),
-    )
+    with pytest.warns(NearSingularWarning, match="so the arm was near a singular posture"):
+        res = simulate_full_mode(
+            paper_robot,
+            LinePath((1.6, 0.0), 0.0, 0.1),
+            pref.reference_point_m,
+            preferred_arm_q=pref.arm_q,
+            initial_coords=stretched,
+            options=SimulationOptions(duration_s=0.5),
+        )
     assert res.metadata["near_singular_samples"] > 0
     assert res.metadata["first_near_singular_time_s"] == 0.0
     for key in ("q", "nu", "tau", "ee"):
@@ -199,3 +210,66 @@ def test_a_built_simulation_can_be_inspected_and_run_twice_alike(paper_robot):
     assert full.plant.backend in ("native", "python")
     assert full.initial_state.shape == (paper_robot.nv + paper_robot.n_nu,)  # (coords, nu)
     assert len(full.run()) == len(first)
+
+
+def test_a_run_with_pr_near_the_axle_warns_once_with_the_share_the_time_and_the_advice(paper_robot):
+    pr = (0.05, -0.5)  # 5 cm ahead of the axle: Pr's block of Phi caps sigma_min at 0.0059 m/rad
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = simulate_paper_mode(
+            paper_robot, LinePath(pr, math.pi / 2, 0.5), pr, options=SimulationOptions(duration_s=1.0)
+        )
+    found = [w for w in caught if issubclass(w.category, NearSingularWarning)]
+    assert len(found) == 1
+    assert found[0].filename == __file__  # it names the caller's line, not mobman's
+    text = str(found[0].message)
+    assert "\n" not in text
+    assert res.metadata["near_singular_samples"] == 1001
+    smallest = res["sigma_min"].min()
+    assert smallest < 0.01
+    for part in (
+        "near-singular in 100.0% of the run (1001 of 1001 samples with sigma_min < 0.01 m/rad",
+        "the first at t = 0.000 s",
+        f"smallest logged sigma_min {smallest:.3g} m/rad",
+        "0.0500 m ahead of the wheel axle",
+        "reference_point_m",
+        "min_pr_regularity",
+    ):
+        assert part in text, part
+
+
+def test_the_default_paper_runs_do_not_warn(paper_robot):
+    from mobman.core.preferred import preferred_configuration
+    from mobman.sim.simulation import simulate_full_mode
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", NearSingularWarning)
+        res = run_paper_case(CASE_I)
+        pref = preferred_configuration(paper_robot)
+        full = simulate_full_mode(
+            paper_robot,
+            LinePath(tuple(pref.reference_point_m), math.pi / 2, 0.3),
+            pref.reference_point_m,
+            preferred_arm_q=pref.arm_q,
+            initial_coords=paper_robot.neutral_coordinates(arm=pref.arm_q),
+            options=SimulationOptions(duration_s=2.0, backend="python"),
+        )
+    assert res.metadata["near_singular_samples"] == 0 and full.metadata["near_singular_samples"] == 0
+
+
+def test_the_warning_rule_is_more_than_one_percent_of_the_samples(paper_robot):
+    base = simulate_paper_mode(paper_robot, _line(), PR, options=SimulationOptions(duration_s=0.01))
+    n = 1000
+    at_share = int(NEAR_SINGULAR_SHARE * n)
+
+    def with_count(count):
+        meta = {**base.metadata, "near_singular_samples": count, "first_near_singular_time_s": 0.25}
+        return SimulationResult(log=base.log, metadata=meta, robot=paper_robot, completed=True)
+
+    assert near_singular_message(paper_robot, with_count(0), n, 0.01) is None
+    assert near_singular_message(paper_robot, with_count(at_share), n, 0.01) is None
+    text = near_singular_message(paper_robot, with_count(at_share + 1), n, 0.01)
+    assert text is not None and "1.1% of the run (11 of 1000 samples" in text and "t = 0.250 s" in text
+    assert "the arm was near a singular posture" in text  # Pr = (1.1, -0.5) is regular: 0.092 m/rad
+    # the same count against a threshold above what Pr's block allows names Pr instead
+    assert "ahead of the wheel axle" in near_singular_message(paper_robot, with_count(at_share + 1), n, 0.1)

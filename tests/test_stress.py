@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from mobman.errors import InputError
-from mobman.studies.stress import SCENARIOS, stress_study, stress_table
+from mobman.studies.scenarios import run_named
+from mobman.studies.stress import SCENARIOS, arm_excursions, stress_row, stress_study, stress_table
 
 LIMITED = ("seed, limited", "arm_leads, limited")
 DURATION_S = 6.0  # the 2 s transient and 4 s after it
@@ -61,3 +62,27 @@ def test_the_table_has_one_section_per_scenario_and_unknown_laws_are_refused(stu
         assert f"**{scenario}**" in table
     with pytest.raises(InputError, match="unknown law"):
         stress_study("tiago", laws=("bogus",))
+
+
+def test_arm_excursions_keep_radians_and_metres_apart():
+    rng = np.random.default_rng(3)
+    arm_q = rng.normal(size=(50, 3))
+    moved = np.abs(arm_q - arm_q[0]).max(axis=0)
+    assert arm_excursions(arm_q, ("N", "N m", "N m")) == (max(moved[1], moved[2]), moved[0])
+    assert arm_excursions(arm_q, ("N m",) * 3) == (moved.max(), None)
+    with pytest.raises(InputError, match="arm joints"):
+        arm_excursions(arm_q, ("N m",) * 2)
+
+
+def test_the_torso_excursion_has_its_own_column_in_metres(study):
+    rows, runs = study
+    for (scenario, law), res in runs.items():
+        torso = res["arm_q"][:, 0]  # TIAGo's torso lift: its first arm joint, prismatic
+        revolute = res["arm_q"][:, 1:]
+        assert rows[(scenario, law)].prismatic_excursion_m == np.abs(torso - torso[0]).max()
+        assert rows[(scenario, law)].arm_excursion_rad == np.abs(revolute - revolute[0]).max()
+    header = stress_table(list(rows.values())).splitlines()[2]
+    assert "revolute excursion [rad]" in header and "prismatic excursion [m]" in header
+    paper = run_named("paper", "circle", "full", duration_s=0.2)
+    row = stress_row("circle", "paper", paper, None)
+    assert row.prismatic_excursion_m is None and "prismatic" not in stress_table([row])

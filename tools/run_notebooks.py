@@ -7,13 +7,15 @@ Each notebook runs top to bottom in a fresh IPython kernel of the Python that ru
 (ipykernel must be installed in it; no kernel needs to be registered with Jupyter), with
 notebooks/ as its working directory. The outputs are written back into the .ipynb file; cell
 timing metadata is not recorded, so a rerun changes only what the code prints or draws.
-A notebook whose cell fails is left unchanged on disk, and the script exits with status 1.
+A notebook whose cell fails, or whose outputs show a path of this machine (an interpreter, a temporary
+directory: :func:`machine_paths`), is left unchanged on disk, and the script exits with status 1.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import re
 import sys
 import time
 from pathlib import Path
@@ -23,6 +25,13 @@ ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK_DIR = ROOT / "notebooks"
 #: Longest time one cell may run [s].
 CELL_TIMEOUT_S = 600
+#: What marks a path of the machine that ran a notebook (an interpreter, a temporary directory, a home): an
+#: absolute path under a system root (not inside a longer path or a base64 run), or a Python install.
+MACHINE_PATH = re.compile(
+    r"(?<![\w+/.~-])/(?:root|home|tmp|work|usr|opt|var|private|Users|mnt|srv)/"
+    r"|\b[A-Za-z]:\\(?:Users|Windows|Program)"
+    r"|site-packages|dist-packages|\.pyenv|\.venv|\bconda/envs"
+)
 
 
 def notebook_paths(directory: Path = NOTEBOOK_DIR) -> list[Path]:
@@ -75,6 +84,29 @@ def clean(nb: Any) -> None:
     nb.metadata.pop("widgets", None)
 
 
+def _output_texts(out: Any) -> list[str]:
+    """The text an output shows: printed streams, tracebacks, and every non-image representation."""
+    texts = [out.get("text", ""), out.get("evalue", ""), *out.get("traceback", [])]
+    for mime, value in out.get("data", {}).items():
+        if mime.startswith("image/"):  # base64: no text to leak, and any run of characters can occur in it
+            continue
+        texts.append("".join(value) if isinstance(value, list) else str(value))
+    return texts
+
+
+def machine_paths(nb: Any) -> list[str]:
+    """The stored outputs of ``nb`` that show a path of this machine (:data:`MACHINE_PATH`), each as
+    ``cell N: ...`` with the match in its context; empty when there are none."""
+    found = []
+    for number, cell in enumerate(nb.cells):
+        for out in cell.get("outputs", []) if cell.cell_type == "code" else []:
+            for text in _output_texts(out):
+                for match in MACHINE_PATH.finditer(text):
+                    start, end = max(0, match.start() - 40), min(len(text), match.end() + 40)
+                    found.append(f"cell {number}: ...{text[start:end]}...")
+    return found
+
+
 def execute(path: Path, *, cwd: Path | None = None, timeout_s: int = CELL_TIMEOUT_S) -> Any:
     """Run the notebook at ``path`` in a fresh kernel with working directory ``cwd`` (default: its folder).
 
@@ -118,6 +150,12 @@ def main(argv: list[str] | None = None) -> int:
         except CellExecutionError as exc:
             failed.append(path.name)
             print(f"FAILED {path.name} after {time.perf_counter() - t0:.1f} s (file left unchanged):\n{exc}")
+            continue
+        leaks = machine_paths(nb)
+        if leaks:
+            failed.append(path.name)
+            print(f"FAILED {path.name}: its outputs show paths of this machine (file left unchanged):")
+            print("\n".join(f"  {leak}" for leak in leaks))
             continue
         nbformat.write(nb, path)
         size_mb = path.stat().st_size / 1e6

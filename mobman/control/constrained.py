@@ -71,6 +71,9 @@ class LimitOptions:
         rate_margin: m, the share of each rate limit kept free [1]: the torques are held over a control
             period while the acceleration drifts with the state (up to 1.4e-3 rad/s per period for TIAGo's
             wrist on the wiggle path), so the rows aim below the limit.
+        position_margin: how far inside each position limit the barrier aims [rad or m]: the torques are
+            held over a control period, so a joint braking on its barrier may pass the barrier's h = 0 by
+            the discretization's O(dt^2) (0.4 um for TIAGo's torso at 1 kHz on the figure-eight).
         tolerance: a row counts as met when it is violated by at most this (relative to its bound, or
             absolute below 1) [1].
     """
@@ -81,12 +84,14 @@ class LimitOptions:
     position_rate: float = 20.0
     rate_horizon_s: float = 0.005
     rate_margin: float = 0.02
+    position_margin: float = 1e-5
     tolerance: float = 1e-9
 
     def __post_init__(self) -> None:
         margin = finite_float("rate_margin", self.rate_margin, nonnegative=True)
         if margin >= 1.0:
             raise InputError(f"rate_margin must be < 1, got {margin}")
+        finite_float("position_margin", self.position_margin, nonnegative=True)
         names = ("end_effector_weight", "reference_point_weight", "input_weight", "position_rate", "rate_horizon_s")
         for name in (*names, "tolerance"):
             finite_float(name, getattr(self, name), positive=True)
@@ -163,7 +168,8 @@ class LimitedInput:
         self._rate = (1.0 - self.options.rate_margin) * velocity[self._rate_rows]
         self._upper_rows = np.flatnonzero(np.isfinite(upper))
         self._lower_rows = np.flatnonzero(np.isfinite(lower))
-        self._upper, self._lower = upper[self._upper_rows], lower[self._lower_rows]
+        margin = self.options.position_margin
+        self._upper, self._lower = upper[self._upper_rows] - margin, lower[self._lower_rows] + margin
         # where the joints of nu sit in the minimal coordinates (wheels have no position limit)
         self._coord_index = np.asarray(robot.nu_v_indices, dtype=int)
         self._platform_rows, self._platform_kind, self._platform_bound = _platform_rows(

@@ -39,6 +39,8 @@ _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevolute
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 _UNBOUNDED = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned"}
 ROOT_JOINT_NAME = "root_joint"
+#: Unit of a revolute or continuous joint's effort (a torque) and of a prismatic joint's (a force).
+TORQUE_UNIT, FORCE_UNIT = "N m", "N"
 
 
 @dataclass(frozen=True)
@@ -302,6 +304,15 @@ class MobileManipulator:
             js = self.model.joints[self.model.getJointId(name)]
             idx[jo.idx_v : jo.idx_v + jo.nv] = np.arange(js.idx_v, js.idx_v + js.nv)
         return idx
+
+    def actuated_units(self) -> tuple[str, ...]:
+        """The unit of each actuated joint's effort, in the order of ``nu`` (right wheel, left wheel, arm
+        joints): :data:`TORQUE_UNIT` ("N m") for a revolute or continuous joint, :data:`FORCE_UNIT` ("N") for a
+        prismatic one, from the joint types of ``model``."""
+        m = self.model
+        names = (self.drive.right_joint, self.drive.left_joint, *self.arm_joint_names)
+        kinds = [m.joints[m.getJointId(n)].shortname() for n in names]
+        return tuple(FORCE_UNIT if kind in _PRISMATIC else TORQUE_UNIT for kind in kinds)
 
     def summary(self) -> str:
         """A few lines describing the model (used by ``mobman inspect``)."""

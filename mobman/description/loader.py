@@ -16,8 +16,9 @@ What :func:`load_urdf` does, in order:
    coaxial, the axle along the platform's y axis, equal radii;
 4. takes the wheel radius from the wheel link's cylinder (collision, else
    visual) or, failing that, the axle height above the root frame;
-5. keeps the driving wheels and the arm joints and locks every other joint at a
-   reference value (passive casters included: their inertia joins the platform
+5. keeps the driving wheels and the arm joints (given, those from the platform to the given
+   end effector, or the one serial chain from the platform to a tip: see :func:`load_urdf`)
+   and locks every other joint at a reference value (passive casters included: their inertia joins the platform
    body, their rolling is not modelled because they carry no modelled load);
    joints with several coordinates (planar, floating, spherical) at their neutral
    configuration;
@@ -121,7 +122,8 @@ def check_mesh_paths(root: ET.Element, package_dirs: Sequence[str | Path], base_
         if not any(resolved.is_relative_to(r) for r in roots):
             raise ModelError(
                 f"mesh path {name!r} lies outside the package roots {[str(r) for r in roots]}; "
-                "pass its directory in package_dirs"
+                "pass its directory with {package_dirs}",
+                options={"package_dirs": ("dir", "...")},
             )
 
 
@@ -190,7 +192,10 @@ def _find_wheels(joints: Mapping[str, ET.Element], given: Sequence[str] | None) 
     if given is not None:
         names = list(given)
         if len(names) != 2:
-            raise ModelError(f"wheel_joints must name exactly two joints (right, left), got {names}")
+            raise ModelError(
+                f"{{wheel_joints}} must name exactly two joints (right, left), got {names}",
+                options={"wheel_joints": None},
+            )
         for n in names:
             if n not in joints:
                 raise ModelError(f"wheel joint '{n}' is not in the URDF; its movable joints are {sorted(movable)}")
@@ -216,7 +221,8 @@ def _find_wheels(joints: Mapping[str, ET.Element], given: Sequence[str] | None) 
             why = f"{len(found)} wheel joints ({', '.join(found)}), as on an omnidirectional or four-wheel base"
         raise ModelError(
             f"not a differential drive: found {why}; mobman needs exactly two driving wheels on one axle. "
-            f"Pass wheel_joints=(right, left) if they are named otherwise. Movable joints: {sorted(movable)}"
+            f"Pass {{wheel_joints}} if they are named otherwise. Movable joints: {sorted(movable)}",
+            options={"wheel_joints": ("right", "left")},
         )
     return found
 
@@ -281,7 +287,8 @@ def _right_then_left(info: Sequence[_Wheel], explicit_order: bool) -> tuple[_Whe
         right, left = info
         if right[1][1] > left[1][1]:
             raise ModelError(
-                f"wheel_joints=({right[0]!r}, {left[0]!r}) must be (right, left), but '{right[0]}' is at y > 0"
+                f"{{wheel_joints}} must be (right, left), but '{right[0]}' is at y > 0",
+                options={"wheel_joints": (right[0], left[0])},
             )
         return right, left
     right, left = sorted(info, key=lambda item: item[1][1])
@@ -305,7 +312,10 @@ def _wheel_radius(
     if wheel_radius is not None:
         r = float(wheel_radius)
         if not (math.isfinite(r) and r > 0):
-            raise ModelError(f"wheel_radius must be a positive finite number [m], got {wheel_radius!r}")
+            raise ModelError(
+                f"{{wheel_radius}} must be a positive finite number [m], got {wheel_radius!r}",
+                options={"wheel_radius": None},
+            )
     elif (r_right := radii[rn]) is not None and (r_left := radii[ln]) is not None:
         if not abs(r_right - r_left) <= _TOL_GEOMETRY:  # NaN fails too
             raise ModelError(
@@ -317,7 +327,9 @@ def _wheel_radius(
         r = float(rp[2])
     else:
         raise ModelError(
-            "cannot find the wheel radius in the URDF (no wheel cylinder, axle not above the root); pass wheel_radius"
+            "cannot find the wheel radius in the URDF (no wheel cylinder, axle not above the root); "
+            "pass {wheel_radius}",
+            options={"wheel_radius": "r"},
         )
     if not (math.isfinite(r) and r > 0):
         raise ModelError(f"wheel radius read from the URDF is {r}; it must be positive")
@@ -356,6 +368,159 @@ def _drive_geometry(
     )
 
 
+#: Words that mark a link as a sensor frame (a whole word of its name, split at anything but letters): such a
+#: link is never a default end effector, and a chain whose leaf links are all sensor frames (a pan-tilt camera
+#: head) is not an arm.
+SENSOR_WORDS = frozenset(
+    {"camera", "cam", "optical", "sensor", "rgb", "depth", "imu", "laser", "lidar", "scan", "sonar", "xtion", "kinect"}
+)
+
+
+class _Tree:
+    """The URDF's links and joints as a tree, with the rules that choose the arm chain and its tip.
+
+    ``excluded`` (the wheels and casters) are never arm joints, and the walks never enter what they carry; the
+    joints that carry them (a suspension) are locked, so the walks treat them as rigid.
+    "Movable" means revolute, continuous or prismatic; other joints (fixed, and floating or planar ones,
+    which the loader locks) join a link rigidly to its parent.
+    """
+
+    def __init__(self, root: ET.Element, joints: Mapping[str, ET.Element], excluded: Sequence[str]):
+        self.joints = joints
+        self.below: dict[str, list[str]] = {}  # link -> its child joints, in file order
+        self.parent: dict[str, str] = {}  # link -> its parent joint
+        for name in joints:
+            self.below.setdefault(self.end(name, "parent"), []).append(name)
+            self.parent[self.end(name, "child")] = name
+        self.excluded = set(excluded)
+        self.rigid: set[str] = set()  # the movable joints that carry a wheel or caster: locked, so rigid here
+        for joint in excluded:
+            while joint := self.parent.get(self.end(joint, "parent"), ""):
+                if self.movable(joint):
+                    self.rigid.add(joint)
+        self.links = [lk.get("name", "") for lk in root.findall("link")]
+        self.root = next(n for n in self.links if n not in self.parent)
+
+    def end(self, joint: str, tag: str) -> str:
+        """The link named by ``<parent>`` or ``<child>`` of ``joint`` (checked by read_numbers already)."""
+        elem = self.joints[joint].find(tag)
+        return str(elem.get("link") if elem is not None else "")
+
+    def movable(self, joint: str) -> bool:
+        """A revolute, continuous or prismatic joint that does not carry a wheel or caster."""
+        return self.joints[joint].get("type") in _MOVABLE and joint not in self.rigid
+
+    def body(self, link: str) -> list[str]:
+        """``link`` and the links joined to it rigidly (through joints that are not movable), in file order."""
+        links = [link]
+        for j in self.below.get(link, []):
+            if not self.movable(j):
+                links += self.body(self.end(j, "child"))
+        return links
+
+    def carried(self, link: str) -> list[str]:
+        """The movable joints, wheels and casters left out, on the rigid body that starts at ``link``."""
+        return [
+            j for lk in self.body(link) for j in self.below.get(lk, []) if self.movable(j) and j not in self.excluded
+        ]
+
+    def leaves(self, joint: str) -> list[str]:
+        """The links without child joints anywhere below ``joint``."""
+        child = self.end(joint, "child")
+        below = [j for j in self.below.get(child, []) if j not in self.excluded]
+        return [leaf for j in below for leaf in self.leaves(j)] if below else [child]
+
+    def is_sensor(self, link: str) -> bool:
+        """A link named as a sensor frame (:data:`SENSOR_WORDS`), or one placed at zero offset from a sensor frame
+        (an optical frame is its camera link, turned)."""
+        if set(re.split(r"[^a-z]+", link.lower())) & SENSOR_WORDS:
+            return True
+        joint = self.parent.get(link)
+        if joint is None or self.movable(joint):
+            return False
+        return not np.any(self.origin(joint)[0]) and self.is_sensor(self.end(joint, "parent"))
+
+    def origin(self, joint: str) -> tuple[FloatArray, FloatArray]:
+        """The joint's ``<origin>``: translation [m] and rotation matrix."""
+        elem = self.joints[joint].find("origin")
+        xyz = [float(v) for v in (elem.get("xyz", "0 0 0") if elem is not None else "0 0 0").split()]
+        rpy = [float(v) for v in (elem.get("rpy", "0 0 0") if elem is not None else "0 0 0").split()]
+        return np.array(xyz), pin.rpy.rpyToMatrix(*rpy)
+
+    def carries_more_than_sensors(self, joint: str) -> bool:
+        """Whether a leaf link below ``joint`` is not a sensor frame."""
+        return not all(self.is_sensor(leaf) for leaf in self.leaves(joint))
+
+    def arm_children(self, joint: str) -> list[str]:
+        """The movable joints that follow ``joint``, without those that carry only sensor frames."""
+        return [j for j in self.carried(self.end(joint, "child")) if self.carries_more_than_sensors(j)]
+
+    def serial_length(self, joint: str) -> int | None:
+        """The number of joints from ``joint`` to its leaf when no joint below it branches, else None."""
+        n, nxt = 1, self.arm_children(joint)
+        while len(nxt) == 1:
+            n, nxt = n + 1, self.arm_children(nxt[0])
+        return None if nxt else n
+
+    def chains(self) -> list[list[str]]:
+        """The candidate arm chains from the platform (see :func:`load_urdf`)."""
+        starts = [j for j in self.carried(self.root) if self.carries_more_than_sensors(j)]
+        return [chain for j in starts for chain in self._chains_from([j])]
+
+    def _chains_from(self, path: list[str]) -> list[list[str]]:
+        nxt = self.arm_children(path[-1])
+        while len(nxt) == 1:
+            path, nxt = [*path, nxt[0]], self.arm_children(nxt[0])
+        lengths = [self.serial_length(j) for j in nxt]
+        if all(n is not None and n < len(path) for n in lengths):  # a leaf, or a hand: the chain ends here
+            return [path]
+        return [chain for j in nxt for chain in self._chains_from([*path, j])]
+
+    def chain_to(self, frame: str) -> list[str]:
+        """The movable joints from the platform to the link (or the child link of the joint) ``frame``."""
+        if frame in self.links:
+            link = frame
+        elif frame in self.joints:
+            link = self.end(frame, "child")
+        else:
+            raise ModelError(
+                f"{{end_effector_frame}} '{frame}' is neither a link nor a joint of the URDF",
+                options={"end_effector_frame": None},
+            )
+        chain = []
+        while link in self.parent:
+            joint = self.parent[link]
+            if joint in self.excluded:
+                raise ModelError(f"end-effector frame '{frame}' is carried by the wheel or caster joint '{joint}'")
+            if self.movable(joint):
+                chain.append(joint)
+            link = self.end(joint, "parent")
+        return chain[::-1]
+
+    def tip(self, joint: str) -> str:
+        """The tip link of a chain that ends at ``joint``: of the leaf links of the rigid body moved by ``joint``
+        that are not sensor frames, the farthest from the joint's origin (the first in the file on a tie);
+        ``joint``'s child link when there is none."""
+        first = self.end(joint, "child")
+        places = self._places(first, np.zeros(3), np.eye(3))
+        leaves = [lk for lk in self.body(first) if not self.below.get(lk) and not self.is_sensor(lk)]
+        return max(leaves, key=lambda lk: round(float(np.linalg.norm(places[lk])), 9), default=first)
+
+    def _places(self, link: str, p: FloatArray, rot: FloatArray) -> dict[str, FloatArray]:
+        """Positions [m] of the links of ``link``'s rigid body, in a frame where ``link`` is at ``p``, turned by
+        ``rot``."""
+        places = {link: p}
+        for j in self.below.get(link, []):
+            if not self.movable(j):
+                xyz, r = self.origin(j)
+                places |= self._places(self.end(j, "child"), p + rot @ xyz, rot @ r)
+        return places
+
+    def describe(self, chain: Sequence[str]) -> str:
+        """``tip 'link' via joint, joint, ...``"""
+        return f"tip '{self.tip(chain[-1])}' via {', '.join(chain)}"
+
+
 def load_urdf(
     source: str | Path,
     *,
@@ -372,21 +537,34 @@ def load_urdf(
     Args:
         source: path to a ``.urdf`` file or the URDF XML text.
         wheel_joints: (right, left) driving wheel joint names; found by name if omitted.
-        arm_joints: the arm joints to control, in order; by default every
-            movable joint that is not a wheel or a caster.
-        end_effector_frame: frame of the end effector; by default the last
-            link of the chain carried by the last arm joint.
+        arm_joints: the arm joints to control, in order. By default the movable joints from the platform
+            to ``end_effector_frame`` when it is given, else the one candidate arm chain (below).
+        end_effector_frame: frame (link) of the end effector; by default the tip link of the arm chain.
         wheel_radius: override the wheel radius read from the URDF [m].
         locked_configuration: values for the joints held fixed (default 0, or
             the middle of the joint's limits when 0 is outside them).
         package_dirs: directories that hold ``package://`` mesh paths.
         name: label for the robot (default: the URDF's robot name).
 
+    The arm chain, when neither ``arm_joints`` nor ``end_effector_frame`` is given: "movable" joints are
+    revolute, continuous or prismatic ones other than the wheels and the casters (joints named "caster"),
+    and the platform is the root link with every link joined to it rigidly. A chain starts at a movable joint
+    on the platform and follows the movable joints below it while there is one. Where several follow (a
+    fork), the chain ends before the fork when every branch is a serial chain shorter than the chain (the
+    fingers of a hand: a gripper ends the arm), and splits into one candidate per branch otherwise (a torso
+    that carries an arm and another arm, say). Joints whose branch ends in sensor frames only (a pan-tilt
+    camera head: links named with a word of :data:`SENSOR_WORDS`) are no branch. With one candidate, it is
+    the arm; with several, a :class:`ModelError` lists them, each with its tip. The tip link of a chain is,
+    among the leaf links (links without child joints) of the rigid body moved by its last joint, the one
+    farthest from that joint's origin that is not a sensor frame (its child link when there is none): the
+    default end effector, never a camera frame.
+
     Raises:
         ModelError: malformed URDF, a number that is not a plain finite decimal within +-1e6 or is
             missing, a negative mass, an impossible inertia, a model that differs from an independent
-            reading of the file, missing joints, or a base that is not a differential drive (the
-            message says which check failed, on one line).
+            reading of the file, missing joints, a base that is not a differential drive, or several
+            candidate arm chains (the message says which check failed, on one line, and which option
+            fixes it).
 
     Warns:
         UserWarning: when Pinocchio's URDF parser printed something but the model still equals the
@@ -413,7 +591,8 @@ def load_urdf(
     movable = [full.names[j] for j in range(2, full.njoints)]
     if ROOT_JOINT_NAME in movable:
         raise ModelError(f"the URDF has a movable joint named '{ROOT_JOINT_NAME}', mobman's name for the planar root")
-    arm = _arm_joints(movable, wheels, arm_joints)
+    tree = _Tree(root, joints, [*wheels, *(n for n in joints if "caster" in n.lower())])
+    arm = _arm_joints(tree, movable, wheels, arm_joints, end_effector_frame)
     kept = [*wheels, *arm]
     with output.capture():
         model, locked = _lock_joints(full, movable, kept, locked_configuration or {})
@@ -422,8 +601,8 @@ def load_urdf(
     if output.text():
         warnings.warn(f"Pinocchio's URDF parser reported on {where}: {output.text()}", stacklevel=2)
     drive = _drive_geometry(model, root, joints, wheels, wheel_radius, explicit_order=wheel_joints is not None)
-    if end_effector_frame is None:
-        end_effector_frame = _default_end_effector(model, arm)
+    if end_effector_frame is None:  # after the drive's checks: a wheel on a suspension is the first thing to say
+        end_effector_frame = tree.tip(arm[-1]) if arm else _no_arm(tree, given=arm_joints is not None)
     _check_masses(model, wheels)
     com = model.inertias[1].lever
     return MobileManipulator(
@@ -440,10 +619,26 @@ def load_urdf(
     )
 
 
-def _arm_joints(movable: Sequence[str], wheels: Sequence[str], arm_joints: Sequence[str] | None) -> list[str]:
-    """The arm joints: the user's (checked), else every movable joint that is not a wheel or a caster."""
+def _arm_joints(
+    tree: _Tree,
+    movable: Sequence[str],
+    wheels: Sequence[str],
+    arm_joints: Sequence[str] | None,
+    end_effector_frame: str | None,
+) -> list[str]:
+    """The arm joints: the user's (checked), else the chain to ``end_effector_frame``, else the one candidate."""
     if arm_joints is None:
-        return [n for n in movable if n not in wheels and "caster" not in n.lower()]
+        if end_effector_frame is not None:
+            return tree.chain_to(end_effector_frame)
+        chains = tree.chains()
+        if len(chains) > 1:
+            raise ModelError(
+                f"the URDF has {len(chains)} candidate arm chains from the platform: "
+                + "; ".join(f"({i}) {tree.describe(c)}" for i, c in enumerate(chains, 1))
+                + "; choose one with {arm_joints} or {end_effector_frame}",
+                options={"arm_joints": ("joint", "..."), "end_effector_frame": "link"},
+            )
+        return chains[0] if chains else []
     arm = list(arm_joints)
     missing = [n for n in arm if n not in movable]
     if missing:
@@ -451,7 +646,7 @@ def _arm_joints(movable: Sequence[str], wheels: Sequence[str], arm_joints: Seque
     if set(arm) & set(wheels):
         raise ModelError(f"joint(s) {sorted(set(arm) & set(wheels))} cannot be both wheel and arm joints")
     if len(set(arm)) != len(arm):
-        raise ModelError(f"arm_joints lists a joint twice: {arm}")
+        raise ModelError(f"{{arm_joints}} lists a joint twice: {arm}", options={"arm_joints": None})
     return arm
 
 
@@ -504,13 +699,18 @@ def _lock_joints(
     return (pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full), locked
 
 
-def _default_end_effector(model: pin.Model, arm: Sequence[str]) -> str:
-    """The last body frame carried by the last arm joint."""
-    if not arm:
-        raise ModelError("the robot has no arm joints; pass end_effector_frame")
-    last = model.getJointId(arm[-1])
-    frames = [f.name for f in model.frames if f.parentJoint == last and f.type == pin.FrameType.BODY]
-    return frames[-1] if frames else arm[-1]
+def _no_arm(tree: _Tree, *, given: bool) -> str:
+    """Refuse a robot without arm joints (``given``: by the caller) whose end effector is not given."""
+    others = [n for n in tree.joints if tree.movable(n) and n not in tree.excluded]
+    if given:
+        what = "no arm joints are given"
+    else:
+        what = f"its movable joints {others} carry sensor frames only" if others else "it has no movable joint"
+        what = f"besides the wheels and casters {what}"
+    raise ModelError(
+        f"the robot has no arm: {what}; pass {{arm_joints}} or {{end_effector_frame}}",
+        options={"arm_joints": ("joint", "..."), "end_effector_frame": "link"},
+    )
 
 
 def _check_masses(model: pin.Model, wheels: Sequence[str]) -> None:

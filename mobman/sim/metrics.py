@@ -1,15 +1,17 @@
-"""Summary numbers of a run: tracking error, backward motion of P0, manipulability, limits."""
+"""Summary numbers of a run: tracking error, backward motion of P0, manipulability, efforts, limits."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from mobman._types import FloatArray
+from mobman.core.model import FORCE_UNIT, TORQUE_UNIT
 from mobman.description.limits import RobotLimits
-from mobman.errors import MobmanError
+from mobman.errors import InputError, MobmanError
 from mobman.sim.results import SimulationResult
 
 #: Forward speeds of P0 below -BACKWARD_SPEED_TOL count as backward motion [m/s]; 1 mm/s ignores round-off.
@@ -32,6 +34,55 @@ def backward_motion(
     return float(np.sum(dt[back])), float(t[np.argmax(back)])
 
 
+def effort_units(result: SimulationResult) -> tuple[str, ...]:
+    """The unit of each column of the log's ``tau``: "N m" (revolute or continuous joint) or "N" (prismatic).
+
+    From the result's robot (:meth:`mobman.core.model.MobileManipulator.actuated_units`; a paper-mode log
+    holds the two wheel columns only), else from ``metadata["effort_units"]``, else, for a log of the two
+    wheels, "N m" twice. Raises :class:`MobmanError` when the units cannot be known (a full-mode result
+    loaded from disk: pass the robot's ``actuated_units()`` to :func:`summarize`).
+    """
+    n = int(result["tau"].shape[1])
+    if result.robot is not None:
+        units = result.robot.actuated_units()
+    elif "effort_units" in result.metadata:
+        units = tuple(str(u) for u in result.metadata["effort_units"])
+    elif n == 2:  # the wheels: revolute or continuous joints (mobman.description.loader requires it)
+        units = (TORQUE_UNIT, TORQUE_UNIT)
+    else:
+        raise MobmanError(
+            f"the units of the log's {n} effort columns are unknown (a result loaded from disk has no robot): "
+            "pass units=robot.actuated_units()"
+        )
+    if len(units) < n:
+        raise MobmanError(f"the log has {n} effort columns, the robot {len(units)} actuated joints")
+    return tuple(units[:n])
+
+
+def peak_efforts(tau: FloatArray, units: Sequence[str]) -> dict[str, float | None]:
+    """The largest |tau| [N m] over the columns of unit "N m" and [N] over those of unit "N", keyed by unit
+    (None for a unit no column has, NaN for an empty log); ``tau`` is (N, n), ``units`` (n,)."""
+    if tau.ndim != 2 or tau.shape[1] != len(units):
+        raise InputError(f"tau of shape {tau.shape} does not match {len(units)} units")
+    unknown = sorted(set(units) - {TORQUE_UNIT, FORCE_UNIT})
+    if unknown:
+        raise InputError(f"unknown effort unit(s) {unknown}; expected {TORQUE_UNIT!r} or {FORCE_UNIT!r}")
+    out: dict[str, float | None] = {}
+    for unit in (TORQUE_UNIT, FORCE_UNIT):
+        cols = [i for i, u in enumerate(units) if u == unit]
+        if not cols:
+            out[unit] = None
+        else:
+            out[unit] = float(np.abs(tau[:, cols]).max()) if len(tau) else float("nan")
+    return out
+
+
+def peaks_text(peaks: dict[str, float | None]) -> str:
+    """The peaks as text, e.g. ``peak torque 5.8 N m, peak force 187.7 N`` (only the units that occur)."""
+    names = {TORQUE_UNIT: "peak torque", FORCE_UNIT: "peak force"}
+    return ", ".join(f"{names[u]} {p:.1f} {u}" for u, p in peaks.items() if p is not None)
+
+
 @dataclass(frozen=True)
 class RunSummary:
     """Numbers that tell how a coordinated run went.
@@ -44,7 +95,8 @@ class RunSummary:
         backward_motion_start_s: when that started [s], or None.
         min_manipulability_ratio: smallest w / w_max over the run.
         final_manipulability_ratio: w / w_max at the end.
-        peak_torque_nm: largest |tau| [N m].
+        peak_torque_nm: largest |tau| of the revolute and continuous joints (wheels, most arm joints) [N m].
+        peak_force_n: largest |tau| of the prismatic joints (e.g. TIAGo's torso lift) [N]; None without one.
     """
 
     name: str
@@ -57,6 +109,7 @@ class RunSummary:
     min_manipulability_ratio: float
     final_manipulability_ratio: float
     peak_torque_nm: float
+    peak_force_n: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -67,12 +120,25 @@ class RunSummary:
             f"{self.name}: Pr error final {self.final_error_m:.2e} m, max after {self.settle_time_s:g} s "
             f"{self.max_error_after_settle_m:.2e} m; P0 backward for {self.backward_motion_s:.3f} s{start}; "
             f"manipulability min {100 * self.min_manipulability_ratio:.2f} % of max, "
-            f"final {100 * self.final_manipulability_ratio:.3f} %; peak torque {self.peak_torque_nm:.1f} N m"
+            f"final {100 * self.final_manipulability_ratio:.3f} %; "
+            + peaks_text({TORQUE_UNIT: self.peak_torque_nm, FORCE_UNIT: self.peak_force_n})
         )
 
 
-def summarize(result: SimulationResult, name: str | None = None, settle_time_s: float = 5.0) -> RunSummary:
-    """The :class:`RunSummary` of a coordinated run."""
+def summarize(
+    result: SimulationResult,
+    name: str | None = None,
+    settle_time_s: float = 5.0,
+    *,
+    units: Sequence[str] | None = None,
+) -> RunSummary:
+    """The :class:`RunSummary` of a coordinated run; errors after ``settle_time_s`` [s].
+
+    ``units``: the unit of each ``tau`` column (default :func:`effort_units`), which splits the peak
+    effort into a torque [N m] and a force [N].
+    """
+    peaks = peak_efforts(result["tau"], tuple(units) if units is not None else effort_units(result))
+    peak_torque = peaks[TORQUE_UNIT]
     t = result.t
     err = np.linalg.norm(result["y_des"] - result["y"], axis=1)
     late = t >= settle_time_s
@@ -89,7 +155,8 @@ def summarize(result: SimulationResult, name: str | None = None, settle_time_s: 
         backward_motion_start_s=back_start,
         min_manipulability_ratio=float(w.min()),
         final_manipulability_ratio=float(w[-1]),
-        peak_torque_nm=float(np.abs(result["tau"]).max()),
+        peak_torque_nm=float("nan") if peak_torque is None else peak_torque,
+        peak_force_n=peaks[FORCE_UNIT],
     )
 
 

@@ -1,10 +1,16 @@
-"""How a run is simulated (:class:`SimulationOptions`) and when a state counts as diverged."""
+"""How a run is simulated (:class:`SimulationOptions`), when a state counts as diverged, and which control rate
+the gains of a failed run need (:func:`rate_hints`)."""
 
 from __future__ import annotations
 
+import contextlib
+import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mobman._types import FloatArray
 from mobman._validation import finite_float
@@ -14,6 +20,9 @@ from mobman.errors import InputError, SimulationError
 #: A state entry beyond this magnitude [m, rad, m/s, rad/s] counts as divergence: nothing physical
 #: in a mobile manipulator gets there, and stopping early keeps overflow out of the log.
 DIVERGENCE_BOUND = 1e9
+#: A failed run is told to try this multiple of :func:`min_stable_rate_hz` of its gains (rounded up): at twice
+#: the bound the held-input error dynamics of Kp = 100, Kd = 20 have their poles at |z| <= 0.7.
+RATE_MARGIN = 2.0
 
 
 @dataclass(frozen=True)
@@ -84,3 +93,91 @@ def check_finite(t: float, *arrays: FloatArray) -> None:
                 f"at t = {t:.4f} s",
                 time_s=t,
             )
+
+
+def min_stable_rate_hz(kp: ArrayLike, kd: ArrayLike) -> float:
+    """The lowest control rate [Hz] at which the error dynamics e'' = -Kp e - Kd e' stay stable when the input
+    is held over each control period, as the loops hold their torques.
+
+    One period T maps (e, e') to A(T) (e, e'), A(T) = [[I - Kp T^2 / 2, T I - Kd T^2 / 2], [-Kp T, I - Kd T]];
+    the rate is 1 / T for the largest T at which the spectral radius of A(T) is at most 1 (found by bisection).
+    For scalar gains that is max(Kd / 2, Kp / (2 Kd)): 10 Hz for Kp = 100 [1/s^2], Kd = 20 [1/s], 2 Hz for
+    Kp = Kd = 4. ``kp``, ``kd``: scalars, one per output, or matrices. Returns inf when no rate makes the held
+    dynamics stable (Kd = 0 with Kp > 0), 0 when every rate does (no gain).
+    """
+    p, d = (np.atleast_1d(np.asarray(g, dtype=float)) for g in (kp, kd))
+    n = max(p.shape[0], d.shape[0])
+    kp_m, kd_m = (g if g.ndim == 2 else np.diag(np.broadcast_to(g, (n,))) for g in (p, d))
+    eye = np.eye(n)
+
+    def stable(t: float) -> bool:
+        a = np.block([[eye - kp_m * t * t / 2.0, t * eye - kd_m * t * t / 2.0], [-kp_m * t, eye - kd_m * t]])
+        return bool(np.abs(np.linalg.eigvals(a)).max() <= 1.0 + 1e-12)
+
+    modes = np.linalg.eigvals(np.block([[0.0 * eye, eye], [-kp_m, -kd_m]]))  # e'' = -Kp e - Kd e', not held
+    undamped = (np.abs(modes.real) <= 1e-12) & (np.abs(modes.imag) > 1e-12)
+    if np.any(modes.real > 1e-12) or np.any(undamped) or not stable(1e-6):
+        return math.inf
+    lo, hi = 1e-6, 1.0
+    while stable(hi):
+        if hi > 1e6:
+            return 0.0
+        lo, hi = hi, 2.0 * hi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return 1.0 / lo
+
+
+def gain_pairs(gains: Mapping[str, Any], name: str = "") -> dict[str, tuple[Any, Any]]:
+    """The (Kp, Kd) pairs in a run's ``gains`` metadata, by name: a ``{"kp", "kd"}`` entry (named by its key),
+    and ``<name>_kp`` with ``<name>_kd``."""
+    pairs: dict[str, tuple[Any, Any]] = {}
+    if "kp" in gains and "kd" in gains:
+        pairs[name] = (gains["kp"], gains["kd"])
+    for key, value in gains.items():
+        if isinstance(value, Mapping):
+            pairs |= gain_pairs(value, key)
+        elif key.endswith("_kp") and f"{key[:-3]}_kd" in gains:
+            pairs[key[:-3]] = (value, gains[f"{key[:-3]}_kd"])
+    return pairs
+
+
+def add_rate_hint(error: SimulationError) -> None:
+    """Add to a failed run's error the control rate its gains need, when the run ran below :data:`RATE_MARGIN`
+    times :func:`min_stable_rate_hz` of its most demanding gains (read from ``error.partial_result``'s
+    metadata: ``control_rate_hz`` [Hz] and ``gains``). Other errors are left as they are."""
+    meta = getattr(error.partial_result, "metadata", None) or {}
+    rate, gains = meta.get("control_rate_hz"), meta.get("gains")
+    if not isinstance(gains, Mapping) or not rate:
+        return
+    bounds = {n: (min_stable_rate_hz(kp, kd), kp, kd) for n, (kp, kd) in gain_pairs(gains).items()}
+    bounds = {n: b for n, b in bounds.items() if math.isfinite(b[0])}
+    if not bounds:
+        return
+    name, (bound, kp, kd) = max(bounds.items(), key=lambda item: item[1][0])
+    suggested = math.ceil(RATE_MARGIN * bound - 1e-6)  # the bisection's last digits do not round up
+    if rate >= suggested:
+        return
+    which = f"the {name.replace('_', '-')} gains" if name else "the gains"
+    error.add_hint(
+        f"at {rate:g} Hz each torque is held for {1.0 / rate:.3g} s, and with torques held {which} "
+        f"(Kp = {_gain_text(kp)}, Kd = {_gain_text(kd)}) are stable only above {bound:.3g} Hz: "
+        "try {control_rate_hz} or higher",
+        options={"control_rate_hz": str(suggested)},
+    )
+
+
+def _gain_text(gain: Any) -> str:
+    array = np.asarray(gain, dtype=float)
+    return f"{float(array):g}" if array.ndim == 0 else str(np.round(array, 4).tolist())
+
+
+@contextlib.contextmanager
+def rate_hints() -> Iterator[None]:
+    """Inside, a :class:`SimulationError` leaves with :func:`add_rate_hint` applied."""
+    try:
+        yield
+    except SimulationError as exc:
+        add_rate_hint(exc)
+        raise

@@ -4,12 +4,24 @@ Each control period the step function reads the path at the current time only, c
 law, logs the sample and integrates the plant over one period with the torques held. Failures
 never lose the log: a :class:`SimulationError` (or :class:`ReachError`) carries the result up to
 the failing sample in ``partial_result``.
+
+A completed run in which more than :data:`NEAR_SINGULAR_SHARE` (1 %) of the control samples had the
+smallest singular value sigma_min of the decoupling matrix Phi below
+:attr:`SimulationOptions.sigma_warning` issues one :class:`mobman.errors.NearSingularWarning`: the
+share, the first such time, the smallest logged sigma_min, and the cause. Pr's rows of Phi are zero on
+the arm's columns, so sigma_min(Phi) <= sigma_min(Phi_r) = r kappa / sqrt 2 with Phi_r Pr's block
+(:mod:`mobman.core.preferred`); when that bound is itself below the threshold, Pr is too close to the
+wheel axle line and the warning says so, otherwise the arm is near a singular posture.
 """
 
 from __future__ import annotations
 
+import sys
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from types import FrameType
 from typing import Any
 
 import numpy as np
@@ -17,14 +29,19 @@ from tqdm import tqdm
 
 from mobman._types import FloatArray
 from mobman.core.model import MobileManipulator
+from mobman.core.preferred import MIN_PR_REGULARITY, reference_point_regularity
 from mobman.description.paper_model import platform_parameters
-from mobman.errors import MobmanError, SimulationError, SingularityError
+from mobman.errors import MobmanError, NearSingularWarning, SimulationError, SingularityError
 from mobman.sim.logs import RowRecorder
 from mobman.sim.options import SimulationOptions
 from mobman.sim.results import SimulationResult
 
 #: step(k, t): one control period k at time t [s]; made fresh for every run.
 Step = Callable[[int, float], None]
+#: A completed run warns (:class:`mobman.errors.NearSingularWarning`) when more than this share [1] of its
+#: control samples had sigma_min(Phi) below :attr:`SimulationOptions.sigma_warning`: a few samples near a
+#: singularity on the way through one are what the damped decoupling solve is for; more is a set-up to fix.
+NEAR_SINGULAR_SHARE = 0.01
 
 
 @dataclass
@@ -59,7 +76,8 @@ class Simulation:
 
     def run(self) -> SimulationResult:
         """Run k = 0..n_steps control periods and return the result; errors come back with the partial log
-        attached."""
+        attached. A completed run with more than :data:`NEAR_SINGULAR_SHARE` of its samples near-singular issues
+        one :class:`mobman.errors.NearSingularWarning` (module docstring)."""
         self.recorder.reset()
         near_singular: list[float] = []
         step = self.make_step(self, near_singular)
@@ -89,7 +107,11 @@ class Simulation:
             ) from exc
         finally:
             bar.close()
-        return self._result(near_singular, True)
+        result = self._result(near_singular, True)
+        message = near_singular_message(self.robot, result, opts.n_steps + 1, opts.sigma_warning)
+        if message is not None:
+            warnings.warn(message, NearSingularWarning, stacklevel=_caller_stacklevel())
+        return result
 
     def _result(self, near_singular: list[float], completed: bool, stop: str | None = None) -> SimulationResult:
         m = dict(self.metadata)
@@ -98,6 +120,58 @@ class Simulation:
         if stop:
             m["stopped"] = stop
         return SimulationResult(log=self.recorder.log(), metadata=m, robot=self.robot, completed=completed)
+
+
+def near_singular_message(
+    robot: MobileManipulator, result: SimulationResult, n_samples: int, sigma_warning: float
+) -> str | None:
+    """The one-line :class:`mobman.errors.NearSingularWarning` text for a run of ``robot`` over ``n_samples`` control
+    samples, or None when no more than :data:`NEAR_SINGULAR_SHARE` of them had sigma_min(Phi) < ``sigma_warning``
+    [m/rad]: the rule is count > NEAR_SINGULAR_SHARE n_samples, with the count the result's ``near_singular_samples``.
+
+    The smallest sigma_min is taken over the logged samples (all of them unless ``log_every`` > 1).
+    """
+    m = result.metadata
+    count = int(m.get("near_singular_samples", 0))
+    if n_samples <= 0 or count <= NEAR_SINGULAR_SHARE * n_samples:
+        return None
+    logged = result.log.get("sigma_min")
+    smallest = f"{float(logged.min()):.3g}" if logged is not None and logged.size else "not logged"
+    head = (
+        f"the decoupling matrix Phi was near-singular in {count / n_samples:.1%} of the run ({count} of {n_samples} "
+        f"samples with sigma_min < {sigma_warning:g} m/rad, the first at t = {m['first_near_singular_time_s']:.3f} s, "
+        f"smallest logged sigma_min {smallest} m/rad): "
+    )
+    return head + _near_singular_cause(robot, m["reference_point_platform_m"], sigma_warning)
+
+
+def _near_singular_cause(robot: MobileManipulator, pr: Any, sigma_warning: float) -> str:
+    """What made Phi near-singular: Pr near the wheel axle line (its block caps sigma_min), or the arm."""
+    kappa = reference_point_regularity(robot, pr)
+    cap = robot.drive.wheel_radius_m / np.sqrt(2.0) * kappa
+    if cap >= sigma_warning:
+        return (
+            f"Pr's block of Phi is regular (sigma_min {cap:.3g} m/rad), so the arm was near a singular posture; "
+            "start it away from one (e.g. at its preferred configuration) and keep the target well inside its reach"
+        )
+    ahead = float(pr[0]) - robot.drive.axle_midpoint_m[0]
+    return (
+        f"Pr at ({float(pr[0]):.4f}, {float(pr[1]):.4f}) m in the platform frame is {ahead:.4f} m ahead of the wheel "
+        f"axle, which caps sigma_min at {cap:.3g} m/rad (regularity kappa {kappa:.3g}); move Pr away from the axle "
+        f"(the reference_point_m argument), e.g. to the Pr of mobman.core.preferred.preferred_configuration, which "
+        f"keeps kappa >= min_pr_regularity (default {MIN_PR_REGULARITY:g})"
+    )
+
+
+def _caller_stacklevel() -> int:
+    """The ``stacklevel`` of :func:`warnings.warn` that names the first caller outside the mobman package (the
+    user's line), counted from the function that calls this one."""
+    package = Path(__file__).resolve().parents[1]
+    frame: FrameType | None = sys._getframe(1)
+    level = 1
+    while frame is not None and Path(frame.f_code.co_filename).resolve().is_relative_to(package):
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 def common_metadata(

@@ -14,8 +14,9 @@ from typing import Any
 import numpy as np
 
 from mobman.control.whole_body import Coordination
+from mobman.core.model import FORCE_UNIT, TORQUE_UNIT
 from mobman.sim.faults import Faults
-from mobman.sim.metrics import format_value
+from mobman.sim.metrics import format_value, peak_efforts
 from mobman.sim.simulation import SimulationOptions, completed_or_partial, simulate_full_mode
 from mobman.studies.interaction import errors_after
 from mobman.studies.scenarios import named_path, whole_body_setup
@@ -34,7 +35,17 @@ FAULT_CASES: dict[str, Faults] = {
 
 @dataclass(frozen=True)
 class FaultRow:
-    """Result of one fault case (errors after ``settle_s``; see :func:`mobman.studies.interaction.errors_after`)."""
+    """Result of one fault case (errors after ``settle_s``; see :func:`mobman.studies.interaction.errors_after`).
+
+    Attributes:
+        case, description: the fault's name and what it does.
+        ee_rms_m, ee_max_m: end-effector RMS and largest error after ``settle_s`` [m].
+        pr_rms_m: RMS distance of Pr from the end effector's (x, y) after ``settle_s`` [m].
+        min_manipulability_ratio: lowest w / w_max after ``settle_s`` [1].
+        peak_torque_nm: largest |tau| of the revolute and continuous joints over the run [N m].
+        peak_force_n: largest |tau| of the prismatic joints (TIAGo's torso lift) [N]; None without one.
+        failed_at_s: when the run stopped early, else None [s].
+    """
 
     case: str
     description: str
@@ -42,7 +53,8 @@ class FaultRow:
     ee_max_m: float
     pr_rms_m: float
     min_manipulability_ratio: float
-    peak_torque: float
+    peak_torque_nm: float
+    peak_force_n: float | None
     failed_at_s: float | None
 
     def as_dict(self) -> dict[str, Any]:
@@ -65,6 +77,8 @@ def fault_study(
     effort limits (the saturation case then saturates); ``"arm_leads"`` is that of full-mode runs.
     """
     setup = whole_body_setup(robot_name)
+    units = setup.robot.actuated_units()
+    has_force = FORCE_UNIT in units
     rows = []
     for name, faults in (cases or FAULT_CASES).items():
         path = named_path(path_name, setup.start_point())
@@ -82,11 +96,12 @@ def fault_study(
             )
         )
         if res is None or len(res) == 0:
-            rows.append(FaultRow(name, faults.describe(), *(np.nan,) * 5, failed))
+            rows.append(FaultRow(name, faults.describe(), *(np.nan,) * 5, np.nan if has_force else None, failed))
             continue
         ee_rms, ee_max, pr_rms = errors_after(res, settle_s)
         late = res.t >= settle_s
         w = res["manipulability"][late] / res.metadata["max_manipulability"]
+        peaks = peak_efforts(res["tau"], units)
         rows.append(
             FaultRow(
                 name,
@@ -95,7 +110,8 @@ def fault_study(
                 ee_max,
                 pr_rms,
                 float(w.min()) if w.size else np.nan,
-                float(np.abs(res["tau"]).max()),
+                float(peaks[TORQUE_UNIT] or 0.0),
+                peaks[FORCE_UNIT],
                 failed,
             )
         )
@@ -103,15 +119,18 @@ def fault_study(
 
 
 def fault_table(rows: list[FaultRow], settle_s: float = 2.0) -> str:
-    """A Markdown table of the rows."""
-    lines = [
-        f"| case | EE RMS after {settle_s:g} s [m] | EE max [m] | Pr RMS [m] | min w / w_max | peak torque | outcome |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    """A Markdown table of the rows: the peak effort as a torque [N m] (revolute and continuous joints) and,
+    for a robot with a prismatic joint, as a force [N]."""
+    force = any(r.peak_force_n is not None for r in rows)
+    header = ["case", f"EE RMS after {settle_s:g} s [m]", "EE max [m]", "Pr RMS [m]", "min w / w_max"]
+    header += [f"peak torque [{TORQUE_UNIT}]"] + ([f"peak force [{FORCE_UNIT}]"] if force else []) + ["outcome"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    f = format_value
     for r in rows:
-        outcome = "completed" if r.failed_at_s is None else f"lost at t = {r.failed_at_s:.3f} s"
-        lines.append(
-            f"| {r.case} | {format_value(r.ee_rms_m)} | {format_value(r.ee_max_m)} | {format_value(r.pr_rms_m)} | "
-            f"{format_value(r.min_manipulability_ratio)} | {format_value(r.peak_torque)} | {outcome} |"
-        )
+        numbers = (r.ee_rms_m, r.ee_max_m, r.pr_rms_m, r.min_manipulability_ratio, r.peak_torque_nm)
+        cells = [r.case, *(f(x) for x in numbers)]
+        if force:
+            cells.append(f(np.nan if r.peak_force_n is None else r.peak_force_n))
+        cells.append("completed" if r.failed_at_s is None else f"lost at t = {r.failed_at_s:.3f} s")
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

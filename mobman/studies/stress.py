@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from mobman._types import FloatArray
+from mobman.core.model import FORCE_UNIT
 from mobman.description.limits import urdf_limits
 from mobman.errors import InputError
 from mobman.sim.metrics import check_limits, format_value
@@ -65,7 +67,9 @@ class StressRow:
             the closest approach, inside) [1].
         ee_rms_m, ee_max_m, pr_rms_m: end-effector RMS and largest error, Pr's RMS distance from the end
             effector's (x, y), after :data:`SETTLE_S` [m].
-        arm_excursion_rad: largest change of an arm joint from its start [rad or m].
+        arm_excursion_rad: largest change of a revolute arm joint from its start [rad].
+        prismatic_excursion_m: largest change of a prismatic arm joint (TIAGo's torso lift) from its start [m];
+            None for a robot without one.
         min_manipulability: lowest w over its preferred value [1].
         limited_share: share of the samples where the limited law's QP chose the input [1] (None for
             the other laws).
@@ -82,6 +86,7 @@ class StressRow:
     ee_max_m: float
     pr_rms_m: float
     arm_excursion_rad: float
+    prismatic_excursion_m: float | None
     min_manipulability: float
     limited_share: float | None
     failed_at_s: float | None
@@ -96,13 +101,25 @@ class StressRow:
         return "within limits" if self.violations == 0 else "limits broken"
 
 
+def arm_excursions(arm_q: FloatArray, units: Sequence[str]) -> tuple[float, float | None]:
+    """The largest change from its start of a revolute arm joint [rad] and of a prismatic one [m] (None
+    without one), from the logged ``arm_q`` (N, n_arm) and the arm joints' effort units ("N" marks a
+    prismatic joint; :meth:`mobman.core.model.MobileManipulator.actuated_units`); NaN for an empty log."""
+    prismatic = np.array([u == FORCE_UNIT for u in units], dtype=bool)
+    if arm_q.ndim != 2 or arm_q.shape[1] != prismatic.size:
+        raise InputError(f"arm_q of shape {arm_q.shape} does not match {prismatic.size} arm joints")
+    moved = np.abs(arm_q - arm_q[0]).max(axis=0) if len(arm_q) else np.full(prismatic.size, np.nan)
+    revolute = float(moved[~prismatic].max(initial=0.0))
+    return revolute, (float(moved[prismatic].max()) if prismatic.any() else None)
+
+
 def stress_row(scenario: str, law: str, result: SimulationResult, failed_at_s: float | None) -> StressRow:
     """The row of one run (``result``: the log, up to the failure if the run was lost)."""
     if result.robot is None:
         raise InputError("a stress row needs the run's robot (a result loaded from disk has none)")
     check = check_limits(result, urdf_limits(result.robot))
     ee_rms, ee_max, pr_rms = errors_after(result, SETTLE_S)
-    arm = result["arm_q"]
+    revolute, prismatic = arm_excursions(result["arm_q"], result.robot.actuated_units()[2:])
     limited = result.log.get("limited")
     return StressRow(
         scenario=scenario,
@@ -114,7 +131,8 @@ def stress_row(scenario: str, law: str, result: SimulationResult, failed_at_s: f
         ee_rms_m=ee_rms,
         ee_max_m=ee_max,
         pr_rms_m=pr_rms,
-        arm_excursion_rad=float(np.abs(arm - arm[0]).max()) if len(arm) else float("nan"),
+        arm_excursion_rad=revolute,
+        prismatic_excursion_m=prismatic,
         min_manipulability=float((result["manipulability"] / result.metadata["max_manipulability"]).min()),
         limited_share=None if limited is None else float(limited.mean()),
         failed_at_s=failed_at_s,
@@ -157,25 +175,23 @@ def stress_study(
 
 
 def stress_table(rows: Sequence[StressRow]) -> str:
-    """One Markdown table per scenario."""
+    """One Markdown table per scenario; the excursion of prismatic arm joints [m] has its own column when a
+    row has one."""
+    prismatic = any(r.prismatic_excursion_m is not None for r in rows)
+    header = ["law", "violations", "worst effort / limit", "worst rate / limit", f"EE RMS after {SETTLE_S:g} s [mm]"]
+    header += ["EE max [mm]", "Pr RMS [mm]", "revolute excursion [rad]"]
+    header += ["prismatic excursion [m]"] * prismatic + ["min w / w_pref", "outcome"]
+    f = format_value
     out: list[str] = []
     for scenario in dict.fromkeys(r.scenario for r in rows):
-        out += [
-            f"**{scenario}**",
-            "",
-            "| law | violations | worst torque / effort | worst rate / limit | EE RMS after 2 s [mm] | EE max [mm] "
-            "| Pr RMS [mm] | arm excursion [rad] | min w / w_pref | outcome |",
-            "|---|---|---|---|---|---|---|---|---|---|",
-        ]
-        for r in rows:
-            if r.scenario != scenario:
-                continue
+        out += [f"**{scenario}**", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for r in (r for r in rows if r.scenario == scenario):
             share = "" if r.limited_share is None else f" (QP in {100 * r.limited_share:.1f} % of samples)"
-            out.append(
-                f"| {r.law}{share} | {r.violations} | {r.worst_torque_ratio:.2f} | {r.worst_rate_ratio:.2f} "
-                f"| {format_value(1e3 * r.ee_rms_m)} | {format_value(1e3 * r.ee_max_m)} "
-                f"| {format_value(1e3 * r.pr_rms_m)} | {r.arm_excursion_rad:.3f} | {r.min_manipulability:.3f} "
-                f"| {r.outcome} |"
-            )
+            cells = [f"{r.law}{share}", str(r.violations), f"{r.worst_torque_ratio:.2f}", f"{r.worst_rate_ratio:.2f}"]
+            cells += [f(1e3 * r.ee_rms_m), f(1e3 * r.ee_max_m), f(1e3 * r.pr_rms_m), f"{r.arm_excursion_rad:.3f}"]
+            if prismatic:
+                cells.append("n/a" if r.prismatic_excursion_m is None else f"{r.prismatic_excursion_m:.3f}")
+            cells += [f"{r.min_manipulability:.3f}", r.outcome]
+            out.append("| " + " | ".join(cells) + " |")
         out.append("")
     return "\n".join(out)

@@ -14,18 +14,59 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import ScalarFormatter
+from numpy.typing import NDArray
 
 from mobman import se2
 from mobman._types import FloatArray
+from mobman.core.model import FORCE_UNIT
 from mobman.errors import MobmanError
 from mobman.sim.results import SimulationResult
 from mobman.viz.geometry import platform_footprint_m
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+#: Smallest span of a manipulability axis in percent [%]: a flat 100 % line reads as flat, not as a plunge.
+MIN_PERCENT_SPAN = 2.0
+#: Line styles of the path plots, drawn bottom to top: a wide translucent band under a thin dashed line
+#: on top, so that two paths that coincide are both seen.
+_BAND = {"lw": 4.5, "alpha": 0.45, "zorder": 2, "solid_capstyle": "butt"}
+_ON_TOP = {"color": "k", "ls": "--", "lw": 1.1, "zorder": 4}
 
 
 def _label(res: SimulationResult) -> str:
     return str(res.metadata.get("title", res.metadata.get("case", "run")))
+
+
+def _short_label(res: SimulationResult) -> str:
+    """The part of the title before a colon ("case i"), for legends."""
+    return _label(res).split(":")[0]
+
+
+def _manipulability_pct(res: SimulationResult) -> FloatArray:
+    """w over the run's reference w (``metadata["max_manipulability"]``: the maximum for the planar arm, the
+    preferred posture's for a spatial arm; else the run's largest w) [%]."""
+    w = res["manipulability"]
+    w_ref = res.metadata.get("max_manipulability") or float(np.max(w))
+    return np.asarray(100.0 * w / w_ref, dtype=float)
+
+
+def _percent_axis(ax: Any, curves: Sequence[FloatArray], min_span: float = MIN_PERCENT_SPAN) -> None:
+    """A y axis in percent that includes 100 % and spans at least ``min_span`` [%], with plain tick labels
+    (no offset, no scientific notation)."""
+    values = np.concatenate([np.asarray(c, dtype=float).ravel() for c in curves] + [np.array([100.0])])
+    lo, hi = float(np.nanmin(values)), float(np.nanmax(values))
+    pad = max(0.0, min_span - (hi - lo)) / 2.0 + 0.05 * max(hi - lo, min_span)
+    ax.set_ylim(lo - pad, hi + pad)
+    formatter = ScalarFormatter(useOffset=False)
+    formatter.set_scientific(False)
+    ax.yaxis.set_major_formatter(formatter)
+
+
+def _arm_prismatic(res: SimulationResult) -> NDArray[np.bool_] | None:
+    """Which arm joints are prismatic (bool, (n_arm,)), from the result's robot; None without a robot."""
+    if res.robot is None:
+        return None
+    return np.array([u == FORCE_UNIT for u in res.robot.actuated_units()[2:]], dtype=bool)
 
 
 def _platform_outline(res: SimulationResult) -> FloatArray | None:
@@ -64,38 +105,46 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
+def _draw_outlines(ax: Any, res: SimulationResult, every_s: float, colour: str = "0.6") -> None:
+    """The platform outline every ``every_s`` [s] (from t = 0), under the paths, with one legend entry."""
+    t, outline = res.t, _platform_outline(res)
+    label = f"platform outline, every {every_s:g} s"
+    for tk in np.arange(0.0, t[-1] + 1e-9, every_s):
+        poly = _outline_world(res, min(int(np.searchsorted(t, tk)), len(t) - 1), outline)
+        if poly is not None:
+            ax.plot(poly[:, 0], poly[:, 1], color=colour, lw=0.8, zorder=1, label=label)
+            label = "_nolegend_"
+
+
 def plot_reference_point_paths(results: Sequence[SimulationResult], path: Path, outline_every_s: float = 1.0) -> Path:
-    """Seed Fig. 3: desired and actual paths of Pr, with the platform drawn along the way."""
+    """Seed Fig. 3: desired and actual paths of Pr, with the platform drawn along the way.
+
+    The actual Pr is a wide translucent band and the desired Pr a thin dashed line on top of it, so both
+    show where Pr has converged onto its path."""
     fig, axes = _subplots(1, len(results), figsize=(6.2 * len(results), 5.6), squeeze=False)
     for ax, res, col in zip(axes[0], results, _COLOURS):
-        t = res.t
-        outline = _platform_outline(res)
-        ax.plot(res["y_des"][:, 0], res["y_des"][:, 1], "k--", lw=1.2, label="desired Pr (end effector)")
-        ax.plot(res["pr"][:, 0], res["pr"][:, 1], color=col, lw=2.0, alpha=0.8, label="actual Pr")
-        ax.plot(res["pc"][:, 0], res["pc"][:, 1], color="0.45", lw=1.0, label="Pc")
-        for tk in np.arange(0.0, t[-1] + 1e-9, outline_every_s):
-            k = int(np.searchsorted(t, tk))
-            poly = _outline_world(res, min(k, len(t) - 1), outline)
-            if poly is not None:
-                ax.plot(poly[:, 0], poly[:, 1], color="0.6", lw=0.8)
-        ax.plot(*res["pr"][0], "o", color=col)
+        _draw_outlines(ax, res, outline_every_s)
+        ax.plot(res["pc"][:, 0], res["pc"][:, 1], color="0.35", lw=1.0, zorder=2, label="Pc")
+        ax.plot(res["pr"][:, 0], res["pr"][:, 1], color=col, **_BAND, label="actual Pr")
+        ax.plot(res["y_des"][:, 0], res["y_des"][:, 1], **_ON_TOP, label="desired Pr (end-effector path)")
+        ax.plot(*res["pr"][0], "o", color=col, mec="k", ms=7, zorder=5, label="Pr at t = 0")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("X [m]")
         ax.set_ylabel("Y [m]")
         ax.set_title(_label(res), fontsize=10)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="best")
-    fig.suptitle("Desired and actual path of the reference point Pr (platform outlines every 1 s)")
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=3)  # below: covers nothing
+    fig.suptitle(f"Desired and actual path of the reference point Pr (platform outlines every {outline_every_s:g} s)")
     return _save(fig, path)
 
 
-def _finish(ax: Any, xlabel: str, ylabel: str, title: str) -> None:
+def _finish(ax: Any, xlabel: str, ylabel: str, title: str, legend_loc: str = "best") -> None:
     """Axis labels, title, grid and legend of a one-axes figure."""
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc=legend_loc)
 
 
 def plot_p0_velocity(results: Sequence[SimulationResult], path: Path) -> Path:
@@ -105,32 +154,64 @@ def plot_p0_velocity(results: Sequence[SimulationResult], path: Path) -> Path:
         ax.plot(res.t, res["v_p0"], color=col, label=_label(res))
     ax.axhline(0.0, color="k", lw=0.8)
     _finish(
-        ax, "t [s]", "forward velocity of P0 [m/s]", "Linear velocity of P0 (negative: the platform moves backward)"
+        ax,
+        "t [s]",
+        "forward velocity of P0 [m/s]",
+        "Linear velocity of P0 (negative: the platform moves backward)",
+        legend_loc="lower right",  # the paths settle at their speed, above: the corner stays free
     )
     return _save(fig, path)
 
 
 def plot_pc_trajectories(results: Sequence[SimulationResult], path: Path) -> Path:
-    """Seed Fig. 5: trajectory of Pc, all cases on one plot."""
-    fig, ax = _subplots(figsize=(6.5, 6.0))
+    """Seed Fig. 5: trajectory of Pc (solid) and P0 (dotted), all cases on one plot; the legend sits outside
+    the axes, so it covers no trajectory."""
+    fig, ax = _subplots(figsize=(8.6, 6.0))
+    start_label = "start of Pc (t = 0)"
     for res, col in zip(results, _COLOURS):
-        ax.plot(res["pc"][:, 0], res["pc"][:, 1], color=col, label=f"Pc, {_label(res)}")
-        ax.plot(res["p0"][:, 0], res["p0"][:, 1], color=col, ls=":", lw=1.0, label="P0")
-        ax.plot(*res["pc"][0], "ko", ms=4)
+        name = _short_label(res)
+        ax.plot(res["pc"][:, 0], res["pc"][:, 1], color=col, lw=1.6, label=f"Pc, {name}")
+        ax.plot(res["p0"][:, 0], res["p0"][:, 1], color=col, ls=":", lw=1.2, label=f"P0, {name}")
+        ax.plot(*res["pc"][0], "ko", ms=4, zorder=5, label=start_label)
+        start_label = "_nolegend_"
     ax.set_aspect("equal", adjustable="datalim")
-    _finish(ax, "X [m]", "Y [m]", "Trajectory of Pc (dotted: P0)")
+    _finish(ax, "X [m]", "Y [m]", "Trajectory of Pc (solid) and P0 (dotted)")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)  # outside: covers nothing
     return _save(fig, path)
 
 
 def plot_manipulability(results: Sequence[SimulationResult], path: Path) -> Path:
-    """Seed Fig. 6: manipulability over time, all cases on one plot."""
+    """Seed Fig. 6: manipulability over time as a share of its maximum, all cases on one plot.
+
+    The axis starts at 0 %, so a dip reads at its true size, and each case's lowest value is marked and
+    written on the plot."""
     fig, ax = _subplots(figsize=(7.5, 4.2))
-    for res, col in zip(results, _COLOURS):
-        ax.plot(res.t, res["manipulability"], color=col, label=_label(res))
-    w_max = results[0].metadata.get("max_manipulability")
-    if w_max is not None:
-        ax.axhline(w_max, color="k", ls="--", lw=0.8, label="maximum l1 l2")
-    _finish(ax, "t [s]", "manipulability w [m^2]", "Manipulability of the arm")
+    w_max = results[0].metadata.get("max_manipulability") if results else None
+    ref = f"maximum l1 l2 = {w_max:.4g} m^2" if w_max is not None else "largest w of the run"
+    ax.axhline(100.0, color="k", ls="--", lw=0.8, label=f"100 % = {ref}")
+    for k, (res, col) in enumerate(zip(results, _COLOURS)):
+        pct = _manipulability_pct(res)
+        ax.plot(res.t, pct, color=col, label=_label(res))
+        i = int(np.argmin(pct))
+        ax.plot(res.t[i], pct[i], "v", color=col, mec="k", ms=6, zorder=5)
+        note = f"{_short_label(res)}: min {pct[i]:.2f} % at t = {res.t[i]:.2f} s"
+        ax.annotate(
+            f"{note}, {100.0 - pct[i]:.2f} % below the maximum",
+            xy=(res.t[i], pct[i]),
+            xytext=(0.3, 0.62 - 0.12 * k),
+            textcoords="axes fraction",
+            fontsize=8,
+            color=col,
+            arrowprops={"arrowstyle": "->", "color": col, "lw": 0.8},
+        )
+    ax.set_ylim(0.0, 108.0)
+    _finish(
+        ax,
+        "t [s]",
+        "manipulability w / w_max [%]",
+        "Manipulability of the arm (triangles: lowest value)",
+        "lower right",
+    )
     return _save(fig, path)
 
 
@@ -176,42 +257,52 @@ def paper_figures(results: Sequence[SimulationResult], directory: str | Path) ->
 
 
 def plot_run_paths(result: SimulationResult, path: Path, outline_every_s: float = 1.0) -> Path:
-    """Top view of one run: the end effector's desired and actual path, Pr, Pc, platform outlines."""
-    fig, ax = _subplots(figsize=(7.0, 6.2))
-    ax.plot(result["ee_des"][:, 0], result["ee_des"][:, 1], "k--", lw=1.2, label="desired end-effector path")
-    ax.plot(result["ee"][:, 0], result["ee"][:, 1], color="tab:red", lw=1.6, alpha=0.8, label="end effector")
-    ax.plot(result["pr"][:, 0], result["pr"][:, 1], color="tab:blue", lw=1.4, label="Pr")
-    ax.plot(result["pc"][:, 0], result["pc"][:, 1], color="0.45", lw=1.0, label="Pc")
-    t = result.t
-    outline = _platform_outline(result)
-    for tk in np.arange(0.0, t[-1] + 1e-9, outline_every_s):
-        poly = _outline_world(result, min(int(np.searchsorted(t, tk)), len(t) - 1), outline)
-        if poly is not None:
-            ax.plot(poly[:, 0], poly[:, 1], color="0.65", lw=0.7)
+    """Top view of one run: the end effector's desired and actual path, Pr, Pc, platform outlines.
+
+    Drawn bottom to top: outlines, Pc, Pr as a wide translucent band, the end effector, and its desired
+    path as a thin dashed line, so that lines that coincide all stay visible."""
+    fig, ax = _subplots(figsize=(9.0, 6.2))
+    _draw_outlines(ax, result, outline_every_s, colour="0.65")
+    ax.plot(result["pc"][:, 0], result["pc"][:, 1], color="0.35", lw=1.0, zorder=2, label="Pc")
+    ax.plot(result["pr"][:, 0], result["pr"][:, 1], color="tab:blue", **_BAND, label="Pr")
+    ax.plot(result["ee"][:, 0], result["ee"][:, 1], color="tab:red", lw=1.8, zorder=3, label="end effector")
+    ax.plot(result["ee_des"][:, 0], result["ee_des"][:, 1], **_ON_TOP, label="desired end-effector path")
+    ax.plot(*result["ee"][0, :2], "o", color="tab:red", mec="k", ms=6, zorder=5, label="end effector at t = 0")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m]")
     ax.set_title(_label(result), fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)  # outside: covers nothing
     return _save(fig, path)
 
 
+#: Errors below this are drawn at it on the log-scale error plot [m] (an exact zero has no logarithm).
+ERROR_FLOOR_M = 1e-12
+
+
 def plot_run_tracking(result: SimulationResult, path: Path) -> Path:
-    """Tracking errors (log scale), manipulability and P0's forward velocity of one run."""
+    """Tracking errors (log scale), manipulability [%] and P0's forward velocity of one run."""
     t = result.t
     ee_err = np.linalg.norm(result["ee"] - result["ee_des"], axis=1)
     pr_err = np.linalg.norm(result["pr"] - result["ee"][:, :2], axis=1)
     fig, axes = _subplots(3, 1, figsize=(8.0, 8.0), sharex=True)
-    axes[0].semilogy(t, np.maximum(ee_err, 1e-12), color="tab:red", label="|end effector - path|")
-    axes[0].semilogy(t, np.maximum(pr_err, 1e-12), color="tab:blue", label="|Pr - end effector (x, y)|")
-    axes[0].set_ylabel("error [m]")
-    w_max = result.metadata.get("max_manipulability")
-    axes[1].plot(t, result["manipulability"] / (w_max or 1.0), color="tab:green")
-    axes[1].set_ylabel("w / w_max" if w_max else "w")
+    axes[0].semilogy(t, np.maximum(ee_err, ERROR_FLOOR_M), color="tab:red", label="|end effector - path|")
+    axes[0].semilogy(t, np.maximum(pr_err, ERROR_FLOOR_M), color="tab:blue", label="|Pr - end effector (x, y)|")
+    axes[0].set_ylabel(f"error [m] (floor {ERROR_FLOOR_M:g})")
+    if result.metadata.get("max_manipulability"):
+        pct = _manipulability_pct(result)
+        axes[1].axhline(100.0, color="k", ls="--", lw=0.8, label="100 %: w at the preferred posture")
+        axes[1].plot(t, pct, color="tab:green", label="w / w_pref")
+        _percent_axis(axes[1], [pct])
+        axes[1].set_ylabel("w / w_pref [%]")
+        axes[1].legend(fontsize=8, loc="lower right")
+    else:
+        axes[1].plot(t, result["manipulability"], color="tab:green")
+        axes[1].set_ylabel("manipulability w")
     axes[2].plot(t, result["v_p0"], color="tab:purple")
     axes[2].axhline(0.0, color="k", lw=0.8)
-    axes[2].set_ylabel("v_P0 [m/s]")
+    axes[2].set_ylabel("v_P0 [m/s] (< 0: backward)")
     axes[2].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(True, alpha=0.3)
@@ -220,23 +311,54 @@ def plot_run_tracking(result: SimulationResult, path: Path) -> Path:
     return _save(fig, path)
 
 
+def _prismatic_names(res: SimulationResult) -> list[str]:
+    """The names of the result's prismatic arm joints (none without the robot)."""
+    prismatic = _arm_prismatic(res)
+    if res.robot is None or prismatic is None:
+        return []
+    return [name for name, p in zip(res.robot.arm_joint_names, prismatic) if p]
+
+
+def _joint_motion(res: SimulationResult) -> tuple[FloatArray, FloatArray | None]:
+    """The largest change of a revolute arm joint from its start [rad] and of a prismatic one [m] (None
+    without one), per sample; without the robot every arm joint counts as revolute."""
+    moved = np.abs(res["arm_q"] - res["arm_q"][0])
+    prismatic = _arm_prismatic(res)
+    if prismatic is None or not prismatic.any():
+        return moved.max(axis=1), None
+    return moved[:, ~prismatic].max(axis=1, initial=0.0), moved[:, prismatic].max(axis=1)
+
+
 def plot_coordination(runs: Mapping[str, SimulationResult], path: Path) -> Path:
     """How the work divides between arm and platform, one line per run: the arm's joint motion (largest
-    change of an arm joint from its start), the platform's lag (distance of Pr from the end effector's
-    (x, y)) and the manipulability over its preferred value, against time."""
-    fig, axes = _subplots(3, 1, figsize=(7.5, 7.5), sharex=True)
+    change of a revolute arm joint from its start [rad]; a prismatic joint such as TIAGo's torso in its own
+    panel [mm]), the platform's lag (distance of Pr from the end effector's (x, y)) and the manipulability
+    over its preferred value [%], against time."""
+    motions = {label: _joint_motion(res) for label, res in runs.items()}
+    prismatic = any(m[1] is not None for m in motions.values())
+    n = 4 if prismatic else 3
+    fig, axes = _subplots(n, 1, figsize=(7.5, 2.5 * n), sharex=True)
+    pcts = []
     for (label, res), col in zip(runs.items(), _COLOURS * 3):
-        arm = res["arm_q"]
-        axes[0].plot(res.t, np.abs(arm - arm[0]).max(axis=1), color=col, label=label)
-        axes[1].plot(res.t, 1e3 * np.linalg.norm(res["pr"] - res["ee"][:, :2], axis=1), color=col, label=label)
-        axes[2].plot(res.t, res["manipulability"] / res.metadata["max_manipulability"], color=col, label=label)
-    axes[0].set_ylabel("arm joint motion [rad or m]")
-    axes[1].set_ylabel("Pr to end effector [mm]")
-    axes[2].set_ylabel("w / w at the preferred posture")
-    axes[2].yaxis.get_major_formatter().set_useOffset(False)
-    axes[2].set_xlabel("t [s]")
+        revolute, linear = motions[label]
+        axes[0].plot(res.t, revolute, color=col, label=label)
+        if linear is not None:
+            axes[1].plot(res.t, 1e3 * linear, color=col, label=label)
+        axes[n - 2].plot(res.t, 1e3 * np.linalg.norm(res["pr"] - res["ee"][:, :2], axis=1), color=col, label=label)
+        pcts.append(_manipulability_pct(res))
+        axes[n - 1].plot(res.t, pcts[-1], color=col, label=label)
+    axes[0].set_ylabel("revolute arm joint\nmotion [rad]")
+    if prismatic:
+        names = {n for res in runs.values() for n in _prismatic_names(res)}
+        axes[1].set_ylabel(f"{', '.join(sorted(names))}\n(prismatic) motion [mm]")
+    axes[n - 2].set_ylabel("Pr to end\neffector [mm]")
+    axes[n - 1].axhline(100.0, color="k", ls="--", lw=0.8, label="100 %: preferred posture")
+    _percent_axis(axes[n - 1], pcts)
+    axes[n - 1].set_ylabel("w / w at the\npreferred posture [%]")
+    axes[n - 1].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=8)
+    axes[n - 1].legend(fontsize=8, loc="lower right")
     fig.suptitle("Division of labour: the arm's motion, the platform's lag, the arm's dexterity")
     return _save(fig, path)
