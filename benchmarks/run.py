@@ -52,8 +52,9 @@ if str(HERE) not in sys.path:  # the sibling modules, also when this file is imp
 
 import bench_cases  # noqa: E402
 import mujoco_bench  # noqa: E402
+import plants_bench  # noqa: E402
 
-SECTIONS = ("simulation", "latency", "mujoco", "reproduce", "memory")
+SECTIONS = ("simulation", "latency", "mujoco", "plants", "reproduce", "memory")
 
 
 @dataclass(frozen=True)
@@ -503,6 +504,9 @@ def format_report(report: dict[str, Any]) -> str:
                     f"{1e3 * gap['position_m']:.1f} mm, {math.degrees(gap['heading_rad']):.3f} deg"
                 )
             lines.append(f"  note: {mj['note']}")
+    if "plants" in report:
+        lines.append("")
+        lines.extend(plants_bench.format_plants(report["plants"]))
     if "reproduce" in report:
         rp = report["reproduce"]
         lines += [
@@ -553,6 +557,8 @@ def run(settings: Settings, sections: Sequence[str]) -> dict[str, Any]:
         sim = report.get("simulation", {})
         closed = {name: v["steady_wall_s_per_sim_s"] for name, v in sim.items() if not name.startswith("tiago")}
         report["mujoco"] = mujoco_bench.mujoco_section(settings.mujoco_duration_s, closed)
+    if "plants" in sections:
+        report["plants"] = plants_bench.plants_section(settings.mujoco_duration_s)
     if "reproduce" in sections:
         report["reproduce"] = reproduce_section()
     if "memory" in sections:

@@ -1,8 +1,9 @@
 """Command-line interface: ``mobman reproduce``, ``run``, ``interaction``, ``faults``, ``stress``, ``sweep``,
 ``inspect``, ``native``.
 
-Errors are printed as one line and the exit code is 2 (bad input or a failed
-run); ``--debug`` shows the traceback instead.
+Every option is checked before any work is done or anything is printed. Errors are printed as one line, with
+the options they name spelled as this command line's flags (:data:`API_FLAGS`), and the exit code is 2 (bad
+input or a failed run); ``--debug`` shows the traceback instead.
 """
 
 from __future__ import annotations
@@ -16,23 +17,86 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from mobman.errors import MobmanError, SimulationError
+from mobman.errors import BuildError, InputError, MobmanError, ModelError, SimulationError
+
+#: The flag of each API keyword an error message may name (:meth:`mobman.errors.MobmanError.spelled`).
+API_FLAGS = {
+    "wheel_joints": "--wheel-joints",
+    "arm_joints": "--arm-joints",
+    "end_effector_frame": "--end-effector-frame",
+    "wheel_radius": "--wheel-radius",
+    "package_dirs": "--package-dir",
+    "control_rate_hz": "--rate",
+    "duration_s": "--duration",
+    "speed_m_s": "--speed",
+}
+#: The loader's options as flags of ``run --urdf`` and ``inspect``: flag, argparse keywords.
+_URDF_OPTIONS: tuple[tuple[str, dict[str, Any]], ...] = (
+    (
+        "--wheel-joints",
+        dict(nargs=2, metavar=("RIGHT", "LEFT"), help="driving wheel joints (default: the two named *wheel*)"),
+    ),
+    (
+        "--arm-joints",
+        dict(
+            nargs="+",
+            metavar="JOINT",
+            help="arm joints to control, in order (default: those leading to --end-effector-frame, else the one "
+            "serial chain from the platform to a tip; see docs/model.md)",
+        ),
+    ),
+    ("--end-effector-frame", dict(metavar="LINK", help="end-effector link (default: the arm chain's tip link)")),
+    (
+        "--wheel-radius",
+        dict(type=float, metavar="R", help="wheel radius [m] (default: the wheels' cylinders, else the axle height)"),
+    ),
+    (
+        "--package-dir",
+        dict(action="append", metavar="DIR", help="a directory of package:// paths, repeatable (default: none)"),
+    ),
+)
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Help that ends with "(default: X)" for every option with a default, unless its help says it already."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if default is None or default is argparse.SUPPRESS or isinstance(default, bool) or "default" in text:
+            return text
+        return f"{text} (default: %(default)s)" if action.option_strings or action.nargs in ("?", "*") else text
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose help shows the defaults (its subparsers are of this class too)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
 
 
 def _reproduce(args: argparse.Namespace) -> int:
     from mobman.sim.metrics import summarize
-    from mobman.studies.scenarios import PAPER_CASES, run_paper_case
+    from mobman.studies.scenarios import PAPER_CASES, run_paper_case, run_paper_case_full
     from mobman.viz.animation import export_run_html
     from mobman.viz.figures import paper_figures
 
     _check_positive(args, "rate", "fps")
+    interface = _interface(args)
+    if args.plant is None and (interface["actuation"].mode != "torque" or not interface["sensing"].exact):
+        raise InputError("--actuation, --odometry and the sensing flags need --plant exact or --plant mujoco")
     out = _ensure_dir(args.out)
     started = time.perf_counter()
     results, summaries = [], []
     for case in PAPER_CASES:
-        print(f"running {case.title} ...", flush=True)
+        where = "" if args.plant is None else f" (full mode on the {args.plant} plant)"
+        print(f"running {case.title}{where} ...", flush=True)
         with _keep_partial_log(out, case.name):
-            res = run_paper_case(case, control_rate_hz=args.rate, progress=not args.quiet)
+            if args.plant is None:
+                res = run_paper_case(case, control_rate_hz=args.rate, progress=not args.quiet)
+            else:
+                res = run_paper_case_full(case, control_rate_hz=args.rate, progress=not args.quiet, **interface)
         saved = res.save(out, case.name)
         print(f"  log: {saved.npz}, {saved.json}")
         if args.html:
@@ -79,26 +143,76 @@ def _check_positive(args: argparse.Namespace, *names: str) -> None:
         finite_float(f"--{name.replace('_', '-')}", getattr(args, name), positive=True)
 
 
-def _backend_line(backend: str | None) -> str:
+def _backend_line(backend: str | None, law_backend: str | None = None) -> str:
     """Which code ran the full-mode plant and law, and why."""
+    if backend == "mujoco":
+        law = "compiled kernels" if law_backend == "native" else "Python"
+        return f"MuJoCo plant; the law in {law}"
     if backend == "native":
         return "compiled kernels (built; `mobman native status` shows where)"
     return "Python (the compiled kernels are not built: `mobman native build` builds them, about 2 min)"
 
 
+def _urdf_robot(args: argparse.Namespace) -> Any:
+    """The robot of ``--urdf`` (or inspect's file) and the loader's flags."""
+    from mobman._validation import finite_float
+    from mobman.description.loader import load_urdf
+
+    if args.wheel_radius is not None:
+        finite_float("--wheel-radius", args.wheel_radius, positive=True)
+    return load_urdf(
+        args.urdf,
+        wheel_joints=tuple(args.wheel_joints) if args.wheel_joints else None,
+        arm_joints=tuple(args.arm_joints) if args.arm_joints else None,
+        end_effector_frame=args.end_effector_frame,
+        wheel_radius=args.wheel_radius,
+        package_dirs=tuple(args.package_dir or ()),
+    )
+
+
+def _run_robot(args: argparse.Namespace) -> tuple[Any, str]:
+    """What ``run`` runs: a robot name or a loaded URDF robot, and the stem of its output files."""
+    if args.urdf is None:
+        given = [flag for flag, _ in _URDF_OPTIONS if getattr(args, flag[2:].replace("-", "_")) is not None]
+        if given:
+            raise InputError(f"{given[0]} applies to --urdf only; a named robot sets its own")
+        return args.robot or "paper", args.robot or "paper"
+    if args.robot is not None:
+        raise InputError("give --robot or --urdf, not both")
+    return _urdf_robot(args), Path(args.urdf).stem
+
+
+def _check_meshes(robot: Any) -> None:
+    """Refuse, before the run, a robot whose animation could not find its meshes."""
+    from mobman.viz.geometry import visual_model
+
+    try:
+        visual_model(robot)
+    except ModelError as exc:
+        hint = "give the directory that holds its packages with {package_dirs}, or skip the animation with --no-html"
+        exc.add_hint(hint, {"package_dirs": ("dir",)})
+        raise
+
+
 def _run(args: argparse.Namespace) -> int:
-    from mobman.studies.interaction import errors_after
-    from mobman.studies.scenarios import run_named
-    from mobman.viz.animation import export_run_html
-    from mobman.viz.figures import plot_run_paths, plot_run_tracking
+    from mobman.studies.scenarios import check_mode, run_named, whole_body_setup
 
     _check_positive(args, "duration", "rate", "speed", "fps")
+    interface = _interface(args)
+    if args.mode == "paper" and (interface["plant"] != "exact" or interface["actuation"].mode != "torque"
+                                 or not interface["sensing"].exact):  # fmt: skip
+        raise InputError("--plant, --actuation, --odometry and the sensing flags apply to --mode full")
+    robot, stem = _run_robot(args)
+    setup = whole_body_setup(robot)
+    check_mode(setup, args.mode)
+    if args.html and args.urdf is not None:
+        _check_meshes(setup.robot)
     out = _ensure_dir(args.out)
-    name = f"{args.robot}_{args.path}_{args.mode}"
-    print(f"running {args.robot} on the {args.path} path in {args.mode} mode for {args.duration:g} s ...", flush=True)
+    name = f"{stem}_{args.path}_{args.mode}" + ("" if args.plant == "exact" else f"_{args.plant}")
+    print(f"running {stem} on the {args.path} path in {args.mode} mode for {args.duration:g} s ...", flush=True)
     with _keep_partial_log(out, name):
         res = run_named(
-            args.robot,
+            setup,
             args.path,
             args.mode,
             duration_s=args.duration,
@@ -110,10 +224,21 @@ def _run(args: argparse.Namespace) -> int:
             progress=not args.quiet,
             limits="urdf" if args.limits == "urdf" else None,
             limit_handling=args.limit_handling,
+            **(interface if args.mode == "full" else {}),
         )
+    _report_run(args, res, out, name)
+    return 0
+
+
+def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> None:
+    """Save the run's log, figures and animation, and print where they are and how the run went."""
+    from mobman.studies.interaction import errors_after
+    from mobman.viz.animation import export_run_html
+    from mobman.viz.figures import plot_run_paths, plot_run_tracking
+
     saved = res.save(out, name)
     if args.mode == "full":
-        print(f"  backend: {_backend_line(res.metadata.get('backend'))}")
+        print(f"  backend: {_backend_line(res.metadata.get('backend'), res.metadata.get('law_backend'))}")
     print(f"  log: {saved.npz}, {saved.json}")
     for path in (plot_run_paths(res, out / f"{name}_paths.png"), plot_run_tracking(res, out / f"{name}_tracking.png")):
         print(f"  figure: {path}")
@@ -127,8 +252,28 @@ def _run(args: argparse.Namespace) -> int:
         f"manipulability after {settle:g} s >= {100 * w[res.t >= settle].min():.2f} % of the preferred configuration's"
     )
     if args.mode == "full":
+        _print_estimate(res, settle)
         _print_limit_check(res, enforced=args.limits == "urdf")
-    return 0
+
+
+def _print_estimate(res: Any, settle: float) -> None:
+    """What the robot believed (when its sensing was not exact) and how its wheels slipped (on MuJoCo)."""
+    import numpy as np
+
+    from mobman.sim.sensing import pose_error
+
+    late = res.t >= settle
+    if "ee_est" in res.log and res.metadata.get("sensing", {}).get("description") != "exact":
+        est = np.linalg.norm(res["ee_est"] - res["ee_des"], axis=1)[late]
+        drift = pose_error(res["pose_est"], res["coords"][:, :3])[-1]
+        print(
+            f"as the robot estimates it: end effector RMS error after {settle:g} s {np.sqrt(np.mean(est**2)):.3e} m "
+            f"(sensing: {res.metadata['sensing']['description']}); pose estimate off by {drift[0]:.3e} m, "
+            f"{drift[1]:.2e} rad at the end"
+        )
+    if "slip" in res.log:
+        slip = np.hypot(res["slip"][:, 0], res["slip"][:, 1])
+        print(f"wheel slip at P0: max {slip.max():.3e} m/s, RMS {np.sqrt(np.mean(slip**2)):.3e} m/s")
 
 
 def _print_limit_check(res: Any, *, enforced: bool) -> None:
@@ -158,6 +303,7 @@ def _write_study(out: Path, stem: str, table: str, rows: Sequence[Any]) -> None:
 def _interaction(args: argparse.Namespace) -> int:
     from mobman.studies.interaction import interaction_study, interaction_table
 
+    _check_positive(args, "duration", "rate")
     out = _ensure_dir(args.out)
     rows = interaction_study(
         args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate, coordination=args.coordination
@@ -169,6 +315,7 @@ def _interaction(args: argparse.Namespace) -> int:
 def _faults(args: argparse.Namespace) -> int:
     from mobman.studies.robustness import fault_study, fault_table
 
+    _check_positive(args, "duration", "rate")
     out = _ensure_dir(args.out)
     rows = fault_study(
         args.robot, args.path, duration_s=args.duration, control_rate_hz=args.rate, coordination=args.coordination
@@ -181,6 +328,7 @@ def _stress(args: argparse.Namespace) -> int:
     from mobman.studies.stress import stress_study, stress_table
     from mobman.viz.figures import plot_coordination
 
+    _check_positive(args, "duration", "rate")
     out = _ensure_dir(args.out)
     rows, runs = stress_study(args.robot, duration_s=args.duration, control_rate_hz=args.rate)
     _write_study(out, f"stress_{args.robot}", stress_table(rows), rows)
@@ -193,17 +341,12 @@ def _stress(args: argparse.Namespace) -> int:
 def _inspect(args: argparse.Namespace) -> int:
     import warnings
 
-    from mobman.description.loader import load_urdf
-
+    if (args.urdf is None) == (args.urdf_file is None):
+        raise InputError("give the URDF file once: mobman inspect FILE, or mobman inspect --urdf FILE")
+    args.urdf = args.urdf or args.urdf_file
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        robot = load_urdf(
-            args.urdf,
-            wheel_joints=tuple(args.wheels) if args.wheels else None,
-            arm_joints=tuple(args.arm) if args.arm else None,
-            end_effector_frame=args.end_effector,
-            package_dirs=tuple(args.package_dir or ()),
-        )
+        robot = _urdf_robot(args)
     print(robot.summary())
     for w in caught:
         print(f"warning: {w.message}")
@@ -216,7 +359,12 @@ def _native(args: argparse.Namespace) -> int:
     if args.action == "build":
         print(library.build(force=args.force))
         return 0
-    tc = library.find_toolchain()
+    try:
+        tc = library.find_toolchain()
+    except BuildError as exc:
+        print(f"compiler: none ({exc})")
+        print("library:  not built (no compiler to build it; mobman runs in Python)")
+        return 0
     path = library.library_path(tc)
     print(f"compiler: {tc.compiler} ({tc.version})")
     print(f"headers:  {', '.join(tc.include_dirs)}")
@@ -227,23 +375,88 @@ def _native(args: argparse.Namespace) -> int:
 def _add_reproduce(sub: Any) -> None:
     rep = sub.add_parser("reproduce", help="run the seed's two cases and write logs, figures and animations")
     rep.add_argument("--out", required=True, help="output directory")
-    rep.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+    rep.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]")
     rep.add_argument("--no-html", dest="html", action="store_false", help="skip the MeshCat HTML animations")
-    rep.add_argument("--fps", type=float, default=30.0, help="animation frame rate [1/s] (default 30)")
+    rep.add_argument("--fps", type=float, default=30.0, help="animation frame rate [1/s]")
     rep.add_argument("--quiet", action="store_true", help="no progress bars")
+    rep.add_argument(
+        "--plant",
+        choices=("exact", "mujoco"),
+        help="run the cases in full mode (the seed's coordination) on this plant: exact = mobman's coupled "
+        "dynamics, mujoco = an independent MuJoCo model with wheel contacts; not given: the seed's paper mode",
+    )
+    _add_interface_options(rep)
     rep.set_defaults(func=_reproduce)
 
 
-def _add_robot_and_path(p: argparse.ArgumentParser) -> None:
-    """--robot, --path, --out, --duration and --rate, shared by run and the studies."""
+def _add_interface_options(p: argparse.ArgumentParser) -> None:
+    """The actuation and sensing flags of a full-mode run (:func:`_interface`)."""
+    from mobman.sim.actuation import ACTUATION_MODES
+
+    p.add_argument(
+        "--actuation",
+        choices=ACTUATION_MODES,
+        default="torque",
+        help="full mode: torque = joint torques; velocity = wheel and arm joint rates through the drives' "
+        "velocity servo, as a TIAGo-like base and arm accept them",
+    )
+    p.add_argument("--actuation-delay", type=int, default=0, help="control periods before a command acts")
+    p.add_argument(
+        "--odometry", action="store_true", help="the controller estimates the platform pose from wheel odometry"
+    )
+    p.add_argument("--wheel-encoder-resolution", type=float, default=0.0, help="wheel encoder count [rad] (0: exact)")
+    p.add_argument(
+        "--arm-encoder-resolution", type=float, default=0.0, help="arm encoder count [rad, or m] (0: exact)"
+    )
+    p.add_argument("--localization-rate", type=float, default=0.0, help="external pose fixes [Hz] (0: none)")
+    p.add_argument("--localization-noise", type=float, default=0.0, help="position noise of a fix, std [m]")
+    p.add_argument("--localization-heading-noise", type=float, default=0.0, help="heading noise of a fix, std [rad]")
+
+
+def _interface(args: argparse.Namespace) -> dict[str, Any]:
+    """The plant, actuation and sensing of a full-mode run from the flags, checked before any work."""
+    from mobman.sim.actuation import ActuationOptions
+    from mobman.sim.sensing import SensingOptions
+
+    plant = getattr(args, "plant", None) or "exact"
+    if plant == "mujoco":
+        from mobman.sim.mujoco import mujoco_module
+
+        mujoco_module()  # a missing package is said now, not after the run's set-up
+    sensing = SensingOptions(
+        wheel_encoder_resolution_rad=args.wheel_encoder_resolution,
+        arm_encoder_resolution=args.arm_encoder_resolution,
+        odometry=args.odometry,
+        localization_rate_hz=args.localization_rate,
+        localization_noise_m=args.localization_noise,
+        localization_noise_rad=args.localization_heading_noise,
+    )
+    actuation = ActuationOptions(mode=args.actuation, delay_periods=args.actuation_delay)
+    return {"plant": plant, "actuation": actuation, "sensing": sensing}
+
+
+def _add_robot_and_path(p: argparse.ArgumentParser, *, urdf: bool = False) -> None:
+    """--robot, --path, --out, --duration and --rate, shared by run and the studies; with ``urdf``, --urdf and
+    the loader's flags as well."""
     from mobman.description.robots import ROBOT_NAMES
     from mobman.studies.scenarios import PATH_NAMES
 
-    p.add_argument("--robot", choices=ROBOT_NAMES, default="paper")
-    p.add_argument("--path", choices=PATH_NAMES, default="circle")
+    if urdf:
+        p.add_argument("--robot", choices=ROBOT_NAMES, help="a robot mobman knows (default: paper, unless --urdf)")
+        p.add_argument("--urdf", metavar="FILE", help="your own robot: a differential-drive URDF, instead of --robot")
+        _add_urdf_options(p)
+    else:
+        p.add_argument("--robot", choices=ROBOT_NAMES, default="paper", help="a robot mobman knows")
+    p.add_argument("--path", choices=PATH_NAMES, default="circle", help="the end effector's path")
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
-    p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+    p.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
+    p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]")
+
+
+def _add_urdf_options(p: argparse.ArgumentParser, aliases: Sequence[str] = ()) -> None:
+    """The loader's flags (:data:`_URDF_OPTIONS`); ``aliases``: an older spelling of each, in order."""
+    for i, (flag, kwargs) in enumerate(_URDF_OPTIONS):
+        p.add_argument(flag, *aliases[i : i + 1], **kwargs)
 
 
 def _add_run(sub: Any) -> None:
@@ -251,7 +464,7 @@ def _add_run(sub: Any) -> None:
     from mobman.sim.full_loop import LIMIT_HANDLINGS
 
     run = sub.add_parser("run", help="one coordinated run of a robot on a path: log, figures, animation")
-    _add_robot_and_path(run)
+    _add_robot_and_path(run, urdf=True)
     run.add_argument(
         "--mode",
         choices=("paper", "full"),
@@ -262,7 +475,7 @@ def _add_run(sub: Any) -> None:
         "--compensation",
         choices=COMPENSATIONS,
         default="full",
-        help="coupling terms the full-mode torque law uses (default full)",
+        help="coupling terms the full-mode torque law uses",
     )
     run.add_argument(
         "--coordination",
@@ -284,10 +497,18 @@ def _add_run(sub: Any) -> None:
         default="qp",
         help="with --limits urdf: qp = the limited law (default), clip = the unconstrained law, torques clipped",
     )
-    run.add_argument("--speed", type=float, default=0.3, help="end-effector path speed [m/s] (default 0.3)")
-    run.add_argument("--seed", type=int, default=0, help="seed of the online path (default 0)")
+    run.add_argument(
+        "--plant",
+        choices=("exact", "mujoco"),
+        default="exact",
+        help="full mode: exact = mobman's coupled dynamics (wheels never slip); mujoco = an independent "
+        "MuJoCo model of the robot with wheel contacts (pip install 'mobman[mujoco]')",
+    )
+    _add_interface_options(run)
+    run.add_argument("--speed", type=float, default=0.3, help="end-effector path speed [m/s]")
+    run.add_argument("--seed", type=int, default=0, help="seed of the online path")
     run.add_argument("--no-html", dest="html", action="store_false", help="skip the MeshCat HTML animation")
-    run.add_argument("--fps", type=float, default=30.0, help="animation frame rate [1/s] (default 30)")
+    run.add_argument("--fps", type=float, default=30.0, help="animation frame rate [1/s]")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)
 
@@ -311,10 +532,15 @@ def _add_studies(sub: Any) -> None:
     stress = sub.add_parser(
         "stress", help="scenarios where the URDF limits bind: laws with and without limits, and the limited law"
     )
-    stress.add_argument("--robot", choices=("tiago", "paper", "panda-on-platform", "ur5-on-platform"), default="tiago")
+    stress.add_argument(
+        "--robot",
+        choices=("tiago", "paper", "panda-on-platform", "ur5-on-platform"),
+        default="tiago",
+        help="a robot mobman knows",
+    )
     stress.add_argument("--out", required=True, help="output directory")
-    stress.add_argument("--duration", type=float, default=10.0, help="simulated time per run [s] (default 10)")
-    stress.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+    stress.add_argument("--duration", type=float, default=10.0, help="simulated time per run [s]")
+    stress.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]")
     stress.set_defaults(func=_stress)
 
 
@@ -325,11 +551,9 @@ def _add_native_and_inspect(sub: Any) -> None:
     nat.set_defaults(func=_native)
 
     ins = sub.add_parser("inspect", help="print what mobman sees in a URDF")
-    ins.add_argument("urdf", help="path to the URDF file")
-    ins.add_argument("--wheels", nargs=2, metavar=("RIGHT", "LEFT"), help="driving wheel joints")
-    ins.add_argument("--arm", nargs="+", help="arm joints to control")
-    ins.add_argument("--end-effector", help="end-effector frame")
-    ins.add_argument("--package-dir", action="append", help="directory holding package:// paths")
+    ins.add_argument("urdf_file", nargs="?", metavar="FILE", help="path to the URDF file (or --urdf FILE)")
+    ins.add_argument("--urdf", metavar="FILE", help="path to the URDF file")
+    _add_urdf_options(ins, aliases=("--wheels", "--arm", "--end-effector"))
     ins.set_defaults(func=_inspect)
 
 
@@ -338,7 +562,7 @@ def build_parser() -> argparse.ArgumentParser:
     from mobman import __version__
     from mobman.studies.sweep import add_cli as add_sweep_cli
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="mobman", description="Modelling and control of differential-drive mobile manipulators on Pinocchio."
     )
     parser.add_argument("--version", action="version", version=f"mobman {__version__}")
@@ -360,7 +584,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MobmanError as exc:
         if args.debug:
             raise
-        print(f"mobman: error: {exc}", file=sys.stderr)
+        print(f"mobman: error: {exc.spelled(API_FLAGS)}", file=sys.stderr)
         return 2
 
 

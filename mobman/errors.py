@@ -8,11 +8,53 @@ Catch :class:`MobmanError` to handle all of them.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from typing import Any
+
+#: The value shown with an option an error names: one word, several, or None for the option's name alone.
+OptionValue = str | Sequence[str] | None
 
 
 class MobmanError(Exception):
-    """Base class of all errors raised by mobman."""
+    """Base class of all errors raised by mobman.
+
+    A message can name options of the caller as ``{keyword}`` fields, with ``options`` giving the value
+    shown with each. ``str(error)`` spells them as the API's keyword arguments (``wheel_joints=(right, left)``);
+    :meth:`spelled` as another interface names them, e.g. the command line (``--wheel-joints right left``).
+
+    Attributes:
+        template: the message with its ``{keyword}`` fields.
+        options: keyword -> the value shown with it (:data:`OptionValue`).
+    """
+
+    def __init__(self, message: str = "", *, options: Mapping[str, OptionValue] | None = None):
+        self.template = message
+        self.options: dict[str, OptionValue] = dict(options or {})
+        super().__init__(self.spelled())
+
+    def spelled(self, flags: Mapping[str, str] | None = None) -> str:
+        """The message with each option written as ``flags[keyword]`` and its value's words, or, for a keyword
+        ``flags`` does not name, as the keyword argument ``keyword=value``."""
+        text = self.template
+        for keyword, value in self.options.items():
+            text = text.replace("{" + keyword + "}", _spell(keyword, value, (flags or {}).get(keyword)))
+        return text
+
+    def add_hint(self, hint: str, options: Mapping[str, OptionValue] | None = None) -> None:
+        """Append ``hint`` (a clause, with ``{keyword}`` fields of its own) to the message."""
+        self.template = f"{self.template.rstrip('.')}; {hint}"
+        self.options.update(options or {})
+        self.args = (self.spelled(),)
+
+
+def _spell(keyword: str, value: OptionValue, flag: str | None) -> str:
+    """``keyword=value`` (several words in parentheses), or ``flag word ...`` when a flag is given."""
+    words = () if value is None else (value,) if isinstance(value, str) else tuple(value)
+    if flag is not None:
+        return " ".join((flag, *words))
+    if value is None:
+        return keyword
+    return f"{keyword}={words[0] if isinstance(value, str) else '(' + ', '.join(words) + ')'}"
 
 
 class ModelError(MobmanError):
@@ -56,6 +98,11 @@ class SingularityError(MobmanError):
 
 class BuildError(MobmanError):
     """The compiled plant (:mod:`mobman.backends.native`) cannot be built or loaded; the Python plant still works."""
+
+
+class DependencyError(MobmanError, ImportError):
+    """An optional package that the requested feature needs is not installed; the message says which
+    extra installs it (for example ``pip install 'mobman[mujoco]'``)."""
 
 
 class InputError(MobmanError, ValueError):
@@ -112,3 +159,9 @@ class ReachError(SimulationError):
             distance_m=distance_m,
             reach_m=(lo, hi),
         )
+
+
+class NearSingularWarning(UserWarning):
+    """A run spent a meaningful share of its samples with the decoupling matrix Phi near-singular (its smallest
+    singular value below :attr:`mobman.sim.options.SimulationOptions.sigma_warning`); issued once per completed
+    run by :meth:`mobman.sim.runner.Simulation.run`, with the share, the first time and what to change."""

@@ -3,15 +3,12 @@ import pytest
 
 from mobman.core.dynamics import ReducedDynamics
 from mobman.errors import InputError
-from mobman.sim.faults import Faults, Sensor, controller_robot, plant_robot, torque_limits, with_payload
+from mobman.sim.faults import Faults, controller_robot, plant_robot, torque_limits, with_payload
 
 
 def test_nominal_faults_change_nothing(paper_robot):
     f = Faults()
     assert plant_robot(paper_robot, f) is paper_robot and controller_robot(paper_robot, f) is paper_robot
-    coords, nu = np.ones(paper_robot.nv), np.ones(paper_robot.n_nu)
-    seen = Sensor(f).measure(coords, nu)
-    assert seen[0] is coords and seen[1] is nu
     assert f.describe() == "nominal"
 
 
@@ -35,17 +32,6 @@ def test_wrong_radius_only_changes_the_controllers_kinematics(paper_robot):
     g_true = RollingConstraints(paper_robot).base_from_wheels
     g_ctrl = RollingConstraints(ctrl).base_from_wheels
     np.testing.assert_allclose(g_ctrl, 1.05 * g_true)
-
-
-def test_sensor_noise_is_reproducible_from_its_seed():
-    f = Faults(coordinate_noise=1e-3, rate_noise=1e-2, seed=3)
-    a, b = Sensor(f), Sensor(f)
-    z, nu = np.zeros(7), np.zeros(4)
-    for _ in range(3):
-        za, na = a.measure(z, nu)
-        zb, nb = b.measure(z, nu)
-        assert np.array_equal(za, zb) and np.array_equal(na, nb)
-    assert 0 < np.abs(za).max() < 1e-2
 
 
 def test_torque_limits_are_the_urdf_effort_limits(tiago):

@@ -9,6 +9,8 @@ from mobman.control.constrained import LimitedInput, LimitedWholeBodyController,
 from mobman.control.decoupling import DecouplingSolver
 from mobman.control.gains import Gains, commanded_acceleration
 from mobman.control.linearizing import ControlOutput, LinearizingController
+from mobman.control.servo import ServoOptions, VelocityServo
+from mobman.control.velocity import VelocityCommand, VelocityCoordinationLaw, VelocityGains
 from mobman.control.whole_body import CoordinationGains, WholeBodyController
 
 __all__ = [
@@ -21,6 +23,11 @@ __all__ = [
     "LimitedWholeBodyController",
     "LinearizingController",
     "Relaxation",
+    "ServoOptions",
+    "VelocityCommand",
+    "VelocityCoordinationLaw",
+    "VelocityGains",
+    "VelocityServo",
     "WholeBodyController",
     "commanded_acceleration",
 ]

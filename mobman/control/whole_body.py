@@ -47,7 +47,7 @@ from dataclasses import dataclass
 from typing import Literal, Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
@@ -55,6 +55,7 @@ from mobman.control.decoupling import DecouplingKernel, DecouplingSolver
 from mobman.control.gains import Gains, commanded_acceleration, commanded_acceleration_floats, compact_gain
 from mobman.control.linearizing import ControlOutput
 from mobman.core.dynamics import ReducedDynamics
+from mobman.core.model import MobileManipulator
 from mobman.core.outputs import (
     OutputKernel,
     OutputMap,
@@ -163,10 +164,7 @@ class WholeBodyController:
         self.compensation: Compensation = compensation
         self.gains = gains or CoordinationGains()
         self.dims = ee_dims
-        pr = finite_array("reference_point_m", reference_point_m, (2,))
-        pr_output = reference_point(*pr)
-        check_reference_point_regular(robot, pr_output)
-        self.outputs = OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S, native=native)
+        self.outputs = coordination_outputs(dynamics, reference_point_m, ee_dims, native=native)
         self.dynamics = dynamics
         self.robot = robot
         self.solver = DecouplingSolver(robot.n_nu, weight=weight, damping_threshold=damping_threshold, native=native)
@@ -176,9 +174,7 @@ class WholeBodyController:
             if preferred_arm_q is None
             else finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
         )
-        arm_v = robot.arm_v_indices
-        contiguous = bool(np.all(np.diff(arm_v) == 1))
-        self._arm_v: slice | np.ndarray = slice(int(arm_v[0]), int(arm_v[-1]) + 1) if contiguous else arm_v
+        self._arm_v = arm_coordinates(robot)
         self.redundant = robot.n_nu > self.outputs.dim
         self._platform_model = ReducedDynamics(robot, "paper") if compensation in ("arm", "none") else None
         if self._platform_model is not None:
@@ -225,12 +221,9 @@ class WholeBodyController:
         v_cmd = self._commanded_acceleration(target, y, yd)
         w = v_cmd - out.phi_dot_nu
         if self.redundant:
-            # u = Phi^# w + (I - Phi^# Phi) u0 = Phi^# (w - Phi u0) + u0, with u0 zero on the wheels
             g = self.gains
             u0 = g.posture_kp * (self.preferred_arm_q - coords[self._arm_v]) - g.posture_kd * nu[2:]
-            w -= out.phi[:, 2:].dot(u0)
-            u, sigma_min, damped = self.solver(out.phi, w)
-            u[2:] += u0
+            u, sigma_min, damped = null_space_solve(self.solver, out.phi, w, u0)
         else:
             u, sigma_min, damped = self.solver(out.phi, w)
         if self.compensation == "full":
@@ -276,14 +269,50 @@ class WholeBodyController:
 
 
 def _check_choices(dynamics: ReducedDynamics, compensation: str, coordination: str) -> None:
-    if dynamics.mode != "full":
-        raise InputError("whole-body coordination needs the full model: ReducedDynamics(robot, 'full')")
     if compensation not in COMPENSATIONS:
         raise InputError(f"compensation must be one of {COMPENSATIONS}, got {compensation!r}")
+    check_coordination(dynamics, coordination)
+
+
+def check_coordination(dynamics: ReducedDynamics, coordination: str) -> None:
+    """Refuse a model that is not the full one, an unknown coordination, or a robot without arm joints."""
+    if dynamics.mode != "full":
+        raise InputError("whole-body coordination needs the full model: ReducedDynamics(robot, 'full')")
     if coordination not in PR_FEEDFORWARD:
         raise InputError(f"coordination must be one of {COORDINATIONS}, got {coordination!r}")
     if dynamics.robot.n_arm == 0:
         raise InputError(f"{dynamics.robot.name} has no arm joints to coordinate")
+
+
+def coordination_outputs(
+    dynamics: ReducedDynamics, reference_point_m: ArrayLike, ee_dims: int, *, native: OutputKernel | None = None
+) -> OutputMap:
+    """The stacked outputs y = [y_e; y_r] of the coordination laws: the end effector's position (``ee_dims``
+    2 or 3) and Pr at ``reference_point_m`` (x, y) in the platform frame [m], refused on the wheel axle line
+    (:func:`mobman.core.outputs.check_reference_point_regular`); ``native`` as in :class:`OutputMap`."""
+    robot = dynamics.robot
+    pr = finite_array("reference_point_m", reference_point_m, (2,))
+    pr_output = reference_point(*pr)
+    check_reference_point_regular(robot, pr_output)
+    return OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S, native=native)
+
+
+def arm_coordinates(robot: MobileManipulator) -> slice | NDArray[np.intp]:
+    """Where the arm joints sit in ``coords`` (a slice when they are contiguous, the faster index)."""
+    arm_v = robot.arm_v_indices
+    contiguous = bool(np.all(np.diff(arm_v) == 1))
+    return slice(int(arm_v[0]), int(arm_v[-1]) + 1) if contiguous else arm_v
+
+
+def null_space_solve(
+    solver: DecouplingSolver, phi: FloatArray, w: FloatArray, arm_0: FloatArray
+) -> tuple[FloatArray, float, bool]:
+    """x = Phi^#W w + (I - Phi^#W Phi) x_0 for x_0 = [0, 0, arm_0] (zero on the wheels), computed as
+    Phi^#W (w - Phi x_0) + x_0 with one solve; returns (x, sigma_min, damped) as :class:`DecouplingSolver`.
+    Undamped, Phi x = w: the null-space term x_0 does not disturb the outputs."""
+    x, sigma_min, damped = solver(phi, w - phi[:, 2:].dot(arm_0))
+    x[2:] += arm_0
+    return x, sigma_min, damped
 
 
 def _block_diagonal(k_e: FloatArray, k_r: FloatArray) -> FloatArray:

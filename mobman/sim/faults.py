@@ -96,23 +96,6 @@ def controller_robot(robot: MobileManipulator, faults: Faults) -> MobileManipula
     return with_wheel_radius(robot, robot.drive.wheel_radius_m * (1.0 + faults.wheel_radius_error))
 
 
-class Sensor:
-    """Measures (coords, nu) with the noise of ``faults``."""
-
-    def __init__(self, faults: Faults):
-        self.faults = faults
-        self._rng = np.random.default_rng(faults.seed)
-
-    def measure(self, coords: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
-        f = self.faults
-        if not f.noisy:
-            return coords, nu
-        return (
-            coords + f.coordinate_noise * self._rng.standard_normal(coords.shape),
-            nu + f.rate_noise * self._rng.standard_normal(nu.shape),
-        )
-
-
 def torque_limits(robot: MobileManipulator) -> FloatArray:
     """URDF effort limits of the actuated joints in the order of nu [N m or N]; inf where none is given
     (the efforts of :func:`mobman.description.limits.urdf_limits`)."""

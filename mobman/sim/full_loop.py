@@ -1,9 +1,13 @@
 """Whole-body coordination on the coupled model: the full reduced dynamics of the robot (arm and
-platform coupled) driven by :class:`mobman.control.WholeBodyController`.
+platform coupled), or an independent MuJoCo model of it, driven by
+:class:`mobman.control.WholeBodyController` through torques or through a velocity interface.
 
-Each control period the path is read at the current time only, the sensor measures the state,
-the law computes the torques (clipped at the URDF efforts when ``faults.torque_saturation``), the
-sample is logged with the true outputs, and the plant is integrated (RK4) with the torques held.
+Each control period the path is read at the current time only; the sensor (:mod:`mobman.sim.sensing`)
+turns the plant's true state into the controller's estimate; the law computes the actuator torques
+(in velocity mode: joint-rate commands, which the drives' velocity servo turns into torques), clipped
+at the actuators' efforts when they saturate; the sample is logged with the true outputs and the
+estimate; the plant advances one period with the torques held (one period later with an actuation
+delay).
 """
 
 from __future__ import annotations
@@ -25,17 +29,22 @@ from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap
 from mobman.core.preferred import manipulability
-from mobman.description.limits import RobotLimits
+from mobman.description.limits import RobotLimits, urdf_limits
 from mobman.errors import InputError
 from mobman.paths import PathSource, checked_sample
-from mobman.sim.faults import Faults, Sensor, controller_robot, plant_robot, torque_limits
+from mobman.sim.actuation import ActuationOptions, Drive, make_drive
+from mobman.sim.faults import Faults, controller_robot, plant_robot, torque_limits
 from mobman.sim.logs import RowRecorder, named_log
 from mobman.sim.options import SimulationOptions, check_finite
-from mobman.sim.plants import NativePlant, Plant, make_plant
+from mobman.sim.plants import Plant, make_plant
 from mobman.sim.runner import Simulation, Step, common_metadata
+from mobman.sim.sensing import SensingOptions, Sensor
 
 LimitHandling = Literal["qp", "clip"]
 LIMIT_HANDLINGS: tuple[str, ...] = ("qp", "clip")
+PlantKind = Literal["exact", "mujoco"]
+#: "exact": mobman's reduced dynamics (RK4, wheels that never slip); "mujoco": :mod:`mobman.sim.mujoco`.
+PLANTS: tuple[str, ...] = ("exact", "mujoco")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,6 +55,9 @@ class _FullParts:
     dims: int
     truth: OutputMap
     limits: FloatArray | None
+    drive: Drive
+    estimated: bool
+    delay_periods: int
 
 
 def build_full_mode(
@@ -65,13 +77,17 @@ def build_full_mode(
     limits: RobotLimits | None = None,
     limit_handling: LimitHandling = "qp",
     limit_options: LimitOptions | None = None,
+    plant: PlantKind = "exact",
+    actuation: ActuationOptions | None = None,
+    sensing: SensingOptions | None = None,
+    mujoco: Any = None,
     metadata: Mapping[str, Any] | None = None,
 ) -> Simulation:
     """Whole-body coordination on the coupled model, built: inspect its parts, then call :meth:`Simulation.run`.
 
-    The plant is the full reduced dynamics of ``robot`` (arm and platform
-    coupled); inputs are the wheel and arm torques. The end effector tracks
-    ``path``; Pr tracks the end effector.
+    The plant is the full reduced dynamics of ``robot`` (arm and platform coupled) or its MuJoCo
+    model; inputs are the wheel and arm torques, or their rates through the velocity interface. The
+    end effector tracks ``path``; Pr tracks the end effector.
 
     Args:
         robot: any mobile manipulator with arm joints.
@@ -96,57 +112,77 @@ def build_full_mode(
             (``"clip"``: the actuators clip its torques). None: no limits anywhere (the default).
         limit_handling: "qp" or "clip" (with ``limits``).
         limit_options: weights and barrier rate of the QP (:class:`mobman.control.constrained.LimitOptions`).
+        plant: "exact" (mobman's reduced dynamics, the default) or "mujoco" (:mod:`mobman.sim.mujoco`).
+        actuation: torque (the default) or velocity interface, and an actuation delay
+            (:class:`mobman.sim.actuation.ActuationOptions`).
+        sensing: encoders, odometry, localization (:class:`mobman.sim.sensing.SensingOptions`; default exact).
+        mujoco: options of the MuJoCo model (``mobman.sim.mujoco.MujocoOptions``; its time step is
+            set to the control period over ``options.substeps``).
         metadata: extra entries for the result's metadata.
     """
-    opts = options or SimulationOptions()
-    faults = faults or Faults()
+    opts, faults = options or SimulationOptions(), faults or Faults()
+    actuation, sensing = actuation or ActuationOptions(), sensing or SensingOptions()
     pref = finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
     dims = ee_dims if ee_dims is not None else (2 if robot.arm_is_planar() else 3)
-    if dims not in (2, 3):
-        raise InputError(f"ee_dims must be 2 or 3, got {dims}")
-    pr_platform = finite_array("reference_point_m", reference_point_m, (2,))
-    if limit_handling not in LIMIT_HANDLINGS:
-        raise InputError(f"limit_handling must be one of {LIMIT_HANDLINGS}, got {limit_handling!r}")
-    plant = make_plant(ReducedDynamics(plant_robot(robot, faults), "full"), opts.backend)
+    pr_platform = _check_choices(dims, reference_point_m, limit_handling, plant)
+    sim_plant = _make_plant(plant_robot(robot, faults), plant, opts, mujoco)
     model_dyn = ReducedDynamics(controller_robot(robot, faults), "full")
+    native = native_model(model_dyn.robot, model_dyn.S, opts.backend) if sim_plant.backend != "python" else None
     controller = WholeBodyController(
-        model_dyn,
-        pr_platform,
-        ee_dims=dims,
-        gains=gains,
-        preferred_arm_q=pref,
-        weight=weight,
-        compensation=compensation,
-        coordination=coordination,
-        native=native_model(model_dyn.robot, model_dyn.S, opts.backend) if isinstance(plant, NativePlant) else None,
-    )
+        model_dyn, pr_platform, ee_dims=dims, gains=gains, preferred_arm_q=pref, weight=weight,
+        compensation=compensation, coordination=coordination, native=native,
+    )  # fmt: skip
     law: WholeBodyController | LimitedWholeBodyController = controller
     if limits is not None and limit_handling == "qp":
         law = LimitedWholeBodyController(controller, limits, dt_s=opts.dt_s, options=limit_options)
-    truth = _truth_outputs(controller, plant, faults)
     coords0 = (
         robot.neutral_coordinates(arm=pref)
         if initial_coords is None
         else finite_array("initial_coords", initial_coords, (robot.nv,))
     )
-    meta = _full_metadata(robot, pr_platform, opts, metadata, controller, plant, faults, weight, dims)
+    efforts = _effort_limits(robot, faults, limits, actuation)
+    drive = make_drive(law, actuation, coords0, limits or urdf_limits(robot), opts.dt_s)
+    sensor = Sensor(model_dyn.robot, faults, sensing, opts.dt_s)
+    estimated = not sensor.passthrough or plant != "exact"
+    meta = _full_metadata(robot, pr_platform, opts, metadata, controller, sim_plant, faults, weight, dims)
     meta.update(
-        limits=None if limits is None else limits.as_metadata(), limit_handling=limit_handling if limits else None
-    )
-    recorder = _recorder(robot, plant, dims, opts, relaxed=law is not controller)
-    parts = _FullParts(path, dims, truth, _effort_limits(robot, faults, limits))
-    return Simulation(
-        mode="full",
-        robot=robot,
+        limits=None if limits is None else limits.as_metadata(),
+        limit_handling=limit_handling if limits else None,
         plant=plant,
-        controller=law,
-        sensor=Sensor(faults),
-        recorder=recorder,
-        options=opts,
-        metadata=meta,
-        initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
-        make_step=functools.partial(_make_full_step, parts),
+        law_backend="python" if native is None else "native",
+        actuation=actuation.as_metadata(),
+        sensing={**dataclasses.asdict(sensing), "description": sensing.describe()},
     )
+    recorder = _recorder(robot, sim_plant, dims, opts, law is not controller, estimated, actuation.mode)
+    parts = _FullParts(path, dims, _truth_outputs(controller, sim_plant, faults), efforts, drive, estimated,
+                       actuation.delay_periods)  # fmt: skip
+    return Simulation(
+        mode="full", robot=robot, plant=sim_plant, controller=law, sensor=sensor, recorder=recorder, options=opts,
+        metadata=meta, initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
+        make_step=functools.partial(_make_full_step, parts),
+    )  # fmt: skip
+
+
+def _check_choices(dims: int, reference_point_m: ArrayLike, limit_handling: str, plant: str) -> FloatArray:
+    """Pr in the platform frame [m], after checking the choices that are not objects."""
+    if dims not in (2, 3):
+        raise InputError(f"ee_dims must be 2 or 3, got {dims}")
+    if limit_handling not in LIMIT_HANDLINGS:
+        raise InputError(f"limit_handling must be one of {LIMIT_HANDLINGS}, got {limit_handling!r}")
+    if plant not in PLANTS:
+        raise InputError(f"plant must be one of {PLANTS}, got {plant!r}")
+    return finite_array("reference_point_m", reference_point_m, (2,))
+
+
+def _make_plant(robot: MobileManipulator, plant: str, opts: SimulationOptions, mujoco: Any) -> Plant:
+    """mobman's exact plant on ``robot`` for the options' backend, or its MuJoCo model."""
+    dynamics = ReducedDynamics(robot, "full")
+    if plant == "exact":
+        return make_plant(dynamics, opts.backend)
+    from mobman.sim.mujoco import MujocoOptions, MujocoPlant  # optional: needs the mujoco package
+
+    base = mujoco if mujoco is not None else MujocoOptions()
+    return MujocoPlant(robot, dataclasses.replace(base, timestep_s=opts.dt_s / opts.substeps), dynamics=dynamics)
 
 
 def _truth_outputs(controller: WholeBodyController, plant: Plant, faults: Faults) -> OutputMap:
@@ -157,13 +193,24 @@ def _truth_outputs(controller: WholeBodyController, plant: Plant, faults: Faults
 
 
 def _recorder(
-    robot: MobileManipulator, plant: Plant, dims: int, opts: SimulationOptions, *, relaxed: bool
+    robot: MobileManipulator,
+    plant: Plant,
+    dims: int,
+    opts: SimulationOptions,
+    relaxed: bool,
+    estimated: bool,
+    mode: str,
 ) -> RowRecorder:
-    """The log's raw columns (with the limited law's relaxation when ``relaxed``) and their named log."""
+    """The log's raw columns (with the limited law's relaxation when ``relaxed``, the estimate and the
+    platform's true twist when ``estimated``, the rate commands in velocity mode) and their named log."""
     columns = {"t": 1, "coords": robot.nv, "nu": robot.n_nu, "tau": robot.n_nu, "y": dims + 2, "ee_des": dims}
     columns.update({"ee_jacobian": dims * robot.n_arm, "sigma_min": 1})
     if relaxed:
         columns.update(dict.fromkeys(RELAXATION_COLUMNS, 1))
+    if estimated:
+        columns.update({"pose_est": 3, "ee_est": dims, "twist": 3})
+    if mode == "velocity":
+        columns["nu_cmd"] = robot.n_nu
     return RowRecorder(opts.n_logged, columns, functools.partial(_full_log, robot, plant.dynamics, dims))
 
 
@@ -203,47 +250,53 @@ def _full_metadata(
             "faults": {**dataclasses.asdict(faults), "description": faults.describe()},
         }
     )
+    if plant.backend == "mujoco":
+        meta["integrator"] = f"MuJoCo ({getattr(plant, 'describe', lambda: 'soft contacts')()}), torques held"
     return meta
 
 
 def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[float]) -> Step:
     """The full-mode control period."""
-    controller: WholeBodyController | LimitedWholeBodyController = sim.controller
-    relaxed = isinstance(controller, LimitedWholeBodyController)
     plant: Plant = sim.plant
     sensor: Sensor = sim.sensor
-    robot, opts = sim.robot, sim.options
-    path, dims, truth, limits = parts.path, parts.dims, parts.truth, parts.limits
-    n, arm_v, s_matrix = robot.nv, robot.arm_v_indices, plant.dynamics.S
-    state = [sim.initial_state]
-    exact_sensor = not sensor.faults.noisy
-    configuration, plant_step = plant.configuration, plant.step
+    robot, opts, drive = sim.robot, sim.options, parts.drive
+    path, dims, truth, limits, estimated = parts.path, parts.dims, parts.truth, parts.limits, parts.estimated
+    arm_v, s_matrix = robot.arm_v_indices, plant.dynamics.S
+    plant.reset(sim.initial_state[: robot.nv], sim.initial_state[robot.nv :])  # (coords, nu) as one vector
+    sensor.reset()
+    drive.reset()
+    configuration, plant_step, measure, state = plant.configuration, plant.step, sensor.measure, plant.state
     dt, n_steps, log_every, substeps = opts.dt_s, opts.n_steps, opts.log_every, opts.substeps
-    sigma_warning, add_parts = opts.sigma_warning, sim.recorder.add_parts
+    sigma_warning, add_parts, own_truth = opts.sigma_warning, sim.recorder.add_parts, truth is drive.outputs
+    relaxed, velocity = isinstance(sim.controller, LimitedWholeBodyController), drive.mode == "velocity"
+    queue: list[FloatArray] = []
 
     def step(k: int, t: float) -> None:
-        x = state[0]
-        coords, nu = x[:n], x[n:]
+        coords, nu = state()
         target = checked_sample(path, t, dims)
-        q = configuration(coords)
-        if exact_sensor:
-            ctrl = controller.compute(q, nu, target, coords)
-        else:
-            seen_coords, seen_nu = sensor.measure(coords, nu)
-            ctrl = controller.compute(configuration(seen_coords), seen_nu, target, seen_coords)
+        seen_coords, seen_nu = measure(coords, nu)
+        q_seen = configuration(seen_coords)
+        ctrl = drive.compute(q_seen, seen_nu, target, seen_coords)
         tau = ctrl.tau if limits is None else np.clip(ctrl.tau, -limits, limits)
         if ctrl.sigma_min < sigma_warning:
             near_singular.append(t)
         if k % log_every == 0 or k == n_steps:
-            out = ctrl.outputs if truth is controller.outputs else truth.evaluate(q, s_matrix.dot(nu))
-            ee_jac = out.jacobian[:dims, arm_v].ravel()
-            row = (t, coords, nu, tau, out.y, target.position, ee_jac, ctrl.sigma_min)
-            add_parts(row + ctrl.relaxation if relaxed else row)
+            q = q_seen if seen_coords is coords else configuration(coords)
+            out = ctrl.outputs if own_truth and not estimated else truth.evaluate(q, s_matrix.dot(nu))
+            row: tuple[Any, ...] = (t, coords, nu, tau, out.y, target.position, out.jacobian[:dims, arm_v].ravel(),
+                                    ctrl.sigma_min)  # fmt: skip
+            if relaxed:
+                row += tuple(ctrl.relaxation)
+            if estimated:
+                row += (seen_coords[:3], ctrl.outputs.y[:dims], plant.base_twist())
+            add_parts(row + (ctrl.nu_cmd,) if velocity else row)  # type: ignore[union-attr]
         if k < n_steps:
-            new, bounded = plant_step(x, tau, dt, substeps)
-            if not bounded:  # an entry beyond DIVERGENCE_BOUND or NaN; the exact test follows
-                check_finite(t + dt, new)
-            state[0] = new
+            applied = tau
+            if parts.delay_periods:  # the drives apply the command of delay_periods periods ago
+                queue.append(tau)
+                applied = queue.pop(0) if len(queue) > parts.delay_periods else queue[0]
+            if not plant_step(applied, dt, substeps):  # an entry beyond DIVERGENCE_BOUND or NaN
+                check_finite(t + dt, *state())
 
     return step
 
@@ -252,11 +305,16 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
 RELAXATION_COLUMNS = ("limited", "ee_relaxation_m_s2", "pr_relaxation_m_s2", "soft_violation")
 
 
-def _effort_limits(robot: MobileManipulator, faults: Faults, limits: RobotLimits | None) -> FloatArray | None:
-    """Where the plant's actuators saturate [N m or N], per joint of nu; None when they do not."""
+def _effort_limits(
+    robot: MobileManipulator, faults: Faults, limits: RobotLimits | None, actuation: ActuationOptions
+) -> FloatArray | None:
+    """Where the plant's actuators saturate [N m or N], per joint of nu; None when they do not. The
+    velocity interface's drives always saturate at the URDF efforts."""
     if limits is not None:
         return limits.joints.arrays()[0]
-    return torque_limits(robot) if faults.torque_saturation else None
+    if faults.torque_saturation or actuation.mode == "velocity":
+        return torque_limits(robot)
+    return None
 
 
 def _full_log(
@@ -267,6 +325,7 @@ def _full_log(
     n = len(raw["t"])
     jac = raw["ee_jacobian"].reshape(n, dims, robot.n_arm)
     gram_det = np.linalg.det(jac @ jac.transpose(0, 2, 1)) if n else np.zeros(0)
+    rolling = nu[:, :2] @ plant.constraints.base_from_wheels.T
     log = named_log(
         robot,
         t=raw["t"],
@@ -274,7 +333,7 @@ def _full_log(
         v=nu @ plant.S.T,
         nu=nu,
         tau=raw["tau"],
-        base_velocity=nu[:, :2] @ plant.constraints.base_from_wheels.T,
+        base_velocity=raw.get("twist", rolling),
         pr=y[:, dims:],
         ee=y[:, :dims],
         ee_des=raw["ee_des"],
@@ -283,5 +342,8 @@ def _full_log(
         manipulability=np.sqrt(np.maximum(gram_det, 0.0)),
         sigma_min=raw["sigma_min"],
     )
-    log.update({name: raw[name].copy() for name in RELAXATION_COLUMNS if name in raw})
+    kept = RELAXATION_COLUMNS + ("pose_est", "ee_est", "nu_cmd")
+    log.update({name: raw[name].copy() for name in kept if name in raw})
+    if "twist" in raw:
+        log["slip"] = raw["twist"] - rolling
     return log

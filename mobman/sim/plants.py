@@ -1,13 +1,26 @@
-"""The full-mode plant: mobman's reduced dynamics integrated with RK4, in Python or compiled.
+"""The plants a full-mode loop drives: one small protocol, two families of implementations.
 
-A :class:`Plant` advances the state x = (coords, nu) over one control period with the torques
-held, and says whether the new state stayed finite and within
-:data:`mobman.sim.options.DIVERGENCE_BOUND`.
+A :class:`Plant` owns the simulated robot's true state. Each control period the loop reads the
+truth through :meth:`Plant.state` (only the sensors of :mod:`mobman.sim.sensing` see it, and the
+log), applies the actuator torques for one period with :meth:`Plant.step`, and learns whether the
+state stayed finite and within :data:`mobman.sim.options.DIVERGENCE_BOUND`.
+
+* :class:`PythonPlant`, :class:`NativePlant`: mobman's own reduced dynamics (eq. 18, Pinocchio's
+  M(q) and nonlinear terms projected on S), integrated with RK4 with the torques held; the rolling
+  constraints hold exactly, so the platform never slips.
+* ``MujocoPlant`` (:mod:`mobman.sim.mujoco`): an independent model of the same robot, built from
+  its Pinocchio model and URDF collision shapes, with soft wheel-ground contacts that may slip.
+
+Every state is given in mobman's coordinates: ``coords`` (x, y, heading, then the joint values in
+Pinocchio's velocity order, [m, rad]) and ``nu`` (the wheel rates then the arm joint rates,
+[rad/s or m/s]).
 """
 
 from __future__ import annotations
 
 from typing import Protocol
+
+import numpy as np
 
 from mobman._types import FloatArray
 from mobman.backends.native.model import Backend, NativeModel, native_model
@@ -19,48 +32,93 @@ from mobman.sim.options import DIVERGENCE_BOUND
 class Plant(Protocol):
     """What a full-mode loop integrates."""
 
-    #: "python" or "native".
+    #: "python", "native" (mobman's dynamics) or "mujoco".
     backend: str
+    #: mobman's model of the simulated robot: its true outputs and the log's velocities use it.
     dynamics: ReducedDynamics
 
-    def step(self, x: FloatArray, tau: FloatArray, dt: float, substeps: int) -> tuple[FloatArray, bool]:
-        """The state after ``dt`` [s] in ``substeps`` RK4 steps with ``tau`` held, and whether it is bounded."""
+    def reset(self, coords: FloatArray, nu: FloatArray) -> None:
+        """Put the robot at ``coords`` moving with ``nu`` (the platform on the ground)."""
+        ...
+
+    def state(self) -> tuple[FloatArray, FloatArray]:
+        """The true (coords, nu) now (fresh arrays, or arrays the plant no longer writes)."""
+        ...
+
+    def base_twist(self) -> FloatArray:
+        """The platform's true twist (forward, lateral, yaw rate) in its own frame [m/s, m/s, rad/s].
+
+        Differs from the rolling wheels' ``base_from_wheels @ nu[:2]`` only when the wheels slip."""
+        ...
+
+    def step(self, tau: FloatArray, dt: float, substeps: int) -> bool:
+        """Advance ``dt`` [s] with the actuator torques ``tau`` (order of nu, [N m or N]) held;
+        False when the new state is not finite or beyond :data:`DIVERGENCE_BOUND`."""
         ...
 
     def configuration(self, coords: FloatArray) -> FloatArray:
-        """q for minimal coordinates ``coords``."""
+        """Pinocchio's q for minimal coordinates ``coords``."""
         ...
 
 
-class PythonPlant:
-    """:func:`mobman.sim.integrators.integrate_state` on ``dynamics``."""
+class _ExactPlant:
+    """The state (coords, nu) as one vector, and the twist of wheels that roll without slipping."""
 
     backend = "python"
 
     def __init__(self, dynamics: ReducedDynamics):
         self.dynamics = dynamics
+        self._n = dynamics.robot.nv
+        self._x: FloatArray = np.zeros(self._n + dynamics.robot.n_nu)
+        self._base_from_wheels = dynamics.constraints.base_from_wheels
+
+    def reset(self, coords: FloatArray, nu: FloatArray) -> None:
+        self._x = np.concatenate([coords, nu]).astype(float)  # a fresh vector
+
+    def state(self) -> tuple[FloatArray, FloatArray]:
+        x = self._x  # replaced, never written in place, by step()
+        return x[: self._n], x[self._n :]
+
+    def base_twist(self) -> FloatArray:
+        twist: FloatArray = self._base_from_wheels @ self._x[self._n : self._n + 2]
+        return twist
+
+    @property
+    def vector(self) -> FloatArray:
+        """The state as the one vector (coords, nu) that the RK4 integrates."""
+        return self._x
+
+
+class PythonPlant(_ExactPlant):
+    """:func:`mobman.sim.integrators.integrate_state` on ``dynamics``."""
+
+    backend = "python"
+
+    def __init__(self, dynamics: ReducedDynamics):
+        super().__init__(dynamics)
         self.configuration = dynamics.robot.configuration_unchecked
 
-    def step(self, x: FloatArray, tau: FloatArray, dt: float, substeps: int) -> tuple[FloatArray, bool]:
-        new = integrate_state(self.dynamics, x, tau, dt, substeps)
-        return new, bool(abs(new).max() <= DIVERGENCE_BOUND)  # False for NaN too
+    def step(self, tau: FloatArray, dt: float, substeps: int) -> bool:
+        self._x = new = integrate_state(self.dynamics, self._x, tau, dt, substeps)
+        return bool(abs(new).max() <= DIVERGENCE_BOUND)  # False for NaN too
 
 
-class NativePlant:
+class NativePlant(_ExactPlant):
     """The same RK4 in the compiled kernels (:class:`mobman.backends.native.NativeModel`)."""
 
     backend = "native"
 
     def __init__(self, dynamics: ReducedDynamics, native: NativeModel):
-        self.dynamics = dynamics
+        super().__init__(dynamics)
         self.native = native
         self.configuration = native.configuration
 
-    def step(self, x: FloatArray, tau: FloatArray, dt: float, substeps: int) -> tuple[FloatArray, bool]:
-        return self.native.integrate_bounded(x, tau, dt, substeps, DIVERGENCE_BOUND)
+    def step(self, tau: FloatArray, dt: float, substeps: int) -> bool:
+        self._x, bounded = self.native.integrate_bounded(self._x, tau, dt, substeps, DIVERGENCE_BOUND)
+        return bool(bounded)
 
 
 def make_plant(dynamics: ReducedDynamics, backend: Backend) -> PythonPlant | NativePlant:
-    """The plant for ``backend`` ("auto": compiled when the kernels are built)."""
+    """mobman's exact plant for ``backend`` ("auto": compiled when the kernels are built)."""
     native = native_model(dynamics.robot, dynamics.S, backend)
     return PythonPlant(dynamics) if native is None else NativePlant(dynamics, native)

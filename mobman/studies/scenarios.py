@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -44,8 +44,11 @@ from mobman.paths import (
     StepPath,
     WigglePath,
 )
-from mobman.sim.full_loop import LimitHandling
+from mobman.sim.actuation import ActuationOptions
+from mobman.sim.full_loop import LimitHandling, PlantKind
+from mobman.sim.options import rate_hints
 from mobman.sim.results import SimulationResult
+from mobman.sim.sensing import SensingOptions
 from mobman.sim.simulation import SimulationOptions, simulate_full_mode, simulate_paper_mode
 
 
@@ -92,6 +95,34 @@ def platform_outline(params: PaperRobotParameters) -> FloatArray:
     return np.column_stack([x, y])
 
 
+@dataclass(frozen=True)
+class _PaperCaseSetup:
+    """What both modes of a seed's case start from: the robot, Pr, the path, the start and the metadata."""
+
+    robot: MobileManipulator
+    reference_point_m: FloatArray
+    arm_q: FloatArray
+    path: LinePath
+    metadata: dict[str, Any]
+
+
+def _paper_case_setup(case: PaperCase, params: PaperRobotParameters | None) -> _PaperCaseSetup:
+    params = params or PaperRobotParameters()
+    robot = paper_robot(None if params == PaperRobotParameters() else params)
+    arm = PlanarTwoLinkArm.from_robot(robot)
+    pr = arm.preferred_point_m(-1.0)
+    start = pr  # the platform starts at the origin heading +X: platform frame = world frame
+    path = LinePath((float(start[0]), float(start[1])), math.radians(case.path_angle_deg), case.speed_m_s)
+    metadata = {
+        "case": case.name,
+        "title": case.title,
+        "path_angle_deg": case.path_angle_deg,
+        "path_speed_m_s": case.speed_m_s,
+        "platform_outline_m": platform_outline(params).tolist(),
+    }
+    return _PaperCaseSetup(robot, pr, arm.preferred_configuration(-1.0), path, metadata)
+
+
 def run_paper_case(
     case: PaperCase,
     *,
@@ -101,27 +132,52 @@ def run_paper_case(
     progress: bool = False,
 ) -> SimulationResult:
     """Simulate one of the seed's cases in paper mode and return its log."""
-    params = params or PaperRobotParameters()
-    robot = paper_robot(None if params == PaperRobotParameters() else params)
-    arm = PlanarTwoLinkArm.from_robot(robot)
-    pr = arm.preferred_point_m(-1.0)
-    start = pr  # the platform starts at the origin heading +X: platform frame = world frame
-    path = LinePath((float(start[0]), float(start[1])), math.radians(case.path_angle_deg), case.speed_m_s)
-    return simulate_paper_mode(
-        robot,
-        path,
-        pr,
-        gains=gains or Gains(4.0, 4.0),
-        initial_coords=robot.neutral_coordinates(arm=arm.preferred_configuration(-1.0)),
-        options=SimulationOptions(duration_s=case.duration_s, control_rate_hz=control_rate_hz, progress=progress),
-        metadata={
-            "case": case.name,
-            "title": case.title,
-            "path_angle_deg": case.path_angle_deg,
-            "path_speed_m_s": case.speed_m_s,
-            "platform_outline_m": platform_outline(params).tolist(),
-        },
+    setup = _paper_case_setup(case, params)
+    with rate_hints():
+        return simulate_paper_mode(
+            setup.robot,
+            setup.path,
+            setup.reference_point_m,
+            gains=gains or Gains(4.0, 4.0),
+            initial_coords=setup.robot.neutral_coordinates(arm=setup.arm_q),
+            options=SimulationOptions(duration_s=case.duration_s, control_rate_hz=control_rate_hz, progress=progress),
+            metadata=setup.metadata,
+        )
+
+
+def run_paper_case_full(
+    case: PaperCase,
+    *,
+    plant: PlantKind = "exact",
+    actuation: ActuationOptions | None = None,
+    sensing: SensingOptions | None = None,
+    duration_s: float | None = None,
+    control_rate_hz: float = 1000.0,
+    progress: bool = False,
+) -> SimulationResult:
+    """One of the seed's cases in full mode with the seed's coordination (Pr's law takes the end effector's
+    acceleration as feedforward, as the seed's platform law does), on mobman's plant or on MuJoCo's, through
+    torques or the velocity interface (:func:`mobman.sim.full_loop.build_full_mode`): the seed's case on a
+    plant that models the arm's dynamics and, on MuJoCo, the wheels' contacts."""
+    setup = _paper_case_setup(case, None)
+    opts = SimulationOptions(
+        duration_s=case.duration_s if duration_s is None else duration_s,
+        control_rate_hz=control_rate_hz,
+        progress=progress,
     )
+    with rate_hints():
+        return simulate_full_mode(
+            setup.robot,
+            setup.path,
+            setup.reference_point_m,
+            preferred_arm_q=setup.arm_q,
+            coordination="seed",
+            options=opts,
+            plant=plant,
+            actuation=actuation,
+            sensing=sensing,
+            metadata={**setup.metadata, "title": f"{case.title}, full mode on the {plant} plant"},
+        )
 
 
 PATH_NAMES: tuple[str, ...] = ("line", "circle", "figure8", "spline", "online", "wiggle", "step")
@@ -134,8 +190,10 @@ STEP = (0.2, 1.0)
 def named_path(name: str, start_m: ArrayLike, *, speed_m_s: float = 0.3, seed: int = 0) -> PathSource:
     """One of :data:`PATH_NAMES`, starting at ``start_m`` (x, y[, z]) and leaving it along +Y.
 
-    line: straight along +Y; circle: radius 1 m, counter-clockwise; figure8: 1 m half-width, one
-    eight per 4 pi / speed s; spline: rest-to-rest through four waypoints over 12 s; online: a
+    line: straight along +Y; circle: radius 1 m, counter-clockwise; figure8: one eight in
+    :data:`mobman.paths.SHAPE_PERIOD_S` (10 s, a default run) at the speeds of
+    :meth:`mobman.paths.FigureEightPath.at_speed` (half-width speed x 10 s / 4 pi; 0.33-0.71 x speed);
+    spline: rest-to-rest through four waypoints over 9 s, then at rest; online: a
     smooth random teleoperator path from ``seed``; wiggle: the online path with a fast component
     across it (:data:`WIGGLE`: 0.1 m at 1 Hz along X); step: the target at rest, then 0.2 m ahead
     (+X) from t = 1 s (:data:`STEP`).
@@ -149,13 +207,13 @@ def named_path(name: str, start_m: ArrayLike, *, speed_m_s: float = 0.3, seed: i
     if name == "circle":
         return CirclePath(tuple(start), 1.0, speed_m_s)
     if name == "figure8":
-        return FigureEightPath(tuple(start), 1.0, 4.0 * math.pi / speed_m_s)
+        return FigureEightPath.at_speed(tuple(start), speed_m_s)
     if name == "spline":
-        offsets = np.array([[0.0, 0.0], [0.4, 1.0], [-0.3, 2.0], [0.2, 3.0]])
+        offsets = 0.75 * np.array([[0.0, 0.0], [0.4, 1.0], [-0.3, 2.0], [0.2, 3.0]])
         pts = start[:2] + offsets
         if start.size == 3:
             pts = np.column_stack([pts, np.full(len(pts), start[2])])
-        return SplinePath([0.0, 4.0, 8.0, 12.0], pts)
+        return SplinePath([0.0, 3.0, 6.0, 9.0], pts)
     if name == "online":
         return OnlinePath(start, speed_m_s, math.pi / 2.0, seed=seed)
     if name == "wiggle":
@@ -180,26 +238,41 @@ def _line_3d(
 
 @dataclass(frozen=True)
 class WholeBodySetup:
-    """Everything a whole-body run needs, for a robot by name."""
+    """Everything a whole-body run needs: the robot, its preferred configuration (Pr), the output dimension,
+    and ``label``, its name in mobman.description.robots (or the loaded robot's name)."""
 
     robot: MobileManipulator
     preferred: PreferredConfiguration
     ee_dims: int
+    label: str = ""
 
     def start_point(self) -> FloatArray:
         """The end effector's world position at the start (platform at the origin, arm preferred) [m]."""
         return self.preferred.end_effector_m[: self.ee_dims].copy()
 
 
-def whole_body_setup(robot_name: str) -> WholeBodySetup:
-    """Robot, preferred configuration (Pr) and output dimension for ``robot_name`` (see mobman.description.robots)."""
-    robot = robot_by_name(robot_name)
-    pref = preferred_configuration(robot)
-    return WholeBodySetup(robot=robot, preferred=pref, ee_dims=2 if robot.arm_is_planar() else 3)
+def whole_body_setup(robot: str | MobileManipulator) -> WholeBodySetup:
+    """Robot, preferred configuration (Pr) and output dimension for a robot by name (see
+    mobman.description.robots) or a loaded one (:func:`mobman.description.loader.load_urdf`)."""
+    model = robot_by_name(robot) if isinstance(robot, str) else robot
+    pref = preferred_configuration(model)
+    label = robot if isinstance(robot, str) else model.name
+    return WholeBodySetup(robot=model, preferred=pref, ee_dims=2 if model.arm_is_planar() else 3, label=label)
+
+
+def check_mode(setup: WholeBodySetup, mode: str) -> None:
+    """Refuse a mode the robot cannot run: paper mode needs a planar two-link arm (the paper robot's)."""
+    if mode not in ("paper", "full"):
+        raise InputError(f"mode must be 'paper' or 'full', got {mode!r}")
+    if mode == "paper" and not (setup.robot.n_arm == 2 and setup.robot.arm_is_planar()):
+        raise InputError(
+            f"paper mode needs the planar two-link arm of the paper robot, and {setup.robot.name} has "
+            f"{setup.robot.n_arm} arm joints not all about the vertical; run it in full mode"
+        )
 
 
 def run_named(
-    robot_name: str,
+    robot: str | MobileManipulator | WholeBodySetup,
     path_name: str,
     mode: str = "full",
     *,
@@ -214,16 +287,24 @@ def run_named(
     backend: Backend = "auto",
     limits: RobotLimits | Literal["urdf"] | None = None,
     limit_handling: LimitHandling = "qp",
+    plant: PlantKind = "exact",
+    actuation: ActuationOptions | None = None,
+    sensing: SensingOptions | None = None,
 ) -> SimulationResult:
-    """One coordinated run of a named robot on a named path, in paper or full mode.
+    """One coordinated run of a robot on a named path, in paper or full mode.
 
+    ``robot``: a name of mobman.description.robots, a loaded robot, or its :func:`whole_body_setup`.
     ``backend`` is :attr:`SimulationOptions.backend` (full mode: compiled kernels or Python).
     ``limits`` (full mode): the robot's limits, ``"urdf"`` for those of its URDF
     (:func:`mobman.description.limits.urdf_limits`), or None; ``limit_handling``: "qp" (the limited
     law) or "clip" (the unconstrained law, its torques clipped by the actuators). See
-    :func:`mobman.sim.simulation.simulate_full_mode`.
+    :func:`mobman.sim.simulation.simulate_full_mode`. A failed run's error says which control rate the gains
+    need when the run's was too low (:func:`mobman.sim.options.add_rate_hint`). ``plant``, ``actuation``,
+    ``sensing`` (full mode): the plant ("exact" or "mujoco"), the torque or velocity interface and what the
+    controller measures (:func:`mobman.sim.full_loop.build_full_mode`).
     """
-    setup = whole_body_setup(robot_name)
+    setup = robot if isinstance(robot, WholeBodySetup) else whole_body_setup(robot)
+    check_mode(setup, mode)
     path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed)
     opts = SimulationOptions(
         duration_s=duration_s,
@@ -233,35 +314,35 @@ def run_named(
         backend=backend,
     )
     meta = {
-        "case": f"{robot_name}_{path_name}_{mode}",
+        "case": f"{setup.label}_{path_name}_{mode}",
         "title": f"{setup.robot.name}, {path_name} path, {mode} mode",
         "path": path_name,
     }
-    if robot_name == "paper":
+    if setup.label == "paper":
         meta["platform_outline_m"] = platform_outline(PaperRobotParameters()).tolist()
-    if mode == "paper":
-        if not robot_name == "paper":
-            raise InputError("paper mode needs the planar two-link arm of the paper robot; use --mode full")
-        return simulate_paper_mode(
+    with rate_hints():
+        if mode == "paper":
+            return simulate_paper_mode(
+                setup.robot,
+                path,
+                setup.preferred.reference_point_m,
+                initial_coords=setup.robot.neutral_coordinates(arm=setup.preferred.arm_q),
+                options=opts,
+                metadata=meta,
+            )
+        return simulate_full_mode(
             setup.robot,
             path,
             setup.preferred.reference_point_m,
-            initial_coords=setup.robot.neutral_coordinates(arm=setup.preferred.arm_q),
+            preferred_arm_q=setup.preferred.arm_q,
+            ee_dims=setup.ee_dims,
+            compensation=compensation,
+            coordination=coordination,
             options=opts,
+            limits=urdf_limits(setup.robot) if limits == "urdf" else limits,
+            limit_handling=limit_handling,
+            plant=plant,
+            actuation=actuation,
+            sensing=sensing,
             metadata=meta,
         )
-    if mode != "full":
-        raise InputError(f"mode must be 'paper' or 'full', got {mode!r}")
-    return simulate_full_mode(
-        setup.robot,
-        path,
-        setup.preferred.reference_point_m,
-        preferred_arm_q=setup.preferred.arm_q,
-        ee_dims=setup.ee_dims,
-        compensation=compensation,
-        coordination=coordination,
-        options=opts,
-        limits=urdf_limits(setup.robot) if limits == "urdf" else limits,
-        limit_handling=limit_handling,
-        metadata=meta,
-    )

@@ -1,0 +1,84 @@
+"""The controllers' closed loop on each plant: TIAGo on the circle at 1 kHz, mobman's exact plant against
+the MuJoCo plant (``mobman.sim.mujoco``), through torques and through the velocity interface.
+
+Each scenario is built once (``mobman.sim.full_loop.build_full_mode``), run once untimed (warm-up), then
+timed over ``duration_s`` of simulated time; the set-up (model, MJCF, kernels) is timed apart.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+from typing import Any
+
+from mobman.sim.actuation import ActuationOptions
+from mobman.sim.options import SimulationOptions
+from mobman.sim.sensing import SensingOptions
+from mobman.sim.simulation import build_full_mode
+from mobman.studies.scenarios import named_path, whole_body_setup
+
+#: name -> (plant, actuation, odometry)
+SCENARIOS: dict[str, tuple[str, str, bool]] = {
+    "exact_torque": ("exact", "torque", False),
+    "exact_velocity": ("exact", "velocity", False),
+    "mujoco_torque": ("mujoco", "torque", False),
+    "mujoco_velocity": ("mujoco", "velocity", False),
+    "mujoco_velocity_odometry": ("mujoco", "velocity", True),
+}
+
+
+def _closed_loop(plant: str, actuation: str, odometry: bool, duration_s: float) -> dict[str, Any]:
+    setup = whole_body_setup("tiago")
+    path = named_path("circle", setup.start_point(), speed_m_s=0.3)
+    started = time.perf_counter()
+    sim = build_full_mode(
+        setup.robot,
+        path,
+        setup.preferred.reference_point_m,
+        preferred_arm_q=setup.preferred.arm_q,
+        ee_dims=setup.ee_dims,
+        options=SimulationOptions(duration_s=duration_s, control_rate_hz=1000.0),
+        plant=plant,  # type: ignore[arg-type]
+        actuation=ActuationOptions(mode=actuation),  # type: ignore[arg-type]
+        sensing=SensingOptions(odometry=odometry),
+    )
+    build_s = time.perf_counter() - started
+    sim.run()  # warm-up
+    started = time.perf_counter()
+    sim.run()
+    wall = time.perf_counter() - started
+    return {
+        "plant_backend": sim.plant.backend,
+        "law_backend": sim.metadata["law_backend"],
+        "build_s": build_s,
+        "wall_s_per_sim_s": wall / duration_s,
+        "real_time_factor": duration_s / wall,
+    }
+
+
+def plants_section(duration_s: float) -> dict[str, Any]:
+    """Every scenario of :data:`SCENARIOS`; the MuJoCo ones are skipped, with the reason, without mujoco."""
+    report: dict[str, Any] = {"duration_s": duration_s, "robot": "tiago", "path": "circle at 0.3 m/s"}
+    have_mujoco = importlib.util.find_spec("mujoco") is not None
+    for name, (plant, actuation, odometry) in SCENARIOS.items():
+        if plant == "mujoco" and not have_mujoco:
+            report[name] = {"skipped": "mujoco is not installed (pip install 'mobman[mujoco]')"}
+            continue
+        report[name] = _closed_loop(plant, actuation, odometry, duration_s)
+    return report
+
+
+def format_plants(report: dict[str, Any]) -> list[str]:
+    """The section's lines of the printed report."""
+    lines = [f"closed loop on each plant: TIAGo, {report['path']}, 1 kHz, {report['duration_s']:g} simulated s"]
+    lines.append(f"  {'scenario':<26} {'plant':>7} {'law':>7} {'x real time':>12} {'set-up [s]':>11}")
+    for name in SCENARIOS:
+        r = report[name]
+        if "skipped" in r:
+            lines.append(f"  {name:<26} skipped: {r['skipped']}")
+            continue
+        lines.append(
+            f"  {name:<26} {r['plant_backend']:>7} {r['law_backend']:>7} {r['real_time_factor']:>12.1f} "
+            f"{r['build_s']:>11.2f}"
+        )
+    return lines

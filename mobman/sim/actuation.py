@@ -1,0 +1,177 @@
+"""How the law's output reaches the actuators: torques, or joint rates through the drives' velocity servo.
+
+* ``mode="torque"``: the whole-body law's torques (eq. 18) go to the actuators.
+* ``mode="velocity"``: the velocity-level coordination law
+  (:class:`mobman.control.velocity.VelocityCoordinationLaw`, from the same S and Phi) commands the
+  wheel rates and the arm joint rates, as a TIAGo-like robot's base (a twist (v, omega) =
+  G (w_r, w_l) through its diff-drive controller) and arm (joint velocities) accept them; each
+  joint's drive turns its rate command into a torque with its own PI velocity servo
+  (:class:`mobman.control.servo.VelocityServo`), which saturates at the joint's effort. As a
+  diff-drive base controller does, the wheels' rate commands are slew-limited: each wheel's rim
+  speed r w changes by at most ``wheel_acceleration_m_s2`` dt per period, which keeps the wheels
+  within their traction (a wheel that breaks loose has a fraction of the inertia its servo was
+  tuned for, and its loop chatters between the efforts); the arm's commands pass as they are.
+
+``delay_periods`` delays what reaches the actuators by that many control periods (1: the command
+computed at sample k acts during period k + 1); before the first command arrives the drives apply
+the first one (they held the robot before the run).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Literal, NamedTuple, Protocol
+
+import numpy as np
+
+from mobman._types import FloatArray
+from mobman._validation import finite_float
+from mobman.control.constrained import LimitedWholeBodyController
+from mobman.control.linearizing import ControlOutput
+from mobman.control.servo import ServoOptions, VelocityServo
+from mobman.control.velocity import VelocityCoordinationLaw, VelocityGains
+from mobman.control.whole_body import WholeBodyController
+from mobman.core.outputs import OutputMap, OutputState
+from mobman.description.limits import RobotLimits
+from mobman.errors import InputError
+from mobman.paths import PathSample
+
+ActuationMode = Literal["torque", "velocity"]
+ACTUATION_MODES: tuple[str, ...] = ("torque", "velocity")
+
+
+@dataclass(frozen=True)
+class ActuationOptions:
+    """The actuation interface of a full-mode run (see the module docstring).
+
+    Attributes:
+        mode: "torque" (default) or "velocity".
+        delay_periods: control periods between a command and its effect (>= 0; default 0).
+        velocity_gains: gains of the velocity-level law (velocity mode; default :class:`VelocityGains`).
+        servo: the drives' velocity servo (velocity mode; default :class:`ServoOptions`).
+        wheel_acceleration_m_s2: the base controller's limit on each wheel's rim acceleration [m/s^2]
+            (velocity mode; default 1.0, a tenth of the 1 g that friction of coefficient 1 allows).
+    """
+
+    mode: ActuationMode = "torque"
+    delay_periods: int = 0
+    velocity_gains: VelocityGains | None = None
+    servo: ServoOptions | None = None
+    wheel_acceleration_m_s2: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.mode not in ACTUATION_MODES:
+            raise InputError(f"actuation mode must be one of {ACTUATION_MODES}, got {self.mode!r}")
+        if not isinstance(self.delay_periods, (int, np.integer)) or isinstance(self.delay_periods, bool):
+            raise InputError(f"delay_periods must be an integer >= 0, got {self.delay_periods!r}")
+        if self.delay_periods < 0:
+            raise InputError(f"delay_periods must be an integer >= 0, got {self.delay_periods!r}")
+        finite_float("wheel_acceleration_m_s2", self.wheel_acceleration_m_s2, positive=True)
+
+    def as_metadata(self) -> dict[str, Any]:
+        meta: dict[str, Any] = {"mode": self.mode, "delay_periods": int(self.delay_periods)}
+        if self.mode == "velocity":
+            meta["wheel_acceleration_m_s2"] = self.wheel_acceleration_m_s2
+            meta["velocity_gains"] = dataclasses.asdict(self.velocity_gains or VelocityGains())
+            meta["servo"] = dataclasses.asdict(self.servo or ServoOptions())
+        return meta
+
+
+class VelocityControlOutput(NamedTuple):
+    """One sample of the velocity interface: the rate commands and the servo's torques.
+
+    Attributes:
+        tau: the drives' torques [N m or N], order of nu.
+        nu_cmd: the commanded wheel and arm joint rates [rad/s or m/s].
+        outputs: the output state the law used.
+        sigma_min: smallest singular value of Phi.
+        damped: whether damped least squares was used.
+        relaxation: always None (the velocity law has no QP).
+    """
+
+    tau: FloatArray
+    nu_cmd: FloatArray
+    outputs: OutputState
+    sigma_min: float
+    damped: bool
+    relaxation: Any = None
+
+
+class Drive(Protocol):
+    """What the loop asks for the actuator torques each period."""
+
+    outputs: OutputMap
+    mode: str
+
+    def reset(self) -> None:
+        """Start a run."""
+        ...
+
+    def compute(
+        self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray
+    ) -> ControlOutput | VelocityControlOutput:
+        """The actuator torques for the estimated state and the path target."""
+        ...
+
+
+class TorqueDrive:
+    """The torque law's output, as it is."""
+
+    mode = "torque"
+
+    def __init__(self, law: WholeBodyController | LimitedWholeBodyController):
+        self.outputs = law.outputs
+        self.compute = law.compute
+
+    def reset(self) -> None:
+        return None
+
+
+class VelocityDrive:
+    """The velocity-level law's rate commands through the drives' velocity servo."""
+
+    mode = "velocity"
+
+    def __init__(self, law: VelocityCoordinationLaw, servo: VelocityServo, wheel_step_rad_s: float):
+        self.law = law
+        self.servo = servo
+        self.outputs = law.outputs
+        self.wheel_step_rad_s = wheel_step_rad_s
+        self._wheels = np.zeros(2)
+
+    def reset(self) -> None:
+        self.law.reset()
+        self.servo.reset()
+        self._wheels = np.zeros(2)  # the robot starts at rest
+
+    def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityControlOutput:
+        cmd = self.law.compute(q, nu, target, coords)
+        nu_cmd = cmd.nu_cmd.copy()
+        step = self.wheel_step_rad_s
+        nu_cmd[:2] = self._wheels = self._wheels + np.clip(nu_cmd[:2] - self._wheels, -step, step)
+        tau = self.servo.torque(nu_cmd, nu)
+        return VelocityControlOutput(tau, nu_cmd, cmd.outputs, cmd.sigma_min, cmd.damped)
+
+
+def make_drive(
+    law: WholeBodyController | LimitedWholeBodyController,
+    options: ActuationOptions,
+    coords0: FloatArray,
+    limits: RobotLimits,
+    dt_s: float,
+) -> TorqueDrive | VelocityDrive:
+    """The drive of ``options``. In velocity mode its law is built from the torque law's parts, its rate
+    commands are scaled within ``limits``' joint velocities, its servo gains come from the reduced inertia
+    at ``coords0`` and its torques saturate at ``limits``' efforts."""
+    if options.mode == "torque":
+        return TorqueDrive(law)
+    base = law.base if isinstance(law, LimitedWholeBodyController) else law
+    velocity_law = VelocityCoordinationLaw.from_controller(
+        base, gains=options.velocity_gains, dt_s=dt_s, limits=limits
+    )
+    q0 = base.robot.configuration(coords0)
+    efforts = limits.joints.arrays()[0]
+    servo = VelocityServo.from_dynamics(base.dynamics, q0, options.servo or ServoOptions(), efforts, dt_s)
+    wheel_step = options.wheel_acceleration_m_s2 * dt_s / base.robot.drive.wheel_radius_m
+    return VelocityDrive(velocity_law, servo, wheel_step)

@@ -1,0 +1,61 @@
+"""The figure of :mod:`mobman.studies.sim_to_real`: the same controllers on two plants, two interfaces
+and two sensings, per case (a row): the end-effector error as it is and as the robot estimates it,
+the odometry's drift, and P0's forward speed (negative: backward motion)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from mobman.sim.results import SimulationResult
+from mobman.sim.sensing import pose_error
+from mobman.viz.figures import _save, _subplots
+
+#: Colour per (plant, actuation); line style per sensing.
+_COLOURS = {
+    ("exact", "torque"): "tab:blue",
+    ("exact", "velocity"): "tab:green",
+    ("mujoco", "torque"): "tab:orange",
+    ("mujoco", "velocity"): "tab:red",
+}
+_STYLES = {"exact": "-", "odometry": "--"}
+#: Floor of the logarithmic error axes [mm]: errors below it are drawn on it.
+ERROR_FLOOR_MM = 1e-6
+
+
+def plot_sim_to_real(results: Mapping[str, SimulationResult], path: Path) -> Path:
+    """One row per case of the results keyed "case / plant / actuation / sensing" (as returned by
+    :func:`mobman.studies.sim_to_real.sim_to_real_study`)."""
+    cases = list(dict.fromkeys(key.split(" / ")[0] for key in results))
+    fig, axes = _subplots(len(cases), 4, figsize=(18, 4.2 * len(cases)), squeeze=False)
+    for row, case in enumerate(cases):
+        ax_true, ax_est, ax_drift, ax_v = axes[row]
+        for key, res in results.items():
+            name, plant, actuation, sensing = key.split(" / ")
+            if name != case:
+                continue
+            style = {"color": _COLOURS[(plant, actuation)], "ls": _STYLES[sensing], "lw": 1.2}
+            label = f"{plant}, {actuation}, {sensing} sensing"
+            t = res.t
+            true_mm = 1e3 * np.linalg.norm(res["ee"] - res["ee_des"], axis=1)
+            est_mm = 1e3 * np.linalg.norm(res.log.get("ee_est", res["ee"]) - res["ee_des"], axis=1)
+            ax_true.semilogy(t, np.maximum(true_mm, ERROR_FLOOR_MM), label=label, **style)
+            ax_est.semilogy(t, np.maximum(est_mm, ERROR_FLOOR_MM), **style)
+            if "pose_est" in res.log and sensing == "odometry":
+                drift = pose_error(res["pose_est"], res["coords"][:, :3])[:, 0]
+                ax_drift.plot(t, 1e3 * drift, **style)
+            ax_v.plot(t, res["v_p0"], **style)
+        ax_true.set_title(f"{case}: end-effector error, true")
+        ax_est.set_title(f"{case}: end-effector error, as the robot estimates it")
+        ax_drift.set_title(f"{case}: odometry drift (odometry runs)")
+        ax_v.set_title(f"{case}: forward speed of P0 (< 0: backward)")
+        for ax, ylabel in zip(axes[row], ("error [mm]", "error [mm]", "|position error| [mm]", "v [m/s]")):
+            ax.set_xlabel("t [s]")
+            ax.set_ylabel(ylabel)
+            ax.grid(True, alpha=0.3)
+        ax_v.axhline(0.0, color="k", lw=0.6)
+        ax_true.legend(fontsize=7, loc="upper right")
+    fig.suptitle(f"errors below {ERROR_FLOOR_MM:g} mm are drawn at {ERROR_FLOOR_MM:g} mm", fontsize=8, y=0.995)
+    return _save(fig, path)
