@@ -338,6 +338,20 @@ def _stress(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sim_to_real(args: argparse.Namespace) -> int:
+    from mobman.sim.mujoco import mujoco_module
+    from mobman.studies.sim_to_real import sim_to_real_study, sim_to_real_table
+    from mobman.viz.sim_to_real import plot_sim_to_real
+
+    _check_positive(args, "duration")
+    mujoco_module()  # a missing package is said before the first run
+    out = _ensure_dir(args.out)
+    rows, results = sim_to_real_study(duration_s=args.duration, progress=not args.quiet)
+    _write_study(out, "sim_to_real", sim_to_real_table(rows), rows)
+    print(f"  figure: {plot_sim_to_real(results, out / 'sim_to_real.png')}")
+    return 0
+
+
 def _inspect(args: argparse.Namespace) -> int:
     import warnings
 
@@ -542,6 +556,15 @@ def _add_studies(sub: Any) -> None:
     stress.add_argument("--duration", type=float, default=10.0, help="simulated time per run [s]")
     stress.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]")
     stress.set_defaults(func=_stress)
+    s2r = sub.add_parser(
+        "sim-to-real",
+        help="paper case i and the TIAGo circle on mobman's plant and on MuJoCo, through torques and velocities, "
+        "with exact sensing and odometry: table and figure",
+    )
+    s2r.add_argument("--out", required=True, help="output directory")
+    s2r.add_argument("--duration", type=float, default=10.0, help="simulated time per run [s]")
+    s2r.add_argument("--quiet", action="store_true", help="no progress lines")
+    s2r.set_defaults(func=_sim_to_real)
 
 
 def _add_native_and_inspect(sub: Any) -> None:

@@ -281,3 +281,42 @@ def test_native_status_without_a_compiler_says_not_built(capsys, monkeypatch, tm
     assert main(["native", "status"]) == 0
     out = capsys.readouterr().out
     assert "compiler: none" in out and "not built" in out
+
+
+def test_run_on_mujoco_through_velocity_with_odometry(tmp_path, capsys):
+    pytest.importorskip("mujoco")
+    args = ["run", "--robot", "tiago", "--path", "circle", "--plant", "mujoco", "--actuation", "velocity",
+            "--odometry", "--duration", "1", "--no-html", "--quiet", "--out", str(tmp_path)]  # fmt: skip
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "MuJoCo plant" in out and "as the robot estimates it" in out and "wheel slip at P0" in out
+    meta = json.loads((tmp_path / "tiago_circle_full_mujoco.json").read_text())
+    assert meta["plant"] == "mujoco" and meta["actuation"]["mode"] == "velocity" and meta["sensing"]["odometry"]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--localization-noise", "nan"], "localization_noise_m"),
+        (["--localization-rate", "5"], "needs odometry"),
+        (["--actuation-delay", "-1"], "delay_periods"),
+        (["--mode", "paper", "--odometry"], "apply to --mode full"),
+    ],
+)
+def test_bad_sensing_and_actuation_flags_are_refused_before_any_work(tmp_path, capsys, args, message):
+    out = tmp_path / "never"
+    assert main(["run", "--robot", "paper", "--path", "line", "--out", str(out), *args]) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err and "running" not in captured.out and not out.exists()
+
+
+def test_reproduce_sensing_flags_need_a_plant(tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path / "never"), "--odometry"]) == 2
+    assert "--plant" in capsys.readouterr().err
+
+
+def test_a_missing_mujoco_is_said_before_any_work(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # "import mujoco" now raises ImportError
+    out = tmp_path / "never"
+    assert main(["run", "--robot", "paper", "--plant", "mujoco", "--out", str(out)]) == 2
+    assert "pip install 'mobman[mujoco]'" in capsys.readouterr().err and not out.exists()

@@ -185,11 +185,21 @@ class VelocityServo:
             feedforward: tau_ff [N m] or [N], (n,), added before the clip; None: none.
         """
         n = self.kv.shape[0]
-        e = finite_array("nu_cmd", nu_cmd, (n,)) - finite_array("nu", nu, (n,))
+        cmd, seen = np.asarray(nu_cmd, dtype=float), np.asarray(nu, dtype=float)
+        e = cmd - seen  # the inner-loop path; the checks below only name what was wrong
+        if cmd.shape != (n,) or seen.shape != (n,) or not np.isfinite(e).all():
+            e = finite_array("nu_cmd", nu_cmd, (n,)) - finite_array("nu", nu, (n,))
         ff = 0.0 if feedforward is None else finite_array("feedforward", feedforward, (n,))
         lim = self.effort_limits
-        before = self.kv @ e + self.ki @ self.integral + ff
+        ki_integral = self.ki @ self.integral
+        kv_e = self.kv @ e
+        before = kv_e + ki_integral + ff
         wound = ((before >= lim) & (e > 0.0)) | ((before <= -lim) & (e < 0.0))
-        self.integral = np.where(wound, self.integral, self.integral + self.dt_s * e)
-        tau: FloatArray = np.clip(self.kv @ e + self.ki @ self.integral + ff, -lim, lim)
+        if wound.any():
+            self.integral = np.where(wound, self.integral, self.integral + self.dt_s * e)
+            ki_integral = self.ki @ self.integral
+        else:
+            self.integral = self.integral + self.dt_s * e
+            ki_integral = ki_integral + self.dt_s * (self.ki @ e)
+        tau: FloatArray = np.minimum(np.maximum(kv_e + ki_integral + ff, -lim), lim)  # np.clip, 3 us faster
         return tau

@@ -138,18 +138,20 @@ class VelocityDrive:
         self.servo = servo
         self.outputs = law.outputs
         self.wheel_step_rad_s = wheel_step_rad_s
-        self._wheels = np.zeros(2)
+        self._wheels = (0.0, 0.0)
 
     def reset(self) -> None:
         self.law.reset()
         self.servo.reset()
-        self._wheels = np.zeros(2)  # the robot starts at rest
+        self._wheels = (0.0, 0.0)  # the robot starts at rest
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityControlOutput:
         cmd = self.law.compute(q, nu, target, coords)
         nu_cmd = cmd.nu_cmd.copy()
-        step = self.wheel_step_rad_s
-        nu_cmd[:2] = self._wheels = self._wheels + np.clip(nu_cmd[:2] - self._wheels, -step, step)
+        step, (r_prev, l_prev) = self.wheel_step_rad_s, self._wheels  # two floats: cheaper than np.clip
+        right = r_prev + min(step, max(-step, float(nu_cmd[0]) - r_prev))
+        left = l_prev + min(step, max(-step, float(nu_cmd[1]) - l_prev))
+        nu_cmd[0], nu_cmd[1] = self._wheels = (right, left)
         tau = self.servo.torque(nu_cmd, nu)
         return VelocityControlOutput(tau, nu_cmd, cmd.outputs, cmd.sigma_min, cmd.damped)
 

@@ -282,7 +282,8 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
             near_singular.append(t)
         if k % log_every == 0 or k == n_steps:
             q = q_seen if seen_coords is coords else configuration(coords)
-            out = ctrl.outputs if own_truth and not estimated else truth.evaluate(q, s_matrix.dot(nu))
+            exact = own_truth and seen_coords is coords and seen_nu is nu  # the law saw the true state
+            out = ctrl.outputs if exact else truth.evaluate(q, s_matrix.dot(nu))
             row: tuple[Any, ...] = (t, coords, nu, tau, out.y, target.position, out.jacobian[:dims, arm_v].ravel(),
                                     ctrl.sigma_min)  # fmt: skip
             if relaxed:

@@ -23,6 +23,12 @@ _COLOURS = {
 _STYLES = {"exact": "-", "odometry": "--"}
 #: Floor of the logarithmic error axes [mm]: errors below it are drawn on it.
 ERROR_FLOOR_MM = 1e-6
+_TITLES = (
+    "end-effector error, true",
+    "end-effector error, as the robot estimates it",
+    "odometry drift (odometry runs)",
+    "forward speed of P0 (< 0: backward)",
+)
 
 
 def plot_sim_to_real(results: Mapping[str, SimulationResult], path: Path) -> Path:
@@ -47,15 +53,17 @@ def plot_sim_to_real(results: Mapping[str, SimulationResult], path: Path) -> Pat
                 drift = pose_error(res["pose_est"], res["coords"][:, :3])[:, 0]
                 ax_drift.plot(t, 1e3 * drift, **style)
             ax_v.plot(t, res["v_p0"], **style)
-        ax_true.set_title(f"{case}: end-effector error, true")
-        ax_est.set_title(f"{case}: end-effector error, as the robot estimates it")
-        ax_drift.set_title(f"{case}: odometry drift (odometry runs)")
-        ax_v.set_title(f"{case}: forward speed of P0 (< 0: backward)")
+        if row == 0:
+            for ax, title in zip(axes[row], _TITLES):
+                ax.set_title(title)
         for ax, ylabel in zip(axes[row], ("error [mm]", "error [mm]", "|position error| [mm]", "v [m/s]")):
             ax.set_xlabel("t [s]")
-            ax.set_ylabel(ylabel)
+            ax.set_ylabel(f"{case}\n{ylabel}" if ax is ax_true else ylabel)
             ax.grid(True, alpha=0.3)
         ax_v.axhline(0.0, color="k", lw=0.6)
-        ax_true.legend(fontsize=7, loc="upper right")
-    fig.suptitle(f"errors below {ERROR_FLOOR_MM:g} mm are drawn at {ERROR_FLOOR_MM:g} mm", fontsize=8, y=0.995)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.text(0.99, 0.005, f"errors below {ERROR_FLOOR_MM:g} mm are drawn at {ERROR_FLOOR_MM:g} mm", ha="right",
+             fontsize=7)  # fmt: skip
+    fig.subplots_adjust(bottom=0.06 + 0.08 / len(cases), hspace=0.3, wspace=0.28)
     return _save(fig, path)
