@@ -1,8 +1,23 @@
+import os
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import mobman.description.robots as robots
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_make_collect_report(collector):
+    """With ``MOBMAN_REQUIRE_BROWSER=1`` (CI), a browser test module that skips itself (no Chromium or
+    Playwright) is a collection error instead of a skip."""
+    report = yield
+    if report.skipped and isinstance(collector, pytest.Module) and "browser" in collector.path.name:
+        if os.environ.get("MOBMAN_REQUIRE_BROWSER") == "1":
+            reason = report.longrepr[-1] if isinstance(report.longrepr, tuple) else report.longrepr
+            report.outcome = "failed"
+            report.longrepr = f"MOBMAN_REQUIRE_BROWSER=1, but {collector.nodeid} skips: {reason}"
+    return report
 
 
 @pytest.fixture(scope="session")

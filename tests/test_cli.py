@@ -118,6 +118,17 @@ def test_a_failed_run_saves_its_partial_log(tmp_path, capsys):
 
 
 def test_native_status_names_compiler_headers_and_library(capsys, monkeypatch, tmp_path):
+    import os
+
+    from mobman.backends.native import library
+    from mobman.errors import BuildError
+
+    try:
+        library.find_toolchain()
+    except BuildError:
+        if os.environ.get("MOBMAN_REQUIRE_NATIVE") == "1":
+            raise
+        pytest.skip("no C++ compiler and Python headers here (the status without one is tested below)")
     monkeypatch.setenv("MOBMAN_CACHE_DIR", str(tmp_path))  # an empty cache: nothing built there
     assert main(["native", "status"]) == 0
     out = capsys.readouterr().out
