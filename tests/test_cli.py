@@ -331,3 +331,22 @@ def test_a_missing_mujoco_is_said_before_any_work(tmp_path, capsys, monkeypatch)
     out = tmp_path / "never"
     assert main(["run", "--robot", "paper", "--plant", "mujoco", "--out", str(out)]) == 2
     assert "pip install 'mobman[mujoco]'" in capsys.readouterr().err and not out.exists()
+
+
+def test_a_near_singular_run_warns_in_one_line(tmp_path, capsys):
+    """Pr 5 cm ahead of the axle: the CLI prints the warning as one line, without Python's source echo."""
+    import warnings
+
+    from mobman.cli import _show_warning
+    from mobman.description.robots import paper_robot
+    from mobman.paths import LinePath
+    from mobman.sim.options import SimulationOptions
+    from mobman.sim.simulation import simulate_full_mode
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.showwarning = _show_warning
+        simulate_full_mode(paper_robot(), LinePath((0.6, -0.5), 1.5708, 0.2), (0.05, -0.5),
+                           preferred_arm_q=(0.0, -1.5708), options=SimulationOptions(duration_s=0.3))  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("mobman: warning: the decoupling matrix Phi was near-singular")
