@@ -5,24 +5,12 @@ import pytest
 
 from mobman.errors import InputError
 from mobman.sim.actuation import ActuationOptions
-from mobman.sim.options import SimulationOptions
 from mobman.sim.sensing import SensingOptions
-from mobman.sim.simulation import simulate_full_mode
-from mobman.studies.scenarios import named_path, whole_body_setup
+from mobman.studies.scenarios import run_named, whole_body_setup
 
 
 def _run(robot_name="paper", duration_s=2.0, **kwargs):
-    setup = whole_body_setup(robot_name)
-    path = named_path("circle", setup.start_point(), speed_m_s=0.3)
-    return simulate_full_mode(
-        setup.robot,
-        path,
-        setup.preferred.reference_point_m,
-        preferred_arm_q=setup.preferred.arm_q,
-        ee_dims=setup.ee_dims,
-        options=SimulationOptions(duration_s=duration_s, backend="python"),
-        **kwargs,
-    )
+    return run_named(robot_name, "circle", "full", duration_s=duration_s, backend="python", **kwargs)
 
 
 def test_default_interface_is_the_torque_law_unchanged():
@@ -79,4 +67,4 @@ def test_bad_actuation_options_are_refused(kwargs):
 
 def test_an_unknown_plant_is_refused():
     with pytest.raises(InputError, match="plant must be one of"):
-        _run(duration_s=0.01, plant="gazebo")
+        _run(duration_s=0.01, plant="gazebo")  # type: ignore[arg-type]

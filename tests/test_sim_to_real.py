@@ -50,3 +50,13 @@ def test_the_study_table_has_a_row_per_combination():
 def test_unknown_study_choices_are_refused_before_any_run(kwargs):
     with pytest.raises(InputError, match="unknown"):
         sim_to_real_study(**kwargs)
+
+
+def test_a_mujoco_run_animates_with_the_same_exporter(tmp_path):
+    """The HTML animation of a MuJoCo run is drawn from its true state by the one exporter."""
+    from mobman.viz.animation import export_run_html
+
+    res = run_case("tiago circle", plant="mujoco", duration_s=0.3)
+    page = export_run_html(res, tmp_path / "mujoco.html", fps=10.0)
+    text = page.read_text(encoding="utf-8")
+    assert page.stat().st_size > 1e5 and "<html" in text.lower()
