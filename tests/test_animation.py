@@ -1,14 +1,19 @@
-"""MeshCat HTML animations: contents, decimation, self-containment, errors, sizes, server clean-up (no browser)."""
+"""MeshCat HTML animations: contents, decimation, legend, camera, binary meshes, self-containment, errors, sizes,
+server clean-up (no browser)."""
 
 from __future__ import annotations
 
 import base64
 import html
+import json
+import math
 import os
 import re
 import struct
+import warnings
 from pathlib import Path
 
+import collada
 import meshcat
 import numpy as np
 import pytest
@@ -17,22 +22,33 @@ import umsgpack
 from mobman.description import robots
 from mobman.description.loader import load_urdf
 from mobman.errors import InputError, MobmanError, ModelError
+from mobman.sim.results import SimulationResult
 from mobman.viz import animation, html_export
 from mobman.viz.animation import (
     DESIRED_PATH_COLOUR,
     MAX_LINE_POINTS,
     OUTLINE_COLOUR,
+    TRACE_LABELS,
     animation_html,
     export_html,
     frame_indices,
     notebook_display,
+    run_animation_inputs,
     trace_colours,
 )
 from mobman.viz.geometry import visual_model
+from mobman.viz.scene import CAMERA_FOV_DEG
 from tests.conftest import drive_curve
 
 _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 _CHASSIS_VISUAL = '<geometry><box size="2.0 1.3 0.2"/></geometry>\n      <material name="chassis_grey"/>'
+_CAMERA = "/Cameras/default/rotated/<object>"
+_CLOCK = "/meshcat/clock"
+_CAMERA_TARGET = "/meshcat/camera_target"
+_ROBOT_JOINTS = {
+    f"/meshcat/robot/{n}" for n in ("root_joint", "arm_joint1", "arm_joint2", "wheel_left_joint", "wheel_right_joint")
+}
+_ASPECT = 960 / 640  # [1] width / height of the window the projections assume (the browser test's viewport)
 
 
 # --------------------------------------------------------------------------- helpers
@@ -69,6 +85,72 @@ def line_points(obj: dict) -> np.ndarray:
     attr = obj["geometries"][0]["data"]["attributes"]["position"]
     assert attr["itemSize"] == 3 and attr["type"] == "Float32Array"
     return np.frombuffer(attr["array"].data, dtype=np.float32).reshape(-1, 3)
+
+
+_TYPED = {"Float32Array": "<f4", "Int16Array": "<i2", "Uint16Array": "<u2", "Uint32Array": "<u4"}
+
+
+def mesh_arrays(obj: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, list[dict]]:
+    """Positions (V, 3), triangles (T, 3), normals (V, 3) or None, and groups of a binary mesh object."""
+    geometry = obj["geometries"][0]
+    assert geometry["type"] == "BufferGeometry"
+    data = geometry["data"]
+
+    def array(attr: dict) -> np.ndarray:
+        return np.frombuffer(attr["array"].data, dtype=_TYPED[attr["type"]])
+
+    positions = array(data["attributes"]["position"]).reshape(-1, 3)
+    faces = array(data["index"]).reshape(-1, 3).astype(np.int64)
+    normal = data["attributes"].get("normal")
+    normals = None
+    if normal is not None:
+        assert normal["type"] == "Int16Array" and normal["normalized"] is True
+        normals = array(normal).reshape(-1, 3) / 32767.0
+    return positions, faces, normals, data["groups"]
+
+
+def legend(page: str) -> list[tuple[list[str], str]]:
+    """(swatch colours '#rrggbb', label) of each legend row."""
+    box = re.search(r'<div id="mobman-legend".*?</div></div>', page, re.DOTALL)
+    assert box is not None
+    rows = re.findall(r'<div class="mobman-entry">(.*?)</div>', box.group(0))
+    return [
+        (re.findall(r'data-colour="(#[0-9a-f]{6})"', row), html.unescape(re.sub(r"<[^>]*>", "", row))) for row in rows
+    ]
+
+
+def camera(page: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Key times (K,) [s], camera positions (K, 3) and the points it looks at (K, 3) [m, world] of a page."""
+    found = re.search(r'<script id="mobman-camera" type="application/json">(.*?)</script>', page)
+    assert found is not None
+    settings = json.loads(found.group(1))
+    assert settings["fov_deg"] == CAMERA_FOV_DEG == 75.0  # MeshCat's default camera
+    clips = the_animation(page)
+    (track,) = clips[_CAMERA]["tracks"]
+    (aim,) = clips[_CAMERA_TARGET]["tracks"]
+    assert track["name"] == aim["name"] == ".position"
+    three = np.array([k["value"] for k in track["keys"]])  # three.js frame: world (x, y, z) is (x, z, -y)
+    positions = np.column_stack([three[:, 0], -three[:, 2], three[:, 1]])
+    targets = np.array([k["value"] for k in aim["keys"]])  # a node under /meshcat: world frame
+    np.testing.assert_allclose(settings["position"], positions[0], atol=1e-5)
+    np.testing.assert_allclose(settings["target"], targets[0], atol=1e-5)
+    times = np.array([k["time"] for k in track["keys"]])
+    np.testing.assert_array_equal(times, [k["time"] for k in aim["keys"]])
+    return times, positions, targets
+
+
+def project(points: np.ndarray, eye: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Normalised device coordinates (P, 2) of world points (P, 3) [m] seen by MeshCat's camera (75 deg vertical
+    field of view, z up) at ``eye`` looking at ``target``, in a window :data:`_ASPECT` wide; inside is |x|, |y| <= 1."""
+    forward = (target - eye) / np.linalg.norm(target - eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    rel = points - eye
+    depth = rel @ forward
+    assert np.all(depth > 0.0), "a point is behind the camera"
+    scale = math.tan(math.radians(CAMERA_FOV_DEG) / 2.0) * depth
+    return np.column_stack([rel @ right / (scale * _ASPECT), rel @ up / scale])
 
 
 def assert_colour(value: int, rgb: tuple[float, float, float]) -> None:
@@ -129,6 +211,22 @@ def paper():
 @pytest.fixture(scope="module")
 def run(paper):
     return drive_curve(paper)
+
+
+@pytest.fixture(scope="module")
+def tiago():
+    return robots.tiago()
+
+
+@pytest.fixture(scope="module")
+def tiago_run(tiago):
+    return drive_curve(tiago)
+
+
+@pytest.fixture(scope="module")
+def tiago_page(tiago, tiago_run):
+    t, q, ee = tiago_run
+    return animation_html(tiago, t, q, desired_path=ee, traces={"end_effector": ee})
 
 
 @pytest.fixture(scope="module")
@@ -214,10 +312,7 @@ def test_frame_indices_keep_the_last_sample_and_never_repeat_one():
 def test_animation_tracks_hold_one_key_per_frame_at_the_sample_times(paper, run, paper_page):
     t, q, _ = run
     clips = the_animation(paper_page)
-    assert set(clips) == {
-        f"/meshcat/robot/{n}"
-        for n in ("root_joint", "arm_joint1", "arm_joint2", "wheel_left_joint", "wheel_right_joint")
-    }
+    assert set(clips) == _ROBOT_JOINTS | {_CAMERA, _CAMERA_TARGET, _CLOCK}
     idx = frame_indices(t)
     root = clips["/meshcat/robot/root_joint"]
     assert root["fps"] == 1.0  # key times are simulated seconds, played at speed 1
@@ -329,35 +424,221 @@ def test_trace_colours_stay_distinct_beyond_the_palette():
     assert DESIRED_PATH_COLOUR not in trace_colours(9)
 
 
-# --------------------------------------------------------------------------- meshes
-def test_stl_obj_and_collada_meshes_are_embedded(tmp_path):
-    stl = tmp_path / "chassis.stl"
-    binary_stl(stl)
-    objects = set_objects(_short_page(paper_with_chassis_mesh(stl)))
-    chassis = objects["/meshcat/robot/root_joint/chassis_link/chassis_link_0"]
-    mesh = chassis["geometries"][0]
-    assert mesh["type"] == "_meshfile_geometry" and mesh["format"] == "stl"
-    assert mesh["data"].data == stl.read_bytes()
-    assert_colour(chassis["materials"][0]["color"], _CHASSIS_GREY)
+# --------------------------------------------------------------------------- legend, title, clock and camera
+def test_the_legend_names_every_line_in_the_colour_it_is_drawn_in(paper_page):
+    objects = set_objects(paper_page)
+    drawn = [
+        ("desired end-effector path", objects["/meshcat/paths/desired_path"]),
+        (f"{TRACE_LABELS['end_effector']} (trace)", objects["/meshcat/paths/traces/end_effector"]),
+        (f"{TRACE_LABELS['reference_point']} (trace)", objects["/meshcat/paths/traces/reference_point"]),
+        (f"{TRACE_LABELS['pc']} (trace)", objects["/meshcat/paths/traces/pc"]),
+        ("platform footprint (moves with the platform)", objects["/meshcat/robot/root_joint/platform_outline"]),
+    ]
+    rows = legend(paper_page)
+    assert len(rows) == len(drawn) + 1
+    for (swatches, label), (expected, obj) in zip(rows, drawn, strict=False):
+        assert label == expected
+        assert swatches == [f"#{obj['materials'][0]['color']:06x}"], label  # the colour the line is drawn in
+    assert rows[-1] == (["#ff0000", "#00ff00", "#0000ff"], "world axes at the origin (x, y, z)")
+    assert TRACE_LABELS["ee"] == "end effector" and TRACE_LABELS["pr"].startswith("Pr,")
 
+
+def test_the_legend_shows_the_title_the_duration_and_the_time_shown(paper):
+    t, q, _ = drive_curve(paper, duration_s=2.0, rate_hz=100.0)
+    page = animation_html(paper, t, q, fps=10.0, title="paper robot, line <path>")
+    assert "<title>paper robot, line &lt;path&gt;: mobman animation</title>" in page
+    title = re.search(r'<div id="mobman-title"[^>]*>(.*?)</div>', page).group(1)
+    assert title == "paper robot, line &lt;path&gt;"
+    assert '2 s of motion; <span id="mobman-time">t = 0.00 s</span>' in page
+    assert re.search(r'<div id="mobman-title"[^>]*>paper robot</div>', animation_html(paper, t, q, fps=10.0))
+    # the time shown is the x of an animated node: simulated seconds at every key
+    (clock,) = the_animation(page)[_CLOCK]["tracks"]
+    times = np.array([k["time"] for k in clock["keys"]])
+    np.testing.assert_allclose(times, t[frame_indices(t, 10.0)] - t[0], atol=1e-12)
+    np.testing.assert_allclose([k["value"] for k in clock["keys"]], np.c_[times, np.zeros((len(times), 2))])
+
+
+def test_a_run_is_titled_with_its_robot_and_path(paper):
+    t, q, ee = drive_curve(paper, duration_s=0.5, rate_hz=100.0)
+    log = {"t": t, "q": q, "ee": ee, "pr": q[:, :2], "pc": q[:, :2], "ee_des": ee[:, :2]}
+
+    def inputs(**metadata):
+        return run_animation_inputs(SimulationResult(log=log, metadata=metadata, robot=paper))
+
+    titled = inputs(title="paper robot, line path, full mode", path="line")
+    assert titled["title"] == "paper robot, line path, full mode"
+    assert inputs(title="case i: path along +Y")["title"] == "paper robot: case i: path along +Y"
+    assert inputs()["title"] == "paper robot"
+    labels = [label for _, label in legend(animation_html(**titled))]
+    assert labels[:4] == [
+        "desired end-effector path",
+        "Pr, the platform's reference point (trace)",
+        "end effector (trace)",
+        "Pc, the platform's mass centre (trace)",
+    ]
+
+
+def test_the_camera_follows_the_robot_and_keeps_it_in_view(tiago, tiago_run, tiago_page):
+    t, q, ee = tiago_run
+    times, eyes, targets = camera(tiago_page)
+    idx = frame_indices(t)
+    np.testing.assert_allclose(times, t[idx] - t[0], atol=1e-12)  # one camera key per frame
+    joints = {
+        path: np.array([k["value"] for k in clip["tracks"][0]["keys"]])
+        for path, clip in the_animation(tiago_page).items()
+        if path.startswith("/meshcat/robot/")
+    }
+    head_top = joints["/meshcat/robot/torso_lift_joint"] + [0.0, 0.0, 0.22]  # [m] the head hangs on the torso
+    spans = []
+    for k in range(len(idx)):
+        robot_points = np.vstack([j[k] for j in joints.values()] + [ee[idx[k]], head_top[k]])
+        ndc = project(robot_points, eyes[k], targets[k])
+        assert np.all(np.abs(ndc) < 0.8), (t[idx[k]], np.abs(ndc).max(axis=0))  # inside, with a margin
+        spans.append(np.ptp(ndc[:, 1]))
+    # and close: TIAGo (1.3 m tall, 1.1 m across with its arm out) from under 3.5 m, never shorter than a
+    # thirteenth of the window's height (foot to head seen from 35 deg above)
+    assert np.linalg.norm(eyes - targets, axis=1).max() < 3.5 and min(spans) > 0.15, min(spans)
+    # the robot drives 5 m: the camera goes along, looking between the platform and the end effector
+    np.testing.assert_allclose(targets[:, :2], 0.5 * (q[idx, :2] + ee[idx, :2]), atol=0.1)
+    assert np.linalg.norm(eyes[-1] - eyes[0]) > 3.0
+
+
+def test_the_camera_sees_the_arm_from_its_own_side(tiago_run, tiago_page):
+    """The camera turns with the arm: from the platform, it is never more than 80 deg away from the end
+    effector's direction (a fixed camera sees TIAGo's arm from behind the torso as the platform turns)."""
+    t, q, ee = tiago_run
+    _, eyes, _ = camera(tiago_page)
+    idx = frame_indices(t)
+    to_camera = eyes[:, :2] - q[idx, :2]
+    to_arm = ee[idx, :2] - q[idx, :2]
+    cosine = np.sum(to_camera * to_arm, axis=1) / np.linalg.norm(to_camera, axis=1) / np.linalg.norm(to_arm, axis=1)
+    assert np.degrees(np.arccos(cosine)).max() < 80.0
+    heading = np.unwrap(np.arctan2(q[idx, 3], q[idx, 2]))
+    azimuth = np.unwrap(np.arctan2(to_camera[:, 1], to_camera[:, 0]))
+    assert abs((azimuth[-1] - azimuth[0]) - (heading[-1] - heading[0])) < 0.5  # it turned with the robot (2 rad)
+
+
+def test_the_camera_frames_a_standing_robot_from_above_the_horizon(paper):
+    t = np.linspace(0.0, 1.0, 101)
+    q = np.tile(paper.configuration(paper.neutral_coordinates()), (len(t), 1))
+    _, eyes, targets = camera(animation_html(paper, t, q))
+    np.testing.assert_allclose(
+        eyes, eyes[0].reshape(1, 3).repeat(len(eyes), 0), atol=1e-9
+    )  # nothing moves, nor does it
+    np.testing.assert_allclose(targets, targets[0].reshape(1, 3).repeat(len(targets), 0), atol=1e-9)
+    view = eyes[0] - targets[0]
+    assert math.degrees(math.asin(view[2] / np.linalg.norm(view))) == pytest.approx(35.0)
+    # the end effector straight ahead, on neither side: the camera stands at the robot's front right
+    assert view[0] > 0.0 and view[1] < 0.0
+
+
+# --------------------------------------------------------------------------- meshes
+_CHASSIS = "/meshcat/robot/root_joint/chassis_link/chassis_link_0"
+_VISUAL_MESHES = robots.example_robot_data_dir()
+
+
+def ascii_stl(path: Path) -> None:
+    """The tetrahedron of :func:`binary_stl`, as ASCII STL."""
+    v = np.array([[0, 0, 0], [0.2, 0, 0], [0, 0.2, 0], [0, 0, 0.2]])
+    facets = "".join(
+        "facet normal 0 0 0\nouter loop\n"
+        + "".join(f"vertex {x} {y} {z}\n" for x, y, z in v[list(t)])
+        + "endloop\nendfacet\n"
+        for t in [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
+    )
+    path.write_text(f"solid tetra\n{facets}endsolid tetra\n", encoding="ascii")
+
+
+def collada_primitives(path: Path) -> list:
+    """The triangle primitives of a Collada file, placed by pycollada."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PendingDeprecationWarning)  # pycollada's numpy.matrix
+        document = collada.Collada(str(path))
+        return [
+            p
+            for g in document.scene.objects("geometry")
+            for p in g.primitives()
+            if not isinstance(p, collada.lineset.BoundLineSet)
+        ]
+
+
+def collada_triangles(path: Path) -> list[np.ndarray]:
+    """Corner positions (T, 3, 3) [m] of each triangle primitive of a Collada file, as pycollada places them."""
+    return [np.asarray(p.vertex)[np.asarray(p.vertex_index)] for p in collada_primitives(path)]
+
+
+def test_stl_meshes_are_sent_as_binary_indexed_triangles(tmp_path):
+    v = np.array([[0, 0, 0], [0.2, 0, 0], [0, 0.2, 0], [0, 0, 0.2]], dtype=np.float32)
+    triangles = v[[(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]]
+    for writer in (binary_stl, ascii_stl):
+        stl = tmp_path / f"{writer.__name__}.stl"
+        writer(stl)
+        chassis = set_objects(_short_page(paper_with_chassis_mesh(stl)))[_CHASSIS]
+        positions, faces, normals, groups = mesh_arrays(chassis)
+        assert chassis["geometries"][0]["data"]["index"]["type"] == "Uint16Array"
+        assert len(positions) == 4 and normals is None  # shared corners once; flat: no normals needed
+        np.testing.assert_array_equal(positions[faces], triangles)  # the same triangles, corner for corner
+        assert groups == [{"start": 0, "count": 12, "materialIndex": 0}]
+        (material,) = chassis["materials"]
+        assert material["flatShading"] is True  # as three.js shades STL: by each triangle's own normal
+        assert_colour(material["color"], _CHASSIS_GREY)
+        # the URDF's mesh scale (2, 1, 1) is applied by the node
+        node = transforms(_short_page(paper_with_chassis_mesh(stl)))[_CHASSIS]
+        np.testing.assert_allclose(np.linalg.norm(node[:3, :3], axis=0), [2.0, 1.0, 1.0], atol=1e-12)
+
+
+def test_obj_meshes_are_sent_as_text(tmp_path):
     obj = tmp_path / "chassis.obj"
     obj.write_text("v 0 0 0\nv 0.2 0 0\nv 0 0.2 0\nv 0 0 0.2\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n", encoding="utf-8")
-    page = _short_page(paper_with_chassis_mesh(obj))
-    mesh = set_objects(page)["/meshcat/robot/root_joint/chassis_link/chassis_link_0"]["geometries"][0]
+    mesh = set_objects(_short_page(paper_with_chassis_mesh(obj)))[_CHASSIS]["geometries"][0]
     assert mesh["format"] == "obj" and mesh["data"] == obj.read_text(encoding="utf-8")
-    # the URDF's mesh scale (2, 1, 1) is applied by the node
-    node = transforms(page)["/meshcat/robot/root_joint/chassis_link/chassis_link_0"]
-    np.testing.assert_allclose(np.linalg.norm(node[:3, :3], axis=0), [2.0, 1.0, 1.0], atol=1e-12)
 
-    dae = robots.example_robot_data_dir() / "panda_description/meshes/visual/finger.dae"
-    own = set_objects(_short_page(paper_with_chassis_mesh(dae, material=False)))
-    own = own["/meshcat/robot/root_joint/chassis_link/chassis_link_0"]["object"]
-    assert own["type"] == "_meshfile_object" and own["format"] == "dae"  # the file's own materials
-    assert own["data"] == dae.read_text(encoding="utf-8")
-    coloured = set_objects(_short_page(paper_with_chassis_mesh(dae, material=True)))
-    coloured = coloured["/meshcat/robot/root_joint/chassis_link/chassis_link_0"]
-    assert coloured["geometries"][0]["format"] == "dae"  # URDF colour wins when the URDF gives one
+
+def test_collada_meshes_are_sent_as_binary_with_their_own_materials():
+    dae = _VISUAL_MESHES / "panda_description/meshes/visual/hand.dae"
+    own = set_objects(_short_page(paper_with_chassis_mesh(dae, material=False)))[_CHASSIS]
+    positions, faces, normals, groups = mesh_arrays(own)
+    expected = collada_triangles(dae)
+    assert [g["count"] for g in groups] == [3 * len(tri) for tri in expected] and len(expected) == 5
+    np.testing.assert_allclose(positions[faces], np.vstack(expected), atol=1e-6)  # corner for corner, float32
+    assert normals is None  # the Panda's files hold each triangle's own normal at its corners
+    materials = own["materials"]
+    assert own["object"]["material"] == [m["uuid"] for m in materials] and len(set(own["object"]["material"])) == 5
+    effects = [p.material.effect for p in collada_primitives(dae)]
+    for material, effect in zip(materials, effects, strict=True):  # as three.js's ColladaLoader makes them
+        assert material["type"] == "MeshPhongMaterial" and material["flatShading"] is True
+        assert_colour(material["color"], effect.diffuse[:3])
+        assert_colour(material["specular"], effect.specular[:3])
+        assert "shininess" not in material and material["side"] == 0 and material["opacity"] == 1.0
+    assert len({m["color"] for m in materials}) >= 2  # the hand's white and black
+    coloured = set_objects(_short_page(paper_with_chassis_mesh(dae, material=True)))[_CHASSIS]
+    assert all(m["color"] == coloured["materials"][0]["color"] for m in coloured["materials"])  # the URDF's
     assert_colour(coloured["materials"][0]["color"], _CHASSIS_GREY)
+
+
+def test_smooth_collada_meshes_keep_their_normals():
+    dae = _VISUAL_MESHES / "ur_description/meshes/ur5/visual/shoulder.dae"
+    positions, faces, normals, groups = mesh_arrays(set_objects(_short_page(paper_with_chassis_mesh(dae)))[_CHASSIS])
+    np.testing.assert_allclose(positions[faces], np.vstack(collada_triangles(dae)), atol=1e-6)
+    assert normals is not None
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-4)
+    corner_normals = [np.asarray(p.normal)[np.asarray(p.normal_index)] for p in collada_primitives(dae)]
+    expected = np.vstack(corner_normals)
+    expected /= np.linalg.norm(expected, axis=2, keepdims=True)
+    np.testing.assert_allclose(normals[faces], expected, atol=1e-4)  # int16: within 3e-5 of the file's
+
+
+def test_textured_collada_meshes_are_sent_as_text_with_their_images(tmp_path):
+    text = (_VISUAL_MESHES / "panda_description/meshes/visual/finger.dae").read_text(encoding="utf-8")
+    images = '<library_images><image id="tex" name="tex"><init_from>tex.png</init_from></image></library_images>'
+    diffuse = r"<diffuse>\s*<color[^>]*>[^<]*</color>\s*</diffuse>"
+    textured = re.sub(diffuse, '<diffuse><texture texture="tex" texcoord="UVMap"/></diffuse>', text, count=1)
+    dae = tmp_path / "finger.dae"
+    dae.write_text(textured.replace("<library_images/>", images, 1), encoding="utf-8")
+    (tmp_path / "tex.png").write_bytes(b"\x89PNG not really")
+    own = set_objects(_short_page(paper_with_chassis_mesh(dae, material=False)))[_CHASSIS]["object"]
+    assert own["type"] == "_meshfile_object" and own["format"] == "dae" and own["data"] == dae.read_text()
+    assert own["resources"] == {"tex.png": "data:image/png;base64," + base64.b64encode(b"\x89PNG not really").decode()}
 
 
 def _short_page(robot) -> str:
@@ -383,16 +664,29 @@ def test_a_missing_mesh_is_an_error_naming_the_file(tmp_path, monkeypatch):
     assert not (tmp_path / "a.html").exists() and not (tmp_path / "b.html").exists()
 
 
-def test_tiago_10_s_run_stays_under_15_mb(tmp_path):
-    tiago = robots.tiago()
-    t, q, ee = drive_curve(tiago)
-    out = export_html(tiago, t, q, tmp_path / "tiago.html", desired_path=ee, traces={"end_effector": ee})
-    size = out.stat().st_size
-    assert 4e6 < size < 15e6, size
-    objects = set_objects(out.read_text(encoding="utf-8"))
-    stl = [o for o in objects.values() if o.get("geometries") and o["geometries"][0].get("format") == "stl"]
+def test_tiago_10_s_run_stays_under_6_mb(tiago, tiago_page):
+    size = len(tiago_page.encode("utf-8"))
+    assert 2e6 < size < 6e6, size
+    objects = set_objects(tiago_page)
+    binary = [o for o in objects.values() if o.get("geometries") and "groups" in o["geometries"][0].get("data", {})]
     n_stl = sum(1 for go in visual_model(tiago).geometryObjects if go.meshPath.lower().endswith(".stl"))
-    assert len(stl) == n_stl > 40
+    assert len(binary) == n_stl > 40  # every STL mesh as binary indexed triangles
+
+
+def test_panda_10_s_run_stays_under_8_mb(tmp_path):
+    panda = robots.robot_by_name("panda-on-platform")
+    t, q, ee = drive_curve(panda)
+    traces = {"end_effector": ee, "reference_point": np.c_[q[:, :2], np.zeros(len(t))]}
+    out = export_html(panda, t, q, tmp_path / "panda.html", desired_path=ee, traces=traces)
+    size = out.stat().st_size
+    assert 2e6 < size < 8e6, size  # the Collada files' text took 15.5 MB
+    objects = set_objects(out.read_text(encoding="utf-8"))
+    dae = [go for go in visual_model(panda).geometryObjects if go.meshPath.lower().endswith(".dae")]
+    model = panda.model
+    for go in dae:
+        obj = objects[f"/meshcat/robot/{model.names[go.parentJoint]}/{model.frames[go.parentFrame].name}/{go.name}"]
+        assert obj["object"]["type"] == "Mesh" and obj["geometries"][0]["type"] == "BufferGeometry", go.name
+    assert len(dae) == 11
 
 
 # --------------------------------------------------------------------------- errors

@@ -1,8 +1,9 @@
 """Exported animations opened from disk in headless Chromium (Debian's /usr/bin/chromium, driven by Playwright).
 
 Checks the scene the MeshCat viewer builds, the platform pose at the last and
-a middle frame, the mesh loaders' output, that nothing is fetched from the
-network, and that the rendered picture shows the robot.
+a middle frame, the binary meshes, that nothing is fetched from the network,
+that the rendered picture shows the robot, that the legend matches the lines
+and shows the time, and that the camera keeps the robot and its arm in view.
 """
 
 from __future__ import annotations
@@ -99,7 +100,8 @@ _JS_BOXES = """(paths) => paths.map((path) => {
   for (const name of path) node = node.children[name];
   const g = node.object.geometry;
   g.computeBoundingBox();
-  return [g.attributes.position.count, g.boundingBox.min.toArray(), g.boundingBox.max.toArray()];
+  const corners = g.index === null ? g.attributes.position.count : g.index.count;
+  return [g.attributes.position.count, corners, g.boundingBox.min.toArray(), g.boundingBox.max.toArray()];
 })"""
 _JS_PIXEL = """(path) => {
   let node = viewer.scene_tree;
@@ -116,6 +118,27 @@ _JS_COLOURS = """(path) => {
   return (Array.isArray(m) ? m : [m]).map((x) => x.color.getHexString());
 }"""
 _JS_NEXT_FRAMES = "() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))"
+_JS_LEGEND = """() => [...document.querySelectorAll("#mobman-legend .mobman-entry")].map((row) => [
+  [...row.querySelectorAll(".mobman-swatch")].map((s) => s.dataset.colour), row.textContent])"""
+_JS_CAMERA = """() => [
+  viewer.animator.actions.some((a) => a.getRoot() === viewer.camera),
+  viewer.controls.target.toArray(),
+  viewer.camera.fov,
+  JSON.parse(document.getElementById("mobman-camera").textContent),
+]"""
+_JS_SHOW = """([arm, rest]) => {  // show or hide TIAGo's arm (the arm_* joints' nodes) and everything else drawn
+  const meshcat = viewer.scene_tree.children["meshcat"];
+  for (const [name, node] of Object.entries(meshcat.children["robot"].children)) {
+    node.object.visible = name.startsWith("arm_") ? arm : rest;
+  }
+  if (meshcat.children["paths"] !== undefined) meshcat.children["paths"].object.visible = rest;
+  viewer.set_dirty();
+}"""
+#: Extra animation actions of every page: the camera, the point it looks at and the clock.
+CAMERA_ACTIONS = 3
+#: Share of the arm's pixels that the rest of the robot must leave in sight (seen from its side, 0.84 to
+#: 0.97 of them are; a fixed camera sees TIAGo's arm from behind its torso as the platform turns, 0.17).
+MIN_ARM_IN_SIGHT = 0.75
 
 
 def set_object_count(page: str) -> int:
@@ -155,6 +178,11 @@ class Viewer:
         self.page.evaluate(_JS_NEXT_FRAMES)
         return np.asarray(Image.open(io.BytesIO(self.page.screenshot())).convert("RGB"), dtype=np.int16)
 
+    def pixel(self, *names: str) -> tuple[float, float]:
+        """Where the origin of the scene node /meshcat/robot/<names...> is drawn [px from the top left]."""
+        u, v = self.page.evaluate(_JS_PIXEL, ["meshcat", "robot", *names])
+        return float(u), float(v)
+
 
 @pytest.fixture(scope="module")
 def browser():
@@ -180,7 +208,7 @@ def paper_run(tmp_path_factory):
 @pytest.fixture(scope="module")
 def paper_view(browser, paper_run):
     robot, _, _, path = paper_run
-    view = Viewer(browser, path, actions=5)
+    view = Viewer(browser, path, actions=5 + CAMERA_ACTIONS)
     yield view
     view.page.close()
 
@@ -280,7 +308,7 @@ def test_the_animation_plays_when_the_page_opens(browser, paper_run):
     """Nobody has to find the play button: the platform moves on its own after the page loads (the
     curve drives it 0.5 m/s forward, so 1 s of playback moves it by far more than the tolerance)."""
     robot, t, q, path = paper_run
-    view = Viewer(browser, path, actions=5)
+    view = Viewer(browser, path, actions=5 + CAMERA_ACTIONS)
     try:
         assert view.page.evaluate("() => viewer.animator.playing")
         start = view.world("root_joint")[:2, 3]
@@ -311,7 +339,7 @@ def test_tiago_stl_meshes_arrive_intact(browser, tmp_path):
     tiago = robots.tiago()
     t, q, _ = drive_curve(tiago, duration_s=1.0, rate_hz=100.0)
     path = export_html(tiago, t, q, tmp_path / "tiago.html")
-    view = Viewer(browser, path, actions=tiago.model.njoints - 1)
+    view = Viewer(browser, path, actions=tiago.model.njoints - 1 + CAMERA_ACTIONS)
     try:
         model, geom = tiago.model, visual_model(tiago)
         meshes = [go for go in geom.geometryObjects if go.meshPath.lower().endswith(".stl")]
@@ -319,10 +347,10 @@ def test_tiago_stl_meshes_arrive_intact(browser, tmp_path):
             ["meshcat", "robot", model.names[go.parentJoint], model.frames[go.parentFrame].name, go.name, "<object>"]
             for go in meshes
         ]
-        for go, (vertices, lo, hi) in zip(meshes, view.page.evaluate(_JS_BOXES, paths), strict=True):
+        for go, (vertices, corners, lo, hi) in zip(meshes, view.page.evaluate(_JS_BOXES, paths), strict=True):
             triangles = binary_stl_triangles(Path(go.meshPath))
             if triangles is not None:
-                assert vertices == 3 * triangles, go.name
+                assert corners == 3 * triangles and vertices < corners, go.name  # indexed: shared corners once
             go.geometry.computeLocalAABB()
             np.testing.assert_allclose(lo, go.geometry.aabb_local.min_, atol=1e-4, err_msg=go.name)
             np.testing.assert_allclose(hi, go.geometry.aabb_local.max_, atol=1e-4, err_msg=go.name)
@@ -345,10 +373,10 @@ def test_collada_meshes_arrive_with_their_own_materials(browser, tmp_path):
     )
     t = np.linspace(0.0, 0.5, 51)
     q = np.array([robot.configuration(robot.neutral_coordinates(x=ti)) for ti in t])
-    view = Viewer(browser, export_html(robot, t, q, tmp_path / "dae.html"), actions=5)
+    view = Viewer(browser, export_html(robot, t, q, tmp_path / "dae.html"), actions=5 + CAMERA_ACTIONS)
     try:
         node = ["meshcat", "robot", "root_joint", "chassis_link", "chassis_link_0", "<object>"]
-        ((vertices, lo, hi),) = view.page.evaluate(_JS_BOXES, [node])
+        ((vertices, _, lo, hi),) = view.page.evaluate(_JS_BOXES, [node])
         geom = visual_model(robot)
         shape = geom.geometryObjects[geom.getGeometryId("chassis_link_0")].geometry
         shape.computeLocalAABB()
@@ -360,3 +388,69 @@ def test_collada_meshes_arrive_with_their_own_materials(browser, tmp_path):
         assert view.errors == []
     finally:
         view.page.close()
+
+
+def test_the_legend_shows_each_line_in_its_colour_and_the_time_shown(paper_run, paper_view):
+    rows = paper_view.page.evaluate(_JS_LEGEND)
+    lines = [
+        ["meshcat", "paths", "desired_path", "<object>"],
+        ["meshcat", "paths", "traces", "end_effector", "<object>"],
+        ["meshcat", "paths", "traces", "reference_point", "<object>"],
+        ["meshcat", "robot", "root_joint", "platform_outline", "<object>"],
+    ]
+    assert len(rows) == len(lines) + 1  # and MeshCat's world axes
+    for (swatches, label), path in zip(rows, lines, strict=False):
+        assert swatches == [f"#{c}" for c in paper_view.page.evaluate(_JS_COLOURS, path)], label
+    _, t, _, _ = paper_run
+    for shown in (0.0, 4.2, t[-1] - t[0]):
+        paper_view.seek(shown)
+        paper_view.page.evaluate(_JS_NEXT_FRAMES)
+        assert paper_view.page.inner_text("#mobman-time") == f"t = {shown:.2f} s"
+
+
+@pytest.fixture(scope="module")
+def tiago_run(browser, tmp_path_factory):
+    tiago = robots.tiago()
+    t, q, ee = drive_curve(tiago)  # 5 m forward while turning by 2 rad
+    path = export_html(tiago, t, q, tmp_path_factory.mktemp("anim") / "tiago.html", traces={"ee": ee})
+    view = Viewer(browser, path, actions=tiago.model.njoints - 1 + CAMERA_ACTIONS)
+    yield tiago, t, view
+    view.page.close()
+
+
+def _picture(view: Viewer, arm: bool, rest: bool) -> np.ndarray:
+    """The picture with TIAGo's arm and everything else drawn shown or hidden; all is shown again after."""
+    view.page.evaluate(_JS_SHOW, [arm, rest])
+    try:
+        return view.screenshot()
+    finally:
+        view.page.evaluate(_JS_SHOW, [True, True])
+
+
+def _arm_pixels(view: Viewer) -> tuple[int, int]:
+    """Pixels of the arm in sight in the whole picture, and pixels of the arm drawn alone."""
+
+    def changed(a: np.ndarray, b: np.ndarray) -> int:
+        return int((np.abs(a - b).max(axis=2) > 30).sum())
+
+    in_sight = changed(_picture(view, True, True), _picture(view, False, True))
+    return in_sight, changed(_picture(view, True, False), _picture(view, False, False))
+
+
+def test_the_camera_keeps_tiago_and_its_arm_in_view(tiago_run):
+    tiago, t, view = tiago_run
+    view.seek(0.0)
+    view.page.evaluate(_JS_NEXT_FRAMES)
+    animated, target, fov, settings = view.page.evaluate(_JS_CAMERA)
+    assert animated and fov == settings["fov_deg"] == 75.0  # the camera is animated, with MeshCat's lens
+    # the orbit controls aim where the page says the first frame does (three.js frame: y up)
+    np.testing.assert_allclose(target, np.array(settings["target"])[[0, 2, 1]] * [1, 1, -1], atol=1e-5)
+    for time_s in (0.0, 3.0, 6.0, 9.0):
+        view.seek(time_s)
+        for link in (("root_joint",), ("arm_7_joint",)):  # the platform and the wrist
+            u, v = view.pixel(*link)
+            assert 0.1 * VIEWPORT["width"] < u < 0.9 * VIEWPORT["width"], (time_s, link, u)
+            assert 0.1 * VIEWPORT["height"] < v < 0.9 * VIEWPORT["height"], (time_s, link, v)
+        in_sight, arm = _arm_pixels(view)
+        assert arm > 2000 and in_sight > MIN_ARM_IN_SIGHT * arm, f"at {time_s} s {in_sight} of the arm's {arm} px show"
+    assert view.errors == []

@@ -3,8 +3,10 @@
 The page shows the robot's visual geometry (URDF primitives and STL, Collada or
 OBJ meshes, in their URDF colours), MeshCat's ground grid, and optionally the
 end effector's desired path, any number of logged point traces and the
-platform's footprint outline. It is one file: the MeshCat viewer's JavaScript
-and every mesh are embedded, nothing is fetched when it is opened.
+platform's footprint outline, with a legend that names each line in its colour and shows
+the simulated time. The camera looks at the whole motion from the arm's side. It is one
+file: the MeshCat viewer's JavaScript and every mesh are embedded, nothing is fetched when
+it is opened.
 
 Every geometry is sent once; the animation carries one position and one
 orientation track per moving joint (Pinocchio's ``data.oMi`` after
@@ -44,6 +46,7 @@ from mobman.viz.scene import (
     MAX_LINE_POINTS,
     OUTLINE_COLOUR,
     TRACE_COLOURS,
+    TRACE_LABELS,
     build_scene,
     trace_colours,
 )
@@ -55,6 +58,7 @@ __all__ = [
     "MAX_LINE_POINTS",
     "OUTLINE_COLOUR",
     "TRACE_COLOURS",
+    "TRACE_LABELS",
     "animation_html",
     "display_run",
     "export_html",
@@ -77,6 +81,7 @@ def export_html(
     traces: Mapping[str, Any] | None = None,
     platform_outline: bool = True,
     speed: float = 1.0,
+    title: str | None = None,
 ) -> Path:
     """Write the animation of ``q_trajectory`` to a self-contained HTML file.
 
@@ -93,6 +98,7 @@ def export_html(
         platform_outline: draw the platform footprint as a rectangle that moves
             with the platform.
         speed: playback speed [1]: 1 is real time, 2 twice as fast.
+        title: heading of the legend and the page (default: the robot's name).
 
     Returns:
         The path of the written file.
@@ -114,6 +120,7 @@ def export_html(
         traces=traces,
         platform_outline=platform_outline,
         speed=speed,
+        title=title,
     )
     try:
         out.write_text(text, encoding="utf-8")
@@ -132,6 +139,7 @@ def animation_html(
     traces: Mapping[str, Any] | None = None,
     platform_outline: bool = True,
     speed: float = 1.0,
+    title: str | None = None,
 ) -> str:
     """The self-contained HTML page of the animation, as text. Arguments as in :func:`export_html`."""
     times, q = check_trajectory(robot, times_s, q_trajectory)
@@ -142,7 +150,7 @@ def animation_html(
     indices = frame_indices(times, fps_value)
     geom_model = visual_model(robot)
     scene = build_scene(robot, geom_model, times, q, indices, speed_value, desired, trace_points, platform_outline)
-    return scene_html(scene, robot.name)
+    return scene_html(scene, robot.name if title is None else str(title))
 
 
 def notebook_display(
@@ -167,8 +175,8 @@ def notebook_display(
 
 def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
     """Keyword arguments of :func:`export_html` for a simulated run: the robot, times, configurations,
-    the desired end-effector path and the traces of Pr, the end effector and Pc (planar traces are
-    drawn at the end effector's height, Pc on the ground)."""
+    the desired end-effector path, the traces of Pr, the end effector and Pc (planar traces are
+    drawn at the end effector's height, Pc on the ground) and the run's title (robot and path)."""
     if result.robot is None:
         raise MobmanError(
             "this result carries no robot (loaded from disk?); pass it to mobman.viz.animation.export_html"
@@ -183,12 +191,16 @@ def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
     desired = result.log.get("ee_des")
     if desired is not None and desired.shape[1] == 2:
         desired = np.column_stack([desired, np.full(len(desired), ee_height)])
+    title = str(result.metadata.get("title") or result.metadata.get("case") or "")
+    if result.robot.name not in title:
+        title = f"{result.robot.name}: {title}" if title else result.robot.name
     return {
         "robot": result.robot,
         "times_s": result.t,
         "q_trajectory": result.log["q"],
         "desired_path": desired,
         "traces": traces,
+        "title": title,
     }
 
 

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from mobman._types import FloatArray
 from mobman.core.model import MobileManipulator
 from mobman.errors import ModelError
 
@@ -44,18 +45,11 @@ def visual_model(robot: MobileManipulator) -> Any:
     return reduced_geom
 
 
-def platform_footprint_m(robot: MobileManipulator, geom_model: Any = None) -> tuple[float, float, float, float]:
-    """(x_min, x_max, y_min, y_max) [m] in the platform frame of the visual geometry carried by the root
-    joint (``geom_model``: :func:`visual_model` of ``robot``, loaded when not given).
-
-    Falls back to the rectangle spanned by the driving wheels (axle midpoint +- wheel radius
-    along x, +- half-track along y) when the platform has no visual geometry.
-    """
-    geom_model = visual_model(robot) if geom_model is None else geom_model
-    corners = []
+def geometry_boxes(geom_model: Any) -> list[tuple[int, FloatArray]]:
+    """(parent joint id, corners (8, 3) [m]) of the local bounding box of every geometry of ``geom_model``,
+    placed in its parent joint's frame; geometries without a finite bounding box are left out."""
+    boxes = []
     for go in geom_model.geometryObjects:
-        if go.parentJoint != 1:
-            continue
         shape = go.geometry
         try:
             shape.computeLocalAABB()
@@ -66,8 +60,19 @@ def platform_footprint_m(robot: MobileManipulator, geom_model: Any = None) -> tu
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             continue
         box = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-        placed = box @ go.placement.rotation.T + go.placement.translation
-        corners.append(placed[:, :2])
+        boxes.append((int(go.parentJoint), box @ go.placement.rotation.T + go.placement.translation))
+    return boxes
+
+
+def platform_footprint_m(robot: MobileManipulator, geom_model: Any = None) -> tuple[float, float, float, float]:
+    """(x_min, x_max, y_min, y_max) [m] in the platform frame of the visual geometry carried by the root
+    joint (``geom_model``: :func:`visual_model` of ``robot``, loaded when not given).
+
+    Falls back to the rectangle spanned by the driving wheels (axle midpoint +- wheel radius
+    along x, +- half-track along y) when the platform has no visual geometry.
+    """
+    geom_model = visual_model(robot) if geom_model is None else geom_model
+    corners = [box[:, :2] for joint, box in geometry_boxes(geom_model) if joint == 1]
     if not corners:
         d = robot.drive
         x0, y0 = d.axle_midpoint_m

@@ -1,5 +1,5 @@
 """The description of an animation's scene: the MeshCat objects, their fixed transforms, the
-animated joint tracks and the camera, before anything is sent to MeshCat.
+animated joint tracks, the camera's track and the legend, before anything is sent to MeshCat.
 
 How the scene is organised (paths under MeshCat's ``/meshcat`` root)::
 
@@ -9,6 +9,14 @@ How the scene is organised (paths under MeshCat's ``/meshcat`` root)::
     robot/root_joint/platform_outline the footprint rectangle (moves with the platform)
     paths/desired_path                the desired end-effector path
     paths/traces/<name>               one line per trace
+    clock                             animated: its x is the simulated time shown [s]
+
+    camera_target                     animated: the point the camera looks at (the page's script aims
+                                      the viewer's orbit controls at it)
+
+The camera (MeshCat's ``/Cameras/default/rotated/<object>``) is animated too: it follows the
+robot, from the side its arm is on, far enough away that the whole robot stays in view (see
+:func:`camera_track`).
 """
 
 from __future__ import annotations
@@ -25,9 +33,9 @@ from mobman._types import FloatArray, IntArray
 from mobman.core.model import MobileManipulator
 from mobman.errors import ModelError
 from mobman.viz.checks import node_name
-from mobman.viz.geometry import platform_footprint_m
+from mobman.viz.geometry import geometry_boxes, platform_footprint_m
 from mobman.viz.meshes import meshcat_object, rgb_int
-from mobman.viz.tracks import joint_poses, pose_matrix
+from mobman.viz.tracks import frame_positions, joint_poses, pose_matrix, rotation_matrices
 
 #: Colour (0xRRGGBB) of the desired end-effector path.
 DESIRED_PATH_COLOUR = 0x32CD32
@@ -39,13 +47,52 @@ OUTLINE_COLOUR = 0xFFD700
 #: Lines (desired path, traces) keep at most about this many points (evenly strided, last point kept).
 MAX_LINE_POINTS = 2000
 
+#: What the lines of the run traces mean, by trace name (other names are shown as they are).
+TRACE_LABELS = {
+    "pr": "Pr, the platform's reference point",
+    "ee": "end effector",
+    "pc": "Pc, the platform's mass centre",
+    "end_effector": "end effector",
+    "reference_point": "reference point",
+}
+#: Legend labels of the desired path and of the platform outline.
+DESIRED_PATH_LABEL = "desired end-effector path"
+OUTLINE_LABEL = "platform footprint (moves with the platform)"
+
+#: Vertical field of view [deg] of MeshCat's default camera (a three.js PerspectiveCamera(75, ...)).
+CAMERA_FOV_DEG = 75.0
+#: Elevation [deg] of the camera above the horizontal plane through the point it looks at.
+CAMERA_ELEVATION_DEG = 35.0
+#: Angle [deg] from the direction platform -> end effector to the camera's azimuth, towards the arm's side.
+CAMERA_ARM_SIDE_DEG = 50.0
+#: Time constant [s of simulated time] of the smoothing of the camera's aim and azimuth (run forward and
+#: backward, so the camera neither lags nor leads the robot).
+CAMERA_SMOOTHING_S = 1.0
+#: Camera distance over the shortest one that keeps the whole robot in view at every frame [1]: the rest of
+#: the view shows the lines around it.
+CAMERA_MARGIN = 1.6
+
 ROBOT_NODE = "robot"
 PATHS_NODE = "paths"
 DESIRED_PATH_NODE = "desired_path"
 TRACES_NODE = "traces"
 OUTLINE_NODE = "platform_outline"
+CLOCK_NODE = "clock"
+CAMERA_TARGET_NODE = "camera_target"
 
 _OUTLINE_HEIGHT_M = 0.005  # [m] above the ground, so the outline is not hidden in the grid
+_MAX_BOX_FRAMES = 200  # frames sampled for the extent of the robot
+_SHORT_REACH_M = 0.01  # [m] end effector this close to the platform's axis: the camera uses the heading
+_SIDE_DEAD_BAND_M = 1e-3  # [m] mean lateral offset of the end effector below which it counts as centred
+
+
+@dataclass(frozen=True)
+class LegendEntry:
+    """One line of the legend: what a drawn line is, in the colour (0xRRGGBB) it is drawn in."""
+
+    label: str
+    colour: int
+    loop: bool = False  # a closed outline rather than a path
 
 
 @dataclass
@@ -59,8 +106,12 @@ class Scene:
     speed: float = 1.0
     duration_s: float = 0.0
     frame_count: int = 0
-    camera_target: FloatArray = field(default_factory=lambda: np.zeros(3))
-    camera_position: FloatArray = field(default_factory=lambda: np.array([3.0, -3.0, 2.0]))
+    # key times [s of simulated time from the first sample] of the tracks, the camera's and the clock's
+    key_times: FloatArray = field(default_factory=lambda: np.zeros(1))
+    # where the camera looks and where it is [m, world], one row per key time
+    camera_targets: FloatArray = field(default_factory=lambda: np.zeros((1, 3)))
+    camera_positions: FloatArray = field(default_factory=lambda: np.array([[3.0, -3.0, 2.0]]))
+    legend: list[LegendEntry] = field(default_factory=list)
 
 
 def trace_colours(count: int) -> list[int]:
@@ -95,9 +146,14 @@ def build_scene(
     footprint = platform_footprint_m(robot, geom_model)
     if platform_outline:
         _add_outline(scene, footprint, joint_names[1])
-    drawn = _add_lines(scene, desired, traces)
-    positions = _add_tracks(scene, robot.model, times, q, indices, animated, joint_names)
-    scene.camera_target, scene.camera_position = _camera(positions.reshape(-1, 3), drawn, footprint)
+    _add_lines(scene, desired, traces)
+    positions, quats = _add_tracks(scene, robot.model, times, q, indices, animated, joint_names)
+    scene.key_times = times[indices] - times[0]
+    sample, corners = _robot_corners(geometry_boxes(geom_model), animated, positions, quats)
+    ee = frame_positions(robot.model, q, indices, robot.end_effector_frame_id)
+    scene.camera_targets, scene.camera_positions = camera_track(
+        scene.key_times, positions[0], quats[0], ee, sample, corners
+    )
     return scene
 
 
@@ -144,20 +200,21 @@ def _add_outline(scene: Scene, footprint: tuple[float, float, float, float], roo
         ]
     )
     scene.objects.append((f"{ROBOT_NODE}/{root_name}/{OUTLINE_NODE}", _line(rect, OUTLINE_COLOUR, loop=True)))
+    scene.legend.append(LegendEntry(OUTLINE_LABEL, OUTLINE_COLOUR, loop=True))
 
 
-def _add_lines(scene: Scene, desired: FloatArray | None, traces: dict[str, FloatArray]) -> list[FloatArray]:
-    """The desired path and the traces, each a line; returns the points drawn."""
-    drawn: list[FloatArray] = []
-    if desired is not None:
-        pts = _line_points(desired)
-        drawn.append(pts)
-        scene.objects.append((f"{PATHS_NODE}/{DESIRED_PATH_NODE}", _line(pts, DESIRED_PATH_COLOUR)))
-    for (name, points), colour in zip(traces.items(), trace_colours(len(traces)), strict=True):
-        pts = _line_points(points)
-        drawn.append(pts)
-        scene.objects.append((f"{PATHS_NODE}/{TRACES_NODE}/{name}", _line(pts, colour)))
-    return drawn
+def _add_lines(scene: Scene, desired: FloatArray | None, traces: dict[str, FloatArray]) -> None:
+    """The desired path and the traces, each a line with its legend entry (the same colour value)."""
+    lines = [] if desired is None else [(f"{PATHS_NODE}/{DESIRED_PATH_NODE}", desired, DESIRED_PATH_COLOUR)]
+    lines += [
+        (f"{PATHS_NODE}/{TRACES_NODE}/{name}", points, colour)
+        for (name, points), colour in zip(traces.items(), trace_colours(len(traces)), strict=True)
+    ]
+    labels = [DESIRED_PATH_LABEL] if desired is not None else []
+    labels += [f"{TRACE_LABELS.get(name, name)} (trace)" for name in traces]
+    for (path, points, colour), label in zip(lines, labels, strict=True):
+        scene.objects.append((path, _line(_line_points(points), colour)))
+        scene.legend.append(LegendEntry(label, colour))
 
 
 def _add_tracks(
@@ -168,16 +225,16 @@ def _add_tracks(
     indices: IntArray,
     joints: list[int],
     joint_names: list[str],
-) -> FloatArray:
+) -> tuple[FloatArray, FloatArray]:
     """One track per joint of ``joints``, and its first pose as the node's transform; returns the joint
-    positions (J, K, 3) [m]."""
+    positions (J, K, 3) [m] and orientations (J, K, 4) (x, y, z, w)."""
     positions, quats = joint_poses(model, q, indices, joints)
     key_times = times[indices] - times[0]
     for n, jid in enumerate(joints):
         path = f"{ROBOT_NODE}/{joint_names[jid]}"
         scene.tracks[path] = (key_times, positions[n], quats[n])
         scene.transforms.append((path, pose_matrix(positions[n, 0], quats[n, 0])))
-    return positions
+    return positions, quats
 
 
 def _line_points(points: FloatArray) -> FloatArray:
@@ -199,15 +256,112 @@ def _homogeneous(placement: Any) -> FloatArray:
     return np.asarray(placement.homogeneous, dtype=float)
 
 
-def _camera(
-    joint_points: FloatArray, lines: list[FloatArray], footprint: tuple[float, float, float, float]
+def _robot_corners(
+    boxes: list[tuple[int, FloatArray]], animated: list[int], positions: FloatArray, quats: FloatArray
+) -> tuple[IntArray, FloatArray]:
+    """Up to :data:`_MAX_BOX_FRAMES` frame indices (S,) and, at each, the world corners (S, C, 3) [m] of the
+    geometries' bounding boxes (``boxes``, in their joint frames) and the joint origins, from the poses
+    ``positions`` (J, K, 3) and ``quats`` (J, K, 4) of the joints ``animated``."""
+    frames = positions.shape[1]
+    sample = np.unique(np.linspace(0, frames - 1, min(frames, _MAX_BOX_FRAMES)).round().astype(np.int64))
+    row = {jid: n for n, jid in enumerate(animated)}
+    corners = [positions[:, sample].transpose(1, 0, 2)]
+    for jid, box in boxes:
+        if jid == 0:
+            corners.append(np.broadcast_to(box, (len(sample), *box.shape)))
+        elif jid in row:
+            n = row[jid]
+            rotations = rotation_matrices(quats[n, sample])
+            corners.append(np.einsum("sij,cj->sci", rotations, box) + positions[n, sample, None, :])
+    return sample, np.concatenate(corners, axis=1)
+
+
+def camera_track(
+    key_times: FloatArray,
+    root_positions: FloatArray,
+    root_quats: FloatArray,
+    ee: FloatArray,
+    sample: IntArray,
+    corners: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
-    """Camera target and position [m, world] that frame the whole motion, seen from behind-right, above."""
-    pts = np.vstack([joint_points, *lines]) if lines else joint_points
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    reach = 0.5 * math.hypot(footprint[1] - footprint[0], footprint[3] - footprint[2])
-    extent = max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), float(hi[2] - lo[2])) + 2.0 * reach
-    target = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (max(lo[2], 0.0) + max(hi[2], 0.0))])
-    direction = np.array([-0.45, -1.0, 0.75])
-    distance = max(0.8 * extent, 2.0)
-    return target, target + distance * direction / np.linalg.norm(direction)
+    """Where the camera looks (K, 3) and where it is (K, 3) [m, world] at the K ``key_times`` [s].
+
+    It follows the robot: it looks at the midpoint of the platform origin (``root_positions`` (K, 3),
+    ``root_quats`` (K, 4) x, y, z, w) and the end effector ``ee`` (K, 3), at the robot's mid-height,
+    from :data:`CAMERA_ELEVATION_DEG` above the horizon. Its azimuth is the direction from the platform
+    to the end effector, turned :data:`CAMERA_ARM_SIDE_DEG` towards the side the end effector is on:
+    the arm is seen from its own side, not from behind the robot. Aim and azimuth are smoothed over
+    :data:`CAMERA_SMOOTHING_S`. Its distance is :data:`CAMERA_MARGIN` times the shortest at which
+    all of the robot's ``corners`` (S, C, 3) [m] at the frames ``sample`` (S,) stay in MeshCat's field
+    of view (:data:`CAMERA_FOV_DEG`, for any window at least as wide as it is high), at every frame.
+    """
+    azimuth = _arm_side_azimuth(key_times, root_positions[:, :2], _yaw(root_quats), ee[:, :2])
+    elevation = math.radians(CAMERA_ELEVATION_DEG)
+    direction = np.column_stack(
+        [
+            math.cos(elevation) * np.cos(azimuth),
+            math.cos(elevation) * np.sin(azimuth),
+            np.full(len(azimuth), math.sin(elevation)),
+        ]
+    )
+    middle = 0.5 * (root_positions[:, :2] + ee[:, :2])
+    targets = np.column_stack(
+        [
+            _smooth(key_times, middle[:, 0], CAMERA_SMOOTHING_S),
+            _smooth(key_times, middle[:, 1], CAMERA_SMOOTHING_S),
+            np.full(len(key_times), 0.5 * (min(float(corners[..., 2].min()), 0.0) + float(corners[..., 2].max()))),
+        ]
+    )
+    distance = CAMERA_MARGIN * _framing_distance(corners - targets[sample, None, :], direction[sample])
+    return targets, targets + distance * direction
+
+
+def _yaw(quats: FloatArray) -> FloatArray:
+    """Heading [rad] about the world z axis of the orientations ``quats`` (K, 4) (x, y, z, w)."""
+    x, y, z, w = quats.T
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _arm_side_azimuth(key_times: FloatArray, root_xy: FloatArray, yaw: FloatArray, ee_xy: FloatArray) -> FloatArray:
+    """Camera azimuths [rad] (K,): platform -> end effector, turned towards the end effector's side, smoothed."""
+    heading = np.column_stack([np.cos(yaw), np.sin(yaw)])
+    reach = ee_xy - root_xy
+    short = np.linalg.norm(reach, axis=1) < _SHORT_REACH_M
+    reach[short] = heading[short]
+    lateral = heading[:, 0] * reach[:, 1] - heading[:, 1] * reach[:, 0]  # > 0: left of the heading
+    side = 1.0 if float(np.mean(lateral)) > _SIDE_DEAD_BAND_M else -1.0  # the right unless clearly on the left
+    raw = np.unwrap(np.arctan2(reach[:, 1], reach[:, 0])) + side * math.radians(CAMERA_ARM_SIDE_DEG)
+    return _smooth(key_times, raw, CAMERA_SMOOTHING_S)
+
+
+def _smooth(times: FloatArray, values: FloatArray, tau_s: float) -> FloatArray:
+    """``values`` at ``times`` [s] through a first-order low-pass filter of time constant ``tau_s`` [s], run
+    forward and then backward (no phase lag), over the series extended 5 ``tau_s`` at each end along its
+    end slopes (so a motion at constant rate passes unchanged, at the ends too)."""
+    step = max(float(np.median(np.diff(times))), tau_s / 50.0)
+    pad = step * np.arange(math.ceil(5.0 * tau_s / step), 0, -1)  # [s] before the first sample, decreasing
+    head, tail = times <= times[0] + tau_s, times >= times[-1] - tau_s
+    head[:2], tail[-2:] = True, True
+    slope_start = np.polyfit(times[head], values[head], 1)[0]
+    slope_end = np.polyfit(times[tail], values[tail], 1)[0]
+    t = np.concatenate([times[0] - pad, times, times[-1] + pad[::-1]])
+    out = np.concatenate([values[0] - slope_start * pad, values, values[-1] + slope_end * pad[::-1]])
+    gains = 1.0 - np.exp(-np.diff(t) / tau_s)
+    for k in range(1, len(out)):
+        out[k] = out[k - 1] + gains[k - 1] * (out[k] - out[k - 1])
+    for k in range(len(out) - 2, -1, -1):
+        out[k] = out[k + 1] + gains[k] * (out[k] - out[k + 1])
+    return out[len(pad) : len(pad) + len(times)]
+
+
+def _framing_distance(corners: FloatArray, directions: FloatArray) -> float:
+    """The shortest distance [m] from the target at which, at each frame s, every corner (S, C, 3) [m, relative
+    to that frame's target] is inside the field of view seen from ``directions[s]`` (S, 3) (unit, target ->
+    camera, not vertical), in a window at least as wide as it is high."""
+    tan_half = math.tan(0.5 * math.radians(CAMERA_FOV_DEG))
+    right = np.cross(-directions, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right, axis=1, keepdims=True)
+    up = np.cross(right, -directions)
+    along = np.einsum("scj,sj->sc", corners, directions)
+    across = np.maximum(np.abs(np.einsum("scj,sj->sc", corners, right)), np.abs(np.einsum("scj,sj->sc", corners, up)))
+    return max(float(np.max(along + across / tan_half)), 0.1)

@@ -58,6 +58,29 @@ def joint_poses(model: Any, q: FloatArray, indices: IntArray, joints: list[int])
     return positions, quats
 
 
+def frame_positions(model: Any, q: FloatArray, indices: IntArray, frame_id: int) -> FloatArray:
+    """World positions (K, 3) [m] of the Pinocchio frame ``frame_id`` at the K samples ``indices`` of ``q``."""
+    data = model.createData()
+    out = np.empty((len(indices), 3))
+    for k, i in enumerate(indices):
+        pin.forwardKinematics(model, data, q[i])
+        out[k] = pin.updateFramePlacement(model, data, frame_id).translation
+    return out
+
+
+def rotation_matrices(quats: FloatArray) -> FloatArray:
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) in (x, y, z, w) order."""
+    x, y, z, w = np.moveaxis(np.asarray(quats, dtype=float), -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=-1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=-1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=-1),
+        ],
+        axis=-2,
+    )
+
+
 def pose_matrix(position: FloatArray, quat: FloatArray) -> FloatArray:
     """The 4x4 homogeneous transform of ``position`` (3,) [m] and ``quat`` (x, y, z, w)."""
     matrix = np.eye(4)
