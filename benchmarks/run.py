@@ -17,7 +17,8 @@ Sections (JSON keys):
   interleaved in the same process. For the limited law also the median and
   p99 of the calls that solved the QP and of those that did not, and the
   share of QP calls.
-* ``mujoco``: the paper robot in MuJoCo (``benchmarks/mujoco_model.py``)
+* ``mujoco``: the paper robot in MuJoCo (the model mobman generates,
+  ``mobman.sim.mujoco.mjcf_model``, stepped raw and through ``MujocoPlant``)
   against mobman's plant; skipped, with the reason, when mujoco is absent.
 * ``reproduce``: wall time and peak memory of ``mobman reproduce``.
 * ``memory``: peak RSS of long paper-mode runs, each in its own process.
@@ -467,10 +468,13 @@ def format_report(report: dict[str, Any]) -> str:
         if mj["status"] != "ok":
             lines.append(f"  skipped: {mj['reason']}")
         else:
-            lines.append(f"  MuJoCo {mj['mujoco_version']}, {mj['duration_s']:g} simulated s per run")
             lines.append(
-                f"  {'scenario':<11} {'plant':>7} {'MuJoCo Euler':>13} {'MuJoCo RK4':>11} {'mobman RK4':>11} "
-                f"{'mobman/MJ Euler':>16} {'mobman/MJ RK4':>14}   [ms wall per simulated s]"
+                f"  MuJoCo {mj['mujoco_version']}, model by mobman.sim.mujoco.mjcf_model (settled "
+                f"{mj['model']['settle_s']:g} s at reset), {mj['duration_s']:g} simulated s per run"
+            )
+            lines.append(
+                f"  {'scenario':<11} {'plant':>7} {'MuJoCo Euler':>13} {'MuJoCo RK4':>11} {'MJ implicitfast':>16} "
+                f"{'mobman RK4':>11} {'mobman/MJ Euler':>16} {'mobman/MJ RK4':>14}   [ms wall per simulated s]"
             )
             for name in ("constant", "torque_law"):
                 s = mj[name]
@@ -481,6 +485,7 @@ def format_report(report: dict[str, Any]) -> str:
                     lines.append(
                         f"  {name:<11} {backend:>7} {1e3 * s['mujoco_euler']['python_loop_wall_s_per_sim_s']:>13.1f} "
                         f"{1e3 * s['mujoco_rk4']['python_loop_wall_s_per_sim_s']:>11.1f} "
+                        f"{1e3 * s['mujoco_implicitfast']['python_loop_wall_s_per_sim_s']:>16.1f} "
                         f"{1e3 * s[f'mobman_{key}plant_wall_s_per_sim_s']:>11.1f} "
                         f"{s[f'ratio_mobman_{key}plant_to_mujoco_euler']:>16.2f} "
                         f"{s[f'ratio_mobman_{key}plant_to_mujoco_rk4']:>14.2f}"
@@ -490,6 +495,14 @@ def format_report(report: dict[str, Any]) -> str:
                 f"  (constant torques, one mj_step(m, d, nstep) call: {1e3 * c['nstep_wall_s_per_sim_s']:.1f} ms "
                 "per simulated s, no Python loop)"
             )
+            lines.append("  the same runs through mobman.sim.mujoco.MujocoPlant (step, and state for the law) [ms]:")
+            for name in ("constant", "torque_law"):
+                s = mj[name]
+                lines.append(
+                    f"    {name:<11} Euler {1e3 * s['mujoco_euler']['plant_wall_s_per_sim_s']:.1f}, "
+                    f"RK4 {1e3 * s['mujoco_rk4']['plant_wall_s_per_sim_s']:.1f}, "
+                    f"implicitfast {1e3 * s['mujoco_implicitfast']['plant_wall_s_per_sim_s']:.1f}"
+                )
             for name, ratio in mj["closed_loop_ratio"].items():
                 lines.append(f"  mobman closed loop {name} / MuJoCo Euler + simple law: {ratio:.1f}x")
             lines.append("  MuJoCo wheel slip over the run (right, left) and gap to mobman's final P0 pose:")

@@ -113,10 +113,16 @@ def test_mujoco_section_ran_or_says_why_not(quick_report: Report) -> None:
         return
     assert mj["status"] == "ok"
     assert "soft" in mj["note"] and "exact rolling constraints" in mj["note"]
+    assert "mjcf_model" in mj["model"]["built_by"] and mj["model"]["options"]["joint_limits"] is False
+    assert sorted(mj["model"]["contacts"]) == [f"support_{k}" for k in range(4)] + [
+        "wheel_left_contact",
+        "wheel_right_contact",
+    ]
     for scenario in ("constant", "torque_law"):
         s = mj[scenario]
-        _positive(s["mujoco_euler"]["python_loop_wall_s_per_sim_s"], f"mujoco.{scenario}.euler")
-        _positive(s["mujoco_rk4"]["python_loop_wall_s_per_sim_s"], f"mujoco.{scenario}.rk4")
+        for integrator in ("euler", "rk4", "implicitfast"):
+            for key in ("python_loop_wall_s_per_sim_s", "plant_wall_s_per_sim_s"):
+                _positive(s[f"mujoco_{integrator}"][key], f"mujoco.{scenario}.{integrator}.{key}")
         _positive(s["mobman_plant_wall_s_per_sim_s"], f"mujoco.{scenario}.mobman")
         _positive(s["ratio_mobman_plant_to_mujoco_euler"], f"mujoco.{scenario}.ratio")
         slip = s["mujoco_slip"]
@@ -125,6 +131,11 @@ def test_mujoco_section_ran_or_says_why_not(quick_report: Report) -> None:
             assert math.isfinite(x) and x >= 0
         for x in slip["wheel_travel_m"]:
             _positive(x, f"mujoco.{scenario}.wheel_travel_m")
+        _positive(slip["base_sink_m"], f"mujoco.{scenario}.base_sink_m")  # soft contacts: P sinks below the floor
+        assert slip["base_sink_m"] < 1e-3
+        for x in s["final_pose_gap"].values():
+            assert math.isfinite(x) and x >= 0
+    _positive(mj["constant"]["mujoco_euler"]["nstep_wall_s_per_sim_s"], "mujoco.constant.euler.nstep")
     for name, ratio in mj["closed_loop_ratio"].items():
         _positive(ratio, f"mujoco.closed_loop_ratio.{name}")
 
@@ -143,43 +154,91 @@ def test_main_job_and_memory_numbers(quick_report: Report) -> None:
     assert runs[2]["samples"] > runs[1]["samples"]  # the dense log keeps more samples of the same run
 
 
-@pytest.mark.skipif(not _mujoco_installed(), reason="mujoco is not installed (the bench extra)")
-def test_mujoco_model_matches_mobman() -> None:
-    """The generated MJCF has mobman's mass, mass centre, end-effector position and planar mass matrix."""
-    import mujoco
-    import numpy as np
-    import pinocchio as pin
-
+def _mujoco_bench() -> Any:
     sys.path.insert(0, str(BENCH))
     try:
-        from mujoco_model import ARM_JOINTS, BASE_BODY, WHEEL_JOINTS, paper_robot_mjcf
+        import mujoco_bench
     finally:
         sys.path.remove(str(BENCH))
-    from mobman.description.robots import paper_robot
+    return mujoco_bench
 
-    arm_q = np.array([0.4, -1.2])
-    m = mujoco.MjModel.from_xml_string(paper_robot_mjcf())
-    d = mujoco.MjData(m)
-    d.qpos[[m.jnt_qposadr[m.joint(j).id] for j in ARM_JOINTS]] = arm_q
-    mujoco.mj_forward(m, d)
-    robot = paper_robot()
-    data = robot.create_data()
-    q = robot.configuration(robot.neutral_coordinates(arm=arm_q))
-    base = m.body(BASE_BODY).id
-    assert m.body_subtreemass[base] == pytest.approx(pin.computeTotalMass(robot.model), rel=1e-12)
-    np.testing.assert_allclose(d.subtree_com[base], pin.centerOfMass(robot.model, data, q), atol=1e-12)
-    pin.framesForwardKinematics(robot.model, data, q)
-    np.testing.assert_allclose(
-        d.site("end_effector").xpos, data.oMf[robot.end_effector_frame_id].translation, atol=1e-12
-    )
-    # planar mass matrix: MuJoCo's free joint (x, y, yaw) and hinges against Pinocchio's planar root and joints
-    full = np.zeros((m.nv, m.nv))
-    try:
-        mujoco.mj_fullM(m, d, full)  # mujoco >= 4
-    except TypeError:
-        mujoco.mj_fullM(m, full, d.qM)  # mujoco 3
-    mj_idx = [0, 1, 5] + [m.jnt_dofadr[m.joint(j).id] for j in WHEEL_JOINTS + ARM_JOINTS]
-    pin_idx = [0, 1, 2] + [robot.model.joints[robot.model.getJointId(j)].idx_v for j in WHEEL_JOINTS + ARM_JOINTS]
-    m_pin = pin.crba(robot.model, data, q)
-    m_pin = np.triu(m_pin) + np.triu(m_pin, 1).T
-    np.testing.assert_allclose(full[np.ix_(mj_idx, mj_idx)], m_pin[np.ix_(pin_idx, pin_idx)], atol=1e-12)
+
+needs_mujoco = pytest.mark.skipif(not _mujoco_installed(), reason="mujoco is not installed (the bench extra)")
+
+
+@needs_mujoco
+def test_the_mujoco_benchmark_runs_mobmans_model_of_the_paper_robot() -> None:
+    """The benchmark's MuJoCo model is mobman's generated one, with the integrator asked, no joint ranges,
+    and the addresses it reads are the paper robot's wheel and arm joints; it starts settled at rest."""
+    import mujoco
+    import numpy as np
+
+    from mobman.description.robots import paper_robot
+    from mobman.sim.mujoco import MujocoOptions
+    from mobman.sim.mujoco.mjcf import mjcf_text
+
+    mb = _mujoco_bench()
+    bench = mb.MujocoRobot("RK4")
+    m = bench.model
+    want, _ = mjcf_text(paper_robot(), MujocoOptions(timestep_s=1e-3, integrator="RK4", joint_limits=False))
+    assert bench.plant.mujoco_model.xml == want
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 and m.opt.timestep == mb.DT_S
+    assert not m.jnt_limited.any()
+
+    def joint_of(address: int, kind: str) -> str:
+        adr = m.jnt_dofadr if kind == "dof" else m.jnt_qposadr
+        return m.joint(int(np.flatnonzero(adr == address)[0])).name
+
+    assert [joint_of(a, "dof") for a in bench.wheel_dof] == ["wheel_right_joint", "wheel_left_joint"]
+    assert [m.joint(j).name for j in bench.wheel_joints] == ["wheel_right_joint", "wheel_left_joint"]
+    assert [m.body(b).name for b in bench.wheel_bodies] == ["wheel_right_link", "wheel_left_link"]
+    assert [joint_of(a, "qpos") for a in bench.arm_qpos] == ["arm_joint1", "arm_joint2"]
+    assert [joint_of(a, "dof") for a in bench.arm_dof] == ["arm_joint1", "arm_joint2"]
+    assert bench.wheel_radii_m == [0.15, 0.15]
+    d = bench.settled()
+    coords, nu = bench.plant.state()
+    np.testing.assert_allclose(coords, bench.start, rtol=0, atol=1e-15)  # the heading comes from the quaternion
+    np.testing.assert_array_equal(coords[bench.robot.arm_v_indices], mb.PREFERRED_ARM_Q)
+    assert not nu.any() and not d.qvel.any() and d.time == 0.0
+    assert -1e-3 < d.qpos[2] < 0.0  # settled: sunk into the soft floor, less than a millimetre
+
+
+@needs_mujoco
+@pytest.mark.parametrize("with_law", [False, True], ids=["constant", "torque_law"])
+def test_the_timed_mujoco_loops_and_the_slip_replay_are_one_run(with_law: bool) -> None:
+    """The raw mj_step loop, the MujocoPlant loop and the slip replay simulate the same run, bit for bit."""
+    import numpy as np
+
+    mb = _mujoco_bench()
+    bench = mb.MujocoRobot("Euler")
+    law = mb.SimpleLaw() if with_law else None
+    n = 150
+    finals = []
+    for loop in (mb._raw_loop, mb._plant_loop):
+        loop(bench, n, law)
+        finals.append(np.concatenate([bench.plant.data.qpos, bench.plant.data.qvel]))
+    assert np.abs(finals[0][-bench.model.nv :]).max() > 0.1  # it moved
+    np.testing.assert_array_equal(finals[0], finals[1])
+    slip = mb.mujoco_slip(bench, n * mb.DT_S, law)
+    np.testing.assert_array_equal(np.concatenate([bench.plant.data.qpos, bench.plant.data.qvel]), finals[0])
+    assert slip["final_pose"] == bench.pose()
+
+
+@needs_mujoco
+def test_the_wheel_slip_accounts_for_the_gap_between_travel_and_rolling() -> None:
+    """Constant forward torques (the wheels never turn back): each wheel centre's travel differs from
+    r times its rotation by at most the measured slip (plus the last step, which the slip's samples, taken
+    at the start of each step, leave out), and the slip is a small part of the travel."""
+    import numpy as np
+
+    mb = _mujoco_bench()
+    bench = mb.MujocoRobot("Euler")
+    slip = mb.mujoco_slip(bench, 0.3, None)
+    mm, d = bench.plant.mujoco_model, bench.plant.data
+    r = np.array(bench.wheel_radii_m)
+    rolled = r * d.qpos[mm.nu_qpos[:2]]  # the wheels start at angle 0
+    travel = np.array(slip["wheel_travel_m"])
+    slid = np.array(slip["rolling_slip_m"]) + np.array(slip["lateral_slip_m"])
+    assert (rolled > 0.01).all()
+    assert (np.abs(travel - rolled) <= slid + mb.DT_S * r * np.abs(d.qvel[mm.nu_dof[:2]]) + 1e-9).all()
+    assert (slid < 0.05 * travel).all()

@@ -57,8 +57,9 @@ def test_sensor_noise_is_reproducible_from_its_seed(paper_robot):
 
 def test_encoders_read_whole_counts(paper_robot):
     res_w, res_a = 2 * math.pi / 4096, 1e-3
-    sensor = Sensor(paper_robot, Faults(), SensingOptions(wheel_encoder_resolution_rad=res_w,
-                                                          arm_encoder_resolution=res_a), DT)
+    sensor = Sensor(
+        paper_robot, Faults(), SensingOptions(wheel_encoder_resolution_rad=res_w, arm_encoder_resolution=res_a), DT
+    )
     rng = np.random.default_rng(0)
     coords = rng.uniform(-3, 3, paper_robot.nv)
     seen, _ = sensor.measure(coords, np.zeros(paper_robot.n_nu))
@@ -102,8 +103,12 @@ def test_localization_fixes_reset_the_estimate(paper_robot):
     each fix and drifts only in between; without fixes it drifts the whole way."""
     states = _arc(paper_robot, np.array([2.0, 2.0]), 1000)
     believed = controller_robot(paper_robot, Faults(wheel_radius_error=0.02))
-    fixed = Sensor(believed, Faults(), SensingOptions(odometry=True, localization_rate_hz=10.0,
-                                                      localization_noise_m=1e-3, seed=2), DT)
+    fixed = Sensor(
+        believed,
+        Faults(),
+        SensingOptions(odometry=True, localization_rate_hz=10.0, localization_noise_m=1e-3, seed=2),
+        DT,
+    )
     errors = [abs(fixed.measure(c, nu)[0][0] - c[0]) for c, nu in states]
     v = 0.02 * 2.0 * paper_robot.drive.wheel_radius_m  # drift rate of the wrong radius [m/s]
     assert max(errors) <= 0.1 * v + 5e-3  # at most one fix interval of drift plus a 5-sigma fix error
