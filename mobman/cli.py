@@ -393,20 +393,26 @@ def _add_reproduce(sub: Any) -> None:
     rep.add_argument("--no-html", dest="html", action="store_false", help="skip the MeshCat HTML animations")
     rep.add_argument("--fps", type=float, default=30.0, help="animation frame rate [1/s]")
     rep.add_argument("--quiet", action="store_true", help="no progress bars")
-    rep.add_argument(
-        "--plant",
-        choices=("exact", "mujoco"),
-        help="run the cases in full mode (the seed's coordination) on this plant: exact = mobman's coupled "
-        "dynamics, mujoco = an independent MuJoCo model with wheel contacts; not given: the seed's paper mode",
-    )
-    _add_interface_options(rep)
+    _add_interface_options(rep, plant_default=None, plant_help=_REPRODUCE_PLANT_HELP)
     rep.set_defaults(func=_reproduce)
 
 
-def _add_interface_options(p: argparse.ArgumentParser) -> None:
-    """The actuation and sensing flags of a full-mode run (:func:`_interface`)."""
+_RUN_PLANT_HELP = (
+    "full mode: exact = mobman's coupled dynamics (wheels never slip); mujoco = an independent MuJoCo model of "
+    "the robot with wheel contacts (pip install 'mobman[mujoco]')"
+)
+_REPRODUCE_PLANT_HELP = (
+    "run the cases in full mode (the seed's coordination) on this plant: exact = mobman's coupled dynamics, "
+    "mujoco = an independent MuJoCo model with wheel contacts; not given: the seed's paper mode"
+)
+
+
+def _add_interface_options(p: argparse.ArgumentParser, *, plant_default: str | None, plant_help: str) -> None:
+    """The plant, actuation and sensing flags of a full-mode run (:func:`_interface`); ``run`` defaults to the
+    exact plant, ``reproduce`` to the seed's paper mode (no plant)."""
     from mobman.sim.actuation import ACTUATION_MODES
 
+    p.add_argument("--plant", choices=("exact", "mujoco"), default=plant_default, help=plant_help)
     p.add_argument(
         "--actuation",
         choices=ACTUATION_MODES,
@@ -511,14 +517,7 @@ def _add_run(sub: Any) -> None:
         default="qp",
         help="with --limits urdf: qp = the limited law (default), clip = the unconstrained law, torques clipped",
     )
-    run.add_argument(
-        "--plant",
-        choices=("exact", "mujoco"),
-        default="exact",
-        help="full mode: exact = mobman's coupled dynamics (wheels never slip); mujoco = an independent "
-        "MuJoCo model of the robot with wheel contacts (pip install 'mobman[mujoco]')",
-    )
-    _add_interface_options(run)
+    _add_interface_options(run, plant_default="exact", plant_help=_RUN_PLANT_HELP)
     run.add_argument("--speed", type=float, default=0.3, help="end-effector path speed [m/s]")
     run.add_argument("--seed", type=int, default=0, help="seed of the online path")
     run.add_argument("--no-html", dest="html", action="store_false", help="skip the MeshCat HTML animation")
