@@ -1,8 +1,9 @@
 """The axes of a sweep configuration: each parameter's values, checked and normalized.
 
 A grid axis is a number (fixed), a list of values or an inclusive ``{"start", "stop", "step"}``
-range; a random axis is a number (fixed) or a uniform ``{"low", "high"}`` range. Values are in the
-parameter's unit (see :mod:`mobman.studies.sweep`).
+range; a random axis is a number (fixed) or a uniform ``{"low", "high"}`` range (high excluded). Values
+are in the parameter's unit and of its kind (:class:`mobman.studies.sweep.schema.Parameter`): integer
+parameters (seeds) take integers, and their random ranges draw integers.
 """
 
 from __future__ import annotations
@@ -14,9 +15,7 @@ from typing import Any
 import numpy as np
 
 from mobman.errors import InputError
-
-#: Parameters that must be > 0: speed [m/s] and gains [1/s^2], [1/s].
-POSITIVE = frozenset({"speed_m_s", "kp", "kd"})
+from mobman.studies.sweep.schema import Parameter
 
 
 def number(where: str, value: Any) -> float:
@@ -29,9 +28,19 @@ def number(where: str, value: Any) -> float:
     return x + 0.0  # turns -0.0 into 0.0, so that equal points hash equally
 
 
-def _check_parameter_value(name: str, value: float, where: str) -> None:
-    if name in POSITIVE and not value > 0.0:
+def _check_parameter_value(param: Parameter, value: float, where: str) -> float | int:
+    """``value`` checked against the kind of ``param``; an ``int`` for an integer parameter."""
+    if param.kind == "positive" and not value > 0.0:
         raise InputError(f"{where} must be > 0, got {value!r}")
+    if param.kind == "nonnegative" and not value >= 0.0:
+        raise InputError(f"{where} must be >= 0, got {value!r}")
+    if param.kind == "relative" and not -0.5 < value < 0.5:
+        raise InputError(f"{where} is a relative error and must lie in (-0.5, 0.5), got {value!r}")
+    if param.kind == "integer":
+        if value != math.floor(value) or value < 0.0:
+            raise InputError(f"{where} must be an integer >= 0, got {value!r}")
+        return int(value)
+    return value
 
 
 def _inclusive_range(name: str, spec: Mapping[str, Any]) -> tuple[float, ...]:
@@ -46,8 +55,9 @@ def _inclusive_range(name: str, spec: Mapping[str, Any]) -> tuple[float, ...]:
     return tuple(round(start + k * step, 12) + 0.0 for k in range(n))
 
 
-def grid_axis(name: str, spec: Any) -> tuple[float, ...]:
-    """The values of the grid axis ``name`` given as ``spec`` (number, list or start/stop/step range)."""
+def grid_axis(param: Parameter, spec: Any) -> tuple[float, ...]:
+    """The values of the grid axis of ``param`` given as ``spec`` (number, list or start/stop/step range)."""
+    name = param.name
     if isinstance(spec, Mapping):
         keys = set(spec)
         if keys != {"start", "stop", "step"}:
@@ -63,13 +73,12 @@ def grid_axis(name: str, spec: Any) -> tuple[float, ...]:
         values = (number(f"parameters.{name}", spec),)
     if len(set(values)) != len(values):
         raise InputError(f"parameters.{name}: values repeat: {list(values)}")
-    for v in values:
-        _check_parameter_value(name, v, f"parameters.{name} value")
-    return values
+    return tuple(_check_parameter_value(param, v, f"parameters.{name} value") for v in values)
 
 
-def random_axis(name: str, spec: Any) -> tuple[float, ...]:
-    """``(low, high)`` of the random axis ``name``, or ``(value,)`` when ``spec`` is a number (fixed)."""
+def random_axis(param: Parameter, spec: Any) -> tuple[float, ...]:
+    """``(low, high)`` of the random axis of ``param``, or ``(value,)`` when ``spec`` is a number (fixed)."""
+    name = param.name
     if isinstance(spec, Mapping):
         keys = set(spec)
         if keys != {"low", "high"}:
@@ -78,13 +87,23 @@ def random_axis(name: str, spec: Any) -> tuple[float, ...]:
         high = number(f"parameters.{name}.high", spec["high"])
         if not low < high:
             raise InputError(f"parameters.{name}: low must be < high, got low={low!r}, high={high!r}")
-        if name in POSITIVE and low < 0.0:
-            raise InputError(f"parameters.{name}: the range must lie in (0, inf), got low={low!r}")
-        return (low, high)
+        _check_range(param, low, high)
+        return (int(low), int(high)) if param.kind == "integer" else (low, high)
     if isinstance(spec, (list, tuple)):
         raise InputError(
             f'parameters.{name}: random sampling takes a number (fixed) or {{"low": ..., "high": ...}}, not a list'
         )
-    value = number(f"parameters.{name}", spec)
-    _check_parameter_value(name, value, f"parameters.{name}")
-    return (value,)
+    return (_check_parameter_value(param, number(f"parameters.{name}", spec), f"parameters.{name}"),)
+
+
+def _check_range(param: Parameter, low: float, high: float) -> None:
+    """Refuse a random range ``[low, high)`` [unit of ``param``] outside the values of its kind."""
+    name = param.name
+    if param.kind in ("positive", "nonnegative") and low < 0.0:
+        bounds = "(0, inf)" if param.kind == "positive" else "[0, inf)"
+        raise InputError(f"parameters.{name}: the range must lie in {bounds}, got low={low!r}")
+    if param.kind == "relative" and not (-0.5 < low and high <= 0.5):
+        raise InputError(f"parameters.{name}: the range must lie in (-0.5, 0.5), got [{low!r}, {high!r})")
+    if param.kind == "integer":
+        _check_parameter_value(param, low, f"parameters.{name}.low")
+        _check_parameter_value(param, high, f"parameters.{name}.high")

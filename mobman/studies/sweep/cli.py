@@ -14,32 +14,40 @@ from mobman.studies.sweep.runner import run_sweep
 
 def _cli_sweep(args: argparse.Namespace) -> int:
     config = SweepConfig.from_json(args.config)
+    what = "paper mode" if config.choices is None else f"full mode, {config.choices.describe()}"
     print(
-        f"sweep '{config.name}': {config.n_points} points ({config.sampling}), "
+        f"sweep '{config.name}': {config.n_points} points ({config.sampling}), {what}, "
         f"{config.duration_s:g} s at {config.control_rate_hz:g} Hz each",
         flush=True,
     )
-    result = run_sweep(config, args.out, workers=args.workers, progress=args.progress, scheduler=args.scheduler)
+    result = run_sweep(
+        config, args.out, workers=args.workers, progress=args.progress, scheduler=args.scheduler, batch=args.batch
+    )
     print(result.summary())
     return 0
 
 
 def add_cli(subparsers: Any) -> argparse.ArgumentParser:
-    """Register ``mobman sweep CONFIG --out DIR [--workers N] [--scheduler tcp://...] [--no-progress]``.
+    """Register ``mobman sweep CONFIG --out DIR [--workers N] [--scheduler tcp://...] [--batch N] [--no-progress]``.
 
     ``subparsers`` is what ``ArgumentParser.add_subparsers()`` returned; the command's handler is
     stored as ``func`` (returns the exit code) and raises :class:`MobmanError` on bad input.
     """
     sp = subparsers.add_parser(
         "sweep",
-        help="a parameter sweep of the paper case on a local process pool or a Dask cluster",
-        description="Run a parameter sweep of the paper case (see docs/sweeps.md). Restarting it on the same "
-        "--out directory runs only the points missing from results.csv.",
+        help="a parameter sweep (paper case or whole-body runs) on a local process pool or a Dask cluster",
+        description="Run a parameter sweep of the paper case or of whole-body runs (see docs/sweeps.md). "
+        "Restarting it on the same --out directory runs only the points missing from results.csv.",
     )
     sp.add_argument("config", help="sweep configuration (JSON)")
-    sp.add_argument("--out", required=True, help="output directory (results.csv, config.json, overview.png)")
+    sp.add_argument(
+        "--out", required=True, help="output directory (results.csv, config.json, overview.png or distribution.png)"
+    )
     sp.add_argument("--workers", type=int, default=None, help="local worker processes (default: number of CPUs)")
     sp.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, e.g. tcp://host:8786")
+    sp.add_argument(
+        "--batch", type=int, default=1, help="points per job (default 1; more divide a Dask scheduler's cost per job)"
+    )
     sp.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     sp.set_defaults(func=_cli_sweep)
     return sp

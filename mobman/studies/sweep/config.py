@@ -1,4 +1,4 @@
-"""The sweep configuration: what to vary, how to sample it and how long each run is."""
+"""The sweep configuration: which mode, what to vary, how to sample it and how long each run is."""
 
 from __future__ import annotations
 
@@ -14,28 +14,49 @@ import numpy as np
 
 from mobman.errors import InputError
 from mobman.studies.sweep.axes import grid_axis, number, random_axis
-from mobman.studies.sweep.schema import DEFAULTS, PARAMETERS, point_id
+from mobman.studies.sweep.choices import CHOICE_KEYS, FullChoices
+from mobman.studies.sweep.schema import MODES, SPECS, point_id
 
 _SAMPLINGS = ("grid", "random")
 _CONFIG_KEYS = frozenset(
-    {"name", "sampling", "parameters", "samples", "seed", "duration_s", "control_rate_hz", "settle_time_s"}
+    {"name", "mode", "sampling", "parameters", "samples", "seed", "duration_s", "control_rate_hz", "settle_time_s"}
+    | set(CHOICE_KEYS)
 )
 
 
-def _normalize_parameters(raw: Any, sampling: str) -> tuple[tuple[str, tuple[float, ...]], ...]:
-    """``(name, values)`` pairs (or a mapping) as checked axes, sorted in the order of :data:`PARAMETERS`."""
+def _normalize_parameters(raw: Any, sampling: str, mode: str) -> tuple[tuple[str, tuple[float, ...]], ...]:
+    """``(name, values)`` pairs (or a mapping) as checked axes, sorted in the order of the mode's parameters."""
+    specs = {p.name: p for p in SPECS[mode]}
     pairs = list(raw.items()) if isinstance(raw, Mapping) else list(raw)
     normalized: dict[str, tuple[float, ...]] = {}
     for pair in pairs:
         if not isinstance(pair, (tuple, list)) or len(pair) != 2:
             raise InputError(f"parameters must be (name, values) pairs, got {pair!r}")
         name, spec = pair
-        if name not in PARAMETERS:
-            raise InputError(f"unknown sweep parameter {name!r}; the parameters are {', '.join(PARAMETERS)}")
+        if name not in specs:
+            raise InputError(
+                f"unknown sweep parameter {name!r} for mode {mode!r}; the parameters are {', '.join(specs)}"
+            )
         if name in normalized:
             raise InputError(f"sweep parameter {name!r} is given twice")
-        normalized[name] = grid_axis(name, spec) if sampling == "grid" else random_axis(name, spec)
-    return tuple((n, normalized[n]) for n in PARAMETERS if n in normalized)
+        param = specs[name]
+        normalized[name] = grid_axis(param, spec) if sampling == "grid" else random_axis(param, spec)
+    return tuple((n, normalized[n]) for n in specs if n in normalized)
+
+
+def _split_settings(settings: Mapping[str, Any]) -> dict[str, Any]:
+    """Keyword settings of :meth:`SweepConfig.grid` and :meth:`SweepConfig.random` with the run-level
+    choices (``robot=``, ``path=``, ...) gathered into ``choices``."""
+    out = {k: v for k, v in settings.items() if k not in CHOICE_KEYS}
+    given = {k: v for k, v in settings.items() if k in CHOICE_KEYS}
+    if given:
+        if out.get("mode", "paper") != "full":
+            raise InputError(
+                f'{", ".join(sorted(given))}: run-level choices are for "mode": "full"; a paper-mode sweep runs '
+                "the paper robot on a straight line"
+            )
+        out["choices"] = FullChoices(**given)
+    return out
 
 
 @dataclass(frozen=True)
@@ -46,10 +67,11 @@ class SweepConfig:
     constructor accepts the normalized form.
 
     Attributes:
-        parameters: ``(name, values)`` pairs, names from :data:`PARAMETERS`, sorted in that order.
+        parameters: ``(name, values)`` pairs, names from :data:`PARAMETERS` (paper mode) or
+            :data:`FULL_PARAMETERS` (full mode), sorted in that order.
             For ``sampling="grid"``: the values of the axis (one value = fixed). For
             ``sampling="random"``: ``(low, high)`` of a uniform range, or ``(value,)`` (fixed).
-            Parameters not listed take :data:`DEFAULTS`.
+            Parameters not listed take :data:`DEFAULTS` (:data:`FULL_DEFAULTS`).
         sampling: ``"grid"`` (cartesian product of the axes) or ``"random"``.
         samples: number of random points (random sampling only, >= 1).
         seed: seed of the random points (random sampling only).
@@ -58,6 +80,10 @@ class SweepConfig:
         settle_time_s: the errors ``*_after_settle_m`` are taken after this time [s];
             ``None`` = min(5 s, duration_s / 2).
         name: label of the sweep (figure titles).
+        mode: ``"paper"`` (the seed's paper case, the default) or ``"full"`` (whole-body runs of a named
+            robot on a named path).
+        choices: the run-level choices of a full-mode sweep (default :class:`FullChoices`); ``None`` in
+            paper mode.
     """
 
     parameters: tuple[tuple[str, tuple[float, ...]], ...] = ()
@@ -68,17 +94,31 @@ class SweepConfig:
     control_rate_hz: float = 1000.0
     settle_time_s: float | None = None
     name: str = "sweep"
+    mode: str = "paper"
+    choices: FullChoices | None = None
 
     def __post_init__(self) -> None:
         if self.sampling not in _SAMPLINGS:
             raise InputError(f"sampling must be one of {_SAMPLINGS}, got {self.sampling!r}")
-        object.__setattr__(self, "parameters", _normalize_parameters(self.parameters, self.sampling))
+        self._check_mode()
+        object.__setattr__(self, "parameters", _normalize_parameters(self.parameters, self.sampling, self.mode))
         self._check_samples_and_seed()
         self._normalize_run_settings()
         if not isinstance(self.name, str) or not self.name:
             raise InputError(f"name must be a non-empty string, got {self.name!r}")
         if self.n_points > 1_000_000:
             raise InputError(f"the sweep has {self.n_points} points; split it (at most 1,000,000)")
+
+    def _check_mode(self) -> None:
+        if self.mode not in MODES:
+            raise InputError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
+        if self.mode == "paper" and self.choices is not None:
+            raise InputError('run-level choices (robot, path, ...) are for "mode": "full"')
+        if self.mode == "full":
+            if self.choices is None:
+                object.__setattr__(self, "choices", FullChoices())
+            elif not isinstance(self.choices, FullChoices):
+                raise InputError(f"choices must be a FullChoices, got {type(self.choices).__name__}")
 
     def _check_samples_and_seed(self) -> None:
         if isinstance(self.samples, bool) or not isinstance(self.samples, (int, np.integer)):
@@ -115,14 +155,19 @@ class SweepConfig:
     @classmethod
     def grid(cls, parameters: Mapping[str, Any], **settings: Any) -> SweepConfig:
         """A grid sweep: ``parameters`` maps a name to a number, a list of values or
-        ``{"start", "stop", "step"}`` (stop included); ``settings`` are the other fields."""
-        return cls(parameters=tuple(parameters.items()), sampling="grid", **settings)
+        ``{"start", "stop", "step"}`` (stop included); ``settings`` are the other fields and, in full
+        mode, the run-level choices (``robot="tiago"``, ``path="circle"``, ...)."""
+        return cls(parameters=tuple(parameters.items()), sampling="grid", **_split_settings(settings))
 
     @classmethod
     def random(cls, parameters: Mapping[str, Any], samples: int, seed: int = 0, **settings: Any) -> SweepConfig:
         """A random sweep of ``samples`` points: ``parameters`` maps a name to a number (fixed) or
-        ``{"low", "high"}`` (uniform); ``settings`` are the other fields."""
-        return cls(parameters=tuple(parameters.items()), sampling="random", samples=samples, seed=seed, **settings)
+        ``{"low", "high"}`` (uniform); ``settings`` are the other fields and, in full mode, the run-level
+        choices (``robot="tiago"``, ``path="circle"``, ...)."""
+        return cls(
+            parameters=tuple(parameters.items()), sampling="random", samples=samples, seed=seed,
+            **_split_settings(settings),
+        )  # fmt: skip
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> SweepConfig:
@@ -139,7 +184,7 @@ class SweepConfig:
         if not isinstance(params, Mapping):
             raise InputError(f"parameters must be a JSON object of name -> values, got {params!r}")
         kwargs = {k: v for k, v in data.items() if k != "parameters"}
-        return cls(parameters=tuple(params.items()), **kwargs)
+        return cls(parameters=tuple(params.items()), **_split_settings(kwargs))
 
     @classmethod
     def from_json(cls, path: str | Path) -> SweepConfig:
@@ -166,7 +211,10 @@ class SweepConfig:
                 params[name] = {"low": values[0], "high": values[1]}
             else:
                 params[name] = values[0] if len(values) == 1 else list(values)
-        out: dict[str, Any] = {"name": self.name, "sampling": self.sampling, "parameters": params}
+        out: dict[str, Any] = {"name": self.name}
+        if self.choices is not None:
+            out.update(mode=self.mode, **self.choices.as_dict())
+        out.update(sampling=self.sampling, parameters=params)
         if self.sampling == "random":
             out.update(samples=int(self.samples), seed=int(self.seed))
         out.update(duration_s=self.duration_s, control_rate_hz=self.control_rate_hz)
@@ -192,15 +240,22 @@ class SweepConfig:
         """Names of the parameters that take more than one value."""
         return tuple(n for n, v in self.parameters if len(v) > 1)
 
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """The mode's parameters, in the order of grid expansion, hashing and the random streams."""
+        return tuple(p.name for p in SPECS[self.mode])
+
     def points(self) -> list[dict[str, Any]]:
         """Every point, as the ``dict`` :func:`~mobman.studies.sweep.run_point` takes, in index order.
 
-        A grid expands to the cartesian product of its axes, the last parameter of
-        :data:`PARAMETERS` varying fastest. Random points draw each ranged parameter from its
-        own stream seeded by ``(seed, parameter position)``, so more samples extend the list
-        and adding a parameter leaves the other parameters' draws unchanged.
+        A grid expands to the cartesian product of its axes, the last of the mode's parameters
+        varying fastest. Random points draw each ranged parameter from its own stream seeded by
+        ``(seed, parameter position)``, so more samples extend the list and adding a parameter
+        leaves the other parameters' draws unchanged. A full-mode point also carries ``mode`` and
+        the run-level choices.
         """
         columns = self._grid_columns() if self.sampling == "grid" else self._random_columns()
+        fixed: dict[str, Any] = {} if self.choices is None else {"mode": self.mode, **self.choices.as_dict()}
         run = {
             "duration_s": self.duration_s,
             "control_rate_hz": self.control_rate_hz,
@@ -208,28 +263,35 @@ class SweepConfig:
         }
         out = []
         for i in range(self.n_points):
-            point: dict[str, Any] = {name: columns[name][i] for name in PARAMETERS}
-            point.update(run)
+            point: dict[str, Any] = {**fixed, **{name: columns[name][i] for name in self.parameter_names}, **run}
             out.append({"index": i, "point_id": point_id(point), **point})
         return out
 
-    def _grid_columns(self) -> dict[str, list[float]]:
+    def _grid_columns(self) -> dict[str, list[Any]]:
         """Each parameter's value at every grid point, the last parameter varying fastest."""
         given = dict(self.parameters)
-        axes = [given.get(name, (DEFAULTS[name],)) for name in PARAMETERS]
+        axes = [given.get(p.name, (p.default,)) for p in SPECS[self.mode]]
         combos = list(itertools.product(*axes))
-        return {name: [float(c[j]) for c in combos] for j, name in enumerate(PARAMETERS)}
+        return {p.name: [_typed(p.kind, c[j]) for c in combos] for j, p in enumerate(SPECS[self.mode])}
 
-    def _random_columns(self) -> dict[str, list[float]]:
+    def _random_columns(self) -> dict[str, list[Any]]:
         """Each parameter's value at every random point, one random stream per ranged parameter."""
         given = dict(self.parameters)
         n = self.n_points
-        columns: dict[str, list[float]] = {}
-        for j, name in enumerate(PARAMETERS):
-            spec = given.get(name, (DEFAULTS[name],))
+        columns: dict[str, list[Any]] = {}
+        for j, p in enumerate(SPECS[self.mode]):
+            spec = given.get(p.name, (p.default,))
             if len(spec) == 2:
                 rng = np.random.default_rng([int(self.seed), j])
-                columns[name] = [float(x) + 0.0 for x in rng.uniform(spec[0], spec[1], size=n)]
+                if p.kind == "integer":
+                    columns[p.name] = [int(x) for x in rng.integers(int(spec[0]), int(spec[1]), size=n)]
+                else:
+                    columns[p.name] = [float(x) + 0.0 for x in rng.uniform(spec[0], spec[1], size=n)]
             else:
-                columns[name] = [spec[0]] * n
+                columns[p.name] = [_typed(p.kind, spec[0])] * n
         return columns
+
+
+def _typed(kind: str, value: float) -> float | int:
+    """``value`` as an ``int`` for an integer parameter, else as a float."""
+    return int(value) if kind == "integer" else float(value)

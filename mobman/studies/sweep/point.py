@@ -1,10 +1,10 @@
-"""One sweep point: a paper-mode run of its scenario, summarized as a row of the table."""
+"""One sweep point: a paper-mode or full-mode run of its scenario, summarized as a row of the table."""
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -16,7 +16,9 @@ from mobman.errors import InputError, MobmanError, ReachError
 from mobman.paths import LinePath
 from mobman.sim.metrics import summarize
 from mobman.sim.simulation import SimulationOptions, simulate_paper_mode
-from mobman.studies.sweep.schema import COLUMNS, NEEDS_KEYS, POINT_KEYS, point_id
+from mobman.studies.sweep.failures import failure_cells
+from mobman.studies.sweep.full_point import run_full_point
+from mobman.studies.sweep.schema import COLUMNS, NEEDS_KEYS, POINT_KEYS, point_id, point_mode
 
 if TYPE_CHECKING:
     from mobman._types import FloatArray
@@ -27,20 +29,31 @@ if TYPE_CHECKING:
 LOG_EVERY = 10
 
 
-def run_point(point: Mapping[str, Any]) -> dict[str, Any]:
-    """Simulate one sweep point in paper mode and return its table row.
+def run_points(points: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """:func:`run_point` of each of ``points``, in order: one job of several points, which divides the
+    executor's cost per job (a Dask scheduler's and client's few milliseconds) among them."""
+    return [run_point(p) for p in points]
 
-    ``point`` has the keys of :data:`PARAMETERS` and :data:`RUN_COLUMNS` (``index`` and
-    ``point_id`` are copied into the row when present). The paper robot starts at rest at the
+
+def run_point(point: Mapping[str, Any]) -> dict[str, Any]:
+    """Simulate one sweep point and return its table row.
+
+    A point whose ``mode`` is ``"full"`` is a whole-body run (:func:`run_full_point`, the columns of
+    :data:`FULL_COLUMNS`). Any other point is a paper-mode run: ``point`` has the keys of
+    :data:`PARAMETERS` and :data:`RUN_COLUMNS` (``index`` and ``point_id`` are copied into the row
+    when present). The paper robot starts at rest at the
     origin heading +X, with the end effector at Pr = Pc + (x_r, y_r) (arm from two-link inverse
     kinematics, theta_2 < 0); the end effector then follows the line through Pr at
     ``path_angle_deg`` with ``speed_m_s``.
 
     The row has every column of :data:`COLUMNS`. A run that fails with a :class:`MobmanError`
     gives ``status="failed"``, the error's class and message, and ``failed_at_s`` (simulation
-    time [s], when known); its metrics are ``None``. This function is pure, picklable and
-    top-level, so any process-based executor can run it.
+    time [s], when known); its metrics are ``None``. This function is pure (apart from the
+    per-process cache of full-mode robots), picklable and top-level, so any process-based executor
+    can run it.
     """
+    if point_mode(point) == "full":
+        return run_full_point(point)
     started = time.perf_counter()
     missing = [k for k in POINT_KEYS if k not in point]
     if missing:
@@ -53,7 +66,7 @@ def run_point(point: Mapping[str, Any]) -> dict[str, Any]:
     try:
         row.update(_simulate(values, row["point_id"]))
     except MobmanError as exc:
-        row.update(_failure(exc))
+        row.update(failure_cells(exc))
     row["wall_time_s"] = time.perf_counter() - started
     return row
 
@@ -114,16 +127,4 @@ def _metrics(result: SimulationResult, name: str, settle_time_s: float) -> dict[
         "min_manipulability_ratio": summary.min_manipulability_ratio,
         "final_manipulability_ratio": summary.final_manipulability_ratio,
         "peak_torque_nm": summary.peak_torque_nm,
-    }
-
-
-def _failure(exc: MobmanError) -> dict[str, Any]:
-    """The cells of a ``failed`` row: the error's class, its message on one line, and the
-    simulation time of the failure [s] (``None`` when unknown)."""
-    t_fail = getattr(exc, "time_s", None)
-    return {
-        "status": "failed",
-        "error_type": type(exc).__name__,
-        "error": " ".join(str(exc).split()),
-        "failed_at_s": float(t_fail) if t_fail is not None else None,
     }

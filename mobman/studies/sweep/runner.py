@@ -13,10 +13,25 @@ from typing import Any
 
 from mobman.errors import InputError, MobmanError
 from mobman.studies.sweep.config import SweepConfig
+from mobman.studies.sweep.distribution import plot_distribution
 from mobman.studies.sweep.executors import check_workers, open_engine
 from mobman.studies.sweep.figure import plot_overview
-from mobman.studies.sweep.point import run_point
-from mobman.studies.sweep.table import Appender, comparable, keep_unused, read_table, write_parquet, write_table
+from mobman.studies.sweep.full_point import with_preferred
+from mobman.studies.sweep.point import run_points
+from mobman.studies.sweep.schema import FULL_METRIC_COLUMNS, TABLE_COLUMNS
+from mobman.studies.sweep.stats import EE_METRIC, Quantiles, Sensitivity, quantiles, sensitivities
+from mobman.studies.sweep.table import (
+    Appender,
+    comparable,
+    keep_unused,
+    read_table,
+    table_mode,
+    write_parquet,
+    write_table,
+)
+
+#: The full-mode metrics :meth:`SweepResult.statistics` describes [m].
+STATISTICS_METRICS: tuple[str, ...] = ("ee_rms_after_settle_m", "ee_max_after_settle_m", "pr_rms_after_settle_m")
 
 
 @dataclass(frozen=True)
@@ -32,7 +47,8 @@ class SweepResult:
         elapsed_s: wall time of this call, executor start-up included [s].
         workers: number of local worker processes, or ``None`` (another executor, or nothing ran).
         executor: what ran the points, for messages (e.g. ``"2 local worker process(es)"``).
-        figure: path of ``overview.png``, or ``None`` when not drawn.
+        figure: path of ``overview.png`` (paper mode) or ``distribution.png`` (full mode), or ``None``
+            when not drawn.
         parquet: path of ``results.parquet``, or ``None`` without pyarrow.
     """
 
@@ -62,6 +78,22 @@ class SweepResult:
         """The table without wall times, for comparing sweeps (see :func:`comparable`)."""
         return comparable(self.rows)
 
+    def statistics(self) -> dict[str, Quantiles]:
+        """Median, 95th percentile and worst value over the ``ok`` runs of each of :data:`STATISTICS_METRICS`
+        [m] (full mode; empty in paper mode)."""
+        if self.config.mode != "full":
+            return {}
+        return {m: quantiles([r[m] for r in self.rows if r["status"] == "ok"]) for m in STATISTICS_METRICS}
+
+    def sensitivities(self, metric: str = EE_METRIC) -> dict[str, Sensitivity]:
+        """How ``metric`` (a full-mode metric column) depends on each varied parameter (full mode; empty in
+        paper mode)."""
+        if self.config.mode != "full":
+            return {}
+        if metric not in FULL_METRIC_COLUMNS:
+            raise InputError(f"unknown metric {metric!r}; the metrics are {', '.join(FULL_METRIC_COLUMNS)}")
+        return sensitivities(self.rows, self.config.varied(), metric)
+
     def summary(self) -> str:
         """A few lines for a terminal."""
         now = f"{len(self.ran)} run now on {self.executor}" if self.ran else "none left to run"
@@ -80,12 +112,31 @@ class SweepResult:
             lines.append(f"parquet: {self.parquet}")
         if self.figure is not None:
             lines.append(f"figure: {self.figure}")
+        lines += self._distribution_lines()
         failures = [r for r in self.rows if r["status"] == "failed"]
         for r in failures[:5]:
             lines.append(f"  failed point {r['index']} ({r['point_id']}): {r['error_type']}: {r['error']}")
         if len(failures) > 5:
             lines.append(f"  ... and {len(failures) - 5} more failures (see the table)")
         return "\n".join(lines)
+
+    def _distribution_lines(self) -> list[str]:
+        """Full mode: the quantiles of the errors [m], the outcomes, and the sensitivity to each varied parameter."""
+        lines = []
+        for metric, q in self.statistics().items():
+            lines.append(f"{metric} over {q.n} ok runs: median {q.median:.3g}, p95 {q.p95:.3g}, worst {q.worst:.3g}")
+        if self.config.mode == "full":
+            outcomes: dict[str, int] = {}
+            for r in self.rows:
+                outcomes[str(r["outcome"])] = outcomes.get(str(r["outcome"]), 0) + 1
+            lines.append("outcomes: " + ", ".join(f"{n} {o}" for o, n in sorted(outcomes.items())))
+        for name, sens in self.sensitivities().items():
+            medians = ", ".join(f"{b.stats.median:.3g}" for b in sens.bins)
+            lines.append(
+                f"{EE_METRIC} vs {name}: Spearman rho {sens.rank_correlation:+.2f}, slope {sens.slope:.3g} "
+                f"(jointly {sens.joint_slope:.3g}) per unit, bin medians {medians}"
+            )
+        return lines
 
 
 def run_sweep(
@@ -97,6 +148,7 @@ def run_sweep(
     *,
     scheduler: str | None = None,
     figure: bool = True,
+    batch: int = 1,
 ) -> SweepResult:
     """Run every point of ``config`` not yet in ``out_dir/results.csv`` and return the whole table.
 
@@ -110,23 +162,33 @@ def run_sweep(
         workers: size of the default process pool (default: the number of CPUs).
         progress: show a tqdm progress bar.
         scheduler: address of a running Dask scheduler (``"tcp://host:port"``) to use instead.
-        figure: draw ``overview.png``.
+        figure: draw ``overview.png`` (paper mode) or ``distribution.png`` (full mode).
+        batch: points per job (>= 1): each job runs ``batch`` points one after the other and returns their
+            rows together (:func:`run_points`), which divides the executor's cost per job among them; the
+            table still gets every row, and an interrupted sweep loses at most the jobs then running.
 
     Raises:
-        InputError: conflicting arguments, or ``out_dir`` holds a table that is not a sweep table.
+        InputError: conflicting arguments, or ``out_dir`` holds a table that is not a sweep table or one of
+            the other mode.
         MobmanError: the output directory cannot be written, the Dask scheduler does not answer.
 
     Single runs that fail do not raise: they are rows with ``status="failed"``.
     """
     _check_arguments(config, executor, workers, scheduler)
+    if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+        raise InputError(f"batch must be an integer >= 1, got {batch!r}")
     started = time.perf_counter()
+    _check_table_mode(Path(out_dir) / "results.csv", config.mode)
     out = _prepare_out_dir(Path(out_dir), config)
     csv_path = out / "results.csv"
+    columns = TABLE_COLUMNS[config.mode]
     points = config.points()
     wanted = {p["point_id"]: p for p in points}
     existing = read_table(csv_path)
     done = {r["point_id"]: r for r in existing if r["point_id"] in wanted}
     pending = [p for p in points if p["point_id"] not in done]
+    if pending and config.mode == "full":
+        pending = with_preferred(pending)  # one start for every worker (see mobman.studies.sweep.full_point)
     finished: list[dict[str, Any]] = []
     n_workers: int | None = None
     label = "nothing"
@@ -134,14 +196,15 @@ def run_sweep(
         with open_engine(executor, workers, scheduler) as engine:
             n_workers, label = engine.workers, engine.label
             finished = _run_pending(
-                engine.executor, pending, wanted, csv_path, total=len(points), initial=len(done), progress=progress
-            )
+                engine.executor, pending, wanted, csv_path, columns, total=len(points), initial=len(done),
+                progress=progress, batch=batch,
+            )  # fmt: skip
     done.update((row["point_id"], row) for row in finished)
     rows = tuple(sorted(({**done[pid], "index": wanted[pid]["index"]} for pid in done), key=lambda r: r["index"]))
     keep_unused(out / "results_unused.csv", [r for r in existing if r["point_id"] not in wanted])
-    write_table(csv_path, rows)
+    write_table(csv_path, rows, columns)
     parquet = write_parquet(out / "results.parquet", rows)
-    fig_path = plot_overview(rows, out / "overview.png", title=config.name) if figure else None
+    fig_path = _draw(config, rows, out) if figure else None
     return SweepResult(
         config=config,
         out_dir=out,
@@ -167,6 +230,26 @@ def _check_arguments(config: Any, executor: cf.Executor | None, workers: int | N
     check_workers(workers)
 
 
+def _check_table_mode(csv_path: Path, mode: str) -> None:
+    """Refuse a ``results.csv`` of the other mode (or no sweep table at all)."""
+    found = table_mode(csv_path)
+    if found is not None and found != mode:
+        raise InputError(
+            f"{csv_path} holds a {found}-mode sweep and the configuration is a {mode}-mode one; "
+            "choose another output directory"
+        )
+
+
+def _draw(config: SweepConfig, rows: Sequence[Mapping[str, Any]], out: Path) -> Path:
+    """The sweep's figure: ``overview.png`` (paper mode) or ``distribution.png`` (full mode)."""
+    if config.mode == "paper":
+        return plot_overview(rows, out / "overview.png", title=config.name)
+    return plot_distribution(
+        rows, out / "distribution.png", parameters=config.varied(), random=config.sampling == "random",
+        title=config.name,
+    )  # fmt: skip
+
+
 def _prepare_out_dir(out: Path, config: SweepConfig) -> Path:
     """Create ``out`` if needed and write ``config.json`` into it."""
     try:
@@ -182,28 +265,31 @@ def _run_pending(
     pending: Sequence[Mapping[str, Any]],
     wanted: Mapping[str, Mapping[str, Any]],
     csv_path: Path,
+    columns: Sequence[str],
     *,
     total: int,
     initial: int,
     progress: bool,
+    batch: int = 1,
 ) -> list[dict[str, Any]]:
-    """Submit the ``pending`` points, append each row to ``csv_path`` as it finishes, and return the
-    rows in completion order. The progress bar (shown if ``progress``) counts ``total`` points, of
-    which ``initial`` were done before. On any exception the runs not started are cancelled."""
+    """Submit the ``pending`` points in jobs of ``batch`` points, append each row to ``csv_path`` (a table
+    of ``columns``) as its job finishes, and return the rows in completion order. The progress bar (shown
+    if ``progress``) counts ``total`` points, of which ``initial`` were done before. On any exception the
+    runs not started are cancelled."""
     from tqdm.auto import tqdm
 
     finished: list[dict[str, Any]] = []
-    appender = Appender(csv_path)
+    appender = Appender(csv_path, columns)
     bar = tqdm(total=total, initial=initial, desc="sweep", unit="run", disable=not progress)
-    futures: list[cf.Future[dict[str, Any]]] = []
+    futures: list[cf.Future[list[dict[str, Any]]]] = []
     try:
-        futures = [executor.submit(run_point, p) for p in pending]
+        futures = [executor.submit(run_points, pending[i : i + batch]) for i in range(0, len(pending), batch)]
         for fut in cf.as_completed(futures):
-            row = _row(fut, len(finished), csv_path)
-            row["index"] = wanted[row["point_id"]]["index"]
-            appender.add(row)
-            finished.append(row)
-            bar.update(1)
+            for row in _rows(fut, len(finished), csv_path):
+                row["index"] = wanted[row["point_id"]]["index"]
+                appender.add(row)
+                finished.append(row)
+                bar.update(1)
     finally:
         for fut in futures:
             fut.cancel()
@@ -212,8 +298,8 @@ def _run_pending(
     return finished
 
 
-def _row(fut: cf.Future[dict[str, Any]], n_finished: int, csv_path: Path) -> dict[str, Any]:
-    """The row a finished run returned; a dead worker process is a :class:`MobmanError`."""
+def _rows(fut: cf.Future[list[dict[str, Any]]], n_finished: int, csv_path: Path) -> list[dict[str, Any]]:
+    """The rows a finished job returned; a dead worker process is a :class:`MobmanError`."""
     try:
         return fut.result()
     except cf.BrokenExecutor as exc:

@@ -1,5 +1,9 @@
 """The sweep table ``results.csv``: typed reading, atomic rewriting, appending as runs finish, and
-the copies ``results_unused.csv`` and ``results.parquet``."""
+the copies ``results_unused.csv`` and ``results.parquet``.
+
+A paper-mode table has the columns :data:`COLUMNS`, a full-mode table :data:`FULL_COLUMNS`; the header
+tells which (:func:`table_mode`).
+"""
 
 from __future__ import annotations
 
@@ -10,7 +14,15 @@ from pathlib import Path
 from typing import Any
 
 from mobman.errors import InputError
-from mobman.studies.sweep.schema import COLUMNS, FLOAT_COLUMNS
+from mobman.studies.sweep.schema import (
+    BOOL_COLUMNS,
+    COLUMNS,
+    FLOAT_COLUMNS,
+    FULL_COLUMNS,
+    INT_COLUMNS,
+    MACHINE_COLUMNS,
+    TABLE_COLUMNS,
+)
 
 
 def _format(value: Any) -> str:
@@ -21,19 +33,56 @@ def _format(value: Any) -> str:
     return str(value)
 
 
-def _cells(row: Mapping[str, Any], columns: Sequence[str] = COLUMNS) -> list[str]:
-    """The CSV text of ``row`` in ``columns`` (missing cells are empty)."""
-    return [_format(row.get(c)) for c in columns]
+def row_columns(row: Mapping[str, Any]) -> tuple[str, ...]:
+    """The table columns of ``row``: :data:`FULL_COLUMNS` for a full-mode row, else :data:`COLUMNS`."""
+    return FULL_COLUMNS if row.get("mode") == "full" else COLUMNS
+
+
+def _cells(row: Mapping[str, Any], columns: Sequence[str] | None = None) -> list[str]:
+    """The CSV text of ``row`` in ``columns`` (default: the row's own; missing cells are empty)."""
+    return [_format(row.get(c)) for c in (columns if columns is not None else row_columns(row))]
 
 
 def _parse(column: str, text: str) -> Any:
     if text == "":
         return None if column not in ("error", "error_type") else ""
-    if column == "index":
+    if column in INT_COLUMNS:
         return int(text)
+    if column in BOOL_COLUMNS:
+        if text not in ("True", "False"):
+            raise ValueError(f"not a boolean: {text!r}")
+        return text == "True"
     if column in FLOAT_COLUMNS:
         return float(text)
     return text
+
+
+def _header_mode(header: Sequence[str], path: Path) -> str:
+    """The mode whose columns ``header`` (of the table at ``path``) lists.
+
+    Raises:
+        InputError: the header is no sweep table's.
+    """
+    for mode, columns in TABLE_COLUMNS.items():
+        if tuple(header) == columns:
+            return mode
+    raise InputError(
+        f"{path} is not a mobman sweep table (its columns are {list(header[:4])}...); choose another output directory"
+    )
+
+
+def table_mode(path: str | Path) -> str | None:
+    """The mode of the sweep table at ``path`` ("paper" or "full"), ``None`` when it is missing or empty.
+
+    Raises:
+        InputError: the file is not a sweep table.
+    """
+    p = Path(path)
+    if not p.exists() or p.stat().st_size == 0:
+        return None
+    with p.open(newline="", encoding="utf-8") as fh:
+        header = next(csv.reader(fh), None)
+    return None if header is None else _header_mode(header, p)
 
 
 def read_table(path: str | Path) -> list[dict[str, Any]]:
@@ -44,7 +93,8 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
     first appearance.
 
     Raises:
-        InputError: the file is not a sweep table (its header differs from :data:`COLUMNS`).
+        InputError: the file is not a sweep table (its header is neither :data:`COLUMNS` nor
+            :data:`FULL_COLUMNS`).
     """
     p = Path(path)
     if not p.exists() or p.stat().st_size == 0:
@@ -55,15 +105,13 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
         header = next(reader, None)
         if header is None:
             return []
-        if tuple(header) != COLUMNS:
-            raise InputError(
-                f"{p} is not a mobman sweep table (its columns are {header[:4]}...); choose another output directory"
-            )
+        columns = TABLE_COLUMNS[_header_mode(header, p)]
+        status = columns.index("status")
         for cells in reader:
-            if len(cells) != len(COLUMNS) or cells[COLUMNS.index("status")] not in ("ok", "failed"):
+            if len(cells) != len(columns) or cells[status] not in ("ok", "failed"):
                 continue
             try:
-                row = {c: _parse(c, v) for c, v in zip(COLUMNS, cells)}
+                row = {c: _parse(c, v) for c, v in zip(columns, cells)}
             except ValueError:
                 continue
             if not row["point_id"]:
@@ -72,20 +120,25 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
     return list(rows.values())
 
 
-def write_table(path: Path, rows: Iterable[Mapping[str, Any]]) -> None:
-    """Write a whole table atomically (temporary file, then rename)."""
+def write_table(path: Path, rows: Iterable[Mapping[str, Any]], columns: Sequence[str] | None = None) -> None:
+    """Write a whole table atomically (temporary file, then rename); ``columns`` default to those of the
+    first row (:data:`COLUMNS` when there is none)."""
+    rows = list(rows)
+    cols = tuple(columns) if columns is not None else (row_columns(rows[0]) if rows else COLUMNS)
     tmp = path.with_name(path.name + ".tmp")
     with tmp.open("w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(COLUMNS)
-        writer.writerows(_cells(row) for row in rows)
+        writer.writerow(cols)
+        writer.writerows(_cells(row, cols) for row in rows)
     os.replace(tmp, path)
 
 
 class Appender:
-    """Appends rows to ``results.csv`` one at a time, flushed, so that an interrupted sweep keeps them."""
+    """Appends rows to ``results.csv`` one at a time, flushed, so that an interrupted sweep keeps them;
+    ``columns`` are the table's (:data:`COLUMNS` or :data:`FULL_COLUMNS`)."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, columns: Sequence[str] = COLUMNS):
+        self.columns = tuple(columns)
         fresh = not path.exists() or path.stat().st_size == 0
         if not fresh:
             with path.open("rb") as fh:
@@ -94,14 +147,14 @@ class Appender:
         self.fh = path.open("a", newline="", encoding="utf-8")
         self.writer = csv.writer(self.fh, lineterminator="\n")
         if fresh:
-            self.writer.writerow(COLUMNS)
+            self.writer.writerow(self.columns)
         elif needs_newline:
             self.fh.write("\n")
         self.fh.flush()
 
     def add(self, row: Mapping[str, Any]) -> None:
         """Append ``row`` and flush it to the file."""
-        self.writer.writerow(_cells(row))
+        self.writer.writerow(_cells(row, self.columns))
         self.fh.flush()
 
     def close(self) -> None:
@@ -109,19 +162,20 @@ class Appender:
         self.fh.close()
 
 
-def comparable(rows: Iterable[Mapping[str, Any]], exclude: Sequence[str] = ("wall_time_s",)) -> list[tuple[str, ...]]:
-    """Rows as tuples of their CSV text without the ``exclude`` columns: equal for equal results
-    (NaN included), whichever executor produced them."""
-    keep = [c for c in COLUMNS if c not in exclude]
-    return [tuple(_cells(r, keep)) for r in rows]
+def comparable(rows: Iterable[Mapping[str, Any]], exclude: Sequence[str] = MACHINE_COLUMNS) -> list[tuple[str, ...]]:
+    """Rows as tuples of their CSV text without the ``exclude`` columns (default: the wall times): equal
+    for equal results (NaN included), whichever executor produced them."""
+    return [tuple(_cells(r, [c for c in row_columns(r) if c not in exclude])) for r in rows]
 
 
 def keep_unused(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
     """Add ``rows`` (of points the configuration no longer has) to the table at ``path``, replacing
     the rows of the same points there; nothing is written when ``rows`` is empty."""
     if rows:
-        kept = {r["point_id"]: r for r in [*read_table(path), *rows]}
-        write_table(path, kept.values())
+        columns = row_columns(rows[0])
+        old = [r for r in read_table(path) if row_columns(r) == columns] if table_mode(path) else []
+        kept = {r["point_id"]: r for r in [*old, *rows]}
+        write_table(path, kept.values(), columns)
 
 
 def write_parquet(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path | None:
@@ -131,6 +185,7 @@ def write_parquet(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path | None:
         import pyarrow.parquet as pq  # type: ignore[import-not-found,unused-ignore]
     except ImportError:
         return None
-    table = pa.table({c: [r.get(c) for r in rows] for c in COLUMNS})
+    columns = row_columns(rows[0]) if rows else COLUMNS
+    table = pa.table({c: [r.get(c) for r in rows] for c in columns})
     pq.write_table(table, path)
     return path
