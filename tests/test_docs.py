@@ -20,13 +20,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# Not checked for now: others are rewriting these two files while the package is reorganised.
-# Remove them from this set once they are done.
-SKIPPED = {
-    "docs/native.md",
-    "docs/sweeps.md",
-}
-
 DOCS = sorted(
     p
     for p in [
@@ -35,7 +28,7 @@ DOCS = sorted(
         ROOT / "notebooks" / "README.md",
         *(ROOT / "docs").glob("*.md"),
     ]
-    if p.is_file() and p.relative_to(ROOT).as_posix() not in SKIPPED
+    if p.is_file()
 )
 
 _FENCE = re.compile(r"^(```|~~~)[^\n]*\n(.*?)^\1[ \t]*$", re.MULTILINE | re.DOTALL)
