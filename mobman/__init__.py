@@ -16,6 +16,8 @@ from mobman.control import (
     LimitedWholeBodyController,
     LimitOptions,
     LinearizingController,
+    VelocityCoordinationLaw,
+    VelocityGains,
     WholeBodyController,
 )
 from mobman.core.constraints import RollingConstraints
@@ -32,9 +34,11 @@ from mobman.description.urdf_generator import paper_robot_urdf
 from mobman.errors import (
     BuildError,
     ConstraintError,
+    DependencyError,
     InputError,
     MobmanError,
     ModelError,
+    NearSingularWarning,
     ReachError,
     SimulationError,
     SingularityError,
@@ -49,9 +53,11 @@ from mobman.paths import (
     PathSource,
     SplinePath,
 )
+from mobman.sim.actuation import ActuationOptions
 from mobman.sim.faults import Faults
 from mobman.sim.metrics import RunSummary, summarize
 from mobman.sim.results import SimulationResult
+from mobman.sim.sensing import SensingOptions
 from mobman.sim.simulation import (
     Simulation,
     SimulationOptions,
@@ -65,6 +71,7 @@ from mobman.studies.scenarios import CASE_I, CASE_II, PAPER_CASES, PaperCase, ru
 __version__ = "0.1.0"
 
 __all__ = [
+    "ActuationOptions",
     "BuildError",
     "CASE_I",
     "CASE_II",
@@ -74,6 +81,7 @@ __all__ = [
     "ControlOutput",
     "CoordinationGains",
     "DecouplingSolver",
+    "DependencyError",
     "DriveGeometry",
     "Faults",
     "FigureEightPath",
@@ -87,6 +95,7 @@ __all__ = [
     "MobileManipulator",
     "MobmanError",
     "ModelError",
+    "NearSingularWarning",
     "OnlinePath",
     "OutputMap",
     "OutputState",
@@ -107,12 +116,15 @@ __all__ = [
     "RobotLimits",
     "RollingConstraints",
     "RunSummary",
+    "SensingOptions",
     "Simulation",
     "SimulationError",
     "SimulationOptions",
     "SimulationResult",
     "SingularityError",
     "SplinePath",
+    "VelocityCoordinationLaw",
+    "VelocityGains",
     "WholeBodyController",
     "build_full_mode",
     "build_paper_mode",
