@@ -176,7 +176,7 @@ def run_paper_case_full(
             plant=plant,
             actuation=actuation,
             sensing=sensing,
-            metadata={**setup.metadata, "title": f"{case.title}, full mode on the {plant} plant"},
+            metadata={**setup.metadata, "title": f"{case.title.split(':')[0]}: full mode on the {plant} plant"},
         )
 
 
