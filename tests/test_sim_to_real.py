@@ -60,3 +60,16 @@ def test_a_mujoco_run_animates_with_the_same_exporter(tmp_path):
     page = export_run_html(res, tmp_path / "mujoco.html", fps=10.0)
     text = page.read_text(encoding="utf-8")
     assert page.stat().st_size > 1e5 and "<html" in text.lower()
+
+
+def test_the_limited_law_keeps_tiagos_limits_on_mujoco():
+    """TIAGo's figure-eight at 1 m/s with the URDF limits on the MuJoCo plant: no logged sample beyond a limit
+    (the check of mobman.sim.metrics, 1e-6 relative), and the end effector still tracks within 2 mm RMS."""
+    from mobman.description.limits import urdf_limits
+    from mobman.sim.metrics import check_limits
+    from mobman.studies.scenarios import run_named
+
+    res = run_named("tiago", "figure8", "full", speed_m_s=1.0, limits="urdf", plant="mujoco")
+    assert res.completed and check_limits(res, urdf_limits(res.robot)).total == 0
+    row = sim_to_real_row("tiago figure8", "mujoco", "torque", "exact", res, None)
+    assert row.ee_rms_true_m < 2e-3 and res["limited"].mean() > 0.1  # the QP was at work
