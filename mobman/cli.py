@@ -198,6 +198,7 @@ def _run(args: argparse.Namespace) -> int:
     from mobman.studies.scenarios import check_mode, run_named, whole_body_setup
 
     _check_positive(args, "duration", "rate", "speed", "fps")
+    world = _load_obstacles(args)
     interface = _interface(args)
     if args.mode == "paper" and (interface["plant"] != "exact" or interface["actuation"].mode != "torque"
                                  or not interface["sensing"].exact):  # fmt: skip
@@ -224,10 +225,26 @@ def _run(args: argparse.Namespace) -> int:
             progress=not args.quiet,
             limits="urdf" if args.limits == "urdf" else None,
             limit_handling=args.limit_handling,
+            world=world,
             **(interface if args.mode == "full" else {}),
         )
     _report_run(args, res, out, name)
+    if world is not None:
+        from mobman.sim.metrics import clearance_check
+
+        print(clearance_check(res, world).line())
     return 0
+
+
+def _load_obstacles(args: argparse.Namespace) -> Any:
+    """The world of ``--obstacles`` (None without it), read before any work."""
+    if args.obstacles is None:
+        return None
+    from mobman.description.obstacles import load_world
+
+    if args.mode != "full":
+        raise InputError("--obstacles applies to --mode full")
+    return load_world(Path(args.obstacles))
 
 
 def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> None:
@@ -479,6 +496,12 @@ def _add_urdf_options(p: argparse.ArgumentParser, aliases: Sequence[str] = ()) -
         p.add_argument(flag, *aliases[i : i + 1], **kwargs)
 
 
+_OBSTACLES_HELP = (
+    "full mode: a JSON world of obstacles (docs/obstacles.md), recorded, checked at the start pose and measured "
+    "after the run (not avoided)"
+)
+
+
 def _add_run(sub: Any) -> None:
     from mobman.control.whole_body import COMPENSATIONS, COORDINATIONS
     from mobman.sim.full_loop import LIMIT_HANDLINGS
@@ -517,6 +540,7 @@ def _add_run(sub: Any) -> None:
         default="qp",
         help="with --limits urdf: qp = the limited law (default), clip = the unconstrained law, torques clipped",
     )
+    run.add_argument("--obstacles", metavar="FILE", help=_OBSTACLES_HELP)
     _add_interface_options(run, plant_default="exact", plant_help=_RUN_PLANT_HELP)
     run.add_argument("--speed", type=float, default=0.3, help="end-effector path speed [m/s]")
     run.add_argument("--seed", type=int, default=0, help="seed of the online path")

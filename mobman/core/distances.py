@@ -46,7 +46,9 @@ from typing import Any, NamedTuple, Protocol
 import coal
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
+from mobman import se2
 from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
 from mobman.core.model import MobileManipulator
@@ -231,7 +233,7 @@ def floor_distance(
 
 
 # ----------------------------------------------------------------------------- obstacles
-def _obstacle_floor_shape(obstacle: ObstacleLike) -> tuple[FloatArray, float]:
+def obstacle_floor_shape(obstacle: ObstacleLike) -> tuple[FloatArray, float]:
     """The obstacle's floor shape as (vertices (N, 2) in W [m], radius [m])."""
     c = np.asarray(obstacle.center_m, dtype=float)
     if hasattr(obstacle, "radius_m"):
@@ -240,6 +242,15 @@ def _obstacle_floor_shape(obstacle: ObstacleLike) -> tuple[FloatArray, float]:
     cy, sy_ = math.cos(obstacle.yaw_rad), math.sin(obstacle.yaw_rad)
     local = 0.5 * np.array([[-sx, -sy], [sx, -sy], [sx, sy], [-sx, sy]])
     return c + local @ np.array([[cy, sy_], [-sy_, cy]]), 0.0
+
+
+def footprint_clearance(footprint: Footprint, pose: ArrayLike, obstacle: ObstacleLike) -> float:
+    """Signed distance [m] between the footprint with the platform at ``pose`` (x [m], y [m], heading [rad]
+    in W) and the obstacle's floor shape (negative when they overlap)."""
+    x, y, heading = (float(v) for v in np.asarray(pose, dtype=float)[:3])
+    verts = se2.platform_to_world(x, y, heading, np.asarray(footprint.vertices_m, dtype=float))
+    shape, radius = obstacle_floor_shape(obstacle)
+    return floor_distance(verts, footprint.radius_m, shape, radius)[0]
 
 
 def _obstacle_coal(obstacle: ObstacleLike) -> tuple[Any, Any, FloatArray, float]:
@@ -610,7 +621,7 @@ class DistanceModel:
         self._request = coal.DistanceRequest()
         self._request.gjk_tolerance = GJK_TOLERANCE
         self._obstacle_shapes = [_obstacle_coal(o) for o in self.obstacles]
-        self._obstacle_floor = [_obstacle_floor_shape(o) for o in self.obstacles]
+        self._obstacle_floor = [obstacle_floor_shape(o) for o in self.obstacles]
         self.ignored_pairs: dict[tuple[str, str], str] = {}
         self.self_pairs: tuple[tuple[int, int], ...] = ()
         if self.options.self_collision:

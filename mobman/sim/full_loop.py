@@ -25,11 +25,13 @@ from mobman._validation import finite_array
 from mobman.backends.native.model import native_model
 from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
 from mobman.control.whole_body import Compensation, Coordination, CoordinationGains, WholeBodyController
+from mobman.core.distances import footprint_clearance, robot_footprint
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap
 from mobman.core.preferred import manipulability
 from mobman.description.limits import RobotLimits, urdf_limits
+from mobman.description.obstacles import World
 from mobman.errors import InputError
 from mobman.paths import PathSource, checked_sample
 from mobman.sim.actuation import ActuationOptions, Drive, make_drive
@@ -45,6 +47,9 @@ LIMIT_HANDLINGS: tuple[str, ...] = ("qp", "clip")
 PlantKind = Literal["exact", "mujoco"]
 #: "exact": mobman's reduced dynamics (RK4, wheels that never slip); "mujoco": :mod:`mobman.sim.mujoco`.
 PLANTS: tuple[str, ...] = ("exact", "mujoco")
+#: A world is refused when the platform footprint's signed distance to one of its obstacles at the start pose
+#: is below this [m] (0: they overlap).
+START_CLEARANCE_MARGIN_M = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,6 +87,7 @@ def build_full_mode(
     sensing: SensingOptions | None = None,
     mujoco: Any = None,
     metadata: Mapping[str, Any] | None = None,
+    world: World | None = None,
 ) -> Simulation:
     """Whole-body coordination on the coupled model, built: inspect its parts, then call :meth:`Simulation.run`.
 
@@ -119,6 +125,10 @@ def build_full_mode(
         mujoco: options of the MuJoCo model (``mobman.sim.mujoco.MujocoOptions``; its time step is
             set to the control period over ``options.substeps``).
         metadata: extra entries for the result's metadata.
+        world: obstacles around the robot (:class:`mobman.description.obstacles.World`). Recorded in the
+            metadata (``"world"``, and ``"world_start_margin_m"``, the margin of the start check); the law
+            does not avoid them. Refused (:class:`InputError` naming the obstacle) when an obstacle's floor
+            shape is closer than :data:`START_CLEARANCE_MARGIN_M` to the platform footprint at the start pose.
     """
     opts, faults = options or SimulationOptions(), faults or Faults()
     actuation, sensing = actuation or ActuationOptions(), sensing or SensingOptions()
@@ -140,6 +150,8 @@ def build_full_mode(
         if initial_coords is None
         else finite_array("initial_coords", initial_coords, (robot.nv,))
     )
+    if world is not None:
+        check_start_clearance(robot, world, coords0)
     efforts = _effort_limits(robot, faults, limits, actuation)
     drive = make_drive(law, actuation, coords0, limits or urdf_limits(robot), opts.dt_s)
     sensor = Sensor(model_dyn.robot, faults, sensing, opts.dt_s)
@@ -153,6 +165,8 @@ def build_full_mode(
         actuation=actuation.as_metadata(),
         sensing={**dataclasses.asdict(sensing), "description": sensing.describe()},
     )
+    if world is not None:
+        meta.update(world=world.as_metadata(), world_start_margin_m=START_CLEARANCE_MARGIN_M)
     recorder = _recorder(robot, sim_plant, dims, opts, law is not controller, estimated, actuation.mode)
     parts = _FullParts(path, dims, _truth_outputs(controller, sim_plant, faults), efforts, drive, estimated,
                        actuation.delay_periods)  # fmt: skip
@@ -161,6 +175,24 @@ def build_full_mode(
         metadata=meta, initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
         make_step=functools.partial(_make_full_step, parts),
     )  # fmt: skip
+
+
+def check_start_clearance(robot: MobileManipulator, world: World, coords: FloatArray) -> None:
+    """Raise :class:`InputError` naming the first obstacle of ``world`` whose floor shape is closer than
+    :data:`START_CLEARANCE_MARGIN_M` [m] to ``robot``'s platform footprint
+    (:func:`mobman.core.distances.robot_footprint`) at the minimal coordinates ``coords``."""
+    if not isinstance(world, World):
+        raise InputError(f"world must be a mobman.description.obstacles.World, got {world!r}")
+    if not world.obstacles:
+        return
+    footprint = robot_footprint(robot)
+    for i, obstacle in enumerate(world.obstacles):
+        d = footprint_clearance(footprint, coords[:3], obstacle)
+        if d < START_CLEARANCE_MARGIN_M:
+            raise InputError(
+                f"obstacle {i} ({obstacle.kind} at {obstacle.center_m}) overlaps the platform footprint at the "
+                f"start pose (signed distance {d:.3f} m)"
+            )
 
 
 def _check_choices(dims: int, reference_point_m: ArrayLike, limit_handling: str, plant: str) -> FloatArray:

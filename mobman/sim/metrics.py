@@ -1,4 +1,5 @@
-"""Summary numbers of a run: tracking error, backward motion of P0, manipulability, efforts, limits."""
+"""Summary numbers of a run: tracking error, backward motion of P0, manipulability, efforts, limits,
+clearances."""
 
 from __future__ import annotations
 
@@ -9,8 +10,10 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from mobman._types import FloatArray
+from mobman.core.distances import DistanceModel, DistanceOptions
 from mobman.core.model import FORCE_UNIT, TORQUE_UNIT
 from mobman.description.limits import RobotLimits
+from mobman.description.obstacles import World
 from mobman.errors import InputError, MobmanError
 from mobman.sim.results import SimulationResult
 
@@ -211,3 +214,67 @@ def check_limits(result: SimulationResult, limits: RobotLimits) -> LimitCheck:
         float(np.max(np.where(np.isfinite(excess), excess, -np.inf), initial=-np.inf)),
         int((torque | rate | position).sum()),
     )
+
+
+class ClearanceCheck(NamedTuple):
+    """The closest approaches of a logged run to its obstacles and to itself.
+
+    Each minimum is over the pairs of one kind (:meth:`mobman.core.distances.DistanceModel.evaluate`) and
+    the samples checked; a pair farther apart than ``influence_m`` is not measured, so it counts as at least
+    ``influence_m``: a minimum equal to ``influence_m`` with its time None means no pair came within it.
+
+    Attributes:
+        platform_m, platform_t_s: the smallest signed distance of the platform footprint to an obstacle [m]
+            (negative: they overlap) and when [s] (None: never within ``influence_m``).
+        arm_m, arm_t_s: the same for the arm (and torso) parts against the obstacles [m], [s].
+        self_m, self_t_s: the same for the self-collision pairs [m], [s].
+        influence_m: the influence distance of the check [m].
+        samples: how many logged samples were checked.
+    """
+
+    platform_m: float
+    platform_t_s: float | None
+    arm_m: float
+    arm_t_s: float | None
+    self_m: float
+    self_t_s: float | None
+    influence_m: float
+    samples: int
+
+    def line(self) -> str:
+        """One line, e.g. ``clearance: platform -0.052 m (t = 3.41 s), arm 0.210 m (t = ...), self >= 0.3 m``."""
+        parts = []
+        for name, d, t in (("platform", self.platform_m, self.platform_t_s), ("arm", self.arm_m, self.arm_t_s),
+                           ("self", self.self_m, self.self_t_s)):  # fmt: skip
+            parts.append(f"{name} >= {d:g} m" if t is None else f"{name} {d:.3f} m (t = {t:.2f} s)")
+        return "clearance: " + ", ".join(parts)
+
+
+#: The kinds of :class:`mobman.core.distances.PairClearance` measured by :func:`clearance_check`, in its order.
+_CLEARANCE_KINDS = ("footprint", "obstacle", "self")
+
+
+def clearance_check(
+    result: SimulationResult, world: World, *, every: int = 10, influence_m: float = 0.3
+) -> ClearanceCheck:
+    """The minimum clearances [m] of a full-mode run to the obstacles of ``world`` and to itself, and when [s].
+
+    Every ``every``-th logged sample (and the last) is evaluated with
+    :class:`mobman.core.distances.DistanceModel` (influence ``influence_m`` [m]), so a minimum between two
+    checked samples is missed by at most the distance moved in between.
+    """
+    robot = result.robot
+    if robot is None:
+        raise MobmanError("clearance_check needs the result's robot (a result loaded from disk has none)")
+    if not isinstance(every, int) or isinstance(every, bool) or every < 1:
+        raise InputError(f"every must be a positive integer, got {every!r}")
+    model = DistanceModel(robot, world.obstacles, DistanceOptions(influence_m=influence_m))
+    t, q, v = result.t, result["q"], result["v"]
+    rows = sorted(set(range(0, len(t), every)) | {len(t) - 1})
+    best: dict[str, tuple[float, float | None]] = {kind: (influence_m, None) for kind in _CLEARANCE_KINDS}
+    for k in rows:
+        for pair in model.evaluate(q[k], v[k]).pairs:  # every pair within influence_m
+            if best[pair.kind][1] is None or pair.distance_m < best[pair.kind][0]:
+                best[pair.kind] = (pair.distance_m, float(t[k]))
+    (p, pt), (a, at), (s, st) = (best[kind] for kind in _CLEARANCE_KINDS)
+    return ClearanceCheck(p, pt, a, at, s, st, influence_m, len(rows))

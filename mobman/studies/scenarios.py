@@ -30,6 +30,7 @@ from mobman.core.model import MobileManipulator
 from mobman.core.planar_arm import PlanarTwoLinkArm
 from mobman.core.preferred import PreferredConfiguration, preferred_configuration
 from mobman.description.limits import RobotLimits, urdf_limits
+from mobman.description.obstacles import World
 from mobman.description.parameters import PaperRobotParameters
 from mobman.description.robots import paper_robot, robot_by_name
 from mobman.errors import InputError
@@ -290,6 +291,7 @@ def run_named(
     plant: PlantKind = "exact",
     actuation: ActuationOptions | None = None,
     sensing: SensingOptions | None = None,
+    world: World | None = None,
 ) -> SimulationResult:
     """One coordinated run of a robot on a named path, in paper or full mode.
 
@@ -301,10 +303,13 @@ def run_named(
     :func:`mobman.sim.simulation.simulate_full_mode`. A failed run's error says which control rate the gains
     need when the run's was too low (:func:`mobman.sim.options.add_rate_hint`). ``plant``, ``actuation``,
     ``sensing`` (full mode): the plant ("exact" or "mujoco"), the torque or velocity interface and what the
-    controller measures (:func:`mobman.sim.full_loop.build_full_mode`).
+    controller measures (:func:`mobman.sim.full_loop.build_full_mode`). ``world`` (full mode): obstacles,
+    recorded and checked at the start pose, not avoided (:func:`mobman.sim.full_loop.build_full_mode`).
     """
     setup = robot if isinstance(robot, WholeBodySetup) else whole_body_setup(robot)
     check_mode(setup, mode)
+    if world is not None and mode != "full":
+        raise InputError("a world of obstacles applies to full mode only")
     path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed)
     opts = SimulationOptions(
         duration_s=duration_s,
@@ -345,4 +350,5 @@ def run_named(
             actuation=actuation,
             sensing=sensing,
             metadata=meta,
+            world=world,
         )

@@ -27,8 +27,9 @@ file), never silently replaced.
 from __future__ import annotations
 
 import html
+import json
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from mobman.core.model import MobileManipulator
+from mobman.description.obstacles import Obstacle, load_world
 from mobman.errors import InputError, MobmanError
 from mobman.sim.results import SimulationResult
 from mobman.viz.checks import check_output_path, check_points, check_traces, check_trajectory, positive
@@ -82,6 +84,7 @@ def export_html(
     platform_outline: bool = True,
     speed: float = 1.0,
     title: str | None = None,
+    obstacles: Sequence[Obstacle] = (),
 ) -> Path:
     """Write the animation of ``q_trajectory`` to a self-contained HTML file.
 
@@ -99,6 +102,8 @@ def export_html(
             with the platform.
         speed: playback speed [1]: 1 is real time, 2 twice as fast.
         title: heading of the legend and the page (default: the robot's name).
+        obstacles: obstacles of a world (:class:`mobman.description.obstacles.World`), drawn as grey
+            cylinders and boxes of their height at ``obstacles/obstacle_<i>``.
 
     Returns:
         The path of the written file.
@@ -121,6 +126,7 @@ def export_html(
         platform_outline=platform_outline,
         speed=speed,
         title=title,
+        obstacles=obstacles,
     )
     try:
         out.write_text(text, encoding="utf-8")
@@ -140,6 +146,7 @@ def animation_html(
     platform_outline: bool = True,
     speed: float = 1.0,
     title: str | None = None,
+    obstacles: Sequence[Obstacle] = (),
 ) -> str:
     """The self-contained HTML page of the animation, as text. Arguments as in :func:`export_html`."""
     times, q = check_trajectory(robot, times_s, q_trajectory)
@@ -149,7 +156,9 @@ def animation_html(
     trace_points = check_traces(traces, len(times))
     indices = frame_indices(times, fps_value)
     geom_model = visual_model(robot)
-    scene = build_scene(robot, geom_model, times, q, indices, speed_value, desired, trace_points, platform_outline)
+    scene = build_scene(
+        robot, geom_model, times, q, indices, speed_value, desired, trace_points, platform_outline, tuple(obstacles)
+    )
     return scene_html(scene, robot.name if title is None else str(title))
 
 
@@ -176,7 +185,8 @@ def notebook_display(
 def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
     """Keyword arguments of :func:`export_html` for a simulated run: the robot, times, configurations,
     the desired end-effector path, the traces of Pr, the end effector and Pc (planar traces are
-    drawn at the end effector's height, Pc on the ground) and the run's title (robot and path)."""
+    drawn at the end effector's height, Pc on the ground), the run's title (robot and path) and the obstacles
+    of ``metadata["world"]``."""
     if result.robot is None:
         raise MobmanError(
             "this result carries no robot (loaded from disk?); pass it to mobman.viz.animation.export_html"
@@ -201,6 +211,7 @@ def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
         "desired_path": desired,
         "traces": traces,
         "title": title,
+        "obstacles": load_world(json.dumps(result.metadata["world"])).obstacles if result.metadata.get("world") else (),
     }
 
 

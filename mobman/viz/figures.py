@@ -8,18 +8,22 @@ headless and leave a notebook's inline plotting alone.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Polygon
 from matplotlib.ticker import ScalarFormatter
 from numpy.typing import NDArray
 
 from mobman import se2
 from mobman._types import FloatArray
+from mobman.core.distances import obstacle_floor_shape
 from mobman.core.model import FORCE_UNIT
+from mobman.description.obstacles import CylinderObstacle, load_world
 from mobman.errors import MobmanError
 from mobman.sim.results import SimulationResult
 from mobman.viz.geometry import platform_footprint_m
@@ -114,6 +118,30 @@ def _draw_outlines(ax: Any, res: SimulationResult, every_s: float, colour: str =
         if poly is not None:
             ax.plot(poly[:, 0], poly[:, 1], color=colour, lw=0.8, zorder=1, label=label)
             label = "_nolegend_"
+
+
+#: Face colour of the obstacles in the top views.
+OBSTACLE_COLOUR = "0.55"
+
+
+def _draw_obstacles(ax: Any, res: SimulationResult) -> int:
+    """The obstacles of ``res.metadata["world"]`` (the JSON format of
+    :func:`mobman.description.obstacles.load_world`) as filled floor shapes, one legend entry "obstacle";
+    returns how many were drawn."""
+    world = res.metadata.get("world")
+    if not world:
+        return 0
+    label = "obstacle"
+    obstacles = load_world(json.dumps(world)).obstacles
+    for o in obstacles:
+        style: dict[str, Any] = {"facecolor": OBSTACLE_COLOUR, "edgecolor": "k", "alpha": 0.7, "lw": 0.8, "zorder": 1.5}
+        if isinstance(o, CylinderObstacle):
+            patch: Any = Circle(o.center_m, o.radius_m, label=label, **style)
+        else:
+            patch = Polygon(obstacle_floor_shape(o)[0], label=label, **style)  # the box's corners in W
+        ax.add_patch(patch)
+        label = "_nolegend_"
+    return len(obstacles)
 
 
 def plot_reference_point_paths(results: Sequence[SimulationResult], path: Path, outline_every_s: float = 1.0) -> Path:
@@ -257,12 +285,14 @@ def paper_figures(results: Sequence[SimulationResult], directory: str | Path) ->
 
 
 def plot_run_paths(result: SimulationResult, path: Path, outline_every_s: float = 1.0) -> Path:
-    """Top view of one run: the end effector's desired and actual path, Pr, Pc, platform outlines.
+    """Top view of one run: the end effector's desired and actual path, Pr, Pc, platform outlines, and the
+    obstacles of ``result.metadata["world"]`` (grey floor shapes, "obstacle" in the legend).
 
     Drawn bottom to top: outlines, Pc, Pr as a wide translucent band, the end effector, and its desired
     path as a thin dashed line, so that lines that coincide all stay visible."""
     fig, ax = _subplots(figsize=(9.0, 6.2))
     _draw_outlines(ax, result, outline_every_s, colour="0.65")
+    _draw_obstacles(ax, result)
     ax.plot(result["pc"][:, 0], result["pc"][:, 1], color="0.35", lw=1.0, zorder=2, label="Pc")
     ax.plot(result["pr"][:, 0], result["pr"][:, 1], color="tab:blue", **_BAND, label="Pr")
     ax.plot(result["ee"][:, 0], result["ee"][:, 1], color="tab:red", lw=1.8, zorder=3, label="end effector")

@@ -9,6 +9,7 @@ How the scene is organised (paths under MeshCat's ``/meshcat`` root)::
     robot/root_joint/platform_outline the footprint rectangle (moves with the platform)
     paths/desired_path                the desired end-effector path
     paths/traces/<name>               one line per trace
+    obstacles/obstacle_<i>            fixed: obstacle i of the world, a grey cylinder or box of its height
     clock                             animated: its x is the simulated time shown [s]
 
     camera_target                     animated: the point the camera looks at (the page's script aims
@@ -22,6 +23,7 @@ robot, from the side its arm is on, far enough away that the whole robot stays i
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,6 +33,7 @@ import pinocchio as pin
 
 from mobman._types import FloatArray, IntArray
 from mobman.core.model import MobileManipulator
+from mobman.description.obstacles import CylinderObstacle, Obstacle
 from mobman.errors import ModelError
 from mobman.viz.checks import node_name
 from mobman.viz.geometry import geometry_boxes, platform_footprint_m
@@ -78,8 +81,14 @@ DESIRED_PATH_NODE = "desired_path"
 TRACES_NODE = "traces"
 OUTLINE_NODE = "platform_outline"
 CLOCK_NODE = "clock"
+OBSTACLES_NODE = "obstacles"
+#: Colour (0xRRGGBB) of the obstacles, and their legend label.
+OBSTACLE_COLOUR = 0x808080
+OBSTACLE_LABEL = "obstacle"
 CAMERA_TARGET_NODE = "camera_target"
 
+#: MeshCat's cylinders stand along their y axis: this turns y onto z.
+_CYLINDER_UP = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 _OUTLINE_HEIGHT_M = 0.005  # [m] above the ground, so the outline is not hidden in the grid
 _MAX_BOX_FRAMES = 200  # frames sampled for the extent of the robot
 _SHORT_REACH_M = 0.01  # [m] end effector this close to the platform's axis: the camera uses the heading
@@ -137,9 +146,10 @@ def build_scene(
     desired: FloatArray | None,
     traces: dict[str, FloatArray],
     platform_outline: bool,
+    obstacles: Sequence[Obstacle] = (),
 ) -> Scene:
     """The scene of ``robot`` (its visual geometry ``geom_model``) moving through the samples ``indices``
-    of ``q``, with the optional desired path, traces and platform outline."""
+    of ``q``, with the optional desired path, traces, platform outline and obstacles."""
     scene = Scene(speed=speed, duration_s=float(times[indices[-1]] - times[0]), frame_count=len(indices))
     joint_names = [node_name(n) for n in robot.model.names]
     animated = _add_robot(scene, robot, geom_model, joint_names)
@@ -147,6 +157,7 @@ def build_scene(
     if platform_outline:
         _add_outline(scene, footprint, joint_names[1])
     _add_lines(scene, desired, traces)
+    _add_obstacles(scene, obstacles)
     positions, quats = _add_tracks(scene, robot.model, times, q, indices, animated, joint_names)
     scene.key_times = times[indices] - times[0]
     sample, corners = _robot_corners(geometry_boxes(geom_model), animated, positions, quats)
@@ -201,6 +212,25 @@ def _add_outline(scene: Scene, footprint: tuple[float, float, float, float], roo
     )
     scene.objects.append((f"{ROBOT_NODE}/{root_name}/{OUTLINE_NODE}", _line(rect, OUTLINE_COLOUR, loop=True)))
     scene.legend.append(LegendEntry(OUTLINE_LABEL, OUTLINE_COLOUR, loop=True))
+
+
+def _add_obstacles(scene: Scene, obstacles: Sequence[Obstacle]) -> None:
+    """Each obstacle as a grey solid standing on the floor, up to its height, with one legend entry."""
+    for i, o in enumerate(obstacles):
+        material = mg.MeshLambertMaterial(color=OBSTACLE_COLOUR, opacity=0.8, transparent=True)
+        pose = np.eye(4)
+        pose[:3, 3] = (*o.center_m, 0.5 * o.height_m)
+        if isinstance(o, CylinderObstacle):
+            obj = mg.Mesh(mg.Cylinder(o.height_m, o.radius_m), material)
+            pose = pose @ _CYLINDER_UP
+        else:
+            obj = mg.Mesh(mg.Box([*o.size_m, o.height_m]), material)
+            pose[:3, :3] = pin.rpy.rpyToMatrix(0.0, 0.0, o.yaw_rad)
+        path = f"{OBSTACLES_NODE}/obstacle_{i}"
+        scene.objects.append((path, obj))
+        scene.transforms.append((path, pose))
+    if obstacles:
+        scene.legend.append(LegendEntry(OBSTACLE_LABEL, OBSTACLE_COLOUR))
 
 
 def _add_lines(scene: Scene, desired: FloatArray | None, traces: dict[str, FloatArray]) -> None:
