@@ -1,7 +1,7 @@
 """The controllers' closed loop on each plant: TIAGo on the circle at 1 kHz, mobman's exact plant against
 the MuJoCo plant (``mobman.sim.mujoco``), through torques and through the velocity interface.
 
-Each scenario is built once (``mobman.sim.full_loop.build_full_mode``), run once untimed (warm-up), then
+Each scenario is built once (``mobman.studies.scenarios.build_named``), run once untimed (warm-up), then
 timed over ``duration_s`` of simulated time; the set-up (model, MJCF, kernels) is timed apart.
 """
 
@@ -12,10 +12,8 @@ import time
 from typing import Any
 
 from mobman.sim.actuation import ActuationOptions
-from mobman.sim.options import SimulationOptions
 from mobman.sim.sensing import SensingOptions
-from mobman.sim.simulation import build_full_mode
-from mobman.studies.scenarios import named_path, whole_body_setup
+from mobman.studies.scenarios import build_named
 
 #: name -> (plant, actuation, odometry)
 SCENARIOS: dict[str, tuple[str, str, bool]] = {
@@ -28,16 +26,13 @@ SCENARIOS: dict[str, tuple[str, str, bool]] = {
 
 
 def _closed_loop(plant: str, actuation: str, odometry: bool, duration_s: float) -> dict[str, Any]:
-    setup = whole_body_setup("tiago")
-    path = named_path("circle", setup.start_point(), speed_m_s=0.3)
     started = time.perf_counter()
-    sim = build_full_mode(
-        setup.robot,
-        path,
-        setup.preferred.reference_point_m,
-        preferred_arm_q=setup.preferred.arm_q,
-        ee_dims=setup.ee_dims,
-        options=SimulationOptions(duration_s=duration_s, control_rate_hz=1000.0),
+    sim = build_named(
+        "tiago",
+        "circle",
+        "full",
+        duration_s=duration_s,
+        speed_m_s=0.3,
         plant=plant,  # type: ignore[arg-type]
         actuation=ActuationOptions(mode=actuation),  # type: ignore[arg-type]
         sensing=SensingOptions(odometry=odometry),

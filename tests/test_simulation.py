@@ -273,3 +273,23 @@ def test_the_warning_rule_is_more_than_one_percent_of_the_samples(paper_robot):
     assert "the arm was near a singular posture" in text  # Pr = (1.1, -0.5) is regular: 0.092 m/rad
     # the same count against a threshold above what Pr's block allows names Pr instead
     assert "ahead of the wheel axle" in near_singular_message(paper_robot, with_count(at_share + 1), n, 0.1)
+
+
+def test_every_diverging_run_suggests_the_rate_its_gains_need(paper_robot):
+    """The hint comes from the runner itself: a full-mode run built and run directly at 7 Hz (its end-effector
+    gains Kp = 100, Kd = 20 need 10 Hz with the torques held) says which rate to try."""
+    import re
+
+    from mobman.errors import SimulationError
+    from mobman.sim.simulation import simulate_full_mode
+    from mobman.studies.scenarios import named_path, whole_body_setup
+
+    setup = whole_body_setup("paper")
+    path = named_path("circle", setup.start_point())
+    with pytest.raises(SimulationError) as caught:
+        simulate_full_mode(
+            setup.robot, path, setup.preferred.reference_point_m, preferred_arm_q=setup.preferred.arm_q,
+            options=SimulationOptions(duration_s=10.0, control_rate_hz=7.0, backend="python"),
+        )  # fmt: skip
+    match = re.search(r"try control_rate_hz=(\d+) or higher", str(caught.value))
+    assert match and int(match.group(1)) >= 10 and caught.value.partial_result is not None

@@ -4,8 +4,6 @@ distribution numbers and figure, CLI."""
 from __future__ import annotations
 
 import concurrent.futures as cf
-import csv
-import io
 import json
 from pathlib import Path
 from typing import Any
@@ -34,6 +32,7 @@ from mobman.studies.sweep import (
 )
 from mobman.studies.sweep.schema import MACHINE_COLUMNS
 from mobman.studies.sweep.stats import joint_slopes, rank_correlation, sensitivities
+from tests.test_sweep import csv_rows, csv_text
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "sweep_tiago_payload.json"
 
@@ -54,17 +53,6 @@ def single(**kwargs: object) -> dict:
     params = {k: v for k, v in kwargs.items() if k in FULL_PARAMETERS}
     settings = {k: v for k, v in kwargs.items() if k not in FULL_PARAMETERS}
     return SweepConfig.grid(params, mode="full", **{**SHORT, **settings}).points()[0]
-
-
-def csv_rows(path: Path) -> list[list[str]]:
-    with path.open(newline="", encoding="utf-8") as fh:
-        return list(csv.reader(fh))
-
-
-def csv_text(rows: list[list[str]]) -> str:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerows(rows)
-    return buf.getvalue()
 
 
 # ---------------------------------------------------------------------------------------------------------------

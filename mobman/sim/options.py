@@ -1,11 +1,10 @@
 """How a run is simulated (:class:`SimulationOptions`), when a state counts as diverged, and which control rate
-the gains of a failed run need (:func:`rate_hints`)."""
+the gains of a failed run need (:func:`add_rate_hint`, applied by :meth:`mobman.sim.runner.Simulation.run`)."""
 
 from __future__ import annotations
 
-import contextlib
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -171,13 +170,3 @@ def add_rate_hint(error: SimulationError) -> None:
 def _gain_text(gain: Any) -> str:
     array = np.asarray(gain, dtype=float)
     return f"{float(array):g}" if array.ndim == 0 else str(np.round(array, 4).tolist())
-
-
-@contextlib.contextmanager
-def rate_hints() -> Iterator[None]:
-    """Inside, a :class:`SimulationError` leaves with :func:`add_rate_hint` applied."""
-    try:
-        yield
-    except SimulationError as exc:
-        add_rate_hint(exc)
-        raise

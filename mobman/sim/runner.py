@@ -33,7 +33,7 @@ from mobman.core.preferred import MIN_PR_REGULARITY, reference_point_regularity
 from mobman.description.paper_model import platform_parameters
 from mobman.errors import MobmanError, NearSingularWarning, SimulationError, SingularityError
 from mobman.sim.logs import RowRecorder
-from mobman.sim.options import SimulationOptions
+from mobman.sim.options import SimulationOptions, add_rate_hint
 from mobman.sim.results import SimulationResult
 
 #: step(k, t): one control period k at time t [s]; made fresh for every run.
@@ -76,8 +76,9 @@ class Simulation:
 
     def run(self) -> SimulationResult:
         """Run k = 0..n_steps control periods and return the result; errors come back with the partial log
-        attached. A completed run with more than :data:`NEAR_SINGULAR_SHARE` of its samples near-singular issues
-        one :class:`mobman.errors.NearSingularWarning` (module docstring)."""
+        attached, and say which control rate the gains need when the run's was too low
+        (:func:`mobman.sim.options.add_rate_hint`). A completed run with more than :data:`NEAR_SINGULAR_SHARE`
+        of its samples near-singular issues one :class:`mobman.errors.NearSingularWarning` (module docstring)."""
         self.recorder.reset()
         near_singular: list[float] = []
         step = self.make_step(self, near_singular)
@@ -94,16 +95,21 @@ class Simulation:
             bar.update(opts.n_steps - bar.n)
         except SimulationError as exc:
             exc.partial_result = self._result(near_singular, False, str(exc))
+            add_rate_hint(exc)
             raise
         except SingularityError as exc:
-            raise SimulationError(
-                f"decoupling matrix singular at t = {t:.4f} s: {exc}",
-                time_s=t,
-                partial_result=self._result(near_singular, False, str(exc)),
+            raise _hinted(
+                SimulationError(
+                    f"decoupling matrix singular at t = {t:.4f} s: {exc}",
+                    time_s=t,
+                    partial_result=self._result(near_singular, False, str(exc)),
+                )
             ) from None
         except MobmanError as exc:
-            raise SimulationError(
-                f"at t = {t:.4f} s: {exc}", time_s=t, partial_result=self._result(near_singular, False, str(exc))
+            raise _hinted(
+                SimulationError(
+                    f"at t = {t:.4f} s: {exc}", time_s=t, partial_result=self._result(near_singular, False, str(exc))
+                )
             ) from exc
         finally:
             bar.close()
@@ -172,6 +178,12 @@ def _caller_stacklevel() -> int:
     while frame is not None and Path(frame.f_code.co_filename).resolve().is_relative_to(package):
         frame, level = frame.f_back, level + 1
     return level
+
+
+def _hinted(error: SimulationError) -> SimulationError:
+    """``error`` with the control rate its gains need when the run's was too low (:func:`add_rate_hint`)."""
+    add_rate_hint(error)
+    return error
 
 
 def common_metadata(

@@ -26,6 +26,7 @@ __all__ = [
     "DIVERGENCE_BOUND",
     "Simulation",
     "SimulationOptions",
+    "build_and_run",
     "build_full_mode",
     "build_paper_mode",
     "completed_or_partial",
@@ -37,8 +38,8 @@ __all__ = [
 _P = ParamSpec("_P")
 
 
-def _build_and_run(build: Callable[_P, Simulation]) -> Callable[_P, SimulationResult]:
-    """``build(...).run()`` with ``build``'s signature."""
+def build_and_run(build: Callable[_P, Simulation]) -> Callable[_P, SimulationResult]:
+    """``build(...).run()`` with ``build``'s signature (for a function that builds a :class:`Simulation`)."""
 
     @functools.wraps(build)
     def simulate(*args: _P.args, **kwargs: _P.kwargs) -> SimulationResult:
@@ -50,11 +51,11 @@ def _build_and_run(build: Callable[_P, Simulation]) -> Callable[_P, SimulationRe
 
 
 #: Build and run paper mode in one call: ``build_paper_mode(...).run()`` (same arguments).
-simulate_paper_mode = _build_and_run(build_paper_mode)
+simulate_paper_mode = build_and_run(build_paper_mode)
 simulate_paper_mode.__name__ = simulate_paper_mode.__qualname__ = "simulate_paper_mode"
 simulate_paper_mode.__doc__ = "Run paper mode: ``build_paper_mode(...).run()``.\n\n" + (build_paper_mode.__doc__ or "")
 
 #: Build and run full mode in one call: ``build_full_mode(...).run()`` (same arguments).
-simulate_full_mode = _build_and_run(build_full_mode)
+simulate_full_mode = build_and_run(build_full_mode)
 simulate_full_mode.__name__ = simulate_full_mode.__qualname__ = "simulate_full_mode"
 simulate_full_mode.__doc__ = "Run full mode: ``build_full_mode(...).run()``.\n\n" + (build_full_mode.__doc__ or "")

@@ -47,10 +47,17 @@ from mobman.paths import (
 )
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.full_loop import LimitHandling, PlantKind
-from mobman.sim.options import rate_hints
 from mobman.sim.results import SimulationResult
 from mobman.sim.sensing import SensingOptions
-from mobman.sim.simulation import SimulationOptions, simulate_full_mode, simulate_paper_mode
+from mobman.sim.simulation import (
+    Simulation,
+    SimulationOptions,
+    build_and_run,
+    build_full_mode,
+    build_paper_mode,
+    simulate_full_mode,
+    simulate_paper_mode,
+)
 
 
 @dataclass(frozen=True)
@@ -134,16 +141,15 @@ def run_paper_case(
 ) -> SimulationResult:
     """Simulate one of the seed's cases in paper mode and return its log."""
     setup = _paper_case_setup(case, params)
-    with rate_hints():
-        return simulate_paper_mode(
-            setup.robot,
-            setup.path,
-            setup.reference_point_m,
-            gains=gains or Gains(4.0, 4.0),
-            initial_coords=setup.robot.neutral_coordinates(arm=setup.arm_q),
-            options=SimulationOptions(duration_s=case.duration_s, control_rate_hz=control_rate_hz, progress=progress),
-            metadata=setup.metadata,
-        )
+    return simulate_paper_mode(
+        setup.robot,
+        setup.path,
+        setup.reference_point_m,
+        gains=gains or Gains(4.0, 4.0),
+        initial_coords=setup.robot.neutral_coordinates(arm=setup.arm_q),
+        options=SimulationOptions(duration_s=case.duration_s, control_rate_hz=control_rate_hz, progress=progress),
+        metadata=setup.metadata,
+    )
 
 
 def run_paper_case_full(
@@ -166,19 +172,18 @@ def run_paper_case_full(
         control_rate_hz=control_rate_hz,
         progress=progress,
     )
-    with rate_hints():
-        return simulate_full_mode(
-            setup.robot,
-            setup.path,
-            setup.reference_point_m,
-            preferred_arm_q=setup.arm_q,
-            coordination="seed",
-            options=opts,
-            plant=plant,
-            actuation=actuation,
-            sensing=sensing,
-            metadata={**setup.metadata, "title": f"{case.title.split(':')[0]}: full mode on the {plant} plant"},
-        )
+    return simulate_full_mode(
+        setup.robot,
+        setup.path,
+        setup.reference_point_m,
+        preferred_arm_q=setup.arm_q,
+        coordination="seed",
+        options=opts,
+        plant=plant,
+        actuation=actuation,
+        sensing=sensing,
+        metadata={**setup.metadata, "title": f"{case.title.split(':')[0]}: full mode on the {plant} plant"},
+    )
 
 
 PATH_NAMES: tuple[str, ...] = ("line", "circle", "figure8", "spline", "online", "wiggle", "step")
@@ -272,7 +277,7 @@ def check_mode(setup: WholeBodySetup, mode: str) -> None:
         )
 
 
-def run_named(
+def build_named(
     robot: str | MobileManipulator | WholeBodySetup,
     path_name: str,
     mode: str = "full",
@@ -292,16 +297,15 @@ def run_named(
     actuation: ActuationOptions | None = None,
     sensing: SensingOptions | None = None,
     world: World | None = None,
-) -> SimulationResult:
-    """One coordinated run of a robot on a named path, in paper or full mode.
+) -> Simulation:
+    """One coordinated run of a robot on a named path, in paper or full mode, built (:func:`run_named` runs it).
 
     ``robot``: a name of mobman.description.robots, a loaded robot, or its :func:`whole_body_setup`.
     ``backend`` is :attr:`SimulationOptions.backend` (full mode: compiled kernels or Python).
     ``limits`` (full mode): the robot's limits, ``"urdf"`` for those of its URDF
     (:func:`mobman.description.limits.urdf_limits`), or None; ``limit_handling``: "qp" (the limited
     law) or "clip" (the unconstrained law, its torques clipped by the actuators). See
-    :func:`mobman.sim.simulation.simulate_full_mode`. A failed run's error says which control rate the gains
-    need when the run's was too low (:func:`mobman.sim.options.add_rate_hint`). ``plant``, ``actuation``,
+    :func:`mobman.sim.simulation.simulate_full_mode`. ``plant``, ``actuation``,
     ``sensing`` (full mode): the plant ("exact" or "mujoco"), the torque or velocity interface and what the
     controller measures (:func:`mobman.sim.full_loop.build_full_mode`). ``world`` (full mode): obstacles,
     recorded and checked at the start pose, not avoided (:func:`mobman.sim.full_loop.build_full_mode`).
@@ -325,30 +329,37 @@ def run_named(
     }
     if setup.label == "paper":
         meta["platform_outline_m"] = platform_outline(PaperRobotParameters()).tolist()
-    with rate_hints():
-        if mode == "paper":
-            return simulate_paper_mode(
-                setup.robot,
-                path,
-                setup.preferred.reference_point_m,
-                initial_coords=setup.robot.neutral_coordinates(arm=setup.preferred.arm_q),
-                options=opts,
-                metadata=meta,
-            )
-        return simulate_full_mode(
+    if mode == "paper":
+        return build_paper_mode(
             setup.robot,
             path,
             setup.preferred.reference_point_m,
-            preferred_arm_q=setup.preferred.arm_q,
-            ee_dims=setup.ee_dims,
-            compensation=compensation,
-            coordination=coordination,
+            initial_coords=setup.robot.neutral_coordinates(arm=setup.preferred.arm_q),
             options=opts,
-            limits=urdf_limits(setup.robot) if limits == "urdf" else limits,
-            limit_handling=limit_handling,
-            plant=plant,
-            actuation=actuation,
-            sensing=sensing,
             metadata=meta,
-            world=world,
         )
+    return build_full_mode(
+        setup.robot,
+        path,
+        setup.preferred.reference_point_m,
+        preferred_arm_q=setup.preferred.arm_q,
+        ee_dims=setup.ee_dims,
+        compensation=compensation,
+        coordination=coordination,
+        options=opts,
+        limits=urdf_limits(setup.robot) if limits == "urdf" else limits,
+        limit_handling=limit_handling,
+        plant=plant,
+        actuation=actuation,
+        sensing=sensing,
+        metadata=meta,
+        world=world,
+    )
+
+
+#: One coordinated run of a robot on a named path, in paper or full mode: ``build_named(...).run()`` (same
+#: arguments).
+run_named = build_and_run(build_named)
+run_named.__module__ = __name__
+run_named.__name__ = run_named.__qualname__ = "run_named"
+run_named.__doc__ = "Run a named scenario: ``build_named(...).run()``.\n\n" + (build_named.__doc__ or "")

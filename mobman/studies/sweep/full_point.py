@@ -32,7 +32,7 @@ from mobman.errors import MobmanError, NearSingularWarning
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.faults import Faults
 from mobman.sim.metrics import check_limits, peak_efforts
-from mobman.sim.options import SimulationOptions, rate_hints
+from mobman.sim.options import SimulationOptions
 from mobman.sim.results import SimulationResult
 from mobman.sim.sensing import SensingOptions
 from mobman.sim.simulation import Simulation, build_full_mode
@@ -113,7 +113,7 @@ def run_full_point(point: Mapping[str, Any]) -> dict[str, Any]:
         simulation = full_simulation(values, _setup_of(point, values["robot"]))
         sim_started = time.perf_counter()
         try:
-            with rate_hints(), warnings.catch_warnings():
+            with warnings.catch_warnings():
                 warnings.simplefilter("ignore", NearSingularWarning)  # recorded as near_singular_share instead
                 result = simulation().run()
         finally:
