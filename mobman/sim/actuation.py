@@ -160,14 +160,17 @@ def make_drive(
     law: WholeBodyController | LimitedWholeBodyController,
     options: ActuationOptions,
     coords0: FloatArray,
-    limits: RobotLimits,
+    limits: RobotLimits | None,
     dt_s: float,
 ) -> TorqueDrive | VelocityDrive:
     """The drive of ``options``. In velocity mode its law is built from the torque law's parts, its rate
     commands are scaled within ``limits``' joint velocities, its servo gains come from the reduced inertia
-    at ``coords0`` and its torques saturate at ``limits``' efforts."""
+    at ``coords0`` and its torques saturate at ``limits``' efforts (``limits`` is needed then; torque mode
+    ignores it)."""
     if options.mode == "torque":
         return TorqueDrive(law)
+    if limits is None:
+        raise InputError("the velocity interface needs the robot's limits (its drives' efforts and rates)")
     base = law.base if isinstance(law, LimitedWholeBodyController) else law
     velocity_law = VelocityCoordinationLaw.from_controller(
         base, gains=options.velocity_gains, dt_s=dt_s, limits=limits

@@ -152,8 +152,11 @@ def build_full_mode(
     )
     if world is not None:
         check_start_clearance(robot, world, coords0)
-    efforts = _effort_limits(robot, faults, limits, actuation)
-    drive = make_drive(law, actuation, coords0, limits or urdf_limits(robot), opts.dt_s)
+    limits_of_drives = limits
+    if limits is None and actuation.mode == "velocity":
+        limits_of_drives = urdf_limits(robot)  # the velocity interface's drives always have the URDF's limits
+    efforts = _effort_limits(robot, faults, limits_of_drives)
+    drive = make_drive(law, actuation, coords0, limits_of_drives, opts.dt_s)
     sensor = Sensor(model_dyn.robot, faults, sensing, opts.dt_s)
     estimated = not sensor.passthrough or plant != "exact"
     meta = _full_metadata(robot, pr_platform, opts, metadata, controller, sim_plant, faults, weight, dims)
@@ -338,16 +341,11 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
 RELAXATION_COLUMNS = ("limited", "ee_relaxation_m_s2", "pr_relaxation_m_s2", "soft_violation")
 
 
-def _effort_limits(
-    robot: MobileManipulator, faults: Faults, limits: RobotLimits | None, actuation: ActuationOptions
-) -> FloatArray | None:
-    """Where the plant's actuators saturate [N m or N], per joint of nu; None when they do not. The
-    velocity interface's drives always saturate at the URDF efforts."""
+def _effort_limits(robot: MobileManipulator, faults: Faults, limits: RobotLimits | None) -> FloatArray | None:
+    """Where the plant's actuators saturate [N m or N], per joint of nu; None when they do not."""
     if limits is not None:
         return limits.joints.arrays()[0]
-    if faults.torque_saturation or actuation.mode == "velocity":
-        return torque_limits(robot)
-    return None
+    return torque_limits(robot) if faults.torque_saturation else None
 
 
 def _full_log(

@@ -59,9 +59,8 @@ class SensingOptions:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("wheel_encoder_resolution_rad", "arm_encoder_resolution", "localization_rate_hz"):
-            finite_float(name, getattr(self, name), nonnegative=True)
-        for name in ("localization_noise_m", "localization_noise_rad"):
+        for name in ("wheel_encoder_resolution_rad", "arm_encoder_resolution", "localization_rate_hz",
+                     "localization_noise_m", "localization_noise_rad"):  # fmt: skip
             finite_float(name, getattr(self, name), nonnegative=True)
         if not isinstance(self.odometry, bool):
             raise InputError(f"odometry must be True or False, got {self.odometry!r}")
