@@ -239,9 +239,8 @@ def obstacle_floor_shape(obstacle: ObstacleLike) -> tuple[FloatArray, float]:
     if hasattr(obstacle, "radius_m"):
         return c[None, :], float(obstacle.radius_m)
     sx, sy = obstacle.size_m
-    cy, sy_ = math.cos(obstacle.yaw_rad), math.sin(obstacle.yaw_rad)
     local = 0.5 * np.array([[-sx, -sy], [sx, -sy], [sx, sy], [-sx, sy]])
-    return c + local @ np.array([[cy, sy_], [-sy_, cy]]), 0.0
+    return c + se2.rotate(float(obstacle.yaw_rad), local), 0.0
 
 
 def footprint_clearance(footprint: Footprint, pose: ArrayLike, obstacle: ObstacleLike) -> float:

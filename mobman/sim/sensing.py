@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mobman import se2
 from mobman._types import FloatArray
 from mobman._validation import finite_float
 from mobman.core.constraints import RollingConstraints
@@ -102,7 +103,8 @@ def odometry_step(pose: FloatArray, wheel_increment_rad: FloatArray, base_from_w
     (ds, 0, dtheta) = G dphi, and the platform moves ds along the mid-period heading."""
     ds, _, dtheta = base_from_wheels @ wheel_increment_rad
     mid = pose[2] + 0.5 * dtheta
-    return np.array([pose[0] + ds * math.cos(mid), pose[1] + ds * math.sin(mid), pose[2] + dtheta])
+    dx, dy = se2.rotate_xy(math.cos(mid), math.sin(mid), ds, 0.0)
+    return np.array([pose[0] + dx, pose[1] + dy, pose[2] + dtheta])
 
 
 class Sensor:

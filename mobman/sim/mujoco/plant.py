@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from mobman import se2
 from mobman._types import FloatArray
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
@@ -103,8 +104,8 @@ class MujocoPlant:
         mj.mj_resetData(m, d)
         self._place(z, height, quat)
         twist = self._base_from_wheels @ v[:2]
-        c, s = math.cos(z[2]), math.sin(z[2])
-        self._qvel[0:3] = (c * twist[0] - s * twist[1], s * twist[0] + c * twist[1], 0.0)
+        vx, vy = se2.rotate_xy(math.cos(z[2]), math.sin(z[2]), twist[0], twist[1])  # the twist in W
+        self._qvel[0:3] = (vx, vy, 0.0)
         self._qvel[3:6] = (0.0, 0.0, twist[2])
         self._qvel[self._nu_dof] = v
         self._heading = float(z[2])
