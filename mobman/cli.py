@@ -200,6 +200,7 @@ def _run(args: argparse.Namespace) -> int:
     _check_positive(args, "duration", "rate", "speed", "fps")
     world = _load_obstacles(args)
     interface = _interface(args)
+    avoidance = _avoidance(args, world, interface)
     if args.mode == "paper" and (interface["plant"] != "exact" or interface["actuation"].mode != "torque"
                                  or not interface["sensing"].exact):  # fmt: skip
         raise InputError("--plant, --actuation, --odometry and the sensing flags apply to --mode full")
@@ -226,6 +227,7 @@ def _run(args: argparse.Namespace) -> int:
             limits="urdf" if args.limits == "urdf" else None,
             limit_handling=args.limit_handling,
             world=world,
+            **avoidance,
             **(interface if args.mode == "full" else {}),
         )
     _report_run(args, res, out, name)
@@ -245,6 +247,27 @@ def _load_obstacles(args: argparse.Namespace) -> Any:
     if args.mode != "full":
         raise InputError("--obstacles applies to --mode full")
     return load_world(Path(args.obstacles))
+
+
+def _avoidance(args: argparse.Namespace, world: Any, interface: dict[str, Any]) -> dict[str, Any]:
+    """``avoidance`` and ``clearance`` of :func:`mobman.studies.scenarios.run_named` from ``--no-avoidance`` and
+    ``--clearance-margin``, checked before any work (an empty dict without ``--obstacles``)."""
+    if world is None:
+        if args.no_avoidance or args.clearance_margin is not None:
+            raise InputError("--no-avoidance and --clearance-margin apply with --obstacles")
+        return {}
+    if args.no_avoidance:
+        if args.clearance_margin is not None:
+            raise InputError("--clearance-margin applies to the avoiding law; drop it or --no-avoidance")
+        return {"avoidance": False}
+    from mobman.control.clearance import ClearanceOptions
+
+    if interface["actuation"].mode != "torque":
+        raise InputError("obstacle avoidance runs through the torque interface; drop --actuation or add --no-avoidance")
+    if args.limits == "urdf" and args.limit_handling != "qp":
+        raise InputError("obstacle avoidance needs --limit-handling qp")
+    margin = ClearanceOptions().margin_m if args.clearance_margin is None else args.clearance_margin
+    return {"avoidance": True, "clearance": ClearanceOptions(margin_m=margin)}
 
 
 def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> None:
@@ -442,9 +465,7 @@ def _add_interface_options(p: argparse.ArgumentParser, *, plant_default: str | N
         "--odometry", action="store_true", help="the controller estimates the platform pose from wheel odometry"
     )
     p.add_argument("--wheel-encoder-resolution", type=float, default=0.0, help="wheel encoder count [rad] (0: exact)")
-    p.add_argument(
-        "--arm-encoder-resolution", type=float, default=0.0, help="arm encoder count [rad, or m] (0: exact)"
-    )
+    p.add_argument("--arm-encoder-resolution", type=float, default=0.0, help="arm encoder count [rad, or m] (0: exact)")
     p.add_argument("--localization-rate", type=float, default=0.0, help="external pose fixes [Hz] (0: none)")
     p.add_argument("--localization-noise", type=float, default=0.0, help="position noise of a fix, std [m]")
     p.add_argument("--localization-heading-noise", type=float, default=0.0, help="heading noise of a fix, std [rad]")
@@ -497,8 +518,8 @@ def _add_urdf_options(p: argparse.ArgumentParser, aliases: Sequence[str] = ()) -
 
 
 _OBSTACLES_HELP = (
-    "full mode: a JSON world of obstacles (docs/obstacles.md), recorded, checked at the start pose and measured "
-    "after the run (not avoided)"
+    "full mode: a JSON world of obstacles (docs/obstacles.md), checked at the start pose, kept clear of by the "
+    "limited law's QP (unless --no-avoidance) and measured after the run"
 )
 
 
@@ -541,6 +562,13 @@ def _add_run(sub: Any) -> None:
         help="with --limits urdf: qp = the limited law (default), clip = the unconstrained law, torques clipped",
     )
     run.add_argument("--obstacles", metavar="FILE", help=_OBSTACLES_HELP)
+    run.add_argument(
+        "--no-avoidance", action="store_true", help="with --obstacles: record and measure them only (default: avoid)"
+    )
+    run.add_argument(
+        "--clearance-margin", type=float, metavar="M", default=None,
+        help="with --obstacles: the clearance kept to obstacles [m] (default: 0.05)",
+    )  # fmt: skip
     _add_interface_options(run, plant_default="exact", plant_help=_RUN_PLANT_HELP)
     run.add_argument("--speed", type=float, default=0.3, help="end-effector path speed [m/s]")
     run.add_argument("--seed", type=int, default=0, help="seed of the online path")

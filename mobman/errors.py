@@ -165,3 +165,10 @@ class NearSingularWarning(UserWarning):
     """A run spent a meaningful share of its samples with the decoupling matrix Phi near-singular (its smallest
     singular value below :attr:`mobman.sim.options.SimulationOptions.sigma_warning`); issued once per completed
     run by :meth:`mobman.sim.runner.Simulation.run`, with the share, the first time and what to change."""
+
+
+class PathBlockedWarning(UserWarning):
+    """A run's end-effector task gave way to the clearances (:mod:`mobman.control.clearance`): in some samples the
+    limited law relaxed the end effector while a clearance row bound, because the path, or the platform's way
+    along it, comes within the margin of an obstacle. Issued once per completed run by
+    :meth:`mobman.sim.runner.Simulation.run`, with the share of samples and the first time."""

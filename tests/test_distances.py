@@ -168,7 +168,9 @@ def test_drift_is_the_witness_points_acceleration(request, rng, name):
     pin.forwardKinematics(model, data, q)
     for pair in cl.pairs:
         joints = [_joint_of(dm, pair.name_a), _joint_of(dm, pair.name_b)]
-        local = [data.oMi[j].actInv(p) if j > 0 else p for j, p in zip(joints, (pair.point_a_m, pair.point_b_m))]
+        # the footprint's drift is its core polygon's witness point's (module docstring of mobman.core.distances)
+        core_a = pair.point_a_m - (dm.footprint.radius_m if pair.kind == "footprint" else 0.0) * pair.normal
+        local = [data.oMi[j].actInv(p) if j > 0 else p for j, p in zip(joints, (core_a, pair.point_b_m))]
 
         def g(t, joints=joints, local=local, n=pair.normal):
             d2 = model.createData()
@@ -256,3 +258,17 @@ def test_footprint_is_checked():
         Footprint.circle((0.0, 0.0), -1.0)
     assert Footprint.circle((0.0, 0.0), 1.0).area_m2 == pytest.approx(math.pi)
     assert Footprint.rectangle((0.0, 2.0), (0.0, 1.0)).area_m2 == pytest.approx(2.0)
+
+
+def test_a_round_footprint_turning_in_place_has_no_drift(tiago):
+    """TIAGo's footprint is a disk about the axle: turning in place (v = 0, omega = 1 rad/s) leaves its distance to
+    a cylinder constant, so d' = 0 and d'' = 0 exactly. The rim point's centripetal acceleration (omega^2 r =
+    0.256 m/s^2) must not appear in the drift: it would over-estimate d'' and let a barrier pass its margin."""
+    obstacles = [CylinderObstacle((0.6, 0.1), 0.1, 0.4)]
+    dm = DistanceModel(tiago, obstacles, DistanceOptions(influence_m=1.0, self_collision=False))
+    q = tiago.configuration(tiago.neutral_coordinates())
+    v = np.zeros(tiago.nv)
+    v[2] = 1.0  # the planar joint's yaw rate
+    (pair,) = [p for p in dm.evaluate(q, v).pairs if p.kind == "footprint"]
+    assert pair.jacobian @ v == pytest.approx(0.0, abs=1.2e-5)  # omega |centre offset|: the centre is 1.1e-5 m off
+    assert pair.drift_m_s2 == pytest.approx(0.0, abs=2e-5)  # omega^2 |centre offset| = 1.1e-5

@@ -24,8 +24,10 @@ _X0, _X1, _Y1 = -0.70, 1.30, 0.79
 _FAR = World((CylinderObstacle((50.0, 50.0), 0.1, 0.4),))
 
 
-def _short_run(world: World | None) -> SimulationResult:
-    return run_named("paper", "line", "full", duration_s=0.6, control_rate_hz=500.0, speed_m_s=0.5, world=world)
+def _short_run(world: World | None, avoidance: bool = False) -> SimulationResult:
+    return run_named(
+        "paper", "line", "full", duration_s=0.6, control_rate_hz=500.0, speed_m_s=0.5, world=world, avoidance=avoidance
+    )
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +55,18 @@ def test_a_far_obstacle_is_recorded_and_leaves_the_log_bit_for_bit(far_run):
         assert np.array_equal(value, far_run.log[key]), key
     assert far_run.metadata["world"] == _FAR.as_metadata()
     assert far_run.metadata["world_start_margin_m"] == 0.0
+    assert far_run.metadata["avoidance"] is False and "clearance" not in far_run.metadata
     assert "world" not in plain.metadata
+
+
+def test_avoiding_a_far_obstacle_gives_the_unconstrained_run(far_run):
+    """With avoidance the law goes through the QP's row check each period; nothing binds (no limits, the obstacle
+    beyond the influence distance, the planar arm's self pairs apart), so u* is returned as it is."""
+    avoiding = _short_run(_FAR, avoidance=True)
+    for key, value in far_run.log.items():
+        assert np.array_equal(value, avoiding.log[key]), key
+    assert not avoiding["limited"].any() and not avoiding["clearance_rows"].any()
+    assert avoiding.metadata["clearance"]["margin_m"] == 0.05
 
 
 @pytest.mark.parametrize("gap, refused", [(0.01, False), (-0.01, True)])
@@ -115,7 +128,7 @@ def test_clearance_check_of_a_run_is_the_closed_form_at_the_logged_poses():
     centre, radius = (1.0, 1.2), 0.1  # 0.31 m from the footprint at the start, then nearer as the platform turns
     res = run_named(
         "paper", "line", "full", duration_s=2.0, control_rate_hz=500.0, speed_m_s=0.5,
-        world=World((CylinderObstacle(centre, radius, 0.4),)),
+        world=World((CylinderObstacle(centre, radius, 0.4),)), avoidance=False,
     )  # fmt: skip
     check = clearance_check(res, World((CylinderObstacle(centre, radius, 0.4),)), every=5)
     rows = sorted(set(range(0, len(res.t), 5)) | {len(res.t) - 1})
@@ -147,6 +160,32 @@ def test_cli_run_with_obstacles_prints_the_clearances_and_records_the_world(tmp_
     assert last.startswith("clearance: platform >= 0.3 m, arm >= 0.3 m, self ")
     meta = json.loads((tmp_path / "paper_line_full.json").read_text())
     assert meta["world"] == _FAR.as_metadata()
+    assert meta["avoidance"] is True and meta["clearance"]["margin_m"] == 0.05
+    assert main([*args, "--quiet", "--obstacles", str(world), "--clearance-margin", "0.1", "--out", str(tmp_path)]) == 0
+    assert json.loads((tmp_path / "paper_line_full.json").read_text())["clearance"]["margin_m"] == 0.1
+    assert main([*args, "--quiet", "--obstacles", str(world), "--no-avoidance", "--out", str(tmp_path)]) == 0
+    meta = json.loads((tmp_path / "paper_line_full.json").read_text())
+    assert meta["avoidance"] is False and "clearance" not in meta
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--no-avoidance"], "apply with --obstacles"),
+        (["--OBST", "--actuation", "velocity"], "torque interface"),
+        (["--OBST", "--no-avoidance", "--clearance-margin", "0.1"], "--clearance-margin applies"),
+        (["--OBST", "--clearance-margin", "-0.1"], "margin_m"),
+    ],
+)
+def test_cli_refuses_conflicting_avoidance_flags_before_any_work(tmp_path, capsys, extra, message):
+    world = tmp_path / "world.json"
+    world.write_text(json.dumps(_FAR.as_metadata()))
+    extra = [str(world) if x == "--OBST" else x for x in extra]
+    extra = ["--obstacles", *extra] if str(world) in extra else extra
+    assert main(["run", "--robot", "paper", "--no-html", *extra, "--out", str(tmp_path / "out")]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and message in err
+    assert not (tmp_path / "out").exists()
 
 
 # --------------------------------------------------------------------------- figures and animation

@@ -143,7 +143,11 @@ def test_require_browser_turns_a_browser_skip_into_an_error(tmp_path, required):
         env["MOBMAN_REQUIRE_BROWSER"] = "1"
     proc = subprocess.run(
         [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-q", str(tmp_path)],
-        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120,
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     if required:
         assert proc.returncode != 0 and "no chromium here" in proc.stdout, proc.stdout

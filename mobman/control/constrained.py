@@ -44,8 +44,10 @@ import numpy as np
 
 from mobman._types import FloatArray, IntArray
 from mobman._validation import finite_float
+from mobman.control.clearance import ClearanceOptions, ClearanceRows, barrier_rows
 from mobman.control.linearizing import ControlOutput
 from mobman.control.whole_body import WholeBodyController
+from mobman.core.distances import DistanceModel
 from mobman.core.model import MobileManipulator
 from mobman.description.limits import RobotLimits
 from mobman.errors import InputError, MobmanError
@@ -104,17 +106,19 @@ class Relaxation(NamedTuple):
         limited: whether u* broke a limit (the QP then chose u).
         end_effector_m_s2: |Phi_e (u - u*)|, the end effector's commanded acceleration not delivered [m/s^2].
         reference_point_m_s2: |Phi_r (u - u*)|, the same for Pr [m/s^2].
-        soft_violation: the largest violation of a rate, position or platform row that could not be met
-            together with the efforts, in the row's unit per second (0 when every row holds).
+        soft_violation: the largest violation of a rate, position, platform or clearance row that could not be
+            met together with the efforts, in the row's unit per second (0 when every row holds).
+        clearance_rows: how many clearance rows (:mod:`mobman.control.clearance`) bind at u (0 without them).
     """
 
     limited: bool
     end_effector_m_s2: float
     reference_point_m_s2: float
     soft_violation: float
+    clearance_rows: int = 0
 
 
-_FREE = Relaxation(False, 0.0, 0.0, 0.0)
+_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0)
 
 
 def _selector(rows: IntArray) -> slice | IntArray:
@@ -259,6 +263,8 @@ class LimitedInput:
         nu: FloatArray,
         coords: FloatArray,
         inertia: Callable[[], FloatArray],
+        extra: ClearanceRows | None = None,
+        task: tuple[FloatArray, FloatArray, float] | None = None,
     ) -> tuple[FloatArray, FloatArray, Relaxation]:
         """(u, tau, relaxation) for the unconstrained law's (u*, tau*) at state (``coords``, ``nu``).
 
@@ -267,24 +273,33 @@ class LimitedInput:
             phi: the decoupling matrix, (dims + 2, n_nu).
             nu, coords: the state the law saw.
             inertia: returns H = S^T M S at that state; called only when a limit binds.
+            extra: clearance rows ``matrix @ u >= lower`` (:func:`mobman.control.clearance.barrier_rows`), treated
+                as the rate, position and platform rows are.
         """
         self._fill_bounds(nu, coords)
         ne, values = self._ne, self._values
         values[:ne] = tau_star[self._effort_sel]
         soft_now = values[ne:]
         np.dot(self._soft_matrix, u_star, out=soft_now)
-        if self._within_all():
+        extra_now = None
+        free = task is None
+        if extra is not None and len(extra.lower):
+            extra_now = extra.matrix.dot(u_star)
+            if free and self._within_all() and _at_least(extra_now, extra.lower, self.options.tolerance):
+                return u_star, tau_star, _FREE
+        elif free and self._within_all():
             return u_star, tau_star, _FREE
         big_h = inertia()
         bias = tau_star - big_h.dot(u_star)
-        delta, violation = self._solve_qp(big_h, bias, u_star, phi, self._soft_lo - soft_now, self._soft_hi - soft_now)
+        lo, hi = self._soft_lo - soft_now, self._soft_hi - soft_now
+        delta, violation, binding = self._solve_qp(big_h, bias, u_star, phi, lo, hi, extra, extra_now, task)
         u = u_star + delta
         tau = big_h.dot(u) + bias
         rows = self._effort_sel
         tau[rows] = np.minimum(np.maximum(tau[rows], self._neg_effort), self._effort)  # solver rounding: clip
         d = self.dims
         e, r = phi[:d].dot(delta), phi[d:].dot(delta)
-        return u, tau, Relaxation(True, math.sqrt(e.dot(e)), math.sqrt(r.dot(r)), violation)  # the 2-norms
+        return u, tau, Relaxation(True, math.sqrt(e.dot(e)), math.sqrt(r.dot(r)), violation, binding)  # 2-norms
 
     def _within_all(self) -> bool:
         """Whether the values at u* (``self._values``: effort rows, then soft rows) meet their bounds
@@ -295,7 +310,7 @@ class LimitedInput:
         # lo <= values <= hi, hence the test below; anything else (a bound exceeded, NaN) goes to that test
         np.subtract(bounds[0], values, out=excess[0])
         np.subtract(values, bounds[1], out=excess[1])
-        if np.maximum.reduce(excess, axis=None) <= 0.0:
+        if np.maximum.reduce(excess, axis=None, initial=-np.inf) <= 0.0:  # no rows at all: within
             return True
         np.abs(bounds, out=slack)
         np.maximum(slack, 1.0, out=slack)
@@ -311,8 +326,12 @@ class LimitedInput:
         phi: FloatArray,
         soft_lo: FloatArray,
         soft_hi: FloatArray,
-    ) -> tuple[FloatArray, float]:
-        """delta = u - u* of the QP (rows in delta), and the largest soft-row violation."""
+        extra: ClearanceRows | None = None,
+        extra_now: FloatArray | None = None,
+        task: tuple[FloatArray, FloatArray, float] | None = None,
+    ) -> tuple[FloatArray, float, int]:
+        """delta = u - u* of the QP (rows in delta), the largest soft-row violation and how many clearance rows
+        bind (``extra``: the clearance rows, ``extra_now``: their values at u*)."""
         o, d = self.options, self.dims
         phi_e, phi_r = phi[:d], phi[d:]
         # 2 (W_e Phi_e^T Phi_e + W_r Phi_r^T Phi_r + W_u I), in that order, in place
@@ -322,6 +341,11 @@ class LimitedInput:
         pr_term *= o.reference_point_weight
         hessian += pr_term
         hessian += self._input_term
+        gradient = self._zero
+        if task is not None:  # + w |A x - b|^2
+            ta, tb, tw = task
+            hessian += tw * ta.T.dot(ta)
+            gradient = -2.0 * tw * ta.T.dot(tb)
         hessian *= 2.0
         ne, rows = self._ne, self._effort_sel
         tau_star_rows = (big_h.dot(u_star) + bias)[rows]
@@ -332,22 +356,43 @@ class LimitedInput:
         soft_lower, soft_upper = lower[ne:], upper[ne:]
         _finite(soft_lo, out=soft_lower)
         _finite(soft_hi, out=soft_upper)
+        if extra is not None and extra_now is not None:  # the clearance rows after the soft rows: a x >= lower - a u*
+            a = np.vstack([a, extra.matrix])
+            lower = np.concatenate([lower, _finite(extra.lower - extra_now)])
+            upper = np.concatenate([upper, np.full(len(extra_now), 1e30)])
         sense = np.zeros(len(lower), dtype=np.int32)
-        zero = self._zero
+        zero = gradient
         x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
-        if flag != _OPTIMAL:  # the rate, position and platform rows cannot all be met: make them soft
+        n_soft = len(self._soft_matrix)
+        if flag != _OPTIMAL and extra_now is not None:  # first soften the rate, position and platform rows only
+            sense[ne : ne + n_soft] = _SOFT
+            x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
+            flag = _OPTIMAL if flag == _SOFT_OPTIMAL else flag
+        if flag != _OPTIMAL:  # the rows cannot all be met with the efforts: make them soft
             sense[ne:] = _SOFT
             x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
             if flag not in (_OPTIMAL, _SOFT_OPTIMAL):
                 # a run reports it with the time and the partial log (mobman.sim.runner.Simulation.run)
                 raise MobmanError(f"the limited whole-body QP failed (DAQP exit flag {flag})")
         x = np.asarray(x, dtype=float)
-        soft_rows = self._soft_matrix.dot(x)
+        soft_rows = a[ne:].dot(x)
+        soft_upper, soft_lower = upper[ne:], lower[ne:]
         largest = np.maximum.reduce  # np.max without its Python wrapper
         violation = float(
             max(largest(soft_rows - soft_upper, initial=0.0), largest(soft_lower - soft_rows, initial=0.0))
         )
-        return x, violation
+        binding = 0
+        if extra_now is not None:
+            n_extra = len(extra_now)
+            gap = soft_rows[-n_extra:] - soft_lower[-n_extra:]
+            binding = int(np.count_nonzero(gap <= o.tolerance * np.maximum(1.0, np.abs(soft_lower[-n_extra:]))))
+        return x, violation, binding
+
+
+def _at_least(values: FloatArray, lower: FloatArray, tolerance: float) -> bool:
+    """Whether ``values >= lower`` within ``tolerance`` relative to the bound (absolute below 1), as
+    :meth:`LimitedInput._within_all` tests its rows."""
+    return bool((values >= lower - tolerance * np.maximum(1.0, np.abs(lower))).all())
 
 
 def _finite(bound: FloatArray, out: FloatArray | None = None) -> FloatArray:
@@ -389,13 +434,23 @@ class LimitedWholeBodyController:
 
     Args:
         base: the unconstrained whole-body law.
-        limits: the robot's limits.
+        limits: the robot's limits (:func:`mobman.description.limits.no_limits` for clearances alone).
         dt_s: the control period [s].
         options: weights and the barrier rate of the QP.
+        distances: the distances to keep (:class:`mobman.core.distances.DistanceModel`), as rows of the QP
+            (:mod:`mobman.control.clearance`); None: none.
+        clearance: margins and barrier rate of those rows (default :class:`ClearanceOptions`).
     """
 
     def __init__(
-        self, base: WholeBodyController, limits: RobotLimits, *, dt_s: float, options: LimitOptions | None = None
+        self,
+        base: WholeBodyController,
+        limits: RobotLimits,
+        *,
+        dt_s: float,
+        options: LimitOptions | None = None,
+        distances: DistanceModel | None = None,
+        clearance: ClearanceOptions | None = None,
     ):
         if base.compensation != "full":
             raise InputError(f"the limited law needs compensation 'full', got {base.compensation!r}")
@@ -406,12 +461,18 @@ class LimitedWholeBodyController:
         )
         self.outputs = base.outputs
         self._dynamics = dyn
+        self.distances = distances
+        self.clearance = clearance or ClearanceOptions()
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
-        """:meth:`WholeBodyController.compute`, then the QP when u* breaks a limit."""
+        """:meth:`WholeBodyController.compute`, then the QP when u* breaks a limit or a clearance row."""
         out = self.base.compute(q, nu, target, coords)
         dyn = self._dynamics
+        rows = None
+        if self.distances is not None:
+            s_matrix = dyn.S
+            rows = barrier_rows(self.distances.evaluate(q, s_matrix.dot(nu)), s_matrix, nu, self.clearance)
         u, tau, relaxation = self.limited.apply(
-            out.u, out.tau, out.outputs.phi, nu, coords, lambda: dyn.reduced_inertia(q)
+            out.u, out.tau, out.outputs.phi, nu, coords, lambda: dyn.reduced_inertia(q), rows
         )
         return ControlOutput(tau, u, out.v_cmd, out.outputs, out.sigma_min, out.damped, relaxation)

@@ -33,7 +33,10 @@ orthogonal to n). The drift ignores the rate of change of n and of the witness p
 relative translation of two convex shapes d is a convex function of the translation, so the ignored
 term is >= 0 and the drift under-estimates d'' (the safe side for a barrier). It is exact when n stays
 constant and the witness points stay the same material points, e.g. a body translating along the
-normal of a face or of a cylinder's axis, without rotating.
+normal of a face or of a cylinder's axis, without rotating. For the footprint, a polygon grown by a
+radius, the Jacobian and the drift are taken at the core polygon's witness point (the grown one lies
+``radius`` further along n): a round footprint turning in place then has the drift it really has, 0,
+not the centripetal acceleration of the rim point, which would over-estimate d'' (the unsafe side).
 """
 
 from __future__ import annotations
@@ -522,8 +525,9 @@ class _Frames:
         return out
 
 
-#: One measured pair before its Jacobian: kind, names, joints (0: fixed in W), (d, p_a, p_b, n).
-_Witness = tuple[str, tuple[str, str], tuple[int, int], tuple[float, FloatArray, FloatArray, FloatArray]]
+#: One measured pair before its Jacobian: kind, names, joints (0: fixed in W), (d, p_a, p_b, n), and the radius
+#: [m] A is grown by (its witness point's material point is p_a - radius n; 0 for a shape that is not grown).
+_Witness = tuple[str, tuple[str, str], tuple[int, int], tuple[float, FloatArray, FloatArray, FloatArray], float]
 
 
 def _finish(data: Any, supports: FloatArray, found: list[_Witness]) -> tuple[PairClearance, ...]:
@@ -538,10 +542,11 @@ def _finish(data: Any, supports: FloatArray, found: list[_Witness]) -> tuple[Pai
     frames = _Frames(data)
     jac_lin, jac_ang = data.J[:3], data.J[3:]
     out = []
-    for kind, names, joints, (d, pa, pb, n) in found:
+    for kind, names, joints, (d, pa, pb, n), grown_by in found:
         row = np.zeros(jac_lin.shape[1])
         drift = 0.0
-        for joint, p, sign in ((joints[0], pa, -1.0), (joints[1], pb, 1.0)):
+        # a grown shape's witness point slides round its core's: the material point is the core's
+        for joint, p, sign in ((joints[0], pa - grown_by * n, -1.0), (joints[1], pb, 1.0)):
             if joint > 0:
                 row += sign * (n @ jac_lin + _cross(p, n) @ jac_ang) * supports[joint]
                 drift += sign * float(n @ frames.acceleration(joint, p))
@@ -708,7 +713,7 @@ class DistanceModel:
             d, wa, wb, n = floor_distance(verts, self.footprint.radius_m, obs_verts, obs_radius)
             if d <= self.options.influence_m:
                 witness = (d, np.append(wa, 0.0), np.append(wb, 0.0), np.append(n, 0.0))
-                out.append(("footprint", ("footprint", f"obstacle {i}"), (1, 0), witness))
+                out.append(("footprint", ("footprint", f"obstacle {i}"), (1, 0), witness, self.footprint.radius_m))
         return out
 
     def _obstacle_pairs(self, centres: FloatArray, placed: dict[int, Any]) -> tuple[list[_Witness], int]:
@@ -727,7 +732,7 @@ class DistanceModel:
                 witness = _coal_distance(self._parts[i].shape, placed[i], shape, pose, self._request)
                 if witness[0] <= influence:
                     names = (self._parts[i].name, f"obstacle {k}")
-                    out.append(("obstacle", names, (self._parts[i].joint, 0), witness))
+                    out.append(("obstacle", names, (self._parts[i].joint, 0), witness, 0.0))
         return out, skipped
 
     def _self_collision_pairs(self, centres: FloatArray, placed: dict[int, Any]) -> tuple[list[_Witness], int]:
@@ -746,5 +751,5 @@ class DistanceModel:
             pa, pb = self._parts[i], self._parts[j]
             witness = _coal_distance(pa.shape, placed[i], pb.shape, placed[j], self._request)
             if witness[0] <= self.options.influence_m:
-                out.append(("self", (pa.name, pb.name), (pa.joint, pb.joint), witness))
+                out.append(("self", (pa.name, pb.name), (pa.joint, pb.joint), witness, 0.0))
         return out, len(a) - len(near)

@@ -210,6 +210,13 @@ def _apply_overrides(
         values[names.index(name)] = value
 
 
+def no_limits(robot: MobileManipulator) -> RobotLimits:
+    """Limits with no entry at all for ``robot``'s nu (what the limited law takes when only clearances bind)."""
+    names = (robot.drive.right_joint, robot.drive.left_joint, *robot.arm_joint_names)
+    none = (None,) * len(names)
+    return RobotLimits(JointLimits(names, none, none, none, none))
+
+
 def urdf_limits(
     robot: MobileManipulator,
     *,

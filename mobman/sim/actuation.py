@@ -172,9 +172,7 @@ def make_drive(
     if limits is None:
         raise InputError("the velocity interface needs the robot's limits (its drives' efforts and rates)")
     base = law.base if isinstance(law, LimitedWholeBodyController) else law
-    velocity_law = VelocityCoordinationLaw.from_controller(
-        base, gains=options.velocity_gains, dt_s=dt_s, limits=limits
-    )
+    velocity_law = VelocityCoordinationLaw.from_controller(base, gains=options.velocity_gains, dt_s=dt_s, limits=limits)
     q0 = base.robot.configuration(coords0)
     efforts = limits.joints.arrays()[0]
     servo = VelocityServo.from_dynamics(base.dynamics, q0, options.servo or ServoOptions(), efforts, dt_s)

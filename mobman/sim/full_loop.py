@@ -23,14 +23,15 @@ from numpy.typing import ArrayLike
 from mobman._types import FloatArray
 from mobman._validation import finite_array
 from mobman.backends.native.model import native_model
+from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
 from mobman.control.whole_body import Compensation, Coordination, CoordinationGains, WholeBodyController
-from mobman.core.distances import footprint_clearance, robot_footprint
+from mobman.core.distances import DistanceModel, DistanceOptions, footprint_clearance, robot_footprint
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap
 from mobman.core.preferred import manipulability
-from mobman.description.limits import RobotLimits, urdf_limits
+from mobman.description.limits import RobotLimits, no_limits, urdf_limits
 from mobman.description.obstacles import World
 from mobman.errors import InputError
 from mobman.paths import PathSource, checked_sample
@@ -88,6 +89,8 @@ def build_full_mode(
     mujoco: Any = None,
     metadata: Mapping[str, Any] | None = None,
     world: World | None = None,
+    avoidance: bool = True,
+    clearance: ClearanceOptions | None = None,
 ) -> Simulation:
     """Whole-body coordination on the coupled model, built: inspect its parts, then call :meth:`Simulation.run`.
 
@@ -126,9 +129,15 @@ def build_full_mode(
             set to the control period over ``options.substeps``).
         metadata: extra entries for the result's metadata.
         world: obstacles around the robot (:class:`mobman.description.obstacles.World`). Recorded in the
-            metadata (``"world"``, and ``"world_start_margin_m"``, the margin of the start check); the law
-            does not avoid them. Refused (:class:`InputError` naming the obstacle) when an obstacle's floor
-            shape is closer than :data:`START_CLEARANCE_MARGIN_M` to the platform footprint at the start pose.
+            metadata (``"world"``, and ``"world_start_margin_m"``, the margin of the start check). Refused
+            (:class:`InputError` naming the obstacle) when an obstacle's floor shape is closer than
+            :data:`START_CLEARANCE_MARGIN_M` to the platform footprint at the start pose.
+        avoidance: with ``world``, whether the law keeps its clearances: the obstacles' and the arm's own
+            distances become rows of the limited law's QP (:mod:`mobman.control.clearance`; torque interface
+            and ``limit_handling="qp"``; without ``limits`` the QP holds the clearance rows alone). False:
+            the world is recorded only.
+        clearance: margins, influence and barrier rate of those rows (default
+            :class:`mobman.control.clearance.ClearanceOptions`); recorded in the metadata (``"clearance"``).
     """
     opts, faults = options or SimulationOptions(), faults or Faults()
     actuation, sensing = actuation or ActuationOptions(), sensing or SensingOptions()
@@ -143,7 +152,15 @@ def build_full_mode(
         compensation=compensation, coordination=coordination, native=native,
     )  # fmt: skip
     law: WholeBodyController | LimitedWholeBodyController = controller
-    if limits is not None and limit_handling == "qp":
+    avoiding = world is not None and avoidance
+    if avoiding:
+        clearance = clearance or ClearanceOptions()
+        _check_avoidance(actuation, limits, limit_handling)
+        law = LimitedWholeBodyController(
+            controller, limits or no_limits(robot), dt_s=opts.dt_s, options=limit_options,
+            distances=clearance_model(model_dyn.robot, world, clearance), clearance=clearance,
+        )  # fmt: skip
+    elif limits is not None and limit_handling == "qp":
         law = LimitedWholeBodyController(controller, limits, dt_s=opts.dt_s, options=limit_options)
     coords0 = (
         robot.neutral_coordinates(arm=pref)
@@ -169,7 +186,9 @@ def build_full_mode(
         sensing={**dataclasses.asdict(sensing), "description": sensing.describe()},
     )
     if world is not None:
-        meta.update(world=world.as_metadata(), world_start_margin_m=START_CLEARANCE_MARGIN_M)
+        meta.update(world=world.as_metadata(), world_start_margin_m=START_CLEARANCE_MARGIN_M, avoidance=avoiding)
+        if avoiding and clearance is not None:
+            meta["clearance"] = clearance.as_metadata()
     recorder = _recorder(robot, sim_plant, dims, opts, law is not controller, estimated, actuation.mode)
     parts = _FullParts(path, dims, _truth_outputs(controller, sim_plant, faults), efforts, drive, estimated,
                        actuation.delay_periods)  # fmt: skip
@@ -178,6 +197,24 @@ def build_full_mode(
         metadata=meta, initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
         make_step=functools.partial(_make_full_step, parts),
     )  # fmt: skip
+
+
+def clearance_model(robot: MobileManipulator, world: World, clearance: ClearanceOptions) -> DistanceModel:
+    """The distances the avoiding law keeps: ``world``'s obstacles and, unless ``clearance.self_collision`` is
+    False, the self pairs (:mod:`mobman.control.clearance`)."""
+    options = DistanceOptions(influence_m=clearance.influence_m, self_collision=clearance.self_collision)
+    return DistanceModel(robot, world.obstacles, options)
+
+
+def _check_avoidance(actuation: ActuationOptions, limits: RobotLimits | None, limit_handling: str) -> None:
+    """Refuse the choices under which the clearances cannot enter the limited law's QP."""
+    if actuation.mode != "torque":
+        raise InputError(
+            "obstacle avoidance runs in the torque interface's QP; use actuation mode 'torque', or avoidance=False "
+            "to record the world only"
+        )
+    if limits is not None and limit_handling != "qp":
+        raise InputError(f"obstacle avoidance needs limit_handling 'qp', got {limit_handling!r}")
 
 
 def check_start_clearance(robot: MobileManipulator, world: World, coords: FloatArray) -> None:
@@ -338,7 +375,7 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
 
 
 #: Log columns of the limited law, one per field of :class:`mobman.control.constrained.Relaxation`.
-RELAXATION_COLUMNS = ("limited", "ee_relaxation_m_s2", "pr_relaxation_m_s2", "soft_violation")
+RELAXATION_COLUMNS = ("limited", "ee_relaxation_m_s2", "pr_relaxation_m_s2", "soft_violation", "clearance_rows")
 
 
 def _effort_limits(robot: MobileManipulator, faults: Faults, limits: RobotLimits | None) -> FloatArray | None:

@@ -31,7 +31,7 @@ from mobman._types import FloatArray
 from mobman.core.model import MobileManipulator
 from mobman.core.preferred import MIN_PR_REGULARITY, reference_point_regularity
 from mobman.description.paper_model import platform_parameters
-from mobman.errors import MobmanError, NearSingularWarning, SimulationError, SingularityError
+from mobman.errors import MobmanError, NearSingularWarning, PathBlockedWarning, SimulationError, SingularityError
 from mobman.sim.logs import RowRecorder
 from mobman.sim.options import SimulationOptions, add_rate_hint
 from mobman.sim.results import SimulationResult
@@ -117,6 +117,9 @@ class Simulation:
         message = near_singular_message(self.robot, result, opts.n_steps + 1, opts.sigma_warning)
         if message is not None:
             warnings.warn(message, NearSingularWarning, stacklevel=_caller_stacklevel())
+        blocked = path_blocked_message(result)
+        if blocked is not None:
+            warnings.warn(blocked, PathBlockedWarning, stacklevel=_caller_stacklevel())
         return result
 
     def _result(self, near_singular: list[float], completed: bool, stop: str | None = None) -> SimulationResult:
@@ -126,6 +129,28 @@ class Simulation:
         if stop:
             m["stopped"] = stop
         return SimulationResult(log=self.recorder.log(), metadata=m, robot=self.robot, completed=completed)
+
+
+#: The end effector counts as relaxed for :func:`path_blocked_message` above this undelivered acceleration
+#: [m/s^2] (the QP's rounding is below 1e-6).
+BLOCKED_RELAXATION_M_S2 = 1e-3
+
+
+def path_blocked_message(result: SimulationResult) -> str | None:
+    """The one-line :class:`mobman.errors.PathBlockedWarning` text, or None when no logged sample has the end
+    effector relaxed by more than :data:`BLOCKED_RELAXATION_M_S2` while a clearance row binds."""
+    rows, relaxed = result.log.get("clearance_rows"), result.log.get("ee_relaxation_m_s2")
+    if rows is None or relaxed is None or not len(rows):
+        return None
+    blocked = (rows > 0) & (relaxed > BLOCKED_RELAXATION_M_S2)
+    if not blocked.any():
+        return None
+    first = float(result.t[int(np.argmax(blocked))])
+    return (
+        f"the end-effector task gave way to the clearances in {blocked.mean():.1%} of the logged samples, the first "
+        f"at t = {first:.3f} s: the path, or the platform's way along it, comes within the margin of an obstacle "
+        f"(largest undelivered end-effector acceleration {float(relaxed[blocked].max()):.3g} m/s^2)"
+    )
 
 
 def near_singular_message(

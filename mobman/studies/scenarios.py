@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike
 from mobman._types import FloatArray
 from mobman._validation import finite_float
 from mobman.backends.native.model import Backend
+from mobman.control.clearance import ClearanceOptions
 from mobman.control.gains import Gains
 from mobman.control.whole_body import Compensation, Coordination
 from mobman.core.model import MobileManipulator
@@ -297,6 +298,8 @@ def build_named(
     actuation: ActuationOptions | None = None,
     sensing: SensingOptions | None = None,
     world: World | None = None,
+    avoidance: bool = True,
+    clearance: ClearanceOptions | None = None,
 ) -> Simulation:
     """One coordinated run of a robot on a named path, in paper or full mode, built (:func:`run_named` runs it).
 
@@ -307,8 +310,9 @@ def build_named(
     law) or "clip" (the unconstrained law, its torques clipped by the actuators). See
     :func:`mobman.sim.simulation.simulate_full_mode`. ``plant``, ``actuation``,
     ``sensing`` (full mode): the plant ("exact" or "mujoco"), the torque or velocity interface and what the
-    controller measures (:func:`mobman.sim.full_loop.build_full_mode`). ``world`` (full mode): obstacles,
-    recorded and checked at the start pose, not avoided (:func:`mobman.sim.full_loop.build_full_mode`).
+    controller measures (:func:`mobman.sim.full_loop.build_full_mode`). ``world``, ``avoidance``, ``clearance``
+    (full mode): obstacles, checked at the start pose and kept clear of unless ``avoidance`` is False, with the
+    margins of ``clearance`` (:func:`mobman.sim.full_loop.build_full_mode`).
     """
     setup = robot if isinstance(robot, WholeBodySetup) else whole_body_setup(robot)
     check_mode(setup, mode)
@@ -354,6 +358,8 @@ def build_named(
         sensing=sensing,
         metadata=meta,
         world=world,
+        avoidance=avoidance,
+        clearance=clearance,
     )
 
 
