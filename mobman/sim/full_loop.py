@@ -153,7 +153,7 @@ def build_full_mode(
     )  # fmt: skip
     law: WholeBodyController | LimitedWholeBodyController = controller
     avoiding = world is not None and avoidance
-    if avoiding:
+    if world is not None and avoidance:
         clearance = clearance or ClearanceOptions()
         _check_avoidance(actuation, limits, limit_handling)
         law = LimitedWholeBodyController(
