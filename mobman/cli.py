@@ -266,8 +266,13 @@ def _avoidance(args: argparse.Namespace, world: Any, interface: dict[str, Any]) 
         raise InputError("obstacle avoidance runs through the torque interface; drop --actuation or add --no-avoidance")
     if args.limits == "urdf" and args.limit_handling != "qp":
         raise InputError("obstacle avoidance needs --limit-handling qp")
-    margin = ClearanceOptions().margin_m if args.clearance_margin is None else args.clearance_margin
-    return {"avoidance": True, "clearance": ClearanceOptions(margin_m=margin)}
+    default = ClearanceOptions()
+    margin = default.margin_m if args.clearance_margin is None else args.clearance_margin
+    grown = {  # the influence distances keep their reach beyond the margin
+        "influence_m": max(default.influence_m, margin + default.influence_m - default.margin_m),
+        "arm_influence_m": max(default.arm_influence_m, margin + default.arm_influence_m - default.margin_m),
+    }
+    return {"avoidance": True, "clearance": ClearanceOptions(margin_m=margin, **grown)}
 
 
 def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> None:
@@ -567,7 +572,8 @@ def _add_run(sub: Any) -> None:
     )
     run.add_argument(
         "--clearance-margin", type=float, metavar="M", default=None,
-        help="with --obstacles: the clearance kept to obstacles [m] (default: 0.05)",
+        help="with --obstacles: the clearance kept to obstacles [m]; the influence distances grow with it "
+        "(default: 0.05)",
     )  # fmt: skip
     _add_interface_options(run, plant_default="exact", plant_help=_RUN_PLANT_HELP)
     run.add_argument("--speed", type=float, default=0.3, help="end-effector path speed [m/s]")

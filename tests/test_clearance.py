@@ -7,12 +7,12 @@ import warnings
 import numpy as np
 import pytest
 
-from mobman.control.clearance import ClearanceOptions, barrier_rows, braking_distance_m
+from mobman.control.clearance import ClearanceOptions, barrier_rows, braking_distance_m, detour_radius_m, pr_detour
 from mobman.control.constrained import LimitedInput
-from mobman.core.distances import Clearances, PairClearance
+from mobman.core.distances import Clearances, Footprint, PairClearance, floor_distance, obstacle_floor_shape
 from mobman.core.dynamics import ReducedDynamics
 from mobman.description.limits import no_limits
-from mobman.description.obstacles import BoxObstacle, World
+from mobman.description.obstacles import BoxObstacle, CylinderObstacle, World
 from mobman.errors import InputError, PathBlockedWarning
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.metrics import clearance_check
@@ -31,8 +31,10 @@ def _pair(kind: str, d: float, jacobian: np.ndarray, drift: float) -> PairCleara
         ({"self_margin_m": float("nan")}, "self_margin_m"),
         ({"barrier_rate": 0.0}, "barrier_rate"),
         ({"arm_barrier_rate": -1.0}, "arm_barrier_rate"),
-        ({"influence_m": 0.04}, "must exceed both margins"),
+        ({"influence_m": 0.04}, "must exceed margin_m"),
+        ({"arm_influence_m": 0.01, "self_margin_m": 0.02}, "must exceed both margins"),
         ({"self_collision": 1}, "self_collision"),
+        ({"detour": "yes"}, "detour"),
     ],
 )
 def test_clearance_options_refuse_bad_values(kwargs, message):
@@ -84,29 +86,87 @@ def test_the_qp_meets_a_violated_clearance_row_and_leaves_a_met_one_alone(tiago)
     assert tau == pytest.approx(big_h @ u + bias, abs=1e-9)
 
 
-@pytest.fixture(scope="module")
-def tiago_circle_cylinder():
+def _circle_with_cylinder(**clearance):
     """The issue's scenario: TIAGo under its URDF limits on the circle at 0.3 m/s, a cylinder on the platform's
-    nominal path near t = 7.5 s (examples/world_cylinder.json)."""
+    nominal path near t = 7.5 s (examples/world_cylinder.json), 10 s; with the warnings it raised."""
     from mobman.description.obstacles import load_world
 
     world = load_world("examples/world_cylinder.json")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = run_named("tiago", "circle", "full", speed_m_s=0.3, limits="urdf", world=world, duration_s=10.0)
-    return res, world, caught
+        res = run_named(
+            "tiago", "circle", "full", speed_m_s=0.3, limits="urdf", world=world, duration_s=10.0,
+            clearance=ClearanceOptions(**clearance),
+        )  # fmt: skip
+    return res, world, [w for w in caught if issubclass(w.category, PathBlockedWarning)]
 
 
-def test_tiagos_platform_keeps_the_margin_to_the_cylinder(tiago_circle_cylinder):
-    """The barrier keeps the footprint (TIAGo's base collision geometry) at the 0.05 m margin: every period's row
-    is met, and between periods d drifts by O(dt^2) (below 1e-5 m here); the arm and the self pairs stay apart.
-    Without avoidance the platform drives through the cylinder (platform clearance -0.349 m)."""
-    res, world, _ = tiago_circle_cylinder
-    check = clearance_check(res, world, every=1)
-    assert check.platform_m >= 0.05 - 1e-5
-    assert check.platform_m < 0.06  # the row bound: the platform was stopped at the margin
+def _ee_rms_after_2_s_m(res) -> float:
+    keep = res.t >= 2.0
+    return float(np.sqrt(np.mean(np.sum((res["ee"][keep] - res["ee_des"][keep]) ** 2, axis=1))))
+
+
+def test_tiago_goes_round_the_cylinder_and_keeps_its_path():
+    """The detour of Pr's target (C2, C3) sends the platform round the cylinder outside the end effector's circle:
+    the footprint (TIAGo's base collision geometry) stays beyond the margin for the whole run, the arm and the self
+    pairs stay apart, and the end effector keeps its path within 2 mm RMS after 2 s, the arm absorbing the distance
+    between the end effector and Pr. Without avoidance the platform drives through the cylinder (-0.349 m)."""
+    res, world, blocked = _circle_with_cylinder()
+    check = clearance_check(res, world, every=1, influence_m=1.0)
+    assert check.platform_m >= 0.05
     assert check.arm_m > 0.0 and check.self_m > 0.0
-    assert res.metadata["avoidance"] is True and res.metadata["clearance"]["margin_m"] == 0.05
+    assert _ee_rms_after_2_s_m(res) < 2e-3
+    assert res["detour_m"].max() > 0.3 and not blocked
+    assert res.metadata["avoidance"] is True and res.metadata["clearance"]["detour"] is True
+
+
+def test_without_the_detour_the_barrier_stops_the_platform_at_the_margin():
+    """The rows alone (detour=False): every period's row is met, so the footprint stops at the 0.05 m margin
+    (between periods d drifts by O(dt^2), below 1e-5 m here); the end effector moves on, the arm runs out of reach
+    and the run says so (PathBlockedWarning)."""
+    res, world, blocked = _circle_with_cylinder(detour=False)
+    check = clearance_check(res, world, every=1)
+    assert 0.05 - 1e-5 <= check.platform_m < 0.051
+    assert check.arm_m > 0.0 and check.self_m > 0.0
+    assert len(blocked) == 1 and _ee_rms_after_2_s_m(res) > 0.05
+    assert not res["detour_m"].any()
+
+
+def test_the_detour_radius_is_the_footprints_reach_from_pr_plus_the_margin():
+    disk = Footprint.circle((0.1, 0.0), 0.25)
+    assert detour_radius_m(disk, np.array([0.6, -0.1]), 0.05) == pytest.approx(np.hypot(0.5, 0.1) + 0.3)
+    box = Footprint.rectangle((-0.5, 0.5), (-0.3, 0.3))
+    assert detour_radius_m(box, np.array([1.0, 0.0]), 0.0) == pytest.approx(np.hypot(1.5, 0.3))
+
+
+@pytest.mark.parametrize(
+    "obstacle, target",
+    [
+        (CylinderObstacle((0.0, 0.0), 0.2, 0.5), (0.3, 0.4)),  # a cylinder: rho = |target - axis|
+        (BoxObstacle((1.0, 0.0), (0.4, 0.6), 0.5, 0.3), (1.0, 0.5)),  # a box face: flat
+        (BoxObstacle((1.0, 0.0), (0.4, 0.6), 0.5, 0.3), (1.5, 0.6)),  # a box corner
+        (BoxObstacle((1.0, 0.0), (0.4, 0.6), 0.5, 0.3), (1.05, 0.1)),  # inside the box
+    ],
+)
+def test_the_detour_is_the_push_out_of_the_grown_shape_and_its_rate_the_derivative(obstacle, target):
+    """(C3): the moved target lies on the grown shape's boundary (distance R from the obstacle), along the line from
+    the nearest point; delta' matches central differences of delta along a moving target (step 1e-6 s: truncation
+    ~ 1e-12 times the third derivative, rounding ~ 1e-16 / 1e-6 = 1e-10)."""
+    radius = 0.7
+    point, rate = np.array(target), np.array([0.3, -0.2])
+    delta, delta_rate = pr_detour(point, rate, (obstacle,), radius)
+    verts, r = obstacle_floor_shape(obstacle)
+    moved = point + delta
+    assert floor_distance(moved[None, :], 0.0, verts, r)[0] == pytest.approx(radius, abs=1e-12)
+    h = 1e-6
+    ahead, behind = (pr_detour(point + s * h * rate, rate, (obstacle,), radius)[0] for s in (1.0, -1.0))
+    assert delta_rate == pytest.approx((ahead - behind) / (2 * h), abs=1e-8)
+
+
+def test_no_detour_beyond_the_radius():
+    cylinder = CylinderObstacle((0.0, 0.0), 0.2, 1.0)
+    delta, rate = pr_detour(np.array([2.0, 0.0]), np.array([1.0, 0.0]), (cylinder,), 1.5)
+    assert not delta.any() and not rate.any()
 
 
 def test_a_world_without_obstacles_gives_the_limits_only_run():

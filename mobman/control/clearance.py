@@ -8,24 +8,42 @@ second-order barrier on h = d - d_m:
     h'' + 2 k h' + k^2 h >= 0    <=>    J_d S u >= -c - 2 k J_d S nu - k^2 (d - d_m)                 (C1)
 
 with d_m the pair's margin (``margin_m`` against obstacles, ``self_margin_m`` between the arm and its own
-platform and torso) and k the footprint's or the arm's barrier rate. The bound is that of the critically damped h'' = -2 k h' - k^2 h, so a row met at every
-period keeps h >= 0: a pair approaching at h' = -w needs no braking while h >= 2 w / k
-(:func:`braking_distance_m`), and it never crosses h = 0. A pair farther than the influence distance is not a
-row. With the default influence (0.3 m) and the footprint's k (4 1/s), a row there would ask for nothing unless
-the pair approached faster than 0.5 m/s (the arm's: 2.5 m/s).
+platform and torso) and k the footprint's or the arm's barrier rate. The bound is that of the critically
+damped h'' = -2 k h' - k^2 h, so a row met at every period keeps h >= 0: a pair approaching at h' = -w needs
+no braking while h >= 2 w / k (:func:`braking_distance_m`), and it never crosses h = 0. A pair farther than the
+influence distance is not a row. With the default influences (0.3 m for the footprint, 0.1 m for the arm) and
+rates (4 and 20 1/s), a row there would ask for nothing unless the pair approached faster than 0.5 m/s (the
+arm's: 1 m/s).
 
 The rows share the QP with the rate, position and platform rows: hard while they can be met with the efforts,
 soft (and reported) otherwise. The QP's weights then decide who gives way. The end effector's task has the
 highest weight and Pr's the next one, so Pr's task relaxes first. When the end effector's own path comes
-within the margin of an obstacle, the arm's rows relax the end-effector task instead, and the arm stops at
+within the margin of an obstacle, the arm's rows relax the end-effector task instead, and the arm stops near
 the margin; the log counts the binding rows (``clearance_rows``), and the run reports it
 (:class:`mobman.errors.PathBlockedWarning`).
 
-**What the rows cannot do.** They are a safety filter, not a planner. The footprint's row can only brake the
-platform: for a round footprint centred on the wheel axle (TIAGo's) the heading does not enter d' at all, so
-at second order the row slows the platform but never turns it. Where the Pr task pulls the platform straight
-at an obstacle, the platform stops at the margin, and the arm holds the end effector on its path until its
-reach or its limits give out (docs/obstacles.md shows this on TIAGo's circle).
+**The detour of Pr's target.** The rows are a safety filter, not a planner. The footprint's row can only brake
+the platform: for a round footprint centred on the wheel axle (TIAGo's) the heading does not enter d' at all,
+so at second order the row slows the platform but never turns it. Where Pr's task pulls the platform straight
+at an obstacle, the platform stops at the margin, the end effector moves on, and the arm runs out of reach
+(TIAGo's circle: about 1 s after the stop). So the platform is sent around the obstacles before its rows bind:
+Pr's target, the end effector's (x, y), is pushed out of every obstacle grown by
+
+    R = max_v |r_Pr - v| + r_fp + d_m                                                                  (C2)
+
+(v: the footprint polygon's vertices and r_fp its radius, r_Pr: Pr, all in the platform frame P), the farthest
+any point of the footprint is from Pr, plus the margin. A target at distance D < R from an obstacle's floor
+shape (nearest point p_n, unit vector e from p_n to the target) moves to
+
+    delta = (R - D) e,     delta' = -(e . y') e + (R - D) (I - e e^T) y' / rho                     (C3)
+
+(rho: the distance from the target to the centre of curvature of the shape at p_n, the cylinder's axis or a box
+corner; infinite on a box face). Pr's commanded acceleration then gains Kp_r delta + Kd_r delta' (its PD of eq. 23
+on the moved target; delta'' is left out, as Pr's target's acceleration is in ``arm_leads``), and u* gains the
+decoupling inverse of that: u* + Phi^#W [0; Kp_r delta + Kd_r delta'], the law of eq. (22) on the moved target.
+Were Pr on its target, the footprint would keep the margin by (C2) and the triangle inequality, whichever way the
+platform turned. Pr lags its target, so the footprint's rows stay the guarantee; the end effector keeps its path,
+and the arm absorbs up to R - D between the end effector and Pr. Obstacles' pushes add.
 """
 
 from __future__ import annotations
@@ -37,7 +55,7 @@ import numpy as np
 
 from mobman._types import FloatArray
 from mobman._validation import finite_float
-from mobman.core.distances import Clearances
+from mobman.core.distances import Clearances, Footprint, ObstacleLike
 from mobman.errors import InputError
 
 
@@ -48,21 +66,27 @@ class ClearanceOptions:
     Attributes:
         margin_m: d_m of the platform footprint and of the arm against obstacles [m] (>= 0).
         self_margin_m: d_m between the arm and its own platform and torso [m] (>= 0).
-        influence_m: pairs farther apart than this are not rows [m] (> both margins).
+        influence_m: footprint pairs farther apart than this are not rows [m] (> margin_m).
+        arm_influence_m: the same for the arm's pairs, with obstacles and with itself [m] (> both margins); these
+            cost one GJK call each, so the default is the distance within which the arm's barrier brakes a pair
+            approaching at 1 m/s (2 w / k = 0.1 m).
         barrier_rate: k of (C1) for the footprint's pairs [1/s] (> 0).
         arm_barrier_rate: k of (C1) for the arm's pairs, with obstacles and with itself [1/s] (> 0). The arm's
             parts are convex hulls of meshes: as a hull turns, its nearest vertex can change, and d' then jumps
             (d is continuous, its rate is not), which a barrier sees only after the fact; a stiffer barrier
             (the default, 20 1/s) leaves less to catch up.
         self_collision: whether the self pairs are rows.
+        detour: whether Pr's target is pushed out of the grown obstacles (C2, C3).
     """
 
     margin_m: float = 0.05
     self_margin_m: float = 0.01
     influence_m: float = 0.3
+    arm_influence_m: float = 0.1
     barrier_rate: float = 4.0
     arm_barrier_rate: float = 20.0
     self_collision: bool = True
+    detour: bool = True
 
     def __post_init__(self) -> None:
         for name in ("margin_m", "self_margin_m"):
@@ -70,10 +94,14 @@ class ClearanceOptions:
         finite_float("barrier_rate", self.barrier_rate, positive=True)
         finite_float("arm_barrier_rate", self.arm_barrier_rate, positive=True)
         influence = finite_float("influence_m", self.influence_m, positive=True)
-        if influence <= max(self.margin_m, self.self_margin_m):
-            raise InputError(f"influence_m ({influence} m) must exceed both margins")
-        if not isinstance(self.self_collision, bool):
-            raise InputError(f"self_collision must be True or False, got {self.self_collision!r}")
+        if influence <= self.margin_m:
+            raise InputError(f"influence_m ({influence} m) must exceed margin_m ({self.margin_m} m)")
+        arm = finite_float("arm_influence_m", self.arm_influence_m, positive=True)
+        if arm <= max(self.margin_m, self.self_margin_m):
+            raise InputError(f"arm_influence_m ({arm} m) must exceed both margins")
+        for name in ("self_collision", "detour"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"{name} must be True or False, got {getattr(self, name)!r}")
 
     def as_metadata(self) -> dict[str, Any]:
         """The options as plain values, in their units."""
@@ -81,9 +109,11 @@ class ClearanceOptions:
             "margin_m": self.margin_m,
             "self_margin_m": self.self_margin_m,
             "influence_m": self.influence_m,
+            "arm_influence_m": self.arm_influence_m,
             "barrier_rate_1_s": self.barrier_rate,
             "arm_barrier_rate_1_s": self.arm_barrier_rate,
             "self_collision": self.self_collision,
+            "detour": self.detour,
         }
 
 
@@ -124,3 +154,52 @@ def braking_distance_m(approach_m_s: float, barrier_rate: float) -> float:
     """The headroom h [m] below which (C1) brakes a pair approaching at ``approach_m_s`` [m/s]: 2 w / k."""
     w = abs(finite_float("approach_m_s", approach_m_s))
     return 2.0 * w / finite_float("barrier_rate", barrier_rate, positive=True)
+
+
+def detour_radius_m(footprint: Footprint, reference_point_m: FloatArray, margin_m: float) -> float:
+    """R of (C2) [m]: the farthest point of ``footprint`` from Pr (``reference_point_m``, (x, y) in P [m]), plus
+    ``margin_m``."""
+    v = np.asarray(footprint.vertices_m, dtype=float)
+    lever = float(np.linalg.norm(v - np.asarray(reference_point_m, dtype=float)[:2], axis=1).max())
+    return lever + footprint.radius_m + margin_m
+
+
+def _nearest_on_floor_shape(obstacle: ObstacleLike, point: FloatArray) -> tuple[float, FloatArray, float]:
+    """(signed distance D [m] from ``point`` (x, y) to the obstacle's floor shape, unit vector e from the shape to
+    the point, radius of curvature rho of the shape's level set through the point [m], inf where it is flat)."""
+    c = np.asarray(obstacle.center_m, dtype=float)
+    rel = point - c
+    if hasattr(obstacle, "radius_m"):
+        rho = float(np.hypot(*rel))
+        e = rel / rho if rho > 0.0 else np.array([1.0, 0.0])
+        return rho - float(obstacle.radius_m), e, rho
+    cos, sin = np.cos(obstacle.yaw_rad), np.sin(obstacle.yaw_rad)
+    rot = np.array([[cos, -sin], [sin, cos]])
+    local, half = rot.T @ rel, 0.5 * np.asarray(obstacle.size_m, dtype=float)
+    outside = np.maximum(np.abs(local) - half, 0.0)
+    if outside.any():
+        gap = np.sign(local) * outside
+        dist = float(np.hypot(*gap))
+        return dist, rot @ (gap / dist), (dist if outside.all() else np.inf)  # a corner, or a face
+    k = int(np.argmin(half - np.abs(local)))  # inside: out through the nearest face
+    e_local = np.zeros(2)
+    e_local[k] = 1.0 if local[k] >= 0.0 else -1.0
+    return -float(half[k] - abs(local[k])), rot @ e_local, np.inf
+
+
+def pr_detour(
+    target_m: FloatArray, target_rate_m_s: FloatArray, obstacles: tuple[ObstacleLike, ...], radius_m: float
+) -> tuple[FloatArray, FloatArray]:
+    """(delta [m], delta' [m/s]) of (C3) for Pr's target at ``target_m`` (x, y) moving at ``target_rate_m_s``, summed
+    over the ``obstacles`` closer than ``radius_m`` (R of C2); zeros when none is."""
+    delta, rate = np.zeros(2), np.zeros(2)
+    for obstacle in obstacles:
+        d, e, rho = _nearest_on_floor_shape(obstacle, target_m)
+        if d >= radius_m:
+            continue
+        along = float(e @ target_rate_m_s)
+        delta += (radius_m - d) * e
+        rate -= along * e
+        if np.isfinite(rho) and rho > 0.0:
+            rate += (radius_m - d) * (target_rate_m_s - along * e) / rho
+    return delta, rate

@@ -35,6 +35,7 @@ therefore serves one control loop at a time.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -44,7 +45,8 @@ import numpy as np
 
 from mobman._types import FloatArray, IntArray
 from mobman._validation import finite_float
-from mobman.control.clearance import ClearanceOptions, ClearanceRows, barrier_rows
+from mobman.control.clearance import ClearanceOptions, ClearanceRows, barrier_rows, detour_radius_m, pr_detour
+from mobman.control.gains import commanded_acceleration
 from mobman.control.linearizing import ControlOutput
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.distances import DistanceModel
@@ -109,6 +111,8 @@ class Relaxation(NamedTuple):
         soft_violation: the largest violation of a rate, position, platform or clearance row that could not be
             met together with the efforts, in the row's unit per second (0 when every row holds).
         clearance_rows: how many clearance rows (:mod:`mobman.control.clearance`) bind at u (0 without them).
+        detour_m: |delta|, how far Pr's target was moved out of the grown obstacles (C3 of
+            :mod:`mobman.control.clearance`) [m].
     """
 
     limited: bool
@@ -116,9 +120,10 @@ class Relaxation(NamedTuple):
     reference_point_m_s2: float
     soft_violation: float
     clearance_rows: int = 0
+    detour_m: float = 0.0
 
 
-_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0)
+_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0)
 
 
 def _selector(rows: IntArray) -> slice | IntArray:
@@ -264,7 +269,6 @@ class LimitedInput:
         coords: FloatArray,
         inertia: Callable[[], FloatArray],
         extra: ClearanceRows | None = None,
-        task: tuple[FloatArray, FloatArray, float] | None = None,
     ) -> tuple[FloatArray, FloatArray, Relaxation]:
         """(u, tau, relaxation) for the unconstrained law's (u*, tau*) at state (``coords``, ``nu``).
 
@@ -282,17 +286,16 @@ class LimitedInput:
         soft_now = values[ne:]
         np.dot(self._soft_matrix, u_star, out=soft_now)
         extra_now = None
-        free = task is None
         if extra is not None and len(extra.lower):
             extra_now = extra.matrix.dot(u_star)
-            if free and self._within_all() and _at_least(extra_now, extra.lower, self.options.tolerance):
+            if self._within_all() and _at_least(extra_now, extra.lower, self.options.tolerance):
                 return u_star, tau_star, _FREE
-        elif free and self._within_all():
+        elif self._within_all():
             return u_star, tau_star, _FREE
         big_h = inertia()
         bias = tau_star - big_h.dot(u_star)
         lo, hi = self._soft_lo - soft_now, self._soft_hi - soft_now
-        delta, violation, binding = self._solve_qp(big_h, bias, u_star, phi, lo, hi, extra, extra_now, task)
+        delta, violation, binding = self._solve_qp(big_h, bias, u_star, phi, lo, hi, extra, extra_now)
         u = u_star + delta
         tau = big_h.dot(u) + bias
         rows = self._effort_sel
@@ -328,7 +331,6 @@ class LimitedInput:
         soft_hi: FloatArray,
         extra: ClearanceRows | None = None,
         extra_now: FloatArray | None = None,
-        task: tuple[FloatArray, FloatArray, float] | None = None,
     ) -> tuple[FloatArray, float, int]:
         """delta = u - u* of the QP (rows in delta), the largest soft-row violation and how many clearance rows
         bind (``extra``: the clearance rows, ``extra_now``: their values at u*)."""
@@ -341,11 +343,6 @@ class LimitedInput:
         pr_term *= o.reference_point_weight
         hessian += pr_term
         hessian += self._input_term
-        gradient = self._zero
-        if task is not None:  # + w |A x - b|^2
-            ta, tb, tw = task
-            hessian += tw * ta.T.dot(ta)
-            gradient = -2.0 * tw * ta.T.dot(tb)
         hessian *= 2.0
         ne, rows = self._ne, self._effort_sel
         tau_star_rows = (big_h.dot(u_star) + bias)[rows]
@@ -361,7 +358,7 @@ class LimitedInput:
             lower = np.concatenate([lower, _finite(extra.lower - extra_now)])
             upper = np.concatenate([upper, np.full(len(extra_now), 1e30)])
         sense = np.zeros(len(lower), dtype=np.int32)
-        zero = gradient
+        zero = self._zero
         x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
         n_soft = len(self._soft_matrix)
         if flag != _OPTIMAL and extra_now is not None:  # first soften the rate, position and platform rows only
@@ -463,16 +460,46 @@ class LimitedWholeBodyController:
         self._dynamics = dyn
         self.distances = distances
         self.clearance = clearance or ClearanceOptions()
+        self._detour_radius = 0.0
+        self._obstacles = () if distances is None else distances.obstacles
+        if distances is not None and self.clearance.detour and distances.obstacles:
+            pr = np.asarray(base.outputs.outputs[-1].offset_m[:2])
+            self._detour_radius = detour_radius_m(distances.footprint, pr, self.clearance.margin_m)
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
-        """:meth:`WholeBodyController.compute`, then the QP when u* breaks a limit or a clearance row."""
+        """:meth:`WholeBodyController.compute` (with Pr's target moved round the obstacles, C3 of
+        :mod:`mobman.control.clearance`), then the QP when u* breaks a limit or a clearance row."""
         out = self.base.compute(q, nu, target, coords)
         dyn = self._dynamics
-        rows = None
-        if self.distances is not None:
-            s_matrix = dyn.S
-            rows = barrier_rows(self.distances.evaluate(q, s_matrix.dot(nu)), s_matrix, nu, self.clearance)
-        u, tau, relaxation = self.limited.apply(
-            out.u, out.tau, out.outputs.phi, nu, coords, lambda: dyn.reduced_inertia(q), rows
-        )
+        if self.distances is None:
+            u, tau, relaxation = self.limited.apply(
+                out.u, out.tau, out.outputs.phi, nu, coords, lambda: dyn.reduced_inertia(q)
+            )
+            return ControlOutput(tau, u, out.v_cmd, out.outputs, out.sigma_min, out.damped, relaxation)
+        s_matrix = dyn.S
+        rows = barrier_rows(self.distances.evaluate(q, s_matrix.dot(nu)), s_matrix, nu, self.clearance)
+        u_star, tau_star, inertia, moved = self._detour(out, q)
+        u, tau, relaxation = self.limited.apply(u_star, tau_star, out.outputs.phi, nu, coords, inertia, rows)
+        if moved:
+            relaxation = relaxation._replace(limited=True, detour_m=moved)
         return ControlOutput(tau, u, out.v_cmd, out.outputs, out.sigma_min, out.damped, relaxation)
+
+    def _detour(
+        self, out: ControlOutput, q: FloatArray
+    ) -> tuple[FloatArray, FloatArray, Callable[[], FloatArray], float]:
+        """(u*, tau*, H at q, |delta|) of the law on Pr's moved target (C3): unchanged while no obstacle is within R."""
+        dyn = self._dynamics
+        inertia = functools.partial(dyn.reduced_inertia, q)
+        state = out.outputs
+        if not self._detour_radius:
+            return out.u, out.tau, inertia, 0.0
+        delta, delta_rate = pr_detour(state.y[:2], state.y_dot[:2], self._obstacles, self._detour_radius)
+        size = math.hypot(*delta)
+        if size == 0.0:
+            return out.u, out.tau, inertia, 0.0
+        base, zero = self.base, np.zeros(2)
+        shift = np.zeros(len(state.y))
+        shift[base.dims :] = commanded_acceleration(base.kp_r, base.kd_r, delta, delta_rate, zero, zero, zero)
+        du = base.solver(state.phi, shift)[0]
+        big_h = inertia()
+        return out.u + du, out.tau + big_h.dot(du), lambda: big_h, size

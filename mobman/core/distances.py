@@ -425,6 +425,8 @@ class DistanceOptions:
             ``arm_1_link_0``) or a link's (every part of that link).
         footprint: the platform's footprint; default :func:`robot_footprint`.
         self_collision: False: no self pairs are measured.
+        arm_influence_m: the influence distance of the obstacle and self pairs [m] (> 0; default ``influence_m``):
+            the footprint's pairs are closed forms, cheap at any range, the others are coal's GJK.
     """
 
     influence_m: float = 0.3
@@ -433,9 +435,12 @@ class DistanceOptions:
     ignore: tuple[tuple[str, str], ...] = ()
     footprint: Footprint | None = None
     self_collision: bool = True
+    arm_influence_m: float | None = None
 
     def __post_init__(self) -> None:
         finite_float("influence_m", self.influence_m, positive=True)
+        if self.arm_influence_m is not None:
+            finite_float("arm_influence_m", self.arm_influence_m, positive=True)
         finite_float("contact_margin_m", self.contact_margin_m, nonnegative=True)
         if self.reference_arm is not None:
             arm = finite_array("reference_arm", self.reference_arm, (None,))
@@ -501,28 +506,22 @@ class Clearances(NamedTuple):
         return np.array([p.drift_m_s2 for p in self.pairs])
 
 
-def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    """a x b of two 3-vectors (NumPy's ``cross`` costs ten times more on so small arrays)."""
-    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
+def _cross_rows(a: FloatArray, b: FloatArray) -> FloatArray:
+    """a x b row by row for (m, 3) arrays (NumPy's ``cross`` costs several times more on so few rows)."""
+    (a0, a1, a2), (b0, b1, b2) = a.T, b.T
+    return np.column_stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
-class _Frames:
-    """Per-joint motion at one state, computed on first use (world velocity and acceleration)."""
-
-    def __init__(self, data: Any):
-        self.data = data
-        self._motion: dict[int, tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = {}
-
-    def acceleration(self, joint: int, p: FloatArray) -> FloatArray:
-        """Classical acceleration [m/s^2] in W of the point of ``joint``'s body at p (W), at the data's
-        joint accelerations."""
-        if joint not in self._motion:
-            m = self.data.oMi[joint]
-            vel, acc = m.act(self.data.v[joint]), m.act(self.data.a[joint])
-            self._motion[joint] = (vel.linear, vel.angular, acc.linear, acc.angular)
-        v0, w, a0, al = self._motion[joint]
-        out: FloatArray = a0 + _cross(al, p) + _cross(w, v0 + _cross(w, p))
-        return out
+def _world_motion(data: Any, joints: FloatArray) -> FloatArray:
+    """(len(joints), 4, 3): each joint's spatial velocity (linear, angular) and acceleration (linear, angular) in
+    W at W's origin (joint 0, fixed in W: zeros), at the data's joint accelerations."""
+    out = np.zeros((len(joints), 4, 3))
+    for k, joint in enumerate(joints.tolist()):
+        if joint > 0:
+            m = data.oMi[joint]
+            vel, acc = m.act(data.v[joint]), m.act(data.a[joint])
+            out[k] = vel.linear, vel.angular, acc.linear, acc.angular
+    return out
 
 
 #: One measured pair before its Jacobian: kind, names, joints (0: fixed in W), (d, p_a, p_b, n), and the radius
@@ -531,27 +530,37 @@ _Witness = tuple[str, tuple[str, str], tuple[int, int], tuple[float, FloatArray,
 
 
 def _finish(data: Any, supports: FloatArray, found: list[_Witness]) -> tuple[PairClearance, ...]:
-    """The pairs' Jacobians (one product for all) and drifts.
+    """The pairs' Jacobians and drifts, all pairs at once.
 
     ``data.J`` holds every joint's motion subspace in W (``computeJointJacobians``); the Jacobian of joint j's
     body is its columns of the joints that support j (``supports[j]``, 0 or 1), so
-    n^T J_p = (n^T J_lin + (p x n)^T J_ang) * supports[j].
+    n^T J_p = (n^T J_lin + (p x n)^T J_ang) * supports[j]. A point p of joint j's body has the classical
+    acceleration a0 + alpha x p + w x (v0 + w x p) from j's spatial motion (v0, w; a0, alpha) in W.
+    A grown shape's witness point slides round its core's: the material point is the core's, p_a - radius n.
     """
     if not found:
         return ()
-    frames = _Frames(data)
+    normals = np.array([w[3][3] for w in found])
+    joints = np.array([w[2] for w in found], dtype=int)  # (m, 2)
+    points = (
+        np.array([w[3][1] for w in found]) - np.array([w[4] for w in found])[:, None] * normals,
+        np.array([w[3][2] for w in found]),
+    )
+    used, where = np.unique(joints, return_inverse=True)
+    motion = _world_motion(data, used)[where.reshape(joints.shape)]  # (m, 2, 4, 3)
     jac_lin, jac_ang = data.J[:3], data.J[3:]
-    out = []
-    for kind, names, joints, (d, pa, pb, n), grown_by in found:
-        row = np.zeros(jac_lin.shape[1])
-        drift = 0.0
-        # a grown shape's witness point slides round its core's: the material point is the core's
-        for joint, p, sign in ((joints[0], pa - grown_by * n, -1.0), (joints[1], pb, 1.0)):
-            if joint > 0:
-                row += sign * (n @ jac_lin + _cross(p, n) @ jac_ang) * supports[joint]
-                drift += sign * float(n @ frames.acceleration(joint, p))
-        out.append(PairClearance(kind, names[0], names[1], float(d), pa, pb, n, row, drift))
-    return tuple(out)
+    rows = np.zeros((len(found), jac_lin.shape[1]))
+    drift = np.zeros(len(found))
+    for side, sign in ((0, -1.0), (1, 1.0)):
+        p, joint = points[side], joints[:, side]
+        rows += sign * (normals @ jac_lin + _cross_rows(p, normals) @ jac_ang) * supports[joint]
+        v0, w, a0, alpha = (motion[:, side, k] for k in range(4))
+        acc = a0 + _cross_rows(alpha, p) + _cross_rows(w, v0 + _cross_rows(w, p))
+        drift += sign * np.einsum("ij,ij->i", normals, acc)
+    return tuple(
+        PairClearance(kind, names[0], names[1], float(d), pa, pb, n, rows[k], float(drift[k]))
+        for k, (kind, names, _, (d, pa, pb, n), _) in enumerate(found)
+    )
 
 
 def _coal_distance(
@@ -636,6 +645,7 @@ class DistanceModel:
         self._part_centre = np.array([p.sphere_center for p in self._parts]).reshape(-1, 3)
         self._part_radius = np.array([p.sphere_radius for p in self._parts])
         self._supports = _support_masks(robot.model)
+        self._arm_influence = self.options.arm_influence_m or self.options.influence_m
 
     @property
     def part_names(self) -> tuple[str, ...]:
@@ -719,7 +729,7 @@ class DistanceModel:
     def _obstacle_pairs(self, centres: FloatArray, placed: dict[int, Any]) -> tuple[list[_Witness], int]:
         """Each arm or torso part against each obstacle, prefiltered by the parts' bounding spheres."""
         out: list[_Witness] = []
-        skipped, influence = 0, self.options.influence_m
+        skipped, influence = 0, self._arm_influence
         arm = np.asarray(self._near_obstacles, dtype=int)
         for k, obstacle in enumerate(self.obstacles):
             bound = _point_to_prisms(centres[arm], obstacle) - self._part_radius[arm]
@@ -741,7 +751,7 @@ class DistanceModel:
             return [], 0
         a, b = self._self_a, self._self_b
         bound = np.linalg.norm(centres[a] - centres[b], axis=1) - self._part_radius[a] - self._part_radius[b]
-        near = np.flatnonzero(bound <= self.options.influence_m)
+        near = np.flatnonzero(bound <= self._arm_influence)
         out: list[_Witness] = []
         for k in near:
             i, j = int(a[k]), int(b[k])
@@ -750,6 +760,6 @@ class DistanceModel:
                     placed[x] = self._place(x)
             pa, pb = self._parts[i], self._parts[j]
             witness = _coal_distance(pa.shape, placed[i], pb.shape, placed[j], self._request)
-            if witness[0] <= self.options.influence_m:
+            if witness[0] <= self._arm_influence:
                 out.append(("self", (pa.name, pb.name), (pa.joint, pb.joint), witness, 0.0))
         return out, len(a) - len(near)

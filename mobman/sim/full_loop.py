@@ -202,7 +202,10 @@ def build_full_mode(
 def clearance_model(robot: MobileManipulator, world: World, clearance: ClearanceOptions) -> DistanceModel:
     """The distances the avoiding law keeps: ``world``'s obstacles and, unless ``clearance.self_collision`` is
     False, the self pairs (:mod:`mobman.control.clearance`)."""
-    options = DistanceOptions(influence_m=clearance.influence_m, self_collision=clearance.self_collision)
+    options = DistanceOptions(
+        influence_m=clearance.influence_m, self_collision=clearance.self_collision,
+        arm_influence_m=clearance.arm_influence_m,
+    )  # fmt: skip
     return DistanceModel(robot, world.obstacles, options)
 
 
@@ -375,7 +378,9 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
 
 
 #: Log columns of the limited law, one per field of :class:`mobman.control.constrained.Relaxation`.
-RELAXATION_COLUMNS = ("limited", "ee_relaxation_m_s2", "pr_relaxation_m_s2", "soft_violation", "clearance_rows")
+RELAXATION_COLUMNS = (
+    "limited", "ee_relaxation_m_s2", "pr_relaxation_m_s2", "soft_violation", "clearance_rows", "detour_m"
+)  # fmt: skip
 
 
 def _effort_limits(robot: MobileManipulator, faults: Faults, limits: RobotLimits | None) -> FloatArray | None:
