@@ -14,7 +14,9 @@ import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
+from unittest import mock
 
 import numpy as np
 import pinocchio as pin
@@ -23,7 +25,7 @@ from mobman._types import FloatArray
 from mobman.backends.native import Backend, native_model
 from mobman.backends.paper_mode import PaperModeModel
 from mobman.control import Gains, LinearizingController
-from mobman.control.constrained import LimitedWholeBodyController
+from mobman.control.constrained import LimitedWholeBodyController, Relaxation
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
@@ -31,10 +33,20 @@ from mobman.core.outputs import OutputMap, PointOutput, reference_point
 from mobman.core.planar_arm import PlanarTwoLinkArm
 from mobman.core.preferred import PreferredConfiguration, preferred_configuration
 from mobman.description.limits import urdf_limits
+from mobman.description.obstacles import load_world
 from mobman.description.robots import paper_robot, tiago
 from mobman.paths import LinePath
 from mobman.sim.results import SimulationResult
-from mobman.studies.scenarios import CASE_I, PaperCase, named_path, run_named, run_paper_case
+from mobman.sim.simulation import Simulation
+from mobman.studies.scenarios import (
+    CASE_I,
+    PaperCase,
+    build_named,
+    named_path,
+    run_named,
+    run_paper_case,
+    whole_body_setup,
+)
 
 #: Path and speed of the full-mode runs (mobman's ``run_named`` defaults).
 FULL_MODE_PATH = "circle"
@@ -43,6 +55,9 @@ FULL_MODE_SPEED_M_S = 0.3
 #: (wheel and arm rates, efforts), so that the law meets both the shortcut (nothing binds) and the QP.
 LIMITED_PATH = "figure8"
 LIMITED_SPEED_M_S = 1.0
+#: The world of the avoiding-law runs (TIAGo on the full-mode circle): one cylinder on the platform's nominal path,
+#: within the clearance rows' influence (0.3 m) from about 4.7 to 6.0 s; Pr's target is moved round it from 1.1 s.
+AVOIDING_WORLD = Path(__file__).resolve().parents[1] / "examples" / "world_cylinder.json"
 #: Control period of all runs [s] (1 kHz).
 CONTROL_PERIOD_S = 1e-3
 
@@ -61,6 +76,9 @@ class LawCase:
         controller: the controller object (for profiling).
         qp_mask: for the limited law, whether the QP was solved at each state (``relaxation.limited``
             of a call at that state); None for the other laws.
+        limited_mask: for the avoiding law, ``relaxation.limited`` of a call at each state: the QP was solved
+            or Pr's target was moved round an obstacle; None for the other laws.
+        stages: parts of the law timed alone at the same states, ``{name: (function, argument tuples)}``.
         extra: further facts for the JSON entry (e.g. how many of ``qp_mask`` differ from the run's log).
     """
 
@@ -72,6 +90,8 @@ class LawCase:
     floor_args: list[tuple[FloatArray, FloatArray]]
     controller: Any
     qp_mask: list[bool] | None = None
+    limited_mask: list[bool] | None = None
+    stages: dict[str, tuple[Callable[..., Any], list[tuple[Any, ...]]]] = dataclasses.field(default_factory=dict)
     extra: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
@@ -283,6 +303,122 @@ def run_limited(robot_name: str, duration_s: float, backend: Backend = "auto") -
         speed_m_s=LIMITED_SPEED_M_S,
         backend=backend,
         limits="urdf",
+    )
+
+
+def avoiding_simulation(duration_s: float, backend: Backend = "auto", *, obstacles: bool = True) -> Simulation:
+    """TIAGo on the circle at 0.3 m/s under its URDF limits, 1 kHz for ``duration_s``, built by ``build_named``:
+    with ``obstacles``, in the world of :data:`AVOIDING_WORLD`, so that its law keeps the obstacle and
+    self-collision clearances (the avoiding law); without, the limited law alone (no world)."""
+    return build_named(
+        "tiago",
+        FULL_MODE_PATH,
+        "full",
+        duration_s=duration_s,
+        speed_m_s=FULL_MODE_SPEED_M_S,
+        backend=backend,
+        limits="urdf",
+        world=load_world(AVOIDING_WORLD) if obstacles else None,
+    )
+
+
+def run_avoiding(duration_s: float, backend: Backend = "auto") -> SimulationResult:
+    """The avoiding law's run (:func:`avoiding_simulation` with the obstacles), run."""
+    return avoiding_simulation(duration_s, backend).run()
+
+
+def _qp_solved(law: LimitedWholeBodyController, args: tuple[Any, ...]) -> tuple[Relaxation, bool]:
+    """The relaxation of one call of ``law`` at ``args`` and whether that call solved the QP.
+
+    ``relaxation.limited`` of the avoiding law is also True when only Pr's target was moved, so whether the
+    QP was solved is read from the relaxation :meth:`LimitedInput.apply` returns inside the call (patched for
+    this one call only; the timed calls run the law untouched).
+    """
+    apply = law.limited.apply
+    solved: list[bool] = []
+
+    def recording(*a: Any, **kw: Any) -> Any:
+        out = apply(*a, **kw)
+        solved.append(bool(out[2].limited))
+        return out
+
+    with mock.patch.object(law.limited, "apply", recording):
+        relaxation = law.compute(*args).relaxation
+    return relaxation, solved[0]
+
+
+def avoiding_case(name: str, label: str, log: SimulationResult, n_calls: int, backend: Backend) -> LawCase:
+    """``LimitedWholeBodyController.compute`` with the obstacle and self-collision rows, as the simulation
+    :func:`avoiding_simulation` builds it, at the states of ``log`` (a run of :func:`run_avoiding`).
+
+    Args:
+        name, label: JSON key and table label.
+        log: the avoiding law's run, the source of the states.
+        n_calls: number of states to sample.
+        backend: "native" (the unconstrained law in one compiled call) or "python".
+
+    The returned case's ``limited_mask`` is ``relaxation.limited`` of one call at each state (the QP was
+    solved or Pr's target was moved); ``extra`` counts the states where the QP was solved (``qp_calls``),
+    where Pr's target was moved (``detour_calls``), where an obstacle was within the rows' influence
+    (``obstacle_states``), and where ``relaxation.limited`` differs from the run's ``limited`` column
+    (``limited_mask_log_mismatches``). ``stages["distances"]`` is ``law.distances.evaluate(q, S nu)`` alone.
+    """
+    law = avoiding_simulation(CONTROL_PERIOD_S, backend).controller
+    assert isinstance(law, LimitedWholeBodyController) and law.distances is not None
+    s_matrix = law._dynamics.S
+    path = named_path(FULL_MODE_PATH, whole_body_setup("tiago").start_point(), speed_m_s=FULL_MODE_SPEED_M_S)
+    law_args, floor_args, limited_mask = [], [], []
+    counts = dict.fromkeys(("qp_calls", "detour_calls", "obstacle_states", "limited_mask_log_mismatches"), 0)
+    for i in sample_indices(len(log), n_calls):
+        q = log["q"][i].copy()
+        nu = log["nu"][i].copy()
+        args = (q, nu, path.sample(float(log.t[i])), log["coords"][i].copy())
+        relaxation, solved = _qp_solved(law, args)
+        pairs = law.distances.evaluate(q, s_matrix @ nu).pairs
+        counts["qp_calls"] += solved
+        counts["detour_calls"] += relaxation.detour_m > 0.0
+        counts["obstacle_states"] += any(p.kind != "self" for p in pairs)
+        counts["limited_mask_log_mismatches"] += bool(relaxation.limited) != bool(log["limited"][i])
+        law_args.append(args)
+        floor_args.append((q, s_matrix @ nu))
+        limited_mask.append(bool(relaxation.limited))
+    return LawCase(
+        name=name,
+        label=label,
+        law=law.compute,
+        law_args=law_args,
+        floor=make_floor(law._dynamics, law.base.outputs.outputs),
+        floor_args=floor_args,
+        controller=law,
+        limited_mask=limited_mask,
+        stages={"distances": (law.distances.evaluate, floor_args)},
+        extra=counts,
+    )
+
+
+def avoiding_off_case(name: str, label: str, log: SimulationResult, n_calls: int, backend: Backend) -> LawCase:
+    """The limited law without obstacle and self-collision rows (:func:`avoiding_simulation` without
+    obstacles) at the states of the avoiding law's run ``log``; ``qp_mask`` says where it solves the QP."""
+    law = avoiding_simulation(CONTROL_PERIOD_S, backend, obstacles=False).controller
+    assert isinstance(law, LimitedWholeBodyController) and law.distances is None
+    path = named_path(FULL_MODE_PATH, whole_body_setup("tiago").start_point(), speed_m_s=FULL_MODE_SPEED_M_S)
+    law_args, floor_args, qp_mask = [], [], []
+    for i in sample_indices(len(log), n_calls):
+        q = log["q"][i].copy()
+        nu = log["nu"][i].copy()
+        args = (q, nu, path.sample(float(log.t[i])), log["coords"][i].copy())
+        qp_mask.append(bool(law.compute(*args).relaxation.limited))
+        law_args.append(args)
+        floor_args.append((q, law._dynamics.S @ nu))
+    return LawCase(
+        name=name,
+        label=label,
+        law=law.compute,
+        law_args=law_args,
+        floor=make_floor(law._dynamics, law.base.outputs.outputs),
+        floor_args=floor_args,
+        controller=law,
+        qp_mask=qp_mask,
     )
 
 

@@ -268,11 +268,11 @@ def _avoidance(args: argparse.Namespace, world: Any, interface: dict[str, Any]) 
         raise InputError("obstacle avoidance needs --limit-handling qp")
     default = ClearanceOptions()
     margin = default.margin_m if args.clearance_margin is None else args.clearance_margin
-    grown = {  # the influence distances keep their reach beyond the margin
-        "influence_m": max(default.influence_m, margin + default.influence_m - default.margin_m),
-        "arm_influence_m": max(default.arm_influence_m, margin + default.arm_influence_m - default.margin_m),
-    }
-    return {"avoidance": True, "clearance": ClearanceOptions(margin_m=margin, **grown)}
+    reach = max(0.0, margin - default.margin_m)  # the influence distances keep their reach beyond the margin
+    options = ClearanceOptions(
+        margin_m=margin, influence_m=default.influence_m + reach, arm_influence_m=default.arm_influence_m + reach
+    )
+    return {"avoidance": True, "clearance": options}
 
 
 def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> None:
@@ -394,6 +394,24 @@ def _sim_to_real(args: argparse.Namespace) -> int:
     rows, results = sim_to_real_study(duration_s=args.duration, progress=not args.quiet)
     _write_study(out, "sim_to_real", sim_to_real_table(rows), rows)
     print(f"  figure: {plot_sim_to_real(results, out / 'sim_to_real.png')}")
+    return 0
+
+
+def _avoidance_study(args: argparse.Namespace) -> int:
+    from mobman.studies.avoidance import avoidance_study, avoidance_table
+    from mobman.viz.animation import export_run_html
+    from mobman.viz.avoidance import plot_avoidance
+
+    _check_positive(args, "duration")
+    out = _ensure_dir(args.out)
+    rows, results = avoidance_study(duration_s=args.duration, progress=not args.quiet)
+    _write_study(out, "avoidance", avoidance_table(rows), rows)
+    for case, res in results.items():
+        stem = "tiago_circle_cylinder_" + case.replace(" ", "_")
+        res.save(out, stem)
+        if args.html:
+            print(f"  animation: {export_run_html(res, out / f'{stem}.html')}")
+    print(f"  figure: {plot_avoidance(results, out / 'avoidance.png')}")
     return 0
 
 
@@ -622,6 +640,16 @@ def _add_studies(sub: Any) -> None:
     s2r.add_argument("--duration", type=float, default=10.0, help="simulated time per run [s]")
     s2r.add_argument("--quiet", action="store_true", help="no progress lines")
     s2r.set_defaults(func=_sim_to_real)
+    avoid = sub.add_parser(
+        "avoidance",
+        help="TIAGo under its URDF limits on the circle with a cylinder on the platform's path, without and with "
+        "obstacle avoidance: table, figure, logs and animations",
+    )
+    avoid.add_argument("--out", required=True, help="output directory")
+    avoid.add_argument("--duration", type=float, default=10.0, help="simulated time per run [s]")
+    avoid.add_argument("--no-html", dest="html", action="store_false", help="skip the HTML animations")
+    avoid.add_argument("--quiet", action="store_true", help="no progress lines")
+    avoid.set_defaults(func=_avoidance_study)
 
 
 def _add_native_and_inspect(sub: Any) -> None:

@@ -41,7 +41,10 @@ LOG_FIELDS: dict[str, str] = {
     "limited": "1 where the law's input broke a limit and the limited law's QP chose it, else 0",
     "ee_relaxation_m_s2": "end effector's commanded acceleration the limits did not allow [m/s^2]",
     "pr_relaxation_m_s2": "Pr's commanded acceleration the limits did not allow [m/s^2]",
-    "soft_violation": "largest violation of a rate, position or platform row the QP could not meet (0: none)",
+    "soft_violation": "largest violation of a rate, position, platform or clearance row the QP could not meet "
+    "(0: none)",
+    "clearance_rows": "clearance rows binding at the law's input (obstacle avoidance; 0 without it) [1]",
+    "detour_m": "how far Pr's target was moved out of the grown obstacles (obstacle avoidance) [m]",
     "pose_est": "platform pose (x, y, phi) as the controller estimates it (odometry, fixes, noise) [m, rad]",
     "ee_est": "end-effector position as the controller estimates it, in its estimated world frame [m]",
     "slip": "platform twist minus the rolling wheels' (forward [m/s], lateral [m/s], yaw [rad/s])",
