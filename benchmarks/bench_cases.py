@@ -327,6 +327,16 @@ def run_avoiding(duration_s: float, backend: Backend = "auto") -> SimulationResu
     return avoiding_simulation(duration_s, backend).run()
 
 
+def _circle_states(log: SimulationResult, n_calls: int) -> list[tuple[int, tuple[Any, ...]]]:
+    """(log index, ``(q, nu, target, coords)``) at ``n_calls`` states spread over ``log``, a run of TIAGo on
+    the full-mode circle: the arguments of the law's call at that state, the target sampled as the run does."""
+    path = named_path(FULL_MODE_PATH, whole_body_setup("tiago").start_point(), speed_m_s=FULL_MODE_SPEED_M_S)
+    return [
+        (int(i), (log["q"][i].copy(), log["nu"][i].copy(), path.sample(float(log.t[i])), log["coords"][i].copy()))
+        for i in sample_indices(len(log), n_calls)
+    ]
+
+
 def _qp_solved(law: LimitedWholeBodyController, args: tuple[Any, ...]) -> tuple[Relaxation, bool]:
     """The relaxation of one call of ``law`` at ``args`` and whether that call solved the QP.
 
@@ -365,29 +375,27 @@ def avoiding_case(name: str, label: str, log: SimulationResult, n_calls: int, ba
     """
     law = avoiding_simulation(CONTROL_PERIOD_S, backend).controller
     assert isinstance(law, LimitedWholeBodyController) and law.distances is not None
-    s_matrix = law._dynamics.S
-    path = named_path(FULL_MODE_PATH, whole_body_setup("tiago").start_point(), speed_m_s=FULL_MODE_SPEED_M_S)
+    dynamics = law.base.dynamics
+    s_matrix = dynamics.S  # as the law evaluates the distances, at v = S nu
     law_args, floor_args, limited_mask = [], [], []
     counts = dict.fromkeys(("qp_calls", "detour_calls", "obstacle_states", "limited_mask_log_mismatches"), 0)
-    for i in sample_indices(len(log), n_calls):
-        q = log["q"][i].copy()
-        nu = log["nu"][i].copy()
-        args = (q, nu, path.sample(float(log.t[i])), log["coords"][i].copy())
+    for i, args in _circle_states(log, n_calls):
+        q, v = args[0], s_matrix @ args[1]
         relaxation, solved = _qp_solved(law, args)
-        pairs = law.distances.evaluate(q, s_matrix @ nu).pairs
+        pairs = law.distances.evaluate(q, v).pairs
         counts["qp_calls"] += solved
         counts["detour_calls"] += relaxation.detour_m > 0.0
         counts["obstacle_states"] += any(p.kind != "self" for p in pairs)
         counts["limited_mask_log_mismatches"] += bool(relaxation.limited) != bool(log["limited"][i])
         law_args.append(args)
-        floor_args.append((q, s_matrix @ nu))
+        floor_args.append((q, v))
         limited_mask.append(bool(relaxation.limited))
     return LawCase(
         name=name,
         label=label,
         law=law.compute,
         law_args=law_args,
-        floor=make_floor(law._dynamics, law.base.outputs.outputs),
+        floor=make_floor(dynamics, law.base.outputs.outputs),
         floor_args=floor_args,
         controller=law,
         limited_mask=limited_mask,
@@ -401,24 +409,17 @@ def avoiding_off_case(name: str, label: str, log: SimulationResult, n_calls: int
     obstacles) at the states of the avoiding law's run ``log``; ``qp_mask`` says where it solves the QP."""
     law = avoiding_simulation(CONTROL_PERIOD_S, backend, obstacles=False).controller
     assert isinstance(law, LimitedWholeBodyController) and law.distances is None
-    path = named_path(FULL_MODE_PATH, whole_body_setup("tiago").start_point(), speed_m_s=FULL_MODE_SPEED_M_S)
-    law_args, floor_args, qp_mask = [], [], []
-    for i in sample_indices(len(log), n_calls):
-        q = log["q"][i].copy()
-        nu = log["nu"][i].copy()
-        args = (q, nu, path.sample(float(log.t[i])), log["coords"][i].copy())
-        qp_mask.append(bool(law.compute(*args).relaxation.limited))
-        law_args.append(args)
-        floor_args.append((q, law._dynamics.S @ nu))
+    dynamics = law.base.dynamics
+    law_args = [args for _, args in _circle_states(log, n_calls)]
     return LawCase(
         name=name,
         label=label,
         law=law.compute,
         law_args=law_args,
-        floor=make_floor(law._dynamics, law.base.outputs.outputs),
-        floor_args=floor_args,
+        floor=make_floor(dynamics, law.base.outputs.outputs),
+        floor_args=[(args[0], dynamics.S @ args[1]) for args in law_args],
         controller=law,
-        qp_mask=qp_mask,
+        qp_mask=[bool(law.compute(*args).relaxation.limited) for args in law_args],
     )
 
 
@@ -442,12 +443,12 @@ def native_available() -> bool:
 
 def all_law_cases(logs: dict[str, SimulationResult], n_calls: int) -> list[LawCase]:
     """The benchmarked laws, with states from ``logs`` (keys paper_mode, paper_full, tiago_full and,
-    for TIAGo's limited law, tiago_limited).
+    for TIAGo's limited law, tiago_limited, for its avoiding law tiago_avoiding).
 
     The full-mode laws are timed with the compiled kernels when they are built (as simulations run
     them) and, as ``*_python``, without.
     """
-    backends = ("native", "python") if native_available() else ("python",)
+    backends: tuple[Backend, ...] = ("native", "python") if native_available() else ("python",)
     cases = [paper_mode_case(logs["paper_mode"], n_calls), paper_mode_case(logs["paper_mode"], n_calls, general=True)]
     for robot_name, robot, what in (
         ("paper", paper_robot(), "coupled model, EE + Pr"),
@@ -467,18 +468,57 @@ def all_law_cases(logs: dict[str, SimulationResult], n_calls: int) -> list[LawCa
                 )
             )
     if "tiago_limited" in logs:
-        robot = tiago()
-        for backend in backends:
-            suffix = "" if backend == backends[0] else "_python"
-            cases.append(
-                limited_case(
-                    f"tiago_limited{suffix}",
-                    f"{robot.name}, limited law ({'compiled kernels' if backend == 'native' else 'Python'}; "
-                    "LimitedWholeBodyController, urdf_limits, figure8 at 1 m/s)",
-                    robot,
-                    logs["tiago_limited"],
-                    n_calls,
-                    backend,
-                )
+        cases += _limited_cases(logs["tiago_limited"], n_calls, backends)
+    if "tiago_avoiding" in logs:
+        cases += _avoiding_cases(logs["tiago_avoiding"], n_calls, backends)
+    return cases
+
+
+def _limited_cases(log: SimulationResult, n_calls: int, backends: Sequence[Backend]) -> list[LawCase]:
+    """TIAGo's limited law (figure8 at 1 m/s) with each backend, at the states of ``log``."""
+    robot = tiago()
+    cases = []
+    for backend in backends:
+        suffix = "" if backend == backends[0] else "_python"
+        cases.append(
+            limited_case(
+                f"tiago_limited{suffix}",
+                f"{robot.name}, limited law ({'compiled kernels' if backend == 'native' else 'Python'}; "
+                "LimitedWholeBodyController, urdf_limits, figure8 at 1 m/s)",
+                robot,
+                log,
+                n_calls,
+                backend,
             )
+        )
+    return cases
+
+
+def _avoiding_cases(log: SimulationResult, n_calls: int, backends: Sequence[Backend]) -> list[LawCase]:
+    """TIAGo's avoiding law and, at the same states, the limited law without its obstacle and self-collision
+    rows, with each backend, at the states of ``log`` (:func:`run_avoiding`)."""
+    cases = []
+    for backend in backends:
+        suffix = "" if backend == backends[0] else "_python"
+        kind = "compiled kernels" if backend == "native" else "Python"
+        cases.append(
+            avoiding_case(
+                f"tiago_avoiding{suffix}",
+                f"TIAGo, avoiding law ({kind}; LimitedWholeBodyController with urdf_limits, obstacle and "
+                "self-collision rows, circle at 0.3 m/s with examples/world_cylinder.json)",
+                log,
+                n_calls,
+                backend,
+            )
+        )
+        cases.append(
+            avoiding_off_case(
+                f"tiago_avoiding_off{suffix}",
+                f"TIAGo, limited law at the avoiding law's states ({kind}; LimitedWholeBodyController with "
+                "urdf_limits, no obstacle or self-collision rows: build_named(..., limits='urdf') without world)",
+                log,
+                n_calls,
+                backend,
+            )
+        )
     return cases

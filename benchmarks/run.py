@@ -8,15 +8,18 @@ Sections (JSON keys):
 
 * ``simulation``: simulated seconds per wall second of the paper case (paper
   mode, 1 kHz), the paper robot in full mode, TIAGo in full mode, and TIAGo
-  under its URDF limits (the limited law, figure8 path at 1 m/s); these runs
+  under its URDF limits (the limited law, figure8 path at 1 m/s) and TIAGo's
+  avoiding law (circle path at 0.3 m/s, one cylinder on the way); these runs
   also provide the states for ``latency``.
 * ``latency``: median and p99 of one control-law call (state in, torques out)
   for the laws (paper mode in closed form and through Pinocchio, the paper
-  robot and TIAGo in full mode, TIAGo's limited law), and of the floor (the
+  robot and TIAGo in full mode, TIAGo's limited law, TIAGo's avoiding law and,
+  at its states, the limited law without obstacle rows), and of the floor (the
   raw Pinocchio calls a general law needs) at the same states, timed
   interleaved in the same process. For the limited law also the median and
   p99 of the calls that solved the QP and of those that did not, and the
-  share of QP calls.
+  share of QP calls; for the avoiding law the same split by whether the QP
+  was solved or Pr's target was moved, and the distances' evaluation alone.
 * ``mujoco``: the paper robot in MuJoCo (the model mobman generates,
   ``mobman.sim.mujoco.mjcf_model``, stepped raw and through ``MujocoPlant``)
   against mobman's plant; skipped, with the reason, when mujoco is absent.
@@ -72,6 +75,9 @@ class Settings:
         limited_duration_s: simulated time of TIAGo's limited run (figure8 at 1 m/s); at least 1 s in a
             quick run, so that its states include both calls that solve the QP (the first 0.5 s) and
             calls that do not.
+        avoiding_duration_s: simulated time of TIAGo's avoiding run (circle at 0.3 m/s, one cylinder); at
+            least 6.5 s in a quick run, so that its states include the cylinder within the clearance rows'
+            influence (about 4.7 to 6.0 s) besides the calls where nothing binds (the first 1.1 s).
         mujoco_duration_s: simulated time of each MuJoCo / mobman-plant run.
         memory_runs: (duration [s], log_every) of the memory runs.
     """
@@ -83,6 +89,7 @@ class Settings:
     paper_full_duration_s: float
     tiago_duration_s: float
     limited_duration_s: float
+    avoiding_duration_s: float
     mujoco_duration_s: float
     memory_runs: tuple[tuple[float, int], ...]
 
@@ -95,6 +102,7 @@ FULL = Settings(
     paper_full_duration_s=10.0,
     tiago_duration_s=10.0,
     limited_duration_s=10.0,
+    avoiding_duration_s=10.0,
     mujoco_duration_s=10.0,
     memory_runs=((10.0, 100), (60.0, 100), (60.0, 1)),
 )
@@ -106,6 +114,7 @@ QUICK = Settings(
     paper_full_duration_s=1.0,
     tiago_duration_s=0.5,
     limited_duration_s=1.0,
+    avoiding_duration_s=7.0,
     mujoco_duration_s=1.0,
     memory_runs=((1.0, 100), (6.0, 100), (6.0, 1)),
 )
@@ -120,14 +129,8 @@ def _timed(fn: Callable[[], Any]) -> tuple[Any, float]:
     return out, time.perf_counter() - t0
 
 
-def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Simulated seconds per wall second of the runs; returns (section, logs by case).
-
-    Each scenario runs three times: one control period (warm-up: imports, caches), one control
-    period again (its wall time is the set-up: model loading, preferred configuration) and the
-    whole duration. ``sim_s_per_wall_s`` is the whole run's rate, set-up included; ``steady_*``
-    leave the set-up out.
-    """
+def simulation_runs(settings: Settings) -> dict[str, tuple[str, float, Callable[[float], Any]]]:
+    """The timed scenarios: {name: (label, simulated time [s], run(duration_s) -> log)}."""
     runs: dict[str, tuple[str, float, Callable[[float], Any]]] = {
         "paper_mode": ("paper case i, paper mode, 1 kHz", settings.paper_duration_s, bench_cases.run_paper_mode),
         "paper_full": (
@@ -164,9 +167,27 @@ def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, An
             settings.limited_duration_s,
             lambda d: bench_cases.run_limited("tiago", d, "python"),
         )
+    runs["tiago_avoiding"] = (  # one backend only: the run gives the avoiding law's states to both
+        f"TIAGo, circle, avoiding law ({'native' if native else 'python'})",
+        settings.avoiding_duration_s,
+        bench_cases.run_avoiding,
+    )
+    return runs
+
+
+def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Simulated seconds per wall second of the runs; returns (section, logs by case).
+
+    Each scenario runs three times: one control period (warm-up: imports, caches), one control
+    period again (its wall time is the set-up: model loading, preferred configuration) and the
+    whole duration. ``sim_s_per_wall_s`` is the whole run's rate, set-up included; ``steady_*``
+    leave the set-up out. The limited law's runs add ``qp_share``, the share of periods that solved
+    the QP; the avoiding law's run ``limited_share`` (the QP was solved or Pr's target was moved) and
+    ``detour_share`` (Pr's target was moved).
+    """
     section: dict[str, Any] = {}
     logs: dict[str, Any] = {}
-    for name, (label, duration, run) in runs.items():
+    for name, (label, duration, run) in simulation_runs(settings).items():
         run(SETUP_RUN_S)
         _, setup = _timed(functools.partial(run, SETUP_RUN_S))
         log, wall = _timed(functools.partial(run, duration))
@@ -182,7 +203,10 @@ def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, An
             "steady_wall_s_per_sim_s": steady,
             "control_steps": len(log) - 1,
         }
-        if "limited" in log.log:  # the limited law: the share of periods in which it solved the QP
+        if log.metadata.get("avoidance"):  # the avoiding law: limited also when only Pr's target was moved
+            section[name]["limited_share"] = float(np.mean(np.asarray(log["limited"], dtype=float)))
+            section[name]["detour_share"] = float(np.mean(np.asarray(log["detour_m"]) > 0.0))
+        elif "limited" in log.log:  # the limited law: the share of periods in which it solved the QP
             section[name]["qp_share"] = float(np.mean(np.asarray(log["limited"], dtype=float)))
         logs[name] = log
     return section, logs
@@ -222,12 +246,39 @@ def time_law_and_floor(case: bench_cases.LawCase, warmup: int) -> tuple[np.ndarr
     return t_law, t_floor
 
 
+def time_stage(fn: Callable[..., Any], args: Sequence[tuple[Any, ...]], warmup: int) -> np.ndarray:
+    """Per-call wall times [ns] of ``fn`` alone at each argument tuple of ``args``, after ``warmup`` calls."""
+    for k in range(warmup):
+        fn(*args[k % len(args)])
+    out = np.empty(len(args))
+    clock = time.perf_counter_ns
+    for i, a in enumerate(args):
+        t0 = clock()
+        fn(*a)
+        out[i] = clock() - t0
+    return out
+
+
+def _split(t_law: np.ndarray, flags: Sequence[bool], key: str) -> dict[str, Any]:
+    """The statistics of the calls where ``flags`` holds (``key``) and of the others (``free``), None when
+    there are none, with their number (``{key}_calls``) and share of the calls (``{key}_share``)."""
+    mask = np.asarray(flags, dtype=bool)
+    return {
+        f"{key}_calls": int(mask.sum()),
+        f"{key}_share": float(mask.mean()),
+        key: _stats_us(t_law[mask]) if mask.any() else None,
+        "free": _stats_us(t_law[~mask]) if not mask.all() else None,
+    }
+
+
 def latency_section(settings: Settings, logs: dict[str, Any]) -> dict[str, Any]:
     """Median and p99 latency of the laws and of their floors; latency / floor ratios.
 
     For a law with a ``qp_mask`` (the limited law) also ``qp`` and ``free``: the statistics of the calls
     that solved the QP and of those that returned u* unchanged (None when there are none), the
-    number of QP calls and their share of the timed calls.
+    number of QP calls and their share of the timed calls. For a law with a ``limited_mask`` (the avoiding
+    law) the same as ``limited`` and ``free``, split by ``relaxation.limited`` (the QP was solved or Pr's
+    target was moved), and in ``stages`` the statistics of each of its parts timed alone at the same states.
     """
     section: dict[str, Any] = {"calls": settings.latency_calls, "warmup_calls": settings.warmup_calls}
     for case in bench_cases.all_law_cases(logs, settings.latency_calls):
@@ -241,11 +292,13 @@ def latency_section(settings: Settings, logs: dict[str, Any]) -> dict[str, Any]:
             "ratio_p99": law["p99_us"] / floor["p99_us"],
         }
         if case.qp_mask is not None:
-            mask = np.asarray(case.qp_mask, dtype=bool)
-            entry["qp_calls"] = int(mask.sum())
-            entry["qp_share"] = float(mask.mean())
-            entry["qp"] = _stats_us(t_law[mask]) if mask.any() else None
-            entry["free"] = _stats_us(t_law[~mask]) if not mask.all() else None
+            entry.update(_split(t_law, case.qp_mask, "qp"))
+        if case.limited_mask is not None:
+            entry.update(_split(t_law, case.limited_mask, "limited"))
+        if case.stages:
+            entry["stages"] = {
+                name: _stats_us(time_stage(fn, args, settings.warmup_calls)) for name, (fn, args) in case.stages.items()
+            }
         entry.update(case.extra)
         section[case.name] = entry
     return section
@@ -400,6 +453,68 @@ def _load_average() -> list[float] | None:
         return None
 
 
+def _cell(stats: dict[str, float] | None, key: str, width: int) -> str:
+    """One number of a statistics dict [us], or "-" when there is none."""
+    return f"{stats[key]:>{width}.1f}" if stats else f"{'-':>{width}}"
+
+
+def _format_avoiding(avoiding: dict[str, Any], w: int) -> list[str]:
+    """The avoiding law's split by ``relaxation.limited`` and its distances' time alone [us]; ``w``: name width."""
+    lines = [
+        "  avoiding law, split by whether the QP was solved or Pr's target was moved (relaxation.limited; "
+        "'QP', 'moved': calls of each kind among them):",
+        f"  {'law':<{w}} {'lim share':>9} {'QP':>5} {'moved':>5} {'lim med':>8} {'lim p99':>8} {'free med':>9} "
+        f"{'free p99':>9} {'distances med':>14} {'distances p99':>14}",
+    ]
+    for k, v in avoiding.items():
+        dist = v.get("stages", {}).get("distances")
+        lines.append(
+            f"  {k:<{w}} {100 * v['limited_share']:>8.1f}% {v['qp_calls']:>5d} {v['detour_calls']:>5d} "
+            f"{_cell(v['limited'], 'median_us', 8)} {_cell(v['limited'], 'p99_us', 8)} "
+            f"{_cell(v['free'], 'median_us', 9)} {_cell(v['free'], 'p99_us', 9)} {_cell(dist, 'median_us', 14)} "
+            f"{_cell(dist, 'p99_us', 14)}"
+        )
+    lines.append("  distances: law.distances.evaluate(q, S nu) alone at the same states")
+    return lines
+
+
+def format_latency(lat: dict[str, Any]) -> list[str]:
+    """The latency table, the limited law's split by QP calls and the avoiding law's by limited calls."""
+    cases = {k: v for k, v in lat.items() if isinstance(v, dict)}
+    w = max([20, *(len(k) for k in cases)])  # the name column: 20 wide, wider for longer names
+    lines = [f"Control-law latency, {lat['calls']} calls after {lat['warmup_calls']} warm-up [us]"]
+    lines.append(
+        f"  {'law':<{w}} {'median':>8} {'p99':>8} {'floor med':>10} {'floor p99':>10} {'ratio med':>10} "
+        f"{'ratio p99':>10}"
+    )
+    for k, v in cases.items():
+        lines.append(
+            f"  {k:<{w}} {v['law']['median_us']:>8.1f} {v['law']['p99_us']:>8.1f} {v['floor']['median_us']:>10.1f} "
+            f"{v['floor']['p99_us']:>10.1f} {v['ratio_median']:>10.2f} {v['ratio_p99']:>10.2f}"
+        )
+    lines += [f"    {k}: {v['label']}" for k, v in cases.items()]
+    limited = {k: v for k, v in cases.items() if "qp_share" in v}
+    if limited:
+        lines.append("  limited law, split by whether the QP was solved (relaxation.limited):")
+        lines.append(
+            f"  {'law':<{w}} {'QP share':>9} {'QP calls':>9} {'QP med':>8} {'QP p99':>8} {'free med':>9} "
+            f"{'free p99':>9}"
+        )
+        for k, v in limited.items():
+            lines.append(
+                f"  {k:<{w}} {100 * v['qp_share']:>8.1f}% {v['qp_calls']:>9d} {_cell(v['qp'], 'median_us', 8)} "
+                f"{_cell(v['qp'], 'p99_us', 8)} {_cell(v['free'], 'median_us', 9)} {_cell(v['free'], 'p99_us', 9)}"
+            )
+    avoiding = {k: v for k, v in cases.items() if "limited_share" in v}
+    if avoiding:
+        lines += _format_avoiding(avoiding, w)
+    lines.append(
+        "  floor: crba, nonLinearEffects, forwardKinematics(q, v, 0), computeJointJacobians, "
+        "updateFramePlacements, getFrameJacobian + getFrameClassicalAcceleration per output"
+    )
+    return lines
+
+
 def format_report(report: dict[str, Any]) -> str:
     """The printed table."""
     lines: list[str] = []
@@ -423,45 +538,16 @@ def format_report(report: dict[str, Any]) -> str:
                 f"  {v['label']:<42} {v.get('backend', ''):>11} {v['sim_s']:>6g} {v['wall_s']:>7.2f} "
                 f"{v['setup_wall_s']:>8.2f} {v['sim_s_per_wall_s']:>13.2f} {v['steady_sim_s_per_wall_s']:>8.2f}"
                 + (f"   QP in {100 * v['qp_share']:.1f}% of periods" if "qp_share" in v else "")
+                + (
+                    f"   QP or detour in {100 * v['limited_share']:.1f}% of periods, detour in "
+                    f"{100 * v['detour_share']:.1f}%"
+                    if "limited_share" in v
+                    else ""
+                )
             )
         lines.append("  (setup s: wall time of a one-period run; steady: sim s per wall s with the set-up left out)")
     if "latency" in report:
-        lat = report["latency"]
-        lines += ["", f"Control-law latency, {lat['calls']} calls after {lat['warmup_calls']} warm-up [us]"]
-        lines.append(
-            f"  {'law':<20} {'median':>8} {'p99':>8} {'floor med':>10} {'floor p99':>10} {'ratio med':>10} "
-            f"{'ratio p99':>10}"
-        )
-        for k, v in lat.items():
-            if not isinstance(v, dict):
-                continue
-            lines.append(
-                f"  {k:<20} {v['law']['median_us']:>8.1f} {v['law']['p99_us']:>8.1f} {v['floor']['median_us']:>10.1f} "
-                f"{v['floor']['p99_us']:>10.1f} {v['ratio_median']:>10.2f} {v['ratio_p99']:>10.2f}"
-            )
-        for k, v in lat.items():
-            if isinstance(v, dict):
-                lines.append(f"    {k}: {v['label']}")
-        limited = {k: v for k, v in lat.items() if isinstance(v, dict) and "qp_share" in v}
-        if limited:
-            lines.append("  limited law, split by whether the QP was solved (relaxation.limited):")
-            lines.append(
-                f"  {'law':<20} {'QP share':>9} {'QP calls':>9} {'QP med':>8} {'QP p99':>8} {'free med':>9} "
-                f"{'free p99':>9}"
-            )
-
-            def cell(stats: dict[str, float] | None, key: str, width: int) -> str:
-                return f"{stats[key]:>{width}.1f}" if stats else f"{'-':>{width}}"
-
-            for k, v in limited.items():
-                lines.append(
-                    f"  {k:<20} {100 * v['qp_share']:>8.1f}% {v['qp_calls']:>9d} {cell(v['qp'], 'median_us', 8)} "
-                    f"{cell(v['qp'], 'p99_us', 8)} {cell(v['free'], 'median_us', 9)} {cell(v['free'], 'p99_us', 9)}"
-                )
-        lines.append(
-            "  floor: crba, nonLinearEffects, forwardKinematics(q, v, 0), computeJointJacobians, "
-            "updateFramePlacements, getFrameJacobian + getFrameClassicalAcceleration per output"
-        )
+        lines += ["", *format_latency(report["latency"])]
     if "mujoco" in report:
         mj = report["mujoco"]
         lines += ["", "MuJoCo comparison (paper robot, 1 ms step)"]

@@ -52,7 +52,7 @@ def test_quick_run_reports_every_section(quick_report: Report) -> None:
 
 
 def test_simulation_and_latency_numbers(quick_report: Report) -> None:
-    for case in ("paper_mode", "paper_full", "tiago_full", "tiago_limited"):
+    for case in ("paper_mode", "paper_full", "tiago_full", "tiago_limited", "tiago_avoiding"):
         sim = quick_report["simulation"][case]
         for key in ("sim_s", "wall_s", "sim_s_per_wall_s", "steady_sim_s_per_wall_s", "steady_wall_s_per_sim_s"):
             _positive(sim[key], f"simulation.{case}.{key}")
@@ -86,6 +86,38 @@ def test_limited_law_rows(quick_report: Report) -> None:
     assert lat["tiago_limited"]["label"] != lat["tiago_full"]["label"]  # the unconstrained rows stay
 
 
+def test_avoiding_law_rows(quick_report: Report) -> None:
+    """TIAGo's avoiding law (circle at 0.3 m/s, one cylinder): the quick run's states include calls where nothing
+    binds, calls that moved Pr's target or solved the QP, and states with the cylinder within the rows' influence;
+    the distances alone are timed; the limited law without obstacle rows is timed at the same states."""
+    sim, lat = quick_report["simulation"], quick_report["latency"]
+    calls = lat["calls"]
+    assert sim["tiago_avoiding"]["label"].startswith("TIAGo, circle, avoiding law (")
+    assert 0.0 < sim["tiago_avoiding"]["detour_share"] <= sim["tiago_avoiding"]["limited_share"] < 1.0
+    cases = [c for c in ("tiago_avoiding", "tiago_avoiding_python") if c in lat]
+    assert "tiago_avoiding" in cases
+    for case in cases:
+        entry = lat[case]
+        assert 0 < entry["limited_calls"] < calls
+        assert entry["limited_share"] == pytest.approx(entry["limited_calls"] / calls)
+        assert 0 < entry["qp_calls"] <= entry["limited_calls"] and 0 < entry["detour_calls"] <= entry["limited_calls"]
+        assert 0 < entry["obstacle_states"] < calls  # the run meets the cylinder
+        for stats, where in (
+            *((entry[part], part) for part in ("law", "floor", "limited", "free")),
+            (entry["stages"]["distances"], "stages.distances"),
+        ):
+            for key in ("median_us", "p99_us", "mean_us", "min_us"):
+                _positive(stats[key], f"latency.{case}.{where}.{key}")
+        # the run's own law at its own states: the same relaxation.limited as the run's log
+        if case == "tiago_avoiding":
+            assert entry["limited_mask_log_mismatches"] == 0
+        off = lat[case.replace("avoiding", "avoiding_off")]
+        assert "stages" not in off and "limited_share" not in off and 0 <= off["qp_calls"] <= calls
+        for key in ("median_us", "p99_us"):
+            _positive(off["law"][key], f"latency.{case}_off.law.{key}")
+        assert off["label"] != entry["label"]
+
+
 def test_both_backends_are_reported_when_the_kernels_are_built(quick_report: Report) -> None:
     from mobman.backends.native import library
     from mobman.errors import BuildError
@@ -97,9 +129,13 @@ def test_both_backends_are_reported_when_the_kernels_are_built(quick_report: Rep
     except BuildError:  # not built: only the Python backend is timed
         assert sim["tiago_full"]["backend"] == "python" and "tiago_full_python" not in sim
         assert sim["tiago_limited"]["backend"] == "python" and "tiago_limited_python" not in sim
+        assert sim["tiago_avoiding"]["backend"] == "python" and "tiago_avoiding_python" not in lat
         return
     assert sim["tiago_full"]["backend"] == "native" and sim["tiago_full_python"]["backend"] == "python"
     assert sim["tiago_limited"]["backend"] == "native" and sim["tiago_limited_python"]["backend"] == "python"
+    assert sim["tiago_avoiding"]["backend"] == "native"  # one run: its states serve both backends' laws
+    for case in ("tiago_avoiding_python", "tiago_avoiding_off_python"):
+        _positive(lat[case]["law"]["median_us"], f"latency.{case}")
     for case in ("paper_full_python", "tiago_full_python", "tiago_limited_python"):
         _positive(sim[case]["sim_s_per_wall_s"], f"simulation.{case}")
         _positive(lat[case]["law"]["median_us"], f"latency.{case}")

@@ -506,75 +506,87 @@ class Clearances(NamedTuple):
         return np.array([p.drift_m_s2 for p in self.pairs])
 
 
+#: The index maps of the cross product's terms: (a x b)_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1), indices mod 3.
+_NEXT, _AFTER_NEXT = np.array([1, 2, 0]), np.array([2, 0, 1])
+
+
 def _cross_rows(a: FloatArray, b: FloatArray) -> FloatArray:
     """a x b row by row for (m, 3) arrays (NumPy's ``cross`` costs several times more on so few rows)."""
-    (a0, a1, a2), (b0, b1, b2) = a.T, b.T
-    return np.column_stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
-
-
-def _world_motion(data: Any, joints: FloatArray) -> FloatArray:
-    """(len(joints), 4, 3): each joint's spatial velocity (linear, angular) and acceleration (linear, angular) in
-    W at W's origin (joint 0, fixed in W: zeros), at the data's joint accelerations."""
-    out = np.zeros((len(joints), 4, 3))
-    for k, joint in enumerate(joints.tolist()):
-        if joint > 0:
-            m = data.oMi[joint]
-            vel, acc = m.act(data.v[joint]), m.act(data.a[joint])
-            out[k] = vel.linear, vel.angular, acc.linear, acc.angular
+    out: FloatArray = a.take(_NEXT, 1) * b.take(_AFTER_NEXT, 1) - a.take(_AFTER_NEXT, 1) * b.take(_NEXT, 1)
     return out
 
 
-#: One measured pair before its Jacobian: kind, names, joints (0: fixed in W), (d, p_a, p_b, n), and the radius
-#: [m] A is grown by (its witness point's material point is p_a - radius n; 0 for a shape that is not grown).
-_Witness = tuple[str, tuple[str, str], tuple[int, int], tuple[float, FloatArray, FloatArray, FloatArray], float]
+class _Witness(NamedTuple):
+    """One measured pair before its Jacobian; vectors in W.
+
+    ``material_a_m`` is the point of A's body whose motion is p_a's: p_a itself, or, for a grown shape (the
+    footprint), its core's witness point p_a - radius n, round which p_a slides (module docstring).
+    """
+
+    kind: str
+    name_a: str
+    name_b: str
+    joint_a: int  # the joint carrying A (0: fixed in W)
+    joint_b: int
+    distance_m: float
+    point_a_m: FloatArray
+    point_b_m: FloatArray
+    normal: FloatArray
+    material_a_m: Sequence[float] | FloatArray
 
 
-def _finish(data: Any, supports: FloatArray, found: list[_Witness]) -> tuple[PairClearance, ...]:
+def _finish(
+    jac: FloatArray, jac_rate: FloatArray, v: FloatArray, supports: FloatArray, found: list[_Witness]
+) -> tuple[PairClearance, ...]:
     """The pairs' Jacobians and drifts, all pairs at once.
 
-    ``data.J`` holds every joint's motion subspace in W (``computeJointJacobians``); the Jacobian of joint j's
-    body is its columns of the joints that support j (``supports[j]``, 0 or 1), so
-    n^T J_p = (n^T J_lin + (p x n)^T J_ang) * supports[j]. A point p of joint j's body has the classical
-    acceleration a0 + alpha x p + w x (v0 + w x p) from j's spatial motion (v0, w; a0, alpha) in W.
-    A grown shape's witness point slides round its core's: the material point is the core's, p_a - radius n.
+    ``jac`` (6, nv) holds every joint's motion subspace in W at W's origin (``computeJointJacobians``) and
+    ``jac_rate`` its rate (``computeJointJacobiansTimeVariation``). The Jacobian of joint j's body is their columns
+    of the joints that support j (``supports[j]``, 0 or 1), so n^T J_p = (n^T J_lin + (p x n)^T J_ang) * supports[j],
+    and j's spatial velocity (v0, w) and acceleration at zero joint acceleration (a0, alpha) in W at W's origin are
+    (jac * supports[j]) v and (jac_rate * supports[j]) v. A point p of j's body has the classical acceleration
+    a0 + alpha x p + w x (v0 + w x p), whose component along n is (n, p x n) . (a0, alpha) + n . (w x (v0 + w x p)).
     """
-    if not found:
+    m = len(found)
+    if not m:
         return ()
-    normals = np.array([w[3][3] for w in found])
-    joints = np.array([w[2] for w in found], dtype=int)  # (m, 2)
-    points = (
-        np.array([w[3][1] for w in found]) - np.array([w[4] for w in found])[:, None] * normals,
-        np.array([w[3][2] for w in found]),
-    )
-    used, where = np.unique(joints, return_inverse=True)
-    motion = _world_motion(data, used)[where.reshape(joints.shape)]  # (m, 2, 4, 3)
-    jac_lin, jac_ang = data.J[:3], data.J[3:]
-    rows = np.zeros((len(found), jac_lin.shape[1]))
-    drift = np.zeros(len(found))
-    for side, sign in ((0, -1.0), (1, 1.0)):
-        p, joint = points[side], joints[:, side]
-        rows += sign * (normals @ jac_lin + _cross_rows(p, normals) @ jac_ang) * supports[joint]
-        v0, w, a0, alpha = (motion[:, side, k] for k in range(4))
-        acc = a0 + _cross_rows(alpha, p) + _cross_rows(w, v0 + _cross_rows(w, p))
-        drift += sign * np.einsum("ij,ij->i", normals, acc)
+    normals = np.array([w.normal for w in found])
+    normals = np.concatenate((normals, normals))  # rows 0 .. m-1: the sides A, m .. 2m-1: the sides B
+    points = np.array([w.material_a_m for w in found] + [w.point_b_m for w in found])
+    masks = supports.take([w.joint_a for w in found] + [w.joint_b for w in found], 0)
+    n_and_moment = np.concatenate((normals, _cross_rows(points, normals)), axis=1)  # (2m, 6): (n, p x n)
+    rows = np.dot(n_and_moment, jac) * masks  # n^T J_p
+    masked_v = masks * v
+    vel, acc = np.dot(masked_v, jac.T), np.dot(masked_v, jac_rate.T)  # (2m, 6) each: (v0, w), (a0, alpha)
+    w = vel[:, 3:]
+    centripetal = _cross_rows(w, vel[:, :3] + _cross_rows(w, points))
+    side = np.einsum("ij,ij->i", n_and_moment, acc) + np.einsum("ij,ij->i", normals, centripetal)
+    jacobians, drifts = rows[m:] - rows[:m], (side[m:] - side[:m]).tolist()
     return tuple(
-        PairClearance(kind, names[0], names[1], float(d), pa, pb, n, rows[k], float(drift[k]))
-        for k, (kind, names, _, (d, pa, pb, n), _) in enumerate(found)
+        PairClearance(w.kind, w.name_a, w.name_b, w.distance_m, w.point_a_m, w.point_b_m, w.normal, jacobians[k], drift)
+        for k, (w, drift) in enumerate(zip(found, drifts))
     )
+
+
+def _coal_witness(d: float, result: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The witness points on shapes 1 and 2 (3,) in W [m] and the unit normal from 1 to 2 (3,) of coal's signed
+    distance ``d`` [m], whose ``coal.DistanceResult`` is ``result``."""
+    p1, p2 = result.getNearestPoint1(), result.getNearestPoint2()
+    gx, gy, gz = (p2 - p1).tolist()
+    length = math.sqrt(gx * gx + gy * gy + gz * gz)
+    # apart, the witness points give the normal more accurately than coal's normal (which GJK stops early on)
+    nx, ny, nz = (gx / length, gy / length, gz / length) if length > 1e-9 and d > 0.0 else result.normal.tolist()
+    norm = math.sqrt(nx * nx + ny * ny + nz * nz)
+    return p1, p2, np.array([nx / norm, ny / norm, nz / norm])
 
 
 def _coal_distance(
     s1: Any, t1: Any, s2: Any, t2: Any, request: Any
 ) -> tuple[float, FloatArray, FloatArray, FloatArray]:
-    """coal's signed distance between two placed shapes, its witness points and the normal from 1 to 2."""
+    """coal's signed distance [m] between two placed shapes, its witness points [m] and the normal from 1 to 2."""
     result = coal.DistanceResult()
-    d = coal.distance(s1, t1, s2, t2, request, result)
-    p1, p2 = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
-    gap = p2 - p1
-    length = math.sqrt(float(gap @ gap))
-    # apart, the witness points give the normal more accurately than coal's normal (which GJK stops early on)
-    n = gap / length if length > 1e-9 and d > 0.0 else np.array(result.normal)
-    return float(d), p1, p2, n / math.sqrt(float(n @ n))
+    d = float(coal.distance(s1, t1, s2, t2, request, result))
+    return (d, *_coal_witness(d, result))
 
 
 def _support_masks(model: Any) -> FloatArray:
@@ -588,19 +600,110 @@ def _support_masks(model: Any) -> FloatArray:
     return masks
 
 
-def _point_to_prisms(points: FloatArray, obstacle: ObstacleLike) -> FloatArray:
-    """Distances [m] from ``points`` (K, 3) in W to the obstacle's vertical prism (0 inside it)."""
-    rel = points[:, :2] - np.asarray(obstacle.center_m, dtype=float)
-    if hasattr(obstacle, "radius_m"):
-        out_xy = np.maximum(np.linalg.norm(rel, axis=1) - float(obstacle.radius_m), 0.0)
-    else:
-        c, s = math.cos(obstacle.yaw_rad), math.sin(obstacle.yaw_rad)
-        local = rel @ np.array([[c, -s], [s, c]])
-        out_xy = np.linalg.norm(np.maximum(np.abs(local) - 0.5 * np.asarray(obstacle.size_m), 0.0), axis=1)
-    z = points[:, 2]
-    out_z = np.maximum(np.maximum(z - float(obstacle.height_m), -z), 0.0)
-    out: FloatArray = np.hypot(out_xy, out_z)
+def _parts_geometry(parts: list[_Part]) -> tuple[Any, Any]:
+    """A Pinocchio geometry model of the parts (objects 0 .. n-1) and of their bounding spheres (objects n .. 2n-1),
+    and its data: ``updateGeometryPlacements`` places them all in W in one call."""
+    geometry = pin.GeometryModel()
+    for p in parts:
+        geometry.addGeometryObject(pin.GeometryObject(p.name, p.joint, p.placement, p.shape))
+    for p in parts:
+        centre = pin.SE3(np.eye(3), p.sphere_center)
+        geometry.addGeometryObject(
+            pin.GeometryObject(f"{p.name}_bounding_sphere", p.joint, centre, coal.Sphere(p.sphere_radius))
+        )
+    return geometry, pin.GeometryData(geometry)
+
+
+class _Prisms(NamedTuple):
+    """The obstacles' vertical prisms as rounded boxes in W: in prism k's axes about its centre at mid-height, a point
+    at l [m] is max(|l| - half_m[k], 0) = (ox, oy, oz) outside the box, max(hypot(ox, oy) - radius_m[k], 0) from the
+    prism in the floor plane (a box: half lengths, radius 0; a cylinder: no half lengths in the floor plane, its radius)."""
+
+    centre_m: FloatArray  # (K, 3) in W [m]
+    rotation: FloatArray  # (K, 3, 3): rows of W's axes in the prism's axes (l = (p - centre) @ rotation)
+    half_m: FloatArray  # (K, 3) [m]
+    radius_m: FloatArray  # (K,) [m]
+
+
+def _prisms(obstacles: Sequence[ObstacleLike]) -> _Prisms:
+    """The obstacles' prisms (:class:`_Prisms`)."""
+    centre, rotation, half, radius = [], [], [], []
+    for o in obstacles:
+        h = 0.5 * float(o.height_m)
+        centre.append((*o.center_m, h))
+        if hasattr(o, "radius_m"):
+            rotation.append(np.eye(3))
+            half.append((0.0, 0.0, h))
+            radius.append(float(o.radius_m))
+        else:
+            c, s = math.cos(o.yaw_rad), math.sin(o.yaw_rad)
+            rotation.append(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]))
+            half.append((0.5 * float(o.size_m[0]), 0.5 * float(o.size_m[1]), h))
+            radius.append(0.0)
+    k = len(centre)
+    return _Prisms(
+        np.array(centre, dtype=float).reshape(k, 3),
+        np.array(rotation, dtype=float).reshape(k, 3, 3),
+        np.array(half, dtype=float).reshape(k, 3),
+        np.array(radius, dtype=float),
+    )
+
+
+def _prism_distances(points: FloatArray, prisms: _Prisms) -> FloatArray:
+    """(K, M): the distances [m] from ``points`` (M, 3) in W to each of the K prisms (0 inside one)."""
+    local = np.abs((points - prisms.centre_m[:, None]) @ prisms.rotation) - prisms.half_m[:, None]
+    outside = np.maximum(local, 0.0)
+    floor = np.maximum(np.hypot(outside[..., 0], outside[..., 1]) - prisms.radius_m[:, None], 0.0)
+    out: FloatArray = np.hypot(floor, outside[..., 2])
     return out
+
+
+class _FloorShape(NamedTuple):
+    """An obstacle's floor shape in W (:func:`obstacle_floor_shape`: a convex polygon grown by a radius), with what
+    the closed forms of a round footprint need of it."""
+
+    vertices_m: FloatArray  # (N, 2) [m], counter-clockwise
+    radius_m: float
+    axes: tuple[
+        tuple[float, float, float], ...
+    ]  # per edge: outward unit normal (x, y), the polygon's support on it [m]
+    edges: tuple[
+        tuple[float, float, float, float, float], ...
+    ]  # per edge: start (x, y) [m], a to b (x, y) [m], |b - a|^2
+
+
+def _floor_shape(obstacle: ObstacleLike) -> _FloorShape:
+    """The obstacle's floor shape (:class:`_FloorShape`)."""
+    vertices, radius = obstacle_floor_shape(obstacle)
+    axes = tuple((float(n[0]), float(n[1]), float(np.max(vertices @ n))) for n in _edge_normals(vertices))
+    edges = []
+    for a, b in zip(vertices.tolist(), np.roll(vertices, -1, axis=0).tolist()):
+        ex, ey = b[0] - a[0], b[1] - a[1]
+        edges.append((a[0], a[1], ex, ey, ex * ex + ey * ey))
+    return _FloorShape(vertices, radius, axes, tuple(edges))
+
+
+def _point_polygon(x: float, y: float, shape: _FloorShape) -> tuple[float, float, float, float, float]:
+    """:func:`_core_distance` of the point (x, y) in W [m] and the core polygon of ``shape`` (two or more vertices):
+    the signed distance [m], the witness point (x, y) on the polygon [m] and the unit normal (x, y) from the point to
+    the polygon."""
+    sep, nx, ny = -math.inf, 1.0, 0.0
+    for ax, ay, support in shape.axes:
+        s = x * ax + y * ay - support
+        if s > sep:
+            sep, nx, ny = s, ax, ay
+    if sep <= 0.0:  # inside: the axis of least overlap
+        return sep, x - sep * nx, y - sep * ny, -nx, -ny
+    dist, wx, wy = math.inf, x, y
+    for sx, sy, ex, ey, length2 in shape.edges:
+        t = 0.0 if length2 == 0.0 else min(1.0, max(0.0, ((x - sx) * ex + (y - sy) * ey) / length2))
+        cx, cy = sx + t * ex, sy + t * ey
+        gap = math.hypot(cx - x, cy - y)
+        if gap < dist:
+            dist, wx, wy = gap, cx, cy
+    if dist > 0.0:
+        return dist, wx, wy, (wx - x) / dist, (wy - y) / dist
+    return dist, wx, wy, 1.0, 0.0
 
 
 class DistanceModel:
@@ -630,22 +733,40 @@ class DistanceModel:
         self._near_obstacles = self._arm + [i for i in self._body if self._parts[i].joint in torso]
         self.footprint = self.options.footprint or robot_footprint(robot)
         self._data = robot.model.createData()
-        self._zero = np.zeros(robot.nv)
         self._request = coal.DistanceRequest()
         self._request.gjk_tolerance = GJK_TOLERANCE
         self._obstacle_shapes = [_obstacle_coal(o) for o in self.obstacles]
-        self._obstacle_floor = [obstacle_floor_shape(o) for o in self.obstacles]
         self.ignored_pairs: dict[tuple[str, str], str] = {}
         self.self_pairs: tuple[tuple[int, int], ...] = ()
         if self.options.self_collision:
             self.self_pairs = self._choose_self_pairs(self._candidate_self_pairs())
-        self._self_a = np.array([a for a, _ in self.self_pairs], dtype=int)
-        self._self_b = np.array([b for _, b in self.self_pairs], dtype=int)
-        self._part_joint = np.array([p.joint for p in self._parts], dtype=int)
-        self._part_centre = np.array([p.sphere_center for p in self._parts]).reshape(-1, 3)
         self._part_radius = np.array([p.sphere_radius for p in self._parts])
         self._supports = _support_masks(robot.model)
         self._arm_influence = self.options.arm_influence_m or self.options.influence_m
+        self._prepare_evaluation()
+
+    def _prepare_evaluation(self) -> None:
+        """What :meth:`evaluate` reuses at every call: constant arrays, coal objects, and NumPy views of the placements
+        Pinocchio computes in place (they stay valid as long as ``self._data`` and ``self._geometry_data`` live)."""
+        self._self_a = np.array([a for a, _ in self.self_pairs], dtype=int)
+        self._self_b = np.array([b for _, b in self.self_pairs], dtype=int)
+        self._self_radius_a, self._self_radius_b = self._part_radius[self._self_a], self._part_radius[self._self_b]
+        self._near_obstacle_ids = np.array(self._near_obstacles, dtype=int)
+        self._near_obstacle_radius = self._part_radius[self._near_obstacle_ids]
+        self._prisms = _prisms(self.obstacles)
+        self._floor_shapes = [_floor_shape(o) for o in self.obstacles]
+        self._obstacle_names = [f"obstacle {k}" for k in range(len(self.obstacles))]
+        vertices = self.footprint.vertices_m
+        self._disk_centre_p = vertices[0] if len(vertices) == 1 else None  # (x, y) in P [m] of a round footprint
+        platform = self._data.oMi[1]
+        self._platform_rotation, self._platform_translation = platform.rotation, platform.translation
+        self._geometry, self._geometry_data = _parts_geometry(self._parts)
+        placements, n = self._geometry_data.oMg, len(self._parts)
+        self._part_rotation_w = [placements[i].rotation for i in range(n)]
+        self._part_translation_w = [placements[i].translation for i in range(n)]
+        self._sphere_centres_w = [placements[n + i].translation for i in range(n)]
+        self._transforms = [coal.Transform3s() for _ in range(n)]
+        self._result = coal.DistanceResult()
 
     @property
     def part_names(self) -> tuple[str, ...]:
@@ -697,69 +818,109 @@ class DistanceModel:
         m = self._data.oMi[part.joint] * part.placement
         return coal.Transform3s(m.rotation, m.translation)
 
+    def _transform(self, i: int, placed: set[int]) -> Any:
+        """The coal placement in W of part ``i``, set from the geometry data on its first use in an evaluation
+        (``placed``: the parts set so far)."""
+        transform = self._transforms[i]
+        if i not in placed:
+            placed.add(i)
+            transform.setRotation(self._part_rotation_w[i])
+            transform.setTranslation(self._part_translation_w[i])
+        return transform
+
     def evaluate(self, q: FloatArray, v: FloatArray) -> Clearances:
         """Every pair within the influence distance at the state (q, v) (Pinocchio's q (nq,) and v (nv,)).
 
         The drift of each pair is taken at v with zero joint acceleration; pass v = S nu.
         """
         model, data = self.robot.model, self._data
-        pin.forwardKinematics(model, data, q, v, self._zero)
-        pin.computeJointJacobians(model, data)
-        rot = np.array([data.oMi[j].rotation for j in range(model.njoints)])
-        trans = np.array([data.oMi[j].translation for j in range(model.njoints)])
-        pj = self._part_joint
-        centres = np.einsum("kij,kj->ki", rot[pj], self._part_centre) + trans[pj]
-        placed: dict[int, Any] = {}
-        found = self._footprint_pairs(rot[1], trans[1])
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)  # placements, J and its rate
+        pin.updateGeometryPlacements(model, data, self._geometry, self._geometry_data)
+        centres = np.array(self._sphere_centres_w)  # (parts, 3): the bounding spheres' centres in W [m]
+        placed: set[int] = set()
+        found = self._footprint_pairs()
         obstacle_pairs, skipped = self._obstacle_pairs(centres, placed)
         self_pairs, skipped_self = self._self_collision_pairs(centres, placed)
-        return Clearances(_finish(data, self._supports, found + obstacle_pairs + self_pairs), skipped + skipped_self)
+        found += obstacle_pairs + self_pairs
+        return Clearances(_finish(data.J, data.dJ, v, self._supports, found), skipped + skipped_self)
 
-    def _footprint_pairs(self, rot: FloatArray, trans: FloatArray) -> list[_Witness]:
+    def _footprint_pairs(self) -> list[_Witness]:
         """The footprint against each obstacle, in closed form in the floor plane (witness points at z = 0)."""
-        verts = np.asarray(self.footprint.vertices_m) @ rot[:2, :2].T + trans[:2]
+        if not self.obstacles:
+            return []
+        rot, trans = self._platform_rotation, self._platform_translation
+        if self._disk_centre_p is not None:
+            (r00, r01, _), (r10, r11, _), _ = rot.tolist()
+            (px, py), (tx, ty, _) = self._disk_centre_p, trans.tolist()
+            return self._disk_footprint_pairs(px * r00 + py * r01 + tx, px * r10 + py * r11 + ty)
+        radius, verts = self.footprint.radius_m, np.asarray(self.footprint.vertices_m) @ rot[:2, :2].T + trans[:2]
         out: list[_Witness] = []
-        for i, (obs_verts, obs_radius) in enumerate(self._obstacle_floor):
-            d, wa, wb, n = floor_distance(verts, self.footprint.radius_m, obs_verts, obs_radius)
+        for k, shape in enumerate(self._floor_shapes):
+            core, wa, wb, n = _core_distance(verts, shape.vertices_m)
+            d = float(core - radius - shape.radius_m)
             if d <= self.options.influence_m:
-                witness = (d, np.append(wa, 0.0), np.append(wb, 0.0), np.append(n, 0.0))
-                out.append(("footprint", ("footprint", f"obstacle {i}"), (1, 0), witness, self.footprint.radius_m))
+                pa, pb = np.append(wa + radius * n, 0.0), np.append(wb - shape.radius_m * n, 0.0)
+                witness = (d, pa, pb, np.append(n, 0.0), np.append(wa, 0.0))
+                out.append(_Witness("footprint", "footprint", self._obstacle_names[k], 1, 0, *witness))
         return out
 
-    def _obstacle_pairs(self, centres: FloatArray, placed: dict[int, Any]) -> tuple[list[_Witness], int]:
-        """Each arm or torso part against each obstacle, prefiltered by the parts' bounding spheres."""
-        out: list[_Witness] = []
-        skipped, influence = 0, self._arm_influence
-        arm = np.asarray(self._near_obstacles, dtype=int)
-        for k, obstacle in enumerate(self.obstacles):
-            bound = _point_to_prisms(centres[arm], obstacle) - self._part_radius[arm]
-            near = arm[bound <= influence]
-            skipped += len(arm) - len(near)
-            shape, pose = self._obstacle_shapes[k][:2]
-            for i in near:
-                if i not in placed:
-                    placed[i] = self._place(i)
-                witness = _coal_distance(self._parts[i].shape, placed[i], shape, pose, self._request)
-                if witness[0] <= influence:
-                    names = (self._parts[i].name, f"obstacle {k}")
-                    out.append(("obstacle", names, (self._parts[i].joint, 0), witness, 0.0))
-        return out, skipped
+    def _disk_footprint_pairs(self, x: float, y: float) -> list[_Witness]:
+        """The round footprint, centred at (x, y) in W [m], against each obstacle: :func:`floor_distance` of one
+        vertex, in closed form."""
+        radius, out = self.footprint.radius_m, []
+        for k, shape in enumerate(self._floor_shapes):
+            if len(shape.vertices_m) == 1:
+                wx, wy = shape.edges[0][:2]  # the centre
+                core = math.hypot(wx - x, wy - y)
+                nx, ny = ((wx - x) / core, (wy - y) / core) if core > 0.0 else (1.0, 0.0)
+            else:
+                core, wx, wy, nx, ny = _point_polygon(x, y, shape)
+            d = core - radius - shape.radius_m
+            if d <= self.options.influence_m:
+                pa = np.array([x + radius * nx, y + radius * ny, 0.0])
+                pb = np.array([wx - shape.radius_m * nx, wy - shape.radius_m * ny, 0.0])
+                normal = np.array([nx, ny, 0.0])
+                out.append(
+                    _Witness("footprint", "footprint", self._obstacle_names[k], 1, 0, d, pa, pb, normal, (x, y, 0.0))
+                )
+        return out
 
-    def _self_collision_pairs(self, centres: FloatArray, placed: dict[int, Any]) -> tuple[list[_Witness], int]:
-        """The self pairs, prefiltered by the parts' bounding spheres."""
+    def _obstacle_pairs(self, centres: FloatArray, placed: set[int]) -> tuple[list[_Witness], int]:
+        """Each arm or torso part against each obstacle, prefiltered by the parts' bounding spheres (``centres``: their
+        centres in W [m])."""
+        arm, influence = self._near_obstacle_ids, self._arm_influence
+        if not self.obstacles or not len(arm):
+            return [], 0
+        bound = _prism_distances(centres.take(arm, 0), self._prisms) - self._near_obstacle_radius  # (obstacles, parts)
+        obstacle_ids, arm_ids = (bound <= influence).nonzero()
+        out: list[_Witness] = []
+        request, result = self._request, self._result
+        for k, i in zip(obstacle_ids.tolist(), arm.take(arm_ids).tolist()):
+            part, (shape, pose) = self._parts[i], self._obstacle_shapes[k][:2]
+            result.clear()
+            d = coal.distance(part.shape, self._transform(i, placed), shape, pose, request, result)
+            if d <= influence:
+                pa, pb, n = _coal_witness(d, result)
+                out.append(_Witness("obstacle", part.name, self._obstacle_names[k], part.joint, 0, d, pa, pb, n, pa))
+        return out, bound.size - len(obstacle_ids)
+
+    def _self_collision_pairs(self, centres: FloatArray, placed: set[int]) -> tuple[list[_Witness], int]:
+        """The self pairs, prefiltered by the parts' bounding spheres (``centres``: their centres in W [m])."""
         if not self.self_pairs:
             return [], 0
-        a, b = self._self_a, self._self_b
-        bound = np.linalg.norm(centres[a] - centres[b], axis=1) - self._part_radius[a] - self._part_radius[b]
-        near = np.flatnonzero(bound <= self._arm_influence)
+        a, b, influence = self._self_a, self._self_b, self._arm_influence
+        gap = centres.take(a, 0) - centres.take(b, 0)
+        bound = np.sqrt(np.einsum("ij,ij->i", gap, gap)) - self._self_radius_a - self._self_radius_b
+        near = (bound <= influence).nonzero()[0]
         out: list[_Witness] = []
-        for k in near:
-            i, j = int(a[k]), int(b[k])
-            for x in (i, j):
-                if x not in placed:
-                    placed[x] = self._place(x)
+        request, result = self._request, self._result
+        for i, j in zip(a.take(near).tolist(), b.take(near).tolist()):
             pa, pb = self._parts[i], self._parts[j]
-            witness = _coal_distance(pa.shape, placed[i], pb.shape, placed[j], self._request)
-            if witness[0] <= self._arm_influence:
-                out.append(("self", (pa.name, pb.name), (pa.joint, pb.joint), witness, 0.0))
+            result.clear()
+            d = coal.distance(
+                pa.shape, self._transform(i, placed), pb.shape, self._transform(j, placed), request, result
+            )
+            if d <= influence:
+                wa, wb, n = _coal_witness(d, result)
+                out.append(_Witness("self", pa.name, pb.name, pa.joint, pb.joint, d, wa, wb, n, wa))
         return out, len(a) - len(near)
