@@ -105,7 +105,8 @@ class Relaxation(NamedTuple):
     """What the limits changed at one sample.
 
     Attributes:
-        limited: whether u* broke a limit (the QP then chose u).
+        limited: whether u* broke a limit or a clearance row (the QP then chose u), or Pr's target was moved
+            round an obstacle (:mod:`mobman.control.clearance`, C3).
         end_effector_m_s2: |Phi_e (u - u*)|, the end effector's commanded acceleration not delivered [m/s^2].
         reference_point_m_s2: |Phi_r (u - u*)|, the same for Pr [m/s^2].
         soft_violation: the largest violation of a rate, position, platform or clearance row that could not be

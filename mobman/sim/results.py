@@ -38,7 +38,8 @@ LOG_FIELDS: dict[str, str] = {
     "manipulability": "arm manipulability sqrt(det J J^T) [m^2 for a planar arm, m^3 for a spatial one]",
     "arm_q": "arm joint positions [rad; m for a prismatic joint]",
     "sigma_min": "smallest singular value of the decoupling matrix Phi",
-    "limited": "1 where the law's input broke a limit and the limited law's QP chose it, else 0",
+    "limited": "1 where the law's input broke a limit or a clearance row and the limited law's QP chose it, or Pr's "
+    "target was moved round an obstacle, else 0",
     "ee_relaxation_m_s2": "end effector's commanded acceleration the limits did not allow [m/s^2]",
     "pr_relaxation_m_s2": "Pr's commanded acceleration the limits did not allow [m/s^2]",
     "soft_violation": "largest violation of a rate, position, platform or clearance row the QP could not meet "
