@@ -9,7 +9,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mobman.core.distances import DistanceModel, DistanceOptions, Footprint, floor_distance, robot_footprint
+from mobman import se2
+from mobman.core import distances
+from mobman.core.distances import (
+    DistanceModel,
+    DistanceOptions,
+    Footprint,
+    floor_distance,
+    obstacle_floor_shape,
+    robot_footprint,
+)
 from mobman.description.obstacles import BoxObstacle, CylinderObstacle
 from mobman.errors import InputError
 
@@ -88,6 +97,64 @@ def test_footprint_against_cylinder_closed_form(paper_robot, tiago, pose):
 
 def _v0(dm):
     return np.zeros(dm.robot.nv)
+
+
+def test_round_footprint_closed_forms_are_floor_distance(tiago, rng):
+    """TIAGo's footprint is a disk: its closed forms against a cylinder's disk and a box's rectangle give
+    floor_distance's distance, witness points and normal, apart, overlapping and with the centre inside the box."""
+    box, cylinder = BoxObstacle((0.3, -0.2), (0.8, 0.5), 0.5, yaw_rad=0.6), CylinderObstacle((-0.4, 0.5), 0.2, 0.5)
+    dm = DistanceModel(tiago, [box, cylinder], DistanceOptions(influence_m=10.0, self_collision=False))
+    fp = dm.footprint
+    poses = [(0.3, -0.2, 0.0), (0.45, -0.1, 1.0), (-0.4, 0.6, 2.0)]  # centre inside the box, near its centre
+    poses += [(*rng.uniform(-1.5, 1.5, 2), rng.uniform(-math.pi, math.pi)) for _ in range(40)]
+    for x, y, heading in poses:
+        q = tiago.configuration(tiago.neutral_coordinates(x=x, y=y, heading=heading))
+        pairs = [p for p in dm.evaluate(q, rng.normal(size=tiago.nv)).pairs if p.kind == "footprint"]
+        assert [p.name_b for p in pairs] == ["obstacle 0", "obstacle 1"]
+        verts = se2.platform_to_world(x, y, heading, np.asarray(fp.vertices_m))
+        for pair, obstacle in zip(pairs, (box, cylinder)):
+            d, pa, pb, n = floor_distance(verts, fp.radius_m, *obstacle_floor_shape(obstacle))
+            assert pair.distance_m == pytest.approx(d, abs=1e-12)
+            np.testing.assert_allclose(pair.point_a_m, [*pa, 0.0], atol=1e-12)
+            np.testing.assert_allclose(pair.point_b_m, [*pb, 0.0], atol=1e-12)
+            np.testing.assert_allclose(pair.normal, [*n, 0.0], atol=1e-9)  # |n| error ~ 1e-16 m / |core gap|
+
+
+@pytest.mark.parametrize("name", ["paper_robot", "tiago"])
+def test_bounding_sphere_centres_follow_the_state(request, rng, name):
+    """evaluate reads the parts' bounding-sphere centres in W through one view of the memory Pinocchio updates: at
+    every call they are where the parts' joints put them."""
+    robot = request.getfixturevalue(name)
+    dm, data = DistanceModel(robot), robot.model.createData()
+    assert dm._sphere_centres_view is not None
+    for _ in range(3):
+        q, v = _state(robot, rng, 2.0)
+        dm.evaluate(q, v)
+        pin.forwardKinematics(robot.model, data, q)
+        expected = [data.oMi[p.joint].act(p.sphere_center) for p in dm._parts]
+        np.testing.assert_allclose(dm._sphere_centres_view, expected, atol=1e-12)
+    assert distances._stacked_view([np.zeros(3), np.zeros(3)]) is None  # copies: stacked at each call instead
+
+
+@pytest.mark.parametrize("name", ["paper_robot", "tiago"])
+def test_evaluate_does_not_depend_on_the_previous_call(request, rng, name):
+    """DistanceModel reuses its Pinocchio data, coal transforms and results from call to call: evaluating at A, then
+    B, then A again gives exactly a fresh model's results at A and at B."""
+    robot = request.getfixturevalue(name)
+    (qa, va), (qb, vb) = _state(robot, rng, 1.5), _state(robot, rng, 1.5)
+    world = _world_near(robot, rng, qa) + _world_near(robot, rng, qb)
+    options = DistanceOptions(influence_m=1.0)
+    reused = DistanceModel(robot, world, options)
+    results = [reused.evaluate(q, v) for q, v in ((qa, va), (qb, vb), (qa, va))]
+    fresh = [DistanceModel(robot, world, options).evaluate(q, v) for q, v in ((qa, va), (qb, vb), (qa, va))]
+    assert len(results[0].pairs) > 0 and len(results[1].pairs) > 0
+    for got, expected in zip(results, fresh):
+        assert got.skipped == expected.skipped
+        assert [p[:3] for p in got.pairs] == [p[:3] for p in expected.pairs]
+        for p, e in zip(got.pairs, expected.pairs):
+            assert p.distance_m == e.distance_m and p.drift_m_s2 == e.drift_m_s2
+            for k in range(4, 8):
+                np.testing.assert_array_equal(p[k], e[k])
 
 
 # ----------------------------------------------------------------------------- links against cylinders

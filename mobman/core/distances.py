@@ -506,16 +506,6 @@ class Clearances(NamedTuple):
         return np.array([p.drift_m_s2 for p in self.pairs])
 
 
-#: The index maps of the cross product's terms: (a x b)_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1), indices mod 3.
-_NEXT, _AFTER_NEXT = np.array([1, 2, 0]), np.array([2, 0, 1])
-
-
-def _cross_rows(a: FloatArray, b: FloatArray) -> FloatArray:
-    """a x b row by row for (m, 3) arrays (NumPy's ``cross`` costs several times more on so few rows)."""
-    out: FloatArray = a.take(_NEXT, 1) * b.take(_AFTER_NEXT, 1) - a.take(_AFTER_NEXT, 1) * b.take(_NEXT, 1)
-    return out
-
-
 class _Witness(NamedTuple):
     """One measured pair before its Jacobian; vectors in W.
 
@@ -527,57 +517,73 @@ class _Witness(NamedTuple):
     name_a: str
     name_b: str
     joint_a: int  # the joint carrying A (0: fixed in W)
-    joint_b: int
+    joint_b: int  # the joint carrying B
     distance_m: float
-    point_a_m: FloatArray
-    point_b_m: FloatArray
-    normal: FloatArray
-    material_a_m: Sequence[float] | FloatArray
+    point_a_m: FloatArray  # (3,) [m]
+    point_b_m: FloatArray  # (3,) [m]
+    normal: FloatArray  # (3,), from A to B
+    material_a_m: Sequence[float]  # (3,) [m]
+
+
+def _along_normal(
+    normal: Sequence[float], point_m: Sequence[float], motion: Sequence[float]
+) -> tuple[tuple[float, float, float, float, float, float], float]:
+    """((n, p x n), n . a_p): the row that maps the spatial velocity (v0, w) in W at W's origin of the body carrying
+    the point ``point_m`` p (3,) in W [m] to n . (the rate of p) [m/s], and n . a_p [m/s^2] with a_p the point's
+    classical acceleration a0 + alpha x p + w x (v0 + w x p), for the unit ``normal`` n (3,) and the body's
+    ``motion`` (v0 [m/s], w [rad/s], a0 [m/s^2], alpha [rad/s^2]) (12,) in W at W's origin."""
+    nx, ny, nz = normal
+    px, py, pz = point_m
+    vx, vy, vz, wx, wy, wz, ax, ay, az, bx, by, bz = motion
+    mx, my, mz = py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx  # p x n
+    ux, uy, uz = vx + wy * pz - wz * py, vy + wz * px - wx * pz, vz + wx * py - wy * px  # v0 + w x p
+    centripetal = nx * (wy * uz - wz * uy) + ny * (wz * ux - wx * uz) + nz * (wx * uy - wy * ux)
+    return (nx, ny, nz, mx, my, mz), nx * ax + ny * ay + nz * az + mx * bx + my * by + mz * bz + centripetal
 
 
 def _finish(
     jac: FloatArray, jac_rate: FloatArray, v: FloatArray, supports: FloatArray, found: list[_Witness]
 ) -> tuple[PairClearance, ...]:
-    """The pairs' Jacobians and drifts, all pairs at once.
+    """The pairs' Jacobians and drifts.
 
-    ``jac`` (6, nv) holds every joint's motion subspace in W at W's origin (``computeJointJacobians``) and
-    ``jac_rate`` its rate (``computeJointJacobiansTimeVariation``). The Jacobian of joint j's body is their columns
+    ``jac`` (6, nv) holds every joint's motion subspace in W at W's origin and ``jac_rate`` its rate (Pinocchio's
+    ``computeJointJacobiansTimeVariation``: ``data.J`` and ``data.dJ``). The Jacobian of joint j's body is their columns
     of the joints that support j (``supports[j]``, 0 or 1), so n^T J_p = (n^T J_lin + (p x n)^T J_ang) * supports[j],
     and j's spatial velocity (v0, w) and acceleration at zero joint acceleration (a0, alpha) in W at W's origin are
-    (jac * supports[j]) v and (jac_rate * supports[j]) v. A point p of j's body has the classical acceleration
-    a0 + alpha x p + w x (v0 + w x p), whose component along n is (n, p x n) . (a0, alpha) + n . (w x (v0 + w x p)).
+    (jac * supports[j]) v and (jac_rate * supports[j]) v (:func:`_along_normal`).
     """
     m = len(found)
     if not m:
         return ()
-    normals = np.array([w.normal for w in found])
-    normals = np.concatenate((normals, normals))  # rows 0 .. m-1: the sides A, m .. 2m-1: the sides B
-    points = np.array([w.material_a_m for w in found] + [w.point_b_m for w in found])
-    masks = supports.take([w.joint_a for w in found] + [w.joint_b for w in found], 0)
-    n_and_moment = np.concatenate((normals, _cross_rows(points, normals)), axis=1)  # (2m, 6): (n, p x n)
-    rows = np.dot(n_and_moment, jac) * masks  # n^T J_p
+    masks = supports.take([w.joint_a for w in found] + [w.joint_b for w in found], 0)  # sides A, then sides B
     masked_v = masks * v
-    vel, acc = np.dot(masked_v, jac.T), np.dot(masked_v, jac_rate.T)  # (2m, 6) each: (v0, w), (a0, alpha)
-    w = vel[:, 3:]
-    centripetal = _cross_rows(w, vel[:, :3] + _cross_rows(w, points))
-    side = np.einsum("ij,ij->i", n_and_moment, acc) + np.einsum("ij,ij->i", normals, centripetal)
-    jacobians, drifts = rows[m:] - rows[:m], (side[m:] - side[:m]).tolist()
+    motion = np.concatenate((np.dot(masked_v, jac.T), np.dot(masked_v, jac_rate.T)), axis=1).tolist()
+    spatial: list[tuple[float, ...]] = [()] * (2 * m)
+    drifts = []
+    for k, w in enumerate(found):
+        n = w.normal.tolist()
+        spatial[k], acc_a = _along_normal(n, w.material_a_m, motion[k])
+        spatial[m + k], acc_b = _along_normal(n, w.point_b_m.tolist(), motion[m + k])
+        drifts.append(acc_b - acc_a)
+    rows = np.dot(spatial, jac) * masks  # n^T J_p
+    jacobians = rows[m:] - rows[:m]
     return tuple(
         PairClearance(w.kind, w.name_a, w.name_b, w.distance_m, w.point_a_m, w.point_b_m, w.normal, jacobians[k], drift)
         for k, (w, drift) in enumerate(zip(found, drifts))
     )
 
 
-def _coal_witness(d: float, result: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The witness points on shapes 1 and 2 (3,) in W [m] and the unit normal from 1 to 2 (3,) of coal's signed
-    distance ``d`` [m], whose ``coal.DistanceResult`` is ``result``."""
+def _coal_witness(d: float, result: Any) -> tuple[FloatArray, FloatArray, FloatArray, list[float]]:
+    """The witness points on shapes 1 and 2 (3,) in W [m], the unit normal from 1 to 2 (3,) and the first witness
+    point as floats [m], of coal's signed distance ``d`` [m], whose ``coal.DistanceResult`` is ``result``."""
     p1, p2 = result.getNearestPoint1(), result.getNearestPoint2()
-    gx, gy, gz = (p2 - p1).tolist()
+    first, (x2, y2, z2) = p1.tolist(), p2.tolist()
+    gx, gy, gz = x2 - first[0], y2 - first[1], z2 - first[2]
     length = math.sqrt(gx * gx + gy * gy + gz * gz)
     # apart, the witness points give the normal more accurately than coal's normal (which GJK stops early on)
     nx, ny, nz = (gx / length, gy / length, gz / length) if length > 1e-9 and d > 0.0 else result.normal.tolist()
     norm = math.sqrt(nx * nx + ny * ny + nz * nz)
-    return p1, p2, np.array([nx / norm, ny / norm, nz / norm])
+    return p1, p2, np.array([nx / norm, ny / norm, nz / norm]), first
 
 
 def _coal_distance(
@@ -586,7 +592,7 @@ def _coal_distance(
     """coal's signed distance [m] between two placed shapes, its witness points [m] and the normal from 1 to 2."""
     result = coal.DistanceResult()
     d = float(coal.distance(s1, t1, s2, t2, request, result))
-    return (d, *_coal_witness(d, result))
+    return (d, *_coal_witness(d, result)[:3])
 
 
 def _support_masks(model: Any) -> FloatArray:
@@ -614,15 +620,32 @@ def _parts_geometry(parts: list[_Part]) -> tuple[Any, Any]:
     return geometry, pin.GeometryData(geometry)
 
 
-class _Prisms(NamedTuple):
-    """The obstacles' vertical prisms as rounded boxes in W: in prism k's axes about its centre at mid-height, a point
-    at l [m] is max(|l| - half_m[k], 0) = (ox, oy, oz) outside the box, max(hypot(ox, oy) - radius_m[k], 0) from the
-    prism in the floor plane (a box: half lengths, radius 0; a cylinder: no half lengths in the floor plane, its radius)."""
+def _stacked_view(vectors: list[FloatArray]) -> FloatArray | None:
+    """A read-only (len(vectors), 3) array over the memory of ``vectors`` (NumPy views (3,) into memory that Pinocchio
+    updates in place, e.g. the translations of a ``GeometryData``'s placements), so that it follows them without a
+    copy; None unless they lie at one constant stride (then stack them at each use)."""
+    if not vectors or any(v.flags.owndata or v.shape != (3,) or v.strides != (8,) for v in vectors):
+        return None
+    addresses = [v.__array_interface__["data"][0] for v in vectors]
+    stride = addresses[1] - addresses[0] if len(vectors) > 1 else 0
+    if any(b - a != stride for a, b in zip(addresses, addresses[1:])):
+        return None
+    out: FloatArray = np.lib.stride_tricks.as_strided(vectors[0], (len(vectors), 3), (stride, 8), writeable=False)
+    return out
 
-    centre_m: FloatArray  # (K, 3) in W [m]
-    rotation: FloatArray  # (K, 3, 3): rows of W's axes in the prism's axes (l = (p - centre) @ rotation)
-    half_m: FloatArray  # (K, 3) [m]
-    radius_m: FloatArray  # (K,) [m]
+
+class _Prisms(NamedTuple):
+    """The K obstacles' vertical prisms, as rounded boxes in W.
+
+    A point at l [m] in prism k's axes about its centre at mid-height is outside its box by
+    (ox, oy, oz) = max(|l| - half_m[k], 0), and max(hypot(ox, oy) - radius_m[k], 0) from the prism in the floor
+    plane: a box has its half lengths and radius 0, a cylinder half lengths 0 in the floor plane and its radius.
+    """
+
+    centre_m: FloatArray  # (K, 1, 3) in W [m]
+    rotation: FloatArray  # (K, 3, 3): the prism's axes in W as columns, l = (p - centre) @ rotation
+    half_m: FloatArray  # (K, 1, 3) [m]
+    radius_m: FloatArray  # (K, 1) [m]
 
 
 def _prisms(obstacles: Sequence[ObstacleLike]) -> _Prisms:
@@ -642,34 +665,38 @@ def _prisms(obstacles: Sequence[ObstacleLike]) -> _Prisms:
             radius.append(0.0)
     k = len(centre)
     return _Prisms(
-        np.array(centre, dtype=float).reshape(k, 3),
+        np.array(centre, dtype=float).reshape(k, 1, 3),
         np.array(rotation, dtype=float).reshape(k, 3, 3),
-        np.array(half, dtype=float).reshape(k, 3),
-        np.array(radius, dtype=float),
+        np.array(half, dtype=float).reshape(k, 1, 3),
+        np.array(radius, dtype=float).reshape(k, 1),
     )
 
 
 def _prism_distances(points: FloatArray, prisms: _Prisms) -> FloatArray:
     """(K, M): the distances [m] from ``points`` (M, 3) in W to each of the K prisms (0 inside one)."""
-    local = np.abs((points - prisms.centre_m[:, None]) @ prisms.rotation) - prisms.half_m[:, None]
-    outside = np.maximum(local, 0.0)
-    floor = np.maximum(np.hypot(outside[..., 0], outside[..., 1]) - prisms.radius_m[:, None], 0.0)
+    outside = np.maximum(np.abs((points - prisms.centre_m) @ prisms.rotation) - prisms.half_m, 0.0)
+    floor = np.maximum(np.hypot(outside[..., 0], outside[..., 1]) - prisms.radius_m, 0.0)
     out: FloatArray = np.hypot(floor, outside[..., 2])
     return out
 
 
 class _FloorShape(NamedTuple):
     """An obstacle's floor shape in W (:func:`obstacle_floor_shape`: a convex polygon grown by a radius), with what
-    the closed forms of a round footprint need of it."""
+    a round footprint's closed forms need of it.
 
-    vertices_m: FloatArray  # (N, 2) [m], counter-clockwise
+    Attributes:
+        vertices_m: the polygon's vertices (N, 2) [m], counter-clockwise (one: a disk's centre).
+        radius_m: the radius it is grown by [m].
+        vertex_m: its first vertex (x, y) [m].
+        axes: per edge, its outward unit normal (x, y) and the polygon's support along it [m] (none for one vertex).
+        edges: per edge (a, b), a (x, y) [m], b - a (x, y) [m] and |b - a|^2 [m^2].
+    """
+
+    vertices_m: FloatArray
     radius_m: float
-    axes: tuple[
-        tuple[float, float, float], ...
-    ]  # per edge: outward unit normal (x, y), the polygon's support on it [m]
-    edges: tuple[
-        tuple[float, float, float, float, float], ...
-    ]  # per edge: start (x, y) [m], a to b (x, y) [m], |b - a|^2
+    vertex_m: tuple[float, float]
+    axes: tuple[tuple[float, float, float], ...]
+    edges: tuple[tuple[float, float, float, float, float], ...]
 
 
 def _floor_shape(obstacle: ObstacleLike) -> _FloorShape:
@@ -680,7 +707,7 @@ def _floor_shape(obstacle: ObstacleLike) -> _FloorShape:
     for a, b in zip(vertices.tolist(), np.roll(vertices, -1, axis=0).tolist()):
         ex, ey = b[0] - a[0], b[1] - a[1]
         edges.append((a[0], a[1], ex, ey, ex * ex + ey * ey))
-    return _FloorShape(vertices, radius, axes, tuple(edges))
+    return _FloorShape(vertices, radius, (edges[0][0], edges[0][1]), axes, tuple(edges))
 
 
 def _point_polygon(x: float, y: float, shape: _FloorShape) -> tuple[float, float, float, float, float]:
@@ -748,11 +775,15 @@ class DistanceModel:
     def _prepare_evaluation(self) -> None:
         """What :meth:`evaluate` reuses at every call: constant arrays, coal objects, and NumPy views of the placements
         Pinocchio computes in place (they stay valid as long as ``self._data`` and ``self._geometry_data`` live)."""
-        self._self_a = np.array([a for a, _ in self.self_pairs], dtype=int)
-        self._self_b = np.array([b for _, b in self.self_pairs], dtype=int)
-        self._self_radius_a, self._self_radius_b = self._part_radius[self._self_a], self._part_radius[self._self_b]
+        # self pair k's centres' gap is row k of incidence @ centres; it is computed when |gap| <= its reach [m]
+        a, b = (np.array([pair[side] for pair in self.self_pairs], dtype=int) for side in (0, 1))
+        self._self_incidence = np.zeros((len(a), len(self._parts)))
+        self._self_incidence[np.arange(len(a)), a] = 1.0
+        self._self_incidence[np.arange(len(a)), b] = -1.0
+        reach = self._arm_influence + self._part_radius[a] + self._part_radius[b]
+        self._self_reach2 = reach * reach
         self._near_obstacle_ids = np.array(self._near_obstacles, dtype=int)
-        self._near_obstacle_radius = self._part_radius[self._near_obstacle_ids]
+        self._near_obstacle_reach = self._arm_influence + self._part_radius[self._near_obstacle_ids]
         self._prisms = _prisms(self.obstacles)
         self._floor_shapes = [_floor_shape(o) for o in self.obstacles]
         self._obstacle_names = [f"obstacle {k}" for k in range(len(self.obstacles))]
@@ -765,6 +796,7 @@ class DistanceModel:
         self._part_rotation_w = [placements[i].rotation for i in range(n)]
         self._part_translation_w = [placements[i].translation for i in range(n)]
         self._sphere_centres_w = [placements[n + i].translation for i in range(n)]
+        self._sphere_centres_view = _stacked_view(self._sphere_centres_w)
         self._transforms = [coal.Transform3s() for _ in range(n)]
         self._result = coal.DistanceResult()
 
@@ -824,8 +856,7 @@ class DistanceModel:
         transform = self._transforms[i]
         if i not in placed:
             placed.add(i)
-            transform.setRotation(self._part_rotation_w[i])
-            transform.setTranslation(self._part_translation_w[i])
+            transform.setTransform(self._part_rotation_w[i], self._part_translation_w[i])
         return transform
 
     def evaluate(self, q: FloatArray, v: FloatArray) -> Clearances:
@@ -836,7 +867,9 @@ class DistanceModel:
         model, data = self.robot.model, self._data
         pin.computeJointJacobiansTimeVariation(model, data, q, v)  # placements, J and its rate
         pin.updateGeometryPlacements(model, data, self._geometry, self._geometry_data)
-        centres = np.array(self._sphere_centres_w)  # (parts, 3): the bounding spheres' centres in W [m]
+        centres = self._sphere_centres_view  # (parts, 3): the bounding spheres' centres in W [m]
+        if centres is None:
+            centres = np.array(self._sphere_centres_w)
         placed: set[int] = set()
         found = self._footprint_pairs()
         obstacle_pairs, skipped = self._obstacle_pairs(centres, placed)
@@ -860,7 +893,7 @@ class DistanceModel:
             d = float(core - radius - shape.radius_m)
             if d <= self.options.influence_m:
                 pa, pb = np.append(wa + radius * n, 0.0), np.append(wb - shape.radius_m * n, 0.0)
-                witness = (d, pa, pb, np.append(n, 0.0), np.append(wa, 0.0))
+                witness = (d, pa, pb, np.append(n, 0.0), (*wa.tolist(), 0.0))
                 out.append(_Witness("footprint", "footprint", self._obstacle_names[k], 1, 0, *witness))
         return out
 
@@ -870,7 +903,7 @@ class DistanceModel:
         radius, out = self.footprint.radius_m, []
         for k, shape in enumerate(self._floor_shapes):
             if len(shape.vertices_m) == 1:
-                wx, wy = shape.edges[0][:2]  # the centre
+                wx, wy = shape.vertex_m  # the centre
                 core = math.hypot(wx - x, wy - y)
                 nx, ny = ((wx - x) / core, (wy - y) / core) if core > 0.0 else (1.0, 0.0)
             else:
@@ -891,36 +924,36 @@ class DistanceModel:
         arm, influence = self._near_obstacle_ids, self._arm_influence
         if not self.obstacles or not len(arm):
             return [], 0
-        bound = _prism_distances(centres.take(arm, 0), self._prisms) - self._near_obstacle_radius  # (obstacles, parts)
-        obstacle_ids, arm_ids = (bound <= influence).nonzero()
+        distances = _prism_distances(centres.take(arm, 0), self._prisms)  # (obstacles, parts)
+        obstacle_ids, arm_ids = (distances <= self._near_obstacle_reach).nonzero()
         out: list[_Witness] = []
         request, result = self._request, self._result
-        for k, i in zip(obstacle_ids.tolist(), arm.take(arm_ids).tolist()):
+        for k, m in zip(obstacle_ids.tolist(), arm_ids.tolist()):
+            i = self._near_obstacles[m]
             part, (shape, pose) = self._parts[i], self._obstacle_shapes[k][:2]
             result.clear()
             d = coal.distance(part.shape, self._transform(i, placed), shape, pose, request, result)
             if d <= influence:
-                pa, pb, n = _coal_witness(d, result)
-                out.append(_Witness("obstacle", part.name, self._obstacle_names[k], part.joint, 0, d, pa, pb, n, pa))
-        return out, bound.size - len(obstacle_ids)
+                name = self._obstacle_names[k]
+                out.append(_Witness("obstacle", part.name, name, part.joint, 0, d, *_coal_witness(d, result)))
+        return out, distances.size - len(obstacle_ids)
 
     def _self_collision_pairs(self, centres: FloatArray, placed: set[int]) -> tuple[list[_Witness], int]:
         """The self pairs, prefiltered by the parts' bounding spheres (``centres``: their centres in W [m])."""
         if not self.self_pairs:
             return [], 0
-        a, b, influence = self._self_a, self._self_b, self._arm_influence
-        gap = centres.take(a, 0) - centres.take(b, 0)
-        bound = np.sqrt(np.einsum("ij,ij->i", gap, gap)) - self._self_radius_a - self._self_radius_b
-        near = (bound <= influence).nonzero()[0]
+        influence = self._arm_influence
+        gap = np.dot(self._self_incidence, centres)
+        near = (np.einsum("ij,ij->i", gap, gap) <= self._self_reach2).nonzero()[0]
         out: list[_Witness] = []
         request, result = self._request, self._result
-        for i, j in zip(a.take(near).tolist(), b.take(near).tolist()):
+        for k in near.tolist():
+            i, j = self.self_pairs[k]
             pa, pb = self._parts[i], self._parts[j]
             result.clear()
             d = coal.distance(
                 pa.shape, self._transform(i, placed), pb.shape, self._transform(j, placed), request, result
             )
             if d <= influence:
-                wa, wb, n = _coal_witness(d, result)
-                out.append(_Witness("self", pa.name, pb.name, pa.joint, pb.joint, d, wa, wb, n, wa))
-        return out, len(a) - len(near)
+                out.append(_Witness("self", pa.name, pb.name, pa.joint, pb.joint, d, *_coal_witness(d, result)))
+        return out, len(self.self_pairs) - len(near)
