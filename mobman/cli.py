@@ -540,6 +540,19 @@ def _add_urdf_options(p: argparse.ArgumentParser, aliases: Sequence[str] = ()) -
         p.add_argument(flag, *aliases[i : i + 1], **kwargs)
 
 
+def _add_obstacle_flags(run: argparse.ArgumentParser) -> None:
+    """``--obstacles``, ``--no-avoidance`` and ``--clearance-margin`` of ``mobman run``."""
+    run.add_argument("--obstacles", metavar="FILE", help=_OBSTACLES_HELP)
+    run.add_argument(
+        "--no-avoidance", action="store_true", help="with --obstacles: record and measure them only (default: avoid)"
+    )
+    run.add_argument(
+        "--clearance-margin", type=float, metavar="M", default=None,
+        help="with --obstacles: the clearance kept to obstacles [m]; the influence distances grow with it "
+        "(default: 0.05)",
+    )  # fmt: skip
+
+
 _OBSTACLES_HELP = (
     "full mode: a JSON world of obstacles (docs/obstacles.md), checked at the start pose, kept clear of by the "
     "limited law's QP (unless --no-avoidance) and measured after the run"
@@ -584,15 +597,7 @@ def _add_run(sub: Any) -> None:
         default="qp",
         help="with --limits urdf: qp = the limited law (default), clip = the unconstrained law, torques clipped",
     )
-    run.add_argument("--obstacles", metavar="FILE", help=_OBSTACLES_HELP)
-    run.add_argument(
-        "--no-avoidance", action="store_true", help="with --obstacles: record and measure them only (default: avoid)"
-    )
-    run.add_argument(
-        "--clearance-margin", type=float, metavar="M", default=None,
-        help="with --obstacles: the clearance kept to obstacles [m]; the influence distances grow with it "
-        "(default: 0.05)",
-    )  # fmt: skip
+    _add_obstacle_flags(run)
     _add_interface_options(run, plant_default="exact", plant_help=_RUN_PLANT_HELP)
     run.add_argument("--speed", type=float, default=0.3, help="end-effector path speed [m/s]")
     run.add_argument("--seed", type=int, default=0, help="seed of the online path")

@@ -151,17 +151,9 @@ def build_full_mode(
         model_dyn, pr_platform, ee_dims=dims, gains=gains, preferred_arm_q=pref, weight=weight,
         compensation=compensation, coordination=coordination, native=native,
     )  # fmt: skip
-    law: WholeBodyController | LimitedWholeBodyController = controller
-    avoiding = world is not None and avoidance
-    if world is not None and avoidance:
-        clearance = clearance or ClearanceOptions()
-        _check_avoidance(actuation, limits, limit_handling)
-        law = LimitedWholeBodyController(
-            controller, limits or no_limits(robot), dt_s=opts.dt_s, options=limit_options,
-            distances=clearance_model(model_dyn.robot, world, clearance), clearance=clearance,
-        )  # fmt: skip
-    elif limits is not None and limit_handling == "qp":
-        law = LimitedWholeBodyController(controller, limits, dt_s=opts.dt_s, options=limit_options)
+    clearance = _avoidance_options(world, avoidance, clearance, actuation, limits, limit_handling)
+    law = _limited_law(controller, limits, limit_handling, limit_options, opts.dt_s,
+                       world if clearance is not None else None, clearance)  # fmt: skip
     coords0 = (
         robot.neutral_coordinates(arm=pref)
         if initial_coords is None
@@ -186,9 +178,7 @@ def build_full_mode(
         sensing={**dataclasses.asdict(sensing), "description": sensing.describe()},
     )
     if world is not None:
-        meta.update(world=world.as_metadata(), world_start_margin_m=START_CLEARANCE_MARGIN_M, avoidance=avoiding)
-        if avoiding and clearance is not None:
-            meta["clearance"] = clearance.as_metadata()
+        meta.update(world_metadata(world, clearance))
     recorder = _recorder(robot, sim_plant, dims, opts, law is not controller, estimated, actuation.mode)
     parts = _FullParts(path, dims, _truth_outputs(controller, sim_plant, faults), efforts, drive, estimated,
                        actuation.delay_periods)  # fmt: skip
@@ -197,6 +187,38 @@ def build_full_mode(
         metadata=meta, initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
         make_step=functools.partial(_make_full_step, parts),
     )  # fmt: skip
+
+
+def world_metadata(world: World, clearance: ClearanceOptions | None) -> dict[str, Any]:
+    """A run's metadata entries for ``world``: the world, the start check's margin, whether the law avoids the
+    obstacles and, if it does, its ``clearance`` options."""
+    meta: dict[str, Any] = {"world": world.as_metadata(), "world_start_margin_m": START_CLEARANCE_MARGIN_M}
+    meta["avoidance"] = clearance is not None
+    if clearance is not None:
+        meta["clearance"] = clearance.as_metadata()
+    return meta
+
+
+def _limited_law(
+    controller: WholeBodyController,
+    limits: RobotLimits | None,
+    limit_handling: str,
+    limit_options: LimitOptions | None,
+    dt_s: float,
+    world: World | None,
+    clearance: ClearanceOptions | None,
+) -> WholeBodyController | LimitedWholeBodyController:
+    """The law a run uses: ``controller`` under ``limits`` (QP handling) and, with ``world``, its clearances
+    (the QP then holds the clearance rows even without limits); ``controller`` itself when neither applies."""
+    if world is not None:
+        return LimitedWholeBodyController(
+            controller, limits or no_limits(controller.robot), dt_s=dt_s, options=limit_options,
+            distances=clearance_model(controller.dynamics.robot, world, clearance or ClearanceOptions()),
+            clearance=clearance,
+        )  # fmt: skip
+    if limits is not None and limit_handling == "qp":
+        return LimitedWholeBodyController(controller, limits, dt_s=dt_s, options=limit_options)
+    return controller
 
 
 def clearance_model(robot: MobileManipulator, world: World, clearance: ClearanceOptions) -> DistanceModel:
@@ -209,8 +231,18 @@ def clearance_model(robot: MobileManipulator, world: World, clearance: Clearance
     return DistanceModel(robot, world.obstacles, options)
 
 
-def _check_avoidance(actuation: ActuationOptions, limits: RobotLimits | None, limit_handling: str) -> None:
-    """Refuse the choices under which the clearances cannot enter the limited law's QP."""
+def _avoidance_options(
+    world: World | None,
+    avoidance: bool,
+    clearance: ClearanceOptions | None,
+    actuation: ActuationOptions,
+    limits: RobotLimits | None,
+    limit_handling: str,
+) -> ClearanceOptions | None:
+    """The clearance options of an avoiding run (``world`` given and ``avoidance``), after checking that the
+    clearances can enter the limited law's QP; None when the run does not avoid."""
+    if world is None or not avoidance:
+        return None
     if actuation.mode != "torque":
         raise InputError(
             "obstacle avoidance runs in the torque interface's QP; use actuation mode 'torque', or avoidance=False "
@@ -218,6 +250,7 @@ def _check_avoidance(actuation: ActuationOptions, limits: RobotLimits | None, li
         )
     if limits is not None and limit_handling != "qp":
         raise InputError(f"obstacle avoidance needs limit_handling 'qp', got {limit_handling!r}")
+    return clearance or ClearanceOptions()
 
 
 def check_start_clearance(robot: MobileManipulator, world: World, coords: FloatArray) -> None:
