@@ -201,3 +201,20 @@ def test_avoidance_refuses_the_velocity_interface():
         run_named(
             "tiago", "circle", "full", duration_s=0.1, world=World(()), actuation=ActuationOptions(mode="velocity")
         )
+
+
+def test_tiago_goes_round_the_cylinder_on_mujoco_too():
+    """The same law on the independent MuJoCo plant (wheels that may slip): the footprint stays beyond the margin,
+    the arm and the self pairs apart, the end effector within 2 mm RMS after 2 s, no URDF limit broken."""
+    pytest.importorskip("mujoco")
+    from mobman.description.limits import urdf_limits
+    from mobman.description.obstacles import load_world
+    from mobman.sim.metrics import check_limits
+
+    world = load_world("examples/world_cylinder.json")
+    res = run_named("tiago", "circle", "full", speed_m_s=0.3, limits="urdf", world=world, duration_s=10.0,
+                    plant="mujoco")  # fmt: skip
+    check = clearance_check(res, world, every=1, influence_m=1.0)
+    assert check.platform_m >= 0.05 and check.arm_m > 0.0 and check.self_m > 0.0
+    assert _ee_rms_after_2_s_m(res) < 2e-3
+    assert check_limits(res, urdf_limits(res.robot)).total == 0
