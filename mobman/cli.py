@@ -330,6 +330,9 @@ def _print_limit_check(res: Any, *, enforced: bool) -> None:
     c = check_limits(res, urdf_limits(res.robot))
     limited = res.log.get("limited")
     share = f"; the law was limited in {100 * limited.mean():.1f} % of the samples" if limited is not None else ""
+    detour = res.log.get("detour_m")
+    if detour is not None and detour.any():
+        share += f" (Pr's target moved round the obstacles in {100 * (detour > 0).mean():.1f} %)"
     what = "URDF limits" if enforced else "URDF limits (not enforced; --limits urdf enforces them)"
     print(
         f"{what}: {c.total} violating samples (torque {c.torque_violations}, rate {c.rate_violations}, "
