@@ -9,6 +9,8 @@ takes instead, each control period, the solution of the quadratic program
             -(1 - m) nud_max <= nu + u T <= (1 - m) nud_max             rates (T, m: options)
             u_j <= k^2 (q_max - q_j) - 2 k qd_j,  and the same at q_min   positions (barrier)
             |v_P0 + a_P0(u) dt| <= v_max,  |a_P0(u)| <= a_max, and for the yaw   platform (optional)
+            J_d S u >= -c - 2 k d' - k^2 (d - d_m)                                clearances (optional, C1 of
+                                                                                  mobman.control.clearance)
 
 Phi_e, Phi_r are the end effector's and Pr's rows of Phi, so Phi_e (u - u*) is the part of the
 end effector's commanded acceleration that is not delivered [m/s^2]. The weights W_e >> W_r >> W_u
@@ -21,9 +23,10 @@ is: the closed loop keeps the linear error dynamics e'' + Kd e' + Kp e = 0 of eq
 
 Position limits enter as a second-order barrier on h = q_max - q >= 0 (and q - q_min): the row
 h'' + 2 k h' + k^2 h >= 0 keeps h >= 0 for a joint that does not approach its limit faster than
-k h. Effort rows are hard: with H positive definite they can always be met. Rate, position and
-platform rows are hard when they can be met together with the efforts; otherwise they become
-soft (DAQP's soft constraints) and the violation is reported.
+k h. Effort rows are hard: with H positive definite they can always be met. Rate, position,
+platform and clearance rows are hard when they can be met together with the efforts; otherwise
+the rate, position and platform rows become soft (DAQP's soft constraints) first, then the
+clearance rows too, and the violation is reported.
 
 The QP is solved by DAQP (a dual active-set solver: exact at the solution, about 10 us for the
 10 inputs of TIAGo).
