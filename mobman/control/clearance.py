@@ -48,6 +48,7 @@ and the arm absorbs up to R - D between the end effector and Pr. Obstacles' push
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -164,27 +165,31 @@ def detour_radius_m(footprint: Footprint, reference_point_m: FloatArray, margin_
     return lever + footprint.radius_m + margin_m
 
 
-def _nearest_on_floor_shape(obstacle: ObstacleLike, point: FloatArray) -> tuple[float, FloatArray, float]:
-    """(signed distance D [m] from ``point`` (x, y) to the obstacle's floor shape, unit vector e from the shape to
-    the point, radius of curvature rho of the shape's level set through the point [m], inf where it is flat)."""
-    c = np.asarray(obstacle.center_m, dtype=float)
-    rel = point - c
+def _nearest_on_floor_shape(obstacle: ObstacleLike, x_m: float, y_m: float) -> tuple[float, float, float, float]:
+    """(signed distance D [m] from the point (``x_m``, ``y_m``) to the obstacle's floor shape, unit vector e = (ex, ey)
+    from the shape to the point, radius of curvature rho of the shape's level set through the point [m], inf where
+    it is flat), in plain floats (it runs every control period)."""
+    cx, cy = obstacle.center_m
+    rx, ry = x_m - cx, y_m - cy
     if hasattr(obstacle, "radius_m"):
-        rho = float(np.hypot(*rel))
-        e = rel / rho if rho > 0.0 else np.array([1.0, 0.0])
-        return rho - float(obstacle.radius_m), e, rho
-    cos, sin = np.cos(obstacle.yaw_rad), np.sin(obstacle.yaw_rad)
-    rot = np.array([[cos, -sin], [sin, cos]])
-    local, half = rot.T @ rel, 0.5 * np.asarray(obstacle.size_m, dtype=float)
-    outside = np.maximum(np.abs(local) - half, 0.0)
-    if outside.any():
-        gap = np.sign(local) * outside
-        dist = float(np.hypot(*gap))
-        return dist, rot @ (gap / dist), (dist if outside.all() else np.inf)  # a corner, or a face
-    k = int(np.argmin(half - np.abs(local)))  # inside: out through the nearest face
-    e_local = np.zeros(2)
-    e_local[k] = 1.0 if local[k] >= 0.0 else -1.0
-    return -float(half[k] - abs(local[k])), rot @ e_local, np.inf
+        rho = math.hypot(rx, ry)
+        if rho == 0.0:
+            return -float(obstacle.radius_m), 1.0, 0.0, 0.0
+        return rho - float(obstacle.radius_m), rx / rho, ry / rho, rho
+    cos, sin = math.cos(obstacle.yaw_rad), math.sin(obstacle.yaw_rad)
+    lx, ly = cos * rx + sin * ry, -sin * rx + cos * ry  # in the box's axes
+    hx, hy = 0.5 * obstacle.size_m[0], 0.5 * obstacle.size_m[1]
+    ox, oy = max(abs(lx) - hx, 0.0), max(abs(ly) - hy, 0.0)
+    if ox > 0.0 or oy > 0.0:
+        gx, gy = math.copysign(ox, lx), math.copysign(oy, ly)
+        dist = math.hypot(gx, gy)
+        ex, ey = gx / dist, gy / dist
+        rho = dist if ox > 0.0 and oy > 0.0 else math.inf  # a corner, or a face
+    elif hx - abs(lx) <= hy - abs(ly):  # inside: out through the nearest face
+        dist, ex, ey, rho = -(hx - abs(lx)), math.copysign(1.0, lx), 0.0, math.inf
+    else:
+        dist, ex, ey, rho = -(hy - abs(ly)), 0.0, math.copysign(1.0, ly), math.inf
+    return dist, cos * ex - sin * ey, sin * ex + cos * ey, rho
 
 
 def pr_detour(
@@ -192,14 +197,16 @@ def pr_detour(
 ) -> tuple[FloatArray, FloatArray]:
     """(delta [m], delta' [m/s]) of (C3) for Pr's target at ``target_m`` (x, y) moving at ``target_rate_m_s``, summed
     over the ``obstacles`` closer than ``radius_m`` (R of C2); zeros when none is."""
-    delta, rate = np.zeros(2), np.zeros(2)
+    x, y = float(target_m[0]), float(target_m[1])
+    vx, vy = float(target_rate_m_s[0]), float(target_rate_m_s[1])
+    dx = dy = rx = ry = 0.0
     for obstacle in obstacles:
-        d, e, rho = _nearest_on_floor_shape(obstacle, target_m)
+        d, ex, ey, rho = _nearest_on_floor_shape(obstacle, x, y)
         if d >= radius_m:
             continue
-        along = float(e @ target_rate_m_s)
-        delta += (radius_m - d) * e
-        rate -= along * e
-        if np.isfinite(rho) and rho > 0.0:
-            rate += (radius_m - d) * (target_rate_m_s - along * e) / rho
-    return delta, rate
+        push, along = radius_m - d, ex * vx + ey * vy
+        dx, dy = dx + push * ex, dy + push * ey
+        rx, ry = rx - along * ex, ry - along * ey
+        if 0.0 < rho < math.inf:
+            rx, ry = rx + push * (vx - along * ex) / rho, ry + push * (vy - along * ey) / rho
+    return np.array((dx, dy)), np.array((rx, ry))

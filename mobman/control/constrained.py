@@ -465,6 +465,7 @@ class LimitedWholeBodyController:
         self.distances = distances
         self.clearance = clearance or ClearanceOptions()
         self._detour_radius = 0.0
+        self._zero2 = np.zeros(2)
         self._obstacles = () if distances is None else distances.obstacles
         if distances is not None and self.clearance.detour and distances.obstacles:
             pr = np.asarray(base.outputs.outputs[-1].offset_m[:2])
@@ -498,11 +499,12 @@ class LimitedWholeBodyController:
         if not self._detour_radius:
             return out.u, out.tau, inertia, 0.0
         delta, delta_rate = pr_detour(state.y[:2], state.y_dot[:2], self._obstacles, self._detour_radius)
-        size = math.hypot(*delta)
+        size = math.hypot(delta[0], delta[1])
         if size == 0.0:
             return out.u, out.tau, inertia, 0.0
-        base, zero = self.base, np.zeros(2)
+        base = self.base
         shift = np.zeros(len(state.y))
+        zero = self._zero2  # Pr's PD of eq. (23) on the moved target adds Kp_r delta + Kd_r delta'
         shift[base.dims :] = commanded_acceleration(base.kp_r, base.kd_r, delta, delta_rate, zero, zero, zero)
         du = base.solver(state.phi, shift)[0]
         big_h = inertia()
