@@ -28,9 +28,10 @@ MIN_IMAGES = {
     "03_whole_body_coordination.ipynb": 4,
     "04_bring_your_own_robot.ipynb": 2,
     "05_limits_and_the_arms_role.ipynb": 2,  # plot_coordination on the circle, the wiggle under limits
+    "06_obstacles.ipynb": 1,  # plot_avoidance
 }
 #: Markdown tables the notebook must display (text/markdown outputs).
-MIN_TABLES = {"03_whole_body_coordination.ipynb": 2, "05_limits_and_the_arms_role.ipynb": 3}
+MIN_TABLES = {"03_whole_body_coordination.ipynb": 2, "05_limits_and_the_arms_role.ipynb": 3, "06_obstacles.ipynb": 1}
 ANIMATION_NOTEBOOK = "01_reproduce_the_paper.ipynb"
 #: Upper bound on a notebook file with its outputs [bytes]: one embedded animation (~1.3 MB) plus figures.
 MAX_NOTEBOOK_BYTES = 3_000_000
