@@ -218,3 +218,17 @@ def test_tiago_goes_round_the_cylinder_on_mujoco_too():
     assert check.platform_m >= 0.05 and check.arm_m > 0.0 and check.self_m > 0.0
     assert _ee_rms_after_2_s_m(res) < 2e-3
     assert check_limits(res, urdf_limits(res.robot)).total == 0
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"clearance": ClearanceOptions()}, "clearance applies to a run that avoids obstacles"),
+        ({"world": World(()), "avoidance": False, "clearance": ClearanceOptions()}, "clearance applies"),
+        ({"world": World(()), "avoidance": "yes"}, "avoidance must be True or False"),
+        ({"world": World(()), "clearance": {"margin_m": 0.1}}, "clearance must be a"),
+    ],
+)
+def test_avoidance_arguments_are_checked(kwargs, message):
+    with pytest.raises(InputError, match=message):
+        run_named("tiago", "circle", "full", duration_s=0.01, **kwargs)

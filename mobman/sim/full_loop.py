@@ -241,7 +241,13 @@ def _avoidance_options(
 ) -> ClearanceOptions | None:
     """The clearance options of an avoiding run (``world`` given and ``avoidance``), after checking that the
     clearances can enter the limited law's QP; None when the run does not avoid."""
+    if not isinstance(avoidance, bool):
+        raise InputError(f"avoidance must be True or False, got {avoidance!r}")
+    if clearance is not None and not isinstance(clearance, ClearanceOptions):
+        raise InputError(f"clearance must be a mobman.control.clearance.ClearanceOptions, got {clearance!r}")
     if world is None or not avoidance:
+        if clearance is not None:
+            raise InputError("clearance applies to a run that avoids obstacles: give world= (and avoidance=True)")
         return None
     if actuation.mode != "torque":
         raise InputError(
