@@ -292,7 +292,7 @@ def _velocity_limits(robot: MobileManipulator, limits: RobotLimits | None) -> Fl
     """The joint velocity limits of nu [rad/s or m/s] (inf where none), or None without limits."""
     if limits is None:
         return None
-    names = (robot.drive.right_joint, robot.drive.left_joint, *robot.arm_joint_names)
+    names = robot.nu_joint_names
     if limits.joints.joint_names != names:
         raise InputError(f"the limits are for joints {list(limits.joints.joint_names)}, the robot's are {list(names)}")
     return limits.joints.arrays()[1]

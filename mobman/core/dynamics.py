@@ -92,7 +92,7 @@ class ReducedDynamics:
         eig = np.linalg.eigvalsh(big_h)
         if eig.min() > 1e-12 * max(eig.max(), 1.0):
             return
-        names = (robot.drive.right_joint, robot.drive.left_joint) + robot.arm_joint_names
+        names = robot.nu_joint_names
         weak = [names[i] for i in range(len(names)) if big_h[i, i] <= 1e-12 * max(eig.max(), 1.0)]
         raise ModelError(
             f"the reduced mass matrix H = S^T M S of {robot.name} is singular (smallest eigenvalue {eig.min():.3g}): "

@@ -305,13 +305,17 @@ class MobileManipulator:
             idx[jo.idx_v : jo.idx_v + jo.nv] = np.arange(js.idx_v, js.idx_v + js.nv)
         return idx
 
+    @property
+    def nu_joint_names(self) -> tuple[str, ...]:
+        """The joints of ``nu``, in its order: the right wheel, the left wheel, then the arm joints."""
+        return (self.drive.right_joint, self.drive.left_joint, *self.arm_joint_names)
+
     def actuated_units(self) -> tuple[str, ...]:
         """The unit of each actuated joint's effort, in the order of ``nu`` (right wheel, left wheel, arm
         joints): :data:`TORQUE_UNIT` ("N m") for a revolute or continuous joint, :data:`FORCE_UNIT` ("N") for a
         prismatic one, from the joint types of ``model``."""
         m = self.model
-        names = (self.drive.right_joint, self.drive.left_joint, *self.arm_joint_names)
-        kinds = [m.joints[m.getJointId(n)].shortname() for n in names]
+        kinds = [m.joints[m.getJointId(n)].shortname() for n in self.nu_joint_names]
         return tuple(FORCE_UNIT if kind in _PRISMATIC else TORQUE_UNIT for kind in kinds)
 
     def summary(self) -> str:

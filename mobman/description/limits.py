@@ -212,7 +212,7 @@ def _apply_overrides(
 
 def no_limits(robot: MobileManipulator) -> RobotLimits:
     """Limits with no entry at all for ``robot``'s nu (what the limited law takes when only clearances bind)."""
-    names = (robot.drive.right_joint, robot.drive.left_joint, *robot.arm_joint_names)
+    names = robot.nu_joint_names
     none = (None,) * len(names)
     return RobotLimits(JointLimits(names, none, none, none, none))
 
@@ -250,7 +250,7 @@ def urdf_limits(
             listed), or a resulting limit is invalid (see :class:`JointLimits`).
     """
     m = robot.model
-    names = (robot.drive.right_joint, robot.drive.left_joint, *robot.arm_joint_names)
+    names = robot.nu_joint_names
     eff: list[float | None] = []
     vel: list[float | None] = []
     lo: list[float | None] = []

@@ -645,7 +645,7 @@ def mjcf_text(robot: MobileManipulator, options: MujocoOptions | None = None) ->
     site = {"name": END_EFFECTOR_SITE, "size": "0.01"} | _placement_attributes(ee.placement)
     ET.SubElement(elements[int(ee.parentJoint)], "site", site)
     actuators = ET.SubElement(top, "actuator")
-    for joint in (robot.drive.right_joint, robot.drive.left_joint, *robot.arm_joint_names):
+    for joint in robot.nu_joint_names:
         ET.SubElement(actuators, "motor", {"name": joint, "joint": joint, "gear": "1"})
     equality = ET.SubElement(top, "equality")
     for jid in range(2, m.njoints):  # inactive joint locks: MujocoPlant.reset settles the platform with them
@@ -750,7 +750,7 @@ def mjcf_model(robot: MobileManipulator, options: MujocoOptions | None = None) -
         model=model,
         options=opts,
         bodies=bodies,
-        actuated_joints=(robot.drive.right_joint, robot.drive.left_joint, *robot.arm_joint_names),
+        actuated_joints=robot.nu_joint_names,
         contacts=tuple(contacts),
         root_body=int(root_body),
         end_effector_site=int(site),
