@@ -16,6 +16,7 @@ import numpy as np
 
 from mobman._types import FloatArray
 from mobman.core.model import MobileManipulator
+from mobman.description.obstacles import World, load_world
 from mobman.errors import InputError, MobmanError
 
 #: What each log entry holds, with its unit (documentation and JSON metadata).
@@ -100,6 +101,12 @@ class SimulationResult:
 
     def __len__(self) -> int:
         return int(self.log["t"].shape[0]) if "t" in self.log else 0
+
+    @property
+    def world(self) -> World | None:
+        """The obstacles the run recorded (``metadata["world"]``, :mod:`mobman.description.obstacles`), or None."""
+        data = self.metadata.get("world")
+        return load_world(json.dumps(data)) if data else None
 
     @property
     def t(self) -> FloatArray:

@@ -16,7 +16,6 @@ law's median time per control period, measured by calling it again at :data:`LAT
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -26,10 +25,11 @@ import numpy as np
 
 from mobman.description.limits import urdf_limits
 from mobman.description.obstacles import World, load_world
+from mobman.errors import MobmanError
 from mobman.sim.metrics import check_limits, clearance_check
 from mobman.sim.results import SimulationResult
 from mobman.sim.simulation import Simulation
-from mobman.studies.scenarios import build_named
+from mobman.studies.scenarios import build_named, named_path, whole_body_setup
 
 #: The transient left out of the end-effector error [s].
 SETTLE_S = 2.0
@@ -76,8 +76,6 @@ def build_case(
 def law_median_us(sim: Simulation, result: SimulationResult, n: int = LATENCY_SAMPLES) -> float:
     """The median wall time [us] of ``sim``'s law at ``n`` states of ``result`` spread over the run (after one
     untimed call at each)."""
-    from mobman.studies.scenarios import named_path, whole_body_setup
-
     path = named_path("circle", whole_body_setup("tiago").start_point(), speed_m_s=0.3)
     law = sim.controller
     times = []
@@ -92,7 +90,9 @@ def law_median_us(sim: Simulation, result: SimulationResult, n: int = LATENCY_SA
 
 def avoidance_row(case: str, sim: Simulation, result: SimulationResult, nominal: SimulationResult) -> AvoidanceRow:
     """The row of one run; ``nominal`` is the run without avoidance (Pr's path without the obstacle's effect)."""
-    world = load_world(json.dumps(result.metadata["world"]))
+    world = result.world
+    if world is None:
+        raise MobmanError(f"the {case!r} run recorded no world")
     check = clearance_check(result, world, every=1, influence_m=MEASURED_INFLUENCE_M)
     late = result.t >= SETTLE_S
     ee = np.linalg.norm(result["ee"][late] - result["ee_des"][late], axis=1)

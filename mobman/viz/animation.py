@@ -27,7 +27,6 @@ file), never silently replaced.
 from __future__ import annotations
 
 import html
-import json
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -37,7 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from mobman.core.model import MobileManipulator
-from mobman.description.obstacles import Obstacle, load_world
+from mobman.description.obstacles import Obstacle
 from mobman.errors import InputError, MobmanError
 from mobman.sim.results import SimulationResult
 from mobman.viz.checks import check_output_path, check_points, check_traces, check_trajectory, positive
@@ -204,6 +203,7 @@ def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
     title = str(result.metadata.get("title") or result.metadata.get("case") or "")
     if result.robot.name not in title:
         title = f"{result.robot.name}: {title}" if title else result.robot.name
+    world = result.world
     return {
         "robot": result.robot,
         "times_s": result.t,
@@ -211,7 +211,7 @@ def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
         "desired_path": desired,
         "traces": traces,
         "title": title,
-        "obstacles": load_world(json.dumps(result.metadata["world"])).obstacles if result.metadata.get("world") else (),
+        "obstacles": world.obstacles if world is not None else (),
     }
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -10,7 +9,6 @@ import numpy as np
 from matplotlib.patches import Circle
 
 from mobman.core.distances import footprint_clearance, robot_footprint
-from mobman.description.obstacles import load_world
 from mobman.errors import MobmanError
 from mobman.sim.results import SimulationResult
 from mobman.viz.figures import _draw_obstacles, _save, _subplots
@@ -21,10 +19,11 @@ _COLOURS = {"no avoidance": "0.45", "avoidance": "tab:blue"}
 
 def platform_clearance_m(result: SimulationResult) -> np.ndarray:
     """The footprint's smallest signed distance to the run's obstacles at every logged sample [m] (closed form)."""
-    if result.robot is None or "world" not in result.metadata:
+    world = result.world
+    if result.robot is None or world is None:
         raise MobmanError("platform_clearance_m needs a run with its robot and a world")
     footprint = robot_footprint(result.robot)
-    obstacles = load_world(json.dumps(result.metadata["world"])).obstacles
+    obstacles = world.obstacles
     poses = result["coords"][:, :3]
     return np.array([min(footprint_clearance(footprint, pose, o) for o in obstacles) for pose in poses])
 

@@ -8,7 +8,6 @@ headless and leave a notebook's inline plotting alone.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -23,7 +22,7 @@ from mobman import se2
 from mobman._types import FloatArray
 from mobman.core.distances import obstacle_floor_shape
 from mobman.core.model import FORCE_UNIT
-from mobman.description.obstacles import CylinderObstacle, load_world
+from mobman.description.obstacles import CylinderObstacle
 from mobman.errors import MobmanError
 from mobman.sim.results import SimulationResult
 from mobman.viz.geometry import platform_footprint_m
@@ -128,12 +127,11 @@ def _draw_obstacles(ax: Any, res: SimulationResult) -> int:
     """The obstacles of ``res.metadata["world"]`` (the JSON format of
     :func:`mobman.description.obstacles.load_world`) as filled floor shapes, one legend entry "obstacle";
     returns how many were drawn."""
-    world = res.metadata.get("world")
-    if not world:
+    world = res.world
+    if world is None:
         return 0
     label = "obstacle"
-    obstacles = load_world(json.dumps(world)).obstacles
-    for o in obstacles:
+    for o in world.obstacles:
         style: dict[str, Any] = {"facecolor": OBSTACLE_COLOUR, "edgecolor": "k", "alpha": 0.7, "lw": 0.8, "zorder": 1.5}
         if isinstance(o, CylinderObstacle):
             patch: Any = Circle(o.center_m, o.radius_m, label=label, **style)
@@ -141,7 +139,7 @@ def _draw_obstacles(ax: Any, res: SimulationResult) -> int:
             patch = Polygon(obstacle_floor_shape(o)[0], label=label, **style)  # the box's corners in W
         ax.add_patch(patch)
         label = "_nolegend_"
-    return len(obstacles)
+    return len(world.obstacles)
 
 
 def plot_reference_point_paths(results: Sequence[SimulationResult], path: Path, outline_every_s: float = 1.0) -> Path:
