@@ -29,6 +29,8 @@ API_FLAGS = {
     "control_rate_hz": "--rate",
     "duration_s": "--duration",
     "speed_m_s": "--speed",
+    "actuation": "--actuation",
+    "limit_handling": "--limit-handling",
 }
 #: The loader's options as flags of ``run --urdf`` and ``inspect``: flag, argparse keywords.
 _URDF_OPTIONS: tuple[tuple[str, dict[str, Any]], ...] = (
@@ -261,11 +263,9 @@ def _avoidance(args: argparse.Namespace, world: Any, interface: dict[str, Any]) 
             raise InputError("--clearance-margin applies to the avoiding law; drop it or --no-avoidance")
         return {"avoidance": False}
     from mobman.control.clearance import ClearanceOptions
+    from mobman.sim.full_loop import check_avoidance
 
-    if interface["actuation"].mode != "torque":
-        raise InputError("obstacle avoidance runs through the torque interface; drop --actuation or add --no-avoidance")
-    if args.limits == "urdf" and args.limit_handling != "qp":
-        raise InputError("obstacle avoidance needs --limit-handling qp")
+    check_avoidance(interface["actuation"].mode, args.limits == "urdf", args.limit_handling)
     default = ClearanceOptions()
     margin = default.margin_m if args.clearance_margin is None else args.clearance_margin
     reach = max(0.0, margin - default.margin_m)  # the influence distances keep their reach beyond the margin

@@ -197,7 +197,7 @@ def test_a_path_into_an_obstacle_relaxes_the_end_effector_and_stops_the_arm_at_t
 
 
 def test_avoidance_refuses_the_velocity_interface():
-    with pytest.raises(InputError, match="torque interface"):
+    with pytest.raises(InputError, match=r"torque interface's QP: choose it \(actuation=torque\)"):
         run_named(
             "tiago", "circle", "full", duration_s=0.1, world=World(()), actuation=ActuationOptions(mode="velocity")
         )

@@ -164,7 +164,7 @@ class LimitedInput:
         except ImportError:
             raise MobmanError("the limited law needs the QP solver DAQP: pip install daqp") from None
         self._solve = daqp.solve
-        nu_names = (robot.drive.right_joint, robot.drive.left_joint, *robot.arm_joint_names)
+        nu_names = robot.nu_joint_names
         if tuple(limits.joints.joint_names) != nu_names:
             raise InputError(
                 f"the limits are for joints {list(limits.joints.joint_names)}, the robot's nu is {list(nu_names)}"
@@ -475,14 +475,10 @@ class LimitedWholeBodyController:
         """:meth:`WholeBodyController.compute` (with Pr's target moved round the obstacles, C3 of
         :mod:`mobman.control.clearance`), then the QP when u* breaks a limit or a clearance row."""
         out = self.base.compute(q, nu, target, coords)
-        dyn = self._dynamics
-        if self.distances is None:
-            u, tau, relaxation = self.limited.apply(
-                out.u, out.tau, out.outputs.phi, nu, coords, lambda: dyn.reduced_inertia(q)
-            )
-            return ControlOutput(tau, u, out.v_cmd, out.outputs, out.sigma_min, out.damped, relaxation)
-        s_matrix = dyn.S
-        rows = barrier_rows(self.distances.evaluate(q, s_matrix.dot(nu)), s_matrix, nu, self.clearance)
+        rows = None
+        if self.distances is not None:
+            s_matrix = self._dynamics.S
+            rows = barrier_rows(self.distances.evaluate(q, s_matrix.dot(nu)), s_matrix, nu, self.clearance)
         u_star, tau_star, inertia, moved = self._detour(out, q)
         u, tau, relaxation = self.limited.apply(u_star, tau_star, out.outputs.phi, nu, coords, inertia, rows)
         if moved:

@@ -152,8 +152,7 @@ def build_full_mode(
         compensation=compensation, coordination=coordination, native=native,
     )  # fmt: skip
     clearance = _avoidance_options(world, avoidance, clearance, actuation, limits, limit_handling)
-    law = _limited_law(controller, limits, limit_handling, limit_options, opts.dt_s,
-                       world if clearance is not None else None, clearance)  # fmt: skip
+    law = _limited_law(controller, limits, limit_handling, limit_options, opts.dt_s, world, clearance)
     coords0 = (
         robot.neutral_coordinates(arm=pref)
         if initial_coords is None
@@ -208,13 +207,13 @@ def _limited_law(
     world: World | None,
     clearance: ClearanceOptions | None,
 ) -> WholeBodyController | LimitedWholeBodyController:
-    """The law a run uses: ``controller`` under ``limits`` (QP handling) and, with ``world``, its clearances
-    (the QP then holds the clearance rows even without limits); ``controller`` itself when neither applies."""
-    if world is not None:
+    """The law a run uses: ``controller`` under ``limits`` (QP handling) and, when it avoids ``world``'s
+    obstacles (``clearance`` given: :func:`_avoidance_options`), its clearances (the QP then holds the clearance
+    rows even without limits); ``controller`` itself when neither applies."""
+    if world is not None and clearance is not None:
         return LimitedWholeBodyController(
             controller, limits or no_limits(controller.robot), dt_s=dt_s, options=limit_options,
-            distances=clearance_model(controller.dynamics.robot, world, clearance or ClearanceOptions()),
-            clearance=clearance,
+            distances=clearance_model(controller.dynamics.robot, world, clearance), clearance=clearance,
         )  # fmt: skip
     if limits is not None and limit_handling == "qp":
         return LimitedWholeBodyController(controller, limits, dt_s=dt_s, options=limit_options)
@@ -249,14 +248,21 @@ def _avoidance_options(
         if clearance is not None:
             raise InputError("clearance applies to a run that avoids obstacles: give world= (and avoidance=True)")
         return None
-    if actuation.mode != "torque":
-        raise InputError(
-            "obstacle avoidance runs in the torque interface's QP; use actuation mode 'torque', or avoidance=False "
-            "to record the world only"
-        )
-    if limits is not None and limit_handling != "qp":
-        raise InputError(f"obstacle avoidance needs limit_handling 'qp', got {limit_handling!r}")
+    check_avoidance(actuation.mode, limits is not None, limit_handling)
     return clearance or ClearanceOptions()
+
+
+def check_avoidance(actuation_mode: str, limited: bool, limit_handling: str) -> None:
+    """Refuse, with an :class:`InputError` whose ``{keyword}`` fields name the options, the choices under which
+    the clearances cannot enter the limited law's QP: an actuation mode other than torque, or limits
+    (``limited``) handled otherwise than by the QP."""
+    if actuation_mode != "torque":
+        raise InputError(
+            "obstacle avoidance runs in the torque interface's QP: choose it ({actuation}), or record the world only",
+            options={"actuation": "torque"},
+        )
+    if limited and limit_handling != "qp":
+        raise InputError("obstacle avoidance needs {limit_handling}", options={"limit_handling": "qp"})
 
 
 def check_start_clearance(robot: MobileManipulator, world: World, coords: FloatArray) -> None:
