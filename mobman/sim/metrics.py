@@ -3,7 +3,7 @@ clearances."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, NamedTuple
 
@@ -24,6 +24,13 @@ BACKWARD_SPEED_TOL = 1e-3
 def format_value(x: float) -> str:
     """A metric with 3 significant digits, or "n/a" where nothing was measured (e.g. a run lost early)."""
     return "n/a" if not np.isfinite(x) else f"{x:.3g}"
+
+
+def markdown_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
+    """A Markdown table: the ``header`` cells, the separator, then one line per row of cells (already formatted)."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cells) + " |" for cells in rows]
+    return "\n".join(lines)
 
 
 def backward_motion(

@@ -26,7 +26,7 @@ import numpy as np
 from mobman.description.limits import urdf_limits
 from mobman.description.obstacles import World, load_world
 from mobman.errors import MobmanError
-from mobman.sim.metrics import check_limits, clearance_check
+from mobman.sim.metrics import check_limits, clearance_check, markdown_table
 from mobman.sim.results import SimulationResult
 from mobman.sim.simulation import Simulation
 from mobman.studies.scenarios import build_named, named_path, whole_body_setup
@@ -127,11 +127,9 @@ def avoidance_study(
 
 def avoidance_table(rows: Sequence[AvoidanceRow]) -> str:
     """A Markdown table of the rows (clearances and errors in mm)."""
-    head = (
-        "| case | platform clearance [mm] | arm clearance [mm] | self clearance [mm] | EE RMS after 2 s [mm] "
-        "| Pr deviation [mm] | limit violations | law median [us] |"
-    )
-    lines = [head, "|" + "---|" * 8]
+    header = ("case", "platform clearance [mm]", "arm clearance [mm]", "self clearance [mm]", "EE RMS after 2 s [mm]",
+              "Pr deviation [mm]", "limit violations", "law median [us]")  # fmt: skip
+    lines = []
     for r in rows:
         when = "" if r.platform_clearance_t_s is None else f" (t = {r.platform_clearance_t_s:.2f} s)"
         cells = (
@@ -143,5 +141,5 @@ def avoidance_table(rows: Sequence[AvoidanceRow]) -> str:
             str(r.limit_violations),
             f"{r.law_median_us:.0f}",
         )
-        lines.append(f"| {r.case} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        lines.append((r.case, *cells))
+    return markdown_table(header, lines)

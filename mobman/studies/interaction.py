@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from mobman.control.whole_body import Compensation, Coordination
-from mobman.sim.metrics import format_value
+from mobman.sim.metrics import format_value, markdown_table
 from mobman.sim.results import SimulationResult
 from mobman.sim.simulation import completed_or_partial
 from mobman.studies.scenarios import run_named
@@ -107,15 +107,11 @@ def interaction_study(
 
 def interaction_table(rows: list[InteractionRow], settle_s: float = 2.0) -> str:
     """A Markdown table of the rows."""
-    lines = [
-        f"| torque law | EE RMS after {settle_s:g} s [m] | EE max after {settle_s:g} s [m] | Pr RMS [m] "
-        "| EE max, whole run [m] | outcome |",
-        "|---|---|---|---|---|---|",
-    ]
+    header = ("torque law", f"EE RMS after {settle_s:g} s [m]", f"EE max after {settle_s:g} s [m]", "Pr RMS [m]",
+              "EE max, whole run [m]", "outcome")  # fmt: skip
     f = format_value
+    lines = []
     for r in rows:
         outcome = "completed" if r.failed_at_s is None else f"lost at t = {r.failed_at_s:.3f} s"
-        lines.append(
-            f"| {r.label} | {f(r.ee_rms_m)} | {f(r.ee_max_m)} | {f(r.pr_rms_m)} | {f(r.ee_max_run_m)} | {outcome} |"
-        )
-    return "\n".join(lines)
+        lines.append((r.label, f(r.ee_rms_m), f(r.ee_max_m), f(r.pr_rms_m), f(r.ee_max_run_m), outcome))
+    return markdown_table(header, lines)

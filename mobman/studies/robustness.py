@@ -16,7 +16,7 @@ import numpy as np
 from mobman.control.whole_body import Coordination
 from mobman.core.model import FORCE_UNIT, TORQUE_UNIT
 from mobman.sim.faults import Faults
-from mobman.sim.metrics import format_value, peak_efforts
+from mobman.sim.metrics import format_value, markdown_table, peak_efforts
 from mobman.sim.simulation import SimulationOptions, completed_or_partial, simulate_full_mode
 from mobman.studies.interaction import errors_after
 from mobman.studies.scenarios import named_path, whole_body_setup
@@ -124,7 +124,7 @@ def fault_table(rows: list[FaultRow], settle_s: float = 2.0) -> str:
     force = any(r.peak_force_n is not None for r in rows)
     header = ["case", f"EE RMS after {settle_s:g} s [m]", "EE max [m]", "Pr RMS [m]", "min w / w_max"]
     header += [f"peak torque [{TORQUE_UNIT}]"] + ([f"peak force [{FORCE_UNIT}]"] if force else []) + ["outcome"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines = []
     f = format_value
     for r in rows:
         numbers = (r.ee_rms_m, r.ee_max_m, r.pr_rms_m, r.min_manipulability_ratio, r.peak_torque_nm)
@@ -132,5 +132,5 @@ def fault_table(rows: list[FaultRow], settle_s: float = 2.0) -> str:
         if force:
             cells.append(f(np.nan if r.peak_force_n is None else r.peak_force_n))
         cells.append("completed" if r.failed_at_s is None else f"lost at t = {r.failed_at_s:.3f} s")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        lines.append(cells)
+    return markdown_table(header, lines)

@@ -27,7 +27,7 @@ import numpy as np
 
 from mobman.errors import InputError
 from mobman.sim.actuation import ActuationOptions
-from mobman.sim.metrics import backward_motion, format_value
+from mobman.sim.metrics import backward_motion, format_value, markdown_table
 from mobman.sim.results import SimulationResult
 from mobman.sim.runner import completed_or_partial
 from mobman.sim.sensing import SensingOptions, pose_error
@@ -154,11 +154,9 @@ def sim_to_real_study(
 
 def sim_to_real_table(rows: Sequence[SimToRealRow]) -> str:
     """A Markdown table of the rows (errors in mm, slip in mm/s)."""
-    head = (
-        "| case | plant | actuation | sensing | EE RMS true [mm] | EE RMS estimated [mm] | Pr RMS [mm] "
-        "| slip max [mm/s] | slip RMS [mm/s] | odometry drift at end [mm] | P0 backward [s] |"
-    )
-    lines = [head, "|" + "---|" * 11]
+    header = ("case", "plant", "actuation", "sensing", "EE RMS true [mm]", "EE RMS estimated [mm]", "Pr RMS [mm]",
+              "slip max [mm/s]", "slip RMS [mm/s]", "odometry drift at end [mm]", "P0 backward [s]")  # fmt: skip
+    lines = []
     for r in rows:
         cells = [
             r.case, r.plant, r.actuation, r.sensing,
@@ -166,5 +164,5 @@ def sim_to_real_table(rows: Sequence[SimToRealRow]) -> str:
             *(format_value(1e3 * x) for x in (r.slip_max_m_s, r.slip_rms_m_s, r.odometry_drift_m)),
             f"{r.backward_motion_s:.3f}" + ("" if r.completed else f" (stopped at {r.failed_at_s:.2f} s)"),
         ]  # fmt: skip
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        lines.append(cells)
+    return markdown_table(header, lines)

@@ -28,7 +28,7 @@ from mobman._types import FloatArray
 from mobman.core.model import FORCE_UNIT
 from mobman.description.limits import urdf_limits
 from mobman.errors import InputError
-from mobman.sim.metrics import check_limits, format_value
+from mobman.sim.metrics import check_limits, format_value, markdown_table
 from mobman.sim.results import SimulationResult
 from mobman.sim.simulation import completed_or_partial
 from mobman.studies.interaction import errors_after
@@ -184,7 +184,7 @@ def stress_table(rows: Sequence[StressRow]) -> str:
     f = format_value
     out: list[str] = []
     for scenario in dict.fromkeys(r.scenario for r in rows):
-        out += [f"**{scenario}**", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines = []
         for r in (r for r in rows if r.scenario == scenario):
             share = "" if r.limited_share is None else f" (QP in {100 * r.limited_share:.1f} % of samples)"
             cells = [f"{r.law}{share}", str(r.violations), f"{r.worst_torque_ratio:.2f}", f"{r.worst_rate_ratio:.2f}"]
@@ -192,6 +192,6 @@ def stress_table(rows: Sequence[StressRow]) -> str:
             if prismatic:
                 cells.append("n/a" if r.prismatic_excursion_m is None else f"{r.prismatic_excursion_m:.3f}")
             cells += [f"{r.min_manipulability:.3f}", r.outcome]
-            out.append("| " + " | ".join(cells) + " |")
-        out.append("")
+            lines.append(cells)
+        out += [f"**{scenario}**", "", markdown_table(header, lines), ""]
     return "\n".join(out)
