@@ -54,6 +54,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from mobman import se2
 from mobman._types import FloatArray
 from mobman._validation import finite_float
 from mobman.core.distances import Clearances, Footprint, ObstacleLike
@@ -177,7 +178,7 @@ def _nearest_on_floor_shape(obstacle: ObstacleLike, x_m: float, y_m: float) -> t
             return -float(obstacle.radius_m), 1.0, 0.0, 0.0
         return rho - float(obstacle.radius_m), rx / rho, ry / rho, rho
     cos, sin = math.cos(obstacle.yaw_rad), math.sin(obstacle.yaw_rad)
-    lx, ly = cos * rx + sin * ry, -sin * rx + cos * ry  # in the box's axes
+    lx, ly = se2.unrotate_xy(cos, sin, rx, ry)  # in the box's axes
     hx, hy = 0.5 * obstacle.size_m[0], 0.5 * obstacle.size_m[1]
     ox, oy = max(abs(lx) - hx, 0.0), max(abs(ly) - hy, 0.0)
     if ox > 0.0 or oy > 0.0:
@@ -189,7 +190,8 @@ def _nearest_on_floor_shape(obstacle: ObstacleLike, x_m: float, y_m: float) -> t
         dist, ex, ey, rho = -(hx - abs(lx)), math.copysign(1.0, lx), 0.0, math.inf
     else:
         dist, ex, ey, rho = -(hy - abs(ly)), 0.0, math.copysign(1.0, ly), math.inf
-    return dist, cos * ex - sin * ey, sin * ex + cos * ey, rho
+    wx, wy = se2.rotate_xy(cos, sin, ex, ey)  # back in W
+    return dist, wx, wy, rho
 
 
 def pr_detour(

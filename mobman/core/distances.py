@@ -659,8 +659,7 @@ def _prisms(obstacles: Sequence[ObstacleLike]) -> _Prisms:
             half.append((0.0, 0.0, h))
             radius.append(float(o.radius_m))
         else:
-            c, s = math.cos(o.yaw_rad), math.sin(o.yaw_rad)
-            rotation.append(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]))
+            rotation.append(pin.rpy.rpyToMatrix(0.0, 0.0, float(o.yaw_rad)))  # as _obstacle_coal places the box
             half.append((0.5 * float(o.size_m[0]), 0.5 * float(o.size_m[1]), h))
             radius.append(0.0)
     k = len(centre)
