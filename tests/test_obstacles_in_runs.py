@@ -221,3 +221,16 @@ def test_the_animation_shows_the_obstacles_as_grey_solids_of_their_height(far_ru
     exported = export_run_html(far_run, tmp_path / "run.html").read_text()
     assert "/meshcat/obstacles/obstacle_0" in set_objects(exported)
     assert "/meshcat/obstacles/obstacle_0" not in set_objects(animation_html(far_run.robot, far_run.t, far_run["q"]))
+
+
+def test_cli_run_says_how_often_prs_target_was_moved(tmp_path, capsys):
+    """TIAGo's end effector starts 0.98 m from this cylinder and comes within the detour's 0.936 m after about
+    0.15 s: the limit line gives the share of samples with Pr's target moved."""
+    world = tmp_path / "world.json"
+    world.write_text(json.dumps(World((CylinderObstacle((0.626, 1.0), 0.1, 0.4),)).as_metadata()))
+    args = ["run", "--robot", "tiago", "--path", "circle", "--limits", "urdf", "--duration", "0.5", "--no-html"]
+    assert main([*args, "--quiet", "--obstacles", str(world), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "Pr's target moved round the obstacles in" in out
+    share = float(out.split("Pr's target moved round the obstacles in ")[1].split(" %")[0])
+    assert 50.0 < share < 100.0
