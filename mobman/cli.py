@@ -437,7 +437,8 @@ def _native(args: argparse.Namespace) -> int:
     from mobman.backends.native import library
 
     if args.action == "build":
-        print(library.build(force=args.force))
+        for path in library.build_all(force=args.force):
+            print(path)
         return 0
     try:
         tc = library.find_toolchain()
@@ -445,10 +446,12 @@ def _native(args: argparse.Namespace) -> int:
         print(f"compiler: none ({exc})")
         print("library:  not built (no compiler to build it; mobman runs in Python)")
         return 0
-    path = library.library_path(tc)
     print(f"compiler: {tc.compiler} ({tc.version})")
     print(f"headers:  {', '.join(tc.include_dirs)}")
-    print(f"library:  {path} ({'built' if path.is_file() else 'not built: run `mobman native build`'})")
+    for extension in library.EXTENSIONS:
+        path = library.library_path(tc, extension)
+        state = "built" if path.is_file() else "not built: run `mobman native build`"
+        print(f"library:  {path} ({extension.source.name}; {state})")
     return 0
 
 

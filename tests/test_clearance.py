@@ -52,7 +52,7 @@ def test_barrier_rows_are_the_critically_damped_bound(tiago):
     nu = rng.normal(size=tiago.n_nu)
     options = ClearanceOptions(margin_m=0.05, self_margin_m=0.01, barrier_rate=3.0, arm_barrier_rate=5.0)
     pairs = (_pair("footprint", 0.2, jac[0], 0.4), _pair("self", 0.03, jac[1], -0.1))
-    rows = barrier_rows(Clearances(pairs, 0), s, nu, options)
+    rows = barrier_rows(Clearances.from_pairs(pairs, 0, s.shape[0]), s, nu, options)
     assert np.allclose(rows.matrix, jac @ s, rtol=0, atol=1e-15)
     rate = jac @ s @ nu
     expected = [-0.4 - 6.0 * rate[0] - 9.0 * (0.2 - 0.05), 0.1 - 10.0 * rate[1] - 25.0 * (0.03 - 0.01)]

@@ -139,17 +139,16 @@ def barrier_rows(
     clearances: Clearances, s_matrix: FloatArray, nu: FloatArray, options: ClearanceOptions
 ) -> ClearanceRows:
     """The rows (C1) of every pair of ``clearances`` (taken at v = S nu) for the inputs u = nu'."""
-    pairs = clearances.pairs
-    if not pairs:
+    kinds = clearances.kinds
+    if not kinds:
         return ClearanceRows(np.zeros((0, s_matrix.shape[1])), np.zeros(0), np.zeros(0), ())
-    jac = np.array([p.jacobian for p in pairs]).dot(s_matrix)
+    jac = clearances.jacobians.dot(s_matrix)
     rate = jac.dot(nu)
-    margin = np.array([options.self_margin_m if p.kind == "self" else options.margin_m for p in pairs])
-    headroom = np.array([p.distance_m for p in pairs]) - margin
-    k = np.array([options.barrier_rate if p.kind == "footprint" else options.arm_barrier_rate for p in pairs])
-    drift = np.array([p.drift_m_s2 for p in pairs])
-    lower = -drift - 2.0 * k * rate - k * k * headroom
-    return ClearanceRows(jac, lower, headroom, tuple((p.name_a, p.name_b) for p in pairs))
+    margin = np.array([options.self_margin_m if kind == "self" else options.margin_m for kind in kinds])
+    headroom = clearances.distances_m - margin
+    k = np.array([options.barrier_rate if kind == "footprint" else options.arm_barrier_rate for kind in kinds])
+    lower = -clearances.drifts_m_s2 - 2.0 * k * rate - k * k * headroom
+    return ClearanceRows(jac, lower, headroom, clearances.names)
 
 
 def braking_distance_m(approach_m_s: float, barrier_rate: float) -> float:

@@ -52,7 +52,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from mobman import se2
-from mobman._types import FloatArray
+from mobman._types import FloatArray, IntArray
 from mobman._validation import finite_array, finite_float
 from mobman.core.model import MobileManipulator
 from mobman.errors import InputError, ModelError
@@ -281,6 +281,7 @@ class _Part(NamedTuple):
     sphere_center: FloatArray  # in the joint frame [m]
     sphere_radius: float  # [m]
     points: FloatArray  # points whose convex hull contains the shape, in the joint frame (K, 3) [m]
+    hull_input: FloatArray | None  # a convex shape's: the points it is the hull of (convex_hull), in its frame [m]
 
 
 def _shape_points(shape: Any) -> FloatArray:
@@ -301,21 +302,34 @@ def _shape_points(shape: Any) -> FloatArray:
     raise ModelError(f"collision shape {type(shape).__name__} is not supported (boxes, spheres, cylinders, meshes)")
 
 
-def _convex(go: Any) -> Any:
-    """The geometry object's shape, a mesh replaced by its convex hull."""
+def convex_hull(points_m: FloatArray) -> Any:
+    """coal's convex hull (qhull, options "Qt", no triangles kept) of ``points_m`` (K, 3) [m]: the one construction of
+    every convex part, so that the compiled distances (:mod:`mobman.backends.native.distances`), given the same
+    points, build the same hull, vertex for vertex."""
+    points = coal.StdVec_Vec3s()
+    for p in np.asarray(points_m, dtype=float):
+        points.append(p)
+    return coal.Convex.convexHull(points, False, "Qt")
+
+
+def _convex(go: Any) -> tuple[Any, FloatArray | None]:
+    """The geometry object's shape, a mesh replaced by the convex hull of its hull's vertices, and those vertices."""
     shape = go.geometry
     if isinstance(shape, coal.BVHModelBase):
-        shape.buildConvexHull(True, "Qt")
-        return shape.convex
-    return shape
+        shape.buildConvexHull(False, "Qt")
+        vertices = np.asarray(shape.convex.points(), dtype=float)
+        return convex_hull(vertices), vertices
+    return shape, None
 
 
-def _make_part(name: str, links: tuple[str, ...], joint: int, shape: Any, placement: Any) -> _Part:
+def _make_part(
+    name: str, links: tuple[str, ...], joint: int, shape: Any, placement: Any, hull_input: FloatArray | None = None
+) -> _Part:
     """A part with its bounding sphere and hull points in the joint frame."""
     pts = _shape_points(shape) @ placement.rotation.T + placement.translation
     centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     radius = float(np.linalg.norm(pts - centre, axis=1).max())
-    return _Part(name, links, joint, shape, pin.SE3(placement), centre, radius, pts)
+    return _Part(name, links, joint, shape, pin.SE3(placement), centre, radius, pts, hull_input)
 
 
 def _parts(robot: MobileManipulator) -> list[_Part]:
@@ -327,22 +341,22 @@ def _parts(robot: MobileManipulator) -> list[_Part]:
     except (RuntimeError, ValueError) as exc:
         raise ModelError(f"cannot load the collision geometry of {robot.name}: {exc}") from None
     frames = robot.model.frames
-    return [
-        _make_part(go.name, (frames[go.parentFrame].name,), int(go.parentJoint), _convex(go), go.placement)
-        for go in geom.geometryObjects
-    ]
+    parts = []
+    for go in geom.geometryObjects:
+        shape, hull_input = _convex(go)
+        parts.append(
+            _make_part(go.name, (frames[go.parentFrame].name,), int(go.parentJoint), shape, go.placement, hull_input)
+        )
+    return parts
 
 
 def _merged(parts: list[_Part], joint: int, name: str) -> _Part:
     """One part for ``parts`` (all on ``joint``): the convex hull of their hull points."""
     if len(parts) == 1:
         return parts[0]
-    points = coal.StdVec_Vec3s()
-    for p in np.vstack([p.points for p in parts]):
-        points.append(p)
-    hull = coal.Convex.convexHull(points, False, "Qt")
+    points = np.vstack([p.points for p in parts])
     links = tuple(dict.fromkeys(lk for p in parts for lk in p.links))
-    return _make_part(name, links, joint, hull, pin.SE3.Identity())
+    return _make_part(name, links, joint, convex_hull(points), pin.SE3.Identity(), points)
 
 
 def torso_joint_ids(robot: MobileManipulator) -> list[int]:
@@ -480,30 +494,54 @@ class PairClearance(NamedTuple):
 
 
 class Clearances(NamedTuple):
-    """Every pair within the influence distance at one state.
+    """Every pair within the influence distance at one state, as arrays over its m pairs (footprint pairs first,
+    then obstacle pairs, then self pairs); vectors in W. Row k of each array is pair k (:class:`PairClearance`).
 
     Attributes:
-        pairs: the pairs, footprint pairs first, then obstacle pairs, then self pairs.
+        kinds: each pair's kind, ``"footprint"``, ``"obstacle"`` or ``"self"``.
+        names: each pair's (name_a, name_b).
+        distances_m: d (m,) [m].
+        points_a_m, points_b_m: the witness points p_a and p_b (m, 3) [m].
+        normals: the unit normals n from A to B (m, 3).
+        jacobians: J_d of every pair stacked (m, nv).
+        drifts_m_s2: the drift of every pair (m,) [m/s^2].
         skipped: how many pairs were not computed because their bounding spheres were beyond the influence.
     """
 
-    pairs: tuple[PairClearance, ...]
+    kinds: tuple[str, ...]
+    names: tuple[tuple[str, str], ...]
+    distances_m: FloatArray
+    points_a_m: FloatArray
+    points_b_m: FloatArray
+    normals: FloatArray
+    jacobians: FloatArray
+    drifts_m_s2: FloatArray
     skipped: int
 
     @property
-    def distances_m(self) -> FloatArray:
-        """d of every pair (m,) [m]."""
-        return np.array([p.distance_m for p in self.pairs])
+    def pairs(self) -> tuple[PairClearance, ...]:
+        """The pairs one by one."""
+        rows = zip(self.kinds, self.names, self.distances_m.tolist(), self.drifts_m_s2.tolist())
+        return tuple(
+            PairClearance(kind, a, b, d, self.points_a_m[k], self.points_b_m[k], self.normals[k], self.jacobians[k], c)
+            for k, (kind, (a, b), d, c) in enumerate(rows)
+        )
 
-    @property
-    def jacobians(self) -> FloatArray:
-        """J_d of every pair stacked (m, nv)."""
-        return np.array([p.jacobian for p in self.pairs]).reshape(len(self.pairs), -1)
-
-    @property
-    def drifts_m_s2(self) -> FloatArray:
-        """The drift of every pair (m,) [m/s^2]."""
-        return np.array([p.drift_m_s2 for p in self.pairs])
+    @classmethod
+    def from_pairs(cls, pairs: Sequence[PairClearance], skipped: int, nv: int) -> Clearances:
+        """The clearances of ``pairs`` (Jacobians of ``nv`` entries)."""
+        m = len(pairs)
+        return cls(
+            tuple(p.kind for p in pairs),
+            tuple((p.name_a, p.name_b) for p in pairs),
+            np.array([p.distance_m for p in pairs], dtype=float),
+            np.array([p.point_a_m for p in pairs], dtype=float).reshape(m, 3),
+            np.array([p.point_b_m for p in pairs], dtype=float).reshape(m, 3),
+            np.array([p.normal for p in pairs], dtype=float).reshape(m, 3),
+            np.array([p.jacobian for p in pairs], dtype=float).reshape(m, nv),
+            np.array([p.drift_m_s2 for p in pairs], dtype=float),
+            skipped,
+        )
 
 
 class _Witness(NamedTuple):
@@ -542,9 +580,9 @@ def _along_normal(
 
 
 def _finish(
-    jac: FloatArray, jac_rate: FloatArray, v: FloatArray, supports: FloatArray, found: list[_Witness]
-) -> tuple[PairClearance, ...]:
-    """The pairs' Jacobians and drifts.
+    jac: FloatArray, jac_rate: FloatArray, v: FloatArray, supports: FloatArray, found: list[_Witness], skipped: int
+) -> Clearances:
+    """The pairs' Jacobians and drifts, with the pairs as :class:`Clearances`.
 
     ``jac`` (6, nv) holds every joint's motion subspace in W at W's origin and ``jac_rate`` its rate (Pinocchio's
     ``computeJointJacobiansTimeVariation``: ``data.J`` and ``data.dJ``). The Jacobian of joint j's body is their columns
@@ -552,9 +590,10 @@ def _finish(
     and j's spatial velocity (v0, w) and acceleration at zero joint acceleration (a0, alpha) in W at W's origin are
     (jac * supports[j]) v and (jac_rate * supports[j]) v (:func:`_along_normal`).
     """
-    m = len(found)
+    m, nv = len(found), len(v)
     if not m:
-        return ()
+        empty = np.zeros((0, 3))
+        return Clearances((), (), np.zeros(0), empty, empty, empty, np.zeros((0, nv)), np.zeros(0), skipped)
     masks = supports.take([w.joint_a for w in found] + [w.joint_b for w in found], 0)  # sides A, then sides B
     masked_v = masks * v
     motion = np.concatenate((np.dot(masked_v, jac.T), np.dot(masked_v, jac_rate.T)), axis=1).tolist()
@@ -566,10 +605,16 @@ def _finish(
         spatial[m + k], acc_b = _along_normal(n, w.point_b_m.tolist(), motion[m + k])
         drifts.append(acc_b - acc_a)
     rows = np.dot(spatial, jac) * masks  # n^T J_p
-    jacobians = rows[m:] - rows[:m]
-    return tuple(
-        PairClearance(w.kind, w.name_a, w.name_b, w.distance_m, w.point_a_m, w.point_b_m, w.normal, jacobians[k], drift)
-        for k, (w, drift) in enumerate(zip(found, drifts))
+    return Clearances(
+        tuple(w.kind for w in found),
+        tuple((w.name_a, w.name_b) for w in found),
+        np.array([w.distance_m for w in found]),
+        np.array([w.point_a_m for w in found]),
+        np.array([w.point_b_m for w in found]),
+        np.array([w.normal for w in found]),
+        rows[m:] - rows[:m],
+        np.array(drifts),
+        skipped,
     )
 
 
@@ -732,6 +777,38 @@ def _point_polygon(x: float, y: float, shape: _FloorShape) -> tuple[float, float
     return dist, wx, wy, 1.0, 0.0
 
 
+class DistanceLayout(NamedTuple):
+    """What :meth:`DistanceModel.evaluate` measures and how it prefilters, for a compiled evaluation.
+
+    Attributes:
+        parts: the collision parts (shape, placement in the joint frame, bounding sphere).
+        obstacles: per obstacle, (coal shape, its placement in W, centre of its bounding sphere [m], its radius [m]).
+        prisms: the obstacles' prisms of the arm's prefilter.
+        floor_shapes: the obstacles' floor shapes of the footprint's closed forms.
+        near_parts: the parts measured against the obstacles (indices into ``parts``).
+        near_reach_m: their prefilter reach, influence plus bounding radius [m].
+        self_pairs: the self pairs (part index, part index).
+        self_reach2_m2: the squared prefilter reach of each self pair's bounding-sphere centres [m^2].
+        supports: (njoints, nv), 1 in the velocity columns of the joints supporting each joint.
+        influence_m: the footprint pairs' influence distance [m].
+        arm_influence_m: the obstacle and self pairs' influence distance [m].
+        obstacle_names: ``"obstacle <i>"`` of each obstacle.
+    """
+
+    parts: tuple[_Part, ...]
+    obstacles: tuple[tuple[Any, Any, FloatArray, float], ...]
+    prisms: _Prisms
+    floor_shapes: tuple[_FloorShape, ...]
+    near_parts: IntArray
+    near_reach_m: FloatArray
+    self_pairs: tuple[tuple[int, int], ...]
+    self_reach2_m2: FloatArray
+    supports: FloatArray
+    influence_m: float
+    arm_influence_m: float
+    obstacle_names: tuple[str, ...]
+
+
 class DistanceModel:
     """The distances of one robot to a set of obstacles and to itself (module docstring).
 
@@ -804,6 +881,14 @@ class DistanceModel:
         """The collision parts' names (the URDF geometry objects')."""
         return tuple(p.name for p in self._parts)
 
+    def layout(self) -> DistanceLayout:
+        """What :meth:`evaluate` measures, for a compiled evaluation (:mod:`mobman.backends.native.distances`)."""
+        return DistanceLayout(
+            tuple(self._parts), tuple(self._obstacle_shapes), self._prisms, tuple(self._floor_shapes),
+            self._near_obstacle_ids.copy(), self._near_obstacle_reach.copy(), self.self_pairs, self._self_reach2.copy(),
+            self._supports.copy(), self.options.influence_m, self._arm_influence, tuple(self._obstacle_names),
+        )  # fmt: skip
+
     def _candidate_self_pairs(self) -> list[tuple[int, int]]:
         """Pairs (arm part, platform or torso part); those of adjacent bodies are recorded as ignored."""
         parents = self.robot.model.parents
@@ -874,7 +959,7 @@ class DistanceModel:
         obstacle_pairs, skipped = self._obstacle_pairs(centres, placed)
         self_pairs, skipped_self = self._self_collision_pairs(centres, placed)
         found += obstacle_pairs + self_pairs
-        return Clearances(_finish(data.J, data.dJ, v, self._supports, found), skipped + skipped_self)
+        return _finish(data.J, data.dJ, v, self._supports, found, skipped + skipped_self)
 
     def _footprint_pairs(self) -> list[_Witness]:
         """The footprint against each obstacle, in closed form in the floor plane (witness points at z = 0)."""

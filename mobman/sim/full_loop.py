@@ -22,7 +22,8 @@ from numpy.typing import ArrayLike
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array
-from mobman.backends.native.model import native_model
+from mobman.backends.native.distances import NativeDistanceModel, distance_model
+from mobman.backends.native.model import Backend, native_model
 from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
 from mobman.control.whole_body import Compensation, Coordination, CoordinationGains, WholeBodyController
@@ -152,7 +153,8 @@ def build_full_mode(
         compensation=compensation, coordination=coordination, native=native,
     )  # fmt: skip
     clearance = _avoidance_options(world, avoidance, clearance, actuation, limits, limit_handling)
-    law = _limited_law(controller, limits, limit_handling, limit_options, opts.dt_s, world, clearance)
+    law_backend: Backend = "python" if native is None else opts.backend
+    law = _limited_law(controller, limits, limit_handling, limit_options, opts.dt_s, world, clearance, law_backend)
     coords0 = (
         robot.neutral_coordinates(arm=pref)
         if initial_coords is None
@@ -178,6 +180,8 @@ def build_full_mode(
     )
     if world is not None:
         meta.update(world_metadata(world, clearance))
+    if isinstance(law, LimitedWholeBodyController) and law.distances is not None:
+        meta["distance_backend"] = "native" if isinstance(law.distances, NativeDistanceModel) else "python"
     recorder = _recorder(robot, sim_plant, dims, opts, law is not controller, estimated, actuation.mode)
     parts = _FullParts(path, dims, _truth_outputs(controller, sim_plant, faults), efforts, drive, estimated,
                        actuation.delay_periods)  # fmt: skip
@@ -206,28 +210,34 @@ def _limited_law(
     dt_s: float,
     world: World | None,
     clearance: ClearanceOptions | None,
+    backend: Backend,
 ) -> WholeBodyController | LimitedWholeBodyController:
     """The law a run uses: ``controller`` under ``limits`` (QP handling) and, when it avoids ``world``'s
     obstacles (``clearance`` given: :func:`_avoidance_options`), its clearances (the QP then holds the clearance
-    rows even without limits); ``controller`` itself when neither applies."""
+    rows even without limits; its distances compiled as ``backend`` says); ``controller`` itself when neither
+    applies."""
     if world is not None and clearance is not None:
+        distances = clearance_model(controller.dynamics.robot, world, clearance, backend)
         return LimitedWholeBodyController(
             controller, limits or no_limits(controller.robot), dt_s=dt_s, options=limit_options,
-            distances=clearance_model(controller.dynamics.robot, world, clearance), clearance=clearance,
+            distances=distances, clearance=clearance,
         )  # fmt: skip
     if limits is not None and limit_handling == "qp":
         return LimitedWholeBodyController(controller, limits, dt_s=dt_s, options=limit_options)
     return controller
 
 
-def clearance_model(robot: MobileManipulator, world: World, clearance: ClearanceOptions) -> DistanceModel:
+def clearance_model(
+    robot: MobileManipulator, world: World, clearance: ClearanceOptions, backend: Backend = "python"
+) -> DistanceModel:
     """The distances the avoiding law keeps: ``world``'s obstacles and, unless ``clearance.self_collision`` is
-    False, the self pairs (:mod:`mobman.control.clearance`)."""
+    False, the self pairs (:mod:`mobman.control.clearance`), compiled for ``backend``
+    (:func:`mobman.backends.native.distances.distance_model`)."""
     options = DistanceOptions(
         influence_m=clearance.influence_m, self_collision=clearance.self_collision,
         arm_influence_m=clearance.arm_influence_m,
     )  # fmt: skip
-    return DistanceModel(robot, world.obstacles, options)
+    return distance_model(robot, world.obstacles, options, backend)
 
 
 def _avoidance_options(

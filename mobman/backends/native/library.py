@@ -1,4 +1,11 @@
-"""Compile mobman's C++ kernels (``kernels.cpp``) into a Python extension module and cache it.
+"""Compile mobman's C++ kernels (``kernels.cpp``) and distances (``distances.cpp``) into Python extension
+modules and cache them.
+
+Each module is an :class:`Extension`: :data:`KERNELS` (the plant and the law, on Pinocchio's header-only
+templates, linking nothing) and :data:`DISTANCES` (the clearances, linking coal's C++ library from the pin
+wheel's prefix); :func:`build`, :func:`load` and :func:`library_path` take one (the kernels by default) and
+:func:`build_all` builds both side by side. What follows is said of the kernels; the distances' module is
+built, keyed, cached and loaded the same way.
 
 ``kernels.cpp`` binds its kernels with pybind11 (module ``_kernels``): the compiler checks every
 argument and result type, and the constants Python needs (status codes, joint codes) come from the
@@ -39,6 +46,7 @@ import sys
 import sysconfig
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -67,6 +75,47 @@ _loaded: dict[Path, ModuleType] = {}
 
 
 @dataclass(frozen=True)
+class Extension:
+    """One compiled module.
+
+    Attributes:
+        module: its name in ``PYBIND11_MODULE`` (the name importlib initializes).
+        source: its C++ source.
+        prefix: its cached builds are ``prefix + key + EXT_SUFFIX``.
+        flags, defines: the compiler's flags and macro definitions.
+        libraries: shared libraries it links (``-l``), looked up in :attr:`Toolchain.library_dirs` (with an rpath).
+        lock: the file in the cache that serializes its builds.
+        duration: how long a build takes, for the message.
+    """
+
+    module: str
+    source: Path
+    prefix: str
+    flags: tuple[str, ...]
+    defines: tuple[str, ...]
+    libraries: tuple[str, ...] = ()
+    lock: str = "build.lock"
+    duration: str = "about 2 min"
+
+
+#: The plant and the whole-body law on Pinocchio's header-only templates.
+KERNELS = Extension(MODULE, SOURCE, PREFIX, _FLAGS, _DEFINES)
+#: The distances of mobman.core.distances on coal's C++ library (libcoal.so of the pin wheel's prefix). Compiled
+#: without -march=native, so that its Eigen types have the alignment coal was built with.
+DISTANCES = Extension(
+    "_distances",
+    Path(__file__).with_name("distances.cpp"),
+    "mobman_distances-",
+    ("-O3", "-std=c++17", "-fPIC", "-shared", "-fvisibility=hidden", "-w"),
+    ("NDEBUG",),
+    ("coal",),
+    "build-distances.lock",
+    "about 20 s",
+)
+EXTENSIONS = (KERNELS, DISTANCES)
+
+
+@dataclass(frozen=True)
 class Toolchain:
     """Where the compiler and the headers are.
 
@@ -74,11 +123,14 @@ class Toolchain:
         compiler: path of the C++ compiler.
         include_dirs: header directories (Pinocchio, Boost, Eigen, pybind11, Python).
         version: the compiler's ``--version`` first line.
+        library_dirs: where the shared libraries an extension links are looked up (the ``lib`` directory beside
+            Pinocchio's headers, then the system's).
     """
 
     compiler: str
     include_dirs: tuple[str, ...]
     version: str
+    library_dirs: tuple[str, ...] = ()
 
 
 def cache_dir() -> Path:
@@ -173,7 +225,18 @@ def _find_toolchain(
     except (OSError, subprocess.CalledProcessError) as exc:
         raise BuildError(f"the C++ compiler {compiler} does not run: {exc}") from None
     dirs = tuple(dict.fromkeys([*(str(found[k]) for k in ("pinocchio", "boost", "eigen")), *binding_dirs]))
-    return Toolchain(compiler=compiler, include_dirs=dirs, version=version.splitlines()[0] if version else "")
+    libs = [
+        found["pinocchio"].parent / "lib",
+        Path("/usr/lib/x86_64-linux-gnu"),
+        Path("/usr/lib"),
+        Path("/opt/openrobots/lib"),
+    ]
+    return Toolchain(
+        compiler=compiler,
+        include_dirs=dirs,
+        version=version.splitlines()[0] if version else "",
+        library_dirs=tuple(dict.fromkeys(str(d) for d in libs if d.is_dir())),
+    )
 
 
 # headers whose contents go into the cache key (a change rebuilds)
@@ -187,11 +250,15 @@ _STAMPED_HEADERS = (
 )
 
 
-def _header_stamp(include_dirs: tuple[str, ...]) -> str:
+# and those of an extension that links a library (its version)
+_LIBRARY_HEADERS = {"coal": "coal/config.hh"}
+
+
+def _header_stamp(include_dirs: tuple[str, ...], extra: tuple[str, ...] = ()) -> str:
     """Versions of the headers that go into the build (a change rebuilds)."""
     parts = []
     for d in include_dirs:
-        for rel in _STAMPED_HEADERS:
+        for rel in _STAMPED_HEADERS + extra:
             f = Path(d) / rel
             if f.is_file():
                 parts.append(f"{rel}:{hashlib.sha256(f.read_bytes()).hexdigest()[:16]}")
@@ -209,81 +276,118 @@ def _cpu_model() -> str:
 
 
 @functools.cache
-def _build_key(tc: Toolchain) -> str:
-    """The hash of everything the build depends on (read once per process and toolchain)."""
-    parts = [SOURCE.read_text(), tc.compiler, tc.version, " ".join(_FLAGS + _DEFINES), _header_stamp(tc.include_dirs)]
+def _build_key(tc: Toolchain, extension: Extension = KERNELS) -> str:
+    """The hash of everything the build depends on (read once per process, toolchain and extension)."""
+    stamped = tuple(_LIBRARY_HEADERS[lib] for lib in extension.libraries if lib in _LIBRARY_HEADERS)
+    parts = [extension.source.read_text(), tc.compiler, tc.version, " ".join(extension.flags + extension.defines)]
+    parts += [*extension.libraries, _header_stamp(tc.include_dirs, stamped)]
     return hashlib.sha256("\n".join([*parts, EXT_SUFFIX, _cpu_model()]).encode()).hexdigest()[:16]
 
 
-def library_path(toolchain: Toolchain | None = None) -> Path:
+def library_path(toolchain: Toolchain | None = None, extension: Extension = KERNELS) -> Path:
     """Where the extension module for this source, compiler, headers, Python and CPU is (or would be) cached."""
     tc = toolchain or find_toolchain()
-    return cache_dir() / f"{PREFIX}{_build_key(tc)}{EXT_SUFFIX}"
+    return cache_dir() / f"{extension.prefix}{_build_key(tc, extension)}{EXT_SUFFIX}"
 
 
-def _stale_builds(target: Path) -> list[Path]:
+def _link_arguments(tc: Toolchain, extension: Extension) -> list[str]:
+    """``-L``, ``-l`` and rpath arguments for the libraries ``extension`` links, or a :class:`BuildError` naming
+    a library that is in none of the toolchain's library directories."""
+    out: list[str] = []
+    for lib in extension.libraries:
+        where = next((d for d in tc.library_dirs if (Path(d) / f"lib{lib}.so").exists()), None)
+        if where is None:
+            raise BuildError(
+                f"lib{lib}.so not found in {list(tc.library_dirs)}: {extension.source.name} links it "
+                "(the pin wheel ships coal's: pip install pin)"
+            )
+        header = _LIBRARY_HEADERS.get(lib)
+        if header and not any((Path(d) / header).is_file() for d in tc.include_dirs):
+            raise BuildError(f"{header} not found in {list(tc.include_dirs)}: {extension.source.name} includes it")
+        out += [f"-L{where}", f"-l{lib}", f"-Wl,-rpath,{where}"]
+    return out
+
+
+def _stale_builds(target: Path, prefix: str = PREFIX) -> list[Path]:
     """The other builds in ``target``'s directory that this Python would use: those of its ABI tag and the
     untagged libraries of earlier mobman versions (``mobman_native-<key>.so``); other Pythons' are kept."""
-    legacy = re.compile(re.escape(PREFIX) + r"[0-9a-f]{16}\.so")
+    legacy = re.compile(re.escape(prefix) + r"[0-9a-f]{16}\.so")
     return [
         f
-        for f in target.parent.glob(PREFIX + "*")
+        for f in target.parent.glob(prefix + "*")
         if f != target and f.is_file() and (f.name.endswith(EXT_SUFFIX) or legacy.fullmatch(f.name))
     ]
 
 
-def build(*, force: bool = False, verbose: bool = True) -> Path:
-    """Compile the kernels if they are not cached yet; return the extension module's path.
+def build(*, force: bool = False, verbose: bool = True, extension: Extension = KERNELS) -> Path:
+    """Compile ``extension`` (the kernels by default) if it is not cached yet; return the extension module's path.
 
     After a successful build the older builds for this Python (:func:`_stale_builds`) are removed.
 
     Raises:
-        BuildError: no compiler or headers (Pinocchio, Boost, Eigen, pybind11, Python), or the compiler
-            failed (its output is in the message).
+        BuildError: no compiler or headers (Pinocchio, Boost, Eigen, pybind11, Python, coal's for the distances),
+            a library to link is missing, or the compiler failed (its output is in the message).
     """
     tc = find_toolchain()
-    target = library_path(tc)
+    target = library_path(tc, extension)
     if target.is_file() and not force:
         return target
+    link = _link_arguments(tc, extension)
     target.parent.mkdir(parents=True, exist_ok=True)
-    with open(target.parent / "build.lock", "w") as lock:
+    with open(target.parent / extension.lock, "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # a parallel worker may be building the same module
         if target.is_file() and not force:
             return target
+        what = f"{extension.source.name} ({extension.module})"
         if verbose:
-            print(f"mobman: compiling the native kernels with {tc.compiler} (once; about 2 min) ...", file=sys.stderr)
+            print(f"mobman: compiling {what} with {tc.compiler} (once; {extension.duration}) ...", file=sys.stderr)
         start = time.perf_counter()
         with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
             out = Path(tmp) / target.name
-            cmd = [tc.compiler, *_FLAGS, *(f"-D{d}" for d in _DEFINES)]
-            cmd += [f"-I{d}" for d in tc.include_dirs] + [str(SOURCE), "-o", str(out)]
+            cmd = [tc.compiler, *extension.flags, *(f"-D{d}" for d in extension.defines)]
+            cmd += [f"-I{d}" for d in tc.include_dirs] + [str(extension.source), "-o", str(out), *link]
             proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:
                 raise BuildError(
-                    f"compiling {SOURCE.name} failed (exit {proc.returncode}):\n{proc.stderr[-4000:]}\ncommand: "
-                    + " ".join(cmd)
+                    f"compiling {extension.source.name} failed (exit {proc.returncode}):\n{proc.stderr[-4000:]}\n"
+                    "command: " + " ".join(cmd)
                 )
             os.replace(out, target)
-        for stale in _stale_builds(target):  # still under the lock: no other worker is writing one
+        for stale in _stale_builds(target, extension.prefix):  # still under the lock: no other worker writes one
             stale.unlink(missing_ok=True)
         if verbose:
-            print(f"mobman: native kernels built in {time.perf_counter() - start:.0f} s: {target}", file=sys.stderr)
+            print(f"mobman: {what} built in {time.perf_counter() - start:.0f} s: {target}", file=sys.stderr)
     return target
 
 
-def load(*, build_if_missing: bool = False) -> ModuleType:
-    """The loaded extension module ``_kernels`` (built first if ``build_if_missing``).
+def build_all(*, force: bool = False, verbose: bool = True) -> list[Path]:
+    """:func:`build` of every extension (:data:`EXTENSIONS`), compiled side by side; their paths.
+
+    Raises:
+        BuildError: the first extension that cannot be built (the others are still built).
+    """
+    with ThreadPoolExecutor(len(EXTENSIONS)) as pool:
+        futures = [pool.submit(build, force=force, verbose=verbose, extension=e) for e in EXTENSIONS]
+        errors = [f.exception() for f in futures]
+    for error in errors:
+        if error is not None:
+            raise error
+    return [f.result() for f in futures]
+
+
+def load(*, build_if_missing: bool = False, extension: Extension = KERNELS) -> ModuleType:
+    """The loaded extension module (``_kernels`` by default; built first if ``build_if_missing``).
 
     Raises:
         BuildError: not built (and not asked to build), cannot be built, or cannot be loaded.
     """
-    path = build(verbose=True) if build_if_missing else library_path()
+    path = build(verbose=True, extension=extension) if build_if_missing else library_path(extension=extension)
     module = _loaded.get(path)
     if module is not None:
         return module
     if not path.is_file():
-        raise BuildError(f"the native kernels are not built yet ({path}); run `mobman native build`")
-    name = f"mobman.backends.native.{MODULE}"
+        raise BuildError(f"{extension.source.name} is not built yet ({path}); run `mobman native build`")
+    name = f"mobman.backends.native.{extension.module}"
     loader = importlib.machinery.ExtensionFileLoader(name, str(path))
     spec = importlib.util.spec_from_file_location(name, path, loader=loader)
     if spec is None:  # pragma: no cover - only for a path importlib cannot represent

@@ -1,0 +1,506 @@
+// mobman's compiled distances: DistanceModel.evaluate of mobman/core/distances.py in one call.
+//
+// The Python side (mobman/backends/native/distances.py) hands over what DistanceModel prepared: the collision parts
+// (their joint, placement, shape and bounding sphere), the obstacles (their coal shape and placement, prism and
+// floor shape), the footprint, the pairs and their reaches.  Each call then takes the kinematics Pinocchio left in
+// its Data (the joint placements oMi, data.J and data.dJ of computeJointJacobiansTimeVariation, as NumPy views of
+// that memory) and v, and returns every pair within its influence distance with
+//
+//   d,  witness points p_a, p_b,  unit normal n (A to B),
+//   J_d = n^T (J_pb - J_pa)                       (nv,)
+//   drift = n^T (a_pb - a_pa) at zero joint acceleration
+//
+// computed as mobman/core/distances.py computes them (the same prefilters, the same pair order, the same closed
+// forms for the footprint, coal's GJK for the other pairs), pinned by tests/test_native_distances.py.
+//
+// coal is its C++ library, libcoal.so of the pin wheel's prefix, the one its Python bindings use.  This file is
+// compiled without -march=native: its Eigen types then have the alignment coal was built with (objects coal
+// allocates are freed here).
+//
+// Python interface (pybind11, module _distances):
+//   Distances(nv, supports, influence, arm_influence, gjk_tolerance, footprint_vertices, footprint_radius)
+//   Distances.add_part      one collision part (joint, placement, shape, bounding sphere)
+//   Distances.add_obstacle  one obstacle (coal shape, prism, floor shape)
+//   Distances.set_pairs     the arm and torso parts near obstacles and the self pairs, with their reaches
+//   Distances.evaluate      the pairs at (oMi, J, dJ, v)
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <coal/collision_data.h>
+#include <coal/distance.h>
+#include <coal/shape/convex.h>
+#include <coal/shape/geometric_shapes.h>
+
+namespace {
+
+namespace py = pybind11;
+using Eigen::Matrix3d;
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+using InArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using ColumnArray = py::array_t<double, py::array::f_style | py::array::forcecast>;
+using IntArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
+using OutArray = py::array_t<double>;
+
+enum PairKind { FOOTPRINT = 0, OBSTACLE = 1, SELF = 2 };
+enum ShapeKind { BOX = 0, SPHERE = 1, CYLINDER = 2, CONVEX = 3 };
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string shape_of(const py::array& a) {
+  std::string s = "(";
+  for (py::ssize_t k = 0; k < a.ndim(); ++k) s += (k ? ", " : "") + std::to_string(a.shape(k));
+  return s + (a.ndim() == 1 ? ",)" : ")");
+}
+
+template <class T, int Flags>
+const T* sized(const py::array_t<T, Flags>& a, py::ssize_t n, const char* name) {
+  if (a.size() != n)
+    throw std::invalid_argument(std::string(name) + " must have " + std::to_string(n) + " entries, got shape " +
+                                shape_of(a));
+  return a.data();
+}
+
+// a rigid placement: p_W = R p + t
+struct Placement {
+  Matrix3d R = Matrix3d::Identity();
+  Vector3d t = Vector3d::Zero();
+};
+
+Placement placement_from(const double* hom16) {  // 4x4 homogeneous, row-major
+  Placement p;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) p.R(i, j) = hom16[4 * i + j];
+    p.t(i) = hom16[4 * i + 3];
+  }
+  return p;
+}
+
+struct Part {
+  int joint;
+  Placement in_joint;                          // the shape's frame in its joint's frame
+  std::shared_ptr<coal::CollisionGeometry> shape;
+  Vector3d sphere_centre;                      // bounding sphere, in the joint frame [m]
+  double sphere_radius;
+};
+
+// a 2-D convex polygon (counter-clockwise) grown by a radius, with its outward edge normals
+struct FloorShape {
+  std::vector<Vector2d> vertices;
+  double radius = 0.0;
+};
+
+struct Obstacle {
+  std::shared_ptr<coal::CollisionGeometry> shape;
+  coal::Transform3s placement;
+  Vector3d prism_centre;   // mid-height, in W [m]
+  Matrix3d prism_axes;     // the prism's axes in W as columns
+  Vector3d prism_half;     // half lengths [m] (a cylinder: 0, 0, half height)
+  double prism_radius;     // a cylinder's radius, a box's 0 [m]
+  FloorShape floor;
+};
+
+// one measured pair before its Jacobian (the _Witness of distances.py)
+struct Witness {
+  int kind, index_a, index_b, joint_a, joint_b;
+  double distance;
+  Vector3d point_a, point_b, normal, material_a;
+};
+
+// ------------------------------------------------------------------------------------------ 2-D closed forms
+// (_segment_point, _edge_normals and _core_distance of distances.py)
+Vector2d segment_point(const Vector2d& a, const Vector2d& b, const Vector2d& p) {
+  const Vector2d ab = b - a;
+  const double den = ab.dot(ab);
+  const double t = den == 0.0 ? 0.0 : std::min(1.0, std::max(0.0, (p - a).dot(ab) / den));
+  return a + t * ab;
+}
+
+std::vector<Vector2d> edge_normals(const std::vector<Vector2d>& v) {
+  std::vector<Vector2d> out;
+  const size_t n = v.size();
+  if (n == 1) return out;
+  const size_t edges = n == 2 ? 1 : n;
+  for (size_t i = 0; i < edges; ++i) {
+    const Vector2d e = v[(i + 1) % n] - v[i];
+    out.push_back(Vector2d(e.y(), -e.x()) / std::hypot(e.y(), -e.x()));
+  }
+  if (n == 2) out.push_back(-out[0]);
+  return out;
+}
+
+struct CoreDistance {
+  double distance;
+  Vector2d witness_a, witness_b, normal;
+};
+
+CoreDistance core_distance(const std::vector<Vector2d>& pa, const std::vector<Vector2d>& pb) {
+  double best_sep = -kInf;
+  CoreDistance best{0.0, Vector2d::Zero(), Vector2d::Zero(), Vector2d(1.0, 0.0)};
+  for (int side = 0; side < 2; ++side) {
+    const auto& own = side == 0 ? pa : pb;
+    const auto& other = side == 0 ? pb : pa;
+    const double sign = side == 0 ? 1.0 : -1.0;
+    for (const Vector2d& n : edge_normals(own)) {
+      size_t k = 0;
+      double low = other[0].dot(n);
+      for (size_t i = 1; i < other.size(); ++i)
+        if (other[i].dot(n) < low) low = other[i].dot(n), k = i;
+      double high = -kInf;
+      for (const Vector2d& p : own) high = std::max(high, p.dot(n));
+      const double sep = low - high;
+      if (sep > best_sep) {
+        best_sep = sep;
+        const Vector2d deep = other[k];
+        best.witness_a = sign > 0 ? Vector2d(deep - sep * n) : deep;
+        best.witness_b = sign > 0 ? deep : Vector2d(deep - sep * n);
+        best.normal = sign * n;
+      }
+    }
+  }
+  if (best_sep <= 0.0 && best_sep > -kInf) {
+    best.distance = best_sep;
+    return best;
+  }
+  double d = kInf;
+  Vector2d wa = pa[0], wb = pb[0];
+  for (int side = 0; side < 2; ++side) {
+    const auto& own = side == 0 ? pa : pb;
+    const auto& other = side == 0 ? pb : pa;
+    for (const Vector2d& p : other) {
+      for (size_t i = 0; i < own.size(); ++i) {
+        const Vector2d c = segment_point(own[i], own[(i + 1) % own.size()], p);
+        const double dist = std::hypot(p.x() - c.x(), p.y() - c.y());
+        if (dist < d) {
+          d = dist;
+          wa = side == 0 ? c : p;
+          wb = side == 0 ? p : c;
+        }
+      }
+    }
+  }
+  const Vector2d n = d > 0.0 ? Vector2d((wb - wa) / d) : Vector2d(1.0, 0.0);
+  return {d, wa, wb, n};
+}
+
+// ------------------------------------------------------------------------------------------ the model
+class Distances {
+ public:
+  Distances(int nv, const InArray& supports, double influence, double arm_influence, double gjk_tolerance,
+            const InArray& footprint_vertices, double footprint_radius)
+      : nv_(nv), influence_(influence), arm_influence_(arm_influence), footprint_radius_(footprint_radius) {
+    if (nv <= 0) throw std::invalid_argument("nv must be positive");
+    if (supports.ndim() != 2 || supports.shape(1) != nv)
+      throw std::invalid_argument("supports must have shape (njoints, nv), got " + shape_of(supports));
+    njoints_ = static_cast<int>(supports.shape(0));
+    supports_.assign(supports.data(), supports.data() + supports.size());
+    if (footprint_vertices.ndim() != 2 || footprint_vertices.shape(1) != 2 || footprint_vertices.shape(0) < 1)
+      throw std::invalid_argument("footprint_vertices must have shape (N, 2), got " + shape_of(footprint_vertices));
+    for (py::ssize_t i = 0; i < footprint_vertices.shape(0); ++i)
+      footprint_.push_back(Vector2d(footprint_vertices.at(i, 0), footprint_vertices.at(i, 1)));
+    request_.gjk_tolerance = gjk_tolerance;
+  }
+
+  // kind: ShapeKind; size: a box's full lengths, a sphere's (radius, 0, 0), a cylinder's (radius, full length, 0);
+  // points (K, 3): a convex part's vertices in its own frame (its hull is rebuilt from them by coal's qhull)
+  void add_part(int joint, const InArray& placement, int kind, const InArray& size, const InArray& points,
+                const InArray& sphere_centre, double sphere_radius) {
+    if (joint < 0 || joint >= njoints_) throw std::invalid_argument("part joint out of range");
+    const double* s = sized(size, 3, "size");
+    std::shared_ptr<coal::CollisionGeometry> shape;
+    switch (kind) {
+      case BOX: shape = std::make_shared<coal::Box>(s[0], s[1], s[2]); break;
+      case SPHERE: shape = std::make_shared<coal::Sphere>(s[0]); break;
+      case CYLINDER: shape = std::make_shared<coal::Cylinder>(s[0], s[1]); break;
+      case CONVEX: shape = convex_hull(points); break;
+      default: throw std::invalid_argument("unknown shape kind " + std::to_string(kind));
+    }
+    const double* c = sized(sphere_centre, 3, "sphere_centre");
+    parts_.push_back({joint, placement_from(sized(placement, 16, "placement")), shape, Vector3d(c[0], c[1], c[2]),
+                      sphere_radius});
+  }
+
+  // kind: 0 a cylinder (size: radius, height), 1 a box (size: x, y and z lengths); placement: the coal shape's;
+  // prism: centre (3), axes (3 x 3, row-major), half lengths (3), radius (1); floor: vertices (N, 2) and radius
+  void add_obstacle(int kind, const InArray& size, const InArray& placement, const InArray& prism,
+                    const InArray& floor_vertices, double floor_radius) {
+    const double* s = sized(size, 3, "size");
+    Obstacle o;
+    if (kind == 0)
+      o.shape = std::make_shared<coal::Cylinder>(s[0], s[1]);
+    else if (kind == 1)
+      o.shape = std::make_shared<coal::Box>(s[0], s[1], s[2]);
+    else
+      throw std::invalid_argument("unknown obstacle kind " + std::to_string(kind));
+    const Placement p = placement_from(sized(placement, 16, "placement"));
+    o.placement = coal::Transform3s(p.R, p.t);
+    const double* m = sized(prism, 16, "prism");
+    o.prism_centre = Vector3d(m[0], m[1], m[2]);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) o.prism_axes(i, j) = m[3 + 3 * i + j];
+    o.prism_half = Vector3d(m[12], m[13], m[14]);
+    o.prism_radius = m[15];
+    if (floor_vertices.ndim() != 2 || floor_vertices.shape(1) != 2 || floor_vertices.shape(0) < 1)
+      throw std::invalid_argument("floor_vertices must have shape (N, 2), got " + shape_of(floor_vertices));
+    for (py::ssize_t i = 0; i < floor_vertices.shape(0); ++i)
+      o.floor.vertices.push_back(Vector2d(floor_vertices.at(i, 0), floor_vertices.at(i, 1)));
+    o.floor.radius = floor_radius;
+    obstacles_.push_back(std::move(o));
+  }
+
+  // near (M,): the parts measured against the obstacles, near_reach (M,): their reach [m]; self (S, 2) the self
+  // pairs, self_reach2 (S,): the squared reach of their bounding spheres' centres [m^2]
+  void set_pairs(const IntArray& near, const InArray& near_reach, const IntArray& self, const InArray& self_reach2) {
+    const py::ssize_t m = near.size(), n_self = self_reach2.size();
+    const int* ids = near.data();
+    const double* reach = sized(near_reach, m, "near_reach");
+    const int* pairs = sized(self, 2 * n_self, "self");
+    const double* reach2 = self_reach2.data();
+    near_.assign(ids, ids + m);
+    near_reach_.assign(reach, reach + m);
+    self_.clear();
+    for (py::ssize_t k = 0; k < n_self; ++k) self_.push_back({pairs[2 * k], pairs[2 * k + 1]});
+    self_reach2_.assign(reach2, reach2 + n_self);
+    for (int i : near_)
+      if (i < 0 || i >= static_cast<int>(parts_.size())) throw std::invalid_argument("near part out of range");
+    for (const auto& p : self_)
+      for (int i : p)
+        if (i < 0 || i >= static_cast<int>(parts_.size())) throw std::invalid_argument("self part out of range");
+    placed_.assign(parts_.size(), 0);
+    transforms_.assign(parts_.size(), coal::Transform3s());
+    centres_.assign(parts_.size(), Vector3d::Zero());
+  }
+
+  // oMi (njoints, 12): each joint's placement in W as R (column-major) then t; J, dJ (6, nv); v (nv,)
+  py::tuple evaluate(const InArray& omi, const ColumnArray& jac, const ColumnArray& jac_rate, const InArray& v) {
+    const double* placements = sized(omi, 12 * njoints_, "oMi");
+    const double* j = sized(jac, 6 * nv_, "J");
+    const double* dj = sized(jac_rate, 6 * nv_, "dJ");
+    const double* vel = sized(v, nv_, "v");
+    if (placed_.size() != parts_.size()) throw std::invalid_argument("set_pairs was not called");
+    joints_.resize(njoints_);
+    for (int k = 0; k < njoints_; ++k) {
+      const double* p = placements + 12 * k;
+      joints_[k].R = Eigen::Map<const Matrix3d>(p);
+      joints_[k].t = Vector3d(p[9], p[10], p[11]);
+    }
+    for (size_t i = 0; i < parts_.size(); ++i) {
+      const Placement& jp = joints_[parts_[i].joint];
+      centres_[i] = jp.R * parts_[i].sphere_centre + jp.t;
+      placed_[i] = 0;
+    }
+    found_.clear();
+    int skipped = 0;
+    footprint_pairs();
+    skipped += obstacle_pairs();
+    skipped += self_pairs();
+    return finish(j, dj, vel, skipped);
+  }
+
+ private:
+  static std::shared_ptr<coal::CollisionGeometry> convex_hull(const InArray& points) {
+    if (points.ndim() != 2 || points.shape(1) != 3 || points.shape(0) < 4)
+      throw std::invalid_argument("a convex part needs (K >= 4, 3) points, got " + shape_of(points));
+    auto pts = std::make_shared<std::vector<coal::Vec3s>>();
+    for (py::ssize_t i = 0; i < points.shape(0); ++i)
+      pts->push_back(coal::Vec3s(points.at(i, 0), points.at(i, 1), points.at(i, 2)));
+    coal::ConvexBase* hull = coal::ConvexBase::convexHull(pts, static_cast<unsigned int>(pts->size()), false, "Qt");
+    if (!hull) throw std::invalid_argument("coal could not build the convex hull of a part");
+    return std::shared_ptr<coal::CollisionGeometry>(hull);
+  }
+
+  const coal::Transform3s& transform(int i) {
+    if (!placed_[i]) {
+      const Placement& jp = joints_[parts_[i].joint];
+      const Placement& pp = parts_[i].in_joint;
+      transforms_[i].setTransform(Matrix3d(jp.R * pp.R), Vector3d(jp.R * pp.t + jp.t));
+      placed_[i] = 1;
+    }
+    return transforms_[i];
+  }
+
+  // coal's signed distance of parts or obstacles, and its witness points and normal (_coal_witness)
+  void coal_pair(int kind, int a, int b, int joint_a, int joint_b, const coal::CollisionGeometry* s1,
+                 const coal::Transform3s& t1, const coal::CollisionGeometry* s2, const coal::Transform3s& t2,
+                 double influence) {
+    result_.clear();
+    const double d = coal::distance(s1, t1, s2, t2, request_, result_);
+    if (!(d <= influence)) return;
+    const Vector3d p1 = result_.nearest_points[0], p2 = result_.nearest_points[1];
+    const Vector3d gap = p2 - p1;
+    const double length = gap.norm();
+    Vector3d n = length > 1e-9 && d > 0.0 ? Vector3d(gap / length) : Vector3d(result_.normal);
+    n /= n.norm();
+    found_.push_back({kind, a, b, joint_a, joint_b, d, p1, p2, n, p1});
+  }
+
+  void footprint_pairs() {
+    if (obstacles_.empty()) return;
+    const Placement& platform = joints_[1];
+    std::vector<Vector2d> verts;
+    for (const Vector2d& v : footprint_) {
+      const Vector3d w = platform.R.leftCols<2>() * v + platform.t;
+      verts.push_back(Vector2d(w.x(), w.y()));
+    }
+    for (size_t k = 0; k < obstacles_.size(); ++k) {
+      const FloorShape& shape = obstacles_[k].floor;
+      const CoreDistance c = core_distance(verts, shape.vertices);
+      const double d = c.distance - footprint_radius_ - shape.radius;
+      if (!(d <= influence_)) continue;
+      const Vector2d pa = c.witness_a + footprint_radius_ * c.normal, pb = c.witness_b - shape.radius * c.normal;
+      found_.push_back({FOOTPRINT, -1, static_cast<int>(k), 1, 0, d, Vector3d(pa.x(), pa.y(), 0.0),
+                        Vector3d(pb.x(), pb.y(), 0.0), Vector3d(c.normal.x(), c.normal.y(), 0.0),
+                        Vector3d(c.witness_a.x(), c.witness_a.y(), 0.0)});
+    }
+  }
+
+  // the distance from a point in W to an obstacle's prism (_prism_distances)
+  static double prism_distance(const Vector3d& p, const Obstacle& o) {
+    const Vector3d local = o.prism_axes.transpose() * (p - o.prism_centre);
+    const Vector3d out = (local.cwiseAbs() - o.prism_half).cwiseMax(0.0);
+    const double floor = std::max(std::hypot(out.x(), out.y()) - o.prism_radius, 0.0);
+    return std::hypot(floor, out.z());
+  }
+
+  int obstacle_pairs() {
+    if (obstacles_.empty() || near_.empty()) return 0;
+    int near_count = 0;
+    for (size_t k = 0; k < obstacles_.size(); ++k) {
+      const Obstacle& o = obstacles_[k];
+      for (size_t m = 0; m < near_.size(); ++m) {
+        const int i = near_[m];
+        if (!(prism_distance(centres_[i], o) <= near_reach_[m])) continue;
+        ++near_count;
+        coal_pair(OBSTACLE, i, static_cast<int>(k), parts_[i].joint, 0, parts_[i].shape.get(), transform(i),
+                  o.shape.get(), o.placement, arm_influence_);
+      }
+    }
+    return static_cast<int>(obstacles_.size() * near_.size()) - near_count;
+  }
+
+  int self_pairs() {
+    int near_count = 0;
+    for (size_t k = 0; k < self_.size(); ++k) {
+      const auto& pr = self_[k];
+      if (!((centres_[pr[0]] - centres_[pr[1]]).squaredNorm() <= self_reach2_[k])) continue;
+      ++near_count;
+      const Part& a = parts_[pr[0]];
+      const Part& b = parts_[pr[1]];
+      coal_pair(SELF, pr[0], pr[1], a.joint, b.joint, a.shape.get(), transform(pr[0]), b.shape.get(),
+                transform(pr[1]), arm_influence_);
+    }
+    return static_cast<int>(self_.size()) - near_count;
+  }
+
+  // the spatial velocity (v0, w) and acceleration at zero joint acceleration (a0, alpha) in W at W's origin of
+  // joint j's body: (J * supports[j]) v and (dJ * supports[j]) v
+  void body_motion(int joint, const double* j, const double* dj, const double* v, double* motion) const {
+    std::fill(motion, motion + 12, 0.0);
+    const double* mask = supports_.data() + static_cast<size_t>(joint) * nv_;
+    for (int c = 0; c < nv_; ++c) {
+      const double vc = mask[c] * v[c];
+      if (vc == 0.0) continue;
+      for (int r = 0; r < 6; ++r) {
+        motion[r] += j[6 * c + r] * vc;
+        motion[6 + r] += dj[6 * c + r] * vc;
+      }
+    }
+  }
+
+  // (n, p x n) and n . a_p of _along_normal, then its row n^T J_p (added with ``sign``) into ``row``
+  double along_normal(const Vector3d& n, const Vector3d& p, const double* motion, int joint, const double* j,
+                      double sign, double* row) const {
+    const Vector3d lin(motion[0], motion[1], motion[2]), ang(motion[3], motion[4], motion[5]);
+    const Vector3d acc(motion[6], motion[7], motion[8]), alpha(motion[9], motion[10], motion[11]);
+    const Vector3d moment = p.cross(n);
+    const Vector3d u = lin + ang.cross(p);
+    const double centripetal = n.dot(ang.cross(u));
+    const double* mask = supports_.data() + static_cast<size_t>(joint) * nv_;
+    for (int c = 0; c < nv_; ++c) {
+      if (mask[c] == 0.0) continue;
+      const double* col = j + 6 * c;
+      const double value = n.x() * col[0] + n.y() * col[1] + n.z() * col[2] + moment.x() * col[3] +
+                           moment.y() * col[4] + moment.z() * col[5];
+      row[c] += sign * value * mask[c];
+    }
+    return n.dot(acc) + moment.dot(alpha) + centripetal;
+  }
+
+  py::tuple finish(const double* j, const double* dj, const double* v, int skipped) {
+    const py::ssize_t m = static_cast<py::ssize_t>(found_.size());
+    IntArray kinds(m), a_index(m), b_index(m);
+    OutArray distance(m), points_a({m, py::ssize_t(3)}), points_b({m, py::ssize_t(3)}), normals({m, py::ssize_t(3)});
+    OutArray jacobians({m, static_cast<py::ssize_t>(nv_)}), drifts(m);
+    int *kind = kinds.mutable_data(), *ia = a_index.mutable_data(), *ib = b_index.mutable_data();
+    double *dist = distance.mutable_data(), *pa = points_a.mutable_data(), *pb = points_b.mutable_data();
+    double *nn = normals.mutable_data(), *rows = jacobians.mutable_data(), *drift = drifts.mutable_data();
+    std::fill(rows, rows + m * nv_, 0.0);
+    double motion[12];
+    for (py::ssize_t k = 0; k < m; ++k) {
+      const Witness& w = found_[k];
+      kind[k] = w.kind, ia[k] = w.index_a, ib[k] = w.index_b, dist[k] = w.distance;
+      for (int c = 0; c < 3; ++c) pa[3 * k + c] = w.point_a[c], pb[3 * k + c] = w.point_b[c], nn[3 * k + c] = w.normal[c];
+      double* row = rows + k * nv_;
+      body_motion(w.joint_a, j, dj, v, motion);
+      const double acc_a = along_normal(w.normal, w.material_a, motion, w.joint_a, j, -1.0, row);
+      body_motion(w.joint_b, j, dj, v, motion);
+      const double acc_b = along_normal(w.normal, w.point_b, motion, w.joint_b, j, 1.0, row);
+      drift[k] = acc_b - acc_a;
+    }
+    return py::make_tuple(kinds, a_index, b_index, distance, points_a, points_b, normals, jacobians, drifts, skipped);
+  }
+
+  int nv_, njoints_ = 0;
+  double influence_, arm_influence_, footprint_radius_;
+  std::vector<double> supports_;  // (njoints, nv), row-major
+  std::vector<Vector2d> footprint_;
+  std::vector<Part> parts_;
+  std::vector<Obstacle> obstacles_;
+  std::vector<int> near_;
+  std::vector<double> near_reach_;
+  std::vector<std::array<int, 2>> self_;
+  std::vector<double> self_reach2_;
+  coal::DistanceRequest request_;
+  coal::DistanceResult result_;
+  // work arrays of evaluate
+  std::vector<Placement> joints_;
+  std::vector<Vector3d> centres_;
+  std::vector<char> placed_;
+  std::vector<coal::Transform3s> transforms_;
+  std::vector<Witness> found_;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(_distances, m) {
+  m.doc() = "mobman's compiled distances (distances.cpp): DistanceModel.evaluate with coal's C++ library";
+  m.attr("FOOTPRINT") = static_cast<int>(FOOTPRINT);
+  m.attr("OBSTACLE") = static_cast<int>(OBSTACLE);
+  m.attr("SELF") = static_cast<int>(SELF);
+  m.attr("SHAPE_KINDS") = py::make_tuple(static_cast<int>(BOX), static_cast<int>(SPHERE), static_cast<int>(CYLINDER),
+                                         static_cast<int>(CONVEX));
+  using py::arg;
+  py::class_<Distances>(m, "Distances", py::module_local(), "The collision parts, obstacles and pairs of one robot")
+      .def(py::init<int, const InArray&, double, double, double, const InArray&, double>(), arg("nv"),
+           arg("supports"), arg("influence"), arg("arm_influence"), arg("gjk_tolerance"), arg("footprint_vertices"),
+           arg("footprint_radius"))
+      .def("add_part", &Distances::add_part, arg("joint"), arg("placement"), arg("kind"), arg("size"), arg("points"),
+           arg("sphere_centre"), arg("sphere_radius"))
+      .def("add_obstacle", &Distances::add_obstacle, arg("kind"), arg("size"), arg("placement"), arg("prism"),
+           arg("floor_vertices"), arg("floor_radius"))
+      .def("set_pairs", &Distances::set_pairs, arg("near"), arg("near_reach"), arg("self"), arg("self_reach2"))
+      .def("evaluate", &Distances::evaluate, arg("oMi"), arg("J"), arg("dJ"), arg("v"),
+           "(kinds, a, b, d, p_a, p_b, n, J_d, drift, skipped)");
+}

@@ -1,0 +1,149 @@
+"""The compiled distances against the Python DistanceModel they replace.
+
+The module (``distances.cpp``) runs coal's C++ library, the one coal's Python bindings use, on hulls built from
+the same points by the same qhull call, with the same prefilters and the same closed forms, so it finds the same
+pairs in the same order and agrees with the Python path to rounding: the arithmetic of the transforms, Jacobians
+and drifts differs only in its order. Tolerance 1e-12 (absolute, on quantities of order 1; measured <= 7e-15 over
+320 random states of four robots and 18650 pairs, and 2e-15 over 2000 states of the avoiding scenario).
+
+In CI (``MOBMAN_REQUIRE_NATIVE=1``) a missing build fails these tests instead of skipping them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mobman.backends.native import library
+from mobman.backends.native.distances import NativeDistanceModel, distance_model
+from mobman.core.distances import DistanceModel, DistanceOptions, Footprint
+from mobman.description import robots
+from mobman.description.obstacles import BoxObstacle, CylinderObstacle, load_world
+from mobman.errors import BuildError, InputError
+from mobman.studies.scenarios import run_named
+
+ROBOTS = ["paper_robot", "tiago", "panda_on_platform", "ur5_on_platform"]
+TOLERANCE = 1e-12
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _library():
+    required = os.environ.get("MOBMAN_REQUIRE_NATIVE") == "1"
+    try:
+        library.load(build_if_missing=required, extension=library.DISTANCES)
+    except BuildError as exc:
+        if required:
+            raise
+        pytest.skip(f"compiled distances not available: {exc}")
+
+
+@pytest.fixture(scope="module")
+def ur5_on_platform():
+    return robots.ur5_on_platform()
+
+
+def _state(robot, rng):
+    z = robot.neutral_coordinates(arm=rng.uniform(-1.5, 1.5, robot.n_arm))
+    z[robot.wheel_v_indices] = rng.uniform(-3, 3, 2)
+    return robot.configuration(z), rng.normal(size=robot.nv)
+
+
+def _world(robot, rng, q):
+    """Obstacles at the end effector (arm pairs) and beside or under the platform (footprint pairs, overlapping
+    ones too)."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    ee = data.oMf[robot.end_effector_frame_id].translation
+    base = data.oMi[1].translation[:2]
+    return [
+        CylinderObstacle(tuple(ee[:2] + rng.uniform(-0.2, 0.2, 2)), 0.08, abs(ee[2]) + 0.3),
+        BoxObstacle((ee[0] + 0.15, ee[1] - 0.2), (0.2, 0.1), abs(ee[2]) + 0.2, yaw_rad=0.4),
+        BoxObstacle(tuple(base + rng.uniform(-0.4, 0.4, 2)), (0.3, 0.2), 0.5, yaw_rad=float(rng.uniform(-3, 3))),
+        CylinderObstacle(tuple(base + rng.uniform(-0.4, 0.4, 2)), 0.05, 0.3),
+    ]
+
+
+def _assert_same(got, expected):
+    assert got.kinds == expected.kinds and got.names == expected.names and got.skipped == expected.skipped
+    for field in ("distances_m", "points_a_m", "points_b_m", "normals", "jacobians", "drifts_m_s2"):
+        np.testing.assert_allclose(getattr(got, field), getattr(expected, field), rtol=0, atol=TOLERANCE, err_msg=field)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("footprint", [None, Footprint.rectangle((-0.35, 0.3), (-0.3, 0.3))], ids=["urdf", "box"])
+def test_the_compiled_pairs_are_the_python_pairs(request, rng, name, footprint):
+    """Every pair, its witness points, normal, Jacobian and drift, at random states (the robot's own footprint, a
+    disk for TIAGo, and a rectangle), footprint, obstacle and self pairs, apart and overlapping."""
+    robot = request.getfixturevalue(name)
+    kinds = set()
+    for _ in range(6):
+        q, v = _state(robot, rng)
+        world = _world(robot, rng, q)
+        options = DistanceOptions(influence_m=1.0, footprint=footprint)
+        expected = DistanceModel(robot, world, options).evaluate(q, v)
+        _assert_same(NativeDistanceModel(robot, world, options).evaluate(q, v), expected)
+        kinds |= set(expected.kinds)
+        kinds |= {"overlap"} if (expected.distances_m < 0).any() else set()
+    assert {"footprint", "obstacle", "self"} <= kinds
+
+
+def test_one_model_follows_the_state_from_call_to_call(tiago, rng):
+    """The module reads Pinocchio's placements through a view of the Data's memory and reuses its work arrays:
+    evaluating one model at A, B, then A again gives the Python model's results each time."""
+    (qa, va), (qb, vb) = _state(tiago, rng), _state(tiago, rng)
+    world = _world(tiago, rng, qa) + _world(tiago, rng, qb)
+    options = DistanceOptions(influence_m=1.0)
+    compiled, python = NativeDistanceModel(tiago, world, options), DistanceModel(tiago, world, options)
+    for q, v in ((qa, va), (qb, vb), (qa, va)):
+        _assert_same(compiled.evaluate(q, v), python.evaluate(q, v))
+
+
+def test_no_obstacles_and_no_self_pairs(tiago, rng):
+    """Without obstacles and without self pairs nothing is measured, by either."""
+    q, v = _state(tiago, rng)
+    options = DistanceOptions(self_collision=False)
+    got = NativeDistanceModel(tiago, (), options).evaluate(q, v)
+    assert got.kinds == () and got.jacobians.shape == (0, tiago.nv) and got.skipped == 0
+    _assert_same(got, DistanceModel(tiago, (), options).evaluate(q, v))
+
+
+def test_distance_model_picks_the_backend(tiago):
+    assert type(distance_model(tiago, backend="python")) is DistanceModel
+    assert type(distance_model(tiago, backend="native")) is NativeDistanceModel
+    assert type(distance_model(tiago, backend="auto")) is NativeDistanceModel  # built (the fixture)
+    with pytest.raises(InputError, match="backend must be one of"):
+        distance_model(tiago, backend="fast")
+
+
+def test_the_avoiding_run_is_the_same_with_either(tmp_path):
+    """The scenario's first 2 s (the detour and the footprint's rows already act from 0.75 s) with the compiled law
+    and distances and with Python: the same run to 1e-9 (rounding over 2000 steps, as tests/test_native.py
+    allows), and the metadata says which distances ran."""
+    world = load_world("examples/world_cylinder.json")
+    runs = {
+        backend: run_named(
+            "tiago", "circle", "full", speed_m_s=0.3, limits="urdf", world=world, duration_s=2.0, backend=backend
+        )
+        for backend in ("native", "python")
+    }
+    assert runs["native"].metadata["distance_backend"] == "native"
+    assert runs["python"].metadata["distance_backend"] == "python"
+    assert runs["native"]["detour_m"].max() > 0.0 and runs["native"]["clearance_rows"].max() >= 0
+    for key in ("coords", "nu", "tau", "ee"):
+        np.testing.assert_allclose(runs["native"][key], runs["python"][key], rtol=0, atol=1e-9, err_msg=key)
+
+
+def test_a_missing_coal_library_is_a_build_error_naming_it():
+    """The distances' module links libcoal.so: without it in the toolchain's library directories the build says so
+    before the compiler runs."""
+    tc = library.find_toolchain()
+    bare = dataclasses.replace(tc, library_dirs=())
+    with pytest.raises(BuildError, match=r"libcoal\.so not found in \[\]: distances\.cpp links it"):
+        library._link_arguments(bare, library.DISTANCES)
+    assert library._link_arguments(bare, library.KERNELS) == []
+    linked = library._link_arguments(tc, library.DISTANCES)
+    assert "-lcoal" in linked and any(a.startswith("-Wl,-rpath,") for a in linked)
