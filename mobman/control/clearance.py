@@ -48,6 +48,7 @@ and the arm absorbs up to R - D between the end effector and Pr. Obstacles' push
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -143,12 +144,23 @@ def barrier_rows(
     if not kinds:
         return ClearanceRows(np.zeros((0, s_matrix.shape[1])), np.zeros(0), np.zeros(0), ())
     jac = clearances.jacobians.dot(s_matrix)
-    rate = jac.dot(nu)
-    margin = np.array([options.self_margin_m if kind == "self" else options.margin_m for kind in kinds])
+    margin, two_k, k_squared = _pair_constants(kinds, options)
     headroom = clearances.distances_m - margin
-    k = np.array([options.barrier_rate if kind == "footprint" else options.arm_barrier_rate for kind in kinds])
-    lower = -clearances.drifts_m_s2 - 2.0 * k * rate - k * k * headroom
+    lower = -clearances.drifts_m_s2
+    lower -= two_k * jac.dot(nu)
+    lower -= k_squared * headroom
     return ClearanceRows(jac, lower, headroom, clearances.names)
+
+
+@functools.lru_cache(maxsize=256)
+def _pair_constants(kinds: tuple[str, ...], options: ClearanceOptions) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(d_m, 2 k, k^2) of (C1) for pairs of ``kinds`` (read-only; the sets of kinds recur from period to period)."""
+    margin = np.array([options.self_margin_m if kind == "self" else options.margin_m for kind in kinds])
+    k = np.array([options.barrier_rate if kind == "footprint" else options.arm_barrier_rate for kind in kinds])
+    out = (margin, 2.0 * k, k * k)
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 def braking_distance_m(approach_m_s: float, barrier_rate: float) -> float:

@@ -224,6 +224,10 @@ class LimitedInput:
         self._rate_lo, self._rate_hi = b[0, ne:up], b[1, ne:up]
         self._upper_bounds, self._lower_bounds = b[1, up:low], b[0, low:plat]
         self._platform_lo, self._platform_hi = b[0, plat:], b[1, plat:]
+        speed, bound, dt = self._speed_rows, self._platform_bound, self.dt_s
+        self._platform_rate = np.where(speed, 1.0 / dt, 0.0)  # the platform bounds' change per unit of the row now
+        self._platform_hi_at_rest = np.where(speed, bound / dt, bound)
+        self._platform_lo_at_rest = -self._platform_hi_at_rest
         self._values = np.empty(ne + ns)
         self._slack = np.empty((2, ne + ns))
         self._excess = np.empty((2, ne + ns))  # (lo - values; values - hi)
@@ -256,12 +260,11 @@ class LimitedInput:
             gap = bound - coords[coord_sel]
             gap *= kk
             np.subtract(gap, two_k * nu[nu_sel], out=out)
-        if len(self._platform_rows):
-            dt = self.dt_s
+        if len(self._platform_rows):  # -+bound / dt - now / dt for a speed, -+bound - 0 now for an acceleration
             now = self._platform_rows.dot(nu)
-            speed, bound = self._speed_rows, self._platform_bound
-            self._platform_lo[:] = np.where(speed, (-bound - now) / dt, -bound)
-            self._platform_hi[:] = np.where(speed, (bound - now) / dt, bound)
+            now *= self._platform_rate
+            np.subtract(self._platform_lo_at_rest, now, out=self._platform_lo)
+            np.subtract(self._platform_hi_at_rest, now, out=self._platform_hi)
 
     # ------------------------------------------------------------------ the law
     def apply(

@@ -109,17 +109,26 @@ class NativeDistanceModel(DistanceModel):
         self._kernel.set_pairs(layout.near_parts.astype(np.int32), layout.near_reach_m, pairs, layout.self_reach2_m2)
         self._names = (("footprint", *self.part_names), layout.obstacle_names, self.part_names)
         self._placements = _joint_placements(self._data, int(model.njoints))
+        self._labels: dict[tuple[bytes, bytes, bytes], tuple[tuple[str, ...], tuple[tuple[str, str], ...]]] = {}
 
     def evaluate(self, q: FloatArray, v: FloatArray) -> Clearances:
         """:meth:`DistanceModel.evaluate`, compiled."""
         model, data = self.robot.model, self._data
         pin.computeJointJacobiansTimeVariation(model, data, q, v)  # placements, J and its rate
         kinds, a, b, d, pa, pb, n, jac, drift, skipped = self._kernel.evaluate(self._placements, data.J, data.dJ, v)
+        key = (kinds.tobytes(), a.tobytes(), b.tobytes())
+        labels = self._labels.get(key)
+        if labels is None:  # the sets of pairs within influence recur from period to period
+            labels = self._labels[key] = self._pair_labels(kinds, a, b)
+        return Clearances(*labels, d, pa, pb, n, jac, drift, skipped)
+
+    def _pair_labels(self, kinds: Any, a: Any, b: Any) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
+        """The kinds and names of the pairs the module returned (its kind codes and part or obstacle indices)."""
         first, obstacle_names, part_names = self._names
         names = []
         for kind, i, k in zip(kinds.tolist(), a.tolist(), b.tolist()):
             names.append((first[i + 1], obstacle_names[k] if kind < 2 else part_names[k]))
-        return Clearances(tuple(_KINDS[k] for k in kinds.tolist()), tuple(names), d, pa, pb, n, jac, drift, skipped)
+        return tuple(_KINDS[k] for k in kinds.tolist()), tuple(names)
 
 
 def _obstacle_arguments(
