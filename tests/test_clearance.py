@@ -182,7 +182,13 @@ def test_a_world_without_obstacles_gives_the_limits_only_run():
 
 def test_a_path_into_an_obstacle_relaxes_the_end_effector_and_stops_the_arm_at_the_margin():
     """A tall box across TIAGo's end-effector line: the arm's rows relax the end-effector task, the arm stops at
-    the margin, and the run warns once (PathBlockedWarning) with the first time."""
+    the margin, and the run warns once (PathBlockedWarning) with the first time.
+
+    The hand is a convex hull; pressed by the path, the redundant arm turns it, and its nearest vertex keeps
+    changing. Each vertex within 0.02 m of the hand's distance has a row of its own (ClearanceOptions.vertex_band_m),
+    so the one that becomes the nearest is already held: the hand stays at the margin to 2e-5 m (the rows hold at
+    each period; the torques held over a period let d drift by O(dt^2); measured 11 um under the 0.05 m). With the
+    pair's row alone it ended 10.6 mm from the box (vertex_band_m=None, below)."""
     wall = World((BoxObstacle((0.63, 1.05), (0.8, 0.1), 1.2),))  # 1 m ahead of the end effector's start, along +Y
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -190,10 +196,17 @@ def test_a_path_into_an_obstacle_relaxes_the_end_effector_and_stops_the_arm_at_t
     blocked = [w for w in caught if issubclass(w.category, PathBlockedWarning)]
     assert len(blocked) == 1 and "gave way to the clearances" in str(blocked[0].message)
     check = clearance_check(res, wall, every=1)
-    assert check.arm_m > 0.0
+    assert check.arm_m >= 0.05 - 2e-5
     assert check.platform_m >= 0.05 - 1e-5
     err = np.linalg.norm(res["ee"][-1] - res["ee_des"][-1])
     assert err > 0.1  # the end effector did not follow its path through the box
+    assert res.metadata["clearance"]["vertex_band_m"] == 0.02
+    with pytest.warns(PathBlockedWarning):
+        pair_only = run_named(
+            "tiago", "line", "full", speed_m_s=0.3, limits="urdf", world=wall, duration_s=5.0,
+            clearance=ClearanceOptions(vertex_band_m=None),
+        )  # fmt: skip
+    assert clearance_check(pair_only, wall, every=1).arm_m < 0.03  # the nearest vertex changes under the pair's row
 
 
 def test_avoidance_refuses_the_velocity_interface():

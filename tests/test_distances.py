@@ -339,3 +339,53 @@ def test_a_round_footprint_turning_in_place_has_no_drift(tiago):
     (pair,) = [p for p in dm.evaluate(q, v).pairs if p.kind == "footprint"]
     assert pair.jacobian @ v == pytest.approx(0.0, abs=1.2e-5)  # omega |centre offset|: the centre is 1.1e-5 m off
     assert pair.drift_m_s2 == pytest.approx(0.0, abs=2e-5)  # omega^2 |centre offset| = 1.1e-5
+
+
+# ----------------------------------------------------------------------------- vertex pairs
+def test_prism_witnesses_are_the_nearest_points_of_the_prisms(rng):
+    """For random points around a cylinder and a turned box: the distance is the prefilter's (_prism_distances), the
+    nearest point lies on the prism (its own distance 0) at that distance from the point, the normal points from the
+    point to it, and no other point of the prism (sampled: the prism's own points nearest to nearby points) is
+    closer."""
+    obstacles = [CylinderObstacle((0.3, -0.2), 0.15, 0.6), BoxObstacle((-0.4, 0.5), (0.5, 0.2), 0.8, yaw_rad=0.7)]
+    prisms = distances._prisms(obstacles)
+    points = rng.uniform(-1.5, 1.5, (400, 3)) + np.array([0.0, 0.0, 0.5])
+    for k in range(len(obstacles)):
+        d, nearest, normal = distances.prism_witnesses(points, prisms, k)
+        np.testing.assert_allclose(d, distances._prism_distances(points, prisms)[k], rtol=0, atol=1e-14)
+        outside = d > 0
+        assert outside.sum() > 300
+        np.testing.assert_allclose(distances._prism_distances(nearest, prisms)[k], 0.0, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(nearest - points, axis=1)[outside], d[outside], atol=1e-12)
+        np.testing.assert_allclose(normal[outside] * d[outside, None], (nearest - points)[outside], atol=1e-12)
+        others = distances.prism_witnesses(points + rng.normal(scale=0.05, size=points.shape), prisms, k)[1]
+        assert (np.linalg.norm(others - points, axis=1) >= d - 1e-12).all()
+
+
+def test_vertex_pairs_are_the_hull_vertices_near_the_pair_with_their_own_rates(tiago, rng):
+    """With a vertex band, each polytope part near an obstacle adds its vertices within the band of its distance
+    (not its witness point): each is no nearer than the pair (coal's distance is the hull's smallest), at most the
+    band farther, and its Jacobian is the rate of the vertex's distance (central differences, step h = 1e-6: a vertex
+    is a material point and its distance to the prism is C1 outside it; d'' jumps where the vertex crosses between
+    the prism's face, edge and corner regions, so the truncation is up to h |jump| / 2, rounding 1e-10 / h; measured
+    2.1e-6 at h = 1e-5 on a box edge: tolerance 1e-6 at h = 1e-6)."""
+    band, h, checked = 0.03, 1e-6, 0
+    for _ in range(6):
+        q, v = _state(tiago, rng, 1.5)
+        world = _world_near(tiago, rng, q)
+        dm = DistanceModel(tiago, world, DistanceOptions(influence_m=0.5, vertex_band_m=band, self_collision=False))
+        cl = dm.evaluate(q, v)
+        plain = DistanceModel(tiago, world, DistanceOptions(influence_m=0.5, self_collision=False)).evaluate(q, v)
+        assert [n for n, kind in zip(cl.names, cl.kinds) if kind != "vertex"] == list(plain.names)
+        pair_distance = dict(zip(plain.names, plain.distances_m))
+        plus, minus = (dm.evaluate(pin.integrate(tiago.model, q, s * h * v), v) for s in (1.0, -1.0))
+        plus_d, minus_d = dict(zip(plus.names, plus.distances_m)), dict(zip(minus.names, minus.distances_m))
+        for k in np.flatnonzero(np.array(cl.kinds) == "vertex"):
+            name = cl.names[k]
+            d_pair = pair_distance[(name[0].split(" vertex ")[0], name[1])]
+            assert d_pair - 1e-9 <= cl.distances_m[k] <= d_pair + band
+            if name in plus_d and name in minus_d:
+                fd = (plus_d[name] - minus_d[name]) / (2 * h)
+                assert cl.jacobians[k] @ v == pytest.approx(fd, abs=1e-6), name
+                checked += 1
+    assert checked >= 10

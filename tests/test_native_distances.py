@@ -4,7 +4,8 @@ The module (``distances.cpp``) runs coal's C++ library, the one coal's Python bi
 the same points by the same qhull call, with the same prefilters and the same closed forms, so it finds the same
 pairs in the same order and agrees with the Python path to rounding: the arithmetic of the transforms, Jacobians
 and drifts differs only in its order. Tolerance 1e-12 (absolute, on quantities of order 1; measured <= 7e-15 over
-320 random states of four robots and 18650 pairs, and 2e-15 over 2000 states of the avoiding scenario).
+320 random states of four robots and 18650 pairs, <= 4.3e-14 with 225825 vertex pairs more, and 2e-15 over 2000
+states of the avoiding scenario).
 
 In CI (``MOBMAN_REQUIRE_NATIVE=1``) a missing build fails these tests instead of skipping them.
 """
@@ -20,7 +21,7 @@ import pytest
 
 from mobman.backends.native import library
 from mobman.backends.native.distances import NativeDistanceModel, distance_model
-from mobman.core.distances import DistanceModel, DistanceOptions, Footprint
+from mobman.core.distances import DistanceModel, DistanceOptions, Footprint, is_polytope
 from mobman.description import robots
 from mobman.description.obstacles import BoxObstacle, CylinderObstacle, load_world
 from mobman.errors import BuildError, InputError
@@ -75,20 +76,24 @@ def _assert_same(got, expected):
 
 @pytest.mark.parametrize("name", ROBOTS)
 @pytest.mark.parametrize("footprint", [None, Footprint.rectangle((-0.35, 0.3), (-0.3, 0.3))], ids=["urdf", "box"])
-def test_the_compiled_pairs_are_the_python_pairs(request, rng, name, footprint):
+@pytest.mark.parametrize("band", [None, 0.05], ids=["pairs", "vertices"])
+def test_the_compiled_pairs_are_the_python_pairs(request, rng, name, footprint, band):
     """Every pair, its witness points, normal, Jacobian and drift, at random states (the robot's own footprint, a
-    disk for TIAGo, and a rectangle), footprint, obstacle and self pairs, apart and overlapping."""
+    disk for TIAGo, and a rectangle), footprint, obstacle, self and (with a band) vertex pairs, apart and
+    overlapping."""
     robot = request.getfixturevalue(name)
     kinds = set()
     for _ in range(6):
         q, v = _state(robot, rng)
         world = _world(robot, rng, q)
-        options = DistanceOptions(influence_m=1.0, footprint=footprint)
+        options = DistanceOptions(influence_m=1.0, footprint=footprint, vertex_band_m=band)
         expected = DistanceModel(robot, world, options).evaluate(q, v)
         _assert_same(NativeDistanceModel(robot, world, options).evaluate(q, v), expected)
         kinds |= set(expected.kinds)
         kinds |= {"overlap"} if (expected.distances_m < 0).any() else set()
-    assert {"footprint", "obstacle", "self"} <= kinds
+    layout = DistanceModel(robot).layout()
+    polytopes = any(is_polytope(layout.parts[i].shape) for i in layout.near_parts)  # the paper arm's are cylinders
+    assert {"footprint", "obstacle", "self"} | ({"vertex"} if band and polytopes else set()) <= kinds
 
 
 def test_one_model_follows_the_state_from_call_to_call(tiago, rng):

@@ -22,6 +22,14 @@ within the margin of an obstacle, the arm's rows relax the end-effector task ins
 the margin; the log counts the binding rows (``clearance_rows``), and the run reports it
 (:class:`mobman.errors.PathBlockedWarning`).
 
+**Vertex rows.** An arm part is a convex hull of meshes: d is the smallest of its vertices' distances when a vertex
+is nearest, and as the part turns the nearest vertex changes and d' jumps down, which a barrier on d sees only after
+the fact. Pressed by a blocked path, a redundant arm keeps turning its hand, and the margin wears away at each
+change (TIAGo's hand ended 10.6 mm from a wall with the pair's row alone). So each vertex within ``vertex_band_m`` of
+its part's distance also has a row (C1) of its own, with the obstacle margin and the arm's rate
+(:class:`mobman.core.distances.DistanceModel`'s vertex pairs): the vertex that becomes the nearest is already held
+(the same hand then stays at the 0.05 m margin to 11 um).
+
 **The detour of Pr's target.** The rows are a safety filter, not a planner. The footprint's row can only brake
 the platform: for a round footprint centred on the wheel axle (TIAGo's) the heading does not enter d' at all,
 so at second order the row slows the platform but never turns it. Where Pr's task pulls the platform straight
@@ -80,6 +88,8 @@ class ClearanceOptions:
             (the default, 20 1/s) leaves less to catch up.
         self_collision: whether the self pairs are rows.
         detour: whether Pr's target is pushed out of the grown obstacles (C2, C3).
+        vertex_band_m: each polytope part of the arm near an obstacle also has a row per vertex within this band of
+            its distance [m] (the vertex rows below); None: none.
     """
 
     margin_m: float = 0.05
@@ -90,6 +100,7 @@ class ClearanceOptions:
     arm_barrier_rate: float = 20.0
     self_collision: bool = True
     detour: bool = True
+    vertex_band_m: float | None = 0.02
 
     def __post_init__(self) -> None:
         for name in ("margin_m", "self_margin_m"):
@@ -102,6 +113,8 @@ class ClearanceOptions:
         arm = finite_float("arm_influence_m", self.arm_influence_m, positive=True)
         if arm <= max(self.margin_m, self.self_margin_m):
             raise InputError(f"arm_influence_m ({arm} m) must exceed both margins")
+        if self.vertex_band_m is not None:
+            finite_float("vertex_band_m", self.vertex_band_m, nonnegative=True)
         for name in ("self_collision", "detour"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"{name} must be True or False, got {getattr(self, name)!r}")
@@ -117,6 +130,7 @@ class ClearanceOptions:
             "arm_barrier_rate_1_s": self.arm_barrier_rate,
             "self_collision": self.self_collision,
             "detour": self.detour,
+            "vertex_band_m": self.vertex_band_m,
         }
 
 

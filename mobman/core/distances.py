@@ -16,9 +16,17 @@ Three kinds of pairs are measured (:meth:`DistanceModel.evaluate`):
   obstacle's floor shape, in closed form in the floor plane (both are vertical prisms from the floor).
 * ``"obstacle"``: each arm part against each obstacle (coal's signed distance between the part's
   shape and the obstacle's cylinder or box).
+* ``"vertex"`` (with a vertex band, below): vertices of an arm or torso polytope near an obstacle.
 * ``"self"``: each arm part against each part of another joint body, except the ignored pairs
   (:attr:`DistanceModel.ignored_pairs`: adjacent bodies, pairs closer than ``contact_margin_m`` at the
   reference posture, and the caller's).
+
+**Vertex pairs** (``DistanceOptions.vertex_band_m``): a polytope part (a convex hull or a box) against an
+obstacle has one distance, the smallest over its vertices when a vertex is nearest; as the part turns, the nearest
+vertex changes and d' jumps (d is the minimum of smooth functions). With a band, each vertex within the band of the
+pair's distance (but the pair's own witness point) is a ``"vertex"`` pair of its own: the vertex, a material point
+of the part, against the obstacle's prism, in closed form (:func:`prism_witnesses`), with a rate that is continuous
+while it stays outside the prism. A barrier on each keeps the vertex that becomes the nearest one already in hand.
 
 For a pair (A, B) with witness points p_a on A and p_b on B and the unit normal n from A to B,
 d = n . (p_b - p_a), and
@@ -64,6 +72,8 @@ _CIRCLE_POINTS = 64
 #: slowly: J_d v is then off by up to about 1e-4 of |v| (measured), and a tighter tolerance costs more time
 #: than it gains (1e-12: 40 % slower, still 3e-5).
 GJK_TOLERANCE = 1e-9
+#: A vertex pair is left out when its vertex is within this of its pair's witness point [m]: the same row twice.
+VERTEX_SEPARATION_M = 1e-6
 
 
 class CylinderLike(Protocol):
@@ -312,6 +322,16 @@ def convex_hull(points_m: FloatArray) -> Any:
     return coal.Convex.convexHull(points, False, "Qt")
 
 
+def is_polytope(shape: Any) -> bool:
+    """Whether the coal shape is a polytope (a convex hull or a box), whose vertices give vertex pairs."""
+    return isinstance(shape, (coal.ConvexBase, coal.Box))
+
+
+def vertex_pair_name(part: str, vertex: int) -> str:
+    """The name of the vertex pair of vertex ``vertex`` of part ``part`` (its side A)."""
+    return f"{part} vertex {vertex}"
+
+
 def _convex(go: Any) -> tuple[Any, FloatArray | None]:
     """The geometry object's shape, a mesh replaced by the convex hull of its hull's vertices, and those vertices."""
     shape = go.geometry
@@ -441,6 +461,9 @@ class DistanceOptions:
         self_collision: False: no self pairs are measured.
         arm_influence_m: the influence distance of the obstacle and self pairs [m] (> 0; default ``influence_m``):
             the footprint's pairs are closed forms, cheap at any range, the others are coal's GJK.
+        vertex_band_m: None (the default): one pair per (part, obstacle). A distance [m] (>= 0): each polytope part
+            (a convex hull or a box) within the influence of an obstacle also gives one ``"vertex"`` pair per vertex
+            of it within this band of the pair's distance (module docstring, "Vertex pairs").
     """
 
     influence_m: float = 0.3
@@ -450,9 +473,12 @@ class DistanceOptions:
     footprint: Footprint | None = None
     self_collision: bool = True
     arm_influence_m: float | None = None
+    vertex_band_m: float | None = None
 
     def __post_init__(self) -> None:
         finite_float("influence_m", self.influence_m, positive=True)
+        if self.vertex_band_m is not None:
+            finite_float("vertex_band_m", self.vertex_band_m, nonnegative=True)
         if self.arm_influence_m is not None:
             finite_float("arm_influence_m", self.arm_influence_m, positive=True)
         finite_float("contact_margin_m", self.contact_margin_m, nonnegative=True)
@@ -724,6 +750,23 @@ def _prism_distances(points: FloatArray, prisms: _Prisms) -> FloatArray:
     return out
 
 
+def prism_witnesses(points_m: FloatArray, prisms: _Prisms, k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """For each of ``points_m`` (M, 3) in W [m]: its distance D to prism k of ``prisms`` [m] (0 inside, as
+    :func:`_prism_distances`), the prism's point nearest to it (M, 3) [m] and the unit normal from the point to that
+    nearest point (M, 3) (undefined, NaN, inside)."""
+    centre, rotation = prisms.centre_m[k, 0], prisms.rotation[k]
+    local = (points_m - centre) @ rotation
+    outside = np.maximum(np.abs(local) - prisms.half_m[k, 0], 0.0)
+    planar = np.hypot(outside[:, 0], outside[:, 1])
+    floor = np.maximum(planar - prisms.radius_m[k, 0], 0.0)
+    gap = np.copysign(outside, local)  # from the nearest point to the point, in the prism's axes
+    gap[:, :2] *= np.divide(floor, planar, out=np.zeros_like(planar), where=planar > 0.0)[:, None]
+    distance = np.hypot(floor, outside[:, 2])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        normal = -(gap @ rotation.T) / distance[:, None]
+    return distance, (local - gap) @ rotation.T + centre, normal
+
+
 class _FloorShape(NamedTuple):
     """An obstacle's floor shape in W (:func:`obstacle_floor_shape`: a convex polygon grown by a radius), with what
     a round footprint's closed forms need of it.
@@ -793,6 +836,7 @@ class DistanceLayout(NamedTuple):
         influence_m: the footprint pairs' influence distance [m].
         arm_influence_m: the obstacle and self pairs' influence distance [m].
         obstacle_names: ``"obstacle <i>"`` of each obstacle.
+        vertex_band_m: the band of the vertex pairs [m], None without them.
     """
 
     parts: tuple[_Part, ...]
@@ -807,6 +851,7 @@ class DistanceLayout(NamedTuple):
     influence_m: float
     arm_influence_m: float
     obstacle_names: tuple[str, ...]
+    vertex_band_m: float | None
 
 
 class DistanceModel:
@@ -846,6 +891,7 @@ class DistanceModel:
         self._part_radius = np.array([p.sphere_radius for p in self._parts])
         self._supports = _support_masks(robot.model)
         self._arm_influence = self.options.arm_influence_m or self.options.influence_m
+        self._vertex_band = self.options.vertex_band_m
         self._prepare_evaluation()
 
     def _prepare_evaluation(self) -> None:
@@ -887,6 +933,7 @@ class DistanceModel:
             tuple(self._parts), tuple(self._obstacle_shapes), self._prisms, tuple(self._floor_shapes),
             self._near_obstacle_ids.copy(), self._near_obstacle_reach.copy(), self.self_pairs, self._self_reach2.copy(),
             self._supports.copy(), self.options.influence_m, self._arm_influence, tuple(self._obstacle_names),
+            self._vertex_band,
         )  # fmt: skip
 
     def _candidate_self_pairs(self) -> list[tuple[int, int]]:
@@ -1019,8 +1066,36 @@ class DistanceModel:
             d = coal.distance(part.shape, self._transform(i, placed), shape, pose, request, result)
             if d <= influence:
                 name = self._obstacle_names[k]
-                out.append(_Witness("obstacle", part.name, name, part.joint, 0, d, *_coal_witness(d, result)))
+                witness = _Witness("obstacle", part.name, name, part.joint, 0, d, *_coal_witness(d, result))
+                out.append(witness)
+                if self._vertex_band is not None and is_polytope(part.shape):
+                    out += self._vertex_pairs(part, k, witness, self._vertex_band)
         return out, distances.size - len(obstacle_ids)
+
+    def _vertex_pairs(self, part: _Part, k: int, pair: _Witness, band: float) -> list[_Witness]:
+        """The vertices of the polytope ``part`` outside obstacle ``k`` and within ``band`` [m] of ``pair``'s distance,
+        but the pair's own witness point, as ``"vertex"`` pairs (point to prism, closed form)."""
+        placement = self._data.oMi[part.joint]
+        points = part.points @ placement.rotation.T + placement.translation
+        distance, nearest, normal = prism_witnesses(points, self._prisms, k)
+        near = (distance > 0.0) & (distance <= pair.distance_m + band)
+        near &= np.einsum("ij,ij->i", points - pair.point_a_m, points - pair.point_a_m) > VERTEX_SEPARATION_M**2
+        name = self._obstacle_names[k]
+        return [
+            _Witness(
+                "vertex",
+                vertex_pair_name(part.name, i),
+                name,
+                part.joint,
+                0,
+                float(distance[i]),
+                points[i],
+                nearest[i],
+                normal[i],
+                points[i],
+            )  # fmt: skip
+            for i in near.nonzero()[0].tolist()
+        ]
 
     def _self_collision_pairs(self, centres: FloatArray, placed: set[int]) -> tuple[list[_Witness], int]:
         """The self pairs, prefiltered by the parts' bounding spheres (``centres``: their centres in W [m])."""

@@ -235,7 +235,7 @@ def clearance_model(
     (:func:`mobman.backends.native.distances.distance_model`)."""
     options = DistanceOptions(
         influence_m=clearance.influence_m, self_collision=clearance.self_collision,
-        arm_influence_m=clearance.arm_influence_m,
+        arm_influence_m=clearance.arm_influence_m, vertex_band_m=clearance.vertex_band_m,
     )  # fmt: skip
     return distance_model(robot, world.obstacles, options, backend)
 

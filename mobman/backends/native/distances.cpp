@@ -10,6 +10,8 @@
 //   J_d = n^T (J_pb - J_pa)                       (nv,)
 //   drift = n^T (a_pb - a_pa) at zero joint acceleration
 //
+// and, with a vertex band, the vertex pairs of each polytope part near an obstacle (point to prism, closed form)
+//
 // computed as mobman/core/distances.py computes them (the same prefilters, the same pair order, the same closed
 // forms for the footprint, coal's GJK for the other pairs), pinned by tests/test_native_distances.py.
 //
@@ -18,8 +20,9 @@
 // allocates are freed here).
 //
 // Python interface (pybind11, module _distances):
-//   Distances(nv, supports, influence, arm_influence, gjk_tolerance, footprint_vertices, footprint_radius)
-//   Distances.add_part      one collision part (joint, placement, shape, bounding sphere)
+//   Distances(nv, supports, influence, arm_influence, gjk_tolerance, footprint_vertices, footprint_radius,
+//             vertex_band, vertex_separation)
+//   Distances.add_part      one collision part (joint, placement, shape, bounding sphere, polytope vertices)
 //   Distances.add_obstacle  one obstacle (coal shape, prism, floor shape)
 //   Distances.set_pairs     the arm and torso parts near obstacles and the self pairs, with their reaches
 //   Distances.evaluate      the pairs at (oMi, J, dJ, v)
@@ -54,7 +57,7 @@ using ColumnArray = py::array_t<double, py::array::f_style | py::array::forcecas
 using IntArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
 using OutArray = py::array_t<double>;
 
-enum PairKind { FOOTPRINT = 0, OBSTACLE = 1, SELF = 2 };
+enum PairKind { FOOTPRINT = 0, OBSTACLE = 1, SELF = 2, VERTEX = 3 };
 enum ShapeKind { BOX = 0, SPHERE = 1, CYLINDER = 2, CONVEX = 3 };
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -94,6 +97,7 @@ struct Part {
   std::shared_ptr<coal::CollisionGeometry> shape;
   Vector3d sphere_centre;                      // bounding sphere, in the joint frame [m]
   double sphere_radius;
+  std::vector<Vector3d> vertices;              // a polytope's vertices in the joint frame (vertex pairs) [m]
 };
 
 // a 2-D convex polygon (counter-clockwise) grown by a radius, with its outward edge normals
@@ -114,7 +118,7 @@ struct Obstacle {
 
 // one measured pair before its Jacobian (the _Witness of distances.py)
 struct Witness {
-  int kind, index_a, index_b, joint_a, joint_b;
+  int kind, index_a, index_b, vertex, joint_a, joint_b;
   double distance;
   Vector3d point_a, point_b, normal, material_a;
 };
@@ -198,9 +202,11 @@ CoreDistance core_distance(const std::vector<Vector2d>& pa, const std::vector<Ve
 // ------------------------------------------------------------------------------------------ the model
 class Distances {
  public:
+  // vertex_band < 0: no vertex pairs
   Distances(int nv, const InArray& supports, double influence, double arm_influence, double gjk_tolerance,
-            const InArray& footprint_vertices, double footprint_radius)
-      : nv_(nv), influence_(influence), arm_influence_(arm_influence), footprint_radius_(footprint_radius) {
+            const InArray& footprint_vertices, double footprint_radius, double vertex_band, double vertex_separation)
+      : nv_(nv), influence_(influence), arm_influence_(arm_influence), footprint_radius_(footprint_radius),
+        vertex_band_(vertex_band), vertex_separation2_(vertex_separation * vertex_separation) {
     if (nv <= 0) throw std::invalid_argument("nv must be positive");
     if (supports.ndim() != 2 || supports.shape(1) != nv)
       throw std::invalid_argument("supports must have shape (njoints, nv), got " + shape_of(supports));
@@ -214,9 +220,10 @@ class Distances {
   }
 
   // kind: ShapeKind; size: a box's full lengths, a sphere's (radius, 0, 0), a cylinder's (radius, full length, 0);
-  // points (K, 3): a convex part's vertices in its own frame (its hull is rebuilt from them by coal's qhull)
+  // points (K, 3): a convex part's vertices in its own frame (its hull is rebuilt from them by coal's qhull);
+  // vertices (V, 3): a polytope part's vertices in the joint frame, for its vertex pairs (none: no vertex pairs)
   void add_part(int joint, const InArray& placement, int kind, const InArray& size, const InArray& points,
-                const InArray& sphere_centre, double sphere_radius) {
+                const InArray& sphere_centre, double sphere_radius, const InArray& vertices) {
     if (joint < 0 || joint >= njoints_) throw std::invalid_argument("part joint out of range");
     const double* s = sized(size, 3, "size");
     std::shared_ptr<coal::CollisionGeometry> shape;
@@ -228,8 +235,12 @@ class Distances {
       default: throw std::invalid_argument("unknown shape kind " + std::to_string(kind));
     }
     const double* c = sized(sphere_centre, 3, "sphere_centre");
+    if (vertices.size() % 3) throw std::invalid_argument("vertices must have shape (V, 3), got " + shape_of(vertices));
+    std::vector<Vector3d> corners;
+    for (py::ssize_t i = 0; i < vertices.size() / 3; ++i)
+      corners.push_back(Vector3d(vertices.data()[3 * i], vertices.data()[3 * i + 1], vertices.data()[3 * i + 2]));
     parts_.push_back({joint, placement_from(sized(placement, 16, "placement")), shape, Vector3d(c[0], c[1], c[2]),
-                      sphere_radius});
+                      sphere_radius, std::move(corners)});
   }
 
   // kind: 0 a cylinder (size: radius, height), 1 a box (size: x, y and z lengths); placement: the coal shape's;
@@ -331,19 +342,46 @@ class Distances {
     return transforms_[i];
   }
 
-  // coal's signed distance of parts or obstacles, and its witness points and normal (_coal_witness)
-  void coal_pair(int kind, int a, int b, int joint_a, int joint_b, const coal::CollisionGeometry* s1,
+  // coal's signed distance of parts or obstacles, and its witness points and normal (_coal_witness); whether the
+  // pair is within the influence
+  bool coal_pair(int kind, int a, int b, int joint_a, int joint_b, const coal::CollisionGeometry* s1,
                  const coal::Transform3s& t1, const coal::CollisionGeometry* s2, const coal::Transform3s& t2,
                  double influence) {
     result_.clear();
     const double d = coal::distance(s1, t1, s2, t2, request_, result_);
-    if (!(d <= influence)) return;
+    if (!(d <= influence)) return false;
     const Vector3d p1 = result_.nearest_points[0], p2 = result_.nearest_points[1];
     const Vector3d gap = p2 - p1;
     const double length = gap.norm();
     Vector3d n = length > 1e-9 && d > 0.0 ? Vector3d(gap / length) : Vector3d(result_.normal);
     n /= n.norm();
-    found_.push_back({kind, a, b, joint_a, joint_b, d, p1, p2, n, p1});
+    found_.push_back({kind, a, b, -1, joint_a, joint_b, d, p1, p2, n, p1});
+    return true;
+  }
+
+  // the vertex pairs of part i against obstacle k, after their pair (the last one found): _vertex_pairs
+  void vertex_pairs(int i, int k) {
+    const Witness pair = found_.back();
+    const Part& part = parts_[i];
+    const Obstacle& o = obstacles_[k];
+    const Placement& jp = joints_[part.joint];
+    for (size_t v = 0; v < part.vertices.size(); ++v) {
+      const Vector3d p = jp.R * part.vertices[v] + jp.t;
+      const Vector3d local = o.prism_axes.transpose() * (p - o.prism_centre);
+      const Vector3d outside = (local.cwiseAbs() - o.prism_half).cwiseMax(0.0);
+      const double planar = std::hypot(outside.x(), outside.y());
+      const double floor = std::max(planar - o.prism_radius, 0.0);
+      Vector3d gap(std::copysign(outside.x(), local.x()), std::copysign(outside.y(), local.y()),
+                   std::copysign(outside.z(), local.z()));
+      const double scale = planar > 0.0 ? floor / planar : 0.0;
+      gap.x() *= scale, gap.y() *= scale;
+      const double distance = std::hypot(floor, outside.z());
+      if (!(distance > 0.0 && distance <= pair.distance + vertex_band_)) continue;
+      if (!((p - pair.point_a).squaredNorm() > vertex_separation2_)) continue;
+      const Vector3d nearest = o.prism_axes * (local - gap) + o.prism_centre;
+      const Vector3d normal = -(o.prism_axes * gap) / distance;
+      found_.push_back({VERTEX, i, k, static_cast<int>(v), part.joint, 0, distance, p, nearest, normal, p});
+    }
   }
 
   void footprint_pairs() {
@@ -360,7 +398,7 @@ class Distances {
       const double d = c.distance - footprint_radius_ - shape.radius;
       if (!(d <= influence_)) continue;
       const Vector2d pa = c.witness_a + footprint_radius_ * c.normal, pb = c.witness_b - shape.radius * c.normal;
-      found_.push_back({FOOTPRINT, -1, static_cast<int>(k), 1, 0, d, Vector3d(pa.x(), pa.y(), 0.0),
+      found_.push_back({FOOTPRINT, -1, static_cast<int>(k), -1, 1, 0, d, Vector3d(pa.x(), pa.y(), 0.0),
                         Vector3d(pb.x(), pb.y(), 0.0), Vector3d(c.normal.x(), c.normal.y(), 0.0),
                         Vector3d(c.witness_a.x(), c.witness_a.y(), 0.0)});
     }
@@ -383,8 +421,9 @@ class Distances {
         const int i = near_[m];
         if (!(prism_distance(centres_[i], o) <= near_reach_[m])) continue;
         ++near_count;
-        coal_pair(OBSTACLE, i, static_cast<int>(k), parts_[i].joint, 0, parts_[i].shape.get(), transform(i),
-                  o.shape.get(), o.placement, arm_influence_);
+        const bool within = coal_pair(OBSTACLE, i, static_cast<int>(k), parts_[i].joint, 0, parts_[i].shape.get(),
+                                      transform(i), o.shape.get(), o.placement, arm_influence_);
+        if (within && vertex_band_ >= 0.0 && !parts_[i].vertices.empty()) vertex_pairs(i, static_cast<int>(k));
       }
     }
     return static_cast<int>(obstacles_.size() * near_.size()) - near_count;
@@ -440,17 +479,18 @@ class Distances {
 
   py::tuple finish(const double* j, const double* dj, const double* v, int skipped) {
     const py::ssize_t m = static_cast<py::ssize_t>(found_.size());
-    IntArray kinds(m), a_index(m), b_index(m);
+    IntArray kinds(m), a_index(m), b_index(m), vertex_index(m);
     OutArray distance(m), points_a({m, py::ssize_t(3)}), points_b({m, py::ssize_t(3)}), normals({m, py::ssize_t(3)});
     OutArray jacobians({m, static_cast<py::ssize_t>(nv_)}), drifts(m);
     int *kind = kinds.mutable_data(), *ia = a_index.mutable_data(), *ib = b_index.mutable_data();
+    int* iv = vertex_index.mutable_data();
     double *dist = distance.mutable_data(), *pa = points_a.mutable_data(), *pb = points_b.mutable_data();
     double *nn = normals.mutable_data(), *rows = jacobians.mutable_data(), *drift = drifts.mutable_data();
     std::fill(rows, rows + m * nv_, 0.0);
     double motion[12];
     for (py::ssize_t k = 0; k < m; ++k) {
       const Witness& w = found_[k];
-      kind[k] = w.kind, ia[k] = w.index_a, ib[k] = w.index_b, dist[k] = w.distance;
+      kind[k] = w.kind, ia[k] = w.index_a, ib[k] = w.index_b, iv[k] = w.vertex, dist[k] = w.distance;
       for (int c = 0; c < 3; ++c) pa[3 * k + c] = w.point_a[c], pb[3 * k + c] = w.point_b[c], nn[3 * k + c] = w.normal[c];
       double* row = rows + k * nv_;
       body_motion(w.joint_a, j, dj, v, motion);
@@ -459,11 +499,12 @@ class Distances {
       const double acc_b = along_normal(w.normal, w.point_b, motion, w.joint_b, j, 1.0, row);
       drift[k] = acc_b - acc_a;
     }
-    return py::make_tuple(kinds, a_index, b_index, distance, points_a, points_b, normals, jacobians, drifts, skipped);
+    return py::make_tuple(kinds, a_index, b_index, vertex_index, distance, points_a, points_b, normals, jacobians, drifts,
+                          skipped);
   }
 
   int nv_, njoints_ = 0;
-  double influence_, arm_influence_, footprint_radius_;
+  double influence_, arm_influence_, footprint_radius_, vertex_band_, vertex_separation2_;
   std::vector<double> supports_;  // (njoints, nv), row-major
   std::vector<Vector2d> footprint_;
   std::vector<Part> parts_;
@@ -489,18 +530,19 @@ PYBIND11_MODULE(_distances, m) {
   m.attr("FOOTPRINT") = static_cast<int>(FOOTPRINT);
   m.attr("OBSTACLE") = static_cast<int>(OBSTACLE);
   m.attr("SELF") = static_cast<int>(SELF);
+  m.attr("VERTEX") = static_cast<int>(VERTEX);
   m.attr("SHAPE_KINDS") = py::make_tuple(static_cast<int>(BOX), static_cast<int>(SPHERE), static_cast<int>(CYLINDER),
                                          static_cast<int>(CONVEX));
   using py::arg;
   py::class_<Distances>(m, "Distances", py::module_local(), "The collision parts, obstacles and pairs of one robot")
-      .def(py::init<int, const InArray&, double, double, double, const InArray&, double>(), arg("nv"),
-           arg("supports"), arg("influence"), arg("arm_influence"), arg("gjk_tolerance"), arg("footprint_vertices"),
-           arg("footprint_radius"))
+      .def(py::init<int, const InArray&, double, double, double, const InArray&, double, double, double>(),
+           arg("nv"), arg("supports"), arg("influence"), arg("arm_influence"), arg("gjk_tolerance"),
+           arg("footprint_vertices"), arg("footprint_radius"), arg("vertex_band"), arg("vertex_separation"))
       .def("add_part", &Distances::add_part, arg("joint"), arg("placement"), arg("kind"), arg("size"), arg("points"),
-           arg("sphere_centre"), arg("sphere_radius"))
+           arg("sphere_centre"), arg("sphere_radius"), arg("vertices"))
       .def("add_obstacle", &Distances::add_obstacle, arg("kind"), arg("size"), arg("placement"), arg("prism"),
            arg("floor_vertices"), arg("floor_radius"))
       .def("set_pairs", &Distances::set_pairs, arg("near"), arg("near_reach"), arg("self"), arg("self_reach2"))
       .def("evaluate", &Distances::evaluate, arg("oMi"), arg("J"), arg("dJ"), arg("v"),
-           "(kinds, a, b, d, p_a, p_b, n, J_d, drift, skipped)");
+           "(kinds, a, b, vertex, d, p_a, p_b, n, J_d, drift, skipped)");
 }

@@ -28,17 +28,21 @@ from mobman.backends.native import library
 from mobman.backends.native.model import BACKENDS, Backend
 from mobman.core.distances import (
     GJK_TOLERANCE,
+    VERTEX_SEPARATION_M,
     Clearances,
     DistanceLayout,
     DistanceModel,
     DistanceOptions,
     ObstacleLike,
+    is_polytope,
+    vertex_pair_name,
 )
 from mobman.core.model import MobileManipulator
 from mobman.errors import BuildError, InputError, ModelError
 
-#: the pair kinds of the module's codes (FOOTPRINT, OBSTACLE, SELF)
-_KINDS = ("footprint", "obstacle", "self")
+#: the pair kinds of the module's codes (FOOTPRINT, OBSTACLE, SELF, VERTEX)
+_KINDS = ("footprint", "obstacle", "self", "vertex")
+_SELF, _VERTEX = 2, 3
 
 
 def _shape_code(kernels: Any, shape: Any, hull_input: FloatArray | None) -> tuple[int, FloatArray, FloatArray]:
@@ -92,15 +96,18 @@ class NativeDistanceModel(DistanceModel):
         super().__init__(robot, obstacles, options)
         layout = self.layout()
         model = robot.model
+        band = -1.0 if layout.vertex_band_m is None else layout.vertex_band_m
         self._kernel = kernels.Distances(
             int(model.nv), layout.supports, layout.influence_m, layout.arm_influence_m, GJK_TOLERANCE,
-            np.asarray(self.footprint.vertices_m, dtype=float), self.footprint.radius_m,
+            np.asarray(self.footprint.vertices_m, dtype=float), self.footprint.radius_m, band, VERTEX_SEPARATION_M,
         )  # fmt: skip
         for part in layout.parts:
             kind, size, points = _shape_code(kernels, part.shape, part.hull_input)
+            vertices = part.points if is_polytope(part.shape) else np.zeros((0, 3))
             self._kernel.add_part(
-                part.joint, part.placement.homogeneous, kind, size, points, part.sphere_center, part.sphere_radius
-            )
+                part.joint, part.placement.homogeneous, kind, size, points, part.sphere_center, part.sphere_radius,
+                vertices,
+            )  # fmt: skip
         for obstacle, (shape, placement, _, _), floor, k in zip(
             self.obstacles, layout.obstacles, layout.floor_shapes, range(len(self.obstacles))
         ):
@@ -109,25 +116,31 @@ class NativeDistanceModel(DistanceModel):
         self._kernel.set_pairs(layout.near_parts.astype(np.int32), layout.near_reach_m, pairs, layout.self_reach2_m2)
         self._names = (("footprint", *self.part_names), layout.obstacle_names, self.part_names)
         self._placements = _joint_placements(self._data, int(model.njoints))
-        self._labels: dict[tuple[bytes, bytes, bytes], tuple[tuple[str, ...], tuple[tuple[str, str], ...]]] = {}
+        self._labels: dict[tuple[bytes, ...], tuple[tuple[str, ...], tuple[tuple[str, str], ...]]] = {}
 
     def evaluate(self, q: FloatArray, v: FloatArray) -> Clearances:
         """:meth:`DistanceModel.evaluate`, compiled."""
         model, data = self.robot.model, self._data
         pin.computeJointJacobiansTimeVariation(model, data, q, v)  # placements, J and its rate
-        kinds, a, b, d, pa, pb, n, jac, drift, skipped = self._kernel.evaluate(self._placements, data.J, data.dJ, v)
-        key = (kinds.tobytes(), a.tobytes(), b.tobytes())
+        kinds, a, b, vertex, d, pa, pb, n, jac, drift, skipped = self._kernel.evaluate(
+            self._placements, data.J, data.dJ, v
+        )
+        key = (kinds.tobytes(), a.tobytes(), b.tobytes(), vertex.tobytes())
         labels = self._labels.get(key)
         if labels is None:  # the sets of pairs within influence recur from period to period
-            labels = self._labels[key] = self._pair_labels(kinds, a, b)
+            labels = self._labels[key] = self._pair_labels(kinds, a, b, vertex)
         return Clearances(*labels, d, pa, pb, n, jac, drift, skipped)
 
-    def _pair_labels(self, kinds: Any, a: Any, b: Any) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
-        """The kinds and names of the pairs the module returned (its kind codes and part or obstacle indices)."""
+    def _pair_labels(
+        self, kinds: Any, a: Any, b: Any, vertex: Any
+    ) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
+        """The kinds and names of the pairs the module returned (its kind codes, part or obstacle indices and vertex
+        indices), as :meth:`DistanceModel.evaluate` names them."""
         first, obstacle_names, part_names = self._names
         names = []
-        for kind, i, k in zip(kinds.tolist(), a.tolist(), b.tolist()):
-            names.append((first[i + 1], obstacle_names[k] if kind < 2 else part_names[k]))
+        for kind, i, k, corner in zip(kinds.tolist(), a.tolist(), b.tolist(), vertex.tolist()):
+            name_a = first[i + 1] if kind != _VERTEX else vertex_pair_name(part_names[i], corner)
+            names.append((name_a, part_names[k] if kind == _SELF else obstacle_names[k]))
         return tuple(_KINDS[k] for k in kinds.tolist()), tuple(names)
 
 
