@@ -60,7 +60,8 @@ def test_the_qp_returns_the_unconstrained_input_when_no_limit_binds(tiago_law, r
         lo, hi = law.soft_bounds(nu, coords)
         soft_now = law._soft_matrix.dot(out.u)
         assert np.all(soft_now >= lo) and np.all(soft_now <= hi)  # u* is feasible here
-        delta, violation, _ = law._solve_qp(big_h, bias, out.u, out.outputs.phi, lo - soft_now, hi - soft_now)
+        tau_star = big_h.dot(out.u) + bias
+        delta, violation, _ = law._solve_qp(big_h, tau_star, out.outputs.phi, lo - soft_now, hi - soft_now)
         assert np.abs(delta).max() <= 1e-9 * max(1.0, np.abs(out.u).max())
         assert violation == 0.0
         u, tau, relaxation = law.apply(out.u, out.tau, out.outputs.phi, nu, coords, inertia)

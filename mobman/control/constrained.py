@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from mobman._types import FloatArray, IntArray
 from mobman._validation import finite_float
@@ -233,9 +234,18 @@ class LimitedInput:
         self._excess = np.empty((2, ne + ns))  # (lo - values; values - hi)
         self._signed_tolerance = np.array([[-o.tolerance], [o.tolerance]])
         # the QP: constant input term of the Hessian, constraint matrix [H_effort; soft], bounds, zero gradient
-        self._input_term = o.input_weight * np.eye(n)
+        self._input_term = 2.0 * o.input_weight * np.eye(n)
+        weights = [o.end_effector_weight] * self.dims + [o.reference_point_weight] * 2
+        self._task_weights = 2.0 * np.array(weights)
         self._a = np.vstack([np.zeros((ne, n)), self._soft_matrix])
-        self._qp_lower, self._qp_upper = np.empty(ne + ns), np.empty(ne + ns)
+        # the QP's rows (A, lower, upper, sense): effort and soft rows, then room for clearance rows
+        self._n_fixed_rows = ne + ns
+        self._qp_buffers: tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int32]] = (
+            self._a.copy(),
+            np.empty(ne + ns),
+            np.full(ne + ns, 1e30),
+            np.zeros(ne + ns, dtype=np.int32),
+        )
         self._zero = np.zeros(n)
 
     # ------------------------------------------------------------------ the bounds of the rows
@@ -302,7 +312,7 @@ class LimitedInput:
         big_h = inertia()
         bias = tau_star - big_h.dot(u_star)
         lo, hi = self._soft_lo - soft_now, self._soft_hi - soft_now
-        delta, violation, binding = self._solve_qp(big_h, bias, u_star, phi, lo, hi, extra, extra_now)
+        delta, violation, binding = self._solve_qp(big_h, tau_star, phi, lo, hi, extra, extra_now)
         u = u_star + delta
         tau = big_h.dot(u) + bias
         rows = self._effort_sel
@@ -331,8 +341,7 @@ class LimitedInput:
     def _solve_qp(
         self,
         big_h: FloatArray,
-        bias: FloatArray,
-        u_star: FloatArray,
+        tau_star: FloatArray,
         phi: FloatArray,
         soft_lo: FloatArray,
         soft_hi: FloatArray,
@@ -341,30 +350,23 @@ class LimitedInput:
     ) -> tuple[FloatArray, float, int]:
         """delta = u - u* of the QP (rows in delta), the largest soft-row violation and how many clearance rows
         bind (``extra``: the clearance rows, ``extra_now``: their values at u*)."""
-        o, d = self.options, self.dims
-        phi_e, phi_r = phi[:d], phi[d:]
-        # 2 (W_e Phi_e^T Phi_e + W_r Phi_r^T Phi_r + W_u I), in that order, in place
-        hessian = phi_e.T.dot(phi_e)
-        hessian *= o.end_effector_weight
-        pr_term = phi_r.T.dot(phi_r)
-        pr_term *= o.reference_point_weight
-        hessian += pr_term
+        o = self.options
+        # 2 (W_e Phi_e^T Phi_e + W_r Phi_r^T Phi_r + W_u I) = Phi^T (2 W) Phi + 2 W_u I
+        hessian = (phi.T * self._task_weights).dot(phi)
         hessian += self._input_term
-        hessian *= 2.0
         ne, rows = self._ne, self._effort_sel
-        tau_star_rows = (big_h.dot(u_star) + bias)[rows]
-        a, lower, upper = self._a, self._qp_lower, self._qp_upper
+        n_extra = 0 if extra is None or extra_now is None else len(extra_now)
+        a, lower, upper, sense = self._qp_rows(n_extra)
+        tau_star_rows = tau_star[rows]
         a[:ne] = big_h[rows]
         np.subtract(self._neg_effort, tau_star_rows, out=lower[:ne])
         np.subtract(self._effort, tau_star_rows, out=upper[:ne])
-        soft_lower, soft_upper = lower[ne:], upper[ne:]
-        _finite(soft_lo, out=soft_lower)
-        _finite(soft_hi, out=soft_upper)
-        if extra is not None and extra_now is not None:  # the clearance rows after the soft rows: a x >= lower - a u*
-            a = np.vstack([a, extra.matrix])
-            lower = np.concatenate([lower, _finite(extra.lower - extra_now)])
-            upper = np.concatenate([upper, np.full(len(extra_now), 1e30)])
-        sense = np.zeros(len(lower), dtype=np.int32)
+        n_rows = ne + len(self._soft_matrix)
+        _finite(soft_lo, out=lower[ne:n_rows])
+        _finite(soft_hi, out=upper[ne:n_rows])
+        if n_extra and extra is not None and extra_now is not None:  # after the soft rows: a x >= lower - a u*
+            a[n_rows:] = extra.matrix
+            _finite(np.subtract(extra.lower, extra_now, out=lower[n_rows:]), out=lower[n_rows:])
         zero = self._zero
         x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
         n_soft = len(self._soft_matrix)
@@ -386,11 +388,23 @@ class LimitedInput:
             max(largest(soft_rows - soft_upper, initial=0.0), largest(soft_lower - soft_rows, initial=0.0))
         )
         binding = 0
-        if extra_now is not None:
-            n_extra = len(extra_now)
+        if n_extra:
             gap = soft_rows[-n_extra:] - soft_lower[-n_extra:]
             binding = int(np.count_nonzero(gap <= o.tolerance * np.maximum(1.0, np.abs(soft_lower[-n_extra:]))))
         return x, violation, binding
+
+    def _qp_rows(self, n_extra: int) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int32]]:
+        """Views of the work arrays of the QP's rows, with ``n_extra`` clearance rows after the effort and soft rows:
+        (A, lower, upper, sense), the extra rows' upper bounds absent (1e30) and every sense 0 (hard)."""
+        fixed = self._n_fixed_rows
+        n = fixed + n_extra
+        if n > len(self._qp_buffers[1]):  # more clearance rows than ever: larger buffers, keeping the constant rows
+            a = np.vstack([self._qp_buffers[0][:fixed], np.zeros((2 * n - fixed, self._a.shape[1]))])
+            self._qp_buffers = (a, np.empty(2 * n), np.full(2 * n, 1e30), np.zeros(2 * n, dtype=np.int32))
+        a, lower, upper, sense = self._qp_buffers
+        upper[fixed:n] = 1e30
+        sense[:n] = 0
+        return a[:n], lower[:n], upper[:n], sense[:n]
 
 
 def _at_least(values: FloatArray, lower: FloatArray, tolerance: float) -> bool:
