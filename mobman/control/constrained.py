@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 from mobman._types import FloatArray, IntArray
 from mobman._validation import finite_float
 from mobman.control.clearance import ClearanceOptions, ClearanceRows, barrier_rows, detour_radius_m, pr_detour
-from mobman.control.gains import commanded_acceleration
+from mobman.control.gains import commanded_acceleration, compact_gain
 from mobman.control.linearizing import ControlOutput
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.distances import DistanceModel
@@ -483,6 +483,7 @@ class LimitedWholeBodyController:
         self.clearance = clearance or ClearanceOptions()
         self._detour_radius = 0.0
         self._zero2 = np.zeros(2)
+        self._kp_r, self._kd_r = compact_gain(base.kp_r), compact_gain(base.kd_r)  # as the base law multiplies them
         self._obstacles = () if distances is None else distances.obstacles
         if distances is not None and self.clearance.detour and distances.obstacles:
             pr = np.asarray(base.outputs.outputs[-1].offset_m[:2])
@@ -518,7 +519,7 @@ class LimitedWholeBodyController:
         base = self.base
         shift = np.zeros(len(state.y))
         zero = self._zero2  # Pr's PD of eq. (23) on the moved target adds Kp_r delta + Kd_r delta'
-        shift[base.dims :] = commanded_acceleration(base.kp_r, base.kd_r, delta, delta_rate, zero, zero, zero)
+        shift[base.dims :] = commanded_acceleration(self._kp_r, self._kd_r, delta, delta_rate, zero, zero, zero)
         du = base.solver(state.phi, shift)[0]
         big_h = inertia()
         return out.u + du, out.tau + big_h.dot(du), lambda: big_h, size

@@ -10,7 +10,7 @@ their locked values). Each geometry object is one *part*; a mesh part is replace
 the arm joints (and every joint they carry) are *arm parts*; the others (the platform body and the
 wheels) are *platform parts*.
 
-Three kinds of pairs are measured (:meth:`DistanceModel.evaluate`):
+The pairs measured (:meth:`DistanceModel.evaluate`):
 
 * ``"footprint"``: the platform's footprint (:class:`Footprint`, a 2-D shape in P) against each
   obstacle's floor shape, in closed form in the floor plane (both are vertical prisms from the floor).
@@ -499,7 +499,7 @@ class PairClearance(NamedTuple):
     """The distance of one pair (A, B) at one state; vectors in W.
 
     Attributes:
-        kind: ``"footprint"``, ``"obstacle"`` or ``"self"``.
+        kind: ``"footprint"``, ``"obstacle"``, ``"vertex"`` or ``"self"``.
         name_a, name_b: the robot's part (or ``"footprint"``), and the obstacle (``"obstacle <i>"``) or part.
         distance_m: signed distance d [m], negative when they overlap.
         point_a_m, point_b_m: witness points p_a on A and p_b on B (3,) [m].
@@ -521,10 +521,11 @@ class PairClearance(NamedTuple):
 
 class Clearances(NamedTuple):
     """Every pair within the influence distance at one state, as arrays over its m pairs (footprint pairs first,
-    then obstacle pairs, then self pairs); vectors in W. Row k of each array is pair k (:class:`PairClearance`).
+    then obstacle pairs, each followed by its vertex pairs, then self pairs); vectors in W. Row k of each array is
+    pair k (:class:`PairClearance`).
 
     Attributes:
-        kinds: each pair's kind, ``"footprint"``, ``"obstacle"`` or ``"self"``.
+        kinds: each pair's kind, ``"footprint"``, ``"obstacle"``, ``"vertex"`` or ``"self"``.
         names: each pair's (name_a, name_b).
         distances_m: d (m,) [m].
         points_a_m, points_b_m: the witness points p_a and p_b (m, 3) [m].

@@ -43,6 +43,8 @@ from mobman.errors import BuildError, InputError, ModelError
 #: the pair kinds of the module's codes (FOOTPRINT, OBSTACLE, SELF, VERTEX)
 _KINDS = ("footprint", "obstacle", "self", "vertex")
 _SELF, _VERTEX = 2, 3
+#: at most this many sets of pairs keep their names between calls
+_LABEL_CACHE = 4096
 
 
 def _shape_code(kernels: Any, shape: Any, hull_input: FloatArray | None) -> tuple[int, FloatArray, FloatArray]:
@@ -108,10 +110,8 @@ class NativeDistanceModel(DistanceModel):
                 part.joint, part.placement.homogeneous, kind, size, points, part.sphere_center, part.sphere_radius,
                 vertices,
             )  # fmt: skip
-        for obstacle, (shape, placement, _, _), floor, k in zip(
-            self.obstacles, layout.obstacles, layout.floor_shapes, range(len(self.obstacles))
-        ):
-            self._kernel.add_obstacle(*_obstacle_arguments(obstacle, shape, placement, layout, floor, k))
+        for k, ((shape, placement, _, _), floor) in enumerate(zip(layout.obstacles, layout.floor_shapes)):
+            self._kernel.add_obstacle(*_obstacle_arguments(shape, placement, layout, floor, k))
         pairs = np.array(layout.self_pairs, dtype=np.int32).reshape(-1, 2)
         self._kernel.set_pairs(layout.near_parts.astype(np.int32), layout.near_reach_m, pairs, layout.self_reach2_m2)
         self._names = (("footprint", *self.part_names), layout.obstacle_names, self.part_names)
@@ -128,6 +128,8 @@ class NativeDistanceModel(DistanceModel):
         key = (kinds.tobytes(), a.tobytes(), b.tobytes(), vertex.tobytes())
         labels = self._labels.get(key)
         if labels is None:  # the sets of pairs within influence recur from period to period
+            if len(self._labels) >= _LABEL_CACHE:
+                self._labels.clear()
             labels = self._labels[key] = self._pair_labels(kinds, a, b, vertex)
         return Clearances(*labels, d, pa, pb, n, jac, drift, skipped)
 
@@ -144,9 +146,7 @@ class NativeDistanceModel(DistanceModel):
         return tuple(_KINDS[k] for k in kinds.tolist()), tuple(names)
 
 
-def _obstacle_arguments(
-    obstacle: ObstacleLike, shape: Any, placement: Any, layout: DistanceLayout, floor: Any, k: int
-) -> tuple[Any, ...]:
+def _obstacle_arguments(shape: Any, placement: Any, layout: DistanceLayout, floor: Any, k: int) -> tuple[Any, ...]:
     """The arguments of the module's ``add_obstacle`` for obstacle ``k`` of ``layout``."""
     if isinstance(shape, coal.Cylinder):
         kind, size = 0, np.array([float(shape.radius), 2.0 * float(shape.halfLength), 0.0])
