@@ -10,7 +10,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from mobman._types import FloatArray
-from mobman.core.distances import DistanceModel, DistanceOptions
+from mobman.backends.native.distances import distance_model
+from mobman.core.distances import DistanceOptions
 from mobman.core.model import FORCE_UNIT, TORQUE_UNIT
 from mobman.description.limits import RobotLimits
 from mobman.description.obstacles import World
@@ -267,15 +268,16 @@ def clearance_check(
     """The minimum clearances [m] of a full-mode run to the obstacles of ``world`` and to itself, and when [s].
 
     Every ``every``-th logged sample (and the last) is evaluated with
-    :class:`mobman.core.distances.DistanceModel` (influence ``influence_m`` [m]), so a minimum between two
-    checked samples is missed by at most the distance moved in between.
+    :class:`mobman.core.distances.DistanceModel` (influence ``influence_m`` [m]; compiled when the distances' module
+    is built, :func:`mobman.backends.native.distances.distance_model`), so a minimum between two checked samples is
+    missed by at most the distance moved in between.
     """
     robot = result.robot
     if robot is None:
         raise MobmanError("clearance_check needs the result's robot (a result loaded from disk has none)")
     if not isinstance(every, int) or isinstance(every, bool) or every < 1:
         raise InputError(f"every must be a positive integer, got {every!r}")
-    model = DistanceModel(robot, world.obstacles, DistanceOptions(influence_m=influence_m))
+    model = distance_model(robot, world.obstacles, DistanceOptions(influence_m=influence_m))  # compiled when built
     t, q, v = result.t, result["q"], result["v"]
     rows = sorted(set(range(0, len(t), every)) | {len(t) - 1})
     best: dict[str, tuple[float, float | None]] = {kind: (influence_m, None) for kind in _CLEARANCE_KINDS}
