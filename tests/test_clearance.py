@@ -35,6 +35,8 @@ def _pair(kind: str, d: float, jacobian: np.ndarray, drift: float) -> PairCleara
         ({"arm_influence_m": 0.01, "self_margin_m": 0.02}, "must exceed both margins"),
         ({"self_collision": 1}, "self_collision"),
         ({"detour": "yes"}, "detour"),
+        ({"vertex_band_m": -0.02}, "vertex_band_m"),
+        ({"vertex_band_m": float("nan")}, "vertex_band_m"),
     ],
 )
 def test_clearance_options_refuse_bad_values(kwargs, message):

@@ -311,6 +311,8 @@ def test_ignored_pairs(paper_robot, tiago):
         ({"reference_arm": (math.nan,)}, "reference_arm"),
         ({"ignore": (("a",),)}, "ignore"),
         ({"footprint": 1.0}, "footprint"),
+        ({"vertex_band_m": -0.01}, "vertex_band_m"),
+        ({"vertex_band_m": math.inf}, "vertex_band_m"),
     ],
 )
 def test_options_are_checked(kwargs, match):

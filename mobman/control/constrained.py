@@ -233,15 +233,14 @@ class LimitedInput:
         self._slack = np.empty((2, ne + ns))
         self._excess = np.empty((2, ne + ns))  # (lo - values; values - hi)
         self._signed_tolerance = np.array([[-o.tolerance], [o.tolerance]])
-        # the QP: constant input term of the Hessian, constraint matrix [H_effort; soft], bounds, zero gradient
+        # the QP: constant input term of the Hessian, its rows [H_effort; soft; clearance] below, zero gradient
         self._input_term = 2.0 * o.input_weight * np.eye(n)
         weights = [o.end_effector_weight] * self.dims + [o.reference_point_weight] * 2
         self._task_weights = 2.0 * np.array(weights)
-        self._a = np.vstack([np.zeros((ne, n)), self._soft_matrix])
         # the QP's rows (A, lower, upper, sense): effort and soft rows, then room for clearance rows
         self._n_fixed_rows = ne + ns
         self._qp_buffers: tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int32]] = (
-            self._a.copy(),
+            np.vstack([np.zeros((ne, n)), self._soft_matrix]),
             np.empty(ne + ns),
             np.full(ne + ns, 1e30),
             np.zeros(ne + ns, dtype=np.int32),
@@ -399,7 +398,8 @@ class LimitedInput:
         fixed = self._n_fixed_rows
         n = fixed + n_extra
         if n > len(self._qp_buffers[1]):  # more clearance rows than ever: larger buffers, keeping the constant rows
-            a = np.vstack([self._qp_buffers[0][:fixed], np.zeros((2 * n - fixed, self._a.shape[1]))])
+            constant = self._qp_buffers[0][:fixed]
+            a = np.vstack([constant, np.zeros((2 * n - fixed, constant.shape[1]))])
             self._qp_buffers = (a, np.empty(2 * n), np.full(2 * n, 1e30), np.zeros(2 * n, dtype=np.int32))
         a, lower, upper, sense = self._qp_buffers
         upper[fixed:n] = 1e30

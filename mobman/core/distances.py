@@ -743,10 +743,21 @@ def _prisms(obstacles: Sequence[ObstacleLike]) -> _Prisms:
     )
 
 
+def _prism_outside(
+    local: FloatArray, half: FloatArray, radius: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """For points at ``local`` (..., 3) in a prism's axes about its centre (:class:`_Prisms`, ``half`` and ``radius``
+    broadcast against them): how far outside its box they are, (ox, oy, oz) = max(|l| - half, 0), hypot(ox, oy), and
+    how far outside it they are in the floor plane, max(hypot(ox, oy) - radius, 0) [m]; their distance to the prism
+    is hypot(the last, oz)."""
+    outside = np.maximum(np.abs(local) - half, 0.0)
+    planar = np.hypot(outside[..., 0], outside[..., 1])
+    return outside, planar, np.maximum(planar - radius, 0.0)
+
+
 def _prism_distances(points: FloatArray, prisms: _Prisms) -> FloatArray:
     """(K, M): the distances [m] from ``points`` (M, 3) in W to each of the K prisms (0 inside one)."""
-    outside = np.maximum(np.abs((points - prisms.centre_m) @ prisms.rotation) - prisms.half_m, 0.0)
-    floor = np.maximum(np.hypot(outside[..., 0], outside[..., 1]) - prisms.radius_m, 0.0)
+    outside, _, floor = _prism_outside((points - prisms.centre_m) @ prisms.rotation, prisms.half_m, prisms.radius_m)
     out: FloatArray = np.hypot(floor, outside[..., 2])
     return out
 
@@ -757,9 +768,7 @@ def prism_witnesses(points_m: FloatArray, prisms: _Prisms, k: int) -> tuple[Floa
     nearest point (M, 3) (undefined, NaN, inside)."""
     centre, rotation = prisms.centre_m[k, 0], prisms.rotation[k]
     local = (points_m - centre) @ rotation
-    outside = np.maximum(np.abs(local) - prisms.half_m[k, 0], 0.0)
-    planar = np.hypot(outside[:, 0], outside[:, 1])
-    floor = np.maximum(planar - prisms.radius_m[k, 0], 0.0)
+    outside, planar, floor = _prism_outside(local, prisms.half_m[k, 0], prisms.radius_m[k, 0])
     gap = np.copysign(outside, local)  # from the nearest point to the point, in the prism's axes
     gap[:, :2] *= np.divide(floor, planar, out=np.zeros_like(planar), where=planar > 0.0)[:, None]
     distance = np.hypot(floor, outside[:, 2])
@@ -892,7 +901,6 @@ class DistanceModel:
         self._part_radius = np.array([p.sphere_radius for p in self._parts])
         self._supports = _support_masks(robot.model)
         self._arm_influence = self.options.arm_influence_m or self.options.influence_m
-        self._vertex_band = self.options.vertex_band_m
         self._prepare_evaluation()
 
     def _prepare_evaluation(self) -> None:
@@ -934,7 +942,7 @@ class DistanceModel:
             tuple(self._parts), tuple(self._obstacle_shapes), self._prisms, tuple(self._floor_shapes),
             self._near_obstacle_ids.copy(), self._near_obstacle_reach.copy(), self.self_pairs, self._self_reach2.copy(),
             self._supports.copy(), self.options.influence_m, self._arm_influence, tuple(self._obstacle_names),
-            self._vertex_band,
+            self.options.vertex_band_m,
         )  # fmt: skip
 
     def _candidate_self_pairs(self) -> list[tuple[int, int]]:
@@ -1053,7 +1061,7 @@ class DistanceModel:
     def _obstacle_pairs(self, centres: FloatArray, placed: set[int]) -> tuple[list[_Witness], int]:
         """Each arm or torso part against each obstacle, prefiltered by the parts' bounding spheres (``centres``: their
         centres in W [m])."""
-        arm, influence = self._near_obstacle_ids, self._arm_influence
+        arm, influence, band = self._near_obstacle_ids, self._arm_influence, self.options.vertex_band_m
         if not self.obstacles or not len(arm):
             return [], 0
         distances = _prism_distances(centres.take(arm, 0), self._prisms)  # (obstacles, parts)
@@ -1069,8 +1077,8 @@ class DistanceModel:
                 name = self._obstacle_names[k]
                 witness = _Witness("obstacle", part.name, name, part.joint, 0, d, *_coal_witness(d, result))
                 out.append(witness)
-                if self._vertex_band is not None and is_polytope(part.shape):
-                    out += self._vertex_pairs(part, k, witness, self._vertex_band)
+                if band is not None and is_polytope(part.shape):
+                    out += self._vertex_pairs(part, k, witness, band)
         return out, distances.size - len(obstacle_ids)
 
     def _vertex_pairs(self, part: _Part, k: int, pair: _Witness, band: float) -> list[_Witness]:
@@ -1082,21 +1090,11 @@ class DistanceModel:
         near = (distance > 0.0) & (distance <= pair.distance_m + band)
         near &= np.einsum("ij,ij->i", points - pair.point_a_m, points - pair.point_a_m) > VERTEX_SEPARATION_M**2
         name = self._obstacle_names[k]
-        return [
-            _Witness(
-                "vertex",
-                vertex_pair_name(part.name, i),
-                name,
-                part.joint,
-                0,
-                float(distance[i]),
-                points[i],
-                nearest[i],
-                normal[i],
-                points[i],
-            )  # fmt: skip
+        return [  # the vertex is the material point of side A
+            _Witness("vertex", vertex_pair_name(part.name, i), name, part.joint, 0, float(distance[i]), points[i],
+                     nearest[i], normal[i], points[i])
             for i in near.nonzero()[0].tolist()
-        ]
+        ]  # fmt: skip
 
     def _self_collision_pairs(self, centres: FloatArray, placed: set[int]) -> tuple[list[_Witness], int]:
         """The self pairs, prefiltered by the parts' bounding spheres (``centres``: their centres in W [m])."""

@@ -367,20 +367,16 @@ class Distances {
     const Placement& jp = joints_[part.joint];
     for (size_t v = 0; v < part.vertices.size(); ++v) {
       const Vector3d p = jp.R * part.vertices[v] + jp.t;
-      const Vector3d local = o.prism_axes.transpose() * (p - o.prism_centre);
-      const Vector3d outside = (local.cwiseAbs() - o.prism_half).cwiseMax(0.0);
-      const double planar = std::hypot(outside.x(), outside.y());
-      const double floor = std::max(planar - o.prism_radius, 0.0);
-      Vector3d gap(std::copysign(outside.x(), local.x()), std::copysign(outside.y(), local.y()),
-                   std::copysign(outside.z(), local.z()));
-      const double scale = planar > 0.0 ? floor / planar : 0.0;
-      gap.x() *= scale, gap.y() *= scale;
-      const double distance = std::hypot(floor, outside.z());
-      if (!(distance > 0.0 && distance <= pair.distance + vertex_band_)) continue;
+      const PrismPoint w = prism_point(p, o);
+      if (!(w.distance > 0.0 && w.distance <= pair.distance + vertex_band_)) continue;
       if (!((p - pair.point_a).squaredNorm() > vertex_separation2_)) continue;
-      const Vector3d nearest = o.prism_axes * (local - gap) + o.prism_centre;
-      const Vector3d normal = -(o.prism_axes * gap) / distance;
-      found_.push_back({VERTEX, i, k, static_cast<int>(v), part.joint, 0, distance, p, nearest, normal, p});
+      Vector3d gap(std::copysign(w.outside.x(), w.local.x()), std::copysign(w.outside.y(), w.local.y()),
+                   std::copysign(w.outside.z(), w.local.z()));  // from the nearest point to p, in the prism's axes
+      const double scale = w.planar > 0.0 ? w.floor / w.planar : 0.0;
+      gap.x() *= scale, gap.y() *= scale;
+      const Vector3d nearest = o.prism_axes * (w.local - gap) + o.prism_centre;
+      const Vector3d normal = -(o.prism_axes * gap) / w.distance;
+      found_.push_back({VERTEX, i, k, static_cast<int>(v), part.joint, 0, w.distance, p, nearest, normal, p});
     }
   }
 
@@ -404,12 +400,23 @@ class Distances {
     }
   }
 
-  // the distance from a point in W to an obstacle's prism (_prism_distances)
-  static double prism_distance(const Vector3d& p, const Obstacle& o) {
-    const Vector3d local = o.prism_axes.transpose() * (p - o.prism_centre);
-    const Vector3d out = (local.cwiseAbs() - o.prism_half).cwiseMax(0.0);
-    const double floor = std::max(std::hypot(out.x(), out.y()) - o.prism_radius, 0.0);
-    return std::hypot(floor, out.z());
+  // a point in W against an obstacle's prism (_prism_outside and _prism_distances)
+  struct PrismPoint {
+    Vector3d local;    // in the prism's axes about its centre [m]
+    Vector3d outside;  // max(|local| - half, 0) [m]
+    double planar;     // hypot of outside's x and y [m]
+    double floor;      // how far outside the prism in the floor plane [m]
+    double distance;   // to the prism, 0 inside [m]
+  };
+
+  static PrismPoint prism_point(const Vector3d& p, const Obstacle& o) {
+    PrismPoint w;
+    w.local = o.prism_axes.transpose() * (p - o.prism_centre);
+    w.outside = (w.local.cwiseAbs() - o.prism_half).cwiseMax(0.0);
+    w.planar = std::hypot(w.outside.x(), w.outside.y());
+    w.floor = std::max(w.planar - o.prism_radius, 0.0);
+    w.distance = std::hypot(w.floor, w.outside.z());
+    return w;
   }
 
   int obstacle_pairs() {
@@ -419,7 +426,7 @@ class Distances {
       const Obstacle& o = obstacles_[k];
       for (size_t m = 0; m < near_.size(); ++m) {
         const int i = near_[m];
-        if (!(prism_distance(centres_[i], o) <= near_reach_[m])) continue;
+        if (!(prism_point(centres_[i], o).distance <= near_reach_[m])) continue;
         ++near_count;
         const bool within = coal_pair(OBSTACLE, i, static_cast<int>(k), parts_[i].joint, 0, parts_[i].shape.get(),
                                       transform(i), o.shape.get(), o.placement, arm_influence_);
