@@ -407,3 +407,53 @@ def test_build_moves_the_module_into_the_cache_and_prunes_older_builds(fresh_too
     assert library.build(verbose=False) == target  # cached: not built again
     with pytest.raises(BuildError, match="cannot load"):
         library.load()
+
+
+def test_reduced_inertia_matches_python(tiago, rng):
+    """H = S^T M S of the kernels (the limited law's QP) against ReducedDynamics.reduced_inertia, 1e-12 relative."""
+    dyn = ReducedDynamics(tiago, "full")
+    native = NativeModel(tiago, dyn.S)
+    for _ in range(5):
+        q = tiago.configuration(random_coords(tiago, rng))
+        expected = dyn.reduced_inertia(q)
+        np.testing.assert_allclose(native.reduced_inertia(q), expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+
+
+def test_the_detoured_law_matches_python(tiago, rng):
+    """The limited law on Pr's moved target (C3 of mobman.control.clearance) in one compiled call against the Python
+    detour, at random states with a cylinder and a turned box near Pr's target (outside it, inside the box, beyond
+    R): the same |delta| and, through the same QP, the same torques and inputs to 1e-9 relative (the decoupling
+    solve's, as above)."""
+    from mobman.control.constrained import LimitedWholeBodyController
+    from mobman.core.distances import DistanceModel, DistanceOptions
+    from mobman.description.limits import no_limits
+    from mobman.description.obstacles import BoxObstacle, CylinderObstacle
+
+    dyn = ReducedDynamics(tiago, "full")
+    laws = {}
+    moved = []
+    for k in range(12):
+        coords = random_coords(tiago, rng)
+        q, nu = tiago.configuration(coords), rng.normal(size=tiago.n_nu)
+        data = tiago.model.createData()
+        pin.framesForwardKinematics(tiago.model, data, q)
+        target_xy = data.oMf[tiago.end_effector_frame_id].translation[:2] + (5.0 if k == 0 else 0.0)  # 0: beyond R
+        world = (
+            CylinderObstacle(tuple(target_xy + rng.uniform(-0.5, 0.5, 2)), 0.1, 0.4),
+            BoxObstacle(tuple(target_xy + rng.uniform(-0.2, 0.2, 2)), (0.5, 0.3), 0.3, yaw_rad=rng.uniform(-3, 3)),
+        )
+        distances = DistanceModel(tiago, world, DistanceOptions(self_collision=False))
+        for backend in ("python", "native"):
+            native = NativeModel(tiago, dyn.S) if backend == "native" else None
+            base = WholeBodyController(dyn, (0.4, 0.05), ee_dims=3, native=native)
+            laws[backend] = LimitedWholeBodyController(base, no_limits(tiago), dt_s=1e-3, distances=distances)
+        assert laws["native"]._native_detour is not None and laws["python"]._native_detour is None
+        target = PathSample(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3))
+        a, b = (laws[k].compute(q, nu, target, coords) for k in ("python", "native"))
+        assert b.relaxation.detour_m == pytest.approx(a.relaxation.detour_m, rel=1e-12, abs=1e-15)
+        assert b.relaxation.limited == a.relaxation.limited
+        moved.append(a.relaxation.detour_m)
+        for name in ("tau", "u", "v_cmd"):
+            ref = getattr(a, name)
+            np.testing.assert_allclose(getattr(b, name), ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max(), err_msg=name)
+    assert moved[0] == 0.0 and sum(m > 0.0 for m in moved[1:]) >= 6

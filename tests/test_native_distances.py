@@ -21,7 +21,9 @@ import pytest
 
 from mobman.backends.native import library
 from mobman.backends.native.distances import NativeDistanceModel, distance_model
+from mobman.control.clearance import ClearanceOptions, barrier_rows
 from mobman.core.distances import DistanceModel, DistanceOptions, Footprint, is_polytope
+from mobman.core.dynamics import ReducedDynamics
 from mobman.description import robots
 from mobman.description.obstacles import BoxObstacle, CylinderObstacle, load_world
 from mobman.errors import BuildError, InputError
@@ -94,6 +96,32 @@ def test_the_compiled_pairs_are_the_python_pairs(request, rng, name, footprint, 
     layout = DistanceModel(robot).layout()
     polytopes = any(is_polytope(layout.parts[i].shape) for i in layout.near_parts)  # the paper arm's are cylinders
     assert {"footprint", "obstacle", "self"} | ({"vertex"} if band and polytopes else set()) <= kinds
+
+
+@pytest.mark.parametrize("name", ["paper_robot", "tiago"])
+def test_the_compiled_rows_are_the_python_rows(request, rng, name):
+    """The clearance rows (C1) the module forms in the call that finds the pairs against barrier_rows of the Python
+    pairs, at random states with every kind of pair (vertex pairs too): the same names, and J_d S, the bounds and
+    the headrooms to 1e-12 relative (absolute below 1; the bounds add k^2 (d - d_m) and 2 k J_d S nu, up to
+    ~1e3 here)."""
+    robot = request.getfixturevalue(name)
+    s_matrix = ReducedDynamics(robot, "full").S
+    options = ClearanceOptions(influence_m=1.0, arm_influence_m=1.0, vertex_band_m=0.05)
+    kinds = set()
+    for _ in range(6):
+        q, _ = _state(robot, rng)
+        nu = rng.normal(size=robot.n_nu)
+        world = _world(robot, rng, q)
+        distance_options = DistanceOptions(influence_m=1.0, arm_influence_m=1.0, vertex_band_m=0.05)
+        clearances = DistanceModel(robot, world, distance_options).evaluate(q, s_matrix @ nu)
+        expected = barrier_rows(clearances, s_matrix, nu, options)
+        got = NativeDistanceModel(robot, world, distance_options).barrier_rows(q, nu, s_matrix, options)
+        assert got.names == expected.names
+        kinds |= set(clearances.kinds)
+        for field in ("matrix", "lower", "headroom_m"):
+            e = getattr(expected, field)
+            np.testing.assert_allclose(getattr(got, field), e, rtol=1e-12, atol=1e-12, err_msg=field)
+    assert {"footprint", "obstacle", "self"} <= kinds and ("vertex" in kinds) == (name == "tiago")
 
 
 def test_one_model_follows_the_state_from_call_to_call(tiago, rng):

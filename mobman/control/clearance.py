@@ -58,6 +58,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -66,7 +67,7 @@ import numpy as np
 from mobman import se2
 from mobman._types import FloatArray
 from mobman._validation import finite_float
-from mobman.core.distances import Clearances, Footprint, ObstacleLike
+from mobman.core.distances import Clearances, DistanceModel, Footprint, ObstacleLike
 from mobman.errors import InputError
 
 
@@ -158,7 +159,7 @@ def barrier_rows(
     if not kinds:
         return ClearanceRows(np.zeros((0, s_matrix.shape[1])), np.zeros(0), np.zeros(0), ())
     jac = clearances.jacobians.dot(s_matrix)
-    margin, two_k, k_squared = _pair_constants(kinds, options)
+    margin, two_k, k_squared = pair_constants(kinds, options)
     headroom = clearances.distances_m - margin
     lower = -clearances.drifts_m_s2
     lower -= two_k * jac.dot(nu)
@@ -166,8 +167,26 @@ def barrier_rows(
     return ClearanceRows(jac, lower, headroom, clearances.names)
 
 
+#: (q, nu, S, options) -> the rows (C1) at that state
+RowSource = Callable[[FloatArray, FloatArray, FloatArray, ClearanceOptions], ClearanceRows]
+
+
+def rows_source(distances: DistanceModel) -> RowSource:
+    """The rows (C1) of ``distances`` at a state, as a function of (q, nu, S, options): the model's own
+    ``barrier_rows`` where it has one (the compiled distances form the rows in the call that finds the pairs),
+    else :func:`barrier_rows` of its :meth:`~mobman.core.distances.DistanceModel.evaluate` at v = S nu."""
+    own: RowSource | None = getattr(distances, "barrier_rows", None)
+    if own is not None:
+        return own
+
+    def rows(q: FloatArray, nu: FloatArray, s_matrix: FloatArray, options: ClearanceOptions) -> ClearanceRows:
+        return barrier_rows(distances.evaluate(q, s_matrix.dot(nu)), s_matrix, nu, options)
+
+    return rows
+
+
 @functools.lru_cache(maxsize=256)
-def _pair_constants(kinds: tuple[str, ...], options: ClearanceOptions) -> tuple[FloatArray, FloatArray, FloatArray]:
+def pair_constants(kinds: tuple[str, ...], options: ClearanceOptions) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(d_m, 2 k, k^2) of (C1) for pairs of ``kinds`` (read-only; the sets of kinds recur from period to period)."""
     margin = np.array([options.self_margin_m if kind == "self" else options.margin_m for kind in kinds])
     k = np.array([options.barrier_rate if kind == "footprint" else options.arm_barrier_rate for kind in kinds])

@@ -40,21 +40,22 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mobman._types import FloatArray, IntArray
 from mobman._validation import finite_float
-from mobman.control.clearance import ClearanceOptions, ClearanceRows, barrier_rows, detour_radius_m, pr_detour
+from mobman.control.clearance import ClearanceOptions, ClearanceRows, detour_radius_m, pr_detour, rows_source
 from mobman.control.gains import commanded_acceleration, compact_gain
 from mobman.control.linearizing import ControlOutput
-from mobman.control.whole_body import WholeBodyController
-from mobman.core.distances import DistanceModel
+from mobman.control.whole_body import WholeBodyController, WholeBodyKernel
+from mobman.core.distances import DistanceModel, ObstacleLike
 from mobman.core.model import MobileManipulator
+from mobman.core.outputs import OutputState
 from mobman.description.limits import RobotLimits
 from mobman.errors import InputError, MobmanError
 from mobman.paths import PathSample
@@ -446,6 +447,27 @@ def _platform_rows(
     return np.array(rows), np.array(kinds, dtype=int), np.array(bounds)
 
 
+@runtime_checkable
+class DetourKernel(WholeBodyKernel, Protocol):
+    """A faster evaluation of the whole law that also moves Pr's target round obstacles (C3 of
+    :mod:`mobman.control.clearance`) and gives H (the compiled kernels satisfy it)."""
+
+    def detour(self, obstacles: Sequence[ObstacleLike], radius_m: float) -> Any: ...
+
+    def whole_body_detoured(
+        self,
+        q: FloatArray,
+        nu: FloatArray,
+        coords: FloatArray,
+        position: FloatArray,
+        velocity: FloatArray,
+        acceleration: FloatArray,
+        detour: Any,
+    ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool], float]: ...
+
+    def reduced_inertia(self, q: FloatArray) -> FloatArray: ...
+
+
 class LimitedWholeBodyController:
     """:class:`mobman.control.whole_body.WholeBodyController` under the robot's limits: its input u* goes
     through :class:`LimitedInput` (compensation "full" only).
@@ -488,16 +510,29 @@ class LimitedWholeBodyController:
         if distances is not None and self.clearance.detour and distances.obstacles:
             pr = np.asarray(base.outputs.outputs[-1].offset_m[:2])
             self._detour_radius = detour_radius_m(distances.footprint, pr, self.clearance.margin_m)
+        self._rows = None if distances is None else rows_source(distances)
+        # on the compiled kernels: the law on the moved target in one call, and H from there
+        native = base.native
+        self._native = native if isinstance(native, DetourKernel) else None
+        self._native_detour = None
+        if self._native is not None and self._detour_radius:
+            self._native_detour = self._native.detour(self._obstacles, self._detour_radius)
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """:meth:`WholeBodyController.compute` (with Pr's target moved round the obstacles, C3 of
         :mod:`mobman.control.clearance`), then the QP when u* breaks a limit or a clearance row."""
-        out = self.base.compute(q, nu, target, coords)
-        rows = None
-        if self.distances is not None:
-            s_matrix = self._dynamics.S
-            rows = barrier_rows(self.distances.evaluate(q, s_matrix.dot(nu)), s_matrix, nu, self.clearance)
-        u_star, tau_star, inertia, moved = self._detour(out, q)
+        native = self._native
+        if native is None:
+            out = self.base.compute(q, nu, target, coords)
+            u_star, tau_star, inertia, moved = self._detour(out, q)
+        else:  # the same law, the detour inside the compiled call
+            if self._native_detour is None:
+                result, moved = native.whole_body(q, nu, coords, *target), 0.0
+            else:
+                result, moved = native.whole_body_detoured(q, nu, coords, *target, self._native_detour)
+            out = ControlOutput(result[0], result[1], result[2], OutputState(*result[3]), result[4], result[5])
+            u_star, tau_star, inertia = out.u, out.tau, functools.partial(native.reduced_inertia, q)
+        rows = None if self._rows is None else self._rows(q, nu, self._dynamics.S, self.clearance)
         u, tau, relaxation = self.limited.apply(u_star, tau_star, out.outputs.phi, nu, coords, inertia, rows)
         if moved:
             relaxation = relaxation._replace(limited=True, detour_m=moved)

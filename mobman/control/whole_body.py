@@ -183,6 +183,11 @@ class WholeBodyController:
         if self._native is not None:
             self._set_native_law(self._native)
 
+    @property
+    def native(self) -> WholeBodyKernel | None:
+        """The faster evaluation the whole law runs on ("full" compensation), or None."""
+        return self._native
+
     def _set_gains(self) -> None:
         """The gain matrices of both tasks, and their diagonals for the float path when all are diagonal."""
         self.kp_e, self.kd_e = self.gains.end_effector.matrices(self.dims)

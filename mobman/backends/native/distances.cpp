@@ -26,6 +26,8 @@
 //   Distances.add_obstacle  one obstacle (coal shape, prism, floor shape)
 //   Distances.set_pairs     the arm and torso parts near obstacles and the self pairs, with their reaches
 //   Distances.evaluate      the pairs at (oMi, J, dJ, v)
+//   Distances.rows          the same pairs as the clearance rows (C1) of mobman/control/clearance.py:
+//                           J_d S u >= -drift - 2 k J_d S nu - k^2 (d - d_m), with d_m, 2 k, k^2 per pair kind
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -296,10 +298,53 @@ class Distances {
 
   // oMi (njoints, 12): each joint's placement in W as R (column-major) then t; J, dJ (6, nv); v (nv,)
   py::tuple evaluate(const InArray& omi, const ColumnArray& jac, const ColumnArray& jac_rate, const InArray& v) {
-    const double* placements = sized(omi, 12 * njoints_, "oMi");
     const double* j = sized(jac, 6 * nv_, "J");
     const double* dj = sized(jac_rate, 6 * nv_, "dJ");
     const double* vel = sized(v, nv_, "v");
+    const int skipped = find(omi);
+    return finish(j, dj, vel, skipped);
+  }
+
+  // The rows (C1) of the pairs at (oMi, J, dJ, v = S nu): (codes (m, 4) of kind, a, b, vertex; J_d S (m, n_nu);
+  // lower (m,); d - d_m (m,); skipped).  S: (nv, n_nu); constants: (4, 3), d_m, 2 k and k^2 of each pair kind.
+  py::tuple rows(const InArray& omi, const ColumnArray& jac, const ColumnArray& jac_rate, const InArray& v,
+                 const InArray& nu, const InArray& s_matrix, const InArray& constants) {
+    const double* j = sized(jac, 6 * nv_, "J");
+    const double* dj = sized(jac_rate, 6 * nv_, "dJ");
+    const double* vel = sized(v, nv_, "v");
+    if (s_matrix.ndim() != 2 || s_matrix.shape(0) != nv_)
+      throw std::invalid_argument("S must be (nv, n_nu), got " + shape_of(s_matrix));
+    const py::ssize_t n_nu = s_matrix.shape(1);
+    const double* inputs = sized(nu, n_nu, "nu");
+    const double* c = sized(constants, 12, "constants");
+    const int skipped = find(omi);
+    const py::ssize_t m = static_cast<py::ssize_t>(found_.size());
+    IntArray codes({m, py::ssize_t(4)});
+    OutArray matrix({m, n_nu}), lower(m), headroom(m);
+    int* code = codes.mutable_data();
+    double *out = matrix.mutable_data(), *low = lower.mutable_data(), *head = headroom.mutable_data();
+    jd_.assign(static_cast<size_t>(nv_), 0.0);
+    const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> s(
+        s_matrix.data(), nv_, n_nu);
+    const Eigen::Map<const Eigen::VectorXd> nu_map(inputs, n_nu);
+    for (py::ssize_t k = 0; k < m; ++k) {
+      const Witness& w = found_[k];
+      code[4 * k] = w.kind, code[4 * k + 1] = w.index_a, code[4 * k + 2] = w.index_b, code[4 * k + 3] = w.vertex;
+      std::fill(jd_.begin(), jd_.end(), 0.0);
+      const double drift = pair_row(w, j, dj, vel, jd_.data());
+      Eigen::Map<Eigen::RowVectorXd> row(out + k * n_nu, n_nu);
+      row.noalias() = Eigen::Map<const Eigen::RowVectorXd>(jd_.data(), nv_) * s;
+      const double* kc = c + 3 * w.kind;  // d_m, 2 k, k^2 of the pair's kind
+      head[k] = w.distance - kc[0];
+      low[k] = -drift - kc[1] * row.dot(nu_map) - kc[2] * head[k];
+    }
+    return py::make_tuple(codes, matrix, lower, headroom, skipped);
+  }
+
+ private:
+  // the pairs within influence at the joint placements oMi into found_; returns the pairs the prefilters skipped
+  int find(const InArray& omi) {
+    const double* placements = sized(omi, 12 * njoints_, "oMi");
     if (placed_.size() != parts_.size()) throw std::invalid_argument("set_pairs was not called");
     joints_.resize(njoints_);
     for (int k = 0; k < njoints_; ++k) {
@@ -317,10 +362,9 @@ class Distances {
     footprint_pairs();
     skipped += obstacle_pairs();
     skipped += self_pairs();
-    return finish(j, dj, vel, skipped);
+    return skipped;
   }
 
- private:
   static std::shared_ptr<coal::CollisionGeometry> convex_hull(const InArray& points) {
     if (points.ndim() != 2 || points.shape(1) != 3 || points.shape(0) < 4)
       throw std::invalid_argument("a convex part needs (K >= 4, 3) points, got " + shape_of(points));
@@ -484,6 +528,16 @@ class Distances {
     return n.dot(acc) + moment.dot(alpha) + centripetal;
   }
 
+  // J_d of a pair added into ``row`` (nv, zeroed), and its drift n^T (a_pb - a_pa)
+  double pair_row(const Witness& w, const double* j, const double* dj, const double* v, double* row) const {
+    double motion[12];
+    body_motion(w.joint_a, j, dj, v, motion);
+    const double acc_a = along_normal(w.normal, w.material_a, motion, w.joint_a, j, -1.0, row);
+    body_motion(w.joint_b, j, dj, v, motion);
+    const double acc_b = along_normal(w.normal, w.point_b, motion, w.joint_b, j, 1.0, row);
+    return acc_b - acc_a;
+  }
+
   py::tuple finish(const double* j, const double* dj, const double* v, int skipped) {
     const py::ssize_t m = static_cast<py::ssize_t>(found_.size());
     IntArray kinds(m), a_index(m), b_index(m), vertex_index(m);
@@ -494,17 +548,11 @@ class Distances {
     double *dist = distance.mutable_data(), *pa = points_a.mutable_data(), *pb = points_b.mutable_data();
     double *nn = normals.mutable_data(), *rows = jacobians.mutable_data(), *drift = drifts.mutable_data();
     std::fill(rows, rows + m * nv_, 0.0);
-    double motion[12];
     for (py::ssize_t k = 0; k < m; ++k) {
       const Witness& w = found_[k];
       kind[k] = w.kind, ia[k] = w.index_a, ib[k] = w.index_b, iv[k] = w.vertex, dist[k] = w.distance;
       for (int c = 0; c < 3; ++c) pa[3 * k + c] = w.point_a[c], pb[3 * k + c] = w.point_b[c], nn[3 * k + c] = w.normal[c];
-      double* row = rows + k * nv_;
-      body_motion(w.joint_a, j, dj, v, motion);
-      const double acc_a = along_normal(w.normal, w.material_a, motion, w.joint_a, j, -1.0, row);
-      body_motion(w.joint_b, j, dj, v, motion);
-      const double acc_b = along_normal(w.normal, w.point_b, motion, w.joint_b, j, 1.0, row);
-      drift[k] = acc_b - acc_a;
+      drift[k] = pair_row(w, j, dj, v, rows + k * nv_);
     }
     return py::make_tuple(kinds, a_index, b_index, vertex_index, distance, points_a, points_b, normals, jacobians, drifts,
                           skipped);
@@ -528,6 +576,7 @@ class Distances {
   std::vector<char> placed_;
   std::vector<coal::Transform3s> transforms_;
   std::vector<Witness> found_;
+  std::vector<double> jd_;
 };
 
 }  // namespace
@@ -551,5 +600,7 @@ PYBIND11_MODULE(_distances, m) {
            arg("floor_vertices"), arg("floor_radius"))
       .def("set_pairs", &Distances::set_pairs, arg("near"), arg("near_reach"), arg("self"), arg("self_reach2"))
       .def("evaluate", &Distances::evaluate, arg("oMi"), arg("J"), arg("dJ"), arg("v"),
-           "(kinds, a, b, vertex, d, p_a, p_b, n, J_d, drift, skipped)");
+           "(kinds, a, b, vertex, d, p_a, p_b, n, J_d, drift, skipped)")
+      .def("rows", &Distances::rows, arg("oMi"), arg("J"), arg("dJ"), arg("v"), arg("nu"), arg("S"),
+           arg("constants"), "(codes, J_d S, lower, d - d_m, skipped)");
 }

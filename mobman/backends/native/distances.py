@@ -16,6 +16,7 @@ measures the gap).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from typing import Any
 
@@ -26,6 +27,7 @@ import pinocchio as pin
 from mobman._types import FloatArray
 from mobman.backends.native import library
 from mobman.backends.native.model import BACKENDS, Backend
+from mobman.control.clearance import ClearanceOptions, ClearanceRows, pair_constants
 from mobman.core.distances import (
     GJK_TOLERANCE,
     VERTEX_SEPARATION_M,
@@ -116,7 +118,7 @@ class NativeDistanceModel(DistanceModel):
         self._kernel.set_pairs(layout.near_parts.astype(np.int32), layout.near_reach_m, pairs, layout.self_reach2_m2)
         self._names = (("footprint", *self.part_names), layout.obstacle_names, self.part_names)
         self._placements = _joint_placements(self._data, int(model.njoints))
-        self._labels: dict[tuple[bytes, ...], tuple[tuple[str, ...], tuple[tuple[str, str], ...]]] = {}
+        self._labels: dict[tuple[bytes, ...], tuple[tuple[str, ...], tuple[tuple[str, str], ...]]] = {}  # by pairs
 
     def evaluate(self, q: FloatArray, v: FloatArray) -> Clearances:
         """:meth:`DistanceModel.evaluate`, compiled."""
@@ -125,13 +127,34 @@ class NativeDistanceModel(DistanceModel):
         kinds, a, b, vertex, d, pa, pb, n, jac, drift, skipped = self._kernel.evaluate(
             self._placements, data.J, data.dJ, v
         )
-        key = (kinds.tobytes(), a.tobytes(), b.tobytes(), vertex.tobytes())
+        labels = self._labels_of((kinds.tobytes(), a.tobytes(), b.tobytes(), vertex.tobytes()), kinds, a, b, vertex)
+        return Clearances(*labels, d, pa, pb, n, jac, drift, skipped)
+
+    def barrier_rows(
+        self, q: FloatArray, nu: FloatArray, s_matrix: FloatArray, options: ClearanceOptions
+    ) -> ClearanceRows:
+        """:func:`mobman.control.clearance.barrier_rows` of :meth:`evaluate` at (q, v = S nu), in the same call
+        (the module forms the rows (C1) from the pairs it found)."""
+        v = s_matrix.dot(nu)
+        data = self._data
+        pin.computeJointJacobiansTimeVariation(self.robot.model, data, q, v)
+        codes, matrix, lower, headroom, _ = self._kernel.rows(
+            self._placements, data.J, data.dJ, v, nu, s_matrix, _row_constants(options)
+        )
+        _, names = self._labels_of((codes.tobytes(),), *codes.T)
+        return ClearanceRows(matrix, lower, headroom, names)
+
+    def _labels_of(
+        self, key: tuple[bytes, ...], kinds: Any, a: Any, b: Any, vertex: Any
+    ) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
+        """:meth:`_pair_labels`, kept under ``key`` (the sets of pairs within influence recur from period to
+        period)."""
         labels = self._labels.get(key)
-        if labels is None:  # the sets of pairs within influence recur from period to period
+        if labels is None:
             if len(self._labels) >= _LABEL_CACHE:
                 self._labels.clear()
             labels = self._labels[key] = self._pair_labels(kinds, a, b, vertex)
-        return Clearances(*labels, d, pa, pb, n, jac, drift, skipped)
+        return labels
 
     def _pair_labels(
         self, kinds: Any, a: Any, b: Any, vertex: Any
@@ -144,6 +167,14 @@ class NativeDistanceModel(DistanceModel):
             name_a = first[i + 1] if kind != _VERTEX else vertex_pair_name(part_names[i], corner)
             names.append((name_a, part_names[k] if kind == _SELF else obstacle_names[k]))
         return tuple(_KINDS[k] for k in kinds.tolist()), tuple(names)
+
+
+@functools.lru_cache(maxsize=64)
+def _row_constants(options: ClearanceOptions) -> FloatArray:
+    """(d_m, 2 k, k^2) of (C1) for each of the module's pair kinds, (4, 3) (read-only)."""
+    table = np.ascontiguousarray(np.column_stack(pair_constants(_KINDS, options)))
+    table.flags.writeable = False
+    return table
 
 
 def _obstacle_arguments(shape: Any, placement: Any, layout: DistanceLayout, floor: Any, k: int) -> tuple[Any, ...]:

@@ -27,6 +27,9 @@
 //   Robot.reduced_rnea      tau = S^T rnea(q, v, S u)
 //   Robot.decoupling        u = Phi^+ w, the damped weighted least-norm solve of mobman/control/linearizing.py
 //   Robot.set_whole_body_law, Robot.whole_body   the whole-body law of mobman/control/whole_body.py in one call
+//   Detour                  the obstacles Pr's target is moved round (C2-C3 of mobman/control/clearance.py):
+//                           Robot.whole_body(..., detour) is then the law on the moved target
+//   Robot.reduced_inertia   H = S^T M(q) S
 //   JOINT_CODES, AXIS_JOINT_CODES, StepStatus, SolveStatus   the constants the Python side needs
 // Arrays go in as numpy arrays (converted to contiguous float64/int32 if they are not, sizes checked here) and
 // come out as new numpy arrays written in place by the kernels.
@@ -41,6 +44,7 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -154,6 +158,69 @@ struct WholeBodyLaw {
   double pr_feedforward = 1.0;     // share of a_e's (x, y) in Pr's commanded acceleration (1 seed, 0 arm leads)
 };
 
+// An obstacle's floor shape for Pr's detour: a disc (centre, radius) or a rectangle (centre, half sizes, yaw).
+struct FloorObstacle {
+  bool disc = true;
+  double cx = 0.0, cy = 0.0, radius = 0.0, hx = 0.0, hy = 0.0, cos_yaw = 1.0, sin_yaw = 0.0;
+};
+
+// _nearest_on_floor_shape of mobman/control/clearance.py: the signed distance D from (x, y) to the shape, the unit
+// vector e from the shape to the point and the radius of curvature rho of the shape's level set through the point
+// (infinite where it is flat).
+void nearest_on_floor(const FloorObstacle& o, double x, double y, double& dist, double& ex, double& ey,
+                      double& rho) {
+  const double rx = x - o.cx, ry = y - o.cy;
+  if (o.disc) {
+    rho = std::hypot(rx, ry);
+    if (rho == 0.0) {
+      dist = -o.radius, ex = 1.0, ey = 0.0;
+      return;
+    }
+    dist = rho - o.radius, ex = rx / rho, ey = ry / rho;
+    return;
+  }
+  const double c = o.cos_yaw, s = o.sin_yaw;
+  const double lx = c * rx + s * ry, ly = c * ry - s * rx;  // in the rectangle's axes
+  const double ox = std::max(std::abs(lx) - o.hx, 0.0), oy = std::max(std::abs(ly) - o.hy, 0.0);
+  double lex, ley;
+  const double inf = std::numeric_limits<double>::infinity();
+  if (ox > 0.0 || oy > 0.0) {
+    const double gx = std::copysign(ox, lx), gy = std::copysign(oy, ly);
+    dist = std::hypot(gx, gy);
+    lex = gx / dist, ley = gy / dist;
+    rho = ox > 0.0 && oy > 0.0 ? dist : inf;  // a corner, or a face
+  } else if (o.hx - std::abs(lx) <= o.hy - std::abs(ly)) {  // inside: out through the nearest face
+    dist = -(o.hx - std::abs(lx)), lex = std::copysign(1.0, lx), ley = 0.0, rho = inf;
+  } else {
+    dist = -(o.hy - std::abs(ly)), lex = 0.0, ley = std::copysign(1.0, ly), rho = inf;
+  }
+  ex = c * lex - s * ley, ey = s * lex + c * ley;  // back in W
+}
+
+// pr_detour of mobman/control/clearance.py (C3): delta and its rate for Pr's target at (x, y) moving at (vx, vy),
+// summed over the obstacles closer than R.
+// The obstacles of Pr's detour and R of (C2) [m].
+struct Detour {
+  std::vector<FloorObstacle> obstacles;
+  double radius = 0.0;
+};
+
+void pr_detour(const Detour& detour, double x, double y, double vx, double vy, double* delta, double* rate) {
+  double dx = 0.0, dy = 0.0, rx = 0.0, ry = 0.0;
+  const double radius = detour.radius;
+  for (const FloorObstacle& o : detour.obstacles) {
+    double d, ex, ey, rho = 0.0;
+    nearest_on_floor(o, x, y, d, ex, ey, rho);
+    if (d >= radius) continue;
+    const double push = radius - d, along = ex * vx + ey * vy;
+    dx += push * ex, dy += push * ey;
+    rx -= along * ex, ry -= along * ey;
+    if (0.0 < rho && rho < std::numeric_limits<double>::infinity())
+      rx += push * (vx - along * ex) / rho, ry += push * (vy - along * ey) / rho;
+  }
+  delta[0] = dx, delta[1] = dy, rate[0] = rx, rate[1] = ry;
+}
+
 // Results of Robot::integrate and of the Python method Robot.integrate (UNBOUNDED is the latter's).
 enum StepStatus { STEP_OK = 0, NOT_SPD = 1, UNBOUNDED = 2 };
 
@@ -225,10 +292,12 @@ struct Robot {
   }
 
   // WholeBodyController.compute: outputs, commanded output acceleration (eq. 23 with Pr tracking the end
-  // effector), null-space posture term, decoupling solve, tau = S^T rnea(q, v, S u).  Returns decouple()'s status.
+  // effector), null-space posture term, decoupling solve, tau = S^T rnea(q, v, S u).  With a ``detour``, Pr's
+  // target is moved round its obstacles first (C3: Pr's commanded acceleration gains Kp_r delta + Kd_r delta';
+  // v_cmd is reported without it) and |delta| goes to ``moved``.  Returns decouple()'s status.
   int whole_body(const double* q_in, const double* nu_in, const double* coords, const double* pos, const double* vel,
                  const double* accel, double* tau, double* u_out, double* vcmd_out, double* y, double* yd, double* jac,
-                 double* phi, double* acc, double* sigma, int* damped_out) {
+                 double* phi, double* acc, double* sigma, int* damped_out, const Detour* detour, double* moved) {
     const int d = law.dims, m = n_out, n_arm = n_nu - 2;
     Eigen::Map<const VectorXd> nu(nu_in, n_nu);
     law_v.noalias() = S * nu;
@@ -249,6 +318,17 @@ struct Robot {
     for (int i = 0; i < d; ++i) v_cmd[i] += accel[i];
     for (int j = 0; j < 2; ++j) v_cmd[d + j] += law.pr_feedforward * v_cmd[j];
     w = v_cmd - Acc;
+    *moved = 0.0;
+    if (detour) {
+      double delta[2], rate[2];
+      pr_detour(*detour, Y[0], Y[1], Yd[0], Yd[1], delta, rate);
+      *moved = std::hypot(delta[0], delta[1]);
+      if (*moved > 0.0) {
+        const Eigen::Map<const Eigen::Vector2d> dv(delta), rv(rate);
+        w.segment<2>(d).noalias() += law.kp.block(d, d, 2, 2) * dv;
+        w.segment<2>(d).noalias() += law.kd.block(d, d, 2, 2) * rv;
+      }
+    }
     if (law.redundant) {  // u = Phi^# (w - Phi u0) + u0, u0 zero on the wheels
       for (int k = 0; k < n_arm; ++k)
         u0[k] = law.posture_kp * (law.preferred[k] - coords[law.arm_coords[k]]) - law.posture_kd * nu[2 + k];
@@ -270,6 +350,15 @@ struct Robot {
     a.noalias() = S * Eigen::Map<const VectorXd>(u_in, n_nu);
     pinocchio::rnea(model, data, q, v, a);
     Eigen::Map<VectorXd>(tau_out, n_nu).noalias() = St * data.tau;
+  }
+
+  // H = S^T M(q) S (seed eq. 15)
+  void reduced_inertia(const double* q_in, double* out) {
+    q = Eigen::Map<const VectorXd>(q_in, nq);
+    pinocchio::crba(model, data, q);
+    data.M.triangularView<Eigen::StrictlyLower>() = data.M.transpose().triangularView<Eigen::StrictlyLower>();
+    MS.noalias() = data.M * S;
+    Eigen::Map<RowMatrixXd>(out, n_nu, n_nu).noalias() = St * MS;
   }
 
   void configuration(const double* coords) {
@@ -557,10 +646,11 @@ void set_whole_body_law(Robot& r, int dims, const InArray& kp, const InArray& kd
 }
 
 // One call of the whole-body law (set_whole_body_law first), m = dims + 2 outputs: (SolveStatus, sigma_min,
-// (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped)); the result is None for LAW_NOT_SET.
+// (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped), |delta|); the result is None for LAW_NOT_SET.
+// With a ``detour`` (None: none), the law on Pr's target moved round its obstacles (|delta| 0 when none is near).
 py::tuple whole_body(Robot& r, const InArray& q, const InArray& nu, const InArray& coords, const InArray& position,
-                     const InArray& velocity, const InArray& acceleration) {
-  if (!r.law.set) return py::make_tuple(static_cast<int>(LAW_NOT_SET), std::nan(""), py::none());
+                     const InArray& velocity, const InArray& acceleration, const Detour* detour) {
+  if (!r.law.set) return py::make_tuple(static_cast<int>(LAW_NOT_SET), std::nan(""), py::none(), 0.0);
   const int d = r.law.dims, m = d + 2;
   const double* q_in = entries(q, r.nq, "q");
   const double* nu_in = entries(nu, r.n_nu, "nu");
@@ -570,16 +660,43 @@ py::tuple whole_body(Robot& r, const InArray& q, const InArray& nu, const InArra
   const double* accel = entries(acceleration, d, "acceleration");
   OutArray tau = vector_out(r.n_nu), u = vector_out(r.n_nu), v_cmd = vector_out(m), y = vector_out(m),
            yd = vector_out(m), acc = vector_out(m), jac = matrix_out(m, r.nv), phi = matrix_out(m, r.n_nu);
-  double sigma = 0.0;
+  double sigma = 0.0, moved = 0.0;
   int damped = 0;
   const int status = r.whole_body(q_in, nu_in, coords_in, pos, vel, accel, tau.mutable_data(), u.mutable_data(),
                                   v_cmd.mutable_data(), y.mutable_data(), yd.mutable_data(), jac.mutable_data(),
-                                  phi.mutable_data(), acc.mutable_data(), &sigma, &damped);
+                                  phi.mutable_data(), acc.mutable_data(), &sigma, &damped, detour, &moved);
   py::float_ sigma_py(sigma);
   py::tuple outs = py::make_tuple(std::move(y), std::move(yd), std::move(jac), std::move(phi), std::move(acc));
   return py::make_tuple(status, sigma_py,
                         py::make_tuple(std::move(tau), std::move(u), std::move(v_cmd), std::move(outs), sigma_py,
-                                       damped != 0));
+                                       damped != 0),
+                        moved);
+}
+
+// A Detour: one row (disc, cx, cy, radius, hx, hy, yaw) per obstacle's floor shape (disc 1: a disc of that
+// radius; 0: a rectangle of half sizes hx, hy turned by yaw) and R of (C2) [m].
+Detour make_detour(const InArray& shapes, double radius) {
+  if (shapes.ndim() != 2 || shapes.shape(1) != 7)
+    throw std::invalid_argument("the detour's shapes must be (k, 7), got " + shape_of(shapes));
+  if (!(radius >= 0.0 && std::isfinite(radius))) throw std::invalid_argument("the detour's radius must be >= 0");
+  std::vector<FloorObstacle> obstacles;
+  for (py::ssize_t k = 0; k < shapes.shape(0); ++k) {
+    FloorObstacle o;
+    o.disc = shapes.at(k, 0) != 0.0;
+    o.cx = shapes.at(k, 1), o.cy = shapes.at(k, 2), o.radius = shapes.at(k, 3);
+    o.hx = shapes.at(k, 4), o.hy = shapes.at(k, 5);
+    o.cos_yaw = std::cos(shapes.at(k, 6)), o.sin_yaw = std::sin(shapes.at(k, 6));
+    obstacles.push_back(o);
+  }
+  return Detour{std::move(obstacles), radius};
+}
+
+// H = S^T M(q) S, (n_nu, n_nu)
+OutArray reduced_inertia(Robot& r, const InArray& q) {
+  const double* q_in = entries(q, r.nq, "q");
+  OutArray out = matrix_out(r.n_nu, r.n_nu);
+  r.reduced_inertia(q_in, out.mutable_data());
+  return out;
 }
 
 template <class J>
@@ -625,6 +742,8 @@ PYBIND11_MODULE(_kernels, m) {
                                               static_cast<int>(P_UNALIGNED));
 
   using py::arg;
+  py::class_<Detour>(m, "Detour", py::module_local(), "The obstacles Pr's target is moved round, and R [m]")
+      .def(py::init(&make_detour), arg("shapes"), arg("radius"));
   py::class_<Robot>(m, "Robot", py::module_local(), "A robot's model, null-space basis S and work arrays")
       .def(py::init(&make_robot), arg("codes"), arg("parents"), arg("placements"), arg("inertias"), arg("axes"),
            arg("gravity"), arg("armature"), arg("S"), arg("angle_v"), arg("q_from"), arg("nq"), arg("nv"))
@@ -645,5 +764,7 @@ PYBIND11_MODULE(_kernels, m) {
            arg("posture_kd"), arg("preferred_arm_q"), arg("arm_coords"), arg("weight_inv").none(true), arg("eps"),
            arg("redundant"), arg("pr_feedforward") = 1.0)
       .def("whole_body", &whole_body, arg("q"), arg("nu"), arg("coords"), arg("position"), arg("velocity"),
-           arg("acceleration"), "(SolveStatus, sigma_min, (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma, damped))");
+           arg("acceleration"), arg("detour").none(true) = nullptr,
+           "(SolveStatus, sigma_min, (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma, damped), |delta|)")
+      .def("reduced_inertia", &reduced_inertia, arg("q"), "H = S^T M(q) S");
 }

@@ -16,7 +16,10 @@ what the Python code does in many:
 * :meth:`NativeModel.decoupling`: :class:`mobman.control.decoupling.DecouplingSolver` for one right-hand
   side (the same damped least-norm formula; Eigen's symmetric eigensolver instead of LAPACK's);
 * :meth:`NativeModel.whole_body`: :meth:`mobman.control.whole_body.WholeBodyController.compute` with
-  "full" compensation, all of the above in one call (set up by :meth:`set_whole_body_law`).
+  "full" compensation, all of the above in one call (set up by :meth:`set_whole_body_law`);
+  :meth:`NativeModel.whole_body_detoured` the same law on Pr's target moved round obstacles (C3 of
+  :mod:`mobman.control.clearance`), as :class:`mobman.control.constrained.LimitedWholeBodyController` runs it.
+* :meth:`NativeModel.reduced_inertia`: H = S^T M S, for the limited law's QP.
 
 Each method is one call of the pybind11 extension module (``kernels.cpp``, class ``Robot``): numpy
 arrays go in as they are (converted only if they are not contiguous float64), the results come out as
@@ -31,13 +34,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from types import ModuleType
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
 
 from mobman._types import FloatArray
 from mobman.backends.native import library
+from mobman.core.distances import ObstacleLike
 from mobman.core.model import MobileManipulator
 from mobman.errors import BuildError, InputError, MobmanError, ModelError, SingularityError
 
@@ -115,6 +119,7 @@ class NativeModel:
         # bound methods of the per-period calls, looked up once
         self._integrate, self._configuration, self._outputs = r.integrate, r.configuration, r.outputs
         self._rnea, self._decoupling, self._whole_body = r.reduced_rnea, r.decoupling, r.whole_body
+        self._inertia = r.reduced_inertia
         self._not_spd = int(kernels.StepStatus.NOT_SPD)
         self._step_ok = int(kernels.StepStatus.OK)
         self._check_against_pinocchio()
@@ -253,10 +258,48 @@ class NativeModel:
         """(tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped) of the whole-body law at
         (q, nu) (``coords``: the same state in minimal coordinates) for the end-effector target.
         The arrays are new on each call."""
-        status, sigma, result = self._whole_body(q, nu, coords, position, velocity, acceleration)
+        status, sigma, result, _ = self._whole_body(q, nu, coords, position, velocity, acceleration)
         if status:
             raise decoupling_error(self._kernels, status, sigma)
         return result
+
+    def detour(self, obstacles: Sequence[ObstacleLike], radius_m: float) -> Any:
+        """The kernels' form of Pr's detour (C2-C3 of :mod:`mobman.control.clearance`) round ``obstacles`` with R =
+        ``radius_m`` [m], for :meth:`whole_body_detoured`."""
+        shapes = np.zeros((len(obstacles), 7))
+        for row, obstacle in zip(shapes, obstacles):
+            row[1:3] = obstacle.center_m
+            if hasattr(obstacle, "radius_m"):  # a disc
+                row[0], row[3] = 1.0, obstacle.radius_m
+            else:  # a rectangle: half sizes and yaw
+                row[4:6] = 0.5 * np.asarray(obstacle.size_m, dtype=float)
+                row[6] = obstacle.yaw_rad
+        try:
+            return self._kernels.Detour(shapes, float(radius_m))
+        except ValueError as exc:
+            raise InputError(f"the detour cannot be set: {exc}") from None
+
+    def whole_body_detoured(
+        self,
+        q: FloatArray,
+        nu: FloatArray,
+        coords: FloatArray,
+        position: FloatArray,
+        velocity: FloatArray,
+        acceleration: FloatArray,
+        detour: Any,
+    ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool], float]:
+        """(:meth:`whole_body`'s result, |delta| [m]) of the law on Pr's target moved round the obstacles of
+        ``detour`` (:meth:`detour`; C3 of :mod:`mobman.control.clearance`): Pr's commanded acceleration gains
+        Kp_r delta + Kd_r delta' before the decoupling solve, and v_cmd is reported without it."""
+        status, sigma, result, moved = self._whole_body(q, nu, coords, position, velocity, acceleration, detour)
+        if status:
+            raise decoupling_error(self._kernels, status, sigma)
+        return result, moved
+
+    def reduced_inertia(self, q: FloatArray) -> FloatArray:
+        """H = S^T M(q) S (:meth:`ReducedDynamics.reduced_inertia`), a new array."""
+        return self._inertia(q)
 
 
 def native_model(robot: MobileManipulator, S: FloatArray, backend: Backend = "auto") -> NativeModel | None:
