@@ -135,6 +135,24 @@ def test_one_model_follows_the_state_from_call_to_call(tiago, rng):
         _assert_same(compiled.evaluate(q, v), python.evaluate(q, v))
 
 
+def test_pairs_skipped_while_they_cannot_have_come_closer_are_the_same_pairs(tiago, rng):
+    """The module measures a pair last found beyond its influence again only once its parts may have come within it
+    (the motion bound of PairCache in distances.cpp). Along 300 small steps from one posture to another, with the
+    arm's influence at 0.1 m so that pairs enter and leave it, every step finds the Python model's pairs."""
+    (qa, _), (qb, _) = _state(tiago, rng), _state(tiago, rng)
+    world = _world(tiago, rng, qa) + _world(tiago, rng, qb)
+    options = DistanceOptions(influence_m=0.3, arm_influence_m=0.1, vertex_band_m=0.02)
+    compiled, python = NativeDistanceModel(tiago, world, options), DistanceModel(tiago, world, options)
+    v = np.zeros(tiago.nv)
+    counts = []
+    for s in np.linspace(0.0, 1.0, 300):
+        q = pin.interpolate(tiago.model, qa, qb, s)
+        expected = python.evaluate(q, v)
+        _assert_same(compiled.evaluate(q, v), expected)
+        counts.append(len(expected.kinds))
+    assert len(set(counts)) > 3  # pairs came and went
+
+
 def test_no_obstacles_and_no_self_pairs(tiago, rng):
     """Without obstacles and without self pairs nothing is measured, by either."""
     q, v = _state(tiago, rng)

@@ -13,7 +13,9 @@
 // and, with a vertex band, the vertex pairs of each polytope part near an obstacle (point to prism, closed form)
 //
 // computed as mobman/core/distances.py computes them (the same prefilters, the same pair order, the same closed
-// forms for the footprint, coal's GJK for the other pairs), pinned by tests/test_native_distances.py.
+// forms for the footprint, coal's GJK for the other pairs), pinned by tests/test_native_distances.py.  A coal pair
+// last measured beyond its influence is not measured again while its parts cannot have come closer than that
+// (PairCache below): the pairs found are the same, with fewer GJK calls from one control period to the next.
 //
 // coal is its C++ library, libcoal.so of the pin wheel's prefix, the one its Python bindings use.  This file is
 // compiled without -march=native: its Eigen types then have the alignment coal was built with (objects coal
@@ -101,6 +103,21 @@ struct Part {
   double sphere_radius;
   std::vector<Vector3d> vertices;              // a polytope's vertices in the joint frame (vertex pairs) [m]
 };
+
+// A coal pair's last GJK distance and the pose of B's joint relative to A's (W for an obstacle) when it was taken.
+// The points of B's part lie within its bounding sphere (centre c, radius r, in its joint frame), so when that pose
+// turns from R0 to R1 and moves from t0 to t1, no point of the part moves by more than
+//   |R1 - R0|_2 r + |(R1 - R0) c + t1 - t0|,   |R1 - R0|_2 = 2 sin(theta / 2) = sqrt(3 - tr(R0^T R1)),
+// and the distance cannot have fallen by more than that.  A pair last measured beyond the influence by more than
+// this bound (and kCacheSlack) is beyond it still and needs no GJK call: the pairs found are the same.
+struct PairCache {
+  double distance = -std::numeric_limits<double>::infinity();
+  Matrix3d R = Matrix3d::Identity();
+  Vector3d t = Vector3d::Zero();
+};
+
+// covers GJK's tolerance on the cached distance and the rounding of the bound [m]
+constexpr double kCacheSlack = 1e-6;
 
 // a 2-D convex polygon (counter-clockwise) grown by a radius, with its outward edge normals
 struct FloorShape {
@@ -294,6 +311,8 @@ class Distances {
     placed_.assign(parts_.size(), 0);
     transforms_.assign(parts_.size(), coal::Transform3s());
     centres_.assign(parts_.size(), Vector3d::Zero());
+    self_cache_.assign(self_.size(), PairCache());
+    obstacle_cache_.clear();
   }
 
   // oMi (njoints, 12): each joint's placement in W as R (column-major) then t; J, dJ (6, nv); v (nv,)
@@ -386,13 +405,23 @@ class Distances {
     return transforms_[i];
   }
 
+  // whether a pair of ``cache`` is beyond ``influence`` still at the relative pose (R1, t1) of B's part (``part``)
+  static bool still_beyond(const PairCache& cache, const Matrix3d& R1, const Vector3d& t1, const Part& part,
+                           double influence) {
+    if (!(cache.distance > influence + kCacheSlack)) return false;
+    const double turn = std::sqrt(std::max(3.0 - (cache.R.transpose() * R1).trace(), 0.0));
+    const double shift = ((R1 - cache.R) * part.sphere_centre + (t1 - cache.t)).norm();
+    return cache.distance - turn * part.sphere_radius - shift > influence + kCacheSlack;
+  }
+
   // coal's signed distance of parts or obstacles, and its witness points and normal (_coal_witness); whether the
-  // pair is within the influence
+  // pair is within the influence (the distance goes to last_distance_)
   bool coal_pair(int kind, int a, int b, int joint_a, int joint_b, const coal::CollisionGeometry* s1,
                  const coal::Transform3s& t1, const coal::CollisionGeometry* s2, const coal::Transform3s& t2,
                  double influence) {
     result_.clear();
     const double d = coal::distance(s1, t1, s2, t2, request_, result_);
+    last_distance_ = d;
     if (!(d <= influence)) return false;
     const Vector3d p1 = result_.nearest_points[0], p2 = result_.nearest_points[1];
     const Vector3d gap = p2 - p1;
@@ -465,6 +494,8 @@ class Distances {
 
   int obstacle_pairs() {
     if (obstacles_.empty() || near_.empty()) return 0;
+    if (obstacle_cache_.size() != obstacles_.size() * near_.size())  // obstacles added since set_pairs
+      obstacle_cache_.assign(obstacles_.size() * near_.size(), PairCache());
     int near_count = 0;
     for (size_t k = 0; k < obstacles_.size(); ++k) {
       const Obstacle& o = obstacles_[k];
@@ -472,8 +503,12 @@ class Distances {
         const int i = near_[m];
         if (!(prism_point(centres_[i], o).distance <= near_reach_[m])) continue;
         ++near_count;
+        PairCache& cache = obstacle_cache_[k * near_.size() + m];
+        const Placement& jp = joints_[parts_[i].joint];
+        if (still_beyond(cache, jp.R, jp.t, parts_[i], arm_influence_)) continue;
         const bool within = coal_pair(OBSTACLE, i, static_cast<int>(k), parts_[i].joint, 0, parts_[i].shape.get(),
                                       transform(i), o.shape.get(), o.placement, arm_influence_);
+        cache = {last_distance_, jp.R, jp.t};
         if (within && vertex_band_ >= 0.0 && !parts_[i].vertices.empty()) vertex_pairs(i, static_cast<int>(k));
       }
     }
@@ -488,8 +523,14 @@ class Distances {
       ++near_count;
       const Part& a = parts_[pr[0]];
       const Part& b = parts_[pr[1]];
+      const Placement &ja = joints_[a.joint], &jb = joints_[b.joint];
+      const Matrix3d rel_r = ja.R.transpose() * jb.R;  // B's joint in A's
+      const Vector3d rel_t = ja.R.transpose() * (jb.t - ja.t);
+      PairCache& cache = self_cache_[k];
+      if (still_beyond(cache, rel_r, rel_t, b, arm_influence_)) continue;
       coal_pair(SELF, pr[0], pr[1], a.joint, b.joint, a.shape.get(), transform(pr[0]), b.shape.get(),
                 transform(pr[1]), arm_influence_);
+      cache = {last_distance_, rel_r, rel_t};
     }
     return static_cast<int>(self_.size()) - near_count;
   }
@@ -577,6 +618,9 @@ class Distances {
   std::vector<coal::Transform3s> transforms_;
   std::vector<Witness> found_;
   std::vector<double> jd_;
+  // the coal pairs' last GJK distances and poses: obstacle k with near part m at k * near + m, self pair k at k
+  std::vector<PairCache> obstacle_cache_, self_cache_;
+  double last_distance_ = 0.0;
 };
 
 }  // namespace
