@@ -457,3 +457,58 @@ def test_the_detoured_law_matches_python(tiago, rng):
             ref = getattr(a, name)
             np.testing.assert_allclose(getattr(b, name), ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max(), err_msg=name)
     assert moved[0] == 0.0 and sum(m > 0.0 for m in moved[1:]) >= 6
+
+
+def test_the_compiled_limited_input_matches_python(tiago, rng):
+    """LimitedInput.apply with its bounds, tests and QP rows in the kernels (only DAQP's solve in Python) against the
+    Python class at random states: TIAGo's URDF limits with every platform limit, joints near their position
+    limits, fast and slow, with clearance rows met, binding and infeasible. The same decision (u* kept or the QP
+    solved), the same u and tau to 1e-9 relative (DAQP on QPs whose rows agree to rounding), the same relaxation."""
+    from dataclasses import replace
+
+    from mobman.control.clearance import ClearanceRows
+    from mobman.control.constrained import LimitedInput
+    from mobman.description.limits import PlatformLimits, urdf_limits
+
+    dyn = ReducedDynamics(tiago, "full")
+    native = NativeModel(tiago, dyn.S)
+    platform = PlatformLimits(
+        linear_speed_m_s=0.5, angular_speed_rad_s=1.0, linear_acceleration_m_s2=20.0, angular_acceleration_rad_s2=40.0
+    )
+    limits = replace(urdf_limits(tiago), platform=platform)
+    g = dyn.constraints.base_from_wheels
+    laws = [LimitedInput(tiago, limits, g, dt_s=1e-3, ee_dims=3, native=n) for n in (None, native)]
+    base = WholeBodyController(dyn, (0.4, 0.05), ee_dims=3)
+    _, velocity, lower, upper = limits.joints.arrays()
+    seen = {"free": 0, "qp": 0, "soft": 0, "binding": 0}
+    for k in range(60):
+        coords = random_coords(tiago, rng)
+        arm = np.asarray(tiago.arm_v_indices)
+        inside = np.isfinite(lower[2:]) & np.isfinite(upper[2:])
+        near = rng.uniform(0.05, 0.95, tiago.n_arm) if k % 3 == 0 else rng.uniform(0.0, 1.0, tiago.n_arm)
+        coords[arm[inside]] = (lower[2:] + near * (upper[2:] - lower[2:]))[inside]
+        nu = rng.uniform(-1.0, 1.0, tiago.n_nu) * np.where(np.isfinite(velocity), velocity, 1.0) * (k % 3) / 4
+        q = tiago.configuration(coords)
+        ee = base.outputs.evaluate(q, dyn.S @ nu)  # targets near the end effector (k even) and far from it
+        scale = 1e-3 if k % 2 == 0 else 1.0
+        target = PathSample(ee.y[:3] + scale * rng.normal(size=3), ee.y_dot[:3], scale * rng.normal(size=3))
+        out = base.compute(q, nu, target, coords)
+        big_h = dyn.reduced_inertia(q)
+        extra = None
+        if k % 4:  # clearance rows: met (k % 4 == 1), binding (2), infeasible with the efforts (3)
+            matrix = rng.normal(size=(3, tiago.n_nu))
+            lower_rows = matrix @ out.u + (-1.0, 0.5, 1e6)[k % 4 - 1]
+            extra = ClearanceRows(matrix, lower_rows, np.zeros(3), (("a", "b"),) * 3)
+        inertia = (lambda h: lambda: h)(big_h)
+        (u_a, tau_a, rel_a), (u_b, tau_b, rel_b) = (
+            law.apply(out.u, out.tau, out.outputs.phi, nu, coords, inertia, extra) for law in laws
+        )
+        assert rel_b.limited == rel_a.limited and rel_b.clearance_rows == rel_a.clearance_rows
+        for got, expected in ((u_b, u_a), (tau_b, tau_a)):
+            np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+        for field in ("end_effector_m_s2", "reference_point_m_s2", "soft_violation"):
+            assert getattr(rel_b, field) == pytest.approx(getattr(rel_a, field), rel=1e-9, abs=1e-9), field
+        seen["qp" if rel_a.limited else "free"] += 1
+        seen["soft"] += rel_a.soft_violation > 0.0
+        seen["binding"] += rel_a.clearance_rows > 0
+    assert min(seen.values()) > 0, seen

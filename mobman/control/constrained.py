@@ -33,7 +33,8 @@ The QP is solved by DAQP (a dual active-set solver: exact at the solution, about
 
 For speed, :class:`LimitedInput` keeps its constant matrices and its work arrays from one call to
 the next (the arithmetic is the same as written out above, operation by operation); one object
-therefore serves one control loop at a time.
+therefore serves one control loop at a time. On the compiled kernels (:class:`LimitedKernel`) the
+bounds, the tests of u* and the QP's rows are computed there, and only DAQP's solve stays in Python.
 """
 
 from __future__ import annotations
@@ -139,6 +140,31 @@ def _selector(rows: IntArray) -> slice | IntArray:
     return rows
 
 
+@runtime_checkable
+class LimitedKernel(WholeBodyKernel, Protocol):
+    """A faster evaluation of the limited law (the compiled kernels satisfy it): the whole law on Pr's target
+    moved round obstacles (C3 of :mod:`mobman.control.clearance`), H, and :meth:`LimitedInput.apply` around its
+    QP solve (``limited_qp``: an object with ``free``, ``assemble`` and ``finish``, built from the constants of
+    :meth:`LimitedInput.compiled_constants`)."""
+
+    def detour(self, obstacles: Sequence[ObstacleLike], radius_m: float) -> Any: ...
+
+    def whole_body_detoured(
+        self,
+        q: FloatArray,
+        nu: FloatArray,
+        coords: FloatArray,
+        position: FloatArray,
+        velocity: FloatArray,
+        acceleration: FloatArray,
+        detour: Any,
+    ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool], float]: ...
+
+    def reduced_inertia(self, q: FloatArray) -> FloatArray: ...
+
+    def limited_qp(self, constants: dict[str, Any]) -> Any: ...
+
+
 class LimitedInput:
     """The QP of the module docstring for one robot and its limits.
 
@@ -149,6 +175,8 @@ class LimitedInput:
         dt_s: control period [s]: rates are held within their limits over the next period.
         ee_dims: end-effector rows of Phi (2 or 3); Pr's 2 rows follow.
         options: weights and the barrier rate.
+        native: a faster evaluation (:class:`LimitedKernel`, the compiled kernels): :meth:`apply` then runs there
+            but for the QP solve, the same rows, bounds and tests.
     """
 
     def __init__(
@@ -160,6 +188,7 @@ class LimitedInput:
         dt_s: float,
         ee_dims: int,
         options: LimitOptions | None = None,
+        native: LimitedKernel | None = None,
     ):
         try:
             import daqp  # the QP solver; a dependency of mobman
@@ -196,6 +225,8 @@ class LimitedInput:
         )
         self._n_rate, self._n_upper, self._n_lower = len(self._rate_rows), len(self._upper_rows), len(self._lower_rows)
         self._prepare(n)
+        self._no_rows, self._no_lower = np.zeros((0, n)), np.zeros(0)
+        self._compiled: Any = None if native is None else native.limited_qp(self.compiled_constants(robot.nv))
 
     def _prepare(self, n: int) -> None:
         """Constants and work arrays of :meth:`apply` (fixed by the limits and the options)."""
@@ -248,6 +279,35 @@ class LimitedInput:
         )
         self._zero = np.zeros(n)
 
+    def compiled_constants(self, nv: int) -> dict[str, Any]:
+        """The constants of the rows and of the QP, as the compiled :meth:`apply` takes them (``nv``: the robot's
+        velocity dimension, the length of ``coords``)."""
+        o = self.options
+        return {
+            "n": len(self._zero),
+            "nv": int(nv),
+            "dims": self.dims,
+            "effort_rows": self._effort_rows.astype(np.int32),
+            "effort": self._effort,
+            "rate_rows": self._rate_rows.astype(np.int32),
+            "rate": self._rate,
+            "horizon": self._horizon,
+            "upper_rows": self._upper_rows.astype(np.int32),
+            "upper": self._upper,
+            "upper_coords": self._coord_index[self._upper_rows].astype(np.int32),
+            "lower_rows": self._lower_rows.astype(np.int32),
+            "lower": self._lower,
+            "lower_coords": self._coord_index[self._lower_rows].astype(np.int32),
+            "k2": self._k_squared,
+            "two_k": self._two_k,
+            "platform": np.ascontiguousarray(self._platform_rows, dtype=float),
+            "platform_rate": self._platform_rate,
+            "platform_hi_at_rest": self._platform_hi_at_rest,
+            "tolerance": o.tolerance,
+            "task_weights": self._task_weights,
+            "input_term": 2.0 * o.input_weight,
+        }
+
     # ------------------------------------------------------------------ the bounds of the rows
     def soft_bounds(self, nu: FloatArray, coords: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(lower, upper) bounds on ``soft_matrix @ u`` at state (``coords``, ``nu``): rates, positions, platform."""
@@ -297,6 +357,8 @@ class LimitedInput:
             extra: clearance rows ``matrix @ u >= lower`` (:func:`mobman.control.clearance.barrier_rows`), treated
                 as the rate, position and platform rows are.
         """
+        if self._compiled is not None:
+            return self._apply_compiled(u_star, tau_star, phi, nu, coords, inertia, extra)
         self._fill_bounds(nu, coords)
         ne, values = self._ne, self._values
         values[:ne] = tau_star[self._effort_sel]
@@ -320,6 +382,51 @@ class LimitedInput:
         d = self.dims
         e, r = phi[:d].dot(delta), phi[d:].dot(delta)
         return u, tau, Relaxation(True, math.sqrt(e.dot(e)), math.sqrt(r.dot(r)), violation, binding)  # 2-norms
+
+    def _apply_compiled(
+        self,
+        u_star: FloatArray,
+        tau_star: FloatArray,
+        phi: FloatArray,
+        nu: FloatArray,
+        coords: FloatArray,
+        inertia: Callable[[], FloatArray],
+        extra: ClearanceRows | None,
+    ) -> tuple[FloatArray, FloatArray, Relaxation]:
+        """:meth:`apply` on the compiled kernels: the bounds, the tests and the QP's rows there, DAQP here."""
+        compiled = self._compiled
+        matrix, lower = (self._no_rows, self._no_lower) if extra is None else (extra.matrix, extra.lower)
+        if compiled.free(u_star, tau_star, nu, coords, matrix, lower):
+            return u_star, tau_star, _FREE
+        hessian, a, upper_qp, lower_qp, sense = compiled.assemble(inertia(), phi)
+        x = self._daqp(hessian, a, upper_qp, lower_qp, sense, len(lower) > 0)
+        u, tau, e, r, violation, binding = compiled.finish(x)
+        return u, tau, Relaxation(True, e, r, violation, binding)
+
+    def _daqp(
+        self,
+        hessian: FloatArray,
+        a: FloatArray,
+        upper: FloatArray,
+        lower: FloatArray,
+        sense: NDArray[np.int32],
+        clearance_rows: bool,
+    ) -> FloatArray:
+        """delta of the QP (rows ``a``: effort, soft, then clearance rows): all hard; if that fails, with
+        ``clearance_rows`` first the rate, position and platform rows soft, then every row but the efforts."""
+        ne, n_soft = self._ne, len(self._soft_matrix)
+        x, _, flag, _ = self._solve(hessian, self._zero, a, upper, lower, sense, primal_tol=1e-10)
+        if flag != _OPTIMAL and clearance_rows:  # first soften the rate, position and platform rows only
+            sense[ne : ne + n_soft] = _SOFT
+            x, _, flag, _ = self._solve(hessian, self._zero, a, upper, lower, sense, primal_tol=1e-10)
+            flag = _OPTIMAL if flag == _SOFT_OPTIMAL else flag
+        if flag != _OPTIMAL:  # the rows cannot all be met with the efforts: make them soft
+            sense[ne:] = _SOFT
+            x, _, flag, _ = self._solve(hessian, self._zero, a, upper, lower, sense, primal_tol=1e-10)
+            if flag not in (_OPTIMAL, _SOFT_OPTIMAL):
+                # a run reports it with the time and the partial log (mobman.sim.runner.Simulation.run)
+                raise MobmanError(f"the limited whole-body QP failed (DAQP exit flag {flag})")
+        return np.asarray(x, dtype=float)
 
     def _within_all(self) -> bool:
         """Whether the values at u* (``self._values``: effort rows, then soft rows) meet their bounds
@@ -367,20 +474,7 @@ class LimitedInput:
         if n_extra and extra is not None and extra_now is not None:  # after the soft rows: a x >= lower - a u*
             a[n_rows:] = extra.matrix
             _finite(np.subtract(extra.lower, extra_now, out=lower[n_rows:]), out=lower[n_rows:])
-        zero = self._zero
-        x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
-        n_soft = len(self._soft_matrix)
-        if flag != _OPTIMAL and extra_now is not None:  # first soften the rate, position and platform rows only
-            sense[ne : ne + n_soft] = _SOFT
-            x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
-            flag = _OPTIMAL if flag == _SOFT_OPTIMAL else flag
-        if flag != _OPTIMAL:  # the rows cannot all be met with the efforts: make them soft
-            sense[ne:] = _SOFT
-            x, _, flag, _ = self._solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
-            if flag not in (_OPTIMAL, _SOFT_OPTIMAL):
-                # a run reports it with the time and the partial log (mobman.sim.runner.Simulation.run)
-                raise MobmanError(f"the limited whole-body QP failed (DAQP exit flag {flag})")
-        x = np.asarray(x, dtype=float)
+        x = self._daqp(hessian, a, upper, lower, sense, extra_now is not None)
         soft_rows = a[ne:].dot(x)
         soft_upper, soft_lower = upper[ne:], lower[ne:]
         largest = np.maximum.reduce  # np.max without its Python wrapper
@@ -447,27 +541,6 @@ def _platform_rows(
     return np.array(rows), np.array(kinds, dtype=int), np.array(bounds)
 
 
-@runtime_checkable
-class DetourKernel(WholeBodyKernel, Protocol):
-    """A faster evaluation of the whole law that also moves Pr's target round obstacles (C3 of
-    :mod:`mobman.control.clearance`) and gives H (the compiled kernels satisfy it)."""
-
-    def detour(self, obstacles: Sequence[ObstacleLike], radius_m: float) -> Any: ...
-
-    def whole_body_detoured(
-        self,
-        q: FloatArray,
-        nu: FloatArray,
-        coords: FloatArray,
-        position: FloatArray,
-        velocity: FloatArray,
-        acceleration: FloatArray,
-        detour: Any,
-    ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool], float]: ...
-
-    def reduced_inertia(self, q: FloatArray) -> FloatArray: ...
-
-
 class LimitedWholeBodyController:
     """:class:`mobman.control.whole_body.WholeBodyController` under the robot's limits: its input u* goes
     through :class:`LimitedInput` (compensation "full" only).
@@ -496,8 +569,16 @@ class LimitedWholeBodyController:
             raise InputError(f"the limited law needs compensation 'full', got {base.compensation!r}")
         self.base = base
         dyn = base.dynamics
+        native = base.native
+        self._native = native if isinstance(native, LimitedKernel) else None
         self.limited = LimitedInput(
-            base.robot, limits, dyn.constraints.base_from_wheels, dt_s=dt_s, ee_dims=base.dims, options=options
+            base.robot,
+            limits,
+            dyn.constraints.base_from_wheels,
+            dt_s=dt_s,
+            ee_dims=base.dims,
+            options=options,
+            native=self._native,
         )
         self.outputs = base.outputs
         self._dynamics = dyn
@@ -512,8 +593,6 @@ class LimitedWholeBodyController:
             self._detour_radius = detour_radius_m(distances.footprint, pr, self.clearance.margin_m)
         self._rows = None if distances is None else rows_source(distances)
         # on the compiled kernels: the law on the moved target in one call, and H from there
-        native = base.native
-        self._native = native if isinstance(native, DetourKernel) else None
         self._native_detour = None
         if self._native is not None and self._detour_radius:
             self._native_detour = self._native.detour(self._obstacles, self._detour_radius)

@@ -438,7 +438,17 @@ class Distances {
     const Part& part = parts_[i];
     const Obstacle& o = obstacles_[k];
     const Placement& jp = joints_[part.joint];
+    // a first, conservative test of each vertex in the prism's axes (one transform; squared distances), the exact
+    // one below for the vertices it keeps
+    const Matrix3d to_prism = o.prism_axes.transpose() * jp.R;
+    const Vector3d offset = o.prism_axes.transpose() * (jp.t - o.prism_centre);
+    const double reach = pair.distance + vertex_band_ + 1e-9;
+    const double reach2 = reach * reach;
     for (size_t v = 0; v < part.vertices.size(); ++v) {
+      const Vector3d outside = ((to_prism * part.vertices[v] + offset).cwiseAbs() - o.prism_half).cwiseMax(0.0);
+      const double planar = std::sqrt(outside.x() * outside.x() + outside.y() * outside.y());
+      const double floor = std::max(planar - o.prism_radius, 0.0);
+      if (floor * floor + outside.z() * outside.z() > reach2) continue;
       const Vector3d p = jp.R * part.vertices[v] + jp.t;
       const PrismPoint w = prism_point(p, o);
       if (!(w.distance > 0.0 && w.distance <= pair.distance + vertex_band_)) continue;

@@ -30,6 +30,7 @@
 //   Detour                  the obstacles Pr's target is moved round (C2-C3 of mobman/control/clearance.py):
 //                           Robot.whole_body(..., detour) is then the law on the moved target
 //   Robot.reduced_inertia   H = S^T M(q) S
+//   LimitedQp               LimitedInput.apply of mobman/control/constrained.py around its QP solve (DAQP)
 //   JOINT_CODES, AXIS_JOINT_CODES, StepStatus, SolveStatus   the constants the Python side needs
 // Arrays go in as numpy arrays (converted to contiguous float64/int32 if they are not, sizes checked here) and
 // come out as new numpy arrays written in place by the kernels.
@@ -419,6 +420,131 @@ struct Robot {
   }
 };
 
+// LimitedInput.apply of mobman/control/constrained.py around its QP solve (which stays with DAQP in Python): the
+// bounds of the effort, rate, position and platform rows at the state, whether u* meets them and the clearance
+// rows (within the tolerance), the QP's Hessian, rows and bounds when it does not, and u, tau, the tasks' relaxation,
+// the largest soft violation and the binding clearance rows from the QP's delta = u - u*.  Row order, bounds and
+// tolerance tests are those of the Python class.
+struct LimitedQp {
+  int n = 0, nv = 0, dims = 0;
+  std::vector<int> effort_rows, rate_rows, upper_rows, lower_rows, upper_coords, lower_coords;
+  VectorXd effort, rate, upper, lower;                  // [N m or N], [rad/s or m/s], [rad or m]
+  double horizon = 1.0, k2 = 0.0, two_k = 0.0, tolerance = 1e-9;
+  RowMatrixXd platform;                                 // (np, n) rows on u
+  VectorXd platform_rate, platform_hi_at_rest;          // per platform row
+  VectorXd task_weights;                                // 2 W per output row
+  double input_term = 0.0;                              // 2 W_u
+  // work arrays and the state of the last call
+  int ne = 0, ns = 0, n_extra = 0;
+  VectorXd lo, hi, values, u_star, tau_star, extra_now, extra_lower;
+  RowMatrixXd extra_matrix, phi, H, a;
+  VectorXd qp_lower, qp_upper;
+
+  int n_platform() const { return static_cast<int>(platform.rows()); }
+
+  // lo, hi and values of [effort rows; rate; upper; lower; platform] at (nu, coords) for (u*, tau*)
+  void fill(const double* nu, const double* coords) {
+    int k = 0;
+    for (int i = 0; i < ne; ++i, ++k) lo[k] = -effort[i], hi[k] = effort[i], values[k] = tau_star[effort_rows[i]];
+    for (size_t i = 0; i < rate_rows.size(); ++i, ++k) {
+      const double now = nu[rate_rows[i]];
+      lo[k] = (-rate[i] - now) / horizon, hi[k] = (rate[i] - now) / horizon, values[k] = u_star[rate_rows[i]];
+    }
+    const double inf = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < upper_rows.size(); ++i, ++k)
+      lo[k] = -inf, hi[k] = (upper[i] - coords[upper_coords[i]]) * k2 - two_k * nu[upper_rows[i]],
+      values[k] = u_star[upper_rows[i]];
+    for (size_t i = 0; i < lower_rows.size(); ++i, ++k)
+      lo[k] = (lower[i] - coords[lower_coords[i]]) * k2 - two_k * nu[lower_rows[i]], hi[k] = inf,
+      values[k] = u_star[lower_rows[i]];
+    const Eigen::Map<const VectorXd> nu_map(nu, n);
+    for (int i = 0; i < n_platform(); ++i, ++k) {
+      const double now = platform.row(i).dot(nu_map) * platform_rate[i];
+      lo[k] = -platform_hi_at_rest[i] - now, hi[k] = platform_hi_at_rest[i] - now;
+      values[k] = platform.row(i).dot(u_star);
+    }
+  }
+
+  bool within() const {
+    for (int k = 0; k < ne + ns; ++k) {
+      const double v = values[k];
+      if (v >= lo[k] && v <= hi[k]) continue;
+      if (!(v <= hi[k] + tolerance * std::max(1.0, std::abs(hi[k])))) return false;
+      if (!(v >= lo[k] - tolerance * std::max(1.0, std::abs(lo[k])))) return false;
+    }
+    for (int k = 0; k < n_extra; ++k)
+      if (!(extra_now[k] >= extra_lower[k] - tolerance * std::max(1.0, std::abs(extra_lower[k])))) return false;
+    return true;
+  }
+
+  // whether u* meets every row; keeps the state for assemble and finish
+  bool free(const double* u, const double* tau, const double* nu, const double* coords, const double* em,
+            const double* el, int m_extra) {
+    u_star = Eigen::Map<const VectorXd>(u, n);
+    tau_star = Eigen::Map<const VectorXd>(tau, n);
+    n_extra = m_extra;
+    extra_matrix = Eigen::Map<const RowMatrixXd>(em, m_extra, n);
+    extra_lower = Eigen::Map<const VectorXd>(el, m_extra);
+    extra_now.noalias() = extra_matrix * u_star;
+    fill(nu, coords);
+    return within();
+  }
+
+  // the QP in delta = u - u*: Hessian Phi^T (2 W) Phi + 2 W_u I and rows [H effort rows; soft rows; clearance rows]
+  // with their bounds (DAQP's +-1e30 for an absent side)
+  void assemble(const double* h_in, const double* phi_in, int m) {
+    H = Eigen::Map<const RowMatrixXd>(h_in, n, n);
+    phi = Eigen::Map<const RowMatrixXd>(phi_in, m, n);
+    const int rows = ne + ns + n_extra;
+    a.setZero(rows, n);
+    qp_lower.resize(rows);
+    qp_upper.resize(rows);
+    auto finite = [](double b) { return std::min(std::max(b, -1e30), 1e30); };
+    for (int i = 0; i < ne; ++i) {
+      a.row(i) = H.row(effort_rows[i]);
+      qp_lower[i] = -effort[i] - tau_star[effort_rows[i]], qp_upper[i] = effort[i] - tau_star[effort_rows[i]];
+    }
+    int k = ne;
+    for (int r : rate_rows) a(k++, r) = 1.0;
+    for (int r : upper_rows) a(k++, r) = 1.0;
+    for (int r : lower_rows) a(k++, r) = 1.0;
+    for (int i = 0; i < n_platform(); ++i) a.row(k++) = platform.row(i);
+    for (int i = ne; i < ne + ns; ++i)
+      qp_lower[i] = finite(lo[i] - values[i]), qp_upper[i] = finite(hi[i] - values[i]);
+    for (int i = 0; i < n_extra; ++i) {
+      a.row(ne + ns + i) = extra_matrix.row(i);
+      qp_lower[ne + ns + i] = finite(extra_lower[i] - extra_now[i]), qp_upper[ne + ns + i] = 1e30;
+    }
+  }
+
+  // u = u* + delta, tau = H u + (tau* - H u*) (effort rows clipped to their limits), |Phi_e delta|, |Phi_r delta|,
+  // the largest violation of a soft or clearance row and how many clearance rows bind
+  void finish(const double* x_in, double* u, double* tau, double* e, double* r, double* violation, int* binding) {
+    const Eigen::Map<const VectorXd> x(x_in, n);
+    Eigen::Map<VectorXd> u_out(u, n), tau_out(tau, n);
+    const VectorXd bias = tau_star - H * u_star;
+    u_out = u_star + x;
+    tau_out.noalias() = H * u_out;
+    tau_out += bias;
+    for (int i = 0; i < ne; ++i) {
+      double& t = tau_out[effort_rows[i]];
+      t = std::min(std::max(t, -effort[i]), effort[i]);
+    }
+    *e = (phi.topRows(dims) * x).norm();
+    *r = (phi.bottomRows(phi.rows() - dims) * x).norm();
+    const int rows = ne + ns + n_extra;
+    double worst = 0.0;
+    int count = 0;
+    for (int i = ne; i < rows; ++i) {
+      const double value = a.row(i).dot(x);
+      worst = std::max(worst, std::max(value - qp_upper[i], qp_lower[i] - value));
+      if (i >= ne + ns && value - qp_lower[i] <= tolerance * std::max(1.0, std::abs(qp_lower[i]))) ++count;
+    }
+    *violation = worst;
+    *binding = count;
+  }
+};
+
 // largest |x_i| <= bound, false for NaN too
 bool within(const double* x, int n, double bound) {
   for (int i = 0; i < n; ++i)
@@ -699,6 +825,94 @@ OutArray reduced_inertia(Robot& r, const InArray& q) {
   return out;
 }
 
+// LimitedQp from LimitedInput's constants (the rows' indices, bounds and rates; see mobman/control/constrained.py)
+std::vector<int> index_list(const IntArray& a, int n, const char* name) {
+  std::vector<int> out(a.data(), a.data() + a.size());
+  for (int i : out)
+    if (i < 0 || i >= n) throw std::invalid_argument(std::string(name) + " entry out of range");
+  return out;
+}
+
+VectorXd vector_of(const InArray& a, py::ssize_t n, const char* name) {
+  return Eigen::Map<const VectorXd>(entries(a, n, name), n);
+}
+
+LimitedQp make_limited_qp(int n, int nv, int dims, const IntArray& effort_rows, const InArray& effort,
+                          const IntArray& rate_rows, const InArray& rate, double horizon, const IntArray& upper_rows,
+                          const InArray& upper, const IntArray& upper_coords, const IntArray& lower_rows,
+                          const InArray& lower, const IntArray& lower_coords, double k2, double two_k,
+                          const InArray& platform, const InArray& platform_rate, const InArray& platform_hi_at_rest,
+                          double tolerance, const InArray& task_weights, double input_term) {
+  LimitedQp c;
+  c.n = n, c.nv = nv, c.dims = dims;
+  c.effort_rows = index_list(effort_rows, n, "effort_rows");
+  c.rate_rows = index_list(rate_rows, n, "rate_rows");
+  c.upper_rows = index_list(upper_rows, n, "upper_rows");
+  c.lower_rows = index_list(lower_rows, n, "lower_rows");
+  c.upper_coords = index_list(upper_coords, nv, "upper_coords");
+  c.lower_coords = index_list(lower_coords, nv, "lower_coords");
+  if (c.upper_coords.size() != c.upper_rows.size() || c.lower_coords.size() != c.lower_rows.size())
+    throw std::invalid_argument("each position row needs its coordinate");
+  c.effort = vector_of(effort, static_cast<py::ssize_t>(c.effort_rows.size()), "effort");
+  c.rate = vector_of(rate, static_cast<py::ssize_t>(c.rate_rows.size()), "rate");
+  c.upper = vector_of(upper, static_cast<py::ssize_t>(c.upper_rows.size()), "upper");
+  c.lower = vector_of(lower, static_cast<py::ssize_t>(c.lower_rows.size()), "lower");
+  if (platform.ndim() != 2 || platform.shape(1) != n)
+    throw std::invalid_argument("platform rows must be (k, n), got " + shape_of(platform));
+  const py::ssize_t np_rows = platform.shape(0);
+  c.platform = Eigen::Map<const RowMatrixXd>(platform.data(), np_rows, n);
+  c.platform_rate = vector_of(platform_rate, np_rows, "platform_rate");
+  c.platform_hi_at_rest = vector_of(platform_hi_at_rest, np_rows, "platform_hi_at_rest");
+  c.task_weights = Eigen::Map<const VectorXd>(task_weights.data(), task_weights.size());
+  if (c.task_weights.size() <= dims) throw std::invalid_argument("task_weights needs the end effector's and Pr's");
+  c.horizon = horizon, c.k2 = k2, c.two_k = two_k, c.tolerance = tolerance, c.input_term = input_term;
+  c.ne = static_cast<int>(c.effort_rows.size());
+  c.ns = static_cast<int>(c.rate_rows.size() + c.upper_rows.size() + c.lower_rows.size() + np_rows);
+  c.lo.resize(c.ne + c.ns);
+  c.hi.resize(c.ne + c.ns);
+  c.values.resize(c.ne + c.ns);
+  return c;
+}
+
+// whether u* (with tau* = H u* + S^T h) meets every row at (nu, coords); clearance rows ``extra_matrix`` u >=
+// ``extra_lower``, (k, n) and (k,)
+bool limited_free(LimitedQp& c, const InArray& u, const InArray& tau, const InArray& nu, const InArray& coords,
+                  const InArray& extra_matrix, const InArray& extra_lower) {
+  const py::ssize_t k = extra_lower.size();
+  return c.free(entries(u, c.n, "u"), entries(tau, c.n, "tau"), entries(nu, c.n, "nu"), entries(coords, c.nv, "coords"),
+                entries(extra_matrix, k * c.n, "extra_matrix"), extra_lower.data(), static_cast<int>(k));
+}
+
+// (Hessian, A, upper, lower, sense) of the QP after a free() that returned False; H (n, n), Phi (m, n)
+py::tuple limited_assemble(LimitedQp& c, const InArray& big_h, const InArray& phi) {
+  const int m = static_cast<int>(phi.size() / std::max(c.n, 1));
+  if (phi.ndim() != 2 || phi.shape(1) != c.n || m != static_cast<int>(c.task_weights.size()))
+    throw std::invalid_argument("Phi must be (" + std::to_string(c.task_weights.size()) + ", n), got " +
+                                shape_of(phi));
+  c.assemble(entries(big_h, c.n * c.n, "H"), phi.data(), m);
+  OutArray hessian = matrix_out(c.n, c.n);
+  Eigen::Map<RowMatrixXd> hm(hessian.mutable_data(), c.n, c.n);
+  hm.noalias() = c.phi.transpose() * c.task_weights.asDiagonal() * c.phi;
+  hm.diagonal().array() += c.input_term;
+  const py::ssize_t rows = c.a.rows();
+  OutArray a = matrix_out(rows, c.n), upper = vector_out(rows), lower = vector_out(rows);
+  Eigen::Map<RowMatrixXd>(a.mutable_data(), rows, c.n) = c.a;
+  Eigen::Map<VectorXd>(upper.mutable_data(), rows) = c.qp_upper;
+  Eigen::Map<VectorXd>(lower.mutable_data(), rows) = c.qp_lower;
+  IntArray sense(rows);
+  std::fill(sense.mutable_data(), sense.mutable_data() + rows, 0);
+  return py::make_tuple(hessian, a, upper, lower, sense);
+}
+
+// (u, tau, |Phi_e delta|, |Phi_r delta|, violation, binding) for the QP's delta
+py::tuple limited_finish(LimitedQp& c, const InArray& x) {
+  OutArray u = vector_out(c.n), tau = vector_out(c.n);
+  double e = 0.0, r = 0.0, violation = 0.0;
+  int binding = 0;
+  c.finish(entries(x, c.n, "x"), u.mutable_data(), tau.mutable_data(), &e, &r, &violation, &binding);
+  return py::make_tuple(u, tau, e, r, violation, binding);
+}
+
 template <class J>
 void add_joint_code(py::dict& codes, JointCode code) {
   codes[py::str(J::classname())] = static_cast<int>(code);
@@ -744,6 +958,16 @@ PYBIND11_MODULE(_kernels, m) {
   using py::arg;
   py::class_<Detour>(m, "Detour", py::module_local(), "The obstacles Pr's target is moved round, and R [m]")
       .def(py::init(&make_detour), arg("shapes"), arg("radius"));
+  py::class_<LimitedQp>(m, "LimitedQp", py::module_local(), "LimitedInput.apply around its QP solve")
+      .def(py::init(&make_limited_qp), arg("n"), arg("nv"), arg("dims"), arg("effort_rows"), arg("effort"),
+           arg("rate_rows"), arg("rate"), arg("horizon"), arg("upper_rows"), arg("upper"), arg("upper_coords"),
+           arg("lower_rows"), arg("lower"), arg("lower_coords"), arg("k2"), arg("two_k"), arg("platform"),
+           arg("platform_rate"), arg("platform_hi_at_rest"), arg("tolerance"), arg("task_weights"),
+           arg("input_term"))
+      .def("free", &limited_free, arg("u"), arg("tau"), arg("nu"), arg("coords"), arg("extra_matrix"),
+           arg("extra_lower"), "whether u* meets every row")
+      .def("assemble", &limited_assemble, arg("H"), arg("phi"), "(Hessian, A, upper, lower, sense)")
+      .def("finish", &limited_finish, arg("x"), "(u, tau, |Phi_e x|, |Phi_r x|, violation, binding)");
   py::class_<Robot>(m, "Robot", py::module_local(), "A robot's model, null-space basis S and work arrays")
       .def(py::init(&make_robot), arg("codes"), arg("parents"), arg("placements"), arg("inertias"), arg("axes"),
            arg("gravity"), arg("armature"), arg("S"), arg("angle_v"), arg("q_from"), arg("nq"), arg("nv"))

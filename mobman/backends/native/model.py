@@ -19,7 +19,8 @@ what the Python code does in many:
   "full" compensation, all of the above in one call (set up by :meth:`set_whole_body_law`);
   :meth:`NativeModel.whole_body_detoured` the same law on Pr's target moved round obstacles (C3 of
   :mod:`mobman.control.clearance`), as :class:`mobman.control.constrained.LimitedWholeBodyController` runs it.
-* :meth:`NativeModel.reduced_inertia`: H = S^T M S, for the limited law's QP.
+* :meth:`NativeModel.reduced_inertia`: H = S^T M S, for the limited law's QP, and
+  :meth:`NativeModel.limited_qp`: :meth:`mobman.control.constrained.LimitedInput.apply` around its QP solve.
 
 Each method is one call of the pybind11 extension module (``kernels.cpp``, class ``Robot``): numpy
 arrays go in as they are (converted only if they are not contiguous float64), the results come out as
@@ -296,6 +297,14 @@ class NativeModel:
         if status:
             raise decoupling_error(self._kernels, status, sigma)
         return result, moved
+
+    def limited_qp(self, constants: dict[str, Any]) -> Any:
+        """The kernels' :meth:`mobman.control.constrained.LimitedInput.apply` around its QP solve, for the
+        constants of :meth:`~mobman.control.constrained.LimitedInput.compiled_constants`."""
+        try:
+            return self._kernels.LimitedQp(**constants)
+        except ValueError as exc:
+            raise InputError(f"the limited law cannot be set: {exc}") from None
 
     def reduced_inertia(self, q: FloatArray) -> FloatArray:
         """H = S^T M(q) S (:meth:`ReducedDynamics.reduced_inertia`), a new array."""
