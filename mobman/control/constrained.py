@@ -613,8 +613,8 @@ class LimitedWholeBodyController:
             u_star, tau_star, inertia = out.u, out.tau, functools.partial(native.reduced_inertia, q)
         rows = None if self._rows is None else self._rows(q, nu, self._dynamics.S, self.clearance)
         u, tau, relaxation = self.limited.apply(u_star, tau_star, out.outputs.phi, nu, coords, inertia, rows)
-        if moved:
-            relaxation = relaxation._replace(limited=True, detour_m=moved)
+        if moved:  # relaxation._replace(limited=True, detour_m=moved), without its Python overhead
+            relaxation = Relaxation(True, *relaxation[1:5], moved)
         return ControlOutput(tau, u, out.v_cmd, out.outputs, out.sigma_min, out.damped, relaxation)
 
     def _detour(

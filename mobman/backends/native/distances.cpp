@@ -27,6 +27,7 @@
 //   Distances.add_part      one collision part (joint, placement, shape, bounding sphere, polytope vertices)
 //   Distances.add_obstacle  one obstacle (coal shape, prism, floor shape)
 //   Distances.set_pairs     the arm and torso parts near obstacles and the self pairs, with their reaches
+//   Distances.bind          the kinematics every call reads (views of the memory Pinocchio updates)
 //   Distances.evaluate      the pairs at (oMi, J, dJ, v)
 //   Distances.rows          the same pairs as the clearance rows (C1) of mobman/control/clearance.py:
 //                           J_d S u >= -drift - 2 k J_d S nu - k^2 (d - d_m), with d_m, 2 k, k^2 per pair kind
@@ -315,28 +316,42 @@ class Distances {
     obstacle_cache_.clear();
   }
 
-  // oMi (njoints, 12): each joint's placement in W as R (column-major) then t; J, dJ (6, nv); v (nv,)
-  py::tuple evaluate(const InArray& omi, const ColumnArray& jac, const ColumnArray& jac_rate, const InArray& v) {
-    const double* j = sized(jac, 6 * nv_, "J");
-    const double* dj = sized(jac_rate, 6 * nv_, "dJ");
-    const double* vel = sized(v, nv_, "v");
-    const int skipped = find(omi);
-    return finish(j, dj, vel, skipped);
+  // The kinematics every call reads, kept by reference: oMi (njoints, 12), each joint's placement in W as R
+  // (column-major) then t, C-contiguous; J and dJ (6, nv), Fortran-contiguous; all float64 views of the memory
+  // Pinocchio updates in place (no copy is made: other layouts are refused)
+  void bind(const py::array& omi, const py::array& jac, const py::array& jac_rate) {
+    const auto is_doubles = [](const py::array& a) { return a.dtype().is(py::dtype::of<double>()); };
+    if (!is_doubles(omi) || !(omi.flags() & py::array::c_style) || omi.size() != 12 * njoints_)
+      throw std::invalid_argument("oMi must be a C-contiguous float64 (njoints, 12) array, got " + shape_of(omi));
+    for (const py::array* a : {&jac, &jac_rate})
+      if (!is_doubles(*a) || !(a->flags() & py::array::f_style) || a->size() != 6 * nv_)
+        throw std::invalid_argument("J and dJ must be Fortran-contiguous float64 (6, nv) arrays, got " +
+                                    shape_of(*a));
+    bound_ = {omi, jac, jac_rate};
+    placements_ = static_cast<const double*>(omi.data());
+    j_ = static_cast<const double*>(jac.data());
+    dj_ = static_cast<const double*>(jac_rate.data());
   }
 
-  // The rows (C1) of the pairs at (oMi, J, dJ, v = S nu): (codes (m, 4) of kind, a, b, vertex; J_d S (m, n_nu);
-  // lower (m,); d - d_m (m,); skipped).  S: (nv, n_nu); constants: (4, 3), d_m, 2 k and k^2 of each pair kind.
-  py::tuple rows(const InArray& omi, const ColumnArray& jac, const ColumnArray& jac_rate, const InArray& v,
-                 const InArray& nu, const InArray& s_matrix, const InArray& constants) {
-    const double* j = sized(jac, 6 * nv_, "J");
-    const double* dj = sized(jac_rate, 6 * nv_, "dJ");
+  // the pairs at the bound kinematics and v (nv,)
+  py::tuple evaluate(const InArray& v) {
+    const double* vel = sized(v, nv_, "v");
+    const int skipped = find();
+    return finish(j_, dj_, vel, skipped);
+  }
+
+  // The rows (C1) of the pairs at the bound kinematics and v = S nu: (codes (m, 4) of kind, a, b, vertex; J_d S
+  // (m, n_nu); lower (m,); d - d_m (m,); skipped).  S: (nv, n_nu); constants: (4, 3), d_m, 2 k and k^2 of each
+  // pair kind.
+  py::tuple rows(const InArray& v, const InArray& nu, const InArray& s_matrix, const InArray& constants) {
+    const double *j = j_, *dj = dj_;
     const double* vel = sized(v, nv_, "v");
     if (s_matrix.ndim() != 2 || s_matrix.shape(0) != nv_)
       throw std::invalid_argument("S must be (nv, n_nu), got " + shape_of(s_matrix));
     const py::ssize_t n_nu = s_matrix.shape(1);
     const double* inputs = sized(nu, n_nu, "nu");
     const double* c = sized(constants, 12, "constants");
-    const int skipped = find(omi);
+    const int skipped = find();
     const py::ssize_t m = static_cast<py::ssize_t>(found_.size());
     IntArray codes({m, py::ssize_t(4)});
     OutArray matrix({m, n_nu}), lower(m), headroom(m);
@@ -362,9 +377,10 @@ class Distances {
 
  private:
   // the pairs within influence at the joint placements oMi into found_; returns the pairs the prefilters skipped
-  int find(const InArray& omi) {
-    const double* placements = sized(omi, 12 * njoints_, "oMi");
+  int find() {
+    const double* placements = placements_;
     if (placed_.size() != parts_.size()) throw std::invalid_argument("set_pairs was not called");
+    if (!placements) throw std::invalid_argument("bind was not called");
     joints_.resize(njoints_);
     for (int k = 0; k < njoints_; ++k) {
       const double* p = placements + 12 * k;
@@ -631,6 +647,9 @@ class Distances {
   // the coal pairs' last GJK distances and poses: obstacle k with near part m at k * near + m, self pair k at k
   std::vector<PairCache> obstacle_cache_, self_cache_;
   double last_distance_ = 0.0;
+  // the bound kinematics (bind) and the arrays that own them
+  std::vector<py::array> bound_;
+  const double *placements_ = nullptr, *j_ = nullptr, *dj_ = nullptr;
 };
 
 }  // namespace
@@ -653,8 +672,8 @@ PYBIND11_MODULE(_distances, m) {
       .def("add_obstacle", &Distances::add_obstacle, arg("kind"), arg("size"), arg("placement"), arg("prism"),
            arg("floor_vertices"), arg("floor_radius"))
       .def("set_pairs", &Distances::set_pairs, arg("near"), arg("near_reach"), arg("self"), arg("self_reach2"))
-      .def("evaluate", &Distances::evaluate, arg("oMi"), arg("J"), arg("dJ"), arg("v"),
-           "(kinds, a, b, vertex, d, p_a, p_b, n, J_d, drift, skipped)")
-      .def("rows", &Distances::rows, arg("oMi"), arg("J"), arg("dJ"), arg("v"), arg("nu"), arg("S"),
-           arg("constants"), "(codes, J_d S, lower, d - d_m, skipped)");
+      .def("bind", &Distances::bind, arg("oMi"), arg("J"), arg("dJ"), "the kinematics every call reads")
+      .def("evaluate", &Distances::evaluate, arg("v"), "(kinds, a, b, vertex, d, p_a, p_b, n, J_d, drift, skipped)")
+      .def("rows", &Distances::rows, arg("v"), arg("nu"), arg("S"), arg("constants"),
+           "(codes, J_d S, lower, d - d_m, skipped)");
 }

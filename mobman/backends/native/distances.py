@@ -117,17 +117,18 @@ class NativeDistanceModel(DistanceModel):
         pairs = np.array(layout.self_pairs, dtype=np.int32).reshape(-1, 2)
         self._kernel.set_pairs(layout.near_parts.astype(np.int32), layout.near_reach_m, pairs, layout.self_reach2_m2)
         self._names = (("footprint", *self.part_names), layout.obstacle_names, self.part_names)
-        self._placements = _joint_placements(self._data, int(model.njoints))
+        try:  # the module reads the kinematics Pinocchio leaves in the Data, by reference
+            self._kernel.bind(_joint_placements(self._data, int(model.njoints)), self._data.J, self._data.dJ)
+        except ValueError as exc:
+            raise ModelError(f"the compiled distances cannot read Pinocchio's kinematics: {exc}") from None
         self._labels: dict[tuple[bytes, ...], tuple[tuple[str, ...], tuple[tuple[str, str], ...]]] = {}  # by pairs
 
     def evaluate(self, q: FloatArray, v: FloatArray) -> Clearances:
         """:meth:`DistanceModel.evaluate`, compiled."""
         model, data = self.robot.model, self._data
         pin.computeJointJacobiansTimeVariation(model, data, q, v)  # placements, J and its rate
-        kinds, a, b, vertex, d, pa, pb, n, jac, drift, skipped = self._kernel.evaluate(
-            self._placements, data.J, data.dJ, v
-        )
-        labels = self._labels_of((kinds.tobytes(), a.tobytes(), b.tobytes(), vertex.tobytes()), kinds, a, b, vertex)
+        kinds, a, b, vertex, d, pa, pb, n, jac, drift, skipped = self._kernel.evaluate(v)
+        labels = self._labels_of((kinds.tobytes(), a.tobytes(), b.tobytes(), vertex.tobytes()), (kinds, a, b, vertex))
         return Clearances(*labels, d, pa, pb, n, jac, drift, skipped)
 
     def barrier_rows(
@@ -136,23 +137,19 @@ class NativeDistanceModel(DistanceModel):
         """:func:`mobman.control.clearance.barrier_rows` of :meth:`evaluate` at (q, v = S nu), in the same call
         (the module forms the rows (C1) from the pairs it found)."""
         v = s_matrix.dot(nu)
-        data = self._data
-        pin.computeJointJacobiansTimeVariation(self.robot.model, data, q, v)
-        codes, matrix, lower, headroom, _ = self._kernel.rows(
-            self._placements, data.J, data.dJ, v, nu, s_matrix, _row_constants(options)
-        )
-        _, names = self._labels_of((codes.tobytes(),), *codes.T)
+        pin.computeJointJacobiansTimeVariation(self.robot.model, self._data, q, v)
+        codes, matrix, lower, headroom, _ = self._kernel.rows(v, nu, s_matrix, _row_constants(options))
+        _, names = self._labels_of((codes.tobytes(),), codes)
         return ClearanceRows(matrix, lower, headroom, names)
 
-    def _labels_of(
-        self, key: tuple[bytes, ...], kinds: Any, a: Any, b: Any, vertex: Any
-    ) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
-        """:meth:`_pair_labels`, kept under ``key`` (the sets of pairs within influence recur from period to
-        period)."""
+    def _labels_of(self, key: tuple[bytes, ...], codes: Any) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
+        """:meth:`_pair_labels` of ``codes`` (the module's kinds, indices a and b and vertices, as four arrays or as
+        the columns of one), kept under ``key`` (the sets of pairs within influence recur from period to period)."""
         labels = self._labels.get(key)
         if labels is None:
             if len(self._labels) >= _LABEL_CACHE:
                 self._labels.clear()
+            kinds, a, b, vertex = codes if isinstance(codes, tuple) else codes.T
             labels = self._labels[key] = self._pair_labels(kinds, a, b, vertex)
         return labels
 
