@@ -3,8 +3,8 @@
 // The Python side (mobman/backends/native/distances.py) hands over what DistanceModel prepared: the collision parts
 // (their joint, placement, shape and bounding sphere), the obstacles (their coal shape and placement, prism and
 // floor shape), the footprint, the pairs and their reaches.  Each call then takes the kinematics Pinocchio left in
-// its Data (the joint placements oMi, data.J and data.dJ of computeJointJacobiansTimeVariation, as NumPy views of
-// that memory) and v, and returns every pair within its influence distance with
+// its Data (the joint placements oMi, data.J and data.dJ of computeJointJacobiansTimeVariation, read through NumPy
+// views of that memory bound once) and v, and returns every pair within its influence distance with
 //
 //   d,  witness points p_a, p_b,  unit normal n (A to B),
 //   J_d = n^T (J_pb - J_pa)                       (nv,)
@@ -28,7 +28,7 @@
 //   Distances.add_obstacle  one obstacle (coal shape, prism, floor shape)
 //   Distances.set_pairs     the arm and torso parts near obstacles and the self pairs, with their reaches
 //   Distances.bind          the kinematics every call reads (views of the memory Pinocchio updates)
-//   Distances.evaluate      the pairs at (oMi, J, dJ, v)
+//   Distances.evaluate      the pairs at the bound oMi, J, dJ and at v
 //   Distances.rows          the same pairs as the clearance rows (C1) of mobman/control/clearance.py:
 //                           J_d S u >= -drift - 2 k J_d S nu - k^2 (d - d_m), with d_m, 2 k, k^2 per pair kind
 
