@@ -157,7 +157,7 @@ class LimitedKernel(WholeBodyKernel, Protocol):
         position: FloatArray,
         velocity: FloatArray,
         acceleration: FloatArray,
-        detour: Any,
+        detour: Any | None,
     ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool], float]: ...
 
     def reduced_inertia(self, q: FloatArray) -> FloatArray: ...
@@ -604,11 +604,8 @@ class LimitedWholeBodyController:
         if native is None:
             out = self.base.compute(q, nu, target, coords)
             u_star, tau_star, inertia, moved = self._detour(out, q)
-        else:  # the same law, the detour inside the compiled call
-            if self._native_detour is None:
-                result, moved = native.whole_body(q, nu, coords, *target), 0.0
-            else:
-                result, moved = native.whole_body_detoured(q, nu, coords, *target, self._native_detour)
+        else:  # the same law, the detour (if any) inside the compiled call
+            result, moved = native.whole_body_detoured(q, nu, coords, *target, self._native_detour)
             out = ControlOutput(result[0], result[1], result[2], OutputState(*result[3]), result[4], result[5])
             u_star, tau_star, inertia = out.u, out.tau, functools.partial(native.reduced_inertia, q)
         rows = None if self._rows is None else self._rows(q, nu, self._dynamics.S, self.clearance)

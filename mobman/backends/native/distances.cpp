@@ -454,20 +454,13 @@ class Distances {
     const Part& part = parts_[i];
     const Obstacle& o = obstacles_[k];
     const Placement& jp = joints_[part.joint];
-    // a first, conservative test of each vertex in the prism's axes (one transform; squared distances), the exact
-    // one below for the vertices it keeps
+    // the vertices go into the prism's axes in one transform (joint frame to prism axes)
     const Matrix3d to_prism = o.prism_axes.transpose() * jp.R;
     const Vector3d offset = o.prism_axes.transpose() * (jp.t - o.prism_centre);
-    const double reach = pair.distance + vertex_band_ + 1e-9;
-    const double reach2 = reach * reach;
     for (size_t v = 0; v < part.vertices.size(); ++v) {
-      const Vector3d outside = ((to_prism * part.vertices[v] + offset).cwiseAbs() - o.prism_half).cwiseMax(0.0);
-      const double planar = std::sqrt(outside.x() * outside.x() + outside.y() * outside.y());
-      const double floor = std::max(planar - o.prism_radius, 0.0);
-      if (floor * floor + outside.z() * outside.z() > reach2) continue;
-      const Vector3d p = jp.R * part.vertices[v] + jp.t;
-      const PrismPoint w = prism_point(p, o);
+      const PrismPoint w = prism_local(to_prism * part.vertices[v] + offset, o);
       if (!(w.distance > 0.0 && w.distance <= pair.distance + vertex_band_)) continue;
+      const Vector3d p = jp.R * part.vertices[v] + jp.t;
       if (!((p - pair.point_a).squaredNorm() > vertex_separation2_)) continue;
       Vector3d gap(std::copysign(w.outside.x(), w.local.x()), std::copysign(w.outside.y(), w.local.y()),
                    std::copysign(w.outside.z(), w.local.z()));  // from the nearest point to p, in the prism's axes
@@ -503,19 +496,25 @@ class Distances {
   struct PrismPoint {
     Vector3d local;    // in the prism's axes about its centre [m]
     Vector3d outside;  // max(|local| - half, 0) [m]
-    double planar;     // hypot of outside's x and y [m]
+    double planar;     // |(outside.x, outside.y)| [m]
     double floor;      // how far outside the prism in the floor plane [m]
     double distance;   // to the prism, 0 inside [m]
   };
 
-  static PrismPoint prism_point(const Vector3d& p, const Obstacle& o) {
+  // a point given in the prism's axes about its centre (square roots rather than std::hypot: the vertex pairs
+  // call this for every vertex of a part, and hypot's care for overflow costs several times as much)
+  static PrismPoint prism_local(const Vector3d& local, const Obstacle& o) {
     PrismPoint w;
-    w.local = o.prism_axes.transpose() * (p - o.prism_centre);
-    w.outside = (w.local.cwiseAbs() - o.prism_half).cwiseMax(0.0);
-    w.planar = std::hypot(w.outside.x(), w.outside.y());
+    w.local = local;
+    w.outside = (local.cwiseAbs() - o.prism_half).cwiseMax(0.0);
+    w.planar = std::sqrt(w.outside.x() * w.outside.x() + w.outside.y() * w.outside.y());
     w.floor = std::max(w.planar - o.prism_radius, 0.0);
-    w.distance = std::hypot(w.floor, w.outside.z());
+    w.distance = std::sqrt(w.floor * w.floor + w.outside.z() * w.outside.z());
     return w;
+  }
+
+  static PrismPoint prism_point(const Vector3d& p, const Obstacle& o) {
+    return prism_local(o.prism_axes.transpose() * (p - o.prism_centre), o);
   }
 
   int obstacle_pairs() {

@@ -122,6 +122,8 @@ class NativeDistanceModel(DistanceModel):
         except ValueError as exc:
             raise ModelError(f"the compiled distances cannot read Pinocchio's kinematics: {exc}") from None
         self._labels: dict[tuple[bytes, ...], tuple[tuple[str, ...], tuple[tuple[str, str], ...]]] = {}  # by pairs
+        self._row_options: ClearanceOptions | None = None  # the options of the last barrier_rows, and their table
+        self._row_table: FloatArray = np.zeros((4, 3))
 
     def evaluate(self, q: FloatArray, v: FloatArray) -> Clearances:
         """:meth:`DistanceModel.evaluate`, compiled."""
@@ -138,7 +140,9 @@ class NativeDistanceModel(DistanceModel):
         (the module forms the rows (C1) from the pairs it found)."""
         v = s_matrix.dot(nu)
         pin.computeJointJacobiansTimeVariation(self.robot.model, self._data, q, v)
-        codes, matrix, lower, headroom, _ = self._kernel.rows(v, nu, s_matrix, _row_constants(options))
+        if options is not self._row_options:  # the law passes the same options every period: no lookup then
+            self._row_options, self._row_table = options, _row_constants(options)
+        codes, matrix, lower, headroom, _ = self._kernel.rows(v, nu, s_matrix, self._row_table)
         _, names = self._labels_of((codes.tobytes(),), codes)
         return ClearanceRows(matrix, lower, headroom, names)
 

@@ -259,10 +259,7 @@ class NativeModel:
         """(tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped) of the whole-body law at
         (q, nu) (``coords``: the same state in minimal coordinates) for the end-effector target.
         The arrays are new on each call."""
-        status, sigma, result, _ = self._whole_body(q, nu, coords, position, velocity, acceleration)
-        if status:
-            raise decoupling_error(self._kernels, status, sigma)
-        return result
+        return self.whole_body_detoured(q, nu, coords, position, velocity, acceleration, None)[0]
 
     def detour(self, obstacles: Sequence[ObstacleLike], radius_m: float) -> Any:
         """The kernels' form of Pr's detour (C2-C3 of :mod:`mobman.control.clearance`) round ``obstacles`` with R =
@@ -288,11 +285,12 @@ class NativeModel:
         position: FloatArray,
         velocity: FloatArray,
         acceleration: FloatArray,
-        detour: Any,
+        detour: Any | None,
     ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool], float]:
         """(:meth:`whole_body`'s result, |delta| [m]) of the law on Pr's target moved round the obstacles of
         ``detour`` (:meth:`detour`; C3 of :mod:`mobman.control.clearance`): Pr's commanded acceleration gains
-        Kp_r delta + Kd_r delta' before the decoupling solve, and v_cmd is reported without it."""
+        Kp_r delta + Kd_r delta' before the decoupling solve, and v_cmd is reported without it. ``detour`` None:
+        the law on the unmoved target (|delta| 0)."""
         status, sigma, result, moved = self._whole_body(q, nu, coords, position, velocity, acceleration, detour)
         if status:
             raise decoupling_error(self._kernels, status, sigma)
