@@ -151,12 +151,21 @@ def test_decoupling_solver_matches_the_formula(rng, shape, weighted, sigma_targe
         assert damped == (sigma < eps)
         # sigma^2 is an eigenvalue of Phi Phi^T: absolute error ~ 1e-16 sigma_max^2 (100x margin)
         assert got_sigma == pytest.approx(sigma, rel=1e-14 * (s[0] / sigma) ** 2 + 1e-12)
-        # rounding of a solve with condition number up to (sigma_max / max(sigma, eps))^2 ~ 1e4 .. 1e6
-        np.testing.assert_allclose(u, ref, rtol=1e-8, atol=1e-9 * np.abs(ref).max())
+        # Backward-stable solves of the same system by different factorizations (and, for two right-hand
+        # sides, other BLAS kernels) differ by at most ~ (m + n) * eps_mach * kappa * |u| to first order,
+        # kappa the condition number of the system solved: (sigma_max / max(sigma, eps))^2 for
+        # Phi W^-1 Phi^T + lambda^2 I, times the spread of W^-1. 3,600 draws stay below 0.27 of it.
+        bound = (m + n) * np.finfo(float).eps * (s[0] / max(sigma, eps)) ** 2 * _spread(weight_inv)
+        np.testing.assert_allclose(u, ref, rtol=0, atol=bound * np.abs(ref).max())
         both, _, _ = solver(phi, np.column_stack([w, 2.0 * w]))
-        # the same factorization, another BLAS kernel for the products: rounding times the condition number
-        np.testing.assert_allclose(both[:, 0], u, rtol=1e-10, atol=1e-12)
-        np.testing.assert_allclose(both[:, 1], 2.0 * u, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(both[:, 0], u, rtol=0, atol=bound * np.abs(u).max())
+        np.testing.assert_allclose(both[:, 1], 2.0 * u, rtol=0, atol=2.0 * bound * np.abs(u).max())
+
+
+def _spread(weight_inv):
+    """The condition number of a diagonal W^-1."""
+    d = np.diag(weight_inv)
+    return d.max() / d.min()
 
 
 def test_decoupling_solver_refuses_non_finite_and_exactly_singular_matrices():
