@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from mobman._types import FloatArray
 from mobman.backends.native import Backend, native_model
+from mobman.backends.native.laws import compiled_law
 from mobman.backends.paper_mode import PaperModeModel
 from mobman.control import Gains, LinearizingController
 from mobman.control.constrained import LimitedWholeBodyController, Relaxation
@@ -207,10 +208,10 @@ def full_mode_case(
         robot: the robot of the run.
         log: a full-mode run of ``robot`` on the ``circle`` path (:func:`run_full_mode`).
         n_calls: number of states to sample.
-        backend: "native" (the compiled output kinematics and torque, as simulations use them when
-            built) or "python".
+        backend: "native" (the whole law in one compiled call, as simulations use it when built) or "python".
     """
-    pref, dims, dynamics, controller = _whole_body_law(robot, backend)
+    pref, dims, dynamics, reference = _whole_body_law(robot)
+    controller = compiled_law(reference, backend)
     path = named_path(FULL_MODE_PATH, pref.end_effector_m[:dims].copy(), speed_m_s=FULL_MODE_SPEED_M_S)
     law_args, floor_args = [], []
     for i in sample_indices(len(log), n_calls):
@@ -230,9 +231,10 @@ def full_mode_case(
 
 
 def _whole_body_law(
-    robot: MobileManipulator, backend: Backend
+    robot: MobileManipulator,
 ) -> tuple[PreferredConfiguration, int, ReducedDynamics, WholeBodyController]:
-    """The whole-body law as ``run_named`` sets it up: preferred posture, output dims, model, law."""
+    """The whole-body law as ``run_named`` sets it up: preferred posture, output dims, model, the reference law
+    (:func:`mobman.backends.native.laws.compiled_law` gives the implementation a run of a backend uses)."""
     pref = preferred_configuration(robot)
     dims = 2 if robot.arm_is_planar() else 3
     dynamics = ReducedDynamics(robot, "full")
@@ -242,7 +244,6 @@ def _whole_body_law(
         ee_dims=dims,
         preferred_arm_q=pref.arm_q,
         compensation="full",
-        native=native_model(robot, dynamics.S, backend),
     )
     return pref, dims, dynamics, law
 
@@ -258,16 +259,16 @@ def limited_case(
         robot: the robot of the run.
         log: a limited run of ``robot`` on the figure8 path (:func:`run_limited`).
         n_calls: number of states to sample.
-        backend: "native" (the unconstrained law in one compiled call, then :class:`LimitedInput` in
-            Python) or "python".
+        backend: "native" (the law on the compiled kernels, :class:`mobman.backends.native.laws.NativeLimitedLaw`:
+            only DAQP's solve in Python) or "python".
 
     The returned case's ``qp_mask`` says at which states the QP is solved (from one call of the law at
     each state); ``extra["qp_mask_log_mismatches"]`` counts the states where this differs from the
     ``limited`` column of ``log`` (0 when the law replays the run; the Python backend may round a
     row at its bound the other way than the compiled one).
     """
-    pref, dims, dynamics, base = _whole_body_law(robot, backend)
-    controller = LimitedWholeBodyController(base, urdf_limits(robot), dt_s=CONTROL_PERIOD_S)
+    pref, dims, dynamics, base = _whole_body_law(robot)
+    controller = compiled_law(LimitedWholeBodyController(base, urdf_limits(robot), dt_s=CONTROL_PERIOD_S), backend)
     path = named_path(LIMITED_PATH, pref.end_effector_m[:dims].copy(), speed_m_s=LIMITED_SPEED_M_S)
     law_args, floor_args, qp_mask = [], [], []
     mismatches = 0
@@ -337,14 +338,23 @@ def _circle_states(log: SimulationResult, n_calls: int) -> list[tuple[int, tuple
     ]
 
 
-def _qp_solved(law: LimitedWholeBodyController, args: tuple[Any, ...]) -> tuple[Relaxation, bool]:
-    """The relaxation of one call of ``law`` at ``args`` and whether that call solved the QP.
+def _reference(law: Any) -> LimitedWholeBodyController:
+    """The reference law of ``law`` (itself, or the law a compiled twin was built from)."""
+    reference = getattr(law, "reference", law)
+    assert isinstance(reference, LimitedWholeBodyController)
+    return reference
+
+
+def _qp_solved(law: Any, args: tuple[Any, ...]) -> tuple[Relaxation, bool]:
+    """The relaxation of one call of ``law`` (a limited law or its compiled twin) at ``args`` and whether that call
+    solved the QP.
 
     ``relaxation.limited`` of the avoiding law is also True when only Pr's target was moved, so whether the
-    QP was solved is read from the relaxation :meth:`LimitedInput.apply` returns inside the call (patched for
+    QP was solved is read from the relaxation its QP's ``apply`` returns inside the call (patched for
     this one call only; the timed calls run the law untouched).
     """
-    apply = law.limited.apply
+    qp = law.qp if hasattr(law, "qp") else law.limited
+    apply = qp.apply
     solved: list[bool] = []
 
     def recording(*a: Any, **kw: Any) -> Any:
@@ -352,7 +362,7 @@ def _qp_solved(law: LimitedWholeBodyController, args: tuple[Any, ...]) -> tuple[
         solved.append(bool(out[2].limited))
         return out
 
-    with mock.patch.object(law.limited, "apply", recording):
+    with mock.patch.object(qp, "apply", recording):
         relaxation = law.compute(*args).relaxation
     return relaxation, solved[0]
 
@@ -374,8 +384,9 @@ def avoiding_case(name: str, label: str, log: SimulationResult, n_calls: int, ba
     (``limited_mask_log_mismatches``). ``stages["distances"]`` is ``law.distances.evaluate(q, S nu)`` alone.
     """
     law = avoiding_simulation(CONTROL_PERIOD_S, backend).controller
-    assert isinstance(law, LimitedWholeBodyController) and law.distances is not None
-    dynamics = law.base.dynamics
+    reference = _reference(law)
+    assert law.distances is not None
+    dynamics = reference.base.dynamics
     s_matrix = dynamics.S  # as the law evaluates the distances, at v = S nu
     law_args, floor_args, limited_mask = [], [], []
     counts = dict.fromkeys(("qp_calls", "detour_calls", "obstacle_states", "limited_mask_log_mismatches"), 0)
@@ -395,7 +406,7 @@ def avoiding_case(name: str, label: str, log: SimulationResult, n_calls: int, ba
         label=label,
         law=law.compute,
         law_args=law_args,
-        floor=make_floor(dynamics, law.base.outputs.outputs),
+        floor=make_floor(dynamics, reference.base.outputs.outputs),
         floor_args=floor_args,
         controller=law,
         limited_mask=limited_mask,
@@ -408,15 +419,16 @@ def avoiding_off_case(name: str, label: str, log: SimulationResult, n_calls: int
     """The limited law without obstacle and self-collision rows (:func:`avoiding_simulation` without
     obstacles) at the states of the avoiding law's run ``log``; ``qp_mask`` says where it solves the QP."""
     law = avoiding_simulation(CONTROL_PERIOD_S, backend, obstacles=False).controller
-    assert isinstance(law, LimitedWholeBodyController) and law.distances is None
-    dynamics = law.base.dynamics
+    reference = _reference(law)
+    assert reference.distances is None
+    dynamics = reference.base.dynamics
     law_args = [args for _, args in _circle_states(log, n_calls)]
     return LawCase(
         name=name,
         label=label,
         law=law.compute,
         law_args=law_args,
-        floor=make_floor(dynamics, law.base.outputs.outputs),
+        floor=make_floor(dynamics, reference.base.outputs.outputs),
         floor_args=[(args[0], dynamics.S @ args[1]) for args in law_args],
         controller=law,
         qp_mask=[bool(law.compute(*args).relaxation.limited) for args in law_args],

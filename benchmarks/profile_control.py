@@ -40,6 +40,7 @@ import bench_cases  # noqa: E402
 
 from mobman.backends.native import NativeModel  # noqa: E402
 from mobman.control.constrained import LimitedWholeBodyController  # noqa: E402
+from mobman.control.rows.base import RowState, stacked  # noqa: E402
 from mobman.control.whole_body import WholeBodyController  # noqa: E402
 from mobman.sim.integrators import integrate_state  # noqa: E402
 
@@ -76,33 +77,45 @@ def profile_top(case: bench_cases.LawCase, calls: int, top: int) -> list[tuple[s
 
 
 def full_mode_stages(case: bench_cases.LawCase) -> list[Stage]:
-    """The steps of :meth:`WholeBodyController.compute`, each on its own at the benchmark's states."""
-    wb: WholeBodyController = case.controller
+    """The steps of :meth:`WholeBodyController.compute`, each on its own at the benchmark's states (the reference
+    law's in Python and, when the case's law is compiled, the compiled kernels' of the same steps)."""
+    law = case.controller
+    wb: WholeBodyController = getattr(law, "reference", law)
     args = case.law_args
     s = wb.dynamics.S
     outs = [wb.outputs.evaluate(a[0], s @ a[1]) for a in args]
     ctrl = [wb.compute(*a) for a in args]
     w = [c.v_cmd - o.phi_dot_nu for c, o in zip(ctrl, outs)]
-    native = wb.outputs.native
-    where = "compiled" if native is not None else "Python"
-    torque = native.reduced_rnea if native is not None else wb.dynamics.linearizing_torque_at
-    return [
-        ("whole compute()", lambda i: wb.compute(*args[i])),
+    stages: list[Stage] = [
+        (f"whole compute() ({'compiled' if law is not wb else 'Python'})", lambda i: law.compute(*args[i])),
         (
-            f"OutputMap.evaluate (FK, jacobians, frames, Phi = J S; {where})",
+            "OutputMap.evaluate (FK, jacobians, frames, Phi = J S; Python)",
             lambda i: wb.outputs.evaluate(args[i][0], s @ args[i][1]),
         ),
+        ("DecouplingSolver (LAPACK)", lambda i: wb.solver(outs[i].phi, w[i])),
         (
-            f"DecouplingSolver ({'Eigen, compiled' if native is not None else 'LAPACK'})",
-            lambda i: wb.solver(outs[i].phi, w[i]),
+            "linearizing torque (one rnea; Python)",
+            lambda i: wb.dynamics.linearizing_torque_at(args[i][0], s @ args[i][1], ctrl[i].u),
         ),
-        (f"linearizing torque (one rnea; {where})", lambda i: torque(args[i][0], s @ args[i][1], ctrl[i].u)),
     ]
+    model = getattr(law, "model", None)
+    if model is not None:  # the same steps in the kernels the compiled law calls
+        weight_inv, eps = wb.solver.weight_inv, wb.solver.damping_threshold
+        stages += [
+            ("outputs (compiled)", lambda i: model.outputs(args[i][0], s @ args[i][1])),
+            ("decoupling solve (Eigen, compiled)", lambda i: model.decoupling(outs[i].phi, w[i], weight_inv, eps)),
+            (
+                "linearizing torque (one rnea; compiled)",
+                lambda i: model.reduced_rnea(args[i][0], s @ args[i][1], ctrl[i].u),
+            ),
+        ]
+    return stages
 
 
 def plant_stages(case: bench_cases.LawCase) -> list[Stage]:
     """One reduced-dynamics evaluation and one RK4 step of the plant at the benchmark's states."""
-    wb: WholeBodyController = case.controller
+    law = case.controller
+    wb: WholeBodyController = getattr(law, "reference", law)
     dyn = wb.dynamics
     args = case.law_args
     taus = [wb.compute(*a).tau for a in args]
@@ -114,7 +127,7 @@ def plant_stages(case: bench_cases.LawCase) -> list[Stage]:
         ),
         ("plant: one RK4 step (four evaluations; Python)", lambda i: integrate_state(dyn, states[i], taus[i], 1e-3)),
     ]
-    if wb.outputs.native is not None:
+    if law is not wb:
         plant = NativeModel(dyn.robot, dyn.S)
         stages.append(("plant: one RK4 step (compiled)", lambda i: plant.integrate_state(states[i], taus[i], 1e-3)))
     return stages
@@ -122,48 +135,61 @@ def plant_stages(case: bench_cases.LawCase) -> list[Stage]:
 
 def limited_stages(case: bench_cases.LawCase) -> list[tuple[str, Callable[[int], Any], int]]:
     """The steps of :meth:`LimitedWholeBodyController.compute`, each on its own: (label, fn(i), number of
-    states); ``apply`` split into the states where nothing binds and those where the QP is solved."""
-    law: LimitedWholeBodyController = case.controller
-    limited, dyn = law.limited, law.base.dynamics
+    states); ``apply`` split into the states where nothing binds and those where the QP is solved (the reference's
+    in Python, and the compiled QP's when the case's law is compiled)."""
+    law = case.controller
+    ref: LimitedWholeBodyController = getattr(law, "reference", law)
+    limited, dyn = ref.limited, ref.base.dynamics
     args = case.law_args
     mask = case.qp_mask or [False] * len(args)
-    outs = [law.base.compute(*a) for a in args]
+    outs = [ref.base.compute(*a) for a in args]
     free = [i for i, m in enumerate(mask) if not m]
     qp = [i for i, m in enumerate(mask) if m]
     inertias = {i: dyn.reduced_inertia(args[i][0]) for i in qp}
 
+    def state(i: int) -> RowState:
+        out, (q, nu, _, coords) = outs[i], args[i]
+        return RowState(q, nu, coords, out.u, out.tau, lambda: inertias[i])
+
     def apply(i: int) -> Any:
-        out, (_, nu, _, coords) = outs[i], args[i]
-        return limited.apply(out.u, out.tau, out.outputs.phi, nu, coords, lambda: inertias[i])
+        return limited.apply(state(i), outs[i].outputs.phi)
+
+    def bounds(i: int) -> Any:
+        st = state(i)
+        return [rows.bounds(st) for rows in limited.rows]
 
     def solve_qp(i: int) -> Any:  # the bounds and the QP (Hessian, constraint rows, DAQP), as apply solves it
-        out, (_, nu, _, coords) = outs[i], args[i]
-        big_h = inertias[i]
-        lo, hi = limited.soft_bounds(nu, coords)
-        now = limited._soft_matrix.dot(out.u)
-        return limited._solve_qp(big_h, out.tau - big_h.dot(out.u), out.u, out.outputs.phi, lo - now, hi - now)
+        st = state(i)
+        bounds = [rows.bounds(st) for rows in limited.rows]
+        return limited._solve_qp(st, outs[i].outputs.phi, bounds, stacked(bounds))
 
+    kind = "compiled" if law is not ref else "Python"
     stages: list[tuple[str, Callable[[int], Any], int]] = [
-        ("whole LimitedWholeBodyController.compute (all states)", lambda i: law.compute(*args[i]), len(args)),
-        ("of which WholeBodyController.compute (u*, tau*)", lambda i: law.base.compute(*args[i]), len(args)),
-        (
-            "LimitedInput.soft_bounds (rate, position rows)",
-            lambda i: limited.soft_bounds(args[i][1], args[i][3]),
-            len(args),
-        ),
+        (f"whole limited compute ({kind}; all states)", lambda i: law.compute(*args[i]), len(args)),
+        ("of which WholeBodyController.compute (u*, tau*; Python)", lambda i: ref.base.compute(*args[i]), len(args)),
+        ("the row providers' bounds (Python)", bounds, len(args)),
     ]
     if free:
         stages.append(("LimitedInput.apply, nothing binds (bounds, check)", lambda k: apply(free[k]), len(free)))
     if qp:
         stages += [
             ("LimitedInput.apply, QP solved (H given)", lambda k: apply(qp[k]), len(qp)),
-            ("of which soft_bounds and the QP (Hessian, rows, DAQP)", lambda k: solve_qp(qp[k]), len(qp)),
+            ("of which the bounds and the QP (Hessian, rows, DAQP)", lambda k: solve_qp(qp[k]), len(qp)),
             (
                 "H = S^T M S for the QP (crba, Python)",
                 lambda k: dyn.reduced_inertia(args[qp[k]][0]),
                 len(qp),
             ),
         ]
+        compiled_qp = getattr(law, "qp", None)
+        if compiled_qp is not None:
+            stages.append(
+                (
+                    "CompiledQp.apply, QP solved (H given)",
+                    lambda k: compiled_qp.apply(state(qp[k]), outs[qp[k]].outputs.phi),
+                    len(qp),
+                )
+            )
     return stages
 
 

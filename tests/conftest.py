@@ -5,6 +5,7 @@ import pinocchio as pin
 import pytest
 
 import mobman.description.robots as robots
+from mobman.control.rows.base import Bounds, Level
 
 
 @pytest.hookimpl(wrapper=True)
@@ -78,3 +79,22 @@ def drive_curve(robot, duration_s: float = 10.0, rate_hz: float = 1000.0):
         pin.framesForwardKinematics(model, data, qi)
         ee[i] = data.oMf[robot.end_effector_frame_id].translation
     return t, q, ee
+
+
+class GivenRows:
+    """Rows ``matrix @ u >= lower`` given once (ClearanceRows), as the clearance rows enter the QP: they give way
+    last and the law counts how many bind."""
+
+    name = "given"
+    level = Level.SOFT_LAST
+    counts_binding = True
+
+    def __init__(self, rows):
+        self.rows = rows
+
+    def bounds(self, state):
+        lower = self.rows.lower
+        return Bounds(self.rows.matrix @ state.u_star, lower, np.full(len(lower), np.inf))
+
+    def matrix(self, state):
+        return self.rows.matrix

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from mobman.control.clearance import ClearanceOptions, barrier_rows, braking_distance_m, detour_radius_m, pr_detour
-from mobman.control.constrained import LimitedInput
+from mobman.control.constrained import LimitedInput, limit_rows
+from mobman.control.rows.base import RowState
 from mobman.core.distances import Clearances, Footprint, PairClearance, floor_distance, obstacle_floor_shape
 from mobman.core.dynamics import ReducedDynamics
 from mobman.description.limits import no_limits
@@ -17,6 +18,7 @@ from mobman.errors import InputError, PathBlockedWarning
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.metrics import clearance_check
 from mobman.studies.scenarios import run_named
+from tests.conftest import GivenRows
 
 
 def _pair(kind: str, d: float, jacobian: np.ndarray, drift: float) -> PairClearance:
@@ -67,7 +69,7 @@ def test_the_qp_meets_a_violated_clearance_row_and_leaves_a_met_one_alone(tiago)
     """With no joint limits at all (no_limits), a row that u* meets returns u* itself; a row that u* breaks is met
     with equality by the QP's input, which moves u* no more than the row needs in the objective's metric."""
     dyn = ReducedDynamics(tiago, "full")
-    limited = LimitedInput(tiago, no_limits(tiago), dyn.constraints.base_from_wheels, dt_s=1e-3, ee_dims=3)
+    rows = limit_rows(tiago, no_limits(tiago), dyn.constraints.base_from_wheels, dt_s=1e-3)
     rng = np.random.default_rng(5)
     q = tiago.configuration(tiago.neutral_coordinates())
     nu = np.zeros(tiago.n_nu)
@@ -78,11 +80,14 @@ def test_the_qp_meets_a_violated_clearance_row_and_leaves_a_met_one_alone(tiago)
     row = rng.normal(size=(1, tiago.n_nu))
     from mobman.control.clearance import ClearanceRows
 
+    state = RowState(q, nu, tiago.neutral_coordinates(), u_star, tau_star, lambda: big_h)
     met = ClearanceRows(row, np.array([row[0] @ u_star - 1.0]), np.array([0.1]), (("a", "b"),))
-    u, tau, relaxation = limited.apply(u_star, tau_star, phi, nu, q[:3], lambda: big_h, met)
+    limited = LimitedInput([*rows, GivenRows(met)], n_nu=tiago.n_nu, ee_dims=3)
+    u, tau, relaxation = limited.apply(state, phi)
     assert u is u_star and tau is tau_star and not relaxation.limited and relaxation.clearance_rows == 0
     broken = ClearanceRows(row, np.array([row[0] @ u_star + 1.0]), np.array([0.0]), (("a", "b"),))
-    u, tau, relaxation = limited.apply(u_star, tau_star, phi, nu, q[:3], lambda: big_h, broken)
+    limited = LimitedInput([*rows, GivenRows(broken)], n_nu=tiago.n_nu, ee_dims=3)
+    u, tau, relaxation = limited.apply(state, phi)
     assert row[0] @ u == pytest.approx(broken.lower[0], abs=1e-8)
     assert relaxation.limited and relaxation.clearance_rows == 1
     assert tau == pytest.approx(big_h @ u + bias, abs=1e-9)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from mobman.control.constrained import LimitedInput, LimitedWholeBodyController, LimitOptions
+from mobman.control.rows.base import RowState, stacked
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.preferred import preferred_configuration
@@ -41,7 +42,12 @@ def _target(base, q, nu, rng, scale=1.0):
 
 
 def _limited(robot, dyn, limits, **kw):
-    return LimitedInput(robot, limits, dyn.constraints.base_from_wheels, dt_s=DT, ee_dims=3, **kw)
+    return LimitedInput.for_limits(robot, limits, dyn.constraints.base_from_wheels, dt_s=DT, ee_dims=3, **kw)
+
+
+def _apply(law, q, nu, coords, out, inertia):
+    """LimitedInput.apply for the unconstrained law's output ``out`` at (q, nu, coords)."""
+    return law.apply(RowState(q, nu, coords, out.u, out.tau, inertia), out.outputs.phi)
 
 
 def test_the_qp_returns_the_unconstrained_input_when_no_limit_binds(tiago_law, rng):
@@ -57,14 +63,15 @@ def test_the_qp_returns_the_unconstrained_input_when_no_limit_binds(tiago_law, r
         out = base.compute(q, nu, _target(base, q, nu, rng), coords)
         big_h, bias = dyn.inertia_and_bias(q, nu)
         inertia = (lambda h: lambda: h)(big_h)
-        lo, hi = law.soft_bounds(nu, coords)
-        soft_now = law._soft_matrix.dot(out.u)
-        assert np.all(soft_now >= lo) and np.all(soft_now <= hi)  # u* is feasible here
         tau_star = big_h.dot(out.u) + bias
-        delta, violation, _ = law._solve_qp(big_h, tau_star, out.outputs.phi, lo - soft_now, hi - soft_now)
+        state = RowState(q, nu, coords, out.u, tau_star, inertia)
+        bounds = [rows.bounds(state) for rows in law.rows]
+        for b in bounds:  # u* is feasible here
+            assert np.all(b.values >= b.lower) and np.all(b.values <= b.upper)
+        delta, violation, _ = law._solve_qp(state, out.outputs.phi, bounds, stacked(bounds))
         assert np.abs(delta).max() <= 1e-9 * max(1.0, np.abs(out.u).max())
         assert violation == 0.0
-        u, tau, relaxation = law.apply(out.u, out.tau, out.outputs.phi, nu, coords, inertia)
+        u, tau, relaxation = _apply(law, q, nu, coords, out, inertia)
         assert u is out.u and tau is out.tau and not relaxation.limited
 
 
@@ -85,7 +92,7 @@ def test_efforts_hold_and_the_end_effector_keeps_priority_over_pr(tiago_law, rng
         target = PathSample(ee.y[:3], ee.y_dot[:3], np.array([1.0, 0.5, 0.0]))
         out = base.compute(q, nu, target, coords)
         big_h = dyn.inertia_and_bias(q, nu)[0]
-        u, tau, rel = law.apply(out.u, out.tau, out.outputs.phi, nu, coords, (lambda h: lambda: h)(big_h))
+        u, tau, rel = _apply(law, q, nu, coords, out, (lambda h: lambda: h)(big_h))
         assert np.all(np.abs(tau) <= effort * (1 + 1e-9))
         if rel.limited:
             bound += 1
@@ -103,7 +110,7 @@ def test_rates_over_the_next_period_stay_within_their_limits(tiago_law, rng):
     nu = 0.999 * velocity  # every joint at its rate limit, the target pulling on
     out = base.compute(q, nu, _target(base, q, nu, rng), coords)
     big_h = dyn.inertia_and_bias(q, nu)[0]
-    u, tau, rel = law.apply(out.u, out.tau, out.outputs.phi, nu, coords, lambda: big_h)
+    u, tau, rel = _apply(law, q, nu, coords, out, lambda: big_h)
     if rel.soft_violation == 0.0:
         assert np.all(np.abs(nu + u * DT) <= velocity * (1 + 1e-9))
     assert np.all(np.abs(tau) <= limits.joints.arrays()[0] * (1 + 1e-9))
@@ -124,7 +131,7 @@ def test_a_joint_moving_at_its_limit_is_braked_by_the_barrier(tiago_law, rng):
     q = robot.configuration(coords)
     out = base.compute(q, nu, _target(base, q, nu, rng), coords)
     big_h = dyn.inertia_and_bias(q, nu)[0]
-    u, _, rel = law.apply(out.u, out.tau, out.outputs.phi, nu, coords, lambda: big_h)
+    u, _, rel = _apply(law, q, nu, coords, out, lambda: big_h)
     assert rel.limited
     assert u[torso] <= k * k * 2e-4 - 2 * k * 0.065 + 1e-9
     assert u[torso] < 0
@@ -142,7 +149,7 @@ def test_rows_that_cannot_all_hold_become_soft_and_are_reported(tiago_law, rng):
     nu[2] = 0.0  # the torso's tiny rate limit aside
     out = base.compute(q, nu, _target(base, q, nu, rng), coords)
     big_h = dyn.inertia_and_bias(q, nu)[0]
-    u, tau, rel = law.apply(out.u, out.tau, out.outputs.phi, nu, coords, lambda: big_h)
+    u, tau, rel = _apply(law, q, nu, coords, out, lambda: big_h)
     assert rel.limited and rel.soft_violation > 0.0
     assert np.all(np.abs(tau) <= 0.5 * (1 + 1e-9))
     assert np.all(np.isfinite(u))
@@ -157,7 +164,7 @@ def test_platform_limits_bound_p0s_speed_and_acceleration(tiago_law, rng):
     target = PathSample(ee.y[:3], ee.y_dot[:3], np.array([2.0, 0.0, 0.0]))
     out = base.compute(q, nu, target, coords)
     big_h = dyn.inertia_and_bias(q, nu)[0]
-    u, _, rel = law.apply(out.u, out.tau, out.outputs.phi, nu, coords, lambda: big_h)
+    u, _, rel = _apply(law, q, nu, coords, out, lambda: big_h)
     g = dyn.constraints.base_from_wheels
     p0y = robot.drive.axle_midpoint_m[1]
     accel = (g[0] - p0y * g[2]) @ u[:2]

@@ -20,10 +20,11 @@ import pinocchio as pin
 import pytest
 
 from mobman.backends.native import NativeModel, library, native_model
+from mobman.backends.native.laws import CompiledQp, NativeLimitedLaw, NativeWholeBodyLaw
 from mobman.control.linearizing import DecouplingSolver, Gains
 from mobman.control.whole_body import CoordinationGains, WholeBodyController
 from mobman.core.dynamics import ReducedDynamics
-from mobman.core.outputs import OutputMap, end_effector, reference_point
+from mobman.core.outputs import OutputMap, OutputState, end_effector, reference_point
 from mobman.description import robots
 from mobman.description.parameters import PaperRobotParameters, PlatformParameters
 from mobman.errors import BuildError, InputError, ModelError, SingularityError
@@ -103,24 +104,24 @@ def test_outputs_and_torque_match_python(robot_name, request, rng):
     points = [end_effector(robot, dims=3), reference_point(0.3, -0.1), end_effector(robot, dims=2)]
     points[2] = type(points[2])(name="ee_xy", frame=points[2].frame, dims=2, offset_m=(0.05, 0.0, 0.02))
     python_map = OutputMap(robot, points, dyn.S)
-    native_map = OutputMap(robot, points, dyn.S, native=NativeModel(robot, dyn.S))
+    native = NativeModel(robot, dyn.S)
+    native.set_points(python_map.point_placements())
     for _ in range(5):
         q = robot.configuration(random_coords(robot, rng))
         nu = rng.normal(size=robot.n_nu)
         v = dyn.S @ nu
-        expected, got = python_map.evaluate(q, v), native_map.evaluate(q, v)
+        expected, got = python_map.evaluate(q, v), OutputState(*native.outputs(q, v))
         for name, e, g in zip(expected._fields, expected, got):
             np.testing.assert_allclose(g, e, rtol=1e-11, atol=1e-11 * max(1.0, np.abs(e).max()), err_msg=name)
         u = rng.normal(size=robot.n_nu)
-        np.testing.assert_allclose(
-            native_map.native.reduced_rnea(q, v, u), dyn.linearizing_torque_at(q, v, u), rtol=1e-11, atol=1e-10
-        )
+        expected_tau = dyn.linearizing_torque_at(q, v, u)
+        np.testing.assert_allclose(native.reduced_rnea(q, v, u), expected_tau, rtol=1e-11, atol=1e-10)
 
 
 @pytest.mark.parametrize(("robot_name", "compensation"), [("paper", "full"), ("tiago", "full"), ("tiago", "arm")])
 def test_full_mode_run_matches_python(robot_name, compensation):
-    """Closed loop: with "full" compensation the whole law is one compiled call; with "arm" only the
-    outputs and the solve are, the torque law stays in Python."""
+    """Closed loop: with "full" compensation the whole law is one compiled call; with "arm" the law stays in
+    Python and only the plant is compiled."""
     runs = {
         b: run_named(robot_name, "circle", "full", duration_s=2.0, compensation=compensation, backend=b)
         for b in ("python", "native")
@@ -160,8 +161,8 @@ def test_whole_body_law_matches_python(robot_name, variant, coordination, reques
     pref = rng.uniform(-0.5, 0.5, robot.n_arm)
     common = {"ee_dims": dims, "preferred_arm_q": pref, **kwargs}
     python_law = WholeBodyController(dyn, (0.4, 0.05), **common)
-    native_law = WholeBodyController(dyn, (0.4, 0.05), native=NativeModel(robot, dyn.S), **common)
-    assert native_law.redundant == (robot_name == "tiago")
+    native_law = NativeWholeBodyLaw(python_law, NativeModel(robot, dyn.S))
+    assert python_law.redundant == (robot_name == "tiago")
     for _ in range(10):
         coords = random_coords(robot, rng)
         q, nu = robot.configuration(coords), rng.normal(size=robot.n_nu)
@@ -184,7 +185,7 @@ def test_whole_body_law_damps_as_in_python(robot_name, request, rng):
     dyn = ReducedDynamics(robot, "full")
     common = {"ee_dims": dims, "damping_threshold": 10.0}
     python_law = WholeBodyController(dyn, (0.4, 0.0), **common)
-    native_law = WholeBodyController(dyn, (0.4, 0.0), native=NativeModel(robot, dyn.S), **common)
+    native_law = NativeWholeBodyLaw(python_law, NativeModel(robot, dyn.S))
     for _ in range(5):
         coords = random_coords(robot, rng)
         q, nu = robot.configuration(coords), rng.normal(size=robot.n_nu)
@@ -242,12 +243,11 @@ def test_decoupling_matches_the_python_solver(robot_name, m, weighted, sigma_tar
     native = NativeModel(robot, ReducedDynamics(robot, "full").S)
     weight = np.diag(rng.uniform(0.5, 5.0, n)) if weighted else None
     python_solver = DecouplingSolver(n, weight=weight)
-    native_solver = DecouplingSolver(n, weight=weight, native=native)
     for _ in range(10):
         phi, s = matrix_with_singular_values(rng, m, n, sigma_target)
         w = rng.normal(size=m)
         u_ref, sigma_ref, damped_ref = python_solver(phi, w)
-        u, sigma, damped = native_solver(phi, w)
+        u, sigma, damped = native.decoupling(phi, w, python_solver.weight_inv, python_solver.damping_threshold)
         assert damped == damped_ref == (sigma_target is not None)
         assert sigma == pytest.approx(sigma_ref, rel=1e-14 * (s[0] / sigma_ref) ** 2 + 1e-12)
         np.testing.assert_allclose(u, u_ref, rtol=1e-10, atol=1e-10 * np.abs(u_ref).max())
@@ -255,15 +255,12 @@ def test_decoupling_matches_the_python_solver(robot_name, m, weighted, sigma_tar
 
 def test_decoupling_refuses_non_finite_and_exactly_singular(tiago):
     native = NativeModel(tiago, ReducedDynamics(tiago, "full").S)
-    solver = DecouplingSolver(tiago.n_nu, damping_threshold=0.0, native=native)
     phi = np.zeros((5, tiago.n_nu))
     with pytest.raises(SingularityError, match="singular"):
-        solver(phi, np.ones(5))
+        native.decoupling(phi, np.ones(5), None, 0.0)
     phi[0, 0] = np.nan
     with pytest.raises(SingularityError, match="not finite"):
-        solver(phi, np.ones(5))
-    with pytest.raises(InputError, match="inputs"):
-        DecouplingSolver(4, native=native)
+        native.decoupling(phi, np.ones(5), None, 0.0)
 
 
 def test_joint_codes_are_pinocchio_class_names():
@@ -443,11 +440,10 @@ def test_the_detoured_law_matches_python(tiago, rng):
             BoxObstacle(tuple(target_xy + rng.uniform(-0.2, 0.2, 2)), (0.5, 0.3), 0.3, yaw_rad=rng.uniform(-3, 3)),
         )
         distances = DistanceModel(tiago, world, DistanceOptions(self_collision=False))
-        for backend in ("python", "native"):
-            native = NativeModel(tiago, dyn.S) if backend == "native" else None
-            base = WholeBodyController(dyn, (0.4, 0.05), ee_dims=3, native=native)
-            laws[backend] = LimitedWholeBodyController(base, no_limits(tiago), dt_s=1e-3, distances=distances)
-        assert laws["native"]._native_detour is not None and laws["python"]._native_detour is None
+        base = WholeBodyController(dyn, (0.4, 0.05), ee_dims=3)
+        laws["python"] = LimitedWholeBodyController(base, no_limits(tiago), dt_s=1e-3, distances=distances)
+        laws["native"] = NativeLimitedLaw(laws["python"], NativeModel(tiago, dyn.S))
+        assert laws["native"]._detour is not None and laws["python"].detour_radius_m > 0.0
         target = PathSample(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3))
         a, b = (laws[k].compute(q, nu, target, coords) for k in ("python", "native"))
         assert b.relaxation.detour_m == pytest.approx(a.relaxation.detour_m, rel=1e-12, abs=1e-15)
@@ -460,15 +456,17 @@ def test_the_detoured_law_matches_python(tiago, rng):
 
 
 def test_the_compiled_limited_input_matches_python(tiago, rng):
-    """LimitedInput.apply with its bounds, tests and QP rows in the kernels (only DAQP's solve in Python) against the
-    Python class at random states: TIAGo's URDF limits with every platform limit, joints near their position
+    """LimitedInput.apply with its bounds, tests and QP rows in the kernels (CompiledQp; only DAQP's solve in Python)
+    against the Python class at random states: TIAGo's URDF limits with every platform limit, joints near their position
     limits, fast and slow, with clearance rows met, binding and infeasible. The same decision (u* kept or the QP
     solved), the same u and tau to 1e-9 relative (DAQP on QPs whose rows agree to rounding), the same relaxation."""
     from dataclasses import replace
 
     from mobman.control.clearance import ClearanceRows
-    from mobman.control.constrained import LimitedInput
+    from mobman.control.constrained import LimitedInput, limit_rows
+    from mobman.control.rows.base import RowState
     from mobman.description.limits import PlatformLimits, urdf_limits
+    from tests.conftest import GivenRows
 
     dyn = ReducedDynamics(tiago, "full")
     native = NativeModel(tiago, dyn.S)
@@ -477,7 +475,8 @@ def test_the_compiled_limited_input_matches_python(tiago, rng):
     )
     limits = replace(urdf_limits(tiago), platform=platform)
     g = dyn.constraints.base_from_wheels
-    laws = [LimitedInput(tiago, limits, g, dt_s=1e-3, ee_dims=3, native=n) for n in (None, native)]
+    rows = limit_rows(tiago, limits, g, dt_s=1e-3)
+    compiled = CompiledQp(LimitedInput(rows, n_nu=tiago.n_nu, ee_dims=3), native)
     base = WholeBodyController(dyn, (0.4, 0.05), ee_dims=3)
     _, velocity, lower, upper = limits.joints.arrays()
     seen = {"free": 0, "qp": 0, "soft": 0, "binding": 0}
@@ -499,10 +498,10 @@ def test_the_compiled_limited_input_matches_python(tiago, rng):
             matrix = rng.normal(size=(3, tiago.n_nu))
             lower_rows = matrix @ out.u + (-1.0, 0.5, 1e6)[k % 4 - 1]
             extra = ClearanceRows(matrix, lower_rows, np.zeros(3), (("a", "b"),) * 3)
-        inertia = (lambda h: lambda: h)(big_h)
-        (u_a, tau_a, rel_a), (u_b, tau_b, rel_b) = (
-            law.apply(out.u, out.tau, out.outputs.phi, nu, coords, inertia, extra) for law in laws
-        )
+        state = RowState(q, nu, coords, out.u, out.tau, (lambda h: lambda: h)(big_h))
+        python = LimitedInput([*rows, GivenRows(extra)] if extra else rows, n_nu=tiago.n_nu, ee_dims=3)
+        u_a, tau_a, rel_a = python.apply(state, out.outputs.phi)
+        u_b, tau_b, rel_b = compiled.apply(state, out.outputs.phi, extra)
         assert rel_b.limited == rel_a.limited and rel_b.clearance_rows == rel_a.clearance_rows
         for got, expected in ((u_b, u_a), (tau_b, tau_a)):
             np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())

@@ -15,7 +15,6 @@ as ``damped``; an exactly singular or non-finite Phi raises :class:`SingularityE
 from __future__ import annotations
 
 import math
-from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,20 +24,10 @@ from mobman import _linalg
 from mobman._types import FloatArray
 from mobman._validation import finite_float
 from mobman.control.gains import gain_matrix
-from mobman.errors import InputError, SingularityError
+from mobman.errors import SingularityError
 
 _dsyev = lapack.dsyev  # eigenvalues (ascending) [and eigenvectors] of a symmetric matrix: (w, v, info)
 _dgesv = lapack.dgesv  # LU solve: (lu, piv, x, info)
-
-
-class DecouplingKernel(Protocol):
-    """A faster evaluation of the same solve (the compiled kernels satisfy it)."""
-
-    n_nu: int
-
-    def decoupling(
-        self, phi: FloatArray, w: FloatArray, weight_inv: FloatArray | None, damping_threshold: float
-    ) -> tuple[FloatArray, float, bool]: ...
 
 
 def damping(sigma_min: float, eps: float) -> float:
@@ -62,8 +51,6 @@ class DecouplingSolver:
         n_inputs: number of inputs (columns of Phi).
         weight: W, (n_inputs, n_inputs) SPD; default identity.
         damping_threshold: eps (0 turns damping off).
-        native: a faster evaluation of the same formulas (the compiled kernels with ``n_inputs``
-            inputs, :class:`DecouplingKernel`): one right-hand side is then solved there.
     """
 
     def __init__(
@@ -72,18 +59,12 @@ class DecouplingSolver:
         *,
         weight: ArrayLike | None = None,
         damping_threshold: float = 1e-2,
-        native: DecouplingKernel | None = None,
     ):
         self.weight_inv = None if weight is None else np.linalg.inv(gain_matrix("weight", weight, n_inputs))
         self.damping_threshold = finite_float("damping_threshold", damping_threshold, nonnegative=True)
-        if native is not None and native.n_nu != n_inputs:
-            raise InputError(f"the native model has {native.n_nu} inputs, the solver {n_inputs}")
-        self.native = native
 
     def __call__(self, phi: FloatArray, w: FloatArray) -> tuple[FloatArray, float, bool]:
         """(u, sigma_min, damped) for Phi, (m, n), and ``w``, (m,) or (m, k) (k right-hand sides)."""
-        if self.native is not None and w.ndim == 1:
-            return self.native.decoupling(phi, w, self.weight_inv, self.damping_threshold)
         m, n = phi.shape
         wi = self.weight_inv
         if m == n == 2 and wi is None:

@@ -157,6 +157,8 @@ class VelocityCoordinationLaw:
         limits: the robot's limits; their joint velocities scale the command (module docstring). None: none.
     """
 
+    interface = "velocity"
+
     def __init__(
         self,
         dynamics: ReducedDynamics,

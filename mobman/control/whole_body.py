@@ -44,26 +44,19 @@ torque law uses (the coupled plant is always simulated in full):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
-from mobman.control.decoupling import DecouplingKernel, DecouplingSolver
+from mobman.control.decoupling import DecouplingSolver
 from mobman.control.gains import Gains, commanded_acceleration, commanded_acceleration_floats, compact_gain
 from mobman.control.linearizing import ControlOutput
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
-from mobman.core.outputs import (
-    OutputKernel,
-    OutputMap,
-    OutputState,
-    check_reference_point_regular,
-    end_effector,
-    reference_point,
-)
+from mobman.core.outputs import OutputMap, check_reference_point_regular, end_effector, reference_point
 from mobman.errors import InputError
 from mobman.paths import PathSample
 
@@ -96,35 +89,6 @@ class CoordinationGains:
         finite_float("posture_kd", self.posture_kd, nonnegative=True)
 
 
-class WholeBodyKernel(OutputKernel, DecouplingKernel, Protocol):
-    """A faster evaluation of the whole law in one call (the compiled kernels satisfy it)."""
-
-    def set_whole_body_law(
-        self,
-        ee_dims: int,
-        kp: FloatArray,
-        kd: FloatArray,
-        posture_kp: float,
-        posture_kd: float,
-        preferred_arm_q: FloatArray,
-        arm_v: FloatArray,
-        weight_inv: FloatArray | None,
-        damping_threshold: float,
-        redundant: bool,
-        pr_feedforward: float = 1.0,
-    ) -> None: ...
-
-    def whole_body(
-        self,
-        q: FloatArray,
-        nu: FloatArray,
-        coords: FloatArray,
-        position: FloatArray,
-        velocity: FloatArray,
-        acceleration: FloatArray,
-    ) -> tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool]: ...
-
-
 class WholeBodyController:
     """The whole-body law of the module docstring on a full-mode model.
 
@@ -138,10 +102,15 @@ class WholeBodyController:
         compensation: which coupling the torque law uses (see the module docstring).
         coordination: the division of labour between arm and platform (see the module docstring).
         damping_threshold: eps of the damped least squares (:class:`mobman.control.linearizing.DecouplingSolver`).
-        native: a faster evaluation on ``dynamics``' robot and S (:class:`WholeBodyKernel`, e.g. the
-            compiled kernels): with "full" compensation the whole law runs there in one call, otherwise
-            its output kinematics and decoupling solve; the same maths as the Python path.
+
+    Attributes:
+        pr_feedforward: f of the coordination, the share of the end effector's commanded (x, y) acceleration
+            in Pr's [1].
+
+    The compiled twin of this law ("full" compensation) is :class:`mobman.backends.native.laws.NativeWholeBodyLaw`.
     """
+
+    interface = "torque"
 
     def __init__(
         self,
@@ -155,19 +124,18 @@ class WholeBodyController:
         compensation: Compensation = "full",
         coordination: Coordination = "arm_leads",
         damping_threshold: float = 1e-2,
-        native: WholeBodyKernel | None = None,
     ):
         _check_choices(dynamics, compensation, coordination)
         robot = dynamics.robot
         self.coordination: Coordination = coordination
-        self._pr_feedforward = PR_FEEDFORWARD[coordination]
+        self.pr_feedforward = PR_FEEDFORWARD[coordination]
         self.compensation: Compensation = compensation
         self.gains = gains or CoordinationGains()
         self.dims = ee_dims
-        self.outputs = coordination_outputs(dynamics, reference_point_m, ee_dims, native=native)
+        self.outputs = coordination_outputs(dynamics, reference_point_m, ee_dims)
         self.dynamics = dynamics
         self.robot = robot
-        self.solver = DecouplingSolver(robot.n_nu, weight=weight, damping_threshold=damping_threshold, native=native)
+        self.solver = DecouplingSolver(robot.n_nu, weight=weight, damping_threshold=damping_threshold)
         self._set_gains()
         self.preferred_arm_q = (
             np.zeros(robot.n_arm)
@@ -179,14 +147,9 @@ class WholeBodyController:
         self._platform_model = ReducedDynamics(robot, "paper") if compensation in ("arm", "none") else None
         if self._platform_model is not None:
             self._platform_v = robot.velocity_index_map(self._platform_model.robot)
-        self._native = native if compensation == "full" else None  # then the whole law is one compiled call
-        if self._native is not None:
-            self._set_native_law(self._native)
 
-    @property
-    def native(self) -> WholeBodyKernel | None:
-        """The faster evaluation the whole law runs on ("full" compensation), or None."""
-        return self._native
+    def reset(self) -> None:
+        """Start a run (the law holds no state between periods)."""
 
     def _set_gains(self) -> None:
         """The gain matrices of both tasks, and their diagonals for the float path when all are diagonal."""
@@ -197,29 +160,8 @@ class WholeBodyController:
         compact = (self._kp_e, self._kd_e, self._kp_r, self._kd_r)
         self._diagonal = tuple(k.tolist() for k in compact) if all(k.ndim == 1 for k in compact) else None
 
-    def _set_native_law(self, native: WholeBodyKernel) -> None:
-        """Hand the law's constants to the faster evaluation (it copies them)."""
-        native.set_whole_body_law(
-            self.dims,
-            _block_diagonal(self.kp_e, self.kp_r),
-            _block_diagonal(self.kd_e, self.kd_r),
-            self.gains.posture_kp,
-            self.gains.posture_kd,
-            self.preferred_arm_q,
-            self.robot.arm_v_indices,
-            self.solver.weight_inv,
-            self.solver.damping_threshold,
-            self.redundant,
-            self._pr_feedforward,
-        )
-
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
-        if self._native is not None:  # the same law in one compiled call
-            tau, u, v_cmd, out, sigma_min, damped = self._native.whole_body(
-                q, nu, coords, target.position, target.velocity, target.acceleration
-            )
-            return ControlOutput(tau, u, v_cmd, OutputState(*out), sigma_min, damped)
         v = self.dynamics.S.dot(nu)
         out = self.outputs.evaluate(q, v)
         y, yd = out.y, out.y_dot
@@ -247,12 +189,12 @@ class WholeBodyController:
             f_e = commanded_acceleration_floats(
                 kp_e, kd_e, t.position.tolist(), t.velocity.tolist(), t.acceleration.tolist(), yl[:d], ydl[:d]
             )
-            ff = [self._pr_feedforward * a for a in f_e[:2]]
+            ff = [self.pr_feedforward * a for a in f_e[:2]]
             return np.array(f_e + commanded_acceleration_floats(kp_r, kd_r, yl[:2], ydl[:2], ff, yl[d:], ydl[d:]))
         a_e = commanded_acceleration(
             self._kp_e, self._kd_e, target.position, target.velocity, target.acceleration, y[:d], yd[:d]
         )
-        ff_r = self._pr_feedforward * a_e[:2]
+        ff_r = self.pr_feedforward * a_e[:2]
         a_r = commanded_acceleration(self._kp_r, self._kd_r, y[:2], yd[:2], ff_r, y[d:], yd[d:])
         return np.concatenate((a_e, a_r))
 
@@ -289,17 +231,15 @@ def check_coordination(dynamics: ReducedDynamics, coordination: str) -> None:
         raise InputError(f"{dynamics.robot.name} has no arm joints to coordinate")
 
 
-def coordination_outputs(
-    dynamics: ReducedDynamics, reference_point_m: ArrayLike, ee_dims: int, *, native: OutputKernel | None = None
-) -> OutputMap:
+def coordination_outputs(dynamics: ReducedDynamics, reference_point_m: ArrayLike, ee_dims: int) -> OutputMap:
     """The stacked outputs y = [y_e; y_r] of the coordination laws: the end effector's position (``ee_dims``
     2 or 3) and Pr at ``reference_point_m`` (x, y) in the platform frame [m], refused on the wheel axle line
-    (:func:`mobman.core.outputs.check_reference_point_regular`); ``native`` as in :class:`OutputMap`."""
+    (:func:`mobman.core.outputs.check_reference_point_regular`)."""
     robot = dynamics.robot
     pr = finite_array("reference_point_m", reference_point_m, (2,))
     pr_output = reference_point(*pr)
     check_reference_point_regular(robot, pr_output)
-    return OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S, native=native)
+    return OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S)
 
 
 def arm_coordinates(robot: MobileManipulator) -> slice | NDArray[np.intp]:
@@ -318,11 +258,3 @@ def null_space_solve(
     x, sigma_min, damped = solver(phi, w - phi[:, 2:].dot(arm_0))
     x[2:] += arm_0
     return x, sigma_min, damped
-
-
-def _block_diagonal(k_e: FloatArray, k_r: FloatArray) -> FloatArray:
-    """blockdiag(K_e, K_r), the stacked gain of [a_e; a_r]."""
-    full = np.zeros((len(k_e) + len(k_r),) * 2)
-    full[: len(k_e), : len(k_e)] = k_e
-    full[len(k_e) :, len(k_e) :] = k_r
-    return full

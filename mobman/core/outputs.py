@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple, Protocol
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -80,27 +80,11 @@ class OutputState(NamedTuple):
     phi_dot_nu: FloatArray
 
 
-class OutputKernel(Protocol):
-    """A faster evaluation of :meth:`OutputMap.evaluate` (the compiled kernels satisfy it)."""
-
-    robot: MobileManipulator
-    S: FloatArray
-
-    def set_points(self, points: Sequence[tuple[int, FloatArray, int]]) -> None:
-        """The output points: (parent joint id, placement in that joint's frame (4, 4), dims) each."""
-
-    def outputs(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, ...]:
-        """(y, y', J_h, Phi, Phidot nu) at (q, v), the fields of :class:`OutputState`."""
-        ...
-
-
 class OutputMap:
     """Evaluates stacked point outputs on a robot whose velocities are v = S nu.
 
     The points are added as operational frames to a private copy of the
-    robot's model, so the robot itself is not changed. With ``native`` (an :class:`OutputKernel` on
-    the same robot and S, e.g. the compiled kernels), :meth:`evaluate` is one call through
-    Pinocchio's frame algorithms for every point (the platform's closed form is then not needed).
+    robot's model, so the robot itself is not changed.
     """
 
     def __init__(
@@ -110,7 +94,6 @@ class OutputMap:
         S: FloatArray,
         *,
         analytic_platform_points: bool = True,
-        native: OutputKernel | None = None,
     ):
         if not outputs:
             raise InputError("at least one output is needed")
@@ -147,14 +130,12 @@ class OutputMap:
             else:
                 self._pinocchio_points.append((fid, rows, o.dims))
         self._zeros = np.zeros(model.nv)
-        self.native = native
-        if native is not None:
-            if native.robot is not robot or not np.array_equal(native.S, self.S):
-                raise InputError("the native model must be built on the same robot and S as the output map")
-            native.set_points(
-                [(model.frames[f].parentJoint, model.frames[f].placement.homogeneous, o.dims)
-                 for f, o in zip(self._frame_ids, outputs)]
-            )  # fmt: skip
+
+    def point_placements(self) -> list[tuple[int, FloatArray, int]]:
+        """Each output point as (parent joint id, 4x4 placement in that joint's frame, dims)."""
+        frames = self.model.frames
+        points = zip(self._frame_ids, self.outputs)
+        return [(frames[f].parentJoint, frames[f].placement.homogeneous, o.dims) for f, o in points]
 
     def slices(self) -> dict[str, slice]:
         """Where each output sits in the stacked vector."""
@@ -178,11 +159,8 @@ class OutputMap:
             y = p + R r,   J_h = R [[1, 0, -r_y], [0, 1, r_x]] (root columns),   Phidot nu = omega J y'
 
         (J = [[0, -1], [1, 0]]; a height row is constant: zero rate and acceleration). Other points
-        take Pinocchio's frame Jacobians and classical accelerations. With the compiled kernels every
-        point takes the latter, in one call.
+        take Pinocchio's frame Jacobians and classical accelerations.
         """
-        if self.native is not None:
-            return OutputState(*self.native.outputs(q, v))
         m, data = self.model, self._data
         y = np.empty(self.dim)
         acc = np.empty(self.dim)

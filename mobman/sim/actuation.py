@@ -20,14 +20,15 @@ the first one (they held the robot before the run).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal, NamedTuple, Protocol
+from typing import Any, Literal, NamedTuple, Protocol, cast
 
 import numpy as np
 
 from mobman._types import FloatArray
 from mobman._validation import finite_float
-from mobman.control.constrained import LimitedWholeBodyController
+from mobman.control.law import Law
 from mobman.control.linearizing import ControlOutput
 from mobman.control.servo import ServoOptions, VelocityServo
 from mobman.control.velocity import VelocityCoordinationLaw, VelocityGains
@@ -120,9 +121,12 @@ class TorqueDrive:
 
     mode = "torque"
 
-    def __init__(self, law: WholeBodyController | LimitedWholeBodyController):
+    def __init__(self, law: Law):
+        if law.interface != "torque":
+            raise InputError(f"the torque interface needs a torque-level law, got a {law.interface}-level one")
+        self.law = law
         self.outputs = law.outputs
-        self.compute = law.compute
+        self.compute = cast(Callable[[FloatArray, FloatArray, PathSample, FloatArray], ControlOutput], law.compute)
 
     def reset(self) -> None:
         return None
@@ -157,13 +161,15 @@ class VelocityDrive:
 
 
 def make_drive(
-    law: WholeBodyController | LimitedWholeBodyController,
+    law: Law,
+    base: WholeBodyController,
     options: ActuationOptions,
     coords0: FloatArray,
     limits: RobotLimits | None,
     dt_s: float,
 ) -> TorqueDrive | VelocityDrive:
-    """The drive of ``options``. In velocity mode its law is built from the torque law's parts, its rate
+    """The drive of ``options``: ``law`` itself in torque mode. In velocity mode its law is built from the parts of
+    the torque law ``base`` (its model, outputs, solver, posture and coordination), its rate
     commands are scaled within ``limits``' joint velocities, its servo gains come from the reduced inertia
     at ``coords0`` and its torques saturate at ``limits``' efforts (``limits`` is needed then; torque mode
     ignores it)."""
@@ -171,7 +177,6 @@ def make_drive(
         return TorqueDrive(law)
     if limits is None:
         raise InputError("the velocity interface needs the robot's limits (its drives' efforts and rates)")
-    base = law.base if isinstance(law, LimitedWholeBodyController) else law
     velocity_law = VelocityCoordinationLaw.from_controller(base, gains=options.velocity_gains, dt_s=dt_s, limits=limits)
     q0 = base.robot.configuration(coords0)
     efforts = limits.joints.arrays()[0]

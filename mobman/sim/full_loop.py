@@ -23,7 +23,8 @@ from numpy.typing import ArrayLike
 from mobman._types import FloatArray
 from mobman._validation import finite_array
 from mobman.backends.native.distances import NativeDistanceModel, distance_model
-from mobman.backends.native.model import Backend, native_model
+from mobman.backends.native.laws import compiled_law
+from mobman.backends.native.model import Backend
 from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
 from mobman.control.whole_body import Compensation, Coordination, CoordinationGains, WholeBodyController
@@ -65,6 +66,7 @@ class _FullParts:
     drive: Drive
     estimated: bool
     delay_periods: int
+    relaxed: bool
 
 
 def build_full_mode(
@@ -147,14 +149,17 @@ def build_full_mode(
     pr_platform = _check_choices(dims, reference_point_m, limit_handling, plant)
     sim_plant = _make_plant(plant_robot(robot, faults), plant, opts, mujoco)
     model_dyn = ReducedDynamics(controller_robot(robot, faults), "full")
-    native = native_model(model_dyn.robot, model_dyn.S, opts.backend) if sim_plant.backend != "python" else None
     controller = WholeBodyController(
         model_dyn, pr_platform, ee_dims=dims, gains=gains, preferred_arm_q=pref, weight=weight,
-        compensation=compensation, coordination=coordination, native=native,
+        compensation=compensation, coordination=coordination,
     )  # fmt: skip
     clearance = _avoidance_options(world, avoidance, clearance, actuation, limits, limit_handling)
-    law_backend: Backend = "python" if native is None else opts.backend
-    law = _limited_law(controller, limits, limit_handling, limit_options, opts.dt_s, world, clearance, law_backend)
+    law_backend: Backend = "python" if sim_plant.backend == "python" else opts.backend
+    reference = _limited_law(
+        controller, limits, limit_handling, limit_options, opts.dt_s, world, clearance, law_backend
+    )  # the reference law; its distances compiled as law_backend says
+    law = compiled_law(reference, law_backend)  # the implementation, chosen once
+    relaxed = isinstance(reference, LimitedWholeBodyController) and actuation.mode == "torque"
     coords0 = (
         robot.neutral_coordinates(arm=pref)
         if initial_coords is None
@@ -166,7 +171,7 @@ def build_full_mode(
     if limits is None and actuation.mode == "velocity":
         limits_of_drives = urdf_limits(robot)  # the velocity interface's drives always have the URDF's limits
     efforts = _effort_limits(robot, faults, limits_of_drives)
-    drive = make_drive(law, actuation, coords0, limits_of_drives, opts.dt_s)
+    drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s)
     sensor = Sensor(model_dyn.robot, faults, sensing, opts.dt_s)
     estimated = not sensor.passthrough or plant != "exact"
     meta = _full_metadata(robot, pr_platform, opts, metadata, controller, sim_plant, faults, weight, dims)
@@ -174,17 +179,17 @@ def build_full_mode(
         limits=None if limits is None else limits.as_metadata(),
         limit_handling=limit_handling if limits else None,
         plant=plant,
-        law_backend="python" if native is None else "native",
+        law_backend="python" if law is reference else "native",
         actuation=actuation.as_metadata(),
         sensing={**dataclasses.asdict(sensing), "description": sensing.describe()},
     )
     if world is not None:
         meta.update(world_metadata(world, clearance))
-    if isinstance(law, LimitedWholeBodyController) and law.distances is not None:
-        meta["distance_backend"] = "native" if isinstance(law.distances, NativeDistanceModel) else "python"
-    recorder = _recorder(robot, sim_plant, dims, opts, law is not controller, estimated, actuation.mode)
+    if isinstance(reference, LimitedWholeBodyController) and reference.distances is not None:
+        meta["distance_backend"] = "native" if isinstance(reference.distances, NativeDistanceModel) else "python"
+    recorder = _recorder(robot, sim_plant, dims, opts, relaxed, estimated, actuation.mode)
     parts = _FullParts(path, dims, _truth_outputs(controller, sim_plant, faults), efforts, drive, estimated,
-                       actuation.delay_periods)  # fmt: skip
+                       actuation.delay_periods, relaxed)  # fmt: skip
     return Simulation(
         mode="full", robot=robot, plant=sim_plant, controller=law, sensor=sensor, recorder=recorder, options=opts,
         metadata=meta, initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
@@ -398,7 +403,7 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
     configuration, plant_step, measure, state = plant.configuration, plant.step, sensor.measure, plant.state
     dt, n_steps, log_every, substeps = opts.dt_s, opts.n_steps, opts.log_every, opts.substeps
     sigma_warning, add_parts, own_truth = opts.sigma_warning, sim.recorder.add_parts, truth is drive.outputs
-    relaxed, velocity = isinstance(sim.controller, LimitedWholeBodyController), drive.mode == "velocity"
+    relaxed, velocity = parts.relaxed, drive.mode == "velocity"
     queue: list[FloatArray] = []
 
     def step(k: int, t: float) -> None:

@@ -1,0 +1,273 @@
+"""The compiled twins of the torque-level laws: each control period in one call of the kernels.
+
+The reference laws are the Python classes of :mod:`mobman.control`; a twin here is built from a reference law
+(it reads the law's constants: gains, weights, posture, rows) and computes the same command with the kernels of
+:class:`mobman.backends.native.model.NativeModel`:
+
+* :class:`NativeWholeBodyLaw`: :class:`mobman.control.whole_body.WholeBodyController` ("full" compensation),
+  outputs, eq. (23), the decoupling solve of eq. (22) and the torque of eq. (18) in one call;
+* :class:`NativeLimitedLaw`: :class:`mobman.control.constrained.LimitedWholeBodyController` on the rows of
+  :func:`mobman.control.constrained.limit_rows` and the clearances: the unconstrained law on Pr's moved target
+  in one call, the clearance rows in one call of the compiled distances, the rows' bounds, the test of u* and
+  the QP's assembly in one call; only DAQP's solve runs in Python, as in the reference.
+
+:func:`compiled_law` picks the implementation of a run's law once, when the run is built. The twins are pinned
+to the references by ``tests/test_native.py`` and ``tests/test_native_distances.py``.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import numpy as np
+
+from mobman._types import FloatArray
+from mobman.backends.native.model import Backend, NativeModel, native_model
+from mobman.control.clearance import ClearanceRows, rows_source
+from mobman.control.constrained import (
+    LimitedInput,
+    LimitedWholeBodyController,
+    Relaxation,
+    daqp_delta,
+)
+from mobman.control.law import Law
+from mobman.control.linearizing import ControlOutput
+from mobman.control.rows.base import Level, RowState
+from mobman.control.rows.clearances import ClearanceRowsProvider
+from mobman.control.rows.efforts import EffortRows
+from mobman.control.rows.platform import PlatformRows
+from mobman.control.rows.positions import PositionRows
+from mobman.control.rows.rates import RateRows
+from mobman.control.whole_body import WholeBodyController
+from mobman.core.outputs import OutputState
+from mobman.errors import InputError
+from mobman.paths import PathSample
+
+_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0)
+#: The row kinds the compiled QP knows, in its order (the clearances, if any, follow).
+_COMPILED_ROWS = (EffortRows, RateRows, PositionRows, PlatformRows)
+
+
+def _block_diagonal(k_e: FloatArray, k_r: FloatArray) -> FloatArray:
+    """blockdiag(K_e, K_r), the stacked gain of [a_e; a_r]."""
+    full = np.zeros((len(k_e) + len(k_r),) * 2)
+    full[: len(k_e), : len(k_e)] = k_e
+    full[len(k_e) :, len(k_e) :] = k_r
+    return full
+
+
+def _set_law(model: NativeModel, law: WholeBodyController) -> None:
+    """Hand the constants of ``law`` to ``model`` (the kernels copy them): its points, then its gains."""
+    if law.compensation != "full":
+        raise InputError(f"the compiled whole-body law has compensation 'full' only, got {law.compensation!r}")
+    if model.robot is not law.robot or not np.array_equal(model.S, law.dynamics.S):
+        raise InputError("the compiled model must be built on the law's robot and S")
+    model.set_points(law.outputs.point_placements())
+    model.set_whole_body_law(
+        law.dims,
+        _block_diagonal(law.kp_e, law.kp_r),
+        _block_diagonal(law.kd_e, law.kd_r),
+        law.gains.posture_kp,
+        law.gains.posture_kd,
+        law.preferred_arm_q,
+        law.robot.arm_v_indices,
+        law.solver.weight_inv,
+        law.solver.damping_threshold,
+        law.redundant,
+        law.pr_feedforward,
+    )
+
+
+class NativeWholeBodyLaw:
+    """:class:`mobman.control.whole_body.WholeBodyController` ("full" compensation) in one compiled call.
+
+    Args:
+        reference: the law to compile; its constants are copied (later changes to it are not seen).
+        model: the kernels on the law's robot and S; the law takes its points and constants (one law per model).
+
+    Attributes:
+        reference: the reference law.
+        robot, outputs, dims: the reference's.
+    """
+
+    interface = "torque"
+
+    def __init__(self, reference: WholeBodyController, model: NativeModel):
+        _set_law(model, reference)
+        self.reference = reference
+        self.robot, self.outputs, self.dims = reference.robot, reference.outputs, reference.dims
+        self.model = model
+        self._whole_body = model.whole_body
+
+    def __getattr__(self, name: str) -> Any:
+        """The reference law's attribute ``name`` (its gains, options, rows ...): the twin computes what it computes."""
+        if name == "reference":  # not yet set (during construction)
+            raise AttributeError(name)
+        return getattr(self.reference, name)
+
+    def reset(self) -> None:
+        """Start a run (the law holds no state between periods)."""
+
+    def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
+        """:meth:`WholeBodyController.compute`, compiled."""
+        tau, u, v_cmd, out, sigma_min, damped = self._whole_body(
+            q, nu, coords, target.position, target.velocity, target.acceleration
+        )
+        return ControlOutput(tau, u, v_cmd, OutputState(*out), sigma_min, damped)
+
+
+def qp_constants(limited: LimitedInput, nv: int) -> dict[str, Any]:
+    """The constants of the compiled QP (``kernels.cpp`` ``LimitedQp``) from the rows of ``limited``: efforts, rates,
+    positions and platform, in that order (as :func:`mobman.control.constrained.limit_rows` gives them)."""
+    fixed = limited.rows[: len(_COMPILED_ROWS)]
+    if not all(isinstance(r, kind) for r, kind in zip(fixed, _COMPILED_ROWS)) or len(fixed) != len(_COMPILED_ROWS):
+        raise InputError("the compiled limited law takes the rows of limit_rows (then the clearances) only")
+    efforts, rates, positions, platform = fixed
+    assert isinstance(efforts, EffortRows) and isinstance(rates, RateRows)
+    assert isinstance(positions, PositionRows) and isinstance(platform, PlatformRows)
+    o = limited.options
+    i32 = np.int32
+    return {
+        "n": limited.n_nu,
+        "nv": int(nv),
+        "dims": limited.dims,
+        "effort_rows": efforts.joints.astype(i32),
+        "effort": efforts.effort,
+        "rate_rows": rates.joints.astype(i32),
+        "rate": rates.rate,
+        "horizon": rates.horizon_s,
+        "upper_rows": positions.upper_joints.astype(i32),
+        "upper": positions.upper,
+        "upper_coords": positions.upper_coords.astype(i32),
+        "lower_rows": positions.lower_joints.astype(i32),
+        "lower": positions.lower,
+        "lower_coords": positions.lower_coords.astype(i32),
+        "k2": positions.rate * positions.rate,
+        "two_k": 2.0 * positions.rate,
+        "platform": np.ascontiguousarray(platform.rows, dtype=float),
+        "platform_rate": platform.rate_per_s,
+        "platform_hi_at_rest": platform.upper_at_rest,
+        "tolerance": o.tolerance,
+        "task_weights": limited.task_weights,
+        "input_term": 2.0 * o.input_weight,
+    }
+
+
+class CompiledQp:
+    """:meth:`mobman.control.constrained.LimitedInput.apply` on the compiled kernels, for the rows of
+    :func:`mobman.control.constrained.limit_rows` and clearance rows given at each call: the rows' bounds, the test
+    of u* and the QP's assembly in one call each, DAQP's solve in Python
+    (:func:`mobman.control.constrained.daqp_delta`).
+
+    Args:
+        limited: the reference QP; its first rows must be those of ``limit_rows`` (efforts, rates, positions,
+            platform), in that order.
+        model: the kernels on the robot.
+    """
+
+    def __init__(self, limited: LimitedInput, model: NativeModel):
+        constants = qp_constants(limited, model.nv)
+        self._qp = model.limited_qp(constants)
+        self._n_effort = len(constants["effort_rows"])
+        self._no_rows, self._no_lower = np.zeros((0, limited.n_nu)), np.zeros(0)
+
+    def apply(
+        self, state: RowState, phi: FloatArray, clearances: ClearanceRows | None = None
+    ) -> tuple[FloatArray, FloatArray, Relaxation]:
+        """(u, tau, relaxation) as :meth:`LimitedInput.apply` with the rows (C1) ``clearances`` after the others."""
+        matrix, lower = (self._no_rows, self._no_lower) if clearances is None else (clearances.matrix, clearances.lower)
+        qp = self._qp
+        if qp.free(state.u_star, state.tau_star, state.nu, state.coords, matrix, lower):
+            return state.u_star, state.tau_star, _FREE
+        hessian, a, upper_qp, lower_qp, _ = qp.assemble(state.inertia(), phi)
+        levels = np.full(len(a), int(Level.SOFT))  # [efforts; rates, positions, platform; clearances]
+        levels[: self._n_effort] = int(Level.HARD)
+        levels[len(a) - len(lower) :] = int(Level.SOFT_LAST)
+        x = daqp_delta(hessian, a, upper_qp, lower_qp, levels)
+        u, tau, e, r, violation, binding = qp.finish(x)
+        return u, tau, Relaxation(True, e, r, violation, binding)
+
+
+class NativeLimitedLaw:
+    """:class:`mobman.control.constrained.LimitedWholeBodyController` on the compiled kernels (module docstring).
+
+    Args:
+        reference: the law to compile: its rows must be those of :func:`mobman.control.constrained.limit_rows`,
+            then at most the clearances (:class:`mobman.control.rows.clearances.ClearanceRowsProvider`).
+        model: the kernels on the law's robot and S (one law per model).
+
+    Attributes:
+        reference: the reference law.
+        robot, outputs, dims, distances, clearance: the reference's (the distances form the clearance rows; the
+            compiled distances, :class:`mobman.backends.native.distances.NativeDistanceModel`, in one call).
+    """
+
+    interface = "torque"
+
+    def __init__(self, reference: LimitedWholeBodyController, model: NativeModel):
+        if not _compilable_rows(reference):
+            raise InputError("the compiled limited law takes the rows of limit_rows, then the clearances only")
+        base = reference.base
+        _set_law(model, base)
+        self.reference = reference
+        self.robot, self.outputs, self.dims = reference.robot, reference.outputs, reference.dims
+        self.model = model
+        self.distances, self.clearance = reference.distances, reference.clearance
+        self.qp = CompiledQp(reference.limited, model)
+        radius = reference.detour_radius_m
+        self._detour = model.detour(reference.obstacles, radius) if radius else None
+        has_clearances = len(reference.rows) > len(_COMPILED_ROWS)
+        self._rows = rows_source(self.distances) if has_clearances and self.distances is not None else None
+        self._s = base.dynamics.S
+
+    def __getattr__(self, name: str) -> Any:
+        """The reference law's attribute ``name`` (its gains, options, rows ...): the twin computes what it computes."""
+        if name == "reference":  # not yet set (during construction)
+            raise AttributeError(name)
+        return getattr(self.reference, name)
+
+    def reset(self) -> None:
+        """Start a run (the law holds no state between periods)."""
+
+    def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
+        """:meth:`LimitedWholeBodyController.compute`, compiled."""
+        model = self.model
+        result, moved = model.whole_body_detoured(q, nu, coords, *target, self._detour)
+        out = OutputState(*result[3])
+        rows = None if self._rows is None else self._rows(q, nu, self._s, self.clearance)
+        state = RowState(q, nu, coords, result[1], result[0], functools.partial(model.reduced_inertia, q))
+        u, tau, relaxation = self.qp.apply(state, out.phi, rows)
+        if moved:
+            relaxation = Relaxation(True, *relaxation[1:5], moved)
+        return ControlOutput(tau, u, result[2], out, result[4], result[5], relaxation)
+
+
+def compiled_law(law: Law, backend: Backend = "auto") -> Law:
+    """The implementation of ``law`` a run uses, chosen once when the run is built.
+
+    With ``backend`` ``"auto"`` (the kernels when they are built and support the robot) or ``"native"`` (build them
+    if needed; fail if impossible), a whole-body law with "full" compensation becomes :class:`NativeWholeBodyLaw`
+    and a limited law on the rows of :func:`mobman.control.constrained.limit_rows` (and the clearances)
+    :class:`NativeLimitedLaw` (on the distances the law was given: the run builder chooses them for the same
+    ``backend``, :func:`mobman.backends.native.distances.distance_model`). Any other law (other
+    compensations, the velocity-level law, other rows), and every law with ``"python"``, is returned as it is.
+    """
+    if isinstance(law, WholeBodyController) and law.compensation == "full":
+        model = native_model(law.robot, law.dynamics.S, backend)
+        return law if model is None else NativeWholeBodyLaw(law, model)
+    if isinstance(law, LimitedWholeBodyController) and _compilable_rows(law):
+        model = native_model(law.robot, law.base.dynamics.S, backend)
+        if model is None:
+            return law
+        return NativeLimitedLaw(law, model)
+    return law
+
+
+def _compilable_rows(law: LimitedWholeBodyController) -> bool:
+    """Whether the rows of ``law`` are those the compiled QP knows."""
+    rows = law.rows
+    n = len(_COMPILED_ROWS)
+    fixed_ok = len(rows) >= n and all(isinstance(r, kind) for r, kind in zip(rows, _COMPILED_ROWS))
+    extra = rows[n:]
+    return fixed_ok and (not extra or (len(extra) == 1 and isinstance(extra[0], ClearanceRowsProvider)))
