@@ -108,17 +108,17 @@ class NativePlant(_ExactPlant):
 
     backend = "native"
 
-    def __init__(self, dynamics: ReducedDynamics, native: NativeModel):
+    def __init__(self, dynamics: ReducedDynamics, model: NativeModel):
         super().__init__(dynamics)
-        self.native = native
-        self.configuration = native.configuration
+        self.model = model
+        self.configuration = model.configuration
 
     def step(self, tau: FloatArray, dt: float, substeps: int) -> bool:
-        self._x, bounded = self.native.integrate_bounded(self._x, tau, dt, substeps, DIVERGENCE_BOUND)
+        self._x, bounded = self.model.integrate_bounded(self._x, tau, dt, substeps, DIVERGENCE_BOUND)
         return bool(bounded)
 
 
 def make_plant(dynamics: ReducedDynamics, backend: Backend) -> PythonPlant | NativePlant:
-    """mobman's exact plant for ``backend`` ("auto": compiled when the kernels are built)."""
-    native = native_model(dynamics.robot, dynamics.S, backend)
-    return PythonPlant(dynamics) if native is None else NativePlant(dynamics, native)
+    """mobman's exact plant for ``backend`` ("auto": compiled when the kernels are built), chosen once."""
+    compiled = native_model(dynamics.robot, dynamics.S, backend)
+    return PythonPlant(dynamics) if compiled is None else NativePlant(dynamics, compiled)
