@@ -10,14 +10,15 @@ import pinocchio as pin
 import pytest
 
 from mobman import se2
-from mobman.core import distances
 from mobman.core.distances import (
     DistanceModel,
     DistanceOptions,
     Footprint,
     floor_distance,
     obstacle_floor_shape,
+    parts,
     robot_footprint,
+    vertices,
 )
 from mobman.description.obstacles import BoxObstacle, CylinderObstacle
 from mobman.errors import InputError
@@ -133,7 +134,7 @@ def test_bounding_sphere_centres_follow_the_state(request, rng, name):
         pin.forwardKinematics(robot.model, data, q)
         expected = [data.oMi[p.joint].act(p.sphere_center) for p in dm._parts]
         np.testing.assert_allclose(dm._sphere_centres_view, expected, atol=1e-12)
-    assert distances._stacked_view([np.zeros(3), np.zeros(3)]) is None  # copies: stacked at each call instead
+    assert parts._stacked_view([np.zeros(3), np.zeros(3)]) is None  # copies: stacked at each call instead
 
 
 @pytest.mark.parametrize("name", ["paper_robot", "tiago"])
@@ -350,17 +351,17 @@ def test_prism_witnesses_are_the_nearest_points_of_the_prisms(rng):
     point to it, and no other point of the prism (sampled: the prism's own points nearest to nearby points) is
     closer."""
     obstacles = [CylinderObstacle((0.3, -0.2), 0.15, 0.6), BoxObstacle((-0.4, 0.5), (0.5, 0.2), 0.8, yaw_rad=0.7)]
-    prisms = distances._prisms(obstacles)
+    prisms = vertices._prisms(obstacles)
     points = rng.uniform(-1.5, 1.5, (400, 3)) + np.array([0.0, 0.0, 0.5])
     for k in range(len(obstacles)):
-        d, nearest, normal = distances.prism_witnesses(points, prisms, k)
-        np.testing.assert_allclose(d, distances._prism_distances(points, prisms)[k], rtol=0, atol=1e-14)
+        d, nearest, normal = vertices.prism_witnesses(points, prisms, k)
+        np.testing.assert_allclose(d, vertices._prism_distances(points, prisms)[k], rtol=0, atol=1e-14)
         outside = d > 0
         assert outside.sum() > 300
-        np.testing.assert_allclose(distances._prism_distances(nearest, prisms)[k], 0.0, atol=1e-12)
+        np.testing.assert_allclose(vertices._prism_distances(nearest, prisms)[k], 0.0, atol=1e-12)
         np.testing.assert_allclose(np.linalg.norm(nearest - points, axis=1)[outside], d[outside], atol=1e-12)
         np.testing.assert_allclose(normal[outside] * d[outside, None], (nearest - points)[outside], atol=1e-12)
-        others = distances.prism_witnesses(points + rng.normal(scale=0.05, size=points.shape), prisms, k)[1]
+        others = vertices.prism_witnesses(points + rng.normal(scale=0.05, size=points.shape), prisms, k)[1]
         assert (np.linalg.norm(others - points, axis=1) >= d - 1e-12).all()
 
 

@@ -67,7 +67,9 @@ import numpy as np
 from mobman import se2
 from mobman._types import FloatArray
 from mobman._validation import finite_float
-from mobman.core.distances import Clearances, DistanceModel, Footprint, ObstacleLike
+from mobman.core.distances.model import DistanceModel
+from mobman.core.distances.results import Clearances
+from mobman.core.distances.shapes import Footprint, ObstacleLike
 from mobman.errors import InputError
 
 

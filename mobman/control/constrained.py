@@ -54,7 +54,8 @@ from mobman.control.clearance import ClearanceOptions, ClearanceRows, detour_rad
 from mobman.control.gains import commanded_acceleration, compact_gain
 from mobman.control.linearizing import ControlOutput
 from mobman.control.whole_body import WholeBodyController, WholeBodyKernel
-from mobman.core.distances import DistanceModel, ObstacleLike
+from mobman.core.distances.model import DistanceModel
+from mobman.core.distances.shapes import ObstacleLike
 from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputState
 from mobman.description.limits import RobotLimits

@@ -27,7 +27,10 @@ from mobman.backends.native.model import Backend, native_model
 from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
 from mobman.control.whole_body import Compensation, Coordination, CoordinationGains, WholeBodyController
-from mobman.core.distances import DistanceModel, DistanceOptions, footprint_clearance, robot_footprint
+from mobman.core.distances.floor import footprint_clearance
+from mobman.core.distances.model import DistanceModel
+from mobman.core.distances.options import DistanceOptions
+from mobman.core.distances.parts import robot_footprint
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap

@@ -11,7 +11,7 @@ import numpy as np
 
 from mobman._types import FloatArray
 from mobman.backends.native.distances import distance_model
-from mobman.core.distances import DistanceOptions
+from mobman.core.distances.options import DistanceOptions
 from mobman.core.model import FORCE_UNIT, TORQUE_UNIT
 from mobman.description.limits import RobotLimits
 from mobman.description.obstacles import World

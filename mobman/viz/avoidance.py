@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.patches import Circle
 
-from mobman.core.distances import footprint_clearance, robot_footprint
+from mobman.core.distances.floor import footprint_clearance
+from mobman.core.distances.parts import robot_footprint
 from mobman.errors import MobmanError
 from mobman.sim.results import SimulationResult
 from mobman.viz.figures import _draw_obstacles, _save, _subplots

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from mobman import se2
 from mobman._types import FloatArray
-from mobman.core.distances import obstacle_floor_shape
+from mobman.core.distances.floor import obstacle_floor_shape
 from mobman.core.model import FORCE_UNIT
 from mobman.description.obstacles import CylinderObstacle
 from mobman.errors import MobmanError

@@ -28,17 +28,12 @@ from mobman._types import FloatArray
 from mobman.backends.native import library
 from mobman.backends.native.model import BACKENDS, Backend
 from mobman.control.clearance import ClearanceOptions, ClearanceRows, pair_constants
-from mobman.core.distances import (
-    GJK_TOLERANCE,
-    VERTEX_SEPARATION_M,
-    Clearances,
-    DistanceLayout,
-    DistanceModel,
-    DistanceOptions,
-    ObstacleLike,
-    is_polytope,
-    vertex_pair_name,
-)
+from mobman.core.distances.model import DistanceLayout, DistanceModel
+from mobman.core.distances.options import DistanceOptions
+from mobman.core.distances.parts import GJK_TOLERANCE, is_polytope
+from mobman.core.distances.results import Clearances
+from mobman.core.distances.shapes import ObstacleLike
+from mobman.core.distances.vertices import VERTEX_SEPARATION_M, vertex_pair_name
 from mobman.core.model import MobileManipulator
 from mobman.errors import BuildError, InputError, ModelError
 

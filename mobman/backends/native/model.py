@@ -42,7 +42,7 @@ import pinocchio as pin
 
 from mobman._types import FloatArray
 from mobman.backends.native import library
-from mobman.core.distances import ObstacleLike
+from mobman.core.distances.shapes import ObstacleLike
 from mobman.core.model import MobileManipulator
 from mobman.errors import BuildError, InputError, MobmanError, ModelError, SingularityError
 
