@@ -317,7 +317,7 @@ def test_3_a_non_numeric_wheel_radius_is_a_model_error_not_a_traceback(capfd):
 def test_3_cylinder_radius_guards_direct_callers():
     import xml.etree.ElementTree as ET
 
-    from mobman.description.loader import _cylinder_radius
+    from mobman.description.urdf_drive import _cylinder_radius
 
     root = ET.fromstring(_collision_radius(_shipped(), "wheel_right_link", "abc"))
     with pytest.raises(ModelError, match="radius 'abc' is not a number"):

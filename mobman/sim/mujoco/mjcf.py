@@ -62,7 +62,7 @@ from mobman._types import FloatArray, IntArray
 from mobman._validation import finite_float
 from mobman.core.model import ROOT_JOINT_NAME, MobileManipulator
 from mobman.description.limits import urdf_limits
-from mobman.description.loader import parse_urdf_xml
+from mobman.description.urdf_source import parse_urdf_xml
 from mobman.errors import DependencyError, InputError, ModelError
 
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
