@@ -22,7 +22,8 @@ from mobman._types import FloatArray
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.errors import InputError
-from mobman.sim.mujoco.mjcf import MujocoModel, MujocoOptions, mjcf_model, mujoco_module
+from mobman.sim.mujoco.mjcf import MujocoModel, mjcf_model
+from mobman.sim.mujoco.options import MujocoOptions, mujoco_module
 from mobman.sim.options import DIVERGENCE_BOUND
 
 #: How long :meth:`MujocoPlant.reset` lets the robot settle on its contacts [s]: ten time constants
