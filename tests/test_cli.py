@@ -337,7 +337,7 @@ def test_a_near_singular_run_warns_in_one_line(tmp_path, capsys):
     """Pr 5 cm ahead of the axle: the CLI prints the warning as one line, without Python's source echo."""
     import warnings
 
-    from mobman.cli import _show_warning
+    from mobman.cli.app import _show_warning
     from mobman.description.robots import paper_robot
     from mobman.paths import LinePath
     from mobman.sim.options import SimulationOptions

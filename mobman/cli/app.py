@@ -1,0 +1,71 @@
+"""The ``mobman`` command line: the parser of every command (:func:`build_parser`), the flag each API keyword of an
+error message is spelled as (:data:`API_FLAGS`), and :func:`main`, which runs a command and turns a
+:class:`mobman.errors.MobmanError` into one line and exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from mobman.cli.common import _Parser
+from mobman.cli.native_inspect import _add_native_and_inspect
+from mobman.cli.reproduce import _add_reproduce
+from mobman.cli.run import _add_run
+from mobman.cli.studies import _add_studies
+from mobman.errors import MobmanError
+
+#: The flag of each API keyword an error message may name (:meth:`mobman.errors.MobmanError.spelled`).
+API_FLAGS = {
+    "wheel_joints": "--wheel-joints",
+    "arm_joints": "--arm-joints",
+    "end_effector_frame": "--end-effector-frame",
+    "wheel_radius": "--wheel-radius",
+    "package_dirs": "--package-dir",
+    "control_rate_hz": "--rate",
+    "duration_s": "--duration",
+    "speed_m_s": "--speed",
+    "actuation": "--actuation",
+    "limit_handling": "--limit-handling",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``mobman`` command line: one subcommand per job."""
+    from mobman import __version__
+    from mobman.studies.sweep.cli import add_cli as add_sweep_cli
+
+    parser = _Parser(
+        prog="mobman", description="Modelling and control of differential-drive mobile manipulators on Pinocchio."
+    )
+    parser.add_argument("--version", action="version", version=f"mobman {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_reproduce(sub)
+    _add_run(sub)
+    _add_studies(sub)
+    add_sweep_cli(sub)
+    _add_native_and_inspect(sub)
+    return parser
+
+
+def _show_warning(message: Any, category: Any, filename: str, lineno: int, file: Any = None, line: Any = None) -> None:
+    """A warning as one line on stderr, "mobman: warning: ...", without the source line Python shows."""
+    print(f"mobman: warning: {message}", file=sys.stderr if file is None else file)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    import warnings
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return int(args.func(args))
+    except MobmanError as exc:
+        if args.debug:
+            raise
+        print(f"mobman: error: {exc.spelled(API_FLAGS)}", file=sys.stderr)
+        return 2

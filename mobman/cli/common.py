@@ -1,0 +1,176 @@
+"""What the commands share: the argument parser whose help shows the defaults, the loader's flags and the robot
+they load, the plant, actuation and sensing flags of a full-mode run and their options, the options shared by
+``run`` and the studies, the checks of positive numbers, the output directory, and the partial log a failed run
+leaves."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from mobman.errors import MobmanError, SimulationError
+
+#: The loader's options as flags of ``run --urdf`` and ``inspect``: flag, argparse keywords.
+_URDF_OPTIONS: tuple[tuple[str, dict[str, Any]], ...] = (
+    (
+        "--wheel-joints",
+        dict(nargs=2, metavar=("RIGHT", "LEFT"), help="driving wheel joints (default: the two named *wheel*)"),
+    ),
+    (
+        "--arm-joints",
+        dict(
+            nargs="+",
+            metavar="JOINT",
+            help="arm joints to control, in order (default: those leading to --end-effector-frame, else the one "
+            "serial chain from the platform to a tip; see docs/model.md)",
+        ),
+    ),
+    ("--end-effector-frame", dict(metavar="LINK", help="end-effector link (default: the arm chain's tip link)")),
+    (
+        "--wheel-radius",
+        dict(type=float, metavar="R", help="wheel radius [m] (default: the wheels' cylinders, else the axle height)"),
+    ),
+    (
+        "--package-dir",
+        dict(action="append", metavar="DIR", help="a directory of package:// paths, repeatable (default: none)"),
+    ),
+)
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Help that ends with "(default: X)" for every option with a default, unless its help says it already."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if default is None or default is argparse.SUPPRESS or isinstance(default, bool) or "default" in text:
+            return text
+        return f"{text} (default: %(default)s)" if action.option_strings or action.nargs in ("?", "*") else text
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose help shows the defaults (its subparsers are of this class too)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+
+@contextlib.contextmanager
+def _keep_partial_log(out: Path, name: str) -> Iterator[None]:
+    """On a failed run, save its partial log as ``<name>_partial`` before the error goes on."""
+    try:
+        yield
+    except SimulationError as exc:
+        if exc.partial_result is not None:
+            saved = exc.partial_result.save(out, f"{name}_partial")
+            print(f"partial log saved to {saved.npz}", file=sys.stderr)
+        raise
+
+
+def _ensure_dir(path: str) -> Path:
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise MobmanError(f"cannot create output directory {out}: {exc.strerror or exc}") from None
+    return out
+
+
+def _check_positive(args: argparse.Namespace, *names: str) -> None:
+    """Refuse a non-positive or non-finite option before any work is done (the message names the flag)."""
+    from mobman._validation import finite_float
+
+    for name in names:
+        finite_float(f"--{name.replace('_', '-')}", getattr(args, name), positive=True)
+
+
+def _urdf_robot(args: argparse.Namespace) -> Any:
+    """The robot of ``--urdf`` (or inspect's file) and the loader's flags."""
+    from mobman._validation import finite_float
+    from mobman.description.loader import load_urdf
+
+    if args.wheel_radius is not None:
+        finite_float("--wheel-radius", args.wheel_radius, positive=True)
+    return load_urdf(
+        args.urdf,
+        wheel_joints=tuple(args.wheel_joints) if args.wheel_joints else None,
+        arm_joints=tuple(args.arm_joints) if args.arm_joints else None,
+        end_effector_frame=args.end_effector_frame,
+        wheel_radius=args.wheel_radius,
+        package_dirs=tuple(args.package_dir or ()),
+    )
+
+
+def _add_interface_options(p: argparse.ArgumentParser, *, plant_default: str | None, plant_help: str) -> None:
+    """The plant, actuation and sensing flags of a full-mode run (:func:`_interface`); ``run`` defaults to the
+    exact plant, ``reproduce`` to the seed's paper mode (no plant)."""
+    from mobman.sim.actuation import ACTUATION_MODES
+
+    p.add_argument("--plant", choices=("exact", "mujoco"), default=plant_default, help=plant_help)
+    p.add_argument(
+        "--actuation",
+        choices=ACTUATION_MODES,
+        default="torque",
+        help="full mode: torque = joint torques; velocity = wheel and arm joint rates through the drives' "
+        "velocity servo, as a TIAGo-like base and arm accept them",
+    )
+    p.add_argument("--actuation-delay", type=int, default=0, help="control periods before a command acts")
+    p.add_argument(
+        "--odometry", action="store_true", help="the controller estimates the platform pose from wheel odometry"
+    )
+    p.add_argument("--wheel-encoder-resolution", type=float, default=0.0, help="wheel encoder count [rad] (0: exact)")
+    p.add_argument("--arm-encoder-resolution", type=float, default=0.0, help="arm encoder count [rad, or m] (0: exact)")
+    p.add_argument("--localization-rate", type=float, default=0.0, help="external pose fixes [Hz] (0: none)")
+    p.add_argument("--localization-noise", type=float, default=0.0, help="position noise of a fix, std [m]")
+    p.add_argument("--localization-heading-noise", type=float, default=0.0, help="heading noise of a fix, std [rad]")
+
+
+def _interface(args: argparse.Namespace) -> dict[str, Any]:
+    """The plant, actuation and sensing of a full-mode run from the flags, checked before any work."""
+    from mobman.sim.actuation import ActuationOptions
+    from mobman.sim.sensing import SensingOptions
+
+    plant = getattr(args, "plant", None) or "exact"
+    if plant == "mujoco":
+        from mobman.sim.mujoco.options import mujoco_module
+
+        mujoco_module()  # a missing package is said now, not after the run's set-up
+    sensing = SensingOptions(
+        wheel_encoder_resolution_rad=args.wheel_encoder_resolution,
+        arm_encoder_resolution=args.arm_encoder_resolution,
+        odometry=args.odometry,
+        localization_rate_hz=args.localization_rate,
+        localization_noise_m=args.localization_noise,
+        localization_noise_rad=args.localization_heading_noise,
+    )
+    actuation = ActuationOptions(mode=args.actuation, delay_periods=args.actuation_delay)
+    return {"plant": plant, "actuation": actuation, "sensing": sensing}
+
+
+def _add_robot_and_path(p: argparse.ArgumentParser, *, urdf: bool = False) -> None:
+    """--robot, --path, --out, --duration and --rate, shared by run and the studies; with ``urdf``, --urdf and
+    the loader's flags as well."""
+    from mobman.description.robots import ROBOT_NAMES
+    from mobman.studies.scenarios import PATH_NAMES
+
+    if urdf:
+        p.add_argument("--robot", choices=ROBOT_NAMES, help="a robot mobman knows (default: paper, unless --urdf)")
+        p.add_argument("--urdf", metavar="FILE", help="your own robot: a differential-drive URDF, instead of --robot")
+        _add_urdf_options(p)
+    else:
+        p.add_argument("--robot", choices=ROBOT_NAMES, default="paper", help="a robot mobman knows")
+    p.add_argument("--path", choices=PATH_NAMES, default="circle", help="the end effector's path")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
+    p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]")
+
+
+def _add_urdf_options(p: argparse.ArgumentParser, aliases: Sequence[str] = ()) -> None:
+    """The loader's flags (:data:`_URDF_OPTIONS`); ``aliases``: an older spelling of each, in order."""
+    for i, (flag, kwargs) in enumerate(_URDF_OPTIONS):
+        p.add_argument(flag, *aliases[i : i + 1], **kwargs)

@@ -1,0 +1,272 @@
+"""``mobman run``: one coordinated run of a named robot or of a URDF on a path, with obstacles or without, and what
+it reports: the log, figures, animation, tracking errors, the estimate, the limit check and the clearances."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from mobman.cli.common import (
+    _URDF_OPTIONS,
+    _add_interface_options,
+    _add_robot_and_path,
+    _check_positive,
+    _ensure_dir,
+    _interface,
+    _keep_partial_log,
+    _urdf_robot,
+)
+from mobman.errors import InputError, ModelError
+
+
+def _backend_line(backend: str | None, law_backend: str | None = None) -> str:
+    """Which code ran the full-mode plant and law, and why."""
+    if backend == "mujoco":
+        law = "compiled kernels" if law_backend == "native" else "Python"
+        return f"MuJoCo plant; the law in {law}"
+    if backend == "native":
+        return "compiled kernels (built; `mobman native status` shows where)"
+    return "Python (the compiled kernels are not built: `mobman native build` builds them, about 2 min)"
+
+
+def _run_robot(args: argparse.Namespace) -> tuple[Any, str]:
+    """What ``run`` runs: a robot name or a loaded URDF robot, and the stem of its output files."""
+    if args.urdf is None:
+        given = [flag for flag, _ in _URDF_OPTIONS if getattr(args, flag[2:].replace("-", "_")) is not None]
+        if given:
+            raise InputError(f"{given[0]} applies to --urdf only; a named robot sets its own")
+        return args.robot or "paper", args.robot or "paper"
+    if args.robot is not None:
+        raise InputError("give --robot or --urdf, not both")
+    return _urdf_robot(args), Path(args.urdf).stem
+
+
+def _check_meshes(robot: Any) -> None:
+    """Refuse, before the run, a robot whose animation could not find its meshes."""
+    from mobman.viz.geometry import visual_model
+
+    try:
+        visual_model(robot)
+    except ModelError as exc:
+        hint = "give the directory that holds its packages with {package_dirs}, or skip the animation with --no-html"
+        exc.add_hint(hint, {"package_dirs": ("dir",)})
+        raise
+
+
+def _run(args: argparse.Namespace) -> int:
+    from mobman.studies.scenarios import check_mode, run_named, whole_body_setup
+
+    _check_positive(args, "duration", "rate", "speed", "fps")
+    world = _load_obstacles(args)
+    interface = _interface(args)
+    avoidance = _avoidance(args, world, interface)
+    if args.mode == "paper" and (interface["plant"] != "exact" or interface["actuation"].mode != "torque"
+                                 or not interface["sensing"].exact):  # fmt: skip
+        raise InputError("--plant, --actuation, --odometry and the sensing flags apply to --mode full")
+    robot, stem = _run_robot(args)
+    setup = whole_body_setup(robot)
+    check_mode(setup, args.mode)
+    if args.html and args.urdf is not None:
+        _check_meshes(setup.robot)
+    out = _ensure_dir(args.out)
+    name = f"{stem}_{args.path}_{args.mode}" + ("" if args.plant == "exact" else f"_{args.plant}")
+    print(f"running {stem} on the {args.path} path in {args.mode} mode for {args.duration:g} s ...", flush=True)
+    with _keep_partial_log(out, name):
+        res = run_named(
+            setup,
+            args.path,
+            args.mode,
+            duration_s=args.duration,
+            control_rate_hz=args.rate,
+            compensation=args.compensation,
+            coordination=args.coordination,
+            speed_m_s=args.speed,
+            seed=args.seed,
+            progress=not args.quiet,
+            limits="urdf" if args.limits == "urdf" else None,
+            limit_handling=args.limit_handling,
+            world=world,
+            **avoidance,
+            **(interface if args.mode == "full" else {}),
+        )
+    _report_run(args, res, out, name)
+    if world is not None:
+        from mobman.sim.metrics import clearance_check
+
+        print(clearance_check(res, world).line())
+    return 0
+
+
+def _load_obstacles(args: argparse.Namespace) -> Any:
+    """The world of ``--obstacles`` (None without it), read before any work."""
+    if args.obstacles is None:
+        return None
+    from mobman.description.obstacles import load_world
+
+    if args.mode != "full":
+        raise InputError("--obstacles applies to --mode full")
+    return load_world(Path(args.obstacles))
+
+
+def _avoidance(args: argparse.Namespace, world: Any, interface: dict[str, Any]) -> dict[str, Any]:
+    """``avoidance`` and ``clearance`` of :func:`mobman.studies.scenarios.run_named` from ``--no-avoidance`` and
+    ``--clearance-margin``, checked before any work (an empty dict without ``--obstacles``)."""
+    if world is None:
+        if args.no_avoidance or args.clearance_margin is not None:
+            raise InputError("--no-avoidance and --clearance-margin apply with --obstacles")
+        return {}
+    if args.no_avoidance:
+        if args.clearance_margin is not None:
+            raise InputError("--clearance-margin applies to the avoiding law; drop it or --no-avoidance")
+        return {"avoidance": False}
+    from mobman.control.clearance import ClearanceOptions
+    from mobman.sim.full_loop import check_avoidance
+
+    check_avoidance(interface["actuation"].mode, args.limits == "urdf", args.limit_handling)
+    default = ClearanceOptions()
+    margin = default.margin_m if args.clearance_margin is None else args.clearance_margin
+    reach = max(0.0, margin - default.margin_m)  # the influence distances keep their reach beyond the margin
+    options = ClearanceOptions(
+        margin_m=margin, influence_m=default.influence_m + reach, arm_influence_m=default.arm_influence_m + reach
+    )
+    return {"avoidance": True, "clearance": options}
+
+
+def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> None:
+    """Save the run's log, figures and animation, and print where they are and how the run went."""
+    from mobman.studies.interaction import errors_after
+    from mobman.viz.animation import export_run_html
+    from mobman.viz.figures import plot_run_paths, plot_run_tracking
+
+    saved = res.save(out, name)
+    if args.mode == "full":
+        print(f"  backend: {_backend_line(res.metadata.get('backend'), res.metadata.get('law_backend'))}")
+    print(f"  log: {saved.npz}, {saved.json}")
+    for path in (plot_run_paths(res, out / f"{name}_paths.png"), plot_run_tracking(res, out / f"{name}_tracking.png")):
+        print(f"  figure: {path}")
+    if args.html:
+        print(f"  animation: {export_run_html(res, out / f'{name}.html', fps=args.fps)}")
+    settle = min(2.0, 0.5 * args.duration)  # the transient; shorter runs are judged on their second half
+    ee_rms, ee_max, pr_rms = errors_after(res, settle)
+    w = res["manipulability"] / res.metadata["max_manipulability"]
+    print(
+        f"end effector RMS error after {settle:g} s: {ee_rms:.3e} m (max {ee_max:.3e} m); Pr RMS error {pr_rms:.3e} m; "
+        f"manipulability after {settle:g} s >= {100 * w[res.t >= settle].min():.2f} % of the preferred configuration's"
+    )
+    if args.mode == "full":
+        _print_estimate(res, settle)
+        _print_limit_check(res, enforced=args.limits == "urdf")
+
+
+def _print_estimate(res: Any, settle: float) -> None:
+    """What the robot believed (when its sensing was not exact) and how its wheels slipped (on MuJoCo)."""
+    import numpy as np
+
+    from mobman.sim.sensing import pose_error
+
+    late = res.t >= settle
+    if "ee_est" in res.log and res.metadata.get("sensing", {}).get("description") != "exact":
+        est = np.linalg.norm(res["ee_est"] - res["ee_des"], axis=1)[late]
+        drift = pose_error(res["pose_est"], res["coords"][:, :3])[-1]
+        print(
+            f"as the robot estimates it: end effector RMS error after {settle:g} s {np.sqrt(np.mean(est**2)):.3e} m "
+            f"(sensing: {res.metadata['sensing']['description']}); pose estimate off by {drift[0]:.3e} m, "
+            f"{drift[1]:.2e} rad at the end"
+        )
+    if "slip" in res.log:
+        slip = np.hypot(res["slip"][:, 0], res["slip"][:, 1])
+        print(f"wheel slip at P0: max {slip.max():.3e} m/s, RMS {np.sqrt(np.mean(slip**2)):.3e} m/s")
+
+
+def _print_limit_check(res: Any, *, enforced: bool) -> None:
+    """The run against the robot's URDF limits, whether or not they were enforced (a user learns when a run
+    asks more than the robot's motors have)."""
+    from mobman.description.limits import urdf_limits
+    from mobman.sim.metrics import check_limits
+
+    c = check_limits(res, urdf_limits(res.robot))
+    limited = res.log.get("limited")
+    share = f"; the law was limited in {100 * limited.mean():.1f} % of the samples" if limited is not None else ""
+    detour = res.log.get("detour_m")
+    if detour is not None and detour.any():
+        share += f" (Pr's target moved round the obstacles in {100 * (detour > 0).mean():.1f} %)"
+    what = "URDF limits" if enforced else "URDF limits (not enforced; --limits urdf enforces them)"
+    print(
+        f"{what}: {c.total} violating samples (torque {c.torque_violations}, rate {c.rate_violations}, "
+        f"position {c.position_violations}); worst |tau| / effort {c.worst_torque_ratio:.3f}, "
+        f"|nu| / velocity limit {c.worst_rate_ratio:.3f}{share}"
+    )
+
+
+_RUN_PLANT_HELP = (
+    "full mode: exact = mobman's coupled dynamics (wheels never slip); mujoco = an independent MuJoCo model of "
+    "the robot with wheel contacts (pip install 'mobman[mujoco]')"
+)
+
+
+def _add_obstacle_flags(run: argparse.ArgumentParser) -> None:
+    """``--obstacles``, ``--no-avoidance`` and ``--clearance-margin`` of ``mobman run``."""
+    run.add_argument("--obstacles", metavar="FILE", help=_OBSTACLES_HELP)
+    run.add_argument(
+        "--no-avoidance", action="store_true", help="with --obstacles: record and measure them only (default: avoid)"
+    )
+    run.add_argument(
+        "--clearance-margin", type=float, metavar="M", default=None,
+        help="with --obstacles: the clearance kept to obstacles [m]; the influence distances grow with it "
+        "(default: 0.05)",
+    )  # fmt: skip
+
+
+_OBSTACLES_HELP = (
+    "full mode: a JSON world of obstacles (docs/obstacles.md), checked at the start pose, kept clear of by the "
+    "limited law's QP (unless --no-avoidance) and measured after the run"
+)
+
+
+def _add_run(sub: Any) -> None:
+    from mobman.control.whole_body import COMPENSATIONS, COORDINATIONS
+    from mobman.sim.full_loop import LIMIT_HANDLINGS
+
+    run = sub.add_parser("run", help="one coordinated run of a robot on a path: log, figures, animation")
+    _add_robot_and_path(run, urdf=True)
+    run.add_argument(
+        "--mode",
+        choices=("paper", "full"),
+        default="full",
+        help="full: coupled model, one controller (default); paper: the seed's split",
+    )
+    run.add_argument(
+        "--compensation",
+        choices=COMPENSATIONS,
+        default="full",
+        help="coupling terms the full-mode torque law uses",
+    )
+    run.add_argument(
+        "--coordination",
+        choices=COORDINATIONS,
+        default="arm_leads",
+        help="full mode: arm_leads (the arm tracks the path, Pr follows the end effector; default) or seed "
+        "(Pr moves with the end effector)",
+    )
+    run.add_argument(
+        "--limits",
+        choices=("none", "urdf"),
+        default="none",
+        help="full mode: urdf = the URDF's effort, velocity and position limits hold (actuators saturate, the "
+        "law respects them); none = no limits (default)",
+    )
+    run.add_argument(
+        "--limit-handling",
+        choices=LIMIT_HANDLINGS,
+        default="qp",
+        help="with --limits urdf: qp = the limited law (default), clip = the unconstrained law, torques clipped",
+    )
+    _add_obstacle_flags(run)
+    _add_interface_options(run, plant_default="exact", plant_help=_RUN_PLANT_HELP)
+    run.add_argument("--speed", type=float, default=0.3, help="end-effector path speed [m/s]")
+    run.add_argument("--seed", type=int, default=0, help="seed of the online path")
+    run.add_argument("--no-html", dest="html", action="store_false", help="skip the MeshCat HTML animation")
+    run.add_argument("--fps", type=float, default=30.0, help="animation frame rate [1/s]")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_run)
