@@ -422,7 +422,8 @@ def test_the_detoured_law_matches_python(tiago, rng):
     R): the same |delta| and, through the same QP, the same torques and inputs to 1e-9 relative (the decoupling
     solve's, as above)."""
     from mobman.control.constrained import LimitedWholeBodyController
-    from mobman.core.distances import DistanceModel, DistanceOptions
+    from mobman.core.distances.model import DistanceModel
+    from mobman.core.distances.options import DistanceOptions
     from mobman.description.limits import no_limits
     from mobman.description.obstacles import BoxObstacle, CylinderObstacle
 

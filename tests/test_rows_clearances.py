@@ -15,10 +15,12 @@ from mobman.control.constrained import LimitedWholeBodyController
 from mobman.control.rows.base import Level, RowState
 from mobman.control.rows.clearances import ClearanceRowsProvider
 from mobman.control.whole_body import WholeBodyController
-from mobman.core.distances import DistanceModel, DistanceOptions
+from mobman.core.distances.model import DistanceModel
+from mobman.core.distances.options import DistanceOptions
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.preferred import preferred_configuration
 from mobman.description.obstacles import CylinderObstacle
+from mobman.errors import InputError
 
 CYLINDER = CylinderObstacle((0.5, 0.05), 0.12, 1.2)
 OPTIONS = ClearanceOptions(
@@ -79,7 +81,7 @@ def test_the_matrix_is_that_of_the_last_bounds(tiago, setup, rng):
     dyn, provided, reference = setup
     provider = ClearanceRowsProvider(provided, dyn.S, OPTIONS)
     first, second = _states(tiago, dyn, rng, 2)
-    with pytest.raises(AssertionError, match="bounds"):
+    with pytest.raises(InputError, match="bounds"):
         provider.matrix(first)
     provider.bounds(first)
     expected_first = barrier_rows(reference.evaluate(first.q, dyn.S @ first.nu), dyn.S, first.nu, OPTIONS)

@@ -59,7 +59,7 @@ from mobman.control.rows.platform import PlatformRows
 from mobman.control.rows.positions import PositionRows
 from mobman.control.rows.rates import RateRows
 from mobman.control.whole_body import WholeBodyController
-from mobman.core.distances import DistanceModel
+from mobman.core.distances.model import DistanceModel
 from mobman.core.model import MobileManipulator
 from mobman.description.limits import RobotLimits, no_limits
 from mobman.errors import InputError, MobmanError

@@ -13,7 +13,8 @@ import numpy as np
 from mobman._types import FloatArray
 from mobman.control.clearance import ClearanceOptions, ClearanceRows, rows_source
 from mobman.control.rows.base import Bounds, Level, RowState
-from mobman.core.distances import DistanceModel
+from mobman.core.distances.model import DistanceModel
+from mobman.errors import InputError
 
 
 class ClearanceRowsProvider:
@@ -49,5 +50,6 @@ class ClearanceRowsProvider:
 
     def matrix(self, state: RowState) -> FloatArray:
         """J_d S of each pair at the state of the last :meth:`bounds`."""
-        assert self.last is not None, "bounds() first"
+        if self.last is None:
+            raise InputError("the clearance rows' matrix is asked before their bounds (bounds() first)")
         return self.last.matrix
