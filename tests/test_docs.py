@@ -124,3 +124,11 @@ def test_dotted_name_resolves(doc, name):
 @pytest.mark.parametrize(("doc", "path"), PATHS, ids=[f"{d}:{p}" for d, p in PATHS])
 def test_path_exists(doc, path):
     assert (ROOT / path).exists(), f"{doc} names `{path}`, which does not exist"
+
+
+def test_the_readme_example_is_the_example_file():
+    """The README's API example is `examples/api_example.py`, line for line (the README shows what it printed)."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"^```python\n(.*?)^```", readme, re.MULTILINE | re.DOTALL)
+    assert blocks, "README.md has no Python example"
+    assert blocks[0] == (ROOT / "examples" / "api_example.py").read_text(encoding="utf-8")
