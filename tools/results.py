@@ -8,13 +8,17 @@
 Each section of the page is one command (:data:`SECTIONS`). The command runs from the repository root
 (``python -m mobman.cli ...``, this checkout's mobman) into a fresh temporary directory; what it prints on
 standard output, after :func:`normalize`, is stored in ``docs/outputs/<key>.txt``, and the page is rendered
-from those files alone (:func:`render`), so a hand edit of the page shows as a difference. Nothing random
-is left in the commands: they are seeded, and the same checkout gives the same output.
+from those files and the sections' text here alone (:func:`render`), so a hand edit of the page shows as a
+difference. Nothing random is left in the commands: they are seeded, and the same checkout on the same
+machine prints the same output.
 
 :func:`normalize` is the one place where an output loses what belongs to the machine or the moment: the
 temporary directory becomes the ``results/<key>`` shown in the command, and wall times, run rates, the
 backend line and timing columns are taken out (:data:`MACHINE_DEPENDENT`, :data:`TIMING_COLUMNS`).
 ``tests/test_results.py`` reruns the cheap sections (:attr:`Section.ci`) and compares them with the page.
+
+The 14 commands take about 2.5 min of CPU: ``time python tools/results.py --jobs 2`` read 6 min 14 s wall
+(2 min 30 s user and system) on a 2-core machine shared with other work, and wrote the same files again.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TextIO
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "results.md"
@@ -400,7 +405,9 @@ def run_section(section: Section, work: Path) -> str:
     return normalize(proc.stdout, out, section.shown_out)
 
 
-def run_sections(sections: Iterable[Section], jobs: int = 1, log=None) -> tuple[dict[str, str], dict[str, float]]:
+def run_sections(
+    sections: Iterable[Section], jobs: int = 1, log: TextIO | None = None
+) -> tuple[dict[str, str], dict[str, float]]:
     """Run ``sections`` (``jobs`` commands at a time): their outputs and wall times [s], by key."""
     outputs: dict[str, str] = {}
     times: dict[str, float] = {}
