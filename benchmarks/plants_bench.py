@@ -44,7 +44,7 @@ def _closed_loop(plant: str, actuation: str, odometry: bool, duration_s: float) 
     wall = time.perf_counter() - started
     return {
         "plant_backend": sim.plant.backend,
-        "law_backend": sim.metadata["law_backend"],
+        "law_backend": sim.info.backends.law,
         "build_s": build_s,
         "wall_s_per_sim_s": wall / duration_s,
         "real_time_factor": duration_s / wall,

@@ -194,7 +194,7 @@ def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, An
         steady = max(wall - setup, 1e-9) / duration
         section[name] = {
             "label": label,
-            "backend": log.metadata.get("backend", "closed form"),
+            "backend": log.info.backends.plant if log.info.backends is not None else "closed form",
             "sim_s": duration,
             "wall_s": wall,
             "setup_wall_s": setup,
@@ -203,7 +203,7 @@ def simulation_section(settings: Settings) -> tuple[dict[str, Any], dict[str, An
             "steady_wall_s_per_sim_s": steady,
             "control_steps": len(log) - 1,
         }
-        if log.metadata.get("avoidance"):  # the avoiding law: limited also when only Pr's target was moved
+        if log.info.avoidance:  # the avoiding law: limited also when only Pr's target was moved
             section[name]["limited_share"] = float(np.mean(np.asarray(log["limited"], dtype=float)))
             section[name]["detour_share"] = float(np.mean(np.asarray(log["detour_m"]) > 0.0))
         elif "limited" in log.log:  # the limited law: the share of periods in which it solved the QP

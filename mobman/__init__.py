@@ -41,6 +41,7 @@ from mobman.errors import (
     NearSingularWarning,
     PathBlockedWarning,
     ReachError,
+    RecordError,
     SimulationError,
     SingularityError,
 )
@@ -57,6 +58,7 @@ from mobman.paths import (
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.faults import Faults
 from mobman.sim.metrics import RunSummary, summarize
+from mobman.sim.record import RunInfo, RunLabel
 from mobman.sim.results import SimulationResult
 from mobman.sim.sensing import SensingOptions
 from mobman.sim.simulation import (
@@ -113,10 +115,13 @@ __all__ = [
     "PointOutput",
     "PreferredConfiguration",
     "ReachError",
+    "RecordError",
     "ReducedDynamics",
     "ReducedTerms",
     "RobotLimits",
     "RollingConstraints",
+    "RunInfo",
+    "RunLabel",
     "RunSummary",
     "SensingOptions",
     "Simulation",

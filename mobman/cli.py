@@ -283,7 +283,7 @@ def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> Non
 
     saved = res.save(out, name)
     if args.mode == "full":
-        print(f"  backend: {_backend_line(res.metadata.get('backend'), res.metadata.get('law_backend'))}")
+        print(f"  backend: {_backend_line(res.info.backends.plant, res.info.backends.law)}")
     print(f"  log: {saved.npz}, {saved.json}")
     for path in (plot_run_paths(res, out / f"{name}_paths.png"), plot_run_tracking(res, out / f"{name}_tracking.png")):
         print(f"  figure: {path}")
@@ -291,7 +291,7 @@ def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> Non
         print(f"  animation: {export_run_html(res, out / f'{name}.html', fps=args.fps)}")
     settle = min(2.0, 0.5 * args.duration)  # the transient; shorter runs are judged on their second half
     ee_rms, ee_max, pr_rms = errors_after(res, settle)
-    w = res["manipulability"] / res.metadata["max_manipulability"]
+    w = res["manipulability"] / res.info.max_manipulability
     print(
         f"end effector RMS error after {settle:g} s: {ee_rms:.3e} m (max {ee_max:.3e} m); Pr RMS error {pr_rms:.3e} m; "
         f"manipulability after {settle:g} s >= {100 * w[res.t >= settle].min():.2f} % of the preferred configuration's"
@@ -308,12 +308,12 @@ def _print_estimate(res: Any, settle: float) -> None:
     from mobman.sim.sensing import pose_error
 
     late = res.t >= settle
-    if "ee_est" in res.log and res.metadata.get("sensing", {}).get("description") != "exact":
+    if "ee_est" in res.log and res.info.sensing.describe() != "exact":
         est = np.linalg.norm(res["ee_est"] - res["ee_des"], axis=1)[late]
         drift = pose_error(res["pose_est"], res["coords"][:, :3])[-1]
         print(
             f"as the robot estimates it: end effector RMS error after {settle:g} s {np.sqrt(np.mean(est**2)):.3e} m "
-            f"(sensing: {res.metadata['sensing']['description']}); pose estimate off by {drift[0]:.3e} m, "
+            f"(sensing: {res.info.sensing.describe()}); pose estimate off by {drift[0]:.3e} m, "
             f"{drift[1]:.2e} rad at the end"
         )
     if "slip" in res.log:

@@ -109,6 +109,12 @@ class InputError(MobmanError, ValueError):
     """A parameter, state, gain or path value is invalid (wrong shape, non-finite, out of range)."""
 
 
+class RecordError(MobmanError, ValueError):
+    """A run record (:class:`mobman.sim.record.RunInfo`, the ``.json`` beside a saved log) cannot be read: the
+    text is not JSON, not a run record, or an entry is missing, unknown or of the wrong kind; the message names
+    the file and the entry."""
+
+
 class SimulationError(MobmanError):
     """A simulation stopped before its end.
 

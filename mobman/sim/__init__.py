@@ -1,14 +1,15 @@
 """Simulation: options (:mod:`.options`), plants and the RK4 integrator (:mod:`.plants`,
 :mod:`.integrators`; the MuJoCo plant in :mod:`.mujoco`), faults (:mod:`.faults`), what the controller
 measures (:mod:`.sensing`), the torque or velocity interface (:mod:`.actuation`), the inspectable :class:`Simulation`
-(:mod:`.runner`) and its two loops (:mod:`.paper_loop`, :mod:`.full_loop`), logs (:mod:`.logs`),
-results and their metrics (:mod:`.results`, :mod:`.metrics`).
+(:mod:`.runner`) and its two loops (:mod:`.paper_loop`, :mod:`.full_loop`), logs (:mod:`.logs`), the run's
+record (:mod:`.record`), results and their metrics (:mod:`.results`, :mod:`.metrics`).
 """
 
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.faults import Faults
 from mobman.sim.metrics import RunSummary, summarize
 from mobman.sim.plants import Plant
+from mobman.sim.record import RunInfo, RunLabel
 from mobman.sim.results import SimulationResult
 from mobman.sim.sensing import SensingOptions
 from mobman.sim.simulation import (
@@ -25,6 +26,8 @@ __all__ = [
     "ActuationOptions",
     "Faults",
     "Plant",
+    "RunInfo",
+    "RunLabel",
     "RunSummary",
     "SensingOptions",
     "Simulation",

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from collections.abc import Mapping
 from typing import Any, Literal
 
 import numpy as np
@@ -41,7 +40,8 @@ from mobman.sim.faults import Faults, controller_robot, plant_robot, torque_limi
 from mobman.sim.logs import RowRecorder, named_log
 from mobman.sim.options import SimulationOptions, check_finite
 from mobman.sim.plants import Plant, make_plant
-from mobman.sim.runner import Simulation, Step, common_metadata
+from mobman.sim.record import Backends, RunInfo, RunLabel, record_for
+from mobman.sim.runner import Simulation, Step
 from mobman.sim.sensing import SensingOptions, Sensor
 
 LimitHandling = Literal["qp", "clip"]
@@ -88,7 +88,7 @@ def build_full_mode(
     actuation: ActuationOptions | None = None,
     sensing: SensingOptions | None = None,
     mujoco: Any = None,
-    metadata: Mapping[str, Any] | None = None,
+    label: RunLabel | None = None,
     world: World | None = None,
     avoidance: bool = True,
     clearance: ClearanceOptions | None = None,
@@ -128,9 +128,10 @@ def build_full_mode(
         sensing: encoders, odometry, localization (:class:`mobman.sim.sensing.SensingOptions`; default exact).
         mujoco: options of the MuJoCo model (``mobman.sim.mujoco.MujocoOptions``; its time step is
             set to the control period over ``options.substeps``).
-        metadata: extra entries for the result's metadata.
-        world: obstacles around the robot (:class:`mobman.description.obstacles.World`). Recorded in the
-            metadata (``"world"``, and ``"world_start_margin_m"``, the margin of the start check). Refused
+        label: the caller's names for the run (case, title, path; :class:`mobman.sim.record.RunLabel`), kept in
+            its record.
+        world: obstacles around the robot (:class:`mobman.description.obstacles.World`). Recorded in the run's
+            record (:attr:`RunInfo.world`, and :attr:`RunInfo.world_start_margin_m`, the start check's margin). Refused
             (:class:`InputError` naming the obstacle) when an obstacle's floor shape is closer than
             :data:`START_CLEARANCE_MARGIN_M` to the platform footprint at the start pose.
         avoidance: with ``world``, whether the law keeps its clearances: the obstacles' and the arm's own
@@ -138,7 +139,8 @@ def build_full_mode(
             and ``limit_handling="qp"``; without ``limits`` the QP holds the clearance rows alone). False:
             the world is recorded only.
         clearance: margins, influence and barrier rate of those rows (default
-            :class:`mobman.control.clearance.ClearanceOptions`); recorded in the metadata (``"clearance"``).
+            :class:`mobman.control.clearance.ClearanceOptions`); recorded in the run's record
+            (:attr:`RunInfo.clearance`).
     """
     opts, faults = options or SimulationOptions(), faults or Faults()
     actuation, sensing = actuation or ActuationOptions(), sensing or SensingOptions()
@@ -169,37 +171,20 @@ def build_full_mode(
     drive = make_drive(law, actuation, coords0, limits_of_drives, opts.dt_s)
     sensor = Sensor(model_dyn.robot, faults, sensing, opts.dt_s)
     estimated = not sensor.passthrough or plant != "exact"
-    meta = _full_metadata(robot, pr_platform, opts, metadata, controller, sim_plant, faults, weight, dims)
-    meta.update(
-        limits=None if limits is None else limits.as_metadata(),
-        limit_handling=limit_handling if limits else None,
-        plant=plant,
-        law_backend="python" if native is None else "native",
-        actuation=actuation.as_metadata(),
-        sensing={**dataclasses.asdict(sensing), "description": sensing.describe()},
-    )
-    if world is not None:
-        meta.update(world_metadata(world, clearance))
-    if isinstance(law, LimitedWholeBodyController) and law.distances is not None:
-        meta["distance_backend"] = "native" if isinstance(law.distances, NativeDistanceModel) else "python"
+    info = _full_info(
+        robot, pr_platform, opts, label, controller, sim_plant, weight, dims, law,
+        "python" if native is None else "native", faults=faults, limits=limits,
+        limit_handling=limit_handling if limits else None, plant=plant, actuation=actuation, sensing=sensing,
+        world=world, world_start_margin_m=None if world is None else START_CLEARANCE_MARGIN_M, clearance=clearance,
+    )  # fmt: skip
     recorder = _recorder(robot, sim_plant, dims, opts, law is not controller, estimated, actuation.mode)
     parts = _FullParts(path, dims, _truth_outputs(controller, sim_plant, faults), efforts, drive, estimated,
                        actuation.delay_periods)  # fmt: skip
     return Simulation(
         mode="full", robot=robot, plant=sim_plant, controller=law, sensor=sensor, recorder=recorder, options=opts,
-        metadata=meta, initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
+        info=info, initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
         make_step=functools.partial(_make_full_step, parts),
     )  # fmt: skip
-
-
-def world_metadata(world: World, clearance: ClearanceOptions | None) -> dict[str, Any]:
-    """A run's metadata entries for ``world``: the world, the start check's margin, whether the law avoids the
-    obstacles and, if it does, its ``clearance`` options."""
-    meta: dict[str, Any] = {"world": world.as_metadata(), "world_start_margin_m": START_CLEARANCE_MARGIN_M}
-    meta["avoidance"] = clearance is not None
-    if clearance is not None:
-        meta["clearance"] = clearance.as_metadata()
-    return meta
 
 
 def _limited_law(
@@ -344,45 +329,36 @@ def _recorder(
     return RowRecorder(opts.n_logged, columns, functools.partial(_full_log, robot, plant.dynamics, dims))
 
 
-def _full_metadata(
+def _full_info(
     robot: MobileManipulator,
     pr_platform: FloatArray,
     opts: SimulationOptions,
-    extra: Mapping[str, Any] | None,
+    label: RunLabel | None,
     controller: WholeBodyController,
-    plant: Plant,
-    faults: Faults,
+    sim_plant: Plant,
     weight: ArrayLike | None,
     dims: int,
-) -> dict[str, Any]:
-    meta = common_metadata(robot, "full", pr_platform, opts, extra)
-    g = controller.gains
+    law: WholeBodyController | LimitedWholeBodyController,
+    law_backend: str,
+    **entries: Any,
+) -> RunInfo:
+    """The record of a full-mode run about to start: what ``controller``, ``sim_plant`` and ``law`` are, and the
+    choices of ``entries`` (fields of :class:`RunInfo`)."""
     pref = controller.preferred_arm_q
     data = robot.create_data()
-    meta.update(
-        {
-            "backend": plant.backend,
-            "compensation": controller.compensation,
-            "coordination": controller.coordination,
-            "ee_dims": dims,
-            "gains": {
-                "end_effector": g.end_effector.as_dict(),
-                "reference_point": g.reference_point.as_dict(),
-                "posture_kp": g.posture_kp,
-                "posture_kd": g.posture_kd,
-            },
-            "preferred_arm_q": pref.tolist(),
-            "max_manipulability": manipulability(
-                robot, data, robot.configuration(robot.neutral_coordinates(arm=pref)), dims
-            ),
-            "redundant": controller.redundant,
-            "weight": "identity" if weight is None else np.asarray(weight).tolist(),
-            "faults": {**dataclasses.asdict(faults), "description": faults.describe()},
-        }
-    )
-    if plant.backend == "mujoco":
-        meta["integrator"] = f"MuJoCo ({getattr(plant, 'describe', lambda: 'soft contacts')()}), torques held"
-    return meta
+    distances = None
+    if isinstance(law, LimitedWholeBodyController) and law.distances is not None:
+        distances = "native" if isinstance(law.distances, NativeDistanceModel) else "python"
+    integrator = None
+    if sim_plant.backend == "mujoco":
+        integrator = f"MuJoCo ({getattr(sim_plant, 'describe', lambda: 'soft contacts')()}), torques held"
+    return record_for(
+        robot, "full", pr_platform, opts, label, integrator=integrator, gains=controller.gains,
+        max_manipulability=manipulability(robot, data, robot.configuration(robot.neutral_coordinates(arm=pref)), dims),
+        backends=Backends(sim_plant.backend, law_backend, distances), compensation=controller.compensation,
+        coordination=controller.coordination, ee_dims=dims, preferred_arm_q=pref.tolist(),
+        redundant=controller.redundant, weight=None if weight is None else np.asarray(weight).tolist(), **entries,
+    )  # fmt: skip
 
 
 def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[float]) -> Step:

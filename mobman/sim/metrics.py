@@ -49,15 +49,13 @@ def effort_units(result: SimulationResult) -> tuple[str, ...]:
     """The unit of each column of the log's ``tau``: "N m" (revolute or continuous joint) or "N" (prismatic).
 
     From the result's robot (:meth:`mobman.core.model.MobileManipulator.actuated_units`; a paper-mode log
-    holds the two wheel columns only), else from ``metadata["effort_units"]``, else, for a log of the two
-    wheels, "N m" twice. Raises :class:`MobmanError` when the units cannot be known (a full-mode result
-    loaded from disk: pass the robot's ``actuated_units()`` to :func:`summarize`).
+    holds the two wheel columns only), else, for a log of the two wheels, "N m" twice. Raises
+    :class:`MobmanError` when the units cannot be known (a full-mode result loaded from disk: pass the robot's
+    ``actuated_units()`` to :func:`summarize`).
     """
     n = int(result["tau"].shape[1])
     if result.robot is not None:
         units = result.robot.actuated_units()
-    elif "effort_units" in result.metadata:
-        units = tuple(str(u) for u in result.metadata["effort_units"])
     elif n == 2:  # the wheels: revolute or continuous joints (mobman.description.loader requires it)
         units = (TORQUE_UNIT, TORQUE_UNIT)
     else:
@@ -136,6 +134,14 @@ class RunSummary:
         )
 
 
+def manipulability_ratio(result: SimulationResult) -> FloatArray:
+    """The log's manipulability w over the run's reference w (:attr:`mobman.sim.record.RunInfo.max_manipulability`;
+    for a log without a record, its largest w), per sample [1]."""
+    w = result["manipulability"]
+    w_max = float(result.info.max_manipulability if result.info is not None else np.max(w))
+    return np.asarray(w / w_max)
+
+
 def summarize(
     result: SimulationResult,
     name: str | None = None,
@@ -154,10 +160,10 @@ def summarize(
     err = np.linalg.norm(result["y_des"] - result["y"], axis=1)
     late = t >= settle_time_s
     back_s, back_start = backward_motion(t, result["v_p0"])
-    w_max = float(result.metadata.get("max_manipulability", np.max(result["manipulability"])))
-    w = result["manipulability"] / w_max
+    info = result.info
+    w = manipulability_ratio(result)
     return RunSummary(
-        name=name or str(result.metadata.get("case", "run")),
+        name=name or str(info.label.case if info is not None and info.label.case is not None else "run"),
         settle_time_s=settle_time_s,
         final_error_m=float(err[-1]),
         max_error_after_settle_m=float(err[late].max()) if np.any(late) else float("nan"),

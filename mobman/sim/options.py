@@ -4,7 +4,6 @@ the gains of a failed run need (:func:`add_rate_hint`, applied by :meth:`mobman.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -14,6 +13,8 @@ from numpy.typing import ArrayLike
 from mobman._types import FloatArray
 from mobman._validation import finite_float
 from mobman.backends.native.model import BACKENDS, Backend
+from mobman.control.gains import Gains
+from mobman.control.whole_body import CoordinationGains
 from mobman.errors import InputError, SimulationError
 
 #: A state entry beyond this magnitude [m, rad, m/s, rad/s] counts as divergence: nothing physical
@@ -39,7 +40,7 @@ class SimulationOptions:
         backend: who computes the full-mode plant (RK4) and the whole-body law: ``"auto"`` (the
             compiled kernels of :mod:`mobman.backends.native` when they are built, else Python),
             ``"native"`` (build them if needed, fail if impossible) or ``"python"``. Both do the
-            same maths (logs agree to ~1e-12); the run's metadata says which one ran. Paper mode
+            same maths (logs agree to ~1e-12); the run's record says which one ran. Paper mode
             always uses its closed form.
     """
 
@@ -128,28 +129,27 @@ def min_stable_rate_hz(kp: ArrayLike, kd: ArrayLike) -> float:
     return 1.0 / lo
 
 
-def gain_pairs(gains: Mapping[str, Any], name: str = "") -> dict[str, tuple[Any, Any]]:
-    """The (Kp, Kd) pairs in a run's ``gains`` metadata, by name: a ``{"kp", "kd"}`` entry (named by its key),
-    and ``<name>_kp`` with ``<name>_kd``."""
-    pairs: dict[str, tuple[Any, Any]] = {}
-    if "kp" in gains and "kd" in gains:
-        pairs[name] = (gains["kp"], gains["kd"])
-    for key, value in gains.items():
-        if isinstance(value, Mapping):
-            pairs |= gain_pairs(value, key)
-        elif key.endswith("_kp") and f"{key[:-3]}_kd" in gains:
-            pairs[key[:-3]] = (value, gains[f"{key[:-3]}_kd"])
-    return pairs
+def gain_pairs(gains: Gains | CoordinationGains) -> dict[str, tuple[Any, Any]]:
+    """The (Kp, Kd) pairs of a run's gains, by name: ``""`` for the paper law's :class:`Gains`; for
+    :class:`CoordinationGains` ``"end_effector"``, ``"reference_point"`` and ``"posture"``."""
+    if isinstance(gains, Gains):
+        return {"": (gains.kp, gains.kd)}
+    return {
+        "end_effector": (gains.end_effector.kp, gains.end_effector.kd),
+        "reference_point": (gains.reference_point.kp, gains.reference_point.kd),
+        "posture": (gains.posture_kp, gains.posture_kd),
+    }
 
 
 def add_rate_hint(error: SimulationError) -> None:
     """Add to a failed run's error the control rate its gains need, when the run ran below :data:`RATE_MARGIN`
-    times :func:`min_stable_rate_hz` of its most demanding gains (read from ``error.partial_result``'s
-    metadata: ``control_rate_hz`` [Hz] and ``gains``). Other errors are left as they are."""
-    meta = getattr(error.partial_result, "metadata", None) or {}
-    rate, gains = meta.get("control_rate_hz"), meta.get("gains")
-    if not isinstance(gains, Mapping) or not rate:
+    times :func:`min_stable_rate_hz` of its most demanding gains (read from the record of
+    ``error.partial_result``, :class:`mobman.sim.record.RunInfo`: its control rate [Hz] and gains). Other errors
+    are left as they are."""
+    info = getattr(error.partial_result, "info", None)
+    if info is None:
         return
+    rate, gains = info.options.control_rate_hz, info.gains
     bounds = {n: (min_stable_rate_hz(kp, kd), kp, kd) for n, (kp, kd) in gain_pairs(gains).items()}
     bounds = {n: b for n, b in bounds.items() if math.isfinite(b[0])}
     if not bounds:

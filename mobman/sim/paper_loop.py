@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Mapping
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,7 +27,8 @@ from mobman.errors import ReachError
 from mobman.paths import PathSource, float_sampler
 from mobman.sim.logs import RowRecorder, named_log
 from mobman.sim.options import DIVERGENCE_BOUND, SimulationOptions, check_finite
-from mobman.sim.runner import Simulation, Step, common_metadata
+from mobman.sim.record import PaperArm, RunLabel, record_for
+from mobman.sim.runner import Simulation, Step
 
 #: Columns of a paper-mode log row: time, platform coordinates, wheel rates, torques, Pr, target
 #: (= end effector) position and velocity, sigma_min.
@@ -47,7 +46,7 @@ def build_paper_mode(
     gains: Gains | None = None,
     initial_coords: FloatArray | None = None,
     options: SimulationOptions | None = None,
-    metadata: Mapping[str, Any] | None = None,
+    label: RunLabel | None = None,
 ) -> Simulation:
     """Paper mode as in the seed, built: inspect its parts, then call :meth:`Simulation.run`.
 
@@ -59,7 +58,8 @@ def build_paper_mode(
         initial_coords: minimal coordinates at t = 0 (default: platform at the origin heading +X,
             arm in its preferred configuration); the platform starts at rest.
         options: duration, rate, logging.
-        metadata: extra entries for the result's metadata.
+        label: the caller's names for the run (case, title, path; :class:`mobman.sim.record.RunLabel`), kept in
+            its record.
 
     Raises:
         SingularityError: ``reference_point_m`` on the wheel axle line.
@@ -80,14 +80,10 @@ def build_paper_mode(
     )
     wheel_r, wheel_l = (int(i) for i in robot.wheel_v_indices)
     elbow = 1.0 if coords[robot.arm_v_indices][1] >= 0 else -1.0
-    meta = common_metadata(robot, "paper", pr_platform, opts, metadata)
-    meta.update(
-        {
-            "gains": gains.as_dict(),
-            "arm": {"l1": arm.l1, "l2": arm.l2, "base_platform_m": list(arm.base_m), "elbow_sign": elbow},
-            "max_manipulability": arm.max_manipulability,
-        }
-    )
+    info = record_for(
+        robot, "paper", pr_platform, opts, label, gains=gains, max_manipulability=arm.max_manipulability,
+        arm=PaperArm(arm.l1, arm.l2, (arm.base_m[0], arm.base_m[1]), elbow),
+    )  # fmt: skip
     derive = functools.partial(
         _paper_log,
         robot,
@@ -107,7 +103,7 @@ def build_paper_mode(
         sensor=None,
         recorder=recorder,
         options=opts,
-        metadata=meta,
+        info=info,
         initial_state=state,
         make_step=functools.partial(_make_paper_step, path, arm),
     )

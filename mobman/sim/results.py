@@ -1,25 +1,24 @@
-"""Simulation results: a named object holding the log arrays and the run's metadata.
+"""Simulation results: a named object holding the log arrays and the run's record (:class:`RunInfo`).
 
-Saved as ``<name>.npz`` (the arrays) plus ``<name>.json`` (the metadata), so a
-run can be reloaded without mobman (``numpy.load``, ``json.load``).
+Saved as ``<name>.npz`` (the arrays) plus ``<name>.json`` (the record, :meth:`RunInfo.to_json`), so a
+run can be reloaded without mobman too (``numpy.load``, ``json.load``).
 """
 
 from __future__ import annotations
 
-import json
-import math
-from dataclasses import dataclass, field
+import dataclasses
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from mobman._types import FloatArray
 from mobman.core.model import MobileManipulator
-from mobman.description.obstacles import World, load_world
+from mobman.description.obstacles import World
 from mobman.errors import InputError, MobmanError
+from mobman.sim.record import RunInfo
 
-#: What each log entry holds, with its unit (documentation and JSON metadata).
+#: What each log entry holds, with its unit (documentation, and the saved record's ``log_fields``).
 LOG_FIELDS: dict[str, str] = {
     "t": "time [s]",
     "q": "Pinocchio configuration of the whole robot, (N, nq)",
@@ -54,21 +53,6 @@ LOG_FIELDS: dict[str, str] = {
 }
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (np.floating, float)):
-        x = float(value)
-        return x if math.isfinite(x) else None
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    return value
-
-
 @dataclass(frozen=True)
 class SavedResult:
     """Paths of a saved result."""
@@ -83,15 +67,14 @@ class SimulationResult:
 
     Attributes:
         log: name -> array, first axis = logged samples (see :data:`LOG_FIELDS`).
-        metadata: parameters of the run (robot, gains, rate, mode, ...), JSON-serializable.
+        info: the run's record (:class:`mobman.sim.record.RunInfo`: robot, mode, gains, rate, ..., and how the
+            run ended); None for a log that no run made.
         robot: the simulated robot (not saved), used for animations.
-        completed: False when the run stopped early (see ``metadata["stopped"]``).
     """
 
     log: dict[str, FloatArray]
-    metadata: dict[str, Any] = field(default_factory=dict)
+    info: RunInfo | None = None
     robot: MobileManipulator | None = None
-    completed: bool = True
 
     def __getitem__(self, key: str) -> FloatArray:
         try:
@@ -103,10 +86,15 @@ class SimulationResult:
         return int(self.log["t"].shape[0]) if "t" in self.log else 0
 
     @property
+    def completed(self) -> bool:
+        """False when the run stopped early (its record's :attr:`RunOutcome.stopped
+        <mobman.sim.record.RunOutcome.stopped>` says why); True for a log without an outcome."""
+        return self.info is None or self.info.outcome is None or self.info.outcome.completed
+
+    @property
     def world(self) -> World | None:
-        """The obstacles the run recorded (``metadata["world"]``, :mod:`mobman.description.obstacles`), or None."""
-        data = self.metadata.get("world")
-        return load_world(json.dumps(data)) if data else None
+        """The obstacles the run recorded (:attr:`RunInfo.world <mobman.sim.record.RunInfo.world>`), or None."""
+        return self.info.world if self.info is not None else None
 
     @property
     def t(self) -> FloatArray:
@@ -114,33 +102,45 @@ class SimulationResult:
         return self.log["t"]
 
     def save(self, directory: str | Path, name: str) -> SavedResult:
-        """Write ``name.npz`` and ``name.json`` into ``directory`` (created if needed)."""
+        """Write ``name.npz`` (the log) and ``name.json`` (the record, :meth:`RunInfo.to_json`) into ``directory``
+        (created if needed). The record's ``log_fields`` are the log's entries; a log changed after the run is
+        recorded as it is saved."""
+        if self.info is None:
+            raise InputError("this result has no run record (info) to save beside its log")
+        info = self.info
+        if info.outcome is not None and info.outcome.logged != tuple(sorted(self.log)):
+            fields = tuple(log_fields(self.log).items())
+            info = dataclasses.replace(info, outcome=dataclasses.replace(info.outcome, log_fields=fields))
         out = Path(directory)
         try:
             out.mkdir(parents=True, exist_ok=True)
             npz = out / f"{name}.npz"
             js = out / f"{name}.json"
             np.savez_compressed(npz, allow_pickle=False, **self.log)
-            meta = {
-                **self.metadata,
-                "completed": self.completed,
-                "log_fields": {k: LOG_FIELDS.get(k, "") for k in self.log},
-            }
-            js.write_text(json.dumps(_jsonable(meta), indent=2, sort_keys=True) + "\n", encoding="utf-8")
+            js.write_text(info.to_json(), encoding="utf-8")
         except OSError as exc:
             raise MobmanError(f"cannot write results to {out}: {exc.strerror or exc}") from None
         return SavedResult(npz=npz, json=js)
 
     @classmethod
     def load(cls, npz_path: str | Path) -> SimulationResult:
-        """Read a result written by :meth:`save` (the robot is not restored)."""
+        """Read a result written by :meth:`save` (the robot is not restored); its record equals the saved one.
+
+        Raises:
+            MobmanError: a file cannot be read; :class:`mobman.errors.RecordError` when the ``.json`` is not a run
+                record or is malformed (naming the file and the entry).
+        """
         path = Path(npz_path)
+        record = path.with_suffix(".json")
         try:
             with np.load(path) as data:
                 log = {k: data[k] for k in data.files}
-            meta = json.loads(path.with_suffix(".json").read_text(encoding="utf-8"))
+            text = record.read_text(encoding="utf-8")
         except (OSError, ValueError) as exc:
             raise MobmanError(f"cannot read result {path}: {exc}") from None
-        completed = bool(meta.pop("completed", True))
-        meta.pop("log_fields", None)
-        return cls(log=log, metadata=meta, completed=completed)
+        return cls(log=log, info=RunInfo.from_json(text, str(record)))
+
+
+def log_fields(log: dict[str, FloatArray]) -> dict[str, str]:
+    """What each entry of ``log`` holds (:data:`LOG_FIELDS`; "" for an entry it does not know)."""
+    return {k: LOG_FIELDS.get(k, "") for k in log}

@@ -16,10 +16,11 @@ wheel axle line and the warning says so, otherwise the arm is near a singular po
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import warnings
-from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -27,14 +28,13 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from mobman._types import FloatArray
 from mobman.core.model import MobileManipulator
 from mobman.core.preferred import MIN_PR_REGULARITY, reference_point_regularity
-from mobman.description.paper_model import platform_parameters
 from mobman.errors import MobmanError, NearSingularWarning, PathBlockedWarning, SimulationError, SingularityError
 from mobman.sim.logs import RowRecorder
 from mobman.sim.options import SimulationOptions, add_rate_hint
-from mobman.sim.results import SimulationResult
+from mobman.sim.record import RunInfo, RunOutcome
+from mobman.sim.results import SimulationResult, log_fields
 
 #: step(k, t): one control period k at time t [s]; made fresh for every run.
 Step = Callable[[int, float], None]
@@ -58,7 +58,8 @@ class Simulation:
         sensor: what the controller sees of the plant's state (:class:`mobman.sim.faults.Sensor`), or None.
         recorder: the log's rows.
         options: duration, rate, logging.
-        metadata: what the result's metadata starts from.
+        info: the run's record without its outcome (:class:`mobman.sim.record.RunInfo`); each result carries it
+            with the outcome of its run.
         initial_state: the plant's state at t = 0.
         make_step: builds the step function of one run from the initial state.
     """
@@ -70,7 +71,7 @@ class Simulation:
     sensor: Any
     recorder: RowRecorder
     options: SimulationOptions
-    metadata: dict[str, Any]
+    info: RunInfo
     initial_state: Any
     make_step: Callable[[Simulation, list[float]], Step] = field(repr=False)
 
@@ -123,12 +124,15 @@ class Simulation:
         return result
 
     def _result(self, near_singular: list[float], completed: bool, stop: str | None = None) -> SimulationResult:
-        m = dict(self.metadata)
-        m["near_singular_samples"] = len(near_singular)
-        m["first_near_singular_time_s"] = near_singular[0] if near_singular else None
-        if stop:
-            m["stopped"] = stop
-        return SimulationResult(log=self.recorder.log(), metadata=m, robot=self.robot, completed=completed)
+        log = self.recorder.log()
+        outcome = RunOutcome(
+            completed=completed,
+            near_singular_samples=len(near_singular),
+            first_near_singular_time_s=near_singular[0] if near_singular else None,
+            stopped=stop or None,
+            log_fields=tuple(log_fields(log).items()),
+        )
+        return SimulationResult(log=log, info=dataclasses.replace(self.info, outcome=outcome), robot=self.robot)
 
 
 #: The end effector counts as relaxed for :func:`path_blocked_message` above this undelivered acceleration
@@ -158,22 +162,25 @@ def near_singular_message(
 ) -> str | None:
     """The one-line :class:`mobman.errors.NearSingularWarning` text for a run of ``robot`` over ``n_samples`` control
     samples, or None when no more than :data:`NEAR_SINGULAR_SHARE` of them had sigma_min(Phi) < ``sigma_warning``
-    [m/rad]: the rule is count > NEAR_SINGULAR_SHARE n_samples, with the count the result's ``near_singular_samples``.
+    [m/rad]: the rule is count > NEAR_SINGULAR_SHARE n_samples, with the count the result's
+    :attr:`RunOutcome.near_singular_samples <mobman.sim.record.RunOutcome.near_singular_samples>`.
 
     The smallest sigma_min is taken over the logged samples (all of them unless ``log_every`` > 1).
     """
-    m = result.metadata
-    count = int(m.get("near_singular_samples", 0))
-    if n_samples <= 0 or count <= NEAR_SINGULAR_SHARE * n_samples:
+    info = result.info
+    outcome = info.outcome if info is not None else None
+    count = outcome.near_singular_samples if outcome is not None else 0
+    if info is None or outcome is None or n_samples <= 0 or count <= NEAR_SINGULAR_SHARE * n_samples:
         return None
     logged = result.log.get("sigma_min")
     smallest = f"{float(logged.min()):.3g}" if logged is not None and logged.size else "not logged"
+    first = outcome.first_near_singular_time_s
     head = (
         f"the decoupling matrix Phi was near-singular in {count / n_samples:.1%} of the run ({count} of {n_samples} "
-        f"samples with sigma_min < {sigma_warning:g} m/rad, the first at t = {m['first_near_singular_time_s']:.3f} s, "
+        f"samples with sigma_min < {sigma_warning:g} m/rad, the first at t = {first:.3f} s, "
         f"smallest logged sigma_min {smallest} m/rad): "
     )
-    return head + _near_singular_cause(robot, m["reference_point_platform_m"], sigma_warning)
+    return head + _near_singular_cause(robot, info.reference_point_platform_m, sigma_warning)
 
 
 def _near_singular_cause(robot: MobileManipulator, pr: Any, sigma_warning: float) -> str:
@@ -209,27 +216,6 @@ def _hinted(error: SimulationError) -> SimulationError:
     """``error`` with the control rate its gains need when the run's was too low (:func:`add_rate_hint`)."""
     add_rate_hint(error)
     return error
-
-
-def common_metadata(
-    robot: MobileManipulator,
-    mode: str,
-    pr_platform: FloatArray,
-    opts: SimulationOptions,
-    extra: Mapping[str, Any] | None,
-) -> dict[str, Any]:
-    """The metadata every run records."""
-    return {
-        "mode": mode,
-        "robot": robot.name,
-        "platform_parameters": platform_parameters(robot),
-        "reference_point_platform_m": pr_platform.tolist(),
-        "reference_point_pc_frame_m": (pr_platform - np.asarray(robot.platform_com_m)).tolist(),
-        "control_rate_hz": opts.control_rate_hz,
-        "options": asdict(opts),
-        "integrator": f"RK4, {opts.substeps} step(s) per control period, torques held",
-        **(dict(extra) if extra else {}),
-    }
 
 
 def completed_or_partial(

@@ -16,7 +16,7 @@ import numpy as np
 from mobman.control.whole_body import Coordination
 from mobman.core.model import FORCE_UNIT, TORQUE_UNIT
 from mobman.sim.faults import Faults
-from mobman.sim.metrics import format_value, markdown_table, peak_efforts
+from mobman.sim.metrics import format_value, manipulability_ratio, markdown_table, peak_efforts
 from mobman.sim.simulation import SimulationOptions, completed_or_partial, simulate_full_mode
 from mobman.studies.interaction import errors_after
 from mobman.studies.scenarios import named_path, whole_body_setup
@@ -100,7 +100,7 @@ def fault_study(
             continue
         ee_rms, ee_max, pr_rms = errors_after(res, settle_s)
         late = res.t >= settle_s
-        w = res["manipulability"][late] / res.metadata["max_manipulability"]
+        w = manipulability_ratio(res)[late]
         peaks = peak_efforts(res["tau"], units)
         rows.append(
             FaultRow(

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any, Literal
+from dataclasses import dataclass, replace
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -48,6 +48,7 @@ from mobman.paths import (
 )
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.full_loop import LimitHandling, PlantKind
+from mobman.sim.record import RunLabel
 from mobman.sim.results import SimulationResult
 from mobman.sim.sensing import SensingOptions
 from mobman.sim.simulation import (
@@ -106,13 +107,13 @@ def platform_outline(params: PaperRobotParameters) -> FloatArray:
 
 @dataclass(frozen=True)
 class _PaperCaseSetup:
-    """What both modes of a seed's case start from: the robot, Pr, the path, the start and the metadata."""
+    """What both modes of a seed's case start from: the robot, Pr, the path, the start and the run's label."""
 
     robot: MobileManipulator
     reference_point_m: FloatArray
     arm_q: FloatArray
     path: LinePath
-    metadata: dict[str, Any]
+    label: RunLabel
 
 
 def _paper_case_setup(case: PaperCase, params: PaperRobotParameters | None) -> _PaperCaseSetup:
@@ -122,14 +123,14 @@ def _paper_case_setup(case: PaperCase, params: PaperRobotParameters | None) -> _
     pr = arm.preferred_point_m(-1.0)
     start = pr  # the platform starts at the origin heading +X: platform frame = world frame
     path = LinePath((float(start[0]), float(start[1])), math.radians(case.path_angle_deg), case.speed_m_s)
-    metadata = {
-        "case": case.name,
-        "title": case.title,
-        "path_angle_deg": case.path_angle_deg,
-        "path_speed_m_s": case.speed_m_s,
-        "platform_outline_m": platform_outline(params).tolist(),
-    }
-    return _PaperCaseSetup(robot, pr, arm.preferred_configuration(-1.0), path, metadata)
+    label = RunLabel(
+        case=case.name,
+        title=case.title,
+        path_angle_deg=case.path_angle_deg,
+        path_speed_m_s=case.speed_m_s,
+        platform_outline_m=platform_outline(params).tolist(),
+    )
+    return _PaperCaseSetup(robot, pr, arm.preferred_configuration(-1.0), path, label)
 
 
 def run_paper_case(
@@ -149,7 +150,7 @@ def run_paper_case(
         gains=gains or Gains(4.0, 4.0),
         initial_coords=setup.robot.neutral_coordinates(arm=setup.arm_q),
         options=SimulationOptions(duration_s=case.duration_s, control_rate_hz=control_rate_hz, progress=progress),
-        metadata=setup.metadata,
+        label=setup.label,
     )
 
 
@@ -183,7 +184,7 @@ def run_paper_case_full(
         plant=plant,
         actuation=actuation,
         sensing=sensing,
-        metadata={**setup.metadata, "title": f"{case.title.split(':')[0]}: full mode on the {plant} plant"},
+        label=replace(setup.label, title=f"{case.title.split(':')[0]}: full mode on the {plant} plant"),
     )
 
 
@@ -326,13 +327,12 @@ def build_named(
         log_every=log_every,
         backend=backend,
     )
-    meta = {
-        "case": f"{setup.label}_{path_name}_{mode}",
-        "title": f"{setup.robot.name}, {path_name} path, {mode} mode",
-        "path": path_name,
-    }
-    if setup.label == "paper":
-        meta["platform_outline_m"] = platform_outline(PaperRobotParameters()).tolist()
+    label = RunLabel(
+        case=f"{setup.label}_{path_name}_{mode}",
+        title=f"{setup.robot.name}, {path_name} path, {mode} mode",
+        path=path_name,
+        platform_outline_m=platform_outline(PaperRobotParameters()).tolist() if setup.label == "paper" else None,
+    )
     if mode == "paper":
         return build_paper_mode(
             setup.robot,
@@ -340,7 +340,7 @@ def build_named(
             setup.preferred.reference_point_m,
             initial_coords=setup.robot.neutral_coordinates(arm=setup.preferred.arm_q),
             options=opts,
-            metadata=meta,
+            label=label,
         )
     return build_full_mode(
         setup.robot,
@@ -356,7 +356,7 @@ def build_named(
         plant=plant,
         actuation=actuation,
         sensing=sensing,
-        metadata=meta,
+        label=label,
         world=world,
         avoidance=avoidance,
         clearance=clearance,

@@ -28,7 +28,7 @@ from mobman._types import FloatArray
 from mobman.core.model import FORCE_UNIT
 from mobman.description.limits import urdf_limits
 from mobman.errors import InputError
-from mobman.sim.metrics import check_limits, format_value, markdown_table
+from mobman.sim.metrics import check_limits, format_value, manipulability_ratio, markdown_table
 from mobman.sim.results import SimulationResult
 from mobman.sim.simulation import completed_or_partial
 from mobman.studies.interaction import errors_after
@@ -133,7 +133,7 @@ def stress_row(scenario: str, law: str, result: SimulationResult, failed_at_s: f
         pr_rms_m=pr_rms,
         arm_excursion_rad=revolute,
         prismatic_excursion_m=prismatic,
-        min_manipulability=float((result["manipulability"] / result.metadata["max_manipulability"]).min()),
+        min_manipulability=float(manipulability_ratio(result).min()),
         limited_share=None if limited is None else float(limited.mean()),
         failed_at_s=failed_at_s,
     )

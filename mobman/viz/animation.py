@@ -184,8 +184,8 @@ def notebook_display(
 def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
     """Keyword arguments of :func:`export_html` for a simulated run: the robot, times, configurations,
     the desired end-effector path, the traces of Pr, the end effector and Pc (planar traces are
-    drawn at the end effector's height, Pc on the ground), the run's title (robot and path) and the obstacles
-    of ``metadata["world"]``."""
+    drawn at the end effector's height, Pc on the ground), the run's title (robot and path, from its record's
+    :class:`mobman.sim.record.RunLabel`) and the obstacles of its world."""
     if result.robot is None:
         raise MobmanError(
             "this result carries no robot (loaded from disk?); pass it to mobman.viz.animation.export_html"
@@ -200,7 +200,8 @@ def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
     desired = result.log.get("ee_des")
     if desired is not None and desired.shape[1] == 2:
         desired = np.column_stack([desired, np.full(len(desired), ee_height)])
-    title = str(result.metadata.get("title") or result.metadata.get("case") or "")
+    label = result.info.label if result.info is not None else None
+    title = str((label.title or label.case or "") if label is not None else "")
     if result.robot.name not in title:
         title = f"{result.robot.name}: {title}" if title else result.robot.name
     world = result.world

@@ -37,7 +37,22 @@ _ON_TOP = {"color": "k", "ls": "--", "lw": 1.1, "zorder": 4}
 
 
 def _label(res: SimulationResult) -> str:
-    return str(res.metadata.get("title", res.metadata.get("case", "run")))
+    """The run's title, else its case name, else "run" (its record's :class:`mobman.sim.record.RunLabel`)."""
+    label = res.info.label if res.info is not None else None
+    if label is not None and label.title is not None:
+        return label.title
+    return label.case if label is not None and label.case is not None else "run"
+
+
+def _case(res: SimulationResult, default: object) -> str:
+    """The run's case name (file names), else ``default``."""
+    case = res.info.label.case if res.info is not None else None
+    return str(case if case is not None else default)
+
+
+def _reference_manipulability(res: SimulationResult) -> float | None:
+    """The run's reference w (:attr:`mobman.sim.record.RunInfo.max_manipulability`), None without a record."""
+    return res.info.max_manipulability if res.info is not None else None
 
 
 def _short_label(res: SimulationResult) -> str:
@@ -46,10 +61,10 @@ def _short_label(res: SimulationResult) -> str:
 
 
 def _manipulability_pct(res: SimulationResult) -> FloatArray:
-    """w over the run's reference w (``metadata["max_manipulability"]``: the maximum for the planar arm, the
-    preferred posture's for a spatial arm; else the run's largest w) [%]."""
+    """w over the run's reference w (:attr:`mobman.sim.record.RunInfo.max_manipulability`: the maximum for the
+    planar arm, the preferred posture's for a spatial arm; else the run's largest w) [%]."""
     w = res["manipulability"]
-    w_ref = res.metadata.get("max_manipulability") or float(np.max(w))
+    w_ref = _reference_manipulability(res) or float(np.max(w))
     return np.asarray(100.0 * w / w_ref, dtype=float)
 
 
@@ -73,9 +88,10 @@ def _arm_prismatic(res: SimulationResult) -> NDArray[np.bool_] | None:
 
 
 def _platform_outline(res: SimulationResult) -> FloatArray | None:
-    """The platform outline in its frame, (K, 2) closed polygon [m]: the run's metadata (the paper robot's
-    chassis), else the footprint of the robot's visual geometry when the result carries its robot."""
-    poly = res.metadata.get("platform_outline_m")
+    """The platform outline in its frame, (K, 2) closed polygon [m]: the run's label
+    (:attr:`mobman.sim.record.RunLabel.platform_outline_m`, the paper robot's chassis), else the footprint of the
+    robot's visual geometry when the result carries its robot."""
+    poly = res.info.label.platform_outline_m if res.info is not None else None
     if poly is not None:
         return np.asarray(poly, dtype=float)
     if res.robot is None:
@@ -124,9 +140,8 @@ OBSTACLE_COLOUR = "0.55"
 
 
 def _draw_obstacles(ax: Any, res: SimulationResult) -> int:
-    """The obstacles of ``res.metadata["world"]`` (the JSON format of
-    :func:`mobman.description.obstacles.load_world`) as filled floor shapes, one legend entry "obstacle";
-    returns how many were drawn."""
+    """The obstacles of the run's world (:attr:`mobman.sim.results.SimulationResult.world`) as filled floor
+    shapes, one legend entry "obstacle"; returns how many were drawn."""
     world = res.world
     if world is None:
         return 0
@@ -212,7 +227,7 @@ def plot_manipulability(results: Sequence[SimulationResult], path: Path) -> Path
     The axis starts at 0 %, so a dip reads at its true size, and each case's lowest value is marked and
     written on the plot."""
     fig, ax = _subplots(figsize=(7.5, 4.2))
-    w_max = results[0].metadata.get("max_manipulability") if results else None
+    w_max = _reference_manipulability(results[0]) if results else None
     ref = f"maximum l1 l2 = {w_max:.4g} m^2" if w_max is not None else "largest w of the run"
     ax.axhline(100.0, color="k", ls="--", lw=0.8, label=f"100 % = {ref}")
     for k, (res, col) in enumerate(zip(results, _COLOURS)):
@@ -277,14 +292,14 @@ def paper_figures(results: Sequence[SimulationResult], directory: str | Path) ->
     ]
     for number, res in zip((7, 8), results):
         paths.append(
-            plot_state_variables(res, out / f"fig{number}_state_variables_{res.metadata.get('case', number)}.png")
+            plot_state_variables(res, out / f"fig{number}_state_variables_{_case(res, number)}.png")
         )
     return paths
 
 
 def plot_run_paths(result: SimulationResult, path: Path, outline_every_s: float = 1.0) -> Path:
     """Top view of one run: the end effector's desired and actual path, Pr, Pc, platform outlines, and the
-    obstacles of ``result.metadata["world"]`` (grey floor shapes, "obstacle" in the legend).
+    obstacles of the run's world (grey floor shapes, "obstacle" in the legend).
 
     Drawn bottom to top: outlines, Pc, Pr as a wide translucent band, the end effector, and its desired
     path as a thin dashed line, so that lines that coincide all stay visible."""
@@ -318,7 +333,7 @@ def plot_run_tracking(result: SimulationResult, path: Path) -> Path:
     axes[0].semilogy(t, np.maximum(ee_err, ERROR_FLOOR_M), color="tab:red", label="|end effector - path|")
     axes[0].semilogy(t, np.maximum(pr_err, ERROR_FLOOR_M), color="tab:blue", label="|Pr - end effector (x, y)|")
     axes[0].set_ylabel(f"error [m] (floor {ERROR_FLOOR_M:g})")
-    if result.metadata.get("max_manipulability"):
+    if _reference_manipulability(result):
         pct = _manipulability_pct(result)
         axes[1].axhline(100.0, color="k", ls="--", lw=0.8, label="100 %: w at the preferred posture")
         axes[1].plot(t, pct, color="tab:green", label="w / w_pref")

@@ -31,7 +31,7 @@ from mobman.description.limits import RobotLimits, urdf_limits
 from mobman.errors import MobmanError, NearSingularWarning
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.faults import Faults
-from mobman.sim.metrics import check_limits, peak_efforts
+from mobman.sim.metrics import check_limits, manipulability_ratio, peak_efforts
 from mobman.sim.options import SimulationOptions
 from mobman.sim.results import SimulationResult
 from mobman.sim.sensing import SensingOptions
@@ -158,7 +158,7 @@ def full_metrics(result: SimulationResult, settle_time_s: float, limits: RobotLi
         "ee_max_after_settle_m": ee_max,
         "ee_final_m": float(np.linalg.norm(result["ee"][-1] - result["ee_des"][-1])),
         "pr_rms_after_settle_m": pr_rms,
-        "min_manipulability_ratio": float((result["manipulability"] / result.metadata["max_manipulability"]).min()),
+        "min_manipulability_ratio": float(manipulability_ratio(result).min()),
         **group_peaks(result),
         "limit_violations": check.total,
         "torque_violations": check.torque_violations,
@@ -169,9 +169,15 @@ def full_metrics(result: SimulationResult, settle_time_s: float, limits: RobotLi
         "worst_position_excess": check.worst_position_excess,
         "qp_active_share": None if limited is None else float(np.mean(limited)),
         "near_singular_share": float(np.mean(result["sigma_min"] < NEAR_SINGULAR)),
-        "backend": str(result.metadata.get("law_backend", "")),
+        "backend": _law_backend(result),
     }
     return cells
+
+
+def _law_backend(result: SimulationResult) -> str:
+    """Who computed the run's law ("python" or "native"; "" for a log without a full-mode record)."""
+    backends = result.info.backends if result.info is not None else None
+    return backends.law if backends is not None else ""
 
 
 def group_peaks(result: SimulationResult) -> dict[str, float | None]:
