@@ -56,6 +56,23 @@ def matrix_with_singular_values(rng, m, n, smallest=None):
 
 
 @pytest.fixture(scope="session")
+def paper_record():
+    """The record (a :class:`mobman.sim.record.RunInfo`) of a 10 ms paper-mode run, to vary with
+    ``dataclasses.replace``."""
+    from mobman.studies.scenarios import run_named
+
+    return run_named("paper", "line", "paper", duration_s=0.01).info
+
+
+@pytest.fixture(scope="session")
+def full_record():
+    """The record of a 10 ms full-mode run of the paper robot (Python backend)."""
+    from mobman.studies.scenarios import run_named
+
+    return run_named("paper", "line", "full", duration_s=0.01, backend="python").info
+
+
+@pytest.fixture(scope="session")
 def paper_cases():
     """The seed's two cases, simulated once for the whole test session (they take a few seconds)."""
     from mobman.studies.scenarios import PAPER_CASES, run_paper_case

@@ -20,7 +20,7 @@ def test_default_interface_is_the_torque_law_unchanged():
     for key in a.log:
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     assert "nu_cmd" not in a.log and "pose_est" not in a.log
-    assert a.metadata["actuation"] == {"mode": "torque", "delay_periods": 0}
+    assert a.info.actuation == ActuationOptions(mode="torque", delay_periods=0)
 
 
 def test_a_delay_applies_each_command_one_period_later():
@@ -28,7 +28,7 @@ def test_a_delay_applies_each_command_one_period_later():
     the computed one shifted by a sample (the first command held over the first two periods)."""
     res = _run(duration_s=0.05, actuation=ActuationOptions(delay_periods=1))
     undelayed = _run(duration_s=0.05)
-    assert res.metadata["actuation"]["delay_periods"] == 1
+    assert res.info.actuation.delay_periods == 1
     assert not np.allclose(res["nu"][5:], undelayed["nu"][5:])  # the delay changes the run
     # the state after period 0 comes from the first command in both runs: the same
     np.testing.assert_allclose(res["nu"][1], undelayed["nu"][1], rtol=0, atol=1e-15)

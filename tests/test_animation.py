@@ -4,6 +4,7 @@ server clean-up (no browser)."""
 from __future__ import annotations
 
 import base64
+import dataclasses
 import html
 import json
 import math
@@ -22,6 +23,7 @@ import umsgpack
 from mobman.description import robots
 from mobman.description.loader import load_urdf
 from mobman.errors import InputError, MobmanError, ModelError
+from mobman.sim.record import RunLabel
 from mobman.sim.results import SimulationResult
 from mobman.viz import animation, html_export
 from mobman.viz.animation import (
@@ -458,12 +460,13 @@ def test_the_legend_shows_the_title_the_duration_and_the_time_shown(paper):
     np.testing.assert_allclose([k["value"] for k in clock["keys"]], np.c_[times, np.zeros((len(times), 2))])
 
 
-def test_a_run_is_titled_with_its_robot_and_path(paper):
+def test_a_run_is_titled_with_its_robot_and_path(paper, paper_record):
     t, q, ee = drive_curve(paper, duration_s=0.5, rate_hz=100.0)
     log = {"t": t, "q": q, "ee": ee, "pr": q[:, :2], "pc": q[:, :2], "ee_des": ee[:, :2]}
 
-    def inputs(**metadata):
-        return run_animation_inputs(SimulationResult(log=log, metadata=metadata, robot=paper))
+    def inputs(**label):
+        info = dataclasses.replace(paper_record, label=RunLabel(**label))
+        return run_animation_inputs(SimulationResult(log=log, info=info, robot=paper))
 
     titled = inputs(title="paper robot, line path, full mode", path="line")
     assert titled["title"] == "paper robot, line path, full mode"

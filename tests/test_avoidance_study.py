@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from mobman.cli import main
+from mobman.description.obstacles import CylinderObstacle
 from mobman.errors import MobmanError
+from mobman.sim.record import RunInfo
 from mobman.studies.avoidance import CASES, avoidance_table
 from mobman.viz.avoidance import platform_clearance_m
 
@@ -26,8 +28,9 @@ def test_the_avoidance_command_writes_the_table_figure_and_logs(tmp_path, capsys
     assert rows[1]["pr_deviation_m"] > 0.0  # the detour starts when the end effector is within R of the cylinder
     assert (tmp_path / "avoidance.png").stat().st_size > 10_000
     for case in CASES:
-        meta = json.loads((tmp_path / f"tiago_circle_cylinder_{case.replace(' ', '_')}.json").read_text())
-        assert meta["avoidance"] is (case == "avoidance") and meta["world"]["obstacles"][0]["type"] == "cylinder"
+        path = tmp_path / f"tiago_circle_cylinder_{case.replace(' ', '_')}.json"
+        info = RunInfo.from_json(path.read_text(), str(path))
+        assert info.avoidance is (case == "avoidance") and isinstance(info.world.obstacles[0], CylinderObstacle)
 
 
 def test_the_table_reads_its_rows():
@@ -41,6 +44,6 @@ def test_the_table_reads_its_rows():
 def test_platform_clearance_needs_a_world(tiago):
     from mobman.sim.results import SimulationResult
 
-    res = SimulationResult({"t": np.zeros(1), "coords": np.zeros((1, tiago.nv))}, {}, tiago)
+    res = SimulationResult({"t": np.zeros(1), "coords": np.zeros((1, tiago.nv))}, robot=tiago)
     with pytest.raises(MobmanError, match="needs a run with its robot and a world"):
         platform_clearance_m(res)

@@ -119,7 +119,7 @@ def test_tiago_goes_round_the_cylinder_and_keeps_its_path():
     assert check.arm_m > 0.0 and check.self_m > 0.0
     assert _ee_rms_after_2_s_m(res) < 2e-3
     assert res["detour_m"].max() > 0.3 and not blocked
-    assert res.metadata["avoidance"] is True and res.metadata["clearance"]["detour"] is True
+    assert res.info.avoidance is True and res.info.clearance.detour is True
 
 
 def test_without_the_detour_the_barrier_stops_the_platform_at_the_margin():
@@ -202,7 +202,7 @@ def test_a_path_into_an_obstacle_relaxes_the_end_effector_and_stops_the_arm_at_t
     assert check.platform_m >= 0.05 - 1e-5
     err = np.linalg.norm(res["ee"][-1] - res["ee_des"][-1])
     assert err > 0.1  # the end effector did not follow its path through the box
-    assert res.metadata["clearance"]["vertex_band_m"] == 0.02
+    assert res.info.clearance.vertex_band_m == 0.02
     with pytest.warns(PathBlockedWarning):
         pair_only = run_named(
             "tiago", "line", "full", speed_m_s=0.3, limits="urdf", world=wall, duration_s=5.0,

@@ -7,6 +7,12 @@ import pytest
 
 from mobman.cli import main
 from mobman.description.robots import PAPER_ROBOT_URDF, urdf_directory
+from mobman.sim.record import RunInfo
+
+
+def _record(path):
+    """The run record the command line saved at ``path``."""
+    return RunInfo.from_json(path.read_text(encoding="utf-8"), str(path))
 
 
 def test_reproduce_writes_logs_figures_animations_and_a_summary(tmp_path, capsys):
@@ -146,13 +152,13 @@ def test_native_without_a_compiler_is_a_clear_error(capsys, monkeypatch, tmp_pat
 def test_run_with_urdf_limits_records_them_and_the_relaxation(tmp_path, capsys):
     args = ["run", "--robot", "tiago", "--path", "step", "--duration", "1.5", "--limits", "urdf"]
     assert main([*args, "--out", str(tmp_path), "--no-html", "--quiet"]) == 0
-    meta = json.loads((tmp_path / "tiago_step_full.json").read_text())
-    limits = meta["limits"]
-    assert limits["joint_names"][:2] == ["wheel_right_joint", "wheel_left_joint"]
-    assert limits["effort"][:2] == [6.0, 6.0] and limits["lower"][0] is None  # continuous wheels
-    assert len(limits["upper"]) == len(limits["joint_names"]) == 10
-    assert meta["limit_handling"] == "qp" and meta["coordination"] == "arm_leads"
-    assert "limited" in meta["log_fields"] and "ee_relaxation_m_s2" in meta["log_fields"]
+    info = _record(tmp_path / "tiago_step_full.json")
+    joints = info.limits.joints
+    assert joints.joint_names[:2] == ("wheel_right_joint", "wheel_left_joint")
+    assert joints.effort[:2] == (6.0, 6.0) and joints.lower[0] is None  # continuous wheels
+    assert len(joints.upper) == len(joints.joint_names) == 10
+    assert info.limit_handling == "qp" and info.coordination == "arm_leads"
+    assert {"limited", "ee_relaxation_m_s2"} <= set(info.outcome.logged)
     out = capsys.readouterr().out
     assert "URDF limits: 0 violating samples" in out
 
@@ -220,8 +226,8 @@ def test_run_urdf_names_the_flags_and_runs_with_them(tmp_path, capsys):
         == 0
     )
     assert "running renamed on the line path" in capsys.readouterr().out
-    meta = json.loads((out / "renamed_line_full.json").read_text())
-    assert meta["completed"] and meta["robot"] == "mobman_paper_robot" and meta["mode"] == "full"
+    info = _record(out / "renamed_line_full.json")
+    assert info.outcome.completed and info.robot == "mobman_paper_robot" and info.mode == "full"
 
 
 def test_run_urdf_refuses_mixed_robot_options(tmp_path, capsys):
@@ -301,8 +307,8 @@ def test_run_on_mujoco_through_velocity_with_odometry(tmp_path, capsys):
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "MuJoCo plant" in out and "as the robot estimates it" in out and "wheel slip at P0" in out
-    meta = json.loads((tmp_path / "tiago_circle_full_mujoco.json").read_text())
-    assert meta["plant"] == "mujoco" and meta["actuation"]["mode"] == "velocity" and meta["sensing"]["odometry"]
+    info = _record(tmp_path / "tiago_circle_full_mujoco.json")
+    assert info.plant == "mujoco" and info.actuation.mode == "velocity" and info.sensing.odometry
 
 
 @pytest.mark.parametrize(

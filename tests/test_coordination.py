@@ -35,7 +35,7 @@ def test_full_model_tracks_the_circle_to_well_below_a_millimetre(circle_runs, ro
 @pytest.mark.parametrize("robot", ["paper", "tiago"])
 def test_manipulability_stays_above_90_percent_of_its_maximum_after_the_transient(circle_runs, robot):
     res = circle_runs[robot]
-    w = res["manipulability"] / res.metadata["max_manipulability"]
+    w = res["manipulability"] / res.info.max_manipulability
     assert w[res.t >= 2.0].min() >= 0.9
 
 
@@ -53,7 +53,7 @@ def test_log_has_the_whole_body_fields(circle_runs):
         "y": (n, 5),
     }.items():
         assert res[key].shape == shape, key
-    assert res.metadata["redundant"] is True and res.metadata["mode"] == "full"
+    assert res.info.redundant is True and res.info.mode == "full"
 
 
 def test_redundancy_resolution_leaves_the_outputs_untouched(tiago, rng):
@@ -108,7 +108,7 @@ def test_paper_and_full_mode_move_the_platform_alike_when_the_arm_links_are_mass
 def test_sixty_second_online_path_runs_without_constraint_drift_or_blow_up():
     res = run_named("paper", "online", "full", duration_s=60.0, log_every=50)
     assert res.completed and res.t[-1] == pytest.approx(60.0)
-    c = res.metadata["platform_parameters"]["r"] / (2 * res.metadata["platform_parameters"]["b"])
+    c = res.info.platform_parameters.r / (2 * res.info.platform_parameters.b)
     robot = paper_robot()
     combo = np.array([holonomic_combination(c, to_paper(robot, z)) for z in res["coords"]])
     assert np.abs(combo - combo[0]).max() < 1e-10  # round-off over 60000 RK4 steps

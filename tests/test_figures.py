@@ -24,11 +24,11 @@ def test_run_figures_are_written(paper_cases, tmp_path):
     assert plot_run_tracking(res, tmp_path / "b.png").stat().st_size > 10_000
 
 
-def test_runs_without_an_outline_in_their_metadata_get_the_robot_footprint(tiago, tmp_path):
+def test_runs_without_an_outline_in_their_label_get_the_robot_footprint(tiago, tmp_path):
     """TIAGo's runs carry no chassis outline; the figures draw the footprint of its visual geometry
     (the one the animation draws), and nothing when the result has no robot (a loaded log)."""
     res = run_named("tiago", "circle", "full", duration_s=0.05)
-    assert "platform_outline_m" not in res.metadata
+    assert res.info.label.platform_outline_m is None
     poly = _platform_outline(res)
     x0, x1, y0, y1 = platform_footprint_m(tiago)
     assert poly is not None and poly.shape == (5, 2)
@@ -91,7 +91,7 @@ def test_fig6_shows_the_ratio_from_zero_and_writes_each_dip(paper_cases, tmp_pat
     assert ax.get_ylim()[0] == 0.0 and ax.get_ylim()[1] > 100.0
     notes = [t.get_text() for t in ax.texts]
     for res in paper_cases.values():
-        lowest = 100 * res["manipulability"].min() / res.metadata["max_manipulability"]
+        lowest = 100 * res["manipulability"].min() / res.info.max_manipulability
         assert any(f"min {lowest:.2f} %" in note for note in notes), (lowest, notes)
 
 
@@ -102,7 +102,7 @@ def test_run_tracking_shows_manipulability_in_percent_with_plain_ticks_and_a_per
     fig.canvas.draw()
     ax = fig.axes[1]
     lo, hi = ax.get_ylim()
-    pct = 100 * res["manipulability"] / res.metadata["max_manipulability"]
+    pct = 100 * res["manipulability"] / res.info.max_manipulability
     assert lo <= min(pct.min(), 100.0) and hi >= max(pct.max(), 100.0)
     assert hi - lo >= viz.MIN_PERCENT_SPAN  # w moves by < 0.1 % here: it must read as flat
     assert ax.yaxis.get_offset_text().get_text() == ""

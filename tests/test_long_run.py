@@ -18,9 +18,9 @@ def test_one_hour_online_run_keeps_the_holonomic_combination_and_bounded_memory(
     res = run_named("paper", "online", "full", duration_s=3600.0, log_every=1000, seed=11)
     rss_growth_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss_before_kb) / 1024
     assert res.completed and len(res) == 3601 and res.t[-1] == pytest.approx(3600.0)
-    p = res.metadata["platform_parameters"]
+    p = res.info.platform_parameters
     robot = paper_robot()
-    combo = np.array([holonomic_combination(p["r"] / (2 * p["b"]), to_paper(robot, z)) for z in res["coords"]])
+    combo = np.array([holonomic_combination(p.r / (2 * p.b), to_paper(robot, z)) for z in res["coords"]])
     # 3.6 million RK4 steps: the invariant is kept exactly by each step, so only round-off of the
     # accumulated angles (heading and wheel angles reach ~1e4 rad, eps ~2e-16) can move it
     assert np.abs(combo - combo[0]).max() < 1e-8

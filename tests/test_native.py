@@ -125,8 +125,8 @@ def test_full_mode_run_matches_python(robot_name, compensation):
         b: run_named(robot_name, "circle", "full", duration_s=2.0, compensation=compensation, backend=b)
         for b in ("python", "native")
     }
-    assert runs["python"].metadata["backend"] == "python"
-    assert runs["native"].metadata["backend"] == "native"
+    assert runs["python"].info.backends.plant == "python"
+    assert runs["native"].info.backends.plant == "native"
     for field in ("coords", "nu", "tau", "y"):
         a, b = runs["python"].log[field], runs["native"].log[field]
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * max(1.0, np.abs(a).max()), err_msg=field)

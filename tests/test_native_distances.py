@@ -173,7 +173,7 @@ def test_distance_model_picks_the_backend(tiago):
 def test_the_avoiding_run_is_the_same_with_either(tmp_path):
     """The scenario's first 2 s (the distances are evaluated at every period, and Pr's target is already moved
     round the cylinder) with the compiled law and distances and with Python: the same run to 1e-9 (rounding over
-    2000 steps, as tests/test_native.py allows), and the metadata says which distances ran."""
+    2000 steps, as tests/test_native.py allows), and the run's record says which distances ran."""
     world = load_world("examples/world_cylinder.json")
     runs = {
         backend: run_named(
@@ -181,8 +181,8 @@ def test_the_avoiding_run_is_the_same_with_either(tmp_path):
         )
         for backend in ("native", "python")
     }
-    assert runs["native"].metadata["distance_backend"] == "native"
-    assert runs["python"].metadata["distance_backend"] == "python"
+    assert runs["native"].info.backends.distances == "native"
+    assert runs["python"].info.backends.distances == "python"
     assert runs["native"]["detour_m"].max() > 0.1  # Pr's target moved within these 2 s (0.18 m by t = 2 s)
     for key in ("coords", "nu", "tau", "ee"):
         np.testing.assert_allclose(runs["native"][key], runs["python"][key], rtol=0, atol=1e-9, err_msg=key)

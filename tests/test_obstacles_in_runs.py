@@ -4,7 +4,9 @@ measured (mobman.sim.metrics.clearance_check), passed on the command line (mobma
 
 from __future__ import annotations
 
+import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +15,7 @@ from mobman.cli import main
 from mobman.description.obstacles import BoxObstacle, CylinderObstacle, World
 from mobman.errors import InputError
 from mobman.sim.metrics import clearance_check
+from mobman.sim.record import RunInfo
 from mobman.sim.results import SimulationResult
 from mobman.studies.scenarios import run_named, whole_body_setup
 from mobman.viz import figures
@@ -22,6 +25,11 @@ from tests.test_animation import set_objects, transforms
 #: The paper robot's footprint in P [m] (docs/obstacles.md): x in [-0.70, 1.30], y in [-0.79, 0.79].
 _X0, _X1, _Y1 = -0.70, 1.30, 0.79
 _FAR = World((CylinderObstacle((50.0, 50.0), 0.1, 0.4),))
+
+
+def _record(path: Path) -> RunInfo:
+    """The run record the command line saved at ``path``."""
+    return RunInfo.from_json(path.read_text(encoding="utf-8"), str(path))
 
 
 def _short_run(world: World | None, avoidance: bool = False) -> SimulationResult:
@@ -53,10 +61,10 @@ def test_a_far_obstacle_is_recorded_and_leaves_the_log_bit_for_bit(far_run):
     assert set(plain.log) == set(far_run.log)
     for key, value in plain.log.items():
         assert np.array_equal(value, far_run.log[key]), key
-    assert far_run.metadata["world"] == _FAR.as_metadata()
-    assert far_run.metadata["world_start_margin_m"] == 0.0
-    assert far_run.metadata["avoidance"] is False and "clearance" not in far_run.metadata
-    assert "world" not in plain.metadata
+    assert far_run.info.world == _FAR and far_run.world == _FAR
+    assert far_run.info.world_start_margin_m == 0.0
+    assert far_run.info.avoidance is False and far_run.info.clearance is None
+    assert plain.info.world is None and plain.world is None
 
 
 def test_avoiding_a_far_obstacle_gives_the_unconstrained_run(far_run):
@@ -66,7 +74,7 @@ def test_avoiding_a_far_obstacle_gives_the_unconstrained_run(far_run):
     for key, value in far_run.log.items():
         assert np.array_equal(value, avoiding.log[key]), key
     assert not avoiding["limited"].any() and not avoiding["clearance_rows"].any()
-    assert avoiding.metadata["clearance"]["margin_m"] == 0.05
+    assert avoiding.info.clearance.margin_m == 0.05
 
 
 @pytest.mark.parametrize("gap, refused", [(0.01, False), (-0.01, True)])
@@ -77,7 +85,7 @@ def test_the_start_check_refuses_an_obstacle_on_the_footprint_naming_it(gap, ref
         with pytest.raises(InputError, match=r"^obstacle 1 \(box at .*start pose"):
             _short_run(world)
     else:
-        assert _short_run(world).metadata["world"]["obstacles"][1]["type"] == "box"
+        assert isinstance(_short_run(world).info.world.obstacles[1], BoxObstacle)
 
 
 def test_run_named_refuses_a_world_in_paper_mode():
@@ -97,7 +105,7 @@ def _straight_result(n: int = 401) -> SimulationResult:
     q = np.array([robot.configuration(c) for c in coords])
     v = np.zeros((n, robot.nv))
     v[:, 0] = 1.0
-    return SimulationResult({"t": t, "coords": coords, "q": q, "v": v}, {}, robot)
+    return SimulationResult({"t": t, "coords": coords, "q": q, "v": v}, robot=robot)
 
 
 @pytest.mark.parametrize("every", [1, 7, 40])
@@ -158,14 +166,14 @@ def test_cli_run_with_obstacles_prints_the_clearances_and_records_the_world(tmp_
     assert main([*args, "--quiet", "--obstacles", str(world), "--out", str(tmp_path)]) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert last.startswith("clearance: platform >= 0.3 m, arm >= 0.3 m, self ")
-    meta = json.loads((tmp_path / "paper_line_full.json").read_text())
-    assert meta["world"] == _FAR.as_metadata()
-    assert meta["avoidance"] is True and meta["clearance"]["margin_m"] == 0.05
+    info = _record(tmp_path / "paper_line_full.json")
+    assert info.world == _FAR
+    assert info.avoidance is True and info.clearance.margin_m == 0.05
     assert main([*args, "--quiet", "--obstacles", str(world), "--clearance-margin", "0.1", "--out", str(tmp_path)]) == 0
-    assert json.loads((tmp_path / "paper_line_full.json").read_text())["clearance"]["margin_m"] == 0.1
+    assert _record(tmp_path / "paper_line_full.json").clearance.margin_m == 0.1
     assert main([*args, "--quiet", "--obstacles", str(world), "--no-avoidance", "--out", str(tmp_path)]) == 0
-    meta = json.loads((tmp_path / "paper_line_full.json").read_text())
-    assert meta["avoidance"] is False and "clearance" not in meta
+    info = _record(tmp_path / "paper_line_full.json")
+    assert info.avoidance is False and info.clearance is None and info.world == _FAR
 
 
 @pytest.mark.parametrize(
@@ -196,7 +204,7 @@ def test_plot_run_paths_draws_the_obstacles(far_run, tmp_path, monkeypatch):
     drawn = []
     monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.append(fig) or path)
     world = World((CylinderObstacle((1.0, 2.0), 0.25, 0.4), BoxObstacle((3.0, 1.0), (0.4, 0.2), 0.8, np.pi / 2)))
-    res = SimulationResult(far_run.log, {**far_run.metadata, "world": world.as_metadata()}, far_run.robot)
+    res = SimulationResult(far_run.log, dataclasses.replace(far_run.info, world=world), far_run.robot)
     figures.plot_run_paths(res, tmp_path / "paths.png")
     ax = drawn[0].axes[0]
     circle, box = ax.patches

@@ -1,3 +1,4 @@
+import dataclasses
 import math
 import re
 from types import SimpleNamespace
@@ -5,8 +6,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from mobman.control.gains import Gains
+from mobman.control.whole_body import CoordinationGains
 from mobman.errors import SimulationError
-from mobman.sim.options import RATE_MARGIN, add_rate_hint, gain_pairs, min_stable_rate_hz
+from mobman.sim.options import RATE_MARGIN, SimulationOptions, add_rate_hint, gain_pairs, min_stable_rate_hz
 
 
 def _held_error_norm(kp: float, kd: float, rate_hz: float, periods: int = 1000) -> float:
@@ -43,27 +46,27 @@ def test_per_output_and_matrix_gains_and_the_edge_cases():
     assert min_stable_rate_hz(0.0, 4.0) == pytest.approx(2.0, rel=1e-8)
 
 
-def test_gain_pairs_read_both_metadata_forms():
-    full = {"end_effector": {"kp": 100.0, "kd": 20.0}, "reference_point": {"kp": 4, "kd": 4}, "posture_kp": 1.0,
-            "posture_kd": 2.0}  # fmt: skip
+def test_gain_pairs_read_both_kinds_of_gains():
+    full = CoordinationGains(Gains(100.0, 20.0), Gains(4, 4), posture_kp=1.0, posture_kd=2.0)
     assert gain_pairs(full) == {"end_effector": (100.0, 20.0), "reference_point": (4, 4), "posture": (1.0, 2.0)}
-    assert gain_pairs({"kp": 4.0, "kd": 3.0}) == {"": (4.0, 3.0)}
+    assert gain_pairs(Gains(4.0, 3.0)) == {"": (4.0, 3.0)}
 
 
-def _failed(rate_hz: float, gains: dict) -> SimulationError:
-    meta = {"control_rate_hz": rate_hz, "gains": gains}
-    return SimulationError("the simulation diverged", time_s=1.0, partial_result=SimpleNamespace(metadata=meta))
+def _failed(record, rate_hz: float, gains) -> SimulationError:
+    info = dataclasses.replace(record, options=SimulationOptions(control_rate_hz=rate_hz), gains=gains)
+    return SimulationError("the simulation diverged", time_s=1.0, partial_result=SimpleNamespace(info=info))
 
 
-def test_the_hint_names_the_demanding_gains_and_a_rate_above_their_bound():
-    gains = {"end_effector": {"kp": 100.0, "kd": 20.0}, "reference_point": {"kp": 4.0, "kd": 4.0}}
-    error = _failed(7.0, gains)
+def test_the_hint_names_the_demanding_gains_and_a_rate_above_their_bound(paper_record, full_record):
+    gains = CoordinationGains(Gains(100.0, 20.0), Gains(4.0, 4.0))
+    error = _failed(full_record, 7.0, gains)
     add_rate_hint(error)
     suggested = math.ceil(RATE_MARGIN * min_stable_rate_hz(100.0, 20.0) - 1e-6)
     assert f"try control_rate_hz={suggested} or higher" in str(error)
     assert "end-effector gains (Kp = 100, Kd = 20) are stable only above 10 Hz" in str(error)
     assert f"try --rate {suggested} or higher" in error.spelled({"control_rate_hz": "--rate"})
-    for quiet in (_failed(float(suggested), gains), _failed(7.0, {"kp": 1.0, "kd": 0.0})):
+    undamped = Gains(1.0, ((0.0, 0.0), (0.0, 0.0)))  # no rate makes it stable: no hint to give
+    for quiet in (_failed(full_record, float(suggested), gains), _failed(paper_record, 7.0, undamped)):
         add_rate_hint(quiet)
         assert str(quiet) == "the simulation diverged"
     no_log = SimulationError("stopped", time_s=0.0)

@@ -1,7 +1,11 @@
+from dataclasses import astuple
+
 import numpy as np
 import pytest
 
+from mobman.control.gains import Gains
 from mobman.sim.metrics import summarize
+from mobman.sim.record import PlatformRecord
 from mobman.studies.scenarios import preferred_reference_point
 
 
@@ -39,14 +43,14 @@ def test_reference_point_converges_onto_the_end_effector_path(paper_cases, case)
 @pytest.mark.parametrize("case", ["case_i", "case_ii"])
 def test_manipulability_dips_then_recovers_to_within_one_percent(paper_cases, case):
     res = paper_cases[case]
-    w = res["manipulability"] / res.metadata["max_manipulability"]
+    w = res["manipulability"] / res.info.max_manipulability
     assert w.min() < 0.999  # the early manoeuvre costs some manipulability
     assert w.min() > 0.9
     assert w[-1] > 0.99
 
 
 @pytest.mark.parametrize("case", ["case_i", "case_ii"])
-def test_log_has_the_documented_fields_and_metadata(paper_cases, case):
+def test_log_has_the_documented_fields_and_record(paper_cases, case):
     res = paper_cases[case]
     n = len(res)
     assert n == 10001
@@ -65,11 +69,12 @@ def test_log_has_the_documented_fields_and_metadata(paper_cases, case):
     for key, shape in shapes.items():
         assert res[key].shape == shape, key
         assert np.all(np.isfinite(res[key])), key
-    meta = res.metadata
-    assert set(meta["platform_parameters"]) == {"m_c", "m_w", "r", "b", "d", "I_c", "I_w", "I_m"}
-    assert meta["reference_point_pc_frame_m"] == pytest.approx([0.8, -0.5])
-    assert meta["control_rate_hz"] == 1000.0 and meta["mode"] == "paper"
-    assert meta["gains"] == {"kp": 4.0, "kd": 4.0}
+    info = res.info
+    assert isinstance(info.platform_parameters, PlatformRecord)  # the seed's m_c, m_w, r, b, d, I_c, I_w, I_m
+    assert astuple(info.platform_parameters) == pytest.approx((30.0, 1.0, 0.15, 0.75, 0.3, 15.625, 0.005, 0.0025))
+    assert info.reference_point_pc_frame_m == pytest.approx((0.8, -0.5))
+    assert info.control_rate_hz == 1000.0 and info.mode == "paper"
+    assert info.gains == Gains(4.0, 4.0)
 
 
 def test_p0_velocity_is_the_derivative_of_p0(paper_cases):

@@ -15,7 +15,7 @@ def test_paper_case_i_on_mujoco_converges_and_backs_up():
     """Torque mode, exact sensing: Pr's true distance from the end effector stays below 5 mm after 5 s, and P0
     still moves backward at the start (for about a second, as on mobman's plant), although the wheels slip."""
     res = run_case("paper case i", plant="mujoco")
-    assert res.metadata["plant"] == "mujoco" and res.completed
+    assert res.info.plant == "mujoco" and res.completed
     late = res.t >= 5.0
     pr_error = np.linalg.norm(res["pr"] - res["ee"][:, :2], axis=1)
     assert pr_error[late].max() < 5e-3

@@ -1,3 +1,4 @@
+import dataclasses
 import math
 import warnings
 
@@ -115,7 +116,8 @@ def test_save_and_load_round_trip(tmp_path):
     res = run_paper_case(CASE_I.__class__("short", "short", 90.0, duration_s=0.2))
     saved = res.save(tmp_path, "short")
     back = type(res).load(saved.npz)
-    assert back.completed and back.metadata["case"] == "short"
+    assert back.completed and back.info.label.case == "short"
+    assert back.info == res.info  # the record comes back equal
     for key in res.log:
         np.testing.assert_array_equal(back[key], res[key])
 
@@ -169,8 +171,8 @@ def test_an_arm_singularity_during_a_run_is_damped_and_reported(paper_robot):
             initial_coords=stretched,
             options=SimulationOptions(duration_s=0.5),
         )
-    assert res.metadata["near_singular_samples"] > 0
-    assert res.metadata["first_near_singular_time_s"] == 0.0
+    assert res.info.outcome.near_singular_samples > 0
+    assert res.info.outcome.first_near_singular_time_s == 0.0
     for key in ("q", "nu", "tau", "ee"):
         assert np.all(np.isfinite(res[key])), key
 
@@ -201,7 +203,7 @@ def test_a_built_simulation_can_be_inspected_and_run_twice_alike(paper_robot):
     opts = SimulationOptions(duration_s=0.2)
     sim = build_paper_mode(paper_robot, path, pr, options=opts)
     assert sim.mode == "paper" and sim.options is opts and sim.recorder.n == 0
-    assert sim.metadata["mode"] == "paper" and len(sim.initial_state) == 7
+    assert sim.info.mode == "paper" and sim.info.outcome is None and len(sim.initial_state) == 7
     first, second = sim.run(), sim.run()
     for key in first.log:
         assert np.array_equal(first[key], second[key]), key
@@ -224,7 +226,7 @@ def test_a_run_with_pr_near_the_axle_warns_once_with_the_share_the_time_and_the_
     assert found[0].filename == __file__  # it names the caller's line, not mobman's
     text = str(found[0].message)
     assert "\n" not in text
-    assert res.metadata["near_singular_samples"] == 1001
+    assert res.info.outcome.near_singular_samples == 1001
     smallest = res["sigma_min"].min()
     assert smallest < 0.01
     for part in (
@@ -254,7 +256,7 @@ def test_the_default_paper_runs_do_not_warn(paper_robot):
             initial_coords=paper_robot.neutral_coordinates(arm=pref.arm_q),
             options=SimulationOptions(duration_s=2.0, backend="python"),
         )
-    assert res.metadata["near_singular_samples"] == 0 and full.metadata["near_singular_samples"] == 0
+    assert res.info.outcome.near_singular_samples == 0 and full.info.outcome.near_singular_samples == 0
 
 
 def test_the_warning_rule_is_more_than_one_percent_of_the_samples(paper_robot):
@@ -263,8 +265,8 @@ def test_the_warning_rule_is_more_than_one_percent_of_the_samples(paper_robot):
     at_share = int(NEAR_SINGULAR_SHARE * n)
 
     def with_count(count):
-        meta = {**base.metadata, "near_singular_samples": count, "first_near_singular_time_s": 0.25}
-        return SimulationResult(log=base.log, metadata=meta, robot=paper_robot, completed=True)
+        outcome = dataclasses.replace(base.info.outcome, near_singular_samples=count, first_near_singular_time_s=0.25)
+        return SimulationResult(log=base.log, info=dataclasses.replace(base.info, outcome=outcome), robot=paper_robot)
 
     assert near_singular_message(paper_robot, with_count(0), n, 0.01) is None
     assert near_singular_message(paper_robot, with_count(at_share), n, 0.01) is None

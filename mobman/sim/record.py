@@ -697,7 +697,8 @@ class _Reader:
         try:
             return make()
         except (InputError, TypeError, ValueError) as exc:
-            raise RecordError(f"{self.source}: entry '{self.where(key) if key else self.path}': {exc}") from None
+            where = self.where(key) if key else self.path
+            raise RecordError(f"{self.source}: entry '{where}': {exc}" if where else f"{self.source}: {exc}") from None
 
     def done(self) -> None:
         unknown = sorted(set(self.data) - self.read)
