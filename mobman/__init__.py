@@ -62,14 +62,19 @@ from mobman.sim.record import RunInfo, RunLabel
 from mobman.sim.results import SimulationResult
 from mobman.sim.sensing import SensingOptions
 from mobman.sim.simulation import (
+    LawSpec,
+    PlantSpec,
+    RunSpec,
     Simulation,
     SimulationOptions,
+    build,
     build_full_mode,
     build_paper_mode,
+    simulate,
     simulate_full_mode,
     simulate_paper_mode,
 )
-from mobman.studies.scenarios import CASE_I, CASE_II, PAPER_CASES, PaperCase, run_named, run_paper_case
+from mobman.studies.scenarios import CASE_I, CASE_II, PAPER_CASES, PaperCase, named_spec, run_named, run_paper_case
 
 __version__ = "0.1.0"
 
@@ -91,6 +96,7 @@ __all__ = [
     "Gains",
     "InputError",
     "JointLimits",
+    "LawSpec",
     "LimitOptions",
     "LimitedWholeBodyController",
     "LinePath",
@@ -110,6 +116,7 @@ __all__ = [
     "PathSource",
     "PlanarArmParameters",
     "PlanarTwoLinkArm",
+    "PlantSpec",
     "PlatformLimits",
     "PlatformParameters",
     "PointOutput",
@@ -122,6 +129,7 @@ __all__ = [
     "RollingConstraints",
     "RunInfo",
     "RunLabel",
+    "RunSpec",
     "RunSummary",
     "SensingOptions",
     "Simulation",
@@ -133,11 +141,13 @@ __all__ = [
     "VelocityCoordinationLaw",
     "VelocityGains",
     "WholeBodyController",
+    "build",
     "build_full_mode",
     "build_paper_mode",
     "end_effector",
     "load_urdf",
     "mount_arm_urdf",
+    "named_spec",
     "panda_on_platform",
     "paper_robot",
     "paper_robot_urdf",
@@ -146,6 +156,7 @@ __all__ = [
     "robot_by_name",
     "run_named",
     "run_paper_case",
+    "simulate",
     "simulate_full_mode",
     "simulate_paper_mode",
     "summarize",

@@ -28,6 +28,7 @@ API_FLAGS = {
     "speed_m_s": "--speed",
     "actuation": "--actuation",
     "limit_handling": "--limit-handling",
+    "compensation": "--compensation",
 }
 
 

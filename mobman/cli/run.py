@@ -55,7 +55,8 @@ def _check_meshes(robot: Any) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from mobman.studies.scenarios import check_mode, run_named, whole_body_setup
+    from mobman.sim.simulation import simulate
+    from mobman.studies.scenarios import named_spec, whole_body_setup
 
     _check_positive(args, "duration", "rate", "speed", "fps")
     world = _load_obstacles(args)
@@ -65,31 +66,30 @@ def _run(args: argparse.Namespace) -> int:
                                  or not interface["sensing"].exact):  # fmt: skip
         raise InputError("--plant, --actuation, --odometry and the sensing flags apply to --mode full")
     robot, stem = _run_robot(args)
-    setup = whole_body_setup(robot)
-    check_mode(setup, args.mode)
+    spec = named_spec(
+        whole_body_setup(robot),
+        args.path,
+        args.mode,
+        duration_s=args.duration,
+        control_rate_hz=args.rate,
+        compensation=args.compensation,
+        coordination=args.coordination,
+        speed_m_s=args.speed,
+        seed=args.seed,
+        progress=not args.quiet,
+        limits="urdf" if args.limits == "urdf" else None,
+        limit_handling=args.limit_handling,
+        world=world,
+        **avoidance,
+        **(interface if args.mode == "full" else {}),
+    )  # every rule about which choices combine is checked here, before any work
     if args.html and args.urdf is not None:
-        _check_meshes(setup.robot)
+        _check_meshes(spec.robot)
     out = _ensure_dir(args.out)
     name = f"{stem}_{args.path}_{args.mode}" + ("" if args.plant == "exact" else f"_{args.plant}")
     print(f"running {stem} on the {args.path} path in {args.mode} mode for {args.duration:g} s ...", flush=True)
     with _keep_partial_log(out, name):
-        res = run_named(
-            setup,
-            args.path,
-            args.mode,
-            duration_s=args.duration,
-            control_rate_hz=args.rate,
-            compensation=args.compensation,
-            coordination=args.coordination,
-            speed_m_s=args.speed,
-            seed=args.seed,
-            progress=not args.quiet,
-            limits="urdf" if args.limits == "urdf" else None,
-            limit_handling=args.limit_handling,
-            world=world,
-            **avoidance,
-            **(interface if args.mode == "full" else {}),
-        )
+        res = simulate(spec)
     _report_run(args, res, out, name)
     if world is not None:
         from mobman.sim.metrics import clearance_check
@@ -121,7 +121,7 @@ def _avoidance(args: argparse.Namespace, world: Any, interface: dict[str, Any]) 
             raise InputError("--clearance-margin applies to the avoiding law; drop it or --no-avoidance")
         return {"avoidance": False}
     from mobman.control.clearance import ClearanceOptions
-    from mobman.sim.full_loop import check_avoidance
+    from mobman.sim.spec import check_avoidance
 
     check_avoidance(interface["actuation"].mode, args.limits == "urdf", args.limit_handling)
     default = ClearanceOptions()
@@ -226,7 +226,7 @@ _OBSTACLES_HELP = (
 
 def _add_run(sub: Any) -> None:
     from mobman.control.whole_body import COMPENSATIONS, COORDINATIONS
-    from mobman.sim.full_loop import LIMIT_HANDLINGS
+    from mobman.sim.choices import LIMIT_HANDLINGS
 
     run = sub.add_parser("run", help="one coordinated run of a robot on a path: log, figures, animation")
     _add_robot_and_path(run, urdf=True)

@@ -14,32 +14,30 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from mobman._types import FloatArray
-from mobman._validation import finite_array
 from mobman.backends.native.distances import NativeDistanceModel, distance_model
 from mobman.backends.native.laws import compiled_law
 from mobman.backends.native.model import Backend
 from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
+from mobman.control.law import Law
 from mobman.control.whole_body import Compensation, Coordination, CoordinationGains, WholeBodyController
-from mobman.core.distances.floor import footprint_clearance
 from mobman.core.distances.model import DistanceModel
 from mobman.core.distances.options import DistanceOptions
-from mobman.core.distances.parts import robot_footprint
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap
 from mobman.core.preferred import manipulability
 from mobman.description.limits import RobotLimits, no_limits, urdf_limits
 from mobman.description.obstacles import World
-from mobman.errors import InputError
 from mobman.paths import PathSource, checked_sample
 from mobman.sim.actuation import ActuationOptions, Drive, make_drive
+from mobman.sim.choices import START_CLEARANCE_MARGIN_M, LimitHandling, PlantKind
 from mobman.sim.faults import Faults, controller_robot, plant_robot, torque_limits
 from mobman.sim.logs import RowRecorder, named_log
 from mobman.sim.options import SimulationOptions, check_finite
@@ -47,15 +45,7 @@ from mobman.sim.plants import Plant, make_plant
 from mobman.sim.record import Backends, RunInfo, RunLabel, record_for
 from mobman.sim.runner import Simulation, Step
 from mobman.sim.sensing import SensingOptions, Sensor
-
-LimitHandling = Literal["qp", "clip"]
-LIMIT_HANDLINGS: tuple[str, ...] = ("qp", "clip")
-PlantKind = Literal["exact", "mujoco"]
-#: "exact": mobman's reduced dynamics (RK4, wheels that never slip); "mujoco": :mod:`mobman.sim.mujoco`.
-PLANTS: tuple[str, ...] = ("exact", "mujoco")
-#: A world is refused when the platform footprint's signed distance to one of its obstacles at the start pose
-#: is below this [m] (0: they overlap).
-START_CLEARANCE_MARGIN_M = 0.0
+from mobman.sim.spec import LawSpec, PlantSpec, RunSpec
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,52 +137,88 @@ def build_full_mode(
             :class:`mobman.control.clearance.ClearanceOptions`); recorded in the run's record
             (:attr:`RunInfo.clearance`).
     """
-    opts, faults = options or SimulationOptions(), faults or Faults()
-    actuation, sensing = actuation or ActuationOptions(), sensing or SensingOptions()
-    pref = finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
-    dims = ee_dims if ee_dims is not None else (2 if robot.arm_is_planar() else 3)
-    pr_platform = _check_choices(dims, reference_point_m, limit_handling, plant)
-    sim_plant = _make_plant(plant_robot(robot, faults), plant, opts, mujoco)
-    model_dyn = ReducedDynamics(controller_robot(robot, faults), "full")
-    controller = WholeBodyController(
-        model_dyn, pr_platform, ee_dims=dims, gains=gains, preferred_arm_q=pref, weight=weight,
-        compensation=compensation, coordination=coordination,
+    spec = RunSpec(
+        robot, path,
+        LawSpec(
+            reference_point_m, gains=gains, preferred_arm_q=preferred_arm_q, ee_dims=ee_dims, compensation=compensation,
+            coordination=coordination, weight=weight, limits=limits, limit_handling=limit_handling,
+            limit_options=limit_options, world=world, avoidance=avoidance, clearance=clearance,
+        ),
+        mode="full", plant=PlantSpec(plant, mujoco), faults=faults or Faults(), sensing=sensing or SensingOptions(),
+        actuation=actuation or ActuationOptions(), options=options or SimulationOptions(),
+        initial_coords=initial_coords, label=label or RunLabel(),
     )  # fmt: skip
-    clearance = _avoidance_options(world, avoidance, clearance, actuation, limits, limit_handling)
-    law_backend: Backend = "python" if sim_plant.backend == "python" else opts.backend
-    reference = _limited_law(
-        controller, limits, limit_handling, limit_options, opts.dt_s, world, clearance, law_backend
-    )  # the reference law; its distances compiled as law_backend says
-    law = compiled_law(reference, law_backend)  # the implementation, chosen once
+    return build_full(spec)
+
+
+def build_full(spec: RunSpec) -> Simulation:
+    """The full-mode simulation of ``spec`` (checked when it was made, :func:`mobman.sim.spec.check_spec`), from
+    its blocks: the plant, the law (reference and implementation), the drive, the sensor, the recorder, the record.
+    """
+    robot, law_spec, opts, faults = spec.robot, spec.law, spec.options, spec.faults
+    actuation, sensing = spec.actuation, spec.sensing
+    dims = spec.ee_dims()
+    pr_platform = np.array(law_spec.reference_point_m)
+    limits = law_spec.limits
+    sim_plant = _make_plant(plant_robot(robot, faults), spec.plant.kind, opts, spec.plant.mujoco)
+    controller, reference, law, clearance = _law_block(spec, sim_plant)
     relaxed = isinstance(reference, LimitedWholeBodyController) and actuation.mode == "torque"
-    coords0 = (
-        robot.neutral_coordinates(arm=pref)
-        if initial_coords is None
-        else finite_array("initial_coords", initial_coords, (robot.nv,))
-    )
-    if world is not None:
-        check_start_clearance(robot, world, coords0)
+    coords0 = spec.start_coords()
     limits_of_drives = limits
     if limits is None and actuation.mode == "velocity":
         limits_of_drives = urdf_limits(robot)  # the velocity interface's drives always have the URDF's limits
     efforts = _effort_limits(robot, faults, limits_of_drives)
     drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s)
-    sensor = Sensor(model_dyn.robot, faults, sensing, opts.dt_s)
-    estimated = not sensor.passthrough or plant != "exact"
+    sensor = Sensor(controller.robot, faults, sensing, opts.dt_s)
+    estimated = not sensor.passthrough or spec.plant.kind != "exact"
+    world = law_spec.world
     info = _full_info(
-        robot, pr_platform, opts, label, controller, sim_plant, weight, dims, reference,
+        robot, pr_platform, opts, spec.label, controller, sim_plant, law_spec.weight, dims, reference,
         "python" if law is reference else "native", faults=faults, limits=limits,
-        limit_handling=limit_handling if limits else None, plant=plant, actuation=actuation, sensing=sensing,
-        world=world, world_start_margin_m=None if world is None else START_CLEARANCE_MARGIN_M, clearance=clearance,
+        limit_handling=law_spec.limit_handling if limits else None, plant=spec.plant.kind, actuation=actuation,
+        sensing=sensing, world=world, world_start_margin_m=None if world is None else START_CLEARANCE_MARGIN_M,
+        clearance=clearance,
     )  # fmt: skip
     recorder = _recorder(robot, sim_plant, dims, opts, relaxed, estimated, actuation.mode)
-    parts = _FullParts(path, dims, _truth_outputs(controller, sim_plant, faults), efforts, drive, estimated,
+    parts = _FullParts(spec.path, dims, _truth_outputs(controller, sim_plant, faults), efforts, drive, estimated,
                        actuation.delay_periods, relaxed)  # fmt: skip
     return Simulation(
         mode="full", robot=robot, plant=sim_plant, controller=law, sensor=sensor, recorder=recorder, options=opts,
         info=info, initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
         make_step=functools.partial(_make_full_step, parts),
     )  # fmt: skip
+
+
+def _law_block(
+    spec: RunSpec, sim_plant: Plant
+) -> tuple[WholeBodyController, WholeBodyController | LimitedWholeBodyController, Law, ClearanceOptions | None]:
+    """(the whole-body law, the reference law of the run, its implementation, the clearance options of an avoiding
+    run or None): the reference under the limits and the clearances of ``spec``, compiled as the options' backend
+    says (Python when the plant is; :func:`mobman.backends.native.laws.compiled_law`). In velocity mode the
+    whole-body law only, whose parts the velocity law takes (:func:`mobman.sim.actuation.make_drive`)."""
+    law_spec, opts = spec.law, spec.options
+    model_dyn = ReducedDynamics(controller_robot(spec.robot, spec.faults), "full")
+    assert law_spec.gains is None or isinstance(law_spec.gains, CoordinationGains)  # check_spec made sure
+    controller = WholeBodyController(
+        model_dyn, law_spec.reference_point_m, ee_dims=spec.ee_dims(), gains=law_spec.gains,
+        preferred_arm_q=law_spec.preferred_arm_q, weight=law_spec.weight, compensation=law_spec.compensation,
+        coordination=law_spec.coordination,
+    )  # fmt: skip
+    if spec.actuation.mode == "velocity":  # the velocity law (mobman.sim.actuation.make_drive) takes its parts
+        return controller, controller, controller, None
+    clearance = (law_spec.clearance or ClearanceOptions()) if law_spec.avoids else None
+    law_backend: Backend = "python" if sim_plant.backend == "python" else opts.backend
+    reference = _limited_law(
+        controller,
+        law_spec.limits,
+        law_spec.limit_handling,
+        law_spec.limit_options,
+        opts.dt_s,
+        law_spec.world,
+        clearance,
+        law_backend,
+    )  # the reference law; its distances compiled as law_backend says
+    return controller, reference, compiled_law(reference, law_backend), clearance  # the implementation, chosen once
 
 
 def _limited_law(
@@ -231,70 +257,6 @@ def clearance_model(
         arm_influence_m=clearance.arm_influence_m, vertex_band_m=clearance.vertex_band_m,
     )  # fmt: skip
     return distance_model(robot, world.obstacles, options, backend)
-
-
-def _avoidance_options(
-    world: World | None,
-    avoidance: bool,
-    clearance: ClearanceOptions | None,
-    actuation: ActuationOptions,
-    limits: RobotLimits | None,
-    limit_handling: str,
-) -> ClearanceOptions | None:
-    """The clearance options of an avoiding run (``world`` given and ``avoidance``), after checking that the
-    clearances can enter the limited law's QP; None when the run does not avoid."""
-    if not isinstance(avoidance, bool):
-        raise InputError(f"avoidance must be True or False, got {avoidance!r}")
-    if clearance is not None and not isinstance(clearance, ClearanceOptions):
-        raise InputError(f"clearance must be a mobman.control.clearance.ClearanceOptions, got {clearance!r}")
-    if world is None or not avoidance:
-        if clearance is not None:
-            raise InputError("clearance applies to a run that avoids obstacles: give world= (and avoidance=True)")
-        return None
-    check_avoidance(actuation.mode, limits is not None, limit_handling)
-    return clearance or ClearanceOptions()
-
-
-def check_avoidance(actuation_mode: str, limited: bool, limit_handling: str) -> None:
-    """Refuse, with an :class:`InputError` whose ``{keyword}`` fields name the options, the choices under which
-    the clearances cannot enter the limited law's QP: an actuation mode other than torque, or limits
-    (``limited``) handled otherwise than by the QP."""
-    if actuation_mode != "torque":
-        raise InputError(
-            "obstacle avoidance runs in the torque interface's QP: choose it ({actuation}), or record the world only",
-            options={"actuation": "torque"},
-        )
-    if limited and limit_handling != "qp":
-        raise InputError("obstacle avoidance needs {limit_handling}", options={"limit_handling": "qp"})
-
-
-def check_start_clearance(robot: MobileManipulator, world: World, coords: FloatArray) -> None:
-    """Raise :class:`InputError` naming the first obstacle of ``world`` whose floor shape is closer than
-    :data:`START_CLEARANCE_MARGIN_M` [m] to ``robot``'s platform footprint
-    (:func:`mobman.core.distances.robot_footprint`) at the minimal coordinates ``coords``."""
-    if not isinstance(world, World):
-        raise InputError(f"world must be a mobman.description.obstacles.World, got {world!r}")
-    if not world.obstacles:
-        return
-    footprint = robot_footprint(robot)
-    for i, obstacle in enumerate(world.obstacles):
-        d = footprint_clearance(footprint, coords[:3], obstacle)
-        if d < START_CLEARANCE_MARGIN_M:
-            raise InputError(
-                f"obstacle {i} ({obstacle.kind} at {obstacle.center_m}) overlaps the platform footprint at the "
-                f"start pose (signed distance {d:.3f} m)"
-            )
-
-
-def _check_choices(dims: int, reference_point_m: ArrayLike, limit_handling: str, plant: str) -> FloatArray:
-    """Pr in the platform frame [m], after checking the choices that are not objects."""
-    if dims not in (2, 3):
-        raise InputError(f"ee_dims must be 2 or 3, got {dims}")
-    if limit_handling not in LIMIT_HANDLINGS:
-        raise InputError(f"limit_handling must be one of {LIMIT_HANDLINGS}, got {limit_handling!r}")
-    if plant not in PLANTS:
-        raise InputError(f"plant must be one of {PLANTS}, got {plant!r}")
-    return finite_array("reference_point_m", reference_point_m, (2,))
 
 
 def _make_plant(robot: MobileManipulator, plant: str, opts: SimulationOptions, mujoco: Any) -> Plant:

@@ -16,7 +16,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from mobman import se2
 from mobman._types import FloatArray
-from mobman._validation import finite_array
 from mobman.backends.paper_mode import PaperModeModel
 from mobman.control.gains import Gains
 from mobman.core.dynamics import ReducedDynamics
@@ -29,6 +28,7 @@ from mobman.sim.logs import RowRecorder, named_log
 from mobman.sim.options import DIVERGENCE_BOUND, SimulationOptions, check_finite
 from mobman.sim.record import PaperArm, RunLabel, record_for
 from mobman.sim.runner import Simulation, Step
+from mobman.sim.spec import LawSpec, RunSpec
 
 #: Columns of a paper-mode log row: time, platform coordinates, wheel rates, torques, Pr, target
 #: (= end effector) position and velocity, sigma_min.
@@ -66,18 +66,25 @@ def build_paper_mode(
         ReachError: the target left the arm's workspace (with the partial log).
         SimulationError: the state became non-finite (with the partial log).
     """
-    opts = options or SimulationOptions()
-    gains = gains or Gains()
+    spec = RunSpec(
+        robot, path, LawSpec(reference_point_m, gains=gains), mode="paper", options=options or SimulationOptions(),
+        initial_coords=initial_coords, label=label or RunLabel(),
+    )  # fmt: skip
+    return build_paper(spec)
+
+
+def build_paper(spec: RunSpec) -> Simulation:
+    """The paper-mode simulation of ``spec`` (``spec.mode == "paper"``, checked when it was made:
+    :func:`mobman.sim.spec.check_spec`)."""
+    robot, path, opts, label = spec.robot, spec.path, spec.options, spec.label
+    assert spec.law.gains is None or isinstance(spec.law.gains, Gains)  # check_spec made sure
+    gains = spec.law.gains or Gains()
     arm = PlanarTwoLinkArm.from_robot(robot)
-    pr_platform = finite_array("reference_point_m", reference_point_m, (2,))
+    pr_platform = np.array(spec.law.reference_point_m)
     check_reference_point_regular(robot, reference_point(*pr_platform))
     dynamics = ReducedDynamics(robot, "paper")
     model = PaperModeModel(dynamics, (float(pr_platform[0]), float(pr_platform[1])), gains)
-    coords = (
-        robot.neutral_coordinates(arm=arm.preferred_configuration())
-        if initial_coords is None
-        else finite_array("initial_coords", initial_coords, (robot.nv,)).copy()
-    )
+    coords = spec.start_coords()
     wheel_r, wheel_l = (int(i) for i in robot.wheel_v_indices)
     elbow = 1.0 if coords[robot.arm_v_indices][1] >= 0 else -1.0
     info = record_for(

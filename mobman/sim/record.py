@@ -24,7 +24,7 @@ import json
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
-from typing import Any, Literal, TypeVar, get_args
+from typing import Any, TypeVar, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -40,16 +40,13 @@ from mobman.description.obstacles import World, world_from_data
 from mobman.description.paper_model import platform_parameters
 from mobman.errors import InputError, RecordError
 from mobman.sim.actuation import ActuationOptions
+from mobman.sim.choices import LIMIT_HANDLINGS, MODES, Mode
 from mobman.sim.faults import Faults
 from mobman.sim.options import SimulationOptions
 from mobman.sim.sensing import SensingOptions
 
-Mode = Literal["paper", "full"]
-MODES: tuple[str, ...] = get_args(Mode)
 #: A caller's own entry (:attr:`RunLabel.extra`): a JSON scalar.
 Scalar = str | int | float | bool | None
-#: ``limit_handling`` of a run with limits (:func:`mobman.sim.full_loop.build_full_mode`).
-LIMIT_HANDLINGS: tuple[str, ...] = ("qp", "clip")
 
 
 # --------------------------------------------------------------------------- plain values
@@ -341,7 +338,7 @@ class RunInfo:
         sensing: what the controller measured (:class:`mobman.sim.sensing.SensingOptions`).
         world: the obstacles around the robot (:class:`mobman.description.obstacles.World`), or None.
         world_start_margin_m: with ``world``: the margin of the start pose's check [m]
-            (:data:`mobman.sim.full_loop.START_CLEARANCE_MARGIN_M`).
+            (:data:`mobman.sim.choices.START_CLEARANCE_MARGIN_M`).
         clearance: the avoiding law's margins and rates (:class:`mobman.control.clearance.ClearanceOptions`);
             None when the run did not avoid the obstacles (or had none).
         outcome: how the run ended (:class:`RunOutcome`); None for a run not yet run (``Simulation.info``).

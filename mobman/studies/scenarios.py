@@ -13,10 +13,11 @@ Gains Kp = Kd = 4, control at 1 kHz, 10 s.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -47,16 +48,18 @@ from mobman.paths import (
     WigglePath,
 )
 from mobman.sim.actuation import ActuationOptions
-from mobman.sim.full_loop import LimitHandling, PlantKind
+from mobman.sim.choices import MODES, LimitHandling, Mode, PlantKind
 from mobman.sim.record import RunLabel
 from mobman.sim.results import SimulationResult
 from mobman.sim.sensing import SensingOptions
 from mobman.sim.simulation import (
+    LawSpec,
+    PlantSpec,
+    RunSpec,
     Simulation,
     SimulationOptions,
+    build,
     build_and_run,
-    build_full_mode,
-    build_paper_mode,
     simulate_full_mode,
     simulate_paper_mode,
 )
@@ -268,21 +271,10 @@ def whole_body_setup(robot: str | MobileManipulator) -> WholeBodySetup:
     return WholeBodySetup(robot=model, preferred=pref, ee_dims=2 if model.arm_is_planar() else 3, label=label)
 
 
-def check_mode(setup: WholeBodySetup, mode: str) -> None:
-    """Refuse a mode the robot cannot run: paper mode needs a planar two-link arm (the paper robot's)."""
-    if mode not in ("paper", "full"):
-        raise InputError(f"mode must be 'paper' or 'full', got {mode!r}")
-    if mode == "paper" and not (setup.robot.n_arm == 2 and setup.robot.arm_is_planar()):
-        raise InputError(
-            f"paper mode needs the planar two-link arm of the paper robot, and {setup.robot.name} has "
-            f"{setup.robot.n_arm} arm joints not all about the vertical; run it in full mode"
-        )
-
-
-def build_named(
+def named_spec(
     robot: str | MobileManipulator | WholeBodySetup,
     path_name: str,
-    mode: str = "full",
+    mode: Mode = "full",
     *,
     duration_s: float = 10.0,
     control_rate_hz: float = 1000.0,
@@ -301,66 +293,64 @@ def build_named(
     world: World | None = None,
     avoidance: bool = True,
     clearance: ClearanceOptions | None = None,
-) -> Simulation:
-    """One coordinated run of a robot on a named path, in paper or full mode, built (:func:`run_named` runs it).
+) -> RunSpec:
+    """The :class:`mobman.sim.spec.RunSpec` of one coordinated run of a robot on a named path, in paper or full
+    mode (:func:`build_named` builds it, :func:`run_named` runs it; :func:`mobman.sim.simulation.build` and
+    :func:`mobman.sim.simulation.simulate` take it, and :meth:`RunSpec.replace` changes it).
 
     ``robot``: a name of mobman.description.robots, a loaded robot, or its :func:`whole_body_setup`.
     ``backend`` is :attr:`SimulationOptions.backend` (full mode: compiled kernels or Python).
     ``limits`` (full mode): the robot's limits, ``"urdf"`` for those of its URDF
     (:func:`mobman.description.limits.urdf_limits`), or None; ``limit_handling``: "qp" (the limited
-    law) or "clip" (the unconstrained law, its torques clipped by the actuators). See
-    :func:`mobman.sim.simulation.simulate_full_mode`. ``plant``, ``actuation``,
+    law) or "clip" (the unconstrained law, its torques clipped by the actuators). ``plant``, ``actuation``,
     ``sensing`` (full mode): the plant ("exact" or "mujoco"), the torque or velocity interface and what the
-    controller measures (:func:`mobman.sim.full_loop.build_full_mode`). ``world``, ``avoidance``, ``clearance``
-    (full mode): obstacles, checked at the start pose and kept clear of unless ``avoidance`` is False, with the
-    margins of ``clearance`` (:func:`mobman.sim.full_loop.build_full_mode`).
+    controller measures. ``world``, ``avoidance``, ``clearance`` (full mode): obstacles, checked at the start pose
+    and kept clear of unless ``avoidance`` is False, with the margins of ``clearance``. The fields are those of
+    :class:`mobman.sim.spec.LawSpec`, :class:`mobman.sim.spec.PlantSpec` and :class:`mobman.sim.spec.RunSpec`;
+    every rule about which of them combine is checked when the spec is made (:func:`mobman.sim.spec.check_spec`).
     """
     setup = robot if isinstance(robot, WholeBodySetup) else whole_body_setup(robot)
-    check_mode(setup, mode)
-    if world is not None and mode != "full":
-        raise InputError("a world of obstacles applies to full mode only")
+    if mode not in MODES:
+        raise InputError(f"mode must be 'paper' or 'full', got {mode!r}")
     path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed)
     opts = SimulationOptions(
-        duration_s=duration_s,
-        control_rate_hz=control_rate_hz,
-        progress=progress,
-        log_every=log_every,
+        duration_s=duration_s, control_rate_hz=control_rate_hz, progress=progress, log_every=log_every,
         backend=backend,
-    )
+    )  # fmt: skip
     label = RunLabel(
         case=f"{setup.label}_{path_name}_{mode}",
         title=f"{setup.robot.name}, {path_name} path, {mode} mode",
         path=path_name,
         platform_outline_m=platform_outline(PaperRobotParameters()).tolist() if setup.label == "paper" else None,
     )
-    if mode == "paper":
-        return build_paper_mode(
-            setup.robot,
-            path,
-            setup.preferred.reference_point_m,
-            initial_coords=setup.robot.neutral_coordinates(arm=setup.preferred.arm_q),
-            options=opts,
-            label=label,
-        )
-    return build_full_mode(
-        setup.robot,
-        path,
+    full = mode == "full"
+    law = LawSpec(
         setup.preferred.reference_point_m,
-        preferred_arm_q=setup.preferred.arm_q,
-        ee_dims=setup.ee_dims,
+        preferred_arm_q=setup.preferred.arm_q if full else None,
+        ee_dims=setup.ee_dims if full else None,
         compensation=compensation,
         coordination=coordination,
-        options=opts,
         limits=urdf_limits(setup.robot) if limits == "urdf" else limits,
         limit_handling=limit_handling,
-        plant=plant,
-        actuation=actuation,
-        sensing=sensing,
-        label=label,
         world=world,
         avoidance=avoidance,
         clearance=clearance,
-    )
+    )  # fmt: skip; paper mode: check_spec refuses what it does not take, naming it
+    return RunSpec(
+        setup.robot, path, law, mode=mode, plant=PlantSpec(plant), actuation=actuation or ActuationOptions(),
+        sensing=sensing or SensingOptions(), options=opts, label=label,
+        initial_coords=None if full else setup.robot.neutral_coordinates(arm=setup.preferred.arm_q),
+    )  # fmt: skip
+
+
+def build_named(*args: Any, **kwargs: Any) -> Simulation:
+    """One coordinated run of a robot on a named path, in paper or full mode, built: ``build(named_spec(...))``
+    (same arguments; :func:`run_named` runs it)."""
+    return build(named_spec(*args, **kwargs))
+
+
+build_named.__signature__ = inspect.signature(named_spec).replace(return_annotation="Simulation")  # type: ignore[attr-defined]
+build_named.__doc__ = (build_named.__doc__ or "") + "\n\n" + (named_spec.__doc__ or "").split("\n\n", 1)[1]
 
 
 #: One coordinated run of a robot on a named path, in paper or full mode: ``build_named(...).run()`` (same

@@ -13,7 +13,7 @@ from mobman.control.whole_body import COORDINATIONS
 from mobman.description.robots import ROBOT_NAMES
 from mobman.errors import InputError
 from mobman.sim.actuation import ACTUATION_MODES
-from mobman.sim.full_loop import LIMIT_HANDLINGS, PLANTS
+from mobman.sim.choices import LIMIT_HANDLINGS, PLANTS
 from mobman.studies.scenarios import PATH_NAMES
 
 #: "none": no limits anywhere; "urdf": the URDF's efforts, rates and positions hold (:func:`urdf_limits`).
