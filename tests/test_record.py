@@ -227,11 +227,11 @@ def test_a_log_without_a_record_has_no_record_to_save(tmp_path):
 
 def test_no_code_outside_the_record_module_reads_a_record_by_key():
     pattern = re.compile(r"metadata\[|\.metadata\.get\(")
-    record = ROOT / "mobman" / "sim" / "record.py"
+    record = ROOT / "mobman" / "sim" / "record"
     found = [
         f"{path.relative_to(ROOT)}:{n}: {line.strip()}"
         for path in sorted((ROOT / "mobman").rglob("*.py"))
-        if path != record
+        if record not in path.parents
         for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1)
         if pattern.search(line)
     ]
