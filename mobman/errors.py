@@ -33,8 +33,10 @@ class MobmanError(Exception):
         super().__init__(self.spelled())
 
     def spelled(self, flags: Mapping[str, str] | None = None) -> str:
-        """The message with each option written as ``flags[keyword]`` and its value's words, or, for a keyword
-        ``flags`` does not name, as the keyword argument ``keyword=value``."""
+        """The message with each option written as ``flags[keyword]`` and its value's words.
+
+        An option whose keyword ``flags`` does not name is written as the keyword argument ``keyword=value``.
+        """
         text = self.template
         for keyword, value in self.options.items():
             text = text.replace("{" + keyword + "}", _spell(keyword, value, (flags or {}).get(keyword)))
@@ -91,8 +93,10 @@ class SingularityError(MobmanError):
 
     @classmethod
     def decoupling(cls, what: str, value: float = math.nan) -> SingularityError:
-        """The error for a decoupling matrix that is ``what`` (a key of :attr:`DECOUPLING_MESSAGES`), with its
-        smallest singular value (NaN when unknown)."""
+        """The error for a decoupling matrix that is ``what`` (a key of :attr:`DECOUPLING_MESSAGES`).
+
+        It carries the matrix's smallest singular value (NaN when unknown).
+        """
         return cls(cls.DECOUPLING_MESSAGES[what], value=value)
 
 
@@ -101,8 +105,10 @@ class BuildError(MobmanError):
 
 
 class DependencyError(MobmanError, ImportError):
-    """An optional package that the requested feature needs is not installed; the message says which
-    extra installs it (for example ``pip install 'mobman[mujoco]'``)."""
+    """An optional package that the requested feature needs is not installed.
+
+    The message says which extra installs it (for example ``pip install 'mobman[mujoco]'``).
+    """
 
 
 class InputError(MobmanError, ValueError):
@@ -162,13 +168,18 @@ class ReachError(SimulationError):
 
 
 class NearSingularWarning(UserWarning):
-    """A run spent a meaningful share of its samples with the decoupling matrix Phi near-singular (its smallest
-    singular value below :attr:`mobman.sim.options.SimulationOptions.sigma_warning`); issued once per completed
-    run by :meth:`mobman.sim.runner.Simulation.run`, with the share, the first time and what to change."""
+    """A run spent a meaningful share of its samples with the decoupling matrix Phi near-singular.
+
+    Near-singular means its smallest singular value below :attr:`mobman.sim.options.SimulationOptions.sigma_warning`.
+    Issued once per completed run by :meth:`mobman.sim.runner.Simulation.run`, with the share, the first time and what
+    to change.
+    """
 
 
 class PathBlockedWarning(UserWarning):
-    """A run's end-effector task gave way to the clearances (:mod:`mobman.control.clearance`): in some samples the
-    limited law relaxed the end effector while a clearance row bound, because the path, or the platform's way
-    along it, comes within the margin of an obstacle. Issued once per completed run by
-    :meth:`mobman.sim.runner.Simulation.run`, with the share of samples and the first time."""
+    """A run's end-effector task gave way to the clearances (:mod:`mobman.control.clearance`).
+
+    In some samples the limited law relaxed the end effector while a clearance row bound, because the path, or the
+    platform's way along it, comes within the margin of an obstacle. Issued once per completed run by
+    :meth:`mobman.sim.runner.Simulation.run`, with the share of samples and the first time.
+    """

@@ -37,22 +37,27 @@ class PathSample(NamedTuple):
 class PathSource(Protocol):
     """Anything with ``sample(t) -> PathSample``."""
 
-    def sample(self, t: float) -> PathSample: ...
+    def sample(self, t: float) -> PathSample:
+        """The target's position [m], velocity [m/s] and acceleration [m/s^2] at time ``t`` [s]."""
+        ...
 
 
 Vec = tuple[float, ...]
 
 
 class FloatPath:
-    """Base of the paths whose maths is written in plain floats: :meth:`sample_tuple` defines the path
-    and :meth:`sample` wraps it in arrays, so inner loops in floats skip the arrays (see
-    :func:`float_sampler`)."""
+    """Base of the paths whose maths is written in plain floats.
+
+    :meth:`sample_tuple` defines the path and :meth:`sample` wraps it in arrays, so inner loops in floats skip the
+    arrays (see :func:`float_sampler`).
+    """
 
     def sample_tuple(self, t: float) -> tuple[Vec, Vec, Vec]:
         """(position, velocity, acceleration) at time t [s] as tuples of floats."""
         raise NotImplementedError
 
     def sample(self, t: float) -> PathSample:
+        """:meth:`sample_tuple` at time ``t`` [s] as a :class:`PathSample` of arrays [m, m/s, m/s^2]."""
         p, v, a = self.sample_tuple(t)
         return PathSample(np.array(p), np.array(v), np.array(a))
 
@@ -77,6 +82,7 @@ class LinePath(FloatPath):
         finite_float("line speed_m_s", self.speed_m_s, positive=True)
 
     def sample_tuple(self, t: float) -> tuple[Vec, Vec, Vec]:
+        """The line's point [m] at ``t`` [s], its constant velocity [m/s] and zero acceleration, as float tuples."""
         cx, sy = math.cos(self.angle_rad), math.sin(self.angle_rad)
         d, v = self.speed_m_s * t, self.speed_m_s
         return (self.start_m[0] + d * cx, self.start_m[1] + d * sy), (v * cx, v * sy), (0.0, 0.0)
@@ -94,6 +100,7 @@ class CallbackPath:
     dims: int = 2
 
     def sample(self, t: float) -> PathSample:
+        """The function's (position [m], velocity [m/s], acceleration [m/s^2]) at ``t`` [s], each checked."""
         try:
             p, v, a = self.function(t)
         except (TypeError, ValueError) as exc:
@@ -148,8 +155,10 @@ def _checked(source_name: str, s: object, t: float, dims: int) -> PathSample:
 
 
 def float_sampler(source: PathSource, dims: int) -> Callable[[float], tuple[Vec, Vec, Vec]]:
-    """``t -> (position, velocity, acceleration)`` as float sequences, with :func:`checked_sample`'s checks
-    and messages, for inner loops in plain floats (a :class:`FloatPath` skips the arrays)."""
+    """``t -> (position, velocity, acceleration)`` as float sequences, for inner loops in plain floats.
+
+    The samples get :func:`checked_sample`'s checks and messages (a :class:`FloatPath` skips the arrays).
+    """
     name = type(source).__name__
     if isinstance(source, FloatPath):
         fast = source.sample_tuple
@@ -169,8 +178,10 @@ def float_sampler(source: PathSource, dims: int) -> Callable[[float], tuple[Vec,
 
 
 def _valid_float_sample(p: Vec, v: Vec, a: Vec, dims: int) -> bool:
-    """A float sample of the right length with every entry finite (one sum: NaN and inf propagate; a
-    finite sample whose sum overflows takes the general check instead)."""
+    """Whether a float sample has the right length and every entry finite.
+
+    One sum checks them all: NaN and inf propagate; a finite sample whose sum overflows takes the general check instead.
+    """
     return len(p) == len(v) == len(a) == dims and math.isfinite(sum(p) + sum(v) + sum(a))
 
 
@@ -214,6 +225,7 @@ class CirclePath(FloatPath):
         finite_float("circle start_heading_rad", self.start_heading_rad)
 
     def sample_tuple(self, t: float) -> tuple[Vec, Vec, Vec]:
+        """The circle's point [m], velocity [m/s] and acceleration [m/s^2] at time ``t`` [s], as float tuples."""
         s = -1.0 if self.clockwise else 1.0
         r, w = self.radius_m, self.speed_m_s / self.radius_m
         h = self.start_heading_rad
@@ -280,6 +292,7 @@ class FigureEightPath(FloatPath):
         return cls(start_m, speed * period / (4.0 * math.pi), period, angle_rad)
 
     def sample_tuple(self, t: float) -> tuple[Vec, Vec, Vec]:
+        """The eight's point [m], velocity [m/s] and acceleration [m/s^2] at time ``t`` [s], as float tuples."""
         a, w = self.half_width_m, 2.0 * math.pi / self.period_s
         s1, c1, s2, c2 = math.sin(w * t), math.cos(w * t), math.sin(2.0 * w * t), math.cos(2.0 * w * t)
         lp = (a * s1, 0.5 * a * s2)
@@ -336,6 +349,7 @@ class SplinePath:
         self._d2 = self._spline.derivative(2)
 
     def sample(self, t: float) -> PathSample:
+        """The spline's position [m], velocity [m/s] and acceleration [m/s^2] at ``t`` [s]; at rest beyond its ends."""
         tc = min(max(t, float(self.times_s[0])), float(self.times_s[-1]))
         if tc != t:
             z = np.zeros(self.waypoints_m.shape[1])
@@ -391,6 +405,7 @@ class OnlinePath:
         self.seed = seed
 
     def sample(self, t: float) -> PathSample:
+        """The target's position [m], velocity [m/s] and acceleration [m/s^2] at ``t`` [s], in closed form."""
         w, ph, amp = self._omega, self._phase, self._amp
         vel = self._mean_velocity + np.sum(amp * (np.sin(w * t + ph) - np.sin(ph)), axis=1)
         acc = np.sum(amp * w * np.cos(w * t + ph), axis=1)
@@ -403,7 +418,9 @@ class OnlinePath:
 
 
 class WigglePath:
-    """A path with a fast sinusoidal component added, as a hand's tremor or a sensor's oscillation:
+    """A path with a fast sinusoidal component added, as a hand's tremor or a sensor's oscillation.
+
+    The path is::
 
         p(t) = p_base(t) + A sin(2 pi f t) d,   d a unit direction (planar, in the world frame)
 
@@ -425,6 +442,7 @@ class WigglePath:
         self.direction = d / norm
 
     def sample(self, t: float) -> PathSample:
+        """The base's sample at ``t`` [s] plus the sinusoid and its two derivatives [m, m/s, m/s^2]."""
         s = self.base.sample(t)
         w = 2.0 * math.pi * self.frequency_hz
         a, d = self.amplitude_m, np.zeros(len(s.position))
@@ -437,8 +455,10 @@ class WigglePath:
 
 
 class StepPath:
-    """A path whose target jumps by ``offset_m`` at ``time_s`` (the velocity and acceleration are the base's:
-    a step is what a sensor reports when the tracked object is re-detected elsewhere).
+    """A path whose target jumps by ``offset_m`` at ``time_s``.
+
+    The velocity and acceleration are the base's: a step is what a sensor reports when the tracked object is re-detected
+    elsewhere.
 
     Args:
         base: the path before and (shifted) after the step.
@@ -452,6 +472,7 @@ class StepPath:
         self.time_s = finite_float("step time_s", time_s, nonnegative=True)
 
     def sample(self, t: float) -> PathSample:
+        """The base's sample at ``t`` [s], its position shifted by ``offset_m`` [m] from ``time_s`` on."""
         s = self.base.sample(t)
         if t < self.time_s:
             return s
