@@ -45,8 +45,10 @@ def _pc_offset(robot: MobileManipulator) -> FloatArray:
 
 
 def to_paper(robot: MobileManipulator, coords: FloatArray) -> FloatArray:
-    """(xc, yc, phi, theta_r, theta_l) from mobman's minimal coordinates (rows of a 2-D ``coords``
-    one by one)."""
+    """(xc, yc, phi, theta_r, theta_l) from mobman's minimal coordinates.
+
+    The rows of a 2-D ``coords`` are converted one by one.
+    """
     x, y, phi = coords[..., 0], coords[..., 1], coords[..., 2]
     pc = se2.platform_to_world(x, y, phi, _pc_offset(robot))
     wr, wl = coords[..., robot.wheel_v_indices[0]], coords[..., robot.wheel_v_indices[1]]

@@ -93,8 +93,10 @@ class PlanarTwoLinkArm:
         return self.l1 * self.l2
 
     def inverse(self, target_m: FloatArray, elbow_sign: float) -> FloatArray | None:
-        """Joint angles placing the end effector at ``target_m`` (arm base frame) on the elbow branch
-        ``sign(theta_2) = elbow_sign``; ``None`` when the target is out of reach."""
+        """Joint angles placing the end effector at ``target_m`` (arm base frame) on the given elbow branch.
+
+        The branch is ``sign(theta_2) = elbow_sign``; ``None`` when the target is out of reach.
+        """
         theta = self.inverse_xy(float(target_m[0]), float(target_m[1]), elbow_sign)
         return None if theta is None else np.array(theta)
 
@@ -108,8 +110,10 @@ class PlanarTwoLinkArm:
         return math.atan2(y, x) - math.atan2(l2 * math.sin(t2), l1 + l2 * math.cos(t2)), t2
 
     def inverse_batch(self, targets_m: FloatArray, elbow_sign: float) -> FloatArray:
-        """:meth:`inverse` for (N, 2) targets at once, (N, 2) angles; targets out of reach by rounding
-        only are put on the workspace boundary (callers check the reach first)."""
+        """:meth:`inverse` for (N, 2) targets at once, (N, 2) angles.
+
+        Targets out of reach by rounding only are put on the workspace boundary (callers check the reach first).
+        """
         x, y = targets_m[:, 0], targets_m[:, 1]
         l1, l2 = self.l1, self.l2
         cos_t2 = np.clip((x * x + y * y - l1 * l1 - l2 * l2) / (2.0 * l1 * l2), -1.0, 1.0)
@@ -124,8 +128,10 @@ class PlanarTwoLinkArm:
         )
 
     def joint_rates_batch(self, theta: FloatArray, ee_rates: FloatArray) -> FloatArray:
-        """Joint rates theta' with J(theta) theta' = p' for (N, 2) angles and end-effector rates [m/s];
-        the least-norm solution where the arm is singular (sin theta_2 = 0)."""
+        """Joint rates theta' with J(theta) theta' = p' for (N, 2) angles and end-effector rates [m/s].
+
+        Where the arm is singular (sin theta_2 = 0) they are the least-norm solution.
+        """
         t1, t12 = theta[:, 0], theta[:, 0] + theta[:, 1]
         j00 = -self.l1 * np.sin(t1) - self.l2 * np.sin(t12)
         j01 = -self.l2 * np.sin(t12)

@@ -110,8 +110,11 @@ def reference_point_regularity(robot: MobileManipulator, reference_point_m: Arra
 
 
 def reference_point_sigma_min(robot: MobileManipulator, reference_point_m: ArrayLike) -> float:
-    """sigma_min(Phi_r) = r kappa / sqrt 2 [m/rad]: the smallest singular value of Pr's block of Phi (its rows
-    over the wheel rates), an upper bound of sigma_min(Phi) (module docstring)."""
+    """sigma_min(Phi_r) = r kappa / sqrt 2 [m/rad]: the smallest singular value of Pr's block of Phi.
+
+    That block is Pr's rows of Phi over the wheel rates; its sigma_min is an upper bound of sigma_min(Phi) (module
+    docstring).
+    """
     return robot.drive.wheel_radius_m / math.sqrt(2.0) * reference_point_regularity(robot, reference_point_m)
 
 
@@ -197,8 +200,11 @@ def _regularity_message(robot: MobileManipulator, pr: FloatArray, kappa: float, 
 
 
 def _search_box(robot: MobileManipulator, margin: float) -> tuple[FloatArray, FloatArray]:
-    """(lower, upper) of the numeric search: the URDF's position limits with ``margin`` of each bounded joint's
-    range kept free at both ends, [-pi, pi] for the unbounded ones [rad or m]."""
+    """(lower, upper) of the numeric search [rad or m].
+
+    The URDF's position limits with ``margin`` of each bounded joint's range kept free at both ends, [-pi, pi] for the
+    unbounded ones.
+    """
     m = robot.model
     lo, hi = [], []
     for name in robot.arm_joint_names:
@@ -237,8 +243,11 @@ class _ArmSearch:
         return reference_point_regularity(self.robot, self.end_effector(x)[:2])
 
     def maximize(self, x0: FloatArray, z_goal: float, kappa_min: float) -> tuple[FloatArray, str]:
-        """SLSQP from ``x0``: max w with the end-effector height at ``z_goal`` [m] and, when ``kappa_min`` > 0,
-        kappa(Pr) >= ``kappa_min``; the result clipped into the box, and the optimizer's message."""
+        """SLSQP from ``x0``: max w with the end-effector height at ``z_goal`` [m].
+
+        When ``kappa_min`` > 0, also kappa(Pr) >= ``kappa_min``. Returns the result clipped into the box, and the
+        optimizer's message.
+        """
         from scipy.optimize import minimize
 
         scale = max(self.w(x0), 1e-6)
