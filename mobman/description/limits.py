@@ -100,8 +100,10 @@ class JointLimits:
                 raise InputError(f"joint '{j}': lower position limit {lo} is above its upper limit {hi}")
 
     def arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """(effort, velocity, lower, upper) as float arrays in nu's order, +inf (or -inf for lower) where
-        there is no limit; units as the attributes."""
+        """(effort, velocity, lower, upper) as float arrays in nu's order; units as the attributes.
+
+        Where there is no limit the entry is +inf (-inf for lower).
+        """
 
         def arr(values: tuple[float | None, ...], missing: float) -> FloatArray:
             return np.array([missing if x is None else x for x in values], dtype=float)
@@ -167,9 +169,9 @@ class RobotLimits:
             raise InputError(f"platform must be a PlatformLimits, got {type(self.platform).__name__}")
 
     def as_metadata(self) -> dict[str, Any]:
-        """The limits as plain JSON data, in the attributes' units:
+        """The limits as plain JSON data, in the attributes' units.
 
-        ``{"joint_names": [...], "effort": [...], "velocity": [...], "lower": [...], "upper": [...],
+        The data is ``{"joint_names": [...], "effort": [...], "velocity": [...], "lower": [...], "upper": [...],
         "platform": {"linear_speed_m_s": ..., ...}}``, with None (JSON null) where there is no limit.
         """
         j = self.joints
@@ -226,9 +228,10 @@ def urdf_limits(
     upper: Mapping[str, float | None] | None = None,
     platform: PlatformLimits | None = None,
 ) -> RobotLimits:
-    """The limits in the robot's URDF (through its Pinocchio model: effortLimit, velocityLimit,
-    lower/upperPositionLimit) for the joints of nu, with the user's overrides by joint name
-    (a value replaces the URDF's, None removes the limit).
+    """The limits in the robot's URDF for the joints of nu, with the user's overrides by joint name.
+
+    The URDF's limits are read through its Pinocchio model (effortLimit, velocityLimit, lower/upperPositionLimit); an
+    override's value replaces the URDF's, None removes the limit.
 
     Effort or velocity values of the model that are <= 0, not finite or above 1e10, and position
     limits that are not finite or above 1e10 in magnitude, are what Pinocchio stores where the URDF

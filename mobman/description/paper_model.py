@@ -1,5 +1,6 @@
-"""The seed's own closed-form model of the platform, from its parameters (seed eq. 7, 13 and the
-basis S after eq. 13), in the seed's coordinates q = (xc, yc, phi, theta_r, theta_l).
+"""The seed's own closed-form model of the platform, in the seed's coordinates q = (xc, yc, phi, theta_r, theta_l).
+
+It is built from the platform's parameters (seed eq. 7, 13 and the basis S after eq. 13).
 
 These are the formulas as the seed prints them (``printed_*``) and as they are consistent with
 (xc, yc) = Pc and real wheel bodies (``consistent_*``); see the erratum in

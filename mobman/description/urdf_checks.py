@@ -91,7 +91,8 @@ class _Reader:
     def token(self, path: str, where: str, tok: str, *, single: bool) -> float:
         """One number, as urdfdom and yourdfpy both read it: a plain decimal, finite, within +-1e6.
 
-        ``where`` is 'attribute a="..."'; messages quote the token too when it is one of several."""
+        ``where`` is 'attribute a="..."'; messages quote the token too when it is one of several.
+        """
         what = where if single else f"{where}: {tok}"
         if tok.isascii() and "_" not in tok:  # float() also takes '1_0' and non-ASCII digits; urdfdom does not
             try:

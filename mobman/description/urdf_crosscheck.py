@@ -1,5 +1,7 @@
-"""An independent reading of a URDF (yourdfpy) compared with the model Pinocchio built from it
-(:func:`cross_check`): whatever the C++ parser drops or repairs silently is refused."""
+"""An independent reading of a URDF (yourdfpy) compared with the model Pinocchio built from it.
+
+Whatever the C++ parser drops or repairs silently is refused (:func:`cross_check`).
+"""
 
 from __future__ import annotations
 
@@ -264,8 +266,10 @@ def _compare_bodies(
 
 
 def _first_pose_mismatch(have: FloatArray, want: FloatArray) -> int:
-    """Index of the first of the stacked homogeneous transforms (k, 4, 4) that differ by more than
-    CROSS_CHECK_RTOL (rotation entries absolutely, translations relative to max(1 m, |t|)), else -1."""
+    """Index of the first of the stacked homogeneous transforms (k, 4, 4) that differ, else -1.
+
+    They differ by more than CROSS_CHECK_RTOL: rotation entries absolutely, translations relative to max(1 m, |t|).
+    """
     if not len(have):
         return -1
     scale = np.maximum(1.0, np.maximum(np.abs(have[:, :3, 3]), np.abs(want[:, :3, 3])).max(axis=1))

@@ -1,5 +1,7 @@
-"""Console output of C++ code (Pinocchio's URDF parser), captured at the file-descriptor level so that it
-becomes part of an error or a warning instead of console noise (:class:`ParserOutput`)."""
+"""Console output of C++ code (Pinocchio's URDF parser), captured at the file-descriptor level.
+
+The output becomes part of an error or a warning instead of console noise (:class:`ParserOutput`).
+"""
 
 from __future__ import annotations
 
@@ -79,6 +81,7 @@ class ParserOutput:
 
     @contextlib.contextmanager
     def capture(self) -> Iterator[None]:
+        """Run the block with the file descriptors 1 and 2 captured; the output is kept for :meth:`text`."""
         with _CAPTURE_LOCK:
             _flush_python_streams()
             _flush_c_streams()
