@@ -1,8 +1,10 @@
-"""Simulation: options (:mod:`.options`), plants and the RK4 integrator (:mod:`.plants`,
-:mod:`.integrators`; the MuJoCo plant in :mod:`.mujoco`), faults (:mod:`.faults`), what the controller
-measures (:mod:`.sensing`), the torque or velocity interface (:mod:`.actuation`), the inspectable :class:`Simulation`
-(:mod:`.runner`) and its two loops (:mod:`.paper_loop`, :mod:`.full_loop`), logs (:mod:`.logs`),
-results and their metrics (:mod:`.results`, :mod:`.metrics`).
+"""Simulation: the options, plants, loops, logs and results of a run.
+
+Options (:mod:`.options`), plants and the RK4 integrator (:mod:`.plants`, :mod:`.integrators`; the MuJoCo plant in
+:mod:`.mujoco`), faults (:mod:`.faults`), what the controller measures (:mod:`.sensing`), the torque or velocity
+interface (:mod:`.actuation`), the inspectable :class:`Simulation` (:mod:`.runner`) and its two loops
+(:mod:`.paper_loop`, :mod:`.full_loop`), logs (:mod:`.logs`), results and their metrics (:mod:`.results`,
+:mod:`.metrics`).
 """
 
 from mobman.sim.actuation import ActuationOptions

@@ -52,9 +52,11 @@ class Faults:
 
     @property
     def noisy(self) -> bool:
+        """True when the measured coordinates or rates get noise (``coordinate_noise`` or ``rate_noise`` > 0)."""
         return self.coordinate_noise > 0.0 or self.rate_noise > 0.0
 
     def describe(self) -> str:
+        """The faults in words, separated by semicolons ("nominal" when there is none)."""
         parts = []
         if self.coordinate_noise or self.rate_noise:
             parts.append(f"sensor noise {self.coordinate_noise:g} m|rad, {self.rate_noise:g} rad/s")
@@ -97,6 +99,8 @@ def controller_robot(robot: MobileManipulator, faults: Faults) -> MobileManipula
 
 
 def torque_limits(robot: MobileManipulator) -> FloatArray:
-    """URDF effort limits of the actuated joints in the order of nu [N m or N]; inf where none is given
-    (the efforts of :func:`mobman.description.limits.urdf_limits`)."""
+    """URDF effort limits of the actuated joints in the order of nu [N m or N]; inf where none is given.
+
+    They are the efforts of :func:`mobman.description.limits.urdf_limits`.
+    """
     return urdf_limits(robot).joints.arrays()[0]

@@ -43,8 +43,11 @@ def rk4_step(
 
 
 def rk4(rate: Callable[[FloatArray], FloatArray], x: FloatArray, dt: float) -> FloatArray:
-    """One classical RK4 step of length ``dt`` for x' = rate(x) (the one Python home of the scheme;
-    the paper-mode closed form and the compiled kernels restate it, pinned by parity tests)."""
+    """One classical RK4 step of length ``dt`` for x' = rate(x).
+
+    This is the one Python home of the scheme; the paper-mode closed form and the compiled kernels restate it, pinned by
+    parity tests.
+    """
     h2 = 0.5 * dt
     k1 = rate(x)
     k2 = rate(x + h2 * k1)

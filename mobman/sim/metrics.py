@@ -1,5 +1,4 @@
-"""Summary numbers of a run: tracking error, backward motion of P0, manipulability, efforts, limits,
-clearances."""
+"""Summary numbers of a run: tracking error, backward motion of P0, manipulability, efforts, limits, clearances."""
 
 from __future__ import annotations
 
@@ -71,8 +70,10 @@ def effort_units(result: SimulationResult) -> tuple[str, ...]:
 
 
 def peak_efforts(tau: FloatArray, units: Sequence[str]) -> dict[str, float | None]:
-    """The largest |tau| [N m] over the columns of unit "N m" and [N] over those of unit "N", keyed by unit
-    (None for a unit no column has, NaN for an empty log); ``tau`` is (N, n), ``units`` (n,)."""
+    """The largest |tau| [N m] over the columns of unit "N m" and [N] over those of unit "N", keyed by unit.
+
+    None for a unit no column has, NaN for an empty log; ``tau`` is (N, n), ``units`` (n,).
+    """
     if tau.ndim != 2 or tau.shape[1] != len(units):
         raise InputError(f"tau of shape {tau.shape} does not match {len(units)} units")
     unknown = sorted(set(units) - {TORQUE_UNIT, FORCE_UNIT})
@@ -123,9 +124,11 @@ class RunSummary:
     peak_force_n: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
+        """The fields by name, as a dict (units as the attributes)."""
         return asdict(self)
 
     def line(self) -> str:
+        """The summary on one line: Pr errors [m], P0's backward motion [s], manipulability [%], peak efforts."""
         start = "" if self.backward_motion_start_s is None else f" from t = {self.backward_motion_start_s:.3f} s"
         return (
             f"{self.name}: Pr error final {self.final_error_m:.2e} m, max after {self.settle_time_s:g} s "

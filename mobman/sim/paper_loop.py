@@ -163,8 +163,11 @@ def _paper_log(
     base_from_wheels: FloatArray,
     raw: dict[str, FloatArray],
 ) -> dict[str, FloatArray]:
-    """The named paper-mode log from the raw columns, vectorized: the kinematic arm's angles and rates are
-    derived here, from the target and the platform pose, as the loop placed the end effector."""
+    """The named paper-mode log from the raw columns, vectorized.
+
+    The kinematic arm's angles and rates are derived here, from the target and the platform pose, as the loop placed the
+    end effector.
+    """
     n = len(raw["t"])
     platform = robot.platform_only()
     pc = np.zeros((n, platform.nv))

@@ -76,6 +76,7 @@ class SensingOptions:
         return self == SensingOptions(seed=self.seed)
 
     def describe(self) -> str:
+        """The sensing in words, separated by semicolons ("exact" when nothing departs from the true state)."""
         parts = []
         if self.wheel_encoder_resolution_rad or self.arm_encoder_resolution:
             parts.append(
@@ -99,8 +100,10 @@ def quantize(values: FloatArray, resolution: FloatArray) -> FloatArray:
 
 
 def odometry_step(pose: FloatArray, wheel_increment_rad: FloatArray, base_from_wheels: FloatArray) -> FloatArray:
-    """The pose (x, y, heading) after the wheels turned by ``wheel_increment_rad`` (right, left):
-    (ds, 0, dtheta) = G dphi, and the platform moves ds along the mid-period heading."""
+    """The pose (x, y, heading) after the wheels turned by ``wheel_increment_rad`` (right, left).
+
+    With (ds, 0, dtheta) = G dphi, the platform moves ds along the mid-period heading.
+    """
     ds, _, dtheta = base_from_wheels @ wheel_increment_rad
     mid = pose[2] + 0.5 * dtheta
     dx, dy = se2.rotate_xy(math.cos(mid), math.sin(mid), ds, 0.0)
@@ -176,8 +179,11 @@ class Sensor:
 
 
 def pose_error(estimate: FloatArray, truth: FloatArray) -> FloatArray:
-    """Per row: the distance [m] between estimated and true platform positions, and the heading error
-    wrapped to (-pi, pi] [rad]; ``estimate`` and ``truth`` are (N, 3) poses."""
+    """Per row: the position error [m] and the heading error [rad] of estimated against true platform poses.
+
+    The position error is the distance between the positions; the heading error is wrapped to (-pi, pi]. ``estimate``
+    and ``truth`` are (N, 3) poses.
+    """
     d = np.hypot(estimate[:, 0] - truth[:, 0], estimate[:, 1] - truth[:, 1])
     heading = np.angle(np.exp(1j * (estimate[:, 2] - truth[:, 2])))
     return np.column_stack([d, heading])

@@ -81,8 +81,9 @@ class MujocoPlant:
 
     # ------------------------------------------------------------------ set the state
     def reset(self, coords: FloatArray, nu: FloatArray) -> None:
-        """Put the platform at (x, y, heading) = ``coords[:3]`` on the floor, the joints at
-        ``coords[3:]``, moving with ``nu`` (the platform rolling: its twist ``base_from_wheels @ nu[:2]``).
+        """Put the platform at (x, y, heading) = ``coords[:3]``, the joints at ``coords[3:]``, moving with ``nu``.
+
+        The platform stands on the floor and rolls: its twist is ``base_from_wheels @ nu[:2]``.
 
         First the robot, its joints locked at ``coords[3:]`` (the model's inactive joint locks, joint
         limits off), settles on its contacts at rest for :data:`SETTLE_S`; then x, y, heading and the
@@ -112,8 +113,10 @@ class MujocoPlant:
         mj.mj_forward(m, d)
 
     def _settle(self, coords: FloatArray) -> tuple[float, FloatArray]:
-        """The height [m] of P and its orientation (w, x, y, z) in W after the robot, rigid at
-        ``coords[3:]``, has rested on its contacts for :data:`SETTLE_S`, turned to ``coords[2]``."""
+        """The height [m] of P and its orientation (w, x, y, z) in W after the robot has settled.
+
+        The robot, rigid at ``coords[3:]``, rests on its contacts for :data:`SETTLE_S`, turned to ``coords[2]``.
+        """
         mj, m, d = self._mj, self.model, self.data
         holds = self.mujoco_model.joint_holds
         mj.mj_resetData(m, d)
@@ -143,8 +146,11 @@ class MujocoPlant:
 
     # ------------------------------------------------------------------ read the state
     def state(self) -> tuple[FloatArray, FloatArray]:
-        """(coords, nu) now, fresh arrays: x, y [m], heading [rad] of P in W, the joint values
-        [rad, m] in Pinocchio's velocity order; the wheel and arm joint rates [rad/s, m/s]."""
+        """(coords, nu) now, fresh arrays.
+
+        coords: x, y [m], heading [rad] of P in W, the joint values [rad, m] in Pinocchio's velocity order; nu: the
+        wheel and arm joint rates [rad/s, m/s].
+        """
         qpos = self._qpos
         coords: FloatArray = qpos[self._coords_from]
         w, x, y, z = qpos[3], qpos[4], qpos[5], qpos[6]
@@ -155,8 +161,10 @@ class MujocoPlant:
         return coords, nu
 
     def base_twist(self) -> FloatArray:
-        """The platform's true (forward [m/s], lateral [m/s], yaw rate [rad/s]): the velocity of P's
-        origin and its angular velocity about P's z axis, in P."""
+        """The platform's true (forward [m/s], lateral [m/s], yaw rate [rad/s]), in P.
+
+        These are the velocity of P's origin and its angular velocity about P's z axis.
+        """
         qpos, qvel = self._qpos, self._qvel
         w, x, y, z = qpos[3], qpos[4], qpos[5], qpos[6]
         vx, vy, vz = qvel[0], qvel[1], qvel[2]
@@ -167,10 +175,11 @@ class MujocoPlant:
 
     # ------------------------------------------------------------------ advance
     def step(self, tau: FloatArray, dt: float, substeps: int) -> bool:
-        """Hold the actuator torques ``tau`` (order of nu [N m or N], unclipped) for ``substeps`` MuJoCo
-        steps, which must make ``dt`` [s]; False when qpos or qvel are not finite or beyond
-        :data:`mobman.sim.options.DIVERGENCE_BOUND`, or when MuJoCo refused a torque (NaN, infinite
-        or beyond 1e10: it then applies zero instead).
+        """Hold the torques ``tau`` for ``substeps`` MuJoCo steps, which must make ``dt`` [s]; False on failure.
+
+        ``tau`` holds the actuator torques in the order of nu [N m or N], unclipped. The step fails when qpos or
+        qvel are not finite or beyond :data:`mobman.sim.options.DIVERGENCE_BOUND`, or when MuJoCo refused a
+        torque (NaN, infinite or beyond 1e10: it then applies zero instead).
 
         Raises:
             InputError: ``timestep * substeps`` differs from ``dt`` by more than :data:`DT_RTOL`
