@@ -1,2 +1,1 @@
-"""Studies built on simulations: the paper's scenarios, the dynamic-interaction and robustness
-studies, and parameter sweeps."""
+"""Studies built on simulations: the paper's scenarios, the dynamic-interaction and robustness studies, and sweeps."""

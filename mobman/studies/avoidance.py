@@ -59,6 +59,7 @@ class AvoidanceRow:
     completed: bool
 
     def as_dict(self) -> dict[str, Any]:
+        """The row's fields by name, as a dict (units as the attributes)."""
         return asdict(self)
 
 
@@ -74,8 +75,10 @@ def build_case(
 
 
 def law_median_us(sim: Simulation, result: SimulationResult, n: int = LATENCY_SAMPLES) -> float:
-    """The median wall time [us] of ``sim``'s law at ``n`` states of ``result`` spread over the run (after one
-    untimed call at each)."""
+    """The median wall time [us] of ``sim``'s law at ``n`` states of ``result`` spread over the run.
+
+    Each state gets one untimed call first.
+    """
     path = named_path("circle", whole_body_setup("tiago").start_point(), speed_m_s=0.3)
     law = sim.controller
     times = []

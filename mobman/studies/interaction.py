@@ -53,6 +53,7 @@ class InteractionRow:
     failed_at_s: float | None
 
     def as_dict(self) -> dict[str, Any]:
+        """The row's fields by name, as a dict (units as the attributes)."""
         return asdict(self)
 
 

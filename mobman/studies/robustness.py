@@ -58,6 +58,7 @@ class FaultRow:
     failed_at_s: float | None
 
     def as_dict(self) -> dict[str, Any]:
+        """The row's fields by name, as a dict (units as the attributes)."""
         return asdict(self)
 
 
@@ -119,8 +120,10 @@ def fault_study(
 
 
 def fault_table(rows: list[FaultRow], settle_s: float = 2.0) -> str:
-    """A Markdown table of the rows: the peak effort as a torque [N m] (revolute and continuous joints) and,
-    for a robot with a prismatic joint, as a force [N]."""
+    """A Markdown table of the rows, with the peak effort as a torque [N m] and, if needed, as a force [N].
+
+    The torque covers revolute and continuous joints; the force column is there for a robot with a prismatic joint.
+    """
     force = any(r.peak_force_n is not None for r in rows)
     header = ["case", f"EE RMS after {settle_s:g} s [m]", "EE max [m]", "Pr RMS [m]", "min w / w_max"]
     header += [f"peak torque [{TORQUE_UNIT}]"] + ([f"peak force [{FORCE_UNIT}]"] if force else []) + ["outcome"]

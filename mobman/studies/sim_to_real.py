@@ -1,5 +1,6 @@
-"""Toward the real robot: the same controllers on mobman's exact plant and on an independent MuJoCo
-plant, through torques or a velocity interface, with exact sensing or wheel odometry.
+"""Toward the real robot: the same controllers on mobman's exact plant and on an independent MuJoCo plant.
+
+They run through torques or a velocity interface, with exact sensing or wheel odometry.
 
 Two cases:
 
@@ -86,6 +87,7 @@ class SimToRealRow:
     failed_at_s: float | None
 
     def as_dict(self) -> dict[str, Any]:
+        """The row's fields by name, as a dict (units as the attributes)."""
         return asdict(self)
 
 

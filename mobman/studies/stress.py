@@ -92,19 +92,24 @@ class StressRow:
     failed_at_s: float | None
 
     def as_dict(self) -> dict[str, Any]:
+        """The row's fields by name, as a dict (units as the attributes)."""
         return asdict(self)
 
     @property
     def outcome(self) -> str:
+        """How the run ended, in words: lost (and when [s]), within limits, or limits broken."""
         if self.failed_at_s is not None:
             return f"lost at {self.failed_at_s:.2f} s"
         return "within limits" if self.violations == 0 else "limits broken"
 
 
 def arm_excursions(arm_q: FloatArray, units: Sequence[str]) -> tuple[float, float | None]:
-    """The largest change from its start of a revolute arm joint [rad] and of a prismatic one [m] (None
-    without one), from the logged ``arm_q`` (N, n_arm) and the arm joints' effort units ("N" marks a
-    prismatic joint; :meth:`mobman.core.model.MobileManipulator.actuated_units`); NaN for an empty log."""
+    """The largest change from its start of a revolute arm joint [rad] and of a prismatic one [m].
+
+    The prismatic one is None without one; the values are NaN for an empty log. They come from the logged
+    ``arm_q`` (N, n_arm) and the arm joints' effort units ("N" marks a prismatic joint;
+    :meth:`mobman.core.model.MobileManipulator.actuated_units`).
+    """
     prismatic = np.array([u == FORCE_UNIT for u in units], dtype=bool)
     if arm_q.ndim != 2 or arm_q.shape[1] != prismatic.size:
         raise InputError(f"arm_q of shape {arm_q.shape} does not match {prismatic.size} arm joints")
@@ -147,8 +152,10 @@ def stress_study(
     scenarios: Sequence[tuple[str, str, float]] = SCENARIOS,
     laws: Sequence[str] | None = None,
 ) -> tuple[list[StressRow], dict[tuple[str, str], SimulationResult]]:
-    """The laws of :data:`LAWS` (``laws``: some of its keys; default all) on every scenario; the rows and
-    the runs (keyed by (scenario, law))."""
+    """The laws of :data:`LAWS` on every scenario; the rows and the runs (keyed by (scenario, law)).
+
+    ``laws`` picks some of its keys (default all).
+    """
     unknown = sorted(set(laws or ()) - set(LAWS))
     if unknown:
         raise InputError(f"unknown law(s) {unknown}; choose from {list(LAWS)}")
@@ -175,8 +182,10 @@ def stress_study(
 
 
 def stress_table(rows: Sequence[StressRow]) -> str:
-    """One Markdown table per scenario; the excursion of prismatic arm joints [m] has its own column when a
-    row has one."""
+    """One Markdown table per scenario.
+
+    The excursion of prismatic arm joints [m] has its own column when a row has one.
+    """
     prismatic = any(r.prismatic_excursion_m is not None for r in rows)
     header = ["law", "violations", "worst effort / limit", "worst rate / limit", f"EE RMS after {SETTLE_S:g} s [mm]"]
     header += ["EE max [mm]", "Pr RMS [mm]", "revolute excursion [rad]"]

@@ -45,8 +45,10 @@ def _normalize_parameters(raw: Any, sampling: str, mode: str) -> tuple[tuple[str
 
 
 def _split_settings(settings: Mapping[str, Any]) -> dict[str, Any]:
-    """Keyword settings of :meth:`SweepConfig.grid` and :meth:`SweepConfig.random` with the run-level
-    choices (``robot=``, ``path=``, ...) gathered into ``choices``."""
+    """Keyword settings of :meth:`SweepConfig.grid` and :meth:`SweepConfig.random`, run-level choices gathered.
+
+    The run-level choices (``robot=``, ``path=``, ...) go into ``choices``.
+    """
     out = {k: v for k, v in settings.items() if k not in CHOICE_KEYS}
     given = {k: v for k, v in settings.items() if k in CHOICE_KEYS}
     if given:
@@ -154,16 +156,21 @@ class SweepConfig:
 
     @classmethod
     def grid(cls, parameters: Mapping[str, Any], **settings: Any) -> SweepConfig:
-        """A grid sweep: ``parameters`` maps a name to a number, a list of values or
-        ``{"start", "stop", "step"}`` (stop included); ``settings`` are the other fields and, in full
-        mode, the run-level choices (``robot="tiago"``, ``path="circle"``, ...)."""
+        """A grid sweep.
+
+        ``parameters`` maps a name to a number, a list of values or ``{"start", "stop", "step"}`` (stop included);
+        ``settings`` are the other fields and, in full mode, the run-level choices (``robot="tiago"``,
+        ``path="circle"``, ...).
+        """
         return cls(parameters=tuple(parameters.items()), sampling="grid", **_split_settings(settings))
 
     @classmethod
     def random(cls, parameters: Mapping[str, Any], samples: int, seed: int = 0, **settings: Any) -> SweepConfig:
-        """A random sweep of ``samples`` points: ``parameters`` maps a name to a number (fixed) or
-        ``{"low", "high"}`` (uniform); ``settings`` are the other fields and, in full mode, the run-level
-        choices (``robot="tiago"``, ``path="circle"``, ...)."""
+        """A random sweep of ``samples`` points.
+
+        ``parameters`` maps a name to a number (fixed) or ``{"low", "high"}`` (uniform); ``settings`` are the other
+        fields and, in full mode, the run-level choices (``robot="tiago"``, ``path="circle"``, ...).
+        """
         return cls(
             parameters=tuple(parameters.items()), sampling="random", samples=samples, seed=seed,
             **_split_settings(settings),

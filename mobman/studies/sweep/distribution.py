@@ -1,5 +1,7 @@
-"""The distribution figure of a full-mode sweep: the end-effector error [m] against each varied parameter,
-with binned medians and 95th percentiles, and (random sampling) its empirical CDF."""
+"""The distribution figure of a full-mode sweep: the end-effector error [m] against each varied parameter.
+
+It shows binned medians and 95th percentiles, and (random sampling) the error's empirical CDF.
+"""
 
 from __future__ import annotations
 
@@ -25,9 +27,11 @@ _UNITS = {p.name: p.label for p in SPECS["full"]}
 def plot_distribution(
     rows: _Rows, path: str | Path, *, parameters: Sequence[str], random: bool, title: str = "sweep"
 ) -> Path:
-    """Draw the end-effector RMS error after settling [m] against each of ``parameters`` (one panel each:
-    the runs as dots coloured by outcome, the binned median and 95th percentile as lines, failed runs as
-    grey crosses along the top) and, when ``random``, its empirical CDF; return ``path``."""
+    """Draw the end-effector RMS error after settling [m] against each of ``parameters``; return ``path``.
+
+    One panel each: the runs as dots coloured by outcome, the binned median and 95th percentile as lines, failed runs as
+    grey crosses along the top; and, when ``random``, the error's empirical CDF.
+    """
     p = Path(path)
     fig, axes = _figure(len(parameters) + (1 if random or not parameters else 0))
     for ax, name in zip(axes, parameters):

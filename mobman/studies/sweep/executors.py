@@ -20,8 +20,10 @@ def check_workers(workers: int | None) -> None:
 
 
 def _process_pool(workers: int | None) -> tuple[cf.ProcessPoolExecutor, int]:
-    """A pool of ``workers`` processes (default: the number of CPUs), started by forkserver, or
-    spawn where forkserver is missing."""
+    """A pool of ``workers`` processes (default: the number of CPUs).
+
+    The processes are started by forkserver, or spawn where forkserver is missing.
+    """
     check_workers(workers)
     n = workers if workers is not None else (os.cpu_count() or 1)
     methods = multiprocessing.get_all_start_methods()
@@ -68,9 +70,10 @@ class Engine:
 
 @contextmanager
 def open_engine(executor: cf.Executor | None, workers: int | None, scheduler: str | None) -> Iterator[Engine]:
-    """The caller's ``executor`` (left running), else a client of the Dask ``scheduler`` (closed on
-    exit), else a local process pool of ``workers`` processes (shut down on exit, pending runs
-    cancelled).
+    """The caller's ``executor``, else a client of the Dask ``scheduler``, else a local process pool.
+
+    The caller's executor is left running; the Dask client is closed on exit; the pool of ``workers`` processes is shut
+    down on exit, pending runs cancelled.
 
     Raises:
         MobmanError: the Dask scheduler does not answer.

@@ -8,8 +8,11 @@ from mobman.errors import MobmanError
 
 
 def failure_cells(exc: MobmanError) -> dict[str, Any]:
-    """The cells of a ``failed`` row: the error's class, its message on one line, and the simulation time
-    of the failure [s] (``None`` when unknown)."""
+    """The cells of a ``failed`` row.
+
+    They are the error's class, its message on one line, and the simulation time of the failure [s] (``None`` when
+    unknown).
+    """
     t_fail = getattr(exc, "time_s", None)
     return {
         "status": "failed",

@@ -59,8 +59,10 @@ def plot_overview(rows: Sequence[Mapping[str, Any]], path: str | Path, *, title:
 
 
 def _panels(rows: _Rows) -> list[tuple[str, list[Mapping[str, Any]]]]:
-    """``(label, rows)`` of each panel: one per y_r [m] (left of the platform on top), or a single
-    panel when there are more than six values."""
+    """``(label, rows)`` of each panel: one per y_r [m] (left of the platform on top).
+
+    A single panel holds all rows when there are more than six values.
+    """
     y_values = sorted({r["y_r"] for r in rows})
     if 1 <= len(y_values) <= 6:
         groups = [(f"y_r = {y:g} m", [r for r in rows if r["y_r"] == y]) for y in y_values]
@@ -136,8 +138,10 @@ def _write_seconds(ax: Axes, grid: FloatArray, vmax: float) -> None:
 
 
 def _scatter(ax: Axes, group: _Rows, norm: Normalize) -> Collection:
-    """One dot per ok point at (path angle, x_r), coloured by its backward-motion duration [s];
-    failed points as crosses."""
+    """One dot per ok point at (path angle, x_r), coloured by its backward-motion duration [s].
+
+    Failed points are drawn as crosses.
+    """
     ok = [r for r in group if r["status"] == "ok"]
     bad = [r for r in group if r["status"] != "ok"]
     mappable = ax.scatter(

@@ -60,8 +60,11 @@ def robot_limits(robot: str) -> RobotLimits:
 
 
 def with_preferred(points: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """The full-mode ``points`` with their robot's preferred configuration (computed in this process, once per
-    robot) under the key ``"preferred"``, which :func:`run_full_point` then uses instead of its own."""
+    """The full-mode ``points`` with their robot's preferred configuration under the key ``"preferred"``.
+
+    The configuration is computed in this process, once per robot; :func:`run_full_point` then uses it instead of its
+    own.
+    """
     return [{**p, "preferred": robot_setup(str(p["robot"])).preferred} for p in points]
 
 
@@ -126,9 +129,11 @@ def run_full_point(point: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def full_simulation(values: Mapping[str, Any], setup: WholeBodySetup | None = None) -> Callable[[], Simulation]:
-    """What builds the whole-body simulation of ``values`` (a full-mode point's canonical values); the robot
-    comes from ``setup`` (default: the per-process cache), the path, gains, faults and interface from the
-    point."""
+    """What builds the whole-body simulation of ``values`` (a full-mode point's canonical values).
+
+    The robot comes from ``setup`` (default: the per-process cache), the path, gains, faults and interface from the
+    point.
+    """
     setup = setup if setup is not None else robot_setup(values["robot"])
     path = named_path(values["path"], setup.start_point(), speed_m_s=values["speed_m_s"], seed=values["path_seed"])
     options = SimulationOptions(
@@ -144,8 +149,11 @@ def full_simulation(values: Mapping[str, Any], setup: WholeBodySetup | None = No
 
 
 def full_metrics(result: SimulationResult, settle_time_s: float, limits: RobotLimits) -> dict[str, Any]:
-    """The cells of an ``ok`` full-mode row: errors after ``settle_time_s`` [m], manipulability, peak efforts
-    per joint group, the run judged against ``limits`` (the URDF's, whatever limits the run had)."""
+    """The cells of an ``ok`` full-mode row.
+
+    They are the errors after ``settle_time_s`` [m], manipulability, peak efforts per joint group, and the run judged
+    against ``limits`` (the URDF's, whatever limits the run had).
+    """
     ee_rms, ee_max, pr_rms = errors_after(result, settle_time_s)
     check = check_limits(result, limits)
     limited = result.log.get("limited")
@@ -175,8 +183,10 @@ def full_metrics(result: SimulationResult, settle_time_s: float, limits: RobotLi
 
 
 def group_peaks(result: SimulationResult) -> dict[str, float | None]:
-    """The largest |tau| of the wheels [N m], of the revolute arm joints [N m] and of the prismatic arm
-    joints [N] (``None`` for a group the robot does not have)."""
+    """The largest |tau| of the wheels [N m], of the revolute arm joints [N m] and of the prismatic arm joints [N].
+
+    ``None`` for a group the robot does not have.
+    """
     robot = result.robot
     if robot is None:
         raise MobmanError("peak efforts per joint group need the result's robot (a result loaded from disk has none)")

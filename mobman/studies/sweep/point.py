@@ -30,8 +30,11 @@ LOG_EVERY = 10
 
 
 def run_points(points: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """:func:`run_point` of each of ``points``, in order: one job of several points, which divides the
-    executor's cost per job (a Dask scheduler's and client's few milliseconds) among them."""
+    """:func:`run_point` of each of ``points``, in order: one job of several points.
+
+    A job of several points divides the executor's cost per job (a Dask scheduler's and client's few milliseconds) among
+    them.
+    """
     return [run_point(p) for p in points]
 
 
@@ -72,8 +75,10 @@ def run_point(point: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _simulate(values: Mapping[str, float], name: str) -> dict[str, Any]:
-    """Run the scenario of ``values`` (the point's parameters and run settings) and return the
-    status and metric cells of its row; ``name`` labels the run summary."""
+    """Run the scenario of ``values`` and return the status and metric cells of its row.
+
+    ``values`` are the point's parameters and run settings; ``name`` labels the run summary.
+    """
     robot = paper_robot()
     arm = PlanarTwoLinkArm.from_robot(robot)
     pr, theta = _start(robot, arm, values)
@@ -94,8 +99,9 @@ def _simulate(values: Mapping[str, float], name: str) -> dict[str, Any]:
 def _start(
     robot: MobileManipulator, arm: PlanarTwoLinkArm, values: Mapping[str, float]
 ) -> tuple[FloatArray, FloatArray]:
-    """Pr in the world frame [m] (the platform starts at the origin heading +X) and the arm joint
-    angles [rad] that put the end effector there (elbow-down branch, theta_2 < 0).
+    """Pr in the world frame [m] and the arm joint angles [rad] that put the end effector there.
+
+    The platform starts at the origin heading +X; the arm is on its elbow-down branch (theta_2 < 0).
 
     Raises:
         ReachError: Pr is out of the arm's reach.

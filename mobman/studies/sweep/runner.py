@@ -1,5 +1,7 @@
-"""Running a sweep: the points missing from the table go to an executor, their rows come back into
-the table as they finish, and the output directory is brought up to date."""
+"""Running a sweep: the points missing from the table go to an executor.
+
+Their rows come back into the table as they finish, and the output directory is brought up to date.
+"""
 
 from __future__ import annotations
 
@@ -79,15 +81,19 @@ class SweepResult:
         return comparable(self.rows)
 
     def statistics(self) -> dict[str, Quantiles]:
-        """Median, 95th percentile and worst value over the ``ok`` runs of each of :data:`STATISTICS_METRICS`
-        [m] (full mode; empty in paper mode)."""
+        """Median, 95th percentile and worst value [m] over the ``ok`` runs of each of :data:`STATISTICS_METRICS`.
+
+        Full mode only; empty in paper mode.
+        """
         if self.config.mode != "full":
             return {}
         return {m: quantiles([r[m] for r in self.rows if r["status"] == "ok"]) for m in STATISTICS_METRICS}
 
     def sensitivities(self, metric: str = EE_METRIC) -> dict[str, Sensitivity]:
-        """How ``metric`` (a full-mode metric column) depends on each varied parameter (full mode; empty in
-        paper mode)."""
+        """How ``metric`` (a full-mode metric column) depends on each varied parameter.
+
+        Full mode only; empty in paper mode.
+        """
         if self.config.mode != "full":
             return {}
         if metric not in FULL_METRIC_COLUMNS:
@@ -272,10 +278,12 @@ def _run_pending(
     progress: bool,
     batch: int = 1,
 ) -> list[dict[str, Any]]:
-    """Submit the ``pending`` points in jobs of ``batch`` points, append each row to ``csv_path`` (a table
-    of ``columns``) as its job finishes, and return the rows in completion order. The progress bar (shown
-    if ``progress``) counts ``total`` points, of which ``initial`` were done before. On any exception the
-    runs not started are cancelled."""
+    """Submit the ``pending`` points in jobs of ``batch`` points; return the rows in completion order.
+
+    Each row is appended to ``csv_path`` (a table of ``columns``) as its job finishes. The progress bar (shown if
+    ``progress``) counts ``total`` points, of which ``initial`` were done before. On any exception the runs not started
+    are cancelled.
+    """
     from tqdm.auto import tqdm
 
     finished: list[dict[str, Any]] = []

@@ -1,5 +1,6 @@
-"""What a sweep point is made of and what its table row holds: parameter names, defaults, columns, and
-the point's identifier, for both modes.
+"""What a sweep point is made of and what its table row holds, for both modes.
+
+Parameter names, defaults, columns, and the point's identifier.
 
 A *paper-mode* point is one run of the seed's paper case (the paper robot, its planar arm, a straight
 path); a *full-mode* point is one whole-body run of a named robot on a named path, with its gains and

@@ -1,5 +1,8 @@
-"""Distribution numbers of a sweep's table: quantiles of a metric over the ``ok`` runs, and its sensitivity to
-each varied parameter (binned quantiles and a rank correlation)."""
+"""Distribution numbers of a sweep's table.
+
+Quantiles of a metric over the ``ok`` runs, and its sensitivity to each varied parameter (binned quantiles and a rank
+correlation).
+"""
 
 from __future__ import annotations
 
@@ -30,6 +33,7 @@ class Quantiles:
     worst: float
 
     def as_dict(self) -> dict[str, float | int]:
+        """The count and the three quantiles by name (the quantiles in the metric's unit)."""
         return {"n": self.n, "median": self.median, "p95": self.p95, "worst": self.worst}
 
 
@@ -43,8 +47,10 @@ def quantiles(values: Sequence[float] | FloatArray) -> Quantiles:
 
 
 def metric_values(rows: _Rows, metric: str, parameter: str | None = None) -> tuple[FloatArray, FloatArray]:
-    """``(parameter values, metric values)`` of the ``ok`` rows with a finite metric (an empty first array
-    when ``parameter`` is None)."""
+    """``(parameter values, metric values)`` of the ``ok`` rows with a finite metric.
+
+    The first array is empty when ``parameter`` is None.
+    """
     ok = [r for r in rows if r.get("status") == "ok" and _finite(r.get(metric))]
     y = np.array([float(r[metric]) for r in ok], dtype=float)
     x = np.array([float(r[parameter]) for r in ok], dtype=float) if parameter is not None else np.zeros(0)
@@ -56,8 +62,10 @@ def _finite(value: Any) -> bool:
 
 
 def rank_correlation(x: FloatArray, y: FloatArray) -> float:
-    """Spearman's rank correlation of ``x`` and ``y`` (ties get their mean rank); NaN with fewer than three
-    pairs or a constant variable."""
+    """Spearman's rank correlation of ``x`` and ``y`` (ties get their mean rank).
+
+    NaN with fewer than three pairs or a constant variable.
+    """
     if x.shape != y.shape:
         raise InputError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
     if x.size < 3:
@@ -118,8 +126,11 @@ class Sensitivity:
 
 
 def sensitivity(rows: _Rows, parameter: str, metric: str = EE_METRIC, n_bins: int = 5) -> Sensitivity:
-    """The :class:`Sensitivity` of ``metric`` to ``parameter`` over the ``ok`` rows; a parameter with at most
-    ``n_bins`` distinct values gets one bin per value, else ``n_bins`` bins of (nearly) equal counts."""
+    """The :class:`Sensitivity` of ``metric`` to ``parameter`` over the ``ok`` rows.
+
+    A parameter with at most ``n_bins`` distinct values gets one bin per value, else ``n_bins`` bins of (nearly) equal
+    counts.
+    """
     if n_bins < 1:
         raise InputError(f"n_bins must be >= 1, got {n_bins}")
     x, y = metric_values(rows, metric, parameter)
@@ -136,15 +147,19 @@ def sensitivity(rows: _Rows, parameter: str, metric: str = EE_METRIC, n_bins: in
 
 
 def sensitivities(rows: _Rows, parameters: Sequence[str], metric: str = EE_METRIC) -> dict[str, Sensitivity]:
-    """The :class:`Sensitivity` of ``metric`` to each of ``parameters``, with the slopes of one joint
-    least-squares fit on all of them (``joint_slope``)."""
+    """The :class:`Sensitivity` of ``metric`` to each of ``parameters``.
+
+    Their ``joint_slope`` are the slopes of one joint least-squares fit on all of them.
+    """
     joint = joint_slopes(rows, parameters, metric)
     return {name: dataclasses.replace(sensitivity(rows, name, metric), joint_slope=joint[name]) for name in parameters}
 
 
 def joint_slopes(rows: _Rows, parameters: Sequence[str], metric: str = EE_METRIC) -> dict[str, float]:
-    """The coefficients of the least-squares fit ``metric ~ c + sum_k b_k parameter_k`` over the ``ok`` rows
-    [metric unit / parameter unit]; NaN for all when the fit is underdetermined."""
+    """The coefficients of the least-squares fit ``metric ~ c + sum_k b_k parameter_k`` over the ``ok`` rows.
+
+    The slopes are in [metric unit / parameter unit]; all are NaN when the fit is underdetermined.
+    """
     ok = [r for r in rows if r.get("status") == "ok" and _finite(r.get(metric))]
     if len(ok) <= len(parameters):
         return dict.fromkeys(parameters, math.nan)

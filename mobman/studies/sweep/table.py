@@ -1,5 +1,6 @@
-"""The sweep table ``results.csv``: typed reading, atomic rewriting, appending as runs finish, and
-the copies ``results_unused.csv`` and ``results.parquet``.
+"""The sweep table ``results.csv``: typed reading, atomic rewriting, appending as runs finish, and copies.
+
+The copies are ``results_unused.csv`` and ``results.parquet``.
 
 A paper-mode table has the columns :data:`COLUMNS`, a full-mode table :data:`FULL_COLUMNS`; the header
 tells which (:func:`table_mode`).
@@ -121,8 +122,10 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
 
 
 def write_table(path: Path, rows: Iterable[Mapping[str, Any]], columns: Sequence[str] | None = None) -> None:
-    """Write a whole table atomically (temporary file, then rename); ``columns`` default to those of the
-    first row (:data:`COLUMNS` when there is none)."""
+    """Write a whole table atomically (temporary file, then rename).
+
+    ``columns`` default to those of the first row (:data:`COLUMNS` when there is none).
+    """
     rows = list(rows)
     cols = tuple(columns) if columns is not None else (row_columns(rows[0]) if rows else COLUMNS)
     tmp = path.with_name(path.name + ".tmp")
@@ -134,8 +137,10 @@ def write_table(path: Path, rows: Iterable[Mapping[str, Any]], columns: Sequence
 
 
 class Appender:
-    """Appends rows to ``results.csv`` one at a time, flushed, so that an interrupted sweep keeps them;
-    ``columns`` are the table's (:data:`COLUMNS` or :data:`FULL_COLUMNS`)."""
+    """Appends rows to ``results.csv`` one at a time, flushed, so that an interrupted sweep keeps them.
+
+    ``columns`` are the table's (:data:`COLUMNS` or :data:`FULL_COLUMNS`).
+    """
 
     def __init__(self, path: Path, columns: Sequence[str] = COLUMNS):
         self.columns = tuple(columns)
@@ -163,14 +168,18 @@ class Appender:
 
 
 def comparable(rows: Iterable[Mapping[str, Any]], exclude: Sequence[str] = MACHINE_COLUMNS) -> list[tuple[str, ...]]:
-    """Rows as tuples of their CSV text without the ``exclude`` columns (default: the wall times): equal
-    for equal results (NaN included), whichever executor produced them."""
+    """Rows as tuples of their CSV text without the ``exclude`` columns (default: the wall times).
+
+    They are equal for equal results (NaN included), whichever executor produced them.
+    """
     return [tuple(_cells(r, [c for c in row_columns(r) if c not in exclude])) for r in rows]
 
 
 def keep_unused(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
-    """Add ``rows`` (of points the configuration no longer has) to the table at ``path``, replacing
-    the rows of the same points there; nothing is written when ``rows`` is empty."""
+    """Add ``rows`` (of points the configuration no longer has) to the table at ``path``.
+
+    They replace the rows of the same points there; nothing is written when ``rows`` is empty.
+    """
     if rows:
         columns = row_columns(rows[0])
         old = [r for r in read_table(path) if row_columns(r) == columns] if table_mode(path) else []
