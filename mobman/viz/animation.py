@@ -182,10 +182,12 @@ def notebook_display(
 
 
 def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
-    """Keyword arguments of :func:`export_html` for a simulated run: the robot, times, configurations,
-    the desired end-effector path, the traces of Pr, the end effector and Pc (planar traces are
-    drawn at the end effector's height, Pc on the ground), the run's title (robot and path) and the obstacles
-    of ``metadata["world"]``."""
+    """Keyword arguments of :func:`export_html` for a simulated run.
+
+    They are the robot, times, configurations, the desired end-effector path, the traces of Pr, the end effector and Pc
+    (planar traces are drawn at the end effector's height, Pc on the ground), the run's title (robot and path) and the
+    obstacles of ``metadata["world"]``.
+    """
     if result.robot is None:
         raise MobmanError(
             "this result carries no robot (loaded from disk?); pass it to mobman.viz.animation.export_html"

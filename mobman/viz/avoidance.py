@@ -29,8 +29,11 @@ def platform_clearance_m(result: SimulationResult) -> np.ndarray:
 
 
 def plot_avoidance(results: Mapping[str, SimulationResult], path: Path, margin_m: float = 0.05) -> Path:
-    """Top view (the end effector's path, each run's wheel-axle path, the footprint every second with avoidance)
-    beside the footprint's clearance to the obstacle over time, with the margin ``margin_m`` [m]."""
+    """Top view of the runs beside the footprint's clearance to the obstacle over time.
+
+    The top view shows the end effector's path, each run's wheel-axle path and the footprint every second with
+    avoidance; the clearance panel shows the margin ``margin_m`` [m].
+    """
     fig, (top, side) = _subplots(1, 2, figsize=(13.0, 5.6), gridspec_kw={"width_ratios": [1.15, 1.0]})
     first = next(iter(results.values()))
     _draw_obstacles(top, first)

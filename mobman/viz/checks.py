@@ -1,5 +1,8 @@
-"""Checks of an animation's inputs: every one raises :class:`mobman.errors.InputError` (or, for the
-output path, :class:`mobman.errors.MobmanError`) naming what is wrong, before any MeshCat server starts."""
+"""Checks of an animation's inputs, before any MeshCat server starts.
+
+Every one raises :class:`mobman.errors.InputError` (or, for the output path, :class:`mobman.errors.MobmanError`) naming
+what is wrong.
+"""
 
 from __future__ import annotations
 

@@ -46,16 +46,21 @@ def _short_label(res: SimulationResult) -> str:
 
 
 def _manipulability_pct(res: SimulationResult) -> FloatArray:
-    """w over the run's reference w (``metadata["max_manipulability"]``: the maximum for the planar arm, the
-    preferred posture's for a spatial arm; else the run's largest w) [%]."""
+    """w over the run's reference w [%].
+
+    The reference is ``metadata["max_manipulability"]`` (the maximum for the planar arm, the preferred posture's for a
+    spatial arm), else the run's largest w.
+    """
     w = res["manipulability"]
     w_ref = res.metadata.get("max_manipulability") or float(np.max(w))
     return np.asarray(100.0 * w / w_ref, dtype=float)
 
 
 def _percent_axis(ax: Any, curves: Sequence[FloatArray], min_span: float = MIN_PERCENT_SPAN) -> None:
-    """A y axis in percent that includes 100 % and spans at least ``min_span`` [%], with plain tick labels
-    (no offset, no scientific notation)."""
+    """A y axis in percent that includes 100 % and spans at least ``min_span`` [%].
+
+    Its tick labels are plain (no offset, no scientific notation).
+    """
     values = np.concatenate([np.asarray(c, dtype=float).ravel() for c in curves] + [np.array([100.0])])
     lo, hi = float(np.nanmin(values)), float(np.nanmax(values))
     pad = max(0.0, min_span - (hi - lo)) / 2.0 + 0.05 * max(hi - lo, min_span)
@@ -73,8 +78,11 @@ def _arm_prismatic(res: SimulationResult) -> NDArray[np.bool_] | None:
 
 
 def _platform_outline(res: SimulationResult) -> FloatArray | None:
-    """The platform outline in its frame, (K, 2) closed polygon [m]: the run's metadata (the paper robot's
-    chassis), else the footprint of the robot's visual geometry when the result carries its robot."""
+    """The platform outline in its frame, (K, 2) closed polygon [m].
+
+    From the run's metadata (the paper robot's chassis), else the footprint of the robot's visual geometry when the
+    result carries its robot.
+    """
     poly = res.metadata.get("platform_outline_m")
     if poly is not None:
         return np.asarray(poly, dtype=float)
@@ -124,9 +132,11 @@ OBSTACLE_COLOUR = "0.55"
 
 
 def _draw_obstacles(ax: Any, res: SimulationResult) -> int:
-    """The obstacles of ``res.metadata["world"]`` (the JSON format of
-    :func:`mobman.description.obstacles.load_world`) as filled floor shapes, one legend entry "obstacle";
-    returns how many were drawn."""
+    """The obstacles of ``res.metadata["world"]`` as filled floor shapes; returns how many were drawn.
+
+    The world is in the JSON format of :func:`mobman.description.obstacles.load_world`; the shapes share one legend
+    entry "obstacle".
+    """
     world = res.world
     if world is None:
         return 0
@@ -146,7 +156,8 @@ def plot_reference_point_paths(results: Sequence[SimulationResult], path: Path, 
     """Seed Fig. 3: desired and actual paths of Pr, with the platform drawn along the way.
 
     The actual Pr is a wide translucent band and the desired Pr a thin dashed line on top of it, so both
-    show where Pr has converged onto its path."""
+    show where Pr has converged onto its path.
+    """
     fig, axes = _subplots(1, len(results), figsize=(6.2 * len(results), 5.6), squeeze=False)
     for ax, res, col in zip(axes[0], results, _COLOURS):
         _draw_outlines(ax, res, outline_every_s)
@@ -190,8 +201,10 @@ def plot_p0_velocity(results: Sequence[SimulationResult], path: Path) -> Path:
 
 
 def plot_pc_trajectories(results: Sequence[SimulationResult], path: Path) -> Path:
-    """Seed Fig. 5: trajectory of Pc (solid) and P0 (dotted), all cases on one plot; the legend sits outside
-    the axes, so it covers no trajectory."""
+    """Seed Fig. 5: trajectory of Pc (solid) and P0 (dotted), all cases on one plot.
+
+    The legend sits outside the axes, so it covers no trajectory.
+    """
     fig, ax = _subplots(figsize=(8.6, 6.0))
     start_label = "start of Pc (t = 0)"
     for res, col in zip(results, _COLOURS):
@@ -210,7 +223,8 @@ def plot_manipulability(results: Sequence[SimulationResult], path: Path) -> Path
     """Seed Fig. 6: manipulability over time as a share of its maximum, all cases on one plot.
 
     The axis starts at 0 %, so a dip reads at its true size, and each case's lowest value is marked and
-    written on the plot."""
+    written on the plot.
+    """
     fig, ax = _subplots(figsize=(7.5, 4.2))
     w_max = results[0].metadata.get("max_manipulability") if results else None
     ref = f"maximum l1 l2 = {w_max:.4g} m^2" if w_max is not None else "largest w of the run"
@@ -283,11 +297,13 @@ def paper_figures(results: Sequence[SimulationResult], directory: str | Path) ->
 
 
 def plot_run_paths(result: SimulationResult, path: Path, outline_every_s: float = 1.0) -> Path:
-    """Top view of one run: the end effector's desired and actual path, Pr, Pc, platform outlines, and the
-    obstacles of ``result.metadata["world"]`` (grey floor shapes, "obstacle" in the legend).
+    """Top view of one run: the end effector's desired and actual path, Pr, Pc, platform outlines, obstacles.
+
+    The obstacles are those of ``result.metadata["world"]`` (grey floor shapes, "obstacle" in the legend).
 
     Drawn bottom to top: outlines, Pc, Pr as a wide translucent band, the end effector, and its desired
-    path as a thin dashed line, so that lines that coincide all stay visible."""
+    path as a thin dashed line, so that lines that coincide all stay visible.
+    """
     fig, ax = _subplots(figsize=(9.0, 6.2))
     _draw_outlines(ax, result, outline_every_s, colour="0.65")
     _draw_obstacles(ax, result)
@@ -348,8 +364,10 @@ def _prismatic_names(res: SimulationResult) -> list[str]:
 
 
 def _joint_motion(res: SimulationResult) -> tuple[FloatArray, FloatArray | None]:
-    """The largest change of a revolute arm joint from its start [rad] and of a prismatic one [m] (None
-    without one), per sample; without the robot every arm joint counts as revolute."""
+    """The largest change of a revolute arm joint from its start [rad] and of a prismatic one [m], per sample.
+
+    The prismatic one is None without one; without the robot every arm joint counts as revolute.
+    """
     moved = np.abs(res["arm_q"] - res["arm_q"][0])
     prismatic = _arm_prismatic(res)
     if prismatic is None or not prismatic.any():
@@ -358,10 +376,12 @@ def _joint_motion(res: SimulationResult) -> tuple[FloatArray, FloatArray | None]
 
 
 def plot_coordination(runs: Mapping[str, SimulationResult], path: Path) -> Path:
-    """How the work divides between arm and platform, one line per run: the arm's joint motion (largest
-    change of a revolute arm joint from its start [rad]; a prismatic joint such as TIAGo's torso in its own
-    panel [mm]), the platform's lag (distance of Pr from the end effector's (x, y)) and the manipulability
-    over its preferred value [%], against time."""
+    """How the work divides between arm and platform, one line per run, against time.
+
+    The panels show the arm's joint motion (largest change of a revolute arm joint from its start [rad]; a prismatic
+    joint such as TIAGo's torso in its own panel [mm]), the platform's lag (distance of Pr from the end effector's
+    (x, y)) and the manipulability over its preferred value [%].
+    """
     motions = {label: _joint_motion(res) for label, res in runs.items()}
     prismatic = any(m[1] is not None for m in motions.values())
     n = 4 if prismatic else 3

@@ -46,8 +46,10 @@ def visual_model(robot: MobileManipulator) -> Any:
 
 
 def geometry_boxes(geom_model: Any) -> list[tuple[int, FloatArray]]:
-    """(parent joint id, corners (8, 3) [m]) of the local bounding box of every geometry of ``geom_model``,
-    placed in its parent joint's frame; geometries without a finite bounding box are left out."""
+    """(parent joint id, corners (8, 3) [m]) of the local bounding box of every geometry of ``geom_model``.
+
+    The box is placed in its parent joint's frame; geometries without a finite bounding box are left out.
+    """
     boxes = []
     for go in geom_model.geometryObjects:
         shape = go.geometry
@@ -65,8 +67,9 @@ def geometry_boxes(geom_model: Any) -> list[tuple[int, FloatArray]]:
 
 
 def platform_footprint_m(robot: MobileManipulator, geom_model: Any = None) -> tuple[float, float, float, float]:
-    """(x_min, x_max, y_min, y_max) [m] in the platform frame of the visual geometry carried by the root
-    joint (``geom_model``: :func:`visual_model` of ``robot``, loaded when not given).
+    """(x_min, x_max, y_min, y_max) [m] in the platform frame of the visual geometry carried by the root joint.
+
+    ``geom_model`` is :func:`visual_model` of ``robot``, loaded when not given.
 
     Falls back to the rectangle spanned by the driving wheels (axle midpoint +- wheel radius
     along x, +- half-track along y) when the platform has no visual geometry.

@@ -75,8 +75,10 @@ def _meshcat_server() -> Iterator[Any]:
 
 
 def _name_elements(path: str, obj: Any) -> None:
-    """Give an object, its geometry and its material ids derived from the scene path (MeshCat draws
-    them from the clock), so the same run exports byte-identical pages."""
+    """Give an object, its geometry and its material ids derived from the scene path.
+
+    MeshCat draws them from the clock; derived ids make the same run export byte-identical pages.
+    """
     materials = getattr(obj, "materials", None) or [getattr(obj, "material", None)]
     elements = [("object", obj), ("geometry", getattr(obj, "geometry", None))]
     elements += [("material" if k == 0 else f"material{k}", m) for k, m in enumerate(materials)]
@@ -108,8 +110,10 @@ def send_scene(vis: Any, scene: Scene) -> None:
 
 
 def _clip(speed: float, key_times: FloatArray, positions: FloatArray) -> AnimationClip:
-    """A clip with one position track: ``positions`` (K, 3) at ``key_times`` (K,) [s of simulated time],
-    played at ``speed`` (three.js divides key times by the clip's fps)."""
+    """A clip with one position track: ``positions`` (K, 3) at ``key_times`` (K,) [s of simulated time].
+
+    It plays at ``speed`` (three.js divides key times by the clip's fps).
+    """
     clip = AnimationClip(fps=speed)
     clip.tracks["position"] = AnimationTrack("position", "vector3", key_times.tolist(), positions.tolist())
     return clip

@@ -1,5 +1,6 @@
-"""Pinocchio visual geometry as MeshCat objects: primitives, mesh files (STL, OBJ, Collada) and
-Pinocchio's own triangle meshes, in their URDF colours.
+"""Pinocchio visual geometry as MeshCat objects, in their URDF colours.
+
+Primitives, mesh files (STL, OBJ, Collada) and Pinocchio's own triangle meshes.
 
 STL and Collada meshes are sent as binary indexed triangle meshes (float32 positions, uint16 or
 uint32 indices, int16 normals where a mesh is smooth), not as the files' text or 50-byte STL
@@ -100,8 +101,11 @@ class _ColladaObject(mg.Object):
 
 @dataclass
 class _Part:
-    """Triangles drawn with one material: positions (V, 3) [m], faces (T, 3) indexing them, and unit
-    normals (V, 3), or None for a flat part (each triangle shaded by its own plane)."""
+    """Triangles drawn with one material.
+
+    Positions (V, 3) [m], faces (T, 3) indexing them, and unit normals (V, 3), or None for a flat part (each triangle
+    shaded by its own plane).
+    """
 
     positions: FloatArray
     faces: IntArray
@@ -197,8 +201,10 @@ def _local_tag(element: Any) -> str:
 
 
 def _collada_effect(effect: Any) -> dict[str, Any] | None:
-    """What three.js's ColladaLoader reads from an ``<effect>`` (pycollada's): the shading and the
-    colours, floats and opacity mode of its common technique; None if the effect uses a texture."""
+    """What three.js's ColladaLoader reads from an ``<effect>`` (pycollada's); None if it uses a texture.
+
+    That is the shading and the colours, floats and opacity mode of its common technique.
+    """
     params: dict[str, Any] = {"shading": "constant", "double_sided": bool(effect.double_sided)}
     technique = next(
         (e for e in effect.xmlnode.iter() if _local_tag(e) in ("phong", "blinn", "lambert", "constant")), None
@@ -237,8 +243,10 @@ def _collada_opacity(params: dict[str, Any]) -> float:
 
 
 def _effect_material(params: dict[str, Any], flat: bool) -> Any:
-    """The three.js material that ColladaLoader makes of an effect's ``params`` (Phong for phong and blinn,
-    Lambert, else basic), with flat shading for a flat part."""
+    """The three.js material that ColladaLoader makes of an effect's ``params``.
+
+    Phong for phong and blinn, Lambert, else basic; with flat shading for a flat part.
+    """
     cls = _COLLADA_SHADERS.get(params["shading"], mg.MeshBasicMaterial)
     extra: dict[str, Any] = {"flatShading": True} if flat else {}
     if cls is mg.MeshPhongMaterial and "specular" in params:
@@ -254,8 +262,10 @@ def _effect_material(params: dict[str, Any], flat: bool) -> Any:
 
 
 def _is_flat(positions: FloatArray, faces: IntArray, corner_normals: FloatArray) -> bool:
-    """Whether the corner normals (T, 3, 3) are their triangles' own normals, over all but
-    :data:`_FLAT_AREA_SHARE` of the area."""
+    """Whether the corner normals (T, 3, 3) are their triangles' own normals over nearly all of the area.
+
+    Triangles making up at most :data:`_FLAT_AREA_SHARE` of the area may differ.
+    """
     p0, p1, p2 = (positions[faces[:, k]] for k in range(3))
     cross = np.cross(p1 - p0, p2 - p0)
     area = np.linalg.norm(cross, axis=1)
@@ -266,8 +276,10 @@ def _is_flat(positions: FloatArray, faces: IntArray, corner_normals: FloatArray)
 
 
 def _collada_part(primitive: Any, flat_allowed: bool) -> _Part | None:
-    """The triangles of a pycollada primitive (placed by its nodes); None if it has no normals where they
-    are needed. Flat parts keep one vertex per position, smooth ones one per (position, normal) pair."""
+    """The triangles of a pycollada primitive (placed by its nodes); None if it lacks needed normals.
+
+    Flat parts keep one vertex per position, smooth ones one per (position, normal) pair.
+    """
     triangles = primitive.triangleset() if hasattr(primitive, "triangleset") else primitive
     positions = np.asarray(triangles.vertex, dtype=float).reshape(-1, 3)
     faces = np.asarray(triangles.vertex_index, dtype=np.int64).reshape(-1, 3)
@@ -295,8 +307,10 @@ def _read_collada(path: str) -> Any | None:
 
 
 def _collada_parts(path: str, own_materials: bool) -> list[_Part] | None:
-    """The triangle primitives of a Collada file, with their effects when ``own_materials``; None when the
-    file cannot be sent as binary (unreadable by pycollada, textures, primitives without a material)."""
+    """The triangle primitives of a Collada file, with their effects when ``own_materials``.
+
+    None when the file cannot be sent as binary (unreadable by pycollada, textures, primitives without a material).
+    """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PendingDeprecationWarning)  # pycollada's numpy.matrix
         return _collada_document_parts(path, own_materials)
@@ -466,8 +480,10 @@ def _mesh_file_object(geometry_object: Any, mesh_path: str, mesh_format: str, ma
 
 
 def meshcat_object(geometry_object: Any) -> tuple[Any, FloatArray] | None:
-    """(MeshCat object, intrinsic 4x4 transform in the geometry frame) for a Pinocchio geometry, or None
-    (with a warning) when MeshCat cannot draw it."""
+    """(MeshCat object, intrinsic 4x4 transform in the geometry frame) for a Pinocchio geometry.
+
+    None (with a warning) when MeshCat cannot draw it.
+    """
     shape = geometry_object.geometry
     material = _material(geometry_object)
     primitive = _primitive_object(shape, material)

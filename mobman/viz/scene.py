@@ -1,5 +1,6 @@
-"""The description of an animation's scene: the MeshCat objects, their fixed transforms, the
-animated joint tracks, the camera's track and the legend, before anything is sent to MeshCat.
+"""The description of an animation's scene, before anything is sent to MeshCat.
+
+The MeshCat objects, their fixed transforms, the animated joint tracks, the camera's track and the legend.
 
 How the scene is organised (paths under MeshCat's ``/meshcat`` root)::
 
@@ -148,8 +149,10 @@ def build_scene(
     platform_outline: bool,
     obstacles: Sequence[Obstacle] = (),
 ) -> Scene:
-    """The scene of ``robot`` (its visual geometry ``geom_model``) moving through the samples ``indices``
-    of ``q``, with the optional desired path, traces, platform outline and obstacles."""
+    """The scene of ``robot`` (its visual geometry ``geom_model``) moving through the samples ``indices`` of ``q``.
+
+    It has the optional desired path, traces, platform outline and obstacles.
+    """
     scene = Scene(speed=speed, duration_s=float(times[indices[-1]] - times[0]), frame_count=len(indices))
     joint_names = [node_name(n) for n in robot.model.names]
     animated = _add_robot(scene, robot, geom_model, joint_names)
@@ -169,8 +172,10 @@ def build_scene(
 
 
 def _add_robot(scene: Scene, robot: MobileManipulator, geom_model: Any, joint_names: list[str]) -> list[int]:
-    """Add every drawable geometry (under its joint and link nodes); returns the ids of the joints to
-    animate, in increasing order."""
+    """Add every drawable geometry (under its joint and link nodes).
+
+    Returns the ids of the joints to animate, in increasing order.
+    """
     model = robot.model
     link_names: dict[tuple[int, int], str] = {}
     animated = {1}  # the root joint always moves (and carries the outline)
@@ -256,8 +261,10 @@ def _add_tracks(
     joints: list[int],
     joint_names: list[str],
 ) -> tuple[FloatArray, FloatArray]:
-    """One track per joint of ``joints``, and its first pose as the node's transform; returns the joint
-    positions (J, K, 3) [m] and orientations (J, K, 4) (x, y, z, w)."""
+    """One track per joint of ``joints``, and its first pose as the node's transform.
+
+    Returns the joint positions (J, K, 3) [m] and orientations (J, K, 4) (x, y, z, w).
+    """
     positions, quats = joint_poses(model, q, indices, joints)
     key_times = times[indices] - times[0]
     for n, jid in enumerate(joints):
@@ -289,9 +296,11 @@ def _homogeneous(placement: Any) -> FloatArray:
 def _robot_corners(
     boxes: list[tuple[int, FloatArray]], animated: list[int], positions: FloatArray, quats: FloatArray
 ) -> tuple[IntArray, FloatArray]:
-    """Up to :data:`_MAX_BOX_FRAMES` frame indices (S,) and, at each, the world corners (S, C, 3) [m] of the
-    geometries' bounding boxes (``boxes``, in their joint frames) and the joint origins, from the poses
-    ``positions`` (J, K, 3) and ``quats`` (J, K, 4) of the joints ``animated``."""
+    """Up to :data:`_MAX_BOX_FRAMES` frame indices (S,) and, at each, world corners (S, C, 3) [m].
+
+    The corners are those of the geometries' bounding boxes (``boxes``, in their joint frames) and the joint origins,
+    from the poses ``positions`` (J, K, 3) and ``quats`` (J, K, 4) of the joints ``animated``.
+    """
     frames = positions.shape[1]
     sample = np.unique(np.linspace(0, frames - 1, min(frames, _MAX_BOX_FRAMES)).round().astype(np.int64))
     row = {jid: n for n, jid in enumerate(animated)}
@@ -365,9 +374,11 @@ def _arm_side_azimuth(key_times: FloatArray, root_xy: FloatArray, yaw: FloatArra
 
 
 def _smooth(times: FloatArray, values: FloatArray, tau_s: float) -> FloatArray:
-    """``values`` at ``times`` [s] through a first-order low-pass filter of time constant ``tau_s`` [s], run
-    forward and then backward (no phase lag), over the series extended 5 ``tau_s`` at each end along its
-    end slopes (so a motion at constant rate passes unchanged, at the ends too)."""
+    """``values`` at ``times`` [s] through a first-order low-pass filter of time constant ``tau_s`` [s], both ways.
+
+    The filter runs forward and then backward (no phase lag), over the series extended 5 ``tau_s`` at each end along its
+    end slopes (so a motion at constant rate passes unchanged, at the ends too).
+    """
     step = max(float(np.median(np.diff(times))), tau_s / 50.0)
     pad = step * np.arange(math.ceil(5.0 * tau_s / step), 0, -1)  # [s] before the first sample, decreasing
     head, tail = times <= times[0] + tau_s, times >= times[-1] - tau_s
@@ -385,9 +396,11 @@ def _smooth(times: FloatArray, values: FloatArray, tau_s: float) -> FloatArray:
 
 
 def _framing_distance(corners: FloatArray, directions: FloatArray) -> float:
-    """The shortest distance [m] from the target at which, at each frame s, every corner (S, C, 3) [m, relative
-    to that frame's target] is inside the field of view seen from ``directions[s]`` (S, 3) (unit, target ->
-    camera, not vertical), in a window at least as wide as it is high."""
+    """The shortest distance [m] from the target at which every corner stays in the field of view.
+
+    At each frame s, every corner (S, C, 3) [m, relative to that frame's target] must be inside the field of view seen
+    from ``directions[s]`` (S, 3) (unit, target -> camera, not vertical), in a window at least as wide as it is high.
+    """
     tan_half = math.tan(0.5 * math.radians(CAMERA_FOV_DEG))
     right = np.cross(-directions, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right, axis=1, keepdims=True)

@@ -1,6 +1,8 @@
-"""The figure of :mod:`mobman.studies.sim_to_real`: the same controllers on two plants, two interfaces
-and two sensings, per case (a row): the end-effector error as it is and as the robot estimates it,
-the odometry's drift, and P0's forward speed (negative: backward motion)."""
+"""The figure of :mod:`mobman.studies.sim_to_real`.
+
+The same controllers on two plants, two interfaces and two sensings, per case (a row): the end-effector error as it is
+and as the robot estimates it, the odometry's drift, and P0's forward speed (negative: backward motion).
+"""
 
 from __future__ import annotations
 
@@ -32,8 +34,10 @@ _TITLES = (
 
 
 def plot_sim_to_real(results: Mapping[str, SimulationResult], path: Path) -> Path:
-    """One row per case of the results keyed "case / plant / actuation / sensing" (as returned by
-    :func:`mobman.studies.sim_to_real.sim_to_real_study`)."""
+    """One row per case of the results keyed "case / plant / actuation / sensing".
+
+    The results are as returned by :func:`mobman.studies.sim_to_real.sim_to_real_study`.
+    """
     cases = list(dict.fromkeys(key.split(" / ")[0] for key in results))
     fig, axes = _subplots(len(cases), 4, figsize=(18, 4.2 * len(cases)), squeeze=False)
     for row, case in enumerate(cases):

@@ -39,9 +39,11 @@ def frame_indices(times_s: Any, fps: float = DEFAULT_FPS) -> IntArray:
 
 
 def joint_poses(model: Any, q: FloatArray, indices: IntArray, joints: list[int]) -> tuple[FloatArray, FloatArray]:
-    """World positions (J, K, 3) [m] and orientations (J, K, 4) (x, y, z, w quaternions, three.js
-    order) of the joint frames ``joints`` (Pinocchio's ``data.oMi`` after ``forwardKinematics``) at
-    the K samples ``indices`` of ``q``. Consecutive quaternions of a joint lie on the same hemisphere.
+    """World positions (J, K, 3) [m] and orientations (J, K, 4) of the joint frames ``joints``.
+
+    The orientations are (x, y, z, w) quaternions, three.js order; the frames are Pinocchio's ``data.oMi`` after
+    ``forwardKinematics`` at the K samples ``indices`` of ``q``. Consecutive quaternions of a joint lie on the same
+    hemisphere.
     """
     data = model.createData()
     positions = np.empty((len(joints), len(indices), 3))
