@@ -16,6 +16,7 @@ from mobman.description.robots import paper_robot
 from mobman.errors import SingularityError
 from mobman.sim.integrators import integrate
 
+EPS = np.finfo(float).eps
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 platforms = st.builds(
@@ -107,7 +108,11 @@ def test_decoupling_matrix_is_singular_exactly_when_pr_is_on_the_axle_line(param
     om = OutputMap(dyn.robot, [reference_point(p.d + xr, yr)], dyn.S)
     q = dyn.robot.configuration(dyn.robot.neutral_coordinates(heading=heading))
     det = np.linalg.det(om.evaluate(q, np.zeros(5)).phi)
-    assert math.isclose(det, -(p.r**2) * (p.d + xr) / (2 * p.b), rel_tol=1e-9, abs_tol=1e-15)
+    # Phi's entries, c times lever arms up to S = c (b + |yr| + |d + xr|) times cos and sin, round to ~ 2 eps S each,
+    # so det = a d - b c is off by up to ~ 8 eps S^2 to first order: what decides on the axle line (det = 0). 4,000
+    # draws over these ranges, half on the axle, and the corner r = 0.5, b = 0.1, |yr| = 1 stay below 0.3 of it.
+    scale = p.c * (p.b + abs(yr) + abs(p.d + xr))
+    assert math.isclose(det, -(p.r**2) * (p.d + xr) / (2 * p.b), rel_tol=1e-9, abs_tol=8 * EPS * scale**2)
     refused = False
     try:
         check_reference_point_regular(dyn.robot, reference_point(p.d + xr, yr))
