@@ -1,6 +1,8 @@
-"""Simulation: options (:mod:`.options`), plants and the RK4 integrator (:mod:`.plants`, :mod:`.integrators`; the
-MuJoCo plant in :mod:`.mujoco`), faults (:mod:`.faults`), what the controller measures (:mod:`.sensing`), the torque
-or velocity interface (:mod:`.actuation`), a run's specification (:mod:`.spec`), the inspectable :class:`Simulation`
+"""Simulation: the options, plants, loops, logs, records and results of a run.
+
+Options (:mod:`.options`), plants and the RK4 integrator (:mod:`.plants`, :mod:`.integrators`; the MuJoCo plant in
+:mod:`.mujoco`), faults (:mod:`.faults`), what the controller measures (:mod:`.sensing`), the torque or velocity
+interface (:mod:`.actuation`), a run's specification (:mod:`.spec`), the inspectable :class:`Simulation`
 (:mod:`.runner`) and its two control periods (:mod:`.paper_loop`, :mod:`.full_loop`), logs (:mod:`.logs`), the run's
 record (:mod:`.record`), results and their metrics (:mod:`.results`, :mod:`.metrics`).
 """
