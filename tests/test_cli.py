@@ -7,6 +7,7 @@ import pytest
 
 from mobman.cli import main
 from mobman.description.robots import PAPER_ROBOT_URDF, urdf_directory
+from mobman.errors import MobmanError
 from mobman.sim.record import RunInfo
 
 
@@ -356,3 +357,23 @@ def test_a_near_singular_run_warns_in_one_line(tmp_path, capsys):
                            preferred_arm_q=(0.0, -1.5708), options=SimulationOptions(duration_s=0.3))  # fmt: skip
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("mobman: warning: the decoupling matrix Phi was near-singular")
+
+
+def test_a_command_that_takes_the_kernels_says_when_they_are_missing(tmp_path, monkeypatch, capsys):
+    from mobman.backends.native import library
+    from mobman.cli.app import _takes_kernels, build_parser
+
+    try:
+        library.find_toolchain()
+    except MobmanError:
+        pytest.skip("no C++ toolchain: mobman cannot build the kernels here, so it has nothing to suggest")
+    monkeypatch.setenv("MOBMAN_CACHE_DIR", str(tmp_path / "empty-cache"))
+    args = ["run", "--robot", "paper", "--path", "circle", "--duration", "0.02", "--no-html", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    notes = [line for line in capsys.readouterr().err.splitlines() if line.startswith("mobman: note:")]
+    assert len(notes) == 1 and "`mobman native build`" in notes[0] and library.KERNELS.duration in notes[0]
+    parser = build_parser()
+    assert not _takes_kernels(parser.parse_args(["run", "--mode", "paper", "--out", "x"]))
+    assert not _takes_kernels(parser.parse_args(["reproduce", "--out", "x"]))  # the seed's cases: paper mode
+    assert _takes_kernels(parser.parse_args(["reproduce", "--out", "x", "--plant", "exact"]))
+    assert not _takes_kernels(parser.parse_args(["native", "status"]))

@@ -9,7 +9,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from mobman.cli.common import _Parser
+from mobman.cli.common import KERNEL_COMMANDS, _Parser, kernels_note
 from mobman.cli.native_inspect import _add_native_and_inspect
 from mobman.cli.reproduce import _add_reproduce
 from mobman.cli.run import _add_run
@@ -56,11 +56,20 @@ def _show_warning(message: Any, category: Any, filename: str, lineno: int, file:
     print(f"mobman: warning: {message}", file=sys.stderr if file is None else file)
 
 
+def _takes_kernels(args: argparse.Namespace) -> bool:
+    """Whether the command runs full-mode simulations, whose time depends on the compiled kernels."""
+    if args.command == "reproduce":
+        return getattr(args, "plant", None) is not None  # the seed's cases in full mode
+    return args.command in KERNEL_COMMANDS and getattr(args, "mode", "full") != "paper"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     import warnings
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    if _takes_kernels(args) and (note := kernels_note()):
+        print(f"mobman: note: {note}", file=sys.stderr)
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning

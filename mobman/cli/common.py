@@ -174,3 +174,25 @@ def _add_urdf_options(p: argparse.ArgumentParser, aliases: Sequence[str] = ()) -
     """The loader's flags (:data:`_URDF_OPTIONS`); ``aliases``: an older spelling of each, in order."""
     for i, (flag, kwargs) in enumerate(_URDF_OPTIONS):
         p.add_argument(flag, *aliases[i : i + 1], **kwargs)
+
+
+#: The commands whose full-mode runs take the compiled kernels when they are built (several times faster).
+KERNEL_COMMANDS = ("run", "interaction", "faults", "stress", "sim-to-real", "avoidance", "sweep")
+
+
+def kernels_note() -> str | None:
+    """One line saying that the compiled kernels are missing and how to build them, or None when they are built
+    (or no compiler could build them, which ``mobman native status`` explains)."""
+    from mobman.backends.native import library
+    from mobman.errors import BuildError
+
+    try:
+        tc = library.find_toolchain()
+    except BuildError:
+        return None
+    if all(library.library_path(tc, ext).is_file() for ext in library.EXTENSIONS):
+        return None
+    return (
+        "the compiled kernels are not built, so the runs take Python's law and plant, several times slower: "
+        f"`mobman native build` builds them once ({library.KERNELS.duration})"
+    )
