@@ -189,3 +189,11 @@ class PathBlockedWarning(UserWarning):
     platform's way along it, comes within the margin of an obstacle. Issued once per completed run by
     :meth:`mobman.sim.runner.Simulation.run`, with the share of samples and the first time.
     """
+
+
+class BaseProfileWarning(UserWarning):
+    """A base controller's profile does not match the robot's model (:mod:`mobman.description.base_profile`).
+
+    Its wheel radius or separation differs from the model's by more than the tolerance: the base controller then turns
+    the law's twists into other wheel rates than the law expects.
+    """

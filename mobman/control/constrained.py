@@ -233,20 +233,38 @@ class LimitedInput:
             state: the state the law saw, u* and tau* = H u* + S^T h [N m or N], and H on demand.
             phi: the decoupling matrix, (dims + 2, n_nu).
         """
-        bounds = [r.bounds(state) for r in self.rows]
-        every = stacked(bounds)  # (values, lower, upper) of every row
-        if within(every, self.options.tolerance):  # u* breaks no row: the law of eq. (22) as it is
+        solved = self._delta(state, phi)
+        if solved is None:  # u* breaks no row: the law of eq. (22) as it is
             return state.u_star, state.tau_star, _FREE
+        delta, relaxation = solved
         big_h = state.inertia()
         bias = state.tau_star - big_h.dot(state.u_star)
-        delta, violation, binding = self._solve_qp(state, phi, bounds, every)
         u = state.u_star + delta
         tau = big_h.dot(u) + bias
         if self._efforts is not None:
             self._efforts.clip(tau)  # the solver's rounding
+        return u, tau, relaxation
+
+    def solve(self, state: RowState, phi: FloatArray) -> tuple[FloatArray, Relaxation]:
+        """(the unknown, relaxation) for the unconstrained ``state.u_star``, without torques: the QP of a law whose
+        unknown is not an acceleration (the velocity-level law of :mod:`mobman.control.velocity_qp`, whose rows
+        take no effort provider). The relaxations are then the outputs' velocities not delivered [m/s]."""
+        solved = self._delta(state, phi)
+        if solved is None:
+            return state.u_star, _FREE
+        delta, relaxation = solved
+        return state.u_star + delta, relaxation
+
+    def _delta(self, state: RowState, phi: FloatArray) -> tuple[FloatArray, Relaxation] | None:
+        """(delta = u - u*, relaxation) of the QP, or None when u* breaks no row."""
+        bounds = [r.bounds(state) for r in self.rows]
+        every = stacked(bounds)  # (values, lower, upper) of every row
+        if within(every, self.options.tolerance):
+            return None
+        delta, violation, binding = self._solve_qp(state, phi, bounds, every)
         d = self.dims
         e, r = phi[:d].dot(delta), phi[d:].dot(delta)
-        return u, tau, Relaxation(True, math.sqrt(e.dot(e)), math.sqrt(r.dot(r)), violation, binding)  # 2-norms
+        return delta, Relaxation(True, math.sqrt(e.dot(e)), math.sqrt(r.dot(r)), violation, binding)  # 2-norms
 
     def _kinds(self, counts: tuple[int, ...]) -> tuple[NDArray[np.int_], NDArray[np.bool_]]:
         """The level of each row and whether it is binding-counted, for providers with ``counts`` rows each (kept

@@ -66,7 +66,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -89,6 +89,9 @@ from mobman.core.outputs import OutputMap, OutputState
 from mobman.description.limits import RobotLimits
 from mobman.errors import InputError
 from mobman.paths import PathSample
+
+if TYPE_CHECKING:
+    from mobman.control.constrained import Relaxation
 
 
 @dataclass(frozen=True)
@@ -122,6 +125,8 @@ class VelocityCommand(NamedTuple):
         sigma_min: smallest singular value of Phi.
         damped: whether damped least squares was used.
         scale: the velocity-limit factor s in (0, 1] applied to nu_cmd (1: no limit binds).
+        relaxation: what the limited velocity law's QP changed (:mod:`mobman.control.velocity_qp`); None for this
+            law.
     """
 
     nu_cmd: FloatArray
@@ -131,6 +136,7 @@ class VelocityCommand(NamedTuple):
     sigma_min: float
     damped: bool
     scale: float
+    relaxation: Relaxation | None = None
 
 
 def twist_from_wheels(dynamics: ReducedDynamics) -> FloatArray:
@@ -239,10 +245,15 @@ class VelocityCoordinationLaw:
         """The command at state (q, nu) (``coords``: the same configuration in minimal coordinates) for the
         path sample ``target``; then advances the arm_leads integral by one control period (module docstring)."""
         cmd = self.command(q, nu, target, coords, self.pr_integral)
-        if self._f < 1.0 and cmd.scale == 1.0 and not cmd.damped:
+        self.advance(cmd, cmd.scale == 1.0)
+        return cmd
+
+    def advance(self, cmd: VelocityCommand, delivered: bool) -> None:
+        """Advance the arm_leads integral z by e_r dt_s after ``cmd``, unless the outputs did not get what was asked
+        (``delivered`` False: a limit changed the command) or the solve was damped (module docstring)."""
+        if self._f < 1.0 and delivered and not cmd.damped:
             y = cmd.outputs.y
             self.pr_integral = self.pr_integral + self.dt_s * (y[:2] - y[self.dims :])
-        return cmd
 
     def command(
         self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray, pr_integral: ArrayLike

@@ -28,12 +28,15 @@ import numpy as np
 
 from mobman._types import FloatArray
 from mobman._validation import finite_float
+from mobman.control.constrained import LimitOptions
 from mobman.control.law import Law
 from mobman.control.linearizing import ControlOutput
 from mobman.control.servo import ServoOptions, VelocityServo
 from mobman.control.velocity import VelocityCoordinationLaw, VelocityGains
+from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.outputs import OutputMap, OutputState
+from mobman.description.base_profile import BaseProfile
 from mobman.description.limits import RobotLimits
 from mobman.errors import InputError
 from mobman.paths import PathSample
@@ -52,7 +55,12 @@ class ActuationOptions:
         velocity_gains: gains of the velocity-level law (velocity mode; default :class:`VelocityGains`).
         servo: the drives' velocity servo (velocity mode; default :class:`ServoOptions`).
         wheel_acceleration_m_s2: the base controller's limit on each wheel's rim acceleration [m/s^2]
-            (velocity mode; default 1.0, a tenth of the 1 g that friction of coefficient 1 allows).
+            (velocity mode without a ``base_profile``; default 1.0, a tenth of the 1 g that friction of
+            coefficient 1 allows).
+        base_profile: the base controller's profile (:mod:`mobman.description.base_profile`). Velocity mode: the
+            law keeps its twist inside it and the drives pass the twist through an emulation of the controller's
+            limiter (which replaces ``wheel_acceleration_m_s2``); torque mode: the limited law keeps the
+            platform's motion inside it (rows of :mod:`mobman.control.rows.twist`). None: no profile.
     """
 
     mode: ActuationMode = "torque"
@@ -60,6 +68,7 @@ class ActuationOptions:
     velocity_gains: VelocityGains | None = None
     servo: ServoOptions | None = None
     wheel_acceleration_m_s2: float = 1.0
+    base_profile: BaseProfile | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in ACTUATION_MODES:
@@ -69,9 +78,15 @@ class ActuationOptions:
         if self.delay_periods < 0:
             raise InputError(f"delay_periods must be an integer >= 0, got {self.delay_periods!r}")
         finite_float("wheel_acceleration_m_s2", self.wheel_acceleration_m_s2, positive=True)
+        if self.base_profile is not None and not isinstance(self.base_profile, BaseProfile):
+            raise InputError(
+                f"base_profile must be a mobman.description.base_profile.BaseProfile, got {self.base_profile!r}"
+            )
 
     def as_metadata(self) -> dict[str, Any]:
         meta: dict[str, Any] = {"mode": self.mode, "delay_periods": int(self.delay_periods)}
+        if self.base_profile is not None:
+            meta["base_profile"] = dataclasses.asdict(self.base_profile)
         if self.mode == "velocity":
             meta["wheel_acceleration_m_s2"] = self.wheel_acceleration_m_s2
             meta["velocity_gains"] = dataclasses.asdict(self.velocity_gains or VelocityGains())
@@ -88,7 +103,8 @@ class VelocityControlOutput(NamedTuple):
         outputs: the output state the law used.
         sigma_min: smallest singular value of Phi.
         damped: whether damped least squares was used.
-        relaxation: always None (the velocity law has no QP).
+        relaxation: what the limited velocity law's QP changed (:class:`mobman.control.constrained.Relaxation`).
+        base_limited: whether the emulated base controller changed the law's twist (:class:`BaseLimiter`).
     """
 
     tau: FloatArray
@@ -97,6 +113,7 @@ class VelocityControlOutput(NamedTuple):
     sigma_min: float
     damped: bool
     relaxation: Any = None
+    base_limited: bool = False
 
 
 class Drive(Protocol):
@@ -132,32 +149,93 @@ class TorqueDrive:
         return None
 
 
+class BaseLimiter:
+    """An emulation of a diff-drive base controller between the law's wheel rates and the wheel drives.
+
+    The wheel rates (right, left) are turned into the twist (v, omega) = T (w_r, w_l), each axis goes through the
+    profile's limiter (:meth:`mobman.description.base_profile.AxisProfile.limited`, on the last two commands it let
+    through), and the limited twist back into wheel rates. Commands arrive every control period, so the
+    controller's command timeout never fires here. :attr:`changed` counts the commands it changed by more than
+    :data:`LIMITER_TOLERANCE` (a law that keeps its twist inside the profile leaves it at 0).
+
+    Args:
+        profile: the base controller's profile.
+        twist_from_wheels: T, (2, 2).
+        dt_s: the control period [s].
+    """
+
+    def __init__(self, profile: BaseProfile, twist_from_wheels: FloatArray, dt_s: float):
+        self.profile, self.dt_s = profile, float(dt_s)
+        self._t = np.asarray(twist_from_wheels, dtype=float)
+        self._t_inv = np.linalg.inv(self._t)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start from rest: the last commands are zero, none changed."""
+        self._history = [(0.0, 0.0), (0.0, 0.0)]  # the last two twists let through, the latest first
+        self.changed = 0
+        self.last_changed = False
+
+    def wheels(self, wheel_rates: FloatArray) -> FloatArray:
+        """The wheel rates the controller sends to the drives for the law's ``wheel_rates`` [rad/s], (2,)."""
+        asked = self._t.dot(wheel_rates)
+        (v0, w0), (v1, w1) = self._history
+        v = self.profile.linear.limited(float(asked[0]), v0, v1, self.dt_s)
+        w = self.profile.angular.limited(float(asked[1]), w0, w1, self.dt_s)
+        self._history = [(v, w), (v0, w0)]
+        self.last_changed = abs(v - asked[0]) > LIMITER_TOLERANCE or abs(w - asked[1]) > LIMITER_TOLERANCE
+        self.changed += self.last_changed
+        return np.asarray(self._t_inv.dot((v, w)), dtype=float)
+
+
+#: A change of the commanded twist by the emulated base controller counts above this [m/s or rad/s].
+LIMITER_TOLERANCE = 1e-9
+
+
 class VelocityDrive:
-    """The velocity-level law's rate commands through the drives' velocity servo."""
+    """The velocity-level law's rate commands through the base controller and the drives' velocity servo.
+
+    Without a base limiter the wheel commands change by at most ``wheel_step_rad_s`` per period (each wheel's rim
+    acceleration limit); with one (:class:`BaseLimiter`) they go through the emulated controller.
+    """
 
     mode = "velocity"
 
-    def __init__(self, law: VelocityCoordinationLaw, servo: VelocityServo, wheel_step_rad_s: float):
+    def __init__(
+        self,
+        law: VelocityCoordinationLaw | LimitedVelocityLaw,
+        servo: VelocityServo,
+        wheel_step_rad_s: float,
+        base: BaseLimiter | None = None,
+    ):
         self.law = law
         self.servo = servo
         self.outputs = law.outputs
         self.wheel_step_rad_s = wheel_step_rad_s
+        self.base = base
         self._wheels = (0.0, 0.0)
 
     def reset(self) -> None:
         self.law.reset()
         self.servo.reset()
+        if self.base is not None:
+            self.base.reset()
         self._wheels = (0.0, 0.0)  # the robot starts at rest
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityControlOutput:
         cmd = self.law.compute(q, nu, target, coords)
         nu_cmd = cmd.nu_cmd.copy()
-        step, (r_prev, l_prev) = self.wheel_step_rad_s, self._wheels  # two floats: cheaper than np.clip
-        right = r_prev + min(step, max(-step, float(nu_cmd[0]) - r_prev))
-        left = l_prev + min(step, max(-step, float(nu_cmd[1]) - l_prev))
-        nu_cmd[0], nu_cmd[1] = self._wheels = (right, left)
+        base_limited = False
+        if self.base is not None:
+            nu_cmd[:2] = self.base.wheels(nu_cmd[:2])
+            base_limited = self.base.last_changed
+        else:
+            step, (r_prev, l_prev) = self.wheel_step_rad_s, self._wheels  # two floats: cheaper than np.clip
+            right = r_prev + min(step, max(-step, float(nu_cmd[0]) - r_prev))
+            left = l_prev + min(step, max(-step, float(nu_cmd[1]) - l_prev))
+            nu_cmd[0], nu_cmd[1] = self._wheels = (right, left)
         tau = self.servo.torque(nu_cmd, nu)
-        return VelocityControlOutput(tau, nu_cmd, cmd.outputs, cmd.sigma_min, cmd.damped)
+        return VelocityControlOutput(tau, nu_cmd, cmd.outputs, cmd.sigma_min, cmd.damped, cmd.relaxation, base_limited)
 
 
 def make_drive(
@@ -167,19 +245,27 @@ def make_drive(
     coords0: FloatArray,
     limits: RobotLimits | None,
     dt_s: float,
+    limit_options: LimitOptions | None = None,
 ) -> TorqueDrive | VelocityDrive:
-    """The drive of ``options``: ``law`` itself in torque mode. In velocity mode its law is built from the parts of
-    the torque law ``base`` (its model, outputs, solver, posture and coordination), its rate
-    commands are scaled within ``limits``' joint velocities, its servo gains come from the reduced inertia
-    at ``coords0`` and its torques saturate at ``limits``' efforts (``limits`` is needed then; torque mode
-    ignores it)."""
+    """The drive of ``options``: ``law`` itself in torque mode.
+
+    In velocity mode its law is built from the parts of the torque law ``base`` (its model, outputs, solver, posture
+    and coordination) and keeps its rate commands within ``limits`` and the base profile of ``options``
+    (:class:`mobman.control.velocity_qp.LimitedVelocityLaw`, with the QP's ``limit_options``), its servo gains come
+    from the reduced inertia at ``coords0`` and its torques saturate at ``limits``' efforts (``limits`` is needed
+    then; torque mode ignores it); with a base profile the wheel commands pass an emulation of the base
+    controller (:class:`BaseLimiter`).
+    """
     if options.mode == "torque":
         return TorqueDrive(law)
     if limits is None:
         raise InputError("the velocity interface needs the robot's limits (its drives' efforts and rates)")
-    velocity_law = VelocityCoordinationLaw.from_controller(base, gains=options.velocity_gains, dt_s=dt_s, limits=limits)
+    free = VelocityCoordinationLaw.from_controller(base, gains=options.velocity_gains, dt_s=dt_s)
+    profile = options.base_profile
     q0 = base.robot.configuration(coords0)
     efforts = limits.joints.arrays()[0]
+    velocity_law = LimitedVelocityLaw(free, limits, profile=profile, options=limit_options)
     servo = VelocityServo.from_dynamics(base.dynamics, q0, options.servo or ServoOptions(), efforts, dt_s)
     wheel_step = options.wheel_acceleration_m_s2 * dt_s / base.robot.drive.wheel_radius_m
-    return VelocityDrive(velocity_law, servo, wheel_step)
+    limiter = None if profile is None else BaseLimiter(profile, free.twist_from_wheels, dt_s)
+    return VelocityDrive(velocity_law, servo, wheel_step, limiter)

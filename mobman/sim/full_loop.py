@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -26,6 +26,8 @@ from mobman.backends.native.model import Backend
 from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
 from mobman.control.law import Law
+from mobman.control.rows.twist import TwistRows
+from mobman.control.velocity import twist_from_wheels
 from mobman.control.whole_body import Compensation, Coordination, CoordinationGains, WholeBodyController
 from mobman.core.distances.model import DistanceModel
 from mobman.core.distances.options import DistanceOptions
@@ -33,6 +35,7 @@ from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap
 from mobman.core.preferred import manipulability
+from mobman.description.base_profile import BaseProfile
 from mobman.description.limits import RobotLimits, no_limits, urdf_limits
 from mobman.description.obstacles import World
 from mobman.paths import PathSource, checked_sample
@@ -162,13 +165,17 @@ def build_full(spec: RunSpec) -> Simulation:
     limits = law_spec.limits
     sim_plant = _make_plant(plant_robot(robot, faults), spec.plant.kind, opts, spec.plant.mujoco)
     controller, reference, law, clearance = _law_block(spec, sim_plant)
-    relaxed = isinstance(reference, LimitedWholeBodyController) and actuation.mode == "torque"
+    # the limited laws' relaxations are logged (the velocity interface's law is always the limited one)
+    relaxed = isinstance(reference, LimitedWholeBodyController) or actuation.mode == "velocity"
     coords0 = spec.start_coords()
+    if actuation.base_profile is not None:
+        drive_geometry = robot.drive
+        actuation.base_profile.check_robot(drive_geometry.wheel_radius_m, 2.0 * drive_geometry.half_track_m, robot.name)
     limits_of_drives = limits
     if limits is None and actuation.mode == "velocity":
         limits_of_drives = urdf_limits(robot)  # the velocity interface's drives always have the URDF's limits
     efforts = _effort_limits(robot, faults, limits_of_drives)
-    drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s)
+    drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s, law_spec.limit_options)
     sensor = Sensor(controller.robot, faults, sensing, opts.dt_s)
     estimated = not sensor.passthrough or spec.plant.kind != "exact"
     world = law_spec.world
@@ -217,6 +224,7 @@ def _law_block(
         law_spec.world,
         clearance,
         law_backend,
+        spec.actuation.base_profile,
     )  # the reference law; its distances compiled as law_backend says
     return controller, reference, compiled_law(reference, law_backend), clearance  # the implementation, chosen once
 
@@ -230,20 +238,30 @@ def _limited_law(
     world: World | None,
     clearance: ClearanceOptions | None,
     backend: Backend,
+    profile: BaseProfile | None = None,
 ) -> WholeBodyController | LimitedWholeBodyController:
     """The law a run uses: ``controller`` under ``limits`` (QP handling) and, when it avoids ``world``'s
     obstacles (``clearance`` given: :func:`_avoidance_options`), its clearances (the QP then holds the clearance
-    rows even without limits; its distances compiled as ``backend`` says); ``controller`` itself when neither
-    applies."""
+    rows even without limits; its distances compiled as ``backend`` says), with the torque-level rows of a base
+    ``profile`` (:mod:`mobman.control.rows.twist`); ``controller`` itself when neither applies."""
+    extra = () if profile is None else (twist_rows(controller, profile, dt_s, "torque"),)
     if world is not None and clearance is not None:
         distances = clearance_model(controller.dynamics.robot, world, clearance, backend)
         return LimitedWholeBodyController(
             controller, limits or no_limits(controller.robot), dt_s=dt_s, options=limit_options,
-            distances=distances, clearance=clearance,
+            distances=distances, clearance=clearance, extra_rows=extra,
         )  # fmt: skip
     if limits is not None and limit_handling == "qp":
-        return LimitedWholeBodyController(controller, limits, dt_s=dt_s, options=limit_options)
+        return LimitedWholeBodyController(controller, limits, dt_s=dt_s, options=limit_options, extra_rows=extra)
     return controller
+
+
+def twist_rows(
+    controller: WholeBodyController, profile: BaseProfile, dt_s: float, interface: Literal["velocity", "torque"]
+) -> TwistRows:
+    """The rows of a base profile (:mod:`mobman.control.rows.twist`) on ``controller``'s wheels."""
+    return TwistRows(profile, twist_from_wheels(controller.dynamics), controller.robot.n_nu, dt_s=dt_s,
+                     interface=interface)  # fmt: skip
 
 
 def clearance_model(
@@ -295,7 +313,7 @@ def _recorder(
     if estimated:
         columns.update({"pose_est": 3, "ee_est": dims, "twist": 3})
     if mode == "velocity":
-        columns["nu_cmd"] = robot.n_nu
+        columns.update({"nu_cmd": robot.n_nu, "base_limited": 1})
     return RowRecorder(opts.n_logged, columns, functools.partial(_full_log, robot, plant.dynamics, dims))
 
 
@@ -366,7 +384,7 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
                 row += tuple(ctrl.relaxation)
             if estimated:
                 row += (seen_coords[:3], ctrl.outputs.y[:dims], plant.base_twist())
-            add_parts(row + (ctrl.nu_cmd,) if velocity else row)  # type: ignore[union-attr]
+            add_parts(row + (ctrl.nu_cmd, ctrl.base_limited) if velocity else row)  # type: ignore[union-attr]
         if k < n_steps:
             applied = tau
             if parts.delay_periods:  # the drives apply the command of delay_periods periods ago
@@ -416,7 +434,7 @@ def _full_log(
         manipulability=np.sqrt(np.maximum(gram_det, 0.0)),
         sigma_min=raw["sigma_min"],
     )
-    kept = RELAXATION_COLUMNS + ("pose_est", "ee_est", "nu_cmd")
+    kept = RELAXATION_COLUMNS + ("pose_est", "ee_est", "nu_cmd", "base_limited")
     log.update({name: raw[name].copy() for name in kept if name in raw})
     if "twist" in raw:
         log["slip"] = raw["twist"] - rolling

@@ -40,8 +40,9 @@ LOG_FIELDS: dict[str, str] = {
     "sigma_min": "smallest singular value of the decoupling matrix Phi",
     "limited": "1 where the law's input broke a limit or a clearance row and the limited law's QP chose it, or Pr's "
     "target was moved round an obstacle, else 0",
-    "ee_relaxation_m_s2": "end effector's commanded acceleration the limits did not allow [m/s^2]",
-    "pr_relaxation_m_s2": "Pr's commanded acceleration the limits did not allow [m/s^2]",
+    "ee_relaxation_m_s2": "end effector's commanded acceleration the limits did not allow [m/s^2] (velocity "
+    "interface: its commanded velocity [m/s])",
+    "pr_relaxation_m_s2": "Pr's commanded acceleration the limits did not allow [m/s^2] (velocity interface: [m/s])",
     "soft_violation": "largest violation of a rate, position, platform or clearance row the QP could not meet "
     "(0: none)",
     "clearance_rows": "clearance rows binding at the law's input (obstacle avoidance; 0 without it) [1]",
@@ -50,6 +51,8 @@ LOG_FIELDS: dict[str, str] = {
     "ee_est": "end-effector position as the controller estimates it, in its estimated world frame [m]",
     "slip": "platform twist minus the rolling wheels' (forward [m/s], lateral [m/s], yaw [rad/s])",
     "nu_cmd": "velocity interface: commanded wheel and arm joint rates [rad/s or m/s]",
+    "base_limited": "velocity interface: 1 where the emulated base controller's limiter changed the law's twist "
+    "(a base profile given), else 0",
 }
 
 

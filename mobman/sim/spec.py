@@ -258,6 +258,12 @@ def _check_full(spec: RunSpec) -> None:
     limited_qp = law.limits is not None and law.limit_handling == "qp"
     if (limited_qp or law.avoids) and law.compensation != "full" and actuation.mode == "torque":
         raise InputError("the limited law needs {compensation}", options={"compensation": "full"})
+    if actuation.base_profile is not None and actuation.mode == "torque" and not (limited_qp or law.avoids):
+        raise InputError(
+            "in the torque interface the base profile enters the limited law's QP: give {limits} (handled by "
+            "{limit_handling})",
+            options={"limits": "urdf", "limit_handling": "qp"},
+        )
     if law.clearance is not None and not law.avoids:
         raise InputError("clearance applies to a run that avoids obstacles: give world= (and avoidance=True)")
     if law.avoids:

@@ -12,6 +12,7 @@ from mobman.control.gains import Gains
 from mobman.control.servo import ServoOptions
 from mobman.control.velocity import VelocityGains
 from mobman.control.whole_body import CoordinationGains
+from mobman.description.base_profile import AxisProfile, BaseProfile
 from mobman.description.limits import JointLimits, PlatformLimits, RobotLimits
 from mobman.description.obstacles import world_from_data
 from mobman.errors import InputError, RecordError
@@ -190,16 +191,27 @@ def _read_clearance(reader: _Reader) -> ClearanceOptions:
     return reader.build("", lambda: ClearanceOptions(**values))
 
 
+def _read_base_profile(reader: _Reader) -> BaseProfile:
+    linear = _fields_of(reader.object("linear"), AxisProfile)
+    angular = _fields_of(reader.object("angular"), AxisProfile)
+    keys = ("cmd_vel_timeout_s", "wheel_radius_m", "wheel_separation_m")
+    scalars = {k: reader.number(k, nullable=True) for k in keys}
+    source = reader.text("source")
+    reader.done()
+    return reader.build("", lambda: BaseProfile(linear, angular, source=source, **scalars))
+
+
 def _read_actuation(reader: _Reader) -> ActuationOptions:
     mode, delay = reader.text("mode"), reader.integer("delay_periods")
+    profile = _read_base_profile(reader.object("base_profile")) if "base_profile" in reader.data else None
     if mode != "velocity":
         reader.done()
-        return reader.build("", lambda: ActuationOptions(mode=mode, delay_periods=delay))
+        return reader.build("", lambda: ActuationOptions(mode=mode, delay_periods=delay, base_profile=profile))
     wheel = reader.number("wheel_acceleration_m_s2")
     gains = _fields_of(reader.object("velocity_gains"), VelocityGains)
     servo = _fields_of(reader.object("servo"), ServoOptions)
     reader.done()
-    return reader.build("", lambda: ActuationOptions(mode, delay, gains, servo, wheel))
+    return reader.build("", lambda: ActuationOptions(mode, delay, gains, servo, wheel, profile))
 
 
 def _read_label(reader: _Reader) -> RunLabel:

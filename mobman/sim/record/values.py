@@ -103,7 +103,9 @@ def checked_choice(name: str, value: Any, choices: tuple[Any, ...]) -> None:
 def plain_actuation(actuation: ActuationOptions) -> ActuationOptions:
     """The interface as recorded: velocity-mode settings only in velocity mode, with their defaults filled in."""
     if actuation.mode != "velocity":
-        return ActuationOptions(mode=actuation.mode, delay_periods=int(actuation.delay_periods))
+        return ActuationOptions(
+            mode=actuation.mode, delay_periods=int(actuation.delay_periods), base_profile=actuation.base_profile
+        )
     return dataclasses.replace(
         actuation,
         delay_periods=int(actuation.delay_periods),

@@ -1,0 +1,130 @@
+"""The velocity-level law under limits: the rate command closest to what the velocity law asks.
+
+The velocity law (:class:`mobman.control.velocity.VelocityCoordinationLaw`) gives the rate command nu* with
+Phi nu* = [v_e; v_r] (and the posture in the null space). Under the robot's limits the law takes instead, each
+control period, the solution of
+
+    min_nu  W_e |Phi_e (nu - nu*)|^2 + W_r |Phi_r (nu - nu*)|^2 + W_u |nu - nu*|^2
+    s.t.    -(1 - m) nud_max <= nu <= (1 - m) nud_max                         command rates
+            k (q_min - q) <= nu <= k (q_max - q)                               command positions (barrier)
+            twist T nu[:2] inside the base controller's profile after the last command      twist (optional)
+
+the QP of :class:`mobman.control.constrained.LimitedInput` with the unknown the rate command: Phi_e (nu - nu*) is the
+end effector's commanded velocity not delivered [m/s], and the weights W_e >> W_r >> W_u (those of
+:class:`mobman.control.constrained.LimitOptions`) keep the torque law's priorities: the end effector first, then Pr,
+then the posture. The rows are the providers :mod:`mobman.control.rows.command_rates`,
+:mod:`mobman.control.rows.command_positions` and :mod:`mobman.control.rows.twist`. When nu* meets every row it is
+sent as it is, and the error dynamics of the velocity law hold (e_e' = -K_e e_e); otherwise the relaxation is
+recorded per sample (:class:`mobman.control.constrained.Relaxation`, its "m_s2" fields then in m/s) and the arm_leads
+integral is held, as when the unconstrained law's command was scaled.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from mobman._types import FloatArray
+from mobman.control.constrained import LimitedInput, LimitOptions, Relaxation
+from mobman.control.rows.base import RowProvider, RowState
+from mobman.control.rows.command_positions import CommandPositionRows
+from mobman.control.rows.command_rates import CommandRateRows
+from mobman.control.rows.twist import TwistRows
+from mobman.control.velocity import VelocityCommand, VelocityCoordinationLaw
+from mobman.description.base_profile import BaseProfile
+from mobman.description.limits import RobotLimits
+from mobman.errors import InputError
+from mobman.paths import PathSample
+
+
+def _no_inertia() -> FloatArray:
+    raise AssertionError("the velocity-level rows need no inertia")
+
+
+class LimitedVelocityLaw:
+    """:class:`mobman.control.velocity.VelocityCoordinationLaw` under the robot's limits and its base profile.
+
+    Args:
+        law: the unconstrained velocity law (built without limits).
+        limits: the robot's limits (joint rates and positions of nu).
+        profile: the base controller's profile (:mod:`mobman.description.base_profile`); None: no twist rows.
+        options: the QP's weights, rate margin, barrier rate and position margin.
+        extra_rows: further row providers on the rate command, stacked after these.
+
+    Attributes:
+        law, limits, profile, options: as given.
+        rows: the row providers, in the QP's order.
+        qp: the QP (:class:`mobman.control.constrained.LimitedInput`).
+        twist: the twist rows (None without a profile).
+        outputs, robot, dims, dt_s: the law's.
+    """
+
+    interface = "velocity"
+
+    def __init__(
+        self,
+        law: VelocityCoordinationLaw,
+        limits: RobotLimits,
+        *,
+        profile: BaseProfile | None = None,
+        options: LimitOptions | None = None,
+        extra_rows: Sequence[RowProvider] = (),
+    ):
+        if law.velocity_limits is not None:
+            raise InputError("the limited velocity law takes the velocity law built without limits (limits=None)")
+        if not isinstance(limits, RobotLimits):
+            raise InputError(f"limits must be a mobman.description.limits.RobotLimits, got {limits!r}")
+        if profile is not None and not isinstance(profile, BaseProfile):
+            raise InputError(f"profile must be a mobman.description.base_profile.BaseProfile, got {profile!r}")
+        robot = law.robot
+        if tuple(limits.joints.joint_names) != robot.nu_joint_names:
+            raise InputError(
+                f"the limits are for joints {list(limits.joints.joint_names)}, the robot's nu is "
+                f"{list(robot.nu_joint_names)}"
+            )
+        self.law, self.limits, self.profile = law, limits, profile
+        self.options = o = options or LimitOptions()
+        self.outputs, self.robot, self.dims, self.dt_s = law.outputs, robot, law.dims, law.dt_s
+        self.twist = (
+            None
+            if profile is None
+            else TwistRows(profile, law.twist_from_wheels, robot.n_nu, dt_s=law.dt_s, interface="velocity")
+        )
+        rows: list[RowProvider] = [
+            CommandRateRows(limits, margin=o.rate_margin),
+            CommandPositionRows(robot, limits, rate=o.position_rate, margin=o.position_margin),
+        ]
+        if self.twist is not None:
+            rows.append(self.twist)
+        rows.extend(extra_rows)
+        self.rows = tuple(rows)
+        self.qp = LimitedInput(self.rows, n_nu=robot.n_nu, ee_dims=law.dims, options=o)
+        self._zeros = np.zeros(robot.n_nu)
+
+    def reset(self) -> None:
+        """Start a run: the law's integral, the twist rows' last command (the robot at rest)."""
+        self.law.reset()
+        if self.twist is not None:
+            self.twist.reset()
+
+    def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityCommand:
+        """The command at state (q, nu) for the path sample ``target`` (module docstring).
+
+        Its relaxation is :attr:`mobman.control.velocity.VelocityCommand.relaxation`.
+        """
+        law = self.law
+        free = law.command(q, nu, target, coords, law.pr_integral)
+        state = RowState(q, nu, coords, free.nu_cmd, self._zeros, _no_inertia)
+        nu_cmd, relaxation = self.qp.solve(state, free.outputs.phi)
+        law.advance(free, not relaxation.limited)
+        twist = law.twist_from_wheels.dot(nu_cmd[:2])
+        if self.twist is not None:
+            self.twist.accept(twist)
+        if not relaxation.limited:
+            return free._replace(relaxation=relaxation)
+        return VelocityCommand(nu_cmd, twist, free.output_velocity, free.outputs, free.sigma_min, free.damped, 1.0,
+                               relaxation)  # fmt: skip
+
+
+__all__ = ["LimitedVelocityLaw", "Relaxation"]
