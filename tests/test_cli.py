@@ -377,3 +377,14 @@ def test_a_command_that_takes_the_kernels_says_when_they_are_missing(tmp_path, m
     assert not _takes_kernels(parser.parse_args(["reproduce", "--out", "x"]))  # the seed's cases: paper mode
     assert _takes_kernels(parser.parse_args(["reproduce", "--out", "x", "--plant", "exact"]))
     assert not _takes_kernels(parser.parse_args(["native", "status"]))
+
+
+def test_run_through_tiagos_base_profile_reports_its_limiter(tmp_path, capsys):
+    args = ["run", "--robot", "tiago", "--path", "circle", "--duration", "0.3", "--actuation", "velocity"]
+    assert main([*args, "--base-profile", "tiago", "--out", str(tmp_path), "--quiet", "--no-html"]) == 0
+    assert "its limiter changed 0 of 301 logged commands" in capsys.readouterr().out
+    bad = tmp_path / "base.yaml"
+    bad.write_text("linear:\n  x:\n    max_velocity: -1\n", encoding="utf-8")
+    assert main([*args, "--base-profile", str(bad), "--out", str(tmp_path / "b"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "min_velocity 1.0 is above max_velocity -1.0" in err

@@ -29,6 +29,7 @@ API_FLAGS = {
     "actuation": "--actuation",
     "limit_handling": "--limit-handling",
     "compensation": "--compensation",
+    "limits": "--limits",
 }
 
 

@@ -121,6 +121,13 @@ def _add_interface_options(p: argparse.ArgumentParser, *, plant_default: str | N
     )
     p.add_argument("--actuation-delay", type=int, default=0, help="control periods before a command acts")
     p.add_argument(
+        "--base-profile",
+        metavar="FILE",
+        help="the base controller's limits: a diff_drive_controller YAML file, or 'tiago' for TIAGo's shipped one "
+        "(the velocity law keeps its twist inside it and the base's limiter is emulated; the torque interface's "
+        "limited law keeps P0's motion inside it, with --limits urdf; default: none)",
+    )
+    p.add_argument(
         "--odometry", action="store_true", help="the controller estimates the platform pose from wheel odometry"
     )
     p.add_argument("--wheel-encoder-resolution", type=float, default=0.0, help="wheel encoder count [rad] (0: exact)")
@@ -148,7 +155,12 @@ def _interface(args: argparse.Namespace) -> dict[str, Any]:
         localization_noise_m=args.localization_noise,
         localization_noise_rad=args.localization_heading_noise,
     )
-    actuation = ActuationOptions(mode=args.actuation, delay_periods=args.actuation_delay)
+    profile = None
+    if getattr(args, "base_profile", None) is not None:
+        from mobman.description.base_profile import load_base_profile, tiago_base_profile
+
+        profile = tiago_base_profile() if args.base_profile == "tiago" else load_base_profile(Path(args.base_profile))
+    actuation = ActuationOptions(mode=args.actuation, delay_periods=args.actuation_delay, base_profile=profile)
     return {"plant": plant, "actuation": actuation, "sensing": sensing}
 
 

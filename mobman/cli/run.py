@@ -157,6 +157,10 @@ def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> Non
     if args.mode == "full":
         _print_estimate(res, settle)
         _print_limit_check(res, enforced=args.limits == "urdf")
+        profile = res.info.actuation.base_profile if res.info is not None and res.info.actuation else None
+        if profile is not None and "base_limited" in res.log:
+            changed = int(res["base_limited"].sum())
+            print(f"base controller ({profile.source}): its limiter changed {changed} of {len(res)} logged commands")
 
 
 def _print_estimate(res: Any, settle: float) -> None:
