@@ -13,10 +13,11 @@ from mobman.control.rows.base import RowState
 from mobman.core.distances import Clearances, Footprint, PairClearance, floor_distance, obstacle_floor_shape
 from mobman.core.dynamics import ReducedDynamics
 from mobman.description.limits import no_limits
-from mobman.description.obstacles import BoxObstacle, CylinderObstacle, World
+from mobman.description.obstacles import BoxObstacle, CylinderObstacle, World, load_world
 from mobman.errors import InputError, PathBlockedWarning
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.metrics import clearance_check
+from mobman.studies.avoidance import CYLINDER_WORLD, MEASURED_INFLUENCE_M
 from mobman.studies.scenarios import run_named
 from tests.conftest import GivenRows
 
@@ -216,11 +217,17 @@ def test_a_path_into_an_obstacle_relaxes_the_end_effector_and_stops_the_arm_at_t
     assert clearance_check(pair_only, wall, every=1).arm_m < 0.03  # the nearest vertex changes under the pair's row
 
 
-def test_avoidance_refuses_the_velocity_interface():
-    with pytest.raises(InputError, match=r"torque interface's QP: choose it \(actuation=torque\)"):
-        run_named(
-            "tiago", "circle", "full", duration_s=0.1, world=World(()), actuation=ActuationOptions(mode="velocity")
-        )
+def test_the_velocity_interface_keeps_the_clearances_too():
+    """TIAGo's circle past the cylinder through the velocity interface (exact plant): the platform swings round the
+    cylinder as the torque law's does (347.6 mm from it, 351.1 mm torque), the arm 66 mm from it, every clearance
+    above its margin."""
+    world = load_world(CYLINDER_WORLD)
+    res = run_named("tiago", "circle", "full", speed_m_s=0.3, limits="urdf", duration_s=10.0, world=world,
+                    actuation=ActuationOptions(mode="velocity"))  # fmt: skip
+    check = clearance_check(res, world, every=1, influence_m=MEASURED_INFLUENCE_M)
+    margin = ClearanceOptions().margin_m
+    assert check.platform_m > margin and check.arm_m > margin
+    assert res["detour_m"].max() > 0.5 and res.info.avoidance  # Pr's target went round the obstacle
 
 
 def test_tiago_goes_round_the_cylinder_on_mujoco_too():

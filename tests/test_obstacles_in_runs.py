@@ -180,7 +180,6 @@ def test_cli_run_with_obstacles_prints_the_clearances_and_records_the_world(tmp_
     "extra, message",
     [
         (["--no-avoidance"], "apply with --obstacles"),
-        (["--OBST", "--actuation", "velocity"], "torque interface's QP: choose it (--actuation torque)"),
         (["--OBST", "--limits", "urdf", "--limit-handling", "clip"], "needs --limit-handling qp"),
         (["--OBST", "--no-avoidance", "--clearance-margin", "0.1"], "--clearance-margin applies"),
         (["--OBST", "--clearance-margin", "-0.1"], "margin_m"),

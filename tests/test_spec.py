@@ -89,7 +89,6 @@ _REFUSED = [
     ({"compensation": "platform", "actuation": _VELOCITY}, "no coupling terms to choose"),
     ({"clearance": ClearanceOptions()}, "clearance applies to a run that avoids"),
     ({"world": _FAR_WORLD, "avoidance": False, "clearance": ClearanceOptions()}, "clearance applies to a run"),
-    ({"world": _FAR_WORLD, "actuation": _VELOCITY}, "obstacle avoidance runs in the torque interface"),
     ({"world": _FAR_WORLD, "limits": "urdf", "limit_handling": "clip"}, "obstacle avoidance needs limit_handling"),
     ({"world": World((CylinderObstacle((0.0, 0.0), 0.2, 0.5),))}, "overlaps the platform footprint"),
     ({"avoidance": "yes", "world": _FAR_WORLD}, "avoidance must be True or False"),

@@ -123,7 +123,7 @@ def _avoidance(args: argparse.Namespace, world: Any, interface: dict[str, Any]) 
     from mobman.control.clearance import ClearanceOptions
     from mobman.sim.spec import check_avoidance
 
-    check_avoidance(interface["actuation"].mode, args.limits == "urdf", args.limit_handling)
+    check_avoidance(args.limits == "urdf", args.limit_handling)
     default = ClearanceOptions()
     margin = default.margin_m if args.clearance_margin is None else args.clearance_margin
     reach = max(0.0, margin - default.margin_m)  # the influence distances keep their reach beyond the margin

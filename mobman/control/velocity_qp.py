@@ -8,12 +8,17 @@ control period, the solution of
     s.t.    -(1 - m) nud_max <= nu <= (1 - m) nud_max                         command rates
             k (q_min - q) <= nu <= k (q_max - q)                               command positions (barrier)
             twist T nu[:2] inside the base controller's profile after the last command      twist (optional)
+            J_d S nu >= -k (d - d_m)                                           clearances (optional)
 
 the QP of :class:`mobman.control.constrained.LimitedInput` with the unknown the rate command: Phi_e (nu - nu*) is the
 end effector's commanded velocity not delivered [m/s], and the weights W_e >> W_r >> W_u (those of
 :class:`mobman.control.constrained.LimitOptions`) keep the torque law's priorities: the end effector first, then Pr,
 then the posture. The rows are the providers :mod:`mobman.control.rows.command_rates`,
-:mod:`mobman.control.rows.command_positions` and :mod:`mobman.control.rows.twist`. When nu* meets every row it is
+:mod:`mobman.control.rows.command_positions`, :mod:`mobman.control.rows.twist` and
+:mod:`mobman.control.rows.command_clearances`. Around obstacles Pr's target is moved as the torque law moves it
+(C3 of :mod:`mobman.control.clearance`: delta, delta' of :func:`mobman.control.clearance.pr_detour`), here as a
+velocity: Pr's commanded velocity gains g delta + delta', g the gain of Pr's error in v_r (K_r for "seed", 2 K_r for
+"arm_leads"). When nu* meets every row it is
 sent as it is, and the error dynamics of the velocity law hold (e_e' = -K_e e_e); otherwise the relaxation is
 recorded per sample (:class:`mobman.control.constrained.Relaxation`, its "m_s2" fields then in m/s) and the arm_leads
 integral is held, as when the unconstrained law's command was scaled.
@@ -21,17 +26,22 @@ integral is held, as when the unconstrained law's command was scaled.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from mobman._types import FloatArray
+from mobman.control.clearance import ClearanceOptions, detour_radius_m, pr_detour
 from mobman.control.constrained import LimitedInput, LimitOptions, Relaxation
 from mobman.control.rows.base import RowProvider, RowState
+from mobman.control.rows.command_clearances import CommandClearanceRows
 from mobman.control.rows.command_positions import CommandPositionRows
 from mobman.control.rows.command_rates import CommandRateRows
 from mobman.control.rows.twist import TwistRows
 from mobman.control.velocity import VelocityCommand, VelocityCoordinationLaw
+from mobman.control.whole_body import PR_FEEDFORWARD
+from mobman.core.distances.model import DistanceModel
 from mobman.description.base_profile import BaseProfile
 from mobman.description.limits import RobotLimits
 from mobman.errors import InputError
@@ -50,6 +60,9 @@ class LimitedVelocityLaw:
         limits: the robot's limits (joint rates and positions of nu).
         profile: the base controller's profile (:mod:`mobman.description.base_profile`); None: no twist rows.
         options: the QP's weights, rate margin, barrier rate and position margin.
+        distances: the distances to keep (obstacles and self pairs), as clearance rows and through Pr's detour;
+            None: none.
+        clearance: the clearance rows' margins and barrier rates (default :class:`ClearanceOptions`).
         extra_rows: further row providers on the rate command, stacked after these.
 
     Attributes:
@@ -69,6 +82,8 @@ class LimitedVelocityLaw:
         *,
         profile: BaseProfile | None = None,
         options: LimitOptions | None = None,
+        distances: DistanceModel | None = None,
+        clearance: ClearanceOptions | None = None,
         extra_rows: Sequence[RowProvider] = (),
     ):
         if law.velocity_limits is not None:
@@ -97,7 +112,17 @@ class LimitedVelocityLaw:
         ]
         if self.twist is not None:
             rows.append(self.twist)
+        self.clearance = clearance or ClearanceOptions()
+        if distances is not None:
+            rows.append(CommandClearanceRows(distances, law.dynamics.S, self.clearance))
         rows.extend(extra_rows)
+        self.obstacles = () if distances is None else distances.obstacles
+        f, k_r = PR_FEEDFORWARD[law.coordination], law.gains.reference_point_per_s
+        self._detour_gain = f * k_r + (1.0 - f) * 2.0 * k_r  # the gain of Pr's error in v_r (mobman.control.velocity)
+        self.detour_radius_m = 0.0
+        if distances is not None and self.clearance.detour and distances.obstacles:
+            pr = np.asarray(law.outputs.outputs[-1].offset_m[:2])
+            self.detour_radius_m = detour_radius_m(distances.footprint, pr, self.clearance.margin_m)
         self.rows = tuple(rows)
         self.qp = LimitedInput(self.rows, n_nu=robot.n_nu, ee_dims=law.dims, options=o)
         self._zeros = np.zeros(robot.n_nu)
@@ -115,8 +140,11 @@ class LimitedVelocityLaw:
         """
         law = self.law
         free = law.command(q, nu, target, coords, law.pr_integral)
-        state = RowState(q, nu, coords, free.nu_cmd, self._zeros, _no_inertia)
+        wanted, moved = self._detour(free)
+        state = RowState(q, nu, coords, wanted, self._zeros, _no_inertia)
         nu_cmd, relaxation = self.qp.solve(state, free.outputs.phi)
+        if moved:
+            relaxation = Relaxation(True, *relaxation[1:5], moved)
         law.advance(free, not relaxation.limited)
         twist = law.twist_from_wheels.dot(nu_cmd[:2])
         if self.twist is not None:
@@ -125,6 +153,20 @@ class LimitedVelocityLaw:
             return free._replace(relaxation=relaxation)
         return VelocityCommand(nu_cmd, twist, free.output_velocity, free.outputs, free.sigma_min, free.damped, 1.0,
                                relaxation)  # fmt: skip
+
+
+    def _detour(self, free: VelocityCommand) -> tuple[FloatArray, float]:
+        """(nu* on Pr's moved target, |delta| [m]): unchanged while no obstacle is within the detour radius."""
+        if not self.detour_radius_m:
+            return free.nu_cmd, 0.0
+        out = free.outputs
+        delta, delta_rate = pr_detour(out.y[:2], out.y_dot[:2], self.obstacles, self.detour_radius_m)
+        size = math.hypot(delta[0], delta[1])
+        if size == 0.0:
+            return free.nu_cmd, 0.0
+        shift = np.zeros(len(out.y))
+        shift[self.dims :] = self._detour_gain * delta + delta_rate
+        return free.nu_cmd + self.law.solver(out.phi, shift)[0], size
 
 
 __all__ = ["LimitedVelocityLaw", "Relaxation"]

@@ -28,6 +28,7 @@ import numpy as np
 
 from mobman._types import FloatArray
 from mobman._validation import finite_float
+from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitOptions
 from mobman.control.law import Law
 from mobman.control.linearizing import ControlOutput
@@ -35,6 +36,7 @@ from mobman.control.servo import ServoOptions, VelocityServo
 from mobman.control.velocity import VelocityCoordinationLaw, VelocityGains
 from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.control.whole_body import WholeBodyController
+from mobman.core.distances.model import DistanceModel
 from mobman.core.outputs import OutputMap, OutputState
 from mobman.description.base_profile import BaseProfile
 from mobman.description.limits import RobotLimits
@@ -246,12 +248,15 @@ def make_drive(
     limits: RobotLimits | None,
     dt_s: float,
     limit_options: LimitOptions | None = None,
+    distances: DistanceModel | None = None,
+    clearance: ClearanceOptions | None = None,
 ) -> TorqueDrive | VelocityDrive:
     """The drive of ``options``: ``law`` itself in torque mode.
 
     In velocity mode its law is built from the parts of the torque law ``base`` (its model, outputs, solver, posture
     and coordination) and keeps its rate commands within ``limits`` and the base profile of ``options``
-    (:class:`mobman.control.velocity_qp.LimitedVelocityLaw`, with the QP's ``limit_options``), its servo gains come
+    (:class:`mobman.control.velocity_qp.LimitedVelocityLaw`, with the QP's ``limit_options``, keeping the clearances
+    of ``distances`` with the margins of ``clearance``), its servo gains come
     from the reduced inertia at ``coords0`` and its torques saturate at ``limits``' efforts (``limits`` is needed
     then; torque mode ignores it); with a base profile the wheel commands pass an emulation of the base
     controller (:class:`BaseLimiter`).
@@ -264,7 +269,9 @@ def make_drive(
     profile = options.base_profile
     q0 = base.robot.configuration(coords0)
     efforts = limits.joints.arrays()[0]
-    velocity_law = LimitedVelocityLaw(free, limits, profile=profile, options=limit_options)
+    velocity_law = LimitedVelocityLaw(
+        free, limits, profile=profile, options=limit_options, distances=distances, clearance=clearance
+    )
     servo = VelocityServo.from_dynamics(base.dynamics, q0, options.servo or ServoOptions(), efforts, dt_s)
     wheel_step = options.wheel_acceleration_m_s2 * dt_s / base.robot.drive.wheel_radius_m
     limiter = None if profile is None else BaseLimiter(profile, free.twist_from_wheels, dt_s)

@@ -175,7 +175,13 @@ def build_full(spec: RunSpec) -> Simulation:
     if limits is None and actuation.mode == "velocity":
         limits_of_drives = urdf_limits(robot)  # the velocity interface's drives always have the URDF's limits
     efforts = _effort_limits(robot, faults, limits_of_drives)
-    drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s, law_spec.limit_options)
+    distances = None
+    if actuation.mode == "velocity" and clearance is not None:
+        assert law_spec.world is not None  # an avoiding run has a world
+        backend: Backend = "python" if sim_plant.backend == "python" else opts.backend
+        distances = clearance_model(controller.robot, law_spec.world, clearance, backend)
+    drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s, law_spec.limit_options,
+                       distances, clearance)  # fmt: skip
     sensor = Sensor(controller.robot, faults, sensing, opts.dt_s)
     estimated = not sensor.passthrough or spec.plant.kind != "exact"
     world = law_spec.world
@@ -211,10 +217,10 @@ def _law_block(
         preferred_arm_q=law_spec.preferred_arm_q, weight=law_spec.weight, compensation=law_spec.compensation,
         coordination=law_spec.coordination,
     )  # fmt: skip
-    if spec.actuation.mode == "velocity":  # the velocity law (mobman.sim.actuation.make_drive) takes its parts
-        return controller, controller, controller, None
     clearance = (law_spec.clearance or ClearanceOptions()) if law_spec.avoids else None
     law_backend: Backend = "python" if sim_plant.backend == "python" else opts.backend
+    if spec.actuation.mode == "velocity":  # the velocity law (mobman.sim.actuation.make_drive) takes its parts
+        return controller, controller, controller, clearance
     reference = _limited_law(
         controller,
         law_spec.limits,

@@ -267,21 +267,19 @@ def _check_full(spec: RunSpec) -> None:
     if law.clearance is not None and not law.avoids:
         raise InputError("clearance applies to a run that avoids obstacles: give world= (and avoidance=True)")
     if law.avoids:
-        check_avoidance(actuation.mode, law.limits is not None, law.limit_handling)
+        check_avoidance(law.limits is not None, law.limit_handling)
         check_start_clearance(robot, law.world, spec.start_coords())  # type: ignore[arg-type]
     elif law.world is not None:
         check_start_clearance(robot, law.world, spec.start_coords())
 
 
-def check_avoidance(actuation_mode: str, limited: bool, limit_handling: str) -> None:
-    """Refuse, with an :class:`InputError` whose ``{keyword}`` fields name the options, the choices under which
-    the clearances cannot enter the limited law's QP: an actuation mode other than torque, or limits
-    (``limited``) handled otherwise than by the QP."""
-    if actuation_mode != "torque":
-        raise InputError(
-            "obstacle avoidance runs in the torque interface's QP: choose it ({actuation}), or record the world only",
-            options={"actuation": "torque"},
-        )
+def check_avoidance(limited: bool, limit_handling: str) -> None:
+    """Refuse the choices under which the clearances cannot enter the limited law's QP.
+
+    That is limits (``limited``) handled otherwise than by the QP; the :class:`InputError` names the option as a
+    ``{keyword}`` field. Both interfaces keep clearances: the torque law's rows (C1 of
+    :mod:`mobman.control.clearance`) and the velocity law's (:mod:`mobman.control.rows.command_clearances`).
+    """
     if limited and limit_handling != "qp":
         raise InputError("obstacle avoidance needs {limit_handling}", options={"limit_handling": "qp"})
 

@@ -1,0 +1,63 @@
+"""Command-clearance rows of the velocity-level QP: the platform and the arm keep off obstacles, the arm off itself.
+
+For each pair within its influence distance, with d its distance, d_m its margin and J_d its distance Jacobian
+(:mod:`mobman.core.distances`), the first-order barrier
+
+    J_d S nu_cmd >= -k (d - d_m)
+
+makes d' >= -k (d - d_m): a pair closes no faster than exp(-k t) towards its margin, so a robot whose joints follow
+their commands keeps it. k and d_m are those of the torque law's rows (C1 of :mod:`mobman.control.clearance`:
+``barrier_rate`` for the footprint's pairs, ``arm_barrier_rate`` for the arm's, the margins of
+:class:`mobman.control.clearance.ClearanceOptions`). The rows give way last, and the law reports how many bind.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mobman._types import FloatArray
+from mobman.control.clearance import ClearanceOptions, pair_constants
+from mobman.control.rows.base import Bounds, Level, RowState
+from mobman.core.distances.model import DistanceModel
+from mobman.errors import InputError
+
+
+class CommandClearanceRows:
+    """The rows of every pair ``distances`` finds within its influence, on the rate command.
+
+    Args:
+        distances: the distances to keep (:class:`mobman.core.distances.model.DistanceModel`, or its compiled twin).
+        s_matrix: S, (nv, n_nu).
+        options: margins and barrier rates.
+
+    Attributes:
+        distances, options: as given.
+        last_matrix: J_d S of the pairs at the last state asked, (m, n_nu).
+    """
+
+    name = "command clearances"
+    level = Level.SOFT_LAST
+    counts_binding = True
+
+    def __init__(self, distances: DistanceModel, s_matrix: FloatArray, options: ClearanceOptions):
+        self.distances, self.options = distances, options
+        self._s = np.asarray(s_matrix, dtype=float)
+        self.last_matrix: FloatArray | None = None
+
+    def bounds(self, state: RowState) -> Bounds:
+        """J_d S nu* of each pair and its lower bound -k (d - d_m) (no upper bound)."""
+        found = self.distances.evaluate(state.q, self._s.dot(state.nu))
+        if not found.kinds:
+            self.last_matrix = np.zeros((0, self._s.shape[1]))
+            return Bounds(np.zeros(0), np.zeros(0), np.zeros(0))
+        jac = np.asarray(found.jacobians).dot(self._s)
+        margin, two_k, _ = pair_constants(found.kinds, self.options)
+        self.last_matrix = jac
+        lower = -0.5 * two_k * (np.asarray(found.distances_m) - margin)
+        return Bounds(jac.dot(state.u_star), lower, np.full(len(lower), np.inf))
+
+    def matrix(self, state: RowState) -> FloatArray:
+        """J_d S of each pair at the state of the last :meth:`bounds`."""
+        if self.last_matrix is None:
+            raise InputError("the clearance rows' matrix is asked before their bounds (bounds() first)")
+        return self.last_matrix
