@@ -1,2 +1,3 @@
 """Faster evaluations of the same maths: the paper-mode closed form (:mod:`.paper_mode`) and the
-compiled kernels (:mod:`.native`). Each is pinned to the reference Python by parity tests."""
+compiled kernels (:mod:`.native`). Each is pinned to the reference Python by parity tests.
+"""

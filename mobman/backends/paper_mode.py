@@ -238,7 +238,8 @@ class PaperModeModel:
 
     def _make_rk4(self) -> Callable[[tuple[float, ...], float, float, float], tuple[float, ...]]:
         """:meth:`rk4_step` as a closure over the constants (local lookups only: about 3x faster than
-        method calls and attribute access in the inner loop)."""
+        method calls and attribute access in the inner loop).
+        """
         (g00, g01), (g10, g11), (g20, g21) = self.base_from_wheels
         (i00, i01), (i10, i11) = self.inertia_inv
         c0, c1 = self.bias0
@@ -248,7 +249,8 @@ class PaperModeModel:
         def rates(ph: float, n0: float, n1: float, t0: float, t1: float) -> tuple[float, float, float, float, float]:
             """World-frame platform velocity, yaw rate and nudot = H^-1 (tau - S^T h) at one RK4 stage
             (S^T h and R(phi) written out: calls to :meth:`bias` and :func:`mobman.se2.rotate_xy` would
-            double the step's cost; ``test_paper_mode`` pins both against them)."""
+            double the step's cost; ``test_paper_mode`` pins both against them).
+            """
             s00, s01, s11 = n0 * n0, n0 * n1, n1 * n1
             r0 = t0 - c0 - a0 * s00 - m0 * s01 - q0 * s11
             r1 = t1 - c1 - a1 * s00 - m1 * s01 - q1 * s11
@@ -291,7 +293,8 @@ class PaperModeModel:
         ydd_des: tuple[float, float],
     ) -> LawOutput:
         """Eq. (23), (22), (18) for Pr at platform pose (x, y, heading) [m, m, rad] and wheel rates
-        (n0, n1) [rad/s], with the desired output position, velocity and acceleration (world frame)."""
+        (n0, n1) [rad/s], with the desired output position, velocity and acceleration (world frame).
+        """
         return LawOutput(*self.law_tuple(x, y, heading, n0, n1, y_des, yd_des, ydd_des))
 
     def _make_law(self) -> Callable[..., tuple[float, float, float, float, float, float, float, float, float, bool]]:
@@ -347,7 +350,8 @@ class PaperModeModel:
         self, q: FloatArray, nu: FloatArray, y_des: FloatArray, yd_des: FloatArray, ydd_des: FloatArray
     ) -> ControlOutput:
         """:meth:`law` with the signature and result of :meth:`mobman.control.linearizing.LinearizingController.compute`
-        (``q``: the platform-only configuration)."""
+        (``q``: the platform-only configuration).
+        """
         heading = math.atan2(float(q[3]), float(q[2]))
         n0, n1 = float(nu[0]), float(nu[1])
         out = self.law(

@@ -1,6 +1,7 @@
 """The ``mobman`` command line: the parser of every command (:func:`build_parser`), the flag each API keyword of an
 error message is spelled as (:data:`API_FLAGS`), and :func:`main`, which runs a command and turns a
-:class:`mobman.errors.MobmanError` into one line and exit code 2."""
+:class:`mobman.errors.MobmanError` into one line and exit code 2.
+"""
 
 from __future__ import annotations
 

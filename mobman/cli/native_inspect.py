@@ -1,5 +1,6 @@
 """``mobman native`` (build the compiled kernels, or report the compiler, headers and libraries) and
-``mobman inspect`` (print what mobman reads in a URDF, with the loader's warnings)."""
+``mobman inspect`` (print what mobman reads in a URDF, with the loader's warnings).
+"""
 
 from __future__ import annotations
 

@@ -250,7 +250,8 @@ class LimitedInput:
 
     def _kinds(self, counts: tuple[int, ...]) -> tuple[NDArray[np.int_], NDArray[np.bool_]]:
         """The level of each row and whether it is binding-counted, for providers with ``counts`` rows each (kept
-        per counts: they recur from period to period)."""
+        per counts: they recur from period to period).
+        """
         kinds = self._kinds_by_counts.get(counts)
         if kinds is None:
             levels = np.repeat([int(r.level) for r in self.rows], counts)
@@ -264,7 +265,8 @@ class LimitedInput:
     ) -> tuple[FloatArray, float, int]:
         """delta = u - u* of the QP (the rows in delta: lower - A u* <= A delta <= upper - A u*), the largest
         violation of a row that may give way, and how many rows of a binding-counted kind bind (``bounds``: each
-        provider's, ``every``: all of them stacked)."""
+        provider's, ``every``: all of them stacked).
+        """
         values = every.values
         lower = _finite(every.lower - values)
         upper = _finite(every.upper - values)
@@ -293,7 +295,8 @@ def daqp_delta(
 ) -> FloatArray:
     """delta of the QP min 1/2 delta^T hessian delta s.t. lower <= a delta <= upper, solved by DAQP: all rows hard;
     if that fails, with SOFT_LAST rows present, first the SOFT rows soft, then every row but the HARD ones
-    (``levels``: the :class:`~mobman.control.rows.base.Level` of each row)."""
+    (``levels``: the :class:`~mobman.control.rows.base.Level` of each row).
+    """
     import daqp  # the QP solver; a dependency of mobman (LimitedInput says so when it is missing)
 
     zero = np.zeros(len(hessian))
@@ -377,7 +380,8 @@ class LimitedWholeBodyController:
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """:meth:`WholeBodyController.compute` (with Pr's target moved round the obstacles, C3 of
-        :mod:`mobman.control.clearance`), then the QP when u* breaks a limit or a clearance row."""
+        :mod:`mobman.control.clearance`), then the QP when u* breaks a limit or a clearance row.
+        """
         out = self.base.compute(q, nu, target, coords)
         u_star, tau_star, inertia, moved = self._detour(out, q)
         state = RowState(q, nu, coords, u_star, tau_star, inertia)

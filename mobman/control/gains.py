@@ -21,7 +21,8 @@ from mobman.errors import InputError
 
 def gain_matrix(name: str, value: ArrayLike, dim: int) -> FloatArray:
     """``value`` as a (dim, dim) SPD matrix: a positive scalar k (k I), a positive vector (its diagonal) or an
-    SPD matrix; an :class:`InputError` naming ``name`` otherwise."""
+    SPD matrix; an :class:`InputError` naming ``name`` otherwise.
+    """
     arr = np.asarray(value, dtype=float) if not np.isscalar(value) else None
     if arr is None or arr.ndim == 0:
         k = finite_float(name, value, positive=True)
@@ -71,7 +72,8 @@ class Gains:
 
 def compact_gain(k: FloatArray) -> FloatArray:
     """A gain matrix as its diagonal (a vector) when it is diagonal, else unchanged: the form
-    :func:`commanded_acceleration` multiplies fastest."""
+    :func:`commanded_acceleration` multiplies fastest.
+    """
     diag = np.diag(k).copy()
     return diag if np.array_equal(k, np.diag(diag)) else k
 

@@ -51,5 +51,6 @@ class Law(Protocol):
         self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray
     ) -> ControlOutput | VelocityCommand:
         """The command and its record for the measured state (q, nu; ``coords``: q in minimal coordinates) and the
-        path's sample ``target``."""
+        path's sample ``target``.
+        """
         ...

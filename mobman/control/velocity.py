@@ -135,7 +135,8 @@ class VelocityCommand(NamedTuple):
 
 def twist_from_wheels(dynamics: ReducedDynamics) -> FloatArray:
     """T, (2, 2): (v of P0 [m/s], omega [rad/s]) = T (w_r, w_l), from the rolling constraints' G (module
-    docstring); equal to [[r s_r / 2, r s_l / 2], [r s_r / (2 b), -r s_l / (2 b)]]."""
+    docstring); equal to [[r s_r / 2, r s_l / 2], [r s_r / (2 b), -r s_l / (2 b)]].
+    """
     g = dynamics.constraints.base_from_wheels
     a_y = dynamics.robot.drive.axle_midpoint_m[1]
     return np.array([g[0] - a_y * g[2], g[2]])
@@ -188,7 +189,8 @@ class VelocityCoordinationLaw:
         limits: RobotLimits | None = None,
     ) -> VelocityCoordinationLaw:
         """The velocity law on the torque law's parts: its model, output map (Pr, end effector), decoupling
-        solver (weight, damping), preferred posture and coordination; only the gains are the velocity law's."""
+        solver (weight, damping), preferred posture and coordination; only the gains are the velocity law's.
+        """
         law = cls.__new__(cls)
         law._assemble(
             controller.dynamics,
@@ -237,7 +239,8 @@ class VelocityCoordinationLaw:
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityCommand:
         """The command at state (q, nu) (``coords``: the same configuration in minimal coordinates) for the
-        path sample ``target``; then advances the arm_leads integral by one control period (module docstring)."""
+        path sample ``target``; then advances the arm_leads integral by one control period (module docstring).
+        """
         cmd = self.command(q, nu, target, coords, self.pr_integral)
         if self._f < 1.0 and cmd.scale == 1.0 and not cmd.damped:
             y = cmd.outputs.y

@@ -195,7 +195,8 @@ class MobileManipulator:
 
     def configuration_unchecked(self, z: FloatArray) -> FloatArray:
         """:meth:`configuration` without the shape check, for inner loops; rows of a 2-D ``z`` are
-        converted one by one (shape (N, nv) -> (N, nq))."""
+        converted one by one (shape (N, nv) -> (N, nq)).
+        """
         if z.ndim == 1:  # the inner-loop case, without the slower ellipsis indexing
             ang = z.take(self._angle_v)
             q: FloatArray = np.concatenate((z, np.cos(ang), np.sin(ang)))[self._q_from]
@@ -294,7 +295,8 @@ class MobileManipulator:
 
     def velocity_index_map(self, other: MobileManipulator) -> NDArray[np.intp]:
         """For each velocity index of ``other`` (a reduction of this robot, e.g. :meth:`platform_only`),
-        the index of the same coordinate here."""
+        the index of the same coordinate here.
+        """
         idx = np.zeros(other.nv, dtype=np.intp)
         for jid in range(1, other.model.njoints):
             jo = other.model.joints[jid]
@@ -313,7 +315,8 @@ class MobileManipulator:
     def actuated_units(self) -> tuple[str, ...]:
         """The unit of each actuated joint's effort, in the order of ``nu`` (right wheel, left wheel, arm
         joints): :data:`TORQUE_UNIT` ("N m") for a revolute or continuous joint, :data:`FORCE_UNIT` ("N") for a
-        prismatic one, from the joint types of ``model``."""
+        prismatic one, from the joint types of ``model``.
+        """
         m = self.model
         kinds = [m.joints[m.getJointId(n)].shortname() for n in self.nu_joint_names]
         return tuple(FORCE_UNIT if kind in _PRISMATIC else TORQUE_UNIT for kind in kinds)

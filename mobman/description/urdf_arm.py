@@ -1,6 +1,7 @@
 """The arm of a URDF: its links and joints as a tree (:class:`_Tree`), the rules that choose the arm chain and its
 tip link (the default end effector, never a sensor frame: :data:`SENSOR_WORDS`), and the checks of the arm joints a
-caller gives."""
+caller gives.
+"""
 
 from __future__ import annotations
 
@@ -79,7 +80,8 @@ class _Tree:
 
     def is_sensor(self, link: str) -> bool:
         """A link named as a sensor frame (:data:`SENSOR_WORDS`), or one placed at zero offset from a sensor frame
-        (an optical frame is its camera link, turned)."""
+        (an optical frame is its camera link, turned).
+        """
         if set(re.split(r"[^a-z]+", link.lower())) & SENSOR_WORDS:
             return True
         joint = self.parent.get(link)
@@ -147,7 +149,8 @@ class _Tree:
     def tip(self, joint: str) -> str:
         """The tip link of a chain that ends at ``joint``: of the leaf links of the rigid body moved by ``joint``
         that are not sensor frames, the farthest from the joint's origin (the first in the file on a tie);
-        ``joint``'s child link when there is none."""
+        ``joint``'s child link when there is none.
+        """
         first = self.end(joint, "child")
         places = self._places(first, np.zeros(3), np.eye(3))
         leaves = [lk for lk in self.body(first) if not self.below.get(lk) and not self.is_sensor(lk)]
@@ -155,7 +158,8 @@ class _Tree:
 
     def _places(self, link: str, p: FloatArray, rot: FloatArray) -> dict[str, FloatArray]:
         """Positions [m] of the links of ``link``'s rigid body, in a frame where ``link`` is at ``p``, turned by
-        ``rot``."""
+        ``rot``.
+        """
         places = {link: p}
         for j in self.below.get(link, []):
             if not self.movable(j):

@@ -1,6 +1,7 @@
 """The differential drive of a URDF: the two driving wheel joints (given, or found by name), the checks that they
 make one axle (carried by the platform body, coaxial, along the platform's y axis, of one radius), the wheel radius
-(given, the wheels' cylinders, or the axle's height) and the :class:`mobman.core.model.DriveGeometry` they give."""
+(given, the wheels' cylinders, or the axle's height) and the :class:`mobman.core.model.DriveGeometry` they give.
+"""
 
 from __future__ import annotations
 

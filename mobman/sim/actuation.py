@@ -172,7 +172,8 @@ def make_drive(
     the torque law ``base`` (its model, outputs, solver, posture and coordination), its rate
     commands are scaled within ``limits``' joint velocities, its servo gains come from the reduced inertia
     at ``coords0`` and its torques saturate at ``limits``' efforts (``limits`` is needed then; torque mode
-    ignores it)."""
+    ignores it).
+    """
     if options.mode == "torque":
         return TorqueDrive(law)
     if limits is None:

@@ -195,7 +195,8 @@ def _law_block(
     """(the whole-body law, the reference law of the run, its implementation, the clearance options of an avoiding
     run or None): the reference under the limits and the clearances of ``spec``, compiled as the options' backend
     says (Python when the plant is; :func:`mobman.backends.native.laws.compiled_law`). In velocity mode the
-    whole-body law only, whose parts the velocity law takes (:func:`mobman.sim.actuation.make_drive`)."""
+    whole-body law only, whose parts the velocity law takes (:func:`mobman.sim.actuation.make_drive`).
+    """
     law_spec, opts = spec.law, spec.options
     model_dyn = ReducedDynamics(controller_robot(spec.robot, spec.faults), "full")
     assert law_spec.gains is None or isinstance(law_spec.gains, CoordinationGains)  # check_spec made sure
@@ -234,7 +235,8 @@ def _limited_law(
     """The law a run uses: ``controller`` under ``limits`` (QP handling) and, when it avoids ``world``'s
     obstacles (``clearance`` given: :func:`_avoidance_options`), its clearances (the QP then holds the clearance
     rows even without limits; its distances compiled as ``backend`` says); ``controller`` itself when neither
-    applies."""
+    applies.
+    """
     if world is not None and clearance is not None:
         distances = clearance_model(controller.dynamics.robot, world, clearance, backend)
         return LimitedWholeBodyController(
@@ -251,7 +253,8 @@ def clearance_model(
 ) -> DistanceModel:
     """The distances the avoiding law keeps: ``world``'s obstacles and, unless ``clearance.self_collision`` is
     False, the self pairs (:mod:`mobman.control.clearance`), compiled for ``backend``
-    (:func:`mobman.backends.native.distances.distance_model`)."""
+    (:func:`mobman.backends.native.distances.distance_model`).
+    """
     options = DistanceOptions(
         influence_m=clearance.influence_m, self_collision=clearance.self_collision,
         arm_influence_m=clearance.arm_influence_m, vertex_band_m=clearance.vertex_band_m,
@@ -287,7 +290,8 @@ def _recorder(
     mode: str,
 ) -> RowRecorder:
     """The log's raw columns (with the limited law's relaxation when ``relaxed``, the estimate and the
-    platform's true twist when ``estimated``, the rate commands in velocity mode) and their named log."""
+    platform's true twist when ``estimated``, the rate commands in velocity mode) and their named log.
+    """
     columns = {"t": 1, "coords": robot.nv, "nu": robot.n_nu, "tau": robot.n_nu, "y": dims + 2, "ee_des": dims}
     columns.update({"ee_jacobian": dims * robot.n_arm, "sigma_min": 1})
     if relaxed:
@@ -313,7 +317,8 @@ def _full_info(
     **entries: Any,
 ) -> RunInfo:
     """The record of a full-mode run about to start: what ``controller``, ``sim_plant`` and ``law`` are, and the
-    choices of ``entries`` (fields of :class:`RunInfo`)."""
+    choices of ``entries`` (fields of :class:`RunInfo`).
+    """
     pref = controller.preferred_arm_q
     data = robot.create_data()
     distances = None

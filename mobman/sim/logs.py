@@ -1,5 +1,6 @@
 """Run logs: a pre-allocated row recorder for the inner loop, and the one assembly of the named log
-(:data:`mobman.sim.results.LOG_FIELDS`) that every simulation mode returns."""
+(:data:`mobman.sim.results.LOG_FIELDS`) that every simulation mode returns.
+"""
 
 from __future__ import annotations
 

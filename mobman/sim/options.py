@@ -1,5 +1,6 @@
 """How a run is simulated (:class:`SimulationOptions`), when a state counts as diverged, and which control rate
-the gains of a failed run need (:func:`add_rate_hint`, applied by :meth:`mobman.sim.runner.Simulation.run`)."""
+the gains of a failed run need (:func:`add_rate_hint`, applied by :meth:`mobman.sim.runner.Simulation.run`).
+"""
 
 from __future__ import annotations
 
@@ -81,7 +82,8 @@ class SimulationOptions:
 
 def check_finite(t: float, *arrays: FloatArray) -> None:
     """Raise :class:`SimulationError` when a state entry at time ``t`` [s] is non-finite or beyond
-    :data:`DIVERGENCE_BOUND`."""
+    :data:`DIVERGENCE_BOUND`.
+    """
     for a in arrays:
         if np.abs(a).max() <= DIVERGENCE_BOUND:  # one reduction; False for NaN as well
             continue
@@ -131,7 +133,8 @@ def min_stable_rate_hz(kp: ArrayLike, kd: ArrayLike) -> float:
 
 def gain_pairs(gains: Gains | CoordinationGains) -> dict[str, tuple[Any, Any]]:
     """The (Kp, Kd) pairs of a run's gains, by name: ``""`` for the paper law's :class:`Gains`; for
-    :class:`CoordinationGains` ``"end_effector"``, ``"reference_point"`` and ``"posture"``."""
+    :class:`CoordinationGains` ``"end_effector"``, ``"reference_point"`` and ``"posture"``.
+    """
     if isinstance(gains, Gains):
         return {"": (gains.kp, gains.kd)}
     return {
@@ -145,7 +148,8 @@ def add_rate_hint(error: SimulationError) -> None:
     """Add to a failed run's error the control rate its gains need, when the run ran below :data:`RATE_MARGIN`
     times :func:`min_stable_rate_hz` of its most demanding gains (read from the record of
     ``error.partial_result``, :class:`mobman.sim.record.RunInfo`: its control rate [Hz] and gains). Other errors
-    are left as they are."""
+    are left as they are.
+    """
     info = getattr(error.partial_result, "info", None)
     if info is None:
         return

@@ -48,12 +48,14 @@ class Plant(Protocol):
     def base_twist(self) -> FloatArray:
         """The platform's true twist (forward, lateral, yaw rate) in its own frame [m/s, m/s, rad/s].
 
-        Differs from the rolling wheels' ``base_from_wheels @ nu[:2]`` only when the wheels slip."""
+        Differs from the rolling wheels' ``base_from_wheels @ nu[:2]`` only when the wheels slip.
+        """
         ...
 
     def step(self, tau: FloatArray, dt: float, substeps: int) -> bool:
         """Advance ``dt`` [s] with the actuator torques ``tau`` (order of nu, [N m or N]) held;
-        False when the new state is not finite or beyond :data:`DIVERGENCE_BOUND`."""
+        False when the new state is not finite or beyond :data:`DIVERGENCE_BOUND`.
+        """
         ...
 
     def configuration(self, coords: FloatArray) -> FloatArray:

@@ -88,7 +88,8 @@ class SimulationResult:
     @property
     def completed(self) -> bool:
         """False when the run stopped early (its record's :attr:`RunOutcome.stopped
-        <mobman.sim.record.RunOutcome.stopped>` says why); True for a log without an outcome."""
+        <mobman.sim.record.RunOutcome.stopped>` says why); True for a log without an outcome.
+        """
         return self.info is None or self.info.outcome is None or self.info.outcome.completed
 
     @property
@@ -104,7 +105,8 @@ class SimulationResult:
     def save(self, directory: str | Path, name: str) -> SavedResult:
         """Write ``name.npz`` (the log) and ``name.json`` (the record, :meth:`RunInfo.to_json`) into ``directory``
         (created if needed). The record's ``log_fields`` are the log's entries; a log changed after the run is
-        recorded as it is saved."""
+        recorded as it is saved.
+        """
         if self.info is None:
             raise InputError("this result has no run record (info) to save beside its log")
         info = self.info

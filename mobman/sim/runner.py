@@ -79,7 +79,8 @@ class Simulation:
         """Run k = 0..n_steps control periods and return the result; errors come back with the partial log
         attached, and say which control rate the gains need when the run's was too low
         (:func:`mobman.sim.options.add_rate_hint`). A completed run with more than :data:`NEAR_SINGULAR_SHARE`
-        of its samples near-singular issues one :class:`mobman.errors.NearSingularWarning` (module docstring)."""
+        of its samples near-singular issues one :class:`mobman.errors.NearSingularWarning` (module docstring).
+        """
         self.recorder.reset()
         near_singular: list[float] = []
         step = self.make_step(self, near_singular)
@@ -142,7 +143,8 @@ BLOCKED_RELAXATION_M_S2 = 1e-3
 
 def path_blocked_message(result: SimulationResult) -> str | None:
     """The one-line :class:`mobman.errors.PathBlockedWarning` text, or None when no logged sample has the end
-    effector relaxed by more than :data:`BLOCKED_RELAXATION_M_S2` while a clearance row binds."""
+    effector relaxed by more than :data:`BLOCKED_RELAXATION_M_S2` while a clearance row binds.
+    """
     rows, relaxed = result.log.get("clearance_rows"), result.log.get("ee_relaxation_m_s2")
     if rows is None or relaxed is None or not len(rows):
         return None
@@ -203,7 +205,8 @@ def _near_singular_cause(robot: MobileManipulator, pr: Any, sigma_warning: float
 
 def _caller_stacklevel() -> int:
     """The ``stacklevel`` of :func:`warnings.warn` that names the first caller outside the mobman package (the
-    user's line), counted from the function that calls this one."""
+    user's line), counted from the function that calls this one.
+    """
     package = Path(__file__).resolve().parents[1]
     frame: FrameType | None = sys._getframe(1)
     level = 1
@@ -222,7 +225,8 @@ def completed_or_partial(
     run: Callable[[], SimulationResult],
 ) -> tuple[SimulationResult | None, float | None]:
     """``(result, None)`` when ``run()`` completes, ``(partial log, failure time [s])`` when it fails with a
-    :class:`SimulationError` (studies that compare several runs keep going and report the failure)."""
+    :class:`SimulationError` (studies that compare several runs keep going and report the failure).
+    """
     try:
         return run(), None
     except SimulationError as exc:

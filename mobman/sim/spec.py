@@ -159,7 +159,8 @@ class RunSpec:
 
     def start_coords(self) -> FloatArray:
         """The minimal coordinates at t = 0 [m, rad]: :attr:`initial_coords`, else the platform at the origin heading
-        +X with the arm at its preferred posture (paper mode: the seed's arm's preferred configuration)."""
+        +X with the arm at its preferred posture (paper mode: the seed's arm's preferred configuration).
+        """
         if self.initial_coords is not None:
             return np.array(self.initial_coords)
         pref = self.law.preferred_arm_q
@@ -176,7 +177,8 @@ class RunSpec:
 
 def check_spec(spec: RunSpec) -> None:
     """Every rule about which choices of ``spec`` combine, checked before any work; :class:`InputError` naming the
-    option (as ``{keyword}`` fields, so that the command line can name its flags) otherwise."""
+    option (as ``{keyword}`` fields, so that the command line can name its flags) otherwise.
+    """
     _check_types(spec)
     if spec.mode not in MODES:
         raise InputError(f"mode must be one of {MODES}, got {spec.mode!r}")
@@ -270,7 +272,8 @@ def _check_full(spec: RunSpec) -> None:
 def check_avoidance(actuation_mode: str, limited: bool, limit_handling: str) -> None:
     """Refuse, with an :class:`InputError` whose ``{keyword}`` fields name the options, the choices under which
     the clearances cannot enter the limited law's QP: an actuation mode other than torque, or limits
-    (``limited``) handled otherwise than by the QP."""
+    (``limited``) handled otherwise than by the QP.
+    """
     if actuation_mode != "torque":
         raise InputError(
             "obstacle avoidance runs in the torque interface's QP: choose it ({actuation}), or record the world only",
@@ -283,7 +286,8 @@ def check_avoidance(actuation_mode: str, limited: bool, limit_handling: str) -> 
 def check_start_clearance(robot: MobileManipulator, world: World, coords: FloatArray) -> None:
     """Raise :class:`InputError` naming the first obstacle of ``world`` whose floor shape is closer than
     :data:`START_CLEARANCE_MARGIN_M` [m] to ``robot``'s platform footprint
-    (:func:`mobman.core.distances.parts.robot_footprint`) at the minimal coordinates ``coords``."""
+    (:func:`mobman.core.distances.parts.robot_footprint`) at the minimal coordinates ``coords``.
+    """
     if not isinstance(world, World):
         raise InputError(f"world must be a mobman.description.obstacles.World, got {world!r}")
     if not world.obstacles:

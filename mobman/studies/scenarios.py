@@ -170,7 +170,8 @@ def run_paper_case_full(
     """One of the seed's cases in full mode with the seed's coordination (Pr's law takes the end effector's
     acceleration as feedforward, as the seed's platform law does), on mobman's plant or on MuJoCo's, through
     torques or the velocity interface (:func:`mobman.sim.full_loop.build_full_mode`): the seed's case on a
-    plant that models the arm's dynamics and, on MuJoCo, the wheels' contacts."""
+    plant that models the arm's dynamics and, on MuJoCo, the wheels' contacts.
+    """
     setup = _paper_case_setup(case, None)
     opts = SimulationOptions(
         duration_s=case.duration_s if duration_s is None else duration_s,
@@ -250,7 +251,8 @@ def _line_3d(
 @dataclass(frozen=True)
 class WholeBodySetup:
     """Everything a whole-body run needs: the robot, its preferred configuration (Pr), the output dimension,
-    and ``label``, its name in mobman.description.robots (or the loaded robot's name)."""
+    and ``label``, its name in mobman.description.robots (or the loaded robot's name).
+    """
 
     robot: MobileManipulator
     preferred: PreferredConfiguration
@@ -264,7 +266,8 @@ class WholeBodySetup:
 
 def whole_body_setup(robot: str | MobileManipulator) -> WholeBodySetup:
     """Robot, preferred configuration (Pr) and output dimension for a robot by name (see
-    mobman.description.robots) or a loaded one (:func:`mobman.description.loader.load_urdf`)."""
+    mobman.description.robots) or a loaded one (:func:`mobman.description.loader.load_urdf`).
+    """
     model = robot_by_name(robot) if isinstance(robot, str) else robot
     pref = preferred_configuration(model)
     label = robot if isinstance(robot, str) else model.name
@@ -345,7 +348,8 @@ def named_spec(
 
 def build_named(*args: Any, **kwargs: Any) -> Simulation:
     """One coordinated run of a robot on a named path, in paper or full mode, built: ``build(named_spec(...))``
-    (same arguments; :func:`run_named` runs it)."""
+    (same arguments; :func:`run_named` runs it).
+    """
     return build(named_spec(*args, **kwargs))
 
 

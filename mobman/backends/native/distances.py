@@ -46,7 +46,8 @@ _LABEL_CACHE = 4096
 
 def _shape_code(kernels: Any, shape: Any, hull_input: FloatArray | None) -> tuple[int, FloatArray, FloatArray]:
     """(the module's shape kind, its sizes (3,), the points (K, 3) a convex shape is the hull of, ``hull_input``)
-    of a part's coal shape."""
+    of a part's coal shape.
+    """
     box, sphere, cylinder, convex = kernels.SHAPE_KINDS
     none = np.zeros((0, 3))
     if isinstance(shape, coal.Box):
@@ -62,7 +63,8 @@ def _shape_code(kernels: Any, shape: Any, hull_input: FloatArray | None) -> tupl
 
 def _joint_placements(data: Any, njoints: int) -> FloatArray:
     """A read-only (njoints, 12) view of ``data.oMi`` (each row: R column by column, then t), following Pinocchio's
-    in-place updates; a :class:`ModelError` if its placements do not lie at one 96-byte stride."""
+    in-place updates; a :class:`ModelError` if its placements do not lie at one 96-byte stride.
+    """
     first = data.oMi[0].rotation
     base = first.__array_interface__["data"][0]
     for j in range(njoints):
@@ -132,7 +134,8 @@ class NativeDistanceModel(DistanceModel):
         self, q: FloatArray, nu: FloatArray, s_matrix: FloatArray, options: ClearanceOptions
     ) -> ClearanceRows:
         """:func:`mobman.control.clearance.barrier_rows` of :meth:`evaluate` at (q, v = S nu), in the same call
-        (the module forms the rows (C1) from the pairs it found)."""
+        (the module forms the rows (C1) from the pairs it found).
+        """
         v = s_matrix.dot(nu)
         pin.computeJointJacobiansTimeVariation(self.robot.model, self._data, q, v)
         if options is not self._row_options:  # the law passes the same options every period: no lookup then
@@ -143,7 +146,8 @@ class NativeDistanceModel(DistanceModel):
 
     def _labels_of(self, key: tuple[bytes, ...], codes: Any) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
         """:meth:`_pair_labels` of ``codes`` (the module's kinds, indices a and b and vertices, as four arrays or as
-        the columns of one), kept under ``key`` (the sets of pairs within influence recur from period to period)."""
+        the columns of one), kept under ``key`` (the sets of pairs within influence recur from period to period).
+        """
         labels = self._labels.get(key)
         if labels is None:
             if len(self._labels) >= _LABEL_CACHE:
@@ -156,7 +160,8 @@ class NativeDistanceModel(DistanceModel):
         self, kinds: Any, a: Any, b: Any, vertex: Any
     ) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
         """The kinds and names of the pairs the module returned (its kind codes, part or obstacle indices and vertex
-        indices), as :meth:`DistanceModel.evaluate` names them."""
+        indices), as :meth:`DistanceModel.evaluate` names them.
+        """
         first, obstacle_names, part_names = self._names
         names = []
         for kind, i, k, corner in zip(kinds.tolist(), a.tolist(), b.tolist(), vertex.tolist()):
@@ -193,7 +198,8 @@ def distance_model(
     backend: Backend = "auto",
 ) -> DistanceModel:
     """The distance model for ``backend``: :class:`NativeDistanceModel` for ``"native"`` (built if needed) and for
-    ``"auto"`` when the module is built; :class:`~mobman.core.distances.DistanceModel` otherwise."""
+    ``"auto"`` when the module is built; :class:`~mobman.core.distances.DistanceModel` otherwise.
+    """
     if backend not in BACKENDS:
         raise InputError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if backend != "python":

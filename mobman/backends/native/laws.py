@@ -119,7 +119,8 @@ class NativeWholeBodyLaw:
 
 def qp_constants(limited: LimitedInput, nv: int) -> dict[str, Any]:
     """The constants of the compiled QP (``kernels.cpp`` ``LimitedQp``) from the rows of ``limited``: efforts, rates,
-    positions and platform, in that order (as :func:`mobman.control.constrained.limit_rows` gives them)."""
+    positions and platform, in that order (as :func:`mobman.control.constrained.limit_rows` gives them).
+    """
     fixed = limited.rows[: len(_COMPILED_ROWS)]
     if not all(isinstance(r, kind) for r, kind in zip(fixed, _COMPILED_ROWS)) or len(fixed) != len(_COMPILED_ROWS):
         raise InputError("the compiled limited law takes the rows of limit_rows (then the clearances) only")

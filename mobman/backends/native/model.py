@@ -55,7 +55,8 @@ _N_CHECKS = 4
 
 def decoupling_error(kernels: ModuleType, status: int, sigma: float) -> MobmanError:
     """The error of :class:`mobman.control.decoupling.DecouplingSolver` for a nonzero ``SolveStatus`` of the
-    kernels' decoupling solve or whole-body law (``sigma``: the smallest singular value found)."""
+    kernels' decoupling solve or whole-body law (``sigma``: the smallest singular value found).
+    """
     codes = kernels.SolveStatus
     if status == int(codes.NOT_FINITE):
         return SingularityError.decoupling("not_finite")
@@ -258,12 +259,14 @@ class NativeModel:
     ) -> tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool]:
         """(tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped) of the whole-body law at
         (q, nu) (``coords``: the same state in minimal coordinates) for the end-effector target.
-        The arrays are new on each call."""
+        The arrays are new on each call.
+        """
         return self.whole_body_detoured(q, nu, coords, position, velocity, acceleration, None)[0]
 
     def detour(self, obstacles: Sequence[ObstacleLike], radius_m: float) -> Any:
         """The kernels' form of Pr's detour (C2-C3 of :mod:`mobman.control.clearance`) round ``obstacles`` with R =
-        ``radius_m`` [m], for :meth:`whole_body_detoured`."""
+        ``radius_m`` [m], for :meth:`whole_body_detoured`.
+        """
         shapes = np.zeros((len(obstacles), 7))
         for row, obstacle in zip(shapes, obstacles):
             row[1:3] = obstacle.center_m
@@ -290,7 +293,8 @@ class NativeModel:
         """(:meth:`whole_body`'s result, |delta| [m]) of the law on Pr's target moved round the obstacles of
         ``detour`` (:meth:`detour`; C3 of :mod:`mobman.control.clearance`): Pr's commanded acceleration gains
         Kp_r delta + Kd_r delta' before the decoupling solve, and v_cmd is reported without it. ``detour`` None:
-        the law on the unmoved target (|delta| 0)."""
+        the law on the unmoved target (|delta| 0).
+        """
         status, sigma, result, moved = self._whole_body(q, nu, coords, position, velocity, acceleration, detour)
         if status:
             raise decoupling_error(self._kernels, status, sigma)
@@ -298,7 +302,8 @@ class NativeModel:
 
     def limited_qp(self, constants: dict[str, Any]) -> Any:
         """The kernels' :meth:`mobman.control.constrained.LimitedInput.apply` around its QP solve, for the
-        constants of :meth:`~mobman.control.constrained.LimitedInput.compiled_constants`."""
+        constants of :meth:`~mobman.control.constrained.LimitedInput.compiled_constants`.
+        """
         try:
             return self._kernels.LimitedQp(**constants)
         except ValueError as exc:

@@ -97,7 +97,8 @@ class RowProvider(Protocol):
 
 class MatrixRows:
     """Rows whose matrix A does not depend on the state (joint selections, the platform's rows): A u* is
-    the values, and :meth:`matrix` returns A."""
+    the values, and :meth:`matrix` returns A.
+    """
 
     def __init__(self, matrix: FloatArray):
         self._matrix = np.array(matrix, dtype=float)
@@ -128,7 +129,8 @@ def selector(indices: np.ndarray) -> slice | np.ndarray:
 def within(bounds: Bounds, tolerance: float) -> bool:
     """Whether ``lower - t s <= values <= upper + t s`` with s = max(1, |bound|) and t = ``tolerance``: a row
     counts as met when it is violated by at most ``tolerance`` relative to its bound (absolute below 1). An
-    infinite side always holds."""
+    infinite side always holds.
+    """
     values, lower, upper = bounds
     if not len(values):
         return True

@@ -1,7 +1,8 @@
 """Closed forms in the floor plane: the signed distance between two rounded convex polygons
 (:func:`floor_distance`), an obstacle's floor shape (:func:`obstacle_floor_shape`), the footprint's clearance to
 an obstacle at a platform pose (:func:`footprint_clearance`), and the per-obstacle tables a round footprint's
-distances are computed from (:class:`_FloorShape`, :func:`_point_polygon`)."""
+distances are computed from (:class:`_FloorShape`, :func:`_point_polygon`).
+"""
 
 from __future__ import annotations
 
@@ -28,7 +29,8 @@ def _segment_point(a: FloatArray, b: FloatArray, p: FloatArray) -> FloatArray:
 
 def _edge_normals(v: FloatArray) -> FloatArray:
     """Outward unit normals of the edges of the counter-clockwise polygon ``v`` (none for 1 or 2 vertices
-    but a segment's two sides)."""
+    but a segment's two sides).
+    """
     if len(v) == 1:
         return np.zeros((0, 2))
     e = np.roll(v, -1, axis=0) - v
@@ -99,7 +101,8 @@ def obstacle_floor_shape(obstacle: ObstacleLike) -> tuple[FloatArray, float]:
 
 def footprint_clearance(footprint: Footprint, pose: ArrayLike, obstacle: ObstacleLike) -> float:
     """Signed distance [m] between the footprint with the platform at ``pose`` (x [m], y [m], heading [rad]
-    in W) and the obstacle's floor shape (negative when they overlap)."""
+    in W) and the obstacle's floor shape (negative when they overlap).
+    """
     x, y, heading = (float(v) for v in np.asarray(pose, dtype=float)[:3])
     verts = se2.platform_to_world(x, y, heading, np.asarray(footprint.vertices_m, dtype=float))
     shape, radius = obstacle_floor_shape(obstacle)
@@ -139,7 +142,8 @@ def _floor_shape(obstacle: ObstacleLike) -> _FloorShape:
 def _point_polygon(x: float, y: float, shape: _FloorShape) -> tuple[float, float, float, float, float]:
     """:func:`_core_distance` of the point (x, y) in W [m] and the core polygon of ``shape`` (two or more vertices):
     the signed distance [m], the witness point (x, y) on the polygon [m] and the unit normal (x, y) from the point to
-    the polygon."""
+    the polygon.
+    """
     sep, nx, ny = -math.inf, 1.0, 0.0
     for ax, ay, support in shape.axes:
         s = x * ax + y * ay - support

@@ -1,6 +1,7 @@
 """The distance Jacobians J_d = n^T (J_pb - J_pa) and the drifts n^T (a_pb - a_pa) of the measured pairs, from
 Pinocchio's joint Jacobians and their rates (the formulas and what the drift leaves out:
-:mod:`mobman.core.distances`)."""
+:mod:`mobman.core.distances`).
+"""
 
 from __future__ import annotations
 
@@ -38,7 +39,8 @@ def _along_normal(
     """((n, p x n), n . a_p): the row that maps the spatial velocity (v0, w) in W at W's origin of the body carrying
     the point ``point_m`` p (3,) in W [m] to n . (the rate of p) [m/s], and n . a_p [m/s^2] with a_p the point's
     classical acceleration a0 + alpha x p + w x (v0 + w x p), for the unit ``normal`` n (3,) and the body's
-    ``motion`` (v0 [m/s], w [rad/s], a0 [m/s^2], alpha [rad/s^2]) (12,) in W at W's origin."""
+    ``motion`` (v0 [m/s], w [rad/s], a0 [m/s^2], alpha [rad/s^2]) (12,) in W at W's origin.
+    """
     nx, ny, nz = normal
     px, py, pz = point_m
     vx, vy, vz, wx, wy, wz, ax, ay, az, bx, by, bz = motion

@@ -1,7 +1,8 @@
 """The collision geometry as coal shapes: the robot's parts (one per URDF collision element, a mesh by its convex
 hull, the arm's parts merged into one hull per joint body), the footprint read from the platform's parts, the
 obstacles' coal shapes, coal's signed distance with its witness points and normal, and the Pinocchio geometry
-model that places every part and its bounding sphere in W in one call."""
+model that places every part and its bounding sphere in W in one call.
+"""
 
 from __future__ import annotations
 
@@ -76,7 +77,8 @@ def _shape_points(shape: Any) -> FloatArray:
 def convex_hull(points_m: FloatArray) -> Any:
     """coal's convex hull (qhull, options "Qt", no triangles kept) of ``points_m`` (K, 3) [m]: the one construction of
     every convex part, so that the compiled distances (:mod:`mobman.backends.native.distances`), given the same
-    points, build the same hull, vertex for vertex."""
+    points, build the same hull, vertex for vertex.
+    """
     points = coal.StdVec_Vec3s()
     for p in np.asarray(points_m, dtype=float):
         points.append(p)
@@ -137,7 +139,8 @@ def _merged(parts: list[_Part], joint: int, name: str) -> _Part:
 
 def torso_joint_ids(robot: MobileManipulator) -> list[int]:
     """Ids of the arm's leading prismatic joints (a lift, as TIAGo's torso): the joints of the arm chain
-    before its first joint that is not prismatic."""
+    before its first joint that is not prismatic.
+    """
     out = []
     for name in robot.arm_joint_names:
         jid = robot.model.getJointId(name)
@@ -169,7 +172,8 @@ def robot_parts(robot: MobileManipulator) -> tuple[list[_Part], list[int], list[
 def robot_footprint(robot: MobileManipulator) -> Footprint:
     """The footprint of ``robot``: :func:`footprint_from_parts` of the collision shapes of the platform body
     and the wheels (every part not carried by an arm joint), mesh shapes by their convex hulls' vertices and
-    round shapes by circumscribed polygons; at rest (the wheels' projections do not depend on their angle)."""
+    round shapes by circumscribed polygons; at rest (the wheels' projections do not depend on their angle).
+    """
     arm = set(robot.arm_subtree_joint_ids())
     model = robot.model
     points = []
@@ -187,7 +191,8 @@ def robot_footprint(robot: MobileManipulator) -> Footprint:
 
 def _coal_witness(d: float, result: Any) -> tuple[FloatArray, FloatArray, FloatArray, list[float]]:
     """The witness points on shapes 1 and 2 (3,) in W [m], the unit normal from 1 to 2 (3,) and the first witness
-    point as floats [m], of coal's signed distance ``d`` [m], whose ``coal.DistanceResult`` is ``result``."""
+    point as floats [m], of coal's signed distance ``d`` [m], whose ``coal.DistanceResult`` is ``result``.
+    """
     p1, p2 = result.getNearestPoint1(), result.getNearestPoint2()
     first, (x2, y2, z2) = p1.tolist(), p2.tolist()
     gx, gy, gz = x2 - first[0], y2 - first[1], z2 - first[2]
@@ -209,7 +214,8 @@ def _coal_distance(
 
 def _parts_geometry(parts: list[_Part]) -> tuple[Any, Any]:
     """A Pinocchio geometry model of the parts (objects 0 .. n-1) and of their bounding spheres (objects n .. 2n-1),
-    and its data: ``updateGeometryPlacements`` places them all in W in one call."""
+    and its data: ``updateGeometryPlacements`` places them all in W in one call.
+    """
     geometry = pin.GeometryModel()
     for p in parts:
         geometry.addGeometryObject(pin.GeometryObject(p.name, p.joint, p.placement, p.shape))
@@ -224,7 +230,8 @@ def _parts_geometry(parts: list[_Part]) -> tuple[Any, Any]:
 def _stacked_view(vectors: list[FloatArray]) -> FloatArray | None:
     """A read-only (len(vectors), 3) array over the memory of ``vectors`` (NumPy views (3,) into memory that Pinocchio
     updates in place, e.g. the translations of a ``GeometryData``'s placements), so that it follows them without a
-    copy; None unless they lie at one constant stride (then stack them at each use)."""
+    copy; None unless they lie at one constant stride (then stack them at each use).
+    """
     if not vectors or any(v.flags.owndata or v.shape != (3,) or v.strides != (8,) for v in vectors):
         return None
     addresses = [v.__array_interface__["data"][0] for v in vectors]

@@ -1,5 +1,6 @@
 """What an evaluation returns: one pair's distance, witness points, normal, Jacobian and drift
-(:class:`PairClearance`), and every measured pair at one state as stacked arrays (:class:`Clearances`)."""
+(:class:`PairClearance`), and every measured pair at one state as stacked arrays (:class:`Clearances`).
+"""
 
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
 """The MuJoCo model's body tree: one body per Pinocchio joint, named after the URDF link it moves, placed in its
 parent's body, with its hinge or slide joint and Pinocchio's lumped inertia; and how numbers, rotations and
-placements are written as MJCF attributes."""
+placements are written as MJCF attributes.
+"""
 
 from __future__ import annotations
 
@@ -78,7 +79,8 @@ def joint_axes(model: pin.Model) -> dict[int, tuple[str, FloatArray]]:
 # ----------------------------------------------------------------------------- bodies
 def body_names(robot: MobileManipulator, urdf_root: ET.Element) -> list[str]:
     """A MuJoCo body name per Pinocchio joint 1, 2, ...: the URDF link the joint moves (the root link
-    for the platform)."""
+    for the platform).
+    """
     child_of = {}
     for j in urdf_root.findall("joint"):
         child = j.find("child")

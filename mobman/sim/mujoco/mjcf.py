@@ -120,7 +120,8 @@ class MujocoModel:
 def _contact_geoms(elements: dict[str, ET.Element], contacts: list[ContactSphere], options: MujocoOptions) -> None:
     """The wheel and support spheres in their bodies (``elements``: body name -> ``<body>``): they
     collide with the floor only (contype 1, conaffinity 0), and their priority 1 makes their
-    ``condim`` and friction the contact's."""
+    ``condim`` and friction the contact's.
+    """
     for c in contacts:
         mu = options.wheel_friction if c.kind == "wheel" else options.caster_friction
         attrs = {

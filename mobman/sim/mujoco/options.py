@@ -1,5 +1,6 @@
 """How the MuJoCo model is built (:class:`MujocoOptions`: time step, integrator, contact friction and softness,
-friction cone, joint ranges), and the ``mujoco`` package, imported on first use (:func:`mujoco_module`)."""
+friction cone, joint ranges), and the ``mujoco`` package, imported on first use (:func:`mujoco_module`).
+"""
 
 from __future__ import annotations
 

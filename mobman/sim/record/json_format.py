@@ -1,5 +1,6 @@
 """The one JSON format of a run record: writing its parts (:func:`gains_data`, :func:`label_data`) and reading a
-record back (:func:`read_record`), every entry checked by kind, with messages that name the source and the entry."""
+record back (:func:`read_record`), every entry checked by kind, with messages that name the source and the entry.
+"""
 
 from __future__ import annotations
 
@@ -32,7 +33,8 @@ from mobman.sim.sensing import SensingOptions
 
 class _Reader:
     """The entries of one JSON object of a record, read by key and checked by kind; :meth:`done` refuses the
-    entries no one read. Every message names the source and the entry's path (``gains.end_effector.kp``)."""
+    entries no one read. Every message names the source and the entry's path (``gains.end_effector.kp``).
+    """
 
     def __init__(self, data: Mapping[str, Any], source: str, path: str):
         self.data, self.source, self.path = data, source, path
@@ -234,7 +236,8 @@ def _read_outcome(reader: _Reader) -> RunOutcome | None:
 
 def read_record_data(data: Mapping[str, Any], source: str) -> RunInfo:
     """The record held by the JSON object ``data`` read from ``source``; :class:`RecordError` naming the entry
-    otherwise."""
+    otherwise.
+    """
     return read_record(_Reader(data, source, ""))
 
 

@@ -1,5 +1,6 @@
 """The parts of a run record: the platform's parameters, the paper arm, the backends, the caller's label and the
-outcome."""
+outcome.
+"""
 
 from __future__ import annotations
 

@@ -25,7 +25,8 @@ Scalar = str | int | float | bool | None
 
 def as_plain(value: Any) -> Any:
     """``value`` in plain Python: arrays, lists and tuples as (nested) tuples, NumPy scalars as bool, int or
-    float (an int stays an int, so the JSON keeps its numbers as they were given)."""
+    float (an int stays an int, so the JSON keeps its numbers as they were given).
+    """
     if isinstance(value, np.ndarray):
         return as_plain(value.tolist())
     if isinstance(value, (list, tuple)):
