@@ -218,8 +218,9 @@ class PaperModeModel:
         return h00 * u0 + h01 * u1 + b0, h10 * u0 + h11 * u1 + b1
 
     def rk4_step(self, s: PlatformState, tau0: float, tau1: float, dt: float) -> PlatformState:
-        """One classical RK4 step of length ``dt`` [s] with the torques held
-        (as :func:`mobman.sim.integrators.rk4_step`).
+        """One classical RK4 step of length ``dt`` [s] with the torques held.
+
+        As :func:`mobman.sim.integrators.rk4_step`.
 
         Only the heading and the wheel rates enter the rates: x, y and the wheel angles are integrals.
         """
@@ -237,8 +238,9 @@ class PaperModeModel:
         return bias
 
     def _make_rk4(self) -> Callable[[tuple[float, ...], float, float, float], tuple[float, ...]]:
-        """:meth:`rk4_step` as a closure over the constants (local lookups only: about 3x faster than
-        method calls and attribute access in the inner loop).
+        """:meth:`rk4_step` as a closure over the constants.
+
+        Local lookups only: about 3x faster than method calls and attribute access in the inner loop.
         """
         (g00, g01), (g10, g11), (g20, g21) = self.base_from_wheels
         (i00, i01), (i10, i11) = self.inertia_inv
@@ -247,9 +249,10 @@ class PaperModeModel:
         cos, sin = math.cos, math.sin
 
         def rates(ph: float, n0: float, n1: float, t0: float, t1: float) -> tuple[float, float, float, float, float]:
-            """World-frame platform velocity, yaw rate and nudot = H^-1 (tau - S^T h) at one RK4 stage
-            (S^T h and R(phi) written out: calls to :meth:`bias` and :func:`mobman.se2.rotate_xy` would
-            double the step's cost; ``test_paper_mode`` pins both against them).
+            """World-frame platform velocity, yaw rate and nudot = H^-1 (tau - S^T h) at one RK4 stage.
+
+            S^T h and R(phi) are written out: calls to :meth:`bias` and :func:`mobman.se2.rotate_xy` would double the
+            step's cost; ``test_paper_mode`` pins both against them.
             """
             s00, s01, s11 = n0 * n0, n0 * n1, n1 * n1
             r0 = t0 - c0 - a0 * s00 - m0 * s01 - q0 * s11
@@ -292,8 +295,10 @@ class PaperModeModel:
         yd_des: tuple[float, float],
         ydd_des: tuple[float, float],
     ) -> LawOutput:
-        """Eq. (23), (22), (18) for Pr at platform pose (x, y, heading) [m, m, rad] and wheel rates
-        (n0, n1) [rad/s], with the desired output position, velocity and acceleration (world frame).
+        """Eq. (23), (22), (18) for Pr at a platform pose and wheel rates, with the desired output (world frame).
+
+        The pose is (x, y, heading) [m, m, rad], the wheel rates (n0, n1) [rad/s]; the desired output is Pr's position,
+        velocity and acceleration in the world frame.
         """
         return LawOutput(*self.law_tuple(x, y, heading, n0, n1, y_des, yd_des, ydd_des))
 
@@ -349,8 +354,9 @@ class PaperModeModel:
     def compute(
         self, q: FloatArray, nu: FloatArray, y_des: FloatArray, yd_des: FloatArray, ydd_des: FloatArray
     ) -> ControlOutput:
-        """:meth:`law` with the signature and result of :meth:`mobman.control.linearizing.LinearizingController.compute`
-        (``q``: the platform-only configuration).
+        """:meth:`law` in the form of :meth:`mobman.control.linearizing.LinearizingController.compute`.
+
+        It has that method's signature and result (``q``: the platform-only configuration).
         """
         heading = math.atan2(float(q[3]), float(q[2]))
         n0, n1 = float(nu[0]), float(nu[1])

@@ -45,8 +45,10 @@ _LABEL_CACHE = 4096
 
 
 def _shape_code(kernels: Any, shape: Any, hull_input: FloatArray | None) -> tuple[int, FloatArray, FloatArray]:
-    """(the module's shape kind, its sizes (3,), the points (K, 3) a convex shape is the hull of, ``hull_input``)
-    of a part's coal shape.
+    """A part's coal shape in the module's terms: (shape kind, sizes (3,), hull points (K, 3)).
+
+    The hull points are those a convex shape is the hull of, ``hull_input`` (none for the other kinds); a
+    :class:`ModelError` for a shape the compiled distances do not support.
     """
     box, sphere, cylinder, convex = kernels.SHAPE_KINDS
     none = np.zeros((0, 3))
@@ -62,8 +64,9 @@ def _shape_code(kernels: Any, shape: Any, hull_input: FloatArray | None) -> tupl
 
 
 def _joint_placements(data: Any, njoints: int) -> FloatArray:
-    """A read-only (njoints, 12) view of ``data.oMi`` (each row: R column by column, then t), following Pinocchio's
-    in-place updates; a :class:`ModelError` if its placements do not lie at one 96-byte stride.
+    """A read-only (njoints, 12) view of ``data.oMi`` (each row: R column by column, then t).
+
+    It follows Pinocchio's in-place updates; a :class:`ModelError` if its placements do not lie at one 96-byte stride.
     """
     first = data.oMi[0].rotation
     base = first.__array_interface__["data"][0]
@@ -133,8 +136,9 @@ class NativeDistanceModel(DistanceModel):
     def barrier_rows(
         self, q: FloatArray, nu: FloatArray, s_matrix: FloatArray, options: ClearanceOptions
     ) -> ClearanceRows:
-        """:func:`mobman.control.clearance.barrier_rows` of :meth:`evaluate` at (q, v = S nu), in the same call
-        (the module forms the rows (C1) from the pairs it found).
+        """:func:`mobman.control.clearance.barrier_rows` of :meth:`evaluate` at (q, v = S nu), in the same call.
+
+        The module forms the rows (C1) from the pairs it found.
         """
         v = s_matrix.dot(nu)
         pin.computeJointJacobiansTimeVariation(self.robot.model, self._data, q, v)
@@ -145,8 +149,10 @@ class NativeDistanceModel(DistanceModel):
         return ClearanceRows(matrix, lower, headroom, names)
 
     def _labels_of(self, key: tuple[bytes, ...], codes: Any) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
-        """:meth:`_pair_labels` of ``codes`` (the module's kinds, indices a and b and vertices, as four arrays or as
-        the columns of one), kept under ``key`` (the sets of pairs within influence recur from period to period).
+        """:meth:`_pair_labels` of ``codes``, kept under ``key``.
+
+        ``codes``: the module's kinds, indices a and b and vertices, as four arrays or as the columns of one. They are
+        kept because the sets of pairs within influence recur from period to period.
         """
         labels = self._labels.get(key)
         if labels is None:
@@ -159,8 +165,9 @@ class NativeDistanceModel(DistanceModel):
     def _pair_labels(
         self, kinds: Any, a: Any, b: Any, vertex: Any
     ) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
-        """The kinds and names of the pairs the module returned (its kind codes, part or obstacle indices and vertex
-        indices), as :meth:`DistanceModel.evaluate` names them.
+        """The kinds and names of the pairs the module returned, as :meth:`DistanceModel.evaluate` names them.
+
+        The module returns its kind codes, part or obstacle indices and vertex indices.
         """
         first, obstacle_names, part_names = self._names
         names = []
@@ -197,8 +204,10 @@ def distance_model(
     options: DistanceOptions | None = None,
     backend: Backend = "auto",
 ) -> DistanceModel:
-    """The distance model for ``backend``: :class:`NativeDistanceModel` for ``"native"`` (built if needed) and for
-    ``"auto"`` when the module is built; :class:`~mobman.core.distances.DistanceModel` otherwise.
+    """The distance model for ``backend``.
+
+    :class:`NativeDistanceModel` for ``"native"`` (built if needed) and for ``"auto"`` when the module is built;
+    :class:`~mobman.core.distances.DistanceModel` otherwise.
     """
     if backend not in BACKENDS:
         raise InputError(f"backend must be one of {BACKENDS}, got {backend!r}")

@@ -118,8 +118,10 @@ class NativeWholeBodyLaw:
 
 
 def qp_constants(limited: LimitedInput, nv: int) -> dict[str, Any]:
-    """The constants of the compiled QP (``kernels.cpp`` ``LimitedQp``) from the rows of ``limited``: efforts, rates,
-    positions and platform, in that order (as :func:`mobman.control.constrained.limit_rows` gives them).
+    """The constants of the compiled QP (``kernels.cpp`` ``LimitedQp``) from the rows of ``limited``.
+
+    The rows are efforts, rates, positions and platform, in that order (as :func:`mobman.control.constrained.limit_rows`
+    gives them).
     """
     fixed = limited.rows[: len(_COMPILED_ROWS)]
     if not all(isinstance(r, kind) for r, kind in zip(fixed, _COMPILED_ROWS)) or len(fixed) != len(_COMPILED_ROWS):
@@ -156,9 +158,10 @@ def qp_constants(limited: LimitedInput, nv: int) -> dict[str, Any]:
 
 
 class CompiledQp:
-    """:meth:`mobman.control.constrained.LimitedInput.apply` on the compiled kernels, for the rows of
-    :func:`mobman.control.constrained.limit_rows` and clearance rows given at each call: the rows' bounds, the test
-    of u* and the QP's assembly in one call each, DAQP's solve in Python
+    """:meth:`mobman.control.constrained.LimitedInput.apply` on the compiled kernels.
+
+    For the rows of :func:`mobman.control.constrained.limit_rows` and clearance rows given at each call: the rows'
+    bounds, the test of u* and the QP's assembly in one call each, DAQP's solve in Python
     (:func:`mobman.control.constrained.daqp_delta`).
 
     Args:

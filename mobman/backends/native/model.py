@@ -54,8 +54,10 @@ _N_CHECKS = 4
 
 
 def decoupling_error(kernels: ModuleType, status: int, sigma: float) -> MobmanError:
-    """The error of :class:`mobman.control.decoupling.DecouplingSolver` for a nonzero ``SolveStatus`` of the
-    kernels' decoupling solve or whole-body law (``sigma``: the smallest singular value found).
+    """The error of :class:`mobman.control.decoupling.DecouplingSolver` for a nonzero ``SolveStatus``.
+
+    The status is that of the kernels' decoupling solve or whole-body law (``sigma``: the smallest singular value
+    found).
     """
     codes = kernels.SolveStatus
     if status == int(codes.NOT_FINITE):
@@ -229,8 +231,10 @@ class NativeModel:
 
         Args:
             dims: end-effector rows (2 or 3).
-            kp, kd: the stacked gains blockdiag(K_e, K_r), (dims + 2, dims + 2).
-            posture_kp, posture_kd: the null-space posture gains.
+            kp: the stacked proportional gains blockdiag(Kp_e, Kp_r), (dims + 2, dims + 2).
+            kd: the stacked derivative gains blockdiag(Kd_e, Kd_r), (dims + 2, dims + 2).
+            posture_kp: the null-space posture's proportional gain.
+            posture_kd: the null-space posture's derivative gain.
             preferred_arm_q: the posture held in the null space, (n_nu - 2,).
             arm_coords: indices of the arm joints in the minimal coordinates.
             weight_inv: W^-1 of the weighted least-norm inverse, or None for W = I.
@@ -257,15 +261,17 @@ class NativeModel:
         velocity: FloatArray,
         acceleration: FloatArray,
     ) -> tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool]:
-        """(tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped) of the whole-body law at
-        (q, nu) (``coords``: the same state in minimal coordinates) for the end-effector target.
-        The arrays are new on each call.
+        """The whole-body law at (q, nu) for the end-effector target.
+
+        Returns (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped); ``coords``: the same state in minimal
+        coordinates. The arrays are new on each call.
         """
         return self.whole_body_detoured(q, nu, coords, position, velocity, acceleration, None)[0]
 
     def detour(self, obstacles: Sequence[ObstacleLike], radius_m: float) -> Any:
-        """The kernels' form of Pr's detour (C2-C3 of :mod:`mobman.control.clearance`) round ``obstacles`` with R =
-        ``radius_m`` [m], for :meth:`whole_body_detoured`.
+        """The kernels' form of Pr's detour round ``obstacles``, for :meth:`whole_body_detoured`.
+
+        R = ``radius_m`` [m]; the detour is C2-C3 of :mod:`mobman.control.clearance`.
         """
         shapes = np.zeros((len(obstacles), 7))
         for row, obstacle in zip(shapes, obstacles):
@@ -290,10 +296,11 @@ class NativeModel:
         acceleration: FloatArray,
         detour: Any | None,
     ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool], float]:
-        """(:meth:`whole_body`'s result, |delta| [m]) of the law on Pr's target moved round the obstacles of
-        ``detour`` (:meth:`detour`; C3 of :mod:`mobman.control.clearance`): Pr's commanded acceleration gains
-        Kp_r delta + Kd_r delta' before the decoupling solve, and v_cmd is reported without it. ``detour`` None:
-        the law on the unmoved target (|delta| 0).
+        """(:meth:`whole_body`'s result, |delta| [m]) of the law on Pr's target moved round the obstacles of ``detour``.
+
+        ``detour``: :meth:`detour`; C3 of :mod:`mobman.control.clearance`. Pr's commanded acceleration gains Kp_r
+        delta + Kd_r delta' before the decoupling solve, and v_cmd is reported without it. ``detour`` None: the law on
+        the unmoved target (|delta| 0).
         """
         status, sigma, result, moved = self._whole_body(q, nu, coords, position, velocity, acceleration, detour)
         if status:
@@ -301,8 +308,9 @@ class NativeModel:
         return result, moved
 
     def limited_qp(self, constants: dict[str, Any]) -> Any:
-        """The kernels' :meth:`mobman.control.constrained.LimitedInput.apply` around its QP solve, for the
-        constants of :meth:`~mobman.control.constrained.LimitedInput.compiled_constants`.
+        """The kernels' :meth:`mobman.control.constrained.LimitedInput.apply` around its QP solve.
+
+        For the constants of :meth:`~mobman.control.constrained.LimitedInput.compiled_constants`.
         """
         try:
             return self._kernels.LimitedQp(**constants)
