@@ -1,5 +1,7 @@
-"""Command-line interface: ``mobman reproduce``, ``run``, ``interaction``, ``faults``, ``stress``, ``sweep``,
-``inspect``, ``native``.
+"""Command-line interface: ``mobman`` and its subcommands.
+
+The subcommands are ``reproduce``, ``run``, ``interaction``, ``faults``, ``stress``, ``sim-to-real``, ``avoidance``,
+``sweep``, ``inspect`` and ``native``.
 
 Every option is checked before any work is done or anything is printed. Errors are printed as one line, with
 the options they name spelled as this command line's flags (:data:`API_FLAGS`), and the exit code is 2 (bad

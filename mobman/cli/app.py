@@ -1,6 +1,7 @@
-"""The ``mobman`` command line: the parser of every command (:func:`build_parser`), the flag each API keyword of an
-error message is spelled as (:data:`API_FLAGS`), and :func:`main`, which runs a command and turns a
-:class:`mobman.errors.MobmanError` into one line and exit code 2.
+"""The ``mobman`` command line: the parser of every command (:func:`build_parser`), the flags and :func:`main`.
+
+The flags are those each API keyword of an error message is spelled as (:data:`API_FLAGS`); :func:`main` runs a command
+and turns a :class:`mobman.errors.MobmanError` into one line and exit code 2.
 """
 
 from __future__ import annotations
@@ -58,6 +59,12 @@ def _show_warning(message: Any, category: Any, filename: str, lineno: int, file:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command of ``argv`` (None: ``sys.argv[1:]``) and return its exit code.
+
+    A :class:`mobman.errors.MobmanError` is printed as one line, "mobman: error: ...", with the options it names
+    spelled as flags (:data:`API_FLAGS`), and gives exit code 2; with ``--debug`` it is raised instead. Warnings are
+    printed as one line each.
+    """
     import warnings
 
     parser = build_parser()

@@ -1,7 +1,8 @@
-"""What the commands share: the argument parser whose help shows the defaults, the loader's flags and the robot
-they load, the plant, actuation and sensing flags of a full-mode run and their options, the options shared by
-``run`` and the studies, the checks of positive numbers, the output directory, and the partial log a failed run
-leaves.
+"""What the commands share: parser, loader, plant, actuation and sensing flags, checks, output directory, partial log.
+
+In full: the argument parser whose help shows the defaults, the loader's flags and the robot they load, the plant,
+actuation and sensing flags of a full-mode run and their options, the options shared by ``run`` and the studies, the
+checks of positive numbers, the output directory, and the partial log a failed run leaves.
 """
 
 from __future__ import annotations
@@ -108,8 +109,9 @@ def _urdf_robot(args: argparse.Namespace) -> Any:
 
 
 def _add_interface_options(p: argparse.ArgumentParser, *, plant_default: str | None, plant_help: str) -> None:
-    """The plant, actuation and sensing flags of a full-mode run (:func:`_interface`); ``run`` defaults to the
-    exact plant, ``reproduce`` to the seed's paper mode (no plant).
+    """Add the plant, actuation and sensing flags of a full-mode run (:func:`_interface`) to ``p``.
+
+    ``run`` defaults to the exact plant, ``reproduce`` to the seed's paper mode (no plant).
     """
     from mobman.sim.actuation import ACTUATION_MODES
 
@@ -155,8 +157,9 @@ def _interface(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _add_robot_and_path(p: argparse.ArgumentParser, *, urdf: bool = False) -> None:
-    """--robot, --path, --out, --duration and --rate, shared by run and the studies; with ``urdf``, --urdf and
-    the loader's flags as well.
+    """Add --robot, --path, --out, --duration and --rate, shared by run and the studies, to ``p``.
+
+    With ``urdf``, --urdf and the loader's flags as well.
     """
     from mobman.description.robots import ROBOT_NAMES
     from mobman.studies.scenarios import PATH_NAMES

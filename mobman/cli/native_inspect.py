@@ -1,5 +1,7 @@
-"""``mobman native`` (build the compiled kernels, or report the compiler, headers and libraries) and
-``mobman inspect`` (print what mobman reads in a URDF, with the loader's warnings).
+"""``mobman native`` and ``mobman inspect``.
+
+``mobman native`` builds the compiled kernels, or reports the compiler, headers and libraries; ``mobman inspect`` prints
+what mobman reads in a URDF, with the loader's warnings.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
-"""``mobman reproduce``: the seed's two cases, in paper mode or in full mode on a plant, with their logs, figures,
-animations and summary.
+"""``mobman reproduce``: the seed's two cases, in paper mode or in full mode on a plant.
+
+With their logs, figures, animations and summary.
 """
 
 from __future__ import annotations

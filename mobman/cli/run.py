@@ -1,5 +1,6 @@
-"""``mobman run``: one coordinated run of a named robot or of a URDF on a path, with obstacles or without, and what
-it reports: the log, figures, animation, tracking errors, the estimate, the limit check and the clearances.
+"""``mobman run``: one coordinated run of a named robot or of a URDF on a path, with obstacles or without.
+
+What it reports: the log, figures, animation, tracking errors, the estimate, the limit check and the clearances.
 """
 
 from __future__ import annotations
@@ -111,8 +112,10 @@ def _load_obstacles(args: argparse.Namespace) -> Any:
 
 
 def _avoidance(args: argparse.Namespace, world: Any, interface: dict[str, Any]) -> dict[str, Any]:
-    """``avoidance`` and ``clearance`` of :func:`mobman.studies.scenarios.run_named` from ``--no-avoidance`` and
-    ``--clearance-margin``, checked before any work (an empty dict without ``--obstacles``).
+    """``avoidance`` and ``clearance`` of :func:`mobman.studies.scenarios.run_named` from the avoidance flags.
+
+    The flags are ``--no-avoidance`` and ``--clearance-margin``, checked before any work (an empty dict without
+    ``--obstacles``).
     """
     if world is None:
         if args.no_avoidance or args.clearance_margin is not None:
@@ -182,8 +185,9 @@ def _print_estimate(res: Any, settle: float) -> None:
 
 
 def _print_limit_check(res: Any, *, enforced: bool) -> None:
-    """The run against the robot's URDF limits, whether or not they were enforced (a user learns when a run
-    asks more than the robot's motors have).
+    """Print the run against the robot's URDF limits, whether or not they were enforced.
+
+    A user learns when a run asks more than the robot's motors have.
     """
     from mobman.description.limits import urdf_limits
     from mobman.sim.metrics import check_limits

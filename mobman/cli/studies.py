@@ -1,5 +1,6 @@
-"""The study commands, ``mobman interaction``, ``faults``, ``stress``, ``sim-to-real`` and ``avoidance``: each runs
-its study and writes its table (Markdown and JSON) and figures.
+"""The study commands, ``mobman interaction``, ``faults``, ``stress``, ``sim-to-real`` and ``avoidance``.
+
+Each runs its study and writes its table (Markdown and JSON) and figures.
 """
 
 from __future__ import annotations
