@@ -1,8 +1,8 @@
-"""Controllers on the reduced dynamics: gains and the commanded output acceleration (seed eq. 23,
-:mod:`.gains`), the decoupling solve u = Phi^+ w (eq. 22, :mod:`.decoupling`), the linearizing law
-(eq. 18, :mod:`.linearizing`), the whole-body coordination law (:mod:`.whole_body`) and that law
-under the robot's limits (:mod:`.constrained`). Pure
-computations: nothing here steps a plant, and nothing imports a backend.
+"""Controllers on the reduced dynamics, as pure computations: nothing here steps a plant or imports a backend.
+
+Gains and the commanded output acceleration (seed eq. 23, :mod:`.gains`), the decoupling solve u = Phi^+ w (eq. 22,
+:mod:`.decoupling`), the linearizing law (eq. 18, :mod:`.linearizing`), the whole-body coordination law
+(:mod:`.whole_body`) and that law under the robot's limits (:mod:`.constrained`).
 """
 
 from mobman.control.constrained import LimitedInput, LimitedWholeBodyController, LimitOptions, Relaxation

@@ -174,9 +174,10 @@ RowSource = Callable[[FloatArray, FloatArray, FloatArray, ClearanceOptions], Cle
 
 
 def rows_source(distances: DistanceModel) -> RowSource:
-    """The rows (C1) of ``distances`` at a state, as a function of (q, nu, S, options): the model's own
-    ``barrier_rows`` where it has one (the compiled distances form the rows in the call that finds the pairs),
-    else :func:`barrier_rows` of its :meth:`~mobman.core.distances.DistanceModel.evaluate` at v = S nu.
+    """The rows (C1) of ``distances`` at a state, as a function of (q, nu, S, options).
+
+    The model's own ``barrier_rows`` where it has one (the compiled distances form the rows in the call that finds the
+    pairs), else :func:`barrier_rows` of its :meth:`~mobman.core.distances.DistanceModel.evaluate` at v = S nu.
     """
     own: RowSource | None = getattr(distances, "barrier_rows", None)
     if own is not None:
@@ -206,8 +207,9 @@ def braking_distance_m(approach_m_s: float, barrier_rate: float) -> float:
 
 
 def detour_radius_m(footprint: Footprint, reference_point_m: FloatArray, margin_m: float) -> float:
-    """R of (C2) [m]: the farthest point of ``footprint`` from Pr (``reference_point_m``, (x, y) in P [m]), plus
-    ``margin_m``.
+    """R of (C2) [m]: the distance from Pr to the farthest point of ``footprint``, plus ``margin_m``.
+
+    Pr: ``reference_point_m``, (x, y) in P [m].
     """
     v = np.asarray(footprint.vertices_m, dtype=float)
     lever = float(np.linalg.norm(v - np.asarray(reference_point_m, dtype=float)[:2], axis=1).max())
@@ -215,9 +217,11 @@ def detour_radius_m(footprint: Footprint, reference_point_m: FloatArray, margin_
 
 
 def _nearest_on_floor_shape(obstacle: ObstacleLike, x_m: float, y_m: float) -> tuple[float, float, float, float]:
-    """(signed distance D [m] from the point (``x_m``, ``y_m``) to the obstacle's floor shape, unit vector e = (ex, ey)
-    from the shape to the point, radius of curvature rho of the shape's level set through the point [m], inf where
-    it is flat), in plain floats (it runs every control period).
+    """(D [m], ex, ey, rho [m]) of the obstacle's floor shape seen from the point (``x_m``, ``y_m``), in plain floats.
+
+    D: the signed distance from the point to the shape; e = (ex, ey): the unit vector from the shape to the point; rho:
+    the radius of curvature of the shape's level set through the point [m], inf where it is flat. Plain floats: it runs
+    every control period.
     """
     cx, cy = obstacle.center_m
     rx, ry = x_m - cx, y_m - cy
@@ -246,8 +250,9 @@ def _nearest_on_floor_shape(obstacle: ObstacleLike, x_m: float, y_m: float) -> t
 def pr_detour(
     target_m: FloatArray, target_rate_m_s: FloatArray, obstacles: tuple[ObstacleLike, ...], radius_m: float
 ) -> tuple[FloatArray, FloatArray]:
-    """(delta [m], delta' [m/s]) of (C3) for Pr's target at ``target_m`` (x, y) moving at ``target_rate_m_s``, summed
-    over the ``obstacles`` closer than ``radius_m`` (R of C2); zeros when none is.
+    """(delta [m], delta' [m/s]) of (C3) for Pr's target at ``target_m`` (x, y) moving at ``target_rate_m_s``.
+
+    Summed over the ``obstacles`` closer than ``radius_m`` (R of C2); zeros when none is.
     """
     x, y = float(target_m[0]), float(target_m[1])
     vx, vy = float(target_rate_m_s[0]), float(target_rate_m_s[1])

@@ -249,8 +249,9 @@ class LimitedInput:
         return u, tau, Relaxation(True, math.sqrt(e.dot(e)), math.sqrt(r.dot(r)), violation, binding)  # 2-norms
 
     def _kinds(self, counts: tuple[int, ...]) -> tuple[NDArray[np.int_], NDArray[np.bool_]]:
-        """The level of each row and whether it is binding-counted, for providers with ``counts`` rows each (kept
-        per counts: they recur from period to period).
+        """The level of each row and whether it is binding-counted, for providers with ``counts`` rows each.
+
+        Kept per counts: they recur from period to period.
         """
         kinds = self._kinds_by_counts.get(counts)
         if kinds is None:
@@ -263,9 +264,10 @@ class LimitedInput:
     def _solve_qp(
         self, state: RowState, phi: FloatArray, bounds: Sequence[Bounds], every: Bounds
     ) -> tuple[FloatArray, float, int]:
-        """delta = u - u* of the QP (the rows in delta: lower - A u* <= A delta <= upper - A u*), the largest
-        violation of a row that may give way, and how many rows of a binding-counted kind bind (``bounds``: each
-        provider's, ``every``: all of them stacked).
+        """delta = u - u* of the QP, the largest violation of a row that may give way, and how many counted rows bind.
+
+        The rows in delta: lower - A u* <= A delta <= upper - A u*. The count is of the rows of a binding-counted kind
+        that bind. ``bounds``: each provider's, ``every``: all of them stacked.
         """
         values = every.values
         lower = _finite(every.lower - values)
@@ -293,9 +295,10 @@ class LimitedInput:
 def daqp_delta(
     hessian: FloatArray, a: FloatArray, upper: FloatArray, lower: FloatArray, levels: NDArray[np.int_]
 ) -> FloatArray:
-    """delta of the QP min 1/2 delta^T hessian delta s.t. lower <= a delta <= upper, solved by DAQP: all rows hard;
-    if that fails, with SOFT_LAST rows present, first the SOFT rows soft, then every row but the HARD ones
-    (``levels``: the :class:`~mobman.control.rows.base.Level` of each row).
+    """delta of the QP min 1/2 delta^T hessian delta s.t. lower <= a delta <= upper, solved by DAQP.
+
+    All rows hard; if that fails, with SOFT_LAST rows present, first the SOFT rows soft, then every row but the HARD
+    ones (``levels``: the :class:`~mobman.control.rows.base.Level` of each row).
     """
     import daqp  # the QP solver; a dependency of mobman (LimitedInput says so when it is missing)
 
@@ -321,8 +324,9 @@ def _finite(bound: FloatArray) -> FloatArray:
 
 
 class LimitedWholeBodyController:
-    """:class:`mobman.control.whole_body.WholeBodyController` under the robot's limits: its input u* goes
-    through :class:`LimitedInput` (compensation "full" only).
+    """:class:`mobman.control.whole_body.WholeBodyController` under the robot's limits.
+
+    Its input u* goes through :class:`LimitedInput` (compensation "full" only).
 
     Args:
         base: the unconstrained whole-body law.
@@ -379,8 +383,9 @@ class LimitedWholeBodyController:
         """Start a run (the law holds no state between periods)."""
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
-        """:meth:`WholeBodyController.compute` (with Pr's target moved round the obstacles, C3 of
-        :mod:`mobman.control.clearance`), then the QP when u* breaks a limit or a clearance row.
+        """:meth:`WholeBodyController.compute`, then the QP when u* breaks a limit or a clearance row.
+
+        The law runs with Pr's target moved round the obstacles (C3 of :mod:`mobman.control.clearance`).
         """
         out = self.base.compute(q, nu, target, coords)
         u_star, tau_star, inertia, moved = self._detour(out, q)

@@ -36,8 +36,9 @@ def damping(sigma_min: float, eps: float) -> float:
 
 
 class DecouplingSolver:
-    """u = Phi^+ w: the weighted least-norm inverse of the decoupling matrix with smooth damping
-    (see the module docstring), and the smallest singular value sigma of Phi.
+    """u = Phi^+ w and the smallest singular value sigma of Phi, with smooth damping.
+
+    Phi^+ is the weighted least-norm inverse of the decoupling matrix Phi (see the module docstring).
 
     Square Phi (W = I): LU (LAPACK ``dgesv``). Otherwise the symmetric positive semi-definite
     G = Phi W^-1 Phi^T is diagonalized once (LAPACK ``dsyev``): G = Q diag(g) Q^T, and

@@ -20,8 +20,9 @@ from mobman.errors import InputError
 
 
 def gain_matrix(name: str, value: ArrayLike, dim: int) -> FloatArray:
-    """``value`` as a (dim, dim) SPD matrix: a positive scalar k (k I), a positive vector (its diagonal) or an
-    SPD matrix; an :class:`InputError` naming ``name`` otherwise.
+    """``value`` as a (dim, dim) SPD matrix; an :class:`InputError` naming ``name`` otherwise.
+
+    ``value``: a positive scalar k (k I), a positive vector (its diagonal) or an SPD matrix.
     """
     arr = np.asarray(value, dtype=float) if not np.isscalar(value) else None
     if arr is None or arr.ndim == 0:
@@ -71,8 +72,9 @@ class Gains:
 
 
 def compact_gain(k: FloatArray) -> FloatArray:
-    """A gain matrix as its diagonal (a vector) when it is diagonal, else unchanged: the form
-    :func:`commanded_acceleration` multiplies fastest.
+    """A gain matrix as its diagonal (a vector) when it is diagonal, else unchanged.
+
+    That is the form :func:`commanded_acceleration` multiplies fastest.
     """
     diag = np.diag(k).copy()
     return diag if np.array_equal(k, np.diag(diag)) else k
@@ -90,10 +92,13 @@ def commanded_acceleration(
     """v_cmd = ydd_des + Kd (yd_des - yd) + Kp (y_des - y) (eq. 23).
 
     Args:
-        kp, kd: gains as (m, m) matrices or, for diagonal gains, their diagonals (m,) (see
-            :func:`compact_gain`).
-        y_des, yd_des, ydd_des: desired output position [m], velocity [m/s], acceleration [m/s^2], (m,).
-        y, yd: output position and velocity, (m,).
+        kp: Kp as an (m, m) matrix or, for a diagonal gain, its diagonal (m,) (see :func:`compact_gain`).
+        kd: Kd, in the same forms as ``kp``.
+        y_des: desired output position [m], (m,).
+        yd_des: desired output velocity [m/s], (m,).
+        ydd_des: desired output acceleration [m/s^2], (m,).
+        y: output position [m], (m,).
+        yd: output velocity [m/s], (m,).
     """
     e, ed = y_des - y, yd_des - yd
     v = ydd_des + (kd * ed if kd.ndim == 1 else kd.dot(ed))
@@ -110,12 +115,19 @@ def commanded_acceleration_floats(
     y: Sequence[float],
     yd: Sequence[float],
 ) -> list[float]:
-    """:func:`commanded_acceleration` for diagonal gains, in plain floats: the fast path of the whole-body
-    law's Python backend (measured 2x faster than the NumPy form for these 2- to 5-vectors, about 15 % of
-    the whole law; ``tests/test_control.py`` pins the two together).
+    """:func:`commanded_acceleration` for diagonal gains, in plain floats.
+
+    The fast path of the whole-body law's Python backend (measured 2x faster than the NumPy form for these 2- to
+    5-vectors, about 15 % of the whole law; ``tests/test_control.py`` pins the two together). The arguments are those of
+    :func:`commanded_acceleration`, as sequences of floats.
 
     Args:
-        kp, kd: the gains' diagonals.
-        y_des, yd_des, ydd_des, y, yd: as in :func:`commanded_acceleration`, as sequences of floats.
+        kp: Kp's diagonal.
+        kd: Kd's diagonal.
+        y_des: desired output position [m].
+        yd_des: desired output velocity [m/s].
+        ydd_des: desired output acceleration [m/s^2].
+        y: output position [m].
+        yd: output velocity [m/s].
     """
     return [a + g * (vd - v) + k * (p - x) for a, g, vd, v, k, p, x in zip(ydd_des, kd, yd_des, yd, kp, y_des, y)]

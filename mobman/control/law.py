@@ -50,7 +50,8 @@ class Law(Protocol):
     def compute(
         self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray
     ) -> ControlOutput | VelocityCommand:
-        """The command and its record for the measured state (q, nu; ``coords``: q in minimal coordinates) and the
-        path's sample ``target``.
+        """The command and its record for the measured state (q, nu) and the path's sample ``target``.
+
+        ``coords``: q in minimal coordinates.
         """
         ...

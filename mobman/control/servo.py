@@ -77,9 +77,10 @@ class ServoOptions:
         finite_float("damping_ratio", self.damping_ratio, positive=True)
 
     def stable_at(self, dt_s: float, coupling: float = 1.0) -> bool:
-        """Whether the discrete loop at period ``dt_s`` [s] is stable: 0 < a < 2 and 2 a + b < 4 with
-        a = 2 zeta w_s dt lambda, b = (w_s dt)^2 lambda, for the largest eigenvalue ``coupling`` = lambda
-        of H^-1 diag(m) (1: a single joint; module docstring).
+        """Whether the discrete loop at period ``dt_s`` [s] is stable: 0 < a < 2 and 2 a + b < 4.
+
+        Here a = 2 zeta w_s dt lambda, b = (w_s dt)^2 lambda, for the largest eigenvalue ``coupling`` = lambda of
+        H^-1 diag(m) (1: a single joint; module docstring).
         """
         x = self.bandwidth_rad_s * dt_s
         a = 2.0 * self.damping_ratio * x * coupling
@@ -87,9 +88,10 @@ class ServoOptions:
 
 
 def servo_gains(inertia: ArrayLike, options: ServoOptions) -> tuple[FloatArray, FloatArray]:
-    """(K_v, K_i) = (2 zeta w_s H0, w_s^2 H0) for the joint-space inertia ``inertia`` H0, (n, n) SPD, or
-    its diagonal (n,) for independent joints [kg m^2 or kg] (module docstring); K_v in [N m s/rad],
-    K_i in [N m/rad], as (n, n) matrices.
+    """(K_v, K_i) = (2 zeta w_s H0, w_s^2 H0) for the joint-space inertia ``inertia`` H0, as (n, n) matrices.
+
+    H0: (n, n) SPD, or its diagonal (n,) for independent joints [kg m^2 or kg] (module docstring); K_v in [N m s/rad],
+    K_i in [N m/rad].
     """
     h = np.array(inertia, dtype=float)
     h = np.diag(h) if h.ndim == 1 else h
@@ -116,8 +118,9 @@ def _positive(name: str, value: ArrayLike, n: int | None, *, infinite: bool = Fa
 
 
 def _gain(name: str, value: ArrayLike, n: int | None) -> FloatArray:
-    """A gain as an (n, n) matrix: a positive vector is its diagonal; a matrix must be symmetric positive
-    definite.
+    """A gain as an (n, n) matrix: a positive vector is its diagonal.
+
+    A matrix must be symmetric positive definite.
     """
     arr = np.array(value, dtype=float)
     if arr.ndim == 1:

@@ -134,8 +134,9 @@ class VelocityCommand(NamedTuple):
 
 
 def twist_from_wheels(dynamics: ReducedDynamics) -> FloatArray:
-    """T, (2, 2): (v of P0 [m/s], omega [rad/s]) = T (w_r, w_l), from the rolling constraints' G (module
-    docstring); equal to [[r s_r / 2, r s_l / 2], [r s_r / (2 b), -r s_l / (2 b)]].
+    """T, (2, 2): (v of P0 [m/s], omega [rad/s]) = T (w_r, w_l), from the rolling constraints' G.
+
+    See the module docstring; equal to [[r s_r / 2, r s_l / 2], [r s_r / (2 b), -r s_l / (2 b)]].
     """
     g = dynamics.constraints.base_from_wheels
     a_y = dynamics.robot.drive.axle_midpoint_m[1]
@@ -188,8 +189,10 @@ class VelocityCoordinationLaw:
         dt_s: float = 1e-3,
         limits: RobotLimits | None = None,
     ) -> VelocityCoordinationLaw:
-        """The velocity law on the torque law's parts: its model, output map (Pr, end effector), decoupling
-        solver (weight, damping), preferred posture and coordination; only the gains are the velocity law's.
+        """The velocity law on the torque law's parts; only the gains are the velocity law's.
+
+        The parts: its model, output map (Pr, end effector), decoupling solver (weight, damping), preferred posture and
+        coordination.
         """
         law = cls.__new__(cls)
         law._assemble(
@@ -238,8 +241,10 @@ class VelocityCoordinationLaw:
         self.pr_integral = np.zeros(2)
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityCommand:
-        """The command at state (q, nu) (``coords``: the same configuration in minimal coordinates) for the
-        path sample ``target``; then advances the arm_leads integral by one control period (module docstring).
+        """The command at state (q, nu) for the path sample ``target``; then the arm_leads integral advances.
+
+        ``coords``: the same configuration in minimal coordinates. The arm_leads integral advances by one control period
+        (module docstring).
         """
         cmd = self.command(q, nu, target, coords, self.pr_integral)
         if self._f < 1.0 and cmd.scale == 1.0 and not cmd.damped:

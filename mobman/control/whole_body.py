@@ -180,8 +180,9 @@ class WholeBodyController:
         return ControlOutput(tau, u, v_cmd, out, sigma_min, damped)
 
     def _commanded_acceleration(self, target: PathSample, y: FloatArray, yd: FloatArray) -> FloatArray:
-        """[a_e; a_r] of the module docstring: eq. (23) for the end effector on the path, then for Pr on the
-        end effector's (x, y), with f a_e's (x, y) as Pr's feedforward (f of the coordination).
+        """[a_e; a_r] of the module docstring: eq. (23) for the end effector on the path, then for Pr.
+
+        Pr's eq. (23) is on the end effector's (x, y), with f a_e's (x, y) as Pr's feedforward (f of the coordination).
         """
         d = self.dims
         if self._diagonal is not None:  # plain floats: the law's Python backend spends 15 % less
@@ -233,9 +234,10 @@ def check_coordination(dynamics: ReducedDynamics, coordination: str) -> None:
 
 
 def coordination_outputs(dynamics: ReducedDynamics, reference_point_m: ArrayLike, ee_dims: int) -> OutputMap:
-    """The stacked outputs y = [y_e; y_r] of the coordination laws: the end effector's position (``ee_dims``
-    2 or 3) and Pr at ``reference_point_m`` (x, y) in the platform frame [m], refused on the wheel axle line
-    (:func:`mobman.core.outputs.check_reference_point_regular`).
+    """The stacked outputs y = [y_e; y_r] of the coordination laws.
+
+    The end effector's position (``ee_dims`` 2 or 3) and Pr at ``reference_point_m`` (x, y) in the platform frame [m],
+    refused on the wheel axle line (:func:`mobman.core.outputs.check_reference_point_regular`).
     """
     robot = dynamics.robot
     pr = finite_array("reference_point_m", reference_point_m, (2,))
@@ -254,9 +256,10 @@ def arm_coordinates(robot: MobileManipulator) -> slice | NDArray[np.intp]:
 def null_space_solve(
     solver: DecouplingSolver, phi: FloatArray, w: FloatArray, arm_0: FloatArray
 ) -> tuple[FloatArray, float, bool]:
-    """x = Phi^#W w + (I - Phi^#W Phi) x_0 for x_0 = [0, 0, arm_0] (zero on the wheels), computed as
-    Phi^#W (w - Phi x_0) + x_0 with one solve; returns (x, sigma_min, damped) as :class:`DecouplingSolver`.
-    Undamped, Phi x = w: the null-space term x_0 does not disturb the outputs.
+    """x = Phi^#W w + (I - Phi^#W Phi) x_0 for x_0 = [0, 0, arm_0] (zero on the wheels), with one solve.
+
+    Computed as Phi^#W (w - Phi x_0) + x_0; returns (x, sigma_min, damped) as :class:`DecouplingSolver`. Undamped,
+    Phi x = w: the null-space term x_0 does not disturb the outputs.
     """
     x, sigma_min, damped = solver(phi, w - phi[:, 2:].dot(arm_0))
     x[2:] += arm_0

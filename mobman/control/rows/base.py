@@ -96,8 +96,9 @@ class RowProvider(Protocol):
 
 
 class MatrixRows:
-    """Rows whose matrix A does not depend on the state (joint selections, the platform's rows): A u* is
-    the values, and :meth:`matrix` returns A.
+    """Rows whose matrix A does not depend on the state (joint selections, the platform's rows).
+
+    A u* is the values, and :meth:`matrix` returns A.
     """
 
     def __init__(self, matrix: FloatArray):
@@ -127,8 +128,9 @@ def selector(indices: np.ndarray) -> slice | np.ndarray:
 
 
 def within(bounds: Bounds, tolerance: float) -> bool:
-    """Whether ``lower - t s <= values <= upper + t s`` with s = max(1, |bound|) and t = ``tolerance``: a row
-    counts as met when it is violated by at most ``tolerance`` relative to its bound (absolute below 1). An
+    """Whether ``lower - t s <= values <= upper + t s`` with s = max(1, |bound|) and t = ``tolerance``.
+
+    A row counts as met when it is violated by at most ``tolerance`` relative to its bound (absolute below 1). An
     infinite side always holds.
     """
     values, lower, upper = bounds
