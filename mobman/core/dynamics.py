@@ -101,6 +101,7 @@ class ReducedDynamics:
 
     @property
     def model(self) -> pin.Model:
+        """The robot's Pinocchio model (``robot.model``)."""
         return self.robot.model
 
     def mass_matrix(self, q: FloatArray) -> FloatArray:

@@ -194,8 +194,9 @@ class MobileManipulator:
         return self.configuration_unchecked(z)
 
     def configuration_unchecked(self, z: FloatArray) -> FloatArray:
-        """:meth:`configuration` without the shape check, for inner loops; rows of a 2-D ``z`` are
-        converted one by one (shape (N, nv) -> (N, nq)).
+        """:meth:`configuration` without the shape check, for inner loops.
+
+        Rows of a 2-D ``z`` are converted one by one (shape (N, nv) -> (N, nq)).
         """
         if z.ndim == 1:  # the inner-loop case, without the slower ellipsis indexing
             ang = z.take(self._angle_v)
@@ -294,8 +295,9 @@ class MobileManipulator:
         return bool(self.arm_joint_names)
 
     def velocity_index_map(self, other: MobileManipulator) -> NDArray[np.intp]:
-        """For each velocity index of ``other`` (a reduction of this robot, e.g. :meth:`platform_only`),
-        the index of the same coordinate here.
+        """For each velocity index of ``other``, the index of the same coordinate here.
+
+        ``other``: a reduction of this robot, e.g. :meth:`platform_only`.
         """
         idx = np.zeros(other.nv, dtype=np.intp)
         for jid in range(1, other.model.njoints):
@@ -313,9 +315,10 @@ class MobileManipulator:
         return (self.drive.right_joint, self.drive.left_joint, *self.arm_joint_names)
 
     def actuated_units(self) -> tuple[str, ...]:
-        """The unit of each actuated joint's effort, in the order of ``nu`` (right wheel, left wheel, arm
-        joints): :data:`TORQUE_UNIT` ("N m") for a revolute or continuous joint, :data:`FORCE_UNIT` ("N") for a
-        prismatic one, from the joint types of ``model``.
+        """The unit of each actuated joint's effort, in the order of ``nu`` (right wheel, left wheel, arm joints).
+
+        :data:`TORQUE_UNIT` ("N m") for a revolute or continuous joint, :data:`FORCE_UNIT` ("N") for a prismatic one,
+        from the joint types of ``model``.
         """
         m = self.model
         kinds = [m.joints[m.getJointId(n)].shortname() for n in self.nu_joint_names]

@@ -1,7 +1,9 @@
-"""Closed forms in the floor plane: the signed distance between two rounded convex polygons
-(:func:`floor_distance`), an obstacle's floor shape (:func:`obstacle_floor_shape`), the footprint's clearance to
-an obstacle at a platform pose (:func:`footprint_clearance`), and the per-obstacle tables a round footprint's
-distances are computed from (:class:`_FloorShape`, :func:`_point_polygon`).
+"""Closed forms in the floor plane: distances between rounded convex polygons, obstacles' shapes, footprint clearance.
+
+The signed distance between two rounded convex polygons (:func:`floor_distance`), an obstacle's floor shape
+(:func:`obstacle_floor_shape`), the footprint's clearance to an obstacle at a platform pose
+(:func:`footprint_clearance`), and the per-obstacle tables a round footprint's distances are computed from
+(:class:`_FloorShape`, :func:`_point_polygon`).
 """
 
 from __future__ import annotations
@@ -28,8 +30,9 @@ def _segment_point(a: FloatArray, b: FloatArray, p: FloatArray) -> FloatArray:
 
 
 def _edge_normals(v: FloatArray) -> FloatArray:
-    """Outward unit normals of the edges of the counter-clockwise polygon ``v`` (none for 1 or 2 vertices
-    but a segment's two sides).
+    """Outward unit normals of the edges of the counter-clockwise polygon ``v``.
+
+    None for 1 vertex; for 2, a segment's two sides.
     """
     if len(v) == 1:
         return np.zeros((0, 2))
@@ -42,8 +45,9 @@ def _edge_normals(v: FloatArray) -> FloatArray:
 
 
 def _core_distance(pa: FloatArray, pb: FloatArray) -> tuple[float, FloatArray, FloatArray, FloatArray]:
-    """Signed distance between the convex polygons ``pa`` and ``pb`` (vertices (N, 2), counter-clockwise),
-    their witness points and the unit normal from A to B.
+    """Signed distance between the convex polygons ``pa`` and ``pb``, their witness points and the normal from A to B.
+
+    The polygons: vertices (N, 2), counter-clockwise; the normal is a unit vector.
 
     Separated: the nearest vertex-edge pair. Overlapping: the axis of least overlap among the edge normals
     (exact for convex polygons), the deepest vertex of one polygon and its projection on the other's edge.
@@ -77,8 +81,10 @@ def floor_distance(
     """Signed distance [m] between two rounded convex polygons in the floor plane.
 
     Args:
-        a, b: the polygons' vertices (N, 2) [m], counter-clockwise (one vertex: a disk's centre).
-        radius_a, radius_b: the radii they are grown by [m].
+        a: polygon A's vertices (N, 2) [m], counter-clockwise (one vertex: a disk's centre).
+        radius_a: the radius A is grown by [m].
+        b: polygon B's vertices, as ``a``.
+        radius_b: the radius B is grown by [m].
 
     Returns:
         (d, witness point on A, witness point on B, unit normal from A to B), with d = n . (p_b - p_a),
@@ -100,8 +106,9 @@ def obstacle_floor_shape(obstacle: ObstacleLike) -> tuple[FloatArray, float]:
 
 
 def footprint_clearance(footprint: Footprint, pose: ArrayLike, obstacle: ObstacleLike) -> float:
-    """Signed distance [m] between the footprint with the platform at ``pose`` (x [m], y [m], heading [rad]
-    in W) and the obstacle's floor shape (negative when they overlap).
+    """Signed distance [m] between the footprint and the obstacle's floor shape (negative when they overlap).
+
+    The platform is at ``pose`` (x [m], y [m], heading [rad] in W).
     """
     x, y, heading = (float(v) for v in np.asarray(pose, dtype=float)[:3])
     verts = se2.platform_to_world(x, y, heading, np.asarray(footprint.vertices_m, dtype=float))
@@ -110,8 +117,9 @@ def footprint_clearance(footprint: Footprint, pose: ArrayLike, obstacle: Obstacl
 
 
 class _FloorShape(NamedTuple):
-    """An obstacle's floor shape in W (:func:`obstacle_floor_shape`: a convex polygon grown by a radius), with what
-    a round footprint's closed forms need of it.
+    """An obstacle's floor shape in W, with what a round footprint's closed forms need of it.
+
+    The shape is :func:`obstacle_floor_shape`'s: a convex polygon grown by a radius.
 
     Attributes:
         vertices_m: the polygon's vertices (N, 2) [m], counter-clockwise (one: a disk's centre).
@@ -140,9 +148,10 @@ def _floor_shape(obstacle: ObstacleLike) -> _FloorShape:
 
 
 def _point_polygon(x: float, y: float, shape: _FloorShape) -> tuple[float, float, float, float, float]:
-    """:func:`_core_distance` of the point (x, y) in W [m] and the core polygon of ``shape`` (two or more vertices):
-    the signed distance [m], the witness point (x, y) on the polygon [m] and the unit normal (x, y) from the point to
-    the polygon.
+    """:func:`_core_distance` of the point (x, y) in W [m] and the core polygon of ``shape`` (two or more vertices).
+
+    Returns the signed distance [m], the witness point (x, y) on the polygon [m] and the unit normal (x, y) from the
+    point to the polygon.
     """
     sep, nx, ny = -math.inf, 1.0, 0.0
     for ax, ay, support in shape.axes:

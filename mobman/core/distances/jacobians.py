@@ -1,5 +1,6 @@
-"""The distance Jacobians J_d = n^T (J_pb - J_pa) and the drifts n^T (a_pb - a_pa) of the measured pairs, from
-Pinocchio's joint Jacobians and their rates (the formulas and what the drift leaves out:
+"""The distance Jacobians J_d = n^T (J_pb - J_pa) and the drifts n^T (a_pb - a_pa) of the measured pairs.
+
+From Pinocchio's joint Jacobians and their rates (the formulas and what the drift leaves out:
 :mod:`mobman.core.distances`).
 """
 
@@ -36,10 +37,12 @@ class _Witness(NamedTuple):
 def _along_normal(
     normal: Sequence[float], point_m: Sequence[float], motion: Sequence[float]
 ) -> tuple[tuple[float, float, float, float, float, float], float]:
-    """((n, p x n), n . a_p): the row that maps the spatial velocity (v0, w) in W at W's origin of the body carrying
-    the point ``point_m`` p (3,) in W [m] to n . (the rate of p) [m/s], and n . a_p [m/s^2] with a_p the point's
-    classical acceleration a0 + alpha x p + w x (v0 + w x p), for the unit ``normal`` n (3,) and the body's
-    ``motion`` (v0 [m/s], w [rad/s], a0 [m/s^2], alpha [rad/s^2]) (12,) in W at W's origin.
+    """((n, p x n), n . a_p) for the point ``point_m`` p on a body, along the unit ``normal`` n.
+
+    (n, p x n) is the row that maps the spatial velocity (v0, w) in W at W's origin of the body carrying the point
+    ``point_m`` p (3,) in W [m] to n . (the rate of p) [m/s], and n . a_p [m/s^2] with a_p the point's classical
+    acceleration a0 + alpha x p + w x (v0 + w x p), for the unit ``normal`` n (3,) and the body's ``motion`` (v0 [m/s],
+    w [rad/s], a0 [m/s^2], alpha [rad/s^2]) (12,) in W at W's origin.
     """
     nx, ny, nz = normal
     px, py, pz = point_m

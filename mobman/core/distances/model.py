@@ -1,7 +1,8 @@
-"""The distance model of one robot (:class:`DistanceModel`): its parts and obstacles, the self pairs it measures
-and those it ignores, the prefilters by bounding spheres, and :meth:`DistanceModel.evaluate`, which measures every
-pair within the influence distance at a state; and what it measures, laid out for a compiled evaluation
-(:class:`DistanceLayout`).
+"""The distance model of one robot (:class:`DistanceModel`) and what it measures, laid out for a compiled evaluation.
+
+The model: its parts and obstacles, the self pairs it measures and those it ignores, the prefilters by bounding spheres,
+and :meth:`DistanceModel.evaluate`, which measures every pair within the influence distance at a state. The layout for a
+compiled evaluation: :class:`DistanceLayout`.
 """
 
 from __future__ import annotations
@@ -119,8 +120,10 @@ class DistanceModel:
         self._prepare_evaluation()
 
     def _prepare_evaluation(self) -> None:
-        """What :meth:`evaluate` reuses at every call: constant arrays, coal objects, and NumPy views of the placements
-        Pinocchio computes in place (they stay valid as long as ``self._data`` and ``self._geometry_data`` live).
+        """Prepare what :meth:`evaluate` reuses at every call.
+
+        Constant arrays, coal objects, and NumPy views of the placements Pinocchio computes in place (they stay valid as
+        long as ``self._data`` and ``self._geometry_data`` live).
         """
         # self pair k's centres' gap is row k of incidence @ centres; it is computed when |gap| <= its reach [m]
         a, b = (np.array([pair[side] for pair in self.self_pairs], dtype=int) for side in (0, 1))
@@ -207,8 +210,9 @@ class DistanceModel:
         return coal.Transform3s(m.rotation, m.translation)
 
     def _transform(self, i: int, placed: set[int]) -> Any:
-        """The coal placement in W of part ``i``, set from the geometry data on its first use in an evaluation
-        (``placed``: the parts set so far).
+        """The coal placement in W of part ``i``, set from the geometry data on its first use in an evaluation.
+
+        ``placed``: the parts set so far.
         """
         transform = self._transforms[i]
         if i not in placed:
@@ -255,8 +259,9 @@ class DistanceModel:
         return out
 
     def _disk_footprint_pairs(self, x: float, y: float) -> list[_Witness]:
-        """The round footprint, centred at (x, y) in W [m], against each obstacle: :func:`floor_distance` of one
-        vertex, in closed form.
+        """The round footprint, centred at (x, y) in W [m], against each obstacle.
+
+        :func:`floor_distance` of one vertex, in closed form.
         """
         radius, out = self.footprint.radius_m, []
         for k, shape in enumerate(self._floor_shapes):
@@ -277,8 +282,9 @@ class DistanceModel:
         return out
 
     def _obstacle_pairs(self, centres: FloatArray, placed: set[int]) -> tuple[list[_Witness], int]:
-        """Each arm or torso part against each obstacle, prefiltered by the parts' bounding spheres (``centres``: their
-        centres in W [m]).
+        """Each arm or torso part against each obstacle, prefiltered by the parts' bounding spheres.
+
+        ``centres``: the spheres' centres in W [m].
         """
         arm, influence, band = self._near_obstacle_ids, self._arm_influence, self.options.vertex_band_m
         if not self.obstacles or not len(arm):
@@ -301,8 +307,10 @@ class DistanceModel:
         return out, distances.size - len(obstacle_ids)
 
     def _vertex_pairs(self, part: _Part, k: int, pair: _Witness, band: float) -> list[_Witness]:
-        """The vertices of the polytope ``part`` outside obstacle ``k`` and within ``band`` [m] of ``pair``'s distance,
-        but the pair's own witness point, as ``"vertex"`` pairs (point to prism, closed form).
+        """The vertices of polytope ``part`` near obstacle ``k``, as ``"vertex"`` pairs (point to prism, closed form).
+
+        The vertices outside obstacle ``k`` and within ``band`` [m] of ``pair``'s distance, but the pair's own witness
+        point.
         """
         placement = self._data.oMi[part.joint]
         points = part.points @ placement.rotation.T + placement.translation

@@ -1,5 +1,6 @@
-"""Which pairs the distance model measures (:class:`DistanceOptions`): the influence distances, the self pairs
-left out, the footprint and the vertex band.
+"""Which pairs the distance model measures (:class:`DistanceOptions`).
+
+The influence distances, the self pairs left out, the footprint and the vertex band.
 """
 
 from __future__ import annotations

@@ -1,7 +1,9 @@
-"""The collision geometry as coal shapes: the robot's parts (one per URDF collision element, a mesh by its convex
-hull, the arm's parts merged into one hull per joint body), the footprint read from the platform's parts, the
-obstacles' coal shapes, coal's signed distance with its witness points and normal, and the Pinocchio geometry
-model that places every part and its bounding sphere in W in one call.
+"""The collision geometry as coal shapes: the robot's parts, the footprint, the obstacles and their distances.
+
+The robot's parts (one per URDF collision element, a mesh by its convex hull, the arm's parts merged into one hull per
+joint body), the footprint read from the platform's parts, the obstacles' coal shapes, coal's signed distance with its
+witness points and normal, and the Pinocchio geometry model that places every part and its bounding sphere in W in one
+call.
 """
 
 from __future__ import annotations
@@ -75,9 +77,10 @@ def _shape_points(shape: Any) -> FloatArray:
 
 
 def convex_hull(points_m: FloatArray) -> Any:
-    """coal's convex hull (qhull, options "Qt", no triangles kept) of ``points_m`` (K, 3) [m]: the one construction of
-    every convex part, so that the compiled distances (:mod:`mobman.backends.native.distances`), given the same
-    points, build the same hull, vertex for vertex.
+    """coal's convex hull (qhull, options "Qt", no triangles kept) of ``points_m`` (K, 3) [m].
+
+    The one construction of every convex part, so that the compiled distances (:mod:`mobman.backends.native.distances`),
+    given the same points, build the same hull, vertex for vertex.
     """
     points = coal.StdVec_Vec3s()
     for p in np.asarray(points_m, dtype=float):
@@ -138,8 +141,9 @@ def _merged(parts: list[_Part], joint: int, name: str) -> _Part:
 
 
 def torso_joint_ids(robot: MobileManipulator) -> list[int]:
-    """Ids of the arm's leading prismatic joints (a lift, as TIAGo's torso): the joints of the arm chain
-    before its first joint that is not prismatic.
+    """Ids of the arm's leading prismatic joints (a lift, as TIAGo's torso).
+
+    The joints of the arm chain before its first joint that is not prismatic.
     """
     out = []
     for name in robot.arm_joint_names:
@@ -170,9 +174,11 @@ def robot_parts(robot: MobileManipulator) -> tuple[list[_Part], list[int], list[
 
 
 def robot_footprint(robot: MobileManipulator) -> Footprint:
-    """The footprint of ``robot``: :func:`footprint_from_parts` of the collision shapes of the platform body
-    and the wheels (every part not carried by an arm joint), mesh shapes by their convex hulls' vertices and
-    round shapes by circumscribed polygons; at rest (the wheels' projections do not depend on their angle).
+    """The footprint of ``robot``, from the collision shapes of the platform body and the wheels, at rest.
+
+    :func:`footprint_from_parts` of those shapes (every part not carried by an arm joint), mesh shapes by their convex
+    hulls' vertices and round shapes by circumscribed polygons; at rest, as the wheels' projections do not depend on
+    their angle.
     """
     arm = set(robot.arm_subtree_joint_ids())
     model = robot.model
@@ -190,8 +196,10 @@ def robot_footprint(robot: MobileManipulator) -> Footprint:
 
 
 def _coal_witness(d: float, result: Any) -> tuple[FloatArray, FloatArray, FloatArray, list[float]]:
-    """The witness points on shapes 1 and 2 (3,) in W [m], the unit normal from 1 to 2 (3,) and the first witness
-    point as floats [m], of coal's signed distance ``d`` [m], whose ``coal.DistanceResult`` is ``result``.
+    """The witness points, the normal and the first witness point as floats, of coal's signed distance ``d`` [m].
+
+    The witness points on shapes 1 and 2 (3,) in W [m], the unit normal from 1 to 2 (3,) and the first witness point as
+    floats [m]; ``result``: the distance's ``coal.DistanceResult``.
     """
     p1, p2 = result.getNearestPoint1(), result.getNearestPoint2()
     first, (x2, y2, z2) = p1.tolist(), p2.tolist()
@@ -213,8 +221,10 @@ def _coal_distance(
 
 
 def _parts_geometry(parts: list[_Part]) -> tuple[Any, Any]:
-    """A Pinocchio geometry model of the parts (objects 0 .. n-1) and of their bounding spheres (objects n .. 2n-1),
-    and its data: ``updateGeometryPlacements`` places them all in W in one call.
+    """A Pinocchio geometry model of the parts and of their bounding spheres, and its data.
+
+    The parts are objects 0 .. n-1, their bounding spheres objects n .. 2n-1; ``updateGeometryPlacements`` places them
+    all in W in one call.
     """
     geometry = pin.GeometryModel()
     for p in parts:
@@ -228,9 +238,10 @@ def _parts_geometry(parts: list[_Part]) -> tuple[Any, Any]:
 
 
 def _stacked_view(vectors: list[FloatArray]) -> FloatArray | None:
-    """A read-only (len(vectors), 3) array over the memory of ``vectors`` (NumPy views (3,) into memory that Pinocchio
-    updates in place, e.g. the translations of a ``GeometryData``'s placements), so that it follows them without a
-    copy; None unless they lie at one constant stride (then stack them at each use).
+    """A read-only (len(vectors), 3) array over the memory of ``vectors``, following them without a copy.
+
+    ``vectors``: NumPy views (3,) into memory that Pinocchio updates in place, e.g. the translations of a
+    ``GeometryData``'s placements. None unless they lie at one constant stride (then stack them at each use).
     """
     if not vectors or any(v.flags.owndata or v.shape != (3,) or v.strides != (8,) for v in vectors):
         return None

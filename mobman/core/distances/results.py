@@ -1,5 +1,6 @@
-"""What an evaluation returns: one pair's distance, witness points, normal, Jacobian and drift
-(:class:`PairClearance`), and every measured pair at one state as stacked arrays (:class:`Clearances`).
+"""What an evaluation returns: one pair (:class:`PairClearance`) and every measured pair (:class:`Clearances`).
+
+One pair's distance, witness points, normal, Jacobian and drift, and every measured pair at one state as stacked arrays.
 """
 
 from __future__ import annotations
@@ -37,9 +38,10 @@ class PairClearance(NamedTuple):
 
 
 class Clearances(NamedTuple):
-    """Every pair within the influence distance at one state, as arrays over its m pairs (footprint pairs first,
-    then obstacle pairs, each followed by its vertex pairs, then self pairs); vectors in W. Row k of each array is
-    pair k (:class:`PairClearance`).
+    """Every pair within the influence distance at one state, as arrays over its m pairs; vectors in W.
+
+    Footprint pairs first, then obstacle pairs, each followed by its vertex pairs, then self pairs. Row k of each array
+    is pair k (:class:`PairClearance`).
 
     Attributes:
         kinds: each pair's kind, ``"footprint"``, ``"obstacle"``, ``"vertex"`` or ``"self"``.

@@ -1,7 +1,8 @@
-"""What the distances are measured between, in the floor plane: the obstacles as the distance model reads them
-(:class:`CylinderLike`, :class:`BoxLike`, vertical prisms standing on the floor) and the platform's footprint
-(:class:`Footprint`, a convex polygon in P grown by a radius), with the footprint that bounds a set of points
-(:func:`footprint_from_parts`).
+"""What the distances are measured between, in the floor plane: the obstacles and the platform's footprint.
+
+The obstacles as the distance model reads them (:class:`CylinderLike`, :class:`BoxLike`, vertical prisms standing on the
+floor) and the platform's footprint (:class:`Footprint`, a convex polygon in P grown by a radius), with the footprint
+that bounds a set of points (:func:`footprint_from_parts`).
 """
 
 from __future__ import annotations
@@ -118,9 +119,10 @@ def _signed_area(v: FloatArray) -> float:
 
 
 def footprint_from_parts(points_m: FloatArray, source: str) -> Footprint:
-    """The footprint of the platform whose collision shapes lie in the convex hull of ``points_m`` (K, 3)
-    in P [m]: the smaller (in area) of the axis-aligned rectangle around their floor projection and the
-    circle about that rectangle's centre through the farthest point.
+    """The footprint of the platform whose collision shapes lie in the convex hull of ``points_m`` (K, 3) in P [m].
+
+    The smaller (in area) of the axis-aligned rectangle around their floor projection and the circle about that
+    rectangle's centre through the farthest point.
     """
     xy = np.asarray(points_m, dtype=float)[:, :2]
     lo, hi = xy.min(axis=0), xy.max(axis=0)

@@ -1,6 +1,7 @@
-"""The vertex pairs (:class:`mobman.core.distances.options.DistanceOptions`, ``vertex_band_m``): the obstacles as
-rounded boxes in W (:class:`_Prisms`), the distance of points to them, the nearest point and the normal of each
-(:func:`prism_witnesses`), and the vertex pairs' names.
+"""The vertex pairs (:class:`mobman.core.distances.options.DistanceOptions`, ``vertex_band_m``).
+
+The obstacles as rounded boxes in W (:class:`_Prisms`), the distance of points to them, the nearest point and the normal
+of each (:func:`prism_witnesses`), and the vertex pairs' names.
 """
 
 from __future__ import annotations
@@ -63,10 +64,11 @@ def _prisms(obstacles: Sequence[ObstacleLike]) -> _Prisms:
 def _prism_outside(
     local: FloatArray, half: FloatArray, radius: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """For points at ``local`` (..., 3) in a prism's axes about its centre (:class:`_Prisms`, ``half`` and ``radius``
-    broadcast against them): how far outside its box they are, (ox, oy, oz) = max(|l| - half, 0), hypot(ox, oy), and
-    how far outside it they are in the floor plane, max(hypot(ox, oy) - radius, 0) [m]; their distance to the prism
-    is hypot(the last, oz).
+    """How far points at ``local`` (..., 3), in a prism's axes about its centre, lie outside its box and floor shape.
+
+    ``half`` and ``radius`` (:class:`_Prisms`) broadcast against them. Returns (ox, oy, oz) = max(|l| - half, 0),
+    hypot(ox, oy), and how far outside the prism they are in the floor plane, max(hypot(ox, oy) - radius, 0) [m]; their
+    distance to the prism is hypot(the last, oz).
     """
     outside = np.maximum(np.abs(local) - half, 0.0)
     planar = np.hypot(outside[..., 0], outside[..., 1])
@@ -81,9 +83,10 @@ def _prism_distances(points: FloatArray, prisms: _Prisms) -> FloatArray:
 
 
 def prism_witnesses(points_m: FloatArray, prisms: _Prisms, k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """For each of ``points_m`` (M, 3) in W [m]: its distance D to prism k of ``prisms`` [m] (0 inside, as
-    :func:`_prism_distances`), the prism's point nearest to it (M, 3) [m] and the unit normal from the point to that
-    nearest point (M, 3) (undefined, NaN, inside).
+    """For each of ``points_m`` (M, 3) in W [m]: its distance to prism k of ``prisms``, nearest point and normal.
+
+    The distance D [m] (0 inside, as :func:`_prism_distances`), the prism's point nearest to it (M, 3) [m] and the unit
+    normal from the point to that nearest point (M, 3) (undefined, NaN, inside).
     """
     centre, rotation = prisms.centre_m[k, 0], prisms.rotation[k]
     local = (points_m - centre) @ rotation
