@@ -116,9 +116,10 @@ class InputError(MobmanError, ValueError):
 
 
 class RecordError(MobmanError, ValueError):
-    """A run record (:class:`mobman.sim.record.RunInfo`, the ``.json`` beside a saved log) cannot be read: the
-    text is not JSON, not a run record, or an entry is missing, unknown or of the wrong kind; the message names
-    the file and the entry.
+    """A run record (:class:`mobman.sim.record.RunInfo`, the ``.json`` beside a saved log) cannot be read.
+
+    The text is not JSON, not a run record, or an entry is missing, unknown or of the wrong kind; the message names the
+    file and the entry.
     """
 
 

@@ -197,8 +197,9 @@ def load_world(source: str | Path) -> World:
 
 
 def world_from_data(data: Any, where: str = "the world") -> World:
-    """A :class:`World` from JSON data already parsed (the format of the module docstring), checked as
-    :func:`load_world` checks a file; ``where`` names the data in the messages.
+    """A :class:`World` from JSON data already parsed (the format of the module docstring).
+
+    Checked as :func:`load_world` checks a file; ``where`` names the data in the messages.
     """
     if not isinstance(data, dict) or set(data) != {"obstacles"} or not isinstance(data["obstacles"], list):
         raise InputError(f"{where} must be a JSON object with the one key 'obstacles' holding a list")

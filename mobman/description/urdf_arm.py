@@ -1,6 +1,7 @@
-"""The arm of a URDF: its links and joints as a tree (:class:`_Tree`), the rules that choose the arm chain and its
-tip link (the default end effector, never a sensor frame: :data:`SENSOR_WORDS`), and the checks of the arm joints a
-caller gives.
+"""The arm of a URDF: its links and joints as a tree, the rules that choose the arm chain and its tip, the joint checks.
+
+The tree is :class:`_Tree`; the tip link is the default end effector, never a sensor frame (:data:`SENSOR_WORDS`); the
+checks are those of the arm joints a caller gives.
 """
 
 from __future__ import annotations
@@ -79,8 +80,9 @@ class _Tree:
         return [leaf for j in below for leaf in self.leaves(j)] if below else [child]
 
     def is_sensor(self, link: str) -> bool:
-        """A link named as a sensor frame (:data:`SENSOR_WORDS`), or one placed at zero offset from a sensor frame
-        (an optical frame is its camera link, turned).
+        """Whether ``link`` is a sensor frame: named as one (:data:`SENSOR_WORDS`), or at zero offset from one.
+
+        An optical frame, at zero offset from its camera link, is that link turned.
         """
         if set(re.split(r"[^a-z]+", link.lower())) & SENSOR_WORDS:
             return True
@@ -147,9 +149,10 @@ class _Tree:
         return chain[::-1]
 
     def tip(self, joint: str) -> str:
-        """The tip link of a chain that ends at ``joint``: of the leaf links of the rigid body moved by ``joint``
-        that are not sensor frames, the farthest from the joint's origin (the first in the file on a tie);
-        ``joint``'s child link when there is none.
+        """The tip link of a chain that ends at ``joint``.
+
+        Of the leaf links of the rigid body moved by ``joint`` that are not sensor frames, the farthest from the joint's
+        origin (the first in the file on a tie); ``joint``'s child link when there is none.
         """
         first = self.end(joint, "child")
         places = self._places(first, np.zeros(3), np.eye(3))
@@ -157,8 +160,9 @@ class _Tree:
         return max(leaves, key=lambda lk: round(float(np.linalg.norm(places[lk])), 9), default=first)
 
     def _places(self, link: str, p: FloatArray, rot: FloatArray) -> dict[str, FloatArray]:
-        """Positions [m] of the links of ``link``'s rigid body, in a frame where ``link`` is at ``p``, turned by
-        ``rot``.
+        """Positions [m] of the links of ``link``'s rigid body, in a frame where ``link`` is at ``p``.
+
+        The frame is turned by ``rot``.
         """
         places = {link: p}
         for j in self.below.get(link, []):
@@ -168,7 +172,7 @@ class _Tree:
         return places
 
     def describe(self, chain: Sequence[str]) -> str:
-        """``tip 'link' via joint, joint, ...``"""
+        """The chain ``chain`` (arm joint names) as text: ``tip 'link' via joint, joint, ...``."""
         return f"tip '{self.tip(chain[-1])}' via {', '.join(chain)}"
 
 

@@ -1,6 +1,8 @@
-"""The differential drive of a URDF: the two driving wheel joints (given, or found by name), the checks that they
-make one axle (carried by the platform body, coaxial, along the platform's y axis, of one radius), the wheel radius
-(given, the wheels' cylinders, or the axle's height) and the :class:`mobman.core.model.DriveGeometry` they give.
+"""The differential drive of a URDF: the two driving wheel joints, their axle checks, the wheel radius, the geometry.
+
+The wheel joints are given, or found by name; the checks are that they make one axle (carried by the platform body,
+coaxial, along the platform's y axis, of one radius); the wheel radius is given, or read off the wheels' cylinders or
+the axle's height; and they give the :class:`mobman.core.model.DriveGeometry`.
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
-"""A URDF's source, read and refused before any model is built: the text of a path or of a string
-(:func:`read_urdf_text`), its ``<robot>`` element without DOCTYPE, entities or includes (:func:`parse_urdf_xml`),
-mesh file names that stay inside their package roots (:func:`check_mesh_paths`), and its joints by name, each
-declared once (:func:`_urdf_joints`).
+"""A URDF's source, read and refused before any model is built.
+
+The text of a path or of a string (:func:`read_urdf_text`), its ``<robot>`` element without DOCTYPE, entities or
+includes (:func:`parse_urdf_xml`), mesh file names that stay inside their package roots (:func:`check_mesh_paths`), and
+its joints by name, each declared once (:func:`_urdf_joints`).
 """
 
 from __future__ import annotations
