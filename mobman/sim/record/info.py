@@ -304,10 +304,11 @@ def record_for(
     integrator: str | None = None,
     **entries: Any,
 ) -> RunInfo:
-    """The record of a run of ``robot`` about to start: the entries every run has (Pr in the platform frame
-    ``reference_point_m`` [m] and relative to Pc, the platform's parameters, the options, the caller's ``label``,
-    the ``integrator``, by default RK4 with the options' substeps) and the mode's ``entries`` (fields of
-    :class:`RunInfo`).
+    """The record of a run of ``robot`` about to start: the entries every run has and the mode's ``entries``.
+
+    Every run has Pr in the platform frame ``reference_point_m`` [m] and relative to Pc, the platform's parameters, the
+    options, the caller's ``label`` and the ``integrator`` (by default RK4 with the options' substeps); the mode's
+    ``entries`` are fields of :class:`RunInfo`.
     """
     pr = np.asarray(reference_point_m, dtype=float)
     return RunInfo(

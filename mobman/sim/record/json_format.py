@@ -1,5 +1,8 @@
-"""The one JSON format of a run record: writing its parts (:func:`gains_data`, :func:`label_data`) and reading a
-record back (:func:`read_record`), every entry checked by kind, with messages that name the source and the entry.
+"""The one JSON format of a run record: reading a record back, every entry checked by kind.
+
+With messages that name the source and the entry (:func:`read_record_data`, :func:`read_record`). A record's parts are
+written by :func:`mobman.sim.record.values.gains_data` and :func:`mobman.sim.record.parts.label_data` (through
+:meth:`mobman.sim.record.RunInfo.to_dict`).
 """
 
 from __future__ import annotations
@@ -32,8 +35,10 @@ from mobman.sim.sensing import SensingOptions
 
 
 class _Reader:
-    """The entries of one JSON object of a record, read by key and checked by kind; :meth:`done` refuses the
-    entries no one read. Every message names the source and the entry's path (``gains.end_effector.kp``).
+    """The entries of one JSON object of a record, read by key and checked by kind.
+
+    :meth:`done` refuses the entries no one read. Every message names the source and the entry's path
+    (``gains.end_effector.kp``).
     """
 
     def __init__(self, data: Mapping[str, Any], source: str, path: str):
@@ -235,13 +240,20 @@ def _read_outcome(reader: _Reader) -> RunOutcome | None:
 
 
 def read_record_data(data: Mapping[str, Any], source: str) -> RunInfo:
-    """The record held by the JSON object ``data`` read from ``source``; :class:`RecordError` naming the entry
-    otherwise.
+    """The record held by the JSON object ``data`` read from ``source``.
+
+    A :class:`RecordError` naming the entry when it holds none.
     """
     return read_record(_Reader(data, source, ""))
 
 
 def read_record(r: _Reader) -> RunInfo:
+    """The record read by ``r``: its common entries, then the paper arm and gains or the full mode's entries.
+
+    Raises:
+        RecordError: an entry missing, unknown or of the wrong kind, or the entries inconsistent (a
+            ``control_rate_hz`` other than the options', an unknown mode), naming the entry.
+    """
     mode = r.text("mode")
     if mode not in MODES:
         raise r.error("mode", f"must be one of {MODES}, got {mode!r}")

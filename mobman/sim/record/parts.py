@@ -1,6 +1,4 @@
-"""The parts of a run record: the platform's parameters, the paper arm, the backends, the caller's label and the
-outcome.
-"""
+"""The parts of a run record: the platform's parameters, the paper arm, the backends, the label, the outcome."""
 
 from __future__ import annotations
 
@@ -23,8 +21,9 @@ from mobman.sim.record.values import (
 
 @dataclass(frozen=True)
 class PlatformRecord:
-    """The seed's platform parameters read off a robot's model, arm excluded
-    (:func:`mobman.description.paper_model.platform_parameters`); the seed's notation.
+    """The seed's platform parameters read off a robot's model, arm excluded; the seed's notation.
+
+    Read by :func:`mobman.description.paper_model.platform_parameters`.
 
     Attributes:
         m_c: chassis mass [kg].
@@ -212,6 +211,7 @@ LABEL_KEYS = {
 
 
 def label_data(label: RunLabel) -> dict[str, Any]:
+    """``label`` as top-level JSON entries (keys of :data:`LABEL_KEYS`, the entries that are set, and ``extra``)."""
     data = {key: getattr(label, name) for name, key in LABEL_KEYS.items() if getattr(label, name) is not None}
     if label.extra:
         data["extra"] = dict(label.extra)

@@ -24,8 +24,9 @@ Scalar = str | int | float | bool | None
 
 
 def as_plain(value: Any) -> Any:
-    """``value`` in plain Python: arrays, lists and tuples as (nested) tuples, NumPy scalars as bool, int or
-    float (an int stays an int, so the JSON keeps its numbers as they were given).
+    """``value`` in plain Python: arrays, lists and tuples as (nested) tuples, NumPy scalars as bool, int or float.
+
+    An int stays an int, so the JSON keeps its numbers as they were given.
     """
     if isinstance(value, np.ndarray):
         return as_plain(value.tolist())
@@ -57,11 +58,13 @@ def checked_numbers(name: str, value: Any, n: int | None = None) -> tuple[float,
 
 
 def checked_pair(name: str, value: Any) -> tuple[float, float]:
+    """Two finite numbers (:func:`checked_numbers` with n = 2)."""
     a, b = checked_numbers(name, value, 2)
     return a, b
 
 
 def checked_text(name: str, value: Any, *, optional: bool = False) -> Any:
+    """``value``, checked to be a string (or None with ``optional``); :class:`InputError` naming ``name`` otherwise."""
     if value is None and optional:
         return None
     if not isinstance(value, str):
@@ -97,6 +100,7 @@ def checked_instance(name: str, value: Any, cls: type[T], *, optional: bool = Fa
 
 
 def checked_choice(name: str, value: Any, choices: tuple[Any, ...]) -> None:
+    """Refuse, with an :class:`InputError` naming ``name``, a ``value`` that is not one of ``choices``."""
     if value not in choices:
         raise InputError(f"{name} must be one of {choices}, got {value!r}")
 
@@ -114,6 +118,7 @@ def plain_actuation(actuation: ActuationOptions) -> ActuationOptions:
 
 
 def gains_data(gains: Gains | CoordinationGains) -> dict[str, Any]:
+    """``gains`` as JSON data: the paper law's (kp, kd), or the end effector's, Pr's and the posture's gains."""
     if isinstance(gains, Gains):
         return gains.as_dict()
     return {
