@@ -1,6 +1,7 @@
-"""The MuJoCo model's body tree: one body per Pinocchio joint, named after the URDF link it moves, placed in its
-parent's body, with its hinge or slide joint and Pinocchio's lumped inertia; and how numbers, rotations and
-placements are written as MJCF attributes.
+"""The MuJoCo model's body tree, and how numbers, rotations and placements are written as MJCF attributes.
+
+One body per Pinocchio joint, named after the URDF link it moves, placed in its parent's body, with its hinge or slide
+joint and Pinocchio's lumped inertia.
 """
 
 from __future__ import annotations
@@ -54,8 +55,9 @@ def _placement_attributes(placement: pin.SE3) -> dict[str, str]:
 
 # ----------------------------------------------------------------------------- joints
 def joint_axes(model: pin.Model) -> dict[int, tuple[str, FloatArray]]:
-    """For each Pinocchio joint j >= 2: (MuJoCo joint type ``"hinge"`` or ``"slide"``, unit axis in
-    the joint's frame), from the joint's motion subspace.
+    """For each Pinocchio joint j >= 2: (MuJoCo joint type ``"hinge"`` or ``"slide"``, unit axis in the joint's frame).
+
+    From the joint's motion subspace.
 
     Raises:
         ModelError: a joint that is neither revolute, continuous nor prismatic, naming it and its type.
@@ -78,8 +80,9 @@ def joint_axes(model: pin.Model) -> dict[int, tuple[str, FloatArray]]:
 
 # ----------------------------------------------------------------------------- bodies
 def body_names(robot: MobileManipulator, urdf_root: ET.Element) -> list[str]:
-    """A MuJoCo body name per Pinocchio joint 1, 2, ...: the URDF link the joint moves (the root link
-    for the platform).
+    """A MuJoCo body name per Pinocchio joint 1, 2, ...: the URDF link the joint moves.
+
+    For the platform, the root link.
     """
     child_of = {}
     for j in urdf_root.findall("joint"):

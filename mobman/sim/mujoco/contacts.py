@@ -1,5 +1,6 @@
-"""The MuJoCo model's ground contacts (:class:`ContactSphere`), read from the URDF's round shapes: one sphere per
-driving wheel on its axle, and the platform's supports (its caster spheres and cylinders, else two by
+"""The MuJoCo model's ground contacts (:class:`ContactSphere`), read from the URDF's round shapes.
+
+One sphere per driving wheel on its axle, and the platform's supports (its caster spheres and cylinders, else two by
 :func:`rule_supports`), checked to hold the robot up.
 """
 
@@ -106,8 +107,10 @@ def _wheel_contact(
     axis: FloatArray,
     body: str,
 ) -> ContactSphere:
-    """The ground-contact sphere of wheel ``joint`` (unit ``axis`` in its frame, MuJoCo ``body``): the
-    largest collision cylinder or sphere of the links it moves, centred on the axle.
+    """The ground-contact sphere of wheel ``joint``, centred on the axle.
+
+    The largest collision cylinder or sphere of the links it moves; ``axis``: the unit axis in the joint's frame,
+    ``body``: its MuJoCo body.
     """
     jid = robot.model.getJointId(joint)
     moved = [name for name, (j, _) in links.items() if j == jid]
@@ -146,8 +149,10 @@ def _wheel_contact(
 def _support_candidates(
     urdf_root: ET.Element, links: dict[str, tuple[int, pin.SE3]], tag: str
 ) -> list[tuple[FloatArray, str]]:
-    """(centre in P [m], description) of the spheres and horizontal cylinders of the platform's links
-    (``tag``: collision or visual) whose lowest point is within :data:`SUPPORT_GROUND_TOL_M` of the floor.
+    """(centre in P [m], description) of the platform's round shapes that reach the floor.
+
+    The spheres and horizontal cylinders of the platform's links (``tag``: collision or visual) whose lowest point is
+    within :data:`SUPPORT_GROUND_TOL_M` of the floor.
     """
     found = []
     for link in sorted(name for name, (j, _) in links.items() if j == 1):
@@ -162,10 +167,10 @@ def _support_candidates(
 
 
 def rule_supports(robot: MobileManipulator) -> list[tuple[FloatArray, str]]:
-    """Supports for a platform without caster shapes: two spheres of radius r / 2 on the platform's
-    centre line, one half-track b ahead of P0 and one behind it (P0: the axle midpoint; r, b from
-    ``robot.drive``), so that the contacts make a square, with the wheels at its two other corners.
-    Returns (centre in P [m], description) for each.
+    """Supports for a platform without caster shapes: two spheres of radius r / 2 on the platform's centre line.
+
+    One half-track b ahead of P0 and one behind it (P0: the axle midpoint; r, b from ``robot.drive``), so that the
+    contacts make a square, with the wheels at its two other corners. Returns (centre in P [m], description) for each.
     """
     d = robot.drive
     x0, y0 = d.axle_midpoint_m
@@ -194,8 +199,9 @@ def _support_contacts(
 
 
 def _check_support_polygon(robot: MobileManipulator, points: FloatArray) -> None:
-    """Warn when the robot's mass centre at its neutral configuration is outside the polygon of its
-    contact centres ``points`` ((n, 2) in P [m]).
+    """Warn when the robot's mass centre at its neutral configuration is outside its contacts' polygon.
+
+    The polygon of the contact centres ``points`` ((n, 2) in P [m]).
     """
     from scipy.spatial import ConvexHull, QhullError
 

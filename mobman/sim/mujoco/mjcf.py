@@ -118,9 +118,10 @@ class MujocoModel:
 
 
 def _contact_geoms(elements: dict[str, ET.Element], contacts: list[ContactSphere], options: MujocoOptions) -> None:
-    """The wheel and support spheres in their bodies (``elements``: body name -> ``<body>``): they
-    collide with the floor only (contype 1, conaffinity 0), and their priority 1 makes their
-    ``condim`` and friction the contact's.
+    """The wheel and support spheres in their bodies (``elements``: body name -> ``<body>``).
+
+    They collide with the floor only (contype 1, conaffinity 0), and their priority 1 makes their ``condim`` and
+    friction the contact's.
     """
     for c in contacts:
         mu = options.wheel_friction if c.kind == "wheel" else options.caster_friction
@@ -281,8 +282,9 @@ def _addresses(robot: MobileManipulator, model: Any) -> dict[str, IntArray]:
 
 
 def mjcf_model(robot: MobileManipulator, options: MujocoOptions | None = None) -> MujocoModel:
-    """The compiled MuJoCo model of ``robot`` (the module docstring says how it is built), checked
-    against Pinocchio (:func:`check_inertias`).
+    """The compiled MuJoCo model of ``robot``, checked against Pinocchio (:func:`check_inertias`).
+
+    The module docstring says how it is built.
 
     Args:
         robot: the robot as simulated (e.g. with a payload already in its Pinocchio model).

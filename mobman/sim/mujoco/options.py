@@ -1,5 +1,7 @@
-"""How the MuJoCo model is built (:class:`MujocoOptions`: time step, integrator, contact friction and softness,
-friction cone, joint ranges), and the ``mujoco`` package, imported on first use (:func:`mujoco_module`).
+"""How the MuJoCo model is built (:class:`MujocoOptions`), and the ``mujoco`` package, imported on first use.
+
+The options: time step, integrator, contact friction and softness, friction cone, joint ranges. The package:
+:func:`mujoco_module`.
 """
 
 from __future__ import annotations
