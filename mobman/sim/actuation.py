@@ -71,6 +71,7 @@ class ActuationOptions:
         finite_float("wheel_acceleration_m_s2", self.wheel_acceleration_m_s2, positive=True)
 
     def as_metadata(self) -> dict[str, Any]:
+        """The interface as plain JSON data: mode and delay, and in velocity mode its settings, defaults filled in."""
         meta: dict[str, Any] = {"mode": self.mode, "delay_periods": int(self.delay_periods)}
         if self.mode == "velocity":
             meta["wheel_acceleration_m_s2"] = self.wheel_acceleration_m_s2
@@ -129,6 +130,7 @@ class TorqueDrive:
         self.compute = cast(Callable[[FloatArray, FloatArray, PathSample, FloatArray], ControlOutput], law.compute)
 
     def reset(self) -> None:
+        """Start a run (the drive holds no state; the loop resets the law)."""
         return None
 
 
@@ -145,11 +147,17 @@ class VelocityDrive:
         self._wheels = (0.0, 0.0)
 
     def reset(self) -> None:
+        """Start a run: reset the law and the servo; the previous wheel commands are zero (the robot starts at rest)."""
         self.law.reset()
         self.servo.reset()
         self._wheels = (0.0, 0.0)  # the robot starts at rest
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityControlOutput:
+        """The servo's torques for the law's rate commands at (q, nu) and the path ``target``.
+
+        The wheel commands change by at most ``wheel_step_rad_s`` [rad/s] per period from the previous ones;
+        ``coords``: the same state in minimal coordinates.
+        """
         cmd = self.law.compute(q, nu, target, coords)
         nu_cmd = cmd.nu_cmd.copy()
         step, (r_prev, l_prev) = self.wheel_step_rad_s, self._wheels  # two floats: cheaper than np.clip
@@ -168,11 +176,12 @@ def make_drive(
     limits: RobotLimits | None,
     dt_s: float,
 ) -> TorqueDrive | VelocityDrive:
-    """The drive of ``options``: ``law`` itself in torque mode. In velocity mode its law is built from the parts of
-    the torque law ``base`` (its model, outputs, solver, posture and coordination), its rate
-    commands are scaled within ``limits``' joint velocities, its servo gains come from the reduced inertia
-    at ``coords0`` and its torques saturate at ``limits``' efforts (``limits`` is needed then; torque mode
-    ignores it).
+    """The drive of ``options``: ``law`` itself in torque mode, the velocity interface on ``base``'s parts otherwise.
+
+    In velocity mode its law is built from the parts of the torque law ``base`` (its model, outputs, solver, posture and
+    coordination), its rate commands are scaled within ``limits``' joint velocities, its servo gains come from the
+    reduced inertia at ``coords0`` and its torques saturate at ``limits``' efforts (``limits`` is needed then; torque
+    mode ignores it).
     """
     if options.mode == "torque":
         return TorqueDrive(law)

@@ -1,6 +1,7 @@
-"""Whole-body coordination on the coupled model: the full reduced dynamics of the robot (arm and
-platform coupled), or an independent MuJoCo model of it, driven by
-:class:`mobman.control.WholeBodyController` through torques or through a velocity interface.
+"""Whole-body coordination on the coupled model (arm and platform), through torques or a velocity interface.
+
+The plant is the full reduced dynamics of the robot (arm and platform coupled), or an independent MuJoCo model of it,
+driven by :class:`mobman.control.WholeBodyController` through torques or through a velocity interface.
 
 Each control period the path is read at the current time only; the sensor (:mod:`mobman.sim.sensing`)
 turns the plant's true state into the controller's estimate; the law computes the actuator torques
@@ -152,8 +153,10 @@ def build_full_mode(
 
 
 def build_full(spec: RunSpec) -> Simulation:
-    """The full-mode simulation of ``spec`` (checked when it was made, :func:`mobman.sim.spec.check_spec`), from
-    its blocks: the plant, the law (reference and implementation), the drive, the sensor, the recorder, the record.
+    """The full-mode simulation of ``spec`` (checked when it was made, :func:`mobman.sim.spec.check_spec`).
+
+    Built from its blocks: the plant, the law (reference and implementation), the drive, the sensor, the recorder, the
+    record.
     """
     robot, law_spec, opts, faults = spec.robot, spec.law, spec.options, spec.faults
     actuation, sensing = spec.actuation, spec.sensing
@@ -192,10 +195,12 @@ def build_full(spec: RunSpec) -> Simulation:
 def _law_block(
     spec: RunSpec, sim_plant: Plant
 ) -> tuple[WholeBodyController, WholeBodyController | LimitedWholeBodyController, Law, ClearanceOptions | None]:
-    """(the whole-body law, the reference law of the run, its implementation, the clearance options of an avoiding
-    run or None): the reference under the limits and the clearances of ``spec``, compiled as the options' backend
-    says (Python when the plant is; :func:`mobman.backends.native.laws.compiled_law`). In velocity mode the
-    whole-body law only, whose parts the velocity law takes (:func:`mobman.sim.actuation.make_drive`).
+    """The law block of ``spec``: (whole-body law, the run's reference law, its implementation, clearance options).
+
+    The clearance options are an avoiding run's, or None. The reference is under the limits and the clearances of
+    ``spec``, compiled as the options' backend says (Python when the plant is;
+    :func:`mobman.backends.native.laws.compiled_law`). In velocity mode the whole-body law only, whose parts the
+    velocity law takes (:func:`mobman.sim.actuation.make_drive`).
     """
     law_spec, opts = spec.law, spec.options
     model_dyn = ReducedDynamics(controller_robot(spec.robot, spec.faults), "full")
@@ -232,10 +237,10 @@ def _limited_law(
     clearance: ClearanceOptions | None,
     backend: Backend,
 ) -> WholeBodyController | LimitedWholeBodyController:
-    """The law a run uses: ``controller`` under ``limits`` (QP handling) and, when it avoids ``world``'s
-    obstacles (``clearance`` given: :func:`_avoidance_options`), its clearances (the QP then holds the clearance
-    rows even without limits; its distances compiled as ``backend`` says); ``controller`` itself when neither
-    applies.
+    """The law a run uses: ``controller`` under ``limits`` and, when it avoids ``world``'s obstacles, its clearances.
+
+    ``limits`` with QP handling. Avoiding (``clearance`` given: :func:`_avoidance_options`), the QP holds the clearance
+    rows even without limits, its distances compiled as ``backend`` says. ``controller`` itself when neither applies.
     """
     if world is not None and clearance is not None:
         distances = clearance_model(controller.dynamics.robot, world, clearance, backend)
@@ -251,9 +256,10 @@ def _limited_law(
 def clearance_model(
     robot: MobileManipulator, world: World, clearance: ClearanceOptions, backend: Backend = "python"
 ) -> DistanceModel:
-    """The distances the avoiding law keeps: ``world``'s obstacles and, unless ``clearance.self_collision`` is
-    False, the self pairs (:mod:`mobman.control.clearance`), compiled for ``backend``
-    (:func:`mobman.backends.native.distances.distance_model`).
+    """The distances the avoiding law keeps: ``world``'s obstacles and, unless turned off, the self pairs.
+
+    The self pairs (:mod:`mobman.control.clearance`) unless ``clearance.self_collision`` is False; compiled for
+    ``backend`` (:func:`mobman.backends.native.distances.distance_model`).
     """
     options = DistanceOptions(
         influence_m=clearance.influence_m, self_collision=clearance.self_collision,
@@ -289,8 +295,10 @@ def _recorder(
     estimated: bool,
     mode: str,
 ) -> RowRecorder:
-    """The log's raw columns (with the limited law's relaxation when ``relaxed``, the estimate and the
-    platform's true twist when ``estimated``, the rate commands in velocity mode) and their named log.
+    """The log's raw columns and their named log.
+
+    The columns hold the limited law's relaxation when ``relaxed``, the estimate and the platform's true twist when
+    ``estimated``, and the rate commands in velocity mode.
     """
     columns = {"t": 1, "coords": robot.nv, "nu": robot.n_nu, "tau": robot.n_nu, "y": dims + 2, "ee_des": dims}
     columns.update({"ee_jacobian": dims * robot.n_arm, "sigma_min": 1})
@@ -316,8 +324,9 @@ def _full_info(
     law_backend: str,
     **entries: Any,
 ) -> RunInfo:
-    """The record of a full-mode run about to start: what ``controller``, ``sim_plant`` and ``law`` are, and the
-    choices of ``entries`` (fields of :class:`RunInfo`).
+    """The record of a full-mode run about to start.
+
+    What ``controller``, ``sim_plant`` and ``law`` are, and the choices of ``entries`` (fields of :class:`RunInfo`).
     """
     pref = controller.preferred_arm_q
     data = robot.create_data()

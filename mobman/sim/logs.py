@@ -1,5 +1,6 @@
-"""Run logs: a pre-allocated row recorder for the inner loop, and the one assembly of the named log
-(:data:`mobman.sim.results.LOG_FIELDS`) that every simulation mode returns.
+"""Run logs: a pre-allocated row recorder for the inner loop, and the one assembly of the named log.
+
+The named log (:data:`mobman.sim.results.LOG_FIELDS`) is the one every simulation mode returns.
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ from mobman.core.paper_coordinates import to_paper
 
 
 class RowRecorder:
-    """One pre-allocated float matrix, a row per logged sample of named column groups; the named log
-    is derived from the filled rows when it is read, so the inner loop only copies its raw numbers.
+    """One pre-allocated float matrix, a row per logged sample of named column groups.
+
+    The named log is derived from the filled rows when it is read, so the inner loop only copies its raw numbers.
 
     Args:
         n: rows to allocate.
@@ -91,12 +93,19 @@ def named_log(
 
     Args:
         robot: the simulated robot.
-        t: sample times [s]; coords: minimal coordinates; v: generalized velocities S nu; nu: independent
-            velocities; tau: applied torques [N m or N].
-        base_velocity: the platform's (forward, lateral, yaw) rates in its own frame, (N, 3).
-        pr, ee, ee_des: Pr, the end effector and its target [m]; y, y_des: the controlled outputs and
-            their targets [m].
-        manipulability: w of the arm; sigma_min: smallest singular value of Phi.
+        t: sample times [s].
+        coords: minimal coordinates.
+        v: generalized velocities S nu.
+        nu: independent velocities.
+        tau: applied torques [N m or N].
+        base_velocity: the platform's (forward, lateral, yaw) rates in its own frame, (N, 3) [m/s, m/s, rad/s].
+        pr: Pr [m].
+        ee: the end effector [m].
+        ee_des: the end effector's target [m].
+        y: the controlled outputs [m].
+        y_des: their targets [m].
+        manipulability: w of the arm.
+        sigma_min: smallest singular value of Phi.
 
     The platform points P0 and Pc and the seed's coordinates follow from ``coords``.
     """

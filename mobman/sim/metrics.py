@@ -138,8 +138,9 @@ class RunSummary:
 
 
 def manipulability_ratio(result: SimulationResult) -> FloatArray:
-    """The log's manipulability w over the run's reference w (:attr:`mobman.sim.record.RunInfo.max_manipulability`;
-    for a log without a record, its largest w), per sample [1].
+    """The log's manipulability w over the run's reference w, per sample [1].
+
+    The reference: :attr:`mobman.sim.record.RunInfo.max_manipulability`; for a log without a record, its largest w.
     """
     w = result["manipulability"]
     w_max = float(result.info.max_manipulability if result.info is not None else np.max(w))

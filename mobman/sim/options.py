@@ -1,5 +1,7 @@
-"""How a run is simulated (:class:`SimulationOptions`), when a state counts as diverged, and which control rate
-the gains of a failed run need (:func:`add_rate_hint`, applied by :meth:`mobman.sim.runner.Simulation.run`).
+"""How a run is simulated (:class:`SimulationOptions`), when a state counts as diverged, and a failed run's rate hint.
+
+The hint: which control rate the gains of a failed run need (:func:`add_rate_hint`, applied by
+:meth:`mobman.sim.runner.Simulation.run`).
 """
 
 from __future__ import annotations
@@ -81,8 +83,9 @@ class SimulationOptions:
 
 
 def check_finite(t: float, *arrays: FloatArray) -> None:
-    """Raise :class:`SimulationError` when a state entry at time ``t`` [s] is non-finite or beyond
-    :data:`DIVERGENCE_BOUND`.
+    """Raise :class:`SimulationError` when a state entry at time ``t`` [s] is non-finite or beyond the bound.
+
+    The bound is :data:`DIVERGENCE_BOUND`.
     """
     for a in arrays:
         if np.abs(a).max() <= DIVERGENCE_BOUND:  # one reduction; False for NaN as well
@@ -98,8 +101,9 @@ def check_finite(t: float, *arrays: FloatArray) -> None:
 
 
 def min_stable_rate_hz(kp: ArrayLike, kd: ArrayLike) -> float:
-    """The lowest control rate [Hz] at which the error dynamics e'' = -Kp e - Kd e' stay stable when the input
-    is held over each control period, as the loops hold their torques.
+    """The lowest control rate [Hz] at which the error dynamics e'' = -Kp e - Kd e' stay stable with the input held.
+
+    The input is held over each control period, as the loops hold their torques.
 
     One period T maps (e, e') to A(T) (e, e'), A(T) = [[I - Kp T^2 / 2, T I - Kd T^2 / 2], [-Kp T, I - Kd T]];
     the rate is 1 / T for the largest T at which the spectral radius of A(T) is at most 1 (found by bisection).
@@ -132,8 +136,10 @@ def min_stable_rate_hz(kp: ArrayLike, kd: ArrayLike) -> float:
 
 
 def gain_pairs(gains: Gains | CoordinationGains) -> dict[str, tuple[Any, Any]]:
-    """The (Kp, Kd) pairs of a run's gains, by name: ``""`` for the paper law's :class:`Gains`; for
-    :class:`CoordinationGains` ``"end_effector"``, ``"reference_point"`` and ``"posture"``.
+    """The (Kp, Kd) pairs of a run's gains, by name.
+
+    ``""`` for the paper law's :class:`Gains`; for :class:`CoordinationGains` ``"end_effector"``, ``"reference_point"``
+    and ``"posture"``.
     """
     if isinstance(gains, Gains):
         return {"": (gains.kp, gains.kd)}
@@ -145,10 +151,11 @@ def gain_pairs(gains: Gains | CoordinationGains) -> dict[str, tuple[Any, Any]]:
 
 
 def add_rate_hint(error: SimulationError) -> None:
-    """Add to a failed run's error the control rate its gains need, when the run ran below :data:`RATE_MARGIN`
-    times :func:`min_stable_rate_hz` of its most demanding gains (read from the record of
-    ``error.partial_result``, :class:`mobman.sim.record.RunInfo`: its control rate [Hz] and gains). Other errors
-    are left as they are.
+    """Add to a failed run's error the control rate its gains need, when the run ran too slowly for them.
+
+    Too slowly: below :data:`RATE_MARGIN` times :func:`min_stable_rate_hz` of its most demanding gains (read from the
+    record of ``error.partial_result``, :class:`mobman.sim.record.RunInfo`: its control rate [Hz] and gains). Other
+    errors are left as they are.
     """
     info = getattr(error.partial_result, "info", None)
     if info is None:

@@ -74,8 +74,9 @@ def build_paper_mode(
 
 
 def build_paper(spec: RunSpec) -> Simulation:
-    """The paper-mode simulation of ``spec`` (``spec.mode == "paper"``, checked when it was made:
-    :func:`mobman.sim.spec.check_spec`).
+    """The paper-mode simulation of ``spec``.
+
+    ``spec.mode == "paper"``, checked when it was made (:func:`mobman.sim.spec.check_spec`).
     """
     robot, path, opts, label = spec.robot, spec.path, spec.options, spec.label
     assert spec.law.gains is None or isinstance(spec.law.gains, Gains)  # check_spec made sure

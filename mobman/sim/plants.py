@@ -53,7 +53,8 @@ class Plant(Protocol):
         ...
 
     def step(self, tau: FloatArray, dt: float, substeps: int) -> bool:
-        """Advance ``dt`` [s] with the actuator torques ``tau`` (order of nu, [N m or N]) held;
+        """Advance ``dt`` [s] with the actuator torques ``tau`` (order of nu, [N m or N]) held.
+
         False when the new state is not finite or beyond :data:`DIVERGENCE_BOUND`.
         """
         ...
@@ -101,6 +102,7 @@ class PythonPlant(_ExactPlant):
         self.configuration = dynamics.robot.configuration_unchecked
 
     def step(self, tau: FloatArray, dt: float, substeps: int) -> bool:
+        """:meth:`Plant.step`: ``substeps`` RK4 steps over ``dt`` [s] with ``tau`` held."""
         self._x = new = integrate_state(self.dynamics, self._x, tau, dt, substeps)
         return bool(abs(new).max() <= DIVERGENCE_BOUND)  # False for NaN too
 
@@ -116,6 +118,7 @@ class NativePlant(_ExactPlant):
         self.configuration = model.configuration
 
     def step(self, tau: FloatArray, dt: float, substeps: int) -> bool:
+        """:meth:`Plant.step` in the compiled kernels: ``substeps`` RK4 steps over ``dt`` [s] with ``tau`` held."""
         self._x, bounded = self.model.integrate_bounded(self._x, tau, dt, substeps, DIVERGENCE_BOUND)
         return bool(bounded)
 

@@ -87,8 +87,9 @@ class SimulationResult:
 
     @property
     def completed(self) -> bool:
-        """False when the run stopped early (its record's :attr:`RunOutcome.stopped
-        <mobman.sim.record.RunOutcome.stopped>` says why); True for a log without an outcome.
+        """False when the run stopped early; True for a log without an outcome.
+
+        Its record's :attr:`RunOutcome.stopped <mobman.sim.record.RunOutcome.stopped>` says why.
         """
         return self.info is None or self.info.outcome is None or self.info.outcome.completed
 
@@ -103,9 +104,10 @@ class SimulationResult:
         return self.log["t"]
 
     def save(self, directory: str | Path, name: str) -> SavedResult:
-        """Write ``name.npz`` (the log) and ``name.json`` (the record, :meth:`RunInfo.to_json`) into ``directory``
-        (created if needed). The record's ``log_fields`` are the log's entries; a log changed after the run is
-        recorded as it is saved.
+        """Write ``name.npz`` (the log) and ``name.json`` (the record, :meth:`RunInfo.to_json`) into ``directory``.
+
+        The directory is created if needed. The record's ``log_fields`` are the log's entries; a log changed after the
+        run is recorded as it is saved.
         """
         if self.info is None:
             raise InputError("this result has no run record (info) to save beside its log")

@@ -46,8 +46,9 @@ NEAR_SINGULAR_SHARE = 0.01
 
 @dataclass
 class Simulation:
-    """The parts of one run, built by :func:`mobman.sim.simulation.build_paper_mode` or
-    :func:`mobman.sim.simulation.build_full_mode`.
+    """The parts of one run.
+
+    Built by :func:`mobman.sim.simulation.build_paper_mode` or :func:`mobman.sim.simulation.build_full_mode`.
 
     Attributes:
         mode: "paper" or "full".
@@ -76,10 +77,11 @@ class Simulation:
     make_step: Callable[[Simulation, list[float]], Step] = field(repr=False)
 
     def run(self) -> SimulationResult:
-        """Run k = 0..n_steps control periods and return the result; errors come back with the partial log
-        attached, and say which control rate the gains need when the run's was too low
-        (:func:`mobman.sim.options.add_rate_hint`). A completed run with more than :data:`NEAR_SINGULAR_SHARE`
-        of its samples near-singular issues one :class:`mobman.errors.NearSingularWarning` (module docstring).
+        """Run k = 0..n_steps control periods and return the result.
+
+        Errors come back with the partial log attached, and say which control rate the gains need when the run's was too
+        low (:func:`mobman.sim.options.add_rate_hint`). A completed run with more than :data:`NEAR_SINGULAR_SHARE` of
+        its samples near-singular issues one :class:`mobman.errors.NearSingularWarning` (module docstring).
         """
         self.recorder.reset()
         near_singular: list[float] = []
@@ -142,8 +144,10 @@ BLOCKED_RELAXATION_M_S2 = 1e-3
 
 
 def path_blocked_message(result: SimulationResult) -> str | None:
-    """The one-line :class:`mobman.errors.PathBlockedWarning` text, or None when no logged sample has the end
-    effector relaxed by more than :data:`BLOCKED_RELAXATION_M_S2` while a clearance row binds.
+    """The one-line :class:`mobman.errors.PathBlockedWarning` text, or None when the path was never blocked.
+
+    Never blocked: no logged sample has the end effector relaxed by more than :data:`BLOCKED_RELAXATION_M_S2` while a
+    clearance row binds.
     """
     rows, relaxed = result.log.get("clearance_rows"), result.log.get("ee_relaxation_m_s2")
     if rows is None or relaxed is None or not len(rows):
@@ -162,10 +166,11 @@ def path_blocked_message(result: SimulationResult) -> str | None:
 def near_singular_message(
     robot: MobileManipulator, result: SimulationResult, n_samples: int, sigma_warning: float
 ) -> str | None:
-    """The one-line :class:`mobman.errors.NearSingularWarning` text for a run of ``robot`` over ``n_samples`` control
-    samples, or None when no more than :data:`NEAR_SINGULAR_SHARE` of them had sigma_min(Phi) < ``sigma_warning``
-    [m/rad]: the rule is count > NEAR_SINGULAR_SHARE n_samples, with the count the result's
-    :attr:`RunOutcome.near_singular_samples <mobman.sim.record.RunOutcome.near_singular_samples>`.
+    """The one-line :class:`mobman.errors.NearSingularWarning` text for a run of ``robot``, or None.
+
+    The run has ``n_samples`` control samples; None when no more than :data:`NEAR_SINGULAR_SHARE` of them had
+    sigma_min(Phi) < ``sigma_warning`` [m/rad]: the rule is count > NEAR_SINGULAR_SHARE n_samples, with the count the
+    result's :attr:`RunOutcome.near_singular_samples <mobman.sim.record.RunOutcome.near_singular_samples>`.
 
     The smallest sigma_min is taken over the logged samples (all of them unless ``log_every`` > 1).
     """
@@ -204,8 +209,9 @@ def _near_singular_cause(robot: MobileManipulator, pr: Any, sigma_warning: float
 
 
 def _caller_stacklevel() -> int:
-    """The ``stacklevel`` of :func:`warnings.warn` that names the first caller outside the mobman package (the
-    user's line), counted from the function that calls this one.
+    """The ``stacklevel`` of :func:`warnings.warn` that names the first caller outside the mobman package.
+
+    That is the user's line, counted from the function that calls this one.
     """
     package = Path(__file__).resolve().parents[1]
     frame: FrameType | None = sys._getframe(1)
@@ -224,8 +230,9 @@ def _hinted(error: SimulationError) -> SimulationError:
 def completed_or_partial(
     run: Callable[[], SimulationResult],
 ) -> tuple[SimulationResult | None, float | None]:
-    """``(result, None)`` when ``run()`` completes, ``(partial log, failure time [s])`` when it fails with a
-    :class:`SimulationError` (studies that compare several runs keep going and report the failure).
+    """``(result, None)`` when ``run()`` completes, ``(partial log, failure time [s])`` when it fails.
+
+    It fails with a :class:`SimulationError`; studies that compare several runs keep going and report the failure.
     """
     try:
         return run(), None

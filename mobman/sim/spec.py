@@ -158,8 +158,10 @@ class RunSpec:
         return dataclasses.replace(self, **changes)
 
     def start_coords(self) -> FloatArray:
-        """The minimal coordinates at t = 0 [m, rad]: :attr:`initial_coords`, else the platform at the origin heading
-        +X with the arm at its preferred posture (paper mode: the seed's arm's preferred configuration).
+        """The minimal coordinates at t = 0 [m, rad].
+
+        :attr:`initial_coords`, else the platform at the origin heading +X with the arm at its preferred posture (paper
+        mode: the seed's arm's preferred configuration).
         """
         if self.initial_coords is not None:
             return np.array(self.initial_coords)
@@ -176,8 +178,10 @@ class RunSpec:
 
 
 def check_spec(spec: RunSpec) -> None:
-    """Every rule about which choices of ``spec`` combine, checked before any work; :class:`InputError` naming the
-    option (as ``{keyword}`` fields, so that the command line can name its flags) otherwise.
+    """Check every rule about which choices of ``spec`` combine, before any work.
+
+    A broken rule raises an :class:`InputError` naming the option (as ``{keyword}`` fields, so that the command line can
+    name its flags).
     """
     _check_types(spec)
     if spec.mode not in MODES:
@@ -270,9 +274,10 @@ def _check_full(spec: RunSpec) -> None:
 
 
 def check_avoidance(actuation_mode: str, limited: bool, limit_handling: str) -> None:
-    """Refuse, with an :class:`InputError` whose ``{keyword}`` fields name the options, the choices under which
-    the clearances cannot enter the limited law's QP: an actuation mode other than torque, or limits
-    (``limited``) handled otherwise than by the QP.
+    """Refuse the choices under which the clearances cannot enter the limited law's QP.
+
+    With an :class:`InputError` whose ``{keyword}`` fields name the options. Those choices: an actuation mode other than
+    torque, or limits (``limited``) handled otherwise than by the QP.
     """
     if actuation_mode != "torque":
         raise InputError(
@@ -284,8 +289,9 @@ def check_avoidance(actuation_mode: str, limited: bool, limit_handling: str) -> 
 
 
 def check_start_clearance(robot: MobileManipulator, world: World, coords: FloatArray) -> None:
-    """Raise :class:`InputError` naming the first obstacle of ``world`` whose floor shape is closer than
-    :data:`START_CLEARANCE_MARGIN_M` [m] to ``robot``'s platform footprint
+    """Raise :class:`InputError` naming the first obstacle of ``world`` too close to ``robot``'s footprint at the start.
+
+    Too close: its floor shape is closer than :data:`START_CLEARANCE_MARGIN_M` [m] to the platform footprint
     (:func:`mobman.core.distances.parts.robot_footprint`) at the minimal coordinates ``coords``.
     """
     if not isinstance(world, World):
