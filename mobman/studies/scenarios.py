@@ -167,10 +167,11 @@ def run_paper_case_full(
     control_rate_hz: float = 1000.0,
     progress: bool = False,
 ) -> SimulationResult:
-    """One of the seed's cases in full mode with the seed's coordination (Pr's law takes the end effector's
-    acceleration as feedforward, as the seed's platform law does), on mobman's plant or on MuJoCo's, through
-    torques or the velocity interface (:func:`mobman.sim.full_loop.build_full_mode`): the seed's case on a
-    plant that models the arm's dynamics and, on MuJoCo, the wheels' contacts.
+    """One of the seed's cases in full mode with the seed's coordination, on mobman's plant or on MuJoCo's.
+
+    The seed's coordination: Pr's law takes the end effector's acceleration as feedforward, as the seed's platform law
+    does. Through torques or the velocity interface (:func:`mobman.sim.full_loop.build_full_mode`): the seed's case on
+    a plant that models the arm's dynamics and, on MuJoCo, the wheels' contacts.
     """
     setup = _paper_case_setup(case, None)
     opts = SimulationOptions(
@@ -250,8 +251,9 @@ def _line_3d(
 
 @dataclass(frozen=True)
 class WholeBodySetup:
-    """Everything a whole-body run needs: the robot, its preferred configuration (Pr), the output dimension,
-    and ``label``, its name in mobman.description.robots (or the loaded robot's name).
+    """Everything a whole-body run needs: the robot, its preferred configuration (Pr), the output dimension, a label.
+
+    ``label``: its name in mobman.description.robots (or the loaded robot's name).
     """
 
     robot: MobileManipulator
@@ -265,8 +267,9 @@ class WholeBodySetup:
 
 
 def whole_body_setup(robot: str | MobileManipulator) -> WholeBodySetup:
-    """Robot, preferred configuration (Pr) and output dimension for a robot by name (see
-    mobman.description.robots) or a loaded one (:func:`mobman.description.loader.load_urdf`).
+    """Robot, preferred configuration (Pr) and output dimension for a robot by name or a loaded one.
+
+    By name: see mobman.description.robots; loaded: :func:`mobman.description.loader.load_urdf`.
     """
     model = robot_by_name(robot) if isinstance(robot, str) else robot
     pref = preferred_configuration(model)
@@ -297,9 +300,10 @@ def named_spec(
     avoidance: bool = True,
     clearance: ClearanceOptions | None = None,
 ) -> RunSpec:
-    """The :class:`mobman.sim.spec.RunSpec` of one coordinated run of a robot on a named path, in paper or full
-    mode (:func:`build_named` builds it, :func:`run_named` runs it; :func:`mobman.sim.simulation.build` and
-    :func:`mobman.sim.simulation.simulate` take it, and :meth:`RunSpec.replace` changes it).
+    """The :class:`mobman.sim.spec.RunSpec` of one coordinated run of a robot on a named path, in paper or full mode.
+
+    :func:`build_named` builds it, :func:`run_named` runs it; :func:`mobman.sim.simulation.build` and
+    :func:`mobman.sim.simulation.simulate` take it, and :meth:`RunSpec.replace` changes it.
 
     ``robot``: a name of mobman.description.robots, a loaded robot, or its :func:`whole_body_setup`.
     ``backend`` is :attr:`SimulationOptions.backend` (full mode: compiled kernels or Python).
@@ -347,8 +351,9 @@ def named_spec(
 
 
 def build_named(*args: Any, **kwargs: Any) -> Simulation:
-    """One coordinated run of a robot on a named path, in paper or full mode, built: ``build(named_spec(...))``
-    (same arguments; :func:`run_named` runs it).
+    """One coordinated run of a robot on a named path, in paper or full mode, built: ``build(named_spec(...))``.
+
+    Same arguments as :func:`named_spec`; :func:`run_named` runs it.
     """
     return build(named_spec(*args, **kwargs))
 
