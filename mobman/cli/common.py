@@ -1,7 +1,9 @@
-"""What the commands share: the argument parser whose help shows the defaults, the loader's flags and the robot
-they load, the plant, actuation and sensing flags of a full-mode run and their options, the options shared by
-``run`` and the studies, the checks of positive numbers, the output directory, and the partial log a failed run
-leaves."""
+"""What the commands share: parser, loader, plant, actuation and sensing flags, checks, output directory, partial log.
+
+In full: the argument parser whose help shows the defaults, the loader's flags and the robot they load, the plant,
+actuation and sensing flags of a full-mode run and their options, the options shared by ``run`` and the studies, the
+checks of positive numbers, the output directory, and the partial log a failed run leaves.
+"""
 
 from __future__ import annotations
 
@@ -107,8 +109,10 @@ def _urdf_robot(args: argparse.Namespace) -> Any:
 
 
 def _add_interface_options(p: argparse.ArgumentParser, *, plant_default: str | None, plant_help: str) -> None:
-    """The plant, actuation and sensing flags of a full-mode run (:func:`_interface`); ``run`` defaults to the
-    exact plant, ``reproduce`` to the seed's paper mode (no plant)."""
+    """Add the plant, actuation and sensing flags of a full-mode run (:func:`_interface`) to ``p``.
+
+    ``run`` defaults to the exact plant, ``reproduce`` to the seed's paper mode (no plant).
+    """
     from mobman.sim.actuation import ACTUATION_MODES
 
     p.add_argument("--plant", choices=("exact", "mujoco"), default=plant_default, help=plant_help)
@@ -165,8 +169,10 @@ def _interface(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _add_robot_and_path(p: argparse.ArgumentParser, *, urdf: bool = False) -> None:
-    """--robot, --path, --out, --duration and --rate, shared by run and the studies; with ``urdf``, --urdf and
-    the loader's flags as well."""
+    """Add --robot, --path, --out, --duration and --rate, shared by run and the studies, to ``p``.
+
+    With ``urdf``, --urdf and the loader's flags as well.
+    """
     from mobman.description.robots import ROBOT_NAMES
     from mobman.studies.scenarios import PATH_NAMES
 
@@ -193,8 +199,10 @@ KERNEL_COMMANDS = ("run", "interaction", "faults", "stress", "sim-to-real", "avo
 
 
 def kernels_note() -> str | None:
-    """One line saying that the compiled kernels are missing and how to build them, or None when they are built
-    (or no compiler could build them, which ``mobman native status`` explains)."""
+    """One line saying that the compiled kernels are missing and how to build them.
+
+    None when they are built, or when no compiler could build them (``mobman native status`` explains that).
+    """
     from mobman.backends.native import library
     from mobman.errors import BuildError
 

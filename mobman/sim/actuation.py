@@ -86,6 +86,7 @@ class ActuationOptions:
             )
 
     def as_metadata(self) -> dict[str, Any]:
+        """The interface as plain JSON data: mode and delay, and in velocity mode its settings, defaults filled in."""
         meta: dict[str, Any] = {"mode": self.mode, "delay_periods": int(self.delay_periods)}
         if self.base_profile is not None:
             meta["base_profile"] = dataclasses.asdict(self.base_profile)
@@ -148,6 +149,7 @@ class TorqueDrive:
         self.compute = cast(Callable[[FloatArray, FloatArray, PathSample, FloatArray], ControlOutput], law.compute)
 
     def reset(self) -> None:
+        """Start a run (the drive holds no state; the loop resets the law)."""
         return None
 
 
@@ -218,6 +220,7 @@ class VelocityDrive:
         self._wheels = (0.0, 0.0)
 
     def reset(self) -> None:
+        """Start a run: reset the law and the servo; the previous wheel commands are zero (the robot starts at rest)."""
         self.law.reset()
         self.servo.reset()
         if self.base is not None:
@@ -225,6 +228,11 @@ class VelocityDrive:
         self._wheels = (0.0, 0.0)  # the robot starts at rest
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityControlOutput:
+        """The servo's torques for the law's rate commands at (q, nu) and the path ``target``.
+
+        The wheel commands change by at most ``wheel_step_rad_s`` [rad/s] per period from the previous ones;
+        ``coords``: the same state in minimal coordinates.
+        """
         cmd = self.law.compute(q, nu, target, coords)
         nu_cmd = cmd.nu_cmd.copy()
         base_limited = False
@@ -251,15 +259,14 @@ def make_drive(
     distances: DistanceModel | None = None,
     clearance: ClearanceOptions | None = None,
 ) -> TorqueDrive | VelocityDrive:
-    """The drive of ``options``: ``law`` itself in torque mode.
+    """The drive of ``options``: ``law`` itself in torque mode, the velocity interface on ``base``'s parts otherwise.
 
-    In velocity mode its law is built from the parts of the torque law ``base`` (its model, outputs, solver, posture
-    and coordination) and keeps its rate commands within ``limits`` and the base profile of ``options``
-    (:class:`mobman.control.velocity_qp.LimitedVelocityLaw`, with the QP's ``limit_options``, keeping the clearances
-    of ``distances`` with the margins of ``clearance``), its servo gains come
-    from the reduced inertia at ``coords0`` and its torques saturate at ``limits``' efforts (``limits`` is needed
-    then; torque mode ignores it); with a base profile the wheel commands pass an emulation of the base
-    controller (:class:`BaseLimiter`).
+    In velocity mode its law is built from the parts of the torque law ``base`` (its model, outputs, solver, posture and
+    coordination) and keeps its rate commands within ``limits`` and the base profile of ``options``
+    (:class:`mobman.control.velocity_qp.LimitedVelocityLaw`, with the QP's ``limit_options``, keeping the clearances of
+    ``distances`` with the margins of ``clearance``), its servo gains come from the reduced inertia at ``coords0`` and
+    its torques saturate at ``limits``' efforts (``limits`` is needed then; torque mode ignores it); with a base
+    profile the wheel commands pass an emulation of the base controller (:class:`BaseLimiter`).
     """
     if options.mode == "torque":
         return TorqueDrive(law)

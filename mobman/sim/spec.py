@@ -158,8 +158,11 @@ class RunSpec:
         return dataclasses.replace(self, **changes)
 
     def start_coords(self) -> FloatArray:
-        """The minimal coordinates at t = 0 [m, rad]: :attr:`initial_coords`, else the platform at the origin heading
-        +X with the arm at its preferred posture (paper mode: the seed's arm's preferred configuration)."""
+        """The minimal coordinates at t = 0 [m, rad].
+
+        :attr:`initial_coords`, else the platform at the origin heading +X with the arm at its preferred posture (paper
+        mode: the seed's arm's preferred configuration).
+        """
         if self.initial_coords is not None:
             return np.array(self.initial_coords)
         pref = self.law.preferred_arm_q
@@ -175,8 +178,11 @@ class RunSpec:
 
 
 def check_spec(spec: RunSpec) -> None:
-    """Every rule about which choices of ``spec`` combine, checked before any work; :class:`InputError` naming the
-    option (as ``{keyword}`` fields, so that the command line can name its flags) otherwise."""
+    """Check every rule about which choices of ``spec`` combine, before any work.
+
+    A broken rule raises an :class:`InputError` naming the option (as ``{keyword}`` fields, so that the command line can
+    name its flags).
+    """
     _check_types(spec)
     if spec.mode not in MODES:
         raise InputError(f"mode must be one of {MODES}, got {spec.mode!r}")
@@ -285,9 +291,11 @@ def check_avoidance(limited: bool, limit_handling: str) -> None:
 
 
 def check_start_clearance(robot: MobileManipulator, world: World, coords: FloatArray) -> None:
-    """Raise :class:`InputError` naming the first obstacle of ``world`` whose floor shape is closer than
-    :data:`START_CLEARANCE_MARGIN_M` [m] to ``robot``'s platform footprint
-    (:func:`mobman.core.distances.parts.robot_footprint`) at the minimal coordinates ``coords``."""
+    """Raise :class:`InputError` naming the first obstacle of ``world`` too close to ``robot``'s footprint at the start.
+
+    Too close: its floor shape is closer than :data:`START_CLEARANCE_MARGIN_M` [m] to the platform footprint
+    (:func:`mobman.core.distances.parts.robot_footprint`) at the minimal coordinates ``coords``.
+    """
     if not isinstance(world, World):
         raise InputError(f"world must be a mobman.description.obstacles.World, got {world!r}")
     if not world.obstacles:
