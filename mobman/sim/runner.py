@@ -48,7 +48,8 @@ NEAR_SINGULAR_SHARE = 0.01
 class Simulation:
     """The parts of one run.
 
-    Built by :func:`mobman.sim.simulation.build_paper_mode` or :func:`mobman.sim.simulation.build_full_mode`.
+    Built from a :class:`mobman.sim.spec.RunSpec` by :func:`mobman.sim.simulation.build` (which the keyword builders
+    :func:`mobman.sim.simulation.build_paper_mode` and :func:`mobman.sim.simulation.build_full_mode` call).
 
     Attributes:
         mode: "paper" or "full".
