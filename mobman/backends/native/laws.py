@@ -79,7 +79,22 @@ def _set_law(model: NativeModel, law: WholeBodyController) -> None:
     )
 
 
-class NativeWholeBodyLaw:
+class _Twin:
+    """What a compiled twin shares: it reads the reference law's attributes and, like it, holds no state."""
+
+    reference: Any
+
+    def __getattr__(self, name: str) -> Any:
+        """The reference law's attribute ``name`` (its gains, options, rows ...): the twin computes what it computes."""
+        if name == "reference":  # not yet set (during construction)
+            raise AttributeError(name)
+        return getattr(self.reference, name)
+
+    def reset(self) -> None:
+        """Start a run (the law holds no state between periods)."""
+
+
+class NativeWholeBodyLaw(_Twin):
     """:class:`mobman.control.whole_body.WholeBodyController` ("full" compensation) in one compiled call.
 
     Args:
@@ -99,15 +114,6 @@ class NativeWholeBodyLaw:
         self.robot, self.outputs, self.dims = reference.robot, reference.outputs, reference.dims
         self.model = model
         self._whole_body = model.whole_body
-
-    def __getattr__(self, name: str) -> Any:
-        """The reference law's attribute ``name`` (its gains, options, rows ...): the twin computes what it computes."""
-        if name == "reference":  # not yet set (during construction)
-            raise AttributeError(name)
-        return getattr(self.reference, name)
-
-    def reset(self) -> None:
-        """Start a run (the law holds no state between periods)."""
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """:meth:`WholeBodyController.compute`, compiled."""
@@ -193,7 +199,7 @@ class CompiledQp:
         return u, tau, Relaxation(True, e, r, violation, binding)
 
 
-class NativeLimitedLaw:
+class NativeLimitedLaw(_Twin):
     """:class:`mobman.control.constrained.LimitedWholeBodyController` on the compiled kernels (module docstring).
 
     Args:
@@ -224,15 +230,6 @@ class NativeLimitedLaw:
         has_clearances = len(reference.rows) > len(_COMPILED_ROWS)
         self._rows = rows_source(self.distances) if has_clearances and self.distances is not None else None
         self._s = base.dynamics.S
-
-    def __getattr__(self, name: str) -> Any:
-        """The reference law's attribute ``name`` (its gains, options, rows ...): the twin computes what it computes."""
-        if name == "reference":  # not yet set (during construction)
-            raise AttributeError(name)
-        return getattr(self.reference, name)
-
-    def reset(self) -> None:
-        """Start a run (the law holds no state between periods)."""
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """:meth:`LimitedWholeBodyController.compute`, compiled."""
