@@ -189,12 +189,24 @@ def test_the_avoiding_run_is_the_same_with_either(tmp_path):
 
 
 def test_a_missing_coal_library_is_a_build_error_naming_it():
-    """The distances' module links libcoal.so: without it in the toolchain's library directories the build says so
-    before the compiler runs."""
+    """The distances' module links libcoal.so, the kernels libpinocchio_default.so: without them in the toolchain's
+    library directories the build says so before the compiler runs."""
     tc = library.find_toolchain()
     bare = dataclasses.replace(tc, library_dirs=())
     with pytest.raises(BuildError, match=r"libcoal\.so not found in \[\]: distances\.cpp links it"):
         library._link_arguments(bare, library.DISTANCES)
-    assert library._link_arguments(bare, library.KERNELS) == []
-    linked = library._link_arguments(tc, library.DISTANCES)
-    assert "-lcoal" in linked and any(a.startswith("-Wl,-rpath,") for a in linked)
+    with pytest.raises(BuildError, match=r"libpinocchio_default\.so not found in \[\]: kernels\.cpp links it"):
+        library._link_arguments(bare, library.KERNELS)
+    for extension, flag in ((library.DISTANCES, "-lcoal"), (library.KERNELS, "-lpinocchio_default")):
+        linked = library._link_arguments(tc, extension)
+        assert flag in linked and any(a.startswith("-Wl,-rpath,") for a in linked)
+
+
+def test_the_cache_key_follows_the_linked_libraries(tmp_path):
+    """Another libpinocchio_default.so (or libcoal.so) found first is another build: the key holds the library's path
+    and size."""
+    tc = library.find_toolchain()
+    for extension, lib in ((library.KERNELS, "pinocchio_default"), (library.DISTANCES, "coal")):
+        (tmp_path / f"lib{lib}.so").write_bytes(b"another build")
+        other = dataclasses.replace(tc, library_dirs=(str(tmp_path), *tc.library_dirs))
+        assert library.library_path(other, extension) != library.library_path(tc, extension)

@@ -1,19 +1,23 @@
-"""Compile mobman's C++ kernels (``kernels.cpp``) and distances (``distances.cpp``) into Python extension
-modules and cache them.
+"""Compile mobman's C++ kernels (``kernels.cpp`` and its parts) and distances (``distances.cpp``) into Python
+extension modules and cache them.
 
-Each module is an :class:`Extension`: :data:`KERNELS` (the plant and the law, on Pinocchio's header-only
-templates, linking nothing) and :data:`DISTANCES` (the clearances, linking coal's C++ library from the pin
-wheel's prefix); :func:`build`, :func:`load` and :func:`library_path` take one (the kernels by default) and
-:func:`build_all` builds both side by side. What follows is said of the kernels; the distances' module is
-built, keyed, cached and loaded the same way.
+Each module is an :class:`Extension`: :data:`KERNELS` (the plant and the law, on Pinocchio's algorithms from
+the pin wheel's ``libpinocchio_default.so``) and :data:`DISTANCES` (the clearances, linking coal's C++ library
+from the same prefix); :func:`build`, :func:`load` and :func:`library_path` take one (the kernels by default)
+and :func:`build_all` builds both, one after the other. What follows is said of the kernels; the distances'
+module is built, keyed, cached and loaded the same way.
 
 ``kernels.cpp`` binds its kernels with pybind11 (module ``_kernels``): the compiler checks every
 argument and result type, and the constants Python needs (status codes, joint codes) come from the
-module itself. The module is built once per source, compiler, flags, header versions (Pinocchio,
-Eigen, Boost, pybind11, Python), Python ABI and CPU, kept in the user's cache (``$MOBMAN_CACHE_DIR``,
-else ``$XDG_CACHE_HOME/mobman``, else ``~/.cache/mobman``) and loaded from there with importlib.
-It uses Pinocchio's header-only templates and Eigen only; nothing links against Pinocchio's shared
-libraries, so it does not depend on their ABI.
+module itself. The module is built once per source (its three translation units and their header),
+compiler, flags, header versions (Pinocchio, Eigen, Boost, pybind11, Python), linked library (path and
+size), Python ABI and CPU, kept in the user's cache (``$MOBMAN_CACHE_DIR``, else
+``$XDG_CACHE_HOME/mobman``, else ``~/.cache/mobman``) and loaded from there with importlib. Pinocchio's
+algorithms (``rnea``, ``crba``, the kinematics and Jacobians), ``Model`` and ``Data`` are declared as the
+explicit instantiations of ``libpinocchio_default.so`` (the library Pinocchio's Python bindings load; the
+macro ``PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION``, as Pinocchio's CMake export sets it) and linked from
+there rather than compiled here, so the kernels share that library's ABI: they are compiled with the same
+headers and without ``-march=native`` (see ``_FLAGS``).
 
 Headers are looked up in this order: ``$MOBMAN_PINOCCHIO_INCLUDE`` and ``$MOBMAN_EIGEN_INCLUDE``
 (one directory each), then the ``include`` directory of the installed ``pin`` wheel (its
@@ -24,10 +28,11 @@ package (``pip install pybind11``, or the ``native`` extra), Python's from
 The compiler is ``$CXX``, else ``c++``/``g++``/``clang++`` on the PATH. The toolchain and the
 cache path are computed once per process (per value of these environment variables).
 
-Building takes about two minutes and up to 4 GB of memory on a 2-core machine; ``mobman native
-build`` does it ahead of time (the set-up script runs it). Concurrent builds (parallel sweep
-workers) wait on a file lock, the finished module is moved into place atomically, and older builds
-for the same Python ABI are then removed from the cache.
+The translation units are compiled one at a time (each needs at most 1.3 GB; the kernels in one file
+needed 4.7 GB) and linked. Building both modules takes about BUILDTIME on an idle 2-core machine, with a
+peak of BUILDRSS; ``mobman native build`` does it ahead of time (the set-up script runs it).
+Concurrent builds (parallel sweep workers) wait on a file lock, the finished module is moved into place
+atomically, and older builds for the same Python ABI are then removed from the cache.
 """
 
 from __future__ import annotations
@@ -46,7 +51,6 @@ import sys
 import sysconfig
 import tempfile
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -56,6 +60,9 @@ import pinocchio
 from mobman.errors import BuildError
 
 SOURCE = Path(__file__).with_name("kernels.cpp")
+#: The kernels' other translation units and the header they share (kernels.hpp says which does what).
+PARTS = (Path(__file__).with_name("kernels_plant.cpp"), Path(__file__).with_name("kernels_law.cpp"))
+HEADERS = (Path(__file__).with_name("kernels.hpp"),)
 MODULE = "_kernels"  # PYBIND11_MODULE(_kernels, m) in kernels.cpp: the name importlib initializes
 PREFIX = "mobman_native-"  # cached builds are PREFIX + key + EXT_SUFFIX
 EXT_SUFFIX: str = sysconfig.get_config_var("EXT_SUFFIX") or ".so"  # this Python's ABI tag, e.g. .cpython-311-...so
@@ -69,8 +76,15 @@ _DEFINES = (
     "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
     "BOOST_FUSION_INVOKE_MAX_ARITY=12",
 )
-# -march=native: tuned to this CPU (25 % faster than plain -O2 here); the CPU is part of the cache key
-_FLAGS = ("-O3", "-march=native", "-std=c++17", "-fPIC", "-shared", "-fvisibility=hidden", "-w")
+# The kernels' Pinocchio algorithms, Model and Data come from the pin wheel's libpinocchio_default.so (its CMake
+# export defines this for the users of that library): declared, not instantiated, in kernels_plant.cpp.
+_INSTANTIATED = ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",)
+# No -march=native: that library is built for any x86-64 CPU, and with AVX enabled Eigen allocates its dynamic
+# matrices with a larger alignment through its own allocator (even with EIGEN_MAX_ALIGN_BYTES=16), so that a
+# vector the library allocates is freed by the wrong function here (a crash in Data's destructor). The kernels'
+# Eigen objects cross between the translation units too, so all are compiled alike, as the library and the
+# distances' module are.
+_FLAGS = ("-O3", "-std=c++17", "-fPIC", "-shared", "-fvisibility=hidden", "-w")
 _loaded: dict[Path, ModuleType] = {}
 
 
@@ -86,6 +100,9 @@ class Extension:
         libraries: shared libraries it links (``-l``), looked up in :attr:`Toolchain.library_dirs` (with an rpath).
         lock: the file in the cache that serializes its builds.
         duration: how long a build takes, for the message.
+        parts: its other translation units: each file is compiled alone (``source`` first), one after the other,
+            and the objects are linked into the module.
+        headers: its own headers (included by its sources): their contents go into the cache key.
     """
 
     module: str
@@ -95,11 +112,27 @@ class Extension:
     defines: tuple[str, ...]
     libraries: tuple[str, ...] = ()
     lock: str = "build.lock"
-    duration: str = "about 2 min"
+    duration: str = "about 40 s"
+    parts: tuple[Path, ...] = ()
+    headers: tuple[Path, ...] = ()
+
+    @property
+    def sources(self) -> tuple[Path, ...]:
+        """Its translation units, in the order they are compiled."""
+        return (self.source, *self.parts)
 
 
-#: The plant and the whole-body law on Pinocchio's header-only templates.
-KERNELS = Extension(MODULE, SOURCE, PREFIX, _FLAGS, _DEFINES)
+#: The plant and the whole-body law, on Pinocchio's algorithms of libpinocchio_default.so (the pin wheel's prefix).
+KERNELS = Extension(
+    MODULE,
+    SOURCE,
+    PREFIX,
+    _FLAGS,
+    _DEFINES + _INSTANTIATED,
+    ("pinocchio_default",),
+    parts=PARTS,
+    headers=HEADERS,
+)
 #: The distances of mobman.core.distances on coal's C++ library (libcoal.so of the pin wheel's prefix). Compiled
 #: without -march=native, so that its Eigen types have the alignment coal was built with.
 DISTANCES = Extension(
@@ -110,7 +143,7 @@ DISTANCES = Extension(
     ("NDEBUG",),
     ("coal",),
     "build-distances.lock",
-    "about 20 s",
+    "about 10 s",
 )
 EXTENSIONS = (KERNELS, DISTANCES)
 
@@ -251,7 +284,7 @@ _STAMPED_HEADERS = (
 
 
 # and those of an extension that links a library (its version)
-_LIBRARY_HEADERS = {"coal": "coal/config.hh"}
+_LIBRARY_HEADERS = {"coal": "coal/config.hh", "pinocchio_default": "pinocchio/config.hpp"}
 
 
 def _header_stamp(include_dirs: tuple[str, ...], extra: tuple[str, ...] = ()) -> str:
@@ -266,7 +299,7 @@ def _header_stamp(include_dirs: tuple[str, ...], extra: tuple[str, ...] = ()) ->
 
 
 def _cpu_model() -> str:
-    """The CPU the library is tuned for (``-march=native``)."""
+    """The CPU the library is built on (a build for another CPU is kept apart)."""
     try:
         lines = Path("/proc/cpuinfo").read_text().splitlines()
     except OSError:
@@ -275,12 +308,28 @@ def _cpu_model() -> str:
     return "\n".join(first_cpu) or platform.machine() + " " + platform.processor()
 
 
+def _library_file(tc: Toolchain, lib: str) -> Path | None:
+    """``lib<lib>.so`` in the first of the toolchain's library directories that has it."""
+    return next((Path(d) / f"lib{lib}.so" for d in tc.library_dirs if (Path(d) / f"lib{lib}.so").exists()), None)
+
+
+def _library_stamp(tc: Toolchain, lib: str) -> str:
+    """Which ``lib<lib>.so`` the build links: its resolved path and size (another wheel's rebuilds)."""
+    found = _library_file(tc, lib)
+    if found is None:
+        return f"{lib}:missing"
+    real = found.resolve()
+    return f"{lib}:{real}:{real.stat().st_size}"
+
+
 @functools.cache
 def _build_key(tc: Toolchain, extension: Extension = KERNELS) -> str:
     """The hash of everything the build depends on (read once per process, toolchain and extension)."""
     stamped = tuple(_LIBRARY_HEADERS[lib] for lib in extension.libraries if lib in _LIBRARY_HEADERS)
-    parts = [extension.source.read_text(), tc.compiler, tc.version, " ".join(extension.flags + extension.defines)]
-    parts += [*extension.libraries, _header_stamp(tc.include_dirs, stamped)]
+    parts = [f.read_text() for f in (*extension.sources, *extension.headers)]
+    parts += [tc.compiler, tc.version, " ".join(extension.flags + extension.defines)]
+    parts += [_library_stamp(tc, lib) for lib in extension.libraries]
+    parts += [_header_stamp(tc.include_dirs, stamped)]
     return hashlib.sha256("\n".join([*parts, EXT_SUFFIX, _cpu_model()]).encode()).hexdigest()[:16]
 
 
@@ -295,12 +344,13 @@ def _link_arguments(tc: Toolchain, extension: Extension) -> list[str]:
     a library that is in none of the toolchain's library directories."""
     out: list[str] = []
     for lib in extension.libraries:
-        where = next((d for d in tc.library_dirs if (Path(d) / f"lib{lib}.so").exists()), None)
-        if where is None:
+        found = _library_file(tc, lib)
+        if found is None:
             raise BuildError(
                 f"lib{lib}.so not found in {list(tc.library_dirs)}: {extension.source.name} links it "
-                "(the pin wheel ships coal's: pip install pin)"
+                "(the pin wheel ships it: pip install pin)"
             )
+        where = str(found.parent)
         header = _LIBRARY_HEADERS.get(lib)
         if header and not any((Path(d) / header).is_file() for d in tc.include_dirs):
             raise BuildError(f"{header} not found in {list(tc.include_dirs)}: {extension.source.name} includes it")
@@ -338,20 +388,20 @@ def build(*, force: bool = False, verbose: bool = True, extension: Extension = K
         fcntl.flock(lock, fcntl.LOCK_EX)  # a parallel worker may be building the same module
         if target.is_file() and not force:
             return target
-        what = f"{extension.source.name} ({extension.module})"
+        what = f"{', '.join(s.name for s in extension.sources)} ({extension.module})"
         if verbose:
             print(f"mobman: compiling {what} with {tc.compiler} (once; {extension.duration}) ...", file=sys.stderr)
         start = time.perf_counter()
         with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
             out = Path(tmp) / target.name
-            cmd = [tc.compiler, *extension.flags, *(f"-D{d}" for d in extension.defines)]
-            cmd += [f"-I{d}" for d in tc.include_dirs] + [str(extension.source), "-o", str(out), *link]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise BuildError(
-                    f"compiling {extension.source.name} failed (exit {proc.returncode}):\n{proc.stderr[-4000:]}\n"
-                    "command: " + " ".join(cmd)
-                )
+            compile_cmd = [tc.compiler, *extension.flags, *(f"-D{d}" for d in extension.defines)]
+            compile_cmd += [f"-I{d}" for d in tc.include_dirs]
+            objects = []
+            # one compiler at a time: each translation unit's memory, not their sum, is the build's peak
+            for k, source in enumerate(extension.sources):
+                objects.append(str(Path(tmp) / f"{k}-{source.stem}.o"))
+                _run([*compile_cmd, "-c", str(source), "-o", objects[-1]], f"compiling {source.name}")
+            _run([tc.compiler, *extension.flags, *objects, "-o", str(out), *link], f"linking {what}")
             os.replace(out, target)
         for stale in _stale_builds(target, extension.prefix):  # still under the lock: no other worker writes one
             stale.unlink(missing_ok=True)
@@ -360,19 +410,32 @@ def build(*, force: bool = False, verbose: bool = True, extension: Extension = K
     return target
 
 
+def _run(cmd: list[str], doing: str) -> None:
+    """Run one compiler command, or raise a :class:`BuildError` with its output."""
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BuildError(
+            f"{doing} failed (exit {proc.returncode}):\n{proc.stderr[-4000:]}\ncommand: " + " ".join(cmd)
+        )
+
+
 def build_all(*, force: bool = False, verbose: bool = True) -> list[Path]:
-    """:func:`build` of every extension (:data:`EXTENSIONS`), compiled side by side; their paths.
+    """:func:`build` of every extension (:data:`EXTENSIONS`), one after the other (so that one compiler runs at a
+    time); their paths.
 
     Raises:
         BuildError: the first extension that cannot be built (the others are still built).
     """
-    with ThreadPoolExecutor(len(EXTENSIONS)) as pool:
-        futures = [pool.submit(build, force=force, verbose=verbose, extension=e) for e in EXTENSIONS]
-        errors = [f.exception() for f in futures]
-    for error in errors:
-        if error is not None:
-            raise error
-    return [f.result() for f in futures]
+    paths: list[Path] = []
+    first_error: BuildError | None = None
+    for extension in EXTENSIONS:
+        try:
+            paths.append(build(force=force, verbose=verbose, extension=extension))
+        except BuildError as exc:
+            first_error = first_error or exc
+    if first_error is not None:
+        raise first_error
+    return paths
 
 
 def load(*, build_if_missing: bool = False, extension: Extension = KERNELS) -> ModuleType:

@@ -1,0 +1,191 @@
+// What the three translation units of the module _kernels share (kernels.cpp says what the module does):
+//
+//   kernels.cpp        the Python interface (pybind11): argument checks, result arrays, the module's contents
+//   kernels_plant.cpp  the robot's Pinocchio model, its dynamics and output kinematics (the only one that includes
+//                      Pinocchio's headers; its algorithms come from libpinocchio_default.so, see library.py)
+//   kernels_law.cpp    the decoupling solve, Pr's detour, the whole-body law and LimitedQp (Eigen only)
+//
+// library.py compiles them one after the other and links them into one module: each alone needs a third of the
+// memory the single file did.  Only Eigen's types cross from one to another (the Pinocchio model and data sit
+// behind Plant), and all three are compiled with the same flags, so Eigen's alignment is the same in each.
+
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace mobman_kernels {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Joint type codes; the Python side gets them by Pinocchio class name (JOINT_CODES, from joint_codes()).
+enum JointCode {
+  PLANAR = 0,
+  RX = 1, RY = 2, RZ = 3,
+  RUBX = 4, RUBY = 5, RUBZ = 6,
+  PX = 7, PY = 8, PZ = 9,
+  R_UNALIGNED = 10, RUB_UNALIGNED = 11, P_UNALIGNED = 12,
+};
+
+// Pinocchio's class name of each JointCode's joint (JointModel.shortname() in Python), in JointCode order.
+std::vector<std::pair<std::string, int>> joint_codes();
+
+// Results of decouple() and of Robot::whole_body (LAW_NOT_SET is the Python method's).
+enum SolveStatus { SOLVE_OK = 0, NOT_FINITE = 1, SINGULAR = 2, EIGEN_FAILED = 3, LU_SINGULAR = 4, LAW_NOT_SET = 5 };
+
+// DecouplingSolver.__call__ of mobman/control/linearizing.py for one right-hand side: with G = Phi W^-1 Phi^T =
+// Q diag(g) Q^T and sigma^2 the smallest eigenvalue of Phi Phi^T,
+//   u = W^-1 Phi^T Q diag(1 / (g + lambda^2)) Q^T w,  lambda^2 = eps^2 (1 - (sigma / eps)^2) if sigma < eps
+// and LU for a square Phi (W = I) that needs no damping.  weight_inv may be NULL (W = I).  Returns a SolveStatus.
+int decouple(const Eigen::Ref<const RowMatrixXd>& phi, const Eigen::Ref<const VectorXd>& w, const double* weight_inv,
+             double eps, Eigen::Ref<VectorXd> u, double& sigma, bool& damped);
+
+// The whole-body law of mobman/control/whole_body.py (compensation "full"); points = [end effector, Pr].
+struct WholeBodyLaw {
+  bool set = false;
+  int dims = 0;                    // end-effector rows (2 or 3); Pr adds 2
+  MatrixXd kp, kd;                 // blockdiag(K_e, K_r), (dims + 2) square
+  double posture_kp = 0.0, posture_kd = 0.0;
+  VectorXd preferred;              // the arm posture held in the null space
+  std::vector<int> arm_coords;     // coords entries of the arm joints
+  std::vector<double> weight_inv;  // W^-1 row-major, empty for W = I
+  double eps = 0.0;                // damping threshold
+  bool redundant = false;
+  double pr_feedforward = 1.0;     // share of a_e's (x, y) in Pr's commanded acceleration (1 seed, 0 arm leads)
+};
+
+// An obstacle's floor shape for Pr's detour: a disc (centre, radius) or a rectangle (centre, half sizes, yaw).
+struct FloorObstacle {
+  bool disc = true;
+  double cx = 0.0, cy = 0.0, radius = 0.0, hx = 0.0, hy = 0.0, cos_yaw = 1.0, sin_yaw = 0.0;
+};
+
+// The obstacles of Pr's detour and R of (C2) [m].
+struct Detour {
+  std::vector<FloorObstacle> obstacles;
+  double radius = 0.0;
+};
+
+// Results of Robot::integrate and of the Python method Robot.integrate (UNBOUNDED is the latter's).
+enum StepStatus { STEP_OK = 0, NOT_SPD = 1, UNBOUNDED = 2 };
+
+// A robot's Pinocchio model and data, its output points' joints and placements, and the frame Jacobian's work
+// array: defined, made and destroyed in kernels_plant.cpp only.
+struct Plant;
+struct PlantDeleter {
+  void operator()(Plant* plant) const;
+};
+using PlantPtr = std::unique_ptr<Plant, PlantDeleter>;
+
+// The robot's model from the arrays of its Python model, whose sizes make_robot (kernels.cpp) has checked.
+// njoints counts the universe (joint 0 is skipped).  Per joint j >= 1: code[j] (JointCode), parent[j], hom[16 j..]
+// (4x4 homogeneous placement, row-major), inertia[10 j..] = (mass, com xyz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about the
+// com), axis[3 j..] (unaligned joints only).  std::invalid_argument for a parent that is not an earlier joint, an
+// unknown code, or a model whose (nq, nv) are not the expected ones; Pinocchio's own exceptions pass through.
+PlantPtr build_plant(int njoints, const int* code, const int* parent, const double* hom, const double* inertia,
+                     const double* axis, int nq_expected, int nv_expected);
+
+// The robot: its plant, null-space basis S and work arrays.  The methods that call Pinocchio are in
+// kernels_plant.cpp, whole_body in kernels_law.cpp.
+struct Robot {
+  PlantPtr plant;
+  int nv = 0, nq = 0, n_nu = 0, njoints = 0;
+  MatrixXd S, St;                 // (nv, n_nu) and its transpose
+  std::vector<int> angle_v;       // coords entries that enter q as (cos, sin)
+  std::vector<int> q_from;        // q[i] = [coords, cos(angles), sin(angles)][q_from[i]]
+  // work arrays, allocated once
+  VectorXd buf, q, v, h, rhs, nudot, x1, k1, k2, k3, k4;
+  MatrixXd M, MS, H;
+  Eigen::LLT<MatrixXd> llt;
+  // output points (their joints and placements are the plant's) and their work arrays
+  std::vector<int> point_dims;    // rows kept per point: x, y (and z)
+  int n_out = 0;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jac;
+  MatrixXd out_jac;
+  VectorXd zero_v, a;
+  // the whole-body law and its work arrays
+  WholeBodyLaw law;
+  VectorXd law_v, err, err_rate, w, u0;
+
+  // gravity (3) and armature (nv) complete the model before its data are made
+  Robot(PlantPtr built, const double* gravity, const double* armature, const double* s_rowmajor, int n_nu_,
+        const int* angle_v_, int n_angles, const int* q_from_);
+
+  // n points: parent joints, placements (4x4 homogeneous, row-major, 16 entries each), dims (2 or 3);
+  // std::invalid_argument for a joint or dims out of range
+  void set_points(int n, const int* joints, const double* hom, const int* dims);
+
+  // y (n_out), y' = J v, J (n_out x nv), Phi = J S (n_out x n_nu), Phidot nu = classical acceleration
+  void outputs(const double* q_in, const double* v_in, double* y, double* yd, double* jac, double* phi, double* acc);
+
+  // WholeBodyController.compute: outputs, commanded output acceleration (eq. 23 with Pr tracking the end
+  // effector), null-space posture term, decoupling solve, tau = S^T rnea(q, v, S u).  With a ``detour``, Pr's
+  // target is moved round its obstacles first (C3: Pr's commanded acceleration gains Kp_r delta + Kd_r delta';
+  // v_cmd is reported without it) and |delta| goes to ``moved``.  Returns decouple()'s status.
+  int whole_body(const double* q_in, const double* nu_in, const double* coords, const double* pos, const double* vel,
+                 const double* accel, double* tau, double* u_out, double* vcmd_out, double* y, double* yd, double* jac,
+                 double* phi, double* acc, double* sigma, int* damped_out, const Detour* detour, double* moved);
+
+  void reduced_rnea(const double* q_in, const double* v_in, const double* u_in, double* tau_out);
+
+  // H = S^T M(q) S (seed eq. 15)
+  void reduced_inertia(const double* q_in, double* out);
+
+  void configuration(const double* coords);
+
+  // M (upper and lower triangle) and h at (q, v)
+  void mass_matrix_and_bias();
+
+  // rate of the stacked state x = (coords, nu) for held torques tau; false if H is not SPD
+  bool rate(const VectorXd& x, const Eigen::Map<const VectorXd>& tau, VectorXd& out);
+
+  int integrate(double* x_io, const double* tau_in, double dt, int substeps);
+};
+
+// LimitedInput.apply of mobman/control/constrained.py around its QP solve (which stays with DAQP in Python): the
+// bounds of the effort, rate, position and platform rows at the state, whether u* meets them and the clearance
+// rows (within the tolerance), the QP's Hessian, rows and bounds when it does not, and u, tau, the tasks' relaxation,
+// the largest soft violation and the binding clearance rows from the QP's delta = u - u*.  Row order, bounds and
+// tolerance tests are those of the Python class.  Its methods are in kernels_law.cpp.
+struct LimitedQp {
+  int n = 0, nv = 0, dims = 0;
+  std::vector<int> effort_rows, rate_rows, upper_rows, lower_rows, upper_coords, lower_coords;
+  VectorXd effort, rate, upper, lower;                  // [N m or N], [rad/s or m/s], [rad or m]
+  double horizon = 1.0, k2 = 0.0, two_k = 0.0, tolerance = 1e-9;
+  RowMatrixXd platform;                                 // (np, n) rows on u
+  VectorXd platform_rate, platform_hi_at_rest;          // per platform row
+  VectorXd task_weights;                                // 2 W per output row
+  double input_term = 0.0;                              // 2 W_u
+  // work arrays and the state of the last call
+  int ne = 0, ns = 0, n_extra = 0;
+  VectorXd lo, hi, values, u_star, tau_star, extra_now, extra_lower;
+  RowMatrixXd extra_matrix, phi, H, a;
+  VectorXd qp_lower, qp_upper;
+
+  int n_platform() const { return static_cast<int>(platform.rows()); }
+
+  // lo, hi and values of [effort rows; rate; upper; lower; platform] at (nu, coords) for (u*, tau*)
+  void fill(const double* nu, const double* coords);
+
+  bool within() const;
+
+  // whether u* meets every row; keeps the state for assemble and finish
+  bool free(const double* u, const double* tau, const double* nu, const double* coords, const double* em,
+            const double* el, int m_extra);
+
+  // the QP in delta = u - u*: Hessian Phi^T (2 W) Phi + 2 W_u I and rows [H effort rows; soft rows; clearance rows]
+  // with their bounds (DAQP's +-1e30 for an absent side)
+  void assemble(const double* h_in, const double* phi_in, int m);
+
+  // u = u* + delta, tau = H u + (tau* - H u*) (effort rows clipped to their limits), |Phi_e delta|, |Phi_r delta|,
+  // the largest violation of a soft or clearance row and how many clearance rows bind
+  void finish(const double* x_in, double* u, double* tau, double* e, double* r, double* violation, int* binding);
+};
+
+}  // namespace mobman_kernels

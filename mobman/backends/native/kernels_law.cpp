@@ -1,0 +1,256 @@
+// The decoupling solve, Pr's detour (C3 of mobman/control/clearance.py), the whole-body law (Robot::whole_body) and
+// LimitedQp's methods: Eigen's dense solvers only; the kinematics and the torque come from the Robot methods of
+// kernels_plant.cpp.
+
+#include "kernels.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace mobman_kernels {
+
+int decouple(const Eigen::Ref<const RowMatrixXd>& phi, const Eigen::Ref<const VectorXd>& w, const double* weight_inv,
+             double eps, Eigen::Ref<VectorXd> u, double& sigma, bool& damped) {
+  const Eigen::Index m = phi.rows(), n = phi.cols();
+  if (!phi.allFinite()) return NOT_FINITE;  // as LAPACK in Python: a non-finite w passes through to u
+  const MatrixXd pw = weight_inv ? MatrixXd(phi * Eigen::Map<const RowMatrixXd>(weight_inv, n, n)) : MatrixXd(phi);
+  const MatrixXd g = pw * phi.transpose();
+  const bool square = m == n && weight_inv == nullptr;
+  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(g, square ? Eigen::EigenvaluesOnly : Eigen::ComputeEigenvectors);
+  if (eig.info() != Eigen::Success) return EIGEN_FAILED;
+  double sigma2 = eig.eigenvalues()[0];
+  if (weight_inv) {
+    Eigen::SelfAdjointEigenSolver<MatrixXd> plain(MatrixXd(phi * phi.transpose()), Eigen::EigenvaluesOnly);
+    if (plain.info() != Eigen::Success) return EIGEN_FAILED;
+    sigma2 = plain.eigenvalues()[0];
+  }
+  sigma = std::sqrt(std::max(sigma2, 0.0));
+  if (sigma == 0.0 && eps == 0.0) return SINGULAR;
+  damped = sigma < eps;
+  if (square && !damped) {
+    Eigen::PartialPivLU<MatrixXd> lu(phi);
+    if (!(std::abs(lu.determinant()) > 0.0)) return LU_SINGULAR;
+    u = lu.solve(w);
+    return SOLVE_OK;
+  }
+  Eigen::SelfAdjointEigenSolver<MatrixXd> vec(square ? Eigen::SelfAdjointEigenSolver<MatrixXd>(g) : eig);
+  VectorXd evals = vec.eigenvalues();
+  if (damped) evals.array() += eps * eps * (1.0 - (sigma / eps) * (sigma / eps));
+  const VectorXd z = (vec.eigenvectors().transpose() * w).cwiseQuotient(evals);
+  u.noalias() = pw.transpose() * (vec.eigenvectors() * z);
+  return SOLVE_OK;
+}
+
+namespace {
+
+// _nearest_on_floor_shape of mobman/control/clearance.py: the signed distance D from (x, y) to the shape, the unit
+// vector e from the shape to the point and the radius of curvature rho of the shape's level set through the point
+// (infinite where it is flat).
+void nearest_on_floor(const FloorObstacle& o, double x, double y, double& dist, double& ex, double& ey,
+                      double& rho) {
+  const double rx = x - o.cx, ry = y - o.cy;
+  if (o.disc) {
+    rho = std::hypot(rx, ry);
+    if (rho == 0.0) {
+      dist = -o.radius, ex = 1.0, ey = 0.0;
+      return;
+    }
+    dist = rho - o.radius, ex = rx / rho, ey = ry / rho;
+    return;
+  }
+  const double c = o.cos_yaw, s = o.sin_yaw;
+  const double lx = c * rx + s * ry, ly = c * ry - s * rx;  // in the rectangle's axes
+  const double ox = std::max(std::abs(lx) - o.hx, 0.0), oy = std::max(std::abs(ly) - o.hy, 0.0);
+  double lex, ley;
+  const double inf = std::numeric_limits<double>::infinity();
+  if (ox > 0.0 || oy > 0.0) {
+    const double gx = std::copysign(ox, lx), gy = std::copysign(oy, ly);
+    dist = std::hypot(gx, gy);
+    lex = gx / dist, ley = gy / dist;
+    rho = ox > 0.0 && oy > 0.0 ? dist : inf;  // a corner, or a face
+  } else if (o.hx - std::abs(lx) <= o.hy - std::abs(ly)) {  // inside: out through the nearest face
+    dist = -(o.hx - std::abs(lx)), lex = std::copysign(1.0, lx), ley = 0.0, rho = inf;
+  } else {
+    dist = -(o.hy - std::abs(ly)), lex = 0.0, ley = std::copysign(1.0, ly), rho = inf;
+  }
+  ex = c * lex - s * ley, ey = s * lex + c * ley;  // back in W
+}
+
+// pr_detour of mobman/control/clearance.py (C3): delta and its rate for Pr's target at (x, y) moving at (vx, vy),
+// summed over the obstacles closer than R.
+void pr_detour(const Detour& detour, double x, double y, double vx, double vy, double* delta, double* rate) {
+  double dx = 0.0, dy = 0.0, rx = 0.0, ry = 0.0;
+  const double radius = detour.radius;
+  for (const FloorObstacle& o : detour.obstacles) {
+    double d, ex, ey, rho = 0.0;
+    nearest_on_floor(o, x, y, d, ex, ey, rho);
+    if (d >= radius) continue;
+    const double push = radius - d, along = ex * vx + ey * vy;
+    dx += push * ex, dy += push * ey;
+    rx -= along * ex, ry -= along * ey;
+    if (0.0 < rho && rho < std::numeric_limits<double>::infinity())
+      rx += push * (vx - along * ex) / rho, ry += push * (vy - along * ey) / rho;
+  }
+  delta[0] = dx, delta[1] = dy, rate[0] = rx, rate[1] = ry;
+}
+
+}  // namespace
+
+// WholeBodyController.compute (kernels.hpp)
+int Robot::whole_body(const double* q_in, const double* nu_in, const double* coords, const double* pos,
+                      const double* vel, const double* accel, double* tau, double* u_out, double* vcmd_out, double* y,
+                      double* yd, double* jac, double* phi, double* acc, double* sigma, int* damped_out,
+                      const Detour* detour, double* moved) {
+  const int d = law.dims, m = n_out, n_arm = n_nu - 2;
+  Eigen::Map<const VectorXd> nu(nu_in, n_nu);
+  law_v.noalias() = S * nu;
+  outputs(q_in, law_v.data(), y, yd, jac, phi, acc);
+  Eigen::Map<const VectorXd> Y(y, m), Yd(yd, m), Acc(acc, m);
+  Eigen::Map<const RowMatrixXd> Phi(phi, m, n_nu);
+  Eigen::Map<VectorXd> v_cmd(vcmd_out, m), u(u_out, n_nu);
+  for (int i = 0; i < d; ++i) {
+    err[i] = pos[i] - Y[i];
+    err_rate[i] = vel[i] - Yd[i];
+  }
+  for (int j = 0; j < 2; ++j) {  // Pr's target is the end effector's (x, y)
+    err[d + j] = Y[j] - Y[d + j];
+    err_rate[d + j] = Yd[j] - Yd[d + j];
+  }
+  v_cmd.noalias() = law.kd * err_rate;
+  v_cmd.noalias() += law.kp * err;
+  for (int i = 0; i < d; ++i) v_cmd[i] += accel[i];
+  for (int j = 0; j < 2; ++j) v_cmd[d + j] += law.pr_feedforward * v_cmd[j];
+  w = v_cmd - Acc;
+  *moved = 0.0;
+  if (detour) {
+    double delta[2], rate[2];
+    pr_detour(*detour, Y[0], Y[1], Yd[0], Yd[1], delta, rate);
+    *moved = std::hypot(delta[0], delta[1]);
+    if (*moved > 0.0) {
+      const Eigen::Map<const Eigen::Vector2d> dv(delta), rv(rate);
+      w.segment<2>(d).noalias() += law.kp.block(d, d, 2, 2) * dv;
+      w.segment<2>(d).noalias() += law.kd.block(d, d, 2, 2) * rv;
+    }
+  }
+  if (law.redundant) {  // u = Phi^# (w - Phi u0) + u0, u0 zero on the wheels
+    for (int k = 0; k < n_arm; ++k)
+      u0[k] = law.posture_kp * (law.preferred[k] - coords[law.arm_coords[k]]) - law.posture_kd * nu[2 + k];
+    w.noalias() -= Phi.rightCols(n_arm) * u0;
+  }
+  bool damped = false;
+  const int status =
+      decouple(Phi, w, law.weight_inv.empty() ? nullptr : law.weight_inv.data(), law.eps, u, *sigma, damped);
+  *damped_out = damped ? 1 : 0;
+  if (status != SOLVE_OK) return status;
+  if (law.redundant) u.tail(n_arm) += u0;
+  reduced_rnea(q_in, law_v.data(), u_out, tau);
+  return SOLVE_OK;
+}
+
+// lo, hi and values of [effort rows; rate; upper; lower; platform] at (nu, coords) for (u*, tau*)
+void LimitedQp::fill(const double* nu, const double* coords) {
+  int k = 0;
+  for (int i = 0; i < ne; ++i, ++k) lo[k] = -effort[i], hi[k] = effort[i], values[k] = tau_star[effort_rows[i]];
+  for (size_t i = 0; i < rate_rows.size(); ++i, ++k) {
+    const double now = nu[rate_rows[i]];
+    lo[k] = (-rate[i] - now) / horizon, hi[k] = (rate[i] - now) / horizon, values[k] = u_star[rate_rows[i]];
+  }
+  const double inf = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < upper_rows.size(); ++i, ++k)
+    lo[k] = -inf, hi[k] = (upper[i] - coords[upper_coords[i]]) * k2 - two_k * nu[upper_rows[i]],
+    values[k] = u_star[upper_rows[i]];
+  for (size_t i = 0; i < lower_rows.size(); ++i, ++k)
+    lo[k] = (lower[i] - coords[lower_coords[i]]) * k2 - two_k * nu[lower_rows[i]], hi[k] = inf,
+    values[k] = u_star[lower_rows[i]];
+  const Eigen::Map<const VectorXd> nu_map(nu, n);
+  for (int i = 0; i < n_platform(); ++i, ++k) {
+    const double now = platform.row(i).dot(nu_map) * platform_rate[i];
+    lo[k] = -platform_hi_at_rest[i] - now, hi[k] = platform_hi_at_rest[i] - now;
+    values[k] = platform.row(i).dot(u_star);
+  }
+}
+
+bool LimitedQp::within() const {
+  for (int k = 0; k < ne + ns; ++k) {
+    const double v = values[k];
+    if (v >= lo[k] && v <= hi[k]) continue;
+    if (!(v <= hi[k] + tolerance * std::max(1.0, std::abs(hi[k])))) return false;
+    if (!(v >= lo[k] - tolerance * std::max(1.0, std::abs(lo[k])))) return false;
+  }
+  for (int k = 0; k < n_extra; ++k)
+    if (!(extra_now[k] >= extra_lower[k] - tolerance * std::max(1.0, std::abs(extra_lower[k])))) return false;
+  return true;
+}
+
+// whether u* meets every row; keeps the state for assemble and finish
+bool LimitedQp::free(const double* u, const double* tau, const double* nu, const double* coords, const double* em,
+          const double* el, int m_extra) {
+  u_star = Eigen::Map<const VectorXd>(u, n);
+  tau_star = Eigen::Map<const VectorXd>(tau, n);
+  n_extra = m_extra;
+  extra_matrix = Eigen::Map<const RowMatrixXd>(em, m_extra, n);
+  extra_lower = Eigen::Map<const VectorXd>(el, m_extra);
+  extra_now.noalias() = extra_matrix * u_star;
+  fill(nu, coords);
+  return within();
+}
+
+// the QP in delta = u - u*: Hessian Phi^T (2 W) Phi + 2 W_u I and rows [H effort rows; soft rows; clearance rows]
+// with their bounds (DAQP's +-1e30 for an absent side)
+void LimitedQp::assemble(const double* h_in, const double* phi_in, int m) {
+  H = Eigen::Map<const RowMatrixXd>(h_in, n, n);
+  phi = Eigen::Map<const RowMatrixXd>(phi_in, m, n);
+  const int rows = ne + ns + n_extra;
+  a.setZero(rows, n);
+  qp_lower.resize(rows);
+  qp_upper.resize(rows);
+  auto finite = [](double b) { return std::min(std::max(b, -1e30), 1e30); };
+  for (int i = 0; i < ne; ++i) {
+    a.row(i) = H.row(effort_rows[i]);
+    qp_lower[i] = -effort[i] - tau_star[effort_rows[i]], qp_upper[i] = effort[i] - tau_star[effort_rows[i]];
+  }
+  int k = ne;
+  for (int r : rate_rows) a(k++, r) = 1.0;
+  for (int r : upper_rows) a(k++, r) = 1.0;
+  for (int r : lower_rows) a(k++, r) = 1.0;
+  for (int i = 0; i < n_platform(); ++i) a.row(k++) = platform.row(i);
+  for (int i = ne; i < ne + ns; ++i)
+    qp_lower[i] = finite(lo[i] - values[i]), qp_upper[i] = finite(hi[i] - values[i]);
+  for (int i = 0; i < n_extra; ++i) {
+    a.row(ne + ns + i) = extra_matrix.row(i);
+    qp_lower[ne + ns + i] = finite(extra_lower[i] - extra_now[i]), qp_upper[ne + ns + i] = 1e30;
+  }
+}
+
+// u = u* + delta, tau = H u + (tau* - H u*) (effort rows clipped to their limits), |Phi_e delta|, |Phi_r delta|,
+// the largest violation of a soft or clearance row and how many clearance rows bind
+void LimitedQp::finish(const double* x_in, double* u, double* tau, double* e, double* r, double* violation,
+                       int* binding) {
+  const Eigen::Map<const VectorXd> x(x_in, n);
+  Eigen::Map<VectorXd> u_out(u, n), tau_out(tau, n);
+  const VectorXd bias = tau_star - H * u_star;
+  u_out = u_star + x;
+  tau_out.noalias() = H * u_out;
+  tau_out += bias;
+  for (int i = 0; i < ne; ++i) {
+    double& t = tau_out[effort_rows[i]];
+    t = std::min(std::max(t, -effort[i]), effort[i]);
+  }
+  *e = (phi.topRows(dims) * x).norm();
+  *r = (phi.bottomRows(phi.rows() - dims) * x).norm();
+  const int rows = ne + ns + n_extra;
+  double worst = 0.0;
+  int count = 0;
+  for (int i = ne; i < rows; ++i) {
+    const double value = a.row(i).dot(x);
+    worst = std::max(worst, std::max(value - qp_upper[i], qp_lower[i] - value));
+    if (i >= ne + ns && value - qp_lower[i] <= tolerance * std::max(1.0, std::abs(qp_lower[i]))) ++count;
+  }
+  *violation = worst;
+  *binding = count;
+}
+
+}  // namespace mobman_kernels
