@@ -27,7 +27,7 @@ def _backend_line(backend: str | None, law_backend: str | None = None) -> str:
         return f"MuJoCo plant; the law in {law}"
     if backend == "native":
         return "compiled kernels (built; `mobman native status` shows where)"
-    return "Python (the compiled kernels are not built: `mobman native build` builds them, about 2 min)"
+    return "Python (the compiled kernels are not built: `mobman native build` builds them, about a minute)"
 
 
 def _run_robot(args: argparse.Namespace) -> tuple[Any, str]:

@@ -28,9 +28,10 @@ package (``pip install pybind11``, or the ``native`` extra), Python's from
 The compiler is ``$CXX``, else ``c++``/``g++``/``clang++`` on the PATH. The toolchain and the
 cache path are computed once per process (per value of these environment variables).
 
-The translation units are compiled one at a time (each needs at most 1.3 GB; the kernels in one file
-needed 4.7 GB) and linked. Building both modules takes about BUILDTIME on an idle 2-core machine, with a
-peak of BUILDRSS; ``mobman native build`` does it ahead of time (the set-up script runs it).
+The translation units are compiled one at a time (each needs at most 1.2 GB; the kernels in one file
+needed 4.7 GB) and linked. Building both modules takes 1.7 to 1.8 minutes on a 2-core machine whose other
+core is busy (load average 2), with a peak of 1.2 GB; ``mobman native build`` does it ahead of time (the
+set-up script runs it).
 Concurrent builds (parallel sweep workers) wait on a file lock, the finished module is moved into place
 atomically, and older builds for the same Python ABI are then removed from the cache.
 """
