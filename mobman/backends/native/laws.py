@@ -21,6 +21,7 @@ import functools
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from mobman._types import FloatArray
 from mobman.backends.native.model import Backend, NativeModel, native_model
@@ -181,6 +182,19 @@ class CompiledQp:
         self._qp = model.limited_qp(constants)
         self._n_effort = len(constants["effort_rows"])
         self._no_rows, self._no_lower = np.zeros((0, limited.n_nu)), np.zeros(0)
+        self._levels_of: dict[tuple[int, int], NDArray[np.int_]] = {}
+
+    def _levels(self, n_rows: int, n_clearances: int) -> NDArray[np.int_]:
+        """The level of each row of the QP, [efforts; rates, positions, platform; clearances] (kept per count)."""
+        levels = self._levels_of.get((n_rows, n_clearances))
+        if levels is None:
+            levels = np.full(n_rows, int(Level.SOFT))
+            levels[: self._n_effort] = int(Level.HARD)
+            levels[n_rows - n_clearances :] = int(Level.SOFT_LAST)
+            levels.flags.writeable = False
+            if len(self._levels_of) < 64:
+                self._levels_of[(n_rows, n_clearances)] = levels
+        return levels
 
     def apply(
         self, state: RowState, phi: FloatArray, clearances: ClearanceRows | None = None
@@ -191,10 +205,7 @@ class CompiledQp:
         if qp.free(state.u_star, state.tau_star, state.nu, state.coords, matrix, lower):
             return state.u_star, state.tau_star, _FREE
         hessian, a, upper_qp, lower_qp, _ = qp.assemble(state.inertia(), phi)
-        levels = np.full(len(a), int(Level.SOFT))  # [efforts; rates, positions, platform; clearances]
-        levels[: self._n_effort] = int(Level.HARD)
-        levels[len(a) - len(lower) :] = int(Level.SOFT_LAST)
-        x = daqp_delta(hessian, a, upper_qp, lower_qp, levels)
+        x = daqp_delta(hessian, a, upper_qp, lower_qp, self._levels(len(a), len(lower)))
         u, tau, e, r, violation, binding = qp.finish(x)
         return u, tau, Relaxation(True, e, r, violation, binding)
 
