@@ -30,8 +30,8 @@ The compiler is ``$CXX``, else ``c++``/``g++``/``clang++`` on the PATH. The tool
 cache path are computed once per process (per value of these environment variables).
 
 The translation units are compiled one at a time (each needs at most 1.2 GB; the kernels in one file
-needed 4.7 GB) and linked. Building both modules from an empty cache takes 80 s on an idle 2-core machine (the
-kernels 63 s, the distances 16 s), with a peak of 1.2 GB, and about 105 s when the other core is busy;
+needed 4.7 GB) and linked, the pybind11 interface at -O1 (:attr:`Extension.light`). Building both modules from an
+empty cache takes 69 s on an idle 2-core machine (the kernels 51 s, the distances 17 s), with a peak of 1.2 GB;
 ``mobman native build`` does it ahead of time (the set-up script runs it).
 Concurrent builds (parallel sweep workers) wait on a file lock, the finished module is moved into place
 atomically, and older builds for the same Python ABI are then removed from the cache.
@@ -105,6 +105,9 @@ class Extension:
         parts: its other translation units: each file is compiled alone (``source`` first), one after the other,
             and the objects are linked into the module.
         headers: its own headers (included by its sources): their contents go into the cache key.
+        light: translation units compiled at -O1 instead of -O3: binding glue, whose speed does not show in a
+            call (measured on the kernels' pybind11 interface: 16 s instead of 25 s to compile, the laws' latency
+            unchanged within the benchmark's noise).
     """
 
     module: str
@@ -114,9 +117,10 @@ class Extension:
     defines: tuple[str, ...]
     libraries: tuple[str, ...] = ()
     lock: str = "build.lock"
-    duration: str = "about 1 min"
+    duration: str = "about 50 s"
     parts: tuple[Path, ...] = ()
     headers: tuple[Path, ...] = ()
+    light: tuple[Path, ...] = ()
 
     @property
     def sources(self) -> tuple[Path, ...]:
@@ -134,6 +138,7 @@ KERNELS = Extension(
     ("pinocchio_default",),
     parts=PARTS,
     headers=HEADERS,
+    light=(SOURCE,),
 )
 #: The distances of mobman.core.distances on coal's C++ library (libcoal.so of the pin wheel's prefix). Compiled
 #: without -march=native, so that its Eigen types have the alignment coal was built with.
@@ -330,6 +335,7 @@ def _build_key(tc: Toolchain, extension: Extension = KERNELS) -> str:
     stamped = tuple(_LIBRARY_HEADERS[lib] for lib in extension.libraries if lib in _LIBRARY_HEADERS)
     parts = [f.read_text() for f in (*extension.sources, *extension.headers)]
     parts += [tc.compiler, tc.version, " ".join(extension.flags + extension.defines)]
+    parts += [f"light {f.name}" for f in extension.light]
     parts += [_library_stamp(tc, lib) for lib in extension.libraries]
     parts += [_header_stamp(tc.include_dirs, stamped)]
     return hashlib.sha256("\n".join([*parts, EXT_SUFFIX, _cpu_model()]).encode()).hexdigest()[:16]
@@ -408,7 +414,9 @@ def build(*, force: bool = False, verbose: bool = True, extension: Extension = K
             # one compiler at a time: each translation unit's memory, not their sum, is the build's peak
             for k, source in enumerate(extension.sources):
                 objects.append(str(Path(tmp) / f"{k}-{source.stem}.o"))
-                _run([*compile_cmd, "-c", str(source), "-o", objects[-1]], f"compiling {source.name}")
+                light = source in extension.light
+                flags = [("-O1" if f == "-O3" else f) for f in compile_cmd] if light else compile_cmd
+                _run([*flags, "-c", str(source), "-o", objects[-1]], f"compiling {source.name}")
             _run([tc.compiler, *extension.flags, *objects, "-o", str(out), *link], f"linking {what}")
             os.replace(out, target)
         for stale in _stale_builds(target, extension.prefix):  # still under the lock: no other worker writes one
