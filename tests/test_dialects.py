@@ -93,3 +93,31 @@ def test_the_introspection_tells_functions_from_constants(modules):
     assert "_kernels.Robot.whole_body" in names and "_kernels.Robot" in names
     assert not any(n.startswith(("_kernels.SolveStatus", "_kernels.StepStatus")) for n in names)  # enums
     assert "_kernels.Robot.nv" not in names  # a read-only property
+
+
+# --------------------------------------------------------------------------- the reference code carries no accelerator
+
+#: The packages of the reference implementation: the compiled one is picked when a run is built
+#: (mobman.backends.native.laws.compiled_law), never by a branch in these.
+REFERENCE_PACKAGES = ("core", "control", "sim")
+
+
+def test_the_reference_code_takes_no_native_argument_and_has_no_native_branch():
+    pattern = re.compile(r"\bnative\s*=|\bnative\s+is\s+(not\s+)?None|native:\s")
+    found = [
+        f"{path.relative_to(ROOT)}:{n}: {line.strip()}"
+        for package in REFERENCE_PACKAGES
+        for path in sorted((ROOT / "mobman" / package).rglob("*.py"))
+        for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1)
+        if pattern.search(line) and not line.lstrip().startswith("#")
+    ]
+    assert not found, "choose the implementation when the run is built, not in the reference code:\n" + "\n".join(found)
+
+
+def test_no_module_is_over_500_lines():
+    long = {
+        str(path.relative_to(ROOT)): n
+        for path in sorted((ROOT / "mobman").rglob("*.py"))
+        if (n := len(path.read_text(encoding="utf-8").splitlines())) > 500
+    }
+    assert not long, f"split these by concept: {long}"
