@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mobman.control.constrained import LimitOptions
 from mobman.control.rows.base import RowState
 from mobman.control.rows.twist import COMMAND_MARGIN, TwistRows
+from mobman.control.servo import ServoOptions
 from mobman.control.velocity import VelocityCoordinationLaw, twist_from_wheels
 from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.core.dynamics import ReducedDynamics
@@ -90,8 +90,8 @@ def test_the_base_limiter_counts_what_it_changes():
 @pytest.mark.parametrize("plant", ["exact", "mujoco"])
 def test_tiago_figure_eight_at_1_m_s_through_the_base_profile(plant):
     """The law keeps its twist inside TIAGo's profile: the emulated controller changes nothing, P0 never backs up
-    faster than 0.2 m/s in command, and the hand stays on its path (0.24 mm exact, 0.40 mm MuJoCo
-    measured; 2 mm asserted)."""
+    faster than 0.2 m/s in command, no joint passes its rate limit, and the hand stays on its path (0.19 mm
+    exact, 0.35 mm MuJoCo measured over 8 s; 2 mm asserted)."""
     spec = named_spec("tiago", "figure8", duration_s=6.0, speed_m_s=1.0, plant=plant,
                       actuation=ActuationOptions(mode="velocity", base_profile=TIAGO))  # fmt: skip
     result = simulate(spec)
@@ -102,7 +102,10 @@ def test_tiago_figure_eight_at_1_m_s_through_the_base_profile(plant):
     # the true speed: the drives' velocity loops lag their commands (measured -0.206 m/s exact, -0.203 MuJoCo)
     assert result["v_p0"].min() >= -0.2 * 1.05 and result["v_p0"].max() <= 1.0
     rate = urdf_limits(spec.robot).joints.arrays()[1]
-    assert (np.abs(cmd) <= (1 - LimitOptions().rate_margin) * rate + 1e-9).all()  # the commands keep the rows
+    margin = 1 - 1 / (1 + ServoOptions().step_overshoot())  # the drives' overshoot kept free (0.119)
+    assert (np.abs(cmd) <= (1 - margin) * rate + 1e-9).all()  # the commands keep the rows
+    # the true rates: within 2 % of their URDF limits (measured 0.973 exact, 0.972 MuJoCo; 1.087 with a 2 % margin)
+    assert (np.abs(result["nu"]) <= 1.02 * rate).all()
     assert _after(result) < 2e-3
     assert result["limited"].any()  # the QP did bind: the unconstrained command breaks the limits here
 
@@ -126,3 +129,11 @@ def test_the_torque_law_keeps_tiagos_base_profile(tmp_path):
 def test_a_base_profile_in_the_torque_interface_needs_the_limited_law():
     with pytest.raises(InputError, match="base profile enters the limited law"):
         named_spec("tiago", "circle", actuation=ActuationOptions(base_profile=TIAGO))
+
+
+def test_the_servos_overshoot_is_the_closed_forms():
+    """Critically damped, the PI loop's step response 1 - (1 - w t) exp(-w t) peaks at t = 2 / w: exp(-2); an
+    underdamped loop overshoots more, an overdamped one less."""
+    assert ServoOptions().step_overshoot() == pytest.approx(np.exp(-2.0), rel=1e-6)
+    under, over = ServoOptions(damping_ratio=0.7).step_overshoot(), ServoOptions(damping_ratio=2.0).step_overshoot()
+    assert under > np.exp(-2.0) > over > 0.0

@@ -76,6 +76,25 @@ class ServoOptions:
         finite_float("bandwidth_rad_s", self.bandwidth_rad_s, positive=True)
         finite_float("damping_ratio", self.damping_ratio, positive=True)
 
+    def step_overshoot(self) -> float:
+        """The largest overshoot of the closed loop's step response, max_t n(t) - 1 [1] (module docstring).
+
+        It depends on zeta alone (time scales with 1 / w_s): exp(-2) = 0.135 for zeta = 1, from the loop's zero at
+        -w_s / (2 zeta). Evaluated on w_s t in [0, 40] at 20,001 points (the peak of every zeta > 0 lies there; its
+        sampling error is below 1e-6 relative).
+        """
+        zeta = self.damping_ratio
+        x = np.linspace(0.0, 40.0, 20001)  # w_s t
+        if zeta < 1.0:
+            w_d = math.sqrt(1.0 - zeta * zeta)
+            n = 1.0 - np.exp(-zeta * x) * (np.cos(w_d * x) - zeta / w_d * np.sin(w_d * x))
+        elif zeta == 1.0:
+            n = 1.0 - (1.0 - x) * np.exp(-x)
+        else:
+            w_h = math.sqrt(zeta * zeta - 1.0)
+            n = 1.0 - np.exp(-zeta * x) * (np.cosh(w_h * x) - zeta / w_h * np.sinh(w_h * x))
+        return max(0.0, float(n.max()) - 1.0)
+
     def stable_at(self, dt_s: float, coupling: float = 1.0) -> bool:
         """Whether the discrete loop at period ``dt_s`` [s] is stable: 0 < a < 2 and 2 a + b < 4.
 

@@ -276,10 +276,24 @@ def make_drive(
     profile = options.base_profile
     q0 = base.robot.configuration(coords0)
     efforts = limits.joints.arrays()[0]
+    servo_options = options.servo or ServoOptions()
     velocity_law = LimitedVelocityLaw(
-        free, limits, profile=profile, options=limit_options, distances=distances, clearance=clearance
-    )
-    servo = VelocityServo.from_dynamics(base.dynamics, q0, options.servo or ServoOptions(), efforts, dt_s)
+        free, limits, profile=profile, options=_servo_margin(limit_options, servo_options), distances=distances,
+        clearance=clearance,
+    )  # fmt: skip
+    servo = VelocityServo.from_dynamics(base.dynamics, q0, servo_options, efforts, dt_s)
     wheel_step = options.wheel_acceleration_m_s2 * dt_s / base.robot.drive.wheel_radius_m
     limiter = None if profile is None else BaseLimiter(profile, free.twist_from_wheels, dt_s)
     return VelocityDrive(velocity_law, servo, wheel_step, limiter)
+
+
+def _servo_margin(limit_options: LimitOptions | None, servo: ServoOptions) -> LimitOptions:
+    """The velocity law's QP options: ``limit_options`` with a rate margin m of at least 1 - 1 / (1 + o).
+
+    o is the drives' step overshoot (:meth:`mobman.control.servo.ServoOptions.step_overshoot`, 0.135 for the default
+    critically damped loop): a command at (1 - m) of a joint's limit then stays within the limit even when it is
+    reached by a step.
+    """
+    o = limit_options or LimitOptions()
+    margin = 1.0 - 1.0 / (1.0 + servo.step_overshoot())
+    return o if o.rate_margin >= margin else dataclasses.replace(o, rate_margin=margin)
