@@ -137,3 +137,86 @@ def test_the_servos_overshoot_is_the_closed_forms():
     assert ServoOptions().step_overshoot() == pytest.approx(np.exp(-2.0), rel=1e-6)
     under, over = ServoOptions(damping_ratio=0.7).step_overshoot(), ServoOptions(damping_ratio=2.0).step_overshoot()
     assert under > np.exp(-2.0) > over > 0.0
+
+
+class _CountingLaw:
+    """A velocity law that commands its call number on every joint (to follow a command through the drive)."""
+
+    def __init__(self, law):
+        self.robot, self.outputs, self._law, self.calls = law.robot, law.outputs, law, 0
+
+    def reset(self):
+        self.calls = 0
+
+    def compute(self, q, nu, target, coords):
+        self.calls += 1
+        self.coords_seen = coords
+        cmd = self._law.compute(q, nu, target, coords)
+        return cmd._replace(nu_cmd=np.full(len(cmd.nu_cmd), float(self.calls)))
+
+
+class _RecordingServo:
+    dt_s = 1e-3
+
+    def __init__(self):
+        self.applied = []
+
+    def reset(self):
+        self.applied = []
+
+    def torque(self, nu_cmd, nu):
+        self.applied.append(float(nu_cmd[2]))
+        return np.zeros(len(nu_cmd))
+
+
+def test_the_drive_holds_each_command_and_applies_it_late(tiago_setup):
+    """command_period 3, delay 2: the law runs at periods 0, 3, 6 (commands 1, 2, 3); the drives apply, period by
+    period, 1 1 1 1 1 2 2 2 3 (the first command held until the first delayed one arrives); the law saw the joints
+    moved on by the two commands in flight (2 dt of command 1 at period 3)."""
+    from mobman.sim.actuation import VelocityDrive
+
+    robot = tiago_setup.robot
+    dyn = ReducedDynamics(robot, "full")
+    law = _CountingLaw(VelocityCoordinationLaw(dyn, tiago_setup.preferred.reference_point_m, ee_dims=3,
+                                               preferred_arm_q=tiago_setup.preferred.arm_q))  # fmt: skip
+    servo = _RecordingServo()
+    drive = VelocityDrive(law, servo, wheel_step_rad_s=np.inf, command_period=3, delay_periods=2)
+    drive.reset()
+    path = named_path("circle", tiago_setup.start_point())
+    coords = robot.neutral_coordinates(arm=tiago_setup.preferred.arm_q)
+    q, nu = robot.configuration(coords), np.zeros(robot.n_nu)
+    fresh = []
+    for k in range(9):
+        out = drive.compute(q, nu, path.sample(k * 1e-3), coords)
+        fresh.append(out.fresh)
+        if k == 3:
+            moved = law.coords_seen[robot.nu_v_indices] - coords[robot.nu_v_indices]
+            np.testing.assert_allclose(moved, 2 * 1e-3 * 1.0, rtol=1e-12)
+    assert law.calls == 3 and fresh == [True, False, False] * 3
+    assert servo.applied == [1, 1, 1, 1, 1, 2, 2, 2, 3]
+
+
+@pytest.mark.parametrize("delay_ms", [0, 30])
+def test_tiago_at_100_hz_through_a_real_command_path_keeps_path_and_limits(delay_ms):
+    """TIAGo's figure-eight at 1 m/s on MuJoCo, the law at 100 Hz over 1 kHz drives, TIAGo's base profile, with
+    0 or 30 ms between the law and the drives: measured 0.51 and 2.26 mm RMS after 2 s over 8 s (6 s here: 0.5 and
+    2.3 mm), true rates at most 1.01 of their limits, positions at most 2 um past a limit; the emulated base
+    controller changes no command."""
+    spec = named_spec("tiago", "figure8", duration_s=6.0, speed_m_s=1.0, plant="mujoco",
+                      actuation=ActuationOptions(mode="velocity", base_profile=TIAGO, command_period=10,
+                                                 delay_periods=delay_ms))  # fmt: skip
+    result = simulate(spec)
+    limits = urdf_limits(spec.robot).joints.arrays()
+    assert result["base_limited"].sum() == 0
+    assert (np.abs(result["nu"]) <= 1.02 * limits[1]).all()
+    joints = result["coords"][:, spec.robot.nu_v_indices]
+    assert (joints <= limits[3] + 1e-4).all() and (joints >= limits[2] - 1e-4).all()
+    assert _after(result) < 5e-3
+    assert result.info.actuation.command_period == 10
+
+
+def test_a_command_period_applies_to_the_velocity_interface_only():
+    with pytest.raises(InputError, match="command_period applies to the velocity interface"):
+        ActuationOptions(command_period=10)
+    with pytest.raises(InputError, match="command_period must be an integer >= 1"):
+        ActuationOptions(mode="velocity", command_period=0)

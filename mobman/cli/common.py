@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -125,6 +126,13 @@ def _add_interface_options(p: argparse.ArgumentParser, *, plant_default: str | N
     )
     p.add_argument("--actuation-delay", type=int, default=0, help="control periods before a command acts")
     p.add_argument(
+        "--command-rate",
+        type=float,
+        metavar="HZ",
+        help="the velocity law's command rate [Hz], a divisor of --rate: the drives hold each command and close "
+        "their loops at --rate (default: --rate)",
+    )
+    p.add_argument(
         "--base-profile",
         metavar="FILE",
         help="the base controller's limits: a diff_drive_controller YAML file, or 'tiago' for TIAGo's shipped one "
@@ -164,7 +172,10 @@ def _interface(args: argparse.Namespace) -> dict[str, Any]:
         from mobman.description.base_profile import load_base_profile, tiago_base_profile
 
         profile = tiago_base_profile() if args.base_profile == "tiago" else load_base_profile(Path(args.base_profile))
-    actuation = ActuationOptions(mode=args.actuation, delay_periods=args.actuation_delay, base_profile=profile)
+    actuation = ActuationOptions(
+        mode=args.actuation, delay_periods=args.actuation_delay, base_profile=profile,
+        command_period=_command_period(args),
+    )  # fmt: skip
     return {"plant": plant, "actuation": actuation, "sensing": sensing}
 
 
@@ -216,3 +227,17 @@ def kernels_note() -> str | None:
         "the compiled kernels are not built, so the runs take Python's law and plant, several times slower: "
         f"`mobman native build` builds them once ({library.KERNELS.duration})"
     )
+
+
+def _command_period(args: argparse.Namespace) -> int:
+    """The control periods per command of ``--command-rate`` (1 without it), refused unless it divides ``--rate``."""
+    rate = getattr(args, "command_rate", None)
+    if rate is None:
+        return 1
+    control = float(getattr(args, "rate", 1000.0))
+    if not (rate > 0.0 and math.isfinite(rate)):
+        raise MobmanError(f"--command-rate must be a number > 0 [Hz], got {rate}")
+    period = control / rate
+    if abs(period - round(period)) > 1e-9 * period or round(period) < 1:
+        raise MobmanError(f"--command-rate {rate:g} Hz must divide --rate {control:g} Hz (e.g. {control / 10:g})")
+    return int(round(period))

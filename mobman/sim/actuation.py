@@ -12,9 +12,15 @@
   within their traction (a wheel that breaks loose has a fraction of the inertia its servo was
   tuned for, and its loop chatters between the efforts); the arm's commands pass as they are.
 
-``delay_periods`` delays what reaches the actuators by that many control periods (1: the command
-computed at sample k acts during period k + 1); before the first command arrives the drives apply
-the first one (they held the robot before the run).
+``delay_periods`` delays the command path by that many control periods (1: the command computed at sample k
+acts during period k + 1); before the first command arrives the drives apply the first one (they held the robot
+before the run). In torque mode the torques are delayed; in velocity mode the rate commands are (the path from the
+law through the middleware and the base controller to the drives), while each drive's own velocity loop runs at
+every period on its own measurement, as motor firmware does.
+
+``command_period`` (velocity mode): the control periods between two commands of the law (10: a 100 Hz law above
+drives that close their loops at 1 kHz); the drives hold the last command in between, and the law's integral, its
+twist rows and the emulated base controller step by the command period.
 """
 
 from __future__ import annotations
@@ -53,7 +59,9 @@ class ActuationOptions:
 
     Attributes:
         mode: "torque" (default) or "velocity".
-        delay_periods: control periods between a command and its effect (>= 0; default 0).
+        delay_periods: control periods between a command and its effect (>= 0; default 0; module docstring).
+        command_period: control periods between two of the velocity law's commands (>= 1; default 1; velocity
+            mode only).
         velocity_gains: gains of the velocity-level law (velocity mode; default :class:`VelocityGains`).
         servo: the drives' velocity servo (velocity mode; default :class:`ServoOptions`).
         wheel_acceleration_m_s2: the base controller's limit on each wheel's rim acceleration [m/s^2]
@@ -71,6 +79,7 @@ class ActuationOptions:
     servo: ServoOptions | None = None
     wheel_acceleration_m_s2: float = 1.0
     base_profile: BaseProfile | None = None
+    command_period: int = 1
 
     def __post_init__(self) -> None:
         if self.mode not in ACTUATION_MODES:
@@ -80,6 +89,12 @@ class ActuationOptions:
         if self.delay_periods < 0:
             raise InputError(f"delay_periods must be an integer >= 0, got {self.delay_periods!r}")
         finite_float("wheel_acceleration_m_s2", self.wheel_acceleration_m_s2, positive=True)
+        period = self.command_period
+        if not isinstance(period, (int, np.integer)) or isinstance(period, bool) or period < 1:
+            raise InputError(f"command_period must be an integer >= 1, got {period!r}")
+        if period != 1 and self.mode != "velocity":
+            raise InputError("command_period applies to the velocity interface ({actuation})",
+                             options={"actuation": "velocity"})  # fmt: skip
         if self.base_profile is not None and not isinstance(self.base_profile, BaseProfile):
             raise InputError(
                 f"base_profile must be a mobman.description.base_profile.BaseProfile, got {self.base_profile!r}"
@@ -90,6 +105,8 @@ class ActuationOptions:
         meta: dict[str, Any] = {"mode": self.mode, "delay_periods": int(self.delay_periods)}
         if self.base_profile is not None:
             meta["base_profile"] = dataclasses.asdict(self.base_profile)
+        if self.command_period != 1:
+            meta["command_period"] = int(self.command_period)
         if self.mode == "velocity":
             meta["wheel_acceleration_m_s2"] = self.wheel_acceleration_m_s2
             meta["velocity_gains"] = dataclasses.asdict(self.velocity_gains or VelocityGains())
@@ -108,6 +125,8 @@ class VelocityControlOutput(NamedTuple):
         damped: whether damped least squares was used.
         relaxation: what the limited velocity law's QP changed (:class:`mobman.control.constrained.Relaxation`).
         base_limited: whether the emulated base controller changed the law's twist (:class:`BaseLimiter`).
+        fresh: whether the law computed a command at this period (False: the drives hold the last one, and
+            ``outputs`` are those the law saw then).
     """
 
     tau: FloatArray
@@ -117,6 +136,7 @@ class VelocityControlOutput(NamedTuple):
     damped: bool
     relaxation: Any = None
     base_limited: bool = False
+    fresh: bool = True
 
 
 class Drive(Protocol):
@@ -199,8 +219,11 @@ LIMITER_TOLERANCE = 1e-9
 class VelocityDrive:
     """The velocity-level law's rate commands through the base controller and the drives' velocity servo.
 
-    Without a base limiter the wheel commands change by at most ``wheel_step_rad_s`` per period (each wheel's rim
-    acceleration limit); with one (:class:`BaseLimiter`) they go through the emulated controller.
+    Without a base limiter the wheel commands change by at most ``wheel_step_rad_s`` per command (each wheel's rim
+    acceleration limit); with one (:class:`BaseLimiter`) they go through the emulated controller. The law commands
+    every ``command_period`` periods and the drives hold its command in between; the commands reach the drives
+    ``delay_periods`` periods late (module docstring), and the law commands for the joint positions predicted for
+    when its command arrives (:meth:`_predicted`); the servo runs every period.
     """
 
     mode = "velocity"
@@ -211,28 +234,71 @@ class VelocityDrive:
         servo: VelocityServo,
         wheel_step_rad_s: float,
         base: BaseLimiter | None = None,
+        *,
+        command_period: int = 1,
+        delay_periods: int = 0,
     ):
         self.law = law
         self.servo = servo
         self.outputs = law.outputs
         self.wheel_step_rad_s = wheel_step_rad_s
         self.base = base
-        self._wheels = (0.0, 0.0)
+        self.command_period, self.delay_periods = int(command_period), int(delay_periods)
+        self._nu_v = np.asarray(law.robot.nu_v_indices, dtype=int)
+        self.reset_state()
+
+    def reset_state(self) -> None:
+        """The drive's own state at the start: at rest, no command yet."""
+        self._wheels = (0.0, 0.0)  # the robot starts at rest
+        self._count = 0
+        self._last: VelocityControlOutput | None = None
+        self._sent: list[FloatArray] = []
 
     def reset(self) -> None:
-        """Start a run: reset the law and the servo; the previous wheel commands are zero (the robot starts at rest)."""
+        """Start a run: reset the law, the servo and the base controller; the robot starts at rest."""
         self.law.reset()
         self.servo.reset()
         if self.base is not None:
             self.base.reset()
-        self._wheels = (0.0, 0.0)  # the robot starts at rest
+        self.reset_state()
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityControlOutput:
-        """The servo's torques for the law's rate commands at (q, nu) and the path ``target``.
+        """The servo's torques at (q, nu) for the rate command that reaches the drives this period.
 
-        The wheel commands change by at most ``wheel_step_rad_s`` [rad/s] per period from the previous ones;
-        ``coords``: the same state in minimal coordinates.
+        A new command is computed every ``command_period`` calls (the path sample ``target``; ``coords``: the same
+        state in minimal coordinates); the command applied is the one sent ``delay_periods`` periods ago.
         """
+        last = self._last
+        fresh = last is None or self._count % self.command_period == 0
+        self._count += 1
+        if fresh:
+            last = self._command(q, nu, target, self._predicted(coords))
+            self._last = last
+        assert last is not None
+        applied = last.nu_cmd
+        if self.delay_periods:
+            self._sent.append(applied)
+            applied = self._sent.pop(0) if len(self._sent) > self.delay_periods else self._sent[0]
+        tau = self.servo.torque(applied, nu)
+        return last._replace(tau=tau, fresh=fresh, base_limited=last.base_limited and fresh)
+
+    def _predicted(self, coords: FloatArray) -> FloatArray:
+        """``coords`` with each joint of nu moved on by the commands already sent but not yet applied.
+
+        A command sent now acts ``delay_periods`` periods from now; until then the drives follow the last
+        ``delay_periods`` commands sent, so a joint will be at q + dt (sum of them) when it arrives. The law's
+        position rows and posture then act on that predicted position (a first-order prediction: the drives assumed
+        to follow their commands); without a delay, ``coords`` as it is.
+        """
+        d = self.delay_periods
+        if not d or not self._sent:
+            return coords
+        predicted = coords.copy()
+        predicted[self._nu_v] += self.servo.dt_s * np.sum(self._sent[-d:], axis=0)
+        return predicted
+
+    def _command(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityControlOutput:
+        """The law's command through the base controller (its torques not yet known)."""
         cmd = self.law.compute(q, nu, target, coords)
         nu_cmd = cmd.nu_cmd.copy()
         base_limited = False
@@ -244,8 +310,8 @@ class VelocityDrive:
             right = r_prev + min(step, max(-step, float(nu_cmd[0]) - r_prev))
             left = l_prev + min(step, max(-step, float(nu_cmd[1]) - l_prev))
             nu_cmd[0], nu_cmd[1] = self._wheels = (right, left)
-        tau = self.servo.torque(nu_cmd, nu)
-        return VelocityControlOutput(tau, nu_cmd, cmd.outputs, cmd.sigma_min, cmd.damped, cmd.relaxation, base_limited)
+        return VelocityControlOutput(nu_cmd, nu_cmd, cmd.outputs, cmd.sigma_min, cmd.damped, cmd.relaxation,
+                                     base_limited)  # fmt: skip
 
 
 def make_drive(
@@ -272,7 +338,9 @@ def make_drive(
         return TorqueDrive(law)
     if limits is None:
         raise InputError("the velocity interface needs the robot's limits (its drives' efforts and rates)")
-    free = VelocityCoordinationLaw.from_controller(base, gains=options.velocity_gains, dt_s=dt_s)
+    period = int(options.command_period)
+    command_dt = dt_s * period  # the law, its twist rows and the base controller step by the command period
+    free = VelocityCoordinationLaw.from_controller(base, gains=options.velocity_gains, dt_s=command_dt)
     profile = options.base_profile
     q0 = base.robot.configuration(coords0)
     efforts = limits.joints.arrays()[0]
@@ -282,9 +350,10 @@ def make_drive(
         clearance=clearance,
     )  # fmt: skip
     servo = VelocityServo.from_dynamics(base.dynamics, q0, servo_options, efforts, dt_s)
-    wheel_step = options.wheel_acceleration_m_s2 * dt_s / base.robot.drive.wheel_radius_m
-    limiter = None if profile is None else BaseLimiter(profile, free.twist_from_wheels, dt_s)
-    return VelocityDrive(velocity_law, servo, wheel_step, limiter)
+    wheel_step = options.wheel_acceleration_m_s2 * command_dt / base.robot.drive.wheel_radius_m
+    limiter = None if profile is None else BaseLimiter(profile, free.twist_from_wheels, command_dt)
+    return VelocityDrive(velocity_law, servo, wheel_step, limiter, command_period=period,
+                         delay_periods=options.delay_periods)  # fmt: skip
 
 
 def _servo_margin(limit_options: LimitOptions | None, servo: ServoOptions) -> LimitOptions:

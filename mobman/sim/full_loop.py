@@ -397,7 +397,9 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
             near_singular.append(t)
         if k % log_every == 0 or k == n_steps:
             q = q_seen if seen_coords is coords else configuration(coords)
-            exact = own_truth and seen_coords is coords and seen_nu is nu  # the law saw the true state
+            # the law saw the true state, now (a held velocity command's outputs are those of its period)
+            fresh = not velocity or ctrl.fresh  # type: ignore[union-attr]
+            exact = own_truth and seen_coords is coords and seen_nu is nu and fresh
             out = ctrl.outputs if exact else truth.evaluate(q, s_matrix.dot(nu))
             row: tuple[Any, ...] = (t, coords, nu, tau, out.y, target.position, out.jacobian[:dims, arm_v].ravel(),
                                     ctrl.sigma_min)  # fmt: skip
@@ -408,7 +410,7 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
             add_parts(row + (ctrl.nu_cmd, ctrl.base_limited) if velocity else row)  # type: ignore[union-attr]
         if k < n_steps:
             applied = tau
-            if parts.delay_periods:  # the drives apply the command of delay_periods periods ago
+            if parts.delay_periods and not velocity:  # the actuators apply the torques of delay_periods ago
                 queue.append(tau)
                 applied = queue.pop(0) if len(queue) > parts.delay_periods else queue[0]
             if not plant_step(applied, dt, substeps):  # an entry beyond DIVERGENCE_BOUND or NaN

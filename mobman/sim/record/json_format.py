@@ -217,8 +217,9 @@ def _read_actuation(reader: _Reader) -> ActuationOptions:
     wheel = reader.number("wheel_acceleration_m_s2")
     gains = _fields_of(reader.object("velocity_gains"), VelocityGains)
     servo = _fields_of(reader.object("servo"), ServoOptions)
+    period = reader.integer("command_period") if "command_period" in reader.data else 1
     reader.done()
-    return reader.build("", lambda: ActuationOptions(mode, delay, gains, servo, wheel, profile))
+    return reader.build("", lambda: ActuationOptions(mode, delay, gains, servo, wheel, profile, period))
 
 
 def _read_label(reader: _Reader) -> RunLabel:
