@@ -161,7 +161,8 @@ def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> Non
     )
     if args.mode == "full":
         _print_estimate(res, settle)
-        _print_limit_check(res, enforced=args.limits == "urdf")
+        # the velocity interface always keeps the URDF's rates and positions (its drives have the URDF's efforts)
+        _print_limit_check(res, enforced=args.limits == "urdf" or args.actuation == "velocity")
         profile = res.info.actuation.base_profile if res.info is not None and res.info.actuation else None
         if profile is not None and "base_limited" in res.log:
             changed = int(res["base_limited"].sum())
