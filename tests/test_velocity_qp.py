@@ -220,3 +220,25 @@ def test_a_command_period_applies_to_the_velocity_interface_only():
         ActuationOptions(command_period=10)
     with pytest.raises(InputError, match="command_period must be an integer >= 1"):
         ActuationOptions(mode="velocity", command_period=0)
+
+
+def test_the_seeds_case_i_through_velocities_on_mujoco_inside_tiagos_base_limits():
+    """The paper robot's case i on MuJoCo through the velocity interface with TIAGo's base limits (its wheel geometry
+    differs: warned): Pr converges (1.6e-5 m final, measured), the platform still backs up first (0.99 s), its
+    commanded twist stays inside the profile (the limiter changes nothing) and its true speed within the drives'
+    lag of it (-0.205 m/s at worst)."""
+    import warnings
+
+    from mobman.errors import BaseProfileWarning
+    from mobman.sim.metrics import summarize
+    from mobman.studies.scenarios import CASE_I, run_paper_case_full
+
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        result = run_paper_case_full(CASE_I, plant="mujoco", actuation=ActuationOptions(mode="velocity",
+                                                                                        base_profile=TIAGO))
+    assert any(issubclass(w.category, BaseProfileWarning) for w in seen)
+    assert result["base_limited"].sum() == 0
+    assert result["v_p0"].min() >= -0.2 * 1.05
+    summary = summarize(result)
+    assert summary.final_error_m < 1e-4 and summary.backward_motion_s > 0.5
