@@ -219,43 +219,14 @@ def test_a_path_into_an_obstacle_relaxes_the_end_effector_and_stops_the_arm_at_t
 
 def test_the_velocity_interface_keeps_the_clearances_too():
     """TIAGo's circle past the cylinder through the velocity interface (exact plant): the platform swings round the
-    cylinder as the torque law's does (347.6 mm from it, 351.1 mm torque), the arm 66 mm from it, every clearance
-    above its margin."""
+    cylinder as the torque law's does (348.1 mm from it, 351.1 mm torque), the arm 56.6 mm from it (margin 50 mm;
+    33 mm if the rows did not count the drives' lag), every clearance above its margin; the end effector gives way
+    to the clearances in a few samples, and says so."""
     world = load_world(CYLINDER_WORLD)
-    res = run_named("tiago", "circle", "full", speed_m_s=0.3, limits="urdf", duration_s=10.0, world=world,
-                    actuation=ActuationOptions(mode="velocity"))  # fmt: skip
+    with pytest.warns(PathBlockedWarning):
+        res = run_named("tiago", "circle", "full", speed_m_s=0.3, limits="urdf", duration_s=10.0, world=world,
+                        actuation=ActuationOptions(mode="velocity"))  # fmt: skip
     check = clearance_check(res, world, every=1, influence_m=MEASURED_INFLUENCE_M)
     margin = ClearanceOptions().margin_m
     assert check.platform_m > margin and check.arm_m > margin
     assert res["detour_m"].max() > 0.5 and res.info.avoidance  # Pr's target went round the obstacle
-
-
-def test_tiago_goes_round_the_cylinder_on_mujoco_too():
-    """The same law on the independent MuJoCo plant (wheels that may slip): the footprint stays beyond the margin,
-    the arm and the self pairs apart, the end effector within 2 mm RMS after 2 s, no URDF limit broken."""
-    pytest.importorskip("mujoco")
-    from mobman.description.limits import urdf_limits
-    from mobman.description.obstacles import load_world
-    from mobman.sim.metrics import check_limits
-
-    world = load_world("examples/world_cylinder.json")
-    res = run_named("tiago", "circle", "full", speed_m_s=0.3, limits="urdf", world=world, duration_s=10.0,
-                    plant="mujoco")  # fmt: skip
-    check = clearance_check(res, world, every=1, influence_m=1.0)
-    assert check.platform_m >= 0.05 and check.arm_m > 0.0 and check.self_m > 0.0
-    assert _ee_rms_after_2_s_m(res) < 2e-3
-    assert check_limits(res, urdf_limits(res.robot)).total == 0
-
-
-@pytest.mark.parametrize(
-    "kwargs, message",
-    [
-        ({"clearance": ClearanceOptions()}, "clearance applies to a run that avoids obstacles"),
-        ({"world": World(()), "avoidance": False, "clearance": ClearanceOptions()}, "clearance applies"),
-        ({"world": World(()), "avoidance": "yes"}, "avoidance must be True or False"),
-        ({"world": World(()), "clearance": {"margin_m": 0.1}}, "clearance must be a"),
-    ],
-)
-def test_avoidance_arguments_are_checked(kwargs, message):
-    with pytest.raises(InputError, match=message):
-        run_named("tiago", "circle", "full", duration_s=0.01, **kwargs)

@@ -63,6 +63,8 @@ class LimitedVelocityLaw:
         distances: the distances to keep (obstacles and self pairs), as clearance rows and through Pr's detour;
             None: none.
         clearance: the clearance rows' margins and barrier rates (default :class:`ClearanceOptions`).
+        clearance_lag_s: how long the drives take to follow a new command [s], counted against each pair's headroom
+            (:mod:`mobman.control.rows.command_clearances`).
         extra_rows: further row providers on the rate command, stacked after these.
 
     Attributes:
@@ -84,6 +86,7 @@ class LimitedVelocityLaw:
         options: LimitOptions | None = None,
         distances: DistanceModel | None = None,
         clearance: ClearanceOptions | None = None,
+        clearance_lag_s: float = 0.0,
         extra_rows: Sequence[RowProvider] = (),
     ):
         if law.velocity_limits is not None:
@@ -114,7 +117,7 @@ class LimitedVelocityLaw:
             rows.append(self.twist)
         self.clearance = clearance or ClearanceOptions()
         if distances is not None:
-            rows.append(CommandClearanceRows(distances, law.dynamics.S, self.clearance))
+            rows.append(CommandClearanceRows(distances, law.dynamics.S, self.clearance, clearance_lag_s))
         rows.extend(extra_rows)
         self.obstacles = () if distances is None else distances.obstacles
         f, k_r = PR_FEEDFORWARD[law.coordination], law.gains.reference_point_per_s

@@ -212,6 +212,13 @@ class BaseLimiter:
         return np.asarray(self._t_inv.dot((v, w)), dtype=float)
 
 
+#: How long the drives take to follow a new command, in units of 1 / w_s (their loop's bandwidth): the critically
+#: damped PI loop's step response peaks at 2 / w_s and has settled within 2 % by 5.8 / w_s; the velocity law's
+#: clearance rows count 4 / w_s (0.1 s at the default 40 rad/s) of each pair's closing against its headroom. Measured
+#: on TIAGo's circle past the cylinder: the arm 33 mm from it (margin 50 mm) without, 44 mm with 2 / w_s, 57 mm
+#: with 4 / w_s.
+DRIVE_LAG_PERIODS = 4.0
+
 #: A change of the commanded twist by the emulated base controller counts above this [m/s or rad/s].
 LIMITER_TOLERANCE = 1e-9
 
@@ -347,7 +354,7 @@ def make_drive(
     servo_options = options.servo or ServoOptions()
     velocity_law = LimitedVelocityLaw(
         free, limits, profile=profile, options=_servo_margin(limit_options, servo_options), distances=distances,
-        clearance=clearance,
+        clearance=clearance, clearance_lag_s=DRIVE_LAG_PERIODS / servo_options.bandwidth_rad_s,
     )  # fmt: skip
     servo = VelocityServo.from_dynamics(base.dynamics, q0, servo_options, efforts, dt_s)
     wheel_step = options.wheel_acceleration_m_s2 * command_dt / base.robot.drive.wheel_radius_m

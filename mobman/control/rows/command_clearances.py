@@ -3,11 +3,14 @@
 For each pair within its influence distance, with d its distance, d_m its margin and J_d its distance Jacobian
 (:mod:`mobman.core.distances`), the first-order barrier
 
-    J_d S nu_cmd >= -k (d - d_m)
+    J_d S nu_cmd >= -k (d + T J_d S nu - d_m)
 
-makes d' >= -k (d - d_m): a pair closes no faster than exp(-k t) towards its margin, so a robot whose joints follow
-their commands keeps it. k and d_m are those of the torque law's rows (C1 of :mod:`mobman.control.clearance`:
-``barrier_rate`` for the footprint's pairs, ``arm_barrier_rate`` for the arm's, the margins of
+makes d' >= -k (d - d_m) for a robot whose joints follow their commands at once (T = 0): a pair closes no faster
+than exp(-k t) towards its margin. The drives follow a new command only after a lag, during which the pair goes on
+closing at its measured rate J_d S nu: T [s] (``lag_s``) counts that distance against the pair's headroom.
+
+k and d_m are those of the torque law's rows (C1 of :mod:`mobman.control.clearance`: ``barrier_rate`` for the
+footprint's pairs, ``arm_barrier_rate`` for the arm's, the margins of
 :class:`mobman.control.clearance.ClearanceOptions`). The rows give way last, and the law reports how many bind.
 """
 
@@ -29,9 +32,10 @@ class CommandClearanceRows:
         distances: the distances to keep (:class:`mobman.core.distances.model.DistanceModel`, or its compiled twin).
         s_matrix: S, (nv, n_nu).
         options: margins and barrier rates.
+        lag_s: T, how long the drives take to follow a new command [s] (>= 0; 0: at once).
 
     Attributes:
-        distances, options: as given.
+        distances, options, lag_s: as given.
         last_matrix: J_d S of the pairs at the last state asked, (m, n_nu).
     """
 
@@ -39,13 +43,13 @@ class CommandClearanceRows:
     level = Level.SOFT_LAST
     counts_binding = True
 
-    def __init__(self, distances: DistanceModel, s_matrix: FloatArray, options: ClearanceOptions):
-        self.distances, self.options = distances, options
+    def __init__(self, distances: DistanceModel, s_matrix: FloatArray, options: ClearanceOptions, lag_s: float = 0.0):
+        self.distances, self.options, self.lag_s = distances, options, float(lag_s)
         self._s = np.asarray(s_matrix, dtype=float)
         self.last_matrix: FloatArray | None = None
 
     def bounds(self, state: RowState) -> Bounds:
-        """J_d S nu* of each pair and its lower bound -k (d - d_m) (no upper bound)."""
+        """J_d S nu* of each pair and its lower bound -k (d + T J_d S nu - d_m) (no upper bound)."""
         found = self.distances.evaluate(state.q, self._s.dot(state.nu))
         if not found.kinds:
             self.last_matrix = np.zeros((0, self._s.shape[1]))
@@ -53,7 +57,8 @@ class CommandClearanceRows:
         jac = np.asarray(found.jacobians).dot(self._s)
         margin, two_k, _ = pair_constants(found.kinds, self.options)
         self.last_matrix = jac
-        lower = -0.5 * two_k * (np.asarray(found.distances_m) - margin)
+        lag = self.lag_s * jac.dot(state.nu)  # how far each pair closes before the drives follow a new command
+        lower = -0.5 * two_k * (np.asarray(found.distances_m) + lag - margin)
         return Bounds(jac.dot(state.u_star), lower, np.full(len(lower), np.inf))
 
     def matrix(self, state: RowState) -> FloatArray:
