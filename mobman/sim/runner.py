@@ -140,7 +140,7 @@ class Simulation:
 
 
 #: The end effector counts as relaxed for :func:`path_blocked_message` above this undelivered acceleration
-#: [m/s^2] (the QP's rounding is below 1e-6).
+#: [m/s^2] (the velocity interface: velocity [m/s]) (the QP's rounding is below 1e-6).
 BLOCKED_RELAXATION_M_S2 = 1e-3
 
 
@@ -157,10 +157,13 @@ def path_blocked_message(result: SimulationResult) -> str | None:
     if not blocked.any():
         return None
     first = float(result.t[int(np.argmax(blocked))])
+    info = result.info
+    velocity = info is not None and info.actuation is not None and info.actuation.mode == "velocity"
+    what, unit = ("velocity", "m/s") if velocity else ("acceleration", "m/s^2")  # the velocity law relaxes velocities
     return (
         f"the end-effector task gave way to the clearances in {blocked.mean():.1%} of the logged samples, the first "
         f"at t = {first:.3f} s: the path, or the platform's way along it, comes within the margin of an obstacle "
-        f"(largest undelivered end-effector acceleration {float(relaxed[blocked].max()):.3g} m/s^2)"
+        f"(largest undelivered end-effector {what} {float(relaxed[blocked].max()):.3g} {unit})"
     )
 
 
