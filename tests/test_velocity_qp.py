@@ -235,8 +235,9 @@ def test_the_seeds_case_i_through_velocities_on_mujoco_inside_tiagos_base_limits
 
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
-        result = run_paper_case_full(CASE_I, plant="mujoco", actuation=ActuationOptions(mode="velocity",
-                                                                                        base_profile=TIAGO))
+        result = run_paper_case_full(
+            CASE_I, plant="mujoco", actuation=ActuationOptions(mode="velocity", base_profile=TIAGO)
+        )
     assert any(issubclass(w.category, BaseProfileWarning) for w in seen)
     assert result["base_limited"].sum() == 0
     assert result["v_p0"].min() >= -0.2 * 1.05

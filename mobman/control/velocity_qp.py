@@ -157,7 +157,6 @@ class LimitedVelocityLaw:
         return VelocityCommand(nu_cmd, twist, free.output_velocity, free.outputs, free.sigma_min, free.damped, 1.0,
                                relaxation)  # fmt: skip
 
-
     def _detour(self, free: VelocityCommand) -> tuple[FloatArray, float]:
         """(nu* on Pr's moved target, |delta| [m]): unchanged while no obstacle is within the detour radius."""
         if not self.detour_radius_m:

@@ -270,9 +270,7 @@ def base_profile_from_data(data: Any, where: str = "the base profile") -> BasePr
     ):
         scalars[name] = params.get(key)
     try:
-        return BaseProfile(
-            _axis(params, "linear.x", where), _axis(params, "angular.z", where), source=where, **scalars
-        )
+        return BaseProfile(_axis(params, "linear.x", where), _axis(params, "angular.z", where), source=where, **scalars)
     except InputError as exc:
         if str(exc).startswith(where):
             raise
