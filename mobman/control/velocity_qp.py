@@ -8,7 +8,7 @@ control period, the solution of
     s.t.    -(1 - m) nud_max <= nu <= (1 - m) nud_max                         command rates
             k (q_min - q) <= nu <= k (q_max - q)                               command positions (barrier)
             twist T nu[:2] inside the base controller's profile after the last command      twist (optional)
-            J_d S nu >= -k (d - d_m)                                           clearances (optional)
+            J_d S nu >= -k (d + T J_d S nu_now - d_m)                           clearances (optional)
 
 the QP of :class:`mobman.control.constrained.LimitedInput` with the unknown the rate command: Phi_e (nu - nu*) is the
 end effector's commanded velocity not delivered [m/s], and the weights W_e >> W_r >> W_u (those of
@@ -18,10 +18,11 @@ then the posture. The rows are the providers :mod:`mobman.control.rows.command_r
 :mod:`mobman.control.rows.command_clearances`. Around obstacles Pr's target is moved as the torque law moves it
 (C3 of :mod:`mobman.control.clearance`: delta, delta' of :func:`mobman.control.clearance.pr_detour`), here as a
 velocity: Pr's commanded velocity gains g delta + delta', g the gain of Pr's error in v_r (K_r for "seed", 2 K_r for
-"arm_leads"). When nu* meets every row it is
-sent as it is, and the error dynamics of the velocity law hold (e_e' = -K_e e_e); otherwise the relaxation is
-recorded per sample (:class:`mobman.control.constrained.Relaxation`, its "m_s2" fields then in m/s) and the arm_leads
-integral is held, as when the unconstrained law's command was scaled.
+"arm_leads"). T is the drives' lag, m at least their step overshoot's share (both set by the drive,
+:func:`mobman.sim.actuation.make_drive`). When nu* meets every row it is sent as it is, and the error dynamics of the
+velocity law hold (e_e' = -K_e e_e); otherwise the relaxation is recorded per sample
+(:class:`mobman.control.constrained.Relaxation`, its "m_s2" fields then in m/s) and the arm_leads integral is held,
+as when the unconstrained law's command was scaled.
 """
 
 from __future__ import annotations
