@@ -388,3 +388,11 @@ def test_run_through_tiagos_base_profile_reports_its_limiter(tmp_path, capsys):
     assert main([*args, "--base-profile", str(bad), "--out", str(tmp_path / "b"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "min_velocity 1.0 is above max_velocity -1.0" in err
+
+
+def test_tiago_through_its_velocity_interface_takes_its_base_profile_by_default(tmp_path, capsys):
+    args = ["run", "--robot", "tiago", "--path", "circle", "--duration", "0.2", "--actuation", "velocity", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "a"), "--no-html"]) == 0
+    assert "base controller (TIAGo's base controller" in capsys.readouterr().out
+    assert main([*args, "--base-profile", "none", "--out", str(tmp_path / "b"), "--no-html"]) == 0
+    assert "base controller" not in capsys.readouterr().out

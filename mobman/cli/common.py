@@ -135,9 +135,10 @@ def _add_interface_options(p: argparse.ArgumentParser, *, plant_default: str | N
     p.add_argument(
         "--base-profile",
         metavar="FILE",
-        help="the base controller's limits: a diff_drive_controller YAML file, or 'tiago' for TIAGo's shipped one "
-        "(the velocity law keeps its twist inside it and the base's limiter is emulated; the torque interface's "
-        "limited law keeps P0's motion inside it, with --limits urdf; default: none)",
+        help="the base controller's limits: a diff_drive_controller YAML file, 'tiago' for TIAGo's shipped one, or "
+        "'none' (the velocity law keeps its twist inside it and the base's limiter is emulated; the torque "
+        "interface's limited law keeps P0's motion inside it, with --limits urdf; default: 'tiago' for --robot "
+        "tiago through --actuation velocity, else none)",
     )
     p.add_argument(
         "--odometry", action="store_true", help="the controller estimates the platform pose from wheel odometry"
@@ -168,10 +169,13 @@ def _interface(args: argparse.Namespace) -> dict[str, Any]:
         localization_noise_rad=args.localization_heading_noise,
     )
     profile = None
-    if getattr(args, "base_profile", None) is not None:
+    choice = getattr(args, "base_profile", None)
+    if choice is None and args.actuation == "velocity" and getattr(args, "robot", None) == "tiago":
+        choice = "tiago"  # TIAGo through its velocity interface: its own base controller's limits by default
+    if choice is not None and choice != "none":
         from mobman.description.base_profile import load_base_profile, tiago_base_profile
 
-        profile = tiago_base_profile() if args.base_profile == "tiago" else load_base_profile(Path(args.base_profile))
+        profile = tiago_base_profile() if choice == "tiago" else load_base_profile(Path(choice))
     actuation = ActuationOptions(
         mode=args.actuation, delay_periods=args.actuation_delay, base_profile=profile,
         command_period=_command_period(args),
