@@ -210,7 +210,7 @@ def _add_urdf_options(p: argparse.ArgumentParser, aliases: Sequence[str] = ()) -
 
 
 #: The commands whose full-mode runs take the compiled kernels when they are built (several times faster).
-KERNEL_COMMANDS = ("run", "interaction", "faults", "stress", "sim-to-real", "avoidance", "sweep")
+KERNEL_COMMANDS = ("run", "interaction", "faults", "stress", "sim-to-real", "interfaces", "avoidance", "sweep")
 
 
 def kernels_note() -> str | None:

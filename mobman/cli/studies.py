@@ -1,4 +1,4 @@
-"""The study commands, ``mobman interaction``, ``faults``, ``stress``, ``sim-to-real`` and ``avoidance``.
+"""The study commands: ``mobman interaction``, ``faults``, ``stress``, ``sim-to-real``, ``interfaces``, ``avoidance``.
 
 Each runs its study and writes its table (Markdown and JSON) and figures.
 """
@@ -73,6 +73,18 @@ def _sim_to_real(args: argparse.Namespace) -> int:
     return 0
 
 
+def _interfaces(args: argparse.Namespace) -> int:
+    from mobman.sim.mujoco.options import mujoco_module
+    from mobman.studies.interfaces import interface_study, interface_table
+
+    _check_positive(args, "duration")
+    mujoco_module()  # a missing package is said before the first run
+    out = _ensure_dir(args.out)
+    rows = interface_study(duration_s=args.duration, progress=not args.quiet)
+    _write_study(out, "interfaces", interface_table(rows), rows)
+    return 0
+
+
 def _avoidance_study(args: argparse.Namespace) -> int:
     from mobman.studies.avoidance import avoidance_study, avoidance_table
     from mobman.viz.animation import export_run_html
@@ -129,6 +141,15 @@ def _add_studies(sub: Any) -> None:
     s2r.add_argument("--duration", type=float, default=10.0, help="simulated time per run [s]")
     s2r.add_argument("--quiet", action="store_true", help="no progress lines")
     s2r.set_defaults(func=_sim_to_real)
+    ifaces = sub.add_parser(
+        "interfaces",
+        help="TIAGo on MuJoCo under its URDF limits and its base controller's profile, through torques (1 kHz) and "
+        "through velocities (100 Hz, 20 ms of delay), on the circle, the online path and the figure-eight: table",
+    )
+    ifaces.add_argument("--out", required=True, help="output directory")
+    ifaces.add_argument("--duration", type=float, default=8.0, help="simulated time per run [s]")
+    ifaces.add_argument("--quiet", action="store_true", help="no progress lines")
+    ifaces.set_defaults(func=_interfaces)
     avoid = sub.add_parser(
         "avoidance",
         help="TIAGo under its URDF limits on the circle with a cylinder on the platform's path, without and with "

@@ -1,0 +1,150 @@
+"""The torque interface against the velocity interface, both under TIAGo's own limits, scenario by scenario.
+
+TIAGo on MuJoCo's plant, its URDF limits and its base controller's profile
+(:func:`mobman.description.base_profile.tiago_base_profile`) in both interfaces:
+
+* ``torque``: the limited whole-body law at 1 kHz (the QP with the profile's twist rows);
+* ``velocity``: the limited velocity law at the command rate and with the delay of a real command path
+  (:data:`COMMAND_PERIOD` control periods between commands, :data:`DELAY_PERIODS` periods of delay), through an
+  emulation of the base controller.
+
+Each row says how well the path was followed (the true end effector's RMS error after :data:`SETTLE_S`) and how
+close the robot came to its limits: the largest joint rate and effort over their URDF limits, P0's speed range
+against the profile's [min_velocity, max_velocity], its largest acceleration against max_acceleration, and how many
+commands the emulated base controller changed (velocity interface).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from mobman.description.base_profile import tiago_base_profile
+from mobman.description.limits import urdf_limits
+from mobman.errors import InputError
+from mobman.sim.actuation import ActuationOptions
+from mobman.sim.metrics import format_value, markdown_table
+from mobman.sim.results import SimulationResult
+from mobman.sim.runner import completed_or_partial
+from mobman.sim.simulation import simulate
+from mobman.studies.scenarios import named_spec
+
+#: The scenarios: (path, speed [m/s]).
+SCENARIOS: dict[str, tuple[str, float]] = {
+    "circle, 0.3 m/s": ("circle", 0.3),
+    "online, 0.5 m/s": ("online", 0.5),
+    "figure-eight, 1 m/s": ("figure8", 1.0),
+}
+INTERFACES: tuple[str, ...] = ("torque", "velocity")
+#: The velocity law's command period [control periods]: 100 Hz over the 1 kHz drives.
+COMMAND_PERIOD = 10
+#: The velocity interface's command path delay [control periods]: 20 ms at 1 kHz.
+DELAY_PERIODS = 20
+#: The transient left out of the error column [s].
+SETTLE_S = 2.0
+
+
+@dataclass(frozen=True)
+class InterfaceRow:
+    """One run (lengths [m], speeds [m/s], accelerations [m/s^2], ratios [1])."""
+
+    scenario: str
+    interface: str
+    ee_rms_m: float
+    rate_ratio: float
+    effort_ratio: float
+    v_min_m_s: float
+    v_max_m_s: float
+    acceleration_max_m_s2: float
+    limiter_changes: int | None
+    completed: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        """The row's fields by name, as a dict (units as the attributes)."""
+        return asdict(self)
+
+
+def run_interface(scenario: str, interface: str, *, duration_s: float = 8.0, plant: str = "mujoco") -> SimulationResult:
+    """One scenario of :data:`SCENARIOS` through one of :data:`INTERFACES` (module docstring)."""
+    if scenario not in SCENARIOS or interface not in INTERFACES:
+        raise InputError(f"choose a scenario of {tuple(SCENARIOS)} and an interface of {INTERFACES}")
+    path, speed = SCENARIOS[scenario]
+    profile = tiago_base_profile()
+    if interface == "torque":
+        actuation = ActuationOptions(base_profile=profile)
+    else:
+        actuation = ActuationOptions(mode="velocity", base_profile=profile, command_period=COMMAND_PERIOD,
+                                     delay_periods=DELAY_PERIODS)  # fmt: skip
+    spec = named_spec("tiago", path, duration_s=duration_s, speed_m_s=speed, limits="urdf", plant=plant,  # type: ignore[arg-type]
+                      actuation=actuation)  # fmt: skip
+    return simulate(spec)
+
+
+def interface_row(scenario: str, interface: str, result: SimulationResult) -> InterfaceRow:
+    """The row of one run (module docstring)."""
+    assert result.robot is not None  # a simulated run carries its robot
+    effort, rate = urdf_limits(result.robot).joints.arrays()[:2]
+    late = result.t >= SETTLE_S
+    ee = np.linalg.norm(result["ee"] - result["ee_des"], axis=1)
+    v = result["v_p0"]
+    acceleration = np.abs(np.diff(v) / np.diff(result.t)) if len(v) > 1 else np.zeros(1)
+    limited = result.log.get("base_limited")
+    return InterfaceRow(
+        scenario=scenario,
+        interface=interface,
+        ee_rms_m=float(np.sqrt(np.mean(ee[late] ** 2))) if late.any() else float("nan"),
+        rate_ratio=float(np.max(np.abs(result["nu"]) / rate)),
+        effort_ratio=float(np.max(np.abs(result["tau"]) / effort)),
+        v_min_m_s=float(v.min()),
+        v_max_m_s=float(v.max()),
+        acceleration_max_m_s2=float(acceleration.max()),
+        limiter_changes=None if limited is None else int(limited.sum()),
+        completed=result.completed,
+    )
+
+
+def interface_study(
+    scenarios: Sequence[str] | None = None, *, duration_s: float = 8.0, progress: bool = False
+) -> list[InterfaceRow]:
+    """Every scenario (default: all of :data:`SCENARIOS`) through both interfaces, in order.
+
+    A run that fails gives the row of its partial log.
+    """
+    scenarios = tuple(SCENARIOS) if scenarios is None else tuple(scenarios)
+    unknown = [s for s in scenarios if s not in SCENARIOS]
+    if unknown:
+        raise InputError(f"unknown scenario {unknown}; choose from {tuple(SCENARIOS)}")
+    rows = []
+    for scenario in scenarios:
+        for interface in INTERFACES:
+            if progress:
+                print(f"{scenario}: {interface} interface", flush=True)
+            result, _ = completed_or_partial(
+                functools.partial(run_interface, scenario, interface, duration_s=duration_s)
+            )
+            if result is not None:
+                rows.append(interface_row(scenario, interface, result))
+    return rows
+
+
+def interface_table(rows: Sequence[InterfaceRow]) -> str:
+    """A Markdown table of the rows, with TIAGo's limits in the header."""
+    profile = tiago_base_profile().linear
+    v_lo, v_hi = profile.velocity_bounds()
+    header = ("scenario", "interface", "EE RMS after 2 s [mm]", "max rate / limit", "max effort / limit",
+              f"P0 speed [m/s] (profile {v_lo:g} to {v_hi:g})",
+              f"max P0 acceleration [m/s^2] (profile {profile.max_acceleration:g})",
+              "base controller's changes")  # fmt: skip
+    lines = [
+        [
+            r.scenario, r.interface + ("" if r.completed else " (stopped)"), format_value(1e3 * r.ee_rms_m),
+            f"{r.rate_ratio:.3f}", f"{r.effort_ratio:.3f}", f"{r.v_min_m_s:.3f} to {r.v_max_m_s:.3f}",
+            f"{r.acceleration_max_m_s2:.3f}", "-" if r.limiter_changes is None else str(r.limiter_changes),
+        ]  # fmt: skip
+        for r in rows
+    ]
+    return markdown_table(header, lines)
