@@ -230,3 +230,4 @@ def test_the_velocity_interface_keeps_the_clearances_too():
     margin = ClearanceOptions().margin_m
     assert check.platform_m > margin and check.arm_m > margin
     assert res["detour_m"].max() > 0.5 and res.info.avoidance  # Pr's target went round the obstacle
+    assert res.info.backends.distances in ("native", "python")  # the record names who computed the clearances

@@ -242,6 +242,15 @@ class VelocityCoordinationLaw:
         self.velocity_limits = _velocity_limits(robot, limits)
         self.pr_integral = np.zeros(2)
 
+    @property
+    def pr_error_gain_per_s(self) -> float:
+        """The gain of Pr's error e_r in v_r: f K_r + (1 - f) 2 K_r [1/s].
+
+        K_r for "seed", 2 K_r for "arm_leads" (module docstring).
+        """
+        k_r = self.gains.reference_point_per_s
+        return self._f * k_r + (1.0 - self._f) * 2.0 * k_r
+
     def reset(self) -> None:
         """Zero the state: the arm_leads integral z of Pr's error [m s]."""
         self.pr_integral = np.zeros(2)

@@ -41,7 +41,6 @@ from mobman.control.rows.command_positions import CommandPositionRows
 from mobman.control.rows.command_rates import CommandRateRows
 from mobman.control.rows.twist import TwistRows
 from mobman.control.velocity import VelocityCommand, VelocityCoordinationLaw
-from mobman.control.whole_body import PR_FEEDFORWARD
 from mobman.core.distances.model import DistanceModel
 from mobman.description.base_profile import BaseProfile
 from mobman.description.limits import RobotLimits
@@ -121,8 +120,6 @@ class LimitedVelocityLaw:
             rows.append(CommandClearanceRows(distances, law.dynamics.S, self.clearance, clearance_lag_s))
         rows.extend(extra_rows)
         self.obstacles = () if distances is None else distances.obstacles
-        f, k_r = PR_FEEDFORWARD[law.coordination], law.gains.reference_point_per_s
-        self._detour_gain = f * k_r + (1.0 - f) * 2.0 * k_r  # the gain of Pr's error in v_r (mobman.control.velocity)
         self.detour_radius_m = 0.0
         if distances is not None and self.clearance.detour and distances.obstacles:
             pr = np.asarray(law.outputs.outputs[-1].offset_m[:2])
@@ -168,7 +165,7 @@ class LimitedVelocityLaw:
         if size == 0.0:
             return free.nu_cmd, 0.0
         shift = np.zeros(len(out.y))
-        shift[self.dims :] = self._detour_gain * delta + delta_rate
+        shift[self.dims :] = self.law.pr_error_gain_per_s * delta + delta_rate
         return free.nu_cmd + self.law.solver(out.phi, shift)[0], size
 
 

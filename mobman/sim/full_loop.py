@@ -167,7 +167,7 @@ def build_full(spec: RunSpec) -> Simulation:
     pr_platform = np.array(law_spec.reference_point_m)
     limits = law_spec.limits
     sim_plant = _make_plant(plant_robot(robot, faults), spec.plant.kind, opts, spec.plant.mujoco)
-    controller, reference, law, clearance = _law_block(spec, sim_plant)
+    controller, reference, law, clearance, distances = _law_block(spec, sim_plant)
     # the limited laws' relaxations are logged (the velocity interface's law is always the limited one)
     relaxed = isinstance(reference, LimitedWholeBodyController) or actuation.mode == "velocity"
     coords0 = spec.start_coords()
@@ -178,18 +178,13 @@ def build_full(spec: RunSpec) -> Simulation:
     if limits is None and actuation.mode == "velocity":
         limits_of_drives = urdf_limits(robot)  # the velocity interface's drives always have the URDF's limits
     efforts = _effort_limits(robot, faults, limits_of_drives)
-    distances = None
-    if actuation.mode == "velocity" and clearance is not None:
-        assert law_spec.world is not None  # an avoiding run has a world
-        backend: Backend = "python" if sim_plant.backend == "python" else opts.backend
-        distances = clearance_model(controller.robot, law_spec.world, clearance, backend)
     drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s, law_spec.limit_options,
                        distances, clearance)  # fmt: skip
     sensor = Sensor(controller.robot, faults, sensing, opts.dt_s)
     estimated = not sensor.passthrough or spec.plant.kind != "exact"
     world = law_spec.world
     info = _full_info(
-        robot, pr_platform, opts, spec.label, controller, sim_plant, law_spec.weight, dims, reference,
+        robot, pr_platform, opts, spec.label, controller, sim_plant, law_spec.weight, dims, distances,
         "python" if law is reference else "native", faults=faults, limits=limits,
         limit_handling=law_spec.limit_handling if limits else None, plant=spec.plant.kind, actuation=actuation,
         sensing=sensing, world=world, world_start_margin_m=None if world is None else START_CLEARANCE_MARGIN_M,
@@ -207,13 +202,16 @@ def build_full(spec: RunSpec) -> Simulation:
 
 def _law_block(
     spec: RunSpec, sim_plant: Plant
-) -> tuple[WholeBodyController, WholeBodyController | LimitedWholeBodyController, Law, ClearanceOptions | None]:
-    """The law block of ``spec``: (whole-body law, the run's reference law, its implementation, clearance options).
+) -> tuple[
+    WholeBodyController, WholeBodyController | LimitedWholeBodyController, Law, ClearanceOptions | None,
+    DistanceModel | None,
+]:  # fmt: skip
+    """The law block of ``spec``: (whole-body law, reference law, its implementation, clearance options, distances).
 
-    The clearance options are an avoiding run's, or None. The reference is under the limits and the clearances of
-    ``spec``, compiled as the options' backend says (Python when the plant is;
-    :func:`mobman.backends.native.laws.compiled_law`). In velocity mode the whole-body law only, whose parts the
-    velocity law takes (:func:`mobman.sim.actuation.make_drive`).
+    The clearance options and the distances are an avoiding run's, or None; the distances are compiled as the
+    options' backend says (Python when the plant is), and so is the reference, under the limits and the clearances
+    of ``spec`` (:func:`mobman.backends.native.laws.compiled_law`). In velocity mode the reference is the whole-body
+    law only, whose parts the velocity law takes with the distances (:func:`mobman.sim.actuation.make_drive`).
     """
     law_spec, opts = spec.law, spec.options
     model_dyn = ReducedDynamics(controller_robot(spec.robot, spec.faults), "full")
@@ -226,7 +224,11 @@ def _law_block(
     clearance = (law_spec.clearance or ClearanceOptions()) if law_spec.avoids else None
     law_backend: Backend = "python" if sim_plant.backend == "python" else opts.backend
     if spec.actuation.mode == "velocity":  # the velocity law (mobman.sim.actuation.make_drive) takes its parts
-        return controller, controller, controller, clearance
+        distances = None
+        if clearance is not None:
+            assert law_spec.world is not None  # an avoiding run has a world
+            distances = clearance_model(controller.robot, law_spec.world, clearance, law_backend)
+        return controller, controller, controller, clearance, distances
     reference = _limited_law(
         controller,
         law_spec.limits,
@@ -238,7 +240,9 @@ def _law_block(
         law_backend,
         spec.actuation.base_profile,
     )  # the reference law; its distances compiled as law_backend says
-    return controller, reference, compiled_law(reference, law_backend), clearance  # the implementation, chosen once
+    distances = reference.distances if isinstance(reference, LimitedWholeBodyController) else None
+    law = compiled_law(reference, law_backend)  # the implementation, chosen once
+    return controller, reference, law, clearance, distances
 
 
 def _limited_law(
@@ -345,26 +349,27 @@ def _full_info(
     sim_plant: Plant,
     weight: ArrayLike | None,
     dims: int,
-    law: WholeBodyController | LimitedWholeBodyController,
+    distances: DistanceModel | None,
     law_backend: str,
     **entries: Any,
 ) -> RunInfo:
     """The record of a full-mode run about to start.
 
-    What ``controller``, ``sim_plant`` and ``law`` are, and the choices of ``entries`` (fields of :class:`RunInfo`).
+    What ``controller``, ``sim_plant`` and the law's ``distances`` (None: none) are, and the choices of ``entries``
+    (fields of :class:`RunInfo`).
     """
     pref = controller.preferred_arm_q
     data = robot.create_data()
-    distances = None
-    if isinstance(law, LimitedWholeBodyController) and law.distances is not None:
-        distances = "native" if isinstance(law.distances, NativeDistanceModel) else "python"
+    distance_backend = None
+    if distances is not None:
+        distance_backend = "native" if isinstance(distances, NativeDistanceModel) else "python"
     integrator = None
     if sim_plant.backend == "mujoco":
         integrator = f"MuJoCo ({getattr(sim_plant, 'describe', lambda: 'soft contacts')()}), torques held"
     return record_for(
         robot, "full", pr_platform, opts, label, integrator=integrator, gains=controller.gains,
         max_manipulability=manipulability(robot, data, robot.configuration(robot.neutral_coordinates(arm=pref)), dims),
-        backends=Backends(sim_plant.backend, law_backend, distances), compensation=controller.compensation,
+        backends=Backends(sim_plant.backend, law_backend, distance_backend), compensation=controller.compensation,
         coordination=controller.coordination, ee_dims=dims, preferred_arm_q=pref.tolist(),
         redundant=controller.redundant, weight=None if weight is None else np.asarray(weight).tolist(), **entries,
     )  # fmt: skip
