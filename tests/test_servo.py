@@ -195,3 +195,27 @@ def test_bad_rates_and_inertias_are_input_errors():
         s.torque([1.0, 0.0], [math.nan, 0.0])
     with pytest.raises(InputError, match="inertia"):
         servo_gains([0.5, 0.0], ServoOptions())
+
+
+def test_one_pi_per_joint_is_stable_on_tiago_with_its_drives_armature(tiago):
+    """With the drives' armature a the plant's inertia is H0 + diag(a); one PI per joint tuned on its diagonal
+    (VelocityServo.decentralized) then settles every joint, where the same PI without armature diverges, and the servo
+    refuses that one. The modes of (H0 + A)^-1 diag(H0 + A) lie in [0.44, 6.4] here: the slowest runs at 0.44 w_s, so
+    after 1 s (17 of its time constants) the rate error is below 1e-6 of the step."""
+    from mobman.description.drive_profile import tiago_drive_profile
+
+    dyn = ReducedDynamics(tiago, "full")
+    q0 = tiago.configuration(tiago.neutral_coordinates(arm=np.zeros(tiago.n_arm)))
+    h0 = dyn.reduced_inertia(q0)
+    armature = tiago_drive_profile().arrays(tiago).armature
+    servo_ = VelocityServo.decentralized(dyn, q0, armature, ServoOptions(), None, 1e-3)
+    diagonal = np.diag(h0) + armature
+    kv, ki = servo_gains(diagonal, ServoOptions())
+    np.testing.assert_array_equal(servo_.kv, kv)  # per joint: 2 zeta w_s m_j, no coupling terms
+    np.testing.assert_array_equal(servo_.ki, ki)
+    assert np.count_nonzero(kv - np.diag(np.diag(kv))) == 0
+    assert _coupled_rate_error(servo_, h0 + np.diag(armature), 1000, 1e-3) < 1e-6
+    with pytest.raises(InputError, match=r"one PI per joint .* unstable .* 165\.7 times"):
+        VelocityServo.decentralized(dyn, q0, np.zeros(tiago.n_nu), ServoOptions(), None, 1e-3)
+    with pytest.raises(InputError, match="armature"):
+        VelocityServo.decentralized(dyn, q0, -armature, ServoOptions(), None, 1e-3)

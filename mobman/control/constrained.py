@@ -188,9 +188,7 @@ class LimitedInput:
         task_weights: 2 W per output row, the QP's Hessian being Phi^T diag(task_weights) Phi + 2 W_u I.
     """
 
-    def __init__(
-        self, rows: Sequence[RowProvider], *, n_nu: int, ee_dims: int, options: LimitOptions | None = None
-    ):
+    def __init__(self, rows: Sequence[RowProvider], *, n_nu: int, ee_dims: int, options: LimitOptions | None = None):
         try:
             import daqp  # noqa: F401  (the QP solver; a dependency of mobman)
         except ImportError:

@@ -36,10 +36,13 @@ characteristic polynomial z^2 - (2 - a - b) z + (1 - a) is stable (Jury) if and 
 2 a + b < 4: for zeta = 1, w_s dt < 2 (sqrt(2) - 1) = 0.83. Away from q0, each mode of H^-1 H0 of
 eigenvalue lambda is that loop with a and b scaled by lambda (:meth:`ServoOptions.stable_at`).
 
-Why not one gain per joint (a decentralized PI on H_jj)? Because TIAGo's joints are strongly coupled
-(its URDF gives no rotor inertia, which in a geared drive would dominate the diagonal): the largest
-eigenvalue of H^-1 diag(H) is 142 at TIAGo's start posture, so one wrist mode runs 142 times faster
-than designed and is unstable at 1 kHz; scaling by H0 puts every mode at w_s. The default
+Why not one gain per joint (a decentralized PI on H_jj) by default? Because TIAGo's joints are strongly
+coupled (its URDF gives no rotor inertia, which in a geared drive would dominate the diagonal): the
+largest eigenvalue of H^-1 diag(H) is 142 at TIAGo's start posture, so one wrist mode runs 142 times
+faster than designed and is unstable at 1 kHz; scaling by H0 puts every mode at w_s. With the drives'
+armature a (a drive profile, :mod:`mobman.description.drive_profile`) the plant's inertia is
+H + diag(a), and one PI per joint (:meth:`VelocityServo.decentralized`, as motor firmware runs it) is
+stable: TIAGo's eigenvalue falls to 5.5 with the shipped profile's armatures. The default
 w_s = 40 rad/s at 1 kHz has w_s dt = 0.04, twenty times inside that bound; the torque's hold and one sample of
 computation delay (1.5 dt) cost 40 * 1.5e-3 rad = 3.4 deg of phase at w_s. At the coordination law's
 bandwidth (K_e = 10 1/s) the loop lags by 1.5 deg, so the outer law sees nu ~ nu_cmd; a faster loop
@@ -196,6 +199,47 @@ class VelocityServo:
             )
         kv, ki = servo_gains(dynamics.reduced_inertia(q0), options)
         return cls(kv, ki, effort_limits, dt)
+
+    @classmethod
+    def decentralized(
+        cls,
+        dynamics: ReducedDynamics,
+        q0: FloatArray,
+        armature: ArrayLike,
+        options: ServoOptions | None = None,
+        effort_limits: ArrayLike | None = None,
+        dt_s: float = 1e-3,
+    ) -> VelocityServo:
+        """One PI per joint, as motor firmware runs it: K_v,j = 2 zeta w_s m_j, K_i,j = w_s^2 m_j.
+
+        m_j = H0_jj + a_j, the joint's own inertia at ``q0`` (H0 = ``dynamics.reduced_inertia(q0)``) plus its drive's
+        armature a_j (reflected rotor inertia, ``armature``, (n,) [kg m^2 or kg]; the plant's joint-space inertia is
+        then H + diag(a)). Each joint's loop sees the others' motion as a disturbance; the modes of
+        (H0 + diag(a))^-1 diag(m) run faster than designed by up to their largest eigenvalue lambda (module
+        docstring), which the armature brings towards 1 (TIAGo: 142 without, 5.5 with the drives of
+        :func:`mobman.description.drive_profile.tiago_drive_profile`).
+
+        Raises:
+            InputError: ``armature`` is not (n,) finite and >= 0, or the loop would be unstable at ``dt_s`` with that
+                coupling (:meth:`ServoOptions.stable_at`).
+        """
+        options = options or ServoOptions()
+        dt = finite_float("dt_s", dt_s, positive=True)
+        h = dynamics.reduced_inertia(q0)
+        a = finite_array("armature", armature, (h.shape[0],))
+        if np.any(a < 0.0):
+            raise InputError(f"armature must be >= 0 per joint, got {a}")
+        plant = h + np.diag(a)
+        diagonal = np.diag(plant).copy()
+        coupling = float(np.linalg.eigvals(np.linalg.solve(plant, np.diag(diagonal))).real.max())
+        if not options.stable_at(dt, coupling):
+            raise InputError(
+                f"one PI per joint at {options.bandwidth_rad_s} rad/s is unstable at dt = {dt} s: the joints' "
+                f"coupling speeds one mode up {coupling:.1f} times (the largest eigenvalue of (H + A)^-1 diag(H + A), "
+                "A = diag(a)); more armature, a lower bandwidth or a shorter period would do"
+            )
+        kv, ki = servo_gains(diagonal, options)
+        return cls(np.diag(kv), np.diag(ki), effort_limits, dt)
 
     def reset(self) -> None:
         """Zero the integral of the rate errors."""

@@ -38,6 +38,7 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
+from mobman.description.yaml_source import read_yaml
 from mobman.errors import BaseProfileWarning, InputError
 
 #: The per-axis parameters, in diff_drive_controller's names.
@@ -283,18 +284,8 @@ def load_base_profile(path: str | Path) -> BaseProfile:
     Raises:
         InputError: the file cannot be read, is not YAML, or a parameter is unknown or malformed (both named).
     """
-    import yaml
-
-    where = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read the base profile {where}: {exc}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(f"{where} is not YAML: {' '.join(str(exc).split())}") from None
-    return base_profile_from_data(data, where)
+    data = read_yaml(path, "the base profile")
+    return base_profile_from_data(data, str(path))
 
 
 def tiago_base_profile() -> BaseProfile:

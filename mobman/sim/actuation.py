@@ -45,6 +45,7 @@ from mobman.control.whole_body import WholeBodyController
 from mobman.core.distances.model import DistanceModel
 from mobman.core.outputs import OutputMap, OutputState
 from mobman.description.base_profile import BaseProfile
+from mobman.description.drive_profile import DriveProfile
 from mobman.description.limits import RobotLimits
 from mobman.errors import InputError
 from mobman.paths import PathSample
@@ -71,6 +72,10 @@ class ActuationOptions:
             law keeps its twist inside it and the drives pass the twist through an emulation of the controller's
             limiter (which replaces ``wheel_acceleration_m_s2``); torque mode: the limited law keeps the
             platform's motion inside it (rows of :mod:`mobman.control.rows.twist`). None: no profile.
+        drives: the joints' drives (:mod:`mobman.description.drive_profile`; the MuJoCo plant only): the plant's
+            joints get their armature and friction, and in velocity mode each joint's drive closes its own PI
+            velocity loop (:meth:`mobman.control.servo.VelocityServo.decentralized`, the profile's bandwidth; it
+            replaces ``servo``). None: the URDF's links, and the drives' servo of ``servo``.
     """
 
     mode: ActuationMode = "torque"
@@ -80,6 +85,7 @@ class ActuationOptions:
     wheel_acceleration_m_s2: float = 1.0
     base_profile: BaseProfile | None = None
     command_period: int = 1
+    drives: DriveProfile | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in ACTUATION_MODES:
@@ -95,6 +101,10 @@ class ActuationOptions:
         if period != 1 and self.mode != "velocity":
             raise InputError("command_period applies to the velocity interface ({actuation})",
                              options={"actuation": "velocity"})  # fmt: skip
+        if self.drives is not None and not isinstance(self.drives, DriveProfile):
+            raise InputError(f"drives must be a mobman.description.drive_profile.DriveProfile, got {self.drives!r}")
+        if self.drives is not None and self.servo is not None:
+            raise InputError("a drive profile sets the drives' velocity loop: give either drives or servo")
         if self.base_profile is not None and not isinstance(self.base_profile, BaseProfile):
             raise InputError(
                 f"base_profile must be a mobman.description.base_profile.BaseProfile, got {self.base_profile!r}"
@@ -107,11 +117,20 @@ class ActuationOptions:
             meta["base_profile"] = dataclasses.asdict(self.base_profile)
         if self.command_period != 1:
             meta["command_period"] = int(self.command_period)
+        if self.drives is not None:
+            meta["drives"] = self.drives.as_data()
         if self.mode == "velocity":
             meta["wheel_acceleration_m_s2"] = self.wheel_acceleration_m_s2
             meta["velocity_gains"] = dataclasses.asdict(self.velocity_gains or VelocityGains())
-            meta["servo"] = dataclasses.asdict(self.servo or ServoOptions())
+            if self.drives is None:  # else the drives' loop is the profile's
+                meta["servo"] = dataclasses.asdict(self.servo or ServoOptions())
         return meta
+
+    def servo_options(self) -> ServoOptions:
+        """The drives' velocity loop: the drive profile's, else :attr:`servo` (default :class:`ServoOptions`)."""
+        if self.drives is not None:
+            return ServoOptions(self.drives.bandwidth_rad_s, self.drives.damping_ratio)
+        return self.servo or ServoOptions()
 
 
 class VelocityControlOutput(NamedTuple):
@@ -351,12 +370,16 @@ def make_drive(
     profile = options.base_profile
     q0 = base.robot.configuration(coords0)
     efforts = limits.joints.arrays()[0]
-    servo_options = options.servo or ServoOptions()
+    servo_options = options.servo_options()
     velocity_law = LimitedVelocityLaw(
         free, limits, profile=profile, options=_servo_margin(limit_options, servo_options), distances=distances,
         clearance=clearance, clearance_lag_s=DRIVE_LAG_PERIODS / servo_options.bandwidth_rad_s,
     )  # fmt: skip
-    servo = VelocityServo.from_dynamics(base.dynamics, q0, servo_options, efforts, dt_s)
+    if options.drives is None:
+        servo = VelocityServo.from_dynamics(base.dynamics, q0, servo_options, efforts, dt_s)
+    else:  # one PI per joint on the joint's own inertia and its drive's armature
+        armature = options.drives.arrays(base.robot).armature
+        servo = VelocityServo.decentralized(base.dynamics, q0, armature, servo_options, efforts, dt_s)
     wheel_step = options.wheel_acceleration_m_s2 * command_dt / base.robot.drive.wheel_radius_m
     limiter = None if profile is None else BaseLimiter(profile, free.twist_from_wheels, command_dt)
     return VelocityDrive(velocity_law, servo, wheel_step, limiter, command_period=period,

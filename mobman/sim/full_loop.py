@@ -37,6 +37,7 @@ from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap
 from mobman.core.preferred import manipulability
 from mobman.description.base_profile import BaseProfile
+from mobman.description.drive_profile import DriveProfile
 from mobman.description.limits import RobotLimits, no_limits, urdf_limits
 from mobman.description.obstacles import World
 from mobman.paths import PathSource, checked_sample
@@ -166,7 +167,7 @@ def build_full(spec: RunSpec) -> Simulation:
     dims = spec.ee_dims()
     pr_platform = np.array(law_spec.reference_point_m)
     limits = law_spec.limits
-    sim_plant = _make_plant(plant_robot(robot, faults), spec.plant.kind, opts, spec.plant.mujoco)
+    sim_plant = _make_plant(plant_robot(robot, faults), spec.plant.kind, opts, spec.plant.mujoco, actuation.drives)
     controller, reference, law, clearance, distances = _law_block(spec, sim_plant)
     # the limited laws' relaxations are logged (the velocity interface's law is always the limited one)
     relaxed = isinstance(reference, LimitedWholeBodyController) or actuation.mode == "velocity"
@@ -297,15 +298,20 @@ def clearance_model(
     return distance_model(robot, world.obstacles, options, backend)
 
 
-def _make_plant(robot: MobileManipulator, plant: str, opts: SimulationOptions, mujoco: Any) -> Plant:
-    """mobman's exact plant on ``robot`` for the options' backend, or its MuJoCo model."""
+def _make_plant(
+    robot: MobileManipulator, plant: str, opts: SimulationOptions, mujoco: Any, drives: DriveProfile | None
+) -> Plant:
+    """mobman's exact plant on ``robot`` for the options' backend, or its MuJoCo model (with ``drives``, if any)."""
     dynamics = ReducedDynamics(robot, "full")
     if plant == "exact":
         return make_plant(dynamics, opts.backend)
     from mobman.sim.mujoco import MujocoOptions, MujocoPlant  # optional: needs the mujoco package
 
     base = mujoco if mujoco is not None else MujocoOptions()
-    return MujocoPlant(robot, dataclasses.replace(base, timestep_s=opts.dt_s / opts.substeps), dynamics=dynamics)
+    base = dataclasses.replace(base, timestep_s=opts.dt_s / opts.substeps)
+    if drives is not None:
+        base = dataclasses.replace(base, drives=drives)
+    return MujocoPlant(robot, base, dynamics=dynamics)
 
 
 def _truth_outputs(controller: WholeBodyController, plant: Plant, faults: Faults) -> OutputMap:

@@ -270,6 +270,8 @@ def _check_full(spec: RunSpec) -> None:
             "{limit_handling})",
             options={"limits": "urdf", "limit_handling": "qp"},
         )
+    if actuation.drives is not None:
+        _check_drives(spec)
     if law.clearance is not None and not law.avoids:
         raise InputError("clearance applies to a run that avoids obstacles: give world= (and avoidance=True)")
     if law.avoids:
@@ -277,6 +279,22 @@ def _check_full(spec: RunSpec) -> None:
         check_start_clearance(robot, law.world, spec.start_coords())  # type: ignore[arg-type]
     elif law.world is not None:
         check_start_clearance(robot, law.world, spec.start_coords())
+
+
+def _check_drives(spec: RunSpec) -> None:
+    """The drive profile is the MuJoCo plant's, given once, for the robot's joints."""
+    drives = spec.actuation.drives
+    assert drives is not None
+    if spec.plant.kind != "mujoco":
+        raise InputError(
+            "the drive profile builds the MuJoCo plant's joints: choose {plant} (mobman's exact plant has the URDF's "
+            "links alone)",
+            options={"plant": "mujoco"},
+        )
+    given = getattr(spec.plant.mujoco, "drives", None)
+    if given is not None and given != drives:
+        raise InputError("the drives are given twice (the actuation's and the MuJoCo options'): give them once")
+    drives.arrays(spec.robot)  # every joint it names is one of the robot's
 
 
 def check_avoidance(limited: bool, limit_handling: str) -> None:

@@ -141,9 +141,14 @@ def interface_table(rows: Sequence[InterfaceRow]) -> str:
               "base controller's changes")  # fmt: skip
     lines = [
         [
-            r.scenario, r.interface + ("" if r.completed else " (stopped)"), format_value(1e3 * r.ee_rms_m),
-            f"{r.rate_ratio:.3f}", f"{r.effort_ratio:.3f}", f"{r.v_min_m_s:.3f} to {r.v_max_m_s:.3f}",
-            f"{r.acceleration_max_m_s2:.3f}", "-" if r.limiter_changes is None else str(r.limiter_changes),
+            r.scenario,
+            r.interface + ("" if r.completed else " (stopped)"),
+            format_value(1e3 * r.ee_rms_m),
+            f"{r.rate_ratio:.3f}",
+            f"{r.effort_ratio:.3f}",
+            f"{r.v_min_m_s:.3f} to {r.v_max_m_s:.3f}",
+            f"{r.acceleration_max_m_s2:.3f}",
+            "-" if r.limiter_changes is None else str(r.limiter_changes),
         ]  # fmt: skip
         for r in rows
     ]

@@ -304,9 +304,7 @@ def paper_figures(results: Sequence[SimulationResult], directory: str | Path) ->
         plot_manipulability(results, out / "fig6_manipulability.png"),
     ]
     for number, res in zip((7, 8), results):
-        paths.append(
-            plot_state_variables(res, out / f"fig{number}_state_variables_{_case(res, number)}.png")
-        )
+        paths.append(plot_state_variables(res, out / f"fig{number}_state_variables_{_case(res, number)}.png"))
     return paths
 
 

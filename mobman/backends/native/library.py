@@ -430,9 +430,7 @@ def _run(cmd: list[str], doing: str) -> None:
     """Run one compiler command, or raise a :class:`BuildError` with its output."""
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
-        raise BuildError(
-            f"{doing} failed (exit {proc.returncode}):\n{proc.stderr[-4000:]}\ncommand: " + " ".join(cmd)
-        )
+        raise BuildError(f"{doing} failed (exit {proc.returncode}):\n{proc.stderr[-4000:]}\ncommand: " + " ".join(cmd))
 
 
 def build_all(*, force: bool = False, verbose: bool = True) -> list[Path]:

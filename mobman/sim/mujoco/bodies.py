@@ -152,6 +152,10 @@ def _bodies(
     _inertial(root, m.inertias[1], ROOT_JOINT_NAME)
     elements = {1: root}
     ranges = _joint_ranges(robot, options)
+    drives: dict[str, tuple[float, float, float]] = {}
+    if options.drives is not None:
+        a = options.drives.arrays(robot)
+        drives = {n: (a.armature[i], a.damping[i], a.friction[i]) for i, n in enumerate(robot.nu_joint_names)}
     for jid in range(2, m.njoints):
         body = ET.SubElement(elements[int(m.parents[jid])], "body", {"name": names[jid - 1]})
         body.attrib.update(_placement_attributes(m.jointPlacements[jid]))
@@ -163,6 +167,10 @@ def _bodies(
         armature = float(m.armature[m.joints[jid].idx_v])
         if armature != 0.0:
             attrs["armature"] = _num(armature)
+        if name in drives:  # the drive profile's armature, viscous and Coulomb friction
+            for key, value in zip(("armature", "damping", "frictionloss"), drives[name]):
+                if value != 0.0:
+                    attrs[key] = _num(value)
         ET.SubElement(body, "joint", attrs)
         _inertial(body, m.inertias[jid], name)
         elements[jid] = body

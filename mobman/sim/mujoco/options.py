@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from mobman._validation import finite_float
+from mobman.description.drive_profile import DriveProfile
 from mobman.errors import DependencyError, InputError
 
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
@@ -66,6 +67,9 @@ class MujocoOptions:
             the contacts resist sliding more stiffly (MuJoCo advises it with elliptic cones).
         joint_limits: True: the URDF position limits of the arm joints are MuJoCo joint ranges,
             soft limit constraints that push back; False: the joints move freely.
+        drives: the joints' drives (:class:`mobman.description.drive_profile.DriveProfile`): each actuated joint
+            gets its armature, viscous damping and Coulomb friction (MuJoCo's ``armature``, ``damping`` and
+            ``frictionloss``); None (default): the URDF's links alone.
     """
 
     timestep_s: float = 1e-3
@@ -77,6 +81,7 @@ class MujocoOptions:
     cone: str = "pyramidal"
     impratio: float = 1.0
     joint_limits: bool = True
+    drives: DriveProfile | None = None
 
     def __post_init__(self) -> None:
         finite_float("timestep_s", self.timestep_s, positive=True)
@@ -93,3 +98,5 @@ class MujocoOptions:
         finite_float("impratio", self.impratio, positive=True)
         if not isinstance(self.joint_limits, bool):
             raise InputError(f"joint_limits must be True or False, got {self.joint_limits!r}")
+        if self.drives is not None and not isinstance(self.drives, DriveProfile):
+            raise InputError(f"drives must be a mobman.description.drive_profile.DriveProfile, got {self.drives!r}")

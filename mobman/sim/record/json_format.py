@@ -17,6 +17,7 @@ from mobman.control.servo import ServoOptions
 from mobman.control.velocity import VelocityGains
 from mobman.control.whole_body import CoordinationGains
 from mobman.description.base_profile import AxisProfile, BaseProfile
+from mobman.description.drive_profile import drive_profile_from_data
 from mobman.description.limits import JointLimits, PlatformLimits, RobotLimits
 from mobman.description.obstacles import world_from_data
 from mobman.errors import InputError, RecordError
@@ -211,15 +212,20 @@ def _read_base_profile(reader: _Reader) -> BaseProfile:
 def _read_actuation(reader: _Reader) -> ActuationOptions:
     mode, delay = reader.text("mode"), reader.integer("delay_periods")
     profile = _read_base_profile(reader.object("base_profile")) if "base_profile" in reader.data else None
+    drives = None
+    if reader.has("drives"):
+        data = reader.object("drives").data
+        drives = reader.build("drives", lambda: drive_profile_from_data(data, "the record's drives"))
     if mode != "velocity":
         reader.done()
-        return reader.build("", lambda: ActuationOptions(mode=mode, delay_periods=delay, base_profile=profile))
+        return reader.build("", lambda: ActuationOptions(mode=mode, delay_periods=delay, base_profile=profile,
+                                                         drives=drives))  # fmt: skip
     wheel = reader.number("wheel_acceleration_m_s2")
     gains = _fields_of(reader.object("velocity_gains"), VelocityGains)
-    servo = _fields_of(reader.object("servo"), ServoOptions)
+    servo = _fields_of(reader.object("servo"), ServoOptions) if reader.has("servo") else None
     period = reader.integer("command_period") if "command_period" in reader.data else 1
     reader.done()
-    return reader.build("", lambda: ActuationOptions(mode, delay, gains, servo, wheel, profile, period))
+    return reader.build("", lambda: ActuationOptions(mode, delay, gains, servo, wheel, profile, period, drives))
 
 
 def _read_label(reader: _Reader) -> RunLabel:

@@ -109,13 +109,14 @@ def plain_actuation(actuation: ActuationOptions) -> ActuationOptions:
     """The interface as recorded: velocity-mode settings only in velocity mode, with their defaults filled in."""
     if actuation.mode != "velocity":
         return ActuationOptions(
-            mode=actuation.mode, delay_periods=int(actuation.delay_periods), base_profile=actuation.base_profile
-        )
+            mode=actuation.mode, delay_periods=int(actuation.delay_periods), base_profile=actuation.base_profile,
+            drives=actuation.drives,
+        )  # fmt: skip
     return dataclasses.replace(
         actuation,
         delay_periods=int(actuation.delay_periods),
         velocity_gains=actuation.velocity_gains or VelocityGains(),
-        servo=actuation.servo or ServoOptions(),
+        servo=None if actuation.drives is not None else actuation.servo or ServoOptions(),
     )
 
 
