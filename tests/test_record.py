@@ -52,7 +52,10 @@ RUNS = {
     "tiago avoiding": lambda: run_named("tiago", "circle", duration_s=0.05, limits="urdf", world=_WORLD),
     "tiago world only": lambda: run_named("tiago", "circle", duration_s=0.05, world=_WORLD, avoidance=False),
     "paper avoiding": lambda: run_named(
-        "paper", "line", duration_s=0.05, world=_WORLD,
+        "paper",
+        "line",
+        duration_s=0.05,
+        world=_WORLD,
         clearance=ClearanceOptions(margin_m=0.08, arm_influence_m=0.15, vertex_band_m=None),
     ),  # fmt: skip
     "custom full": _custom_full_run,

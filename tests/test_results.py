@@ -83,8 +83,15 @@ def test_each_section_is_its_rendering(section, page, stored):
 
 def test_the_docstring_names_the_rerun_sections():
     rerun = {s.key for s in CI}
-    assert rerun == {"reproduce", "run_paper_circle", "run_tiago_circle", "run_panda_circle", "interaction_tiago",
-                     "faults_tiago", "faults_paper"}, "update this module's docstring with the sections it reruns"
+    assert rerun == {
+        "reproduce",
+        "run_paper_circle",
+        "run_tiago_circle",
+        "run_panda_circle",
+        "interaction_tiago",
+        "faults_tiago",
+        "faults_paper",
+    }, "update this module's docstring with the sections it reruns"
 
 
 def test_every_section_names_its_command(page):

@@ -161,7 +161,7 @@ class _RecordingServo:
     def __init__(self):
         self.applied = []
 
-    def reset(self):
+    def reset(self, holding=None):
         self.applied = []
 
     def torque(self, nu_cmd, nu):

@@ -12,6 +12,10 @@
 # 2e-5 kg m^2 at about 30:1 reflects 0.02 kg m^2; the torso's lift, a motor on a lead screw, reflects about 10 kg.
 # They are a parameter (DriveProfile.scaled): docs/velocity_interface.md measures the runs with them scaled.
 #
+# Acceleration: none given here, so each joint's command acceleration limit is derived from its drive
+# (mobman.control.rows.command_accelerations.drive_accelerations): half of what its effort limit, less its Coulomb
+# friction and its weight at the start posture, gives its own inertia plus its armature.
+#
 # Velocity loop: a PI per joint at 40 rad/s, critically damped (mobman.control.servo); no public number either.
 # Units: kg m^2 (revolute), kg (prismatic), rad/s.
 drives:

@@ -32,6 +32,7 @@ API_FLAGS = {
     "limit_handling": "--limit-handling",
     "compensation": "--compensation",
     "limits": "--limits",
+    "plant": "--plant",
 }
 
 

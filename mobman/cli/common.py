@@ -141,6 +141,13 @@ def _add_interface_options(p: argparse.ArgumentParser, *, plant_default: str | N
         "tiago through --actuation velocity, else none)",
     )
     p.add_argument(
+        "--drives",
+        metavar="FILE",
+        help="the joints' drives on the MuJoCo plant (--plant mujoco): a drive profile YAML file "
+        "(mobman.description.drive_profile), 'tiago' for TIAGo's shipped one, or 'none' (default): armature and "
+        "friction on the plant's joints, and through --actuation velocity one PI velocity loop per joint",
+    )
+    p.add_argument(
         "--odometry", action="store_true", help="the controller estimates the platform pose from wheel odometry"
     )
     p.add_argument("--wheel-encoder-resolution", type=float, default=0.0, help="wheel encoder count [rad] (0: exact)")
@@ -176,9 +183,15 @@ def _interface(args: argparse.Namespace) -> dict[str, Any]:
         from mobman.description.base_profile import load_base_profile, tiago_base_profile
 
         profile = tiago_base_profile() if choice == "tiago" else load_base_profile(Path(choice))
+    drives = None
+    choice = getattr(args, "drives", None)
+    if choice is not None and choice != "none":
+        from mobman.description.drive_profile import load_drive_profile, tiago_drive_profile
+
+        drives = tiago_drive_profile() if choice == "tiago" else load_drive_profile(Path(choice))
     actuation = ActuationOptions(
         mode=args.actuation, delay_periods=args.actuation_delay, base_profile=profile,
-        command_period=_command_period(args),
+        command_period=_command_period(args), drives=drives,
     )  # fmt: skip
     return {"plant": plant, "actuation": actuation, "sensing": sensing}
 

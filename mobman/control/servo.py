@@ -8,7 +8,8 @@ drives, at the control rate 1 / dt:
     tau = clip(K_v e + K_i I + tau_ff, -tau_max, tau_max)               [N m] or [N]
 
 State: I, the integral of each joint's rate error [rad] or [m] (:attr:`VelocityServo.integral`),
-zero after :meth:`VelocityServo.reset`. Anti-windup by conditional integration: a joint whose
+zero after :meth:`VelocityServo.reset`, or K_i^-1 tau_hold when the drives start holding a load (a robot at
+rest holds its weight). Anti-windup by conditional integration: a joint whose
 unclipped torque K_v e + K_i I + tau_ff (with the integral before this sample) is at or beyond its
 limit, with the same sign as e, keeps its integral, so a stalled or saturated joint does not wind
 up. tau_ff is an optional feedforward (gravity or the bias S^T h, e.g. from
@@ -61,6 +62,13 @@ from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
 from mobman.core.dynamics import ReducedDynamics
 from mobman.errors import InputError
+
+#: How long the drives take to follow a new command, in units of 1 / w_s (their loop's bandwidth): the critically
+#: damped PI loop's step response peaks at 2 / w_s and has settled within 2 % by 5.8 / w_s; the velocity law's
+#: clearance rows count 4 / w_s (0.1 s at the default 40 rad/s) of each pair's closing against its headroom. Measured
+#: on TIAGo's circle past the cylinder: the arm 33 mm from it (margin 50 mm) without, 44 mm with 2 / w_s, 57 mm
+#: with 4 / w_s.
+DRIVE_LAG_PERIODS = 4.0
 
 
 @dataclass(frozen=True)
@@ -176,6 +184,7 @@ class VelocityServo:
         )
         self.dt_s = finite_float("dt_s", dt_s, positive=True)
         self.integral = np.zeros(n)
+        self.options: ServoOptions | None = None  # set by from_dynamics: the bandwidth :meth:`retune` scales by
 
     @classmethod
     def from_dynamics(
@@ -198,7 +207,26 @@ class VelocityServo:
                 f"a servo of {options.bandwidth_rad_s} rad/s (zeta {options.damping_ratio}) is unstable at dt = {dt} s"
             )
         kv, ki = servo_gains(dynamics.reduced_inertia(q0), options)
-        return cls(kv, ki, effort_limits, dt)
+        servo = cls(kv, ki, effort_limits, dt)
+        servo.options = options
+        return servo
+
+    def retune(self, inertia: FloatArray) -> None:
+        """Scale the gains by the joint-space inertia ``inertia`` H(q) now (a servo built by :meth:`from_dynamics`).
+
+        K_v = 2 zeta w_s H, K_i = w_s^2 H: every mode of H^-1 K stays at w_s as the posture moves away from q0 (with
+        gains fixed at H0 the modes of H^-1 H0 drift, and on TIAGo's light wrist they leave the stable range within a
+        few tenths of a radian). The integral is rescaled with them, I <- K_i,new^-1 K_i,old I, so that its torque
+        K_i I, which carries the loads, does not jump.
+
+        Raises:
+            InputError: the servo was not built from a bandwidth (:meth:`from_dynamics`).
+        """
+        if self.options is None:
+            raise InputError("only a servo built by VelocityServo.from_dynamics is retuned by its inertia")
+        held = self.ki @ self.integral
+        self.kv, self.ki = servo_gains(inertia, self.options)
+        self.integral = np.asarray(np.linalg.solve(self.ki, held), dtype=float)
 
     @classmethod
     def decentralized(
@@ -241,9 +269,17 @@ class VelocityServo:
         kv, ki = servo_gains(diagonal, options)
         return cls(np.diag(kv), np.diag(ki), effort_limits, dt)
 
-    def reset(self) -> None:
-        """Zero the integral of the rate errors."""
-        self.integral = np.zeros(self.kv.shape[0])
+    def reset(self, holding: ArrayLike | None = None) -> None:
+        """Zero the integral of the rate errors, or set it to hold the torques ``holding`` [N m or N], (n,).
+
+        With ``holding`` (e.g. the gravity load S^T g(q0) of the robot at rest), I = K_i^-1 tau_hold: the drives start
+        as a robot at rest has them, holding its weight, and not from a sag that the integral catches up with.
+        """
+        n = self.kv.shape[0]
+        if holding is None:
+            self.integral = np.zeros(n)
+        else:
+            self.integral = np.asarray(np.linalg.solve(self.ki, finite_array("holding", holding, (n,))), dtype=float)
 
     def torque(self, nu_cmd: ArrayLike, nu: ArrayLike, feedforward: ArrayLike | None = None) -> FloatArray:
         """tau for the commanded and measured joint rates (module docstring), advancing the integral by dt.

@@ -36,6 +36,7 @@ from mobman._types import FloatArray
 from mobman.control.clearance import ClearanceOptions, detour_radius_m, pr_detour
 from mobman.control.constrained import LimitedInput, LimitOptions, Relaxation
 from mobman.control.rows.base import RowProvider, RowState
+from mobman.control.rows.command_accelerations import CommandAccelerationRows
 from mobman.control.rows.command_clearances import CommandClearanceRows
 from mobman.control.rows.command_positions import CommandPositionRows
 from mobman.control.rows.command_rates import CommandRateRows
@@ -88,6 +89,7 @@ class LimitedVelocityLaw:
         clearance: ClearanceOptions | None = None,
         clearance_lag_s: float = 0.0,
         extra_rows: Sequence[RowProvider] = (),
+        accelerations: FloatArray | None = None,
     ):
         if law.velocity_limits is not None:
             raise InputError("the limited velocity law takes the velocity law built without limits (limits=None)")
@@ -111,8 +113,13 @@ class LimitedVelocityLaw:
         )
         rows: list[RowProvider] = [
             CommandRateRows(limits, margin=o.rate_margin),
-            CommandPositionRows(robot, limits, rate=o.position_rate, margin=o.position_margin),
+            CommandPositionRows(
+                robot, limits, rate=o.position_rate, margin=o.position_margin, accelerations=accelerations
+            ),  # fmt: skip
         ]
+        self.accelerations = None if accelerations is None else CommandAccelerationRows(accelerations, dt_s=law.dt_s)
+        if self.accelerations is not None:
+            rows.append(self.accelerations)
         if self.twist is not None:
             rows.append(self.twist)
         self.clearance = clearance or ClearanceOptions()
@@ -133,6 +140,8 @@ class LimitedVelocityLaw:
         self.law.reset()
         if self.twist is not None:
             self.twist.reset()
+        if self.accelerations is not None:
+            self.accelerations.reset()
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityCommand:
         """The command at state (q, nu) for the path sample ``target`` (module docstring).
@@ -150,6 +159,8 @@ class LimitedVelocityLaw:
         twist = law.twist_from_wheels.dot(nu_cmd[:2])
         if self.twist is not None:
             self.twist.accept(twist)
+        if self.accelerations is not None:
+            self.accelerations.accept(nu_cmd)
         if not relaxation.limited:
             return free._replace(relaxation=relaxation)
         return VelocityCommand(nu_cmd, twist, free.output_velocity, free.outputs, free.sigma_min, free.damped, 1.0,

@@ -49,7 +49,7 @@ from mobman.errors import InputError
 if TYPE_CHECKING:
     from mobman.core.model import MobileManipulator
 
-_JOINT_KEYS = ("armature", "damping", "friction")
+_JOINT_KEYS = ("armature", "damping", "friction", "acceleration")
 _LOOP_KEYS = ("bandwidth_rad_s", "damping_ratio")
 
 
@@ -69,17 +69,23 @@ class JointDrive:
         armature: reflected rotor inertia [kg m^2] or [kg] (>= 0).
         damping: viscous friction [N m s/rad] or [N s/m] (>= 0).
         friction: Coulomb friction [N m] or [N] (>= 0).
+        acceleration: the largest change of the joint's rate command per second [rad/s^2] or [m/s^2] (> 0; None: no
+            limit); the velocity-level law ramps its commands by it
+            (:mod:`mobman.control.rows.command_accelerations`).
     """
 
     armature: float | None = None
     damping: float | None = None
     friction: float | None = None
+    acceleration: float | None = None
 
     def __post_init__(self) -> None:
         for key in _JOINT_KEYS:
             value = getattr(self, key)
             if value is not None:
                 object.__setattr__(self, key, _nonnegative(key, value))
+        if self.acceleration == 0.0:
+            raise InputError("acceleration must be > 0 (leave it out for no limit), got 0")
 
 
 class DriveArrays(NamedTuple):
@@ -89,11 +95,13 @@ class DriveArrays(NamedTuple):
         armature: [kg m^2] or [kg], (n_nu,).
         damping: [N m s/rad] or [N s/m], (n_nu,).
         friction: [N m] or [N], (n_nu,).
+        acceleration: the command acceleration limits [rad/s^2] or [m/s^2], inf where none, (n_nu,).
     """
 
     armature: FloatArray
     damping: FloatArray
     friction: FloatArray
+    acceleration: FloatArray
 
 
 @dataclass(frozen=True)
@@ -140,7 +148,7 @@ class DriveProfile:
         return dataclasses.replace(self, joints=joints, source=f"{self.source}, armature x{k:g}")
 
     def arrays(self, robot: MobileManipulator) -> DriveArrays:
-        """Per joint of ``robot``'s nu: armature, damping and friction, the URDF's where the profile gives none.
+        """Per joint of ``robot``'s nu: armature, damping, friction (the URDF's where not given) and acceleration.
 
         Raises:
             InputError: the profile names a joint that is not one of ``robot``'s nu.
@@ -153,14 +161,14 @@ class DriveProfile:
                 f"(those are {', '.join(nu_names)})"
             )
         m = robot.model
-        out = np.zeros((3, len(nu_names)))
+        out = np.zeros((4, len(nu_names)))
         for i, name in enumerate(nu_names):
             v = m.joints[m.getJointId(name)].idx_v
             drive = self.drive(name)
-            urdf = (0.0, float(m.damping[v]), float(m.friction[v]))
+            urdf = (0.0, float(m.damping[v]), float(m.friction[v]), math.inf)
             out[:, i] = [urdf[k] if getattr(drive, key) is None else getattr(drive, key) for k, key in
                          enumerate(_JOINT_KEYS)]  # fmt: skip
-        return DriveArrays(out[0], out[1], out[2])
+        return DriveArrays(out[0], out[1], out[2], out[3])
 
     def as_data(self) -> dict[str, Any]:
         """The profile as plain JSON data (:func:`drive_profile_from_data` reads it back), with its source."""

@@ -26,6 +26,7 @@ twist rows and the emulated base controller step by the command period.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal, NamedTuple, Protocol, cast
@@ -38,7 +39,8 @@ from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitOptions
 from mobman.control.law import Law
 from mobman.control.linearizing import ControlOutput
-from mobman.control.servo import ServoOptions, VelocityServo
+from mobman.control.rows.command_accelerations import drive_accelerations
+from mobman.control.servo import DRIVE_LAG_PERIODS, ServoOptions, VelocityServo
 from mobman.control.velocity import VelocityCoordinationLaw, VelocityGains
 from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.control.whole_body import WholeBodyController
@@ -231,13 +233,6 @@ class BaseLimiter:
         return np.asarray(self._t_inv.dot((v, w)), dtype=float)
 
 
-#: How long the drives take to follow a new command, in units of 1 / w_s (their loop's bandwidth): the critically
-#: damped PI loop's step response peaks at 2 / w_s and has settled within 2 % by 5.8 / w_s; the velocity law's
-#: clearance rows count 4 / w_s (0.1 s at the default 40 rad/s) of each pair's closing against its headroom. Measured
-#: on TIAGo's circle past the cylinder: the arm 33 mm from it (margin 50 mm) without, 44 mm with 2 / w_s, 57 mm
-#: with 4 / w_s.
-DRIVE_LAG_PERIODS = 4.0
-
 #: A change of the commanded twist by the emulated base controller counts above this [m/s or rad/s].
 LIMITER_TOLERANCE = 1e-9
 
@@ -249,7 +244,10 @@ class VelocityDrive:
     acceleration limit); with one (:class:`BaseLimiter`) they go through the emulated controller. The law commands
     every ``command_period`` periods and the drives hold its command in between; the commands reach the drives
     ``delay_periods`` periods late (module docstring), and the law commands for the joint positions predicted for
-    when its command arrives (:meth:`_predicted`); the servo runs every period.
+    when its command arrives (:meth:`_predicted`); the servo runs every period. With ``holding`` the drives start
+    holding those torques (the robot's weight at its start posture, S^T g(q0): it stood still before the run). With
+    ``inertia`` (H(q) of the law's state) the servo's gains are retuned by it at each command
+    (:meth:`mobman.control.servo.VelocityServo.retune`: a model-based joint velocity controller).
     """
 
     mode = "velocity"
@@ -263,8 +261,12 @@ class VelocityDrive:
         *,
         command_period: int = 1,
         delay_periods: int = 0,
+        holding: FloatArray | None = None,
+        inertia: Callable[[FloatArray], FloatArray] | None = None,
     ):
         self.law = law
+        self.holding = holding
+        self.inertia = inertia
         self.servo = servo
         self.outputs = law.outputs
         self.wheel_step_rad_s = wheel_step_rad_s
@@ -283,7 +285,7 @@ class VelocityDrive:
     def reset(self) -> None:
         """Start a run: reset the law, the servo and the base controller; the robot starts at rest."""
         self.law.reset()
-        self.servo.reset()
+        self.servo.reset(self.holding)
         if self.base is not None:
             self.base.reset()
         self.reset_state()
@@ -300,6 +302,8 @@ class VelocityDrive:
         if fresh:
             last = self._command(q, nu, target, self._predicted(coords))
             self._last = last
+            if self.inertia is not None:  # the model-based servo: its gains follow H(q) (VelocityServo.retune)
+                self.servo.retune(self.inertia(q))
         assert last is not None
         applied = last.nu_cmd
         if self.delay_periods:
@@ -371,19 +375,45 @@ def make_drive(
     q0 = base.robot.configuration(coords0)
     efforts = limits.joints.arrays()[0]
     servo_options = options.servo_options()
+    lag_s = DRIVE_LAG_PERIODS / servo_options.bandwidth_rad_s
+    accelerations = _command_accelerations(base, q0, limits, options.drives, lag_s)
     velocity_law = LimitedVelocityLaw(
         free, limits, profile=profile, options=_servo_margin(limit_options, servo_options), distances=distances,
-        clearance=clearance, clearance_lag_s=DRIVE_LAG_PERIODS / servo_options.bandwidth_rad_s,
+        clearance=clearance, clearance_lag_s=lag_s,
+        accelerations=accelerations,
     )  # fmt: skip
-    if options.drives is None:
+    inertia = None
+    if options.drives is None:  # drives that know the arm's inertia, retuned at each command
         servo = VelocityServo.from_dynamics(base.dynamics, q0, servo_options, efforts, dt_s)
+        inertia = base.dynamics.reduced_inertia
     else:  # one PI per joint on the joint's own inertia and its drive's armature
         armature = options.drives.arrays(base.robot).armature
         servo = VelocityServo.decentralized(base.dynamics, q0, armature, servo_options, efforts, dt_s)
     wheel_step = options.wheel_acceleration_m_s2 * command_dt / base.robot.drive.wheel_radius_m
     limiter = None if profile is None else BaseLimiter(profile, free.twist_from_wheels, command_dt)
+    weight = base.dynamics.inertia_and_bias(q0, np.zeros(base.robot.n_nu))[1]  # S^T g(q0): the robot at rest
     return VelocityDrive(velocity_law, servo, wheel_step, limiter, command_period=period,
-                         delay_periods=options.delay_periods)  # fmt: skip
+                         delay_periods=options.delay_periods, holding=weight, inertia=inertia)  # fmt: skip
+
+
+def _command_accelerations(
+    base: WholeBodyController, q0: FloatArray, limits: RobotLimits, drives: DriveProfile | None, lag_s: float
+) -> FloatArray | None:
+    """Each arm joint's command acceleration limit: the drive profile's, else its drive's (``drive_accelerations``).
+
+    The wheels have none here (the base profile's twist rows, or the wheels' slew limit, bound them). None when no
+    joint has one. ``lag_s``: the drives' lag [s].
+    """
+    robot = base.robot
+    arrays = (drives or DriveProfile()).arrays(robot)
+    weight = base.dynamics.inertia_and_bias(q0, np.zeros(robot.n_nu))[1]
+    effort, rate = limits.joints.arrays()[:2]
+    derived = drive_accelerations(base.dynamics.reduced_inertia(q0), arrays.armature, effort, arrays.friction, weight,
+                                  rate, lag_s)  # fmt: skip
+    given = arrays.acceleration
+    a = np.where(np.isfinite(given), given, derived)
+    a[:2] = math.inf
+    return a if np.isfinite(a).any() else None
 
 
 def _servo_margin(limit_options: LimitOptions | None, servo: ServoOptions) -> LimitOptions:

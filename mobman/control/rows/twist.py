@@ -11,7 +11,9 @@ Velocity level (the unknown is the rate command nu_cmd): with v0 the previous tw
 
 so that the base controller's limiter, which applies the same limits to the same commands, has nothing to change
 (eps = :data:`COMMAND_MARGIN`, the QP's rounding). The law tells the rows each command it sends
-(:meth:`TwistRows.accept`); a run starts from rest (v0 = 0).
+(:meth:`TwistRows.accept`); a run starts from rest (v0 = 0). These rows are hard (:class:`Level` HARD): where the
+others cannot all be met, the QP relaxes them and never these, which the robot's own limiter would enforce anyway
+(the interval is never empty: v0 lies inside [v_min, v_max] and a change of 0 is always allowed).
 
 Torque level (the unknown is u = nu'; the base controller is not in the loop, the profile bounds the motion): with v
 the measured twist, two rows per axis
@@ -67,6 +69,8 @@ class TwistRows(MatrixRows):
         interface: Literal["velocity", "torque"] = "velocity",
     ):
         self.profile, self.dt_s, self.interface = profile, float(dt_s), interface
+        if interface == "velocity":  # the base's own limiter would clip a relaxed row: never relaxed
+            self.level = Level.HARD
         self._t = np.asarray(twist_from_wheels, dtype=float)
         rows = np.zeros((2, n_nu))
         rows[:, :2] = self._t
