@@ -48,17 +48,24 @@ class CommandClearanceRows:
         self._s = np.asarray(s_matrix, dtype=float)
         self.last_matrix: FloatArray | None = None
 
-    def bounds(self, state: RowState) -> Bounds:
-        """J_d S nu* of each pair and its lower bound -k (d + T J_d S nu - d_m) (no upper bound)."""
-        found = self.distances.evaluate(state.q, self._s.dot(state.nu))
+    def rows(self, q: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(J_d S, -k (d + T J_d S nu - d_m)) of each pair at (q, nu): the rows J_d S nu_cmd >= lower, (m, n_nu), (m,).
+
+        Also kept as :attr:`last_matrix`.
+        """
+        found = self.distances.evaluate(q, self._s.dot(nu))
         if not found.kinds:
             self.last_matrix = np.zeros((0, self._s.shape[1]))
-            return Bounds(np.zeros(0), np.zeros(0), np.zeros(0))
+            return self.last_matrix, np.zeros(0)
         jac = np.asarray(found.jacobians).dot(self._s)
         margin, two_k, _ = pair_constants(found.kinds, self.options)
         self.last_matrix = jac
-        lag = self.lag_s * jac.dot(state.nu)  # how far each pair closes before the drives follow a new command
-        lower = -0.5 * two_k * (np.asarray(found.distances_m) + lag - margin)
+        lag = self.lag_s * jac.dot(nu)  # how far each pair closes before the drives follow a new command
+        return jac, -0.5 * two_k * (np.asarray(found.distances_m) + lag - margin)
+
+    def bounds(self, state: RowState) -> Bounds:
+        """J_d S nu* of each pair and its lower bound -k (d + T J_d S nu - d_m) (no upper bound)."""
+        jac, lower = self.rows(state.q, state.nu)
         return Bounds(jac.dot(state.u_star), lower, np.full(len(lower), np.inf))
 
     def matrix(self, state: RowState) -> FloatArray:
