@@ -32,6 +32,9 @@
 //                           Robot.whole_body(..., detour) is then the law on the moved target
 //   Robot.reduced_inertia   H = S^T M(q) S
 //   LimitedQp               LimitedInput.apply of mobman/control/constrained.py around its QP solve (DAQP)
+//   VelocityQp, Robot.velocity_law   LimitedVelocityLaw.compute of mobman/control/velocity_qp.py around its QP solve:
+//                           the velocity law, Pr's detour, the test of the rows and the QP's assembly in one call,
+//                           VelocityQp.finish the command from DAQP's solution
 //   JOINT_CODES, AXIS_JOINT_CODES, StepStatus, SolveStatus   the constants the Python side needs
 // Arrays go in as numpy arrays (converted to contiguous float64/int32 if they are not, sizes checked here) and
 // come out as new numpy arrays written in place by the kernels.
@@ -393,6 +396,127 @@ py::tuple limited_finish(LimitedQp& c, const InArray& x) {
   return py::make_tuple(u, tau, e, r, violation, binding);
 }
 
+// VelocityQp from LimitedVelocityLaw's constants (mobman/backends/native/velocity_law.py says which is which);
+// twist_axes: None (no twist rows) or (2, 7) rows (v_lo, v_hi, change, dec, acc, acc_rev, dec_rev) for v and omega
+VelocityQp make_velocity_qp(int n, int nv, int dims, double k_e, double k_r, double f, double k_n, double pr_gain,
+                            const InArray& preferred, const IntArray& arm_coords,
+                            const std::optional<InArray>& weight_inv, double eps, bool redundant,
+                            const InArray& twist_from_wheels, const IntArray& rate_rows, const InArray& rate,
+                            const IntArray& position_rows, const IntArray& position_coords,
+                            const InArray& position_lower, const InArray& position_upper, double position_rate,
+                            const std::optional<InArray>& twist_axes, double dt, double command_margin,
+                            double tolerance, const InArray& task_weights, double input_term) {
+  VelocityQp c;
+  if (dims != 2 && dims != 3) throw std::invalid_argument("dims must be 2 or 3");
+  if (n < 2) throw std::invalid_argument("n must count the two wheels");
+  const int n_arm = n - 2, m = dims + 2;
+  c.n = n, c.nv = nv, c.dims = dims;
+  c.k_e = k_e, c.k_r = k_r, c.f = f, c.k_n = k_n, c.pr_gain = pr_gain;
+  c.preferred = vector_of(preferred, n_arm, "preferred_arm_q");
+  c.arm_coords = index_list(arm_coords, nv, "arm_coords");
+  if (static_cast<int>(c.arm_coords.size()) != n_arm) throw std::invalid_argument("arm_coords needs n - 2 entries");
+  const double* wi = weight_inv ? matrix(*weight_inv, n, n, "weight_inv") : nullptr;
+  c.weight_inv.assign(wi, wi ? wi + n * n : nullptr);
+  c.eps = eps, c.redundant = redundant;
+  c.twist_from_wheels = Eigen::Map<const Eigen::Matrix<double, 2, 2, Eigen::RowMajor>>(
+      matrix(twist_from_wheels, 2, 2, "twist_from_wheels"));
+  c.rate_rows = index_list(rate_rows, n, "rate_rows");
+  c.rate = vector_of(rate, static_cast<py::ssize_t>(c.rate_rows.size()), "rate");
+  c.position_rows = index_list(position_rows, n, "position_rows");
+  c.position_coords = index_list(position_coords, nv, "position_coords");
+  const auto n_positions = static_cast<py::ssize_t>(c.position_rows.size());
+  if (static_cast<py::ssize_t>(c.position_coords.size()) != n_positions)
+    throw std::invalid_argument("each position row needs its coordinate");
+  c.position_lower = vector_of(position_lower, n_positions, "position_lower");
+  c.position_upper = vector_of(position_upper, n_positions, "position_upper");
+  c.position_rate = position_rate;
+  c.has_twist = twist_axes.has_value();
+  if (c.has_twist) {
+    const double* t = matrix(*twist_axes, 2, 7, "twist_axes");
+    for (int i = 0; i < 2; ++i, t += 7) {
+      TwistAxis& axis = c.axes[i];
+      axis.v_lo = t[0], axis.v_hi = t[1], axis.change = t[2] != 0.0;
+      axis.dec = t[3], axis.acc = t[4], axis.acc_rev = t[5], axis.dec_rev = t[6];
+    }
+  }
+  c.dt = dt, c.command_margin = command_margin, c.tolerance = tolerance, c.input_term = input_term;
+  c.task_weights = vector_of(task_weights, m, "task_weights");
+  c.ns = static_cast<int>(c.rate_rows.size() + c.position_rows.size()) + (c.has_twist ? 2 : 0);
+  c.lo.resize(c.ns), c.hi.resize(c.ns), c.values.resize(c.ns);
+  c.w.resize(m), c.shift.resize(m), c.u0.resize(n_arm), c.du.resize(n), c.wanted.resize(n);
+  return c;
+}
+
+// One period of the limited velocity law up to DAQP (kernels.hpp, Robot::velocity_law and VelocityQp::free):
+// (SolveStatus, sigma_min, result) with result None for a failed solve, else (nu*, T nu*[:2], [v_e; v_r], (y, y', J,
+// Phi, Phidot nu), damped, nu wanted, its twist, |delta|, qp): qp None when the wanted command meets every row,
+// else (Hessian, A, upper, lower) of the QP in delta.  previous: the twist rows' last command (v0, omega0);
+// clearance rows extra_matrix nu >= extra_lower, (k, n) and (k,).
+py::tuple velocity_law(Robot& r, VelocityQp& c, const InArray& q, const InArray& nu, const InArray& coords,
+                       const InArray& position, const InArray& velocity, const InArray& pr_integral,
+                       const InArray& previous, const InArray& extra_matrix, const InArray& extra_lower,
+                       const Detour* detour) {
+  const int d = c.dims, m = d + 2, n = r.n_nu;
+  if (c.n != n || c.nv != r.nv) throw std::invalid_argument("the VelocityQp is for another robot");
+  if (r.n_out != m) throw std::invalid_argument("the output points must be [end effector (dims rows), Pr (2 rows)]");
+  const double* q_in = entries(q, r.nq, "q");
+  const double* nu_in = entries(nu, n, "nu");
+  const double* coords_in = entries(coords, r.nv, "coords");
+  const double* pos = entries(position, d, "position");
+  const double* vel = entries(velocity, d, "velocity");
+  const double* z = entries(pr_integral, 2, "pr_integral");
+  const double* prev = entries(previous, 2, "previous");
+  const py::ssize_t k = extra_lower.size();
+  const double* em = entries(extra_matrix, k * n, "extra_matrix");
+  OutArray nu_free = vector_out(n), w = vector_out(m), y = vector_out(m), yd = vector_out(m), acc = vector_out(m),
+           jac = matrix_out(m, r.nv), phi = matrix_out(m, n), twist_free = vector_out(2);
+  double sigma = 0.0, moved = 0.0;
+  int damped = 0;
+  const int status = r.velocity_law(c, q_in, nu_in, coords_in, pos, vel, z, y.mutable_data(), yd.mutable_data(),
+                                    jac.mutable_data(), phi.mutable_data(), acc.mutable_data(), w.mutable_data(),
+                                    nu_free.mutable_data(), &sigma, &damped, detour, &moved);
+  py::float_ sigma_py(sigma);
+  if (status != SOLVE_OK) return py::make_tuple(status, sigma_py, py::none());
+  const Eigen::Matrix2d& t = c.twist_from_wheels;
+  double* tf = twist_free.mutable_data();
+  const double* u = nu_free.data();
+  for (int i = 0; i < 2; ++i) tf[i] = t(i, 0) * u[0] + t(i, 1) * u[1];
+  py::object wanted = nu_free, twist_wanted = twist_free;
+  if (moved > 0.0) {
+    OutArray nu_w = vector_out(n), tw = vector_out(2);
+    Eigen::Map<VectorXd>(nu_w.mutable_data(), n) = c.wanted;
+    double* twd = tw.mutable_data();
+    for (int i = 0; i < 2; ++i) twd[i] = t(i, 0) * c.wanted[0] + t(i, 1) * c.wanted[1];
+    wanted = std::move(nu_w), twist_wanted = std::move(tw);
+  }
+  py::object qp = py::none();
+  if (!c.free(coords_in, prev, em, extra_lower.data(), static_cast<int>(k))) {
+    OutArray hessian = matrix_out(n, n);
+    c.assemble(phi.data(), m, hessian.mutable_data());
+    const py::ssize_t rows = c.a.rows();
+    OutArray a = matrix_out(rows, n), upper = vector_out(rows), lower = vector_out(rows);
+    Eigen::Map<RowMatrixXd>(a.mutable_data(), rows, n) = c.a;
+    Eigen::Map<VectorXd>(upper.mutable_data(), rows) = c.qp_upper;
+    Eigen::Map<VectorXd>(lower.mutable_data(), rows) = c.qp_lower;
+    qp = py::make_tuple(std::move(hessian), std::move(a), std::move(upper), std::move(lower));
+  }
+  py::tuple outs = py::make_tuple(std::move(y), std::move(yd), std::move(jac), std::move(phi), std::move(acc));
+  return py::make_tuple(status, sigma_py,
+                        py::make_tuple(std::move(nu_free), std::move(twist_free), std::move(w), std::move(outs),
+                                       damped != 0, wanted, twist_wanted, moved, qp));
+}
+
+// (nu, twist, |Phi_e delta|, |Phi_r delta|, violation, binding) for the QP's delta (after a velocity_law whose qp
+// was not None)
+py::tuple velocity_finish(VelocityQp& c, const InArray& x) {
+  if (c.phi.rows() != c.dims + 2) throw std::invalid_argument("finish before a velocity_law that formed the QP");
+  OutArray nu = vector_out(c.n), twist = vector_out(2);
+  double e = 0.0, r = 0.0, violation = 0.0;
+  int binding = 0;
+  c.finish(entries(x, c.n, "x"), nu.mutable_data(), twist.mutable_data(), &e, &r, &violation, &binding);
+  return py::make_tuple(std::move(nu), std::move(twist), e, r, violation, binding);
+}
+
 }  // namespace
 PYBIND11_MODULE(_kernels, m) {
   m.doc() = "mobman's compiled kernels (kernels.cpp): the RK4 plant, output kinematics and whole-body law";
@@ -430,6 +554,14 @@ PYBIND11_MODULE(_kernels, m) {
            arg("extra_lower"), "whether u* meets every row")
       .def("assemble", &limited_assemble, arg("H"), arg("phi"), "(Hessian, A, upper, lower, sense)")
       .def("finish", &limited_finish, arg("x"), "(u, tau, |Phi_e x|, |Phi_r x|, violation, binding)");
+  py::class_<VelocityQp>(m, "VelocityQp", py::module_local(), "LimitedVelocityLaw.compute around its QP solve")
+      .def(py::init(&make_velocity_qp), arg("n"), arg("nv"), arg("dims"), arg("k_e"), arg("k_r"), arg("f"),
+           arg("k_n"), arg("pr_gain"), arg("preferred_arm_q"), arg("arm_coords"), arg("weight_inv").none(true),
+           arg("eps"), arg("redundant"), arg("twist_from_wheels"), arg("rate_rows"), arg("rate"),
+           arg("position_rows"), arg("position_coords"), arg("position_lower"), arg("position_upper"),
+           arg("position_rate"), arg("twist_axes").none(true), arg("dt"), arg("command_margin"), arg("tolerance"),
+           arg("task_weights"), arg("input_term"))
+      .def("finish", &velocity_finish, arg("x"), "(nu, twist, |Phi_e x|, |Phi_r x|, violation, binding)");
   py::class_<Robot>(m, "Robot", py::module_local(), "A robot's model, null-space basis S and work arrays")
       .def(py::init(&make_robot), arg("codes"), arg("parents"), arg("placements"), arg("inertias"), arg("axes"),
            arg("gravity"), arg("armature"), arg("S"), arg("angle_v"), arg("q_from"), arg("nq"), arg("nv"))
@@ -452,5 +584,9 @@ PYBIND11_MODULE(_kernels, m) {
       .def("whole_body", &whole_body, arg("q"), arg("nu"), arg("coords"), arg("position"), arg("velocity"),
            arg("acceleration"), arg("detour").none(true) = nullptr,
            "(SolveStatus, sigma_min, (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma, damped), |delta|)")
-      .def("reduced_inertia", &reduced_inertia, arg("q"), "H = S^T M(q) S");
+      .def("reduced_inertia", &reduced_inertia, arg("q"), "H = S^T M(q) S")
+      .def("velocity_law", &velocity_law, arg("qp"), arg("q"), arg("nu"), arg("coords"), arg("position"),
+           arg("velocity"), arg("pr_integral"), arg("previous"), arg("extra_matrix"), arg("extra_lower"),
+           arg("detour").none(true) = nullptr,
+           "(SolveStatus, sigma_min, (nu*, twist, w, outputs, damped, nu wanted, its twist, |delta|, qp or None))");
 }

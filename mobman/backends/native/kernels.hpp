@@ -3,7 +3,8 @@
 //   kernels.cpp        the Python interface (pybind11): argument checks, result arrays, the module's contents
 //   kernels_plant.cpp  the robot's Pinocchio model, its dynamics and output kinematics (the only one that includes
 //                      Pinocchio's headers; its algorithms come from libpinocchio_default.so, see library.py)
-//   kernels_law.cpp    the decoupling solve, Pr's detour, the whole-body law and LimitedQp (Eigen only)
+//   kernels_law.cpp    the decoupling solve, Pr's detour, the whole-body law, LimitedQp and the limited velocity law
+//                      (Robot::velocity_law, VelocityQp; Eigen only)
 //
 // library.py compiles them one after the other and links them into one module: each alone needs a third of the
 // memory the single file did.  Only Eigen's types cross from one to another (the Pinocchio model and data sit
@@ -13,6 +14,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 #include <string>
 #include <utility>
@@ -71,6 +73,8 @@ struct Detour {
   std::vector<FloorObstacle> obstacles;
   double radius = 0.0;
 };
+
+struct VelocityQp;
 
 // Results of Robot::integrate and of the Python method Robot.integrate (UNBOUNDED is the latter's).
 enum StepStatus { STEP_OK = 0, NOT_SPD = 1, UNBOUNDED = 2 };
@@ -132,6 +136,16 @@ struct Robot {
                  const double* accel, double* tau, double* u_out, double* vcmd_out, double* y, double* yd, double* jac,
                  double* phi, double* acc, double* sigma, int* damped_out, const Detour* detour, double* moved);
 
+  // LimitedVelocityLaw.compute of mobman/control/velocity_qp.py up to its QP (constants in ``c``): the outputs at
+  // (q, S nu), [v_e; v_r] for the integral z (velocity.py), nu* = Phi^# (w - Phi nu_0) + nu_0 with nu_0 = [0, 0,
+  // K_n (q_pref - q_arm)] (the free law, into nu_out), and into c.wanted nu* on Pr's target moved round the
+  // obstacles of ``detour`` (nu* + Phi^# [0; g delta + delta'], |delta| into ``moved``; nu* itself without).
+  // Returns decouple()'s status.
+  int velocity_law(VelocityQp& c, const double* q_in, const double* nu_in, const double* coords, const double* pos,
+                   const double* vel, const double* z, double* y, double* yd, double* jac, double* phi, double* acc,
+                   double* w_out, double* nu_out, double* sigma, int* damped_out, const Detour* detour,
+                   double* moved);
+
   void reduced_rnea(const double* q_in, const double* v_in, const double* u_in, double* tau_out);
 
   // H = S^T M(q) S (seed eq. 15)
@@ -186,6 +200,67 @@ struct LimitedQp {
   // u = u* + delta, tau = H u + (tau* - H u*) (effort rows clipped to their limits), |Phi_e delta|, |Phi_r delta|,
   // the largest violation of a soft or clearance row and how many clearance rows bind
   void finish(const double* x_in, double* u, double* tau, double* e, double* r, double* violation, int* binding);
+};
+
+// One axis of a base profile (AxisProfile of mobman/description/base_profile.py) as the velocity-level twist rows
+// use it: the command's range [v_lo, v_hi] and, with ``change``, the change over one period after a command v0,
+// [dec, acc] dt for v0 > 0, [acc_rev, dec_rev] dt for v0 < 0, [acc_rev, acc] dt at rest.
+struct TwistAxis {
+  double v_lo = -std::numeric_limits<double>::infinity(), v_hi = std::numeric_limits<double>::infinity();
+  bool change = false;
+  double dec = 0.0, acc = 0.0, acc_rev = 0.0, dec_rev = 0.0;
+};
+
+// LimitedVelocityLaw of mobman/control/velocity_qp.py around its QP solve (which stays with DAQP in Python): the
+// velocity law's constants (Robot::velocity_law), the bounds of the command-rate, command-position and twist rows
+// (mobman/control/rows/command_rates.py, command_positions.py, twist.py) at the state, whether the wanted command
+// meets them and the clearance rows given (within the tolerance), the QP's Hessian, rows and bounds when it does not,
+// and nu, its twist, the tasks' relaxation, the largest violation and the binding clearance rows from the QP's
+// delta = nu - nu*.  Row order, bounds and tolerance tests are those of the Python classes.  Methods in
+// kernels_law.cpp.
+struct VelocityQp {
+  int n = 0, nv = 0, dims = 0;
+  // the velocity law (mobman/control/velocity.py)
+  double k_e = 0.0, k_r = 0.0, f = 1.0, k_n = 0.0;  // K_e, K_r, f (PR_FEEDFORWARD), K_n [1/s]
+  double pr_gain = 0.0;                              // g of Pr's detour: f K_r + (1 - f) 2 K_r [1/s]
+  VectorXd preferred;                                // the arm posture held in the null space
+  std::vector<int> arm_coords;                       // coords entries of the arm joints
+  std::vector<double> weight_inv;                    // W^-1 row-major, empty for W = I
+  double eps = 0.0;                                  // damping threshold
+  bool redundant = false;
+  Eigen::Matrix2d twist_from_wheels = Eigen::Matrix2d::Zero();  // T: (v, omega) = T (w_r, w_l)
+  // the rows
+  std::vector<int> rate_rows, position_rows, position_coords;
+  VectorXd rate, position_lower, position_upper;    // (1 - m) nud_max; the narrowed limits (+-inf: no side)
+  double position_rate = 0.0;                        // k of the position barrier [1/s]
+  bool has_twist = false;                            // the twist rows of a base profile
+  TwistAxis axes[2];                                 // v, omega
+  double dt = 0.0, command_margin = 0.0;             // the rows' period [s] and eps [m/s or rad/s]
+  double tolerance = 1e-9;
+  VectorXd task_weights;                             // 2 W per output row
+  double input_term = 0.0;                           // 2 W_u
+  // work arrays and the state of the last call
+  int ns = 0, n_extra = 0;
+  VectorXd lo, hi, values, wanted, extra_now, extra_lower, w, u0, shift, du;
+  RowMatrixXd extra_matrix, phi, a;
+  VectorXd qp_lower, qp_upper;
+
+  // lo, hi and values of [rates; positions; twist] at coords after the twist command ``previous`` (v0, omega0)
+  void fill(const double* coords, const double* previous);
+
+  bool within() const;
+
+  // whether c.wanted meets every row and the clearance rows em nu >= el (m_extra of them); keeps the state for
+  // assemble and finish
+  bool free(const double* coords, const double* previous, const double* em, const double* el, int m_extra);
+
+  // the QP in delta = nu - nu*: Hessian Phi^T (2 W) Phi + 2 W_u I (into hessian, n x n row-major) and rows [rates;
+  // positions; twist; clearances] with their bounds (DAQP's +-1e30 for an absent side)
+  void assemble(const double* phi_in, int m, double* hessian);
+
+  // nu = nu* + delta, its twist T nu[:2], |Phi_e delta|, |Phi_r delta|, the largest violation of a row and how many
+  // clearance rows bind
+  void finish(const double* x_in, double* nu, double* twist, double* e, double* r, double* violation, int* binding);
 };
 
 }  // namespace mobman_kernels

@@ -1,6 +1,6 @@
-// The decoupling solve, Pr's detour (C3 of mobman/control/clearance.py), the whole-body law (Robot::whole_body) and
-// LimitedQp's methods: Eigen's dense solvers only; the kinematics and the torque come from the Robot methods of
-// kernels_plant.cpp.
+// The decoupling solve, Pr's detour (C3 of mobman/control/clearance.py), the whole-body law (Robot::whole_body),
+// LimitedQp's methods and the limited velocity law (Robot::velocity_law, VelocityQp's methods): Eigen's dense solvers
+// only; the kinematics and the torque come from the Robot methods of kernels_plant.cpp.
 
 #include "kernels.hpp"
 
@@ -248,6 +248,152 @@ void LimitedQp::finish(const double* x_in, double* u, double* tau, double* e, do
     const double value = a.row(i).dot(x);
     worst = std::max(worst, std::max(value - qp_upper[i], qp_lower[i] - value));
     if (i >= ne + ns && value - qp_lower[i] <= tolerance * std::max(1.0, std::abs(qp_lower[i]))) ++count;
+  }
+  *violation = worst;
+  *binding = count;
+}
+
+// LimitedVelocityLaw.compute up to its QP (kernels.hpp):
+//   v_e = yd_path + K_e (y_path - y_e),  e_r = y_e[:2] - y_r,
+//   v_r = f (v_e[:2] + K_r e_r) + (1 - f) (2 K_r e_r + K_r^2 z),
+//   nu* = Phi^# ([v_e; v_r] - Phi nu_0) + nu_0,  nu_0 = [0, 0, K_n (q_pref - q_arm)]
+// (the Python expressions' order of operations, so that they round alike), then Pr's detour.
+int Robot::velocity_law(VelocityQp& c, const double* q_in, const double* nu_in, const double* coords,
+                        const double* pos, const double* vel, const double* z, double* y, double* yd, double* jac,
+                        double* phi, double* acc, double* w_out, double* nu_out, double* sigma, int* damped_out,
+                        const Detour* detour, double* moved) {
+  const int d = c.dims, m = n_out, n_arm = n_nu - 2;
+  Eigen::Map<const VectorXd> nu(nu_in, n_nu);
+  law_v.noalias() = S * nu;
+  outputs(q_in, law_v.data(), y, yd, jac, phi, acc);
+  Eigen::Map<const RowMatrixXd> Phi(phi, m, n_nu);
+  Eigen::Map<VectorXd> w(w_out, m), u(nu_out, n_nu);
+  for (int i = 0; i < d; ++i) w[i] = vel[i] + c.k_e * (pos[i] - y[i]);
+  for (int i = 0; i < 2; ++i) {
+    const double e_r = y[i] - y[d + i];
+    w[d + i] = c.f * (w[i] + c.k_r * e_r) + (1.0 - c.f) * (2.0 * c.k_r * e_r + c.k_r * c.k_r * z[i]);
+  }
+  const double* wi = c.weight_inv.empty() ? nullptr : c.weight_inv.data();
+  bool damped = false;
+  int status;
+  if (c.redundant) {  // null_space_solve of mobman/control/whole_body.py
+    for (int k = 0; k < n_arm; ++k) c.u0[k] = c.k_n * (c.preferred[k] - coords[c.arm_coords[k]]);
+    c.w.noalias() = w - Phi.rightCols(n_arm) * c.u0;
+    status = decouple(Phi, c.w, wi, c.eps, u, *sigma, damped);
+    if (status == SOLVE_OK) u.tail(n_arm) += c.u0;
+  } else {
+    status = decouple(Phi, w, wi, c.eps, u, *sigma, damped);
+  }
+  *damped_out = damped ? 1 : 0;
+  *moved = 0.0;
+  if (status != SOLVE_OK) return status;
+  c.wanted = u;
+  if (detour) {  // LimitedVelocityLaw._detour: Pr's commanded velocity gains g delta + delta'
+    double delta[2], rate[2];
+    pr_detour(*detour, y[0], y[1], yd[0], yd[1], delta, rate);
+    *moved = std::hypot(delta[0], delta[1]);
+    if (*moved > 0.0) {
+      c.shift.setZero(m);
+      for (int i = 0; i < 2; ++i) c.shift[d + i] = c.pr_gain * delta[i] + rate[i];
+      double sigma_shift = 0.0;
+      bool damped_shift = false;
+      status = decouple(Phi, c.shift, wi, c.eps, c.du, sigma_shift, damped_shift);
+      if (status != SOLVE_OK) return status;
+      c.wanted += c.du;
+    }
+  }
+  return SOLVE_OK;
+}
+
+// lo, hi and values of [rates; positions; twist] at coords after the twist command ``previous``
+void VelocityQp::fill(const double* coords, const double* previous) {
+  int k = 0;
+  for (size_t i = 0; i < rate_rows.size(); ++i, ++k) lo[k] = -rate[i], hi[k] = rate[i], values[k] = wanted[rate_rows[i]];
+  for (size_t i = 0; i < position_rows.size(); ++i, ++k) {
+    const double now = coords[position_coords[i]];
+    lo[k] = position_rate * (position_lower[i] - now), hi[k] = position_rate * (position_upper[i] - now);
+    values[k] = wanted[position_rows[i]];
+  }
+  if (!has_twist) return;
+  const double inf = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 2; ++i, ++k) {  // TwistRows.bounds, velocity level
+    const TwistAxis& axis = axes[i];
+    const double v0 = previous[i];
+    double dv_lo = -inf, dv_hi = inf;
+    if (axis.change) {
+      if (v0 > 0.0)
+        dv_lo = axis.dec * dt, dv_hi = axis.acc * dt;
+      else if (v0 < 0.0)
+        dv_lo = axis.acc_rev * dt, dv_hi = axis.dec_rev * dt;
+      else
+        dv_lo = axis.acc_rev * dt, dv_hi = axis.acc * dt;
+    }
+    const double lower = std::max(axis.v_lo, v0 + dv_lo) + command_margin;
+    const double upper = std::min(axis.v_hi, v0 + dv_hi) - command_margin;
+    lo[k] = std::min(lower, upper), hi[k] = std::max(lower, upper);
+    values[k] = twist_from_wheels(i, 0) * wanted[0] + twist_from_wheels(i, 1) * wanted[1];
+  }
+}
+
+bool VelocityQp::within() const {
+  for (int k = 0; k < ns; ++k) {
+    const double v = values[k];
+    if (v >= lo[k] && v <= hi[k]) continue;
+    if (!(v <= hi[k] + tolerance * std::max(1.0, std::abs(hi[k])))) return false;
+    if (!(v >= lo[k] - tolerance * std::max(1.0, std::abs(lo[k])))) return false;
+  }
+  for (int k = 0; k < n_extra; ++k)
+    if (!(extra_now[k] >= extra_lower[k] - tolerance * std::max(1.0, std::abs(extra_lower[k])))) return false;
+  return true;
+}
+
+bool VelocityQp::free(const double* coords, const double* previous, const double* em, const double* el,
+                      int m_extra) {
+  n_extra = m_extra;
+  extra_matrix = Eigen::Map<const RowMatrixXd>(em, m_extra, n);
+  extra_lower = Eigen::Map<const VectorXd>(el, m_extra);
+  extra_now.noalias() = extra_matrix * wanted;
+  fill(coords, previous);
+  return within();
+}
+
+void VelocityQp::assemble(const double* phi_in, int m, double* hessian) {
+  phi = Eigen::Map<const RowMatrixXd>(phi_in, m, n);
+  Eigen::Map<RowMatrixXd> hm(hessian, n, n);
+  hm.noalias() = phi.transpose() * task_weights.asDiagonal() * phi;
+  hm.diagonal().array() += input_term;
+  const int rows = ns + n_extra;
+  a.setZero(rows, n);
+  qp_lower.resize(rows);
+  qp_upper.resize(rows);
+  auto finite = [](double b) { return std::min(std::max(b, -1e30), 1e30); };
+  int k = 0;
+  for (int r : rate_rows) a(k++, r) = 1.0;
+  for (int r : position_rows) a(k++, r) = 1.0;
+  if (has_twist)
+    for (int i = 0; i < 2; ++i, ++k) a(k, 0) = twist_from_wheels(i, 0), a(k, 1) = twist_from_wheels(i, 1);
+  for (int i = 0; i < ns; ++i) qp_lower[i] = finite(lo[i] - values[i]), qp_upper[i] = finite(hi[i] - values[i]);
+  for (int i = 0; i < n_extra; ++i) {
+    a.row(ns + i) = extra_matrix.row(i);
+    qp_lower[ns + i] = finite(extra_lower[i] - extra_now[i]), qp_upper[ns + i] = 1e30;
+  }
+}
+
+void VelocityQp::finish(const double* x_in, double* nu, double* twist, double* e, double* r, double* violation,
+                        int* binding) {
+  const Eigen::Map<const VectorXd> x(x_in, n);
+  Eigen::Map<VectorXd> nu_out(nu, n);
+  nu_out = wanted + x;
+  for (int i = 0; i < 2; ++i) twist[i] = twist_from_wheels(i, 0) * nu_out[0] + twist_from_wheels(i, 1) * nu_out[1];
+  *e = (phi.topRows(dims) * x).norm();
+  *r = (phi.bottomRows(phi.rows() - dims) * x).norm();
+  const int rows = ns + n_extra;
+  double worst = 0.0;
+  int count = 0;
+  for (int i = 0; i < rows; ++i) {
+    const double value = a.row(i).dot(x);
+    worst = std::max(worst, std::max(value - qp_upper[i], qp_lower[i] - value));
+    if (i >= ns && value - qp_lower[i] <= tolerance * std::max(1.0, std::abs(qp_lower[i]))) ++count;
   }
   *violation = worst;
   *binding = count;

@@ -9,10 +9,14 @@ The reference laws are the Python classes of :mod:`mobman.control`; a twin here 
 * :class:`NativeLimitedLaw`: :class:`mobman.control.constrained.LimitedWholeBodyController` on the rows of
   :func:`mobman.control.constrained.limit_rows` and the clearances: the unconstrained law on Pr's moved target
   in one call, the clearance rows in one call of the compiled distances, the rows' bounds, the test of u* and
-  the QP's assembly in one call; only DAQP's solve runs in Python, as in the reference.
+  the QP's assembly in one call; only DAQP's solve runs in Python, as in the reference;
+* :class:`mobman.backends.native.velocity_law.NativeLimitedVelocityLaw` (in its own module):
+  :class:`mobman.control.velocity_qp.LimitedVelocityLaw`, the velocity law, Pr's detour, the rows' test and the
+  QP's assembly in one call.
 
 :func:`compiled_law` picks the implementation of a run's law once, when the run is built. The twins are pinned
-to the references by ``tests/test_native.py`` and ``tests/test_native_distances.py``.
+to the references by ``tests/test_native.py``, ``tests/test_native_distances.py`` and
+``tests/test_native_velocity.py``.
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ from mobman.control.rows.efforts import EffortRows
 from mobman.control.rows.platform import PlatformRows
 from mobman.control.rows.positions import PositionRows
 from mobman.control.rows.rates import RateRows
+from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.outputs import OutputState
 from mobman.errors import InputError
@@ -164,6 +169,24 @@ def qp_constants(limited: LimitedInput, nv: int) -> dict[str, Any]:
     }
 
 
+def row_levels(
+    kept: dict[tuple[int, int], NDArray[np.int_]], n_hard: int, n_rows: int, n_last: int
+) -> NDArray[np.int_]:
+    """The :class:`~mobman.control.rows.base.Level` of each of ``n_rows`` rows: [n_hard HARD; SOFT; n_last SOFT_LAST].
+
+    Read-only, kept in ``kept`` per (n_rows, n_last) (at most 64 patterns).
+    """
+    levels = kept.get((n_rows, n_last))
+    if levels is None:
+        levels = np.full(n_rows, int(Level.SOFT))
+        levels[:n_hard] = int(Level.HARD)
+        levels[n_rows - n_last :] = int(Level.SOFT_LAST)
+        levels.flags.writeable = False
+        if len(kept) < 64:
+            kept[(n_rows, n_last)] = levels
+    return levels
+
+
 class CompiledQp:
     """:meth:`mobman.control.constrained.LimitedInput.apply` on the compiled kernels.
 
@@ -186,15 +209,7 @@ class CompiledQp:
 
     def _levels(self, n_rows: int, n_clearances: int) -> NDArray[np.int_]:
         """The level of each row of the QP, [efforts; rates, positions, platform; clearances] (kept per count)."""
-        levels = self._levels_of.get((n_rows, n_clearances))
-        if levels is None:
-            levels = np.full(n_rows, int(Level.SOFT))
-            levels[: self._n_effort] = int(Level.HARD)
-            levels[n_rows - n_clearances :] = int(Level.SOFT_LAST)
-            levels.flags.writeable = False
-            if len(self._levels_of) < 64:
-                self._levels_of[(n_rows, n_clearances)] = levels
-        return levels
+        return row_levels(self._levels_of, self._n_effort, n_rows, n_clearances)
 
     def apply(
         self, state: RowState, phi: FloatArray, clearances: ClearanceRows | None = None
@@ -262,8 +277,11 @@ def compiled_law(law: Law, backend: Backend = "auto") -> Law:
     if needed; fail if impossible), a whole-body law with "full" compensation becomes :class:`NativeWholeBodyLaw`
     and a limited law on the rows of :func:`mobman.control.constrained.limit_rows` (and the clearances)
     :class:`NativeLimitedLaw` (on the distances the law was given: the run builder chooses them for the same
-    ``backend``, :func:`mobman.backends.native.distances.distance_model`). Any other law (other
-    compensations, the velocity-level law, other rows), and every law with ``"python"``, is returned as it is.
+    ``backend``, :func:`mobman.backends.native.distances.distance_model`); a limited velocity law
+    (:class:`mobman.control.velocity_qp.LimitedVelocityLaw`) on command rates, positions, its twist rows and the
+    command clearances becomes :class:`mobman.backends.native.velocity_law.NativeLimitedVelocityLaw`. Any other law
+    (other compensations, the unconstrained velocity law, other rows), and every law with ``"python"``, is returned
+    as it is.
     """
     if isinstance(law, WholeBodyController) and law.compensation == "full":
         model = native_model(law.robot, law.dynamics.S, backend)
@@ -273,6 +291,13 @@ def compiled_law(law: Law, backend: Backend = "auto") -> Law:
         if model is None:
             return law
         return NativeLimitedLaw(law, model)
+    if isinstance(law, LimitedVelocityLaw):
+        from mobman.backends.native.velocity_law import NativeLimitedVelocityLaw, compilable  # it builds on _Twin
+
+        if not compilable(law):
+            return law
+        model = native_model(law.robot, law.law.dynamics.S, backend)
+        return law if model is None else NativeLimitedVelocityLaw(law, model)
     return law
 
 

@@ -20,7 +20,9 @@ what the Python code does in many:
   :meth:`NativeModel.whole_body_detoured` the same law on Pr's target moved round obstacles (C3 of
   :mod:`mobman.control.clearance`), as :class:`mobman.control.constrained.LimitedWholeBodyController` runs it.
 * :meth:`NativeModel.reduced_inertia`: H = S^T M S, for the limited law's QP, and
-  :meth:`NativeModel.limited_qp`: :meth:`mobman.control.constrained.LimitedInput.apply` around its QP solve.
+  :meth:`NativeModel.limited_qp`: :meth:`mobman.control.constrained.LimitedInput.apply` around its QP solve;
+* :meth:`NativeModel.velocity_qp`: :meth:`mobman.control.velocity_qp.LimitedVelocityLaw.compute` around its QP
+  solve (the velocity law, Pr's detour, the rows' test and the QP's assembly in one call).
 
 Each method is one call of the pybind11 extension module (``kernels.cpp``, class ``Robot``): numpy
 arrays go in as they are (converted only if they are not contiguous float64), the results come out as
@@ -33,7 +35,7 @@ and supports the model, else Python).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import ModuleType
 from typing import Any, Literal
 
@@ -316,6 +318,21 @@ class NativeModel:
             return self._kernels.LimitedQp(**constants)
         except ValueError as exc:
             raise InputError(f"the limited law cannot be set: {exc}") from None
+
+    def velocity_qp(self, constants: dict[str, Any]) -> tuple[Any, Callable[..., Any]]:
+        """The kernels' :meth:`mobman.control.velocity_qp.LimitedVelocityLaw.compute` around its QP solve.
+
+        (``VelocityQp`` for the constants of :func:`mobman.backends.native.velocity_law.velocity_qp_constants`, the
+        bound ``Robot.velocity_law`` that takes it); after :meth:`set_points` with [end effector, Pr].
+        """
+        try:
+            return self._kernels.VelocityQp(**constants), self._robot.velocity_law
+        except ValueError as exc:
+            raise InputError(f"the compiled velocity law cannot be set: {exc}") from None
+
+    def solve_error(self, status: int, sigma: float) -> MobmanError:
+        """The error for a nonzero ``SolveStatus`` of a law's call (:func:`decoupling_error`)."""
+        return decoupling_error(self._kernels, status, sigma)
 
     def reduced_inertia(self, q: FloatArray) -> FloatArray:
         """H = S^T M(q) S (:meth:`ReducedDynamics.reduced_inertia`), a new array."""

@@ -1,0 +1,191 @@
+"""The compiled twin of the velocity-level law under limits: each command in one call of the kernels.
+
+The reference is :class:`mobman.control.velocity_qp.LimitedVelocityLaw` (the velocity law of
+:mod:`mobman.control.velocity` and the QP of :class:`mobman.control.constrained.LimitedInput` on the rows of
+:mod:`mobman.control.rows.command_rates`, :mod:`~mobman.control.rows.command_positions`,
+:mod:`~mobman.control.rows.twist` and :mod:`~mobman.control.rows.command_clearances`).
+:class:`NativeLimitedVelocityLaw` computes, in one call of ``Robot.velocity_law`` (``kernels_law.cpp``):
+
+    y, Phi at (q, S nu);   w = [v_e; v_r] for the integral z;   nu* = Phi^#W (w - Phi nu_0) + nu_0
+    nu_w = nu* + Phi^#W [0; g delta + delta']       (Pr's detour, C3 of mobman.control.clearance; nu* without one)
+
+then the test of nu_w against the rows (-(1 - m) nud_max <= nu <= (1 - m) nud_max, k (q_min - q) <= nu <=
+k (q_max - q), the twist T nu[:2] inside the profile after the last command, the clearance rows J_d S nu >= lower)
+and, when a row breaks, the QP's Hessian Phi^T (2 W) Phi + 2 W_u I, rows and bounds in delta = nu - nu_w. Only
+DAQP's solve stays in Python (:func:`mobman.control.constrained.daqp_delta`, with the reference's levels and
+retries), and ``VelocityQp.finish`` gives nu = nu_w + delta, its twist and the relaxation. The clearance rows come
+from the reference's provider (:meth:`mobman.control.rows.command_clearances.CommandClearanceRows.rows`, on the
+compiled distances when the run built them).
+
+The state is the reference's: the arm_leads integral z (advanced by the reference law's
+:meth:`~mobman.control.velocity.VelocityCoordinationLaw.advance`) and the twist rows' last command
+(:meth:`~mobman.control.rows.twist.TwistRows.accept`). The twin is pinned to the reference by
+``tests/test_native_velocity.py``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mobman._types import FloatArray
+from mobman.backends.native.laws import _Twin, row_levels
+from mobman.backends.native.model import NativeModel
+from mobman.control.constrained import Relaxation, daqp_delta
+from mobman.control.rows.command_clearances import CommandClearanceRows
+from mobman.control.rows.command_positions import CommandPositionRows
+from mobman.control.rows.command_rates import CommandRateRows
+from mobman.control.rows.twist import COMMAND_MARGIN, TwistRows
+from mobman.control.velocity import VelocityCommand
+from mobman.control.velocity_qp import LimitedVelocityLaw
+from mobman.control.whole_body import PR_FEEDFORWARD
+from mobman.core.outputs import OutputState
+from mobman.description.base_profile import AxisProfile, BaseProfile
+from mobman.errors import InputError
+from mobman.paths import PathSample
+
+_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0)
+
+
+def compilable(law: LimitedVelocityLaw) -> bool:
+    """Whether the rows of ``law`` are those the compiled QP knows.
+
+    Command rates, command positions, then at most the twist rows of its profile and the command clearances.
+    """
+    rows = law.rows
+    if len(rows) < 2 or not isinstance(rows[0], CommandRateRows) or not isinstance(rows[1], CommandPositionRows):
+        return False
+    rest = list(rows[2:])
+    if law.twist is not None:
+        if not rest or rest[0] is not law.twist:
+            return False
+        rest.pop(0)
+    return not rest or (len(rest) == 1 and isinstance(rest[0], CommandClearanceRows))
+
+
+def _axis_row(axis: AxisProfile) -> list[float]:
+    """(v_lo, v_hi, change, dec, acc, acc_rev, dec_rev) of one axis (``kernels.hpp`` ``TwistAxis``)."""
+    v_lo, v_hi = axis.velocity_bounds()
+    if axis.max_acceleration is None:
+        return [v_lo, v_hi, 0.0, 0.0, 0.0, 0.0, 0.0]
+    assert axis.max_deceleration is not None and axis.max_acceleration_reverse is not None
+    assert axis.max_deceleration_reverse is not None  # AxisProfile fills them with max_acceleration
+    return [v_lo, v_hi, 1.0, axis.max_deceleration, axis.max_acceleration, axis.max_acceleration_reverse,
+            axis.max_deceleration_reverse]  # fmt: skip
+
+
+def velocity_qp_constants(law: LimitedVelocityLaw, nv: int) -> dict[str, Any]:
+    """The constants of the compiled law (``kernels.hpp`` ``VelocityQp``) from the reference ``law``."""
+    if not compilable(law):
+        raise InputError("the compiled velocity law takes command rates, positions, twist and clearance rows only")
+    free, rates, positions = law.law, law.rows[0], law.rows[1]
+    assert isinstance(rates, CommandRateRows) and isinstance(positions, CommandPositionRows)
+    g, o, i32 = free.gains, law.options, np.int32
+    twist: TwistRows | None = law.twist
+    profile: BaseProfile | None = law.profile
+    axes = None
+    if twist is not None and profile is not None:
+        axes = np.array([_axis_row(profile.linear), _axis_row(profile.angular)])
+    return {
+        "n": free.robot.n_nu,
+        "nv": int(nv),
+        "dims": free.dims,
+        "k_e": g.end_effector_per_s,
+        "k_r": g.reference_point_per_s,
+        "f": PR_FEEDFORWARD[free.coordination],
+        "k_n": g.posture_per_s,
+        "pr_gain": free.pr_error_gain_per_s,
+        "preferred_arm_q": free.preferred_arm_q,
+        "arm_coords": np.asarray(free.robot.arm_v_indices, dtype=i32),
+        "weight_inv": free.solver.weight_inv,
+        "eps": free.solver.damping_threshold,
+        "redundant": free.redundant,
+        "twist_from_wheels": np.ascontiguousarray(free.twist_from_wheels, dtype=float),
+        "rate_rows": rates.joints.astype(i32),
+        "rate": rates.rate,
+        "position_rows": positions.joints.astype(i32),
+        "position_coords": positions.coords.astype(i32),
+        "position_lower": positions.lower_m,
+        "position_upper": positions.upper_m,
+        "position_rate": positions.rate,
+        "twist_axes": axes,
+        "dt": free.dt_s if twist is None else twist.dt_s,
+        "command_margin": COMMAND_MARGIN,
+        "tolerance": o.tolerance,
+        "task_weights": law.qp.task_weights,
+        "input_term": 2.0 * o.input_weight,
+    }
+
+
+class NativeLimitedVelocityLaw(_Twin):
+    """:class:`mobman.control.velocity_qp.LimitedVelocityLaw` on the compiled kernels (module docstring).
+
+    Args:
+        reference: the law to compile: its rows must be command rates and positions, then at most its twist rows and
+            the command clearances (:func:`compilable`). Its constants are copied; its state (the arm_leads integral,
+            the twist rows' last command) stays in it.
+        model: the kernels on the law's robot and S; the law sets the model's output points (one law per model).
+
+    Attributes:
+        reference: the reference law.
+        robot, outputs, dims, dt_s: the reference's.
+    """
+
+    interface = "velocity"
+
+    def __init__(self, reference: LimitedVelocityLaw, model: NativeModel):
+        free = reference.law
+        if model.robot is not free.robot or not np.array_equal(model.S, free.dynamics.S):
+            raise InputError("the compiled model must be built on the law's robot and S")
+        constants = velocity_qp_constants(reference, model.nv)
+        model.set_points(free.outputs.point_placements())
+        self._qp, self._law = model.velocity_qp(constants)
+        self.reference = reference
+        self.robot, self.outputs, self.dims, self.dt_s = reference.robot, reference.outputs, reference.dims, free.dt_s
+        self.model = model
+        self._twist = reference.twist
+        clearances = [r for r in reference.rows if isinstance(r, CommandClearanceRows)]
+        self._clearances = clearances[0] if clearances else None
+        radius = reference.detour_radius_m
+        self._detour = model.detour(reference.obstacles, radius) if radius else None
+        self._no_rows: FloatArray = np.zeros((0, free.robot.n_nu))
+        self._no_lower: FloatArray = np.zeros(0)
+        self._rest = np.zeros(2)
+        self._levels_of: dict[tuple[int, int], NDArray[np.int_]] = {}
+
+    def reset(self) -> None:
+        """Start a run: the reference's state (its law's integral, its twist rows' last command)."""
+        self.reference.reset()
+
+    def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityCommand:
+        """:meth:`LimitedVelocityLaw.compute`, compiled."""
+        free_law, twist_rows = self.reference.law, self._twist
+        matrix, lower = (self._no_rows, self._no_lower) if self._clearances is None else self._clearances.rows(q, nu)
+        previous = self._rest if twist_rows is None else twist_rows.previous
+        status, sigma, result = self._law(
+            self._qp, q, nu, coords, target.position, target.velocity, free_law.pr_integral, previous, matrix, lower,
+            self._detour,
+        )  # fmt: skip
+        if status:
+            raise self.model.solve_error(status, sigma)
+        nu_free, twist_free, w, outs, damped, nu_cmd, twist, moved, problem = result
+        out = OutputState(*outs)
+        if problem is None:
+            relaxation = _FREE if not moved else Relaxation(True, 0.0, 0.0, 0.0, 0, moved)
+        else:
+            hessian, a, upper, lower_qp = problem
+            x = daqp_delta(hessian, a, upper, lower_qp, row_levels(self._levels_of, 0, len(a), len(lower)))
+            nu_cmd, twist, e, r, violation, binding = self._qp.finish(x)
+            relaxation = Relaxation(True, e, r, violation, binding, moved)
+        free = VelocityCommand(nu_free, twist_free, w, out, sigma, damped, 1.0, relaxation)
+        free_law.advance(free, not relaxation.limited)
+        if twist_rows is not None:
+            twist_rows.accept(twist)
+        if not relaxation.limited:
+            return free
+        return VelocityCommand(nu_cmd, twist, w, out, sigma, damped, 1.0, relaxation)
+
+
+__all__ = ["NativeLimitedVelocityLaw", "compilable", "velocity_qp_constants"]
