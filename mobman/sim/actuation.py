@@ -34,6 +34,8 @@ import numpy as np
 
 from mobman._types import FloatArray
 from mobman._validation import finite_float
+from mobman.backends.native.laws import compiled_law
+from mobman.backends.native.model import Backend
 from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitOptions
 from mobman.control.law import Law
@@ -331,6 +333,8 @@ def make_drive(
     limit_options: LimitOptions | None = None,
     distances: DistanceModel | None = None,
     clearance: ClearanceOptions | None = None,
+    *,
+    backend: Backend = "python",
 ) -> TorqueDrive | VelocityDrive:
     """The drive of ``options``: ``law`` itself in torque mode, the velocity interface on ``base``'s parts otherwise.
 
@@ -339,7 +343,8 @@ def make_drive(
     (:class:`mobman.control.velocity_qp.LimitedVelocityLaw`, with the QP's ``limit_options``, keeping the clearances of
     ``distances`` with the margins of ``clearance``), its servo gains come from the reduced inertia at ``coords0`` and
     its torques saturate at ``limits``' efforts (``limits`` is needed then; torque mode ignores it); with a base
-    profile the wheel commands pass an emulation of the base controller (:class:`BaseLimiter`).
+    profile the wheel commands pass an emulation of the base controller (:class:`BaseLimiter`). The velocity law runs as
+    ``backend`` says (:func:`mobman.backends.native.laws.compiled_law`: its compiled twin for "auto" and "native").
     """
     if options.mode == "torque":
         return TorqueDrive(law)
@@ -352,10 +357,10 @@ def make_drive(
     q0 = base.robot.configuration(coords0)
     efforts = limits.joints.arrays()[0]
     servo_options = options.servo or ServoOptions()
-    velocity_law = LimitedVelocityLaw(
+    velocity_law = cast(LimitedVelocityLaw, compiled_law(LimitedVelocityLaw(  # or its twin, of the same interface
         free, limits, profile=profile, options=_servo_margin(limit_options, servo_options), distances=distances,
         clearance=clearance, clearance_lag_s=DRIVE_LAG_PERIODS / servo_options.bandwidth_rad_s,
-    )  # fmt: skip
+    ), backend))  # fmt: skip
     servo = VelocityServo.from_dynamics(base.dynamics, q0, servo_options, efforts, dt_s)
     wheel_step = options.wheel_acceleration_m_s2 * command_dt / base.robot.drive.wheel_radius_m
     limiter = None if profile is None else BaseLimiter(profile, free.twist_from_wheels, command_dt)

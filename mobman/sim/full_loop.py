@@ -28,7 +28,8 @@ from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
 from mobman.control.law import Law
 from mobman.control.rows.twist import TwistRows
-from mobman.control.velocity import twist_from_wheels
+from mobman.control.velocity import VelocityCoordinationLaw, twist_from_wheels
+from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.control.whole_body import Compensation, Coordination, CoordinationGains, WholeBodyController
 from mobman.core.distances.model import DistanceModel
 from mobman.core.distances.options import DistanceOptions
@@ -40,7 +41,7 @@ from mobman.description.base_profile import BaseProfile
 from mobman.description.limits import RobotLimits, no_limits, urdf_limits
 from mobman.description.obstacles import World
 from mobman.paths import PathSource, checked_sample
-from mobman.sim.actuation import ActuationOptions, Drive, make_drive
+from mobman.sim.actuation import ActuationOptions, Drive, VelocityDrive, make_drive
 from mobman.sim.choices import START_CLEARANCE_MARGIN_M, LimitHandling, PlantKind
 from mobman.sim.faults import Faults, controller_robot, plant_robot, torque_limits
 from mobman.sim.logs import RowRecorder, named_log
@@ -179,13 +180,13 @@ def build_full(spec: RunSpec) -> Simulation:
         limits_of_drives = urdf_limits(robot)  # the velocity interface's drives always have the URDF's limits
     efforts = _effort_limits(robot, faults, limits_of_drives)
     drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s, law_spec.limit_options,
-                       distances, clearance)  # fmt: skip
+                       distances, clearance, backend=_law_backend(sim_plant, opts))  # fmt: skip
     sensor = Sensor(controller.robot, faults, sensing, opts.dt_s)
     estimated = not sensor.passthrough or spec.plant.kind != "exact"
     world = law_spec.world
     info = _full_info(
         robot, pr_platform, opts, spec.label, controller, sim_plant, law_spec.weight, dims, distances,
-        "python" if law is reference else "native", faults=faults, limits=limits,
+        _implementation(law, reference, drive), faults=faults, limits=limits,
         limit_handling=law_spec.limit_handling if limits else None, plant=spec.plant.kind, actuation=actuation,
         sensing=sensing, world=world, world_start_margin_m=None if world is None else START_CLEARANCE_MARGIN_M,
         clearance=clearance,
@@ -222,7 +223,7 @@ def _law_block(
         coordination=law_spec.coordination,
     )  # fmt: skip
     clearance = (law_spec.clearance or ClearanceOptions()) if law_spec.avoids else None
-    law_backend: Backend = "python" if sim_plant.backend == "python" else opts.backend
+    law_backend = _law_backend(sim_plant, opts)
     if spec.actuation.mode == "velocity":  # the velocity law (mobman.sim.actuation.make_drive) takes its parts
         distances = None
         if clearance is not None:
@@ -243,6 +244,18 @@ def _law_block(
     distances = reference.distances if isinstance(reference, LimitedWholeBodyController) else None
     law = compiled_law(reference, law_backend)  # the implementation, chosen once
     return controller, reference, law, clearance, distances
+
+
+def _law_backend(sim_plant: Plant, opts: SimulationOptions) -> Backend:
+    """Who computes the law and its distances: the options' backend, Python when the plant is."""
+    return "python" if sim_plant.backend == "python" else opts.backend
+
+
+def _implementation(law: Law, reference: Law, drive: Drive) -> str:
+    """Who computed the run's law, "python" or "native" (in velocity mode the drive's, chosen by make_drive)."""
+    if isinstance(drive, VelocityDrive):
+        return "python" if isinstance(drive.law, (LimitedVelocityLaw, VelocityCoordinationLaw)) else "native"
+    return "python" if law is reference else "native"
 
 
 def _limited_law(
