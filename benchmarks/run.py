@@ -8,15 +8,17 @@ Sections (JSON keys):
 
 * ``simulation``: simulated seconds per wall second of the paper case (paper
   mode, 1 kHz), the paper robot in full mode, TIAGo in full mode, and TIAGo
-  under its URDF limits (the limited law, figure8 path at 1 m/s) and TIAGo's
-  avoiding law (circle path at 0.3 m/s, one cylinder on the way); these runs
-  also provide the states for ``latency``.
+  under its URDF limits (the limited law, figure8 path at 1 m/s), through its
+  velocity interface (the limited velocity law, figure8 at 1 m/s, TIAGo's base
+  profile) and TIAGo's avoiding law (circle path at 0.3 m/s, one cylinder on the
+  way); these runs also provide the states for ``latency``.
 * ``latency``: median and p99 of one control-law call (state in, torques out)
   for the laws (paper mode in closed form and through Pinocchio, the paper
-  robot and TIAGo in full mode, TIAGo's limited law, TIAGo's avoiding law and,
-  at its states, the limited law without obstacle rows), and of the floor (the
+  robot and TIAGo in full mode, TIAGo's limited law, its velocity law
+  (``benchmarks/velocity_bench.py``), TIAGo's avoiding law and, at its states,
+  the limited law without obstacle rows), and of the floor (the
   raw Pinocchio calls a general law needs) at the same states, timed
-  interleaved in the same process. For the limited law also the median and
+  interleaved in the same process. For the limited laws also the median and
   p99 of the calls that solved the QP and of those that did not, and the
   share of QP calls; for the avoiding law the same split by whether the QP
   was solved or Pr's target was moved, and the distances' evaluation alone.
@@ -57,6 +59,7 @@ if str(HERE) not in sys.path:  # the sibling modules, also when this file is imp
 import bench_cases  # noqa: E402
 import mujoco_bench  # noqa: E402
 import plants_bench  # noqa: E402
+import velocity_bench  # noqa: E402
 
 SECTIONS = ("simulation", "latency", "mujoco", "plants", "reproduce", "memory")
 
@@ -167,6 +170,11 @@ def simulation_runs(settings: Settings) -> dict[str, tuple[str, float, Callable[
             settings.limited_duration_s,
             lambda d: bench_cases.run_limited("tiago", d, "python"),
         )
+    runs["tiago_velocity"] = (  # one backend only: the run gives the velocity law's states to both
+        f"TIAGo, figure8 1 m/s, velocity interface ({'native' if native else 'python'})",
+        settings.limited_duration_s,
+        velocity_bench.run_velocity,
+    )
     runs["tiago_avoiding"] = (  # one backend only: the run gives the avoiding law's states to both
         f"TIAGo, circle, avoiding law ({'native' if native else 'python'})",
         settings.avoiding_duration_s,
@@ -281,7 +289,8 @@ def latency_section(settings: Settings, logs: dict[str, Any]) -> dict[str, Any]:
     target was moved), and in ``stages`` the statistics of each of its parts timed alone at the same states.
     """
     section: dict[str, Any] = {"calls": settings.latency_calls, "warmup_calls": settings.warmup_calls}
-    for case in bench_cases.all_law_cases(logs, settings.latency_calls):
+    cases = bench_cases.all_law_cases(logs, settings.latency_calls)
+    for case in cases + velocity_bench.velocity_cases(logs, settings.latency_calls):
         t_law, t_floor = time_law_and_floor(case, settings.warmup_calls)
         law, floor = _stats_us(t_law), _stats_us(t_floor)
         entry: dict[str, Any] = {
