@@ -226,8 +226,8 @@ def test_a_velocity_run_matches_python(coordination, speed_m_s):
     assert np.array_equal(a["base_limited"], b["base_limited"])
 
 
-def test_the_row_state_of_a_velocity_law_needs_no_inertia(setup):
-    """The velocity-level rows take no inertia: the clearance provider's rows are (J_d S, lower) at (q, nu)."""
+def test_the_command_clearance_rows_are_those_the_bounds_use(setup):
+    """CommandClearanceRows.rows (what the twin passes to the kernels) are the rows bounds() gives at (q, nu)."""
     robot = setup.robot
     from mobman.backends.native.distances import distance_model
     from mobman.control.clearance import ClearanceOptions
