@@ -35,6 +35,8 @@ import numpy as np
 
 from mobman._types import FloatArray
 from mobman._validation import finite_float
+from mobman.backends.native.laws import compiled_law
+from mobman.backends.native.model import Backend
 from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitOptions
 from mobman.control.law import Law
@@ -354,6 +356,8 @@ def make_drive(
     limit_options: LimitOptions | None = None,
     distances: DistanceModel | None = None,
     clearance: ClearanceOptions | None = None,
+    *,
+    backend: Backend = "python",
 ) -> TorqueDrive | VelocityDrive:
     """The drive of ``options``: ``law`` itself in torque mode, the velocity interface on ``base``'s parts otherwise.
 
@@ -362,7 +366,8 @@ def make_drive(
     (:class:`mobman.control.velocity_qp.LimitedVelocityLaw`, with the QP's ``limit_options``, keeping the clearances of
     ``distances`` with the margins of ``clearance``), its servo gains come from the reduced inertia at ``coords0`` and
     its torques saturate at ``limits``' efforts (``limits`` is needed then; torque mode ignores it); with a base
-    profile the wheel commands pass an emulation of the base controller (:class:`BaseLimiter`).
+    profile the wheel commands pass an emulation of the base controller (:class:`BaseLimiter`). The velocity law runs as
+    ``backend`` says (:func:`mobman.backends.native.laws.compiled_law`: its compiled twin for "auto" and "native").
     """
     if options.mode == "torque":
         return TorqueDrive(law)
@@ -377,11 +382,10 @@ def make_drive(
     servo_options = options.servo_options()
     lag_s = DRIVE_LAG_PERIODS / servo_options.bandwidth_rad_s
     accelerations = _command_accelerations(base, q0, limits, options.drives, lag_s)
-    velocity_law = LimitedVelocityLaw(
+    velocity_law = cast(LimitedVelocityLaw, compiled_law(LimitedVelocityLaw(  # or its twin, of the same interface
         free, limits, profile=profile, options=_servo_margin(limit_options, servo_options), distances=distances,
-        clearance=clearance, clearance_lag_s=lag_s,
-        accelerations=accelerations,
-    )  # fmt: skip
+        clearance=clearance, clearance_lag_s=lag_s, accelerations=accelerations,
+    ), backend))  # fmt: skip
     inertia = None
     if options.drives is None:  # drives that know the arm's inertia, retuned at each command
         servo = VelocityServo.from_dynamics(base.dynamics, q0, servo_options, efforts, dt_s)
