@@ -219,13 +219,14 @@ def test_a_path_into_an_obstacle_relaxes_the_end_effector_and_stops_the_arm_at_t
 
 def test_the_velocity_interface_keeps_the_clearances_too():
     """TIAGo's circle past the cylinder through the velocity interface (exact plant): the platform swings round the
-    cylinder as the torque law's does (348.1 mm from it, 351.1 mm torque), the arm 56.6 mm from it (margin 50 mm;
-    33 mm if the rows did not count the drives' lag), every clearance above its margin; the end effector gives way
-    to the clearances in a few samples, and says so."""
+    cylinder as the torque law's does (351.2 mm from it, 351.1 mm torque), the arm 66.0 mm from it (margin 50 mm),
+    every clearance above its margin, and the end effector stays on its path (0.19 mm RMS after 2 s measured; 5 mm
+    asserted): the rows count the drives' lag and brake within the joints' command accelerations, wheels included."""
     world = load_world(CYLINDER_WORLD)
-    with pytest.warns(PathBlockedWarning):
-        res = run_named("tiago", "circle", "full", speed_m_s=0.3, limits="urdf", duration_s=10.0, world=world,
-                        actuation=ActuationOptions(mode="velocity"))  # fmt: skip
+    res = run_named("tiago", "circle", "full", speed_m_s=0.3, limits="urdf", duration_s=10.0, world=world,
+                    actuation=ActuationOptions(mode="velocity"))  # fmt: skip
+    late = res.t >= 2.0
+    assert np.sqrt(np.mean(np.sum((res["ee"] - res["ee_des"])[late] ** 2, axis=1))) < 5e-3
     check = clearance_check(res, world, every=1, influence_m=MEASURED_INFLUENCE_M)
     margin = ClearanceOptions().margin_m
     assert check.platform_m > margin and check.arm_m > margin

@@ -12,6 +12,7 @@ from mobman.control.velocity import VelocityCoordinationLaw, twist_from_wheels
 from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.core.dynamics import ReducedDynamics
 from mobman.description.base_profile import AxisProfile, BaseProfile, tiago_base_profile
+from mobman.description.drive_profile import tiago_drive_profile
 from mobman.description.limits import no_limits, urdf_limits
 from mobman.errors import InputError
 from mobman.sim.actuation import ActuationOptions, BaseLimiter
@@ -198,13 +199,14 @@ def test_the_drive_holds_each_command_and_applies_it_late(tiago_setup):
 
 @pytest.mark.parametrize("delay_ms", [0, 30])
 def test_tiago_at_100_hz_through_a_real_command_path_keeps_path_and_limits(delay_ms):
-    """TIAGo's figure-eight at 1 m/s on MuJoCo, the law at 100 Hz over 1 kHz drives, TIAGo's base profile, with
-    0 or 30 ms between the law and the drives: measured 0.51 and 2.26 mm RMS after 2 s over 8 s (6 s here: 0.5 and
-    2.3 mm), true rates at most 1.01 of their limits, positions at most 2 um past a limit; the emulated base
-    controller changes no command."""
+    """TIAGo's figure-eight at 1 m/s on MuJoCo with TIAGo's drives (armature, friction, one PI per joint), the law
+    at 100 Hz over 1 kHz drives, TIAGo's base profile, with 0 or 30 ms between the law and the drives: measured 0.64
+    and 2.38 mm RMS after 2 s over 6 s, true rates at most 1.014 of their limits, positions at most 75 um past a
+    limit; the emulated base controller changes no command. (Without the drive profile, on the model-based servo,
+    0.56 and 2.19 mm, but at 30 ms a wrist joint's true rate reaches 1.032 of its limit.)"""
     spec = named_spec("tiago", "figure8", duration_s=6.0, speed_m_s=1.0, plant="mujoco",
                       actuation=ActuationOptions(mode="velocity", base_profile=TIAGO, command_period=10,
-                                                 delay_periods=delay_ms))  # fmt: skip
+                                                 delay_periods=delay_ms, drives=tiago_drive_profile()))  # fmt: skip
     result = simulate(spec)
     limits = urdf_limits(spec.robot).joints.arrays()
     assert result["base_limited"].sum() == 0

@@ -124,7 +124,7 @@ class LimitedVelocityLaw:
             rows.append(self.twist)
         self.clearance = clearance or ClearanceOptions()
         if distances is not None:
-            rows.append(CommandClearanceRows(distances, law.dynamics.S, self.clearance, clearance_lag_s))
+            rows.append(CommandClearanceRows(distances, law.dynamics.S, self.clearance, clearance_lag_s, accelerations))
         rows.extend(extra_rows)
         self.obstacles = () if distances is None else distances.obstacles
         self.detour_radius_m = 0.0

@@ -381,7 +381,7 @@ def make_drive(
     efforts = limits.joints.arrays()[0]
     servo_options = options.servo_options()
     lag_s = DRIVE_LAG_PERIODS / servo_options.bandwidth_rad_s
-    accelerations = _command_accelerations(base, q0, limits, options.drives, lag_s)
+    accelerations = _command_accelerations(base, q0, limits, options, lag_s)
     velocity_law = cast(LimitedVelocityLaw, compiled_law(LimitedVelocityLaw(  # or its twin, of the same interface
         free, limits, profile=profile, options=_servo_margin(limit_options, servo_options), distances=distances,
         clearance=clearance, clearance_lag_s=lag_s, accelerations=accelerations,
@@ -401,13 +401,20 @@ def make_drive(
 
 
 def _command_accelerations(
-    base: WholeBodyController, q0: FloatArray, limits: RobotLimits, drives: DriveProfile | None, lag_s: float
+    base: WholeBodyController,
+    q0: FloatArray,
+    limits: RobotLimits,
+    options: ActuationOptions,
+    lag_s: float,
 ) -> FloatArray | None:
-    """Each arm joint's command acceleration limit: the drive profile's, else its drive's (``drive_accelerations``).
+    """Each joint's command acceleration limit [rad/s^2 or m/s^2]: the drive profile's, else its drive's.
 
-    The wheels have none here (the base profile's twist rows, or the wheels' slew limit, bound them). None when no
-    joint has one. ``lag_s``: the drives' lag [s].
+    Arm joints: ``drive_accelerations``. The wheels: their rim's acceleration limit over the wheel radius, the base
+    profile's largest (|v'| + b |omega'|, b the half track) or ``wheel_acceleration_m_s2``; the profile's twist rows
+    or the wheels' slew limit bound them already, so that their rows change nothing, but the braking curves count
+    them. None when no joint has one. ``lag_s``: the drives' lag [s].
     """
+    drives = options.drives
     robot = base.robot
     arrays = (drives or DriveProfile()).arrays(robot)
     weight = base.dynamics.inertia_and_bias(q0, np.zeros(robot.n_nu))[1]
@@ -416,7 +423,12 @@ def _command_accelerations(
                                   rate, lag_s)  # fmt: skip
     given = arrays.acceleration
     a = np.where(np.isfinite(given), given, derived)
-    a[:2] = math.inf
+    drive, profile = robot.drive, options.base_profile
+    rim = options.wheel_acceleration_m_s2
+    if profile is not None:
+        linear, angular = profile.linear.max_acceleration, profile.angular.max_acceleration
+        rim = (linear or math.inf) + drive.half_track_m * (angular or math.inf)
+    a[:2] = rim / drive.wheel_radius_m
     return a if np.isfinite(a).any() else None
 
 

@@ -9,6 +9,13 @@ makes d' >= -k (d - d_m) for a robot whose joints follow their commands at once 
 than exp(-k t) towards its margin. The drives follow a new command only after a lag, during which the pair goes on
 closing at its measured rate J_d S nu: T [s] (``lag_s``) counts that distance against the pair's headroom.
 
+With command acceleration limits a_j (:mod:`mobman.control.rows.command_accelerations`) a pair's closing cannot be
+stopped at once either: its rate J_d S nu changes by at most sum_j |(J_d S)_j| a_j per second. As for the joint
+positions (:mod:`mobman.control.rows.command_positions`) the barrier is then also a braking curve: with
+h = d + T J_d S nu - d_m > 0
+
+    J_d S nu_cmd >= -min(k h, sqrt(c h)),   c = sum_j |(J_d S)_j| a_j / 2
+
 k and d_m are those of the torque law's rows (C1 of :mod:`mobman.control.clearance`: ``barrier_rate`` for the
 footprint's pairs, ``arm_barrier_rate`` for the arm's, the margins of
 :class:`mobman.control.clearance.ClearanceOptions`). The rows give way last, and the law reports how many bind.
@@ -33,6 +40,8 @@ class CommandClearanceRows:
         s_matrix: S, (nv, n_nu).
         options: margins and barrier rates.
         lag_s: T, how long the drives take to follow a new command [s] (>= 0; 0: at once).
+        accelerations: the command acceleration limit a_j per joint of nu [rad/s^2 or m/s^2] (inf: none), for the
+            braking curves; None: none.
 
     Attributes:
         distances, options, lag_s: as given.
@@ -43,8 +52,16 @@ class CommandClearanceRows:
     level = Level.SOFT_LAST
     counts_binding = True
 
-    def __init__(self, distances: DistanceModel, s_matrix: FloatArray, options: ClearanceOptions, lag_s: float = 0.0):
+    def __init__(
+        self,
+        distances: DistanceModel,
+        s_matrix: FloatArray,
+        options: ClearanceOptions,
+        lag_s: float = 0.0,
+        accelerations: FloatArray | None = None,
+    ):
         self.distances, self.options, self.lag_s = distances, options, float(lag_s)
+        self._accelerations = None if accelerations is None else np.asarray(accelerations, dtype=float)
         self._s = np.asarray(s_matrix, dtype=float)
         self.last_matrix: FloatArray | None = None
 
@@ -61,7 +78,14 @@ class CommandClearanceRows:
         margin, two_k, _ = pair_constants(found.kinds, self.options)
         self.last_matrix = jac
         lag = self.lag_s * jac.dot(nu)  # how far each pair closes before the drives follow a new command
-        return jac, -0.5 * two_k * (np.asarray(found.distances_m) + lag - margin)
+        headroom = np.asarray(found.distances_m) + lag - margin
+        closing = 0.5 * two_k * headroom  # k h
+        if self._accelerations is not None:  # the braking curve sqrt(c h) where h > 0 (module docstring)
+            with np.errstate(invalid="ignore"):
+                c = 0.5 * np.abs(jac).dot(self._accelerations)  # inf where a joint without a limit moves the pair
+            braking = np.sqrt(np.where(np.isnan(c), np.inf, c) * np.maximum(headroom, 0.0))
+            closing = np.where(headroom > 0.0, np.minimum(closing, braking), closing)
+        return jac, -closing
 
     def bounds(self, state: RowState) -> Bounds:
         """J_d S nu* of each pair and its lower bound -k (d + T J_d S nu - d_m) (no upper bound)."""
