@@ -68,3 +68,59 @@ def test_bad_actuation_options_are_refused(kwargs):
 def test_an_unknown_plant_is_refused():
     with pytest.raises(InputError, match="plant must be one of"):
         _run(duration_s=0.01, plant="gazebo")  # type: ignore[arg-type]
+
+
+def test_the_base_controller_holds_a_command_until_its_timeout_then_stops_within_its_limits():
+    """TIAGo's profile (timeout 0.25 s, |v'| <= 1 m/s^2), period 10 ms: after the last command (v = 0.5 m/s) the
+    controller holds it for 25 periods, then commands the stop, 0.01 m/s less per period, and counts those."""
+    from mobman.description.base_profile import tiago_base_profile
+    from mobman.sim.actuation import BaseLimiter
+
+    limiter = BaseLimiter(tiago_base_profile(), np.eye(2), 0.01)
+    v = 0.0
+    while v < 0.5 - 1e-12:  # ramp up inside the profile (0.01 per period)
+        v = float(limiter.wheels(np.array([v + 0.01, 0.0]))[0])
+    held = [limiter.idle() for _ in range(25)]
+    assert all(h is None for h in held) and limiter.stopped == 0
+    after = [float(limiter.idle()[0]) for _ in range(60)]
+    np.testing.assert_allclose(after[:3], [0.49, 0.48, 0.47], atol=1e-12)
+    assert after[-1] == 0.0 and limiter.stopped == 60 and limiter.changed == 0
+    limiter.wheels(np.array([0.0, 0.0]))  # a command arrives: the age starts again
+    assert limiter.idle() is None
+
+
+def test_a_lost_command_path_stops_the_base_after_its_timeout_and_the_law_takes_up_again():
+    """TIAGo's figure-eight at 1 m/s through its base profile, 100 Hz, commands lost from 3 s for 2 s: the base
+    controller holds the last command 0.25 s (to 3.25 s), then stops the base within its 1 m/s^2; when commands are
+    back the law steps from what the drives had, and the limiter changes none of its commands."""
+    from mobman.description.base_profile import tiago_base_profile
+    from mobman.sim.faults import Faults
+    from mobman.sim.simulation import simulate
+    from mobman.studies.scenarios import named_spec
+
+    actuation = ActuationOptions(mode="velocity", base_profile=tiago_base_profile(), command_period=10)
+    spec = named_spec("tiago", "figure8", speed_m_s=1.0, duration_s=6.0, actuation=actuation)
+    result = simulate(spec.replace(faults=Faults(command_loss_start_s=3.0, command_loss_s=2.0)))
+    stopped = result["base_stopped"].astype(bool)
+    assert result.t[stopped].min() == pytest.approx(3.25, abs=1e-9) and result.t[stopped].max() < 5.0
+    during = (result.t > 3.8) & (result.t < 5.0)
+    assert np.abs(result["v_p0"][during]).max() < 1e-3  # stopped (0.40 m/s at 3.25 s, 1 m/s^2)
+    assert result["base_limited"].sum() == 0
+    assert "no command reaches the drives for 2 s from t = 3 s" in result.info.faults.describe()
+    with pytest.raises(InputError, match="a lost command path .* velocity interface"):
+        spec.replace(faults=Faults(command_loss_start_s=3.0, command_loss_s=2.0), actuation=ActuationOptions())
+    with pytest.raises(InputError, match="command_loss_s needs command_loss_start_s"):
+        Faults(command_loss_s=1.0)
+
+
+def test_the_drives_start_holding_the_robots_weight():
+    """Through the velocity interface a robot asked to stay still stays still: its drives start with their integrals
+    holding S^T g(q0) (the torso's 188 N of weight included), so no joint sags at the start (exact plant)."""
+    from mobman.paths import CallbackPath
+    from mobman.sim.simulation import simulate
+    from mobman.studies.scenarios import named_spec
+
+    spec = named_spec("tiago", "circle", duration_s=0.2, actuation=ActuationOptions(mode="velocity"))
+    start, rest = spec.path.sample(0.0).position, np.zeros(3)
+    result = simulate(spec.replace(path=CallbackPath(lambda t: (start, rest, rest), dims=3)))
+    assert np.abs(result["nu"]).max() < 1e-6

@@ -14,6 +14,7 @@ from mobman.control.rows.command_rates import CommandRateRows
 from mobman.core.dynamics import ReducedDynamics
 from mobman.description.limits import urdf_limits
 from mobman.description.obstacles import CylinderObstacle, World
+from mobman.errors import InputError
 from mobman.sim.full_loop import clearance_model
 
 K = 20.0
@@ -86,3 +87,102 @@ def test_the_clearance_matrix_is_asked_after_the_bounds(tiago):
                                 ClearanceOptions())  # fmt: skip
     with pytest.raises(Exception, match="before their bounds"):
         rows.matrix(None)
+
+
+def test_a_joint_braking_on_its_curve_stops_at_its_limit_within_its_acceleration(tiago):
+    """With an acceleration limit a the upper bound is min(k h, sqrt(c h)), c = a / 2. A joint at 2 rad/s commanded at
+    its bound each period (dt = 1 ms, the commands also within a dt of the last) never passes its limit and never
+    changes its command by more than a dt; along sqrt(c h) the command falls at c / 2 = a / 4 (closed form: from
+    v0 on the curve, h(t) = (sqrt(h0) - sqrt(c) t / 2)^2)."""
+    from mobman.control.rows.command_accelerations import CommandAccelerationRows
+
+    limits = urdf_limits(tiago)
+    a = np.full(tiago.n_nu, 8.0)
+    rows = CommandPositionRows(tiago, limits, rate=K, margin=MARGIN, accelerations=a)
+    steps = CommandAccelerationRows(a, dt_s=1e-3)
+    j = tiago.nu_joint_names.index("arm_1_joint")
+    i = int(np.flatnonzero(rows.joints == j)[0])
+    coords = tiago.neutral_coordinates()
+    upper = rows.upper_m[i]
+    c = 4.0
+    h0 = 0.25  # on the curve: sqrt(c h0) = 1 rad/s, below k h0
+    coords[rows.coords[i]] = upper - h0
+    steps.accept(np.where(np.arange(tiago.n_nu) == j, 1.0, 0.0))
+    for n in range(1, 1001):
+        b = rows.bounds(_state(tiago, coords, np.zeros(tiago.n_nu)))
+        s = steps.bounds(_state(tiago, coords, np.zeros(tiago.n_nu)))
+        k_s = int(np.flatnonzero(steps.joints == j)[0])
+        cmd = min(b.upper[i], s.upper[k_s])
+        assert cmd >= s.lower[k_s] - 1e-12  # the position row never asks more braking than a dt allows
+        nu = np.zeros(tiago.n_nu)
+        nu[j] = cmd
+        steps.accept(nu)
+        coords = coords.copy()
+        coords[rows.coords[i]] += 1e-3 * cmd
+        if n == 200:  # on the curve: h(t) = (sqrt(h0) - sqrt(c) t / 2)^2, to the Euler step's O(dt)
+            expected = (math.sqrt(h0) - math.sqrt(c) * 0.2 / 2) ** 2
+            assert abs((upper - coords[rows.coords[i]]) - expected) < 2e-3
+    assert coords[rows.coords[i]] < upper
+
+
+def test_a_joint_beyond_a_limit_gets_a_row_that_can_be_met(tiago):
+    """Beyond the upper limit the push back k h may ask more than the lower braking curve allows; the bounds are
+    then swapped, never crossed (a crossed row makes the QP infeasible even when soft)."""
+    limits = urdf_limits(tiago)
+    rows = CommandPositionRows(tiago, limits, rate=K, margin=MARGIN, accelerations=np.full(tiago.n_nu, 0.7))
+    coords = tiago.neutral_coordinates()
+    coords[rows.coords] = rows.upper_m + 0.05  # every joint 5 cm or 50 mrad past its upper limit
+    b = rows.bounds(_state(tiago, coords, np.zeros(tiago.n_nu)))
+    assert (b.lower <= b.upper).all()
+    assert (b.upper < 0).all()  # every joint is sent back
+
+
+def test_command_acceleration_rows_step_from_the_last_command():
+    from mobman.control.rows.command_accelerations import CommandAccelerationRows
+
+    rows = CommandAccelerationRows([2.0, math.inf, 5.0], dt_s=0.01)
+    assert rows.joints.tolist() == [0, 2]
+    state = RowState(None, None, None, np.array([1.0, 2.0, 3.0]), None, None)
+    b = rows.bounds(state)
+    np.testing.assert_allclose(b.lower, [-0.02, -0.05], rtol=1e-15)
+    np.testing.assert_allclose(b.upper, [0.02, 0.05], rtol=1e-15)
+    rows.accept(np.array([0.5, 9.0, -1.0]))
+    b = rows.bounds(state)
+    np.testing.assert_allclose(b.lower, [0.48, -1.05], rtol=1e-15)
+    rows.reset()
+    assert rows.previous.tolist() == [0.0, 0.0, 0.0]
+    with pytest.raises(InputError, match="command accelerations must be > 0"):
+        CommandAccelerationRows([0.0, 1.0], dt_s=0.01)
+
+
+def test_drive_accelerations_keep_every_joints_share_of_its_free_effort():
+    """Two joints, M = [[2, 1], [1, 1]] (H0 plus armature): joint 0 alone at a_0 asks 2 a_0 of itself and a_0 of
+    joint 1. Free efforts 10 - 1 - 3 = 6 and 4 - 0 - 0 = 4: a_0 = 0.5 min(6 / 2, 4 / 1) = 1.5, a_1 = 0.5 min(6, 4) = 2;
+    the lag bound v_max / T_lag caps joint 1 at 1 / 0.4 = 2.5 (not binding) and joint 0 at 0.2 / 0.4 = 0.5."""
+    from mobman.control.rows.command_accelerations import drive_accelerations
+
+    a = drive_accelerations(np.array([[1.5, 1.0], [1.0, 0.5]]), np.array([0.5, 0.5]), np.array([10.0, 4.0]),
+                            np.array([1.0, 0.0]), np.array([-3.0, 0.0]), np.array([10.0, 1.0]), 0.4)  # fmt: skip
+    np.testing.assert_allclose(a, [1.5, 2.0], rtol=1e-15)
+    a = drive_accelerations(np.array([[1.5, 1.0], [1.0, 0.5]]), np.array([0.5, 0.5]), np.array([10.0, math.inf]),
+                            np.array([1.0, 0.0]), np.array([-3.0, 0.0]), np.array([0.2, math.inf]), 0.4)  # fmt: skip
+    np.testing.assert_allclose(a, [0.5, 3.0], rtol=1e-15)  # joint 1 without limits: joint 0's effort bounds it
+
+
+def test_clearance_rows_brake_within_the_joints_accelerations(tiago):
+    """With accelerations a_j the lower bound is -min(k h, sqrt(c h)), c = sum_j |(J_d S)_j| a_j / 2, per pair."""
+    world = World((CylinderObstacle((0.7, 0.0), 0.1, 0.5),))
+    options = ClearanceOptions()
+    distances = clearance_model(tiago, world, options)
+    s = ReducedDynamics(tiago, "full").S
+    a = np.full(tiago.n_nu, 3.0)
+    plain, braking = CommandClearanceRows(distances, s, options), CommandClearanceRows(distances, s, options, 0.0, a)
+    state = _state(tiago, tiago.neutral_coordinates(), np.zeros(tiago.n_nu))
+    b0, b1 = plain.bounds(state), braking.bounds(state)
+    found = distances.evaluate(state.q, np.zeros(tiago.nv))
+    torque = barrier_rows(found, s, state.nu, options)
+    c = 0.5 * np.abs(plain.matrix(state)).dot(a)
+    h = torque.headroom_m
+    np.testing.assert_allclose(b1.lower, np.where(h > 0, np.maximum(b0.lower, -np.sqrt(c * np.maximum(h, 0))),
+                                                  b0.lower), rtol=1e-12)  # fmt: skip
+    assert (b1.lower >= b0.lower).all()

@@ -255,6 +255,9 @@ class VelocityCoordinationLaw:
         """Zero the state: the arm_leads integral z of Pr's error [m s]."""
         self.pr_integral = np.zeros(2)
 
+    def resume(self, nu_cmd: FloatArray) -> None:
+        """Take up after lost commands (``nu_cmd``: the rates the drives last had): nothing to do, no row holds them."""
+
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityCommand:
         """The command at state (q, nu) for the path sample ``target``; then the arm_leads integral advances.
 

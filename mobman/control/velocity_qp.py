@@ -143,6 +143,17 @@ class LimitedVelocityLaw:
         if self.accelerations is not None:
             self.accelerations.reset()
 
+    def resume(self, nu_cmd: FloatArray) -> None:
+        """Take up after commands were lost: the rates the drives last had, ``nu_cmd``, as the last command sent.
+
+        The twist and acceleration rows then step from what the robot does, not from the law's lost commands (a law
+        reads them from the robot's controllers when it reconnects).
+        """
+        if self.twist is not None:
+            self.twist.accept(self.law.twist_from_wheels.dot(nu_cmd[:2]))
+        if self.accelerations is not None:
+            self.accelerations.accept(nu_cmd)
+
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityCommand:
         """The command at state (q, nu) for the path sample ``target`` (module docstring).
 

@@ -150,6 +150,8 @@ class VelocityControlOutput(NamedTuple):
         base_limited: whether the emulated base controller changed the law's twist (:class:`BaseLimiter`).
         fresh: whether the law computed a command at this period (False: the drives hold the last one, and
             ``outputs`` are those the law saw then).
+        base_stopped: whether the emulated base controller is stopping the base because its last command is older
+            than its timeout (:meth:`BaseLimiter.idle`).
     """
 
     tau: FloatArray
@@ -160,6 +162,7 @@ class VelocityControlOutput(NamedTuple):
     relaxation: Any = None
     base_limited: bool = False
     fresh: bool = True
+    base_stopped: bool = False
 
 
 class Drive(Protocol):
@@ -201,9 +204,11 @@ class BaseLimiter:
 
     The wheel rates (right, left) are turned into the twist (v, omega) = T (w_r, w_l), each axis goes through the
     profile's limiter (:meth:`mobman.description.base_profile.AxisProfile.limited`, on the last two commands it let
-    through), and the limited twist back into wheel rates. Commands arrive every control period, so the
-    controller's command timeout never fires here. :attr:`changed` counts the commands it changed by more than
-    :data:`LIMITER_TOLERANCE` (a law that keeps its twist inside the profile leaves it at 0).
+    through), and the limited twist back into wheel rates. :attr:`changed` counts the commands it changed by more
+    than :data:`LIMITER_TOLERANCE` (a law that keeps its twist inside the profile leaves it at 0). A period without a
+    new command (:meth:`idle`; commands lost on their way, :class:`mobman.sim.faults.Faults`) holds the last one until
+    it is older than the profile's ``cmd_vel_timeout``; then the controller commands a stop, through its limiter (the
+    base decelerates at its limits), and :attr:`stopped` counts those periods.
 
     Args:
         profile: the base controller's profile.
@@ -222,16 +227,36 @@ class BaseLimiter:
         self._history = [(0.0, 0.0), (0.0, 0.0)]  # the last two twists let through, the latest first
         self.changed = 0
         self.last_changed = False
+        self.stopped = 0
+        self._age_s = 0.0  # the age of the last command received
 
     def wheels(self, wheel_rates: FloatArray) -> FloatArray:
         """The wheel rates the controller sends to the drives for the law's ``wheel_rates`` [rad/s], (2,)."""
-        asked = self._t.dot(wheel_rates)
+        self._age_s = 0.0
+        wheels = self._limited(self._t.dot(wheel_rates))
+        self.changed += self.last_changed  # the law's commands only (not the stops of idle)
+        return wheels
+
+    def idle(self) -> FloatArray | None:
+        """One period without a new command: the wheel rates the controller sends now, or None while it holds.
+
+        It holds the last command while that is at most ``cmd_vel_timeout`` old (no timeout: always); after that it
+        commands the stop (0, 0) through its limiter.
+        """
+        self._age_s += self.dt_s
+        timeout = self.profile.cmd_vel_timeout_s
+        if timeout is None or self._age_s <= timeout * (1.0 + 1e-9):  # a sum of periods: not older by rounding
+            return None
+        self.stopped += 1
+        return self._limited(np.zeros(2))
+
+    def _limited(self, asked: FloatArray) -> FloatArray:
+        """The twist ``asked`` (v, omega) through the limiter, as wheel rates; the limiter's history advances."""
         (v0, w0), (v1, w1) = self._history
         v = self.profile.linear.limited(float(asked[0]), v0, v1, self.dt_s)
         w = self.profile.angular.limited(float(asked[1]), w0, w1, self.dt_s)
         self._history = [(v, w), (v0, w0)]
         self.last_changed = abs(v - asked[0]) > LIMITER_TOLERANCE or abs(w - asked[1]) > LIMITER_TOLERANCE
-        self.changed += self.last_changed
         return np.asarray(self._t_inv.dot((v, w)), dtype=float)
 
 
@@ -249,7 +274,10 @@ class VelocityDrive:
     when its command arrives (:meth:`_predicted`); the servo runs every period. With ``holding`` the drives start
     holding those torques (the robot's weight at its start posture, S^T g(q0): it stood still before the run). With
     ``inertia`` (H(q) of the law's state) the servo's gains are retuned by it at each command
-    (:meth:`mobman.control.servo.VelocityServo.retune`: a model-based joint velocity controller).
+    (:meth:`mobman.control.servo.VelocityServo.retune`: a model-based joint velocity controller). Where
+    ``command_lost(t)`` (t [s]) the law's command does not arrive: the drives hold the last one and the base
+    controller, at each command period, holds or stops (:meth:`BaseLimiter.idle`); when commands arrive again the law
+    resumes from the rates the drives last had (:meth:`mobman.control.velocity_qp.LimitedVelocityLaw.resume`).
     """
 
     mode = "velocity"
@@ -265,8 +293,10 @@ class VelocityDrive:
         delay_periods: int = 0,
         holding: FloatArray | None = None,
         inertia: Callable[[FloatArray], FloatArray] | None = None,
+        command_lost: Callable[[float], bool] | None = None,
     ):
         self.law = law
+        self.command_lost = command_lost
         self.holding = holding
         self.inertia = inertia
         self.servo = servo
@@ -283,6 +313,7 @@ class VelocityDrive:
         self._count = 0
         self._last: VelocityControlOutput | None = None
         self._sent: list[FloatArray] = []
+        self._lost = False
 
     def reset(self) -> None:
         """Start a run: reset the law, the servo and the base controller; the robot starts at rest."""
@@ -300,6 +331,20 @@ class VelocityDrive:
         """
         last = self._last
         fresh = last is None or self._count % self.command_period == 0
+        stopped = False
+        lost = self.command_lost
+        if fresh and last is not None and lost is not None and lost(self._count * self.servo.dt_s):
+            fresh = False  # the law's command is lost on its way: the drives hold, the base controller may stop
+            self._lost = True
+            wheels = None if self.base is None else self.base.idle()
+            if wheels is not None:
+                nu_cmd = last.nu_cmd.copy()
+                nu_cmd[:2] = wheels
+                last = self._last = last._replace(nu_cmd=nu_cmd, base_limited=False)
+                stopped = True
+        elif fresh and self._lost and last is not None:  # the path is back: the law takes up from what the drives had
+            self._lost = False
+            self.law.resume(last.nu_cmd)
         self._count += 1
         if fresh:
             last = self._command(q, nu, target, self._predicted(coords))
@@ -312,7 +357,7 @@ class VelocityDrive:
             self._sent.append(applied)
             applied = self._sent.pop(0) if len(self._sent) > self.delay_periods else self._sent[0]
         tau = self.servo.torque(applied, nu)
-        return last._replace(tau=tau, fresh=fresh, base_limited=last.base_limited and fresh)
+        return last._replace(tau=tau, fresh=fresh, base_limited=last.base_limited and fresh, base_stopped=stopped)
 
     def _predicted(self, coords: FloatArray) -> FloatArray:
         """``coords`` with each joint of nu moved on by the commands already sent but not yet applied.
@@ -358,6 +403,7 @@ def make_drive(
     clearance: ClearanceOptions | None = None,
     *,
     backend: Backend = "python",
+    command_lost: Callable[[float], bool] | None = None,
 ) -> TorqueDrive | VelocityDrive:
     """The drive of ``options``: ``law`` itself in torque mode, the velocity interface on ``base``'s parts otherwise.
 
@@ -397,7 +443,8 @@ def make_drive(
     limiter = None if profile is None else BaseLimiter(profile, free.twist_from_wheels, command_dt)
     weight = base.dynamics.inertia_and_bias(q0, np.zeros(base.robot.n_nu))[1]  # S^T g(q0): the robot at rest
     return VelocityDrive(velocity_law, servo, wheel_step, limiter, command_period=period,
-                         delay_periods=options.delay_periods, holding=weight, inertia=inertia)  # fmt: skip
+                         delay_periods=options.delay_periods, holding=weight, inertia=inertia,
+                         command_lost=command_lost)  # fmt: skip
 
 
 def _command_accelerations(

@@ -9,7 +9,11 @@ A :class:`Faults` value describes, for one run of the full-mode simulator,
   ``effort`` limit before it reaches the plant;
 * an unknown payload: a point mass ``payload_kg`` [kg] at the end-effector frame
   of the *plant*, which the controller's model does not have;
-* a wrong wheel radius: the controller's model uses r (1 + ``wheel_radius_error``).
+* a wrong wheel radius: the controller's model uses r (1 + ``wheel_radius_error``);
+* a lost command path (velocity interface): from ``command_loss_start_s`` [s] for ``command_loss_s`` [s] no command
+  of the law reaches the drives (a stalled law, a dropped connection). The arm's drives hold the last rate they
+  got, as a forward velocity controller does; the base controller stops the base once its last command is older
+  than its ``cmd_vel_timeout`` (:class:`mobman.sim.actuation.BaseLimiter`).
 
 The plant is always simulated with the true model; only the controller is fooled.
 """
@@ -39,8 +43,15 @@ class Faults:
     torque_saturation: bool = False
     payload_kg: float = 0.0
     wheel_radius_error: float = 0.0
+    command_loss_start_s: float | None = None
+    command_loss_s: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.command_loss_start_s is not None:
+            finite_float("command_loss_start_s", self.command_loss_start_s, nonnegative=True)
+        finite_float("command_loss_s", self.command_loss_s, nonnegative=True)
+        if self.command_loss_s > 0.0 and self.command_loss_start_s is None:
+            raise InputError("command_loss_s needs command_loss_start_s, when the commands stop arriving")
         finite_float("coordinate_noise", self.coordinate_noise, nonnegative=True)
         finite_float("rate_noise", self.rate_noise, nonnegative=True)
         finite_float("payload_kg", self.payload_kg, nonnegative=True)
@@ -49,6 +60,11 @@ class Faults:
             raise InputError(f"wheel_radius_error is a relative error and must lie in (-0.5, 0.5), got {err}")
         if not isinstance(self.seed, (int, np.integer)):
             raise InputError(f"seed must be an integer, got {self.seed!r}")
+
+    def command_lost(self, t_s: float) -> bool:
+        """Whether no command of the law reaches the drives at time ``t_s`` [s] (module docstring)."""
+        start = self.command_loss_start_s
+        return start is not None and start <= t_s < start + self.command_loss_s
 
     @property
     def noisy(self) -> bool:
@@ -66,6 +82,9 @@ class Faults:
             parts.append(f"unknown {self.payload_kg:g} kg payload at the end effector")
         if self.wheel_radius_error:
             parts.append(f"controller's wheel radius off by {100 * self.wheel_radius_error:+g} %")
+        if self.command_loss_s:
+            parts.append(f"no command reaches the drives for {self.command_loss_s:g} s from "
+                         f"t = {self.command_loss_start_s:g} s")  # fmt: skip
         return "; ".join(parts) or "nominal"
 
 

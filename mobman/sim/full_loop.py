@@ -181,7 +181,8 @@ def build_full(spec: RunSpec) -> Simulation:
         limits_of_drives = urdf_limits(robot)  # the velocity interface's drives always have the URDF's limits
     efforts = _effort_limits(robot, faults, limits_of_drives)
     drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s, law_spec.limit_options,
-                       distances, clearance, backend=_law_backend(sim_plant, opts))  # fmt: skip
+                       distances, clearance, backend=_law_backend(sim_plant, opts),
+                       command_lost=faults.command_lost if faults.command_loss_s else None)  # fmt: skip
     sensor = Sensor(controller.robot, faults, sensing, opts.dt_s)
     estimated = not sensor.passthrough or spec.plant.kind != "exact"
     world = law_spec.world
@@ -355,7 +356,7 @@ def _recorder(
     if estimated:
         columns.update({"pose_est": 3, "ee_est": dims, "twist": 3})
     if mode == "velocity":
-        columns.update({"nu_cmd": robot.n_nu, "base_limited": 1})
+        columns.update({"nu_cmd": robot.n_nu, "base_limited": 1, "base_stopped": 1})
     return RowRecorder(opts.n_logged, columns, functools.partial(_full_log, robot, plant.dynamics, dims))
 
 
@@ -431,7 +432,7 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
                 row += tuple(ctrl.relaxation)
             if estimated:
                 row += (seen_coords[:3], ctrl.outputs.y[:dims], plant.base_twist())
-            add_parts(row + (ctrl.nu_cmd, ctrl.base_limited) if velocity else row)  # type: ignore[union-attr]
+            add_parts(row + (ctrl.nu_cmd, ctrl.base_limited, ctrl.base_stopped) if velocity else row)  # type: ignore[union-attr]
         if k < n_steps:
             applied = tau
             if parts.delay_periods and not velocity:  # the actuators apply the torques of delay_periods ago
@@ -481,7 +482,7 @@ def _full_log(
         manipulability=np.sqrt(np.maximum(gram_det, 0.0)),
         sigma_min=raw["sigma_min"],
     )
-    kept = RELAXATION_COLUMNS + ("pose_est", "ee_est", "nu_cmd", "base_limited")
+    kept = RELAXATION_COLUMNS + ("pose_est", "ee_est", "nu_cmd", "base_limited", "base_stopped")
     log.update({name: raw[name].copy() for name in kept if name in raw})
     if "twist" in raw:
         log["slip"] = raw["twist"] - rolling

@@ -53,6 +53,8 @@ LOG_FIELDS: dict[str, str] = {
     "nu_cmd": "velocity interface: commanded wheel and arm joint rates [rad/s or m/s]",
     "base_limited": "velocity interface: 1 where the emulated base controller's limiter changed the law's twist "
     "(a base profile given), else 0",
+    "base_stopped": "velocity interface: 1 where the emulated base controller stopped the base, its last command "
+    "older than its cmd_vel_timeout (commands lost, Faults.command_loss_s), else 0",
 }
 
 

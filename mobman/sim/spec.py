@@ -272,6 +272,9 @@ def _check_full(spec: RunSpec) -> None:
         )
     if actuation.drives is not None:
         _check_drives(spec)
+    if spec.faults.command_loss_s and actuation.mode != "velocity":
+        raise InputError("a lost command path (command_loss_s) is a fault of the velocity interface: choose "
+                         "{actuation}", options={"actuation": "velocity"})  # fmt: skip
     if law.clearance is not None and not law.avoids:
         raise InputError("clearance applies to a run that avoids obstacles: give world= (and avoidance=True)")
     if law.avoids:

@@ -17,7 +17,9 @@ its barrier is also a braking curve: for h > 0
 (and the mirror for the lower limit). Along sqrt(c h) the command falls at c / 2 as the joint comes in, and along
 k h at k^2 h <= c where k h is the smaller (h <= c / k^2): the barrier never asks a joint to brake faster than
 a / 2, so the acceleration rows always leave it room (without this, a joint coming in fast asks for k |nu| of
-deceleration, beyond a, and the rows cannot all be met). Beyond a limit (h < 0) the row is k h as before.
+deceleration, beyond a, and the rows cannot all be met). Beyond a limit (h < 0) the row is k h as before, and where
+it asks for more than the other side's braking curve allows the two bounds are swapped (their interval is never
+empty: a row with lower > upper cannot be met even when it is soft).
 """
 
 from __future__ import annotations
@@ -82,4 +84,6 @@ class CommandPositionRows(MatrixRows):
             c = self.braking
             upper = np.where(up > 0.0, np.minimum(upper, np.sqrt(c * np.maximum(up, 0.0))), upper)
             lower = np.where(down > 0.0, np.maximum(lower, -np.sqrt(c * np.maximum(down, 0.0))), lower)
+            # a joint beyond one limit is pushed back faster than the braking curve of the other may allow
+            lower, upper = np.minimum(lower, upper), np.maximum(lower, upper)
         return Bounds(state.u_star[self._rows], lower, upper)
