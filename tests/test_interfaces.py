@@ -12,19 +12,23 @@ from mobman.errors import InputError
 from mobman.studies.interfaces import COMMAND_PERIOD, DELAY_PERIODS, interface_study, interface_table
 
 
-def test_both_interfaces_keep_tiagos_limits_on_the_circle():
-    """3 s of TIAGo's circle on MuJoCo: both interfaces follow the path (0.2 and 0.1 mm RMS after 2 s over 8 s,
-    measured), keep the joint rates within 2 % of their limits, and the velocity interface's commands pass the
-    emulated base controller unchanged."""
+def test_every_interface_keeps_tiagos_limits_on_the_circle():
+    """3 s of TIAGo's circle on MuJoCo: the three interfaces follow the path (0.2, 0.1 and 2.2 mm RMS after 2 s over
+    8 s measured, the last with odometry and noisy fixes), keep the joint rates within 2 % of their limits, the
+    velocity interface's commands pass the emulated base controller unchanged, and the limits leave the end
+    effector's command whole (but for 3 % of the samples with the fixes' jumps)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        torque, velocity = interface_study(["circle, 0.3 m/s"], duration_s=3.0)
-    assert (torque.interface, velocity.interface) == ("torque", "velocity")
-    for row in (torque, velocity):
-        assert row.completed and row.ee_rms_m < 1e-3 and row.rate_ratio <= 1.02 and row.effort_ratio <= 1.0 + 1e-9
-    assert torque.limiter_changes is None and velocity.limiter_changes == 0
-    table = interface_table([torque, velocity])
-    assert table.splitlines()[0].count("|") == table.splitlines()[2].count("|") == 9  # 8 columns, nothing split
+        rows = interface_study(["circle, 0.3 m/s"], duration_s=3.0)
+    assert [r.interface for r in rows] == ["torque", "velocity", "velocity, drives"]
+    for row in rows:
+        assert row.completed and row.rate_ratio <= 1.02 and row.effort_ratio <= 1.0 + 1e-9
+    # the fixes' jumps (2 mm at 10 Hz) ask the end effector for more than its accelerations allow now and then
+    assert rows[0].shortfall_share == rows[1].shortfall_share == 0.0 and rows[2].shortfall_share < 0.05
+    assert rows[0].ee_rms_m < 1e-3 and rows[1].ee_rms_m < 1e-3 and rows[2].ee_rms_m < 5e-3
+    assert rows[0].limiter_changes is None and rows[1].limiter_changes == rows[2].limiter_changes == 0
+    table = interface_table(rows)
+    assert table.splitlines()[0].count("|") == table.splitlines()[2].count("|") == 10  # 9 columns, nothing split
     assert (COMMAND_PERIOD, DELAY_PERIODS) == (10, 20)  # 100 Hz and 20 ms, as the command's help says
 
 
@@ -39,5 +43,5 @@ def test_the_command_writes_its_table(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(study, "SCENARIOS", {"circle, 0.3 m/s": ("circle", 0.3)})
     assert main(["interfaces", "--out", str(tmp_path), "--duration", "0.5", "--quiet"]) == 0
     rows = json.loads((tmp_path / "interfaces.json").read_text())
-    assert [r["interface"] for r in rows] == ["torque", "velocity"]
+    assert [r["interface"] for r in rows] == ["torque", "velocity", "velocity, drives"]
     assert "base controller's changes" in (tmp_path / "interfaces.md").read_text()

@@ -157,16 +157,17 @@ def test_command_acceleration_rows_step_from_the_last_command():
 
 def test_drive_accelerations_keep_every_joints_share_of_its_free_effort():
     """Two joints, M = [[2, 1], [1, 1]] (H0 plus armature): joint 0 alone at a_0 asks 2 a_0 of itself and a_0 of
-    joint 1. Free efforts 10 - 1 - 3 = 6 and 4 - 0 - 0 = 4: a_0 = 0.5 min(6 / 2, 4 / 1) = 1.5, a_1 = 0.5 min(6, 4) = 2;
-    the lag bound v_max / T_lag caps joint 1 at 1 / 0.4 = 2.5 (not binding) and joint 0 at 0.2 / 0.4 = 0.5."""
-    from mobman.control.rows.command_accelerations import drive_accelerations
+    joint 1. Free efforts 10 - 1 - 3 = 6 and 4 - 0 - 0 = 4: a_0 = s min(6 / 2, 4 / 1) = 3 s, a_1 = s min(6, 4) = 4 s
+    (s the share); the lag bound v_max / T_lag caps joint 0 at 0.2 / 0.4 = 0.5 when its rate limit is 0.2."""
+    from mobman.control.rows.command_accelerations import ACCELERATION_SHARE, drive_accelerations
 
+    s = ACCELERATION_SHARE
     a = drive_accelerations(np.array([[1.5, 1.0], [1.0, 0.5]]), np.array([0.5, 0.5]), np.array([10.0, 4.0]),
-                            np.array([1.0, 0.0]), np.array([-3.0, 0.0]), np.array([10.0, 1.0]), 0.4)  # fmt: skip
-    np.testing.assert_allclose(a, [1.5, 2.0], rtol=1e-15)
+                            np.array([1.0, 0.0]), np.array([-3.0, 0.0]), np.array([10.0, 10.0]), 0.4)  # fmt: skip
+    np.testing.assert_allclose(a, [3.0 * s, 4.0 * s], rtol=1e-15)
     a = drive_accelerations(np.array([[1.5, 1.0], [1.0, 0.5]]), np.array([0.5, 0.5]), np.array([10.0, math.inf]),
                             np.array([1.0, 0.0]), np.array([-3.0, 0.0]), np.array([0.2, math.inf]), 0.4)  # fmt: skip
-    np.testing.assert_allclose(a, [0.5, 3.0], rtol=1e-15)  # joint 1 without limits: joint 0's effort bounds it
+    np.testing.assert_allclose(a, [0.5, 6.0 * s], rtol=1e-15)  # joint 1 without limits: joint 0's effort bounds it
 
 
 def test_clearance_rows_brake_within_the_joints_accelerations(tiago):

@@ -13,8 +13,8 @@
 # They are a parameter (DriveProfile.scaled): docs/velocity_interface.md measures the runs with them scaled.
 #
 # Acceleration: none given here, so each joint's command acceleration limit is derived from its drive
-# (mobman.control.rows.command_accelerations.drive_accelerations): half of what its effort limit, less its Coulomb
-# friction and its weight at the start posture, gives its own inertia plus its armature.
+# (mobman.control.rows.command_accelerations.drive_accelerations): a share of what each joint's effort limit, less
+# its Coulomb friction and its weight at the start posture, leaves for the inertia the motion asks of it.
 #
 # Velocity loop: a PI per joint at 40 rad/s, critically damped (mobman.control.servo); no public number either.
 # Units: kg m^2 (revolute), kg (prismatic), rad/s.

@@ -163,10 +163,21 @@ def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> Non
         _print_estimate(res, settle)
         # the velocity interface always keeps the URDF's rates and positions (its drives have the URDF's efforts)
         _print_limit_check(res, enforced=args.limits == "urdf" or args.actuation == "velocity")
+        from mobman.sim.metrics import path_shortfall
+
+        shortfall = path_shortfall(res, settle)
+        if shortfall is not None:
+            print(f"after {settle:g} s {shortfall.line()}")
         profile = res.info.actuation.base_profile if res.info is not None and res.info.actuation else None
         if profile is not None and "base_limited" in res.log:
             changed = int(res["base_limited"].sum())
-            print(f"base controller ({profile.source}): its limiter changed {changed} of {len(res)} logged commands")
+            stopped = res.log.get("base_stopped")
+            stops = "" if stopped is None or not stopped.any() else (
+                f"; it stopped the base, its commands older than {profile.cmd_vel_timeout_s:g} s, in "
+                f"{int(stopped.sum())} samples"
+            )  # fmt: skip
+            print(f"base controller ({profile.source}): its limiter changed {changed} of {len(res)} logged commands"
+                  f"{stops}")  # fmt: skip
 
 
 def _print_estimate(res: Any, settle: float) -> None:

@@ -235,6 +235,52 @@ def check_limits(result: SimulationResult, limits: RobotLimits) -> LimitCheck:
     )
 
 
+class PathShortfall(NamedTuple):
+    """How much of its path's command the limits took from the end effector (the limited laws' relaxation).
+
+    Attributes:
+        share: the share of the logged samples after the settling time whose end-effector command the law's QP
+            relaxed by more than :data:`SHORTFALL_TOLERANCE` [1].
+        largest: the largest relaxation over those samples, |Phi_e (u - u*)| [m/s^2] (torque interface) or
+            [m/s] (velocity interface).
+        unit: "m/s^2" or "m/s".
+    """
+
+    share: float
+    largest: float
+    unit: str
+
+    def line(self) -> str:
+        """One sentence: how often and by how much the limits held the end effector short of its path's command."""
+        if self.share == 0.0:
+            return f"the limits left the end effector's command whole (to {SHORTFALL_TOLERANCE:g} {self.unit})"
+        return (
+            f"the limits held the end effector short of its command in {100 * self.share:.1f} % of the samples, by "
+            f"up to {self.largest:.3g} {self.unit}"
+        )
+
+
+#: A relaxation of the end effector's command counts above this [m/s^2 or m/s]: 1 mm/s (or mm/s^2), what a
+#: localization fix's jump of a few millimetres asks of the end effector for a moment.
+SHORTFALL_TOLERANCE = 1e-3
+
+
+def path_shortfall(result: SimulationResult, settle_s: float) -> PathShortfall | None:
+    """:class:`PathShortfall` of a limited full-mode run after ``settle_s`` [s]; None for a law without limits."""
+    if "ee_relaxation_m_s2" not in result.log:
+        return None
+    late = result.t >= settle_s
+    relax = np.asarray(result["ee_relaxation_m_s2"], dtype=float)[late]
+    velocity = (
+        result.info is not None and result.info.actuation is not None and result.info.actuation.mode == "velocity"
+    )
+    unit = "m/s" if velocity else "m/s^2"
+    if not len(relax):
+        return PathShortfall(0.0, 0.0, unit)
+    over = relax > SHORTFALL_TOLERANCE
+    return PathShortfall(float(over.mean()), float(relax.max()), unit)
+
+
 class ClearanceCheck(NamedTuple):
     """The closest approaches of a logged run to its obstacles and to itself.
 

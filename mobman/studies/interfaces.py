@@ -6,12 +6,17 @@ TIAGo on MuJoCo's plant, its URDF limits and its base controller's profile
 * ``torque``: the limited whole-body law at 1 kHz (the QP with the profile's twist rows);
 * ``velocity``: the limited velocity law at the command rate and with the delay of a real command path
   (:data:`COMMAND_PERIOD` control periods between commands, :data:`DELAY_PERIODS` periods of delay), through an
-  emulation of the base controller.
+  emulation of the base controller, on drives that know the arm's inertia (the model-based servo);
+* ``velocity, drives``: the same on drives like a real robot's (TIAGo's drive profile,
+  :func:`mobman.description.drive_profile.tiago_drive_profile`: armature, friction, one PI per joint), with the
+  platform's pose from wheel odometry corrected by localization fixes (:data:`FIXES`).
 
 Each row says how well the path was followed (the true end effector's RMS error after :data:`SETTLE_S`) and how
 close the robot came to its limits: the largest joint rate and effort over their URDF limits, P0's speed range
 against the profile's [min_velocity, max_velocity], its largest acceleration against max_acceleration, and how many
-commands the emulated base controller changed (velocity interface).
+commands the emulated base controller changed (velocity interface), and in how many samples after
+:data:`SETTLE_S` the limits held the end effector short of its command (:func:`mobman.sim.metrics.path_shortfall`:
+where that share is large, the path is not feasible under the limits).
 """
 
 from __future__ import annotations
@@ -24,12 +29,14 @@ from typing import Any
 import numpy as np
 
 from mobman.description.base_profile import tiago_base_profile
+from mobman.description.drive_profile import tiago_drive_profile
 from mobman.description.limits import urdf_limits
 from mobman.errors import InputError
 from mobman.sim.actuation import ActuationOptions
-from mobman.sim.metrics import format_value, markdown_table
+from mobman.sim.metrics import format_value, markdown_table, path_shortfall
 from mobman.sim.results import SimulationResult
 from mobman.sim.runner import completed_or_partial
+from mobman.sim.sensing import SensingOptions
 from mobman.sim.simulation import simulate
 from mobman.studies.scenarios import named_spec
 
@@ -38,8 +45,12 @@ SCENARIOS: dict[str, tuple[str, float]] = {
     "circle, 0.3 m/s": ("circle", 0.3),
     "online, 0.5 m/s": ("online", 0.5),
     "figure-eight, 1 m/s": ("figure8", 1.0),
+    "wiggle, 0.3 m/s": ("wiggle", 0.3),
 }
-INTERFACES: tuple[str, ...] = ("torque", "velocity")
+INTERFACES: tuple[str, ...] = ("torque", "velocity", "velocity, drives")
+#: The localization of ``velocity, drives``: fixes at 10 Hz with 2 mm and 2 mrad of noise over wheel odometry.
+FIXES = SensingOptions(odometry=True, localization_rate_hz=10.0, localization_noise_m=0.002,
+                       localization_noise_rad=0.002)  # fmt: skip
 #: The velocity law's command period [control periods]: 100 Hz over the 1 kHz drives.
 COMMAND_PERIOD = 10
 #: The velocity interface's command path delay [control periods]: 20 ms at 1 kHz.
@@ -62,6 +73,7 @@ class InterfaceRow:
     acceleration_max_m_s2: float
     limiter_changes: int | None
     completed: bool
+    shortfall_share: float = 0.0
 
     def as_dict(self) -> dict[str, Any]:
         """The row's fields by name, as a dict (units as the attributes)."""
@@ -74,13 +86,16 @@ def run_interface(scenario: str, interface: str, *, duration_s: float = 8.0, pla
         raise InputError(f"choose a scenario of {tuple(SCENARIOS)} and an interface of {INTERFACES}")
     path, speed = SCENARIOS[scenario]
     profile = tiago_base_profile()
+    sensing = None
     if interface == "torque":
         actuation = ActuationOptions(base_profile=profile)
     else:
+        drives = tiago_drive_profile() if interface == "velocity, drives" else None
         actuation = ActuationOptions(mode="velocity", base_profile=profile, command_period=COMMAND_PERIOD,
-                                     delay_periods=DELAY_PERIODS)  # fmt: skip
+                                     delay_periods=DELAY_PERIODS, drives=drives)  # fmt: skip
+        sensing = FIXES if drives is not None else None
     spec = named_spec("tiago", path, duration_s=duration_s, speed_m_s=speed, limits="urdf", plant=plant,  # type: ignore[arg-type]
-                      actuation=actuation)  # fmt: skip
+                      actuation=actuation, sensing=sensing)  # fmt: skip
     return simulate(spec)
 
 
@@ -93,6 +108,7 @@ def interface_row(scenario: str, interface: str, result: SimulationResult) -> In
     v = result["v_p0"]
     acceleration = np.abs(np.diff(v) / np.diff(result.t)) if len(v) > 1 else np.zeros(1)
     limited = result.log.get("base_limited")
+    shortfall = path_shortfall(result, SETTLE_S)
     return InterfaceRow(
         scenario=scenario,
         interface=interface,
@@ -104,6 +120,7 @@ def interface_row(scenario: str, interface: str, result: SimulationResult) -> In
         acceleration_max_m_s2=float(acceleration.max()),
         limiter_changes=None if limited is None else int(limited.sum()),
         completed=result.completed,
+        shortfall_share=0.0 if shortfall is None else shortfall.share,
     )
 
 
@@ -138,7 +155,7 @@ def interface_table(rows: Sequence[InterfaceRow]) -> str:
     header = ("scenario", "interface", "EE RMS after 2 s [mm]", "max rate / limit", "max effort / limit",
               f"P0 speed [m/s] (profile {v_lo:g} to {v_hi:g})",
               f"max P0 acceleration [m/s^2] (profile {profile.max_acceleration:g})",
-              "base controller's changes")  # fmt: skip
+              "base controller's changes", "EE short of its command after 2 s [% of samples]")  # fmt: skip
     lines = [
         [
             r.scenario,
@@ -149,6 +166,7 @@ def interface_table(rows: Sequence[InterfaceRow]) -> str:
             f"{r.v_min_m_s:.3f} to {r.v_max_m_s:.3f}",
             f"{r.acceleration_max_m_s2:.3f}",
             "-" if r.limiter_changes is None else str(r.limiter_changes),
+            f"{100 * r.shortfall_share:.1f}",
         ]  # fmt: skip
         for r in rows
     ]

@@ -35,8 +35,10 @@ from mobman._types import FloatArray
 from mobman.control.rows.base import Bounds, Level, MatrixRows, RowState, selector
 from mobman.errors import InputError
 
-#: s of :func:`drive_accelerations`: the share of a drive's free effort a command change may ask for [1].
-ACCELERATION_SHARE = 0.5
+#: s of :func:`drive_accelerations`: the share of a drive's free effort a command change may ask for [1]. Measured on
+#: TIAGo's figure-eight at 1 m/s (MuJoCo, its drives, 100 Hz, 20 ms, odometry with fixes): the true rates reach 1.023
+#: of their limits with 0.5 and 1.004 with 0.35, for the same end-effector error (2.57 and 2.60 mm RMS).
+ACCELERATION_SHARE = 0.35
 
 
 def drive_accelerations(
