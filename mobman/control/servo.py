@@ -162,6 +162,15 @@ def _gain(name: str, value: ArrayLike, n: int | None) -> FloatArray:
     return arr
 
 
+def _diagonals(kv: FloatArray | None, ki: FloatArray | None) -> tuple[FloatArray, FloatArray] | None:
+    """(diag K_v, diag K_i) when both gains are given and diagonal (one loop per joint), else None."""
+    if kv is None or ki is None:
+        return None
+    if np.count_nonzero(kv - np.diag(np.diag(kv))) or np.count_nonzero(ki - np.diag(np.diag(ki))):
+        return None
+    return np.diag(kv).copy(), np.diag(ki).copy()
+
+
 class VelocityServo:
     """The PI velocity loop of the module docstring; pure maths, no plant.
 
@@ -296,15 +305,39 @@ class VelocityServo:
             e = finite_array("nu_cmd", nu_cmd, (n,)) - finite_array("nu", nu, (n,))
         ff = 0.0 if feedforward is None else finite_array("feedforward", feedforward, (n,))
         lim = self.effort_limits
-        ki_integral = self.ki @ self.integral
-        kv_e = self.kv @ e
+        diagonal = self._diagonal
+        if diagonal is not None:  # one loop per joint: the products are elementwise (a third of the time)
+            kv_d, ki_d = diagonal
+            ki_integral, kv_e = ki_d * self.integral, kv_d * e
+        else:
+            ki_integral, kv_e = self.ki @ self.integral, self.kv @ e
         before = kv_e + ki_integral + ff
         wound = ((before >= lim) & (e > 0.0)) | ((before <= -lim) & (e < 0.0))
         if wound.any():
             self.integral = np.where(wound, self.integral, self.integral + self.dt_s * e)
-            ki_integral = self.ki @ self.integral
+            ki_integral = ki_d * self.integral if diagonal is not None else self.ki @ self.integral
         else:
             self.integral = self.integral + self.dt_s * e
-            ki_integral = ki_integral + self.dt_s * (self.ki @ e)
+            ki_integral = ki_integral + self.dt_s * (ki_d * e if diagonal is not None else self.ki @ e)
         tau: FloatArray = np.minimum(np.maximum(kv_e + ki_integral + ff, -lim), lim)  # np.clip, 3 us faster
         return tau
+
+    @property
+    def kv(self) -> FloatArray:
+        """K_v, (n, n) [N m s/rad or N s/m]."""
+        return self._kv
+
+    @kv.setter
+    def kv(self, value: FloatArray) -> None:
+        self._kv = value
+        self._diagonal = _diagonals(value, getattr(self, "_ki", None))
+
+    @property
+    def ki(self) -> FloatArray:
+        """K_i, (n, n) [N m/rad or N/m]."""
+        return self._ki
+
+    @ki.setter
+    def ki(self, value: FloatArray) -> None:
+        self._ki = value
+        self._diagonal = _diagonals(getattr(self, "_kv", None), value)

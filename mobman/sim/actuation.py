@@ -352,6 +352,22 @@ class VelocityDrive:
             if self.inertia is not None:  # the model-based servo: its gains follow H(q) (VelocityServo.retune)
                 self.servo.retune(self.inertia(q))
         assert last is not None
+        return self._drive(last, nu, fresh, stopped)
+
+    def held(self, nu: FloatArray) -> VelocityControlOutput | None:
+        """This period's output when the law does not command in it (the drives hold), else None (call compute).
+
+        The same as :meth:`compute` for such a period, without its configuration and path sample: a loop asks this
+        first and builds those only when the law commands.
+        """
+        last = self._last
+        if last is None or self._count % self.command_period == 0:
+            return None
+        self._count += 1
+        return self._drive(last, nu, False, False)
+
+    def _drive(self, last: VelocityControlOutput, nu: FloatArray, fresh: bool, stopped: bool) -> VelocityControlOutput:
+        """The servo's torques for the command that reaches the drives this period (``delay_periods`` late)."""
         applied = last.nu_cmd
         if self.delay_periods:
             self._sent.append(applied)
