@@ -45,3 +45,20 @@ def test_the_command_writes_its_table(tmp_path, monkeypatch, capsys):
     rows = json.loads((tmp_path / "interfaces.json").read_text())
     assert [r["interface"] for r in rows] == ["torque", "velocity", "velocity, drives"]
     assert "base controller's changes" in (tmp_path / "interfaces.md").read_text()
+
+
+def test_the_latency_study_keeps_the_path_within_twice_its_error_without_delay():
+    """TIAGo's circle on its drives, 3 s runs: at 0, 10, 20 and 30 ms on the command path the end effector stays
+    within twice its error without delay (1.27 times at 30 ms over 8 s, measured), the true rates within 2 % of their
+    limits, and the base controller changes nothing."""
+    from mobman.studies.interfaces import DELAYS_MS, latency_study, latency_table
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        (row,) = latency_study(["circle, 0.3 m/s"], duration_s=3.0)
+    assert row.completed and len(row.ee_rms_m) == len(DELAYS_MS) == 4
+    assert max(row.ee_rms_m) <= 2.0 * row.ee_rms_m[0] and max(row.rate_ratio) <= 1.02
+    assert sum(row.limiter_changes) == 0
+    assert latency_table([row]).splitlines()[2].startswith("| circle, 0.3 m/s | ")
+    with pytest.raises(InputError, match="unknown scenario"):
+        latency_study(["square"])

@@ -75,11 +75,15 @@ def _sim_to_real(args: argparse.Namespace) -> int:
 
 def _interfaces(args: argparse.Namespace) -> int:
     from mobman.sim.mujoco.options import mujoco_module
-    from mobman.studies.interfaces import interface_study, interface_table
+    from mobman.studies.interfaces import interface_study, interface_table, latency_study, latency_table
 
     _check_positive(args, "duration")
     mujoco_module()  # a missing package is said before the first run
     out = _ensure_dir(args.out)
+    if args.latency:
+        delays = latency_study(duration_s=args.duration, progress=not args.quiet)
+        _write_study(out, "latency", latency_table(delays), delays)
+        return 0
     rows = interface_study(duration_s=args.duration, progress=not args.quiet)
     _write_study(out, "interfaces", interface_table(rows), rows)
     return 0
@@ -144,11 +148,16 @@ def _add_studies(sub: Any) -> None:
     ifaces = sub.add_parser(
         "interfaces",
         help="TIAGo on MuJoCo under its URDF limits and its base controller's profile, through torques (1 kHz) and "
-        "through velocities (100 Hz, 20 ms of delay), on the circle, the online path and the figure-eight: table",
+        "through velocities (100 Hz, 20 ms of delay; model-based drives, and TIAGo's drives with odometry and "
+        "localization fixes), on the circle, the online path, the figure-eight and the wiggle: table",
     )
     ifaces.add_argument("--out", required=True, help="output directory")
     ifaces.add_argument("--duration", type=float, default=8.0, help="simulated time per run [s]")
     ifaces.add_argument("--quiet", action="store_true", help="no progress lines")
+    ifaces.add_argument(
+        "--latency", action="store_true",
+        help="instead: the velocity interface on TIAGo's drives with 0, 10, 20 and 30 ms on the command path",
+    )  # fmt: skip
     ifaces.set_defaults(func=_interfaces)
     avoid = sub.add_parser(
         "avoidance",

@@ -80,20 +80,32 @@ class InterfaceRow:
         return asdict(self)
 
 
-def run_interface(scenario: str, interface: str, *, duration_s: float = 8.0, plant: str = "mujoco") -> SimulationResult:
-    """One scenario of :data:`SCENARIOS` through one of :data:`INTERFACES` (module docstring)."""
+def run_interface(
+    scenario: str,
+    interface: str,
+    *,
+    duration_s: float = 8.0,
+    plant: str = "mujoco",
+    delay_periods: int = DELAY_PERIODS,
+    sensing: SensingOptions | None = None,
+) -> SimulationResult:
+    """One scenario of :data:`SCENARIOS` through one of :data:`INTERFACES` (module docstring).
+
+    ``delay_periods`` (velocity interfaces): the command path's delay [control periods]; ``sensing``: replaces the
+    interface's (``velocity, drives``: :data:`FIXES`).
+    """
     if scenario not in SCENARIOS or interface not in INTERFACES:
         raise InputError(f"choose a scenario of {tuple(SCENARIOS)} and an interface of {INTERFACES}")
     path, speed = SCENARIOS[scenario]
     profile = tiago_base_profile()
-    sensing = None
     if interface == "torque":
         actuation = ActuationOptions(base_profile=profile)
     else:
         drives = tiago_drive_profile() if interface == "velocity, drives" else None
         actuation = ActuationOptions(mode="velocity", base_profile=profile, command_period=COMMAND_PERIOD,
-                                     delay_periods=DELAY_PERIODS, drives=drives)  # fmt: skip
-        sensing = FIXES if drives is not None else None
+                                     delay_periods=delay_periods, drives=drives)  # fmt: skip
+        if sensing is None:
+            sensing = FIXES if drives is not None else None
     spec = named_spec("tiago", path, duration_s=duration_s, speed_m_s=speed, limits="urdf", plant=plant,  # type: ignore[arg-type]
                       actuation=actuation, sensing=sensing)  # fmt: skip
     return simulate(spec)
@@ -170,4 +182,74 @@ def interface_table(rows: Sequence[InterfaceRow]) -> str:
         ]  # fmt: skip
         for r in rows
     ]
+    return markdown_table(header, lines)
+
+
+#: The delays of the latency study [ms]: a real command path's (ROS 2, the controller manager, the drives).
+DELAYS_MS: tuple[int, ...] = (0, 10, 20, 30)
+#: The scenarios of the latency study.
+LATENCY_SCENARIOS: tuple[str, ...] = ("circle, 0.3 m/s", "online, 0.5 m/s", "figure-eight, 1 m/s")
+
+
+@dataclass(frozen=True)
+class LatencyRow:
+    """One scenario through the velocity interface on TIAGo's drives at every delay of :data:`DELAYS_MS`.
+
+    Attributes:
+        scenario: the scenario's name.
+        ee_rms_m: the true end effector's RMS error after :data:`SETTLE_S`, per delay [m].
+        rate_ratio: the largest true joint rate over its URDF limit, per delay [1].
+        limiter_changes: the commands the emulated base controller changed, per delay.
+        completed: whether every run finished.
+    """
+
+    scenario: str
+    ee_rms_m: tuple[float, ...]
+    rate_ratio: tuple[float, ...]
+    limiter_changes: tuple[int, ...]
+    completed: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        """The row's fields by name, as a dict (units as the attributes)."""
+        return asdict(self)
+
+
+def latency_study(
+    scenarios: Sequence[str] = LATENCY_SCENARIOS, *, duration_s: float = 8.0, progress: bool = False
+) -> list[LatencyRow]:
+    """TIAGo on MuJoCo through ``velocity, drives`` with exact sensing, 100 Hz, at every delay of :data:`DELAYS_MS`.
+
+    The sensing is exact so that the delay's effect is not mixed with the localization's.
+    """
+    unknown = [s for s in scenarios if s not in SCENARIOS]
+    if unknown:
+        raise InputError(f"unknown scenario {unknown}; choose from {tuple(SCENARIOS)}")
+    rows = []
+    for scenario in scenarios:
+        runs = []
+        for delay_ms in DELAYS_MS:
+            if progress:
+                print(f"{scenario}: {delay_ms} ms", flush=True)
+            run = functools.partial(run_interface, scenario, "velocity, drives", duration_s=duration_s,
+                                    delay_periods=delay_ms, sensing=SensingOptions())  # fmt: skip
+            result, _ = completed_or_partial(run)  # 1 kHz: a period is 1 ms
+            if result is not None:
+                runs.append(interface_row(scenario, "velocity, drives", result))
+        rows.append(LatencyRow(
+            scenario, tuple(r.ee_rms_m for r in runs), tuple(r.rate_ratio for r in runs),
+            tuple(r.limiter_changes or 0 for r in runs), len(runs) == len(DELAYS_MS) and all(r.completed for r in runs),
+        ))  # fmt: skip
+    return rows
+
+
+def latency_table(rows: Sequence[LatencyRow]) -> str:
+    """A Markdown table: per scenario and delay the end effector's RMS error, and its ratio to no delay."""
+    header = ["scenario", *(f"{d} ms: EE RMS [mm] (x no delay)" for d in DELAYS_MS), "max rate / limit",
+              "base controller's changes"]  # fmt: skip
+    lines = []
+    for r in rows:
+        base = r.ee_rms_m[0] if r.ee_rms_m else float("nan")
+        cells = [f"{format_value(1e3 * e)} ({e / base:.2f})" for e in r.ee_rms_m]
+        lines.append([r.scenario + ("" if r.completed else " (stopped)"), *cells,
+                      f"{max(r.rate_ratio, default=float('nan')):.3f}", str(sum(r.limiter_changes))])  # fmt: skip
     return markdown_table(header, lines)
