@@ -397,15 +397,19 @@ py::tuple limited_finish(LimitedQp& c, const InArray& x) {
 }
 
 // VelocityQp from LimitedVelocityLaw's constants (mobman/backends/native/velocity_law.py says which is which);
-// twist_axes: None (no twist rows) or (2, 7) rows (v_lo, v_hi, change, dec, acc, acc_rev, dec_rev) for v and omega
+// position_braking: None (no braking curves) or c per position row; twist_axes: None (no twist rows) or (2, 7) rows
+// (v_lo, v_hi, change, dec, acc, acc_rev, dec_rev) for v and omega; hard: per row before the clearances, nonzero
+// for a HARD row
 VelocityQp make_velocity_qp(int n, int nv, int dims, double k_e, double k_r, double f, double k_n, double pr_gain,
                             const InArray& preferred, const IntArray& arm_coords,
                             const std::optional<InArray>& weight_inv, double eps, bool redundant,
                             const InArray& twist_from_wheels, const IntArray& rate_rows, const InArray& rate,
                             const IntArray& position_rows, const IntArray& position_coords,
                             const InArray& position_lower, const InArray& position_upper, double position_rate,
-                            const std::optional<InArray>& twist_axes, double dt, double command_margin,
-                            double tolerance, const InArray& task_weights, double input_term) {
+                            const std::optional<InArray>& position_braking, const IntArray& acceleration_rows,
+                            const InArray& acceleration_step, const std::optional<InArray>& twist_axes, double dt,
+                            double command_margin, double tolerance, const IntArray& hard,
+                            const InArray& task_weights, double input_term) {
   VelocityQp c;
   if (dims != 2 && dims != 3) throw std::invalid_argument("dims must be 2 or 3");
   if (n < 2) throw std::invalid_argument("n must count the two wheels");
@@ -430,6 +434,10 @@ VelocityQp make_velocity_qp(int n, int nv, int dims, double k_e, double k_r, dou
   c.position_lower = vector_of(position_lower, n_positions, "position_lower");
   c.position_upper = vector_of(position_upper, n_positions, "position_upper");
   c.position_rate = position_rate;
+  if (position_braking) c.position_braking = vector_of(*position_braking, n_positions, "position_braking");
+  c.acceleration_rows = index_list(acceleration_rows, n, "acceleration_rows");
+  c.acceleration_step =
+      vector_of(acceleration_step, static_cast<py::ssize_t>(c.acceleration_rows.size()), "acceleration_step");
   c.has_twist = twist_axes.has_value();
   if (c.has_twist) {
     const double* t = matrix(*twist_axes, 2, 7, "twist_axes");
@@ -441,7 +449,10 @@ VelocityQp make_velocity_qp(int n, int nv, int dims, double k_e, double k_r, dou
   }
   c.dt = dt, c.command_margin = command_margin, c.tolerance = tolerance, c.input_term = input_term;
   c.task_weights = vector_of(task_weights, m, "task_weights");
-  c.ns = static_cast<int>(c.rate_rows.size() + c.position_rows.size()) + (c.has_twist ? 2 : 0);
+  c.ns = static_cast<int>(c.rate_rows.size() + c.position_rows.size() + c.acceleration_rows.size()) +
+         (c.has_twist ? 2 : 0);
+  const int* h = entries(hard, c.ns, "hard");
+  c.hard.assign(h, h + c.ns);
   c.lo.resize(c.ns), c.hi.resize(c.ns), c.values.resize(c.ns);
   c.w.resize(m), c.shift.resize(m), c.u0.resize(n_arm), c.du.resize(n), c.wanted.resize(n);
   return c;
@@ -451,11 +462,12 @@ VelocityQp make_velocity_qp(int n, int nv, int dims, double k_e, double k_r, dou
 // (SolveStatus, sigma_min, result) with result None for a failed solve, else (nu*, T nu*[:2], [v_e; v_r], (y, y', J,
 // Phi, Phidot nu), damped, nu wanted, its twist, |delta|, qp): qp None when the wanted command meets every row,
 // else (Hessian, A, upper, lower) of the QP in delta.  previous: the twist rows' last command (v0, omega0);
-// clearance rows extra_matrix nu >= extra_lower, (k, n) and (k,).
+// last_command: the acceleration rows' last rate command (n); clearance rows extra_matrix nu >= extra_lower, (k, n)
+// and (k,).
 py::tuple velocity_law(Robot& r, VelocityQp& c, const InArray& q, const InArray& nu, const InArray& coords,
                        const InArray& position, const InArray& velocity, const InArray& pr_integral,
-                       const InArray& previous, const InArray& extra_matrix, const InArray& extra_lower,
-                       const Detour* detour) {
+                       const InArray& previous, const InArray& last_command, const InArray& extra_matrix,
+                       const InArray& extra_lower, const Detour* detour) {
   const int d = c.dims, m = d + 2, n = r.n_nu;
   if (c.n != n || c.nv != r.nv) throw std::invalid_argument("the VelocityQp is for another robot");
   if (r.n_out != m) throw std::invalid_argument("the output points must be [end effector (dims rows), Pr (2 rows)]");
@@ -466,6 +478,7 @@ py::tuple velocity_law(Robot& r, VelocityQp& c, const InArray& q, const InArray&
   const double* vel = entries(velocity, d, "velocity");
   const double* z = entries(pr_integral, 2, "pr_integral");
   const double* prev = entries(previous, 2, "previous");
+  const double* last = entries(last_command, n, "last_command");
   const py::ssize_t k = extra_lower.size();
   const double* em = entries(extra_matrix, k * n, "extra_matrix");
   OutArray nu_free = vector_out(n), w = vector_out(m), y = vector_out(m), yd = vector_out(m), acc = vector_out(m),
@@ -490,7 +503,7 @@ py::tuple velocity_law(Robot& r, VelocityQp& c, const InArray& q, const InArray&
     wanted = std::move(nu_w), twist_wanted = std::move(tw);
   }
   py::object qp = py::none();
-  if (!c.free(coords_in, prev, em, extra_lower.data(), static_cast<int>(k))) {
+  if (!c.free(coords_in, prev, last, em, extra_lower.data(), static_cast<int>(k))) {
     OutArray hessian = matrix_out(n, n);
     c.assemble(phi.data(), m, hessian.mutable_data());
     const py::ssize_t rows = c.a.rows();
@@ -559,8 +572,9 @@ PYBIND11_MODULE(_kernels, m) {
            arg("k_n"), arg("pr_gain"), arg("preferred_arm_q"), arg("arm_coords"), arg("weight_inv").none(true),
            arg("eps"), arg("redundant"), arg("twist_from_wheels"), arg("rate_rows"), arg("rate"),
            arg("position_rows"), arg("position_coords"), arg("position_lower"), arg("position_upper"),
-           arg("position_rate"), arg("twist_axes").none(true), arg("dt"), arg("command_margin"), arg("tolerance"),
-           arg("task_weights"), arg("input_term"))
+           arg("position_rate"), arg("position_braking").none(true), arg("acceleration_rows"),
+           arg("acceleration_step"), arg("twist_axes").none(true), arg("dt"), arg("command_margin"),
+           arg("tolerance"), arg("hard"), arg("task_weights"), arg("input_term"))
       .def("finish", &velocity_finish, arg("x"), "(nu, twist, |Phi_e x|, |Phi_r x|, violation, binding)");
   py::class_<Robot>(m, "Robot", py::module_local(), "A robot's model, null-space basis S and work arrays")
       .def(py::init(&make_robot), arg("codes"), arg("parents"), arg("placements"), arg("inertias"), arg("axes"),
@@ -586,7 +600,7 @@ PYBIND11_MODULE(_kernels, m) {
            "(SolveStatus, sigma_min, (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma, damped), |delta|)")
       .def("reduced_inertia", &reduced_inertia, arg("q"), "H = S^T M(q) S")
       .def("velocity_law", &velocity_law, arg("qp"), arg("q"), arg("nu"), arg("coords"), arg("position"),
-           arg("velocity"), arg("pr_integral"), arg("previous"), arg("extra_matrix"), arg("extra_lower"),
-           arg("detour").none(true) = nullptr,
+           arg("velocity"), arg("pr_integral"), arg("previous"), arg("last_command"), arg("extra_matrix"),
+           arg("extra_lower"), arg("detour").none(true) = nullptr,
            "(SolveStatus, sigma_min, (nu*, twist, w, outputs, damped, nu wanted, its twist, |delta|, qp or None))");
 }

@@ -212,10 +212,11 @@ struct TwistAxis {
 };
 
 // LimitedVelocityLaw of mobman/control/velocity_qp.py around its QP solve (which stays with DAQP in Python): the
-// velocity law's constants (Robot::velocity_law), the bounds of the command-rate, command-position and twist rows
-// (mobman/control/rows/command_rates.py, command_positions.py, twist.py) at the state, whether the wanted command
-// meets them and the clearance rows given (within the tolerance), the QP's Hessian, rows and bounds when it does not,
-// and nu, its twist, the tasks' relaxation, the largest violation and the binding clearance rows from the QP's
+// velocity law's constants (Robot::velocity_law), the bounds of the command-rate, command-position (with their
+// braking curves), command-acceleration and twist rows (mobman/control/rows/command_rates.py, command_positions.py,
+// command_accelerations.py, twist.py) at the state, whether the wanted command meets them and the clearance rows
+// given (within the tolerance), the QP's Hessian, rows and bounds when it does not, and nu, its twist, the tasks'
+// relaxation, the largest violation of a row that may give way and the binding clearance rows from the QP's
 // delta = nu - nu*.  Row order, bounds and tolerance tests are those of the Python classes.  Methods in
 // kernels_law.cpp.
 struct VelocityQp {
@@ -233,10 +234,14 @@ struct VelocityQp {
   std::vector<int> rate_rows, position_rows, position_coords;
   VectorXd rate, position_lower, position_upper;    // (1 - m) nud_max; the narrowed limits (+-inf: no side)
   double position_rate = 0.0;                        // k of the position barrier [1/s]
+  VectorXd position_braking;                         // c = a / 2 per position row (empty: no braking curves)
+  std::vector<int> acceleration_rows;                // the command-acceleration rows' joints
+  VectorXd acceleration_step;                        // their a_max T [rad/s or m/s]
   bool has_twist = false;                            // the twist rows of a base profile
   TwistAxis axes[2];                                 // v, omega
   double dt = 0.0, command_margin = 0.0;             // the rows' period [s] and eps [m/s or rad/s]
   double tolerance = 1e-9;
+  std::vector<char> hard;                            // per row before the clearances: HARD (never given way)
   VectorXd task_weights;                             // 2 W per output row
   double input_term = 0.0;                           // 2 W_u
   // work arrays and the state of the last call
@@ -245,21 +250,23 @@ struct VelocityQp {
   RowMatrixXd extra_matrix, phi, a;
   VectorXd qp_lower, qp_upper;
 
-  // lo, hi and values of [rates; positions; twist] at coords after the twist command ``previous`` (v0, omega0)
-  void fill(const double* coords, const double* previous);
+  // lo, hi and values of [rates; positions; accelerations; twist] at coords after the twist command ``previous``
+  // (v0, omega0) and the rate command ``last`` (n entries)
+  void fill(const double* coords, const double* previous, const double* last);
 
   bool within() const;
 
   // whether c.wanted meets every row and the clearance rows em nu >= el (m_extra of them); keeps the state for
   // assemble and finish
-  bool free(const double* coords, const double* previous, const double* em, const double* el, int m_extra);
+  bool free(const double* coords, const double* previous, const double* last, const double* em, const double* el,
+            int m_extra);
 
   // the QP in delta = nu - nu*: Hessian Phi^T (2 W) Phi + 2 W_u I (into hessian, n x n row-major) and rows [rates;
-  // positions; twist; clearances] with their bounds (DAQP's +-1e30 for an absent side)
+  // positions; accelerations; twist; clearances] with their bounds (DAQP's +-1e30 for an absent side)
   void assemble(const double* phi_in, int m, double* hessian);
 
-  // nu = nu* + delta, its twist T nu[:2], |Phi_e delta|, |Phi_r delta|, the largest violation of a row and how many
-  // clearance rows bind
+  // nu = nu* + delta, its twist T nu[:2], |Phi_e delta|, |Phi_r delta|, the largest violation of a row that is not
+  // HARD and how many clearance rows bind
   void finish(const double* x_in, double* nu, double* twist, double* e, double* r, double* violation, int* binding);
 };
 

@@ -305,14 +305,27 @@ int Robot::velocity_law(VelocityQp& c, const double* q_in, const double* nu_in, 
   return SOLVE_OK;
 }
 
-// lo, hi and values of [rates; positions; twist] at coords after the twist command ``previous``
-void VelocityQp::fill(const double* coords, const double* previous) {
+// lo, hi and values of [rates; positions; accelerations; twist] at coords after the twist command ``previous`` and
+// the rate command ``last``.  Positions, h = q_max - q (and q - q_min): k h, with a braking curve min(k h, sqrt(c h))
+// where h > 0; accelerations: last -+ a_max T.
+void VelocityQp::fill(const double* coords, const double* previous, const double* last) {
   int k = 0;
   for (size_t i = 0; i < rate_rows.size(); ++i, ++k) lo[k] = -rate[i], hi[k] = rate[i], values[k] = wanted[rate_rows[i]];
+  const bool braking = position_braking.size() > 0;
   for (size_t i = 0; i < position_rows.size(); ++i, ++k) {
     const double now = coords[position_coords[i]];
-    lo[k] = position_rate * (position_lower[i] - now), hi[k] = position_rate * (position_upper[i] - now);
-    values[k] = wanted[position_rows[i]];
+    const double up = position_upper[i] - now, down = now - position_lower[i];
+    double upper = position_rate * up, lower = -(position_rate * down);
+    if (braking) {  // CommandPositionRows.bounds: sqrt(c h) where h > 0
+      const double c = position_braking[i];
+      if (up > 0.0) upper = std::min(upper, std::sqrt(c * up));
+      if (down > 0.0) lower = std::max(lower, -std::sqrt(c * down));
+    }
+    lo[k] = lower, hi[k] = upper, values[k] = wanted[position_rows[i]];
+  }
+  for (size_t i = 0; i < acceleration_rows.size(); ++i, ++k) {
+    const int j = acceleration_rows[i];
+    lo[k] = last[j] - acceleration_step[i], hi[k] = last[j] + acceleration_step[i], values[k] = wanted[j];
   }
   if (!has_twist) return;
   const double inf = std::numeric_limits<double>::infinity();
@@ -347,13 +360,13 @@ bool VelocityQp::within() const {
   return true;
 }
 
-bool VelocityQp::free(const double* coords, const double* previous, const double* em, const double* el,
-                      int m_extra) {
+bool VelocityQp::free(const double* coords, const double* previous, const double* last, const double* em,
+                      const double* el, int m_extra) {
   n_extra = m_extra;
   extra_matrix = Eigen::Map<const RowMatrixXd>(em, m_extra, n);
   extra_lower = Eigen::Map<const VectorXd>(el, m_extra);
   extra_now.noalias() = extra_matrix * wanted;
-  fill(coords, previous);
+  fill(coords, previous, last);
   return within();
 }
 
@@ -370,6 +383,7 @@ void VelocityQp::assemble(const double* phi_in, int m, double* hessian) {
   int k = 0;
   for (int r : rate_rows) a(k++, r) = 1.0;
   for (int r : position_rows) a(k++, r) = 1.0;
+  for (int r : acceleration_rows) a(k++, r) = 1.0;
   if (has_twist)
     for (int i = 0; i < 2; ++i, ++k) a(k, 0) = twist_from_wheels(i, 0), a(k, 1) = twist_from_wheels(i, 1);
   for (int i = 0; i < ns; ++i) qp_lower[i] = finite(lo[i] - values[i]), qp_upper[i] = finite(hi[i] - values[i]);
@@ -391,6 +405,7 @@ void VelocityQp::finish(const double* x_in, double* nu, double* twist, double* e
   double worst = 0.0;
   int count = 0;
   for (int i = 0; i < rows; ++i) {
+    if (i < ns && hard[i]) continue;  // LimitedInput counts the rows that may give way only
     const double value = a.row(i).dot(x);
     worst = std::max(worst, std::max(value - qp_upper[i], qp_lower[i] - value));
     if (i >= ns && value - qp_lower[i] <= tolerance * std::max(1.0, std::abs(qp_lower[i]))) ++count;

@@ -3,24 +3,35 @@
 The reference is :class:`mobman.control.velocity_qp.LimitedVelocityLaw` (the velocity law of
 :mod:`mobman.control.velocity` and the QP of :class:`mobman.control.constrained.LimitedInput` on the rows of
 :mod:`mobman.control.rows.command_rates`, :mod:`~mobman.control.rows.command_positions`,
-:mod:`~mobman.control.rows.twist` and :mod:`~mobman.control.rows.command_clearances`).
-:class:`NativeLimitedVelocityLaw` computes, in one call of ``Robot.velocity_law`` (``kernels_law.cpp``):
+:mod:`~mobman.control.rows.command_accelerations`, :mod:`~mobman.control.rows.twist` and
+:mod:`~mobman.control.rows.command_clearances`). :class:`NativeLimitedVelocityLaw` computes, in one call of
+``Robot.velocity_law`` (``kernels_law.cpp``):
 
     y, Phi at (q, S nu);   w = [v_e; v_r] for the integral z;   nu* = Phi^#W (w - Phi nu_0) + nu_0
     nu_w = nu* + Phi^#W [0; g delta + delta']       (Pr's detour, C3 of mobman.control.clearance; nu* without one)
 
-then the test of nu_w against the rows (-(1 - m) nud_max <= nu <= (1 - m) nud_max, k (q_min - q) <= nu <=
-k (q_max - q), the twist T nu[:2] inside the profile after the last command, the clearance rows J_d S nu >= lower)
-and, when a row breaks, the QP's Hessian Phi^T (2 W) Phi + 2 W_u I, rows and bounds in delta = nu - nu_w. Only
-DAQP's solve stays in Python (:func:`mobman.control.constrained.daqp_delta`, with the reference's levels and
-retries), and ``VelocityQp.finish`` gives nu = nu_w + delta, its twist and the relaxation. The clearance rows come
-from the reference's provider (:meth:`mobman.control.rows.command_clearances.CommandClearanceRows.rows`, on the
-compiled distances when the run built them).
+then the test of nu_w against the rows
 
-The state is the reference's: the arm_leads integral z (advanced by the reference law's
-:meth:`~mobman.control.velocity.VelocityCoordinationLaw.advance`) and the twist rows' last command
-(:meth:`~mobman.control.rows.twist.TwistRows.accept`). The twin is pinned to the reference by
-``tests/test_native_velocity.py``.
+    -(1 - m) nud_max <= nu <= (1 - m) nud_max                                         command rates
+    -min(k h_lo, sqrt(c h_lo)) <= nu <= min(k h_up, sqrt(c h_up))                     command positions
+    nu_prev - a_max T <= nu <= nu_prev + a_max T                                      command accelerations
+    T nu[:2] inside the profile after the last twist command                          twist (HARD)
+    J_d S nu >= lower                                                                 command clearances
+
+(h_up = q_max - q, h_lo = q - q_min; the braking curve sqrt(c h), c = a / 2, only where h > 0 and the law has
+accelerations; k h alone otherwise) and, when a row breaks, the QP's Hessian Phi^T (2 W) Phi + 2 W_u I, rows and
+bounds in delta = nu - nu_w. Only DAQP's solve stays in Python (:func:`mobman.control.constrained.daqp_delta`, with
+the reference's levels, the twist rows HARD, and its retries), and ``VelocityQp.finish`` gives nu = nu_w + delta, its
+twist and the relaxation (the largest violation among the rows that may give way). The clearance rows come from the
+reference's provider (:meth:`mobman.control.rows.command_clearances.CommandClearanceRows.rows`, with its braking
+curves, on the compiled distances when the run built them).
+
+The state is the reference's, updated as its :meth:`~mobman.control.velocity_qp.LimitedVelocityLaw.compute` does:
+the arm_leads integral z (advanced by the reference law's
+:meth:`~mobman.control.velocity.VelocityCoordinationLaw.advance`), the twist rows' last command
+(:meth:`~mobman.control.rows.twist.TwistRows.accept`) and the acceleration rows' last rate command nu_prev
+(:meth:`~mobman.control.rows.command_accelerations.CommandAccelerationRows.accept`). The twin is pinned to the
+reference by ``tests/test_native_velocity.py``.
 """
 
 from __future__ import annotations
@@ -31,9 +42,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mobman._types import FloatArray
-from mobman.backends.native.laws import _Twin, row_levels
+from mobman.backends.native.laws import _Twin
 from mobman.backends.native.model import NativeModel
 from mobman.control.constrained import Relaxation, daqp_delta
+from mobman.control.rows.base import Level, RowProvider
+from mobman.control.rows.command_accelerations import CommandAccelerationRows
 from mobman.control.rows.command_clearances import CommandClearanceRows
 from mobman.control.rows.command_positions import CommandPositionRows
 from mobman.control.rows.command_rates import CommandRateRows
@@ -52,17 +65,33 @@ _FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0)
 def compilable(law: LimitedVelocityLaw) -> bool:
     """Whether the rows of ``law`` are those the compiled QP knows.
 
-    Command rates, command positions, then at most the twist rows of its profile and the command clearances.
+    Command rates, command positions, then at most its command accelerations, the twist rows of its profile and the
+    command clearances, in that order.
     """
     rows = law.rows
     if len(rows) < 2 or not isinstance(rows[0], CommandRateRows) or not isinstance(rows[1], CommandPositionRows):
         return False
     rest = list(rows[2:])
-    if law.twist is not None:
-        if not rest or rest[0] is not law.twist:
-            return False
-        rest.pop(0)
+    for own in (law.accelerations, law.twist):
+        if own is not None:
+            if not rest or rest[0] is not own:
+                return False
+            rest.pop(0)
+    if any(isinstance(r, (CommandAccelerationRows, TwistRows)) for r in rest):
+        return False
     return not rest or (len(rest) == 1 and isinstance(rest[0], CommandClearanceRows))
+
+
+def _fixed_rows(law: LimitedVelocityLaw) -> list[tuple[RowProvider, int]]:
+    """(provider, its number of rows) of the rows before the clearances, in the QP's order."""
+    rates, positions = law.rows[0], law.rows[1]
+    assert isinstance(rates, CommandRateRows) and isinstance(positions, CommandPositionRows)
+    fixed: list[tuple[RowProvider, int]] = [(rates, len(rates.joints)), (positions, len(positions.joints))]
+    if law.accelerations is not None:
+        fixed.append((law.accelerations, len(law.accelerations.joints)))
+    if law.twist is not None:
+        fixed.append((law.twist, 2))
+    return fixed
 
 
 def _axis_row(axis: AxisProfile) -> list[float]:
@@ -79,11 +108,15 @@ def _axis_row(axis: AxisProfile) -> list[float]:
 def velocity_qp_constants(law: LimitedVelocityLaw, nv: int) -> dict[str, Any]:
     """The constants of the compiled law (``kernels.hpp`` ``VelocityQp``) from the reference ``law``."""
     if not compilable(law):
-        raise InputError("the compiled velocity law takes command rates, positions, twist and clearance rows only")
+        raise InputError(
+            "the compiled velocity law takes command rates, positions, accelerations, twist and clearance rows only"
+        )
     free, rates, positions = law.law, law.rows[0], law.rows[1]
     assert isinstance(rates, CommandRateRows) and isinstance(positions, CommandPositionRows)
     g, o, i32 = free.gains, law.options, np.int32
     twist: TwistRows | None = law.twist
+    accelerations: CommandAccelerationRows | None = law.accelerations
+    levels = fixed_levels(law)
     profile: BaseProfile | None = law.profile
     axes = None
     if twist is not None and profile is not None:
@@ -110,22 +143,33 @@ def velocity_qp_constants(law: LimitedVelocityLaw, nv: int) -> dict[str, Any]:
         "position_lower": positions.lower_m,
         "position_upper": positions.upper_m,
         "position_rate": positions.rate,
+        "position_braking": positions.braking,
+        "acceleration_rows": (np.zeros(0, dtype=i32) if accelerations is None else accelerations.joints.astype(i32)),
+        "acceleration_step": np.zeros(0) if accelerations is None else accelerations.step,
         "twist_axes": axes,
         "dt": free.dt_s if twist is None else twist.dt_s,
         "command_margin": COMMAND_MARGIN,
         "tolerance": o.tolerance,
+        "hard": (levels == int(Level.HARD)).astype(i32),
         "task_weights": law.qp.task_weights,
         "input_term": 2.0 * o.input_weight,
     }
+
+
+def fixed_levels(law: LimitedVelocityLaw) -> NDArray[np.int_]:
+    """The :class:`~mobman.control.rows.base.Level` of each row before the clearances (the twist rows HARD)."""
+    fixed = _fixed_rows(law)
+    return np.repeat([int(r.level) for r, _ in fixed], [k for _, k in fixed]).astype(int)
 
 
 class NativeLimitedVelocityLaw(_Twin):
     """:class:`mobman.control.velocity_qp.LimitedVelocityLaw` on the compiled kernels (module docstring).
 
     Args:
-        reference: the law to compile: its rows must be command rates and positions, then at most its twist rows and
-            the command clearances (:func:`compilable`). Its constants are copied; its state (the arm_leads integral,
-            the twist rows' last command) stays in it.
+        reference: the law to compile: its rows must be command rates and positions, then at most its command
+            accelerations, its twist rows and the command clearances (:func:`compilable`). Its constants are copied;
+            its state (the arm_leads integral, the twist rows' last command, the acceleration rows' last rate
+            command) stays in it.
         model: the kernels on the law's robot and S; the law sets the model's output points (one law per model).
 
     Attributes:
@@ -145,28 +189,45 @@ class NativeLimitedVelocityLaw(_Twin):
         self.reference = reference
         self.robot, self.outputs, self.dims, self.dt_s = reference.robot, reference.outputs, reference.dims, free.dt_s
         self.model = model
-        self._twist = reference.twist
+        self._twist, self._accelerations = reference.twist, reference.accelerations
         clearances = [r for r in reference.rows if isinstance(r, CommandClearanceRows)]
         self._clearances = clearances[0] if clearances else None
         radius = reference.detour_radius_m
         self._detour = model.detour(reference.obstacles, radius) if radius else None
         self._no_rows: FloatArray = np.zeros((0, free.robot.n_nu))
         self._no_lower: FloatArray = np.zeros(0)
-        self._rest = np.zeros(2)
-        self._levels_of: dict[tuple[int, int], NDArray[np.int_]] = {}
+        self._rest, self._still = np.zeros(2), np.zeros(free.robot.n_nu)
+        self._fixed = fixed_levels(reference)
+        last = int(self._clearances.level) if self._clearances is not None else int(Level.SOFT_LAST)
+        self._last_level = last
+        self._levels_of: dict[int, NDArray[np.int_]] = {}
 
     def reset(self) -> None:
-        """Start a run: the reference's state (its law's integral, its twist rows' last command)."""
+        """Start a run: the reference's state (its law's integral, its twist and acceleration rows' last commands)."""
         self.reference.reset()
+
+    def _levels(self, n_clearances: int) -> NDArray[np.int_]:
+        """The level of each row of the QP, [rates, positions, accelerations, twist; clearances] (kept per count).
+
+        Read-only, at most 64 counts kept.
+        """
+        levels = self._levels_of.get(n_clearances)
+        if levels is None:
+            levels = np.concatenate([self._fixed, np.full(n_clearances, self._last_level)])
+            levels.flags.writeable = False
+            if len(self._levels_of) < 64:
+                self._levels_of[n_clearances] = levels
+        return levels
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityCommand:
         """:meth:`LimitedVelocityLaw.compute`, compiled."""
-        free_law, twist_rows = self.reference.law, self._twist
+        free_law, twist_rows, acceleration_rows = self.reference.law, self._twist, self._accelerations
         matrix, lower = (self._no_rows, self._no_lower) if self._clearances is None else self._clearances.rows(q, nu)
         previous = self._rest if twist_rows is None else twist_rows.previous
+        last = self._still if acceleration_rows is None else acceleration_rows.previous
         status, sigma, result = self._law(
-            self._qp, q, nu, coords, target.position, target.velocity, free_law.pr_integral, previous, matrix, lower,
-            self._detour,
+            self._qp, q, nu, coords, target.position, target.velocity, free_law.pr_integral, previous, last, matrix,
+            lower, self._detour,
         )  # fmt: skip
         if status:
             raise self.model.solve_error(status, sigma)
@@ -176,16 +237,18 @@ class NativeLimitedVelocityLaw(_Twin):
             relaxation = _FREE if not moved else Relaxation(True, 0.0, 0.0, 0.0, 0, moved)
         else:
             hessian, a, upper, lower_qp = problem
-            x = daqp_delta(hessian, a, upper, lower_qp, row_levels(self._levels_of, 0, len(a), len(lower)))
+            x = daqp_delta(hessian, a, upper, lower_qp, self._levels(len(lower)))
             nu_cmd, twist, e, r, violation, binding = self._qp.finish(x)
             relaxation = Relaxation(True, e, r, violation, binding, moved)
         free = VelocityCommand(nu_free, twist_free, w, out, sigma, damped, 1.0, relaxation)
         free_law.advance(free, not relaxation.limited)
         if twist_rows is not None:
             twist_rows.accept(twist)
+        if acceleration_rows is not None:  # the command sent: nu_w when no row broke
+            acceleration_rows.accept(nu_cmd)
         if not relaxation.limited:
             return free
         return VelocityCommand(nu_cmd, twist, w, out, sigma, damped, 1.0, relaxation)
 
 
-__all__ = ["NativeLimitedVelocityLaw", "compilable", "velocity_qp_constants"]
+__all__ = ["NativeLimitedVelocityLaw", "compilable", "fixed_levels", "velocity_qp_constants"]
