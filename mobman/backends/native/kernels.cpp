@@ -46,6 +46,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -449,8 +450,9 @@ VelocityQp make_velocity_qp(int n, int nv, int dims, double k_e, double k_r, dou
   }
   c.dt = dt, c.command_margin = command_margin, c.tolerance = tolerance, c.input_term = input_term;
   c.task_weights = vector_of(task_weights, m, "task_weights");
-  c.ns = static_cast<int>(c.rate_rows.size() + c.position_rows.size() + c.acceleration_rows.size()) +
-         (c.has_twist ? 2 : 0);
+  for (const std::vector<int>* rows : {&c.rate_rows, &c.position_rows, &c.acceleration_rows})
+    c.unit_joints.insert(c.unit_joints.end(), rows->begin(), rows->end());
+  c.ns = static_cast<int>(c.unit_joints.size()) + (c.has_twist ? 2 : 0);
   const int* h = entries(hard, c.ns, "hard");
   c.hard.assign(h, h + c.ns);
   c.lo.resize(c.ns), c.hi.resize(c.ns), c.values.resize(c.ns);
@@ -461,7 +463,9 @@ VelocityQp make_velocity_qp(int n, int nv, int dims, double k_e, double k_r, dou
 // One period of the limited velocity law up to DAQP (kernels.hpp, Robot::velocity_law and VelocityQp::free):
 // (SolveStatus, sigma_min, result) with result None for a failed solve, else (nu*, T nu*[:2], [v_e; v_r], (y, y', J,
 // Phi, Phidot nu), damped, nu wanted, its twist, |delta|, qp): qp None when the wanted command meets every row,
-// else (Hessian, A, upper, lower) of the QP in delta.  previous: the twist rows' last command (v0, omega0);
+// else (Hessian, A, upper, lower, boxed) of the QP in delta with the unit rows merged (VelocityQp::boxes): upper and
+// lower are [the boxes (n); the bounds of A's rows, the twist and clearance rows], boxed false when a box is empty
+// (VelocityQp.rows gives the QP's rows unmerged).  previous: the twist rows' last command (v0, omega0);
 // last_command: the acceleration rows' last rate command (n); clearance rows extra_matrix nu >= extra_lower, (k, n)
 // and (k,).
 py::tuple velocity_law(Robot& r, VelocityQp& c, const InArray& q, const InArray& nu, const InArray& coords,
@@ -506,17 +510,31 @@ py::tuple velocity_law(Robot& r, VelocityQp& c, const InArray& q, const InArray&
   if (!c.free(coords_in, prev, last, em, extra_lower.data(), static_cast<int>(k))) {
     OutArray hessian = matrix_out(n, n);
     c.assemble(phi.data(), m, hessian.mutable_data());
-    const py::ssize_t rows = c.a.rows();
-    OutArray a = matrix_out(rows, n), upper = vector_out(rows), lower = vector_out(rows);
-    Eigen::Map<RowMatrixXd>(a.mutable_data(), rows, n) = c.a;
-    Eigen::Map<VectorXd>(upper.mutable_data(), rows) = c.qp_upper;
-    Eigen::Map<VectorXd>(lower.mutable_data(), rows) = c.qp_lower;
-    qp = py::make_tuple(std::move(hessian), std::move(a), std::move(upper), std::move(lower));
+    const bool boxed = c.boxes();
+    const auto units = static_cast<py::ssize_t>(c.unit_joints.size()), rows = c.a.rows() - units;
+    OutArray a = matrix_out(rows, n), upper = vector_out(n + rows), lower = vector_out(n + rows);
+    Eigen::Map<RowMatrixXd>(a.mutable_data(), rows, n) = c.a.bottomRows(rows);
+    Eigen::Map<VectorXd> up(upper.mutable_data(), n + rows), lo(lower.mutable_data(), n + rows);
+    up.head(n) = c.box_upper, up.tail(rows) = c.qp_upper.tail(rows);
+    lo.head(n) = c.box_lower, lo.tail(rows) = c.qp_lower.tail(rows);
+    qp = py::make_tuple(std::move(hessian), std::move(a), std::move(upper), std::move(lower), boxed);
   }
   py::tuple outs = py::make_tuple(std::move(y), std::move(yd), std::move(jac), std::move(phi), std::move(acc));
   return py::make_tuple(status, sigma_py,
                         py::make_tuple(std::move(nu_free), std::move(twist_free), std::move(w), std::move(outs),
                                        damped != 0, wanted, twist_wanted, moved, qp));
+}
+
+// (A, upper, lower) of the last QP velocity_law formed, its rows unmerged: [rates; positions; accelerations; twist;
+// clearances] (DAQP's +-1e30 for an absent side)
+py::tuple velocity_rows(const VelocityQp& c) {
+  if (c.phi.rows() != c.dims + 2) throw std::invalid_argument("rows before a velocity_law that formed the QP");
+  const py::ssize_t rows = c.a.rows();
+  OutArray a = matrix_out(rows, c.n), upper = vector_out(rows), lower = vector_out(rows);
+  Eigen::Map<RowMatrixXd>(a.mutable_data(), rows, c.n) = c.a;
+  Eigen::Map<VectorXd>(upper.mutable_data(), rows) = c.qp_upper;
+  Eigen::Map<VectorXd>(lower.mutable_data(), rows) = c.qp_lower;
+  return py::make_tuple(std::move(a), std::move(upper), std::move(lower));
 }
 
 // (nu, twist, |Phi_e delta|, |Phi_r delta|, violation, binding) for the QP's delta (after a velocity_law whose qp
@@ -575,6 +593,7 @@ PYBIND11_MODULE(_kernels, m) {
            arg("position_rate"), arg("position_braking").none(true), arg("acceleration_rows"),
            arg("acceleration_step"), arg("twist_axes").none(true), arg("dt"), arg("command_margin"),
            arg("tolerance"), arg("hard"), arg("task_weights"), arg("input_term"))
+      .def("rows", &velocity_rows, "(A, upper, lower) of the last QP, its rows unmerged")
       .def("finish", &velocity_finish, arg("x"), "(nu, twist, |Phi_e x|, |Phi_r x|, violation, binding)");
   py::class_<Robot>(m, "Robot", py::module_local(), "A robot's model, null-space basis S and work arrays")
       .def(py::init(&make_robot), arg("codes"), arg("parents"), arg("placements"), arg("inertias"), arg("axes"),

@@ -242,13 +242,14 @@ struct VelocityQp {
   double dt = 0.0, command_margin = 0.0;             // the rows' period [s] and eps [m/s or rad/s]
   double tolerance = 1e-9;
   std::vector<char> hard;                            // per row before the clearances: HARD (never given way)
+  std::vector<int> unit_joints;                      // the joint of each unit row (rates, positions, accelerations)
   VectorXd task_weights;                             // 2 W per output row
   double input_term = 0.0;                           // 2 W_u
   // work arrays and the state of the last call
   int ns = 0, n_extra = 0;
   VectorXd lo, hi, values, wanted, extra_now, extra_lower, w, u0, shift, du;
   RowMatrixXd extra_matrix, phi, a;
-  VectorXd qp_lower, qp_upper;
+  VectorXd qp_lower, qp_upper, box_lower, box_upper;
 
   // lo, hi and values of [rates; positions; accelerations; twist] at coords after the twist command ``previous``
   // (v0, omega0) and the rate command ``last`` (n entries)
@@ -264,6 +265,11 @@ struct VelocityQp {
   // the QP in delta = nu - nu*: Hessian Phi^T (2 W) Phi + 2 W_u I (into hessian, n x n row-major) and rows [rates;
   // positions; accelerations; twist; clearances] with their bounds (DAQP's +-1e30 for an absent side)
   void assemble(const double* phi_in, int m, double* hessian);
+
+  // after assemble: the unit rows (each bounds one joint's delta) merged into one box per joint, box_lower <= delta
+  // <= box_upper (the largest lower and smallest upper bound on each joint, +-1e30 for none); false when a box is
+  // empty.  With the other rows (twist, clearances: the last rows of a) the same feasible set as the rows'.
+  bool boxes();
 
   // nu = nu* + delta, its twist T nu[:2], |Phi_e delta|, |Phi_r delta|, the largest violation of a row that is not
   // HARD and how many clearance rows bind

@@ -393,6 +393,16 @@ void VelocityQp::assemble(const double* phi_in, int m, double* hessian) {
   }
 }
 
+bool VelocityQp::boxes() {
+  box_lower.setConstant(n, -1e30);
+  box_upper.setConstant(n, 1e30);
+  for (size_t i = 0; i < unit_joints.size(); ++i) {
+    const int j = unit_joints[i];
+    box_lower[j] = std::max(box_lower[j], qp_lower[i]), box_upper[j] = std::min(box_upper[j], qp_upper[i]);
+  }
+  return (box_lower.array() <= box_upper.array()).all();
+}
+
 void VelocityQp::finish(const double* x_in, double* nu, double* twist, double* e, double* r, double* violation,
                         int* binding) {
   const Eigen::Map<const VectorXd> x(x_in, n);

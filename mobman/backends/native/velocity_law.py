@@ -20,9 +20,16 @@ then the test of nu_w against the rows
 
 (h_up = q_max - q, h_lo = q - q_min; the braking curve sqrt(c h), c = a / 2, only where h > 0 and the law has
 accelerations; k h alone otherwise) and, when a row breaks, the QP's Hessian Phi^T (2 W) Phi + 2 W_u I, rows and
-bounds in delta = nu - nu_w. Only DAQP's solve stays in Python (:func:`mobman.control.constrained.daqp_delta`, with
-the reference's levels, the twist rows HARD, and its retries), and ``VelocityQp.finish`` gives nu = nu_w + delta, its
-twist and the relaxation (the largest violation among the rows that may give way). The clearance rows come from the
+bounds in delta = nu - nu_w. Only DAQP's solve stays in Python. The rates, positions and accelerations each bound
+one joint: the kernels merge them into one box per joint,
+
+    max_i l_ij <= delta_j <= min_i u_ij        (i over the unit rows of joint j)
+
+which DAQP takes as simple bounds beside the twist and clearance rows: the same feasible set, so the same unique
+minimiser as the reference's first solve with every row hard. When a box is empty or that solve fails, the rows
+unmerged go through the reference's :func:`mobman.control.constrained.daqp_delta` (its levels, the twist rows HARD,
+and its retries). ``VelocityQp.finish`` gives nu = nu_w + delta, its twist and the relaxation (the largest violation
+among the rows that may give way). The clearance rows come from the
 reference's provider (:meth:`mobman.control.rows.command_clearances.CommandClearanceRows.rows`, with its braking
 curves, on the compiled distances when the run built them).
 
@@ -60,6 +67,8 @@ from mobman.errors import InputError
 from mobman.paths import PathSample
 
 _FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0)
+#: DAQP's exit flag for an optimal solution with every row met.
+_DAQP_OPTIMAL = 1
 
 
 def compilable(law: LimitedVelocityLaw) -> bool:
@@ -201,6 +210,11 @@ class NativeLimitedVelocityLaw(_Twin):
         last = int(self._clearances.level) if self._clearances is not None else int(Level.SOFT_LAST)
         self._last_level = last
         self._levels_of: dict[int, NDArray[np.int_]] = {}
+        self._senses: dict[int, NDArray[np.int32]] = {}  # DAQP's row senses, all hard (it leaves them unchanged)
+        self._linear = np.zeros(free.robot.n_nu)  # the QP's linear term: none
+        import daqp  # the QP solver (the reference's LimitedInput has checked it is there)
+
+        self._daqp = daqp
 
     def reset(self) -> None:
         """Start a run: the reference's state (its law's integral, its twist and acceleration rows' last commands)."""
@@ -219,6 +233,21 @@ class NativeLimitedVelocityLaw(_Twin):
                 self._levels_of[n_clearances] = levels
         return levels
 
+    def _solve(self, problem: tuple[FloatArray, FloatArray, FloatArray, FloatArray, bool], n_last: int) -> FloatArray:
+        """delta of the QP the kernels formed: on the merged boxes, else as the reference (module docstring)."""
+        hessian, a, upper, lower, boxed = problem
+        if boxed:
+            sense = self._senses.get(len(upper))
+            if sense is None:
+                sense = np.zeros(len(upper), dtype=np.int32)
+                if len(self._senses) < 64:
+                    self._senses[len(upper)] = sense
+            x, _, flag, _ = self._daqp.solve(hessian, self._linear, a, upper, lower, sense, primal_tol=1e-10)
+            if flag == _DAQP_OPTIMAL:
+                return np.asarray(x, dtype=float)
+        a, upper, lower = self._qp.rows()
+        return daqp_delta(hessian, a, upper, lower, self._levels(n_last))
+
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityCommand:
         """:meth:`LimitedVelocityLaw.compute`, compiled."""
         free_law, twist_rows, acceleration_rows = self.reference.law, self._twist, self._accelerations
@@ -236,8 +265,7 @@ class NativeLimitedVelocityLaw(_Twin):
         if problem is None:
             relaxation = _FREE if not moved else Relaxation(True, 0.0, 0.0, 0.0, 0, moved)
         else:
-            hessian, a, upper, lower_qp = problem
-            x = daqp_delta(hessian, a, upper, lower_qp, self._levels(len(lower)))
+            x = self._solve(problem, len(lower))
             nu_cmd, twist, e, r, violation, binding = self._qp.finish(x)
             relaxation = Relaxation(True, e, r, violation, binding, moved)
         free = VelocityCommand(nu_free, twist_free, w, out, sigma, damped, 1.0, relaxation)
