@@ -1,11 +1,12 @@
 """The velocity-level law's latency case: TIAGo's figure-eight at 1 m/s through its velocity interface.
 
-The law is :class:`mobman.control.velocity_qp.LimitedVelocityLaw` (URDF limits, TIAGo's base profile), built as a
-run builds it (:func:`mobman.sim.actuation.make_drive`) for each backend: "native" gives its compiled twin
-(:class:`mobman.backends.native.velocity_law.NativeLimitedVelocityLaw`). Its command depends on two states besides
-(q, nu): the twist rows' last command and the arm_leads integral. The run's states are replayed in order through the
-Python law once, and each timed call first restores the two states of its period, so that every timed call is the
-call of the run at that period (whether it solves the QP included).
+The law is :class:`mobman.control.velocity_qp.LimitedVelocityLaw` (URDF limits, TIAGo's base profile, the command
+accelerations make_drive derives and their braking curves), built as a run builds it
+(:func:`mobman.sim.actuation.make_drive`) for each backend: "native" gives its compiled twin
+(:class:`mobman.backends.native.velocity_law.NativeLimitedVelocityLaw`). Its command depends on three states besides
+(q, nu): the twist rows' last command, the acceleration rows' last rate command and the arm_leads integral. The run's
+states are replayed in order through the Python law once, and each timed call first restores the three states of its
+period, so that every timed call is the call of the run at that period (whether it solves the QP included).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def _velocity_law(backend: Backend) -> Any:
 
 
 def velocity_case(name: str, label: str, log: SimulationResult, n_calls: int, backend: Backend) -> bench_cases.LawCase:
-    """The velocity law of ``backend`` at the states of ``log`` (:func:`run_velocity`), its two states restored.
+    """The velocity law of ``backend`` at the states of ``log`` (:func:`run_velocity`), its three states restored.
 
     ``qp_mask``: whether the call solved the QP (``relaxation.limited``); ``extra["qp_mask_log_mismatches"]`` counts
     the states where it differs from the run's ``limited`` column.
@@ -53,20 +54,21 @@ def velocity_case(name: str, label: str, log: SimulationResult, n_calls: int, ba
     path = named_path(bench_cases.LIMITED_PATH, pref.end_effector_m[:dims].copy(),
                       speed_m_s=bench_cases.LIMITED_SPEED_M_S)  # fmt: skip
     replay, law = _velocity_law("python"), _velocity_law(backend)
-    twist, free = replay.twist, replay.law
+    twist, steps, free = replay.twist, replay.accelerations, replay.law
     replay.reset()
     wanted = set(bench_cases.sample_indices(len(log), n_calls).tolist())
     states: dict[int, tuple[Any, ...]] = {}
-    for i in range(max(wanted) + 1):  # the run's calls in order: each period's twist command and integral
+    for i in range(max(wanted) + 1):  # the run's calls in order: each period's last commands and integral
         args = (log["q"][i].copy(), log["nu"][i].copy(), path.sample(float(log.t[i])), log["coords"][i].copy())
         if i in wanted:
-            states[i] = (*args, twist.previous, free.pr_integral.copy())
+            states[i] = (*args, twist.previous, steps.previous.copy(), free.pr_integral.copy())
         replay.compute(*args)
     reference = getattr(law, "reference", law)  # the twin keeps its states in its reference
-    twist_rows, free_law = reference.twist, reference.law
+    twist_rows, acceleration_rows, free_law = reference.twist, reference.accelerations, reference.law
 
-    def call(q: Any, nu: Any, target: Any, coords: Any, previous: tuple[float, float], z: Any) -> Any:
+    def call(q: Any, nu: Any, target: Any, coords: Any, previous: tuple[float, float], last: Any, z: Any) -> Any:
         twist_rows.previous, free_law.pr_integral = previous, z  # the states of the run at this period
+        acceleration_rows.previous = last
         return law.compute(q, nu, target, coords)
 
     law_args = [states[i] for i in sorted(states)]
@@ -97,8 +99,8 @@ def velocity_cases(logs: dict[str, SimulationResult], n_calls: int) -> list[benc
         cases.append(
             velocity_case(
                 f"tiago_velocity{suffix}",
-                f"TIAGo, velocity law ({kind}; LimitedVelocityLaw, urdf_limits, TIAGo's base profile, figure8 at "
-                "1 m/s through the velocity interface)",
+                f"TIAGo, velocity law ({kind}; LimitedVelocityLaw, urdf_limits, TIAGo's base profile, command "
+                "accelerations, figure8 at 1 m/s through the velocity interface)",
                 logs["tiago_velocity"],
                 n_calls,
                 backend,
