@@ -325,6 +325,24 @@ def test_the_twist_rows_are_hard_in_the_compiled_law(setup, rng):
     assert a.twist[0] >= floor - 1e-9 and b.twist[0] >= floor - 1e-9
 
 
+def test_a_joint_past_its_limit_gets_the_same_met_row_in_both_laws(setup, rng):
+    """Every joint 0.05 rad (or m) past its upper limit, as after commands were lost: the push back k h asks more
+    than the lower braking curve allows, and both laws swap the two bounds (never crossed): the QP is solved, the
+    same command comes out (QP tolerance), and every joint is sent back."""
+    reference, twin = _drive_pair(setup, None)
+    robot, positions = setup.robot, reference.rows[1]
+    coords = robot.neutral_coordinates(arm=setup.preferred.arm_q)
+    coords[positions.coords] = positions.upper_m + 0.05
+    q, nu = robot.configuration(coords), np.zeros(robot.n_nu)
+    ee = reference.law.outputs.evaluate(q, np.zeros(reference.law.dynamics.S.shape[0]))
+    target = PathSample(ee.y[:3], np.zeros(3), np.zeros(3))
+    _set_states((reference, twin), np.zeros(2), np.zeros(2), np.zeros(robot.n_nu))
+    a, b = reference.compute(q, nu, target, coords), twin.compute(q, nu, target, coords)
+    assert a.relaxation.limited and b.relaxation.limited
+    _close(b.nu_cmd, a.nu_cmd, QP_RTOL, "nu_cmd")
+    assert (a.nu_cmd[positions.joints] < 0).all()
+
+
 def test_compiled_law_takes_only_the_rows_it_knows(setup):
     """A limited velocity law with rows of its own runs in Python; so does every law with backend "python"."""
     robot = setup.robot

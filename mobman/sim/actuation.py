@@ -53,6 +53,7 @@ from mobman.description.drive_profile import DriveProfile
 from mobman.description.limits import RobotLimits
 from mobman.errors import InputError
 from mobman.paths import PathSample
+from mobman.sim.base_controller import BaseLimiter
 
 ActuationMode = Literal["torque", "velocity"]
 ACTUATION_MODES: tuple[str, ...] = ("torque", "velocity")
@@ -199,69 +200,9 @@ class TorqueDrive:
         return None
 
 
-class BaseLimiter:
-    """An emulation of a diff-drive base controller between the law's wheel rates and the wheel drives.
-
-    The wheel rates (right, left) are turned into the twist (v, omega) = T (w_r, w_l), each axis goes through the
-    profile's limiter (:meth:`mobman.description.base_profile.AxisProfile.limited`, on the last two commands it let
-    through), and the limited twist back into wheel rates. :attr:`changed` counts the commands it changed by more
-    than :data:`LIMITER_TOLERANCE` (a law that keeps its twist inside the profile leaves it at 0). A period without a
-    new command (:meth:`idle`; commands lost on their way, :class:`mobman.sim.faults.Faults`) holds the last one until
-    it is older than the profile's ``cmd_vel_timeout``; then the controller commands a stop, through its limiter (the
-    base decelerates at its limits), and :attr:`stopped` counts those periods.
-
-    Args:
-        profile: the base controller's profile.
-        twist_from_wheels: T, (2, 2).
-        dt_s: the control period [s].
-    """
-
-    def __init__(self, profile: BaseProfile, twist_from_wheels: FloatArray, dt_s: float):
-        self.profile, self.dt_s = profile, float(dt_s)
-        self._t = np.asarray(twist_from_wheels, dtype=float)
-        self._t_inv = np.linalg.inv(self._t)
-        self.reset()
-
-    def reset(self) -> None:
-        """Start from rest: the last commands are zero, none changed."""
-        self._history = [(0.0, 0.0), (0.0, 0.0)]  # the last two twists let through, the latest first
-        self.changed = 0
-        self.last_changed = False
-        self.stopped = 0
-        self._age_s = 0.0  # the age of the last command received
-
-    def wheels(self, wheel_rates: FloatArray) -> FloatArray:
-        """The wheel rates the controller sends to the drives for the law's ``wheel_rates`` [rad/s], (2,)."""
-        self._age_s = 0.0
-        wheels = self._limited(self._t.dot(wheel_rates))
-        self.changed += self.last_changed  # the law's commands only (not the stops of idle)
-        return wheels
-
-    def idle(self) -> FloatArray | None:
-        """One period without a new command: the wheel rates the controller sends now, or None while it holds.
-
-        It holds the last command while that is at most ``cmd_vel_timeout`` old (no timeout: always); after that it
-        commands the stop (0, 0) through its limiter.
-        """
-        self._age_s += self.dt_s
-        timeout = self.profile.cmd_vel_timeout_s
-        if timeout is None or self._age_s <= timeout * (1.0 + 1e-9):  # a sum of periods: not older by rounding
-            return None
-        self.stopped += 1
-        return self._limited(np.zeros(2))
-
-    def _limited(self, asked: FloatArray) -> FloatArray:
-        """The twist ``asked`` (v, omega) through the limiter, as wheel rates; the limiter's history advances."""
-        (v0, w0), (v1, w1) = self._history
-        v = self.profile.linear.limited(float(asked[0]), v0, v1, self.dt_s)
-        w = self.profile.angular.limited(float(asked[1]), w0, w1, self.dt_s)
-        self._history = [(v, w), (v0, w0)]
-        self.last_changed = abs(v - asked[0]) > LIMITER_TOLERANCE or abs(w - asked[1]) > LIMITER_TOLERANCE
-        return np.asarray(self._t_inv.dot((v, w)), dtype=float)
-
-
-#: A change of the commanded twist by the emulated base controller counts above this [m/s or rad/s].
-LIMITER_TOLERANCE = 1e-9
+#: The model-based servo's gains follow H(q) at commands at least this far apart [s]: H changes with the posture, a
+#: few percent in 10 ms at TIAGo's fastest joint rates, well inside the loop's stability margin.
+RETUNE_PERIOD_S = 0.01
 
 
 class VelocityDrive:
@@ -273,8 +214,9 @@ class VelocityDrive:
     ``delay_periods`` periods late (module docstring), and the law commands for the joint positions predicted for
     when its command arrives (:meth:`_predicted`); the servo runs every period. With ``holding`` the drives start
     holding those torques (the robot's weight at its start posture, S^T g(q0): it stood still before the run). With
-    ``inertia`` (H(q) of the law's state) the servo's gains are retuned by it at each command
-    (:meth:`mobman.control.servo.VelocityServo.retune`: a model-based joint velocity controller). Where
+    ``inertia`` (H(q) of the law's state) the servo's gains are retuned by it at the commands at least
+    :data:`RETUNE_PERIOD_S` apart (:meth:`mobman.control.servo.VelocityServo.retune`: a model-based joint velocity
+    controller). Where
     ``command_lost(t)`` (t [s]) the law's command does not arrive: the drives hold the last one and the base
     controller, at each command period, holds or stops (:meth:`BaseLimiter.idle`); when commands arrive again the law
     resumes from the rates the drives last had (:meth:`mobman.control.velocity_qp.LimitedVelocityLaw.resume`).
@@ -300,6 +242,7 @@ class VelocityDrive:
         self.holding = holding
         self.inertia = inertia
         self.servo = servo
+        self._retune_every = max(1, round(RETUNE_PERIOD_S / servo.dt_s))
         self.outputs = law.outputs
         self.wheel_step_rad_s = wheel_step_rad_s
         self.base = base
@@ -314,6 +257,7 @@ class VelocityDrive:
         self._last: VelocityControlOutput | None = None
         self._sent: list[FloatArray] = []
         self._lost = False
+        self._retuned = -self._retune_every  # the period of the last retune: the first command retunes
 
     def reset(self) -> None:
         """Start a run: reset the law, the servo and the base controller; the robot starts at rest."""
@@ -349,8 +293,9 @@ class VelocityDrive:
         if fresh:
             last = self._command(q, nu, target, self._predicted(coords))
             self._last = last
-            if self.inertia is not None:  # the model-based servo: its gains follow H(q) (VelocityServo.retune)
-                self.servo.retune(self.inertia(q))
+            if self.inertia is not None and self._count >= self._retuned + self._retune_every:
+                self.servo.retune(self.inertia(q))  # the model-based servo: its gains follow H(q)
+                self._retuned = self._count
         assert last is not None
         return self._drive(last, nu, fresh, stopped)
 

@@ -13,7 +13,7 @@ A :class:`Faults` value describes, for one run of the full-mode simulator,
 * a lost command path (velocity interface): from ``command_loss_start_s`` [s] for ``command_loss_s`` [s] no command
   of the law reaches the drives (a stalled law, a dropped connection). The arm's drives hold the last rate they
   got, as a forward velocity controller does; the base controller stops the base once its last command is older
-  than its ``cmd_vel_timeout`` (:class:`mobman.sim.actuation.BaseLimiter`).
+  than its ``cmd_vel_timeout`` (:class:`mobman.sim.base_controller.BaseLimiter`).
 
 The plant is always simulated with the true model; only the controller is fooled.
 """

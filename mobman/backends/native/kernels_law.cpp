@@ -320,6 +320,7 @@ void VelocityQp::fill(const double* coords, const double* previous, const double
       const double c = position_braking[i];
       if (up > 0.0) upper = std::min(upper, std::sqrt(c * up));
       if (down > 0.0) lower = std::max(lower, -std::sqrt(c * down));
+      if (lower > upper) std::swap(lower, upper);  // beyond a limit: never crossed (CommandPositionRows.bounds)
     }
     lo[k] = lower, hi[k] = upper, values[k] = wanted[position_rows[i]];
   }
