@@ -91,8 +91,8 @@ def test_the_base_limiter_counts_what_it_changes():
 @pytest.mark.parametrize("plant", ["exact", "mujoco"])
 def test_tiago_figure_eight_at_1_m_s_through_the_base_profile(plant):
     """The law keeps its twist inside TIAGo's profile: the emulated controller changes nothing, P0 never backs up
-    faster than 0.2 m/s in command, no joint passes its rate limit, and the hand stays on its path (0.19 mm
-    exact, 0.35 mm MuJoCo measured over 8 s; 2 mm asserted)."""
+    faster than 0.2 m/s in command, no joint passes its rate limit, and the hand stays on its path (0.23 mm
+    exact, 0.38 mm MuJoCo measured over these 6 s; 2 mm asserted)."""
     spec = named_spec("tiago", "figure8", duration_s=6.0, speed_m_s=1.0, plant=plant,
                       actuation=ActuationOptions(mode="velocity", base_profile=TIAGO))  # fmt: skip
     result = simulate(spec)
@@ -100,12 +100,12 @@ def test_tiago_figure_eight_at_1_m_s_through_the_base_profile(plant):
     cmd = result["nu_cmd"]
     v_cmd = cmd[:, :2].dot(twist_from_wheels(ReducedDynamics(spec.robot, "full"))[0])
     assert v_cmd.min() >= -0.2 and v_cmd.max() <= 1.0  # the commanded twist: inside the profile
-    # the true speed: the drives' velocity loops lag their commands (measured -0.206 m/s exact, -0.203 MuJoCo)
+    # the true speed: the drives' velocity loops lag their commands (measured -0.207 m/s exact, -0.203 MuJoCo)
     assert result["v_p0"].min() >= -0.2 * 1.05 and result["v_p0"].max() <= 1.0
     rate = urdf_limits(spec.robot).joints.arrays()[1]
     margin = 1 - 1 / (1 + ServoOptions().step_overshoot())  # the drives' overshoot kept free (0.119)
     assert (np.abs(cmd) <= (1 - margin) * rate + 1e-9).all()  # the commands keep the rows
-    # the true rates: within 2 % of their URDF limits (measured 0.973 exact, 0.972 MuJoCo; 1.087 with a 2 % margin)
+    # the true rates: within 2 % of their URDF limits (measured 0.966 exact, 1.004 MuJoCo)
     assert (np.abs(result["nu"]) <= 1.02 * rate).all()
     assert _after(result) < 2e-3
     assert result["limited"].any()  # the QP did bind: the unconstrained command breaks the limits here
