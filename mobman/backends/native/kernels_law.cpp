@@ -97,6 +97,21 @@ void pr_detour(const Detour& detour, double x, double y, double vx, double vy, d
   delta[0] = dx, delta[1] = dy, rate[0] = rx, rate[1] = ry;
 }
 
+// mobman.control.rows.base.within: lo - t s <= values <= hi + t s (s = max(1, |bound|)) for the first n rows, and
+// the extra rows (clearances) above their lower bounds the same way.
+bool rows_within(const VectorXd& values, const VectorXd& lo, const VectorXd& hi, int n, const VectorXd& extra_now,
+                 const VectorXd& extra_lower, int n_extra, double tolerance) {
+  for (int k = 0; k < n; ++k) {
+    const double v = values[k];
+    if (v >= lo[k] && v <= hi[k]) continue;
+    if (!(v <= hi[k] + tolerance * std::max(1.0, std::abs(hi[k])))) return false;
+    if (!(v >= lo[k] - tolerance * std::max(1.0, std::abs(lo[k])))) return false;
+  }
+  for (int k = 0; k < n_extra; ++k)
+    if (!(extra_now[k] >= extra_lower[k] - tolerance * std::max(1.0, std::abs(extra_lower[k])))) return false;
+  return true;
+}
+
 }  // namespace
 
 // WholeBodyController.compute (kernels.hpp)
@@ -174,15 +189,7 @@ void LimitedQp::fill(const double* nu, const double* coords) {
 }
 
 bool LimitedQp::within() const {
-  for (int k = 0; k < ne + ns; ++k) {
-    const double v = values[k];
-    if (v >= lo[k] && v <= hi[k]) continue;
-    if (!(v <= hi[k] + tolerance * std::max(1.0, std::abs(hi[k])))) return false;
-    if (!(v >= lo[k] - tolerance * std::max(1.0, std::abs(lo[k])))) return false;
-  }
-  for (int k = 0; k < n_extra; ++k)
-    if (!(extra_now[k] >= extra_lower[k] - tolerance * std::max(1.0, std::abs(extra_lower[k])))) return false;
-  return true;
+  return rows_within(values, lo, hi, ne + ns, extra_now, extra_lower, n_extra, tolerance);
 }
 
 // whether u* meets every row; keeps the state for assemble and finish
@@ -350,15 +357,7 @@ void VelocityQp::fill(const double* coords, const double* previous, const double
 }
 
 bool VelocityQp::within() const {
-  for (int k = 0; k < ns; ++k) {
-    const double v = values[k];
-    if (v >= lo[k] && v <= hi[k]) continue;
-    if (!(v <= hi[k] + tolerance * std::max(1.0, std::abs(hi[k])))) return false;
-    if (!(v >= lo[k] - tolerance * std::max(1.0, std::abs(lo[k])))) return false;
-  }
-  for (int k = 0; k < n_extra; ++k)
-    if (!(extra_now[k] >= extra_lower[k] - tolerance * std::max(1.0, std::abs(extra_lower[k])))) return false;
-  return true;
+  return rows_within(values, lo, hi, ns, extra_now, extra_lower, n_extra, tolerance);
 }
 
 bool VelocityQp::free(const double* coords, const double* previous, const double* last, const double* em,
