@@ -138,6 +138,13 @@ class SimulationError(MobmanError):
         self.partial_result = partial_result
 
 
+class RunInterrupted(SimulationError):
+    """A run stopped from outside before its end: Ctrl-C (SIGINT) or, on the command line, SIGTERM.
+
+    Its :attr:`partial_result` holds what was logged until then.
+    """
+
+
 class ReachError(SimulationError):
     """The end-effector target left the arm's workspace during a run.
 

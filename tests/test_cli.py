@@ -396,3 +396,34 @@ def test_tiago_through_its_velocity_interface_takes_its_base_profile_by_default(
     assert "base controller (TIAGo's base controller" in capsys.readouterr().out
     assert main([*args, "--base-profile", "none", "--out", str(tmp_path / "b"), "--no-html"]) == 0
     assert "base controller" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("signum", [2, 15], ids=["SIGINT", "SIGTERM"])
+def test_an_interrupted_run_keeps_its_partial_log_and_says_so_in_one_line(tmp_path, signum):
+    """Ctrl-C (SIGINT) or SIGTERM during a 600 s run: exit code 130, the partial log saved, one line that says when
+    the run stopped, and no traceback. The signal is sent once the run has logged its first samples (the progress
+    bar on stderr)."""
+    import signal
+    import time
+
+    from mobman.sim.results import SimulationResult
+
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "mobman.cli", "run", "--robot", "paper", "--path", "line", "--duration", "600",
+           "--rate", "200", "--no-html", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
+    assert proc.stderr is not None
+    seen, started = "", time.monotonic()
+    while "simulating" not in seen and time.monotonic() - started < 60:  # the run has begun
+        seen += proc.stderr.read(1)
+    time.sleep(0.5)
+    proc.send_signal(signum)
+    _, rest = proc.communicate(timeout=60)
+    lines = [line for line in (seen + rest).replace("\r", "\n").splitlines() if line.startswith(("mobman", "partial"))]
+    assert proc.returncode == 130, seen + rest
+    assert "Traceback" not in rest
+    assert re.fullmatch(r"mobman: interrupted at t = \d+\.\d{4} s", lines[-1])
+    assert lines[-2] == f"partial log saved to {out / 'paper_line_full_partial.npz'}"
+    partial = SimulationResult.load(out / "paper_line_full_partial.npz")
+    assert 0 < partial.t[-1] < 600 and partial.info is not None and not partial.info.outcome.completed

@@ -499,3 +499,34 @@ def test_step_refuses_a_period_the_time_step_does_not_make_and_reports_divergenc
 def test_options_are_validated(field, value):
     with pytest.raises(InputError, match=field):
         MujocoOptions(**{field: value})
+
+
+def test_a_torque_mujoco_refuses_ends_the_run_with_the_plants_reason():
+    """From t = 0.02 s the law asks 4.65e12 N m of arm_1 (as a 200 kg mass 3 m ahead of the platform did): MuJoCo
+    refuses it (it would apply zero), the run stops at that sample with a SimulationError that names the plant, the
+    joint and the torque, and the partial log ends before the refused sample (every logged torque was applied)."""
+    from mobman.errors import SimulationError
+    from mobman.sim.simulation import build
+    from mobman.studies.scenarios import named_spec
+
+    sim = build(named_spec("tiago", "circle", duration_s=0.1, plant="mujoco"))
+    drive = sim.make_step.args[0].drive
+    compute = drive.compute
+    arm_1 = sim.robot.nu_joint_names.index("arm_1_joint")
+
+    def huge_after_20_ms(q, nu, target, coords):
+        out = compute(q, nu, target, coords)
+        if drive_calls.append(None) or len(drive_calls) > 20:
+            tau = out.tau.copy()
+            tau[arm_1] = 4.65e12
+            return out._replace(tau=tau)
+        return out
+
+    drive_calls: list[None] = []
+    drive.compute = huge_after_20_ms
+    with pytest.raises(SimulationError, match=r"at t = 0\.0200 s the mujoco plant stopped the run: MuJoCo refused "
+                       r"the torque 4\.65e\+12 on arm_1_joint") as caught:  # fmt: skip
+        sim.run()
+    partial = caught.value.partial_result
+    assert partial is not None and len(partial) == 20 and partial.t[-1] == pytest.approx(0.019)
+    assert np.abs(partial["tau"]).max() < 1e10

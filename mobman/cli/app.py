@@ -1,13 +1,16 @@
 """The ``mobman`` command line: the parser of every command (:func:`build_parser`), the flags and :func:`main`.
 
 The flags are those each API keyword of an error message is spelled as (:data:`API_FLAGS`); :func:`main` runs a command
-and turns a :class:`mobman.errors.MobmanError` into one line and exit code 2.
+and turns a :class:`mobman.errors.MobmanError` into one line and exit code 2, and an interrupted command (Ctrl-C or
+SIGTERM) into one line and exit code 130, a run's partial log kept.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from typing import Any
 
@@ -16,7 +19,7 @@ from mobman.cli.native_inspect import _add_native_and_inspect
 from mobman.cli.reproduce import _add_reproduce
 from mobman.cli.run import _add_run
 from mobman.cli.studies import _add_studies
-from mobman.errors import MobmanError
+from mobman.errors import MobmanError, RunInterrupted
 
 #: The flag of each API keyword an error message may name (:meth:`mobman.errors.MobmanError.spelled`).
 API_FLAGS = {
@@ -80,12 +83,44 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if _takes_kernels(args) and (note := kernels_note()):
         print(f"mobman: note: {note}", file=sys.stderr)
+    previous = _terminate_as_interrupt()
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
             return int(args.func(args))
+    except RunInterrupted as exc:  # its partial log was saved on its way (common._keep_partial_log)
+        if args.debug:
+            raise
+        print(f"mobman: {exc}", file=sys.stderr)
+        return INTERRUPTED_EXIT
+    except KeyboardInterrupt:  # outside a run: nothing to keep
+        if args.debug:
+            raise
+        print("mobman: interrupted", file=sys.stderr)
+        return INTERRUPTED_EXIT
     except MobmanError as exc:
         if args.debug:
             raise
         print(f"mobman: error: {exc.spelled(API_FLAGS)}", file=sys.stderr)
         return 2
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+#: The exit code of a command stopped by SIGINT or SIGTERM (128 + SIGINT, as a shell reports Ctrl-C).
+INTERRUPTED_EXIT = 130
+
+
+def _terminate_as_interrupt() -> Any:
+    """Make SIGTERM stop a command as Ctrl-C does (a run then keeps its partial log); the previous handler.
+
+    None when signals cannot be set here (not the main thread).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def _interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, _interrupt)

@@ -41,6 +41,7 @@ from mobman.description.base_profile import BaseProfile
 from mobman.description.drive_profile import DriveProfile
 from mobman.description.limits import RobotLimits, no_limits, urdf_limits
 from mobman.description.obstacles import World
+from mobman.errors import SimulationError
 from mobman.paths import PathSource, checked_sample
 from mobman.sim.actuation import ActuationOptions, Drive, VelocityDrive, make_drive
 from mobman.sim.choices import START_CLEARANCE_MARGIN_M, LimitHandling, PlantKind
@@ -423,7 +424,7 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
             if holding.sigma_min < sigma_warning:  # the held command's: counted per period, as the law's
                 near_singular.append(t)
             if k < n_steps and not plant_step(tau, dt, substeps):
-                check_finite(t + dt, *state())
+                refused_step(plant, t, dt, sim.recorder, logged=False)
             return
         target = checked_sample(path, t, dims)
         q_seen = configuration(seen_coords)
@@ -449,10 +450,27 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
             if parts.delay_periods and not velocity:  # the actuators apply the torques of delay_periods ago
                 queue.append(tau)
                 applied = queue.pop(0) if len(queue) > parts.delay_periods else queue[0]
-            if not plant_step(applied, dt, substeps):  # an entry beyond DIVERGENCE_BOUND or NaN
-                check_finite(t + dt, *state())
+            if not plant_step(applied, dt, substeps):  # refused, or an entry beyond DIVERGENCE_BOUND or NaN
+                refused_step(plant, t, dt, sim.recorder, logged=logged)
 
     return step
+
+
+def refused_step(plant: Plant, t: float, dt: float, recorder: RowRecorder, *, logged: bool) -> None:
+    """End the run after ``plant`` failed its step from ``t`` over ``dt`` [s]: a SimulationError naming the cause.
+
+    A plant that refused the torques says why (its ``failure``, e.g. MuJoCo's refusal of a NaN, infinite or huge
+    torque); the step then applied nothing, so the sample of ``t`` (``logged``: the recorder's last row) is dropped and
+    the partial log holds only what the plant applied. Otherwise the state diverged (non-finite, or beyond
+    :data:`mobman.sim.options.DIVERGENCE_BOUND`): :func:`mobman.sim.options.check_finite` says so.
+    """
+    failure = getattr(plant, "failure", None)
+    if failure is None:
+        check_finite(t + dt, *plant.state())
+        failure = "its step failed"
+    elif logged:
+        recorder.drop_last()
+    raise SimulationError(f"at t = {t:.4f} s the {plant.backend} plant stopped the run: {failure}", time_s=t)
 
 
 #: Log columns of the limited law, one per field of :class:`mobman.control.constrained.Relaxation`.

@@ -60,6 +60,10 @@ class RowRecorder:
             row[sl] = value
         self.n += 1
 
+    def drop_last(self) -> None:
+        """Forget the last row recorded (none: nothing)."""
+        self.n = max(0, self.n - 1)
+
     def raw(self) -> dict[str, FloatArray]:
         """The filled rows per column group."""
         filled = self.rows[: self.n]

@@ -55,7 +55,9 @@ class Plant(Protocol):
     def step(self, tau: FloatArray, dt: float, substeps: int) -> bool:
         """Advance ``dt`` [s] with the actuator torques ``tau`` (order of nu, [N m or N]) held.
 
-        False when the new state is not finite or beyond :data:`DIVERGENCE_BOUND`.
+        False when the new state is not finite or beyond :data:`DIVERGENCE_BOUND`; a plant that can refuse the
+        torques themselves (MuJoCo) returns False then too and says why in an attribute ``failure`` (a string; None
+        while its steps succeed), and the loop ends the run with that reason.
         """
         ...
 

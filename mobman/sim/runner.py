@@ -30,7 +30,14 @@ from tqdm import tqdm
 
 from mobman.core.model import MobileManipulator
 from mobman.core.preferred import MIN_PR_REGULARITY, reference_point_regularity
-from mobman.errors import MobmanError, NearSingularWarning, PathBlockedWarning, SimulationError, SingularityError
+from mobman.errors import (
+    MobmanError,
+    NearSingularWarning,
+    PathBlockedWarning,
+    RunInterrupted,
+    SimulationError,
+    SingularityError,
+)
 from mobman.sim.logs import RowRecorder
 from mobman.sim.options import SimulationOptions, add_rate_hint
 from mobman.sim.record import RunInfo, RunOutcome
@@ -102,6 +109,11 @@ class Simulation:
             exc.partial_result = self._result(near_singular, False, str(exc))
             add_rate_hint(exc)
             raise
+        except KeyboardInterrupt:  # Ctrl-C, or SIGTERM on the command line: the log so far is kept
+            stopped = f"interrupted at t = {t:.4f} s"
+            raise RunInterrupted(
+                stopped, time_s=t, partial_result=self._result(near_singular, False, stopped)
+            ) from None
         except SingularityError as exc:
             raise _hinted(
                 SimulationError(

@@ -94,6 +94,7 @@ class MujocoPlant:
         Raises:
             InputError: coords or nu of the wrong shape or not finite.
         """
+        self.failure: str | None = None  # why the last step failed, when MuJoCo refused its torques
         robot = self.dynamics.robot
         z = np.asarray(coords, dtype=float)
         v = np.asarray(nu, dtype=float)
@@ -180,7 +181,8 @@ class MujocoPlant:
 
         ``tau`` holds the actuator torques in the order of nu [N m or N], unclipped. The step fails when qpos or
         qvel are not finite or beyond :data:`mobman.sim.options.DIVERGENCE_BOUND`, or when MuJoCo refused a
-        torque (NaN, infinite or beyond 1e10: it then applies zero instead).
+        torque (NaN, infinite or beyond 1e10: it then applies zero instead); :attr:`failure` then names the joint
+        and the torque.
 
         Raises:
             InputError: ``timestep * substeps`` differs from ``dt`` by more than :data:`DT_RTOL`
@@ -194,6 +196,7 @@ class MujocoPlant:
         self._ctrl[:] = tau
         self._mj.mj_step(self.model, self.data, substeps)
         if self._bad_ctrl.number != refused:  # MuJoCo zeroed a NaN, infinite or huge (> 1e10) torque
+            self.failure = _refusal(tau, self.mujoco_model.actuated_joints)
             return False
         qpos, qvel = self._qpos, self._qvel
         if qpos.dot(qpos) + qvel.dot(qvel) <= _BOUND_SQUARED:  # then every entry is within the bound
@@ -210,6 +213,21 @@ class MujocoPlant:
                 "build the plant with MujocoOptions(timestep_s=dt / substeps)"
             )
         self._accepted = (dt, substeps)
+
+
+def _refusal(tau: FloatArray, joints: tuple[str, ...]) -> str:
+    """Why MuJoCo refused ``tau``: the first joint whose torque is NaN, infinite or beyond its 1e10 bound."""
+    values = np.asarray(tau, dtype=float)
+    bad = np.flatnonzero(~np.isfinite(values) | (np.abs(values) > _MUJOCO_CTRL_BOUND))
+    j = int(bad[0]) if len(bad) else int(np.argmax(np.abs(values)))
+    return (
+        f"MuJoCo refused the torque {values[j]:.3g} on {joints[j]} (NaN, infinite or beyond "
+        f"{_MUJOCO_CTRL_BOUND:g}; it would have applied zero)"
+    )
+
+
+#: MuJoCo's bound on a control before it refuses it (and applies zero, with the warning mjWARN_BADCTRL).
+_MUJOCO_CTRL_BOUND = 1e10
 
 
 def _yaw_quaternion(angle: float) -> FloatArray:
