@@ -427,3 +427,29 @@ def test_an_interrupted_run_keeps_its_partial_log_and_says_so_in_one_line(tmp_pa
     assert lines[-2] == f"partial log saved to {out / 'paper_line_full_partial.npz'}"
     partial = SimulationResult.load(out / "paper_line_full_partial.npz")
     assert 0 < partial.t[-1] < 600 and partial.info is not None and not partial.info.outcome.completed
+
+
+def test_an_output_directory_that_cannot_be_written_is_refused_before_the_run(tmp_path, monkeypatch, capsys):
+    """The write check (a probe file) fails: one line naming the directory, exit code 2, and no run (no log)."""
+    import tempfile
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(tempfile, "NamedTemporaryFile", refuse)
+    out = tmp_path / "out"
+    assert main(["run", "--robot", "paper", "--path", "line", "--duration", "0.05", "--out", str(out), "--quiet"]) == 2
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert last == f"mobman: error: cannot write to the output directory {out}: Permission denied"
+    assert not any(out.iterdir())
+
+
+@pytest.mark.parametrize("flag, value", [("--duration", "1e9"), ("--rate", "1e9")])
+def test_a_run_whose_log_would_not_fit_is_refused_before_it_allocates(tmp_path, capsys, flag, value):
+    """487 TiB or 25 GiB of log were once allocated; now the run is refused in one line, naming the flags."""
+    args = ["run", "--robot", "tiago", "--path", "circle", flag, value, "--out", str(tmp_path), "--quiet"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert re.fullmatch(r"mobman: error: the log would need [0-9.e+]+ GiB \(\d+ samples of \d+ numbers\), more than "
+                        r"the 4 GiB a log may take: shorten --duration, lower --rate or log every n-th period "
+                        r"\(log_every\)", err), err  # fmt: skip

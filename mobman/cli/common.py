@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import math
 import sys
+import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -76,11 +77,17 @@ def _keep_partial_log(out: Path, name: str) -> Iterator[None]:
 
 
 def _ensure_dir(path: str) -> Path:
+    """The output directory ``path``, made if needed and checked writable before any work (a probe file)."""
     out = Path(path)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise MobmanError(f"cannot create output directory {out}: {exc.strerror or exc}") from None
+    try:
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".mobman-write-check-"):
+            pass
+    except OSError as exc:
+        raise MobmanError(f"cannot write to the output directory {out}: {exc.strerror or exc}") from None
     return out
 
 

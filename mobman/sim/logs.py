@@ -14,6 +14,10 @@ from mobman import se2
 from mobman._types import FloatArray
 from mobman.core.model import MobileManipulator
 from mobman.core.paper_coordinates import to_paper
+from mobman.errors import InputError
+
+#: The most memory one run's log may take [bytes]: 4 GiB, a 60 s TIAGo run at 1 kHz takes about 50 MB.
+LOG_MEMORY_LIMIT_BYTES = 4 * 2**30
 
 
 class RowRecorder:
@@ -34,7 +38,16 @@ class RowRecorder:
         derive: Callable[[dict[str, FloatArray]], dict[str, FloatArray]],
     ):
         self.columns = dict(columns)
-        self.rows = np.zeros((n, sum(self.columns.values())))
+        width = sum(self.columns.values())
+        need = 8.0 * n * width  # bytes of float64
+        if need > LOG_MEMORY_LIMIT_BYTES:
+            raise InputError(
+                f"the log would need {need / 2**30:.3g} GiB ({n} samples of {width} numbers), more than the "
+                f"{LOG_MEMORY_LIMIT_BYTES / 2**30:g} GiB a log may take: shorten {{duration_s}}, lower "
+                "{control_rate_hz} or log every n-th period (log_every)",
+                options={"duration_s": None, "control_rate_hz": None},
+            )
+        self.rows = np.zeros((n, width))
         self.slices: dict[str, slice] = {}
         start = 0
         for name, width in self.columns.items():
