@@ -42,6 +42,7 @@ from mobman.errors import (
     PathBlockedWarning,
     ReachError,
     RecordError,
+    RunInterrupted,
     SimulationError,
     SingularityError,
 )
@@ -128,6 +129,7 @@ __all__ = [
     "RobotLimits",
     "RollingConstraints",
     "RunInfo",
+    "RunInterrupted",
     "RunLabel",
     "RunSpec",
     "RunSummary",

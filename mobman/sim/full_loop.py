@@ -41,14 +41,13 @@ from mobman.description.base_profile import BaseProfile
 from mobman.description.drive_profile import DriveProfile
 from mobman.description.limits import RobotLimits, no_limits, urdf_limits
 from mobman.description.obstacles import World
-from mobman.errors import SimulationError
 from mobman.paths import PathSource, checked_sample
 from mobman.sim.actuation import ActuationOptions, Drive, VelocityDrive, make_drive
 from mobman.sim.choices import START_CLEARANCE_MARGIN_M, LimitHandling, PlantKind
 from mobman.sim.faults import Faults, controller_robot, plant_robot, torque_limits
 from mobman.sim.logs import RowRecorder, named_log
-from mobman.sim.options import SimulationOptions, check_finite
-from mobman.sim.plants import Plant, make_plant
+from mobman.sim.options import SimulationOptions
+from mobman.sim.plants import Plant, make_plant, refused_step
 from mobman.sim.record import Backends, RunInfo, RunLabel, record_for
 from mobman.sim.runner import Simulation, Step
 from mobman.sim.sensing import SensingOptions, Sensor
@@ -454,23 +453,6 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
                 refused_step(plant, t, dt, sim.recorder, logged=logged)
 
     return step
-
-
-def refused_step(plant: Plant, t: float, dt: float, recorder: RowRecorder, *, logged: bool) -> None:
-    """End the run after ``plant`` failed its step from ``t`` over ``dt`` [s]: a SimulationError naming the cause.
-
-    A plant that refused the torques says why (its ``failure``, e.g. MuJoCo's refusal of a NaN, infinite or huge
-    torque); the step then applied nothing, so the sample of ``t`` (``logged``: the recorder's last row) is dropped and
-    the partial log holds only what the plant applied. Otherwise the state diverged (non-finite, or beyond
-    :data:`mobman.sim.options.DIVERGENCE_BOUND`): :func:`mobman.sim.options.check_finite` says so.
-    """
-    failure = getattr(plant, "failure", None)
-    if failure is None:
-        check_finite(t + dt, *plant.state())
-        failure = "its step failed"
-    elif logged:
-        recorder.drop_last()
-    raise SimulationError(f"at t = {t:.4f} s the {plant.backend} plant stopped the run: {failure}", time_s=t)
 
 
 #: Log columns of the limited law, one per field of :class:`mobman.control.constrained.Relaxation`.

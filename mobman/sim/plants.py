@@ -25,8 +25,10 @@ import numpy as np
 from mobman._types import FloatArray
 from mobman.backends.native.model import Backend, NativeModel, native_model
 from mobman.core.dynamics import ReducedDynamics
+from mobman.errors import SimulationError
 from mobman.sim.integrators import integrate_state
-from mobman.sim.options import DIVERGENCE_BOUND
+from mobman.sim.logs import RowRecorder
+from mobman.sim.options import DIVERGENCE_BOUND, check_finite
 
 
 class Plant(Protocol):
@@ -129,3 +131,20 @@ def make_plant(dynamics: ReducedDynamics, backend: Backend) -> PythonPlant | Nat
     """mobman's exact plant for ``backend`` ("auto": compiled when the kernels are built), chosen once."""
     compiled = native_model(dynamics.robot, dynamics.S, backend)
     return PythonPlant(dynamics) if compiled is None else NativePlant(dynamics, compiled)
+
+
+def refused_step(plant: Plant, t: float, dt: float, recorder: RowRecorder, *, logged: bool) -> None:
+    """End the run after ``plant`` failed its step from ``t`` over ``dt`` [s]: a SimulationError naming the cause.
+
+    A plant that refused the torques says why (its ``failure``, e.g. MuJoCo's refusal of a NaN, infinite or huge
+    torque); the step then applied nothing, so the sample of ``t`` (``logged``: the recorder's last row) is dropped and
+    the partial log holds only what the plant applied. Otherwise the state diverged (non-finite, or beyond
+    :data:`mobman.sim.options.DIVERGENCE_BOUND`): :func:`mobman.sim.options.check_finite` says so.
+    """
+    failure = getattr(plant, "failure", None)
+    if failure is None:
+        check_finite(t + dt, *plant.state())
+        failure = "its step failed"
+    elif logged:
+        recorder.drop_last()
+    raise SimulationError(f"at t = {t:.4f} s the {plant.backend} plant stopped the run: {failure}", time_s=t)
