@@ -453,3 +453,16 @@ def test_a_run_whose_log_would_not_fit_is_refused_before_it_allocates(tmp_path, 
     assert re.fullmatch(r"mobman: error: the log would need [0-9.e+]+ GiB \(\d+ samples of \d+ numbers\), more than "
                         r"the 4 GiB a log may take: shorten --duration, lower --rate or log every n-th period "
                         r"\(log_every\)", err), err  # fmt: skip
+
+
+def test_strict_makes_a_lost_path_an_exit_code(tmp_path, capsys):
+    """TIAGo's circle tracks within micrometres: with a tolerance of 1e-7 m it has lost its path, one line says when,
+    and --strict exits with 3; with the default 0.05 m nothing is said and it exits with 0."""
+    args = ["run", "--robot", "tiago", "--path", "circle", "--duration", "3", "--out", str(tmp_path), "--no-html",
+            "--quiet", "--strict"]  # fmt: skip
+    assert main([*args, "--tracking-tolerance", "1e-7"]) == 3
+    out = capsys.readouterr().out
+    assert re.search(r"^the end effector lost its path: first farther than 1e-07 m from it at t = 1\.500 s \(after "
+                     r"1\.5 s\), [0-9.e-]+ m at most$", out, flags=re.MULTILINE), out  # fmt: skip
+    assert main(args) == 0
+    assert "lost its path" not in capsys.readouterr().out

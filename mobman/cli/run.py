@@ -61,6 +61,8 @@ def _run(args: argparse.Namespace) -> int:
     from mobman.studies.scenarios import named_spec, whole_body_setup
 
     _check_positive(args, "duration", "rate", "speed", "fps")
+    if args.tracking_tolerance is not None:
+        _check_positive(args, "tracking_tolerance")
     world = _load_obstacles(args)
     interface = _interface(args)
     avoidance = _avoidance(args, world, interface)
@@ -92,12 +94,16 @@ def _run(args: argparse.Namespace) -> int:
     print(f"running {stem} on the {args.path} path in {args.mode} mode for {args.duration:g} s ...", flush=True)
     with _keep_partial_log(out, name):
         res = simulate(spec)
-    _report_run(args, res, out, name)
+    failed = _report_run(args, res, out, name)
     if world is not None:
         from mobman.sim.metrics import clearance_check
 
         print(clearance_check(res, world).line())
-    return 0
+    return STRICT_EXIT if args.strict and failed else 0
+
+
+#: The exit code of ``mobman run --strict`` when the run lost its path or broke a URDF limit.
+STRICT_EXIT = 3
 
 
 def _load_obstacles(args: argparse.Namespace) -> Any:
@@ -138,8 +144,12 @@ def _avoidance(args: argparse.Namespace, world: Any, interface: dict[str, Any]) 
     return {"avoidance": True, "clearance": options}
 
 
-def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> None:
-    """Save the run's log, figures and animation, and print where they are and how the run went."""
+def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> bool:
+    """Save the run's log, figures and animation, and print where they are and how the run went.
+
+    True when the run lost its path (beyond ``--tracking-tolerance``, said in one line) or, in full mode, broke a
+    URDF limit.
+    """
     from mobman.studies.interaction import errors_after
     from mobman.viz.animation import export_run_html
     from mobman.viz.figures import plot_run_paths, plot_run_tracking
@@ -159,10 +169,17 @@ def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> Non
         f"end effector RMS error after {settle:g} s: {ee_rms:.3e} m (max {ee_max:.3e} m); Pr RMS error {pr_rms:.3e} m; "
         f"manipulability after {settle:g} s >= {100 * w[res.t >= settle].min():.2f} % of the preferred configuration's"
     )
+    from mobman.sim.metrics import TRACKING_TOLERANCE_M, tracking_loss
+
+    tolerance = TRACKING_TOLERANCE_M if args.tracking_tolerance is None else args.tracking_tolerance
+    loss = tracking_loss(res, tolerance, settle)
+    if loss.lost:  # a run that keeps its path prints nothing more
+        print(loss.line())
+    broken = False
     if args.mode == "full":
         _print_estimate(res, settle)
         # the velocity interface always keeps the URDF's rates and positions (its drives have the URDF's efforts)
-        _print_limit_check(res, enforced=args.limits == "urdf" or args.actuation == "velocity")
+        broken = _print_limit_check(res, enforced=args.limits == "urdf" or args.actuation == "velocity")
         from mobman.sim.metrics import path_shortfall
 
         shortfall = path_shortfall(res, settle)
@@ -178,6 +195,7 @@ def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> Non
             )  # fmt: skip
             print(f"base controller ({profile.source}): its limiter changed {changed} of {len(res)} logged commands"
                   f"{stops}")  # fmt: skip
+    return loss.lost or broken
 
 
 def _print_estimate(res: Any, settle: float) -> None:
@@ -200,8 +218,8 @@ def _print_estimate(res: Any, settle: float) -> None:
         print(f"wheel slip at P0: max {slip.max():.3e} m/s, RMS {np.sqrt(np.mean(slip**2)):.3e} m/s")
 
 
-def _print_limit_check(res: Any, *, enforced: bool) -> None:
-    """Print the run against the robot's URDF limits, whether or not they were enforced.
+def _print_limit_check(res: Any, *, enforced: bool) -> bool:
+    """Print the run against the robot's URDF limits, whether or not they were enforced; True when one was broken.
 
     A user learns when a run asks more than the robot's motors have.
     """
@@ -220,6 +238,7 @@ def _print_limit_check(res: Any, *, enforced: bool) -> None:
         f"position {c.position_violations}); worst |tau| / effort {c.worst_torque_ratio:.3f}, "
         f"|nu| / velocity limit {c.worst_rate_ratio:.3f}{share}"
     )
+    return c.total > 0
 
 
 _RUN_PLANT_HELP = (
@@ -292,4 +311,13 @@ def _add_run(sub: Any) -> None:
     run.add_argument("--no-html", dest="html", action="store_false", help="skip the MeshCat HTML animation")
     run.add_argument("--fps", type=float, default=30.0, help="animation frame rate [1/s]")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--tracking-tolerance", type=float, metavar="M", default=None,
+        help="the end effector's distance from its path after the transient beyond which the run says it lost the "
+        "path [m] (default: 0.05)",
+    )  # fmt: skip
+    run.add_argument(
+        "--strict", action="store_true",
+        help="exit with code 3 when the end effector lost its path (--tracking-tolerance) or a URDF limit was broken",
+    )  # fmt: skip
     run.set_defaults(func=_run)

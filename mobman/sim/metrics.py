@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, NamedTuple
@@ -9,6 +10,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from mobman._types import FloatArray
+from mobman._validation import finite_float
 from mobman.backends.native.distances import distance_model
 from mobman.core.distances.options import DistanceOptions
 from mobman.core.model import FORCE_UNIT, TORQUE_UNIT
@@ -233,6 +235,59 @@ def check_limits(result: SimulationResult, limits: RobotLimits) -> LimitCheck:
         float(np.max(np.where(np.isfinite(excess), excess, -np.inf), initial=-np.inf)),
         int((torque | rate | position).sum()),
     )
+
+
+#: The default tolerance of :func:`tracking_loss`: the end effector farther than this from its path after the settling
+#: time has lost it [m] (the paths are metres long; a run that tracks is within millimetres).
+TRACKING_TOLERANCE_M = 0.05
+
+
+class TrackingLoss(NamedTuple):
+    """Whether, when and by how much the end effector left its path after the settling time.
+
+    Attributes:
+        tolerance_m: the distance from the path beyond which the path counts as lost [m].
+        settle_s: the transient left out [s].
+        first_time_s: the first logged time after ``settle_s`` with the error beyond the tolerance [s]; None: never.
+        largest_m: the largest error after ``settle_s`` [m] (NaN without samples there).
+    """
+
+    tolerance_m: float
+    settle_s: float
+    first_time_s: float | None
+    largest_m: float
+
+    @property
+    def lost(self) -> bool:
+        """Whether the end effector left its path by more than the tolerance."""
+        return self.first_time_s is not None
+
+    def line(self) -> str:
+        """One sentence: lost (when, by how much) or kept."""
+        if self.lost:
+            return (
+                f"the end effector lost its path: first farther than {self.tolerance_m:g} m from it at "
+                f"t = {self.first_time_s:.3f} s (after {self.settle_s:g} s), {self.largest_m:.3g} m at most"
+            )
+        return f"the end effector kept to its path within {self.tolerance_m:g} m after {self.settle_s:g} s"
+
+
+def tracking_loss(
+    result: SimulationResult, tolerance_m: float = TRACKING_TOLERANCE_M, settle_s: float = 2.0
+) -> TrackingLoss:
+    """:class:`TrackingLoss` of a run from its log (``ee`` against ``ee_des``; the samples after ``settle_s`` [s]).
+
+    Raises:
+        InputError: ``tolerance_m`` is not a finite number > 0.
+    """
+    tolerance = finite_float("tolerance_m", tolerance_m, positive=True)
+    late = result.t >= settle_s
+    error = np.linalg.norm(result["ee"] - result["ee_des"], axis=1)[late]
+    if not len(error):
+        return TrackingLoss(tolerance, settle_s, None, float("nan"))
+    beyond = np.flatnonzero(~(error <= tolerance))  # NaN counts as lost
+    first = None if not len(beyond) else float(result.t[late][beyond[0]])
+    return TrackingLoss(tolerance, settle_s, first, float(np.nanmax(error)) if np.isfinite(error).any() else math.inf)
 
 
 class PathShortfall(NamedTuple):
