@@ -501,11 +501,14 @@ def test_options_are_validated(field, value):
         MujocoOptions(**{field: value})
 
 
-def test_a_torque_mujoco_refuses_ends_the_run_with_the_plants_reason():
+def test_a_torque_mujoco_refuses_ends_the_run_with_the_plants_reason(tmp_path, monkeypatch):
     """From t = 0.02 s the law asks 4.65e12 N m of arm_1 (as a 200 kg mass 3 m ahead of the platform did): MuJoCo
     refuses it (it would apply zero), the run stops at that sample with a SimulationError that names the plant, the
-    joint and the torque, and the partial log ends before the refused sample (every logged torque was applied)."""
+    joint and the torque, and the partial log ends before the refused sample (every logged torque was applied).
+    MuJoCo writes its warning to MUJOCO_LOG.TXT in the working directory: here a temporary one."""
     from mobman.errors import SimulationError
+
+    monkeypatch.chdir(tmp_path)
     from mobman.sim.simulation import build
     from mobman.studies.scenarios import named_spec
 
