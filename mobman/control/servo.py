@@ -275,8 +275,8 @@ class VelocityServo:
                 f"coupling speeds one mode up {coupling:.1f} times (the largest eigenvalue of (H + A)^-1 diag(H + A), "
                 "A = diag(a)); more armature, a lower bandwidth or a shorter period would do"
             )
-        kv, ki = servo_gains(diagonal, options)
-        return cls(np.diag(kv), np.diag(ki), effort_limits, dt)
+        kv, ki = servo_gains(diagonal, options)  # diagonal matrices: one loop per joint
+        return cls(kv, ki, effort_limits, dt)
 
     def reset(self, holding: ArrayLike | None = None) -> None:
         """Zero the integral of the rate errors, or set it to hold the torques ``holding`` [N m or N], (n,).

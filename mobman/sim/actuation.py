@@ -47,9 +47,10 @@ from mobman.control.velocity import VelocityCoordinationLaw, VelocityGains
 from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.distances.model import DistanceModel
+from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap, OutputState
 from mobman.description.base_profile import BaseProfile
-from mobman.description.drive_profile import DriveProfile
+from mobman.description.drive_profile import DriveArrays, DriveProfile
 from mobman.description.limits import RobotLimits
 from mobman.errors import InputError
 from mobman.paths import PathSample
@@ -216,10 +217,10 @@ class VelocityDrive:
     holding those torques (the robot's weight at its start posture, S^T g(q0): it stood still before the run). With
     ``inertia`` (H(q) of the law's state) the servo's gains are retuned by it at the commands at least
     :data:`RETUNE_PERIOD_S` apart (:meth:`mobman.control.servo.VelocityServo.retune`: a model-based joint velocity
-    controller). Where
-    ``command_lost(t)`` (t [s]) the law's command does not arrive: the drives hold the last one and the base
-    controller, at each command period, holds or stops (:meth:`BaseLimiter.idle`); when commands arrive again the law
-    resumes from the rates the drives last had (:meth:`mobman.control.velocity_qp.LimitedVelocityLaw.resume`).
+    controller). Where ``command_lost(t)`` (t [s]) the law's command does not arrive: the drives hold the last one
+    and the base controller, at each command period, holds or stops (:meth:`BaseLimiter.idle`); when commands arrive
+    again the law resumes from the rates the drives last had
+    (:meth:`mobman.control.velocity_qp.LimitedVelocityLaw.resume`).
     """
 
     mode = "velocity"
@@ -388,48 +389,46 @@ def make_drive(
     efforts = limits.joints.arrays()[0]
     servo_options = options.servo_options()
     lag_s = DRIVE_LAG_PERIODS / servo_options.bandwidth_rad_s
-    accelerations = _command_accelerations(base, q0, limits, options, lag_s)
+    h0, weight = base.dynamics.inertia_and_bias(q0, np.zeros(base.robot.n_nu))  # H(q0), S^T g(q0): the robot at rest
+    drives = (options.drives or DriveProfile()).arrays(base.robot)  # the URDF's friction where no profile is given
+    accelerations = _command_accelerations(base.robot, h0, weight, drives, limits, options, lag_s)
     velocity_law = cast(LimitedVelocityLaw, compiled_law(LimitedVelocityLaw(  # or its twin, of the same interface
         free, limits, profile=profile, options=_servo_margin(limit_options, servo_options), distances=distances,
         clearance=clearance, clearance_lag_s=lag_s, accelerations=accelerations,
     ), backend))  # fmt: skip
     inertia = None
-    if options.drives is None:  # drives that know the arm's inertia, retuned at each command
+    if options.drives is None:  # drives that know the arm's inertia, retuned at commands RETUNE_PERIOD_S apart
         servo = VelocityServo.from_dynamics(base.dynamics, q0, servo_options, efforts, dt_s)
         inertia = base.dynamics.reduced_inertia
     else:  # one PI per joint on the joint's own inertia and its drive's armature
-        armature = options.drives.arrays(base.robot).armature
-        servo = VelocityServo.decentralized(base.dynamics, q0, armature, servo_options, efforts, dt_s)
+        servo = VelocityServo.decentralized(base.dynamics, q0, drives.armature, servo_options, efforts, dt_s)
     wheel_step = options.wheel_acceleration_m_s2 * command_dt / base.robot.drive.wheel_radius_m
     limiter = None if profile is None else BaseLimiter(profile, free.twist_from_wheels, command_dt)
-    weight = base.dynamics.inertia_and_bias(q0, np.zeros(base.robot.n_nu))[1]  # S^T g(q0): the robot at rest
     return VelocityDrive(velocity_law, servo, wheel_step, limiter, command_period=period,
                          delay_periods=options.delay_periods, holding=weight, inertia=inertia,
                          command_lost=command_lost)  # fmt: skip
 
 
 def _command_accelerations(
-    base: WholeBodyController,
-    q0: FloatArray,
+    robot: MobileManipulator,
+    h0: FloatArray,
+    weight: FloatArray,
+    drives: DriveArrays,
     limits: RobotLimits,
     options: ActuationOptions,
     lag_s: float,
 ) -> FloatArray | None:
     """Each joint's command acceleration limit [rad/s^2 or m/s^2]: the drive profile's, else its drive's.
 
-    Arm joints: ``drive_accelerations``. The wheels: their rim's acceleration limit over the wheel radius, the base
-    profile's largest (|v'| + b |omega'|, b the half track) or ``wheel_acceleration_m_s2``; the profile's twist rows
-    or the wheels' slew limit bound them already, so that their rows change nothing, but the braking curves count
-    them. None when no joint has one. ``lag_s``: the drives' lag [s].
+    Arm joints: ``drive_accelerations`` on H0 = ``h0``, the weight S^T g(q0) = ``weight`` and the ``drives``. The
+    wheels: their rim's acceleration limit over the wheel radius, the base profile's largest (|v'| + b |omega'|, b the
+    half track) or ``wheel_acceleration_m_s2``; the profile's twist rows or the wheels' slew limit bound them already,
+    so that their rows change nothing, but the braking curves count them. None when no joint has one. ``lag_s``: the
+    drives' lag [s].
     """
-    drives = options.drives
-    robot = base.robot
-    arrays = (drives or DriveProfile()).arrays(robot)
-    weight = base.dynamics.inertia_and_bias(q0, np.zeros(robot.n_nu))[1]
     effort, rate = limits.joints.arrays()[:2]
-    derived = drive_accelerations(base.dynamics.reduced_inertia(q0), arrays.armature, effort, arrays.friction, weight,
-                                  rate, lag_s)  # fmt: skip
-    given = arrays.acceleration
+    derived = drive_accelerations(h0, drives.armature, effort, drives.friction, weight, rate, lag_s)
+    given = drives.acceleration
     a = np.where(np.isfinite(given), given, derived)
     drive, profile = robot.drive, options.base_profile
     rim = options.wheel_acceleration_m_s2

@@ -418,18 +418,14 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
         seen_coords, seen_nu = measure(coords, nu)
         logged = k % log_every == 0 or k == n_steps
         holding = None if held is None or logged else held(seen_nu)  # a period the drives hold: no law, no log
-        if holding is not None:
-            tau = holding.tau if limits is None else np.clip(holding.tau, -limits, limits)
-            if holding.sigma_min < sigma_warning:  # the held command's: counted per period, as the law's
-                near_singular.append(t)
-            if k < n_steps and not plant_step(tau, dt, substeps):
-                refused_step(plant, t, dt, sim.recorder, logged=False)
-            return
-        target = checked_sample(path, t, dims)
-        q_seen = configuration(seen_coords)
-        ctrl = drive.compute(q_seen, seen_nu, target, seen_coords)
+        if holding is None:
+            target = checked_sample(path, t, dims)
+            q_seen = configuration(seen_coords)
+            ctrl = drive.compute(q_seen, seen_nu, target, seen_coords)
+        else:
+            ctrl = holding
         tau = ctrl.tau if limits is None else np.clip(ctrl.tau, -limits, limits)
-        if ctrl.sigma_min < sigma_warning:
+        if ctrl.sigma_min < sigma_warning:  # a held command's too: counted per period
             near_singular.append(t)
         if logged:
             q = q_seen if seen_coords is coords else configuration(coords)
