@@ -115,3 +115,18 @@ class GivenRows:
 
     def matrix(self, state):
         return self.rows.matrix
+
+
+def load_native_or_skip(extension=None, what="native kernels"):
+    """The loaded compiled module (the kernels by default), or a skip of the test module; with MOBMAN_REQUIRE_NATIVE=1
+    it is built if needed and fails instead of skipping."""
+    from mobman.backends.native import library
+    from mobman.errors import BuildError
+
+    required = os.environ.get("MOBMAN_REQUIRE_NATIVE") == "1"
+    try:
+        return library.load(build_if_missing=required, extension=library.KERNELS if extension is None else extension)
+    except BuildError as exc:
+        if required:
+            raise
+        pytest.skip(f"{what} not available: {exc}")

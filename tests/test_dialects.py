@@ -12,14 +12,13 @@ test is gone.
 
 from __future__ import annotations
 
-import os
 import re
 from pathlib import Path
 
 import pytest
 
 from mobman.backends.native import library
-from mobman.errors import BuildError
+from tests.conftest import load_native_or_skip
 
 ROOT = Path(__file__).resolve().parents[1]
 ARCHITECTURE = ROOT / "docs" / "architecture.md"
@@ -30,13 +29,7 @@ HEADER = "| compiled export | Python twin | parity test |"
 def modules():
     """The compiled modules by their names in ``PYBIND11_MODULE``; skipped when not built (failed in CI, where
     ``MOBMAN_REQUIRE_NATIVE=1``)."""
-    required = os.environ.get("MOBMAN_REQUIRE_NATIVE") == "1"
-    try:
-        return {ext.module: library.load(build_if_missing=required, extension=ext) for ext in library.EXTENSIONS}
-    except BuildError as exc:
-        if required:
-            raise
-        pytest.skip(f"the compiled modules are not built: {exc}")
+    return {ext.module: load_native_or_skip(ext, "the compiled modules") for ext in library.EXTENSIONS}
 
 
 def exported_functions(name: str, module) -> set[str]:

@@ -10,7 +10,6 @@ measured ~1e-14 to 1e-12).
 In CI (``MOBMAN_REQUIRE_NATIVE=1``) a missing build fails these tests instead of skipping them.
 """
 
-import os
 import subprocess
 import sys
 import sysconfig
@@ -32,19 +31,14 @@ from mobman.paths import PathSample
 from mobman.sim.integrators import integrate_state
 from mobman.sim.simulation import SimulationOptions
 from mobman.studies.scenarios import run_named
-from tests.conftest import matrix_with_singular_values, random_coords
+from tests.conftest import load_native_or_skip, matrix_with_singular_values, random_coords
 
 ROBOTS = ["paper_robot", "tiago", "panda_on_platform", "ur5_on_platform"]
 
 
 @pytest.fixture(scope="module", autouse=True)
 def _library():
-    try:
-        library.load(build_if_missing=os.environ.get("MOBMAN_REQUIRE_NATIVE") == "1")
-    except BuildError as exc:
-        if os.environ.get("MOBMAN_REQUIRE_NATIVE") == "1":
-            raise
-        pytest.skip(f"native kernels not available: {exc}")
+    load_native_or_skip()
 
 
 @pytest.fixture(scope="module")

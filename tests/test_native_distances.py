@@ -13,7 +13,6 @@ In CI (``MOBMAN_REQUIRE_NATIVE=1``) a missing build fails these tests instead of
 from __future__ import annotations
 
 import dataclasses
-import os
 
 import numpy as np
 import pinocchio as pin
@@ -28,6 +27,7 @@ from mobman.description import robots
 from mobman.description.obstacles import BoxObstacle, CylinderObstacle, load_world
 from mobman.errors import BuildError, InputError
 from mobman.studies.scenarios import run_named
+from tests.conftest import load_native_or_skip
 
 ROBOTS = ["paper_robot", "tiago", "panda_on_platform", "ur5_on_platform"]
 TOLERANCE = 1e-12
@@ -35,13 +35,7 @@ TOLERANCE = 1e-12
 
 @pytest.fixture(scope="module", autouse=True)
 def _library():
-    required = os.environ.get("MOBMAN_REQUIRE_NATIVE") == "1"
-    try:
-        library.load(build_if_missing=required, extension=library.DISTANCES)
-    except BuildError as exc:
-        if required:
-            raise
-        pytest.skip(f"compiled distances not available: {exc}")
+    load_native_or_skip(library.DISTANCES, "compiled distances")
 
 
 @pytest.fixture(scope="module")

@@ -20,13 +20,12 @@ from __future__ import annotations
 
 import itertools
 import math
-import os
 
 import numpy as np
 import pytest
 
 import mobman
-from mobman.backends.native import NativeModel, library
+from mobman.backends.native import NativeModel
 from mobman.backends.native.laws import compiled_law
 from mobman.backends.native.velocity_law import NativeLimitedVelocityLaw, compilable
 from mobman.control.rows.base import Level, RowState
@@ -35,11 +34,11 @@ from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.core.dynamics import ReducedDynamics
 from mobman.description.base_profile import tiago_base_profile
 from mobman.description.limits import urdf_limits
-from mobman.errors import BuildError, InputError
+from mobman.errors import InputError
 from mobman.paths import PathSample
 from mobman.sim.actuation import ActuationOptions
 from mobman.studies.scenarios import named_spec, whole_body_setup
-from tests.conftest import GivenRows
+from tests.conftest import GivenRows, load_native_or_skip
 
 FREE_RTOL = 1e-9
 QP_RTOL = 5e-8
@@ -51,12 +50,7 @@ ACCELERATIONS = np.array([14.4, 14.4, 0.7, 6.2, 5.4, 19.8, 12.1, 19.5, 17.6, 17.
 
 @pytest.fixture(scope="module", autouse=True)
 def _library():
-    try:
-        library.load(build_if_missing=os.environ.get("MOBMAN_REQUIRE_NATIVE") == "1")
-    except BuildError as exc:
-        if os.environ.get("MOBMAN_REQUIRE_NATIVE") == "1":
-            raise
-        pytest.skip(f"native kernels not available: {exc}")
+    load_native_or_skip()
 
 
 @pytest.fixture(scope="module")
