@@ -67,3 +67,14 @@ def world_to_platform(x_m: ArrayLike, y_m: ArrayLike, heading_rad: ArrayLike, po
     p = np.asarray(point_world_m, dtype=float)
     offset = np.stack([p[..., 0] - np.asarray(x_m, float), p[..., 1] - np.asarray(y_m, float)], axis=-1)
     return unrotate(heading_rad, offset)
+
+
+def yaw_quaternion(angle_rad: float) -> FloatArray:
+    """(w, x, y, z) of the rotation by ``angle_rad`` [rad] about z."""
+    return np.array([math.cos(0.5 * angle_rad), 0.0, 0.0, math.sin(0.5 * angle_rad)])
+
+
+def quaternion_yaw(wxyz: ArrayLike) -> float:
+    """The z-y-x yaw [rad] of the rotation with quaternion (w, x, y, z) ``wxyz``."""
+    w, x, y, z = (float(c) for c in np.asarray(wxyz, dtype=float))
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

@@ -15,7 +15,7 @@ from mobman.core.dynamics import ReducedDynamics
 from mobman.description.limits import urdf_limits
 from mobman.description.obstacles import CylinderObstacle, World
 from mobman.errors import InputError
-from mobman.sim.full_loop import clearance_model
+from mobman.sim.law_block import clearance_model
 
 K = 20.0
 MARGIN = 1e-3

@@ -15,40 +15,34 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from mobman._types import FloatArray
-from mobman.backends.native.distances import NativeDistanceModel, distance_model
-from mobman.backends.native.laws import compiled_law
-from mobman.backends.native.model import Backend
+from mobman.backends.native.distances import NativeDistanceModel
 from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
-from mobman.control.law import Law
-from mobman.control.rows.twist import TwistRows
-from mobman.control.velocity import VelocityCoordinationLaw, twist_from_wheels
-from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.control.whole_body import Compensation, Coordination, CoordinationGains, WholeBodyController
 from mobman.core.distances.model import DistanceModel
-from mobman.core.distances.options import DistanceOptions
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.core.outputs import OutputMap
 from mobman.core.preferred import manipulability
-from mobman.description.base_profile import BaseProfile
 from mobman.description.drive_profile import DriveProfile
-from mobman.description.limits import RobotLimits, no_limits, urdf_limits
+from mobman.description.limits import RobotLimits, urdf_limits
 from mobman.description.obstacles import World
 from mobman.paths import PathSource, checked_sample
 from mobman.sim.actuation import ActuationOptions, Drive, VelocityDrive, make_drive
 from mobman.sim.choices import START_CLEARANCE_MARGIN_M, LimitHandling, PlantKind
-from mobman.sim.faults import Faults, controller_robot, plant_robot, torque_limits
+from mobman.sim.faults import Faults, plant_robot, torque_limits
+from mobman.sim.law_block import implementation, law_backend, law_block
 from mobman.sim.logs import RowRecorder, named_log
 from mobman.sim.options import SimulationOptions
 from mobman.sim.plants import Plant, make_plant, refused_step
 from mobman.sim.record import Backends, RunInfo, RunLabel, record_for
+from mobman.sim.robot_plant import RateDrive, RobotPlant
 from mobman.sim.runner import Simulation, Step
 from mobman.sim.sensing import SensingOptions, Sensor
 from mobman.sim.spec import LawSpec, PlantSpec, RunSpec
@@ -168,11 +162,13 @@ def build_full(spec: RunSpec) -> Simulation:
     dims = spec.ee_dims()
     pr_platform = np.array(law_spec.reference_point_m)
     limits = law_spec.limits
-    sim_plant = _make_plant(plant_robot(robot, faults), spec.plant.kind, opts, spec.plant.mujoco, actuation.drives)
-    controller, reference, law, clearance, distances = _law_block(spec, sim_plant)
+    sim_plant = _make_plant(plant_robot(robot, faults), spec.plant, opts, actuation.drives)
+    controller, reference, law, clearance, distances = law_block(spec, sim_plant)
     # the limited laws' relaxations are logged (the velocity interface's law is always the limited one)
     relaxed = isinstance(reference, LimitedWholeBodyController) or actuation.mode == "velocity"
     coords0 = spec.start_coords()
+    if isinstance(sim_plant, RobotPlant) and spec.initial_coords is None:  # a robot starts where it is
+        coords0 = sim_plant.layout.coordinates(sim_plant.robot.read())[0]
     if actuation.base_profile is not None:
         drive_geometry = robot.drive
         actuation.base_profile.check_robot(drive_geometry.wheel_radius_m, 2.0 * drive_geometry.half_track_m, robot.name)
@@ -180,15 +176,17 @@ def build_full(spec: RunSpec) -> Simulation:
     if limits is None and actuation.mode == "velocity":
         limits_of_drives = urdf_limits(robot)  # the velocity interface's drives always have the URDF's limits
     efforts = _effort_limits(robot, faults, limits_of_drives)
-    drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s, law_spec.limit_options,
-                       distances, clearance, backend=_law_backend(sim_plant, opts),
+    drive: Drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s, law_spec.limit_options,
+                       distances, clearance, backend=law_backend(sim_plant, opts),
                        command_lost=faults.command_lost if faults.command_loss_s else None)  # fmt: skip
+    if isinstance(sim_plant, RobotPlant) and isinstance(drive, VelocityDrive):  # the robot has its own drives
+        drive = RateDrive(drive.law, sim_plant)
     sensor = Sensor(controller.robot, faults, sensing, opts.dt_s)
     estimated = not sensor.passthrough or spec.plant.kind != "exact"
     world = law_spec.world
     info = _full_info(
         robot, pr_platform, opts, spec.label, controller, sim_plant, law_spec.weight, dims, distances,
-        _implementation(law, reference, drive), faults=faults, limits=limits,
+        implementation(law, reference, drive), faults=faults, limits=limits,
         limit_handling=law_spec.limit_handling if limits else None, plant=spec.plant.kind, actuation=actuation,
         sensing=sensing, world=world, world_start_margin_m=None if world is None else START_CLEARANCE_MARGIN_M,
         clearance=clearance,
@@ -199,126 +197,22 @@ def build_full(spec: RunSpec) -> Simulation:
     return Simulation(
         mode="full", robot=robot, plant=sim_plant, controller=law, sensor=sensor, recorder=recorder, options=opts,
         info=info, initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
-        make_step=functools.partial(_make_full_step, parts),
+        make_step=functools.partial(_make_full_step, parts), drive=drive,
     )  # fmt: skip
 
 
-def _law_block(
-    spec: RunSpec, sim_plant: Plant
-) -> tuple[
-    WholeBodyController, WholeBodyController | LimitedWholeBodyController, Law, ClearanceOptions | None,
-    DistanceModel | None,
-]:  # fmt: skip
-    """The law block of ``spec``: (whole-body law, reference law, its implementation, clearance options, distances).
+def _make_plant(robot: MobileManipulator, spec: PlantSpec, opts: SimulationOptions, drives: DriveProfile | None) -> Any:
+    """The plant of ``spec`` on ``robot``: mobman's exact one, MuJoCo's (with ``drives``, if any), or a robot.
 
-    The clearance options and the distances are an avoiding run's, or None; the distances are compiled as the
-    options' backend says (Python when the plant is), and so is the reference, under the limits and the clearances
-    of ``spec`` (:func:`mobman.backends.native.laws.compiled_law`). In velocity mode the reference is the whole-body
-    law only, whose parts the velocity law takes with the distances (:func:`mobman.sim.actuation.make_drive`).
+    The exact plant for the options' backend; the robot behind the public interface as a
+    :class:`mobman.sim.robot_plant.RobotPlant`.
     """
-    law_spec, opts = spec.law, spec.options
-    model_dyn = ReducedDynamics(controller_robot(spec.robot, spec.faults), "full")
-    assert law_spec.gains is None or isinstance(law_spec.gains, CoordinationGains)  # check_spec made sure
-    controller = WholeBodyController(
-        model_dyn, law_spec.reference_point_m, ee_dims=spec.ee_dims(), gains=law_spec.gains,
-        preferred_arm_q=law_spec.preferred_arm_q, weight=law_spec.weight, compensation=law_spec.compensation,
-        coordination=law_spec.coordination,
-    )  # fmt: skip
-    clearance = (law_spec.clearance or ClearanceOptions()) if law_spec.avoids else None
-    law_backend = _law_backend(sim_plant, opts)
-    if spec.actuation.mode == "velocity":  # the velocity law (mobman.sim.actuation.make_drive) takes its parts
-        distances = None
-        if clearance is not None:
-            assert law_spec.world is not None  # an avoiding run has a world
-            distances = clearance_model(controller.robot, law_spec.world, clearance, law_backend)
-        return controller, controller, controller, clearance, distances
-    reference = _limited_law(
-        controller,
-        law_spec.limits,
-        law_spec.limit_handling,
-        law_spec.limit_options,
-        opts.dt_s,
-        law_spec.world,
-        clearance,
-        law_backend,
-        spec.actuation.base_profile,
-    )  # the reference law; its distances compiled as law_backend says
-    distances = reference.distances if isinstance(reference, LimitedWholeBodyController) else None
-    law = compiled_law(reference, law_backend)  # the implementation, chosen once
-    return controller, reference, law, clearance, distances
-
-
-def _law_backend(sim_plant: Plant, opts: SimulationOptions) -> Backend:
-    """Who computes the law and its distances: the options' backend, Python when the plant is."""
-    return "python" if sim_plant.backend == "python" else opts.backend
-
-
-def _implementation(law: Law, reference: Law, drive: Drive) -> str:
-    """Who computed the run's law, "python" or "native" (in velocity mode the drive's, chosen by make_drive)."""
-    if isinstance(drive, VelocityDrive):
-        return "python" if isinstance(drive.law, (LimitedVelocityLaw, VelocityCoordinationLaw)) else "native"
-    return "python" if law is reference else "native"
-
-
-def _limited_law(
-    controller: WholeBodyController,
-    limits: RobotLimits | None,
-    limit_handling: str,
-    limit_options: LimitOptions | None,
-    dt_s: float,
-    world: World | None,
-    clearance: ClearanceOptions | None,
-    backend: Backend,
-    profile: BaseProfile | None = None,
-) -> WholeBodyController | LimitedWholeBodyController:
-    """The law a run uses: ``controller`` under ``limits`` and, when it avoids ``world``'s obstacles, its clearances.
-
-    ``limits`` with QP handling. Avoiding (``clearance`` given), the QP holds the clearance rows even without limits,
-    its distances compiled as ``backend`` says. With a base ``profile``, its torque-level rows
-    (:mod:`mobman.control.rows.twist`). ``controller`` itself when neither applies.
-    """
-    extra = () if profile is None else (twist_rows(controller, profile, dt_s, "torque"),)
-    if world is not None and clearance is not None:
-        distances = clearance_model(controller.dynamics.robot, world, clearance, backend)
-        return LimitedWholeBodyController(
-            controller, limits or no_limits(controller.robot), dt_s=dt_s, options=limit_options,
-            distances=distances, clearance=clearance, extra_rows=extra,
-        )  # fmt: skip
-    if limits is not None and limit_handling == "qp":
-        return LimitedWholeBodyController(controller, limits, dt_s=dt_s, options=limit_options, extra_rows=extra)
-    return controller
-
-
-def twist_rows(
-    controller: WholeBodyController, profile: BaseProfile, dt_s: float, interface: Literal["velocity", "torque"]
-) -> TwistRows:
-    """The rows of a base profile (:mod:`mobman.control.rows.twist`) on ``controller``'s wheels."""
-    return TwistRows(profile, twist_from_wheels(controller.dynamics), controller.robot.n_nu, dt_s=dt_s,
-                     interface=interface)  # fmt: skip
-
-
-def clearance_model(
-    robot: MobileManipulator, world: World, clearance: ClearanceOptions, backend: Backend = "python"
-) -> DistanceModel:
-    """The distances the avoiding law keeps: ``world``'s obstacles and, unless turned off, the self pairs.
-
-    The self pairs (:mod:`mobman.control.clearance`) unless ``clearance.self_collision`` is False; compiled for
-    ``backend`` (:func:`mobman.backends.native.distances.distance_model`).
-    """
-    options = DistanceOptions(
-        influence_m=clearance.influence_m, self_collision=clearance.self_collision,
-        arm_influence_m=clearance.arm_influence_m, vertex_band_m=clearance.vertex_band_m,
-    )  # fmt: skip
-    return distance_model(robot, world.obstacles, options, backend)
-
-
-def _make_plant(
-    robot: MobileManipulator, plant: str, opts: SimulationOptions, mujoco: Any, drives: DriveProfile | None
-) -> Plant:
-    """mobman's exact plant on ``robot`` for the options' backend, or its MuJoCo model (with ``drives``, if any)."""
     dynamics = ReducedDynamics(robot, "full")
+    plant, mujoco = spec.kind, spec.mujoco
     if plant == "exact":
         return make_plant(dynamics, opts.backend)
+    if plant == "robot":
+        return RobotPlant(spec.robot, dynamics)
     from mobman.sim.mujoco import MujocoOptions, MujocoPlant  # optional: needs the mujoco package
 
     base = mujoco if mujoco is not None else MujocoOptions()
@@ -386,6 +280,8 @@ def _full_info(
     integrator = None
     if sim_plant.backend == "mujoco":
         integrator = f"MuJoCo ({getattr(sim_plant, 'describe', lambda: 'soft contacts')()}), torques held"
+    elif isinstance(sim_plant, RobotPlant):
+        integrator = sim_plant.describe()
     return record_for(
         robot, "full", pr_platform, opts, label, integrator=integrator, gains=controller.gains,
         max_manipulability=manipulability(robot, data, robot.configuration(robot.neutral_coordinates(arm=pref)), dims),
@@ -409,6 +305,7 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
     dt, n_steps, log_every, substeps = opts.dt_s, opts.n_steps, opts.log_every, opts.substeps
     sigma_warning, add_parts, own_truth = opts.sigma_warning, sim.recorder.add_parts, truth is drive.outputs
     relaxed, velocity = parts.relaxed, drive.mode == "velocity"
+    rates = getattr(plant, "takes_rates", False)  # a robot behind the velocity interface takes the rate commands
     queue: list[FloatArray] = []
 
     held = drive.held if isinstance(drive, VelocityDrive) else None
@@ -441,7 +338,7 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
                 row += (seen_coords[:3], ctrl.outputs.y[:dims], plant.base_twist())
             add_parts(row + (ctrl.nu_cmd, ctrl.base_limited, ctrl.base_stopped) if velocity else row)  # type: ignore[union-attr]
         if k < n_steps:
-            applied = tau
+            applied = ctrl.nu_cmd if rates else tau  # type: ignore[union-attr]
             if parts.delay_periods and not velocity:  # the actuators apply the torques of delay_periods ago
                 queue.append(tau)
                 applied = queue.pop(0) if len(queue) > parts.delay_periods else queue[0]

@@ -71,6 +71,8 @@ class Simulation:
             with the outcome of its run.
         initial_state: the plant's state at t = 0.
         make_step: builds the step function of one run from the initial state.
+        drive: full mode: how the law's output reaches the actuators (:class:`mobman.sim.actuation.TorqueDrive` or
+            :class:`mobman.sim.actuation.VelocityDrive`, its servo and base controller); None in paper mode.
     """
 
     mode: str
@@ -83,6 +85,7 @@ class Simulation:
     info: RunInfo
     initial_state: Any
     make_step: Callable[[Simulation, list[float]], Step] = field(repr=False)
+    drive: Any = field(default=None, repr=False)
 
     def run(self) -> SimulationResult:
         """Run k = 0..n_steps control periods and return the result.

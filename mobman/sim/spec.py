@@ -39,8 +39,18 @@ from mobman.description.limits import RobotLimits
 from mobman.description.obstacles import World
 from mobman.errors import InputError
 from mobman.paths import PathSource
+from mobman.robot.interface import check_robot
 from mobman.sim.actuation import ActuationOptions
-from mobman.sim.choices import LIMIT_HANDLINGS, MODES, PLANTS, START_CLEARANCE_MARGIN_M, LimitHandling, Mode, PlantKind
+from mobman.sim.choices import (
+    LIMIT_HANDLINGS,
+    MODES,
+    PLANTS,
+    ROBOT_PLANT,
+    START_CLEARANCE_MARGIN_M,
+    LimitHandling,
+    Mode,
+    PlantKind,
+)  # fmt: skip
 from mobman.sim.faults import Faults
 from mobman.sim.options import SimulationOptions
 from mobman.sim.record import RunLabel
@@ -104,13 +114,17 @@ class PlantSpec:
     """What is simulated.
 
     Attributes:
-        kind: "exact" (mobman's reduced dynamics, RK4) or "mujoco" (:mod:`mobman.sim.mujoco`).
+        kind: "exact" (mobman's reduced dynamics, RK4), "mujoco" (:mod:`mobman.sim.mujoco`) or "robot" (``robot``).
         mujoco: options of the MuJoCo model (``mobman.sim.mujoco.MujocoOptions``; its time step is set to the
             control period over the run's substeps).
+        robot: with kind "robot": any plant behind the public robot interface (:class:`mobman.robot.Robot`, e.g.
+            :class:`mobman.sim.simulated_robot.SimulatedRobot` or a user's own); the run's interface is the robot's,
+            its control period the period the robot advances by.
     """
 
     kind: PlantKind = "exact"
     mujoco: Any = None
+    robot: Any = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -254,8 +268,12 @@ def _check_full(spec: RunSpec) -> None:
         raise InputError(f"coordination must be one of {COORDINATIONS}, got {law.coordination!r}")
     if law.limit_handling not in LIMIT_HANDLINGS:
         raise InputError(f"limit_handling must be one of {LIMIT_HANDLINGS}, got {law.limit_handling!r}")
-    if spec.plant.kind not in PLANTS:
+    if spec.plant.kind == ROBOT_PLANT:
+        _check_robot_plant(spec)
+    elif spec.plant.kind not in PLANTS:
         raise InputError(f"plant must be one of {PLANTS}, got {spec.plant.kind!r}")
+    elif spec.plant.robot is not None:
+        raise InputError("a robot object is the plant of kind 'robot' (PlantSpec('robot', robot=...))")
     if actuation.mode == "velocity" and law.compensation != "full":
         raise InputError(
             "the velocity interface's law has no coupling terms to choose: keep {compensation} or choose {actuation}",
@@ -282,6 +300,24 @@ def _check_full(spec: RunSpec) -> None:
         check_start_clearance(robot, law.world, spec.start_coords())  # type: ignore[arg-type]
     elif law.world is not None:
         check_start_clearance(robot, law.world, spec.start_coords())
+
+
+def _check_robot_plant(spec: RunSpec) -> None:
+    """A robot behind the public interface: it implements it, its interface is the run's, mobman simulates no fault."""
+    robot = check_robot(spec.plant.robot)
+    if robot.interface != spec.actuation.mode:
+        raise InputError(f"the robot takes the {robot.interface} interface: choose {{actuation}}",
+                         options={"actuation": robot.interface})  # fmt: skip
+    if spec.faults != Faults():
+        raise InputError("faults are simulated in mobman's plants; a robot behind the interface has its own")
+    if spec.plant.mujoco is not None:
+        raise InputError("MuJoCo options are for the MuJoCo plant, not for a robot behind the interface")
+    if spec.actuation.delay_periods or spec.actuation.command_period != 1:
+        raise InputError(
+            "a robot behind the interface brings its own delays and drive loops: keep {delay_periods} and "
+            "{command_period} (its control period is the period it advances by)",
+            options={"delay_periods": "0", "command_period": "1"},
+        )
 
 
 def _check_drives(spec: RunSpec) -> None:

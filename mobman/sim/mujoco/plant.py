@@ -122,7 +122,7 @@ class MujocoPlant:
         mj, m, d = self._mj, self.model, self.data
         holds = self.mujoco_model.joint_holds
         mj.mj_resetData(m, d)
-        self._place(coords, 0.0, _yaw_quaternion(coords[2]))
+        self._place(coords, 0.0, se2.yaw_quaternion(coords[2]))
         flags = int(m.opt.disableflags)
         m.eq_data[holds, 0] = coords[3:] - m.qpos0[self._joint_qpos]
         d.eq_active[holds] = True
@@ -135,7 +135,7 @@ class MujocoPlant:
         settled = self._qpos[3:7].copy()
         quat = np.empty(4)
         # a turn about W's z axis sets the heading and keeps the settled roll and pitch
-        mj.mju_mulQuat(quat, _yaw_quaternion(coords[2] - _quaternion_yaw(settled)), settled)
+        mj.mju_mulQuat(quat, se2.yaw_quaternion(coords[2] - se2.quaternion_yaw(settled)), settled)
         return float(self._qpos[2]), quat
 
     def _place(self, coords: FloatArray, height: float, quat: FloatArray) -> None:
@@ -229,13 +229,3 @@ def _refusal(tau: FloatArray, joints: tuple[str, ...]) -> str:
 #: MuJoCo's bound on a control before it refuses it (and applies zero, with the warning mjWARN_BADCTRL).
 _MUJOCO_CTRL_BOUND = 1e10
 
-
-def _yaw_quaternion(angle: float) -> FloatArray:
-    """(w, x, y, z) of a rotation by ``angle`` [rad] about z."""
-    return np.array([math.cos(0.5 * angle), 0.0, 0.0, math.sin(0.5 * angle)])
-
-
-def _quaternion_yaw(q: FloatArray) -> float:
-    """The z-y-x yaw [rad] of the rotation with quaternion (w, x, y, z) ``q``."""
-    w, x, y, z = (float(c) for c in q)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

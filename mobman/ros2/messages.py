@@ -1,0 +1,234 @@
+"""The ROS 2 messages mobman speaks, as the DDS types a ROS 2 node puts on the wire.
+
+ROS 2's DDS middlewares (rmw_cyclonedds_cpp, rmw_fastrtps_cpp) map a message ``pkg/msg/Name`` to the DDS type
+``pkg::msg::dds_::Name_`` and a topic ``/name`` to the DDS topic ``rt/name``; the payload is the message's fields in
+order, serialized as plain CDR (XCDR1, final types, little-endian). Each class here declares one message's fields
+with those names and types, so that Eclipse Cyclone DDS (the ``cyclonedds`` package) writes and reads the same bytes
+as a ROS 2 node; ``tests/test_ros2_messages.py`` checks every type against an independent serializer.
+
+Units are ROS's (REP 103): metres, radians, seconds, SI rates; frames right-handed, x forward, z up.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl.types import array, float64, int32, sequence, uint32
+
+from mobman import se2
+
+#: The prefix ROS 2 puts before a topic's name on the DDS wire ("rt/" for topics; services use others).
+TOPIC_PREFIX = "rt/"
+
+
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    """builtin_interfaces/msg/Time: seconds and nanoseconds since the clock's epoch."""
+
+    sec: int32 = 0
+    nanosec: uint32 = 0
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    """std_msgs/msg/Header: when the data was taken and in which frame."""
+
+    stamp: Time = field(default_factory=Time)
+    frame_id: str = ""
+
+
+@dataclass
+class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    """sensor_msgs/msg/JointState: per joint name its position [m or rad], velocity and effort (empty: unknown)."""
+
+    header: Header = field(default_factory=Header)
+    name: sequence[str] = field(default_factory=list)
+    position: sequence[float64] = field(default_factory=list)
+    velocity: sequence[float64] = field(default_factory=list)
+    effort: sequence[float64] = field(default_factory=list)
+
+
+@dataclass
+class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    """geometry_msgs/msg/Vector3."""
+
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+
+
+@dataclass
+class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    """geometry_msgs/msg/Point [m]."""
+
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+
+
+@dataclass
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    """geometry_msgs/msg/Quaternion (x, y, z, w); identity by default, as in ROS."""
+
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+    w: float64 = 1.0
+
+
+@dataclass
+class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    """geometry_msgs/msg/Pose."""
+
+    position: Point = field(default_factory=Point)
+    orientation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
+    """geometry_msgs/msg/PoseStamped."""
+
+    header: Header = field(default_factory=Header)
+    pose: Pose = field(default_factory=Pose)
+
+
+@dataclass
+class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
+    """geometry_msgs/msg/PoseWithCovariance (row-major 6x6 covariance of x, y, z, roll, pitch, yaw)."""
+
+    pose: Pose = field(default_factory=Pose)
+    covariance: array[float64, 36] = field(default_factory=lambda: [0.0] * 36)
+
+
+@dataclass
+class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
+    """geometry_msgs/msg/Twist: linear [m/s] and angular [rad/s] velocity."""
+
+    linear: Vector3 = field(default_factory=Vector3)
+    angular: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass
+class TwistStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TwistStamped_"):
+    """geometry_msgs/msg/TwistStamped (what diff_drive_controller takes on ``~/cmd_vel`` since Jazzy)."""
+
+    header: Header = field(default_factory=Header)
+    twist: Twist = field(default_factory=Twist)
+
+
+@dataclass
+class TwistWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::TwistWithCovariance_"):
+    """geometry_msgs/msg/TwistWithCovariance."""
+
+    twist: Twist = field(default_factory=Twist)
+    covariance: array[float64, 36] = field(default_factory=lambda: [0.0] * 36)
+
+
+@dataclass
+class Odometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
+    """nav_msgs/msg/Odometry: the pose in ``header.frame_id``, the twist in ``child_frame_id``."""
+
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+    twist: TwistWithCovariance = field(default_factory=TwistWithCovariance)
+
+
+@dataclass
+class Path(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
+    """nav_msgs/msg/Path: poses in order."""
+
+    header: Header = field(default_factory=Header)
+    poses: sequence[PoseStamped] = field(default_factory=list)
+
+
+@dataclass
+class MultiArrayDimension(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayDimension_"):
+    """std_msgs/msg/MultiArrayDimension."""
+
+    label: str = ""
+    size: uint32 = 0
+    stride: uint32 = 0
+
+
+@dataclass
+class MultiArrayLayout(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayLayout_"):
+    """std_msgs/msg/MultiArrayLayout (empty for a plain vector, as ros2_control's forward controllers take it)."""
+
+    dim: sequence[MultiArrayDimension] = field(default_factory=list)
+    data_offset: uint32 = 0
+
+
+@dataclass
+class Float64MultiArray(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiArray_"):
+    """std_msgs/msg/Float64MultiArray: what a forward_command_controller (the arm's rates) takes."""
+
+    layout: MultiArrayLayout = field(default_factory=MultiArrayLayout)
+    data: sequence[float64] = field(default_factory=list)
+
+
+@dataclass
+class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    """geometry_msgs/msg/Transform."""
+
+    translation: Vector3 = field(default_factory=Vector3)
+    rotation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    """geometry_msgs/msg/TransformStamped: ``child_frame_id``'s pose in ``header.frame_id``."""
+
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    transform: Transform = field(default_factory=Transform)
+
+
+@dataclass
+class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
+    """tf2_msgs/msg/TFMessage (the ``/tf`` topic)."""
+
+    transforms: sequence[TransformStamped] = field(default_factory=list)
+
+
+#: Every message type here by its ROS name (pkg/msg/Name).
+MESSAGE_TYPES: dict[str, type[IdlStruct]] = {
+    "builtin_interfaces/msg/Time": Time,
+    "std_msgs/msg/Header": Header,
+    "sensor_msgs/msg/JointState": JointState,
+    "geometry_msgs/msg/Vector3": Vector3,
+    "geometry_msgs/msg/Point": Point,
+    "geometry_msgs/msg/Quaternion": Quaternion,
+    "geometry_msgs/msg/Pose": Pose,
+    "geometry_msgs/msg/PoseStamped": PoseStamped,
+    "geometry_msgs/msg/PoseWithCovariance": PoseWithCovariance,
+    "geometry_msgs/msg/Twist": Twist,
+    "geometry_msgs/msg/TwistStamped": TwistStamped,
+    "geometry_msgs/msg/TwistWithCovariance": TwistWithCovariance,
+    "nav_msgs/msg/Odometry": Odometry,
+    "nav_msgs/msg/Path": Path,
+    "std_msgs/msg/MultiArrayDimension": MultiArrayDimension,
+    "std_msgs/msg/MultiArrayLayout": MultiArrayLayout,
+    "std_msgs/msg/Float64MultiArray": Float64MultiArray,
+    "geometry_msgs/msg/Transform": Transform,
+    "geometry_msgs/msg/TransformStamped": TransformStamped,
+    "tf2_msgs/msg/TFMessage": TFMessage,
+}
+
+
+def stamp(t_s: float) -> Time:
+    """The builtin_interfaces/Time of ``t_s`` [s] (>= 0), rounded to the nanosecond."""
+    ns = round(t_s * 1e9)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def seconds(time: Time) -> float:
+    """A builtin_interfaces/Time in seconds."""
+    return time.sec + 1e-9 * time.nanosec
+
+
+def yaw_orientation(yaw_rad: float) -> Quaternion:
+    """The quaternion of a rotation by ``yaw_rad`` [rad] about z (a platform's heading)."""
+    w, _, _, z = se2.yaw_quaternion(yaw_rad)
+    return Quaternion(z=float(z), w=float(w))
