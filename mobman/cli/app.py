@@ -17,6 +17,7 @@ from typing import Any
 from mobman.cli.common import KERNEL_COMMANDS, _Parser, kernels_note
 from mobman.cli.native_inspect import _add_native_and_inspect
 from mobman.cli.reproduce import _add_reproduce
+from mobman.cli.ros2 import _add_ros2
 from mobman.cli.run import _add_run
 from mobman.cli.studies import _add_studies
 from mobman.errors import MobmanError, RunInterrupted
@@ -55,6 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_studies(sub)
     add_sweep_cli(sub)
     _add_native_and_inspect(sub)
+    _add_ros2(sub)
     return parser
 
 

@@ -89,12 +89,21 @@ def _run(args: argparse.Namespace) -> int:
     )  # every rule about which choices combine is checked here, before any work
     if args.html and args.urdf is not None:
         _check_meshes(spec.robot)
+    if args.bag is not None:
+        from mobman.ros2.bag import check_bag_path
+
+        check_bag_path(args.bag)  # before the run: an existing file, a missing folder, rosbags not installed
     out = _ensure_dir(args.out)
     name = f"{stem}_{args.path}_{args.mode}" + ("" if args.plant == "exact" else f"_{args.plant}")
     print(f"running {stem} on the {args.path} path in {args.mode} mode for {args.duration:g} s ...", flush=True)
     with _keep_partial_log(out, name):
         res = simulate(spec)
     failed = _report_run(args, res, out, name)
+    if args.bag is not None:
+        from mobman.ros2.bag import write_bag
+
+        bag = write_bag(res, args.bag)
+        print(f"  bag: {bag.path} ({bag.message_count} messages on {len(bag.message_counts)} topics, rosbag2 MCAP)")
     if world is not None:
         from mobman.sim.metrics import clearance_check
 
@@ -311,6 +320,11 @@ def _add_run(sub: Any) -> None:
     run.add_argument("--no-html", dest="html", action="store_false", help="skip the MeshCat HTML animation")
     run.add_argument("--fps", type=float, default=30.0, help="animation frame rate [1/s]")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--bag", metavar="FILE.mcap", default=None,
+        help="also write the run as a ROS 2 bag (rosbag2 in MCAP: /joint_states, /odom, /tf, /cmd_vel, the arm's "
+        "command, the end effector's path and target), for Foxglove or ros2 bag play; a new file",
+    )  # fmt: skip
     run.add_argument(
         "--tracking-tolerance", type=float, metavar="M", default=None,
         help="the end effector's distance from its path after the transient beyond which the run says it lost the "

@@ -9,12 +9,21 @@ as a ROS 2 node; ``tests/test_ros2_messages.py`` checks every type against an in
 Units are ROS's (REP 103): metres, radians, seconds, SI rates; frames right-handed, x forward, z up.
 """
 
-from __future__ import annotations
-
+# no "from __future__ import annotations": cyclonedds reads the field types at class creation
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float64, int32, sequence, uint32
+from cyclonedds.idl.types import array, float64, int32, uint32
+
+if TYPE_CHECKING:  # a sequence field is a Sequence (cyclonedds annotates it as one at run time)
+    from collections.abc import Sequence as sequence
+
+    Covariance = sequence[float]
+else:
+    from cyclonedds.idl.types import sequence
+
+    Covariance = array[float64, 36]  # a row-major 6x6 covariance
 
 from mobman import se2
 
@@ -98,7 +107,7 @@ class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWith
     """geometry_msgs/msg/PoseWithCovariance (row-major 6x6 covariance of x, y, z, roll, pitch, yaw)."""
 
     pose: Pose = field(default_factory=Pose)
-    covariance: array[float64, 36] = field(default_factory=lambda: [0.0] * 36)
+    covariance: Covariance = field(default_factory=lambda: [0.0] * 36)
 
 
 @dataclass
@@ -122,7 +131,7 @@ class TwistWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::TwistWi
     """geometry_msgs/msg/TwistWithCovariance."""
 
     twist: Twist = field(default_factory=Twist)
-    covariance: array[float64, 36] = field(default_factory=lambda: [0.0] * 36)
+    covariance: Covariance = field(default_factory=lambda: [0.0] * 36)
 
 
 @dataclass

@@ -82,7 +82,9 @@ class RobotPlant:
 class RateDrive:
     """The velocity law's rate commands as they are, for a robot that closes its own drive loops.
 
-    The output's efforts are the robot's measured ones (``plant.efforts``).
+    The output's efforts are the robot's measured ones (``plant.efforts``). A robot that says it came back after a
+    gap (a ``take_resumed()`` that returns True, as :class:`mobman.ros2.nodes.Ros2Robot` has) has the law take up
+    from its measured rates (:meth:`mobman.control.velocity_qp.LimitedVelocityLaw.resume`).
     """
 
     mode = "velocity"
@@ -98,6 +100,9 @@ class RateDrive:
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityControlOutput:
         """The law's rate command at the measured state, and the efforts the robot measured."""
+        take_resumed = getattr(self._plant.robot, "take_resumed", None)
+        if take_resumed is not None and take_resumed():  # the robot came back after a gap: from its measured rates
+            self.law.resume(nu)
         cmd = self.law.compute(q, nu, target, coords)
         return VelocityControlOutput(self._plant.efforts, cmd.nu_cmd, cmd.outputs, cmd.sigma_min, cmd.damped,
                                      cmd.relaxation)  # fmt: skip

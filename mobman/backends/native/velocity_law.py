@@ -220,6 +220,13 @@ class NativeLimitedVelocityLaw(_Twin):
         """Start a run: the reference's state (its law's integral, its twist and acceleration rows' last commands)."""
         self.reference.reset()
 
+    def resume(self, nu_cmd: FloatArray) -> None:
+        """Take up after a gap from the rates ``nu_cmd``: the rows it shares with the reference step from them.
+
+        :meth:`mobman.control.velocity_qp.LimitedVelocityLaw.resume`.
+        """
+        self.reference.resume(nu_cmd)
+
     def _levels(self, n_clearances: int) -> NDArray[np.int_]:
         """The level of each row of the QP, [rates, positions, accelerations, twist; clearances] (kept per count).
 

@@ -1,0 +1,389 @@
+"""mobman's two ROS 2 nodes: the controller, and a simulated robot on the topics a TIAGo has.
+
+* :func:`run_controller` (``mobman ros2 control``): mobman's velocity law on a robot it reaches only through ROS 2
+  topics (:class:`Ros2Robot`, a :class:`mobman.robot.Robot`): it subscribes the joint states and the odometry, takes
+  the end-effector targets from its own path (publishing each on ``ee_target``) or from the ``ee_target`` topic, and
+  publishes the base twist as ``diff_drive_controller`` takes it (geometry_msgs/TwistStamped) and the joint rates as
+  each forward velocity controller takes them (std_msgs/Float64MultiArray, in its joints' order). It answers each new
+  state at once, and it stops the robot (a zero twist and zero rates) and says so when its state is older than
+  ``state_timeout_s`` or its targets from the topic older than ``target_timeout_s``; it takes up again when they
+  come back (a restarted robot is picked up).
+* :func:`run_sim` (``mobman ros2 sim``): :class:`mobman.sim.simulated_robot.SimulatedRobot` (MuJoCo with TIAGo's
+  drives and the emulated base controller) in real time, publishing ``/joint_states``, the odometry and ``/tf``
+  every command period and taking the commands above; commands older than ``command_timeout_s`` stop it, and it
+  says so. It keeps the truth: the end effector's true error against each target the controller published, matched
+  by stamp, and the latency of each base command (sent, by its stamp, to received: both on this machine's clock).
+
+Commands are stamped when they are sent (the wall clock, as ROS's ``now()``); states with the simulated time.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from mobman import se2
+from mobman._types import FloatArray
+from mobman.core.dynamics import ReducedDynamics
+from mobman.core.outputs import OutputMap, end_effector
+from mobman.errors import InputError
+from mobman.paths import PathSample, PathSource
+from mobman.robot.interface import RateCommand, RobotState
+from mobman.robot.joints import JointLayout
+from mobman.ros2 import messages as m
+from mobman.ros2.config import Ros2Config
+from mobman.ros2.dds import Bus
+from mobman.sim.actuation import ActuationOptions
+from mobman.sim.results import SimulationResult
+from mobman.sim.spec import PlantSpec, RunSpec
+
+Log = Callable[[str], None]
+
+
+def _wall_stamp() -> m.Time:
+    return m.stamp(time.time())
+
+
+class Ros2Robot:
+    """A robot reached through ROS 2 topics, behind mobman's robot interface (the controller's side)."""
+
+    interface = "velocity"
+
+    def __init__(self, config: Ros2Config, layout: JointLayout, *, log: Log = print):
+        config.check_robot(layout.rate_joints, layout.robot.name)
+        self.config, self.layout, self.log = config, layout, log
+        self.bus = bus = Bus(config)
+        self.joint_states = bus.reader(config.joint_states, m.JointState)
+        self.odom = bus.reader(config.odom, m.Odometry)
+        self.targets = bus.reader(config.ee_target, m.PoseStamped)
+        self.cmd_vel = bus.writer(config.cmd_vel, m.TwistStamped)
+        self.target_writer = bus.writer(config.ee_target, m.PoseStamped)
+        self.controllers = [(bus.writer(c.topic, m.Float64MultiArray), c.joints) for c in config.rate_controllers]
+        self._wait = bus.waiter([self.joint_states, self.odom])
+        self._used_stamp = -math.inf
+        self._stale = False
+        self.resumed = False
+        self.stops = 0
+
+    def _take(self) -> None:
+        self.joint_states.take()
+        self.odom.take()
+
+    def _fresh(self) -> bool:
+        timeout = self.config.state_timeout_s
+        return (self.joint_states.latest is not None and self.odom.latest is not None
+                and self.joint_states.age_s() <= timeout and self.odom.age_s() <= timeout)  # fmt: skip
+
+    def wait_for_state(self) -> None:
+        """Until the robot's state is fresh; meanwhile the robot is told to stop, once said."""
+        self._take()
+        while not self._fresh():
+            if not self._stale and self.joint_states.latest is not None:
+                self.log(f"no state from the robot for more than {self.config.state_timeout_s:g} s: stopping it "
+                         "(zero twist and rates) until it is back")  # fmt: skip
+                self.stops += 1
+            self._stale = True
+            self.stop()
+            time.sleep(0.005)
+            self._take()
+        if self._stale and self.stops:
+            self.log("the robot's state is back: taking up from its measured rates")
+            self.resumed = True
+        self._stale = False
+
+    def read(self) -> RobotState:
+        """The latest joint state and odometry as a RobotState (waits, the robot stopped, while they are stale)."""
+        self.wait_for_state()
+        js, odom = self.joint_states.latest, self.odom.latest
+        assert js is not None and odom is not None
+        pose = odom.pose.pose
+        q = pose.orientation
+        yaw = se2.quaternion_yaw((q.w, q.x, q.y, q.z))
+        efforts = np.asarray(js.effort, dtype=float) if len(js.effort) == len(js.name) else None
+        stamp = m.seconds(js.header.stamp)
+        self._used_stamp = stamp
+        return RobotState(stamp, tuple(js.name), np.asarray(js.position, dtype=float),
+                          np.asarray(js.velocity, dtype=float), np.array([pose.position.x, pose.position.y, yaw]),
+                          efforts)  # fmt: skip
+
+    def take_resumed(self) -> bool:
+        """Whether the robot came back since the last call (the law then takes up from its measured rates)."""
+        resumed, self.resumed = self.resumed, False
+        return resumed
+
+    def write(self, command: RateCommand) -> None:
+        """Publish ``command``: the twist on ``cmd_vel``, each rate controller's joints in its order."""
+        header = m.Header(stamp=_wall_stamp(), frame_id="base_footprint")
+        self.cmd_vel.write(m.TwistStamped(header, m.Twist(m.Vector3(x=command.linear_m_s),
+                                                          m.Vector3(z=command.angular_rad_s))))  # fmt: skip
+        rates = dict(zip(command.joint_names, command.velocities))
+        for writer, joints in self.controllers:
+            writer.write(m.Float64MultiArray(data=[float(rates.get(j, 0.0)) for j in joints]))
+
+    def stop(self) -> None:
+        """Publish a zero twist and zero rates."""
+        self.write(RateCommand(0.0, 0.0, 0.0, (), np.zeros(0)))
+
+    def _new_state(self) -> bool:
+        """Whether a joint state newer than the one read has come, with the odometry of its time (or newer)."""
+        js, odom = self.joint_states.latest, self.odom.latest
+        if js is None or odom is None:
+            return False
+        stamp = m.seconds(js.header.stamp)
+        return stamp > self._used_stamp and m.seconds(odom.header.stamp) >= stamp
+
+    def advance(self, dt_s: float) -> None:
+        """Until the robot's next state (joints and odometry) arrives, at most the state timeout."""
+        deadline = time.monotonic() + self.config.state_timeout_s
+        self._take()
+        while not self._new_state() and (left := deadline - time.monotonic()) > 0:
+            self._wait(min(left, 0.01))
+            self._take()
+
+    def publish_target(self, stamp_s: float, position: FloatArray) -> None:
+        """The target tracked for the state of ``stamp_s`` [s] on ``ee_target``."""
+        p = np.zeros(3)
+        p[: len(position)] = position
+        header = m.Header(stamp=m.stamp(max(0.0, stamp_s)), frame_id="odom")
+        self.target_writer.write(m.PoseStamped(header, m.Pose(m.Point(*map(float, p)))))
+
+
+class PublishedPath:
+    """A path that publishes each sample it gives as the target of the robot's latest state."""
+
+    def __init__(self, path: PathSource, robot: Ros2Robot):
+        self.path, self.robot = path, robot
+
+    def sample(self, t: float) -> PathSample:
+        """The path's sample at ``t`` [s], published as the target of the state the robot read last."""
+        target = self.path.sample(t)
+        self.robot.publish_target(self.robot._used_stamp, target.position)
+        return target
+
+
+class TopicPath:
+    """The end-effector targets of the ``ee_target`` topic (geometry_msgs/PoseStamped), as a path.
+
+    The velocity is the difference of the last two targets over their stamps; the acceleration zero. Targets older
+    than ``target_timeout_s`` stop the robot (said once) until new ones come.
+    """
+
+    def __init__(self, robot: Ros2Robot, dims: int):
+        self.robot, self.dims = robot, dims
+        self._previous: tuple[float, FloatArray] | None = None
+        self._last: tuple[float, FloatArray] | None = None
+
+    def _take(self) -> None:
+        for message in self.robot.targets.take():
+            p = message.pose.position
+            self._previous, self._last = self._last, (m.seconds(message.header.stamp),
+                                                      np.array([p.x, p.y, p.z])[: self.dims])  # fmt: skip
+
+    def sample(self, t: float) -> PathSample:
+        """The latest target (``t`` is not used: the topic's targets are the path), or a stop until one comes."""
+        robot = self.robot
+        self._take()
+        said = False
+        while self._last is None or robot.targets.age_s() > robot.config.target_timeout_s:
+            if not said:
+                robot.log(f"no end-effector target for more than {robot.config.target_timeout_s:g} s: stopping the "
+                          "robot until targets come")  # fmt: skip
+                said = True
+            robot.stop()
+            time.sleep(0.01)
+            self._take()
+        if said:
+            robot.log("targets again: tracking")
+            robot.resumed = True
+        assert self._last is not None
+        stamp, position = self._last
+        velocity = np.zeros(self.dims)
+        if self._previous is not None and stamp > self._previous[0]:
+            velocity = (position - self._previous[1]) / (stamp - self._previous[0])
+        return PathSample(position, velocity, np.zeros(self.dims))
+
+
+def run_controller(
+    spec: RunSpec, config: Ros2Config, *, targets_from_topic: bool = False, log: Log = print
+) -> SimulationResult:
+    """mobman's velocity law on the robot of ``config``'s topics, for ``spec``'s duration at its control rate.
+
+    ``spec``: a full-mode run whose robot, law, path, base profile and options (duration, control rate: the law's
+    period) are the controller's; its plant is replaced by the robot on the topics. ``targets_from_topic``: the
+    targets are the ``ee_target`` topic's instead of ``spec``'s path. The log is the controller's view: the state it
+    measured and the commands it sent.
+    """
+    from mobman.sim.simulation import simulate
+
+    robot = Ros2Robot(config, JointLayout(spec.robot), log=log)
+    log(f"waiting for the robot's state on {config.joint_states} and {config.odom} (domain {config.domain_id}) ...")
+    robot.wait_for_state()
+    log("robot found: controlling")
+    path: PathSource = TopicPath(robot, spec.ee_dims()) if targets_from_topic else PublishedPath(spec.path, robot)
+    controller_spec = spec.replace(
+        path=path, plant=PlantSpec("robot", robot=robot),
+        actuation=ActuationOptions(mode="velocity", base_profile=spec.actuation.base_profile,
+                                   velocity_gains=spec.actuation.velocity_gains),
+    )  # fmt: skip
+    try:
+        return simulate(controller_spec)
+    finally:
+        for _ in range(3):
+            robot.stop()  # the robot is left at rest
+
+
+@dataclass(frozen=True)
+class SimReport:
+    """What the simulated robot measured of a run.
+
+    Attributes:
+        duration_s: simulated time [s].
+        commands: base commands received.
+        stops: times the watchdog stopped the robot for want of commands.
+        ee_rms_m: the end effector's true RMS error against the controller's targets after ``settle_s`` [m] (None:
+            no targets).
+        settle_s: the transient left out [s].
+        latency_us: (p50, p99, max) of the base commands' latency, sent to received [us] (None: no commands).
+        overruns: periods the simulation finished late (it could not keep real time).
+        truth: t [s], coords, nu of every period.
+    """
+
+    duration_s: float
+    commands: int
+    stops: int
+    ee_rms_m: float | None
+    settle_s: float
+    latency_us: tuple[float, float, float] | None
+    overruns: int
+    truth: dict[str, FloatArray]
+
+    def line(self) -> str:
+        """One line for the terminal."""
+        ee = "no targets" if self.ee_rms_m is None else f"true end-effector RMS after {self.settle_s:g} s " \
+             f"{self.ee_rms_m:.3e} m"
+        lat = "" if self.latency_us is None else (f"; command latency p50 {self.latency_us[0]:.0f} us, p99 "
+                                                  f"{self.latency_us[1]:.0f} us, max {self.latency_us[2]:.0f} us")
+        return (f"simulated {self.duration_s:.2f} s: {self.commands} base commands, {self.stops} stops for want of "
+                f"commands, {self.overruns} late periods; {ee}{lat}")  # fmt: skip
+
+
+def run_sim(
+    spec: RunSpec, config: Ros2Config, *, duration_s: float, settle_s: float = 2.0, log: Log = print
+) -> SimReport:
+    """The simulated robot of ``spec`` on ``config``'s topics, in real time for ``duration_s`` [s] (module docstring).
+
+    ``spec``: a full-mode velocity-interface run (its plant, drives, base profile, sensing; ``command_period``: the
+    periods between two published states, the base controller's update).
+    """
+    from mobman.sim.simulated_robot import SimulatedRobot
+
+    if spec.actuation.mode != "velocity":
+        raise InputError("the simulated ROS 2 robot takes the velocity interface: give actuation mode 'velocity'")
+    robot = SimulatedRobot(spec, command_timeout_s=config.command_timeout_s)
+    layout = robot.layout
+    config.check_robot(layout.rate_joints, spec.robot.name)
+    bus = Bus(config)
+    cmd_vel = bus.reader(config.cmd_vel, m.TwistStamped)
+    rates = [(bus.reader(c.topic, m.Float64MultiArray), c.joints) for c in config.rate_controllers]
+    targets = bus.reader(config.ee_target, m.PoseStamped)
+    joint_states = bus.writer(config.joint_states, m.JointState)
+    odom = bus.writer(config.odom, m.Odometry)
+    tf = bus.writer("/tf", m.TFMessage)
+    period = spec.options.dt_s * spec.actuation.command_period
+    arm = dict.fromkeys(layout.rate_joints, 0.0)
+    twist = (0.0, 0.0)
+    latencies: list[float] = []
+    stamped_targets: dict[int, FloatArray] = {}
+    stops = overruns = commands = 0
+    stopped = False
+    new = False
+    wait = bus.waiter([cmd_vel, targets, *(reader for reader, _ in rates)])
+
+    def take() -> None:  # the commands and targets come: each base command's latency at its arrival
+        nonlocal twist, commands, new
+        for message in cmd_vel.take():
+            twist = (message.twist.linear.x, message.twist.angular.z)
+            latencies.append(time.time() - m.seconds(message.header.stamp))
+            commands += 1
+            new = True
+        for reader, joints in rates:
+            for rate_message in reader.take():
+                arm.update(zip(joints, rate_message.data))
+                new = True
+        for target in targets.take():
+            p = target.pose.position
+            stamped_targets[round(m.seconds(message.header.stamp) / period)] = np.array([p.x, p.y, p.z])
+
+    start = time.monotonic()
+    k = 0
+    log(f"simulating {spec.robot.name} on {config.joint_states}, {config.odom}, {config.cmd_vel} "
+        f"(domain {config.domain_id}) every {period * 1e3:g} ms for {duration_s:g} s")  # fmt: skip
+    while robot.t_s < duration_s - 1e-9:
+        take()
+        if new:
+            new = False
+            robot.write(RateCommand(robot.t_s, twist[0], twist[1], tuple(arm), np.array(list(arm.values()))))
+        robot.advance(period)
+        if robot.stopped != stopped:
+            stopped = robot.stopped
+            stops += stopped
+            log(f"t = {robot.t_s:.2f} s: no command for more than {config.command_timeout_s:g} s: stopping" if stopped
+                else f"t = {robot.t_s:.2f} s: commands again: moving")  # fmt: skip
+        _publish_state(robot.read(), layout, joint_states, odom, tf)
+        k += 1
+        deadline = start + k * period
+        if time.monotonic() - deadline > period:
+            overruns += 1
+        while (left := deadline - time.monotonic()) > 0:  # real time: wait for the next period, taking what comes
+            wait(left)
+            take()
+    truth = robot.truth()
+    return SimReport(robot.t_s, commands, stops, _true_rms(spec, truth, stamped_targets, period, settle_s), settle_s,
+                     _percentiles(latencies), overruns, truth)  # fmt: skip
+
+
+def _publish_state(state: RobotState, layout: JointLayout, joint_states: Any, odom: Any, tf: Any) -> None:
+    """The state as a TIAGo's drivers publish it: JointState, Odometry (pose in odom, twist in base_footprint), tf."""
+    stamp = m.stamp(state.stamp_s)
+    efforts = [] if state.efforts is None else state.efforts.tolist()
+    joint_states.write(m.JointState(m.Header(stamp), list(state.joint_names), state.positions.tolist(),
+                                    state.velocities.tolist(), efforts))  # fmt: skip
+    x, y, yaw = (float(v) for v in state.base_pose)
+    _, nu = layout.coordinates(state)
+    v, omega = layout.twist_from_wheels @ nu[:2]
+    pose = m.Pose(m.Point(x, y, 0.0), m.yaw_orientation(yaw))
+    twist = m.Twist(m.Vector3(x=float(v)), m.Vector3(z=float(omega)))
+    odom.write(m.Odometry(m.Header(stamp, "odom"), "base_footprint", m.PoseWithCovariance(pose),
+                          m.TwistWithCovariance(twist)))  # fmt: skip
+    transform = m.Transform(m.Vector3(x, y, 0.0), pose.orientation)
+    tf.write(m.TFMessage([m.TransformStamped(m.Header(stamp, "odom"), "base_footprint", transform)]))
+
+
+def _true_rms(
+    spec: RunSpec, truth: dict[str, FloatArray], targets: dict[int, FloatArray], period: float, settle_s: float
+) -> float | None:
+    """The true end effector's RMS error against the targets, each matched to the truth at its stamp, after settle_s."""
+    dims = spec.ee_dims()
+    robot = spec.robot
+    outputs = OutputMap(robot, [end_effector(robot, dims=dims)], ReducedDynamics(robot, "full").S)
+    index = {round(t / period): i for i, t in enumerate(truth["t"])}
+    errors = []
+    for tick, target in targets.items():
+        i = index.get(tick)
+        if i is None or truth["t"][i] < settle_s:
+            continue
+        ee = outputs.positions(robot.configuration(truth["coords"][i]))[:dims]
+        errors.append(float(np.sum((ee - target[:dims]) ** 2)))
+    return float(np.sqrt(np.mean(errors))) if errors else None
+
+
+def _percentiles(latencies_s: list[float]) -> tuple[float, float, float] | None:
+    if not latencies_s:
+        return None
+    us = 1e6 * np.array(latencies_s)
+    return float(np.percentile(us, 50)), float(np.percentile(us, 99)), float(us.max())
