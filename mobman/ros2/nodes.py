@@ -317,7 +317,7 @@ def run_sim(
                 new = True
         for target in targets.take():
             p = target.pose.position
-            stamped_targets[round(m.seconds(message.header.stamp) / period)] = np.array([p.x, p.y, p.z])
+            stamped_targets[round(m.seconds(target.header.stamp) / period)] = np.array([p.x, p.y, p.z])
 
     start = time.monotonic()
     k = 0

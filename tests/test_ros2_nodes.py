@@ -1,0 +1,134 @@
+"""mobman's ROS 2 nodes in separate processes on loopback: the closed loop, and peers killed and restarted.
+
+The simulated robot is MuJoCo's TIAGo with its drives and the emulated base controller (``mobman ros2 sim``); the
+controller (``mobman ros2 control``) reaches it only through DDS topics. Each test takes its own DDS domain.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("cyclonedds")
+pytest.importorskip("mujoco")
+
+
+class Node:
+    """A ``mobman ros2`` process whose output lines are read as they come."""
+
+    def __init__(self, *args: str, cwd):
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "mobman.cli", "ros2", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True, cwd=cwd,
+        )  # fmt: skip
+        self.lines: list[str] = []
+        self._queue: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.process.stdout is not None
+        for line in self.process.stdout:
+            self._queue.put(line.rstrip("\n"))
+
+    def wait_for(self, text: str, timeout_s: float) -> float:
+        """Until a line with ``text`` comes; the seconds it took (fails after ``timeout_s``)."""
+        start = time.monotonic()
+        while time.monotonic() - start < timeout_s:
+            try:
+                line = self._queue.get(timeout=0.05)
+            except queue.Empty:
+                continue
+            self.lines.append(line)
+            if text in line:
+                return time.monotonic() - start
+        pytest.fail(f"no line with {text!r} within {timeout_s} s; got:\n" + "\n".join(self.lines))
+
+    def finish(self, timeout_s: float) -> int:
+        rc = self.process.wait(timeout=timeout_s)
+        time.sleep(0.1)
+        while not self._queue.empty():
+            self.lines.append(self._queue.get())
+        return rc
+
+    def kill(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait(timeout=10)
+
+
+@pytest.fixture
+def domain():
+    return str(120 + os.getpid() % 100)
+
+
+def test_the_loop_through_the_middleware_tracks_as_in_one_process(tmp_path, domain):
+    """TIAGo's circle at 0.3 m/s, the law at 100 Hz over the topics: the true end-effector error after 2 s within 1.5
+    times that of the same run in one process (its law, drives and base controller the same, without the topics)."""
+    sim = Node("sim", "--duration", "9", "--domain", domain, "--out", str(tmp_path / "sim"), cwd=tmp_path)
+    control = Node("control", "--duration", "5", "--domain", domain, "--out", str(tmp_path / "control"),
+                   cwd=tmp_path)  # fmt: skip
+    try:
+        assert control.finish(60) == 0, "\n".join(control.lines)
+        assert sim.finish(60) == 0, "\n".join(sim.lines)
+    finally:
+        sim.kill()
+        control.kill()
+    report = json.loads((tmp_path / "sim" / "ros2_sim.json").read_text())
+    assert not any("Traceback" in line for line in sim.lines + control.lines)
+
+    from mobman.cli.ros2 import _velocity_spec
+    from mobman.sim.simulation import simulate
+
+    class Args:
+        duration, path, speed, seed = 5.0, "circle", 0.3, 0
+
+    in_process = simulate(_velocity_spec(Args, rate_hz=1000.0, command_period=10, plant="mujoco"))
+    late = in_process["t"][::10] >= 2.0
+    error = np.linalg.norm(in_process["ee"][::10] - in_process["ee_des"][::10], axis=1)[late]
+    reference_rms = float(np.sqrt(np.mean(error**2)))
+    assert report["ee_rms_m"] is not None and report["ee_rms_m"] < 1.5 * reference_rms, (report, reference_rms)
+    assert report["commands"] >= 490  # one per 10 ms state for 5 s
+    p50, p99, _ = report["latency_us"]
+    assert p50 < 5000  # the loopback's latency is well below the 10 ms period
+
+
+def test_killed_peers_stop_the_other_side_and_are_picked_up_again(tmp_path, domain):
+    """kill -9 the simulated robot: the controller stops the robot and says so, and takes up when a new one comes;
+    kill -9 the controller: the robot stops after its command timeout, says so, and moves again under a new one."""
+    nodes = []
+
+    def start(*args: str) -> Node:
+        node = Node(*args, "--domain", domain, cwd=tmp_path)
+        nodes.append(node)
+        return node
+
+    try:
+        sim = start("sim", "--duration", "60")
+        control = start("control", "--duration", "60")
+        control.wait_for("robot found: controlling", 60)
+        time.sleep(1.0)  # controlling
+        sim.kill()
+        assert control.wait_for("no state from the robot", 5) < 2.0
+        sim = start("sim", "--duration", "60")
+        control.wait_for("the robot's state is back", 60)
+        control.kill()
+        sim.wait_for("no command for more than 0.5 s: stopping", 5)
+        control = start("control", "--duration", "1")
+        sim.wait_for("commands again: moving", 60)
+        assert control.finish(60) == 0
+        sim.process.send_signal(signal.SIGTERM)
+        assert sim.finish(30) == 130  # interrupted, in one line
+    finally:
+        for node in nodes:
+            node.kill()
+    output = [line for node in nodes for line in node.lines]
+    assert not any("Traceback" in line for line in output), "\n".join(output)
