@@ -85,13 +85,10 @@ def test_the_loop_through_the_middleware_tracks_as_in_one_process(tmp_path, doma
     report = json.loads((tmp_path / "sim" / "ros2_sim.json").read_text())
     assert not any("Traceback" in line for line in sim.lines + control.lines)
 
-    from mobman.cli.ros2 import _velocity_spec
     from mobman.sim.simulation import simulate
+    from mobman.studies.ros2 import tiago_velocity_spec
 
-    class Args:
-        duration, path, speed, seed = 5.0, "circle", 0.3, 0
-
-    in_process = simulate(_velocity_spec(Args, rate_hz=1000.0, command_period=10, plant="mujoco"))
+    in_process = simulate(tiago_velocity_spec("circle", speed_m_s=0.3, duration_s=5.0, command_period=10))
     late = in_process["t"][::10] >= 2.0
     error = np.linalg.norm(in_process["ee"][::10] - in_process["ee_des"][::10], axis=1)[late]
     reference_rms = float(np.sqrt(np.mean(error**2)))

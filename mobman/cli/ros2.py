@@ -29,17 +29,11 @@ def _config(args: argparse.Namespace) -> Any:
 
 
 def _velocity_spec(args: argparse.Namespace, *, rate_hz: float, command_period: int, plant: PlantKind) -> Any:
-    from mobman.description.base_profile import tiago_base_profile
-    from mobman.description.drive_profile import tiago_drive_profile
-    from mobman.sim.actuation import ActuationOptions
-    from mobman.studies.scenarios import named_spec
+    from mobman.studies.ros2 import tiago_velocity_spec
 
-    drives = tiago_drive_profile() if plant == "mujoco" else None
-    actuation = ActuationOptions(mode="velocity", base_profile=tiago_base_profile(), drives=drives,
-                                 command_period=command_period)  # fmt: skip
-    return named_spec("tiago", getattr(args, "path", "circle"), duration_s=args.duration, control_rate_hz=rate_hz,
-                      speed_m_s=getattr(args, "speed", 0.3), seed=getattr(args, "seed", 0), limits="urdf",
-                      plant=plant, actuation=actuation, progress=False)  # fmt: skip
+    return tiago_velocity_spec(getattr(args, "path", "circle"), speed_m_s=getattr(args, "speed", 0.3),
+                               seed=getattr(args, "seed", 0), duration_s=args.duration, rate_hz=rate_hz,
+                               command_period=command_period, plant=plant)  # fmt: skip
 
 
 def _sim(args: argparse.Namespace) -> int:
@@ -69,7 +63,7 @@ def _control(args: argparse.Namespace) -> int:
 
     _check_positive(args, "duration", "rate", "speed")
     config = _config(args)
-    spec = _velocity_spec(args, rate_hz=args.rate, command_period=1, plant="exact")
+    spec = _velocity_spec(args, rate_hz=args.rate, command_period=1, plant="mujoco")  # the law knows TIAGo's drives
     if args.bag is not None:
         from mobman.ros2.bag import check_bag_path
 

@@ -228,7 +228,7 @@ def run_controller(
     controller_spec = spec.replace(
         path=path, plant=PlantSpec("robot", robot=robot),
         actuation=ActuationOptions(mode="velocity", base_profile=spec.actuation.base_profile,
-                                   velocity_gains=spec.actuation.velocity_gains),
+                                   velocity_gains=spec.actuation.velocity_gains, drives=spec.actuation.drives),
     )  # fmt: skip
     try:
         return simulate(controller_spec)

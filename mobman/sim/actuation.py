@@ -43,7 +43,7 @@ from mobman.control.law import Law
 from mobman.control.linearizing import ControlOutput
 from mobman.control.rows.command_accelerations import drive_accelerations
 from mobman.control.servo import DRIVE_LAG_PERIODS, ServoOptions, VelocityServo
-from mobman.control.velocity import VelocityCoordinationLaw, VelocityGains
+from mobman.control.velocity import VelocityCoordinationLaw, VelocityGains, twist_from_wheels
 from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.distances.model import DistanceModel
@@ -78,10 +78,11 @@ class ActuationOptions:
             law keeps its twist inside it and the drives pass the twist through an emulation of the controller's
             limiter (which replaces ``wheel_acceleration_m_s2``); torque mode: the limited law keeps the
             platform's motion inside it (rows of :mod:`mobman.control.rows.twist`). None: no profile.
-        drives: the joints' drives (:mod:`mobman.description.drive_profile`; the MuJoCo plant only): the plant's
-            joints get their armature and friction, and in velocity mode each joint's drive closes its own PI
-            velocity loop (:meth:`mobman.control.servo.VelocityServo.decentralized`, the profile's bandwidth; it
-            replaces ``servo``). None: the URDF's links, and the drives' servo of ``servo``.
+        drives: the joints' drives (:mod:`mobman.description.drive_profile`; the MuJoCo plant, or a robot behind
+            the interface, whose law then assumes them): the plant's joints get their armature and friction, and in
+            velocity mode each joint's drive closes its own PI velocity loop
+            (:meth:`mobman.control.servo.VelocityServo.decentralized`, the profile's bandwidth; it replaces
+            ``servo``). None: the URDF's links, and the drives' servo of ``servo``.
     """
 
     mode: ActuationMode = "torque"
@@ -383,19 +384,14 @@ def make_drive(
         raise InputError("the velocity interface needs the robot's limits (its drives' efforts and rates)")
     period = int(options.command_period)
     command_dt = dt_s * period  # the law, its twist rows and the base controller step by the command period
-    free = VelocityCoordinationLaw.from_controller(base, gains=options.velocity_gains, dt_s=command_dt)
+    velocity_law = make_velocity_law(base, options, coords0, limits, command_dt, limit_options, distances, clearance,
+                                     backend=backend)  # fmt: skip
     profile = options.base_profile
     q0 = base.robot.configuration(coords0)
     efforts = limits.joints.arrays()[0]
     servo_options = options.servo_options()
-    lag_s = DRIVE_LAG_PERIODS / servo_options.bandwidth_rad_s
-    h0, weight = base.dynamics.inertia_and_bias(q0, np.zeros(base.robot.n_nu))  # H(q0), S^T g(q0): the robot at rest
+    weight = base.dynamics.inertia_and_bias(q0, np.zeros(base.robot.n_nu))[1]  # S^T g(q0): the robot at rest
     drives = (options.drives or DriveProfile()).arrays(base.robot)  # the URDF's friction where no profile is given
-    accelerations = _command_accelerations(base.robot, h0, weight, drives, limits, options, lag_s)
-    velocity_law = cast(LimitedVelocityLaw, compiled_law(LimitedVelocityLaw(  # or its twin, of the same interface
-        free, limits, profile=profile, options=_servo_margin(limit_options, servo_options), distances=distances,
-        clearance=clearance, clearance_lag_s=lag_s, accelerations=accelerations,
-    ), backend))  # fmt: skip
     inertia = None
     if options.drives is None:  # drives that know the arm's inertia, retuned at commands RETUNE_PERIOD_S apart
         servo = VelocityServo.from_dynamics(base.dynamics, q0, servo_options, efforts, dt_s)
@@ -403,10 +399,41 @@ def make_drive(
     else:  # one PI per joint on the joint's own inertia and its drive's armature
         servo = VelocityServo.decentralized(base.dynamics, q0, drives.armature, servo_options, efforts, dt_s)
     wheel_step = options.wheel_acceleration_m_s2 * command_dt / base.robot.drive.wheel_radius_m
-    limiter = None if profile is None else BaseLimiter(profile, free.twist_from_wheels, command_dt)
+    limiter = None if profile is None else BaseLimiter(profile, twist_from_wheels(base.dynamics), command_dt)
     return VelocityDrive(velocity_law, servo, wheel_step, limiter, command_period=period,
                          delay_periods=options.delay_periods, holding=weight, inertia=inertia,
                          command_lost=command_lost)  # fmt: skip
+
+
+def make_velocity_law(
+    base: WholeBodyController,
+    options: ActuationOptions,
+    coords0: FloatArray,
+    limits: RobotLimits,
+    command_dt_s: float,
+    limit_options: LimitOptions | None = None,
+    distances: DistanceModel | None = None,
+    clearance: ClearanceOptions | None = None,
+    *,
+    backend: Backend = "python",
+) -> LimitedVelocityLaw:
+    """The velocity interface's law on ``base``'s parts, commanding every ``command_dt_s`` [s] (see :func:`make_drive`).
+
+    Its QP keeps ``limits``, the base profile of ``options`` and the command accelerations of its drives (their profile
+    in ``options``, else derived at ``coords0``), with a rate margin for the drives' overshoot; the clearances of
+    ``distances`` when given. Compiled as ``backend`` says (a twin of the same interface).
+    """
+    free = VelocityCoordinationLaw.from_controller(base, gains=options.velocity_gains, dt_s=command_dt_s)
+    q0 = base.robot.configuration(coords0)
+    servo_options = options.servo_options()
+    lag_s = DRIVE_LAG_PERIODS / servo_options.bandwidth_rad_s
+    h0, weight = base.dynamics.inertia_and_bias(q0, np.zeros(base.robot.n_nu))  # H(q0), S^T g(q0): the robot at rest
+    drives = (options.drives or DriveProfile()).arrays(base.robot)  # the URDF's friction where no profile is given
+    accelerations = _command_accelerations(base.robot, h0, weight, drives, limits, options, lag_s)
+    return cast(LimitedVelocityLaw, compiled_law(LimitedVelocityLaw(  # or its twin, of the same interface
+        free, limits, profile=options.base_profile, options=_servo_margin(limit_options, servo_options),
+        distances=distances, clearance=clearance, clearance_lag_s=lag_s, accelerations=accelerations,
+    ), backend))  # fmt: skip
 
 
 def _command_accelerations(

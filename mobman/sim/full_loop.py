@@ -34,7 +34,7 @@ from mobman.description.drive_profile import DriveProfile
 from mobman.description.limits import RobotLimits, urdf_limits
 from mobman.description.obstacles import World
 from mobman.paths import PathSource, checked_sample
-from mobman.sim.actuation import ActuationOptions, Drive, VelocityDrive, make_drive
+from mobman.sim.actuation import ActuationOptions, Drive, VelocityDrive, make_drive, make_velocity_law
 from mobman.sim.choices import START_CLEARANCE_MARGIN_M, LimitHandling, PlantKind
 from mobman.sim.faults import Faults, plant_robot, torque_limits
 from mobman.sim.law_block import implementation, law_backend, law_block
@@ -176,11 +176,16 @@ def build_full(spec: RunSpec) -> Simulation:
     if limits is None and actuation.mode == "velocity":
         limits_of_drives = urdf_limits(robot)  # the velocity interface's drives always have the URDF's limits
     efforts = _effort_limits(robot, faults, limits_of_drives)
-    drive: Drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s, law_spec.limit_options,
-                       distances, clearance, backend=law_backend(sim_plant, opts),
-                       command_lost=faults.command_lost if faults.command_loss_s else None)  # fmt: skip
-    if isinstance(sim_plant, RobotPlant) and isinstance(drive, VelocityDrive):  # the robot has its own drives
-        drive = RateDrive(drive.law, sim_plant)
+    backend = law_backend(sim_plant, opts)
+    drive: Drive
+    if isinstance(sim_plant, RobotPlant) and actuation.mode == "velocity":  # the robot has its own drives
+        assert limits_of_drives is not None
+        drive = RateDrive(make_velocity_law(controller, actuation, coords0, limits_of_drives, opts.dt_s,
+                                            law_spec.limit_options, distances, clearance, backend=backend), sim_plant)
+    else:
+        drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s, law_spec.limit_options,
+                           distances, clearance, backend=backend,
+                           command_lost=faults.command_lost if faults.command_loss_s else None)  # fmt: skip
     sensor = Sensor(controller.robot, faults, sensing, opts.dt_s)
     estimated = not sensor.passthrough or spec.plant.kind != "exact"
     world = law_spec.world

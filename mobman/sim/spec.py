@@ -321,10 +321,10 @@ def _check_robot_plant(spec: RunSpec) -> None:
 
 
 def _check_drives(spec: RunSpec) -> None:
-    """The drive profile is the MuJoCo plant's, given once, for the robot's joints."""
+    """The drive profile is the MuJoCo plant's, or a robot's behind the interface (the law assumes it), given once."""
     drives = spec.actuation.drives
     assert drives is not None
-    if spec.plant.kind != "mujoco":
+    if spec.plant.kind not in ("mujoco", ROBOT_PLANT):  # a robot's: the drives its law takes (its limits, its lag)
         raise InputError(
             "the drive profile builds the MuJoCo plant's joints: choose {plant} (mobman's exact plant has the URDF's "
             "links alone)",
