@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
-import math
+import importlib.util
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,44 +17,15 @@ from mobman.sim.simulation import simulate
 from mobman.sim.spec import PlantSpec
 from mobman.studies.scenarios import named_spec
 
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "own_robot.py"
 
-class KinematicRobot:
-    """A user's own plant: a differential-drive robot that follows its rate commands exactly (no dynamics).
 
-    It knows mobman only through the interface: a state by joint name, a twist and joint rates in.
-    """
-
-    interface = "velocity"
-
-    def __init__(self, names, positions, wheel_radius_m, half_track_m, wheels=("wheel_right_joint",
-                                                                               "wheel_left_joint")):
-        self.names, self.q = list(names), np.array(positions, dtype=float)
-        self.rates = np.zeros(len(names))
-        self.pose = np.zeros(3)
-        self.r, self.b, self.wheels = wheel_radius_m, half_track_m, wheels
-        self.twist = (0.0, 0.0)
-        self.t = 0.0
-        self.writes = 0
-
-    def read(self):
-        return RobotState(self.t, tuple(self.names), self.q.copy(), self.rates.copy(), self.pose.copy())
-
-    def write(self, command):
-        self.writes += 1
-        self.twist = (command.linear_m_s, command.angular_rad_s)
-        self.rates[:] = 0.0
-        for name, rate in zip(command.joint_names, command.velocities):
-            self.rates[self.names.index(name)] = rate
-        v, w = self.twist
-        self.rates[self.names.index(self.wheels[0])] = (v + self.b * w) / self.r
-        self.rates[self.names.index(self.wheels[1])] = (v - self.b * w) / self.r
-
-    def advance(self, dt_s):
-        v, w = self.twist
-        heading = self.pose[2] + 0.5 * w * dt_s  # the exact arc's chord direction
-        self.pose += dt_s * np.array([v * math.cos(heading), v * math.sin(heading), w])
-        self.q += dt_s * self.rates
-        self.t += dt_s
+def _example():
+    """examples/own_robot.py (docs/robot_interface.md shows it), loaded as a module."""
+    spec = importlib.util.spec_from_file_location("own_robot", EXAMPLE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 @pytest.fixture(scope="module")
@@ -115,11 +87,14 @@ def test_a_users_own_plant_runs_in_mobmans_loop(tiago_spec):
     """
     layout = JointLayout(tiago_spec.robot)
     start = tiago_spec.start_coords()
-    robot = KinematicRobot(layout.joint_names, start[3:], tiago_spec.robot.drive.wheel_radius_m,
-                           tiago_spec.robot.drive.half_track_m)  # fmt: skip
+    robot = _example().KinematicRobot(layout.joint_names, start[3:], tiago_spec.robot.drive.wheel_radius_m,
+                                      tiago_spec.robot.drive.half_track_m, layout.wheel_joints)  # fmt: skip
+    writes = []
+    write = robot.write
+    robot.write = lambda command: (writes.append(command), write(command))
     spec = tiago_spec.replace(plant=PlantSpec("robot", robot=robot))
     result = simulate(spec)
-    assert robot.writes == spec.options.n_steps  # one command per control period
+    assert len(writes) == spec.options.n_steps  # one command per control period
     late = result["t"] >= 1.0
     error = np.linalg.norm(result["ee"] - result["ee_des"], axis=1)
     assert error[late].max() < 1e-3
@@ -127,6 +102,13 @@ def test_a_users_own_plant_runs_in_mobmans_loop(tiago_spec):
     assert np.isnan(result["tau"]).all()  # the plant measures no efforts: none are made up
     assert result.info.integrator == "KinematicRobot behind mobman's velocity interface"
     np.testing.assert_allclose(result["nu"][1:], result["nu_cmd"][:-1], rtol=0, atol=1e-12)  # it followed them
+
+
+def test_the_docs_show_the_example_as_it_is_and_it_runs(capsys):
+    page = (EXAMPLE.parents[1] / "docs" / "robot_interface.md").read_text()
+    assert EXAMPLE.read_text().strip() in page
+    _example().main()
+    assert "301 commands" in capsys.readouterr().out
 
 
 def test_a_simulated_robot_through_the_interface_is_the_in_process_run(tiago_spec):

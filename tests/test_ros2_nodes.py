@@ -8,11 +8,7 @@ from __future__ import annotations
 
 import json
 import os
-import queue
 import signal
-import subprocess
-import sys
-import threading
 import time
 
 import numpy as np
@@ -21,48 +17,7 @@ import pytest
 pytest.importorskip("cyclonedds")
 pytest.importorskip("mujoco")
 
-
-class Node:
-    """A ``mobman ros2`` process whose output lines are read as they come."""
-
-    def __init__(self, *args: str, cwd):
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "mobman.cli", "ros2", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-            text=True, cwd=cwd,
-        )  # fmt: skip
-        self.lines: list[str] = []
-        self._queue: queue.Queue[str] = queue.Queue()
-        threading.Thread(target=self._read, daemon=True).start()
-
-    def _read(self) -> None:
-        assert self.process.stdout is not None
-        for line in self.process.stdout:
-            self._queue.put(line.rstrip("\n"))
-
-    def wait_for(self, text: str, timeout_s: float) -> float:
-        """Until a line with ``text`` comes; the seconds it took (fails after ``timeout_s``)."""
-        start = time.monotonic()
-        while time.monotonic() - start < timeout_s:
-            try:
-                line = self._queue.get(timeout=0.05)
-            except queue.Empty:
-                continue
-            self.lines.append(line)
-            if text in line:
-                return time.monotonic() - start
-        pytest.fail(f"no line with {text!r} within {timeout_s} s; got:\n" + "\n".join(self.lines))
-
-    def finish(self, timeout_s: float) -> int:
-        rc = self.process.wait(timeout=timeout_s)
-        time.sleep(0.1)
-        while not self._queue.empty():
-            self.lines.append(self._queue.get())
-        return rc
-
-    def kill(self) -> None:
-        if self.process.poll() is None:
-            self.process.kill()
-            self.process.wait(timeout=10)
+from mobman.ros2.launch import NodeProcess  # noqa: E402 (after the skips)
 
 
 @pytest.fixture
@@ -73,8 +28,8 @@ def domain():
 def test_the_loop_through_the_middleware_tracks_as_in_one_process(tmp_path, domain):
     """TIAGo's circle at 0.3 m/s, the law at 100 Hz over the topics: the true end-effector error after 2 s within 1.5
     times that of the same run in one process (its law, drives and base controller the same, without the topics)."""
-    sim = Node("sim", "--duration", "9", "--domain", domain, "--out", str(tmp_path / "sim"), cwd=tmp_path)
-    control = Node("control", "--duration", "5", "--domain", domain, "--out", str(tmp_path / "control"),
+    sim = NodeProcess("sim", "--duration", "9", "--domain", domain, "--out", str(tmp_path / "sim"), cwd=tmp_path)
+    control = NodeProcess("control", "--duration", "5", "--domain", domain, "--out", str(tmp_path / "control"),
                    cwd=tmp_path)  # fmt: skip
     try:
         assert control.finish(60) == 0, "\n".join(control.lines)
@@ -103,8 +58,8 @@ def test_killed_peers_stop_the_other_side_and_are_picked_up_again(tmp_path, doma
     kill -9 the controller: the robot stops after its command timeout, says so, and moves again under a new one."""
     nodes = []
 
-    def start(*args: str) -> Node:
-        node = Node(*args, "--domain", domain, cwd=tmp_path)
+    def start(*args: str) -> NodeProcess:
+        node = NodeProcess(*args, "--domain", domain, cwd=tmp_path)
         nodes.append(node)
         return node
 
@@ -129,3 +84,45 @@ def test_killed_peers_stop_the_other_side_and_are_picked_up_again(tmp_path, doma
             node.kill()
     output = [line for node in nodes for line in node.lines]
     assert not any("Traceback" in line for line in output), "\n".join(output)
+
+
+def test_targets_from_a_topic_are_tracked_and_their_loss_stops_the_robot(tmp_path, domain):
+    """Targets another node publishes (geometry_msgs/PoseStamped): tracked; when they stop, the controller stops the
+    robot and says so; when they come again, it tracks again."""
+    from mobman.ros2 import messages as m
+    from mobman.ros2.config import tiago_ros2_config
+    from mobman.ros2.dds import Bus
+    from mobman.studies.scenarios import whole_body_setup
+
+    config = tiago_ros2_config()
+    bus = Bus(config.__class__(**{**config.__dict__, "domain_id": int(domain)}))
+    writer = bus.writer(config.ee_target, m.PoseStamped)
+    start = whole_body_setup("tiago").start_point()
+    sim = NodeProcess("sim", "--duration", "60", "--domain", domain, cwd=tmp_path)
+    control = NodeProcess("control", "--duration", "3", "--targets-from-topic", "--domain", domain, "--out",
+                   str(tmp_path / "control"), cwd=tmp_path)  # fmt: skip
+
+    def publish(seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            t = time.monotonic()
+            point = m.Point(float(start[0]) + 0.02 * (t % 10.0), float(start[1]), float(start[2]))
+            writer.write(m.PoseStamped(m.Header(m.stamp(t), "odom"), m.Pose(point)))
+            time.sleep(0.01)
+
+    try:
+        publish(0.5)
+        control.wait_for("robot found: controlling", 60)
+        publish(1.5)
+        assert control.wait_for("no end-effector target for more than 0.5 s", 5) < 2.0
+        publish(4.0)
+        control.wait_for("targets again: tracking", 1)
+        assert control.finish(30) == 0
+    finally:
+        sim.kill()
+        control.kill()
+    assert not any("Traceback" in line for line in sim.lines + control.lines), "\n".join(control.lines)
+    log = np.load(tmp_path / "control" / "ros2_control.npz")
+    late = log["t"] >= log["t"][-1] - 0.5
+    assert np.linalg.norm(log["ee"] - log["ee_des"], axis=1)[late].max() < 5e-3  # it tracks the published targets
+    assert np.ptp(log["ee_des"][:, 0]) > 0.02  # which moved

@@ -14,7 +14,7 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
-from mobman.cli.common import KERNEL_COMMANDS, _Parser, kernels_note
+from mobman.cli.common import INTERRUPTED_EXIT, KERNEL_COMMANDS, _Parser, kernels_note
 from mobman.cli.native_inspect import _add_native_and_inspect
 from mobman.cli.reproduce import _add_reproduce
 from mobman.cli.ros2 import _add_ros2
@@ -109,9 +109,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 
-
-#: The exit code of a command stopped by SIGINT or SIGTERM (128 + SIGINT, as a shell reports Ctrl-C).
-INTERRUPTED_EXIT = 130
 
 
 def _terminate_as_interrupt() -> Any:

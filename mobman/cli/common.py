@@ -230,6 +230,9 @@ def _add_urdf_options(p: argparse.ArgumentParser, aliases: Sequence[str] = ()) -
 
 
 #: The commands whose full-mode runs take the compiled kernels when they are built (several times faster).
+#: The exit code of a command stopped by SIGINT or SIGTERM (128 + SIGINT, as a shell reports Ctrl-C).
+INTERRUPTED_EXIT = 130
+
 KERNEL_COMMANDS = ("run", "interaction", "faults", "stress", "sim-to-real", "interfaces", "avoidance", "sweep")
 
 

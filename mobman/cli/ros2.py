@@ -17,7 +17,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from mobman.cli.common import _check_positive, _ensure_dir
+from mobman.cli.common import INTERRUPTED_EXIT, _check_positive, _ensure_dir
 from mobman.sim.choices import PlantKind
 
 
@@ -51,11 +51,11 @@ def _sim(args: argparse.Namespace) -> int:
         summary = {
             "duration_s": report.duration_s, "commands": report.commands, "stops": report.stops,
             "ee_rms_m": report.ee_rms_m, "settle_s": report.settle_s, "latency_us": report.latency_us,
-            "overruns": report.overruns,
+            "overruns": report.overruns, "interrupted": report.interrupted,
         }  # fmt: skip
         (out / "ros2_sim.json").write_text(json.dumps(summary, indent=2) + "\n")
         print(f"  report: {out / 'ros2_sim.json'}")
-    return 0
+    return INTERRUPTED_EXIT if report.interrupted else 0
 
 
 def _control(args: argparse.Namespace) -> int:
@@ -68,7 +68,12 @@ def _control(args: argparse.Namespace) -> int:
         from mobman.ros2.bag import check_bag_path
 
         check_bag_path(args.bag)
-    result = run_controller(spec, config, targets_from_topic=args.targets_from_topic,
+    from mobman.studies.scenarios import named_path
+
+    def path_from(start_m: Any) -> Any:  # the path from where the hand is
+        return named_path(args.path, start_m, speed_m_s=args.speed, seed=args.seed)
+
+    result = run_controller(spec, config, targets_from_topic=args.targets_from_topic, path_from=path_from,
                             log=lambda text: print(f"mobman ros2 control: {text}", flush=True))  # fmt: skip
     from mobman.studies.interaction import errors_after
 

@@ -209,22 +209,35 @@ class TopicPath:
 
 
 def run_controller(
-    spec: RunSpec, config: Ros2Config, *, targets_from_topic: bool = False, log: Log = print
+    spec: RunSpec,
+    config: Ros2Config,
+    *,
+    targets_from_topic: bool = False,
+    path_from: Callable[[FloatArray], PathSource] | None = None,
+    log: Log = print,
 ) -> SimulationResult:
     """mobman's velocity law on the robot of ``config``'s topics, for ``spec``'s duration at its control rate.
 
     ``spec``: a full-mode run whose robot, law, path, base profile and options (duration, control rate: the law's
-    period) are the controller's; its plant is replaced by the robot on the topics. ``targets_from_topic``: the
-    targets are the ``ee_target`` topic's instead of ``spec``'s path. The log is the controller's view: the state it
-    measured and the commands it sent.
+    period) are the controller's; its plant is replaced by the robot on the topics. ``path_from``: the path made from
+    where the end effector is when the robot is found [m] (replacing ``spec``'s, which starts at the start posture's);
+    ``targets_from_topic``: the targets are the ``ee_target`` topic's instead. The log is the controller's view: the
+    state it measured and the commands it sent.
     """
     from mobman.sim.simulation import simulate
 
-    robot = Ros2Robot(config, JointLayout(spec.robot), log=log)
+    layout = JointLayout(spec.robot)
+    robot = Ros2Robot(config, layout, log=log)
     log(f"waiting for the robot's state on {config.joint_states} and {config.odom} (domain {config.domain_id}) ...")
     robot.wait_for_state()
     log("robot found: controlling")
-    path: PathSource = TopicPath(robot, spec.ee_dims()) if targets_from_topic else PublishedPath(spec.path, robot)
+    dims = spec.ee_dims()
+    path = spec.path
+    if path_from is not None:  # the path starts at the hand, wherever the robot is
+        coords = layout.coordinates(robot.read())[0]
+        hand = OutputMap(spec.robot, [end_effector(spec.robot, dims=dims)], ReducedDynamics(spec.robot, "full").S)
+        path = path_from(hand.positions(spec.robot.configuration(coords))[:dims])
+    path = TopicPath(robot, dims) if targets_from_topic else PublishedPath(path, robot)
     controller_spec = spec.replace(
         path=path, plant=PlantSpec("robot", robot=robot),
         actuation=ActuationOptions(mode="velocity", base_profile=spec.actuation.base_profile,
@@ -251,6 +264,7 @@ class SimReport:
         latency_us: (p50, p99, max) of the base commands' latency, sent to received [us] (None: no commands).
         overruns: periods the simulation finished late (it could not keep real time).
         truth: t [s], coords, nu of every period.
+        interrupted: whether it was stopped (Ctrl-C, SIGTERM) before its duration.
     """
 
     duration_s: float
@@ -261,6 +275,7 @@ class SimReport:
     latency_us: tuple[float, float, float] | None
     overruns: int
     truth: dict[str, FloatArray]
+    interrupted: bool = False
 
     def line(self) -> str:
         """One line for the terminal."""
@@ -323,28 +338,34 @@ def run_sim(
     k = 0
     log(f"simulating {spec.robot.name} on {config.joint_states}, {config.odom}, {config.cmd_vel} "
         f"(domain {config.domain_id}) every {period * 1e3:g} ms for {duration_s:g} s")  # fmt: skip
-    while robot.t_s < duration_s - 1e-9:
-        take()
-        if new:
-            new = False
-            robot.write(RateCommand(robot.t_s, twist[0], twist[1], tuple(arm), np.array(list(arm.values()))))
-        robot.advance(period)
-        if robot.stopped != stopped:
-            stopped = robot.stopped
-            stops += stopped
-            log(f"t = {robot.t_s:.2f} s: no command for more than {config.command_timeout_s:g} s: stopping" if stopped
-                else f"t = {robot.t_s:.2f} s: commands again: moving")  # fmt: skip
-        _publish_state(robot.read(), layout, joint_states, odom, tf)
-        k += 1
-        deadline = start + k * period
-        if time.monotonic() - deadline > period:
-            overruns += 1
-        while (left := deadline - time.monotonic()) > 0:  # real time: wait for the next period, taking what comes
-            wait(left)
+    interrupted = False
+    try:
+        while robot.t_s < duration_s - 1e-9:
             take()
+            if new:
+                new = False
+                robot.write(RateCommand(robot.t_s, twist[0], twist[1], tuple(arm), np.array(list(arm.values()))))
+            robot.advance(period)
+            if robot.stopped != stopped:
+                stopped = robot.stopped
+                stops += stopped
+                timeout = config.command_timeout_s
+                said = f"no command for more than {timeout:g} s: stopping" if stopped else "commands again: moving"
+                log(f"t = {robot.t_s:.2f} s: {said}")
+            _publish_state(robot.read(), layout, joint_states, odom, tf)
+            k += 1
+            deadline = start + k * period
+            if time.monotonic() - deadline > period:
+                overruns += 1
+            while (left := deadline - time.monotonic()) > 0:  # real time: wait for the next period, taking what comes
+                wait(left)
+                take()
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM on the command line: the report of what ran
+        interrupted = True
+        log(f"interrupted at t = {robot.t_s:.2f} s")
     truth = robot.truth()
     return SimReport(robot.t_s, commands, stops, _true_rms(spec, truth, stamped_targets, period, settle_s), settle_s,
-                     _percentiles(latencies), overruns, truth)  # fmt: skip
+                     _percentiles(latencies), overruns, truth, interrupted)  # fmt: skip
 
 
 def _publish_state(state: RobotState, layout: JointLayout, joint_states: Any, odom: Any, tf: Any) -> None:
