@@ -64,7 +64,7 @@ def main() -> None:
         p50, p99, worst = report["latency_us"]
         print(f"{path:7s} {speed:11.1f}  {1e3 * reference:16.4f}  {1e3 * report['ee_rms_m']:11.4f}  "
               f"{report['ee_rms_m'] / reference:5.2f}  {p50:8.0f} / {p99:5.0f} / {worst:5.0f}  "
-              f"{report['commands']:8d}  {report['overruns']:4d}")  # fmt: skip
+              f"{report['commands']:8d}  {report['overruns']:4d}  (slowest at t = {report['slowest_at_s']:.2f} s)")
 
 
 if __name__ == "__main__":

@@ -1,12 +1,12 @@
-"""``mobman ros2 sim`` and ``mobman ros2 control``: a simulated TIAGo and mobman's controller on ROS 2 topics.
+"""mobman ros2 sim and mobman ros2 control: a simulated TIAGo and mobman's controller on ROS 2 topics.
 
-Start the two in separate terminals (or machines on one network and ROS domain)::
+Start the two in separate terminals (or on machines of one network and ROS domain):
 
     mobman ros2 sim --duration 20
     mobman ros2 control --path circle --speed 0.3 --duration 15
 
-The topics, joint order, QoS, domain and timeouts are those of ``--config`` (default: TIAGo's,
-``urdf/tiago_ros2.yaml``); see docs/ros2.md for how a ROS 2 robot sees them.
+The topics, joint order, QoS, domain and timeouts are those of --config (default: TIAGo's,
+urdf/tiago_ros2.yaml); docs/ros2.md says how a ROS 2 robot sees them.
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ def _sim(args: argparse.Namespace) -> int:
         summary = {
             "duration_s": report.duration_s, "commands": report.commands, "stops": report.stops,
             "ee_rms_m": report.ee_rms_m, "settle_s": report.settle_s, "latency_us": report.latency_us,
-            "overruns": report.overruns, "interrupted": report.interrupted,
+            "overruns": report.overruns, "interrupted": report.interrupted, "slowest_at_s": report.slowest_at_s,
         }  # fmt: skip
         (out / "ros2_sim.json").write_text(json.dumps(summary, indent=2) + "\n")
         print(f"  report: {out / 'ros2_sim.json'}")

@@ -80,16 +80,18 @@ class Ros2Robot:
                 and self.joint_states.age_s() <= timeout and self.odom.age_s() <= timeout)  # fmt: skip
 
     def wait_for_state(self) -> None:
-        """Until the robot's state is fresh; meanwhile the robot is told to stop, once said."""
+        """Until the robot's state is fresh; meanwhile a robot seen before is told to stop, and that is said once."""
         self._take()
         while not self._fresh():
-            if not self._stale and self.joint_states.latest is not None:
+            seen = self.joint_states.latest is not None  # (a robot never seen is not commanded)
+            if not self._stale and seen:
                 self.log(f"no state from the robot for more than {self.config.state_timeout_s:g} s: stopping it "
                          "(zero twist and rates) until it is back")  # fmt: skip
                 self.stops += 1
             self._stale = True
-            self.stop()
-            time.sleep(0.005)
+            if seen:
+                self.stop()
+            self._wait(0.005)
             self._take()
         if self._stale and self.stops:
             self.log("the robot's state is back: taking up from its measured rates")
@@ -265,6 +267,7 @@ class SimReport:
         overruns: periods the simulation finished late (it could not keep real time).
         truth: t [s], coords, nu of every period.
         interrupted: whether it was stopped (Ctrl-C, SIGTERM) before its duration.
+        slowest_at_s: the simulated time [s] at which the slowest command arrived.
     """
 
     duration_s: float
@@ -276,6 +279,7 @@ class SimReport:
     overruns: int
     truth: dict[str, FloatArray]
     interrupted: bool = False
+    slowest_at_s: float | None = None
 
     def line(self) -> str:
         """One line for the terminal."""
@@ -313,6 +317,7 @@ def run_sim(
     arm = dict.fromkeys(layout.rate_joints, 0.0)
     twist = (0.0, 0.0)
     latencies: list[float] = []
+    arrivals: list[float] = []  # the simulated time of each
     stamped_targets: dict[int, FloatArray] = {}
     stops = overruns = commands = 0
     stopped = False
@@ -324,6 +329,7 @@ def run_sim(
         for message in cmd_vel.take():
             twist = (message.twist.linear.x, message.twist.angular.z)
             latencies.append(time.time() - m.seconds(message.header.stamp))
+            arrivals.append(robot.t_s)
             commands += 1
             new = True
         for reader, joints in rates:
@@ -365,7 +371,8 @@ def run_sim(
         log(f"interrupted at t = {robot.t_s:.2f} s")
     truth = robot.truth()
     return SimReport(robot.t_s, commands, stops, _true_rms(spec, truth, stamped_targets, period, settle_s), settle_s,
-                     _percentiles(latencies), overruns, truth, interrupted)  # fmt: skip
+                     _percentiles(latencies), overruns, truth, interrupted,
+                     arrivals[int(np.argmax(latencies))] if latencies else None)  # fmt: skip
 
 
 def _publish_state(state: RobotState, layout: JointLayout, joint_states: Any, odom: Any, tf: Any) -> None:
