@@ -321,3 +321,21 @@ def test_without_rosbags_the_error_names_the_extra(torque_run, tmp_path, monkeyp
         write_bag(torque_run, tmp_path / "run.mcap")
     assert isinstance(caught.value, MobmanError)
     assert os.listdir(tmp_path) == []
+
+
+def test_mobman_run_writes_the_bag_and_refuses_an_existing_one_before_running(tmp_path, capsys):
+    from rosbags.highlevel import AnyReader
+
+    from mobman.cli.app import main
+
+    bag = tmp_path / "run.mcap"
+    args = ["run", "--robot", "tiago", "--duration", "0.2", "--rate", "100", "--actuation", "velocity", "--no-html",
+            "--quiet", "--out", str(tmp_path / "out"), "--bag", str(bag)]  # fmt: skip
+    assert main(args) == 0
+    assert "bag: " in capsys.readouterr().out and bag.is_file()
+    with AnyReader([bag]) as reader:
+        assert {c.topic for c in reader.connections} >= {"/joint_states", "/odom", "/cmd_vel"}
+    stamp = bag.stat().st_mtime_ns
+    assert main(args) == 2  # refused before the run: no log written, the bag as it was
+    assert "exists already" in capsys.readouterr().err
+    assert bag.stat().st_mtime_ns == stamp
