@@ -43,7 +43,7 @@ import os
 import re
 import shutil
 import tempfile
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields
 from pathlib import Path
 from types import SimpleNamespace
@@ -51,12 +51,12 @@ from typing import Any
 
 import numpy as np
 
-from mobman import se2
 from mobman._types import FloatArray
 from mobman.control.velocity import twist_from_wheels
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.errors import DependencyError, InputError, MobmanError
+from mobman.ros2 import messages as m
 from mobman.sim.results import SimulationResult
 
 #: The suffix of the file :func:`write_bag` writes (by which readers and ``ros2 bag play`` know its storage).
@@ -315,42 +315,6 @@ def _packages() -> SimpleNamespace:
 # ----------------------------------------------------------------------------------------------- the messages
 
 
-class _Messages:
-    """The ROS 2 messages of a bag, built from the typestore's classes."""
-
-    def __init__(self, typestore: Any):
-        self.types: dict[str, Any] = typestore.types
-
-    def __call__(self, msgtype: str, /, **values: Any) -> Any:
-        """The message of type ``msgtype`` (e.g. ``geometry_msgs/msg/Point``) with field ``values``."""
-        return self.types[msgtype](**values)
-
-    def header(self, ns: int, frame: str) -> Any:
-        """std_msgs/msg/Header stamped ``ns`` [ns] in ``frame``."""
-        sec, nanosec = divmod(int(ns), 1_000_000_000)
-        return self(
-            "std_msgs/msg/Header", stamp=self("builtin_interfaces/msg/Time", sec=sec, nanosec=nanosec), frame_id=frame
-        )
-
-    def vector(self, msgtype: str, xyz: Sequence[float] | FloatArray) -> Any:
-        """The Vector3 or Point ``msgtype`` of ``xyz`` (x, y, z)."""
-        return self(msgtype, x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2]))
-
-    def yaw(self, heading_rad: float) -> Any:
-        """The geometry_msgs/msg/Quaternion of a turn by ``heading_rad`` [rad] about z."""
-        w, x, y, z = (float(c) for c in se2.yaw_quaternion(float(heading_rad)))
-        return self("geometry_msgs/msg/Quaternion", x=x, y=y, z=z, w=w)
-
-    def point_pose(self, ns: int, frame: str, point: FloatArray) -> Any:
-        """geometry_msgs/msg/PoseStamped at ``point`` (x, y, z) [m], identity orientation."""
-        pose = self(
-            "geometry_msgs/msg/Pose",
-            position=self.vector("geometry_msgs/msg/Point", point),
-            orientation=self("geometry_msgs/msg/Quaternion", x=0.0, y=0.0, z=0.0, w=1.0),
-        )
-        return self(_POSE, header=self.header(ns, frame), pose=pose)
-
-
 @dataclass(frozen=True)
 class _Topic:
     """One topic of a bag: its name, its type and its message at each sample (None: none then)."""
@@ -360,8 +324,8 @@ class _Topic:
     message: Callable[[int], Any | None]
 
 
-def _topics(run: _Run, topics: BagTopics, msg: _Messages) -> list[_Topic]:
-    """Every topic the bag of ``run`` has."""
+def _topics(run: _Run, topics: BagTopics) -> list[_Topic]:
+    """Every topic the bag of ``run`` has, its messages built as mobman sends them (:mod:`mobman.ros2.messages`)."""
     robot, n = run.robot, len(run.ns)
     model = robot.model
     joints = range(2, model.njoints)  # 0: the universe, 1: the planar root
@@ -372,87 +336,32 @@ def _topics(run: _Run, topics: BagTopics, msg: _Messages) -> list[_Topic]:
     effort[:, robot.nu_v_indices[:k]] = run.tau
     position, velocity, effort = run.coords[:, v_index], run.v[:, v_index], effort[:, v_index]
     odom, base = topics.odom_frame, topics.base_frame
-
-    def joint_state(i: int) -> Any:
-        return msg(
-            _JOINT_STATE,
-            header=msg.header(run.ns[i], ""),
-            name=names,
-            position=position[i].copy(),
-            velocity=velocity[i].copy(),
-            effort=effort[i].copy(),
-        )
-
-    def odometry(i: int) -> Any:
-        x, y, heading = run.coords[i, :3]
-        pose = msg(
-            "geometry_msgs/msg/Pose",
-            position=msg.vector("geometry_msgs/msg/Point", (x, y, 0.0)),
-            orientation=msg.yaw(heading),
-        )
-        twist = msg(
-            "geometry_msgs/msg/Twist",
-            linear=msg.vector("geometry_msgs/msg/Vector3", (*run.v[i, :2], 0.0)),
-            angular=msg.vector("geometry_msgs/msg/Vector3", (0.0, 0.0, run.v[i, 2])),
-        )
-        covariance = np.zeros(36)
-        return msg(
-            _ODOMETRY,
-            header=msg.header(run.ns[i], odom),
-            child_frame_id=base,
-            pose=msg("geometry_msgs/msg/PoseWithCovariance", pose=pose, covariance=covariance),
-            twist=msg("geometry_msgs/msg/TwistWithCovariance", twist=twist, covariance=covariance.copy()),
-        )
-
-    def transform(i: int) -> Any:
-        x, y, heading = run.coords[i, :3]
-        moved = msg(
-            "geometry_msgs/msg/Transform",
-            translation=msg.vector("geometry_msgs/msg/Vector3", (x, y, 0.0)),
-            rotation=msg.yaw(heading),
-        )
-        stamped = msg(
-            "geometry_msgs/msg/TransformStamped",
-            header=msg.header(run.ns[i], odom),
-            child_frame_id=base,
-            transform=moved,
-        )
-        return msg(_TF, transforms=[stamped])
+    stamps = [m.stamp_ns(int(ns)) for ns in run.ns]
 
     def path_of(points: FloatArray) -> Callable[[int], Any | None]:
         def path(i: int) -> Any | None:
             if i != n - 1:
                 return None
-            poses = [msg.point_pose(run.ns[j], odom, points[j]) for j in range(n)]
-            return msg(_PATH, header=msg.header(run.ns[i], odom), poses=poses)
+            return m.path(stamps[i], [m.point_pose(stamps[j], points[j], odom) for j in range(n)], odom)
 
         return path
 
     out = [
-        _Topic(topics.joint_states, _JOINT_STATE, joint_state),
-        _Topic(topics.odom, _ODOMETRY, odometry),
-        _Topic(topics.tf, _TF, transform),
-    ]
+        _Topic(topics.joint_states, _JOINT_STATE,
+               lambda i: m.joint_state(stamps[i], names, position[i], velocity[i], effort[i])),
+        _Topic(topics.odom, _ODOMETRY, lambda i: m.odometry(stamps[i], run.coords[i, :3], run.v[i, :3], odom, base)),
+        _Topic(topics.tf, _TF, lambda i: m.tf_message(stamps[i], run.coords[i, :3], odom, base)),
+    ]  # fmt: skip
     if run.nu_cmd is not None:
         twists = run.nu_cmd[:, :2] @ twist_from_wheels(ReducedDynamics(robot, "full")).T  # (v [m/s], omega [rad/s])
         arm = run.nu_cmd[:, 2:]
-        layout = msg("std_msgs/msg/MultiArrayLayout", dim=[], data_offset=0)
-
-        def cmd_vel(i: int) -> Any:
-            twist = msg(
-                "geometry_msgs/msg/Twist",
-                linear=msg.vector("geometry_msgs/msg/Vector3", (twists[i, 0], 0, 0)),
-                angular=msg.vector("geometry_msgs/msg/Vector3", (0, 0, twists[i, 1])),
-            )
-            return msg(_TWIST, header=msg.header(run.ns[i], base), twist=twist)
-
-        def arm_command(i: int) -> Any:
-            return msg(_ARRAY, layout=layout, data=arm[i].copy())
-
-        out += [_Topic(topics.cmd_vel, _TWIST, cmd_vel), _Topic(topics.arm_commands, _ARRAY, arm_command)]
+        out += [
+            _Topic(topics.cmd_vel, _TWIST, lambda i: m.twist_stamped(stamps[i], twists[i, 0], twists[i, 1], base)),
+            _Topic(topics.arm_commands, _ARRAY, lambda i: m.float64_array(arm[i])),
+        ]
     out += [
-        _Topic(topics.ee_pose, _POSE, lambda i: msg.point_pose(run.ns[i], odom, run.ee[i])),
-        _Topic(topics.ee_target, _POSE, lambda i: msg.point_pose(run.ns[i], odom, run.ee_des[i])),
+        _Topic(topics.ee_pose, _POSE, lambda i: m.point_pose(stamps[i], run.ee[i], odom)),
+        _Topic(topics.ee_target, _POSE, lambda i: m.point_pose(stamps[i], run.ee_des[i], odom)),
         _Topic(topics.ee_path, _PATH, path_of(run.ee)),
         _Topic(topics.ee_target_path, _PATH, path_of(run.ee_des)),
     ]
@@ -460,9 +369,13 @@ def _topics(run: _Run, topics: BagTopics, msg: _Messages) -> list[_Topic]:
 
 
 def _write(packages: SimpleNamespace, run: _Run, topics: BagTopics, folder: Path) -> dict[str, int]:
-    """Write the bag folder ``folder`` of ``run`` (rosbag2, MCAP storage); the message count per topic."""
+    """Write the bag folder ``folder`` of ``run`` (rosbag2, MCAP storage); the message count per topic.
+
+    The payloads are the CDR of mobman's own messages (their bytes are ROS 2's: ``tests/test_ros2_messages.py``); the
+    typestore of ROS 2 Jazzy gives each connection its message definition and type hash.
+    """
     typestore = packages.typesys.get_typestore(packages.typesys.Stores.ROS2_JAZZY)
-    plan = _topics(run, topics, _Messages(typestore))
+    plan = _topics(run, topics)
     counts = dict.fromkeys((t.name for t in plan), 0)
     writer = packages.rosbag2.Writer(
         folder, version=ROSBAG2_VERSION, storage_plugin=packages.rosbag2.StoragePlugin.MCAP
@@ -473,7 +386,7 @@ def _write(packages: SimpleNamespace, run: _Run, topics: BagTopics, folder: Path
             for topic, connection in zip(plan, connections):
                 message = topic.message(i)
                 if message is not None:
-                    writer.write(connection, ns, typestore.serialize_cdr(message, topic.msgtype))
+                    writer.write(connection, ns, bytes(message.serialize()))
                     counts[topic.name] += 1
     return counts
 

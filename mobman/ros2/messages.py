@@ -10,6 +10,7 @@ Units are ROS's (REP 103): metres, radians, seconds, SI rates; frames right-hand
 """
 
 # no "from __future__ import annotations": cyclonedds reads the field types at class creation
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -241,3 +242,68 @@ def yaw_orientation(yaw_rad: float) -> Quaternion:
     """The quaternion of a rotation by ``yaw_rad`` [rad] about z (a platform's heading)."""
     w, _, _, z = se2.yaw_quaternion(yaw_rad)
     return Quaternion(z=float(z), w=float(w))
+
+
+# ------------------------------------------------------------------------------ the messages mobman sends, built
+
+
+def stamp_ns(ns: int) -> Time:
+    """The builtin_interfaces/Time of ``ns`` [ns] (>= 0), exactly."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def joint_state(
+    when: Time, names: Iterable[str], positions: Iterable[float], velocities: Iterable[float],
+    efforts: Iterable[float] = (),
+) -> JointState:  # fmt: skip
+    """A sensor_msgs/JointState: per joint name its position [m or rad], rate and effort (empty: not measured)."""
+    return JointState(Header(when), list(names), [float(v) for v in positions], [float(v) for v in velocities],
+                      [float(v) for v in efforts])  # fmt: skip
+
+
+def _pose(x_m: float, y_m: float, yaw_rad: float) -> Pose:
+    return Pose(Point(float(x_m), float(y_m), 0.0), yaw_orientation(float(yaw_rad)))
+
+
+def odometry(
+    when: Time, pose: Iterable[float], twist: Iterable[float], frame: str = "odom", child: str = "base_footprint"
+) -> Odometry:
+    """A nav_msgs/Odometry: the platform's pose in ``frame`` and its twist in ``child``; covariances zero.
+
+    ``pose``: (x [m], y [m], yaw [rad]); ``twist``: (forward [m/s], lateral [m/s], yaw rate [rad/s]).
+    """
+    x, y, yaw = (float(v) for v in pose)
+    forward, lateral, omega = (float(v) for v in twist)
+    moving = Twist(Vector3(forward, lateral, 0.0), Vector3(0.0, 0.0, omega))
+    return Odometry(Header(when, frame), child, PoseWithCovariance(_pose(x, y, yaw)), TwistWithCovariance(moving))
+
+
+def tf_message(when: Time, pose: Iterable[float], frame: str = "odom", child: str = "base_footprint") -> TFMessage:
+    """A tf2_msgs/TFMessage of the one transform ``frame`` -> ``child`` at ``pose`` (x [m], y [m], yaw [rad])."""
+    x, y, yaw = (float(v) for v in pose)
+    placed = _pose(x, y, yaw)
+    moved = Transform(Vector3(placed.position.x, placed.position.y, 0.0), placed.orientation)
+    return TFMessage([TransformStamped(Header(when, frame), child, moved)])
+
+
+def point_pose(when: Time, point_m: Iterable[float], frame: str = "odom") -> PoseStamped:
+    """A geometry_msgs/PoseStamped at ``point_m`` (x, y[, z]) [m] (z = 0 for a planar point), identity orientation."""
+    p = [float(v) for v in point_m]
+    p += [0.0] * (3 - len(p))
+    return PoseStamped(Header(when, frame), Pose(Point(*p)))
+
+
+def twist_stamped(when: Time, linear_m_s: float, angular_rad_s: float, frame: str = "base_footprint") -> TwistStamped:
+    """A geometry_msgs/TwistStamped of a differential drive: linear.x [m/s] and angular.z [rad/s]."""
+    return TwistStamped(Header(when, frame), Twist(Vector3(x=float(linear_m_s)), Vector3(z=float(angular_rad_s))))
+
+
+def float64_array(data: Iterable[float]) -> Float64MultiArray:
+    """A std_msgs/Float64MultiArray with an empty layout (a plain vector, as forward command controllers take it)."""
+    return Float64MultiArray(data=[float(v) for v in data])
+
+
+def path(when: Time, poses: Iterable[PoseStamped], frame: str = "odom") -> Path:
+    """A nav_msgs/Path of ``poses`` in order."""
+    return Path(Header(when, frame), list(poses))

@@ -45,10 +45,6 @@ from mobman.sim.spec import PlantSpec, RunSpec
 Log = Callable[[str], None]
 
 
-def _wall_stamp() -> m.Time:
-    return m.stamp(time.time())
-
-
 class Ros2Robot:
     """A robot reached through ROS 2 topics, behind mobman's robot interface (the controller's side)."""
 
@@ -113,6 +109,11 @@ class Ros2Robot:
                           np.asarray(js.velocity, dtype=float), np.array([pose.position.x, pose.position.y, yaw]),
                           efforts)  # fmt: skip
 
+    @property
+    def stamp_s(self) -> float:
+        """The stamp of the state read last [s] (the robot's clock)."""
+        return self._used_stamp
+
     def take_resumed(self) -> bool:
         """Whether the robot came back since the last call (the law then takes up from its measured rates)."""
         resumed, self.resumed = self.resumed, False
@@ -120,12 +121,10 @@ class Ros2Robot:
 
     def write(self, command: RateCommand) -> None:
         """Publish ``command``: the twist on ``cmd_vel``, each rate controller's joints in its order."""
-        header = m.Header(stamp=_wall_stamp(), frame_id="base_footprint")
-        self.cmd_vel.write(m.TwistStamped(header, m.Twist(m.Vector3(x=command.linear_m_s),
-                                                          m.Vector3(z=command.angular_rad_s))))  # fmt: skip
+        self.cmd_vel.write(m.twist_stamped(m.stamp(time.time()), command.linear_m_s, command.angular_rad_s))
         rates = dict(zip(command.joint_names, command.velocities))
         for writer, joints in self.controllers:
-            writer.write(m.Float64MultiArray(data=[float(rates.get(j, 0.0)) for j in joints]))
+            writer.write(m.float64_array([rates.get(j, 0.0) for j in joints]))
 
     def stop(self) -> None:
         """Publish a zero twist and zero rates."""
@@ -149,10 +148,7 @@ class Ros2Robot:
 
     def publish_target(self, stamp_s: float, position: FloatArray) -> None:
         """The target tracked for the state of ``stamp_s`` [s] on ``ee_target``."""
-        p = np.zeros(3)
-        p[: len(position)] = position
-        header = m.Header(stamp=m.stamp(max(0.0, stamp_s)), frame_id="odom")
-        self.target_writer.write(m.PoseStamped(header, m.Pose(m.Point(*map(float, p)))))
+        self.target_writer.write(m.point_pose(m.stamp(max(0.0, stamp_s)), position))
 
 
 class PublishedPath:
@@ -164,7 +160,7 @@ class PublishedPath:
     def sample(self, t: float) -> PathSample:
         """The path's sample at ``t`` [s], published as the target of the state the robot read last."""
         target = self.path.sample(t)
-        self.robot.publish_target(self.robot._used_stamp, target.position)
+        self.robot.publish_target(self.robot.stamp_s, target.position)
         return target
 
 
@@ -377,19 +373,12 @@ def run_sim(
 
 def _publish_state(state: RobotState, layout: JointLayout, joint_states: Any, odom: Any, tf: Any) -> None:
     """The state as a TIAGo's drivers publish it: JointState, Odometry (pose in odom, twist in base_footprint), tf."""
-    stamp = m.stamp(state.stamp_s)
-    efforts = [] if state.efforts is None else state.efforts.tolist()
-    joint_states.write(m.JointState(m.Header(stamp), list(state.joint_names), state.positions.tolist(),
-                                    state.velocities.tolist(), efforts))  # fmt: skip
-    x, y, yaw = (float(v) for v in state.base_pose)
-    _, nu = layout.coordinates(state)
-    v, omega = layout.twist_from_wheels @ nu[:2]
-    pose = m.Pose(m.Point(x, y, 0.0), m.yaw_orientation(yaw))
-    twist = m.Twist(m.Vector3(x=float(v)), m.Vector3(z=float(omega)))
-    odom.write(m.Odometry(m.Header(stamp, "odom"), "base_footprint", m.PoseWithCovariance(pose),
-                          m.TwistWithCovariance(twist)))  # fmt: skip
-    transform = m.Transform(m.Vector3(x, y, 0.0), pose.orientation)
-    tf.write(m.TFMessage([m.TransformStamped(m.Header(stamp, "odom"), "base_footprint", transform)]))
+    when = m.stamp(state.stamp_s)
+    joint_states.write(m.joint_state(when, state.joint_names, state.positions, state.velocities,
+                                     () if state.efforts is None else state.efforts))  # fmt: skip
+    v, omega = layout.twist_from_wheels @ layout.coordinates(state)[1][:2]
+    odom.write(m.odometry(when, state.base_pose, (v, 0.0, omega)))
+    tf.write(m.tf_message(when, state.base_pose))
 
 
 def _true_rms(

@@ -70,7 +70,8 @@ class SimulatedRobot:
         self._efforts = None if limits is None else limits.joints.arrays()[0]
         n = spec.robot.n_nu
         columns = {"t": 1, "coords": spec.robot.nv, "nu": n, "tau": n, "nu_cmd": n, "stopped": 1}
-        self._truth = RowRecorder(spec.options.n_steps + 1, columns, lambda raw: raw)
+        updates = spec.options.n_steps // spec.actuation.command_period + 2  # an advance per command, at most
+        self._truth = RowRecorder(updates, columns, lambda raw: raw)
         self.reset()
 
     def reset(self) -> None:
@@ -129,7 +130,10 @@ class SimulatedRobot:
         self._record()
 
     def truth(self) -> dict[str, FloatArray]:
-        """The true state at every :meth:`advance`: t [s], coords, nu, tau (applied), nu_cmd and stopped (0 or 1)."""
+        """The true state at every :meth:`advance`: t [s], coords, nu, tau (applied), nu_cmd and stopped (0 or 1).
+
+        Kept for the spec's duration at one advance per command period (beyond it, the robot runs on unrecorded).
+        """
         return self._truth.raw()
 
     def _update(self) -> None:
