@@ -25,6 +25,7 @@ def domain():
     return str(120 + os.getpid() % 100)
 
 
+@pytest.mark.realtime
 def test_the_loop_through_the_middleware_tracks_as_in_one_process(tmp_path, domain):
     """TIAGo's circle at 0.3 m/s, the law at 100 Hz over the topics: the true end-effector error after 2 s within 1.5
     times that of the same run in one process (its law, drives and base controller the same, without the topics)."""

@@ -4,6 +4,7 @@
 #   bash tools/setup.sh reproduce   mobman and its runtime dependencies, then mobman reproduce --out results/
 #   bash tools/setup.sh test        also the dev extra (tests, lint, MuJoCo, pybind11) and the compiled
 #                                   kernels (when a C++ compiler and Python's headers exist), then python -m pytest
+#                                   (on every core, then the real-time tests alone)
 #
 # Further arguments go to that command (bash tools/setup.sh test tests/test_cli.py -x).
 # It uses the active virtual environment, else .venv here (made with $PYTHON, default python3).
@@ -70,4 +71,10 @@ fi
 # 4. The browser tests drive Debian's Chromium (tests/test_animation_browser.py).
 [ -x /usr/bin/chromium ] || note "no Chromium (the browser tests are skipped): as root, apt-get install chromium"
 
-exec python -m pytest "$@"
+# 5. The tests: with arguments, pytest with them; without, the suite on every core (pytest-xdist), then alone the
+#    tests marked realtime (processes that must keep real time: other tests beside them would make them late).
+if [ $# -gt 0 ]; then
+    exec python -m pytest "$@"
+fi
+python -m pytest -n auto -m "not slow and not realtime"
+exec python -m pytest -m "realtime and not slow"
