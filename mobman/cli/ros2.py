@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from mobman.cli.common import INTERRUPTED_EXIT, _check_positive, _ensure_dir
+from mobman.errors import InputError
 from mobman.sim.choices import PlantKind
 
 
@@ -41,7 +42,10 @@ def _sim(args: argparse.Namespace) -> int:
 
     _check_positive(args, "duration", "rate")
     config = _config(args)
-    period = round(1000.0 / args.rate)
+    period = round(1000.0 / args.rate)  # physics at 1 kHz, a state every period
+    if period < 1 or abs(period * args.rate - 1000.0) > 1e-6 * args.rate:
+        raise InputError(f"--rate {args.rate:g}: the simulated robot publishes its state every whole number of its "
+                         "1 ms periods: give a rate that divides 1000 Hz (e.g. 100, 200, 500)")  # fmt: skip
     spec = _velocity_spec(args, rate_hz=1000.0, command_period=period, plant=args.plant)
     report = run_sim(spec, config, duration_s=args.duration, log=lambda text: print(f"mobman ros2 sim: {text}",
                                                                                      flush=True))  # fmt: skip
@@ -104,6 +108,7 @@ def _common(parser: argparse.ArgumentParser, duration: float) -> None:
 
 
 def _add_ros2(sub: Any) -> None:
+    from mobman.studies.scenarios import PATH_NAMES
     ros2 = sub.add_parser("ros2", help="mobman's controller and a simulated TIAGo on ROS 2 topics (no ROS install)",
                           description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     nodes = ros2.add_subparsers(dest="node", required=True, metavar="{sim,control}")
@@ -113,7 +118,8 @@ def _add_ros2(sub: Any) -> None:
     sim.set_defaults(func=_sim)
     control = nodes.add_parser("control", help="mobman's velocity law, commanding a robot over the topics")
     _common(control, 20.0)
-    control.add_argument("--path", default="circle", help="the end effector's path (default circle)")
+    control.add_argument("--path", default="circle", choices=PATH_NAMES,
+                         help="the end effector's path, from where the hand is (default circle)")
     control.add_argument("--speed", type=float, default=0.3, help="its speed [m/s] (default 0.3)")
     control.add_argument("--seed", type=int, default=0, help="seed of the online path")
     control.add_argument("--targets-from-topic", action="store_true",
