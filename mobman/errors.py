@@ -132,8 +132,11 @@ class SimulationError(MobmanError):
             or ``None`` when nothing had been logged yet.
     """
 
-    def __init__(self, message: str, *, time_s: float, partial_result: Any = None):
-        super().__init__(message)
+    def __init__(
+        self, message: str, *, time_s: float, partial_result: Any = None,
+        options: Mapping[str, OptionValue] | None = None,
+    ):  # fmt: skip
+        super().__init__(message, options=options)
         self.time_s = time_s
         self.partial_result = partial_result
 

@@ -395,6 +395,9 @@ class OnlinePath:
             if wander_m_s is None
             else finite_float("online wander_m_s", wander_m_s, nonnegative=True)
         )
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InputError("the online path's {seed} must be an integer >= 0, got " + repr(seed),
+                             options={"seed": None})  # fmt: skip
         rng = np.random.default_rng(seed)
         self._mean_velocity = self.speed_m_s * np.array([math.cos(heading), math.sin(heading)])
         self._omega = 2.0 * math.pi * rng.uniform(0.2 * fmax, fmax, size=(2, n_modes))

@@ -95,7 +95,7 @@ def test_files_are_read_and_their_errors_named(tmp_path):
     path.write_text("a: [1\n", encoding="utf-8")
     with pytest.raises(InputError, match="is not YAML"):
         load_base_profile(path)
-    with pytest.raises(InputError, match="cannot read the base profile"):
+    with pytest.raises(InputError, match="the base profile .* does not exist"):
         load_base_profile(tmp_path / "missing.yaml")
 
 

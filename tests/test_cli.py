@@ -64,7 +64,7 @@ def test_errors_print_one_line_and_exit_with_code_2(tmp_path):
         [sys.executable, "-m", "mobman.cli", "inspect", str(tmp_path / "missing.urdf")], capture_output=True, text=True
     )
     assert proc.returncode == 2
-    assert proc.stderr.strip() == f"mobman: error: URDF file not found: {tmp_path / 'missing.urdf'}"
+    assert proc.stderr.strip() == f"mobman: error: URDF file '{tmp_path / 'missing.urdf'}' does not exist"
     assert "Traceback" not in proc.stderr
 
 
@@ -316,7 +316,7 @@ def test_run_on_mujoco_through_velocity_with_odometry(tmp_path, capsys):
     "args, message",
     [
         (["--localization-noise", "nan"], "localization_noise_m"),
-        (["--localization-rate", "5"], "needs odometry"),
+        (["--localization-rate", "5"], "--localization-rate needs --odometry"),
         (["--actuation-delay", "-1"], "delay_periods"),
         (["--mode", "paper", "--odometry"], "apply to --mode full"),
     ],
@@ -464,5 +464,5 @@ def test_strict_makes_a_lost_path_an_exit_code(tmp_path, capsys):
     out = capsys.readouterr().out
     assert re.search(r"^the end effector lost its path: first farther than 1e-07 m from it at t = 1\.500 s \(after "
                      r"1\.5 s\), [0-9.e-]+ m at most$", out, flags=re.MULTILINE), out  # fmt: skip
-    assert main(args) == 0
+    assert main([*args, "--overwrite"]) == 0  # the same run's name: replaced, as asked
     assert "lost its path" not in capsys.readouterr().out

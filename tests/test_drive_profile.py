@@ -71,7 +71,7 @@ def test_files_are_read_and_their_errors_named(tmp_path, tiago):
     good = tmp_path / "drives.yaml"
     good.write_text("drives:\n  joints:\n    arm_2_joint: {armature: 0.3}\n", encoding="utf-8")
     assert load_drive_profile(good).drive("arm_2_joint") == JointDrive(armature=0.3)
-    with pytest.raises(InputError, match="cannot read the drive profile"):
+    with pytest.raises(InputError, match="the drive profile .* does not exist"):
         load_drive_profile(tmp_path / "missing.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("drives: [\n", encoding="utf-8")

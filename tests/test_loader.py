@@ -128,7 +128,7 @@ def test_zero_mass_wheel_is_refused():
 
 
 def test_missing_file_is_refused():
-    with pytest.raises(ModelError, match="not found"):
+    with pytest.raises(ModelError, match="does not exist"):
         load_urdf("/nonexistent/robot.urdf")
 
 

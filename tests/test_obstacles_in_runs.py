@@ -169,9 +169,11 @@ def test_cli_run_with_obstacles_prints_the_clearances_and_records_the_world(tmp_
     info = _record(tmp_path / "paper_line_full.json")
     assert info.world == _FAR
     assert info.avoidance is True and info.clearance.margin_m == 0.05
-    assert main([*args, "--quiet", "--obstacles", str(world), "--clearance-margin", "0.1", "--out", str(tmp_path)]) == 0
+    assert main([*args, "--quiet", "--obstacles", str(world), "--clearance-margin", "0.1", "--out", str(tmp_path),
+                 "--overwrite"]) == 0  # fmt: skip
     assert _record(tmp_path / "paper_line_full.json").clearance.margin_m == 0.1
-    assert main([*args, "--quiet", "--obstacles", str(world), "--no-avoidance", "--out", str(tmp_path)]) == 0
+    assert main([*args, "--quiet", "--obstacles", str(world), "--no-avoidance", "--out", str(tmp_path),
+                 "--overwrite"]) == 0  # fmt: skip
     info = _record(tmp_path / "paper_line_full.json")
     assert info.avoidance is False and info.clearance is None and info.world == _FAR
 

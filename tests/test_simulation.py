@@ -139,7 +139,7 @@ def test_a_diverging_simulation_stops_at_the_first_non_finite_state_and_keeps_th
     pref = preferred_configuration(paper_robot)
     # gains far beyond what a 1 ms sample can stabilise: the sampled loop blows up
     gains = CoordinationGains(end_effector=Gains(kp=1e9, kd=1e6))
-    with pytest.raises(SimulationError, match=r"diverged: .* at t = ") as info:
+    with pytest.raises(SimulationError, match=r"diverged at t = .* s: .* was ") as info:
         with np.errstate(all="ignore"):
             simulate_full_mode(
                 paper_robot,

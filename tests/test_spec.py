@@ -75,10 +75,10 @@ def test_start_coordinates_default_to_the_preferred_posture():
 
 # Each row: the named_spec keywords of a combination that cannot run, and what the refusal says.
 _REFUSED = [
-    ({"mode": "paper", "limits": "urdf"}, "limits apply to full mode only"),
-    ({"mode": "paper", "world": _FAR_WORLD}, "world apply to full mode only"),
-    ({"mode": "paper", "plant": "mujoco"}, "plant apply to full mode only"),
-    ({"mode": "paper", "compensation": "none"}, "compensation apply to full mode only"),
+    ({"mode": "paper", "limits": "urdf"}, "limits applies to full mode only"),
+    ({"mode": "paper", "world": _FAR_WORLD}, "world applies to full mode only"),
+    ({"mode": "paper", "plant": "mujoco"}, "plant applies to full mode only"),
+    ({"mode": "paper", "compensation": "none"}, "compensation applies to full mode only"),
     ({"mode": "sideways"}, "mode must be"),
     ({"plant": "gazebo"}, "plant must be one of"),
     ({"compensation": "most"}, "compensation must be one of"),

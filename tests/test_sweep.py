@@ -146,7 +146,7 @@ def test_from_json_reports_the_file(tmp_path: Path) -> None:
     bad.write_text('{"parameters": {"x_r": [0.8,]}}', encoding="utf-8")
     with pytest.raises(InputError, match=r"bad\.json is not valid JSON: .* line 1"):
         SweepConfig.from_json(bad)
-    with pytest.raises(InputError, match="cannot read sweep configuration"):
+    with pytest.raises(InputError, match="sweep configuration .* does not exist"):
         SweepConfig.from_json(tmp_path / "missing.json")
     wrong = tmp_path / "wrong.json"
     wrong.write_text('{"parameters": {"x_r": [0.8]}, "workers": 4}', encoding="utf-8")

@@ -37,6 +37,11 @@ API_FLAGS = {
     "compensation": "--compensation",
     "limits": "--limits",
     "plant": "--plant",
+    "delay_periods": "--actuation-delay",
+    "seed": "--seed",
+    "localization_rate_hz": "--localization-rate",
+    "odometry": "--odometry",
+    "margin_m": "--clearance-margin",
 }
 
 

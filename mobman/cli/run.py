@@ -95,6 +95,9 @@ def _run(args: argparse.Namespace) -> int:
         check_bag_path(args.bag)  # before the run: an existing file, a missing folder, rosbags not installed
     out = _ensure_dir(args.out)
     name = f"{stem}_{args.path}_{args.mode}" + ("" if args.plant == "exact" else f"_{args.plant}")
+    if not args.overwrite and ((out / f"{name}.npz").exists() or (out / f"{name}.json").exists()):
+        raise InputError(f"{out} holds a run named {name} already ({name}.npz): choose another --out, or give "
+                         "--overwrite to replace it")  # fmt: skip
     print(f"running {stem} on the {args.path} path in {args.mode} mode for {args.duration:g} s ...", flush=True)
     with _keep_partial_log(out, name):
         res = simulate(spec)
@@ -320,6 +323,10 @@ def _add_run(sub: Any) -> None:
     run.add_argument("--no-html", dest="html", action="store_false", help="skip the MeshCat HTML animation")
     run.add_argument("--fps", type=float, default=30.0, help="animation frame rate [1/s]")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--overwrite", action="store_true",
+        help="replace a run of the same name in --out (without it, such a run is refused before any work)",
+    )  # fmt: skip
     run.add_argument(
         "--bag", metavar="FILE.mcap", default=None,
         help="also write the run as a ROS 2 bag (rosbag2 in MCAP: /joint_states, /odom, /tf, /cmd_vel, the arm's "

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
-from mobman._validation import finite_float
+from mobman._validation import finite_float, read_text
 from mobman.errors import InputError
 
 
@@ -99,6 +99,11 @@ class BoxObstacle:
 Obstacle = CylinderObstacle | BoxObstacle
 
 
+#: How far from the origin an obstacle may reach [m]: a world of a building or a site, not of a continent (beyond it
+#: a float's rounding at the robot's scale is centimetres, and the figures cannot draw it).
+MAX_WORLD_EXTENT_M = 1e5
+
+
 @dataclass(frozen=True)
 class World:
     """The obstacles around the robot.
@@ -117,6 +122,11 @@ class World:
         for i, obstacle in enumerate(items):
             if not isinstance(obstacle, (CylinderObstacle, BoxObstacle)):
                 raise InputError(f"obstacle {i} must be a CylinderObstacle or a BoxObstacle, got {obstacle!r}")
+            half = obstacle.radius_m if isinstance(obstacle, CylinderObstacle) else max(obstacle.size_m)
+            extent = max(abs(c) for c in obstacle.center_m) + half
+            if extent > MAX_WORLD_EXTENT_M:
+                raise InputError(f"obstacle {i} reaches {extent:.3g} m from the origin, beyond the "
+                                 f"{MAX_WORLD_EXTENT_M:g} m a world may span (positions are in metres)")  # fmt: skip
         object.__setattr__(self, "obstacles", items)
 
     def as_metadata(self) -> dict[str, Any]:
@@ -186,9 +196,7 @@ def load_world(source: str | Path) -> World:
         text, where = source, "world JSON text"
     else:
         path = Path(source)
-        if not path.is_file():
-            raise InputError(f"world file {str(path)!r} does not exist")
-        text, where = path.read_text(encoding="utf-8"), str(path)
+        text, where = read_text(path, "world file"), str(path)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:

@@ -13,7 +13,8 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
-from mobman.errors import ModelError
+from mobman._validation import read_text
+from mobman.errors import InputError, ModelError
 
 _MOVABLE = {"revolute", "continuous", "prismatic"}
 
@@ -24,12 +25,10 @@ def read_urdf_text(source: str | Path) -> tuple[str, str]:
         raise ModelError("URDF is empty")
     if isinstance(source, Path) or (isinstance(source, str) and "<" not in source):
         path = Path(source)
-        if not path.is_file():
-            raise ModelError(f"URDF file not found: {path}")
         try:
-            return path.read_text(encoding="utf-8"), str(path)
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ModelError(f"cannot read URDF file {path}: {exc}") from None
+            return read_text(path, "URDF file"), str(path)
+        except InputError as exc:  # missing, a directory, unreadable, not UTF-8
+            raise ModelError(str(exc)) from None
     return str(source), "URDF text"
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from mobman._validation import read_text
 from mobman.errors import InputError
 
 
@@ -17,10 +18,7 @@ def read_yaml(path: str | Path, what: str) -> Any:
     import yaml
 
     where = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read {what} {where}: {exc}") from None
+    text = read_text(path, what)
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -58,6 +58,12 @@ class SimulationOptions:
     def __post_init__(self) -> None:
         finite_float("duration_s", self.duration_s, positive=True)
         finite_float("control_rate_hz", self.control_rate_hz, positive=True)
+        if self.duration_s * self.control_rate_hz < 1.0 - 1e-9:
+            raise InputError(
+                f"a run of {self.duration_s:g} s is shorter than one control period ({1.0 / self.control_rate_hz:g} s "
+                "at the control rate): lengthen {duration_s} or raise {control_rate_hz}",
+                options={"duration_s": None, "control_rate_hz": None},
+            )
         for name in ("substeps", "log_every"):
             value = getattr(self, name)
             if not isinstance(value, (int, np.integer)) or value < 1:

@@ -18,7 +18,7 @@ Pinocchio's velocity order, [m, rad]) and ``nu`` (the wheel rates then the arm j
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from mobman.core.dynamics import ReducedDynamics
 from mobman.errors import SimulationError
 from mobman.sim.integrators import integrate_state
 from mobman.sim.logs import RowRecorder
-from mobman.sim.options import DIVERGENCE_BOUND, check_finite
+from mobman.sim.options import DIVERGENCE_BOUND
 
 
 class Plant(Protocol):
@@ -133,18 +133,39 @@ def make_plant(dynamics: ReducedDynamics, backend: Backend) -> PythonPlant | Nat
     return PythonPlant(dynamics) if compiled is None else NativePlant(dynamics, compiled)
 
 
+def _diverged_entry(robot: Any, coords: FloatArray, nu: FloatArray) -> str:
+    """The state entry that left the bound first in (coords, nu), by name: "the rate of arm_2_joint was 3.2e+10"."""
+    model = robot.model
+    names = ["x [m]", "y [m]", "heading [rad]"] + [""] * (robot.nv - 3)
+    for j in range(2, model.njoints):
+        names[model.joints[j].idx_v] = f"{model.names[j]}'s position"
+    rates = [f"the rate of {name}" for name in robot.nu_joint_names]
+    for values, labels in ((coords, names), (nu, rates)):
+        bad = ~np.isfinite(values) | (np.abs(values) > DIVERGENCE_BOUND)
+        if bad.any():
+            i = int(np.argmax(bad))
+            return f"{labels[i] or f'coordinate {i}'} was {float(values[i]):.3g}"
+    return "a state entry left its bound"
+
+
 def refused_step(plant: Plant, t: float, dt: float, recorder: RowRecorder, *, logged: bool) -> None:
     """End the run after ``plant`` failed its step from ``t`` over ``dt`` [s]: a SimulationError naming the cause.
 
     A plant that refused the torques says why (its ``failure``, e.g. MuJoCo's refusal of a NaN, infinite or huge
     torque); the step then applied nothing, so the sample of ``t`` (``logged``: the recorder's last row) is dropped and
     the partial log holds only what the plant applied. Otherwise the state diverged (non-finite, or beyond
-    :data:`mobman.sim.options.DIVERGENCE_BOUND`): :func:`mobman.sim.options.check_finite` says so.
+    :data:`mobman.sim.options.DIVERGENCE_BOUND`): the error names the entry, its value and the remedies.
     """
     failure = getattr(plant, "failure", None)
     if failure is None:
-        check_finite(t + dt, *plant.state())
-        failure = "its step failed"
+        coords, nu = plant.state()
+        entry = _diverged_entry(plant.dynamics.robot, coords, nu)
+        raise SimulationError(
+            f"the simulation diverged at t = {t + dt:.4f} s: {entry} (beyond {DIVERGENCE_BOUND:g}, or not finite): "
+            "the motion asked is beyond what the robot can follow; run it under its limits ({limits}), lower "
+            "{speed_m_s} or raise {control_rate_hz}",
+            time_s=t + dt, options={"limits": "urdf", "speed_m_s": None, "control_rate_hz": None},
+        )  # fmt: skip
     elif logged:
         recorder.drop_last()
     raise SimulationError(f"at t = {t:.4f} s the {plant.backend} plant stopped the run: {failure}", time_s=t)

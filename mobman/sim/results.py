@@ -145,7 +145,7 @@ class SimulationResult:
             with np.load(path) as data:
                 log = {k: data[k] for k in data.files}
             text = record.read_text(encoding="utf-8")
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, UnicodeDecodeError) as exc:
             raise MobmanError(f"cannot read result {path}: {exc}") from None
         return cls(log=log, info=RunInfo.from_json(text, str(record)))
 

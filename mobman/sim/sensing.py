@@ -66,7 +66,8 @@ class SensingOptions:
         if not isinstance(self.odometry, bool):
             raise InputError(f"odometry must be True or False, got {self.odometry!r}")
         if self.localization_rate_hz > 0 and not self.odometry:
-            raise InputError("localization_rate_hz needs odometry=True: fixes correct the odometry's estimate")
+            raise InputError("{localization_rate_hz} needs {odometry}: fixes correct the odometry's estimate",
+                             options={"localization_rate_hz": None, "odometry": None})  # fmt: skip
         if not isinstance(self.seed, (int, np.integer)):
             raise InputError(f"seed must be an integer, got {self.seed!r}")
 

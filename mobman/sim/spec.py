@@ -247,7 +247,8 @@ def _check_paper(spec: RunSpec) -> None:
     }  # fmt: skip
     given = [name for name, set_ in full_only.items() if set_]
     if given:
-        raise InputError(f"{', '.join(given)} apply to full mode only (paper mode runs the seed's law as it is)")
+        raise InputError(f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} to full mode only (paper "
+                         "mode runs the seed's law as it is)")  # fmt: skip
 
 
 def _check_full(spec: RunSpec) -> None:
@@ -287,6 +288,15 @@ def _check_full(spec: RunSpec) -> None:
             "in the torque interface the base profile enters the limited law's QP: give {limits} (handled by "
             "{limit_handling})",
             options={"limits": "urdf", "limit_handling": "qp"},
+        )
+    if law.limit_handling != "qp" and law.limits is None:
+        raise InputError("{limit_handling} applies to a run with limits: give {limits} too",
+                         options={"limit_handling": law.limit_handling, "limits": "urdf"})  # fmt: skip
+    if actuation.delay_periods and actuation.delay_periods >= spec.options.n_steps:
+        raise InputError(
+            f"an actuation delay of {actuation.delay_periods} periods is as long as the run ({spec.options.n_steps} "
+            "periods): no command would act; shorten {delay_periods} or lengthen {duration_s}",
+            options={"delay_periods": None, "duration_s": None},
         )
     if actuation.drives is not None:
         _check_drives(spec)

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from mobman._validation import read_text
 from mobman.errors import InputError
 from mobman.studies.sweep.axes import grid_axis, number, random_axis
 from mobman.studies.sweep.choices import CHOICE_KEYS, FullChoices
@@ -197,10 +198,7 @@ class SweepConfig:
     def from_json(cls, path: str | Path) -> SweepConfig:
         """Read a configuration from a JSON file."""
         p = Path(path)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise InputError(f"cannot read sweep configuration {p}: {exc.strerror or exc}") from None
+        text = read_text(p, "sweep configuration")
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:

@@ -8,9 +8,10 @@ tells which (:func:`table_mode`).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -78,12 +79,33 @@ def table_mode(path: str | Path) -> str | None:
     Raises:
         InputError: the file is not a sweep table.
     """
-    p = Path(path)
+    p = _table_file(path)
     if not p.exists() or p.stat().st_size == 0:
         return None
-    with p.open(newline="", encoding="utf-8") as fh:
+    with _reading(p) as fh:
         header = next(csv.reader(fh), None)
     return None if header is None else _header_mode(header, p)
+
+
+def _table_file(path: str | Path) -> Path:
+    """``path`` as a Path, refused when it is a directory (a table is a file)."""
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"the sweep table {str(p)!r} is a directory, not a file: move it away or choose another --out")
+    return p
+
+
+@contextlib.contextmanager
+def _reading(p: Path) -> Iterator[Any]:
+    """``p`` open for reading as UTF-8 CSV; what cannot be read or decoded is an InputError naming it."""
+    try:
+        with p.open(newline="", encoding="utf-8") as fh:
+            yield fh
+    except UnicodeDecodeError as exc:
+        raise InputError(f"the sweep table {str(p)!r} is not UTF-8 text (offset {exc.start}): not a sweep's table"
+                         ) from None  # fmt: skip
+    except OSError as exc:
+        raise InputError(f"the sweep table {str(p)!r} cannot be read: {exc.strerror or exc}") from None
 
 
 def read_table(path: str | Path) -> list[dict[str, Any]]:
@@ -97,11 +119,11 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
         InputError: the file is not a sweep table (its header is neither :data:`COLUMNS` nor
             :data:`FULL_COLUMNS`).
     """
-    p = Path(path)
+    p = _table_file(path)
     if not p.exists() or p.stat().st_size == 0:
         return []
     rows: dict[str, dict[str, Any]] = {}
-    with p.open(newline="", encoding="utf-8") as fh:
+    with _reading(p) as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
         if header is None:
@@ -144,6 +166,7 @@ class Appender:
 
     def __init__(self, path: Path, columns: Sequence[str] = COLUMNS):
         self.columns = tuple(columns)
+        path = _table_file(path)
         fresh = not path.exists() or path.stat().st_size == 0
         if not fresh:
             with path.open("rb") as fh:
