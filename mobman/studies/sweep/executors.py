@@ -5,7 +5,9 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
-from collections.abc import Iterator
+import sys
+import time
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
@@ -19,16 +21,31 @@ def check_workers(workers: int | None) -> None:
         raise InputError(f"workers must be an integer >= 1, got {workers!r}")
 
 
-def _process_pool(workers: int | None) -> tuple[cf.ProcessPoolExecutor, int]:
-    """A pool of ``workers`` processes (default: the number of CPUs).
+def die_with_parent() -> None:
+    """Have the kernel kill this process when its parent dies (Linux ``PR_SET_PDEATHSIG``; elsewhere nothing).
 
-    The processes are started by forkserver, or spawn where forkserver is missing.
+    A pool's initializer: a sweep killed with kill -9, or stopped by SIGTERM, leaves no worker behind.
+    """
+    if sys.platform != "linux":
+        return
+    import ctypes
+    import signal
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    if os.getppid() == 1:  # the parent died before the call: go now
+        os._exit(1)
+
+
+def _process_pool(workers: int | None) -> tuple[cf.ProcessPoolExecutor, int]:
+    """A pool of ``workers`` processes (default: the number of CPUs) that die with this process.
+
+    The processes are spawned (their parent is this process, whose death kills them: :func:`die_with_parent`).
     """
     check_workers(workers)
     n = workers if workers is not None else (os.cpu_count() or 1)
-    methods = multiprocessing.get_all_start_methods()
-    ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-    return cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx), n
+    ctx = multiprocessing.get_context("spawn")
+    return cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=die_with_parent), n
 
 
 def dask_executor(scheduler: str, timeout_s: float = 10.0) -> tuple[cf.Executor, Any]:
@@ -66,6 +83,32 @@ class Engine:
     executor: cf.Executor
     workers: int | None
     label: str
+    stalled: Callable[[], str | None] | None = None
+
+
+#: A Dask scheduler with no worker for this long stops the sweep [s].
+DASK_NO_WORKER_TIMEOUT_S = 60.0
+
+
+def _dask_stall(client: Any, scheduler: str, timeout_s: float) -> Callable[[], str | None]:
+    """Asked while no job finishes: why the sweep cannot go on (the scheduler without workers for ``timeout_s``)."""
+    since: list[float] = []
+
+    def stalled() -> str | None:
+        try:
+            workers = len(client.scheduler_info().get("workers", {}))
+        except Exception:  # noqa: BLE001 (any failure to ask is a scheduler gone)
+            workers = 0
+        if workers:
+            since.clear()
+            return None
+        since.append(time.monotonic()) if not since else None
+        if time.monotonic() - since[0] < timeout_s:
+            return None
+        return (f"the Dask scheduler at {scheduler} has had no workers for {timeout_s:g} s: start workers "
+                f"(dask worker {scheduler}) and run the sweep again to resume")  # fmt: skip
+
+    return stalled
 
 
 @contextmanager
@@ -73,7 +116,8 @@ def open_engine(executor: cf.Executor | None, workers: int | None, scheduler: st
     """The caller's ``executor``, else a client of the Dask ``scheduler``, else a local process pool.
 
     The caller's executor is left running; the Dask client is closed on exit; the pool of ``workers`` processes is shut
-    down on exit, pending runs cancelled.
+    down on exit, pending runs cancelled (after an error or an interrupt without waiting for the runs going on, whose
+    processes die with this one).
 
     Raises:
         MobmanError: the Dask scheduler does not answer.
@@ -83,12 +127,15 @@ def open_engine(executor: cf.Executor | None, workers: int | None, scheduler: st
     elif scheduler is not None:
         remote, client = dask_executor(scheduler)
         try:
-            yield Engine(remote, None, f"the Dask scheduler at {scheduler}")
+            yield Engine(remote, None, f"the Dask scheduler at {scheduler}",
+                         _dask_stall(client, scheduler, DASK_NO_WORKER_TIMEOUT_S))  # fmt: skip
         finally:
             client.close()
     else:
         pool, n_workers = _process_pool(workers)
         try:
             yield Engine(pool, n_workers, f"{n_workers} local worker process(es)")
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+        except BaseException:  # failed or interrupted: no wait for the runs going on (they die with this process)
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True, cancel_futures=True)

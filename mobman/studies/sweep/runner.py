@@ -8,7 +8,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import json
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -163,7 +163,7 @@ def run_sweep(
         out_dir: output directory (created if needed); see :mod:`mobman.studies.sweep` for its files.
         executor: any :class:`concurrent.futures.Executor` whose workers can import mobman, e.g.
             ``dask.distributed.Client(...).get_executor()``; it is not shut down. Default: a local
-            process pool (forkserver, or spawn where forkserver is missing; scripts that call this
+            process pool (spawned processes that die with this one; scripts that call this
             need the ``if __name__ == "__main__":`` guard).
         workers: size of the default process pool (default: the number of CPUs).
         progress: show a tqdm progress bar.
@@ -203,7 +203,7 @@ def run_sweep(
             n_workers, label = engine.workers, engine.label
             finished = _run_pending(
                 engine.executor, pending, wanted, csv_path, columns, total=len(points), initial=len(done),
-                progress=progress, batch=batch,
+                progress=progress, batch=batch, stalled=engine.stalled,
             )  # fmt: skip
     done.update((row["point_id"], row) for row in finished)
     rows = tuple(sorted(({**done[pid], "index": wanted[pid]["index"]} for pid in done), key=lambda r: r["index"]))
@@ -277,37 +277,59 @@ def _run_pending(
     initial: int,
     progress: bool,
     batch: int = 1,
+    stalled: Callable[[], str | None] | None = None,
 ) -> list[dict[str, Any]]:
     """Submit the ``pending`` points in jobs of ``batch`` points; return the rows in completion order.
 
     Each row is appended to ``csv_path`` (a table of ``columns``) as its job finishes. The progress bar (shown if
-    ``progress``) counts ``total`` points, of which ``initial`` were done before. On any exception the runs not started
-    are cancelled.
+    ``progress``) counts ``total`` points, of which ``initial`` were done before. While no job finishes, ``stalled()``
+    (when given) is asked every :data:`STALL_POLL_S` whether the executor can go on: a message ends the sweep with a
+    MobmanError. On any exception the runs not started are cancelled.
     """
     from tqdm.auto import tqdm
 
     finished: list[dict[str, Any]] = []
     appender = Appender(csv_path, columns)
     bar = tqdm(total=total, initial=initial, desc="sweep", unit="run", disable=not progress)
-    futures: list[cf.Future[list[dict[str, Any]]]] = []
+    jobs: dict[cf.Future[list[dict[str, Any]]], Sequence[Mapping[str, Any]]] = {}
     try:
-        futures = [executor.submit(run_points, pending[i : i + batch]) for i in range(0, len(pending), batch)]
-        for fut in cf.as_completed(futures):
-            for row in _rows(fut, len(finished), csv_path):
-                row["index"] = wanted[row["point_id"]]["index"]
-                appender.add(row)
-                finished.append(row)
-                bar.update(1)
+        for i in range(0, len(pending), batch):
+            jobs[executor.submit(run_points, pending[i : i + batch])] = pending[i : i + batch]
+        waiting = set(jobs)
+        while waiting:
+            done, waiting = cf.wait(waiting, timeout=STALL_POLL_S, return_when=cf.FIRST_COMPLETED)
+            if not done and stalled is not None and (why := stalled()) is not None:
+                raise MobmanError(f"{why}; the {len(finished)} runs finished before are in {csv_path}")
+            for fut in done:
+                for row in _rows(fut, jobs[fut], columns, len(finished), csv_path):
+                    row["index"] = wanted[row["point_id"]]["index"]
+                    appender.add(row)
+                    finished.append(row)
+                    bar.update(1)
     finally:
-        for fut in futures:
+        for fut in jobs:
             fut.cancel()
         bar.close()
         appender.close()
     return finished
 
 
-def _rows(fut: cf.Future[list[dict[str, Any]]], n_finished: int, csv_path: Path) -> list[dict[str, Any]]:
-    """The rows a finished job returned; a dead worker process is a :class:`MobmanError`."""
+#: How often a sweep whose jobs do not finish asks whether its executor can go on [s].
+STALL_POLL_S = 5.0
+
+
+def _rows(
+    fut: cf.Future[list[dict[str, Any]]],
+    points: Sequence[Mapping[str, Any]],
+    columns: Sequence[str],
+    n_finished: int,
+    csv_path: Path,
+) -> list[dict[str, Any]]:
+    """The rows a finished job returned.
+
+    A dead local worker process is a :class:`MobmanError` (the pool cannot go on); a job the executor lost otherwise
+    (Dask's ``KilledWorker``: its workers died running it) gives a failed row for each of its ``points``.
+    """
     try:
         return fut.result()
     except cf.BrokenExecutor as exc:
@@ -315,3 +337,17 @@ def _rows(fut: cf.Future[list[dict[str, Any]]], n_finished: int, csv_path: Path)
             f"a worker process died ({exc}); the {n_finished} runs finished before are in {csv_path}, "
             "run the sweep again to resume"
         ) from None
+    except Exception as exc:  # noqa: BLE001 (a point's own errors are rows already: this is the executor's)
+        if type(exc).__name__ != "KilledWorker":
+            raise
+        return [lost_row(point, exc, columns) for point in points]
+
+
+def lost_row(point: Mapping[str, Any], exc: BaseException, columns: Sequence[str]) -> dict[str, Any]:
+    """The failed row of a point whose run the executor lost (``exc``: why), with the point's own cells."""
+    row: dict[str, Any] = dict.fromkeys(columns)
+    row.update({k: v for k, v in point.items() if k in row})
+    row.update(status="failed", error_type=type(exc).__name__, error=" ".join(str(exc).split()), failed_at_s=None)
+    if "outcome" in row:
+        row["outcome"] = "failed"
+    return row
