@@ -77,7 +77,8 @@ def _sensitivity_panel(ax: Axes, rows: _Rows, name: str) -> None:
     _log_if_spread(ax, metric_values(rows, EE_METRIC)[1], "y")
     ax.set_xlabel(_UNITS.get(name, name))
     ax.set_ylabel("EE RMS error after settling [m]")
-    ax.set_title(f"Spearman rho {sens.rank_correlation:+.2f}", fontsize=9)
+    rho = sens.rank_correlation
+    ax.set_title(f"Spearman rho {rho:+.2f}" if np.isfinite(rho) else "Spearman rho n/a (too few points)", fontsize=9)
     ax.legend(fontsize=7, loc="best")
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import json
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -138,8 +139,10 @@ class SweepResult:
             lines.append("outcomes: " + ", ".join(f"{n} {o}" for o, n in sorted(outcomes.items())))
         for name, sens in self.sensitivities().items():
             medians = ", ".join(f"{b.stats.median:.3g}" for b in sens.bins)
+            rho = sens.rank_correlation
+            rho_text = f"{rho:+.2f}" if math.isfinite(rho) else "n/a (fewer than three points, or a constant)"
             lines.append(
-                f"{EE_METRIC} vs {name}: Spearman rho {sens.rank_correlation:+.2f}, slope {sens.slope:.3g} "
+                f"{EE_METRIC} vs {name}: Spearman rho {rho_text}, slope {sens.slope:.3g} "
                 f"(jointly {sens.joint_slope:.3g}) per unit, bin medians {medians}"
             )
         return lines
