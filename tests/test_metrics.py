@@ -41,3 +41,20 @@ def test_a_run_without_limits_has_no_shortfall_and_a_limited_one_counts_its_rela
     relax = limited["ee_relaxation_m_s2"][limited.t >= 2.0]
     assert shortfall.share == pytest.approx(np.mean(relax > 1e-3), abs=1e-12)
     assert shortfall.largest == pytest.approx(relax.max(), rel=1e-12)
+
+
+def test_a_full_mode_summary_leads_with_the_end_effector_and_a_short_run_is_judged_on_its_second_half():
+    """The line ``mobman run`` prints: the end effector's errors first (a full-mode run's task); a 2 s run asked to
+    settle for 5 s is judged after 1 s and says so, never "nan"."""
+    import mobman
+
+    result = mobman.run_named("paper", "circle", "full", duration_s=2.0, control_rate_hz=500.0)
+    summary = mobman.summarize(result)
+    ee = np.linalg.norm(result["ee_des"] - result["ee"], axis=1)[result.t >= 1.0]
+    assert summary.settle_time_s == 1.0 and summary.settle_shortened
+    assert summary.ee_rms_error_after_settle_m == pytest.approx(float(np.sqrt(np.mean(ee**2))), rel=1e-12)
+    line = summary.line()
+    assert line.startswith("paper_circle_full: end effector RMS error after 1 s (half the run) ") and "nan" not in line
+    paper = mobman.summarize(mobman.run_named("paper", "circle", "paper", duration_s=6.0, control_rate_hz=500.0))
+    assert paper.ee_rms_error_after_settle_m is None and not paper.settle_shortened
+    assert paper.line().startswith("paper_circle_paper: Pr error final ")

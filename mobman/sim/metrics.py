@@ -109,6 +109,10 @@ class RunSummary:
         final_manipulability_ratio: w / w_max at the end.
         peak_torque_nm: largest |tau| of the revolute and continuous joints (wheels, most arm joints) [N m].
         peak_force_n: largest |tau| of the prismatic joints (e.g. TIAGo's torso lift) [N]; None without one.
+        ee_rms_error_after_settle_m: full mode: the end effector's RMS error after ``settle_time_s`` [m] (None in
+            paper mode, whose arm is kinematic and tracks exactly).
+        ee_max_error_after_settle_m: full mode: its largest error after ``settle_time_s`` [m].
+        settle_shortened: whether the run was too short for the asked settling time, which became half the run.
     """
 
     name: str
@@ -122,16 +126,30 @@ class RunSummary:
     final_manipulability_ratio: float
     peak_torque_nm: float
     peak_force_n: float | None = None
+    ee_rms_error_after_settle_m: float | None = None
+    ee_max_error_after_settle_m: float | None = None
+    settle_shortened: bool = False
 
     def as_dict(self) -> dict[str, Any]:
         """The fields by name, as a dict (units as the attributes)."""
         return asdict(self)
 
     def line(self) -> str:
-        """The summary on one line: Pr errors [m], P0's backward motion [s], manipulability [%], peak efforts."""
+        """The summary on one line: Pr errors [m], P0's backward motion [s], manipulability [%], peak efforts.
+
+        A full-mode run's line starts with the end effector's errors, as ``mobman run`` prints them.
+        """
         start = "" if self.backward_motion_start_s is None else f" from t = {self.backward_motion_start_s:.3f} s"
+        after = f"after {self.settle_time_s:g} s" + (" (half the run)" if self.settle_shortened else "")
+        if self.ee_rms_error_after_settle_m is not None:
+            return (
+                f"{self.name}: end effector RMS error {after} {self.ee_rms_error_after_settle_m:.3e} m (max "
+                f"{self.ee_max_error_after_settle_m:.3e} m); Pr RMS error {self.rms_error_after_settle_m:.3e} m; "
+                f"manipulability min {100 * self.min_manipulability_ratio:.2f} % of max; "
+                + peaks_text({TORQUE_UNIT: self.peak_torque_nm, FORCE_UNIT: self.peak_force_n})
+            )
         return (
-            f"{self.name}: Pr error final {self.final_error_m:.2e} m, max after {self.settle_time_s:g} s "
+            f"{self.name}: Pr error final {self.final_error_m:.2e} m, max {after} "
             f"{self.max_error_after_settle_m:.2e} m; P0 backward for {self.backward_motion_s:.3f} s{start}; "
             f"manipulability min {100 * self.min_manipulability_ratio:.2f} % of max, "
             f"final {100 * self.final_manipulability_ratio:.3f} %; "
@@ -158,14 +176,22 @@ def summarize(
 ) -> RunSummary:
     """The :class:`RunSummary` of a coordinated run; errors after ``settle_time_s`` [s].
 
-    ``units``: the unit of each ``tau`` column (default :func:`effort_units`), which splits the peak
-    effort into a torque [N m] and a force [N].
+    A run that ends before ``settle_time_s`` is judged on its second half (the summary says so). Full mode adds the end
+    effector's errors (its line leads with them). ``units``: the unit of each ``tau`` column (default
+    :func:`effort_units`), which splits the peak effort into a torque [N m] and a force [N].
     """
     peaks = peak_efforts(result["tau"], tuple(units) if units is not None else effort_units(result))
     peak_torque = peaks[TORQUE_UNIT]
     t = result.t
+    shortened = bool(len(t)) and float(t[-1]) <= settle_time_s
+    if shortened:
+        settle_time_s = 0.5 * float(t[-1])
     err = np.linalg.norm(result["y_des"] - result["y"], axis=1)
     late = t >= settle_time_s
+    ee_rms = ee_max = None
+    if result.info is not None and result.info.mode == "full" and np.any(late):
+        ee_err = np.linalg.norm(result["ee_des"] - result["ee"], axis=1)[late]
+        ee_rms, ee_max = float(np.sqrt(np.mean(ee_err**2))), float(ee_err.max())
     back_s, back_start = backward_motion(t, result["v_p0"])
     info = result.info
     w = manipulability_ratio(result)
@@ -181,6 +207,9 @@ def summarize(
         final_manipulability_ratio=float(w[-1]),
         peak_torque_nm=float("nan") if peak_torque is None else peak_torque,
         peak_force_n=peaks[FORCE_UNIT],
+        ee_rms_error_after_settle_m=ee_rms,
+        ee_max_error_after_settle_m=ee_max,
+        settle_shortened=shortened,
     )
 
 
