@@ -103,11 +103,13 @@ def test_targets_from_a_topic_are_tracked_and_their_loss_stops_the_robot(tmp_pat
     control = NodeProcess("control", "--duration", "3", "--targets-from-topic", "--domain", domain, "--out",
                    str(tmp_path / "control"), cwd=tmp_path)  # fmt: skip
 
-    def publish(seconds: float) -> None:
+    began = time.monotonic()
+
+    def publish(seconds: float) -> None:  # a target moving along x at 2 cm/s from the hand's start
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             t = time.monotonic()
-            point = m.Point(float(start[0]) + 0.02 * (t % 10.0), float(start[1]), float(start[2]))
+            point = m.Point(float(start[0]) + 0.02 * (t - began), float(start[1]), float(start[2]))
             writer.write(m.PoseStamped(m.Header(m.stamp(t), "odom"), m.Pose(point)))
             time.sleep(0.01)
 

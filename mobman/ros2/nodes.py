@@ -45,6 +45,10 @@ from mobman.sim.spec import PlantSpec, RunSpec
 Log = Callable[[str], None]
 
 
+#: How long the controller waits for the odometry of a joint state it has [s] (the simulated robot sends both at once).
+ODOMETRY_GRACE_S = 0.003
+
+
 class Ros2Robot:
     """A robot reached through ROS 2 topics, behind mobman's robot interface (the controller's side)."""
 
@@ -131,19 +135,32 @@ class Ros2Robot:
         self.write(RateCommand(0.0, 0.0, 0.0, (), np.zeros(0)))
 
     def _new_state(self) -> bool:
-        """Whether a joint state newer than the one read has come, with the odometry of its time (or newer)."""
+        """Whether a joint state other than the one read has come (a restarted robot's stamps start again)."""
+        js = self.joint_states.latest
+        return js is not None and m.seconds(js.header.stamp) != self._used_stamp
+
+    def _odometry_with_it(self) -> bool:
+        """Whether the odometry came with the latest joint state: the same stamp, or taken after it."""
         js, odom = self.joint_states.latest, self.odom.latest
         if js is None or odom is None:
             return False
-        stamp = m.seconds(js.header.stamp)
-        return stamp > self._used_stamp and m.seconds(odom.header.stamp) >= stamp
+        same = m.seconds(odom.header.stamp) == m.seconds(js.header.stamp)
+        return same or self.odom.received_s >= self.joint_states.received_s
 
     def advance(self, dt_s: float) -> None:
-        """Until the robot's next state (joints and odometry) arrives, at most the state timeout."""
+        """Until the robot's next joint state arrives (at most the state timeout), and its odometry.
+
+        The odometry is waited for :data:`ODOMETRY_GRACE_S` at most (a robot may publish it at a lower rate: then the
+        latest one).
+        """
         deadline = time.monotonic() + self.config.state_timeout_s
         self._take()
         while not self._new_state() and (left := deadline - time.monotonic()) > 0:
             self._wait(min(left, 0.01))
+            self._take()
+        grace = time.monotonic() + ODOMETRY_GRACE_S
+        while self._new_state() and not self._odometry_with_it() and (left := grace - time.monotonic()) > 0:
+            self._wait(left)
             self._take()
 
     def publish_target(self, stamp_s: float, position: FloatArray) -> None:
