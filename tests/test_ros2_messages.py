@@ -107,3 +107,17 @@ def test_a_yaw_is_its_quaternion():
     q = m.yaw_orientation(2.0)
     assert (q.x, q.y) == (0.0, 0.0)
     assert 2.0 * math.atan2(q.z, q.w) == pytest.approx(2.0)
+
+
+def test_without_cyclonedds_the_commands_say_which_extra_in_one_line(monkeypatch, capsys):
+    import sys
+
+    from mobman.cli.app import main
+
+    monkeypatch.setitem(sys.modules, "cyclonedds", None)  # as if not installed
+    monkeypatch.setitem(sys.modules, "cyclonedds.idl", None)
+    for name in [n for n in sys.modules if n.startswith("mobman.ros2.")]:
+        monkeypatch.delitem(sys.modules, name)
+    assert main(["ros2", "sim", "--duration", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "mobman: error: ROS 2 messages need Eclipse Cyclone DDS: pip install 'mobman[ros2]'"

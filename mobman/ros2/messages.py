@@ -14,8 +14,13 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float64, int32, uint32
+from mobman.errors import DependencyError
+
+try:
+    from cyclonedds.idl import IdlStruct
+    from cyclonedds.idl.types import array, float64, int32, uint32
+except ImportError:  # the ros2 extra is not installed
+    raise DependencyError("ROS 2 messages need Eclipse Cyclone DDS: pip install 'mobman[ros2]'") from None
 
 if TYPE_CHECKING:  # a sequence field is a Sequence (cyclonedds annotates it as one at run time)
     from collections.abc import Sequence as sequence
