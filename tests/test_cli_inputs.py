@@ -94,3 +94,20 @@ def test_a_sweep_table_that_is_a_directory_is_refused_naming_it(tmp_path, capsys
     (tmp_path / "bytes.csv").write_bytes(b"\xff\xfe,\n")
     with pytest.raises(InputError, match="is not UTF-8 text"):
         read_table(tmp_path / "bytes.csv")
+
+
+@pytest.mark.parametrize(
+    ("args", "suggestion"),
+    [
+        (["run", "--path", "circel"], "did you mean 'circle'?"),
+        (["run", "--robot", "tiagoo"], "did you mean 'tiago'?"),
+        (["run", "--limits", "URDF"], "did you mean 'urdf'?"),
+        (["ros2", "control", "--path", "figure-8"], "did you mean 'figure8'?"),
+    ],
+)
+def test_a_mistyped_choice_is_one_line_with_the_closest_one(args, suggestion, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(args)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("mobman ") and suggestion in err[0], err

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import difflib
 import math
+import re
 import sys
 import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from mobman.errors import MobmanError, SimulationError
 
@@ -57,11 +59,33 @@ class _HelpFormatter(argparse.HelpFormatter):
 
 
 class _Parser(argparse.ArgumentParser):
-    """An argument parser whose help shows the defaults (its subparsers are of this class too)."""
+    """An argument parser whose help shows the defaults, and whose errors are one line with a suggestion.
+
+    Its subparsers are of this class too.
+    """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("formatter_class", _HelpFormatter)
         super().__init__(*args, **kwargs)
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``prog: error: message`` and the closest valid word, on one line; exit with code 2."""
+        self.exit(2, f"{self.prog}: error: {message}{_suggestion(self, message)} (see {self.prog} --help)\n")
+
+
+def _suggestion(parser: argparse.ArgumentParser, message: str) -> str:
+    """"; did you mean 'circle'?" for a mistyped choice or option of ``message`` (argparse's), else ""."""
+    choice = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+    if choice:
+        word, options = choice.group(1), re.findall(r"'([^']*)'", choice.group(2))
+    else:
+        unknown = re.search(r"unrecognized arguments: (\S+)", message)
+        if not unknown:
+            return ""
+        word, options = unknown.group(1), [o for o in parser._option_string_actions if o.startswith("--")]
+    exact = [o for o in options if o.lower() == word.lower()]
+    close = exact or difflib.get_close_matches(word, options, n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 @contextlib.contextmanager
