@@ -84,3 +84,19 @@ def test_malformed_json_gives_line_and_column(tmp_path):
         load_world('{"obstacle": []}')
     with pytest.raises(InputError, match="does not exist"):
         load_world(tmp_path / "missing.json")
+
+
+@pytest.mark.parametrize(
+    ("entry", "said"),
+    [
+        ({"type": "cylinder", "centre": [1, 0], "radius": 0.2, "height": 1}, "unknown field 'centre' (did you mean "
+                                                                             "'center'?)"),
+        ({"type": "cylindre", "center": [1, 0], "radius": 0.2, "height": 1}, "(did you mean 'cylinder'?)"),
+    ],
+)
+def test_a_misspelled_key_or_type_is_named_with_the_closest_one(entry, said):
+    from mobman.description.obstacles import world_from_data
+
+    with pytest.raises(InputError) as refused:
+        world_from_data({"obstacles": [entry]}, "world")
+    assert said in str(refused.value)

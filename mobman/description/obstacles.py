@@ -15,6 +15,7 @@ the same format back.
 
 from __future__ import annotations
 
+import difflib
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -162,16 +163,20 @@ def _obstacle(index: int, entry: Any) -> Obstacle:
         raise InputError(f"{where} must be a JSON object, got {entry!r}")
     kind = entry.get("type")
     if kind not in _KEYS:
-        raise InputError(f"{where} field 'type' must be one of {sorted(_KEYS)}, got {kind!r}")
+        close = difflib.get_close_matches(str(kind), list(_KEYS), n=1, cutoff=0.5)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise InputError(f"{where} field 'type' must be one of {sorted(_KEYS)}, got {kind!r}{hint}")
     required, optional = _KEYS[kind]
+    unknown = sorted(set(entry) - set(required) - set(optional))
+    if unknown:  # said first: an unknown key is often a known one misspelled ("centre")
+        close = difflib.get_close_matches(str(unknown[0]), required + optional, n=1, cutoff=0.5)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise InputError(
+            f"{where} ({kind}) has unknown field '{unknown[0]}'{hint}; its fields are {list(required + optional)}"
+        )
     missing = [k for k in required if k not in entry]
     if missing:
         raise InputError(f"{where} ({kind}) misses field '{missing[0]}'")
-    unknown = sorted(set(entry) - set(required) - set(optional))
-    if unknown:
-        raise InputError(
-            f"{where} ({kind}) has unknown field '{unknown[0]}'; its fields are {list(required + optional)}"
-        )
     center = _numbers(where, "center", entry["center"], positive=False)
     height = _number(where, "height", entry["height"], positive=True)
     if kind == "cylinder":
