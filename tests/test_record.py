@@ -79,6 +79,8 @@ def test_a_saved_result_gives_back_an_equal_record(runs, name, tmp_path):
     assert saved.json.read_text(encoding="utf-8") == info.to_json()  # the file is the record, nothing added
     back = SimulationResult.load(saved.npz)
     assert back.info == info and back.completed and hash(back.info) == hash(info)
+    by_name = SimulationResult.load(tmp_path, "run")  # as it was saved: save(directory, name), load(directory, name)
+    assert by_name.info == info and by_name.log.keys() == back.log.keys()
     again = back.save(tmp_path / "again", "run")
     assert again.json.read_bytes() == saved.json.read_bytes()
 

@@ -132,14 +132,17 @@ class SimulationResult:
         return SavedResult(npz=npz, json=js)
 
     @classmethod
-    def load(cls, npz_path: str | Path) -> SimulationResult:
+    def load(cls, npz_path: str | Path, name: str | None = None) -> SimulationResult:
         """Read a result written by :meth:`save` (the robot is not restored); its record equals the saved one.
+
+        ``load(directory, name)`` reads what ``save(directory, name)`` wrote; ``load(npz_path)`` the same from the
+        ``.npz`` file's path.
 
         Raises:
             MobmanError: a file cannot be read; :class:`mobman.errors.RecordError` when the ``.json`` is not a run
                 record or is malformed (naming the file and the entry).
         """
-        path = Path(npz_path)
+        path = Path(npz_path) if name is None else Path(npz_path) / f"{name}.npz"
         record = path.with_suffix(".json")
         try:
             with np.load(path) as data:
