@@ -304,6 +304,10 @@ def test_changed_config_keeps_foreign_rows_aside(tmp_path: Path) -> None:
     assert [r["path_angle_deg"] for r in second.rows] == [90.0, 180.0]
     assert second.rows[0]["backward_motion_s"] == first.rows[1]["backward_motion_s"]
     assert [r["path_angle_deg"] for r in read_table(out / "results_unused.csv")] == [0.0]
+    assert first.set_aside == 0 and second.set_aside == 1
+    assert f"set aside: 1 rows of points this configuration no longer has, in {out / 'results_unused.csv'}" in (
+        second.summary
+    )
 
 
 def test_foreign_table_and_bad_arguments_are_refused(tmp_path: Path) -> None:

@@ -53,6 +53,8 @@ class SweepResult:
         figure: path of ``overview.png`` (paper mode) or ``distribution.png`` (full mode), or ``None``
             when not drawn.
         parquet: path of ``results.parquet``, or ``None`` without pyarrow.
+        set_aside: rows of points the configuration no longer has, moved from the table into
+            ``results_unused.csv`` by this call (a changed configuration).
     """
 
     config: SweepConfig
@@ -66,6 +68,7 @@ class SweepResult:
     figure: Path | None = None
     parquet: Path | None = None
     csv: Path = field(default=Path("results.csv"))
+    set_aside: int = 0
 
     @property
     def n_failed(self) -> int:
@@ -115,6 +118,9 @@ class SweepResult:
             speed,
             f"table: {self.csv}",
         ]
+        if self.set_aside:
+            lines.append(f"set aside: {self.set_aside} rows of points this configuration no longer has, in "
+                         f"{self.csv.with_name('results_unused.csv')}")  # fmt: skip
         if self.parquet is not None:
             lines.append(f"parquet: {self.parquet}")
         if self.figure is not None:
@@ -210,7 +216,8 @@ def run_sweep(
             )  # fmt: skip
     done.update((row["point_id"], row) for row in finished)
     rows = tuple(sorted(({**done[pid], "index": wanted[pid]["index"]} for pid in done), key=lambda r: r["index"]))
-    keep_unused(out / "results_unused.csv", [r for r in existing if r["point_id"] not in wanted])
+    unused = [r for r in existing if r["point_id"] not in wanted]
+    keep_unused(out / "results_unused.csv", unused)
     write_table(csv_path, rows, columns)
     parquet = write_parquet(out / "results.parquet", rows)
     fig_path = _draw(config, rows, out) if figure else None
@@ -226,6 +233,7 @@ def run_sweep(
         figure=fig_path,
         parquet=parquet,
         csv=csv_path,
+        set_aside=len(unused),
     )
 
 
