@@ -306,7 +306,7 @@ def test_changed_config_keeps_foreign_rows_aside(tmp_path: Path) -> None:
     assert [r["path_angle_deg"] for r in read_table(out / "results_unused.csv")] == [0.0]
     assert first.set_aside == 0 and second.set_aside == 1
     assert f"set aside: 1 rows of points this configuration no longer has, in {out / 'results_unused.csv'}" in (
-        second.summary
+        second.summary()
     )
 
 
