@@ -162,7 +162,7 @@ def _obstacle(index: int, entry: Any) -> Obstacle:
     if not isinstance(entry, Mapping):
         raise InputError(f"{where} must be a JSON object, got {entry!r}")
     kind = entry.get("type")
-    if kind not in _KEYS:
+    if not isinstance(kind, str) or kind not in _KEYS:
         close = difflib.get_close_matches(str(kind), list(_KEYS), n=1, cutoff=0.5)
         hint = f" (did you mean '{close[0]}'?)" if close else ""
         raise InputError(f"{where} field 'type' must be one of {sorted(_KEYS)}, got {kind!r}{hint}")
