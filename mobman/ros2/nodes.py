@@ -250,8 +250,7 @@ def run_controller(
     path = spec.path
     if path_from is not None:  # the path starts at the hand, wherever the robot is
         coords = layout.coordinates(robot.read())[0]
-        hand = OutputMap(spec.robot, [end_effector(spec.robot, dims=dims)], ReducedDynamics(spec.robot, "full").S)
-        path = path_from(hand.positions(spec.robot.configuration(coords))[:dims])
+        path = path_from(_hand(spec).positions(spec.robot.configuration(coords))[:dims])
     path = TopicPath(robot, dims) if targets_from_topic else PublishedPath(path, robot)
     controller_spec = spec.replace(
         path=path, plant=PlantSpec("robot", robot=robot),
@@ -404,7 +403,7 @@ def _true_rms(
     """The true end effector's RMS error against the targets, each matched to the truth at its stamp, after settle_s."""
     dims = spec.ee_dims()
     robot = spec.robot
-    outputs = OutputMap(robot, [end_effector(robot, dims=dims)], ReducedDynamics(robot, "full").S)
+    outputs = _hand(spec)
     index = {round(t / period): i for i, t in enumerate(truth["t"])}
     errors = []
     for tick, target in targets.items():
@@ -414,6 +413,12 @@ def _true_rms(
         ee = outputs.positions(robot.configuration(truth["coords"][i]))[:dims]
         errors.append(float(np.sum((ee - target[:dims]) ** 2)))
     return float(np.sqrt(np.mean(errors))) if errors else None
+
+
+def _hand(spec: RunSpec) -> OutputMap:
+    """The end effector of ``spec``'s robot as an output map (its position [m] in ``spec``'s task dimensions)."""
+    robot = spec.robot
+    return OutputMap(robot, [end_effector(robot, dims=spec.ee_dims())], ReducedDynamics(robot, "full").S)
 
 
 def _percentiles(latencies_s: list[float]) -> tuple[float, float, float] | None:

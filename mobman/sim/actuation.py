@@ -384,14 +384,14 @@ def make_drive(
         raise InputError("the velocity interface needs the robot's limits (its drives' efforts and rates)")
     period = int(options.command_period)
     command_dt = dt_s * period  # the law, its twist rows and the base controller step by the command period
-    velocity_law = make_velocity_law(base, options, coords0, limits, command_dt, limit_options, distances, clearance,
-                                     backend=backend)  # fmt: skip
     profile = options.base_profile
     q0 = base.robot.configuration(coords0)
     efforts = limits.joints.arrays()[0]
     servo_options = options.servo_options()
-    weight = base.dynamics.inertia_and_bias(q0, np.zeros(base.robot.n_nu))[1]  # S^T g(q0): the robot at rest
-    drives = (options.drives or DriveProfile()).arrays(base.robot)  # the URDF's friction where no profile is given
+    at_rest = _at_rest(base, options, q0)
+    velocity_law = _velocity_law(base, options, at_rest, limits, command_dt, limit_options, distances, clearance,
+                                 backend)  # fmt: skip
+    weight, drives = at_rest[1], at_rest[2]
     inertia = None
     if options.drives is None:  # drives that know the arm's inertia, retuned at commands RETUNE_PERIOD_S apart
         servo = VelocityServo.from_dynamics(base.dynamics, q0, servo_options, efforts, dt_s)
@@ -423,12 +423,34 @@ def make_velocity_law(
     in ``options``, else derived at ``coords0``), with a rate margin for the drives' overshoot; the clearances of
     ``distances`` when given. Compiled as ``backend`` says (a twin of the same interface).
     """
+    at_rest = _at_rest(base, options, base.robot.configuration(coords0))
+    return _velocity_law(base, options, at_rest, limits, command_dt_s, limit_options, distances, clearance, backend)
+
+
+def _at_rest(
+    base: WholeBodyController, options: ActuationOptions, q0: FloatArray
+) -> tuple[FloatArray, FloatArray, DriveArrays]:
+    """H(q0), S^T g(q0) (the robot at rest at ``q0``) and the drives' arrays (the URDF's friction without a profile)."""
+    h0, weight = base.dynamics.inertia_and_bias(q0, np.zeros(base.robot.n_nu))
+    return h0, weight, (options.drives or DriveProfile()).arrays(base.robot)
+
+
+def _velocity_law(
+    base: WholeBodyController,
+    options: ActuationOptions,
+    at_rest: tuple[FloatArray, FloatArray, DriveArrays],
+    limits: RobotLimits,
+    command_dt_s: float,
+    limit_options: LimitOptions | None,
+    distances: DistanceModel | None,
+    clearance: ClearanceOptions | None,
+    backend: Backend,
+) -> LimitedVelocityLaw:
+    """:func:`make_velocity_law` on the robot at rest as :func:`_at_rest` gives it."""
     free = VelocityCoordinationLaw.from_controller(base, gains=options.velocity_gains, dt_s=command_dt_s)
-    q0 = base.robot.configuration(coords0)
     servo_options = options.servo_options()
     lag_s = DRIVE_LAG_PERIODS / servo_options.bandwidth_rad_s
-    h0, weight = base.dynamics.inertia_and_bias(q0, np.zeros(base.robot.n_nu))  # H(q0), S^T g(q0): the robot at rest
-    drives = (options.drives or DriveProfile()).arrays(base.robot)  # the URDF's friction where no profile is given
+    h0, weight, drives = at_rest
     accelerations = _command_accelerations(base.robot, h0, weight, drives, limits, options, lag_s)
     return cast(LimitedVelocityLaw, compiled_law(LimitedVelocityLaw(  # or its twin, of the same interface
         free, limits, profile=options.base_profile, options=_servo_margin(limit_options, servo_options),

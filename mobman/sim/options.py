@@ -7,6 +7,7 @@ The hint: which control rate the gains of a failed run need (:func:`add_rate_hin
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -88,22 +89,29 @@ class SimulationOptions:
         return self.n_steps // self.log_every + 2
 
 
-def check_finite(t: float, *arrays: FloatArray) -> None:
+def check_finite(
+    t: float, *arrays: FloatArray, labels: Sequence[Sequence[str]] | None = None, limits_remedy: bool = False
+) -> None:
     """Raise :class:`SimulationError` when a state entry at time ``t`` [s] is non-finite or beyond the bound.
 
-    The bound is :data:`DIVERGENCE_BOUND`.
+    The bound is :data:`DIVERGENCE_BOUND`. The error names the first such entry (by ``labels``, one sequence of names
+    per array; else its index) and its value, and the remedies: a lower speed or a higher control rate, and with
+    ``limits_remedy`` the robot's limits.
     """
-    for a in arrays:
+    for k, a in enumerate(arrays):
         if np.abs(a).max() <= DIVERGENCE_BOUND:  # one reduction; False for NaN as well
             continue
-        if not np.all(np.isfinite(a)):
-            raise SimulationError(f"the simulation diverged: non-finite state at t = {t:.4f} s", time_s=t)
-        if np.abs(a).max() > DIVERGENCE_BOUND:
-            raise SimulationError(
-                f"the simulation diverged: state entry {np.abs(a).max():.3g} beyond {DIVERGENCE_BOUND:g} "
-                f"at t = {t:.4f} s",
-                time_s=t,
-            )
+        bad = ~np.isfinite(a) | (np.abs(a) > DIVERGENCE_BOUND)
+        if not bad.any():
+            continue
+        i = int(np.argmax(bad))
+        entry = labels[k][i] if labels is not None else f"state entry {i}"
+        remedy = "run it under its limits ({limits}), lower {speed_m_s}" if limits_remedy else "lower {speed_m_s}"
+        raise SimulationError(
+            f"the simulation diverged at t = {t:.4f} s: {entry} was {float(a[i]):.3g} (beyond {DIVERGENCE_BOUND:g}, or "
+            f"not finite): the motion asked is beyond what the robot can follow; {remedy} or raise {{control_rate_hz}}",
+            time_s=t, options={"limits": "urdf", "speed_m_s": None, "control_rate_hz": None},
+        )  # fmt: skip
 
 
 def min_stable_rate_hz(kp: ArrayLike, kd: ArrayLike) -> float:

@@ -28,7 +28,7 @@ from mobman.core.dynamics import ReducedDynamics
 from mobman.errors import SimulationError
 from mobman.sim.integrators import integrate_state
 from mobman.sim.logs import RowRecorder
-from mobman.sim.options import DIVERGENCE_BOUND
+from mobman.sim.options import DIVERGENCE_BOUND, check_finite
 
 
 class Plant(Protocol):
@@ -133,19 +133,13 @@ def make_plant(dynamics: ReducedDynamics, backend: Backend) -> PythonPlant | Nat
     return PythonPlant(dynamics) if compiled is None else NativePlant(dynamics, compiled)
 
 
-def _diverged_entry(robot: Any, coords: FloatArray, nu: FloatArray) -> str:
-    """The state entry that left the bound first in (coords, nu), by name: "the rate of arm_2_joint was 3.2e+10"."""
+def _state_labels(robot: Any) -> tuple[list[str], list[str]]:
+    """The names of the entries of (coords, nu): "x [m]", ..., "arm_1_joint's position", "the rate of arm_1_joint"."""
     model = robot.model
-    names = ["x [m]", "y [m]", "heading [rad]"] + [""] * (robot.nv - 3)
+    names = ["x [m]", "y [m]", "heading [rad]"] + [f"coordinate {i}" for i in range(3, robot.nv)]
     for j in range(2, model.njoints):
         names[model.joints[j].idx_v] = f"{model.names[j]}'s position"
-    rates = [f"the rate of {name}" for name in robot.nu_joint_names]
-    for values, labels in ((coords, names), (nu, rates)):
-        bad = ~np.isfinite(values) | (np.abs(values) > DIVERGENCE_BOUND)
-        if bad.any():
-            i = int(np.argmax(bad))
-            return f"{labels[i] or f'coordinate {i}'} was {float(values[i]):.3g}"
-    return "a state entry left its bound"
+    return names, [f"the rate of {name}" for name in robot.nu_joint_names]
 
 
 def refused_step(plant: Plant, t: float, dt: float, recorder: RowRecorder, *, logged: bool) -> None:
@@ -158,14 +152,8 @@ def refused_step(plant: Plant, t: float, dt: float, recorder: RowRecorder, *, lo
     """
     failure = getattr(plant, "failure", None)
     if failure is None:
-        coords, nu = plant.state()
-        entry = _diverged_entry(plant.dynamics.robot, coords, nu)
-        raise SimulationError(
-            f"the simulation diverged at t = {t + dt:.4f} s: {entry} (beyond {DIVERGENCE_BOUND:g}, or not finite): "
-            "the motion asked is beyond what the robot can follow; run it under its limits ({limits}), lower "
-            "{speed_m_s} or raise {control_rate_hz}",
-            time_s=t + dt, options={"limits": "urdf", "speed_m_s": None, "control_rate_hz": None},
-        )  # fmt: skip
+        check_finite(t + dt, *plant.state(), labels=_state_labels(plant.dynamics.robot), limits_remedy=True)
+        failure = "its step failed"  # (the plant said it failed, the state is finite and bounded)
     elif logged:
         recorder.drop_last()
     raise SimulationError(f"at t = {t:.4f} s the {plant.backend} plant stopped the run: {failure}", time_s=t)
