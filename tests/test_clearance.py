@@ -7,13 +7,13 @@ import warnings
 import numpy as np
 import pytest
 
-from mobman.control.clearance import ClearanceOptions, barrier_rows, braking_distance_m, detour_radius_m, pr_detour
+from mobman.control.clearance import ClearanceOptions, barrier_rows, braking_distance_m
 from mobman.control.constrained import LimitedInput, limit_rows
 from mobman.control.rows.base import RowState
-from mobman.core.distances import Clearances, Footprint, PairClearance, floor_distance, obstacle_floor_shape
+from mobman.core.distances import Clearances, PairClearance
 from mobman.core.dynamics import ReducedDynamics
 from mobman.description.limits import no_limits
-from mobman.description.obstacles import BoxObstacle, CylinderObstacle, World, load_world
+from mobman.description.obstacles import BoxObstacle, World, load_world
 from mobman.errors import InputError, PathBlockedWarning
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.metrics import clearance_check
@@ -138,43 +138,6 @@ def test_without_the_detour_the_barrier_stops_the_platform_at_the_margin():
     assert check.arm_m > 0.0 and check.self_m > 0.0
     assert len(blocked) == 1 and _ee_rms_after_2_s_m(res) > 0.05
     assert not res["detour_m"].any()
-
-
-def test_the_detour_radius_is_the_footprints_reach_from_pr_plus_the_margin():
-    disk = Footprint.circle((0.1, 0.0), 0.25)
-    assert detour_radius_m(disk, np.array([0.6, -0.1]), 0.05) == pytest.approx(np.hypot(0.5, 0.1) + 0.3)
-    box = Footprint.rectangle((-0.5, 0.5), (-0.3, 0.3))
-    assert detour_radius_m(box, np.array([1.0, 0.0]), 0.0) == pytest.approx(np.hypot(1.5, 0.3))
-
-
-@pytest.mark.parametrize(
-    "obstacle, target",
-    [
-        (CylinderObstacle((0.0, 0.0), 0.2, 0.5), (0.3, 0.4)),  # a cylinder: rho = |target - axis|
-        (BoxObstacle((1.0, 0.0), (0.4, 0.6), 0.5, 0.3), (1.0, 0.5)),  # a box face: flat
-        (BoxObstacle((1.0, 0.0), (0.4, 0.6), 0.5, 0.3), (1.5, 0.6)),  # a box corner
-        (BoxObstacle((1.0, 0.0), (0.4, 0.6), 0.5, 0.3), (1.05, 0.1)),  # inside the box
-    ],
-)
-def test_the_detour_is_the_push_out_of_the_grown_shape_and_its_rate_the_derivative(obstacle, target):
-    """(C3): the moved target lies on the grown shape's boundary (distance R from the obstacle), along the line from
-    the nearest point; delta' matches central differences of delta along a moving target (step 1e-6 s: truncation
-    ~ 1e-12 times the third derivative, rounding ~ 1e-16 / 1e-6 = 1e-10)."""
-    radius = 0.7
-    point, rate = np.array(target), np.array([0.3, -0.2])
-    delta, delta_rate = pr_detour(point, rate, (obstacle,), radius)
-    verts, r = obstacle_floor_shape(obstacle)
-    moved = point + delta
-    assert floor_distance(moved[None, :], 0.0, verts, r)[0] == pytest.approx(radius, abs=1e-12)
-    h = 1e-6
-    ahead, behind = (pr_detour(point + s * h * rate, rate, (obstacle,), radius)[0] for s in (1.0, -1.0))
-    assert delta_rate == pytest.approx((ahead - behind) / (2 * h), abs=1e-8)
-
-
-def test_no_detour_beyond_the_radius():
-    cylinder = CylinderObstacle((0.0, 0.0), 0.2, 1.0)
-    delta, rate = pr_detour(np.array([2.0, 0.0]), np.array([1.0, 0.0]), (cylinder,), 1.5)
-    assert not delta.any() and not rate.any()
 
 
 def test_a_world_without_obstacles_gives_the_limits_only_run():

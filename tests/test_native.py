@@ -410,11 +410,12 @@ def test_reduced_inertia_matches_python(tiago, rng):
         np.testing.assert_allclose(native.reduced_inertia(q), expected, rtol=0, atol=1e-12 * np.abs(expected).max())
 
 
-def test_the_detoured_law_matches_python(tiago, rng):
-    """The limited law on Pr's moved target (C3 of mobman.control.clearance) in one compiled call against the Python
+@pytest.mark.parametrize("pieces", [False, True])
+def test_the_detoured_law_matches_python(tiago, rng, pieces):
+    """The limited law on Pr's moved target (C3, C4 of mobman.control.detour) in one compiled call against the Python
     detour, at random states with a cylinder and a turned box near Pr's target (outside it, inside the box, beyond
-    R): the same |delta| and, through the same QP, the same torques and inputs to 1e-9 relative (the decoupling
-    solve's, as above)."""
+    R), and with ``pieces`` also a wall of 20 boxes and 30 posts (several bodies, the broad phase): the same |delta|
+    and, through the same QP, the same torques and inputs to 1e-9 relative (the decoupling solve's, as above)."""
     from mobman.control.constrained import LimitedWholeBodyController
     from mobman.core.distances.model import DistanceModel
     from mobman.core.distances.options import DistanceOptions
@@ -434,11 +435,17 @@ def test_the_detoured_law_matches_python(tiago, rng):
             CylinderObstacle(tuple(target_xy + rng.uniform(-0.5, 0.5, 2)), 0.1, 0.4),
             BoxObstacle(tuple(target_xy + rng.uniform(-0.2, 0.2, 2)), (0.5, 0.3), 0.3, yaw_rad=rng.uniform(-3, 3)),
         )
+        if pieces:  # a wall of 20 boxes edge to edge and 30 small cylinders: several bodies, the broad phase on
+            x0, y0 = target_xy + rng.uniform(-0.6, 0.6, 2)
+            wall = tuple(BoxObstacle((x0 + 0.05 * j, y0), (0.05, 0.1), 0.5) for j in range(20))
+            posts = tuple(CylinderObstacle(tuple(target_xy + rng.uniform(-0.8, 0.8, 2)), 0.04, 0.4) for _ in range(30))
+            world = world + wall + posts
         distances = DistanceModel(tiago, world, DistanceOptions(self_collision=False))
         base = WholeBodyController(dyn, (0.4, 0.05), ee_dims=3)
         laws["python"] = LimitedWholeBodyController(base, no_limits(tiago), dt_s=1e-3, distances=distances)
         laws["native"] = NativeLimitedLaw(laws["python"], NativeModel(tiago, dyn.S))
-        assert laws["native"]._detour is not None and laws["python"].detour_radius_m > 0.0
+        assert laws["native"]._detour is not None and laws["python"].detour.radius_m > 0.0
+        assert (laws["python"].detour.grid is not None) == pieces
         target = PathSample(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3))
         a, b = (laws[k].compute(q, nu, target, coords) for k in ("python", "native"))
         assert b.relaxation.detour_m == pytest.approx(a.relaxation.detour_m, rel=1e-12, abs=1e-15)

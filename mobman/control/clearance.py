@@ -30,46 +30,22 @@ its part's distance also has a row (C1) of its own, with the obstacle margin and
 (:class:`mobman.core.distances.DistanceModel`'s vertex pairs): the vertex that becomes the nearest is already held
 (the same hand then stays at the 0.05 m margin to 11 um).
 
-**The detour of Pr's target.** The rows are a safety filter, not a planner. The footprint's row can only brake
-the platform: for a round footprint centred on the wheel axle (TIAGo's) the heading does not enter d' at all,
-so at second order the row slows the platform but never turns it. Where Pr's task pulls the platform straight
-at an obstacle, the platform stops at the margin, the end effector moves on, and the arm runs out of reach
-(TIAGo's circle: about 1 s after the stop). So the platform is sent around the obstacles before its rows bind:
-Pr's target, the end effector's (x, y), is pushed out of every obstacle grown by
-
-    R = max_v |r_Pr - v| + r_fp + d_m                                                                  (C2)
-
-(v: the footprint polygon's vertices and r_fp its radius, r_Pr: Pr, all in the platform frame P), the farthest
-any point of the footprint is from Pr, plus the margin. A target at distance D < R from an obstacle's floor
-shape (nearest point p_n, unit vector e from p_n to the target) moves to
-
-    delta = (R - D) e,     delta' = -(e . y') e + (R - D) (I - e e^T) y' / rho                     (C3)
-
-(rho: the distance from the target to the centre of curvature of the shape at p_n, the cylinder's axis or a box
-corner; infinite on a box face). Pr's commanded acceleration then gains Kp_r delta + Kd_r delta' (its PD of eq. 23
-on the moved target; delta'' is left out, as Pr's target's acceleration is in ``arm_leads``), and u* gains the
-decoupling inverse of that: u* + Phi^#W [0; Kp_r delta + Kd_r delta'], the law of eq. (22) on the moved target.
-Were Pr on its target, the footprint would keep the margin by (C2) and the triangle inequality, whichever way the
-platform turned. Pr lags its target, so the footprint's rows stay the guarantee; the end effector keeps its path,
-and the arm absorbs up to R - D between the end effector and Pr. Obstacles' pushes add.
+**The detour of Pr's target** (C2, C3) is in :mod:`mobman.control.detour`.
 """
 
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from mobman import se2
 from mobman._types import FloatArray
 from mobman._validation import finite_float
 from mobman.core.distances.model import DistanceModel
 from mobman.core.distances.results import Clearances
-from mobman.core.distances.shapes import Footprint, ObstacleLike
 from mobman.errors import InputError
 
 
@@ -204,66 +180,3 @@ def braking_distance_m(approach_m_s: float, barrier_rate: float) -> float:
     """The headroom h [m] below which (C1) brakes a pair approaching at ``approach_m_s`` [m/s]: 2 w / k."""
     w = abs(finite_float("approach_m_s", approach_m_s))
     return 2.0 * w / finite_float("barrier_rate", barrier_rate, positive=True)
-
-
-def detour_radius_m(footprint: Footprint, reference_point_m: FloatArray, margin_m: float) -> float:
-    """R of (C2) [m]: the distance from Pr to the farthest point of ``footprint``, plus ``margin_m``.
-
-    Pr: ``reference_point_m``, (x, y) in P [m].
-    """
-    v = np.asarray(footprint.vertices_m, dtype=float)
-    lever = float(np.linalg.norm(v - np.asarray(reference_point_m, dtype=float)[:2], axis=1).max())
-    return lever + footprint.radius_m + margin_m
-
-
-def _nearest_on_floor_shape(obstacle: ObstacleLike, x_m: float, y_m: float) -> tuple[float, float, float, float]:
-    """(D [m], ex, ey, rho [m]) of the obstacle's floor shape seen from the point (``x_m``, ``y_m``), in plain floats.
-
-    D: the signed distance from the point to the shape; e = (ex, ey): the unit vector from the shape to the point; rho:
-    the radius of curvature of the shape's level set through the point [m], inf where it is flat. Plain floats: it runs
-    every control period.
-    """
-    cx, cy = obstacle.center_m
-    rx, ry = x_m - cx, y_m - cy
-    if hasattr(obstacle, "radius_m"):
-        rho = math.hypot(rx, ry)
-        if rho == 0.0:
-            return -float(obstacle.radius_m), 1.0, 0.0, 0.0
-        return rho - float(obstacle.radius_m), rx / rho, ry / rho, rho
-    cos, sin = math.cos(obstacle.yaw_rad), math.sin(obstacle.yaw_rad)
-    lx, ly = se2.unrotate_xy(cos, sin, rx, ry)  # in the box's axes
-    hx, hy = 0.5 * obstacle.size_m[0], 0.5 * obstacle.size_m[1]
-    ox, oy = max(abs(lx) - hx, 0.0), max(abs(ly) - hy, 0.0)
-    if ox > 0.0 or oy > 0.0:
-        gx, gy = math.copysign(ox, lx), math.copysign(oy, ly)
-        dist = math.hypot(gx, gy)
-        ex, ey = gx / dist, gy / dist
-        rho = dist if ox > 0.0 and oy > 0.0 else math.inf  # a corner, or a face
-    elif hx - abs(lx) <= hy - abs(ly):  # inside: out through the nearest face
-        dist, ex, ey, rho = -(hx - abs(lx)), math.copysign(1.0, lx), 0.0, math.inf
-    else:
-        dist, ex, ey, rho = -(hy - abs(ly)), 0.0, math.copysign(1.0, ly), math.inf
-    wx, wy = se2.rotate_xy(cos, sin, ex, ey)  # back in W
-    return dist, wx, wy, rho
-
-
-def pr_detour(
-    target_m: FloatArray, target_rate_m_s: FloatArray, obstacles: tuple[ObstacleLike, ...], radius_m: float
-) -> tuple[FloatArray, FloatArray]:
-    """(delta [m], delta' [m/s]) of (C3) for Pr's target at ``target_m`` (x, y) moving at ``target_rate_m_s``.
-
-    Summed over the ``obstacles`` closer than ``radius_m`` (R of C2); zeros when none is.
-    """
-    x, y = float(target_m[0]), float(target_m[1])
-    vx, vy = float(target_rate_m_s[0]), float(target_rate_m_s[1])
-    dx = dy = rx = ry = 0.0
-    for obstacle in obstacles:
-        d, ex, ey, rho = _nearest_on_floor_shape(obstacle, x, y)
-        if d >= radius_m:
-            continue
-        push, along = radius_m - d, ex * vx + ey * vy
-        dx, dy = dx + push * ex, dy + push * ey
-        rx, ry = rx - along * ex, ry - along * ey
-        if 0.0 < rho < math.inf:
-            rx, ry = rx + push * (vx - along * ex) / rho, ry + push * (vy - along * ey) / rho
-    return np.array((dx, dy)), np.array((rx, ry))

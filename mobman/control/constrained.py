@@ -49,7 +49,8 @@ from numpy.typing import NDArray
 
 from mobman._types import FloatArray
 from mobman._validation import finite_float
-from mobman.control.clearance import ClearanceOptions, detour_radius_m, pr_detour
+from mobman.control.clearance import ClearanceOptions
+from mobman.control.detour import Detour, detour_of, pr_detour
 from mobman.control.gains import commanded_acceleration, compact_gain
 from mobman.control.linearizing import ControlOutput
 from mobman.control.rows.base import Bounds, Level, RowProvider, RowState, stacked, within
@@ -390,13 +391,9 @@ class LimitedWholeBodyController:
         rows.extend(extra_rows)
         self.limited = LimitedInput(rows, n_nu=base.robot.n_nu, ee_dims=base.dims, options=self.options)
         self.rows = self.limited.rows
-        self.detour_radius_m = 0.0
         self._zero2 = np.zeros(2)
         self._kp_r, self._kd_r = compact_gain(base.kp_r), compact_gain(base.kd_r)  # as the base law multiplies them
-        self.obstacles = () if distances is None else distances.obstacles
-        if distances is not None and self.clearance.detour and distances.obstacles:
-            pr = np.asarray(base.outputs.outputs[-1].offset_m[:2])
-            self.detour_radius_m = detour_radius_m(distances.footprint, pr, self.clearance.margin_m)
+        self.detour: Detour | None = detour_of(distances, base.outputs, self.clearance)
 
     def reset(self) -> None:
         """Start a run (the law holds no state between periods)."""
@@ -420,9 +417,9 @@ class LimitedWholeBodyController:
         """(u*, tau*, H at q, |delta|) of the law on Pr's moved target (C3): unchanged while no obstacle is within R."""
         inertia = _once(functools.partial(self._dynamics.reduced_inertia, q))
         state = out.outputs
-        if not self.detour_radius_m:
+        if self.detour is None:
             return out.u, out.tau, inertia, 0.0
-        delta, delta_rate = pr_detour(state.y[:2], state.y_dot[:2], self.obstacles, self.detour_radius_m)
+        delta, delta_rate = pr_detour(state.y[:2], state.y_dot[:2], self.detour)
         size = math.hypot(delta[0], delta[1])
         if size == 0.0:
             return out.u, out.tau, inertia, 0.0

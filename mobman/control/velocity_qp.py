@@ -33,8 +33,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from mobman._types import FloatArray
-from mobman.control.clearance import ClearanceOptions, detour_radius_m, pr_detour
+from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedInput, LimitOptions, Relaxation
+from mobman.control.detour import Detour, detour_of, pr_detour
 from mobman.control.rows.base import RowProvider, RowState
 from mobman.control.rows.command_accelerations import CommandAccelerationRows
 from mobman.control.rows.command_clearances import CommandClearanceRows
@@ -126,11 +127,7 @@ class LimitedVelocityLaw:
         if distances is not None:
             rows.append(CommandClearanceRows(distances, law.dynamics.S, self.clearance, clearance_lag_s, accelerations))
         rows.extend(extra_rows)
-        self.obstacles = () if distances is None else distances.obstacles
-        self.detour_radius_m = 0.0
-        if distances is not None and self.clearance.detour and distances.obstacles:
-            pr = np.asarray(law.outputs.outputs[-1].offset_m[:2])
-            self.detour_radius_m = detour_radius_m(distances.footprint, pr, self.clearance.margin_m)
+        self.detour: Detour | None = detour_of(distances, law.outputs, self.clearance)
         self.rows = tuple(rows)
         self.qp = LimitedInput(self.rows, n_nu=robot.n_nu, ee_dims=law.dims, options=o)
         self._zeros = np.zeros(robot.n_nu)
@@ -179,10 +176,10 @@ class LimitedVelocityLaw:
 
     def _detour(self, free: VelocityCommand) -> tuple[FloatArray, float]:
         """(nu* on Pr's moved target, |delta| [m]): unchanged while no obstacle is within the detour radius."""
-        if not self.detour_radius_m:
+        if self.detour is None:
             return free.nu_cmd, 0.0
         out = free.outputs
-        delta, delta_rate = pr_detour(out.y[:2], out.y_dot[:2], self.obstacles, self.detour_radius_m)
+        delta, delta_rate = pr_detour(out.y[:2], out.y_dot[:2], self.detour)
         size = math.hypot(delta[0], delta[1])
         if size == 0.0:
             return free.nu_cmd, 0.0

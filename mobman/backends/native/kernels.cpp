@@ -74,6 +74,7 @@ bool within(const double* x, int n, double bound) {
 
 using InArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using IntArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
+using LongArray = py::array_t<int64_t, py::array::c_style | py::array::forcecast>;
 using OutArray = py::array_t<double>;
 
 std::string shape_of(const py::array& a) {
@@ -283,22 +284,46 @@ py::tuple whole_body(Robot& r, const InArray& q, const InArray& nu, const InArra
                         moved);
 }
 
+// entries of ``a``, each in [0, n)
+std::vector<int> index_list(const IntArray& a, int n, const char* name) {
+  std::vector<int> out(a.data(), a.data() + a.size());
+  for (int i : out)
+    if (i < 0 || i >= n) throw std::invalid_argument(std::string(name) + " entry out of range");
+  return out;
+}
+
 // A Detour: one row (disc, cx, cy, radius, hx, hy, yaw) per obstacle's floor shape (disc 1: a disc of that
-// radius; 0: a rectangle of half sizes hx, hy turned by yaw) and R of (C2) [m].
-Detour make_detour(const InArray& shapes, double radius) {
+// radius; 0: a rectangle of half sizes hx, hy turned by yaw), R of (C2) [m], each obstacle's body (0, 1, ...) and
+// the broad phase's arrays (mobman.core.distances.broad_phase.FloorGrid; cell 0: none).
+Detour make_detour(const InArray& shapes, double radius, const IntArray& groups, double cell, const LongArray& keys,
+                   const LongArray& starts, const LongArray& members, const LongArray& always) {
   if (shapes.ndim() != 2 || shapes.shape(1) != 7)
     throw std::invalid_argument("the detour's shapes must be (k, 7), got " + shape_of(shapes));
   if (!(radius >= 0.0 && std::isfinite(radius))) throw std::invalid_argument("the detour's radius must be >= 0");
-  std::vector<FloorObstacle> obstacles;
+  Detour detour;
   for (py::ssize_t k = 0; k < shapes.shape(0); ++k) {
     FloorObstacle o;
     o.disc = shapes.at(k, 0) != 0.0;
     o.cx = shapes.at(k, 1), o.cy = shapes.at(k, 2), o.radius = shapes.at(k, 3);
     o.hx = shapes.at(k, 4), o.hy = shapes.at(k, 5);
     o.cos_yaw = std::cos(shapes.at(k, 6)), o.sin_yaw = std::sin(shapes.at(k, 6));
-    obstacles.push_back(o);
+    detour.obstacles.push_back(o);
   }
-  return Detour{std::move(obstacles), radius};
+  detour.radius = radius;
+  detour.groups = index_list(groups, static_cast<int>(shapes.shape(0)), "groups");
+  if (detour.groups.size() != detour.obstacles.size())
+    throw std::invalid_argument("the detour needs one group per obstacle");
+  for (int g : detour.groups) detour.group_count = std::max(detour.group_count, g + 1);
+  detour.nearest.assign(4 * detour.group_count, std::numeric_limits<double>::infinity());
+  if (cell > 0.0) {
+    detour.grid.active = true, detour.grid.cell = cell;
+    auto copy = [](const LongArray& a) { return std::vector<int64_t>(a.data(), a.data() + a.size()); };
+    detour.grid.keys = copy(keys), detour.grid.starts = copy(starts), detour.grid.members = copy(members);
+    detour.grid.always = copy(always);
+    if (detour.grid.starts.size() != detour.grid.keys.size() + 1)
+      throw std::invalid_argument("the detour's grid needs one start per key, and one more");
+  }
+  return detour;
 }
 
 // H = S^T M(q) S, (n_nu, n_nu)
@@ -310,13 +335,6 @@ OutArray reduced_inertia(Robot& r, const InArray& q) {
 }
 
 // LimitedQp from LimitedInput's constants (the rows' indices, bounds and rates; see mobman/control/constrained.py)
-std::vector<int> index_list(const IntArray& a, int n, const char* name) {
-  std::vector<int> out(a.data(), a.data() + a.size());
-  for (int i : out)
-    if (i < 0 || i >= n) throw std::invalid_argument(std::string(name) + " entry out of range");
-  return out;
-}
-
 VectorXd vector_of(const InArray& a, py::ssize_t n, const char* name) {
   return Eigen::Map<const VectorXd>(entries(a, n, name), n);
 }
@@ -574,7 +592,8 @@ PYBIND11_MODULE(_kernels, m) {
 
   using py::arg;
   py::class_<Detour>(m, "Detour", py::module_local(), "The obstacles Pr's target is moved round, and R [m]")
-      .def(py::init(&make_detour), arg("shapes"), arg("radius"));
+      .def(py::init(&make_detour), arg("shapes"), arg("radius"), arg("groups"), arg("cell"), arg("keys"),
+           arg("starts"), arg("members"), arg("always"));
   py::class_<LimitedQp>(m, "LimitedQp", py::module_local(), "LimitedInput.apply around its QP solve")
       .def(py::init(&make_limited_qp), arg("n"), arg("nv"), arg("dims"), arg("effort_rows"), arg("effort"),
            arg("rate_rows"), arg("rate"), arg("horizon"), arg("upper_rows"), arg("upper"), arg("upper_coords"),

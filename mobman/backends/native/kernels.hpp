@@ -20,6 +20,8 @@
 #include <utility>
 #include <vector>
 
+#include "floor_grid.hpp"
+
 namespace mobman_kernels {
 
 using Eigen::MatrixXd;
@@ -68,10 +70,16 @@ struct FloorObstacle {
   double cx = 0.0, cy = 0.0, radius = 0.0, hx = 0.0, hy = 0.0, cos_yaw = 1.0, sin_yaw = 0.0;
 };
 
-// The obstacles of Pr's detour and R of (C2) [m].
+// The obstacles of Pr's detour, R of (C2) [m], each obstacle's body (mobman.control.detour.obstacle_groups) and
+// their broad phase; the scratch is the candidates and each body's nearest piece of one call.
 struct Detour {
   std::vector<FloorObstacle> obstacles;
   double radius = 0.0;
+  std::vector<int> groups;
+  int group_count = 0;
+  mobman_grid::FloorGrid grid;
+  mutable std::vector<int> candidates, touched;
+  mutable std::vector<double> nearest;  // per body: D, ex, ey, rho (D = inf: none this call)
 };
 
 struct VelocityQp;

@@ -79,20 +79,45 @@ void nearest_on_floor(const FloorObstacle& o, double x, double y, double& dist, 
   ex = c * lex - s * ley, ey = s * lex + c * ley;  // back in W
 }
 
-// pr_detour of mobman/control/clearance.py (C3): delta and its rate for Pr's target at (x, y) moving at (vx, vy),
-// summed over the obstacles closer than R.
+// pr_detour of mobman/control/detour.py (C3, C4): delta and its rate for Pr's target at (x, y) moving at (vx, vy),
+// one push per body (its nearest piece within R), their sum no longer than the nearest body's push.
 void pr_detour(const Detour& detour, double x, double y, double vx, double vy, double* delta, double* rate) {
-  double dx = 0.0, dy = 0.0, rx = 0.0, ry = 0.0;
-  const double radius = detour.radius;
-  for (const FloorObstacle& o : detour.obstacles) {
+  const double radius = detour.radius, inf = std::numeric_limits<double>::infinity();
+  std::vector<int>& candidates = detour.candidates;
+  if (detour.grid.active) {
+    detour.grid.near(x - radius, y - radius, x + radius, y + radius, candidates);
+  } else if (candidates.size() != detour.obstacles.size()) {
+    candidates.resize(detour.obstacles.size());
+    for (size_t k = 0; k < candidates.size(); ++k) candidates[k] = static_cast<int>(k);
+  }
+  std::vector<double>& nearest = detour.nearest;
+  std::vector<int>& touched = detour.touched;  // the bodies within R, in the order their first piece came
+  touched.clear();
+  for (int k : candidates) {
     double d, ex, ey, rho = 0.0;
-    nearest_on_floor(o, x, y, d, ex, ey, rho);
+    nearest_on_floor(detour.obstacles[k], x, y, d, ex, ey, rho);
     if (d >= radius) continue;
+    double* best = nearest.data() + 4 * detour.groups[k];
+    if (best[0] == inf) touched.push_back(detour.groups[k]);
+    if (d < best[0]) best[0] = d, best[1] = ex, best[2] = ey, best[3] = rho;
+  }
+  double dx = 0.0, dy = 0.0, rx = 0.0, ry = 0.0, closest = inf, cex = 1.0, cey = 0.0;
+  for (int g : touched) {  // (C3) per body
+    double* best = nearest.data() + 4 * g;
+    const double d = best[0], ex = best[1], ey = best[2], rho = best[3];
+    best[0] = inf;
     const double push = radius - d, along = ex * vx + ey * vy;
     dx += push * ex, dy += push * ey;
     rx -= along * ex, ry -= along * ey;
-    if (0.0 < rho && rho < std::numeric_limits<double>::infinity())
-      rx += push * (vx - along * ex) / rho, ry += push * (vy - along * ey) / rho;
+    if (0.0 < rho && rho < inf) rx += push * (vx - along * ex) / rho, ry += push * (vy - along * ey) / rho;
+    if (d < closest) closest = d, cex = ex, cey = ey;
+  }
+  const double bound = radius - closest, size = std::hypot(dx, dy);
+  if (touched.size() > 1 && size > bound) {  // (C4): no farther than the nearest body's own push
+    const double ux = dx / size, uy = dy / size;
+    const double bound_rate = -(cex * vx + cey * vy), across = ux * rx + uy * ry, scale = bound / size;
+    rx = bound_rate * ux + scale * (rx - across * ux), ry = bound_rate * uy + scale * (ry - across * uy);
+    dx = bound * ux, dy = bound * uy;
   }
   delta[0] = dx, delta[1] = dy, rate[0] = rx, rate[1] = ry;
 }

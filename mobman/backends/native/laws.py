@@ -251,8 +251,7 @@ class NativeLimitedLaw(_Twin):
         self.model = model
         self.distances, self.clearance = reference.distances, reference.clearance
         self.qp = CompiledQp(reference.limited, model)
-        radius = reference.detour_radius_m
-        self._detour = model.detour(reference.obstacles, radius) if radius else None
+        self._detour = None if reference.detour is None else model.detour(reference.detour)
         has_clearances = len(reference.rows) > len(_COMPILED_ROWS)
         self._rows = rows_source(self.distances) if has_clearances and self.distances is not None else None
         self._s = base.dynamics.S

@@ -64,7 +64,7 @@ from mobman.errors import BuildError
 SOURCE = Path(__file__).with_name("kernels.cpp")
 #: The kernels' other translation units and the header they share (kernels.hpp says which does what).
 PARTS = (Path(__file__).with_name("kernels_plant.cpp"), Path(__file__).with_name("kernels_law.cpp"))
-HEADERS = (Path(__file__).with_name("kernels.hpp"),)
+HEADERS = (Path(__file__).with_name("kernels.hpp"), Path(__file__).with_name("floor_grid.hpp"))
 MODULE = "_kernels"  # PYBIND11_MODULE(_kernels, m) in kernels.cpp: the name importlib initializes
 PREFIX = "mobman_native-"  # cached builds are PREFIX + key + EXT_SUFFIX
 EXT_SUFFIX: str = sysconfig.get_config_var("EXT_SUFFIX") or ".so"  # this Python's ABI tag, e.g. .cpython-311-...so
@@ -151,6 +151,7 @@ DISTANCES = Extension(
     ("coal",),
     "build-distances.lock",
     "about 15 s",
+    headers=(Path(__file__).with_name("floor_grid.hpp"),),
 )
 EXTENSIONS = (KERNELS, DISTANCES)
 

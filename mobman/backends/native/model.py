@@ -37,16 +37,18 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from types import ModuleType
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import pinocchio as pin
 
 from mobman._types import FloatArray
 from mobman.backends.native import library
-from mobman.core.distances.shapes import ObstacleLike
 from mobman.core.model import MobileManipulator
 from mobman.errors import BuildError, InputError, MobmanError, ModelError, SingularityError
+
+if TYPE_CHECKING:
+    from mobman.control.detour import Detour
 
 Backend = Literal["auto", "native", "python"]
 BACKENDS: tuple[str, ...] = ("auto", "native", "python")
@@ -270,21 +272,22 @@ class NativeModel:
         """
         return self.whole_body_detoured(q, nu, coords, position, velocity, acceleration, None)[0]
 
-    def detour(self, obstacles: Sequence[ObstacleLike], radius_m: float) -> Any:
-        """The kernels' form of Pr's detour round ``obstacles``, for :meth:`whole_body_detoured`.
-
-        R = ``radius_m`` [m]; the detour is C2-C3 of :mod:`mobman.control.clearance`.
-        """
-        shapes = np.zeros((len(obstacles), 7))
-        for row, obstacle in zip(shapes, obstacles):
+    def detour(self, detour: Detour) -> Any:
+        """The kernels' form of Pr's ``detour`` (:class:`mobman.control.detour.Detour`): shapes, R, bodies, grid."""
+        shapes = np.zeros((len(detour.obstacles), 7))
+        for row, obstacle in zip(shapes, detour.obstacles):
             row[1:3] = obstacle.center_m
             if hasattr(obstacle, "radius_m"):  # a disc
                 row[0], row[3] = 1.0, obstacle.radius_m
             else:  # a rectangle: half sizes and yaw
                 row[4:6] = 0.5 * np.asarray(obstacle.size_m, dtype=float)
                 row[6] = obstacle.yaw_rad
+        grid = detour.grid
+        cell, arrays = 0.0, (np.zeros(0, dtype=np.int64),) * 4
+        if grid is not None:
+            cell, arrays = grid.cell_m, (grid.keys, grid.starts, grid.members, grid.always)
         try:
-            return self._kernels.Detour(shapes, float(radius_m))
+            return self._kernels.Detour(shapes, float(detour.radius_m), detour.groups.astype(np.int32), cell, *arrays)
         except ValueError as exc:
             raise InputError(f"the detour cannot be set: {exc}") from None
 

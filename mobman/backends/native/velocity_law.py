@@ -201,8 +201,7 @@ class NativeLimitedVelocityLaw(_Twin):
         self._twist, self._accelerations = reference.twist, reference.accelerations
         clearances = [r for r in reference.rows if isinstance(r, CommandClearanceRows)]
         self._clearances = clearances[0] if clearances else None
-        radius = reference.detour_radius_m
-        self._detour = model.detour(reference.obstacles, radius) if radius else None
+        self._detour = None if reference.detour is None else model.detour(reference.detour)
         self._no_rows: FloatArray = np.zeros((0, free.robot.n_nu))
         self._no_lower: FloatArray = np.zeros(0)
         self._rest, self._still = np.zeros(2), np.zeros(free.robot.n_nu)
