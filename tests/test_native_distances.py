@@ -92,6 +92,23 @@ def test_the_compiled_pairs_are_the_python_pairs(request, rng, name, footprint, 
     assert {"footprint", "obstacle", "self"} | ({"vertex"} if band and polytopes else set()) <= kinds
 
 
+def test_a_dense_world_gives_the_python_pairs_through_the_broad_phase(tiago, rng):
+    """40 obstacles within reach and 400 far away (the broad phase on in both): the same pairs as the Python model."""
+    world = _world(tiago, rng, tiago.configuration(tiago.neutral_coordinates()))
+    world += [CylinderObstacle(tuple(rng.uniform(-1.5, 1.5, 2)), 0.05, 0.6) for _ in range(36)]
+    world += [CylinderObstacle(tuple(rng.uniform(6, 30, 2) * rng.choice([-1, 1], 2)), 0.2, 1.0) for _ in range(400)]
+    options = DistanceOptions(influence_m=0.5)
+    python, native = DistanceModel(tiago, world, options), NativeDistanceModel(tiago, world, options)
+    assert python._grid is not None
+    found = 0
+    for _ in range(8):
+        q, v = _state(tiago, rng)
+        expected = python.evaluate(q, v)
+        _assert_same(native.evaluate(q, v), expected)
+        found += len(expected.kinds)
+    assert found > 20
+
+
 @pytest.mark.parametrize("name", ["paper_robot", "tiago"])
 def test_the_compiled_rows_are_the_python_rows(request, rng, name):
     """The clearance rows (C1) the module forms in the call that finds the pairs against barrier_rows of the Python

@@ -46,6 +46,8 @@
 #include <string>
 #include <vector>
 
+#include "floor_grid.hpp"
+
 #include <coal/collision_data.h>
 #include <coal/distance.h>
 #include <coal/shape/convex.h>
@@ -60,6 +62,7 @@ using Eigen::Vector3d;
 using InArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using ColumnArray = py::array_t<double, py::array::f_style | py::array::forcecast>;
 using IntArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
+using LongArray = py::array_t<int64_t, py::array::c_style | py::array::forcecast>;
 using OutArray = py::array_t<double>;
 
 enum PairKind { FOOTPRINT = 0, OBSTACLE = 1, SELF = 2, VERTEX = 3 };
@@ -291,6 +294,23 @@ class Distances {
     obstacles_.push_back(std::move(o));
   }
 
+  // the obstacles' broad phase (mobman.core.distances.broad_phase.FloorGrid's arrays) and the reaches of
+  // DistanceModel._near: the footprint's about the platform's origin, and the near parts' largest [m]
+  void set_grid(double cell, const LongArray& keys, const LongArray& starts, const LongArray& members,
+                const LongArray& always, double footprint_reach, double arm_reach) {
+    auto copy = [](const LongArray& a) { return std::vector<int64_t>(a.data(), a.data() + a.size()); };
+    if (!(cell > 0.0)) throw std::invalid_argument("the grid's cell must be > 0");
+    grid_.active = true, grid_.cell = cell;
+    grid_.keys = copy(keys), grid_.starts = copy(starts), grid_.members = copy(members), grid_.always = copy(always);
+    if (grid_.starts.size() != grid_.keys.size() + 1)
+      throw std::invalid_argument("the grid needs one start per key, and one more");
+    for (int64_t k : grid_.members)
+      if (k < 0 || k >= static_cast<int64_t>(obstacles_.size())) throw std::invalid_argument("grid member out of range");
+    for (int64_t k : grid_.always)
+      if (k < 0 || k >= static_cast<int64_t>(obstacles_.size())) throw std::invalid_argument("grid member out of range");
+    footprint_reach_ = footprint_reach, arm_reach_ = arm_reach;
+  }
+
   // near (M,): the parts measured against the obstacles, near_reach (M,): their reach [m]; self (S, 2) the self
   // pairs, self_reach2 (S,): the squared reach of their bounding spheres' centres [m^2]
   void set_pairs(const IntArray& near, const InArray& near_reach, const IntArray& self, const InArray& self_reach2) {
@@ -393,11 +413,37 @@ class Distances {
       placed_[i] = 0;
     }
     found_.clear();
+    near_obstacles();
     int skipped = 0;
     footprint_pairs();
     skipped += obstacle_pairs();
     skipped += self_pairs();
     return skipped;
+  }
+
+  // DistanceModel._near: the obstacles the footprint or a near part may be near, into candidates_
+  void near_obstacles() {
+    if (!grid_.active) {
+      if (candidates_.size() != obstacles_.size()) {
+        candidates_.resize(obstacles_.size());
+        for (size_t k = 0; k < candidates_.size(); ++k) candidates_[k] = static_cast<int>(k);
+      }
+      return;
+    }
+    const Vector3d& origin = joints_[1].t;
+    const double r = footprint_reach_;
+    double lo_x = origin.x() - r, lo_y = origin.y() - r, hi_x = origin.x() + r, hi_y = origin.y() + r;
+    if (!near_.empty()) {
+      double cx0 = centres_[near_[0]].x(), cy0 = centres_[near_[0]].y(), cx1 = cx0, cy1 = cy0;
+      for (int i : near_) {
+        const Vector3d& c = centres_[i];
+        cx0 = std::min(cx0, c.x()), cy0 = std::min(cy0, c.y()), cx1 = std::max(cx1, c.x()), cy1 = std::max(cy1, c.y());
+      }
+      const double a = arm_reach_;
+      lo_x = std::min(lo_x, cx0 - a), lo_y = std::min(lo_y, cy0 - a);
+      hi_x = std::max(hi_x, cx1 + a), hi_y = std::max(hi_y, cy1 + a);
+    }
+    grid_.near(lo_x, lo_y, hi_x, hi_y, candidates_);
   }
 
   static std::shared_ptr<coal::CollisionGeometry> convex_hull(const InArray& points) {
@@ -480,7 +526,7 @@ class Distances {
       const Vector3d w = platform.R.leftCols<2>() * v + platform.t;
       verts.push_back(Vector2d(w.x(), w.y()));
     }
-    for (size_t k = 0; k < obstacles_.size(); ++k) {
+    for (int k : candidates_) {
       const FloorShape& shape = obstacles_[k].floor;
       const CoreDistance c = core_distance(verts, shape.vertices);
       const double d = c.distance - footprint_radius_ - shape.radius;
@@ -522,7 +568,7 @@ class Distances {
     if (obstacle_cache_.size() != obstacles_.size() * near_.size())  // obstacles added since set_pairs
       obstacle_cache_.assign(obstacles_.size() * near_.size(), PairCache());
     int near_count = 0;
-    for (size_t k = 0; k < obstacles_.size(); ++k) {
+    for (int k : candidates_) {
       const Obstacle& o = obstacles_[k];
       for (size_t m = 0; m < near_.size(); ++m) {
         const int i = near_[m];
@@ -630,6 +676,9 @@ class Distances {
   std::vector<Vector2d> footprint_;
   std::vector<Part> parts_;
   std::vector<Obstacle> obstacles_;
+  mobman_grid::FloorGrid grid_;  // inactive: every obstacle is a candidate
+  double footprint_reach_ = 0.0, arm_reach_ = 0.0;
+  std::vector<int> candidates_;
   std::vector<int> near_;
   std::vector<double> near_reach_;
   std::vector<std::array<int, 2>> self_;
@@ -670,6 +719,8 @@ PYBIND11_MODULE(_distances, m) {
            arg("sphere_centre"), arg("sphere_radius"), arg("vertices"))
       .def("add_obstacle", &Distances::add_obstacle, arg("kind"), arg("size"), arg("placement"), arg("prism"),
            arg("floor_vertices"), arg("floor_radius"))
+      .def("set_grid", &Distances::set_grid, arg("cell"), arg("keys"), arg("starts"), arg("members"), arg("always"),
+           arg("footprint_reach"), arg("arm_reach"))
       .def("set_pairs", &Distances::set_pairs, arg("near"), arg("near_reach"), arg("self"), arg("self_reach2"))
       .def("bind", &Distances::bind, arg("oMi"), arg("J"), arg("dJ"), "the kinematics every call reads")
       .def("evaluate", &Distances::evaluate, arg("v"), "(kinds, a, b, vertex, d, p_a, p_b, n, J_d, drift, skipped)")

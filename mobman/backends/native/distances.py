@@ -114,6 +114,11 @@ class NativeDistanceModel(DistanceModel):
             )  # fmt: skip
         for k, ((shape, placement, _, _), floor) in enumerate(zip(layout.obstacles, layout.floor_shapes)):
             self._kernel.add_obstacle(*_obstacle_arguments(shape, placement, layout, floor, k))
+        grid = self._grid
+        if grid is not None:
+            self._kernel.set_grid(
+                grid.cell_m, grid.keys, grid.starts, grid.members, grid.always, self._footprint_reach, self._arm_reach
+            )
         pairs = np.array(layout.self_pairs, dtype=np.int32).reshape(-1, 2)
         self._kernel.set_pairs(layout.near_parts.astype(np.int32), layout.near_reach_m, pairs, layout.self_reach2_m2)
         self._names = (("footprint", *self.part_names), layout.obstacle_names, self.part_names)

@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from mobman._types import FloatArray, IntArray
+from mobman.core.distances import broad_phase
 from mobman.core.distances.floor import _core_distance, _floor_shape, _FloorShape, _point_polygon
 from mobman.core.distances.jacobians import _finish, _support_masks, _Witness
 from mobman.core.distances.options import DistanceOptions
@@ -135,6 +136,11 @@ class DistanceModel:
         self._near_obstacle_ids = np.array(self._near_obstacles, dtype=int)
         self._near_obstacle_reach = self._arm_influence + self._part_radius[self._near_obstacle_ids]
         self._prisms = _prisms(self.obstacles)
+        self._grid = broad_phase.floor_grid(broad_phase.floor_boxes(self.obstacles))
+        foot = np.asarray(self.footprint.vertices_m, dtype=float)
+        self._footprint_reach = float(np.hypot(foot[:, 0], foot[:, 1]).max()) + self.footprint.radius_m
+        self._footprint_reach += self.options.influence_m
+        self._arm_reach = float(self._near_obstacle_reach.max()) if len(self._near_obstacle_reach) else 0.0
         self._floor_shapes = [_floor_shape(o) for o in self.obstacles]
         self._obstacle_names = [f"obstacle {k}" for k in range(len(self.obstacles))]
         vertices = self.footprint.vertices_m
@@ -232,24 +238,44 @@ class DistanceModel:
         if centres is None:
             centres = np.array(self._sphere_centres_w)
         placed: set[int] = set()
-        found = self._footprint_pairs()
-        obstacle_pairs, skipped = self._obstacle_pairs(centres, placed)
+        near = self._near(centres)
+        found = self._footprint_pairs(near)
+        obstacle_pairs, skipped = self._obstacle_pairs(centres, placed, near)
         self_pairs, skipped_self = self._self_collision_pairs(centres, placed)
         found += obstacle_pairs + self_pairs
         return _finish(data.J, data.dJ, v, self._supports, found, skipped + skipped_self)
 
-    def _footprint_pairs(self) -> list[_Witness]:
-        """The footprint against each obstacle, in closed form in the floor plane (witness points at z = 0)."""
+    def _near(self, centres: FloatArray) -> Sequence[int]:
+        """The obstacles the footprint or an arm or torso part may be near (the broad phase; all in a small world).
+
+        The rectangle holds the footprint grown by the influence, about the platform's origin, and the near parts'
+        bounding spheres' centres grown by their reach.
+        """
+        if self._grid is None:
+            return range(len(self.obstacles))
+        x, y = self._platform_translation[:2].tolist()
+        r = self._footprint_reach
+        lo_x, lo_y, hi_x, hi_y = x - r, y - r, x + r, y + r
+        if len(self._near_obstacle_ids):
+            xy = centres[self._near_obstacle_ids, :2]
+            (cx0, cy0), (cx1, cy1) = xy.min(axis=0).tolist(), xy.max(axis=0).tolist()
+            a = self._arm_reach
+            lo_x, lo_y, hi_x, hi_y = min(lo_x, cx0 - a), min(lo_y, cy0 - a), max(hi_x, cx1 + a), max(hi_y, cy1 + a)
+        return broad_phase.near(self._grid, lo_x, lo_y, hi_x, hi_y).tolist()
+
+    def _footprint_pairs(self, near: Sequence[int]) -> list[_Witness]:
+        """The footprint against the obstacles ``near``, in closed form in the floor plane (witness points at z = 0)."""
         if not self.obstacles:
             return []
         rot, trans = self._platform_rotation, self._platform_translation
         if self._disk_centre_p is not None:
             (r00, r01, _), (r10, r11, _), _ = rot.tolist()
             (px, py), (tx, ty, _) = self._disk_centre_p, trans.tolist()
-            return self._disk_footprint_pairs(px * r00 + py * r01 + tx, px * r10 + py * r11 + ty)
+            return self._disk_footprint_pairs(px * r00 + py * r01 + tx, px * r10 + py * r11 + ty, near)
         radius, verts = self.footprint.radius_m, np.asarray(self.footprint.vertices_m) @ rot[:2, :2].T + trans[:2]
         out: list[_Witness] = []
-        for k, shape in enumerate(self._floor_shapes):
+        for k in near:
+            shape = self._floor_shapes[k]
             core, wa, wb, n = _core_distance(verts, shape.vertices_m)
             d = float(core - radius - shape.radius_m)
             if d <= self.options.influence_m:
@@ -258,13 +284,14 @@ class DistanceModel:
                 out.append(_Witness("footprint", "footprint", self._obstacle_names[k], 1, 0, *witness))
         return out
 
-    def _disk_footprint_pairs(self, x: float, y: float) -> list[_Witness]:
-        """The round footprint, centred at (x, y) in W [m], against each obstacle.
+    def _disk_footprint_pairs(self, x: float, y: float, near: Sequence[int]) -> list[_Witness]:
+        """The round footprint, centred at (x, y) in W [m], against the obstacles ``near``.
 
         :func:`floor_distance` of one vertex, in closed form.
         """
         radius, out = self.footprint.radius_m, []
-        for k, shape in enumerate(self._floor_shapes):
+        for k in near:
+            shape = self._floor_shapes[k]
             if len(shape.vertices_m) == 1:
                 wx, wy = shape.vertex_m  # the centre
                 core = math.hypot(wx - x, wy - y)
@@ -281,16 +308,22 @@ class DistanceModel:
                 )
         return out
 
-    def _obstacle_pairs(self, centres: FloatArray, placed: set[int]) -> tuple[list[_Witness], int]:
-        """Each arm or torso part against each obstacle, prefiltered by the parts' bounding spheres.
+    def _obstacle_pairs(
+        self, centres: FloatArray, placed: set[int], near: Sequence[int]
+    ) -> tuple[list[_Witness], int]:
+        """Each arm or torso part against each obstacle ``near``, prefiltered by the parts' bounding spheres.
 
         ``centres``: the spheres' centres in W [m].
         """
         arm, influence, band = self._near_obstacle_ids, self._arm_influence, self.options.vertex_band_m
         if not self.obstacles or not len(arm):
             return [], 0
-        distances = _prism_distances(centres.take(arm, 0), self._prisms)  # (obstacles, parts)
-        obstacle_ids, arm_ids = (distances <= self._near_obstacle_reach).nonzero()
+        prisms = self._prisms
+        if len(near) < len(self.obstacles):
+            prisms = _Prisms(*(field[near] for field in prisms))
+        distances = _prism_distances(centres.take(arm, 0), prisms)  # (obstacles near, parts)
+        rows, arm_ids = (distances <= self._near_obstacle_reach).nonzero()
+        obstacle_ids = np.asarray(near)[rows] if len(near) < len(self.obstacles) else rows
         out: list[_Witness] = []
         request, result = self._request, self._result
         for k, m in zip(obstacle_ids.tolist(), arm_ids.tolist()):
@@ -304,7 +337,7 @@ class DistanceModel:
                 out.append(witness)
                 if band is not None and is_polytope(part.shape):
                     out += self._vertex_pairs(part, k, witness, band)
-        return out, distances.size - len(obstacle_ids)
+        return out, len(self.obstacles) * len(arm) - len(obstacle_ids)
 
     def _vertex_pairs(self, part: _Part, k: int, pair: _Witness, band: float) -> list[_Witness]:
         """The vertices of polytope ``part`` near obstacle ``k``, as ``"vertex"`` pairs (point to prism, closed form).
