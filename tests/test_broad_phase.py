@@ -43,7 +43,7 @@ def test_the_candidates_hold_every_box_the_rectangle_meets_in_increasing_order(c
         world.append(CylinderObstacle((8e4, -3e4), 0.3, 0.5))
         boxes = floor_boxes(world)
         grid = floor_grid(boxes, cell_m)
-        assert grid is not None and grid.count == len(world)
+        assert grid is not None and grid.obstacles == len(world)
         assert (len(world) - 2 in grid.always.tolist()) == (60.0 / cell_m * 0.5 / cell_m > MAX_CELLS)
         for _ in range(30):
             centre, half = rng.uniform(-7, 7, 2), rng.uniform(0.0, 4.0, 2) * rng.choice([1.0, 10.0])

@@ -121,7 +121,7 @@ class Relaxation(NamedTuple):
 
     Attributes:
         limited: whether u* broke a limit or a clearance row (the QP then chose u), or Pr's target was moved
-            round an obstacle (:mod:`mobman.control.clearance`, C3).
+            round an obstacle (:mod:`mobman.control.detour`, C3, C4).
         end_effector_m_s2: |Phi_e (u - u*)|, the end effector's commanded acceleration not delivered [m/s^2].
         reference_point_m_s2: |Phi_r (u - u*)|, the same for Pr [m/s^2].
         soft_violation: the largest violation of a rate, position, platform or clearance row that could not be
@@ -401,7 +401,7 @@ class LimitedWholeBodyController:
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """:meth:`WholeBodyController.compute`, then the QP when u* breaks a limit or a clearance row.
 
-        The law runs with Pr's target moved round the obstacles (C3 of :mod:`mobman.control.clearance`).
+        The law runs with Pr's target moved round the obstacles (C3, C4 of :mod:`mobman.control.detour`).
         """
         out = self.base.compute(q, nu, target, coords)
         u_star, tau_star, inertia, moved = self._detour(out, q)

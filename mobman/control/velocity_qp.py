@@ -16,7 +16,7 @@ end effector's commanded velocity not delivered [m/s], and the weights W_e >> W_
 then the posture. The rows are the providers :mod:`mobman.control.rows.command_rates`,
 :mod:`mobman.control.rows.command_positions`, :mod:`mobman.control.rows.twist` and
 :mod:`mobman.control.rows.command_clearances`. Around obstacles Pr's target is moved as the torque law moves it
-(C3 of :mod:`mobman.control.clearance`: delta, delta' of :func:`mobman.control.clearance.pr_detour`), here as a
+(C3, C4 of :mod:`mobman.control.detour`: delta, delta' of :func:`mobman.control.detour.pr_detour`), here as a
 velocity: Pr's commanded velocity gains g delta + delta', g the gain of Pr's error in v_r (K_r for "seed", 2 K_r for
 "arm_leads"). T is the drives' lag, m at least their step overshoot's share (both set by the drive,
 :func:`mobman.sim.actuation.make_drive`). When nu* meets every row it is sent as it is, and the error dynamics of the

@@ -28,7 +28,7 @@
 //   Robot.reduced_rnea      tau = S^T rnea(q, v, S u)
 //   Robot.decoupling        u = Phi^+ w, the damped weighted least-norm solve of mobman/control/linearizing.py
 //   Robot.set_whole_body_law, Robot.whole_body   the whole-body law of mobman/control/whole_body.py in one call
-//   Detour                  the obstacles Pr's target is moved round (C2-C3 of mobman/control/clearance.py):
+//   Detour                  the obstacles Pr's target is moved round (C2-C4 of mobman/control/detour.py):
 //                           Robot.whole_body(..., detour) is then the law on the moved target
 //   Robot.reduced_inertia   H = S^T M(q) S
 //   LimitedQp               LimitedInput.apply of mobman/control/constrained.py around its QP solve (DAQP)

@@ -1,4 +1,4 @@
-// The decoupling solve, Pr's detour (C3 of mobman/control/clearance.py), the whole-body law (Robot::whole_body),
+// The decoupling solve, Pr's detour (C3, C4 of mobman/control/detour.py), the whole-body law (Robot::whole_body),
 // LimitedQp's methods and the limited velocity law (Robot::velocity_law, VelocityQp's methods): Eigen's dense solvers
 // only; the kinematics and the torque come from the Robot methods of kernels_plant.cpp.
 

@@ -303,7 +303,7 @@ class NativeModel:
     ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool], float]:
         """(:meth:`whole_body`'s result, |delta| [m]) of the law on Pr's target moved round the obstacles of ``detour``.
 
-        ``detour``: :meth:`detour`; C3 of :mod:`mobman.control.clearance`. Pr's commanded acceleration gains Kp_r
+        ``detour``: :meth:`detour`; C3, C4 of :mod:`mobman.control.detour`. Pr's commanded acceleration gains Kp_r
         delta + Kd_r delta' before the decoupling solve, and v_cmd is reported without it. ``detour`` None: the law on
         the unmoved target (|delta| 0).
         """

@@ -8,7 +8,7 @@ The reference is :class:`mobman.control.velocity_qp.LimitedVelocityLaw` (the vel
 ``Robot.velocity_law`` (``kernels_law.cpp``):
 
     y, Phi at (q, S nu);   w = [v_e; v_r] for the integral z;   nu* = Phi^#W (w - Phi nu_0) + nu_0
-    nu_w = nu* + Phi^#W [0; g delta + delta']       (Pr's detour, C3 of mobman.control.clearance; nu* without one)
+    nu_w = nu* + Phi^#W [0; g delta + delta']       (Pr's detour, C3, C4 of mobman.control.detour; nu* without one)
 
 then the test of nu_w against the rows
 

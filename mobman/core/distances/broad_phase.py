@@ -45,7 +45,7 @@ class FloorGrid(NamedTuple):
         starts: cell ``keys[j]`` holds ``members[starts[j]:starts[j + 1]]`` (int64, len(keys) + 1).
         members: obstacle indices, increasing within each cell (int64).
         always: the obstacles that are candidates of every query, increasing (int64).
-        count: how many obstacles the grid was built for.
+        obstacles: how many obstacles the grid was built for.
     """
 
     cell_m: float
@@ -53,7 +53,7 @@ class FloorGrid(NamedTuple):
     starts: IntArray
     members: IntArray
     always: IntArray
-    count: int
+    obstacles: int
 
 
 def floor_boxes(obstacles: Sequence[ObstacleLike]) -> FloatArray:
@@ -117,8 +117,8 @@ def near(grid: FloorGrid, x_min: float, y_min: float, x_max: float, y_max: float
         columns = np.arange(ix0, ix1 + 1)
         first = np.searchsorted(grid.keys, _key(columns, iy0))
         last = np.searchsorted(grid.keys, _key(columns, iy1), side="right")
-        rows = np.concatenate([np.arange(a, b) for a, b in zip(first.tolist(), last.tolist()) if b > a] or [[]])
-        rows = rows.astype(np.int64)
+        spans = [np.arange(a, b) for a, b in zip(first.tolist(), last.tolist()) if b > a]
+        rows = np.concatenate(spans) if spans else np.zeros(0, dtype=np.int64)
     if not len(rows):
         return grid.always
     parts = [grid.members[grid.starts[j] : grid.starts[j + 1]] for j in rows.tolist()]
