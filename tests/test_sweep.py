@@ -24,6 +24,7 @@ from mobman.studies.sweep import (
     run_point,
     run_sweep,
 )
+from mobman.studies.sweep.runner import _Pending
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "sweep_backward_motion.json"
 
@@ -423,3 +424,21 @@ def test_overview_of_random_points_is_a_scatter(tmp_path: Path) -> None:
     ]
     path = plot_overview(rows, tmp_path / "f" / "o.png", title="random")
     assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_large_sweep_makes_its_points_as_it_takes_them(tmp_path: Path) -> None:
+    """A random sweep at the 1,000,000-point cap: taking its first pending points makes those points only (their
+    ids recorded, nothing beyond), and they are the points of the 3-sample sweep with the same seed. The runner
+    takes points as it submits jobs, a window at a time (before, it made all million first: 42 s and 3.3 GB)."""
+    ranges = {"x_r": {"low": 0.2, "high": 1.0}, "y_r": {"low": -0.5, "high": 0.5}}
+    big = SweepConfig.random(ranges, samples=1_000_000, seed=3, **SHORT)
+    pending = _Pending(big, {})
+    first = pending.take(3)
+    assert first == SweepConfig.random(ranges, samples=3, seed=3, **SHORT).points()
+    assert list(pending.index.values()) == [0, 1, 2] and pending.skipped == 0
+    done = {first[0]["point_id"]: {}, first[2]["point_id"]: {}}
+    again = _Pending(big, done)  # points found done are skipped and counted, in order
+    assert again.take(1) == [first[1]]
+    assert again.skipped == 1 and list(again.index.values()) == [0, 1]
+    fourth = again.take(1)[0]
+    assert fourth["index"] == 3 and again.skipped == 2 and len(again.index) == 4

@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -259,41 +259,48 @@ class SweepConfig:
         leaves the other parameters' draws unchanged. A full-mode point also carries ``mode`` and
         the run-level choices.
         """
-        columns = self._grid_columns() if self.sampling == "grid" else self._random_columns()
+        return list(self.iter_points())
+
+    def iter_points(self) -> Iterator[dict[str, Any]]:
+        """:meth:`points`, one at a time: a sweep of a million points starts without holding them all.
+
+        The random draws are made at once (8 bytes a point and parameter); the grid and the points' dicts and ids
+        as they are taken.
+        """
         fixed: dict[str, Any] = {} if self.choices is None else {"mode": self.mode, **self.choices.as_dict()}
         run = {
             "duration_s": self.duration_s,
             "control_rate_hz": self.control_rate_hz,
             "settle_time_s": self.effective_settle_time_s,
         }
-        out = []
-        for i in range(self.n_points):
-            point: dict[str, Any] = {**fixed, **{name: columns[name][i] for name in self.parameter_names}, **run}
-            out.append({"index": i, "point_id": point_id(point), **point})
-        return out
+        names = self.parameter_names
+        rows = self._grid_rows() if self.sampling == "grid" else zip(*self._random_columns().values())
+        for i, values in enumerate(rows):
+            point: dict[str, Any] = {**fixed, **dict(zip(names, values)), **run}
+            yield {"index": i, "point_id": point_id(point), **point}
 
-    def _grid_columns(self) -> dict[str, list[Any]]:
-        """Each parameter's value at every grid point, the last parameter varying fastest."""
+    def _grid_rows(self) -> Iterator[tuple[float | int, ...]]:
+        """Each grid point's parameter values, in the mode's order, the last parameter varying fastest."""
         given = dict(self.parameters)
-        axes = [given.get(p.name, (p.default,)) for p in SPECS[self.mode]]
-        combos = list(itertools.product(*axes))
-        return {p.name: [_typed(p.kind, c[j]) for c in combos] for j, p in enumerate(SPECS[self.mode])}
+        specs = SPECS[self.mode]
+        axes = [[_typed(p.kind, v) for v in given.get(p.name, (p.default,))] for p in specs]
+        return itertools.product(*axes)
 
-    def _random_columns(self) -> dict[str, list[Any]]:
+    def _random_columns(self) -> dict[str, Sequence[Any]]:
         """Each parameter's value at every random point, one random stream per ranged parameter."""
         given = dict(self.parameters)
         n = self.n_points
-        columns: dict[str, list[Any]] = {}
+        columns: dict[str, Sequence[Any]] = {}
         for j, p in enumerate(SPECS[self.mode]):
             spec = given.get(p.name, (p.default,))
             if len(spec) == 2:
                 rng = np.random.default_rng([int(self.seed), j])
                 if p.kind == "integer":
-                    columns[p.name] = [int(x) for x in rng.integers(int(spec[0]), int(spec[1]), size=n)]
+                    columns[p.name] = rng.integers(int(spec[0]), int(spec[1]), size=n).tolist()
                 else:
-                    columns[p.name] = [float(x) + 0.0 for x in rng.uniform(spec[0], spec[1], size=n)]
+                    columns[p.name] = (rng.uniform(spec[0], spec[1], size=n) + 0.0).tolist()
             else:
-                columns[p.name] = [_typed(p.kind, spec[0])] * n
+                columns[p.name] = itertools.repeat(_typed(p.kind, spec[0]), n)  # type: ignore[assignment]
         return columns
 
 

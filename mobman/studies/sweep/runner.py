@@ -197,26 +197,25 @@ def run_sweep(
     out = _prepare_out_dir(Path(out_dir), config)
     csv_path = out / "results.csv"
     columns = TABLE_COLUMNS[config.mode]
-    points = config.points()
-    wanted = {p["point_id"]: p for p in points}
     existing = read_table(csv_path)
-    done = {r["point_id"]: r for r in existing if r["point_id"] in wanted}
-    pending = [p for p in points if p["point_id"] not in done]
-    if pending and config.mode == "full":
-        pending = with_preferred(pending)  # one start for every worker (see mobman.studies.sweep.full_point)
+    found = {r["point_id"]: r for r in existing}
+    pending = _Pending(config, found)
     finished: list[dict[str, Any]] = []
     n_workers: int | None = None
     label = "nothing"
-    if pending:
+    if pending.peek():
         with open_engine(executor, workers, scheduler) as engine:
             n_workers, label = engine.workers, engine.label
             finished = _run_pending(
-                engine.executor, pending, wanted, csv_path, columns, total=len(points), initial=len(done),
-                progress=progress, batch=batch, stalled=engine.stalled,
+                engine.executor, pending, csv_path, columns, total=config.n_points, progress=progress, batch=batch,
+                stalled=engine.stalled, window=max(16, 4 * (engine.workers or 2)),
             )  # fmt: skip
+    pending.drain()
+    index = pending.index
+    done = {pid: row for pid, row in found.items() if pid in index}
     done.update((row["point_id"], row) for row in finished)
-    rows = tuple(sorted(({**done[pid], "index": wanted[pid]["index"]} for pid in done), key=lambda r: r["index"]))
-    unused = [r for r in existing if r["point_id"] not in wanted]
+    rows = tuple(sorted(({**done[pid], "index": index[pid]} for pid in done), key=lambda r: r["index"]))
+    unused = [r for r in existing if r["point_id"] not in index]
     keep_unused(out / "results_unused.csv", unused)
     write_table(csv_path, rows, columns)
     parquet = write_parquet(out / "results.parquet", rows)
@@ -226,7 +225,7 @@ def run_sweep(
         out_dir=out,
         rows=rows,
         ran=tuple(row["point_id"] for row in finished),
-        skipped=len(points) - len(pending),
+        skipped=pending.skipped,
         elapsed_s=time.perf_counter() - started,
         workers=n_workers,
         executor=label,
@@ -277,46 +276,95 @@ def _prepare_out_dir(out: Path, config: SweepConfig) -> Path:
     return out
 
 
+class _Pending:
+    """The points of ``config`` whose rows are not in ``found`` (by id), taken lazily, in index order.
+
+    As it goes it records every point's index by id (:attr:`index`) and counts the points found done
+    (:attr:`skipped`). Full-mode points carry their robot's preferred configuration, computed once in this process
+    (see :mod:`mobman.studies.sweep.full_point`).
+    """
+
+    def __init__(self, config: SweepConfig, found: Mapping[str, Any]):
+        self._points = config.iter_points()
+        self._found, self._full = found, config.mode == "full"
+        self._next: dict[str, Any] | None = None
+        self.index: dict[str, int] = {}
+        self.skipped = 0
+
+    def peek(self) -> dict[str, Any] | None:
+        """The next pending point, without taking it (None: none left)."""
+        if self._next is None:
+            for point in self._points:
+                self.index[point["point_id"]] = point["index"]
+                if point["point_id"] in self._found:
+                    self.skipped += 1
+                    continue
+                self._next = with_preferred([point])[0] if self._full else point
+                break
+        return self._next
+
+    def take(self, n: int) -> list[dict[str, Any]]:
+        """Up to ``n`` pending points."""
+        out: list[dict[str, Any]] = []
+        while len(out) < n and (point := self.peek()) is not None:
+            out.append(point)
+            self._next = None
+        return out
+
+    def drain(self) -> None:
+        """Go through the points left, to record their indices (a sweep stopped early, or all done)."""
+        while self.take(1024):
+            pass
+
+
 def _run_pending(
     executor: cf.Executor,
-    pending: Sequence[Mapping[str, Any]],
-    wanted: Mapping[str, Mapping[str, Any]],
+    pending: _Pending,
     csv_path: Path,
     columns: Sequence[str],
     *,
     total: int,
-    initial: int,
     progress: bool,
     batch: int = 1,
     stalled: Callable[[], str | None] | None = None,
+    window: int = 16,
 ) -> list[dict[str, Any]]:
-    """Submit the ``pending`` points in jobs of ``batch`` points; return the rows in completion order.
+    """Run the ``pending`` points in jobs of ``batch`` points, ``window`` jobs at a time; the rows, as they finished.
 
-    Each row is appended to ``csv_path`` (a table of ``columns``) as its job finishes. The progress bar (shown if
-    ``progress``) counts ``total`` points, of which ``initial`` were done before. While no job finishes, ``stalled()``
-    (when given) is asked every :data:`STALL_POLL_S` whether the executor can go on: a message ends the sweep with a
-    MobmanError. On any exception the runs not started are cancelled.
+    Each row is appended to ``csv_path`` (a table of ``columns``) as its job finishes, and a new job is submitted:
+    the points are made as they are needed, so the first row of a large sweep comes as soon as its first job ends.
+    The progress bar (shown if ``progress``) counts ``total`` points, those found done included. While no job
+    finishes, ``stalled()`` (when given) is asked every :data:`STALL_POLL_S` whether the executor can go on: a
+    message ends the sweep with a MobmanError. On any exception the runs not started are cancelled.
     """
     from tqdm.auto import tqdm
 
     finished: list[dict[str, Any]] = []
     appender = Appender(csv_path, columns)
-    bar = tqdm(total=total, initial=initial, desc="sweep", unit="run", disable=not progress)
+    bar = tqdm(total=total, desc="sweep", unit="run", disable=not progress)
     jobs: dict[cf.Future[list[dict[str, Any]]], Sequence[Mapping[str, Any]]] = {}
+    counted = 0
+
+    def submit() -> None:
+        nonlocal counted
+        while len(jobs) < window and (points := pending.take(batch)):
+            jobs[executor.submit(run_points, points)] = points
+        bar.update(pending.skipped - counted)  # the points found done so far
+        counted = pending.skipped
+
     try:
-        for i in range(0, len(pending), batch):
-            jobs[executor.submit(run_points, pending[i : i + batch])] = pending[i : i + batch]
-        waiting = set(jobs)
-        while waiting:
-            done, waiting = cf.wait(waiting, timeout=STALL_POLL_S, return_when=cf.FIRST_COMPLETED)
+        submit()
+        while jobs:
+            done, _ = cf.wait(set(jobs), timeout=STALL_POLL_S, return_when=cf.FIRST_COMPLETED)
             if not done and stalled is not None and (why := stalled()) is not None:
                 raise MobmanError(f"{why}; the {len(finished)} runs finished before are in {csv_path}")
             for fut in done:
-                for row in _rows(fut, jobs[fut], columns, len(finished), csv_path):
-                    row["index"] = wanted[row["point_id"]]["index"]
+                for row in _rows(fut, jobs.pop(fut), columns, len(finished), csv_path):
+                    row["index"] = pending.index[row["point_id"]]
                     appender.add(row)
                     finished.append(row)
                     bar.update(1)
+            submit()
     finally:
         for fut in jobs:
             fut.cancel()
