@@ -209,3 +209,12 @@ class BaseProfileWarning(UserWarning):
     Its wheel radius or separation differs from the model's by more than the tolerance: the base controller then turns
     the law's twists into other wheel rates than the law expects.
     """
+
+
+class MissingLimitWarning(UserWarning):
+    """A URDF gives a joint an effort or velocity limit of 0 (:func:`mobman.description.limits.urdf_limits`).
+
+    urdfdom stores 0 where a ``<limit>`` element leaves ``effort`` or ``velocity`` out, so 0 is read as "no limit";
+    the warning names the joints, so that a limit the file meant to give is not lost without a word.
+    """
+

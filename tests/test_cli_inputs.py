@@ -46,7 +46,7 @@ CASES = [
     (["run", "--limit-handling", "clip"], "--limit-handling clip applies to a run with limits: give --limits urdf"),
     (["run", "--actuation-delay", "5000"], "shorten --actuation-delay or lengthen --duration"),
     (["run", "--localization-rate", "5"], "--localization-rate needs --odometry"),
-    (["run", "--mode", "paper", "--coordination", "seed"], "coordination applies to full mode only"),
+    (["run", "--mode", "paper", "--coordination", "seed"], "--coordination applies to full mode only"),
     (["run", "--speed", "100", "--duration", "0.5", "--no-html", "--quiet"],
      "diverged at t = .* s: arm_joint1's position was .*lower --speed or raise --rate"),
     (["ros2", "sim", "--rate", "300", "--duration", "1"], "give a rate that divides 1000 Hz"),

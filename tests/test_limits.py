@@ -2,6 +2,7 @@
 
 import json
 import math
+import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -9,7 +10,7 @@ import pytest
 
 from mobman.core.model import MobileManipulator
 from mobman.description.limits import JointLimits, PlatformLimits, RobotLimits, urdf_limits
-from mobman.errors import InputError
+from mobman.errors import InputError, MissingLimitWarning
 
 PI = math.pi
 TIAGO_ARM = tuple(f"arm_{i}_joint" for i in range(1, 8))
@@ -82,11 +83,16 @@ def test_pinocchio_no_limit_values_are_read_as_none(paper_robot):
         end_effector_frame=paper_robot.end_effector_frame,
         urdf_xml=paper_robot.urdf_xml,
     )
-    j = urdf_limits(robot).joints
+    right = robot.nu_joint_names[0]
+    with pytest.warns(MissingLimitWarning, match=rf"gives {right} \(effort\) a limit of 0, read as no limit"):
+        j = urdf_limits(robot).joints
     assert j.effort == (None, None, 100.0, 100.0)
     assert j.velocity == (50.0, 50.0, None, None)
     assert j.lower == (None, None, None, pytest.approx(-PI))
     assert j.upper == (None, None, pytest.approx(PI), None)
+    with warnings.catch_warnings():  # a value given for the joint: nothing to say
+        warnings.simplefilter("error")
+        assert urdf_limits(robot, effort={right: 20.0}).joints.effort[0] == 20.0
 
 
 # ------------------------------------------------------------------ overrides
@@ -124,6 +130,7 @@ def test_override_of_an_unknown_joint_lists_the_valid_names(tiago):
         ("effort", 0.0, r"effort limit of joint 'arm_2_joint' must be > 0"),
         ("effort", -3.0, r"effort limit of joint 'arm_2_joint' must be > 0"),
         ("velocity", 0.0, r"velocity limit of joint 'arm_2_joint' must be > 0"),
+        ("velocity", "10", r"velocity limit of joint 'arm_2_joint' must be a number, got '10'"),
         ("velocity", math.nan, r"velocity limit of joint 'arm_2_joint' must be finite"),
         ("effort", math.inf, r"effort limit of joint 'arm_2_joint' must be finite.*None"),
         ("lower", -math.inf, r"lower limit of joint 'arm_2_joint' must be finite"),

@@ -42,6 +42,8 @@ API_FLAGS = {
     "localization_rate_hz": "--localization-rate",
     "odometry": "--odometry",
     "margin_m": "--clearance-margin",
+    "coordination": "--coordination",
+    "world": "--obstacles",
 }
 
 

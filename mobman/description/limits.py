@@ -15,6 +15,7 @@ all of these are read as ``None``.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -24,7 +25,7 @@ import numpy as np
 from mobman._types import FloatArray
 from mobman._validation import finite_float
 from mobman.core.model import MobileManipulator
-from mobman.errors import InputError
+from mobman.errors import InputError, MissingLimitWarning
 
 #: Pinocchio's values beyond this magnitude stand for "no limit" (it uses 1.79e308 or inf).
 _NO_LIMIT_ABOVE = 1e10
@@ -36,7 +37,7 @@ def _optional_value(joint: str, what: str, value: Any, *, positive: bool) -> flo
         return None
     name = f"{what} limit of joint '{joint}'"
     try:
-        if isinstance(value, bool):
+        if isinstance(value, (bool, str, bytes)):  # float("10") would pass: a limit is a number, not text
             raise InputError(f"{name} must be a number, got {value!r}")
         return finite_float(name, value, positive=positive)
     except InputError as exc:
@@ -258,16 +259,26 @@ def urdf_limits(
     vel: list[float | None] = []
     lo: list[float | None] = []
     hi: list[float | None] = []
+    zero: list[str] = []  # "joint (effort)" of the URDF's limits of 0, read as no limit
     for name in names:
         j = m.joints[m.getJointId(name)]
         eff.append(_urdf_rate(m.effortLimit[j.idx_v]))
         vel.append(_urdf_rate(m.velocityLimit[j.idx_v]))
+        urdf = (("effort", m.effortLimit[j.idx_v], effort), ("velocity", m.velocityLimit[j.idx_v], velocity))
+        zero += [f"{name} ({what})" for what, value, given in urdf if float(value) == 0.0 and name not in (given or {})]
         if j.nq == 1:
             lo.append(_urdf_position(m.lowerPositionLimit[j.idx_q]))
             hi.append(_urdf_position(m.upperPositionLimit[j.idx_q]))
         else:  # continuous: (cos, sin) in q, no position limit
             lo.append(None)
             hi.append(None)
+    if zero:
+        warnings.warn(
+            f"the URDF gives {', '.join(zero)} a limit of 0, read as no limit (urdfdom writes 0 where <limit> leaves "
+            "it out); give urdf_limits(effort=..., velocity=...) a value to set one",
+            MissingLimitWarning,
+            stacklevel=2,
+        )
     for what, values, overrides in (
         ("effort", eff, effort),
         ("velocity", vel, velocity),

@@ -247,8 +247,9 @@ def _check_paper(spec: RunSpec) -> None:
     }  # fmt: skip
     given = [name for name, set_ in full_only.items() if set_]
     if given:
-        raise InputError(f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} to full mode only (paper "
-                         "mode runs the seed's law as it is)")  # fmt: skip
+        named = ", ".join("{" + name + "}" for name in given)  # spelled as the caller's flags where it has them
+        raise InputError(f"{named} {'applies' if len(given) == 1 else 'apply'} to full mode only (paper mode runs "
+                         "the seed's law as it is)", options=dict.fromkeys(given))  # fmt: skip
 
 
 def _check_full(spec: RunSpec) -> None:
