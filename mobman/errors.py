@@ -218,3 +218,11 @@ class MissingLimitWarning(UserWarning):
     the warning names the joints, so that a limit the file meant to give is not lost without a word.
     """
 
+
+class LockedJointWarning(UserWarning):
+    """A URDF joint of several coordinates (planar, floating, spherical) was locked (:func:`mobman.load_urdf`).
+
+    mobman's models move revolute, continuous and prismatic joints; such a joint is locked at its neutral
+    configuration, and the warning names it.
+    """
+

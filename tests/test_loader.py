@@ -751,3 +751,20 @@ def test_errors_name_the_api_keyword_and_can_be_spelled_as_flags():
         load_urdf(xml, wheel_joints=("drive_l", "drive_r"))
     with pytest.raises(ModelError, match=r"^wheel_radius must be a positive finite number"):
         load_urdf(xml, wheel_joints=("drive_r", "drive_l"), wheel_radius=0.0)
+
+
+def test_a_joint_of_several_coordinates_is_locked_with_a_word():
+    """A floating joint (a sensor mount written as one, say) cannot be moved by mobman's models: it is locked at its
+    neutral configuration, and the load says so, naming it."""
+    from mobman.errors import LockedJointWarning
+
+    mount = (
+        '<link name="mount_link"><inertial><mass value="0.5"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0"'
+        ' izz="0.01"/></inertial></link><joint name="mount_joint" type="floating"><parent link="chassis_link"/>'
+        '<child link="mount_link"/><origin xyz="0.2 0 0.3"/></joint></robot>'
+    )
+    xml = paper_robot_urdf().replace("</robot>", mount)
+    with pytest.warns(LockedJointWarning, match=r"joint\(s\) 'mount_joint' \(JointModelFreeFlyer, 7 coordinates\) "
+                                                r"locked at their neutral configuration"):  # fmt: skip
+        robot = load_urdf(xml)
+    assert "mount_joint" not in [robot.model.names[i] for i in range(robot.model.njoints)]

@@ -200,3 +200,24 @@ def test_min_pr_regularity_is_validated(paper_robot, tiago, bound):
     for robot in (paper_robot, tiago):
         with pytest.raises(InputError, match="min_pr_regularity"):
             preferred_configuration(robot, min_pr_regularity=bound)
+
+
+def test_a_degenerate_arm_is_refused_naming_its_joints():
+    """An arm whose two joints turn about axes through the end effector (zero-length links): w = 0 everywhere,
+    which used to print "manipulability ... nan %" and exit 0."""
+    import re
+
+    from mobman.description.loader import load_urdf
+    from mobman.description.urdf_generator import paper_robot_urdf
+    from mobman.errors import ModelError
+
+    xml = paper_robot_urdf()
+    for name in ("arm_joint2", "end_effector_joint"):
+        start = xml.index(f'<joint name="{name}"')
+        end = xml.index("</joint>", start)
+        block = xml[start:end].replace('xyz="0.5 0 0"', 'xyz="0 0 0"')
+        block = re.sub(r'<axis xyz="[^"]*"', '<axis xyz="1 0 0"', block)
+        xml = xml[:start] + block + xml[end:]
+    with pytest.raises(ModelError, match=r"manipulability 0 at its best configuration: its joints \['arm_joint1', "
+                                         r"'arm_joint2'\] do not move the end effector"):  # fmt: skip
+        preferred_configuration(load_urdf(xml))

@@ -191,6 +191,7 @@ def test_no_platform_limit_no_row_and_one_row_per_limit_given(robot, rng):
     yaw_only = _platform_rows(robot, PlatformLimits(angular_acceleration_rad_s2=2.0))
     b = yaw_only.bounds(state)
     full = _platform_rows(robot, LIMITS).bounds(state)
-    np.testing.assert_array_equal(b.values, full.values[[3]])
+    # the same row alone or among four: the product's kernel differs with the matrix's shape, so to rounding
+    np.testing.assert_allclose(b.values, full.values[[3]], rtol=0, atol=16 * EPS * (1.0 + np.abs(full.values).max()))
     np.testing.assert_array_equal(b.upper, [2.0])
     np.testing.assert_array_equal(b.lower, [-2.0])

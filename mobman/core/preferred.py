@@ -126,6 +126,11 @@ def _is_planar_two_link(robot: MobileManipulator) -> bool:
     return True
 
 
+#: w at or below this [m^dims] is no manipulability at all: a degenerate arm (the shipped arms' optima are 0.17 to
+#: 0.35).
+DEGENERATE_W = 1e-12
+
+
 def preferred_configuration(
     robot: MobileManipulator,
     *,
@@ -174,8 +179,17 @@ def preferred_configuration(
         raise InputError(f"min_pr_regularity must be in [0, 1) (kappa is at most 1), got {kappa_min}")
     data = robot.create_data()
     if _is_planar_two_link(robot):
-        return _analytic(robot, data, elbow_sign, kappa_min)
-    return _numeric(robot, data, start_arm_q, end_effector_height_m, margin, kappa_min)
+        found = _analytic(robot, data, elbow_sign, kappa_min)
+    else:
+        found = _numeric(robot, data, start_arm_q, end_effector_height_m, margin, kappa_min)
+    if not found.manipulability > DEGENERATE_W:
+        raise ModelError(
+            f"the arm of {robot.name} has manipulability {found.manipulability:.3g} at its best configuration: its "
+            f"joints {list(robot.arm_joint_names)} do not move the end effector ({robot.end_effector_frame}) in every "
+            "direction (zero-length links, or axes through the end effector); check the arm's URDF"
+        )
+    return found
+
 
 
 def _analytic(robot: MobileManipulator, data: Any, elbow_sign: float, kappa_min: float) -> PreferredConfiguration:

@@ -50,7 +50,7 @@ from mobman.description.urdf_crosscheck import cross_check
 from mobman.description.urdf_drive import _drive_geometry, _find_wheels
 from mobman.description.urdf_output import ParserOutput, one_line
 from mobman.description.urdf_source import _urdf_joints, check_mesh_paths, parse_urdf_xml, read_urdf_text
-from mobman.errors import ModelError
+from mobman.errors import LockedJointWarning, ModelError
 
 
 def load_urdf(
@@ -168,6 +168,7 @@ def _lock_joints(
     q_ref = pin.neutral(full)
     locked: dict[str, float] = {}
     lock_ids = []
+    several: list[str] = []  # the joints of several coordinates, locked at their neutral configuration
     for n in movable:
         if n in kept:
             continue
@@ -195,8 +196,16 @@ def _lock_joints(
                     "mobman locks such joints at their neutral configuration only"
                 )
             value = 0.0
+            several.append(f"'{n}' ({j.shortname()}, {j.nq} coordinates)")
         locked[n] = value
         lock_ids.append(jid)
+    if several:
+        warnings.warn(
+            f"joint(s) {', '.join(several)} locked at their neutral configuration: mobman moves revolute, continuous "
+            "and prismatic joints only, so the model leaves them out",
+            LockedJointWarning,
+            stacklevel=3,
+        )
     return (pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full), locked
 
 

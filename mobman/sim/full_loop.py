@@ -46,6 +46,7 @@ from mobman.sim.robot_plant import RateDrive, RobotPlant
 from mobman.sim.runner import Simulation, Step
 from mobman.sim.sensing import SensingOptions, Sensor
 from mobman.sim.spec import LawSpec, PlantSpec, RunSpec
+from mobman.sim.start_state import check_start_clearances, check_start_positions
 
 
 @dataclasses.dataclass(frozen=True)
@@ -169,6 +170,10 @@ def build_full(spec: RunSpec) -> Simulation:
     coords0 = spec.start_coords()
     if isinstance(sim_plant, RobotPlant) and spec.initial_coords is None:  # a robot starts where it is
         coords0 = sim_plant.layout.coordinates(sim_plant.robot.read())[0]
+    if law_spec.limit_handling == "qp" or actuation.mode == "velocity":  # laws that keep the positions
+        check_start_positions(robot, coords0, limits)
+    if distances is not None:
+        check_start_clearances(distances, robot, coords0, clearance)
     if actuation.base_profile is not None:
         drive_geometry = robot.drive
         actuation.base_profile.check_robot(drive_geometry.wheel_radius_m, 2.0 * drive_geometry.half_track_m, robot.name)
