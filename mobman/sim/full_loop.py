@@ -173,7 +173,7 @@ def build_full(spec: RunSpec) -> Simulation:
     if law_spec.limit_handling == "qp" or actuation.mode == "velocity":  # laws that keep the positions
         check_start_positions(robot, coords0, limits)
     if distances is not None:
-        check_start_clearances(distances, robot, coords0, clearance)
+        check_start_clearances(distances, robot, coords0, clearance or ClearanceOptions())
     if actuation.base_profile is not None:
         drive_geometry = robot.drive
         actuation.base_profile.check_robot(drive_geometry.wheel_radius_m, 2.0 * drive_geometry.half_track_m, robot.name)
