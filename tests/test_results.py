@@ -6,7 +6,8 @@ section's command. These tests check
 * for every section, that the page holds exactly what the script renders from that section's stored output
   (so a hand edit of the page fails, and so does a stored output changed without the page), and that the
   whole page is that rendering;
-* that the cheap sections, run again now, print their stored output character for character, and so render
+* that the cheap sections, run again now, print their stored output character for character (numbers to within
+  ``NOISE_FLOOR``, 1e-9: rounding's last digits follow the CPU's BLAS kernels), and so render
   the page's section. These are the seed's two cases (``mobman reproduce``, paper mode in closed form), the
   three whole-body runs on the circle (``mobman run`` with the paper robot, TIAGo and the Panda), and the
   interaction study on TIAGo and the fault studies on TIAGo and the paper robot (``mobman interaction``,
@@ -101,13 +102,34 @@ def test_every_section_names_its_command(page):
         assert section.command().startswith("mobman ")
 
 
+#: Printed numbers this close are the same result [m, or the number's unit]: at the nanometre level a tracking error
+#: is rounding, whose last digits follow the BLAS kernel the CPU selects (TIAGo's torque-saturation case printed
+#: 9.41e-08 m on one 2-core machine and 9.4e-08 m on another, from the same commit).
+NOISE_FLOOR = 1e-9
+NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+
+def _same_up_to_noise(a: str, b: str) -> bool:
+    """Whether ``a`` and ``b`` are the same text but for numbers within :data:`NOISE_FLOOR` of each other."""
+    if NUMBER.sub("#", a) != NUMBER.sub("#", b):
+        return False
+    return all(abs(float(x) - float(y)) <= NOISE_FLOOR or x == y for x, y in zip(NUMBER.findall(a), NUMBER.findall(b)))
+
+
+def test_same_up_to_noise_takes_only_nanometres():
+    assert _same_up_to_noise("| 9.41e-08 | 22.2 |", "| 9.4e-08 | 22.2 |")
+    assert not _same_up_to_noise("| 9.41e-08 | 22.2 |", "| 9.41e-08 | 22.3 |")
+    assert not _same_up_to_noise("| 2.1e-06 |", "| 2.0e-06 |") and not _same_up_to_noise("a 1", "b 1")
+
+
 @pytest.mark.parametrize("section", CI, ids=[s.key for s in CI])
 def test_a_cheap_section_run_again_prints_its_stored_output(section, fresh, stored, page):
-    assert fresh[section.key] == stored[section.key], (
+    assert _same_up_to_noise(fresh[section.key], stored[section.key]), (
         f"{section.command()} now prints something else than docs/outputs/{section.key}.txt:\n"
         + results.diff(stored[section.key], fresh[section.key], ("stored", "now"))
     )
-    assert results.render_section(section, fresh[section.key]) == results.section_texts(page)[section.key]
+    rendered = results.render_section(section, fresh[section.key])
+    assert _same_up_to_noise(rendered, results.section_texts(page)[section.key])
 
 
 MACHINE = re.compile(r"runs/s|\bdone in\b|^  backend:|\[us\]|(?<![\w.])/(?:tmp|root|home|work|usr)/", re.MULTILINE)
