@@ -14,20 +14,29 @@ from mobman.errors import InputError
 
 
 def finite_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
-    """Return ``value`` as a float, or raise :class:`InputError` naming ``name``."""
+    """Return ``value`` as a float, or raise :class:`InputError` naming ``name``.
+
+    The error names ``name`` as an option (:meth:`mobman.errors.MobmanError.spelled`): the command line writes it as
+    the flag the user typed.
+    """
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
+        raise _refused(name, f"must be a number, got {value!r}") from None
     except OverflowError:  # an integer beyond any float
-        raise InputError(f"{name} must be finite, got an integer of {len(str(value))} digits") from None
+        raise _refused(name, f"must be finite, got an integer of {len(str(value))} digits") from None
     if not math.isfinite(x):
-        raise InputError(f"{name} must be finite, got {x}")
+        raise _refused(name, f"must be finite, got {x}")
     if positive and not x > 0.0:
-        raise InputError(f"{name} must be > 0, got {x}")
+        raise _refused(name, f"must be > 0, got {x}")
     if nonnegative and not x >= 0.0:
-        raise InputError(f"{name} must be >= 0, got {x}")
+        raise _refused(name, f"must be >= 0, got {x}")
     return x
+
+
+def _refused(name: str, problem: str) -> InputError:
+    """``name problem``, with ``name`` an option the command line spells as its flag."""
+    return InputError("{" + name + "} " + problem, options={name: None})
 
 
 def finite_array(name: str, value: Any, shape: Sequence[int | None] | None = None) -> NDArray[np.float64]:

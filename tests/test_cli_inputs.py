@@ -29,6 +29,12 @@ def _files(tmp_path):
     (tmp_path / "a_file").write_text("")
     (tmp_path / "latin1.yaml").write_bytes(b"\xe9t\xe9: 1\n")
     (tmp_path / "sweep.json").write_bytes(b"\xff{}")
+    (tmp_path / "cfg.json").write_text('{"duration_s": 0.2, "parameters": {"x_r": [0.5]}}')
+    cylinder = {"obstacles": [{"type": "cylinder", "center": [-0.4, 0.59], "radius": 0.1, "height": 0.4}]}
+    (tmp_path / "cylinder.json").write_text(json.dumps(cylinder))
+    from mobman.description.urdf_generator import paper_robot_urdf
+
+    (tmp_path / "robot.urdf").write_text(paper_robot_urdf())
 
 
 CASES = [
@@ -38,7 +44,15 @@ CASES = [
     (["run", "--obstacles", "{tmp}/huge.json", "--robot", "tiago", "--limits", "urdf"], "integer of 400 digits"),
     (["run", "--obstacles", "{tmp}/far.json", "--robot", "tiago", "--limits", "urdf"], "beyond the 100000 m a world"),
     (["run", "--robot", "tiago", "--actuation", "velocity", "--base-profile", "{tmp}/latin1.yaml"], "not UTF-8 text"),
-    (["run", "--out", "{tmp}/a_file"], "cannot create output directory"),
+    (["run", "--out", "{tmp}/a_file"], "the output directory .*a_file is a file, not a directory"),
+    (["run", "--out", "{tmp}/a_file/run"], "cannot create output directory"),
+    (["run", "--robot", "tiago", "--odometry", "--localization-rate", "1e-320"],
+     "--localization-rate .* Hz is below the slowest rate a run takes"),
+    (["run", "--urdf", "{tmp}/robot.urdf", "--package-dir", "{tmp}/nowhere"],
+     "--package-dir '.*nowhere' does not exist"),
+    (["run", "--robot", "tiago", "--obstacles", "{tmp}/cylinder.json", "--clearance-margin", "-0.1"],
+     "--clearance-margin must be >= 0, got -0.1"),
+    (["sweep", "{tmp}/cfg.json", "--out", "{tmp}/sweep_w", "--workers", "0"], "--workers must be an integer >= 1"),
     (["run", "--duration", "1e-4", "--no-html", "--quiet"], "shorter than one control period"),
     (["run", "--duration", "1e9", "--no-html", "--quiet"], "more than the 4 GiB a log may take: shorten --duration"),
     (["run", "--rate", "1e9", "--duration", "1", "--no-html", "--quiet"], "lower --rate"),

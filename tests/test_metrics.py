@@ -29,6 +29,18 @@ def test_a_run_that_tracks_keeps_its_path_and_one_pushed_off_loses_it_at_the_fir
     assert lost.lost and lost.first_time_s == pytest.approx(2.5, abs=1e-9)
     assert lost.largest_m == pytest.approx(0.2, abs=1e-4)
     assert lost.line().startswith("the end effector lost its path: first farther than 0.05 m from it at t = 2.500 s")
+    import mobman
+
+    circle.log["ee_des"] = pushed
+    try:  # the summary's line says it too (judged after its settling time, half of this 3 s run)
+        summary = mobman.summarize(circle)
+    finally:
+        circle.log["ee_des"] = pushed - np.where(circle.t[:, None] >= 2.5, [0.2, 0.0, 0.0], 0.0)
+    assert summary.tracking is not None and summary.tracking.lost
+    assert "; the end effector lost its path: first farther than 0.05 m from it at t = 2.500 s (after 1.5 s)" in (
+        summary.line()
+    )
+    assert "lost its path" not in mobman.summarize(circle).line()
     with pytest.raises(InputError, match="tolerance_m must be"):
         tracking_loss(circle, 0.0)
 

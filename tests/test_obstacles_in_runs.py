@@ -184,7 +184,7 @@ def test_cli_run_with_obstacles_prints_the_clearances_and_records_the_world(tmp_
         (["--no-avoidance"], "apply with --obstacles"),
         (["--OBST", "--limits", "urdf", "--limit-handling", "clip"], "needs --limit-handling qp"),
         (["--OBST", "--no-avoidance", "--clearance-margin", "0.1"], "--clearance-margin applies"),
-        (["--OBST", "--clearance-margin", "-0.1"], "margin_m"),
+        (["--OBST", "--clearance-margin", "-0.1"], "--clearance-margin must be >= 0"),
     ],
 )
 def test_cli_refuses_conflicting_avoidance_flags_before_any_work(tmp_path, capsys, extra, message):

@@ -3,8 +3,8 @@
 Each case is a ``mobman`` command line or a few lines of Python, run in a fresh process in a scratch directory with
 a time limit, and sorted by what came out:
 
-* ``clear``: it stopped with one line (``mobman: error: ...`` or one MobmanError) naming the cause (the case's
-  expected words);
+* ``clear``: it stopped with one line naming the cause (the case's expected words): ``mobman: error: ...`` on the
+  command line, a :class:`mobman.errors.MobmanError` from the API (Python prints the call stack above it);
 * ``said``: it ran, and said what matters in a warning or a line (the case's expected words);
 * ``ran``: it ran, as it should (the input is valid);
 * ``symptom``: it stopped with one line that does not name the cause;
@@ -29,7 +29,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,7 +72,7 @@ CASES: tuple[Case, ...] = (
     Case("world", "a 400-digit radius", "clear", "radius", (*TIAGO, "--obstacles", "world.json"),
          files=_world('{"obstacles": [{"type": "cylinder", "center": [3, 3], "radius": 1' + "0" * 400
                       + ', "height": 1}]}')),
-    Case("world", "centre at 1.5e308 m", "clear", "center", (*TIAGO, "--obstacles", "world.json"),
+    Case("world", "centre at 1.5e308 m", "clear", "beyond the 100000 m", (*TIAGO, "--obstacles", "world.json"),
          files=_world('{"obstacles": [{"type": "cylinder", "center": [1.5e308, 0], "radius": 0.1, "height": 1}]}')),
     Case("world", '"centre" for "center"', "clear", "centre", (*TIAGO, "--obstacles", "world.json"),
          files=_world('{"obstacles": [{"type": "cylinder", "centre": [3, 3], "radius": 0.1, "height": 1}]}')),
@@ -87,7 +86,7 @@ CASES: tuple[Case, ...] = (
          files=_world('{"obstacles": [{"type": "cylinder", "center": [NaN, 3], "radius": 0.1, "height": 1}]}')),
     Case("world", "obstacles not a list", "clear", "obstacles", (*TIAGO, "--obstacles", "world.json"),
          files=_world('{"obstacles": {"type": "cylinder"}}')),
-    Case("world", "an obstacle 100 km away", "clear", "100 km", (*TIAGO, "--obstacles", "world.json"),
+    Case("world", "an obstacle 200 km away", "clear", "beyond the 100000 m", (*TIAGO, "--obstacles", "world.json"),
          files=_world('{"obstacles": [{"type": "cylinder", "center": [2e5, 0], "radius": 0.1, "height": 1}]}')),
     Case("world", "within the margin at the start", "clear", "at the start the footprint",
          (*TIAGO, "--limits", "urdf", "--obstacles", "world.json"),
@@ -136,7 +135,7 @@ CASES: tuple[Case, ...] = (
     Case("output", "--out under a file", "clear", "file.txt", (*TIAGO, "--out", "file.txt/run"),
          files=(("file.txt", "x"),)),
     Case("output", "a second run into the same --out", "clear", "--overwrite",
-         python="import subprocess, sys\nrun = [sys.executable, '-m', 'mobman', 'run', '--robot', 'tiago', "
+         python="import subprocess, sys\nrun = [sys.executable, '-m', 'mobman.cli', 'run', '--robot', 'tiago', "
                 "'--duration', '0.1', '--no-html', '--quiet', '--out', 'same']\nsubprocess.run(run, check=True, "
                 "capture_output=True)\nr = subprocess.run(run, capture_output=True, text=True)\n"
                 "print(r.stdout + r.stderr, end='')\nsys.exit(r.returncode)"),
@@ -172,10 +171,11 @@ CASES: tuple[Case, ...] = (
          python=_PAPER_URDF + "i = xml.index('<link name=\"chassis_link\">'); j = xml.index('</link>', i)\n"
          "xml = xml.replace('</robot>', '<link name=\"load\"><inertial><origin xyz=\"0 0 0\"/><mass value=\"200\"/>"
          "<inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link><joint name=\"lj\" "
-         "type=\"fixed\"><parent link=\"arm_link2\"/><child link=\"load\"/><origin xyz=\"3 0 0\"/></joint></robot>')"
+         "type=\"fixed\"><parent link=\"chassis_link\"/><child link=\"load\"/><origin xyz=\"3 0 0\"/></joint></robot>')"
          "\nopen('heavy.urdf', 'w').write(xml)\nimport subprocess, sys\nr = subprocess.run([sys.executable, '-m', "
-         "'mobman', 'run', '--urdf', 'heavy.urdf', '--plant', 'mujoco', '--duration', '0.05', '--no-html', "
-         "'--quiet'], capture_output=True, text=True)\nprint(r.stdout + r.stderr, end='')\nsys.exit(r.returncode)"),
+         "'mobman.cli', 'run', '--urdf', 'heavy.urdf', '--plant', 'mujoco', '--duration', '0.05', '--no-html', "
+         "'--quiet', '--out', 'o'], capture_output=True, text=True)\nprint(r.stdout + r.stderr, end='')\n"
+         "sys.exit(r.returncode)"),
     # ---------------------------------------------------------------- sweep configurations (mobman sweep)
     Case("sweep", "not JSON", "clear", "JSON", ("sweep", "cfg.json", "--out", "o", "--no-progress"),
          files=(("cfg.json", "{sampling"),)),
@@ -198,19 +198,23 @@ CASES: tuple[Case, ...] = (
          files=(("cfg.json", '{"duration_s": 0.2, "parameters": {"x_r": [0.5]}}'),)),
     # ---------------------------------------------------------------- other commands
     Case("commands", "inspect a missing URDF", "clear", "does not exist", ("inspect", "nowhere.urdf")),
-    Case("commands", "reproduce an unknown case", "clear", "--case", ("reproduce", "--case", "z")),
+    Case("commands", "reproduce an unknown case", "clear", "--case", ("reproduce", "--case", "z", "--out", "o")),
     Case("commands", "ros2 sim at a rate that does not divide 1 kHz", "clear", "--rate",
          ("ros2", "sim", "--rate", "7", "--duration", "0.1")),
     Case("commands", "sweep without --out", "clear", "--out", ("sweep", "cfg.json"),
          files=(("cfg.json", "{}"),)),
     # ---------------------------------------------------------------- runs that go wrong
-    Case("runs", "effort limits of 1e-9 N m", "said", "lost its path",
-         python="import mobman\nfrom mobman.sim.metrics import tracking_loss\nr = mobman.tiago()\n"
+    Case("runs", "effort limits of 1e-9 N m (summarize)", "said", "lost its path",
+         python="import mobman\nr = mobman.tiago()\n"
          "lim = mobman.urdf_limits(r, effort={n: 1e-9 for n in r.arm_joint_names})\n"
          "res = mobman.run_named('tiago', 'circle', 'full', duration_s=3.0, limits=lim, limit_handling='clip')\n"
-         "loss = tracking_loss(res, 0.05)\nprint('the end effector lost its path' if loss is not None else 'kept')"),
-    Case("runs", "a 20 kg payload (run)", "said", "lost its path",
-         (*TIAGO, "--duration", "3", "--payload", "20")),
+         "print(mobman.summarize(res).line())"),
+    Case("runs", "a 20 kg payload (summarize)", "said", "lost its path",
+         python="import dataclasses, mobman\nspec = mobman.named_spec('tiago', 'circle', 'full', duration_s=4.0)\n"
+         "spec = dataclasses.replace(spec, faults=mobman.Faults(payload_kg=20.0))\n"
+         "print(mobman.summarize(mobman.simulate(spec)).line())"),
+    Case("runs", "--speed 2 under URDF limits", "said", "held the end effector short",
+         (*TIAGO, "--duration", "3", "--speed", "2", "--limits", "urdf")),
 )
 
 
@@ -224,13 +228,13 @@ def _run(case: Case, timeout_s: float) -> dict[str, str]:
         if case.python:
             cmd = [sys.executable, "-c", case.python]
         else:
-            cmd = [sys.executable, "-m", "mobman", *case.argv]
+            cmd = [sys.executable, "-m", "mobman.cli", *case.argv]
             if case.argv and case.argv[0] == "run" and "--out" not in case.argv:
                 cmd += ["--out", "out"]
             if "--urdf" in case.argv and "robot.urdf" in case.argv and not case.files:
                 from_paper = "from mobman.description.urdf_generator import paper_robot_urdf\n"
                 Path(scratch, "robot.urdf").write_text(_exec_text(from_paper + "print(paper_robot_urdf())"))
-        env = {**os.environ, "PYTHONWARNINGS": "default"}
+        env = dict(os.environ)
         try:
             done = subprocess.run(cmd, cwd=scratch, capture_output=True, text=True, timeout=timeout_s, env=env,
                                   errors="replace")  # fmt: skip
@@ -239,7 +243,8 @@ def _run(case: Case, timeout_s: float) -> dict[str, str]:
     text = done.stdout + done.stderr
     lines = [line for line in text.splitlines() if line.strip()]
     last = lines[-1] if lines else ""
-    if "Traceback (most recent call last)" in text:
+    raised = case.python and last.startswith("mobman.errors.")  # the API's refusal: one MobmanError
+    if "Traceback (most recent call last)" in text and not raised:
         outcome = "traceback"
         last = next((line for line in reversed(lines) if "Error" in line), last)
     elif done.returncode != 0:

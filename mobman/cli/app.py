@@ -44,6 +44,7 @@ API_FLAGS = {
     "margin_m": "--clearance-margin",
     "coordination": "--coordination",
     "world": "--obstacles",
+    "workers": "--workers",
 }
 
 

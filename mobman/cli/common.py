@@ -103,6 +103,8 @@ def _keep_partial_log(out: Path, name: str) -> Iterator[None]:
 def _ensure_dir(path: str) -> Path:
     """The output directory ``path``, made if needed and checked writable before any work (a probe file)."""
     out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise MobmanError(f"the output directory {out} is a file, not a directory: choose another --out")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -62,6 +62,10 @@ def check_mesh_paths(root: ET.Element, package_dirs: Sequence[str | Path], base_
     file name inside ``base_dir``; an absolute one (or ``file://``) inside a package root or ``base_dir``.
     Only the names are checked here; missing files are reported when the geometry is loaded.
     """
+    for given in package_dirs:
+        if not Path(given).is_dir():
+            what = "is not a directory" if Path(given).exists() else "does not exist"
+            raise ModelError(f"{{package_dirs}} '{given}' {what}", options={"package_dirs": None})
     tops = [Path(p).resolve() for p in package_dirs]
     roots = tops + ([base_dir.resolve()] if base_dir else [])
     directories: dict[str, str] = {}  # directory -> its resolution, shared by the meshes in it

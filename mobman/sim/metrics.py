@@ -113,6 +113,8 @@ class RunSummary:
             paper mode, whose arm is kinematic and tracks exactly).
         ee_max_error_after_settle_m: full mode: its largest error after ``settle_time_s`` [m].
         settle_shortened: whether the run was too short for the asked settling time, which became half the run.
+        tracking: full mode: whether the end effector lost its path after ``settle_time_s`` (beyond
+            :data:`TRACKING_TOLERANCE_M`, :func:`tracking_loss`); the line says so when it did.
     """
 
     name: str
@@ -129,6 +131,7 @@ class RunSummary:
     ee_rms_error_after_settle_m: float | None = None
     ee_max_error_after_settle_m: float | None = None
     settle_shortened: bool = False
+    tracking: TrackingLoss | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """The fields by name, as a dict (units as the attributes)."""
@@ -142,11 +145,13 @@ class RunSummary:
         start = "" if self.backward_motion_start_s is None else f" from t = {self.backward_motion_start_s:.3f} s"
         after = f"after {self.settle_time_s:g} s" + (" (half the run)" if self.settle_shortened else "")
         if self.ee_rms_error_after_settle_m is not None:
+            lost = "" if self.tracking is None or not self.tracking.lost else f"; {self.tracking.line()}"
             return (
                 f"{self.name}: end effector RMS error {after} {self.ee_rms_error_after_settle_m:.3e} m (max "
                 f"{self.ee_max_error_after_settle_m:.3e} m); Pr RMS error {self.rms_error_after_settle_m:.3e} m; "
                 f"manipulability min {100 * self.min_manipulability_ratio:.2f} % of max; "
                 + peaks_text({TORQUE_UNIT: self.peak_torque_nm, FORCE_UNIT: self.peak_force_n})
+                + lost
             )
         return (
             f"{self.name}: Pr error final {self.final_error_m:.2e} m, max {after} "
@@ -188,10 +193,11 @@ def summarize(
         settle_time_s = 0.5 * float(t[-1])
     err = np.linalg.norm(result["y_des"] - result["y"], axis=1)
     late = t >= settle_time_s
-    ee_rms = ee_max = None
+    ee_rms = ee_max = tracking = None
     if result.info is not None and result.info.mode == "full" and np.any(late):
         ee_err = np.linalg.norm(result["ee_des"] - result["ee"], axis=1)[late]
         ee_rms, ee_max = float(np.sqrt(np.mean(ee_err**2))), float(ee_err.max())
+        tracking = tracking_loss(result, TRACKING_TOLERANCE_M, settle_time_s)
     back_s, back_start = backward_motion(t, result["v_p0"])
     info = result.info
     w = manipulability_ratio(result)
@@ -210,6 +216,7 @@ def summarize(
         ee_rms_error_after_settle_m=ee_rms,
         ee_max_error_after_settle_m=ee_max,
         settle_shortened=shortened,
+        tracking=tracking,
     )
 
 

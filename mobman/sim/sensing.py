@@ -39,6 +39,9 @@ from mobman.core.model import MobileManipulator
 from mobman.errors import InputError
 from mobman.sim.faults import Faults
 
+#: The slowest localization rate [Hz] a run takes: one fix every 11.6 days (slower ones would only overflow).
+MIN_LOCALIZATION_RATE_HZ = 1e-6
+
 
 @dataclass(frozen=True)
 class SensingOptions:
@@ -65,6 +68,12 @@ class SensingOptions:
             finite_float(name, getattr(self, name), nonnegative=True)
         if not isinstance(self.odometry, bool):
             raise InputError(f"odometry must be True or False, got {self.odometry!r}")
+        if 0.0 < self.localization_rate_hz < MIN_LOCALIZATION_RATE_HZ:
+            raise InputError(
+                f"{{localization_rate_hz}} {self.localization_rate_hz:g} Hz is below the slowest rate a run takes, "
+                f"{MIN_LOCALIZATION_RATE_HZ:g} Hz (one fix every 11.6 days): give a faster one, or 0 for no fixes",
+                options={"localization_rate_hz": None},
+            )
         if self.localization_rate_hz > 0 and not self.odometry:
             raise InputError("{localization_rate_hz} needs {odometry}: fixes correct the odometry's estimate",
                              options={"localization_rate_hz": None, "odometry": None})  # fmt: skip

@@ -18,7 +18,7 @@ from mobman.errors import InputError, MobmanError
 def check_workers(workers: int | None) -> None:
     """Refuse a number of worker processes that is not an integer >= 1 (``None`` is the default)."""
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InputError(f"workers must be an integer >= 1, got {workers!r}")
+        raise InputError(f"{{workers}} must be an integer >= 1, got {workers!r}", options={"workers": None})
 
 
 def die_with_parent() -> None:
