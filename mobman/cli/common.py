@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import difflib
 import math
+import os
 import re
 import sys
 import tempfile
@@ -102,9 +103,17 @@ def _keep_partial_log(out: Path, name: str) -> Iterator[None]:
 
 def _ensure_dir(path: str) -> Path:
     """The output directory ``path``, made if needed and checked writable before any work (a probe file)."""
+    if not str(path).strip():
+        raise MobmanError("the output directory is empty: give --out a directory")
     out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise MobmanError(f"the output directory {out} is a file, not a directory: choose another --out")
+    try:
+        if out.is_symlink() and not out.exists():
+            raise MobmanError(f"the output directory {out} is a symbolic link to {os.readlink(out)}, which does not "
+                              "exist: choose another --out")  # fmt: skip
+        if out.exists() and not out.is_dir():
+            raise MobmanError(f"the output directory {out} is a file, not a directory: choose another --out")
+    except OSError as exc:  # a name too long, a loop of links, a folder that may not be read
+        raise MobmanError(f"cannot use the output directory {out}: {exc.strerror or exc}") from None
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
