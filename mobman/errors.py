@@ -226,3 +226,10 @@ class LockedJointWarning(UserWarning):
     configuration, and the warning names it.
     """
 
+
+class FrameNameWarning(UserWarning):
+    """A frame name of the model belongs to a link and a joint (:func:`mobman.core.model.frame_index`).
+
+    Vendor URDFs often name a fixed joint after its child link; mobman then uses the link's frame, and the warning
+    names the frame.
+    """

@@ -4,6 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import mobman
 import mobman.description.robots as robots
 from mobman.description.loader import load_urdf, mount_arm_urdf
 from mobman.description.paper_model import platform_parameters
@@ -768,3 +769,34 @@ def test_a_joint_of_several_coordinates_is_locked_with_a_word():
                                                 r"locked at their neutral configuration"):  # fmt: skip
         robot = load_urdf(xml)
     assert "mount_joint" not in [robot.model.names[i] for i in range(robot.model.njoints)]
+
+
+
+def _jaw_arm(jaw: str = "jointGripper") -> str:
+    """A Z1-like arm: a tool link named as the fixed joint that carries it, and a single-jaw gripper on it."""
+    parts = [_link("arm_root"), _link("upper"), _link("fore"), _link("gripperStator"), _link("gripperMover", 0.1)]
+    parts += [
+        _joint("joint1", "arm_root", "upper", xyz="0 0 0.1"),
+        _joint("joint2", "upper", "fore"),
+        _joint("gripperStator", "fore", "gripperStator", "fixed", "0.1 0 0"),
+        _joint(jaw, "gripperStator", "gripperMover", xyz="0.05 0 0"),
+    ]
+    return f'<robot name="jaw_arm">{"".join(parts)}</robot>'
+
+
+def test_a_single_gripper_jaw_ends_the_arm_chain_and_a_link_named_as_a_joint_is_the_link(tmp_path):
+    path = tmp_path / "jaw_robot.urdf"
+    path.write_text(mount_arm_urdf(paper_robot_urdf(with_arm=False), _jaw_arm(), parent_link="arm_base_link"))
+    with pytest.warns(mobman.FrameNameWarning, match="'gripperStator' names 2 frames"):
+        robot = load_urdf(path)
+    assert robot.arm_joint_names == ("joint1", "joint2")  # the jaw is not an arm joint
+    assert robot.end_effector_frame == "gripperStator"
+    frame = robot.model.frames[robot.end_effector_frame_id]
+    assert frame.name == "gripperStator" and frame.type == pin.FrameType.BODY
+    with pytest.warns(mobman.FrameNameWarning):  # the name given explicitly resolves the same way
+        given = load_urdf(path, end_effector_frame="gripperStator")
+    assert given.end_effector_frame_id == robot.end_effector_frame_id
+    # A movable joint with no jaw's name stays in the chain (a wrist, not a jaw).
+    path.write_text(mount_arm_urdf(paper_robot_urdf(with_arm=False), _jaw_arm("wrist"), parent_link="arm_base_link"))
+    wrist = load_urdf(path)
+    assert wrist.arm_joint_names == ("joint1", "joint2", "wrist") and wrist.end_effector_frame == "gripperMover"

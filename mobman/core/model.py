@@ -22,6 +22,7 @@ origin on the ground (for the paper robot: P0, the axle midpoint).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -33,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from mobman import se2
 from mobman._types import FloatArray
 from mobman._validation import finite_array
-from mobman.errors import InputError, ModelError
+from mobman.errors import FrameNameWarning, InputError, ModelError
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
@@ -41,6 +42,30 @@ _UNBOUNDED = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelR
 ROOT_JOINT_NAME = "root_joint"
 #: Unit of a revolute or continuous joint's effort (a torque) and of a prismatic joint's (a force).
 TORQUE_UNIT, FORCE_UNIT = "N m", "N"
+
+
+def frame_index(model: Any, name: str, what: str) -> int:
+    """The index of the frame ``name`` in the Pinocchio ``model``; ``what`` names it in the messages.
+
+    A URDF may give a link and a joint the same name (a fixed joint named after its child link, as vendors often
+    do): Pinocchio then holds two frames of that name, the joint's and the link's (whose placements agree for a
+    fixed joint). The link's (BODY) frame is taken, and a :class:`mobman.errors.FrameNameWarning` says so.
+    """
+    matches = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not matches:
+        raise ModelError(f"{what} '{name}' is not in the model; frames are {[f.name for f in model.frames][:60]}")
+    if len(matches) == 1:
+        return matches[0]
+    bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
+    chosen = bodies[0] if bodies else matches[0]
+    kinds = ", ".join(str(model.frames[i].type).rsplit(".", 1)[-1].lower() for i in matches)
+    warnings.warn(
+        f"{what} '{name}' names {len(matches)} frames of the model ({kinds}: a link and a joint share the name); "
+        f"mobman uses the {'link' if bodies else 'first'}'s frame",
+        FrameNameWarning,
+        stacklevel=3,
+    )
+    return chosen
 
 
 @dataclass(frozen=True)
@@ -156,13 +181,8 @@ class MobileManipulator:
             raise ModelError(f"arm joints {missing} are not in the model; its joints are {names[2:]}")
         self.arm_v_indices = np.array([m.joints[names.index(n)].idx_v for n in self.arm_joint_names], dtype=int)
         self.nu_v_indices = np.concatenate([self.wheel_v_indices, self.arm_v_indices])
-        if not m.existFrame(self.end_effector_frame):
-            raise ModelError(
-                f"end-effector frame '{self.end_effector_frame}' is not in the model; "
-                f"frames are {[f.name for f in m.frames][:60]}"
-            )
-        self.end_effector_frame_id = m.getFrameId(self.end_effector_frame)
-        self.platform_frame_id = m.getFrameId(ROOT_JOINT_NAME)
+        self.end_effector_frame_id = frame_index(m, self.end_effector_frame, "end-effector frame")
+        self.platform_frame_id = frame_index(m, ROOT_JOINT_NAME, "platform frame")
 
     # ------------------------------------------------------------------ sizes
     @property

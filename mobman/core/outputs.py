@@ -23,8 +23,8 @@ import pinocchio as pin
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array
-from mobman.core.model import ROOT_JOINT_NAME, MobileManipulator
-from mobman.errors import InputError, ModelError, SingularityError
+from mobman.core.model import ROOT_JOINT_NAME, MobileManipulator, frame_index
+from mobman.errors import InputError, SingularityError
 from mobman.se2 import rotate_xy
 
 
@@ -106,9 +106,9 @@ class OutputMap:
         model = pin.Model(robot.model)
         self._frame_ids = []
         for o in outputs:
-            if not model.existFrame(o.frame):
-                raise ModelError(f"output '{o.name}': frame '{o.frame}' is not in the model")
-            parent = model.frames[model.getFrameId(o.frame)]
+            same = o.frame == robot.end_effector_frame  # resolved (and any name clash said) by the robot already
+            fid = robot.end_effector_frame_id if same else frame_index(model, o.frame, f"output '{o.name}': frame")
+            parent = model.frames[fid]
             placement = parent.placement * pin.SE3(np.eye(3), np.array(o.offset_m))
             fid = model.addFrame(
                 pin.Frame(f"mobman_output_{o.name}", parent.parentJoint, placement, pin.FrameType.OP_FRAME)

@@ -24,6 +24,16 @@ SENSOR_WORDS = frozenset(
     {"camera", "cam", "optical", "sensor", "rgb", "depth", "imu", "laser", "lidar", "scan", "sonar", "xtion", "kinect"}
 )
 
+#: Words that mark a joint as a gripper's jaw (a whole word of its name, split at anything but letters and where
+#: a lower-case letter meets an upper-case one): a single such joint at the end of a chain, moving a leaf link, is
+#: not an arm joint; the chain stops before it, as it stops before the fork of a two-finger hand.
+JAW_WORDS = frozenset({"gripper", "finger", "jaw", "claw"})
+
+
+def _words(name: str) -> set[str]:
+    """The words of a link or joint name, lower case: split at anything but letters and at camelCase humps."""
+    return {w.lower() for w in re.split(r"[^A-Za-z]+|(?<=[a-z])(?=[A-Z])", name) if w}
+
 
 class _Tree:
     """The URDF's links and joints as a tree, with the rules that choose the arm chain and its tip.
@@ -106,6 +116,10 @@ class _Tree:
         """The movable joints that follow ``joint``, without those that carry only sensor frames."""
         return [j for j in self.carried(self.end(joint, "child")) if self.carries_more_than_sensors(j)]
 
+    def is_jaw(self, joint: str) -> bool:
+        """Whether ``joint`` is a single gripper jaw: named as one (:data:`JAW_WORDS`), with no movable joint below."""
+        return bool(_words(joint) & JAW_WORDS) and not self.arm_children(joint)
+
     def serial_length(self, joint: str) -> int | None:
         """The number of joints from ``joint`` to its leaf when no joint below it branches, else None."""
         n, nxt = 1, self.arm_children(joint)
@@ -120,8 +134,10 @@ class _Tree:
 
     def _chains_from(self, path: list[str]) -> list[list[str]]:
         nxt = self.arm_children(path[-1])
-        while len(nxt) == 1:
+        while len(nxt) == 1 and not self.is_jaw(nxt[0]):
             path, nxt = [*path, nxt[0]], self.arm_children(nxt[0])
+        if len(nxt) == 1:  # a single jaw: the chain ends before it
+            return [path]
         lengths = [self.serial_length(j) for j in nxt]
         if all(n is not None and n < len(path) for n in lengths):  # a leaf, or a hand: the chain ends here
             return [path]
@@ -151,12 +167,14 @@ class _Tree:
     def tip(self, joint: str) -> str:
         """The tip link of a chain that ends at ``joint``.
 
-        Of the leaf links of the rigid body moved by ``joint`` that are not sensor frames, the farthest from the joint's
-        origin (the first in the file on a tie); ``joint``'s child link when there is none.
+        Of the leaf links of the rigid body moved by ``joint`` (links with no child joint but a single gripper jaw,
+        :meth:`is_jaw`) that are not sensor frames, the farthest from the joint's origin (the first in the file on a
+        tie); ``joint``'s child link when there is none.
         """
         first = self.end(joint, "child")
         places = self._places(first, np.zeros(3), np.eye(3))
-        leaves = [lk for lk in self.body(first) if not self.below.get(lk) and not self.is_sensor(lk)]
+        ends = [lk for lk in self.body(first) if all(self.is_jaw(j) for j in self.below.get(lk, []))]
+        leaves = [lk for lk in ends if not self.is_sensor(lk)]
         return max(leaves, key=lambda lk: round(float(np.linalg.norm(places[lk])), 9), default=first)
 
     def _places(self, link: str, p: FloatArray, rot: FloatArray) -> dict[str, FloatArray]:
