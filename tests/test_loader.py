@@ -771,7 +771,6 @@ def test_a_joint_of_several_coordinates_is_locked_with_a_word():
     assert "mount_joint" not in [robot.model.names[i] for i in range(robot.model.njoints)]
 
 
-
 def _jaw_arm(jaw: str = "jointGripper") -> str:
     """A Z1-like arm: a tool link named as the fixed joint that carries it, and a single-jaw gripper on it."""
     parts = [_link("arm_root"), _link("upper"), _link("fore"), _link("gripperStator"), _link("gripperMover", 0.1)]
