@@ -14,10 +14,11 @@ import pytest
 from mobman.control.clearance import ClearanceOptions
 from mobman.control.gains import Gains
 from mobman.control.whole_body import CoordinationGains
-from mobman.description.limits import RobotLimits
+from mobman.description.limits import RobotLimits, urdf_limits
 from mobman.description.obstacles import BoxObstacle, CylinderObstacle, World
 from mobman.errors import InputError, MobmanError, RecordError, SimulationError
 from mobman.sim.faults import Faults
+from mobman.sim.metrics import check_limits, effort_units
 from mobman.sim.options import SimulationOptions
 from mobman.sim.record import Backends, PaperArm, RunInfo, RunLabel, RunOutcome
 from mobman.sim.results import LOG_FIELDS, SimulationResult
@@ -83,6 +84,26 @@ def test_a_saved_result_gives_back_an_equal_record(runs, name, tmp_path):
     assert by_name.info == info and by_name.log.keys() == back.log.keys()
     again = back.save(tmp_path / "again", "run")
     assert again.json.read_bytes() == saved.json.read_bytes()
+
+
+def test_a_loaded_result_rebuilds_its_robot_and_checks_its_limits(runs, tmp_path):
+    res = runs["tiago avoiding"]
+    res.save(tmp_path, "run")
+    back = SimulationResult.load(tmp_path, "run")
+    assert back.robot is None and back.has_robot and back.log.keys() == res.log.keys()  # the robot is not a field
+    robot = back.rebuilt_robot()
+    assert robot.name == res.robot.name and robot.arm_joint_names == res.robot.arm_joint_names
+    assert robot.nv == res.robot.nv and robot.end_effector_frame_id == res.robot.end_effector_frame_id
+    limits = urdf_limits(res.robot)
+    assert urdf_limits(robot) == limits
+    assert check_limits(back, limits) == check_limits(res, limits)  # the same verdict from disk
+    assert effort_units(back) == effort_units(res)
+    SimulationResult.load(tmp_path, "run").save(tmp_path, "again")  # a loaded result saved again keeps its robot
+    assert SimulationResult.load(tmp_path, "again").rebuilt_robot().nv == robot.nv
+    bare = SimulationResult(log=dict(res.log), info=res.info)  # a log saved without a robot
+    bare.save(tmp_path, "bare")
+    with pytest.raises(MobmanError, match="holds no robot"):
+        check_limits(SimulationResult.load(tmp_path, "bare"), limits)
 
 
 def test_the_record_holds_the_objects_the_run_used(runs):

@@ -51,17 +51,17 @@ def effort_units(result: SimulationResult) -> tuple[str, ...]:
 
     From the result's robot (:meth:`mobman.core.model.MobileManipulator.actuated_units`; a paper-mode log
     holds the two wheel columns only), else, for a log of the two wheels, "N m" twice. Raises
-    :class:`MobmanError` when the units cannot be known (a full-mode result loaded from disk: pass the robot's
-    ``actuated_units()`` to :func:`summarize`).
+    :class:`MobmanError` when the units cannot be known (a full-mode result loaded from a log saved without its
+    robot: pass the robot's ``actuated_units()`` to :func:`summarize`).
     """
     n = int(result["tau"].shape[1])
-    if result.robot is not None:
-        units = result.robot.actuated_units()
+    if result.has_robot:
+        units = result.rebuilt_robot().actuated_units()
     elif n == 2:  # the wheels: revolute or continuous joints (mobman.description.loader requires it)
         units = (TORQUE_UNIT, TORQUE_UNIT)
     else:
         raise MobmanError(
-            f"the units of the log's {n} effort columns are unknown (a result loaded from disk has no robot): "
+            f"the units of the log's {n} effort columns are unknown (the log was saved without its robot): "
             "pass units=robot.actuated_units()"
         )
     if len(units) < n:
@@ -247,11 +247,12 @@ class LimitCheck(NamedTuple):
 
 
 def check_limits(result: SimulationResult, limits: RobotLimits) -> LimitCheck:
-    """Compare a full-mode log's ``tau``, ``nu`` and ``coords`` with ``limits``."""
+    """Compare a full-mode log's ``tau``, ``nu`` and ``coords`` with ``limits``.
+
+    A loaded result's robot is rebuilt from what was saved with it (:meth:`SimulationResult.rebuilt_robot`).
+    """
     effort, velocity, lower, upper = limits.joints.arrays()
-    robot = result.robot
-    if robot is None:
-        raise MobmanError("check_limits needs the result's robot (a result loaded from disk has none)")
+    robot = result.rebuilt_robot()
     tau, nu = np.abs(result["tau"]), np.abs(result["nu"])
     q = result["coords"][:, robot.nu_v_indices]
     torque_ratio = tau / effort
@@ -420,9 +421,7 @@ def clearance_check(
     is built, :func:`mobman.backends.native.distances.distance_model`), so a minimum between two checked samples is
     missed by at most the distance moved in between.
     """
-    robot = result.robot
-    if robot is None:
-        raise MobmanError("clearance_check needs the result's robot (a result loaded from disk has none)")
+    robot = result.rebuilt_robot()
     if not isinstance(every, int) or isinstance(every, bool) or every < 1:
         raise InputError(f"every must be a positive integer, got {every!r}")
     model = distance_model(robot, world.obstacles, DistanceOptions(influence_m=influence_m))  # compiled when built

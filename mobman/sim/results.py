@@ -15,6 +15,7 @@ import numpy as np
 from mobman._types import FloatArray
 from mobman.core.model import MobileManipulator
 from mobman.description.obstacles import World
+from mobman.description.saved_robot import ROBOT_KEY_PREFIX, robot_entries, robot_from_entries
 from mobman.errors import InputError, MobmanError
 from mobman.sim.record import RunInfo
 
@@ -74,12 +75,16 @@ class SimulationResult:
         log: name -> array, first axis = logged samples (see :data:`LOG_FIELDS`).
         info: the run's record (:class:`mobman.sim.record.RunInfo`: robot, mode, gains, rate, ..., and how the
             run ended); None for a log that no run made.
-        robot: the simulated robot (not saved), used for animations.
+        robot: the simulated robot, used for animations and limit checks; :meth:`save` stores its URDF and the
+            loader's choices, from which :meth:`rebuilt_robot` rebuilds it for a loaded result.
     """
 
     log: dict[str, FloatArray]
     info: RunInfo | None = None
     robot: MobileManipulator | None = None
+    _saved_robot: tuple[dict[str, np.ndarray], str] = dataclasses.field(
+        default=({}, "this result"), repr=False, compare=False
+    )
 
     def __getitem__(self, key: str) -> FloatArray:
         try:
@@ -125,7 +130,8 @@ class SimulationResult:
             out.mkdir(parents=True, exist_ok=True)
             npz = out / f"{name}.npz"
             js = out / f"{name}.json"
-            np.savez_compressed(npz, allow_pickle=False, **self.log)
+            robot = robot_entries(self.robot) if self.robot is not None else self._saved_robot[0]  # kept as loaded
+            np.savez_compressed(npz, allow_pickle=False, **self.log, **robot)
             js.write_text(info.to_json(), encoding="utf-8")
         except OSError as exc:
             raise MobmanError(f"cannot write results to {out}: {exc.strerror or exc}") from None
@@ -133,7 +139,7 @@ class SimulationResult:
 
     @classmethod
     def load(cls, npz_path: str | Path, name: str | None = None) -> SimulationResult:
-        """Read a result written by :meth:`save` (the robot is not restored); its record equals the saved one.
+        """Read a result written by :meth:`save`; its record equals the saved one (the robot: :meth:`rebuilt_robot`).
 
         ``load(directory, name)`` reads what ``save(directory, name)`` wrote; ``load(npz_path)`` the same from the
         ``.npz`` file's path.
@@ -146,11 +152,32 @@ class SimulationResult:
         record = path.with_suffix(".json")
         try:
             with np.load(path) as data:
-                log = {k: data[k] for k in data.files}
+                log = {k: data[k] for k in data.files if not k.startswith(ROBOT_KEY_PREFIX)}
+                saved_robot = {k: data[k] for k in data.files if k.startswith(ROBOT_KEY_PREFIX)}
             text = record.read_text(encoding="utf-8")
         except (OSError, ValueError, UnicodeDecodeError) as exc:
             raise MobmanError(f"cannot read result {path}: {exc}") from None
-        return cls(log=log, info=RunInfo.from_json(text, str(record)))
+        return cls(log=log, info=RunInfo.from_json(text, str(record)), _saved_robot=(saved_robot, str(path)))
+
+    @property
+    def has_robot(self) -> bool:
+        """Whether :meth:`rebuilt_robot` has a robot to give: the run's, or one saved with the loaded log."""
+        return self.robot is not None or bool(self._saved_robot[0])
+
+    def rebuilt_robot(self) -> MobileManipulator:
+        """The simulated robot: :attr:`robot`, or for a loaded result the one rebuilt from what :meth:`save` stored.
+
+        The rebuilt robot is the URDF text and the loader's choices of the run (:mod:`mobman.description.saved_robot`);
+        it is kept in :attr:`robot`. Rebuilding reads the meshes' paths again, so it fails (naming them) where they
+        have moved since the run.
+
+        Raises:
+            MobmanError: the result has no robot and none was saved with it.
+        """
+        if self.robot is None:
+            entries, where = self._saved_robot
+            self.robot = robot_from_entries(entries, where)
+        return self.robot
 
 
 def log_fields(log: dict[str, FloatArray]) -> dict[str, str]:

@@ -188,11 +188,8 @@ def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
     (planar traces are drawn at the end effector's height, Pc on the ground), the run's title (robot and path, from its
     record's :class:`mobman.sim.record.RunLabel`) and the obstacles of its world.
     """
-    if result.robot is None:
-        raise MobmanError(
-            "this result carries no robot (loaded from disk?); pass it to mobman.viz.animation.export_html"
-        )
-    ee_height = _end_effector_height(result.robot)
+    robot = result.rebuilt_robot()
+    ee_height = _end_effector_height(robot)
     traces: dict[str, Any] = {}
     for key in ("pr", "ee", "pc"):
         if key in result.log:
@@ -204,11 +201,11 @@ def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
         desired = np.column_stack([desired, np.full(len(desired), ee_height)])
     label = result.info.label if result.info is not None else None
     title = str((label.title or label.case or "") if label is not None else "")
-    if result.robot.name not in title:
-        title = f"{result.robot.name}: {title}" if title else result.robot.name
+    if robot.name not in title:
+        title = f"{robot.name}: {title}" if title else robot.name
     world = result.world
     return {
-        "robot": result.robot,
+        "robot": robot,
         "times_s": result.t,
         "q_trajectory": result.log["q"],
         "desired_path": desired,

@@ -193,9 +193,7 @@ def group_peaks(result: SimulationResult) -> dict[str, float | None]:
 
     ``None`` for a group the robot does not have.
     """
-    robot = result.robot
-    if robot is None:
-        raise MobmanError("peak efforts per joint group need the result's robot (a result loaded from disk has none)")
+    robot = result.rebuilt_robot()
     units = robot.actuated_units()
     tau = result["tau"]
     wheels = peak_efforts(tau[:, :2], units[:2])
