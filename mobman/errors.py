@@ -233,3 +233,11 @@ class FrameNameWarning(UserWarning):
     Vendor URDFs often name a fixed joint after its child link; mobman then uses the link's frame, and the warning
     names the frame.
     """
+
+
+class InfeasibleTaskWarning(UserWarning):
+    """A path the robot cannot follow, found before the run (:mod:`mobman.sim.feasibility`).
+
+    Its height is beyond what the arm reaches within its position limits, or its speed beyond what the platform's
+    wheels drive at their velocity limit; the warning names the figure, the time and the robot's bound.
+    """

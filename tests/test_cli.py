@@ -456,13 +456,31 @@ def test_a_run_whose_log_would_not_fit_is_refused_before_it_allocates(tmp_path, 
 
 
 def test_strict_makes_a_lost_path_an_exit_code(tmp_path, capsys):
-    """TIAGo's circle tracks within micrometres: with a tolerance of 1e-7 m it has lost its path, one line says when,
-    and --strict exits with 3; with the default 0.05 m nothing is said and it exits with 0."""
+    """TIAGo's circle, under its URDF limits by default, tracks within micrometres: with a tolerance of 1e-7 m it has
+    not delivered its task, the verdict says when, where and by how much, and --strict exits with 3; with the default
+    0.05 m it has, and it exits with 0."""
     args = ["run", "--robot", "tiago", "--path", "circle", "--duration", "3", "--out", str(tmp_path), "--no-html",
             "--quiet", "--strict"]  # fmt: skip
     assert main([*args, "--tracking-tolerance", "1e-7"]) == 3
     out = capsys.readouterr().out
-    assert re.search(r"^the end effector lost its path: first farther than 1e-07 m from it at t = 1\.500 s \(after "
-                     r"1\.5 s\), [0-9.e-]+ m at most$", out, flags=re.MULTILINE), out  # fmt: skip
+    assert re.search(r"^verdict: task NOT delivered: the end effector was off its path \(1e-07 m\) at t = 1\.500 s "
+                     r"near \([-0-9., ]+\) m, out of tolerance for 1\.5 s, [0-9.e-]+ m off at worst "
+                     r"\(t = [0-9.]+ s\)$", out, flags=re.MULTILINE), out  # fmt: skip
     assert main([*args, "--overwrite"]) == 0  # the same run's name: replaced, as asked
-    assert "lost its path" not in capsys.readouterr().out
+    delivered = "\nverdict: task delivered: the end effector within 0.05 m of its path after 1.5 s"
+    assert delivered in capsys.readouterr().out
+
+
+def test_full_mode_runs_under_the_urdf_limits_by_default_and_a_path_too_fast_is_said_before_and_after(tmp_path, capsys):
+    """--speed 100 on the paper robot: warned before the run (the wheels drive at most 7.5 m/s); under the URDF's
+    limits, now the default, the run completes (it diverged without them) and its verdict says the task was not
+    delivered; --strict makes that exit code 3."""
+    args = ["run", "--robot", "paper", "--path", "line", "--speed", "100", "--duration", "0.5", "--out", str(tmp_path),
+            "--no-html", "--quiet"]  # fmt: skip
+    assert main([*args, "--strict"]) == 3
+    captured = capsys.readouterr()
+    assert "mobman: warning: paper robot: the path moves at 100 m/s" in captured.err
+    assert "faster than the platform drives with its wheels at their velocity limit, 7.5 m/s" in captured.err
+    assert "\nURDF limits: " in captured.out  # enforced: not "(not enforced; ...)"
+    assert re.search(r"^verdict: task NOT delivered: the end effector was off its path \(0\.05 m\) at t = 0\.250 s",
+                     captured.out, flags=re.MULTILINE), captured.out  # fmt: skip

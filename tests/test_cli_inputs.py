@@ -57,12 +57,13 @@ CASES = [
     (["run", "--duration", "1e9", "--no-html", "--quiet"], "more than the 4 GiB a log may take: shorten --duration"),
     (["run", "--rate", "1e9", "--duration", "1", "--no-html", "--quiet"], "lower --rate"),
     (["run", "--path", "online", "--seed", "-1"], "--seed must be an integer >= 0"),
-    (["run", "--limit-handling", "clip"], "--limit-handling clip applies to a run with limits: give --limits urdf"),
+    (["run", "--limits", "none", "--limit-handling", "clip"],
+     "--limit-handling clip applies to a run with limits: give --limits urdf"),
     (["run", "--actuation-delay", "5000"], "shorten --actuation-delay or lengthen --duration"),
     (["run", "--localization-rate", "5"], "--localization-rate needs --odometry"),
     (["run", "--mode", "paper", "--coordination", "seed"], "--coordination applies to full mode only"),
-    (["run", "--speed", "100", "--duration", "0.5", "--no-html", "--quiet"],
-     "diverged at t = .* s: arm_joint1's position was .*lower --speed or raise --rate"),
+    (["run", "--limits", "none", "--speed", "100", "--duration", "0.5", "--no-html", "--quiet"],
+     "diverged at t = .* s: arm_joint1's position was .*run it under its limits \\(--limits urdf\\), lower --speed"),
     (["ros2", "sim", "--rate", "300", "--duration", "1"], "give a rate that divides 1000 Hz"),
     (["ros2", "sim", "--domain", "500", "--duration", "1"], "domain_id must be an integer 0 to 232"),
     (["sweep", "{tmp}/sweep.json", "--out", "{tmp}/sweep_out"], "is not UTF-8 text"),
@@ -82,7 +83,8 @@ def test_a_bad_input_is_refused_in_one_line_naming_its_cause(args, cause, tmp_pa
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) >= 1 and err[-1].startswith("mobman: error: "), err
-    kept = ("mobman: note:", "partial log saved to ")  # a note on the kernels; a failed run's log, kept
+    # a note on the kernels; a failed run's log, kept; the path the robot cannot follow, said before the run
+    kept = ("mobman: note:", "partial log saved to ", "mobman: warning: paper robot: the path moves at")
     assert not [line for line in err[:-1] if not line.startswith(kept)], err  # one line (with those before it)
     assert re.search(cause, err[-1]), err[-1]
 

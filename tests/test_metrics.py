@@ -37,10 +37,13 @@ def test_a_run_that_tracks_keeps_its_path_and_one_pushed_off_loses_it_at_the_fir
     finally:
         circle.log["ee_des"] = pushed - np.where(circle.t[:, None] >= 2.5, [0.2, 0.0, 0.0], 0.0)
     assert summary.tracking is not None and summary.tracking.lost
-    assert "; the end effector lost its path: first farther than 0.05 m from it at t = 2.500 s (after 1.5 s)" in (
-        summary.line()
-    )
-    assert "lost its path" not in mobman.summarize(circle).line()
+    where = ", ".join(f"{c:.3f}" for c in pushed[circle.t >= 2.5][0])  # the path's point at 2.5 s
+    assert summary.line().endswith(
+        f"; task NOT delivered: the end effector left its path (0.05 m) at t = 2.500 s near ({where}) m, out of "
+        "tolerance for 0.5 s, 0.2 m off at worst (t = 3.000 s); run without limits, its law free to ask more than the "
+        "robot has"
+    ), summary.line()
+    assert "; task delivered: the end effector within 0.05 m of its path after 1.5 s" in mobman.summarize(circle).line()
     with pytest.raises(InputError, match="tolerance_m must be"):
         tracking_loss(circle, 0.0)
 

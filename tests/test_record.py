@@ -135,7 +135,7 @@ def test_the_json_keeps_the_entries_it_always_had(runs):
     }  # fmt: skip
     full = common | {
         "actuation", "backend", "compensation", "coordination", "ee_dims", "faults", "law_backend", "limit_handling",
-        "limits", "plant", "preferred_arm_q", "redundant", "sensing", "weight",
+        "limits", "plant", "preferred_arm_q", "redundant", "sensing", "weight", "verdict",
     }  # fmt: skip
     paper_case = {"case", "title", "path_angle_deg", "path_speed_m_s", "platform_outline_m"}
     assert set(runs["paper case"].info.to_dict()) == common | {"arm"} | paper_case

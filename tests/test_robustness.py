@@ -102,10 +102,12 @@ def test_summaries_report_torques_in_n_m_and_forces_in_n(tmp_path):
     assert f"peak torque {s.peak_torque_nm:.1f} N m, peak force {s.peak_force_n:.1f} N" in s.line()
     paper = summarize(run_named("paper", "circle", "paper", duration_s=0.3), settle_time_s=0.1)
     assert paper.peak_force_n is None and "peak force" not in paper.line() and "N m" in paper.line()
-    loaded = SimulationResult.load(res.save(tmp_path, "tiago").npz)  # no robot: the units are unknown
+    loaded = SimulationResult.load(res.save(tmp_path, "tiago").npz)  # its robot is rebuilt: the units are known
+    assert summarize(loaded, settle_time_s=0.1).peak_force_n == s.peak_force_n
+    bare = SimulationResult(log=dict(res.log), info=res.info)  # a log saved without its robot: the units are unknown
     with pytest.raises(MobmanError, match="units"):
-        summarize(loaded)
-    assert summarize(loaded, settle_time_s=0.1, units=res.robot.actuated_units()).peak_force_n == s.peak_force_n
+        summarize(SimulationResult.load(bare.save(tmp_path, "bare").npz))
+    assert summarize(bare, settle_time_s=0.1, units=res.robot.actuated_units()).peak_force_n == s.peak_force_n
 
 
 def test_the_fault_table_gives_each_peak_effort_its_unit(study):

@@ -61,6 +61,9 @@ def _run(args: argparse.Namespace) -> int:
     from mobman.studies.scenarios import named_spec, whole_body_setup
 
     _check_positive(args, "duration", "rate", "speed", "fps")
+    if args.limits is None:  # full mode runs under the robot's own limits unless the law cannot take them
+        unconstrained = args.compensation != "full" and args.actuation == "torque"
+        args.limits = "urdf" if args.mode == "full" and not unconstrained else "none"
     if args.tracking_tolerance is not None:
         _check_positive(args, "tracking_tolerance")
     world = _load_obstacles(args)
@@ -86,6 +89,7 @@ def _run(args: argparse.Namespace) -> int:
         world=world,
         **avoidance,
         **(interface if args.mode == "full" else {}),
+        **({} if args.tracking_tolerance is None else {"tracking_tolerance_m": args.tracking_tolerance}),
     )  # every rule about which choices combine is checked here, before any work
     if args.html and args.urdf is not None:
         _check_meshes(spec.robot)
@@ -181,33 +185,32 @@ def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> boo
         f"end effector RMS error after {settle:g} s: {ee_rms:.3e} m (max {ee_max:.3e} m); Pr RMS error {pr_rms:.3e} m; "
         f"manipulability after {settle:g} s >= {100 * w[res.t >= settle].min():.2f} % of the preferred configuration's"
     )
-    from mobman.sim.metrics import TRACKING_TOLERANCE_M, tracking_loss
+    if args.mode != "full":
+        return False
+    _print_estimate(res, settle)
+    # the velocity interface always keeps the URDF's rates and positions (its drives have the URDF's efforts)
+    _print_limit_check(res, enforced=args.limits == "urdf" or args.actuation == "velocity")
+    from mobman.sim.metrics import path_shortfall
 
-    tolerance = TRACKING_TOLERANCE_M if args.tracking_tolerance is None else args.tracking_tolerance
-    loss = tracking_loss(res, tolerance, settle)
-    if loss.lost:  # a run that keeps its path prints nothing more
-        print(loss.line())
-    broken = False
-    if args.mode == "full":
-        _print_estimate(res, settle)
-        # the velocity interface always keeps the URDF's rates and positions (its drives have the URDF's efforts)
-        broken = _print_limit_check(res, enforced=args.limits == "urdf" or args.actuation == "velocity")
-        from mobman.sim.metrics import path_shortfall
+    shortfall = path_shortfall(res, settle)
+    if shortfall is not None:
+        print(f"after {settle:g} s {shortfall.line()}")
+    profile = res.info.actuation.base_profile if res.info is not None and res.info.actuation else None
+    if profile is not None and "base_limited" in res.log:
+        changed = int(res["base_limited"].sum())
+        stopped = res.log.get("base_stopped")
+        stops = "" if stopped is None or not stopped.any() else (
+            f"; it stopped the base, its commands older than {profile.cmd_vel_timeout_s:g} s, in "
+            f"{int(stopped.sum())} samples"
+        )  # fmt: skip
+        print(f"base controller ({profile.source}): its limiter changed {changed} of {len(res)} logged commands"
+              f"{stops}")  # fmt: skip
+    from mobman.sim.verdict import DELIVERED
 
-        shortfall = path_shortfall(res, settle)
-        if shortfall is not None:
-            print(f"after {settle:g} s {shortfall.line()}")
-        profile = res.info.actuation.base_profile if res.info is not None and res.info.actuation else None
-        if profile is not None and "base_limited" in res.log:
-            changed = int(res["base_limited"].sum())
-            stopped = res.log.get("base_stopped")
-            stops = "" if stopped is None or not stopped.any() else (
-                f"; it stopped the base, its commands older than {profile.cmd_vel_timeout_s:g} s, in "
-                f"{int(stopped.sum())} samples"
-            )  # fmt: skip
-            print(f"base controller ({profile.source}): its limiter changed {changed} of {len(res)} logged commands"
-                  f"{stops}")  # fmt: skip
-    return loss.lost or broken
+    verdict = res.info.outcome.verdict  # in the run's record
+    if verdict is not None:
+        print(f"verdict: {verdict}")
+    return verdict is not None and not verdict.startswith(DELIVERED)
 
 
 def _print_estimate(res: Any, settle: float) -> None:
@@ -306,9 +309,10 @@ def _add_run(sub: Any) -> None:
     run.add_argument(
         "--limits",
         choices=("none", "urdf"),
-        default="none",
+        default=None,
         help="full mode: urdf = the URDF's effort, velocity and position limits hold (actuators saturate, the "
-        "law respects them); none = no limits (default)",
+        "law respects them; the default); none = no limits, for studies of the unconstrained law (the default with "
+        "a --compensation other than full, which the limited law does not take)",
     )
     run.add_argument(
         "--limit-handling",

@@ -44,7 +44,7 @@ def robot_from_entries(entries: Mapping[str, np.ndarray], where: str) -> MobileM
             e.g. when the meshes have moved since the run.
     """
     if _URDF not in entries or _CHOICES not in entries:
-        raise MobmanError(f"{where} holds no robot (saved without one); pass the robot yourself")
+        raise MobmanError(f"{where} holds no robot (it was saved without one): set result.robot to the run's robot")
     try:
         c = json.loads(str(entries[_CHOICES]))
         wheels, arm = (str(j) for j in c["wheel_joints"]), tuple(str(j) for j in c["arm_joints"])

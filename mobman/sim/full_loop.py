@@ -37,6 +37,7 @@ from mobman.paths import PathSource, checked_sample
 from mobman.sim.actuation import ActuationOptions, Drive, VelocityDrive, make_drive, make_velocity_law
 from mobman.sim.choices import START_CLEARANCE_MARGIN_M, LimitHandling, PlantKind
 from mobman.sim.faults import Faults, plant_robot, torque_limits
+from mobman.sim.feasibility import warn_infeasible
 from mobman.sim.law_block import implementation, law_backend, law_block
 from mobman.sim.logs import RowRecorder, named_log
 from mobman.sim.options import SimulationOptions
@@ -174,6 +175,7 @@ def build_full(spec: RunSpec) -> Simulation:
         check_start_positions(robot, coords0, limits)
     if distances is not None:
         check_start_clearances(distances, robot, coords0, clearance or ClearanceOptions())
+    warn_infeasible(robot, spec.path, opts.duration_s)  # a path beyond the arm's heights or the wheels' speed
     if actuation.base_profile is not None:
         drive_geometry = robot.drive
         actuation.base_profile.check_robot(drive_geometry.wheel_radius_m, 2.0 * drive_geometry.half_track_m, robot.name)

@@ -17,6 +17,7 @@ from mobman.core.model import FORCE_UNIT, TORQUE_UNIT
 from mobman.description.limits import RobotLimits
 from mobman.description.obstacles import World
 from mobman.errors import InputError, MobmanError
+from mobman.sim.options import TRACKING_TOLERANCE_M
 from mobman.sim.results import SimulationResult
 
 #: Forward speeds of P0 below -BACKWARD_SPEED_TOL count as backward motion [m/s]; 1 mm/s ignores round-off.
@@ -114,7 +115,9 @@ class RunSummary:
         ee_max_error_after_settle_m: full mode: its largest error after ``settle_time_s`` [m].
         settle_shortened: whether the run was too short for the asked settling time, which became half the run.
         tracking: full mode: whether the end effector lost its path after ``settle_time_s`` (beyond
-            :data:`TRACKING_TOLERANCE_M`, :func:`tracking_loss`); the line says so when it did.
+            :data:`TRACKING_TOLERANCE_M`, :func:`tracking_loss`).
+        verdict: full mode: whether the run delivered its task, from its log (:func:`mobman.sim.verdict.run_verdict`,
+            the line its record holds and ``mobman run`` prints); the summary's line ends with it.
     """
 
     name: str
@@ -132,6 +135,7 @@ class RunSummary:
     ee_max_error_after_settle_m: float | None = None
     settle_shortened: bool = False
     tracking: TrackingLoss | None = None
+    verdict: str | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """The fields by name, as a dict (units as the attributes)."""
@@ -145,7 +149,10 @@ class RunSummary:
         start = "" if self.backward_motion_start_s is None else f" from t = {self.backward_motion_start_s:.3f} s"
         after = f"after {self.settle_time_s:g} s" + (" (half the run)" if self.settle_shortened else "")
         if self.ee_rms_error_after_settle_m is not None:
-            lost = "" if self.tracking is None or not self.tracking.lost else f"; {self.tracking.line()}"
+            if self.verdict is not None:
+                lost = f"; {self.verdict}"
+            else:
+                lost = "" if self.tracking is None or not self.tracking.lost else f"; {self.tracking.line()}"
             return (
                 f"{self.name}: end effector RMS error {after} {self.ee_rms_error_after_settle_m:.3e} m (max "
                 f"{self.ee_max_error_after_settle_m:.3e} m); Pr RMS error {self.rms_error_after_settle_m:.3e} m; "
@@ -217,7 +224,18 @@ def summarize(
         ee_max_error_after_settle_m=ee_max,
         settle_shortened=shortened,
         tracking=tracking,
+        verdict=_verdict_line(result),
     )
+
+
+def _verdict_line(result: SimulationResult) -> str | None:
+    """A full-mode run's verdict from its log, with its record's tolerance; None without a robot to check."""
+    info = result.info
+    if info is None or info.mode != "full" or not result.has_robot:
+        return None
+    from mobman.sim.verdict import run_verdict  # the verdict reads this module's checks
+
+    return run_verdict(result, info.options.tracking_tolerance_m).line()
 
 
 #: A logged value counts as beyond its limit when it exceeds it by more than this, relative [1].
@@ -272,11 +290,6 @@ def check_limits(result: SimulationResult, limits: RobotLimits) -> LimitCheck:
         float(np.max(np.where(np.isfinite(excess), excess, -np.inf), initial=-np.inf)),
         int((torque | rate | position).sum()),
     )
-
-
-#: The default tolerance of :func:`tracking_loss`: the end effector farther than this from its path after the settling
-#: time has lost it [m] (the paths are metres long; a run that tracks is within millimetres).
-TRACKING_TOLERANCE_M = 0.05
 
 
 class TrackingLoss(NamedTuple):

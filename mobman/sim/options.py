@@ -24,6 +24,10 @@ from mobman.errors import InputError, SimulationError
 #: A state entry beyond this magnitude [m, rad, m/s, rad/s] counts as divergence: nothing physical
 #: in a mobile manipulator gets there, and stopping early keeps overflow out of the log.
 DIVERGENCE_BOUND = 1e9
+#: The default tracking tolerance of a run's verdict (:attr:`SimulationOptions.tracking_tolerance_m`): the end
+#: effector farther than this from its path after the transient has lost it [m] (the paths are metres long; a run
+#: that tracks is within millimetres).
+TRACKING_TOLERANCE_M = 0.05
 #: A failed run is told to try this multiple of :func:`min_stable_rate_hz` of its gains (rounded up): at twice
 #: the bound the held-input error dynamics of Kp = 100, Kd = 20 have their poles at |z| <= 0.7.
 RATE_MARGIN = 2.0
@@ -46,6 +50,8 @@ class SimulationOptions:
             ``"native"`` (build them if needed, fail if impossible) or ``"python"``. Both do the
             same maths (logs agree to ~1e-12); the run's record says which one ran. Paper mode
             always uses its closed form.
+        tracking_tolerance_m: a full-mode run's end effector farther than this from its path after the transient
+            has not delivered its task [m] (> 0; :func:`mobman.sim.verdict.run_verdict`).
     """
 
     duration_s: float = 10.0
@@ -55,6 +61,7 @@ class SimulationOptions:
     progress: bool = False
     sigma_warning: float = 1e-2
     backend: Backend = "auto"
+    tracking_tolerance_m: float = TRACKING_TOLERANCE_M
 
     def __post_init__(self) -> None:
         finite_float("duration_s", self.duration_s, positive=True)
@@ -70,6 +77,7 @@ class SimulationOptions:
             if not isinstance(value, (int, np.integer)) or value < 1:
                 raise InputError(f"{name} must be an integer >= 1, got {value!r}")
         finite_float("sigma_warning", self.sigma_warning, nonnegative=True)
+        finite_float("tracking_tolerance_m", self.tracking_tolerance_m, positive=True)
         if self.backend not in BACKENDS:
             raise InputError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
 

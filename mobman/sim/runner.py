@@ -42,6 +42,7 @@ from mobman.sim.logs import RowRecorder
 from mobman.sim.options import SimulationOptions, add_rate_hint
 from mobman.sim.record import RunInfo, RunOutcome
 from mobman.sim.results import SimulationResult, log_fields
+from mobman.sim.verdict import run_verdict
 
 #: step(k, t): one control period k at time t [s]; made fresh for every run.
 Step = Callable[[int, float], None]
@@ -134,6 +135,11 @@ class Simulation:
         finally:
             bar.close()
         result = self._result(near_singular, True)
+        if self.mode == "full" and _VERDICT_FIELDS <= set(result.log):  # the task's verdict, in the record
+            verdict = run_verdict(result, opts.tracking_tolerance_m).line()
+            info = self.info
+            outcome = dataclasses.replace(self._outcome(near_singular, True, None, result.log), verdict=verdict)
+            result.info = dataclasses.replace(info, outcome=outcome)
         message = near_singular_message(self.robot, result, opts.n_steps + 1, opts.sigma_warning)
         if message is not None:
             warnings.warn(message, NearSingularWarning, stacklevel=_caller_stacklevel())
@@ -144,15 +150,22 @@ class Simulation:
 
     def _result(self, near_singular: list[float], completed: bool, stop: str | None = None) -> SimulationResult:
         log = self.recorder.log()
-        outcome = RunOutcome(
+        outcome = self._outcome(near_singular, completed, stop, log)
+        return SimulationResult(log=log, info=dataclasses.replace(self.info, outcome=outcome), robot=self.robot)
+
+    @staticmethod
+    def _outcome(near_singular: list[float], completed: bool, stop: str | None, log: dict[str, Any]) -> RunOutcome:
+        return RunOutcome(
             completed=completed,
             near_singular_samples=len(near_singular),
             first_near_singular_time_s=near_singular[0] if near_singular else None,
             stopped=stop or None,
             log_fields=tuple(log_fields(log).items()),
         )
-        return SimulationResult(log=log, info=dataclasses.replace(self.info, outcome=outcome), robot=self.robot)
 
+
+#: The log entries a run's verdict reads (:func:`mobman.sim.verdict.run_verdict`).
+_VERDICT_FIELDS = {"t", "ee", "ee_des", "tau", "nu", "coords"}
 
 #: The end effector counts as relaxed for :func:`path_blocked_message` above this undelivered acceleration
 #: [m/s^2] (the velocity interface: velocity [m/s]) (the QP's rounding is below 1e-6).

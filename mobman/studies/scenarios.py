@@ -49,6 +49,7 @@ from mobman.paths import (
 )
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.choices import MODES, LimitHandling, Mode, PlantKind
+from mobman.sim.options import TRACKING_TOLERANCE_M
 from mobman.sim.record import RunLabel
 from mobman.sim.results import SimulationResult
 from mobman.sim.sensing import SensingOptions
@@ -299,6 +300,7 @@ def named_spec(
     world: World | None = None,
     avoidance: bool = True,
     clearance: ClearanceOptions | None = None,
+    tracking_tolerance_m: float = TRACKING_TOLERANCE_M,
 ) -> RunSpec:
     """The :class:`mobman.sim.spec.RunSpec` of one coordinated run of a robot on a named path, in paper or full mode.
 
@@ -306,8 +308,8 @@ def named_spec(
     :func:`mobman.sim.simulation.simulate` take it, and :meth:`RunSpec.replace` changes it.
 
     ``robot``: a name of mobman.description.robots, a loaded robot, or its :func:`whole_body_setup`.
-    ``backend`` is :attr:`SimulationOptions.backend` (full mode: compiled kernels or Python).
-    ``limits`` (full mode): the robot's limits, ``"urdf"`` for those of its URDF
+    ``backend`` and ``tracking_tolerance_m`` [m] are those of :class:`SimulationOptions` (full mode: compiled kernels or
+    Python; the run's verdict). ``limits`` (full mode): the robot's limits, ``"urdf"`` for those of its URDF
     (:func:`mobman.description.limits.urdf_limits`), or None; ``limit_handling``: "qp" (the limited
     law) or "clip" (the unconstrained law, its torques clipped by the actuators). ``plant``, ``actuation``,
     ``sensing`` (full mode): the plant ("exact" or "mujoco"), the torque or velocity interface and what the
@@ -322,7 +324,7 @@ def named_spec(
     path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed)
     opts = SimulationOptions(
         duration_s=duration_s, control_rate_hz=control_rate_hz, progress=progress, log_every=log_every,
-        backend=backend,
+        backend=backend, tracking_tolerance_m=tracking_tolerance_m,
     )  # fmt: skip
     label = RunLabel(
         case=f"{setup.label}_{path_name}_{mode}",

@@ -229,6 +229,8 @@ class RunInfo:
             data.update(first_near_singular_time_s=o.first_near_singular_time_s, log_fields=dict(o.log_fields))
             if o.stopped is not None:
                 data["stopped"] = o.stopped
+            if o.verdict is not None:
+                data["verdict"] = o.verdict
         return jsonable(data)
 
     def _full_data(self) -> dict[str, Any]:

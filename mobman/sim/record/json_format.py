@@ -139,10 +139,15 @@ class _Reader:
 _KINDS = {"float": "number", "int": "integer", "bool": "boolean", "float | None": "nullable"}
 
 
-def _fields_of(reader: _Reader, cls: type[T], *, ignore: tuple[str, ...] = ()) -> T:
-    """An options dataclass written by :func:`dataclasses.asdict` (entries ``ignore`` are derived and skipped)."""
+def _fields_of(reader: _Reader, cls: type[T], *, ignore: tuple[str, ...] = (), later: tuple[str, ...] = ()) -> T:
+    """An options dataclass written by :func:`dataclasses.asdict` (entries ``ignore`` are derived and skipped).
+
+    ``later``: fields added since records were first written; a record without one takes the field's default.
+    """
     values: dict[str, Any] = {}
     for f in fields(cls):  # type: ignore[arg-type]
+        if f.name in later and not reader.has(f.name):
+            continue
         kind = _KINDS.get(f.type if isinstance(f.type, str) else getattr(f.type, "__name__", ""), "text")
         if kind == "nullable":
             values[f.name] = reader.number(f.name, nullable=True)
@@ -254,8 +259,8 @@ def _read_outcome(reader: _Reader) -> RunOutcome | None:
     first = reader.number("first_near_singular_time_s", nullable=True)
     fields_reader = reader.object("log_fields")
     log_fields = tuple((k, fields_reader.text(k)) for k in list(fields_reader.data))
-    stopped = reader.optional("stopped", reader.text)
-    return reader.build("", lambda: RunOutcome(completed, count, first, stopped, log_fields))
+    stopped, verdict = reader.optional("stopped", reader.text), reader.optional("verdict", reader.text)
+    return reader.build("", lambda: RunOutcome(completed, count, first, stopped, log_fields, verdict))
 
 
 def read_record_data(data: Mapping[str, Any], source: str) -> RunInfo:
@@ -276,7 +281,7 @@ def read_record(r: _Reader) -> RunInfo:
     mode = r.text("mode")
     if mode not in MODES:
         raise r.error("mode", f"must be one of {MODES}, got {mode!r}")
-    options = _fields_of(r.object("options"), SimulationOptions)
+    options = _fields_of(r.object("options"), SimulationOptions, later=("tracking_tolerance_m",))
     rate = r.number("control_rate_hz")
     if rate != options.control_rate_hz:
         raise r.error("control_rate_hz", f"is {rate!r} but options.control_rate_hz is {options.control_rate_hz!r}")

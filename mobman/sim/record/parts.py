@@ -164,6 +164,8 @@ class RunOutcome:
         stopped: why the run stopped early (the error's message); None when it completed.
         log_fields: the log's entries, each with what it holds (:data:`mobman.sim.results.LOG_FIELDS`), as pairs
             sorted by name.
+        verdict: a completed full-mode run: whether it delivered its task, in one line
+            (:func:`mobman.sim.verdict.run_verdict`); None otherwise.
     """
 
     completed: bool
@@ -171,6 +173,7 @@ class RunOutcome:
     first_near_singular_time_s: float | None = None
     stopped: str | None = None
     log_fields: tuple[tuple[str, str], ...] = ()
+    verdict: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.completed, bool):
@@ -183,6 +186,7 @@ class RunOutcome:
             first = checked_number("first_near_singular_time_s", self.first_near_singular_time_s)
             object.__setattr__(self, "first_near_singular_time_s", first)
         checked_text("stopped", self.stopped, optional=True)
+        checked_text("verdict", self.verdict, optional=True)
         raw = self.log_fields
         items = list(raw.items()) if isinstance(raw, Mapping) else list(raw)
         for item in items:

@@ -1,0 +1,151 @@
+"""Before a run: can the robot follow the path at all? Reach in height and speed against the wheels' limits.
+
+The platform carries the arm anywhere on the floor, so a path's horizontal extent never exceeds the robot's reach;
+its height and its speed can. Two necessary conditions are checked for a path known in advance (not an online or
+callback path, which nobody knows before it happens), each a :class:`mobman.errors.InfeasibleTaskWarning` naming
+the figure that fails:
+
+* **height**: a spatial path's height against the range of end-effector heights the arm reaches within its
+  position limits, the platform on the floor (:func:`height_range`);
+* **speed**: the path's speed against the fastest the platform drives straight with its wheels at their URDF
+  velocity limit, r * min(omega_max) (the arm can take up a short excess, not a sustained one).
+
+They are necessary, not sufficient: a path within both may still ask more than the efforts allow; the run's verdict
+(:mod:`mobman.sim.verdict`) says what was delivered.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from mobman.core.model import MobileManipulator
+from mobman.description.limits import urdf_limits
+from mobman.errors import InfeasibleTaskWarning
+from mobman.paths import FloatPath, PathSource, SplinePath, StepPath, WigglePath
+
+#: Random arm configurations sampled for :func:`height_range` (then refined by projected gradient steps).
+HEIGHT_SAMPLES = 4000
+#: A path this far [m] beyond the reachable heights counts as out of reach (the range is a sampled estimate, refined
+#: to well below a millimetre on the shipped robots).
+HEIGHT_MARGIN_M = 0.01
+#: A path this much faster than the platform's top speed [1] counts as too fast.
+SPEED_MARGIN = 0.01
+#: Path samples per second of run for the checks [1/s], at most :data:`MAX_PATH_SAMPLES` in all.
+PATH_SAMPLE_RATE_HZ = 100.0
+MAX_PATH_SAMPLES = 20000
+
+
+@dataclass(frozen=True)
+class Infeasibility:
+    """One figure of the path the robot cannot follow: what, when, the path's value and the robot's."""
+
+    what: str  # "height" or "speed"
+    time_s: float
+    path_value: float
+    robot_value: float
+    text: str
+
+
+def height_range(robot: MobileManipulator, seed: int = 0) -> tuple[float, float]:
+    """The lowest and highest end-effector heights [m] the arm reaches within its URDF position limits.
+
+    The platform stands on the floor (its frame at z = 0). Sampled (:data:`HEIGHT_SAMPLES` configurations, seeded),
+    then each extreme refined by projected gradient steps on the height; an estimate from inside, so the true range is
+    at least this wide.
+    """
+    model, data = robot.model, robot.model.createData()
+    limits = urdf_limits(robot).joints
+    arm = slice(2, None)  # nu = (wheels, arm joints)
+    lower = np.array([-np.pi if v is None else v for v in limits.lower[arm]], dtype=float)
+    upper = np.array([np.pi if v is None else v for v in limits.upper[arm]], dtype=float)
+    coords = np.zeros(robot.nv)  # the platform at the origin; the arm's joints are set below
+    arm_v = robot.arm_v_indices
+    rng = np.random.default_rng(seed)
+    samples = lower + (upper - lower) * rng.random((HEIGHT_SAMPLES, len(arm_v)))
+
+    def height(arm_q: np.ndarray) -> tuple[float, np.ndarray]:
+        c = np.array(coords, dtype=float)
+        c[arm_v] = arm_q
+        q = robot.configuration(c)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jac = pin.getFrameJacobian(model, data, robot.end_effector_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return float(data.oMf[robot.end_effector_frame_id].translation[2]), jac[2, arm_v]
+
+    heights = np.array([height(s)[0] for s in samples])
+    extremes = []
+    for sign, start in ((-1.0, samples[np.argmin(heights)]), (1.0, samples[np.argmax(heights)])):
+        x, (z, grad) = start.copy(), height(start)
+        step = 0.05
+        for _ in range(200):  # projected ascent of sign * z, with a step that halves when it fails
+            trial = np.clip(x + sign * step * grad / max(float(np.linalg.norm(grad)), 1e-12), lower, upper)
+            z_trial, grad_trial = height(trial)
+            if sign * z_trial > sign * z:
+                x, z, grad = trial, z_trial, grad_trial
+            else:
+                step *= 0.5
+                if step < 1e-6:
+                    break
+        extremes.append(z)
+    return float(extremes[0]), float(extremes[1])
+
+
+def top_speed_m_s(robot: MobileManipulator) -> float | None:
+    """The platform's top speed driving straight [m/s]: r * the smaller wheel velocity limit; None without one."""
+    velocity = urdf_limits(robot).joints.velocity[:2]
+    if any(v is None for v in velocity):
+        return None
+    return robot.drive.wheel_radius_m * float(min(v for v in velocity if v is not None))
+
+
+def path_infeasibilities(robot: MobileManipulator, path: PathSource, duration_s: float) -> list[Infeasibility]:
+    """What of the path over ``duration_s`` [s] the robot cannot follow (module docstring); [] when nothing is found.
+
+    Only mobman's paths given in advance are checked (line, circle, figure-eight, spline, wiggle, step); online,
+    callback and other paths are not known before they happen.
+    """
+    if not isinstance(path, (FloatPath, SplinePath, StepPath, WigglePath)):
+        return []
+    n = int(min(MAX_PATH_SAMPLES, max(2, duration_s * PATH_SAMPLE_RATE_HZ)))
+    times = np.linspace(0.0, duration_s, n)
+    points, speeds = [], []
+    for t in times:
+        p, v, _ = path.sample(float(t))
+        points.append(np.asarray(p, dtype=float))
+        speeds.append(float(np.linalg.norm(np.asarray(v, dtype=float)[:2])))
+    found = []
+    if len(points[0]) == 3:
+        low, high = height_range(robot)
+        z = np.array([p[2] for p in points])
+        for k, bad in ((int(np.argmax(z)), z.max() > high + HEIGHT_MARGIN_M),
+                       (int(np.argmin(z)), z.min() < low - HEIGHT_MARGIN_M)):  # fmt: skip
+            if bad:
+                bound = high if z[k] > high else low
+                side = "above the highest" if z[k] > high else "below the lowest"
+                found.append(Infeasibility(
+                    "height", float(times[k]), float(z[k]), bound,
+                    f"the path's height {z[k]:.3f} m at t = {times[k]:.3f} s is {side} end-effector height the arm "
+                    f"reaches within its position limits, {bound:.3f} m (its range is [{low:.3f}, {high:.3f}] m)",
+                ))  # fmt: skip
+    top = top_speed_m_s(robot)
+    speed = np.array(speeds)
+    if top is not None and speed.max() > top * (1.0 + SPEED_MARGIN):
+        k = int(np.argmax(speed))
+        found.append(Infeasibility(
+            "speed", float(times[k]), float(speed[k]), top,
+            f"the path moves at {speed[k]:.3g} m/s at t = {times[k]:.3f} s, faster than the platform drives with its "
+            f"wheels at their velocity limit, {top:.3g} m/s: the arm can take up a short excess, not a sustained one",
+        ))  # fmt: skip
+    return found
+
+
+def warn_infeasible(robot: MobileManipulator, path: PathSource, duration_s: float) -> list[Infeasibility]:
+    """Issue one :class:`mobman.errors.InfeasibleTaskWarning` per :func:`path_infeasibilities` finding; return them."""
+    found = path_infeasibilities(robot, path, duration_s)
+    for f in found:
+        warnings.warn(f"{robot.name}: {f.text}", InfeasibleTaskWarning, stacklevel=3)
+    return found

@@ -1,0 +1,62 @@
+"""A full-mode run's verdict: delivered or not, when, where, by how much, without limits said (mobman.sim.verdict)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import mobman
+from mobman.paths import CirclePath
+from mobman.sim.simulation import simulate
+from mobman.sim.verdict import run_verdict
+from mobman.studies.scenarios import named_spec, whole_body_setup
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return whole_body_setup("tiago")
+
+
+def _run(setup, limits, *, lift_m=0.0, speed_m_s=0.3, duration_s=4.0):
+    spec = named_spec(setup, "circle", "full", duration_s=duration_s, limits=limits, speed_m_s=speed_m_s)
+    start = np.array(setup.start_point()) + [0.0, 0.0, lift_m]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return simulate(spec.replace(path=CirclePath(tuple(start), 1.0, speed_m_s)))
+
+
+def test_a_circle_out_of_reach_is_not_delivered_with_or_without_limits(setup):
+    """2 m above the preferred hand height. Without limits the hand 'tracks' by driving the torso far beyond its
+    0.35 m of travel: the verdict names the broken limit and says no limits were enforced. With the URDF's limits the
+    hand stops below the path: the verdict says when and where it was off, for how long and by how much."""
+    free = _run(setup, None, lift_m=2.0)
+    line = free.info.outcome.verdict
+    assert line.startswith("task NOT delivered: the URDF limits broken in ") and "torso_lift_joint" in line, line
+    assert line.endswith("; run without limits, its law free to ask more than the robot has")
+    assert np.max(free["arm_q"][:, 0]) > 0.35  # the torso, beyond its range: what the verdict reports
+    kept = _run(setup, "urdf", lift_m=2.0)
+    v = run_verdict(kept)
+    assert not v.delivered and v.limits_enforced and v.first_lost_s == pytest.approx(2.0)
+    error = np.linalg.norm(kept["ee"] - kept["ee_des"], axis=1)[kept.t >= 2.0]
+    assert v.worst_error_m == pytest.approx(error.max()) and v.worst_error_m > 0.8  # ~ 2.59 m asked, 1.70 m reached
+    assert v.out_of_tolerance_s == pytest.approx(2.0, abs=2e-3)
+    assert kept.info.outcome.verdict == v.line() and v.line().startswith(
+        "task NOT delivered: the end effector was off its path (0.05 m) at t = 2.000 s near ("
+    )
+    assert mobman.summarize(kept).line().endswith("; " + v.line())  # the summary says what mobman run says
+
+
+def test_a_circle_too_fast_for_the_wheels_is_not_delivered_under_the_limits(setup):
+    """2 m/s on TIAGo, whose wheels drive at most 1 m/s: with the URDF's limits the hand falls behind."""
+    fast = _run(setup, "urdf", speed_m_s=2.0)
+    v = run_verdict(fast)
+    assert not v.delivered and v.first_lost_s is not None and v.worst_error_m > 0.1
+    assert v.shortfall is not None and v.shortfall.share > 0.5  # the limits held the command back
+
+
+def test_a_run_that_tracks_is_delivered(setup):
+    ok = _run(setup, "urdf")
+    v = run_verdict(ok)
+    assert v.delivered and v.breach is None and v.first_lost_s is None and v.worst_error_m < 1e-3
+    assert ok.info.outcome.verdict.startswith("task delivered: the end effector within 0.05 m of its path after 2 s")
+    assert ok.info.outcome.verdict.endswith("URDF limits kept")
