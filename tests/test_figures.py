@@ -4,10 +4,13 @@ import pytest
 from matplotlib.figure import Figure
 
 import mobman.viz.figures as viz
+from mobman.core.distances.parts import robot_footprint
+from mobman.core.distances.shapes import Footprint
+from mobman.description.limits import urdf_limits
 from mobman.sim.results import SimulationResult
 from mobman.studies.scenarios import run_named
 from mobman.viz.figures import _platform_outline, paper_figures, plot_run_paths, plot_run_tracking
-from mobman.viz.geometry import platform_footprint_m
+from mobman.viz.run_limits import plot_run_estimate, plot_run_limits
 
 
 def test_paper_figures_are_written_without_touching_the_matplotlib_backend(paper_cases, tmp_path):
@@ -25,19 +28,55 @@ def test_run_figures_are_written(paper_cases, tmp_path):
 
 
 def test_runs_without_an_outline_in_their_label_get_the_robot_footprint(tiago, tmp_path):
-    """TIAGo's runs carry no chassis outline; the figures draw the footprint of its visual geometry
-    (the one the animation draws), and nothing when the result has no robot (a loaded log)."""
+    """TIAGo's runs carry no chassis outline; the figures draw the footprint the clearances use, from the platform's
+    collision geometry: TIAGo's round base as a circle (it was drawn as its visual geometry's 0.54 m square, whose
+    corners, 0.36 m from the centre, showed near misses that are not there). A loaded log rebuilds its robot."""
     res = run_named("tiago", "circle", "full", duration_s=0.05)
     assert res.info.label.platform_outline_m is None
     poly = _platform_outline(res)
-    x0, x1, y0, y1 = platform_footprint_m(tiago)
-    assert poly is not None and poly.shape == (5, 2)
-    np.testing.assert_allclose(poly.min(axis=0), [x0, y0])
-    np.testing.assert_allclose(poly.max(axis=0), [x1, y1])
-    assert 0.2 < x1 - x0 < 1.0 and 0.2 < y1 - y0 < 1.0  # TIAGo's base is about 0.54 m across
+    footprint = robot_footprint(tiago)
+    assert len(footprint.vertices_m) == 1  # a circle
+    radius = np.linalg.norm(poly - footprint.vertices_m[0], axis=1)
+    np.testing.assert_allclose(radius, footprint.radius_m, rtol=1e-12)
+    assert 0.2 < footprint.radius_m < 0.3 and poly.shape[0] > 32  # TIAGo's base: 0.54 m across
     saved = res.save(tmp_path, "run")
-    assert _platform_outline(SimulationResult.load(saved.npz)) is None
+    np.testing.assert_array_equal(_platform_outline(SimulationResult.load(saved.npz)), poly)
     assert plot_run_paths(res, tmp_path / "a.png").stat().st_size > 10_000
+
+
+def test_a_grown_polygon_is_drawn_as_its_boundary():
+    """A 1 x 0.5 m rectangle grown by 0.1 m: every outline point is 0.1 m from the rectangle, to the chord error."""
+    rect = Footprint(((0.0, 0.0), (1.0, 0.0), (1.0, 0.5), (0.0, 0.5)), radius_m=0.1)
+    outline = rect.outline_m(points_per_turn=256)
+    dx = np.maximum(np.maximum(-outline[:, 0], outline[:, 0] - 1.0), 0.0)
+    dy = np.maximum(np.maximum(-outline[:, 1], outline[:, 1] - 0.5), 0.0)
+    np.testing.assert_allclose(np.hypot(dx, dy), 0.1, atol=1e-12)
+    np.testing.assert_array_equal(outline[0], outline[-1])  # closed
+    square = Footprint.rectangle((0.0, 1.0), (0.0, 0.5)).outline_m()
+    assert square.shape == (5, 2)
+
+
+def test_limit_and_estimate_figures_draw_the_ratios_the_log_holds(tmp_path, drawn):
+    """The limits figure's curves are the largest |tau| / effort and |nu| / velocity limit per sample, with the limit
+    drawn; the estimate figure draws the true and the estimated error (MuJoCo and odometry, when installed)."""
+    res = run_named("tiago", "circle", "full", duration_s=0.3, limits="urdf")
+    plot_run_limits(res, tmp_path / "limits.png")
+    fig = drawn["limits.png"]
+    effort, velocity, _, _ = urdf_limits(res.robot).joints.arrays()
+    torque = _lines(fig.axes[0])
+    curve = next(line for name, line in torque.items() if name.startswith("largest over the joints"))
+    np.testing.assert_allclose(curve.get_ydata(), (np.abs(res["tau"]) / effort).max(axis=1))
+    assert "the limit" in torque and "kept by the law" in fig.texts[0].get_text()
+    rate = next(line for name, line in _lines(fig.axes[1]).items() if name.startswith("largest"))
+    np.testing.assert_allclose(rate.get_ydata(), (np.abs(res["nu"]) / velocity).max(axis=1))
+    pytest.importorskip("mujoco")
+    from mobman.sim.sensing import SensingOptions
+
+    est = run_named("tiago", "circle", "full", duration_s=0.3, plant="mujoco", sensing=SensingOptions(odometry=True))
+    plot_run_estimate(est, tmp_path / "estimate.png")
+    names = _lines(drawn["estimate.png"].axes[0])
+    assert {"true |end effector - path|", "as the robot estimates it"} <= set(names)
+    assert drawn["estimate.png"].axes[2].get_ylabel() == "wheel slip at P0 [m/s]"
 
 
 @pytest.fixture

@@ -57,6 +57,31 @@ def test_a_circle_too_fast_for_the_wheels_is_not_delivered_under_the_limits(setu
 def test_a_run_that_tracks_is_delivered(setup):
     ok = _run(setup, "urdf")
     v = run_verdict(ok)
-    assert v.delivered and v.breach is None and v.first_lost_s is None and v.worst_error_m < 1e-3
+    assert v.delivered and v.breaches == () and v.softened is None and v.first_lost_s is None and v.worst_error_m < 1e-3
     assert ok.info.outcome.verdict.startswith("task delivered: the end effector within 0.05 m of its path after 2 s")
     assert ok.info.outcome.verdict.endswith("URDF limits kept")
+
+
+def test_a_box_on_the_hands_path_keeps_every_position_limit_and_the_verdict_says_what_gave_way(setup):
+    """A box where the hand's circle passes, under the URDF's limits: the hand leaves its path round the box and the
+    wrist (arm_5_joint) is driven onto its limit. The position rows keep it (it passed by 1.6 mrad with the old margin
+    of 1e-5 rad: the held torques' drift, LimitOptions.position_margin); the verdict says when and how far the hand
+    was off, and names every kind of limit broken and every softened row, if any."""
+    from mobman.description.obstacles import BoxObstacle, World
+
+    start = np.array(setup.start_point())
+    box = BoxObstacle(center_m=(float(start[0]) - 1.0, float(start[1]) + 1.0), size_m=(0.2, 0.2), height_m=0.7)
+    spec = named_spec(setup, "circle", "full", duration_s=10.0, limits="urdf", world=World((box,)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = simulate(spec)
+    v = run_verdict(res)
+    assert v.limit_check.position_violations == 0 and "position" not in {b.kind for b in v.breaches}
+    wrist = res["arm_q"][:, 5]
+    assert wrist.max() > 2.0944 - 0.01 and wrist.max() <= 2.0944  # driven to its limit, kept inside it
+    assert not v.delivered and v.first_lost_s is not None and v.worst_error_m > 0.3
+    assert res.info.outcome.verdict == v.line()
+    for b in v.breaches:  # each kind broken is named with its joint, value, limit and time
+        assert f"{b.kind} {b.joint} " in v.line()
+    soft = res["soft_violation"]
+    assert (v.softened is None) == (soft.max() <= 1e-9)

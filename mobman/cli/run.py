@@ -174,7 +174,14 @@ def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> boo
     if args.mode == "full":
         print(f"  backend: {_backend_line(res.info.backends.plant, res.info.backends.law)}")
     print(f"  log: {saved.npz}, {saved.json}")
-    for path in (plot_run_paths(res, out / f"{name}_paths.png"), plot_run_tracking(res, out / f"{name}_tracking.png")):
+    figures = [plot_run_paths(res, out / f"{name}_paths.png"), plot_run_tracking(res, out / f"{name}_tracking.png")]
+    if args.mode == "full":
+        from mobman.viz.run_limits import plot_run_estimate, plot_run_limits
+
+        figures.append(plot_run_limits(res, out / f"{name}_limits.png"))
+        if "slip" in res.log or ("ee_est" in res.log and res.info.sensing.describe() != "exact"):
+            figures.append(plot_run_estimate(res, out / f"{name}_estimate.png"))
+    for path in figures:
         print(f"  figure: {path}")
     if args.html:
         print(f"  animation: {export_run_html(res, out / f'{name}.html', fps=args.fps)}")

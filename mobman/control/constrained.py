@@ -90,9 +90,12 @@ class LimitOptions:
         rate_margin: m, the share of each rate limit kept free [1]: the torques are held over a control
             period while the acceleration drifts with the state (up to 1.4e-3 rad/s per period for TIAGo's
             wrist on the wiggle path), so the rows aim below the limit.
-        position_margin: how far inside each position limit the barrier aims [rad or m]: the torques are
-            held over a control period, so a joint braking on its barrier may pass the barrier's h = 0 by
-            the discretization's O(dt^2) (0.4 um for TIAGo's torso at 1 kHz on the figure-eight).
+        position_margin: how far inside each position limit the barrier aims [rad or m]. The torques are held
+            over a control period while the acceleration they give drifts with the state, so the joint's mean
+            acceleration over the period differs from the u the row bounds by some d; the barrier
+            h'' + 2 k h' + k^2 h >= -d then settles at h = -d / k^2 beyond its aim. Measured: TIAGo's wrist
+            (arm_5_joint) driven onto its limit round a box on the circle, d = 0.8 rad/s^2 sustained, passed the
+            limit by 1.6 mrad with a margin of 1e-5 and 0.6 mrad with 1e-3; 3e-3 keeps it (tests/test_verdict.py).
         tolerance: a row counts as met when it is violated by at most this (relative to its bound, or
             absolute below 1) [1].
     """
@@ -103,7 +106,7 @@ class LimitOptions:
     position_rate: float = 20.0
     rate_horizon_s: float = 0.005
     rate_margin: float = 0.02
-    position_margin: float = 1e-5
+    position_margin: float = 3e-3
     tolerance: float = 1e-9
 
     def __post_init__(self) -> None:

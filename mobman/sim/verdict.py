@@ -27,13 +27,15 @@ from mobman.sim.results import SimulationResult
 
 #: How a verdict line starts when the run delivered its task (else ``"task NOT delivered"``).
 DELIVERED = "task delivered"
+#: A logged ``soft_violation`` above this counts as a row the limited law softened (the QP's rounding is ~1e-14).
+SOFT_TOLERANCE = 1e-9
 #: The transient left out of a verdict [s]; a run shorter than twice this is judged on its second half.
 VERDICT_SETTLE_S = 2.0
 
 
 @dataclass(frozen=True)
 class LimitBreach:
-    """The limit a run broke worst: the joint, the kind, the value reached and the limit (SI units of the joint)."""
+    """A limit a run broke: the joint, the kind, the value reached, the limit (SI units of the joint) and when."""
 
     joint: str
     kind: str  # "effort", "rate" or "position"
@@ -42,8 +44,8 @@ class LimitBreach:
     time_s: float
 
     def text(self) -> str:
-        """``'torso_lift_joint position 2.278 (limit [0, 0.35] m) at t = 3.100 s'``."""
-        return f"{self.joint} {self.kind} {self.value:.4g} (limit {self.limit}) at t = {self.time_s:.3f} s"
+        """``'position torso_lift_joint 2.278 (limit [0, 0.35] m) at t = 3.100 s'``."""
+        return f"{self.kind} {self.joint} {self.value:.4g} (limit {self.limit}) at t = {self.time_s:.3f} s"
 
 
 @dataclass(frozen=True)
@@ -51,8 +53,8 @@ class Verdict:
     """Whether a full-mode run delivered its task (module docstring); lengths [m], times [s].
 
     Attributes:
-        delivered: the end effector kept to its path within ``tolerance_m`` after ``settle_s`` and no URDF limit
-            was broken.
+        delivered: the end effector kept to its path within ``tolerance_m`` after ``settle_s``, no URDF limit
+            was broken and the limited law met every row.
         tolerance_m, settle_s: the tracking tolerance and the transient left out.
         limits_enforced: whether the run's law and actuators kept the robot's limits (``--limits urdf``, or the
             velocity interface, whose drives keep the URDF's rates and positions).
@@ -61,7 +63,9 @@ class Verdict:
         out_of_tolerance_s: the time after ``settle_s`` spent beyond the tolerance.
         worst_error_m, worst_time_s: the largest end-effector error after ``settle_s``, and when.
         limit_check: the run against the robot's URDF limits.
-        breach: the limit broken worst (by its relative excess), or None.
+        breaches: for each kind of limit broken (effort, rate, position), its worst breach, worst first.
+        softened: (samples, worst violation, time [s]) of the rows the limited law could not meet and softened
+            (rates, positions, platform, clearances; the violation in the row's unit per second), or None.
         shortfall: how much of the end effector's command the limited law held back, or None (no limited law).
     """
 
@@ -75,7 +79,8 @@ class Verdict:
     worst_error_m: float
     worst_time_s: float
     limit_check: LimitCheck
-    breach: LimitBreach | None
+    breaches: tuple[LimitBreach, ...]
+    softened: tuple[int, float, float] | None
     shortfall: PathShortfall | None
 
     def line(self) -> str:
@@ -99,8 +104,12 @@ class Verdict:
                 parts.append(f"the limits relaxed its command by up to {self.shortfall.largest:.3g} "
                              f"{self.shortfall.unit}")  # fmt: skip
         if self.limit_check.total:
-            worst = "" if self.breach is None else f", worst {self.breach.text()}"
+            worst = "".join(f", {b.text()}" for b in self.breaches)
             parts.append(f"the URDF limits broken in {self.limit_check.total} samples{worst}")
+        if self.softened is not None:
+            n, worst_value, at = self.softened
+            parts.append(f"the limited law softened rows it could not meet in {n} samples (worst {worst_value:.3g} "
+                         f"at t = {at:.3f} s)")  # fmt: skip
         return "task NOT delivered: " + "; ".join(parts) + unlimited
 
 
@@ -113,38 +122,52 @@ def limits_enforced(result: SimulationResult) -> bool:
     return info.limits is not None or velocity
 
 
-def worst_breach(result: SimulationResult, limits: RobotLimits) -> LimitBreach | None:
-    """The logged value beyond its limit by the largest relative excess (effort, rate, position), or None."""
+def limit_breaches(result: SimulationResult, limits: RobotLimits) -> tuple[LimitBreach, ...]:
+    """For each kind of limit the log broke (effort, rate, position), the worst breach, by its relative excess.
+
+    Sorted worst first; () when no logged value is beyond its limit by more than :data:`LIMIT_TOLERANCE`.
+    """
     robot = result.rebuilt_robot()
     effort, velocity, lower, upper = limits.joints.arrays()
-    tau, nu, q = np.abs(result["tau"]), np.abs(result["nu"]), result["coords"][:, robot.nu_v_indices]
+    tau, nu, q = result["tau"], result["nu"], result["coords"][:, robot.nu_v_indices]
     span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
     units = robot.actuated_units()
     excess = {
-        "effort": tau / effort - 1.0,
-        "rate": nu / velocity - 1.0,
+        "effort": np.abs(tau) / effort - 1.0,
+        "rate": np.abs(nu) / velocity - 1.0,
         "position": np.maximum(q - upper, lower - q) / span,
     }
-    best: tuple[float, str, int, int] | None = None
+    found = []
     for kind, rel in excess.items():
         rel = np.where(np.isfinite(rel), rel, -np.inf)
         k, j = (int(i) for i in np.unravel_index(int(np.argmax(rel)), rel.shape))
-        if rel[k, j] > LIMIT_TOLERANCE and (best is None or rel[k, j] > best[0]):
-            best = (float(rel[k, j]), kind, k, j)
-    if best is None:
+        if rel[k, j] <= LIMIT_TOLERANCE:
+            continue
+        rotary = units[j] == "N m"
+        if kind == "effort":
+            value, limit = float(tau[k, j]), f"{effort[j]:.4g} {units[j]}"
+        elif kind == "rate":
+            value, limit = float(nu[k, j]), f"{velocity[j]:.4g} {'rad/s' if rotary else 'm/s'}"
+        else:
+            value, limit = float(q[k, j]), f"[{lower[j]:.4g}, {upper[j]:.4g}] {'rad' if rotary else 'm'}"
+        name = limits.joints.joint_names[j]
+        found.append((float(rel[k, j]), LimitBreach(name, kind, value, limit, float(result.t[k]))))
+    return tuple(b for _, b in sorted(found, key=lambda item: -item[0]))
+
+
+def softened_rows(result: SimulationResult) -> tuple[int, float, float] | None:
+    """(samples, worst violation, its time [s]) of the rows the limited law could not meet and softened.
+
+    From the log's ``soft_violation``; None when every row held (or the law had none).
+    """
+    soft = result.log.get("soft_violation")
+    if soft is None:
         return None
-    _, kind, k, j = best
-    name = limits.joints.joint_names[j]
-    unit = units[j]
-    rate_unit = "rad/s" if unit == "N m" else "m/s"
-    pos_unit = "rad" if unit == "N m" else "m"
-    if kind == "effort":
-        value, limit = float(result["tau"][k, j]), f"{effort[j]:.4g} {unit}"
-    elif kind == "rate":
-        value, limit = float(result["nu"][k, j]), f"{velocity[j]:.4g} {rate_unit}"
-    else:
-        value, limit = float(q[k, j]), f"[{lower[j]:.4g}, {upper[j]:.4g}] {pos_unit}"
-    return LimitBreach(name, kind, value, limit, float(result.t[k]))
+    over = np.asarray(soft) > SOFT_TOLERANCE
+    if not over.any():
+        return None
+    k = int(np.argmax(soft))
+    return int(over.sum()), float(soft[k]), float(result.t[k])
 
 
 def run_verdict(
@@ -165,9 +188,9 @@ def run_verdict(
     worst = int(np.argmax(late_error)) if late.any() else 0
     robot_limits = urdf_limits(result.rebuilt_robot())
     check = check_limits(result, robot_limits)
-    breach = worst_breach(result, robot_limits) if check.total else None
+    softened = softened_rows(result)
     return Verdict(
-        delivered=first is None and not check.total,
+        delivered=first is None and not check.total and softened is None,
         tolerance_m=tolerance_m,
         settle_s=settle,
         limits_enforced=limits_enforced(result),
@@ -177,6 +200,7 @@ def run_verdict(
         worst_error_m=float(late_error[worst]) if late.any() else float("nan"),
         worst_time_s=float(t[worst]) if len(t) else float("nan"),
         limit_check=check,
-        breach=breach,
+        breaches=limit_breaches(result, robot_limits) if check.total else (),
+        softened=softened,
         shortfall=path_shortfall(result, settle),
     )

@@ -328,7 +328,10 @@ def named_spec(
     )  # fmt: skip
     label = RunLabel(
         case=f"{setup.label}_{path_name}_{mode}",
-        title=f"{setup.robot.name}, {path_name} path, {mode} mode",
+        title=run_title(
+            f"{setup.robot.name}, {path_name} path, {mode} mode", mode, limits=limits, plant=plant,
+            actuation=actuation, sensing=sensing, world=world, avoidance=avoidance,
+        ),
         path=path_name,
         platform_outline_m=platform_outline(PaperRobotParameters()).tolist() if setup.label == "paper" else None,
     )
@@ -350,6 +353,37 @@ def named_spec(
         sensing=sensing or SensingOptions(), options=opts, label=label,
         initial_coords=None if full else setup.robot.neutral_coordinates(arm=setup.preferred.arm_q),
     )  # fmt: skip
+
+
+def run_title(
+    head: str,
+    mode: Mode,
+    *,
+    limits: object = None,
+    plant: PlantKind = "exact",
+    actuation: ActuationOptions | None = None,
+    sensing: SensingOptions | None = None,
+    world: World | None = None,
+    avoidance: bool = True,
+) -> str:
+    """A run's title: ``head`` (robot, path, mode), then the full-mode options that change the physics.
+
+    The limits (or none), the plant (MuJoCo), the velocity interface, the sensing (odometry, noise) and the
+    obstacles (avoided or only measured), so that figures of different runs do not look alike.
+    """
+    if mode != "full":
+        return head
+    parts = ["URDF limits" if limits is not None else "no limits"]
+    if plant != "exact":
+        parts.append(f"{'MuJoCo' if plant == 'mujoco' else plant} plant")
+    if actuation is not None and actuation.mode == "velocity":
+        parts.append("velocity interface")
+    if sensing is not None and sensing.describe() != "exact":
+        parts.append("odometry" if sensing.odometry else "sensing " + sensing.describe())
+    if world is not None and world.obstacles:
+        n = len(world.obstacles)
+        parts.append(f"{n} obstacle{'s' if n > 1 else ''}" + ("" if avoidance else " (not avoided)"))
+    return f"{head}; {', '.join(parts)}"
 
 
 def build_named(*args: Any, **kwargs: Any) -> Simulation:

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from mobman import se2
 from mobman._types import FloatArray
 from mobman.core.distances.floor import obstacle_floor_shape
+from mobman.core.distances.parts import robot_footprint
 from mobman.core.model import FORCE_UNIT
 from mobman.description.obstacles import CylinderObstacle
 from mobman.errors import MobmanError
@@ -96,15 +97,21 @@ def _platform_outline(res: SimulationResult) -> FloatArray | None:
     """The platform outline in its frame, (K, 2) closed polygon [m].
 
     From the run's label (:attr:`mobman.sim.record.RunLabel.platform_outline_m`, the paper robot's chassis), else the
-    footprint of the robot's visual geometry when the result carries its robot.
+    footprint the clearances use, from the platform's collision geometry (:func:`mobman.core.distances.parts.
+    robot_footprint`: TIAGo's round base as a circle), else the rectangle around its visual geometry.
     """
     poly = res.info.label.platform_outline_m if res.info is not None else None
     if poly is not None:
         return np.asarray(poly, dtype=float)
-    if res.robot is None:
+    if not res.has_robot:
         return None
+    robot = res.rebuilt_robot()
     try:
-        x0, x1, y0, y1 = platform_footprint_m(res.robot)
+        return robot_footprint(robot).outline_m()
+    except MobmanError:  # no collision geometry on the platform: its visual geometry's rectangle
+        pass
+    try:
+        x0, x1, y0, y1 = platform_footprint_m(robot)
     except MobmanError:  # no loadable visual geometry: no outline
         return None
     return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])

@@ -6,7 +6,8 @@ approach its limit faster than k h:
     u_j <= k^2 (q_max - q_j) - 2 k qd_j,      u_j >= k^2 (q_min - q_j) - 2 k qd_j
 
 with k the barrier rate (``position_rate``) and the limits moved inside by ``position_margin`` (the torques are
-held over a control period, so a joint braking on its barrier may pass h = 0 by the discretization's O(dt^2)).
+held over a control period, so the joint's mean acceleration differs from u by some d and the barrier settles d / k^2
+beyond its aim; :class:`mobman.control.constrained.LimitOptions`).
 """
 
 from __future__ import annotations

@@ -104,6 +104,25 @@ class Footprint:
             raise InputError(f"footprint rectangle must have x_min < x_max and y_min < y_max, got {x_m}, {y_m}")
         return cls(((x0, y0), (x1, y0), (x1, y1), (x0, y1)), 0.0, source)
 
+    def outline_m(self, points_per_turn: int = 64) -> FloatArray:
+        """The footprint's boundary as a closed polygon (K, 2) in P [m], for drawing.
+
+        The polygon itself for a radius of 0; else the convex hull of circles of the radius about each vertex
+        (``points_per_turn`` points each), which is the grown polygon's boundary to the chord error.
+        """
+        v = np.asarray(self.vertices_m, dtype=float)
+        if self.radius_m == 0.0:
+            return np.vstack([v, v[:1]])
+        angles = np.linspace(0.0, 2.0 * math.pi, points_per_turn, endpoint=False)
+        ring = self.radius_m * np.column_stack([np.cos(angles), np.sin(angles)])
+        points = (v[:, None, :] + ring[None, :, :]).reshape(-1, 2)
+        if len(v) == 1:
+            return np.vstack([points, points[:1]])
+        from scipy.spatial import ConvexHull
+
+        hull = points[ConvexHull(points).vertices]  # counter-clockwise
+        return np.vstack([hull, hull[:1]])
+
     @property
     def area_m2(self) -> float:
         """The footprint's area [m^2]."""
