@@ -13,7 +13,7 @@ import json
 
 import pytest
 
-from mobman.cli.app import main
+from mobman.cli.app import build_parser, main
 
 QUICK = ["--duration", "0.05", "--no-html", "--quiet"]
 
@@ -117,7 +117,7 @@ def test_a_sweep_table_that_is_a_directory_is_refused_naming_it(tmp_path, capsys
     [
         (["run", "--path", "circel"], "did you mean 'circle'?"),
         (["run", "--robot", "tiagoo"], "did you mean 'tiago'?"),
-        (["run", "--limits", "URDF"], "did you mean 'urdf'?"),
+        (["run", "--limits", "URDFs"], "did you mean 'urdf'?"),
         (["ros2", "control", "--path", "figure-8"], "did you mean 'figure8'?"),
     ],
 )
@@ -127,3 +127,8 @@ def test_a_mistyped_choice_is_one_line_with_the_closest_one(args, suggestion, ca
     assert stop.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("mobman ") and suggestion in err[0], err
+
+
+def test_choices_are_taken_in_any_case():
+    args = build_parser().parse_args(["run", "--limits", "URDF", "--robot", "TIAGo", "--path", "Circle", "--out", "x"])
+    assert (args.limits, args.robot, args.path) == ("urdf", "tiago", "circle")

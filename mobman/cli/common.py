@@ -69,9 +69,21 @@ class _Parser(argparse.ArgumentParser):
         kwargs.setdefault("formatter_class", _HelpFormatter)
         super().__init__(*args, **kwargs)
 
+    def add_argument(self, *args: Any, **kwargs: Any) -> argparse.Action:
+        """As argparse's; a choice among lower-case words is taken in any case (``--limits URDF``)."""
+        choices = kwargs.get("choices")
+        if choices is not None and "type" not in kwargs and all(isinstance(c, str) and c == c.lower() for c in choices):
+            kwargs["type"] = _lower
+        return super().add_argument(*args, **kwargs)
+
     def error(self, message: str) -> NoReturn:
         """Print ``prog: error: message`` and the closest valid word, on one line; exit with code 2."""
         self.exit(2, f"{self.prog}: error: {message}{_suggestion(self, message)} (see {self.prog} --help)\n")
+
+
+def _lower(word: str) -> str:
+    """``word`` in lower case (the type of the choices :meth:`_Parser.add_argument` makes case-insensitive)."""
+    return word.lower()
 
 
 def _suggestion(parser: argparse.ArgumentParser, message: str) -> str:
