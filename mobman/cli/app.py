@@ -45,6 +45,9 @@ API_FLAGS = {
     "coordination": "--coordination",
     "world": "--obstacles",
     "workers": "--workers",
+    "radius_m": "--radius",
+    "center_m": "--center",
+    "path": "--path",
 }
 
 

@@ -64,8 +64,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.limits is None:  # full mode runs under the robot's own limits unless the law cannot take them
         unconstrained = args.compensation != "full" and args.actuation == "torque"
         args.limits = "urdf" if args.mode == "full" and not unconstrained else "none"
-    if args.tracking_tolerance is not None:
-        _check_positive(args, "tracking_tolerance")
+    for optional in ("tracking_tolerance", "radius"):
+        if getattr(args, optional) is not None:
+            _check_positive(args, optional)
     world = _load_obstacles(args)
     interface = _interface(args)
     avoidance = _avoidance(args, world, interface)
@@ -73,8 +74,17 @@ def _run(args: argparse.Namespace) -> int:
                                  or not interface["sensing"].exact):  # fmt: skip
         raise InputError("--plant, --actuation, --odometry and the sensing flags apply to --mode full")
     robot, stem = _run_robot(args)
+    setup = whole_body_setup(robot)
+    own_path = None
+    if args.path_file is not None:
+        from mobman.studies.path_files import load_path_file
+
+        if args.radius is not None or args.center is not None:
+            raise InputError("--radius and --center shape the circle; a --path-file gives its own path")
+        own_path = load_path_file(args.path_file, setup.start_point(), speed_m_s=args.speed)
+        args.path = Path(args.path_file).stem
     spec = named_spec(
-        whole_body_setup(robot),
+        setup,
         args.path,
         args.mode,
         duration_s=args.duration,
@@ -90,6 +100,9 @@ def _run(args: argparse.Namespace) -> int:
         **avoidance,
         **(interface if args.mode == "full" else {}),
         **({} if args.tracking_tolerance is None else {"tracking_tolerance_m": args.tracking_tolerance}),
+        radius_m=args.radius,
+        center_m=args.center,
+        path=own_path,
     )  # every rule about which choices combine is checked here, before any work
     if args.html and args.urdf is not None:
         _check_meshes(spec.robot)
@@ -348,6 +361,17 @@ def _add_run(sub: Any) -> None:
         help="the end effector's distance from its path after the transient beyond which the run says it lost the "
         "path [m] (default: 0.05)",
     )  # fmt: skip
+    run.add_argument(
+        "--path-file", metavar="FILE", default=None,
+        help="your own path instead of --path: waypoints as CSV (header t,x,y[,z] or x,y[,z]) or JSON (waypoints, "
+        "times_s or speed_m_s, frame), offsets from the end effector's start unless the JSON's frame is 'world' "
+        "[m, s]; without times at --speed",
+    )  # fmt: skip
+    run.add_argument("--radius", type=float, metavar="R", default=None,
+                     help="the circle's radius [m] (default 1; --path circle)")  # fmt: skip
+    run.add_argument("--center", type=float, nargs=2, metavar=("X", "Y"), default=None,
+                     help="the circle's centre in the world frame [m]; it passes through the end effector's start "
+                     "(--path circle)")  # fmt: skip
     run.add_argument(
         "--strict", action="store_true",
         help="exit with code 3 when the end effector lost its path (--tracking-tolerance) or a URDF limit was broken",

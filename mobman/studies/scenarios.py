@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
@@ -201,10 +201,20 @@ WIGGLE = (0.1, 1.0)
 STEP = (0.2, 1.0)
 
 
-def named_path(name: str, start_m: ArrayLike, *, speed_m_s: float = 0.3, seed: int = 0) -> PathSource:
+def named_path(
+    name: str,
+    start_m: ArrayLike,
+    *,
+    speed_m_s: float = 0.3,
+    seed: int = 0,
+    radius_m: float | None = None,
+    center_m: Sequence[float] | None = None,
+) -> PathSource:
     """One of :data:`PATH_NAMES`, starting at ``start_m`` (x, y[, z]) and leaving it along +Y.
 
-    line: straight along +Y; circle: radius 1 m, counter-clockwise; figure8: one eight in
+    line: straight along +Y; circle: radius 1 m (``radius_m``), counter-clockwise, or about ``center_m`` (x, y) in the
+    world frame through the start (its radius the distance; with ``radius_m`` too, they must agree to 1 mm);
+    figure8: one eight in
     :data:`mobman.paths.SHAPE_PERIOD_S` (10 s, a default run) at the speeds of
     :meth:`mobman.paths.FigureEightPath.at_speed` (half-width speed x 10 s / 4 pi; 0.33-0.71 x speed);
     spline: rest-to-rest through four waypoints over 9 s, then at rest; online: a
@@ -213,13 +223,16 @@ def named_path(name: str, start_m: ArrayLike, *, speed_m_s: float = 0.3, seed: i
     (+X) from t = 1 s (:data:`STEP`).
     """
     start = np.asarray(start_m, dtype=float)
+    if name != "circle" and (radius_m is not None or center_m is not None):
+        raise InputError("{radius_m} and {center_m} shape the circle: choose {path}",
+                         options={"radius_m": None, "center_m": None, "path": "circle"})  # fmt: skip
     if name == "line":
         direction = math.pi / 2.0
         if start.size == 2:
             return LinePath((float(start[0]), float(start[1])), direction, speed_m_s)
         return CallbackPath(_line_3d(start, direction, speed_m_s), dims=3)
     if name == "circle":
-        return CirclePath(tuple(start), 1.0, speed_m_s)
+        return _circle(start, speed_m_s, radius_m, center_m)
     if name == "figure8":
         return FigureEightPath.at_speed(tuple(start), speed_m_s)
     if name == "spline":
@@ -237,6 +250,35 @@ def named_path(name: str, start_m: ArrayLike, *, speed_m_s: float = 0.3, seed: i
         offset[0] = STEP[0]
         return StepPath(CallbackPath(lambda t: (start, 0.0 * start, 0.0 * start), dims=start.size), offset, STEP[1])
     raise InputError(f"unknown path {name!r}; choose one of {PATH_NAMES}")
+
+
+#: How far [m] a circle's given radius may differ from its given centre's distance to the start.
+CIRCLE_FIT_M = 1e-3
+
+
+def _circle(
+    start: FloatArray, speed_m_s: float, radius_m: float | None, center_m: Sequence[float] | None
+) -> CirclePath:
+    """The named circle: radius 1 m (or ``radius_m``) from the start along +Y, or about ``center_m`` through it."""
+    if center_m is None:
+        return CirclePath(tuple(start), 1.0 if radius_m is None else radius_m, speed_m_s)
+    c = np.asarray(center_m, dtype=float)
+    if c.shape != (2,) or not np.all(np.isfinite(c)):
+        raise InputError(f"{{center_m}} must be two finite numbers (x, y) [m], got {center_m!r}",
+                         options={"center_m": None})  # fmt: skip
+    offset = start[:2] - c
+    distance = float(np.hypot(*offset))
+    if distance < CIRCLE_FIT_M:
+        raise InputError("{center_m} is where the end effector starts: the circle through the start needs a centre "
+                         "away from it", options={"center_m": None})  # fmt: skip
+    if radius_m is not None and abs(radius_m - distance) > CIRCLE_FIT_M:
+        raise InputError(
+            f"the end effector starts {distance:.3f} m from {{center_m}} ({c[0]:g}, {c[1]:g}), not {radius_m:g} m: "
+            "the circle starts where the hand is, so give one of {radius_m} and {center_m}",
+            options={"radius_m": None, "center_m": None},
+        )
+    heading = math.atan2(offset[1], offset[0]) + math.pi / 2.0  # counter-clockwise: the centre on the left
+    return CirclePath(tuple(start), distance, speed_m_s, start_heading_rad=heading)
 
 
 def _line_3d(
@@ -301,6 +343,9 @@ def named_spec(
     avoidance: bool = True,
     clearance: ClearanceOptions | None = None,
     tracking_tolerance_m: float = TRACKING_TOLERANCE_M,
+    radius_m: float | None = None,
+    center_m: Sequence[float] | None = None,
+    path: PathSource | None = None,
 ) -> RunSpec:
     """The :class:`mobman.sim.spec.RunSpec` of one coordinated run of a robot on a named path, in paper or full mode.
 
@@ -317,11 +362,15 @@ def named_spec(
     and kept clear of unless ``avoidance`` is False, with the margins of ``clearance``. The fields are those of
     :class:`mobman.sim.spec.LawSpec`, :class:`mobman.sim.spec.PlantSpec` and :class:`mobman.sim.spec.RunSpec`;
     every rule about which of them combine is checked when the spec is made (:func:`mobman.sim.spec.check_spec`).
+    ``radius_m`` and ``center_m`` shape the circle (:func:`named_path`); ``path``: an own path instead of the named
+    one (e.g. :func:`mobman.studies.path_files.load_path_file`), ``path_name`` then naming it in the record.
     """
     setup = robot if isinstance(robot, WholeBodySetup) else whole_body_setup(robot)
     if mode not in MODES:
         raise InputError(f"mode must be 'paper' or 'full', got {mode!r}")
-    path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed)
+    if path is None:
+        path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed, radius_m=radius_m,
+                          center_m=center_m)  # fmt: skip
     opts = SimulationOptions(
         duration_s=duration_s, control_rate_hz=control_rate_hz, progress=progress, log_every=log_every,
         backend=backend, tracking_tolerance_m=tracking_tolerance_m,
