@@ -257,6 +257,29 @@ def test_inspect_of_the_stock_tiago_shows_torso_and_arm(capsys):
     out = capsys.readouterr().out
     assert f"arm joints ({len(TIAGO_ARM_JOINTS)}): {', '.join(TIAGO_ARM_JOINTS)}" in out
     assert "end effector frame: hand_grasping_frame" in out and "optical" not in out.split("locked")[0]
+    # its package directory found above the file (no --package-dir), its meshes checked, its limits listed
+    assert f"package directories: {example_robot_data_dir().parent.parent}\n" in out
+    assert re.search(r"^meshes: \d+ visual shapes, all found$", out, flags=re.MULTILINE)
+    assert "  torso_lift_joint: position [0, 0.35] m, velocity 0.07 m/s, effort 2000 N\n" in out
+    assert "  arm_5_joint: position [-2.0944, 2.0944] rad, velocity 1.95 rad/s, effort 3 N m\n" in out
+
+
+def test_inspect_shows_a_base_without_an_arm_and_meshes_it_cannot_find(tmp_path, capsys):
+    from mobman.description.urdf_generator import paper_robot_urdf
+
+    base = tmp_path / "base.urdf"
+    base.write_text(paper_robot_urdf(with_arm=False), encoding="utf-8")
+    assert main(["inspect", str(base)]) == 0
+    out = capsys.readouterr().out
+    assert "driving wheels: right=wheel_right_joint  left=wheel_left_joint" in out
+    no_arm = "no arm: the robot has no arm: besides the wheels and casters it has no movable joint; pass --arm-joints"
+    assert no_arm in out
+    missing = tmp_path / "missing.urdf"
+    missing.write_text(paper_robot_urdf().replace("<box ", '<mesh filename="package://nowhere/part.stl"/><box ', 1))
+    assert main(["inspect", str(missing)]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^meshes: not all found \(.*nowhere/part\.stl.*\); give --package-dir, or run with --no-html$",
+                     out, flags=re.MULTILINE), out  # fmt: skip
 
 
 def test_inspect_refuses_two_arms_with_the_candidates_and_the_flags(tmp_path, capsys):

@@ -49,7 +49,13 @@ from mobman.description.urdf_checks import check_inertias, read_numbers
 from mobman.description.urdf_crosscheck import cross_check
 from mobman.description.urdf_drive import _drive_geometry, _find_wheels
 from mobman.description.urdf_output import ParserOutput, one_line
-from mobman.description.urdf_source import _urdf_joints, check_mesh_paths, parse_urdf_xml, read_urdf_text
+from mobman.description.urdf_source import (
+    _urdf_joints,
+    check_mesh_paths,
+    found_package_dirs,
+    parse_urdf_xml,
+    read_urdf_text,
+)
 from mobman.errors import LockedJointWarning, ModelError
 
 
@@ -75,7 +81,9 @@ def load_urdf(
         wheel_radius: override the wheel radius read from the URDF [m].
         locked_configuration: values for the joints held fixed (default 0, or
             the middle of the joint's limits when 0 is outside them).
-        package_dirs: directories that hold ``package://`` mesh paths.
+        package_dirs: directories that hold ``package://`` mesh paths; by default, for a URDF file, those found
+            above it (:func:`mobman.description.urdf_source.found_package_dirs`: a URDF inside its package, as
+            example-robot-data's are, finds its meshes by itself).
         name: label for the robot (default: the URDF's robot name).
 
     The arm chain, when neither ``arm_joints`` nor ``end_effector_frame`` is given: "movable" joints are
@@ -106,6 +114,8 @@ def load_urdf(
     root = parse_urdf_xml(xml, where)
     joints = _urdf_joints(root)
     inertias = read_numbers(root)
+    if not package_dirs and where != "URDF text":  # a URDF inside its package: the root is above it
+        package_dirs = found_package_dirs(root, Path(where))
     check_mesh_paths(root, package_dirs, Path(where).parent if where != "URDF text" else None)
     wheels = _find_wheels(joints, wheel_joints)
     output = ParserOutput()

@@ -55,6 +55,27 @@ def parse_urdf_xml(xml: str, what: str = "URDF") -> ET.Element:
     return root
 
 
+def found_package_dirs(root: ET.Element, urdf_path: Path) -> tuple[str, ...]:
+    """The directories that hold the ``package://`` packages of a URDF file, found above the file itself.
+
+    ROS keeps a package's files in a directory named after it, so a URDF inside its package (as example-robot-data's
+    are, ``share/example-robot-data/robots/...``) has the package root among its ancestors: the first ancestor with
+    a sub-directory of each package's name. () when the URDF names no package or one is not found that way.
+    """
+    packages = sorted({
+        m.get("filename", "")[len("package://"):].partition("/")[0]
+        for m in root.iter("mesh") if m.get("filename", "").startswith("package://")
+    })  # fmt: skip
+    found: list[str] = []
+    for package in packages:
+        top = next((a for a in urdf_path.resolve().parents if (a / package).is_dir()), None)
+        if top is None:
+            return ()
+        if str(top) not in found:
+            found.append(str(top))
+    return tuple(found)
+
+
 def check_mesh_paths(root: ET.Element, package_dirs: Sequence[str | Path], base_dir: Path | None) -> None:
     """Refuse mesh file names that resolve outside the package roots (or the URDF's directory).
 
