@@ -426,6 +426,30 @@ def test_overview_of_random_points_is_a_scatter(tmp_path: Path) -> None:
     assert path.read_bytes()[:4] == b"\x89PNG"
 
 
+def test_the_overviews_colour_bar_says_when_p0_moved_backward_all_the_run(tmp_path: Path, monkeypatch) -> None:
+    """Cells as long as the run are a lower bound: the colour bar's top tick says 'all the run' (it read as a scale
+    that saturated below its largest cells)."""
+    from matplotlib.figure import Figure
+
+    from mobman.studies.sweep import plot_overview
+
+    drawn = []
+    monkeypatch.setattr(Figure, "savefig", lambda fig, *a, **k: drawn.append(fig))
+    rows = [
+        {"path_angle_deg": a, "x_r": x, "y_r": 0.0, "status": "ok", "duration_s": 4.0,
+         "backward_motion_s": 3.98 if a == 180.0 else 0.5 * x}
+        for a in (90.0, 180.0) for x in (0.2, 0.4)
+    ]  # fmt: skip
+    plot_overview(rows, tmp_path / "o.png", title="grid")
+    bar = next(ax for ax in drawn[0].axes if ax.get_ylabel() == "P0 backward-motion duration [s]")
+    assert bar.get_yticklabels()[-1].get_text() == "3.98 (all the run)"
+    for r in rows:
+        r["backward_motion_s"] = 1.0
+    plot_overview(rows, tmp_path / "o.png", title="grid")
+    bar = next(ax for ax in drawn[1].axes if ax.get_ylabel() == "P0 backward-motion duration [s]")
+    assert bar.get_yticklabels()[-1].get_text() == "1"
+
+
 def test_a_large_sweep_makes_its_points_as_it_takes_them(tmp_path: Path) -> None:
     """A random sweep at the 1,000,000-point cap: taking its first pending points makes those points only (their
     ids recorded, nothing beyond), and they are the points of the 3-sample sweep with the same seed. The runner

@@ -55,7 +55,9 @@ def _stress(args: argparse.Namespace) -> int:
     _write_study(out, f"stress_{args.robot}", stress_table(rows), rows)
     scenario = next(iter(dict.fromkeys(s for s, _ in runs)))
     shown = {law: res for (s, law), res in runs.items() if s == scenario and law.endswith("limited")}
-    print(f"  figure: {plot_coordination(shown, out / f'coordination_{args.robot}.png')}")
+    robot = next(iter(shown.values())).rebuilt_robot().name if shown else args.robot
+    title = f"{robot}, stress scenario '{scenario}', URDF limits"
+    print(f"  figure: {plot_coordination(shown, out / f'coordination_{args.robot}.png', title=title)}")
     return 0
 
 

@@ -394,8 +394,8 @@ def _joint_motion(res: SimulationResult) -> tuple[FloatArray, FloatArray | None]
     return moved[:, ~prismatic].max(axis=1, initial=0.0), moved[:, prismatic].max(axis=1)
 
 
-def plot_coordination(runs: Mapping[str, SimulationResult], path: Path) -> Path:
-    """How the work divides between arm and platform, one line per run, against time.
+def plot_coordination(runs: Mapping[str, SimulationResult], path: Path, title: str | None = None) -> Path:
+    """How the work divides between arm and platform, one line per run, against time; ``title`` names the scenario.
 
     The panels show the arm's joint motion (largest change of a revolute arm joint from its start [rad]; a prismatic
     joint such as TIAGo's torso in its own panel [mm]), the platform's lag (distance of Pr from the end effector's
@@ -427,5 +427,6 @@ def plot_coordination(runs: Mapping[str, SimulationResult], path: Path) -> Path:
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=8)
     axes[n - 1].legend(fontsize=8, loc="lower right")
-    fig.suptitle("Division of labour: the arm's motion, the platform's lag, the arm's dexterity")
+    what = "Division of labour: the arm's motion, the platform's lag, the arm's dexterity"
+    fig.suptitle(what if title is None else f"{title}\n{what}", fontsize=10)
     return _save(fig, path)

@@ -35,6 +35,9 @@ def plot_overview(rows: Sequence[Mapping[str, Any]], path: str | Path, *, title:
     groups = _panels(rows)
     ok_back = [r["backward_motion_s"] for r in rows if r["status"] == "ok"]
     vmax = max([*ok_back, 1e-3])
+    # a duration as long as the run is a lower bound (P0 moved backward all the run): the colour bar's top says so
+    runs = [r["duration_s"] for r in rows if r["status"] == "ok" and r.get("duration_s") is not None]
+    whole = bool(runs) and vmax >= min(runs) - WHOLE_RUN_S
     norm = Normalize(vmin=0.0, vmax=vmax)
     fig, axes = _figure(rows, groups)
     mappable = None
@@ -49,7 +52,10 @@ def plot_overview(rows: Sequence[Mapping[str, Any]], path: str | Path, *, title:
         ax.set_ylabel("x_r [m]")
         ax.set_title(f"Pr at {label} in the Pc frame", fontsize=10)
     if mappable is not None:
-        fig.colorbar(mappable, ax=axes, label="P0 backward-motion duration [s]", shrink=0.9)
+        bar = fig.colorbar(mappable, ax=axes, label="P0 backward-motion duration [s]", shrink=0.9)
+        ticks = [v for v in bar.get_ticks() if v < vmax * 0.95] + [vmax]
+        bar.set_ticks(ticks, labels=[f"{v:g}" for v in ticks[:-1]] + [f"{vmax:.3g} (all the run)" if whole
+                                                                        else f"{vmax:.2g}"])  # fmt: skip
     n_failed = sum(1 for r in rows if r["status"] != "ok")
     failed_note = f", {n_failed} failed (grey x)" if n_failed else ""
     fig.suptitle(f"{title}: time P0 moves backward [s] ({len(rows)} runs{failed_note})", fontsize=11)
@@ -120,6 +126,10 @@ def _heat_map(
     ax.set_xticks(range(0, len(xs), step), [f"{xs[k]:g}" for k in range(0, len(xs), step)])
     ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
     return mappable
+
+
+#: A backward motion within this of the run's duration [s] lasted all the run (it starts within the first samples).
+WHOLE_RUN_S = 0.05
 
 
 def _write_seconds(ax: Axes, grid: FloatArray, vmax: float) -> None:
