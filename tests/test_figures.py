@@ -16,7 +16,7 @@ from mobman.viz.run_limits import plot_run_estimate, plot_run_limits
 def test_paper_figures_are_written_without_touching_the_matplotlib_backend(paper_cases, tmp_path):
     backend = matplotlib.get_backend()
     paths = paper_figures(list(paper_cases.values()), tmp_path)
-    assert [p.name[:4] for p in paths] == ["fig3", "fig4", "fig5", "fig6", "fig7", "fig8"]
+    assert [p.name[:4] for p in paths] == ["fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "pr_e"]
     assert all(p.stat().st_size > 10_000 for p in paths)  # real plots, not empty canvases
     assert matplotlib.get_backend() == backend
 
@@ -122,16 +122,52 @@ def test_fig5_legend_sits_outside_the_axes(paper_cases, tmp_path, drawn):
     assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1  # right of the axes: covers nothing
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "start of Pc (t = 0)" in labels and "P0, case i" in labels
+    inset = ax.child_axes[0]  # the first 1.2 s enlarged: case i's 0.1 m backward move of P0 fills a tenth of it
+    x0, x1 = inset.get_xlim()
+    case_i = paper_cases["case_i"]
+    early = case_i.t <= viz.START_INSET_S
+    back = case_i["p0"][0, 0] - case_i["p0"][early, 0].min()
+    assert back > 0.05 and back / (x1 - x0) > 0.05
 
 
-def test_fig6_shows_the_ratio_from_zero_and_writes_each_dip(paper_cases, tmp_path, drawn):
+def test_fig6_follows_the_data_and_writes_each_dip(paper_cases, tmp_path, drawn):
+    """The cases dip to 96-99 %: the axis spans that (it was 0-100 %, the dips a sliver), 100 % included."""
     viz.plot_manipulability(list(paper_cases.values()), tmp_path / "fig6.png")
     ax = drawn["fig6.png"].axes[0]
-    assert ax.get_ylim()[0] == 0.0 and ax.get_ylim()[1] > 100.0
+    lows = [100 * res["manipulability"].min() / res.info.max_manipulability for res in paper_cases.values()]
+    bottom, top = ax.get_ylim()
+    assert min(lows) - 1.0 < bottom < min(lows) and 100.0 < top < 101.0
+    notes = [t.get_text() for t in ax.texts]
+    for lowest in lows:
+        assert any(f"min {lowest:.2f} %" in note for note in notes), (lowest, notes)
+
+
+def test_fig7_puts_each_arm_joint_on_its_own_scale(paper_cases, tmp_path, drawn):
+    res = paper_cases["case_i"]
+    viz.plot_state_variables(res, tmp_path / "fig7.png")
+    fig = drawn["fig7.png"]
+    left = next(ax for ax in fig.axes if ax.get_ylabel() == "arm joint theta_1 [rad]")
+    right = next(ax for ax in fig.axes if ax.get_ylabel() == "arm joint theta_2 [rad]")
+    for ax, column in ((left, 0), (right, 1)):
+        lo, hi = ax.get_ylim()
+        values = res["arm_q"][:, column]
+        assert lo <= values.min() and values.max() <= hi and hi - lo < 4 * (values.max() - values.min()) + 0.1
+
+
+def test_the_pr_error_figure_lies_on_eq_23_and_marks_e_at_5_s(paper_cases, tmp_path, drawn):
+    """Each case's Pr error follows e(t) = v t exp(-2 t) (Kp = Kd = 4, e'(0) = the path speed) to 1 % up to 4 s (the
+    1 kHz sampled law departs from the continuous solution by 0.3-0.5 % there; later the error nears the run's floor
+    of ~1e-7 m, which the closed form passes), and e(5 s) is written on the figure with the run's value."""
+    viz.plot_pr_error(list(paper_cases.values()), tmp_path / "pr.png")
+    ax = drawn["pr.png"].axes[0]
     notes = [t.get_text() for t in ax.texts]
     for res in paper_cases.values():
-        lowest = 100 * res["manipulability"].min() / res.info.max_manipulability
-        assert any(f"min {lowest:.2f} %" in note for note in notes), (lowest, notes)
+        err = np.linalg.norm(res["y_des"] - res["y"], axis=1)
+        k = int(np.searchsorted(res.t, 5.0))
+        assert f"e(5 s) = {err[k]:.3g} m" in notes
+        expected = 0.5 * res.t * np.exp(-2.0 * res.t)
+        window = (res.t > 0.05) & (res.t <= 4.0)
+        np.testing.assert_allclose(err[window], expected[window], rtol=0.01)
 
 
 def test_run_tracking_shows_manipulability_in_percent_with_plain_ticks_and_a_percent_span(tmp_path, drawn):

@@ -71,6 +71,25 @@ class Gains:
         return gain_matrix("gain kp", self.kp, dim), gain_matrix("gain kd", self.kd, dim)
 
 
+def error_response(kp: float, kd: float, e0: float, de0: float, t_s: ArrayLike) -> FloatArray:
+    """The closed-form solution of eq. (23), e'' + kd e' + kp e = 0, from e(0) = ``e0`` and e'(0) = ``de0``.
+
+    For scalar gains kp [1/s^2], kd [1/s] > 0, at the times ``t_s`` [s]; critically damped (kd^2 = 4 kp, to 1e-12
+    relative), overdamped or underdamped as the gains are. Each output row of a run whose law is exact follows it.
+    """
+    kp, kd = finite_float("kp", kp, positive=True), finite_float("kd", kd, positive=True)
+    t = np.asarray(t_s, dtype=float)
+    a = -0.5 * kd
+    disc = kd * kd - 4.0 * kp
+    if abs(disc) <= 1e-12 * kd * kd:  # a double root a: e = (e0 + (de0 - a e0) t) exp(a t)
+        return np.asarray((e0 + (de0 - a * e0) * t) * np.exp(a * t))
+    if disc > 0.0:  # roots a +- w
+        w = 0.5 * np.sqrt(disc)
+        return np.asarray(np.exp(a * t) * (e0 * np.cosh(w * t) + (de0 - a * e0) / w * np.sinh(w * t)))
+    w = 0.5 * np.sqrt(-disc)
+    return np.asarray(np.exp(a * t) * (e0 * np.cos(w * t) + (de0 - a * e0) / w * np.sin(w * t)))
+
+
 def compact_gain(k: FloatArray) -> FloatArray:
     """A gain matrix as its diagonal (a vector) when it is diagonal, else unchanged.
 

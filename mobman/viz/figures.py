@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from mobman import se2
 from mobman._types import FloatArray
+from mobman.control.gains import Gains, error_response
 from mobman.core.distances.floor import obstacle_floor_shape
 from mobman.core.distances.parts import robot_footprint
 from mobman.core.model import FORCE_UNIT
@@ -237,21 +238,49 @@ def plot_pc_trajectories(results: Sequence[SimulationResult], path: Path) -> Pat
     ax.set_aspect("equal", adjustable="datalim")
     _finish(ax, "X [m]", "Y [m]", "Trajectory of Pc (solid) and P0 (dotted)")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)  # outside: covers nothing
+    _start_inset(ax, results)
     return _save(fig, path)
+
+
+#: The first seconds of Fig. 5's runs drawn enlarged in its inset [s]: the platform's first moves, a backward one
+#: among them (case i's 0.1 m), are centimetres on an axis of metres.
+START_INSET_S = 1.2
+
+
+def _start_inset(ax: Any, results: Sequence[SimulationResult]) -> None:
+    """An inset of the first :data:`START_INSET_S` of each run's Pc and P0, with the zoomed box marked."""
+    early = [res.t <= START_INSET_S for res in results]
+    points = np.vstack([np.vstack([res["pc"][k], res["p0"][k]]) for res, k in zip(results, early)])
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    pad = 0.1 * float(max(hi - lo)) + 1e-3
+    inset = ax.inset_axes([0.6, 0.56, 0.36, 0.4])  # upper right: the seed's paths leave it free
+    for res, k, col in zip(results, early, _COLOURS):
+        inset.plot(res["pc"][k, 0], res["pc"][k, 1], color=col, lw=1.4)
+        inset.plot(res["p0"][k, 0], res["p0"][k, 1], color=col, ls=":", lw=1.2)
+        inset.plot(*res["pc"][0], "ko", ms=3)
+    inset.set_xlim(lo[0] - pad, hi[0] + pad)
+    inset.set_ylim(lo[1] - pad, hi[1] + pad)
+    inset.set_aspect("equal", adjustable="datalim")
+    inset.set_title(f"first {START_INSET_S:g} s, enlarged", fontsize=7)
+    inset.tick_params(labelsize=6)
+    ax.indicate_inset_zoom(inset, edgecolor="0.4")
 
 
 def plot_manipulability(results: Sequence[SimulationResult], path: Path) -> Path:
     """Seed Fig. 6: manipulability over time as a share of its maximum, all cases on one plot.
 
-    The axis starts at 0 %, so a dip reads at its true size, and each case's lowest value is marked and
-    written on the plot.
+    The axis follows the data (it includes 100 % and spans at least :data:`MIN_PERCENT_SPAN`, so the few per cent the
+    cases dip fill it instead of a sliver of a 0-100 % axis), and each case's lowest value is marked and written on
+    the plot with how far below the maximum it is.
     """
     fig, ax = _subplots(figsize=(7.5, 4.2))
     w_max = _reference_manipulability(results[0]) if results else None
     ref = f"maximum l1 l2 = {w_max:.4g} m^2" if w_max is not None else "largest w of the run"
     ax.axhline(100.0, color="k", ls="--", lw=0.8, label=f"100 % = {ref}")
+    pcts = []
     for k, (res, col) in enumerate(zip(results, _COLOURS)):
         pct = _manipulability_pct(res)
+        pcts.append(pct)
         ax.plot(res.t, pct, color=col, label=_label(res))
         i = int(np.argmin(pct))
         ax.plot(res.t[i], pct[i], "v", color=col, mec="k", ms=6, zorder=5)
@@ -265,7 +294,7 @@ def plot_manipulability(results: Sequence[SimulationResult], path: Path) -> Path
             color=col,
             arrowprops={"arrowstyle": "->", "color": col, "lw": 0.8},
         )
-    ax.set_ylim(0.0, 108.0)
+    _percent_axis(ax, pcts)
     _finish(
         ax,
         "t [s]",
@@ -286,7 +315,7 @@ def plot_state_variables(result: SimulationResult, path: Path) -> Path:
         (axes[0, 1], [(qp[:, 2], "phi")], "heading phi [rad]"),
         (axes[1, 0], [(qp[:, 3], "theta_r"), (qp[:, 4], "theta_l")], "wheel angles [rad]"),
         (axes[1, 1], [(nu[:, 0], "theta_r_dot"), (nu[:, 1], "theta_l_dot")], "wheel rates [rad/s]"),
-        (axes[2, 0], [(arm[:, 0], "theta_1"), (arm[:, 1], "theta_2")], "arm joints [rad]"),
+        (axes[2, 0], [(arm[:, 0], "theta_1")], "arm joint theta_1 [rad]"),
         (axes[2, 1], [(result["tau"][:, 0], "tau_r"), (result["tau"][:, 1], "tau_l")], "wheel torques [N m]"),
     ]
     for ax, curves, ylabel in panels:
@@ -295,14 +324,55 @@ def plot_state_variables(result: SimulationResult, path: Path) -> Path:
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
+    # theta_2 on its own scale (right): 1.57 rad from theta_1, one axis would flatten both
+    right = axes[2, 0].twinx()
+    right.plot(t, arm[:, 1], color=_COLOURS[1], label="theta_2 (right axis)")
+    right.set_ylabel("arm joint theta_2 [rad]")
+    lines = axes[2, 0].get_lines() + right.get_lines()
+    axes[2, 0].legend(lines, [line.get_label() for line in lines], fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     fig.suptitle(f"State variables, {_label(result)}")
     return _save(fig, path)
 
 
+#: Errors below this are drawn at it on the log-scale error plots [m] (an exact zero has no logarithm).
+ERROR_FLOOR_M = 1e-12
+#: The time at which the Pr error of the seed's cases is read and marked [s] (the README's e(5 s)).
+ERROR_READ_AT_S = 5.0
+
+
+def plot_pr_error(results: Sequence[SimulationResult], path: Path) -> Path:
+    """Pr's error |y_des - y| over time (log scale), each case with eq. (23)'s closed form and e(5 s) marked.
+
+    The closed form starts from e(0) = 0 and e'(0) = the path's speed (Pr at rest, its target moving), with the run's
+    gains (:func:`mobman.control.gains.error_response`); a run whose law is exact lies on it.
+    """
+    fig, ax = _subplots(figsize=(7.5, 4.5))
+    for n, (res, col) in enumerate(zip(results, _COLOURS)):
+        t = res.t
+        err = np.linalg.norm(res["y_des"] - res["y"], axis=1)
+        ax.semilogy(t, np.maximum(err, ERROR_FLOOR_M), color=col, lw=1.6, label=f"{_label(res)}: run")
+        info = res.info
+        speed = info.label.path_speed_m_s if info is not None else None
+        gains = info.gains if info is not None else None
+        kp, kd = (gains.kp, gains.kd) if isinstance(gains, Gains) else (None, None)
+        if speed is not None and isinstance(kp, (int, float)) and isinstance(kd, (int, float)):
+            closed = error_response(kp, kd, 0.0, float(speed), t)
+            ax.semilogy(t, np.maximum(np.abs(closed), ERROR_FLOOR_M), color="k", ls=":", lw=1.0,
+                        label=f"eq. (23), e'(0) = {speed:g} m/s")  # fmt: skip
+        if t[-1] >= ERROR_READ_AT_S:
+            k = int(np.searchsorted(t, ERROR_READ_AT_S))
+            ax.plot(t[k], err[k], "o", color=col, mec="k", zorder=5)
+            ax.annotate(f"e({ERROR_READ_AT_S:g} s) = {err[k]:.3g} m", xy=(t[k], err[k]), xytext=(10, 8 + 14 * n),
+                        textcoords="offset points", fontsize=8, color=col)  # fmt: skip
+    ax.axvline(ERROR_READ_AT_S, color="0.5", ls="--", lw=0.8)
+    _finish(ax, "t [s]", f"|y_des - y| of Pr [m] (floor {ERROR_FLOOR_M:g})", "Error of the reference point Pr")
+    return _save(fig, path)
+
+
 def paper_figures(results: Sequence[SimulationResult], directory: str | Path) -> list[Path]:
-    """All of the seed's figures for its cases, as PNG files in ``directory``."""
+    """All of the seed's figures for its cases, as PNG files in ``directory``, and Pr's error over time."""
     out = Path(directory)
     paths = [
         plot_reference_point_paths(results, out / "fig3_reference_point_paths.png"),
@@ -312,6 +382,7 @@ def paper_figures(results: Sequence[SimulationResult], directory: str | Path) ->
     ]
     for number, res in zip((7, 8), results):
         paths.append(plot_state_variables(res, out / f"fig{number}_state_variables_{_case(res, number)}.png"))
+    paths.append(plot_pr_error(results, out / "pr_error.png"))
     return paths
 
 
@@ -338,10 +409,6 @@ def plot_run_paths(result: SimulationResult, path: Path, outline_every_s: float 
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)  # outside: covers nothing
     return _save(fig, path)
-
-
-#: Errors below this are drawn at it on the log-scale error plot [m] (an exact zero has no logarithm).
-ERROR_FLOOR_M = 1e-12
 
 
 def plot_run_tracking(result: SimulationResult, path: Path) -> Path:
