@@ -507,3 +507,18 @@ def test_full_mode_runs_under_the_urdf_limits_by_default_and_a_path_too_fast_is_
     assert "\nURDF limits: " in captured.out  # enforced: not "(not enforced; ...)"
     assert re.search(r"^verdict: task NOT delivered: the end effector was off its path \(0\.05 m\) at t = 0\.250 s",
                      captured.out, flags=re.MULTILINE), captured.out  # fmt: skip
+
+
+def test_an_interrupt_after_the_log_is_saved_says_the_log_is_whole(tmp_path, capsys, monkeypatch):
+    import mobman.viz.figures
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(mobman.viz.figures, "plot_run_tracking", interrupted)
+    args = ["run", "--robot", "paper", "--path", "line", "--duration", "0.05", "--out", str(tmp_path), "--quiet"]
+    assert main(args) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == (f"mobman: interrupted while writing the run's outputs; its log is whole in "
+                       f"{tmp_path / 'paper_line_full.npz'}, the figures and animation not written yet are missing")
+    assert (tmp_path / "paper_line_full.npz").is_file() and not (tmp_path / "paper_line_full.html").exists()

@@ -19,7 +19,7 @@ from mobman.cli.common import (
     _keep_partial_log,
     _urdf_robot,
 )
-from mobman.errors import InputError, ModelError
+from mobman.errors import InputError, ModelError, RunInterrupted
 
 
 def _backend_line(backend: str | None, law_backend: str | None = None) -> str:
@@ -176,14 +176,24 @@ def _avoidance(args: argparse.Namespace, world: Any, interface: dict[str, Any]) 
 def _report_run(args: argparse.Namespace, res: Any, out: Path, name: str) -> bool:
     """Save the run's log, figures and animation, and print where they are and how the run went.
 
-    True when the run lost its path (beyond ``--tracking-tolerance``, said in one line) or, in full mode, broke a
-    URDF limit.
+    True when a full-mode run did not deliver its task (its verdict: the end effector beyond ``--tracking-tolerance``,
+    a URDF limit broken or a row softened). Interrupted after the log is saved, it says that the log is whole.
     """
+    saved = res.save(out, name)
+    try:
+        return _report_saved(args, res, out, name, saved)
+    except KeyboardInterrupt:  # after the run: its log is whole, what came after it is not
+        end = float(res.t[-1]) if len(res) else 0.0
+        raise RunInterrupted(f"interrupted while writing the run's outputs; its log is whole in {saved.npz}, the "
+                             "figures and animation not written yet are missing", time_s=end) from None  # fmt: skip
+
+
+def _report_saved(args: argparse.Namespace, res: Any, out: Path, name: str, saved: Any) -> bool:
+    """:func:`_report_run` after the log is saved: the figures, the animation and the lines."""
     from mobman.studies.interaction import errors_after
     from mobman.viz.animation import export_run_html
     from mobman.viz.figures import plot_run_paths, plot_run_tracking
 
-    saved = res.save(out, name)
     if args.mode == "full":
         print(f"  backend: {_backend_line(res.info.backends.plant, res.info.backends.law)}")
     print(f"  log: {saved.npz}, {saved.json}")
