@@ -519,6 +519,8 @@ def test_an_interrupt_after_the_log_is_saved_says_the_log_is_whole(tmp_path, cap
     args = ["run", "--robot", "paper", "--path", "line", "--duration", "0.05", "--out", str(tmp_path), "--quiet"]
     assert main(args) == 130
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1] == (f"mobman: interrupted while writing the run's outputs; its log is whole in "
-                       f"{tmp_path / 'paper_line_full.npz'}, the figures and animation not written yet are missing")
+    assert err[-1] == (
+        f"mobman: interrupted while writing the run's outputs; its log is whole in "
+        f"{tmp_path / 'paper_line_full.npz'}, the figures and animation not written yet are missing"
+    )
     assert (tmp_path / "paper_line_full.npz").is_file() and not (tmp_path / "paper_line_full.html").exists()
