@@ -240,10 +240,17 @@ def test_run_urdf_refuses_mixed_robot_options(tmp_path, capsys):
 
 
 def test_run_urdf_finds_missing_meshes_before_it_runs(tmp_path, capsys):
+    """The stock TIAGo finds its meshes by itself (its package lies above the file); a copy outside the package does
+    not, and is refused before the run with the flags that help."""
     from mobman.description.robots import example_robot_data_dir
 
+    stock = example_robot_data_dir() / "tiago_description/robots/tiago.urdf"
+    args = ["--duration", "0.2", "--no-html", "--quiet"]
+    assert main(["run", "--urdf", str(stock), *args, "--out", str(tmp_path / "stock")]) == 0
+    capsys.readouterr()
     out = tmp_path / "out"
-    tiago = example_robot_data_dir() / "tiago_description/robots/tiago.urdf"
+    tiago = tmp_path / "tiago.urdf"
+    tiago.write_text(stock.read_text(encoding="utf-8"), encoding="utf-8")
     assert main(["run", "--urdf", str(tiago), "--duration", "0.5", "--out", str(out), "--quiet"]) == 2
     captured = capsys.readouterr()
     assert "could not be found" in captured.err and "with --package-dir dir, or skip the animation" in captured.err

@@ -390,7 +390,8 @@ def test_mobman_inspect_on_mutants_exits_0_or_2_without_a_traceback(tmp_path, pa
             assert out.startswith("robot: "), f"{what}: {out}"
     code, out, err = results["unchanged"]
     assert (code, err) == (0, "")
-    assert out.splitlines()[1:] == paper_robot.summary().splitlines()[1:]  # the first line names the source
+    summary = paper_robot.summary().splitlines()  # the first line names the source; the limits and meshes follow
+    assert out.splitlines()[1 : len(summary)] == summary[1:] and "\njoint limits (URDF; - = none):\n" in out
     assert "platform mass centre Pc = (0.3, 0) m" in results["floating chassis"][1]
     for what in ("izz abc", "radius abc", "axis 1e308", "truncated", "entity"):
         assert results[what][0] == 2, what
