@@ -267,7 +267,7 @@ control period, which this page leaves out ([obstacles.md](obstacles.md#cost) me
         notes="""\
 Without avoidance the platform drives through the cylinder. With it the platform goes round the cylinder
 outside the end effector's circle and never comes within 0.3 m of it; the arm holds the path within
-0.0134 mm RMS while Pr is up to 0.76 m from where it would be.""",
+0.0135 mm RMS while Pr is up to 0.76 m from where it would be.""",
     ),
     Section(
         key="mujoco_avoidance",
