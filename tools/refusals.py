@@ -108,8 +108,8 @@ CASES: tuple[Case, ...] = (
     Case("run flags", "--path online --seed -1", "clear", "--seed", (*TIAGO, "--path", "online", "--seed", "-1")),
     Case("run flags", "--actuation velocity --limits urdf (valid)", "ran", "",
          (*TIAGO, "--actuation", "velocity", "--limits", "urdf")),
-    Case("run flags", "--limit-handling clip without --limits", "clear", "--limits",
-         (*TIAGO, "--limit-handling", "clip")),
+    Case("run flags", "--limit-handling clip with --limits none", "clear", "--limits",
+         (*TIAGO, "--limits", "none", "--limit-handling", "clip")),
     Case("run flags", "--coordination seed in paper mode", "clear", "--coordination",
          (*RUN, "--mode", "paper", "--coordination", "seed")),
     Case("run flags", "--compensation none, velocity interface", "clear", "--compensation",
@@ -118,10 +118,11 @@ CASES: tuple[Case, ...] = (
          (*TIAGO, "--actuation-delay", "200")),
     Case("run flags", "--package-dir that does not exist", "clear", "--package-dir",
          (*RUN, "--urdf", "robot.urdf", "--package-dir", "/nowhere"), python=""),
-    Case("run flags", "--speed 100", "clear", "--speed", (*TIAGO, "--speed", "100")),
+    Case("run flags", "--speed 100", "said", "task NOT delivered", (*TIAGO, "--speed", "100")),
+    Case("run flags", "--speed 100 --limits none", "clear", "--speed", (*TIAGO, "--limits", "none", "--speed", "100")),
     Case("run flags", "--path circel", "clear", "circle", (*TIAGO, "--path", "circel")),
     Case("run flags", "--robot tiagoo", "clear", "tiago", (*RUN, "--robot", "tiagoo")),
-    Case("run flags", "--limits URDF", "clear", "urdf", (*TIAGO, "--limits", "URDF")),
+    Case("run flags", "--limits URDF (valid: any case)", "ran", "", (*TIAGO, "--limits", "URDF")),
     Case("run flags", "--no-avoidance without --obstacles", "clear", "--obstacles", (*TIAGO, "--no-avoidance")),
     Case("run flags", "--clearance-margin -0.1", "clear", "--clearance-margin",
          (*TIAGO, "--obstacles", "world.json", "--clearance-margin", "-0.1"), files=_world('{"obstacles": [' + _CYL
@@ -204,16 +205,16 @@ CASES: tuple[Case, ...] = (
     Case("commands", "sweep without --out", "clear", "--out", ("sweep", "cfg.json"),
          files=(("cfg.json", "{}"),)),
     # ---------------------------------------------------------------- runs that go wrong
-    Case("runs", "effort limits of 1e-9 N m (summarize)", "said", "lost its path",
+    Case("runs", "effort limits of 1e-9 N m (summarize)", "said", "task NOT delivered",
          python="import mobman\nr = mobman.tiago()\n"
          "lim = mobman.urdf_limits(r, effort={n: 1e-9 for n in r.arm_joint_names})\n"
          "res = mobman.run_named('tiago', 'circle', 'full', duration_s=3.0, limits=lim, limit_handling='clip')\n"
          "print(mobman.summarize(res).line())"),
-    Case("runs", "a 20 kg payload (summarize)", "said", "lost its path",
+    Case("runs", "a 20 kg payload (summarize)", "said", "task NOT delivered",
          python="import dataclasses, mobman\nspec = mobman.named_spec('tiago', 'circle', 'full', duration_s=4.0)\n"
          "spec = dataclasses.replace(spec, faults=mobman.Faults(payload_kg=20.0))\n"
          "print(mobman.summarize(mobman.simulate(spec)).line())"),
-    Case("runs", "--speed 2 under URDF limits", "said", "held the end effector short",
+    Case("runs", "--speed 2 under URDF limits", "said", "task NOT delivered",
          (*TIAGO, "--duration", "3", "--speed", "2", "--limits", "urdf")),
 )
 

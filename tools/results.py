@@ -161,10 +161,11 @@ unconstrained law, clipped or not, breaks the limits on the figure-eight, the wi
 
 - On the circle the seed's coordination asks the wheels for 1.71 times their 6 N m; with `arm_leads` the arm
   moves up to 0.082 rad and the end effector stays within 0.4 um RMS.
-- On the figure-eight at 1 m/s the wheel rates reach their limit. The QP then works in 3 % (seed) and 37 %
+- On the figure-eight at 1 m/s the wheel rates reach their limit. The QP then works in 3 % (seed) and 39 %
   (arm_leads) of the samples, and the end effector still tracks within 0.012 mm RMS. The limited law's
-  position barrier aims 1e-5 inside each limit (`mobman.control.constrained.LimitOptions.position_margin`):
-  with the torques held over a period, TIAGo's torso otherwise passes its 0.35 m by 0.4 um.
+  position barrier aims 3 mm or mrad inside each limit (`mobman.control.constrained.LimitOptions.position_margin`):
+  the torques are held over a period while the acceleration they give drifts with the state, which settles a
+  barrier beyond its aim (with 1e-5, TIAGo's wrist passed its limit by 1.6 mrad round a box on the circle).
 - The 1 Hz, 0.1 m wiggle asks the wrist for more rate than it has. The limited law keeps the limits and gives
   up end-effector accuracy instead: 6.7 mm (seed) and 24 mm (arm_leads) RMS.
 
