@@ -168,7 +168,17 @@ CASES: tuple[Case, ...] = (
          "s = whole_body_setup('tiago'); q = dict(zip(s.robot.arm_joint_names, s.preferred.arm_q))\n"
          "lim = mobman.urdf_limits(s.robot, upper={'arm_4_joint': q['arm_4_joint'] - 0.1})\n"
          "mobman.run_named('tiago', 'circle', 'full', duration_s=0.1, limits=lim)"),
-    Case("urdf", "200 kg 3 m ahead, on MuJoCo", "clear", "MuJoCo refused",
+    Case("urdf", "200 kg 3 m ahead, on MuJoCo, no limits", "clear", "MuJoCo refused",
+         python=_PAPER_URDF + "i = xml.index('<link name=\"chassis_link\">'); j = xml.index('</link>', i)\n"
+         "xml = xml.replace('</robot>', '<link name=\"load\"><inertial><origin xyz=\"0 0 0\"/><mass value=\"200\"/>"
+         "<inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link><joint name=\"lj\" "
+         "type=\"fixed\"><parent link=\"chassis_link\"/><child link=\"load\"/><origin xyz=\"3 0 0\"/></joint></robot>')"
+         "\nopen('heavy.urdf', 'w').write(xml)\nimport subprocess, sys\nr = subprocess.run([sys.executable, '-m', "
+         "'mobman.cli', 'run', '--urdf', 'heavy.urdf', '--plant', 'mujoco', '--duration', '0.05', '--no-html', "
+         "'--quiet', '--limits', 'none', '--out', 'o'], capture_output=True, text=True)\n"
+         "print(r.stdout + r.stderr, end='')\n"
+         "sys.exit(r.returncode)"),
+    Case("urdf", "200 kg 3 m ahead, on MuJoCo, URDF limits", "said", "task NOT delivered",
          python=_PAPER_URDF + "i = xml.index('<link name=\"chassis_link\">'); j = xml.index('</link>', i)\n"
          "xml = xml.replace('</robot>', '<link name=\"load\"><inertial><origin xyz=\"0 0 0\"/><mass value=\"200\"/>"
          "<inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link><joint name=\"lj\" "
