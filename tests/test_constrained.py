@@ -68,9 +68,9 @@ def test_the_qp_returns_the_unconstrained_input_when_no_limit_binds(tiago_law, r
         bounds = [rows.bounds(state) for rows in law.rows]
         for b in bounds:  # u* is feasible here
             assert np.all(b.values >= b.lower) and np.all(b.values <= b.upper)
-        delta, violation, _ = law._solve_qp(state, out.outputs.phi, bounds, stacked(bounds))
+        delta, violation, _, kind = law._solve_qp(state, out.outputs.phi, bounds, stacked(bounds))
         assert np.abs(delta).max() <= 1e-9 * max(1.0, np.abs(out.u).max())
-        assert violation == 0.0
+        assert violation == 0.0 and kind == 0
         u, tau, relaxation = _apply(law, q, nu, coords, out, inertia)
         assert u is out.u and tau is out.tau and not relaxation.limited
 

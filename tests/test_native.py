@@ -508,12 +508,15 @@ def test_the_compiled_limited_input_matches_python(tiago, rng):
         # rounding only (the kernels are compiled without FMA, see library._FLAGS): the Hessian's task weights span
         # 1e6 (LimitOptions), so a rounding of eps ~ 1e-16 in the rows moves the solution by ~eps cond(KKT) ~ 1e-8;
         # 5e-8 is that bound with a factor 3.5 over the largest seen. A clearance row the QP leaves at its bound may
-        # then fall on the other side of the binding tolerance (once here)
+        # then fall on the other side of the binding tolerance (once here). Where the QP had to soften rows (positions
+        # softened last since they are physical stops, a second soft solve), DAQP's slack-weighted QP moves further:
+        # 5.6e-8 at one state here, so 2e-7 (the same factor 3.5) for those
         assert rel_b.limited == rel_a.limited and abs(rel_b.clearance_rows - rel_a.clearance_rows) <= 1
+        tol = 2e-7 if rel_a.soft_violation > 0.0 else 5e-8
         for got, expected in ((u_b, u_a), (tau_b, tau_a)):
-            np.testing.assert_allclose(got, expected, rtol=5e-8, atol=5e-8 * np.abs(expected).max())
+            np.testing.assert_allclose(got, expected, rtol=tol, atol=tol * np.abs(expected).max())
         for field in ("end_effector_m_s2", "reference_point_m_s2", "soft_violation"):
-            assert getattr(rel_b, field) == pytest.approx(getattr(rel_a, field), rel=5e-8, abs=5e-8), field
+            assert getattr(rel_b, field) == pytest.approx(getattr(rel_a, field), rel=tol, abs=tol), field
         seen["qp" if rel_a.limited else "free"] += 1
         seen["soft"] += rel_a.soft_violation > 0.0
         seen["binding"] += rel_a.clearance_rows > 0

@@ -126,7 +126,7 @@ def test_a_joint_approaching_faster_than_k_h_passes_its_limit(tiago):
 
 def test_upper_rows_have_no_lower_side_and_lower_rows_no_upper_side(tiago, rng):
     rows = _rows(tiago)
-    assert rows.level == Level.SOFT and not rows.counts_binding
+    assert rows.level == Level.SOFT_LAST and not rows.counts_binding
     up, _, lo, _ = _model_limits(tiago)
     coords = tiago.neutral_coordinates()
     nu = rng.normal(size=tiago.n_nu)

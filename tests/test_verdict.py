@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import mobman
+from mobman.control.constrained import SOFT_KINDS
 from mobman.paths import CirclePath
 from mobman.sim.simulation import simulate
 from mobman.sim.verdict import run_verdict
@@ -57,7 +58,7 @@ def test_a_circle_too_fast_for_the_wheels_is_not_delivered_under_the_limits(setu
 def test_a_run_that_tracks_is_delivered(setup):
     ok = _run(setup, "urdf")
     v = run_verdict(ok)
-    assert v.delivered and v.breaches == () and v.softened is None and v.first_lost_s is None and v.worst_error_m < 1e-3
+    assert v.delivered and v.breaches == () and v.softened == () and v.first_lost_s is None and v.worst_error_m < 1e-3
     assert ok.info.outcome.verdict.startswith("task delivered: the end effector within 0.05 m of its path after 2 s")
     assert ok.info.outcome.verdict.endswith("URDF limits kept")
 
@@ -83,5 +84,37 @@ def test_a_box_on_the_hands_path_keeps_every_position_limit_and_the_verdict_says
     assert res.info.outcome.verdict == v.line()
     for b in v.breaches:  # each kind broken is named with its joint, value, limit and time
         assert f"{b.kind} {b.joint} " in v.line()
-    soft = res["soft_violation"]
-    assert (v.softened is None) == (soft.max() <= 1e-9)
+    soft, kinds = res["soft_violation"], res["soft_kind"]
+    assert (v.softened == ()) == (soft.max() <= 1e-9)
+    for f in v.softened:  # each kind softened: its samples, its worst violation and when, as the log has them
+        code = SOFT_KINDS.index(f.kind)
+        mask = (soft > 1e-9) & (kinds == code)
+        assert f.samples == mask.sum() and f.worst == soft[mask].max() and f.text() in v.line()
+
+
+def test_the_kind_of_row_softened_is_the_same_on_both_law_backends_and_the_verdict_names_it(tmp_path):
+    """The paper robot with 200 kg fixed 3 m ahead, on MuJoCo under its URDF limits: the wheels' rate rows cannot be
+    met with the efforts, and the law softens them (kind 'rates') in the same samples on the Python and the compiled
+    law; the verdict names the kind."""
+    pytest.importorskip("mujoco")
+    from conftest import load_native_or_skip
+
+    from mobman.description.urdf_generator import paper_robot_urdf
+
+    load_native_or_skip()
+    load = ('<link name="load"><inertial><origin xyz="0 0 0"/><mass value="200"/><inertia ixx="1" ixy="0" ixz="0" '
+            'iyy="1" iyz="0" izz="1"/></inertial></link><joint name="lj" type="fixed"><parent link="chassis_link"/>'
+            '<child link="load"/><origin xyz="3 0 0"/></joint></robot>')  # fmt: skip
+    robot = mobman.load_urdf(paper_robot_urdf().replace("</robot>", load))
+    setup = whole_body_setup(robot)
+    logs = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for backend in ("python", "native"):
+            spec = named_spec(setup, "circle", "full", duration_s=0.05, limits="urdf", plant="mujoco", backend=backend)
+            logs[backend] = simulate(spec)
+    kinds = {b: res["soft_kind"] for b, res in logs.items()}
+    np.testing.assert_array_equal(kinds["python"], kinds["native"])
+    assert (kinds["python"] == SOFT_KINDS.index("rates")).sum() > 10
+    v = run_verdict(logs["native"])
+    assert [f.kind for f in v.softened] == ["rates"] and "softened rows it could not meet: rates in " in v.line()

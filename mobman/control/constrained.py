@@ -25,8 +25,9 @@ Position limits enter as a second-order barrier on h = q_max - q >= 0 (and q - q
 h'' + 2 k h' + k^2 h >= 0 keeps h >= 0 for a joint that does not approach its limit faster than
 k h. Effort rows are hard: with H positive definite they can always be met. Rate, position,
 platform and clearance rows are hard when they can be met together with the efforts; otherwise
-the rate, position and platform rows become soft (DAQP's soft constraints) first, then the
-clearance rows too, and the violation is reported.
+the rate and platform rows become soft (DAQP's soft constraints) first, then the position rows (the
+joints' physical stops) and the clearance rows too, and the violation is reported with the kind of
+row that gave way most (:attr:`Relaxation.soft_kind`).
 
 The QP is solved by DAQP (a dual active-set solver: exact at the solution, about 10 us for the
 10 inputs of TIAGo).
@@ -132,6 +133,8 @@ class Relaxation(NamedTuple):
         clearance_rows: how many clearance rows (:mod:`mobman.control.clearance`) bind at u (0 without them).
         detour_m: |delta|, how far Pr's target was moved out of the grown obstacles (C3 of
             :mod:`mobman.control.clearance`) [m].
+        soft_kind: the kind of the row violated most when ``soft_violation`` exceeds :data:`SOFT_KIND_TOLERANCE`,
+            as its index in :data:`SOFT_KINDS` (0: none).
     """
 
     limited: bool
@@ -140,9 +143,41 @@ class Relaxation(NamedTuple):
     soft_violation: float
     clearance_rows: int = 0
     detour_m: float = 0.0
+    soft_kind: int = 0
 
 
-_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0)
+_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0, 0)
+
+#: The kinds of rows a limited law may soften, by the name of their provider (:mod:`mobman.control.rows`); a
+#: :attr:`Relaxation.soft_kind` is an index into it, 0 for none.
+SOFT_KINDS = (
+    "", "rates", "positions", "platform", "clearances", "command rates", "command positions", "command accelerations",
+    "twist", "command clearances",
+)  # fmt: skip
+#: A violation above this [the row's unit per second] names the kind of row softened (the QP's rounding is ~1e-14;
+#: the same threshold on both backends, whose violations agree to ~1e-9 relative).
+SOFT_KIND_TOLERANCE = 1e-9
+
+
+def soft_kind_of_rows(
+    names: Sequence[str], a: FloatArray, x: FloatArray, upper: FloatArray, lower: FloatArray, levels: NDArray[np.int_]
+) -> int:
+    """:func:`soft_kind` of the QP rows ``lower <= a x <= upper`` named ``names``, HARD ones (``levels``) left out."""
+    values = a.dot(x)
+    excess = np.maximum(values - upper, lower - values)
+    excess[levels == Level.HARD] = -np.inf
+    return soft_kind(names, excess)
+
+
+def soft_kind(names: Sequence[str], excess: FloatArray) -> int:
+    """The :data:`SOFT_KINDS` index of the row with the largest ``excess`` above :data:`SOFT_KIND_TOLERANCE`, else 0.
+
+    ``names``: each row's provider name; ``excess``: each row's violation (-inf for rows that may not give way).
+    """
+    if not len(excess):
+        return 0
+    k = int(np.argmax(excess))
+    return SOFT_KINDS.index(names[k]) if excess[k] > SOFT_KIND_TOLERANCE and names[k] in SOFT_KINDS else 0
 
 
 def limit_rows(
@@ -266,10 +301,10 @@ class LimitedInput:
         every = stacked(bounds)  # (values, lower, upper) of every row
         if within(every, self.options.tolerance):
             return None
-        delta, violation, binding = self._solve_qp(state, phi, bounds, every)
+        delta, violation, binding, kind = self._solve_qp(state, phi, bounds, every)
         d = self.dims
         e, r = phi[:d].dot(delta), phi[d:].dot(delta)
-        return delta, Relaxation(True, math.sqrt(e.dot(e)), math.sqrt(r.dot(r)), violation, binding)  # 2-norms
+        return delta, Relaxation(True, math.sqrt(e.dot(e)), math.sqrt(r.dot(r)), violation, binding, 0.0, kind)
 
     def _kinds(self, counts: tuple[int, ...]) -> tuple[NDArray[np.int_], NDArray[np.bool_]]:
         """The level of each row and whether it is binding-counted, for providers with ``counts`` rows each.
@@ -286,8 +321,10 @@ class LimitedInput:
 
     def _solve_qp(
         self, state: RowState, phi: FloatArray, bounds: Sequence[Bounds], every: Bounds
-    ) -> tuple[FloatArray, float, int]:
-        """delta = u - u* of the QP, the largest violation of a row that may give way, and how many counted rows bind.
+    ) -> tuple[FloatArray, float, int, int]:
+        """delta = u - u*, the largest violation of a row that may give way, the counted rows that bind, its kind.
+
+        The kind: of the row violated most (:func:`soft_kind`).
 
         The rows in delta: lower - A u* <= A delta <= upper - A u*. The count is of the rows of a binding-counted kind
         that bind. ``bounds``: each provider's, ``every``: all of them stacked.
@@ -312,7 +349,11 @@ class LimitedInput:
             low = lower[counted]
             gap = rows_at_x[counted[may_give]] - low  # the counted rows are among those that may give way
             binding = int(np.count_nonzero(gap <= self.options.tolerance * np.maximum(1.0, np.abs(low))))
-        return x, violation, binding
+        kind = 0
+        if violation > SOFT_KIND_TOLERANCE:  # which kind of row gave way most
+            names = np.repeat([r.name for r in self.rows], [len(b.values) for b in bounds])[may_give]
+            kind = soft_kind(list(names), np.maximum(rows_at_x - upper[may_give], lower[may_give] - rows_at_x))
+        return x, violation, binding, kind
 
 
 def daqp_delta(
@@ -411,7 +452,7 @@ class LimitedWholeBodyController:
         state = RowState(q, nu, coords, u_star, tau_star, inertia)
         u, tau, relaxation = self.limited.apply(state, out.outputs.phi)
         if moved:  # relaxation._replace(limited=True, detour_m=moved), without its Python overhead
-            relaxation = Relaxation(True, *relaxation[1:5], moved)
+            relaxation = Relaxation(True, *relaxation[1:5], moved, relaxation[6])
         return ControlOutput(tau, u, out.v_cmd, out.outputs, out.sigma_min, out.damped, relaxation)
 
     def _detour(

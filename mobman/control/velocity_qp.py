@@ -162,7 +162,7 @@ class LimitedVelocityLaw:
         state = RowState(q, nu, coords, wanted, self._zeros, _no_inertia)
         nu_cmd, relaxation = self.qp.solve(state, free.outputs.phi)
         if moved:
-            relaxation = Relaxation(True, *relaxation[1:5], moved)
+            relaxation = Relaxation(True, *relaxation[1:5], moved, relaxation[6])
         law.advance(free, not relaxation.limited)
         twist = law.twist_from_wheels.dot(nu_cmd[:2])
         if self.twist is not None:

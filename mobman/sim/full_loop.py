@@ -362,7 +362,7 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
 
 #: Log columns of the limited law, one per field of :class:`mobman.control.constrained.Relaxation`.
 RELAXATION_COLUMNS = (
-    "limited", "ee_relaxation_m_s2", "pr_relaxation_m_s2", "soft_violation", "clearance_rows", "detour_m"
+    "limited", "ee_relaxation_m_s2", "pr_relaxation_m_s2", "soft_violation", "clearance_rows", "detour_m", "soft_kind"
 )  # fmt: skip
 
 

@@ -46,6 +46,9 @@ LOG_FIELDS: dict[str, str] = {
     "pr_relaxation_m_s2": "Pr's commanded acceleration the limits did not allow [m/s^2] (velocity interface: [m/s])",
     "soft_violation": "largest violation of a rate, position, platform or clearance row the QP could not meet "
     "(0: none)",
+    "soft_kind": "the kind of row violated most where soft_violation exceeds 1e-9, as its index in "
+    "mobman.control.constrained.SOFT_KINDS (1 rates, 2 positions, 3 platform, 4 clearances, 5 command rates, "
+    "6 command positions, 7 command accelerations, 8 twist, 9 command clearances; 0: none)",
     "clearance_rows": "clearance rows binding at the law's input (obstacle avoidance; 0 without it) [1]",
     "detour_m": "how far Pr's target was moved out of the grown obstacles (obstacle avoidance) [m]",
     "pose_est": "platform pose (x, y, phi) as the controller estimates it (odometry, fixes, noise) [m, rad]",

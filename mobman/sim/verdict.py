@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mobman.control.constrained import SOFT_KINDS
 from mobman.description.limits import RobotLimits, urdf_limits
 from mobman.sim.metrics import (
     LIMIT_TOLERANCE,
@@ -64,8 +65,8 @@ class Verdict:
         worst_error_m, worst_time_s: the largest end-effector error after ``settle_s``, and when.
         limit_check: the run against the robot's URDF limits.
         breaches: for each kind of limit broken (effort, rate, position), its worst breach, worst first.
-        softened: (samples, worst violation, time [s]) of the rows the limited law could not meet and softened
-            (rates, positions, platform, clearances; the violation in the row's unit per second), or None.
+        softened: the rows the limited law could not meet and softened, per kind (rates, positions, platform,
+            clearances, ...; the violation in the row's unit per second), () when it met them all.
         shortfall: how much of the end effector's command the limited law held back, or None (no limited law).
     """
 
@@ -80,7 +81,7 @@ class Verdict:
     worst_time_s: float
     limit_check: LimitCheck
     breaches: tuple[LimitBreach, ...]
-    softened: tuple[int, float, float] | None
+    softened: tuple[Softened, ...]
     shortfall: PathShortfall | None
 
     def line(self) -> str:
@@ -106,10 +107,9 @@ class Verdict:
         if self.limit_check.total:
             worst = "".join(f", {b.text()}" for b in self.breaches)
             parts.append(f"the URDF limits broken in {self.limit_check.total} samples{worst}")
-        if self.softened is not None:
-            n, worst_value, at = self.softened
-            parts.append(f"the limited law softened rows it could not meet in {n} samples (worst {worst_value:.3g} "
-                         f"at t = {at:.3f} s)")  # fmt: skip
+        if self.softened:
+            softened = ", ".join(f.text() for f in self.softened)
+            parts.append(f"the limited law softened rows it could not meet: {softened}")
         return "task NOT delivered: " + "; ".join(parts) + unlimited
 
 
@@ -155,19 +155,39 @@ def limit_breaches(result: SimulationResult, limits: RobotLimits) -> tuple[Limit
     return tuple(b for _, b in sorted(found, key=lambda item: -item[0]))
 
 
-def softened_rows(result: SimulationResult) -> tuple[int, float, float] | None:
-    """(samples, worst violation, its time [s]) of the rows the limited law could not meet and softened.
+@dataclass(frozen=True)
+class Softened:
+    """The samples in which the limited law softened rows of one kind, the worst violation and when."""
 
-    From the log's ``soft_violation``; None when every row held (or the law had none).
+    kind: str  # a name of mobman.control.constrained.SOFT_KINDS ("positions", "rates", ...), or "rows"
+    samples: int
+    worst: float  # in the row's unit per second
+    time_s: float
+
+    def text(self) -> str:
+        """``'positions in 21 samples (worst 3.56e+03 at t = 0.049 s)'``."""
+        return f"{self.kind} in {self.samples} samples (worst {self.worst:.3g} at t = {self.time_s:.3f} s)"
+
+
+def softened_rows(result: SimulationResult) -> tuple[Softened, ...]:
+    """The rows the limited law could not meet and softened, per kind, the kind with the most samples first.
+
+    From the log's ``soft_violation`` and ``soft_kind``; () when every row held (or the law had none).
     """
     soft = result.log.get("soft_violation")
     if soft is None:
-        return None
-    over = np.asarray(soft) > SOFT_TOLERANCE
-    if not over.any():
-        return None
-    k = int(np.argmax(soft))
-    return int(over.sum()), float(soft[k]), float(result.t[k])
+        return ()
+    soft = np.asarray(soft, dtype=float).ravel()
+    kinds = result.log.get("soft_kind")
+    codes = np.zeros(len(soft), dtype=int) if kinds is None else np.asarray(kinds).ravel().astype(int)
+    over = soft > SOFT_TOLERANCE
+    found = []
+    for code in np.unique(codes[over]):
+        mask = over & (codes == code)
+        k = int(np.flatnonzero(mask)[np.argmax(soft[mask])])
+        name = SOFT_KINDS[code] if 0 < code < len(SOFT_KINDS) else "rows"
+        found.append(Softened(name, int(mask.sum()), float(soft[k]), float(result.t[k])))
+    return tuple(sorted(found, key=lambda f: -f.samples))
 
 
 def run_verdict(
@@ -190,7 +210,7 @@ def run_verdict(
     check = check_limits(result, robot_limits)
     softened = softened_rows(result)
     return Verdict(
-        delivered=first is None and not check.total and softened is None,
+        delivered=first is None and not check.total and not softened,
         tolerance_m=tolerance_m,
         settle_s=settle,
         limits_enforced=limits_enforced(result),

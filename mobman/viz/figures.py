@@ -260,7 +260,7 @@ def _start_inset(ax: Any, results: Sequence[SimulationResult]) -> None:
         inset.plot(*res["pc"][0], "ko", ms=3)
     inset.set_xlim(lo[0] - pad, hi[0] + pad)
     inset.set_ylim(lo[1] - pad, hi[1] + pad)
-    inset.set_aspect("equal", adjustable="datalim")
+    inset.set_aspect("equal", adjustable="box")  # the box takes the limits' shape; the limits stay as set
     inset.set_title(f"first {START_INSET_S:g} s, enlarged", fontsize=7)
     inset.tick_params(labelsize=6)
     ax.indicate_inset_zoom(inset, edgecolor="0.4")

@@ -31,10 +31,12 @@ from mobman._types import FloatArray
 from mobman.backends.native.model import Backend, NativeModel, native_model
 from mobman.control.clearance import ClearanceRows, rows_source
 from mobman.control.constrained import (
+    SOFT_KIND_TOLERANCE,
     LimitedInput,
     LimitedWholeBodyController,
     Relaxation,
     daqp_delta,
+    soft_kind_of_rows,
 )
 from mobman.control.law import Law
 from mobman.control.linearizing import ControlOutput
@@ -50,7 +52,7 @@ from mobman.core.outputs import OutputState
 from mobman.errors import InputError
 from mobman.paths import PathSample
 
-_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0)
+_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0, 0)
 #: The row kinds the compiled QP knows, in its order (the clearances, if any, follow).
 _COMPILED_ROWS = (EffortRows, RateRows, PositionRows, PlatformRows)
 
@@ -169,24 +171,6 @@ def qp_constants(limited: LimitedInput, nv: int) -> dict[str, Any]:
     }
 
 
-def row_levels(
-    kept: dict[tuple[int, int], NDArray[np.int_]], n_hard: int, n_rows: int, n_last: int
-) -> NDArray[np.int_]:
-    """The :class:`~mobman.control.rows.base.Level` of each of ``n_rows`` rows: [n_hard HARD; SOFT; n_last SOFT_LAST].
-
-    Read-only, kept in ``kept`` per (n_rows, n_last) (at most 64 patterns).
-    """
-    levels = kept.get((n_rows, n_last))
-    if levels is None:
-        levels = np.full(n_rows, int(Level.SOFT))
-        levels[:n_hard] = int(Level.HARD)
-        levels[n_rows - n_last :] = int(Level.SOFT_LAST)
-        levels.flags.writeable = False
-        if len(kept) < 64:
-            kept[(n_rows, n_last)] = levels
-    return levels
-
-
 class CompiledQp:
     """:meth:`mobman.control.constrained.LimitedInput.apply` on the compiled kernels.
 
@@ -204,12 +188,26 @@ class CompiledQp:
         constants = qp_constants(limited, model.nv)
         self._qp = model.limited_qp(constants)
         self._n_effort = len(constants["effort_rows"])
+        positions = len(constants["upper_rows"]) + len(constants["lower_rows"])
+        counts = [self._n_effort, len(constants["rate_rows"]), positions, len(constants["platform"])]
+        self._names = list(np.repeat(["efforts", "rates", "positions", "platform"], counts))  # the rows before C1's
+        by_name = {r.name: int(r.level) for r in limited.rows}
+        self._fixed_levels = np.array([by_name[n] for n in self._names], dtype=int)
         self._no_rows, self._no_lower = np.zeros((0, limited.n_nu)), np.zeros(0)
         self._levels_of: dict[tuple[int, int], NDArray[np.int_]] = {}
 
     def _levels(self, n_rows: int, n_clearances: int) -> NDArray[np.int_]:
-        """The level of each row of the QP, [efforts; rates, positions, platform; clearances] (kept per count)."""
-        return row_levels(self._levels_of, self._n_effort, n_rows, n_clearances)
+        """The level of each row of the QP, [efforts; rates, positions, platform; clearances] (kept per count).
+
+        Those of the reference's providers: efforts HARD, rates and platform SOFT, positions and clearances SOFT_LAST.
+        """
+        levels = self._levels_of.get((n_rows, n_clearances))
+        if levels is None:
+            levels = np.concatenate([self._fixed_levels, np.full(n_clearances, int(Level.SOFT_LAST))])
+            levels.flags.writeable = False
+            if len(self._levels_of) < 64:
+                self._levels_of[(n_rows, n_clearances)] = levels
+        return levels
 
     def apply(
         self, state: RowState, phi: FloatArray, clearances: ClearanceRows | None = None
@@ -222,7 +220,11 @@ class CompiledQp:
         hessian, a, upper_qp, lower_qp, _ = qp.assemble(state.inertia(), phi)
         x = daqp_delta(hessian, a, upper_qp, lower_qp, self._levels(len(a), len(lower)))
         u, tau, e, r, violation, binding = qp.finish(x)
-        return u, tau, Relaxation(True, e, r, violation, binding)
+        kind = 0
+        if violation > SOFT_KIND_TOLERANCE:  # which kind of row gave way most (LimitedInput._solve_qp)
+            names = self._names + ["clearances"] * len(lower)
+            kind = soft_kind_of_rows(names, a, x, upper_qp, lower_qp, self._levels(len(a), len(lower)))
+        return u, tau, Relaxation(True, e, r, violation, binding, 0.0, kind)
 
 
 class NativeLimitedLaw(_Twin):
@@ -265,7 +267,7 @@ class NativeLimitedLaw(_Twin):
         state = RowState(q, nu, coords, result[1], result[0], functools.partial(model.reduced_inertia, q))
         u, tau, relaxation = self.qp.apply(state, out.phi, rows)
         if moved:
-            relaxation = Relaxation(True, *relaxation[1:5], moved)
+            relaxation = Relaxation(True, *relaxation[1:5], moved, relaxation[6])
         return ControlOutput(tau, u, result[2], out, result[4], result[5], relaxation)
 
 

@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 from mobman._types import FloatArray
 from mobman.backends.native.laws import _Twin
 from mobman.backends.native.model import NativeModel
-from mobman.control.constrained import Relaxation, daqp_delta
+from mobman.control.constrained import SOFT_KIND_TOLERANCE, Relaxation, daqp_delta, soft_kind_of_rows
 from mobman.control.rows.base import Level, RowProvider
 from mobman.control.rows.command_accelerations import CommandAccelerationRows
 from mobman.control.rows.command_clearances import CommandClearanceRows
@@ -66,7 +66,7 @@ from mobman.description.base_profile import AxisProfile, BaseProfile
 from mobman.errors import InputError
 from mobman.paths import PathSample
 
-_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0)
+_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0, 0)
 #: DAQP's exit flag for an optimal solution with every row met.
 _DAQP_OPTIMAL = 1
 
@@ -206,6 +206,8 @@ class NativeLimitedVelocityLaw(_Twin):
         self._no_lower: FloatArray = np.zeros(0)
         self._rest, self._still = np.zeros(2), np.zeros(free.robot.n_nu)
         self._fixed = fixed_levels(reference)
+        fixed = _fixed_rows(reference)
+        self._names = list(np.repeat([r.name for r, _ in fixed], [k for _, k in fixed]))  # the rows before C1's
         last = int(self._clearances.level) if self._clearances is not None else int(Level.SOFT_LAST)
         self._last_level = last
         self._levels_of: dict[int, NDArray[np.int_]] = {}
@@ -269,11 +271,16 @@ class NativeLimitedVelocityLaw(_Twin):
         nu_free, twist_free, w, outs, damped, nu_cmd, twist, moved, problem = result
         out = OutputState(*outs)
         if problem is None:
-            relaxation = _FREE if not moved else Relaxation(True, 0.0, 0.0, 0.0, 0, moved)
+            relaxation = _FREE if not moved else Relaxation(True, 0.0, 0.0, 0.0, 0, moved, 0)
         else:
             x = self._solve(problem, len(lower))
             nu_cmd, twist, e, r, violation, binding = self._qp.finish(x)
-            relaxation = Relaxation(True, e, r, violation, binding, moved)
+            kind = 0
+            if violation > SOFT_KIND_TOLERANCE:  # which kind of row gave way most (LimitedInput._solve_qp)
+                a, upper, lower_qp = self._qp.rows()
+                names = self._names + ["command clearances"] * len(lower)
+                kind = soft_kind_of_rows(names, a, x, upper, lower_qp, self._levels(len(lower)))
+            relaxation = Relaxation(True, e, r, violation, binding, moved, kind)
         free = VelocityCommand(nu_free, twist_free, w, out, sigma, damped, 1.0, relaxation)
         free_law.advance(free, not relaxation.limited)
         if twist_rows is not None:

@@ -29,8 +29,8 @@ class Level(enum.IntEnum):
 
     Attributes:
         HARD: never relaxed (the efforts: with H positive definite they can always be met).
-        SOFT: made soft first (rates, positions, the platform).
-        SOFT_LAST: made soft only if softening the SOFT rows is not enough (the clearances).
+        SOFT: made soft first (rates, the platform, the velocity interface's twist and accelerations).
+        SOFT_LAST: made soft only if softening the SOFT rows is not enough (positions: the physical stops; clearances).
     """
 
     HARD = 0

@@ -52,7 +52,7 @@ class CommandPositionRows(MatrixRows):
     """
 
     name = "command positions"
-    level = Level.SOFT
+    level = Level.SOFT_LAST  # physical stops: softened last, with the clearances, after rates and the platform
     counts_binding = False
 
     def __init__(

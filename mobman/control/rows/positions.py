@@ -36,7 +36,7 @@ class PositionRows(MatrixRows):
     """
 
     name = "positions"
-    level = Level.SOFT
+    level = Level.SOFT_LAST  # physical stops: softened last, with the clearances, after rates and the platform
     counts_binding = False
 
     def __init__(self, robot: MobileManipulator, limits: RobotLimits, *, rate: float, margin: float):
