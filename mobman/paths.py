@@ -93,11 +93,14 @@ class CallbackPath:
     """A path given by a function ``f(t) -> (position, velocity, acceleration)``.
 
     Each returned vector must have ``dims`` finite entries; anything else
-    raises :class:`InputError` naming the time.
+    raises :class:`InputError` naming the time. ``known_in_advance``: the function is a fixed path, not one that
+    unfolds as it is sampled (an online source), so a run may check it before it starts
+    (:mod:`mobman.sim.feasibility`).
     """
 
     function: Callable[[float], tuple[FloatArray, FloatArray, FloatArray]]
     dims: int = 2
+    known_in_advance: bool = False
 
     def sample(self, t: float) -> PathSample:
         """The function's (position [m], velocity [m/s], acceleration [m/s^2]) at ``t`` [s], each checked."""

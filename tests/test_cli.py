@@ -502,15 +502,17 @@ def test_strict_makes_a_lost_path_an_exit_code(tmp_path, capsys):
 
 
 def test_full_mode_runs_under_the_urdf_limits_by_default_and_a_path_too_fast_is_said_before_and_after(tmp_path, capsys):
-    """--speed 100 on the paper robot: warned before the run (the wheels drive at most 7.5 m/s); under the URDF's
+    """--speed 100 on the paper robot: warned before the run (its wheels drive at most 7.5 m/s); under the URDF's
     limits, now the default, the run completes (it diverged without them) and its verdict says the task was not
     delivered; --strict makes that exit code 3."""
     args = ["run", "--robot", "paper", "--path", "line", "--speed", "100", "--duration", "0.5", "--out", str(tmp_path),
             "--no-html", "--quiet"]  # fmt: skip
     assert main([*args, "--strict"]) == 3
     captured = capsys.readouterr()
-    assert "mobman: warning: paper robot: the path moves at 100 m/s" in captured.err
-    assert "faster than the platform drives with its wheels at their velocity limit, 7.5 m/s" in captured.err
+    assert "mobman: warning: paper robot: the path outruns the platform: it moves at up to 100 m/s" in captured.err
+    assert "and the platform, at most 7.5 m/s and 76.2 m/s^2 (its wheels at their velocity and effort limits)" in (
+        captured.err
+    )
     assert "\nURDF limits: " in captured.out  # enforced: not "(not enforced; ...)"
     assert re.search(r"^verdict: task NOT delivered: the end effector was off its path \(0\.05 m\) at t = 0\.250 s",
                      captured.out, flags=re.MULTILINE), captured.out  # fmt: skip

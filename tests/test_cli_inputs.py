@@ -84,7 +84,7 @@ def test_a_bad_input_is_refused_in_one_line_naming_its_cause(args, cause, tmp_pa
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) >= 1 and err[-1].startswith("mobman: error: "), err
     # a note on the kernels; a failed run's log, kept; the path the robot cannot follow, said before the run
-    kept = ("mobman: note:", "partial log saved to ", "mobman: warning: paper robot: the path moves at")
+    kept = ("mobman: note:", "partial log saved to ", "mobman: warning: paper robot: the path outruns the platform")
     assert not [line for line in err[:-1] if not line.startswith(kept)], err  # one line (with those before it)
     assert re.search(cause, err[-1]), err[-1]
 

@@ -9,7 +9,7 @@ import pytest
 import mobman
 from mobman.description.limits import urdf_limits
 from mobman.paths import CirclePath, OnlinePath
-from mobman.sim.feasibility import height_range, path_infeasibilities, top_speed_m_s
+from mobman.sim.feasibility import arm_reach_m, height_range, path_infeasibilities, platform_lag_m, top_speed_m_s
 
 
 def _heights(robot, arm_q):
@@ -45,7 +45,8 @@ def test_a_circle_above_the_reach_and_one_too_fast_are_named_before_the_run(tiag
     assert top == pytest.approx(tiago.drive.wheel_radius_m * urdf_limits(tiago).joints.velocity[0])
     fast = path_infeasibilities(tiago, CirclePath(start, 1.0, 2.0), 10.0)
     assert [f.what for f in fast] == ["speed"] and fast[0].path_value == pytest.approx(2.0)
-    assert f"faster than the platform drives with its wheels at their velocity limit, {top:.3g} m/s" in fast[0].text
+    assert fast[0].text.startswith("the path outruns the platform: it moves at up to 2 m/s, and the platform, at most")
+    assert path_infeasibilities(tiago, CirclePath(start, 1.0, 1.0), 10.0) == []  # at its top speed it keeps up
     assert path_infeasibilities(tiago, OnlinePath(start, speed_m_s=5.0), 10.0) == []  # not known in advance
 
 
@@ -56,6 +57,32 @@ def test_building_the_run_warns_with_the_figure_that_fails(tiago):
     setup = whole_body_setup(tiago)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        build(named_spec(setup, "circle", "full", duration_s=1.0, speed_m_s=2.0))
+        build(named_spec(setup, "circle", "full", duration_s=3.0, speed_m_s=2.0))  # 1 s: the arm takes up the lag
     texts = [str(w.message) for w in caught if issubclass(w.category, mobman.InfeasibleTaskWarning)]
-    assert len(texts) == 1 and texts[0].startswith("TIAGo: the path moves at 2 m/s"), texts
+    assert len(texts) == 1 and texts[0].startswith("TIAGo: the path outruns the platform: it moves at up to 2"), texts
+
+
+def test_the_platform_lag_is_the_closed_form_of_a_start_from_rest():
+    """A point at V = 2 m/s from t = 0, a platform from rest at a = 2 m/s^2 up to 1 m/s: it reaches 1 m/s at 0.5 s
+    (lag 2 * 0.5 - 0.25 = 0.75 m), then loses 1 m/s: lag(t) = 0.75 + (t - 0.5). Sampled at 1 kHz (1 ms steps)."""
+    t = np.linspace(0.0, 3.0, 3001)
+    lag = platform_lag_m(t, np.full(len(t), 2.0), 1.0, 2.0)
+    late = t >= 0.5
+    np.testing.assert_allclose(lag[late], 0.75 + (t[late] - 0.5), atol=3e-3)  # the 1 ms steps' first-order error
+    caught = platform_lag_m(t, np.where(t < 1.0, 1.5, 0.2), 1.0, 2.0)  # it catches up once the point slows
+    assert caught[-1] == 0.0 and caught.max() > 0.4
+
+
+def test_the_arm_reach_bounds_every_configuration_within_the_limits(tiago):
+    reach = arm_reach_m(tiago)
+    joints = urdf_limits(tiago).joints
+    lower, upper = np.array(joints.lower[2:], float), np.array(joints.upper[2:], float)
+    rng = np.random.default_rng(3)
+    model, data = tiago.model, tiago.model.createData()
+    first = list(model.names).index(tiago.arm_joint_names[0])
+    for row in lower + (upper - lower) * rng.random((500, len(lower))):
+        coords = np.zeros(tiago.nv)
+        coords[tiago.arm_v_indices] = row
+        pin.framesForwardKinematics(model, data, tiago.configuration(coords))
+        ee = data.oMf[tiago.end_effector_frame_id].translation
+        assert np.linalg.norm(ee - data.oMi[first].translation) <= reach

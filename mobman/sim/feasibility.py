@@ -7,11 +7,16 @@ the figure that fails:
 
 * **height**: a spatial path's height against the range of end-effector heights the arm reaches within its
   position limits, the platform on the floor (:func:`height_range`);
-* **speed**: the path's speed against the fastest the platform drives straight with its wheels at their URDF
-  velocity limit, r * min(omega_max) (the arm can take up a short excess, not a sustained one).
+* **speed and acceleration**: whether the platform can keep up along the path. A platform starting at rest, driving
+  at most r * min(omega_max) (its wheels at their URDF velocity limit) and accelerating at most 2 min(tau_max) / (r m)
+  (both wheels at their effort limit on the robot's whole mass m, an upper bound), and catching up at its top speed
+  whenever it lags, falls behind the path's end effector by the integral of their speed difference; when that lag
+  exceeds the arm's reach (:func:`arm_reach_m`, an upper bound) the arm cannot take it up.
 
-They are necessary, not sufficient: a path within both may still ask more than the efforts allow; the run's verdict
-(:mod:`mobman.sim.verdict`) says what was delivered.
+The lag is measured along the path, for Pr following the end effector's floor path (a point of the platform, whose
+wheels the turning loads unevenly): an estimate, not a proof. Both checks are necessary conditions, not sufficient
+ones: a path within both may still ask more than the efforts allow; the run's verdict (:mod:`mobman.sim.verdict`)
+says what was delivered.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from mobman._types import FloatArray
 from mobman.core.model import MobileManipulator
 from mobman.description.limits import urdf_limits
 from mobman.errors import InfeasibleTaskWarning
@@ -32,8 +38,6 @@ HEIGHT_SAMPLES = 4000
 #: A path this far [m] beyond the reachable heights counts as out of reach (the range is a sampled estimate, refined
 #: to well below a millimetre on the shipped robots).
 HEIGHT_MARGIN_M = 0.01
-#: A path this much faster than the platform's top speed [1] counts as too fast.
-SPEED_MARGIN = 0.01
 #: Path samples per second of run for the checks [1/s], at most :data:`MAX_PATH_SAMPLES` in all.
 PATH_SAMPLE_RATE_HZ = 100.0
 MAX_PATH_SAMPLES = 20000
@@ -102,13 +106,64 @@ def top_speed_m_s(robot: MobileManipulator) -> float | None:
     return robot.drive.wheel_radius_m * float(min(v for v in velocity if v is not None))
 
 
+def top_acceleration_m_s2(robot: MobileManipulator) -> float | None:
+    """An upper bound on the platform's forward acceleration [m/s^2]; None without effort limits.
+
+    Both wheels at their effort limit, 2 tau / r, on the robot's whole mass (the wheels' and the arm's inertia only
+    lower it).
+    """
+    effort = urdf_limits(robot).joints.effort[:2]
+    if any(e is None for e in effort):
+        return None
+    mass = float(sum(inertia.mass for inertia in robot.model.inertias))
+    return 2.0 * float(min(e for e in effort if e is not None)) / (robot.drive.wheel_radius_m * mass)
+
+
+def arm_reach_m(robot: MobileManipulator) -> float:
+    """An upper bound on how far [m] the end effector reaches from the arm's first joint.
+
+    The distances from joint to joint along the arm chain and on to the end effector at the neutral configuration
+    (no revolute joint lengthens them), plus each prismatic joint's travel (its URDF range, 1 m without one).
+    """
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, robot.configuration(np.zeros(robot.nv)))
+    names = list(model.names)
+    ids = [names.index(n) for n in robot.arm_joint_names]
+    points = [data.oMi[i].translation for i in ids] + [data.oMf[robot.end_effector_frame_id].translation]
+    reach = float(sum(np.linalg.norm(b - a) for a, b in zip(points, points[1:])))
+    limits = urdf_limits(robot).joints
+    for unit, lo, hi in zip(robot.actuated_units()[2:], limits.lower[2:], limits.upper[2:]):
+        if unit != "N m":  # a prismatic joint: its travel
+            reach += 1.0 if lo is None or hi is None else hi - lo
+    return reach
+
+
+def platform_lag_m(
+    times_s: FloatArray, path_speed_m_s: FloatArray, top_m_s: float, acceleration_m_s2: float
+) -> FloatArray:
+    """How far [m] a platform starting at rest falls behind a point moving at ``path_speed_m_s``, at ``times_s``.
+
+    It drives at most ``top_m_s`` and accelerates or brakes at most ``acceleration_m_s2``; it matches the point's
+    speed, and when it lags it drives at its top speed to catch up (the best it can do, so the lag is a lower bound).
+    """
+    lag = np.zeros(len(times_s))
+    v = 0.0
+    for k in range(1, len(times_s)):
+        dt = float(times_s[k] - times_s[k - 1])
+        wanted = top_m_s if lag[k - 1] > 0.0 else min(float(path_speed_m_s[k - 1]), top_m_s)
+        v = min(max(wanted, v - acceleration_m_s2 * dt), v + acceleration_m_s2 * dt)
+        lag[k] = max(0.0, lag[k - 1] + (float(path_speed_m_s[k - 1]) - v) * dt)
+    return lag
+
+
 def path_infeasibilities(robot: MobileManipulator, path: PathSource, duration_s: float) -> list[Infeasibility]:
     """What of the path over ``duration_s`` [s] the robot cannot follow (module docstring); [] when nothing is found.
 
-    Only mobman's paths given in advance are checked (line, circle, figure-eight, spline, wiggle, step); online,
-    callback and other paths are not known before they happen.
+    Only mobman's paths given in advance are checked (line, circle, figure-eight, spline, wiggle, step, and a callback
+    path marked ``known_in_advance``); online, other callback and other paths are not known before they happen.
     """
-    if not isinstance(path, (FloatPath, SplinePath, StepPath, WigglePath)):
+    known = isinstance(path, (FloatPath, SplinePath, StepPath, WigglePath)) or getattr(path, "known_in_advance", False)
+    if not known:
         return []
     n = int(min(MAX_PATH_SAMPLES, max(2, duration_s * PATH_SAMPLE_RATE_HZ)))
     times = np.linspace(0.0, duration_s, n)
@@ -131,14 +186,20 @@ def path_infeasibilities(robot: MobileManipulator, path: PathSource, duration_s:
                     f"the path's height {z[k]:.3f} m at t = {times[k]:.3f} s is {side} end-effector height the arm "
                     f"reaches within its position limits, {bound:.3f} m (its range is [{low:.3f}, {high:.3f}] m)",
                 ))  # fmt: skip
-    top = top_speed_m_s(robot)
+    top, acceleration = top_speed_m_s(robot), top_acceleration_m_s2(robot)
+    if top is None and acceleration is None:
+        return found
     speed = np.array(speeds)
-    if top is not None and speed.max() > top * (1.0 + SPEED_MARGIN):
-        k = int(np.argmax(speed))
+    lag = platform_lag_m(times, speed, np.inf if top is None else top, np.inf if acceleration is None else acceleration)
+    reach = arm_reach_m(robot)
+    if lag.max() > reach:
+        k = int(np.argmax(lag > reach))
         found.append(Infeasibility(
-            "speed", float(times[k]), float(speed[k]), top,
-            f"the path moves at {speed[k]:.3g} m/s at t = {times[k]:.3f} s, faster than the platform drives with its "
-            f"wheels at their velocity limit, {top:.3g} m/s: the arm can take up a short excess, not a sustained one",
+            "speed", float(times[k]), float(speed.max()), reach,
+            f"the path outruns the platform: it moves at up to {speed.max():.3g} m/s, and the platform, at most "
+            f"{np.inf if top is None else top:.3g} m/s and {np.inf if acceleration is None else acceleration:.3g} "
+            f"m/s^2 (its wheels at their velocity and effort limits), falls {reach:.3g} m behind it by "
+            f"t = {times[k]:.3f} s, more than the arm reaches from its first joint",
         ))  # fmt: skip
     return found
 

@@ -230,7 +230,7 @@ def named_path(
         direction = math.pi / 2.0
         if start.size == 2:
             return LinePath((float(start[0]), float(start[1])), direction, speed_m_s)
-        return CallbackPath(_line_3d(start, direction, speed_m_s), dims=3)
+        return CallbackPath(_line_3d(start, direction, speed_m_s), dims=3, known_in_advance=True)
     if name == "circle":
         return _circle(start, speed_m_s, radius_m, center_m)
     if name == "figure8":
