@@ -86,7 +86,7 @@ class SimulationResult:
     info: RunInfo | None = None
     robot: MobileManipulator | None = None
     _saved_robot: tuple[dict[str, np.ndarray], str] = dataclasses.field(
-        default=({}, "this result"), repr=False, compare=False
+        default_factory=lambda: ({}, "this result"), repr=False, compare=False
     )
 
     def __getitem__(self, key: str) -> FloatArray:
