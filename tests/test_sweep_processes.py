@@ -112,14 +112,26 @@ def test_a_job_the_executor_lost_is_a_failed_row_and_the_sweep_goes_on(tmp_path)
 
 def test_a_scheduler_without_workers_stops_the_sweep_with_a_message(tmp_path, monkeypatch):
     distributed = pytest.importorskip("distributed")
-    from mobman.studies.sweep import executors, runner
+    from mobman.studies.sweep import runner
 
-    monkeypatch.setattr(executors, "DASK_NO_WORKER_TIMEOUT_S", 1.0)
     monkeypatch.setattr(runner, "STALL_POLL_S", 0.2)
     cfg = SweepConfig.grid({"x_r": [0.6, 0.7]}, duration_s=0.5, control_rate_hz=200.0)
     with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
         started = time.monotonic()
         with pytest.raises(MobmanError, match="has had no workers for 1 s"):
-            run_sweep(cfg, tmp_path, scheduler=cluster.scheduler_address, progress=False, figure=False)
+            run_sweep(cfg, tmp_path, scheduler=cluster.scheduler_address, progress=False, figure=False,
+                      no_worker_timeout_s=1.0)  # fmt: skip
         assert time.monotonic() - started < 30
     assert os.path.exists(tmp_path / "results.csv")
+
+
+def test_the_no_worker_timeout_is_a_flag_of_a_dask_sweep(tmp_path, capsys):
+    from mobman.cli.app import main
+
+    (tmp_path / "cfg.json").write_text('{"parameters": {"x_r": [0.6]}, "duration_s": 0.5}', encoding="utf-8")
+    args = ["sweep", str(tmp_path / "cfg.json"), "--out", str(tmp_path / "o"), "--no-progress"]
+    assert main([*args, "--no-worker-timeout", "5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err == "mobman: error: --no-worker-timeout applies to a sweep on a Dask --scheduler"
+    assert main([*args, "--scheduler", "tcp://127.0.0.1:1", "--no-worker-timeout", "0"]) == 2
+    assert "--no-worker-timeout must be > 0" in capsys.readouterr().err

@@ -48,6 +48,8 @@ API_FLAGS = {
     "radius_m": "--radius",
     "center_m": "--center",
     "path": "--path",
+    "no_worker_timeout_s": "--no-worker-timeout",
+    "scheduler": "--scheduler",
 }
 
 

@@ -21,8 +21,9 @@ def _cli_sweep(args: argparse.Namespace) -> int:
         flush=True,
     )
     result = run_sweep(
-        config, args.out, workers=args.workers, progress=args.progress, scheduler=args.scheduler, batch=args.batch
-    )
+        config, args.out, workers=args.workers, progress=args.progress, scheduler=args.scheduler, batch=args.batch,
+        no_worker_timeout_s=args.no_worker_timeout,
+    )  # fmt: skip
     print(result.summary())
     return 0
 
@@ -45,6 +46,11 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     )
     sp.add_argument("--workers", type=int, default=None, help="local worker processes (default: number of CPUs)")
     sp.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, e.g. tcp://host:8786")
+    sp.add_argument(
+        "--no-worker-timeout", type=float, metavar="S", default=None,
+        help="with --scheduler: stop the sweep, with a message, when the scheduler has had no worker for S s "
+        "(default 60)",
+    )  # fmt: skip
     sp.add_argument(
         "--batch", type=int, default=1, help="points per job (default 1; more divide a Dask scheduler's cost per job)"
     )

@@ -112,8 +112,15 @@ def _dask_stall(client: Any, scheduler: str, timeout_s: float) -> Callable[[], s
 
 
 @contextmanager
-def open_engine(executor: cf.Executor | None, workers: int | None, scheduler: str | None) -> Iterator[Engine]:
+def open_engine(
+    executor: cf.Executor | None,
+    workers: int | None,
+    scheduler: str | None,
+    no_worker_timeout_s: float = DASK_NO_WORKER_TIMEOUT_S,
+) -> Iterator[Engine]:
     """The caller's ``executor``, else a client of the Dask ``scheduler``, else a local process pool.
+
+    A Dask scheduler without workers for ``no_worker_timeout_s`` [s] stops the sweep with a message.
 
     The caller's executor is left running; the Dask client is closed on exit; the pool of ``workers`` processes is shut
     down on exit, pending runs cancelled (after an error or an interrupt without waiting for the runs going on, whose
@@ -128,7 +135,7 @@ def open_engine(executor: cf.Executor | None, workers: int | None, scheduler: st
         remote, client = dask_executor(scheduler)
         try:
             yield Engine(remote, None, f"the Dask scheduler at {scheduler}",
-                         _dask_stall(client, scheduler, DASK_NO_WORKER_TIMEOUT_S))  # fmt: skip
+                         _dask_stall(client, scheduler, no_worker_timeout_s))  # fmt: skip
         finally:
             client.close()
     else:

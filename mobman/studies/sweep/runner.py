@@ -14,10 +14,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mobman._validation import finite_float
 from mobman.errors import InputError, MobmanError
 from mobman.studies.sweep.config import SweepConfig
 from mobman.studies.sweep.distribution import plot_distribution
-from mobman.studies.sweep.executors import check_workers, open_engine
+from mobman.studies.sweep.executors import DASK_NO_WORKER_TIMEOUT_S, check_workers, open_engine
 from mobman.studies.sweep.figure import plot_overview
 from mobman.studies.sweep.full_point import with_preferred
 from mobman.studies.sweep.point import run_points
@@ -164,6 +165,7 @@ def run_sweep(
     scheduler: str | None = None,
     figure: bool = True,
     batch: int = 1,
+    no_worker_timeout_s: float | None = None,
 ) -> SweepResult:
     """Run every point of ``config`` not yet in ``out_dir/results.csv`` and return the whole table.
 
@@ -181,6 +183,8 @@ def run_sweep(
         batch: points per job (>= 1): each job runs ``batch`` points one after the other and returns their
             rows together (:func:`run_points`), which divides the executor's cost per job among them; the
             table still gets every row, and an interrupted sweep loses at most the jobs then running.
+        no_worker_timeout_s: with ``scheduler``: how long [s] (> 0) the scheduler may have no worker before the
+            sweep stops with a message (default :data:`mobman.studies.sweep.executors.DASK_NO_WORKER_TIMEOUT_S`).
 
     Raises:
         InputError: conflicting arguments, or ``out_dir`` holds a table that is not a sweep table or one of
@@ -192,6 +196,12 @@ def run_sweep(
     _check_arguments(config, executor, workers, scheduler)
     if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
         raise InputError(f"batch must be an integer >= 1, got {batch!r}")
+    if no_worker_timeout_s is not None:
+        if scheduler is None:
+            raise InputError("{no_worker_timeout_s} applies to a sweep on a Dask {scheduler}",
+                             options={"no_worker_timeout_s": None, "scheduler": None})  # fmt: skip
+        finite_float("no_worker_timeout_s", no_worker_timeout_s, positive=True)
+    timeout = DASK_NO_WORKER_TIMEOUT_S if no_worker_timeout_s is None else float(no_worker_timeout_s)
     started = time.perf_counter()
     _check_table_mode(Path(out_dir) / "results.csv", config.mode)
     out = _prepare_out_dir(Path(out_dir), config)
@@ -204,7 +214,7 @@ def run_sweep(
     n_workers: int | None = None
     label = "nothing"
     if pending.peek():
-        with open_engine(executor, workers, scheduler) as engine:
+        with open_engine(executor, workers, scheduler, timeout) as engine:
             n_workers, label = engine.workers, engine.label
             finished = _run_pending(
                 engine.executor, pending, csv_path, columns, total=config.n_points, progress=progress, batch=batch,
