@@ -103,3 +103,22 @@ def test_logged_velocity_is_the_derivative_of_the_logged_coordinates(paper_cases
     # the root's velocity is logged in the platform frame: rotate the world-frame rates into it
     local = np.column_stack([c * zdot[:, 0] + s * zdot[:, 1], -s * zdot[:, 0] + c * zdot[:, 1], zdot[:, 2:]])
     np.testing.assert_allclose(local[5:-5], v[5:-5], atol=5e-3)  # central differences at 1 ms
+
+
+def test_a_full_mode_title_carries_the_options_that_change_the_physics():
+    """Two runs into one folder with other physics no longer look alike: the limits, the plant, the interface, the
+    sensing and the obstacles are in the title (and so in every figure and the animation)."""
+    from mobman.description.obstacles import CylinderObstacle, World
+    from mobman.sim.actuation import ActuationOptions
+    from mobman.sim.sensing import SensingOptions
+    from mobman.studies.scenarios import named_spec, run_title
+
+    head = "TIAGo, circle path, full mode"
+    assert run_title(head, "full") == f"{head}; no limits"
+    assert run_title(head, "paper") == head  # paper mode has one physics
+    world = World((CylinderObstacle(center_m=(1.0, 1.0), radius_m=0.1, height_m=0.4),) * 2)
+    title = run_title(head, "full", limits="urdf", plant="mujoco", actuation=ActuationOptions(mode="velocity"),
+                      sensing=SensingOptions(odometry=True), world=world, avoidance=False)  # fmt: skip
+    assert title == f"{head}; URDF limits, MuJoCo plant, velocity interface, odometry, 2 obstacles (not avoided)"
+    spec = named_spec("paper", "circle", "full", limits="urdf")
+    assert spec.label.title == "paper robot, circle path, full mode; URDF limits"
