@@ -218,8 +218,10 @@ def _report_saved(args: argparse.Namespace, res: Any, out: Path, name: str, save
     if args.mode != "full":
         return False
     _print_estimate(res, settle)
+    from mobman.sim.verdict import DELIVERED, limits_enforced
+
     # the velocity interface always keeps the URDF's rates and positions (its drives have the URDF's efforts)
-    _print_limit_check(res, enforced=args.limits == "urdf" or args.actuation == "velocity")
+    _print_limit_check(res, enforced=limits_enforced(res))
     from mobman.sim.metrics import path_shortfall
 
     shortfall = path_shortfall(res, settle)
@@ -235,8 +237,6 @@ def _report_saved(args: argparse.Namespace, res: Any, out: Path, name: str, save
         )  # fmt: skip
         print(f"base controller ({profile.source}): its limiter changed {changed} of {len(res)} logged commands"
               f"{stops}")  # fmt: skip
-    from mobman.sim.verdict import DELIVERED
-
     verdict = res.info.outcome.verdict  # in the run's record
     if verdict is not None:
         print(f"verdict: {verdict}")

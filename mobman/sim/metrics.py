@@ -264,19 +264,44 @@ class LimitCheck(NamedTuple):
     total: int
 
 
-def check_limits(result: SimulationResult, limits: RobotLimits) -> LimitCheck:
-    """Compare a full-mode log's ``tau``, ``nu`` and ``coords`` with ``limits``.
+class LimitRatios(NamedTuple):
+    """A full-mode log against a robot's limits, per logged sample and joint of nu, (N, n_nu) each.
+
+    Attributes:
+        torque: |tau| / effort limit [1] (0 where there is no limit).
+        rate: |nu| / velocity limit [1] (0 where there is no limit).
+        q: the joints' positions [rad or m].
+        position_excess: the excursion beyond the nearer position limit as a share of the joint's range (negative:
+            inside; -inf for a joint without position limits).
+    """
+
+    torque: FloatArray
+    rate: FloatArray
+    q: FloatArray
+    position_excess: FloatArray
+
+
+def limit_ratios(result: SimulationResult, limits: RobotLimits) -> LimitRatios:
+    """The :class:`LimitRatios` of a full-mode log's ``tau``, ``nu`` and ``coords`` against ``limits``.
 
     A loaded result's robot is rebuilt from what was saved with it (:meth:`SimulationResult.rebuilt_robot`).
     """
     effort, velocity, lower, upper = limits.joints.arrays()
     robot = result.rebuilt_robot()
-    tau, nu = np.abs(result["tau"]), np.abs(result["nu"])
     q = result["coords"][:, robot.nu_v_indices]
-    torque_ratio = tau / effort
-    rate_ratio = nu / velocity
     span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
-    excess = np.maximum(q - upper, lower - q) / span
+    return LimitRatios(
+        np.abs(result["tau"]) / effort, np.abs(result["nu"]) / velocity, q, np.maximum(q - upper, lower - q) / span
+    )
+
+
+def check_limits(result: SimulationResult, limits: RobotLimits, ratios: LimitRatios | None = None) -> LimitCheck:
+    """Compare a full-mode log's ``tau``, ``nu`` and ``coords`` with ``limits``.
+
+    ``ratios``: the log's :func:`limit_ratios` against ``limits``, when the caller has them already.
+    """
+    _, _, lower, upper = limits.joints.arrays()
+    torque_ratio, rate_ratio, q, excess = limit_ratios(result, limits) if ratios is None else ratios
     tol = LIMIT_TOLERANCE
     torque = np.any(torque_ratio > 1.0 + tol, axis=1)
     rate = np.any(rate_ratio > 1.0 + tol, axis=1)

@@ -137,9 +137,9 @@ class Simulation:
         result = self._result(near_singular, True)
         if self.mode == "full" and _VERDICT_FIELDS <= set(result.log):  # the task's verdict, in the record
             verdict = run_verdict(result, opts.tracking_tolerance_m).line()
-            info = self.info
-            outcome = dataclasses.replace(self._outcome(near_singular, True, None, result.log), verdict=verdict)
-            result.info = dataclasses.replace(info, outcome=outcome)
+            assert result.info is not None and result.info.outcome is not None  # _result gave it both
+            result.info = dataclasses.replace(result.info, outcome=dataclasses.replace(result.info.outcome,
+                                                                                       verdict=verdict))  # fmt: skip
         message = near_singular_message(self.robot, result, opts.n_steps + 1, opts.sigma_warning)
         if message is not None:
             warnings.warn(message, NearSingularWarning, stacklevel=_caller_stacklevel())
@@ -150,18 +150,14 @@ class Simulation:
 
     def _result(self, near_singular: list[float], completed: bool, stop: str | None = None) -> SimulationResult:
         log = self.recorder.log()
-        outcome = self._outcome(near_singular, completed, stop, log)
-        return SimulationResult(log=log, info=dataclasses.replace(self.info, outcome=outcome), robot=self.robot)
-
-    @staticmethod
-    def _outcome(near_singular: list[float], completed: bool, stop: str | None, log: dict[str, Any]) -> RunOutcome:
-        return RunOutcome(
+        outcome = RunOutcome(
             completed=completed,
             near_singular_samples=len(near_singular),
             first_near_singular_time_s=near_singular[0] if near_singular else None,
             stopped=stop or None,
             log_fields=tuple(log_fields(log).items()),
         )
+        return SimulationResult(log=log, info=dataclasses.replace(self.info, outcome=outcome), robot=self.robot)
 
 
 #: The log entries a run's verdict reads (:func:`mobman.sim.verdict.run_verdict`).

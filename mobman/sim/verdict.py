@@ -20,8 +20,10 @@ from mobman.sim.metrics import (
     LIMIT_TOLERANCE,
     TRACKING_TOLERANCE_M,
     LimitCheck,
+    LimitRatios,
     PathShortfall,
     check_limits,
+    limit_ratios,
     path_shortfall,
 )
 from mobman.sim.results import SimulationResult
@@ -122,21 +124,19 @@ def limits_enforced(result: SimulationResult) -> bool:
     return info.limits is not None or velocity
 
 
-def limit_breaches(result: SimulationResult, limits: RobotLimits) -> tuple[LimitBreach, ...]:
+def limit_breaches(
+    result: SimulationResult, limits: RobotLimits, ratios: LimitRatios | None = None
+) -> tuple[LimitBreach, ...]:
     """For each kind of limit the log broke (effort, rate, position), the worst breach, by its relative excess.
 
     Sorted worst first; () when no logged value is beyond its limit by more than :data:`LIMIT_TOLERANCE`.
+    ``ratios``: the log's :func:`mobman.sim.metrics.limit_ratios` against ``limits``, when the caller has them.
     """
-    robot = result.rebuilt_robot()
     effort, velocity, lower, upper = limits.joints.arrays()
-    tau, nu, q = result["tau"], result["nu"], result["coords"][:, robot.nu_v_indices]
-    span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
-    units = robot.actuated_units()
-    excess = {
-        "effort": np.abs(tau) / effort - 1.0,
-        "rate": np.abs(nu) / velocity - 1.0,
-        "position": np.maximum(q - upper, lower - q) / span,
-    }
+    torque, rate, q, position = limit_ratios(result, limits) if ratios is None else ratios
+    tau, nu = result["tau"], result["nu"]
+    units = result.rebuilt_robot().actuated_units()
+    excess = {"effort": torque - 1.0, "rate": rate - 1.0, "position": position}
     found = []
     for kind, rel in excess.items():
         rel = np.where(np.isfinite(rel), rel, -np.inf)
@@ -207,7 +207,8 @@ def run_verdict(
     late_error = np.where(late, np.nan_to_num(error, nan=np.inf), -np.inf)
     worst = int(np.argmax(late_error)) if late.any() else 0
     robot_limits = urdf_limits(result.rebuilt_robot())
-    check = check_limits(result, robot_limits)
+    ratios = limit_ratios(result, robot_limits)
+    check = check_limits(result, robot_limits, ratios)
     softened = softened_rows(result)
     return Verdict(
         delivered=first is None and not check.total and not softened,
@@ -220,7 +221,7 @@ def run_verdict(
         worst_error_m=float(late_error[worst]) if late.any() else float("nan"),
         worst_time_s=float(t[worst]) if len(t) else float("nan"),
         limit_check=check,
-        breaches=limit_breaches(result, robot_limits) if check.total else (),
+        breaches=limit_breaches(result, robot_limits, ratios) if check.total else (),
         softened=softened,
         shortfall=path_shortfall(result, settle),
     )

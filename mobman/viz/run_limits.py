@@ -15,6 +15,7 @@ import numpy as np
 
 from mobman._types import FloatArray
 from mobman.description.limits import urdf_limits
+from mobman.sim.metrics import limit_ratios
 from mobman.sim.results import SimulationResult
 from mobman.sim.sensing import pose_error
 from mobman.sim.verdict import limits_enforced
@@ -36,18 +37,16 @@ def plot_run_limits(result: SimulationResult, path: Path) -> Path:
     comes closest overall. Bottom: min over the joints of the distance to the nearer position limit as a share of the
     joint's range (0 = at the limit, < 0 beyond it). The title says whether the run's law kept the limits.
     """
-    robot = result.rebuilt_robot()
-    limits = urdf_limits(robot).joints
-    effort, velocity, lower, upper = limits.arrays()
-    names = tuple(limits.joint_names)
+    limits = urdf_limits(result.rebuilt_robot())
+    _, _, lower, upper = limits.joints.arrays()
+    names = tuple(limits.joints.joint_names)
     t = result.t
     fig, axes = _subplots(3, 1, figsize=(8.0, 8.0), sharex=True)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        torque, torque_joint = _worst(np.abs(result["tau"]) / effort, names)
-        rate, rate_joint = _worst(np.abs(result["nu"]) / velocity, names)
-        q = result["coords"][:, robot.nu_v_indices]
-        span = upper - lower
-        headroom = np.minimum(upper - q, q - lower) / np.where(np.isfinite(span), span, np.inf)
+    ratios = limit_ratios(result, limits)
+    torque, torque_joint = _worst(ratios.torque, names)
+    rate, rate_joint = _worst(ratios.rate, names)
+    span = upper - lower
+    headroom = -ratios.position_excess  # the distance to the nearer limit, as a share of the range
     for ax, values, joint, what in ((axes[0], torque, torque_joint, "|tau| / effort limit"),
                                     (axes[1], rate, rate_joint, "|nu| / velocity limit")):  # fmt: skip
         ax.plot(t, values, color="tab:red", label=f"largest over the joints (closest overall: {joint})")
