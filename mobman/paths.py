@@ -22,15 +22,32 @@ from mobman.errors import InputError
 from mobman.se2 import rotate_xy
 
 
+class OrientationSample(NamedTuple):
+    """The end effector's target orientation at one instant, in the world frame.
+
+    Attributes:
+        rotation: R_d, the hand frame's target axes in world coordinates, (3, 3), a rotation matrix.
+        angular_velocity_rad_s: omega_d with R_d' = [omega_d]x R_d [rad/s], (3,).
+        angular_acceleration_rad_s2: omega_d' [rad/s^2], (3,).
+    """
+
+    rotation: FloatArray
+    angular_velocity_rad_s: FloatArray
+    angular_acceleration_rad_s2: FloatArray
+
+
 class PathSample(NamedTuple):
     """Target position [m], velocity [m/s] and acceleration [m/s^2] at one instant, each (dims,).
 
-    A named tuple (immutable, and cheap to build once per control period).
+    A named tuple (immutable, and cheap to build once per control period). ``orientation``: the hand's target
+    orientation (:class:`OrientationSample`) for a pose path (:mod:`mobman.pose_paths`), None for a path that leaves
+    the orientation free.
     """
 
     position: FloatArray
     velocity: FloatArray
     acceleration: FloatArray
+    orientation: OrientationSample | None = None
 
 
 @runtime_checkable
@@ -149,11 +166,40 @@ def _checked(source_name: str, s: object, t: float, dims: int) -> PathSample:
         and p.dtype == v.dtype == a.dtype == np.float64
         and math.isfinite(float(p.sum() + v.sum() + a.sum()))
     ):
-        return s  # the common case, checked in one go; anything else gets a precise message below
+        if s.orientation is None:
+            return s  # the common case, checked in one go; anything else gets a precise message below
+        return s._replace(orientation=checked_orientation(s.orientation, t))
     return PathSample(
         checked_vector("position", s.position, dims, t),
         checked_vector("velocity", s.velocity, dims, t),
         checked_vector("acceleration", s.acceleration, dims, t),
+        None if s.orientation is None else checked_orientation(s.orientation, t),
+    )
+
+
+#: How far R^T R of a target rotation may be from I [1]: a rotation built in floats is orthonormal to ~1e-15.
+ROTATION_TOLERANCE = 1e-6
+
+
+def checked_orientation(o: object, t: float) -> OrientationSample:
+    """``o`` as an :class:`OrientationSample` of finite arrays whose rotation is a rotation, or :class:`InputError`."""
+    if not isinstance(o, OrientationSample):
+        raise InputError(f"path orientation at t = {t:.6g} s must be an OrientationSample, got {type(o).__name__}")
+    rotation = np.asarray(o.rotation, dtype=float)
+    if rotation.shape != (3, 3) or not np.all(np.isfinite(rotation)):
+        raise InputError(
+            f"path orientation at t = {t:.6g} s: the rotation must be a finite 3 x 3 matrix, got {o.rotation!r}"
+        )
+    off = float(np.abs(rotation.T @ rotation - np.eye(3)).max())
+    if off > ROTATION_TOLERANCE or np.linalg.det(rotation) < 0.0:
+        raise InputError(
+            f"path orientation at t = {t:.6g} s is not a rotation matrix (|R^T R - I| = {off:.3g}, det R = "
+            f"{np.linalg.det(rotation):.3g})"
+        )
+    return OrientationSample(
+        rotation,
+        checked_vector("angular velocity", o.angular_velocity_rad_s, 3, t),
+        checked_vector("angular acceleration", o.angular_acceleration_rad_s2, 3, t),
     )
 
 

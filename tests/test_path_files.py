@@ -17,7 +17,7 @@ def test_a_csv_path_passes_its_waypoints_at_their_times_from_the_hand(tmp_path):
     (tmp_path / "zig.csv").write_text("t,x,y\n0,0,0\n3,0.5,0.5\n6,0,1\n", encoding="utf-8")
     path = load_path_file(tmp_path / "zig.csv", START)
     for t, offset in ((0.0, (0, 0)), (3.0, (0.5, 0.5)), (6.0, (0.0, 1.0))):
-        p, v, _ = path.sample(t)
+        p, v = path.sample(t)[:2]
         np.testing.assert_allclose(p, np.array(START) + [*offset, 0.0], atol=1e-12)  # the start's height kept
     np.testing.assert_allclose(path.sample(0.0).velocity, 0.0, atol=1e-12)  # at rest at both ends
     np.testing.assert_allclose(path.sample(6.0).velocity, 0.0, atol=1e-12)
@@ -57,7 +57,7 @@ def test_a_circle_about_a_given_centre_passes_through_the_start_counter_clockwis
     path = named_path("circle", START, speed_m_s=0.3, center_m=(0.0, 0.0))
     radius = float(np.hypot(START[0], START[1]))
     for t in np.linspace(0.0, 20.0, 41):
-        p, v, _ = path.sample(float(t))
+        p, v = path.sample(float(t))[:2]
         assert np.hypot(p[0], p[1]) == pytest.approx(radius, abs=1e-12)
         assert p[0] * v[1] - p[1] * v[0] > 0.0  # counter-clockwise about the centre
         assert np.linalg.norm(v) == pytest.approx(0.3)

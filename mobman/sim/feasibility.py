@@ -169,7 +169,7 @@ def path_infeasibilities(robot: MobileManipulator, path: PathSource, duration_s:
     times = np.linspace(0.0, duration_s, n)
     points, speeds = [], []
     for t in times:
-        p, v, _ = path.sample(float(t))
+        p, v = path.sample(float(t))[:2]
         points.append(np.asarray(p, dtype=float))
         speeds.append(float(np.linalg.norm(np.asarray(v, dtype=float)[:2])))
     found = []

@@ -261,7 +261,7 @@ class NativeLimitedLaw(_Twin):
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """:meth:`LimitedWholeBodyController.compute`, compiled."""
         model = self.model
-        result, moved = model.whole_body_detoured(q, nu, coords, *target, self._detour)
+        result, moved = model.whole_body_detoured(q, nu, coords, *target[:3], self._detour)
         out = OutputState(*result[3])
         rows = None if self._rows is None else self._rows(q, nu, self._s, self.clearance)
         state = RowState(q, nu, coords, result[1], result[0], functools.partial(model.reduced_inertia, q))
