@@ -4,7 +4,7 @@ The unconstrained law (:class:`mobman.control.whole_body.WholeBodyController`) g
 Phi u* = w, the commanded output accelerations less Phidot nu (eq. 22). Under limits the law
 takes instead, each control period, the solution of the quadratic program
 
-    min_u   W_e |Phi_e (u - u*)|^2 + W_r |Phi_r (u - u*)|^2 + W_u |u - u*|^2
+    min_u   W_e |Phi_e (u - u*)|^2 + W_o |Phi_o (u - u*)|^2 + W_r |Phi_r (u - u*)|^2 + W_u |u - u*|^2
     s.t.    -tau_max <= H u + S^T h <= tau_max                          effort (eq. 18)
             -(1 - m) nud_max <= nu + u T <= (1 - m) nud_max             rates (T, m: options)
             u_j <= k^2 (q_max - q_j) - 2 k qd_j,  and the same at q_min   positions (barrier)
@@ -12,11 +12,14 @@ takes instead, each control period, the solution of the quadratic program
             J_d S u >= -c - 2 k d' - k^2 (d - d_m)                                clearances (optional, C1 of
                                                                                   mobman.control.clearance)
 
-Phi_e, Phi_r are the end effector's and Pr's rows of Phi, so Phi_e (u - u*) is the part of the
-end effector's commanded acceleration that is not delivered [m/s^2]. The weights W_e >> W_r >> W_u
-(default 1e6, 1e3, 1) order the tasks: the end effector first, Pr second, the posture and
-least-norm choice of u* last. A task is relaxed only where the limits leave no other choice, and
-the lower-priority one first.
+Phi_e, Phi_o, Phi_r are the end effector's position rows, its orientation rows (when the law has an orientation
+task, :mod:`mobman.core.orientation`) and Pr's rows of Phi, so Phi_e (u - u*) is the part of the end effector's
+commanded acceleration that is not delivered [m/s^2]. The weights W_e >> W_o >> W_r >> W_u (default 1e6, 3e4, 1e3, 1)
+order the tasks: the end effector's position first, its orientation second, Pr third, the posture and least-norm
+choice of u* last. A task is relaxed only where the limits leave no other choice, and the lower-priority one first.
+Weights rather than a hierarchy of QPs: one solve per period (a strict hierarchy takes one per level), and the
+orders of magnitude between them make a higher task give way only by about the ratio of the weights (measured in
+docs/orientation.md).
 
 When u* satisfies every row it is the unique minimizer (objective 0), and it is returned as it
 is: the closed loop keeps the linear error dynamics e'' + Kd e' + Kp e = 0 of eq. (23).
@@ -83,6 +86,7 @@ class LimitOptions:
     Attributes:
         end_effector_weight: W_e [s^4/m^2].
         reference_point_weight: W_r [s^4/m^2].
+        orientation_weight: W_o [s^4/rad^2 for the full rotation's rows; s^4 for the tool axis's, whose rows are sines].
         input_weight: W_u on u - u* [s^4/rad^2].
         position_rate: k of the position barrier [1/s] (> 0).
         rate_horizon_s: T of the rate rows [s]: a rate may approach its limit no faster than with the time
@@ -103,6 +107,7 @@ class LimitOptions:
 
     end_effector_weight: float = 1e6
     reference_point_weight: float = 1e3
+    orientation_weight: float = 3e4
     input_weight: float = 1.0
     position_rate: float = 20.0
     rate_horizon_s: float = 0.005
@@ -115,7 +120,8 @@ class LimitOptions:
         if margin >= 1.0:
             raise InputError(f"rate_margin must be < 1, got {margin}")
         finite_float("position_margin", self.position_margin, nonnegative=True)
-        names = ("end_effector_weight", "reference_point_weight", "input_weight", "position_rate", "rate_horizon_s")
+        names = ("end_effector_weight", "reference_point_weight", "orientation_weight", "input_weight", "position_rate",
+                 "rate_horizon_s")  # fmt: skip
         for name in (*names, "tolerance"):
             finite_float(name, getattr(self, name), positive=True)
 
@@ -135,6 +141,8 @@ class Relaxation(NamedTuple):
             :mod:`mobman.control.clearance`) [m].
         soft_kind: the kind of the row violated most when ``soft_violation`` exceeds :data:`SOFT_KIND_TOLERANCE`,
             as its index in :data:`SOFT_KINDS` (0: none).
+        orientation_rad_s2: |Phi_o (u - u*)|, the hand's commanded orientation-error acceleration not delivered
+            [rad/s^2, or 1/s^2 for a tool axis] (0 without an orientation task).
     """
 
     limited: bool
@@ -144,9 +152,10 @@ class Relaxation(NamedTuple):
     clearance_rows: int = 0
     detour_m: float = 0.0
     soft_kind: int = 0
+    orientation_rad_s2: float = 0.0
 
 
-_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0, 0)
+_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0, 0, 0.0)
 
 #: The kinds of rows a limited law may soften, by the name of their provider (:mod:`mobman.control.rows`); a
 #: :attr:`Relaxation.soft_kind` is an index into it, 0 for none.
@@ -221,13 +230,22 @@ class LimitedInput:
         n_nu: the number of inputs.
         ee_dims: end-effector rows of Phi (2 or 3); Pr's 2 rows follow.
         options: the task weights and the tolerance.
+        orientation_rows: the orientation task's rows of Phi, after Pr's (0, 2 or 3).
 
     Attributes:
         rows, options, dims, n_nu: as given.
         task_weights: 2 W per output row, the QP's Hessian being Phi^T diag(task_weights) Phi + 2 W_u I.
     """
 
-    def __init__(self, rows: Sequence[RowProvider], *, n_nu: int, ee_dims: int, options: LimitOptions | None = None):
+    def __init__(
+        self,
+        rows: Sequence[RowProvider],
+        *,
+        n_nu: int,
+        ee_dims: int,
+        options: LimitOptions | None = None,
+        orientation_rows: int = 0,
+    ):
         try:
             import daqp  # noqa: F401  (the QP solver; a dependency of mobman)
         except ImportError:
@@ -243,7 +261,9 @@ class LimitedInput:
         self.dims = ee_dims
         self.n_nu = int(n_nu)
         o = self.options
+        self.orientation_rows = int(orientation_rows)
         weights = [o.end_effector_weight] * ee_dims + [o.reference_point_weight] * 2
+        weights += [o.orientation_weight] * self.orientation_rows
         self.task_weights = 2.0 * np.array(weights)
         self._input_term = 2.0 * o.input_weight * np.eye(n_nu)
         self._kinds_by_counts: dict[tuple[int, ...], tuple[NDArray[np.int_], NDArray[np.bool_]]] = {}
@@ -258,17 +278,18 @@ class LimitedInput:
         dt_s: float,
         ee_dims: int,
         options: LimitOptions | None = None,
+        orientation_rows: int = 0,
     ) -> LimitedInput:
         """The QP on the rows of ``limits`` (:func:`limit_rows`)."""
         rows = limit_rows(robot, limits, base_from_wheels, dt_s=dt_s, options=options)
-        return cls(rows, n_nu=robot.n_nu, ee_dims=ee_dims, options=options)
+        return cls(rows, n_nu=robot.n_nu, ee_dims=ee_dims, options=options, orientation_rows=orientation_rows)
 
     def apply(self, state: RowState, phi: FloatArray) -> tuple[FloatArray, FloatArray, Relaxation]:
         """(u, tau, relaxation) for the unconstrained law's (u*, tau*) of ``state``.
 
         Args:
             state: the state the law saw, u* and tau* = H u* + S^T h [N m or N], and H on demand.
-            phi: the decoupling matrix, (dims + 2, n_nu).
+            phi: the decoupling matrix, (dims + 2 + orientation rows, n_nu).
         """
         solved = self._delta(state, phi)
         if solved is None:  # u* breaks no row: the law of eq. (22) as it is
@@ -303,8 +324,9 @@ class LimitedInput:
             return None
         delta, violation, binding, kind = self._solve_qp(state, phi, bounds, every)
         d = self.dims
-        e, r = phi[:d].dot(delta), phi[d:].dot(delta)
-        return delta, Relaxation(True, math.sqrt(e.dot(e)), math.sqrt(r.dot(r)), violation, binding, 0.0, kind)
+        e, r, o = phi[:d].dot(delta), phi[d : d + 2].dot(delta), phi[d + 2 :].dot(delta)
+        norm = math.sqrt
+        return delta, Relaxation(True, norm(e.dot(e)), norm(r.dot(r)), violation, binding, 0.0, kind, norm(o.dot(o)))
 
     def _kinds(self, counts: tuple[int, ...]) -> tuple[NDArray[np.int_], NDArray[np.bool_]]:
         """The level of each row and whether it is binding-counted, for providers with ``counts`` rows each.
@@ -433,7 +455,9 @@ class LimitedWholeBodyController:
         if distances is not None:
             rows.append(ClearanceRowsProvider(distances, dyn.S, self.clearance))
         rows.extend(extra_rows)
-        self.limited = LimitedInput(rows, n_nu=base.robot.n_nu, ee_dims=base.dims, options=self.options)
+        self.limited = LimitedInput(
+            rows, n_nu=base.robot.n_nu, ee_dims=base.dims, options=self.options, orientation_rows=base.orientation_rows
+        )
         self.rows = self.limited.rows
         self._zero2 = np.zeros(2)
         self._kp_r, self._kd_r = compact_gain(base.kp_r), compact_gain(base.kd_r)  # as the base law multiplies them
@@ -452,7 +476,7 @@ class LimitedWholeBodyController:
         state = RowState(q, nu, coords, u_star, tau_star, inertia)
         u, tau, relaxation = self.limited.apply(state, out.outputs.phi)
         if moved:  # relaxation._replace(limited=True, detour_m=moved), without its Python overhead
-            relaxation = Relaxation(True, *relaxation[1:5], moved, relaxation[6])
+            relaxation = Relaxation(True, *relaxation[1:5], moved, *relaxation[6:])
         return ControlOutput(tau, u, out.v_cmd, out.outputs, out.sigma_min, out.damped, relaxation)
 
     def _detour(
@@ -470,7 +494,9 @@ class LimitedWholeBodyController:
         base = self.base
         shift = np.zeros(len(state.y))
         zero = self._zero2  # Pr's PD of eq. (23) on the moved target adds Kp_r delta + Kd_r delta'
-        shift[base.dims :] = commanded_acceleration(self._kp_r, self._kd_r, delta, delta_rate, zero, zero, zero)
+        shift[base.dims : base.dims + 2] = commanded_acceleration(
+            self._kp_r, self._kd_r, delta, delta_rate, zero, zero, zero
+        )
         du = base.solver(state.phi, shift)[0]
         big_h = inertia()
         return out.u + du, out.tau + big_h.dot(du), inertia, size

@@ -109,6 +109,7 @@ def _nearest_on_floor_shape(obstacle: ObstacleLike, x_m: float, y_m: float) -> t
 #: Obstacles whose floor shapes are at most this far apart [m] touch: they are pieces of one body.
 TOUCHING_M = 1e-3
 
+
 def _shape_gap_m(a: ObstacleLike, b: ObstacleLike) -> float:
     """The floor distance [m] between obstacles ``a`` and ``b`` (negative when they overlap)."""
     if hasattr(a, "radius_m") and hasattr(b, "radius_m"):

@@ -8,7 +8,11 @@ decoupling matrix as the whole-body torque law (:mod:`mobman.control.whole_body`
     v_e    = yd_path + K_e (y_path - y_e)                                             [m/s]
     e_r    = y_e[:2] - y_r,   z = integral of e_r dt                                 [m], [m s]
     v_r    = f (v_e[:2] + K_r e_r) + (1 - f) (2 K_r e_r + K_r^2 z)                    [m/s]
-    nu_cmd = Phi^#W [v_e; v_r] + (I - Phi^#W Phi) nu_0,   nu_0 = [0, 0, K_n (q_pref - q_arm)]
+    v_o    = c_o - K_o e_o                                      (with an orientation task) [1/s]
+    nu_cmd = Phi^#W [v_e; v_r; v_o] + (I - Phi^#W Phi) nu_0,   nu_0 = [0, 0, K_n (q_pref - q_arm)]
+
+e_o is the hand's orientation error on SO(3) and e_o' = Phi_o nu - c_o (:mod:`mobman.core.orientation`), so on a
+robot that follows nu_cmd e_o' = -K_o e_o: each orientation row decays as exp(-K_o t).
 
 f is the coordination's share of the end effector's command in Pr's
 (:data:`mobman.control.whole_body.PR_FEEDFORWARD`). On a robot whose joints follow nu_cmd, y' = Phi
@@ -82,10 +86,12 @@ from mobman.control.whole_body import (
     check_coordination,
     coordination_outputs,
     null_space_solve,
+    target_orientation,
 )
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
-from mobman.core.outputs import OutputMap, OutputState
+from mobman.core.orientation import OrientationTask, orientation_rows
+from mobman.core.outputs import OutputMap, OutputState, with_orientation
 from mobman.description.limits import RobotLimits
 from mobman.errors import InputError
 from mobman.paths import PathSample
@@ -102,16 +108,19 @@ class VelocityGains:
         end_effector_per_s: K_e, the end effector's error decays as exp(-K_e t) (> 0).
         reference_point_per_s: K_r, Pr's pole (seed: exp(-K_r t); arm_leads: a double pole) (> 0).
         posture_per_s: K_n, the null-space rate towards the preferred posture (>= 0; 0 turns it off).
+        orientation_per_s: K_o, the hand's orientation error decays as exp(-K_o t) (> 0; with an orientation task).
     """
 
     end_effector_per_s: float = 10.0
     reference_point_per_s: float = 2.0
     posture_per_s: float = 2.0
+    orientation_per_s: float = 10.0
 
     def __post_init__(self) -> None:
         finite_float("end_effector_per_s", self.end_effector_per_s, positive=True)
         finite_float("reference_point_per_s", self.reference_point_per_s, positive=True)
         finite_float("posture_per_s", self.posture_per_s, nonnegative=True)
+        finite_float("orientation_per_s", self.orientation_per_s, positive=True)
 
 
 class VelocityCommand(NamedTuple):
@@ -120,7 +129,8 @@ class VelocityCommand(NamedTuple):
     Attributes:
         nu_cmd: joint rates (right wheel, left wheel, arm joints) [rad/s] or [m/s], (n_nu,).
         twist: (v [m/s], omega [rad/s]) of the platform, the base controller's command (module docstring).
-        output_velocity: the commanded [v_e; v_r] [m/s], before any velocity-limit scaling.
+        output_velocity: the commanded [v_e; v_r] [m/s] (then v_o [1/s] with an orientation task), before any
+            velocity-limit scaling.
         outputs: the output state the law used.
         sigma_min: smallest singular value of Phi.
         damped: whether damped least squares was used.
@@ -163,6 +173,7 @@ class VelocityCoordinationLaw:
         damping_threshold: eps of the damped least squares (:class:`DecouplingSolver`), as the torque law's.
         dt_s: the control period [s], the step of the arm_leads integral.
         limits: the robot's limits; their joint velocities scale the command (module docstring). None: none.
+        orientation: the hand's orientation task (:class:`mobman.core.orientation.OrientationTask`), or None.
     """
 
     interface = "velocity"
@@ -180,11 +191,14 @@ class VelocityCoordinationLaw:
         damping_threshold: float = 1e-2,
         dt_s: float = 1e-3,
         limits: RobotLimits | None = None,
+        orientation: OrientationTask | None = None,
     ):
         check_coordination(dynamics, coordination)
-        outputs = coordination_outputs(dynamics, reference_point_m, ee_dims)
+        if orientation is not None and ee_dims != 3:
+            raise InputError("an orientation task needs the spatial end-effector position (ee_dims 3)")
+        outputs = coordination_outputs(dynamics, reference_point_m, ee_dims, hand_motion=orientation is not None)
         solver = DecouplingSolver(dynamics.robot.n_nu, weight=weight, damping_threshold=damping_threshold)
-        self._assemble(dynamics, outputs, solver, coordination, preferred_arm_q, gains, dt_s, limits)
+        self._assemble(dynamics, outputs, solver, coordination, preferred_arm_q, gains, dt_s, limits, orientation)
 
     @classmethod
     def from_controller(
@@ -197,8 +211,8 @@ class VelocityCoordinationLaw:
     ) -> VelocityCoordinationLaw:
         """The velocity law on the torque law's parts; only the gains are the velocity law's.
 
-        The parts: its model, output map (Pr, end effector), decoupling solver (weight, damping), preferred posture and
-        coordination.
+        The parts: its model, output map (Pr, end effector), decoupling solver (weight, damping), preferred posture,
+        coordination and orientation task.
         """
         law = cls.__new__(cls)
         law._assemble(
@@ -210,6 +224,7 @@ class VelocityCoordinationLaw:
             gains,
             dt_s,
             limits,
+            controller.orientation,
         )
         return law
 
@@ -223,8 +238,11 @@ class VelocityCoordinationLaw:
         gains: VelocityGains | None,
         dt_s: float,
         limits: RobotLimits | None,
+        orientation: OrientationTask | None = None,
     ) -> None:
         robot = dynamics.robot
+        self.orientation = orientation
+        self.orientation_rows = 0 if orientation is None else orientation.rows
         self.dynamics, self.robot, self.outputs, self.solver = dynamics, robot, outputs, solver
         self.coordination: Coordination = coordination
         self._f = PR_FEEDFORWARD[coordination]
@@ -237,7 +255,7 @@ class VelocityCoordinationLaw:
             else finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
         )
         self._arm_v = arm_coordinates(robot)
-        self.redundant = robot.n_nu > outputs.dim
+        self.redundant = robot.n_nu > outputs.dim + self.orientation_rows
         self.twist_from_wheels = twist_from_wheels(dynamics)
         self.velocity_limits = _velocity_limits(robot, limits)
         self.pr_integral = np.zeros(2)
@@ -276,7 +294,7 @@ class VelocityCoordinationLaw:
         """
         if self._f < 1.0 and delivered and not cmd.damped:
             y = cmd.outputs.y
-            self.pr_integral = self.pr_integral + self.dt_s * (y[:2] - y[self.dims :])
+            self.pr_integral = self.pr_integral + self.dt_s * (y[:2] - y[self.dims : self.dims + 2])
 
     def command(
         self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray, pr_integral: ArrayLike
@@ -288,6 +306,10 @@ class VelocityCoordinationLaw:
         """
         out = self.outputs.evaluate(q, self.dynamics.S.dot(nu))
         w = self.output_velocity(target, out.y, pr_integral)
+        if self.orientation is not None:
+            rows = orientation_rows(self.orientation, out.hand, target_orientation(self.orientation, target))
+            out = with_orientation(out, rows)
+            w = np.concatenate((w, rows.target_rate - self.gains.orientation_per_s * rows.error))
         if self.redundant:
             nu_0 = self.gains.posture_per_s * (self.preferred_arm_q - coords[self._arm_v])
             nu_cmd, sigma_min, damped = null_space_solve(self.solver, out.phi, w, nu_0)
@@ -299,7 +321,7 @@ class VelocityCoordinationLaw:
         return VelocityCommand(nu_cmd, self.twist_from_wheels.dot(nu_cmd[:2]), w, out, sigma_min, damped, scale)
 
     def output_velocity(self, target: PathSample, y: FloatArray, pr_integral: ArrayLike) -> FloatArray:
-        """[v_e; v_r] of the module docstring [m/s] for outputs ``y`` and the integral z [m s]."""
+        """[v_e; v_r] of the module docstring [m/s] for outputs ``y`` (the points') and the integral z [m s]."""
         d = self.dims
         if target.position.shape != (d,) or target.velocity.shape != (d,):
             raise InputError(f"the path sample must have {d} coordinates, got {target.position.shape}")

@@ -129,7 +129,9 @@ class LimitedVelocityLaw:
         rows.extend(extra_rows)
         self.detour: Detour | None = detour_of(distances, law.outputs, self.clearance)
         self.rows = tuple(rows)
-        self.qp = LimitedInput(self.rows, n_nu=robot.n_nu, ee_dims=law.dims, options=o)
+        self.qp = LimitedInput(
+            self.rows, n_nu=robot.n_nu, ee_dims=law.dims, options=o, orientation_rows=law.orientation_rows
+        )
         self._zeros = np.zeros(robot.n_nu)
 
     def reset(self) -> None:
@@ -162,7 +164,7 @@ class LimitedVelocityLaw:
         state = RowState(q, nu, coords, wanted, self._zeros, _no_inertia)
         nu_cmd, relaxation = self.qp.solve(state, free.outputs.phi)
         if moved:
-            relaxation = Relaxation(True, *relaxation[1:5], moved, relaxation[6])
+            relaxation = Relaxation(True, *relaxation[1:5], moved, *relaxation[6:])
         law.advance(free, not relaxation.limited)
         twist = law.twist_from_wheels.dot(nu_cmd[:2])
         if self.twist is not None:
@@ -184,7 +186,7 @@ class LimitedVelocityLaw:
         if size == 0.0:
             return free.nu_cmd, 0.0
         shift = np.zeros(len(out.y))
-        shift[self.dims :] = self.law.pr_error_gain_per_s * delta + delta_rate
+        shift[self.dims : self.dims + 2] = self.law.pr_error_gain_per_s * delta + delta_rate
         return free.nu_cmd + self.law.solver(out.phi, shift)[0], size
 
 

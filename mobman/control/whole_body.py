@@ -7,8 +7,14 @@ both go through one feedback of the coupled dynamics:
 
     a_e = ydd_path + Kd_e (yd_path - yd_e) + Kp_e (y_path - y_e)               (eq. 23)
     a_r = f a_e[:2] + Kd_r (yd_e[:2] - yd_r) + Kp_r (y_e[:2] - y_r)            (eq. 23)
-    u   = Phi^#W ([a_e; a_r] - Phidot nu) + (I - Phi^#W Phi) u_0            (eq. 22, redundant)
+    a_o = -Kd_o e_o' - Kp_o e_o                                                (eq. 23, optional)
+    u   = Phi^#W ([a_e; a_r; a_o] - Phidot nu) + (I - Phi^#W Phi) u_0        (eq. 22, redundant)
     tau = H u + S^T h                                                       (eq. 18)
+
+With an orientation task (:class:`mobman.core.orientation.OrientationTask`: a tool axis to keep pointed, or the
+whole rotation) the hand's orientation error e_o on SO(3) adds its 2 or 3 rows after Pr's, with the path's target
+orientation (a pose path, :mod:`mobman.pose_paths`); the rows' e_o'' = Phi_o nu' + Phidot_o nu make each row obey
+eq. (23) too (:mod:`mobman.core.orientation`).
 
 ``coordination`` sets the feedforward f of Pr, that is the division of labour:
 
@@ -56,9 +62,16 @@ from mobman.control.gains import Gains, commanded_acceleration, commanded_accele
 from mobman.control.linearizing import ControlOutput
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
-from mobman.core.outputs import OutputMap, check_reference_point_regular, end_effector, reference_point
+from mobman.core.orientation import OrientationTask, orientation_rows
+from mobman.core.outputs import (
+    OutputMap,
+    check_reference_point_regular,
+    end_effector,
+    reference_point,
+    with_orientation,
+)
 from mobman.errors import InputError
-from mobman.paths import PathSample
+from mobman.paths import OrientationSample, PathSample
 
 Compensation = Literal["full", "platform", "arm", "none"]
 COMPENSATIONS: tuple[str, ...] = ("full", "platform", "arm", "none")
@@ -77,12 +90,14 @@ class CoordinationGains:
         reference_point: Kp, Kd of Pr on the end effector (the seed's 4, 4).
         posture_kp: null-space stiffness towards the preferred posture [1/s^2] (>= 0).
         posture_kd: null-space damping [1/s] (>= 0).
+        orientation: Kp, Kd of the hand's orientation error, per row [1/s^2], [1/s] (used with an orientation task).
     """
 
     end_effector: Gains = Gains(100.0, 20.0)
     reference_point: Gains = Gains(4.0, 4.0)
     posture_kp: float = 4.0
     posture_kd: float = 4.0
+    orientation: Gains = Gains(100.0, 20.0)
 
     def __post_init__(self) -> None:
         finite_float("posture_kp", self.posture_kp, nonnegative=True)
@@ -102,6 +117,8 @@ class WholeBodyController:
         compensation: which coupling the torque law uses (see the module docstring).
         coordination: the division of labour between arm and platform (see the module docstring).
         damping_threshold: eps of the damped least squares (:class:`mobman.control.linearizing.DecouplingSolver`).
+        orientation: the hand's orientation task, or None (the orientation free); its target comes with each path
+            sample (:attr:`mobman.paths.PathSample.orientation`).
 
     Attributes:
         pr_feedforward: f of the coordination, the share of the end effector's commanded (x, y) acceleration
@@ -124,15 +141,19 @@ class WholeBodyController:
         compensation: Compensation = "full",
         coordination: Coordination = "arm_leads",
         damping_threshold: float = 1e-2,
+        orientation: OrientationTask | None = None,
     ):
         _check_choices(dynamics, compensation, coordination)
+        if orientation is not None and ee_dims != 3:
+            raise InputError("an orientation task needs the spatial end-effector position (ee_dims 3)")
+        self.orientation = orientation
         robot = dynamics.robot
         self.coordination: Coordination = coordination
         self.pr_feedforward = PR_FEEDFORWARD[coordination]
         self.compensation: Compensation = compensation
         self.gains = gains or CoordinationGains()
         self.dims = ee_dims
-        self.outputs = coordination_outputs(dynamics, reference_point_m, ee_dims)
+        self.outputs = coordination_outputs(dynamics, reference_point_m, ee_dims, hand_motion=orientation is not None)
         self.dynamics = dynamics
         self.robot = robot
         self.solver = DecouplingSolver(robot.n_nu, weight=weight, damping_threshold=damping_threshold)
@@ -143,13 +164,18 @@ class WholeBodyController:
             else finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
         )
         self._arm_v = arm_coordinates(robot)
-        self.redundant = robot.n_nu > self.outputs.dim
+        self.redundant = robot.n_nu > self.outputs.dim + self.orientation_rows
         self._platform_model = ReducedDynamics(robot, "paper") if compensation in ("arm", "none") else None
         if self._platform_model is not None:
             self._platform_v = robot.velocity_index_map(self._platform_model.robot)
 
     def reset(self) -> None:
         """Start a run (the law holds no state between periods)."""
+
+    @property
+    def orientation_rows(self) -> int:
+        """How many rows the orientation task adds after Pr's (0 without one)."""
+        return 0 if self.orientation is None else self.orientation.rows
 
     def _set_gains(self) -> None:
         """The gain matrices of both tasks, and their diagonals for the float path when all are diagonal."""
@@ -159,6 +185,8 @@ class WholeBodyController:
         self._kp_r, self._kd_r = compact_gain(self.kp_r), compact_gain(self.kd_r)
         compact = (self._kp_e, self._kd_e, self._kp_r, self._kd_r)
         self._diagonal = tuple(k.tolist() for k in compact) if all(k.ndim == 1 for k in compact) else None
+        k = self.orientation_rows
+        self.kp_o, self.kd_o = self.gains.orientation.matrices(k) if k else (np.zeros((0, 0)), np.zeros((0, 0)))
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
@@ -166,6 +194,10 @@ class WholeBodyController:
         out = self.outputs.evaluate(q, v)
         y, yd = out.y, out.y_dot
         v_cmd = self._commanded_acceleration(target, y, yd)
+        if self.orientation is not None:
+            rows = orientation_rows(self.orientation, out.hand, target_orientation(self.orientation, target))
+            out = with_orientation(out, rows)
+            v_cmd = np.concatenate((v_cmd, -self.kd_o.dot(rows.error_rate) - self.kp_o.dot(rows.error)))
         w = v_cmd - out.phi_dot_nu
         if self.redundant:
             g = self.gains
@@ -192,12 +224,13 @@ class WholeBodyController:
                 kp_e, kd_e, t.position.tolist(), t.velocity.tolist(), t.acceleration.tolist(), yl[:d], ydl[:d]
             )
             ff = [self.pr_feedforward * a for a in f_e[:2]]
-            return np.array(f_e + commanded_acceleration_floats(kp_r, kd_r, yl[:2], ydl[:2], ff, yl[d:], ydl[d:]))
+            y_r, yd_r = yl[d : d + 2], ydl[d : d + 2]
+            return np.array(f_e + commanded_acceleration_floats(kp_r, kd_r, yl[:2], ydl[:2], ff, y_r, yd_r))
         a_e = commanded_acceleration(
             self._kp_e, self._kd_e, target.position, target.velocity, target.acceleration, y[:d], yd[:d]
         )
         ff_r = self.pr_feedforward * a_e[:2]
-        a_r = commanded_acceleration(self._kp_r, self._kd_r, y[:2], yd[:2], ff_r, y[d:], yd[d:])
+        a_r = commanded_acceleration(self._kp_r, self._kd_r, y[:2], yd[:2], ff_r, y[d : d + 2], yd[d : d + 2])
         return np.concatenate((a_e, a_r))
 
     def _torque(self, q: FloatArray, nu: FloatArray, u: FloatArray, coords: FloatArray) -> FloatArray:
@@ -233,17 +266,30 @@ def check_coordination(dynamics: ReducedDynamics, coordination: str) -> None:
         raise InputError(f"{dynamics.robot.name} has no arm joints to coordinate")
 
 
-def coordination_outputs(dynamics: ReducedDynamics, reference_point_m: ArrayLike, ee_dims: int) -> OutputMap:
+def coordination_outputs(
+    dynamics: ReducedDynamics, reference_point_m: ArrayLike, ee_dims: int, *, hand_motion: bool = False
+) -> OutputMap:
     """The stacked outputs y = [y_e; y_r] of the coordination laws.
 
     The end effector's position (``ee_dims`` 2 or 3) and Pr at ``reference_point_m`` (x, y) in the platform frame [m],
-    refused on the wheel axle line (:func:`mobman.core.outputs.check_reference_point_regular`).
+    refused on the wheel axle line (:func:`mobman.core.outputs.check_reference_point_regular`). ``hand_motion``: the
+    map also gives the hand's rotation and angular motion (for an orientation task).
     """
     robot = dynamics.robot
     pr = finite_array("reference_point_m", reference_point_m, (2,))
     pr_output = reference_point(*pr)
     check_reference_point_regular(robot, pr_output)
-    return OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S)
+    return OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S, hand_motion=hand_motion)
+
+
+def target_orientation(task: OrientationTask, target: PathSample) -> OrientationSample:
+    """The path sample's target orientation, or :class:`InputError` when a law with ``task`` gets a path without one."""
+    if target.orientation is None:
+        raise InputError(
+            f"the law holds the hand's orientation ({task.kind!r} task), but the path gives no target orientation: "
+            "use a pose path (mobman.pose_paths.PosePath) or leave the orientation free"
+        )
+    return target.orientation
 
 
 def arm_coordinates(robot: MobileManipulator) -> slice | NDArray[np.intp]:

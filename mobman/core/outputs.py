@@ -24,6 +24,7 @@ import pinocchio as pin
 from mobman._types import FloatArray
 from mobman._validation import finite_array
 from mobman.core.model import ROOT_JOINT_NAME, MobileManipulator, frame_index
+from mobman.core.orientation import HandMotion, OrientationRows
 from mobman.errors import InputError, SingularityError
 from mobman.se2 import rotate_xy
 
@@ -71,6 +72,11 @@ class OutputState(NamedTuple):
         jacobian: J_h, (m, nv).
         phi: decoupling matrix J_h S, (m, n_nu).
         phi_dot_nu: Phidot nu [m/s^2], (m,).
+        hand: the first output's frame rotation and angular motion when the map computes them (``hand_motion``),
+            else None.
+
+    With an orientation task (:mod:`mobman.core.orientation`) the law appends the task's rows to y, y_dot,
+    jacobian, phi and phi_dot_nu (:func:`with_orientation`).
     """
 
     y: FloatArray
@@ -78,13 +84,15 @@ class OutputState(NamedTuple):
     jacobian: FloatArray
     phi: FloatArray
     phi_dot_nu: FloatArray
+    hand: HandMotion | None = None
 
 
 class OutputMap:
     """Evaluates stacked point outputs on a robot whose velocities are v = S nu.
 
     The points are added as operational frames to a private copy of the
-    robot's model, so the robot itself is not changed.
+    robot's model, so the robot itself is not changed. ``hand_motion``: also the first output's frame rotation and
+    angular motion (:class:`mobman.core.orientation.HandMotion`, in :attr:`OutputState.hand`), for orientation tasks.
     """
 
     def __init__(
@@ -94,6 +102,7 @@ class OutputMap:
         S: FloatArray,
         *,
         analytic_platform_points: bool = True,
+        hand_motion: bool = False,
     ):
         if not outputs:
             raise InputError("at least one output is needed")
@@ -130,6 +139,10 @@ class OutputMap:
             else:
                 self._pinocchio_points.append((fid, rows, o.dims))
         self._zeros = np.zeros(model.nv)
+        self.hand_motion = bool(hand_motion)
+        first_on_arm = bool(self._pinocchio_points) and self._pinocchio_points[0][0] == self._frame_ids[0]
+        if self.hand_motion and not first_on_arm:
+            raise InputError(f"the hand's motion is the first output's; '{outputs[0].name}' is on the platform")
 
     def point_placements(self) -> list[tuple[int, FloatArray, int]]:
         """Each output point as (parent joint id, 4x4 placement in that joint's frame, dims)."""
@@ -165,14 +178,23 @@ class OutputMap:
         y = np.empty(self.dim)
         acc = np.empty(self.dim)
         jacobian = np.zeros((self.dim, m.nv))
+        hand = None
         if self._pinocchio_points:
             pin.forwardKinematics(m, data, q, v, self._zeros)
             pin.computeJointJacobians(m, data)  # reuses the placements just computed: one kinematic pass
             lwa = pin.LOCAL_WORLD_ALIGNED
             for fid, rows, n in self._pinocchio_points:
                 y[rows] = pin.updateFramePlacement(m, data, fid).translation[:n]
-                jacobian[rows] = pin.getFrameJacobian(m, data, fid, lwa)[:n]
-                acc[rows] = pin.getFrameClassicalAcceleration(m, data, fid, lwa).linear[:n]
+                frame_jacobian = pin.getFrameJacobian(m, data, fid, lwa)
+                jacobian[rows] = frame_jacobian[:n]
+                classical = pin.getFrameClassicalAcceleration(m, data, fid, lwa)
+                acc[rows] = classical.linear[:n]
+                if hand is None and self.hand_motion:  # the first output's frame
+                    angular = frame_jacobian[3:]
+                    hand = HandMotion(
+                        data.oMf[fid].rotation.copy(), angular.dot(v), angular.dot(self.S), angular,
+                        classical.angular.copy(),
+                    )  # fmt: skip
         if self._platform_points:
             x0, y0, c, s = q[:4].tolist()
             vx, vy, omega = v[:3].tolist()
@@ -188,7 +210,19 @@ class OutputMap:
                 acc[k], acc[k + 1] = -omega * ydy, omega * ydx
                 if height is not None:
                     y[k + 2], acc[k + 2] = height, 0.0
-        return OutputState(y, jacobian.dot(v), jacobian, jacobian.dot(self.S), acc)
+        return OutputState(y, jacobian.dot(v), jacobian, jacobian.dot(self.S), acc, hand)
+
+
+def with_orientation(out: OutputState, rows: OrientationRows) -> OutputState:
+    """``out`` with an orientation task's rows appended (y: the error e, y_dot: e', phi_dot_nu: Phidot_o nu)."""
+    return OutputState(
+        np.concatenate((out.y, rows.error)),
+        np.concatenate((out.y_dot, rows.error_rate)),
+        np.vstack((out.jacobian, rows.jacobian)),
+        np.vstack((out.phi, rows.phi)),
+        np.concatenate((out.phi_dot_nu, rows.drift)),
+        out.hand,
+    )
 
 
 def check_reference_point_regular(robot: MobileManipulator, point: PointOutput, *, tol_m: float = 1e-6) -> None:

@@ -28,6 +28,7 @@ from mobman.control.whole_body import Compensation, Coordination, CoordinationGa
 from mobman.core.distances.model import DistanceModel
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
+from mobman.core.orientation import OrientationTask, hand_angle_errors
 from mobman.core.outputs import OutputMap
 from mobman.core.preferred import manipulability
 from mobman.description.drive_profile import DriveProfile
@@ -62,6 +63,7 @@ class _FullParts:
     estimated: bool
     delay_periods: int
     relaxed: bool
+    oriented: bool
 
 
 def build_full_mode(
@@ -89,6 +91,7 @@ def build_full_mode(
     world: World | None = None,
     avoidance: bool = True,
     clearance: ClearanceOptions | None = None,
+    orientation: OrientationTask | None = None,
 ) -> Simulation:
     """Whole-body coordination on the coupled model, built: inspect its parts, then call :meth:`Simulation.run`.
 
@@ -138,13 +141,15 @@ def build_full_mode(
         clearance: margins, influence and barrier rate of those rows (default
             :class:`mobman.control.clearance.ClearanceOptions`); recorded in the run's record
             (:attr:`RunInfo.clearance`).
+        orientation: the hand's orientation task (:class:`mobman.core.orientation.OrientationTask`; ``path`` a pose
+            path, :mod:`mobman.pose_paths`), or None (the orientation free).
     """
     spec = RunSpec(
         robot, path,
         LawSpec(
             reference_point_m, gains=gains, preferred_arm_q=preferred_arm_q, ee_dims=ee_dims, compensation=compensation,
             coordination=coordination, weight=weight, limits=limits, limit_handling=limit_handling,
-            limit_options=limit_options, world=world, avoidance=avoidance, clearance=clearance,
+            limit_options=limit_options, world=world, avoidance=avoidance, clearance=clearance, orientation=orientation,
         ),
         mode="full", plant=PlantSpec(plant, mujoco), faults=faults or Faults(), sensing=sensing or SensingOptions(),
         actuation=actuation or ActuationOptions(), options=options or SimulationOptions(),
@@ -187,8 +192,20 @@ def build_full(spec: RunSpec) -> Simulation:
     drive: Drive
     if isinstance(sim_plant, RobotPlant) and actuation.mode == "velocity":  # the robot has its own drives
         assert limits_of_drives is not None
-        drive = RateDrive(make_velocity_law(controller, actuation, coords0, limits_of_drives, opts.dt_s,
-                                            law_spec.limit_options, distances, clearance, backend=backend), sim_plant)
+        drive = RateDrive(
+            make_velocity_law(
+                controller,
+                actuation,
+                coords0,
+                limits_of_drives,
+                opts.dt_s,
+                law_spec.limit_options,
+                distances,
+                clearance,
+                backend=backend,
+            ),
+            sim_plant,
+        )
     else:
         drive = make_drive(law, controller, actuation, coords0, limits_of_drives, opts.dt_s, law_spec.limit_options,
                            distances, clearance, backend=backend,
@@ -201,11 +218,11 @@ def build_full(spec: RunSpec) -> Simulation:
         implementation(law, reference, drive), faults=faults, limits=limits,
         limit_handling=law_spec.limit_handling if limits else None, plant=spec.plant.kind, actuation=actuation,
         sensing=sensing, world=world, world_start_margin_m=None if world is None else START_CLEARANCE_MARGIN_M,
-        clearance=clearance,
+        clearance=clearance, orientation=law_spec.orientation,
     )  # fmt: skip
-    recorder = _recorder(robot, sim_plant, dims, opts, relaxed, estimated, actuation.mode)
+    recorder = _recorder(robot, sim_plant, dims, opts, relaxed, estimated, actuation.mode, law_spec.orientation)
     parts = _FullParts(spec.path, dims, _truth_outputs(controller, sim_plant, faults), efforts, drive, estimated,
-                       actuation.delay_periods, relaxed)  # fmt: skip
+                       actuation.delay_periods, relaxed, law_spec.orientation is not None)  # fmt: skip
     return Simulation(
         mode="full", robot=robot, plant=sim_plant, controller=law, sensor=sensor, recorder=recorder, options=opts,
         info=info, initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
@@ -238,7 +255,8 @@ def _truth_outputs(controller: WholeBodyController, plant: Plant, faults: Faults
     """The outputs as they really are: the controller's map, or the plant's when its model differs."""
     if faults == Faults():
         return controller.outputs
-    return OutputMap(plant.dynamics.robot, controller.outputs.outputs, plant.dynamics.S)
+    outputs = controller.outputs
+    return OutputMap(plant.dynamics.robot, outputs.outputs, plant.dynamics.S, hand_motion=outputs.hand_motion)
 
 
 def _recorder(
@@ -249,21 +267,25 @@ def _recorder(
     relaxed: bool,
     estimated: bool,
     mode: str,
+    orientation: OrientationTask | None = None,
 ) -> RowRecorder:
     """The log's raw columns and their named log.
 
-    The columns hold the limited law's relaxation when ``relaxed``, the estimate and the platform's true twist when
-    ``estimated``, and the rate commands in velocity mode.
+    The columns hold the hand's true and target rotations with an ``orientation`` task, the limited law's relaxation
+    when ``relaxed``, the estimate and the platform's true twist when ``estimated``, and the rate commands in velocity
+    mode.
     """
     columns = {"t": 1, "coords": robot.nv, "nu": robot.n_nu, "tau": robot.n_nu, "y": dims + 2, "ee_des": dims}
     columns.update({"ee_jacobian": dims * robot.n_arm, "sigma_min": 1})
+    if orientation is not None:
+        columns.update({"ee_rotation": 9, "ee_rotation_des": 9})
     if relaxed:
         columns.update(dict.fromkeys(RELAXATION_COLUMNS, 1))
     if estimated:
         columns.update({"pose_est": 3, "ee_est": dims, "twist": 3})
     if mode == "velocity":
         columns.update({"nu_cmd": robot.n_nu, "base_limited": 1, "base_stopped": 1})
-    return RowRecorder(opts.n_logged, columns, functools.partial(_full_log, robot, plant.dynamics, dims))
+    return RowRecorder(opts.n_logged, columns, functools.partial(_full_log, robot, plant.dynamics, dims, orientation))
 
 
 def _full_info(
@@ -316,7 +338,7 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
     configuration, plant_step, measure, state = plant.configuration, plant.step, sensor.measure, plant.state
     dt, n_steps, log_every, substeps = opts.dt_s, opts.n_steps, opts.log_every, opts.substeps
     sigma_warning, add_parts, own_truth = opts.sigma_warning, sim.recorder.add_parts, truth is drive.outputs
-    relaxed, velocity = parts.relaxed, drive.mode == "velocity"
+    relaxed, velocity, oriented = parts.relaxed, drive.mode == "velocity", parts.oriented
     rates = getattr(plant, "takes_rates", False)  # a robot behind the velocity interface takes the rate commands
     queue: list[FloatArray] = []
 
@@ -342,8 +364,10 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
             fresh = not velocity or ctrl.fresh  # type: ignore[union-attr]
             exact = own_truth and seen_coords is coords and seen_nu is nu and fresh
             out = ctrl.outputs if exact else truth.evaluate(q, s_matrix.dot(nu))
-            row: tuple[Any, ...] = (t, coords, nu, tau, out.y, target.position, out.jacobian[:dims, arm_v].ravel(),
-                                    ctrl.sigma_min)  # fmt: skip
+            row: tuple[Any, ...] = (t, coords, nu, tau, out.y[: dims + 2], target.position,
+                                    out.jacobian[:dims, arm_v].ravel(), ctrl.sigma_min)  # fmt: skip
+            if oriented:  # the hand's true rotation and its target
+                row += (out.hand.rotation.ravel(), target.orientation.rotation.ravel())  # type: ignore[union-attr]
             if relaxed:
                 row += tuple(ctrl.relaxation)
             if estimated:
@@ -362,7 +386,8 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
 
 #: Log columns of the limited law, one per field of :class:`mobman.control.constrained.Relaxation`.
 RELAXATION_COLUMNS = (
-    "limited", "ee_relaxation_m_s2", "pr_relaxation_m_s2", "soft_violation", "clearance_rows", "detour_m", "soft_kind"
+    "limited", "ee_relaxation_m_s2", "pr_relaxation_m_s2", "soft_violation", "clearance_rows", "detour_m", "soft_kind",
+    "orientation_relaxation",
 )  # fmt: skip
 
 
@@ -374,9 +399,17 @@ def _effort_limits(robot: MobileManipulator, faults: Faults, limits: RobotLimits
 
 
 def _full_log(
-    robot: MobileManipulator, plant: ReducedDynamics, dims: int, raw: dict[str, FloatArray]
+    robot: MobileManipulator,
+    plant: ReducedDynamics,
+    dims: int,
+    orientation: OrientationTask | None,
+    raw: dict[str, FloatArray],
 ) -> dict[str, FloatArray]:
-    """The named full-mode log from the raw columns, vectorized."""
+    """The named full-mode log from the raw columns, vectorized.
+
+    With an ``orientation`` task: ``ee_rotation`` and ``ee_rotation_des``, (n, 3, 3), and ``orientation_error_rad``, the
+    tool axis's tilt from its target or the rotation's angle from its target (:func:`hand_angle_errors`).
+    """
     coords, nu, y = raw["coords"], raw["nu"], raw["y"]
     n = len(raw["t"])
     jac = raw["ee_jacobian"].reshape(n, dims, robot.n_arm)
@@ -402,4 +435,8 @@ def _full_log(
     log.update({name: raw[name].copy() for name in kept if name in raw})
     if "twist" in raw:
         log["slip"] = raw["twist"] - rolling
+    if orientation is not None:
+        log["ee_rotation"] = raw["ee_rotation"].reshape(n, 3, 3).copy()
+        log["ee_rotation_des"] = raw["ee_rotation_des"].reshape(n, 3, 3).copy()
+        log["orientation_error_rad"] = hand_angle_errors(orientation, log["ee_rotation"], log["ee_rotation_des"])
     return log

@@ -52,7 +52,7 @@ def law_block(
     controller = WholeBodyController(
         model_dyn, law_spec.reference_point_m, ee_dims=spec.ee_dims(), gains=law_spec.gains,
         preferred_arm_q=law_spec.preferred_arm_q, weight=law_spec.weight, compensation=law_spec.compensation,
-        coordination=law_spec.coordination,
+        coordination=law_spec.coordination, orientation=law_spec.orientation,
     )  # fmt: skip
     clearance = (law_spec.clearance or ClearanceOptions()) if law_spec.avoids else None
     backend = law_backend(sim_plant, opts)

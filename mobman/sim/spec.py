@@ -34,6 +34,7 @@ from mobman.control.whole_body import COMPENSATIONS, COORDINATIONS, Compensation
 from mobman.core.distances.floor import footprint_clearance
 from mobman.core.distances.parts import robot_footprint
 from mobman.core.model import MobileManipulator
+from mobman.core.orientation import OrientationTask
 from mobman.core.planar_arm import PlanarTwoLinkArm
 from mobman.description.limits import RobotLimits
 from mobman.description.obstacles import World
@@ -80,6 +81,8 @@ class LawSpec:
         world: the obstacles around the robot.
         avoidance: with ``world``, whether the law keeps its clearances (False: the world is recorded only).
         clearance: margins, influences and barrier rates of the clearance rows (with an avoiding world).
+        orientation: full mode: the hand's orientation task (:class:`mobman.core.orientation.OrientationTask`), whose
+            target each path sample gives (a pose path, :mod:`mobman.pose_paths`); None: the orientation free.
     """
 
     reference_point_m: ArrayLike
@@ -95,8 +98,11 @@ class LawSpec:
     world: World | None = None
     avoidance: bool = True
     clearance: ClearanceOptions | None = None
+    orientation: OrientationTask | None = None
 
     def __post_init__(self) -> None:
+        if self.orientation is not None and not isinstance(self.orientation, OrientationTask):
+            raise InputError(f"orientation must be a mobman.core.orientation.OrientationTask, got {self.orientation!r}")
         pr = finite_array("reference_point_m", self.reference_point_m, (2,))
         object.__setattr__(self, "reference_point_m", (float(pr[0]), float(pr[1])))
         if self.preferred_arm_q is not None:
@@ -244,6 +250,7 @@ def _check_paper(spec: RunSpec) -> None:
         "actuation": spec.actuation != ActuationOptions(), "sensing": spec.sensing != SensingOptions(),
         "faults": spec.faults != Faults(), "weight": law.weight is not None, "ee_dims": law.ee_dims is not None,
         "compensation": law.compensation != "full", "coordination": law.coordination != "arm_leads",
+        "orientation": law.orientation is not None,
     }  # fmt: skip
     given = [name for name, set_ in full_only.items() if set_]
     if given:
@@ -264,6 +271,9 @@ def _check_full(spec: RunSpec) -> None:
         raise InputError(f"full mode's gains are a mobman.control.whole_body.CoordinationGains, got {law.gains!r}")
     if spec.ee_dims() not in (2, 3):
         raise InputError(f"ee_dims must be 2 or 3, got {spec.ee_dims()}")
+    if law.orientation is not None and spec.ee_dims() != 3:
+        raise InputError("{orientation} needs the spatial end-effector position (ee_dims 3)",
+                         options={"orientation": "free"})  # fmt: skip
     if law.compensation not in COMPENSATIONS:
         raise InputError(f"compensation must be one of {COMPENSATIONS}, got {law.compensation!r}")
     if law.coordination not in COORDINATIONS:

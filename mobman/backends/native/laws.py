@@ -267,7 +267,7 @@ class NativeLimitedLaw(_Twin):
         state = RowState(q, nu, coords, result[1], result[0], functools.partial(model.reduced_inertia, q))
         u, tau, relaxation = self.qp.apply(state, out.phi, rows)
         if moved:
-            relaxation = Relaxation(True, *relaxation[1:5], moved, relaxation[6])
+            relaxation = Relaxation(True, *relaxation[1:5], moved, *relaxation[6:])
         return ControlOutput(tau, u, result[2], out, result[4], result[5], relaxation)
 
 
@@ -284,6 +284,8 @@ def compiled_law(law: Law, backend: Backend = "auto") -> Law:
     (other compensations, the unconstrained velocity law, other rows), and every law with ``"python"``, is returned
     as it is.
     """
+    if _holds_orientation(law):
+        return law
     if isinstance(law, WholeBodyController) and law.compensation == "full":
         model = native_model(law.robot, law.dynamics.S, backend)
         return law if model is None else NativeWholeBodyLaw(law, model)
@@ -300,6 +302,12 @@ def compiled_law(law: Law, backend: Backend = "auto") -> Law:
         model = native_model(law.robot, law.law.dynamics.S, backend)
         return law if model is None else NativeLimitedVelocityLaw(law, model)
     return law
+
+
+def _holds_orientation(law: Law) -> bool:
+    """Whether ``law`` (or the law it limits) has an orientation task: the kernels compute point outputs only."""
+    inner = getattr(law, "base", None) or getattr(law, "law", None) or law
+    return getattr(inner, "orientation", None) is not None
 
 
 def _compilable_rows(law: LimitedWholeBodyController) -> bool:

@@ -228,4 +228,3 @@ def _refusal(tau: FloatArray, joints: tuple[str, ...]) -> str:
 
 #: MuJoCo's bound on a control before it refuses it (and applies zero, with the warning mjWARN_BADCTRL).
 _MUJOCO_CTRL_BOUND = 1e10
-

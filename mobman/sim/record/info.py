@@ -14,6 +14,7 @@ from mobman.control.clearance import ClearanceOptions
 from mobman.control.gains import Gains
 from mobman.control.whole_body import Compensation, Coordination, CoordinationGains
 from mobman.core.model import MobileManipulator
+from mobman.core.orientation import OrientationTask
 from mobman.description.limits import RobotLimits
 from mobman.description.obstacles import World
 from mobman.errors import InputError, RecordError
@@ -114,6 +115,7 @@ class RunInfo:
     world_start_margin_m: float | None = None
     clearance: ClearanceOptions | None = None
     outcome: RunOutcome | None = None
+    orientation: OrientationTask | None = None
 
     def __post_init__(self) -> None:
         checked_text("robot", self.robot)
@@ -148,7 +150,10 @@ class RunInfo:
             reference_point=plain_gains(checked_instance("gains reference_point", gains.reference_point, Gains)),
             posture_kp=checked_number("gains posture_kp", gains.posture_kp),
             posture_kd=checked_number("gains posture_kd", gains.posture_kd),
+            orientation=plain_gains(checked_instance("gains orientation", gains.orientation, Gains)),
         )
+        if self.orientation is not None:
+            checked_instance("orientation", self.orientation, OrientationTask)
         object.__setattr__(self, "gains", plain)
         checked_instance("backends", self.backends, Backends)
         checked_choice("compensation", self.compensation, get_args(Compensation))
@@ -254,6 +259,8 @@ class RunInfo:
         }
         if self.backends.distances is not None:
             data["distance_backend"] = self.backends.distances
+        if self.orientation is not None:
+            data["orientation"] = dataclasses.asdict(self.orientation)
         return data
 
     def to_json(self) -> str:

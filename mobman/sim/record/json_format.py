@@ -16,6 +16,7 @@ from mobman.control.gains import Gains
 from mobman.control.servo import ServoOptions
 from mobman.control.velocity import VelocityGains
 from mobman.control.whole_body import CoordinationGains
+from mobman.core.orientation import OrientationTask
 from mobman.description.base_profile import AxisProfile, BaseProfile
 from mobman.description.drive_profile import drive_profile_from_data
 from mobman.description.limits import JointLimits, PlatformLimits, RobotLimits
@@ -172,11 +173,19 @@ def _read_gains(reader: _Reader) -> Gains:
     return reader.build("", lambda: Gains(kp, kd))
 
 
+def _read_orientation(reader: _Reader) -> OrientationTask:
+    kind, axis = reader.text("kind"), reader.numbers("tool_axis", 3)
+    reader.done()
+    return reader.build("", lambda: OrientationTask(kind, (axis[0], axis[1], axis[2])))
+
+
 def _read_coordination_gains(reader: _Reader) -> CoordinationGains:
     ee, pr = _read_gains(reader.object("end_effector")), _read_gains(reader.object("reference_point"))
     kp, kd = reader.number("posture_kp"), reader.number("posture_kd")
+    default = CoordinationGains().orientation  # records of runs before orientation tasks do not name them
+    orientation = reader.optional("orientation", lambda key: _read_gains(reader.object(key))) or default
     reader.done()
-    return reader.build("", lambda: CoordinationGains(ee, pr, kp, kd))
+    return reader.build("", lambda: CoordinationGains(ee, pr, kp, kd, orientation))
 
 
 def _read_limits(reader: _Reader) -> RobotLimits:
@@ -332,6 +341,7 @@ def _read_full(r: _Reader) -> dict[str, Any]:
         "plant": r.text("plant"),
         "actuation": _read_actuation(r.object("actuation")),
         "sensing": _fields_of(r.object("sensing"), SensingOptions, ignore=("description",)),
+        "orientation": r.optional("orientation", lambda key: _read_orientation(r.object(key))),
     }
     if r.has("world"):
         values["world"] = r.build("world", lambda: world_from_data(r.raw("world"), "the world"))

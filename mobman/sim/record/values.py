@@ -129,4 +129,5 @@ def gains_data(gains: Gains | CoordinationGains) -> dict[str, Any]:
         "reference_point": gains.reference_point.as_dict(),
         "posture_kp": gains.posture_kp,
         "posture_kd": gains.posture_kd,
+        "orientation": gains.orientation.as_dict(),
     }
