@@ -191,7 +191,6 @@ def preferred_configuration(
     return found
 
 
-
 def _analytic(robot: MobileManipulator, data: Any, elbow_sign: float, kappa_min: float) -> PreferredConfiguration:
     arm = PlanarTwoLinkArm.from_robot(robot)
     theta = arm.preferred_configuration(elbow_sign)

@@ -308,9 +308,7 @@ class DistanceModel:
                 )
         return out
 
-    def _obstacle_pairs(
-        self, centres: FloatArray, placed: set[int], near: Sequence[int]
-    ) -> tuple[list[_Witness], int]:
+    def _obstacle_pairs(self, centres: FloatArray, placed: set[int], near: Sequence[int]) -> tuple[list[_Witness], int]:
         """Each arm or torso part against each obstacle ``near``, prefiltered by the parts' bounding spheres.
 
         ``centres``: the spheres' centres in W [m].
