@@ -307,6 +307,7 @@ class VelocityCoordinationLaw:
         out = self.outputs.evaluate(q, self.dynamics.S.dot(nu))
         w = self.output_velocity(target, out.y, pr_integral)
         if self.orientation is not None:
+            assert out.hand is not None  # the map was built with hand_motion
             rows = orientation_rows(self.orientation, out.hand, target_orientation(self.orientation, target))
             out = with_orientation(out, rows)
             w = np.concatenate((w, rows.target_rate - self.gains.orientation_per_s * rows.error))

@@ -186,7 +186,8 @@ class WholeBodyController:
         compact = (self._kp_e, self._kd_e, self._kp_r, self._kd_r)
         self._diagonal = tuple(k.tolist() for k in compact) if all(k.ndim == 1 for k in compact) else None
         k = self.orientation_rows
-        self.kp_o, self.kd_o = self.gains.orientation.matrices(k) if k else (np.zeros((0, 0)), np.zeros((0, 0)))
+        none: tuple[FloatArray, FloatArray] = (np.zeros((0, 0)), np.zeros((0, 0)))
+        self.kp_o, self.kd_o = self.gains.orientation.matrices(k) if k else none
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """Torques for state (q, nu) (``coords``: the same state in minimal coordinates) and the path target."""
@@ -195,6 +196,7 @@ class WholeBodyController:
         y, yd = out.y, out.y_dot
         v_cmd = self._commanded_acceleration(target, y, yd)
         if self.orientation is not None:
+            assert out.hand is not None  # the map was built with hand_motion
             rows = orientation_rows(self.orientation, out.hand, target_orientation(self.orientation, target))
             out = with_orientation(out, rows)
             v_cmd = np.concatenate((v_cmd, -self.kd_o.dot(rows.error_rate) - self.kp_o.dot(rows.error)))

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import Literal, NamedTuple, Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -48,7 +48,6 @@ from numpy.typing import ArrayLike
 from mobman._types import FloatArray
 from mobman._validation import finite_array
 from mobman.errors import InputError
-from mobman.paths import OrientationSample
 
 OrientationKind = Literal["axis", "full"]
 #: The orientation tasks, by the number of rows they add to the outputs.
@@ -91,6 +90,25 @@ class OrientationTask:
         u1 = np.cross(a, helper)
         u1 /= np.linalg.norm(u1)
         return np.column_stack((u1, np.cross(a, u1)))
+
+
+class OrientationTarget(Protocol):
+    """A target orientation (as :class:`mobman.paths.OrientationSample` gives it): R_d, omega_d, omega_d' (world)."""
+
+    @property
+    def rotation(self) -> FloatArray:
+        """R_d, (3, 3)."""
+        ...
+
+    @property
+    def angular_velocity_rad_s(self) -> FloatArray:
+        """omega_d [rad/s], (3,)."""
+        ...
+
+    @property
+    def angular_acceleration_rad_s2(self) -> FloatArray:
+        """omega_d' [rad/s^2], (3,)."""
+        ...
 
 
 class HandMotion(NamedTuple):
@@ -154,7 +172,7 @@ def log_jacobian_rate(e: FloatArray, e_rate: FloatArray) -> FloatArray:
     return rate
 
 
-def orientation_rows(task: OrientationTask, hand: HandMotion, target: OrientationSample) -> OrientationRows:
+def orientation_rows(task: OrientationTask, hand: HandMotion, target: OrientationTarget) -> OrientationRows:
     """The rows of ``task`` for the hand's motion and the target orientation (module docstring)."""
     r, omega, alpha0 = hand.rotation, hand.angular_velocity_rad_s, hand.angular_drift_rad_s2
     r_d, omega_d, omega_d_rate = target.rotation, target.angular_velocity_rad_s, target.angular_acceleration_rad_s2

@@ -64,6 +64,7 @@ from mobman.sim.simulation import (
     simulate_full_mode,
     simulate_paper_mode,
 )
+from mobman.studies.hand_orientation import oriented_path
 
 
 @dataclass(frozen=True)
@@ -346,6 +347,8 @@ def named_spec(
     radius_m: float | None = None,
     center_m: Sequence[float] | None = None,
     path: PathSource | None = None,
+    orientation: str = "free",
+    tool_axis: Sequence[float] | None = None,
 ) -> RunSpec:
     """The :class:`mobman.sim.spec.RunSpec` of one coordinated run of a robot on a named path, in paper or full mode.
 
@@ -364,6 +367,9 @@ def named_spec(
     every rule about which of them combine is checked when the spec is made (:func:`mobman.sim.spec.check_spec`).
     ``radius_m`` and ``center_m`` shape the circle (:func:`named_path`); ``path``: an own path instead of the named
     one (e.g. :func:`mobman.studies.path_files.load_path_file`), ``path_name`` then naming it in the record.
+    ``orientation`` (full mode): the hand's orientation, "free", "level" (a tool axis held up) or "fixed"
+    (:mod:`mobman.studies.hand_orientation`), with ``tool_axis`` in the hand frame (default: the axis closest to up at
+    the start).
     """
     setup = robot if isinstance(robot, WholeBodySetup) else whole_body_setup(robot)
     if mode not in MODES:
@@ -371,6 +377,8 @@ def named_spec(
     if path is None:
         path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed, radius_m=radius_m,
                           center_m=center_m)  # fmt: skip
+    start = setup.robot.neutral_coordinates(arm=setup.preferred.arm_q)
+    path, task = oriented_path(path, orientation, setup.robot, start, tool_axis=tool_axis)
     opts = SimulationOptions(
         duration_s=duration_s, control_rate_hz=control_rate_hz, progress=progress, log_every=log_every,
         backend=backend, tracking_tolerance_m=tracking_tolerance_m,
@@ -378,8 +386,15 @@ def named_spec(
     label = RunLabel(
         case=f"{setup.label}_{path_name}_{mode}",
         title=run_title(
-            f"{setup.robot.name}, {path_name} path, {mode} mode", mode, limits=limits, plant=plant,
-            actuation=actuation, sensing=sensing, world=world, avoidance=avoidance,
+            f"{setup.robot.name}, {path_name} path, {mode} mode",
+            mode,
+            limits=limits,
+            plant=plant,
+            actuation=actuation,
+            sensing=sensing,
+            world=world,
+            avoidance=avoidance,
+            orientation=orientation,
         ),
         path=path_name,
         platform_outline_m=platform_outline(PaperRobotParameters()).tolist() if setup.label == "paper" else None,
@@ -396,11 +411,12 @@ def named_spec(
         world=world,
         avoidance=avoidance,
         clearance=clearance,
+        orientation=task,
     )  # fmt: skip; paper mode: check_spec refuses what it does not take, naming it
     return RunSpec(
         setup.robot, path, law, mode=mode, plant=PlantSpec(plant), actuation=actuation or ActuationOptions(),
         sensing=sensing or SensingOptions(), options=opts, label=label,
-        initial_coords=None if full else setup.robot.neutral_coordinates(arm=setup.preferred.arm_q),
+        initial_coords=None if full else start,
     )  # fmt: skip
 
 
@@ -414,11 +430,13 @@ def run_title(
     sensing: SensingOptions | None = None,
     world: World | None = None,
     avoidance: bool = True,
+    orientation: str = "free",
 ) -> str:
     """A run's title: ``head`` (robot, path, mode), then the full-mode options that change the physics.
 
-    The limits (or none), the plant (MuJoCo), the velocity interface, the sensing (odometry, noise) and the
-    obstacles (avoided or only measured), so that figures of different runs do not look alike.
+    The limits (or none), the plant (MuJoCo), the velocity interface, the sensing (odometry, noise), the
+    obstacles (avoided or only measured) and the hand's orientation task, so that figures of different runs do not
+    look alike.
     """
     if mode != "full":
         return head
@@ -432,6 +450,8 @@ def run_title(
     if world is not None and world.obstacles:
         n = len(world.obstacles)
         parts.append(f"{n} obstacle{'s' if n > 1 else ''}" + ("" if avoidance else " (not avoided)"))
+    if orientation != "free":
+        parts.append("hand level" if orientation == "level" else "hand orientation fixed")
     return f"{head}; {', '.join(parts)}"
 
 
