@@ -18,22 +18,9 @@ from numpy.typing import ArrayLike
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
+from mobman.core.orientation import OrientationSample
 from mobman.errors import InputError
 from mobman.se2 import rotate_xy
-
-
-class OrientationSample(NamedTuple):
-    """The end effector's target orientation at one instant, in the world frame.
-
-    Attributes:
-        rotation: R_d, the hand frame's target axes in world coordinates, (3, 3), a rotation matrix.
-        angular_velocity_rad_s: omega_d with R_d' = [omega_d]x R_d [rad/s], (3,).
-        angular_acceleration_rad_s2: omega_d' [rad/s^2], (3,).
-    """
-
-    rotation: FloatArray
-    angular_velocity_rad_s: FloatArray
-    angular_acceleration_rad_s2: FloatArray
 
 
 class PathSample(NamedTuple):
@@ -128,10 +115,9 @@ class CallbackPath:
                 f"path callback must return (position, velocity, acceleration) at t = {t:.6g} s: {exc}"
             ) from None
         return PathSample(
-            *(
-                checked_vector(name, x, self.dims, t)
-                for name, x in (("position", p), ("velocity", v), ("acceleration", a))
-            )
+            checked_vector("position", p, self.dims, t),
+            checked_vector("velocity", v, self.dims, t),
+            checked_vector("acceleration", a, self.dims, t),
         )
 
 
@@ -499,11 +485,11 @@ class WigglePath:
         w = 2.0 * math.pi * self.frequency_hz
         a, d = self.amplitude_m, np.zeros(len(s.position))
         d[:2] = self.direction
-        return PathSample(
-            s.position + a * math.sin(w * t) * d,
-            s.velocity + a * w * math.cos(w * t) * d,
-            s.acceleration - a * w * w * math.sin(w * t) * d,
-        )
+        return s._replace(
+            position=s.position + a * math.sin(w * t) * d,
+            velocity=s.velocity + a * w * math.cos(w * t) * d,
+            acceleration=s.acceleration - a * w * w * math.sin(w * t) * d,
+        )  # a base pose path's orientation is kept
 
 
 class StepPath:
@@ -530,4 +516,4 @@ class StepPath:
             return s
         if len(self.offset_m) != len(s.position):
             raise InputError(f"step offset_m has {len(self.offset_m)} entries, the path {len(s.position)}")
-        return PathSample(s.position + self.offset_m, s.velocity, s.acceleration)
+        return s._replace(position=s.position + self.offset_m)  # a base pose path's orientation is kept

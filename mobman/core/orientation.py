@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, NamedTuple, Protocol
+from typing import Literal, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -92,23 +92,20 @@ class OrientationTask:
         return np.column_stack((u1, np.cross(a, u1)))
 
 
-class OrientationTarget(Protocol):
-    """A target orientation (as :class:`mobman.paths.OrientationSample` gives it): R_d, omega_d, omega_d' (world)."""
+class OrientationSample(NamedTuple):
+    """The end effector's target orientation at one instant, in the world frame.
 
-    @property
-    def rotation(self) -> FloatArray:
-        """R_d, (3, 3)."""
-        ...
+    A path gives it with its position (:attr:`mobman.paths.PathSample.orientation`).
 
-    @property
-    def angular_velocity_rad_s(self) -> FloatArray:
-        """omega_d [rad/s], (3,)."""
-        ...
+    Attributes:
+        rotation: R_d, the hand frame's target axes in world coordinates, (3, 3), a rotation matrix.
+        angular_velocity_rad_s: omega_d with R_d' = [omega_d]x R_d [rad/s], (3,).
+        angular_acceleration_rad_s2: omega_d' [rad/s^2], (3,).
+    """
 
-    @property
-    def angular_acceleration_rad_s2(self) -> FloatArray:
-        """omega_d' [rad/s^2], (3,)."""
-        ...
+    rotation: FloatArray
+    angular_velocity_rad_s: FloatArray
+    angular_acceleration_rad_s2: FloatArray
 
 
 class HandMotion(NamedTuple):
@@ -172,7 +169,7 @@ def log_jacobian_rate(e: FloatArray, e_rate: FloatArray) -> FloatArray:
     return rate
 
 
-def orientation_rows(task: OrientationTask, hand: HandMotion, target: OrientationTarget) -> OrientationRows:
+def orientation_rows(task: OrientationTask, hand: HandMotion, target: OrientationSample) -> OrientationRows:
     """The rows of ``task`` for the hand's motion and the target orientation (module docstring)."""
     r, omega, alpha0 = hand.rotation, hand.angular_velocity_rad_s, hand.angular_drift_rad_s2
     r_d, omega_d, omega_d_rate = target.rotation, target.angular_velocity_rad_s, target.angular_acceleration_rad_s2
