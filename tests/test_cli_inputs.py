@@ -132,3 +132,21 @@ def test_a_mistyped_choice_is_one_line_with_the_closest_one(args, suggestion, ca
 def test_choices_are_taken_in_any_case():
     args = build_parser().parse_args(["run", "--limits", "URDF", "--robot", "TIAGo", "--path", "Circle", "--out", "x"])
     assert (args.limits, args.robot, args.path) == ("urdf", "tiago", "circle")
+
+
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--mode", "paper", "--robot", "paper", "--orientation", "level"], "--orientation applies to --mode full"),
+        (["--robot", "tiago", "--orientation", "path"], "--orientation path takes the orientations of a --path-file"),
+        (
+            ["--robot", "tiago", "--tool-axis", "0", "0", "1"],
+            "a tool axis applies to an orientation 'level' or 'fixed'",
+        ),
+        (["--robot", "tiago", "--orientation", "level", "--tool-axis", "0", "0", "0"], "tool_axis must be a nonzero"),
+    ],
+)
+def test_orientation_flags_that_do_not_combine_are_refused_in_one_line(tmp_path, capsys, flags, message):
+    code = main(["run", "--path", "circle", "--duration", "0.1", "--out", str(tmp_path), "--no-html", *flags])
+    assert code == 2
+    assert message in capsys.readouterr().err

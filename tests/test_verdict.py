@@ -10,7 +10,7 @@ from mobman.control.constrained import SOFT_KINDS
 from mobman.paths import CirclePath
 from mobman.sim.simulation import simulate
 from mobman.sim.verdict import run_verdict
-from mobman.studies.scenarios import named_spec, whole_body_setup
+from mobman.studies.scenarios import named_spec, run_named, whole_body_setup
 
 
 @pytest.fixture(scope="module")
@@ -118,3 +118,31 @@ def test_the_kind_of_row_softened_is_the_same_on_both_law_backends_and_the_verdi
     assert (kinds["python"] == SOFT_KINDS.index("rates")).sum() > 10
     v = run_verdict(logs["native"])
     assert [f.kind for f in v.softened] == ["rates"] and "softened rows it could not meet: rates in " in v.line()
+
+
+@pytest.mark.parametrize("orientation", ["level", "fixed"])
+def test_a_hand_held_level_is_delivered_and_the_verdict_says_how_level(orientation):
+    """TIAGo carries a cup level (or its whole start orientation made level) round the circle under its URDF limits:
+    the verdict names the hand's worst angle after the transient, and a record read back keeps the task."""
+    from mobman.sim.record import RunInfo
+
+    res = run_named("tiago", "circle", "full", duration_s=3.0, limits="urdf", orientation=orientation, backend="python")
+    verdict = run_verdict(res)
+    assert verdict.delivered
+    assert verdict.orientation is not None and verdict.orientation.kept
+    assert verdict.orientation.kind == ("axis" if orientation == "level" else "full")
+    assert verdict.orientation.worst_rad < np.radians(0.01)  # measured 0.0016 deg on the figure-eight
+    word = "tilt" if orientation == "level" else "orientation"
+    assert f"the hand's {word} within 5 deg of its target" in verdict.line()
+    assert RunInfo.from_json(res.info.to_json()).orientation == res.info.orientation
+
+
+def test_a_hand_that_cannot_turn_in_time_is_not_delivered():
+    """A tool axis 90 deg from up at the start, judged after 0.5 s of a 1 s run: the verdict says the hand left its
+    target orientation, when and by how much."""
+    res = run_named("tiago", "circle", "full", duration_s=1.0, limits="urdf", orientation="level",
+                    tool_axis=(0.0, 0.0, 1.0), backend="python")  # fmt: skip
+    verdict = run_verdict(res)
+    assert not verdict.delivered
+    assert verdict.orientation is not None and not verdict.orientation.kept
+    assert "the hand's tilt left its target (5 deg) at t = 0.500 s" in verdict.line()

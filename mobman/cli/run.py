@@ -83,6 +83,7 @@ def _run(args: argparse.Namespace) -> int:
             raise InputError("--radius and --center shape the circle; a --path-file gives its own path")
         own_path = load_path_file(args.path_file, setup.start_point(), speed_m_s=args.speed)
         args.path = Path(args.path_file).stem
+    orientation = _orientation(args, own_path)
     spec = named_spec(
         setup,
         args.path,
@@ -103,6 +104,8 @@ def _run(args: argparse.Namespace) -> int:
         radius_m=args.radius,
         center_m=args.center,
         path=own_path,
+        orientation=orientation,
+        tool_axis=args.tool_axis,
     )  # every rule about which choices combine is checked here, before any work
     if args.html and args.urdf is not None:
         _check_meshes(spec.robot)
@@ -133,6 +136,21 @@ def _run(args: argparse.Namespace) -> int:
 
 #: The exit code of ``mobman run --strict`` when the run lost its path or broke a URDF limit.
 STRICT_EXIT = 3
+
+
+def _orientation(args: argparse.Namespace, own_path: Any) -> str:
+    """The hand's orientation choice: ``--orientation``, or "path" for a path file that gives orientations."""
+    from mobman.pose_paths import PosePath
+
+    posed = isinstance(own_path, PosePath)
+    choice = args.orientation or ("path" if posed else "free")
+    if choice != "free" and args.mode != "full":
+        raise InputError("--orientation applies to --mode full")
+    if posed and choice != "path":
+        raise InputError(f"{args.path_file} gives the hand's orientations: leave --orientation out (or give 'path')")
+    if choice == "path" and not posed:
+        raise InputError("--orientation path takes the orientations of a --path-file that gives them")
+    return str(choice)
 
 
 def _load_obstacles(args: argparse.Namespace) -> Any:
@@ -314,6 +332,7 @@ _OBSTACLES_HELP = (
 def _add_run(sub: Any) -> None:
     from mobman.control.whole_body import COMPENSATIONS, COORDINATIONS
     from mobman.sim.choices import LIMIT_HANDLINGS
+    from mobman.studies.hand_orientation import ORIENTATIONS
 
     run = sub.add_parser("run", help="one coordinated run of a robot on a path: log, figures, animation")
     _add_robot_and_path(run, urdf=True)
@@ -376,6 +395,17 @@ def _add_run(sub: Any) -> None:
         help="your own path instead of --path: waypoints as CSV (header t,x,y[,z] or x,y[,z]) or JSON (waypoints, "
         "times_s or speed_m_s, frame), offsets from the end effector's start unless the JSON's frame is 'world' "
         "[m, s]; without times at --speed",
+    )  # fmt: skip
+    run.add_argument(
+        "--orientation", choices=ORIENTATIONS, default=None,
+        help="full mode: the hand's orientation: free (the default; the end effector is a point), level (a tool axis "
+        "held pointing up, as a cup carried level; the rotation about it free), fixed (the start orientation made "
+        "level, held), path (the orientations of a --path-file; the default with one)",
+    )  # fmt: skip
+    run.add_argument(
+        "--tool-axis", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+        help="with --orientation level or fixed: the tool axis in the end-effector frame (default: the frame's axis "
+        "closest to up at the start)",
     )  # fmt: skip
     run.add_argument("--radius", type=float, metavar="R", default=None,
                      help="the circle's radius [m] (default 1; --path circle)")  # fmt: skip

@@ -5,11 +5,14 @@ path and the robot kept its URDF limits (effort, rate, position; :func:`mobman.s
 did not, the verdict says when the path was first lost, where (the desired point), for how long the end effector
 was out of tolerance, the largest error and when, how much of the command the limits held back
 (:func:`mobman.sim.metrics.path_shortfall`), and the limit broken worst, by joint. A run without limits says so:
-its law was free to ask more than the robot has.
+its law was free to ask more than the robot has. A run with an orientation task (:mod:`mobman.core.orientation`)
+delivers it when, after the transient, the hand's orientation also stayed within :data:`ORIENTATION_TOLERANCE_RAD` of
+its target (the tool axis's tilt, or the whole rotation's angle), and the verdict says how far it was at worst.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +37,50 @@ DELIVERED = "task delivered"
 SOFT_TOLERANCE = 1e-9
 #: The transient left out of a verdict [s]; a run shorter than twice this is judged on its second half.
 VERDICT_SETTLE_S = 2.0
+#: The hand's orientation error after the transient beyond which a run did not deliver its orientation task [rad].
+ORIENTATION_TOLERANCE_RAD = math.radians(5.0)
+
+
+@dataclass(frozen=True)
+class OrientationVerdict:
+    """How the hand kept its target orientation after the transient; angles [rad], times [s].
+
+    Attributes:
+        kind: the task's kind, "axis" (the angle is the tool axis's tilt from its target) or "full" (the rotation's).
+        tolerance_rad: the tolerance of the verdict.
+        worst_rad, worst_time_s: the largest angle after the transient, and when.
+        first_lost_s: the first time after the transient the angle was beyond the tolerance; None: never.
+        out_of_tolerance_s: the time after the transient spent beyond it.
+        relaxed_max: the largest orientation command the limited law held back after the transient [rad/s^2, 1/s^2
+            for a tool axis] (0 without a limited law).
+    """
+
+    kind: str
+    tolerance_rad: float
+    worst_rad: float
+    worst_time_s: float
+    first_lost_s: float | None
+    out_of_tolerance_s: float
+    relaxed_max: float
+
+    @property
+    def kept(self) -> bool:
+        """Whether the hand stayed within the tolerance after the transient."""
+        return self.first_lost_s is None
+
+    def text(self) -> str:
+        """``'the hand's tilt within 5 deg of its target (at most 0.0016 deg)'`` or what went wrong."""
+        what = "tilt" if self.kind == "axis" else "orientation"
+        tol, worst = math.degrees(self.tolerance_rad), math.degrees(self.worst_rad)
+        if self.kept:
+            return f"the hand's {what} within {tol:g} deg of its target (at most {worst:.3g} deg)"
+        assert self.first_lost_s is not None
+        unit = "1/s^2" if self.kind == "axis" else "rad/s^2"
+        held = f"; the limits held back up to {self.relaxed_max:.3g} {unit} of its command" if self.relaxed_max else ""
+        return (
+            f"the hand's {what} left its target ({tol:g} deg) at t = {self.first_lost_s:.3f} s, out of tolerance for "
+            f"{self.out_of_tolerance_s:.3g} s, {worst:.3g} deg off at worst (t = {self.worst_time_s:.3f} s){held}"
+        )
 
 
 @dataclass(frozen=True)
@@ -70,6 +117,8 @@ class Verdict:
         softened: the rows the limited law could not meet and softened, per kind (rates, positions, platform,
             clearances, ...; the violation in the row's unit per second), () when it met them all.
         shortfall: how much of the end effector's command the limited law held back, or None (no limited law).
+        orientation: how the hand kept its orientation (:class:`OrientationVerdict`), None without an orientation
+            task.
     """
 
     delivered: bool
@@ -85,14 +134,16 @@ class Verdict:
     breaches: tuple[LimitBreach, ...]
     softened: tuple[Softened, ...]
     shortfall: PathShortfall | None
+    orientation: OrientationVerdict | None = None
 
     def line(self) -> str:
         """The verdict in one line: ``task delivered ...`` or ``task NOT delivered: ...``."""
         unlimited = "" if self.limits_enforced else "; run without limits, its law free to ask more than the robot has"
+        hand = "" if self.orientation is None else f", {self.orientation.text()}"
         if self.delivered:
             return (
                 f"{DELIVERED}: the end effector within {self.tolerance_m:g} m of its path after {self.settle_s:g} s "
-                f"(at most {self.worst_error_m:.3g} m), URDF limits kept{unlimited}"
+                f"(at most {self.worst_error_m:.3g} m){hand}, URDF limits kept{unlimited}"
             )
         parts = []
         if self.first_lost_s is not None:
@@ -106,6 +157,8 @@ class Verdict:
             if self.shortfall is not None and self.shortfall.share > 0.0:
                 parts.append(f"the limits relaxed its command by up to {self.shortfall.largest:.3g} "
                              f"{self.shortfall.unit}")  # fmt: skip
+        if self.orientation is not None and not self.orientation.kept:
+            parts.append(self.orientation.text())
         if self.limit_check.total:
             worst = "".join(f", {b.text()}" for b in self.breaches)
             parts.append(f"the URDF limits broken in {self.limit_check.total} samples{worst}")
@@ -210,8 +263,9 @@ def run_verdict(
     ratios = limit_ratios(result, robot_limits)
     check = check_limits(result, robot_limits, ratios)
     softened = softened_rows(result)
+    hand = orientation_verdict(result, late, dt)
     return Verdict(
-        delivered=first is None and not check.total and not softened,
+        delivered=first is None and not check.total and not softened and (hand is None or hand.kept),
         tolerance_m=tolerance_m,
         settle_s=settle,
         limits_enforced=limits_enforced(result),
@@ -224,4 +278,34 @@ def run_verdict(
         breaches=limit_breaches(result, robot_limits, ratios) if check.total else (),
         softened=softened,
         shortfall=path_shortfall(result, settle),
+        orientation=hand,
+    )
+
+
+def orientation_verdict(
+    result: SimulationResult, late: np.ndarray, dt: np.ndarray, tolerance_rad: float = ORIENTATION_TOLERANCE_RAD
+) -> OrientationVerdict | None:
+    """The :class:`OrientationVerdict` of a run with an orientation task (None without one) over the samples ``late``.
+
+    ``dt``: each sample's time step [s].
+    """
+    info = result.info
+    angles = result.log.get("orientation_error_rad")
+    if info is None or info.orientation is None or angles is None:
+        return None
+    t = result.t
+    angle = np.asarray(angles, dtype=float)
+    beyond = late & ~(angle <= tolerance_rad)
+    late_angle = np.where(late, np.nan_to_num(angle, nan=np.inf), -np.inf)
+    worst = int(np.argmax(late_angle)) if late.any() else 0
+    relaxed = result.log.get("orientation_relaxation")
+    relaxed_max = float(np.max(relaxed[late], initial=0.0)) if relaxed is not None else 0.0
+    return OrientationVerdict(
+        kind=info.orientation.kind,
+        tolerance_rad=tolerance_rad,
+        worst_rad=float(late_angle[worst]) if late.any() else float("nan"),
+        worst_time_s=float(t[worst]) if len(t) else float("nan"),
+        first_lost_s=float(t[int(np.argmax(beyond))]) if beyond.any() else None,
+        out_of_tolerance_s=float(np.sum(dt[beyond])),
+        relaxed_max=relaxed_max,
     )

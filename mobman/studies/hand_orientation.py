@@ -7,6 +7,8 @@
 * ``"fixed"``: the whole orientation is held (a ``"full"`` task, 3 rows): the hand's start orientation turned by the
   smallest rotation that makes the tool axis vertical (:func:`mobman.pose_paths.level_rotation`), so a cup is also
   carried level, and not turned.
+* ``"path"``: the path's own target orientations (a :class:`mobman.pose_paths.PosePath`, e.g. a path file with
+  orientations), the whole rotation.
 
 The tool axis is by default the hand-frame axis (+-x, +-y or +-z) that points closest to world up at the start
 posture: for TIAGo's ``arm_tool_link`` at its preferred posture, -x (19.4 deg from vertical).
@@ -27,7 +29,7 @@ from mobman.paths import PathSource
 from mobman.pose_paths import FixedOrientation, LevelAxis, PosePath, level_rotation
 
 #: The orientation choices of a named run (module docstring).
-ORIENTATIONS = ("free", "level", "fixed")
+ORIENTATIONS = ("free", "level", "fixed", "path")
 
 
 def hand_rotation(robot: MobileManipulator, coords: FloatArray) -> FloatArray:
@@ -60,10 +62,14 @@ def oriented_path(
     """
     if choice not in ORIENTATIONS:
         raise InputError(f"orientation must be one of {ORIENTATIONS}, got {choice!r}")
+    if choice in ("free", "path") and tool_axis is not None:
+        raise InputError(f"a tool axis applies to an orientation 'level' or 'fixed', not {choice!r}")
     if choice == "free":
-        if tool_axis is not None:
-            raise InputError("a tool axis applies to an orientation 'level' or 'fixed', not 'free'")
         return path, None
+    if choice == "path":
+        if not isinstance(path, PosePath):
+            raise InputError("orientation 'path' takes the orientations of a pose path (mobman.pose_paths.PosePath)")
+        return path, OrientationTask("full")
     start = hand_rotation(robot, start_coords)
     axis = upmost_axis(start) if tool_axis is None else tuple(float(x) for x in tool_axis)
     if choice == "level":
