@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+import mobman.description.robots as robots
 from mobman.core.constraints import RollingConstraints
 from mobman.core.outputs import OutputMap, reference_point
 from mobman.core.preferred import (
@@ -221,3 +222,44 @@ def test_a_degenerate_arm_is_refused_naming_its_joints():
     with pytest.raises(ModelError, match=r"manipulability 0 at its best configuration: its joints \['arm_joint1', "
                                          r"'arm_joint2'\] do not move the end effector"):  # fmt: skip
         preferred_configuration(load_urdf(xml))
+
+
+def test_the_wrist_regularity_vanishes_where_two_wrist_axes_line_up_and_the_position_does_not():
+    """UR5 with wrist_2 at 0: wrist_1 and wrist_3 are parallel, so the arm cannot turn the hand about every axis
+    (the whole rotation's and a tool axis's rows lose rank) while the position's manipulability stays large."""
+    from mobman.core.orientation import OrientationTask
+    from mobman.core.preferred import manipulability, wrist_regularity
+
+    robot = robots.ur5_on_platform()
+    data = robot.create_data()
+    arm = preferred_configuration(robot).arm_q.copy()
+    q_regular = robot.configuration(robot.neutral_coordinates(arm=arm))
+    arm[robot.arm_joint_names.index("wrist_2_joint")] = 0.0
+    q_aligned = robot.configuration(robot.neutral_coordinates(arm=arm))
+    for task in (OrientationTask("full"), OrientationTask("axis", (0.0, 0.0, 1.0))):
+        assert wrist_regularity(robot, data, q_regular, task) > 0.1
+        assert wrist_regularity(robot, data, q_aligned, task) < 1e-12
+    assert manipulability(robot, data, q_aligned) > 0.1
+
+
+def test_an_orientation_task_keeps_the_preferred_posture_away_from_wrist_singularities():
+    """The shipped Panda's optimum meets the default bound and is kept as it is; a bound above it (0.2) moves the
+    posture to one that meets it, at some manipulability."""
+    from mobman.core.orientation import OrientationTask
+    from mobman.core.preferred import MIN_WRIST_REGULARITY, wrist_regularity
+
+    robot = robots.panda_on_platform()
+    plain = preferred_configuration(robot)
+    task = OrientationTask("full")
+    kept = preferred_configuration(robot, orientation=task)
+    np.testing.assert_array_equal(kept.arm_q, plain.arm_q)
+    assert kept.wrist >= MIN_WRIST_REGULARITY
+    moved = preferred_configuration(robot, orientation=task, min_wrist_regularity=0.2)
+    data = robot.create_data()
+    q = robot.configuration(robot.neutral_coordinates(arm=moved.arm_q))
+    assert moved.wrist == pytest.approx(wrist_regularity(robot, data, q, task), abs=1e-12)
+    assert moved.wrist >= 0.2 - 1e-6 > kept.wrist
+    assert moved.manipulability < plain.manipulability
+    assert moved.end_effector_m[2] == pytest.approx(plain.end_effector_m[2], abs=1e-6)  # the same height
+    with pytest.raises(InputError, match="no arm posture .* wrist regularity >= 5"):
+        preferred_configuration(robot, orientation=task, min_wrist_regularity=5.0)

@@ -295,3 +295,30 @@ def test_every_diverging_run_suggests_the_rate_its_gains_need(paper_robot):
         )  # fmt: skip
     match = re.search(r"try control_rate_hz=(\d+) or higher", str(caught.value))
     assert match and int(match.group(1)) >= 10 and caught.value.partial_result is not None
+
+
+def test_a_pose_the_arm_cannot_take_is_warned_with_the_orientation_rows_as_its_cause():
+    """The Panda turning its hand through keyframes that bring the arm to a singular pose near the end of a circle:
+    the position rows alone stay regular there, and the warning says the orientation rows made Phi singular."""
+    import dataclasses
+
+    import pinocchio as pin
+
+    from mobman.core.orientation import OrientationTask
+    from mobman.errors import NearSingularWarning
+    from mobman.pose_paths import PosePath, SlerpOrientation
+    from mobman.sim.simulation import simulate
+    from mobman.studies.hand_orientation import hand_rotation
+    from mobman.studies.scenarios import named_spec, whole_body_setup
+
+    setup = whole_body_setup("panda-on-platform")
+    r0 = hand_rotation(setup.robot, setup.robot.neutral_coordinates(arm=setup.preferred.arm_q))
+    turns = ([0, 0, 0.6], [0.4, 0, 0], [0, -0.4, 0.3], [0, 0, 0])
+    keys = [r0] + [pin.exp3(np.array(w, dtype=float)) @ r0 for w in turns]
+    spec = named_spec(setup, "circle", "full", duration_s=8.0, limits="urdf", backend="python")
+    spec = dataclasses.replace(spec, path=PosePath(spec.path, SlerpOrientation([0, 2, 4, 6, 8], keys)),
+                               law=dataclasses.replace(spec.law, orientation=OrientationTask("full")))  # fmt: skip
+    with pytest.warns(NearSingularWarning, match="the hand's orientation rows made it singular") as caught:
+        simulate(spec)
+    message = str(caught[0].message)
+    assert "the end effector's position and Pr alone give sigma_min 0.0" in message

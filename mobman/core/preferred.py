@@ -44,6 +44,7 @@ at every sample of a run.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,6 +55,7 @@ from numpy.typing import ArrayLike
 from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
 from mobman.core.model import MobileManipulator
+from mobman.core.orientation import HandMotion, OrientationSample, OrientationTask, orientation_rows
 from mobman.core.planar_arm import PlanarTwoLinkArm
 from mobman.errors import InputError, ModelError
 
@@ -62,6 +64,11 @@ from mobman.errors import InputError, ModelError
 #: platform's 0.15 m), above the 0.01 at which runs report Phi as near-singular and the decoupling solve
 #: starts damping. The shipped robots' unconstrained optima have kappa >= 0.87, so the bound leaves them alone.
 MIN_PR_REGULARITY = 0.25
+#: Default smallest wrist regularity (:func:`wrist_regularity`) of the preferred posture under an orientation task
+#: [m/rad and 1/rad rows]: the shipped arms' optima have 0.25 (TIAGo), 0.135 (Panda) and 0.17 (UR5) with a tool axis
+#: or the whole rotation, so the bound leaves them alone; at 0.05 the hand still turns at 1 rad/s for 20 rad/s of the
+#: arm's joints at most.
+MIN_WRIST_REGULARITY = 0.05
 #: How far below the bound a search result may end (SLSQP meets inequalities to about this) [1].
 _REGULARITY_TOL = 1e-6
 
@@ -77,6 +84,7 @@ class PreferredConfiguration:
         reference_point_m: Pr = the end effector's (x, y) in the platform frame [m].
         method: "analytic" or "numeric".
         regularity: kappa of Pr [1] (:func:`reference_point_regularity`); NaN when not computed.
+        wrist: the wrist regularity under the orientation task searched for (:func:`wrist_regularity`); NaN without one.
     """
 
     arm_q: FloatArray
@@ -85,6 +93,7 @@ class PreferredConfiguration:
     reference_point_m: FloatArray
     method: str
     regularity: float = math.nan
+    wrist: float = math.nan
 
 
 def manipulability(robot: MobileManipulator, data: Any, q: FloatArray, dims: int = 3) -> float:
@@ -92,6 +101,27 @@ def manipulability(robot: MobileManipulator, data: Any, q: FloatArray, dims: int
     jac = pin.computeFrameJacobian(robot.model, data, q, robot.end_effector_frame_id, pin.LOCAL_WORLD_ALIGNED)
     j = jac[:dims][:, robot.arm_v_indices]
     return float(np.sqrt(max(np.linalg.det(j @ j.T), 0.0)))
+
+
+def wrist_regularity(
+    robot: MobileManipulator, data: Any, q: FloatArray, task: OrientationTask, target_rotation: ArrayLike | None = None
+) -> float:
+    """sigma_min of the arm's columns of the end effector's position rows and ``task``'s orientation rows at q.
+
+    The rows of the decoupling matrix an arm moves (:mod:`mobman.core.orientation`; m/rad for the position, 1 per
+    rad for the orientation), for the target ``target_rotation`` (default: the hand's own rotation, zero error). It
+    vanishes where the arm cannot turn the hand about every axis of the task while it holds the end effector's
+    position: a wrist singularity (two wrist axes lined up). The position rows alone may be regular there.
+    """
+    fid = robot.end_effector_frame_id
+    pin.framesForwardKinematics(robot.model, data, q)
+    own = np.array(data.oMf[fid].rotation)
+    rotation = own if target_rotation is None else np.asarray(target_rotation, dtype=float)
+    jac = pin.computeFrameJacobian(robot.model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:, robot.arm_v_indices]
+    zero = np.zeros(3)
+    hand = HandMotion(own, zero, jac[3:], jac[3:], zero)
+    rows = orientation_rows(task, hand, OrientationSample(rotation, zero, zero))
+    return float(np.linalg.svd(np.vstack((jac[:3], rows.phi)), compute_uv=False)[-1])
 
 
 def reference_point_regularity(robot: MobileManipulator, reference_point_m: ArrayLike) -> float:
@@ -139,6 +169,8 @@ def preferred_configuration(
     elbow_sign: float = -1.0,
     limit_margin: float = 0.05,
     min_pr_regularity: float = MIN_PR_REGULARITY,
+    orientation: OrientationTask | None = None,
+    min_wrist_regularity: float = MIN_WRIST_REGULARITY,
 ) -> PreferredConfiguration:
     """The arm configuration of maximum manipulability and the reference point Pr it defines.
 
@@ -164,6 +196,10 @@ def preferred_configuration(
             it search again with kappa(Pr) >= min_pr_regularity as a constraint (from the start and from
             the unconstrained optimum, keeping the better), so a robot whose optimum already meets the
             bound gets the unconstrained optimum unchanged.
+        orientation: the hand's orientation task of the runs from this posture, or None. With one, the posture is
+            also kept away from wrist singularities: when the optimum's :func:`wrist_regularity` is below
+            ``min_wrist_regularity`` the search runs again with it as a constraint (spatial arms; as for kappa).
+        min_wrist_regularity: that bound (>= 0; 0 turns it off).
 
     Raises:
         InputError: ``limit_margin`` outside [0, 0.5), ``min_pr_regularity`` outside [0, 1), a start of
@@ -177,11 +213,16 @@ def preferred_configuration(
     kappa_min = finite_float("min_pr_regularity", min_pr_regularity, nonnegative=True)
     if not kappa_min < 1.0:
         raise InputError(f"min_pr_regularity must be in [0, 1) (kappa is at most 1), got {kappa_min}")
+    wrist_min = finite_float("min_wrist_regularity", min_wrist_regularity, nonnegative=True)
     data = robot.create_data()
     if _is_planar_two_link(robot):
+        if orientation is not None:
+            raise InputError("the planar two-link arm has no wrist to hold an orientation task")
         found = _analytic(robot, data, elbow_sign, kappa_min)
     else:
         found = _numeric(robot, data, start_arm_q, end_effector_height_m, margin, kappa_min)
+        if orientation is not None:
+            found = _away_from_wrist_singularities(robot, data, found, orientation, wrist_min, margin, kappa_min)
     if not found.manipulability > DEGENERATE_W:
         raise ModelError(
             f"the arm of {robot.name} has manipulability {found.manipulability:.3g} at its best configuration: its "
@@ -255,11 +296,13 @@ class _ArmSearch:
     def kappa(self, x: FloatArray) -> float:
         return reference_point_regularity(self.robot, self.end_effector(x)[:2])
 
-    def maximize(self, x0: FloatArray, z_goal: float, kappa_min: float) -> tuple[FloatArray, str]:
+    def maximize(
+        self, x0: FloatArray, z_goal: float, kappa_min: float, *, extra: Sequence[dict[str, Any]] = ()
+    ) -> tuple[FloatArray, str]:
         """SLSQP from ``x0``: max w with the end-effector height at ``z_goal`` [m].
 
-        When ``kappa_min`` > 0, also kappa(Pr) >= ``kappa_min``. Returns the result clipped into the box, and the
-        optimizer's message.
+        When ``kappa_min`` > 0, also kappa(Pr) >= ``kappa_min``; ``extra``: further SLSQP constraints. Returns the
+        result clipped into the box, and the optimizer's message.
         """
         from scipy.optimize import minimize
 
@@ -267,6 +310,7 @@ class _ArmSearch:
         constraints: list[dict[str, Any]] = [{"type": "eq", "fun": lambda x: self.end_effector(x)[2] - z_goal}]
         if kappa_min > 0.0:
             constraints.append({"type": "ineq", "fun": lambda x: self.kappa(x) - kappa_min})
+        constraints.extend(extra)
         res = minimize(
             lambda x: -self.w(x) / scale,
             x0,
@@ -305,6 +349,36 @@ def _numeric(
     ee = search.end_effector(x).copy()
     kappa = reference_point_regularity(robot, ee[:2])
     return PreferredConfiguration(x, search.w(x), ee, ee[:2].copy(), "numeric", kappa)
+
+
+def _away_from_wrist_singularities(
+    robot: MobileManipulator,
+    data: Any,
+    found: PreferredConfiguration,
+    task: OrientationTask,
+    wrist_min: float,
+    margin: float,
+    kappa_min: float,
+) -> PreferredConfiguration:
+    """``found``, or the best posture of w with :func:`wrist_regularity` >= ``wrist_min`` when ``found``'s is below."""
+    search = _ArmSearch(robot, data, *_search_box(robot, margin))
+
+    def wrist(x: FloatArray) -> float:
+        return wrist_regularity(robot, data, search.q_of(x), task)
+
+    z_goal = float(found.end_effector_m[2])
+    x = found.arm_q
+    if wrist(x) < wrist_min:
+        extra = [{"type": "ineq", "fun": lambda x: wrist(x) - wrist_min}]
+        x = search.maximize(found.arm_q, z_goal, kappa_min, extra=extra)[0]
+        if not (search.feasible(x, z_goal, kappa_min) and wrist(x) >= wrist_min - _REGULARITY_TOL):
+            raise InputError(
+                f"no arm posture of {robot.name} found with the end effector at {z_goal:.4f} m and wrist regularity "
+                f">= {wrist_min:g} for the orientation task ({task.kind!r}, the best found {wrist(x):.3g}); lower "
+                "min_wrist_regularity (0 turns the bound off)"
+            )
+    ee = search.end_effector(x).copy()
+    return PreferredConfiguration(x, search.w(x), ee, ee[:2].copy(), "numeric", search.kappa(x), wrist(x))
 
 
 def _regular_optimum(search: _ArmSearch, starts: tuple[FloatArray, ...], z_goal: float, kappa_min: float) -> FloatArray:

@@ -28,8 +28,10 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from mobman.core.constraints import RollingConstraints
 from mobman.core.model import MobileManipulator
-from mobman.core.preferred import MIN_PR_REGULARITY, reference_point_regularity
+from mobman.core.outputs import OutputMap, end_effector, reference_point
+from mobman.core.preferred import MIN_PR_REGULARITY, reference_point_regularity, wrist_regularity
 from mobman.errors import (
     MobmanError,
     NearSingularWarning,
@@ -215,7 +217,35 @@ def near_singular_message(
         f"samples with sigma_min < {sigma_warning:g} m/rad, the first at t = {first:.3f} s, "
         f"smallest logged sigma_min {smallest} m/rad): "
     )
-    return head + _near_singular_cause(robot, info.reference_point_platform_m, sigma_warning)
+    cause = _orientation_cause(robot, result, sigma_warning)
+    return head + (cause or _near_singular_cause(robot, info.reference_point_platform_m, sigma_warning))
+
+
+def _orientation_cause(robot: MobileManipulator, result: SimulationResult, sigma_warning: float) -> str | None:
+    """The hand's orientation rows as the cause of a near-singular Phi, when the position rows alone were regular.
+
+    Checked at the logged sample of the smallest sigma_min (Phi of the end effector's position and Pr there, and the
+    arm's position and orientation rows, :func:`mobman.core.preferred.wrist_regularity`); None for a run without an
+    orientation task or when the position rows alone are near-singular too (the causes of a run without one).
+    """
+    info, log = result.info, result.log
+    if info is None or info.orientation is None or "ee_rotation_des" not in log or not len(log["sigma_min"]):
+        return None
+    k = int(np.argmin(log["sigma_min"]))
+    q = robot.configuration(log["coords"][k])
+    points = OutputMap(robot, [end_effector(robot, dims=3), reference_point(*info.reference_point_platform_m)],
+                       RollingConstraints(robot).S)  # fmt: skip
+    sigma_points = float(np.linalg.svd(points.evaluate(q, np.zeros(robot.nv)).phi, compute_uv=False)[-1])
+    if sigma_points < sigma_warning:
+        return None
+    wrist = wrist_regularity(robot, robot.create_data(), q, info.orientation, log["ee_rotation_des"][k])
+    return (
+        f"the hand's orientation rows made it singular: at t = {float(log['t'][k]):.3f} s the end effector's position "
+        f"and Pr alone give sigma_min {sigma_points:.3g} m/rad, and the arm's position and orientation rows "
+        f"{wrist:.3g}: the arm was near a posture where it cannot turn the hand about every axis of the task while it "
+        "holds the position (a singularity of the pose the position alone does not have, as when wrist axes line "
+        "up); keep the target orientations away from it, or hold a tool axis only (orientation 'level')"
+    )
 
 
 def _near_singular_cause(robot: MobileManipulator, pr: Any, sigma_warning: float) -> str:

@@ -47,33 +47,39 @@ def upmost_axis(rotation: FloatArray) -> tuple[float, float, float]:
     return (float(axis[0]), float(axis[1]), float(axis[2]))
 
 
-def oriented_path(
-    path: PathSource,
-    choice: str,
-    robot: MobileManipulator,
-    start_coords: FloatArray,
-    *,
-    tool_axis: Sequence[float] | None = None,
-) -> tuple[PathSource, OrientationTask | None]:
-    """(the path with its target orientation, the law's orientation task) for ``choice`` (module docstring).
+def orientation_task(
+    choice: str, start_rotation: FloatArray, *, tool_axis: Sequence[float] | None = None
+) -> OrientationTask | None:
+    """The law's orientation task for ``choice`` (module docstring), None for "free".
 
-    ``start_coords``: the robot's start in minimal coordinates; ``tool_axis``: a in the hand frame (default: the hand
-    axis closest to up at the start, :func:`upmost_axis`). ``"free"`` returns ``path`` and None.
+    ``start_rotation``: the hand's rotation at the start; ``tool_axis``: a in the hand frame (default: the hand axis
+    closest to up at the start, :func:`upmost_axis`).
     """
     if choice not in ORIENTATIONS:
         raise InputError(f"orientation must be one of {ORIENTATIONS}, got {choice!r}")
     if choice in ("free", "path") and tool_axis is not None:
         raise InputError(f"a tool axis applies to an orientation 'level' or 'fixed', not {choice!r}")
     if choice == "free":
-        return path, None
+        return None
+    if choice == "path":
+        return OrientationTask("full")
+    axis = upmost_axis(start_rotation) if tool_axis is None else tuple(float(x) for x in tool_axis)
+    return OrientationTask("axis" if choice == "level" else "full", axis)  # type: ignore[arg-type]  # checked there
+
+
+def oriented_path(
+    path: PathSource, choice: str, task: OrientationTask | None, start_rotation: FloatArray
+) -> PathSource:
+    """``path`` with the target orientation of ``choice`` for ``task`` (:func:`orientation_task`; module docstring).
+
+    ``start_rotation``: the hand's rotation at the start. "free" returns ``path``; "path" checks it is a pose path.
+    """
+    if choice == "free" or task is None:
+        return path
     if choice == "path":
         if not isinstance(path, PosePath):
             raise InputError("orientation 'path' takes the orientations of a pose path (mobman.pose_paths.PosePath)")
-        return path, OrientationTask("full")
-    start = hand_rotation(robot, start_coords)
-    axis = upmost_axis(start) if tool_axis is None else tuple(float(x) for x in tool_axis)
+        return path
     if choice == "level":
-        task = OrientationTask("axis", axis)  # type: ignore[arg-type]  # checked: three floats
-        return PosePath(path, LevelAxis(np.array(task.tool_axis), near=start)), task
-    task = OrientationTask("full", axis)  # type: ignore[arg-type]
-    return PosePath(path, FixedOrientation(level_rotation(task.tool_axis, near=start))), task
+        return PosePath(path, LevelAxis(np.array(task.tool_axis), near=start_rotation))
+    return PosePath(path, FixedOrientation(level_rotation(task.tool_axis, near=start_rotation)))

@@ -30,7 +30,12 @@ from mobman.control.gains import Gains
 from mobman.control.whole_body import Compensation, Coordination
 from mobman.core.model import MobileManipulator
 from mobman.core.planar_arm import PlanarTwoLinkArm
-from mobman.core.preferred import PreferredConfiguration, preferred_configuration
+from mobman.core.preferred import (
+    MIN_WRIST_REGULARITY,
+    PreferredConfiguration,
+    preferred_configuration,
+    wrist_regularity,
+)
 from mobman.description.limits import RobotLimits, urdf_limits
 from mobman.description.obstacles import World
 from mobman.description.parameters import PaperRobotParameters
@@ -64,7 +69,7 @@ from mobman.sim.simulation import (
     simulate_full_mode,
     simulate_paper_mode,
 )
-from mobman.studies.hand_orientation import oriented_path
+from mobman.studies.hand_orientation import hand_rotation, orientation_task, oriented_path
 
 
 @dataclass(frozen=True)
@@ -374,11 +379,18 @@ def named_spec(
     setup = robot if isinstance(robot, WholeBodySetup) else whole_body_setup(robot)
     if mode not in MODES:
         raise InputError(f"mode must be 'paper' or 'full', got {mode!r}")
+    start = setup.robot.neutral_coordinates(arm=setup.preferred.arm_q)
+    task = orientation_task(orientation, hand_rotation(setup.robot, start), tool_axis=tool_axis)
+    if task is not None and mode == "full" and setup.ee_dims == 3:  # a posture away from wrist singularities
+        wrist = wrist_regularity(setup.robot, setup.robot.create_data(), setup.robot.configuration(start), task)
+        if wrist < MIN_WRIST_REGULARITY:
+            pref = preferred_configuration(setup.robot, start_arm_q=setup.preferred.arm_q, orientation=task)
+            setup = replace(setup, preferred=pref)
+            start = setup.robot.neutral_coordinates(arm=pref.arm_q)
     if path is None:
         path = named_path(path_name, setup.start_point(), speed_m_s=speed_m_s, seed=seed, radius_m=radius_m,
                           center_m=center_m)  # fmt: skip
-    start = setup.robot.neutral_coordinates(arm=setup.preferred.arm_q)
-    path, task = oriented_path(path, orientation, setup.robot, start, tool_axis=tool_axis)
+    path = oriented_path(path, orientation, task, hand_rotation(setup.robot, start))
     opts = SimulationOptions(
         duration_s=duration_s, control_rate_hz=control_rate_hz, progress=progress, log_every=log_every,
         backend=backend, tracking_tolerance_m=tracking_tolerance_m,
