@@ -219,3 +219,21 @@ def test_coordination_figure_gives_a_prismatic_joint_its_own_panel_in_mm(tmp_pat
     arm = runs["arm_leads"]["arm_q"][:, 1:]
     np.testing.assert_allclose(axes[0].get_lines()[1].get_ydata(), np.abs(arm - arm[0]).max(axis=1))
     assert axes[3].get_ylim()[1] - axes[3].get_ylim()[0] >= viz.MIN_PERCENT_SPAN
+
+
+def test_the_orientation_figure_draws_the_logged_angle_in_degrees_with_the_tolerance(tmp_path, drawn):
+    """A level hand: the top curve is the logged tilt in degrees (floored for the log scale), the verdict's 5 deg
+    tolerance drawn; a run without an orientation task is refused in one line."""
+    from mobman.errors import InputError
+    from mobman.viz.run_limits import ANGLE_FLOOR_DEG, plot_run_orientation
+
+    res = run_named("tiago", "circle", "full", duration_s=0.3, limits="urdf", orientation="level", backend="python")
+    plot_run_orientation(res, tmp_path / "orientation.png")
+    fig = drawn["orientation.png"]
+    lines = _lines(fig.axes[0])
+    expected = np.maximum(np.degrees(res["orientation_error_rad"]), ANGLE_FLOOR_DEG)
+    np.testing.assert_allclose(lines["the tool axis's tilt"].get_ydata(), expected)
+    np.testing.assert_allclose(lines["the verdict's tolerance"].get_ydata(), [5.0, 5.0])
+    assert "axis task" in fig.texts[0].get_text()
+    with pytest.raises(InputError, match="no orientation task"):
+        plot_run_orientation(run_named("tiago", "circle", "full", duration_s=0.05), tmp_path / "none.png")

@@ -217,9 +217,11 @@ def _report_saved(args: argparse.Namespace, res: Any, out: Path, name: str, save
     print(f"  log: {saved.npz}, {saved.json}")
     figures = [plot_run_paths(res, out / f"{name}_paths.png"), plot_run_tracking(res, out / f"{name}_tracking.png")]
     if args.mode == "full":
-        from mobman.viz.run_limits import plot_run_estimate, plot_run_limits
+        from mobman.viz.run_limits import plot_run_estimate, plot_run_limits, plot_run_orientation
 
         figures.append(plot_run_limits(res, out / f"{name}_limits.png"))
+        if res.info.orientation is not None:
+            figures.append(plot_run_orientation(res, out / f"{name}_orientation.png"))
         if "slip" in res.log or ("ee_est" in res.log and res.info.sensing.describe() != "exact"):
             figures.append(plot_run_estimate(res, out / f"{name}_estimate.png"))
     for path in figures:

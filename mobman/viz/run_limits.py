@@ -1,26 +1,31 @@
 """Figures of what a full-mode run asked of the robot and what it believed.
 
-Efforts and rates against their limits, positions against their ranges, and the estimated against the true error with
-the drift and the slip.
+Efforts and rates against their limits, positions against their ranges, the estimated against the true error with
+the drift and the slip, and the hand's orientation against its target.
 
-:func:`plot_run_limits` and :func:`plot_run_estimate` draw from the log (and the robot, rebuilt for a loaded result);
-``mobman run`` writes them beside the paths and tracking figures.
+:func:`plot_run_limits`, :func:`plot_run_estimate` and :func:`plot_run_orientation` draw from the log (and the robot,
+rebuilt for a loaded result); ``mobman run`` writes them beside the paths and tracking figures.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
 from mobman._types import FloatArray
 from mobman.description.limits import urdf_limits
+from mobman.errors import InputError
 from mobman.sim.metrics import limit_ratios
 from mobman.sim.results import SimulationResult
 from mobman.sim.sensing import pose_error
-from mobman.sim.verdict import limits_enforced
+from mobman.sim.verdict import ORIENTATION_TOLERANCE_RAD, limits_enforced
 from mobman.viz import figures  # its helpers: one style for every run figure
 from mobman.viz.figures import ERROR_FLOOR_M, _label, _subplots
+
+#: The smallest orientation error a figure draws [deg] (log scale; the runs settle to ~1e-3 deg).
+ANGLE_FLOOR_DEG = 1e-6
 
 
 def _worst(ratio: FloatArray, names: tuple[str, ...]) -> tuple[FloatArray, str]:
@@ -102,4 +107,42 @@ def plot_run_estimate(result: SimulationResult, path: Path) -> Path:
     for ax in axes:
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"{_label(result)}\nestimate against truth", fontsize=10)
+    return figures._save(fig, path)
+
+
+def plot_run_orientation(result: SimulationResult, path: Path) -> Path:
+    """The hand's orientation against its target, for a run with an orientation task.
+
+    Top: the task's angle (the tool axis's tilt, or the rotation's angle from the target) [deg], log scale, with the
+    verdict's tolerance. Bottom: the end effector's position error [m], log scale, for the same times; with a limited
+    law, the orientation command it held back (``orientation_relaxation``) on a second axis.
+    """
+    info = result.info
+    if info is None or info.orientation is None or "orientation_error_rad" not in result.log:
+        raise InputError("the run has no orientation task: it logged no orientation error to draw")
+    t = result.t
+    fig, axes = _subplots(2, 1, figsize=(8.0, 6.0), sharex=True)
+    angle = np.degrees(result["orientation_error_rad"])
+    what = "tool axis's tilt" if info.orientation.kind == "axis" else "rotation's angle from the target"
+    axes[0].semilogy(t, np.maximum(angle, ANGLE_FLOOR_DEG), color="tab:blue", label=f"the {what}")
+    axes[0].axhline(
+        math.degrees(ORIENTATION_TOLERANCE_RAD), color="k", ls="--", lw=0.8, label="the verdict's tolerance"
+    )
+    axes[0].set_ylabel(f"orientation error [deg] (floor {ANGLE_FLOOR_DEG:g})")
+    axes[0].legend(fontsize=8)
+    error = np.linalg.norm(result["ee"] - result["ee_des"], axis=1)
+    axes[1].semilogy(t, np.maximum(error, ERROR_FLOOR_M), color="tab:red", label="|end effector - path|")
+    axes[1].set_ylabel(f"position error [m] (floor {ERROR_FLOOR_M:g})")
+    axes[1].legend(fontsize=8, loc="upper right")
+    held = result.log.get("orientation_relaxation")
+    if held is not None and np.any(held > 0.0):
+        twin = axes[1].twinx()
+        unit = "1/s^2" if info.orientation.kind == "axis" else "rad/s^2"
+        twin.plot(t, held, color="tab:gray", lw=0.8, label="orientation command held back by the limits")
+        twin.set_ylabel(f"held back [{unit}]")
+        twin.legend(fontsize=8, loc="lower right")
+    axes[-1].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"{_label(result)}\nthe hand's orientation ({info.orientation.kind} task)", fontsize=10)
     return figures._save(fig, path)
