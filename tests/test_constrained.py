@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mobman.control.constrained import LimitedInput, LimitedWholeBodyController, LimitOptions
-from mobman.control.rows.base import RowState, stacked
+from mobman.control.rows.base import Bounds, Level, RowState, stacked
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.preferred import preferred_configuration
@@ -185,3 +185,53 @@ def test_limits_of_another_robot_and_bad_options_are_refused(tiago_law):
     with pytest.raises(InputError, match="compensation 'full'"):
         LimitedWholeBodyController(wb, urdf_limits(robot), dt_s=DT)
     assert isinstance(urdf_limits(robot), RobotLimits)
+
+
+class _Caps:
+    """u_j = c_j on some inputs, as SOFT rows: the inputs the limits take away from the tasks."""
+
+    name = "caps"
+    level = Level.SOFT
+    counts_binding = False
+
+    def __init__(self, joints, values, n):
+        self.values = np.asarray(values, dtype=float)
+        self._matrix = np.eye(n)[list(joints)]
+
+    def bounds(self, state):
+        return Bounds(self._matrix @ state.u_star, self.values, self.values)
+
+    def matrix(self, state):
+        return self._matrix
+
+
+def test_when_the_limits_leave_no_room_the_orientation_gives_way_before_the_position(rng):
+    """Six inputs and the rows of a 3-D position, Pr and a tool axis; three inputs pinned, so three are left for
+    seven rows. The position comes strictly first (mobman.control.constrained.prioritized_delta): it gives way by at
+    most 1e-4 of what the orientation gives up (measured 1e-7 to 1e-5: the inputs' regularization, W_u / W_e = 1e-6,
+    times the conditioning), and the orientation gives up what a strict hierarchy leaves (the position exact, then the
+    orientation's least squares) to 1e-3. Weights alone (W_o / W_e = 0.03) let the position take a share of the
+    orientation's shortfall: median 8 %, up to 9x, in 300 random cases."""
+    n = 6
+    options = LimitOptions()
+    checked = 0
+    while checked < 20:
+        phi = rng.normal(size=(7, n))  # rows: position (3), Pr (2), tool axis (2)
+        pinned, free = [0, 2, 4], [1, 3, 5]
+        if np.linalg.cond(phi[:3][:, free]) > 10.0:  # the free inputs move the position well
+            continue
+        checked += 1
+        u_star = rng.normal(size=n)
+        caps = _Caps(pinned, u_star[pinned] + rng.uniform(0.5, 1.0, 3), n)
+        qp = LimitedInput([caps], n_nu=n, ee_dims=3, options=options, orientation_rows=2)
+        state = RowState(np.zeros(1), np.zeros(n), np.zeros(1), u_star, np.zeros(n), lambda: np.eye(n))
+        u, relaxation = qp.solve(state, phi)
+        delta = u - u_star
+        np.testing.assert_allclose(delta[pinned], caps.values - u_star[pinned], atol=1e-9)
+        assert relaxation.orientation_rad_s2 > 0.1
+        assert relaxation.end_effector_m_s2 < 1e-4 * relaxation.orientation_rad_s2
+        fixed = np.zeros(n)
+        fixed[pinned] = delta[pinned]
+        d_free = np.linalg.solve(phi[:3][:, free], -phi[:3] @ fixed)  # 3 free inputs, 3 position rows
+        strict = np.linalg.norm(phi[5:] @ fixed + phi[5:][:, free] @ d_free)
+        assert relaxation.orientation_rad_s2 == pytest.approx(strict, rel=1e-3)

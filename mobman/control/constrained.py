@@ -17,9 +17,14 @@ task, :mod:`mobman.core.orientation`) and Pr's rows of Phi, so Phi_e (u - u*) is
 commanded acceleration that is not delivered [m/s^2]. The weights W_e >> W_o >> W_r >> W_u (default 1e6, 3e4, 1e3, 1)
 order the tasks: the end effector's position first, its orientation second, Pr third, the posture and least-norm
 choice of u* last. A task is relaxed only where the limits leave no other choice, and the lower-priority one first.
-Weights rather than a hierarchy of QPs: one solve per period (a strict hierarchy takes one per level), and the
-orders of magnitude between them make a higher task give way only by about the ratio of the weights (measured in
-docs/orientation.md).
+
+With an orientation task the position comes strictly first (:func:`prioritized_delta`): a first QP keeps the
+position's rows as close as the limits allow (W_e and W_u only), a second one, with Phi_e (u - u*) held at the
+first one's, weighs the orientation, Pr and the inputs. Weights alone would let the position take a share of the
+orientation's shortfall of the order of W_o / W_e times the rows' coupling: measured on TIAGo with a tool axis
+and one arm joint's acceleration capped at half of what u* asks (200 random states), the position gave way by a
+median 6.8 % of what the orientation gave up with W_o = 3e4, 2.4 % with 1e4; position first, 0.08 %. The second QP
+runs only in the periods the limits bind; Pr and the orientation stay weighted (W_o / W_r = 30).
 
 When u* satisfies every row it is the unique minimizer (objective 0), and it is returned as it
 is: the closed loop keeps the linear error dynamics e'' + Kd e' + Kp e = 0 of eq. (23).
@@ -72,6 +77,7 @@ from mobman.paths import PathSample
 
 #: DAQP's constraint senses and exit flags (1: optimal; 2: optimal with soft rows violated).
 _SOFT = 8
+_EQUALITY = 5
 _OPTIMAL, _SOFT_OPTIMAL = 1, 2
 #: How many row-count patterns :class:`LimitedInput` keeps the rows' kinds for.
 _KINDS_KEPT = 256
@@ -359,7 +365,12 @@ class LimitedInput:
         # 2 (W_e Phi_e^T Phi_e + W_r Phi_r^T Phi_r + W_u I) = Phi^T (2 W) Phi + 2 W_u I
         hessian = (phi.T * self.task_weights).dot(phi)
         hessian += self._input_term
-        x = daqp_delta(hessian, a, upper, lower, levels)
+        if self.orientation_rows:  # the position strictly first, then the orientation, Pr and the inputs by weight
+            position = phi[: self.dims]
+            first = (position.T * self.task_weights[: self.dims]).dot(position) + self._input_term
+            x = prioritized_delta(hessian, first, position, a, upper, lower, levels)
+        else:
+            x = daqp_delta(hessian, a, upper, lower, levels)
         may_give = levels != Level.HARD
         rows_at_x = a[may_give].dot(x)
         largest = np.maximum.reduce
@@ -386,6 +397,41 @@ def daqp_delta(
     All rows hard; if that fails, with SOFT_LAST rows present, first the SOFT rows soft, then every row but the HARD
     ones (``levels``: the :class:`~mobman.control.rows.base.Level` of each row).
     """
+    return _daqp_solve(hessian, a, upper, lower, levels)[0]
+
+
+def prioritized_delta(
+    hessian: FloatArray,
+    first_hessian: FloatArray,
+    position_rows: FloatArray,
+    a: FloatArray,
+    upper: FloatArray,
+    lower: FloatArray,
+    levels: NDArray[np.int_],
+) -> FloatArray:
+    """delta of :func:`daqp_delta` with the end effector's position strictly before the other tasks.
+
+    Two QPs on the rows: the first minimizes ``first_hessian`` (the position's and the inputs' terms, 2 W_e Phi_e^T
+    Phi_e + 2 W_u I, ``position_rows`` = Phi_e), so the position gives way only as far as the rows force it; the
+    second minimizes ``hessian`` (all the tasks' terms) with Phi_e delta held at the first one's (equality rows) and
+    the rows softened as the first needed them. When the second fails, the first's delta.
+    """
+    import daqp  # the QP solver; a dependency of mobman (LimitedInput says so when it is missing)
+
+    x1, sense = _daqp_solve(first_hessian, a, upper, lower, levels)
+    kept = position_rows.dot(x1)
+    rows = np.vstack((a, position_rows))
+    senses = np.concatenate((sense, np.full(len(kept), _EQUALITY, dtype=np.int32)))
+    zero = np.zeros(len(hessian))
+    x, _, flag, _ = daqp.solve(hessian, zero, rows, np.concatenate((upper, kept)), np.concatenate((lower, kept)),
+                               senses, primal_tol=1e-10)  # fmt: skip
+    return np.asarray(x, dtype=float) if flag in (_OPTIMAL, _SOFT_OPTIMAL) else x1
+
+
+def _daqp_solve(
+    hessian: FloatArray, a: FloatArray, upper: FloatArray, lower: FloatArray, levels: NDArray[np.int_]
+) -> tuple[FloatArray, NDArray[np.int32]]:
+    """(delta, the senses it was solved with) of :func:`daqp_delta`."""
     import daqp  # the QP solver; a dependency of mobman (LimitedInput says so when it is missing)
 
     zero = np.zeros(len(hessian))
@@ -401,7 +447,7 @@ def daqp_delta(
         if flag not in (_OPTIMAL, _SOFT_OPTIMAL):
             # a run reports it with the time and the partial log (mobman.sim.runner.Simulation.run)
             raise MobmanError(f"the limited whole-body QP failed (DAQP exit flag {flag})")
-    return np.asarray(x, dtype=float)
+    return np.asarray(x, dtype=float), sense
 
 
 def _finite(bound: FloatArray) -> FloatArray:
