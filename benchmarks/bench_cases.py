@@ -39,6 +39,7 @@ from mobman.description.robots import paper_robot, tiago
 from mobman.paths import LinePath
 from mobman.sim.results import SimulationResult
 from mobman.sim.simulation import Simulation
+from mobman.studies.hand_orientation import hand_rotation, orientation_task, oriented_path
 from mobman.studies.scenarios import (
     CASE_I,
     PaperCase,
@@ -199,7 +200,14 @@ def paper_mode_case(log: SimulationResult, n_calls: int, *, general: bool = Fals
 
 
 def full_mode_case(
-    name: str, label: str, robot: MobileManipulator, log: SimulationResult, n_calls: int, backend: Backend
+    name: str,
+    label: str,
+    robot: MobileManipulator,
+    log: SimulationResult,
+    n_calls: int,
+    backend: Backend,
+    *,
+    orientation: str = "free",
 ) -> LawCase:
     """``WholeBodyController.compute`` as :func:`mobman.simulate_full_mode` calls it for ``run_named``.
 
@@ -209,10 +217,18 @@ def full_mode_case(
         log: a full-mode run of ``robot`` on the ``circle`` path (:func:`run_full_mode`).
         n_calls: number of states to sample.
         backend: "native" (the whole law in one compiled call, as simulations use it when built) or "python".
+        orientation: the hand's orientation (:mod:`mobman.studies.hand_orientation`): "fixed" adds the whole
+            rotation's 3 rows (its target the level start orientation) at the same states.
     """
     pref, dims, dynamics, reference = _whole_body_law(robot)
+    start = hand_rotation(robot, robot.neutral_coordinates(arm=pref.arm_q))
+    task = orientation_task(orientation, start)
+    if task is not None:
+        reference = WholeBodyController(dynamics, pref.reference_point_m, ee_dims=dims, preferred_arm_q=pref.arm_q,
+                                        orientation=task)  # fmt: skip
     controller = compiled_law(reference, backend)
     path = named_path(FULL_MODE_PATH, pref.end_effector_m[:dims].copy(), speed_m_s=FULL_MODE_SPEED_M_S)
+    path = oriented_path(path, orientation, task, start)
     law_args, floor_args = [], []
     for i in sample_indices(len(log), n_calls):
         q = log["q"][i].copy()
@@ -479,6 +495,21 @@ def all_law_cases(logs: dict[str, SimulationResult], n_calls: int) -> list[LawCa
                     backend,
                 )
             )
+        if robot_name == "tiago":  # the same law with the hand's whole rotation held: 3 more rows
+            for backend in backends:
+                suffix = "" if backend == backends[0] else "_python"
+                cases.append(
+                    full_mode_case(
+                        f"tiago_oriented{suffix}",
+                        f"{robot.name}, full mode with the hand's orientation ("
+                        f"{'compiled kernels' if backend == 'native' else 'Python'}; {what} + 3 orientation rows)",
+                        robot,
+                        logs["tiago_full"],
+                        n_calls,
+                        backend,
+                        orientation="fixed",
+                    )  # fmt: skip
+                )
     if "tiago_limited" in logs:
         cases += _limited_cases(logs["tiago_limited"], n_calls, backends)
     if "tiago_avoiding" in logs:

@@ -14,7 +14,8 @@ Sections (JSON keys):
   way); these runs also provide the states for ``latency``.
 * ``latency``: median and p99 of one control-law call (state in, torques out)
   for the laws (paper mode in closed form and through Pinocchio, the paper
-  robot and TIAGo in full mode, TIAGo's limited law, its velocity law
+  robot and TIAGo in full mode, TIAGo's law with the hand's whole orientation held (3 more rows, at the states of
+  its full-mode run; its median over the law without them is printed), TIAGo's limited law, its velocity law
   (``benchmarks/velocity_bench.py``), TIAGo's avoiding law and, at its states,
   the limited law without obstacle rows), and of the floor (the
   raw Pinocchio calls a general law needs) at the same states, timed
@@ -514,6 +515,11 @@ def format_latency(lat: dict[str, Any]) -> list[str]:
                 f"  {k:<{w}} {100 * v['qp_share']:>8.1f}% {v['qp_calls']:>9d} {_cell(v['qp'], 'median_us', 8)} "
                 f"{_cell(v['qp'], 'p99_us', 8)} {_cell(v['free'], 'median_us', 9)} {_cell(v['free'], 'p99_us', 9)}"
             )
+    for suffix in ("", "_python"):  # what the hand's orientation costs over the same law without it
+        oriented, plain = cases.get(f"tiago_oriented{suffix}"), cases.get(f"tiago_full{suffix}")
+        if oriented is not None and plain is not None:
+            ratio = oriented["law"]["median_us"] / plain["law"]["median_us"]
+            lines.append(f"  tiago_oriented{suffix} / tiago_full{suffix} (median): {ratio:.2f}x")
     avoiding = {k: v for k, v in cases.items() if "limited_share" in v}
     if avoiding:
         lines += _format_avoiding(avoiding, w)
