@@ -23,6 +23,7 @@ from mobman.control import (
 from mobman.core.constraints import RollingConstraints
 from mobman.core.dynamics import ReducedDynamics, ReducedTerms
 from mobman.core.model import DriveGeometry, MobileManipulator
+from mobman.core.orientation import OrientationSample, OrientationTask
 from mobman.core.outputs import OutputMap, OutputState, PointOutput, end_effector, reference_point
 from mobman.core.planar_arm import PlanarTwoLinkArm
 from mobman.core.preferred import PreferredConfiguration, preferred_configuration
@@ -60,6 +61,7 @@ from mobman.paths import (
     PathSource,
     SplinePath,
 )
+from mobman.pose_paths import AxisTowardsPoint, FixedOrientation, LevelAxis, PosePath, SlerpOrientation
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.faults import Faults
 from mobman.sim.metrics import RunSummary, summarize
@@ -85,6 +87,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ActuationOptions",
+    "AxisTowardsPoint",
     "BuildError",
     "CASE_I",
     "CASE_II",
@@ -98,12 +101,14 @@ __all__ = [
     "DriveGeometry",
     "Faults",
     "FigureEightPath",
+    "FixedOrientation",
     "FrameNameWarning",
     "Gains",
     "InfeasibleTaskWarning",
     "InputError",
     "JointLimits",
     "LawSpec",
+    "LevelAxis",
     "LimitOptions",
     "LimitedWholeBodyController",
     "LinePath",
@@ -115,6 +120,8 @@ __all__ = [
     "ModelError",
     "NearSingularWarning",
     "OnlinePath",
+    "OrientationSample",
+    "OrientationTask",
     "OutputMap",
     "OutputState",
     "PAPER_CASES",
@@ -129,6 +136,7 @@ __all__ = [
     "PlatformLimits",
     "PlatformParameters",
     "PointOutput",
+    "PosePath",
     "PreferredConfiguration",
     "ReachError",
     "RecordError",
@@ -147,6 +155,7 @@ __all__ = [
     "SimulationOptions",
     "SimulationResult",
     "SingularityError",
+    "SlerpOrientation",
     "SplinePath",
     "VelocityCoordinationLaw",
     "VelocityGains",
