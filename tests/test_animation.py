@@ -1,5 +1,5 @@
-"""MeshCat HTML animations: contents, decimation, legend, camera, binary meshes, self-containment, errors, sizes,
-server clean-up (no browser)."""
+"""MeshCat HTML animations: contents, decimation, legend, camera, the hand's and target's frames, binary meshes,
+self-containment, errors, sizes, server clean-up (no browser)."""
 
 from __future__ import annotations
 
@@ -17,14 +17,19 @@ from pathlib import Path
 import collada
 import meshcat
 import numpy as np
+import pinocchio as pin
 import pytest
 import umsgpack
 
+from mobman.core.orientation import OrientationTask
 from mobman.description import robots
 from mobman.description.loader import load_urdf
 from mobman.errors import InputError, MobmanError, ModelError
+from mobman.paths import OrientationSample
 from mobman.sim.record import RunLabel
 from mobman.sim.results import SimulationResult
+from mobman.sim.simulation import simulate
+from mobman.studies.scenarios import named_spec
 from mobman.viz import animation, html_export
 from mobman.viz.animation import (
     DESIRED_PATH_COLOUR,
@@ -39,7 +44,16 @@ from mobman.viz.animation import (
     trace_colours,
 )
 from mobman.viz.geometry import visual_model
+from mobman.viz.hand_frames import (
+    TARGET_TOOL_AXIS_COLOUR,
+    TOOL_AXIS_COLOUR,
+    TOOL_AXIS_LENGTH_M,
+    TOOL_AXIS_RADIUS_M,
+    TRIAD_LENGTH_M,
+    HandFrames,
+)
 from mobman.viz.scene import CAMERA_FOV_DEG
+from mobman.viz.tracks import rotation_matrices
 from tests.conftest import drive_curve
 
 _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
@@ -535,6 +549,174 @@ def test_the_camera_frames_a_standing_robot_from_above_the_horizon(paper):
     assert view[0] > 0.0 and view[1] < 0.0
 
 
+# --------------------------------------------------------------------------- the hand's frame and its target
+_HAND = "/meshcat/frames/hand_frame"
+_TARGET = "/meshcat/frames/target_frame"
+_FRAME_OBJECTS = {f"{node}/{part}" for node in (_HAND, _TARGET) for part in ("triad", "tool_axis")}
+#: A target rotation R_d with R_d (-1, 0, 0) = (0, 0, 1): TIAGo's hand axis -x, held pointing up.
+_HAND_UP = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])
+
+
+class _FixedRotation:
+    """A path's positions with a constant target rotation."""
+
+    def __init__(self, base, rotation):
+        self.base, self.rotation = base, rotation
+
+    def sample(self, t):
+        z = np.zeros(3)
+        return self.base.sample(t)._replace(orientation=OrientationSample(self.rotation, z, z))
+
+
+@pytest.fixture(scope="module")
+def held_hand():
+    """A 1 s TIAGo run on the circle holding the hand's -x axis up (an axis task), and its page."""
+    spec = named_spec("tiago", "circle", "full", duration_s=1.0, limits="urdf", backend="python")
+    law = dataclasses.replace(spec.law, orientation=OrientationTask("axis", (-1.0, 0.0, 0.0)))
+    result = simulate(dataclasses.replace(spec, path=_FixedRotation(spec.path, _HAND_UP), law=law))
+    return result, animation_html(**run_animation_inputs(result))
+
+
+def _frame_track(clips: dict, path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Key times (K,), positions (K, 3) and rotation matrices (K, 3, 3) of an animated node."""
+    tracks = {tr["name"]: tr for tr in clips[path]["tracks"]}
+    assert set(tracks) == {".position", ".quaternion"}
+    times = np.array([k["time"] for k in tracks[".position"]["keys"]])
+    np.testing.assert_array_equal(times, [k["time"] for k in tracks[".quaternion"]["keys"]])
+    positions = np.array([k["value"] for k in tracks[".position"]["keys"]])
+    quats = np.array([k["value"] for k in tracks[".quaternion"]["keys"]])
+    assert np.all(np.sum(quats[1:] * quats[:-1], axis=1) > 0.0)  # no sign flips between keys
+    return times, positions, rotation_matrices(quats)
+
+
+def test_the_hand_and_target_frames_move_with_the_logged_poses(held_hand):
+    result, page = held_hand
+    log, t = result.log, result.t
+    idx = frame_indices(t)
+    assert len(idx) == 31
+    clips = the_animation(page)
+    nodes = transforms(page)
+    for path, position, rotation in ((_HAND, "ee", "ee_rotation"), (_TARGET, "ee_des", "ee_rotation_des")):
+        times, positions, rotations = _frame_track(clips, path)
+        assert len(times) == len(idx) and clips[path]["fps"] == 1.0
+        np.testing.assert_allclose(times, t[idx] - t[0], atol=1e-12)  # the robot's key times
+        np.testing.assert_allclose(positions, log[position][idx], atol=1e-12)
+        np.testing.assert_allclose(rotations, log[rotation][idx], atol=1e-12)
+        np.testing.assert_allclose(nodes[path][:3, :3], log[rotation][0], atol=1e-12)  # the first pose until it plays
+        np.testing.assert_allclose(nodes[path][:3, 3], log[position][0], atol=1e-12)
+    # the hand's frame is where Pinocchio puts the end effector
+    robot = result.rebuilt_robot()
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, log["q"][idx[15]])
+    np.testing.assert_allclose(log["ee_rotation"][idx[15]], data.oMf[robot.end_effector_frame_id].rotation, atol=1e-9)
+    # the target sits at the target position, not at the hand
+    assert np.linalg.norm(log["ee"][idx[3]] - log["ee_des"][idx[3]]) > 1e-3
+
+
+def test_an_axis_task_draws_its_tool_axis_in_both_frames(held_hand):
+    result, page = held_hand
+    objects = set_objects(page)
+    assert _FRAME_OBJECTS <= set(objects)
+    nodes = transforms(page)
+    a = np.array(result.info.orientation.tool_axis)
+    np.testing.assert_array_equal(a, [-1.0, 0.0, 0.0])
+    for frame, rotation in ((_HAND, "ee_rotation"), (_TARGET, "ee_rotation_des")):
+        rod = objects[f"{frame}/tool_axis"]
+        cylinder = rod["geometries"][0]
+        assert cylinder["type"] == "CylinderGeometry"
+        assert cylinder["height"] == pytest.approx(TOOL_AXIS_LENGTH_M) == pytest.approx(0.12)
+        assert cylinder["radiusTop"] == pytest.approx(TOOL_AXIS_RADIUS_M)
+        placement = nodes[f"{frame}/tool_axis"]
+        np.testing.assert_allclose(placement[:3, 1], a, atol=1e-12)  # MeshCat's cylinder axis (y) along a
+        np.testing.assert_allclose(placement[:3, 3], 0.06 * a, atol=1e-12)  # from the frame's origin
+        np.testing.assert_allclose(np.linalg.det(placement[:3, :3]), 1.0, atol=1e-12)
+        # in the world: R a for the hand, R_d a for the target
+        _, _, rotations = _frame_track(the_animation(page), frame)
+        np.testing.assert_allclose(
+            rotations @ placement[:3, 1], result.log[rotation][frame_indices(result.t)] @ a, atol=1e-12
+        )
+    hand, target = objects[f"{_HAND}/tool_axis"]["materials"][0], objects[f"{_TARGET}/tool_axis"]["materials"][0]
+    assert hand["color"] == TOOL_AXIS_COLOUR and hand["opacity"] == 1.0
+    assert target["color"] == TARGET_TOOL_AXIS_COLOUR and target["opacity"] < 1.0  # fainter
+    # the target is up (R_d a = z); the hand ends the run on it
+    np.testing.assert_allclose(_HAND_UP @ a, [0.0, 0.0, 1.0])
+    assert result.log["orientation_error_rad"][-1] < 0.01
+
+
+def _triad_segments(obj: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Segments (S, 2, 3) [m] and their colours (S, 3) of a triad."""
+    attributes = obj["geometries"][0]["data"]["attributes"]
+    points = line_points(obj).reshape(-1, 2, 3)
+    colours = np.frombuffer(attributes["color"]["array"].data, dtype=np.float32).reshape(-1, 2, 3)
+    np.testing.assert_array_equal(colours[:, 0], colours[:, 1])  # one colour per segment
+    return points, colours[:, 0]
+
+
+def test_the_triads_are_rgb_axes_the_targets_dashed_drawn_over_the_robot(held_hand):
+    _, page = held_hand
+    objects = set_objects(page)
+    rgb = np.eye(3)
+    for frame, dashes in ((_HAND, 1), (_TARGET, 4)):
+        triad = objects[f"{frame}/triad"]
+        assert triad["object"]["type"] == "LineSegments"
+        material = triad["materials"][0]
+        assert material["vertexColors"] and material["depthTest"] is False and material["depthWrite"] is False
+        segments, colours = _triad_segments(triad)
+        assert len(segments) == 3 * dashes
+        for axis in range(3):
+            along = segments[colours[:, axis] == 1.0]
+            assert len(along) == dashes
+            np.testing.assert_allclose(colours[colours[:, axis] == 1.0], rgb[axis][None].repeat(dashes, 0))
+            np.testing.assert_allclose(np.delete(along, axis, axis=2), 0.0)  # along its own axis
+            ends = np.sort(along[:, :, axis].ravel())
+            assert ends[0] == 0.0 and ends[-1] == pytest.approx(TRIAD_LENGTH_M) == pytest.approx(0.08)
+            drawn = float(np.sum(np.abs(along[:, 1, axis] - along[:, 0, axis])))
+            assert drawn == pytest.approx(TRIAD_LENGTH_M if dashes == 1 else 4.0 / 7.0 * TRIAD_LENGTH_M, abs=1e-7)
+
+
+def test_the_legend_names_the_frames_and_the_tool_axis_in_their_colours(held_hand):
+    _, page = held_hand
+    objects = set_objects(page)
+    rows = legend(page)
+    rgb = ["#ff0000", "#00ff00", "#0000ff"]
+    assert (rgb, "hand frame (x, y, z)") in rows
+    assert (rgb, "target frame at the target position (x, y, z; dashed)") in rows
+    rod = "#{:06x}"
+    assert ([rod.format(objects[f"{_HAND}/tool_axis"]["materials"][0]["color"])], "tool axis of the hand") in rows
+    target_rod = rod.format(objects[f"{_TARGET}/tool_axis"]["materials"][0]["color"])
+    assert ([target_rod], "target of the tool axis") in rows
+    assert "border-top: 3px dashed #ff0000" in page  # the target's swatches are dashed
+    assert rows[-2][1] == "platform footprint (moves with the platform)"  # the outline stays last but the world axes
+
+
+def test_a_full_task_draws_both_triads_without_a_tool_axis(held_hand):
+    result, page = held_hand
+    full = dataclasses.replace(result, info=dataclasses.replace(result.info, orientation=OrientationTask("full")))
+    inputs = run_animation_inputs(full)
+    assert inputs["hand_frames"].tool_axis is None
+    objects = set(set_objects(animation_html(**inputs, fps=5.0)))
+    assert {f"{_HAND}/triad", f"{_TARGET}/triad"} <= objects
+    assert not any(p.endswith("tool_axis") for p in objects)
+
+
+def test_a_run_without_an_orientation_task_draws_no_frames(held_hand):
+    result, page = held_hand
+    columns = ("ee_rotation", "ee_rotation_des", "orientation_error_rad")
+    log = {k: v for k, v in result.log.items() if k not in columns}
+    free = SimulationResult(log=log, info=dataclasses.replace(result.info, orientation=None), robot=result.robot)
+    inputs = run_animation_inputs(free)
+    assert inputs["hand_frames"] is None
+    plain = animation_html(**inputs)
+    assert set(set_objects(page)) - set(set_objects(plain)) == _FRAME_OBJECTS
+    assert set(set_objects(plain)) <= set(set_objects(page))
+    assert set(the_animation(page)) - set(the_animation(plain)) == {_HAND, _TARGET}
+    assert not any("frames" in p for p in set_objects(plain))
+    frame_rows = {"hand frame", "target frame", "tool axis", "target of the tool axis"}
+    assert [row for row in legend(page) if not row[1].startswith(tuple(frame_rows))] == legend(plain)
+    inputs.pop("hand_frames")
+    assert animation_html(**inputs) == plain  # as before orientation tasks existed
+
+
 # --------------------------------------------------------------------------- meshes
 _CHASSIS = "/meshcat/robot/root_joint/chassis_link/chassis_link_0"
 _VISUAL_MESHES = robots.example_robot_data_dir()
@@ -707,6 +889,15 @@ def _bad_inputs(paper):
     bad_pair[3, 2:4] = (0.5, 0.5)
     nan_trace = ee.copy()
     nan_trace[0, 0] = np.nan
+    turns = np.tile(np.eye(3), (len(t), 1, 1))
+    stretched = turns.copy()
+    stretched[4] *= 1.01
+    mirrored = turns.copy()
+    mirrored[2, :, 2] = -1.0 * mirrored[2, :, 2]
+
+    def frames(**override):
+        return {"hand_frames": dataclasses.replace(HandFrames(ee, turns, ee, turns, (0.0, 0.0, 1.0)), **override)}
+
     return [
         ("empty", dict(times_s=[], q_trajectory=np.empty((0, paper.nq))), "empty"),
         ("one sample", dict(times_s=[0.0], q_trajectory=q[:1]), "at least two"),
@@ -731,6 +922,14 @@ def _bad_inputs(paper):
         ("trace name", dict(traces={"": ee}), "non-empty"),
         ("trace names clash", dict(traces={"a/b": ee, "a_b": ee}), "same scene name"),
         ("traces type", dict(traces=[ee]), "dict"),
+        ("hand frames type", dict(hand_frames=(ee, turns)), "HandFrames"),
+        ("hand frame rows", frames(rotations=turns[:-1]), r"hand_frames.rotations must have shape \(101, 3, 3\)"),
+        ("hand position nan", frames(positions_m=nan_trace), r"hand_frames.positions_m\[0, 0\]"),
+        ("target position shape", frames(target_positions_m=ee[:, :2]), "hand_frames.target_positions_m"),
+        ("target not a rotation", frames(target_rotations=stretched), r"hand_frames.target_rotations\[4\]"),
+        ("hand frame mirrored", frames(rotations=mirrored), r"hand_frames.rotations\[2\].*determinant"),
+        ("tool axis zero", frames(tool_axis=(0.0, 0.0, 0.0)), "tool_axis"),
+        ("tool axis shape", frames(tool_axis=(1.0, 0.0)), "tool_axis"),
     ], (t, q)
 
 

@@ -3,12 +3,14 @@
 Checks the scene the MeshCat viewer builds, the platform pose at the last and
 a middle frame, the binary meshes, that nothing is fetched from the network,
 that the rendered picture shows the robot, that the legend matches the lines
-and shows the time, and that the camera keeps the robot and its arm in view.
+and shows the time, that the camera keeps the robot and its arm in view, and that a run's hand and target frames
+follow the logged poses and show over the robot's meshes.
 """
 
 from __future__ import annotations
 
 import base64
+import dataclasses
 import importlib.util
 import io
 import re
@@ -21,9 +23,13 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
+from mobman.core.orientation import OrientationTask
 from mobman.description import robots
 from mobman.description.loader import load_urdf
-from mobman.viz.animation import export_html, frame_indices
+from mobman.paths import OrientationSample
+from mobman.sim.simulation import simulate
+from mobman.studies.scenarios import named_spec
+from mobman.viz.animation import export_html, export_run_html, frame_indices
 from mobman.viz.geometry import visual_model
 from tests.conftest import drive_curve
 
@@ -454,3 +460,77 @@ def test_the_camera_keeps_tiago_and_its_arm_in_view(tiago_run):
         in_sight, arm = _arm_pixels(view)
         assert arm > 2000 and in_sight > MIN_ARM_IN_SIGHT * arm, f"at {time_s} s {in_sight} of the arm's {arm} px show"
     assert view.errors == []
+
+
+class _FixedRotation:
+    """A path's positions with a constant target rotation."""
+
+    def __init__(self, base, rotation):
+        self.base, self.rotation = base, rotation
+
+    def sample(self, t):
+        z = np.zeros(3)
+        return self.base.sample(t)._replace(orientation=OrientationSample(self.rotation, z, z))
+
+
+_JS_RODS = """(visible) => {  // show or hide the tool axes of the hand's and the target's frames
+  for (const frame of ["hand_frame", "target_frame"]) {
+    viewer.scene_tree.find(["meshcat", "frames", frame, "tool_axis"]).object.visible = visible;
+  }
+  viewer.set_dirty();
+}"""
+
+
+def _world(view: Viewer, *names: str) -> np.ndarray:
+    """World transform (z up) of the scene node /meshcat/<names...>."""
+    scene, node = (np.array(m).reshape(4, 4).T for m in view.page.evaluate(_JS_WORLD, ["meshcat", *names]))
+    return np.linalg.solve(scene, node)
+
+
+def test_the_hand_and_target_frames_play_with_the_robot(browser, tmp_path):
+    """A TIAGo run holding its hand's -x axis up: the triads and tool axes load, follow the logged poses, show
+    over the robot's meshes and match the legend, with no errors."""
+    spec = named_spec("tiago", "circle", "full", duration_s=1.0, limits="urdf", backend="python")
+    hand_up = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])  # R_d (-1, 0, 0) = (0, 0, 1)
+    law = dataclasses.replace(spec.law, orientation=OrientationTask("axis", (-1.0, 0.0, 0.0)))
+    result = simulate(dataclasses.replace(spec, path=_FixedRotation(spec.path, hand_up), law=law))
+    path = export_run_html(result, tmp_path / "held.html")
+    view = Viewer(browser, path, actions=result.robot.model.njoints - 1 + CAMERA_ACTIONS + 2)
+    try:
+        tree = view.page.evaluate(_JS_TREE)
+        for frame in ("hand_frame", "target_frame"):
+            assert tree[f"/meshcat/frames/{frame}/triad/<object>"] == "LineSegments"
+            assert tree[f"/meshcat/frames/{frame}/tool_axis/<object>"] == "Mesh"
+        log, t = result.log, result.t
+        a = np.array([-1.0, 0.0, 0.0])
+        for k in (0, len(t) // 2, len(t) - 1):
+            view.seek(t[k] - t[0])  # a logged sample shown as a frame
+            for frame, position, rotation in (
+                ("hand_frame", "ee", "ee_rotation"),
+                ("target_frame", "ee_des", "ee_rotation_des"),
+            ):
+                pose = _world(view, "frames", frame)
+                np.testing.assert_allclose(pose[:3, 3], log[position][k], atol=TOLERANCE_M)
+                np.testing.assert_allclose(pose[:3, :3], log[rotation][k], atol=1e-4)
+                rod = _world(view, "frames", frame, "tool_axis")
+                np.testing.assert_allclose(rod[:3, 1], log[rotation][k] @ a, atol=1e-4)  # R a, R_d a
+        # at the start the hand's axis is 19 deg from its target: two rods, both inside TIAGo's wrist, where they
+        # would be hidden (0 px) were they drawn behind the meshes they are in
+        view.seek(0.0)
+        shown = view.screenshot()
+        view.page.evaluate(_JS_RODS, False)
+        try:
+            hidden = view.screenshot()
+        finally:
+            view.page.evaluate(_JS_RODS, True)
+        changed = int((np.abs(shown - hidden).max(axis=2) > 30).sum())
+        assert changed > 40, f"hiding the tool axes changes {changed} px"  # 91 px at the first frame
+        rows = {label: swatches for swatches, label in view.page.evaluate(_JS_LEGEND)}
+        assert rows["hand frame (x, y, z)"] == ["#ff0000", "#00ff00", "#0000ff"]
+        for frame, label in (("hand_frame", "tool axis of the hand"), ("target_frame", "target of the tool axis")):
+            colours = view.page.evaluate(_JS_COLOURS, ["meshcat", "frames", frame, "tool_axis", "<object>"])
+            assert rows[label] == [f"#{c}" for c in colours], label
+        assert all(u.startswith(("file://", "data:")) for u in view.requests)
+        assert view.errors == []
+    finally:
+        view.page.close()

@@ -3,7 +3,8 @@
 The page shows the robot's visual geometry (URDF primitives and STL, Collada or
 OBJ meshes, in their URDF colours), MeshCat's ground grid, and optionally the
 end effector's desired path, any number of logged point traces and the
-platform's footprint outline, with a legend that names each line in its colour and shows
+platform's footprint outline and, for a run that holds the hand's orientation, the hand's
+frame and its target frame, with a legend that names each line in its colour and shows
 the simulated time. The camera looks at the whole motion from the arm's side. It is one
 file: the MeshCat viewer's JavaScript and every mesh are embedded, nothing is fetched when
 it is opened.
@@ -17,7 +18,8 @@ shape convention (cylinders along y, not z).
 This module is the public API. The work is done, one concern each, by
 :mod:`mobman.viz.checks` (inputs), :mod:`mobman.viz.tracks` (frames and joint poses),
 :mod:`mobman.viz.meshes` (visual geometry as MeshCat objects), :mod:`mobman.viz.scene`
-(the scene tree, lines and camera) and :mod:`mobman.viz.html_export` (the MeshCat server and
+(the scene tree, lines and camera), :mod:`mobman.viz.hand_frames` (the hand's and the target's
+frames) and :mod:`mobman.viz.html_export` (the MeshCat server and
 the page).
 
 Missing mesh files are an error (:class:`mobman.errors.ModelError` naming the
@@ -41,6 +43,7 @@ from mobman.errors import InputError, MobmanError
 from mobman.sim.results import SimulationResult
 from mobman.viz.checks import check_output_path, check_points, check_traces, check_trajectory, positive
 from mobman.viz.geometry import visual_model
+from mobman.viz.hand_frames import HandFrames, add_hand_frames, check_hand_frames, run_hand_frames
 from mobman.viz.html_export import scene_html
 from mobman.viz.scene import (
     DESIRED_PATH_COLOUR,
@@ -60,6 +63,7 @@ __all__ = [
     "OUTLINE_COLOUR",
     "TRACE_COLOURS",
     "TRACE_LABELS",
+    "HandFrames",
     "animation_html",
     "display_run",
     "export_html",
@@ -84,6 +88,7 @@ def export_html(
     speed: float = 1.0,
     title: str | None = None,
     obstacles: Sequence[Obstacle] = (),
+    hand_frames: HandFrames | None = None,
 ) -> Path:
     """Write the animation of ``q_trajectory`` to a self-contained HTML file.
 
@@ -103,12 +108,15 @@ def export_html(
         title: heading of the legend and the page (default: the robot's name).
         obstacles: obstacles of a world (:class:`mobman.description.obstacles.World`), drawn as grey
             cylinders and boxes of their height at ``obstacles/obstacle_<i>``.
+        hand_frames: optional poses of the hand and of its target, aligned with ``times_s``
+            (:class:`mobman.viz.hand_frames.HandFrames`), drawn as two small animated triads (x red, y green,
+            z blue; the target's dashed, at the target position), with the tool axis as a rod in both when given.
 
     Returns:
         The path of the written file.
 
     Raises:
-        InputError: invalid trajectory, points, ``fps`` or ``speed``.
+        InputError: invalid trajectory, points, hand frames, ``fps`` or ``speed``.
         ModelError: a mesh file of the robot cannot be read (the message names it).
         MobmanError: the file cannot be written (the message names it), or the
             MeshCat server failed.
@@ -126,6 +134,7 @@ def export_html(
         speed=speed,
         title=title,
         obstacles=obstacles,
+        hand_frames=hand_frames,
     )
     try:
         out.write_text(text, encoding="utf-8")
@@ -146,6 +155,7 @@ def animation_html(
     speed: float = 1.0,
     title: str | None = None,
     obstacles: Sequence[Obstacle] = (),
+    hand_frames: HandFrames | None = None,
 ) -> str:
     """The self-contained HTML page of the animation, as text. Arguments as in :func:`export_html`."""
     times, q = check_trajectory(robot, times_s, q_trajectory)
@@ -153,11 +163,14 @@ def animation_html(
     speed_value = positive("speed", speed)
     desired = None if desired_path is None else check_points("desired_path", desired_path, None)
     trace_points = check_traces(traces, len(times))
+    frames = check_hand_frames(hand_frames, len(times))
     indices = frame_indices(times, fps_value)
     geom_model = visual_model(robot)
     scene = build_scene(
         robot, geom_model, times, q, indices, speed_value, desired, trace_points, platform_outline, tuple(obstacles)
     )
+    if frames is not None:
+        add_hand_frames(scene, frames, times, indices)
     return scene_html(scene, robot.name if title is None else str(title))
 
 
@@ -186,7 +199,8 @@ def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
 
     They are the robot, times, configurations, the desired end-effector path, the traces of Pr, the end effector and Pc
     (planar traces are drawn at the end effector's height, Pc on the ground), the run's title (robot and path, from its
-    record's :class:`mobman.sim.record.RunLabel`) and the obstacles of its world.
+    record's :class:`mobman.sim.record.RunLabel`), the obstacles of its world and, for a run with an orientation task,
+    the hand's and the target's frames (with the tool axis of an ``"axis"`` task).
     """
     robot = result.rebuilt_robot()
     ee_height = _end_effector_height(robot)
@@ -212,6 +226,7 @@ def run_animation_inputs(result: SimulationResult) -> dict[str, Any]:
         "traces": traces,
         "title": title,
         "obstacles": world.obstacles if world is not None else (),
+        "hand_frames": run_hand_frames(result.log, result.info.orientation if result.info is not None else None),
     }
 
 

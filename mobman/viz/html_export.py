@@ -164,14 +164,20 @@ _BOX = (
 )
 
 
-def _swatch(colour: int, loop: bool = False) -> str:
-    """A small sample of a line drawn in ``colour`` (0xRRGGBB): a bar, or a box outline for ``loop``."""
+def _swatch(colour: int, loop: bool = False, style: str = "line") -> str:
+    """A small sample of a line drawn in ``colour`` (0xRRGGBB).
+
+    A bar, a box outline for ``loop``, a dashed bar for ``style`` ``"dashed"``, a thick bar for ``"rod"``.
+    """
     hex_colour = f"#{colour:06x}"
-    shape = (
-        f"width: 10px; height: 6px; border: 2px solid {hex_colour}"
-        if loop
-        else f"width: 16px; height: 3px; background: {hex_colour}"
-    )
+    if loop:
+        shape = f"width: 10px; height: 6px; border: 2px solid {hex_colour}"
+    elif style == "dashed":
+        shape = f"width: 16px; height: 0; border-top: 3px dashed {hex_colour}"
+    elif style == "rod":
+        shape = f"width: 16px; height: 6px; background: {hex_colour}; border-radius: 3px"
+    else:
+        shape = f"width: 16px; height: 3px; background: {hex_colour}"
     return (
         f'<span class="mobman-swatch" data-colour="{hex_colour}" style="display: inline-block; {shape}; '
         'margin: 0 6px 2px 0; vertical-align: middle"></span>'
@@ -181,7 +187,9 @@ def _swatch(colour: int, loop: bool = False) -> str:
 def _legend(title: str, scene: Scene) -> str:
     """The legend box: title, duration, the simulated time shown, and every line in its colour."""
     rows = [
-        f'<div class="mobman-entry">{_swatch(entry.colour, entry.loop)}{html.escape(entry.label)}</div>'
+        '<div class="mobman-entry">'
+        + "".join(_swatch(c, entry.loop, entry.style) for c in (entry.colour, *entry.more_colours))
+        + f"{html.escape(entry.label)}</div>"
         for entry in sorted(scene.legend, key=lambda e: e.loop)  # paths first, then the outline
     ]
     axes = "".join(_swatch(colour) for _, colour in WORLD_AXES_COLOURS)

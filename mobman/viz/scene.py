@@ -13,6 +13,9 @@ How the scene is organised (paths under MeshCat's ``/meshcat`` root)::
     obstacles/obstacle_<i>            fixed: obstacle i of the world, a grey cylinder or box of its height
     clock                             animated: its x is the simulated time shown [s]
 
+    frames/hand_frame, target_frame   animated: the hand's pose and its target, with an orientation task
+                                      (:mod:`mobman.viz.hand_frames`)
+
     camera_target                     animated: the point the camera looks at (the page's script aims
                                       the viewer's orbit controls at it)
 
@@ -26,7 +29,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import meshcat.geometry as mg
 import numpy as np
@@ -98,11 +101,17 @@ _SIDE_DEAD_BAND_M = 1e-3  # [m] mean lateral offset of the end effector below wh
 
 @dataclass(frozen=True)
 class LegendEntry:
-    """One line of the legend: what a drawn line is, in the colour (0xRRGGBB) it is drawn in."""
+    """One line of the legend: what a drawn line is, in the colour (0xRRGGBB) it is drawn in.
+
+    ``more_colours`` are the colours of the drawing's further parts, in order (a triad's y and z axes after its x
+    axis in ``colour``); ``style`` is how it is drawn: a thin ``"line"``, a ``"dashed"`` line or a thick ``"rod"``.
+    """
 
     label: str
     colour: int
     loop: bool = False  # a closed outline rather than a path
+    more_colours: tuple[int, ...] = ()
+    style: Literal["line", "dashed", "rod"] = "line"
 
 
 @dataclass
