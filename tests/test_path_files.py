@@ -158,3 +158,28 @@ def test_a_csv_path_with_rotation_columns_turns_the_hand_at_the_rows_times(tmp_p
     assert path.known_in_advance  # the run's feasibility check still sees the spline
     (tmp_path / "plain.csv").write_text("t,x,y\n0,0,0\n3,0.5,0.5\n")
     assert isinstance(load_path_file(tmp_path / "plain.csv", START), SplinePath)  # no orientation columns: as before
+
+
+def test_orientations_turn_the_hands_start_unless_the_frame_is_the_world(tmp_path):
+    """frame "start" (the default, and CSV): R_d = exp([r]x) R_0, so r = 0 holds the hand's start rotation R_0; frame
+    "world": R_d = exp([r]x)."""
+    import json
+
+    import pinocchio as pin
+
+    start = pin.exp3(np.array([0.3, -0.2, 1.1]))
+    turn = np.array([0.0, 0.0, 0.5])
+    for frame, expected_first, expected_last in (
+        ("start", start, pin.exp3(turn) @ start),
+        ("world", np.eye(3), pin.exp3(turn)),
+    ):
+        file = tmp_path / f"{frame}.json"
+        file.write_text(json.dumps({"waypoints": [[0, 0, 0], [0.2, 0, 0]], "times_s": [0, 2], "frame": frame,
+                                    "orientations": [[0, 0, 0], turn.tolist()]}))  # fmt: skip
+        path = load_path_file(file, [0.0, 0.0, 0.0], start_rotation=start)
+        np.testing.assert_allclose(path.sample(0.0).orientation.rotation, expected_first, atol=1e-12)
+        np.testing.assert_allclose(path.sample(2.0).orientation.rotation, expected_last, atol=1e-12)
+    csv = tmp_path / "turns.csv"
+    csv.write_text("t,x,y,z,rx,ry,rz\n0,0,0,0,0,0,0\n2,0.2,0,0,0,0,0.5\n")
+    path = load_path_file(csv, [0.0, 0.0, 0.0], start_rotation=start)
+    np.testing.assert_allclose(path.sample(2.0).orientation.rotation, pin.exp3(turn) @ start, atol=1e-12)

@@ -81,7 +81,10 @@ def _run(args: argparse.Namespace) -> int:
 
         if args.radius is not None or args.center is not None:
             raise InputError("--radius and --center shape the circle; a --path-file gives its own path")
-        own_path = load_path_file(args.path_file, setup.start_point(), speed_m_s=args.speed)
+        from mobman.studies.hand_orientation import hand_rotation
+
+        start = hand_rotation(setup.robot, setup.robot.neutral_coordinates(arm=setup.preferred.arm_q))
+        own_path = load_path_file(args.path_file, setup.start_point(), speed_m_s=args.speed, start_rotation=start)
         args.path = Path(args.path_file).stem
     orientation = _orientation(args, own_path)
     spec = named_spec(

@@ -22,11 +22,13 @@ along the straight lines between them (the spline, at rest at both ends, is fast
 them). Every error names the file and, where it can, the line or the entry.
 
 Orientations (``rx, ry, rz`` columns, ``"orientations"``): one per waypoint of the file, each the hand's target
-orientation at that waypoint's time as a rotation vector r [rad] (the unit axis times the angle, in the world frame
-whatever ``frame`` says), R_d = exp([r]x). They make the path a :class:`mobman.pose_paths.PosePath`: the spline, and
-:class:`mobman.pose_paths.SlerpOrientation` through the orientations at the spline's times of their waypoints (the
-hand holds the first one from the start, where the origin was put before the waypoints). Consecutive orientations
-must be less than 180 degrees apart.
+orientation at that waypoint's time as a rotation vector r [rad] (the unit axis times the angle, world axes). Like
+the waypoints they are turns from the hand's start (``frame`` "start", and always in a CSV file): R_d = exp([r]x)
+R_0, with R_0 the hand's rotation at the start (``start_rotation``), so r = 0 holds the start orientation; with
+``frame`` "world" they are the hand's orientations in the world, R_d = exp([r]x). They make the path a
+:class:`mobman.pose_paths.PosePath`: the spline, and :class:`mobman.pose_paths.SlerpOrientation` through the
+orientations at the spline's times of their waypoints (the hand holds the first one from the start, where the origin
+was put before the waypoints). Consecutive orientations must be less than 180 degrees apart.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ from numpy.typing import ArrayLike
 from mobman._validation import finite_float, read_text
 from mobman.errors import InputError
 from mobman.paths import SplinePath
-from mobman.pose_paths import MAX_KEYFRAME_ANGLE_RAD, PosePath, SlerpOrientation
+from mobman.pose_paths import MAX_KEYFRAME_ANGLE_RAD, PosePath, SlerpOrientation, checked_rotation
 
 #: The frames a path file's waypoints may be given in.
 FRAMES = ("start", "world")
@@ -103,13 +105,18 @@ def waypoint_path(
 
 
 def oriented_path(
-    spline: SplinePath, rotation_vectors_rad: ArrayLike, *, names: Sequence[str] | None = None
+    spline: SplinePath,
+    rotation_vectors_rad: ArrayLike,
+    *,
+    names: Sequence[str] | None = None,
+    start_rotation: ArrayLike | None = None,
 ) -> PosePath:
     """``spline`` with the hand's target orientations at the times of its last K waypoints, joined by SLERP.
 
-    ``rotation_vectors_rad`` (K, 3) [rad]: world-frame rotation vectors r (R_d = exp([r]x)), one per waypoint the
-    user gave (the spline may have the origin put before them; the first orientation is then held from the start).
-    ``names``: how an error names each orientation (default ``orientations[k]``).
+    ``rotation_vectors_rad`` (K, 3) [rad]: rotation vectors r in world axes, R_d = exp([r]x) R_0 with R_0 =
+    ``start_rotation`` (default the identity: r is then the orientation itself), one per waypoint the user gave (the
+    spline may have the origin put before them; the first orientation is then held from the start). ``names``: how an
+    error names each orientation (default ``orientations[k]``).
     """
     vectors = np.asarray(rotation_vectors_rad, dtype=float)
     count = len(spline.times_s)
@@ -119,7 +126,8 @@ def oriented_path(
     if not np.all(np.isfinite(vectors)):
         raise InputError("the orientations must be finite numbers [rad]")
     labels = list(names) if names is not None else [f"orientations[{k}]" for k in range(len(vectors))]
-    rotations = [np.asarray(pin.exp3(r), dtype=float) for r in vectors]
+    start = np.eye(3) if start_rotation is None else checked_rotation("the hand's start rotation", start_rotation)
+    rotations = [np.asarray(pin.exp3(r), dtype=float) @ start for r in vectors]
     times = spline.times_s[count - len(vectors) :]
     for k in range(len(rotations) - 1):
         angle = float(np.linalg.norm(pin.log3(rotations[k].T @ rotations[k + 1])))
@@ -129,11 +137,19 @@ def oriented_path(
     return PosePath(spline, SlerpOrientation(times, rotations))
 
 
-def load_path_file(file: str | Path, start_m: ArrayLike, *, speed_m_s: float | None = None) -> SplinePath | PosePath:
+def load_path_file(
+    file: str | Path,
+    start_m: ArrayLike,
+    *,
+    speed_m_s: float | None = None,
+    start_rotation: ArrayLike | None = None,
+) -> SplinePath | PosePath:
     """The path of a CSV or JSON path file (module docstring) from the end effector's start ``start_m`` [m].
 
     ``speed_m_s`` [m/s]: the speed when the file gives neither times nor a speed. A file with orientations gives a
-    :class:`mobman.pose_paths.PosePath` (:func:`oriented_path`), one without a :class:`SplinePath`.
+    :class:`mobman.pose_paths.PosePath` (:func:`oriented_path`), one without a :class:`SplinePath`; its orientations
+    are turns from ``start_rotation``, the hand's rotation at the start (default the identity), unless the JSON's
+    frame is "world".
 
     Raises:
         InputError: the file cannot be read, or what it holds is not a path (naming the line or the entry).
@@ -150,9 +166,10 @@ def load_path_file(file: str | Path, start_m: ArrayLike, *, speed_m_s: float | N
             if "rx" not in columns:
                 return spline
             vectors = rows[:, [columns.index(c) for c in ROTATION_COLUMNS]]
-            return oriented_path(spline, vectors, names=[f"line {k + 2}" for k in range(len(vectors))])
+            names = [f"line {k + 2}" for k in range(len(vectors))]
+            return oriented_path(spline, vectors, names=names, start_rotation=start_rotation)
         if path.suffix.lower() == ".json":
-            return _json(text, start_m, speed_m_s)
+            return _json(text, start_m, speed_m_s, start_rotation)
     except InputError as exc:
         raise InputError(f"path file {path}: {exc}") from None
     raise InputError(f"path file {path}: give a .csv or a .json file")
@@ -186,7 +203,9 @@ def _csv(text: str) -> tuple[list[str], np.ndarray]:
     return columns, np.array(rows)
 
 
-def _json(text: str, start_m: ArrayLike, speed_m_s: float | None) -> SplinePath | PosePath:
+def _json(
+    text: str, start_m: ArrayLike, speed_m_s: float | None, start_rotation: ArrayLike | None
+) -> SplinePath | PosePath:
     """The path of a JSON path file's object."""
     try:
         data = json.loads(text)
@@ -227,7 +246,8 @@ def _json(text: str, start_m: ArrayLike, speed_m_s: float | None) -> SplinePath 
     spline = waypoint_path(start_m, np.array(points, dtype=float), times_s=times, speed_m_s=speed, frame=frame)
     if vectors is None:
         return spline
-    return oriented_path(spline, vectors, names=[f'"orientations"[{k}]' for k in range(len(vectors))])
+    names = [f'"orientations"[{k}]' for k in range(len(vectors))]
+    return oriented_path(spline, vectors, names=names, start_rotation=start_rotation if frame == "start" else None)
 
 
 def _json_orientations(entry: object, count: int) -> np.ndarray | None:
