@@ -85,6 +85,8 @@ class Section:
 
 
 RUN_LINES = r"(end effector RMS|as the robot estimates|wheel slip|URDF limits|clearance:)"
+#: The lines of a run with the hand's orientation: the errors, the limits and the verdict (with the hand's worst angle).
+ORIENTATION_LINES = r"(end effector RMS|as the robot estimates|wheel slip|URDF limits|base controller|verdict)"
 
 SECTIONS: tuple[Section, ...] = (
     Section(
@@ -280,6 +282,62 @@ outside the end effector's circle and never comes within 0.3 m of it; the arm ho
 The law goes round the cylinder on MuJoCo too (no platform pair within 0.3 m), the end effector within
 0.73 mm RMS, the wheels slipping at most 8.4 mm/s, no URDF limit broken.""",
         keep=RUN_LINES,
+    ),
+    Section(
+        key="orientation_level_figure8",
+        title="A cup carried level: TIAGo on the figure-eight",
+        args=("run", "--robot", "tiago", "--path", "figure8", "--speed", "0.5", "--orientation", "level", "--out",
+              "{out}", "--no-html", "--quiet"),  # fmt: skip
+        intro="""\
+TIAGo's figure-eight at 0.5 m/s, 10 s at 1 kHz, under its URDF limits (the default of `mobman run`), with the hand's
+tool axis held pointing up ([orientation.md](orientation.md)): the hand axis closest to up at the start, `-x` of
+`arm_tool_link`, 19.4 deg from vertical there.""",
+        notes="""\
+After 2 s the position is within 0.01 mm of its path and the tool axis within 0.002 deg of vertical, no URDF limit
+broken.""",
+        keep=ORIENTATION_LINES,
+    ),
+    Section(
+        key="orientation_fixed_online",
+        title="The whole orientation held: TIAGo on the online path",
+        args=("run", "--robot", "tiago", "--path", "online", "--speed", "0.5", "--orientation", "fixed", "--out",
+              "{out}", "--no-html", "--quiet"),  # fmt: skip
+        intro="""\
+The online path (a random walk nobody knows in advance, seeded) at 0.5 m/s with the whole orientation held: the start
+orientation turned so the tool axis is vertical, three rows on SO(3).""",
+        notes="""\
+After 2 s: the position within 0.0024 mm RMS, the hand within 0.001 deg of its target orientation; the torso's effort
+reaches its limit at the start (ratio 1.000) and holds it, no limit broken.""",
+        keep=ORIENTATION_LINES,
+    ),
+    Section(
+        key="orientation_velocity_mujoco",
+        title="A cup carried level through TIAGo's velocity interface, on MuJoCo",
+        args=("run", "--robot", "tiago", "--path", "figure8", "--speed", "0.5", "--orientation", "level",
+              "--actuation", "velocity", "--command-rate", "100", "--base-profile", "tiago", "--drives", "tiago",
+              "--plant", "mujoco", "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
+        intro="""\
+The figure-eight with the tool axis held up, through the interface a real TIAGo offers: joint rates and a twist at
+100 Hz through its diff_drive_controller profile and drives ([velocity_interface.md](velocity_interface.md)), on the
+MuJoCo plant, whose wheels may slip.""",
+        notes="""\
+Through the robot's own interface and on a plant mobman did not write, the position stays within 0.26 mm RMS and the
+tool axis within 0.4 deg of vertical after 2 s (0.03 deg without the drive profile's PI servos and armature); the
+base controller's limiter never had to change a command: the law kept its twist inside the profile.""",
+        keep=ORIENTATION_LINES,
+    ),
+    Section(
+        key="orientation_panda_pose_path",
+        title="The Panda turning its hand along a pose path",
+        args=("run", "--robot", "panda-on-platform", "--path-file", "examples/panda_pose_path.json", "--duration",
+              "8", "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
+        intro="""\
+The Panda on the paper platform on `examples/panda_pose_path.json`: a loop of 0.8 m by 0.6 m in 8 s while the hand
+turns from its start by up to 0.5 rad about the vertical and 0.3 rad about horizontal axes (SLERP between the
+keyframes, rates continuous), under its URDF limits.""",
+        notes="""\
+Pose tracked after 2 s: the position within 0.013 mm RMS, the orientation within 0.013 deg; no limit binds.""",
+        keep=ORIENTATION_LINES,
     ),
     Section(
         key="sweep_tiago_payload",
