@@ -34,7 +34,9 @@ class Law(Protocol):
     Attributes:
         interface: ``"torque"`` or ``"velocity"``: what its command is.
         robot: the robot model the law controls with.
-        outputs: its outputs y = [y_e; y_r] (the end effector, then Pr).
+        outputs: its point outputs y = [y_e; y_r] (the end effector, then Pr); a law with an orientation task
+            (``orientation``, :class:`mobman.core.orientation.OrientationTask`) appends the task's rows after Pr's in
+            the output state it returns.
         dims: the end effector's rows of y (2 or 3).
     """
 
