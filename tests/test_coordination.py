@@ -165,3 +165,22 @@ def test_an_unknown_coordination_or_limit_handling_is_refused(paper_robot):
     path = SplinePath([0.0, 1.0], [pref.reference_point_m, pref.reference_point_m + 0.1])
     with pytest.raises(InputError, match="limit_handling must be one of"):
         simulate_full_mode(paper_robot, path, pref.reference_point_m, preferred_arm_q=pref.arm_q, limit_handling="drop")
+
+
+def test_an_orientation_task_with_more_rows_than_inputs_is_refused(paper_robot, panda_on_platform):
+    """An orientation needs the spatial position; rows beyond the inputs are refused in one line (the paper robot's
+    4 inputs against 3 + 2 + 3 rows), and the Panda's 9 inputs take the whole rotation's."""
+    from mobman.control.whole_body import check_enough_inputs
+    from mobman.core.orientation import OrientationTask
+    from mobman.errors import InputError
+
+    with pytest.raises(InputError, match="needs the spatial end-effector position"):
+        WholeBodyController(ReducedDynamics(paper_robot, "full"), (0.8, 0.0), ee_dims=2,
+                            orientation=OrientationTask("full"))  # fmt: skip
+    with pytest.raises(InputError, match="has 4 inputs .* too few for the 5 position rows and the 3 orientation rows"):
+        check_enough_inputs(paper_robot, 5, OrientationTask("full"))
+    check_enough_inputs(panda_on_platform, 5, OrientationTask("full"))
+    pref = preferred_configuration(panda_on_platform)
+    law = WholeBodyController(ReducedDynamics(panda_on_platform, "full"), pref.reference_point_m, ee_dims=3,
+                              preferred_arm_q=pref.arm_q, orientation=OrientationTask("full"))  # fmt: skip
+    assert law.redundant  # 9 inputs, 8 rows

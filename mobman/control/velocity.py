@@ -84,6 +84,7 @@ from mobman.control.whole_body import (
     WholeBodyController,
     arm_coordinates,
     check_coordination,
+    check_enough_inputs,
     coordination_outputs,
     null_space_solve,
     target_orientation,
@@ -255,6 +256,7 @@ class VelocityCoordinationLaw:
             else finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
         )
         self._arm_v = arm_coordinates(robot)
+        check_enough_inputs(robot, outputs.dim, orientation)
         self.redundant = robot.n_nu > outputs.dim + self.orientation_rows
         self.twist_from_wheels = twist_from_wheels(dynamics)
         self.velocity_limits = _velocity_limits(robot, limits)

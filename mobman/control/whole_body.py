@@ -164,6 +164,7 @@ class WholeBodyController:
             else finite_array("preferred_arm_q", preferred_arm_q, (robot.n_arm,))
         )
         self._arm_v = arm_coordinates(robot)
+        check_enough_inputs(robot, self.outputs.dim, orientation)
         self.redundant = robot.n_nu > self.outputs.dim + self.orientation_rows
         self._platform_model = ReducedDynamics(robot, "paper") if compensation in ("arm", "none") else None
         if self._platform_model is not None:
@@ -282,6 +283,19 @@ def coordination_outputs(
     pr_output = reference_point(*pr)
     check_reference_point_regular(robot, pr_output)
     return OutputMap(robot, [end_effector(robot, dims=ee_dims), pr_output], dynamics.S, hand_motion=hand_motion)
+
+
+def check_enough_inputs(robot: MobileManipulator, point_rows: int, task: OrientationTask | None) -> None:
+    """Refuse an orientation task whose rows, with the points', outnumber the robot's inputs (Phi would be singular)."""
+    if task is None:
+        return
+    rows = point_rows + task.rows
+    if rows > robot.n_nu:
+        raise InputError(
+            f"{robot.name} has {robot.n_nu} inputs (2 wheels, {robot.n_arm} arm joints), too few for the "
+            f"{point_rows} position rows and the {task.rows} orientation rows of a {task.kind!r} task: hold a tool "
+            "axis only ('axis', 2 rows) or give the arm more joints"
+        )
 
 
 def target_orientation(task: OrientationTask, target: PathSample) -> OrientationSample:
