@@ -105,7 +105,10 @@ def test_outputs_and_torque_match_python(robot_name, request, rng):
         nu = rng.normal(size=robot.n_nu)
         v = dyn.S @ nu
         expected, got = python_map.evaluate(q, v), OutputState(*native.outputs(q, v))
-        for name, e, g in zip(expected._fields, expected, got):
+        assert (
+            expected.hand is None and got.hand is None
+        )  # a map without hand_motion (tests/test_native_orientation.py)
+        for name, e, g in zip(expected._fields[:5], expected, got):
             np.testing.assert_allclose(g, e, rtol=1e-11, atol=1e-11 * max(1.0, np.abs(e).max()), err_msg=name)
         u = rng.normal(size=robot.n_nu)
         expected_tau = dyn.linearizing_torque_at(q, v, u)
@@ -167,7 +170,8 @@ def test_whole_body_law_matches_python(robot_name, variant, coordination, reques
         for name in ("tau", "u", "v_cmd"):
             ref = getattr(a, name)
             np.testing.assert_allclose(getattr(b, name), ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max(), err_msg=name)
-        for name, e, g in zip(a.outputs._fields, a.outputs, b.outputs):
+        assert a.outputs.hand is None and b.outputs.hand is None  # no orientation task
+        for name, e, g in zip(a.outputs._fields[:5], a.outputs, b.outputs):
             np.testing.assert_allclose(g, e, rtol=1e-11, atol=1e-11 * max(1.0, np.abs(e).max()), err_msg=name)
 
 

@@ -77,7 +77,12 @@ from mobman.paths import PathSample
 
 #: DAQP's constraint senses and exit flags (1: optimal; 2: optimal with soft rows violated).
 _SOFT = 8
-_EQUALITY = 5
+#: How far the second QP of :func:`prioritized_delta` may move the position's rows from the first one's, relative to
+#: them (absolute below 1) [1]. An exact equality left DAQP degenerate rows it called infeasible in about 7 % of the
+#: QP periods at the states of tests/test_native_orientation.py; on TIAGo holding its whole orientation on the
+#: figure-eight at 1 m/s through the velocity interface (4001 QP periods) a band of 1e-8 failed in 18, 1e-7 in 13,
+#: 1e-6 in none (and in 2 of the 722 second solves of tests/test_native_orientation.py).
+POSITION_BAND = 1e-6
 _OPTIMAL, _SOFT_OPTIMAL = 1, 2
 #: How many row-count patterns :class:`LimitedInput` keeps the rows' kinds for.
 _KINDS_KEPT = 256
@@ -413,19 +418,37 @@ def prioritized_delta(
 
     Two QPs on the rows: the first minimizes ``first_hessian`` (the position's and the inputs' terms, 2 W_e Phi_e^T
     Phi_e + 2 W_u I, ``position_rows`` = Phi_e), so the position gives way only as far as the rows force it; the
-    second minimizes ``hessian`` (all the tasks' terms) with Phi_e delta held at the first one's (equality rows) and
-    the rows softened as the first needed them. When the second fails, the first's delta.
+    second minimizes ``hessian`` (all the tasks' terms) with Phi_e delta held within :data:`POSITION_BAND` of the
+    first one's (relative, absolute below 1; an exact equality leaves DAQP degenerate rows it may call infeasible)
+    and the rows softened as the first needed them. When the second fails, the single QP of ``hessian``
+    (:func:`daqp_delta`: the tasks by weight alone).
     """
+    return _prioritized(hessian, first_hessian, position_rows, a, upper, lower, levels)[0]
+
+
+def _prioritized(
+    hessian: FloatArray,
+    first_hessian: FloatArray,
+    position_rows: FloatArray,
+    a: FloatArray,
+    upper: FloatArray,
+    lower: FloatArray,
+    levels: NDArray[np.int_],
+) -> tuple[FloatArray, bool]:
+    """(delta, whether the second QP solved) of :func:`prioritized_delta`."""
     import daqp  # the QP solver; a dependency of mobman (LimitedInput says so when it is missing)
 
     x1, sense = _daqp_solve(first_hessian, a, upper, lower, levels)
     kept = position_rows.dot(x1)
+    band = POSITION_BAND * np.maximum(1.0, np.abs(kept))
     rows = np.vstack((a, position_rows))
-    senses = np.concatenate((sense, np.full(len(kept), _EQUALITY, dtype=np.int32)))
+    senses = np.concatenate((sense, np.zeros(len(kept), dtype=np.int32)))
     zero = np.zeros(len(hessian))
-    x, _, flag, _ = daqp.solve(hessian, zero, rows, np.concatenate((upper, kept)), np.concatenate((lower, kept)),
-                               senses, primal_tol=1e-10)  # fmt: skip
-    return np.asarray(x, dtype=float) if flag in (_OPTIMAL, _SOFT_OPTIMAL) else x1
+    x, _, flag, _ = daqp.solve(hessian, zero, rows, np.concatenate((upper, kept + band)),
+                               np.concatenate((lower, kept - band)), senses, primal_tol=1e-10)  # fmt: skip
+    if flag in (_OPTIMAL, _SOFT_OPTIMAL):
+        return np.asarray(x, dtype=float), True
+    return daqp_delta(hessian, a, upper, lower, levels), False
 
 
 def _daqp_solve(

@@ -28,13 +28,16 @@
 //   Robot.reduced_rnea      tau = S^T rnea(q, v, S u)
 //   Robot.decoupling        u = Phi^+ w, the damped weighted least-norm solve of mobman/control/linearizing.py
 //   Robot.set_whole_body_law, Robot.whole_body   the whole-body law of mobman/control/whole_body.py in one call
+//   Robot.set_orientation, Robot.whole_body_oriented   the hand's orientation task (mobman/core/orientation.py):
+//                           its rows after Pr's in the outputs and the law, its target with the position's
 //   Detour                  the obstacles Pr's target is moved round (C2-C4 of mobman/control/detour.py):
 //                           Robot.whole_body(..., detour) is then the law on the moved target
 //   Robot.reduced_inertia   H = S^T M(q) S
 //   LimitedQp               LimitedInput.apply of mobman/control/constrained.py around its QP solve (DAQP)
 //   VelocityQp, Robot.velocity_law   LimitedVelocityLaw.compute of mobman/control/velocity_qp.py around its QP solve:
 //                           the velocity law, Pr's detour, the test of the rows and the QP's assembly in one call,
-//                           VelocityQp.finish the command from DAQP's solution
+//                           VelocityQp.finish the command from DAQP's solution; Robot.velocity_law_oriented the same
+//                           with the orientation task's rows
 //   JOINT_CODES, AXIS_JOINT_CODES, StepStatus, SolveStatus   the constants the Python side needs
 // Arrays go in as numpy arrays (converted to contiguous float64/int32 if they are not, sizes checked here) and
 // come out as new numpy arrays written in place by the kernels.
@@ -220,11 +223,13 @@ py::tuple decoupling(Robot& r, const InArray& phi, const InArray& w, const std::
 
 // The whole-body law's constants; the output points must be set first as [end effector (dims), Pr (2)].
 // kp, kd: (dims + 2) square; preferred, arm_coords: n_nu - 2 entries; weight_inv: (n_nu, n_nu) or None.
+// With an orientation task (set_orientation first) of k rows, kp_o and kd_o: its gains, (k, k).
 void set_whole_body_law(Robot& r, int dims, const InArray& kp, const InArray& kd, double posture_kp,
                         double posture_kd, const InArray& preferred, const IntArray& arm_coords,
                         const std::optional<InArray>& weight_inv, double eps, bool redundant,
-                        double pr_feedforward) {
-  const int m = dims + 2, n_arm = r.n_nu - 2;
+                        double pr_feedforward, const std::optional<InArray>& kp_o,
+                        const std::optional<InArray>& kd_o) {
+  const int m = dims + 2, n_arm = r.n_nu - 2, k_o = r.orientation.rows;
   if ((dims != 2 && dims != 3) || r.n_out != m || r.point_dims.size() != 2 || r.point_dims[0] != dims ||
       r.point_dims[1] != 2)
     throw std::invalid_argument("the output points must be [end effector (" + std::to_string(dims) +
@@ -236,7 +241,13 @@ void set_whole_body_law(Robot& r, int dims, const InArray& kp, const InArray& kd
   for (int k = 0; k < n_arm; ++k)
     if (arm[k] < 0 || arm[k] >= r.nv) throw std::invalid_argument("arm_coords entry out of range");
   const double* wi = weight_inv ? entries(*weight_inv, r.n_nu * r.n_nu, "weight_inv") : nullptr;
+  if (k_o && !(kp_o && kd_o))
+    throw std::invalid_argument("the orientation task's " + std::to_string(k_o) + " rows need their gains kp_o, kd_o");
+  const double* kp_o_in = k_o ? entries(*kp_o, k_o * k_o, "kp_o") : nullptr;
+  const double* kd_o_in = k_o ? entries(*kd_o, k_o * k_o, "kd_o") : nullptr;
   WholeBodyLaw& law = r.law;
+  law.kp_o = Eigen::Map<const RowMatrixXd>(kp_o_in, k_o, k_o);
+  law.kd_o = Eigen::Map<const RowMatrixXd>(kd_o_in, k_o, k_o);
   law.dims = dims;
   law.kp = Eigen::Map<const RowMatrixXd>(kp_in, m, m);
   law.kd = Eigen::Map<const RowMatrixXd>(kd_in, m, m);
@@ -252,17 +263,56 @@ void set_whole_body_law(Robot& r, int dims, const InArray& kp, const InArray& kd
   r.law_v.resize(r.nv);
   r.err.resize(m);
   r.err_rate.resize(m);
-  r.w.resize(m);
+  r.w.resize(m + k_o);
   r.u0.resize(n_arm);
+}
+
+// The orientation task on the first output point's frame: rows 0 (none), 2 ("axis") or 3 ("full"), the tool axis a
+// (3) and U (3, 2), OrientationTask.tangent_axes().  It unsets the whole-body law (set it again with the task's
+// gains); a VelocityQp must be made for the same rows.
+void set_orientation(Robot& r, int rows, const InArray& axis, const InArray& tangent) {
+  if (rows != 0 && rows != 2 && rows != 3)
+    throw std::invalid_argument("orientation rows must be 0, 2 or 3, got " + std::to_string(rows));
+  const double* a = entries(axis, 3, "tool_axis");
+  const double* u = matrix(tangent, 3, 2, "tangent_axes");
+  OrientationTask task;
+  task.rows = rows;
+  task.axis = Eigen::Vector3d(a[0], a[1], a[2]);
+  task.u1 = Eigen::Vector3d(u[0], u[2], u[4]);
+  task.u2 = Eigen::Vector3d(u[1], u[3], u[5]);
+  r.set_orientation(task);
+}
+
+// The target orientation of one call: R_d (3x3, 9 entries), omega_d, omega_d' (3 each)
+OrientationTarget orientation_target(const InArray& rotation, const InArray& angular_velocity,
+                                     const InArray& angular_acceleration) {
+  OrientationTarget target;
+  target.rotation = entries(rotation, 9, "rotation");
+  target.omega = entries(angular_velocity, 3, "angular_velocity");
+  target.omega_rate = entries(angular_acceleration, 3, "angular_acceleration");
+  return target;
+}
+
+// (R, omega, J_w S, J_w, alpha_0) of the hand at the last call (HandMotion's order)
+py::tuple hand_tuple(const Robot& r) {
+  OutArray rotation = matrix_out(3, 3), omega = vector_out(3), phi = matrix_out(3, r.n_nu), jac = matrix_out(3, r.nv),
+           alpha = vector_out(3);
+  Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(rotation.mutable_data()) = r.hand.rotation;
+  Eigen::Map<Eigen::Vector3d>(omega.mutable_data()) = r.hand.omega;
+  Eigen::Map<RowMatrixXd>(phi.mutable_data(), 3, r.n_nu) = r.hand.phi;
+  Eigen::Map<RowMatrixXd>(jac.mutable_data(), 3, r.nv) = r.hand.jac;
+  Eigen::Map<Eigen::Vector3d>(alpha.mutable_data()) = r.hand.alpha;
+  return py::make_tuple(std::move(rotation), std::move(omega), std::move(phi), std::move(jac), std::move(alpha));
 }
 
 // One call of the whole-body law (set_whole_body_law first), m = dims + 2 outputs: (SolveStatus, sigma_min,
 // (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped), |delta|); the result is None for LAW_NOT_SET.
 // With a ``detour`` (None: none), the law on Pr's target moved round its obstacles (|delta| 0 when none is near).
-py::tuple whole_body(Robot& r, const InArray& q, const InArray& nu, const InArray& coords, const InArray& position,
-                     const InArray& velocity, const InArray& acceleration, const Detour* detour) {
-  if (!r.law.set) return py::make_tuple(static_cast<int>(LAW_NOT_SET), std::nan(""), py::none(), 0.0);
-  const int d = r.law.dims, m = d + 2;
+// whole_body_call is both whole_body and whole_body_oriented (``orientation``: the target, m = dims + 2 + k).
+py::tuple whole_body_call(Robot& r, const InArray& q, const InArray& nu, const InArray& coords,
+                          const InArray& position, const InArray& velocity, const InArray& acceleration,
+                          const OrientationTarget* orientation, const Detour* detour) {
+  const int d = r.law.dims, m = d + 2 + r.orientation.rows;
   const double* q_in = entries(q, r.nq, "q");
   const double* nu_in = entries(nu, r.n_nu, "nu");
   const double* coords_in = entries(coords, r.nv, "coords");
@@ -273,15 +323,38 @@ py::tuple whole_body(Robot& r, const InArray& q, const InArray& nu, const InArra
            yd = vector_out(m), acc = vector_out(m), jac = matrix_out(m, r.nv), phi = matrix_out(m, r.n_nu);
   double sigma = 0.0, moved = 0.0;
   int damped = 0;
-  const int status = r.whole_body(q_in, nu_in, coords_in, pos, vel, accel, tau.mutable_data(), u.mutable_data(),
-                                  v_cmd.mutable_data(), y.mutable_data(), yd.mutable_data(), jac.mutable_data(),
-                                  phi.mutable_data(), acc.mutable_data(), &sigma, &damped, detour, &moved);
+  const int status = r.whole_body(q_in, nu_in, coords_in, pos, vel, accel, orientation, tau.mutable_data(),
+                                  u.mutable_data(), v_cmd.mutable_data(), y.mutable_data(), yd.mutable_data(),
+                                  jac.mutable_data(), phi.mutable_data(), acc.mutable_data(), &sigma, &damped, detour,
+                                  &moved);
   py::float_ sigma_py(sigma);
   py::tuple outs = py::make_tuple(std::move(y), std::move(yd), std::move(jac), std::move(phi), std::move(acc));
   return py::make_tuple(status, sigma_py,
                         py::make_tuple(std::move(tau), std::move(u), std::move(v_cmd), std::move(outs), sigma_py,
                                        damped != 0),
                         moved);
+}
+
+py::tuple whole_body(Robot& r, const InArray& q, const InArray& nu, const InArray& coords, const InArray& position,
+                     const InArray& velocity, const InArray& acceleration, const Detour* detour) {
+  if (!r.law.set) return py::make_tuple(static_cast<int>(LAW_NOT_SET), std::nan(""), py::none(), 0.0);
+  if (r.orientation.rows)
+    throw std::invalid_argument("the law holds an orientation task: whole_body_oriented takes its target");
+  return whole_body_call(r, q, nu, coords, position, velocity, acceleration, nullptr, detour);
+}
+
+// whole_body with the orientation task's target R_d (3x3), omega_d, omega_d' (set_orientation, then
+// set_whole_body_law): (SolveStatus, sigma_min, result, |delta|, hand) with m = dims + 2 + k outputs, the task's k
+// rows after Pr's, and hand (R, omega, J_w S, J_w, alpha_0) (None for LAW_NOT_SET).
+py::tuple whole_body_oriented(Robot& r, const InArray& q, const InArray& nu, const InArray& coords,
+                              const InArray& position, const InArray& velocity, const InArray& acceleration,
+                              const InArray& rotation, const InArray& angular_velocity,
+                              const InArray& angular_acceleration, const Detour* detour) {
+  if (!r.law.set) return py::make_tuple(static_cast<int>(LAW_NOT_SET), std::nan(""), py::none(), 0.0, py::none());
+  if (!r.orientation.rows) throw std::invalid_argument("no orientation task is set (set_orientation)");
+  const OrientationTarget target = orientation_target(rotation, angular_velocity, angular_acceleration);
+  py::tuple result = whole_body_call(r, q, nu, coords, position, velocity, acceleration, &target, detour);
+  return py::make_tuple(result[0], result[1], result[2], result[3], hand_tuple(r));
 }
 
 // entries of ``a``, each in [0, n)
@@ -366,7 +439,7 @@ LimitedQp make_limited_qp(int n, int nv, int dims, const IntArray& effort_rows, 
   c.platform_rate = vector_of(platform_rate, np_rows, "platform_rate");
   c.platform_hi_at_rest = vector_of(platform_hi_at_rest, np_rows, "platform_hi_at_rest");
   c.task_weights = Eigen::Map<const VectorXd>(task_weights.data(), task_weights.size());
-  if (c.task_weights.size() <= dims) throw std::invalid_argument("task_weights needs the end effector's and Pr's");
+  if (c.task_weights.size() < dims + 2) throw std::invalid_argument("task_weights needs the end effector's and Pr's");
   c.horizon = horizon, c.k2 = k2, c.two_k = two_k, c.tolerance = tolerance, c.input_term = input_term;
   c.ne = static_cast<int>(c.effort_rows.size());
   c.ns = static_cast<int>(c.rate_rows.size() + c.upper_rows.size() + c.lower_rows.size() + np_rows);
@@ -385,7 +458,19 @@ bool limited_free(LimitedQp& c, const InArray& u, const InArray& tau, const InAr
                 entries(extra_matrix, k * c.n, "extra_matrix"), extra_lower.data(), static_cast<int>(k));
 }
 
-// (Hessian, A, upper, lower, sense) of the QP after a free() that returned False; H (n, n), Phi (m, n)
+// The first QP's Hessian of LimitedInput's solve with the position strictly first (an orientation task's rows after
+// Pr's; mobman.control.constrained.prioritized_delta): Phi_e^T (2 W_e) Phi_e + 2 W_u I, (n, n)
+OutArray position_hessian(const RowMatrixXd& phi, const VectorXd& task_weights, int dims, double input_term) {
+  const auto n = phi.cols();
+  OutArray out = matrix_out(n, n);
+  Eigen::Map<RowMatrixXd> h(out.mutable_data(), n, n);
+  h.noalias() = phi.topRows(dims).transpose() * task_weights.head(dims).asDiagonal() * phi.topRows(dims);
+  h.diagonal().array() += input_term;
+  return out;
+}
+
+// (Hessian, A, upper, lower, sense, first) of the QP after a free() that returned False; H (n, n), Phi (m, n).  first:
+// the position's Hessian (position_hessian) when Phi has orientation rows after Pr's, else None.
 py::tuple limited_assemble(LimitedQp& c, const InArray& big_h, const InArray& phi) {
   const int m = static_cast<int>(phi.size() / std::max(c.n, 1));
   if (phi.ndim() != 2 || phi.shape(1) != c.n || m != static_cast<int>(c.task_weights.size()))
@@ -403,16 +488,18 @@ py::tuple limited_assemble(LimitedQp& c, const InArray& big_h, const InArray& ph
   Eigen::Map<VectorXd>(lower.mutable_data(), rows) = c.qp_lower;
   IntArray sense(rows);
   std::fill(sense.mutable_data(), sense.mutable_data() + rows, 0);
-  return py::make_tuple(hessian, a, upper, lower, sense);
+  py::object first = py::none();
+  if (m > c.dims + 2) first = position_hessian(c.phi, c.task_weights, c.dims, c.input_term);
+  return py::make_tuple(hessian, a, upper, lower, sense, first);
 }
 
-// (u, tau, |Phi_e delta|, |Phi_r delta|, violation, binding) for the QP's delta
+// (u, tau, |Phi_e delta|, |Phi_r delta|, violation, binding, |Phi_o delta|) for the QP's delta
 py::tuple limited_finish(LimitedQp& c, const InArray& x) {
   OutArray u = vector_out(c.n), tau = vector_out(c.n);
-  double e = 0.0, r = 0.0, violation = 0.0;
+  double e = 0.0, r = 0.0, o = 0.0, violation = 0.0;
   int binding = 0;
-  c.finish(entries(x, c.n, "x"), u.mutable_data(), tau.mutable_data(), &e, &r, &violation, &binding);
-  return py::make_tuple(u, tau, e, r, violation, binding);
+  c.finish(entries(x, c.n, "x"), u.mutable_data(), tau.mutable_data(), &e, &r, &o, &violation, &binding);
+  return py::make_tuple(u, tau, e, r, violation, binding, o);
 }
 
 // VelocityQp from LimitedVelocityLaw's constants (mobman/backends/native/velocity_law.py says which is which);
@@ -428,13 +515,16 @@ VelocityQp make_velocity_qp(int n, int nv, int dims, double k_e, double k_r, dou
                             const std::optional<InArray>& position_braking, const IntArray& acceleration_rows,
                             const InArray& acceleration_step, const std::optional<InArray>& twist_axes, double dt,
                             double command_margin, double tolerance, const IntArray& hard,
-                            const InArray& task_weights, double input_term) {
+                            const InArray& task_weights, double input_term, int orientation_rows, double k_o) {
   VelocityQp c;
   if (dims != 2 && dims != 3) throw std::invalid_argument("dims must be 2 or 3");
   if (n < 2) throw std::invalid_argument("n must count the two wheels");
-  const int n_arm = n - 2, m = dims + 2;
+  if (orientation_rows != 0 && orientation_rows != 2 && orientation_rows != 3)
+    throw std::invalid_argument("orientation_rows must be 0, 2 or 3");
+  const int n_arm = n - 2, m = dims + 2 + orientation_rows;
   c.n = n, c.nv = nv, c.dims = dims;
   c.k_e = k_e, c.k_r = k_r, c.f = f, c.k_n = k_n, c.pr_gain = pr_gain;
+  c.orientation_rows = orientation_rows, c.k_o = k_o;
   c.preferred = vector_of(preferred, n_arm, "preferred_arm_q");
   c.arm_coords = index_list(arm_coords, nv, "arm_coords");
   if (static_cast<int>(c.arm_coords.size()) != n_arm) throw std::invalid_argument("arm_coords needs n - 2 entries");
@@ -478,21 +568,39 @@ VelocityQp make_velocity_qp(int n, int nv, int dims, double k_e, double k_r, dou
   return c;
 }
 
+// (A, upper, lower) of the last QP velocity_law formed, its rows unmerged: [rates; positions; accelerations; twist;
+// clearances] (DAQP's +-1e30 for an absent side)
+py::tuple velocity_rows(const VelocityQp& c) {
+  if (c.phi.rows() != c.dims + 2 + c.orientation_rows)
+    throw std::invalid_argument("rows before a velocity_law that formed the QP");
+  const py::ssize_t rows = c.a.rows();
+  OutArray a = matrix_out(rows, c.n), upper = vector_out(rows), lower = vector_out(rows);
+  Eigen::Map<RowMatrixXd>(a.mutable_data(), rows, c.n) = c.a;
+  Eigen::Map<VectorXd>(upper.mutable_data(), rows) = c.qp_upper;
+  Eigen::Map<VectorXd>(lower.mutable_data(), rows) = c.qp_lower;
+  return py::make_tuple(std::move(a), std::move(upper), std::move(lower));
+}
+
 // One period of the limited velocity law up to DAQP (kernels.hpp, Robot::velocity_law and VelocityQp::free):
 // (SolveStatus, sigma_min, result) with result None for a failed solve, else (nu*, T nu*[:2], [v_e; v_r], (y, y', J,
 // Phi, Phidot nu), damped, nu wanted, its twist, |delta|, qp): qp None when the wanted command meets every row,
-// else (Hessian, A, upper, lower, boxed) of the QP in delta with the unit rows merged (VelocityQp::boxes): upper and
-// lower are [the boxes (n); the bounds of A's rows, the twist and clearance rows], boxed false when a box is empty
-// (VelocityQp.rows gives the QP's rows unmerged).  previous: the twist rows' last command (v0, omega0);
-// last_command: the acceleration rows' last rate command (n); clearance rows extra_matrix nu >= extra_lower, (k, n)
-// and (k,).
-py::tuple velocity_law(Robot& r, VelocityQp& c, const InArray& q, const InArray& nu, const InArray& coords,
-                       const InArray& position, const InArray& velocity, const InArray& pr_integral,
-                       const InArray& previous, const InArray& last_command, const InArray& extra_matrix,
-                       const InArray& extra_lower, const Detour* detour) {
-  const int d = c.dims, m = d + 2, n = r.n_nu;
+// else (Hessian, A, upper, lower, boxed, first) of the QP in delta with the unit rows merged (VelocityQp::boxes):
+// upper and lower are [the boxes (n); the bounds of A's rows, the twist and clearance rows], boxed false when a box
+// is empty (VelocityQp.rows gives the QP's rows unmerged), first None.  With orientation rows, A, upper and lower are
+// the QP's rows unmerged (those of VelocityQp.rows), boxed false, and first the position's Hessian
+// (position_hessian).  previous: the twist rows' last command (v0, omega0); last_command: the acceleration rows' last
+// rate command (n); clearance rows extra_matrix nu >= extra_lower, (k, n) and (k,).
+py::tuple velocity_law_call(Robot& r, VelocityQp& c, const InArray& q, const InArray& nu, const InArray& coords,
+                            const InArray& position, const InArray& velocity, const InArray& pr_integral,
+                            const InArray& previous, const InArray& last_command, const InArray& extra_matrix,
+                            const InArray& extra_lower, const OrientationTarget* orientation, const Detour* detour) {
+  const int d = c.dims, m = d + 2 + c.orientation_rows, n = r.n_nu;
   if (c.n != n || c.nv != r.nv) throw std::invalid_argument("the VelocityQp is for another robot");
-  if (r.n_out != m) throw std::invalid_argument("the output points must be [end effector (dims rows), Pr (2 rows)]");
+  if (r.n_out != d + 2)
+    throw std::invalid_argument("the output points must be [end effector (dims rows), Pr (2 rows)]");
+  if (c.orientation_rows != r.orientation.rows)
+    throw std::invalid_argument("the VelocityQp has " + std::to_string(c.orientation_rows) +
+                                " orientation rows, the robot's task " + std::to_string(r.orientation.rows));
   const double* q_in = entries(q, r.nq, "q");
   const double* nu_in = entries(nu, n, "nu");
   const double* coords_in = entries(coords, r.nv, "coords");
@@ -507,9 +615,9 @@ py::tuple velocity_law(Robot& r, VelocityQp& c, const InArray& q, const InArray&
            jac = matrix_out(m, r.nv), phi = matrix_out(m, n), twist_free = vector_out(2);
   double sigma = 0.0, moved = 0.0;
   int damped = 0;
-  const int status = r.velocity_law(c, q_in, nu_in, coords_in, pos, vel, z, y.mutable_data(), yd.mutable_data(),
-                                    jac.mutable_data(), phi.mutable_data(), acc.mutable_data(), w.mutable_data(),
-                                    nu_free.mutable_data(), &sigma, &damped, detour, &moved);
+  const int status = r.velocity_law(c, q_in, nu_in, coords_in, pos, vel, z, orientation, y.mutable_data(),
+                                    yd.mutable_data(), jac.mutable_data(), phi.mutable_data(), acc.mutable_data(),
+                                    w.mutable_data(), nu_free.mutable_data(), &sigma, &damped, detour, &moved);
   py::float_ sigma_py(sigma);
   if (status != SOLVE_OK) return py::make_tuple(status, sigma_py, py::none());
   const Eigen::Matrix2d& t = c.twist_from_wheels;
@@ -528,14 +636,20 @@ py::tuple velocity_law(Robot& r, VelocityQp& c, const InArray& q, const InArray&
   if (!c.free(coords_in, prev, last, em, extra_lower.data(), static_cast<int>(k))) {
     OutArray hessian = matrix_out(n, n);
     c.assemble(phi.data(), m, hessian.mutable_data());
-    const bool boxed = c.boxes();
-    const auto units = static_cast<py::ssize_t>(c.unit_joints.size()), rows = c.a.rows() - units;
-    OutArray a = matrix_out(rows, n), upper = vector_out(n + rows), lower = vector_out(n + rows);
-    Eigen::Map<RowMatrixXd>(a.mutable_data(), rows, n) = c.a.bottomRows(rows);
-    Eigen::Map<VectorXd> up(upper.mutable_data(), n + rows), lo(lower.mutable_data(), n + rows);
-    up.head(n) = c.box_upper, up.tail(rows) = c.qp_upper.tail(rows);
-    lo.head(n) = c.box_lower, lo.tail(rows) = c.qp_lower.tail(rows);
-    qp = py::make_tuple(std::move(hessian), std::move(a), std::move(upper), std::move(lower), boxed);
+    if (c.orientation_rows) {  // the position first: the reference's two solves on the rows unmerged
+      py::tuple rows = velocity_rows(c);
+      qp = py::make_tuple(std::move(hessian), rows[0], rows[1], rows[2], false,
+                          position_hessian(c.phi, c.task_weights, c.dims, c.input_term));
+    } else {
+      const bool boxed = c.boxes();
+      const auto units = static_cast<py::ssize_t>(c.unit_joints.size()), rows = c.a.rows() - units;
+      OutArray a = matrix_out(rows, n), upper = vector_out(n + rows), lower = vector_out(n + rows);
+      Eigen::Map<RowMatrixXd>(a.mutable_data(), rows, n) = c.a.bottomRows(rows);
+      Eigen::Map<VectorXd> up(upper.mutable_data(), n + rows), lo(lower.mutable_data(), n + rows);
+      up.head(n) = c.box_upper, up.tail(rows) = c.qp_upper.tail(rows);
+      lo.head(n) = c.box_lower, lo.tail(rows) = c.qp_lower.tail(rows);
+      qp = py::make_tuple(std::move(hessian), std::move(a), std::move(upper), std::move(lower), boxed, py::none());
+    }
   }
   py::tuple outs = py::make_tuple(std::move(y), std::move(yd), std::move(jac), std::move(phi), std::move(acc));
   return py::make_tuple(status, sigma_py,
@@ -543,27 +657,40 @@ py::tuple velocity_law(Robot& r, VelocityQp& c, const InArray& q, const InArray&
                                        damped != 0, wanted, twist_wanted, moved, qp));
 }
 
-// (A, upper, lower) of the last QP velocity_law formed, its rows unmerged: [rates; positions; accelerations; twist;
-// clearances] (DAQP's +-1e30 for an absent side)
-py::tuple velocity_rows(const VelocityQp& c) {
-  if (c.phi.rows() != c.dims + 2) throw std::invalid_argument("rows before a velocity_law that formed the QP");
-  const py::ssize_t rows = c.a.rows();
-  OutArray a = matrix_out(rows, c.n), upper = vector_out(rows), lower = vector_out(rows);
-  Eigen::Map<RowMatrixXd>(a.mutable_data(), rows, c.n) = c.a;
-  Eigen::Map<VectorXd>(upper.mutable_data(), rows) = c.qp_upper;
-  Eigen::Map<VectorXd>(lower.mutable_data(), rows) = c.qp_lower;
-  return py::make_tuple(std::move(a), std::move(upper), std::move(lower));
+py::tuple velocity_law(Robot& r, VelocityQp& c, const InArray& q, const InArray& nu, const InArray& coords,
+                       const InArray& position, const InArray& velocity, const InArray& pr_integral,
+                       const InArray& previous, const InArray& last_command, const InArray& extra_matrix,
+                       const InArray& extra_lower, const Detour* detour) {
+  return velocity_law_call(r, c, q, nu, coords, position, velocity, pr_integral, previous, last_command, extra_matrix,
+                           extra_lower, nullptr, detour);
 }
 
-// (nu, twist, |Phi_e delta|, |Phi_r delta|, violation, binding) for the QP's delta (after a velocity_law whose qp
-// was not None)
+// velocity_law with the orientation task's target R_d (3x3), omega_d, omega_d' (the VelocityQp made for the task's
+// k rows): (SolveStatus, sigma_min, result, hand), the task's rows after Pr's in w and the outputs, hand (R, omega,
+// J_w S, J_w, alpha_0).
+py::tuple velocity_law_oriented(Robot& r, VelocityQp& c, const InArray& q, const InArray& nu, const InArray& coords,
+                                const InArray& position, const InArray& velocity, const InArray& pr_integral,
+                                const InArray& previous, const InArray& last_command, const InArray& extra_matrix,
+                                const InArray& extra_lower, const InArray& rotation,
+                                const InArray& angular_velocity, const InArray& angular_acceleration,
+                                const Detour* detour) {
+  if (!r.orientation.rows) throw std::invalid_argument("no orientation task is set (set_orientation)");
+  const OrientationTarget target = orientation_target(rotation, angular_velocity, angular_acceleration);
+  py::tuple result = velocity_law_call(r, c, q, nu, coords, position, velocity, pr_integral, previous, last_command,
+                                       extra_matrix, extra_lower, &target, detour);
+  return py::make_tuple(result[0], result[1], result[2], hand_tuple(r));
+}
+
+// (nu, twist, |Phi_e delta|, |Phi_r delta|, violation, binding, |Phi_o delta|) for the QP's delta (after a
+// velocity_law whose qp was not None)
 py::tuple velocity_finish(VelocityQp& c, const InArray& x) {
-  if (c.phi.rows() != c.dims + 2) throw std::invalid_argument("finish before a velocity_law that formed the QP");
+  if (c.phi.rows() != c.dims + 2 + c.orientation_rows)
+    throw std::invalid_argument("finish before a velocity_law that formed the QP");
   OutArray nu = vector_out(c.n), twist = vector_out(2);
-  double e = 0.0, r = 0.0, violation = 0.0;
+  double e = 0.0, r = 0.0, o = 0.0, violation = 0.0;
   int binding = 0;
-  c.finish(entries(x, c.n, "x"), nu.mutable_data(), twist.mutable_data(), &e, &r, &violation, &binding);
-  return py::make_tuple(std::move(nu), std::move(twist), e, r, violation, binding);
+  c.finish(entries(x, c.n, "x"), nu.mutable_data(), twist.mutable_data(), &e, &r, &o, &violation, &binding);
+  return py::make_tuple(std::move(nu), std::move(twist), e, r, violation, binding, o);
 }
 
 }  // namespace
@@ -602,8 +729,8 @@ PYBIND11_MODULE(_kernels, m) {
            arg("input_term"))
       .def("free", &limited_free, arg("u"), arg("tau"), arg("nu"), arg("coords"), arg("extra_matrix"),
            arg("extra_lower"), "whether u* meets every row")
-      .def("assemble", &limited_assemble, arg("H"), arg("phi"), "(Hessian, A, upper, lower, sense)")
-      .def("finish", &limited_finish, arg("x"), "(u, tau, |Phi_e x|, |Phi_r x|, violation, binding)");
+      .def("assemble", &limited_assemble, arg("H"), arg("phi"), "(Hessian, A, upper, lower, sense, first)")
+      .def("finish", &limited_finish, arg("x"), "(u, tau, |Phi_e x|, |Phi_r x|, violation, binding, |Phi_o x|)");
   py::class_<VelocityQp>(m, "VelocityQp", py::module_local(), "LimitedVelocityLaw.compute around its QP solve")
       .def(py::init(&make_velocity_qp), arg("n"), arg("nv"), arg("dims"), arg("k_e"), arg("k_r"), arg("f"),
            arg("k_n"), arg("pr_gain"), arg("preferred_arm_q"), arg("arm_coords"), arg("weight_inv").none(true),
@@ -611,9 +738,11 @@ PYBIND11_MODULE(_kernels, m) {
            arg("position_rows"), arg("position_coords"), arg("position_lower"), arg("position_upper"),
            arg("position_rate"), arg("position_braking").none(true), arg("acceleration_rows"),
            arg("acceleration_step"), arg("twist_axes").none(true), arg("dt"), arg("command_margin"),
-           arg("tolerance"), arg("hard"), arg("task_weights"), arg("input_term"))
+           arg("tolerance"), arg("hard"), arg("task_weights"), arg("input_term"), arg("orientation_rows") = 0,
+           arg("k_o") = 0.0)
       .def("rows", &velocity_rows, "(A, upper, lower) of the last QP, its rows unmerged")
-      .def("finish", &velocity_finish, arg("x"), "(nu, twist, |Phi_e x|, |Phi_r x|, violation, binding)");
+      .def("finish", &velocity_finish, arg("x"),
+           "(nu, twist, |Phi_e x|, |Phi_r x|, violation, binding, |Phi_o x|)");
   py::class_<Robot>(m, "Robot", py::module_local(), "A robot's model, null-space basis S and work arrays")
       .def(py::init(&make_robot), arg("codes"), arg("parents"), arg("placements"), arg("inertias"), arg("axes"),
            arg("gravity"), arg("armature"), arg("S"), arg("angle_v"), arg("q_from"), arg("nq"), arg("nv"))
@@ -632,13 +761,27 @@ PYBIND11_MODULE(_kernels, m) {
            "(SolveStatus, sigma_min, (u, sigma_min, damped))")
       .def("set_whole_body_law", &set_whole_body_law, arg("dims"), arg("kp"), arg("kd"), arg("posture_kp"),
            arg("posture_kd"), arg("preferred_arm_q"), arg("arm_coords"), arg("weight_inv").none(true), arg("eps"),
-           arg("redundant"), arg("pr_feedforward") = 1.0)
+           arg("redundant"), arg("pr_feedforward") = 1.0, arg("kp_o").none(true) = py::none(),
+           arg("kd_o").none(true) = py::none())
+      .def("set_orientation", &set_orientation, arg("rows"), arg("tool_axis"), arg("tangent_axes"),
+           "the orientation task on the first point's frame (rows 0: none, 2: tool axis, 3: full rotation)")
       .def("whole_body", &whole_body, arg("q"), arg("nu"), arg("coords"), arg("position"), arg("velocity"),
            arg("acceleration"), arg("detour").none(true) = nullptr,
            "(SolveStatus, sigma_min, (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma, damped), |delta|)")
+      .def("whole_body_oriented", &whole_body_oriented, arg("q"), arg("nu"), arg("coords"), arg("position"),
+           arg("velocity"), arg("acceleration"), arg("rotation"), arg("angular_velocity"),
+           arg("angular_acceleration"), arg("detour").none(true) = nullptr,
+           "(SolveStatus, sigma_min, (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma, damped), |delta|, "
+           "(R, omega, J_w S, J_w, alpha_0))")
       .def("reduced_inertia", &reduced_inertia, arg("q"), "H = S^T M(q) S")
       .def("velocity_law", &velocity_law, arg("qp"), arg("q"), arg("nu"), arg("coords"), arg("position"),
            arg("velocity"), arg("pr_integral"), arg("previous"), arg("last_command"), arg("extra_matrix"),
            arg("extra_lower"), arg("detour").none(true) = nullptr,
-           "(SolveStatus, sigma_min, (nu*, twist, w, outputs, damped, nu wanted, its twist, |delta|, qp or None))");
+           "(SolveStatus, sigma_min, (nu*, twist, w, outputs, damped, nu wanted, its twist, |delta|, qp or None))")
+      .def("velocity_law_oriented", &velocity_law_oriented, arg("qp"), arg("q"), arg("nu"), arg("coords"),
+           arg("position"), arg("velocity"), arg("pr_integral"), arg("previous"), arg("last_command"),
+           arg("extra_matrix"), arg("extra_lower"), arg("rotation"), arg("angular_velocity"),
+           arg("angular_acceleration"), arg("detour").none(true) = nullptr,
+           "velocity_law with the orientation task's target: (SolveStatus, sigma_min, result, (R, omega, J_w S, J_w, "
+           "alpha_0))");
 }

@@ -1,10 +1,11 @@
 // What the three translation units of the module _kernels share (kernels.cpp says what the module does):
 //
 //   kernels.cpp        the Python interface (pybind11): argument checks, result arrays, the module's contents
-//   kernels_plant.cpp  the robot's Pinocchio model, its dynamics and output kinematics (the only one that includes
-//                      Pinocchio's headers; its algorithms come from libpinocchio_default.so, see library.py)
-//   kernels_law.cpp    the decoupling solve, Pr's detour, the whole-body law, LimitedQp and the limited velocity law
-//                      (Robot::velocity_law, VelocityQp; Eigen only)
+//   kernels_plant.cpp  the robot's Pinocchio model, its dynamics and output kinematics, and log3 / Jlog3 of SO(3)
+//                      (the only one that includes Pinocchio's headers; its algorithms come from
+//                      libpinocchio_default.so, see library.py)
+//   kernels_law.cpp    the decoupling solve, Pr's detour, the orientation rows, the whole-body law, LimitedQp and the
+//                      limited velocity law (Robot::velocity_law, VelocityQp; Eigen only)
 //
 // library.py compiles them one after the other and links them into one module: each alone needs a third of the
 // memory the single file did.  Only Eigen's types cross from one to another (the Pinocchio model and data sit
@@ -50,6 +51,39 @@ enum SolveStatus { SOLVE_OK = 0, NOT_FINITE = 1, SINGULAR = 2, EIGEN_FAILED = 3,
 int decouple(const Eigen::Ref<const RowMatrixXd>& phi, const Eigen::Ref<const VectorXd>& w, const double* weight_inv,
              double eps, Eigen::Ref<VectorXd> u, double& sigma, bool& damped);
 
+// An orientation task of mobman/core/orientation.py on the first output point's frame (the hand): its rows follow
+// Pr's in the stacked outputs.
+struct OrientationTask {
+  int rows = 0;                                   // 0: none; 2: the tool axis ("axis"); 3: the whole rotation ("full")
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();  // a, the tool axis in the hand frame (unit)
+  Eigen::Vector3d u1 = Eigen::Vector3d::UnitX(), u2 = Eigen::Vector3d::UnitY();  // U = (u1, u2), orthogonal to a
+};
+
+// The hand frame's rotation and angular motion (HandMotion of mobman/core/orientation.py, world axes), from the
+// kinematic pass of Robot::outputs when an orientation task is set.
+struct HandState {
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // R
+  Eigen::Vector3d omega = Eigen::Vector3d::Zero();         // J_w v
+  Eigen::Vector3d alpha = Eigen::Vector3d::Zero();         // alpha_0, the angular acceleration at v' = 0
+  MatrixXd jac;                                            // J_w, (3, nv)
+  MatrixXd phi;                                            // J_w S, (3, n_nu)
+};
+
+// The target orientation of one call: R_d (9 entries, row-major), omega_d, omega_d' (3 each), world axes.
+struct OrientationTarget {
+  const double* rotation = nullptr;
+  const double* omega = nullptr;
+  const double* omega_rate = nullptr;
+};
+
+// log3 and Jlog3 of Pinocchio (kernels_plant.cpp): e = log3(r), jlog = Jlog3(r).
+void rotation_log(const Eigen::Matrix3d& r, Eigen::Vector3d& e, Eigen::Matrix3d& jlog);
+
+// orientation_rows of mobman/core/orientation.py (kernels_law.cpp): for the task's k rows, e, e', the rows'
+// Jacobian over v (k x nv, row-major), Phi_o (k x n_nu, row-major), Phidot_o nu and c_o.
+void orientation_rows(const OrientationTask& task, const HandState& hand, const OrientationTarget& target,
+                      double* e, double* e_rate, double* jac, double* phi, double* drift, double* target_rate);
+
 // The whole-body law of mobman/control/whole_body.py (compensation "full"); points = [end effector, Pr].
 struct WholeBodyLaw {
   bool set = false;
@@ -62,6 +96,7 @@ struct WholeBodyLaw {
   double eps = 0.0;                // damping threshold
   bool redundant = false;
   double pr_feedforward = 1.0;     // share of a_e's (x, y) in Pr's commanded acceleration (1 seed, 0 arm leads)
+  MatrixXd kp_o, kd_o;             // the orientation rows' gains, (k, k) for the Robot's task of k rows (0: none)
 };
 
 // An obstacle's floor shape for Pr's detour: a disc (centre, radius) or a rectangle (centre, half sizes, yaw).
@@ -121,6 +156,11 @@ struct Robot {
   Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jac;
   MatrixXd out_jac;
   VectorXd zero_v, a;
+  // the orientation task on the first point's frame (rows 0: none), the hand's motion at the last outputs() call
+  // (kept only with a task) and the rows' c_o
+  OrientationTask orientation;
+  HandState hand;
+  VectorXd target_rate;
   // the whole-body law and its work arrays
   WholeBodyLaw law;
   VectorXd law_v, err, err_rate, w, u0;
@@ -133,26 +173,40 @@ struct Robot {
   // std::invalid_argument for a joint or dims out of range
   void set_points(int n, const int* joints, const double* hom, const int* dims);
 
-  // y (n_out), y' = J v, J (n_out x nv), Phi = J S (n_out x n_nu), Phidot nu = classical acceleration
+  // the orientation task (task.rows 0: none); unsets the whole-body law, whose gains are made for its rows
+  void set_orientation(const OrientationTask& task);
+
+  // y (n_out), y' = J v, J (n_out x nv), Phi = J S (n_out x n_nu), Phidot nu = classical acceleration; with an
+  // orientation task also the hand's motion (hand)
   void outputs(const double* q_in, const double* v_in, double* y, double* yd, double* jac, double* phi, double* acc);
+
+  // outputs() and, with an orientation task and its target, the task's rows after the points' (y: e, y': e', J,
+  // Phi, Phidot nu: Phidot_o nu; target_rate: c_o): the arrays have n_out + orientation.rows rows
+  void stacked_outputs(const double* q_in, const double* v_in, const OrientationTarget* target, double* y, double* yd,
+                       double* jac, double* phi, double* acc);
 
   // WholeBodyController.compute: outputs, commanded output acceleration (eq. 23 with Pr tracking the end
   // effector), null-space posture term, decoupling solve, tau = S^T rnea(q, v, S u).  With a ``detour``, Pr's
   // target is moved round its obstacles first (C3: Pr's commanded acceleration gains Kp_r delta + Kd_r delta';
-  // v_cmd is reported without it) and |delta| goes to ``moved``.  Returns decouple()'s status.
+  // v_cmd is reported without it) and |delta| goes to ``moved``.  With an orientation task, ``orientation`` is its
+  // target: the task's rows follow Pr's (commanded -Kd_o e' - Kp_o e) in v_cmd and the outputs, which then have
+  // n_out + orientation.rows rows.  Returns decouple()'s status.
   int whole_body(const double* q_in, const double* nu_in, const double* coords, const double* pos, const double* vel,
-                 const double* accel, double* tau, double* u_out, double* vcmd_out, double* y, double* yd, double* jac,
-                 double* phi, double* acc, double* sigma, int* damped_out, const Detour* detour, double* moved);
+                 const double* accel, const OrientationTarget* orientation, double* tau, double* u_out,
+                 double* vcmd_out, double* y, double* yd, double* jac, double* phi, double* acc, double* sigma,
+                 int* damped_out, const Detour* detour, double* moved);
 
   // LimitedVelocityLaw.compute of mobman/control/velocity_qp.py up to its QP (constants in ``c``): the outputs at
   // (q, S nu), [v_e; v_r] for the integral z (velocity.py), nu* = Phi^# (w - Phi nu_0) + nu_0 with nu_0 = [0, 0,
   // K_n (q_pref - q_arm)] (the free law, into nu_out), and into c.wanted nu* on Pr's target moved round the
   // obstacles of ``detour`` (nu* + Phi^# [0; g delta + delta'], |delta| into ``moved``; nu* itself without).
   // Returns decouple()'s status.
+  // With an orientation task, ``orientation`` is its target: the task's rows follow Pr's in w (c_o - K_o e) and the
+  // outputs.
   int velocity_law(VelocityQp& c, const double* q_in, const double* nu_in, const double* coords, const double* pos,
-                   const double* vel, const double* z, double* y, double* yd, double* jac, double* phi, double* acc,
-                   double* w_out, double* nu_out, double* sigma, int* damped_out, const Detour* detour,
-                   double* moved);
+                   const double* vel, const double* z, const OrientationTarget* orientation, double* y, double* yd,
+                   double* jac, double* phi, double* acc, double* w_out, double* nu_out, double* sigma,
+                   int* damped_out, const Detour* detour, double* moved);
 
   void reduced_rnea(const double* q_in, const double* v_in, const double* u_in, double* tau_out);
 
@@ -206,8 +260,10 @@ struct LimitedQp {
   void assemble(const double* h_in, const double* phi_in, int m);
 
   // u = u* + delta, tau = H u + (tau* - H u*) (effort rows clipped to their limits), |Phi_e delta|, |Phi_r delta|,
-  // the largest violation of a soft or clearance row and how many clearance rows bind
-  void finish(const double* x_in, double* u, double* tau, double* e, double* r, double* violation, int* binding);
+  // |Phi_o delta| (the orientation rows after Pr's; 0 without), the largest violation of a soft or clearance row and
+  // how many clearance rows bind
+  void finish(const double* x_in, double* u, double* tau, double* e, double* r, double* o, double* violation,
+              int* binding);
 };
 
 // One axis of a base profile (AxisProfile of mobman/description/base_profile.py) as the velocity-level twist rows
@@ -231,6 +287,8 @@ struct VelocityQp {
   int n = 0, nv = 0, dims = 0;
   // the velocity law (mobman/control/velocity.py)
   double k_e = 0.0, k_r = 0.0, f = 1.0, k_n = 0.0;  // K_e, K_r, f (PR_FEEDFORWARD), K_n [1/s]
+  int orientation_rows = 0;                          // the orientation task's rows after Pr's (the Robot's task)
+  double k_o = 0.0;                                  // K_o of those rows [1/s]
   double pr_gain = 0.0;                              // g of Pr's detour: f K_r + (1 - f) 2 K_r [1/s]
   VectorXd preferred;                                // the arm posture held in the null space
   std::vector<int> arm_coords;                       // coords entries of the arm joints
@@ -279,9 +337,10 @@ struct VelocityQp {
   // empty.  With the other rows (twist, clearances: the last rows of a) the same feasible set as the rows'.
   bool boxes();
 
-  // nu = nu* + delta, its twist T nu[:2], |Phi_e delta|, |Phi_r delta|, the largest violation of a row that is not
-  // HARD and how many clearance rows bind
-  void finish(const double* x_in, double* nu, double* twist, double* e, double* r, double* violation, int* binding);
+  // nu = nu* + delta, its twist T nu[:2], |Phi_e delta|, |Phi_r delta|, |Phi_o delta| (0 without orientation rows),
+  // the largest violation of a row that is not HARD and how many clearance rows bind
+  void finish(const double* x_in, double* nu, double* twist, double* e, double* r, double* o, double* violation,
+              int* binding);
 };
 
 }  // namespace mobman_kernels

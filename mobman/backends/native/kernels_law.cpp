@@ -1,6 +1,7 @@
-// The decoupling solve, Pr's detour (C3, C4 of mobman/control/detour.py), the whole-body law (Robot::whole_body),
-// LimitedQp's methods and the limited velocity law (Robot::velocity_law, VelocityQp's methods): Eigen's dense solvers
-// only; the kinematics and the torque come from the Robot methods of kernels_plant.cpp.
+// The decoupling solve, Pr's detour (C3, C4 of mobman/control/detour.py), the orientation rows (mobman/core/
+// orientation.py), the whole-body law (Robot::whole_body), LimitedQp's methods and the limited velocity law
+// (Robot::velocity_law, VelocityQp's methods): Eigen's dense solvers only; the kinematics, the torque and log3 /
+// Jlog3 come from kernels_plant.cpp.
 
 #include "kernels.hpp"
 
@@ -137,17 +138,103 @@ bool rows_within(const VectorXd& values, const VectorXd& lo, const VectorXd& hi,
   return true;
 }
 
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+using RowMatrix3d = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
+
+// [x]x, the cross-product matrix
+Matrix3d skew(const Vector3d& x) {
+  Matrix3d m;
+  m << 0.0, -x[2], x[1], x[2], 0.0, -x[0], -x[1], x[0], 0.0;
+  return m;
+}
+
+// log_jacobian_rate of mobman/core/orientation.py: J_l' = d/dt Jlog3 along e' for the rotation vector e,
+//   J_l' = [e']/2 + c ([e'][e] + [e][e']) + g (e . e') [e]^2,
+//   c = 1/theta^2 - cot(theta/2) / (2 theta),  g = c'(theta) / theta,
+// with their series below 0.1 rad (the closed forms cancel badly near 0).
+Matrix3d log_jacobian_rate(const Vector3d& e, const Vector3d& e_rate) {
+  const double theta = e.norm();
+  double c, g;
+  if (theta < 0.1) {
+    const double t2 = theta * theta;
+    c = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0;
+    g = 1.0 / 360.0 + t2 / 7560.0 + t2 * t2 / 201600.0;
+  } else {
+    const double half_cot = 1.0 / std::tan(0.5 * theta);
+    c = 1.0 / std::pow(theta, 2) - half_cot / (2.0 * theta);
+    g = -2.0 / std::pow(theta, 4) + half_cot / (2.0 * std::pow(theta, 3)) +
+        1.0 / (4.0 * std::pow(theta, 2) * std::pow(std::sin(0.5 * theta), 2));
+  }
+  const Matrix3d se = skew(e), sr = skew(e_rate);
+  return 0.5 * sr + c * (sr * se + se * sr) + (g * e.dot(e_rate)) * (se * se);
+}
+
 }  // namespace
+
+// orientation_rows of mobman/core/orientation.py (kernels.hpp), with A such that e' = A (omega - omega_d):
+//   full:  e = log3(R_d^T R), J_l = Jlog3(R_d^T R), A = J_l R^T,
+//          Phidot_o nu = J_l' R^T (omega - omega_d) + A (alpha_0 - omega_d' + omega x omega_d);
+//   axis:  w = R_d^T R a, e = U^T w, A = -U^T [w] R_d^T, Omega = R_d^T (omega - omega_d),
+//          Phidot_o nu = U^T ((R_d^T (alpha_0 - omega_d' - omega_d x omega)) x w + Omega x (Omega x w));
+// Phi_o = A J_w S, the rows' Jacobian A J_w, c_o = A omega_d.
+void orientation_rows(const OrientationTask& task, const HandState& hand, const OrientationTarget& target,
+                      double* e_out, double* e_rate_out, double* jac, double* phi, double* drift_out,
+                      double* target_rate) {
+  const int k = task.rows;
+  const Matrix3d r_d = Eigen::Map<const RowMatrix3d>(target.rotation);
+  const Eigen::Map<const Vector3d> omega_d(target.omega), omega_d_rate(target.omega_rate);
+  const Matrix3d& r = hand.rotation;
+  const Vector3d& omega = hand.omega;
+  const Vector3d relative = omega - omega_d;
+  Eigen::Map<VectorXd> e(e_out, k), e_rate(e_rate_out, k), drift(drift_out, k);
+  Matrix3d a = Matrix3d::Zero();  // its first k rows
+  if (k == 3) {
+    Vector3d log;
+    Matrix3d j_l;
+    rotation_log(r_d.transpose() * r, log, j_l);
+    a.noalias() = j_l * r.transpose();
+    const Vector3d rate = a * relative;
+    const Vector3d rest = hand.alpha - omega_d_rate + omega.cross(omega_d);
+    drift = log_jacobian_rate(log, rate) * (r.transpose() * relative);
+    drift.noalias() += a * rest;
+    e = log;
+    e_rate = rate;
+  } else {
+    Eigen::Matrix<double, 2, 3> ut;
+    ut.row(0) = task.u1.transpose(), ut.row(1) = task.u2.transpose();
+    const Vector3d w = r_d.transpose() * (r * task.axis);
+    a.topRows<2>().noalias() = (-ut * skew(w)) * r_d.transpose();
+    const Vector3d big_omega = r_d.transpose() * relative;
+    const Vector3d big_omega_rate_0 = r_d.transpose() * (hand.alpha - omega_d_rate - omega_d.cross(omega));
+    e = ut * w;
+    e_rate = a.topRows<2>() * relative;
+    drift = ut * (big_omega_rate_0.cross(w) + big_omega.cross(big_omega.cross(w)));
+  }
+  const auto rows = a.topRows(k);
+  Eigen::Map<RowMatrixXd>(jac, k, hand.jac.cols()).noalias() = rows * hand.jac;
+  Eigen::Map<RowMatrixXd>(phi, k, hand.phi.cols()).noalias() = rows * hand.phi;
+  Eigen::Map<VectorXd>(target_rate, k).noalias() = rows * omega_d;
+}
+
+void Robot::stacked_outputs(const double* q_in, const double* v_in, const OrientationTarget* target, double* y,
+                            double* yd, double* jac, double* phi, double* acc) {
+  outputs(q_in, v_in, y, yd, jac, phi, acc);
+  if (!orientation.rows) return;
+  const int m = n_out;
+  orientation_rows(orientation, hand, *target, y + m, yd + m, jac + static_cast<std::ptrdiff_t>(m) * nv,
+                   phi + static_cast<std::ptrdiff_t>(m) * n_nu, acc + m, target_rate.data());
+}
 
 // WholeBodyController.compute (kernels.hpp)
 int Robot::whole_body(const double* q_in, const double* nu_in, const double* coords, const double* pos,
-                      const double* vel, const double* accel, double* tau, double* u_out, double* vcmd_out, double* y,
-                      double* yd, double* jac, double* phi, double* acc, double* sigma, int* damped_out,
-                      const Detour* detour, double* moved) {
-  const int d = law.dims, m = n_out, n_arm = n_nu - 2;
+                      const double* vel, const double* accel, const OrientationTarget* orientation_target,
+                      double* tau, double* u_out, double* vcmd_out, double* y, double* yd, double* jac, double* phi,
+                      double* acc, double* sigma, int* damped_out, const Detour* detour, double* moved) {
+  const int d = law.dims, k = orientation.rows, m = n_out + k, n_arm = n_nu - 2;
   Eigen::Map<const VectorXd> nu(nu_in, n_nu);
   law_v.noalias() = S * nu;
-  outputs(q_in, law_v.data(), y, yd, jac, phi, acc);
+  stacked_outputs(q_in, law_v.data(), orientation_target, y, yd, jac, phi, acc);
   Eigen::Map<const VectorXd> Y(y, m), Yd(yd, m), Acc(acc, m);
   Eigen::Map<const RowMatrixXd> Phi(phi, m, n_nu);
   Eigen::Map<VectorXd> v_cmd(vcmd_out, m), u(u_out, n_nu);
@@ -159,10 +246,14 @@ int Robot::whole_body(const double* q_in, const double* nu_in, const double* coo
     err[d + j] = Y[j] - Y[d + j];
     err_rate[d + j] = Yd[j] - Yd[d + j];
   }
-  v_cmd.noalias() = law.kd * err_rate;
-  v_cmd.noalias() += law.kp * err;
+  v_cmd.head(d + 2).noalias() = law.kd * err_rate;
+  v_cmd.head(d + 2).noalias() += law.kp * err;
   for (int i = 0; i < d; ++i) v_cmd[i] += accel[i];
   for (int j = 0; j < 2; ++j) v_cmd[d + j] += law.pr_feedforward * v_cmd[j];
+  if (k) {  // the orientation rows, -Kd_o e' - Kp_o e (target e = 0)
+    v_cmd.tail(k).noalias() = -(law.kd_o * Yd.tail(k));
+    v_cmd.tail(k).noalias() -= law.kp_o * Y.tail(k);
+  }
   w = v_cmd - Acc;
   *moved = 0.0;
   if (detour) {
@@ -258,9 +349,10 @@ void LimitedQp::assemble(const double* h_in, const double* phi_in, int m) {
 }
 
 // u = u* + delta, tau = H u + (tau* - H u*) (effort rows clipped to their limits), |Phi_e delta|, |Phi_r delta|,
-// the largest violation of a soft or clearance row and how many clearance rows bind
-void LimitedQp::finish(const double* x_in, double* u, double* tau, double* e, double* r, double* violation,
-                       int* binding) {
+// |Phi_o delta| (the orientation rows after Pr's), the largest violation of a soft or clearance row and how many
+// clearance rows bind
+void LimitedQp::finish(const double* x_in, double* u, double* tau, double* e, double* r, double* o,
+                       double* violation, int* binding) {
   const Eigen::Map<const VectorXd> x(x_in, n);
   Eigen::Map<VectorXd> u_out(u, n), tau_out(tau, n);
   const VectorXd bias = tau_star - H * u_star;
@@ -272,7 +364,8 @@ void LimitedQp::finish(const double* x_in, double* u, double* tau, double* e, do
     t = std::min(std::max(t, -effort[i]), effort[i]);
   }
   *e = (phi.topRows(dims) * x).norm();
-  *r = (phi.bottomRows(phi.rows() - dims) * x).norm();
+  *r = (phi.middleRows(dims, 2) * x).norm();
+  *o = (phi.bottomRows(phi.rows() - dims - 2) * x).norm();
   const int rows = ne + ns + n_extra;
   double worst = 0.0;
   int count = 0;
@@ -289,15 +382,17 @@ void LimitedQp::finish(const double* x_in, double* u, double* tau, double* e, do
 //   v_e = yd_path + K_e (y_path - y_e),  e_r = y_e[:2] - y_r,
 //   v_r = f (v_e[:2] + K_r e_r) + (1 - f) (2 K_r e_r + K_r^2 z),
 //   nu* = Phi^# ([v_e; v_r] - Phi nu_0) + nu_0,  nu_0 = [0, 0, K_n (q_pref - q_arm)]
-// (the Python expressions' order of operations, so that they round alike), then Pr's detour.
+// (the Python expressions' order of operations, so that they round alike), then Pr's detour; with an orientation
+// task, v_o = c_o - K_o e after v_r.
 int Robot::velocity_law(VelocityQp& c, const double* q_in, const double* nu_in, const double* coords,
-                        const double* pos, const double* vel, const double* z, double* y, double* yd, double* jac,
-                        double* phi, double* acc, double* w_out, double* nu_out, double* sigma, int* damped_out,
+                        const double* pos, const double* vel, const double* z,
+                        const OrientationTarget* orientation_target, double* y, double* yd, double* jac, double* phi,
+                        double* acc, double* w_out, double* nu_out, double* sigma, int* damped_out,
                         const Detour* detour, double* moved) {
-  const int d = c.dims, m = n_out, n_arm = n_nu - 2;
+  const int d = c.dims, k = orientation.rows, m = n_out + k, n_arm = n_nu - 2;
   Eigen::Map<const VectorXd> nu(nu_in, n_nu);
   law_v.noalias() = S * nu;
-  outputs(q_in, law_v.data(), y, yd, jac, phi, acc);
+  stacked_outputs(q_in, law_v.data(), orientation_target, y, yd, jac, phi, acc);
   Eigen::Map<const RowMatrixXd> Phi(phi, m, n_nu);
   Eigen::Map<VectorXd> w(w_out, m), u(nu_out, n_nu);
   for (int i = 0; i < d; ++i) w[i] = vel[i] + c.k_e * (pos[i] - y[i]);
@@ -305,6 +400,7 @@ int Robot::velocity_law(VelocityQp& c, const double* q_in, const double* nu_in, 
     const double e_r = y[i] - y[d + i];
     w[d + i] = c.f * (w[i] + c.k_r * e_r) + (1.0 - c.f) * (2.0 * c.k_r * e_r + c.k_r * c.k_r * z[i]);
   }
+  for (int i = 0; i < k; ++i) w[n_out + i] = target_rate[i] - c.k_o * y[n_out + i];  // v_o = c_o - K_o e
   const double* wi = c.weight_inv.empty() ? nullptr : c.weight_inv.data();
   bool damped = false;
   int status;
@@ -428,14 +524,15 @@ bool VelocityQp::boxes() {
   return (box_lower.array() <= box_upper.array()).all();
 }
 
-void VelocityQp::finish(const double* x_in, double* nu, double* twist, double* e, double* r, double* violation,
-                        int* binding) {
+void VelocityQp::finish(const double* x_in, double* nu, double* twist, double* e, double* r, double* o,
+                        double* violation, int* binding) {
   const Eigen::Map<const VectorXd> x(x_in, n);
   Eigen::Map<VectorXd> nu_out(nu, n);
   nu_out = wanted + x;
   for (int i = 0; i < 2; ++i) twist[i] = twist_from_wheels(i, 0) * nu_out[0] + twist_from_wheels(i, 1) * nu_out[1];
   *e = (phi.topRows(dims) * x).norm();
-  *r = (phi.bottomRows(phi.rows() - dims) * x).norm();
+  *r = (phi.middleRows(dims, 2) * x).norm();
+  *o = (phi.bottomRows(phi.rows() - dims - 2) * x).norm();
   const int rows = ns + n_extra;
   double worst = 0.0;
   int count = 0;

@@ -18,6 +18,7 @@
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
+#include <pinocchio/spatial.hpp>  // log3, Jlog3
 
 #ifndef PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION
 #error "kernels_plant.cpp links Pinocchio's algorithms: define PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION"
@@ -161,6 +162,20 @@ void Robot::set_points(int n, const int* joint, const double* hom, const int* di
   law.set = false;  // the law's points are gone
 }
 
+void Robot::set_orientation(const OrientationTask& task) {
+  orientation = task;
+  hand.jac = MatrixXd::Zero(3, nv);
+  hand.phi = MatrixXd::Zero(3, n_nu);
+  target_rate = VectorXd::Zero(task.rows);
+  law.set = false;  // the law's gains are made for the task's rows
+}
+
+void rotation_log(const Eigen::Matrix3d& r, Eigen::Vector3d& e, Eigen::Matrix3d& jlog) {
+  double theta = 0.0;
+  e = pinocchio::log3(r, theta);  // as pinocchio.Jlog3(R) in Python: log3, then Jlog3(theta, log)
+  pinocchio::Jlog3(theta, e, jlog);
+}
+
 // y (n_out), y' = J v, J (n_out x nv), Phi = J S (n_out x n_nu), Phidot nu = classical acceleration
 void Robot::outputs(const double* q_in, const double* v_in, double* y, double* yd, double* jac, double* phi,
                     double* acc) {
@@ -180,6 +195,13 @@ void Robot::outputs(const double* q_in, const double* v_in, double* y, double* y
       y[row + k] = world.translation()[k];
       acc[row + k] = classical.linear()[k];
       out_jac.row(row + k) = frame_jac.row(k);
+    }
+    if (row == 0 && orientation.rows) {  // the hand: the first point's frame (OutputMap.evaluate's hand_motion)
+      hand.rotation = world.rotation();
+      hand.jac = frame_jac.bottomRows<3>();
+      hand.omega.noalias() = hand.jac * v;
+      hand.phi.noalias() = hand.jac * S;
+      hand.alpha = classical.angular();
     }
     row += p.dims;
   }

@@ -5,7 +5,9 @@ The reference laws are the Python classes of :mod:`mobman.control`; a twin here 
 :class:`mobman.backends.native.model.NativeModel`:
 
 * :class:`NativeWholeBodyLaw`: :class:`mobman.control.whole_body.WholeBodyController` ("full" compensation),
-  outputs, eq. (23), the decoupling solve of eq. (22) and the torque of eq. (18) in one call;
+  outputs, eq. (23), the decoupling solve of eq. (22) and the torque of eq. (18) in one call; with an orientation
+  task (:mod:`mobman.core.orientation`) the hand's rotation and angular motion come from the same kinematic pass and
+  the task's rows (e = log3(R_d^T R) or the tool axis's, with Jlog3 and its rate) follow Pr's in the same call;
 * :class:`NativeLimitedLaw`: :class:`mobman.control.constrained.LimitedWholeBodyController` on the rows of
   :func:`mobman.control.constrained.limit_rows` and the clearances: the unconstrained law on Pr's moved target
   in one call, the clearance rows in one call of the compiled distances, the rows' bounds, the test of u* and
@@ -28,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mobman._types import FloatArray
-from mobman.backends.native.model import Backend, NativeModel, native_model
+from mobman.backends.native.model import Backend, NativeModel, Outputs, native_model
 from mobman.control.clearance import ClearanceRows, rows_source
 from mobman.control.constrained import (
     SOFT_KIND_TOLERANCE,
@@ -36,6 +38,7 @@ from mobman.control.constrained import (
     LimitedWholeBodyController,
     Relaxation,
     daqp_delta,
+    prioritized_delta,
     soft_kind_of_rows,
 )
 from mobman.control.law import Law
@@ -47,12 +50,14 @@ from mobman.control.rows.platform import PlatformRows
 from mobman.control.rows.positions import PositionRows
 from mobman.control.rows.rates import RateRows
 from mobman.control.velocity_qp import LimitedVelocityLaw
-from mobman.control.whole_body import WholeBodyController
+from mobman.control.whole_body import WholeBodyController, target_orientation
+from mobman.core.orientation import HandMotion
 from mobman.core.outputs import OutputState
 from mobman.errors import InputError
 from mobman.paths import PathSample
 
-_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0, 0)
+_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0, 0, 0.0)
+_new_tuple = tuple.__new__
 #: The row kinds the compiled QP knows, in its order (the clearances, if any, follow).
 _COMPILED_ROWS = (EffortRows, RateRows, PositionRows, PlatformRows)
 
@@ -66,12 +71,13 @@ def _block_diagonal(k_e: FloatArray, k_r: FloatArray) -> FloatArray:
 
 
 def _set_law(model: NativeModel, law: WholeBodyController) -> None:
-    """Hand the constants of ``law`` to ``model`` (the kernels copy them): its points, then its gains."""
+    """Hand the constants of ``law`` to ``model`` (the kernels copy them): points, orientation task, then gains."""
     if law.compensation != "full":
         raise InputError(f"the compiled whole-body law has compensation 'full' only, got {law.compensation!r}")
     if model.robot is not law.robot or not np.array_equal(model.S, law.dynamics.S):
         raise InputError("the compiled model must be built on the law's robot and S")
     model.set_points(law.outputs.point_placements())
+    model.set_orientation(law.orientation)
     model.set_whole_body_law(
         law.dims,
         _block_diagonal(law.kp_e, law.kp_r),
@@ -84,7 +90,17 @@ def _set_law(model: NativeModel, law: WholeBodyController) -> None:
         law.solver.damping_threshold,
         law.redundant,
         law.pr_feedforward,
+        None if law.orientation is None else (law.kp_o, law.kd_o),
     )
+
+
+def hand_outputs(outs: Outputs, hand: tuple[FloatArray, ...]) -> OutputState:
+    """The :class:`OutputState` of the kernels' outputs (y, y', J, Phi, Phidot nu) and the hand's motion.
+
+    Built as ``NamedTuple._make`` builds them, without its length check (the kernels' tuples have the fields' counts):
+    0.2 us less per period than the classes' constructors.
+    """
+    return _new_tuple(OutputState, (*outs, _new_tuple(HandMotion, hand)))
 
 
 class _Twin:
@@ -122,13 +138,28 @@ class NativeWholeBodyLaw(_Twin):
         self.robot, self.outputs, self.dims = reference.robot, reference.outputs, reference.dims
         self.model = model
         self._whole_body = model.whole_body
+        self._orientation = reference.orientation
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """:meth:`WholeBodyController.compute`, compiled."""
+        if self._orientation is not None:
+            return self._compute_oriented(q, nu, target, coords)
         tau, u, v_cmd, out, sigma_min, damped = self._whole_body(
             q, nu, coords, target.position, target.velocity, target.acceleration
         )
         return ControlOutput(tau, u, v_cmd, OutputState(*out), sigma_min, damped)
+
+    def _compute_oriented(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
+        """The law with its orientation task: the task's rows after Pr's, the outputs with the hand's motion."""
+        assert self._orientation is not None
+        orientation = target.orientation
+        if orientation is None:
+            orientation = target_orientation(self._orientation, target)  # raises the reference's error
+        result, _, hand = self.model.whole_body_oriented(
+            q, nu, coords, target.position, target.velocity, target.acceleration, orientation
+        )
+        tau, u, v_cmd, out, sigma_min, damped = result
+        return ControlOutput(tau, u, v_cmd, hand_outputs(out, hand), sigma_min, damped)
 
 
 def qp_constants(limited: LimitedInput, nv: int) -> dict[str, Any]:
@@ -176,7 +207,9 @@ class CompiledQp:
 
     For the rows of :func:`mobman.control.constrained.limit_rows` and clearance rows given at each call: the rows'
     bounds, the test of u* and the QP's assembly in one call each, DAQP's solve in Python
-    (:func:`mobman.control.constrained.daqp_delta`).
+    (:func:`mobman.control.constrained.daqp_delta`; with an orientation task's rows in Phi the position strictly
+    first, :func:`mobman.control.constrained.prioritized_delta`, on the position's Hessian the kernels form in the
+    same call).
 
     Args:
         limited: the reference QP; its first rows must be those of ``limit_rows`` (efforts, rates, positions,
@@ -195,6 +228,7 @@ class CompiledQp:
         self._fixed_levels = np.array([by_name[n] for n in self._names], dtype=int)
         self._no_rows, self._no_lower = np.zeros((0, limited.n_nu)), np.zeros(0)
         self._levels_of: dict[tuple[int, int], NDArray[np.int_]] = {}
+        self._dims = limited.dims
 
     def _levels(self, n_rows: int, n_clearances: int) -> NDArray[np.int_]:
         """The level of each row of the QP, [efforts; rates, positions, platform; clearances] (kept per count).
@@ -217,14 +251,18 @@ class CompiledQp:
         qp = self._qp
         if qp.free(state.u_star, state.tau_star, state.nu, state.coords, matrix, lower):
             return state.u_star, state.tau_star, _FREE
-        hessian, a, upper_qp, lower_qp, _ = qp.assemble(state.inertia(), phi)
-        x = daqp_delta(hessian, a, upper_qp, lower_qp, self._levels(len(a), len(lower)))
-        u, tau, e, r, violation, binding = qp.finish(x)
+        hessian, a, upper_qp, lower_qp, _, first = qp.assemble(state.inertia(), phi)
+        levels = self._levels(len(a), len(lower))
+        if first is None:
+            x = daqp_delta(hessian, a, upper_qp, lower_qp, levels)
+        else:  # orientation rows: the position strictly first (LimitedInput._solve_qp)
+            x = prioritized_delta(hessian, first, phi[: self._dims], a, upper_qp, lower_qp, levels)
+        u, tau, e, r, violation, binding, o = qp.finish(x)
         kind = 0
         if violation > SOFT_KIND_TOLERANCE:  # which kind of row gave way most (LimitedInput._solve_qp)
             names = self._names + ["clearances"] * len(lower)
             kind = soft_kind_of_rows(names, a, x, upper_qp, lower_qp, self._levels(len(a), len(lower)))
-        return u, tau, Relaxation(True, e, r, violation, binding, 0.0, kind)
+        return u, tau, Relaxation(True, e, r, violation, binding, 0.0, kind, o)
 
 
 class NativeLimitedLaw(_Twin):
@@ -257,12 +295,18 @@ class NativeLimitedLaw(_Twin):
         has_clearances = len(reference.rows) > len(_COMPILED_ROWS)
         self._rows = rows_source(self.distances) if has_clearances and self.distances is not None else None
         self._s = base.dynamics.S
+        self._orientation = base.orientation
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """:meth:`LimitedWholeBodyController.compute`, compiled."""
         model = self.model
-        result, moved = model.whole_body_detoured(q, nu, coords, *target[:3], self._detour)
-        out = OutputState(*result[3])
+        if self._orientation is None:
+            result, moved = model.whole_body_detoured(q, nu, coords, *target[:3], self._detour)
+            out = OutputState(*result[3])
+        else:  # the orientation task's rows after Pr's, in the same call
+            orientation = target_orientation(self._orientation, target)
+            result, moved, hand = model.whole_body_oriented(q, nu, coords, *target[:3], orientation, self._detour)
+            out = hand_outputs(result[3], hand)
         rows = None if self._rows is None else self._rows(q, nu, self._s, self.clearance)
         state = RowState(q, nu, coords, result[1], result[0], functools.partial(model.reduced_inertia, q))
         u, tau, relaxation = self.qp.apply(state, out.phi, rows)
@@ -284,8 +328,6 @@ def compiled_law(law: Law, backend: Backend = "auto") -> Law:
     (other compensations, the unconstrained velocity law, other rows), and every law with ``"python"``, is returned
     as it is.
     """
-    if _holds_orientation(law):
-        return law
     if isinstance(law, WholeBodyController) and law.compensation == "full":
         model = native_model(law.robot, law.dynamics.S, backend)
         return law if model is None else NativeWholeBodyLaw(law, model)
@@ -302,12 +344,6 @@ def compiled_law(law: Law, backend: Backend = "auto") -> Law:
         model = native_model(law.robot, law.law.dynamics.S, backend)
         return law if model is None else NativeLimitedVelocityLaw(law, model)
     return law
-
-
-def _holds_orientation(law: Law) -> bool:
-    """Whether ``law`` (or the law it limits) has an orientation task: the kernels compute point outputs only."""
-    inner = getattr(law, "base", None) or getattr(law, "law", None) or law
-    return getattr(inner, "orientation", None) is not None
 
 
 def _compilable_rows(law: LimitedWholeBodyController) -> bool:

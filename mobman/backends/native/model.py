@@ -22,7 +22,10 @@ what the Python code does in many:
 * :meth:`NativeModel.reduced_inertia`: H = S^T M S, for the limited law's QP, and
   :meth:`NativeModel.limited_qp`: :meth:`mobman.control.constrained.LimitedInput.apply` around its QP solve;
 * :meth:`NativeModel.velocity_qp`: :meth:`mobman.control.velocity_qp.LimitedVelocityLaw.compute` around its QP
-  solve (the velocity law, Pr's detour, the rows' test and the QP's assembly in one call).
+  solve (the velocity law, Pr's detour, the rows' test and the QP's assembly in one call);
+* :meth:`NativeModel.set_orientation`: the hand's orientation task (:mod:`mobman.core.orientation`), whose rows the
+  laws then append after Pr's (:meth:`NativeModel.whole_body_oriented`, and the velocity law's
+  ``Robot.velocity_law_oriented``), from the same kinematic pass.
 
 Each method is one call of the pybind11 extension module (``kernels.cpp``, class ``Robot``): numpy
 arrays go in as they are (converted only if they are not contiguous float64), the results come out as
@@ -49,9 +52,15 @@ from mobman.errors import BuildError, InputError, MobmanError, ModelError, Singu
 
 if TYPE_CHECKING:
     from mobman.control.detour import Detour
+    from mobman.core.orientation import OrientationSample, OrientationTask
 
 Backend = Literal["auto", "native", "python"]
 BACKENDS: tuple[str, ...] = ("auto", "native", "python")
+
+#: The kernels' outputs (y, y', J, Phi, Phidot nu): the fields of :class:`mobman.core.outputs.OutputState` but the hand.
+Outputs = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
+#: A law's result (tau, u, v_cmd, outputs, sigma_min, damped).
+LawResult = tuple[FloatArray, FloatArray, FloatArray, Outputs, float, bool]
 
 CHECK_RTOL = 1e-10  # same algorithms, same inputs: only rounding differs (measured <= 1e-15)
 _N_CHECKS = 4
@@ -127,6 +136,7 @@ class NativeModel:
         # bound methods of the per-period calls, looked up once
         self._integrate, self._configuration, self._outputs = r.integrate, r.configuration, r.outputs
         self._rnea, self._decoupling, self._whole_body = r.reduced_rnea, r.decoupling, r.whole_body
+        self._whole_body_oriented = r.whole_body_oriented
         self._inertia = r.reduced_inertia
         self._not_spd = int(kernels.StepStatus.NOT_SPD)
         self._step_ok = int(kernels.StepStatus.OK)
@@ -230,8 +240,11 @@ class NativeModel:
         eps: float,
         redundant: bool,
         pr_feedforward: float = 1.0,
+        orientation_gains: tuple[FloatArray, FloatArray] | None = None,
     ) -> None:
         """The constants of :meth:`whole_body` (after :meth:`set_points` with [end effector, Pr]).
+
+        A law with an orientation task: after :meth:`set_orientation` too, with ``orientation_gains``.
 
         Args:
             dims: end-effector rows (2 or 3).
@@ -246,15 +259,56 @@ class NativeModel:
             redundant: whether the null-space term is added (n_nu > dims + 2).
             pr_feedforward: the share of the end effector's commanded (x, y) acceleration in Pr's
                 (1: as in the seed, Pr moves with the end effector; 0: the arm leads).
+            orientation_gains: (Kp_o, Kd_o) of the orientation task's k rows, (k, k) each (needed with a task).
         """
+        kp_o, kd_o = (None, None) if orientation_gains is None else orientation_gains
         try:  # the kernels copy these constants
             self._robot.set_whole_body_law(
                 int(dims), kp, kd, float(posture_kp), float(posture_kd), preferred_arm_q,
                 np.asarray(arm_coords, dtype=np.int32), weight_inv, float(eps), bool(redundant),
-                float(pr_feedforward),
+                float(pr_feedforward), kp_o, kd_o,
             )  # fmt: skip
         except ValueError as exc:
             raise InputError(f"the whole-body law cannot be set: {exc}") from None
+
+    def set_orientation(self, task: OrientationTask | None) -> None:
+        """The hand's orientation task on the first output point's frame, or None (none).
+
+        ``task``: a :class:`mobman.core.orientation.OrientationTask`. The laws then append its rows after Pr's
+        (:meth:`whole_body_oriented`); setting it unsets the whole-body law (:meth:`set_whole_body_law` takes the
+        task's gains).
+        """
+        rows = 0 if task is None else task.rows
+        axis = np.array((0.0, 0.0, 1.0) if task is None else task.tool_axis)
+        tangent = np.eye(3)[:, :2] if task is None else task.tangent_axes()
+        try:
+            self._robot.set_orientation(rows, axis, np.ascontiguousarray(tangent))
+        except ValueError as exc:
+            raise InputError(f"the orientation task cannot be set: {exc}") from None
+
+    def whole_body_oriented(
+        self,
+        q: FloatArray,
+        nu: FloatArray,
+        coords: FloatArray,
+        position: FloatArray,
+        velocity: FloatArray,
+        acceleration: FloatArray,
+        orientation: OrientationSample,
+        detour: Any | None = None,
+    ) -> tuple[LawResult, float, tuple[FloatArray, ...]]:
+        """(:meth:`whole_body_detoured`'s result, |delta| [m], the hand's motion) with the orientation task's rows.
+
+        ``orientation``: the target (R_d, omega_d, omega_d'). The outputs and v_cmd have the task's k rows after Pr's
+        (y: e, y': e', Phidot nu: Phidot_o nu; v_cmd: -Kd_o e' - Kp_o e); the hand's motion is (R, omega, J_w S, J_w,
+        alpha_0), the fields of :class:`mobman.core.orientation.HandMotion`.
+        """
+        status, sigma, result, moved, hand = self._whole_body_oriented(
+            q, nu, coords, position, velocity, acceleration, *orientation, detour
+        )
+        if status:
+            raise decoupling_error(self._kernels, status, sigma)
+        return result, moved, hand
 
     def whole_body(
         self,
@@ -264,7 +318,7 @@ class NativeModel:
         position: FloatArray,
         velocity: FloatArray,
         acceleration: FloatArray,
-    ) -> tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool]:
+    ) -> LawResult:
         """The whole-body law at (q, nu) for the end-effector target.
 
         Returns (tau, u, v_cmd, (y, y', J, Phi, Phidot nu), sigma_min, damped); ``coords``: the same state in minimal
@@ -300,7 +354,7 @@ class NativeModel:
         velocity: FloatArray,
         acceleration: FloatArray,
         detour: Any | None,
-    ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, ...], float, bool], float]:
+    ) -> tuple[LawResult, float]:
         """(:meth:`whole_body`'s result, |delta| [m]) of the law on Pr's target moved round the obstacles of ``detour``.
 
         ``detour``: :meth:`detour`; C3, C4 of :mod:`mobman.control.detour`. Pr's commanded acceleration gains Kp_r
@@ -326,10 +380,13 @@ class NativeModel:
         """The kernels' :meth:`mobman.control.velocity_qp.LimitedVelocityLaw.compute` around its QP solve.
 
         (``VelocityQp`` for the constants of :func:`mobman.backends.native.velocity_law.velocity_qp_constants`, the
-        bound ``Robot.velocity_law`` that takes it); after :meth:`set_points` with [end effector, Pr].
+        bound ``Robot.velocity_law`` that takes it, ``Robot.velocity_law_oriented`` for constants with orientation
+        rows); after :meth:`set_points` with [end effector, Pr] and :meth:`set_orientation` with the law's task.
         """
+        r = self._robot
         try:
-            return self._kernels.VelocityQp(**constants), self._robot.velocity_law
+            law = r.velocity_law_oriented if constants.get("orientation_rows", 0) else r.velocity_law
+            return self._kernels.VelocityQp(**constants), law
         except ValueError as exc:
             raise InputError(f"the compiled velocity law cannot be set: {exc}") from None
 

@@ -8,6 +8,8 @@ The reference is :class:`mobman.control.velocity_qp.LimitedVelocityLaw` (the vel
 ``Robot.velocity_law`` (``kernels_law.cpp``):
 
     y, Phi at (q, S nu);   w = [v_e; v_r] for the integral z;   nu* = Phi^#W (w - Phi nu_0) + nu_0
+    (with an orientation task, :mod:`mobman.core.orientation`: its rows after Pr's in y and Phi, v_o = c_o - K_o e
+    after v_r in w, from the same kinematic pass)
     nu_w = nu* + Phi^#W [0; g delta + delta']       (Pr's detour, C3, C4 of mobman.control.detour; nu* without one)
 
 then the test of nu_w against the rows
@@ -28,10 +30,13 @@ one joint: the kernels merge them into one box per joint,
 which DAQP takes as simple bounds beside the twist and clearance rows: the same feasible set, so the same unique
 minimiser as the reference's first solve with every row hard. When a box is empty or that solve fails, the rows
 unmerged go through the reference's :func:`mobman.control.constrained.daqp_delta` (its levels, the twist rows HARD,
-and its retries). ``VelocityQp.finish`` gives nu = nu_w + delta, its twist and the relaxation (the largest violation
-among the rows that may give way). The clearance rows come from the
-reference's provider (:meth:`mobman.control.rows.command_clearances.CommandClearanceRows.rows`, with its braking
-curves, on the compiled distances when the run built them).
+and its retries). With an orientation task the position comes strictly first, as in the reference: its
+:func:`mobman.control.constrained.prioritized_delta` on the rows unmerged and the position's Hessian
+Phi_e^T (2 W_e) Phi_e + 2 W_u I, both formed by the kernels in the same call. ``VelocityQp.finish`` gives
+nu = nu_w + delta, its twist and the relaxation (the largest violation among the rows that may give way, and
+|Phi_o delta| of the orientation rows). The clearance rows come from the reference's provider
+(:meth:`mobman.control.rows.command_clearances.CommandClearanceRows.rows`, with its braking curves, on the compiled
+distances when the run built them).
 
 The state is the reference's, updated as its :meth:`~mobman.control.velocity_qp.LimitedVelocityLaw.compute` does:
 the arm_leads integral z (advanced by the reference law's
@@ -49,9 +54,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mobman._types import FloatArray
-from mobman.backends.native.laws import _Twin
+from mobman.backends.native.laws import _Twin, hand_outputs
 from mobman.backends.native.model import NativeModel
-from mobman.control.constrained import SOFT_KIND_TOLERANCE, Relaxation, daqp_delta, soft_kind_of_rows
+from mobman.control.constrained import (
+    SOFT_KIND_TOLERANCE,
+    Relaxation,
+    daqp_delta,
+    prioritized_delta,
+    soft_kind_of_rows,
+)
 from mobman.control.rows.base import Level, RowProvider
 from mobman.control.rows.command_accelerations import CommandAccelerationRows
 from mobman.control.rows.command_clearances import CommandClearanceRows
@@ -60,13 +71,13 @@ from mobman.control.rows.command_rates import CommandRateRows
 from mobman.control.rows.twist import COMMAND_MARGIN, TwistRows
 from mobman.control.velocity import VelocityCommand
 from mobman.control.velocity_qp import LimitedVelocityLaw
-from mobman.control.whole_body import PR_FEEDFORWARD
+from mobman.control.whole_body import PR_FEEDFORWARD, target_orientation
 from mobman.core.outputs import OutputState
 from mobman.description.base_profile import AxisProfile, BaseProfile
 from mobman.errors import InputError
 from mobman.paths import PathSample
 
-_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0, 0)
+_FREE = Relaxation(False, 0.0, 0.0, 0.0, 0, 0.0, 0, 0.0)
 #: DAQP's exit flag for an optimal solution with every row met.
 _DAQP_OPTIMAL = 1
 
@@ -162,6 +173,8 @@ def velocity_qp_constants(law: LimitedVelocityLaw, nv: int) -> dict[str, Any]:
         "hard": (levels == int(Level.HARD)).astype(i32),
         "task_weights": law.qp.task_weights,
         "input_term": 2.0 * o.input_weight,
+        "orientation_rows": free.orientation_rows,
+        "k_o": g.orientation_per_s,
     }
 
 
@@ -194,7 +207,9 @@ class NativeLimitedVelocityLaw(_Twin):
             raise InputError("the compiled model must be built on the law's robot and S")
         constants = velocity_qp_constants(reference, model.nv)
         model.set_points(free.outputs.point_placements())
+        model.set_orientation(free.orientation)
         self._qp, self._law = model.velocity_qp(constants)
+        self._orientation = free.orientation
         self.reference = reference
         self.robot, self.outputs, self.dims, self.dt_s = reference.robot, reference.outputs, reference.dims, free.dt_s
         self.model = model
@@ -241,9 +256,14 @@ class NativeLimitedVelocityLaw(_Twin):
                 self._levels_of[n_clearances] = levels
         return levels
 
-    def _solve(self, problem: tuple[FloatArray, FloatArray, FloatArray, FloatArray, bool], n_last: int) -> FloatArray:
-        """delta of the QP the kernels formed: on the merged boxes, else as the reference (module docstring)."""
-        hessian, a, upper, lower, boxed = problem
+    def _solve(self, problem: tuple[Any, ...], n_last: int, phi: FloatArray) -> FloatArray:
+        """delta of the QP the kernels formed: on the merged boxes, else as the reference (module docstring).
+
+        ``phi``: the law's Phi, whose position rows the solve with an orientation task holds first.
+        """
+        hessian, a, upper, lower, boxed, first = problem
+        if first is not None:  # orientation rows: the position strictly first, on the rows unmerged
+            return prioritized_delta(hessian, first, phi[: self.dims], a, upper, lower, self._levels(n_last))
         if boxed:
             sense = self._senses.get(len(upper))
             if sense is None:
@@ -262,25 +282,33 @@ class NativeLimitedVelocityLaw(_Twin):
         matrix, lower = (self._no_rows, self._no_lower) if self._clearances is None else self._clearances.rows(q, nu)
         previous = self._rest if twist_rows is None else twist_rows.previous
         last = self._still if acceleration_rows is None else acceleration_rows.previous
-        status, sigma, result = self._law(
-            self._qp, q, nu, coords, target.position, target.velocity, free_law.pr_integral, previous, last, matrix,
-            lower, self._detour,
-        )  # fmt: skip
+        if self._orientation is None:
+            status, sigma, result = self._law(
+                self._qp, q, nu, coords, target.position, target.velocity, free_law.pr_integral, previous, last,
+                matrix, lower, self._detour,
+            )  # fmt: skip
+            hand = None
+        else:  # the orientation task's rows after Pr's, in the same call
+            orientation = target_orientation(self._orientation, target)
+            status, sigma, result, hand = self._law(
+                self._qp, q, nu, coords, target.position, target.velocity, free_law.pr_integral, previous, last,
+                matrix, lower, *orientation, self._detour,
+            )  # fmt: skip
         if status:
             raise self.model.solve_error(status, sigma)
         nu_free, twist_free, w, outs, damped, nu_cmd, twist, moved, problem = result
-        out = OutputState(*outs)
+        out = OutputState(*outs) if hand is None else hand_outputs(outs, hand)
         if problem is None:
             relaxation = _FREE if not moved else Relaxation(True, 0.0, 0.0, 0.0, 0, moved, 0)
         else:
-            x = self._solve(problem, len(lower))
-            nu_cmd, twist, e, r, violation, binding = self._qp.finish(x)
+            x = self._solve(problem, len(lower), out.phi)
+            nu_cmd, twist, e, r, violation, binding, o = self._qp.finish(x)
             kind = 0
             if violation > SOFT_KIND_TOLERANCE:  # which kind of row gave way most (LimitedInput._solve_qp)
                 a, upper, lower_qp = self._qp.rows()
                 names = self._names + ["command clearances"] * len(lower)
                 kind = soft_kind_of_rows(names, a, x, upper, lower_qp, self._levels(len(lower)))
-            relaxation = Relaxation(True, e, r, violation, binding, moved, kind)
+            relaxation = Relaxation(True, e, r, violation, binding, moved, kind, o)
         free = VelocityCommand(nu_free, twist_free, w, out, sigma, damped, 1.0, relaxation)
         free_law.advance(free, not relaxation.limited)
         if twist_rows is not None:
