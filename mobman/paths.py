@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
-from mobman.core.orientation import OrientationSample
+from mobman.core.orientation import OrientationSample, checked_orientation
 from mobman.errors import InputError
 from mobman.se2 import rotate_xy
 
@@ -160,32 +160,6 @@ def _checked(source_name: str, s: object, t: float, dims: int) -> PathSample:
         checked_vector("velocity", s.velocity, dims, t),
         checked_vector("acceleration", s.acceleration, dims, t),
         None if s.orientation is None else checked_orientation(s.orientation, t),
-    )
-
-
-#: How far R^T R of a target rotation may be from I [1]: a rotation built in floats is orthonormal to ~1e-15.
-ROTATION_TOLERANCE = 1e-6
-
-
-def checked_orientation(o: object, t: float) -> OrientationSample:
-    """``o`` as an :class:`OrientationSample` of finite arrays whose rotation is a rotation, or :class:`InputError`."""
-    if not isinstance(o, OrientationSample):
-        raise InputError(f"path orientation at t = {t:.6g} s must be an OrientationSample, got {type(o).__name__}")
-    rotation = np.asarray(o.rotation, dtype=float)
-    if rotation.shape != (3, 3) or not np.all(np.isfinite(rotation)):
-        raise InputError(
-            f"path orientation at t = {t:.6g} s: the rotation must be a finite 3 x 3 matrix, got {o.rotation!r}"
-        )
-    off = float(np.abs(rotation.T @ rotation - np.eye(3)).max())
-    if off > ROTATION_TOLERANCE or np.linalg.det(rotation) < 0.0:
-        raise InputError(
-            f"path orientation at t = {t:.6g} s is not a rotation matrix (|R^T R - I| = {off:.3g}, det R = "
-            f"{np.linalg.det(rotation):.3g})"
-        )
-    return OrientationSample(
-        rotation,
-        checked_vector("angular velocity", o.angular_velocity_rad_s, 3, t),
-        checked_vector("angular acceleration", o.angular_acceleration_rad_s2, 3, t),
     )
 
 

@@ -41,9 +41,9 @@ from numpy.typing import ArrayLike
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array
+from mobman.core.orientation import checked_rotation_matrix, rotation_defects
 from mobman.errors import InputError
 from mobman.paths import (
-    ROTATION_TOLERANCE,
     FloatPath,
     OrientationSample,
     PathSample,
@@ -80,18 +80,12 @@ class OrientationSource(Protocol):
 def checked_rotation(name: str, value: ArrayLike) -> FloatArray:
     """``value`` as a read-only (3, 3) rotation matrix, or :class:`InputError` naming ``name``.
 
-    It must be orthonormal with det +1 to :data:`mobman.paths.ROTATION_TOLERANCE`; beyond
-    :data:`EXACT_ROTATION_TOLERANCE` off, it is projected onto the nearest rotation (R = U V^T of its SVD).
+    It must be a rotation to :data:`mobman.core.orientation.ROTATION_TOLERANCE`
+    (:func:`mobman.core.orientation.checked_rotation_matrix`); beyond :data:`EXACT_ROTATION_TOLERANCE` off, it is
+    projected onto the nearest rotation (R = U V^T of its SVD).
     """
-    r = np.array(finite_array(name, value, (3, 3)), dtype=float)
-    off = float(np.abs(r.T @ r - np.eye(3)).max())
-    det = float(np.linalg.det(r))
-    if off > ROTATION_TOLERANCE or det <= 0.0:
-        raise InputError(
-            f"{name} is not a rotation matrix: |R^T R - I| = {off:.3g} (at most {ROTATION_TOLERANCE:g}) and det R = "
-            f"{det:.3g} (must be +1)"
-        )
-    if off > EXACT_ROTATION_TOLERANCE:
+    r = checked_rotation_matrix(name, value)
+    if float(rotation_defects(r)[0]) > EXACT_ROTATION_TOLERANCE:
         u, _, vt = np.linalg.svd(r)
         r = u @ vt
     r.setflags(write=False)

@@ -207,7 +207,7 @@ class _Caps:
 
 def test_when_the_limits_leave_no_room_the_orientation_gives_way_before_the_position(rng):
     """Six inputs and the rows of a 3-D position, Pr and a tool axis; three inputs pinned, so three are left for
-    seven rows. The position comes strictly first (mobman.control.constrained.prioritized_delta): it gives way by at
+    seven rows. The position comes strictly first (mobman.control.qp_solve.prioritized_delta): it gives way by at
     most 1e-4 of what the orientation gives up (measured 1e-7 to 1e-5: the inputs' regularization, W_u / W_e = 1e-6,
     times the conditioning), and the orientation gives up what a strict hierarchy leaves (the position exact, then the
     orientation's least squares) to 1e-3. Weights alone (W_o / W_e = 0.03) let the position take a share of the

@@ -14,7 +14,7 @@ tests/test_native_velocity.py for the same quantities (relative to max(1, larges
 * where the QP is solved: 5e-8, CompiledQp's (DAQP on a Hessian whose task weights span 1e6 and rows that agree to
   rounding; measured <= 1e-10); where rows had to be softened, :data:`SOFT_QP_RTOL`; the relaxation's fields, norms
   of Phi delta (the orientation's |Phi_o delta| among them), share them. With an orientation task the reference puts
-  the position strictly first (two QPs, mobman.control.constrained.prioritized_delta), whose second QP DAQP may
+  the position strictly first (two QPs, mobman.control.qp_solve.prioritized_delta), whose second QP DAQP may
   decide differently on rows that differ in rounding only (:class:`_SecondStages`);
 * 0.5 s closed-loop runs with the tool axis held level: 1e-9 on the log (measured <= 6.7e-12, the torques; the end
   effector to 1e-9 m, measured <= 7e-16 m).
@@ -105,7 +105,7 @@ def _moving_target(rng, hand_rotation, angle, *, scale=1.0):
 
 
 class _SecondStages:
-    """Whether the second QP of the position-first solve solved (mobman.control.constrained.prioritized_delta: the
+    """Whether the second QP of the position-first solve solved (mobman.control.qp_solve.prioritized_delta: the
     whole Hessian with Phi_e delta held within POSITION_BAND of the first QP's), per law call.
 
     Where that QP is degenerate DAQP may call it infeasible or not on rows that differ in rounding only, and the law
@@ -118,17 +118,17 @@ class _SecondStages:
     """
 
     def __init__(self, monkeypatch):
-        import mobman.control.constrained as constrained
+        import mobman.control.qp_solve as qp_solve
 
         self.verdicts: list[bool] = []
-        prioritized = constrained._prioritized
+        prioritized = qp_solve._prioritized
 
         def recording(*args, **kwargs):
             delta, solved = prioritized(*args, **kwargs)
             self.verdicts.append(bool(solved))
             return delta, solved
 
-        monkeypatch.setattr(constrained, "_prioritized", recording)
+        monkeypatch.setattr(qp_solve, "_prioritized", recording)
 
     def take(self) -> tuple[bool, ...]:
         """The verdicts since the last call."""

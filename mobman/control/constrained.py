@@ -18,10 +18,10 @@ commanded acceleration that is not delivered [m/s^2]. The weights W_e >> W_o >> 
 order the tasks: the end effector's position first, its orientation second, Pr third, the posture and least-norm
 choice of u* last. A task is relaxed only where the limits leave no other choice, and the lower-priority one first.
 
-With an orientation task the position comes strictly first (:func:`prioritized_delta`): a first QP keeps the
-position's rows as close as the limits allow (W_e and W_u only), a second one, with Phi_e (u - u*) held at the
-first one's, weighs the orientation, Pr and the inputs. Weights alone would let the position take a share of the
-orientation's shortfall of the order of W_o / W_e times the rows' coupling: measured on TIAGo with a tool axis
+With an orientation task the position comes strictly first (:func:`mobman.control.qp_solve.prioritized_delta`): a
+first QP keeps the position's rows as close as the limits allow (W_e and W_u only), a second one, with Phi_e (u - u*)
+held at the first one's, weighs the orientation, Pr and the inputs. Weights alone would let the position take a share
+of the orientation's shortfall of the order of W_o / W_e times the rows' coupling: measured on TIAGo with a tool axis
 and one arm joint's acceleration capped at half of what u* asks (200 random states), the position gave way by a
 median 6.8 % of what the orientation gave up with W_o = 3e4, 2.4 % with 1e4; position first, 0.08 %. The second QP
 runs only in the periods the limits bind; Pr and the orientation stay weighted (W_o / W_r = 30).
@@ -62,6 +62,7 @@ from mobman.control.clearance import ClearanceOptions
 from mobman.control.detour import Detour, detour_of, pr_detour
 from mobman.control.gains import commanded_acceleration, compact_gain
 from mobman.control.linearizing import ControlOutput
+from mobman.control.qp_solve import daqp_bounds, daqp_delta, prioritized_delta
 from mobman.control.rows.base import Bounds, Level, RowProvider, RowState, stacked, within
 from mobman.control.rows.clearances import ClearanceRowsProvider
 from mobman.control.rows.efforts import EffortRows
@@ -75,19 +76,8 @@ from mobman.description.limits import RobotLimits, no_limits
 from mobman.errors import InputError, MobmanError
 from mobman.paths import PathSample
 
-#: DAQP's constraint senses and exit flags (1: optimal; 2: optimal with soft rows violated).
-_SOFT = 8
-#: How far the second QP of :func:`prioritized_delta` may move the position's rows from the first one's, relative to
-#: them (absolute below 1) [1]. An exact equality left DAQP degenerate rows it called infeasible in about 7 % of the
-#: QP periods at the states of tests/test_native_orientation.py; on TIAGo holding its whole orientation on the
-#: figure-eight at 1 m/s through the velocity interface (4001 QP periods) a band of 1e-8 failed in 18, 1e-7 in 13,
-#: 1e-6 in none (and in 2 of the 722 second solves of tests/test_native_orientation.py).
-POSITION_BAND = 1e-6
-_OPTIMAL, _SOFT_OPTIMAL = 1, 2
 #: How many row-count patterns :class:`LimitedInput` keeps the rows' kinds for.
 _KINDS_KEPT = 256
-#: DAQP's representation of an absent bound.
-_DAQP_INFINITY = 1e30
 
 
 @dataclass(frozen=True)
@@ -363,8 +353,8 @@ class LimitedInput:
         that bind. ``bounds``: each provider's, ``every``: all of them stacked.
         """
         values = every.values
-        lower = _finite(every.lower - values)
-        upper = _finite(every.upper - values)
+        lower = daqp_bounds(every.lower - values)
+        upper = daqp_bounds(every.upper - values)
         a = np.vstack([r.matrix(state) for r in self.rows])
         levels, counted = self._kinds(tuple(len(b.values) for b in bounds))
         # 2 (W_e Phi_e^T Phi_e + W_r Phi_r^T Phi_r + W_u I) = Phi^T (2 W) Phi + 2 W_u I
@@ -392,90 +382,6 @@ class LimitedInput:
             names = np.repeat([r.name for r in self.rows], [len(b.values) for b in bounds])[may_give]
             kind = soft_kind(list(names), np.maximum(rows_at_x - upper[may_give], lower[may_give] - rows_at_x))
         return x, violation, binding, kind
-
-
-def daqp_delta(
-    hessian: FloatArray, a: FloatArray, upper: FloatArray, lower: FloatArray, levels: NDArray[np.int_]
-) -> FloatArray:
-    """delta of the QP min 1/2 delta^T hessian delta s.t. lower <= a delta <= upper, solved by DAQP.
-
-    All rows hard; if that fails, with SOFT_LAST rows present, first the SOFT rows soft, then every row but the HARD
-    ones (``levels``: the :class:`~mobman.control.rows.base.Level` of each row).
-    """
-    return _daqp_solve(hessian, a, upper, lower, levels)[0]
-
-
-def prioritized_delta(
-    hessian: FloatArray,
-    first_hessian: FloatArray,
-    position_rows: FloatArray,
-    a: FloatArray,
-    upper: FloatArray,
-    lower: FloatArray,
-    levels: NDArray[np.int_],
-) -> FloatArray:
-    """delta of :func:`daqp_delta` with the end effector's position strictly before the other tasks.
-
-    Two QPs on the rows: the first minimizes ``first_hessian`` (the position's and the inputs' terms, 2 W_e Phi_e^T
-    Phi_e + 2 W_u I, ``position_rows`` = Phi_e), so the position gives way only as far as the rows force it; the
-    second minimizes ``hessian`` (all the tasks' terms) with Phi_e delta held within :data:`POSITION_BAND` of the
-    first one's (relative, absolute below 1; an exact equality leaves DAQP degenerate rows it may call infeasible)
-    and the rows softened as the first needed them. When the second fails, the single QP of ``hessian``
-    (:func:`daqp_delta`: the tasks by weight alone).
-    """
-    return _prioritized(hessian, first_hessian, position_rows, a, upper, lower, levels)[0]
-
-
-def _prioritized(
-    hessian: FloatArray,
-    first_hessian: FloatArray,
-    position_rows: FloatArray,
-    a: FloatArray,
-    upper: FloatArray,
-    lower: FloatArray,
-    levels: NDArray[np.int_],
-) -> tuple[FloatArray, bool]:
-    """(delta, whether the second QP solved) of :func:`prioritized_delta`."""
-    import daqp  # the QP solver; a dependency of mobman (LimitedInput says so when it is missing)
-
-    x1, sense = _daqp_solve(first_hessian, a, upper, lower, levels)
-    kept = position_rows.dot(x1)
-    band = POSITION_BAND * np.maximum(1.0, np.abs(kept))
-    rows = np.vstack((a, position_rows))
-    senses = np.concatenate((sense, np.zeros(len(kept), dtype=np.int32)))
-    zero = np.zeros(len(hessian))
-    x, _, flag, _ = daqp.solve(hessian, zero, rows, np.concatenate((upper, kept + band)),
-                               np.concatenate((lower, kept - band)), senses, primal_tol=1e-10)  # fmt: skip
-    if flag in (_OPTIMAL, _SOFT_OPTIMAL):
-        return np.asarray(x, dtype=float), True
-    return daqp_delta(hessian, a, upper, lower, levels), False
-
-
-def _daqp_solve(
-    hessian: FloatArray, a: FloatArray, upper: FloatArray, lower: FloatArray, levels: NDArray[np.int_]
-) -> tuple[FloatArray, NDArray[np.int32]]:
-    """(delta, the senses it was solved with) of :func:`daqp_delta`."""
-    import daqp  # the QP solver; a dependency of mobman (LimitedInput says so when it is missing)
-
-    zero = np.zeros(len(hessian))
-    sense = np.zeros(len(levels), dtype=np.int32)
-    x, _, flag, _ = daqp.solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
-    if flag != _OPTIMAL and (levels == Level.SOFT_LAST).any():  # first soften the SOFT rows only
-        sense[levels == Level.SOFT] = _SOFT
-        x, _, flag, _ = daqp.solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
-        flag = _OPTIMAL if flag == _SOFT_OPTIMAL else flag
-    if flag != _OPTIMAL:  # the rows cannot all be met with the efforts: make them soft
-        sense[levels != Level.HARD] = _SOFT
-        x, _, flag, _ = daqp.solve(hessian, zero, a, upper, lower, sense, primal_tol=1e-10)
-        if flag not in (_OPTIMAL, _SOFT_OPTIMAL):
-            # a run reports it with the time and the partial log (mobman.sim.runner.Simulation.run)
-            raise MobmanError(f"the limited whole-body QP failed (DAQP exit flag {flag})")
-    return np.asarray(x, dtype=float), sense
-
-
-def _finite(bound: FloatArray) -> FloatArray:
-    """DAQP's representation of an absent bound: ``bound`` clipped to [-1e30, 1e30], in place."""
-    return np.minimum(np.maximum(bound, -_DAQP_INFINITY, out=bound), _DAQP_INFINITY, out=bound)
 
 
 class LimitedWholeBodyController:

@@ -43,7 +43,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array
@@ -54,6 +54,8 @@ OrientationKind = Literal["axis", "full"]
 ORIENTATION_ROWS: dict[str, int] = {"axis": 2, "full": 3}
 #: Below this rotation error [rad] J_l' takes the series of c and g (their closed forms cancel badly near 0).
 _SERIES_BELOW_RAD = 0.1
+#: How far R^T R of a rotation may be from I, largest entry [1]: a rotation built in floats is orthonormal to ~1e-15.
+ROTATION_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -146,6 +148,48 @@ class OrientationRows(NamedTuple):
     drift: FloatArray
     target_rate: FloatArray
     angle_rad: float
+
+
+def rotation_defects(matrices: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """(largest entry of |R^T R - I|, det R) of each (..., 3, 3) matrix: a rotation has (~0, 1)."""
+    r = np.asarray(matrices, dtype=float)
+    off = np.abs(np.einsum("...ji,...jk->...ik", r, r) - np.eye(3)).max(axis=(-2, -1))
+    return off, np.linalg.det(r)
+
+
+def is_rotation(matrices: ArrayLike) -> NDArray[np.bool_]:
+    """Whether each (..., 3, 3) matrix is finite, orthonormal to :data:`ROTATION_TOLERANCE` and of determinant +1."""
+    r = np.asarray(matrices, dtype=float)
+    finite = np.all(np.isfinite(r), axis=(-2, -1))
+    off, det = rotation_defects(np.where(finite[..., None, None], r, 0.0))
+    return np.asarray(finite & (off <= ROTATION_TOLERANCE) & (det > 0.0))
+
+
+def checked_rotation_matrix(name: str, value: ArrayLike) -> FloatArray:
+    """``value`` as a (3, 3) float array that is a rotation (:func:`is_rotation`), or :class:`InputError` naming it."""
+    r = np.array(finite_array(name, value, (3, 3)), dtype=float)
+    if not is_rotation(r):
+        off, det = (float(x) for x in rotation_defects(r))
+        raise InputError(
+            f"{name} is not a rotation matrix: |R^T R - I| = {off:.3g} (at most {ROTATION_TOLERANCE:g}) and det R = "
+            f"{det:.3g} (must be +1)"
+        )
+    return r
+
+
+def checked_orientation(o: object, t: float) -> OrientationSample:
+    """``o`` as an :class:`OrientationSample` of finite arrays whose rotation is a rotation, or :class:`InputError`.
+
+    The messages name the path's time ``t`` [s].
+    """
+    if not isinstance(o, OrientationSample):
+        raise InputError(f"path orientation at t = {t:.6g} s must be an OrientationSample, got {type(o).__name__}")
+    rotation = checked_rotation_matrix(f"path orientation at t = {t:.6g} s: the rotation", o.rotation)
+    rates = (
+        finite_array(f"path angular velocity at t = {t:.6g} s", o.angular_velocity_rad_s, (3,)),
+        finite_array(f"path angular acceleration at t = {t:.6g} s", o.angular_acceleration_rad_s2, (3,)),
+    )
+    return OrientationSample(rotation, *rates)
 
 
 def skew(x: FloatArray) -> FloatArray:

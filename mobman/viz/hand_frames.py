@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from mobman._types import FloatArray, IntArray
-from mobman.core.orientation import OrientationTask
+from mobman.core.orientation import OrientationTask, is_rotation
 from mobman.errors import InputError
 from mobman.viz.checks import check_points
 from mobman.viz.scene import LegendEntry, Scene
@@ -53,7 +53,6 @@ HAND_FRAME_LABEL = "hand frame (x, y, z)"
 TARGET_FRAME_LABEL = "target frame at the target position (x, y, z; dashed)"
 TOOL_AXIS_LABEL = "tool axis of the hand"
 TARGET_TOOL_AXIS_LABEL = "target of the tool axis"
-_ROTATION_TOLERANCE = 1e-6  # [1] accepted max |R^T R - I|
 # Drawn over everything else: three.js draws transparent objects after the opaque ones, and these neither test nor write
 # depth, so the frames stay in sight inside the gripper's meshes.
 _ON_TOP = {"transparent": True, "depthTest": False, "depthWrite": False}
@@ -121,13 +120,11 @@ def _float_array(name: str, value: Any) -> FloatArray:
 
 
 def _rotations(name: str, value: Any, rows: int) -> FloatArray:
-    """(rows, 3, 3) rotation matrices: finite, orthonormal to :data:`_ROTATION_TOLERANCE`, determinant +1."""
+    """(rows, 3, 3) rotation matrices (:func:`mobman.core.orientation.is_rotation`: finite, orthonormal, det +1)."""
     r = _float_array(name, value)
     if r.shape != (rows, 3, 3):
         raise InputError(f"{name} must have shape ({rows}, 3, 3) (one rotation per sample), got {r.shape}")
-    finite = np.all(np.isfinite(r), axis=(1, 2))
-    off = np.abs(np.einsum("nji,njk->nik", r, r) - np.eye(3)).max(axis=(1, 2), initial=0.0)
-    bad = ~finite | (off > _ROTATION_TOLERANCE) | (np.linalg.det(np.where(finite[:, None, None], r, 0.0)) <= 0.0)
+    bad = ~is_rotation(r)
     if np.any(bad):
         i = int(np.argmax(bad))
         raise InputError(f"{name}[{i}] must be a rotation matrix (orthonormal, determinant +1), got {r[i].tolist()}")

@@ -37,12 +37,11 @@ from mobman.control.constrained import (
     LimitedInput,
     LimitedWholeBodyController,
     Relaxation,
-    daqp_delta,
-    prioritized_delta,
     soft_kind_of_rows,
 )
 from mobman.control.law import Law
 from mobman.control.linearizing import ControlOutput
+from mobman.control.qp_solve import daqp_delta, prioritized_delta
 from mobman.control.rows.base import Level, RowState
 from mobman.control.rows.clearances import ClearanceRowsProvider
 from mobman.control.rows.efforts import EffortRows
@@ -207,8 +206,8 @@ class CompiledQp:
 
     For the rows of :func:`mobman.control.constrained.limit_rows` and clearance rows given at each call: the rows'
     bounds, the test of u* and the QP's assembly in one call each, DAQP's solve in Python
-    (:func:`mobman.control.constrained.daqp_delta`; with an orientation task's rows in Phi the position strictly
-    first, :func:`mobman.control.constrained.prioritized_delta`, on the position's Hessian the kernels form in the
+    (:func:`mobman.control.qp_solve.daqp_delta`; with an orientation task's rows in Phi the position strictly
+    first, :func:`mobman.control.qp_solve.prioritized_delta`, on the position's Hessian the kernels form in the
     same call).
 
     Args:

@@ -29,9 +29,9 @@ one joint: the kernels merge them into one box per joint,
 
 which DAQP takes as simple bounds beside the twist and clearance rows: the same feasible set, so the same unique
 minimiser as the reference's first solve with every row hard. When a box is empty or that solve fails, the rows
-unmerged go through the reference's :func:`mobman.control.constrained.daqp_delta` (its levels, the twist rows HARD,
+unmerged go through the reference's :func:`mobman.control.qp_solve.daqp_delta` (its levels, the twist rows HARD,
 and its retries). With an orientation task the position comes strictly first, as in the reference: its
-:func:`mobman.control.constrained.prioritized_delta` on the rows unmerged and the position's Hessian
+:func:`mobman.control.qp_solve.prioritized_delta` on the rows unmerged and the position's Hessian
 Phi_e^T (2 W_e) Phi_e + 2 W_u I, both formed by the kernels in the same call. ``VelocityQp.finish`` gives
 nu = nu_w + delta, its twist and the relaxation (the largest violation among the rows that may give way, and
 |Phi_o delta| of the orientation rows). The clearance rows come from the reference's provider
@@ -59,10 +59,9 @@ from mobman.backends.native.model import NativeModel
 from mobman.control.constrained import (
     SOFT_KIND_TOLERANCE,
     Relaxation,
-    daqp_delta,
-    prioritized_delta,
     soft_kind_of_rows,
 )
+from mobman.control.qp_solve import daqp_delta, prioritized_delta
 from mobman.control.rows.base import Level, RowProvider
 from mobman.control.rows.command_accelerations import CommandAccelerationRows
 from mobman.control.rows.command_clearances import CommandClearanceRows
