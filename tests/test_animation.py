@@ -25,7 +25,7 @@ from mobman.core.orientation import OrientationTask
 from mobman.description import robots
 from mobman.description.loader import load_urdf
 from mobman.errors import InputError, MobmanError, ModelError
-from mobman.paths import OrientationSample
+from mobman.pose_paths import FixedOrientation, PosePath
 from mobman.sim.record import RunLabel
 from mobman.sim.results import SimulationResult
 from mobman.sim.simulation import simulate
@@ -557,23 +557,12 @@ _FRAME_OBJECTS = {f"{node}/{part}" for node in (_HAND, _TARGET) for part in ("tr
 _HAND_UP = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])
 
 
-class _FixedRotation:
-    """A path's positions with a constant target rotation."""
-
-    def __init__(self, base, rotation):
-        self.base, self.rotation = base, rotation
-
-    def sample(self, t):
-        z = np.zeros(3)
-        return self.base.sample(t)._replace(orientation=OrientationSample(self.rotation, z, z))
-
-
 @pytest.fixture(scope="module")
 def held_hand():
     """A 1 s TIAGo run on the circle holding the hand's -x axis up (an axis task), and its page."""
     spec = named_spec("tiago", "circle", "full", duration_s=1.0, limits="urdf", backend="python")
     law = dataclasses.replace(spec.law, orientation=OrientationTask("axis", (-1.0, 0.0, 0.0)))
-    result = simulate(dataclasses.replace(spec, path=_FixedRotation(spec.path, _HAND_UP), law=law))
+    result = simulate(dataclasses.replace(spec, path=PosePath(spec.path, FixedOrientation(_HAND_UP)), law=law))
     return result, animation_html(**run_animation_inputs(result))
 
 

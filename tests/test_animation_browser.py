@@ -26,7 +26,7 @@ import umsgpack
 from mobman.core.orientation import OrientationTask
 from mobman.description import robots
 from mobman.description.loader import load_urdf
-from mobman.paths import OrientationSample
+from mobman.pose_paths import FixedOrientation, PosePath
 from mobman.sim.simulation import simulate
 from mobman.studies.scenarios import named_spec
 from mobman.viz.animation import export_html, export_run_html, frame_indices
@@ -462,17 +462,6 @@ def test_the_camera_keeps_tiago_and_its_arm_in_view(tiago_run):
     assert view.errors == []
 
 
-class _FixedRotation:
-    """A path's positions with a constant target rotation."""
-
-    def __init__(self, base, rotation):
-        self.base, self.rotation = base, rotation
-
-    def sample(self, t):
-        z = np.zeros(3)
-        return self.base.sample(t)._replace(orientation=OrientationSample(self.rotation, z, z))
-
-
 _JS_RODS = """(visible) => {  // show or hide the tool axes of the hand's and the target's frames
   for (const frame of ["hand_frame", "target_frame"]) {
     viewer.scene_tree.find(["meshcat", "frames", frame, "tool_axis"]).object.visible = visible;
@@ -493,7 +482,7 @@ def test_the_hand_and_target_frames_play_with_the_robot(browser, tmp_path):
     spec = named_spec("tiago", "circle", "full", duration_s=1.0, limits="urdf", backend="python")
     hand_up = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])  # R_d (-1, 0, 0) = (0, 0, 1)
     law = dataclasses.replace(spec.law, orientation=OrientationTask("axis", (-1.0, 0.0, 0.0)))
-    result = simulate(dataclasses.replace(spec, path=_FixedRotation(spec.path, hand_up), law=law))
+    result = simulate(dataclasses.replace(spec, path=PosePath(spec.path, FixedOrientation(hand_up)), law=law))
     path = export_run_html(result, tmp_path / "held.html")
     view = Viewer(browser, path, actions=result.robot.model.njoints - 1 + CAMERA_ACTIONS + 2)
     try:

@@ -44,10 +44,12 @@ from mobman.description.base_profile import tiago_base_profile
 from mobman.description.limits import PlatformLimits, urdf_limits
 from mobman.errors import InputError
 from mobman.paths import PathSample
+from mobman.pose_paths import FixedOrientation, PosePath
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.simulation import simulate
 from mobman.studies.scenarios import named_spec, whole_body_setup
 from tests.conftest import load_native_or_skip, random_coords
+from tests.test_native_velocity import _state
 
 OUTPUT_RTOL = 1e-11
 LAW_RTOL = 1e-9
@@ -311,22 +313,6 @@ def _velocity_pair(robot_name, kind, coordination):
     return reference, twin, setup
 
 
-def _velocity_state(setup, rng, lower, upper, near):
-    """Coordinates with every limited joint inside its limits: near the preferred posture (``near``) or anywhere."""
-    robot = setup.robot
-    coords = robot.neutral_coordinates(arm=setup.preferred.arm_q)
-    coords[:3] = rng.uniform(-2.0, 2.0, 3)
-    arm = np.asarray(robot.arm_v_indices)
-    inside = np.isfinite(lower[2:]) & np.isfinite(upper[2:])
-    if near:
-        coords[arm] += 0.02 * rng.normal(size=robot.n_arm)
-    else:
-        coords[arm[inside]] = (lower[2:] + rng.uniform(0.0, 1.0, robot.n_arm) * (upper[2:] - lower[2:]))[inside]
-        coords[arm[~inside]] = rng.uniform(-np.pi, np.pi, int((~inside).sum()))
-    coords[arm] = np.clip(coords[arm], lower[2:], upper[2:])
-    return coords
-
-
 @pytest.mark.parametrize("robot_name", ROBOTS)
 @pytest.mark.parametrize("kind", ["axis", "full"])
 @pytest.mark.parametrize("coordination", ["seed", "arm_leads"])
@@ -343,7 +329,7 @@ def test_the_oriented_velocity_law_matches_python(robot_name, kind, coordination
     undecided = 0
     for k in range(40):
         easy = k % 2 == 0
-        coords = _velocity_state(setup, rng, lower, upper, easy)
+        coords = _state(setup, rng, lower, upper, easy)
         q, nu = robot.configuration(coords), rng.normal(size=robot.n_nu) * (0.02 if easy else 0.5)
         ee = reference.law.outputs.evaluate(q, dyn.S @ nu)
         scale = 1e-3 if easy else 0.3
@@ -400,7 +386,7 @@ def test_the_oriented_velocity_law_of_make_drive_matches_python(tiago, rng, seco
     _, _, lower, upper = urdf_limits(robot).joints.arrays()
     seen = {"free": 0, "qp": 0, "undecided": 0}
     for k in range(20):
-        coords = _velocity_state(setup, rng, lower, upper, True)
+        coords = _state(setup, rng, lower, upper, True)
         q, nu = robot.configuration(coords), rng.normal(size=robot.n_nu) * 0.02
         ee = reference.law.outputs.evaluate(q, dyn.S @ nu)
         orientation = _moving_target(rng, ee.hand.rotation, 0.02, scale=1e-3)
@@ -428,15 +414,6 @@ def test_the_oriented_velocity_law_of_make_drive_matches_python(tiago, rng, seco
     assert seen["free"] >= 3 and seen["qp"] >= 3 and seen["undecided"] <= seen["qp"] / 8, seen
 
 
-class _LevelPose:
-    def __init__(self, base, rotation):
-        self.base, self.rotation = base, rotation
-
-    def sample(self, t):
-        z = np.zeros(3)
-        return self.base.sample(t)._replace(orientation=OrientationSample(self.rotation, z, z))
-
-
 #: R_d with R_d (-1, 0, 0) = (0, 0, 1): the hand's -x axis held up.
 LEVEL = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
 
@@ -451,7 +428,7 @@ def test_an_oriented_run_matches_python(actuation):
         options = {} if actuation == "torque" else {"actuation": ActuationOptions(mode="velocity")}
         spec = named_spec("tiago", "figure8", "full", duration_s=0.5, limits="urdf", backend=backend, **options)
         law = dataclasses.replace(spec.law, orientation=OrientationTask("axis", (-1.0, 0.0, 0.0)))
-        spec = dataclasses.replace(spec, law=law, path=_LevelPose(spec.path, LEVEL))
+        spec = dataclasses.replace(spec, law=law, path=PosePath(spec.path, FixedOrientation(LEVEL)))
         results[backend] = simulate(spec)
         assert results[backend].info.backends.law == backend
     a, b = results["python"], results["native"]
