@@ -17,8 +17,9 @@ temporary directory becomes the ``results/<key>`` shown in the command, and wall
 backend line and timing columns are taken out (:data:`MACHINE_DEPENDENT`, :data:`TIMING_COLUMNS`).
 ``tests/test_results.py`` reruns the cheap sections (:attr:`Section.ci`) and compares them with the page.
 
-The 14 commands take about 2.5 min of CPU: ``time python tools/results.py --jobs 2`` read 6 min 14 s wall
-(2 min 30 s user and system) on a 2-core machine shared with other work, and wrote the same files again.
+The 18 commands take about 2.8 min of CPU: ``time python tools/results.py --jobs 2`` read 1 min 27 s wall
+(2 min 51 s user and system) on a 2-core machine, and wrote the same files again but for the 4th digit of two
+orientation runs, whose first outputs came from the Python law and these from the compiled one.
 """
 
 from __future__ import annotations
