@@ -18,8 +18,7 @@ backend line and timing columns are taken out (:data:`MACHINE_DEPENDENT`, :data:
 ``tests/test_results.py`` reruns the cheap sections (:attr:`Section.ci`) and compares them with the page.
 
 The 18 commands take about 2.8 min of CPU: ``time python tools/results.py --jobs 2`` read 1 min 27 s wall
-(2 min 51 s user and system) on a 2-core machine, and wrote the same files again but for the 4th digit of two
-orientation runs, whose first outputs came from the Python law and these from the compiled one.
+(2 min 51 s user and system) on a 2-core machine with the compiled kernels built.
 """
 
 from __future__ import annotations
