@@ -339,3 +339,18 @@ def test_mobman_run_writes_the_bag_and_refuses_an_existing_one_before_running(tm
     assert main(args) == 2  # refused before the run: no log written, the bag as it was
     assert "exists already" in capsys.readouterr().err
     assert bag.stat().st_mtime_ns == stamp
+
+
+def test_a_run_that_held_the_hands_orientation_bags_its_orientations(tmp_path):
+    """TIAGo with the tool axis level: /mobman/ee_pose and /mobman/ee_target (and their paths) carry the logged
+    rotations of the hand and its target as quaternions (to 1e-12 once turned back into matrices)."""
+    from mobman.ros2 import messages as m
+
+    run = run_named("tiago", "circle", "full", duration_s=0.2, backend="python", orientation="level")
+    back = _read_rosbags(write_bag(run, tmp_path / "oriented.mcap", start_ns=START_NS).path)
+    for topic, path_topic, key in (("/mobman/ee_pose", PATHS[0], "ee_rotation"),
+                                   ("/mobman/ee_target", PATHS[1], "ee_rotation_des")):  # fmt: skip
+        [(_, path)] = back[path_topic][2]
+        for stamped in ([msg for _, msg in back[topic][2]], list(path.poses)):
+            rotations = np.array([m.rotation_of(p.pose.orientation) for p in stamped])
+            np.testing.assert_allclose(rotations, run[key], atol=1e-12, err_msg=topic)

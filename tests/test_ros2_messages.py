@@ -121,3 +121,26 @@ def test_without_cyclonedds_the_commands_say_which_extra_in_one_line(monkeypatch
     assert main(["ros2", "sim", "--duration", "1"]) == 2
     err = capsys.readouterr().err.strip()
     assert err == "mobman: error: ROS 2 messages need Eclipse Cyclone DDS: pip install 'mobman[ros2]'"
+
+
+def test_a_rotation_is_its_quaternion_and_back():
+    """quaternion(R) has w >= 0 and gives R back through rotation_of to 1e-15; a quaternion far from unit length (all
+    zeros) is refused in one line, one slightly off is normalized."""
+    import pinocchio as pin
+
+    from mobman.errors import InputError
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        r = pin.exp3(rng.normal(size=3) * 2.0)
+        q = m.quaternion(r)
+        assert q.w >= 0.0
+        assert math.isclose(q.x**2 + q.y**2 + q.z**2 + q.w**2, 1.0, abs_tol=1e-14)
+        np.testing.assert_allclose(m.rotation_of(q), r, atol=1e-14)
+        scaled = m.Quaternion(1.01 * q.x, 1.01 * q.y, 1.01 * q.z, 1.01 * q.w)
+        np.testing.assert_allclose(m.rotation_of(scaled), r, atol=1e-14)
+    pose = m.point_pose(m.stamp(1.0), [1.0, 2.0, 3.0], rotation=r)
+    np.testing.assert_allclose(m.rotation_of(pose.pose.orientation), r, atol=1e-14)
+    assert m.point_pose(m.stamp(1.0), [1.0, 2.0]).pose.orientation == m.Quaternion()
+    with pytest.raises(InputError, match="is not a unit quaternion"):
+        m.rotation_of(m.Quaternion(0.0, 0.0, 0.0, 0.0))

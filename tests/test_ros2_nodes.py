@@ -129,3 +129,69 @@ def test_targets_from_a_topic_are_tracked_and_their_loss_stops_the_robot(tmp_pat
     late = log["t"] >= log["t"][-1] - 0.5
     assert np.linalg.norm(log["ee"] - log["ee_des"], axis=1)[late].max() < 5e-3  # it tracks the published targets
     assert np.ptp(log["ee_des"][:, 0]) > 0.02  # which moved
+
+
+class _Targets:
+    """A target topic's reader stand-in: the messages given, taken once; age 0."""
+
+    def __init__(self, messages):
+        self.messages = list(messages)
+
+    def take(self):
+        out, self.messages = self.messages, []
+        return out
+
+    def age_s(self):
+        return 0.0
+
+
+class _TopicRobot:
+    """What TopicPath asks of a Ros2Robot: its target reader and config."""
+
+    def __init__(self, messages):
+        from mobman.ros2.config import tiago_ros2_config
+
+        self.targets, self.config = _Targets(messages), tiago_ros2_config()
+
+
+def test_a_topic_path_of_a_law_holding_the_hand_takes_the_poses_orientations():
+    """Oriented, the targets' orientations are the samples' (back from their quaternions to 1e-14), their angular
+    velocity log3(R_1 R_0^T) over the stamps' difference; not oriented, no orientation; a zero quaternion is refused."""
+    import pinocchio as pin
+
+    from mobman.errors import InputError
+    from mobman.ros2 import messages as m
+    from mobman.ros2.nodes import TopicPath
+
+    r0 = pin.exp3(np.array([0.2, -0.4, 1.0]))
+    r1 = pin.exp3(np.array([0.0, 0.0, 0.05])) @ r0  # turned by 0.05 rad about z in 0.1 s
+    poses = [m.point_pose(m.stamp(1.0), [1.0, 0.0, 0.8], rotation=r0),
+             m.point_pose(m.stamp(1.1), [1.02, 0.0, 0.8], rotation=r1)]  # fmt: skip
+    sample = TopicPath(_TopicRobot(poses), 3, oriented=True).sample(0.0)
+    np.testing.assert_allclose(sample.position, [1.02, 0.0, 0.8])
+    np.testing.assert_allclose(sample.velocity, [0.2, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(sample.orientation.rotation, r1, atol=1e-14)
+    np.testing.assert_allclose(sample.orientation.angular_velocity_rad_s, [0.0, 0.0, 0.5], atol=1e-9)
+    assert TopicPath(_TopicRobot(poses), 3).sample(0.0).orientation is None
+    zero = m.PoseStamped(m.Header(m.stamp(1.0), "odom"), m.Pose(m.Point(1.0, 0.0, 0.8), m.Quaternion(0, 0, 0, 0)))
+    with pytest.raises(InputError, match="not a unit quaternion"):
+        TopicPath(_TopicRobot([zero]), 3, oriented=True).sample(0.0)
+
+
+@pytest.mark.realtime
+def test_a_level_hand_through_the_middleware(tmp_path, domain):
+    """TIAGo's figure-eight at 0.3 m/s with the tool axis held up, the law at 100 Hz over the topics: the hand's tilt
+    after 2 s, as the controller measured it, within 1 deg, and the targets it published carry the orientation."""
+    sim = NodeProcess("sim", "--duration", "10", "--domain", domain, cwd=tmp_path)
+    control = NodeProcess("control", "--duration", "5", "--path", "figure8", "--orientation", "level", "--domain",
+                          domain, "--out", str(tmp_path / "control"), cwd=tmp_path)  # fmt: skip
+    try:
+        assert control.finish(60) == 0, "\n".join(control.lines)
+    finally:
+        sim.kill()
+        control.kill()
+    assert not any("Traceback" in line for line in sim.lines + control.lines), "\n".join(control.lines)
+    log = np.load(tmp_path / "control" / "ros2_control.npz")
+    late = log["t"] >= 2.0
+    assert np.degrees(log["orientation_error_rad"][late]).max() < 1.0
+    assert np.linalg.norm(log["ee"] - log["ee_des"], axis=1)[late].max() < 5e-3

@@ -34,7 +34,8 @@ def _velocity_spec(args: argparse.Namespace, *, rate_hz: float, command_period: 
 
     return tiago_velocity_spec(getattr(args, "path", "circle"), speed_m_s=getattr(args, "speed", 0.3),
                                seed=getattr(args, "seed", 0), duration_s=args.duration, rate_hz=rate_hz,
-                               command_period=command_period, plant=plant)  # fmt: skip
+                               command_period=command_period, plant=plant,
+                               orientation=getattr(args, "orientation", "free"))  # fmt: skip
 
 
 def _sim(args: argparse.Namespace) -> int:
@@ -97,18 +98,25 @@ def _control(args: argparse.Namespace) -> int:
 
 
 def _common(parser: argparse.ArgumentParser, duration: float) -> None:
-    parser.add_argument("--config", metavar="FILE", default=None,
-                        help="the robot's ROS 2 interface, YAML (default: TIAGo's, urdf/tiago_ros2.yaml)")
-    parser.add_argument("--domain", type=int, default=None,
-                        help="the DDS domain, ROS_DOMAIN_ID (default: the config's)")
+    parser.add_argument(
+        "--config",
+        metavar="FILE",
+        default=None,
+        help="the robot's ROS 2 interface, YAML (default: TIAGo's, urdf/tiago_ros2.yaml)",
+    )
+    parser.add_argument(
+        "--domain", type=int, default=None, help="the DDS domain, ROS_DOMAIN_ID (default: the config's)"
+    )
     parser.add_argument("--duration", type=float, default=duration, help=f"how long [s] (default {duration:g})")
-    parser.add_argument("--rate", type=float, default=100.0,
-                        help="the law's rate, and the robot's state rate [Hz] (default 100)")
+    parser.add_argument(
+        "--rate", type=float, default=100.0, help="the law's rate, and the robot's state rate [Hz] (default 100)"
+    )
     parser.add_argument("--out", type=Path, default=None, help="a folder for the run's report and log")
 
 
 def _add_ros2(sub: Any) -> None:
     from mobman.studies.scenarios import PATH_NAMES
+
     ros2 = sub.add_parser("ros2", help="mobman's controller and a simulated TIAGo on ROS 2 topics (no ROS install)",
                           description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     nodes = ros2.add_subparsers(dest="node", required=True, metavar="{sim,control}")
@@ -118,11 +126,22 @@ def _add_ros2(sub: Any) -> None:
     sim.set_defaults(func=_sim)
     control = nodes.add_parser("control", help="mobman's velocity law, commanding a robot over the topics")
     _common(control, 20.0)
-    control.add_argument("--path", default="circle", choices=PATH_NAMES,
-                         help="the end effector's path, from where the hand is (default circle)")
+    control.add_argument(
+        "--path",
+        default="circle",
+        choices=PATH_NAMES,
+        help="the end effector's path, from where the hand is (default circle)",
+    )
     control.add_argument("--speed", type=float, default=0.3, help="its speed [m/s] (default 0.3)")
     control.add_argument("--seed", type=int, default=0, help="seed of the online path")
-    control.add_argument("--targets-from-topic", action="store_true",
-                         help="track the targets of the config's ee_target topic (geometry_msgs/PoseStamped)")
+    control.add_argument(
+        "--targets-from-topic",
+        action="store_true",
+        help="track the targets of the config's ee_target topic (geometry_msgs/PoseStamped)",
+    )
+    control.add_argument("--orientation", choices=("free", "level", "fixed"), default="free",
+                         help="the hand's orientation: free (default), level (a tool axis held up) or fixed (the "
+                         "level start orientation held); with --targets-from-topic, the poses' "
+                         "orientations")  # fmt: skip
     control.add_argument("--bag", metavar="FILE.mcap", default=None, help="also write the controller's run as a bag")
     control.set_defaults(func=_control)

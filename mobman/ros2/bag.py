@@ -10,7 +10,8 @@
   twist (forward, lateral [m/s], yaw rate [rad/s]) in ``base_footprint``; covariances zero.
 * ``/tf`` (tf2_msgs/msg/TFMessage): the transform ``odom`` -> ``base_footprint`` of the same pose.
 * ``/mobman/ee_pose``, ``/mobman/ee_target`` (geometry_msgs/msg/PoseStamped): the end effector's position and its
-  target [m] in ``odom`` (z = 0 for a planar task), identity orientation.
+  target [m] in ``odom`` (z = 0 for a planar task), with the hand's orientation and its target for a run that held
+  it (:mod:`mobman.core.orientation`), else the identity.
 * Velocity-interface runs only (the log has ``nu_cmd``): ``/cmd_vel`` (geometry_msgs/msg/TwistStamped, frame
   ``base_footprint``), the commanded wheel rates as the base twist (v of P0 [m/s], omega [rad/s]) that
   :func:`mobman.control.velocity.twist_from_wheels` gives; ``/arm_forward_velocity_controller/commands``
@@ -55,6 +56,7 @@ from mobman._types import FloatArray
 from mobman.control.velocity import twist_from_wheels
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
+from mobman.core.orientation import is_rotation
 from mobman.errors import DependencyError, InputError, MobmanError
 from mobman.ros2 import messages as m
 from mobman.sim.results import SimulationResult
@@ -197,6 +199,8 @@ class _Run:
     ee: FloatArray  # (N, 3) [m]
     ee_des: FloatArray  # (N, 3) [m]
     nu_cmd: FloatArray | None  # (N, n_nu) [rad/s, m/s]
+    ee_rotation: FloatArray | None = None  # (N, 3, 3), a run holding the hand's orientation
+    ee_rotation_des: FloatArray | None = None  # (N, 3, 3), its targets
 
     @classmethod
     def of(cls, result: SimulationResult, start_ns: int) -> _Run:
@@ -229,7 +233,19 @@ class _Run:
         tau = _columns(log, "tau", n, (2, n_nu))
         ee, ee_des = (_columns(log, k, n, (2, 3)) for k in ("ee", "ee_des"))
         nu_cmd = _columns(log, "nu_cmd", n, (n_nu,)) if "nu_cmd" in log else None
-        return cls(robot, ns, coords, v, tau, _spatial(ee), _spatial(ee_des), nu_cmd)
+        rotations = [_rotations(log, key, n) for key in ("ee_rotation", "ee_rotation_des")]
+        return cls(robot, ns, coords, v, tau, _spatial(ee), _spatial(ee_des), nu_cmd, *rotations)
+
+
+def _rotations(log: dict[str, FloatArray], key: str, n: int) -> FloatArray | None:
+    """The log's (N, 3, 3) rotations ``key`` (None when it has none), each checked to be a rotation."""
+    if key not in log:
+        return None
+    rotations = np.asarray(log[key], dtype=float)
+    if rotations.shape != (n, 3, 3) or not np.all(is_rotation(rotations)):
+        raise InputError(f"the log's {key} must be {n} rotation matrices, (N, 3, 3), got an array of shape "
+                         f"{rotations.shape} or matrices that are not rotations")  # fmt: skip
+    return rotations
 
 
 def _columns(log: dict[str, FloatArray], key: str, n: int, widths: tuple[int, ...]) -> FloatArray:
@@ -338,11 +354,14 @@ def _topics(run: _Run, topics: BagTopics) -> list[_Topic]:
     odom, base = topics.odom_frame, topics.base_frame
     stamps = [m.stamp_ns(int(ns)) for ns in run.ns]
 
-    def path_of(points: FloatArray) -> Callable[[int], Any | None]:
+    def pose(points: FloatArray, rotations: FloatArray | None, j: int) -> Any:
+        return m.point_pose(stamps[j], points[j], odom, rotation=None if rotations is None else rotations[j])
+
+    def path_of(points: FloatArray, rotations: FloatArray | None) -> Callable[[int], Any | None]:
         def path(i: int) -> Any | None:
             if i != n - 1:
                 return None
-            return m.path(stamps[i], [m.point_pose(stamps[j], points[j], odom) for j in range(n)], odom)
+            return m.path(stamps[i], [pose(points, rotations, j) for j in range(n)], odom)
 
         return path
 
@@ -360,10 +379,10 @@ def _topics(run: _Run, topics: BagTopics) -> list[_Topic]:
             _Topic(topics.arm_commands, _ARRAY, lambda i: m.float64_array(arm[i])),
         ]
     out += [
-        _Topic(topics.ee_pose, _POSE, lambda i: m.point_pose(stamps[i], run.ee[i], odom)),
-        _Topic(topics.ee_target, _POSE, lambda i: m.point_pose(stamps[i], run.ee_des[i], odom)),
-        _Topic(topics.ee_path, _PATH, path_of(run.ee)),
-        _Topic(topics.ee_target_path, _PATH, path_of(run.ee_des)),
+        _Topic(topics.ee_pose, _POSE, lambda i: pose(run.ee, run.ee_rotation, i)),
+        _Topic(topics.ee_target, _POSE, lambda i: pose(run.ee_des, run.ee_rotation_des, i)),
+        _Topic(topics.ee_path, _PATH, path_of(run.ee, run.ee_rotation)),
+        _Topic(topics.ee_target_path, _PATH, path_of(run.ee_des, run.ee_rotation_des)),
     ]
     return out
 

@@ -31,7 +31,12 @@ else:
 
     Covariance = array[float64, 36]  # a row-major 6x6 covariance
 
+import numpy as np
+import pinocchio as pin
+
 from mobman import se2
+from mobman._types import FloatArray
+from mobman.errors import InputError
 
 #: The prefix ROS 2 puts before a topic's name on the DDS wire ("rt/" for topics; services use others).
 TOPIC_PREFIX = "rt/"
@@ -292,11 +297,35 @@ def tf_message(when: Time, pose: Iterable[float], frame: str = "odom", child: st
     return TFMessage([TransformStamped(Header(when, frame), child, moved)])
 
 
-def point_pose(when: Time, point_m: Iterable[float], frame: str = "odom") -> PoseStamped:
-    """A geometry_msgs/PoseStamped at ``point_m`` (x, y[, z]) [m] (z = 0 for a planar point), identity orientation."""
+def point_pose(
+    when: Time, point_m: Iterable[float], frame: str = "odom", rotation: FloatArray | None = None
+) -> PoseStamped:
+    """A geometry_msgs/PoseStamped at ``point_m`` (x, y[, z]) [m] (z = 0 for a planar point).
+
+    ``rotation``: the pose's orientation, a (3, 3) rotation matrix (its world axes); None: the identity.
+    """
     p = [float(v) for v in point_m]
     p += [0.0] * (3 - len(p))
-    return PoseStamped(Header(when, frame), Pose(Point(*p)))
+    return PoseStamped(Header(when, frame), Pose(Point(*p), Quaternion() if rotation is None else quaternion(rotation)))
+
+
+def quaternion(rotation: FloatArray) -> Quaternion:
+    """The geometry_msgs/Quaternion of a (3, 3) rotation matrix (w >= 0)."""
+    x, y, z, w = (float(v) for v in pin.Quaternion(np.asarray(rotation, dtype=float)).coeffs())
+    return Quaternion(x, y, z, w) if w >= 0.0 else Quaternion(-x, -y, -z, -w)
+
+
+def rotation_of(q: Quaternion) -> FloatArray:
+    """The (3, 3) rotation matrix of a geometry_msgs/Quaternion, normalized; :class:`InputError` when it is not one.
+
+    A ROS quaternion is meant to be of unit length; one far from it (below 0.5, as all zeros) names no rotation.
+    """
+    coeffs = np.array([q.x, q.y, q.z, q.w], dtype=float)
+    norm = float(np.linalg.norm(coeffs))
+    if not np.isfinite(norm) or norm < 0.5:
+        raise InputError(f"the pose's orientation (x, y, z, w) = {coeffs.tolist()} is not a unit quaternion")
+    x, y, z, w = coeffs / norm
+    return np.asarray(pin.Quaternion(w, x, y, z).toRotationMatrix(), dtype=float)
 
 
 def twist_stamped(when: Time, linear_m_s: float, angular_rad_s: float, frame: str = "base_footprint") -> TwistStamped:

@@ -26,13 +26,16 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from mobman import se2
 from mobman._types import FloatArray
 from mobman.core.dynamics import ReducedDynamics
+from mobman.core.orientation import OrientationSample
 from mobman.core.outputs import OutputMap, end_effector
 from mobman.errors import InputError
 from mobman.paths import PathSample, PathSource
+from mobman.pose_paths import PosePath
 from mobman.robot.interface import RateCommand, RobotState
 from mobman.robot.joints import JointLayout
 from mobman.ros2 import messages as m
@@ -163,9 +166,9 @@ class Ros2Robot:
             self._wait(left)
             self._take()
 
-    def publish_target(self, stamp_s: float, position: FloatArray) -> None:
-        """The target tracked for the state of ``stamp_s`` [s] on ``ee_target``."""
-        self.target_writer.write(m.point_pose(m.stamp(max(0.0, stamp_s)), position))
+    def publish_target(self, stamp_s: float, position: FloatArray, rotation: FloatArray | None = None) -> None:
+        """The target tracked for the state of ``stamp_s`` [s] on ``ee_target``, with its orientation (or none)."""
+        self.target_writer.write(m.point_pose(m.stamp(max(0.0, stamp_s)), position, rotation=rotation))
 
 
 class PublishedPath:
@@ -177,27 +180,31 @@ class PublishedPath:
     def sample(self, t: float) -> PathSample:
         """The path's sample at ``t`` [s], published as the target of the state the robot read last."""
         target = self.path.sample(t)
-        self.robot.publish_target(self.robot.stamp_s, target.position)
+        rotation = None if target.orientation is None else target.orientation.rotation
+        self.robot.publish_target(self.robot.stamp_s, target.position, rotation)
         return target
 
 
 class TopicPath:
     """The end-effector targets of the ``ee_target`` topic (geometry_msgs/PoseStamped), as a path.
 
-    The velocity is the difference of the last two targets over their stamps; the acceleration zero. Targets older
+    The velocity is the difference of the last two targets over their stamps; the acceleration zero. With
+    ``oriented`` (a law holding the hand's orientation) the poses' orientations are the target orientations, their
+    angular velocity log3(R_k R_{k-1}^T) / (t_k - t_{k-1}) (world axes), their angular acceleration zero. Targets older
     than ``target_timeout_s`` stop the robot (said once) until new ones come.
     """
 
-    def __init__(self, robot: Ros2Robot, dims: int):
-        self.robot, self.dims = robot, dims
-        self._previous: tuple[float, FloatArray] | None = None
-        self._last: tuple[float, FloatArray] | None = None
+    def __init__(self, robot: Ros2Robot, dims: int, *, oriented: bool = False):
+        self.robot, self.dims, self.oriented = robot, dims, oriented
+        self._previous: tuple[float, FloatArray, FloatArray | None] | None = None
+        self._last: tuple[float, FloatArray, FloatArray | None] | None = None
 
     def _take(self) -> None:
         for message in self.robot.targets.take():
             p = message.pose.position
+            rotation = m.rotation_of(message.pose.orientation) if self.oriented else None
             self._previous, self._last = self._last, (m.seconds(message.header.stamp),
-                                                      np.array([p.x, p.y, p.z])[: self.dims])  # fmt: skip
+                                                      np.array([p.x, p.y, p.z])[: self.dims], rotation)  # fmt: skip
 
     def sample(self, t: float) -> PathSample:
         """The latest target (``t`` is not used: the topic's targets are the path), or a stop until one comes."""
@@ -216,11 +223,15 @@ class TopicPath:
             robot.log("targets again: tracking")
             robot.resumed = True
         assert self._last is not None
-        stamp, position = self._last
-        velocity = np.zeros(self.dims)
+        stamp, position, rotation = self._last
+        velocity, angular = np.zeros(self.dims), np.zeros(3)
         if self._previous is not None and stamp > self._previous[0]:
-            velocity = (position - self._previous[1]) / (stamp - self._previous[0])
-        return PathSample(position, velocity, np.zeros(self.dims))
+            dt = stamp - self._previous[0]
+            velocity = (position - self._previous[1]) / dt
+            if rotation is not None and self._previous[2] is not None:
+                angular = np.asarray(pin.log3(rotation @ self._previous[2].T), dtype=float) / dt
+        orientation = None if rotation is None else OrientationSample(rotation, angular, np.zeros(3))
+        return PathSample(position, velocity, np.zeros(self.dims), orientation)
 
 
 def run_controller(
@@ -248,10 +259,15 @@ def run_controller(
     log("robot found: controlling")
     dims = spec.ee_dims()
     path = spec.path
+    oriented = spec.law.orientation is not None
     if path_from is not None:  # the path starts at the hand, wherever the robot is
         coords = layout.coordinates(robot.read())[0]
         path = path_from(_hand(spec).positions(spec.robot.configuration(coords))[:dims])
-    path = TopicPath(robot, dims) if targets_from_topic else PublishedPath(path, robot)
+        if oriented:  # with the spec's target orientation
+            if not isinstance(spec.path, PosePath):
+                raise InputError("a controller holding the hand's orientation needs a pose path (mobman.pose_paths)")
+            path = PosePath(path, spec.path.orientation)
+    path = TopicPath(robot, dims, oriented=oriented) if targets_from_topic else PublishedPath(path, robot)
     controller_spec = spec.replace(
         path=path, plant=PlantSpec("robot", robot=robot),
         actuation=ActuationOptions(mode="velocity", base_profile=spec.actuation.base_profile,
@@ -295,10 +311,19 @@ class SimReport:
 
     def line(self) -> str:
         """One line for the terminal."""
-        ee = "no targets" if self.ee_rms_m is None else f"true end-effector RMS after {self.settle_s:g} s " \
-             f"{self.ee_rms_m:.3e} m"
-        lat = "" if self.latency_us is None else (f"; command latency p50 {self.latency_us[0]:.0f} us, p99 "
-                                                  f"{self.latency_us[1]:.0f} us, max {self.latency_us[2]:.0f} us")
+        ee = (
+            "no targets"
+            if self.ee_rms_m is None
+            else f"true end-effector RMS after {self.settle_s:g} s {self.ee_rms_m:.3e} m"
+        )
+        lat = (
+            ""
+            if self.latency_us is None
+            else (
+                f"; command latency p50 {self.latency_us[0]:.0f} us, p99 "
+                f"{self.latency_us[1]:.0f} us, max {self.latency_us[2]:.0f} us"
+            )
+        )
         return (f"simulated {self.duration_s:.2f} s: {self.commands} base commands, {self.stops} stops for want of "
                 f"commands, {self.overruns} late periods; {ee}{lat}")  # fmt: skip
 

@@ -26,14 +26,17 @@ def tiago_velocity_spec(
     rate_hz: float = 1000.0,
     command_period: int = 1,
     plant: PlantKind = "mujoco",
+    orientation: str = "free",
 ) -> RunSpec:
     """TIAGo on the named ``path`` at ``speed_m_s`` [m/s] through its velocity interface (module docstring).
 
     ``rate_hz``: the run's period (the physics' for a simulated robot, the law's for a controller); ``command_period``:
-    the periods between two of the law's commands; ``plant``: "mujoco" (with TIAGo's drives) or "exact".
+    the periods between two of the law's commands; ``plant``: "mujoco" (with TIAGo's drives) or "exact";
+    ``orientation``: the hand's, "free", "level" or "fixed" (:mod:`mobman.studies.hand_orientation`).
     """
     drives = tiago_drive_profile() if plant == "mujoco" else None
     actuation = ActuationOptions(mode="velocity", base_profile=tiago_base_profile(), drives=drives,
                                  command_period=command_period)  # fmt: skip
     return named_spec("tiago", path, duration_s=duration_s, control_rate_hz=rate_hz, speed_m_s=speed_m_s, seed=seed,
-                      limits="urdf", plant=plant, actuation=actuation, progress=False)  # fmt: skip
+                      limits="urdf", plant=plant, actuation=actuation, progress=False,
+                      orientation=orientation)  # fmt: skip
