@@ -166,3 +166,47 @@ def test_with_nothing_binding_each_orientation_row_decays_as_eq_23(tiago, kind):
         expected = error_response(25.0, 8.0, e0[i], 0.0, times)
         np.testing.assert_allclose(errors[:, i], expected, atol=1e-9)
     np.testing.assert_allclose(np.array(positions), np.tile(start.y[:3], (len(times), 1)), atol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["axis", "full"])
+def test_at_velocity_level_each_orientation_row_decays_as_exp_minus_k_t(tiago, kind):
+    """The velocity law on a robot whose joints follow its command (coords' = S nu_cmd), integrated to 1e-12, with a
+    target orientation turning at a constant rate: every orientation row follows e(0) exp(-K_o t) to 1e-9, so the
+    rows' target-rate term c_o cancels the target's motion exactly."""
+    from scipy.integrate import solve_ivp
+
+    from mobman.control.velocity import VelocityCoordinationLaw, VelocityGains
+    from mobman.core.dynamics import ReducedDynamics
+    from mobman.core.preferred import preferred_configuration
+    from mobman.paths import PathSample
+
+    pref = preferred_configuration(tiago)
+    dyn = ReducedDynamics(tiago, "full")
+    task = OrientationTask(kind, tool_axis=(0.0, 0.0, 1.0))
+    k_o = 3.0
+    law = VelocityCoordinationLaw(dyn, pref.reference_point_m, ee_dims=3, preferred_arm_q=pref.arm_q,
+                                  orientation=task, gains=VelocityGains(orientation_per_s=k_o))  # fmt: skip
+    coords0 = tiago.neutral_coordinates(arm=pref.arm_q)
+    start = law.outputs.evaluate(tiago.configuration(coords0), np.zeros(tiago.nv))
+    r0 = start.hand.rotation @ pin.exp3(np.array([0.12, -0.08, 0.1]))
+    turning = np.array([0.0, 0.0, 0.2])  # the target turns about the vertical at 0.2 rad/s
+
+    def target(t):
+        z = np.zeros(3)
+        return PathSample(start.y[:3], z, z, OrientationSample(pin.exp3(turning * t) @ r0, turning, z))
+
+    def rhs(t, coords):
+        cmd = law.command(tiago.configuration(coords), np.zeros(tiago.n_nu), target(t), coords, np.zeros(2))
+        assert not cmd.damped
+        return tiago.coordinate_rates(coords, dyn.S @ cmd.nu_cmd)
+
+    times = np.linspace(0.0, 1.0, 11)
+    sol = solve_ivp(rhs, (0.0, 1.0), coords0, method="DOP853", t_eval=times, rtol=1e-12, atol=1e-12)
+    assert sol.success
+    errors = []
+    for t, coords in zip(times, sol.y.T):
+        cmd = law.command(tiago.configuration(coords), np.zeros(tiago.n_nu), target(t), coords, np.zeros(2))
+        errors.append(cmd.outputs.y[5:])
+    errors = np.array(errors)
+    assert np.abs(errors[0]).max() > 0.05
+    np.testing.assert_allclose(errors, errors[0] * np.exp(-k_o * times)[:, None], atol=1e-9)
