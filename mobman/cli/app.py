@@ -50,6 +50,8 @@ API_FLAGS = {
     "path": "--path",
     "no_worker_timeout_s": "--no-worker-timeout",
     "scheduler": "--scheduler",
+    "orientation": "--orientation",
+    "tool_axis": "--tool-axis",
 }
 
 

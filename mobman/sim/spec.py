@@ -272,8 +272,8 @@ def _check_full(spec: RunSpec) -> None:
     if spec.ee_dims() not in (2, 3):
         raise InputError(f"ee_dims must be 2 or 3, got {spec.ee_dims()}")
     if law.orientation is not None and spec.ee_dims() != 3:
-        raise InputError("{orientation} needs the spatial end-effector position (ee_dims 3)",
-                         options={"orientation": "free"})  # fmt: skip
+        raise InputError(f"the hand's orientation needs its spatial position, and {robot.name}'s end effector is "
+                         "planar (ee_dims 2): leave {orientation}", options={"orientation": "free"})  # fmt: skip
     if law.compensation not in COMPENSATIONS:
         raise InputError(f"compensation must be one of {COMPENSATIONS}, got {law.compensation!r}")
     if law.coordination not in COORDINATIONS:
