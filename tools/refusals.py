@@ -226,6 +226,30 @@ CASES: tuple[Case, ...] = (
          "print(mobman.summarize(mobman.simulate(spec)).line())"),
     Case("runs", "--speed 2 under URDF limits", "said", "task NOT delivered",
          (*TIAGO, "--duration", "3", "--speed", "2", "--limits", "urdf")),
+    # ---------------------------------------------------------------- the hand's orientation
+    Case("orientation", "--orientation level on a planar arm", "clear", "--orientation free",
+         (*RUN, "--robot", "paper", "--orientation", "level")),
+    Case("orientation", "--tool-axis 0 0 0", "clear", "tool_axis",
+         (*TIAGO, "--orientation", "level", "--tool-axis", "0", "0", "0")),
+    Case("orientation", "--tool-axis nan 0 1", "clear", "tool_axis",
+         (*TIAGO, "--orientation", "level", "--tool-axis", "nan", "0", "1")),
+    Case("orientation", "--orientation path without a path file", "clear", "--path-file",
+         (*TIAGO, "--orientation", "path")),
+    Case("orientation", "a path file's orientations of the wrong shape", "clear", "orientations",
+         (*TIAGO, "--path-file", "pose.json"), files=(("pose.json", '{"waypoints": [[0, 0, 0], [0.2, 0, 0]], '
+                                                      '"times_s": [0, 2], "orientations": [[0, 0], [0, 0]]}'),)),
+    Case("orientation", "a path file's orientations 180 deg apart", "clear", "180 degrees apart",
+         (*TIAGO, "--path-file", "pose.json"), files=(("pose.json", '{"waypoints": [[0, 0, 0], [0.2, 0, 0]], '
+                                                      '"times_s": [0, 2], "orientations": [[0, 0, 0], '
+                                                      '[3.141592653589793, 0, 0]]}'),)),
+    Case("orientation", "a target that is not a rotation", "clear", "not a rotation matrix",
+         python="import numpy as np, mobman\nmobman.FixedOrientation(np.ones((3, 3)))"),
+    Case("orientation", "a task without a pose path", "clear", "gives no target orientation",
+         python="import dataclasses, mobman\nspec = mobman.named_spec('tiago', 'circle', 'full', duration_s=0.1)\n"
+         "spec = dataclasses.replace(spec, law=dataclasses.replace(spec.law, orientation=mobman.OrientationTask()))\n"
+         "mobman.simulate(spec)"),
+    Case("orientation", "a tool axis 90 deg from up, 0.2 s", "said", "the hand's tilt left its target",
+         (*TIAGO, "--orientation", "level", "--tool-axis", "0", "0", "1")),
 )
 
 
