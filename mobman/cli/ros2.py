@@ -73,10 +73,12 @@ def _control(args: argparse.Namespace) -> int:
         from mobman.ros2.bag import check_bag_path
 
         check_bag_path(args.bag)
+    from mobman.studies.hand_orientation import oriented_path
     from mobman.studies.scenarios import named_path
 
-    def path_from(start_m: Any) -> Any:  # the path from where the hand is
-        return named_path(args.path, start_m, speed_m_s=args.speed, seed=args.seed)
+    def path_from(start_m: Any, start_rotation: Any) -> Any:  # the path from where the hand is, and as it is turned
+        path = named_path(args.path, start_m, speed_m_s=args.speed, seed=args.seed)
+        return oriented_path(path, args.orientation, spec.law.orientation, start_rotation)
 
     result = run_controller(spec, config, targets_from_topic=args.targets_from_topic, path_from=path_from,
                             log=lambda text: print(f"mobman ros2 control: {text}", flush=True))  # fmt: skip

@@ -35,7 +35,6 @@ from mobman.core.orientation import OrientationSample
 from mobman.core.outputs import OutputMap, end_effector
 from mobman.errors import InputError
 from mobman.paths import PathSample, PathSource
-from mobman.pose_paths import PosePath
 from mobman.robot.interface import RateCommand, RobotState
 from mobman.robot.joints import JointLayout
 from mobman.ros2 import messages as m
@@ -239,14 +238,16 @@ def run_controller(
     config: Ros2Config,
     *,
     targets_from_topic: bool = False,
-    path_from: Callable[[FloatArray], PathSource] | None = None,
+    path_from: Callable[[FloatArray, FloatArray], PathSource] | None = None,
     log: Log = print,
 ) -> SimulationResult:
     """mobman's velocity law on the robot of ``config``'s topics, for ``spec``'s duration at its control rate.
 
     ``spec``: a full-mode run whose robot, law, path, base profile and options (duration, control rate: the law's
     period) are the controller's; its plant is replaced by the robot on the topics. ``path_from``: the path made from
-    where the end effector is when the robot is found [m] (replacing ``spec``'s, which starts at the start posture's);
+    where the end effector is when the robot is found [m] and the hand's rotation then (world axes; for a law holding
+    the hand's orientation, the path's target orientations start from it), replacing ``spec``'s, which starts at the
+    start posture's;
     ``targets_from_topic``: the targets are the ``ee_target`` topic's instead. The log is the controller's view: the
     state it measured and the commands it sent.
     """
@@ -262,11 +263,9 @@ def run_controller(
     oriented = spec.law.orientation is not None
     if path_from is not None:  # the path starts at the hand, wherever the robot is
         coords = layout.coordinates(robot.read())[0]
-        path = path_from(_hand(spec).positions(spec.robot.configuration(coords))[:dims])
-        if oriented:  # with the spec's target orientation
-            if not isinstance(spec.path, PosePath):
-                raise InputError("a controller holding the hand's orientation needs a pose path (mobman.pose_paths)")
-            path = PosePath(path, spec.path.orientation)
+        hand = _hand(spec).evaluate(spec.robot.configuration(coords), np.zeros(spec.robot.nv))
+        assert hand.hand is not None  # the map gives the hand's motion
+        path = path_from(hand.y[:dims], hand.hand.rotation)
     path = TopicPath(robot, dims, oriented=oriented) if targets_from_topic else PublishedPath(path, robot)
     controller_spec = spec.replace(
         path=path, plant=PlantSpec("robot", robot=robot),
@@ -441,9 +440,10 @@ def _true_rms(
 
 
 def _hand(spec: RunSpec) -> OutputMap:
-    """The end effector of ``spec``'s robot as an output map (its position [m] in ``spec``'s task dimensions)."""
+    """The end effector of ``spec``'s robot as an output map: its position [m] in the task's dims, its rotation."""
     robot = spec.robot
-    return OutputMap(robot, [end_effector(robot, dims=spec.ee_dims())], ReducedDynamics(robot, "full").S)
+    return OutputMap(robot, [end_effector(robot, dims=spec.ee_dims())], ReducedDynamics(robot, "full").S,
+                     hand_motion=True)  # fmt: skip
 
 
 def _percentiles(latencies_s: list[float]) -> tuple[float, float, float] | None:
