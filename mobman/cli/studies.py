@@ -92,25 +92,29 @@ def _interfaces(args: argparse.Namespace) -> int:
 
 
 def _avoidance_study(args: argparse.Namespace) -> int:
-    from mobman.studies.avoidance import avoidance_study, avoidance_table
+    from mobman.studies.avoidance import avoidance_study, avoidance_table, scenario
     from mobman.viz.animation import export_run_html
     from mobman.viz.avoidance import plot_avoidance
 
-    _check_positive(args, "duration")
+    if args.duration is not None:
+        _check_positive(args, "duration")
+    chosen = scenario(args.scenario)
     out = _ensure_dir(args.out)
-    rows, results = avoidance_study(duration_s=args.duration, progress=not args.quiet)
-    _write_study(out, "avoidance", avoidance_table(rows), rows)
+    rows, results = avoidance_study(duration_s=args.duration, progress=not args.quiet, scenario_name=args.scenario)
+    name = "avoidance" if args.scenario == "cylinder" else f"avoidance_{args.scenario}"
+    _write_study(out, name, avoidance_table(rows), rows)
     for case, res in results.items():
-        stem = "tiago_circle_cylinder_" + case.replace(" ", "_")
+        stem = f"tiago_{chosen.path}_{args.scenario}_" + case.replace(" ", "_")
         res.save(out, stem)
         if args.html:
             print(f"  animation: {export_run_html(res, out / f'{stem}.html')}")
-    print(f"  figure: {plot_avoidance(results, out / 'avoidance.png')}")
+    print(f"  figure: {plot_avoidance(results, out / f'{name}.png')}")
     return 0
 
 
 def _add_studies(sub: Any) -> None:
     from mobman.control.whole_body import COORDINATIONS
+    from mobman.studies.avoidance import SCENARIOS as AVOIDANCE_SCENARIOS
 
     for name, help_text, func in (
         ("interaction", "the dynamic interaction study: four torque laws on one run", _interaction),
@@ -163,11 +167,19 @@ def _add_studies(sub: Any) -> None:
     ifaces.set_defaults(func=_interfaces)
     avoid = sub.add_parser(
         "avoidance",
-        help="TIAGo under its URDF limits on the circle with a cylinder on the platform's path, without and with "
-        "obstacle avoidance: table, figure, logs and animations",
+        help="TIAGo under its URDF limits on the circle with a cylinder on the platform's path (or a harder world, "
+        "--scenario), without and with obstacle avoidance: table, figure, logs and animations",
     )
     avoid.add_argument("--out", required=True, help="output directory")
-    avoid.add_argument("--duration", type=float, default=10.0, help="simulated time per run [s]")
+    avoid.add_argument(
+        "--scenario",
+        choices=tuple(AVOIDANCE_SCENARIOS),
+        default="cylinder",
+        help="the world: cylinder (default), gate, corridor, curve_box, pocket (docs/obstacles.md)",
+    )
+    avoid.add_argument(
+        "--duration", type=float, default=None, help="simulated time per run [s] (default: the scenario's, 10 to 14)"
+    )
     avoid.add_argument("--no-html", dest="html", action="store_false", help="skip the HTML animations")
     avoid.add_argument("--quiet", action="store_true", help="no progress lines")
     avoid.set_defaults(func=_avoidance_study)

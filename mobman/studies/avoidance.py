@@ -1,8 +1,18 @@
 """Obstacles on the platform's way: the limited law without and with its clearances, on TIAGo.
 
-The scenario: TIAGo under its URDF limits (``limits="urdf"``) follows the 1 m circle at 0.3 m/s; a cylinder
-(``examples/world_cylinder.json``: radius 0.10 m, height 0.40 m, at (-0.40, 0.59) m) stands on the platform's
-nominal path, which reaches it near t = 7.5 s. Two runs of the same law:
+The scenario ``"cylinder"``: TIAGo under its URDF limits (``limits="urdf"``) follows the 1 m circle at 0.3 m/s; a
+cylinder (``examples/world_cylinder.json``: radius 0.10 m, height 0.40 m, at (-0.40, 0.59) m) stands on the
+platform's nominal path, which reaches it near t = 7.5 s. Harder worlds (:data:`SCENARIOS`, each in
+``examples/world_<name>.json``), with TIAGo's base-controller profile (v in [-0.2, 1.0] m/s, 1 m/s^2) held by the law:
+
+* ``"gate"``: two posts 1.2 m high on the line along +Y, 0.74 m apart where the platform (0.51 m across, 0.05 m
+  margin each side) passes at y = 1.8 m;
+* ``"corridor"``: two walls 1 m high along the line from y = 0.9 to 3.0 m, 0.74 m apart;
+* ``"curve_box"``: a 0.2 m box inside the circle where the platform's nominal path cuts it;
+* ``"pocket"``: a U of walls 0.3 m high open towards the robot, its back across the line at y = 2.45 m: the hand's
+  path goes on over it, the platform cannot.
+
+Two runs of the same law in each:
 
 * ``no avoidance``: the world is recorded and measured only (``avoidance=False``);
 * ``avoidance``: the clearance rows and the detour of Pr's target (:mod:`mobman.control.clearance`).
@@ -23,12 +33,15 @@ from typing import Any
 
 import numpy as np
 
+from mobman.description.base_profile import tiago_base_profile
 from mobman.description.limits import urdf_limits
 from mobman.description.obstacles import World, load_world
-from mobman.errors import MobmanError
+from mobman.errors import InputError, MobmanError
+from mobman.sim.actuation import ActuationOptions
 from mobman.sim.metrics import check_limits, clearance_check, markdown_table
 from mobman.sim.results import SimulationResult
 from mobman.sim.simulation import Simulation
+from mobman.sim.verdict import run_verdict
 from mobman.studies.scenarios import build_named, named_path, whole_body_setup
 
 #: The transient left out of the end-effector error [s].
@@ -41,6 +54,57 @@ LATENCY_SAMPLES = 300
 #: The scenario's world, as ``examples/world_cylinder.json`` holds it.
 CYLINDER_WORLD = '{"obstacles": [{"type": "cylinder", "center": [-0.40, 0.59], "radius": 0.10, "height": 0.40}]}'
 CASES: tuple[str, ...] = ("no avoidance", "avoidance")
+
+
+@dataclass(frozen=True)
+class AvoidanceScenario:
+    """A world and the run through it (module docstring).
+
+    Attributes:
+        world_json: the obstacles, as ``examples/world_<name>.json`` holds them.
+        path: the named path (:func:`mobman.studies.scenarios.named_path`) at ``speed_m_s`` [m/s].
+        duration_s: the runs' default duration [s].
+        base_profile: whether the law keeps TIAGo's base-controller profile (its rows in the QP).
+    """
+
+    world_json: str
+    path: str = "circle"
+    speed_m_s: float = 0.3
+    duration_s: float = 10.0
+    base_profile: bool = False
+
+
+#: The scenarios by name (module docstring).
+SCENARIOS: dict[str, AvoidanceScenario] = {
+    "cylinder": AvoidanceScenario(CYLINDER_WORLD),
+    "gate": AvoidanceScenario(
+        '{"obstacles": [{"type": "cylinder", "center": [0.10, 1.80], "radius": 0.08, "height": 1.2}, '
+        '{"type": "cylinder", "center": [1.00, 1.80], "radius": 0.08, "height": 1.2}]}',
+        "line", duration_s=12.0, base_profile=True,
+    ),
+    "corridor": AvoidanceScenario(
+        '{"obstacles": [{"type": "box", "center": [0.13, 1.95], "size": [0.10, 2.10], "height": 1.0}, '
+        '{"type": "box", "center": [0.97, 1.95], "size": [0.10, 2.10], "height": 1.0}]}',
+        "line", duration_s=12.0, base_profile=True,
+    ),
+    "curve_box": AvoidanceScenario(
+        '{"obstacles": [{"type": "box", "center": [-0.15, 0.62], "size": [0.20, 0.20], "height": 0.5}]}',
+        "circle", duration_s=12.0, base_profile=True,
+    ),
+    "pocket": AvoidanceScenario(
+        '{"obstacles": [{"type": "box", "center": [0.13, 1.85], "size": [0.10, 1.30], "height": 0.3}, '
+        '{"type": "box", "center": [0.97, 1.85], "size": [0.10, 1.30], "height": 0.3}, '
+        '{"type": "box", "center": [0.55, 2.45], "size": [0.94, 0.10], "height": 0.3}]}',
+        "line", duration_s=14.0, base_profile=True,
+    ),
+}  # fmt: skip
+
+
+def scenario(name: str) -> AvoidanceScenario:
+    """The scenario ``name`` of :data:`SCENARIOS`, or :class:`InputError` naming the choices."""
+    if name not in SCENARIOS:
+        raise InputError(f"unknown avoidance scenario {name!r}; choose one of {list(SCENARIOS)}")
+    return SCENARIOS[name]
 
 
 @dataclass(frozen=True)
@@ -57,6 +121,9 @@ class AvoidanceRow:
     limit_violations: int
     law_median_us: float
     completed: bool
+    p0_speed_min_m_s: float = float("nan")
+    p0_speed_max_m_s: float = float("nan")
+    delivered: bool = False
 
     def as_dict(self) -> dict[str, Any]:
         """The row's fields by name, as a dict (units as the attributes)."""
@@ -64,22 +131,36 @@ class AvoidanceRow:
 
 
 def build_case(
-    case: str, *, world: World | None = None, duration_s: float = 10.0, progress: bool = False
+    case: str,
+    *,
+    world: World | None = None,
+    duration_s: float | None = None,
+    progress: bool = False,
+    scenario_name: str = "cylinder",
 ) -> Simulation:
-    """The scenario's run for ``case`` (one of :data:`CASES`), built."""
+    """The run of scenario ``scenario_name`` (:data:`SCENARIOS`) for ``case`` (one of :data:`CASES`), built.
+
+    ``world``: instead of the scenario's; ``duration_s``: instead of its default [s].
+    """
+    chosen = scenario(scenario_name)
     avoidance = {"no avoidance": False, "avoidance": True}[case]
+    actuation = ActuationOptions(base_profile=tiago_base_profile()) if chosen.base_profile else None
     return build_named(
-        "tiago", "circle", "full", speed_m_s=0.3, limits="urdf", duration_s=duration_s, progress=progress,
-        world=world or load_world(CYLINDER_WORLD), avoidance=avoidance,
+        "tiago", chosen.path, "full", speed_m_s=chosen.speed_m_s, limits="urdf", progress=progress,
+        duration_s=chosen.duration_s if duration_s is None else duration_s,
+        world=world or load_world(chosen.world_json), avoidance=avoidance, actuation=actuation,
     )  # fmt: skip
 
 
-def law_median_us(sim: Simulation, result: SimulationResult, n: int = LATENCY_SAMPLES) -> float:
+def law_median_us(
+    sim: Simulation, result: SimulationResult, n: int = LATENCY_SAMPLES, *, scenario_name: str = "cylinder"
+) -> float:
     """The median wall time [us] of ``sim``'s law at ``n`` states of ``result`` spread over the run.
 
-    Each state gets one untimed call first.
+    Each state gets one untimed call first; the path is scenario ``scenario_name``'s.
     """
-    path = named_path("circle", whole_body_setup("tiago").start_point(), speed_m_s=0.3)
+    chosen = scenario(scenario_name)
+    path = named_path(chosen.path, whole_body_setup("tiago").start_point(), speed_m_s=chosen.speed_m_s)
     law = sim.controller
     times = []
     for i in np.linspace(0, len(result.t) - 1, min(n, len(result.t))).astype(int):
@@ -91,8 +172,13 @@ def law_median_us(sim: Simulation, result: SimulationResult, n: int = LATENCY_SA
     return 1e6 * float(np.median(times))
 
 
-def avoidance_row(case: str, sim: Simulation, result: SimulationResult, nominal: SimulationResult) -> AvoidanceRow:
-    """The row of one run; ``nominal`` is the run without avoidance (Pr's path without the obstacle's effect)."""
+def avoidance_row(
+    case: str, sim: Simulation, result: SimulationResult, nominal: SimulationResult, *, scenario_name: str = "cylinder"
+) -> AvoidanceRow:
+    """The row of one run; ``nominal`` is the run without avoidance (Pr's path without the obstacle's effect).
+
+    Also P0's forward speed range [m/s] (the base profile's v) and whether the run delivered its task (its verdict).
+    """
     world = result.world
     if world is None:
         raise MobmanError(f"the {case!r} run recorded no world")
@@ -109,29 +195,37 @@ def avoidance_row(case: str, sim: Simulation, result: SimulationResult, nominal:
         ee_rms_m=float(np.sqrt(np.mean(ee**2))),
         pr_deviation_m=float(np.linalg.norm(result["pr"][:n] - nominal["pr"][:n], axis=1).max()),
         limit_violations=check_limits(result, urdf_limits(sim.robot)).total,
-        law_median_us=law_median_us(sim, result),
+        law_median_us=law_median_us(sim, result, scenario_name=scenario_name),
         completed=result.completed,
+        p0_speed_min_m_s=float(np.min(result["v_p0"])),
+        p0_speed_max_m_s=float(np.max(result["v_p0"])),
+        delivered=run_verdict(result).delivered,
     )
 
 
 def avoidance_study(
-    *, duration_s: float = 10.0, progress: bool = False
+    *, duration_s: float | None = None, progress: bool = False, scenario_name: str = "cylinder"
 ) -> tuple[list[AvoidanceRow], dict[str, SimulationResult]]:
-    """Both cases, in :data:`CASES` order; the rows and the results by case."""
+    """Both cases of scenario ``scenario_name``, in :data:`CASES` order; the rows and the results by case.
+
+    ``duration_s``: instead of the scenario's default [s].
+    """
+    chosen = scenario(scenario_name)
     results, sims = {}, {}
     for i, case in enumerate(CASES):
         if progress:
-            print(f"[{i + 1}/{len(CASES)}] TIAGo circle with a cylinder: {case}", flush=True)
-        sims[case] = build_case(case, duration_s=duration_s)
+            print(f"[{i + 1}/{len(CASES)}] TIAGo {chosen.path} in the {scenario_name} world: {case}", flush=True)
+        sims[case] = build_case(case, duration_s=duration_s, scenario_name=scenario_name)
         results[case] = sims[case].run()
     nominal = results["no avoidance"]
-    return [avoidance_row(c, sims[c], results[c], nominal) for c in CASES], results
+    rows = [avoidance_row(c, sims[c], results[c], nominal, scenario_name=scenario_name) for c in CASES]
+    return rows, results
 
 
 def avoidance_table(rows: Sequence[AvoidanceRow]) -> str:
     """A Markdown table of the rows (clearances and errors in mm)."""
     header = ("case", "platform clearance [mm]", "arm clearance [mm]", "self clearance [mm]", "EE RMS after 2 s [mm]",
-              "Pr deviation [mm]", "limit violations", "law median [us]")  # fmt: skip
+              "Pr deviation [mm]", "limit violations", "P0 speed [m/s]", "task", "law median [us]")  # fmt: skip
     lines = []
     for r in rows:
         when = "" if r.platform_clearance_t_s is None else f" (t = {r.platform_clearance_t_s:.2f} s)"
@@ -142,6 +236,8 @@ def avoidance_table(rows: Sequence[AvoidanceRow]) -> str:
             f"{1e3 * r.ee_rms_m:.3g}",
             f"{1e3 * r.pr_deviation_m:.0f}",
             str(r.limit_violations),
+            f"{r.p0_speed_min_m_s:.2f} to {r.p0_speed_max_m_s:.2f}",
+            "delivered" if r.delivered else "NOT delivered",
             f"{r.law_median_us:.0f}",
         )
         lines.append((r.case, *cells))
