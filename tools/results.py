@@ -273,6 +273,41 @@ outside the end effector's circle and never comes within 0.3 m of it; the arm ho
 0.0135 mm RMS while Pr is up to 0.76 m from where it would be.""",
     ),
     Section(
+        key="avoidance_gate",
+        title="A gate, a corridor, a box inside a curve, a pocket: the gate",
+        args=("avoidance", "--scenario", "gate", "--out", "{out}", "--no-html", "--quiet"),
+        intro="""\
+TIAGo under its URDF limits and its base controller's profile on the line along +Y through a gate of two 1.2 m posts
+0.74 m apart (`examples/world_gate.json`), 12 s
+([obstacles.md](obstacles.md#harder-worlds-where-a-one-period-law-falls-short) describes the four worlds and what the
+runs show).""",
+    ),
+    Section(
+        key="avoidance_corridor",
+        title="The corridor",
+        args=("avoidance", "--scenario", "corridor", "--out", "{out}", "--no-html", "--quiet"),
+        intro="""\
+The line between two 1 m walls 0.74 m apart from y = 0.9 to 3.0 m (`examples/world_corridor.json`), 12 s.""",
+    ),
+    Section(
+        key="avoidance_curve_box",
+        title="The box inside the curve",
+        args=("avoidance", "--scenario", "curve_box", "--out", "{out}", "--no-html", "--quiet"),
+        intro="The circle with a 0.2 m box where the platform's path cuts it (`examples/world_curve_box.json`), 12 s.",
+    ),
+    Section(
+        key="avoidance_pocket",
+        title="The pocket",
+        args=("avoidance", "--scenario", "pocket", "--out", "{out}", "--no-html", "--quiet"),
+        intro="""\
+The line into a U of 0.3 m walls open towards the robot, its back across the line at y = 2.45 m
+(`examples/world_pocket.json`), 14 s.""",
+        notes="""\
+The law keeps every clearance and the base profile, the reverse limit included, in all four worlds; it delivers the
+box inside the curve only. [obstacles.md](obstacles.md#harder-worlds-where-a-one-period-law-falls-short) reads the
+tables.""",
+    ),
+    Section(
         key="mujoco_avoidance",
         title="A cylinder on TIAGo's way, on MuJoCo",
         args=("run", "--robot", "tiago", "--path", "circle", "--limits", "urdf", "--plant", "mujoco",
