@@ -17,8 +17,8 @@ temporary directory becomes the ``results/<key>`` shown in the command, and wall
 backend line and timing columns are taken out (:data:`MACHINE_DEPENDENT`, :data:`TIMING_COLUMNS`).
 ``tests/test_results.py`` reruns the cheap sections (:attr:`Section.ci`) and compares them with the page.
 
-The 18 commands take about 2.8 min of CPU: ``time python tools/results.py --jobs 2`` read 1 min 27 s wall
-(2 min 51 s user and system) on a 2-core machine with the compiled kernels built.
+The 22 commands take about 4.3 min of CPU: ``time python tools/results.py --jobs 2`` read 2 min 10 s wall
+(4 min 17 s user and system) on a 2-core machine with the compiled kernels built, and wrote the same files again.
 """
 
 from __future__ import annotations
