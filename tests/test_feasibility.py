@@ -86,3 +86,28 @@ def test_the_arm_reach_bounds_every_configuration_within_the_limits(tiago):
         pin.framesForwardKinematics(model, data, tiago.configuration(coords))
         ee = data.oMf[tiago.end_effector_frame_id].translation
         assert np.linalg.norm(ee - data.oMi[first].translation) <= reach
+
+
+def test_a_hand_that_starts_far_from_its_target_orientation_is_warned_before_the_run():
+    """TIAGo's hand +x axis points 160.6 deg from up at the start: held level as the tool axis, the run is warned
+    (the axis error vanishes also pointing the wrong way); the default axis (-x, 19.4 deg) and the whole start
+    orientation made level are not."""
+    import warnings
+
+    from mobman.errors import InfeasibleTaskWarning
+    from mobman.sim.feasibility import orientation_infeasibility
+    from mobman.studies.scenarios import named_spec
+
+    spec = named_spec("tiago", "circle", "full", duration_s=0.1, orientation="level", tool_axis=(1.0, 0.0, 0.0))
+    found = orientation_infeasibility(spec.robot, spec.start_coords(), spec.path, spec.law.orientation)
+    assert found is not None and found.what == "orientation"
+    assert found.path_value == pytest.approx(160.6, abs=0.1) and found.robot_value == 90.0
+    assert "the tool axis starts 160.6 deg from its target orientation" in found.text
+    for orientation in ("level", "fixed"):
+        spec = named_spec("tiago", "circle", "full", duration_s=0.1, orientation=orientation)
+        assert orientation_infeasibility(spec.robot, spec.start_coords(), spec.path, spec.law.orientation) is None
+    with pytest.warns(InfeasibleTaskWarning, match="starts 160.6 deg from its target"):
+        mobman.run_named("tiago", "circle", "full", duration_s=0.05, orientation="level", tool_axis=(1.0, 0.0, 0.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", InfeasibleTaskWarning)
+        mobman.run_named("tiago", "circle", "full", duration_s=0.05, orientation="level")

@@ -13,6 +13,10 @@ the figure that fails:
   whenever it lags, falls behind the path's end effector by the integral of their speed difference; when that lag
   exceeds the arm's reach (:func:`arm_reach_m`, an upper bound) the arm cannot take it up.
 
+* **the hand's start orientation** (a run with an orientation task, :mod:`mobman.core.orientation`): a tool axis
+  more than :data:`AXIS_START_LIMIT_DEG` from its target at t = 0, where its error also vanishes pointing the wrong
+  way, or a whole rotation more than :data:`ROTATION_START_LIMIT_DEG` from it, near where log3 is ill-defined.
+
 The lag is measured along the path, for Pr following the end effector's floor path (a point of the platform, whose
 wheels the turning loads unevenly): an estimate, not a proof. Both checks are necessary conditions, not sufficient
 ones: a path within both may still ask more than the efforts allow; the run's verdict (:mod:`mobman.sim.verdict`)
@@ -29,6 +33,7 @@ import pinocchio as pin
 
 from mobman._types import FloatArray
 from mobman.core.model import MobileManipulator
+from mobman.core.orientation import OrientationTask, hand_angle_errors
 from mobman.description.limits import urdf_limits
 from mobman.errors import InfeasibleTaskWarning
 from mobman.paths import FloatPath, PathSource, SplinePath, StepPath, WigglePath
@@ -41,13 +46,17 @@ HEIGHT_MARGIN_M = 0.01
 #: Path samples per second of run for the checks [1/s], at most :data:`MAX_PATH_SAMPLES` in all.
 PATH_SAMPLE_RATE_HZ = 100.0
 MAX_PATH_SAMPLES = 20000
+#: A tool axis further than this from its target at the start [deg] may be turned the wrong way (e = 0 at 180 deg).
+AXIS_START_LIMIT_DEG = 90.0
+#: A whole rotation further than this from its target at the start [deg] is near where log3 is ill-defined (180 deg).
+ROTATION_START_LIMIT_DEG = 150.0
 
 
 @dataclass(frozen=True)
 class Infeasibility:
     """One figure of the path the robot cannot follow: what, when, the path's value and the robot's."""
 
-    what: str  # "height" or "speed"
+    what: str  # "height", "speed" or "orientation"
     time_s: float
     path_value: float
     robot_value: float
@@ -162,8 +171,7 @@ def path_infeasibilities(robot: MobileManipulator, path: PathSource, duration_s:
     Only mobman's paths given in advance are checked (line, circle, figure-eight, spline, wiggle, step, and a callback
     path marked ``known_in_advance``); online, other callback and other paths are not known before they happen.
     """
-    known = isinstance(path, (FloatPath, SplinePath, StepPath, WigglePath)) or getattr(path, "known_in_advance", False)
-    if not known:
+    if not _known_in_advance(path):
         return []
     n = int(min(MAX_PATH_SAMPLES, max(2, duration_s * PATH_SAMPLE_RATE_HZ)))
     times = np.linspace(0.0, duration_s, n)
@@ -204,9 +212,58 @@ def path_infeasibilities(robot: MobileManipulator, path: PathSource, duration_s:
     return found
 
 
-def warn_infeasible(robot: MobileManipulator, path: PathSource, duration_s: float) -> list[Infeasibility]:
-    """Issue one :class:`mobman.errors.InfeasibleTaskWarning` per :func:`path_infeasibilities` finding; return them."""
+def _known_in_advance(path: PathSource) -> bool:
+    """Whether ``path`` is one of mobman's paths given in advance (:func:`path_infeasibilities`)."""
+    known = isinstance(path, (FloatPath, SplinePath, StepPath, WigglePath))
+    return known or bool(getattr(path, "known_in_advance", False))
+
+
+def orientation_infeasibility(
+    robot: MobileManipulator, start_coords: FloatArray, path: PathSource, task: OrientationTask
+) -> Infeasibility | None:
+    """The hand's start orientation too far from the path's target at t = 0 for ``task`` (module docstring), or None.
+
+    Checked for a path given in advance whose first sample has a target orientation; ``start_coords``: the robot's
+    start in minimal coordinates.
+    """
+    if not _known_in_advance(path):
+        return None
+    target = path.sample(0.0).orientation
+    if target is None:
+        return None
+    data = robot.create_data()
+    pin.framesForwardKinematics(robot.model, data, robot.configuration(start_coords))
+    start = np.array(data.oMf[robot.end_effector_frame_id].rotation)
+    angle = float(np.degrees(hand_angle_errors(task, [start], [np.asarray(target.rotation)])[0]))
+    limit, what = (AXIS_START_LIMIT_DEG, "tool axis") if task.kind == "axis" else (ROTATION_START_LIMIT_DEG, "hand")
+    if angle <= limit:
+        return None
+    why = ("its error also vanishes with the axis pointing the wrong way (180 deg), so the law may turn it there"
+           if task.kind == "axis" else "near 180 deg the rotation's error (log3) is ill-defined")  # fmt: skip
+    return Infeasibility(
+        "orientation", 0.0, angle, limit,
+        f"the {what} starts {angle:.1f} deg from its target orientation, more than {limit:g} deg: {why}; start "
+        "nearer to it or choose another tool axis",
+    )  # fmt: skip
+
+
+def warn_infeasible(
+    robot: MobileManipulator,
+    path: PathSource,
+    duration_s: float,
+    *,
+    start_coords: FloatArray | None = None,
+    orientation: OrientationTask | None = None,
+) -> list[Infeasibility]:
+    """Issue one :class:`mobman.errors.InfeasibleTaskWarning` per finding; return them.
+
+    The findings of :func:`path_infeasibilities` and, with an ``orientation`` task and the ``start_coords``, of
+    :func:`orientation_infeasibility`.
+    """
     found = path_infeasibilities(robot, path, duration_s)
+    if orientation is not None and start_coords is not None:
+        hand = orientation_infeasibility(robot, start_coords, path, orientation)
+        found += [] if hand is None else [hand]
     for f in found:
         warnings.warn(f"{robot.name}: {f.text}", InfeasibleTaskWarning, stacklevel=3)
     return found

@@ -180,7 +180,8 @@ def build_full(spec: RunSpec) -> Simulation:
         check_start_positions(robot, coords0, limits)
     if distances is not None:
         check_start_clearances(distances, robot, coords0, clearance or ClearanceOptions())
-    warn_infeasible(robot, spec.path, opts.duration_s)  # a path beyond the arm's heights or the wheels' speed
+    # a path beyond the arm's heights or the wheels' speed, a hand that starts too far from its target orientation
+    warn_infeasible(robot, spec.path, opts.duration_s, start_coords=coords0, orientation=law_spec.orientation)
     if actuation.base_profile is not None:
         drive_geometry = robot.drive
         actuation.base_profile.check_robot(drive_geometry.wheel_radius_m, 2.0 * drive_geometry.half_track_m, robot.name)
