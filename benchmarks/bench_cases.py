@@ -478,38 +478,25 @@ def all_law_cases(logs: dict[str, SimulationResult], n_calls: int) -> list[LawCa
     """
     backends: tuple[Backend, ...] = ("native", "python") if native_available() else ("python",)
     cases = [paper_mode_case(logs["paper_mode"], n_calls), paper_mode_case(logs["paper_mode"], n_calls, general=True)]
-    for robot_name, robot, what in (
-        ("paper", paper_robot(), "coupled model, EE + Pr"),
-        ("tiago", tiago(), "torso + 7-DoF arm, EE 3D + Pr"),
+    for robot_name, robot, what, orientations in (
+        ("paper", paper_robot(), "coupled model, EE + Pr", ("free",)),
+        ("tiago", tiago(), "torso + 7-DoF arm, EE 3D + Pr", ("free", "fixed")),  # fixed: 3 orientation rows more
     ):
-        for backend in backends:
-            suffix = "" if backend == backends[0] else "_python"
-            cases.append(
-                full_mode_case(
-                    f"{robot_name}_full{suffix}",
-                    f"{robot.name}, full mode ({'compiled kernels' if backend == 'native' else 'Python'}; "
-                    f"WholeBodyController, {what})",
-                    robot,
-                    logs[f"{robot_name}_full"],
-                    n_calls,
-                    backend,
-                )
-            )
-        if robot_name == "tiago":  # the same law with the hand's whole rotation held: 3 more rows
+        for orientation in orientations:
             for backend in backends:
                 suffix = "" if backend == backends[0] else "_python"
-                cases.append(
-                    full_mode_case(
-                        f"tiago_oriented{suffix}",
-                        f"{robot.name}, full mode with the hand's orientation ("
-                        f"{'compiled kernels' if backend == 'native' else 'Python'}; {what} + 3 orientation rows)",
-                        robot,
-                        logs["tiago_full"],
-                        n_calls,
-                        backend,
-                        orientation="fixed",
-                    )  # fmt: skip
-                )
+                how = "compiled kernels" if backend == "native" else "Python"
+                if orientation == "free":
+                    name, label = (
+                        f"{robot_name}_full{suffix}",
+                        f"{robot.name}, full mode ({how}; WholeBodyController, {what})",
+                    )
+                else:
+                    name = f"{robot_name}_oriented{suffix}"
+                    label = f"{robot.name}, full mode with the hand's orientation ({how}; {what} + 3 orientation rows)"
+                case = full_mode_case(name, label, robot, logs[f"{robot_name}_full"], n_calls, backend,
+                                      orientation=orientation)  # fmt: skip
+                cases.append(case)
     if "tiago_limited" in logs:
         cases += _limited_cases(logs["tiago_limited"], n_calls, backends)
     if "tiago_avoiding" in logs:
