@@ -48,6 +48,31 @@ def random_coords(robot, rng):
     return z
 
 
+def state_within_limits(robot, rng, k, velocity, lower, upper):
+    """(coords, nu) of a random state whose arm joints with both limits are inside them (every third ``k`` away from
+    the ends by 5 % of the range) and whose rates are up to (k % 3) / 4 of the velocity limits (1 where there is none).
+    """
+    coords = random_coords(robot, rng)
+    arm = np.asarray(robot.arm_v_indices)
+    inside = np.isfinite(lower[2:]) & np.isfinite(upper[2:])
+    near = rng.uniform(0.05, 0.95, robot.n_arm) if k % 3 == 0 else rng.uniform(0.0, 1.0, robot.n_arm)
+    coords[arm[inside]] = (lower[2:] + near * (upper[2:] - lower[2:]))[inside]
+    nu = rng.uniform(-1.0, 1.0, robot.n_nu) * np.where(np.isfinite(velocity), velocity, 1.0) * (k % 3) / 4
+    return coords, nu
+
+
+def obstacles_near(xy, rng, cylinder_spread_m=0.5, box_spread_m=0.2):
+    """A cylinder (r 0.1 m, 0.4 m high) and a 0.5 x 0.3 m box (0.3 m high, any yaw) placed at random within the spreads
+    [m] of the floor point ``xy``: a world whose pairs come near a hand there."""
+    from mobman.description.obstacles import BoxObstacle, CylinderObstacle
+
+    return (
+        CylinderObstacle(tuple(xy + rng.uniform(-cylinder_spread_m, cylinder_spread_m, 2)), 0.1, 0.4),
+        BoxObstacle(tuple(xy + rng.uniform(-box_spread_m, box_spread_m, 2)), (0.5, 0.3), 0.3,
+                    yaw_rad=rng.uniform(-3, 3)),
+    )  # fmt: skip
+
+
 def matrix_with_singular_values(rng, m, n, smallest=None):
     """A random (m, n) matrix and its singular values (descending), the smallest set to ``smallest``."""
     u, s, vt = np.linalg.svd(rng.normal(size=(m, n)), full_matrices=False)

@@ -31,7 +31,13 @@ from mobman.paths import PathSample
 from mobman.sim.integrators import integrate_state
 from mobman.sim.simulation import SimulationOptions
 from mobman.studies.scenarios import run_named
-from tests.conftest import load_native_or_skip, matrix_with_singular_values, random_coords
+from tests.conftest import (
+    load_native_or_skip,
+    matrix_with_singular_values,
+    obstacles_near,
+    random_coords,
+    state_within_limits,
+)
 
 ROBOTS = ["paper_robot", "tiago", "panda_on_platform", "ur5_on_platform"]
 
@@ -435,10 +441,7 @@ def test_the_detoured_law_matches_python(tiago, rng, pieces):
         data = tiago.model.createData()
         pin.framesForwardKinematics(tiago.model, data, q)
         target_xy = data.oMf[tiago.end_effector_frame_id].translation[:2] + (5.0 if k == 0 else 0.0)  # 0: beyond R
-        world = (
-            CylinderObstacle(tuple(target_xy + rng.uniform(-0.5, 0.5, 2)), 0.1, 0.4),
-            BoxObstacle(tuple(target_xy + rng.uniform(-0.2, 0.2, 2)), (0.5, 0.3), 0.3, yaw_rad=rng.uniform(-3, 3)),
-        )
+        world = obstacles_near(target_xy, rng)
         if pieces:  # a wall of 20 boxes edge to edge and 30 small cylinders: several bodies, the broad phase on
             x0, y0 = target_xy + rng.uniform(-0.6, 0.6, 2)
             wall = tuple(BoxObstacle((x0 + 0.05 * j, y0), (0.05, 0.1), 0.5) for j in range(20))
@@ -487,12 +490,7 @@ def test_the_compiled_limited_input_matches_python(tiago, rng):
     _, velocity, lower, upper = limits.joints.arrays()
     seen = {"free": 0, "qp": 0, "soft": 0, "binding": 0}
     for k in range(60):
-        coords = random_coords(tiago, rng)
-        arm = np.asarray(tiago.arm_v_indices)
-        inside = np.isfinite(lower[2:]) & np.isfinite(upper[2:])
-        near = rng.uniform(0.05, 0.95, tiago.n_arm) if k % 3 == 0 else rng.uniform(0.0, 1.0, tiago.n_arm)
-        coords[arm[inside]] = (lower[2:] + near * (upper[2:] - lower[2:]))[inside]
-        nu = rng.uniform(-1.0, 1.0, tiago.n_nu) * np.where(np.isfinite(velocity), velocity, 1.0) * (k % 3) / 4
+        coords, nu = state_within_limits(tiago, rng, k, velocity, lower, upper)
         q = tiago.configuration(coords)
         ee = base.outputs.evaluate(q, dyn.S @ nu)  # targets near the end effector (k even) and far from it
         scale = 1e-3 if k % 2 == 0 else 1.0

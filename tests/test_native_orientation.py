@@ -48,7 +48,7 @@ from mobman.pose_paths import FixedOrientation, PosePath
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.simulation import simulate
 from mobman.studies.scenarios import named_spec, whole_body_setup
-from tests.conftest import load_native_or_skip, random_coords
+from tests.conftest import load_native_or_skip, obstacles_near, random_coords, state_within_limits
 from tests.test_native_velocity import _state
 
 OUTPUT_RTOL = 1e-11
@@ -220,12 +220,7 @@ def test_the_oriented_limited_law_matches_python(robot_name, kind, request, rng,
     seen = {"free": 0, "qp": 0, "orientation given way": 0}
     undecided = 0
     for k in range(48):
-        coords = random_coords(robot, rng)
-        arm = np.asarray(robot.arm_v_indices)
-        inside = np.isfinite(lower[2:]) & np.isfinite(upper[2:])
-        near = rng.uniform(0.05, 0.95, robot.n_arm) if k % 3 == 0 else rng.uniform(0.0, 1.0, robot.n_arm)
-        coords[arm[inside]] = (lower[2:] + near * (upper[2:] - lower[2:]))[inside]
-        nu = rng.uniform(-1.0, 1.0, robot.n_nu) * np.where(np.isfinite(velocity), velocity, 1.0) * (k % 3) / 4
+        coords, nu = state_within_limits(robot, rng, k, velocity, lower, upper)
         q = robot.configuration(coords)
         ee = base.outputs.evaluate(q, dyn.S @ nu)
         scale = 1e-3 if k % 2 == 0 else 1.0
@@ -259,7 +254,6 @@ def test_the_oriented_detoured_law_matches_python(tiago, rng, second_stages):
     from mobman.core.distances.model import DistanceModel
     from mobman.core.distances.options import DistanceOptions
     from mobman.description.limits import no_limits
-    from mobman.description.obstacles import BoxObstacle, CylinderObstacle
 
     dyn = ReducedDynamics(tiago, "full")
     moved = 0
@@ -269,10 +263,7 @@ def test_the_oriented_detoured_law_matches_python(tiago, rng, second_stages):
         data = tiago.model.createData()
         pin.framesForwardKinematics(tiago.model, data, q)
         target_xy = data.oMf[tiago.end_effector_frame_id].translation[:2]
-        world = (
-            CylinderObstacle(tuple(target_xy + rng.uniform(-0.5, 0.5, 2)), 0.1, 0.4),
-            BoxObstacle(tuple(target_xy + rng.uniform(-0.2, 0.2, 2)), (0.5, 0.3), 0.3, yaw_rad=rng.uniform(-3, 3)),
-        )
+        world = obstacles_near(target_xy, rng)
         distances = DistanceModel(tiago, world, DistanceOptions(self_collision=False))
         base = WholeBodyController(dyn, (0.4, 0.05), ee_dims=3, orientation=_task(("axis", "full")[k % 2]))
         python_law = LimitedWholeBodyController(base, no_limits(tiago), dt_s=1e-3, distances=distances)

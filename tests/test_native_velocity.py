@@ -38,7 +38,7 @@ from mobman.errors import InputError
 from mobman.paths import PathSample
 from mobman.sim.actuation import ActuationOptions
 from mobman.studies.scenarios import named_spec, whole_body_setup
-from tests.conftest import GivenRows, load_native_or_skip
+from tests.conftest import GivenRows, load_native_or_skip, obstacles_near
 
 FREE_RTOL = 1e-9
 QP_RTOL = 5e-8
@@ -151,7 +151,6 @@ def test_the_compiled_velocity_law_round_obstacles_matches_python(setup, rng, ac
 
     from mobman.backends.native.distances import distance_model
     from mobman.core.distances.options import DistanceOptions
-    from mobman.description.obstacles import BoxObstacle, CylinderObstacle
 
     robot = setup.robot
     _, _, lower, upper = urdf_limits(robot).joints.arrays()
@@ -162,10 +161,7 @@ def test_the_compiled_velocity_law_round_obstacles_matches_python(setup, rng, ac
         data = robot.model.createData()
         pin.framesForwardKinematics(robot.model, data, q)
         xy = data.oMf[robot.end_effector_frame_id].translation[:2]
-        world = (
-            CylinderObstacle(tuple(xy + rng.uniform(-0.6, 0.6, 2)), 0.1, 0.4),
-            BoxObstacle(tuple(xy + rng.uniform(-0.4, 0.4, 2)), (0.5, 0.3), 0.3, yaw_rad=rng.uniform(-3, 3)),
-        )
+        world = obstacles_near(xy, rng, 0.6, 0.4)
         distances = {b: distance_model(robot, world, DistanceOptions(), b) for b in ("python", "native")}
         laws = {}
         for backend, dist in distances.items():
