@@ -41,7 +41,7 @@ from numpy.typing import ArrayLike
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array
-from mobman.core.orientation import checked_rotation_matrix, rotation_defects
+from mobman.core.orientation import checked_rotation_matrix, rotation_defects, tangent_basis
 from mobman.errors import InputError
 from mobman.paths import (
     FloatPath,
@@ -187,12 +187,12 @@ def _normalized(u: FloatArray, du: FloatArray, ddu: FloatArray) -> tuple[FloatAr
 
 
 def _hand_triad(a: FloatArray) -> FloatArray:
-    """G, a fixed rotation whose first column is ``a``: g2 = e_k x a normalized, e_k the hand axis least along a."""
-    e = np.zeros(3)
-    e[int(np.argmin(np.abs(a)))] = 1.0
-    g2 = _cross(e, a)
-    g2 = g2 / float(np.linalg.norm(g2))
-    g = np.column_stack([a, g2, _cross(a, g2)])
+    """G, a fixed rotation whose first column is ``a``: (a, -u1, -u2) of :func:`mobman.core.orientation.tangent_basis`.
+
+    g2 = -u1 = e_k x a normalized, e_k the hand axis least along a, and g3 = a x g2.
+    """
+    u1, u2 = tangent_basis(a)
+    g = np.column_stack([a, -u1, -u2])
     g.setflags(write=False)
     return g
 

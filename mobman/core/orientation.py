@@ -86,12 +86,19 @@ class OrientationTask:
         return ORIENTATION_ROWS[self.kind]
 
     def tangent_axes(self) -> FloatArray:
-        """U: two hand-frame unit axes orthogonal to the tool axis and to each other, (3, 2)."""
-        a = np.array(self.tool_axis)
-        helper = np.eye(3)[int(np.argmin(np.abs(a)))]  # the world axis least aligned with a
-        u1 = np.cross(a, helper)
-        u1 /= np.linalg.norm(u1)
-        return np.column_stack((u1, np.cross(a, u1)))
+        """U: two hand-frame unit axes orthogonal to the tool axis and to each other, (3, 2) (:func:`tangent_basis`)."""
+        return np.column_stack(tangent_basis(np.array(self.tool_axis)))
+
+
+def tangent_basis(axis: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """(u1, u2): unit vectors orthogonal to the unit ``axis`` and to each other, (u1, u2, axis) right-handed.
+
+    u1 = axis x e_k / |axis x e_k|, e_k the coordinate axis least along ``axis``; u2 = axis x u1.
+    """
+    helper = np.eye(3)[int(np.argmin(np.abs(axis)))]
+    u1 = np.cross(axis, helper)
+    u1 /= np.linalg.norm(u1)
+    return u1, np.cross(axis, u1)
 
 
 class OrientationSample(NamedTuple):

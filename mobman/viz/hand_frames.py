@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from mobman._types import FloatArray, IntArray
-from mobman.core.orientation import OrientationTask, is_rotation
+from mobman.core.orientation import OrientationTask, is_rotation, tangent_basis
 from mobman.errors import InputError
 from mobman.viz.checks import check_points
 from mobman.viz.scene import LegendEntry, Scene
@@ -195,10 +195,8 @@ def _tool_axis_rod(target: bool) -> Any:
 
 def tool_axis_placement(axis: FloatArray) -> FloatArray:
     """The rod's transform in its frame: MeshCat's cylinder axis (y) onto the unit ``axis``, from the frame's origin."""
-    helper = np.eye(3)[int(np.argmin(np.abs(axis)))]  # the axis least aligned with it
-    u = np.cross(axis, helper)
-    u /= np.linalg.norm(u)
+    u1, u2 = tangent_basis(axis)  # (u1, axis, -u2) is right-handed
     matrix = np.eye(4)
-    matrix[:3, :3] = np.column_stack([u, axis, np.cross(u, axis)])
+    matrix[:3, :3] = np.column_stack([u1, axis, -u2])
     matrix[:3, 3] = 0.5 * TOOL_AXIS_LENGTH_M * axis
     return matrix
