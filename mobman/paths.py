@@ -1,9 +1,8 @@
 """Desired end-effector paths, answered one instant at a time.
 
-A path source answers only "where is the target now": ``sample(t)`` returns
-the position [m], velocity [m/s] and acceleration [m/s^2] at time t [s]. The
-simulator never asks about the future, so any source (a teleoperator, a
-sensor) fits the same interface.
+A path source answers only "where is the target at t": ``sample(t)`` returns the position [m], velocity [m/s] and
+acceleration [m/s^2] at time t [s]. The law asks about now only, so any source (a teleoperator, a sensor) fits the
+same interface; a planner reads ahead only a path :func:`known_in_advance`.
 """
 
 from __future__ import annotations
@@ -19,6 +18,7 @@ from numpy.typing import ArrayLike
 from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
 from mobman.core.orientation import OrientationSample, checked_orientation
+from mobman.core.platform_plan import PlatformSample
 from mobman.errors import InputError
 from mobman.se2 import rotate_xy
 
@@ -26,15 +26,16 @@ from mobman.se2 import rotate_xy
 class PathSample(NamedTuple):
     """Target position [m], velocity [m/s] and acceleration [m/s^2] at one instant, each (dims,).
 
-    A named tuple (immutable, and cheap to build once per control period). ``orientation``: the hand's target
-    orientation (:class:`OrientationSample`) for a pose path (:mod:`mobman.pose_paths`), None for a path that leaves
-    the orientation free.
+    A named tuple (cheap to build once per control period). ``orientation``: the hand's target orientation for a pose
+    path (:mod:`mobman.pose_paths`), None when it is free. ``platform``: Pr's planned motion (:mod:`mobman.planning`),
+    which the law then follows instead of the end effector; None without a plan.
     """
 
     position: FloatArray
     velocity: FloatArray
     acceleration: FloatArray
     orientation: OrientationSample | None = None
+    platform: PlatformSample | None = None
 
 
 @runtime_checkable
@@ -491,3 +492,9 @@ class StepPath:
         if len(self.offset_m) != len(s.position):
             raise InputError(f"step offset_m has {len(self.offset_m)} entries, the path {len(s.position)}")
         return s._replace(position=s.position + self.offset_m)  # a base pose path's orientation is kept
+
+
+def known_in_advance(path: object) -> bool:
+    """Whether ``path`` is fixed in advance (mobman's paths but the online one, or marked ``known_in_advance``)."""
+    known = isinstance(path, (FloatPath, SplinePath, StepPath, WigglePath))
+    return known or bool(getattr(path, "known_in_advance", False))

@@ -43,16 +43,7 @@ from mobman._types import FloatArray
 from mobman._validation import finite_array
 from mobman.core.orientation import checked_rotation_matrix, rotation_defects, tangent_basis
 from mobman.errors import InputError
-from mobman.paths import (
-    FloatPath,
-    OrientationSample,
-    PathSample,
-    PathSource,
-    SplinePath,
-    StepPath,
-    WigglePath,
-    checked_vector,
-)
+from mobman.paths import OrientationSample, PathSample, PathSource, checked_vector, known_in_advance
 
 #: World up, the default ``up`` of :class:`AxisTowardsPoint` and the axis :func:`level_rotation` turns to.
 WORLD_UP = (0.0, 0.0, 1.0)
@@ -336,12 +327,6 @@ class SlerpOrientation:
         return OrientationSample(rotation, axis * (ds / duration), axis * (dds / duration**2))
 
 
-def _known_in_advance(source: object) -> bool:
-    """Whether :mod:`mobman.sim.feasibility` checks ``source`` before a run (a fixed path, not an online one)."""
-    known = isinstance(source, (FloatPath, SplinePath, StepPath, WigglePath))
-    return known or bool(getattr(source, "known_in_advance", False))
-
-
 class PosePath:
     """A path source whose samples are ``position``'s, carrying ``orientation``'s target orientation.
 
@@ -368,7 +353,7 @@ class PosePath:
     @property
     def known_in_advance(self) -> bool:
         """Whether the position path is fixed in advance, so a run may check it first (mobman.sim.feasibility)."""
-        return _known_in_advance(self.position)
+        return known_in_advance(self.position)
 
     @property
     def dims(self) -> int:

@@ -62,6 +62,7 @@ from mobman.control.clearance import ClearanceOptions
 from mobman.control.detour import Detour, detour_of, pr_detour
 from mobman.control.gains import commanded_acceleration, compact_gain
 from mobman.control.linearizing import ControlOutput
+from mobman.control.plan_tracking import planned_input_shift
 from mobman.control.qp_solve import daqp_bounds, daqp_delta, prioritized_delta
 from mobman.control.rows.base import Bounds, Level, RowProvider, RowState, stacked, within
 from mobman.control.rows.clearances import ClearanceRowsProvider
@@ -447,7 +448,12 @@ class LimitedWholeBodyController:
         The law runs with Pr's target moved round the obstacles (C3, C4 of :mod:`mobman.control.detour`).
         """
         out = self.base.compute(q, nu, target, coords)
-        u_star, tau_star, inertia, moved = self._detour(out, q)
+        if target.platform is None:
+            u_star, tau_star, inertia, moved = self._detour(out, q)
+        else:  # a plan leads Pr (P5 of mobman.control.plan_tracking); the detour is off
+            inertia = _once(functools.partial(self._dynamics.reduced_inertia, q))
+            du = planned_input_shift(self.base, out.outputs, out.v_cmd, target.platform)
+            u_star, tau_star, moved = out.u + du, out.tau + inertia().dot(du), 0.0
         state = RowState(q, nu, coords, u_star, tau_star, inertia)
         u, tau, relaxation = self.limited.apply(state, out.outputs.phi)
         if moved:  # relaxation._replace(limited=True, detour_m=moved), without its Python overhead

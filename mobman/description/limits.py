@@ -288,3 +288,24 @@ def urdf_limits(
         _apply_overrides(what, values, names, overrides)
     joints = JointLimits(joint_names=names, effort=tuple(eff), velocity=tuple(vel), lower=tuple(lo), upper=tuple(hi))
     return RobotLimits(joints=joints, platform=PlatformLimits() if platform is None else platform)
+
+
+def top_speed_m_s(robot: MobileManipulator) -> float | None:
+    """The platform's top speed driving straight [m/s]: r * the smaller wheel velocity limit; None without one."""
+    velocity = urdf_limits(robot).joints.velocity[:2]
+    if any(v is None for v in velocity):
+        return None
+    return robot.drive.wheel_radius_m * float(min(v for v in velocity if v is not None))
+
+
+def top_acceleration_m_s2(robot: MobileManipulator) -> float | None:
+    """An upper bound on the platform's forward acceleration [m/s^2]; None without effort limits.
+
+    Both wheels at their effort limit, 2 tau / r, on the robot's whole mass (the wheels' and the arm's inertia only
+    lower it).
+    """
+    effort = urdf_limits(robot).joints.effort[:2]
+    if any(e is None for e in effort):
+        return None
+    mass = float(sum(inertia.mass for inertia in robot.model.inertias))
+    return 2.0 * float(min(e for e in effort if e is not None)) / (robot.drive.wheel_radius_m * mass)

@@ -34,9 +34,9 @@ import pinocchio as pin
 from mobman._types import FloatArray
 from mobman.core.model import MobileManipulator
 from mobman.core.orientation import OrientationTask, hand_angle_errors
-from mobman.description.limits import urdf_limits
+from mobman.description.limits import top_acceleration_m_s2, top_speed_m_s, urdf_limits
 from mobman.errors import InfeasibleTaskWarning
-from mobman.paths import FloatPath, PathSource, SplinePath, StepPath, WigglePath
+from mobman.paths import PathSource, known_in_advance
 
 #: Random arm configurations sampled for :func:`height_range` (then refined by projected gradient steps).
 HEIGHT_SAMPLES = 4000
@@ -107,27 +107,6 @@ def height_range(robot: MobileManipulator, seed: int = 0) -> tuple[float, float]
     return float(extremes[0]), float(extremes[1])
 
 
-def top_speed_m_s(robot: MobileManipulator) -> float | None:
-    """The platform's top speed driving straight [m/s]: r * the smaller wheel velocity limit; None without one."""
-    velocity = urdf_limits(robot).joints.velocity[:2]
-    if any(v is None for v in velocity):
-        return None
-    return robot.drive.wheel_radius_m * float(min(v for v in velocity if v is not None))
-
-
-def top_acceleration_m_s2(robot: MobileManipulator) -> float | None:
-    """An upper bound on the platform's forward acceleration [m/s^2]; None without effort limits.
-
-    Both wheels at their effort limit, 2 tau / r, on the robot's whole mass (the wheels' and the arm's inertia only
-    lower it).
-    """
-    effort = urdf_limits(robot).joints.effort[:2]
-    if any(e is None for e in effort):
-        return None
-    mass = float(sum(inertia.mass for inertia in robot.model.inertias))
-    return 2.0 * float(min(e for e in effort if e is not None)) / (robot.drive.wheel_radius_m * mass)
-
-
 def arm_reach_m(robot: MobileManipulator) -> float:
     """An upper bound on how far [m] the end effector reaches from the arm's first joint.
 
@@ -171,7 +150,7 @@ def path_infeasibilities(robot: MobileManipulator, path: PathSource, duration_s:
     Only mobman's paths given in advance are checked (line, circle, figure-eight, spline, wiggle, step, and a callback
     path marked ``known_in_advance``); online, other callback and other paths are not known before they happen.
     """
-    if not _known_in_advance(path):
+    if not known_in_advance(path):
         return []
     n = int(min(MAX_PATH_SAMPLES, max(2, duration_s * PATH_SAMPLE_RATE_HZ)))
     times = np.linspace(0.0, duration_s, n)
@@ -212,12 +191,6 @@ def path_infeasibilities(robot: MobileManipulator, path: PathSource, duration_s:
     return found
 
 
-def _known_in_advance(path: PathSource) -> bool:
-    """Whether ``path`` is one of mobman's paths given in advance (:func:`path_infeasibilities`)."""
-    known = isinstance(path, (FloatPath, SplinePath, StepPath, WigglePath))
-    return known or bool(getattr(path, "known_in_advance", False))
-
-
 def orientation_infeasibility(
     robot: MobileManipulator, start_coords: FloatArray, path: PathSource, task: OrientationTask
 ) -> Infeasibility | None:
@@ -226,7 +199,7 @@ def orientation_infeasibility(
     Checked for a path given in advance whose first sample has a target orientation; ``start_coords``: the robot's
     start in minimal coordinates.
     """
-    if not _known_in_advance(path):
+    if not known_in_advance(path):
         return None
     target = path.sample(0.0).orientation
     if target is None:

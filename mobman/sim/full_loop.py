@@ -24,8 +24,10 @@ from mobman._types import FloatArray
 from mobman.backends.native.distances import NativeDistanceModel
 from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
+from mobman.control.velocity import twist_from_wheels
 from mobman.control.whole_body import Compensation, Coordination, CoordinationGains, WholeBodyController
 from mobman.core.distances.model import DistanceModel
+from mobman.core.distances.parts import robot_footprint
 from mobman.core.dynamics import ReducedDynamics
 from mobman.core.model import MobileManipulator
 from mobman.core.orientation import OrientationTask, hand_angle_errors
@@ -35,6 +37,7 @@ from mobman.description.drive_profile import DriveProfile
 from mobman.description.limits import RobotLimits, urdf_limits
 from mobman.description.obstacles import World
 from mobman.paths import PathSource, checked_sample
+from mobman.planning.planner import PlatformPlanner, platform_planner
 from mobman.sim.actuation import ActuationOptions, Drive, VelocityDrive, make_drive, make_velocity_law
 from mobman.sim.choices import START_CLEARANCE_MARGIN_M, LimitHandling, PlantKind
 from mobman.sim.faults import Faults, plant_robot, torque_limits
@@ -64,6 +67,7 @@ class _FullParts:
     delay_periods: int
     relaxed: bool
     oriented: bool
+    planner: PlatformPlanner | None = None
 
 
 def build_full_mode(
@@ -221,13 +225,22 @@ def build_full(spec: RunSpec) -> Simulation:
         sensing=sensing, world=world, world_start_margin_m=None if world is None else START_CLEARANCE_MARGIN_M,
         clearance=clearance, orientation=law_spec.orientation,
     )  # fmt: skip
-    recorder = _recorder(robot, sim_plant, dims, opts, relaxed, estimated, actuation.mode, law_spec.orientation)
+    planner = None
+    if law_spec.planner is not None:  # the platform's plan, which Pr follows (mobman.planning)
+        footprint = distances.footprint if distances is not None else robot_footprint(robot)
+        obstacles = () if world is None else world.obstacles
+        planner = platform_planner(
+            controller.robot, pr_platform, controller.preferred_arm_q, spec.path, obstacles, footprint,
+            twist_from_wheels(controller.dynamics), actuation.base_profile, law_spec.planner,
+        )  # fmt: skip
+    recorder = _recorder(robot, sim_plant, dims, opts, relaxed, estimated, actuation.mode, law_spec.orientation,
+                         planner is not None)  # fmt: skip
     parts = _FullParts(spec.path, dims, _truth_outputs(controller, sim_plant, faults), efforts, drive, estimated,
-                       actuation.delay_periods, relaxed, law_spec.orientation is not None)  # fmt: skip
+                       actuation.delay_periods, relaxed, law_spec.orientation is not None, planner)  # fmt: skip
     return Simulation(
         mode="full", robot=robot, plant=sim_plant, controller=law, sensor=sensor, recorder=recorder, options=opts,
         info=info, initial_state=np.concatenate([coords0, np.zeros(robot.n_nu)]),  # (coords, nu) as one vector
-        make_step=functools.partial(_make_full_step, parts), drive=drive,
+        make_step=functools.partial(_make_full_step, parts), drive=drive, planner=planner,
     )  # fmt: skip
 
 
@@ -269,12 +282,13 @@ def _recorder(
     estimated: bool,
     mode: str,
     orientation: OrientationTask | None = None,
+    planned: bool = False,
 ) -> RowRecorder:
     """The log's raw columns and their named log.
 
     The columns hold the hand's true and target rotations with an ``orientation`` task, the limited law's relaxation
-    when ``relaxed``, the estimate and the platform's true twist when ``estimated``, and the rate commands in velocity
-    mode.
+    when ``relaxed``, the estimate and the platform's true twist when ``estimated``, the rate commands in velocity
+    mode, and Pr's planned position and the plan's age when ``planned``.
     """
     columns = {"t": 1, "coords": robot.nv, "nu": robot.n_nu, "tau": robot.n_nu, "y": dims + 2, "ee_des": dims}
     columns.update({"ee_jacobian": dims * robot.n_arm, "sigma_min": 1})
@@ -286,6 +300,8 @@ def _recorder(
         columns.update({"pose_est": 3, "ee_est": dims, "twist": 3})
     if mode == "velocity":
         columns.update({"nu_cmd": robot.n_nu, "base_limited": 1, "base_stopped": 1})
+    if planned:
+        columns.update({"pr_plan": 2, "plan_age_s": 1})
     return RowRecorder(opts.n_logged, columns, functools.partial(_full_log, robot, plant.dynamics, dims, orientation))
 
 
@@ -344,6 +360,10 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
     queue: list[FloatArray] = []
 
     held = drive.held if isinstance(drive, VelocityDrive) else None
+    planner = parts.planner
+    if planner is not None:
+        planner.reset()
+    no_plan = np.full(2, np.nan)
 
     def step(k: int, t: float) -> None:
         coords, nu = state()
@@ -352,6 +372,8 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
         holding = None if held is None or logged else held(seen_nu)  # a period the drives hold: no law, no log
         if holding is None:
             target = checked_sample(path, t, dims)
+            if planner is not None:  # Pr's planned motion now (the plan the planner's thread made last)
+                target = target._replace(platform=planner.reference(t, seen_coords, seen_nu, target))
             q_seen = configuration(seen_coords)
             ctrl = drive.compute(q_seen, seen_nu, target, seen_coords)
         else:
@@ -373,7 +395,12 @@ def _make_full_step(parts: _FullParts, sim: Simulation, near_singular: list[floa
                 row += tuple(ctrl.relaxation)
             if estimated:
                 row += (seen_coords[:3], ctrl.outputs.y[:dims], plant.base_twist())
-            add_parts(row + (ctrl.nu_cmd, ctrl.base_limited, ctrl.base_stopped) if velocity else row)  # type: ignore[union-attr]
+            if velocity:
+                row += (ctrl.nu_cmd, ctrl.base_limited, ctrl.base_stopped)  # type: ignore[union-attr]
+            if planner is not None:
+                plan = target.platform
+                row += (no_plan if plan is None else plan.position, planner.plan_age_s(t))
+            add_parts(row)
         if k < n_steps:
             applied = ctrl.nu_cmd if rates else tau  # type: ignore[union-attr]
             if parts.delay_periods and not velocity:  # the actuators apply the torques of delay_periods ago
@@ -432,7 +459,15 @@ def _full_log(
         manipulability=np.sqrt(np.maximum(gram_det, 0.0)),
         sigma_min=raw["sigma_min"],
     )
-    kept = RELAXATION_COLUMNS + ("pose_est", "ee_est", "nu_cmd", "base_limited", "base_stopped")
+    kept = RELAXATION_COLUMNS + (
+        "pose_est",
+        "ee_est",
+        "nu_cmd",
+        "base_limited",
+        "base_stopped",
+        "pr_plan",
+        "plan_age_s",
+    )
     log.update({name: raw[name].copy() for name in kept if name in raw})
     if "twist" in raw:
         log["slip"] = raw["twist"] - rolling

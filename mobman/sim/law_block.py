@@ -7,6 +7,7 @@ and base profile) and its implementation (the compiled twin when the backend say
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Literal
 
 from mobman.backends.native.distances import distance_model
@@ -55,6 +56,8 @@ def law_block(
         coordination=law_spec.coordination, orientation=law_spec.orientation,
     )  # fmt: skip
     clearance = (law_spec.clearance or ClearanceOptions()) if law_spec.avoids else None
+    if clearance is not None and law_spec.planner is not None:  # a plan leads Pr round the obstacles
+        clearance = dataclasses.replace(clearance, detour=False)
     backend = law_backend(sim_plant, opts)
     if spec.actuation.mode == "velocity":  # the velocity law (mobman.sim.actuation.make_drive) takes its parts
         distances = None

@@ -51,6 +51,8 @@ LOG_FIELDS: dict[str, str] = {
     "6 command positions, 7 command accelerations, 8 twist, 9 command clearances; 0: none)",
     "clearance_rows": "clearance rows binding at the law's input (obstacle avoidance; 0 without it) [1]",
     "detour_m": "how far Pr's target was moved out of the grown obstacles (obstacle avoidance) [m]",
+    "pr_plan": "Pr's planned position (x, y) in W as the law followed it, NaN without a plan (planner) [m]",
+    "plan_age_s": "how long before the plan in use had been asked for, NaN without one (planner) [s]",
     "pose_est": "platform pose (x, y, phi) as the controller estimates it (odometry, fixes, noise) [m, rad]",
     "ee_est": "end-effector position as the controller estimates it, in its estimated world frame [m]",
     "slip": "platform twist minus the rolling wheels' (forward [m/s], lateral [m/s], yaw [rad/s])",

@@ -76,6 +76,8 @@ class Simulation:
         make_step: builds the step function of one run from the initial state.
         drive: full mode: how the law's output reaches the actuators (:class:`mobman.sim.actuation.TorqueDrive` or
             :class:`mobman.sim.actuation.VelocityDrive`, its servo and base controller); None in paper mode.
+        planner: full mode: the platform's planner (:class:`mobman.planning.PlatformPlanner`; its record holds the
+            last run's solves), or None.
     """
 
     mode: str
@@ -89,6 +91,7 @@ class Simulation:
     initial_state: Any
     make_step: Callable[[Simulation, list[float]], Step] = field(repr=False)
     drive: Any = field(default=None, repr=False)
+    planner: Any = field(default=None, repr=False)
 
     def run(self) -> SimulationResult:
         """Run k = 0..n_steps control periods and return the result.
@@ -136,6 +139,8 @@ class Simulation:
             ) from exc
         finally:
             bar.close()
+            if self.planner is not None:
+                self.planner.close()
         result = self._result(near_singular, True)
         if self.mode == "full" and _VERDICT_FIELDS <= set(result.log):  # the task's verdict, in the record
             verdict = run_verdict(result, opts.tracking_tolerance_m).line()

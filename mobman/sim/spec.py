@@ -40,6 +40,7 @@ from mobman.description.limits import RobotLimits
 from mobman.description.obstacles import World
 from mobman.errors import InputError
 from mobman.paths import PathSource
+from mobman.planning.ocp import PlannerOptions
 from mobman.robot.interface import check_robot
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.choices import (
@@ -83,6 +84,9 @@ class LawSpec:
         clearance: margins, influences and barrier rates of the clearance rows (with an avoiding world).
         orientation: full mode: the hand's orientation task (:class:`mobman.core.orientation.OrientationTask`), whose
             target each path sample gives (a pose path, :mod:`mobman.pose_paths`); None: the orientation free.
+        planner: full mode, torque interface, a limited law: the platform's receding-horizon planner
+            (:class:`mobman.planning.PlannerOptions`; :mod:`mobman.planning`), whose plan Pr follows; the detour of
+            Pr's target is then off and the clearance rows stay. None: no planner (the default).
     """
 
     reference_point_m: ArrayLike
@@ -99,8 +103,11 @@ class LawSpec:
     avoidance: bool = True
     clearance: ClearanceOptions | None = None
     orientation: OrientationTask | None = None
+    planner: PlannerOptions | None = None
 
     def __post_init__(self) -> None:
+        if self.planner is not None and not isinstance(self.planner, PlannerOptions):
+            raise InputError(f"planner must be a mobman.planning.PlannerOptions, got {self.planner!r}")
         if self.orientation is not None and not isinstance(self.orientation, OrientationTask):
             raise InputError(f"orientation must be a mobman.core.orientation.OrientationTask, got {self.orientation!r}")
         pr = finite_array("reference_point_m", self.reference_point_m, (2,))
@@ -250,7 +257,7 @@ def _check_paper(spec: RunSpec) -> None:
         "actuation": spec.actuation != ActuationOptions(), "sensing": spec.sensing != SensingOptions(),
         "faults": spec.faults != Faults(), "weight": law.weight is not None, "ee_dims": law.ee_dims is not None,
         "compensation": law.compensation != "full", "coordination": law.coordination != "arm_leads",
-        "orientation": law.orientation is not None,
+        "orientation": law.orientation is not None, "planner": law.planner is not None,
     }  # fmt: skip
     given = [name for name, set_ in full_only.items() if set_]
     if given:
@@ -316,6 +323,10 @@ def _check_full(spec: RunSpec) -> None:
                          "{actuation}", options={"actuation": "velocity"})  # fmt: skip
     if law.clearance is not None and not law.avoids:
         raise InputError("clearance applies to a run that avoids obstacles: give world= (and avoidance=True)")
+    if law.planner is not None and (actuation.mode != "torque" or not (limited_qp or law.avoids)):
+        raise InputError("the planner leads the limited law of the torque interface: give {limits} (handled by "
+                         "{limit_handling}) or a world to avoid, and {actuation}",
+                         options={"limits": "urdf", "limit_handling": "qp", "actuation": "torque"})  # fmt: skip
     if law.avoids:
         check_avoidance(law.limits is not None, law.limit_handling)
         check_start_clearance(robot, law.world, spec.start_coords())  # type: ignore[arg-type]

@@ -52,6 +52,7 @@ from mobman.paths import (
     StepPath,
     WigglePath,
 )
+from mobman.planning.ocp import PlannerOptions
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.choices import MODES, LimitHandling, Mode, PlantKind
 from mobman.sim.options import TRACKING_TOLERANCE_M
@@ -354,6 +355,7 @@ def named_spec(
     path: PathSource | None = None,
     orientation: str = "free",
     tool_axis: Sequence[float] | None = None,
+    planner: PlannerOptions | None = None,
 ) -> RunSpec:
     """The :class:`mobman.sim.spec.RunSpec` of one coordinated run of a robot on a named path, in paper or full mode.
 
@@ -374,7 +376,8 @@ def named_spec(
     one (e.g. :func:`mobman.studies.path_files.load_path_file`), ``path_name`` then naming it in the record.
     ``orientation`` (full mode): the hand's orientation, "free", "level" (a tool axis held up) or "fixed"
     (:mod:`mobman.studies.hand_orientation`), with ``tool_axis`` in the hand frame (default: the axis closest to up at
-    the start).
+    the start). ``planner`` (full mode, a limited law): the platform's receding-horizon planner
+    (:class:`mobman.planning.PlannerOptions`), whose plan Pr follows; None: none.
     """
     setup = robot if isinstance(robot, WholeBodySetup) else whole_body_setup(robot)
     if mode not in MODES:
@@ -407,6 +410,7 @@ def named_spec(
             world=world,
             avoidance=avoidance,
             orientation=orientation,
+            planner=planner is not None,
         ),
         path=path_name,
         platform_outline_m=platform_outline(PaperRobotParameters()).tolist() if setup.label == "paper" else None,
@@ -424,6 +428,7 @@ def named_spec(
         avoidance=avoidance,
         clearance=clearance,
         orientation=task,
+        planner=planner,
     )  # fmt: skip; paper mode: check_spec refuses what it does not take, naming it
     return RunSpec(
         setup.robot, path, law, mode=mode, plant=PlantSpec(plant), actuation=actuation or ActuationOptions(),
@@ -443,12 +448,13 @@ def run_title(
     world: World | None = None,
     avoidance: bool = True,
     orientation: str = "free",
+    planner: bool = False,
 ) -> str:
     """A run's title: ``head`` (robot, path, mode), then the full-mode options that change the physics.
 
     The limits (or none), the plant (MuJoCo), the velocity interface, the sensing (odometry, noise), the
-    obstacles (avoided or only measured) and the hand's orientation task, so that figures of different runs do not
-    look alike.
+    obstacles (avoided or only measured), the hand's orientation task and the planner, so that figures of different
+    runs do not look alike.
     """
     if mode != "full":
         return head
@@ -464,6 +470,8 @@ def run_title(
         parts.append(f"{n} obstacle{'s' if n > 1 else ''}" + ("" if avoidance else " (not avoided)"))
     if orientation != "free":
         parts.append("hand level" if orientation == "level" else "hand orientation fixed")
+    if planner:
+        parts.append("planner")
     return f"{head}; {', '.join(parts)}"
 
 

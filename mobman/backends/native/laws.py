@@ -41,6 +41,7 @@ from mobman.control.constrained import (
 )
 from mobman.control.law import Law
 from mobman.control.linearizing import ControlOutput
+from mobman.control.plan_tracking import planned_input_shift
 from mobman.control.qp_solve import daqp_delta, prioritized_delta
 from mobman.control.rows.base import Level, RowState
 from mobman.control.rows.clearances import ClearanceRowsProvider
@@ -299,15 +300,20 @@ class NativeLimitedLaw(_Twin):
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> ControlOutput:
         """:meth:`LimitedWholeBodyController.compute`, compiled."""
         model = self.model
+        detour = self._detour if target.platform is None else None  # a plan leads Pr: the detour is off
         if self._orientation is None:
-            result, moved = model.whole_body_detoured(q, nu, coords, *target[:3], self._detour)
+            result, moved = model.whole_body_detoured(q, nu, coords, *target[:3], detour)
             out = OutputState(*result[3])
         else:  # the orientation task's rows after Pr's, in the same call
             orientation = target_orientation(self._orientation, target)
-            result, moved, hand = model.whole_body_oriented(q, nu, coords, *target[:3], orientation, self._detour)
+            result, moved, hand = model.whole_body_oriented(q, nu, coords, *target[:3], orientation, detour)
             out = hand_outputs(result[3], hand)
         rows = None if self._rows is None else self._rows(q, nu, self._s, self.clearance)
-        state = RowState(q, nu, coords, result[1], result[0], functools.partial(model.reduced_inertia, q))
+        u_star, tau_star, inertia = result[1], result[0], functools.partial(model.reduced_inertia, q)
+        if target.platform is not None:  # Pr on the plan (P5 of mobman.control.plan_tracking), in Python
+            du = planned_input_shift(self.reference.base, out, result[2], target.platform)
+            u_star, tau_star = u_star + du, tau_star + inertia().dot(du)
+        state = RowState(q, nu, coords, u_star, tau_star, inertia)
         u, tau, relaxation = self.qp.apply(state, out.phi, rows)
         if moved:
             relaxation = Relaxation(True, *relaxation[1:5], moved, *relaxation[6:])

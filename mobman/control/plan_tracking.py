@@ -1,0 +1,62 @@
+"""Pr on a planned motion: the shift of Pr's commanded acceleration that makes eq. (23) track the plan.
+
+Without a plan Pr's commanded acceleration is eq. (23) on the end effector's (x, y), y_e, with the feedforward f a_e:
+
+    a_r = f a_e + Kd_r (y_e' - y_r') + Kp_r (y_e - y_r)
+
+(:mod:`mobman.control.whole_body`). With Pr's planned position, velocity and acceleration (p, p', p'';
+:class:`mobman.core.platform_plan.PlatformSample`, from :mod:`mobman.planning`) it is eq. (23) on the plan,
+
+    a_r = p'' + Kd_r (p' - y_r') + Kp_r (p - y_r),
+
+that is the law's a_r plus
+
+    Delta a_r = p'' - f a_e + Kd_r (p' - y_e') + Kp_r (p - y_e)                                         (P5)
+
+which the law adds through its decoupling inverse as it adds the detour's (:mod:`mobman.control.detour`; the detour is
+off while a plan leads). The end effector keeps its own rows: the arm absorbs p - y_e, as it absorbs the detour's
+delta.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mobman._types import FloatArray
+from mobman.control.gains import commanded_acceleration, compact_gain
+from mobman.control.whole_body import WholeBodyController
+from mobman.core.outputs import OutputState
+from mobman.core.platform_plan import PlatformSample
+
+
+def planned_pr_shift(
+    kp_r: FloatArray,
+    kd_r: FloatArray,
+    plan: PlatformSample,
+    ee_xy_m: FloatArray,
+    ee_xy_rate_m_s: FloatArray,
+    feedforward_m_s2: FloatArray,
+) -> FloatArray:
+    """Delta a_r of (P5) [m/s^2], (2,): ``feedforward_m_s2`` is f a_e's (x, y); y_e, y_e' the end effector's (x, y)."""
+    zero = np.zeros(2)
+    acceleration = plan.acceleration - feedforward_m_s2
+    return commanded_acceleration(
+        kp_r, kd_r, plan.position - ee_xy_m, plan.velocity - ee_xy_rate_m_s, acceleration, zero, zero
+    )
+
+
+def planned_input_shift(
+    law: WholeBodyController, state: OutputState, v_cmd: FloatArray, plan: PlatformSample
+) -> FloatArray:
+    """The change of ``law``'s u* that makes Pr follow ``plan``: Delta a_r of (P5) through its decoupling inverse.
+
+    ``state``: the outputs at this period; ``v_cmd``: the law's commanded output accelerations (the end effector's
+    first).
+    """
+    shift = np.zeros(len(state.y))
+    d = law.dims
+    shift[d : d + 2] = planned_pr_shift(
+        compact_gain(law.kp_r), compact_gain(law.kd_r), plan, state.y[:2], state.y_dot[:2],
+        law.pr_feedforward * v_cmd[:2],
+    )  # fmt: skip
+    return law.solver(state.phi, shift)[0]

@@ -1,0 +1,232 @@
+"""The platform's planner at its own rate, beside the law at its own: plans made in a thread, never waited for.
+
+Every planner period T_p = 1 / rate (20 Hz by default) of the run's time, a plan is asked for from the platform's
+state then (P0's pose and twist as the law sees them) and the hand's future over the horizon:
+
+* a path known in advance (:func:`mobman.paths.known_in_advance`) is read over the horizon;
+* any other (an online path, a teleoperator) is extrapolated at constant velocity from its sample now;
+
+:attr:`PlatformPlanner.prediction` says which. The solve runs in the planner's thread while the law goes on with the
+plan it has. A plan asked for at t_r is taken up at t_r + T_p when its solve took at most T_p of wall time, else at
+the first planner period after t_r + its solve time: it is *late*, and the law has gone on with the last plan
+meanwhile (the planner asks for no other plan while one is being solved: one thread). In a simulation the run's time
+is not the wall's, so when the loop reaches t_r + T_p before the solve ends it waits for it; what the plan's timing
+would have been on the robot is the wall time the solve took, which is what decides "late". A plan the solver fails
+to make is recorded and the last plan stays. Until the first plan is taken up, and whenever the plan in use has run
+past its horizon, the law has no plan and follows the end effector as it does without a planner.
+
+:meth:`PlatformPlanner.record` holds every solve (when it was asked for, its wall time, the solver's status, the slacks,
+late or not), the figures and the table's solve times come from it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from mobman._types import FloatArray
+from mobman.core.distances.shapes import Footprint, ObstacleLike
+from mobman.core.model import MobileManipulator
+from mobman.core.platform_plan import PlatformSample
+from mobman.description.base_profile import BaseProfile
+from mobman.paths import PathSample, PathSource, known_in_advance
+from mobman.planning.ocp import PlannerOptions, PlanResult, PlatformOcp, PlatformPlan, motion_limits, obstacle_rows
+from mobman.planning.reach import arm_workspace
+
+#: A hand speed below this [m/s] gives no direction to the heading's cost.
+STILL_M_S = 1e-6
+
+
+@dataclass
+class PlannerRecord:
+    """Every solve of a run, in the order asked for (times [s], slacks [m^2]).
+
+    Attributes:
+        requested_s: when each plan was asked for (the run's time).
+        solve_s: each solve's wall time.
+        status: the solver's word for each.
+        clearance_slack_m2, reach_slack_m2: the largest s and s' of each plan (NaN for a failed solve).
+        late: whether each plan was taken up later than one planner period after it was asked for.
+        adopted_s: when each plan was taken up (NaN for a failed solve).
+        plans: the plans made (None for a failed solve), for the figures.
+    """
+
+    requested_s: list[float] = field(default_factory=list)
+    solve_s: list[float] = field(default_factory=list)
+    status: list[str] = field(default_factory=list)
+    clearance_slack_m2: list[float] = field(default_factory=list)
+    reach_slack_m2: list[float] = field(default_factory=list)
+    late: list[bool] = field(default_factory=list)
+    adopted_s: list[float] = field(default_factory=list)
+    plans: list[PlatformPlan | None] = field(default_factory=list)
+
+    @property
+    def failures(self) -> int:
+        """Solves that made no plan."""
+        return sum(plan is None for plan in self.plans)
+
+    def solve_ms(self) -> FloatArray:
+        """The solves' wall times [ms]."""
+        return 1e3 * np.asarray(self.solve_s, dtype=float)
+
+
+class PlatformPlanner:
+    """The planner of the module docstring.
+
+    Args:
+        ocp: the problem (:class:`mobman.planning.ocp.PlatformOcp`).
+        path: the end effector's path.
+        obstacles: the obstacles as :func:`mobman.planning.ocp.obstacle_rows`.
+        twist_from_wheels: (2, 2), P0's (v, omega) from the wheel rates
+            (:func:`mobman.control.velocity.twist_from_wheels`).
+
+    Attributes:
+        prediction: "path" (read ahead) or "constant velocity" (extrapolated), as the module docstring says.
+        record: every solve so far (:class:`PlannerRecord`).
+    """
+
+    def __init__(self, ocp: PlatformOcp, path: PathSource, obstacles: FloatArray, twist_from_wheels: FloatArray):
+        self.ocp, self.path, self.obstacles = ocp, path, np.asarray(obstacles, dtype=float)
+        self.options = ocp.options
+        self._twist = np.asarray(twist_from_wheels, dtype=float)
+        self.prediction = "path" if known_in_advance(path) else "constant velocity"
+        self._pool: ThreadPoolExecutor | None = None
+        self.reset()
+
+    def reset(self) -> None:
+        """Start a run: no plan, nothing asked for, an empty record."""
+        self.close()
+        self.ocp.reset()
+        self.record = PlannerRecord()
+        self._plan: PlatformPlan | None = None
+        self._pending: Future[PlanResult] | None = None
+        self._pending_result: PlanResult | None = None
+        self._requested_s = -math.inf
+        self._due_s = math.inf
+
+    def close(self) -> None:
+        """Stop the planner's thread (a new one starts with the next plan asked for)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+    def hand_forecast(self, t_s: float, now: PathSample) -> FloatArray:
+        """(N+1, 4): the hand's predicted (x, y) and unit direction of travel (0 when still) at the nodes from ``t_s``.
+
+        ``now``: the path's sample at ``t_s``; read ahead or extrapolated as :attr:`prediction` says.
+        """
+        o = self.options
+        offsets = o.dt_s * np.arange(o.nodes + 1)
+        if self.prediction == "path":
+            samples = [now] + [self.path.sample(t_s + float(tau)) for tau in offsets[1:]]
+            position = np.array([s.position[:2] for s in samples], dtype=float)
+            velocity = np.array([s.velocity[:2] for s in samples], dtype=float)
+        else:
+            v = np.asarray(now.velocity[:2], dtype=float)
+            position = np.asarray(now.position[:2], dtype=float) + offsets[:, None] * v
+            velocity = np.repeat(v[None, :], o.nodes + 1, axis=0)
+        speed = np.linalg.norm(velocity, axis=1)
+        direction = np.where(speed[:, None] > STILL_M_S, velocity / np.maximum(speed, STILL_M_S)[:, None], 0.0)
+        return np.hstack((position, direction))
+
+    def reference(self, t_s: float, coords: FloatArray, nu: FloatArray, now: PathSample) -> PlatformSample | None:
+        """Pr's planned motion at ``t_s`` [s] for the law, after taking up a plan that is due and asking for the next.
+
+        ``coords``, ``nu``: the state as the law sees it (P0's pose is ``coords[:3]``); ``now``: the path's sample.
+        """
+        if self._pending is not None and t_s >= self._requested_s + self.options.period_s - 1e-12:
+            self._collect(t_s)
+        if self._pending_result is not None and t_s >= self._due_s - 1e-12:
+            self._adopt(t_s)
+        if self._pending is None and self._pending_result is None and t_s >= self._next_request_s() - 1e-12:
+            self._ask(t_s, coords, nu, now)
+        plan = self._plan
+        if plan is None or t_s > plan.end_s:
+            return None
+        return plan.sample(t_s)
+
+    def plan_age_s(self, t_s: float) -> float:
+        """How long ago the plan in use was asked for [s]; NaN without one."""
+        return math.nan if self._plan is None else t_s - self._plan.t0_s
+
+    def _next_request_s(self) -> float:
+        return self._requested_s + self.options.period_s if math.isfinite(self._requested_s) else -math.inf
+
+    def _ask(self, t_s: float, coords: FloatArray, nu: FloatArray, now: PathSample) -> None:
+        v, omega = self._twist.dot(np.asarray(nu[:2], dtype=float))
+        state = np.array((coords[0], coords[1], coords[2], v, omega), dtype=float)
+        hand = self.hand_forecast(t_s, now)
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mobman-planner")
+        self._requested_s = t_s
+        self._pending = self._pool.submit(self.ocp.solve, t_s, state, hand, self.obstacles)
+
+    def _collect(self, t_s: float) -> None:
+        """The pending solve's result (waiting for it in wall time: the run's time stands still), and when it is due."""
+        assert self._pending is not None
+        result = self._pending.result()
+        self._pending = None
+        period = self.options.period_s
+        periods = max(1, math.ceil(result.solve_s / period - 1e-9))
+        self._pending_result = result
+        self._due_s = self._requested_s + periods * period
+        r = self.record
+        r.requested_s.append(self._requested_s)
+        r.solve_s.append(result.solve_s)
+        r.status.append(result.status)
+        r.clearance_slack_m2.append(result.slack_m2[0] if result.plan is not None else math.nan)
+        r.reach_slack_m2.append(result.slack_m2[1] if result.plan is not None else math.nan)
+        r.late.append(periods > 1)
+        r.plans.append(result.plan)
+        r.adopted_s.append(math.nan)
+
+    def _adopt(self, t_s: float) -> None:
+        result = self._pending_result
+        assert result is not None
+        self._pending_result = None
+        if result.plan is not None:
+            self._plan = result.plan
+            self.record.adopted_s[-1] = t_s
+
+
+def platform_planner(
+    robot: MobileManipulator,
+    reference_point_m: FloatArray,
+    preferred_arm_q: FloatArray,
+    path: PathSource,
+    obstacles: Sequence[ObstacleLike],
+    footprint: Footprint,
+    twist_from_wheels: FloatArray,
+    profile: BaseProfile | None = None,
+    options: PlannerOptions | None = None,
+) -> PlatformPlanner:
+    """The planner of a run on ``robot``: its bounds, arm's workspace, footprint's disc and the obstacles.
+
+    The bounds are ``profile``'s (:func:`mobman.planning.ocp.motion_limits`); the workspace is the arm's at the path's
+    start height; the disc is centred between ``footprint``'s vertices and holds it.
+
+    ``reference_point_m``: Pr in P [m]; ``preferred_arm_q``: the arm's preferred posture; ``twist_from_wheels``: as
+    :class:`PlatformPlanner` takes it.
+    """
+    start = np.asarray(path.sample(0.0).position, dtype=float)
+    if len(start) == 3:
+        height = float(start[2])
+    else:  # a planar arm keeps its hand's height
+        data = robot.model.createData()
+        q = robot.configuration(robot.neutral_coordinates(arm=np.asarray(preferred_arm_q, dtype=float)))
+        pin.framesForwardKinematics(robot.model, data, q)
+        height = float(data.oMf[robot.model.getFrameId(robot.end_effector_frame)].translation[2])
+    workspace = arm_workspace(robot, preferred_arm_q, height)
+    vertices = np.asarray(footprint.vertices_m, dtype=float)
+    centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+    radius = float(np.linalg.norm(vertices - centre, axis=1).max()) + footprint.radius_m
+    ocp = PlatformOcp(
+        np.asarray(reference_point_m, dtype=float), radius, motion_limits(robot, profile), workspace.centre_m,
+        workspace.radius_m, options, footprint_centre_m=centre,
+    )  # fmt: skip
+    return PlatformPlanner(ocp, path, obstacle_rows(obstacles), twist_from_wheels)
