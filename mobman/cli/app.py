@@ -52,6 +52,7 @@ API_FLAGS = {
     "scheduler": "--scheduler",
     "orientation": "--orientation",
     "tool_axis": "--tool-axis",
+    "planner": "--planner",
 }
 
 

@@ -109,6 +109,7 @@ def _run(args: argparse.Namespace) -> int:
         path=own_path,
         orientation=orientation,
         tool_axis=args.tool_axis,
+        planner=_planner(args),
     )  # every rule about which choices combine is checked here, before any work
     if args.html and args.urdf is not None:
         _check_meshes(spec.robot)
@@ -139,6 +140,15 @@ def _run(args: argparse.Namespace) -> int:
 
 #: The exit code of ``mobman run --strict`` when the run lost its path or broke a URDF limit.
 STRICT_EXIT = 3
+
+
+def _planner(args: argparse.Namespace) -> Any:
+    """``--planner``: the platform's receding-horizon planner with its defaults (mobman.planning), or None."""
+    if not args.planner:
+        return None
+    from mobman.planning import PlannerOptions
+
+    return PlannerOptions()
 
 
 def _orientation(args: argparse.Namespace, own_path: Any) -> str:
@@ -411,6 +421,11 @@ def _add_run(sub: Any) -> None:
         "--tool-axis", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
         help="with --orientation level or fixed: the tool axis in the end-effector frame (default: the frame's axis "
         "closest to up at the start)",
+    )  # fmt: skip
+    run.add_argument(
+        "--planner", action="store_true",
+        help="the platform's receding-horizon planner (3 s ahead at 20 Hz, IPOPT; needs mobman[planner]): Pr follows "
+        "its plan instead of the detour, the limited law's rows kept (docs/planner.md)",
     )  # fmt: skip
     run.add_argument("--radius", type=float, metavar="R", default=None,
                      help="the circle's radius [m] (default 1; --path circle)")  # fmt: skip

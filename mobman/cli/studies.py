@@ -95,12 +95,16 @@ def _avoidance_study(args: argparse.Namespace) -> int:
     from mobman.studies.avoidance import avoidance_study, avoidance_table, scenario
     from mobman.viz.animation import export_run_html
     from mobman.viz.avoidance import plot_avoidance
+    from mobman.viz.planner import plot_plans
 
     if args.duration is not None:
         _check_positive(args, "duration")
     chosen = scenario(args.scenario)
     out = _ensure_dir(args.out)
-    rows, results = avoidance_study(duration_s=args.duration, progress=not args.quiet, scenario_name=args.scenario)
+    records: dict[str, Any] = {}
+    rows, results = avoidance_study(
+        duration_s=args.duration, progress=not args.quiet, scenario_name=args.scenario, records=records
+    )
     name = "avoidance" if args.scenario == "cylinder" else f"avoidance_{args.scenario}"
     _write_study(out, name, avoidance_table(rows), rows)
     for case, res in results.items():
@@ -109,6 +113,8 @@ def _avoidance_study(args: argparse.Namespace) -> int:
         if args.html:
             print(f"  animation: {export_run_html(res, out / f'{stem}.html')}")
     print(f"  figure: {plot_avoidance(results, out / f'{name}.png')}")
+    for case, record in records.items():
+        print(f"  figure: {plot_plans(results[case], record, out / f'{name}_plans.png')}")
     return 0
 
 
@@ -168,7 +174,8 @@ def _add_studies(sub: Any) -> None:
     avoid = sub.add_parser(
         "avoidance",
         help="TIAGo under its URDF limits on the circle with a cylinder on the platform's path (or a harder world, "
-        "--scenario), without and with obstacle avoidance: table, figure, logs and animations",
+        "--scenario), without obstacle avoidance, with its detour and with the planner: table, figures, logs and "
+        "animations",
     )
     avoid.add_argument("--out", required=True, help="output directory")
     avoid.add_argument(

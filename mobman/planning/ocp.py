@@ -309,7 +309,10 @@ class PlatformOcp:
         options: PlannerOptions | None = None,
         footprint_centre_m: FloatArray = (0.0, 0.0),  # type: ignore[assignment]
     ):
-        import casadi as ca  # optional: mobman[planner]
+        try:
+            import casadi as ca  # optional: mobman[planner]
+        except ImportError:
+            raise InputError("the planner needs CasADi: pip install 'mobman[planner]'") from None
 
         self.options = o = options or PlannerOptions()
         self.reference_point_m = finite_array("reference_point_m", reference_point_m, shape=(2,))

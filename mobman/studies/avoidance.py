@@ -12,16 +12,19 @@ platform's nominal path, which reaches it near t = 7.5 s. Harder worlds (:data:`
 * ``"pocket"``: a U of walls 0.3 m high open towards the robot, its back across the line at y = 2.45 m: the hand's
   path goes on over it, the platform cannot.
 
-Two runs of the same law in each:
+Three runs of the same law in each:
 
 * ``no avoidance``: the world is recorded and measured only (``avoidance=False``);
-* ``avoidance``: the clearance rows and the detour of Pr's target (:mod:`mobman.control.clearance`).
+* ``avoidance``: the clearance rows and the detour of Pr's target (:mod:`mobman.control.clearance`);
+* ``planner``: the clearance rows, and Pr on the receding-horizon plan of :mod:`mobman.planning` instead of the
+  detour (default :class:`mobman.planning.PlannerOptions`: 3 s ahead, 20 Hz, in its own thread).
 
 Each row holds the minimum clearances (platform footprint, arm, self) measured on every logged sample with the
 influence :data:`MEASURED_INFLUENCE_M`, the end-effector RMS error after :data:`SETTLE_S`, how far Pr left the
 path it has without avoidance (the largest |Pr(t) - Pr_nominal(t)|), the samples beyond a URDF limit, and the
 law's median time per control period, measured by calling it again at :data:`LATENCY_SAMPLES` states of the run
-(this machine's; ``benchmarks/run.py`` is the controlled measurement).
+(this machine's; ``benchmarks/run.py`` is the controlled measurement). The planner's row also holds its solves'
+median and 99th-percentile wall time during the run, the plans late or failed, and the run's speed in x real time.
 """
 
 from __future__ import annotations
@@ -37,6 +40,8 @@ from mobman.description.base_profile import tiago_base_profile
 from mobman.description.limits import urdf_limits
 from mobman.description.obstacles import World, load_world
 from mobman.errors import InputError, MobmanError
+from mobman.planning.ocp import PlannerOptions
+from mobman.planning.planner import PlannerRecord
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.metrics import check_limits, clearance_check, markdown_table
 from mobman.sim.results import SimulationResult
@@ -53,7 +58,7 @@ MEASURED_INFLUENCE_M = 1.0
 LATENCY_SAMPLES = 300
 #: The scenario's world, as ``examples/world_cylinder.json`` holds it.
 CYLINDER_WORLD = '{"obstacles": [{"type": "cylinder", "center": [-0.40, 0.59], "radius": 0.10, "height": 0.40}]}'
-CASES: tuple[str, ...] = ("no avoidance", "avoidance")
+CASES: tuple[str, ...] = ("no avoidance", "avoidance", "planner")
 
 
 @dataclass(frozen=True)
@@ -124,6 +129,12 @@ class AvoidanceRow:
     p0_speed_min_m_s: float = float("nan")
     p0_speed_max_m_s: float = float("nan")
     delivered: bool = False
+    plan_median_ms: float = float("nan")
+    plan_p99_ms: float = float("nan")
+    plans: int = 0
+    plans_late: int = 0
+    plans_failed: int = 0
+    real_time_factor: float = float("nan")
 
     def as_dict(self) -> dict[str, Any]:
         """The row's fields by name, as a dict (units as the attributes)."""
@@ -143,12 +154,14 @@ def build_case(
     ``world``: instead of the scenario's; ``duration_s``: instead of its default [s].
     """
     chosen = scenario(scenario_name)
-    avoidance = {"no avoidance": False, "avoidance": True}[case]
+    if case not in CASES:
+        raise InputError(f"unknown avoidance case {case!r}; choose one of {list(CASES)}")
     actuation = ActuationOptions(base_profile=tiago_base_profile()) if chosen.base_profile else None
     return build_named(
         "tiago", chosen.path, "full", speed_m_s=chosen.speed_m_s, limits="urdf", progress=progress,
         duration_s=chosen.duration_s if duration_s is None else duration_s,
-        world=world or load_world(chosen.world_json), avoidance=avoidance, actuation=actuation,
+        world=world or load_world(chosen.world_json), avoidance=case != "no avoidance", actuation=actuation,
+        planner=PlannerOptions() if case == "planner" else None,
     )  # fmt: skip
 
 
@@ -173,11 +186,18 @@ def law_median_us(
 
 
 def avoidance_row(
-    case: str, sim: Simulation, result: SimulationResult, nominal: SimulationResult, *, scenario_name: str = "cylinder"
+    case: str,
+    sim: Simulation,
+    result: SimulationResult,
+    nominal: SimulationResult,
+    *,
+    scenario_name: str = "cylinder",
+    wall_s: float = float("nan"),
 ) -> AvoidanceRow:
     """The row of one run; ``nominal`` is the run without avoidance (Pr's path without the obstacle's effect).
 
-    Also P0's forward speed range [m/s] (the base profile's v) and whether the run delivered its task (its verdict).
+    Also P0's forward speed range [m/s] (the base profile's v), whether the run delivered its task (its verdict), and
+    with a planner its solves (from ``sim.planner``'s record) and the run's simulated time over ``wall_s`` [s].
     """
     world = result.world
     if world is None:
@@ -200,25 +220,49 @@ def avoidance_row(
         p0_speed_min_m_s=float(np.min(result["v_p0"])),
         p0_speed_max_m_s=float(np.max(result["v_p0"])),
         delivered=run_verdict(result).delivered,
+        **_planner_fields(sim, float(result.t[-1]) if len(result.t) else 0.0, wall_s),
     )
 
 
-def avoidance_study(
-    *, duration_s: float | None = None, progress: bool = False, scenario_name: str = "cylinder"
-) -> tuple[list[AvoidanceRow], dict[str, SimulationResult]]:
-    """Both cases of scenario ``scenario_name``, in :data:`CASES` order; the rows and the results by case.
+def _planner_fields(sim: Simulation, simulated_s: float, wall_s: float) -> dict[str, Any]:
+    """The planner's columns of a row (none without a planner)."""
+    if sim.planner is None:
+        return {}
+    record = sim.planner.record
+    ms = record.solve_ms()
+    return {
+        "plan_median_ms": float(np.median(ms)) if len(ms) else float("nan"),
+        "plan_p99_ms": float(np.percentile(ms, 99)) if len(ms) else float("nan"),
+        "plans": len(ms), "plans_late": int(sum(record.late)), "plans_failed": record.failures,
+        "real_time_factor": simulated_s / wall_s if wall_s > 0 else float("nan"),
+    }  # fmt: skip
 
-    ``duration_s``: instead of the scenario's default [s].
+
+def avoidance_study(
+    *,
+    duration_s: float | None = None,
+    progress: bool = False,
+    scenario_name: str = "cylinder",
+    records: dict[str, PlannerRecord] | None = None,
+) -> tuple[list[AvoidanceRow], dict[str, SimulationResult]]:
+    """The cases of scenario ``scenario_name``, in :data:`CASES` order; the rows and the results by case.
+
+    ``duration_s``: instead of the scenario's default [s]; ``records``: filled with the planner's record by case.
     """
     chosen = scenario(scenario_name)
-    results, sims = {}, {}
+    results, sims, walls = {}, {}, {}
     for i, case in enumerate(CASES):
         if progress:
             print(f"[{i + 1}/{len(CASES)}] TIAGo {chosen.path} in the {scenario_name} world: {case}", flush=True)
         sims[case] = build_case(case, duration_s=duration_s, scenario_name=scenario_name)
+        start = time.perf_counter()
         results[case] = sims[case].run()
+        walls[case] = time.perf_counter() - start
+        if records is not None and sims[case].planner is not None:
+            records[case] = sims[case].planner.record
     nominal = results["no avoidance"]
-    rows = [avoidance_row(c, sims[c], results[c], nominal, scenario_name=scenario_name) for c in CASES]
+    rows = [avoidance_row(c, sims[c], results[c], nominal, scenario_name=scenario_name, wall_s=walls[c])
+            for c in CASES]  # fmt: skip
     return rows, results
 
 
@@ -241,4 +285,11 @@ def avoidance_table(rows: Sequence[AvoidanceRow]) -> str:
             f"{r.law_median_us:.0f}",
         )
         lines.append((r.case, *cells))
-    return markdown_table(header, lines)
+    table = markdown_table(header, lines)
+    planned = [r for r in rows if r.plans]
+    if not planned:
+        return table
+    plan_header = ("case", "plans", "solve median [ms]", "solve p99 [ms]", "late", "failed", "x real time")
+    plan_lines = [(r.case, str(r.plans), f"{r.plan_median_ms:.1f}", f"{r.plan_p99_ms:.1f}", str(r.plans_late),
+                   str(r.plans_failed), f"{r.real_time_factor:.2f}") for r in planned]  # fmt: skip
+    return table + "\n\n" + markdown_table(plan_header, plan_lines)

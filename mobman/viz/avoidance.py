@@ -15,7 +15,7 @@ from mobman.sim.results import SimulationResult
 from mobman.viz.figures import _draw_obstacles, _save, _subplots
 
 #: Line colours of the runs, by case.
-_COLOURS = {"no avoidance": "0.45", "avoidance": "tab:blue"}
+_COLOURS = {"no avoidance": "0.45", "avoidance": "tab:blue", "planner": "tab:green"}
 
 
 def platform_clearance_m(result: SimulationResult) -> np.ndarray:

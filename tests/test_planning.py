@@ -1,0 +1,174 @@
+"""The platform's planner (mobman.planning): the plan's kinematics, its bounds, its schedule, and a run it leads."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mobman.core.platform_plan import reference_point_motion, unicycle_step
+from mobman.description.base_profile import tiago_base_profile
+from mobman.description.obstacles import BoxObstacle, CylinderObstacle
+from mobman.errors import InputError
+from mobman.paths import CallbackPath, PathSample
+from mobman.planning import MotionLimits, PlannerOptions, PlanResult, PlatformOcp, PlatformPlan, motion_limits
+from mobman.planning.ocp import capsule_gaps, obstacle_rows
+from mobman.planning.planner import PlatformPlanner
+from mobman.sim.actuation import ActuationOptions
+from mobman.studies.scenarios import build_named
+
+pytest.importorskip("casadi")
+
+TIAGO_LIMITS = MotionLimits((-0.2, 1.0), (-1.0, 1.0), (-2.09, 2.09), (-2.09, 2.09), 1.0, 0.2022)
+PR_M = np.array([0.626, -0.077])
+
+
+def test_reference_point_motion_is_the_derivative_of_pr_along_the_unicycle():
+    """(P2): Pr's velocity and acceleration against central differences of Pr along (P1) with the inputs held.
+
+    Step 1e-4 s: the differences' error is O(h^2) ~ 1e-8 of the rates; RK4's O(h^5) per step is far below it.
+    """
+    z, u, h = np.array([0.3, -0.2, 0.7, 0.4, -0.6]), np.array([0.5, 1.2]), 1e-4
+    ahead, back = unicycle_step(z, u, h), _rewind(z, u, h)
+    pr = [reference_point_motion(tuple(s[:3]), tuple(s[3:]), tuple(u), PR_M).position for s in (back, z, ahead)]
+    now = reference_point_motion(tuple(z[:3]), tuple(z[3:]), tuple(u), PR_M)
+    np.testing.assert_allclose(now.velocity, (pr[2] - pr[0]) / (2 * h), atol=1e-7)
+    np.testing.assert_allclose(now.acceleration, (pr[2] - 2 * pr[1] + pr[0]) / h**2, atol=1e-4)
+
+
+def _rewind(z, u, h):
+    """The state h before ``z`` under inputs ``u``: (P1) integrated backwards (the rates of -t)."""
+    flipped = z.copy()
+    flipped[3:] = -z[3:]  # going back in time: the pose moves with -v, -omega, whose rates are +a, +alpha
+    out = unicycle_step(flipped, u, h)
+    out[3:] = -out[3:]
+    return out
+
+
+def test_tiago_profile_gives_the_plan_its_reverse_limit():
+    limits = motion_limits(build_named("tiago", "line", "full", duration_s=0.01).robot, tiago_base_profile())
+    assert limits.speed_m_s == (-0.2, 1.0)
+    assert limits.acceleration_m_s2 == (-1.0, 1.0)
+    assert limits.yaw_rate_rad_s == pytest.approx((-2.09, 2.09))
+    assert limits.wheel_speed_m_s == pytest.approx(0.0985 * 10.152284264)
+
+
+def test_a_capsule_holds_its_box_and_overshoots_its_long_face_as_documented():
+    box = BoxObstacle((0.4, -0.3), (1.0, 0.2), 0.5, yaw_rad=0.3)
+    row = obstacle_rows([box])
+    c, s = math.cos(0.3), math.sin(0.3)
+    for lx, ly in ((0.5, 0.1), (-0.5, 0.1), (0.5, -0.1), (-0.5, -0.1), (0.0, 0.1), (0.2, -0.1)):
+        point = np.array((0.4 + c * lx - s * ly, -0.3 + s * lx + c * ly))
+        assert capsule_gaps(row, point)[0] <= 1e-12  # corners and faces inside
+    face = np.array((0.4 - s * 0.1, -0.3 + c * 0.1))  # the middle of a long face
+    assert capsule_gaps(row, face)[0] == pytest.approx(-(math.sqrt(2.0) - 1.0) * 0.1, abs=1e-12)
+    disc = obstacle_rows([CylinderObstacle((1.0, 2.0), 0.3, 0.5)])
+    assert capsule_gaps(disc, np.array((1.0, 2.5)))[0] == pytest.approx(0.2, abs=1e-12)
+
+
+def _ocp(**options):
+    return PlatformOcp(PR_M, 0.2557, TIAGO_LIMITS, np.array([0.093, 0.014]), 0.685, PlannerOptions(**options))
+
+
+def test_a_hand_backing_away_gets_a_plan_within_the_reverse_limit():
+    """The hand runs backwards at 0.4 m/s, twice what TIAGo's base may reverse: every plan keeps v >= -0.2 m/s.
+
+    Without the costs on reversing and on the heading the plan would follow the hand backwards: the bound binds.
+    """
+    ocp = _ocp(reverse_weight=0.0, heading_weight=0.0)
+    o = ocp.options
+    state = np.zeros(5)
+    for t0 in (0.0, 0.05, 0.1):
+        taus = t0 + o.dt_s * np.arange(o.nodes + 1)
+        hand = np.column_stack((PR_M[0] - 0.4 * taus, np.full_like(taus, PR_M[1]), -np.ones_like(taus), 0 * taus))
+        result = ocp.solve(t0, state, hand, np.zeros((0, 5)))
+        assert result.plan is not None, result.status
+        v, a = result.plan.states[:, 3], result.plan.controls[:, 0]
+        assert v.min() >= -0.2 - 1e-6 and v.min() < -0.19  # it backs up as fast as it may, no faster
+        assert a.min() >= -1.0 - 1e-6 and a.max() <= 1.0 + 1e-6
+        state = result.plan.states[1]
+
+
+def test_a_plan_keeps_its_margin_from_a_post_in_the_way():
+    ocp = _ocp()
+    o = ocp.options
+    taus = o.dt_s * np.arange(o.nodes + 1)
+    hand = np.column_stack((PR_M[0] + 0.3 * taus, np.full_like(taus, PR_M[1]), np.ones_like(taus), 0 * taus))
+    post = obstacle_rows([CylinderObstacle((0.9, -0.05), 0.08, 1.0)])
+    result = ocp.solve(0.0, np.zeros(5), hand, post)
+    assert result.plan is not None and result.slack_m2[0] < 1e-6
+    gaps = [capsule_gaps(post, xy)[0] - 0.2557 for xy in result.plan.platform_positions()]
+    assert min(gaps) >= o.margin_m - 1e-4  # at the nodes: (P3) with its margin
+
+
+class _TimedOcp:
+    """An OCP whose solves take the wall times it is given (and fail where it is told)."""
+
+    def __init__(self, solve_s, fail=()):
+        self.options = PlannerOptions()
+        self._solve_s, self._fail, self.calls = list(solve_s), set(fail), 0
+
+    def reset(self):
+        self.calls = 0
+
+    def solve(self, t0, state, hand, obstacles):
+        k, self.calls = self.calls, self.calls + 1
+        o = self.options
+        if k in self._fail:
+            return PlanResult(None, "failed", self._solve_s[k], (math.nan, math.nan), 3)
+        states = np.tile(state, (o.nodes + 1, 1))
+        states[:, 0] = k  # which plan: its x
+        plan = PlatformPlan(t0, o.dt_s, states, np.zeros((o.nodes, 2)), PR_M)
+        return PlanResult(plan, "ok", self._solve_s[k], (0.0, 0.0), 3)
+
+
+def test_the_law_goes_on_with_the_last_plan_while_one_is_late_or_fails():
+    path = CallbackPath(lambda t: (np.zeros(3), np.zeros(3), np.zeros(3)), dims=3, known_in_advance=True)
+    ocp = _TimedOcp([0.01, 0.12] + [0.01] * 8, fail={2})
+    planner = PlatformPlanner(ocp, path, np.zeros((0, 5)), np.eye(2))  # type: ignore[arg-type]
+    now = PathSample(np.zeros(3), np.zeros(3), np.zeros(3))
+    seen = {}
+    for k in range(0, 401):
+        t = k * 0.001
+        sample = planner.reference(t, np.zeros(8), np.zeros(8), now)
+        seen[k] = None if sample is None else round(float(sample.position[0] - PR_M[0]))
+    planner.close()
+    r = planner.record
+    assert seen[49] is None and seen[50] == 0  # the first plan, taken up one period after it was asked for
+    assert r.late == [False, True] + [False] * (len(r.late) - 2)
+    assert seen[199] == 0 and seen[200] == 1  # plan 1 took 0.12 s: taken up at 0.05 + 3 periods, not at 0.10
+    assert seen[250] == 1  # plan 2 failed: plan 1 stays
+    assert seen[300] == 3  # plan 3 taken up on time
+    assert r.failures == 1 and r.requested_s[:3] == pytest.approx([0.0, 0.05, 0.2])
+
+
+def test_the_planner_is_refused_where_no_limited_law_can_follow_it():
+    with pytest.raises(InputError, match="planner leads the limited law"):
+        build_named("tiago", "line", "full", duration_s=0.1, planner=PlannerOptions())
+    with pytest.raises(InputError, match="planner"):
+        build_named("tiago", "line", "full", duration_s=0.1, limits="urdf", planner=PlannerOptions(),
+                    actuation=ActuationOptions(mode="velocity"))  # fmt: skip
+    with pytest.raises(InputError, match="horizon_s"):
+        PlannerOptions(horizon_s=-1.0)
+
+
+def _backing_run(planner):
+    backwards = CallbackPath(
+        lambda t: (np.array((0.626 - 0.4 * t, -0.077, 0.5908)), np.array((-0.4, 0.0, 0.0)), np.zeros(3)),
+        dims=3, known_in_advance=True,
+    )  # fmt: skip
+    actuation = ActuationOptions(base_profile=tiago_base_profile()) if planner else None
+    limits = "urdf" if planner else None
+    return build_named("tiago", "line", "full", duration_s=2.0, path=backwards, limits=limits,
+                       actuation=actuation, planner=PlannerOptions() if planner else None, backend="python").run()
+
+
+def test_a_run_led_by_the_planner_backs_up_no_faster_than_the_profile_where_the_law_alone_does():
+    """The hand backs away at 0.4 m/s: the law alone reverses the platform at about that; led by the plan, within
+    TIAGo's 0.2 m/s (1 mm/s for the law's tracking of the plan)."""
+    alone = _backing_run(planner=False)
+    assert alone["v_p0"].min() < -0.3
+    led = _backing_run(planner=True)
+    assert led["v_p0"].min() >= -0.2 - 1e-3
+    assert np.isfinite(led["pr_plan"][-1]).all() and np.nanmax(led["plan_age_s"]) <= 0.1 + 1e-9
