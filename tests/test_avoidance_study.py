@@ -30,7 +30,7 @@ def test_the_avoidance_command_writes_the_table_figure_and_logs(tmp_path, capsys
     for case in CASES:
         path = tmp_path / f"tiago_circle_cylinder_{case.replace(' ', '_')}.json"
         info = RunInfo.from_json(path.read_text(), str(path))
-        assert info.avoidance is (case == "avoidance") and isinstance(info.world.obstacles[0], CylinderObstacle)
+        assert info.avoidance is (case != "no avoidance") and isinstance(info.world.obstacles[0], CylinderObstacle)
 
 
 def test_the_table_reads_its_rows():

@@ -160,8 +160,17 @@ def _backing_run(planner):
     )  # fmt: skip
     actuation = ActuationOptions(base_profile=tiago_base_profile()) if planner else None
     limits = "urdf" if planner else None
-    return build_named("tiago", "line", "full", duration_s=2.0, path=backwards, limits=limits,
-                       actuation=actuation, planner=PlannerOptions() if planner else None, backend="python").run()
+    return build_named(
+        "tiago",
+        "line",
+        "full",
+        duration_s=2.0,
+        path=backwards,
+        limits=limits,
+        actuation=actuation,
+        planner=PlannerOptions() if planner else None,
+        backend="python",
+    ).run()
 
 
 def test_a_run_led_by_the_planner_backs_up_no_faster_than_the_profile_where_the_law_alone_does():

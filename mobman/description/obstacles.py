@@ -172,7 +172,7 @@ def _obstacle(index: int, entry: Any) -> Obstacle:
         close = difflib.get_close_matches(str(unknown[0]), required + optional, n=1, cutoff=0.5)
         hint = f" (did you mean '{close[0]}'?)" if close else ""
         raise InputError(
-            f"{where} ({kind}) has unknown field '{unknown[0]}'{hint}; its fields are {list(required + optional)}"
+            f"{where} ({kind}) has unknown field {unknown[0]!r}{hint}; its fields are {list(required + optional)}"
         )
     missing = [k for k in required if k not in entry]
     if missing:
