@@ -244,16 +244,19 @@ def avoidance_study(
     progress: bool = False,
     scenario_name: str = "cylinder",
     records: dict[str, PlannerRecord] | None = None,
+    cases: Sequence[str] = CASES,
 ) -> tuple[list[AvoidanceRow], dict[str, SimulationResult]]:
-    """The cases of scenario ``scenario_name``, in :data:`CASES` order; the rows and the results by case.
+    """The ``cases`` of scenario ``scenario_name`` (default :data:`CASES`; "no avoidance" first): rows, results.
 
     ``duration_s``: instead of the scenario's default [s]; ``records``: filled with the planner's record by case.
     """
+    if not cases or cases[0] != "no avoidance":
+        raise InputError(f"the cases start with 'no avoidance' (the nominal run), got {list(cases)}")
     chosen = scenario(scenario_name)
     results, sims, walls = {}, {}, {}
-    for i, case in enumerate(CASES):
+    for i, case in enumerate(cases):
         if progress:
-            print(f"[{i + 1}/{len(CASES)}] TIAGo {chosen.path} in the {scenario_name} world: {case}", flush=True)
+            print(f"[{i + 1}/{len(cases)}] TIAGo {chosen.path} in the {scenario_name} world: {case}", flush=True)
         sims[case] = build_case(case, duration_s=duration_s, scenario_name=scenario_name)
         start = time.perf_counter()
         results[case] = sims[case].run()
@@ -262,7 +265,7 @@ def avoidance_study(
             records[case] = sims[case].planner.record
     nominal = results["no avoidance"]
     rows = [avoidance_row(c, sims[c], results[c], nominal, scenario_name=scenario_name, wall_s=walls[c])
-            for c in CASES]  # fmt: skip
+            for c in cases]  # fmt: skip
     return rows, results
 
 
