@@ -25,6 +25,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from mobman._types import FloatArray
+from mobman.se2 import rotate_xy
 
 
 class PlatformSample(NamedTuple):
@@ -46,8 +47,7 @@ def reference_point_motion(
     v, omega = twist
     a, alpha = rates
     c, s = math.cos(theta), math.sin(theta)
-    rx, ry = float(r_m[0]), float(r_m[1])
-    wx, wy = c * rx - s * ry, s * rx + c * ry  # R(theta) r
+    wx, wy = rotate_xy(c, s, float(r_m[0]), float(r_m[1]))  # R(theta) r
     jx, jy = -wy, wx  # J R(theta) r
     position = np.array((x + wx, y + wy))
     velocity = np.array((v * c + omega * jx, v * s + omega * jy))
@@ -82,8 +82,10 @@ def unicycle_step(
     return state + dt_s / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-def reference_point_position(state: Any, r_m: FloatArray, ops: Any = math) -> tuple[Any, Any]:
-    """Pr = P0 + R(theta) r of (P2) for P0's ``state`` (x, y, theta, ...), ``ops`` as in :func:`unicycle_rates`."""
-    c, s = ops.cos(state[2]), ops.sin(state[2])
-    rx, ry = float(r_m[0]), float(r_m[1])
-    return state[0] + c * rx - s * ry, state[1] + s * rx + c * ry
+def platform_point(state: Any, r_m: FloatArray, ops: Any = math) -> tuple[Any, Any]:
+    """P0 + R(theta) r in W: the point fixed at ``r_m`` in P (Pr of P2 for r = Pr) for P0's ``state`` (x, y, theta).
+
+    ``ops`` as in :func:`unicycle_rates`.
+    """
+    wx, wy = rotate_xy(ops.cos(state[2]), ops.sin(state[2]), float(r_m[0]), float(r_m[1]))
+    return state[0] + wx, state[1] + wy

@@ -50,8 +50,8 @@ from mobman.core.distances.shapes import ObstacleLike
 from mobman.core.model import MobileManipulator
 from mobman.core.platform_plan import (
     PlatformSample,
+    platform_point,
     reference_point_motion,
-    reference_point_position,
     unicycle_step,
 )
 from mobman.description.base_profile import BaseProfile
@@ -334,7 +334,7 @@ class PlatformOcp:
         b, rim = limits.half_track_m, limits.wheel_speed_m_s
         for k in range(n + 1):
             zk = z[:, k]
-            prx, pry = reference_point_position(zk, self.reference_point_m, ca)
+            prx, pry = platform_point(zk, self.reference_point_m, ca)
             cost += o.track_weight * ((prx - p_hand[0, k]) ** 2 + (pry - p_hand[1, k]) ** 2)
             cost += o.clearance_slack_weight * s[0, k] + o.slack_weight * (s[1, k] + s[1, k] ** 2)
             cost += o.reverse_weight * ca.fmin(zk[3], 0.0) ** 2
@@ -350,17 +350,15 @@ class PlatformOcp:
                 g_hi += [rim] * 2
             for j in range(k_obs):  # (P3) on the capsule a + t d grown by rho
                 ax, ay, dx, dy, rho = (p_obs[i, j] for i in range(5))
-                rx, ry = reference_point_position(zk, fp, ca)
+                rx, ry = platform_point(zk, fp, ca)
                 rx, ry = rx - ax, ry - ay
                 t = ca.fmin(ca.fmax((rx * dx + ry * dy) / (dx**2 + dy**2 + 1e-12), 0.0), 1.0)
                 g.append((rx - t * dx) ** 2 + (ry - t * dy) ** 2 - (rho + r_fp + o.margin_m) ** 2 + s[0, k])
                 g_lo.append(0.0)
                 g_hi.append(ca.inf)
-            cos_t, sin_t = ca.cos(zk[2]), ca.sin(zk[2])
-            cx = zk[0] + cos_t * centre[0] - sin_t * centre[1]
-            cy = zk[1] + sin_t * centre[0] + cos_t * centre[1]
+            cx, cy = platform_point(zk, centre, ca)
             hx, hy = p_hand[0, k] - cx, p_hand[1, k] - cy
-            g.append(ca.vertcat(hx**2 + hy**2 - rho_a**2 - s[1, k], hx * cos_t + hy * sin_t + s[1, k]))
+            g.append(ca.vertcat(hx**2 + hy**2 - rho_a**2 - s[1, k], hx * ca.cos(zk[2]) + hy * ca.sin(zk[2]) + s[1, k]))
             g_lo += [-ca.inf, 0.0]
             g_hi += [0.0, ca.inf]
         x = ca.vertcat(ca.vec(z), ca.vec(u), ca.vec(s))

@@ -27,7 +27,6 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from mobman._types import FloatArray
 from mobman.core.distances.shapes import Footprint, ObstacleLike
@@ -214,14 +213,7 @@ def platform_planner(
     :class:`PlatformPlanner` takes it.
     """
     start = np.asarray(path.sample(0.0).position, dtype=float)
-    if len(start) == 3:
-        height = float(start[2])
-    else:  # a planar arm keeps its hand's height
-        data = robot.model.createData()
-        q = robot.configuration(robot.neutral_coordinates(arm=np.asarray(preferred_arm_q, dtype=float)))
-        pin.framesForwardKinematics(robot.model, data, q)
-        height = float(data.oMf[robot.model.getFrameId(robot.end_effector_frame)].translation[2])
-    workspace = arm_workspace(robot, preferred_arm_q, height)
+    workspace = arm_workspace(robot, preferred_arm_q, float(start[2]) if len(start) == 3 else None)
     vertices = np.asarray(footprint.vertices_m, dtype=float)
     centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
     radius = float(np.linalg.norm(vertices - centre, axis=1).max()) + footprint.radius_m

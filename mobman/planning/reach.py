@@ -38,8 +38,10 @@ class ArmWorkspace(NamedTuple):
     radius_m: float
 
 
-def arm_workspace(robot: MobileManipulator, preferred_arm_q: FloatArray, height_m: float) -> ArmWorkspace:
+def arm_workspace(robot: MobileManipulator, preferred_arm_q: FloatArray, height_m: float | None = None) -> ArmWorkspace:
     """The workspace of the module docstring for the hand at ``height_m`` [m] above the floor.
+
+    ``height_m`` None: the hand's height at the preferred posture (a planar arm's, which keeps it).
 
     :class:`InputError` when no sampled posture puts the hand near that height, or a front sector is empty.
     """
@@ -47,6 +49,8 @@ def arm_workspace(robot: MobileManipulator, preferred_arm_q: FloatArray, height_
     base = robot.configuration(robot.neutral_coordinates(arm=np.asarray(preferred_arm_q, dtype=float)))
     frame = model.getFrameId(robot.end_effector_frame)
     pin.framesForwardKinematics(model, data, base)
+    if height_m is None:
+        height_m = float(data.oMf[frame].translation[2])
     first = model.getJointId(robot.arm_joint_names[0])
     for name in robot.arm_joint_names:  # the first joint that turns (a torso's lift only moves the arm up)
         joint = model.joints[model.getJointId(name)]
