@@ -138,11 +138,12 @@ class PlatformPlanner:
 
         ``coords``, ``nu``: the state as the law sees it (P0's pose is ``coords[:3]``); ``now``: the path's sample.
         """
-        if self._pending is not None and t_s >= self._requested_s + self.options.period_s - 1e-12:
-            self._collect(t_s)
+        next_s = self._requested_s + self.options.period_s  # -inf before the first request
+        if self._pending is not None and t_s >= next_s - 1e-12:
+            self._collect()
         if self._pending_result is not None and t_s >= self._due_s - 1e-12:
             self._adopt(t_s)
-        if self._pending is None and self._pending_result is None and t_s >= self._next_request_s() - 1e-12:
+        if self._pending is None and self._pending_result is None and t_s >= next_s - 1e-12:
             self._ask(t_s, coords, nu, now)
         plan = self._plan
         if plan is None or t_s > plan.end_s:
@@ -153,9 +154,6 @@ class PlatformPlanner:
         """How long ago the plan in use was asked for [s]; NaN without one."""
         return math.nan if self._plan is None else t_s - self._plan.t0_s
 
-    def _next_request_s(self) -> float:
-        return self._requested_s + self.options.period_s if math.isfinite(self._requested_s) else -math.inf
-
     def _ask(self, t_s: float, coords: FloatArray, nu: FloatArray, now: PathSample) -> None:
         v, omega = self._twist.dot(np.asarray(nu[:2], dtype=float))
         state = np.array((coords[0], coords[1], coords[2], v, omega), dtype=float)
@@ -165,7 +163,7 @@ class PlatformPlanner:
         self._requested_s = t_s
         self._pending = self._pool.submit(self.ocp.solve, t_s, state, hand, self.obstacles)
 
-    def _collect(self, t_s: float) -> None:
+    def _collect(self) -> None:
         """The pending solve's result (waiting for it in wall time: the run's time stands still), and when it is due."""
         assert self._pending is not None
         result = self._pending.result()
@@ -178,8 +176,8 @@ class PlatformPlanner:
         r.requested_s.append(self._requested_s)
         r.solve_s.append(result.solve_s)
         r.status.append(result.status)
-        r.clearance_slack_m2.append(result.slack_m2[0] if result.plan is not None else math.nan)
-        r.reach_slack_m2.append(result.slack_m2[1] if result.plan is not None else math.nan)
+        r.clearance_slack_m2.append(result.slack_m2[0])  # NaN for a failed solve (PlanResult)
+        r.reach_slack_m2.append(result.slack_m2[1])
         r.late.append(periods > 1)
         r.plans.append(result.plan)
         r.adopted_s.append(math.nan)
