@@ -154,30 +154,35 @@ def test_the_planner_is_refused_where_no_limited_law_can_follow_it():
 
 
 def _backing_run(planner):
+    """The run of a hand backing away at 0.4 m/s for 2 s, led by the planner or not; its simulation and result."""
     backwards = CallbackPath(
         lambda t: (np.array((0.626 - 0.4 * t, -0.077, 0.5908)), np.array((-0.4, 0.0, 0.0)), np.zeros(3)),
-        dims=3, known_in_advance=True,
-    )  # fmt: skip
+        dims=3,
+        known_in_advance=True,
+    )
     actuation = ActuationOptions(base_profile=tiago_base_profile()) if planner else None
     limits = "urdf" if planner else None
-    return build_named(
-        "tiago",
-        "line",
-        "full",
-        duration_s=2.0,
-        path=backwards,
-        limits=limits,
-        actuation=actuation,
-        planner=PlannerOptions() if planner else None,
-        backend="python",
-    ).run()
+    sim = build_named(
+        "tiago", "line", "full", duration_s=2.0, path=backwards, limits=limits, actuation=actuation,
+        planner=PlannerOptions() if planner else None, backend="python",
+    )  # fmt: skip
+    return sim, sim.run()
 
 
 def test_a_run_led_by_the_planner_backs_up_no_faster_than_the_profile_where_the_law_alone_does():
     """The hand backs away at 0.4 m/s: the law alone reverses the platform at about that; led by the plan, within
-    TIAGo's 0.2 m/s (1 mm/s for the law's tracking of the plan)."""
-    alone = _backing_run(planner=False)
+    TIAGo's 0.2 m/s (1 mm/s for the law's tracking of the plan).
+
+    The log's plan age is that of the plan the record says was in use: the last one taken up (which plans are late
+    depends on this machine's speed, what the log says of them does not).
+    """
+    alone = _backing_run(planner=False)[1]
     assert alone["v_p0"].min() < -0.3
-    led = _backing_run(planner=True)
+    sim, led = _backing_run(planner=True)
     assert led["v_p0"].min() >= -0.2 - 1e-3
-    assert np.isfinite(led["pr_plan"][-1]).all() and np.nanmax(led["plan_age_s"]) <= 0.1 + 1e-9
+    record = sim.planner.record
+    taken = [(a, r) for a, r in zip(record.adopted_s, record.requested_s) if np.isfinite(a)]
+    assert taken and np.isfinite(led["pr_plan"][-1]).all()
+    for t, age in zip(led.t, led["plan_age_s"]):
+        in_use = [r for a, r in taken if a <= t + 1e-12]
+        assert (np.isnan(age) and not in_use) or age == pytest.approx(t - in_use[-1], abs=1e-9)
