@@ -1,4 +1,4 @@
-"""Small dense solves in closed form where that is exact, numpy otherwise.
+"""Small dense solves in closed form where that is exact, numpy otherwise; and the classical RK4 step.
 
 For the 1x1 and 2x2 systems of the paper-mode platform (H and Phi), a call
 to ``numpy.linalg.solve`` costs ~10 us of overhead for a handful of flops.
@@ -10,6 +10,8 @@ condition number, as LU with partial pivoting is.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -47,3 +49,23 @@ def smallest_singular_value_2x2(a00: float, a01: float, a10: float, a11: float) 
     # sigma_min^2 = (fro2 - sqrt(disc)) / 2 = 2 det^2 / (fro2 + sqrt(disc)), the latter without cancellation
     denom = fro2 + math.sqrt(disc)
     return math.sqrt(2.0 * det * det / denom) if denom > 0 else 0.0
+
+
+def rk4(rate: Callable[[Any], Any], x: Any, dt: float) -> Any:
+    """One classical RK4 step of length ``dt`` for x' = rate(x).
+
+    This is the one Python home of the scheme (the plant's, :mod:`mobman.sim.integrators`, and the planner's,
+    :func:`mobman.core.platform_plan.unicycle_step`, whose x may be CasADi symbols); the paper-mode closed form and the
+    compiled kernels restate it, pinned by parity tests.
+    """
+    h2 = 0.5 * dt
+    k1 = rate(x)
+    k2 = rate(x + h2 * k1)
+    k3 = rate(x + h2 * k2)
+    k4 = rate(x + dt * k3)
+    k2 += k3
+    k2 *= 2.0
+    k2 += k1
+    k2 += k4
+    k2 *= dt / 6.0
+    return x + k2

@@ -24,6 +24,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from mobman._linalg import rk4
 from mobman._types import FloatArray
 from mobman.se2 import rotate_xy
 
@@ -70,16 +71,12 @@ def unicycle_rates(state: Any, controls: Any, ops: Any = math) -> tuple[Any, ...
 def unicycle_step(
     state: Any, controls: Any, dt_s: float, ops: Any = math, vector: Callable[[tuple[Any, ...]], Any] = np.array
 ) -> Any:
-    """P0's state ``dt_s`` [s] after ``state`` with ``controls`` held: one step of the classical Runge-Kutta scheme.
+    """P0's state ``dt_s`` [s] after ``state`` with ``controls`` held: one step of RK4 (:func:`mobman._linalg.rk4`).
 
     v and omega are exact (their rates are constant); the pose carries RK4's error, O(dt^5) per step. ``ops`` as in
     :func:`unicycle_rates`; ``vector`` makes a column of a tuple (numpy's array, or ``casadi.vertcat`` of it).
     """
-    k1 = vector(unicycle_rates(state, controls, ops))
-    k2 = vector(unicycle_rates(state + 0.5 * dt_s * k1, controls, ops))
-    k3 = vector(unicycle_rates(state + 0.5 * dt_s * k2, controls, ops))
-    k4 = vector(unicycle_rates(state + dt_s * k3, controls, ops))
-    return state + dt_s / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return rk4(lambda z: vector(unicycle_rates(z, controls, ops)), state, dt_s)
 
 
 def platform_point(state: Any, r_m: FloatArray, ops: Any = math) -> tuple[Any, Any]:

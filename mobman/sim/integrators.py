@@ -14,10 +14,10 @@ is held constant over a step (zero-order hold of the control law).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 
+from mobman._linalg import rk4
 from mobman._types import FloatArray
 from mobman.core.dynamics import ReducedDynamics
 from mobman.se2 import rotate_xy
@@ -40,25 +40,6 @@ def rk4_step(
     n = len(coords)
     x = _stacked_rk4(dynamics, np.concatenate([coords, nu]), tau, dt, n)
     return x[:n], x[n:]
-
-
-def rk4(rate: Callable[[FloatArray], FloatArray], x: FloatArray, dt: float) -> FloatArray:
-    """One classical RK4 step of length ``dt`` for x' = rate(x).
-
-    This is the one Python home of the scheme; the paper-mode closed form and the compiled kernels restate it, pinned by
-    parity tests.
-    """
-    h2 = 0.5 * dt
-    k1 = rate(x)
-    k2 = rate(x + h2 * k1)
-    k3 = rate(x + h2 * k2)
-    k4 = rate(x + dt * k3)
-    k2 += k3
-    k2 *= 2.0
-    k2 += k1
-    k2 += k4
-    k2 *= dt / 6.0
-    return x + k2
 
 
 def _stacked_rate(dynamics: ReducedDynamics, x: FloatArray, tau: FloatArray, n: int) -> FloatArray:
