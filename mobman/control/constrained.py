@@ -59,6 +59,7 @@ from numpy.typing import NDArray
 from mobman._types import FloatArray
 from mobman._validation import finite_float
 from mobman.control.clearance import ClearanceOptions
+from mobman.control.decoupling import pr_input_shift
 from mobman.control.detour import Detour, detour_of, pr_detour
 from mobman.control.gains import commanded_acceleration, compact_gain
 from mobman.control.linearizing import ControlOutput
@@ -472,15 +473,10 @@ class LimitedWholeBodyController:
         size = math.hypot(delta[0], delta[1])
         if size == 0.0:
             return out.u, out.tau, inertia, 0.0
-        base = self.base
-        shift = np.zeros(len(state.y))
         zero = self._zero2  # Pr's PD of eq. (23) on the moved target adds Kp_r delta + Kd_r delta'
-        shift[base.dims : base.dims + 2] = commanded_acceleration(
-            self._kp_r, self._kd_r, delta, delta_rate, zero, zero, zero
-        )
-        du = base.solver(state.phi, shift)[0]
-        big_h = inertia()
-        return out.u + du, out.tau + big_h.dot(du), inertia, size
+        shift = commanded_acceleration(self._kp_r, self._kd_r, delta, delta_rate, zero, zero, zero)
+        du = pr_input_shift(self.base.solver, state.phi, self.base.dims, shift)
+        return out.u + du, out.tau + inertia().dot(du), inertia, size
 
 
 def _once(compute: Callable[[], FloatArray]) -> Callable[[], FloatArray]:

@@ -117,3 +117,15 @@ class DecouplingSolver:
         """An exactly singular Phi is an error only without damping."""
         if sigma_min == 0.0 and self.damping_threshold == 0.0:
             raise SingularityError.decoupling("singular", sigma_min)
+
+
+def pr_input_shift(solver: DecouplingSolver, phi: FloatArray, pr_row: int, pr_shift: FloatArray) -> FloatArray:
+    """The change of the input that adds ``pr_shift`` (2,) to Pr's two outputs from row ``pr_row`` of ``phi``.
+
+    Phi^#W [0; pr_shift; 0] by ``solver``: how Pr's target moved by the detour (C3 of :mod:`mobman.control.detour`),
+    or Pr put on a plan (P5 of :mod:`mobman.control.plan_tracking`), enters the law's input, the other rows' as they
+    were.
+    """
+    shift = np.zeros(phi.shape[0])
+    shift[pr_row : pr_row + 2] = pr_shift
+    return solver(phi, shift)[0]

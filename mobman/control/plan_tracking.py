@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from mobman._types import FloatArray
+from mobman.control.decoupling import pr_input_shift
 from mobman.control.gains import commanded_acceleration, compact_gain
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.outputs import OutputState
@@ -53,10 +54,8 @@ def planned_input_shift(
     ``state``: the outputs at this period; ``v_cmd``: the law's commanded output accelerations (the end effector's
     first).
     """
-    shift = np.zeros(len(state.y))
-    d = law.dims
-    shift[d : d + 2] = planned_pr_shift(
+    shift = planned_pr_shift(
         compact_gain(law.kp_r), compact_gain(law.kd_r), plan, state.y[:2], state.y_dot[:2],
         law.pr_feedforward * v_cmd[:2],
     )  # fmt: skip
-    return law.solver(state.phi, shift)[0]
+    return pr_input_shift(law.solver, state.phi, law.dims, shift)

@@ -35,6 +35,7 @@ import numpy as np
 from mobman._types import FloatArray
 from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedInput, LimitOptions, Relaxation
+from mobman.control.decoupling import pr_input_shift
 from mobman.control.detour import Detour, detour_of, pr_detour
 from mobman.control.rows.base import RowProvider, RowState
 from mobman.control.rows.command_accelerations import CommandAccelerationRows
@@ -185,9 +186,8 @@ class LimitedVelocityLaw:
         size = math.hypot(delta[0], delta[1])
         if size == 0.0:
             return free.nu_cmd, 0.0
-        shift = np.zeros(len(out.y))
-        shift[self.dims : self.dims + 2] = self.law.pr_error_gain_per_s * delta + delta_rate
-        return free.nu_cmd + self.law.solver(out.phi, shift)[0], size
+        shift = self.law.pr_error_gain_per_s * delta + delta_rate
+        return free.nu_cmd + pr_input_shift(self.law.solver, out.phi, self.dims, shift), size
 
 
 __all__ = ["LimitedVelocityLaw", "Relaxation"]
