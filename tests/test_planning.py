@@ -120,7 +120,7 @@ class _TimedOcp:
         states = np.tile(state, (o.nodes + 1, 1))
         states[:, 0] = k  # which plan: its x
         plan = PlatformPlan(t0, o.dt_s, states, np.zeros((o.nodes, 2)), PR_M)
-        return PlanResult(plan, "ok", self._solve_s[k], (0.0, 0.0), 3)
+        return PlanResult(plan, "ok", self._solve_s[k], (0.0, 0.5 if k == 3 else 0.0), 3)
 
 
 def test_the_law_goes_on_with_the_last_plan_while_one_is_late_or_fails():
@@ -141,6 +141,9 @@ def test_the_law_goes_on_with_the_last_plan_while_one_is_late_or_fails():
     assert seen[250] == 1  # plan 2 failed: plan 1 stays
     assert seen[300] == 3  # plan 3 taken up on time
     assert r.failures == 1 and r.requested_s[:3] == pytest.approx([0.0, 0.05, 0.2])
+    said = planner.line()  # what the run prints
+    assert f"{len(r.solve_s)} plans" in said and "1 late, 1 failed" in said and "a clearance" not in said
+    assert "from t = 0.25 s the plans could not keep the hand's reach (largest slack 0.5 m^2)" in said
 
 
 def test_the_planner_is_refused_where_no_limited_law_can_follow_it():

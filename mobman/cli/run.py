@@ -57,7 +57,7 @@ def _check_meshes(robot: Any) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from mobman.sim.simulation import simulate
+    from mobman.sim.simulation import build
     from mobman.studies.scenarios import named_spec, whole_body_setup
 
     _check_positive(args, "duration", "rate", "speed", "fps")
@@ -124,8 +124,11 @@ def _run(args: argparse.Namespace) -> int:
                          "--overwrite to replace it")  # fmt: skip
     print(f"running {stem} on the {args.path} path in {args.mode} mode for {args.duration:g} s ...", flush=True)
     with _keep_partial_log(out, name):
-        res = simulate(spec)
+        sim = build(spec)
+        res = sim.run()
     failed = _report_run(args, res, out, name)
+    if sim.planner is not None:
+        print(sim.planner.line())
     if args.bag is not None:
         from mobman.ros2.bag import write_bag
 

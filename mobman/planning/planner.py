@@ -39,6 +39,8 @@ from mobman.planning.reach import arm_workspace
 
 #: A hand speed below this [m/s] gives no direction to the heading's cost.
 STILL_M_S = 1e-6
+#: A plan's slack above this [m^2] is said (:meth:`PlatformPlanner.line`): IPOPT's slacks at their bound are ~1e-8.
+SLACK_SAID_M2 = 1e-4
 
 
 @dataclass
@@ -149,6 +151,27 @@ class PlatformPlanner:
         if plan is None or t_s > plan.end_s:
             return None
         return plan.sample(t_s)
+
+    def line(self) -> str:
+        """One line on the run's plans: how many, their solve times, the late and failed ones, what they could not keep.
+
+        What they could not keep: from the first plan that took a clearance or a reach slack above
+        :data:`SLACK_SAID_M2`, and the largest.
+        """
+        r = self.record
+        if not r.solve_s:
+            return "planner: no plan was made"
+        ms = r.solve_ms()
+        text = (f"planner: {len(ms)} plans (the hand's future: {self.prediction}), solve median "
+                f"{np.median(ms):.1f} ms, p99 {np.percentile(ms, 99):.1f} ms, {sum(r.late)} late, "
+                f"{r.failures} failed")  # fmt: skip
+        for what, slacks in (("a clearance", r.clearance_slack_m2), ("the hand's reach", r.reach_slack_m2)):
+            values = np.nan_to_num(np.asarray(slacks, dtype=float), nan=0.0)
+            over = np.flatnonzero(values > SLACK_SAID_M2)
+            if len(over):
+                text += (f"; from t = {r.requested_s[over[0]]:.2f} s the plans could not keep {what} "
+                         f"(largest slack {values.max():.3g} m^2)")  # fmt: skip
+        return text
 
     def plan_age_s(self, t_s: float) -> float:
         """How long ago the plan in use was asked for [s]; NaN without one."""
