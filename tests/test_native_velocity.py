@@ -32,6 +32,7 @@ from mobman.control.rows.base import Level, RowState
 from mobman.control.velocity import VelocityCoordinationLaw
 from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.core.dynamics import ReducedDynamics
+from mobman.core.platform_plan import PlatformSample
 from mobman.description.base_profile import tiago_base_profile
 from mobman.description.limits import urdf_limits
 from mobman.errors import InputError
@@ -421,3 +422,12 @@ def test_the_command_clearance_rows_are_those_the_bounds_use(setup):
     matrix, lower = rows.rows(q, nu)
     bounds = rows.bounds(RowState(q, nu, coords, np.ones(robot.n_nu), np.zeros(robot.n_nu), None))
     assert np.array_equal(bounds.lower, lower) and np.array_equal(bounds.values, matrix @ np.ones(robot.n_nu))
+
+
+def test_the_compiled_velocity_law_refuses_a_plan_for_pr(setup):
+    """Its kernels have no plan's term (P6): a plan reaching it is refused in one line, not ignored."""
+    _, twin = _pair(setup, "arm_leads", None)
+    coords = setup.robot.neutral_coordinates(arm=setup.preferred.arm_q)
+    target = PathSample(setup.start_point(), np.zeros(3), np.zeros(3), platform=PlatformSample(*np.zeros((3, 2))))
+    with pytest.raises(InputError, match="takes no plan for Pr"):
+        twin.compute(setup.robot.configuration(coords), np.zeros(setup.robot.n_nu), target, coords)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from mobman.core.platform_plan import reference_point_motion, unicycle_step
+from mobman.core.platform_plan import PlatformSample, reference_point_motion, unicycle_step
 from mobman.description.base_profile import tiago_base_profile
 from mobman.description.obstacles import BoxObstacle, CylinderObstacle
 from mobman.errors import InputError
@@ -147,13 +147,39 @@ def test_the_law_goes_on_with_the_last_plan_while_one_is_late_or_fails():
 
 
 def test_the_planner_is_refused_where_no_limited_law_can_follow_it():
-    with pytest.raises(InputError, match="planner leads the limited law"):
+    with pytest.raises(InputError, match="planner leads a limited law"):
         build_named("tiago", "line", "full", duration_s=0.1, planner=PlannerOptions())
-    with pytest.raises(InputError, match="planner"):
-        build_named("tiago", "line", "full", duration_s=0.1, limits="urdf", planner=PlannerOptions(),
-                    actuation=ActuationOptions(mode="velocity"))  # fmt: skip
     with pytest.raises(InputError, match="horizon_s"):
         PlannerOptions(horizon_s=-1.0)
+
+
+def test_through_the_velocity_interface_pr_is_commanded_along_the_plan():
+    """(P6): with nothing binding, the command's Pr rows are p' + K_r (p - y_r), to rounding (Phi nu_cmd, 1e-12 m/s
+    for entries of order 1 and a well-conditioned Phi), where the law alone commands its own v_r; the end effector's
+    rows are the law's either way. (The shift was once dropped in every period where no row bound.)"""
+    sim = build_named("tiago", "line", "full", duration_s=0.1, limits="urdf", planner=PlannerOptions(),
+                      actuation=ActuationOptions(mode="velocity"))  # fmt: skip
+    law = sim.drive.law
+    assert type(law).__name__ == "LimitedVelocityLaw"  # the compiled velocity law takes no plan
+    coords = sim.initial_state[: sim.robot.nv]
+    q, nu = sim.robot.configuration(coords), np.zeros(sim.robot.n_nu)
+    p = np.array((0.626, -0.077, 0.5908))
+    target = PathSample(p, np.array((0.0, 0.05, 0.0)), np.zeros(3))
+    plan = PlatformSample(np.array((0.64, -0.07)), np.array((0.02, 0.01)), np.zeros(2))
+
+    def settled(sample):  # the same state until the command's rate rows, from rest, no longer bind
+        law.reset()
+        for _ in range(400):
+            cmd = law.compute(q, nu, sample, coords)
+        assert not cmd.relaxation.limited
+        return cmd
+
+    alone, led = settled(target), settled(target._replace(platform=plan))
+    phi, y = led.outputs.phi, led.outputs.y
+    k_r = law.law.gains.reference_point_per_s
+    np.testing.assert_allclose((phi @ led.nu_cmd)[3:5], plan.velocity + k_r * (plan.position - y[3:5]), atol=1e-12)
+    np.testing.assert_allclose((phi @ led.nu_cmd)[:3], (phi @ alone.nu_cmd)[:3], atol=1e-12)
+    assert np.abs((phi @ alone.nu_cmd)[3:5] - (phi @ led.nu_cmd)[3:5]).max() > 1e-3
 
 
 def _backing_run(planner):

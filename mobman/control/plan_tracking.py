@@ -16,6 +16,14 @@ that is the law's a_r plus
 which the law adds through its decoupling inverse as it adds the detour's (:mod:`mobman.control.detour`; the detour is
 off while a plan leads). The end effector keeps its own rows: the arm absorbs p - y_e, as it absorbs the detour's
 delta.
+
+At velocity level (:mod:`mobman.control.velocity`) Pr's commanded velocity v_r becomes the plan's with Pr's error on
+it decaying at K_r, v_r = p' + K_r (p - y_r), that is the law's v_r plus
+
+    Delta v_r = p' + K_r (p - y_r) - v_r                                                                (P6)
+
+and on a robot that follows its commands e_p' = -K_r e_p for e_p = p - y_r. The law's arm_leads integral is held
+while a plan leads (it would wind up on y_e - y_r, which the plan leaves open).
 """
 
 from __future__ import annotations
@@ -25,6 +33,7 @@ import numpy as np
 from mobman._types import FloatArray
 from mobman.control.decoupling import pr_input_shift
 from mobman.control.gains import commanded_acceleration, compact_gain
+from mobman.control.velocity import VelocityCommand, VelocityCoordinationLaw
 from mobman.control.whole_body import WholeBodyController
 from mobman.core.outputs import OutputState
 from mobman.core.platform_plan import PlatformSample
@@ -59,3 +68,11 @@ def planned_input_shift(
         law.pr_feedforward * v_cmd[:2],
     )  # fmt: skip
     return pr_input_shift(law.solver, state.phi, law.dims, shift)
+
+
+def planned_rate_shift(law: VelocityCoordinationLaw, free: VelocityCommand, plan: PlatformSample) -> FloatArray:
+    """The change of the velocity ``law``'s command ``free`` that makes Pr follow ``plan``: (P6) through Phi^#W."""
+    d = law.dims
+    y_r, v_r = free.outputs.y[d : d + 2], free.output_velocity[d : d + 2]
+    shift = plan.velocity + law.gains.reference_point_per_s * (plan.position - y_r) - v_r
+    return pr_input_shift(law.solver, free.outputs.phi, d, shift)

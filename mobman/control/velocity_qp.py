@@ -37,6 +37,7 @@ from mobman.control.clearance import ClearanceOptions
 from mobman.control.constrained import LimitedInput, LimitOptions, Relaxation
 from mobman.control.decoupling import pr_input_shift
 from mobman.control.detour import Detour, detour_of, pr_detour
+from mobman.control.plan_tracking import planned_rate_shift
 from mobman.control.rows.base import RowProvider, RowState
 from mobman.control.rows.command_accelerations import CommandAccelerationRows
 from mobman.control.rows.command_clearances import CommandClearanceRows
@@ -161,18 +162,21 @@ class LimitedVelocityLaw:
         """
         law = self.law
         free = law.command(q, nu, target, coords, law.pr_integral)
-        wanted, moved = self._detour(free)
+        if target.platform is None:
+            wanted, moved = self._detour(free)
+        else:  # a plan leads Pr (P6 of mobman.control.plan_tracking); the detour is off
+            wanted, moved = free.nu_cmd + planned_rate_shift(law, free, target.platform), 0.0
         state = RowState(q, nu, coords, wanted, self._zeros, _no_inertia)
         nu_cmd, relaxation = self.qp.solve(state, free.outputs.phi)
         if moved:
             relaxation = Relaxation(True, *relaxation[1:5], moved, *relaxation[6:])
-        law.advance(free, not relaxation.limited)
+        law.advance(free, not relaxation.limited and target.platform is None)
         twist = law.twist_from_wheels.dot(nu_cmd[:2])
         if self.twist is not None:
             self.twist.accept(twist)
         if self.accelerations is not None:
             self.accelerations.accept(nu_cmd)
-        if not relaxation.limited:
+        if not relaxation.limited and target.platform is None:  # the free command itself
             return free._replace(relaxation=relaxation)
         return VelocityCommand(nu_cmd, twist, free.output_velocity, free.outputs, free.sigma_min, free.damped, 1.0,
                                relaxation)  # fmt: skip

@@ -194,6 +194,8 @@ def build_full(spec: RunSpec) -> Simulation:
         limits_of_drives = urdf_limits(robot)  # the velocity interface's drives always have the URDF's limits
     efforts = _effort_limits(robot, faults, limits_of_drives)
     backend = law_backend(sim_plant, opts)
+    if law_spec.planner is not None and actuation.mode == "velocity":  # the compiled velocity law takes no plan
+        backend = "python"
     drive: Drive
     if isinstance(sim_plant, RobotPlant) and actuation.mode == "velocity":  # the robot has its own drives
         assert limits_of_drives is not None

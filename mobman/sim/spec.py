@@ -323,10 +323,9 @@ def _check_full(spec: RunSpec) -> None:
                          "{actuation}", options={"actuation": "velocity"})  # fmt: skip
     if law.clearance is not None and not law.avoids:
         raise InputError("clearance applies to a run that avoids obstacles: give world= (and avoidance=True)")
-    if law.planner is not None and (actuation.mode != "torque" or not (limited_qp or law.avoids)):
-        raise InputError("the planner leads the limited law of the torque interface: give {limits} (handled by "
-                         "{limit_handling}) or a world to avoid, and {actuation}",
-                         options={"limits": "urdf", "limit_handling": "qp", "actuation": "torque"})  # fmt: skip
+    if law.planner is not None and actuation.mode == "torque" and not (limited_qp or law.avoids):
+        raise InputError("the planner leads a limited law: give {limits} (handled by {limit_handling}) or a world "
+                         "to avoid", options={"limits": "urdf", "limit_handling": "qp"})  # fmt: skip
     if law.avoids:
         check_avoidance(law.limits is not None, law.limit_handling)
         check_start_clearance(robot, law.world, spec.start_coords())  # type: ignore[arg-type]

@@ -276,7 +276,9 @@ class NativeLimitedVelocityLaw(_Twin):
         return daqp_delta(hessian, a, upper, lower, self._levels(n_last))
 
     def compute(self, q: FloatArray, nu: FloatArray, target: PathSample, coords: FloatArray) -> VelocityCommand:
-        """:meth:`LimitedVelocityLaw.compute`, compiled."""
+        """:meth:`LimitedVelocityLaw.compute`, compiled (a plan for Pr is the reference's only: refused here)."""
+        if target.platform is not None:
+            raise InputError("the compiled velocity law takes no plan for Pr: run a planned velocity law on Python")
         free_law, twist_rows, acceleration_rows = self.reference.law, self._twist, self._accelerations
         matrix, lower = (self._no_rows, self._no_lower) if self._clearances is None else self._clearances.rows(q, nu)
         previous = self._rest if twist_rows is None else twist_rows.previous
