@@ -17,8 +17,10 @@ temporary directory becomes the ``results/<key>`` shown in the command, and wall
 backend line and timing columns are taken out (:data:`MACHINE_DEPENDENT`, :data:`TIMING_COLUMNS`).
 ``tests/test_results.py`` reruns the cheap sections (:attr:`Section.ci`) and compares them with the page.
 
-The 22 commands take about 4.3 min of CPU: ``time python tools/results.py --jobs 2`` read 2 min 10 s wall
-(4 min 17 s user and system) on a 2-core machine with the compiled kernels built, and wrote the same files again.
+There are 24 commands. The 22 before the planner's two took about 4.3 min of CPU: ``time python tools/results.py
+--jobs 2`` read 2 min 10 s wall (4 min 17 s user and system) on a 2-core machine with the compiled kernels built.
+The obstacle sections since run the planner too: the seven of them (``--only avoidance avoidance_gate ...
+detour_velocity_gate --jobs 1``) took 2 min 46 s; one at a time, as the planner's late plans depend on the load.
 """
 
 from __future__ import annotations
@@ -47,9 +49,10 @@ MACHINE_DEPENDENT: tuple[tuple[str, str, str], ...] = (
     (r"^done in [0-9.]+ s; ", "done; ", "mobman reproduce: its wall time"),
     (r"^(\d+ runs) in [0-9.]+ s: [0-9.]+ runs/s$", r"\1", "mobman sweep: its wall time and run rate"),
     (r"^  backend: .*\n", "", "mobman run: compiled kernels or Python, whichever this machine has built"),
+    (r"solve median [0-9.]+ ms, p99 [0-9.]+ ms, ", "", "mobman run --planner: the plans' wall times"),
 )
 #: Columns of a Markdown table that hold wall times, removed from every table of an output.
-TIMING_COLUMNS: tuple[str, ...] = ("law median [us]",)
+TIMING_COLUMNS: tuple[str, ...] = ("law median [us]", "solve median [ms]", "solve p99 [ms]", "x real time")
 
 
 @dataclass(frozen=True)
@@ -85,6 +88,8 @@ class Section:
 
 
 RUN_LINES = r"(end effector RMS|as the robot estimates|wheel slip|URDF limits|clearance:)"
+#: The lines of a run through obstacles, with or without the planner: errors, limits, clearances, base, verdict, plans.
+PLANNER_LINES = r"(end effector RMS|URDF limits|clearance:|base controller|verdict|planner:)"
 #: The lines of a run with the hand's orientation: the errors, the limits and the verdict (with the hand's worst angle).
 ORIENTATION_LINES = r"(end effector RMS|as the robot estimates|wheel slip|URDF limits|base controller|verdict)"
 
@@ -303,9 +308,40 @@ The line between two 1 m walls 0.74 m apart from y = 0.9 to 3.0 m (`examples/wor
 The line into a U of 0.3 m walls open towards the robot, its back across the line at y = 2.45 m
 (`examples/world_pocket.json`), 14 s.""",
         notes="""\
-The law keeps every clearance and the base profile, the reverse limit included, in all four worlds; it delivers the
-box inside the curve only. [obstacles.md](obstacles.md#harder-worlds-where-a-one-period-law-falls-short) reads the
-tables.""",
+The law keeps every clearance and the base profile, the reverse limit included, in all four worlds. With the detour
+it delivers the box inside the curve only; led by the receding-horizon planner ([planner.md](planner.md)) it delivers
+the gate, the corridor and the box inside the curve, and neither delivers the pocket, which no platform motion can:
+going round it puts the platform 0.8 m beside the hand's path, beyond TIAGo's arm.
+[obstacles.md](obstacles.md#harder-worlds-where-a-one-period-law-falls-short) reads the tables.""",
+    ),
+    Section(
+        key="planner_velocity_gate",
+        title="The gate through TIAGo's velocity interface on MuJoCo, led by the planner",
+        args=("run", "--robot", "tiago", "--path", "line", "--duration", "12", "--obstacles",
+              "examples/world_gate.json", "--base-profile", "tiago", "--actuation", "velocity", "--command-rate", "100",
+              "--drives", "tiago", "--plant", "mujoco", "--planner", "--out", "{out}", "--no-html",
+              "--quiet"),  # fmt: skip
+        intro="""\
+The gate as a real TIAGo would be commanded: twists through its base controller's profile and joint rates at 100 Hz,
+on MuJoCo with TIAGo's drives, Pr led by the planner ([planner.md](planner.md); the velocity law on Python).""",
+        notes="""\
+Delivered: the end effector within 0.11 mm RMS after 2 s, the platform 82 mm from the posts, the base controller's
+limiter changed none of the commands, no URDF limit broken. The same run with the detour instead of the planner is
+not delivered (0.12 m off its path at worst).""",
+        keep=PLANNER_LINES,
+    ),
+    Section(
+        key="detour_velocity_gate",
+        title="The gate through the velocity interface with the detour, on mobman's plant",
+        args=("run", "--robot", "tiago", "--path", "line", "--duration", "12", "--obstacles",
+              "examples/world_gate.json", "--base-profile", "tiago", "--actuation", "velocity", "--command-rate", "100",
+              "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
+        intro="The gate through the velocity interface at 100 Hz on mobman's plant, with the detour of Pr's target.",
+        notes="""\
+Not delivered, and not safe: the velocity law's command clearances give way, the platform's footprint runs 21 mm into
+a post and the torso's rate reaches 0.82 m/s against its 0.07 m/s limit. A defect of the velocity law's detour, not
+yet mended; led by the planner the same run is delivered, 82 mm from the posts.""",
+        keep=PLANNER_LINES,
     ),
     Section(
         key="mujoco_avoidance",
@@ -448,12 +484,16 @@ def shown_output(section: Section, output: str) -> str:
             raise ValueError(f"{section.key}: no output line matches {section.keep!r}")
         return "\n".join("    " + line for line in kept)
     blocks: list[list[str]] = []
+    after_gap = True  # a line that is neither a table row nor a caption ends a block: two tables stay two
     for line in lines:
         if line.startswith("|") or re.fullmatch(r"\*\*.+\*\*", line):
-            if blocks and blocks[-1][-1].startswith("|") == line.startswith("|"):
+            if blocks and not after_gap and blocks[-1][-1].startswith("|") == line.startswith("|"):
                 blocks[-1].append(line)
             else:
                 blocks.append([line])
+            after_gap = False
+        else:
+            after_gap = True
     if not any(b[0].startswith("|") for b in blocks):
         raise ValueError(f"{section.key}: the output holds no Markdown table")
     return "\n\n".join("\n".join(b) for b in blocks)
