@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from mobman.control.clearance import ClearanceOptions, barrier_rows, braking_distance_m
+from mobman.control.clearance import ClearanceOptions, barrier_rows, braking_distance_m, with_braking_influence
 from mobman.control.constrained import LimitedInput, limit_rows
 from mobman.control.rows.base import RowState
 from mobman.core.distances import Clearances, PairClearance
 from mobman.core.dynamics import ReducedDynamics
+from mobman.description.base_profile import tiago_base_profile
 from mobman.description.limits import no_limits
 from mobman.description.obstacles import BoxObstacle, World, load_world
 from mobman.errors import InputError, PathBlockedWarning
@@ -20,6 +22,8 @@ from mobman.sim.metrics import clearance_check
 from mobman.studies.avoidance import CYLINDER_WORLD, MEASURED_INFLUENCE_M
 from mobman.studies.scenarios import run_named
 from tests.conftest import GivenRows
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _pair(kind: str, d: float, jacobian: np.ndarray, drift: float) -> PairClearance:
@@ -195,3 +199,29 @@ def test_the_velocity_interface_keeps_the_clearances_too():
     assert check.platform_m > margin and check.arm_m > margin
     assert res["detour_m"].max() > 0.5 and res.info.avoidance  # Pr's target went round the obstacle
     assert res.info.backends.distances in ("native", "python")  # the record names who computed the clearances
+
+
+def test_the_footprint_influence_covers_the_distance_to_brake_from_top_speed():
+    """(C5) in closed form: d_m + w T + w^2 / (2 a); a larger given influence is kept."""
+    options = ClearanceOptions()  # margin 0.05 m, influence 0.3 m
+    wider = with_braking_influence(options, 1.0, 1.0, 0.1)
+    assert wider.influence_m == pytest.approx(0.05 + 0.1 + 0.5, abs=1e-15)
+    assert with_braking_influence(options, 0.3, 1.0) is options  # 0.095 m: within 0.3 m already
+    with pytest.raises(InputError, match="deceleration_m_s2"):
+        with_braking_influence(options, 1.0, 0.0)
+
+
+def test_through_the_velocity_interface_with_a_base_profile_the_gate_is_not_run_into():
+    """TIAGo's gate through the velocity interface under its base profile (1 m/s^2), the detour leading.
+
+    With the rows met at the footprint's default 0.3 m the platform, at 0.83 m/s, ran 21 mm into a post (its profile
+    cannot brake it in time); with the influence of (C5), 0.65 m here (a 0.1 s drive lag), it keeps the margin (54.1 mm
+    measured). 9 s: the posts are passed by 8.7 s.
+    """
+    world = load_world(str(ROOT / "examples" / "world_gate.json"))
+    actuation = ActuationOptions(mode="velocity", base_profile=tiago_base_profile(), command_period=10)
+    with pytest.warns(PathBlockedWarning):  # the hand's task gives way near the posts: the run says so
+        res = run_named("tiago", "line", "full", limits="urdf", duration_s=9.0, world=world, actuation=actuation)
+    assert res.info.clearance.influence_m > 0.5  # the record says which influence the rows had
+    check = clearance_check(res, world, every=1, influence_m=MEASURED_INFLUENCE_M)
+    assert check.platform_m > ClearanceOptions().margin_m - 1e-3  # the barrier's discrete-time overshoot: < 1 mm

@@ -35,6 +35,7 @@ its part's distance also has a row (C1) of its own, with the obstacle margin and
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -180,3 +181,23 @@ def braking_distance_m(approach_m_s: float, barrier_rate: float) -> float:
     """The headroom h [m] below which (C1) brakes a pair approaching at ``approach_m_s`` [m/s]: 2 w / k."""
     w = abs(finite_float("approach_m_s", approach_m_s))
     return 2.0 * w / finite_float("barrier_rate", barrier_rate, positive=True)
+
+
+def with_braking_influence(
+    options: ClearanceOptions, top_speed_m_s: float, deceleration_m_s2: float, lag_s: float = 0.0
+) -> ClearanceOptions:
+    """``options`` with the footprint's influence at least what a platform at its top speed needs to stop in.
+
+        influence_m >= d_m + w T + w^2 / (2 a)                                                            (C5)
+
+    (w: ``top_speed_m_s``, a: ``deceleration_m_s2``, the most its base lets it brake, T: ``lag_s``, the drives' lag).
+    A pair's row only exists within the influence; one met nearer than the platform can stop from its speed is a row
+    no command can keep (TIAGo's base profile brakes at 1 m/s^2: from 0.83 m/s its footprint ran 21 mm into a post
+    whose row appeared at 0.3 m). A larger given influence is kept.
+    """
+    w = abs(finite_float("top_speed_m_s", top_speed_m_s))
+    a = finite_float("deceleration_m_s2", deceleration_m_s2, positive=True)
+    needed = options.margin_m + w * finite_float("lag_s", lag_s, nonnegative=True) + w * w / (2.0 * a)
+    if needed <= options.influence_m:
+        return options
+    return dataclasses.replace(options, influence_m=needed)

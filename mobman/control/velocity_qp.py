@@ -127,7 +127,10 @@ class LimitedVelocityLaw:
             rows.append(self.twist)
         self.clearance = clearance or ClearanceOptions()
         if distances is not None:
-            rows.append(CommandClearanceRows(distances, law.dynamics.S, self.clearance, clearance_lag_s, accelerations))
+            limits_v_w = None if profile is None else profile.deceleration_limits()
+            braking = None if limits_v_w is None else (limits_v_w, np.linalg.inv(law.twist_from_wheels))
+            rows.append(CommandClearanceRows(distances, law.dynamics.S, self.clearance, clearance_lag_s, accelerations,
+                                             braking))  # fmt: skip
         rows.extend(extra_rows)
         self.detour: Detour | None = detour_of(distances, law.outputs, self.clearance)
         self.rows = tuple(rows)

@@ -122,6 +122,15 @@ class AxisProfile:
             return -math.inf, math.inf
         return self.min_velocity, self.max_velocity
 
+    def deceleration_limit(self) -> float | None:
+        """How fast the limiter lets a motion of either sign be braked [m/s^2 or rad/s^2].
+
+        The smaller of -``max_deceleration`` and ``max_deceleration_reverse``; None without acceleration limits.
+        """
+        if self.max_deceleration is None or self.max_deceleration_reverse is None:
+            return None
+        return min(-self.max_deceleration, self.max_deceleration_reverse)
+
     def change_bounds(self, previous: float, dt_s: float) -> tuple[float, float]:
         """(lowest, highest) change of the command over one period ``dt_s`` after ``previous`` [m/s or rad/s]."""
         if self.max_acceleration is None:
@@ -183,6 +192,11 @@ class BaseProfile:
             if not number or not (math.isfinite(value) and value > 0):
                 raise InputError(f"base profile {name} must be a finite number > 0, got {value!r}")
             object.__setattr__(self, name, float(value))
+
+    def deceleration_limits(self) -> tuple[float, float] | None:
+        """(v's, omega's) :meth:`AxisProfile.deceleration_limit`, or None when either axis has none."""
+        v, w = self.linear.deceleration_limit(), self.angular.deceleration_limit()
+        return None if v is None or w is None else (v, w)
 
     def check_robot(self, wheel_radius_m: float, wheel_separation_m: float, robot_name: str = "the robot") -> None:
         """Warn when the profile's wheel geometry differs from the robot's model.

@@ -8,15 +8,17 @@ and base profile) and its implementation (the compiled twin when the backend say
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Literal
 
 from mobman.backends.native.distances import distance_model
 from mobman.backends.native.laws import compiled_law
 from mobman.backends.native.model import Backend
-from mobman.control.clearance import ClearanceOptions
+from mobman.control.clearance import ClearanceOptions, with_braking_influence
 from mobman.control.constrained import LimitedWholeBodyController, LimitOptions
 from mobman.control.law import Law
 from mobman.control.rows.twist import TwistRows
+from mobman.control.servo import DRIVE_LAG_PERIODS
 from mobman.control.velocity import VelocityCoordinationLaw, twist_from_wheels
 from mobman.control.velocity_qp import LimitedVelocityLaw
 from mobman.control.whole_body import CoordinationGains, WholeBodyController
@@ -61,6 +63,13 @@ def law_block(
     backend = law_backend(sim_plant, opts)
     if spec.actuation.mode == "velocity":  # the velocity law (mobman.sim.actuation.make_drive) takes its parts
         distances = None
+        profile = spec.actuation.base_profile
+        braking = None if profile is None else profile.deceleration_limits()
+        if clearance is not None and profile is not None and braking is not None:  # rows met early enough (C5)
+            lag_s = DRIVE_LAG_PERIODS / spec.actuation.servo_options().bandwidth_rad_s
+            top = max(abs(v) for v in profile.linear.velocity_bounds())
+            if math.isfinite(top):
+                clearance = with_braking_influence(clearance, top, braking[0], lag_s)
         if clearance is not None:
             assert law_spec.world is not None  # an avoiding run has a world
             distances = clearance_model(controller.robot, law_spec.world, clearance, backend)

@@ -16,6 +16,11 @@ h = d + T J_d S nu - d_m > 0
 
     J_d S nu_cmd >= -min(k h, sqrt(c h)),   c = sum_j |(J_d S)_j| a_j / 2
 
+With a base controller's profile the wheels cannot brake at each one's own limit: the twist (v, omega) changes by at
+most (a_v, a_omega), its deceleration limits, so the wheels' share of c is |J_d S_w W| (a_v, a_omega) / 2 instead
+(S_w the wheels' columns, W the wheel rates per unit twist), the bound a straight approach meets (before, the wheels'
+own limit, sized for turning and accelerating at once, let TIAGo reach a post at 0.83 m/s it could not stop from).
+
 k and d_m are those of the torque law's rows (C1 of :mod:`mobman.control.clearance`: ``barrier_rate`` for the
 footprint's pairs, ``arm_barrier_rate`` for the arm's, the margins of
 :class:`mobman.control.clearance.ClearanceOptions`). The rows give way last, and the law reports how many bind.
@@ -42,6 +47,9 @@ class CommandClearanceRows:
         lag_s: T, how long the drives take to follow a new command [s] (>= 0; 0: at once).
         accelerations: the command acceleration limit a_j per joint of nu [rad/s^2 or m/s^2] (inf: none), for the
             braking curves; None: none.
+        twist_braking: with ``accelerations``: the base profile's deceleration limits (a_v [m/s^2], a_omega
+            [rad/s^2]) and W, the wheel rates per unit twist (2, 2), for the wheels' share of the braking curves
+            (module docstring); None: the wheels' own a_j.
 
     Attributes:
         distances, options, lag_s: as given.
@@ -59,9 +67,14 @@ class CommandClearanceRows:
         options: ClearanceOptions,
         lag_s: float = 0.0,
         accelerations: FloatArray | None = None,
+        twist_braking: tuple[tuple[float, float], FloatArray] | None = None,
     ):
         self.distances, self.options, self.lag_s = distances, options, float(lag_s)
         self._accelerations = None if accelerations is None else np.asarray(accelerations, dtype=float)
+        self._twist_braking = None
+        if twist_braking is not None and self._accelerations is not None:
+            limits, wheels_from_twist = twist_braking
+            self._twist_braking = (np.asarray(limits, dtype=float), np.asarray(wheels_from_twist, dtype=float))
         self._s = np.asarray(s_matrix, dtype=float)
         self.last_matrix: FloatArray | None = None
 
@@ -82,7 +95,12 @@ class CommandClearanceRows:
         closing = 0.5 * two_k * headroom  # k h
         if self._accelerations is not None:  # the braking curve sqrt(c h) where h > 0 (module docstring)
             with np.errstate(invalid="ignore"):
-                c = 0.5 * np.abs(jac).dot(self._accelerations)  # inf where a joint without a limit moves the pair
+                if self._twist_braking is None:
+                    c = 0.5 * np.abs(jac).dot(self._accelerations)  # inf where a joint without a limit moves the pair
+                else:  # the wheels' share through the twist's deceleration limits
+                    limits, wheels_from_twist = self._twist_braking
+                    wheels = np.abs(jac[:, :2].dot(wheels_from_twist)).dot(limits)
+                    c = 0.5 * (wheels + np.abs(jac[:, 2:]).dot(self._accelerations[2:]))
             braking = np.sqrt(np.where(np.isnan(c), np.inf, c) * np.maximum(headroom, 0.0))
             closing = np.where(headroom > 0.0, np.minimum(closing, braking), closing)
         return jac, -closing
