@@ -11,6 +11,7 @@ from mobman.control.rows.base import RowState
 from mobman.control.rows.command_clearances import CommandClearanceRows
 from mobman.control.rows.command_positions import CommandPositionRows
 from mobman.control.rows.command_rates import CommandRateRows
+from mobman.control.velocity import twist_from_wheels
 from mobman.core.dynamics import ReducedDynamics
 from mobman.description.limits import urdf_limits
 from mobman.description.obstacles import CylinderObstacle, World
@@ -187,3 +188,29 @@ def test_clearance_rows_brake_within_the_joints_accelerations(tiago):
     np.testing.assert_allclose(b1.lower, np.where(h > 0, np.maximum(b0.lower, -np.sqrt(c * np.maximum(h, 0))),
                                                   b0.lower), rtol=1e-12)  # fmt: skip
     assert (b1.lower >= b0.lower).all()
+
+
+def test_under_a_base_profile_the_wheels_brake_as_the_twist_may(tiago):
+    """With the profile's deceleration limits (a_v, a_omega) the wheels' share of c is |J_d S_w W| (a_v, a_omega) / 2
+    (W: wheel rates per unit twist), the arm's its own; for a post straight ahead the wheels' share is |d'/dv| a_v / 2,
+    which the wheels' own limits (each at the profile's largest rim acceleration) overstate."""
+    world = World((CylinderObstacle((0.6, 0.0), 0.1, 0.5),))  # the footprint 0.24 m from it
+    options = ClearanceOptions()
+    distances = clearance_model(tiago, world, options)
+    dyn = ReducedDynamics(tiago, "full")
+    wheels_from_twist = np.linalg.inv(twist_from_wheels(dyn))
+    a = np.full(tiago.n_nu, 3.0)
+    a[:2] = (1.0 + tiago.drive.half_track_m * 2.09) / tiago.drive.wheel_radius_m  # make_drive's wheels under TIAGo's
+    own = CommandClearanceRows(distances, dyn.S, options, 0.0, a)
+    twist = CommandClearanceRows(distances, dyn.S, options, 0.0, a, ((1.0, 2.09), wheels_from_twist))
+    state = _state(tiago, tiago.neutral_coordinates(), np.zeros(tiago.n_nu))
+    b_own, b_twist = own.bounds(state), twist.bounds(state)
+    jac = twist.matrix(state)
+    c = 0.5 * (np.abs(jac[:, :2] @ wheels_from_twist) @ np.array((1.0, 2.09)) + np.abs(jac[:, 2:]) @ a[2:])
+    h = barrier_rows(distances.evaluate(state.q, np.zeros(tiago.nv)), dyn.S, state.nu, options).headroom_m
+    plain = CommandClearanceRows(distances, dyn.S, options).bounds(state).lower
+    expected = np.where(h > 0, np.maximum(plain, -np.sqrt(c * np.maximum(h, 0))), plain)
+    np.testing.assert_allclose(b_twist.lower, expected, rtol=1e-12)
+    kinds = distances.evaluate(state.q, np.zeros(tiago.nv)).kinds
+    footprint = [k for k, kind in enumerate(kinds) if kind == "footprint"]
+    assert footprint and (b_twist.lower[footprint] > b_own.lower[footprint]).all()  # slower allowed closing
