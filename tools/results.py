@@ -325,7 +325,7 @@ going round it puts the platform 0.8 m beside the hand's path, beyond TIAGo's ar
 The gate as a real TIAGo would be commanded: twists through its base controller's profile and joint rates at 100 Hz,
 on MuJoCo with TIAGo's drives, Pr led by the planner ([planner.md](planner.md); the velocity law on Python).""",
         notes="""\
-Delivered: the end effector within 0.11 mm RMS after 2 s, the platform 82 mm from the posts, the base controller's
+Delivered: the end effector within 0.13 mm RMS after 2 s, the platform 82 mm from the posts, the base controller's
 limiter changed none of the commands, no URDF limit broken. The same run with the detour instead of the planner is
 not delivered (0.12 m off its path at worst).""",
         keep=PLANNER_LINES,
@@ -338,9 +338,11 @@ not delivered (0.12 m off its path at worst).""",
               "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
         intro="The gate through the velocity interface at 100 Hz on mobman's plant, with the detour of Pr's target.",
         notes="""\
-Not delivered, and not safe: the velocity law's command clearances give way, the platform's footprint runs 21 mm into
-a post and the torso's rate reaches 0.82 m/s against its 0.07 m/s limit. A defect of the velocity law's detour, not
-yet mended; led by the planner the same run is delivered, 82 mm from the posts.""",
+Not delivered, but the posts kept: the footprint 54 mm from them (margin 50 mm). The rows now meet a post far
+enough out for the base profile to brake the platform (C5, `mobman.control.clearance.with_braking_influence`); met at
+0.3 m, the platform, at 0.83 m/s, ran 21 mm into a post. The arm's rates still give way to the clearances (arm_5 at
+4.36 rad/s against 1.95 in 763 samples), and the verdict says so; led by the planner the same run is delivered, 82 mm
+from the posts.""",
         keep=PLANNER_LINES,
     ),
     Section(
