@@ -327,7 +327,7 @@ on MuJoCo with TIAGo's drives, Pr led by the planner ([planner.md](planner.md); 
         notes="""\
 Delivered: the end effector within 0.13 mm RMS after 2 s, the platform 82 mm from the posts, the base controller's
 limiter changed none of the commands, no URDF limit broken. The same run with the detour instead of the planner is
-not delivered (0.12 m off its path at worst).""",
+not delivered (0.094 m off its path at worst).""",
         keep=PLANNER_LINES,
     ),
     Section(
