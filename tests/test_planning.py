@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 import pytest
@@ -144,6 +145,37 @@ def test_the_law_goes_on_with_the_last_plan_while_one_is_late_or_fails():
     said = planner.line()  # what the run prints
     assert f"{len(r.solve_s)} plans" in said and "1 late, 1 failed" in said and "a clearance" not in said
     assert "from t = 0.25 s the plans could not keep the hand's reach (largest slack 0.5 m^2)" in said
+
+
+class _HeldOcp(_TimedOcp):
+    """An OCP whose first solve ends only when the test lets it (``release``)."""
+
+    def __init__(self):
+        super().__init__([0.01] * 20)
+        self.release = threading.Event()
+
+    def solve(self, t0, state, hand, obstacles):
+        if self.calls == 0:
+            self.release.wait(timeout=60.0)
+        return super().solve(t0, state, hand, obstacles)
+
+
+def test_on_a_robot_the_law_never_waits_for_a_plan():
+    """``waits`` False (a robot's time goes on): a solve not ended at its period is looked for again each period,
+    its plan taken up at the first period after it ended and recorded late; the law meanwhile has none."""
+    path = CallbackPath(lambda t: (np.zeros(3), np.zeros(3), np.zeros(3)), dims=3, known_in_advance=True)
+    ocp = _HeldOcp()
+    planner = PlatformPlanner(ocp, path, np.zeros((0, 5)), np.eye(2), waits=False)  # type: ignore[arg-type]
+    now = PathSample(np.zeros(3), np.zeros(3), np.zeros(3))
+    for k in range(200):  # 0.2 s, four planner periods, the first solve held all along: no period waited for it
+        assert planner.reference(k * 0.001, np.zeros(8), np.zeros(8), now) is None
+    ocp.release.set()
+    planner._pending.result(timeout=60.0)  # the solve has ended (in the planner's thread)
+    sample = planner.reference(0.2, np.zeros(8), np.zeros(8), now)
+    assert sample is not None and round(float(sample.position[0] - PR_M[0])) == 0  # plan 0, taken up now
+    planner.close()
+    r = planner.record
+    assert r.late[0] and r.adopted_s[0] == pytest.approx(0.2) and r.requested_s[0] == 0.0
 
 
 def test_the_planner_is_refused_where_no_limited_law_can_follow_it():

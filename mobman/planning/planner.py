@@ -11,7 +11,9 @@ plan it has. A plan asked for at t_r is taken up at t_r + T_p when its solve too
 the first planner period after t_r + its solve time: it is *late*, and the law has gone on with the last plan
 meanwhile (the planner asks for no other plan while one is being solved: one thread). In a simulation the run's time
 is not the wall's, so when the loop reaches t_r + T_p before the solve ends it waits for it; what the plan's timing
-would have been on the robot is the wall time the solve took, which is what decides "late". A plan the solver fails
+would have been on the robot is the wall time the solve took, which is what decides "late". On a robot (``waits``
+False: the run's time is the robot's) the loop never waits: a solve not ended is looked for again each period, and
+its plan is taken up at the first period after it ended (late when that is after t_r + T_p). A plan the solver fails
 to make is recorded and the last plan stays. Until the first plan is taken up, and whenever the plan in use has run
 past its horizon, the law has no plan and follows the end effector as it does without a planner.
 
@@ -85,14 +87,24 @@ class PlatformPlanner:
         obstacles: the obstacles as :func:`mobman.planning.ocp.obstacle_rows`.
         twist_from_wheels: (2, 2), P0's (v, omega) from the wheel rates
             (:func:`mobman.control.velocity.twist_from_wheels`).
+        waits: whether the loop waits for a solve not ended at its period (a simulation), or goes on (a robot).
 
     Attributes:
         prediction: "path" (read ahead) or "constant velocity" (extrapolated), as the module docstring says.
         record: every solve so far (:class:`PlannerRecord`).
     """
 
-    def __init__(self, ocp: PlatformOcp, path: PathSource, obstacles: FloatArray, twist_from_wheels: FloatArray):
+    def __init__(
+        self,
+        ocp: PlatformOcp,
+        path: PathSource,
+        obstacles: FloatArray,
+        twist_from_wheels: FloatArray,
+        *,
+        waits: bool = True,
+    ):
         self.ocp, self.path, self.obstacles = ocp, path, np.asarray(obstacles, dtype=float)
+        self.waits = waits
         self.options = ocp.options
         self._twist = np.asarray(twist_from_wheels, dtype=float)
         self.prediction = "path" if known_in_advance(path) else "constant velocity"
@@ -141,8 +153,8 @@ class PlatformPlanner:
         ``coords``, ``nu``: the state as the law sees it (P0's pose is ``coords[:3]``); ``now``: the path's sample.
         """
         next_s = self._requested_s + self.options.period_s  # -inf before the first request
-        if self._pending is not None and t_s >= next_s - 1e-12:
-            self._collect()
+        if self._pending is not None and t_s >= next_s - 1e-12 and (self.waits or self._pending.done()):
+            self._collect(t_s)
         if self._pending_result is not None and t_s >= self._due_s - 1e-12:
             self._adopt(t_s)
         if self._pending is None and self._pending_result is None and t_s >= next_s - 1e-12:
@@ -186,8 +198,11 @@ class PlatformPlanner:
         self._requested_s = t_s
         self._pending = self._pool.submit(self.ocp.solve, t_s, state, hand, self.obstacles)
 
-    def _collect(self) -> None:
-        """The pending solve's result (waiting for it in wall time: the run's time stands still), and when it is due."""
+    def _collect(self, t_s: float) -> None:
+        """The pending solve's result, and when it is due (module docstring).
+
+        Waiting for it in wall time where the planner :attr:`waits` (the run's time stands still); else it has ended.
+        """
         assert self._pending is not None
         result = self._pending.result()
         self._pending = None
@@ -195,6 +210,9 @@ class PlatformPlanner:
         periods = max(1, math.ceil(result.solve_s / period - 1e-9))
         self._pending_result = result
         self._due_s = self._requested_s + periods * period
+        if not self.waits:  # the robot's time went on while it was solved: due now, late if after one period
+            self._due_s = t_s
+            periods = 1 if t_s <= self._requested_s + period + 1e-9 else 2
         r = self.record
         r.requested_s.append(self._requested_s)
         r.solve_s.append(result.solve_s)
@@ -224,14 +242,16 @@ def platform_planner(
     twist_from_wheels: FloatArray,
     profile: BaseProfile | None = None,
     options: PlannerOptions | None = None,
+    *,
+    waits: bool = True,
 ) -> PlatformPlanner:
     """The planner of a run on ``robot``: its bounds, arm's workspace, footprint's disc and the obstacles.
 
     The bounds are ``profile``'s (:func:`mobman.planning.ocp.motion_limits`); the workspace is the arm's at the path's
     start height; the disc is centred between ``footprint``'s vertices and holds it.
 
-    ``reference_point_m``: Pr in P [m]; ``preferred_arm_q``: the arm's preferred posture; ``twist_from_wheels``: as
-    :class:`PlatformPlanner` takes it.
+    ``reference_point_m``: Pr in P [m]; ``preferred_arm_q``: the arm's preferred posture; ``twist_from_wheels`` and
+    ``waits``: as :class:`PlatformPlanner` takes them.
     """
     start = np.asarray(path.sample(0.0).position, dtype=float)
     workspace = arm_workspace(robot, preferred_arm_q, float(start[2]) if len(start) == 3 else None)
@@ -242,4 +262,4 @@ def platform_planner(
         np.asarray(reference_point_m, dtype=float), radius, motion_limits(robot, profile), workspace.centre_m,
         workspace.radius_m, options, footprint_centre_m=centre,
     )  # fmt: skip
-    return PlatformPlanner(ocp, path, obstacle_rows(obstacles), twist_from_wheels)
+    return PlatformPlanner(ocp, path, obstacle_rows(obstacles), twist_from_wheels, waits=waits)
