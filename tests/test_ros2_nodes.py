@@ -195,3 +195,29 @@ def test_a_level_hand_through_the_middleware(tmp_path, domain):
     late = log["t"] >= 2.0
     assert np.degrees(log["orientation_error_rad"][late]).max() < 1.0
     assert np.linalg.norm(log["ee"] - log["ee_des"], axis=1)[late].max() < 5e-3
+
+
+@pytest.mark.realtime
+def test_the_planner_through_the_middleware_takes_tiago_through_the_gate(tmp_path, domain):
+    """TIAGo's line through the gate of examples/world_gate.json, the law at 100 Hz over the topics led by the
+    planner in its own thread (the hand's future extrapolated): every plan made, the footprint's clearance as the
+    controller measured it above the margin (82 mm in the API's run), the end effector within 5 mm after 2 s."""
+    world = os.path.join(os.path.dirname(__file__), "..", "examples", "world_gate.json")
+    sim = NodeProcess("sim", "--duration", "15", "--domain", domain, cwd=tmp_path)
+    control = NodeProcess("control", "--duration", "11", "--path", "line", "--planner", "--obstacles", world,
+                          "--domain", domain, "--out", str(tmp_path / "control"), cwd=tmp_path)  # fmt: skip
+    try:
+        assert control.finish(90) == 0, "\n".join(control.lines)
+    finally:
+        sim.kill()
+        control.kill()
+    assert not any("Traceback" in line for line in sim.lines + control.lines), "\n".join(control.lines)
+    said = [line for line in control.lines if "planner:" in line]
+    assert said and "(the hand's future: constant velocity)" in said[0] and " 0 failed" in said[0], said
+    clearance = [line for line in control.lines if "clearance: platform" in line]
+    assert clearance, "\n".join(control.lines)
+    platform_m = float(clearance[0].split("clearance: platform ")[1].split(" m")[0].lstrip(">= "))
+    assert platform_m > 0.05
+    log = np.load(tmp_path / "control" / "ros2_control.npz")
+    late = log["t"] >= 2.0
+    assert np.linalg.norm(log["ee"] - log["ee_des"], axis=1)[late].max() < 5e-3

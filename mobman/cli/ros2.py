@@ -35,7 +35,21 @@ def _velocity_spec(args: argparse.Namespace, *, rate_hz: float, command_period: 
     return tiago_velocity_spec(getattr(args, "path", "circle"), speed_m_s=getattr(args, "speed", 0.3),
                                seed=getattr(args, "seed", 0), duration_s=args.duration, rate_hz=rate_hz,
                                command_period=command_period, plant=plant,
-                               orientation=getattr(args, "orientation", "free"))  # fmt: skip
+                               orientation=getattr(args, "orientation", "free"), **_planned(args))  # fmt: skip
+
+
+def _planned(args: argparse.Namespace) -> dict[str, Any]:
+    """``mobman ros2 control``'s ``--obstacles`` and ``--planner``, as :func:`tiago_velocity_spec` takes them."""
+    out: dict[str, Any] = {}
+    if getattr(args, "obstacles", None) is not None:
+        from mobman.description.obstacles import load_world
+
+        out["world"] = load_world(args.obstacles)
+    if getattr(args, "planner", False):
+        from mobman.planning import PlannerOptions
+
+        out["planner"] = PlannerOptions()
+    return out
 
 
 def _sim(args: argparse.Namespace) -> int:
@@ -88,6 +102,10 @@ def _control(args: argparse.Namespace) -> int:
     ee_rms, ee_max, _ = errors_after(result, settle)
     print(f"mobman ros2 control: {len(result)} commands; measured end-effector RMS error after {settle:g} s "
           f"{ee_rms:.3e} m (max {ee_max:.3e} m)", flush=True)  # fmt: skip
+    if result.world is not None:  # the clearances as the controller measured them
+        from mobman.sim.metrics import clearance_check
+
+        print(f"mobman ros2 control: {clearance_check(result, result.world).line()}", flush=True)
     if args.out is not None:
         saved = result.save(_ensure_dir(args.out), "ros2_control")
         print(f"  log: {saved.npz}, {saved.json}")
@@ -145,5 +163,12 @@ def _add_ros2(sub: Any) -> None:
                          help="the hand's orientation: free (default), level (a tool axis held up) or fixed (the "
                          "level start orientation held); with --targets-from-topic, the poses' "
                          "orientations")  # fmt: skip
+    control.add_argument("--obstacles", metavar="FILE", default=None,
+                         help="a JSON world of obstacles the law keeps clear of (docs/obstacles.md)")  # fmt: skip
+    control.add_argument(
+        "--planner", action="store_true",
+        help="the platform's receding-horizon planner (docs/planner.md; needs mobman[planner]); over the topics the "
+        "hand's future is extrapolated at constant velocity",
+    )  # fmt: skip
     control.add_argument("--bag", metavar="FILE.mcap", default=None, help="also write the controller's run as a bag")
     control.set_defaults(func=_control)

@@ -249,9 +249,11 @@ def run_controller(
     the hand's orientation, the path's target orientations start from it), replacing ``spec``'s, which starts at the
     start posture's;
     ``targets_from_topic``: the targets are the ``ee_target`` topic's instead. The log is the controller's view: the
-    state it measured and the commands it sent.
+    state it measured and the commands it sent. With ``spec``'s planner (:mod:`mobman.planning`) the plans are made
+    in their thread while the law goes on (it never waits for one), the hand's future extrapolated at constant
+    velocity (the targets are published as they are given), and ``log`` gets the planner's line at the end.
     """
-    from mobman.sim.simulation import simulate
+    from mobman.sim.simulation import build
 
     layout = JointLayout(spec.robot)
     robot = Ros2Robot(config, layout, log=log)
@@ -273,7 +275,11 @@ def run_controller(
                                    velocity_gains=spec.actuation.velocity_gains, drives=spec.actuation.drives),
     )  # fmt: skip
     try:
-        return simulate(controller_spec)
+        sim = build(controller_spec)
+        result = sim.run()
+        if sim.planner is not None:  # what its plans could not keep, and how late they came
+            log(sim.planner.line())
+        return result
     finally:
         for _ in range(3):
             robot.stop()  # the robot is left at rest

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from mobman.description.base_profile import tiago_base_profile
 from mobman.description.drive_profile import tiago_drive_profile
+from mobman.description.obstacles import World
+from mobman.planning.ocp import PlannerOptions
 from mobman.sim.actuation import ActuationOptions
 from mobman.sim.choices import PlantKind
 from mobman.sim.spec import RunSpec
@@ -27,16 +29,19 @@ def tiago_velocity_spec(
     command_period: int = 1,
     plant: PlantKind = "mujoco",
     orientation: str = "free",
+    world: World | None = None,
+    planner: PlannerOptions | None = None,
 ) -> RunSpec:
     """TIAGo on the named ``path`` at ``speed_m_s`` [m/s] through its velocity interface (module docstring).
 
     ``rate_hz``: the run's period (the physics' for a simulated robot, the law's for a controller); ``command_period``:
     the periods between two of the law's commands; ``plant``: "mujoco" (with TIAGo's drives) or "exact";
-    ``orientation``: the hand's, "free", "level" or "fixed" (:mod:`mobman.studies.hand_orientation`).
+    ``orientation``: the hand's, "free", "level" or "fixed" (:mod:`mobman.studies.hand_orientation`); ``world``: the
+    obstacles the law keeps clear of; ``planner``: the platform's planner (:mod:`mobman.planning`), or None.
     """
     drives = tiago_drive_profile() if plant == "mujoco" else None
     actuation = ActuationOptions(mode="velocity", base_profile=tiago_base_profile(), drives=drives,
                                  command_period=command_period)  # fmt: skip
     return named_spec("tiago", path, duration_s=duration_s, control_rate_hz=rate_hz, speed_m_s=speed_m_s, seed=seed,
                       limits="urdf", plant=plant, actuation=actuation, progress=False,
-                      orientation=orientation)  # fmt: skip
+                      orientation=orientation, world=world, planner=planner)  # fmt: skip
