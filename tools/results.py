@@ -315,6 +315,19 @@ going round it puts the platform 0.8 m beside the hand's path, beyond TIAGo's ar
 [obstacles.md](obstacles.md#harder-worlds-where-a-one-period-law-falls-short) reads the tables.""",
     ),
     Section(
+        key="avoidance_side_pocket",
+        title="The side pocket",
+        args=("avoidance", "--scenario", "side_pocket", "--out", "{out}", "--no-html", "--quiet"),
+        intro="""\
+A U like the pocket's (0.74 m inside, 0.05 m walls) with its east arm under the hand's line
+(`examples/world_side_pocket.json`), 14 s: the platform's nominal way runs into the U; round its east arm the hand
+stays within reach.""",
+        notes="""\
+Both the detour and the planner take the platform round the east arm and deliver; the planner holds the hand 34
+times closer to its path. A plan 3 s ahead (the planner's first default) enters the U and loses the hand, as on the
+pocket; 6 s ahead it goes round ([planner.md](planner.md)).""",
+    ),
+    Section(
         key="planner_velocity_gate",
         title="The gate through TIAGo's velocity interface on MuJoCo, led by the planner",
         args=("run", "--robot", "tiago", "--path", "line", "--duration", "12", "--obstacles",
@@ -325,7 +338,7 @@ going round it puts the platform 0.8 m beside the hand's path, beyond TIAGo's ar
 The gate as a real TIAGo would be commanded: twists through its base controller's profile and joint rates at 100 Hz,
 on MuJoCo with TIAGo's drives, Pr led by the planner ([planner.md](planner.md); the velocity law on Python).""",
         notes="""\
-Delivered: the end effector within 0.13 mm RMS after 2 s, the platform 82 mm from the posts, the base controller's
+Delivered: the end effector within 0.13 mm RMS after 2 s, the platform 84 mm from the posts, the base controller's
 limiter changed none of the commands, no URDF limit broken. The same run with the detour instead of the planner is
 not delivered (0.094 m off its path at worst).""",
         keep=PLANNER_LINES,

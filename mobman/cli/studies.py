@@ -182,7 +182,7 @@ def _add_studies(sub: Any) -> None:
         "--scenario",
         choices=tuple(AVOIDANCE_SCENARIOS),
         default="cylinder",
-        help="the world: cylinder (default), gate, corridor, curve_box, pocket (docs/obstacles.md)",
+        help="the world: cylinder (default), gate, corridor, curve_box, pocket, side_pocket (docs/obstacles.md)",
     )
     avoid.add_argument(
         "--duration", type=float, default=None, help="simulated time per run [s] (default: the scenario's, 10 to 14)"

@@ -85,7 +85,7 @@ class PlannerOptions:
         max_iterations: the solver's iteration limit per plan (>= 1).
     """
 
-    horizon_s: float = 3.0
+    horizon_s: float = 6.0
     nodes: int = 30
     rate_hz: float = 20.0
     margin_m: float = 0.08
