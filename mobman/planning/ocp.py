@@ -97,7 +97,7 @@ class PlannerOptions:
     reverse_weight: float = 10.0
     heading_weight: float = 1.0
     solver: Solver = "ipopt"
-    max_iterations: int = 60
+    max_iterations: int = 150
 
     def __post_init__(self) -> None:
         finite_float("planner horizon_s", self.horizon_s, positive=True)
