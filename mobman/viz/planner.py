@@ -28,7 +28,7 @@ def plot_plans(result: SimulationResult, record: PlannerRecord, path: Path, inst
     made = [(t, plan) for t, plan in zip(record.requested_s, record.plans) if plan is not None]
     if not made:
         raise MobmanError("plot_plans needs a run whose planner made a plan")
-    fig, (top, side) = _subplots(1, 2, figsize=(13.0, 5.6), gridspec_kw={"width_ratios": [1.15, 1.0]})
+    fig, (top, side) = _subplots(1, 2, figsize=(15.0, 5.6), gridspec_kw={"width_ratios": [1.15, 1.0], "wspace": 0.55})
     _draw_obstacles(top, result)
     top.plot(result["ee_des"][:, 0], result["ee_des"][:, 1], "k--", lw=1.0, label="desired end-effector path")
     top.plot(result["p0"][:, 0], result["p0"][:, 1], color="tab:green", lw=2.0, label="wheel axle, driven")
@@ -46,16 +46,15 @@ def plot_plans(result: SimulationResult, record: PlannerRecord, path: Path, inst
     top.set_xlabel("x [m]")
     top.set_ylabel("y [m]")
     top.grid(True, alpha=0.3)
-    top.legend(fontsize=6, loc="lower right", framealpha=0.6)
+    top.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     top.set_title("planned (dashed, over the horizon) and driven platform paths")
     ms = record.solve_ms()
     side.plot(record.requested_s, ms, ".", ms=3, color="tab:blue", label="solve (wall time)")
     late = np.asarray(record.late, dtype=bool)
     if late.any():
         side.plot(np.asarray(record.requested_s)[late], ms[late], "x", color="tab:red", label="late")
-    period_ms = 1e3 * (record.requested_s[1] - record.requested_s[0]) if len(record.requested_s) > 1 else None
-    if period_ms:
-        side.axhline(period_ms, color="tab:red", lw=1.0, ls=":", label="planner period")
+    if np.isfinite(record.period_s):
+        side.axhline(1e3 * record.period_s, color="tab:red", lw=1.0, ls=":", label="planner period")
     side.set_xlabel("t [s] (when the plan was asked for)")
     side.set_ylabel("solve time [ms]")
     side.grid(True, alpha=0.3)
