@@ -8,13 +8,13 @@ import threading
 import numpy as np
 import pytest
 
-from mobman.core.platform_plan import PlatformSample, reference_point_motion, unicycle_step
+from mobman.core.platform_plan import PlatformSample, platform_point, reference_point_motion, unicycle_step
 from mobman.description.base_profile import tiago_base_profile
 from mobman.description.obstacles import BoxObstacle, CylinderObstacle
 from mobman.errors import InputError
 from mobman.paths import CallbackPath, PathSample
 from mobman.planning import MotionLimits, PlannerOptions, PlanResult, PlatformOcp, PlatformPlan, motion_limits
-from mobman.planning.ocp import capsule_gaps, obstacle_rows
+from mobman.planning.capsules import capsule_gaps, obstacle_rows
 from mobman.planning.planner import PlatformPlanner
 from mobman.sim.actuation import ActuationOptions
 from mobman.studies.scenarios import build_named
@@ -101,6 +101,92 @@ def test_a_plan_keeps_its_margin_from_a_post_in_the_way():
     assert result.plan is not None and result.slack_m2[0] < 1e-6
     gaps = [capsule_gaps(post, xy)[0] - 0.2557 for xy in result.plan.platform_positions()]
     assert min(gaps) >= o.margin_m - 1e-4  # at the nodes: (P3) with its margin
+
+
+def _decay_ratios(plan, rows, margin_m, r_fp=0.2557):
+    """D_k / D_{k-1} of (P3) along ``plan`` for the one capsule of ``rows`` (D from the plan's own nodes)."""
+    rho = rows[0, 4]
+    reach = np.array([capsule_gaps(rows, xy)[0] + rho for xy in plan.platform_positions()])
+    d = reach**2 - (rho + r_fp + margin_m) ** 2
+    assert d.min() >= -1e-6
+    return d[1:] / d[:-1]
+
+
+def test_a_plan_closes_on_a_wall_no_faster_than_the_laws_barrier_lets_it():
+    """The hand runs on over a low wall across its way: the platform's plan stops before it.
+
+    With the law's footprint rate k = 4 1/s and dt = 0.2 s, gamma = 0.4: D shrinks by at most 40 % per node (P3),
+    so the plan brakes early, as the law's row would make it. Without a law's rate (gamma = 1) the same plan closes
+    faster than that: the bound is what holds it."""
+    wall = obstacle_rows([BoxObstacle((1.3, -0.077), (0.1, 1.0), 0.3)])
+    o = PlannerOptions()
+    taus = o.dt_s * np.arange(o.nodes + 1)
+    hand = np.column_stack((PR_M[0] + 0.3 * taus, np.full_like(taus, PR_M[1]), np.ones_like(taus), 0 * taus))
+    ratios = {}
+    for name, barrier in (("law", 4.0), ("none", None)):
+        ocp = PlatformOcp(PR_M, 0.2557, TIAGO_LIMITS, np.array([0.093, 0.014]), 0.685, o, barrier=barrier)
+        result = ocp.solve(0.0, np.zeros(5), hand, wall)
+        assert result.plan is not None and result.slack_m2[0] < 1e-6, result.status
+        ratios[name] = _decay_ratios(result.plan, wall, o.margin_m)
+    gamma = 0.5 * o.dt_s * 4.0
+    assert ratios["law"].min() >= 1.0 - gamma - 1e-6
+    assert ratios["none"].min() < 1.0 - gamma - 0.05
+
+
+def test_the_plan_keeps_the_hand_beyond_the_workspaces_inner_radius():
+    """A hand standing 0.2 m ahead of the arm's base, Pr's pull on it made negligible: with rho_in = 0.35 m the plan
+    backs the platform away until the hand is at least rho_in from C (within the reverse limit); without it the
+    platform stays where it is."""
+    centre = np.array([0.093, 0.014])
+    hand_xy = centre + (0.2, 0.0)
+    hand = np.tile([hand_xy[0], hand_xy[1], 0.0, 0.0], (PlannerOptions().nodes + 1, 1))
+    far = {}
+    for rho_in in (0.35, 0.0):
+        options = PlannerOptions(track_weight=1e-6, heading_weight=0.0)
+        ocp = PlatformOcp(PR_M, 0.2557, TIAGO_LIMITS, centre, 0.685, options, workspace_inner_radius_m=rho_in)
+        result = ocp.solve(0.0, np.zeros(5), hand, np.zeros((0, 5)))
+        assert result.plan is not None, result.status
+        states = result.plan.states
+        assert states[:, 3].min() >= -0.2 - 1e-6
+        c = np.array([platform_point(state, centre) for state in states])
+        far[rho_in] = np.linalg.norm(hand_xy - c, axis=1)
+    assert far[0.35][-10:].min() >= 0.35 - 1e-3
+    assert far[0.0].max() < 0.25
+
+
+def test_the_tracks_beside_the_path_are_solved_when_the_warm_plan_takes_a_slack():
+    """A hand 3 m ahead, beyond any reach in 6 s at the start: the warm plan takes a reach slack, so the tracks at
+    -0.45 and +0.45 m are solved too, the cheapest kept; a hand in reach needs none until the exploring plan."""
+    ocp = _ocp(explore_every=3)
+    o = ocp.options
+    far_hand = np.tile([PR_M[0] + 3.0, PR_M[1], 1.0, 0.0], (o.nodes + 1, 1))
+    result = ocp.solve(0.0, np.zeros(5), far_hand, np.zeros((0, 5)))
+    assert result.plan is not None and result.slack_m2[1] > 1e-4
+    assert result.starts == 3 and result.start in ("cold", "-0.45 m", "+0.45 m")
+    near_hand = np.tile([PR_M[0], PR_M[1], 0.0, 0.0], (o.nodes + 1, 1))
+    ocp.reset()
+    starts = [ocp.solve(0.05 * k, np.zeros(5), near_hand, np.zeros((0, 5))).starts for k in range(1, 4)]
+    assert starts[:2] == [1, 1] and starts[2] == 3  # the third plan explores (explore_every = 3)
+
+
+def test_the_arms_workspace_has_its_inner_radius_a_share_of_the_preferred_reach():
+    """rho_in = INNER_SHARE |hand - C| at TIAGo's preferred posture, C the first turning arm joint (arm_1), both by
+    Pinocchio's forward kinematics here; rho_a is the sampled reach, beyond it."""
+    import pinocchio as pin
+
+    from mobman.planning.reach import INNER_SHARE, arm_workspace
+    from mobman.studies.scenarios import whole_body_setup
+
+    setup = whole_body_setup("tiago")
+    robot, arm_q = setup.robot, setup.preferred.arm_q
+    workspace = arm_workspace(robot, arm_q)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.configuration(robot.neutral_coordinates(arm=arm_q)))
+    hand = data.oMf[robot.model.getFrameId(robot.end_effector_frame)].translation[:2]
+    base = data.oMi[robot.model.getJointId("arm_1_joint")].translation[:2]
+    np.testing.assert_allclose(workspace.centre_m, base, atol=1e-12)
+    assert workspace.inner_radius_m == pytest.approx(INNER_SHARE * np.linalg.norm(hand - base), abs=1e-12)
+    assert workspace.inner_radius_m < np.linalg.norm(hand - base) < workspace.radius_m
 
 
 class _TimedOcp:

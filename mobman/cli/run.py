@@ -427,7 +427,7 @@ def _add_run(sub: Any) -> None:
     )  # fmt: skip
     run.add_argument(
         "--planner", action="store_true",
-        help="the platform's receding-horizon planner (6 s ahead at 20 Hz, IPOPT; needs mobman[planner]): Pr follows "
+        help="the platform's receding-horizon planner (8 s ahead at 20 Hz, IPOPT; needs mobman[planner]): Pr follows "
         "its plan instead of the detour, the limited law's rows kept (docs/planner.md)",
     )  # fmt: skip
     run.add_argument("--radius", type=float, metavar="R", default=None,

@@ -10,7 +10,8 @@ a plan at its own rate in its own thread, and the law tracks Pr's planned motion
 
 from __future__ import annotations
 
-from mobman.planning.ocp import MotionLimits, PlannerOptions, PlanResult, PlatformOcp, PlatformPlan, motion_limits
+from mobman.planning.bounds import MotionLimits, motion_limits
+from mobman.planning.ocp import PlannerOptions, PlanResult, PlatformOcp, PlatformPlan
 from mobman.planning.planner import PlannerRecord, PlatformPlanner, platform_planner
 from mobman.planning.reach import ArmWorkspace, arm_workspace
 

@@ -7,8 +7,8 @@ Over the horizon T = N dt (nodes k = 0..N, P0's state z_k = (x, y, theta, v, ome
     subject to z_0 = the platform's state now,   z_{k+1} = RK4(z_k, u_k, dt)                         (P1)
                v_min <= v_k <= v_max,   omega_min <= omega_k <= omega_max,   |v_k +- b omega_k| <= r w_max
                a_lo <= a_k <= a_hi,   alpha_lo <= alpha_k <= alpha_hi                               (profile, wheels)
-               |F_k - c_j(F_k)|^2 >= (rho_j + R_fp + d)^2 - s_k,   every obstacle j                   (P3)
-               |h_k - C_k|^2 <= rho_a^2 + s'_k,   (h_k - C_k) . e_k >= -s'_k                         (P4)
+               D_j(z_k) >= (1 - gamma) D_j(z_{k-1}) - s_k,   k >= 1, every obstacle j                  (P3)
+               rho_in^2 - s'_k <= |h_k - C_k|^2 <= rho_a^2 + s'_k,   (h_k - C_k) . e_k >= -s'_k      (P4)
                s_k, s'_k >= 0
 
 h_k: the hand's predicted (x, y) at node k and d_k its unit direction of travel (0 when still;
@@ -16,15 +16,34 @@ h_k: the hand's predicted (x, y) at node k and d_k its unit direction of travel 
 where the arm holds its preferred posture, and the second turns its heading e_k = (cos theta_k, sin theta_k) along
 the hand's travel, as the law's platform settles on a path (without it, on a curve, the plan turns the platform in
 place about Pr's circle and runs into what lies inside the curve). The third makes reversing costly, not forbidden.
-(P3): each obstacle's floor shape is held by a capsule, the segment a_j + t d_j (t in [0, 1]) grown by rho_j
-(:func:`obstacle_rows`: a cylinder is its axis and radius; a rectangle the capsule that holds it), c_j(F) its
-segment's point nearest F; F_k = P0_k + R(theta_k) c_fp is the centre of a disc of radius R_fp holding the platform's
-footprint; d the plan's margin. The squared distance to a segment is continuously differentiable off the segment,
-where the rectangles' own distance has a gradient that vanishes inside. (P4): the hand within the arm's workspace
-about the platform (:mod:`mobman.planning.reach`): within rho_a of C_k, the workspace's centre at node k, and ahead
-of it along the heading. The slacks keep the problem feasible when nothing is (a start inside the plan's margin, a
-hand beyond reach): a clearance slack costs W_c per m^2 (an exact penalty: none is taken while a plan without one
-exists), reach's w_s; a plan that takes one says so (:attr:`PlanResult.slack_m2`).
+
+(P3): D_j(z) = |F - c_j(F)|^2 - (rho_j + R_fp + d)^2. Each obstacle's floor shape is held by a capsule, the segment
+a_j + t d_j (t in [0, 1]) grown by rho_j (:func:`mobman.planning.capsules.obstacle_rows`: a cylinder is its axis
+and radius; a rectangle the capsule that holds it), c_j(F) its segment's point nearest F; F = P0 + R(theta) c_fp is
+the centre of a disc of radius R_fp holding the platform's footprint; d the plan's margin. The squared distance to
+a segment is continuously differentiable off the segment, where the rectangles' own distance has a gradient that
+vanishes inside.
+
+(P3) is a discrete barrier: from a start outside the margin (D >= 0) every node stays outside, since D_k >=
+(1 - gamma)^k D_0, and the approach slows as the margin nears, D falling by at most the share gamma per node.
+gamma = min(1, k_fp dt / 2), k_fp the law's footprint barrier rate (k of C1, :mod:`mobman.control.clearance`):
+(C1) lets a pair approach unbraked at h' >= -k_fp h / 2, and a plan that approached faster would be braked by the
+law and left behind (TIAGo's platform stopped at a wall's end 3 cm off its plan and lost the hand; with gamma it
+passes). Without a law's rate gamma = 1 (D_k >= 0 only).
+
+(P4): the hand within the arm's workspace about the platform (:mod:`mobman.planning.reach`): between rho_in and rho_a
+from C_k, the workspace's centre at node k, and ahead of it along the heading. The slacks keep the problem feasible
+when nothing is (a hand beyond reach, an approach the start makes too fast): a clearance slack costs W_c per m^2 (an
+exact penalty: none is taken while a plan without one exists), reach's w_s; a plan that takes one says so
+(:attr:`PlanResult.slack_m2`).
+
+**Which way round.** The solver is local: warm-started from its last plan, it keeps to the side of each obstacle that
+plan took, and a plan that went into a pocket stays in it until the hand is out of reach. So the same problem is also
+solved on tracks beside the hand's path (:attr:`PlannerOptions.detours_m`): each starts from the hand's path at its
+offset (:func:`mobman.planning.starts.lateral_start`) and then from its own last plan, and is solved whenever the
+warm plan fails or takes a slack above :data:`SLACK_SAID_M2`, and every :attr:`PlannerOptions.explore_every` plans
+besides, before the obstacle that parts the ways is near. The cheapest plan is kept (the slacks' penalties are in
+its cost), and the next plan is warm-started from it; the record says which track each plan came from.
 
 One nonlinear programme, built once in CasADi's scalar expressions (SX) and solved by IPOPT with exact Hessians,
 warm-started from the last plan shifted by the whole nodes since it was made (and its multipliers). Chosen by
@@ -38,7 +57,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, NamedTuple
 
@@ -46,22 +64,22 @@ import numpy as np
 
 from mobman._types import FloatArray
 from mobman._validation import finite_array, finite_float
-from mobman.core.distances.shapes import ObstacleLike
-from mobman.core.model import MobileManipulator
 from mobman.core.platform_plan import (
     PlatformSample,
     platform_point,
     reference_point_motion,
     unicycle_step,
 )
-from mobman.description.base_profile import BaseProfile
-from mobman.description.limits import top_acceleration_m_s2, top_speed_m_s
 from mobman.errors import InputError
+from mobman.planning.bounds import MotionLimits
+from mobman.planning.capsules import nearest_rows
+from mobman.planning.starts import held_start, lateral_start, shifted_start
 
 Solver = Literal["ipopt", "sqp"]
 SOLVERS: tuple[str, ...] = ("ipopt", "sqp")
-#: Where unused obstacle slots of the problem sit [m]: far from any floor a run uses.
-FAR_M = 1e4
+#: A plan's slack above this [m^2] is one it took (IPOPT's slacks at their bound are ~1e-8): other starts are tried,
+#: and the run says so (:meth:`mobman.planning.planner.PlatformPlanner.line`).
+SLACK_SAID_M2 = 1e-4
 
 
 @dataclass(frozen=True)
@@ -83,10 +101,14 @@ class PlannerOptions:
         heading_weight: w_h (>= 0).
         solver: "ipopt" or "sqp" (CasADi's SQP method on its qrqp QP solver; for comparison, module docstring).
         max_iterations: the solver's iteration limit per plan (>= 1).
+        detours_m: the lateral offsets [m] of Pr from the hand's path of the starts also solved when the warm plan
+            fails or takes a slack, and every :attr:`explore_every` plans (module docstring, "Which way round"); ()
+            for none.
+        explore_every: how often those starts are solved while the warm plan takes no slack [plans] (>= 1).
     """
 
-    horizon_s: float = 6.0
-    nodes: int = 30
+    horizon_s: float = 8.0
+    nodes: int = 32
     rate_hz: float = 20.0
     margin_m: float = 0.08
     max_obstacles: int = 8
@@ -98,6 +120,8 @@ class PlannerOptions:
     heading_weight: float = 1.0
     solver: Solver = "ipopt"
     max_iterations: int = 150
+    detours_m: tuple[float, ...] = (-0.45, 0.45)
+    explore_every: int = 4
 
     def __post_init__(self) -> None:
         finite_float("planner horizon_s", self.horizon_s, positive=True)
@@ -109,10 +133,14 @@ class PlannerOptions:
         finite_float("planner clearance_slack_weight", self.clearance_slack_weight, positive=True)
         finite_float("planner reverse_weight", self.reverse_weight, nonnegative=True)
         finite_float("planner heading_weight", self.heading_weight, nonnegative=True)
-        for name, low in (("nodes", 2), ("max_obstacles", 1), ("max_iterations", 1)):
+        for name, low in (("nodes", 2), ("max_obstacles", 1), ("max_iterations", 1), ("explore_every", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise InputError(f"planner {name} must be an integer >= {low}, got {value!r}")
+        if not isinstance(self.detours_m, tuple):
+            raise InputError(f"planner detours_m must be a tuple of offsets [m], got {self.detours_m!r}")
+        for offset in self.detours_m:
+            finite_float("planner detours_m entry", offset)
         if self.solver not in SOLVERS:
             raise InputError(f"planner solver must be one of {SOLVERS}, got {self.solver!r}")
 
@@ -125,74 +153,6 @@ class PlannerOptions:
     def period_s(self) -> float:
         """The time between plans, 1 / rate [s]."""
         return 1.0 / self.rate_hz
-
-
-@dataclass(frozen=True)
-class MotionLimits:
-    """The bounds of the plan's motion (module docstring); each [lower, upper].
-
-    Attributes:
-        speed_m_s: v's range [m/s] (the base profile's, the reverse limit included).
-        acceleration_m_s2: a's range [m/s^2].
-        yaw_rate_rad_s: omega's range [rad/s].
-        yaw_acceleration_rad_s2: alpha's range [rad/s^2].
-        wheel_speed_m_s: r w_max, the fastest a wheel's rim may move [m/s]; inf without a limit.
-        half_track_m: b, half the wheels' separation [m].
-    """
-
-    speed_m_s: tuple[float, float]
-    acceleration_m_s2: tuple[float, float]
-    yaw_rate_rad_s: tuple[float, float]
-    yaw_acceleration_rad_s2: tuple[float, float]
-    wheel_speed_m_s: float
-    half_track_m: float
-
-    def __post_init__(self) -> None:
-        for name in ("speed_m_s", "acceleration_m_s2", "yaw_rate_rad_s", "yaw_acceleration_rad_s2"):
-            low, high = getattr(self, name)
-            if not (math.isfinite(low) and math.isfinite(high)) or not low <= 0.0 <= high or low == high:
-                raise InputError(f"the plan's {name} range must be finite and hold 0, got [{low}, {high}]")
-        if not self.wheel_speed_m_s > 0.0:
-            raise InputError(f"the plan's wheel_speed_m_s must be > 0, got {self.wheel_speed_m_s}")
-        finite_float("the plan's half_track_m", self.half_track_m, positive=True)
-
-
-def motion_limits(robot: MobileManipulator, profile: BaseProfile | None) -> MotionLimits:
-    """The plan's bounds for ``robot``: its base controller's ``profile`` where it gives them, else the URDF's.
-
-    v's and omega's ranges from the profile's velocity limits; a's and alpha's from its acceleration limits, the
-    range every sign case of the limiter allows (:class:`mobman.description.base_profile.AxisProfile`). Without a
-    profile (or a group of it): v within the wheels' rim speed r w_max, omega within r w_max / b, a and alpha within
-    the wheels' effort bound (:func:`mobman.description.limits.top_acceleration_m_s2`; alpha that over b).
-    :class:`InputError` when the URDF gives neither.
-    """
-    drive = robot.drive
-    rim, top = top_speed_m_s(robot), top_acceleration_m_s2(robot)
-    b = drive.half_track_m
-
-    def axis(
-        profile_axis: Any, speed: float | None, acceleration: float | None, name: str
-    ) -> tuple[tuple[float, float], tuple[float, float]]:
-        v = profile_axis.velocity_bounds() if profile_axis is not None else (-math.inf, math.inf)
-        if not all(map(math.isfinite, v)):
-            if speed is None:
-                raise InputError(
-                    f"a plan needs {name}'s speed limits: give a base profile or the wheels' velocity limits"
-                )
-            v = (-speed, speed)
-        if profile_axis is not None and profile_axis.max_acceleration is not None:
-            a = profile_axis
-            lo = max(a.max_deceleration, a.max_acceleration_reverse)
-            hi = min(a.max_acceleration, a.max_deceleration_reverse)
-            return v, (lo, hi)
-        if acceleration is None:
-            raise InputError(f"a plan needs {name}'s acceleration limits: give a base profile or the wheels' efforts")
-        return v, (-acceleration, acceleration)
-
-    linear, angular = (None, None) if profile is None else (profile.linear, profile.angular)
-    v, a = axis(linear, rim, top, "v")
-    w, alpha = axis(angular, None if rim is None else rim / b, None if top is None else top / b, "omega")
-    return MotionLimits(v, a, w, alpha, math.inf if rim is None else rim, b)
 
 
 class PlatformPlan(NamedTuple):
@@ -234,7 +194,10 @@ class PlanResult(NamedTuple):
     """One solve: the plan (None when the solver failed), what it said, its wall time and how much slack it took.
 
     ``slack_m2``: the largest slacks (s, s') of the plan [m^2]: 0 when the plan keeps every clearance and the hand
-    within reach (NaN for a failed solve); ``iterations``: the solver's.
+    within reach (NaN for a failed solve); ``iterations``: the solver's, over every start tried; ``solve_s``: the
+    wall time of them all; ``start``: where the plan taken was started from, "warm" (the last plan shifted), "cold"
+    (P0 held), or a lateral offset of Pr from the hand's path [m] ("Which way round" of the module docstring);
+    ``starts``: how many starts were solved.
     """
 
     plan: PlatformPlan | None
@@ -242,49 +205,8 @@ class PlanResult(NamedTuple):
     solve_s: float
     slack_m2: tuple[float, float]
     iterations: int
-
-
-def obstacle_rows(obstacles: Sequence[ObstacleLike]) -> FloatArray:
-    """The obstacles' floor shapes as capsules (a_x, a_y, d_x, d_y, rho) of (P3) [m]: segments a + t d grown by rho.
-
-    A cylinder: its axis (d = 0) and radius. A rectangle of half sizes h_long >= h_short: the segment along its long
-    axis between the centres of its two short sides' inner squares, grown by sqrt(2) h_short, which holds the whole
-    rectangle (the corners exactly) and overshoots its long faces by (sqrt(2) - 1) h_short.
-    """
-    rows = np.zeros((len(obstacles), 5))
-    for row, obstacle in zip(rows, obstacles):
-        centre = np.asarray(obstacle.center_m, dtype=float)
-        if hasattr(obstacle, "radius_m"):
-            row[0:2], row[4] = centre, float(obstacle.radius_m)
-            continue
-        yaw = float(obstacle.yaw_rad)
-        half = 0.5 * np.asarray(obstacle.size_m, dtype=float)
-        axis = np.array((math.cos(yaw), math.sin(yaw)))
-        if half[1] > half[0]:
-            axis, half = np.array((-axis[1], axis[0])), half[::-1]
-        reach = (half[0] - half[1]) * axis
-        row[0:2], row[2:4], row[4] = centre - reach, 2.0 * reach, math.sqrt(2.0) * half[1]
-    return rows
-
-
-def capsule_gaps(rows: FloatArray, point_m: FloatArray) -> FloatArray:
-    """The floor distance [m] from ``point_m`` to each capsule of :func:`obstacle_rows` (negative inside)."""
-    p = np.asarray(point_m, dtype=float)[:2]
-    a, d = rows[:, 0:2], rows[:, 2:4]
-    length2 = np.einsum("ij,ij->i", d, d)
-    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.maximum(length2, 1e-300), 0.0, 1.0)
-    return np.linalg.norm(p - a - t[:, None] * d, axis=1) - rows[:, 4]
-
-
-def nearest_rows(rows: FloatArray, point_m: FloatArray, count: int) -> FloatArray:
-    """The ``count`` rows of :func:`obstacle_rows` nearest ``point_m``, padded with capsules far away."""
-    out = np.zeros((count, 5))
-    out[:, 0] = FAR_M
-    if len(rows) == 0:
-        return out
-    chosen = np.argsort(capsule_gaps(rows, point_m), kind="stable")[:count]
-    out[: len(chosen)] = rows[chosen]
-    return out
+    start: str = "warm"
+    starts: int = 1
 
 
 class PlatformOcp:
@@ -295,8 +217,12 @@ class PlatformOcp:
         footprint_radius_m: R_fp [m] (> 0), of a disc about ``footprint_centre_m`` ((x, y) in P [m]) that holds the
             footprint.
         limits: the motion's bounds.
-        workspace_centre_m: C, the arm's workspace centre (x, y) in P [m]; ``workspace_radius_m``: rho_a [m].
+        workspace_centre_m: C, the arm's workspace centre (x, y) in P [m]; ``workspace_radius_m``: rho_a [m];
+            ``workspace_inner_radius_m``: rho_in [m] (0: no inner bound).
         options: horizon, weights, solver.
+        barrier: k [1/s] of the law's footprint rows (C1), for gamma of (P3); None: gamma = 1.
+        obstacle_count: how many obstacles the world has, when fewer than :attr:`PlannerOptions.max_obstacles`: the
+            problem then has a slot for each (an empty slot costs a solve as much as a used one).
     """
 
     def __init__(
@@ -308,6 +234,9 @@ class PlatformOcp:
         workspace_radius_m: float,
         options: PlannerOptions | None = None,
         footprint_centre_m: FloatArray = (0.0, 0.0),  # type: ignore[assignment]
+        barrier: float | None = None,
+        obstacle_count: int | None = None,
+        workspace_inner_radius_m: float = 0.0,
     ):
         try:
             import casadi as ca  # optional: mobman[planner]
@@ -320,8 +249,16 @@ class PlatformOcp:
         r_fp = finite_float("footprint_radius_m", footprint_radius_m, positive=True)
         centre = finite_array("workspace_centre_m", workspace_centre_m, shape=(2,))
         rho_a = finite_float("workspace_radius_m", workspace_radius_m, positive=True)
+        rho_in = finite_float("workspace_inner_radius_m", workspace_inner_radius_m, nonnegative=True)
+        if rho_in >= rho_a:
+            raise InputError(f"the workspace's inner radius ({rho_in} m) must be below its radius ({rho_a} m)")
         fp = finite_array("footprint_centre_m", footprint_centre_m, shape=(2,))
-        n, k_obs, dt = o.nodes, o.max_obstacles, o.dt_s
+        n, dt = o.nodes, o.dt_s
+        k_obs = o.max_obstacles if obstacle_count is None else max(1, min(o.max_obstacles, int(obstacle_count)))
+        self._slots = k_obs
+        decay = 1.0  # gamma of (P3)
+        if barrier is not None:
+            decay = min(1.0, 0.5 * dt * finite_float("the law's footprint barrier rate", barrier, positive=True))
         z = ca.SX.sym("z", 5, n + 1)
         u = ca.SX.sym("u", 2, n)
         s = ca.SX.sym("s", 2, n + 1)
@@ -332,6 +269,7 @@ class PlatformOcp:
 
         cost, g, g_lo, g_hi = 0, [z[:, 0] - p_z0], [0.0] * 5, [0.0] * 5
         b, rim = limits.half_track_m, limits.wheel_speed_m_s
+        previous: list[Any] = []  # the last node's D_j of (P3)
         for k in range(n + 1):
             zk = z[:, k]
             prx, pry = platform_point(zk, self.reference_point_m, ca)
@@ -348,19 +286,27 @@ class PlatformOcp:
                 g.append(ca.vertcat(zk[3] + b * zk[4], zk[3] - b * zk[4]))
                 g_lo += [-rim] * 2
                 g_hi += [rim] * 2
+            gaps = []
             for j in range(k_obs):  # (P3) on the capsule a + t d grown by rho
                 ax, ay, dx, dy, rho = (p_obs[i, j] for i in range(5))
                 rx, ry = platform_point(zk, fp, ca)
                 rx, ry = rx - ax, ry - ay
                 t = ca.fmin(ca.fmax((rx * dx + ry * dy) / (dx**2 + dy**2 + 1e-12), 0.0), 1.0)
-                g.append((rx - t * dx) ** 2 + (ry - t * dy) ** 2 - (rho + r_fp + o.margin_m) ** 2 + s[0, k])
-                g_lo.append(0.0)
-                g_hi.append(ca.inf)
+                gaps.append((rx - t * dx) ** 2 + (ry - t * dy) ** 2 - (rho + r_fp + o.margin_m) ** 2)
+                if previous:
+                    g.append(gaps[j] - (1.0 - decay) * previous[j] + s[0, k])
+                    g_lo.append(0.0)
+                    g_hi.append(ca.inf)
+            previous = gaps
             cx, cy = platform_point(zk, centre, ca)
             hx, hy = p_hand[0, k] - cx, p_hand[1, k] - cy
             g.append(ca.vertcat(hx**2 + hy**2 - rho_a**2 - s[1, k], hx * ca.cos(zk[2]) + hy * ca.sin(zk[2]) + s[1, k]))
             g_lo += [-ca.inf, 0.0]
             g_hi += [0.0, ca.inf]
+            if rho_in > 0.0:
+                g.append(hx**2 + hy**2 - rho_in**2 + s[1, k])
+                g_lo.append(0.0)
+                g_hi.append(ca.inf)
         x = ca.vertcat(ca.vec(z), ca.vec(u), ca.vec(s))
         self._n_z, self._n_u = 5 * (n + 1), 2 * n
         inf = np.inf
@@ -373,22 +319,25 @@ class PlatformOcp:
         self._g_lo, self._g_hi = np.array(g_lo, dtype=float), np.array(g_hi, dtype=float)
         problem = {"x": x, "p": ca.vertcat(p_z0, ca.vec(p_hand), ca.vec(p_obs)), "f": cost, "g": ca.vertcat(*g)}
         self._solver = _make_solver(ca, problem, o)
-        self._warm: tuple[FloatArray, FloatArray, FloatArray, float] | None = None
+        self._warm: dict[str, tuple[FloatArray, FloatArray, FloatArray, float] | None] = {}
+        self._plans = 0
 
     def reset(self) -> None:
-        """Forget the last plan (the next solve starts cold)."""
-        self._warm = None
+        """Forget the last plans, of every track (the next solve starts cold, the exploring count anew)."""
+        self._warm.clear()
+        self._plans = 0
 
     def solve(self, t0_s: float, state: FloatArray, hand_m: FloatArray, obstacles: FloatArray) -> PlanResult:
         """The plan from P0's ``state`` (x, y, theta, v, omega) at ``t0_s`` [s] (module docstring).
 
-        ``hand_m`` (N+1, 2): the hand's predicted (x, y) at the nodes [m]; ``obstacles``: rows of
-        :func:`obstacle_rows` (the nearest :attr:`PlannerOptions.max_obstacles` are used).
+        ``hand_m`` (N+1, 4): the hand's predicted (x, y) [m] and unit direction of travel at the nodes;
+        ``obstacles``: rows of :func:`mobman.planning.capsules.obstacle_rows` (the nearest
+        :attr:`PlannerOptions.max_obstacles` are used, or as many as the problem was built for).
         """
         o, n = self.options, self.options.nodes
         z0 = finite_array("the plan's start state", state, shape=(5,))
         hand = finite_array("the plan's hand positions", hand_m, shape=(n + 1, 4))
-        rows = nearest_rows(np.asarray(obstacles, dtype=float).reshape(-1, 5), z0[:2], o.max_obstacles)
+        rows = nearest_rows(np.asarray(obstacles, dtype=float).reshape(-1, 5), z0[:2], self._slots)
         # v and omega start inside their bounds: a measured state a hair beyond them has no feasible plan
         z0[3] = min(max(z0[3], self.limits.speed_m_s[0]), self.limits.speed_m_s[1])
         z0[4] = min(max(z0[4], self.limits.yaw_rate_rad_s[0]), self.limits.yaw_rate_rad_s[1])
@@ -396,48 +345,89 @@ class PlatformOcp:
             "p": np.concatenate((z0, hand.ravel(), rows.T.ravel(order="F"))),
             "lbx": self._x_lo, "ubx": self._x_hi, "lbg": self._g_lo, "ubg": self._g_hi,
         }  # fmt: skip
-        args["x0"], lam = self._initial_guess(t0_s, z0)
+        results = [self._solve_track(args, t0_s, z0, "warm", None)]
+        self._plans += 1
+        explore = not _clean(results[0][0]) or self._plans % o.explore_every == 0
+        if o.detours_m and explore:
+            for offset in o.detours_m:
+                results.append(self._solve_track(args, t0_s, z0, f"{offset:+.2f} m", (hand, offset)))
+        best, cost, kept = min(results, key=lambda r: r[1])
+        self._warm["warm"] = kept
+        total_s = sum(r[0].solve_s for r in results)
+        total_iterations = sum(r[0].iterations for r in results)
+        return best._replace(solve_s=total_s, iterations=total_iterations, starts=len(results))
+
+    def _solve_track(
+        self,
+        args: dict[str, Any],
+        t0_s: float,
+        z0: FloatArray,
+        name: str,
+        beside: tuple[FloatArray, float] | None,
+    ) -> tuple[PlanResult, float, tuple[FloatArray, FloatArray, FloatArray, float] | None]:
+        """One start's solve: from its own last plan shifted where it has one ("Which way round").
+
+        Without one: the main track ``"warm"`` starts cold (P0 held), a track ``beside`` = (hand, offset) the hand's
+        path at ``offset`` [m] (:func:`mobman.planning.starts.lateral_start`). The track keeps what it found.
+        """
+        o, n = self.options, self.options.nodes
+        warm = self._warm.get(name)
+        if warm is not None:
+            x, lam_x, lam_g, t_last = warm
+            guess = shifted_start(x, t0_s - t_last, z0, n, o.dt_s)
+            result = self._solve_from(args, guess, (lam_x, lam_g), t0_s, name)
+        elif beside is None:
+            result = self._solve_from(args, held_start(z0, n, self._n_u), None, t0_s, "cold")
+        else:
+            guess = lateral_start(z0, beside[0], beside[1], self.reference_point_m, n, o.dt_s)
+            result = self._solve_from(args, guess, None, t0_s, name)
+        self._warm[name] = result[2]
+        return result
+
+    def _solve_from(
+        self,
+        args: dict[str, Any],
+        guess: FloatArray,
+        lam: tuple[FloatArray, FloatArray] | None,
+        t0_s: float,
+        start: str,
+    ) -> tuple[PlanResult, float, tuple[FloatArray, FloatArray, FloatArray, float] | None]:
+        """One solve from ``guess`` (and multipliers ``lam``), named ``start``.
+
+        Its result, its cost (inf when it failed), and what warm-starts the next plan from it (None when it failed).
+        """
+        n = self.options.nodes
+        args = dict(args, x0=guess)
         if lam is not None:
             args["lam_x0"], args["lam_g0"] = lam
-        start = time.perf_counter()
+        begin = time.perf_counter()
         try:
             out = self._solver(**args)
         except RuntimeError as exc:  # CasADi's own failures (a NaN in a function, a solver that threw)
-            self._warm = None
-            return PlanResult(None, f"solver error: {exc}", time.perf_counter() - start, (math.nan, math.nan), 0)
-        elapsed = time.perf_counter() - start
+            failed = PlanResult(None, f"solver error: {exc}", time.perf_counter() - begin, (math.nan, math.nan), 0)
+            return failed._replace(start=start), math.inf, None
+        elapsed = time.perf_counter() - begin
         stats = self._solver.stats()
         status, ok = str(stats.get("return_status", "")), bool(stats.get("success", False))
         x = np.asarray(out["x"], dtype=float).ravel()
         iterations = int(stats.get("iter_count", 0))
-        if not ok or not np.all(np.isfinite(x)):
-            self._warm = None
-            return PlanResult(None, status or "failed", elapsed, (math.nan, math.nan), iterations)
+        cost = float(out["f"])
+        if not ok or not np.all(np.isfinite(x)) or not math.isfinite(cost):
+            failed = PlanResult(None, status or "failed", elapsed, (math.nan, math.nan), iterations, start)
+            return failed, math.inf, None
         lam_x = np.asarray(out["lam_x"], dtype=float).ravel()
         lam_g = np.asarray(out["lam_g"], dtype=float).ravel()
-        self._warm = (x, lam_x, lam_g, t0_s)
         states = x[: self._n_z].reshape(n + 1, 5)
         controls = x[self._n_z : self._n_z + self._n_u].reshape(n, 2)
         slacks = x[self._n_z + self._n_u :].reshape(n + 1, 2)
         slack = (float(slacks[:, 0].max()), float(slacks[:, 1].max()))
-        plan = PlatformPlan(t0_s, o.dt_s, states, controls, self.reference_point_m)
-        return PlanResult(plan, status, elapsed, slack, iterations)
+        plan = PlatformPlan(t0_s, self.options.dt_s, states, controls, self.reference_point_m)
+        return PlanResult(plan, status, elapsed, slack, iterations, start), cost, (x, lam_x, lam_g, t0_s)
 
-    def _initial_guess(self, t0_s: float, z0: FloatArray) -> tuple[FloatArray, tuple[FloatArray, FloatArray] | None]:
-        """The last solution shifted by the whole nodes since it was made, or P0 held at ``z0`` with no inputs."""
-        n = self.options.nodes
-        if self._warm is None:
-            z = np.tile(z0, n + 1)
-            return np.concatenate((z, np.zeros(self._n_u + 2 * (n + 1)))), None
-        x, lam_x, lam_g, t_last = self._warm
-        shift = min(max(int(round((t0_s - t_last) / self.options.dt_s)), 0), n)
-        states = x[: self._n_z].reshape(n + 1, 5)
-        controls = x[self._n_z : self._n_z + self._n_u].reshape(n, 2)
-        states = np.vstack((states[shift:], np.repeat(states[-1:], shift, axis=0)))
-        controls = np.vstack((controls[shift:], np.zeros((shift, 2))))
-        states[0] = z0
-        guess = np.concatenate((states.ravel(), controls.ravel(), np.zeros(2 * (n + 1))))
-        return guess, (lam_x, lam_g)
+
+def _clean(result: PlanResult) -> bool:
+    """Whether ``result`` is a plan that took no slack above :data:`SLACK_SAID_M2`."""
+    return result.plan is not None and max(result.slack_m2) <= SLACK_SAID_M2
 
 
 def _make_solver(ca: Any, problem: dict[str, Any], options: PlannerOptions) -> Any:

@@ -36,13 +36,19 @@ from mobman.core.model import MobileManipulator
 from mobman.core.platform_plan import PlatformSample
 from mobman.description.base_profile import BaseProfile
 from mobman.paths import PathSample, PathSource, known_in_advance
-from mobman.planning.ocp import PlannerOptions, PlanResult, PlatformOcp, PlatformPlan, motion_limits, obstacle_rows
+from mobman.planning.bounds import motion_limits
+from mobman.planning.capsules import obstacle_rows
+from mobman.planning.ocp import (
+    SLACK_SAID_M2,
+    PlannerOptions,
+    PlanResult,
+    PlatformOcp,
+    PlatformPlan,
+)
 from mobman.planning.reach import arm_workspace
 
 #: A hand speed below this [m/s] gives no direction to the heading's cost.
 STILL_M_S = 1e-6
-#: A plan's slack above this [m^2] is said (:meth:`PlatformPlanner.line`): IPOPT's slacks at their bound are ~1e-8.
-SLACK_SAID_M2 = 1e-4
 
 
 @dataclass
@@ -57,6 +63,9 @@ class PlannerRecord:
         late: whether each plan was taken up later than one planner period after it was asked for.
         adopted_s: when each plan was taken up (NaN for a failed solve).
         plans: the plans made (None for a failed solve), for the figures.
+        start: where each plan taken was started from (:attr:`mobman.planning.ocp.PlanResult.start`).
+        starts: how many starts each plan solved (more than one where the tracks beside the path were solved too).
+        period_s: the time between plans asked for [s] (NaN when not given).
     """
 
     requested_s: list[float] = field(default_factory=list)
@@ -67,6 +76,9 @@ class PlannerRecord:
     late: list[bool] = field(default_factory=list)
     adopted_s: list[float] = field(default_factory=list)
     plans: list[PlatformPlan | None] = field(default_factory=list)
+    start: list[str] = field(default_factory=list)
+    starts: list[int] = field(default_factory=list)
+    period_s: float = math.nan
 
     @property
     def failures(self) -> int:
@@ -84,7 +96,7 @@ class PlatformPlanner:
     Args:
         ocp: the problem (:class:`mobman.planning.ocp.PlatformOcp`).
         path: the end effector's path.
-        obstacles: the obstacles as :func:`mobman.planning.ocp.obstacle_rows`.
+        obstacles: the obstacles as :func:`mobman.planning.capsules.obstacle_rows`.
         twist_from_wheels: (2, 2), P0's (v, omega) from the wheel rates
             (:func:`mobman.control.velocity.twist_from_wheels`).
         waits: whether the loop waits for a solve not ended at its period (a simulation), or goes on (a robot).
@@ -115,7 +127,7 @@ class PlatformPlanner:
         """Start a run: no plan, nothing asked for, an empty record."""
         self.close()
         self.ocp.reset()
-        self.record = PlannerRecord()
+        self.record = PlannerRecord(period_s=self.options.period_s)
         self._plan: PlatformPlan | None = None
         self._pending: Future[PlanResult] | None = None
         self._pending_result: PlanResult | None = None
@@ -177,6 +189,10 @@ class PlatformPlanner:
         text = (f"planner: {len(ms)} plans (the hand's future: {self.prediction}), solve median "
                 f"{np.median(ms):.1f} ms, p99 {np.percentile(ms, 99):.1f} ms, {sum(r.late)} late, "
                 f"{r.failures} failed")  # fmt: skip
+        beside = [k for k, start in enumerate(r.start) if start not in ("warm", "cold")]
+        if beside:
+            text += (f"; {len(beside)} plans started beside the hand's path, the first at "
+                     f"t = {r.requested_s[beside[0]]:.2f} s ({r.start[beside[0]]})")  # fmt: skip
         for what, slacks in (("a clearance", r.clearance_slack_m2), ("the hand's reach", r.reach_slack_m2)):
             values = np.nan_to_num(np.asarray(slacks, dtype=float), nan=0.0)
             over = np.flatnonzero(values > SLACK_SAID_M2)
@@ -222,6 +238,8 @@ class PlatformPlanner:
         r.late.append(periods > 1)
         r.plans.append(result.plan)
         r.adopted_s.append(math.nan)
+        r.start.append(result.start)
+        r.starts.append(result.starts)
 
     def _adopt(self, t_s: float) -> None:
         result = self._pending_result
@@ -244,14 +262,16 @@ def platform_planner(
     options: PlannerOptions | None = None,
     *,
     waits: bool = True,
+    barrier: float | None = None,
 ) -> PlatformPlanner:
     """The planner of a run on ``robot``: its bounds, arm's workspace, footprint's disc and the obstacles.
 
-    The bounds are ``profile``'s (:func:`mobman.planning.ocp.motion_limits`); the workspace is the arm's at the path's
-    start height; the disc is centred between ``footprint``'s vertices and holds it.
+    The bounds are ``profile``'s (:func:`mobman.planning.bounds.motion_limits`); the workspace is the arm's at the
+    path's start height; the disc is centred between ``footprint``'s vertices and holds it.
 
     ``reference_point_m``: Pr in P [m]; ``preferred_arm_q``: the arm's preferred posture; ``twist_from_wheels`` and
-    ``waits``: as :class:`PlatformPlanner` takes them.
+    ``waits``: as :class:`PlatformPlanner` takes them; ``barrier``: k [1/s] of the law's footprint rows, whose
+    approach the plan keeps to (gamma of (P3), :mod:`mobman.planning.ocp`).
     """
     start = np.asarray(path.sample(0.0).position, dtype=float)
     workspace = arm_workspace(robot, preferred_arm_q, float(start[2]) if len(start) == 3 else None)
@@ -260,6 +280,7 @@ def platform_planner(
     radius = float(np.linalg.norm(vertices - centre, axis=1).max()) + footprint.radius_m
     ocp = PlatformOcp(
         np.asarray(reference_point_m, dtype=float), radius, motion_limits(robot, profile), workspace.centre_m,
-        workspace.radius_m, options, footprint_centre_m=centre,
+        workspace.radius_m, options, footprint_centre_m=centre, barrier=barrier, obstacle_count=len(obstacles),
+        workspace_inner_radius_m=workspace.inner_radius_m,
     )  # fmt: skip
     return PlatformPlanner(ocp, path, obstacle_rows(obstacles), twist_from_wheels, waits=waits)

@@ -5,8 +5,12 @@ limits are sampled (:data:`SAMPLES` postures, uniform in each arm joint's range,
 hand is within :data:`HEIGHT_BAND_M` of h). Seen from C, the first arm joint's (x, y) in P at the preferred posture,
 the front half-plane (ahead of C along the platform's heading) is cut into :data:`SECTORS` sectors; rho_a is
 :data:`REACH_SHARE` of the smallest of the sectors' farthest reaches, so a disc of radius rho_a about C, cut to the
-front half-plane, lies in the sampled workspace with a share to spare. An estimate of the workspace, not its
-boundary: the law's rows (joint limits, clearances) stay what holds the arm.
+front half-plane, lies in the sampled workspace with a share to spare. The inner radius rho_in is
+:data:`INNER_SHARE` of the hand's distance from C at the preferred posture: a hand much nearer the arm's base than
+that folds the arm towards its joint limits, where the law holding it near its preferred posture gives way (a plan
+that put TIAGo's hand 0.25 m beside its platform on the box inside the curve lost the hand for 0.4 s, the torso's
+rate broken; with rho_in the same run is delivered). An estimate of the workspace, not its boundary: the law's rows
+(joint limits, clearances) stay what holds the arm.
 """
 
 from __future__ import annotations
@@ -29,13 +33,16 @@ HEIGHT_BAND_M = 0.05
 SECTORS = 8
 #: rho_a over the smallest sector's farthest reach.
 REACH_SHARE = 0.9
+#: rho_in over the preferred posture's reach (the hand's distance from C).
+INNER_SHARE = 0.65
 
 
 class ArmWorkspace(NamedTuple):
-    """C (x, y) in P [m] and rho_a [m] of (P4)."""
+    """C (x, y) in P [m], rho_a [m] and rho_in [m] of (P4)."""
 
     centre_m: FloatArray
     radius_m: float
+    inner_radius_m: float
 
 
 def arm_workspace(robot: MobileManipulator, preferred_arm_q: FloatArray, height_m: float | None = None) -> ArmWorkspace:
@@ -49,6 +56,7 @@ def arm_workspace(robot: MobileManipulator, preferred_arm_q: FloatArray, height_
     base = robot.configuration(robot.neutral_coordinates(arm=np.asarray(preferred_arm_q, dtype=float)))
     frame = model.getFrameId(robot.end_effector_frame)
     pin.framesForwardKinematics(model, data, base)
+    preferred_xy = data.oMf[frame].translation[:2].copy()
     if height_m is None:
         height_m = float(data.oMf[frame].translation[2])
     first = model.getJointId(robot.arm_joint_names[0])
@@ -87,4 +95,5 @@ def arm_workspace(robot: MobileManipulator, preferred_arm_q: FloatArray, height_
             raise InputError(f"the arm of {robot.name} reaches no point between {math.degrees(lo):.0f} and "
                              f"{math.degrees(hi):.0f} deg ahead at the height {height_m:.3f} m")  # fmt: skip
         farthest.append(float(distance[inside].max()))
-    return ArmWorkspace(centre, REACH_SHARE * min(farthest))
+    preferred = float(np.linalg.norm(np.asarray(preferred_xy) - centre))
+    return ArmWorkspace(centre, REACH_SHARE * min(farthest), INNER_SHARE * preferred)

@@ -235,6 +235,7 @@ def build_full(spec: RunSpec) -> Simulation:
             controller.robot, pr_platform, controller.preferred_arm_q, spec.path, obstacles, footprint,
             twist_from_wheels(controller.dynamics), actuation.base_profile, law_spec.planner,
             waits=not isinstance(sim_plant, RobotPlant),  # a robot's time goes on: the law never waits for a plan
+            barrier=None if distances is None else (clearance or ClearanceOptions()).barrier_rate,
         )  # fmt: skip
     recorder = _recorder(robot, sim_plant, dims, opts, relaxed, estimated, actuation.mode, law_spec.orientation,
                          planner is not None)  # fmt: skip
