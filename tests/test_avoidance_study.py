@@ -52,7 +52,7 @@ def test_platform_clearance_needs_a_world(tiago):
         platform_clearance_m(res)
 
 
-@pytest.mark.parametrize("name", ["cylinder", "gate", "corridor", "curve_box", "pocket"])
+@pytest.mark.parametrize("name", ["cylinder", "gate", "corridor", "curve_box", "pocket", "dead_end", "side_pocket"])
 def test_each_scenarios_world_is_its_example_file(name):
     """The study's worlds are the ones examples/world_<name>.json gives a user, obstacle for obstacle."""
     from pathlib import Path

@@ -182,7 +182,8 @@ def _add_studies(sub: Any) -> None:
         "--scenario",
         choices=tuple(AVOIDANCE_SCENARIOS),
         default="cylinder",
-        help="the world: cylinder (default), gate, corridor, curve_box, pocket, side_pocket (docs/obstacles.md)",
+        help="the world (docs/obstacles.md): cylinder (default), gate, corridor, curve_box, pocket, dead_end, "
+        "side_pocket",
     )
     avoid.add_argument(
         "--duration", type=float, default=None, help="simulated time per run [s] (default: the scenario's, 10 to 14)"

@@ -9,18 +9,21 @@ platform's nominal path, which reaches it near t = 7.5 s. Harder worlds (:data:`
   margin each side) passes at y = 1.8 m;
 * ``"corridor"``: two walls 1 m high along the line from y = 0.9 to 3.0 m, 0.74 m apart;
 * ``"curve_box"``: a 0.2 m box inside the circle where the platform's nominal path cuts it;
-* ``"pocket"``: a U of walls 0.3 m high open towards the robot, its back across the line at y = 2.45 m: the hand's
-  path goes on over it, the platform cannot, and no platform motion can follow it round (the platform would be 0.8 m
-  beside the hand's path, beyond TIAGo's arm);
-* ``"side_pocket"``: a U like it (0.74 m inside, 0.05 m walls) with its east arm under the hand's path: the
-  platform's nominal way runs into the U, and round its east arm the hand stays within reach.
+* ``"pocket"``: a U of walls 0.3 m high open towards the robot (0.74 m inside, 0.05 m walls), the hand's path
+  running up inside it 0.05 m from its west arm and on over its back at y = 2.5 m: the platform's nominal way meets
+  the end of the west arm; pushed away from it, the platform goes into the U, whose back stops it while the hand goes
+  on; round the west arm the hand stays within reach;
+* ``"dead_end"``: a U like it with the hand's path up its middle: the back stops the platform, and no platform motion
+  can follow the hand round it (the platform would be 0.8 m beside the hand's path, beyond TIAGo's arm);
+* ``"side_pocket"``: a U like it with its east arm under the hand's path: the platform's nominal way runs into the
+  U, and round its east arm the hand stays within reach.
 
 Three runs of the same law in each:
 
 * ``no avoidance``: the world is recorded and measured only (``avoidance=False``);
 * ``avoidance``: the clearance rows and the detour of Pr's target (:mod:`mobman.control.clearance`);
 * ``planner``: the clearance rows, and Pr on the receding-horizon plan of :mod:`mobman.planning` instead of the
-  detour (default :class:`mobman.planning.PlannerOptions`: 6 s ahead, 20 Hz, in its own thread).
+  detour (default :class:`mobman.planning.PlannerOptions`: 8 s ahead, 20 Hz, in its own thread).
 
 Each row holds the minimum clearances (platform footprint, arm, self) measured on every logged sample with the
 influence :data:`MEASURED_INFLUENCE_M`, the end-effector RMS error after :data:`SETTLE_S`, how far Pr left the
@@ -100,6 +103,12 @@ SCENARIOS: dict[str, AvoidanceScenario] = {
         "circle", duration_s=12.0, base_profile=True,
     ),
     "pocket": AvoidanceScenario(
+        '{"obstacles": [{"type": "box", "center": [0.551, 1.85], "size": [0.05, 1.30], "height": 0.3}, '
+        '{"type": "box", "center": [1.341, 1.85], "size": [0.05, 1.30], "height": 0.3}, '
+        '{"type": "box", "center": [0.946, 2.475], "size": [0.84, 0.05], "height": 0.3}]}',
+        "line", duration_s=14.0, base_profile=True,
+    ),
+    "dead_end": AvoidanceScenario(
         '{"obstacles": [{"type": "box", "center": [0.13, 1.85], "size": [0.10, 1.30], "height": 0.3}, '
         '{"type": "box", "center": [0.97, 1.85], "size": [0.10, 1.30], "height": 0.3}, '
         '{"type": "box", "center": [0.55, 2.45], "size": [0.94, 0.10], "height": 0.3}]}',
