@@ -17,10 +17,10 @@ temporary directory becomes the ``results/<key>`` shown in the command, and wall
 backend line and timing columns are taken out (:data:`MACHINE_DEPENDENT`, :data:`TIMING_COLUMNS`).
 ``tests/test_results.py`` reruns the cheap sections (:attr:`Section.ci`) and compares them with the page.
 
-There are 24 commands. The 22 before the planner's two took about 4.3 min of CPU: ``time python tools/results.py
+There are 26 commands. The 22 before the planner's two took about 4.3 min of CPU: ``time python tools/results.py
 --jobs 2`` read 2 min 10 s wall (4 min 17 s user and system) on a 2-core machine with the compiled kernels built.
-The obstacle sections since run the planner too: the seven of them (``--only avoidance avoidance_gate ...
-detour_velocity_gate --jobs 1``) took 2 min 46 s; one at a time, as the planner's late plans depend on the load.
+The obstacle sections since run the planner too: the nine of them (``--only avoidance avoidance_gate ...
+detour_velocity_gate --jobs 1``) took 7 min 13 s; one at a time, as the planner's late plans depend on the load.
 """
 
 from __future__ import annotations
@@ -252,8 +252,23 @@ tracks the path as the robot sees it within 0.005 mm RMS while the odometry drif
     Section(
         key="mujoco_figure8_limits",
         title="The limited law on MuJoCo",
-        args=("run", "--robot", "tiago", "--path", "figure8", "--speed", "1", "--limits", "urdf", "--plant",
-              "mujoco", "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
+        args=(
+            "run",
+            "--robot",
+            "tiago",
+            "--path",
+            "figure8",
+            "--speed",
+            "1",
+            "--limits",
+            "urdf",
+            "--plant",
+            "mujoco",
+            "--out",
+            "{out}",
+            "--no-html",
+            "--quiet",
+        ),  # fmt: skip
         intro="""\
 TIAGo's figure-eight at 1 m/s under its URDF limits, where the wheels' rates bind, on the MuJoCo plant.""",
         notes="""\
@@ -284,7 +299,7 @@ outside the end effector's circle and never comes within 0.3 m of it; the arm ho
         intro="""\
 TIAGo under its URDF limits and its base controller's profile on the line along +Y through a gate of two 1.2 m posts
 0.74 m apart (`examples/world_gate.json`), 12 s
-([obstacles.md](obstacles.md#harder-worlds-where-a-one-period-law-falls-short) describes the four worlds and what the
+([obstacles.md](obstacles.md#harder-worlds-where-a-one-period-law-falls-short) describes the six worlds and what the
 runs show).""",
     ),
     Section(
@@ -305,13 +320,26 @@ The line between two 1 m walls 0.74 m apart from y = 0.9 to 3.0 m (`examples/wor
         title="The pocket",
         args=("avoidance", "--scenario", "pocket", "--out", "{out}", "--no-html", "--quiet"),
         intro="""\
-The line into a U of 0.3 m walls open towards the robot, its back across the line at y = 2.45 m
-(`examples/world_pocket.json`), 14 s.""",
+The line up the inside of a U of 0.3 m walls open towards the robot (0.74 m inside, 0.05 m walls), 0.05 m from its
+west arm and on over its back at y = 2.5 m (`examples/world_pocket.json`), 14 s: the platform's nominal way meets the
+end of the west arm.""",
         notes="""\
-The law keeps every clearance and the base profile, the reverse limit included, in all four worlds. With the detour
-it delivers the box inside the curve only; led by the receding-horizon planner ([planner.md](planner.md)) it delivers
-the gate, the corridor and the box inside the curve, and neither delivers the pocket, which no platform motion can:
-going round it puts the platform 0.8 m beside the hand's path, beyond TIAGo's arm.
+The detour pushes the platform away from the end of the west arm, into the U, whose back stops it while the hand goes
+on over it: the hand is lost (0.82 m RMS). The planner goes round the west arm and delivers, the footprint 88 mm from
+the walls and Pr up to 0.46 m from its nominal place.""",
+    ),
+    Section(
+        key="avoidance_dead_end",
+        title="The dead end",
+        args=("avoidance", "--scenario", "dead_end", "--out", "{out}", "--no-html", "--quiet"),
+        intro="""\
+A U of 0.1 m walls with the line up its middle, its back across the line at y = 2.45 m
+(`examples/world_dead_end.json`), 14 s.""",
+        notes="""\
+Neither delivers the dead end, which no platform motion can: going round the U puts the platform 0.8 m beside the
+hand's path, beyond TIAGo's arm. The planner's plans take the hand's reach slack there, and its solves are slow (most
+plans late). The law keeps every clearance and the base profile, the reverse limit included, in every world; the
+detour delivers the box inside the curve and the side pocket, the planner every world but this one.
 [obstacles.md](obstacles.md#harder-worlds-where-a-one-period-law-falls-short) reads the tables.""",
     ),
     Section(
@@ -323,22 +351,44 @@ A U like the pocket's (0.74 m inside, 0.05 m walls) with its east arm under the 
 (`examples/world_side_pocket.json`), 14 s: the platform's nominal way runs into the U; round its east arm the hand
 stays within reach.""",
         notes="""\
-Both the detour and the planner take the platform round the east arm and deliver; the planner holds the hand 34
-times closer to its path. A plan 3 s ahead (the planner's first default) enters the U and loses the hand, as on the
-pocket; 6 s ahead it goes round ([planner.md](planner.md)).""",
+Both the detour and the planner take the platform round the east arm and deliver; the planner holds the hand 27
+times closer to its path. A plan 6 s ahead (the default before the plan's footprint barrier, inner reach and tracks
+beside the path) entered the U and lost the hand; 8 s ahead it goes round ([planner.md](planner.md)).""",
     ),
     Section(
         key="planner_velocity_gate",
         title="The gate through TIAGo's velocity interface on MuJoCo, led by the planner",
-        args=("run", "--robot", "tiago", "--path", "line", "--duration", "12", "--obstacles",
-              "examples/world_gate.json", "--base-profile", "tiago", "--actuation", "velocity", "--command-rate", "100",
-              "--drives", "tiago", "--plant", "mujoco", "--planner", "--out", "{out}", "--no-html",
-              "--quiet"),  # fmt: skip
+        args=(
+            "run",
+            "--robot",
+            "tiago",
+            "--path",
+            "line",
+            "--duration",
+            "12",
+            "--obstacles",
+            "examples/world_gate.json",
+            "--base-profile",
+            "tiago",
+            "--actuation",
+            "velocity",
+            "--command-rate",
+            "100",
+            "--drives",
+            "tiago",
+            "--plant",
+            "mujoco",
+            "--planner",
+            "--out",
+            "{out}",
+            "--no-html",
+            "--quiet",
+        ),  # fmt: skip
         intro="""\
 The gate as a real TIAGo would be commanded: twists through its base controller's profile and joint rates at 100 Hz,
 on MuJoCo with TIAGo's drives, Pr led by the planner ([planner.md](planner.md); the velocity law on Python).""",
         notes="""\
-Delivered: the end effector within 0.13 mm RMS after 2 s, the platform 84 mm from the posts, the base controller's
+Delivered: the end effector within 0.15 mm RMS after 2 s, the platform 91 mm from the posts, the base controller's
 limiter changed none of the commands, no URDF limit broken. The same run with the detour instead of the planner is
 not delivered (0.094 m off its path at worst).""",
         keep=PLANNER_LINES,
@@ -346,23 +396,56 @@ not delivered (0.094 m off its path at worst).""",
     Section(
         key="detour_velocity_gate",
         title="The gate through the velocity interface with the detour, on mobman's plant",
-        args=("run", "--robot", "tiago", "--path", "line", "--duration", "12", "--obstacles",
-              "examples/world_gate.json", "--base-profile", "tiago", "--actuation", "velocity", "--command-rate", "100",
-              "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
+        args=(
+            "run",
+            "--robot",
+            "tiago",
+            "--path",
+            "line",
+            "--duration",
+            "12",
+            "--obstacles",
+            "examples/world_gate.json",
+            "--base-profile",
+            "tiago",
+            "--actuation",
+            "velocity",
+            "--command-rate",
+            "100",
+            "--out",
+            "{out}",
+            "--no-html",
+            "--quiet",
+        ),  # fmt: skip
         intro="The gate through the velocity interface at 100 Hz on mobman's plant, with the detour of Pr's target.",
         notes="""\
 Not delivered, but the posts kept: the footprint 54 mm from them (margin 50 mm). The rows now meet a post far
 enough out for the base profile to brake the platform (C5, `mobman.control.clearance.with_braking_influence`); met at
 0.3 m, the platform, at 0.83 m/s, ran 21 mm into a post. The arm's rates still give way to the clearances (arm_5 at
-4.36 rad/s against 1.95 in 763 samples), and the verdict says so; led by the planner the same run is delivered, 82 mm
+4.36 rad/s against 1.95 in 763 samples), and the verdict says so; led by the planner the same run is delivered, 92 mm
 from the posts.""",
         keep=PLANNER_LINES,
     ),
     Section(
         key="mujoco_avoidance",
         title="A cylinder on TIAGo's way, on MuJoCo",
-        args=("run", "--robot", "tiago", "--path", "circle", "--limits", "urdf", "--plant", "mujoco",
-              "--obstacles", "examples/world_cylinder.json", "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
+        args=(
+            "run",
+            "--robot",
+            "tiago",
+            "--path",
+            "circle",
+            "--limits",
+            "urdf",
+            "--plant",
+            "mujoco",
+            "--obstacles",
+            "examples/world_cylinder.json",
+            "--out",
+            "{out}",
+            "--no-html",
+            "--quiet",
+        ),  # fmt: skip
         intro="The same avoiding law on the MuJoCo plant, whose wheels may slip.",
         notes="""\
 The law goes round the cylinder on MuJoCo too (no platform pair within 0.3 m), the end effector within
@@ -372,8 +455,21 @@ The law goes round the cylinder on MuJoCo too (no platform pair within 0.3 m), t
     Section(
         key="orientation_level_figure8",
         title="A cup carried level: TIAGo on the figure-eight",
-        args=("run", "--robot", "tiago", "--path", "figure8", "--speed", "0.5", "--orientation", "level", "--out",
-              "{out}", "--no-html", "--quiet"),  # fmt: skip
+        args=(
+            "run",
+            "--robot",
+            "tiago",
+            "--path",
+            "figure8",
+            "--speed",
+            "0.5",
+            "--orientation",
+            "level",
+            "--out",
+            "{out}",
+            "--no-html",
+            "--quiet",
+        ),  # fmt: skip
         intro="""\
 TIAGo's figure-eight at 0.5 m/s, 10 s at 1 kHz, under its URDF limits (the default of `mobman run`), with the hand's
 tool axis held pointing up ([orientation.md](orientation.md)): the hand axis closest to up at the start, `-x` of
@@ -386,8 +482,21 @@ broken.""",
     Section(
         key="orientation_fixed_online",
         title="The whole orientation held: TIAGo on the online path",
-        args=("run", "--robot", "tiago", "--path", "online", "--speed", "0.5", "--orientation", "fixed", "--out",
-              "{out}", "--no-html", "--quiet"),  # fmt: skip
+        args=(
+            "run",
+            "--robot",
+            "tiago",
+            "--path",
+            "online",
+            "--speed",
+            "0.5",
+            "--orientation",
+            "fixed",
+            "--out",
+            "{out}",
+            "--no-html",
+            "--quiet",
+        ),  # fmt: skip
         intro="""\
 The online path (a random walk nobody knows in advance, seeded) at 0.5 m/s with the whole orientation held: the start
 orientation turned so the tool axis is vertical, three rows on SO(3).""",
@@ -399,9 +508,31 @@ reaches its limit at the start (ratio 1.000) and holds it, no limit broken.""",
     Section(
         key="orientation_velocity_mujoco",
         title="A cup carried level through TIAGo's velocity interface, on MuJoCo",
-        args=("run", "--robot", "tiago", "--path", "figure8", "--speed", "0.5", "--orientation", "level",
-              "--actuation", "velocity", "--command-rate", "100", "--base-profile", "tiago", "--drives", "tiago",
-              "--plant", "mujoco", "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
+        args=(
+            "run",
+            "--robot",
+            "tiago",
+            "--path",
+            "figure8",
+            "--speed",
+            "0.5",
+            "--orientation",
+            "level",
+            "--actuation",
+            "velocity",
+            "--command-rate",
+            "100",
+            "--base-profile",
+            "tiago",
+            "--drives",
+            "tiago",
+            "--plant",
+            "mujoco",
+            "--out",
+            "{out}",
+            "--no-html",
+            "--quiet",
+        ),  # fmt: skip
         intro="""\
 The figure-eight with the tool axis held up, through the interface a real TIAGo offers: joint rates and a twist at
 100 Hz through its diff_drive_controller profile and drives ([velocity_interface.md](velocity_interface.md)), on the
@@ -415,8 +546,19 @@ base controller's limiter never had to change a command: the law kept its twist 
     Section(
         key="orientation_panda_pose_path",
         title="The Panda turning its hand along a pose path",
-        args=("run", "--robot", "panda-on-platform", "--path-file", "examples/panda_pose_path.json", "--duration",
-              "8", "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
+        args=(
+            "run",
+            "--robot",
+            "panda-on-platform",
+            "--path-file",
+            "examples/panda_pose_path.json",
+            "--duration",
+            "8",
+            "--out",
+            "{out}",
+            "--no-html",
+            "--quiet",
+        ),  # fmt: skip
         intro="""\
 The Panda on the paper platform on `examples/panda_pose_path.json`: a loop of 0.8 m by 0.6 m in 8 s while the hand
 turns from its start by up to 0.5 rad about the vertical and 0.3 rad about horizontal axes (SLERP between the
