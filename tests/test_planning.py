@@ -156,8 +156,9 @@ def test_the_plan_keeps_the_hand_beyond_the_workspaces_inner_radius():
 
 def test_the_tracks_beside_the_path_are_solved_when_the_warm_plan_takes_a_slack():
     """A hand 3 m ahead, beyond any reach in 6 s at the start: the warm plan takes a reach slack, so the tracks at
-    -0.45 and +0.45 m are solved too, the cheapest kept; a hand in reach needs none until the exploring plan."""
-    ocp = _ocp(explore_every=3)
+    -0.45 and +0.45 m are solved too, the cheapest kept; with a hand in reach they take turns, one every second plan
+    (explore_every = 4: each track every fourth plan)."""
+    ocp = _ocp(explore_every=4)
     o = ocp.options
     far_hand = np.tile([PR_M[0] + 3.0, PR_M[1], 1.0, 0.0], (o.nodes + 1, 1))
     result = ocp.solve(0.0, np.zeros(5), far_hand, np.zeros((0, 5)))
@@ -165,8 +166,12 @@ def test_the_tracks_beside_the_path_are_solved_when_the_warm_plan_takes_a_slack(
     assert result.starts == 3 and result.start in ("cold", "-0.45 m", "+0.45 m")
     near_hand = np.tile([PR_M[0], PR_M[1], 0.0, 0.0], (o.nodes + 1, 1))
     ocp.reset()
-    starts = [ocp.solve(0.05 * k, np.zeros(5), near_hand, np.zeros((0, 5))).starts for k in range(1, 4)]
-    assert starts[:2] == [1, 1] and starts[2] == 3  # the third plan explores (explore_every = 3)
+    starts, tracks = [], []
+    for k in range(1, 6):
+        starts.append(ocp.solve(0.05 * k, np.zeros(5), near_hand, np.zeros((0, 5))).starts)
+        tracks.append(sorted(name for name in ocp._warm if name != "warm"))
+    assert starts == [1, 2, 1, 2, 1]
+    assert tracks[1] == ["+0.45 m"] and tracks[3] == ["+0.45 m", "-0.45 m"]
 
 
 def test_the_arms_workspace_has_its_inner_radius_a_share_of_the_preferred_reach():

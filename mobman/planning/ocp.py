@@ -41,8 +41,9 @@ exact penalty: none is taken while a plan without one exists), reach's w_s; a pl
 plan took, and a plan that went into a pocket stays in it until the hand is out of reach. So the same problem is also
 solved on tracks beside the hand's path (:attr:`PlannerOptions.detours_m`): each starts from the hand's path at its
 offset (:func:`mobman.planning.starts.lateral_start`) and then from its own last plan, and is solved whenever the
-warm plan fails or takes a slack above :data:`SLACK_SAID_M2`, and every :attr:`PlannerOptions.explore_every` plans
-besides, before the obstacle that parts the ways is near. The cheapest plan is kept (the slacks' penalties are in
+warm plan fails or takes a slack above :data:`SLACK_SAID_M2`, and each every :attr:`PlannerOptions.explore_every`
+plans besides, in turn (one track at a time, so that such a plan costs two solves), before the obstacle that parts
+the ways is near. The cheapest plan is kept (the slacks' penalties are in
 its cost), and the next plan is warm-started from it; the record says which track each plan came from.
 
 One nonlinear programme, built once in CasADi's scalar expressions (SX) and solved by IPOPT with exact Hessians,
@@ -50,7 +51,8 @@ warm-started from the last plan shifted by the whole nodes since it was made (an
 measurement (docs/planner.md): on the scenario worlds, the same problem in CasADi's matrix expressions (MX) took
 about 6 times as long per solve; CasADi's SQP method on its qrqp solver was faster where it converged and failed
 where the plan had to change (a corridor: "search direction becomes too small", seconds per solve); fatrop needs
-the problem's stage structure declared, which this formulation does not.
+the problem's stage structure declared, which this formulation does not. IPOPT's adaptive barrier update halves the
+iterations of a warm plan (19 to 9 on the pocket's, re-solved one after another) for a third less time per plan.
 """
 
 from __future__ import annotations
@@ -104,7 +106,8 @@ class PlannerOptions:
         detours_m: the lateral offsets [m] of Pr from the hand's path of the starts also solved when the warm plan
             fails or takes a slack, and every :attr:`explore_every` plans (module docstring, "Which way round"); ()
             for none.
-        explore_every: how often those starts are solved while the warm plan takes no slack [plans] (>= 1).
+        explore_every: how often each of those starts is solved while the warm plan takes no slack [plans] (>= 1);
+            they take turns, one every ``explore_every // len(detours_m)`` plans.
     """
 
     horizon_s: float = 8.0
@@ -121,7 +124,7 @@ class PlannerOptions:
     solver: Solver = "ipopt"
     max_iterations: int = 150
     detours_m: tuple[float, ...] = (-0.45, 0.45)
-    explore_every: int = 4
+    explore_every: int = 8
 
     def __post_init__(self) -> None:
         finite_float("planner horizon_s", self.horizon_s, positive=True)
@@ -334,7 +337,7 @@ class PlatformOcp:
         ``obstacles``: rows of :func:`mobman.planning.capsules.obstacle_rows` (the nearest
         :attr:`PlannerOptions.max_obstacles` are used, or as many as the problem was built for).
         """
-        o, n = self.options, self.options.nodes
+        n = self.options.nodes
         z0 = finite_array("the plan's start state", state, shape=(5,))
         hand = finite_array("the plan's hand positions", hand_m, shape=(n + 1, 4))
         rows = nearest_rows(np.asarray(obstacles, dtype=float).reshape(-1, 5), z0[:2], self._slots)
@@ -347,15 +350,28 @@ class PlatformOcp:
         }  # fmt: skip
         results = [self._solve_track(args, t0_s, z0, "warm", None)]
         self._plans += 1
-        explore = not _clean(results[0][0]) or self._plans % o.explore_every == 0
-        if o.detours_m and explore:
-            for offset in o.detours_m:
-                results.append(self._solve_track(args, t0_s, z0, f"{offset:+.2f} m", (hand, offset)))
+        for offset in self._tracks_now(_clean(results[0][0])):
+            results.append(self._solve_track(args, t0_s, z0, f"{offset:+.2f} m", (hand, offset)))
         best, cost, kept = min(results, key=lambda r: r[1])
         self._warm["warm"] = kept
         total_s = sum(r[0].solve_s for r in results)
         total_iterations = sum(r[0].iterations for r in results)
         return best._replace(solve_s=total_s, iterations=total_iterations, starts=len(results))
+
+    def _tracks_now(self, warm_clean: bool) -> tuple[float, ...]:
+        """The offsets of the tracks to solve at this plan ("Which way round").
+
+        All of them when the warm plan failed or took a slack; else one in turn every ``explore_every //
+        len(detours_m)`` plans, so that each is solved every ``explore_every`` plans and such a plan costs two solves,
+        not one per track.
+        """
+        offsets = self.options.detours_m
+        if not offsets or not warm_clean:
+            return offsets
+        step = max(1, self.options.explore_every // len(offsets))
+        if self._plans % step:
+            return ()
+        return (offsets[(self._plans // step) % len(offsets)],)
 
     def _solve_track(
         self,
@@ -437,7 +453,7 @@ def _make_solver(ca: Any, problem: dict[str, Any], options: PlannerOptions) -> A
             "print_time": False,
             "ipopt": {
                 "print_level": 0, "max_iter": options.max_iterations, "tol": 1e-6, "acceptable_tol": 1e-4,
-                "warm_start_init_point": "yes", "mu_init": 1e-3, "sb": "yes",
+                "warm_start_init_point": "yes", "mu_init": 1e-3, "mu_strategy": "adaptive", "sb": "yes",
             },
         }  # fmt: skip
         return ca.nlpsol("platform_plan", "ipopt", problem, settings)
