@@ -325,7 +325,7 @@ west arm and on over its back at y = 2.5 m (`examples/world_pocket.json`), 14 s:
 end of the west arm.""",
         notes="""\
 The detour pushes the platform away from the end of the west arm, into the U, whose back stops it while the hand goes
-on over it: the hand is lost (0.82 m RMS). The planner goes round the west arm and delivers, the footprint 88 mm from
+on over it: the hand is lost (0.82 m RMS). The planner goes round the west arm and delivers, the footprint 89 mm from
 the walls and Pr up to 0.46 m from its nominal place.""",
     ),
     Section(
@@ -351,9 +351,9 @@ A U like the pocket's (0.74 m inside, 0.05 m walls) with its east arm under the 
 (`examples/world_side_pocket.json`), 14 s: the platform's nominal way runs into the U; round its east arm the hand
 stays within reach.""",
         notes="""\
-Both the detour and the planner take the platform round the east arm and deliver; the planner holds the hand 27
-times closer to its path. A plan 6 s ahead (the default before the plan's footprint barrier, inner reach and tracks
-beside the path) entered the U and lost the hand; 8 s ahead it goes round ([planner.md](planner.md)).""",
+Both the detour and the planner take the platform round the east arm and deliver; the planner holds the hand 28
+times closer to its path. A plan 6 s ahead (`PlannerOptions(horizon_s=6.0, nodes=24)` through the API)
+enters the U and loses the hand (387 mm RMS); 8 s ahead it goes round ([planner.md](planner.md)).""",
     ),
     Section(
         key="planner_velocity_gate",
@@ -388,7 +388,7 @@ beside the path) entered the U and lost the hand; 8 s ahead it goes round ([plan
 The gate as a real TIAGo would be commanded: twists through its base controller's profile and joint rates at 100 Hz,
 on MuJoCo with TIAGo's drives, Pr led by the planner ([planner.md](planner.md); the velocity law on Python).""",
         notes="""\
-Delivered: the end effector within 0.15 mm RMS after 2 s, the platform 91 mm from the posts, the base controller's
+Delivered: the end effector within 0.11 mm RMS after 2 s, the platform 91 mm from the posts, the base controller's
 limiter changed none of the commands, no URDF limit broken. The same run with the detour instead of the planner is
 not delivered (0.094 m off its path at worst).""",
         keep=PLANNER_LINES,
