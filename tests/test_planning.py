@@ -156,8 +156,8 @@ def test_the_plan_keeps_the_hand_beyond_the_workspaces_inner_radius():
 
 def test_the_tracks_beside_the_path_are_solved_when_the_warm_plan_takes_a_slack():
     """A hand 3 m ahead, beyond any reach in 6 s at the start: the warm plan takes a reach slack, so the tracks at
-    -0.45 and +0.45 m are solved too, the cheapest kept; with a hand in reach they take turns, one every second plan
-    (explore_every = 4: each track every fourth plan)."""
+    -0.45 and +0.45 m are solved too, the cheapest kept; with a hand in reach none is by default, and with
+    explore_every = 4 they take turns, one every second plan (each track every fourth plan)."""
     ocp = _ocp(explore_every=4)
     o = ocp.options
     far_hand = np.tile([PR_M[0] + 3.0, PR_M[1], 1.0, 0.0], (o.nodes + 1, 1))
@@ -172,6 +172,8 @@ def test_the_tracks_beside_the_path_are_solved_when_the_warm_plan_takes_a_slack(
         tracks.append(sorted(name for name in ocp._warm if name != "warm"))
     assert starts == [1, 2, 1, 2, 1]
     assert tracks[1] == ["+0.45 m"] and tracks[3] == ["+0.45 m", "-0.45 m"]
+    by_default = _ocp()  # explore_every None: the tracks only when the warm plan is not clean
+    assert [by_default.solve(0.05 * k, np.zeros(5), near_hand, np.zeros((0, 5))).starts for k in range(1, 6)] == [1] * 5
 
 
 def test_the_arms_workspace_has_its_inner_radius_a_share_of_the_preferred_reach():

@@ -41,10 +41,12 @@ exact penalty: none is taken while a plan without one exists), reach's w_s; a pl
 plan took, and a plan that went into a pocket stays in it until the hand is out of reach. So the same problem is also
 solved on tracks beside the hand's path (:attr:`PlannerOptions.detours_m`): each starts from the hand's path at its
 offset (:func:`mobman.planning.starts.lateral_start`) and then from its own last plan, and is solved whenever the
-warm plan fails or takes a slack above :data:`SLACK_SAID_M2`, and each every :attr:`PlannerOptions.explore_every`
-plans besides, in turn (one track at a time, so that such a plan costs two solves), before the obstacle that parts
-the ways is near. The cheapest plan is kept (the slacks' penalties are in
-its cost), and the next plan is warm-started from it; the record says which track each plan came from.
+warm plan fails or takes a slack above :data:`SLACK_SAID_M2` (a plan into a pocket takes the hand's reach slack
+seconds before the hand is lost). The cheapest plan is kept (the slacks' penalties are in its cost), and the next plan
+is warm-started from it; the record says which track each plan came from. :attr:`PlannerOptions.explore_every` also
+solves the tracks while the warm plan is clean, in turn; by default they are not: a track cheaper by the cost alone
+switched the platform to a way round that the plan's cost cannot judge (the arm's body near a box it reaches past),
+and every plan that solves a track costs two solves.
 
 One nonlinear programme, built once in CasADi's scalar expressions (SX) and solved by IPOPT with exact Hessians,
 warm-started from the last plan shifted by the whole nodes since it was made (and its multipliers). Chosen by
@@ -104,10 +106,9 @@ class PlannerOptions:
         solver: "ipopt" or "sqp" (CasADi's SQP method on its qrqp QP solver; for comparison, module docstring).
         max_iterations: the solver's iteration limit per plan (>= 1).
         detours_m: the lateral offsets [m] of Pr from the hand's path of the starts also solved when the warm plan
-            fails or takes a slack, and every :attr:`explore_every` plans (module docstring, "Which way round"); ()
-            for none.
-        explore_every: how often each of those starts is solved while the warm plan takes no slack [plans] (>= 1);
-            they take turns, one every ``explore_every // len(detours_m)`` plans.
+            fails or takes a slack (module docstring, "Which way round"); () for none.
+        explore_every: how often each of those starts is also solved while the warm plan takes no slack [plans]
+            (>= 1; they take turns, one every ``explore_every // len(detours_m)`` plans); None: never.
     """
 
     horizon_s: float = 8.0
@@ -124,7 +125,7 @@ class PlannerOptions:
     solver: Solver = "ipopt"
     max_iterations: int = 150
     detours_m: tuple[float, ...] = (-0.45, 0.45)
-    explore_every: int = 8
+    explore_every: int | None = None
 
     def __post_init__(self) -> None:
         finite_float("planner horizon_s", self.horizon_s, positive=True)
@@ -138,6 +139,8 @@ class PlannerOptions:
         finite_float("planner heading_weight", self.heading_weight, nonnegative=True)
         for name, low in (("nodes", 2), ("max_obstacles", 1), ("max_iterations", 1), ("explore_every", 1)):
             value = getattr(self, name)
+            if name == "explore_every" and value is None:
+                continue
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise InputError(f"planner {name} must be an integer >= {low}, got {value!r}")
         if not isinstance(self.detours_m, tuple):
@@ -361,14 +364,16 @@ class PlatformOcp:
     def _tracks_now(self, warm_clean: bool) -> tuple[float, ...]:
         """The offsets of the tracks to solve at this plan ("Which way round").
 
-        All of them when the warm plan failed or took a slack; else one in turn every ``explore_every //
-        len(detours_m)`` plans, so that each is solved every ``explore_every`` plans and such a plan costs two solves,
-        not one per track.
+        All of them when the warm plan failed or took a slack; else none, or with ``explore_every`` one in turn every
+        ``explore_every // len(detours_m)`` plans, so that each is solved every ``explore_every`` plans and such a plan
+        costs two solves, not one per track.
         """
-        offsets = self.options.detours_m
+        offsets, every = self.options.detours_m, self.options.explore_every
         if not offsets or not warm_clean:
             return offsets
-        step = max(1, self.options.explore_every // len(offsets))
+        if every is None:
+            return ()
+        step = max(1, every // len(offsets))
         if self._plans % step:
             return ()
         return (offsets[(self._plans // step) % len(offsets)],)
