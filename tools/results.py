@@ -326,7 +326,7 @@ end of the west arm.""",
         notes="""\
 The detour pushes the platform away from the end of the west arm, into the U, whose back stops it while the hand goes
 on over it: the hand is lost (0.82 m RMS). The planner goes round the west arm and delivers, the footprint 89 mm from
-the walls and Pr up to 0.46 m from its nominal place.""",
+the walls and Pr up to 0.50 m from its nominal place.""",
     ),
     Section(
         key="avoidance_dead_end",
@@ -351,7 +351,7 @@ A U like the pocket's (0.74 m inside, 0.05 m walls) with its east arm under the 
 (`examples/world_side_pocket.json`), 14 s: the platform's nominal way runs into the U; round its east arm the hand
 stays within reach.""",
         notes="""\
-Both the detour and the planner take the platform round the east arm and deliver; the planner holds the hand 28
+Both the detour and the planner take the platform round the east arm and deliver; the planner holds the hand 30
 times closer to its path. A plan 6 s ahead (`PlannerOptions(horizon_s=6.0, nodes=24)` through the API)
 enters the U and loses the hand (387 mm RMS); 8 s ahead it goes round ([planner.md](planner.md)).""",
     ),
