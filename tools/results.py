@@ -352,8 +352,8 @@ A U like the pocket's (0.74 m inside, 0.05 m walls) with its east arm under the 
 stays within reach.""",
         notes="""\
 Both the detour and the planner take the platform round the east arm and deliver; the planner holds the hand 30
-times closer to its path. A plan 6 s ahead (`PlannerOptions(horizon_s=6.0, nodes=24)` through the API)
-enters the U and loses the hand (387 mm RMS); 8 s ahead it goes round ([planner.md](planner.md)).""",
+times closer to its path. 3 s ahead (the planner's first default) the plan entered the U and lost the hand
+([planner.md](planner.md)).""",
     ),
     Section(
         key="planner_velocity_gate",
