@@ -252,23 +252,8 @@ tracks the path as the robot sees it within 0.005 mm RMS while the odometry drif
     Section(
         key="mujoco_figure8_limits",
         title="The limited law on MuJoCo",
-        args=(
-            "run",
-            "--robot",
-            "tiago",
-            "--path",
-            "figure8",
-            "--speed",
-            "1",
-            "--limits",
-            "urdf",
-            "--plant",
-            "mujoco",
-            "--out",
-            "{out}",
-            "--no-html",
-            "--quiet",
-        ),  # fmt: skip
+        args=("run", "--robot", "tiago", "--path", "figure8", "--speed", "1", "--limits", "urdf", "--plant",
+              "mujoco", "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
         intro="""\
 TIAGo's figure-eight at 1 m/s under its URDF limits, where the wheels' rates bind, on the MuJoCo plant.""",
         notes="""\
@@ -358,32 +343,10 @@ times closer to its path. 3 s ahead (the planner's first default) the plan enter
     Section(
         key="planner_velocity_gate",
         title="The gate through TIAGo's velocity interface on MuJoCo, led by the planner",
-        args=(
-            "run",
-            "--robot",
-            "tiago",
-            "--path",
-            "line",
-            "--duration",
-            "12",
-            "--obstacles",
-            "examples/world_gate.json",
-            "--base-profile",
-            "tiago",
-            "--actuation",
-            "velocity",
-            "--command-rate",
-            "100",
-            "--drives",
-            "tiago",
-            "--plant",
-            "mujoco",
-            "--planner",
-            "--out",
-            "{out}",
-            "--no-html",
-            "--quiet",
-        ),  # fmt: skip
+        args=("run", "--robot", "tiago", "--path", "line", "--duration", "12", "--obstacles",
+              "examples/world_gate.json", "--base-profile", "tiago", "--actuation", "velocity", "--command-rate", "100",
+              "--drives", "tiago", "--plant", "mujoco", "--planner", "--out", "{out}", "--no-html",
+              "--quiet"),  # fmt: skip
         intro="""\
 The gate as a real TIAGo would be commanded: twists through its base controller's profile and joint rates at 100 Hz,
 on MuJoCo with TIAGo's drives, Pr led by the planner ([planner.md](planner.md); the velocity law on Python).""",
@@ -396,27 +359,9 @@ not delivered (0.094 m off its path at worst).""",
     Section(
         key="detour_velocity_gate",
         title="The gate through the velocity interface with the detour, on mobman's plant",
-        args=(
-            "run",
-            "--robot",
-            "tiago",
-            "--path",
-            "line",
-            "--duration",
-            "12",
-            "--obstacles",
-            "examples/world_gate.json",
-            "--base-profile",
-            "tiago",
-            "--actuation",
-            "velocity",
-            "--command-rate",
-            "100",
-            "--out",
-            "{out}",
-            "--no-html",
-            "--quiet",
-        ),  # fmt: skip
+        args=("run", "--robot", "tiago", "--path", "line", "--duration", "12", "--obstacles",
+              "examples/world_gate.json", "--base-profile", "tiago", "--actuation", "velocity", "--command-rate", "100",
+              "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
         intro="The gate through the velocity interface at 100 Hz on mobman's plant, with the detour of Pr's target.",
         notes="""\
 Not delivered, but the posts kept: the footprint 54 mm from them (margin 50 mm). The rows now meet a post far
@@ -429,23 +374,8 @@ from the posts.""",
     Section(
         key="mujoco_avoidance",
         title="A cylinder on TIAGo's way, on MuJoCo",
-        args=(
-            "run",
-            "--robot",
-            "tiago",
-            "--path",
-            "circle",
-            "--limits",
-            "urdf",
-            "--plant",
-            "mujoco",
-            "--obstacles",
-            "examples/world_cylinder.json",
-            "--out",
-            "{out}",
-            "--no-html",
-            "--quiet",
-        ),  # fmt: skip
+        args=("run", "--robot", "tiago", "--path", "circle", "--limits", "urdf", "--plant", "mujoco",
+              "--obstacles", "examples/world_cylinder.json", "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
         intro="The same avoiding law on the MuJoCo plant, whose wheels may slip.",
         notes="""\
 The law goes round the cylinder on MuJoCo too (no platform pair within 0.3 m), the end effector within
@@ -455,21 +385,8 @@ The law goes round the cylinder on MuJoCo too (no platform pair within 0.3 m), t
     Section(
         key="orientation_level_figure8",
         title="A cup carried level: TIAGo on the figure-eight",
-        args=(
-            "run",
-            "--robot",
-            "tiago",
-            "--path",
-            "figure8",
-            "--speed",
-            "0.5",
-            "--orientation",
-            "level",
-            "--out",
-            "{out}",
-            "--no-html",
-            "--quiet",
-        ),  # fmt: skip
+        args=("run", "--robot", "tiago", "--path", "figure8", "--speed", "0.5", "--orientation", "level", "--out",
+              "{out}", "--no-html", "--quiet"),  # fmt: skip
         intro="""\
 TIAGo's figure-eight at 0.5 m/s, 10 s at 1 kHz, under its URDF limits (the default of `mobman run`), with the hand's
 tool axis held pointing up ([orientation.md](orientation.md)): the hand axis closest to up at the start, `-x` of
@@ -482,21 +399,8 @@ broken.""",
     Section(
         key="orientation_fixed_online",
         title="The whole orientation held: TIAGo on the online path",
-        args=(
-            "run",
-            "--robot",
-            "tiago",
-            "--path",
-            "online",
-            "--speed",
-            "0.5",
-            "--orientation",
-            "fixed",
-            "--out",
-            "{out}",
-            "--no-html",
-            "--quiet",
-        ),  # fmt: skip
+        args=("run", "--robot", "tiago", "--path", "online", "--speed", "0.5", "--orientation", "fixed", "--out",
+              "{out}", "--no-html", "--quiet"),  # fmt: skip
         intro="""\
 The online path (a random walk nobody knows in advance, seeded) at 0.5 m/s with the whole orientation held: the start
 orientation turned so the tool axis is vertical, three rows on SO(3).""",
@@ -508,31 +412,9 @@ reaches its limit at the start (ratio 1.000) and holds it, no limit broken.""",
     Section(
         key="orientation_velocity_mujoco",
         title="A cup carried level through TIAGo's velocity interface, on MuJoCo",
-        args=(
-            "run",
-            "--robot",
-            "tiago",
-            "--path",
-            "figure8",
-            "--speed",
-            "0.5",
-            "--orientation",
-            "level",
-            "--actuation",
-            "velocity",
-            "--command-rate",
-            "100",
-            "--base-profile",
-            "tiago",
-            "--drives",
-            "tiago",
-            "--plant",
-            "mujoco",
-            "--out",
-            "{out}",
-            "--no-html",
-            "--quiet",
-        ),  # fmt: skip
+        args=("run", "--robot", "tiago", "--path", "figure8", "--speed", "0.5", "--orientation", "level",
+              "--actuation", "velocity", "--command-rate", "100", "--base-profile", "tiago", "--drives", "tiago",
+              "--plant", "mujoco", "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
         intro="""\
 The figure-eight with the tool axis held up, through the interface a real TIAGo offers: joint rates and a twist at
 100 Hz through its diff_drive_controller profile and drives ([velocity_interface.md](velocity_interface.md)), on the
@@ -546,19 +428,8 @@ base controller's limiter never had to change a command: the law kept its twist 
     Section(
         key="orientation_panda_pose_path",
         title="The Panda turning its hand along a pose path",
-        args=(
-            "run",
-            "--robot",
-            "panda-on-platform",
-            "--path-file",
-            "examples/panda_pose_path.json",
-            "--duration",
-            "8",
-            "--out",
-            "{out}",
-            "--no-html",
-            "--quiet",
-        ),  # fmt: skip
+        args=("run", "--robot", "panda-on-platform", "--path-file", "examples/panda_pose_path.json", "--duration",
+              "8", "--out", "{out}", "--no-html", "--quiet"),  # fmt: skip
         intro="""\
 The Panda on the paper platform on `examples/panda_pose_path.json`: a loop of 0.8 m by 0.6 m in 8 s while the hand
 turns from its start by up to 0.5 rad about the vertical and 0.3 rad about horizontal axes (SLERP between the
