@@ -25,6 +25,19 @@ def domain():
     return str(120 + os.getpid() % 100)
 
 
+def _finish(sim: NodeProcess, control: NodeProcess, timeout_s: float, *, sim_too: bool = False) -> None:
+    """Wait for the controller (and with ``sim_too`` the robot) to exit 0, kill both either way, and fail on a
+    traceback in either's output."""
+    try:
+        assert control.finish(timeout_s) == 0, "\n".join(control.lines)
+        if sim_too:
+            assert sim.finish(timeout_s) == 0, "\n".join(sim.lines)
+    finally:
+        sim.kill()
+        control.kill()
+    assert not any("Traceback" in line for line in sim.lines + control.lines), "\n".join(control.lines)
+
+
 @pytest.mark.realtime
 def test_the_loop_through_the_middleware_tracks_as_in_one_process(tmp_path, domain):
     """TIAGo's circle at 0.3 m/s, the law at 100 Hz over the topics: the true end-effector error after 2 s within 1.5
@@ -32,14 +45,8 @@ def test_the_loop_through_the_middleware_tracks_as_in_one_process(tmp_path, doma
     sim = NodeProcess("sim", "--duration", "9", "--domain", domain, "--out", str(tmp_path / "sim"), cwd=tmp_path)
     control = NodeProcess("control", "--duration", "5", "--domain", domain, "--out", str(tmp_path / "control"),
                    cwd=tmp_path)  # fmt: skip
-    try:
-        assert control.finish(60) == 0, "\n".join(control.lines)
-        assert sim.finish(60) == 0, "\n".join(sim.lines)
-    finally:
-        sim.kill()
-        control.kill()
+    _finish(sim, control, 60, sim_too=True)
     report = json.loads((tmp_path / "sim" / "ros2_sim.json").read_text())
-    assert not any("Traceback" in line for line in sim.lines + control.lines)
 
     from mobman.sim.simulation import simulate
     from mobman.studies.ros2 import tiago_velocity_spec
@@ -185,12 +192,7 @@ def test_a_level_hand_through_the_middleware(tmp_path, domain):
     sim = NodeProcess("sim", "--duration", "10", "--domain", domain, cwd=tmp_path)
     control = NodeProcess("control", "--duration", "5", "--path", "figure8", "--orientation", "level", "--domain",
                           domain, "--out", str(tmp_path / "control"), cwd=tmp_path)  # fmt: skip
-    try:
-        assert control.finish(60) == 0, "\n".join(control.lines)
-    finally:
-        sim.kill()
-        control.kill()
-    assert not any("Traceback" in line for line in sim.lines + control.lines), "\n".join(control.lines)
+    _finish(sim, control, 60)
     log = np.load(tmp_path / "control" / "ros2_control.npz")
     late = log["t"] >= 2.0
     assert np.degrees(log["orientation_error_rad"][late]).max() < 1.0
@@ -206,12 +208,7 @@ def test_the_planner_through_the_middleware_takes_tiago_through_the_gate(tmp_pat
     sim = NodeProcess("sim", "--duration", "15", "--domain", domain, cwd=tmp_path)
     control = NodeProcess("control", "--duration", "11", "--path", "line", "--planner", "--obstacles", world,
                           "--domain", domain, "--out", str(tmp_path / "control"), cwd=tmp_path)  # fmt: skip
-    try:
-        assert control.finish(90) == 0, "\n".join(control.lines)
-    finally:
-        sim.kill()
-        control.kill()
-    assert not any("Traceback" in line for line in sim.lines + control.lines), "\n".join(control.lines)
+    _finish(sim, control, 90)
     said = [line for line in control.lines if "planner:" in line]
     assert said and "(the hand's future: constant velocity)" in said[0] and " 0 failed" in said[0], said
     clearance = [line for line in control.lines if "clearance: platform" in line]
