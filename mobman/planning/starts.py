@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from mobman._types import FloatArray
+from mobman.se2 import rotate
 
 #: How long the lateral start takes to go from the state now onto its track beside the hand's path [s].
 BLEND_S = 1.5
@@ -62,10 +63,9 @@ def lateral_start(
         if math.hypot(dx, dy) > STILL_M:
             last += math.remainder(math.atan2(dy, dx) - last, math.tau)
         heading[k] = last
-    cos, sin = np.cos(heading), np.sin(heading)
-    rx, ry = float(reference_point_m[0]), float(reference_point_m[1])
-    track_x = hand[:, 0] - offset_m * hand[:, 3] - (cos * rx - sin * ry)
-    track_y = hand[:, 1] + offset_m * hand[:, 2] - (sin * rx + cos * ry)
+    pr_w = rotate(heading, reference_point_m)  # Pr - P0 in W at each node
+    track_x = hand[:, 0] - offset_m * hand[:, 3] - pr_w[:, 0]
+    track_y = hand[:, 1] + offset_m * hand[:, 2] - pr_w[:, 1]
     w = np.clip(np.arange(n + 1) * dt_s / BLEND_S, 0.0, 1.0)
     states = np.zeros((n + 1, 5))
     states[:, 0] = (1.0 - w) * z0[0] + w * track_x
